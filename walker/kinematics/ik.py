@@ -1,0 +1,462 @@
+"""Whole-body inverse kinematics of the biped with Pinocchio: COM, two soles, torso orientation.
+
+The task stacks the centre of mass (3 rows), the left and right sole frames (6 rows each) and the
+torso orientation (3 rows): 18 rows against the 18 velocity degrees of freedom of the floating
+base robot. The system is square and, away from straight knees, well conditioned, so a
+Levenberg-Marquardt (damped least squares) Newton iteration converges quadratically and a solve
+warm-started from the previous control tick needs one or two iterations. A QP (pink, qpsolvers)
+would add inequality-constrained joint limits, but it costs a QP per iteration for a problem with
+no redundancy to resolve; clipping to the joint limits and reporting the residual is enough here.
+
+Pinocchio is built from ``models/biped/biped.xml``, the same MJCF file MuJoCo loads through
+``scene.xml``. This module never imports MuJoCo.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg.lapack import dposv as _dposv
+
+from walker.errors import IKError, ModelError
+from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
+
+__all__ = [
+    "DEFAULT_MODEL_PATH",
+    "JOINT_NAMES",
+    "IKResult",
+    "IKTargets",
+    "WholeBodyIK",
+    "read_keyframe_qpos",
+]
+
+DEFAULT_MODEL_PATH = (
+    Path(__file__).resolve().parent.parent.parent / "models" / "biped" / "biped.xml"
+)
+
+_LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+JOINT_NAMES: tuple[str, ...] = tuple(
+    f"{side}_{joint}" for side in ("left", "right") for joint in _LEG_JOINTS
+)
+
+# The MJCF parser bounds the free-flyer coordinates by +-1.01, which would keep the base below
+# 1.01 m. Translation gets a generous box, the quaternion its true bound.
+_BASE_TRANSLATION_LIMIT_M = 100.0
+_ROTATION_ORTHONORMALITY_TOL = 1e-6
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
+
+def _vector3(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    arr = np.array(value, dtype=np.float64)
+    if arr.shape != (3,):
+        raise ValueError(f"IKTargets.{name} must have shape (3,), got {arr.shape}")
+    if not math.isfinite(float(arr.sum())):  # a sum is finite only if every term is
+        raise IKError(f"IKTargets.{name} is not finite: {arr}")
+    arr.setflags(write=False)
+    return arr
+
+
+def _rotation(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    arr = np.array(value, dtype=np.float64)
+    if arr.shape != (3, 3):
+        raise ValueError(f"IKTargets.{name} must have shape (3, 3), got {arr.shape}")
+    if not math.isfinite(float(arr.sum())):
+        raise IKError(f"IKTargets.{name} is not finite: {arr}")
+    # Targets are built every control tick: check orthonormality and det = +1 cheaply.
+    (a, b, c), (d, e, f), (g, h, i) = arr.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if (
+        float(np.abs(arr.T @ arr - _EYE3).max()) > _ROTATION_ORTHONORMALITY_TOL
+        or abs(det - 1.0) > _ROTATION_ORTHONORMALITY_TOL
+    ):
+        raise IKError(f"IKTargets.{name} is not a rotation matrix: {arr}")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class IKTargets:
+    """World-frame targets for one IK solve. Foot targets are for the sole sites.
+
+    Attributes:
+        com_world: whole-body centre of mass  # [m]
+        left_foot_position: origin of the ``left_sole`` site  # [m]
+        left_foot_rotation: orientation of ``left_sole`` (sole to world)
+        right_foot_position: origin of the ``right_sole`` site  # [m]
+        right_foot_rotation: orientation of ``right_sole`` (sole to world)
+        torso_rotation: orientation of the base body (torso to world); upright by default
+    """
+
+    com_world: NDArray[np.float64]
+    left_foot_position: NDArray[np.float64]
+    left_foot_rotation: NDArray[np.float64]
+    right_foot_position: NDArray[np.float64]
+    right_foot_rotation: NDArray[np.float64]
+    torso_rotation: NDArray[np.float64] = field(default_factory=lambda: np.eye(3))
+
+    def __post_init__(self) -> None:
+        for name in ("com_world", "left_foot_position", "right_foot_position"):
+            object.__setattr__(self, name, _vector3(getattr(self, name), name))
+        for name in ("left_foot_rotation", "right_foot_rotation", "torso_rotation"):
+            object.__setattr__(self, name, _rotation(getattr(self, name), name))
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Outcome of one IK solve.
+
+    Attributes:
+        q: Pinocchio configuration ``[x y z qx qy qz qw, 12 joints]``  # [m, -, rad]
+        qpos_mujoco: the same configuration in MuJoCo order ``[x y z qw qx qy qz, 12 joints]``
+        joint_positions: the 12 joint angles in ``WholeBodyIK.joint_names`` order  # [rad]
+        iterations: Newton steps taken (0 when the initial guess already met the tolerance)
+        com_error_m: COM position error norm  # [m]
+        foot_error_m: larger of the two sole position error norms  # [m]
+        foot_error_rad: larger of the two sole orientation error angles  # [rad]
+        torso_error_rad: torso orientation error angle  # [rad]
+    """
+
+    q: NDArray[np.float64]
+    qpos_mujoco: NDArray[np.float64]
+    joint_positions: NDArray[np.float64]
+    iterations: int
+    com_error_m: float
+    foot_error_m: float
+    foot_error_rad: float
+    torso_error_rad: float
+
+
+def read_keyframe_qpos(model_path: str | Path, key_name: str = "home") -> NDArray[np.float64]:
+    """The ``qpos`` of a named MJCF keyframe, in MuJoCo order, read with ``xml.etree``.
+
+    ``<include>`` elements are followed (relative to the including file), so a scene file works.
+
+    Raises:
+        ModelError: if the file cannot be read or has no such keyframe.
+    """
+    path = Path(model_path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ModelError(f"{path}: cannot read MJCF: {exc}") from exc
+    for key in root.iter("key"):
+        if key.get("name") == key_name:
+            qpos_text = key.get("qpos")
+            if qpos_text is None:
+                raise ModelError(f"{path}: keyframe '{key_name}' has no qpos")
+            return np.array([float(x) for x in qpos_text.split()], dtype=np.float64)
+    for include in root.iter("include"):
+        file_name = include.get("file")
+        if file_name is None:
+            continue
+        try:
+            return read_keyframe_qpos(path.parent / file_name, key_name)
+        except ModelError:
+            continue
+    raise ModelError(f"{path}: no keyframe named '{key_name}'")
+
+
+class WholeBodyIK:
+    """Damped-least-squares whole-body IK, warm-started from its previous solution.
+
+    Args:
+        model_path: the robot MJCF (``biped.xml``; Pinocchio does not follow ``<include>``, so not
+            ``scene.xml``). Defaults to the repository's ``models/biped/biped.xml``.
+        max_iterations: Newton steps before giving up.
+        tolerance_m: stop when every position error is below this  # [m]
+        tolerance_rad: stop when every orientation error is below this  # [rad]
+        accept_m: after ``max_iterations``, accept a solution within this position error  # [m]
+        accept_rad: after ``max_iterations``, accept within this orientation error  # [rad]
+        damping: constant Levenberg-Marquardt damping on the normal equations.
+        error_damping: extra damping times the squared error norm, for far-away targets.
+        torso_frame: the body whose orientation ``IKTargets.torso_rotation`` sets.
+
+    Raises:
+        ModelError: if the model cannot be built or lacks the expected joints or frames.
+    """
+
+    def __init__(
+        self,
+        model_path: str | Path | None = None,
+        *,
+        max_iterations: int = 50,
+        tolerance_m: float = 1e-6,
+        tolerance_rad: float = 1e-6,
+        accept_m: float = 1e-4,
+        accept_rad: float = 1e-3,
+        damping: float = 1e-10,
+        error_damping: float = 1e-2,
+        torso_frame: str = "pelvis",
+    ) -> None:
+        self.model_path = Path(model_path) if model_path is not None else DEFAULT_MODEL_PATH
+        try:
+            model = pin.buildModelFromMJCF(str(self.model_path))
+        except Exception as exc:  # the parser raises plain RuntimeError/ValueError
+            raise ModelError(
+                f"{self.model_path}: Pinocchio cannot build a model from this MJCF "
+                f"(it does not follow <include>; pass biped.xml, not scene.xml): {exc}"
+            ) from exc
+        if model.nq != 7 + len(JOINT_NAMES) or model.nv != 6 + len(JOINT_NAMES):
+            raise ModelError(
+                f"{self.model_path}: expected a free flyer and {len(JOINT_NAMES)} hinges, "
+                f"got nq={model.nq}, nv={model.nv}"
+            )
+        names = tuple(model.names[2:])
+        if names != JOINT_NAMES:
+            raise ModelError(f"{self.model_path}: joint order {names} is not {JOINT_NAMES}")
+        model.lowerPositionLimit[:3] = -_BASE_TRANSLATION_LIMIT_M
+        model.upperPositionLimit[:3] = _BASE_TRANSLATION_LIMIT_M
+        model.lowerPositionLimit[3:7] = -1.0
+        model.upperPositionLimit[3:7] = 1.0
+        self.model = model
+        self._data = model.createData()
+        self._fk_data = model.createData()
+        self._frame_ids = {}
+        for frame in ("left_sole", "right_sole", "left_ankle", "right_ankle", torso_frame):
+            if not model.existFrame(frame):
+                raise ModelError(f"{self.model_path}: no frame named '{frame}'")
+            self._frame_ids[frame] = model.getFrameId(frame)
+        self._left_id = self._frame_ids["left_sole"]
+        self._right_id = self._frame_ids["right_sole"]
+        self._torso_id = self._frame_ids[torso_frame]
+        self.torso_frame = torso_frame
+
+        self.max_iterations = int(max_iterations)
+        self.tolerance_m = float(tolerance_m)
+        self.tolerance_rad = float(tolerance_rad)
+        self.accept_m = max(float(accept_m), self.tolerance_m)
+        self.accept_rad = max(float(accept_rad), self.tolerance_rad)
+        self.damping = float(damping)
+        self.error_damping = float(error_damping)
+
+        self._joint_lower = model.lowerPositionLimit[7:].copy()
+        self._joint_upper = model.upperPositionLimit[7:].copy()
+        self._q_home = self._read_home()
+        self._q_last = self._q_home.copy()
+        self._max_ankle_separation_m = self._ankle_separation_bound()
+        self._sole_to_ankle = self._compute_sole_to_ankle()
+
+        nv = model.nv
+        self._jacobian = np.zeros((18, nv))
+        self._error = np.zeros(18)
+        self._error_blocks = self._error.reshape(6, 3)  # a view: COM, L pos, L rot, R pos, ...
+        self._eye = np.eye(nv)
+
+    # ----------------------------------------------------------------------------------------
+    # Configuration helpers
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The 12 actuated joints, in configuration order (left leg, then right)."""
+        return JOINT_NAMES
+
+    @property
+    def joint_lower_limits(self) -> NDArray[np.float64]:
+        """Lower joint limits, ``joint_names`` order  # [rad]"""
+        return self._joint_lower.copy()
+
+    @property
+    def joint_upper_limits(self) -> NDArray[np.float64]:
+        """Upper joint limits, ``joint_names`` order  # [rad]"""
+        return self._joint_upper.copy()
+
+    @property
+    def last_solution(self) -> NDArray[np.float64]:
+        """The configuration the next solve starts from (a copy)."""
+        return self._q_last.copy()
+
+    def _read_home(self) -> NDArray[np.float64]:
+        qpos = read_keyframe_qpos(self.model_path, "home")
+        if qpos.size != self.model.nq:
+            raise ModelError(
+                f"{self.model_path}: keyframe 'home' has {qpos.size} qpos values, "
+                f"the model has nq={self.model.nq}"
+            )
+        return qpos_mujoco_to_pinocchio(qpos)
+
+    def home_configuration(self) -> NDArray[np.float64]:
+        """Pinocchio configuration of the MJCF ``home`` keyframe (a copy)."""
+        return self._q_home.copy()
+
+    def reset(self, q: ArrayLike | None = None) -> None:
+        """Set the warm start to ``q`` (Pinocchio order), or to ``home`` when omitted."""
+        self._q_last = self._checked_q(q) if q is not None else self._q_home.copy()
+
+    def _checked_q(self, q: ArrayLike) -> NDArray[np.float64]:
+        arr = np.array(q, dtype=np.float64)
+        if arr.shape != (self.model.nq,):
+            raise ValueError(f"q must have shape ({self.model.nq},), got {arr.shape}")
+        if not math.isfinite(float(arr.sum())):
+            raise IKError(f"q is not finite: {arr}")
+        arr[3:7] /= np.linalg.norm(arr[3:7])
+        return arr
+
+    def _ankle_separation_bound(self) -> float:
+        """Largest possible distance between the two ankle points  # [m]
+
+        Each ankle stays within (thigh + shank) of its hip pitch axis, and the two hip points are a
+        fixed distance apart, so the ankles are never further apart than the sum.
+        """
+        data = self._fk_data
+        q = self._q_home.copy()
+        q[7:] = 0.0
+        pin.framesForwardKinematics(self.model, data, q)
+        bound = 0.0
+        hips = []
+        for side in ("left", "right"):
+            hip = data.oMi[self.model.getJointId(f"{side}_hip_pitch")].translation.copy()
+            ankle = data.oMf[self._frame_ids[f"{side}_ankle"]].translation
+            bound += float(np.linalg.norm(ankle - hip))
+            hips.append(hip)
+        return bound + float(np.linalg.norm(hips[0] - hips[1]))
+
+    # ----------------------------------------------------------------------------------------
+    # Forward kinematics
+
+    def center_of_mass(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Whole-body COM in world for a Pinocchio configuration  # [m]"""
+        return pin.centerOfMass(self.model, self._fk_data, self._checked_q(q)).copy()
+
+    def frame_pose(
+        self, q: ArrayLike, frame: str
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World position [m] and rotation (frame to world) of a named frame (site or body)."""
+        if not self.model.existFrame(frame):
+            raise ModelError(f"{self.model_path}: no frame named '{frame}'")
+        pin.framesForwardKinematics(self.model, self._fk_data, self._checked_q(q))
+        placement = self._fk_data.oMf[self.model.getFrameId(frame)]
+        return placement.translation.copy(), placement.rotation.copy()
+
+    def forward_kinematics(self, q: ArrayLike) -> IKTargets:
+        """The targets that ``q`` meets exactly: COM, sole poses and torso orientation."""
+        qc = self._checked_q(q)
+        data = self._fk_data
+        com = pin.centerOfMass(self.model, data, qc).copy()
+        pin.updateFramePlacements(self.model, data)
+        left = data.oMf[self._left_id]
+        right = data.oMf[self._right_id]
+        return IKTargets(
+            com_world=com,
+            left_foot_position=left.translation.copy(),
+            left_foot_rotation=left.rotation.copy(),
+            right_foot_position=right.translation.copy(),
+            right_foot_rotation=right.rotation.copy(),
+            torso_rotation=data.oMf[self._torso_id].rotation.copy(),
+        )
+
+    # ----------------------------------------------------------------------------------------
+    # Solve
+
+    def _check_reach(self, targets: IKTargets) -> None:
+        # A cheap necessary condition, so a hopeless target fails fast and with a reason.
+        ankle_offset = self._sole_to_ankle
+        left_ankle = targets.left_foot_position + targets.left_foot_rotation @ ankle_offset
+        right_ankle = targets.right_foot_position + targets.right_foot_rotation @ ankle_offset
+        separation = float(np.linalg.norm(left_ankle - right_ankle))
+        if separation > self._max_ankle_separation_m:
+            raise IKError(
+                f"foot targets out of reach: ankles {separation:.3f} m apart, "
+                f"the legs reach at most {self._max_ankle_separation_m:.3f} m"
+            )
+
+    def _compute_sole_to_ankle(self) -> NDArray[np.float64]:
+        """Ankle point in the sole frame (the same for both feet in this model)  # [m]"""
+        data = self._fk_data
+        pin.framesForwardKinematics(self.model, data, self._q_home)
+        sole = data.oMf[self._left_id]
+        ankle = data.oMf[self._frame_ids["left_ankle"]]
+        return sole.rotation.T @ (ankle.translation - sole.translation)
+
+    def _evaluate(
+        self, q: NDArray[np.float64], targets: IKTargets
+    ) -> tuple[float, float, float, float]:
+        """Fill the stacked Jacobian and error at ``q``; return the four error norms."""
+        model, data, jac, err = self.model, self._data, self._jacobian, self._error
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac[0:3] = pin.jacobianCenterOfMass(model, data, False)
+        err[0:3] = targets.com_world - data.com[0]
+
+        left = data.oMf[self._left_id]
+        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, pin.LOCAL_WORLD_ALIGNED)
+        err[3:6] = targets.left_foot_position - left.translation
+        err[6:9] = pin.log3(targets.left_foot_rotation @ left.rotation.T)
+
+        right = data.oMf[self._right_id]
+        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, pin.LOCAL_WORLD_ALIGNED)
+        err[9:12] = targets.right_foot_position - right.translation
+        err[12:15] = pin.log3(targets.right_foot_rotation @ right.rotation.T)
+
+        torso = data.oMf[self._torso_id]
+        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, pin.LOCAL_WORLD_ALIGNED)[3:]
+        err[15:18] = pin.log3(targets.torso_rotation @ torso.rotation.T)
+
+        # Norms of the six 3-row blocks at once; np.linalg.norm's overhead dominates for 3-vectors.
+        blocks = self._error_blocks
+        c, lp, lr, rp, rr, t = np.sqrt(np.einsum("ij,ij->i", blocks, blocks)).tolist()
+        return c, max(lp, rp), max(lr, rr), t
+
+    def solve_detailed(self, targets: IKTargets, q_init: ArrayLike | None = None) -> IKResult:
+        """Solve for ``targets``, starting from ``q_init`` or else from the previous solution.
+
+        The solution becomes the warm start of the next call; a failed solve leaves it unchanged.
+
+        Raises:
+            IKError: if the targets are unreachable (residual above ``accept_m``/``accept_rad``
+                after ``max_iterations``, or feet further apart than the legs reach).
+        """
+        self._check_reach(targets)
+        q = self._checked_q(q_init) if q_init is not None else self._q_last.copy()
+        model, jac, err, eye = self.model, self._jacobian, self._error, self._eye
+        iterations = 0
+        while True:
+            errors = self._evaluate(q, targets)
+            position_error = max(errors[0], errors[1])
+            rotation_error = max(errors[2], errors[3])
+            if position_error <= self.tolerance_m and rotation_error <= self.tolerance_rad:
+                break
+            if iterations >= self.max_iterations:
+                if position_error <= self.accept_m and rotation_error <= self.accept_rad:
+                    break
+                raise IKError(
+                    f"IK did not reach its targets in {iterations} iterations: COM error "
+                    f"{errors[0]:.4f} m, foot error {errors[1]:.4f} m / {errors[2]:.4f} rad, torso "
+                    f"error {errors[3]:.4f} rad (accepting {self.accept_m} m / "
+                    f"{self.accept_rad} rad)"
+                )
+            # Levenberg-Marquardt: the damping grows with the error, so far targets take short,
+            # safe steps and near targets take full Newton steps.
+            lam = self.damping + self.error_damping * float(err @ err)
+            normal = jac.T @ jac
+            normal += lam * eye
+            # Cholesky through LAPACK directly: a third of np.linalg.solve's overhead at 18x18.
+            _, dv, info = _dposv(normal, jac.T @ err)
+            if info != 0:
+                raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
+            q = pin.integrate(model, q, dv)
+            np.clip(q[7:], self._joint_lower, self._joint_upper, out=q[7:])
+            iterations += 1
+            if not math.isfinite(float(q.sum())):
+                raise IKError("IK diverged (non-finite configuration)")
+        self._q_last = q.copy()
+        return IKResult(
+            q=q,
+            qpos_mujoco=qpos_pinocchio_to_mujoco(q),
+            joint_positions=q[7:].copy(),
+            iterations=iterations,
+            com_error_m=errors[0],
+            foot_error_m=errors[1],
+            foot_error_rad=errors[2],
+            torso_error_rad=errors[3],
+        )
+
+    def solve(self, targets: IKTargets, q_init: ArrayLike | None = None) -> NDArray[np.float64]:
+        """Solve for ``targets`` and return the Pinocchio configuration (see ``solve_detailed``)."""
+        return self.solve_detailed(targets, q_init).q
