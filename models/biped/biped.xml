@@ -52,7 +52,7 @@
     <body name="pelvis" pos="0 0 0.93202117954" childclass="biped">
       <freejoint name="root"/>
       <!-- Pelvis, torso, head and arms are one rigid body: no waist joint. -->
-      <inertial pos="-0.02409 0 0.32258" mass="19.0" diaginertia="0.6215 0.5300 0.1938"/>
+      <inertial pos="-0.0240893 0 0.3225846" mass="19.0" diaginertia="0.6215 0.5300 0.1938"/>
       <geom class="visual" type="box" size="0.06 0.09 0.05" pos="0 0 0.02" material="joint"/>
       <geom class="visual" type="box" size="0.09 0.15 0.22" pos="0 0 0.33" material="body"/>
       <geom class="visual" type="sphere" size="0.09" pos="0 0 0.66" material="body"/>
