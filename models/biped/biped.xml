@@ -49,10 +49,10 @@
   </asset>
 
   <worldbody>
-    <body name="pelvis" pos="0 0 0.93202117954" childclass="biped">
+    <body name="pelvis" pos="0 0 0.9198028402130" childclass="biped">
       <freejoint name="root"/>
       <!-- Pelvis, torso, head and arms are one rigid body: no waist joint. -->
-      <inertial pos="-0.0240893 0 0.3225846" mass="19.0" diaginertia="0.6215 0.5300 0.1938"/>
+      <inertial pos="-0.0287743 0 0.3388829" mass="19.0" diaginertia="0.6215 0.5300 0.1938"/>
       <geom class="visual" type="box" size="0.06 0.09 0.05" pos="0 0 0.02" material="joint"/>
       <geom class="visual" type="box" size="0.09 0.15 0.22" pos="0 0 0.33" material="body"/>
       <geom class="visual" type="sphere" size="0.09" pos="0 0 0.66" material="body"/>
@@ -182,10 +182,10 @@
 
   <keyframe>
     <key name="home"
-      qpos="0 0 0.93202117954 1 0 0 0
-            0 0 -0.25 0.5 -0.25 0
-            0 0 -0.25 0.5 -0.25 0"
-      ctrl="0 0 -0.25 0.5 -0.25 0
-            0 0 -0.25 0.5 -0.25 0"/>
+      qpos="0 0 0.9198028402130 1 0 0 0
+            0 0 -0.3 0.6 -0.3 0
+            0 0 -0.3 0.6 -0.3 0"
+      ctrl="0 0 -0.3 0.6 -0.3 0
+            0 0 -0.3 0.6 -0.3 0"/>
   </keyframe>
 </mujoco>
