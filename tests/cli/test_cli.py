@@ -1,0 +1,61 @@
+"""The command line as a user runs it: a real subprocess, from a directory outside the repo."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+WALKER = [sys.executable, "-m", "walker.cli"]
+
+
+def _walker(args, cwd):
+    return subprocess.run([*WALKER, *args], cwd=cwd, capture_output=True, text=True, timeout=300)
+
+
+def test_walker_run_with_defaults_walks_and_writes_summary_and_log(tmp_path):
+    r = _walker(["run"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "walked without falling" in r.stdout
+    summary = json.loads((tmp_path / "runs" / "ten_steps" / "summary.json").read_text())
+    for key in (
+        "scenario", "backend", "seed", "fell", "fall_time_s", "sim_time_s", "wall_time_s",
+        "realtime_factor", "steps_planned", "steps_taken", "rms_dcm_error_m", "rms_zmp_error_m",
+        "max_landing_error_m", "zmp_demand_left_support", "pushes", "step_adjustments",
+    ):  # fmt: skip
+        assert key in summary
+    assert summary["fell"] is False and summary["steps_taken"] == 10
+    assert (tmp_path / "runs" / "ten_steps" / "log.npz").stat().st_size > 0
+
+
+def test_a_fall_exits_one_and_still_writes_the_summary(tmp_path):
+    r = _walker(
+        ["run", "push_forward_90", "--set", "pushes.0.force=[3000,0,0]", "--out", "o"], tmp_path
+    )
+    assert r.returncode == 1
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["fell"] is True
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["run", "--set", "gait.steps=-3"], "gait.steps"),
+        (["run", "nope"], "not a bundled scenario"),
+        (["run", "--backend", "ode"], "unknown backend"),
+        (["run", "--seed", "x"], "--seed"),
+    ],
+)
+def test_bad_input_exits_two_names_the_problem_and_writes_nothing(tmp_path, args, needle):
+    r = _walker([*args, "--out", "o"], tmp_path)
+    assert r.returncode == 2
+    assert needle in r.stderr and "Traceback" not in r.stderr
+    assert os.listdir(tmp_path) == []
+
+
+def test_walker_list_names_every_bundled_scenario_with_its_description(tmp_path):
+    r = _walker(["list"], tmp_path)
+    assert r.returncode == 0
+    lines = r.stdout.strip().splitlines()
+    assert any(line.startswith("ten_steps ") and "ten-step" in line for line in lines)
+    assert len(lines) >= 10

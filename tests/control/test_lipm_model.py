@@ -1,0 +1,27 @@
+import numpy as np
+
+from walker.control import LipmModel, omega_for_height
+
+OMEGA = omega_for_height(1.0)
+EXACT = 1e-12
+
+
+def test_discrete_lipm_matches_the_closed_form_solution_for_a_constant_zmp():
+    dt = 0.005
+    m = LipmModel.create(OMEGA, dt)
+    p, x0, z0 = 0.1, 0.02, 0.15
+    state = np.array([x0, z0])
+    for _ in range(100):
+        state = m.a_discrete @ state + m.b_discrete[:, 0] * p
+    t = 100 * dt
+    zeta = p + (z0 - p) * np.exp(OMEGA * t)  # eq. (3): zeta' = w (zeta - p)
+    # x' = w (zeta - x): x = p + (z0 - p) sinh(wt) + (x0 - p) e^{-wt}
+    x = p + (z0 - p) * np.sinh(OMEGA * t) + (x0 - p) * np.exp(-OMEGA * t)
+    np.testing.assert_allclose(state, [x, zeta], atol=1e-10)
+
+
+def test_a_push_acceleration_moves_only_the_dcm_in_the_continuous_model():
+    m = LipmModel.create(OMEGA, 0.001)
+    np.testing.assert_allclose(m.a_continuous, [[-OMEGA, OMEGA], [0.0, OMEGA]], atol=EXACT)
+    np.testing.assert_allclose(m.b_continuous[:, 0], [0.0, -OMEGA], atol=EXACT)
+    np.testing.assert_allclose(m.e_continuous[:, 0], [0.0, 1.0 / OMEGA], atol=EXACT)

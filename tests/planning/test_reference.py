@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+
+from walker.control.lipm import omega_for_height
+from walker.planning import ReferencePlanner, plan_footsteps
+
+OMEGA = omega_for_height(1.0)
+DT = 0.005
+BOUNDARY_TOL = 1e-9
+STEADY_TOL = 1e-3  # continuous-mode boundaries vs midpoints in mid-walk [m]
+WINDOW_TOL = 1e-4  # a 3-phase window vs the whole-walk plan [m]
+ODE_TOL = 1e-6
+
+
+def _planner(mode="continuous", dsd=0.0):
+    return ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 3.0, mode)
+
+
+def test_com_meets_its_boundary_values_at_every_step_end():
+    fs = plan_footsteps(10, 0.2, 0.0, 0.1)
+    for mode in ("continuous", "midpoint"):
+        plan = _planner(mode).plan(fs)
+        for k in range(fs.phases):
+            np.testing.assert_allclose(plan.com[k * 200], plan.boundaries[k], atol=BOUNDARY_TOL)
+            end = plan.com_phases[k].evaluate(np.array([k + 1.0]))[1][0]
+            np.testing.assert_allclose(end, plan.boundaries[k + 1], atol=BOUNDARY_TOL)
+
+
+def test_midpoint_mode_puts_the_com_halfway_between_successive_supports():
+    fs = plan_footsteps(10, 0.2, 0.0, 0.1)
+    plan = _planner("midpoint").plan(fs)
+    sup = fs.supports()
+    mids = 0.5 * (sup[:-1] + sup[1:])
+    np.testing.assert_allclose(plan.boundaries[1:-1], mids, atol=BOUNDARY_TOL)
+
+
+def test_continuous_mode_boundaries_converge_to_the_midpoints_in_steady_walking():
+    fs = plan_footsteps(10, 0.2, 0.0, 0.1)
+    plan = _planner("continuous").plan(fs)
+    sup = fs.supports()
+    mids = 0.5 * (sup[:-1] + sup[1:])
+    np.testing.assert_allclose(plan.boundaries[4:9], mids[3:8], atol=STEADY_TOL)
+
+
+@pytest.mark.parametrize("dsd", [0.0, 0.2])
+def test_dcm_is_continuous_and_obeys_its_dynamics_along_the_whole_plan(dsd):
+    fs = plan_footsteps(10, 0.2, 0.05, 0.1)
+    plan = _planner("continuous", dsd).plan(fs)
+    h = 1e-5
+    for k, ph in enumerate(plan.com_phases):
+        t = k + np.linspace(0.01, 0.99, 40)
+        t = t[np.abs(t - (k + 1.0 - dsd)) > 2 * h]
+        zmp, x, v = ph.evaluate(t)
+        zeta = x + v / OMEGA  # eq. (2)
+        _, xp, vp = ph.evaluate(t + h)
+        _, xm, vm = ph.evaluate(t - h)
+        dzeta = ((xp + vp / OMEGA) - (xm + vm / OMEGA)) / (2 * h)
+        np.testing.assert_allclose(dzeta, OMEGA * (zeta - zmp), atol=1e-4)
+        if k + 1 < len(plan.com_phases):  # continuous across the phase boundary
+            _, xe, ve = ph.evaluate(np.array([k + 1.0]))
+            _, xs, vs = plan.com_phases[k + 1].evaluate(np.array([k + 1.0]))
+            np.testing.assert_allclose(xe + ve / OMEGA, xs + vs / OMEGA, atol=ODE_TOL)
+    # the standing tail: the DCM is at rest on the final support
+    np.testing.assert_allclose(plan.dcm[-300:], np.tile(fs.supports()[-1], (300, 1)), atol=ODE_TOL)
+
+
+def test_midpoint_mode_dcm_jumps_at_the_first_step_as_documented():
+    fs = plan_footsteps(10, 0.2, 0.0, 0.1)
+    plan = _planner("midpoint").plan(fs)
+    _, xe, ve = plan.com_phases[1].evaluate(np.array([2.0]))
+    _, xs, vs = plan.com_phases[2].evaluate(np.array([2.0]))
+    jump = abs((xs + vs / OMEGA) - (xe + ve / OMEGA))[0, 0]
+    assert 0.005 < jump < 0.012  # the module docstring says about 9 mm
+
+
+def test_a_short_window_reproduces_the_whole_walk_plan():
+    fs = plan_footsteps(10, 0.2, 0.0, 0.1)
+    planner = _planner()
+    full = planner.plan(fs)
+    start = 4 * 200
+    window = planner.plan(fs, 4, 7, com_start=full.com[start])
+    rows = slice(0, 200)  # the first phase of the window is what the controller uses
+    np.testing.assert_allclose(window.com[rows], full.com[start : start + 200], atol=WINDOW_TOL)
+    np.testing.assert_allclose(window.dcm[rows], full.dcm[start : start + 200], atol=WINDOW_TOL)
+    assert window.time.size == 4 * 200  # bounded: 4 phases whatever the walk length
+
+
+def test_swing_foot_lifts_to_the_step_height_and_lands_on_its_footstep():
+    fs = plan_footsteps(4, 0.2, 0.0, 0.1)
+    plan = _planner().plan(fs)
+    phase1 = slice(200, 400)
+    assert np.all(plan.swing_side[phase1] == 1)
+    assert plan.left_foot[300, 2] == pytest.approx(0.05, abs=1e-9)
+    np.testing.assert_allclose(plan.left_foot[400, :2], fs.landings[0], atol=1e-12)
+    assert plan.left_foot[400, 2] == 0.0
+    np.testing.assert_allclose(plan.right_foot[phase1, :2], np.tile([0.0, -0.05], (200, 1)))

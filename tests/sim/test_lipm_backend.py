@@ -1,0 +1,40 @@
+import numpy as np
+import pytest
+
+from walker.scenario import Push, load_scenario
+from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
+
+
+def test_push_window_counts_whole_physics_steps_and_gives_the_exact_impulse():
+    sched = PushSchedule((Push(time=2.5, duration=0.01, force=(100.0, 0.0, 0.0)),), 0.001)
+    w = sched.windows[0]
+    assert (w.first_step, w.n_steps) == (2500, 10)
+    assert w.impulse[0] == pytest.approx(1.0, abs=1e-12)
+    assert sched.force_at(2499)[0] == 0.0 and sched.force_at(2500)[0] == 100.0
+    assert sched.force_at(2509)[0] == 100.0 and sched.force_at(2510)[0] == 0.0
+
+
+def test_a_push_changes_the_lipm_com_velocity_by_impulse_over_mass():
+    s = load_scenario("ten_steps")
+    b = LipmBackend(s)
+    sched = PushSchedule((Push(time=0.0, duration=0.01, force=(90.0, -30.0, 0.0)),), 0.001)
+
+    class Hold:  # a command that keeps the ZMP under the COM
+        zmp_desired = np.zeros(2)
+        left_foot = right_foot = np.zeros(3)
+        com_reference = np.zeros(2)
+
+    b.step(Hold(), sched)  # one 5 ms control period: half the push
+    b.step(Hold(), sched)
+    v = b.measure().com_velocity
+    # with the ZMP at the COM's start the LIPM barely acts within 10 ms: dv = F dt / m to 1e-4
+    np.testing.assert_allclose(v, [90.0 * 0.01 / 30.0, -30.0 * 0.01 / 30.0], rtol=1e-3)
+
+
+def test_bounded_gaussian_respects_its_bound_is_seeded_and_has_about_the_given_std():
+    a = bounded_gaussian(np.random.default_rng(3), (20000,), 0.02, 0.05)
+    b = bounded_gaussian(np.random.default_rng(3), (20000,), 0.02, 0.05)
+    np.testing.assert_array_equal(a, b)
+    assert np.max(np.abs(a)) <= 0.05
+    assert 0.017 < a.std() < 0.02  # truncation at 2.5 std shrinks it slightly
+    assert not np.any(bounded_gaussian(np.random.default_rng(0), (5,), 0.0, 0.05))

@@ -1,0 +1,75 @@
+"""Closed-loop walking on the reduced LIPM backend."""
+
+import numpy as np
+import pytest
+
+from walker import bundled_scenarios, load_scenario, run
+
+DCM_RMS_LIMIT = 0.005  # [m] per plane, ten_steps on lipm (issue 2)
+ESTIMATE_FRACTION = 0.5  # the Kalman estimate error must be under half the raw noise
+FORCE_RESOLUTION = 25.0  # [N] bisection resolution of the threshold search
+
+
+def test_ten_steps_tracks_the_dcm_reference_within_five_millimetres():
+    s = run(load_scenario("ten_steps"), "lipm").summary
+    assert s["status"] == "ok" and s["steps_taken"] == 10
+    assert s["rms_dcm_error_m"]["x"] < DCM_RMS_LIMIT
+    assert s["rms_dcm_error_m"]["y"] < DCM_RMS_LIMIT
+    assert not s["zmp_demand_left_support"]
+
+
+@pytest.mark.parametrize("name", sorted(bundled_scenarios()))
+def test_every_bundled_scenario_completes_without_a_fall(name):
+    s = run(load_scenario(name), "lipm").summary
+    assert s["status"] == "ok", s["failure_reason"]
+    assert s["steps_taken"] == s["steps_planned"]
+
+
+def test_kalman_estimate_is_well_below_the_raw_measurement_noise():
+    r = run(load_scenario("noise"), "lipm")
+    est = r.summary["rms_dcm_estimate_error_m"]
+    raw = r.summary["rms_dcm_measurement_error_m"]
+    for axis in "xy":
+        assert raw[axis] > 0.015  # the noise really is there
+        assert est[axis] < ESTIMATE_FRACTION * raw[axis]
+
+
+def test_the_same_seed_gives_the_same_log_and_another_seed_does_not():
+    a = run(load_scenario("noise"), "lipm", seed=7).log
+    b = run(load_scenario("noise"), "lipm", seed=7).log
+    c = run(load_scenario("noise"), "lipm", seed=8).log
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key])
+    assert not np.array_equal(a["com_measured"], c["com_measured"])
+
+
+def test_a_push_far_beyond_the_bound_is_reported_as_a_fall():
+    s = run(load_scenario("push_forward_90", ["pushes.0.force=[3000,0,0]"]), "lipm").summary
+    assert s["fell"] and s["status"] == "fell"
+    assert 2.5 < s["fall_time_s"] < 5.0
+
+
+def _survives(force: float, step_adjustment: bool) -> bool:
+    sets = [
+        f"pushes.0.force=[{force},0,0]",
+        f"step_adjustment.enabled={str(step_adjustment).lower()}",
+    ]
+    return not run(load_scenario("push_forward_90", sets), "lipm").fell
+
+
+def _threshold(step_adjustment: bool) -> float:
+    lo, hi = 0.0, 2000.0
+    assert _survives(lo, step_adjustment) and not _survives(hi, step_adjustment)
+    while hi - lo > FORCE_RESOLUTION:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _survives(mid, step_adjustment) else (lo, mid)
+    return lo
+
+
+@pytest.mark.slow
+def test_step_adjustment_survives_a_stronger_mid_step_push_than_fixed_footsteps():
+    fixed = _threshold(False)
+    adjusted = _threshold(True)
+    assert adjusted > fixed + FORCE_RESOLUTION
+    # the physics bound for fixed footsteps (ENGINEERING.md) is about 940 N for 10 ms
+    assert fixed < 1000.0

@@ -1,0 +1,24 @@
+"""Control: the LIPM/DCM model (eq. 3), LQG tracking, support clipping and step adjustment."""
+
+from walker.control.controller import Command, Measurement, WalkingController
+from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
+from walker.control.lqg import LqrGains, augmented_system, design_lqr, make_kalman_filter
+from walker.control.step_adjustment import landing_offset, predict_end_of_step_dcm
+from walker.control.support import SupportPolygon, foot_corners
+
+__all__ = [
+    "GRAVITY",
+    "Command",
+    "LipmModel",
+    "LqrGains",
+    "Measurement",
+    "SupportPolygon",
+    "WalkingController",
+    "augmented_system",
+    "design_lqr",
+    "foot_corners",
+    "landing_offset",
+    "make_kalman_filter",
+    "omega_for_height",
+    "predict_end_of_step_dcm",
+]

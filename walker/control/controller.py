@@ -1,0 +1,234 @@
+"""The walking controller: reference plans, Kalman filter, LQR, support clipping, step adjustment.
+
+The same object drives every backend: it sees only measurements (COM and DCM, noisy) and returns
+a command (desired ZMP, the COM motion it implies, foot targets). It knows nothing of MuJoCo.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.control.lipm import LipmModel, omega_for_height
+from walker.control.lqg import LqrGains, design_lqr, make_kalman_filter
+from walker.control.step_adjustment import landing_offset, predict_end_of_step_dcm
+from walker.control.support import SupportPolygon, foot_corners
+from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState, plan_footsteps
+from walker.scenario import Scenario
+
+__all__ = ["Measurement", "Command", "WalkingController"]
+
+# A landing offset that changes by less than this does not trigger a re-plan [m].
+REPLAN_TOLERANCE = 1e-3
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller is told each tick (both planes, world frame)."""
+
+    com: NDArray[np.float64]  # measured COM position [m], (2,)
+    dcm: NDArray[np.float64]  # measured DCM [m], (2,)
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the controller asks of the robot for the next control period."""
+
+    tick: int
+    time: float  # [s]
+    phase: int
+    zmp_reference: NDArray[np.float64]  # planned ZMP [m]
+    zmp_demand: NDArray[np.float64]  # reference + LQR output, unconstrained [m]
+    zmp_desired: NDArray[np.float64]  # demand kept inside the support polygon [m]
+    com_reference: NDArray[np.float64]
+    dcm_reference: NDArray[np.float64]
+    com_estimate: NDArray[np.float64]
+    dcm_estimate: NDArray[np.float64]
+    com_desired: NDArray[np.float64]  # COM one control period ahead under zmp_desired [m]
+    com_velocity_desired: NDArray[np.float64]  # [m/s]
+    left_foot: NDArray[np.float64]  # sole centre target [m], (3,)
+    right_foot: NDArray[np.float64]
+    swing_side: int  # LEFT, RIGHT or 0
+    demand_outside_support: bool
+    adjusted: bool  # the footsteps changed this tick
+
+
+class WalkingController:
+    """Closed-loop DCM tracking (LQG) with optional online footstep adjustment."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        g, c = scenario.gait, scenario.controller
+        self.scenario = scenario
+        self.omega = omega_for_height(c.com_height)
+        self.dt = c.control_dt
+        self.model = LipmModel.create(self.omega, self.dt)
+        self.gains: LqrGains = design_lqr(self.model, c.lqr_q, c.lqr_r)
+        self.planner = ReferencePlanner(
+            self.omega,
+            g.step_duration,
+            g.double_support_duration,
+            g.swing_height,
+            self.dt,
+            scenario.simulation.settle_time,
+            c.com_boundary,
+        )
+        self.footsteps: FootstepPlan = plan_footsteps(
+            g.steps, g.step_length, g.step_lateral, g.step_width, g.first_swing
+        )
+        self.nominal_footsteps = self.footsteps.copy()
+        # The whole walk, planned once: the nominal references (figures, and the end-of-step DCM
+        # that step adjustment compares against).
+        self.nominal_plan = self.planner.plan(self.footsteps.copy())
+        tpp = self.planner.ticks_per_phase
+        land_row = int(round(g.single_support_duration / self.dt))
+        self._nominal_end_dcm = {
+            k: self.nominal_plan.dcm[k * tpp + land_row] for k in range(1, g.steps + 1)
+        }
+        self.n_ticks = self.planner.total_ticks(self.footsteps)
+        self._foot_length = scenario.robot.foot_length
+        self._foot_width = scenario.robot.foot_width
+        self._horizon = c.horizon_phases
+        self.plan: Plan = self.planner.plan(self.footsteps, 0, self._horizon)
+        start = self.footsteps.support(0)
+        self._kf = [
+            make_kalman_filter(
+                self.model,
+                c.process_noise_std,
+                c.measurement_noise_std,
+                np.array([start[i], start[i]]),
+                c.initial_std,
+            )
+            for i in range(2)
+        ]
+        self._integral = np.zeros(2)
+        self._last_zmp: NDArray[np.float64] | None = None
+        self._polygon_key: tuple[int, int] | None = None
+        self._polygon: SupportPolygon | None = None
+        self._shift = np.zeros(2)  # committed footstep shift of earlier steps
+        self._offset = np.zeros(2)  # offset of the current step's landing
+        self._offset_step = 0
+        self.adjustments: list[tuple[float, int, NDArray[np.float64]]] = []  # (time, step, offset)
+
+    # -- support polygon ---------------------------------------------------------------------
+    def support_polygon(self, row: int) -> SupportPolygon:
+        plan = self.plan
+        side = int(plan.swing_side[row])
+        key = (int(plan.phase[row]), side)
+        if key != self._polygon_key or self._polygon is None:
+            feet = []
+            if side != LEFT:
+                feet.append(
+                    foot_corners(plan.left_foot[row, :2], self._foot_length, self._foot_width)
+                )
+            if side != -LEFT:
+                feet.append(
+                    foot_corners(plan.right_foot[row, :2], self._foot_length, self._foot_width)
+                )
+            self._polygon = SupportPolygon.from_points(np.vstack(feet))
+            self._polygon_key = key
+        return self._polygon
+
+    # -- re-planning --------------------------------------------------------------------------
+    def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
+        """Plan phases phase..phase+horizon, continuous with the current plan at the phase start."""
+        start_row = self.plan.row(phase * self.planner.ticks_per_phase)
+        com_start = self.plan.com[start_row].copy()
+        self.plan = self.planner.plan(
+            self.footsteps, phase, phase + self._horizon, com_start, swing
+        )
+        self._polygon_key = None
+
+    def _adjust(self, tick: int, phase: int, row: int, dcm_est: NDArray[np.float64]) -> bool:
+        sa = self.scenario.step_adjustment
+        g = self.scenario.gait
+        if not sa.enabled or not (1 <= phase <= g.steps):
+            return False
+        t = tick * self.dt
+        t_land = phase * g.step_duration + g.single_support_duration
+        time_left = t_land - t
+        if time_left <= sa.lock_time:
+            return False
+        if phase != self._offset_step:  # a new step: commit the previous step's offset
+            self._shift += self._offset
+            self._offset = np.zeros(2)
+            self._offset_step = phase
+        support = self.footsteps.support(phase)
+        predicted = predict_end_of_step_dcm(dcm_est, support, time_left, self.omega)  # eq. (11)
+        error = predicted - (self._nominal_end_dcm[phase] + self._shift)
+        offset = landing_offset(error, sa.margin, sa.slope, np.asarray(sa.max_offset))
+        # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
+        side = int(self.footsteps.swing_side[phase - 1])
+        nominal_y = self.footsteps.landings[phase - 1, 1] - self._offset[1]
+        lowest = support[1] + side * sa.min_foot_separation
+        if side * (nominal_y + offset[1]) < side * lowest:
+            offset[1] = lowest - nominal_y
+        if np.max(np.abs(offset - self._offset)) < REPLAN_TOLERANCE:
+            return False
+        self.footsteps.shift_from(phase, offset - self._offset)
+        self._offset = offset
+        self.adjustments.append((t, phase, offset.copy()))
+        foot = self.plan.left_foot if side == LEFT else self.plan.right_foot
+        foot_vel = self.plan.left_foot_velocity if side == LEFT else self.plan.right_foot_velocity
+        swing = SwingState(t, foot[row].copy(), foot_vel[row].copy())
+        self._replan(tick, phase, swing)
+        return True
+
+    # -- the control law ------------------------------------------------------------------------
+    def update(self, tick: int, measurement: Measurement) -> Command:
+        """One control tick: estimate, (re-plan), LQR, clip, predict the COM."""
+        c = self.scenario.controller
+        phase = self.planner.phase_of_tick(tick, self.footsteps)
+        tpp = self.planner.ticks_per_phase
+        if tick > 0 and tick % tpp == 0 and phase < self.footsteps.phases:
+            self._replan(tick, phase, None)
+        if tick >= self.plan.last_tick:
+            raise RuntimeError(f"tick {tick} is beyond the plan ({self.plan.last_tick} ticks)")
+        # Kalman filter: predict with the ZMP applied last tick, then correct.
+        est = np.empty((2, 2))
+        for i, kf in enumerate(self._kf):
+            if self._last_zmp is not None:
+                kf.predict(u=np.array([[self._last_zmp[i]]]))
+            kf.update(np.array([[measurement.com[i]], [measurement.dcm[i]]]))
+            est[i] = kf.x[:, 0]
+        adjusted = self._adjust(tick, phase, self.plan.row(tick), est[:, 1])
+        row = self.plan.row(tick)
+        plan = self.plan
+        x_des = np.stack([plan.com[row], plan.dcm[row]], axis=1)  # (plane, state)
+        err = est - x_des
+        p_ref = plan.zmp[row]
+        if c.feedback:
+            z = np.column_stack([err, self._integral])  # (plane, 3)
+            u = -(z @ self.gains.k.T)[:, 0]
+        else:
+            u = np.zeros(2)
+        demand = p_ref + u
+        polygon = self.support_polygon(row)
+        desired = polygon.project(demand)
+        outside = not polygon.contains(demand)
+        if c.feedback and c.integrator and not outside:  # conditional integration: no wind-up
+            self._integral += self.dt * err[:, 1]
+        self._last_zmp = desired
+        nxt = (
+            self.model.a_discrete @ est.T + self.model.b_discrete @ desired[None, :]
+        )  # (2 states, plane)
+        return Command(
+            tick=tick,
+            time=tick * self.dt,
+            phase=phase,
+            zmp_reference=p_ref.copy(),
+            zmp_demand=demand,
+            zmp_desired=desired,
+            com_reference=plan.com[row].copy(),
+            dcm_reference=plan.dcm[row].copy(),
+            com_estimate=est[:, 0].copy(),
+            dcm_estimate=est[:, 1].copy(),
+            com_desired=nxt[0].copy(),
+            com_velocity_desired=self.omega * (nxt[1] - nxt[0]),
+            left_foot=plan.left_foot[row].copy(),
+            right_foot=plan.right_foot[row].copy(),
+            swing_side=int(plan.swing_side[row]),
+            demand_outside_support=outside,
+            adjusted=adjusted,
+        )

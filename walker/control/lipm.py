@@ -1,0 +1,55 @@
+"""The LIPM in DCM form (eq. 3) and its exact discretisation at the control period."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+
+__all__ = ["GRAVITY", "LipmModel", "omega_for_height"]
+
+GRAVITY = 9.81  # [m/s^2]
+
+
+def omega_for_height(com_height: float, gravity: float = GRAVITY) -> float:
+    """Natural frequency sqrt(g / z) of the LIPM [1/s] (eq. 1 with zddot = 0)."""
+    return float(np.sqrt(gravity / com_height))
+
+
+@dataclass(frozen=True)
+class LipmModel:
+    """d/dt [x, zeta] = A [x, zeta] + B p + E a (eq. 3), per plane.
+
+    ``a`` is an external horizontal acceleration (a push F / m): it enters the COM acceleration,
+    so the DCM rate gets a / omega and the COM position none.
+
+    Attributes:
+        omega: natural frequency [1/s].
+        dt: sampling period of the discrete matrices [s].
+        a_continuous, b_continuous, e_continuous: eq. (3) matrices.
+        a_discrete, b_discrete, e_discrete: exact zero-order-hold discretisation (matrix exponential).
+    """
+
+    omega: float
+    dt: float
+    a_continuous: NDArray[np.float64]
+    b_continuous: NDArray[np.float64]
+    e_continuous: NDArray[np.float64]
+    a_discrete: NDArray[np.float64]
+    b_discrete: NDArray[np.float64]
+    e_discrete: NDArray[np.float64]
+
+    @classmethod
+    def create(cls, omega: float, dt: float) -> LipmModel:
+        a = np.array([[-omega, omega], [0.0, omega]])  # eq. (3)
+        b = np.array([[0.0], [-omega]])
+        e = np.array([[0.0], [1.0 / omega]])
+        # Van Loan: expm([[A, [B E]], [0, 0]] dt) = [[Ad, [Bd Ed]], [0, I]].
+        big = np.zeros((4, 4))
+        big[:2, :2] = a
+        big[:2, 2:3] = b
+        big[:2, 3:4] = e
+        phi = expm(big * dt)
+        return cls(omega, dt, a, b, e, phi[:2, :2], phi[:2, 2:3], phi[:2, 3:4])

@@ -1,0 +1,54 @@
+"""Support polygons and keeping the desired ZMP inside them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import ConvexHull
+
+__all__ = ["SupportPolygon", "foot_corners"]
+
+
+def foot_corners(centre: NDArray[np.float64], length: float, width: float) -> NDArray[np.float64]:
+    """Corners of an axis-aligned foot sole [m], shape (4, 2)."""
+    hx, hy = 0.5 * length, 0.5 * width
+    return centre + np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+
+
+@dataclass(frozen=True)
+class SupportPolygon:
+    """A convex support polygon given by its half-planes n . p <= c."""
+
+    vertices: NDArray[np.float64]  # counter-clockwise, (m, 2)
+    normals: NDArray[np.float64]  # (m, 2)
+    offsets: NDArray[np.float64]  # (m,)
+
+    @classmethod
+    def from_points(cls, points: NDArray[np.float64]) -> SupportPolygon:
+        hull = ConvexHull(points)
+        v = points[hull.vertices]  # counter-clockwise in 2-D
+        edges = np.roll(v, -1, axis=0) - v
+        normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        return cls(v, normals, np.einsum("ij,ij->i", normals, v))
+
+    def contains(self, point: NDArray[np.float64], tol: float = 1e-12) -> bool:
+        return bool(np.all(self.normals @ point <= self.offsets + tol))
+
+    def distance_outside(self, point: NDArray[np.float64]) -> float:
+        """Euclidean distance from ``point`` to the polygon (0 inside) [m]."""
+        if self.contains(point):
+            return 0.0
+        return float(np.linalg.norm(point - self.project(point)))
+
+    def project(self, point: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The closest point of the polygon to ``point`` (itself if inside)."""
+        if self.contains(point):
+            return point
+        v = self.vertices
+        e = np.roll(v, -1, axis=0) - v
+        s = np.clip(np.einsum("ij,ij->i", point - v, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+        candidates = v + s[:, None] * e
+        return candidates[np.argmin(np.linalg.norm(candidates - point, axis=1))]

@@ -1,0 +1,26 @@
+"""Reference planners: footsteps, ZMP (eq. 4), COM (eq. 5), DCM (eq. 2), swing-foot splines."""
+
+from walker.planning.com import ComPhase, com_eq5, solve_com_phase
+from walker.planning.dcm import dcm_from_com
+from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan, plan_footsteps
+from walker.planning.reference import COM_BOUNDARY_MODES, Plan, ReferencePlanner, SwingState
+from walker.planning.swing import swing_trajectory
+from walker.planning.zmp import zmp_at, zmp_segments
+
+__all__ = [
+    "COM_BOUNDARY_MODES",
+    "ComPhase",
+    "FootstepPlan",
+    "LEFT",
+    "Plan",
+    "RIGHT",
+    "ReferencePlanner",
+    "SwingState",
+    "com_eq5",
+    "dcm_from_com",
+    "plan_footsteps",
+    "solve_com_phase",
+    "swing_trajectory",
+    "zmp_at",
+    "zmp_segments",
+]

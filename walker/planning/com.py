@@ -1,0 +1,120 @@
+"""COM planner: the LIPM solved as a boundary-value problem over each phase (eq. 5).
+
+Within a phase the ZMP is piecewise linear (eq. 4). On a segment [a, b] with ZMP p(t) linear,
+x(t) = p(t) + A sinh(w (t - a)) + B sinh(w (t - b)) solves x'' = w^2 (x - p) (eq. 1), because a
+linear p is itself a particular solution. With one constant-ZMP segment and boundary values
+x(t0) = x0, x(tf) = xf this is exactly eq. (5). With a double-support ramp the segments are joined
+with continuous position and velocity.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ComPhase", "solve_com_phase", "com_eq5"]
+
+Segment = tuple[float, float, NDArray[np.float64], NDArray[np.float64]]
+
+
+def com_eq5(
+    t: NDArray[np.float64] | float,
+    p: float,
+    x0: float,
+    xf: float,
+    t0: float,
+    tf: float,
+    omega: float,
+) -> NDArray[np.float64]:
+    """eq. (5) verbatim, for one plane and a constant ZMP ``p`` (used as the analytic reference)."""
+    t = np.asarray(t, dtype=float)
+    num = (p - xf) * np.sinh(omega * (t - t0)) + (x0 - p) * np.sinh(omega * (t - tf))
+    return p + num / np.sinh(omega * (t0 - tf))
+
+
+@dataclass(frozen=True)
+class ComPhase:
+    """The analytic COM of one phase, both planes.
+
+    Attributes:
+        t_start: world time of the phase start [s]; segment times are relative to it.
+        segments: ZMP segments (a, b, p_a, p_b) in phase time.
+        coeff_a: A per segment and plane, shape (n, 2).
+        coeff_b: B per segment and plane, shape (n, 2).
+        omega: LIPM natural frequency [1/s].
+    """
+
+    t_start: float
+    segments: tuple[Segment, ...]
+    coeff_a: NDArray[np.float64]
+    coeff_b: NDArray[np.float64]
+    omega: float
+
+    def evaluate(
+        self, t_world: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """ZMP, COM position and COM velocity at world times, each shape (len(t), 2)."""
+        tau = np.asarray(t_world, dtype=float) - self.t_start
+        starts = np.array([s[0] for s in self.segments])
+        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(self.segments) - 1)
+        w = self.omega
+        zmp = np.empty((tau.size, 2))
+        pos = np.empty((tau.size, 2))
+        vel = np.empty((tau.size, 2))
+        for j, (a, b, pa, pb) in enumerate(self.segments):
+            m = idx == j
+            if not np.any(m):
+                continue
+            tj = tau[m][:, None]
+            slope = (pb - pa) / (b - a)
+            p = pa + slope * (tj - a)
+            sa, sb = np.sinh(w * (tj - a)), np.sinh(w * (tj - b))
+            ca, cb = np.cosh(w * (tj - a)), np.cosh(w * (tj - b))
+            zmp[m] = p
+            pos[m] = p + self.coeff_a[j] * sa + self.coeff_b[j] * sb
+            vel[m] = slope + w * (self.coeff_a[j] * ca + self.coeff_b[j] * cb)
+        return zmp, pos, vel
+
+
+def _system(segments: tuple[Segment, ...], omega: float) -> NDArray[np.float64]:
+    """The linear map from [A_0, B_0, A_1, B_1, ...] to the boundary and junction conditions."""
+    n = len(segments)
+    m = np.zeros((2 * n, 2 * n))
+    dur = [b - a for a, b, _, _ in segments]
+    s = [np.sinh(omega * d) for d in dur]
+    c = [np.cosh(omega * d) for d in dur]
+    m[0, 1] = -s[0]  # x(start) = p_a0 - B_0 S_0
+    m[1, 2 * n - 2] = s[-1]  # x(end) = p_bL + A_L S_L
+    for j in range(n - 1):
+        # position: p_bj + A_j S_j = p_a(j+1) - B_(j+1) S_(j+1)  (p is continuous)
+        m[2 + 2 * j, 2 * j] = s[j]
+        m[2 + 2 * j, 2 * j + 3] = s[j + 1]
+        # velocity: pdot_j + w (A_j C_j + B_j) = pdot_(j+1) + w (A_(j+1) + B_(j+1) C_(j+1))
+        m[3 + 2 * j, 2 * j] = omega * c[j]
+        m[3 + 2 * j, 2 * j + 1] = omega
+        m[3 + 2 * j, 2 * j + 2] = -omega
+        m[3 + 2 * j, 2 * j + 3] = -omega * c[j + 1]
+    return m
+
+
+def solve_com_phase(
+    t_start: float,
+    segments: list[Segment],
+    x0: NDArray[np.float64],
+    xf: NDArray[np.float64],
+    omega: float,
+) -> ComPhase:
+    """Solve the phase's boundary-value problem x(t_start) = x0, x(t_start + T) = xf (eq. 5)."""
+    segs = tuple(segments)
+    n = len(segs)
+    rhs = np.zeros((2 * n, 2))
+    rhs[0] = x0 - segs[0][2]
+    rhs[1] = xf - segs[-1][3]
+    for j in range(n - 1):
+        a0, b0, pa0, pb0 = segs[j]
+        a1, b1, pa1, pb1 = segs[j + 1]
+        rhs[3 + 2 * j] = (pb1 - pa1) / (b1 - a1) - (pb0 - pa0) / (b0 - a0)
+    coeff = np.linalg.solve(_system(segs, omega), rhs)
+    return ComPhase(t_start, segs, coeff[0::2].copy(), coeff[1::2].copy(), omega)

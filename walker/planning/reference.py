@@ -1,0 +1,305 @@
+"""The reference planner: footsteps -> ZMP (eq. 4) -> COM (eq. 5) -> DCM (eq. 2) + swing splines.
+
+A plan covers a window of phases, from ``first_phase`` to ``last_phase``, sampled at the control
+rate. The controller re-plans a short window (the current phase and a few ahead) at every phase
+start and after every footstep adjustment, so re-planning costs the same however long the walk is;
+a window that covers the whole walk is used for figures and tests.
+
+COM boundary values. The paper puts the COM at the midpoint between successive supports at every
+step boundary (``com_boundary = "midpoint"``). That makes the COM velocity, hence the DCM,
+jump where the step pattern changes (at the first and last steps, about 9 mm for SL 0.2 m, SD 1 s).
+``"continuous"`` (the default) instead chooses the boundary values so the COM velocity, and so the
+DCM, is continuous across every boundary, with the COM on the first support at the start and the
+DCM on the final support at the end (so the DCM is already at rest when the standing tail begins).
+In steady walking those boundary values converge to the midpoints (by a factor exp(-omega SD) per
+step), so both modes coincide there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.planning.com import ComPhase, solve_com_phase
+from walker.planning.dcm import dcm_from_com
+from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
+from walker.planning.swing import swing_trajectory
+from walker.planning.zmp import zmp_segments
+
+__all__ = ["ReferencePlanner", "Plan", "SwingState", "COM_BOUNDARY_MODES"]
+
+COM_BOUNDARY_MODES = ("continuous", "midpoint")
+
+
+@dataclass(frozen=True)
+class SwingState:
+    """Where the swing foot reference is when a swing is re-planned mid-air."""
+
+    time: float  # [s]
+    position: NDArray[np.float64]  # [m], (3,)
+    velocity: NDArray[np.float64]  # [m/s], (3,)
+
+
+@dataclass
+class Plan:
+    """Reference trajectories of a window of phases, sampled at the control rate.
+
+    Row i of every array is tick ``first_tick + i`` (time ``(first_tick + i) * dt``).
+    Phase index ``footsteps.phases`` (N+2) is the final standing tail of ``settle_time``.
+    """
+
+    dt: float
+    first_tick: int
+    first_phase: int
+    last_phase: int
+    footsteps: FootstepPlan
+    time: NDArray[np.float64]
+    phase: NDArray[np.int64]
+    zmp: NDArray[np.float64]
+    com: NDArray[np.float64]
+    com_velocity: NDArray[np.float64]
+    dcm: NDArray[np.float64]
+    left_foot: NDArray[np.float64]  # sole centre [m], (n, 3)
+    right_foot: NDArray[np.float64]
+    left_foot_velocity: NDArray[np.float64]  # [m/s], (n, 3)
+    right_foot_velocity: NDArray[np.float64]
+    swing_side: NDArray[np.int64]  # LEFT, RIGHT, or 0 when both feet are on the ground
+    boundaries: NDArray[np.float64]  # COM at the start of each phase and at the end, (n+1, 2)
+    com_phases: list[ComPhase] = field(repr=False, default_factory=list)
+
+    @property
+    def last_tick(self) -> int:
+        """One past the last tick covered."""
+        return self.first_tick + self.time.size
+
+    def row(self, tick: int) -> int:
+        return tick - self.first_tick
+
+
+class ReferencePlanner:
+    """Plans reference trajectories for a gait; the same object serves every re-plan."""
+
+    def __init__(
+        self,
+        omega: float,
+        step_duration: float,
+        double_support_duration: float,
+        step_height: float,
+        control_dt: float,
+        settle_time: float,
+        com_boundary: str = "continuous",
+    ) -> None:
+        """
+        Args:
+            omega: LIPM natural frequency sqrt(g / z) assumed by the planner [1/s].
+            step_duration: SD = SSD + DSD [s], a whole number of control periods.
+            double_support_duration: DSD [s] (0 in the paper).
+            step_height: swing-foot apex height [m].
+            control_dt: control period [s].
+            settle_time: standing time after the final phase [s].
+            com_boundary: "continuous" or "midpoint" (see the module docstring).
+        """
+        if com_boundary not in COM_BOUNDARY_MODES:
+            raise ValueError(f"com_boundary must be one of {COM_BOUNDARY_MODES}")
+        self.omega = omega
+        self.step_duration = step_duration
+        self.double_support_duration = double_support_duration
+        self.single_support_duration = step_duration - double_support_duration
+        self.step_height = step_height
+        self.dt = control_dt
+        self.ticks_per_phase = int(round(step_duration / control_dt))
+        self.settle_ticks = int(round(settle_time / control_dt))
+        self.com_boundary = com_boundary
+
+    def total_ticks(self, footsteps: FootstepPlan) -> int:
+        return footsteps.phases * self.ticks_per_phase + self.settle_ticks
+
+    def phase_start_time(self, phase: int) -> float:
+        return phase * self.step_duration
+
+    def phase_of_tick(self, tick: int, footsteps: FootstepPlan) -> int:
+        return min(tick // self.ticks_per_phase, footsteps.phases)
+
+    def _segments(self, footsteps: FootstepPlan, phase: int):
+        final = footsteps.phases - 1
+        support = footsteps.support(phase)
+        nxt = footsteps.support(phase + 1) if phase < final else support
+        return zmp_segments(
+            support, nxt, self.single_support_duration, self.double_support_duration
+        )
+
+    def _boundaries(
+        self,
+        footsteps: FootstepPlan,
+        first: int,
+        last: int,
+        com_start: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2)."""
+        final = footsteps.phases - 1
+        n = last - first + 1
+        w = self.omega
+        sup = [footsteps.support(k) for k in range(first, last + 2)]
+        if self.com_boundary == "midpoint":
+            b = np.empty((n + 1, 2))
+            b[0] = sup[0] if first == 0 else 0.5 * (footsteps.support(first - 1) + sup[0])
+            for j in range(1, n + 1):
+                b[j] = 0.5 * (sup[j - 1] + sup[j])
+            if last == final:
+                b[n] = sup[n - 1]
+            if com_start is not None:
+                b[0] = com_start
+            return b
+        # Continuous: COM velocity at each phase end/start is affine in its two boundary values:
+        # v = c + d0 * x0 + d1 * xf; get c, d0, d1 by superposition.
+        vs, ve = [], []
+        zero, one = np.zeros(2), np.ones(2)
+        for k in range(first, last + 1):
+            segs = self._segments(footsteps, k)
+            t0 = self.phase_start_time(k)
+            tf = t0 + self.step_duration
+            maps = []
+            for x0, xf in ((zero, zero), (one, zero), (zero, one)):
+                ph = solve_com_phase(t0, segs, x0, xf, w)
+                _, _, vel = ph.evaluate(np.array([t0, tf - 1e-12]))
+                maps.append(vel)
+            c = maps[0]
+            d0 = maps[1] - c
+            d1 = maps[2] - c
+            vs.append((c[0], d0[0], d1[0]))
+            ve.append((c[1], d0[1], d1[1]))
+        a = np.zeros((n + 1, n + 1, 2))
+        r = np.zeros((n + 1, 2))
+        # The DCM is fixed by the future ZMP alone (it is solved backwards from the end), so the
+        # start condition is on the COM: the walk's first support, or the previous plan's value.
+        a[0, 0] = 1.0
+        r[0] = sup[0] if com_start is None else com_start
+        for j in range(1, n):  # v_end(j-1) = v_start(j)
+            ce, e0, e1 = ve[j - 1]
+            cs, s0, s1 = vs[j]
+            a[j, j - 1] = e0
+            a[j, j] = e1 - s0
+            a[j, j + 1] = -s1
+            r[j] = cs - ce
+        if last == final:  # zeta(t_end) = final support
+            c, d0, d1 = ve[n - 1]
+            a[n, n - 1] = d0 / w
+            a[n, n] = 1.0 + d1 / w
+            r[n] = sup[n - 1] - c / w
+        else:  # beyond the window: the steady-state (midpoint) value
+            a[n, n] = 1.0
+            r[n] = 0.5 * (sup[n - 1] + sup[n])
+        return np.stack([np.linalg.solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
+
+    def plan(
+        self,
+        footsteps: FootstepPlan,
+        first_phase: int = 0,
+        last_phase: int | None = None,
+        com_start: NDArray[np.float64] | None = None,
+        swing_start: SwingState | None = None,
+    ) -> Plan:
+        """Plan phases ``first_phase..last_phase`` (default: to the end of the walk).
+
+        Args:
+            footsteps: the (possibly adjusted) footsteps.
+            first_phase: first phase of the window.
+            last_phase: last phase; the final phase also brings the standing tail.
+            com_start: COM at the start of ``first_phase`` (keeps a re-plan continuous with the
+                previous plan); default: the walk's start condition.
+            swing_start: re-plan the swing of ``first_phase`` from this state.
+        """
+        final = footsteps.phases - 1
+        last = final if last_phase is None else min(last_phase, final)
+        first = min(first_phase, last)
+        tpp = self.ticks_per_phase
+        b = self._boundaries(footsteps, first, last, com_start)
+        first_tick = first * tpp
+        n_ticks = (last - first + 1) * tpp + (self.settle_ticks if last == final else 0)
+        ticks = first_tick + np.arange(n_ticks)
+        time = ticks * self.dt
+        phase = np.minimum(ticks // tpp, final + 1)
+        zmp = np.empty((n_ticks, 2))
+        com = np.empty((n_ticks, 2))
+        vel = np.empty((n_ticks, 2))
+        left = np.zeros((n_ticks, 3))
+        right = np.zeros((n_ticks, 3))
+        left_vel = np.zeros((n_ticks, 3))
+        right_vel = np.zeros((n_ticks, 3))
+        swing_side = np.zeros(n_ticks, dtype=np.int64)
+        com_phases = []
+        for k in range(first, last + 1):
+            t0 = self.phase_start_time(k)
+            ph = solve_com_phase(
+                t0, self._segments(footsteps, k), b[k - first], b[k - first + 1], self.omega
+            )
+            com_phases.append(ph)
+            rows = slice((k - first) * tpp, (k - first + 1) * tpp)
+            zmp[rows], com[rows], vel[rows] = ph.evaluate(time[rows])
+            left[rows, :2] = footsteps.foot_at_phase_start(k, LEFT)
+            right[rows, :2] = footsteps.foot_at_phase_start(k, RIGHT)
+            if 1 <= k <= footsteps.steps:
+                self._swing(
+                    footsteps,
+                    k,
+                    time[rows],
+                    rows,
+                    (left, right),
+                    (left_vel, right_vel),
+                    swing_side,
+                    swing_start if k == first else None,
+                )
+        if last == final and self.settle_ticks:
+            rows = slice((last - first + 1) * tpp, n_ticks)
+            p = footsteps.support(final)
+            decay = np.exp(-self.omega * (time[rows] - self.phase_start_time(final + 1)))[:, None]
+            zmp[rows] = p
+            com[rows] = p + (b[-1] - p) * decay
+            vel[rows] = -self.omega * (b[-1] - p) * decay
+            left[rows, :2] = footsteps.foot_at_phase_start(final, LEFT)
+            right[rows, :2] = footsteps.foot_at_phase_start(final, RIGHT)
+        dcm = dcm_from_com(com, vel, self.omega)
+        return Plan(
+            self.dt,
+            first_tick,
+            first,
+            last,
+            footsteps.copy(),
+            time,
+            phase,
+            zmp,
+            com,
+            vel,
+            dcm,
+            left,
+            right,
+            left_vel,
+            right_vel,
+            swing_side,
+            b,
+            com_phases,
+        )
+
+    def _swing(self, footsteps, k, time, rows, feet, feet_vel, swing_side, swing_start):
+        side = int(footsteps.swing_side[k - 1])
+        t0 = self.phase_start_time(k)
+        t_land = t0 + self.single_support_duration
+        land = footsteps.landings[k - 1]
+        if swing_start is not None and t0 <= swing_start.time < t_land:
+            t_begin, p0, v0 = swing_start.time, swing_start.position[:2], swing_start.velocity[:2]
+        else:
+            t_begin, p0, v0 = t0, footsteps.foot_at_phase_start(k, side), None
+        pos, vel = swing_trajectory(
+            time, t_begin, t_land, p0, land, self.step_height, v0, t_liftoff=t0
+        )
+        airborne = time < t_land
+        idx = np.arange(rows.start, rows.stop)
+        target = feet[0] if side == LEFT else feet[1]
+        target_vel = feet_vel[0] if side == LEFT else feet_vel[1]
+        target[idx[airborne]] = pos[airborne]
+        target_vel[idx[airborne]] = vel[airborne]
+        target[idx[~airborne], :2] = land
+        target[idx[~airborne], 2] = 0.0
+        swing_side[idx[airborne]] = side

@@ -1,0 +1,70 @@
+"""Writing a run's results: summary.json and log.npz, each written to a temporary name and renamed."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from walker.runner import RunResult
+
+__all__ = ["save_result", "atomic_write_bytes", "format_summary"]
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see either the old file or the whole new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_result(result: RunResult, out_dir: Path) -> list[Path]:
+    """Write ``summary.json`` and ``log.npz`` into ``out_dir``; returns the paths written."""
+    out_dir = Path(out_dir)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **result.log)
+    log_path = out_dir / "log.npz"
+    atomic_write_bytes(log_path, buf.getvalue())
+    summary_path = out_dir / "summary.json"
+    text = json.dumps(result.summary, indent=2, sort_keys=False) + "\n"
+    atomic_write_bytes(summary_path, text.encode())
+    return [summary_path, log_path]
+
+
+def format_summary(s: dict) -> str:
+    """A few human lines about a run."""
+    if s["status"] == "ok":
+        verdict = "walked without falling"
+    else:
+        verdict = f"{s['status'].upper()} at t = {s['fall_time_s']:.3f} s ({s['failure_reason']})"
+    dcm, zmp = s["rms_dcm_error_m"], s["rms_zmp_error_m"]
+    sa = s["step_adjustments"]
+    lines = [
+        f"{s['scenario']} on {s['backend']} (seed {s['seed']}): {verdict}",
+        f"  steps taken {s['steps_taken']}/{s['steps_planned']}, simulated {s['sim_time_s']:.2f} s "
+        f"in {s['wall_time_s']:.2f} s ({s['realtime_factor']:.1f}x real time)",
+        f"  DCM tracking RMS x {dcm['x'] * 1000:.2f} mm, y {dcm['y'] * 1000:.2f} mm; "
+        f"ZMP offset from reference RMS x {zmp['x'] * 1000:.2f} mm, y {zmp['y'] * 1000:.2f} mm",
+        f"  max landing error {s['max_landing_error_m'] * 1000:.2f} mm; "
+        f"ZMP demand left the support polygon: {'yes' if s['zmp_demand_left_support'] else 'no'}; "
+        f"step adjustments {sa['count']} (max offset {sa['max_offset_m'] * 1000:.1f} mm)",
+    ]
+    for p in s["pushes"]:
+        f = p["force_n"]
+        lines.append(
+            f"  push at {p['time_s']:.3f} s for {p['duration_s'] * 1000:.0f} ms: "
+            f"[{f[0]:g}, {f[1]:g}, {f[2]:g}] N, impulse {abs(p['impulse_ns'][0]) + abs(p['impulse_ns'][1]):.3f} N s"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,194 @@
+"""The closed loop: scenario -> controller -> backend -> measurements -> controller, logged."""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.control import Measurement, SupportPolygon, WalkingController, foot_corners
+from walker.errors import BackendUnavailableError
+from walker.planning import LEFT
+from walker.scenario import Scenario
+from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
+
+__all__ = ["RunResult", "run", "BACKENDS", "make_backend"]
+
+BACKENDS = ("lipm", "mujoco")
+
+_LOG_PLANAR = (
+    "zmp_reference", "zmp_demand", "zmp_desired", "zmp_measured",
+    "com_reference", "dcm_reference", "com_true", "dcm_true",
+    "com_measured", "dcm_measured", "com_estimate", "dcm_estimate",
+)  # fmt: skip
+
+
+@dataclass
+class RunResult:
+    """A finished run: the summary (JSON-ready) and the logged arrays."""
+
+    summary: dict
+    log: dict[str, NDArray] = field(repr=False)
+
+    @property
+    def fell(self) -> bool:
+        return bool(self.summary["fell"])
+
+    @property
+    def status(self) -> str:
+        return str(self.summary["status"])
+
+
+def make_backend(name: str, scenario: Scenario):
+    if name == "lipm":
+        return LipmBackend(scenario)
+    if name == "mujoco":
+        raise BackendUnavailableError(
+            "backend 'mujoco' (the full-body biped) is not available yet; use --backend lipm"
+        )
+    raise BackendUnavailableError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
+
+
+def _rms(x: NDArray) -> dict[str, float]:
+    r = np.sqrt(np.mean(x**2, axis=0)) if x.size else np.zeros(2)
+    return {"x": float(r[0]), "y": float(r[1])}
+
+
+def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:
+    """Run ``scenario`` on ``backend`` and return the summary and log.
+
+    Args:
+        scenario: the experiment (see walker.scenario.load_scenario).
+        backend: "lipm" (reduced model) or "mujoco" (full body).
+        seed: overrides ``scenario.simulation.seed`` (measurement noise).
+    """
+    if seed is not None:
+        scenario = scenario.with_seed(seed)
+    sim = make_backend(backend, scenario)
+    wall0 = _time.perf_counter()
+    ctrl = WalkingController(scenario)
+    pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
+    n = ctrl.n_ticks
+    rng = np.random.default_rng(scenario.simulation.seed)
+    noise = bounded_gaussian(rng, (n, 2, 2), scenario.noise.std, scenario.noise.bound)
+    omega = ctrl.omega
+    log = {k: np.full((n, 2), np.nan) for k in _LOG_PLANAR}
+    log["time"] = np.arange(n) * ctrl.dt
+    log["phase"] = np.zeros(n, dtype=np.int64)
+    log["swing_side"] = np.zeros(n, dtype=np.int64)
+    log["left_foot"] = np.full((n, 3), np.nan)
+    log["right_foot"] = np.full((n, 3), np.nan)
+    log["demand_outside_support"] = np.zeros(n, dtype=bool)
+    log["push_force"] = np.zeros((n, 3))
+    substeps = int(round(scenario.controller.control_dt / scenario.simulation.dt))
+    status, reason, fail_time = "ok", "", None
+    demand_left_time = None
+    landings = []  # (step, time, planned, landed)
+    prev_swing = 0
+    landed_step = 0
+    ticks_done = 0
+    for tick in range(n):
+        true = sim.measure()
+        dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
+        meas = Measurement(true.com + noise[tick, 0], dcm_true + noise[tick, 1])
+        cmd = ctrl.update(tick, meas)
+        for key, value in (
+            ("zmp_reference", cmd.zmp_reference), ("zmp_demand", cmd.zmp_demand),
+            ("zmp_desired", cmd.zmp_desired), ("com_reference", cmd.com_reference),
+            ("dcm_reference", cmd.dcm_reference), ("com_true", true.com), ("dcm_true", dcm_true),
+            ("com_measured", meas.com), ("dcm_measured", meas.dcm),
+            ("com_estimate", cmd.com_estimate), ("dcm_estimate", cmd.dcm_estimate),
+        ):  # fmt: skip
+            log[key][tick] = value
+        log["phase"][tick] = cmd.phase
+        log["swing_side"][tick] = cmd.swing_side
+        log["demand_outside_support"][tick] = cmd.demand_outside_support
+        if cmd.demand_outside_support and demand_left_time is None:
+            demand_left_time = cmd.time
+        first = tick * substeps
+        log["push_force"][tick] = np.mean(
+            [pushes.force_at(first + i) for i in range(substeps)], axis=0
+        )
+        sim.step(cmd, pushes)
+        after = sim.measure()
+        log["zmp_measured"][tick] = after.zmp
+        log["left_foot"][tick] = after.left_foot
+        log["right_foot"][tick] = after.right_foot
+        if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
+            planned = ctrl.footsteps.landings[landed_step]
+            foot = after.left_foot if prev_swing == LEFT else after.right_foot
+            landings.append((landed_step + 1, cmd.time, planned.copy(), foot[:2].copy()))
+            landed_step += 1
+        prev_swing = cmd.swing_side
+        ticks_done = tick + 1
+        failure = sim.failure()
+        if failure is not None:
+            status, reason = failure
+            fail_time = (tick + 1) * ctrl.dt
+            break
+    else:
+        # Standing at the end: the DCM must be capturable by the final double support.
+        final = sim.measure()
+        feet = np.vstack([
+            foot_corners(final.left_foot[:2], scenario.robot.foot_length, scenario.robot.foot_width),
+            foot_corners(final.right_foot[:2], scenario.robot.foot_length, scenario.robot.foot_width),
+        ])  # fmt: skip
+        dcm_end = final.com + final.com_velocity / omega
+        if not SupportPolygon.from_points(feet).contains(dcm_end):
+            status, reason = "fell", "the DCM is outside the final support polygon at the end"
+            fail_time = n * ctrl.dt
+    wall = _time.perf_counter() - wall0
+    sim_time = ticks_done * ctrl.dt
+    done = slice(0, ticks_done)
+    for key in list(log):
+        log[key] = log[key][done]
+    log["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
+    log["footsteps_final"] = ctrl.footsteps.landings.copy()
+    log["footsteps_landed"] = np.array([lnd[3] for lnd in landings]).reshape(-1, 2)
+    log["landing_times"] = np.array([lnd[1] for lnd in landings])
+    log["pushes"] = np.array([[w.time, w.duration, *w.force] for w in pushes.windows]).reshape(
+        -1, 5
+    )
+    log["adjustments"] = np.array([[t, k, *off] for t, k, off in ctrl.adjustments]).reshape(-1, 4)
+    landing_errors = [float(np.linalg.norm(lnd[3] - lnd[2])) for lnd in landings]
+    offsets = np.array([off for _, _, off in ctrl.adjustments]).reshape(-1, 2)
+    adjusted_steps = sorted({k for _, k, _ in ctrl.adjustments})
+    dcm_err = log["dcm_true"] - log["dcm_reference"]
+    summary = {
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "backend": backend,
+        "seed": scenario.simulation.seed,
+        "status": status,
+        "fell": status == "fell",
+        "diverged": status == "diverged",
+        "fall_time_s": fail_time,
+        "failure_reason": reason,
+        "sim_time_s": sim_time,
+        "wall_time_s": wall,
+        "realtime_factor": sim_time / wall if wall > 0 else None,
+        "control_dt_s": ctrl.dt,
+        "physics_dt_s": scenario.simulation.dt,
+        "steps_planned": scenario.gait.steps,
+        "steps_taken": len(landings),
+        "rms_dcm_error_m": _rms(dcm_err),
+        "max_dcm_error_m": float(np.max(np.abs(dcm_err))) if dcm_err.size else 0.0,
+        "rms_com_error_m": _rms(log["com_true"] - log["com_reference"]),
+        "rms_zmp_error_m": _rms(log["zmp_desired"] - log["zmp_reference"]),
+        "rms_zmp_measured_vs_desired_m": _rms(log["zmp_measured"] - log["zmp_desired"]),
+        "rms_dcm_estimate_error_m": _rms(log["dcm_estimate"] - log["dcm_true"]),
+        "rms_dcm_measurement_error_m": _rms(log["dcm_measured"] - log["dcm_true"]),
+        "landing_errors_m": landing_errors,
+        "max_landing_error_m": max(landing_errors, default=0.0),
+        "zmp_demand_left_support": demand_left_time is not None,
+        "zmp_demand_left_support_time_s": demand_left_time,
+        "pushes": pushes.summary(),
+        "step_adjustments": {
+            "count": len(ctrl.adjustments),
+            "steps_adjusted": adjusted_steps,
+            "max_offset_m": float(np.max(np.abs(offsets))) if offsets.size else 0.0,
+        },
+    }
+    return RunResult(summary, log)

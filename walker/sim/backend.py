@@ -1,0 +1,41 @@
+"""The small interface every simulation backend implements."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.control import Command
+from walker.sim.push import PushSchedule
+
+__all__ = ["TrueState", "Backend"]
+
+
+@dataclass(frozen=True)
+class TrueState:
+    """The simulated robot's real state, both planes (world frame)."""
+
+    com: NDArray[np.float64]  # [m], (2,)
+    com_velocity: NDArray[np.float64]  # [m/s], (2,)
+    zmp: NDArray[np.float64]  # ZMP acting over the last control period [m], (2,)
+    left_foot: NDArray[np.float64]  # sole centre [m], (3,)
+    right_foot: NDArray[np.float64]
+
+
+class Backend(Protocol):
+    """reset, step, measure: nothing else. The closed loop lives in walker.runner."""
+
+    name: str
+
+    def reset(self) -> None: ...
+
+    def step(self, command: Command, pushes: PushSchedule) -> None:
+        """Advance one control period under ``command``, applying the pushes it spans."""
+
+    def measure(self) -> TrueState: ...
+
+    def failure(self) -> tuple[str, str] | None:
+        """(status, reason) once the robot has fallen or the simulation diverged, else None."""

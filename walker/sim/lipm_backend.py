@@ -1,0 +1,94 @@
+"""The reduced-model backend: the true LIPM with its own COM height, pushed by F / m.
+
+The feet are kinematic (they are where the command puts them); the ZMP is the commanded one.
+Fall criterion: the COM strays more than ``simulation.fall_com_error`` from its reference, which
+for an unstable LIPM means the DCM error has grown past recovery (it grows as exp(omega t)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import expm
+
+from walker.control import Command
+from walker.control.lipm import omega_for_height
+from walker.scenario import Scenario
+from walker.sim.backend import TrueState
+from walker.sim.push import PushSchedule
+
+__all__ = ["LipmBackend"]
+
+
+class LipmBackend:
+    """x'' = omega_true^2 (x - p) + F / m per plane, integrated exactly at the physics step."""
+
+    name = "lipm"
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.omega = omega_for_height(scenario.robot.com_height)
+        self.dt = scenario.simulation.dt
+        self.substeps = int(round(scenario.controller.control_dt / self.dt))
+        w2 = self.omega**2
+        # state [x, v]; inputs [p, a]: exact ZOH discretisation
+        big = np.zeros((4, 4))
+        big[:2, :2] = [[0.0, 1.0], [w2, 0.0]]
+        big[1, 2] = -w2
+        big[1, 3] = 1.0
+        phi = expm(big * self.dt)
+        self._ad = phi[:2, :2]
+        self._bd = phi[:2, 2:4]
+        self.reset()
+
+    def reset(self) -> None:
+        start = np.zeros(2)  # the COM starts at rest over the feet midpoint (the origin)
+        self._x = np.zeros((2, 2))  # (plane, [pos, vel])
+        self._x[:, 0] = start
+        self._step = 0
+        self._zmp = start.copy()
+        self._left = np.array([0.0, 0.5 * self.scenario.gait.step_width, 0.0])
+        self._right = np.array([0.0, -0.5 * self.scenario.gait.step_width, 0.0])
+        self._failure: tuple[str, str] | None = None
+        self._com_ref = start.copy()
+
+    def step(self, command: Command, pushes: PushSchedule) -> None:
+        p = command.zmp_desired
+        mass = self.scenario.robot.mass
+        for _ in range(self.substeps):
+            acc = pushes.force_at(self._step)[:2] / mass
+            u = np.stack([p, acc], axis=1)  # (plane, [p, a])
+            self._x = self._x @ self._ad.T + u @ self._bd.T
+            self._step += 1
+        self._zmp = p.copy()
+        self._left = command.left_foot.copy()
+        self._right = command.right_foot.copy()
+        self._com_ref = command.com_reference
+        if not np.all(np.isfinite(self._x)):
+            self._failure = ("diverged", "state is not finite")
+        elif (
+            np.max(np.abs(self._x[:, 0] - self._com_ref)) > self.scenario.simulation.fall_com_error
+        ):
+            self._failure = (
+                "fell",
+                f"COM more than {self.scenario.simulation.fall_com_error} m from its reference",
+            )
+
+    def measure(self) -> TrueState:
+        return TrueState(
+            self._x[:, 0].copy(),
+            self._x[:, 1].copy(),
+            self._zmp.copy(),
+            self._left.copy(),
+            self._right.copy(),
+        )
+
+    def failure(self) -> tuple[str, str] | None:
+        return self._failure
+
+    @property
+    def physics_step(self) -> int:
+        return self._step
+
+    def com_velocity(self) -> NDArray[np.float64]:
+        return self._x[:, 1].copy()
