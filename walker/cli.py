@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
 
@@ -11,6 +12,10 @@ from walker.errors import BackendUnavailableError, ScenarioError, WalkerError
 __all__ = ["main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+# Subcommands that live in their own module: each module has ``add_arguments(parser)`` and
+# ``run_command(args) -> int``, and raises ScenarioError for bad input.
+_PLUGINS: dict[str, tuple[str, str]] = {}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,6 +40,9 @@ def _build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     sub.add_parser("list", help="list the bundled scenarios")
     sub.add_parser("model", help="print the biped model's kinematic check")
+    for name, (module, help_text) in _PLUGINS.items():
+        mod = importlib.import_module(module)
+        mod.add_arguments(sub.add_parser(name, help=help_text))
     return p
 
 
@@ -81,7 +89,9 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_run(args)
         if args.command == "list":
             return _cmd_list()
-        return _cmd_model()
+        if args.command == "model":
+            return _cmd_model()
+        return importlib.import_module(_PLUGINS[args.command][0]).run_command(args)
     except (ScenarioError, BackendUnavailableError) as exc:
         print(f"walker: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
