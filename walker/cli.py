@@ -15,7 +15,10 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 # Subcommands that live in their own module: each module has ``add_arguments(parser)`` and
 # ``run_command(args) -> int``, and raises ScenarioError for bad input.
-_PLUGINS: dict[str, tuple[str, str]] = {}
+_PLUGINS: dict[str, tuple[str, str]] = {
+    "threshold": ("walker.threshold", "largest push survived, vs the LIPM bound"),
+    "map": ("walker.push_map", "push thresholds over direction and phase for three ablations"),
+}
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,335 @@
+"""Push-threshold maps: thresholds over push direction and push phase, for three ablations.
+
+The cells are (ablation, push phase, direction). Ablations: feed-forward only
+(``controller.feedback=false``), LQG with fixed footsteps, LQG with step adjustment. Push times
+are spread over one step of the walk (``--step``, default step 2: the paper's push at t = 2.5 s
+is its middle): t = step SD + (i + 0.5) / phases SD.
+
+``DIR/map.json`` is rewritten (atomically) after every finished cell, so an interrupted map resumes
+where it stopped: a rerun with the same settings computes only the missing cells. ``DIR/map.png``
+is a polar plot per push phase, one curve per ablation, with the LIPM bounds drawn in.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+from walker.errors import ScenarioError
+from walker.scenario import Scenario
+from walker.threshold import (
+    _add_common,
+    _check_backend,
+    _check_jobs,
+    _check_push,
+    _check_resolution,
+    _end_progress,
+    find_threshold,
+    terminal_progress,
+    write_json_atomic,
+)
+
+__all__ = [
+    "ABLATIONS",
+    "push_times",
+    "map_cells",
+    "compute_map",
+    "plot_map",
+    "add_arguments",
+    "run_command",
+]
+
+# name -> (label, overrides applied after the user's --set)
+ABLATIONS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "feed_forward": (
+        "feed-forward only",
+        ("controller.feedback=false", "step_adjustment.enabled=false"),
+    ),
+    "lqg": ("LQG", ("controller.feedback=true", "step_adjustment.enabled=false")),
+    "lqg_step": (
+        "LQG + step adjustment",
+        ("controller.feedback=true", "step_adjustment.enabled=true"),
+    ),
+}
+MAP_FILE, PLOT_FILE = "map.json", "map.png"
+
+
+def push_times(scenario: Scenario, step: int, phases: int) -> list[float]:
+    """Push start times spread over step ``step`` [s]: (step + (i + 0.5) / phases) SD."""
+    sd, dt = scenario.gait.step_duration, scenario.simulation.dt
+    # whole physics steps, as the push schedule counts them (so resumed cells match exactly)
+    return [round((step + (i + 0.5) / phases) * sd / dt) * dt for i in range(phases)]
+
+
+def map_cells(directions: int, times: list[float]) -> list[tuple[str, int, float, float]]:
+    """Every (ablation, phase index, push time [s], direction [deg]) of a map."""
+    angles = [360.0 * j / directions for j in range(directions)]
+    return [(a, i, t, d) for a in ABLATIONS for i, t in enumerate(times) for d in angles]
+
+
+def _key(ablation: str, time: float, direction: float) -> str:
+    return f"{ablation}|{time:.6f}|{direction:.6f}"
+
+
+def _cell(
+    name: str,
+    overrides: tuple[str, ...],
+    ablation: str,
+    time: float,
+    direction: float,
+    duration: float,
+    backend: str,
+    resolution: float,
+) -> dict:
+    from walker.scenario import load_scenario
+
+    full = (*overrides, *ABLATIONS[ablation][1])
+    scenario = load_scenario(name, list(full))
+    r = find_threshold(
+        scenario,
+        direction,
+        time=time,
+        duration=duration,
+        backend=backend,
+        resolution=resolution,
+        overrides=full,
+    )
+    return {"ablation": ablation, **r.to_dict()}
+
+
+def _load_existing(path: Path, settings: dict) -> dict:
+    if not path.exists():
+        return {"settings": settings, "cells": []}
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ScenarioError(
+            "--out", "out", f"{path} exists but is not a readable map: {exc}"
+        ) from None
+    if not isinstance(data, dict) or data.get("settings") != settings:
+        raise ScenarioError(
+            "--out",
+            "out",
+            f"{path} holds a map made with other settings; use another --out or delete it",
+        )
+    return data
+
+
+def compute_map(
+    name: str,
+    out: Path,
+    *,
+    overrides: tuple[str, ...] = (),
+    directions: int = 16,
+    phases: int = 4,
+    step: int = 2,
+    duration: float = 0.01,
+    backend: str = "lipm",
+    resolution: float = 5.0,
+    jobs: int = 1,
+    command: str = "",
+    progress=None,
+) -> dict:
+    """Compute the missing cells of ``out/map.json`` (one cell per worker), saving after each."""
+    from walker.scenario import load_scenario
+
+    for value, option in ((directions, "--directions"), (phases, "--phases")):
+        if not isinstance(value, int) or value < 1:
+            raise ScenarioError(option, option[2:], f"must be a positive integer, got {value!r}")
+    _check_resolution(resolution)
+    _check_jobs(jobs)
+    base = load_scenario(name, list(overrides))
+    if not (1 <= step <= base.gait.steps):
+        raise ScenarioError(
+            "--step", "step", f"must be a step from 1 to {base.gait.steps}, got {step}"
+        )
+    times = push_times(base, step, phases)
+    for t in times:
+        _check_push(base, t, duration)
+    _check_backend(base, backend)
+    settings = {
+        "scenario": name,
+        "overrides": list(overrides),
+        "backend": backend,
+        "directions": directions,
+        "phases": phases,
+        "step": step,
+        "duration_s": duration,
+        "resolution_n": resolution,
+        "ablations": {k: list(v[1]) for k, v in ABLATIONS.items()},
+    }
+    path = Path(out) / MAP_FILE
+    data = _load_existing(path, settings)
+    data["command"] = command or data.get("command", "")
+    done = {_key(c["ablation"], c["push_time_s"], c["direction_deg"]) for c in data["cells"]}
+    todo = [c for c in map_cells(directions, times) if _key(c[0], c[2], c[3]) not in done]
+    total = len(map_cells(directions, times))
+    if not todo:
+        return data
+
+    def record(cell: dict, phase_index: int) -> None:
+        data["cells"].append({"phase_index": phase_index, **cell})
+        write_json_atomic(path, data)
+        if progress is not None:
+            progress(
+                f"map: {len(data['cells'])}/{total} cells ({cell['ablation']}, "
+                f"{cell['direction_deg']:g} deg, t = {cell['push_time_s']:g} s): "
+                f"{_cell_text(cell).strip()} N"
+            )
+
+    args = [(name, tuple(overrides), a, t, d, duration, backend, resolution) for a, _, t, d in todo]
+    if jobs == 1:
+        for (_, i, _, _), a in zip(todo, args, strict=True):
+            record(_cell(*a), i)
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {pool.submit(_cell, *a): c[1] for c, a in zip(todo, args, strict=True)}
+            for f in as_completed(futures):
+                record(f.result(), futures[f])
+    data["cells"].sort(
+        key=lambda c: (list(ABLATIONS).index(c["ablation"]), c["push_time_s"], c["direction_deg"])
+    )
+    write_json_atomic(path, data)
+    return data
+
+
+def plot_map(data: dict, path: Path) -> None:
+    """Polar plot per push phase: max force vs direction per ablation, with the LIPM bounds."""
+    from matplotlib.figure import Figure  # no pyplot: no global state, renders with Agg
+
+    from walker.results import atomic_write_bytes
+
+    cells = data["cells"]
+    times = sorted({c["push_time_s"] for c in cells})
+    fig = Figure(figsize=(4.2 * max(1, len(times)), 4.8), layout="constrained")
+    for n, t in enumerate(times):
+        ax = fig.add_subplot(1, len(times), n + 1, projection="polar")
+        here = sorted((c for c in cells if c["push_time_s"] == t), key=lambda c: c["direction_deg"])
+
+        def closed(values: list[float], angles: list[float]) -> tuple[np.ndarray, np.ndarray]:
+            a = np.radians(angles)
+            return np.append(a, a[:1] + 2 * math.pi), np.append(values, values[:1])
+
+        for ablation, (label, _) in ABLATIONS.items():
+            row = [c for c in here if c["ablation"] == ablation]
+            if row and any(c["max_force_n"] is None for c in row):
+                ax.plot([], [], label=f"{label}: falls without a push")
+            elif row:
+                a, v = closed([c["max_force_n"] for c in row], [c["direction_deg"] for c in row])
+                ax.plot(a, v, marker="o", ms=3, label=label)
+        fixed = [c for c in here if c["ablation"] == "lqg"] or here
+        if fixed:
+            ang = [c["direction_deg"] for c in fixed]
+            a, v = closed([c["bound_force_n"] for c in fixed], ang)
+            ax.plot(a, v, "k:", label="LIPM bound, fixed footsteps")
+        stepping = [c for c in here if c["ablation"] == "lqg_step"]
+        if stepping:
+            a, v = closed(
+                [c["bound_force_with_step_n"] for c in stepping],
+                [c["direction_deg"] for c in stepping],
+            )
+            ax.plot(a, v, "--", color="0.5", label="LIPM bound, one adjusted step")
+        ax.set_title(f"push at t = {t:.3f} s", fontsize=10)
+        ax.set_theta_zero_location("N")  # forward up, left to the left
+        ax.tick_params(labelsize=7)
+    s = data["settings"]
+    fig.suptitle(
+        f"{s['scenario']} on {s['backend']}: largest {s['duration_s'] * 1000:g} ms push survived [N]",
+        fontsize=11,
+    )
+    if times:
+        fig.axes[0].legend(loc="upper left", bbox_to_anchor=(-0.15, -0.05), fontsize=7)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def _cell_text(cell: dict | None) -> str:
+    if cell is None:
+        return f"{'-':>13s}"
+    if cell["max_force_n"] is None:
+        return f"{'falls unpushed':>13s}"
+    return f"{cell['max_force_n']:13g}"
+
+
+def format_map(data: dict) -> str:
+    """One table per push time: direction x ablation [N], and the fixed-footstep bound."""
+    lines = []
+    names = list(ABLATIONS)
+    for t in sorted({c["push_time_s"] for c in data["cells"]}):
+        lines.append(f"push at t = {t:.3f} s   [N]")
+        lines.append("  dir [deg]  " + "  ".join(f"{n:>13s}" for n in names) + "      bound")
+        for d in sorted({c["direction_deg"] for c in data["cells"]}):
+            by = {
+                c["ablation"]: c
+                for c in data["cells"]
+                if c["push_time_s"] == t and c["direction_deg"] == d
+            }
+            vals = "  ".join(_cell_text(by.get(n)) for n in names)
+            bound = next(iter(by.values()))["bound_force_n"] if by else float("nan")
+            lines.append(f"  {d:9g}  {vals}  {bound:9.0f}")
+    return "\n".join(lines)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``walker map``."""
+    p.description = (
+        "Push thresholds over direction and push phase for feed-forward only, LQG, and LQG + step "
+        "adjustment; writes DIR/map.json (resumable) and DIR/map.png."
+    )
+    _add_common(p)
+    p.add_argument("--directions", type=int, default=16, help="push directions (default 16)")
+    p.add_argument("--phases", type=int, default=4, help="push times within the step (default 4)")
+    p.add_argument("--step", type=int, default=2, help="the step the pushes land in (default 2)")
+    p.add_argument("--resolution", type=float, default=5.0, help="force resolution [N] (default 5)")
+    p.add_argument(
+        "--out", type=Path, default=None, help="output directory (default runs/SCENARIO_map)"
+    )
+
+
+def _command(args: argparse.Namespace, out: Path) -> list[str]:
+    cmd = ["walker", "map", args.scenario]
+    for o in args.overrides:
+        cmd += ["--set", o]
+    cmd += ["--directions", str(args.directions), "--phases", str(args.phases)]
+    cmd += ["--step", str(args.step), "--duration", f"{args.duration:g}"]
+    cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
+    return [*cmd, "--jobs", str(args.jobs), "--out", str(out)]
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``walker map``: compute the missing cells, write map.json and map.png."""
+    import shlex
+
+    name = args.scenario
+    out = args.out if args.out is not None else Path("runs") / f"{Path(name).stem}_map"
+    if out.exists() and not out.is_dir():
+        raise ScenarioError("--out", "out", f"{out} exists and is not a directory")
+    progress = terminal_progress()
+    try:
+        data = compute_map(
+            name,
+            out,
+            overrides=tuple(args.overrides),
+            directions=args.directions,
+            phases=args.phases,
+            step=args.step,
+            duration=args.duration,
+            backend=args.backend,
+            resolution=args.resolution,
+            jobs=args.jobs,
+            command=shlex.join(_command(args, out)),
+            progress=progress,
+        )
+    finally:
+        _end_progress(progress)
+    plot_map(data, out / PLOT_FILE)
+    print(format_map(data))
+    print(f"  wrote {out / MAP_FILE}, {out / PLOT_FILE}")
+    return 0
