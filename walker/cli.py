@@ -18,6 +18,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 _PLUGINS: dict[str, tuple[str, str]] = {
     "threshold": ("walker.threshold", "largest push survived, vs the LIPM bound"),
     "map": ("walker.push_map", "push thresholds over direction and phase for three ablations"),
+    "figures": ("walker.figures", "regenerate every figure of the paper (PNG + README index)"),
     "video": ("walker.video", "run a scenario and render it to an H.264 MP4 (offscreen)"),
 }
 

@@ -27,7 +27,10 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from numpy.typing import NDArray
 
-__all__ = ["write_run_plots", "save_figure", "support_bounds", "STYLE"]
+__all__ = [
+    "write_run_plots", "save_figure", "support_bounds", "plot_quantity", "plot_support",
+    "shade_pushes", "top_view", "draw_feet", "tracking_figure", "footsteps_figure", "STYLE",
+]  # fmt: skip
 
 # Default sole size of the biped [m] (scenario.robot.foot_length / foot_width).
 FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.08
@@ -84,7 +87,7 @@ def support_bounds(
     return lo, hi
 
 
-def _shade_pushes(ax: Axes, pushes: NDArray[np.float64], label: bool = True) -> None:
+def shade_pushes(ax: Axes, pushes: NDArray[np.float64], label: bool = True) -> None:
     """Shade each push window [time, duration, fx, fy, fz]; widen very short ones to be visible."""
     lo, hi = ax.get_xlim()
     min_width = 0.004 * (hi - lo)
@@ -114,17 +117,18 @@ def plot_quantity(
     The ZMP has no estimate or truth in the log: its sources are reference, desired, measured.
     """
     t = log["time"]
-    names = {"estimate": "est", "measured": "meas", "reference": "ref", "true": "true"}
+    names = {"estimate": "est", "measured": "meas", "reference": "ref", "desired": "desired"}
     for src in sources:
         key = f"{quantity}_{src}"
         if key not in log:
             continue
         style = {"color": COLOURS[quantity], **STYLE[src]}
-        label = f"{label_prefix}{quantity.upper()} {names.get(src, src)}"
+        # The truth is drawn alike for every quantity (black dotted): one legend entry for all.
+        label = "true" if src == "true" else f"{label_prefix}{quantity.upper()} {names[src]}"
         ax.plot(t, log[key][:, axis], label=label, **style)
 
 
-def _plot_support(ax: Axes, log: Mapping[str, NDArray], axis: int, foot: tuple[float, float]):
+def plot_support(ax: Axes, log: Mapping[str, NDArray], axis: int, foot: tuple[float, float]):
     lo, hi = support_bounds(log["left_foot"], log["right_foot"], log["swing_side"], axis, *foot)
     ax.fill_between(
         log["time"], lo, hi, color=SUPPORT_COLOUR, lw=0, step="post", label="support polygon"
@@ -147,10 +151,10 @@ def tracking_figure(
     )
     plane = "xy"[axis]
     for ax, (quantity, sources) in zip(axes[:3], rows, strict=True):
-        _plot_support(ax, log, axis, foot)
+        plot_support(ax, log, axis, foot)
         plot_quantity(ax, log, quantity, axis, sources)
         ax.set_xlim(log["time"][0], log["time"][-1])
-        _shade_pushes(ax, log["pushes"])
+        shade_pushes(ax, log["pushes"])
         ax.set_ylabel(f"{quantity.upper()} {plane} [m]")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
@@ -162,7 +166,7 @@ def tracking_figure(
             t, 1000 * e, color=COLOURS[quantity], lw=1.0, label=f"{quantity.upper()} {src} - ref"
         )
     err.axhline(0.0, color="0.5", lw=0.6)
-    _shade_pushes(err, log["pushes"])
+    shade_pushes(err, log["pushes"])
     err.set_ylabel(f"error {plane} [mm]")
     err.grid(alpha=0.3)
     err.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
