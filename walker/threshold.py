@@ -206,13 +206,13 @@ def push_bound(scenario: Scenario, direction_deg: float, time: float, duration: 
         origin = 0.5 * (left + right)
     jump = _ray_to_edge(SupportPolygon.from_points(corners), origin, u)
     # The next landing that can still be adjusted.
+    # Computed whether or not the scenario enables step adjustment: what one step could add.
     reach, time_left = 0.0, None
-    if sa.enabled:
-        for k in range(max(phase, 1), steps.steps + 1):
-            left_s = k * sd + ssd - time
-            if left_s > sa.lock_time + 1e-9:
-                reach, time_left = _box_reach(np.asarray(sa.max_offset), u), left_s
-                break
+    for k in range(max(phase, 1), steps.steps + 1):
+        left_s = k * sd + ssd - time
+        if left_s > sa.lock_time + 1e-9:
+            reach, time_left = _box_reach(np.asarray(sa.max_offset), u), left_s
+            break
     jump_step = jump + (reach * math.exp(-omega * time_left) if time_left is not None else 0.0)
     scale = r.mass * omega / duration  # F = m omega jump / duration
     return PushBound(omega, jump, scale * jump, reach, time_left, jump_step, scale * jump_step)

@@ -1,0 +1,128 @@
+"""``walker threshold`` and ``walker map`` as a user runs them: a subprocess, outside the repo."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+WALKER = [sys.executable, "-m", "walker.cli"]
+FAST = ["--set", "gait.steps=4", "--resolution", "50"]  # ~10 lipm runs of 7 s
+FIELDS = (
+    "direction_deg", "push_time_s", "duration_s", "max_force_n", "impulse_ns", "delta_v_mps",
+    "dcm_jump_m", "omega_1ps", "bound_force_n", "bound_force_with_step_n", "fraction_of_bound",
+    "sims", "wall_time_s", "backend", "scenario", "step_adjustment", "survived_at_max",
+    "fell_at_max_plus_resolution", "resolution_n",
+)  # fmt: skip
+PHYSICS_TOLERANCE = 1e-9  # relative, for the unit conversions
+
+
+def _walker(args, cwd):
+    return subprocess.run([*WALKER, *args], cwd=cwd, capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def forward_runs(tmp_path_factory):
+    """The fast forward threshold with --jobs 1 and --jobs 2: (result dicts, stdouts)."""
+    cwd = tmp_path_factory.mktemp("threshold")
+    out = {}
+    for jobs in (1, 2):
+        r = _walker(["threshold", *FAST, "--jobs", str(jobs), "--json", f"j{jobs}.json"], cwd)
+        assert r.returncode == 0, r.stderr
+        out[jobs] = (json.loads((cwd / f"j{jobs}.json").read_text()), r.stdout, r.stderr)
+    return out
+
+
+def test_threshold_json_has_every_field_and_the_survive_fall_check_holds(forward_runs):
+    result, stdout, stderr = forward_runs[1]
+    for key in FIELDS:
+        assert key in result, key
+    assert result["survived_at_max"] is True and result["fell_at_max_plus_resolution"] is True
+    assert result["max_force_n"] > 0 and result["max_force_n"] % 50 == 0
+    assert result["direction_deg"] == 0.0 and result["push_time_s"] == 2.5
+    mass = 30.0
+    assert result["impulse_ns"] == pytest.approx(
+        result["max_force_n"] * 0.01, rel=PHYSICS_TOLERANCE
+    )
+    assert result["delta_v_mps"] == pytest.approx(
+        result["impulse_ns"] / mass, rel=PHYSICS_TOLERANCE
+    )
+    assert result["dcm_jump_m"] == pytest.approx(
+        result["delta_v_mps"] / result["omega_1ps"], rel=PHYSICS_TOLERANCE
+    )
+    assert result["fraction_of_bound"] == pytest.approx(
+        result["max_force_n"] / result["bound_force_n"], rel=PHYSICS_TOLERANCE
+    )
+    assert "max force" in stdout and "LIPM bound" in stdout
+    assert stderr == ""  # no progress line when stderr is not a terminal
+
+
+def test_two_jobs_give_the_same_threshold_as_one(forward_runs):
+    one, two = forward_runs[1][0], forward_runs[2][0]
+    assert two["max_force_n"] == one["max_force_n"]
+    assert two["survived_at_max"] and two["fell_at_max_plus_resolution"]
+    assert two["rounds"] < one["rounds"]  # really parallel: fewer rounds of simulations
+
+
+def test_a_scenario_that_falls_unpushed_reports_no_threshold_and_exits_one(tmp_path):
+    r = _walker(
+        ["threshold", *FAST, "--set", "controller.feedback=false", "--json", "ff.json"], tmp_path
+    )
+    assert r.returncode == 1
+    result = json.loads((tmp_path / "ff.json").read_text())
+    assert result["falls_without_push"] is True and result["max_force_n"] is None
+    assert "falls without any push" in r.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--direction", "up"], "--direction"),
+        (["--direction", "nan"], "--direction"),
+        (["--duration", "-0.01"], "--duration"),
+        (["--time", "99"], "--time"),
+        (["--resolution", "0"], "--resolution"),
+        (["--jobs", "0"], "--jobs"),
+        (["--backend", "ode"], "unknown backend"),
+        (["--set", "gait.steps=-1"], "gait.steps"),
+    ],
+)
+def test_bad_input_exits_two_names_the_option_and_writes_nothing(tmp_path, args, needle):
+    r = _walker(["threshold", *args, "--json", "t.json"], tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert needle in r.stderr and "Traceback" not in r.stderr
+    assert os.listdir(tmp_path) == []
+
+
+def test_map_bad_input_exits_two_and_writes_nothing(tmp_path):
+    r = _walker(["map", "--directions", "0", "--out", "m"], tmp_path)
+    assert r.returncode == 2 and "--directions" in r.stderr
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.slow
+def test_map_writes_a_table_and_a_polar_plot_and_resumes_without_recomputing(tmp_path):
+    args = ["map", *FAST, "--directions", "4", "--phases", "1", "--out", "m", "--jobs", "2"]
+    r = _walker(args, tmp_path)
+    assert r.returncode == 0, r.stderr
+    data = json.loads((tmp_path / "m" / "map.json").read_text())
+    assert len(data["cells"]) == 3 * 4 * 1
+    assert (tmp_path / "m" / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    by = {(c["ablation"], c["direction_deg"]): c for c in data["cells"]}
+    for d in (0.0, 90.0, 180.0, 270.0):
+        assert by[("lqg_step", d)]["max_force_n"] >= by[("lqg", d)]["max_force_n"] > 0
+        assert by[("feed_forward", d)]["falls_without_push"]  # the unstable LIPM, open loop
+    # Resumable: a cell removed is the only one recomputed; the others are kept as they were.
+    kept = data["cells"][1:]
+    (tmp_path / "m" / "map.json").write_text(json.dumps({**data, "cells": kept}))
+    r = _walker(args, tmp_path)
+    assert r.returncode == 0, r.stderr
+    again = json.loads((tmp_path / "m" / "map.json").read_text())
+    assert len(again["cells"]) == len(data["cells"])
+    assert [c for c in again["cells"] if c in kept] == kept
+    # Other settings into the same directory are refused rather than mixed in.
+    r = _walker(["map", *FAST, "--directions", "8", "--phases", "1", "--out", "m"], tmp_path)
+    assert r.returncode == 2 and "--out" in r.stderr
