@@ -18,8 +18,10 @@ module sets it to ``egl`` (headless, works on Mesa llvmpipe without a GPU) unles
 it or mujoco is already imported. If EGL cannot make a context, the frames are rendered again in a
 child process with ``MUJOCO_GL=osmesa`` (needs ``libosmesa6``), with a message saying so.
 
-Speed (2-core CPU machine, Mesa llvmpipe, EGL): shadows, reflections and multisampling off, which is
-what ``render_video`` sets; see the report in the commit that added this module for numbers.
+Speed (2-core CPU machine, Mesa llvmpipe, EGL, 640x480, render only): 7 frames/s with shadows,
+~15 with shadows off, ~45 with shadows, reflections and multisampling (offsamples) off, which is what
+``render_video`` sets. With mj_forward, markers and libx264 (preset veryfast, CRF 23) a 15 s walk at
+30 fps (450 frames) took 8-10 s: 45-58 frames/s end to end.
 """
 
 from __future__ import annotations
@@ -304,7 +306,8 @@ def _render_in_child(log, path, fps, width, height, foot, model_path, progress, 
             text=True,
         )  # fmt: skip
         if r.returncode != 0:
-            raise _GLUnavailable((r.stderr or "").strip().splitlines()[-1:] or "child failed")
+            last = (r.stderr or "").strip().splitlines()[-1:]
+            raise _GLUnavailable(last[0] if last else f"child exited {r.returncode}")
         return VideoInfo(**json.loads(Path(job["info"]).read_text()))
 
 
