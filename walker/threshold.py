@@ -7,10 +7,11 @@ horizontal push appended to its pushes; nothing but the scenario is shared betwe
 answer therefore satisfies, by construction, "a run at ``max_force_n`` survives and a run at
 ``max_force_n + resolution`` falls" (both runs are part of the search and are reported).
 
-With ``jobs > 1`` each round evaluates, in parallel, the next ``jobs`` forces the sequential
-search could ask for (breadth-first over its possible outcomes, "survive" first). The sequential
-search then replays over those results, so the answer is identical to ``jobs = 1`` whatever the
-outcomes, only reached in fewer rounds.
+With ``jobs > 1`` the workers are kept busy with the forces the sequential search could ask for
+next (breadth-first over its possible outcomes, "survive" first); whenever a result arrives the
+sequential search is replayed over everything known. Its answer is therefore identical to
+``jobs = 1`` whatever the outcomes (even if they are not monotonic in the force), only it waits
+for fewer results (``rounds``) at the price of some wasted simulations (``sims``).
 
 The bound. In the LIPM the DCM error e obeys de/dt = omega (e - dp), with dp the ZMP offset from
 its reference, confined to the support polygon. A short push of F newtons for ``duration`` seconds
@@ -33,7 +34,7 @@ import sys
 import time as _time
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -260,18 +261,21 @@ def _replay(outcome: dict[int, bool], start: int, cap: int) -> tuple[int | None,
     return None, lo, hi
 
 
-def _speculate(outcome: dict[int, bool], start: int, cap: int, n: int) -> list[int]:
-    """The next ``n`` distinct forces the sequential search may ask for, breadth-first."""
+def _speculate(
+    outcome: dict[int, bool], start: int, cap: int, n: int, skip: frozenset[int] = frozenset()
+) -> list[int]:
+    """The next ``n`` distinct forces the sequential search may ask for, breadth-first over its
+    possible outcomes ("survive" first), leaving out those in ``skip`` (already running)."""
     queries: list[int] = []
     frontier = deque([outcome])
     pops = 0
-    while frontier and len(queries) < n and pops < 64 * n:
+    while frontier and len(queries) < n and pops < 64 * (n + len(skip)):
         known = frontier.popleft()
         pops += 1
         k = _replay(known, start, cap)[0]
         if k is None:
             continue
-        if k not in queries:
+        if k not in queries and k not in skip:
             queries.append(k)
         frontier.append({**known, k: True})
         frontier.append({**known, k: False})
@@ -299,6 +303,8 @@ class ThresholdResult:
 
     Forces in [N], impulses in [N s], velocities in [m/s], DCM jumps in [m], times in [s].
     ``dcm_jump_m`` and the bounds use the real robot's omega (``robot.com_height``).
+    ``sims`` counts the simulations started (speculative ones included); ``rounds`` the times the
+    search had to wait for a result it needed next (equal to ``sims`` with one job).
     When the scenario falls even without the push (``falls_without_push``), there is no
     threshold: ``max_force_n`` and the quantities derived from it are None.
     """
@@ -387,27 +393,34 @@ def find_threshold(
     wall0 = _time.perf_counter()
     sims = rounds = 0
     pool = ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else None
+    running: dict[int, Future] = {}
     try:
         while True:
-            queries = _speculate(outcome, start, cap, jobs)
-            if not queries:
-                break
+            needed = _replay(outcome, start, cap)[0]
+            if needed is None or any(f is not None and f <= time for _, f in detail.values()):
+                break  # done, or fell before the push began (then no force can matter)
             if pool is None:
-                results = [
-                    _simulate(scenario, force_of(k), time, duration, backend) for k in queries
-                ]
+                ok, status, fall_time = _simulate(
+                    scenario, force_of(needed), time, duration, backend
+                )
+                outcome[needed], detail[needed] = ok, (status, fall_time)
+                sims += 1
+                rounds += 1
             else:
-                futures = [
-                    pool.submit(_simulate, scenario, force_of(k), time, duration, backend)
-                    for k in queries
-                ]
-                results = [f.result() for f in futures]
-            for k, (ok, status, fall_time) in zip(queries, results, strict=True):
-                outcome[k], detail[k] = ok, (status, fall_time)
-            sims += len(queries)
-            rounds += 1
-            if any(f is not None and f <= time for _, f in detail.values()):
-                break  # fell before the push began: no force can matter
+                # Keep every worker busy with what the sequential search may ask next; results of
+                # speculations it never asks for are true outcomes too, so they cannot mislead it.
+                free = jobs - len(running)
+                for k in _speculate(outcome, start, cap, free, frozenset(running)):
+                    running[k] = pool.submit(
+                        _simulate, scenario, force_of(k), time, duration, backend
+                    )
+                    sims += 1
+                wait(running.values(), return_when=FIRST_COMPLETED)
+                for k in [k for k, f in running.items() if f.done()]:
+                    ok, status, fall_time = running.pop(k).result()
+                    outcome[k], detail[k] = ok, (status, fall_time)
+                if needed in outcome:
+                    rounds += 1
             if progress is not None:
                 _, lo, hi = _replay(outcome, start, cap)
                 span = (
@@ -417,8 +430,8 @@ def find_threshold(
                 )
                 progress(f"threshold: {sims} sims, {rounds} rounds, {span}")
     finally:
-        if pool is not None:
-            pool.shutdown()
+        if pool is not None:  # do not wait for speculations the search no longer needs
+            pool.shutdown(wait=False, cancel_futures=True)
     early = [f for _, f in detail.values() if f is not None and f <= time]
     if early or _replay(outcome, start, cap)[1] < 0:  # fell before the push, or even at 0 N
         if 0 not in outcome:  # confirm with an unpushed run
