@@ -207,15 +207,22 @@ def plot_map(data: dict, path: Path) -> None:
 
     cells = data["cells"]
     times = sorted({c["push_time_s"] for c in cells})
-    fig = Figure(figsize=(4.2 * max(1, len(times)), 4.8), layout="constrained")
+    values = [
+        v
+        for c in cells
+        for v in (c["max_force_n"], c["bound_force_n"], c["bound_force_with_step_n"])
+        if v is not None
+    ]
+    rmax = 1.05 * max(values, default=1.0)  # one radial scale for every phase
+    fig = Figure(figsize=(3.6 * max(1, len(times)), 4.6), layout="constrained")
+
+    def closed(values: list[float], angles: list[float]) -> tuple[np.ndarray, np.ndarray]:
+        a = np.radians(angles)
+        return np.append(a, a[:1] + 2 * math.pi), np.append(values, values[:1])
+
     for n, t in enumerate(times):
         ax = fig.add_subplot(1, len(times), n + 1, projection="polar")
         here = sorted((c for c in cells if c["push_time_s"] == t), key=lambda c: c["direction_deg"])
-
-        def closed(values: list[float], angles: list[float]) -> tuple[np.ndarray, np.ndarray]:
-            a = np.radians(angles)
-            return np.append(a, a[:1] + 2 * math.pi), np.append(values, values[:1])
-
         for ablation, (label, _) in ABLATIONS.items():
             row = [c for c in here if c["ablation"] == ablation]
             if row and any(c["max_force_n"] is None for c in row):
@@ -223,28 +230,26 @@ def plot_map(data: dict, path: Path) -> None:
             elif row:
                 a, v = closed([c["max_force_n"] for c in row], [c["direction_deg"] for c in row])
                 ax.plot(a, v, marker="o", ms=3, label=label)
-        fixed = [c for c in here if c["ablation"] == "lqg"] or here
-        if fixed:
-            ang = [c["direction_deg"] for c in fixed]
-            a, v = closed([c["bound_force_n"] for c in fixed], ang)
+        if here:
+            by_dir = {c["direction_deg"]: c for c in here}  # the bounds do not depend on ablation
+            ang = sorted(by_dir)
+            a, v = closed([by_dir[d]["bound_force_n"] for d in ang], ang)
             ax.plot(a, v, "k:", label="LIPM bound, fixed footsteps")
-        stepping = [c for c in here if c["ablation"] == "lqg_step"]
-        if stepping:
-            a, v = closed(
-                [c["bound_force_with_step_n"] for c in stepping],
-                [c["direction_deg"] for c in stepping],
-            )
+            a, v = closed([by_dir[d]["bound_force_with_step_n"] for d in ang], ang)
             ax.plot(a, v, "--", color="0.5", label="LIPM bound, one adjusted step")
-        ax.set_title(f"push at t = {t:.3f} s", fontsize=10)
+        ax.set_title(f"push at t = {t:.3f} s", fontsize=10, pad=12)
         ax.set_theta_zero_location("N")  # forward up, left to the left
+        ax.set_rmax(rmax)
         ax.tick_params(labelsize=7)
     s = data["settings"]
     fig.suptitle(
-        f"{s['scenario']} on {s['backend']}: largest {s['duration_s'] * 1000:g} ms push survived [N]",
+        f"{s['scenario']} on {s['backend']}: largest {s['duration_s'] * 1000:g} ms push survived "
+        f"[N] (0 deg = forward, 90 deg = left)",
         fontsize=11,
     )
     if times:
-        fig.axes[0].legend(loc="upper left", bbox_to_anchor=(-0.15, -0.05), fontsize=7)
+        handles, labels = fig.axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     atomic_write_bytes(Path(path), buf.getvalue())
