@@ -216,3 +216,15 @@ def test_parallel_rounds_give_the_sequential_answer(survives):
     for jobs in (2, 3, 4, 7):
         lo, hi, _ = _search(survives, jobs)
         assert (lo, hi) == (lo1, hi1)
+
+
+def test_an_oblique_step_bound_grows_the_polygon_by_the_reach_box_not_just_along_the_ray():
+    s = walker.load_scenario("ten_steps")
+    omega = omega_for_height(s.robot.com_height)
+    b = push_bound(s, 202.5, 2.125, 0.01)
+    along_ray = b.dcm_jump_m + b.step_reach_m * math.exp(-omega * b.time_left_s)
+    assert b.dcm_jump_with_step_m > along_ray  # the Minkowski sum reaches further obliquely
+    for direction in (0.0, 90.0, 180.0, 270.0):  # along the axes the two agree
+        a = push_bound(s, direction, 2.125, 0.01)
+        expected = a.dcm_jump_m + a.step_reach_m * math.exp(-omega * a.time_left_s)
+        assert a.dcm_jump_with_step_m == pytest.approx(expected, abs=1e-12)

@@ -20,7 +20,8 @@ the largest DCM jump that can still be caught is the distance from the reference
 of the support polygon along the push direction (half the foot length forwards, half the foot
 width sideways in single support), so ``bound_force_n = m omega jump / duration``. One adjusted
 step of reach r (``step_adjustment.max_offset``, a box in x and y) landing at the planned time,
-``time_left`` after the push, adds ``r exp(-omega time_left)`` to the catchable jump. omega here is
+``time_left`` after the push, adds ``r exp(-omega time_left)`` to the catchable jump (obliquely:
+the polygon grown by the reach box scaled by that factor). omega here is
 the real robot's, from ``robot.com_height`` (the physics), not the controller's assumed height.
 """
 
@@ -146,7 +147,8 @@ class PushBound:
         force_n: the push force that makes that jump over the push duration [N].
         step_reach_m: reach of one adjusted step along the direction (0 if none is left) [m].
         time_left_s: time from the push to the landing of that step [s] (None if none).
-        dcm_jump_with_step_m: dcm_jump_m + step_reach_m exp(-omega time_left) [m].
+        dcm_jump_with_step_m: the edge of the support polygon grown by the reach box times
+            exp(-omega time_left) (along x or y: dcm_jump_m + step_reach_m exp(-omega time_left)) [m].
         force_with_step_n: the force for that jump [N].
     """
 
@@ -214,7 +216,15 @@ def push_bound(scenario: Scenario, direction_deg: float, time: float, duration: 
         if left_s > sa.lock_time + 1e-9:
             reach, time_left = _box_reach(np.asarray(sa.max_offset), u), left_s
             break
-    jump_step = jump + (reach * math.exp(-omega * time_left) if time_left is not None else 0.0)
+    jump_step = jump
+    if time_left is not None:
+        # The catchable DCM errors: the support polygon grown by the step's reach box scaled by
+        # exp(-omega time_left) (a Minkowski sum); for a push along x or y that is just
+        # jump + reach exp(-omega time_left), obliquely it is a little more.
+        hx, hy = np.asarray(sa.max_offset) * math.exp(-omega * time_left)
+        box = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+        grown = (corners[:, None, :] + box[None, :, :]).reshape(-1, 2)
+        jump_step = _ray_to_edge(SupportPolygon.from_points(grown), origin, u)
     scale = r.mass * omega / duration  # F = m omega jump / duration
     return PushBound(omega, jump, scale * jump, reach, time_left, jump_step, scale * jump_step)
 
