@@ -34,7 +34,9 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario and write summary.json and log.npz")
     r.add_argument("scenario", nargs="?", default="ten_steps", help="bundled name or .toml path")
-    r.add_argument("--backend", default="lipm", help="lipm (reduced model) or mujoco (full body)")
+    r.add_argument(
+        "--backend", default="mujoco", help="mujoco (full body, default) or lipm (reduced model)"
+    )
     r.add_argument(
         "--out", type=Path, default=None, help="output directory (default runs/SCENARIO)"
     )
@@ -43,6 +45,9 @@ def _build_parser() -> argparse.ArgumentParser:
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="override a scenario field by dotted path with a TOML value, e.g. gait.steps=4",
     )  # fmt: skip
+    r.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    r.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
+                   help="also render an H.264 video of the run (full body only)")  # fmt: skip
     sub.add_parser("list", help="list the bundled scenarios")
     sub.add_parser("model", help="print the biped model's kinematic check")
     for name, (module, help_text) in _PLUGINS.items():
@@ -63,9 +68,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
         )
     if args.seed is not None and args.seed < 0:
         raise ScenarioError("--seed", "seed", f"must be a non-negative integer, got {args.seed}")
+    if args.video is not None and args.backend != "mujoco":
+        raise BackendUnavailableError("--video needs the full-body backend (--backend mujoco)")
     result = run(scenario, backend=args.backend, seed=args.seed)
     out = args.out if args.out is not None else Path("runs") / scenario.name
     written = save_result(result, out)
+    if not args.no_plots:
+        from walker.plots import write_run_plots
+
+        written += write_run_plots(
+            result, out, scenario.robot.foot_length, scenario.robot.foot_width
+        )
+    if args.video is not None:
+        from walker.video import render_video
+
+        render_video(result.log, result.summary, args.video)
+        written.append(args.video)
     print(format_summary(result.summary))
     print("  wrote " + ", ".join(str(w) for w in written))
     return EXIT_OK if result.status == "ok" else EXIT_FAILED

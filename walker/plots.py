@@ -33,7 +33,7 @@ __all__ = [
 ]  # fmt: skip
 
 # Default sole size of the biped [m] (scenario.robot.foot_length / foot_width).
-FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.08
+FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.095
 DPI = 110
 
 # One colour per quantity, one line style per source: the same in every figure.

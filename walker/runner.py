@@ -21,7 +21,7 @@ BACKENDS = ("lipm", "mujoco")
 _LOG_PLANAR = (
     "zmp_reference", "zmp_demand", "zmp_desired", "zmp_measured",
     "com_reference", "dcm_reference", "com_true", "dcm_true",
-    "com_measured", "dcm_measured", "com_estimate", "dcm_estimate",
+    "com_measured", "dcm_measured", "com_estimate", "dcm_estimate", "com_command", "zmp_offset",
 )  # fmt: skip
 
 
@@ -45,9 +45,9 @@ def make_backend(name: str, scenario: Scenario):
     if name == "lipm":
         return LipmBackend(scenario)
     if name == "mujoco":
-        raise BackendUnavailableError(
-            "backend 'mujoco' (the full-body biped) is not available yet; use --backend lipm"
-        )
+        from walker.sim.mujoco_backend import MujocoBackend  # imports mujoco and pinocchio
+
+        return MujocoBackend(scenario)
     raise BackendUnavailableError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
 
 
@@ -83,6 +83,9 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     log["demand_outside_support"] = np.zeros(n, dtype=bool)
     log["push_force"] = np.zeros((n, 3))
     substeps = int(round(scenario.controller.control_dt / scenario.simulation.dt))
+    qpos = getattr(sim, "qpos", None)
+    if qpos is not None:  # full body: the configuration at every tick (for video)
+        log["qpos"] = np.full((n, qpos.size), np.nan)
     status, reason, fail_time = "ok", "", None
     demand_left_time = None
     landings = []  # (step, time, planned, landed)
@@ -92,7 +95,9 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     for tick in range(n):
         true = sim.measure()
         dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
-        meas = Measurement(true.com + noise[tick, 0], dcm_true + noise[tick, 1])
+        meas = Measurement(
+            true.com + noise[tick, 0], dcm_true + noise[tick, 1], true.zmp, true.zmp_offset
+        )
         cmd = ctrl.update(tick, meas)
         for key, value in (
             ("zmp_reference", cmd.zmp_reference), ("zmp_demand", cmd.zmp_demand),
@@ -100,6 +105,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
             ("dcm_reference", cmd.dcm_reference), ("com_true", true.com), ("dcm_true", dcm_true),
             ("com_measured", meas.com), ("dcm_measured", meas.dcm),
             ("com_estimate", cmd.com_estimate), ("dcm_estimate", cmd.dcm_estimate),
+            ("com_command", cmd.com_desired), ("zmp_offset", true.zmp_offset),
         ):  # fmt: skip
             log[key][tick] = value
         log["phase"][tick] = cmd.phase
@@ -116,6 +122,8 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
         log["zmp_measured"][tick] = after.zmp
         log["left_foot"][tick] = after.left_foot
         log["right_foot"][tick] = after.right_foot
+        if qpos is not None:
+            log["qpos"][tick] = sim.qpos
         if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
             planned = ctrl.footsteps.landings[landed_step]
             foot = after.left_foot if prev_swing == LEFT else after.right_foot

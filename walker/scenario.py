@@ -68,9 +68,15 @@ class Robot:
     """The real robot (what the simulation does)."""
 
     mass: float = _f(30.0, 0.0, 1000.0, lo_open=True, doc="total mass [kg]")
-    com_height: float = _f(1.0, 0.0, 3.0, lo_open=True, doc="true COM height (lipm backend) [m]")
+    com_height: float = _f(
+        1.0,
+        0.0,
+        3.0,
+        lo_open=True,
+        doc="true COM height (lipm; mujoco adds a head payload to reach it) [m]",
+    )
     foot_length: float = _f(0.2, 0.0, 0.5, lo_open=True, doc="sole length [m]")
-    foot_width: float = _f(0.08, 0.0, 0.3, lo_open=True, doc="sole width [m]")
+    foot_width: float = _f(0.095, 0.0, 0.3, lo_open=True, doc="sole width [m]")
 
 
 @dataclass(frozen=True)
@@ -87,8 +93,22 @@ class Controller:
     lqr_q: tuple[float, float, float] = _f(
         (1.0, 50.0, 100.0), 0.0, 1e9, length=3, doc="Q diag: COM, DCM, integral"
     )
-    lqr_r: float = _f(1.0, 0.0, 1e9, lo_open=True, doc="R: ZMP offset weight")
+    lqr_r: float = _f(100.0, 0.0, 1e9, lo_open=True, doc="R: ZMP offset weight")
     integrator: bool = _f(True, doc="integrate the DCM error")
+    command_sync: float = _f(
+        0.05,
+        0.0,
+        1.0,
+        doc="per tick, pull the commanded COM state this fraction toward the estimate",
+    )
+    support_margin: float = _f(
+        0.02, 0.0, 0.04, doc="keep the desired ZMP this far inside the soles [m]"
+    )
+    kalman_input: str = _f(
+        "measured",
+        choices=("measured", "desired"),
+        doc="ZMP driving the Kalman prediction: measured when the backend measures it",
+    )
     process_noise_std: float = _f(
         0.0005, 0.0, 1.0, lo_open=True, doc="Kalman process noise std per tick [m]"
     )
@@ -130,6 +150,11 @@ class StepAdjustment:
     )
     lock_time: float = _f(0.1, 0.0, 5.0, doc="no changes this close to touch-down [s]")
     min_foot_separation: float = _f(0.09, 0.0, 1.0, doc="min lateral gap of foot centres [m]")
+    prediction: str = _f(
+        "support",
+        choices=("support", "ankle"),
+        doc="end-of-step error: eq. 11 with the ZMP on the stance foot, or what the ankle cannot absorb",
+    )
 
 
 @dataclass(frozen=True)

@@ -53,7 +53,7 @@ if _USER_MUJOCO_GL is None and "mujoco" not in sys.modules:
 
 SCENE_XML = MODEL_DIR / "biped" / "scene.xml"
 ROBOT_BODY = "pelvis"
-FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.08
+FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.095
 
 # Camera: a free camera that follows the COM from the side and slightly in front.
 CAMERA_DISTANCE_M = 3.4

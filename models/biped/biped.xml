@@ -10,11 +10,11 @@
 
   <default>
     <default class="biped">
-      <joint armature="0.02" damping="1" frictionloss="0"/>
-      <position kp="3000" dampratio="1" forcerange="-150 150" inheritrange="1"/>
+      <joint armature="0.2" damping="1" frictionloss="0"/>
+      <position kp="50000" kv="2000" forcerange="-200 200" inheritrange="1"/>
       <default class="yaw">
         <joint axis="0 0 1"/>
-        <position kp="1000"/>
+        <position kp="10000" kv="300"/>
       </default>
       <default class="roll">
         <joint axis="1 0 0"/>
@@ -22,9 +22,13 @@
       <default class="pitch">
         <joint axis="0 1 0"/>
       </default>
+      <default class="ankle_pitch">
+        <joint axis="0 1 0"/>
+        <position kp="50000" kv="2000"/>
+      </default>
       <default class="ankle_roll">
         <joint axis="1 0 0"/>
-        <position kp="1000"/>
+        <position kp="50000" kv="2000"/>
       </default>
       <default class="visual">
         <geom type="capsule" contype="0" conaffinity="0" mass="0" group="2" density="0"/>
@@ -33,8 +37,8 @@
         <geom contype="0" conaffinity="1" group="3" mass="0" density="0" condim="3"
           friction="1.0 0.02 0.01"/>
         <default class="foot">
-          <geom type="box" size="0.1 0.04 0.015" pos="0 0 -0.045" priority="1"
-            solref="0.005 1" friction="1.0 0.02 0.01"/>
+          <geom type="box" size="0.1 0.0475 0.015" pos="0 0 -0.045" priority="1"
+            solref="0.01 1" friction="1.0 0.02 0.01"/>
         </default>
       </default>
       <site group="5" size="0.01"/>
@@ -94,7 +98,7 @@
                 <body name="left_foot">
                   <joint name="left_ankle_roll" class="ankle_roll" range="-0.5 0.5"/>
                   <inertial pos="0 0 -0.04" mass="0.6" diaginertia="0.0004 0.00208 0.00232"/>
-                  <geom class="visual" type="box" size="0.1 0.04 0.015" pos="0 0 -0.045"
+                  <geom class="visual" type="box" size="0.1 0.0475 0.015" pos="0 0 -0.045"
                     material="left"/>
                   <geom class="visual" type="cylinder" size="0.025 0.02" zaxis="1 0 0"
                     material="joint"/>
@@ -139,7 +143,7 @@
                 <body name="right_foot">
                   <joint name="right_ankle_roll" class="ankle_roll" range="-0.5 0.5"/>
                   <inertial pos="0 0 -0.04" mass="0.6" diaginertia="0.0004 0.00208 0.00232"/>
-                  <geom class="visual" type="box" size="0.1 0.04 0.015" pos="0 0 -0.045"
+                  <geom class="visual" type="box" size="0.1 0.0475 0.015" pos="0 0 -0.045"
                     material="right"/>
                   <geom class="visual" type="cylinder" size="0.025 0.02" zaxis="1 0 0"
                     material="joint"/>
@@ -160,13 +164,13 @@
     <position name="left_hip_roll" joint="left_hip_roll" class="roll"/>
     <position name="left_hip_pitch" joint="left_hip_pitch" class="pitch"/>
     <position name="left_knee" joint="left_knee" class="pitch"/>
-    <position name="left_ankle_pitch" joint="left_ankle_pitch" class="pitch"/>
+    <position name="left_ankle_pitch" joint="left_ankle_pitch" class="ankle_pitch"/>
     <position name="left_ankle_roll" joint="left_ankle_roll" class="ankle_roll"/>
     <position name="right_hip_yaw" joint="right_hip_yaw" class="yaw"/>
     <position name="right_hip_roll" joint="right_hip_roll" class="roll"/>
     <position name="right_hip_pitch" joint="right_hip_pitch" class="pitch"/>
     <position name="right_knee" joint="right_knee" class="pitch"/>
-    <position name="right_ankle_pitch" joint="right_ankle_pitch" class="pitch"/>
+    <position name="right_ankle_pitch" joint="right_ankle_pitch" class="ankle_pitch"/>
     <position name="right_ankle_roll" joint="right_ankle_roll" class="ankle_roll"/>
   </actuator>
 

@@ -13,7 +13,11 @@ from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel, omega_for_height
 from walker.control.lqg import LqrGains, design_lqr, make_kalman_filter
-from walker.control.step_adjustment import landing_offset, predict_end_of_step_dcm
+from walker.control.step_adjustment import (
+    landing_offset,
+    predict_end_of_step_dcm,
+    residual_dcm_error,
+)
 from walker.control.support import SupportPolygon, foot_corners
 from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState, plan_footsteps
 from walker.scenario import Scenario
@@ -30,6 +34,9 @@ class Measurement:
 
     com: NDArray[np.float64]  # measured COM position [m], (2,)
     dcm: NDArray[np.float64]  # measured DCM [m], (2,)
+    zmp: NDArray[np.float64] | None = None  # ZMP measured over the last control period [m]
+    # ZMP minus CMP from the centroidal angular momentum the LIPM ignores (0 for a LIPM) [m]
+    zmp_offset: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)
@@ -87,8 +94,12 @@ class WalkingController:
             k: self.nominal_plan.dcm[k * tpp + land_row] for k in range(1, g.steps + 1)
         }
         self.n_ticks = self.planner.total_ticks(self.footsteps)
-        self._foot_length = scenario.robot.foot_length
-        self._foot_width = scenario.robot.foot_width
+        # the desired ZMP is kept this far inside the soles: what the LIPM does not model
+        # (swing-leg momentum, servo dynamics) moves the real ZMP around it
+        margin = 2.0 * c.support_margin
+        self._foot_length = scenario.robot.foot_length - margin
+        self._foot_width = scenario.robot.foot_width - margin
+        self._ankle_reach = 0.5 * np.array([self._foot_length, self._foot_width])
         self._horizon = c.horizon_phases
         self.plan: Plan = self.planner.plan(self.footsteps, 0, self._horizon)
         start = self.footsteps.support(0)
@@ -103,7 +114,8 @@ class WalkingController:
             for i in range(2)
         ]
         self._integral = np.zeros(2)
-        self._last_zmp: NDArray[np.float64] | None = None
+        self._last_cmp: NDArray[np.float64] | None = None
+        self._com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
         self._polygon_key: tuple[int, int] | None = None
         self._polygon: SupportPolygon | None = None
         self._shift = np.zeros(2)  # committed footstep shift of earlier steps
@@ -155,8 +167,13 @@ class WalkingController:
             self._offset = np.zeros(2)
             self._offset_step = phase
         support = self.footsteps.support(phase)
-        predicted = predict_end_of_step_dcm(dcm_est, support, time_left, self.omega)  # eq. (11)
-        error = predicted - (self._nominal_end_dcm[phase] + self._shift)
+        if sa.prediction == "support":
+            predicted = predict_end_of_step_dcm(dcm_est, support, time_left, self.omega)  # eq. (11)
+            error = predicted - (self._nominal_end_dcm[phase] + self._shift)
+        else:  # what the ankle cannot absorb of the present DCM error
+            error = residual_dcm_error(
+                dcm_est - self.plan.dcm[row], self._ankle_reach, time_left, self.omega
+            )
         offset = landing_offset(error, sa.margin, sa.slope, np.asarray(sa.max_offset))
         # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
         side = int(self.footsteps.swing_side[phase - 1])
@@ -175,6 +192,25 @@ class WalkingController:
         self._replan(tick, phase, swing)
         return True
 
+    def _next_com_command(
+        self, est: NDArray[np.float64], cmp_desired: NDArray[np.float64], row: int
+    ) -> NDArray[np.float64]:
+        """The commanded [COM; DCM] (state, plane) one control period ahead.
+
+        With feedback: the LIPM (eq. 3) under the desired CMP, from the previous command pulled a
+        fraction ``command_sync`` toward the current estimate. The command keeps its own state so
+        that the accelerations it asks for accumulate even though the robot follows with a lag,
+        and the pull keeps it from drifting away from the real robot (which would make the servos
+        fight the dynamics). Without feedback: the planned COM and DCM, replayed.
+        """
+        c = self.scenario.controller
+        if not c.feedback:
+            nxt_row = min(row + 1, self.plan.time.size - 1)
+            return np.stack([self.plan.com[nxt_row], self.plan.dcm[nxt_row]])
+        start = est.T if self._com_command is None else self._com_command
+        start = start + c.command_sync * (est.T - start)
+        return self.model.a_discrete @ start + self.model.b_discrete @ cmp_desired[None, :]
+
     # -- the control law ------------------------------------------------------------------------
     def update(self, tick: int, measurement: Measurement) -> Command:
         """One control tick: estimate, (re-plan), LQR, clip, predict the COM."""
@@ -185,11 +221,16 @@ class WalkingController:
             self._replan(tick, phase, None)
         if tick >= self.plan.last_tick:
             raise RuntimeError(f"tick {tick} is beyond the plan ({self.plan.last_tick} ticks)")
-        # Kalman filter: predict with the ZMP applied last tick, then correct.
+        # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
+        # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
+        offset = np.zeros(2) if measurement.zmp_offset is None else measurement.zmp_offset
+        u_prev = self._last_cmp
+        if c.kalman_input == "measured" and measurement.zmp is not None and u_prev is not None:
+            u_prev = measurement.zmp - offset
         est = np.empty((2, 2))
         for i, kf in enumerate(self._kf):
-            if self._last_zmp is not None:
-                kf.predict(u=np.array([[self._last_zmp[i]]]))
+            if u_prev is not None:
+                kf.predict(u=np.array([[u_prev[i]]]))
             kf.update(np.array([[measurement.com[i]], [measurement.dcm[i]]]))
             est[i] = kf.x[:, 0]
         adjusted = self._adjust(tick, phase, self.plan.row(tick), est[:, 1])
@@ -209,10 +250,12 @@ class WalkingController:
         outside = not polygon.contains(demand)
         if c.feedback and c.integrator and not outside:  # conditional integration: no wind-up
             self._integral += self.dt * err[:, 1]
-        self._last_zmp = desired
-        nxt = (
-            self.model.a_discrete @ est.T + self.model.b_discrete @ desired[None, :]
-        )  # (2 states, plane)
+        # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
+        # with the CMP, which is the desired ZMP less the angular-momentum offset.
+        cmp_desired = desired - offset
+        self._last_cmp = cmp_desired
+        self._com_command = self._next_com_command(est, cmp_desired, row)
+        nxt = self._com_command
         return Command(
             tick=tick,
             time=tick * self.dt,

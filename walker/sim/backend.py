@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -23,6 +23,8 @@ class TrueState:
     zmp: NDArray[np.float64]  # ZMP acting over the last control period [m], (2,)
     left_foot: NDArray[np.float64]  # sole centre [m], (3,)
     right_foot: NDArray[np.float64]
+    # ZMP minus CMP: what the centroidal angular momentum adds to the ZMP (0 for a LIPM) [m], (2,)
+    zmp_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
 
 
 class Backend(Protocol):

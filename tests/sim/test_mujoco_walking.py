@@ -1,0 +1,107 @@
+"""The full-body biped in MuJoCo, closed loop: the issue's acceptance figures, measured."""
+
+import numpy as np
+import pytest
+
+from walker import bundled_scenarios, load_scenario, run
+from walker.control import SupportPolygon, foot_corners
+from walker.scenario import Push
+from walker.sim import PushSchedule
+from walker.sim.mujoco_backend import PAYLOAD_HEIGHT, MujocoBackend
+
+LANDING_LIMIT = 0.01  # [m] every foot lands within 1 cm of its planned point
+DCM_RMS_LIMIT = 0.01  # [m] per plane
+COP_TOLERANCE = 1e-3  # [m] contact-point CoP vs the hull of the soles
+COM_HEIGHT_TOLERANCE = 0.01  # [m]
+
+
+@pytest.fixture(scope="module")
+def ten_steps():
+    return run(load_scenario("ten_steps"), "mujoco")
+
+
+@pytest.mark.slow
+def test_ten_steps_walks_on_the_full_body_and_lands_every_foot_within_a_centimetre(ten_steps):
+    s = ten_steps.summary
+    assert s["status"] == "ok", s["failure_reason"]
+    assert s["steps_taken"] == 10
+    assert len(s["landing_errors_m"]) == 10
+    assert max(s["landing_errors_m"]) < LANDING_LIMIT
+    assert s["rms_dcm_error_m"]["x"] < DCM_RMS_LIMIT
+    assert s["rms_dcm_error_m"]["y"] < DCM_RMS_LIMIT
+    assert np.isfinite(s["rms_zmp_measured_vs_desired_m"]["x"])
+
+
+@pytest.mark.slow
+def test_the_measured_zmp_stays_inside_the_feet_in_contact(ten_steps):
+    log = ten_steps.log
+    for i in range(0, log["time"].size, 5):
+        feet = []
+        swing = log["swing_side"][i]
+        if swing != 1:
+            feet.append(foot_corners(log["left_foot"][i, :2], 0.2, 0.095))
+        if swing != -1:
+            feet.append(foot_corners(log["right_foot"][i, :2], 0.2, 0.095))
+        hull = SupportPolygon.from_points(
+            np.vstack(
+                feet
+                + [
+                    foot_corners(log["left_foot"][i, :2], 0.2, 0.095),
+                    foot_corners(log["right_foot"][i, :2], 0.2, 0.095),
+                ]
+            )
+        )
+        assert hull.distance_outside(log["zmp_measured"][i]) < COP_TOLERANCE
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(bundled_scenarios()))
+def test_every_bundled_scenario_completes_on_the_full_body(name):
+    s = run(load_scenario(name), "mujoco").summary
+    assert s["status"] == "ok", s["failure_reason"]
+    assert s["steps_taken"] == s["steps_planned"]
+    if name == "step_adjust_push_120":
+        assert s["step_adjustments"]["steps_adjusted"]
+
+
+def test_a_push_at_the_com_is_a_force_on_the_base_with_the_torque_that_moves_it_to_the_com():
+    s = load_scenario("ten_steps")
+    b = MujocoBackend(s)
+    sched = PushSchedule(
+        (Push(time=0.0, duration=0.01, force=(100.0, -20.0, 0.0)),), s.simulation.dt
+    )
+    b._apply_pushes(sched)
+    d, base = b.data, b._base
+    wrench = d.xfrc_applied[base]
+    np.testing.assert_allclose(wrench[:3], [100.0, -20.0, 0.0])
+    lever = d.subtree_com[base] - d.xipos[base]
+    np.testing.assert_allclose(wrench[3:], np.cross(lever, [100.0, -20.0, 0.0]), atol=1e-12)
+    b._step = 10  # past the 10-step window
+    b._apply_pushes(sched)
+    assert not np.any(d.xfrc_applied)
+    assert sched.windows[0].impulse[0] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_the_com_height_error_scenario_carries_a_payload_that_lifts_the_real_com_to_1_2_m():
+    s = load_scenario("com_height_error")
+    b = MujocoBackend(s)
+    com = b.data.subtree_com[b._base]
+    assert com[2] == pytest.approx(1.2, abs=COM_HEIGHT_TOLERANCE)
+    assert b.payload_mass > 0 and b.model.body("payload").id > 0
+    assert b.data.xipos[b.model.body("payload").id][2] == pytest.approx(PAYLOAD_HEIGHT, abs=0.02)
+
+
+@pytest.mark.slow
+def test_a_push_far_beyond_the_bound_ends_the_full_body_run_as_a_fall():
+    s = run(load_scenario("push_forward_90", ["pushes.0.force=[3000,0,0]"]), "mujoco").summary
+    assert s["status"] == "fell" and s["fell"]
+    assert 2.5 < s["fall_time_s"] < 6.0
+
+
+@pytest.mark.slow
+def test_the_full_body_run_is_deterministic():
+    sets = ["gait.steps=2", "simulation.settle_time=0.5"]
+    a = run(load_scenario("noise", sets), "mujoco", seed=3).log
+    b = run(load_scenario("noise", sets), "mujoco", seed=3).log
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key])

@@ -1,0 +1,351 @@
+"""The full-body backend: the biped in MuJoCo, driven through whole-body IK and position servos.
+
+Per control period: the command's COM, feet and torso targets go through Pinocchio IK to joint
+targets; the position actuators get those targets (with velocity feed-forward so the actuators'
+damping does not lag the motion), ramped over the physics steps of the period. Sensing reads the
+whole-body COM and its velocity (``subtree_com``/``subtree_linvel`` of the base), the ZMP from the
+foot-floor contact forces averaged over the period, and the sole sites.
+
+Fall: any robot geom other than the two foot boxes touches the floor, or the base drops below
+``MIN_BASE_HEIGHT``. Divergence: a non-finite state or any MuJoCo warning.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.control import GRAVITY, Command
+from walker.errors import IKError, ModelError
+from walker.kinematics import JOINT_NAMES
+from walker.kinematics.whole_body import CommandKinematics
+from walker.paths import MODEL_DIR
+from walker.scenario import Scenario
+from walker.sim.backend import TrueState
+from walker.sim.push import PushSchedule
+
+__all__ = ["MujocoBackend", "MIN_BASE_HEIGHT", "PAYLOAD_HEIGHT"]
+
+SCENE = MODEL_DIR / "biped" / "scene.xml"
+ROBOT = MODEL_DIR / "biped" / "biped.xml"
+BASE_BODY = "pelvis"
+MIN_BASE_HEIGHT = 0.6  # [m]; the base is at 0.92 m standing at home
+PAYLOAD_HEIGHT = 1.6  # [m] above the floor at home: a load carried on the head
+SETTLE_TIME = 2.0  # [s] standing still on the home targets before t = 0
+STANCE_LATCH_TICKS = 10  # control ticks after touch-down before a stance foot's position is held
+COP_MARGIN = 0.005  # [m]: CoP targets stay this far inside the sole
+MIN_STANCE_FORCE = 50.0  # [N]: a supporting foot carrying less keeps its ankle position servo
+LOAD_GAIN = 1e-5  # [m / (N s)]: foot height change per load-difference error, double support
+LOAD_DECAY = 0.9  # per tick, outside double support
+HEIGHT_LIMIT = 0.01  # [m]
+IK_FAILURE_TIME = 2.0  # [s] of consecutive unreachable IK targets before the run ends ik_failed
+PAYLOAD_TOLERANCE = 0.005  # [m]: robot.com_height this close to the model's means no payload
+
+
+def _payload_mass(robot_mass: float, robot_com: float, target_com: float) -> float:
+    """Mass at PAYLOAD_HEIGHT that lifts the whole-body COM from robot_com to target_com [kg]."""
+    if abs(target_com - robot_com) < PAYLOAD_TOLERANCE:
+        return 0.0
+    if not robot_com < target_com < PAYLOAD_HEIGHT:
+        raise ModelError(
+            f"robot.com_height {target_com} m: a head payload can only raise the COM to between "
+            f"{robot_com:.3f} m and {PAYLOAD_HEIGHT} m"
+        )
+    return robot_mass * (target_com - robot_com) / (PAYLOAD_HEIGHT - target_com)
+
+
+class MujocoBackend:
+    """reset / step / measure on the full-body biped."""
+
+    name = "mujoco"
+
+    def __init__(self, scenario: Scenario, scene: Path = SCENE, robot: Path = ROBOT) -> None:
+        self.scenario = scenario
+        spec = mujoco.MjSpec.from_file(str(scene))
+        base_model = spec.compile()
+        home = base_model.key("home").id
+        data = mujoco.MjData(base_model)
+        mujoco.mj_resetDataKeyframe(base_model, data, home)
+        mujoco.mj_forward(base_model, data)
+        robot_mass = float(base_model.body_subtreemass[base_model.body(BASE_BODY).id])
+        robot_com = data.subtree_com[base_model.body(BASE_BODY).id].copy()
+        # The real robot may carry an unknown payload (robot.com_height differs from the model's):
+        # the controller and the IK never hear of it.
+        self.payload_mass = _payload_mass(
+            robot_mass, float(robot_com[2]), scenario.robot.com_height
+        )
+        if self.payload_mass > 0:
+            base_pos = data.xpos[base_model.body(BASE_BODY).id]
+            body = spec.body(BASE_BODY).add_body(
+                name="payload",
+                pos=[
+                    robot_com[0] - base_pos[0],
+                    robot_com[1] - base_pos[1],
+                    PAYLOAD_HEIGHT - base_pos[2],
+                ],
+            )
+            # the model computes no inertia from geoms: give the payload an explicit one (a
+            # 0.16 x 0.16 x 0.1 m box)
+            body.explicitinertial = True
+            body.mass = self.payload_mass
+            body.ipos = [0.0, 0.0, 0.0]
+            half = np.array([0.08, 0.08, 0.05])
+            body.inertia = self.payload_mass / 3.0 * (half[[1, 0, 0]] ** 2 + half[[2, 2, 1]] ** 2)
+            body.add_geom(
+                type=mujoco.mjtGeom.mjGEOM_BOX, size=half, rgba=[0.9, 0.6, 0.1, 1],
+                contype=0, conaffinity=0, group=2,
+            )  # fmt: skip
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.dt = m.opt.timestep
+        if abs(self.dt - scenario.simulation.dt) > 1e-12:
+            raise ModelError(
+                f"{scene}: timestep {self.dt} s differs from simulation.dt {scenario.simulation.dt} s"
+            )
+        self.substeps = int(round(scenario.controller.control_dt / self.dt))
+        self._base = m.body(BASE_BODY).id
+        self._home = m.key("home").id
+        self._actuators = np.array([m.actuator(n).id for n in JOINT_NAMES])
+        self._qpos_index = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
+        self._dof_index = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
+        kp = m.actuator_gainprm[self._actuators, 0]
+        kv = -m.actuator_biasprm[self._actuators, 2]
+        self._kp, self._kv = kp, kv
+        self._ff_gain = (
+            kv / kp
+        )  # ctrl = q + (kv/kp) qdot_des gives kp (q_des - q) + kv (qd_des - qd)
+        self._mass = float(m.body_subtreemass[self._base])
+        self._floor = m.geom("floor").id
+        self._feet = {m.geom("left_foot_collision").id, m.geom("right_foot_collision").id}
+        self._joint_ids = np.array([m.joint(n).id for n in JOINT_NAMES])
+        self._ankle_joints = {1: (4, 5), -1: (10, 11)}  # ankle pitch, roll (JOINT_NAMES order)
+        self._ankle_sites = {1: m.site("left_ankle").id, -1: m.site("right_ankle").id}
+        self._sole_sites = {1: m.site("left_sole").id, -1: m.site("right_sole").id}
+        size = m.geom_size[m.geom("left_foot_collision").id]
+        self._foot_half_length, self._foot_half_width = float(size[0]), float(size[1])
+        self._left_foot_geom = m.geom("left_foot_collision").id
+        self._foot_force = {1: np.zeros(3), -1: np.zeros(3)}
+        self._left_sole = m.site("left_sole").id
+        self._right_sole = m.site("right_sole").id
+        self._ctrl_low = m.actuator_ctrlrange[self._actuators, 0]
+        self._ctrl_high = m.actuator_ctrlrange[self._actuators, 1]
+        self.kinematics = CommandKinematics(robot)
+        self._force = np.zeros(6)
+        self.reset()
+
+    # -- interface -----------------------------------------------------------------------------
+    def reset(self) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, self._home)
+        # Let the robot settle on its servos at the home targets before the walk starts, so the
+        # controller does not begin with the drop onto the floor and the servo sag.
+        d.ctrl[self._actuators] = d.qpos[self._qpos_index]
+        for _ in range(int(round(SETTLE_TIME / self.dt))):
+            mujoco.mj_step(m, d)
+        d.time = 0.0
+        mujoco.mj_forward(m, d)
+        self._q_target = d.ctrl[self._actuators].copy()
+        self.kinematics.reset()
+        self._step = 0
+        self._zmp = d.subtree_com[self._base][:2].copy()
+        self._failure: tuple[str, str] | None = None
+        self._stance: dict[int, NDArray[np.float64] | None] = {1: None, -1: None}
+        mujoco.mj_subtreeVel(m, d)
+        self._momentum = d.subtree_angmom[self._base].copy()
+        self._zmp_offset = np.zeros(2)
+        self._height_diff = 0.0  # left sole target height minus right [m]
+        self.ik_failures = 0
+        self._ik_misses = 0
+        self._stance_ticks = {1: STANCE_LATCH_TICKS, -1: STANCE_LATCH_TICKS}
+
+    def step(self, command: Command, pushes: PushSchedule) -> None:
+        m, d = self.model, self.data
+        # A stance foot is held where it really is, so that small slips and landing errors do not
+        # accumulate into the COM placement. Its position is latched once it has settled
+        # (STANCE_LATCH_TICKS after touch-down); until then it keeps the swing's landing target.
+        held = {}
+        for side, site in ((1, self._left_sole), (-1, self._right_sole)):
+            if command.swing_side == side:
+                self._stance_ticks[side] = 0
+                self._stance[side] = None
+                continue
+            self._stance_ticks[side] += 1
+            if self._stance[side] is None and self._stance_ticks[side] >= STANCE_LATCH_TICKS:
+                self._stance[side] = np.array([*d.site_xpos[site][:2], 0.0])
+            held[side] = self._stance[side]
+        # Double support: the load split between the feet follows the desired ZMP through the
+        # feet's heights (a foot pressed down takes more of the weight).
+        self._load_split_control(command)
+        for side in (1, -1):
+            if held.get(side) is not None:
+                held[side] = held[side] + np.array([0.0, 0.0, side * 0.5 * self._height_diff])
+        try:
+            q_new = self.kinematics.solve(command, held.get(1), held.get(-1))
+            self._ik_misses = 0
+        except IKError as exc:
+            # Unreachable targets: hold the last joint targets and let the physics go on, so a
+            # robot that is falling is reported as fallen; persistent misses end the run.
+            self.ik_failures += 1
+            self._ik_misses += 1
+            if self._ik_misses * self.substeps * self.dt >= IK_FAILURE_TIME:
+                self._failure = ("ik_failed", str(exc))
+                return
+            q_new = self._q_target
+        period = self.substeps * self.dt
+        qdot = (q_new - self._q_target) / period
+        q_old = self._q_target
+        moment = np.zeros(2)
+        fz_sum = 0.0
+        for i in range(self.substeps):
+            q = q_old + (q_new - q_old) * (i + 1) / self.substeps
+            ctrl = q + self._ff_gain * qdot
+            self._ankle_torque_ctrl(ctrl, command.zmp_desired, command.swing_side)
+            d.ctrl[self._actuators] = np.clip(ctrl, self._ctrl_low, self._ctrl_high)
+            self._apply_pushes(pushes)
+            mujoco.mj_step(m, d)
+            self._step += 1
+            mz, fz, bad = self._contacts()
+            self._foot_force = self._foot_force_acc
+            moment += mz
+            fz_sum += fz
+            if bad is not None:
+                self._failure = ("fell", f"{bad} touched the floor")
+                break
+        d.xfrc_applied[self._base] = 0.0
+        self._q_target = q_new
+        # What the centroidal angular momentum adds to the ZMP: (-Ldot_y, Ldot_x) / (m g).
+        mujoco.mj_subtreeVel(m, d)
+        momentum = d.subtree_angmom[self._base].copy()
+        rate = (momentum - self._momentum) / period
+        self._momentum = momentum
+        self._zmp_offset = np.array([-rate[1], rate[0]]) / (self._mass * GRAVITY)
+        if fz_sum > 1e-9:
+            self._zmp = moment / fz_sum
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            self._failure = ("diverged", "the MuJoCo state is not finite")
+        elif any(d.warning[i].number for i in range(len(d.warning))):
+            which = [
+                mujoco.mjtWarning(i).name for i in range(len(d.warning)) if d.warning[i].number
+            ]
+            self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
+        elif self._failure is None and d.xpos[self._base][2] < MIN_BASE_HEIGHT:
+            self._failure = ("fell", f"the base dropped below {MIN_BASE_HEIGHT} m")
+
+    def measure(self) -> TrueState:
+        m, d = self.model, self.data
+        mujoco.mj_subtreeVel(m, d)
+        return TrueState(
+            d.subtree_com[self._base][:2].copy(),
+            d.subtree_linvel[self._base][:2].copy(),
+            self._zmp.copy(),
+            d.site_xpos[self._left_sole].copy(),
+            d.site_xpos[self._right_sole].copy(),
+            self._zmp_offset.copy(),
+        )
+
+    def failure(self) -> tuple[str, str] | None:
+        return self._failure
+
+    @property
+    def qpos(self) -> NDArray[np.float64]:
+        return self.data.qpos.copy()
+
+    # -- internals -------------------------------------------------------------------------------
+    def _apply_pushes(self, pushes: PushSchedule) -> None:
+        d = self.data
+        d.xfrc_applied[:] = 0.0
+        for w in pushes.active(self._step):
+            body = self._base if w.point == "com" else self.model.body(w.point).id
+            self._force[:3] = w.force
+            self._force[3:] = 0.0
+            if w.point == "com":
+                # xfrc_applied acts at the body's COM; add the torque that moves the point of
+                # application to the whole-body COM.
+                lever = d.subtree_com[self._base] - d.xipos[body]
+                self._force[3:] = np.cross(lever, w.force)
+            d.xfrc_applied[body] += self._force
+
+    def _load_split_control(self, command: Command) -> None:
+        """Integrate the left-minus-right foot height from the error of the load difference."""
+        if command.swing_side != 0 or LOAD_GAIN <= 0:
+            self._height_diff *= LOAD_DECAY
+            return
+        d = self.data
+        f_left, f_right = self._foot_force[1][2], self._foot_force[-1][2]
+        total = f_left + f_right
+        if total < MIN_STANCE_FORCE:
+            return
+        c_left = d.site_xpos[self._sole_sites[1]][:2]
+        c_right = d.site_xpos[self._sole_sites[-1]][:2]
+        axis = c_left - c_right
+        share = float(np.clip((command.zmp_desired - c_right) @ axis / (axis @ axis), 0.0, 1.0))
+        want = (2.0 * share - 1.0) * total  # desired F_left - F_right
+        got = f_left - f_right
+        period = self.substeps * self.dt
+        self._height_diff = float(
+            np.clip(
+                self._height_diff + LOAD_GAIN * period * (got - want), -HEIGHT_LIMIT, HEIGHT_LIMIT
+            )
+        )
+
+    def _ankle_torque_ctrl(
+        self, ctrl: NDArray[np.float64], zmp: NDArray[np.float64], swing: int
+    ) -> None:
+        """Make the loaded feet's ankle servos put the centre of pressure at ``zmp``.
+
+        Each loaded foot i carries the vertical force F_i it carries (set by the posture); the total
+        CoP is sum F_i c_i / sum F_i. Shifting every foot's CoP c_i by the same offset from its
+        centre moves the total by that offset, so the offset is zmp minus the load-weighted centre.
+        The ground force F acting at c has the moment (c - a) x F about the ankle a; the ankle
+        joints supply its opposite. A position servo gives kp (ctrl - q) - kv qdot, so
+        ctrl = q + (tau + kv qdot) / kp makes it a torque source.
+        """
+        d = self.data
+        loaded = [s for s in (1, -1) if self._foot_force[s][2] > MIN_STANCE_FORCE]
+        loaded = [s for s in loaded if s != swing]  # a swing foot keeps its position servo
+        if not loaded:
+            return
+        centres = {s: d.site_xpos[self._sole_sites[s]][:2] for s in loaded}
+        total = sum(self._foot_force[s][2] for s in loaded)
+        nominal = sum(self._foot_force[s][2] * centres[s] for s in loaded) / total
+        offset = zmp - nominal
+        half = np.array([self._foot_half_length, self._foot_half_width]) - COP_MARGIN
+        for s in loaded:
+            cop = np.array([*(centres[s] + np.clip(offset, -half, half)), 0.0])
+            moment = np.cross(cop - d.site_xpos[self._ankle_sites[s]], self._foot_force[s])
+            for a in self._ankle_joints[s]:
+                tau = -moment @ d.xaxis[self._joint_ids[a]]
+                q, qd = d.qpos[self._qpos_index[a]], d.qvel[self._dof_index[a]]
+                ctrl[a] = q + (tau + self._kv[a] * qd) / self._kp[a]
+
+    def _contacts(self) -> tuple[NDArray[np.float64], float, str | None]:
+        """Sum of x*fz (moment) and fz over foot-floor contacts; the name of a non-foot toucher."""
+        m, d = self.model, self.data
+        moment = np.zeros(2)
+        fz = 0.0
+        wrench = np.zeros(6)
+        self._foot_force_acc = {1: np.zeros(3), -1: np.zeros(3)}
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if self._floor not in (g1, g2):
+                continue
+            other = g2 if g1 == self._floor else g1
+            if other not in self._feet:
+                return moment, fz, m.geom(other).name or f"geom {other}"
+            mujoco.mj_contactForce(m, d, i, wrench)
+            # contact frame rows are the axes in world coordinates; the force acts on geom2
+            world = c.frame.reshape(3, 3).T @ wrench[:3]
+            if g1 == self._floor:  # make it the floor's force on the foot
+                world = -world
+            world = -world if world[2] < 0 else world
+            side = 1 if other == self._left_foot_geom else -1
+            self._foot_force_acc[side] += world
+            f = abs(world[2])
+            moment += f * c.pos[:2]
+            fz += f
+        return moment, fz, None
