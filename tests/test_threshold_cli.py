@@ -64,7 +64,8 @@ def test_two_jobs_give_the_same_threshold_as_one(forward_runs):
     one, two = forward_runs[1][0], forward_runs[2][0]
     assert two["max_force_n"] == one["max_force_n"]
     assert two["survived_at_max"] and two["fell_at_max_plus_resolution"]
-    assert two["rounds"] < one["rounds"]  # really parallel: fewer rounds of simulations
+    # How many rounds the parallel search needs depends on which worker finishes first, i.e. on
+    # the machine's load: that is a speed figure, measured in benchmarks/, not asserted here.
 
 
 def test_a_scenario_that_falls_unpushed_reports_no_threshold_and_exits_one(tmp_path):

@@ -22,6 +22,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
+from walker.atomic import atomic_write_bytes
 from walker.errors import BackendUnavailableError, WalkerError
 from walker.plots import (
     COLOURS,
@@ -32,7 +33,6 @@ from walker.plots import (
     shade_pushes,
     top_view,
 )
-from walker.results import atomic_write_bytes
 from walker.runner import BACKENDS, RunResult, make_backend, run
 from walker.scenario import Scenario, load_scenario
 

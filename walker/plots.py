@@ -15,8 +15,6 @@ renamed, so a reader sees either the old picture or the whole new one.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -26,6 +24,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from numpy.typing import NDArray
+
+from walker.atomic import atomic_path
 
 __all__ = [
     "write_run_plots", "save_figure", "support_bounds", "plot_quantity", "plot_support",
@@ -55,15 +55,8 @@ ADJUSTED_TOLERANCE_M = 1e-4
 def save_figure(fig: Figure, path: Path) -> Path:
     """Save ``fig`` as PNG at ``path`` atomically (temporary file in the same directory, rename)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=DPI)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=DPI)
     return path
 
 

@@ -146,12 +146,12 @@ class StepAdjustment:
     margin: float = _f(0.025, 0.0, 1.0, doc="compliance margin [m]")
     slope: float = _f(1.2, 0.0, 10.0, doc="offset per metre of DCM error beyond the margin")
     max_offset: tuple[float, float] = _f(
-        (0.15, 0.1), 0.0, 1.0, length=2, doc="reach limit x, y [m]"
+        (0.1, 0.1), 0.0, 1.0, length=2, doc="reach limit x, y [m]: a 0.2 m step grows to 0.3 m"
     )
     lock_time: float = _f(0.1, 0.0, 5.0, doc="no changes this close to touch-down [s]")
     min_foot_separation: float = _f(0.09, 0.0, 1.0, doc="min lateral gap of foot centres [m]")
     prediction: str = _f(
-        "support",
+        "ankle",
         choices=("support", "ankle"),
         doc="end-of-step error: eq. 11 with the ZMP on the stance foot, or what the ankle cannot absorb",
     )

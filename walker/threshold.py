@@ -527,7 +527,7 @@ def _result(
 # -- output ------------------------------------------------------------------------------------
 def write_json_atomic(path: Path, data: dict) -> None:
     """Write ``data`` as JSON to a temporary file beside ``path`` and rename it into place."""
-    from walker.results import atomic_write_bytes
+    from walker.atomic import atomic_write_bytes
 
     atomic_write_bytes(Path(path), (json.dumps(data, indent=2) + "\n").encode())
 

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.atomic import atomic_path
 from walker.errors import BackendUnavailableError, ScenarioError, WalkerError
 from walker.paths import MODEL_DIR
 
@@ -251,36 +252,30 @@ def _render_here(
         diff = np.asarray(log["footsteps_final"]) - np.asarray(log["footsteps_planned"])
         moved = np.linalg.norm(diff, axis=1) > ADJUSTED_TOLERANCE_M
     log = {"footsteps_planned": np.zeros((0, 2)), **log}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".tmp.mp4", dir=path.parent)
-    os.close(fd)
     bar = _Progress(len(rows), progress)
     t0 = time.perf_counter()
     try:
-        writer = imageio.get_writer(
-            tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
-            quality=None, macro_block_size=2, ffmpeg_log_level="error",
-            ffmpeg_params=["-preset", "veryfast", "-crf", "23"],
-        )  # fmt: skip
-        try:
-            scn = renderer.scene
-            for i, row in enumerate(rows):
-                data.qpos[:] = qpos[row]
-                mujoco.mj_forward(model, data)
-                com3 = data.subtree_com[body].copy()
-                cam.lookat[:] = (com3[0], com3[1], CAMERA_LOOKAT_HEIGHT_M)
-                renderer.update_scene(data, cam, opt)
-                scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-                scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-                _draw_markers(scn, mujoco, log, row, i / fps, com3, foot, moved)
-                writer.append_data(renderer.render())
-                bar.update(i + 1)
-        finally:
-            writer.close()
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with atomic_path(path, suffix=".tmp.mp4") as tmp:
+            writer = imageio.get_writer(
+                tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264", pixelformat="yuv420p",
+                quality=None, macro_block_size=2, ffmpeg_log_level="error",
+                ffmpeg_params=["-preset", "veryfast", "-crf", "23"],
+            )  # fmt: skip
+            try:
+                scn = renderer.scene
+                for i, row in enumerate(rows):
+                    data.qpos[:] = qpos[row]
+                    mujoco.mj_forward(model, data)
+                    com3 = data.subtree_com[body].copy()
+                    cam.lookat[:] = (com3[0], com3[1], CAMERA_LOOKAT_HEIGHT_M)
+                    renderer.update_scene(data, cam, opt)
+                    scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+                    scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+                    _draw_markers(scn, mujoco, log, row, i / fps, com3, foot, moved)
+                    writer.append_data(renderer.render())
+                    bar.update(i + 1)
+            finally:
+                writer.close()
     finally:
         renderer.close()
     wall = time.perf_counter() - t0

@@ -59,3 +59,20 @@ def test_walker_list_names_every_bundled_scenario_with_its_description(tmp_path)
     lines = r.stdout.strip().splitlines()
     assert any(line.startswith("ten_steps ") and "ten-step" in line for line in lines)
     assert len(lines) >= 10
+
+
+@pytest.mark.slow
+def test_walker_run_with_video_writes_an_mp4_of_the_full_body_run(tmp_path):
+    import imageio
+
+    sets = ["--set", "gait.steps=1", "--set", "simulation.settle_time=0.5"]
+    r = _walker(
+        ["run", "ten_steps", *sets, "--no-plots", "--video", "walk.mp4", "--out", "o"], tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    reader = imageio.get_reader(tmp_path / "walk.mp4")
+    frames = sum(1 for _ in reader)
+    assert reader.get_meta_data()["codec"] == "h264"
+    assert abs(frames - summary["sim_time_s"] * 30) <= 1
+    assert not (tmp_path / "o" / "footsteps.png").exists()  # --no-plots

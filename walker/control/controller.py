@@ -171,9 +171,10 @@ class WalkingController:
             predicted = predict_end_of_step_dcm(dcm_est, support, time_left, self.omega)  # eq. (11)
             error = predicted - (self._nominal_end_dcm[phase] + self._shift)
         else:  # what the ankle cannot absorb of the present DCM error
-            error = residual_dcm_error(
-                dcm_est - self.plan.dcm[row], self._ankle_reach, time_left, self.omega
-            )
+            # against the nominal plan (shifted by earlier steps' offsets), not the re-planned one,
+            # which this very adjustment moves
+            nominal = self.nominal_plan.dcm[tick] + self._shift
+            error = residual_dcm_error(dcm_est - nominal, self._ankle_reach, time_left, self.omega)
         offset = landing_offset(error, sa.margin, sa.slope, np.asarray(sa.max_offset))
         # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
         side = int(self.footsteps.swing_side[phase - 1])

@@ -41,6 +41,8 @@ MIN_STANCE_FORCE = 50.0  # [N]: a supporting foot carrying less keeps its ankle 
 LOAD_GAIN = 1e-5  # [m / (N s)]: foot height change per load-difference error, double support
 LOAD_DECAY = 0.9  # per tick, outside double support
 HEIGHT_LIMIT = 0.01  # [m]
+DOUBLE_SUPPORT_ANKLES = "torque"  # or "position": stiff ankles while both feet support
+BLEND_TICKS = 1  # control ticks over which an ankle servo changes between position and torque mode
 IK_FAILURE_TIME = 2.0  # [s] of consecutive unreachable IK targets before the run ends ik_failed
 PAYLOAD_TOLERANCE = 0.005  # [m]: robot.com_height this close to the model's means no payload
 
@@ -159,6 +161,7 @@ class MujocoBackend:
         self._zmp_offset = np.zeros(2)
         self._height_diff = 0.0  # left sole target height minus right [m]
         self.ik_failures = 0
+        self._torque_weight = {1: 0.0, -1: 0.0}
         self._ik_misses = 0
         self._stance_ticks = {1: STANCE_LATCH_TICKS, -1: STANCE_LATCH_TICKS}
 
@@ -307,6 +310,11 @@ class MujocoBackend:
         d = self.data
         loaded = [s for s in (1, -1) if self._foot_force[s][2] > MIN_STANCE_FORCE]
         loaded = [s for s in loaded if s != swing]  # a swing foot keeps its position servo
+        step = 1.0 / (BLEND_TICKS * self.substeps)
+        torque_feet = loaded if (swing != 0 or DOUBLE_SUPPORT_ANKLES == "torque") else []
+        for s in (1, -1):
+            goal = 1.0 if s in torque_feet else 0.0
+            self._torque_weight[s] += float(np.clip(goal - self._torque_weight[s], -step, step))
         if not loaded:
             return
         centres = {s: d.site_xpos[self._sole_sites[s]][:2] for s in loaded}
@@ -320,7 +328,8 @@ class MujocoBackend:
             for a in self._ankle_joints[s]:
                 tau = -moment @ d.xaxis[self._joint_ids[a]]
                 q, qd = d.qpos[self._qpos_index[a]], d.qvel[self._dof_index[a]]
-                ctrl[a] = q + (tau + self._kv[a] * qd) / self._kp[a]
+                w = self._torque_weight[s]
+                ctrl[a] = (1.0 - w) * ctrl[a] + w * (q + (tau + self._kv[a] * qd) / self._kp[a])
 
     def _contacts(self) -> tuple[NDArray[np.float64], float, str | None]:
         """Sum of x*fz (moment) and fz over foot-floor contacts; the name of a non-foot toucher."""
