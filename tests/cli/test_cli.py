@@ -76,3 +76,11 @@ def test_walker_run_with_video_writes_an_mp4_of_the_full_body_run(tmp_path):
     assert reader.get_meta_data()["codec"] == "h264"
     assert abs(frames - summary["sim_time_s"] * 30) <= 1
     assert not (tmp_path / "o" / "footsteps.png").exists()  # --no-plots
+    # the video is rendered from the log afterwards: the run itself is the same without it
+    r2 = _walker(["run", "ten_steps", *sets, "--no-plots", "--out", "o2"], tmp_path)
+    assert r2.returncode == 0, r2.stderr
+    plain = json.loads((tmp_path / "o2" / "summary.json").read_text())
+    wall_clock = {"wall_time_s", "realtime_factor"}
+    assert {k: v for k, v in summary.items() if k not in wall_clock} == {
+        k: v for k, v in plain.items() if k not in wall_clock
+    }
