@@ -1,0 +1,193 @@
+"""walker benchmarks: the closed loop against bare mj_step, in one process run.
+
+    python benchmarks/run.py [--json FILE] [--long-steps 200]
+
+Every figure that matters is a ratio measured in the same run (these machines are shared and
+noisy): the full-body loop's wall time over bare ``mj_step`` of the same model for the same
+simulated time, the 200-step walk's cost per simulated second over the ten-step walk's, and the
+threshold search with ``--jobs 2`` over ``--jobs 1``. Wall times are medians over repeats.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from contextlib import contextmanager
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+import walker
+from walker.sim import mujoco_backend as mb
+
+REPEATS = 3
+
+
+class _Clock:
+    """Accumulates wall time per named part of the loop."""
+
+    def __init__(self) -> None:
+        self.total = defaultdict(float)
+
+    @contextmanager
+    def part(self, name: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.total[name] += time.perf_counter() - t0
+
+    def wrap(self, owner, attr: str, name: str):
+        original = getattr(owner, attr)
+
+        def timed(*args, **kwargs):
+            with self.part(name):
+                return original(*args, **kwargs)
+
+        setattr(owner, attr, timed)
+        return original
+
+
+def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
+    """One run with its per-part wall time (includes the timers' own small cost)."""
+    from filterpy.kalman import KalmanFilter
+
+    from walker.control import controller as ctl
+    from walker.kinematics import whole_body
+
+    clock = _Clock()
+    restore = [
+        (mujoco, "mj_step", clock.wrap(mujoco, "mj_step", "physics")),
+        (mb.MujocoBackend, "measure", clock.wrap(mb.MujocoBackend, "measure", "sensing")),
+        (KalmanFilter, "predict", clock.wrap(KalmanFilter, "predict", "estimation")),
+        (KalmanFilter, "update", clock.wrap(KalmanFilter, "update", "estimation")),
+        (ctl.WalkingController, "_adjust", clock.wrap(ctl.WalkingController, "_adjust", "step_adjustment")),
+        (ctl.WalkingController, "update", clock.wrap(ctl.WalkingController, "update", "controller")),
+        (whole_body.CommandKinematics, "solve", clock.wrap(whole_body.CommandKinematics, "solve", "ik")),
+        (mb.MujocoBackend, "step", clock.wrap(mb.MujocoBackend, "step", "backend_step")),
+    ]  # fmt: skip
+    try:
+        t0 = time.perf_counter()
+        result = walker.run(scenario, backend)
+        wall = time.perf_counter() - t0
+    finally:
+        for owner, attr, original in reversed(restore):
+            setattr(owner, attr, original)
+    ticks = result.log["time"].size
+    t = clock.total
+    per_tick = {
+        "physics": t["physics"],
+        "sensing": t["sensing"],
+        "estimation": t["estimation"],
+        "step_adjustment": t["step_adjustment"],
+        "lqg_and_planning": t["controller"] - t["estimation"] - t["step_adjustment"],
+        "ik": t["ik"],
+        "backend_other": t["backend_step"] - t["physics"] - t["ik"],
+    }
+    per_tick["runner_and_logging"] = wall - t["controller"] - t["backend_step"] - t["sensing"]
+    return result.summary, {k: 1e6 * v / ticks for k, v in per_tick.items()} | {"wall_s": wall}
+
+
+def _bare_mj_step_seconds(sim_time: float) -> float:
+    """Wall time of plain mj_step on the same scene, holding the home targets, for sim_time."""
+    model = mujoco.MjModel.from_xml_path(str(mb.SCENE))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    n = int(round(sim_time / model.opt.timestep))
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(model, data)
+    return time.perf_counter() - t0
+
+
+def _timed_run(scenario, backend: str) -> tuple[dict, float]:
+    t0 = time.perf_counter()
+    r = walker.run(scenario, backend)
+    return r.summary, time.perf_counter() - t0
+
+
+def _long_walk_child(steps: int) -> None:
+    """Subprocess: a long full-body walk; prints its timing and peak RSS as JSON."""
+    s = walker.load_scenario("ten_steps", [f"gait.steps={steps}"])
+    summary, wall = _timed_run(s, "mujoco")
+    rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(json.dumps({"status": summary["status"], "sim_time_s": summary["sim_time_s"],
+                      "wall_s": wall, "peak_rss_mb": rss_kb / 1024.0}))  # fmt: skip
+
+
+def _threshold_wall(jobs: int) -> float:
+    cmd = [sys.executable, "-m", "walker.cli", "threshold", "ten_steps", "--backend", "lipm",
+           "--direction", "forward", "--resolution", "5", "--jobs", str(jobs)]  # fmt: skip
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--json", type=Path, default=None)
+    p.add_argument("--long-steps", type=int, default=200)
+    p.add_argument("--child-long-walk", type=int, default=None, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.child_long_walk is not None:
+        _long_walk_child(args.child_long_walk)
+        return 0
+
+    ten = walker.load_scenario("ten_steps")
+    # full body, ten steps: loop vs bare mj_step, medians over repeats, interleaved
+    loop, bare = [], []
+    for _ in range(REPEATS):
+        summary, wall = _timed_run(ten, "mujoco")
+        loop.append(wall)
+        bare.append(_bare_mj_step_seconds(summary["sim_time_s"]))
+    sim_time = summary["sim_time_s"]
+    loop_s, bare_s = statistics.median(loop), statistics.median(bare)
+    _, breakdown = _instrumented_run(ten, "mujoco")
+    # lipm
+    lipm = [_timed_run(ten, "lipm")[1] for _ in range(REPEATS)]
+    # the long walk, in a child process so its peak RSS is its own
+    out = subprocess.run(
+        [sys.executable, __file__, "--child-long-walk", str(args.long_steps)],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    long_walk = json.loads(out.stdout.strip().splitlines()[-1])
+    cost_ten = loop_s / sim_time
+    cost_long = long_walk["wall_s"] / long_walk["sim_time_s"]
+    # threshold search, jobs 1 vs 2
+    thr = {f"jobs{j}": statistics.median(_threshold_wall(j) for _ in range(2)) for j in (1, 2)}
+    results = {
+        "date": time.strftime("%Y-%m-%d"),
+        "machine": {"python": platform.python_version(), "cpus": len(__import__("os").sched_getaffinity(0)),
+                    "platform": platform.platform(), "mujoco": mujoco.__version__},  # fmt: skip
+        "ten_steps_sim_time_s": sim_time,
+        "ten_steps_status": summary["status"],
+        "loop_wall_s": loop_s,
+        "bare_mj_step_wall_s": bare_s,
+        "loop_vs_mj_step_ratio": loop_s / bare_s,
+        "realtime_factor": sim_time / loop_s,
+        "per_tick_us": {k: v for k, v in breakdown.items() if k != "wall_s"},
+        "long_walk": long_walk | {"steps": args.long_steps},
+        "long_walk_cost_ratio": cost_long / cost_ten,
+        "lipm_realtime_factor": sim_time / statistics.median(lipm),
+        "threshold_wall_s": thr,
+        "threshold_jobs2_over_jobs1": thr["jobs2"] / thr["jobs1"],
+        "peak_rss_mb": long_walk["peak_rss_mb"],
+    }
+    text = json.dumps(results, indent=2)
+    print(text)
+    if args.json is not None:
+        args.json.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=3)
+    sys.exit(main())
