@@ -165,8 +165,12 @@ def main(argv: list[str] | None = None) -> int:
     thr = {f"jobs{j}": statistics.median(_threshold_wall(j) for _ in range(2)) for j in (1, 2)}
     results = {
         "date": time.strftime("%Y-%m-%d"),
-        "machine": {"python": platform.python_version(), "cpus": len(__import__("os").sched_getaffinity(0)),
-                    "platform": platform.platform(), "mujoco": mujoco.__version__},  # fmt: skip
+        "machine": {
+            "python": platform.python_version(),
+            "cpus": len(__import__("os").sched_getaffinity(0)),
+            "platform": platform.platform(),
+            "mujoco": mujoco.__version__,
+        },  # fmt: skip
         "ten_steps_sim_time_s": sim_time,
         "ten_steps_status": summary["status"],
         "loop_wall_s": loop_s,

@@ -84,3 +84,11 @@ def test_walker_run_with_video_writes_an_mp4_of_the_full_body_run(tmp_path):
     assert {k: v for k, v in summary.items() if k not in wall_clock} == {
         k: v for k, v in plain.items() if k not in wall_clock
     }
+
+
+@pytest.mark.slow
+def test_walker_video_runs_the_full_body_and_writes_the_mp4(tmp_path):
+    sets = ["--set", "gait.steps=1", "--set", "simulation.settle_time=0.5"]
+    r = _walker(["video", "ten_steps", "walk.mp4", *sets], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "walk.mp4").stat().st_size > 0
