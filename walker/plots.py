@@ -56,7 +56,7 @@ def save_figure(fig: Figure, path: Path) -> Path:
     """Save ``fig`` as PNG at ``path`` atomically (temporary file in the same directory, rename)."""
     path = Path(path)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI)
+        fig.savefig(tmp, format="png", dpi=DPI, bbox_inches="tight")
     return path
 
 

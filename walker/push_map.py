@@ -214,7 +214,7 @@ def plot_map(data: dict, path: Path) -> None:
         if v is not None
     ]
     rmax = 1.05 * max(values, default=1.0)  # one radial scale for every phase
-    fig = Figure(figsize=(3.6 * max(1, len(times)), 4.6), layout="constrained")
+    fig = Figure(figsize=(max(6.4, 3.6 * len(times)), 4.6), layout="constrained")
 
     def closed(values: list[float], angles: list[float]) -> tuple[np.ndarray, np.ndarray]:
         a = np.radians(angles)
@@ -251,7 +251,7 @@ def plot_map(data: dict, path: Path) -> None:
         handles, labels = fig.axes[0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=8)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     atomic_write_bytes(Path(path), buf.getvalue())
 
 
