@@ -4,14 +4,20 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-from walker.errors import BackendUnavailableError, ScenarioError, WalkerError
+from walker.errors import BackendUnavailableError, ModelError, ScenarioError, WalkerError
 
 __all__ = ["main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+MAX_SEED = 2**63 - 1  # as simulation.seed
+EXIT_INTERRUPTED, EXIT_TERMINATED = 128 + signal.SIGINT, 128 + signal.SIGTERM  # 130, 143
 
 # Subcommands that live in their own module: each module has ``add_arguments(parser)`` and
 # ``run_command(args) -> int``, and raises ScenarioError for bad input.
@@ -21,6 +27,34 @@ _PLUGINS: dict[str, tuple[str, str]] = {
     "figures": ("walker.figures", "regenerate every figure of the paper (PNG + README index)"),
     "video": ("walker.video", "run a scenario and render it to an H.264 MP4 (offscreen)"),
 }
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, delivered as an interrupt so that the same clean-up runs as for Ctrl-C."""
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While inside, SIGTERM raises _Terminated in this process (the main thread only)."""
+    try:
+        previous = signal.getsignal(signal.SIGTERM)
+        owner = os.getpid()
+
+        def handler(signum: int, frame: object) -> None:
+            if os.getpid() != owner:  # a forked worker inherited this: die as SIGTERM would
+                signal.signal(signal.SIGTERM, signal.SIG_DFL)
+                os.kill(os.getpid(), signal.SIGTERM)
+                return
+            raise _Terminated
+
+        signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (e.g. main() called from a worker thread)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -56,6 +90,19 @@ def _build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _check_writable_dir(path: Path, option: str) -> None:
+    """Fail before the run, not after it, if ``path`` cannot become a directory we write into."""
+    probe = Path(path)
+    if probe.exists() and not probe.is_dir():
+        raise ScenarioError(option, str(path), "exists and is not a directory")
+    while not probe.exists():  # the nearest existing ancestor is where mkdir will start
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        raise ScenarioError(
+            option, str(path), f"cannot be created: {probe} is not a writable directory"
+        )
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from walker.results import format_summary, save_result
     from walker.runner import BACKENDS, run
@@ -66,19 +113,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise BackendUnavailableError(
             f"unknown backend {args.backend!r}; choose one of {', '.join(BACKENDS)}"
         )
-    if args.seed is not None and args.seed < 0:
-        raise ScenarioError("--seed", "seed", f"must be a non-negative integer, got {args.seed}")
+    if args.seed is not None and not 0 <= args.seed <= MAX_SEED:
+        raise ScenarioError(
+            "--seed", "seed", f"must be an integer in [0, {MAX_SEED}], got {args.seed}"
+        )
     if args.video is not None and args.backend != "mujoco":
         raise BackendUnavailableError("--video needs the full-body backend (--backend mujoco)")
-    result = run(scenario, backend=args.backend, seed=args.seed)
-    out = args.out if args.out is not None else Path("runs") / scenario.name
-    written = save_result(result, out)
-    if not args.no_plots:
-        from walker.plots import write_run_plots
+    if args.backend == "mujoco":
+        from walker.guards import check_full_body
 
-        written += write_run_plots(
-            result, out, scenario.robot.foot_length, scenario.robot.foot_width
-        )
+        check_full_body()
+    out = args.out if args.out is not None else Path("runs") / scenario.name
+    _check_writable_dir(out, "--out")
+    if args.video is not None:
+        _check_writable_dir(args.video.parent, "--video")
+    result = run(scenario, backend=args.backend, seed=args.seed)
+    try:
+        written = save_result(result, out)
+        if not args.no_plots:
+            from walker.plots import write_run_plots
+
+            written += write_run_plots(
+                result, out, scenario.robot.foot_length, scenario.robot.foot_width
+            )
+    except OSError as exc:  # e.g. the disk filled up during the run: one line, not a traceback
+        raise WalkerError(f"{out}: cannot write the results: {exc.strerror or exc}") from None
     if args.video is not None:
         from walker.video import render_video
 
@@ -98,35 +157,43 @@ def _cmd_list() -> int:
 
 
 def _cmd_model() -> int:
+    from walker.guards import check_full_body
     from walker.model_check import format_model_report, model_report
 
+    check_full_body()
     print(format_model_report(model_report()))
     return EXIT_OK
 
 
+def _dispatch(args: argparse.Namespace) -> int:
+    if args.command == "run":
+        return _cmd_run(args)
+    if args.command == "list":
+        return _cmd_list()
+    if args.command == "model":
+        return _cmd_model()
+    return importlib.import_module(_PLUGINS[args.command][0]).run_command(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``walker`` console script; returns the exit status."""
-    args = _build_parser().parse_args(argv)
     try:
-        if args.command == "run":
-            return _cmd_run(args)
-        if args.command == "list":
-            return _cmd_list()
-        if args.command == "model":
-            return _cmd_model()
-        return importlib.import_module(_PLUGINS[args.command][0]).run_command(args)
-    except (ScenarioError, BackendUnavailableError) as exc:
+        with _sigterm_as_interrupt():
+            args = _build_parser().parse_args(argv)
+            return _dispatch(args)
+    except (ScenarioError, BackendUnavailableError, ModelError) as exc:
         print(f"walker: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except WalkerError as exc:
         print(f"walker: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
+    except _Terminated:
+        print("walker: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("walker: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # e.g. `walker list | head`: the reader left, nothing more to say
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
 

@@ -5,15 +5,17 @@ A bad file or override raises ScenarioError naming the file, the field and what 
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 import typing
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from walker.errors import ScenarioError
-from walker.paths import SCENARIO_DIR
+from walker.paths import MODEL_DIR, SCENARIO_DIR
 
 __all__ = [
     "Gait",
@@ -34,6 +36,7 @@ __all__ = [
 MAX_STEP_LENGTH = 0.3  # [m] per step along the path: the swing foot then travels 0.6 m
 MAX_STEPS = 1000
 INF = math.inf
+ROBOT_MODEL_PATH = MODEL_DIR / "biped" / "biped.xml"  # the bodies a push may name
 
 
 def _f(
@@ -135,7 +138,7 @@ class Push:
     force: tuple[float, float, float] = _f(
         (0.0, 0.0, 0.0), -1e5, 1e5, length=3, doc="world force [N]"
     )
-    point: str = _f("com", doc="'com' (whole-body COM) or a body name")
+    point: str = _f("com", doc="'com' (whole-body COM) or a body of the robot model")
 
 
 @dataclass(frozen=True)
@@ -276,6 +279,16 @@ def _build(cls: type, raw: Any, where: str, prefix: str) -> Any:
     return cls(**kwargs)
 
 
+@functools.cache
+def _robot_body_names(model_path: Path = ROBOT_MODEL_PATH) -> tuple[str, ...]:
+    """Named bodies of the robot MJCF (read with xml.etree: no simulator needed to validate)."""
+    try:
+        root = ET.parse(model_path).getroot()
+    except (OSError, ET.ParseError):
+        return ()  # the model's own checks report an unreadable file; do not mask them here
+    return tuple(b.get("name", "") for b in root.iter("body") if b.get("name"))
+
+
 def _check(s: Scenario, where: str) -> None:
     g, c, sim = s.gait, s.controller, s.simulation
 
@@ -323,6 +336,14 @@ def _check(s: Scenario, where: str) -> None:
         if p.time + p.duration > s.total_time:
             raise ScenarioError(
                 where, f"pushes.{i}.time", f"push must end within the run (0 to {s.total_time:g} s)"
+            )
+        bodies = _robot_body_names()
+        if p.point != "com" and bodies and p.point not in bodies:
+            raise ScenarioError(
+                where,
+                f"pushes.{i}.point",
+                f"must be 'com' or a body of {ROBOT_MODEL_PATH.name} ({', '.join(bodies)}), "
+                f"got {p.point!r}",
             )
         if p.duration < sim.dt:
             raise ScenarioError(

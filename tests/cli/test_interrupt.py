@@ -1,0 +1,64 @@
+"""A run stopped by Ctrl-C (SIGINT) or SIGTERM: one line, no traceback, no half-written output.
+
+A real ``walker run`` subprocess walks a long way on the reduced backend; the signal arrives while it
+simulates. The output directory holds a complete earlier result, which must survive untouched.
+"""
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+WALKER = [sys.executable, "-m", "walker.cli"]
+LONG_WALK = ["--backend", "lipm", "--set", "gait.steps=1000", "--no-plots"]  # ~35 s of simulation
+SIGNAL_AFTER_S = 3.0  # past the imports and the planning, well inside the walk
+EXIT_WITHIN_S = 30.0
+
+
+def _snapshot(out: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(out.iterdir())}
+
+
+@pytest.fixture
+def earlier_result(tmp_path):
+    """OUT holding a complete result of a short earlier run."""
+    out = tmp_path / "out"
+    r = subprocess.run(
+        [*WALKER, "run", "--backend", "lipm", "--set", "gait.steps=1", "--no-plots", "--out", str(out)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    return out, _snapshot(out)
+
+
+@pytest.mark.parametrize(
+    ("signum", "exit_status", "line"),
+    [
+        (signal.SIGINT, 130, "walker: interrupted"),
+        (signal.SIGTERM, 143, "walker: terminated (SIGTERM)"),
+    ],
+)
+def test_a_signal_mid_run_exits_with_one_line_and_leaves_the_earlier_result_whole(
+    earlier_result, signum, exit_status, line
+):
+    out, before = earlier_result
+    proc = subprocess.Popen(
+        [*WALKER, "run", *LONG_WALK, "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        time.sleep(SIGNAL_AFTER_S)
+        assert proc.poll() is None, "the run ended before the signal: make LONG_WALK longer"
+        proc.send_signal(signum)
+        stdout, stderr = proc.communicate(timeout=EXIT_WITHIN_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == exit_status, stderr
+    assert stderr == line + "\n"  # one line, no traceback
+    assert stdout == ""
+    assert _snapshot(out) == before  # nothing replaced, nothing added (no .tmp files)

@@ -1,0 +1,362 @@
+"""Malformed scenarios and ``--set`` overrides, generated: every one exits 2 with one line.
+
+Each case goes through the real CLI entry (``walker.cli.main``, in-process) with the reduced
+backend. The simulation itself is replaced by a function that fails the test: bad input must be
+refused before anything runs. A few cases also go through a real subprocess.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import string
+import subprocess
+import sys
+import tempfile
+import typing
+from dataclasses import dataclass, fields
+from pathlib import Path
+from unittest import mock
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from walker.cli import main
+from walker.scenario import (
+    _SECTIONS,
+    MAX_STEP_LENGTH,
+    MAX_STEPS,
+    _robot_body_names,
+    load_scenario,
+)
+
+SETTINGS = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+BASE_SCENARIO = "ten_steps"
+WALKER = [sys.executable, "-m", "walker.cli"]
+
+
+@dataclass(frozen=True)
+class BadInput:
+    """One malformed input: what to write or pass, and the field the message must name."""
+
+    field: str  # the message must contain "field '<field>"
+    toml: str | None = None  # file contents (None: use the bundled BASE_SCENARIO)
+    raw: bytes | None = None  # file bytes, for non-UTF-8 input
+    sets: tuple[str, ...] = ()
+    directory: bool = False  # pass a directory where the scenario file should be
+    missing: bool = False  # pass a path that does not exist
+
+
+def _toml(value: object) -> str:
+    """A TOML literal for ``value`` (nan and inf included)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return json.dumps(value)  # JSON escapes are TOML basic-string escapes
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
+    raise TypeError(value)
+
+
+def _field_specs() -> list[tuple[str, str, typing.Any, dict]]:
+    """(section, key, type, metadata) of every scenario field with a range, type or choice."""
+    specs = []
+    for section, cls in _SECTIONS.items():
+        hints = typing.get_type_hints(cls)
+        for f in fields(cls):
+            specs.append((section, f.name, hints[f.name], dict(f.metadata)))
+    return specs
+
+
+FIELD_SPECS = _field_specs()
+
+
+def _floats(*args, **kwargs):
+    """st.floats without subnormals: a library loaded by another test may flush them to zero."""
+    return st.floats(*args, allow_subnormal=False, **kwargs)
+
+
+NOT_FINITE = st.sampled_from([math.nan, math.inf, -math.inf])
+# printable ASCII only: what every TOML string literal below can hold unescaped
+TEXT = st.text(alphabet=string.ascii_letters + string.digits + " -_.", max_size=8)
+NOT_A_NUMBER = st.one_of(TEXT, st.booleans(), st.lists(st.integers(), max_size=2), NOT_FINITE)
+
+
+@st.composite
+def _bad_value(draw: st.DrawFn, typ: typing.Any, meta: dict) -> object:
+    """A value the field must refuse: wrong type, not finite, or outside its range."""
+    if typ is bool:
+        return draw(st.one_of(st.integers(), TEXT, _floats(allow_nan=False)))
+    if typ is str:
+        if "choices" not in meta:  # a free string (push point handled separately)
+            return draw(st.one_of(st.integers(), st.booleans(), st.lists(st.integers())))
+        bad_text = TEXT.filter(lambda t: t not in meta["choices"])
+        return draw(st.one_of(bad_text, st.integers(), st.booleans()))
+    if typing.get_origin(typ) is tuple:
+        n = meta["length"]
+        wrong_length = st.lists(_floats(0, 1), max_size=6).filter(lambda v: len(v) != n)
+        with_bad_item = st.lists(NOT_FINITE, min_size=n, max_size=n)
+        return draw(st.one_of(wrong_length, with_bad_item, TEXT, st.integers()))
+    lo, hi = meta.get("lo", -math.inf), meta.get("hi", math.inf)
+    options = [NOT_A_NUMBER]
+    if hi < math.inf:  # above the range (a float bound: seeds reach 2**63 - 1)
+        above = _floats(min_value=float(hi), allow_infinity=False)
+        options.append(above.filter(lambda x: x > hi))
+    if lo > -math.inf:  # below it, or on an open lower bound (and not -0.0 for a bound of 0)
+        lo_open = meta.get("lo_open", False)
+        below = _floats(max_value=float(lo), allow_nan=False, allow_infinity=False)
+        options.append(below.filter(lambda x: x < lo or (lo_open and x == lo)))
+    if typ is int:
+        options.append(_floats(allow_nan=False))  # any float: a count is written as an integer
+    value = draw(st.one_of(options))
+    if typ is int and isinstance(value, float) and math.isfinite(value) and value > hi:
+        value = draw(st.sampled_from([value, int(value)]))  # huge counts, as ints too
+    return value
+
+
+@st.composite
+def bad_field_values(draw: st.DrawFn) -> BadInput:
+    """A wrong type, NaN/inf or out-of-range value, in the file or through ``--set``."""
+    section, key, typ, meta = draw(st.sampled_from(FIELD_SPECS))
+    value = draw(_bad_value(typ, meta))
+    field = f"{section}.{key}"
+    if draw(st.booleans()):
+        return BadInput(field, sets=(f"{field}={_toml(value)}",))
+    return BadInput(field, toml=f"[{section}]\n{key} = {_toml(value)}\n")
+
+
+IDENTIFIER = st.from_regex(r"[a-z][a-z0-9_]{0,10}", fullmatch=True)
+
+
+@st.composite
+def unknown_keys_and_tables(draw: st.DrawFn) -> BadInput:
+    """Unknown keys and extra tables, top level or inside a section."""
+    section = draw(st.sampled_from(sorted(_SECTIONS)))
+    known = {f.name for f in fields(_SECTIONS[section])}
+    key = draw(IDENTIFIER.filter(lambda k: k not in known))
+    top = draw(IDENTIFIER.filter(lambda k: k not in {*_SECTIONS, "description", "pushes"}))
+    kind = draw(st.sampled_from(["key", "subtable", "top_table", "top_key", "set"]))
+    if kind == "key":
+        return BadInput(f"{section}.{key}", toml=f"[{section}]\n{key} = 1\n")
+    if kind == "subtable":
+        return BadInput(f"{section}.{key}", toml=f"[{section}.{key}]\nx = 1\n")
+    if kind == "top_table":
+        return BadInput(top, toml=f"[{top}]\nx = 1\n")
+    if kind == "top_key":
+        return BadInput(top, toml=f'{top} = "x"\n')
+    return BadInput(f"{section}.{key}", sets=(f"{section}.{key}=1",))
+
+
+@st.composite
+def wrong_shapes(draw: st.DrawFn) -> BadInput:
+    """A section that is not a table, pushes that are not an array of tables, missing entries."""
+    section = draw(st.sampled_from(sorted(_SECTIONS)))
+    scalar = _toml(draw(st.one_of(st.integers(), TEXT, st.booleans())))
+    cases = [
+        BadInput(section, toml=f"{section} = {scalar}\n"),
+        BadInput(section, toml=f"[[{section}]]\nx = 1\n"),  # an array of tables, not a table
+        BadInput("pushes", toml=f"pushes = {scalar}\n"),
+        BadInput("pushes", toml="[pushes]\ntime = 1.0\n"),  # a table, not [[pushes]]
+        BadInput("pushes.0", sets=(f"pushes.0={scalar}",)),
+        BadInput("pushes.3", sets=("pushes.3.time=1.0",)),  # ten_steps has no push 0, 1, 2
+        BadInput(
+            f"{section}.x.y", sets=(f"{section}.steps.y=1", f"{section}.x=1", f"{section}.x.y=1")
+        ),
+    ]
+    case = draw(st.sampled_from(cases))
+    if case.field.endswith(".x.y"):  # "gait.steps.y" in gait, else the unknown "x": see below
+        return BadInput(f"{section}.x.y", sets=(f"{section}.x=1", f"{section}.x.y=1"))
+    return case
+
+
+@st.composite
+def bad_pushes_and_steps(draw: st.DrawFn) -> BadInput:
+    """A push after the run, a push at a body the robot lacks, a step beyond the leg's reach."""
+    total_time = load_scenario(BASE_SCENARIO).total_time
+    kind = draw(st.sampled_from(["late", "body", "reach", "duration"]))
+    if kind == "late":
+        start = draw(_floats(total_time, 1e9))
+        return BadInput("pushes.0.time", sets=(f"pushes.0.time={start!r}",))
+    if kind == "body":
+        body = draw(IDENTIFIER.filter(lambda b: b not in {"com", *_robot_body_names()}))
+        return BadInput("pushes.0.point", toml=f'[[pushes]]\ntime = 1.0\npoint = "{body}"\n')
+    if kind == "duration":
+        d = draw(
+            st.one_of(_floats(max_value=0.0, allow_nan=False, allow_infinity=False), NOT_FINITE)
+        )
+        return BadInput(
+            "pushes.0.duration", toml=f"[[pushes]]\ntime = 1.0\nduration = {_toml(d)}\n"
+        )
+    # each component in range, the step vector beyond MAX_STEP_LENGTH
+    length = draw(_floats(0.27, MAX_STEP_LENGTH))
+    lateral = draw(_floats(0.14, 0.15))
+    return BadInput(
+        "gait.step_length", sets=(f"gait.step_length={length!r}", f"gait.step_lateral={lateral!r}")
+    )
+
+
+@st.composite
+def unreadable_files(draw: st.DrawFn) -> BadInput:
+    """Non-UTF-8 bytes, broken TOML, a directory, a missing file."""
+    kind = draw(st.sampled_from(["bytes", "syntax", "directory", "missing"]))
+    if kind == "bytes":
+        head = draw(st.text(max_size=20)).encode()
+        bad = draw(st.sampled_from([b"\xff", b"\xc3\x28", b"\xe2\x28\xa1", b"\x80"]))
+        return BadInput("file", raw=head + bad + draw(st.binary(max_size=20)))
+    if kind == "syntax":
+        return BadInput("file", toml=draw(st.sampled_from(["[gait", "x = ", "= 1", "[[a]]\n[a]"])))
+    if kind == "directory":
+        return BadInput("file", directory=True)
+    return BadInput("file", missing=True)
+
+
+@st.composite
+def malformed_overrides(draw: st.DrawFn) -> BadInput:
+    """``--set`` text that is not KEY=VALUE."""
+    text = draw(st.text(alphabet="abc._ ", max_size=12))
+    if draw(st.booleans()):
+        return BadInput(text, sets=(text,))  # no '='
+    return BadInput("=", sets=("=" + text,))  # empty key: the field is the text itself
+
+
+def _run_cli(case: BadInput, tmp: Path) -> tuple[int, str, str, Path, str]:
+    scenario: str = BASE_SCENARIO
+    source = "--set"
+    if case.toml is not None or case.raw is not None or case.directory or case.missing:
+        path = tmp / "bad.toml"
+        if case.raw is not None:
+            path.write_bytes(case.raw)
+        elif case.toml is not None:
+            path.write_text(case.toml)
+        elif case.directory:
+            path.mkdir()
+        scenario = source = str(path)
+    out = tmp / "out"
+    args = ["run", scenario, "--backend", "lipm", "--out", str(out)]
+    for s in case.sets:
+        args += ["--set", s]
+    stdout, stderr = io.StringIO(), io.StringIO()
+    simulate = mock.patch("walker.runner.run", side_effect=AssertionError("the run started"))
+    with simulate, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+        rc = main(args)
+    return rc, stdout.getvalue(), stderr.getvalue(), out, source
+
+
+def _assert_refused(case: BadInput) -> None:
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        before = set(os.listdir(tmp))
+        rc, stdout, stderr, out, source = _run_cli(case, tmp)
+        lines = stderr.splitlines()
+        assert rc == 2, (case, stderr)
+        assert len(lines) == 1 and lines[0].startswith("walker: error: "), (case, stderr)
+        assert source in lines[0] or "--set" in lines[0], (case, lines[0])
+        assert f"field '{case.field}" in lines[0], (case, lines[0])
+        assert "Traceback" not in stderr and stdout == ""
+        assert not out.exists()
+        left = set(os.listdir(tmp)) - before - {"bad.toml"}
+        assert left == set(), left
+
+
+@SETTINGS
+@given(bad_field_values())
+def test_a_wrong_type_nan_inf_or_out_of_range_value_exits_two_naming_the_field(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(unknown_keys_and_tables())
+def test_an_unknown_key_or_extra_table_exits_two_naming_it(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(wrong_shapes())
+def test_a_section_or_push_list_of_the_wrong_shape_exits_two_naming_it(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(bad_pushes_and_steps())
+def test_a_late_push_an_unknown_body_or_an_unreachable_step_exits_two_naming_the_field(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(unreadable_files())
+def test_non_utf8_broken_toml_a_directory_or_a_missing_file_exits_two_naming_the_file(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(malformed_overrides())
+def test_a_set_without_key_or_value_exits_two_naming_set(case):
+    _assert_refused(case)
+
+
+def test_huge_counts_are_refused_before_the_run():
+    for text in (
+        f"gait.steps={MAX_STEPS + 1}",
+        "gait.steps=1e30",
+        "gait.steps=10000000000000000000000",
+    ):
+        _assert_refused(BadInput("gait.steps", sets=(text,)))
+
+
+def test_a_valid_override_reaches_the_run_so_the_refusals_above_are_not_vacuous(tmp_path):
+    simulate = mock.patch("walker.runner.run", side_effect=KeyboardInterrupt)
+    with simulate as run, contextlib.redirect_stderr(io.StringIO()) as err:
+        rc = main(["run", BASE_SCENARIO, "--backend", "lipm", "--out", str(tmp_path / "o"),
+                   "--set", "gait.steps=2", "--set", "pushes.0.time=1.0"])  # fmt: skip
+    assert run.call_count == 1 and rc == 130
+    assert err.getvalue() == "walker: interrupted\n"
+
+
+SUBPROCESS_CASES = {
+    "non_utf8.toml": (b'description = "caf\xe9"\n', "field 'file'", "not UTF-8"),
+    "nan.toml": (b"[gait]\nstep_duration = nan\n", "field 'gait.step_duration'", "finite"),
+    "extra.toml": (b"[gait]\nsteps = 4\n[gait.extra]\nx = 1\n", "field 'gait.extra'", "unknown"),
+    "dir.toml": (None, "field 'file'", "directory"),
+}
+
+
+def test_bad_files_through_a_real_subprocess_exit_two_with_one_line_and_write_nothing(tmp_path):
+    for name, (data, field, problem) in SUBPROCESS_CASES.items():
+        path = tmp_path / name
+        if data is None:
+            path.mkdir()
+        else:
+            path.write_bytes(data)
+        r = subprocess.run(
+            [*WALKER, "run", str(path), "--backend", "lipm", "--out", "out"],
+            cwd=tmp_path, capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert r.returncode == 2, (name, r.stderr)
+        line = r.stderr.strip()
+        assert "\n" not in line and "Traceback" not in r.stderr, r.stderr
+        assert str(path) in line and field in line and problem in line, line
+        assert not (tmp_path / "out").exists()
+
+
+def test_a_nan_override_through_a_real_subprocess_exits_two_and_writes_nothing(tmp_path):
+    r = subprocess.run(
+        [*WALKER, "run", "--backend", "lipm", "--out", "o", "--set", "pushes.0.force=[nan, 0, 0]"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert "--set" in r.stderr and "field 'pushes.0.force[0]'" in r.stderr
+    assert os.listdir(tmp_path) == []

@@ -1,0 +1,140 @@
+"""Checks made before a full-body run: a new enough MuJoCo, and one model as both libraries see it.
+
+The controller and the IK plan with Pinocchio's idea of the robot (``biped.xml``) while MuJoCo
+simulates the scene that includes it (``scene.xml``). If the two disagree on total mass or COM, every
+number a run reports is wrong in a way no test of the controller would notice, so ``walker`` refuses
+to start instead.
+"""
+
+from __future__ import annotations
+
+import functools
+import re
+from pathlib import Path
+
+from walker.errors import BackendUnavailableError, ModelError
+
+__all__ = [
+    "MIN_MUJOCO_VERSION",
+    "MASS_TOLERANCE_KG",
+    "COM_TOLERANCE_M",
+    "parse_version",
+    "check_mujoco_version",
+    "check_model_consistency",
+    "check_full_body",
+]
+
+MIN_MUJOCO_VERSION = (4, 0, 1)
+MASS_TOLERANCE_KG = 1e-6
+COM_TOLERANCE_M = 1e-6
+
+
+def parse_version(text: str) -> tuple[int, ...]:
+    """``"4.0.1"`` -> ``(4, 0, 1)``; a suffix such as ``rc1`` or ``.dev0`` ends the release part.
+
+    Raises:
+        BackendUnavailableError: if ``text`` does not start with a number.
+    """
+    release = re.match(r"\s*v?(\d+(?:\.\d+)*)", text)
+    if release is None:
+        raise BackendUnavailableError(f"cannot read the MuJoCo version {text!r}")
+    return tuple(int(part) for part in release.group(1).split("."))
+
+
+def check_mujoco_version(version: str, minimum: tuple[int, ...] = MIN_MUJOCO_VERSION) -> None:
+    """Refuse a MuJoCo older than ``minimum``.
+
+    A pre-release of the minimum itself (``4.0.1rc1``) counts as that release: its release part
+    is compared, as the suffix is not parsed.
+
+    Raises:
+        BackendUnavailableError: naming the installed and the required version.
+    """
+    found = parse_version(version)
+    width = max(len(found), len(minimum))
+
+    def pad(v: tuple[int, ...]) -> tuple[int, ...]:
+        return v + (0,) * (width - len(v))
+
+    if pad(found) < pad(minimum):
+        need = ".".join(str(v) for v in minimum)
+        raise BackendUnavailableError(
+            f"mujoco {version} is installed; the full-body backend needs mujoco >= {need} "
+            f"(pip install 'mujoco>={need}')"
+        )
+
+
+@functools.cache
+def check_model_consistency(scene_path: Path, robot_path: Path | None = None) -> None:
+    """Refuse a model whose total mass or home COM differ between MuJoCo and Pinocchio.
+
+    Cached per process and per (scene, robot) pair: a process checks once (~60 ms, mostly
+    reading the two models).
+
+    Args:
+        scene_path: what MuJoCo loads (the scene, which includes the robot).
+        robot_path: what Pinocchio loads; defaults to the robot file the scene includes.
+
+    Raises:
+        ModelError: naming both files and what differs, beyond MASS_TOLERANCE_KG /
+            COM_TOLERANCE_M.
+    """
+    import mujoco
+    import numpy as np
+    import pinocchio as pin
+
+    from walker.kinematics.conventions import qpos_mujoco_to_pinocchio
+    from walker.model_check import robot_path_of_scene
+
+    scene = Path(scene_path)
+    robot = Path(robot_path) if robot_path is not None else robot_path_of_scene(scene)
+    try:
+        mj_model = mujoco.MjModel.from_xml_path(str(scene))
+    except Exception as exc:  # mujoco raises ValueError with the compiler message
+        raise ModelError(f"{scene}: MuJoCo cannot load it: {exc}") from None
+    try:
+        pin_model = pin.buildModelFromMJCF(str(robot))
+    except Exception as exc:
+        raise ModelError(f"{robot}: Pinocchio cannot load it: {exc}") from None
+    try:
+        home = mj_model.key("home").id
+    except KeyError:
+        raise ModelError(f"{scene}: no keyframe named 'home'") from None
+    mj_data = mujoco.MjData(mj_model)
+    mujoco.mj_resetDataKeyframe(mj_model, mj_data, home)
+    mujoco.mj_forward(mj_model, mj_data)
+    mass_mujoco = float(mj_model.body_subtreemass[0])
+    com_mujoco = mj_data.subtree_com[0].copy()
+
+    q = qpos_mujoco_to_pinocchio(mj_model.key_qpos[home])
+    if q.shape != (pin_model.nq,):
+        raise ModelError(
+            f"{scene} vs {robot}: MuJoCo has {q.size} position coordinates, "
+            f"Pinocchio {pin_model.nq}"
+        )
+    pin_data = pin_model.createData()
+    com_pinocchio = pin.centerOfMass(pin_model, pin_data, q)
+    mass_pinocchio = float(pin_data.mass[0])
+
+    what = f"{scene} (MuJoCo) and {robot} (Pinocchio) disagree on"
+    if abs(mass_mujoco - mass_pinocchio) > MASS_TOLERANCE_KG:
+        raise ModelError(
+            f"{what} the total mass: {mass_mujoco:.6f} kg vs {mass_pinocchio:.6f} kg "
+            f"(tolerance {MASS_TOLERANCE_KG:g} kg)"
+        )
+    gap = float(np.max(np.abs(com_mujoco - com_pinocchio)))
+    if gap > COM_TOLERANCE_M:
+        raise ModelError(
+            f"{what} the home COM: {np.round(com_mujoco, 6).tolist()} m vs "
+            f"{np.round(com_pinocchio, 6).tolist()} m (tolerance {COM_TOLERANCE_M:g} m)"
+        )
+
+
+def check_full_body(scene_path: Path | None = None) -> None:
+    """Both checks for the bundled model (or ``scene_path``): what ``walker run`` does first."""
+    import mujoco
+
+    from walker.model_check import DEFAULT_SCENE_PATH
+
+    check_mujoco_version(mujoco.__version__)
+    check_model_consistency(Path(scene_path) if scene_path is not None else DEFAULT_SCENE_PATH)
