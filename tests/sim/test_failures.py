@@ -17,7 +17,10 @@ def _first_command(scenario):
     return WalkingController(scenario).update(0, Measurement(np.zeros(2), np.zeros(2)))
 
 
-def test_a_blown_up_mujoco_state_is_reported_as_diverged_with_the_warning_named():
+def test_a_blown_up_mujoco_state_is_reported_as_diverged_with_the_warning_named(
+    tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     s = load_scenario("ten_steps")
     b = MujocoBackend(s)
     b.data.qvel[:] = 1e12
