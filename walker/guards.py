@@ -84,18 +84,10 @@ def check_model_consistency(scene_path: Path, robot_path: Path | None = None) ->
     import pinocchio as pin
 
     from walker.kinematics.conventions import qpos_mujoco_to_pinocchio
-    from walker.model_check import robot_path_of_scene
+    from walker.model_check import load_models
 
     scene = Path(scene_path)
-    robot = Path(robot_path) if robot_path is not None else robot_path_of_scene(scene)
-    try:
-        mj_model = mujoco.MjModel.from_xml_path(str(scene))
-    except Exception as exc:  # mujoco raises ValueError with the compiler message
-        raise ModelError(f"{scene}: MuJoCo cannot load it: {exc}") from None
-    try:
-        pin_model = pin.buildModelFromMJCF(str(robot))
-    except Exception as exc:
-        raise ModelError(f"{robot}: Pinocchio cannot load it: {exc}") from None
+    mj_model, pin_model, robot = load_models(scene, robot_path)
     try:
         home = mj_model.key("home").id
     except KeyError:

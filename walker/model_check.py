@@ -109,6 +109,28 @@ def _compare_state(
     }
 
 
+def load_models(scene_path: Path, robot_path: Path | None = None):
+    """MuJoCo's model of the scene and Pinocchio's of the robot file it includes.
+
+    Returns:
+        (mujoco.MjModel, pinocchio.Model, robot_path).
+
+    Raises:
+        ModelError: naming the file either library cannot load.
+    """
+    scene = Path(scene_path)
+    robot = Path(robot_path) if robot_path is not None else robot_path_of_scene(scene)
+    try:
+        mj_model = mujoco.MjModel.from_xml_path(str(scene))
+    except Exception as exc:  # mujoco raises ValueError with the compiler message
+        raise ModelError(f"{scene}: MuJoCo cannot load it: {exc}") from None
+    try:
+        pin_model = pin.buildModelFromMJCF(str(robot))
+    except Exception as exc:
+        raise ModelError(f"{robot}: Pinocchio cannot load it: {exc}") from None
+    return mj_model, pin_model, robot
+
+
 def model_report(
     scene_path: str | Path | None = None, *, n_random: int = 20, seed: int = 0
 ) -> dict[str, Any]:
@@ -130,15 +152,7 @@ def model_report(
         ModelError: if either library cannot load the model.
     """
     scene = Path(scene_path) if scene_path is not None else DEFAULT_SCENE_PATH
-    robot = robot_path_of_scene(scene)
-    try:
-        mj_model = mujoco.MjModel.from_xml_path(str(scene))
-    except Exception as exc:  # mujoco raises ValueError with the compiler message
-        raise ModelError(f"{scene}: MuJoCo cannot load it: {exc}") from exc
-    try:
-        pin_model = pin.buildModelFromMJCF(str(robot))
-    except Exception as exc:
-        raise ModelError(f"{robot}: Pinocchio cannot load it: {exc}") from exc
+    mj_model, pin_model, robot = load_models(scene)
     mj_data = mujoco.MjData(mj_model)
     pin_data = pin_model.createData()
 
