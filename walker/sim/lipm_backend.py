@@ -8,7 +8,6 @@ for an unstable LIPM means the DCM error has grown past recovery (it grows as ex
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.linalg import expm
 
 from walker.control import Command
@@ -85,10 +84,3 @@ class LipmBackend:
 
     def failure(self) -> tuple[str, str] | None:
         return self._failure
-
-    @property
-    def physics_step(self) -> int:
-        return self._step
-
-    def com_velocity(self) -> NDArray[np.float64]:
-        return self._x[:, 1].copy()

@@ -41,7 +41,6 @@ MIN_STANCE_FORCE = 50.0  # [N]: a supporting foot carrying less keeps its ankle 
 LOAD_GAIN = 1e-5  # [m / (N s)]: foot height change per load-difference error, double support
 LOAD_DECAY = 0.9  # per tick, outside double support
 HEIGHT_LIMIT = 0.01  # [m]
-DOUBLE_SUPPORT_ANKLES = "torque"  # or "position": stiff ankles while both feet support
 BLEND_TICKS = 1  # control ticks over which an ankle servo changes between position and torque mode
 IK_FAILURE_TIME = 2.0  # [s] of consecutive unreachable IK targets before the run ends ik_failed
 PAYLOAD_TOLERANCE = 0.005  # [m]: robot.com_height this close to the model's means no payload
@@ -311,9 +310,8 @@ class MujocoBackend:
         loaded = [s for s in (1, -1) if self._foot_force[s][2] > MIN_STANCE_FORCE]
         loaded = [s for s in loaded if s != swing]  # a swing foot keeps its position servo
         step = 1.0 / (BLEND_TICKS * self.substeps)
-        torque_feet = loaded if (swing != 0 or DOUBLE_SUPPORT_ANKLES == "torque") else []
         for s in (1, -1):
-            goal = 1.0 if s in torque_feet else 0.0
+            goal = 1.0 if s in loaded else 0.0
             self._torque_weight[s] += float(np.clip(goal - self._torque_weight[s], -step, step))
         if not loaded:
             return
