@@ -4,7 +4,11 @@ Per control period: the command's COM, feet and torso targets go through Pinocch
 targets; the position actuators get those targets (with velocity feed-forward so the actuators'
 damping does not lag the motion), ramped over the physics steps of the period. Sensing reads the
 whole-body COM and its velocity (``subtree_com``/``subtree_linvel`` of the base), the ZMP from the
-foot-floor contact forces averaged over the period, and the sole sites.
+feet's contact wrenches (``cfrc_ext``) summed over the period, and the sole sites.
+
+A supporting foot's ankle actuators become torque sources that place its centre of pressure (see
+``_ankle_actuation``): the backend rewrites their bias parameters at run time, so that MuJoCo's
+implicit integration does not keep the position servo's damping on a torque-controlled ankle.
 
 Fall: any robot geom other than the two foot boxes touches the floor, or the base drops below
 ``MIN_BASE_HEIGHT``. Divergence: a non-finite state or any MuJoCo warning.
@@ -112,24 +116,38 @@ class MujocoBackend:
         self._home = m.key("home").id
         self._actuators = np.array([m.actuator(n).id for n in JOINT_NAMES])
         self._qpos_index = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
-        self._dof_index = np.array([m.jnt_dofadr[m.joint(n).id] for n in JOINT_NAMES])
         kp = m.actuator_gainprm[self._actuators, 0]
         kv = -m.actuator_biasprm[self._actuators, 2]
-        self._kp, self._kv = kp, kv
         self._ff_gain = (
             kv / kp
         )  # ctrl = q + (kv/kp) qdot_des gives kp (q_des - q) + kv (qd_des - qd)
         self._mass = float(m.body_subtreemass[self._base])
-        self._floor = m.geom("floor").id
-        self._feet = {m.geom("left_foot_collision").id, m.geom("right_foot_collision").id}
+        feet = [m.geom("left_foot_collision").id, m.geom("right_foot_collision").id]
         self._joint_ids = np.array([m.joint(n).id for n in JOINT_NAMES])
-        self._ankle_joints = {1: (4, 5), -1: (10, 11)}  # ankle pitch, roll (JOINT_NAMES order)
-        self._ankle_sites = {1: m.site("left_ankle").id, -1: m.site("right_ankle").id}
-        self._sole_sites = {1: m.site("left_sole").id, -1: m.site("right_sole").id}
         size = m.geom_size[m.geom("left_foot_collision").id]
         self._foot_half_length, self._foot_half_width = float(size[0]), float(size[1])
-        self._left_foot_geom = m.geom("left_foot_collision").id
-        self._foot_force = {1: np.zeros(3), -1: np.zeros(3)}
+        self._side = np.array([1, -1])  # (left, right)
+        self._foot_body_ids = np.array([m.body("left_foot").id, m.body("right_foot").id])
+        self._sole_ids = np.array([m.site("left_sole").id, m.site("right_sole").id])
+        self._ankle_site_ids = np.array([m.site("left_ankle").id, m.site("right_ankle").id])
+        self._ankle_order = np.array([[4, 5], [10, 11]])  # ankle pitch, roll (JOINT_NAMES order)
+        self._ankle_act_ids = self._actuators[self._ankle_order]
+        self._ankle_joint_ids = self._joint_ids[self._ankle_order]
+        self._ankle_kp = kp[self._ankle_order]
+        self._ankle_kv = kv[self._ankle_order]
+        # ankle actuators become affine (gain 1, bias set each step; see _ankle_actuation)
+        m.actuator_gainprm[self._ankle_act_ids, 0] = 1.0
+        m.actuator_ctrllimited[self._ankle_act_ids] = 0
+        self._blend_step = 1.0 / (BLEND_TICKS * self.substeps)
+        self._arm = np.zeros((2, 3))  # CoP target minus ankle, per foot
+        self._moment_sum = np.zeros(2)
+        self._cop_half = np.array([self._foot_half_length, self._foot_half_width]) - COP_MARGIN
+        robot_geoms = m.body_rootid[m.geom_bodyid] == self._base
+        self._bad_geom = robot_geoms.copy()
+        self._bad_geom[feet] = False
+        # mj_step computes cfrc_ext only for sensors that need it (the ankle force/torque sensors)
+        needs = (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)
+        self._rne_post = not any(t in needs for t in m.sensor_type)
         self._left_sole = m.site("left_sole").id
         self._right_sole = m.site("right_sole").id
         self._ctrl_low = m.actuator_ctrlrange[self._actuators, 0]
@@ -144,12 +162,23 @@ class MujocoBackend:
         mujoco.mj_resetDataKeyframe(m, d, self._home)
         # Let the robot settle on its servos at the home targets before the walk starts, so the
         # controller does not begin with the drop onto the floor and the servo sag.
-        d.ctrl[self._actuators] = d.qpos[self._qpos_index]
+        home = d.qpos[self._qpos_index].copy()
+        d.ctrl[self._actuators] = home
+        self._torque_weight = np.ones(2)  # so that the update below makes them position servos
+        self._foot_wrench = np.zeros((2, 6))
+        self._may_load = np.zeros(2, dtype=bool)
+        self._cop_gain = np.zeros((2, 2, 3))
+        self._pushed = self._foot_pushed = False
+        self._blend_step = 1.0
+        self._ankle_actuation(home)  # all ankles position servos
+        self._blend_step = 1.0 / (BLEND_TICKS * self.substeps)
         for _ in range(int(round(SETTLE_TIME / self.dt))):
             mujoco.mj_step(m, d)
         d.time = 0.0
         mujoco.mj_forward(m, d)
-        self._q_target = d.ctrl[self._actuators].copy()
+        if self._rne_post:
+            mujoco.mj_rnePostConstraint(m, d)
+        self._q_target = home
         self.kinematics.reset()
         self._step = 0
         self._zmp = d.subtree_com[self._base][:2].copy()
@@ -160,7 +189,8 @@ class MujocoBackend:
         self._zmp_offset = np.zeros(2)
         self._height_diff = 0.0  # left sole target height minus right [m]
         self.ik_failures = 0
-        self._torque_weight = {1: 0.0, -1: 0.0}
+        self._fz_sum = 0.0
+        self._read_feet()
         self._ik_misses = 0
         self._stance_ticks = {1: STANCE_LATCH_TICKS, -1: STANCE_LATCH_TICKS}
 
@@ -197,27 +227,32 @@ class MujocoBackend:
                 self._failure = ("ik_failed", str(exc))
                 return
             q_new = self._q_target
-        period = self.substeps * self.dt
-        qdot = (q_new - self._q_target) / period
+        n = self.substeps
+        period = n * self.dt
         q_old = self._q_target
-        moment = np.zeros(2)
-        fz_sum = 0.0
-        for i in range(self.substeps):
-            q = q_old + (q_new - q_old) * (i + 1) / self.substeps
-            ctrl = q + self._ff_gain * qdot
-            self._ankle_torque_ctrl(ctrl, command.zmp_desired, command.swing_side)
-            d.ctrl[self._actuators] = np.clip(ctrl, self._ctrl_low, self._ctrl_high)
+        ramp = (q_new - q_old) / n
+        # ramped targets plus the velocity feed-forward
+        start = q_old + self._ff_gain * (ramp / self.dt)
+        self._may_load = self._side != command.swing_side  # a swing foot stays a position servo
+        self._plan_ankles(command.zmp_desired)
+        self._moment_sum[:] = 0.0
+        self._fz_sum = 0.0
+        for i in range(1, n + 1):
+            ctrl = np.minimum(np.maximum(start + ramp * i, self._ctrl_low), self._ctrl_high)
+            d.ctrl[self._actuators] = ctrl
+            self._ankle_actuation(ctrl)
             self._apply_pushes(pushes)
             mujoco.mj_step(m, d)
+            if self._rne_post:
+                mujoco.mj_rnePostConstraint(m, d)
             self._step += 1
-            mz, fz, bad = self._contacts()
-            self._foot_force = self._foot_force_acc
-            moment += mz
-            fz_sum += fz
+            bad = self._read_feet()
             if bad is not None:
                 self._failure = ("fell", f"{bad} touched the floor")
                 break
-        d.xfrc_applied[self._base] = 0.0
+        if self._pushed:
+            d.xfrc_applied[:] = 0.0
+            self._pushed = self._foot_pushed = False
         self._q_target = q_new
         # What the centroidal angular momentum adds to the ZMP: (-Ldot_y, Ldot_x) / (m g).
         mujoco.mj_subtreeVel(m, d)
@@ -225,14 +260,13 @@ class MujocoBackend:
         rate = (momentum - self._momentum) / period
         self._momentum = momentum
         self._zmp_offset = np.array([-rate[1], rate[0]]) / (self._mass * GRAVITY)
-        if fz_sum > 1e-9:
-            self._zmp = moment / fz_sum
+        if self._fz_sum > 1e-9:
+            # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
+            self._zmp = np.array([-self._moment_sum[1], self._moment_sum[0]]) / self._fz_sum
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             self._failure = ("diverged", "the MuJoCo state is not finite")
-        elif any(d.warning[i].number for i in range(len(d.warning))):
-            which = [
-                mujoco.mjtWarning(i).name for i in range(len(d.warning)) if d.warning[i].number
-            ]
+        elif d.warning.number.any():
+            which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
             self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
         elif self._failure is None and d.xpos[self._base][2] < MIN_BASE_HEIGHT:
             self._failure = ("fell", f"the base dropped below {MIN_BASE_HEIGHT} m")
@@ -259,7 +293,9 @@ class MujocoBackend:
     # -- internals -------------------------------------------------------------------------------
     def _apply_pushes(self, pushes: PushSchedule) -> None:
         d = self.data
-        d.xfrc_applied[:] = 0.0
+        if self._pushed:
+            d.xfrc_applied[:] = 0.0
+            self._pushed = self._foot_pushed = False
         for w in pushes.active(self._step):
             body = self._base if w.point == "com" else self.model.body(w.point).id
             self._force[:3] = w.force
@@ -270,6 +306,8 @@ class MujocoBackend:
                 lever = d.subtree_com[self._base] - d.xipos[body]
                 self._force[3:] = np.cross(lever, w.force)
             d.xfrc_applied[body] += self._force
+            self._pushed = True
+            self._foot_pushed |= body in self._foot_body_ids
 
     def _load_split_control(self, command: Command) -> None:
         """Integrate the left-minus-right foot height from the error of the load difference."""
@@ -277,12 +315,11 @@ class MujocoBackend:
             self._height_diff *= LOAD_DECAY
             return
         d = self.data
-        f_left, f_right = self._foot_force[1][2], self._foot_force[-1][2]
+        f_left, f_right = self._foot_wrench[:, 5]
         total = f_left + f_right
         if total < MIN_STANCE_FORCE:
             return
-        c_left = d.site_xpos[self._sole_sites[1]][:2]
-        c_right = d.site_xpos[self._sole_sites[-1]][:2]
+        c_left, c_right = d.site_xpos[self._sole_ids, :2]
         axis = c_left - c_right
         share = float(np.clip((command.zmp_desired - c_right) @ axis / (axis @ axis), 0.0, 1.0))
         want = (2.0 * share - 1.0) * total  # desired F_left - F_right
@@ -294,65 +331,81 @@ class MujocoBackend:
             )
         )
 
-    def _ankle_torque_ctrl(
-        self, ctrl: NDArray[np.float64], zmp: NDArray[np.float64], swing: int
-    ) -> None:
-        """Make the loaded feet's ankle servos put the centre of pressure at ``zmp``.
+    def _plan_ankles(self, zmp: NDArray[np.float64]) -> None:
+        """Once per control period: where each foot's CoP goes, as torque per unit ground force.
 
         Each loaded foot i carries the vertical force F_i it carries (set by the posture); the total
         CoP is sum F_i c_i / sum F_i. Shifting every foot's CoP c_i by the same offset from its
-        centre moves the total by that offset, so the offset is zmp minus the load-weighted centre.
-        The ground force F acting at c has the moment (c - a) x F about the ankle a; the ankle
-        joints supply its opposite. A position servo gives kp (ctrl - q) - kv qdot, so
-        ctrl = q + (tau + kv qdot) / kp makes it a torque source.
+        centre moves the total by that offset, so the offset is zmp minus the load-weighted centre
+        (loads as the period starts). The ground force F acting at c has the moment (c - a) x F
+        about the ankle a; the ankle joint j with axis e_j supplies its opposite,
+        tau_j = -((c - a) x F) . e_j = ((c - a) x e_j) . F: a row G_j with tau = G F, which
+        ``_ankle_actuation`` applies to the force of each physics step.
         """
         d = self.data
-        loaded = [s for s in (1, -1) if self._foot_force[s][2] > MIN_STANCE_FORCE]
-        loaded = [s for s in loaded if s != swing]  # a swing foot keeps its position servo
-        step = 1.0 / (BLEND_TICKS * self.substeps)
-        for s in (1, -1):
-            goal = 1.0 if s in loaded else 0.0
-            self._torque_weight[s] += float(np.clip(goal - self._torque_weight[s], -step, step))
-        if not loaded:
-            return
-        centres = {s: d.site_xpos[self._sole_sites[s]][:2] for s in loaded}
-        total = sum(self._foot_force[s][2] for s in loaded)
-        nominal = sum(self._foot_force[s][2] * centres[s] for s in loaded) / total
-        offset = zmp - nominal
-        half = np.array([self._foot_half_length, self._foot_half_width]) - COP_MARGIN
-        for s in loaded:
-            cop = np.array([*(centres[s] + np.clip(offset, -half, half)), 0.0])
-            moment = np.cross(cop - d.site_xpos[self._ankle_sites[s]], self._foot_force[s])
-            for a in self._ankle_joints[s]:
-                tau = -moment @ d.xaxis[self._joint_ids[a]]
-                q, qd = d.qpos[self._qpos_index[a]], d.qvel[self._dof_index[a]]
-                w = self._torque_weight[s]
-                ctrl[a] = (1.0 - w) * ctrl[a] + w * (q + (tau + self._kv[a] * qd) / self._kp[a])
+        fz = self._foot_wrench[:, 5]
+        load = fz * ((fz > MIN_STANCE_FORCE) & self._may_load)
+        centres = d.site_xpos[self._sole_ids, :2]
+        nominal = load @ centres / load.sum() if load.any() else centres.mean(axis=0)
+        offset = np.minimum(np.maximum(zmp - nominal, -self._cop_half), self._cop_half)
+        arm = self._arm
+        arm[:, :2] = centres + offset
+        arm[:, 2] = 0.0  # on the floor
+        arm -= d.site_xpos[self._ankle_site_ids]
+        axes = d.xaxis[self._ankle_joint_ids]  # (foot, joint, 3)
+        g = self._cop_gain
+        g[..., 0] = arm[:, None, 1] * axes[..., 2] - arm[:, None, 2] * axes[..., 1]
+        g[..., 1] = arm[:, None, 2] * axes[..., 0] - arm[:, None, 0] * axes[..., 2]
+        g[..., 2] = arm[:, None, 0] * axes[..., 1] - arm[:, None, 1] * axes[..., 0]
 
-    def _contacts(self) -> tuple[NDArray[np.float64], float, str | None]:
-        """Sum of x*fz (moment) and fz over foot-floor contacts; the name of a non-foot toucher."""
+    def _ankle_actuation(self, ctrl: NDArray[np.float64]) -> None:
+        """Make the loaded feet's ankle actuators torque sources that put the CoP where
+        ``_plan_ankles`` said, for the ground force of the last physics step.
+
+        An ankle actuator in mode w (0: position servo, 1: torque source) gives
+        (1 - w) (kp (ctrl - q) - kv qdot) + w tau. It is written as the affine actuator
+        ctrl' + b1 q + b2 qdot, with b1 = -(1 - w) kp and b2 = -(1 - w) kv, so that MuJoCo's
+        implicit integration sees only the servo's share of the damping: a position servo turned
+        torque source by offsetting its target would keep kv dt (2 kg m^2 here) of implicit inertia
+        on the ankle, which couples the foot to the rolling leg and rocks it on its edges.
+        """
+        wrench = self._foot_wrench
+        loaded = (wrench[:, 5] > MIN_STANCE_FORCE) & self._may_load
+        w = self._torque_weight
+        change = np.minimum(np.maximum(loaded - w, -self._blend_step), self._blend_step)
+        if change.any():
+            w += change
+            keep = 1.0 - w[:, None]
+            self.model.actuator_biasprm[self._ankle_act_ids, 1] = -keep * self._ankle_kp
+            self.model.actuator_biasprm[self._ankle_act_ids, 2] = -keep * self._ankle_kv
+            self._ankle_keep_kp = keep * self._ankle_kp
+            self._ankle_w = w[:, None].copy()
+        act = self._ankle_keep_kp * ctrl[self._ankle_order]
+        if w.any():
+            act += self._ankle_w * (self._cop_gain @ wrench[:, 3:, None])[:, :, 0]
+        self.data.ctrl[self._ankle_act_ids] = act
+
+    def _read_feet(self) -> str | None:
+        """Each foot's contact wrench after a step, summed into the period's ZMP; the name of a
+        non-foot geom touching the floor."""
         m, d = self.model, self.data
-        moment = np.zeros(2)
-        fz = 0.0
-        wrench = np.zeros(6)
-        self._foot_force_acc = {1: np.zeros(3), -1: np.zeros(3)}
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = c.geom1, c.geom2
-            if self._floor not in (g1, g2):
-                continue
-            other = g2 if g1 == self._floor else g1
-            if other not in self._feet:
-                return moment, fz, m.geom(other).name or f"geom {other}"
-            mujoco.mj_contactForce(m, d, i, wrench)
-            # contact frame rows are the axes in world coordinates; the force acts on geom2
-            world = c.frame.reshape(3, 3).T @ wrench[:3]
-            if g1 == self._floor:  # make it the floor's force on the foot
-                world = -world
-            world = -world if world[2] < 0 else world
-            side = 1 if other == self._left_foot_geom else -1
-            self._foot_force_acc[side] += world
-            f = abs(world[2])
-            moment += f * c.pos[:2]
-            fz += f
-        return moment, fz, None
+        geoms = d.contact.geom[: d.ncon]
+        if geoms.size and self._bad_geom[geoms].any():
+            other = int(geoms[self._bad_geom[geoms]][0])
+            return m.geom(other).name or f"geom {other}"
+        # cfrc_ext: [torque, force] of the contacts on each foot, about the root's subtree COM (the
+        # model's force/torque sensors make mj_step compute it)
+        wrench = d.cfrc_ext[self._foot_body_ids]
+        ref = d.subtree_com[self._base]
+        if self._foot_pushed:  # cfrc_ext includes xfrc_applied: leave only the contacts
+            applied = d.xfrc_applied[self._foot_body_ids]
+            lever = d.xipos[self._foot_body_ids] - ref
+            wrench[:, 3:] -= applied[:, :3]
+            wrench[:, :3] -= applied[:, 3:] + np.cross(lever, applied[:, :3])
+        self._foot_wrench = wrench
+        total = wrench[0] + wrench[1]
+        # moment about the world origin: n + ref x F (x and y)
+        self._moment_sum[0] += total[0] + ref[1] * total[5] - ref[2] * total[4]
+        self._moment_sum[1] += total[1] + ref[2] * total[3] - ref[0] * total[5]
+        self._fz_sum += total[5]
+        return None
