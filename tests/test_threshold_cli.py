@@ -10,7 +10,7 @@ import sys
 import pytest
 
 WALKER = [sys.executable, "-m", "walker.cli"]
-FAST = ["--set", "gait.steps=4", "--resolution", "50"]  # ~10 lipm runs of 7 s
+FAST = ["--backend", "lipm", "--set", "gait.steps=4", "--resolution", "50"]  # ~10 runs of 7 s
 FIELDS = (
     "direction_deg", "push_time_s", "duration_s", "max_force_n", "impulse_ns", "delta_v_mps",
     "dcm_jump_m", "omega_1ps", "bound_force_n", "bound_force_with_step_n", "fraction_of_bound",
@@ -58,6 +58,20 @@ def test_threshold_json_has_every_field_and_the_survive_fall_check_holds(forward
     )
     assert "max force" in stdout and "LIPM bound" in stdout
     assert stderr == ""  # no progress line when stderr is not a terminal
+
+
+@pytest.mark.slow
+def test_the_default_full_body_threshold_prints_every_field_and_its_bracket_holds(tmp_path):
+    """The issue's check: ``walker threshold ten_steps --direction forward --json`` (full body)."""
+    args = ["threshold", "ten_steps", "--direction", "forward", "--resolution", "100"]
+    r = _walker([*args, "--jobs", "2", "--json", "t.json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    result = json.loads((tmp_path / "t.json").read_text())
+    for key in FIELDS:
+        assert key in result, key
+    assert result["backend"] == "mujoco"
+    assert result["survived_at_max"] is True and result["fell_at_max_plus_resolution"] is True
+    assert result["max_force_n"] >= 0.5 * result["bound_force_n"]  # issue 5's floor
 
 
 def test_two_jobs_give_the_same_threshold_as_one(forward_runs):

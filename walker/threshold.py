@@ -595,7 +595,9 @@ def format_threshold(r: ThresholdResult) -> str:
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", nargs="?", default="ten_steps", help="bundled name or .toml path")
     p.add_argument("--duration", type=float, default=0.01, help="push length [s] (default 0.01)")
-    p.add_argument("--backend", default="lipm", help="lipm (reduced model) or mujoco (full body)")
+    p.add_argument(
+        "--backend", default="mujoco", help="mujoco (full body, default) or lipm (reduced model)"
+    )
     p.add_argument("--jobs", type=int, default=1, help="simulations in parallel (default 1)")
     p.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
