@@ -1,9 +1,10 @@
 """Recorded push thresholds (walker/data/push_thresholds.json), recomputed and compared.
 
-The record is at 1 N resolution; the recomputation here runs at the record's coarser
-``test_resolution_n`` (10 N) to keep the file near a minute, and is compared within each record's
-``tolerance_n``. lipm runs are deterministic, so the bracket test (survive at the record, fall 1 N
-above it) re-checks the 1 N record exactly with two runs per record.
+The lipm records are at 1 N resolution, the full-body (mujoco) ones at 25 N; the recomputation here
+runs at a coarser ``test_resolution_n`` (10 N on lipm, 50 N on the full body, where a run costs
+about 2 s) and is compared within each record's ``tolerance_n``. Runs are deterministic, so the
+bracket test (survive at the record, fall one resolution above it) re-checks each record exactly
+with two runs.
 """
 
 from __future__ import annotations
@@ -27,10 +28,15 @@ WEAKENED = ["controller.lqr_q=[1,0.01,0]", "controller.lqr_r=100"]
 BOUND_TOLERANCE_N = 1e-6  # closed form vs polygon ray casting [N]
 
 ALL_RECORDS = [(b, r) for b, recs in RECORD["thresholds"].items() for r in recs]
-# Full-body records are checked by their bracket (two runs each), not recomputed: a threshold
-# search costs a minute a record there, and survival is not monotonic in the force on the full
-# body (a search at another resolution can stop at another bracket; see the record's note).
-RECOMPUTED = [(b, r) for b, r in ALL_RECORDS if b == "lipm"]
+RECOMPUTED = ALL_RECORDS
+
+
+def _test_resolution(rec: dict) -> float:
+    return rec.get("test_resolution_n", TEST_RESOLUTION_N)
+
+
+def _slow_on_the_full_body(items):
+    return [pytest.param(i, marks=pytest.mark.slow) if i[0] == "mujoco" else i for i in items]
 
 
 def _id(item) -> str:
@@ -62,7 +68,7 @@ def _survives(rec: dict, force_n: float, backend: str) -> bool:
 
 @pytest.fixture(scope="module")
 def recomputed():
-    """Every record recomputed at TEST_RESOLUTION_N, once per test session."""
+    """Every record recomputed at its test resolution, once per test session."""
     out = {}
     for backend, rec in RECOMPUTED:
         out[(backend, rec["direction"], rec["ablation"])] = find_threshold(
@@ -71,7 +77,7 @@ def recomputed():
             time=rec["push_time_s"],
             duration=rec["duration_s"],
             backend=backend,
-            resolution=TEST_RESOLUTION_N,
+            resolution=_test_resolution(rec),
             jobs=JOBS,
         )
     return out
@@ -108,11 +114,7 @@ def test_recorded_thresholds_are_ordered_step_adjustment_above_lqg_above_feed_fo
             assert ff["falls_without_push"] or ff["max_force_n"] < lqg
 
 
-@pytest.mark.parametrize(
-    "item",
-    [pytest.param(i, marks=pytest.mark.slow) if i[0] == "mujoco" else i for i in ALL_RECORDS],
-    ids=_id,
-)
+@pytest.mark.parametrize("item", _slow_on_the_full_body(ALL_RECORDS), ids=_id)
 def test_the_recorded_bracket_holds_survive_at_the_threshold_fall_one_resolution_above(item):
     backend, rec = item
     if rec["max_force_n"] is None:

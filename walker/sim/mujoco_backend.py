@@ -139,9 +139,8 @@ class MujocoBackend:
         m.actuator_gainprm[self._ankle_act_ids, 0] = 1.0
         m.actuator_ctrllimited[self._ankle_act_ids] = 0
         self._blend_step = 1.0 / (BLEND_TICKS * self.substeps)
-        self._arm = np.zeros((2, 3))  # CoP target minus ankle, per foot
         self._moment_sum = np.zeros(2)
-        self._cop_half = np.array([self._foot_half_length, self._foot_half_width]) - COP_MARGIN
+        self._cop_half = (self._foot_half_length - COP_MARGIN, self._foot_half_width - COP_MARGIN)
         robot_geoms = m.body_rootid[m.geom_bodyid] == self._base
         self._bad_geom = robot_geoms.copy()
         self._bad_geom[feet] = False
@@ -342,21 +341,36 @@ class MujocoBackend:
         tau_j = -((c - a) x F) . e_j = ((c - a) x e_j) . F: a row G_j with tau = G F, which
         ``_ankle_actuation`` applies to the force of each physics step.
         """
+        # a dozen small products: plain floats cost less than numpy calls here
         d = self.data
-        fz = self._foot_wrench[:, 5]
-        load = fz * ((fz > MIN_STANCE_FORCE) & self._may_load)
-        centres = d.site_xpos[self._sole_ids, :2]
-        nominal = load @ centres / load.sum() if load.any() else centres.mean(axis=0)
-        offset = np.minimum(np.maximum(zmp - nominal, -self._cop_half), self._cop_half)
-        arm = self._arm
-        arm[:, :2] = centres + offset
-        arm[:, 2] = 0.0  # on the floor
-        arm -= d.site_xpos[self._ankle_site_ids]
-        axes = d.xaxis[self._ankle_joint_ids]  # (foot, joint, 3)
-        g = self._cop_gain
-        g[..., 0] = arm[:, None, 1] * axes[..., 2] - arm[:, None, 2] * axes[..., 1]
-        g[..., 1] = arm[:, None, 2] * axes[..., 0] - arm[:, None, 0] * axes[..., 2]
-        g[..., 2] = arm[:, None, 0] * axes[..., 1] - arm[:, None, 1] * axes[..., 0]
+        fz = self._foot_wrench[:, 5].tolist()
+        load = [
+            f if f > MIN_STANCE_FORCE and ok else 0.0
+            for f, ok in zip(fz, self._may_load, strict=True)
+        ]
+        centres = d.site_xpos[self._sole_ids, :2].tolist()
+        ankles = d.site_xpos[self._ankle_site_ids].tolist()
+        axes = d.xaxis[self._ankle_joint_ids].tolist()  # (foot, joint, 3)
+        total = load[0] + load[1]
+        (c0x, c0y), (c1x, c1y) = centres
+        if total > 0:
+            nominal = (
+                (load[0] * c0x + load[1] * c1x) / total,
+                (load[0] * c0y + load[1] * c1y) / total,
+            )
+        else:
+            nominal = ((c0x + c1x) / 2, (c0y + c1y) / 2)
+        half_x, half_y = self._cop_half
+        off_x = min(max(float(zmp[0]) - nominal[0], -half_x), half_x)
+        off_y = min(max(float(zmp[1]) - nominal[1], -half_y), half_y)
+        gain = []
+        for (cx, cy), (ax, ay, az), foot_axes in zip(centres, ankles, axes, strict=True):
+            rx, ry, rz = cx + off_x - ax, cy + off_y - ay, -az  # CoP target (on the floor) - ankle
+            gain.append([
+                [ry * e[2] - rz * e[1], rz * e[0] - rx * e[2], rx * e[1] - ry * e[0]]
+                for e in foot_axes
+            ])  # fmt: skip
+        self._cop_gain = np.array(gain)
 
     def _ankle_actuation(self, ctrl: NDArray[np.float64]) -> None:
         """Make the loaded feet's ankle actuators torque sources that put the CoP where
