@@ -38,6 +38,12 @@ class LipmBackend:
         phi = expm(big * self.dt)
         self._ad = phi[:2, :2]
         self._bd = phi[:2, 2:4]
+        # Per-step work, hoisted: the transposed views the update multiplies by, and the input
+        # matrix (plane, [p, a]), C-contiguous like the np.stack it replaces, so the products are
+        # the same BLAS calls on the same operands.
+        self._ad_t = self._ad.T
+        self._bd_t = self._bd.T
+        self._u = np.zeros((2, 2))
         self.reset()
 
     def reset(self) -> None:
@@ -54,20 +60,25 @@ class LipmBackend:
     def step(self, command: Command, pushes: PushSchedule) -> None:
         p = command.zmp_desired
         mass = self.scenario.robot.mass
-        for _ in range(self.substeps):
-            acc = pushes.force_at(self._step)[:2] / mass
-            u = np.stack([p, acc], axis=1)  # (plane, [p, a])
-            self._x = self._x @ self._ad.T + u @ self._bd.T
-            self._step += 1
+        u = self._u  # (plane, [p, a])
+        u[:, 0] = p
+        pushed = pushes.acts_during(self._step, self.substeps)
+        if not pushed:
+            u[:, 1] = 0.0  # what force_at(step)[:2] / mass is with no push acting
+        x, ad_t, bd_t = self._x, self._ad_t, self._bd_t
+        for i in range(self.substeps):
+            if pushed:
+                u[:, 1] = pushes.force_at(self._step + i)[:2] / mass
+            x = x @ ad_t + u @ bd_t
+        self._x = x
+        self._step += self.substeps
         self._zmp = p.copy()
         self._left = command.left_foot.copy()
         self._right = command.right_foot.copy()
         self._com_ref = command.com_reference
-        if not np.all(np.isfinite(self._x)):
+        if not np.isfinite(x).all():
             self._failure = ("diverged", "state is not finite")
-        elif (
-            np.max(np.abs(self._x[:, 0] - self._com_ref)) > self.scenario.simulation.fall_com_error
-        ):
+        elif np.abs(x[:, 0] - self._com_ref).max() > self.scenario.simulation.fall_com_error:
             self._failure = (
                 "fell",
                 f"COM more than {self.scenario.simulation.fall_com_error} m from its reference",

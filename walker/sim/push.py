@@ -49,6 +49,17 @@ class PushSchedule:
             for p in pushes
         )
 
+    def acts_during(self, first_step: int, n_steps: int) -> bool:
+        """Whether any push acts during physics steps ``first_step .. first_step + n_steps - 1``.
+
+        Lets a caller skip the per-step sums over a control period no push touches (most of them):
+        there ``force_at`` is exactly zero.
+        """
+        end = first_step + n_steps
+        return any(
+            w.first_step < end and first_step < w.first_step + w.n_steps for w in self.windows
+        )
+
     def force_at(self, step: int) -> NDArray[np.float64]:
         """Total push force during physics step ``step`` [N], (3,)."""
         f = np.zeros(3)
