@@ -23,6 +23,8 @@ _LOG_PLANAR = (
     "com_reference", "dcm_reference", "com_true", "dcm_true",
     "com_measured", "dcm_measured", "com_estimate", "dcm_estimate", "com_command", "zmp_offset",
 )  # fmt: skip
+_NAN2 = np.full(2, np.nan)  # the zmp_measured slot, filled after the step
+_NAN2.setflags(write=False)
 
 
 @dataclass
@@ -74,7 +76,10 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     rng = np.random.default_rng(scenario.simulation.seed)
     noise = bounded_gaussian(rng, (n, 2, 2), scenario.noise.std, scenario.noise.bound)
     omega = ctrl.omega
-    log = {k: np.full((n, 2), np.nan) for k in _LOG_PLANAR}
+    # The planar logs share one (tick, key, plane) buffer, filled with one assignment per tick
+    # and split into the named arrays at the end.
+    planar = np.full((n, len(_LOG_PLANAR), 2), np.nan)
+    log: dict[str, NDArray] = dict.fromkeys(_LOG_PLANAR)  # type: ignore[arg-type]
     log["time"] = np.arange(n) * ctrl.dt
     log["phase"] = np.zeros(n, dtype=np.int64)
     log["swing_side"] = np.zeros(n, dtype=np.int64)
@@ -92,43 +97,44 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     prev_swing = 0
     landed_step = 0
     ticks_done = 0
+    phase_log, swing_log = log["phase"], log["swing_side"]
+    outside_log, push_log = log["demand_outside_support"], log["push_force"]
+    zmp_measured = planar[:, _LOG_PLANAR.index("zmp_measured")]
+    left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
+    # measure() only reads the state, so the measurement after one step is the next tick's
+    true = sim.measure()
     for tick in range(n):
-        true = sim.measure()
         dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
         meas = Measurement(
             true.com + noise[tick, 0], dcm_true + noise[tick, 1], true.zmp, true.zmp_offset
         )
         cmd = ctrl.update(tick, meas)
-        for key, value in (
-            ("zmp_reference", cmd.zmp_reference), ("zmp_demand", cmd.zmp_demand),
-            ("zmp_desired", cmd.zmp_desired), ("com_reference", cmd.com_reference),
-            ("dcm_reference", cmd.dcm_reference), ("com_true", true.com), ("dcm_true", dcm_true),
-            ("com_measured", meas.com), ("dcm_measured", meas.dcm),
-            ("com_estimate", cmd.com_estimate), ("dcm_estimate", cmd.dcm_estimate),
-            ("com_command", cmd.com_desired), ("zmp_offset", true.zmp_offset),
-        ):  # fmt: skip
-            log[key][tick] = value
-        log["phase"][tick] = cmd.phase
-        log["swing_side"][tick] = cmd.swing_side
-        log["demand_outside_support"][tick] = cmd.demand_outside_support
+        planar[tick] = (
+            cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, _NAN2, cmd.com_reference,
+            cmd.dcm_reference, true.com, dcm_true, meas.com, meas.dcm, cmd.com_estimate,
+            cmd.dcm_estimate, cmd.com_desired, true.zmp_offset,
+        )  # _LOG_PLANAR order; zmp_measured is filled after the step  # fmt: skip
+        phase_log[tick] = cmd.phase
+        swing_log[tick] = cmd.swing_side
+        outside_log[tick] = cmd.demand_outside_support
         if cmd.demand_outside_support and demand_left_time is None:
             demand_left_time = cmd.time
         first = tick * substeps
-        log["push_force"][tick] = np.mean(
-            [pushes.force_at(first + i) for i in range(substeps)], axis=0
-        )
+        if pushes.acts_during(first, substeps):  # else the mean force is zero, as preallocated
+            push_log[tick] = np.mean([pushes.force_at(first + i) for i in range(substeps)], axis=0)
         sim.step(cmd, pushes)
         after = sim.measure()
-        log["zmp_measured"][tick] = after.zmp
-        log["left_foot"][tick] = after.left_foot
-        log["right_foot"][tick] = after.right_foot
-        if qpos is not None:
-            log["qpos"][tick] = sim.qpos
+        zmp_measured[tick] = after.zmp
+        left_log[tick] = after.left_foot
+        right_log[tick] = after.right_foot
+        if qpos_log is not None:
+            qpos_log[tick] = sim.qpos
         if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
             planned = ctrl.footsteps.landings[landed_step]
             foot = after.left_foot if prev_swing == LEFT else after.right_foot
             landings.append((landed_step + 1, cmd.time, planned.copy(), foot[:2].copy()))
             landed_step += 1
+        true = after
         prev_swing = cmd.swing_side
         ticks_done = tick + 1
         failure = sim.failure()
@@ -138,7 +144,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
             break
     else:
         # Standing at the end: the DCM must be capturable by the final double support.
-        final = sim.measure()
+        final = true  # the state after the last step
         feet = np.vstack([
             foot_corners(final.left_foot[:2], scenario.robot.foot_length, scenario.robot.foot_width),
             foot_corners(final.right_foot[:2], scenario.robot.foot_length, scenario.robot.foot_width),
@@ -151,7 +157,10 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     sim_time = ticks_done * ctrl.dt
     done = slice(0, ticks_done)
     for key in list(log):
-        log[key] = log[key][done]
+        if key in _LOG_PLANAR:
+            log[key] = np.ascontiguousarray(planar[done, _LOG_PLANAR.index(key)])
+        else:
+            log[key] = log[key][done]
     log["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
     log["footsteps_final"] = ctrl.footsteps.landings.copy()
     log["footsteps_landed"] = np.array([lnd[3] for lnd in landings]).reshape(-1, 2)
