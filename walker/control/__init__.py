@@ -2,7 +2,13 @@
 
 from walker.control.controller import Command, Measurement, WalkingController
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
-from walker.control.lqg import LqrGains, augmented_system, design_lqr, make_kalman_filter
+from walker.control.lqg import (
+    LqrGains,
+    RepeatInverse,
+    augmented_system,
+    design_lqr,
+    make_kalman_filter,
+)
 from walker.control.step_adjustment import landing_offset, predict_end_of_step_dcm
 from walker.control.support import SupportPolygon, foot_corners
 
@@ -12,6 +18,7 @@ __all__ = [
     "LipmModel",
     "LqrGains",
     "Measurement",
+    "RepeatInverse",
     "SupportPolygon",
     "WalkingController",
     "augmented_system",

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel, omega_for_height
-from walker.control.lqg import LqrGains, design_lqr, make_kalman_filter
+from walker.control.lqg import LqrGains, RepeatInverse, design_lqr, make_kalman_filter
 from walker.control.step_adjustment import (
     landing_offset,
     predict_end_of_step_dcm,
@@ -103,6 +103,8 @@ class WalkingController:
         self._horizon = c.horizon_phases
         self.plan: Plan = self.planner.plan(self.footsteps, 0, self._horizon)
         start = self.footsteps.support(0)
+        # The two planes' filters run the same covariance recursion: they share one inverse.
+        inverse = RepeatInverse()
         self._kf = [
             make_kalman_filter(
                 self.model,
@@ -110,9 +112,13 @@ class WalkingController:
                 c.measurement_noise_std,
                 np.array([start[i], start[i]]),
                 c.initial_std,
+                inverse,
             )
             for i in range(2)
         ]
+        # Per-tick buffers for the filter input u (1, 1) and measurement z (2, 1) columns.
+        self._u_column = np.zeros((1, 1))
+        self._z_column = np.zeros((2, 1))
         self._integral = np.zeros(2)
         self._last_cmp: NDArray[np.float64] | None = None
         self._com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
@@ -229,10 +235,15 @@ class WalkingController:
         if c.kalman_input == "measured" and measurement.zmp is not None and u_prev is not None:
             u_prev = measurement.zmp - offset
         est = np.empty((2, 2))
+        u_column, z_column = self._u_column, self._z_column
         for i, kf in enumerate(self._kf):
             if u_prev is not None:
-                kf.predict(u=np.array([[u_prev[i]]]))
-            kf.update(np.array([[measurement.com[i]], [measurement.dcm[i]]]))
+                u_column[0, 0] = u_prev[i]
+                kf.predict(u=u_column)
+            z_column[0, 0] = measurement.com[i]
+            z_column[1, 0] = measurement.dcm[i]
+            # passing H tells filterpy that z is already a (dim_z, 1) column: no reshape_z
+            kf.update(z_column, H=kf.H)
             est[i] = kf.x[:, 0]
         adjusted = self._adjust(tick, phase, self.plan.row(tick), est[:, 1])
         row = self.plan.row(tick)

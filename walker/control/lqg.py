@@ -12,6 +12,7 @@ and u = -K [x_est - x_des; x_i] is added to the reference ZMP. K is the discrete
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,7 +22,7 @@ from scipy.linalg import solve_discrete_are
 
 from walker.control.lipm import LipmModel
 
-__all__ = ["LqrGains", "design_lqr", "make_kalman_filter", "augmented_system"]
+__all__ = ["LqrGains", "design_lqr", "make_kalman_filter", "augmented_system", "RepeatInverse"]
 
 
 def augmented_system(model: LipmModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -64,12 +65,36 @@ def design_lqr(model: LipmModel, q_diag: tuple[float, float, float], r: float) -
     return LqrGains(k, p, a, b)
 
 
+class RepeatInverse:
+    """``np.linalg.inv`` that returns a copy of its last answer when asked the same matrix again.
+
+    A Kalman filter's covariance recursion does not depend on the data: filters on the same model
+    with the same initial covariance (the two planes) invert the same innovation covariance S
+    every tick, and once the recursion has converged S repeats bit for bit. A matrix that is
+    byte-identical to the last one gets the last result, which is exactly what ``np.linalg.inv``
+    would compute again. Give one instance to filters that should share it (``KalmanFilter.inv``).
+    """
+
+    def __init__(self) -> None:
+        self._key: tuple | None = None
+        self._value: NDArray[np.float64] | None = None
+
+    def __call__(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
+        a = np.asarray(a)
+        key = (a.shape, a.dtype.str, a.tobytes())
+        if key != self._key:
+            self._value = np.linalg.inv(a)  # raises (and remembers nothing) if singular
+            self._key = key
+        return self._value.copy()
+
+
 def make_kalman_filter(
     model: LipmModel,
     process_noise_std: float,
     measurement_noise_std: float,
     initial_state: NDArray[np.float64],
     initial_std: float,
+    inverse: Callable[[NDArray[np.float64]], NDArray[np.float64]] | None = None,
 ) -> KalmanFilter:
     """A filterpy Kalman filter on [x, zeta] of one plane, measuring both, driven by the ZMP.
 
@@ -79,8 +104,12 @@ def make_kalman_filter(
         measurement_noise_std: std of the COM and DCM measurement noise [m].
         initial_state: [x, zeta] at start [m].
         initial_std: std of the initial state estimate [m].
+        inverse: the matrix inverse the filter uses (``KalmanFilter.inv``), e.g. a
+            ``RepeatInverse`` shared by the two planes; default ``np.linalg.inv``.
     """
     kf = KalmanFilter(dim_x=2, dim_z=2, dim_u=1)
+    if inverse is not None:
+        kf.inv = inverse
     kf.F = model.a_discrete.copy()
     kf.B = model.b_discrete.copy()
     kf.H = np.eye(2)
