@@ -101,7 +101,7 @@ class WalkingController:
         self._foot_width = scenario.robot.foot_width - margin
         self._ankle_reach = 0.5 * np.array([self._foot_length, self._foot_width])
         self._horizon = c.horizon_phases
-        self.plan: Plan = self.planner.plan(self.footsteps, 0, self._horizon)
+        self._set_plan(self.planner.plan(self.footsteps, 0, self._horizon))
         start = self.footsteps.support(0)
         # The two planes' filters run the same covariance recursion: they share one inverse.
         inverse = RepeatInverse()
@@ -116,9 +116,13 @@ class WalkingController:
             )
             for i in range(2)
         ]
-        # Per-tick buffers for the filter input u (1, 1) and measurement z (2, 1) columns.
+        # Per-tick buffers: the filter input u (1, 1) and measurement z (2, 1) columns, and the
+        # LQR state [COM error, DCM error, integral] per plane (2, 3), laid out as the
+        # np.array / np.column_stack they replace made them.
         self._u_column = np.zeros((1, 1))
         self._z_column = np.zeros((2, 1))
+        self._lqr_state = np.zeros((2, 3))
+        self._k_t = self.gains.k.T
         self._integral = np.zeros(2)
         self._last_cmp: NDArray[np.float64] | None = None
         self._com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
@@ -149,14 +153,19 @@ class WalkingController:
         return self._polygon
 
     # -- re-planning --------------------------------------------------------------------------
+    def _set_plan(self, plan: Plan) -> None:
+        self.plan = plan
+        # the desired state of every tick, (tick, plane, [COM, DCM]), stacked once per plan
+        self._plan_state = np.stack([plan.com, plan.dcm], axis=2)
+        self._polygon_key = None
+
     def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
         """Plan phases phase..phase+horizon, continuous with the current plan at the phase start."""
         start_row = self.plan.row(phase * self.planner.ticks_per_phase)
         com_start = self.plan.com[start_row].copy()
-        self.plan = self.planner.plan(
-            self.footsteps, phase, phase + self._horizon, com_start, swing
+        self._set_plan(
+            self.planner.plan(self.footsteps, phase, phase + self._horizon, com_start, swing)
         )
-        self._polygon_key = None
 
     def _adjust(self, tick: int, phase: int, row: int, dcm_est: NDArray[np.float64]) -> bool:
         sa = self.scenario.step_adjustment
@@ -222,9 +231,10 @@ class WalkingController:
     def update(self, tick: int, measurement: Measurement) -> Command:
         """One control tick: estimate, (re-plan), LQR, clip, predict the COM."""
         c = self.scenario.controller
-        phase = self.planner.phase_of_tick(tick, self.footsteps)
         tpp = self.planner.ticks_per_phase
-        if tick > 0 and tick % tpp == 0 and phase < self.footsteps.phases:
+        phases = self.footsteps.phases
+        phase = min(tick // tpp, phases)  # planner.phase_of_tick
+        if tick > 0 and tick % tpp == 0 and phase < phases:
             self._replan(tick, phase, None)
         if tick >= self.plan.last_tick:
             raise RuntimeError(f"tick {tick} is beyond the plan ({self.plan.last_tick} ticks)")
@@ -248,18 +258,19 @@ class WalkingController:
         adjusted = self._adjust(tick, phase, self.plan.row(tick), est[:, 1])
         row = self.plan.row(tick)
         plan = self.plan
-        x_des = np.stack([plan.com[row], plan.dcm[row]], axis=1)  # (plane, state)
-        err = est - x_des
+        err = est - self._plan_state[row]  # (plane, [COM, DCM])
         p_ref = plan.zmp[row]
         if c.feedback:
-            z = np.column_stack([err, self._integral])  # (plane, 3)
-            u = -(z @ self.gains.k.T)[:, 0]
+            z = self._lqr_state  # (plane, 3)
+            z[:, :2] = err
+            z[:, 2] = self._integral
+            u = -(z @ self._k_t)[:, 0]
         else:
             u = np.zeros(2)
         demand = p_ref + u
         polygon = self.support_polygon(row)
-        desired = polygon.project(demand)
         outside = not polygon.contains(demand)
+        desired = polygon.closest_boundary_point(demand) if outside else demand
         if c.feedback and c.integrator and not outside:  # conditional integration: no wind-up
             self._integral += self.dt * err[:, 1]
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM

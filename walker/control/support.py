@@ -35,7 +35,7 @@ class SupportPolygon:
         return cls(v, normals, np.einsum("ij,ij->i", normals, v))
 
     def contains(self, point: NDArray[np.float64], tol: float = 1e-12) -> bool:
-        return bool(np.all(self.normals @ point <= self.offsets + tol))
+        return bool((self.normals @ point <= self.offsets + tol).all())
 
     def distance_outside(self, point: NDArray[np.float64]) -> float:
         """Euclidean distance from ``point`` to the polygon (0 inside) [m]."""
@@ -47,6 +47,10 @@ class SupportPolygon:
         """The closest point of the polygon to ``point`` (itself if inside)."""
         if self.contains(point):
             return point
+        return self.closest_boundary_point(point)
+
+    def closest_boundary_point(self, point: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The closest point of the polygon's boundary to ``point`` (its projection if outside)."""
         v = self.vertices
         e = np.roll(v, -1, axis=0) - v
         s = np.clip(np.einsum("ij,ij->i", point - v, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
