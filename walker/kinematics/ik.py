@@ -51,6 +51,9 @@ _BASE_TRANSLATION_LIMIT_M = 100.0
 _ROTATION_ORTHONORMALITY_TOL = 1e-6
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)
+# The identity as a read-only rotation target: IKTargets takes it as it is, without the copy and
+# the orthonormality check every other rotation gets (the controller passes it three times a tick).
+IDENTITY_ROTATION = _EYE3
 
 
 def _vector3(value: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -64,6 +67,8 @@ def _vector3(value: ArrayLike, name: str) -> NDArray[np.float64]:
 
 
 def _rotation(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    if value is IDENTITY_ROTATION:
+        return IDENTITY_ROTATION
     arr = np.array(value, dtype=np.float64)
     if arr.shape != (3, 3):
         raise ValueError(f"IKTargets.{name} must have shape (3, 3), got {arr.shape}")
@@ -99,7 +104,7 @@ class IKTargets:
     left_foot_rotation: NDArray[np.float64]
     right_foot_position: NDArray[np.float64]
     right_foot_rotation: NDArray[np.float64]
-    torso_rotation: NDArray[np.float64] = field(default_factory=lambda: np.eye(3))
+    torso_rotation: NDArray[np.float64] = field(default_factory=lambda: IDENTITY_ROTATION)
 
     def __post_init__(self) -> None:
         for name in ("com_world", "left_foot_position", "right_foot_position"):
@@ -357,9 +362,16 @@ class WholeBodyIK:
     def _check_reach(self, targets: IKTargets) -> None:
         # A cheap necessary condition, so a hopeless target fails fast and with a reason.
         ankle_offset = self._sole_to_ankle
-        left_ankle = targets.left_foot_position + targets.left_foot_rotation @ ankle_offset
-        right_ankle = targets.right_foot_position + targets.right_foot_rotation @ ankle_offset
-        separation = float(np.linalg.norm(left_ankle - right_ankle))
+        left_offset = targets.left_foot_rotation @ ankle_offset
+        right_offset = (
+            left_offset
+            if targets.right_foot_rotation is targets.left_foot_rotation
+            else targets.right_foot_rotation @ ankle_offset
+        )
+        d = (targets.left_foot_position + left_offset) - (
+            targets.right_foot_position + right_offset
+        )
+        separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
         if separation > self._max_ankle_separation_m:
             raise IKError(
                 f"foot targets out of reach: ankles {separation:.3f} m apart, "
@@ -377,31 +389,40 @@ class WholeBodyIK:
     def _evaluate(
         self, q: NDArray[np.float64], targets: IKTargets
     ) -> tuple[float, float, float, float]:
-        """Fill the stacked Jacobian and error at ``q``; return the four error norms."""
+        """Fill the stacked error at ``q`` and return its four norms (see ``_fill_jacobian``)."""
         model, data, jac, err = self.model, self._data, self._jacobian, self._error
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
+        # Forward kinematics only: jacobianCenterOfMass writes every joint's column of data.J
+        # (oMi.act(S)) itself, exactly as computeJointJacobians would.
+        pin.forwardKinematics(model, data, q)
         jac[0:3] = pin.jacobianCenterOfMass(model, data, False)
+        pin.updateFramePlacements(model, data)
         err[0:3] = targets.com_world - data.com[0]
 
         left = data.oMf[self._left_id]
-        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, pin.LOCAL_WORLD_ALIGNED)
         err[3:6] = targets.left_foot_position - left.translation
         err[6:9] = pin.log3(targets.left_foot_rotation @ left.rotation.T)
 
         right = data.oMf[self._right_id]
-        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, pin.LOCAL_WORLD_ALIGNED)
         err[9:12] = targets.right_foot_position - right.translation
         err[12:15] = pin.log3(targets.right_foot_rotation @ right.rotation.T)
 
         torso = data.oMf[self._torso_id]
-        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, pin.LOCAL_WORLD_ALIGNED)[3:]
         err[15:18] = pin.log3(targets.torso_rotation @ torso.rotation.T)
 
         # Norms of the six 3-row blocks at once; np.linalg.norm's overhead dominates for 3-vectors.
         blocks = self._error_blocks
         c, lp, lr, rp, rr, t = np.sqrt(np.einsum("ij,ij->i", blocks, blocks)).tolist()
         return c, max(lp, rp), max(lr, rr), t
+
+    def _fill_jacobian(self) -> None:
+        """The frame rows of the stacked Jacobian at the configuration ``_evaluate`` last saw.
+
+        Only a step needs them, so the evaluation that finds the targets met skips them.
+        """
+        model, data, jac = self.model, self._data, self._jacobian
+        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, pin.LOCAL_WORLD_ALIGNED)
+        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, pin.LOCAL_WORLD_ALIGNED)
+        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, pin.LOCAL_WORLD_ALIGNED)[3:]
 
     def solve_detailed(self, targets: IKTargets, q_init: ArrayLike | None = None) -> IKResult:
         """Solve for ``targets``, starting from ``q_init`` or else from the previous solution.
@@ -431,6 +452,7 @@ class WholeBodyIK:
                     f"error {errors[3]:.4f} rad (accepting {self.accept_m} m / "
                     f"{self.accept_rad} rad)"
                 )
+            self._fill_jacobian()
             # Levenberg-Marquardt: the damping grows with the error, so far targets take short,
             # safe steps and near targets take full Newton steps.
             lam = self.damping + self.error_damping * float(err @ err)
@@ -441,7 +463,8 @@ class WholeBodyIK:
             if info != 0:
                 raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
             q = pin.integrate(model, q, dv)
-            np.clip(q[7:], self._joint_lower, self._joint_upper, out=q[7:])
+            joints = q[7:]
+            joints.clip(self._joint_lower, self._joint_upper, out=joints)
             iterations += 1
             if not math.isfinite(float(q.sum())):
                 raise IKError("IK diverged (non-finite configuration)")

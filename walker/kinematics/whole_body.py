@@ -8,11 +8,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control import Command
-from walker.kinematics.ik import IKResult, IKTargets, WholeBodyIK
+from walker.kinematics.ik import IDENTITY_ROTATION, IKResult, IKTargets, WholeBodyIK
 
 __all__ = ["CommandKinematics"]
 
-_FLAT = np.eye(3)
+_FLAT = IDENTITY_ROTATION  # read-only; IKTargets takes it without re-checking it
 
 
 class CommandKinematics:
