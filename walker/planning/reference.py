@@ -32,6 +32,46 @@ __all__ = ["ReferencePlanner", "Plan", "SwingState", "COM_BOUNDARY_MODES"]
 
 COM_BOUNDARY_MODES = ("continuous", "midpoint")
 
+# How many results of each kind a planner remembers: a re-plan window spans a few phases, and the
+# next window shares all but one of them.
+_MEMO_SIZE = 16
+
+
+def _exact_key(*parts: object) -> tuple:
+    """A dict key for exact inputs: any two that differ in one bit (0.0 and -0.0 too) differ."""
+    key = []
+    for part in parts:
+        if part is None:
+            key.append(None)
+        elif isinstance(part, np.ndarray):
+            key.append((part.shape, part.dtype.str, part.tobytes()))
+        else:
+            key.append((type(part).__name__, float(part).hex()))
+    return tuple(key)
+
+
+def _read_only(arrays: tuple[NDArray, ...]) -> tuple[NDArray, ...]:
+    for a in arrays:
+        a.setflags(write=False)  # a remembered result is shared: nobody may change it
+    return arrays
+
+
+class _Memo:
+    """The last ``size`` results of a pure function, by exact input (see ``_exact_key``)."""
+
+    def __init__(self, size: int = _MEMO_SIZE) -> None:
+        self._size = size
+        self._results: dict[tuple, object] = {}
+
+    def get(self, key: tuple, compute):
+        if key in self._results:
+            return self._results[key]
+        result = compute()
+        if len(self._results) >= self._size:
+            del self._results[next(iter(self._results))]  # the oldest
+        self._results[key] = result
+        return result
+
 
 @dataclass(frozen=True)
 class SwingState:
@@ -112,6 +152,11 @@ class ReferencePlanner:
         self.ticks_per_phase = int(round(step_duration / control_dt))
         self.settle_ticks = int(round(settle_time / control_dt))
         self.com_boundary = com_boundary
+        # Consecutive re-plan windows overlap: a phase's swing trajectory and its boundary-value
+        # responses depend only on its footsteps and times, so they are computed once and reused
+        # while those are bit-for-bit the same.
+        self._swing_memo = _Memo()
+        self._response_memo = _Memo()
 
     def total_ticks(self, footsteps: FootstepPlan) -> int:
         return footsteps.phases * self.ticks_per_phase + self.settle_ticks
@@ -153,23 +198,17 @@ class ReferencePlanner:
                 b[0] = com_start
             return b
         # Continuous: COM velocity at each phase end/start is affine in its two boundary values:
-        # v = c + d0 * x0 + d1 * xf; get c, d0, d1 by superposition.
+        # v = c + d0 * x0 + d1 * xf (see _velocity_response).
         vs, ve = [], []
-        zero, one = np.zeros(2), np.ones(2)
         for k in range(first, last + 1):
             segs = self._segments(footsteps, k)
             t0 = self.phase_start_time(k)
-            tf = t0 + self.step_duration
-            maps = []
-            for x0, xf in ((zero, zero), (one, zero), (zero, one)):
-                ph = solve_com_phase(t0, segs, x0, xf, w)
-                _, _, vel = ph.evaluate(np.array([t0, tf - 1e-12]))
-                maps.append(vel)
-            c = maps[0]
-            d0 = maps[1] - c
-            d1 = maps[2] - c
-            vs.append((c[0], d0[0], d1[0]))
-            ve.append((c[1], d0[1], d1[1]))
+            key = _exact_key(t0, w, *(x for seg in segs for x in seg))
+            start, end = self._response_memo.get(
+                key, lambda segs=segs, t0=t0: self._velocity_response(segs, t0)
+            )
+            vs.append(start)
+            ve.append(end)
         a = np.zeros((n + 1, n + 1, 2))
         r = np.zeros((n + 1, 2))
         # The DCM is fixed by the future ZMP alone (it is solved backwards from the end), so the
@@ -192,6 +231,23 @@ class ReferencePlanner:
             a[n, n] = 1.0
             r[n] = 0.5 * (sup[n - 1] + sup[n])
         return np.stack([np.linalg.solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
+
+    def _velocity_response(self, segs, t0: float):
+        """COM velocity at the start and end of a phase as c + d0 * x0 + d1 * xf, by superposition.
+
+        Returns ((c, d0, d1) at the start, (c, d0, d1) at the end), each per plane.
+        """
+        zero, one = np.zeros(2), np.ones(2)
+        tf = t0 + self.step_duration
+        maps = []
+        for x0, xf in ((zero, zero), (one, zero), (zero, one)):
+            ph = solve_com_phase(t0, segs, x0, xf, self.omega)
+            _, _, vel = ph.evaluate(np.array([t0, tf - 1e-12]))
+            maps.append(vel)
+        c = maps[0]
+        d0 = maps[1] - c
+        d1 = maps[2] - c
+        return (c[0], d0[0], d1[0]), (c[1], d0[1], d1[1])
 
     def plan(
         self,
@@ -291,8 +347,12 @@ class ReferencePlanner:
             t_begin, p0, v0 = swing_start.time, swing_start.position[:2], swing_start.velocity[:2]
         else:
             t_begin, p0, v0 = t0, footsteps.foot_at_phase_start(k, side), None
-        pos, vel = swing_trajectory(
-            time, t_begin, t_land, p0, land, self.step_height, v0, t_liftoff=t0
+        key = _exact_key(time, t_begin, t_land, np.asarray(p0), land, self.step_height, v0, t0)
+        pos, vel = self._swing_memo.get(
+            key,
+            lambda: _read_only(
+                swing_trajectory(time, t_begin, t_land, p0, land, self.step_height, v0, t0)
+            ),
         )
         airborne = time < t_land
         idx = np.arange(rows.start, rows.stop)
