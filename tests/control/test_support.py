@@ -24,3 +24,11 @@ def test_double_support_polygon_is_the_hull_of_both_feet():
     assert poly.contains(np.array([0.1, 0.0]))  # between the feet
     assert not poly.contains(np.array([-0.05, -0.08]))  # behind the front right foot, off the hull
     assert len(poly.vertices) == 6
+
+
+def test_an_outside_point_projects_to_the_closest_boundary_point():
+    poly = SupportPolygon.from_points(foot_corners(np.array([0.2, 0.05]), 0.2, 0.08))
+    for point in ([0.5, 0.05], [0.5, 0.5], [-0.3, -0.2], [0.21, -0.4]):
+        p = np.array(point)
+        assert not poly.contains(p)
+        np.testing.assert_array_equal(poly.project(p), poly.closest_boundary_point(p))

@@ -189,3 +189,19 @@ def test_a_non_rotation_matrix_is_rejected_naming_the_field() -> None:
 def test_pinocchio_cannot_build_from_the_scene_so_the_error_says_which_file_to_use() -> None:
     with pytest.raises(ModelError, match="biped.xml"):
         WholeBodyIK(DEFAULT_SCENE_PATH)
+
+
+def test_the_identity_rotation_constant_is_taken_as_is_and_solves_like_any_identity(ik):
+    from walker.kinematics.ik import IDENTITY_ROTATION
+
+    home = ik.forward_kinematics(ik.home_configuration())
+    com = home.com_world + [0.02, -0.01, 0.0]
+    shared = IKTargets(com, home.left_foot_position, IDENTITY_ROTATION,
+                       home.right_foot_position, IDENTITY_ROTATION)  # fmt: skip
+    assert shared.left_foot_rotation is IDENTITY_ROTATION
+    assert shared.torso_rotation is IDENTITY_ROTATION  # the default
+    assert not shared.torso_rotation.flags.writeable
+    copies = _targets(com, home.left_foot_position, home.right_foot_position)
+    q_shared = ik.solve(shared, ik.home_configuration())
+    q_copies = ik.solve(copies, ik.home_configuration())
+    np.testing.assert_array_equal(q_shared, q_copies)

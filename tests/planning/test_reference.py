@@ -94,3 +94,16 @@ def test_swing_foot_lifts_to_the_step_height_and_lands_on_its_footstep():
     np.testing.assert_allclose(plan.left_foot[400, :2], fs.landings[0], atol=1e-12)
     assert plan.left_foot[400, 2] == 0.0
     np.testing.assert_allclose(plan.right_foot[phase1, :2], np.tile([0.0, -0.05], (200, 1)))
+
+
+def test_re_plans_that_reuse_remembered_swings_and_responses_match_a_fresh_planner_exactly():
+    fs = plan_footsteps(6, 0.2, 0.0, 0.1)
+    used = _planner()
+    used.plan(fs)  # fills its memory
+    for first in range(0, 6):
+        if first == 3:
+            fs.shift_from(4, np.array([0.03, -0.01]))  # an adjustment: new inputs, new results
+        a = used.plan(fs, first, first + 3, com_start=np.array([0.01 * first, 0.0]))
+        b = _planner().plan(fs, first, first + 3, com_start=np.array([0.01 * first, 0.0]))
+        for name in ("zmp", "com", "dcm", "left_foot", "right_foot", "left_foot_velocity"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)

@@ -38,3 +38,11 @@ def test_bounded_gaussian_respects_its_bound_is_seeded_and_has_about_the_given_s
     assert np.max(np.abs(a)) <= 0.05
     assert 0.017 < a.std() < 0.02  # truncation at 2.5 std shrinks it slightly
     assert not np.any(bounded_gaussian(np.random.default_rng(0), (5,), 0.0, 0.05))
+
+
+def test_acts_during_is_true_exactly_for_the_control_periods_a_push_touches():
+    sched = PushSchedule((Push(time=0.0123, duration=0.0071, force=(50.0, 0.0, 0.0)),), 0.001)
+    for first in range(0, 40):
+        touched = any(sched.force_at(first + i).any() for i in range(5))
+        assert sched.acts_during(first, 5) == touched, first
+    assert not PushSchedule((), 0.001).acts_during(0, 5)
