@@ -32,18 +32,29 @@ REPEATS = 3
 
 
 class _Clock:
-    """Accumulates wall time per named part of the loop."""
+    """Accumulates wall time per named part of the loop.
+
+    Everything inside the "setup" part (building the backend, settling the robot on its servos,
+    planning the walk) counts as setup only, so that the settle's mj_steps are not taken for
+    the loop's physics.
+    """
 
     def __init__(self) -> None:
         self.total = defaultdict(float)
+        self._in_setup = False
 
     @contextmanager
     def part(self, name: str):
+        if self._in_setup:
+            yield
+            return
+        self._in_setup = name == "setup"
         t0 = time.perf_counter()
         try:
             yield
         finally:
             self.total[name] += time.perf_counter() - t0
+            self._in_setup = False
 
     def wrap(self, owner, attr: str, name: str):
         original = getattr(owner, attr)
@@ -60,11 +71,14 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
     """One run with its per-part wall time (includes the timers' own small cost)."""
     from filterpy.kalman import KalmanFilter
 
+    from walker import runner
     from walker.control import controller as ctl
     from walker.kinematics import whole_body
 
     clock = _Clock()
     restore = [
+        (runner, "make_backend", clock.wrap(runner, "make_backend", "setup")),
+        (ctl.WalkingController, "__init__", clock.wrap(ctl.WalkingController, "__init__", "setup")),
         (mujoco, "mj_step", clock.wrap(mujoco, "mj_step", "physics")),
         (mb.MujocoBackend, "measure", clock.wrap(mb.MujocoBackend, "measure", "sensing")),
         (KalmanFilter, "predict", clock.wrap(KalmanFilter, "predict", "estimation")),
@@ -92,8 +106,10 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
         "ik": t["ik"],
         "backend_other": t["backend_step"] - t["physics"] - t["ik"],
     }
-    per_tick["runner_and_logging"] = wall - t["controller"] - t["backend_step"] - t["sensing"]
-    return result.summary, {k: 1e6 * v / ticks for k, v in per_tick.items()} | {"wall_s": wall}
+    loop = wall - t["setup"]
+    per_tick["runner_and_logging"] = loop - t["controller"] - t["backend_step"] - t["sensing"]
+    per_tick = {k: 1e6 * v / ticks for k, v in per_tick.items()}
+    return result.summary, per_tick | {"wall_s": wall, "setup_s": t["setup"]}
 
 
 def _bare_mj_step_seconds(sim_time: float) -> float:
@@ -177,7 +193,8 @@ def main(argv: list[str] | None = None) -> int:
         "bare_mj_step_wall_s": bare_s,
         "loop_vs_mj_step_ratio": loop_s / bare_s,
         "realtime_factor": sim_time / loop_s,
-        "per_tick_us": {k: v for k, v in breakdown.items() if k != "wall_s"},
+        "per_tick_us": {k: v for k, v in breakdown.items() if k not in ("wall_s", "setup_s")},
+        "setup_s": breakdown["setup_s"],  # backend, settle and planning: outside the per-tick loop
         "long_walk": long_walk | {"steps": args.long_steps},
         "long_walk_cost_ratio": cost_long / cost_ten,
         "lipm_realtime_factor": sim_time / statistics.median(lipm),
