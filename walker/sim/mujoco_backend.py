@@ -236,8 +236,9 @@ class MujocoBackend:
         self._plan_ankles(command.zmp_desired)
         self._moment_sum[:] = 0.0
         self._fz_sum = 0.0
-        for i in range(1, n + 1):
-            ctrl = np.minimum(np.maximum(start + ramp * i, self._ctrl_low), self._ctrl_high)
+        steps = np.arange(1.0, n + 1.0)[:, None]  # every physics step's targets at once
+        ctrls = np.minimum(np.maximum(start + ramp * steps, self._ctrl_low), self._ctrl_high)
+        for ctrl in ctrls:
             d.ctrl[self._actuators] = ctrl
             self._ankle_actuation(ctrl)
             self._apply_pushes(pushes)
