@@ -13,6 +13,11 @@ LANDING_LIMIT = 0.01  # [m] every foot lands within 1 cm of its planned point
 DCM_RMS_LIMIT = 0.01  # [m] per plane
 COP_TOLERANCE = 1e-3  # [m] contact-point CoP vs the hull of the soles
 COM_HEIGHT_TOLERANCE = 0.01  # [m]
+# The ankles' CoP control: measured ZMP vs desired, RMS away from the support switches [m]. Today
+# 2.9 mm (x) and 1.7 mm (y); with the ankle servos' damping left implicit (the first version's
+# torque mode) it was 15.3 mm and 3.0 mm, the foot rocking from edge to edge.
+COP_TRACKING_RMS = (0.005, 0.0025)
+SWITCH_WINDOW = 0.06  # [s] either side of a touch-down or lift-off: the impacts
 
 
 @pytest.fixture(scope="module")
@@ -30,6 +35,18 @@ def test_ten_steps_walks_on_the_full_body_and_lands_every_foot_within_a_centimet
     assert s["rms_dcm_error_m"]["x"] < DCM_RMS_LIMIT
     assert s["rms_dcm_error_m"]["y"] < DCM_RMS_LIMIT
     assert np.isfinite(s["rms_zmp_measured_vs_desired_m"]["x"])
+
+
+@pytest.mark.slow
+def test_the_ankles_put_the_measured_zmp_where_the_controller_asks(ten_steps):
+    log = ten_steps.log
+    t = log["time"]
+    switches = t[np.flatnonzero(np.diff(log["swing_side"]) != 0) + 1]
+    calm = (t > 0.1) & np.all(np.abs(t[:, None] - switches[None, :]) >= SWITCH_WINDOW, axis=1)
+    assert calm.mean() > 0.7  # most of the walk is compared
+    err = log["zmp_measured"][calm] - log["zmp_desired"][calm]
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    assert rms[0] < COP_TRACKING_RMS[0] and rms[1] < COP_TRACKING_RMS[1], rms
 
 
 @pytest.mark.slow
@@ -105,3 +122,19 @@ def test_the_full_body_run_is_deterministic():
     b = run(load_scenario("noise", sets), "mujoco", seed=3).log
     for key in a:
         np.testing.assert_array_equal(a[key], b[key])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_noise_scenario_walks_with_every_seed_the_readme_names(seed):
+    s = run(load_scenario("noise"), "mujoco", seed=seed).summary
+    assert s["status"] == "ok", s["failure_reason"]
+    assert s["steps_taken"] == 10
+
+
+@pytest.mark.slow
+def test_a_forty_step_walk_completes_on_the_full_body():
+    s = run(load_scenario("ten_steps", ["gait.steps=40"]), "mujoco").summary
+    assert s["status"] == "ok", s["failure_reason"]
+    assert s["steps_taken"] == 40
+    assert max(s["landing_errors_m"]) < LANDING_LIMIT
