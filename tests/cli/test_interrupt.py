@@ -18,6 +18,12 @@ SIGNAL_AFTER_S = 3.0  # past the imports and the planning, well inside the walk
 EXIT_WITHIN_S = 30.0
 
 
+def _default_sigint() -> None:
+    """In the child: SIGINT back to its default. A shell without job control starts background
+    jobs with SIGINT ignored, the child inherits that, and Python then keeps ignoring it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _snapshot(out: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(out.iterdir())}
 
@@ -47,7 +53,7 @@ def test_a_signal_mid_run_exits_with_one_line_and_leaves_the_earlier_result_whol
     out, before = earlier_result
     proc = subprocess.Popen(
         [*WALKER, "run", *LONG_WALK, "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint,
     )  # fmt: skip
     try:
         time.sleep(SIGNAL_AFTER_S)
