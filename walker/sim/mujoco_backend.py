@@ -147,8 +147,6 @@ class MujocoBackend:
         # mj_step computes cfrc_ext only for sensors that need it (the ankle force/torque sensors)
         needs = (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)
         self._rne_post = not any(t in needs for t in m.sensor_type)
-        self._left_sole = m.site("left_sole").id
-        self._right_sole = m.site("right_sole").id
         self._ctrl_low = m.actuator_ctrlrange[self._actuators, 0]
         self._ctrl_high = m.actuator_ctrlrange[self._actuators, 1]
         self.kinematics = CommandKinematics(robot)
@@ -163,14 +161,11 @@ class MujocoBackend:
         # controller does not begin with the drop onto the floor and the servo sag.
         home = d.qpos[self._qpos_index].copy()
         d.ctrl[self._actuators] = home
-        self._torque_weight = np.ones(2)  # so that the update below makes them position servos
         self._foot_wrench = np.zeros((2, 6))
         self._may_load = np.zeros(2, dtype=bool)
-        self._cop_gain = np.zeros((2, 2, 3))
         self._pushed = self._foot_pushed = False
-        self._blend_step = 1.0
-        self._ankle_actuation(home)  # all ankles position servos
-        self._blend_step = 1.0 / (BLEND_TICKS * self.substeps)
+        self._set_ankle_modes(np.zeros(2))  # all ankles position servos
+        self._ankle_actuation(home)
         for _ in range(int(round(SETTLE_TIME / self.dt))):
             mujoco.mj_step(m, d)
         d.time = 0.0
@@ -199,7 +194,7 @@ class MujocoBackend:
         # accumulate into the COM placement. Its position is latched once it has settled
         # (STANCE_LATCH_TICKS after touch-down); until then it keeps the swing's landing target.
         held = {}
-        for side, site in ((1, self._left_sole), (-1, self._right_sole)):
+        for side, site in zip((1, -1), self._sole_ids, strict=True):
             if command.swing_side == side:
                 self._stance_ticks[side] = 0
                 self._stance[side] = None
@@ -250,9 +245,7 @@ class MujocoBackend:
             if bad is not None:
                 self._failure = ("fell", f"{bad} touched the floor")
                 break
-        if self._pushed:
-            d.xfrc_applied[:] = 0.0
-            self._pushed = self._foot_pushed = False
+        self._clear_pushes()
         self._q_target = q_new
         # What the centroidal angular momentum adds to the ZMP: (-Ldot_y, Ldot_x) / (m g).
         mujoco.mj_subtreeVel(m, d)
@@ -278,8 +271,8 @@ class MujocoBackend:
             d.subtree_com[self._base][:2].copy(),
             d.subtree_linvel[self._base][:2].copy(),
             self._zmp.copy(),
-            d.site_xpos[self._left_sole].copy(),
-            d.site_xpos[self._right_sole].copy(),
+            d.site_xpos[self._sole_ids[0]].copy(),
+            d.site_xpos[self._sole_ids[1]].copy(),
             self._zmp_offset.copy(),
         )
 
@@ -291,11 +284,14 @@ class MujocoBackend:
         return self.data.qpos.copy()
 
     # -- internals -------------------------------------------------------------------------------
+    def _clear_pushes(self) -> None:
+        if self._pushed:
+            self.data.xfrc_applied[:] = 0.0
+            self._pushed = self._foot_pushed = False
+
     def _apply_pushes(self, pushes: PushSchedule) -> None:
         d = self.data
-        if self._pushed:
-            d.xfrc_applied[:] = 0.0
-            self._pushed = self._foot_pushed = False
+        self._clear_pushes()
         for w in pushes.active(self._step):
             body = self._base if w.point == "com" else self.model.body(w.point).id
             self._force[:3] = w.force
@@ -389,16 +385,20 @@ class MujocoBackend:
         w = self._torque_weight
         change = np.minimum(np.maximum(loaded - w, -self._blend_step), self._blend_step)
         if change.any():
-            w += change
-            keep = 1.0 - w[:, None]
-            self.model.actuator_biasprm[self._ankle_act_ids, 1] = -keep * self._ankle_kp
-            self.model.actuator_biasprm[self._ankle_act_ids, 2] = -keep * self._ankle_kv
-            self._ankle_keep_kp = keep * self._ankle_kp
-            self._ankle_w = w[:, None].copy()
+            self._set_ankle_modes(w + change)
         act = self._ankle_keep_kp * ctrl[self._ankle_order]
-        if w.any():
+        if self._torque_weight.any():
             act += self._ankle_w * (self._cop_gain @ wrench[:, 3:, None])[:, :, 0]
         self.data.ctrl[self._ankle_act_ids] = act
+
+    def _set_ankle_modes(self, w: NDArray[np.float64]) -> None:
+        """Each foot's ankle actuators in mode w (0: position servo, 1: torque source), (foot,)."""
+        self._torque_weight = w
+        keep = 1.0 - w[:, None]
+        self.model.actuator_biasprm[self._ankle_act_ids, 1] = -keep * self._ankle_kp
+        self.model.actuator_biasprm[self._ankle_act_ids, 2] = -keep * self._ankle_kv
+        self._ankle_keep_kp = keep * self._ankle_kp
+        self._ankle_w = w[:, None]
 
     def _read_feet(self) -> str | None:
         """Each foot's contact wrench after a step, summed into the period's ZMP; the name of a
