@@ -30,9 +30,28 @@ class CommandKinematics:
         home = self.ik.home_configuration()
         self.com_height = float(self.ik.center_of_mass(home)[2])
         self.last: IKResult | None = None
+        self._start = home
+
+    def stance(
+        self, left_foot: NDArray[np.float64], right_foot: NDArray[np.float64]
+    ) -> IKResult:
+        """Standing upright with the soles at ``left_foot``/``right_foot`` and the COM over their
+        midpoint; the result becomes the warm start that ``reset`` returns to."""
+        mid = 0.5 * (left_foot + right_foot)
+        targets = IKTargets(
+            com_world=np.array([mid[0], mid[1], self.com_height]),
+            left_foot_position=left_foot,
+            left_foot_rotation=_FLAT,
+            right_foot_position=right_foot,
+            right_foot_rotation=_FLAT,
+            torso_rotation=_FLAT,
+        )
+        result = self.ik.solve_detailed(targets, self.ik.home_configuration())
+        self._start = result.q.copy()
+        return result
 
     def reset(self) -> None:
-        self.ik.reset()
+        self.ik.reset(self._start)
 
     def solve(
         self,

@@ -157,6 +157,11 @@ class MujocoBackend:
     def reset(self) -> None:
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, self._home)
+        # The robot starts standing in the plan's stance (feet step_width apart), not the model's
+        # home stance: a plan whose feet are elsewhere would put the first ZMP off the real sole.
+        half = 0.5 * self.scenario.gait.step_width
+        stance = self.kinematics.stance(np.array([0.0, half, 0.0]), np.array([0.0, -half, 0.0]))
+        d.qpos[: stance.qpos_mujoco.size] = stance.qpos_mujoco
         # Let the robot settle on its servos at the home targets before the walk starts, so the
         # controller does not begin with the drop onto the floor and the servo sag.
         home = d.qpos[self._qpos_index].copy()
