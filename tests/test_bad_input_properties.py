@@ -17,19 +17,23 @@ import subprocess
 import sys
 import tempfile
 import typing
-from dataclasses import dataclass, fields
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from unittest import mock
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from walker.cli import main
 from walker.scenario import (
     _SECTIONS,
-    MAX_STEP_LENGTH,
     MAX_STEPS,
+    MIN_KNEE_BEND,
+    ROBOT_MODEL_PATH,
     _robot_body_names,
+    leg_geometry,
     load_scenario,
 )
 
@@ -48,6 +52,7 @@ class BadInput:
     sets: tuple[str, ...] = ()
     directory: bool = False  # pass a directory where the scenario file should be
     missing: bool = False  # pass a path that does not exist
+    robot_model: Path | None = None  # check gaits against this robot MJCF, not biped.xml
 
 
 def _toml(value: object) -> str:
@@ -183,29 +188,95 @@ def wrong_shapes(draw: st.DrawFn) -> BadInput:
 
 
 @st.composite
-def bad_pushes_and_steps(draw: st.DrawFn) -> BadInput:
-    """A push after the run, a push at a body the robot lacks, a step beyond the leg's reach."""
+def bad_pushes(draw: st.DrawFn) -> BadInput:
+    """A push after the run, a push at a body the robot lacks, a push shorter than a tick."""
     total_time = load_scenario(BASE_SCENARIO).total_time
-    kind = draw(st.sampled_from(["late", "body", "reach", "duration"]))
+    kind = draw(st.sampled_from(["late", "body", "duration"]))
     if kind == "late":
         start = draw(_floats(total_time, 1e9))
         return BadInput("pushes.0.time", sets=(f"pushes.0.time={start!r}",))
     if kind == "body":
         body = draw(IDENTIFIER.filter(lambda b: b not in {"com", *_robot_body_names()}))
         return BadInput("pushes.0.point", toml=f'[[pushes]]\ntime = 1.0\npoint = "{body}"\n')
-    if kind == "duration":
-        d = draw(
-            st.one_of(_floats(max_value=0.0, allow_nan=False, allow_infinity=False), NOT_FINITE)
-        )
+    d = draw(st.one_of(_floats(max_value=0.0, allow_nan=False, allow_infinity=False), NOT_FINITE))
+    return BadInput("pushes.0.duration", toml=f"[[pushes]]\ntime = 1.0\nduration = {_toml(d)}\n")
+
+
+GAP_MARGIN = 1e-4  # [m] generated colliding feet overlap at least this much
+FOOT_WIDTH = 0.095  # [m] robot.foot_width in the base scenario (the default)
+
+
+def _gait_case(field: str, gait: dict[str, float], robot: dict[str, float], use_file: bool):
+    """The gait (and robot) keys as ``--set`` overrides of the base scenario, or as a file."""
+    if not use_file:
+        items = [("gait", gait), ("robot", robot)]
         return BadInput(
-            "pushes.0.duration", toml=f"[[pushes]]\ntime = 1.0\nduration = {_toml(d)}\n"
+            field, sets=tuple(f"{t}.{k}={v!r}" for t, kv in items for k, v in kv.items())
         )
-    # each component in range, the step vector beyond MAX_STEP_LENGTH
-    length = draw(_floats(0.27, MAX_STEP_LENGTH))
-    lateral = draw(_floats(0.14, 0.15))
-    return BadInput(
-        "gait.step_length", sets=(f"gait.step_length={length!r}", f"gait.step_lateral={lateral!r}")
-    )
+    text = "[gait]\n" + "".join(f"{k} = {v!r}\n" for k, v in gait.items())
+    if robot:
+        text += "[robot]\n" + "".join(f"{k} = {v!r}\n" for k, v in robot.items())
+    return BadInput(field, toml=text)
+
+
+@st.composite
+def colliding_gaits(draw: st.DrawFn) -> BadInput:
+    """Soles closer sideways than a sole width: step_width - |step_lateral| < robot.foot_width."""
+    foot_width = draw(_floats(0.05, 0.15))
+    lateral = draw(st.sampled_from([0.0, 1.0])) * draw(_floats(0.001, 0.15))
+    lateral *= draw(st.sampled_from([-1.0, 1.0]))
+    width = draw(_floats(0.001, min(foot_width + abs(lateral) - GAP_MARGIN, 0.3)))
+    field = "gait.step_lateral" if lateral else "gait.step_width"
+    gait = {"step_width": width, "step_lateral": lateral}
+    return _gait_case(field, gait, {"foot_width": foot_width}, draw(st.booleans()))
+
+
+# A variant of biped.xml standing at home with the knees bent 0.3 rad, not 0.6: its hip is 0.9499 m
+# up, so with MIN_KNEE_BEND = 0.25 rad its steps reach only |step_length| <= 0.149 m
+VARIANT_HOME_KNEE_BEND = 0.3  # [rad]
+VARIANT_STEP_LENGTH = (0.2, 0.3)  # [m] out of the variant's reach, within biped.xml's
+
+
+@pytest.fixture(scope="module")
+def straight_knee_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """biped.xml with the pelvis raised and the home knees straightened to stand on its soles."""
+    leg = leg_geometry(ROBOT_MODEL_PATH, "left")
+    assert leg is not None
+    height = leg.ankle_height + (leg.thigh + leg.shank) * math.cos(VARIANT_HOME_KNEE_BEND / 2)
+    tree = ET.parse(ROBOT_MODEL_PATH)
+    pelvis = tree.getroot().find(".//body[@name='pelvis']")
+    home = tree.getroot().find(".//key[@name='home']")
+    assert pelvis is not None and home is not None
+    pelvis.set("pos", f"0 0 {height!r}")
+    bend = [
+        0,
+        0,
+        -VARIANT_HOME_KNEE_BEND / 2,
+        VARIANT_HOME_KNEE_BEND,
+        -VARIANT_HOME_KNEE_BEND / 2,
+        0,
+    ]
+    home.set("qpos", " ".join(map(repr, [0, 0, height, 1, 0, 0, 0, *bend, *bend])))
+    home.set("ctrl", " ".join(map(repr, [*bend, *bend])))
+    path = tmp_path_factory.mktemp("model") / "straight_knee_biped.xml"
+    tree.write(path)
+    # by hand: the shortest generated step, ignoring dy (which only adds), vs the reach
+    shortest = math.hypot(VARIANT_STEP_LENGTH[0] / 2, height - leg.ankle_height)
+    assert shortest > (leg.thigh + leg.shank) * math.cos(MIN_KNEE_BEND / 2)
+    return path
+
+
+@st.composite
+def unreachable_gaits(draw: st.DrawFn) -> BadInput:
+    """For the straight-knee variant: gaits of the envelope with steps it cannot reach."""
+    width = draw(_floats(FOOT_WIDTH, 0.2))
+    room = min(0.1, width - FOOT_WIDTH)
+    gait = {
+        "step_length": draw(st.sampled_from([-1.0, 1.0])) * draw(_floats(*VARIANT_STEP_LENGTH)),
+        "step_lateral": draw(_floats(-room, room)),
+        "step_width": width,
+    }
+    return _gait_case("gait.step_length", gait, {}, draw(st.booleans()))
 
 
 @st.composite
@@ -250,7 +321,12 @@ def _run_cli(case: BadInput, tmp: Path) -> tuple[int, str, str, Path, str]:
         args += ["--set", s]
     stdout, stderr = io.StringIO(), io.StringIO()
     simulate = mock.patch("walker.runner.run", side_effect=AssertionError("the run started"))
-    with simulate, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+    model = (
+        mock.patch("walker.scenario.ROBOT_MODEL_PATH", case.robot_model)
+        if case.robot_model is not None
+        else contextlib.nullcontext()
+    )
+    with simulate, model, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         rc = main(args)
     return rc, stdout.getvalue(), stderr.getvalue(), out, source
 
@@ -290,9 +366,43 @@ def test_a_section_or_push_list_of_the_wrong_shape_exits_two_naming_it(case):
 
 
 @SETTINGS
-@given(bad_pushes_and_steps())
-def test_a_late_push_an_unknown_body_or_an_unreachable_step_exits_two_naming_the_field(case):
+@given(bad_pushes())
+def test_a_late_push_an_unknown_body_or_a_too_short_push_exits_two_naming_the_field(case):
     _assert_refused(case)
+
+
+@SETTINGS
+@given(colliding_gaits())
+def test_feet_closer_sideways_than_a_sole_width_exit_two_naming_the_field(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(case=unreachable_gaits())
+def test_a_step_beyond_the_models_leg_reach_exits_two_naming_step_length(case, straight_knee_model):
+    _assert_refused(replace(case, robot_model=straight_knee_model))
+
+
+def _reaches_the_run(sets: list[str], robot_model: Path | None, out: Path) -> bool:
+    model = (
+        mock.patch("walker.scenario.ROBOT_MODEL_PATH", robot_model)
+        if robot_model is not None
+        else contextlib.nullcontext()
+    )
+    simulate = mock.patch("walker.runner.run", side_effect=KeyboardInterrupt)
+    with simulate as run, model, contextlib.redirect_stderr(io.StringIO()):
+        rc = main(["run", BASE_SCENARIO, "--backend", "lipm", "--out", str(out),
+                   *(a for s in sets for a in ("--set", s))])  # fmt: skip
+    return run.call_count == 1 and rc == 130
+
+
+def test_the_reach_comes_from_the_model_so_the_same_step_passes_on_biped_xml(
+    straight_knee_model, tmp_path
+):
+    long_step = [f"gait.step_length={VARIANT_STEP_LENGTH[1]}"]
+    assert _reaches_the_run(long_step, None, tmp_path / "a")
+    assert _reaches_the_run(["gait.step_length=0.1"], straight_knee_model, tmp_path / "b")
+    assert not _reaches_the_run(long_step, straight_knee_model, tmp_path / "c")
 
 
 @SETTINGS

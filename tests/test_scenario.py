@@ -3,7 +3,25 @@ import math
 import pytest
 
 from walker import ScenarioError, bundled_scenarios, load_scenario
-from walker.scenario import parse_override
+from walker.scenario import (
+    MIN_KNEE_BEND,
+    ROBOT_MODEL_PATH,
+    Gait,
+    Scenario,
+    _check,
+    leg_geometry,
+    parse_override,
+    worst_leg_extension,
+)
+
+# biped.xml by hand: pelvis pos z (= home qpos[2]), hip_yaw_link pos y, shank and ankle_link pos z,
+# sole site pos z; the default sole width (robot.foot_width)
+BIPED_HIP_HEIGHT = 0.9198028402130  # [m]
+BIPED_HIP_LATERAL = 0.05  # [m]
+BIPED_THIGH = BIPED_SHANK = 0.45  # [m]
+BIPED_ANKLE_HEIGHT = 0.06  # [m]
+FOOT_WIDTH = 0.095  # [m]
+EXACT = 1e-12  # [m] float rounding in a hand-computed length
 
 PAPER_SCENARIOS = {
     "ten_steps", "noise", "com_height_error", "step_adjust_push_120",
@@ -84,3 +102,71 @@ def test_an_override_without_equals_sign_names_itself():
         parse_override("gait.steps")
     assert parse_override("a.b=left") == ("a.b", "left")
     assert math.isnan(parse_override("a=nan")[1])
+
+
+def test_the_legs_are_read_from_the_robot_model_file():
+    for side in ("left", "right"):
+        leg = leg_geometry(ROBOT_MODEL_PATH, side)
+        assert leg is not None
+        assert leg.hip_lateral == pytest.approx(BIPED_HIP_LATERAL, abs=EXACT)
+        assert leg.hip_height == pytest.approx(BIPED_HIP_HEIGHT, abs=EXACT)
+        assert leg.thigh == pytest.approx(BIPED_THIGH, abs=EXACT)
+        assert leg.shank == pytest.approx(BIPED_SHANK, abs=EXACT)
+        assert leg.ankle_height == pytest.approx(BIPED_ANKLE_HEIGHT, abs=EXACT)
+        # equal segments: the law of cosines is (thigh + shank) * cos(bend / 2) = 0.8930 m
+        hand = (BIPED_THIGH + BIPED_SHANK) * math.cos(MIN_KNEE_BEND / 2)
+        assert leg.reach == pytest.approx(hand, abs=EXACT)
+
+
+def test_feet_that_would_collide_are_refused_naming_step_lateral_with_the_gap_and_the_sole():
+    for lateral in (0.08, -0.08):  # 0.1 - 0.08 = 0.020 m between the sole centres < 0.095 m
+        with pytest.raises(ScenarioError) as info:
+            load_scenario("ten_steps", {"gait.step_width": 0.1, "gait.step_lateral": lateral})
+        msg = str(info.value)
+        assert "field 'gait.step_lateral'" in msg and "feet would collide" in msg
+        assert "= 0.020 m" in msg and "robot.foot_width 0.095 m" in msg
+        assert "|step_lateral| <= step_width - robot.foot_width = 0.005 m" in msg
+
+
+def test_a_sideways_gap_of_exactly_the_sole_width_is_allowed_and_a_tenth_of_a_mm_less_is_not():
+    s = load_scenario("ten_steps", {"gait.step_width": 0.195, "gait.step_lateral": 0.1})
+    assert s.gait.step_width - abs(s.gait.step_lateral) == pytest.approx(FOOT_WIDTH, abs=EXACT)
+    with pytest.raises(ScenarioError, match="field 'gait.step_lateral'"):
+        load_scenario("ten_steps", {"gait.step_width": 0.195, "gait.step_lateral": 0.1001})
+
+
+def test_without_sideways_advance_a_step_width_under_the_sole_width_names_step_width():
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("ten_steps", {"gait.step_width": 0.09})
+    msg = str(info.value)
+    assert "field 'gait.step_width'" in msg
+    assert "must be at least robot.foot_width (0.095 m) or the feet overlap" in msg
+
+
+def test_a_step_the_leg_cannot_reach_is_refused_with_the_distance_and_the_limit():
+    # 0.6 m steps, feet 0.1 m apart: the pelvis midway is 0.3 m from each ankle fore-aft, each
+    # ankle under its hip (0.1 / 2 - 0.05 = 0), 0.9198 - 0.06 = 0.8598 m below it
+    dz = BIPED_HIP_HEIGHT - BIPED_ANKLE_HEIGHT
+    distance = math.sqrt(0.3**2 + 0.0**2 + dz**2)  # 0.9106 m
+    limit = (BIPED_THIGH + BIPED_SHANK) * math.cos(MIN_KNEE_BEND / 2)  # 0.8930 m
+    assert distance > limit
+    # the field range (|step_length| <= 0.3 m) refuses 0.6 m first: check the reach on its own
+    with pytest.raises(ScenarioError) as info:
+        _check(Scenario(gait=Gait(step_length=0.6, step_width=0.1)), "hand")
+    msg = str(info.value)
+    assert "field 'gait.step_length'" in msg and "beyond the leg's reach" in msg
+    assert f"{distance:.3f} m" in msg and f"{limit:.3f} m" in msg
+    # the longest step at this width: 2 * sqrt(limit^2 - dz^2) = 0.482 m
+    assert f"|step_length| <= {2 * math.sqrt(limit**2 - dz**2):.3f} m" in msg
+
+
+def test_the_corner_of_the_gait_envelope_loads_and_stretches_the_leg_to_0_8785_m():
+    s = load_scenario(
+        "ten_steps", {"gait.step_length": 0.3, "gait.step_lateral": 0.1, "gait.step_width": 0.2}
+    )
+    # landing 0.3 m ahead and 0.2 + 0.1 m aside: dx = 0.15, dy = 0.15 - 0.05, dz = 0.8598 m
+    hand = math.sqrt(0.15**2 + 0.10**2 + (BIPED_HIP_HEIGHT - BIPED_ANKLE_HEIGHT) ** 2)
+    leg = leg_geometry(ROBOT_MODEL_PATH, "left")
+    assert leg is not None
+    assert worst_leg_extension(s.gait, leg) == pytest.approx(hand, abs=EXACT)
+    assert hand == pytest.approx(0.8785, abs=5e-5) and hand < leg.reach

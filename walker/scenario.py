@@ -31,12 +31,20 @@ __all__ = [
     "parse_override",
     "MAX_STEP_LENGTH",
     "MAX_STEPS",
+    "MIN_KNEE_BEND",
+    "LegGeometry",
+    "leg_geometry",
+    "worst_leg_extension",
 ]
 
-MAX_STEP_LENGTH = 0.3  # [m] per step along the path: the swing foot then travels 0.6 m
+MAX_STEP_LENGTH = 0.3  # [m] field range of gait.step_length (the reach is checked on the model)
 MAX_STEPS = 1000
+# [rad] knee flexion every double-support stance must leave: a straight knee makes the leg IK
+# singular (the robot stands at home with 0.6 rad)
+MIN_KNEE_BEND = 0.25
+GEOMETRY_TOLERANCE = 1e-9  # [m] float rounding allowed in the foot-gap and reach checks
 INF = math.inf
-ROBOT_MODEL_PATH = MODEL_DIR / "biped" / "biped.xml"  # the bodies a push may name
+ROBOT_MODEL_PATH = MODEL_DIR / "biped" / "biped.xml"  # the bodies a push may name, the legs' size
 
 
 def _f(
@@ -289,6 +297,183 @@ def _robot_body_names(model_path: Path = ROBOT_MODEL_PATH) -> tuple[str, ...]:
     return tuple(b.get("name", "") for b in root.iter("body") if b.get("name"))
 
 
+@dataclass(frozen=True)
+class LegGeometry:
+    """One leg's dimensions as the gait checks need them, read from the robot MJCF.
+
+    Attributes:
+        hip_lateral: lateral offset of the hip-pitch joint from the pelvis centre, outward [m].
+        hip_height: hip-pitch joint above the floor with the pelvis at the ``home`` keyframe [m].
+        thigh: hip-pitch joint to knee joint [m].
+        shank: knee joint to ankle joint [m].
+        ankle_height: ankle joint above the floor with the sole flat on it [m].
+    """
+
+    hip_lateral: float
+    hip_height: float
+    thigh: float
+    shank: float
+    ankle_height: float
+
+    @property
+    def reach(self) -> float:
+        """Longest hip-to-ankle distance the leg is allowed [m]: knee bent MIN_KNEE_BEND.
+
+        Law of cosines; with thigh = shank it is (thigh + shank) * cos(MIN_KNEE_BEND / 2).
+        """
+        a, b = self.thigh, self.shank
+        return math.sqrt(a * a + b * b + 2.0 * a * b * math.cos(MIN_KNEE_BEND))
+
+    def extension(self, separation_forward: float, separation_lateral: float) -> float:
+        """Hip-to-ankle distance [m] with both soles flat on the floor.
+
+        Args:
+            separation_forward: fore-aft distance between the two sole centres [m].
+            separation_lateral: lateral distance between the two sole centres [m].
+
+        The pelvis is at home height midway between the soles (the IK holds the model's home COM
+        height, and the COM crosses the feet midpoint when the support changes), so each ankle
+        is half the separation from the pelvis and ``hip_lateral`` of that is the hip's own.
+        """
+        dx = 0.5 * separation_forward
+        dy = 0.5 * separation_lateral - self.hip_lateral
+        dz = self.hip_height - self.ankle_height
+        return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+def _position(element: ET.Element) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in element.get("pos", "0 0 0").split())
+    return x, y, z
+
+
+@functools.cache
+def leg_geometry(model_path: Path, side: str) -> LegGeometry | None:
+    """The ``side`` ("left" or "right") leg of a robot MJCF (xml.etree: no simulator needed).
+
+    Reads the bodies ``<side>_thigh`` (its origin is the hip-pitch joint), ``<side>_shank`` (the
+    knee), ``<side>_ankle_link`` (the ankle) and ``<side>_foot`` with the site ``<side>_sole``, and
+    the base height from the ``home`` keyframe (qpos[2], else the root body's pos). Body frames
+    are taken unrotated, as in biped.xml. For biped.xml: hip_lateral 0.05 m, hip_height
+    0.9198 m, thigh 0.45 m, shank 0.45 m, ankle_height 0.06 m.
+
+    Returns:
+        The geometry, or None when the file is unreadable or lacks those names: the model's own
+        checks report that, and the gait is then not checked against the leg.
+    """
+    try:
+        root = ET.parse(model_path).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    bodies = {b.get("name"): b for b in root.iter("body")}
+    sole = next((e for e in root.iter("site") if e.get("name") == f"{side}_sole"), None)
+    names = [f"{side}_{part}" for part in ("thigh", "shank", "ankle_link", "foot")]
+    if sole is None or any(n not in bodies for n in names):
+        return None
+    thigh, shank, ankle, foot = (bodies[n] for n in names)
+    parent = {child: node for node in root.iter() for child in node}
+    try:
+        hip = [0.0, 0.0, 0.0]  # the hip-pitch joint in the root body's frame
+        node = thigh
+        while parent.get(node) is not None and parent[node].tag == "body":
+            hip = [h + p for h, p in zip(hip, _position(node), strict=True)]
+            node = parent[node]
+        base_height = _position(node)[2]
+        for key in root.iter("key"):
+            if key.get("name") == "home" and key.get("qpos"):
+                base_height = float(key.get("qpos", "").split()[2])  # the free joint's z
+        return LegGeometry(
+            hip_lateral=abs(hip[1]),
+            hip_height=base_height + hip[2],
+            thigh=math.dist(_position(shank), (0.0, 0.0, 0.0)),
+            shank=math.dist(_position(ankle), (0.0, 0.0, 0.0)),
+            ankle_height=-(_position(foot)[2] + _position(sole)[2]),
+        )
+    except (ValueError, IndexError):
+        return None  # a malformed pos or qpos: the model's own checks report it
+
+
+def _double_support_stances(g: Gait) -> tuple[tuple[float, float], ...]:
+    """(fore-aft, lateral) distance between the sole centres in each double support [m].
+
+    From ``plan_footsteps``: every landing (the first one from the initial stance included) is
+    (step_length, step_lateral +- step_width) from the stance foot, the sign alternating with the
+    swing side; the walk starts and ends (the closing step) with the feet side by side,
+    step_width apart.
+    """
+    forward, lateral, width = abs(g.step_length), abs(g.step_lateral), g.step_width
+    return ((forward, width + lateral), (forward, abs(width - lateral)), (0.0, width))
+
+
+def worst_leg_extension(g: Gait, leg: LegGeometry) -> float:
+    """The longest hip-to-ankle distance of ``leg`` over the double supports of the gait [m].
+
+    For biped.xml at the corner of the gait envelope (step_length 0.3 m, step_lateral 0.1 m,
+    step_width 0.2 m): soles 0.3 m apart fore-aft and 0.3 m sideways, so dx = 0.15 m,
+    dy = 0.15 - 0.05 = 0.10 m, dz = 0.9198 - 0.06 = 0.8598 m and the leg stretches to 0.8785 m,
+    inside the 0.8930 m it reaches with the knee bent MIN_KNEE_BEND (0.25 rad).
+    """
+    return max(leg.extension(forward, lateral) for forward, lateral in _double_support_stances(g))
+
+
+def _check_foot_gap(g: Gait, foot_width: float, where: str) -> None:
+    """Refuse feet that collide: consecutive stances are step_width +- step_lateral apart."""
+    gap = g.step_width - abs(g.step_lateral)  # the closest the two sole centres come sideways
+    if gap >= foot_width - GEOMETRY_TOLERANCE:
+        return
+    if g.step_lateral == 0:
+        raise ScenarioError(
+            where,
+            "gait.step_width",
+            f"must be at least robot.foot_width ({foot_width:g} m) or the feet overlap",
+        )
+    raise ScenarioError(
+        where,
+        "gait.step_lateral",
+        f"feet would collide: step_width - |step_lateral| = {gap:.3f} m is less than "
+        f"robot.foot_width {foot_width:.3f} m; allowed: |step_lateral| <= step_width - "
+        f"robot.foot_width = {max(g.step_width - foot_width, 0.0):.3f} m",
+    )
+
+
+def _check_reach(g: Gait, model_path: Path, where: str) -> None:
+    """Refuse a gait whose double-support stance the legs of the model cannot reach."""
+    for side in ("left", "right"):
+        leg = leg_geometry(model_path, side)
+        if leg is None:
+            continue
+        reach = leg.reach
+        extension = worst_leg_extension(g, leg)
+        if extension <= reach + GEOMETRY_TOLERANCE:
+            continue
+        facts = (
+            f"more than the {reach:.3f} m the {side} leg of {model_path.name} reaches (thigh "
+            f"{leg.thigh:g} m + shank {leg.shank:g} m, knee bent at least {MIN_KNEE_BEND:g} rad, "
+            f"hip {leg.hip_height:.3f} m above the floor)"
+        )
+        stand = leg.extension(0.0, g.step_width)
+        if stand > reach + GEOMETRY_TOLERANCE:  # standing still already out of reach
+            raise ScenarioError(
+                where,
+                "gait.step_width",
+                f"feet too far apart: standing step_width apart the hip-to-ankle distance is "
+                f"{stand:.3f} m, {facts}",
+            )
+        # the fore-aft room left by the worst sideways offset of a stepping stance
+        lateral = max(abs(0.5 * sep - leg.hip_lateral) for _, sep in _double_support_stances(g)[:2])
+        room = reach**2 - (leg.hip_height - leg.ankle_height) ** 2 - lateral**2
+        allowed = (
+            f"|step_length| <= {2.0 * math.sqrt(room):.3f} m at this step_width and step_lateral"
+            if room > 0
+            else "a smaller |step_lateral|"
+        )
+        raise ScenarioError(
+            where,
+            "gait.step_length",
+            f"step beyond the leg's reach: in double support the hip-to-ankle distance would be "
+            f"{extension:.3f} m, {facts}; allowed: {allowed}",
+        )
+
+
 def _check(s: Scenario, where: str) -> None:
     g, c, sim = s.gait, s.controller, s.simulation
 
@@ -320,18 +505,8 @@ def _check(s: Scenario, where: str) -> None:
             "gait.double_support_duration",
             f"must be 0 or a whole multiple of controller.control_dt ({c.control_dt:g} s)",
         )
-    if math.hypot(g.step_length, g.step_lateral) > MAX_STEP_LENGTH:
-        raise ScenarioError(
-            where,
-            "gait.step_length",
-            f"step vector longer than the leg's reach ({MAX_STEP_LENGTH} m per step)",
-        )
-    if g.step_width < s.robot.foot_width:
-        raise ScenarioError(
-            where,
-            "gait.step_width",
-            f"must be at least robot.foot_width ({s.robot.foot_width:g} m) or the feet overlap",
-        )
+    _check_foot_gap(g, s.robot.foot_width, where)
+    _check_reach(g, ROBOT_MODEL_PATH, where)
     for i, p in enumerate(s.pushes):
         if p.time + p.duration > s.total_time:
             raise ScenarioError(
