@@ -26,6 +26,7 @@ _PLUGINS: dict[str, tuple[str, str]] = {
     "map": ("walker.push_map", "push thresholds over direction and phase for three ablations"),
     "figures": ("walker.figures", "regenerate every figure of the paper (PNG + README index)"),
     "video": ("walker.video", "run a scenario and render it to an H.264 MP4 (offscreen)"),
+    "envelope": ("walker.envelope_cli", "walk/fall map over the gait envelope (SD x DSD, SL x SW)"),
 }
 
 
