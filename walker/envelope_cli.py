@@ -39,20 +39,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         f"{MAX_LANDING_ERROR_M * 1000:g} mm of its plan."
     )
     p.add_argument(
-        "--backend", default="mujoco", help="mujoco (full body, default) or lipm (reduced model)"
-    )
-    p.add_argument("--jobs", type=int, default=1, help="simulations in parallel (default 1)")
+        "--backend", default="mujoco", metavar="mujoco|lipm",
+        help="mujoco (full body, default) or lipm (reduced model)",
+    )  # fmt: skip
     p.add_argument(
-        "--grid", type=int, default=DEFAULT_GRID,
+        "--jobs", type=int, default=1, metavar="N", help="simulations in parallel (default 1)"
+    )
+    p.add_argument(
+        "--grid", type=int, default=DEFAULT_GRID, metavar="N",
         help=f"points per axis of each map, 0 for no maps (default {DEFAULT_GRID})",
     )  # fmt: skip
     p.add_argument(
-        "--samples", type=int, default=DEFAULT_SAMPLES,
+        "--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
         help=f"random gaits drawn from the envelope (default {DEFAULT_SAMPLES})",
     )  # fmt: skip
-    p.add_argument("--seed", type=int, default=0, help="seed of the random gaits (default 0)")
     p.add_argument(
-        "--out", type=Path, default=Path("runs") / "envelope",
+        "--seed", type=int, default=0, metavar="S", help="seed of the random gaits (default 0)"
+    )
+    p.add_argument(
+        "--out", type=Path, default=Path("runs") / "envelope", metavar="DIR",
         help="output directory (default runs/envelope)",
     )  # fmt: skip
 
