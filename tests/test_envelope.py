@@ -23,6 +23,7 @@ from walker.envelope import (
     MAX_LANDING_ERROR_M,
     count_results,
     feet_collide,
+    gait_overrides,
     grid_gaits,
     meets_criteria,
     run_envelope,
@@ -249,6 +250,20 @@ def test_the_tiny_envelope_prints_a_line_per_gait_and_the_summary(tiny_envelope)
     assert "envelope.json" in lines[-1] and "envelope.png" in lines[-1]
 
 
+def _first_loadable_seed() -> int:
+    """A seed whose first random gait the loader accepts (so the run is attempted)."""
+    for seed in range(100):
+        try:
+            load_scenario("ten_steps", gait_overrides(sample_gaits(1, seed)[0]))
+        except ScenarioError:
+            continue
+        return seed
+    raise AssertionError("no loadable sample in 100 seeds")
+
+
+_FIRST_LOADABLE_SEED = _first_loadable_seed()
+
+
 def test_a_crashed_run_exits_one_and_still_writes_the_files(tmp_path):
     with mock.patch("walker.runner.run", side_effect=RuntimeError("boom")):
         code, stdout, stderr = _main(
@@ -260,6 +275,8 @@ def test_a_crashed_run_exits_one_and_still_writes_the_files(tmp_path):
                 "0",
                 "--samples",
                 "1",
+                "--seed",
+                str(_FIRST_LOADABLE_SEED),
                 "--out",
                 str(tmp_path),
             ]

@@ -32,9 +32,7 @@ class CommandKinematics:
         self.last: IKResult | None = None
         self._start = home
 
-    def stance(
-        self, left_foot: NDArray[np.float64], right_foot: NDArray[np.float64]
-    ) -> IKResult:
+    def stance(self, left_foot: NDArray[np.float64], right_foot: NDArray[np.float64]) -> IKResult:
         """Standing upright with the soles at ``left_foot``/``right_foot`` and the COM over their
         midpoint; the result becomes the warm start that ``reset`` returns to."""
         mid = 0.5 * (left_foot + right_foot)
