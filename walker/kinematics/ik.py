@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg.blas import dsyrk as _dsyrk
 from scipy.linalg.lapack import dposv as _dposv
 
 from walker.errors import IKError, ModelError
@@ -253,6 +254,7 @@ class WholeBodyIK:
         self._error = np.zeros(18)
         self._error_blocks = self._error.reshape(6, 3)  # a view: COM, L pos, L rot, R pos, ...
         self._eye = np.eye(nv)
+        self._init_tracking()
 
     # ----------------------------------------------------------------------------------------
     # Configuration helpers
@@ -360,17 +362,31 @@ class WholeBodyIK:
     # Solve
 
     def _check_reach(self, targets: IKTargets) -> None:
+        self._check_reach_arrays(
+            targets.left_foot_position,
+            targets.left_foot_rotation,
+            targets.right_foot_position,
+            targets.right_foot_rotation,
+        )
+
+    def _check_reach_arrays(
+        self,
+        left_position: NDArray[np.float64],
+        left_rotation: NDArray[np.float64],
+        right_position: NDArray[np.float64],
+        right_rotation: NDArray[np.float64],
+    ) -> None:
         # A cheap necessary condition, so a hopeless target fails fast and with a reason.
         ankle_offset = self._sole_to_ankle
-        left_offset = targets.left_foot_rotation @ ankle_offset
+        # The identity times a vector is that vector exactly, so skipping the product changes
+        # no bit of the result; the controller passes the identity for both soles.
+        left_offset = (
+            ankle_offset if left_rotation is IDENTITY_ROTATION else left_rotation @ ankle_offset
+        )
         right_offset = (
-            left_offset
-            if targets.right_foot_rotation is targets.left_foot_rotation
-            else targets.right_foot_rotation @ ankle_offset
+            left_offset if right_rotation is left_rotation else right_rotation @ ankle_offset
         )
-        d = (targets.left_foot_position + left_offset) - (
-            targets.right_foot_position + right_offset
-        )
+        d = (left_position + left_offset) - (right_position + right_offset)
         separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
         if separation > self._max_ankle_separation_m:
             raise IKError(
@@ -483,3 +499,207 @@ class WholeBodyIK:
     def solve(self, targets: IKTargets, q_init: ArrayLike | None = None) -> NDArray[np.float64]:
         """Solve for ``targets`` and return the Pinocchio configuration (see ``solve_detailed``)."""
         return self.solve_detailed(targets, q_init).q
+
+    # ----------------------------------------------------------------------------------------
+    # Track: one Newton step per control tick
+
+    def _init_tracking(self) -> None:
+        """Buffers and Pinocchio views for ``track``, apart from those ``solve_detailed`` uses.
+
+        The views below alias Pinocchio's own storage (eigenpy maps it without a copy), so they
+        show the kinematics of whatever configuration ``_track_data`` last saw; the tests that
+        compare ``track``'s residual with separate forward kinematics would catch a stale view.
+        """
+        model = self.model
+        nv = model.nv
+        data = model.createData()
+        self._track_data = data
+        self._track_q: NDArray[np.float64] | None = None  # the q ``_track_data`` is at
+        self._track_jacobian = np.zeros((18, nv))
+        self._track_error = np.zeros(18)
+        err = self._track_error
+        self._track_error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))
+        # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
+        self._track_normal = np.zeros((nv, nv), order="F")
+        self._track_normal_diagonal = self._track_normal.ravel(order="K")[:: nv + 1]
+        self._track_rhs = np.zeros(nv)
+        # conventions owns the MuJoCo order. For a configuration it is a permutation: read it
+        # off once here, as indexing with it costs a tenth of calling the function.
+        positions = np.arange(model.nq, dtype=np.float64)
+        self._track_mujoco_order = qpos_pinocchio_to_mujoco(positions).astype(np.intp)
+        pin.jacobianCenterOfMass(model, data, self._q_home, False)
+        pin.updateFramePlacements(model, data)
+        left, right, torso = (data.oMf[i] for i in (self._left_id, self._right_id, self._torso_id))
+        self._track_views = (
+            data.com[0],
+            left.translation,
+            left.rotation,
+            right.translation,
+            right.rotation,
+            torso.rotation,
+            data.Jcom,
+        )
+
+    def _track_kinematics(self, q: NDArray[np.float64]) -> None:
+        """Joint placements, joint Jacobians (``data.J``), COM and its Jacobian, frame placements.
+
+        ``jacobianCenterOfMass`` with ``q`` runs the forward pass and writes every joint's column
+        of ``data.J`` itself, so ``getFrameJacobian`` needs nothing more.
+        """
+        pin.jacobianCenterOfMass(self.model, self._track_data, q, False)
+        pin.updateFramePlacements(self.model, self._track_data)
+
+    def _track_residual(
+        self,
+        com: NDArray[np.float64],
+        left_position: NDArray[np.float64],
+        left_rotation: NDArray[np.float64],
+        right_position: NDArray[np.float64],
+        right_rotation: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+    ) -> tuple[float, float, float, float, float]:
+        """Fill ``_track_error`` at the configuration ``_track_kinematics`` last saw.
+
+        Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
+        them) and the squared norm of the whole 18-row error. Errors are laid out as in
+        ``_evaluate``: world-frame position differences and ``log3(R_target R^T)``.
+        """
+        com_now, left_p, left_r, right_p, right_r, torso_r, _ = self._track_views
+        e_com, e_lp, e_lr, e_rp, e_rr, e_t = self._track_error_views
+        log3, subtract = pin.log3, np.subtract
+        subtract(com, com_now, out=e_com)
+        subtract(left_position, left_p, out=e_lp)
+        subtract(right_position, right_p, out=e_rp)
+        # log3(I R^T) is log3(R^T) bit for bit: skip the product for identity targets.
+        identity = IDENTITY_ROTATION
+        e_lr[:] = log3(left_r.T if left_rotation is identity else left_rotation.dot(left_r.T))
+        e_rr[:] = log3(right_r.T if right_rotation is identity else right_rotation.dot(right_r.T))
+        e_t[:] = log3(torso_r.T if torso_rotation is identity else torso_rotation.dot(torso_r.T))
+        # Norms in Python floats: np.linalg.norm costs more than the arithmetic on 3-vectors.
+        c0, c1, c2, lp0, lp1, lp2, lr0, lr1, lr2, rp0, rp1, rp2, rr0, rr1, rr2, t0, t1, t2 = (
+            self._track_error.tolist()
+        )
+        hypot = math.hypot
+        c, lp, lr = hypot(c0, c1, c2), hypot(lp0, lp1, lp2), hypot(lr0, lr1, lr2)
+        rp, rr, t = hypot(rp0, rp1, rp2), hypot(rr0, rr1, rr2), hypot(t0, t1, t2)
+        squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+        return c, max(lp, rp), max(lr, rr), t, squared
+
+    def track(self, targets: IKTargets) -> IKResult:
+        """One damped Newton step towards ``targets`` from the warm start: the per-tick IK.
+
+        ``IKTargets`` were validated when built, so this only unpacks them into ``track_arrays``,
+        which documents the step, the reported residual and the errors raised.
+        """
+        return self.track_arrays(
+            targets.com_world,
+            targets.left_foot_position,
+            targets.left_foot_rotation,
+            targets.right_foot_position,
+            targets.right_foot_rotation,
+            targets.torso_rotation,
+        )
+
+    def track_arrays(
+        self,
+        com_world: NDArray[np.float64],
+        left_foot_position: NDArray[np.float64],
+        left_foot_rotation: NDArray[np.float64],
+        right_foot_position: NDArray[np.float64],
+        right_foot_rotation: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64] = IDENTITY_ROTATION,
+    ) -> IKResult:
+        """``track`` without building ``IKTargets``: the arguments are taken as they are.
+
+        Fast path: no validation. Positions must be float64 arrays of shape (3,) [m] and
+        rotations float64 rotation matrices of shape (3, 3), world frame, as in ``IKTargets``
+        (pass ``IDENTITY_ROTATION`` itself for an upright target: it skips a matrix product).
+        A non-finite target raises ``IKError`` through the non-finite check below; a matrix that
+        is not a rotation is not detected and steers the step towards nonsense.
+
+        The step is exactly one iteration of ``solve_detailed``'s damped Newton (same errors,
+        Jacobian, damping, joint clipping) from the warm start (the previous solution of either
+        method, or what ``reset`` set), and its result becomes the next warm start. Along targets
+        that move smoothly at control rate one step per tick keeps the solution near the exact
+        one, and on a fixed target repeated calls converge quadratically, like ``solve_detailed``.
+
+        Residual: the ``IKResult`` errors are the exact residual *after* the step, at the
+        returned configuration, against these targets. It costs no second kinematics pass: the
+        pass at the new configuration is the one the next call needs for its error and Jacobian
+        at its warm start, so the next call reuses it (only the error arithmetic is done twice).
+        ``iterations`` is 1. Unlike ``solve_detailed``, ``track`` does not refuse a large
+        residual: an unreachable target shows as residuals that stay above ``accept_m`` /
+        ``accept_rad`` tick after tick (``accepts(result)`` is False), for the caller to count.
+
+        Raises:
+            IKError: as ``solve_detailed`` refuses, apart from the residual: feet further apart
+                than the legs reach (checked before anything else), singular normal equations,
+                or a non-finite configuration. The warm start is then left unchanged.
+        """
+        self._check_reach_arrays(
+            left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
+        )
+        q = self._q_last
+        if self._track_q is not q:  # a solve, a reset or a failed step since the last pass
+            self._track_kinematics(q)
+            self._track_q = q
+        targets = (
+            com_world,
+            left_foot_position,
+            left_foot_rotation,
+            right_foot_position,
+            right_foot_rotation,
+            torso_rotation,
+        )
+        squared_error = self._track_residual(*targets)[4]
+        if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
+            raise IKError("IK targets are not finite")
+
+        model, data, jac = self.model, self._track_data, self._track_jacobian
+        world = pin.LOCAL_WORLD_ALIGNED
+        jac[0:3] = self._track_views[6]  # data.Jcom
+        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, world)
+        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, world)
+        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, world)[3:]
+        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place:
+        # dsyrk writes the upper triangle of J^T J, which is all dposv reads.
+        normal, rhs = self._track_normal, self._track_rhs
+        _dsyrk(1.0, jac.T, c=normal, overwrite_c=1)
+        self._track_normal_diagonal += self.damping + self.error_damping * squared_error
+        np.dot(jac.T, self._track_error, out=rhs)
+        _, dv, info = _dposv(normal, rhs, overwrite_a=1, overwrite_b=1)
+        if info != 0:
+            raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
+        q_new = pin.integrate(model, q, dv)
+        joints = q_new[7:]
+        joints.clip(self._joint_lower, self._joint_upper, out=joints)
+
+        self._track_kinematics(q_new)
+        residual = self._track_residual(*targets)
+        # Every coordinate moves a body with mass, so the COM, and with it the residual, is
+        # finite only if the whole configuration is: this is solve_detailed's non-finite check.
+        if not math.isfinite(residual[4]):
+            self._track_q = None  # _track_data now holds the failed configuration
+            raise IKError("IK diverged (non-finite configuration)")
+        self._q_last = self._track_q = q_new
+        return IKResult(
+            q_new.copy(),
+            q_new[self._track_mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
+            q_new[7:].copy(),
+            1,
+            residual[0],
+            residual[1],
+            residual[2],
+            residual[3],
+        )
+
+    def accepts(self, result: IKResult) -> bool:
+        """Whether ``result``'s residual is within ``accept_m`` and ``accept_rad``.
+
+        ``solve_detailed`` refuses any solution that is not; ``track`` returns it anyway, and
+        a caller counts the ticks this is False to detect a target that stays out of reach.
+        """
+        return (
+            max(result.com_error_m, result.foot_error_m) <= self.accept_m
+            and max(result.foot_error_rad, result.torso_error_rad) <= self.accept_rad
+        )
