@@ -12,6 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from walker.errors import IKError, ModelError
 from walker.kinematics import (
+    IDENTITY_ROTATION,
     JOINT_NAMES,
     IKTargets,
     WholeBodyIK,
@@ -357,8 +358,6 @@ def test_track_raises_on_feet_out_of_reach_and_keeps_the_warm_start(ik: WholeBod
 def test_track_arrays_raises_on_a_non_finite_target_and_the_next_track_is_unaffected(
     ik: WholeBodyIK,
 ) -> None:
-    from walker.kinematics.ik import IDENTITY_ROTATION
-
     targets = _near_target(ik)
     fresh = WholeBodyIK()
     ik.track(targets)

@@ -12,6 +12,7 @@ from walker.kinematics.conventions import (
 )
 from walker.kinematics.ik import (
     DEFAULT_MODEL_PATH,
+    IDENTITY_ROTATION,
     JOINT_NAMES,
     IKResult,
     IKTargets,
@@ -21,6 +22,7 @@ from walker.kinematics.ik import (
 
 __all__ = [
     "DEFAULT_MODEL_PATH",
+    "IDENTITY_ROTATION",
     "JOINT_NAMES",
     "IKResult",
     "IKTargets",

@@ -30,6 +30,7 @@ from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocch
 
 __all__ = [
     "DEFAULT_MODEL_PATH",
+    "IDENTITY_ROTATION",
     "JOINT_NAMES",
     "IKResult",
     "IKTargets",
