@@ -4,9 +4,11 @@ The task stacks the centre of mass (3 rows), the left and right sole frames (6 r
 torso orientation (3 rows): 18 rows against the 18 velocity degrees of freedom of the floating
 base robot. The system is square and, away from straight knees, well conditioned, so a
 Levenberg-Marquardt (damped least squares) Newton iteration converges quadratically and a solve
-warm-started from the previous control tick needs one or two iterations. A QP (pink, qpsolvers)
-would add inequality-constrained joint limits, but it costs a QP per iteration for a problem with
-no redundancy to resolve; clipping to the joint limits and reporting the residual is enough here.
+warm-started from the previous control tick needs one or two iterations. ``track`` takes just
+one per tick: a third of the cost of ``solve_detailed``, within a few 1e-5 m of its solution
+on a walking step. A QP (pink, qpsolvers) would add inequality-constrained joint limits, but it
+costs a QP per iteration for a problem with no redundancy to resolve; clipping to the joint
+limits and reporting the residual is enough here.
 
 Pinocchio is built from ``models/biped/biped.xml``, the same MJCF file MuJoCo loads through
 ``scene.xml``. This module never imports MuJoCo.
@@ -615,19 +617,23 @@ class WholeBodyIK:
         Fast path: no validation. Positions must be float64 arrays of shape (3,) [m] and
         rotations float64 rotation matrices of shape (3, 3), world frame, as in ``IKTargets``
         (pass ``IDENTITY_ROTATION`` itself for an upright target: it skips a matrix product).
-        A non-finite target raises ``IKError`` through the non-finite check below; a matrix that
-        is not a rotation is not detected and steers the step towards nonsense.
+        A non-finite target still raises ``IKError`` (it makes the error at the finite warm start
+        non-finite, which is checked); a matrix that is not a rotation is not detected and
+        steers the step towards nonsense.
 
-        The step is exactly one iteration of ``solve_detailed``'s damped Newton (same errors,
-        Jacobian, damping, joint clipping) from the warm start (the previous solution of either
-        method, or what ``reset`` set), and its result becomes the next warm start. Along targets
-        that move smoothly at control rate one step per tick keeps the solution near the exact
-        one, and on a fixed target repeated calls converge quadratically, like ``solve_detailed``.
+        The step is one iteration of ``solve_detailed``'s damped Newton (the same errors,
+        Jacobian, damping and joint clipping; equal up to rounding, as BLAS forms J^T J another
+        way) from the warm start (the previous solution of either method, or what ``reset``
+        set), and its result becomes the next warm start. Along targets that move smoothly at
+        control rate one step per tick stays near the exact solution (within 2.2e-5 m on a step
+        whose swing sole peaks at 0.75 m/s, see the tests), and on a fixed target repeated calls
+        converge quadratically, as ``solve_detailed``'s iterations do.
 
         Residual: the ``IKResult`` errors are the exact residual *after* the step, at the
         returned configuration, against these targets. It costs no second kinematics pass: the
         pass at the new configuration is the one the next call needs for its error and Jacobian
-        at its warm start, so the next call reuses it (only the error arithmetic is done twice).
+        at its warm start, so the next call reuses it (only the error arithmetic, ~4 us, is done
+        twice).
         ``iterations`` is 1. Unlike ``solve_detailed``, ``track`` does not refuse a large
         residual: an unreachable target shows as residuals that stay above ``accept_m`` /
         ``accept_rad`` tick after tick (``accepts(result)`` is False), for the caller to count.
@@ -635,7 +641,8 @@ class WholeBodyIK:
         Raises:
             IKError: as ``solve_detailed`` refuses, apart from the residual: feet further apart
                 than the legs reach (checked before anything else), singular normal equations,
-                or a non-finite configuration. The warm start is then left unchanged.
+                or a non-finite configuration; and on non-finite targets. The warm start is then
+                left unchanged.
         """
         self._check_reach_arrays(
             left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
