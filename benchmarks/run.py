@@ -73,20 +73,25 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
 
     from walker import runner
     from walker.control import controller as ctl
+    from walker.fullbody import backend as fb
+    from walker.fullbody import stabilizer as st
     from walker.kinematics import whole_body
 
     clock = _Clock()
     restore = [
         (runner, "make_backend", clock.wrap(runner, "make_backend", "setup")),
+        (mb.MujocoRobot, "sensors", clock.wrap(mb.MujocoRobot, "sensors", "robot_io")),
+        (mb.MujocoRobot, "apply", clock.wrap(mb.MujocoRobot, "apply", "robot_io")),
         (ctl.WalkingController, "__init__", clock.wrap(ctl.WalkingController, "__init__", "setup")),
         (mujoco, "mj_step", clock.wrap(mujoco, "mj_step", "physics")),
-        (mb.MujocoBackend, "measure", clock.wrap(mb.MujocoBackend, "measure", "sensing")),
+        (fb.FullBodyBackend, "measure", clock.wrap(fb.FullBodyBackend, "measure", "sensing")),
         (KalmanFilter, "predict", clock.wrap(KalmanFilter, "predict", "estimation")),
         (KalmanFilter, "update", clock.wrap(KalmanFilter, "update", "estimation")),
         (ctl.WalkingController, "_adjust", clock.wrap(ctl.WalkingController, "_adjust", "step_adjustment")),
         (ctl.WalkingController, "update", clock.wrap(ctl.WalkingController, "update", "controller")),
-        (whole_body.CommandKinematics, "solve", clock.wrap(whole_body.CommandKinematics, "solve", "ik")),
-        (mb.MujocoBackend, "step", clock.wrap(mb.MujocoBackend, "step", "backend_step")),
+        (whole_body.CommandKinematics, "track", clock.wrap(whole_body.CommandKinematics, "track", "ik")),
+        (st.Stabilizer, "update", clock.wrap(st.Stabilizer, "update", "stabilizer")),
+        (fb.FullBodyBackend, "step", clock.wrap(fb.FullBodyBackend, "step", "backend_step")),
     ]  # fmt: skip
     try:
         t0 = time.perf_counter()
@@ -104,7 +109,9 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
         "step_adjustment": t["step_adjustment"],
         "lqg_and_planning": t["controller"] - t["estimation"] - t["step_adjustment"],
         "ik": t["ik"],
-        "backend_other": t["backend_step"] - t["physics"] - t["ik"],
+        "stabilizer": t["stabilizer"] - t["ik"],
+        "robot_io": t["robot_io"],
+        "backend_other": t["backend_step"] - t["physics"] - t["stabilizer"] - t["robot_io"],
     }
     loop = wall - t["setup"]
     per_tick["runner_and_logging"] = loop - t["controller"] - t["backend_step"] - t["sensing"]

@@ -14,7 +14,7 @@ from walker.planning import LEFT
 from walker.scenario import Scenario
 from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
 
-__all__ = ["RunResult", "run", "BACKENDS", "make_backend"]
+__all__ = ["RunResult", "run", "BACKENDS", "make_backend", "make_full_body"]
 
 BACKENDS = ("lipm", "mujoco")
 
@@ -47,10 +47,27 @@ def make_backend(name: str, scenario: Scenario):
     if name == "lipm":
         return LipmBackend(scenario)
     if name == "mujoco":
-        from walker.sim.mujoco_backend import MujocoBackend  # imports mujoco and pinocchio
-
-        return MujocoBackend(scenario)
+        return make_full_body(scenario)
     raise BackendUnavailableError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
+
+
+def make_full_body(scenario: Scenario):
+    """The MuJoCo biped driven by the stabilizer, standing in the plan's initial stance."""
+    # imports mujoco and pinocchio
+    from walker.fullbody import FullBodyBackend, Stabilizer
+    from walker.kinematics.whole_body import CommandKinematics
+    from walker.sim.mujoco_backend import ROBOT, MujocoRobot
+
+    robot = MujocoRobot(scenario)
+    stabilizer = Stabilizer(
+        robot.description,
+        CommandKinematics(ROBOT),
+        scenario.controller.control_dt,
+    )
+    half = 0.5 * scenario.gait.step_width
+    return FullBodyBackend(
+        robot, stabilizer, np.array([0.0, half, 0.0]), np.array([0.0, -half, 0.0])
+    )
 
 
 def _rms(x: NDArray) -> dict[str, float]:

@@ -9,8 +9,8 @@ import pytest
 
 from walker import load_scenario, run
 from walker.control import Measurement, WalkingController
+from walker.runner import make_full_body
 from walker.sim import LipmBackend, PushSchedule
-from walker.sim.mujoco_backend import MujocoBackend
 
 
 def _first_command(scenario):
@@ -22,8 +22,8 @@ def test_a_blown_up_mujoco_state_is_reported_as_diverged_with_the_warning_named(
 ):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
     s = load_scenario("ten_steps")
-    b = MujocoBackend(s)
-    b.data.qvel[:] = 1e12
+    b = make_full_body(s)
+    b.robot.data.qvel[:] = 1e12
     b.step(_first_command(s), PushSchedule((), s.simulation.dt))
     status, reason = b.failure()
     assert status == "diverged" and "mjWARN_BADQVEL" in reason

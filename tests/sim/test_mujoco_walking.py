@@ -7,7 +7,7 @@ from walker import bundled_scenarios, load_scenario, run
 from walker.control import SupportPolygon, foot_corners
 from walker.scenario import Push
 from walker.sim import PushSchedule
-from walker.sim.mujoco_backend import PAYLOAD_HEIGHT, MujocoBackend
+from walker.sim.mujoco_backend import PAYLOAD_HEIGHT, MujocoRobot
 
 LANDING_LIMIT = 0.01  # [m] every foot lands within 1 cm of its planned point
 DCM_RMS_LIMIT = 0.01  # [m] per plane
@@ -83,25 +83,26 @@ def test_every_bundled_scenario_completes_on_the_full_body(name):
 
 def test_a_push_at_the_com_is_a_force_on_the_base_with_the_torque_that_moves_it_to_the_com():
     s = load_scenario("ten_steps")
-    b = MujocoBackend(s)
+    b = MujocoRobot(s)
+    b.reset()
     sched = PushSchedule(
         (Push(time=0.0, duration=0.01, force=(100.0, -20.0, 0.0)),), s.simulation.dt
     )
-    b._apply_pushes(sched)
+    b._apply_pushes(sched, 0)
     d, base = b.data, b._base
     wrench = d.xfrc_applied[base]
     np.testing.assert_allclose(wrench[:3], [100.0, -20.0, 0.0])
     lever = d.subtree_com[base] - d.xipos[base]
     np.testing.assert_allclose(wrench[3:], np.cross(lever, [100.0, -20.0, 0.0]), atol=1e-12)
-    b._step = 10  # past the 10-step window
-    b._apply_pushes(sched)
+    b._apply_pushes(sched, 10)  # past the 10-step window
     assert not np.any(d.xfrc_applied)
     assert sched.windows[0].impulse[0] == pytest.approx(1.0, abs=1e-12)
 
 
 def test_the_com_height_error_scenario_carries_a_payload_that_lifts_the_real_com_to_1_2_m():
     s = load_scenario("com_height_error")
-    b = MujocoBackend(s)
+    b = MujocoRobot(s)
+    b.reset()
     com = b.data.subtree_com[b._base]
     assert com[2] == pytest.approx(1.2, abs=COM_HEIGHT_TOLERANCE)
     assert b.payload_mass > 0 and b.model.body("payload").id > 0

@@ -5,12 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from walker.control import Command
 from walker.kinematics.ik import IDENTITY_ROTATION, IKResult, IKTargets, WholeBodyIK
 
-__all__ = ["CommandKinematics"]
+__all__ = ["CommandKinematics", "MeasuredKinematics"]
 
 _FLAT = IDENTITY_ROTATION  # read-only; IKTargets takes it without re-checking it
 
@@ -31,6 +32,7 @@ class CommandKinematics:
         self.com_height = float(self.ik.center_of_mass(home)[2])
         self.last: IKResult | None = None
         self._start = home
+        self._com = np.array([0.0, 0.0, self.com_height])
 
     def stance(self, left_foot: NDArray[np.float64], right_foot: NDArray[np.float64]) -> IKResult:
         """Standing upright with the soles at ``left_foot``/``right_foot`` and the COM over their
@@ -56,11 +58,13 @@ class CommandKinematics:
         command: Command,
         left_foot: NDArray[np.float64] | None = None,
         right_foot: NDArray[np.float64] | None = None,
+        torso_rotation: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """Joint positions [rad] (WholeBodyIK.joint_names order); raises IKError if unreachable.
 
         ``left_foot``/``right_foot`` replace the command's sole targets, e.g. with where a stance
-        foot really is, so that the COM is placed relative to the real support.
+        foot really is, so that the COM is placed relative to the real support;
+        ``torso_rotation`` replaces the upright torso (torso attitude control).
         """
         com = command.com_desired
         targets = IKTargets(
@@ -69,7 +73,119 @@ class CommandKinematics:
             left_foot_rotation=_FLAT,
             right_foot_position=command.right_foot if right_foot is None else right_foot,
             right_foot_rotation=_FLAT,
-            torso_rotation=_FLAT,
+            torso_rotation=_FLAT if torso_rotation is None else torso_rotation,
         )
         self.last = self.ik.solve_detailed(targets)
         return self.last.joint_positions
+
+    def track(
+        self,
+        com: NDArray[np.float64],
+        left_foot: NDArray[np.float64],
+        right_foot: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64] = _FLAT,
+    ) -> NDArray[np.float64]:
+        """One warm-started IK iteration toward the COM (x, y at the model's COM height), the
+        soles (flat) and the torso orientation: the joint positions [rad] it reaches.
+
+        At the control rate the targets move little between ticks, so one Newton step keeps the
+        solution within tens of micrometres of the exact one (``WholeBodyIK.track``);
+        ``converged`` says whether the residual is within the IK's acceptance bounds.
+        """
+        com_world = self._com
+        com_world[0] = com[0]
+        com_world[1] = com[1]
+        self.last = self.ik.track_arrays(
+            com_world,
+            np.asarray(left_foot, dtype=np.float64),
+            _FLAT,
+            np.asarray(right_foot, dtype=np.float64),
+            _FLAT,
+            torso_rotation,
+        )
+        return self.last.joint_positions
+
+    @property
+    def converged(self) -> bool:
+        """Whether the last ``track`` met the IK's acceptance bounds."""
+        return self.last is not None and self.ik.accepts(self.last)
+
+    def residual_text(self) -> str:
+        """The last solve's residual, for a failure reason."""
+        r = self.last
+        if r is None:
+            return "no IK solution"
+        return (
+            f"IK targets out of reach: COM error {r.com_error_m:.4f} m, foot error "
+            f"{r.foot_error_m:.4f} m / {r.foot_error_rad:.4f} rad"
+        )
+
+
+class MeasuredKinematics:
+    """Forward kinematics of the measured robot: where the soles, ankles and ankle axes are.
+
+    The stabilizer knows the robot only from its sensors: the estimated base pose and the joint
+    encoders give, through the model, each sole's pose and each ankle joint's point and axis, which
+    turn a desired centre of pressure into ankle torques.
+
+    Args:
+        ik: the whole-body IK whose Pinocchio model (built from the robot's MJCF) is used.
+        sole_frames: the sole sites, (left, right).
+        ankle_frames: the ankle sites, (left, right).
+        ankle_joints: per foot, the names of the joints between shank and foot.
+    """
+
+    def __init__(
+        self,
+        ik: WholeBodyIK,
+        sole_frames: tuple[str, str],
+        ankle_frames: tuple[str, str],
+        ankle_joints: tuple[tuple[str, ...], tuple[str, ...]],
+    ) -> None:
+        self._model = ik.model
+        self._data = self._model.createData()
+        model = self._model
+        self._sole_ids = [model.getFrameId(f) for f in sole_frames]
+        self._ankle_ids = [model.getFrameId(f) for f in ankle_frames]
+        self._joint_ids = [[model.getJointId(n) for n in names] for names in ankle_joints]
+        # each ankle joint's axis in its own frame, from its Jacobian column at home
+        q = ik.home_configuration()
+        pin.computeJointJacobians(model, self._data, q)
+        self._axes_local = [
+            [
+                pin.getJointJacobian(model, self._data, j, pin.LOCAL)[3:, model.joints[j].idx_v]
+                for j in ids
+            ]
+            for ids in self._joint_ids
+        ]
+        self._q = q.copy()
+
+    def update(
+        self,
+        base_position: NDArray[np.float64],
+        base_rotation: NDArray[np.float64],
+        joints: NDArray[np.float64],
+    ) -> None:
+        """Forward kinematics at the measured configuration."""
+        q = self._q
+        q[:3] = base_position
+        q[3:7] = pin.Quaternion(base_rotation).coeffs()
+        q[7:] = joints
+        pin.forwardKinematics(self._model, self._data, q)
+
+    def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""
+        placement = pin.updateFramePlacement(self._model, self._data, self._sole_ids[foot])
+        return placement.translation.copy(), placement.rotation.copy()
+
+    def ankle(self, foot: int) -> NDArray[np.float64]:
+        """World position of the ankle point [m]."""
+        return pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot]).translation
+
+    def ankle_axes(self, foot: int) -> NDArray[np.float64]:
+        """World axes of the ankle joints, (joint, 3)."""
+        data = self._data
+        return np.array([
+            data.oMi[j].rotation @ axis
+            for j, axis in zip(self._joint_ids[foot], self._axes_local[foot], strict=True)
+        ])  # fmt: skip

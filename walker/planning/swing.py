@@ -6,7 +6,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
-__all__ = ["swing_trajectory"]
+__all__ = ["swing_trajectory", "HORIZONTAL_FRACTION"]
+
+HORIZONTAL_FRACTION = 0.8  # of the swing: the foot is over its landing point by then
 
 
 def swing_trajectory(
@@ -18,28 +20,35 @@ def swing_trajectory(
     step_height: float,
     start_velocity: NDArray[np.float64] | None = None,
     t_liftoff: float | None = None,
+    horizontal_fraction: float = HORIZONTAL_FRACTION,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Swing-foot position and velocity at times ``t`` [m, m/s], each shape (len(t), 3).
 
     The horizontal path is a cubic Hermite spline from ``start`` (with ``start_velocity``, zero by
-    default) at ``t_begin`` to ``land`` at ``t_land`` with zero velocity. The height is a clamped
+    default) at ``t_begin`` to ``land`` with zero velocity, reached ``horizontal_fraction`` of the
+    way from lift-off to ``t_land`` (at least 20 ms after ``t_begin``); the foot then only
+    comes down. The height is a clamped
     cubic spline through 0 at lift-off, ``step_height`` half-way and 0 at touch-down. ``t_liftoff``
     (default ``t_begin``) is when the foot left the ground: a re-planned swing keeps its height
     profile while its horizontal target moves.
     """
     t = np.clip(np.asarray(t, dtype=float), t_begin, t_land)
     v0 = np.zeros(2) if start_velocity is None else np.asarray(start_velocity, dtype=float)
-    horizontal = CubicHermiteSpline(
-        [t_begin, t_land], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]), axis=0
-    )
     t_up = t_begin if t_liftoff is None else t_liftoff
+    # the foot is over its landing point before it comes down, so a touch-down a few
+    # milliseconds early does not drag it along the floor
+    t_over = max(t_up + horizontal_fraction * (t_land - t_up), min(t_begin + 0.02, t_land))
+    horizontal = CubicHermiteSpline(
+        [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]), axis=0
+    )
     vertical = CubicSpline(
         [t_up, 0.5 * (t_up + t_land), t_land], [0.0, step_height, 0.0], bc_type="clamped"
     )
     pos = np.empty((t.size, 3))
     vel = np.empty((t.size, 3))
-    pos[:, :2] = horizontal(t)
-    vel[:, :2] = horizontal(t, 1)
+    th = np.minimum(t, t_over)
+    pos[:, :2] = horizontal(th)
+    vel[:, :2] = np.where((t < t_over)[:, None], horizontal(th, 1), 0.0)
     pos[:, 2] = vertical(t)
     vel[:, 2] = vertical(t, 1)
     return pos, vel

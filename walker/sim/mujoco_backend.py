@@ -1,16 +1,26 @@
-"""The full-body backend: the biped in MuJoCo, driven through whole-body IK and position servos.
+"""The biped in MuJoCo, playing the robot: joint commands in, physics and pushes, sensor readings out.
 
-Per control period: the command's COM, feet and torso targets go through Pinocchio IK to joint
-targets; the position actuators get those targets (with velocity feed-forward so the actuators'
-damping does not lag the motion), ramped over the physics steps of the period. Sensing reads the
-whole-body COM and its velocity (``subtree_com``/``subtree_linvel`` of the base), the ZMP from the
-feet's contact wrenches (``cfrc_ext``) summed over the period, and the sole sites.
+``MujocoRobot`` implements ``walker.fullbody.robot.Robot``. It never decides how to balance (that is
+``walker.fullbody.stabilizer``): each control tick it takes one joint impedance command, holds it
+over the tick's physics steps with one ``mujoco.mj_step(model, data, n)`` call (split only where a
+push starts or ends inside the tick), and reports what a robot's sensors would: joint encoders,
+the base pose and IMU, and each foot's force/torque sensor.
 
-A supporting foot's ankle actuators become torque sources that place its centre of pressure (see
-``_ankle_actuation``): the backend rewrites their bias parameters at run time, so that MuJoCo's
-implicit integration does not keep the position servo's damping on a torque-controlled ankle.
+Every actuator becomes, at load time, a servo on a target that MuJoCo itself ramps: its
+activation integrates ``ctrl`` (``dyntype="integrator"``), so with the activation set to the
+tick's start target and ``ctrl`` to the target velocity, the force over the tick is
+``tau = kp (q_des + qd_des (t - t0) - q) + kd (qd_des - qdot) + tau_ff`` (gain ``kp``, bias
+``kd qd_des + tau_ff - kp q - kd qdot``, set per command). A target held constant over the tick
+would make the stiff servos pulse at the tick rate (measured: the stance foot's load jumped from
+280 N to 330 N on every tick's first step). MuJoCo's implicit integration sees exactly the
+commanded damping ``kd``: a torque-controlled ankle (``kp = kd = 0``) carries no servo damping (a
+position servo made a torque source by offsetting its target would keep ``kv dt`` of implicit
+inertia on the joint, which couples the foot to the rolling leg and rocks it on its edges).
 
-Fall: any robot geom other than the two foot boxes touches the floor, or the base drops below
+Everything the stabilizer needs to know about the robot (joint order, ankle joints, sole sizes,
+mass, servo gains) is read from the model into a ``RobotDescription``.
+
+Fall: any robot geom other than the foot boxes touches the floor, or the base drops below
 ``MIN_BASE_HEIGHT``. Divergence: a non-finite state or any MuJoCo warning.
 """
 
@@ -22,32 +32,25 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control import GRAVITY, Command
-from walker.errors import IKError, ModelError
-from walker.kinematics import JOINT_NAMES
-from walker.kinematics.whole_body import CommandKinematics
+from walker.control import GRAVITY
+from walker.errors import ModelError
+from walker.fullbody.robot import FootDescription, JointCommand, RobotDescription, SensorReadings
 from walker.paths import MODEL_DIR
 from walker.scenario import Scenario
 from walker.sim.backend import TrueState
 from walker.sim.push import PushSchedule
 
-__all__ = ["MujocoBackend", "MIN_BASE_HEIGHT", "PAYLOAD_HEIGHT"]
+__all__ = ["MujocoRobot", "MIN_BASE_HEIGHT", "PAYLOAD_HEIGHT", "SCENE", "ROBOT", "describe"]
 
 SCENE = MODEL_DIR / "biped" / "scene.xml"
 ROBOT = MODEL_DIR / "biped" / "biped.xml"
-BASE_BODY = "pelvis"
 MIN_BASE_HEIGHT = 0.6  # [m]; the base is at 0.92 m standing at home
 PAYLOAD_HEIGHT = 1.6  # [m] above the floor at home: a load carried on the head
-SETTLE_TIME = 2.0  # [s] standing still on the home targets before t = 0
-STANCE_LATCH_TICKS = 10  # control ticks after touch-down before a stance foot's position is held
-COP_MARGIN = 0.005  # [m]: CoP targets stay this far inside the sole
-MIN_STANCE_FORCE = 50.0  # [N]: a supporting foot carrying less keeps its ankle position servo
-LOAD_GAIN = 1e-5  # [m / (N s)]: foot height change per load-difference error, double support
-LOAD_DECAY = 0.9  # per tick, outside double support
-HEIGHT_LIMIT = 0.01  # [m]
-BLEND_TICKS = 1  # control ticks over which an ankle servo changes between position and torque mode
-IK_FAILURE_TIME = 2.0  # [s] of consecutive unreachable IK targets before the run ends ik_failed
+SETTLE_TIME = 2.0  # [s] standing still on the initial targets before t = 0
 PAYLOAD_TOLERANCE = 0.005  # [m]: robot.com_height this close to the model's means no payload
+_SOLE_SUFFIX = "_sole"
+_ANKLE_SUFFIX = "_ankle"
+_SIDE_OF = {"left": 1, "right": -1}
 
 
 def _payload_mass(robot_mass: float, robot_com: float, target_com: float) -> float:
@@ -62,29 +65,105 @@ def _payload_mass(robot_mass: float, robot_com: float, target_com: float) -> flo
     return robot_mass * (target_com - robot_com) / (PAYLOAD_HEIGHT - target_com)
 
 
-class MujocoBackend:
-    """reset / step / measure on the full-body biped."""
+def _root_body(m: mujoco.MjModel) -> int:
+    """The floating base: the body of the model's free joint."""
+    free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    if len(free) != 1:
+        raise ModelError(f"expected one free joint (the floating base), found {len(free)}")
+    return int(m.jnt_bodyid[free[0]])
+
+
+def describe(m: mujoco.MjModel, path: Path | str = "") -> RobotDescription:
+    """The robot's facts, read from the compiled model: joints, feet, mass, servo gains.
+
+    Joints are the hinges driven by actuators, in model order. A foot is a body with a site named
+    ``<side>_sole`` (side ``left`` or ``right``) and a site ``<side>_ankle``; its ankle joints are
+    the hinges from the foot up the tree to the knee, i.e. the hinges of the foot body and its
+    parents until two are found; its sole is the largest box collision geom on the foot body.
+    """
+    root = _root_body(m)
+    hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
+    driven = {int(m.actuator_trnid[a, 0]): a for a in range(m.nu)}
+    missing = [m.joint(j).name for j in hinges if j not in driven]
+    if missing:
+        raise ModelError(f"{path}: joints without an actuator: {', '.join(missing)}")
+    names = tuple(m.joint(j).name for j in hinges)
+    index = {j: i for i, j in enumerate(hinges)}
+    feet = []
+    for side_name in ("left", "right"):
+        try:
+            sole = m.site(side_name + _SOLE_SUFFIX)
+            m.site(side_name + _ANKLE_SUFFIX)
+        except KeyError as exc:
+            raise ModelError(f"{path}: no site {exc}: each foot needs <side>_sole/_ankle") from exc
+        body = int(sole.bodyid[0])
+        ankle: list[int] = []
+        b = body
+        while b != root and len(ankle) < 2:
+            ankle = [
+                index[j] for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
+            ] + ankle
+            b = int(m.body_parentid[b])
+        boxes = [
+            g
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] == body
+            and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+            and (m.geom_contype[g] or m.geom_conaffinity[g])
+        ]
+        if not boxes or len(ankle) < 2:
+            raise ModelError(f"{path}: foot {side_name} needs a box sole and two ankle joints")
+        size = max((m.geom_size[g] for g in boxes), key=lambda s: s[0] * s[1])
+        feet.append(
+            FootDescription(
+                side=_SIDE_OF[side_name],
+                sole_frame=side_name + _SOLE_SUFFIX,
+                ankle_frame=side_name + _ANKLE_SUFFIX,
+                ankle_joints=tuple(ankle[-2:]),
+                sole_half_length=float(size[0]),
+                sole_half_width=float(size[1]),
+            )
+        )
+    acts = np.array([driven[j] for j in hinges])
+    dofs = m.jnt_dofadr[hinges]
+    return RobotDescription(
+        joint_names=names,
+        feet=(feet[0], feet[1]),
+        mass=float(m.body_subtreemass[root]),
+        joint_kp=m.actuator_gainprm[acts, 0].copy(),
+        joint_kd=-m.actuator_biasprm[acts, 2].copy(),
+        joint_armature=m.dof_armature[dofs].copy(),
+        joint_lower=m.jnt_range[hinges, 0].copy(),
+        joint_upper=m.jnt_range[hinges, 1].copy(),
+        torque_limit=m.actuator_forcerange[acts, 1].copy(),
+    )
+
+
+class MujocoRobot:
+    """The full-body biped in MuJoCo (see the module docstring)."""
 
     name = "mujoco"
 
-    def __init__(self, scenario: Scenario, scene: Path = SCENE, robot: Path = ROBOT) -> None:
+    def __init__(self, scenario: Scenario, scene: Path = SCENE) -> None:
         self.scenario = scenario
         spec = mujoco.MjSpec.from_file(str(scene))
         base_model = spec.compile()
-        home = base_model.key("home").id
+        # the description is of the robot the controller knows: without a payload
+        self.description = describe(base_model, scene)
+        root = _root_body(base_model)
         data = mujoco.MjData(base_model)
-        mujoco.mj_resetDataKeyframe(base_model, data, home)
+        mujoco.mj_resetDataKeyframe(base_model, data, base_model.key("home").id)
         mujoco.mj_forward(base_model, data)
-        robot_mass = float(base_model.body_subtreemass[base_model.body(BASE_BODY).id])
-        robot_com = data.subtree_com[base_model.body(BASE_BODY).id].copy()
+        robot_com = data.subtree_com[root].copy()
         # The real robot may carry an unknown payload (robot.com_height differs from the model's):
         # the controller and the IK never hear of it.
         self.payload_mass = _payload_mass(
-            robot_mass, float(robot_com[2]), scenario.robot.com_height
+            self.description.mass, float(robot_com[2]), scenario.robot.com_height
         )
         if self.payload_mass > 0:
-            base_pos = data.xpos[base_model.body(BASE_BODY).id]
-            body = spec.body(BASE_BODY).add_body(
+            root_name = base_model.body(root).name
+            base_pos = data.xpos[root]
+            body = spec.body(root_name).add_body(
                 name="payload",
                 pos=[
                     robot_com[0] - base_pos[0],
@@ -103,6 +182,9 @@ class MujocoBackend:
                 type=mujoco.mjtGeom.mjGEOM_BOX, size=half, rgba=[0.9, 0.6, 0.1, 1],
                 contype=0, conaffinity=0, group=2,
             )  # fmt: skip
+        for actuator in spec.actuators:
+            actuator.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR  # the ramped target (module doc)
+            actuator.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -111,167 +193,141 @@ class MujocoBackend:
             raise ModelError(
                 f"{scene}: timestep {self.dt} s differs from simulation.dt {scenario.simulation.dt} s"
             )
-        self.substeps = int(round(scenario.controller.control_dt / self.dt))
-        self._base = m.body(BASE_BODY).id
+        self.control_dt = scenario.controller.control_dt
+        self.substeps = int(round(self.control_dt / self.dt))
+        self._base = _root_body(m)
         self._home = m.key("home").id
-        self._actuators = np.array([m.actuator(n).id for n in JOINT_NAMES])
-        self._qpos_index = np.array([m.jnt_qposadr[m.joint(n).id] for n in JOINT_NAMES])
-        kp = m.actuator_gainprm[self._actuators, 0]
-        kv = -m.actuator_biasprm[self._actuators, 2]
-        self._ff_gain = (
-            kv / kp
-        )  # ctrl = q + (kv/kp) qdot_des gives kp (q_des - q) + kv (qd_des - qd)
-        self._mass = float(m.body_subtreemass[self._base])
-        feet = [m.geom("left_foot_collision").id, m.geom("right_foot_collision").id]
-        self._joint_ids = np.array([m.joint(n).id for n in JOINT_NAMES])
-        size = m.geom_size[m.geom("left_foot_collision").id]
-        self._foot_half_length, self._foot_half_width = float(size[0]), float(size[1])
-        self._side = np.array([1, -1])  # (left, right)
-        self._foot_body_ids = np.array([m.body("left_foot").id, m.body("right_foot").id])
-        self._sole_ids = np.array([m.site("left_sole").id, m.site("right_sole").id])
-        self._ankle_site_ids = np.array([m.site("left_ankle").id, m.site("right_ankle").id])
-        self._ankle_order = np.array([[4, 5], [10, 11]])  # ankle pitch, roll (JOINT_NAMES order)
-        self._ankle_act_ids = self._actuators[self._ankle_order]
-        self._ankle_joint_ids = self._joint_ids[self._ankle_order]
-        self._ankle_kp = kp[self._ankle_order]
-        self._ankle_kv = kv[self._ankle_order]
-        # ankle actuators become affine (gain 1, bias set each step; see _ankle_actuation)
-        m.actuator_gainprm[self._ankle_act_ids, 0] = 1.0
-        m.actuator_ctrllimited[self._ankle_act_ids] = 0
-        self._blend_step = 1.0 / (BLEND_TICKS * self.substeps)
-        self._moment_sum = np.zeros(2)
-        self._cop_half = (self._foot_half_length - COP_MARGIN, self._foot_half_width - COP_MARGIN)
+        d = self.description
+        joints = [m.joint(n).id for n in d.joint_names]
+        self._qpos_index = m.jnt_qposadr[joints]
+        self._qvel_index = m.jnt_dofadr[joints]
+        self._actuators = np.array(
+            [next(a for a in range(m.nu) if m.actuator_trnid[a, 0] == j) for j in joints]
+        )
+        self._act_index = m.actuator_actadr[self._actuators]
+        m.actuator_ctrllimited[self._actuators] = 0
+        self._kp = np.full(len(joints), np.nan)
+        self._kd = np.full(len(joints), np.nan)
+        self._foot_body_ids = np.array([m.site(f.sole_frame).bodyid[0] for f in d.feet])
+        self._sole_ids = np.array([m.site(f.sole_frame).id for f in d.feet])
+        feet = {
+            g
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] in self._foot_body_ids
+            and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+        }
         robot_geoms = m.body_rootid[m.geom_bodyid] == self._base
         self._bad_geom = robot_geoms.copy()
-        self._bad_geom[feet] = False
+        self._bad_geom[list(feet)] = False
         # mj_step computes cfrc_ext only for sensors that need it (the ankle force/torque sensors)
         needs = (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)
         self._rne_post = not any(t in needs for t in m.sensor_type)
-        self._ctrl_low = m.actuator_ctrlrange[self._actuators, 0]
-        self._ctrl_high = m.actuator_ctrlrange[self._actuators, 1]
-        self.kinematics = CommandKinematics(robot)
+        self._mass = float(m.body_subtreemass[self._base])  # with any payload: the real robot
         self._force = np.zeros(6)
-        self.reset()
 
-    # -- interface -----------------------------------------------------------------------------
-    def reset(self) -> None:
+    # -- the Robot interface ---------------------------------------------------------------------
+    def reset(
+        self,
+        base_position: NDArray[np.float64] | None = None,
+        base_quaternion_wxyz: NDArray[np.float64] | None = None,
+        joint_positions: NDArray[np.float64] | None = None,
+    ) -> None:
+        """Stand in the given configuration (default: the model's ``home`` keyframe) and let the
+        servos settle on it for ``SETTLE_TIME``, so the walk does not begin with the drop onto
+        the floor and the servo sag. Time restarts at 0."""
         m, d = self.model, self.data
         mujoco.mj_resetDataKeyframe(m, d, self._home)
-        # The robot starts standing in the plan's stance (feet step_width apart), not the model's
-        # home stance: a plan whose feet are elsewhere would put the first ZMP off the real sole.
-        half = 0.5 * self.scenario.gait.step_width
-        stance = self.kinematics.stance(np.array([0.0, half, 0.0]), np.array([0.0, -half, 0.0]))
-        d.qpos[: stance.qpos_mujoco.size] = stance.qpos_mujoco
-        # Let the robot settle on its servos at the home targets before the walk starts, so the
-        # controller does not begin with the drop onto the floor and the servo sag.
-        home = d.qpos[self._qpos_index].copy()
-        d.ctrl[self._actuators] = home
-        self._foot_wrench = np.zeros((2, 6))
-        self._may_load = np.zeros(2, dtype=bool)
-        self._pushed = self._foot_pushed = False
-        self._set_ankle_modes(np.zeros(2))  # all ankles position servos
-        self._ankle_actuation(home)
-        for _ in range(int(round(SETTLE_TIME / self.dt))):
-            mujoco.mj_step(m, d)
+        if base_position is not None:
+            d.qpos[:3] = base_position
+        if base_quaternion_wxyz is not None:
+            d.qpos[3:7] = base_quaternion_wxyz
+        if joint_positions is not None:
+            d.qpos[self._qpos_index] = joint_positions
+        q = d.qpos[self._qpos_index].copy()
+        desc = self.description
+        zero = np.zeros_like(q)
+        self.apply(JointCommand(q, zero, desc.joint_kp, desc.joint_kd, zero))
+        mujoco.mj_step(m, d, int(round(SETTLE_TIME / self.dt)))
         d.time = 0.0
         mujoco.mj_forward(m, d)
         if self._rne_post:
             mujoco.mj_rnePostConstraint(m, d)
-        self._q_target = home
-        self.kinematics.reset()
         self._step = 0
-        self._zmp = d.subtree_com[self._base][:2].copy()
+        self._pushed = self._foot_pushed = False
         self._failure: tuple[str, str] | None = None
-        self._stance: dict[int, NDArray[np.float64] | None] = {1: None, -1: None}
         mujoco.mj_subtreeVel(m, d)
         self._momentum = d.subtree_angmom[self._base].copy()
         self._zmp_offset = np.zeros(2)
-        self._height_diff = 0.0  # left sole target height minus right [m]
-        self.ik_failures = 0
-        self._fz_sum = 0.0
         self._read_feet()
-        self._ik_misses = 0
-        self._stance_ticks = {1: STANCE_LATCH_TICKS, -1: STANCE_LATCH_TICKS}
 
-    def step(self, command: Command, pushes: PushSchedule) -> None:
+    def apply(self, command: JointCommand) -> None:
         m, d = self.model, self.data
-        # A stance foot is held where it really is, so that small slips and landing errors do not
-        # accumulate into the COM placement. Its position is latched once it has settled
-        # (STANCE_LATCH_TICKS after touch-down); until then it keeps the swing's landing target.
-        held = {}
-        for side, site in zip((1, -1), self._sole_ids, strict=True):
-            if command.swing_side == side:
-                self._stance_ticks[side] = 0
-                self._stance[side] = None
-                continue
-            self._stance_ticks[side] += 1
-            if self._stance[side] is None and self._stance_ticks[side] >= STANCE_LATCH_TICKS:
-                self._stance[side] = np.array([*d.site_xpos[site][:2], 0.0])
-            held[side] = self._stance[side]
-        # Double support: the load split between the feet follows the desired ZMP through the
-        # feet's heights (a foot pressed down takes more of the weight).
-        self._load_split_control(command)
-        for side in (1, -1):
-            if held.get(side) is not None:
-                held[side] = held[side] + np.array([0.0, 0.0, side * 0.5 * self._height_diff])
-        try:
-            q_new = self.kinematics.solve(command, held.get(1), held.get(-1))
-            self._ik_misses = 0
-        except IKError as exc:
-            # Unreachable targets: hold the last joint targets and let the physics go on, so a
-            # robot that is falling is reported as fallen; persistent misses end the run.
-            self.ik_failures += 1
-            self._ik_misses += 1
-            if self._ik_misses * self.substeps * self.dt >= IK_FAILURE_TIME:
-                self._failure = ("ik_failed", str(exc))
-                return
-            q_new = self._q_target
+        acts = self._actuators
+        if not np.array_equal(command.kp, self._kp):
+            m.actuator_gainprm[acts, 0] = command.kp
+            m.actuator_biasprm[acts, 1] = -command.kp
+            self._kp = command.kp.copy()
+        if not np.array_equal(command.kd, self._kd):
+            m.actuator_biasprm[acts, 2] = -command.kd
+            self._kd = command.kd.copy()
+        m.actuator_biasprm[acts, 0] = command.kd * command.qd_des + command.tau_ff
+        desc = self.description
+        d.act[self._act_index] = np.minimum(
+            np.maximum(command.q_des, desc.joint_lower), desc.joint_upper
+        )
+        d.ctrl[acts] = command.qd_des
+
+    def advance(self, pushes: PushSchedule) -> None:
+        m, d = self.model, self.data
         n = self.substeps
-        period = n * self.dt
-        q_old = self._q_target
-        ramp = (q_new - q_old) / n
-        # ramped targets plus the velocity feed-forward
-        start = q_old + self._ff_gain * (ramp / self.dt)
-        self._may_load = self._side != command.swing_side  # a swing foot stays a position servo
-        self._plan_ankles(command.zmp_desired)
-        self._moment_sum[:] = 0.0
-        self._fz_sum = 0.0
-        steps = np.arange(1.0, n + 1.0)[:, None]  # every physics step's targets at once
-        ctrls = np.minimum(np.maximum(start + ramp * steps, self._ctrl_low), self._ctrl_high)
-        for ctrl in ctrls:
-            d.ctrl[self._actuators] = ctrl
-            self._ankle_actuation(ctrl)
-            self._apply_pushes(pushes)
-            mujoco.mj_step(m, d)
-            if self._rne_post:
-                mujoco.mj_rnePostConstraint(m, d)
-            self._step += 1
-            bad = self._read_feet()
-            if bad is not None:
-                self._failure = ("fell", f"{bad} touched the floor")
-                break
-        self._clear_pushes()
-        self._q_target = q_new
+        first, end = self._step, self._step + n
+        if pushes.acts_during(first, n):
+            cuts = {first, end}
+            for w in pushes.windows:
+                cuts.update(s for s in (w.first_step, w.first_step + w.n_steps) if first < s < end)
+            edges = sorted(cuts)
+            for a, b in zip(edges[:-1], edges[1:], strict=True):
+                self._apply_pushes(pushes, a)
+                mujoco.mj_step(m, d, b - a)
+            self._clear_pushes()
+        else:
+            mujoco.mj_step(m, d, n)
+        self._step = end
+        if self._rne_post:
+            mujoco.mj_rnePostConstraint(m, d)
+        self._read_feet()
         # What the centroidal angular momentum adds to the ZMP: (-Ldot_y, Ldot_x) / (m g).
         mujoco.mj_subtreeVel(m, d)
         momentum = d.subtree_angmom[self._base].copy()
-        rate = (momentum - self._momentum) / period
+        rate = (momentum - self._momentum) / (n * self.dt)
         self._momentum = momentum
         self._zmp_offset = np.array([-rate[1], rate[0]]) / (self._mass * GRAVITY)
-        if self._fz_sum > 1e-9:
-            # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
-            self._zmp = np.array([-self._moment_sum[1], self._moment_sum[0]]) / self._fz_sum
+        bad = self._touching_floor()
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             self._failure = ("diverged", "the MuJoCo state is not finite")
         elif d.warning.number.any():
             which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
             self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
-        elif self._failure is None and d.xpos[self._base][2] < MIN_BASE_HEIGHT:
+        elif bad is not None:
+            self._failure = ("fell", f"{bad} touched the floor")
+        elif d.xpos[self._base][2] < MIN_BASE_HEIGHT:
             self._failure = ("fell", f"the base dropped below {MIN_BASE_HEIGHT} m")
 
-    def measure(self) -> TrueState:
-        m, d = self.model, self.data
-        mujoco.mj_subtreeVel(m, d)
+    def sensors(self) -> SensorReadings:
+        d = self.data
+        return SensorReadings(
+            time=self._step * self.dt,
+            joint_positions=d.qpos[self._qpos_index].copy(),
+            joint_velocities=d.qvel[self._qvel_index].copy(),
+            base_position=d.qpos[:3].copy(),
+            base_orientation=d.xmat[self._base].reshape(3, 3).copy(),
+            base_angular_velocity=d.qvel[3:6].copy(),
+            foot_force=self._foot_force.copy(),
+            foot_moment=self._foot_moment.copy(),
+        )
+
+    def truth(self) -> TrueState:
+        d = self.data
         return TrueState(
             d.subtree_com[self._base][:2].copy(),
             d.subtree_linvel[self._base][:2].copy(),
@@ -294,10 +350,11 @@ class MujocoBackend:
             self.data.xfrc_applied[:] = 0.0
             self._pushed = self._foot_pushed = False
 
-    def _apply_pushes(self, pushes: PushSchedule) -> None:
+    def _apply_pushes(self, pushes: PushSchedule, step: int) -> None:
+        """The pushes acting at physics step ``step`` as body wrenches (cleared first)."""
         d = self.data
         self._clear_pushes()
-        for w in pushes.active(self._step):
+        for w in pushes.active(step):
             body = self._base if w.point == "com" else self.model.body(w.point).id
             self._force[:3] = w.force
             self._force[3:] = 0.0
@@ -310,122 +367,36 @@ class MujocoBackend:
             self._pushed = True
             self._foot_pushed |= body in self._foot_body_ids
 
-    def _load_split_control(self, command: Command) -> None:
-        """Integrate the left-minus-right foot height from the error of the load difference."""
-        if command.swing_side != 0 or LOAD_GAIN <= 0:
-            self._height_diff *= LOAD_DECAY
-            return
-        d = self.data
-        f_left, f_right = self._foot_wrench[:, 5]
-        total = f_left + f_right
-        if total < MIN_STANCE_FORCE:
-            return
-        c_left, c_right = d.site_xpos[self._sole_ids, :2]
-        axis = c_left - c_right
-        share = float(np.clip((command.zmp_desired - c_right) @ axis / (axis @ axis), 0.0, 1.0))
-        want = (2.0 * share - 1.0) * total  # desired F_left - F_right
-        got = f_left - f_right
-        period = self.substeps * self.dt
-        self._height_diff = float(
-            np.clip(
-                self._height_diff + LOAD_GAIN * period * (got - want), -HEIGHT_LIMIT, HEIGHT_LIMIT
-            )
-        )
-
-    def _plan_ankles(self, zmp: NDArray[np.float64]) -> None:
-        """Once per control period: where each foot's CoP goes, as torque per unit ground force.
-
-        Each loaded foot i carries the vertical force F_i it carries (set by the posture); the total
-        CoP is sum F_i c_i / sum F_i. Shifting every foot's CoP c_i by the same offset from its
-        centre moves the total by that offset, so the offset is zmp minus the load-weighted centre
-        (loads as the period starts). The ground force F acting at c has the moment (c - a) x F
-        about the ankle a; the ankle joint j with axis e_j supplies its opposite,
-        tau_j = -((c - a) x F) . e_j = ((c - a) x e_j) . F: a row G_j with tau = G F, which
-        ``_ankle_actuation`` applies to the force of each physics step.
-        """
-        # a dozen small products: plain floats cost less than numpy calls here
-        d = self.data
-        fz = self._foot_wrench[:, 5].tolist()
-        load = [
-            f if f > MIN_STANCE_FORCE and ok else 0.0
-            for f, ok in zip(fz, self._may_load, strict=True)
-        ]
-        centres = d.site_xpos[self._sole_ids, :2].tolist()
-        ankles = d.site_xpos[self._ankle_site_ids].tolist()
-        axes = d.xaxis[self._ankle_joint_ids].tolist()  # (foot, joint, 3)
-        total = load[0] + load[1]
-        (c0x, c0y), (c1x, c1y) = centres
-        if total > 0:
-            nominal = (
-                (load[0] * c0x + load[1] * c1x) / total,
-                (load[0] * c0y + load[1] * c1y) / total,
-            )
-        else:
-            nominal = ((c0x + c1x) / 2, (c0y + c1y) / 2)
-        half_x, half_y = self._cop_half
-        off_x = min(max(float(zmp[0]) - nominal[0], -half_x), half_x)
-        off_y = min(max(float(zmp[1]) - nominal[1], -half_y), half_y)
-        gain = []
-        for (cx, cy), (ax, ay, az), foot_axes in zip(centres, ankles, axes, strict=True):
-            rx, ry, rz = cx + off_x - ax, cy + off_y - ay, -az  # CoP target (on the floor) - ankle
-            gain.append([
-                [ry * e[2] - rz * e[1], rz * e[0] - rx * e[2], rx * e[1] - ry * e[0]]
-                for e in foot_axes
-            ])  # fmt: skip
-        self._cop_gain = np.array(gain)
-
-    def _ankle_actuation(self, ctrl: NDArray[np.float64]) -> None:
-        """Make the loaded feet's ankle actuators torque sources that put the CoP where
-        ``_plan_ankles`` said, for the ground force of the last physics step.
-
-        An ankle actuator in mode w (0: position servo, 1: torque source) gives
-        (1 - w) (kp (ctrl - q) - kv qdot) + w tau. It is written as the affine actuator
-        ctrl' + b1 q + b2 qdot, with b1 = -(1 - w) kp and b2 = -(1 - w) kv, so that MuJoCo's
-        implicit integration sees only the servo's share of the damping: a position servo turned
-        torque source by offsetting its target would keep kv dt (2 kg m^2 here) of implicit inertia
-        on the ankle, which couples the foot to the rolling leg and rocks it on its edges.
-        """
-        wrench = self._foot_wrench
-        loaded = (wrench[:, 5] > MIN_STANCE_FORCE) & self._may_load
-        w = self._torque_weight
-        change = np.minimum(np.maximum(loaded - w, -self._blend_step), self._blend_step)
-        if change.any():
-            self._set_ankle_modes(w + change)
-        act = self._ankle_keep_kp * ctrl[self._ankle_order]
-        if self._torque_weight.any():
-            act += self._ankle_w * (self._cop_gain @ wrench[:, 3:, None])[:, :, 0]
-        self.data.ctrl[self._ankle_act_ids] = act
-
-    def _set_ankle_modes(self, w: NDArray[np.float64]) -> None:
-        """Each foot's ankle actuators in mode w (0: position servo, 1: torque source), (foot,)."""
-        self._torque_weight = w
-        keep = 1.0 - w[:, None]
-        self.model.actuator_biasprm[self._ankle_act_ids, 1] = -keep * self._ankle_kp
-        self.model.actuator_biasprm[self._ankle_act_ids, 2] = -keep * self._ankle_kv
-        self._ankle_keep_kp = keep * self._ankle_kp
-        self._ankle_w = w[:, None]
-
-    def _read_feet(self) -> str | None:
-        """Each foot's contact wrench after a step, summed into the period's ZMP; the name of a
-        non-foot geom touching the floor."""
+    def _touching_floor(self) -> str | None:
+        """The name of a robot geom other than the feet that touches the floor, if any."""
         m, d = self.model, self.data
         geoms = d.contact.geom[: d.ncon]
         if geoms.size and self._bad_geom[geoms].any():
             other = int(geoms[self._bad_geom[geoms]][0])
             return m.geom(other).name or f"geom {other}"
+        return None
+
+    def _read_feet(self) -> None:
+        """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole point)
+        and the ZMP of their sum."""
+        d = self.data
         # cfrc_ext: [torque, force] of the contacts on each foot, about the root's subtree COM (the
         # model's force/torque sensors make mj_step compute it)
-        wrench = d.cfrc_ext[self._foot_body_ids]
+        wrench = d.cfrc_ext[self._foot_body_ids].copy()
         ref = d.subtree_com[self._base]
         if self._foot_pushed:  # cfrc_ext includes xfrc_applied: leave only the contacts
             applied = d.xfrc_applied[self._foot_body_ids]
             lever = d.xipos[self._foot_body_ids] - ref
             wrench[:, 3:] -= applied[:, :3]
             wrench[:, :3] -= applied[:, 3:] + np.cross(lever, applied[:, :3])
-        self._foot_wrench = wrench
-        total = wrench[0] + wrench[1]
-        # moment about the world origin: n + ref x F (x and y)
-        self._moment_sum[0] += total[0] + ref[1] * total[5] - ref[2] * total[4]
-        self._moment_sum[1] += total[1] + ref[2] * total[3] - ref[0] * total[5]
-        self._fz_sum += total[5]
-        return None
+        force = wrench[:, 3:]
+        soles = d.site_xpos[self._sole_ids]
+        self._foot_force = force
+        self._foot_moment = wrench[:, :3] + np.cross(ref - soles, force)
+        total = force.sum(axis=0)
+        moment = (wrench[:, :3] + np.cross(ref, force)).sum(axis=0)  # about the world origin
+        if total[2] > 1e-9:
+            # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
+            self._zmp = np.array([-moment[1], moment[0]]) / total[2]
+        elif not hasattr(self, "_zmp"):
+            self._zmp = d.subtree_com[self._base][:2].copy()

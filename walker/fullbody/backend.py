@@ -1,0 +1,62 @@
+"""The full-body backend: a robot driven by the stabilizer, behind the runner's backend interface."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.control import Command
+from walker.fullbody.robot import Robot
+from walker.fullbody.stabilizer import Stabilizer
+from walker.sim.backend import TrueState
+from walker.sim.push import PushSchedule
+
+__all__ = ["FullBodyBackend"]
+
+
+class FullBodyBackend:
+    """reset / step / measure: each step reads the sensors, runs the stabilizer and advances
+    the robot one control period under its command."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        stabilizer: Stabilizer,
+        left_foot: NDArray[np.float64],
+        right_foot: NDArray[np.float64],
+    ) -> None:
+        self.robot = robot
+        self.stabilizer = stabilizer
+        self.name = robot.name
+        self._feet = (np.asarray(left_foot, dtype=float), np.asarray(right_foot, dtype=float))
+        self.reset()
+
+    def reset(self) -> None:
+        """The robot stands in the plan's initial stance (soles at ``left_foot``/``right_foot``,
+        COM over their midpoint, torso upright): a plan whose feet are elsewhere than the real
+        ones would put the first ZMP off the real sole."""
+        stance = self.stabilizer.kinematics.stance(*self._feet)
+        q = stance.qpos_mujoco  # [x y z qw qx qy qz, joints]
+        self.robot.reset(q[:3], q[3:7], stance.joint_positions)
+        self.stabilizer.reset()
+
+    def step(self, command: Command, pushes: PushSchedule) -> None:
+        joint_command = self.stabilizer.update(command, self.robot.sensors())
+        if self.stabilizer.failure() is not None:
+            return
+        self.robot.apply(joint_command)
+        self.robot.advance(pushes)
+
+    def measure(self) -> TrueState:
+        return self.robot.truth()
+
+    def failure(self) -> tuple[str, str] | None:
+        return self.stabilizer.failure() or self.robot.failure()
+
+    @property
+    def qpos(self) -> NDArray:
+        return self.robot.qpos
+
+    @property
+    def ik_failures(self) -> int:
+        return self.stabilizer.ik_failures

@@ -1,0 +1,148 @@
+"""The robot interface the full-body stabilizer talks to: what it reads and what it commands.
+
+A robot (the MuJoCo simulation, or hardware) describes itself once (``RobotDescription``), then
+every control tick hands over what its sensors say (``SensorReadings``) and takes one joint
+command (``JointCommand``) that it holds until the next tick. Nothing here imports MuJoCo: the
+simulator is one implementation of ``Robot``.
+
+The joint command is a joint impedance with a torque feed-forward, as many robots expose it,
+on a target the robot ramps over the control period::
+
+    tau_j(t) = kp_j (q_des_j + qd_des_j (t - t0) - q_j) + kd_j (qd_des_j - qd_j) + tau_ff_j
+
+A stiff position servo is ``kp`` large and ``tau_ff`` zero; a torque source is ``kp = kd = 0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.sim.backend import TrueState
+from walker.sim.push import PushSchedule
+
+__all__ = ["FootDescription", "RobotDescription", "SensorReadings", "JointCommand", "Robot"]
+
+
+@dataclass(frozen=True)
+class FootDescription:
+    """One foot, as the model file states it.
+
+    Attributes:
+        side: +1 left, -1 right (the footstep planner's LEFT/RIGHT).
+        sole_frame: the site at the sole centre, on the floor when the foot is flat.
+        ankle_frame: the site at the ankle joints' intersection.
+        ankle_joints: indices into ``RobotDescription.joint_names`` of the joints between the
+            shank and the foot (pitch and roll), nearest the foot last.
+        sole_half_length: half the sole's length along the foot's x axis [m].
+        sole_half_width: half the sole's width along its y axis [m].
+    """
+
+    side: int
+    sole_frame: str
+    ankle_frame: str
+    ankle_joints: tuple[int, ...]
+    sole_half_length: float
+    sole_half_width: float
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """Facts about the robot, read from its model file (never constants of one biped).
+
+    Attributes:
+        joint_names: the actuated joints, in command order.
+        feet: (left, right).
+        mass: total mass [kg] (the model's; a payload the controller does not know of excluded).
+        joint_kp: the actuators' position gains [N m / rad], ``joint_names`` order.
+        joint_kd: their damping gains [N m s / rad].
+        joint_armature: reflected rotor inertia of each joint [kg m^2].
+        joint_lower: lower joint limits [rad].
+        joint_upper: upper joint limits [rad].
+        torque_limit: the actuators' torque bound [N m].
+    """
+
+    joint_names: tuple[str, ...]
+    feet: tuple[FootDescription, FootDescription]
+    mass: float
+    joint_kp: NDArray[np.float64]
+    joint_kd: NDArray[np.float64]
+    joint_armature: NDArray[np.float64]
+    joint_lower: NDArray[np.float64]
+    joint_upper: NDArray[np.float64]
+    torque_limit: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SensorReadings:
+    """What the robot's sensors say at the start of a control tick (world frame unless noted).
+
+    Attributes:
+        time: [s]
+        joint_positions: encoders [rad], ``joint_names`` order.
+        joint_velocities: [rad/s].
+        base_position: the base (pelvis) position from the state estimator (leg odometry) [m].
+        base_orientation: base to world rotation from the IMU (3, 3).
+        base_angular_velocity: IMU gyro, base frame [rad/s].
+        foot_force: each foot's ground reaction force from its force/torque sensor [N], (2, 3).
+        foot_moment: its moment about the sole frame's origin [N m], (2, 3).
+    """
+
+    time: float
+    joint_positions: NDArray[np.float64]
+    joint_velocities: NDArray[np.float64]
+    base_position: NDArray[np.float64]
+    base_orientation: NDArray[np.float64]
+    base_angular_velocity: NDArray[np.float64]
+    foot_force: NDArray[np.float64]
+    foot_moment: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    """One tick's joint impedance command (``RobotDescription.joint_names`` order).
+
+    Attributes:
+        q_des: the target at the start of the period [rad]
+        qd_des: its velocity over the period [rad/s]
+        kp: [N m / rad]
+        kd: [N m s / rad]
+        tau_ff: [N m]
+    """
+
+    q_des: NDArray[np.float64]
+    qd_des: NDArray[np.float64]
+    kp: NDArray[np.float64]
+    kd: NDArray[np.float64]
+    tau_ff: NDArray[np.float64]
+
+
+class Robot(Protocol):
+    """A robot the stabilizer can drive: the simulator plays it, it never decides how to balance."""
+
+    name: str
+    description: RobotDescription
+    control_dt: float  # [s]
+
+    def reset(self) -> None:
+        """Stand still in the initial stance, ready for the first command."""
+
+    def sensors(self) -> SensorReadings: ...
+
+    def apply(self, command: JointCommand) -> None:
+        """Hold ``command`` over the next control period."""
+
+    def advance(self, pushes: PushSchedule) -> None:
+        """Advance one control period, applying the pushes it spans."""
+
+    def truth(self) -> TrueState:
+        """The real state, for logging and the runner's noisy measurements."""
+
+    def failure(self) -> tuple[str, str] | None:
+        """(status, reason) once the robot has fallen or the simulation diverged."""
+
+    @property
+    def qpos(self) -> NDArray[np.float64]: ...

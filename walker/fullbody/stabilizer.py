@@ -1,0 +1,246 @@
+"""The full-body stabilizer: from the walking controller's desired ZMP and COM to joint commands.
+
+Between the LQG (which decides where the ZMP should be and where the COM goes next) and the
+joints, the stabilizer decides how the two feet realise that ZMP, from sensor readings only
+(``walker.fullbody.robot.SensorReadings``). Once per control tick:
+
+1. **Contact.** A foot the plan puts in support carries load as its measured vertical force
+   ``F_i`` builds: its contact weight is ``w_i = clip((F_i - F_lo) / (F_hi - F_lo), 0, 1)``
+   (``contact_force_low/high``, fractions of the robot's weight). A swing foot has weight 0.
+2. **ZMP distribution.** The desired ZMP ``p`` is shared by the loaded feet. Each foot's centre of
+   pressure is its sole centre ``s_i`` plus one common offset ``o``, so the total
+   ``sum w_i F_i (s_i + o) / sum w_i F_i`` is ``p`` when ``o = p - sum w_i F_i s_i / sum w_i F_i``
+   (clipped so each CoP stays ``cop_margin`` inside its sole). In single support this puts the
+   stance foot's CoP on ``p``; in double support it keeps the measured load split and moves both
+   CoPs together.
+3. **CoP tracking (ankle torques).** A loaded foot's ankle joints become torque sources: the
+   ground force ``F`` acting at the CoP target ``c`` has the moment ``(c - a) x F`` about the
+   ankle point ``a``; joint ``j`` with axis ``e_j`` supplies ``tau_j = ((c - a) x e_j) . F``,
+   for the force measured at the start of the tick. So that a load that changes within the tick
+   cannot tip the foot over an edge, a foot-flatness term ``-K_tilt (e_j . theta)`` acts against
+   the sole's measured roll and pitch ``theta`` (``sole_tilt_stiffness``). An unloaded foot's ankle
+   is a soft impedance on the IK's angles (``swing_ankle_stiffness``, critically damped on the
+   joint's rotor inertia), so a foot that touches the floor at an angle turns flat instead of
+   taking the load on one edge; the blend ``(1 - w) impedance + w torque`` hands the ankle over
+   as the load builds, over the ticks the force takes to rise, never in one switch.
+4. **Foot force difference control** (Kajita et al. 2010; the DFz admittance of Caron et al.
+   2019): in double support the feet's height difference ``dz = z_left - z_right`` follows
+   ``d(dz)/dt = dfz_gain (dF - dF_des) - dz / dfz_leak_time`` with
+   ``dF_des = (2 alpha - 1)(F_left + F_right)``, ``alpha`` the ratio at which ``p`` projects on
+   the segment between the sole centres; in single support ``dz`` returns to zero with
+   ``dfz_release_time``. At the default gains ``dz`` settles at ``dfz_gain * dfz_leak_time``
+   = 0.47 mm per kN of force-difference error: a gentle correction. Stronger force tracking is
+   not better here: a 0.3 s leak walked 40 of a 60-gait sample against 36, but made the paper's
+   step-adjustment scenario fall; a 1 s leak walked 38 (measured; see the README).
+5. **Torso attitude.** The base's measured roll and pitch (IMU) are integrated into a correction
+   of the IK's torso target, time constant ``torso_time_constant``, so the real torso stays
+   upright whatever the free stance ankle does to the leg (it also keeps the swing leg, which
+   hangs from the torso, level).
+6. **Kinematics.** One warm-started Pinocchio IK iteration per tick places the COM on the
+   controller's command, the swing foot on its spline and each stance foot where it was latched
+   ``stance_latch_time`` after touch-down (plus ``dz / 2``), with the torso on its corrected
+   target. The hip and knee joints are the robot's stiff position servos on those angles; the
+   command ramps each target from the last tick's solution to this one over the tick.
+
+This module imports no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.control import GRAVITY, Command
+from walker.errors import IKError
+from walker.fullbody.robot import JointCommand, RobotDescription, SensorReadings
+from walker.kinematics import IDENTITY_ROTATION
+from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
+
+__all__ = ["StabilizerGains", "Stabilizer"]
+
+_SIDES = (1, -1)  # left, right: the planner's LEFT / RIGHT
+
+
+@dataclass(frozen=True)
+class StabilizerGains:
+    """The stabilizer's gains and time constants (forces as fractions of the robot's weight)."""
+
+    cop_margin: float = 0.005  # [m] CoP targets stay this far inside the sole
+    contact_force_low: float = 0.05  # of m g: below it a foot carries no CoP torque
+    contact_force_high: float = 0.17  # of m g: above it a foot's ankles are torque sources
+    stance_latch_time: float = 0.05  # [s] after touch-down a stance foot's position is latched
+    swing_ankle_stiffness: float = 300.0  # [N m / rad] of an unloaded foot's ankle joints
+    sole_tilt_stiffness: float = 100.0  # [N m / rad] of a loaded foot against its sole's tilt
+    dfz_gain: float = 1e-5  # [m / (N s)] foot height difference per force difference error
+    dfz_limit: float = 0.01  # [m] bound on the height difference
+    dfz_leak_time: float = 0.047  # [s] leak of the height difference in double support
+    dfz_release_time: float = 0.047  # [s] its return to zero in single support
+    torso_time_constant: float = 0.1  # [s] of the torso tilt correction (0: off)
+    ik_failure_time: float = 2.0  # [s] of unreachable IK targets before the run ends
+
+
+class Stabilizer:
+    """Turns each walking command and sensor reading into a joint impedance command.
+
+    Args:
+        description: the robot, from its model file.
+        kinematics: whole-body IK on the same model (COM, soles, torso targets).
+        control_dt: the control period [s].
+        gains: see ``StabilizerGains``.
+    """
+
+    def __init__(
+        self,
+        description: RobotDescription,
+        kinematics: CommandKinematics,
+        control_dt: float,
+        gains: StabilizerGains | None = None,
+    ) -> None:
+        self.description = description
+        self.gains = g = gains or StabilizerGains()
+        self.kinematics = kinematics
+        self.dt = control_dt
+        names = description.joint_names
+        feet = description.feet
+        if tuple(kinematics.ik.joint_names) != tuple(names):
+            raise ValueError("the IK's joint order differs from the robot's")
+        self.fk = MeasuredKinematics(
+            kinematics.ik,
+            (feet[0].sole_frame, feet[1].sole_frame),
+            (feet[0].ankle_frame, feet[1].ankle_frame),
+            tuple(tuple(names[j] for j in f.ankle_joints) for f in feet),
+        )
+        self._ankle_idx = [np.array(f.ankle_joints) for f in feet]
+        weight = description.mass * GRAVITY
+        self._f_low = g.contact_force_low * weight
+        self._f_span = (g.contact_force_high - g.contact_force_low) * weight
+        self._cop_half = np.array(
+            [[f.sole_half_length - g.cop_margin, f.sole_half_width - g.cop_margin] for f in feet]
+        )
+        # a soft, critically damped ankle impedance on the joint's own inertia (rotor + foot)
+        self._swing_kd = [
+            2.0 * np.sqrt(g.swing_ankle_stiffness * description.joint_armature[i])
+            for i in self._ankle_idx
+        ]
+        self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
+        self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
+        self._tau = np.zeros(len(names))
+        self.reset()
+
+    def reset(self) -> None:
+        self.kinematics.reset()
+        self._q_prev: NDArray[np.float64] | None = None
+        self._stance_ticks = [self._latch_ticks, self._latch_ticks]
+        self._held: list[NDArray[np.float64] | None] = [None, None]
+        self._dz = 0.0
+        self._tilt_correction = np.zeros(2)
+        self._ik_misses = 0
+        self.ik_failures = 0
+        self._failure: tuple[str, str] | None = None
+        self.weights = np.zeros(2)  # the last tick's contact weights
+
+    def failure(self) -> tuple[str, str] | None:
+        return self._failure
+
+    # -- the tick -------------------------------------------------------------------------------
+    def update(self, command: Command, sensors: SensorReadings) -> JointCommand:
+        g = self.gains
+        fk = self.fk
+        fk.update(sensors.base_position, sensors.base_orientation, sensors.joint_positions)
+        poses = [fk.sole(0), fk.sole(1)]
+        force = sensors.foot_force
+        fz = force[:, 2]
+        # 1. contact: the feet the plan puts in support carry load as their force builds
+        weights = np.zeros(2)
+        for i, side in enumerate(_SIDES):
+            if command.swing_side == side:
+                self._stance_ticks[i] = 0
+                self._held[i] = None
+                continue
+            self._stance_ticks[i] += 1
+            if self._held[i] is None and self._stance_ticks[i] >= self._latch_ticks:
+                self._held[i] = np.array([poses[i][0][0], poses[i][0][1], 0.0])
+            weights[i] = min(max((fz[i] - self._f_low) / self._f_span, 0.0), 1.0)
+        self.weights = weights
+        # 2. the desired ZMP over the loaded feet: one CoP offset from the load-weighted centre
+        zmp = command.zmp_desired
+        load = weights * np.maximum(fz, 0.0)
+        total = float(load.sum())
+        centres = np.array([poses[0][0][:2], poses[1][0][:2]])
+        nominal = load @ centres / total if total > 0 else centres.mean(axis=0)
+        offset = zmp - nominal
+        # 3. CoP tracking and foot flatness: the ankles' torques
+        tau = self._tau
+        tau[:] = 0.0
+        for i in range(2):
+            if weights[i] == 0.0:
+                continue
+            cop = centres[i] + np.clip(offset, -self._cop_half[i], self._cop_half[i])
+            sole, rotation = poses[i]
+            lever = np.array([cop[0], cop[1], sole[2]]) - fk.ankle(i)
+            axes = fk.ankle_axes(i)
+            # the sole's measured roll and pitch: a CoP pushed past an edge by a load that changed
+            # within the tick rolls the foot back instead of tipping it over
+            tilt = np.array([rotation[2, 1], -rotation[2, 0], 0.0])
+            torque = np.cross(lever, axes) @ force[i] - g.sole_tilt_stiffness * (axes @ tilt)
+            tau[self._ankle_idx[i]] = weights[i] * torque
+        # 4. foot force difference control (double support)
+        if command.swing_side == 0 and total > 0:
+            axis = centres[0] - centres[1]
+            alpha = min(max(float((zmp - centres[1]) @ axis / (axis @ axis)), 0.0), 1.0)
+            want = (2.0 * alpha - 1.0) * (fz[0] + fz[1])
+            got = fz[0] - fz[1]
+            self._dz += self.dt * (g.dfz_gain * (got - want) - self._dz / g.dfz_leak_time)
+        else:  # single support: the height difference returns to zero
+            self._dz -= self.dt * self._dz / g.dfz_release_time
+        self._dz = min(max(self._dz, -g.dfz_limit), g.dfz_limit)
+        feet = [command.left_foot, command.right_foot]
+        for i, side in enumerate(_SIDES):
+            held = self._held[i]
+            if held is not None:
+                feet[i] = held + np.array([0.0, 0.0, 0.5 * side * self._dz])
+        # 5. torso attitude: integrate the measured tilt into the IK's torso target
+        torso = IDENTITY_ROTATION
+        if g.torso_time_constant > 0:
+            r = sensors.base_orientation
+            self._tilt_correction[0] += self.dt / g.torso_time_constant * r[2, 1]
+            self._tilt_correction[1] -= self.dt / g.torso_time_constant * r[2, 0]
+            torso = _tilt_rotation(-self._tilt_correction)
+        # 6. kinematics: one warm-started IK iteration per tick
+        q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
+        try:
+            q = self.kinematics.track(command.com_desired, feet[0], feet[1], torso)
+            self._ik_misses = 0 if self.kinematics.converged else self._ik_misses + 1
+        except IKError as exc:
+            # Unreachable targets: hold the last joint targets and let the physics go on, so a
+            # robot that is falling is reported as fallen; persistent misses end the run.
+            q = q_prev
+            self._ik_misses += 1
+            self._last_ik_error = str(exc)
+        if self._ik_misses:
+            self.ik_failures += 1
+            if self._ik_misses >= self._ik_fail_ticks:
+                reason = getattr(self, "_last_ik_error", "") or self.kinematics.residual_text()
+                self._failure = ("ik_failed", reason)
+        self._q_prev = q
+        d = self.description
+        kp = d.joint_kp.copy()
+        kd = d.joint_kd.copy()
+        for i in range(2):
+            idx = self._ankle_idx[i]
+            kp[idx] = (1.0 - weights[i]) * g.swing_ankle_stiffness
+            kd[idx] = (1.0 - weights[i]) * self._swing_kd[i]
+        # the servo target ramps from the last tick's solution to this one over the tick
+        return JointCommand(q_prev, (q - q_prev) / self.dt, kp, kd, tau.copy())
+
+
+def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The rotation by (roll, pitch) about world x then y, exactly orthonormal."""
+    roll, pitch = float(roll_pitch[0]), float(roll_pitch[1])
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    return ry @ rx
