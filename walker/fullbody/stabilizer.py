@@ -185,7 +185,10 @@ class Stabilizer:
             # the sole's measured roll and pitch: a CoP pushed past an edge by a load that changed
             # within the tick rolls the foot back instead of tipping it over
             tilt = np.array([rotation[2, 1], -rotation[2, 0], 0.0])
-            torque = np.cross(lever, axes) @ force[i] - g.sole_tilt_stiffness * (axes @ tilt)
+            # ((c - a) x e_j) . F = e_j . (F x (c - a)): one cross product per foot
+            (fx, fy, fz_), (lx, ly, lz) = force[i].tolist(), lever.tolist()
+            moment = np.array([fy * lz - fz_ * ly, fz_ * lx - fx * lz, fx * ly - fy * lx])
+            torque = axes @ (moment - g.sole_tilt_stiffness * tilt)
             tau[self._ankle_idx[i]] = weights[i] * torque
         # 4. foot force difference control (double support)
         if command.swing_side == 0 and total > 0:

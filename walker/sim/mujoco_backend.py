@@ -65,6 +65,15 @@ def _payload_mass(robot_mass: float, robot_com: float, target_com: float) -> flo
     return robot_mass * (target_com - robot_com) / (PAYLOAD_HEIGHT - target_com)
 
 
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """a x b over the last axis (3), broadcast: ``np.cross`` costs ten times more for (2, 3)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
 def _root_body(m: mujoco.MjModel) -> int:
     """The floating base: the body of the model's free joint."""
     free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
@@ -388,13 +397,13 @@ class MujocoRobot:
             applied = d.xfrc_applied[self._foot_body_ids]
             lever = d.xipos[self._foot_body_ids] - ref
             wrench[:, 3:] -= applied[:, :3]
-            wrench[:, :3] -= applied[:, 3:] + np.cross(lever, applied[:, :3])
+            wrench[:, :3] -= applied[:, 3:] + _cross(lever, applied[:, :3])
         force = wrench[:, 3:]
         soles = d.site_xpos[self._sole_ids]
         self._foot_force = force
-        self._foot_moment = wrench[:, :3] + np.cross(ref - soles, force)
+        self._foot_moment = wrench[:, :3] + _cross(ref - soles, force)
         total = force.sum(axis=0)
-        moment = (wrench[:, :3] + np.cross(ref, force)).sum(axis=0)  # about the world origin
+        moment = (wrench[:, :3] + _cross(ref, force)).sum(axis=0)  # about the world origin
         if total[2] > 1e-9:
             # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
             self._zmp = np.array([-moment[1], moment[0]]) / total[2]
