@@ -113,7 +113,7 @@ class Controller:
         doc="per tick, pull the commanded COM state this fraction toward the estimate",
     )
     support_margin: float = _f(
-        0.02, 0.0, 0.04, doc="keep the desired ZMP this far inside the soles [m]"
+        0.01, 0.0, 0.04, doc="keep the desired ZMP this far inside the soles [m]"
     )
     kalman_input: str = _f(
         "measured",

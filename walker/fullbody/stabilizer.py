@@ -30,8 +30,8 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    the segment between the sole centres; in single support ``dz`` returns to zero with
    ``dfz_release_time``. At the default gains ``dz`` settles at ``dfz_gain * dfz_leak_time``
    = 0.47 mm per kN of force-difference error: a gentle correction. Stronger force tracking is
-   not better here: a 0.3 s leak walked 40 of a 60-gait sample against 36, but made the paper's
-   step-adjustment scenario fall; a 1 s leak walked 38 (measured; see the README).
+   not better here: with a 2 cm support margin a 0.3 s leak walked 40 of a 60-gait sample
+   against 36, but made the paper's step-adjustment scenario fall; a 1 s leak walked 38.
 5. **Torso attitude.** The base's measured roll and pitch (IMU) are integrated into a correction
    of the IK's torso target, time constant ``torso_time_constant``, so the real torso stays
    upright whatever the free stance ankle does to the leg (it also keeps the swing leg, which
