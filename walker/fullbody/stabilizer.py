@@ -138,6 +138,7 @@ class Stabilizer:
         self._dz = 0.0
         self._tilt_correction = np.zeros(2)
         self._ik_misses = 0
+        self._last_ik_error = ""  # the IK's refusal of the last tick, if it refused
         self.ik_failures = 0
         self._failure: tuple[str, str] | None = None
         self.weights = np.zeros(2)  # the last tick's contact weights
@@ -217,6 +218,7 @@ class Stabilizer:
         try:
             q = self.kinematics.track(command.com_desired, feet[0], feet[1], torso)
             self._ik_misses = 0 if self.kinematics.converged else self._ik_misses + 1
+            self._last_ik_error = ""
         except IKError as exc:
             # Unreachable targets: hold the last joint targets and let the physics go on, so a
             # robot that is falling is reported as fallen; persistent misses end the run.
@@ -226,7 +228,7 @@ class Stabilizer:
         if self._ik_misses:
             self.ik_failures += 1
             if self._ik_misses >= self._ik_fail_ticks:
-                reason = getattr(self, "_last_ik_error", "") or self.kinematics.residual_text()
+                reason = self._last_ik_error or self.kinematics.residual_text()
                 self._failure = ("ik_failed", reason)
         self._q_prev = q
         d = self.description
