@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from walker.control import Measurement, SupportPolygon, WalkingController, foot_corners
 from walker.errors import BackendUnavailableError
-from walker.planning import LEFT
+from walker.planning import LEFT, plan_footsteps
 from walker.scenario import Scenario
 from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
 
@@ -64,9 +64,10 @@ def make_full_body(scenario: Scenario):
         CommandKinematics(ROBOT),
         scenario.controller.control_dt,
     )
-    half = 0.5 * scenario.gait.step_width
+    g = scenario.gait
+    plan = plan_footsteps(g.steps, g.step_length, g.step_lateral, g.step_width, g.first_swing)
     return FullBodyBackend(
-        robot, stabilizer, np.array([0.0, half, 0.0]), np.array([0.0, -half, 0.0])
+        robot, stabilizer, np.append(plan.initial_left, 0.0), np.append(plan.initial_right, 0.0)
     )
 
 

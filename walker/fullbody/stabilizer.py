@@ -127,7 +127,6 @@ class Stabilizer:
         ]
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
-        self._tau = np.zeros(len(names))
         self.reset()
 
     def reset(self) -> None:
@@ -174,8 +173,7 @@ class Stabilizer:
         nominal = load @ centres / total if total > 0 else centres.mean(axis=0)
         offset = zmp - nominal
         # 3. CoP tracking and foot flatness: the ankles' torques
-        tau = self._tau
-        tau[:] = 0.0
+        tau = np.zeros(len(self.description.joint_names))
         for i in range(2):
             if weights[i] == 0.0:
                 continue
@@ -239,7 +237,7 @@ class Stabilizer:
             kp[idx] = (1.0 - weights[i]) * g.swing_ankle_stiffness
             kd[idx] = (1.0 - weights[i]) * self._swing_kd[i]
         # the servo target ramps from the last tick's solution to this one over the tick
-        return JointCommand(q_prev, (q - q_prev) / self.dt, kp, kd, tau.copy())
+        return JointCommand(q_prev, (q - q_prev) / self.dt, kp, kd, tau)
 
 
 def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -8,7 +8,6 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from walker.control import Command
 from walker.kinematics.ik import IDENTITY_ROTATION, IKResult, IKTargets, WholeBodyIK
 
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
@@ -52,31 +51,6 @@ class CommandKinematics:
 
     def reset(self) -> None:
         self.ik.reset(self._start)
-
-    def solve(
-        self,
-        command: Command,
-        left_foot: NDArray[np.float64] | None = None,
-        right_foot: NDArray[np.float64] | None = None,
-        torso_rotation: NDArray[np.float64] | None = None,
-    ) -> NDArray[np.float64]:
-        """Joint positions [rad] (WholeBodyIK.joint_names order); raises IKError if unreachable.
-
-        ``left_foot``/``right_foot`` replace the command's sole targets, e.g. with where a stance
-        foot really is, so that the COM is placed relative to the real support;
-        ``torso_rotation`` replaces the upright torso (torso attitude control).
-        """
-        com = command.com_desired
-        targets = IKTargets(
-            com_world=np.array([com[0], com[1], self.com_height]),
-            left_foot_position=command.left_foot if left_foot is None else left_foot,
-            left_foot_rotation=_FLAT,
-            right_foot_position=command.right_foot if right_foot is None else right_foot,
-            right_foot_rotation=_FLAT,
-            torso_rotation=_FLAT if torso_rotation is None else torso_rotation,
-        )
-        self.last = self.ik.solve_detailed(targets)
-        return self.last.joint_positions
 
     def track(
         self,

@@ -267,6 +267,7 @@ class MujocoRobot:
         mujoco.mj_subtreeVel(m, d)
         self._momentum = d.subtree_angmom[self._base].copy()
         self._zmp_offset = np.zeros(2)
+        self._zmp = d.subtree_com[self._base][:2].copy()  # kept while no foot touches the floor
         self._read_feet()
 
     def apply(self, command: JointCommand) -> None:
@@ -407,5 +408,3 @@ class MujocoRobot:
         if total[2] > 1e-9:
             # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
             self._zmp = np.array([-moment[1], moment[0]]) / total[2]
-        elif not hasattr(self, "_zmp"):
-            self._zmp = d.subtree_com[self._base][:2].copy()
