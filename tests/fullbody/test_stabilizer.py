@@ -4,6 +4,7 @@ import functools
 import subprocess
 import sys
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -19,6 +20,7 @@ MODEL_MASS = 30.0  # [kg] models/biped/README.md
 SOLE_HALF = (0.1, 0.0475)  # [m] half length and width of the box soles
 CONTACT_TOLERANCE = 1e-9
 MOMENT_TOLERANCE = 1e-9  # [N m]
+FF_TOLERANCE = 1e-6  # [N m] Pinocchio and MuJoCo on the same MJCF
 # The issue's walking criteria inside the gait envelope
 DCM_RMS_LIMIT = 0.015  # [m] per plane
 LANDING_LIMIT = 0.015  # [m]
@@ -58,8 +60,12 @@ def test_the_description_is_read_from_the_model_not_written_in_code(robot):
         "right_ankle_pitch",
         "right_ankle_roll",
     ]
-    for foot in d.feet:
+    for foot, side in zip(d.feet, ("left", "right"), strict=True):
         assert (foot.sole_half_length, foot.sole_half_width) == pytest.approx(SOLE_HALF)
+        assert [d.joint_names[j] for j in foot.leg_joints] == [
+            f"{side}_{j}"
+            for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+        ]
     assert d.joint_kp.shape == (12,) and np.all(d.joint_kp > 0)
 
 
@@ -98,6 +104,61 @@ def test_the_ankle_torques_put_each_foot_s_centre_of_pressure_on_its_target(robo
     left = list(robot.description.feet[0].ankle_joints)
     assert np.all(command.tau_ff[left] == 0.0)
     assert np.all(command.kp[left] == StabilizerGains().swing_ankle_stiffness)
+
+
+def _mujoco_at(robot, s: SensorReadings):
+    """A MuJoCo state of the robot's model at the sensors' configuration (positions only)."""
+    m = robot.model
+    data = mujoco.MjData(m)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, s.base_orientation.flatten())
+    data.qpos[:3], data.qpos[3:7] = s.base_position, quat
+    joints = [m.joint(n).id for n in robot.description.joint_names]
+    data.qpos[m.jnt_qposadr[joints]] = s.joint_positions
+    mujoco.mj_forward(m, data)
+    return data, joints
+
+
+def test_the_legs_feed_forward_holds_the_swing_leg_up_and_the_stance_leg_on_its_force(robot):
+    """Hips and knees: tau = g(q) - J^T f, against MuJoCo's own subtree masses and joint axes.
+
+    Standing on the right foot with the left swinging, each left hip or knee joint holds the leg
+    below it: tau_j = e_j . ((c_j - a_j) x m_j g z), with m_j, c_j the mass and COM of the
+    bodies below joint j and a_j, e_j its anchor and axis. Each right joint also carries the
+    stance foot's planned ground force F = m g ((c - p) / z, 1) at the CoP target r (here the
+    desired ZMP): tau_j = e_j . ((c_j - a_j) x m_j g z) - e_j . ((r - a_j) x F). The swing leg's
+    servos are at swing_leg_stiffness of the model's gains; the loaded stance leg's at all of them.
+    """
+    stab = _stabilizer(robot, torso_time_constant=0.0)
+    s = robot.sensors()
+    stab.update(_command([0.0, 0.0], swing_side=1), s)  # the measured kinematics
+    right = stab.fk.sole(1)[0]
+    zmp = right[:2] + np.array([0.02, 0.01])  # inside the right sole, past its margins
+    command = stab.update(_command(zmp, swing_side=1), s)  # left swings, com_desired at 0
+    assert stab.weights[1] == 1.0  # the right foot carries the robot (two feet's load)
+    m = robot.model
+    data, joints = _mujoco_at(robot, s)
+    weight = MODEL_MASS * 9.81
+    z = stab.kinematics.com_height  # the LIPM height the IK holds the COM at
+    force = weight * np.array([-zmp[0] / z, -zmp[1] / z, 1.0])
+    cop = np.array([zmp[0], zmp[1], right[2]])
+    d = robot.description
+    ratio = StabilizerGains().swing_leg_stiffness
+    for foot, loaded in zip(d.feet, (False, True), strict=True):
+        for j in foot.leg_joints:
+            if j in foot.ankle_joints:
+                continue
+            jid = joints[j]
+            body = m.jnt_bodyid[jid]
+            anchor, axis = data.xanchor[jid], data.xaxis[jid]
+            below = data.subtree_com[body] - anchor
+            expected = axis @ np.cross(below, [0.0, 0.0, m.body_subtreemass[body] * 9.81])
+            if loaded:
+                expected -= axis @ np.cross(cop - anchor, force)
+            assert command.tau_ff[j] == pytest.approx(expected, abs=FF_TOLERANCE), d.joint_names[j]
+            gain = 1.0 if loaded else ratio
+            assert command.kp[j] == pytest.approx(gain * d.joint_kp[j], rel=1e-12)
+            assert command.kd[j] == pytest.approx(gain * d.joint_kd[j], rel=1e-12)
 
 
 def test_contact_weights_ramp_with_the_measured_load_between_the_two_thresholds(robot):
@@ -160,10 +221,6 @@ EDGES = {
     "SW 0.2 m": ["gait.step_width=0.2"],
     "SD 0.5 s with SL 0.25 m": ["gait.step_duration=0.5", "gait.step_length=0.25"],
 }
-# Measured 2026-12-15: SD 0.5 s / SL 0.25 m walks, but with a sagittal DCM RMS of 16.1 mm and a
-# landing 17.2 mm off its plan, outside the issue's 15 mm bounds: a known miss (strict xfail, so a
-# fix is noticed).
-MISSES_CRITERIA = {"SD 0.5 s with SL 0.25 m"}
 
 
 @functools.cache
@@ -179,16 +236,10 @@ def test_the_named_edge_gaits_walk_on_the_full_body(name):
     assert s["steps_taken"] == s["steps_planned"]
 
 
+# SD 0.5 s / SL 0.25 m missed these on 2026-12-15 (16.1 mm DCM RMS, 17.2 mm landing) before the
+# legs' feed-forward; it meets them since.
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(strict=True, reason="known miss, see above"))
-        if n in MISSES_CRITERIA
-        else n
-        for n in sorted(EDGES)
-    ],
-)
+@pytest.mark.parametrize("name", sorted(EDGES))
 def test_the_named_edge_gaits_meet_the_walking_criteria(name):
     s = _edge_summary(name)
     assert s["status"] == "ok", s["failure_reason"]

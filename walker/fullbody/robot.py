@@ -37,6 +37,8 @@ class FootDescription:
         ankle_frame: the site at the ankle joints' intersection.
         ankle_joints: indices into ``RobotDescription.joint_names`` of the joints between the
             shank and the foot (pitch and roll), nearest the foot last.
+        leg_joints: indices of every joint from the base to the foot (hips, knee, ankles),
+            nearest the base first.
         sole_half_length: half the sole's length along the foot's x axis [m].
         sole_half_width: half the sole's width along its y axis [m].
     """
@@ -45,6 +47,7 @@ class FootDescription:
     sole_frame: str
     ankle_frame: str
     ankle_joints: tuple[int, ...]
+    leg_joints: tuple[int, ...]
     sole_half_length: float
     sole_half_width: float
 

@@ -39,8 +39,20 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
 6. **Kinematics.** One warm-started Pinocchio IK iteration per tick places the COM on the
    controller's command, the swing foot on its spline and each stance foot where it was latched
    ``stance_latch_time`` after touch-down (plus ``dz / 2``), with the torso on its corrected
-   target. The hip and knee joints are the robot's stiff position servos on those angles; the
-   command ramps each target from the last tick's solution to this one over the tick.
+   target. The command ramps each target from the last tick's solution to this one over the tick.
+7. **The legs.** The hips and knees are servos on those angles with a torque feed-forward
+   ``tau = g(q) - J^T f`` (Pinocchio, at the measured configuration): ``g`` holds the leg below
+   each joint against gravity, and ``f`` is the foot's share of the LIPM's ground wrench, the
+   force ``m g (1, (c - p) / z)`` times the plan's share (1 on the stance foot, 0 on the swing
+   foot, ``alpha`` and ``1 - alpha`` in double support) acting at the foot's CoP target. The
+   servo gains scale with the measured load, from ``swing_leg_stiffness`` of the model's on an
+   unloaded leg to all of them on a loaded one, and stay at the low end while the plan swings the
+   leg. So the swing leg follows its spline on feed-forward rather than on a stiff position error
+   (a foot that touches down early gives way instead of taking the load in one tick), and the
+   landing foot in double support is pushed down with its planned load instead of hovering on a
+   stiff position target a fraction of a millimetre above the floor (measured: without it the
+   landing foot carried 0-40 N of its planned 140 N through a 0.11 s double support, and the
+   ZMP stayed on the other sole's inner edge until that foot lifted).
 
 This module imports no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 """
@@ -73,6 +85,7 @@ class StabilizerGains:
     contact_force_high: float = 0.17  # of m g: above it a foot's ankles are torque sources
     stance_latch_time: float = 0.05  # [s] after touch-down a stance foot's position is latched
     swing_ankle_stiffness: float = 300.0  # [N m / rad] of an unloaded foot's ankle joints
+    swing_leg_stiffness: float = 0.1  # of the servo gains, on an unloaded leg's hips and knee
     sole_tilt_stiffness: float = 100.0  # [N m / rad] of a loaded foot against its sole's tilt
     dfz_gain: float = 1e-5  # [m / (N s)] foot height difference per force difference error
     dfz_limit: float = 0.01  # [m] bound on the height difference
@@ -114,6 +127,9 @@ class Stabilizer:
             tuple(tuple(names[j] for j in f.ankle_joints) for f in feet),
         )
         self._ankle_idx = [np.array(f.ankle_joints) for f in feet]
+        self._upper_idx = [
+            np.array([j for j in f.leg_joints if j not in f.ankle_joints]) for f in feet
+        ]
         weight = description.mass * GRAVITY
         self._f_low = g.contact_force_low * weight
         self._f_span = (g.contact_force_high - g.contact_force_low) * weight
@@ -174,10 +190,13 @@ class Stabilizer:
         offset = zmp - nominal
         # 3. CoP tracking and foot flatness: the ankles' torques
         tau = np.zeros(len(self.description.joint_names))
+        cops = [
+            centres[i] + np.clip(offset, -self._cop_half[i], self._cop_half[i]) for i in range(2)
+        ]
         for i in range(2):
             if weights[i] == 0.0:
                 continue
-            cop = centres[i] + np.clip(offset, -self._cop_half[i], self._cop_half[i])
+            cop = cops[i]
             sole, rotation = poses[i]
             lever = np.array([cop[0], cop[1], sole[2]]) - fk.ankle(i)
             axes = fk.ankle_axes(i)
@@ -189,10 +208,17 @@ class Stabilizer:
             moment = np.array([fy * lz - fz_ * ly, fz_ * lx - fx * lz, fx * ly - fy * lx])
             torque = axes @ (moment - g.sole_tilt_stiffness * tilt)
             tau[self._ankle_idx[i]] = weights[i] * torque
-        # 4. foot force difference control (double support)
-        if command.swing_side == 0 and total > 0:
+        # the plan's share of the load on each foot: in double support the ratio at which the
+        # desired ZMP projects on the segment between the sole centres
+        share = np.zeros(2)
+        if command.swing_side == 0:
             axis = centres[0] - centres[1]
             alpha = min(max(float((zmp - centres[1]) @ axis / (axis @ axis)), 0.0), 1.0)
+            share[:] = (alpha, 1.0 - alpha)
+        else:
+            share[_SIDES.index(-command.swing_side)] = 1.0
+        # 4. foot force difference control (double support)
+        if command.swing_side == 0 and total > 0:
             want = (2.0 * alpha - 1.0) * (fz[0] + fz[1])
             got = fz[0] - fz[1]
             self._dz += self.dt * (g.dfz_gain * (got - want) - self._dz / g.dfz_leak_time)
@@ -232,10 +258,27 @@ class Stabilizer:
         d = self.description
         kp = d.joint_kp.copy()
         kd = d.joint_kd.copy()
-        for i in range(2):
+        # 7. the legs: each carries its share of the LIPM's ground force by feed-forward, on
+        # servos whose stiffness comes with the load the foot measures
+        gravity = fk.gravity()
+        weight = d.mass * GRAVITY
+        lean = (command.com_desired - zmp) * (weight / self.kinematics.com_height)
+        for i, side in enumerate(_SIDES):
             idx = self._ankle_idx[i]
             kp[idx] = (1.0 - weights[i]) * g.swing_ankle_stiffness
             kd[idx] = (1.0 - weights[i]) * self._swing_kd[i]
+            up = self._upper_idx[i]
+            ff = gravity[up]
+            if share[i] > 0.0:
+                f = share[i] * np.array([lean[0], lean[1], weight])
+                arm = np.array([cops[i][0] - centres[i][0], cops[i][1] - centres[i][1], 0.0])
+                wrench = np.concatenate([f, np.cross(arm, f)])
+                ff = ff - (fk.sole_jacobian(i).T @ wrench)[6:][up]
+            tau[up] += ff
+            unloaded = 1.0 if command.swing_side == side else 1.0 - weights[i]
+            scale = 1.0 - unloaded * (1.0 - g.swing_leg_stiffness)
+            kp[up] *= scale
+            kd[up] *= scale
         # the servo target ramps from the last tick's solution to this one over the tick
         return JointCommand(q_prev, (q - q_prev) / self.dt, kp, kd, tau)
 

@@ -147,6 +147,19 @@ class MeasuredKinematics:
         q[7:] = joints
         pin.forwardKinematics(self._model, self._data, q)
 
+    def gravity(self) -> NDArray[np.float64]:
+        """The joint torques that hold the measured configuration against gravity with the base
+        fixed [N m], joint order (each leg's entries: what its servos carry of the leg below)."""
+        return pin.computeGeneralizedGravity(self._model, self._data, self._q)[6:]
+
+    def sole_jacobian(self, foot: int) -> NDArray[np.float64]:
+        """The sole frame's Jacobian at the measured configuration, (6, nv): rows the linear then
+        angular velocity in world-aligned axes at the sole centre; ``J.T @ [F; M]`` is the
+        generalized force of a ground wrench ``F, M`` (world frame, about the sole centre)."""
+        return pin.computeFrameJacobian(
+            self._model, self._data, self._q, self._sole_ids[foot], pin.LOCAL_WORLD_ALIGNED
+        )
+
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""
         placement = pin.updateFramePlacement(self._model, self._data, self._sole_ids[foot])

@@ -86,9 +86,8 @@ def describe(m: mujoco.MjModel, path: Path | str = "") -> RobotDescription:
     """The robot's facts, read from the compiled model: joints, feet, mass, servo gains.
 
     Joints are the hinges driven by actuators, in model order. A foot is a body with a site named
-    ``<side>_sole`` (side ``left`` or ``right``) and a site ``<side>_ankle``; its ankle joints are
-    the hinges from the foot up the tree to the knee, i.e. the hinges of the foot body and its
-    parents until two are found; its sole is the largest box collision geom on the foot body.
+    ``<side>_sole`` (side ``left`` or ``right``) and a site ``<side>_ankle``; its leg joints are
+    the hinges from the base down the tree to the foot body, the last two its ankle joints; its sole is the largest box collision geom on the foot body.
     """
     root = _root_body(m)
     hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
@@ -106,13 +105,14 @@ def describe(m: mujoco.MjModel, path: Path | str = "") -> RobotDescription:
         except KeyError as exc:
             raise ModelError(f"{path}: no site {exc}: each foot needs <side>_sole/_ankle") from exc
         body = int(sole.bodyid[0])
-        ankle: list[int] = []
+        leg: list[int] = []  # the hinges from the base down to the foot
         b = body
-        while b != root and len(ankle) < 2:
-            ankle = [
+        while b != root:
+            leg = [
                 index[j] for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
-            ] + ankle
+            ] + leg
             b = int(m.body_parentid[b])
+        ankle = leg[-2:]
         boxes = [
             g
             for g in range(m.ngeom)
@@ -128,7 +128,8 @@ def describe(m: mujoco.MjModel, path: Path | str = "") -> RobotDescription:
                 side=_SIDE_OF[side_name],
                 sole_frame=side_name + _SOLE_SUFFIX,
                 ankle_frame=side_name + _ANKLE_SUFFIX,
-                ankle_joints=tuple(ankle[-2:]),
+                ankle_joints=tuple(ankle),
+                leg_joints=tuple(leg),
                 sole_half_length=float(size[0]),
                 sole_half_width=float(size[1]),
             )
