@@ -11,16 +11,16 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import walker
 from walker.control.lipm import omega_for_height
+from walker.paths import DATA_DIR
 from walker.threshold import _replay, _speculate, find_threshold, parse_direction, push_bound
 
-DATA_FILE = Path(walker.__file__).parent / "data" / "push_thresholds.json"
+DATA_FILE = DATA_DIR / "push_thresholds.json"
 RECORD = json.loads(DATA_FILE.read_text())
 TEST_RESOLUTION_N = RECORD["test_resolution_n"]
 JOBS = 2  # the answer does not depend on it (test_parallel_rounds_give_the_sequential_answer)

@@ -18,6 +18,7 @@ import pinocchio as pin
 from walker.errors import ModelError
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qvel_mujoco_to_pinocchio
 from walker.kinematics.ik import JOINT_NAMES
+from walker.paths import MODEL_DIR
 
 __all__ = [
     "DEFAULT_SCENE_PATH",
@@ -27,8 +28,7 @@ __all__ = [
     "robot_path_of_scene",
 ]
 
-MODEL_DIR = Path(__file__).resolve().parent.parent / "models" / "biped"
-DEFAULT_SCENE_PATH = MODEL_DIR / "scene.xml"
+DEFAULT_SCENE_PATH = MODEL_DIR / "biped" / "scene.xml"
 COMPARED_SITES = ("left_sole", "right_sole", "left_ankle", "right_ankle", "imu")
 _FOOT_GEOMS = ("left_foot_collision", "right_foot_collision")
 _BASE_POSITION_SPREAD_M = 0.5
@@ -137,7 +137,7 @@ def model_report(
     """Key numbers of the biped and how closely MuJoCo and Pinocchio agree on them.
 
     Args:
-        scene_path: the MuJoCo scene; defaults to the repository's ``models/biped/scene.xml``.
+        scene_path: the MuJoCo scene; defaults to the bundled ``models/biped/scene.xml``.
         n_random: random in-range configurations compared besides ``home``.
         seed: seed of the ``np.random.Generator`` drawing them.
 

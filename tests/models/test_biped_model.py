@@ -11,11 +11,11 @@ import pytest
 
 from walker.kinematics import JOINT_NAMES, qpos_mujoco_to_pinocchio, read_keyframe_qpos
 from walker.model_check import format_model_report, model_report
+from walker.paths import MODEL_DIR
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
-SCENE = MODELS_DIR / "biped" / "scene.xml"
-ROBOT = MODELS_DIR / "biped" / "biped.xml"
-ALL_SCENES = sorted(MODELS_DIR.glob("*/scene.xml"))
+SCENE = MODEL_DIR / "biped" / "scene.xml"
+ROBOT = MODEL_DIR / "biped" / "biped.xml"
+ALL_SCENES = sorted(MODEL_DIR.glob("*/scene.xml"))
 
 TOTAL_MASS_KG = 30.0
 MASS_TOL_KG = 0.01
