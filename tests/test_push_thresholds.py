@@ -18,7 +18,8 @@ import pytest
 import walker
 from walker.control.lipm import omega_for_height
 from walker.paths import DATA_DIR
-from walker.threshold import _replay, _speculate, find_threshold, parse_direction, push_bound
+from walker.push import find_threshold, parse_direction, push_bound
+from walker.push.lattice import replay, speculate
 
 DATA_FILE = DATA_DIR / "push_thresholds.json"
 RECORD = json.loads(DATA_FILE.read_text())
@@ -203,10 +204,10 @@ def test_the_bound_uses_the_real_com_height_not_the_controllers():
 def _search(survives, jobs: int, start: int = 10, cap: int = 10_000) -> tuple[int, int, int]:
     """find_threshold's loop over a synthetic outcome: (lo, hi, sims)."""
     outcome: dict[int, bool] = {}
-    while queries := _speculate(outcome, start, cap, jobs):
+    while queries := speculate(outcome, start, cap, jobs):
         assert len(queries) <= jobs
         outcome.update({k: survives(k) for k in queries})
-    _, lo, hi = _replay(outcome, start, cap)
+    _, lo, hi = replay(outcome, start, cap)
     return lo, hi, len(outcome)
 
 

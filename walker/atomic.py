@@ -5,13 +5,14 @@ A reader (or a run killed half-way) sees either the previous file or the whole n
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_write_bytes"]
+__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_json"]
 
 
 def _umask() -> int:
@@ -45,3 +46,8 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         f.write(data)
         f.flush()
         os.fsync(f.fileno())
+
+
+def atomic_write_json(path: str | Path, data: object) -> None:
+    """Write ``data`` to ``path`` atomically as JSON (2-space indent, a final newline)."""
+    atomic_write_bytes(path, (json.dumps(data, indent=2) + "\n").encode())

@@ -12,37 +12,33 @@ is a polar plot per push phase, one curve per ablation, with the LIPM bounds dra
 
 from __future__ import annotations
 
-import argparse
 import io
 import json
 import math
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
+from walker.atomic import atomic_write_json
 from walker.errors import ScenarioError
-from walker.scenario import Scenario
-from walker.threshold import (
-    _add_common,
+from walker.push.executors import run_cells
+from walker.push.search import (
     _check_backend,
     _check_jobs,
     _check_push,
     _check_resolution,
-    _end_progress,
     find_threshold,
-    terminal_progress,
-    write_json_atomic,
 )
+from walker.scenario import Scenario
 
 __all__ = [
     "ABLATIONS",
+    "MAP_FILE",
+    "PLOT_FILE",
     "push_times",
     "map_cells",
     "compute_map",
     "plot_map",
-    "add_arguments",
-    "run_command",
 ]
 
 # name -> (label, overrides applied after the user's --set)
@@ -175,7 +171,7 @@ def compute_map(
 
     def record(cell: dict, phase_index: int) -> None:
         data["cells"].append({"phase_index": phase_index, **cell})
-        write_json_atomic(path, data)
+        atomic_write_json(path, data)
         if progress is not None:
             progress(
                 f"map: {len(data['cells'])}/{total} cells ({cell['ablation']}, "
@@ -184,18 +180,12 @@ def compute_map(
             )
 
     args = [(name, tuple(overrides), a, t, d, duration, backend, resolution) for a, _, t, d in todo]
-    if jobs == 1:
-        for (_, i, _, _), a in zip(todo, args, strict=True):
-            record(_cell(*a), i)
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_cell, *a): c[1] for c, a in zip(todo, args, strict=True)}
-            for f in as_completed(futures):
-                record(f.result(), futures[f])
+    for n, cell in run_cells(_cell, args, jobs):
+        record(cell, todo[n][1])
     data["cells"].sort(
         key=lambda c: (list(ABLATIONS).index(c["ablation"]), c["push_time_s"], c["direction_deg"])
     )
-    write_json_atomic(path, data)
+    atomic_write_json(path, data)
     return data
 
 
@@ -203,7 +193,7 @@ def plot_map(data: dict, path: Path) -> None:
     """Polar plot per push phase: max force vs direction per ablation, with the LIPM bounds."""
     from matplotlib.figure import Figure  # no pyplot: no global state, renders with Agg
 
-    from walker.results import atomic_write_bytes
+    from walker.atomic import atomic_write_bytes
 
     cells = data["cells"]
     times = sorted({c["push_time_s"] for c in cells})
@@ -261,80 +251,3 @@ def _cell_text(cell: dict | None) -> str:
     if cell["max_force_n"] is None:
         return f"{'falls unpushed':>13s}"
     return f"{cell['max_force_n']:13g}"
-
-
-def format_map(data: dict) -> str:
-    """One table per push time: direction x ablation [N], and the fixed-footstep bound."""
-    lines = []
-    names = list(ABLATIONS)
-    for t in sorted({c["push_time_s"] for c in data["cells"]}):
-        lines.append(f"push at t = {t:.3f} s   [N]")
-        lines.append("  dir [deg]  " + "  ".join(f"{n:>13s}" for n in names) + "      bound")
-        for d in sorted({c["direction_deg"] for c in data["cells"]}):
-            by = {
-                c["ablation"]: c
-                for c in data["cells"]
-                if c["push_time_s"] == t and c["direction_deg"] == d
-            }
-            vals = "  ".join(_cell_text(by.get(n)) for n in names)
-            bound = next(iter(by.values()))["bound_force_n"] if by else float("nan")
-            lines.append(f"  {d:9g}  {vals}  {bound:9.0f}")
-    return "\n".join(lines)
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``walker map``."""
-    p.description = (
-        "Push thresholds over direction and push phase for feed-forward only, LQG, and LQG + step "
-        "adjustment; writes DIR/map.json (resumable) and DIR/map.png."
-    )
-    _add_common(p)
-    p.add_argument("--directions", type=int, default=16, help="push directions (default 16)")
-    p.add_argument("--phases", type=int, default=4, help="push times within the step (default 4)")
-    p.add_argument("--step", type=int, default=2, help="the step the pushes land in (default 2)")
-    p.add_argument("--resolution", type=float, default=5.0, help="force resolution [N] (default 5)")
-    p.add_argument(
-        "--out", type=Path, default=None, help="output directory (default runs/SCENARIO_map)"
-    )
-
-
-def _command(args: argparse.Namespace, out: Path) -> list[str]:
-    cmd = ["walker", "map", args.scenario]
-    for o in args.overrides:
-        cmd += ["--set", o]
-    cmd += ["--directions", str(args.directions), "--phases", str(args.phases)]
-    cmd += ["--step", str(args.step), "--duration", f"{args.duration:g}"]
-    cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
-    return [*cmd, "--jobs", str(args.jobs), "--out", str(out)]
-
-
-def run_command(args: argparse.Namespace) -> int:
-    """``walker map``: compute the missing cells, write map.json and map.png."""
-    import shlex
-
-    name = args.scenario
-    out = args.out if args.out is not None else Path("runs") / f"{Path(name).stem}_map"
-    if out.exists() and not out.is_dir():
-        raise ScenarioError("--out", "out", f"{out} exists and is not a directory")
-    progress = terminal_progress()
-    try:
-        data = compute_map(
-            name,
-            out,
-            overrides=tuple(args.overrides),
-            directions=args.directions,
-            phases=args.phases,
-            step=args.step,
-            duration=args.duration,
-            backend=args.backend,
-            resolution=args.resolution,
-            jobs=args.jobs,
-            command=shlex.join(_command(args, out)),
-            progress=progress,
-        )
-    finally:
-        _end_progress(progress)
-    plot_map(data, out / PLOT_FILE)
-    print(format_map(data))
-    print(f"  wrote {out / MAP_FILE}, {out / PLOT_FILE}")
-    return 0

@@ -1,0 +1,310 @@
+"""The push-recovery threshold: the largest push a scenario survives, against the LIPM bound.
+
+The search runs on a lattice of forces ``k * resolution`` (k a whole number, ``lattice``): it
+doubles k from a start value until the robot falls, then bisects the last survive/fall bracket
+until the two ends are one lattice step apart. Every simulation is a fresh run of the scenario
+with one extra horizontal push (``executors``). The answer therefore satisfies, by construction,
+"a run at ``max_force_n`` survives and a run at ``max_force_n + resolution`` falls" (both runs are
+part of the search and are reported).
+
+With ``jobs > 1`` the workers are kept busy with the forces the sequential search could ask for
+next (breadth-first over its possible outcomes, "survive" first); whenever a result arrives the
+sequential search is replayed over everything known. Its answer is therefore identical to
+``jobs = 1`` whatever the outcomes (even if they are not monotonic in the force), only it waits
+for fewer results (``rounds``) at the price of some wasted simulations (``sims``).
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from functools import partial
+
+import numpy as np
+
+from walker.errors import BackendUnavailableError, ScenarioError, WalkerError
+from walker.push.bound import push_bound
+from walker.push.executors import SearchRunner, simulate_lattice_push
+from walker.push.lattice import replay
+from walker.scenario import Scenario
+
+__all__ = [
+    "DEFAULT_START_FORCE_N",
+    "DIRECTIONS",
+    "MAX_FORCE_N",
+    "Progress",
+    "ThresholdResult",
+    "find_threshold",
+    "parse_direction",
+]
+
+DIRECTIONS = {"forward": 0.0, "left": 90.0, "backward": 180.0, "right": 270.0}
+MAX_FORCE_N = 1e5  # the largest push force component a scenario accepts [N]
+DEFAULT_START_FORCE_N = 100.0  # first force of the doubling phase [N]
+
+Progress = Callable[[str], None]  # told a one-line status after every round
+
+
+# -- input -------------------------------------------------------------------------------------
+def parse_direction(text: str | float, option: str = "--direction") -> float:
+    """A direction word (forward, backward, left, right) or an angle in degrees -> [0, 360) deg.
+
+    Angles are counter-clockwise from the walking direction (+x): forward 0, left 90.
+    """
+    if isinstance(text, int | float) and not isinstance(text, bool):
+        value = float(text)
+    else:
+        word = str(text).strip().lower()
+        if word in DIRECTIONS:
+            return DIRECTIONS[word]
+        try:
+            value = float(word)
+        except ValueError:
+            raise ScenarioError(
+                option,
+                "direction",
+                f"must be one of {', '.join(DIRECTIONS)} or an angle in degrees, got {text!r}",
+            ) from None
+    if not math.isfinite(value):
+        raise ScenarioError(option, "direction", f"must be a finite angle in degrees, got {text!r}")
+    return value % 360.0
+
+
+def _check_push(scenario: Scenario, time: float, duration: float) -> tuple[float, float]:
+    """Validate the push window; returns it rounded to whole physics steps (as PushSchedule does)."""
+    dt = scenario.simulation.dt
+    if not (math.isfinite(duration) and duration > 0):
+        raise ScenarioError(
+            "--duration", "duration", f"must be a positive number [s], got {duration!r}"
+        )
+    if duration < dt - 1e-12:
+        raise ScenarioError(
+            "--duration", "duration", f"must be at least simulation.dt ({dt:g} s), got {duration!r}"
+        )
+    if not (math.isfinite(time) and time >= 0):
+        raise ScenarioError("--time", "time", f"must be a non-negative time [s], got {time!r}")
+    first, n = int(round(time / dt)), max(1, int(round(duration / dt)))
+    if (first + n) * dt > scenario.total_time + 1e-9:
+        raise ScenarioError(
+            "--time", "time", f"the push must end within the run (0 to {scenario.total_time:g} s)"
+        )
+    return first * dt, n * dt
+
+
+def _check_resolution(resolution: float, option: str = "--resolution") -> None:
+    if not (math.isfinite(resolution) and resolution > 0):
+        raise ScenarioError(
+            option, "resolution", f"must be a positive force [N], got {resolution!r}"
+        )
+
+
+def _check_jobs(jobs: int) -> None:
+    if not isinstance(jobs, int) or isinstance(jobs, bool) or jobs < 1:
+        raise ScenarioError("--jobs", "jobs", f"must be a positive integer, got {jobs!r}")
+
+
+def _check_backend(scenario: Scenario, backend: str) -> None:
+    from walker.runner import BACKENDS, make_backend
+
+    if backend not in BACKENDS:
+        raise BackendUnavailableError(
+            f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}"
+        )
+    make_backend(backend, scenario)  # fail here, not in a worker, if it is not available
+
+
+# -- the search --------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ThresholdResult:
+    """The largest push survived, in physical units and against the LIPM bound.
+
+    Forces in [N], impulses in [N s], velocities in [m/s], DCM jumps in [m], times in [s].
+    ``dcm_jump_m`` and the bounds use the real robot's omega (``robot.com_height``).
+    ``sims`` counts the simulations started (speculative ones included); ``rounds`` the times the
+    search had to wait for a result it needed next (equal to ``sims`` with one job).
+    When the scenario falls even without the push (``falls_without_push``), there is no
+    threshold: ``max_force_n`` and the quantities derived from it are None.
+    """
+
+    scenario: str
+    backend: str
+    direction_deg: float
+    push_time_s: float
+    duration_s: float
+    resolution_n: float
+    step_adjustment: bool
+    feedback: bool
+    max_force_n: float | None
+    impulse_ns: float | None
+    delta_v_mps: float | None
+    dcm_jump_m: float | None
+    omega_1ps: float
+    bound_dcm_jump_m: float
+    bound_force_n: float
+    bound_dcm_jump_with_step_m: float
+    bound_force_with_step_n: float
+    fraction_of_bound: float | None
+    fraction_of_bound_with_step: float | None
+    survived_at_max: bool
+    fell_at_max_plus_resolution: bool
+    status_at_max_plus_resolution: str
+    fall_time_at_max_plus_resolution_s: float | None
+    falls_without_push: bool
+    unpushed_fall_time_s: float | None
+    sims: int
+    rounds: int
+    jobs: int
+    wall_time_s: float
+    overrides: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["overrides"] = list(self.overrides)
+        return d
+
+
+def find_threshold(
+    scenario: Scenario,
+    direction: str | float = "forward",
+    *,
+    time: float = 2.5,
+    duration: float = 0.01,
+    backend: str = "lipm",
+    resolution: float = 1.0,
+    jobs: int = 1,
+    start_force: float = DEFAULT_START_FORCE_N,
+    progress: Progress | None = None,
+    overrides: tuple[str, ...] = (),
+) -> ThresholdResult:
+    """The largest horizontal push force (a multiple of ``resolution``) the scenario survives.
+
+    Args:
+        scenario: the experiment; the push is appended to its pushes.
+        direction: forward/backward/left/right or degrees counter-clockwise from +x.
+        time: push start [s]. duration: push length [s] (rounded to whole physics steps).
+        backend: "lipm" or "mujoco". resolution: force lattice step [N].
+        jobs: simulations run in parallel per round (the answer does not depend on it).
+        start_force: first force of the doubling phase [N].
+        progress: called with a one-line status after every round.
+        overrides: the ``--set`` strings that made ``scenario`` (recorded in the result only).
+
+    Raises:
+        ScenarioError: bad direction, time, duration, resolution or jobs.
+        WalkerError: the scenario survives the largest allowed push.
+    """
+    direction_deg = parse_direction(direction)
+    time, duration = _check_push(scenario, time, duration)
+    _check_resolution(resolution)
+    _check_resolution(start_force, "--start")
+    _check_jobs(jobs)
+    _check_backend(scenario, backend)
+    u = np.array([math.cos(math.radians(direction_deg)), math.sin(math.radians(direction_deg))])
+    start = max(1, int(round(start_force / resolution)))
+    cap = int(MAX_FORCE_N // resolution)
+    outcome: dict[int, bool] = {}
+    detail: dict[int, tuple[str, float | None]] = {}
+    wall0 = _time.perf_counter()
+    rounds = 0
+    simulate = partial(simulate_lattice_push, scenario, u, resolution, time, duration, backend)
+    runner = SearchRunner(simulate, jobs)
+
+    def record(k: int, result: tuple[bool, str, float | None]) -> None:
+        ok, status, fall_time = result
+        outcome[k], detail[k] = ok, (status, fall_time)
+
+    with runner:
+        while True:
+            needed = replay(outcome, start, cap)[0]
+            if needed is None or any(f is not None and f <= time for _, f in detail.values()):
+                break  # done, or fell before the push began (then no force can matter)
+            for k, result in runner.advance(outcome, start, cap, needed).items():
+                record(k, result)
+            if needed in outcome:
+                rounds += 1
+            if progress is not None:
+                _, lo, hi = replay(outcome, start, cap)
+                span = (
+                    f"[{lo * resolution:g}, {hi * resolution:g}] N"
+                    if lo >= 0 and hi >= 0
+                    else "bracketing"
+                )
+                progress(f"threshold: {runner.sims} sims, {rounds} rounds, {span}")
+    early = [f for _, f in detail.values() if f is not None and f <= time]
+    if early or replay(outcome, start, cap)[1] < 0:  # fell before the push, or even at 0 N
+        if 0 not in outcome:  # confirm with an unpushed run
+            record(0, runner.run_here(0))
+        if not outcome[0]:
+            return _result(
+                scenario, backend, direction_deg, time, duration, resolution, None, False,
+                True, detail[0], runner.sims, rounds, jobs, wall0, overrides,
+            )  # fmt: skip
+    _, lo, hi = replay(outcome, start, cap)
+    if hi < 0:
+        raise WalkerError(
+            f"the robot survives the largest push allowed ({MAX_FORCE_N:g} N) in {direction_deg:g} deg"
+        )
+    for k in (lo, lo + 1):  # both are in the search; verify anyway that they were simulated
+        if k not in outcome:
+            record(k, runner.run_here(k))
+    return _result(
+        scenario, backend, direction_deg, time, duration, resolution, float(lo * resolution),
+        outcome[lo], not outcome[lo + 1], detail[lo + 1], runner.sims, rounds, jobs, wall0,
+        overrides,
+    )  # fmt: skip
+
+
+def _result(
+    scenario: Scenario,
+    backend: str,
+    direction_deg: float,
+    time: float,
+    duration: float,
+    resolution: float,
+    max_force: float | None,
+    survived: bool,
+    fell_above: bool,
+    above: tuple[str, float | None],
+    sims: int,
+    rounds: int,
+    jobs: int,
+    wall0: float,
+    overrides: tuple[str, ...],
+) -> ThresholdResult:
+    bound = push_bound(scenario, direction_deg, time, duration)
+    none = max_force is None
+    impulse = None if none else max_force * duration
+    delta_v = None if none else impulse / scenario.robot.mass
+    return ThresholdResult(
+        scenario=scenario.name,
+        backend=backend,
+        direction_deg=direction_deg,
+        push_time_s=time,
+        duration_s=duration,
+        resolution_n=float(resolution),
+        step_adjustment=scenario.step_adjustment.enabled,
+        feedback=scenario.controller.feedback,
+        max_force_n=max_force,
+        impulse_ns=impulse,
+        delta_v_mps=delta_v,
+        dcm_jump_m=None if none else delta_v / bound.omega,
+        omega_1ps=bound.omega,
+        bound_dcm_jump_m=bound.dcm_jump_m,
+        bound_force_n=bound.force_n,
+        bound_dcm_jump_with_step_m=bound.dcm_jump_with_step_m,
+        bound_force_with_step_n=bound.force_with_step_n,
+        fraction_of_bound=None if none else max_force / bound.force_n,
+        fraction_of_bound_with_step=None if none else max_force / bound.force_with_step_n,
+        survived_at_max=bool(survived),
+        fell_at_max_plus_resolution=bool(fell_above),
+        status_at_max_plus_resolution=above[0],
+        fall_time_at_max_plus_resolution_s=above[1],
+        falls_without_push=none,
+        unpushed_fall_time_s=above[1] if none else None,
+        sims=sims,
+        rounds=rounds,
+        jobs=jobs,
+        wall_time_s=_time.perf_counter() - wall0,
+        overrides=tuple(overrides),
+    )

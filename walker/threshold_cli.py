@@ -1,0 +1,153 @@
+"""``walker threshold``: find the largest push a scenario survives, print it, write it as JSON.
+
+The concept (the bound, the search, where its simulations run) lives in ``walker.push``; this
+module parses the arguments and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from walker.atomic import atomic_write_json
+from walker.errors import ScenarioError
+from walker.push.search import (
+    DEFAULT_START_FORCE_N,
+    Progress,
+    ThresholdResult,
+    find_threshold,
+    parse_direction,
+)
+
+__all__ = [
+    "add_arguments",
+    "add_push_arguments",
+    "format_threshold",
+    "run_command",
+    "terminal_progress",
+]
+
+
+def terminal_progress() -> Progress | None:
+    """A progress line on stderr when it is a terminal; None (quiet) when piped."""
+    if not sys.stderr.isatty():
+        return None
+
+    def show(line: str) -> None:
+        sys.stderr.write("\r\033[K" + line)
+        sys.stderr.flush()
+
+    return show
+
+
+def _end_progress(progress: Progress | None) -> None:
+    if progress is not None:
+        sys.stderr.write("\r\033[K")
+        sys.stderr.flush()
+
+
+def format_threshold(r: ThresholdResult) -> str:
+    """Human lines about a threshold."""
+    mode = (
+        "feed-forward only"
+        if not r.feedback
+        else ("LQG + step adjustment" if r.step_adjustment else "LQG, fixed footsteps")
+    )
+    head = (
+        f"{r.scenario} on {r.backend} ({mode}): push {r.direction_deg:g} deg at "
+        f"t = {r.push_time_s:g} s for {r.duration_s * 1000:g} ms"
+    )
+    if r.max_force_n is None:
+        return "\n".join(
+            [
+                head,
+                f"  no threshold: the robot falls without any push (at t = "
+                f"{r.unpushed_fall_time_s:g} s, {r.status_at_max_plus_resolution})",
+                f"  LIPM bound, fixed footsteps: {r.bound_force_n:.0f} N",
+                f"  {r.sims} simulations in {r.rounds} rounds, {r.wall_time_s:.1f} s",
+            ]
+        )
+    ok = "yes" if r.survived_at_max else "NO"
+    falls = "yes" if r.fell_at_max_plus_resolution else "NO"
+    return "\n".join(
+        [
+            head,
+            f"  max force {r.max_force_n:g} N (resolution {r.resolution_n:g} N): "
+            f"impulse {r.impulse_ns:.3f} N s, delta v {r.delta_v_mps:.4f} m/s, "
+            f"DCM jump {r.dcm_jump_m * 1000:.1f} mm (omega {r.omega_1ps:.3f} 1/s, robot.com_height)",
+            f"  LIPM bound, fixed footsteps: {r.bound_force_n:.0f} N (DCM jump "
+            f"{r.bound_dcm_jump_m * 1000:.1f} mm) -> {100 * r.fraction_of_bound:.1f}% of it",
+            f"  LIPM bound with one adjusted step: {r.bound_force_with_step_n:.0f} N "
+            f"(DCM jump {r.bound_dcm_jump_with_step_m * 1000:.1f} mm) -> "
+            f"{100 * r.fraction_of_bound_with_step:.1f}% of it",
+            f"  survives {r.max_force_n:g} N: {ok}; falls at {r.max_force_n + r.resolution_n:g} N: "
+            f"{falls}",
+            f"  {r.sims} simulations in {r.rounds} rounds, {r.wall_time_s:.1f} s with {r.jobs} job(s)",
+        ]
+    )
+
+
+def add_push_arguments(p: argparse.ArgumentParser) -> None:
+    """The arguments ``walker threshold`` and ``walker map`` share."""
+    p.add_argument("scenario", nargs="?", default="ten_steps", help="bundled name or .toml path")
+    p.add_argument("--duration", type=float, default=0.01, help="push length [s] (default 0.01)")
+    p.add_argument(
+        "--backend", default="mujoco", help="mujoco (full body, default) or lipm (reduced model)"
+    )
+    p.add_argument("--jobs", type=int, default=1, help="simulations in parallel (default 1)")
+    p.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        help="override a scenario field before the push, e.g. step_adjustment.enabled=true",
+    )  # fmt: skip
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Arguments of ``walker threshold``."""
+    p.description = (
+        "Find the largest horizontal push a scenario survives (doubling, then bisection) and "
+        "compare it with the LIPM bound."
+    )
+    add_push_arguments(p)
+    p.add_argument(
+        "--direction", default="forward",
+        help="forward, backward, left, right or degrees from +x, counter-clockwise (default forward)",
+    )  # fmt: skip
+    p.add_argument("--time", type=float, default=2.5, help="push start [s] (default 2.5)")
+    p.add_argument("--resolution", type=float, default=1.0, help="force resolution [N] (default 1)")
+    p.add_argument(
+        "--start", type=float, default=DEFAULT_START_FORCE_N,
+        help=f"first force tried [N] (default {DEFAULT_START_FORCE_N:g})",
+    )  # fmt: skip
+    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the result here")
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``walker threshold``: print the threshold (and write it with --json); 0 on success."""
+    from walker.scenario import load_scenario
+
+    direction = parse_direction(args.direction)
+    scenario = load_scenario(args.scenario, args.overrides)
+    if args.json is not None and args.json.is_dir():
+        raise ScenarioError("--json", "json", f"{args.json} is a directory, expected a file name")
+    progress = terminal_progress()
+    try:
+        result = find_threshold(
+            scenario,
+            direction,
+            time=args.time,
+            duration=args.duration,
+            backend=args.backend,
+            resolution=args.resolution,
+            jobs=args.jobs,
+            start_force=args.start,
+            progress=progress,
+            overrides=tuple(args.overrides),
+        )
+    finally:
+        _end_progress(progress)
+    print(format_threshold(result))
+    if args.json is not None:
+        atomic_write_json(args.json, result.to_dict())
+        print(f"  wrote {args.json}")
+    return 0 if result.survived_at_max and result.fell_at_max_plus_resolution else 1
