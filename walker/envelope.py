@@ -484,11 +484,13 @@ def measure_envelope(
     sl_sw_double_support_duration: float = 0.2,
     progress: Callable[[str, int, EnvelopeResult], None] | None = None,
     command: str = "",
+    started: Callable[[list[tuple[str, int]]], None] | None = None,
 ) -> dict[str, Any]:
     """The two maps (``grid`` x ``grid`` each, none if 0) and ``samples`` random gaits, run.
 
     Returns the JSON-ready record: settings, envelope, criteria, maps (axes, shape, results),
-    samples, counts. ``progress(kind, index, result)`` is called once per gait, in order.
+    samples, counts. ``started`` is told every gait's (kind, index), in the order they run, before
+    the first runs; ``progress(kind, index, result)`` is called once per gait, in that order.
     """
     from walker.scenario import load_scenario
 
@@ -518,6 +520,8 @@ def measure_envelope(
         if progress is not None:
             progress(kinds[i][0], kinds[i][1], r)
 
+    if started is not None:
+        started(list(kinds))
     wall0 = _time.perf_counter()
     results = run_envelope(gaits, backend=backend, jobs=jobs, base=base, progress=step)
     wall = _time.perf_counter() - wall0

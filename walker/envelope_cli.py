@@ -21,6 +21,7 @@ from walker.envelope import (
     write_envelope_json,
 )
 from walker.errors import ScenarioError, WalkerError
+from walker.progress import advance, progress_bar, write_line
 
 __all__ = ["add_arguments", "run_command", "JSON_FILE", "PLOT_FILE"]
 
@@ -62,6 +63,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
+def _gait_label(kind: str, index: int) -> str:
+    return f"{kind} {index}"
+
+
 def _command(args: argparse.Namespace) -> str:
     return shlex.join(
         [
@@ -90,18 +95,30 @@ def run_command(args: argparse.Namespace) -> int:
         )
     _check_writable_dir(args.out, "--out")
 
-    def show(kind: str, index: int, result) -> None:
-        print(format_result(kind, index, result), flush=True)
+    with progress_bar("envelope", unit="gait") as bar:
+        gaits: list[tuple[str, int]] = []  # every gait's (kind, index), in run order
+        finished: list[tuple[str, int]] = []
 
-    data = measure_envelope(
-        grid=args.grid,
-        samples=args.samples,
-        seed=args.seed,
-        backend=args.backend,
-        jobs=args.jobs,
-        progress=show,
-        command=_command(args),
-    )
+        def started(kinds: list[tuple[str, int]]) -> None:
+            gaits.extend(kinds)
+            advance(bar, 0, _gait_label(*gaits[0]), total=len(gaits))
+
+        def show(kind: str, index: int, result) -> None:
+            write_line(format_result(kind, index, result))
+            finished.append((kind, index))
+            done = len(finished)
+            advance(bar, done, _gait_label(*gaits[done]) if done < len(gaits) else "")
+
+        data = measure_envelope(
+            grid=args.grid,
+            samples=args.samples,
+            seed=args.seed,
+            backend=args.backend,
+            jobs=args.jobs,
+            progress=show,
+            command=_command(args),
+            started=started,
+        )
     json_path, png_path = args.out / JSON_FILE, args.out / PLOT_FILE
     try:
         write_envelope_json(data, json_path)

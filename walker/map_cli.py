@@ -7,13 +7,44 @@ this module parses the arguments and prints.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
 
+from tqdm import tqdm
+
 from walker.errors import ScenarioError
-from walker.push.map import ABLATIONS, MAP_FILE, PLOT_FILE, _cell_text, compute_map, plot_map
-from walker.threshold_cli import _end_progress, add_push_arguments, terminal_progress
+from walker.progress import advance, progress_bar
+from walker.push.map import (
+    ABLATIONS,
+    MAP_FILE,
+    PLOT_FILE,
+    MapProgress,
+    compute_map,
+    plot_map,
+)
+from walker.threshold_cli import add_push_arguments
 
 __all__ = ["add_arguments", "format_map", "run_command"]
+
+
+def _cell_text(cell: dict | None) -> str:
+    if cell is None:
+        return f"{'-':>13s}"
+    if cell["max_force_n"] is None:
+        return f"{'falls unpushed':>13s}"
+    return f"{cell['max_force_n']:13g}"
+
+
+def _show_map(bar: tqdm) -> Callable[[MapProgress], None]:
+    """Draw a map's cells on ``bar``: done of total (resumed ones included), the current cell."""
+
+    def show(p: MapProgress) -> None:
+        if bar.total is None:  # the first report: a resumed map starts where it stopped
+            bar.total = p.total
+            bar.initial = bar.n = bar.last_print_n = p.done
+        advance(bar, p.done, p.current or "")
+
+    return show
 
 
 def format_map(data: dict) -> str:
@@ -69,8 +100,7 @@ def run_command(args: argparse.Namespace) -> int:
     out = args.out if args.out is not None else Path("runs") / f"{Path(name).stem}_map"
     if out.exists() and not out.is_dir():
         raise ScenarioError("--out", "out", f"{out} exists and is not a directory")
-    progress = terminal_progress()
-    try:
+    with progress_bar("map", unit="cell") as bar:
         data = compute_map(
             name,
             out,
@@ -83,10 +113,8 @@ def run_command(args: argparse.Namespace) -> int:
             resolution=args.resolution,
             jobs=args.jobs,
             command=shlex.join(_command(args, out)),
-            progress=progress,
+            progress=_show_map(bar),
         )
-    finally:
-        _end_progress(progress)
     plot_map(data, out / PLOT_FILE)
     print(format_map(data))
     print(f"  wrote {out / MAP_FILE}, {out / PLOT_FILE}")

@@ -7,14 +7,17 @@ module parses the arguments and prints.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+
+from tqdm import tqdm
 
 from walker.atomic import atomic_write_json
 from walker.errors import ScenarioError
+from walker.progress import advance, progress_bar
 from walker.push.search import (
     DEFAULT_START_FORCE_N,
     Progress,
+    SearchProgress,
     ThresholdResult,
     find_threshold,
     parse_direction,
@@ -25,26 +28,21 @@ __all__ = [
     "add_push_arguments",
     "format_threshold",
     "run_command",
-    "terminal_progress",
 ]
 
 
-def terminal_progress() -> Progress | None:
-    """A progress line on stderr when it is a terminal; None (quiet) when piped."""
-    if not sys.stderr.isatty():
-        return None
+def _show_search(bar: tqdm) -> Progress:
+    """Draw a search's rounds on ``bar``: the bracket so far, and a total once it is bracketed."""
 
-    def show(line: str) -> None:
-        sys.stderr.write("\r\033[K" + line)
-        sys.stderr.flush()
+    def show(p: SearchProgress) -> None:
+        if p.survived_n is not None and p.fell_n is not None:
+            span = f"[{p.survived_n:g}, {p.fell_n:g}] N"
+        else:
+            span = "bracketing"
+        total = p.rounds + p.rounds_left if p.rounds_left is not None else None
+        advance(bar, p.rounds, f"{span}, {p.sims} sims", total)
 
     return show
-
-
-def _end_progress(progress: Progress | None) -> None:
-    if progress is not None:
-        sys.stderr.write("\r\033[K")
-        sys.stderr.flush()
 
 
 def format_threshold(r: ThresholdResult) -> str:
@@ -130,8 +128,7 @@ def run_command(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     if args.json is not None and args.json.is_dir():
         raise ScenarioError("--json", "json", f"{args.json} is a directory, expected a file name")
-    progress = terminal_progress()
-    try:
+    with progress_bar("threshold", unit="round") as bar:
         result = find_threshold(
             scenario,
             direction,
@@ -141,11 +138,9 @@ def run_command(args: argparse.Namespace) -> int:
             resolution=args.resolution,
             jobs=args.jobs,
             start_force=args.start,
-            progress=progress,
+            progress=_show_search(bar),
             overrides=tuple(args.overrides),
         )
-    finally:
-        _end_progress(progress)
     print(format_threshold(result))
     if args.json is not None:
         atomic_write_json(args.json, result.to_dict())

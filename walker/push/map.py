@@ -15,6 +15,8 @@ from __future__ import annotations
 import io
 import json
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +37,7 @@ __all__ = [
     "ABLATIONS",
     "MAP_FILE",
     "PLOT_FILE",
+    "MapProgress",
     "push_times",
     "map_cells",
     "compute_map",
@@ -67,6 +70,26 @@ def map_cells(directions: int, times: list[float]) -> list[tuple[str, int, float
     """Every (ablation, phase index, push time [s], direction [deg]) of a map."""
     angles = [360.0 * j / directions for j in range(directions)]
     return [(a, i, t, d) for a in ABLATIONS for i, t in enumerate(times) for d in angles]
+
+
+@dataclass(frozen=True)
+class MapProgress:
+    """Where a map stands (what ``compute_map``'s ``progress`` is told).
+
+    Attributes:
+        done: cells in ``map.json``, those of an earlier, resumed run included.
+        total: cells in the whole map.
+        current: the cell being computed, e.g. ``"lqg 45 deg t = 2.5 s"`` (with several jobs the
+            earliest of those running); None once every cell is done.
+    """
+
+    done: int
+    total: int
+    current: str | None
+
+
+def _cell_label(ablation: str, phase_index: int, time: float, direction: float) -> str:
+    return f"{ablation} {direction:g} deg t = {time:g} s"
 
 
 def _key(ablation: str, time: float, direction: float) -> str:
@@ -130,9 +153,12 @@ def compute_map(
     resolution: float = 5.0,
     jobs: int = 1,
     command: str = "",
-    progress=None,
+    progress: Callable[[MapProgress], None] | None = None,
 ) -> dict:
-    """Compute the missing cells of ``out/map.json`` (one cell per worker), saving after each."""
+    """Compute the missing cells of ``out/map.json`` (one cell per worker), saving after each.
+
+    ``progress`` is told a ``MapProgress`` before the first missing cell and after every cell.
+    """
     from walker.scenario import load_scenario
 
     for value, option in ((directions, "--directions"), (phases, "--phases")):
@@ -169,19 +195,21 @@ def compute_map(
     if not todo:
         return data
 
-    def record(cell: dict, phase_index: int) -> None:
-        data["cells"].append({"phase_index": phase_index, **cell})
-        atomic_write_json(path, data)
-        if progress is not None:
-            progress(
-                f"map: {len(data['cells'])}/{total} cells ({cell['ablation']}, "
-                f"{cell['direction_deg']:g} deg, t = {cell['push_time_s']:g} s): "
-                f"{_cell_text(cell).strip()} N"
-            )
+    finished: set[int] = set()
 
+    def report() -> None:
+        if progress is not None:
+            running = next((i for i in range(len(todo)) if i not in finished), None)
+            current = None if running is None else _cell_label(*todo[running])
+            progress(MapProgress(done=len(data["cells"]), total=total, current=current))
+
+    report()
     args = [(name, tuple(overrides), a, t, d, duration, backend, resolution) for a, _, t, d in todo]
     for n, cell in run_cells(_cell, args, jobs):
-        record(cell, todo[n][1])
+        data["cells"].append({"phase_index": todo[n][1], **cell})
+        atomic_write_json(path, data)
+        finished.add(n)
+        report()
     data["cells"].sort(
         key=lambda c: (list(ABLATIONS).index(c["ablation"]), c["push_time_s"], c["direction_deg"])
     )
@@ -243,11 +271,3 @@ def plot_map(data: dict, path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     atomic_write_bytes(Path(path), buf.getvalue())
-
-
-def _cell_text(cell: dict | None) -> str:
-    if cell is None:
-        return f"{'-':>13s}"
-    if cell["max_force_n"] is None:
-        return f"{'falls unpushed':>13s}"
-    return f"{cell['max_force_n']:13g}"

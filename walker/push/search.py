@@ -35,6 +35,7 @@ __all__ = [
     "DIRECTIONS",
     "MAX_FORCE_N",
     "Progress",
+    "SearchProgress",
     "ThresholdResult",
     "find_threshold",
     "parse_direction",
@@ -44,7 +45,28 @@ DIRECTIONS = {"forward": 0.0, "left": 90.0, "backward": 180.0, "right": 270.0}
 MAX_FORCE_N = 1e5  # the largest push force component a scenario accepts [N]
 DEFAULT_START_FORCE_N = 100.0  # first force of the doubling phase [N]
 
-Progress = Callable[[str], None]  # told a one-line status after every round
+
+@dataclass(frozen=True)
+class SearchProgress:
+    """Where a threshold search stands after one of its rounds (what ``progress`` is told).
+
+    Attributes:
+        sims: simulations started, speculative ones included.
+        rounds: results the search has waited for (one per force it asked for).
+        rounds_left: once the threshold is bracketed, the bisection rounds still to come at most
+            (ceil(log2(hi - lo)) on the lattice); None while doubling or halving.
+        survived_n: the largest force survived below the smallest fall [N] (None if none yet).
+        fell_n: the smallest force fallen at [N] (None if none yet).
+    """
+
+    sims: int
+    rounds: int
+    rounds_left: int | None
+    survived_n: float | None
+    fell_n: float | None
+
+
+Progress = Callable[[SearchProgress], None]
 
 
 # -- input -------------------------------------------------------------------------------------
@@ -187,7 +209,7 @@ def find_threshold(
         backend: "lipm" or "mujoco". resolution: force lattice step [N].
         jobs: simulations run in parallel per round (the answer does not depend on it).
         start_force: first force of the doubling phase [N].
-        progress: called with a one-line status after every round.
+        progress: told a ``SearchProgress`` after every round.
         overrides: the ``--set`` strings that made ``scenario`` (recorded in the result only).
 
     Raises:
@@ -225,12 +247,16 @@ def find_threshold(
                 rounds += 1
             if progress is not None:
                 _, lo, hi = replay(outcome, start, cap)
-                span = (
-                    f"[{lo * resolution:g}, {hi * resolution:g}] N"
-                    if lo >= 0 and hi >= 0
-                    else "bracketing"
+                bracketed = lo >= 0 and hi >= 0
+                progress(
+                    SearchProgress(
+                        sims=runner.sims,
+                        rounds=rounds,
+                        rounds_left=math.ceil(math.log2(hi - lo)) if bracketed else None,
+                        survived_n=lo * resolution if lo >= 0 else None,
+                        fell_n=hi * resolution if hi >= 0 else None,
+                    )
                 )
-                progress(f"threshold: {runner.sims} sims, {rounds} rounds, {span}")
     early = [f for _, f in detail.values() if f is not None and f <= time]
     if early or replay(outcome, start, cap)[1] < 0:  # fell before the push, or even at 0 N
         if 0 not in outcome:  # confirm with an unpushed run
