@@ -64,8 +64,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"walker: error: {message}\n")
 
 
+class _Version(argparse.Action):
+    """``--version``: walker's, MuJoCo's, Pinocchio's and NumPy's versions, then exit 0."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from walker.versions import format_versions, versions
+
+        print(format_versions(versions()))
+        parser.exit(EXIT_OK)
+
+
 def _build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="walker", description="DCM/LQG biped walking (Kasaei et al., IROS 2019).")
+    p.add_argument(
+        "--version", action=_Version, help="print the versions of walker, mujoco, pin and numpy"
+    )
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario and write summary.json and log.npz")
     r.add_argument("scenario", nargs="?", default="ten_steps", help="bundled name or .toml path")

@@ -13,6 +13,7 @@ from walker.errors import BackendUnavailableError
 from walker.planning import LEFT, plan_footsteps
 from walker.scenario import Scenario
 from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
+from walker.versions import versions
 
 __all__ = ["RunResult", "run", "BACKENDS", "make_backend", "make_full_body"]
 
@@ -225,5 +226,6 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
             "steps_adjusted": adjusted_steps,
             "max_offset_m": float(np.max(np.abs(offsets))) if offsets.size else 0.0,
         },
+        "versions": versions(),  # what made this result
     }
     return RunResult(summary, log)

@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+from walker.versions import versions
+
 WALKER = [sys.executable, "-m", "walker.cli"]
 
 
@@ -23,9 +25,11 @@ def test_walker_run_with_defaults_walks_and_writes_summary_and_log(tmp_path):
         "scenario", "backend", "seed", "fell", "fall_time_s", "sim_time_s", "wall_time_s",
         "realtime_factor", "steps_planned", "steps_taken", "rms_dcm_error_m", "rms_zmp_error_m",
         "max_landing_error_m", "zmp_demand_left_support", "pushes", "step_adjustments",
+        "versions",
     ):  # fmt: skip
         assert key in summary
     assert summary["fell"] is False and summary["steps_taken"] == 10
+    assert summary["versions"] == versions()  # what made it (walker --version prints the same)
     assert (tmp_path / "runs" / "ten_steps" / "log.npz").stat().st_size > 0
 
 
