@@ -22,8 +22,8 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 128 + signal.SIGINT, 128 + signal.SIGTERM  #
 # Subcommands that live in their own module: each module has ``add_arguments(parser)`` and
 # ``run_command(args) -> int``, and raises ScenarioError for bad input.
 _PLUGINS: dict[str, tuple[str, str]] = {
-    "threshold": ("walker.threshold", "largest push survived, vs the LIPM bound"),
-    "map": ("walker.push_map", "push thresholds over direction and phase for three ablations"),
+    "threshold": ("walker.threshold_cli", "largest push survived, vs the LIPM bound"),
+    "map": ("walker.map_cli", "push thresholds over direction and phase for three ablations"),
     "figures": ("walker.figures", "regenerate every figure of the paper (PNG + README index)"),
     "video": ("walker.video", "run a scenario and render it to an H.264 MP4 (offscreen)"),
     "envelope": ("walker.envelope_cli", "walk/fall map over the gait envelope (SD x DSD, SL x SW)"),
@@ -64,8 +64,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"walker: error: {message}\n")
 
 
+class _Version(argparse.Action):
+    """``--version``: walker's, MuJoCo's, Pinocchio's and NumPy's versions, then exit 0."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from walker.versions import format_versions, versions
+
+        print(format_versions(versions()))
+        parser.exit(EXIT_OK)
+
+
 def _build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="walker", description="DCM/LQG biped walking (Kasaei et al., IROS 2019).")
+    p.add_argument(
+        "--version", action=_Version, help="print the versions of walker, mujoco, pin and numpy"
+    )
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario and write summary.json and log.npz")
     r.add_argument("scenario", nargs="?", default="ten_steps", help="bundled name or .toml path")

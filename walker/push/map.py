@@ -12,37 +12,36 @@ is a polar plot per push phase, one curve per ablation, with the LIPM bounds dra
 
 from __future__ import annotations
 
-import argparse
 import io
 import json
 import math
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from walker.atomic import atomic_write_json
 from walker.errors import ScenarioError
-from walker.scenario import Scenario
-from walker.threshold import (
-    _add_common,
+from walker.push.executors import run_cells
+from walker.push.search import (
     _check_backend,
     _check_jobs,
     _check_push,
     _check_resolution,
-    _end_progress,
     find_threshold,
-    terminal_progress,
-    write_json_atomic,
 )
+from walker.scenario import Scenario
 
 __all__ = [
     "ABLATIONS",
+    "MAP_FILE",
+    "PLOT_FILE",
+    "MapProgress",
     "push_times",
     "map_cells",
     "compute_map",
     "plot_map",
-    "add_arguments",
-    "run_command",
 ]
 
 # name -> (label, overrides applied after the user's --set)
@@ -71,6 +70,26 @@ def map_cells(directions: int, times: list[float]) -> list[tuple[str, int, float
     """Every (ablation, phase index, push time [s], direction [deg]) of a map."""
     angles = [360.0 * j / directions for j in range(directions)]
     return [(a, i, t, d) for a in ABLATIONS for i, t in enumerate(times) for d in angles]
+
+
+@dataclass(frozen=True)
+class MapProgress:
+    """Where a map stands (what ``compute_map``'s ``progress`` is told).
+
+    Attributes:
+        done: cells in ``map.json``, those of an earlier, resumed run included.
+        total: cells in the whole map.
+        current: the cell being computed, e.g. ``"lqg 45 deg t = 2.5 s"`` (with several jobs the
+            earliest of those running); None once every cell is done.
+    """
+
+    done: int
+    total: int
+    current: str | None
+
+
+def _cell_label(ablation: str, phase_index: int, time: float, direction: float) -> str:
+    return f"{ablation} {direction:g} deg t = {time:g} s"
 
 
 def _key(ablation: str, time: float, direction: float) -> str:
@@ -134,9 +153,12 @@ def compute_map(
     resolution: float = 5.0,
     jobs: int = 1,
     command: str = "",
-    progress=None,
+    progress: Callable[[MapProgress], None] | None = None,
 ) -> dict:
-    """Compute the missing cells of ``out/map.json`` (one cell per worker), saving after each."""
+    """Compute the missing cells of ``out/map.json`` (one cell per worker), saving after each.
+
+    ``progress`` is told a ``MapProgress`` before the first missing cell and after every cell.
+    """
     from walker.scenario import load_scenario
 
     for value, option in ((directions, "--directions"), (phases, "--phases")):
@@ -173,29 +195,25 @@ def compute_map(
     if not todo:
         return data
 
-    def record(cell: dict, phase_index: int) -> None:
-        data["cells"].append({"phase_index": phase_index, **cell})
-        write_json_atomic(path, data)
-        if progress is not None:
-            progress(
-                f"map: {len(data['cells'])}/{total} cells ({cell['ablation']}, "
-                f"{cell['direction_deg']:g} deg, t = {cell['push_time_s']:g} s): "
-                f"{_cell_text(cell).strip()} N"
-            )
+    finished: set[int] = set()
 
+    def report() -> None:
+        if progress is not None:
+            running = next((i for i in range(len(todo)) if i not in finished), None)
+            current = None if running is None else _cell_label(*todo[running])
+            progress(MapProgress(done=len(data["cells"]), total=total, current=current))
+
+    report()
     args = [(name, tuple(overrides), a, t, d, duration, backend, resolution) for a, _, t, d in todo]
-    if jobs == 1:
-        for (_, i, _, _), a in zip(todo, args, strict=True):
-            record(_cell(*a), i)
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_cell, *a): c[1] for c, a in zip(todo, args, strict=True)}
-            for f in as_completed(futures):
-                record(f.result(), futures[f])
+    for n, cell in run_cells(_cell, args, jobs):
+        data["cells"].append({"phase_index": todo[n][1], **cell})
+        atomic_write_json(path, data)
+        finished.add(n)
+        report()
     data["cells"].sort(
         key=lambda c: (list(ABLATIONS).index(c["ablation"]), c["push_time_s"], c["direction_deg"])
     )
-    write_json_atomic(path, data)
+    atomic_write_json(path, data)
     return data
 
 
@@ -203,7 +221,7 @@ def plot_map(data: dict, path: Path) -> None:
     """Polar plot per push phase: max force vs direction per ablation, with the LIPM bounds."""
     from matplotlib.figure import Figure  # no pyplot: no global state, renders with Agg
 
-    from walker.results import atomic_write_bytes
+    from walker.atomic import atomic_write_bytes
 
     cells = data["cells"]
     times = sorted({c["push_time_s"] for c in cells})
@@ -253,88 +271,3 @@ def plot_map(data: dict, path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
     atomic_write_bytes(Path(path), buf.getvalue())
-
-
-def _cell_text(cell: dict | None) -> str:
-    if cell is None:
-        return f"{'-':>13s}"
-    if cell["max_force_n"] is None:
-        return f"{'falls unpushed':>13s}"
-    return f"{cell['max_force_n']:13g}"
-
-
-def format_map(data: dict) -> str:
-    """One table per push time: direction x ablation [N], and the fixed-footstep bound."""
-    lines = []
-    names = list(ABLATIONS)
-    for t in sorted({c["push_time_s"] for c in data["cells"]}):
-        lines.append(f"push at t = {t:.3f} s   [N]")
-        lines.append("  dir [deg]  " + "  ".join(f"{n:>13s}" for n in names) + "      bound")
-        for d in sorted({c["direction_deg"] for c in data["cells"]}):
-            by = {
-                c["ablation"]: c
-                for c in data["cells"]
-                if c["push_time_s"] == t and c["direction_deg"] == d
-            }
-            vals = "  ".join(_cell_text(by.get(n)) for n in names)
-            bound = next(iter(by.values()))["bound_force_n"] if by else float("nan")
-            lines.append(f"  {d:9g}  {vals}  {bound:9.0f}")
-    return "\n".join(lines)
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    """Arguments of ``walker map``."""
-    p.description = (
-        "Push thresholds over direction and push phase for feed-forward only, LQG, and LQG + step "
-        "adjustment; writes DIR/map.json (resumable) and DIR/map.png."
-    )
-    _add_common(p)
-    p.add_argument("--directions", type=int, default=16, help="push directions (default 16)")
-    p.add_argument("--phases", type=int, default=4, help="push times within the step (default 4)")
-    p.add_argument("--step", type=int, default=2, help="the step the pushes land in (default 2)")
-    p.add_argument("--resolution", type=float, default=5.0, help="force resolution [N] (default 5)")
-    p.add_argument(
-        "--out", type=Path, default=None, help="output directory (default runs/SCENARIO_map)"
-    )
-
-
-def _command(args: argparse.Namespace, out: Path) -> list[str]:
-    cmd = ["walker", "map", args.scenario]
-    for o in args.overrides:
-        cmd += ["--set", o]
-    cmd += ["--directions", str(args.directions), "--phases", str(args.phases)]
-    cmd += ["--step", str(args.step), "--duration", f"{args.duration:g}"]
-    cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
-    return [*cmd, "--jobs", str(args.jobs), "--out", str(out)]
-
-
-def run_command(args: argparse.Namespace) -> int:
-    """``walker map``: compute the missing cells, write map.json and map.png."""
-    import shlex
-
-    name = args.scenario
-    out = args.out if args.out is not None else Path("runs") / f"{Path(name).stem}_map"
-    if out.exists() and not out.is_dir():
-        raise ScenarioError("--out", "out", f"{out} exists and is not a directory")
-    progress = terminal_progress()
-    try:
-        data = compute_map(
-            name,
-            out,
-            overrides=tuple(args.overrides),
-            directions=args.directions,
-            phases=args.phases,
-            step=args.step,
-            duration=args.duration,
-            backend=args.backend,
-            resolution=args.resolution,
-            jobs=args.jobs,
-            command=shlex.join(_command(args, out)),
-            progress=progress,
-        )
-    finally:
-        _end_progress(progress)
-    plot_map(data, out / PLOT_FILE)
-    print(format_map(data))
-    print(f"  wrote {out / MAP_FILE}, {out / PLOT_FILE}")
-    return 0
