@@ -15,6 +15,9 @@ import pytest
 WALKER = [sys.executable, "-m", "walker.cli"]
 LONG_WALK = ["--backend", "lipm", "--set", "gait.steps=1000", "--no-plots"]  # ~35 s of simulation
 SIGNAL_AFTER_S = 3.0  # past the imports and the planning, well inside the walk
+# On a loaded machine importing walker alone has taken 6-11 s: the signal waits at least this many
+# times as long as the earlier one-step run took from start to exit (imports included).
+STARTUP_FACTOR = 1.5
 EXIT_WITHIN_S = 30.0
 
 
@@ -32,12 +35,13 @@ def _snapshot(out: Path) -> dict[str, bytes]:
 def earlier_result(tmp_path):
     """OUT holding a complete result of a short earlier run."""
     out = tmp_path / "out"
+    t0 = time.perf_counter()
     r = subprocess.run(
         [*WALKER, "run", "--backend", "lipm", "--set", "gait.steps=1", "--no-plots", "--out", str(out)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
-    return out, _snapshot(out)
+    return out, _snapshot(out), time.perf_counter() - t0
 
 
 @pytest.mark.parametrize(
@@ -50,13 +54,13 @@ def earlier_result(tmp_path):
 def test_a_signal_mid_run_exits_with_one_line_and_leaves_the_earlier_result_whole(
     earlier_result, signum, exit_status, line
 ):
-    out, before = earlier_result
+    out, before, startup = earlier_result
     proc = subprocess.Popen(
         [*WALKER, "run", *LONG_WALK, "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint,
     )  # fmt: skip
     try:
-        time.sleep(SIGNAL_AFTER_S)
+        time.sleep(max(SIGNAL_AFTER_S, STARTUP_FACTOR * startup))
         assert proc.poll() is None, "the run ended before the signal: make LONG_WALK longer"
         proc.send_signal(signum)
         stdout, stderr = proc.communicate(timeout=EXIT_WITHIN_S)

@@ -29,6 +29,7 @@ from scipy.linalg.lapack import dposv as _dposv
 
 from walker.errors import IKError, ModelError
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
+from walker.paths import MODEL_DIR
 
 __all__ = [
     "DEFAULT_MODEL_PATH",
@@ -40,9 +41,7 @@ __all__ = [
     "read_keyframe_qpos",
 ]
 
-DEFAULT_MODEL_PATH = (
-    Path(__file__).resolve().parent.parent.parent / "models" / "biped" / "biped.xml"
-)
+DEFAULT_MODEL_PATH = MODEL_DIR / "biped" / "biped.xml"
 
 _LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 JOINT_NAMES: tuple[str, ...] = tuple(
