@@ -10,6 +10,7 @@ BOUNDARY_TOL = 1e-9
 STEADY_TOL = 1e-3  # continuous-mode boundaries vs midpoints in mid-walk [m]
 WINDOW_TOL = 1e-4  # a 3-phase window vs the whole-walk plan [m]
 ODE_TOL = 1e-6
+FD_TOL = 1e-4  # the DCM's finite difference over one tick vs eq. (2)'s right-hand side [m/s]
 
 
 def _planner(mode="continuous", dsd=0.0):
@@ -107,3 +108,52 @@ def test_re_plans_that_reuse_remembered_swings_and_responses_match_a_fresh_plann
         b = _planner().plan(fs, first, first + 3, com_start=np.array([0.01 * first, 0.0]))
         for name in ("zmp", "com", "dcm", "left_foot", "right_foot", "left_foot_velocity"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+# -- step timing: a step whose single support is shortened or stretched ----------------------
+def test_no_extra_ticks_plan_the_nominal_walk_to_the_bit():
+    fs = plan_footsteps(6, 0.2, 0.05, 0.1)
+    planner = _planner(dsd=0.2)
+    a = planner.plan(fs)
+    b = _planner(dsd=0.2).plan(fs, extra_ticks=np.zeros(6, dtype=np.int64))
+    for name in ("time", "phase", "zmp", "com", "dcm", "left_foot", "right_foot", "swing_side"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@pytest.mark.parametrize(("extra", "dsd"), [(-60, 0.0), (40, 0.0), (-60, 0.2)])
+def test_a_retimed_step_shifts_every_later_phase_and_keeps_the_dcm_continuous(extra, dsd):
+    fs = plan_footsteps(6, 0.2, 0.0, 0.1)
+    planner = _planner(dsd=dsd)
+    extra_ticks = np.zeros(6, dtype=np.int64)
+    extra_ticks[1] = extra  # step 2 (phase 2)
+    plan = planner.plan(fs, extra_ticks=extra_ticks)
+    nominal = planner.plan(fs)
+    ssd = int(round((1.0 - dsd) / DT)) + extra  # ticks of step 2's single support
+    land = 400 + ssd  # step 2 starts at tick 400
+    assert plan.time.size == nominal.time.size + extra
+    np.testing.assert_array_equal(plan.phase[:400], nominal.phase[:400])
+    assert np.all(plan.phase[400 : 600 + extra] == 2) and plan.phase[600 + extra] == 3
+    # the swing foot is in the air until the new touch-down, on its footstep from then on
+    assert np.all(plan.swing_side[400:land] == -1) and plan.swing_side[land] != -1
+    np.testing.assert_allclose(plan.right_foot[land, :2], fs.landings[1], atol=1e-12)
+    assert plan.right_foot[land - 1, 2] > 0.0 and plan.right_foot[land, 2] == 0.0
+    # eq. (4) on the stance foot for the new single support, then the next one
+    np.testing.assert_allclose(plan.zmp[400:land], np.tile(fs.support(2), (ssd, 1)), atol=1e-12)
+    np.testing.assert_allclose(plan.zmp[600 + extra], fs.support(3), atol=1e-12)
+    # every later phase is the nominal one, that many ticks later
+    later = slice(600 + extra, None)
+    np.testing.assert_allclose(plan.zmp[later], nominal.zmp[600:], atol=1e-12)
+    np.testing.assert_allclose(plan.left_foot[later], nominal.left_foot[600:], atol=1e-9)
+    # the DCM obeys its dynamics (eq. 2) and is continuous across the moved boundaries
+    dzeta = np.diff(plan.dcm, axis=0) / DT
+    mid = 0.5 * (plan.dcm[1:] + plan.dcm[:-1]) - 0.5 * (plan.zmp[1:] + plan.zmp[:-1])
+    steady = np.all(np.abs(np.diff(plan.zmp, axis=0)) < 1e-3, axis=1)  # not where the ZMP jumps
+    np.testing.assert_allclose(dzeta[steady], OMEGA * mid[steady], atol=FD_TOL)
+    assert np.max(np.abs(np.diff(plan.dcm, axis=0))) < 0.01  # no jump: 10 mm a tick at most
+
+
+def test_phase_starts_move_by_the_extra_ticks_of_earlier_steps():
+    fs = plan_footsteps(3, 0.2, 0.0, 0.1)
+    starts = _planner().phase_starts(fs, np.array([10, -20, 0]))
+    np.testing.assert_array_equal(starts, [0, 200, 410, 590, 790, 990])
+    assert _planner().total_ticks(fs, np.array([10, -20, 0])) == 990 + 600

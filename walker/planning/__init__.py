@@ -4,11 +4,12 @@ from walker.planning.com import ComPhase, com_eq5, solve_com_phase
 from walker.planning.dcm import dcm_from_com
 from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan, plan_footsteps
 from walker.planning.reference import COM_BOUNDARY_MODES, Plan, ReferencePlanner, SwingState
-from walker.planning.swing import swing_trajectory
+from walker.planning.swing import HORIZONTAL_FRACTION, swing_trajectory
 from walker.planning.zmp import zmp_at, zmp_segments
 
 __all__ = [
     "COM_BOUNDARY_MODES",
+    "HORIZONTAL_FRACTION",
     "ComPhase",
     "FootstepPlan",
     "LEFT",

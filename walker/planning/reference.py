@@ -80,6 +80,9 @@ class SwingState:
     time: float  # [s]
     position: NDArray[np.float64]  # [m], (3,)
     velocity: NDArray[np.float64]  # [m/s], (3,)
+    # re-plan the height from here too, and travel within a fraction of the time left (the
+    # landing time may have moved: see swing_trajectory's start_vertical)
+    from_state: bool = False
 
 
 @dataclass
@@ -158,22 +161,48 @@ class ReferencePlanner:
         self._swing_memo = _Memo()
         self._response_memo = _Memo()
 
-    def total_ticks(self, footsteps: FootstepPlan) -> int:
-        return footsteps.phases * self.ticks_per_phase + self.settle_ticks
+    def total_ticks(self, footsteps: FootstepPlan, extra_ticks: NDArray | None = None) -> int:
+        return int(self.phase_starts(footsteps, extra_ticks)[-1]) + self.settle_ticks
 
     def phase_start_time(self, phase: int) -> float:
         return phase * self.step_duration
 
+    def phase_starts(
+        self, footsteps: FootstepPlan, extra_ticks: NDArray | None = None
+    ) -> NDArray[np.int64]:
+        """The first tick of every phase and of the standing tail, shape (phases + 1,).
+
+        ``extra_ticks[k - 1]`` lengthens (or, negative, shortens) the single support of step k
+        (step timing adaptation); every later phase starts that much later.
+        """
+        ticks = np.full(footsteps.phases, self.ticks_per_phase, dtype=np.int64)
+        if extra_ticks is not None:
+            ticks[1 : footsteps.steps + 1] += extra_ticks
+        return np.concatenate([[0], np.cumsum(ticks)])
+
+    def _times(self, phase: int, starts: NDArray[np.int64]) -> tuple[float, float, float]:
+        """(start time, single support, duration) of ``phase`` under ``starts`` [s].
+
+        The nominal value plus the shift in whole ticks, so that unshifted phases keep their
+        nominal times to the bit.
+        """
+        tpp = self.ticks_per_phase
+        late = int(starts[phase]) - phase * tpp
+        longer = int(starts[phase + 1] - starts[phase]) - tpp
+        return (
+            self.phase_start_time(phase) + late * self.dt,
+            self.single_support_duration + longer * self.dt,
+            self.step_duration + longer * self.dt,
+        )
+
     def phase_of_tick(self, tick: int, footsteps: FootstepPlan) -> int:
         return min(tick // self.ticks_per_phase, footsteps.phases)
 
-    def _segments(self, footsteps: FootstepPlan, phase: int):
+    def _segments(self, footsteps: FootstepPlan, phase: int, single_support: float):
         final = footsteps.phases - 1
         support = footsteps.support(phase)
         nxt = footsteps.support(phase + 1) if phase < final else support
-        return zmp_segments(
-            support, nxt, self.single_support_duration, self.double_support_duration
-        )
+        return zmp_segments(support, nxt, single_support, self.double_support_duration)
 
     def _boundaries(
         self,
@@ -181,6 +210,7 @@ class ReferencePlanner:
         first: int,
         last: int,
         com_start: NDArray[np.float64] | None,
+        starts: NDArray[np.int64],
     ) -> NDArray[np.float64]:
         """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2)."""
         final = footsteps.phases - 1
@@ -201,11 +231,11 @@ class ReferencePlanner:
         # v = c + d0 * x0 + d1 * xf (see _velocity_response).
         vs, ve = [], []
         for k in range(first, last + 1):
-            segs = self._segments(footsteps, k)
-            t0 = self.phase_start_time(k)
-            key = _exact_key(t0, w, *(x for seg in segs for x in seg))
+            t0, ssd, sd = self._times(k, starts)
+            segs = self._segments(footsteps, k, ssd)
+            key = _exact_key(t0, sd, w, *(x for seg in segs for x in seg))
             start, end = self._response_memo.get(
-                key, lambda segs=segs, t0=t0: self._velocity_response(segs, t0)
+                key, lambda segs=segs, t0=t0, sd=sd: self._velocity_response(segs, t0, sd)
             )
             vs.append(start)
             ve.append(end)
@@ -232,13 +262,13 @@ class ReferencePlanner:
             r[n] = 0.5 * (sup[n - 1] + sup[n])
         return np.stack([np.linalg.solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
 
-    def _velocity_response(self, segs, t0: float):
+    def _velocity_response(self, segs, t0: float, duration: float):
         """COM velocity at the start and end of a phase as c + d0 * x0 + d1 * xf, by superposition.
 
         Returns ((c, d0, d1) at the start, (c, d0, d1) at the end), each per plane.
         """
         zero, one = np.zeros(2), np.ones(2)
-        tf = t0 + self.step_duration
+        tf = t0 + duration
         maps = []
         for x0, xf in ((zero, zero), (one, zero), (zero, one)):
             ph = solve_com_phase(t0, segs, x0, xf, self.omega)
@@ -256,6 +286,7 @@ class ReferencePlanner:
         last_phase: int | None = None,
         com_start: NDArray[np.float64] | None = None,
         swing_start: SwingState | None = None,
+        extra_ticks: NDArray | None = None,
     ) -> Plan:
         """Plan phases ``first_phase..last_phase`` (default: to the end of the walk).
 
@@ -266,17 +297,18 @@ class ReferencePlanner:
             com_start: COM at the start of ``first_phase`` (keeps a re-plan continuous with the
                 previous plan); default: the walk's start condition.
             swing_start: re-plan the swing of ``first_phase`` from this state.
+            extra_ticks: ticks added to each step's single support (see ``phase_starts``).
         """
         final = footsteps.phases - 1
         last = final if last_phase is None else min(last_phase, final)
         first = min(first_phase, last)
-        tpp = self.ticks_per_phase
-        b = self._boundaries(footsteps, first, last, com_start)
-        first_tick = first * tpp
-        n_ticks = (last - first + 1) * tpp + (self.settle_ticks if last == final else 0)
+        starts = self.phase_starts(footsteps, extra_ticks)
+        b = self._boundaries(footsteps, first, last, com_start, starts)
+        first_tick = int(starts[first])
+        n_ticks = int(starts[last + 1]) - first_tick + (self.settle_ticks if last == final else 0)
         ticks = first_tick + np.arange(n_ticks)
         time = ticks * self.dt
-        phase = np.minimum(ticks // tpp, final + 1)
+        phase = np.minimum(np.searchsorted(starts, ticks, side="right") - 1, final + 1)
         zmp = np.empty((n_ticks, 2))
         com = np.empty((n_ticks, 2))
         vel = np.empty((n_ticks, 2))
@@ -287,12 +319,12 @@ class ReferencePlanner:
         swing_side = np.zeros(n_ticks, dtype=np.int64)
         com_phases = []
         for k in range(first, last + 1):
-            t0 = self.phase_start_time(k)
+            t0, ssd, _ = self._times(k, starts)
             ph = solve_com_phase(
-                t0, self._segments(footsteps, k), b[k - first], b[k - first + 1], self.omega
+                t0, self._segments(footsteps, k, ssd), b[k - first], b[k - first + 1], self.omega
             )
             com_phases.append(ph)
-            rows = slice((k - first) * tpp, (k - first + 1) * tpp)
+            rows = slice(int(starts[k]) - first_tick, int(starts[k + 1]) - first_tick)
             zmp[rows], com[rows], vel[rows] = ph.evaluate(time[rows])
             left[rows, :2] = footsteps.foot_at_phase_start(k, LEFT)
             right[rows, :2] = footsteps.foot_at_phase_start(k, RIGHT)
@@ -306,11 +338,15 @@ class ReferencePlanner:
                     (left_vel, right_vel),
                     swing_side,
                     swing_start if k == first else None,
+                    t0,
+                    t0 + ssd,
                 )
         if last == final and self.settle_ticks:
-            rows = slice((last - first + 1) * tpp, n_ticks)
+            rows = slice(int(starts[final + 1]) - first_tick, n_ticks)
             p = footsteps.support(final)
-            decay = np.exp(-self.omega * (time[rows] - self.phase_start_time(final + 1)))[:, None]
+            late = int(starts[final + 1]) - (final + 1) * self.ticks_per_phase
+            t_tail = self.phase_start_time(final + 1) + late * self.dt
+            decay = np.exp(-self.omega * (time[rows] - t_tail))[:, None]
             zmp[rows] = p
             com[rows] = p + (b[-1] - p) * decay
             vel[rows] = -self.omega * (b[-1] - p) * decay
@@ -338,20 +374,33 @@ class ReferencePlanner:
             com_phases,
         )
 
-    def _swing(self, footsteps, k, time, rows, feet, feet_vel, swing_side, swing_start):
+    def _swing(self, footsteps, k, time, rows, feet, feet_vel, swing_side, swing_start, t0, t_land):
         side = int(footsteps.swing_side[k - 1])
-        t0 = self.phase_start_time(k)
-        t_land = t0 + self.single_support_duration
         land = footsteps.landings[k - 1]
+        vertical = None
         if swing_start is not None and t0 <= swing_start.time < t_land:
             t_begin, p0, v0 = swing_start.time, swing_start.position[:2], swing_start.velocity[:2]
+            if swing_start.from_state:
+                vertical = np.array([swing_start.position[2], swing_start.velocity[2]])
         else:
             t_begin, p0, v0 = t0, footsteps.foot_at_phase_start(k, side), None
-        key = _exact_key(time, t_begin, t_land, np.asarray(p0), land, self.step_height, v0, t0)
+        key = _exact_key(
+            time, t_begin, t_land, np.asarray(p0), land, self.step_height, v0, t0, vertical
+        )
         pos, vel = self._swing_memo.get(
             key,
             lambda: _read_only(
-                swing_trajectory(time, t_begin, t_land, p0, land, self.step_height, v0, t0)
+                swing_trajectory(
+                    time,
+                    t_begin,
+                    t_land,
+                    p0,
+                    land,
+                    self.step_height,
+                    v0,
+                    t0,
+                    start_vertical=vertical,
+                )
             ),
         )
         airborne = time < t_land

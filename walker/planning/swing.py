@@ -21,6 +21,7 @@ def swing_trajectory(
     start_velocity: NDArray[np.float64] | None = None,
     t_liftoff: float | None = None,
     horizontal_fraction: float = HORIZONTAL_FRACTION,
+    start_vertical: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Swing-foot position and velocity at times ``t`` [m, m/s], each shape (len(t), 3).
 
@@ -31,19 +32,42 @@ def swing_trajectory(
     cubic spline through 0 at lift-off, ``step_height`` half-way and 0 at touch-down. ``t_liftoff``
     (default ``t_begin``) is when the foot left the ground: a re-planned swing keeps its height
     profile while its horizontal target moves.
+
+    ``start_vertical`` (height [m], vertical velocity [m/s] at ``t_begin``) re-plans a swing whose
+    landing time may have moved (step timing adaptation): the height is re-planned from that state,
+    through ``step_height`` half-way between lift-off and ``t_land`` if that is still ahead, and
+    down to 0 with zero velocity at ``t_land`` (cubic Hermite pieces; a descent too fast to stop
+    above the floor is slowed to the fastest that does), and the foot is over ``land``
+    ``horizontal_fraction`` of the way from ``t_begin`` to ``t_land``.
     """
     t = np.clip(np.asarray(t, dtype=float), t_begin, t_land)
     v0 = np.zeros(2) if start_velocity is None else np.asarray(start_velocity, dtype=float)
     t_up = t_begin if t_liftoff is None else t_liftoff
     # the foot is over its landing point before it comes down, so a touch-down a few
     # milliseconds early does not drag it along the floor
-    t_over = max(t_up + horizontal_fraction * (t_land - t_up), min(t_begin + 0.02, t_land))
+    t_from = t_up if start_vertical is None else t_begin
+    t_over = max(t_from + horizontal_fraction * (t_land - t_from), min(t_begin + 0.02, t_land))
     horizontal = CubicHermiteSpline(
         [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]), axis=0
     )
-    vertical = CubicSpline(
-        [t_up, 0.5 * (t_up + t_land), t_land], [0.0, step_height, 0.0], bc_type="clamped"
-    )
+    if start_vertical is None:
+        vertical = CubicSpline(
+            [t_up, 0.5 * (t_up + t_land), t_land], [0.0, step_height, 0.0], bc_type="clamped"
+        )
+    else:
+        z0, vz0 = float(start_vertical[0]), float(start_vertical[1])
+        t_apex = 0.5 * (t_up + t_land)
+        if t_begin < t_apex - 1e-9:  # still rising: up to the apex half-way, then down
+            vertical = CubicHermiteSpline(
+                [t_begin, t_apex, t_land], [z0, step_height, 0.0], [vz0, 0.0, 0.0]
+            )
+        else:  # coming down: from where the foot is
+            span = t_land - t_begin
+            # z(s) = (1 - s)^2 (z0 (1 + 2 s) + vz0 span s) stays >= 0 iff vz0 span >= -3 z0
+            vz0 = max(vz0, -3.0 * max(z0, 0.0) / span) if span > 0 else 0.0
+            vertical = CubicHermiteSpline(
+                [t_begin, max(t_land, t_begin + 1e-9)], [z0, 0.0], [vz0, 0.0]
+            )
     pos = np.empty((t.size, 3))
     vel = np.empty((t.size, 3))
     th = np.minimum(t, t_over)

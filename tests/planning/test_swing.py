@@ -1,0 +1,49 @@
+import numpy as np
+import pytest
+
+from walker.planning import HORIZONTAL_FRACTION, swing_trajectory
+
+HEIGHT = 0.05  # [m]
+CONTINUITY_TOL = 1e-12  # [m, m/s] the re-planned swing at its first instant vs the state given
+
+
+@pytest.mark.parametrize(
+    ("z0", "vz0"), [(0.02, 0.3), (0.05, 0.0), (0.03, -0.2), (0.01, -2.0)], ids=str
+)
+def test_a_swing_replanned_from_its_state_starts_there_and_lands_on_time(z0, vz0):
+    t_begin, t_land = 2.4, 2.7  # lifted off at 2.0 s, the landing time moved to 2.7 s: past apex
+    start, land = np.array([0.1, -0.05]), np.array([0.45, -0.06])
+    v0 = np.array([0.8, 0.01])
+    t = np.linspace(t_begin, t_land, 301)
+    pos, vel = swing_trajectory(
+        t, t_begin, t_land, start, land, HEIGHT, v0, 2.0, start_vertical=np.array([z0, vz0])
+    )
+    np.testing.assert_allclose(pos[0], [*start, z0], atol=CONTINUITY_TOL)
+    if vz0 >= -3 * z0 / (t_land - t_begin):  # a descent it can stop in time is kept as it is
+        np.testing.assert_allclose(vel[0], [*v0, vz0], atol=CONTINUITY_TOL)
+    else:  # too fast to stop above the floor: slowed to the fastest that does
+        assert vel[0, 2] == pytest.approx(-3 * z0 / (t_land - t_begin))
+    assert np.all(pos[:, 2] >= -CONTINUITY_TOL)
+    np.testing.assert_allclose(pos[-1], [*land, 0.0], atol=CONTINUITY_TOL)
+    assert vel[-1] == pytest.approx(np.zeros(3), abs=CONTINUITY_TOL)
+    # over the landing point HORIZONTAL_FRACTION of the way from the re-plan to touch-down
+    over = t >= t_begin + HORIZONTAL_FRACTION * (t_land - t_begin) + 1e-12
+    np.testing.assert_allclose(pos[over, :2], np.tile(land, (over.sum(), 1)), atol=1e-12)
+    assert np.linalg.norm(pos[~over][-2, :2] - land) > 0  # and not before
+
+
+def test_without_a_start_height_the_height_keeps_its_lift_off_profile():
+    t = np.linspace(2.0, 2.8, 81)
+    pos, _ = swing_trajectory(t, 2.3, 2.8, np.zeros(2), np.ones(2), HEIGHT, None, 2.0)
+    assert pos[40, 2] == pytest.approx(HEIGHT)  # the apex half-way from lift-off (2.0 s)
+
+
+def test_a_swing_replanned_before_its_apex_still_lifts_to_the_step_height():
+    """Re-planned at lift-off, at rest on the floor, it must not drag along it."""
+    t = np.linspace(2.0, 2.6, 121)
+    pos, vel = swing_trajectory(
+        t, 2.0, 2.6, np.zeros(2), np.ones(2), HEIGHT, None, 2.0, start_vertical=np.zeros(2)
+    )
+    assert pos[60, 2] == pytest.approx(HEIGHT)  # the apex half-way to the new touch-down
+    assert vel[60, 2] == pytest.approx(0.0, abs=1e-12)
+    assert pos[0, 2] == 0.0 and pos[-1, 2] == pytest.approx(0.0, abs=CONTINUITY_TOL)
