@@ -303,6 +303,42 @@ def malformed_overrides(draw: st.DrawFn) -> BadInput:
     return BadInput("=", sets=("=" + text,))  # empty key: the field is the text itself
 
 
+@st.composite
+def timing_without_step_adjustment(draw: st.DrawFn) -> BadInput:
+    """step_adjustment.timing = true with step adjustment off (the default, or said so)."""
+    said = draw(st.booleans())
+    extra = {"enabled": False} if said else {}
+    extra.update(draw(st.dictionaries(st.sampled_from(["min_swing_time", "weight_timing"]),
+                                      _floats(0.1, 0.5), max_size=2)))  # fmt: skip
+    table = {"timing": True, **extra}
+    if draw(st.booleans()):
+        return BadInput(
+            "step_adjustment.timing",
+            sets=tuple(f"step_adjustment.{k}={_toml(v)}" for k, v in table.items()),
+        )
+    body = "".join(f"{k} = {_toml(v)}\n" for k, v in table.items())
+    return BadInput("step_adjustment.timing", toml=f"[step_adjustment]\n{body}")
+
+
+@st.composite
+def swing_times_outside_single_support(draw: st.DrawFn) -> BadInput:
+    """With timing on: a shortest swing longer than single support, or a longest one shorter."""
+    step = draw(st.sampled_from([0.5, 1.0, 1.5]))
+    double = draw(st.sampled_from([0.0, 0.1, 0.2]))
+    single = step - double
+    sets = ["step_adjustment.enabled=true", "step_adjustment.timing=true",
+            f"gait.step_duration={step!r}", f"gait.double_support_duration={double!r}"]  # fmt: skip
+    if draw(st.booleans()):
+        value = draw(_floats(single + 1e-3, 5.0))
+        field = "step_adjustment.min_swing_time"
+        sets += [f"{field}={value!r}", f"step_adjustment.max_swing_time={max(value, 2.0)!r}"]
+    else:
+        value = draw(_floats(1e-3, single - 1e-3))
+        field = "step_adjustment.max_swing_time"
+        sets += [f"{field}={value!r}", f"step_adjustment.min_swing_time={min(value, 0.2)!r}"]
+    return BadInput(field, sets=tuple(sets))
+
+
 def _run_cli(case: BadInput, tmp: Path) -> tuple[int, str, str, Path, str]:
     scenario: str = BASE_SCENARIO
     source = "--set"
@@ -383,6 +419,18 @@ def test_a_step_beyond_the_models_leg_reach_exits_two_naming_step_length(case, s
     _assert_refused(replace(case, robot_model=straight_knee_model))
 
 
+@SETTINGS
+@given(timing_without_step_adjustment())
+def test_step_timing_without_step_adjustment_exits_two_naming_timing(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(swing_times_outside_single_support())
+def test_swing_time_bounds_that_exclude_the_nominal_swing_exit_two_naming_the_bound(case):
+    _assert_refused(case)
+
+
 def _reaches_the_run(sets: list[str], robot_model: Path | None, out: Path) -> bool:
     model = (
         mock.patch("walker.scenario.ROBOT_MODEL_PATH", robot_model)
@@ -433,6 +481,12 @@ def test_a_valid_override_reaches_the_run_so_the_refusals_above_are_not_vacuous(
                    "--set", "gait.steps=2", "--set", "pushes.0.time=1.0"])  # fmt: skip
     assert run.call_count == 1 and rc == 130
     assert err.getvalue() == "walker: interrupted\n"
+
+
+def test_step_timing_with_step_adjustment_reaches_the_run(tmp_path):
+    sets = ["step_adjustment.enabled=true", "step_adjustment.timing=true"]
+    assert _reaches_the_run(sets, None, tmp_path / "a")
+    assert not _reaches_the_run(sets[1:], None, tmp_path / "b")
 
 
 SUBPROCESS_CASES = {

@@ -170,3 +170,20 @@ def test_the_corner_of_the_gait_envelope_loads_and_stretches_the_leg_to_0_8785_m
     assert leg is not None
     assert worst_leg_extension(s.gait, leg) == pytest.approx(hand, abs=EXACT)
     assert hand == pytest.approx(0.8785, abs=5e-5) and hand < leg.reach
+
+
+def test_step_timing_needs_step_adjustment_and_swing_bounds_around_single_support():
+    with pytest.raises(ScenarioError, match="field 'step_adjustment.timing'.*enabled = true"):
+        load_scenario("ten_steps", ["step_adjustment.timing=true"])
+    on = ["step_adjustment.enabled=true", "step_adjustment.timing=true"]
+    s = load_scenario("ten_steps", on)
+    assert s.step_adjustment.timing and s.step_adjustment.min_swing_time == 0.2
+    with pytest.raises(ScenarioError, match="field 'step_adjustment.min_swing_time'.*1 s"):
+        load_scenario("ten_steps", [*on, "step_adjustment.min_swing_time=1.1"])
+    with pytest.raises(ScenarioError, match="field 'step_adjustment.max_swing_time'.*0.8 s"):
+        load_scenario(
+            "ten_steps",
+            [*on, "gait.double_support_duration=0.2", "step_adjustment.max_swing_time=0.7"],
+        )
+    # the bounds only matter with timing on
+    assert load_scenario("ten_steps", ["step_adjustment.min_swing_time=1.1"])

@@ -90,7 +90,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     wall0 = _time.perf_counter()
     ctrl = WalkingController(scenario)
     pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
-    n = ctrl.n_ticks
+    n = ctrl.max_ticks  # step timing can make the walk longer (n_ticks is the walk as it stands)
     rng = np.random.default_rng(scenario.simulation.seed)
     noise = bounded_gaussian(rng, (n, 2, 2), scenario.noise.std, scenario.noise.bound)
     omega = ctrl.omega
@@ -122,6 +122,8 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     # measure() only reads the state, so the measurement after one step is the next tick's
     true = sim.measure()
     for tick in range(n):
+        if tick == ctrl.n_ticks:  # the walk's steps were shortened: it is over already
+            break
         dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
         meas = Measurement(
             true.com + noise[tick, 0], dcm_true + noise[tick, 1], true.zmp, true.zmp_offset
@@ -160,7 +162,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
             status, reason = failure
             fail_time = (tick + 1) * ctrl.dt
             break
-    else:
+    if status == "ok":
         # Standing at the end: the DCM must be capturable by the final double support.
         final = true  # the state after the last step
         feet = np.vstack([
@@ -170,7 +172,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
         dcm_end = final.com + final.com_velocity / omega
         if not SupportPolygon.from_points(feet).contains(dcm_end):
             status, reason = "fell", "the DCM is outside the final support polygon at the end"
-            fail_time = n * ctrl.dt
+            fail_time = ticks_done * ctrl.dt
     wall = _time.perf_counter() - wall0
     sim_time = ticks_done * ctrl.dt
     done = slice(0, ticks_done)
@@ -187,6 +189,8 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
         -1, 5
     )
     log["adjustments"] = np.array([[t, k, *off] for t, k, off in ctrl.adjustments]).reshape(-1, 4)
+    if scenario.step_adjustment.timing:  # (time, step, touch-down time) of each re-timing [s]
+        log["retimings"] = np.array(ctrl.retimings).reshape(-1, 3)
     landing_errors = [float(np.linalg.norm(lnd[3] - lnd[2])) for lnd in landings]
     offsets = np.array([off for _, _, off in ctrl.adjustments]).reshape(-1, 2)
     adjusted_steps = sorted({k for _, k, _ in ctrl.adjustments})
@@ -226,4 +230,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
             "max_offset_m": float(np.max(np.abs(offsets))) if offsets.size else 0.0,
         },
     }
+    if scenario.step_adjustment.timing:
+        summary["step_adjustments"]["retimings"] = len(ctrl.retimings)
+        summary["step_adjustments"]["steps_retimed"] = sorted({k for _, k, _ in ctrl.retimings})
     return RunResult(summary, log)

@@ -166,6 +166,31 @@ class StepAdjustment:
         choices=("support", "ankle"),
         doc="end-of-step error: eq. 11 with the ZMP on the stance foot, or what the ankle cannot absorb",
     )
+    timing: bool = _f(
+        False, doc="step timing adaptation: choose the touch-down time with the landing (a QP)"
+    )
+    min_swing_time: float = _f(
+        0.2, 0.0, 5.0, lo_open=True, doc="timing: the shortest swing the leg can make [s]"
+    )
+    max_swing_time: float = _f(
+        2.0, 0.0, 10.0, lo_open=True, doc="timing: the longest swing a step may stretch to [s]"
+    )
+    max_swing_speed: float = _f(
+        1.0,
+        0.0,
+        20.0,
+        lo_open=True,
+        doc="timing: mean horizontal speed of the swing foot to its landing, at most [m/s]",
+    )
+    weight_landing: float = _f(
+        1.0, 0.0, 1e6, lo_open=True, doc="timing QP: weight on the landing offset"
+    )
+    weight_timing: float = _f(
+        0.1, 0.0, 1e6, lo_open=True, doc="timing QP: weight on the relative change of exp(omega T)"
+    )
+    weight_offset: float = _f(
+        10.0, 0.0, 1e6, lo_open=True, doc="timing QP: weight on the end-of-step DCM offset"
+    )
 
 
 @dataclass(frozen=True)
@@ -505,6 +530,29 @@ def _check(s: Scenario, where: str) -> None:
             "gait.double_support_duration",
             f"must be 0 or a whole multiple of controller.control_dt ({c.control_dt:g} s)",
         )
+    sa = s.step_adjustment
+    if sa.timing:
+        if not sa.enabled:
+            raise ScenarioError(
+                where,
+                "step_adjustment.timing",
+                "requires step_adjustment.enabled = true (timing adapts the adjusted step)",
+            )
+        ssd = g.single_support_duration
+        if sa.min_swing_time > ssd + 1e-9:
+            raise ScenarioError(
+                where,
+                "step_adjustment.min_swing_time",
+                f"must be at most the single support duration (gait.step_duration - "
+                f"gait.double_support_duration = {ssd:g} s), got {sa.min_swing_time:g}",
+            )
+        if sa.max_swing_time < ssd - 1e-9:
+            raise ScenarioError(
+                where,
+                "step_adjustment.max_swing_time",
+                f"must be at least the single support duration (gait.step_duration - "
+                f"gait.double_support_duration = {ssd:g} s), got {sa.max_swing_time:g}",
+            )
     _check_foot_gap(g, s.robot.foot_width, where)
     _check_reach(g, ROBOT_MODEL_PATH, where)
     for i, p in enumerate(s.pushes):

@@ -1,4 +1,4 @@
-"""Control: the LIPM/DCM model (eq. 3), LQG tracking, support clipping and step adjustment."""
+"""Control: the LIPM/DCM model (eq. 3), LQG tracking, support clipping, step adjustment and timing."""
 
 from walker.control.controller import Command, Measurement, WalkingController
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
@@ -10,6 +10,12 @@ from walker.control.lqg import (
     make_kalman_filter,
 )
 from walker.control.step_adjustment import landing_offset, predict_end_of_step_dcm
+from walker.control.step_timing import (
+    StepTimingProblem,
+    StepTimingSolution,
+    StepTimingWeights,
+    solve_step_timing,
+)
 from walker.control.support import SupportPolygon, foot_corners
 
 __all__ = [
@@ -19,6 +25,9 @@ __all__ = [
     "LqrGains",
     "Measurement",
     "RepeatInverse",
+    "StepTimingProblem",
+    "StepTimingSolution",
+    "StepTimingWeights",
     "SupportPolygon",
     "WalkingController",
     "augmented_system",
@@ -28,4 +37,5 @@ __all__ = [
     "make_kalman_filter",
     "omega_for_height",
     "predict_end_of_step_dcm",
+    "solve_step_timing",
 ]

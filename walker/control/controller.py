@@ -18,8 +18,17 @@ from walker.control.step_adjustment import (
     predict_end_of_step_dcm,
     residual_dcm_error,
 )
+from walker.control.step_timing import StepTimingProblem, StepTimingWeights, solve_step_timing
 from walker.control.support import SupportPolygon, foot_corners
-from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState, plan_footsteps
+from walker.planning import (
+    HORIZONTAL_FRACTION,
+    LEFT,
+    FootstepPlan,
+    Plan,
+    ReferencePlanner,
+    SwingState,
+    plan_footsteps,
+)
 from walker.scenario import Scenario
 
 __all__ = ["Measurement", "Command", "WalkingController"]
@@ -93,7 +102,14 @@ class WalkingController:
         self._nominal_end_dcm = {
             k: self.nominal_plan.dcm[k * tpp + land_row] for k in range(1, g.steps + 1)
         }
-        self.n_ticks = self.planner.total_ticks(self.footsteps)
+        # step timing adaptation: ticks added to each step's single support, and the phase starts
+        self._extra_ticks = np.zeros(g.steps, dtype=np.int64)
+        self._starts = self.planner.phase_starts(self.footsteps)
+        # the longest walk the timing can make (every step at step_adjustment.max_swing_time)
+        self.max_ticks = self.n_ticks
+        if scenario.step_adjustment.timing:
+            longest = int(round(scenario.step_adjustment.max_swing_time / self.dt))
+            self.max_ticks += g.steps * max(0, longest - land_row)
         # the desired ZMP is kept this far inside the soles: what the LIPM does not model
         # (swing-leg momentum, servo dynamics) moves the real ZMP around it
         margin = 2.0 * c.support_margin
@@ -132,6 +148,12 @@ class WalkingController:
         self._offset = np.zeros(2)  # offset of the current step's landing
         self._offset_step = 0
         self.adjustments: list[tuple[float, int, NDArray[np.float64]]] = []  # (time, step, offset)
+        self.retimings: list[tuple[float, int, float]] = []  # (time, step, touch-down time [s])
+
+    @property
+    def n_ticks(self) -> int:
+        """Ticks of the whole run: the walk under its present timing and the standing tail."""
+        return int(self._starts[-1]) + self.planner.settle_ticks
 
     # -- support polygon ---------------------------------------------------------------------
     def support_polygon(self, row: int) -> SupportPolygon:
@@ -161,10 +183,12 @@ class WalkingController:
 
     def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
         """Plan phases phase..phase+horizon, continuous with the current plan at the phase start."""
-        start_row = self.plan.row(phase * self.planner.ticks_per_phase)
+        start_row = self.plan.row(int(self._starts[phase]))
         com_start = self.plan.com[start_row].copy()
         self._set_plan(
-            self.planner.plan(self.footsteps, phase, phase + self._horizon, com_start, swing)
+            self.planner.plan(
+                self.footsteps, phase, phase + self._horizon, com_start, swing, self._extra_ticks
+            )
         )
 
     def _adjust(self, tick: int, phase: int, row: int, dcm_est: NDArray[np.float64]) -> bool:
@@ -172,6 +196,8 @@ class WalkingController:
         g = self.scenario.gait
         if not sa.enabled or not (1 <= phase <= g.steps):
             return False
+        if sa.timing:
+            return self._adjust_timing(tick, phase, row, dcm_est)
         t = tick * self.dt
         t_land = phase * g.step_duration + g.single_support_duration
         time_left = t_land - t
@@ -208,6 +234,92 @@ class WalkingController:
         self._replan(tick, phase, swing)
         return True
 
+    def _adjust_timing(self, tick: int, phase: int, row: int, dcm_est: NDArray[np.float64]) -> bool:
+        """Step timing adaptation: the landing and the touch-down time from one QP per tick."""
+        sa = self.scenario.step_adjustment
+        g = self.scenario.gait
+        dt = self.dt
+        start = int(self._starts[phase])
+        land_tick = (
+            start + int(round(g.single_support_duration / dt)) + int(self._extra_ticks[phase - 1])
+        )
+        time_left = (land_tick - tick) * dt
+        if time_left <= sa.lock_time:
+            return False
+        if phase != self._offset_step:  # a new step: commit the previous step's offset
+            self._shift += self._offset
+            self._offset = np.zeros(2)
+            self._offset_step = phase
+        support = self.footsteps.support(phase)
+        nominal_landing = self.nominal_footsteps.landings[phase - 1]
+        landing_nominal = nominal_landing + self._shift
+        offset_nominal = self._nominal_end_dcm[phase] - nominal_landing
+        elapsed = (tick - start) * dt
+        time_left_nominal = g.single_support_duration - elapsed
+        if sa.prediction == "support":
+            zmp = support  # eq. (11): the ZMP held on the stance foot
+        else:  # the ZMP held where the ankle best resists the error, as far as it reaches
+            reference = support + (landing_nominal + offset_nominal - support) * np.exp(
+                -self.omega * time_left_nominal
+            )  # the nominal DCM now: single support, ZMP on the stance foot
+            zmp = support + np.clip(dcm_est - reference, -self._ankle_reach, self._ankle_reach)
+        reach = np.asarray(sa.max_offset)
+        lower, upper = landing_nominal - reach, landing_nominal + reach
+        # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
+        side = int(self.footsteps.swing_side[phase - 1])
+        lowest = support[1] + side * sa.min_foot_separation
+        if side == LEFT:
+            lower[1], upper[1] = max(lower[1], lowest), max(upper[1], lowest)
+        else:
+            lower[1], upper[1] = min(lower[1], lowest), min(upper[1], lowest)
+        foot = self.plan.left_foot if side == LEFT else self.plan.right_foot
+        foot_vel = self.plan.left_foot_velocity if side == LEFT else self.plan.right_foot_velocity
+        t_min = max(sa.min_swing_time - elapsed, dt)
+        t_max = max(sa.max_swing_time - elapsed, t_min)
+        problem = StepTimingProblem(
+            omega=self.omega,
+            dcm=dcm_est,
+            zmp=zmp,
+            landing_nominal=landing_nominal,
+            offset_nominal=offset_nominal,
+            margin=sa.margin,
+            time_left_nominal=time_left_nominal,
+            landing_lower=lower,
+            landing_upper=upper,
+            time_left_min=t_min,
+            time_left_max=t_max,
+            swing_foot=foot[row, :2],
+            max_speed=sa.max_swing_speed,
+            travel_fraction=HORIZONTAL_FRACTION,
+            current_landing=self.footsteps.landings[phase - 1],
+            current_time_left=time_left,
+        )
+        weights = StepTimingWeights(sa.weight_landing, sa.weight_timing, sa.weight_offset)
+        solution = solve_step_timing(problem, weights)
+        if solution is None:
+            return False
+        ticks_min = int(round(sa.min_swing_time / dt))
+        ticks_max = int(round(sa.max_swing_time / dt))
+        swing_ticks = (tick - start) + max(1, int(round(solution.time_left / dt)))
+        swing_ticks = min(max(swing_ticks, ticks_min, tick - start + 1), ticks_max)
+        extra = swing_ticks - int(round(g.single_support_duration / dt))
+        offset = solution.landing - landing_nominal
+        retimed = extra != self._extra_ticks[phase - 1]
+        if not retimed and np.max(np.abs(offset - self._offset)) < REPLAN_TOLERANCE:
+            return False
+        t = tick * dt
+        if np.max(np.abs(offset - self._offset)) >= REPLAN_TOLERANCE:
+            self.adjustments.append((t, phase, offset.copy()))
+        self.footsteps.shift_from(phase, offset - self._offset)
+        self._offset = offset
+        if retimed:
+            self._extra_ticks[phase - 1] = extra
+            self._starts = self.planner.phase_starts(self.footsteps, self._extra_ticks)
+            self.retimings.append((t, phase, (start + swing_ticks) * dt))
+        swing = SwingState(t, foot[row].copy(), foot_vel[row].copy(), from_state=True)
+        self._replan(tick, phase, swing)
+        return True
+
     def _next_com_command(
         self, est: NDArray[np.float64], cmp_desired: NDArray[np.float64], row: int
     ) -> NDArray[np.float64]:
@@ -231,10 +343,9 @@ class WalkingController:
     def update(self, tick: int, measurement: Measurement) -> Command:
         """One control tick: estimate, (re-plan), LQR, clip, predict the COM."""
         c = self.scenario.controller
-        tpp = self.planner.ticks_per_phase
         phases = self.footsteps.phases
-        phase = min(tick // tpp, phases)  # planner.phase_of_tick
-        if tick > 0 and tick % tpp == 0 and phase < phases:
+        phase = int(np.searchsorted(self._starts, tick, side="right")) - 1
+        if tick > 0 and tick == self._starts[phase] and phase < phases:
             self._replan(tick, phase, None)
         if tick >= self.plan.last_tick:
             raise RuntimeError(f"tick {tick} is beyond the plan ({self.plan.last_tick} ticks)")

@@ -1,0 +1,245 @@
+"""The step-timing QP (Khadiv et al. 2020) against analytic answers."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from walker.control import omega_for_height
+from walker.control.step_timing import (
+    CHORD_SPACING,
+    StepTimingProblem,
+    StepTimingWeights,
+    solve_step_timing,
+)
+
+OMEGA = omega_for_height(1.0)
+SOLVER_TOL = 1e-7  # daqp's answer vs the closed form [m, and tau units]
+WEIGHTS = StepTimingWeights(landing=1.0, timing=0.1, offset=10.0)
+STANCE = np.array([0.2, 0.05])
+LANDING = np.array([0.4, -0.05])  # u_nom
+OFFSET = np.array([0.009, 0.03])  # b_nom
+T_NOM = 0.5  # [s] left in the step
+REACH = np.array([0.1, 0.1])
+
+
+def _nominal_dcm(time_left=T_NOM):
+    """The DCM now from which the ZMP held on the stance foot reaches u_nom + b_nom on time."""
+    return STANCE + (LANDING + OFFSET - STANCE) * math.exp(-OMEGA * time_left)
+
+
+def _problem(**kw) -> StepTimingProblem:
+    base = dict(
+        omega=OMEGA,
+        dcm=_nominal_dcm(),
+        zmp=STANCE,
+        landing_nominal=LANDING,
+        offset_nominal=OFFSET,
+        time_left_nominal=T_NOM,
+        landing_lower=LANDING - REACH,
+        landing_upper=LANDING + REACH,
+        time_left_min=0.05,
+        time_left_max=1.5,
+        swing_foot=np.array([0.3, -0.05]),
+    )
+    base.update(kw)
+    return StepTimingProblem(**base)
+
+
+def _assert_dynamics(problem, sol):
+    """u + b = p + (xi - p) tau: the DCM at touch-down is where the LIPM takes it."""
+    end = problem.zmp + (problem.dcm - problem.zmp) * sol.tau
+    np.testing.assert_allclose(sol.landing + sol.offset, end, atol=SOLVER_TOL)
+    assert sol.time_left == pytest.approx(math.log(sol.tau) / OMEGA, abs=1e-12)
+
+
+def _closed_form(problem, weights):
+    """min sum w_i (x_i - n_i)^2 s.t. A x = c, bounds inactive: x = n + W^-1 A' (A W^-1 A')^-1 (c - A n)."""
+    tau_nom = math.exp(OMEGA * problem.time_left_nominal)
+    rel = problem.dcm - problem.zmp
+    n = np.array([*problem.landing_nominal, tau_nom, *problem.offset_nominal])
+    w = np.array(
+        [weights.landing, weights.landing, weights.timing / tau_nom**2]
+        + [weights.offset, weights.offset]
+    )
+    a = np.array([[1.0, 0.0, -rel[0], 1.0, 0.0], [0.0, 1.0, -rel[1], 0.0, 1.0]])
+    wi = np.diag(1.0 / w)
+    lam = np.linalg.solve(a @ wi @ a.T, problem.zmp - a @ n)
+    return n + wi @ a.T @ lam
+
+
+def test_without_a_disturbance_the_answer_is_the_nominal_step():
+    problem = _problem()
+    sol = solve_step_timing(problem, WEIGHTS)
+    np.testing.assert_allclose(sol.landing, LANDING, atol=SOLVER_TOL)
+    np.testing.assert_allclose(sol.offset, OFFSET, atol=SOLVER_TOL)
+    assert sol.time_left == pytest.approx(T_NOM, abs=SOLVER_TOL)
+    _assert_dynamics(problem, sol)
+
+
+def test_with_the_timing_held_the_landing_takes_the_offset_weights_share_of_the_deviation():
+    """tau fixed: u + b = xi_end splits the deviation d as u - u_nom = d w_b / (w_u + w_b)."""
+    dcm = _nominal_dcm() + np.array([0.01, -0.004])
+    problem = _problem(dcm=dcm, time_left_min=T_NOM, time_left_max=T_NOM)
+    sol = solve_step_timing(problem, WEIGHTS)
+    end = STANCE + (dcm - STANCE) * math.exp(OMEGA * T_NOM)
+    d = end - (LANDING + OFFSET)
+    share = WEIGHTS.offset / (WEIGHTS.landing + WEIGHTS.offset)
+    np.testing.assert_allclose(sol.landing, LANDING + share * d, atol=SOLVER_TOL)
+    np.testing.assert_allclose(sol.offset, OFFSET + (1 - share) * d, atol=SOLVER_TOL)
+    assert sol.time_left == pytest.approx(T_NOM, abs=1e-12)
+
+
+@pytest.mark.parametrize("error", [[0.01, 0.0], [-0.008, 0.006], [0.004, -0.01]])
+def test_with_the_bounds_inactive_it_is_the_closed_form_of_the_equality_constrained_qp(error):
+    problem = _problem(dcm=_nominal_dcm() + np.array(error))
+    sol = solve_step_timing(problem, WEIGHTS)
+    x = _closed_form(problem, WEIGHTS)
+    # the bounds are indeed inactive there
+    assert np.all(np.abs(x[:2] - LANDING) < REACH) and 0.05 < math.log(x[2]) / OMEGA < 1.5
+    np.testing.assert_allclose(sol.landing, x[:2], atol=SOLVER_TOL)
+    assert sol.tau == pytest.approx(x[2], abs=SOLVER_TOL)
+    np.testing.assert_allclose(sol.offset, x[3:], atol=SOLVER_TOL)
+    assert sol.time_left != pytest.approx(T_NOM, abs=1e-3)  # the timing did take a share
+    _assert_dynamics(problem, sol)
+
+
+def test_a_deviation_within_the_margin_changes_nothing_but_the_offset():
+    dcm = _nominal_dcm() + np.array([0.004, -0.003]) * math.exp(-OMEGA * T_NOM)
+    problem = _problem(dcm=dcm, margin=0.005)
+    sol = solve_step_timing(problem, WEIGHTS)
+    np.testing.assert_allclose(sol.landing, LANDING, atol=1e-6)
+    assert sol.time_left == pytest.approx(T_NOM, abs=1e-6)
+    np.testing.assert_allclose(sol.offset, OFFSET + [0.004, -0.003], atol=1e-6)
+
+
+def test_beyond_the_margin_only_the_excess_is_shared():
+    """With the timing held, what exceeds the margin splits as without one."""
+    d = np.array([0.03, -0.02])
+    dcm = _nominal_dcm() + d * math.exp(-OMEGA * T_NOM)
+    margin = 0.01
+    problem = _problem(dcm=dcm, margin=margin, time_left_min=T_NOM, time_left_max=T_NOM)
+    sol = solve_step_timing(problem, WEIGHTS)
+    excess = d - np.sign(d) * margin
+    share = WEIGHTS.offset / (WEIGHTS.landing + WEIGHTS.offset)
+    np.testing.assert_allclose(sol.landing, LANDING + share * excess, atol=1e-6)
+
+
+def test_a_forward_push_beyond_a_short_reach_lands_on_its_bound_and_shortens_the_step():
+    reach = np.array([0.02, 0.02])
+    problem = _problem(
+        dcm=_nominal_dcm() + np.array([0.02, 0.0]),
+        landing_lower=LANDING - reach,
+        landing_upper=LANDING + reach,
+    )
+    free = solve_step_timing(replace(problem, landing_upper=LANDING + REACH), WEIGHTS)
+    assert free.landing[0] > LANDING[0] + reach[0]  # the bound is in the way
+    sol = solve_step_timing(problem, WEIGHTS)
+    assert sol.landing[0] == pytest.approx(LANDING[0] + reach[0], abs=SOLVER_TOL)
+    assert problem.time_left_min + 0.05 < sol.time_left < free.time_left < T_NOM - 0.02
+    _assert_dynamics(problem, sol)
+
+
+def test_a_push_beyond_reach_and_timing_ends_on_the_shortest_swing():
+    tight = np.array([0.01, 0.01])
+    problem = _problem(
+        dcm=_nominal_dcm() + np.array([0.3, 0.0]),
+        landing_lower=LANDING - tight,
+        landing_upper=LANDING + tight,
+        time_left_min=0.2,
+    )
+    sol = solve_step_timing(problem, WEIGHTS)
+    assert sol.time_left == pytest.approx(0.2, abs=SOLVER_TOL)
+    assert sol.landing[0] == pytest.approx(LANDING[0] + tight[0], abs=SOLVER_TOL)
+    _assert_dynamics(problem, sol)
+
+
+def test_the_swing_speed_bound_holds_and_binds():
+    """A slow swing foot cannot reach the far landing: it lands nearer, along the chord of T."""
+    problem = _problem(dcm=_nominal_dcm() + np.array([0.05, 0.0]), max_speed=0.3)
+    free = solve_step_timing(replace(problem, max_speed=math.inf), WEIGHTS)
+    sol = solve_step_timing(problem, WEIGHTS)
+    travel = 0.3 * problem.travel_fraction * problem.chord_time(sol.tau)
+    # the speed is bounded along x, y and the diagonals (an octagon)
+    h = math.sqrt(0.5)
+    octagon = np.array([[1.0, 0.0], [0.0, 1.0], [h, h], [h, -h]])
+    reach = np.max(np.abs(octagon @ (sol.landing - problem.swing_foot)))
+    assert reach == pytest.approx(travel, abs=SOLVER_TOL)  # on the bound
+    free_reach = np.max(np.abs(octagon @ (free.landing - problem.swing_foot)))
+    assert free_reach > 0.3 * problem.travel_fraction * free.time_left  # it did bind
+    _assert_dynamics(problem, sol)
+
+
+def test_the_speed_the_current_plan_asks_is_always_allowed():
+    far = LANDING + np.array([0.09, 0.0])
+    problem = _problem(
+        dcm=_nominal_dcm(),
+        max_speed=0.01,
+        current_landing=far,
+        current_time_left=T_NOM,
+        landing_lower=far - 0.001,
+        landing_upper=far + 0.001,
+    )
+    assert solve_step_timing(problem, WEIGHTS) is not None
+    assert solve_step_timing(replace(problem, current_landing=None), WEIGHTS) is None
+
+
+def test_the_interpolant_of_t_lies_below_t_within_omega_spacing_squared_over_8():
+    problem = _problem(time_left_min=0.05, time_left_max=1.95)
+    times = np.linspace(0.05, 1.95, 381)
+    chord = np.array([problem.chord_time(t) for t in np.exp(OMEGA * times)])
+    assert np.all(chord <= times + 1e-12)
+    assert np.max(times - chord) <= OMEGA * CHORD_SPACING**2 / 8
+    knots = np.linspace(0.05, 1.95, 20)  # 0.1 s apart: there it is exact
+    np.testing.assert_allclose([problem.chord_time(t) for t in np.exp(OMEGA * knots)], knots)
+
+
+# -- closed loop on the reduced model ---------------------------------------------------------
+TIMING = ["step_adjustment.enabled=true", "step_adjustment.timing=true"]
+PUSH_N = 1300.0  # forward at t = 2.5 s: above the step-adjustment record (1032 N on lipm)
+MAX_FOOT_STEP = 0.02  # [m] the swing foot reference moves less than this in one 5 ms tick
+
+
+def _run(sets):
+    import walker
+
+    return walker.run(walker.load_scenario("ten_steps", sets), backend="lipm")
+
+
+def _pushed(force_n):
+    return [f"pushes.0.force=[{force_n!r}, 0.0, 0.0]", "pushes.0.time=2.5"]
+
+
+def test_with_timing_on_and_no_push_the_walk_is_the_nominal_one_to_the_bit():
+    off = _run(TIMING[:1])
+    on = _run(TIMING)
+    assert on.log["retimings"].shape == (0, 3) and on.summary["step_adjustments"]["count"] == 0
+    assert set(on.log) - set(off.log) == {"retimings"}
+    for key, value in off.log.items():
+        np.testing.assert_array_equal(on.log[key], value, err_msg=key)
+
+
+def test_a_forward_push_shortens_the_step_the_plan_follows_and_the_robot_survives():
+    step_only = _run([*TIMING[:1], *_pushed(PUSH_N)])
+    assert step_only.fell  # step adjustment alone cannot catch it
+    r = _run([*TIMING, *_pushed(PUSH_N)])
+    assert r.status == "ok"
+    landed = r.log["landing_times"]
+    assert landed.size == 10 and landed[1] < 3.0 - 0.1  # step 2 touched down well before 3 s
+    retimed = r.log["retimings"]
+    assert 2 in retimed[:, 1] and np.all(retimed[:, 0] >= 2.5)
+    # each touch-down is where the last re-timing of its step put it
+    for step in np.unique(retimed[:, 1]).astype(int):
+        last = retimed[retimed[:, 1] == step][-1]
+        assert landed[step - 1] == pytest.approx(last[2], abs=1e-9)
+    # the later steps keep their nominal length, and the walk ends that much earlier
+    after = int(retimed[-1, 1])
+    np.testing.assert_allclose(np.diff(landed[after - 1 :]), 1.0, atol=1e-9)
+    assert r.summary["sim_time_s"] == pytest.approx(15.0 - (11.0 - landed[-1]), abs=1e-9)
+    # the swing foot and the phases follow the new timing: no jump in the foot reference, the
+    # phase advances at each touch-down
+    for foot in ("left_foot", "right_foot"):
+        assert np.max(np.abs(np.diff(r.log[foot], axis=0))) < MAX_FOOT_STEP
+    ticks = np.flatnonzero(np.diff(r.log["phase"])) + 1
+    np.testing.assert_allclose(r.log["time"][ticks][1:11], landed, atol=1e-9)
