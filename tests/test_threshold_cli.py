@@ -9,6 +9,9 @@ import sys
 
 import pytest
 
+from walker.push_map import ABLATIONS
+from walker.scenario import load_scenario
+
 WALKER = [sys.executable, "-m", "walker.cli"]
 FAST = ["--backend", "lipm", "--set", "gait.steps=4", "--resolution", "50"]  # ~10 runs of 7 s
 FIELDS = (
@@ -112,6 +115,20 @@ def test_bad_input_exits_two_names_the_option_and_writes_nothing(tmp_path, args,
     assert os.listdir(tmp_path) == []
 
 
+def test_the_map_has_a_timing_ablation_and_every_ablation_loads_whatever_timing_was_set():
+    assert list(ABLATIONS) == ["feed_forward", "lqg", "lqg_step", "lqg_step_timing"]
+    for user in ([], ["step_adjustment.enabled=true", "step_adjustment.timing=true"]):
+        loaded = {a: load_scenario("ten_steps", [*user, *o]) for a, (_, o) in ABLATIONS.items()}
+        assert [s.step_adjustment.timing for s in loaded.values()] == [False, False, False, True]
+        assert [s.step_adjustment.enabled for s in loaded.values()] == [False, False, True, True]
+
+
+def test_threshold_takes_timing_through_set_and_refuses_it_without_step_adjustment(tmp_path):
+    r = _walker(["threshold", *FAST, "--set", "step_adjustment.timing=true"], tmp_path)
+    assert r.returncode == 2 and "step_adjustment.timing" in r.stderr
+    assert os.listdir(tmp_path) == []
+
+
 def test_map_bad_input_exits_two_and_writes_nothing(tmp_path):
     r = _walker(["map", "--directions", "0", "--out", "m"], tmp_path)
     assert r.returncode == 2 and "--directions" in r.stderr
@@ -124,11 +141,12 @@ def test_map_writes_a_table_and_a_polar_plot_and_resumes_without_recomputing(tmp
     r = _walker(args, tmp_path)
     assert r.returncode == 0, r.stderr
     data = json.loads((tmp_path / "m" / "map.json").read_text())
-    assert len(data["cells"]) == 3 * 4 * 1
+    assert len(data["cells"]) == len(ABLATIONS) * 4 * 1
     assert (tmp_path / "m" / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     by = {(c["ablation"], c["direction_deg"]): c for c in data["cells"]}
     for d in (0.0, 90.0, 180.0, 270.0):
         assert by[("lqg_step", d)]["max_force_n"] >= by[("lqg", d)]["max_force_n"] > 0
+        assert by[("lqg_step_timing", d)]["step_timing"]
         assert by[("feed_forward", d)]["falls_without_push"]  # the unstable LIPM, open loop
     # Resumable: a cell removed is the only one recomputed; the others are kept as they were.
     kept = data["cells"][1:]

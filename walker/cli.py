@@ -23,7 +23,7 @@ EXIT_INTERRUPTED, EXIT_TERMINATED = 128 + signal.SIGINT, 128 + signal.SIGTERM  #
 # ``run_command(args) -> int``, and raises ScenarioError for bad input.
 _PLUGINS: dict[str, tuple[str, str]] = {
     "threshold": ("walker.threshold", "largest push survived, vs the LIPM bound"),
-    "map": ("walker.push_map", "push thresholds over direction and phase for three ablations"),
+    "map": ("walker.push_map", "push thresholds over direction and phase for four ablations"),
     "figures": ("walker.figures", "regenerate every figure of the paper (PNG + README index)"),
     "video": ("walker.video", "run a scenario and render it to an H.264 MP4 (offscreen)"),
     "envelope": ("walker.envelope_cli", "walk/fall map over the gait envelope (SD x DSD, SL x SW)"),

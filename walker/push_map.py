@@ -1,7 +1,8 @@
-"""Push-threshold maps: thresholds over push direction and push phase, for three ablations.
+"""Push-threshold maps: thresholds over push direction and push phase, for four ablations.
 
 The cells are (ablation, push phase, direction). Ablations: feed-forward only
-(``controller.feedback=false``), LQG with fixed footsteps, LQG with step adjustment. Push times
+(``controller.feedback=false``), LQG with fixed footsteps, LQG with step adjustment, LQG with step
+adjustment and step timing adaptation (``step_adjustment.timing=true``). Push times
 are spread over one step of the walk (``--step``, default step 2: the paper's push at t = 2.5 s
 is its middle): t = step SD + (i + 0.5) / phases SD.
 
@@ -46,15 +47,35 @@ __all__ = [
 ]
 
 # name -> (label, overrides applied after the user's --set)
+# (each sets step_adjustment.timing, so that a --set of it cannot make another ablation invalid)
 ABLATIONS: dict[str, tuple[str, tuple[str, ...]]] = {
     "feed_forward": (
         "feed-forward only",
-        ("controller.feedback=false", "step_adjustment.enabled=false"),
+        (
+            "controller.feedback=false",
+            "step_adjustment.enabled=false",
+            "step_adjustment.timing=false",
+        ),
     ),
-    "lqg": ("LQG", ("controller.feedback=true", "step_adjustment.enabled=false")),
+    "lqg": (
+        "LQG",
+        (
+            "controller.feedback=true",
+            "step_adjustment.enabled=false",
+            "step_adjustment.timing=false",
+        ),
+    ),
     "lqg_step": (
         "LQG + step adjustment",
-        ("controller.feedback=true", "step_adjustment.enabled=true"),
+        (
+            "controller.feedback=true",
+            "step_adjustment.enabled=true",
+            "step_adjustment.timing=false",
+        ),
+    ),
+    "lqg_step_timing": (
+        "LQG + step adjustment + timing",
+        ("controller.feedback=true", "step_adjustment.enabled=true", "step_adjustment.timing=true"),
     ),
 }
 MAP_FILE, PLOT_FILE = "map.json", "map.png"
@@ -285,8 +306,9 @@ def format_map(data: dict) -> str:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``walker map``."""
     p.description = (
-        "Push thresholds over direction and push phase for feed-forward only, LQG, and LQG + step "
-        "adjustment; writes DIR/map.json (resumable) and DIR/map.png."
+        "Push thresholds over direction and push phase for feed-forward only, LQG, LQG + step "
+        "adjustment and LQG + step adjustment + timing; writes DIR/map.json (resumable) and "
+        "DIR/map.png."
     )
     _add_common(p)
     p.add_argument("--directions", type=int, default=16, help="push directions (default 16)")

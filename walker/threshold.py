@@ -349,6 +349,7 @@ class ThresholdResult:
     jobs: int
     wall_time_s: float
     overrides: tuple[str, ...] = ()
+    step_timing: bool = False
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -521,6 +522,7 @@ def _result(
         jobs=jobs,
         wall_time_s=_time.perf_counter() - wall0,
         overrides=tuple(overrides),
+        step_timing=scenario.step_adjustment.timing,
     )
 
 
@@ -552,11 +554,12 @@ def _end_progress(progress: Progress | None) -> None:
 
 def format_threshold(r: ThresholdResult) -> str:
     """Human lines about a threshold."""
-    mode = (
-        "feed-forward only"
-        if not r.feedback
-        else ("LQG + step adjustment" if r.step_adjustment else "LQG, fixed footsteps")
-    )
+    if not r.feedback:
+        mode = "feed-forward only"
+    elif r.step_adjustment:
+        mode = "LQG + step adjustment" + (" + timing" if r.step_timing else "")
+    else:
+        mode = "LQG, fixed footsteps"
     head = (
         f"{r.scenario} on {r.backend} ({mode}): push {r.direction_deg:g} deg at "
         f"t = {r.push_time_s:g} s for {r.duration_s * 1000:g} ms"
