@@ -238,3 +238,17 @@ def test_an_oblique_step_bound_grows_the_polygon_by_the_reach_box_not_just_along
         a = push_bound(s, direction, 2.125, 0.01)
         expected = a.dcm_jump_m + a.step_reach_m * math.exp(-omega * a.time_left_s)
         assert a.dcm_jump_with_step_m == pytest.approx(expected, abs=1e-12)
+
+
+# -- the fourth ablation: step timing adaptation (lipm, not yet in the record) -----------------
+TIMING = ["step_adjustment.enabled=true", "step_adjustment.timing=true"]
+
+
+@pytest.mark.parametrize("direction", ["forward", "backward"])
+def test_step_timing_survives_the_push_that_step_adjustment_alone_falls_at(direction):
+    """lqg_step_timing >= lqg_step: it survives the lqg_step record's fall force on lipm."""
+    rec = _records("lipm")[(direction, "lqg_step")]
+    above = rec["max_force_n"] + rec["resolution_n"]  # lqg_step falls here (the bracket test)
+    timing = {**rec, "overrides": [*rec["overrides"], *TIMING]}
+    assert _survives(timing, rec["max_force_n"], "lipm")
+    assert _survives(timing, above, "lipm")
