@@ -23,6 +23,9 @@ step of reach r (``step_adjustment.max_offset``, a box in x and y) landing at th
 ``time_left`` after the push, adds ``r exp(-omega time_left)`` to the catchable jump (obliquely:
 the polygon grown by the reach box scaled by that factor). omega here is
 the real robot's, from ``robot.com_height`` (the physics), not the controller's assumed height.
+With step timing adaptation (``step_adjustment.timing``) the step may land earlier than planned,
+which shrinks exp(omega time_left): the one-step bound is the one of a step at the planned time,
+and a timing run can exceed it.
 """
 
 from __future__ import annotations
