@@ -15,7 +15,8 @@ chosen by a QP in u, tau and b = b_nom + delta + s:
 
 The offset may differ from its nominal by up to ``margin`` per plane at no cost (delta: what the
 ankle takes back after touch-down, the paper's compliance margin); beyond it the difference costs
-w_b like Khadiv's (b - b_nom)^2. With margin 0 that is exactly Khadiv's cost.
+w_b like Khadiv's (b - b_nom)^2. With margin 0 it is Khadiv's cost, with his tau weight read as
+w_tau / tau_nom^2.
 
 The timing term is scaled by tau_nom: a change of the landing time by dT costs about
 w_tau (omega dT)^2 however much of the step is left (tau itself is exp(omega T), which spans a
@@ -23,8 +24,9 @@ factor of 23 over a 1 s step). The speed constraint keeps the mean horizontal sp
 foot, from where it is (f) to the landing, within ``max_speed`` over the fraction ``h`` of the time
 left in which the re-planned swing spline travels; T is concave in tau, so a piecewise-linear
 interpolant of T(tau) = ln(tau) / omega (the minimum of its chords), which lies below it, keeps the
-constraint linear and on the safe side. The speed allowed is never less than what the current plan already asks
-(``current_landing``, ``current_tau``), so the step being walked is always a feasible answer.
+constraint linear and on the safe side. The speed allowed is never less than what the current
+plan already asks (``current_landing``, ``current_time_left``), so the step being walked stays a
+feasible answer.
 
 Solved with qpsolvers' daqp backend (a dual active-set solver for small dense QPs).
 """
