@@ -240,15 +240,21 @@ def test_an_oblique_step_bound_grows_the_polygon_by_the_reach_box_not_just_along
         assert a.dcm_jump_with_step_m == pytest.approx(expected, abs=1e-12)
 
 
-# -- the fourth ablation: step timing adaptation (lipm, not yet in the record) -----------------
+# -- the fourth ablation: step timing adaptation (not yet in the record) ----------------------
 TIMING = ["step_adjustment.enabled=true", "step_adjustment.timing=true"]
+STEP_RECORDS = [
+    (b, d) for b in RECORD["thresholds"] for d in ("forward", "backward")
+]  # the lqg_step records
 
 
-@pytest.mark.parametrize("direction", ["forward", "backward"])
-def test_step_timing_survives_the_push_that_step_adjustment_alone_falls_at(direction):
-    """lqg_step_timing >= lqg_step: it survives the lqg_step record's fall force on lipm."""
-    rec = _records("lipm")[(direction, "lqg_step")]
+@pytest.mark.parametrize(
+    "item", _slow_on_the_full_body(STEP_RECORDS), ids=lambda i: f"{i[0]}-{i[1]}"
+)
+def test_step_timing_survives_the_push_that_step_adjustment_alone_falls_at(item):
+    """lqg_step_timing >= lqg_step: it survives the lqg_step record's fall force."""
+    backend, direction = item
+    rec = _records(backend)[(direction, "lqg_step")]
     above = rec["max_force_n"] + rec["resolution_n"]  # lqg_step falls here (the bracket test)
     timing = {**rec, "overrides": [*rec["overrides"], *TIMING]}
-    assert _survives(timing, rec["max_force_n"], "lipm")
-    assert _survives(timing, above, "lipm")
+    assert _survives(timing, rec["max_force_n"], backend)
+    assert _survives(timing, above, backend)
