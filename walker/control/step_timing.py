@@ -37,7 +37,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import qpsolvers
 from numpy.typing import NDArray
 
 __all__ = [
@@ -145,6 +144,9 @@ def solve_step_timing(
     problem: StepTimingProblem, weights: StepTimingWeights = StepTimingWeights()
 ) -> StepTimingSolution | None:
     """Solve the step-timing QP; None when it has no solution (the caller keeps its plan)."""
+    # imported here: qpsolvers takes most of a second to import, which only timing runs need
+    import qpsolvers
+
     pr = problem
     w = pr.omega
     if not (0.0 < pr.time_left_min <= pr.time_left_max):
