@@ -75,7 +75,8 @@ def test_compute_map_reports_every_cell_resumed_ones_included_and_none_running_a
     settings = dict(directions=2, phases=1, backend="lipm", resolution=50.0)
     seen: list[MapProgress] = []
     compute_map("ten_steps", tmp_path, **settings, progress=seen.append)
-    assert [p.done for p in seen] == list(range(7)) and {p.total for p in seen} == {6}
+    cells = 2 * len(push_map.ABLATIONS)  # two directions, one phase
+    assert [p.done for p in seen] == list(range(cells + 1)) and {p.total for p in seen} == {cells}
     assert seen[0].current == "feed_forward 0 deg t = 2.5 s"
     assert seen[-1].current is None
     # Resumed: the cells already in map.json count as done from the first report on.
@@ -83,5 +84,5 @@ def test_compute_map_reports_every_cell_resumed_ones_included_and_none_running_a
     (tmp_path / "map.json").write_text(json.dumps({**data, "cells": data["cells"][:4]}))
     seen.clear()
     compute_map("ten_steps", tmp_path, **settings, progress=seen.append)
-    assert [p.done for p in seen] == [4, 5, 6]
+    assert [p.done for p in seen] == list(range(4, cells + 1))
     assert seen[0].current == "lqg_step 0 deg t = 2.5 s"

@@ -1,4 +1,4 @@
-"""``walker map``: push thresholds over direction and phase for three ablations, table and plot.
+"""``walker map``: push thresholds over direction and phase for four ablations, table and plot.
 
 The concept (the cells, the resumable ``map.json``, the polar plot) lives in ``walker.push.map``;
 this module parses the arguments and prints.
@@ -69,8 +69,9 @@ def format_map(data: dict) -> str:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``walker map``."""
     p.description = (
-        "Push thresholds over direction and push phase for feed-forward only, LQG, and LQG + step "
-        "adjustment; writes DIR/map.json (resumable) and DIR/map.png."
+        "Push thresholds over direction and push phase for feed-forward only, LQG, LQG + step "
+        "adjustment and LQG + step adjustment + timing; writes DIR/map.json (resumable) and "
+        "DIR/map.png."
     )
     add_push_arguments(p)
     p.add_argument("--directions", type=int, default=16, help="push directions (default 16)")

@@ -47,11 +47,12 @@ def _show_search(bar: tqdm) -> Progress:
 
 def format_threshold(r: ThresholdResult) -> str:
     """Human lines about a threshold."""
-    mode = (
-        "feed-forward only"
-        if not r.feedback
-        else ("LQG + step adjustment" if r.step_adjustment else "LQG, fixed footsteps")
-    )
+    if not r.feedback:
+        mode = "feed-forward only"
+    elif r.step_adjustment:
+        mode = "LQG + step adjustment" + (" + timing" if r.step_timing else "")
+    else:
+        mode = "LQG, fixed footsteps"
     head = (
         f"{r.scenario} on {r.backend} ({mode}): push {r.direction_deg:g} deg at "
         f"t = {r.push_time_s:g} s for {r.duration_s * 1000:g} ms"

@@ -180,6 +180,7 @@ class ThresholdResult:
     jobs: int
     wall_time_s: float
     overrides: tuple[str, ...] = ()
+    step_timing: bool = False
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -333,4 +334,5 @@ def _result(
         jobs=jobs,
         wall_time_s=_time.perf_counter() - wall0,
         overrides=tuple(overrides),
+        step_timing=scenario.step_adjustment.timing,
     )
