@@ -1,8 +1,11 @@
+import math
+
 import numpy as np
 import pytest
 
 from walker.control.lipm import omega_for_height
 from walker.planning import ReferencePlanner, plan_footsteps
+from walker.planning.swing import HORIZONTAL_FRACTION, swing_yaw
 
 OMEGA = omega_for_height(1.0)
 DT = 0.005
@@ -107,3 +110,45 @@ def test_re_plans_that_reuse_remembered_swings_and_responses_match_a_fresh_plann
         b = _planner().plan(fs, first, first + 3, com_start=np.array([0.01 * first, 0.0]))
         for name in ("zmp", "com", "dcm", "left_foot", "right_foot", "left_foot_velocity"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+# -- the swing foot's heading ----------------------------------------------------------------
+def test_the_swing_heading_moves_smoothly_with_zero_rate_at_lift_off_and_when_it_points_home():
+    t_lift, t_land, yaw0, yaw1 = 1.0, 1.8, 0.1, 0.6
+    t_over = t_lift + HORIZONTAL_FRACTION * (t_land - t_lift)  # the swing is over its landing
+    yaw, rate = swing_yaw(np.array([t_lift, t_over, t_land]), t_lift, t_land, yaw0, yaw1)
+    np.testing.assert_allclose(yaw, [yaw0, yaw1, yaw1], atol=1e-15)
+    np.testing.assert_allclose(rate, 0.0, atol=1e-15)
+    # the smooth step 3 s^2 - 2 s^3: half-way at the middle, the peak rate 1.5 (yaw1 - yaw0) / T
+    mid = 0.5 * (t_lift + t_over)
+    yaw, rate = swing_yaw(np.array([mid]), t_lift, t_land, yaw0, yaw1)
+    assert yaw[0] == pytest.approx(0.5 * (yaw0 + yaw1), abs=1e-15)
+    assert rate[0] == pytest.approx(1.5 * (yaw1 - yaw0) / (t_over - t_lift), rel=1e-12)
+    t = np.linspace(t_lift, t_land, 500)
+    yaw, rate = swing_yaw(t, t_lift, t_land, yaw0, yaw1)
+    assert np.all(np.diff(yaw) >= 0.0)  # monotonic: no overshoot
+    # the rate is the derivative of the heading (central differences)
+    np.testing.assert_allclose(np.gradient(yaw, t)[1:-1], rate[1:-1], atol=2e-2)
+
+
+def test_a_turning_plan_turns_each_swing_sole_from_its_last_heading_to_its_landing_one():
+    theta = math.radians(15.0)
+    fs = plan_footsteps(5, 0.0, 0.0, 0.15, turn=theta)
+    plan = _planner().plan(fs)
+    tpp = int(round(1.0 / DT))
+    for k in range(1, fs.steps + 1):
+        side = fs.swing_side[k - 1]
+        swing = plan.left_yaw if side == 1 else plan.right_yaw
+        stance = plan.right_yaw if side == 1 else plan.left_yaw
+        rows = slice(k * tpp, (k + 1) * tpp)
+        assert swing[k * tpp] == fs.yaw_at_phase_start(k, side)  # lift-off
+        assert swing[(k + 1) * tpp - 1] == fs.landing_yaws[k - 1]  # down, and then stays
+        np.testing.assert_array_equal(stance[rows], fs.yaw_at_phase_start(k, -side))
+        # zero rate at both ends: the first and last changes are O(dt^2) of the turn
+        change = np.abs(np.diff(swing[rows]))
+        turn = abs(fs.landing_yaws[k - 1] - fs.yaw_at_phase_start(k, side))
+        if turn:
+            assert change[0] < 1e-3 * turn and change[-1] == 0.0
+    np.testing.assert_allclose(plan.heading, 0.5 * (plan.left_yaw + plan.right_yaw))
+    assert plan.heading[-1] == pytest.approx(fs.final_heading(), abs=1e-15)
+    assert plan.heading[-1] == pytest.approx(4 * theta, abs=1e-12)

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from walker.planning.com import ComPhase, solve_com_phase
 from walker.planning.dcm import dcm_from_com
 from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
-from walker.planning.swing import swing_trajectory
+from walker.planning.swing import swing_trajectory, swing_yaw
 from walker.planning.zmp import zmp_segments
 
 __all__ = ["ReferencePlanner", "Plan", "SwingState", "COM_BOUNDARY_MODES"]
@@ -107,7 +107,18 @@ class Plan:
     right_foot_velocity: NDArray[np.float64]
     swing_side: NDArray[np.int64]  # LEFT, RIGHT, or 0 when both feet are on the ground
     boundaries: NDArray[np.float64]  # COM at the start of each phase and at the end, (n+1, 2)
+    left_yaw: NDArray[np.float64]  # sole heading [rad], (n,)
+    right_yaw: NDArray[np.float64]
     com_phases: list[ComPhase] = field(repr=False, default_factory=list)
+
+    @property
+    def heading(self) -> NDArray[np.float64]:
+        """The base heading the plan asks for: the mean of the two soles' headings [rad], (n,).
+
+        The headings are unwrapped, so this is their mean the short way round; each hip then
+        turns through half the angle between the feet.
+        """
+        return 0.5 * (self.left_yaw + self.right_yaw)
 
     @property
     def last_tick(self) -> int:
@@ -285,6 +296,8 @@ class ReferencePlanner:
         left_vel = np.zeros((n_ticks, 3))
         right_vel = np.zeros((n_ticks, 3))
         swing_side = np.zeros(n_ticks, dtype=np.int64)
+        left_yaw = np.zeros(n_ticks)
+        right_yaw = np.zeros(n_ticks)
         com_phases = []
         for k in range(first, last + 1):
             t0 = self.phase_start_time(k)
@@ -296,6 +309,8 @@ class ReferencePlanner:
             zmp[rows], com[rows], vel[rows] = ph.evaluate(time[rows])
             left[rows, :2] = footsteps.foot_at_phase_start(k, LEFT)
             right[rows, :2] = footsteps.foot_at_phase_start(k, RIGHT)
+            left_yaw[rows] = footsteps.yaw_at_phase_start(k, LEFT)
+            right_yaw[rows] = footsteps.yaw_at_phase_start(k, RIGHT)
             if 1 <= k <= footsteps.steps:
                 self._swing(
                     footsteps,
@@ -307,6 +322,7 @@ class ReferencePlanner:
                     swing_side,
                     swing_start if k == first else None,
                 )
+                self._swing_yaw(footsteps, k, time[rows], rows, (left_yaw, right_yaw))
         if last == final and self.settle_ticks:
             rows = slice((last - first + 1) * tpp, n_ticks)
             p = footsteps.support(final)
@@ -316,6 +332,8 @@ class ReferencePlanner:
             vel[rows] = -self.omega * (b[-1] - p) * decay
             left[rows, :2] = footsteps.foot_at_phase_start(final, LEFT)
             right[rows, :2] = footsteps.foot_at_phase_start(final, RIGHT)
+            left_yaw[rows] = footsteps.yaw_at_phase_start(final, LEFT)
+            right_yaw[rows] = footsteps.yaw_at_phase_start(final, RIGHT)
         dcm = dcm_from_com(com, vel, self.omega)
         return Plan(
             self.dt,
@@ -335,6 +353,8 @@ class ReferencePlanner:
             right_vel,
             swing_side,
             b,
+            left_yaw,
+            right_yaw,
             com_phases,
         )
 
@@ -363,3 +383,14 @@ class ReferencePlanner:
         target[idx[~airborne], :2] = land
         target[idx[~airborne], 2] = 0.0
         swing_side[idx[airborne]] = side
+
+    def _swing_yaw(self, footsteps, k, time, rows, yaws) -> None:
+        """The swing foot's heading in phase ``k``: from its lift-off heading to its landing one."""
+        side = int(footsteps.swing_side[k - 1])
+        start = footsteps.yaw_at_phase_start(k, side)
+        land = float(footsteps.landing_yaws[k - 1])
+        if start == land:
+            return  # already filled with the lift-off heading
+        t0 = self.phase_start_time(k)
+        yaw, _ = swing_yaw(time, t0, t0 + self.single_support_duration, start, land)
+        yaws[0 if side == LEFT else 1][rows] = yaw

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
-__all__ = ["swing_trajectory", "HORIZONTAL_FRACTION"]
+__all__ = ["swing_trajectory", "swing_yaw", "HORIZONTAL_FRACTION"]
 
 HORIZONTAL_FRACTION = 0.8  # of the swing: the foot is over its landing point by then
 
@@ -52,3 +52,30 @@ def swing_trajectory(
     pos[:, 2] = vertical(t)
     vel[:, 2] = vertical(t, 1)
     return pos, vel
+
+
+def swing_yaw(
+    t: NDArray[np.float64],
+    t_liftoff: float,
+    t_land: float,
+    yaw_liftoff: float,
+    yaw_land: float,
+    horizontal_fraction: float = HORIZONTAL_FRACTION,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Swing-foot heading and its rate at times ``t`` [rad, rad/s], each shape (len(t),).
+
+    The heading moves from ``yaw_liftoff`` at ``t_liftoff`` to ``yaw_land`` with the smooth
+    step h(s) = 3 s^2 - 2 s^3 of s = (t - t_liftoff) / (t_over - t_liftoff), reached at the
+    same ``t_over`` as the horizontal path of a swing that has not been re-planned (``horizontal
+    _fraction`` of the way to ``t_land``): the rate is zero at lift-off and once the foot points
+    where it lands, and the foot comes down already turned. A re-planned swing moves its landing
+    point, never its heading, so the heading depends on the phase alone.
+    """
+    t = np.asarray(t, dtype=float)
+    t_over = t_liftoff + horizontal_fraction * (t_land - t_liftoff)
+    span = max(t_over - t_liftoff, 1e-12)
+    s = np.clip((t - t_liftoff) / span, 0.0, 1.0)
+    turn = yaw_land - yaw_liftoff
+    yaw = np.where(s < 1.0, yaw_liftoff + turn * (s * s * (3.0 - 2.0 * s)), yaw_land)
+    rate = turn * 6.0 * s * (1.0 - s) / span
+    return yaw, rate
