@@ -32,7 +32,9 @@ from walker.scenario import (
     MAX_STEPS,
     MIN_KNEE_BEND,
     ROBOT_MODEL_PATH,
+    Footstep,
     _robot_body_names,
+    hip_yaw_limit,
     leg_geometry,
     load_scenario,
 )
@@ -152,7 +154,9 @@ def unknown_keys_and_tables(draw: st.DrawFn) -> BadInput:
     section = draw(st.sampled_from(sorted(_SECTIONS)))
     known = {f.name for f in fields(_SECTIONS[section])}
     key = draw(IDENTIFIER.filter(lambda k: k not in known))
-    top = draw(IDENTIFIER.filter(lambda k: k not in {*_SECTIONS, "description", "pushes"}))
+    top = draw(
+        IDENTIFIER.filter(lambda k: k not in {*_SECTIONS, "description", "pushes", "footsteps"})
+    )
     kind = draw(st.sampled_from(["key", "subtable", "top_table", "top_key", "set"]))
     if kind == "key":
         return BadInput(f"{section}.{key}", toml=f"[{section}]\n{key} = 1\n")
@@ -279,6 +283,86 @@ def unreachable_gaits(draw: st.DrawFn) -> BadInput:
     return _gait_case("gait.step_length", gait, {}, draw(st.booleans()))
 
 
+# -- turning gaits and footstep lists ---------------------------------------------------------
+LIST_WIDTH = 0.15  # [m] the initial stance of the generated footstep lists
+FOOTSTEP_SPECS = [(f.name, typing.get_type_hints(Footstep)[f.name], dict(f.metadata))
+                  for f in fields(Footstep)]  # fmt: skip
+
+
+def _footstep_file(steps: list[dict[str, object]], gait: str = "") -> str:
+    text = f"[gait]\nstep_width = {LIST_WIDTH}\n{gait}"
+    for step in steps:
+        text += "[[footsteps]]\n" + "".join(f"{k} = {_toml(v)}\n" for k, v in step.items())
+    return text
+
+
+FIRST = {"x": 0.1, "y": 0.075, "yaw": 0.0}  # a left step the robot can take
+
+
+@st.composite
+def bad_footstep_values(draw: st.DrawFn) -> BadInput:
+    """A footstep field of the wrong type, not finite or out of range, or x or y left out."""
+    index = draw(st.integers(0, 2))
+    steps = [dict(FIRST), {"x": 0.2, "y": -0.075, "yaw": 0.0}, {"x": 0.3, "y": 0.075}][: index + 1]
+    key, typ, meta = draw(st.sampled_from(FOOTSTEP_SPECS))
+    if key in ("x", "y") and draw(st.booleans()):
+        del steps[index][key]
+    else:
+        steps[index][key] = draw(_bad_value(typ, meta))
+    return BadInput(f"footsteps.{index}.{key}", toml=_footstep_file(steps))
+
+
+@st.composite
+def footsteps_with_generated_steps(draw: st.DrawFn) -> BadInput:
+    """A footstep list and a gait field that generates steps (valid on its own): both given."""
+    key, value = draw(st.sampled_from([
+        ("steps", st.integers(1, 20)), ("step_length", _floats(-0.3, 0.3)),
+        ("step_lateral", _floats(-0.15, 0.15)), ("turn", _floats(-30.0, 30.0)),
+    ]))  # fmt: skip
+    given = draw(value)
+    if draw(st.booleans()):
+        return BadInput(f"gait.{key}", toml=_footstep_file([FIRST], f"{key} = {_toml(given)}\n"))
+    # the base scenario gives gait.steps; a list set on the command line meets it
+    sets = tuple(f"footsteps.0.{k}={_toml(v)}" for k, v in FIRST.items())
+    return BadInput("gait.steps", sets=sets)
+
+
+@st.composite
+def footsteps_the_robot_cannot_take(draw: st.DrawFn) -> BadInput:
+    """Beyond the leg's reach, through the other foot, or turned beyond the hips' yaw range."""
+    kind = draw(st.sampled_from(["far_ahead", "far_aside", "crossing", "heading"]))
+    yaw = draw(_floats(-15.0, 15.0))
+    if kind == "far_ahead":  # the left foot 0.5 m or more ahead: dx >= 0.25 m from the pelvis
+        step = {"x": draw(_floats(0.5, 5.0)) * draw(st.sampled_from([-1.0, 1.0])), "y": 0.075}
+        return BadInput("footsteps.0.x", toml=_footstep_file([{**step, "yaw": yaw}]))
+    if kind == "far_aside":  # 0.6 m or more from the right foot sideways
+        step = {"x": draw(_floats(-0.05, 0.05)), "y": draw(_floats(0.6, 5.0)), "yaw": yaw}
+        return BadInput("footsteps.0.y", toml=_footstep_file([step]))
+    if kind == "crossing":  # the right foot lands left of the left one
+        step = {"x": draw(_floats(0.0, 0.3)), "y": draw(_floats(0.08, 0.4)), "yaw": yaw}
+        return BadInput("footsteps.1.y", toml=_footstep_file([FIRST, step]))
+    limit = math.degrees(hip_yaw_limit(ROBOT_MODEL_PATH) or 0.0)  # 34.4 deg
+    turn = draw(_floats(limit + 0.1, 179.0)) * draw(st.sampled_from([-1.0, 1.0]))
+    second = {"x": 0.2, "y": -0.075, "yaw": yaw + turn}
+    return BadInput("footsteps.1.yaw", toml=_footstep_file([{**FIRST, "yaw": yaw}, second]))
+
+
+@st.composite
+def turns_the_robot_cannot_make(draw: st.DrawFn) -> BadInput:
+    """gait.turn beyond the hips' yaw range, or too sharp for feet 0.095-0.1 m apart."""
+    sign = draw(st.sampled_from([-1.0, 1.0]))
+    limit = math.degrees(hip_yaw_limit(ROBOT_MODEL_PATH) or 0.0)
+    if draw(st.booleans()):
+        gait = {"turn": sign * draw(_floats(limit + 0.1, 90.0)), "step_width": 0.2}
+    else:  # the soles 0-5 mm apart: a 10 deg turn already swings one into the other
+        gait = {
+            "turn": sign * draw(_floats(10.0, limit - 0.1)),
+            "step_width": draw(_floats(0.095, 0.1)),
+            "step_length": draw(_floats(0.0, 0.3)),
+        }
+    return _gait_case("gait.turn", gait, {}, draw(st.booleans()))
+
+
 @st.composite
 def unreadable_files(draw: st.DrawFn) -> BadInput:
     """Non-UTF-8 bytes, broken TOML, a directory, a missing file."""
@@ -403,6 +487,40 @@ def test_the_reach_comes_from_the_model_so_the_same_step_passes_on_biped_xml(
     assert _reaches_the_run(long_step, None, tmp_path / "a")
     assert _reaches_the_run(["gait.step_length=0.1"], straight_knee_model, tmp_path / "b")
     assert not _reaches_the_run(long_step, straight_knee_model, tmp_path / "c")
+
+
+@SETTINGS
+@given(bad_footstep_values())
+def test_a_footstep_field_of_the_wrong_type_out_of_range_or_missing_exits_two_naming_it(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(footsteps_with_generated_steps())
+def test_a_footstep_list_with_gait_steps_exits_two_naming_the_gait_field(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(footsteps_the_robot_cannot_take())
+def test_a_footstep_out_of_reach_through_the_other_or_turned_too_far_exits_two_naming_it(case):
+    _assert_refused(case)
+
+
+@SETTINGS
+@given(turns_the_robot_cannot_make())
+def test_a_turn_beyond_the_hips_or_too_sharp_for_the_step_exits_two_naming_turn(case):
+    _assert_refused(case)
+
+
+def test_the_footstep_refusals_are_not_vacuous(tmp_path):
+    """The list the refusals start from reaches the run."""
+    path = tmp_path / "ok.toml"
+    path.write_text(_footstep_file([FIRST, {"x": 0.2, "y": -0.075, "yaw": 10.0}]))
+    simulate = mock.patch("walker.runner.run", side_effect=KeyboardInterrupt)
+    with simulate as run, contextlib.redirect_stderr(io.StringIO()):
+        rc = main(["run", str(path), "--backend", "lipm", "--out", str(tmp_path / "o")])
+    assert run.call_count == 1 and rc == 130
 
 
 @SETTINGS

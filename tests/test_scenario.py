@@ -1,5 +1,6 @@
 import math
 
+import numpy as np
 import pytest
 
 from walker import ScenarioError, bundled_scenarios, load_scenario
@@ -9,6 +10,7 @@ from walker.scenario import (
     Gait,
     Scenario,
     _check,
+    hip_yaw_limit,
     leg_geometry,
     parse_override,
     worst_leg_extension,
@@ -21,6 +23,7 @@ BIPED_HIP_LATERAL = 0.05  # [m]
 BIPED_THIGH = BIPED_SHANK = 0.45  # [m]
 BIPED_ANKLE_HEIGHT = 0.06  # [m]
 FOOT_WIDTH = 0.095  # [m]
+BIPED_HIP_YAW_RANGE = 0.6  # [rad] left_hip_yaw / right_hip_yaw range="-0.6 0.6"
 EXACT = 1e-12  # [m] float rounding in a hand-computed length
 
 PAPER_SCENARIOS = {
@@ -170,3 +173,100 @@ def test_the_corner_of_the_gait_envelope_loads_and_stretches_the_leg_to_0_8785_m
     assert leg is not None
     assert worst_leg_extension(s.gait, leg) == pytest.approx(hand, abs=EXACT)
     assert hand == pytest.approx(0.8785, abs=5e-5) and hand < leg.reach
+
+
+# -- turning gaits and footstep lists ---------------------------------------------------------
+TURN_SCENARIOS = ("turn_in_place_90", "circle", "footstep_list")
+
+
+def test_the_turning_scenarios_load_and_end_where_their_names_say():
+    assert set(TURN_SCENARIOS) <= set(bundled_scenarios())
+    headings = {"turn_in_place_90": 90.0, "circle": 360.0, "footstep_list": 0.0}
+    for name in TURN_SCENARIOS:
+        plan = load_scenario(name).footstep_plan()
+        assert math.degrees(plan.final_heading()) == pytest.approx(headings[name], abs=1e-9)
+    circle = load_scenario("circle")
+    assert circle.gait.steps == 21  # 20 turning steps and the closing one
+    listed = load_scenario("footstep_list")
+    assert listed.gait.steps == len(listed.footsteps) == listed.footstep_plan().steps
+    yaws = [f.yaw for f in listed.footsteps]
+    assert max(yaws) > 0 and yaws[-1] == 0.0  # it turns left, then back right
+
+
+def test_the_hips_yaw_range_is_read_from_the_robot_model_file():
+    assert hip_yaw_limit(ROBOT_MODEL_PATH) == pytest.approx(BIPED_HIP_YAW_RANGE, abs=EXACT)
+
+
+def test_a_turn_beyond_the_hips_yaw_range_is_refused_naming_gait_turn():
+    limit = math.degrees(BIPED_HIP_YAW_RANGE)  # 34.4 deg
+    load_scenario("turn_in_place_90", {"gait.turn": 30.0, "gait.step_width": 0.2})
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("turn_in_place_90", {"gait.turn": limit + 0.1, "gait.step_width": 0.2})
+    msg = str(info.value)
+    assert "field 'gait.turn'" in msg and "hips' yaw range" in msg
+    assert f"|turn| <= {limit:.1f} deg" in msg
+
+
+def test_a_turn_too_sharp_for_the_step_is_refused_with_the_sharpest_one_allowed():
+    # SW 0.1 m leaves 5 mm between the 0.095 m soles: the outer foot's chord cuts the inner sole
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("circle", {"gait.step_width": 0.1})
+    msg = str(info.value)
+    assert "field 'gait.turn'" in msg and "turn too sharp for the step" in msg
+    assert "feet would collide" in msg and "stance foot's frame" in msg
+    allowed = float(msg.split("allowed: |turn| <= ")[1].split(" deg")[0])
+    assert 0 < allowed < 18.0
+    # the bound is tight to its rounding: allowed passes, allowed + 0.1 deg does not
+    load_scenario("circle", {"gait.step_width": 0.1, "gait.turn": allowed - 0.05})
+    with pytest.raises(ScenarioError, match="field 'gait.turn'"):
+        load_scenario("circle", {"gait.step_width": 0.1, "gait.turn": allowed + 0.1})
+
+
+def _listed(tmp_path, steps, gait=""):
+    text = "[gait]\nstep_width = 0.15\n" + gait
+    for x, y, yaw in steps:
+        text += f"[[footsteps]]\nx = {x!r}\ny = {y!r}\nyaw = {yaw!r}\n"
+    path = tmp_path / "listed.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_footstep_list_replaces_the_generated_steps(tmp_path):
+    s = load_scenario(_listed(tmp_path, [(0.1, 0.075, 10.0), (0.2, -0.075, 20.0)]))
+    assert s.gait.steps == 2 and s.walk_time == 4 * s.gait.step_duration
+    plan = s.footstep_plan()
+    np.testing.assert_allclose(plan.landings, [[0.1, 0.075], [0.2, -0.075]])
+    np.testing.assert_allclose(np.degrees(plan.landing_yaws), [10.0, 20.0])
+    for key, value in (("steps", 1), ("step_length", 0.1), ("step_lateral", 0.0), ("turn", 5.0)):
+        with pytest.raises(ScenarioError) as info:  # valid values, but the list gives the steps
+            load_scenario(_listed(tmp_path, [(0.1, 0.075, 0.0)], f"{key} = {value}\n"))
+        assert f"field 'gait.{key}'" in str(info.value) and "[[footsteps]]" in str(info.value)
+    with pytest.raises(ScenarioError, match="field 'gait.steps'"):
+        load_scenario("footstep_list", ["gait.steps=3"])
+
+
+@pytest.mark.parametrize(
+    ("steps", "field", "words"),
+    [
+        # 0.6 m ahead of the right foot: dx 0.3 m from the pelvis, beyond the 0.893 m reach
+        ([(0.6, 0.075, 0.0)], "footsteps.0.x", "beyond the leg's reach"),
+        # the right foot lands left of the left foot: through it
+        ([(0.1, 0.075, 0.0), (0.3, 0.2, 0.0)], "footsteps.1.y", "placed through the other one"),
+        # beside the right foot but 0.06 m from its centre: the 0.095 m soles overlap
+        ([(0.0, -0.015, 0.0)], "footsteps.0.y", "feet would collide"),
+        # a second step turning 40 deg from the first one's heading
+        ([(0.1, 0.075, 0.0), (0.2, -0.075, 40.0)], "footsteps.1.yaw", "hips' yaw range"),
+    ],
+)
+def test_a_footstep_the_robot_cannot_take_is_refused_naming_it(tmp_path, steps, field, words):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(_listed(tmp_path, steps))
+    msg = str(info.value)
+    assert f"field '{field}'" in msg and words in msg, msg
+
+
+def test_a_footstep_without_x_or_y_is_refused_naming_it(tmp_path):
+    path = tmp_path / "missing.toml"
+    path.write_text("[[footsteps]]\nx = 0.1\ny = 0.05\n[[footsteps]]\ny = -0.05\n")
+    with pytest.raises(ScenarioError, match="field 'footsteps.1.x': missing"):
+        load_scenario(path)

@@ -23,6 +23,7 @@ __all__ = [
     "Controller",
     "Noise",
     "Push",
+    "Footstep",
     "StepAdjustment",
     "Simulation",
     "Scenario",
@@ -35,10 +36,14 @@ __all__ = [
     "LegGeometry",
     "leg_geometry",
     "worst_leg_extension",
+    "hip_yaw_limit",
+    "MAX_TURN_DEG",
 ]
 
 MAX_STEP_LENGTH = 0.3  # [m] field range of gait.step_length (the reach is checked on the model)
 MAX_STEPS = 1000
+MAX_TURN_DEG = 90.0  # [deg] field range of gait.turn (the hip's yaw range is checked on the model)
+MAX_FOOTSTEP_COORDINATE = 1000.0  # [m] field range of footsteps.K.x / .y
 # [rad] knee flexion every double-support stance must leave: a straight knee makes the leg IK
 # singular (the robot stands at home with 0.6 rad)
 MIN_KNEE_BEND = 0.25
@@ -68,6 +73,12 @@ class Gait:
     double_support_duration: float = _f(0.0, 0.0, 5.0, doc="DSD [s]")
     swing_height: float = _f(0.05, 0.0, 0.15, doc="swing-foot apex [m]")
     first_swing: str = _f("auto", choices=("auto", "left", "right"), doc="first foot to swing")
+    turn: float = _f(
+        0.0,
+        -MAX_TURN_DEG,
+        MAX_TURN_DEG,
+        doc="heading change per step [deg], counter-clockwise; with step_length 0: in place",
+    )
 
     @property
     def single_support_duration(self) -> float:
@@ -150,6 +161,18 @@ class Push:
 
 
 @dataclass(frozen=True)
+class Footstep:
+    """One landing of an explicit footstep list: the sole centre and heading, world frame."""
+
+    x: float = _f(0.0, -MAX_FOOTSTEP_COORDINATE, MAX_FOOTSTEP_COORDINATE, doc="sole centre x [m]")
+    y: float = _f(0.0, -MAX_FOOTSTEP_COORDINATE, MAX_FOOTSTEP_COORDINATE, doc="sole centre y [m]")
+    yaw: float = _f(0.0, -360.0, 360.0, doc="heading [deg], counter-clockwise from +x")
+
+
+_FOOTSTEP_REQUIRED = ("x", "y")
+
+
+@dataclass(frozen=True)
 class StepAdjustment:
     """Online footstep adjustment (eq. 11 + compliance margin and slope)."""
 
@@ -198,6 +221,7 @@ class Scenario:
     pushes: tuple[Push, ...] = ()
     step_adjustment: StepAdjustment = field(default_factory=StepAdjustment)
     simulation: Simulation = field(default_factory=Simulation)
+    footsteps: tuple[Footstep, ...] = ()  # explicit landings; then gait.steps is their count
 
     @property
     def walk_time(self) -> float:
@@ -211,6 +235,24 @@ class Scenario:
     def with_seed(self, seed: int) -> Scenario:
         return replace(self, simulation=replace(self.simulation, seed=seed))
 
+    def footstep_plan(self):
+        """The walk's footsteps (a ``walker.planning.FootstepPlan``): the explicit list when
+        there is one, else the gait's generated steps (an arc when ``gait.turn`` is not 0)."""
+        from walker.planning.footsteps import footsteps_from_list, plan_footsteps
+
+        g = self.gait
+        if self.footsteps:
+            return footsteps_from_list(
+                [(f.x, f.y) for f in self.footsteps],
+                [math.radians(f.yaw) for f in self.footsteps],
+                g.step_width,
+                g.first_swing,
+            )
+        turn = math.radians(g.turn) if g.turn != 0 else 0.0
+        return plan_footsteps(
+            g.steps, g.step_length, g.step_lateral, g.step_width, g.first_swing, turn
+        )
+
 
 _SECTIONS = {
     "gait": Gait,
@@ -220,7 +262,9 @@ _SECTIONS = {
     "step_adjustment": StepAdjustment,
     "simulation": Simulation,
 }
-_TOP_KEYS = {"description", "pushes", *_SECTIONS}
+_TOP_KEYS = {"description", "pushes", "footsteps", *_SECTIONS}
+# Gait fields that generate the steps: an explicit footstep list replaces them
+_GENERATING_FIELDS = ("steps", "step_length", "step_lateral", "turn")
 
 
 def _describe(meta: dict[str, Any], kind: str) -> str:
@@ -474,6 +518,213 @@ def _check_reach(g: Gait, model_path: Path, where: str) -> None:
         )
 
 
+@functools.cache
+def hip_yaw_limit(model_path: Path) -> float | None:
+    """How far each hip can turn its leg about the vertical [rad]: the smaller bound of the
+    ``left_hip_yaw`` and ``right_hip_yaw`` joint ranges of a robot MJCF (0.6 rad for biped.xml).
+
+    The feet's relative heading in double support is the heading change of a step; with the
+    base at their mean heading each hip turns through half of it. The gait checks allow a
+    change up to the whole bound, so half the joint's range is left for the swing leg and the
+    torso's tracking. None when the model has no such joints with a range (nothing is checked).
+    """
+    try:
+        root = ET.parse(model_path).getroot()
+    except (OSError, ET.ParseError):
+        return None
+    bounds = []
+    for joint in root.iter("joint"):
+        if joint.get("name") in ("left_hip_yaw", "right_hip_yaw") and joint.get("range"):
+            try:
+                lo, hi = (float(v) for v in joint.get("range", "").split())
+            except ValueError:
+                return None
+            bounds.append(min(abs(lo), abs(hi)))
+    return min(bounds) if bounds else None
+
+
+@dataclass(frozen=True)
+class _StepProblem:
+    """Why a planned step cannot be taken: its number (1-based), the landing's coordinate to
+    blame ("x", "y" or "yaw") and what is wrong."""
+
+    step: int
+    coordinate: str
+    problem: str
+
+
+def _leg_facts(leg: LegGeometry, side: str, model_path: Path) -> str:
+    return (
+        f"more than the {leg.reach:.3f} m the {side} leg of {model_path.name} reaches (thigh "
+        f"{leg.thigh:g} m + shank {leg.shank:g} m, knee bent at least {MIN_KNEE_BEND:g} rad, "
+        f"hip {leg.hip_height:.3f} m above the floor)"
+    )
+
+
+def _stance_extension(leg: LegGeometry, left, left_yaw, right, right_yaw) -> float:
+    """Hip-to-ankle distance [m] in a double-support stance of turned feet: the pelvis midway
+    between the soles at their mean heading (``LegGeometry.extension`` in the pelvis frame)."""
+    heading = 0.5 * (left_yaw + right_yaw)
+    c, s_ = math.cos(heading), math.sin(heading)
+    dx, dy = 0.5 * (left[0] - right[0]), 0.5 * (left[1] - right[1])
+    forward, lateral = c * dx + s_ * dy, -s_ * dx + c * dy  # the left sole, pelvis frame
+    return leg.extension(2.0 * forward, 2.0 * lateral)
+
+
+def _plan_problem(
+    plan, steps, foot_length: float, foot_width: float, model_path: Path
+) -> _StepProblem | None:
+    """The first of ``steps`` (1-based) of a footstep plan that cannot be taken, else None.
+
+    Each landing is checked against the foot it lands beside (the stance foot), in that foot's
+    frame: its heading change within the hips' yaw range (``hip_yaw_limit``), its centre on its
+    own side of the stance foot, the soles (rectangles of ``foot_length`` x ``foot_width``)
+    apart at touch-down and all along the swing from lift-off (``swing_clearance``), and the
+    double-support stance within the legs' reach.
+    """
+    from walker.planning.footsteps import LEFT, sole_clearance, swing_clearance
+
+    limit = hip_yaw_limit(model_path)
+    legs = {side: leg_geometry(model_path, side) for side in ("left", "right")}
+    for k in steps:
+        side = int(plan.swing_side[k - 1])
+        name = "left" if side == LEFT else "right"
+        stance, stance_yaw = plan.foot_at_phase_start(k, -side), plan.yaw_at_phase_start(k, -side)
+        lift, lift_yaw = plan.foot_at_phase_start(k, side), plan.yaw_at_phase_start(k, side)
+        land, land_yaw = plan.landings[k - 1], float(plan.landing_yaws[k - 1])
+        turn = land_yaw - stance_yaw
+        if limit is not None and abs(turn) > limit + GEOMETRY_TOLERANCE:
+            return _StepProblem(
+                k,
+                "yaw",
+                f"heading change {math.degrees(turn):.1f} deg from the stance foot is beyond the "
+                f"hips' yaw range (+-{math.degrees(limit):.1f} deg, left_hip_yaw/right_hip_yaw "
+                f"of {model_path.name}); allowed: within +-{math.degrees(limit):.1f} deg of the "
+                f"stance foot's heading {math.degrees(stance_yaw):.1f} deg",
+            )
+        c, s_ = math.cos(stance_yaw), math.sin(stance_yaw)
+        d = land - stance
+        lateral = -s_ * d[0] + c * d[1]  # the landing's offset, stance foot frame
+        if side * lateral <= 0.0:
+            return _StepProblem(
+                k,
+                "y",
+                f"the {name} foot would be placed through the other one: its centre lands "
+                f"{abs(lateral):.3f} m to the {'right' if side == LEFT else 'left'} of the "
+                f"stance foot's centre line (stance foot frame); it must land on its own side",
+            )
+        gap = sole_clearance(stance, stance_yaw, land, land_yaw, foot_length, foot_width)
+        if gap < -GEOMETRY_TOLERANCE:
+            return _StepProblem(
+                k,
+                "y",
+                f"feet would collide: the {name} sole overlaps the stance sole by {-gap:.3f} m "
+                f"at touch-down (soles {foot_length:g} x {foot_width:g} m, robot.foot_length x "
+                f"robot.foot_width, in the stance foot's frame)",
+            )
+        sweep, where = swing_clearance(
+            stance, stance_yaw, lift, lift_yaw, land, land_yaw, foot_length, foot_width
+        )
+        if sweep < -GEOMETRY_TOLERANCE:
+            return _StepProblem(
+                k,
+                "y",
+                f"feet would collide: the {name} sole's swing passes {-sweep:.3f} m into the "
+                f"stance sole {100 * where:.0f} % of the way from lift-off (soles "
+                f"{foot_length:g} x {foot_width:g} m, in the stance foot's frame)",
+            )
+        left, right = (land, stance) if side == LEFT else (stance, land)
+        left_yaw, right_yaw = (land_yaw, stance_yaw) if side == LEFT else (stance_yaw, land_yaw)
+        for leg_side, leg in legs.items():
+            if leg is None:
+                continue
+            extension = _stance_extension(leg, left, left_yaw, right, right_yaw)
+            if extension > leg.reach + GEOMETRY_TOLERANCE:
+                return _StepProblem(
+                    k,
+                    "x" if abs(d[0]) >= abs(d[1]) else "y",
+                    f"step beyond the leg's reach: in double support the hip-to-ankle distance "
+                    f"would be {extension:.3f} m, {_leg_facts(leg, leg_side, model_path)}",
+                )
+    return None
+
+
+def _turn_steps(n: int) -> list[int]:
+    """The steps of an arc that differ: the first (from the feet side by side), one with each
+    foot swinging from a full stride, and the last two (closing the feet). The others are
+    congruent to one of these, turned and moved along the arc."""
+    return sorted({k for k in (1, 2, 3, n - 1, n) if 1 <= k <= n})
+
+
+def _check_turn(s: Scenario, model_path: Path, where: str) -> None:
+    """Refuse an arc or turn in place whose feet would collide, cross, or need more hip yaw or
+    leg than the model has."""
+    g, r = s.gait, s.robot
+    limit = hip_yaw_limit(model_path)
+    if limit is not None and math.radians(abs(g.turn)) > limit + GEOMETRY_TOLERANCE:
+        raise ScenarioError(
+            where,
+            "gait.turn",
+            f"{g.turn:g} deg per step is beyond the hips' yaw range (+-"
+            f"{math.degrees(limit):.1f} deg, left_hip_yaw/right_hip_yaw of {model_path.name}): "
+            f"each step turns the feet that far apart; allowed: |turn| <= "
+            f"{math.degrees(limit):.1f} deg",
+        )
+    steps = _turn_steps(g.steps)
+
+    def problem(turn_deg: float) -> _StepProblem | None:
+        plan = replace(s, gait=replace(g, turn=turn_deg)).footstep_plan()
+        return _plan_problem(plan, steps, r.foot_length, r.foot_width, model_path)
+
+    found = problem(g.turn)
+    if found is None:
+        return
+    # the sharpest turn this step allows (bisection; a turn of 0 passed the straight checks)
+    ok, bad = 0.0, abs(g.turn)
+    for _ in range(30):
+        mid = 0.5 * (ok + bad)
+        if problem(math.copysign(mid, g.turn)) is None:
+            ok = mid
+        else:
+            bad = mid
+    raise ScenarioError(
+        where,
+        "gait.turn",
+        f"turn too sharp for the step: at {g.turn:g} deg per step (step_length "
+        f"{g.step_length:g} m, step_lateral {g.step_lateral:g} m, step_width {g.step_width:g} m), "
+        f"step {found.step}: {found.problem}; allowed: |turn| <= {ok:.1f} deg with these, or a "
+        f"wider gait.step_width",
+    )
+
+
+def _check_footstep_list(s: Scenario, model_path: Path, where: str) -> None:
+    """Refuse a footstep list whose steps the robot cannot take, naming footsteps.K and the
+    coordinate: beyond the leg's reach, a foot placed through the other, a heading change
+    beyond the hips' yaw range. The initial stance is step_width apart, facing +x."""
+    r = s.robot
+    plan = s.footstep_plan()
+    for side in ("left", "right"):
+        leg = leg_geometry(model_path, side)
+        if leg is None:
+            continue
+        stand = leg.extension(0.0, s.gait.step_width)
+        if stand > leg.reach + GEOMETRY_TOLERANCE:
+            raise ScenarioError(
+                where,
+                "gait.step_width",
+                f"feet too far apart: standing step_width apart the hip-to-ankle distance is "
+                f"{stand:.3f} m, {_leg_facts(leg, side, model_path)}",
+            )
+    found = _plan_problem(plan, range(1, plan.steps + 1), r.foot_length, r.foot_width, model_path)
+    if found is not None:
+        side = "left" if plan.swing_side[found.step - 1] == 1 else "right"
+        raise ScenarioError(
+            where,
+            f"footsteps.{found.step - 1}.{found.coordinate}",
+            f"step {found.step} ({side} foot): {found.problem}",
+        )
+
+
 def _check(s: Scenario, where: str) -> None:
     g, c, sim = s.gait, s.controller, s.simulation
 
@@ -505,8 +756,14 @@ def _check(s: Scenario, where: str) -> None:
             "gait.double_support_duration",
             f"must be 0 or a whole multiple of controller.control_dt ({c.control_dt:g} s)",
         )
-    _check_foot_gap(g, s.robot.foot_width, where)
-    _check_reach(g, ROBOT_MODEL_PATH, where)
+    if s.footsteps:
+        _check_foot_gap(g, s.robot.foot_width, where)  # the initial stance: step_width apart
+        _check_footstep_list(s, ROBOT_MODEL_PATH, where)
+    else:
+        _check_foot_gap(g, s.robot.foot_width, where)
+        _check_reach(g, ROBOT_MODEL_PATH, where)
+        if g.turn != 0:
+            _check_turn(s, ROBOT_MODEL_PATH, where)
     for i, p in enumerate(s.pushes):
         if p.time + p.duration > s.total_time:
             raise ScenarioError(
@@ -526,6 +783,40 @@ def _check(s: Scenario, where: str) -> None:
             )
 
 
+def _footsteps(raw: dict[str, Any], where: str) -> tuple[Footstep, ...]:
+    """The ``[[footsteps]]`` tables: each needs x and y; they replace the generated steps."""
+    listed = raw["footsteps"]
+    if not isinstance(listed, list):
+        raise ScenarioError(where, "footsteps", "must be an array of tables ([[footsteps]])")
+    if not 1 <= len(listed) <= MAX_STEPS:
+        raise ScenarioError(
+            where, "footsteps", f"must list 1 to {MAX_STEPS} footsteps, got {len(listed)}"
+        )
+    steps = []
+    for i, table in enumerate(listed):
+        if isinstance(table, dict):
+            for key in _FOOTSTEP_REQUIRED:
+                if key not in table:
+                    raise ScenarioError(
+                        where,
+                        f"footsteps.{i}.{key}",
+                        "missing: each footstep needs x and y [m] (sole centre, world frame); "
+                        "yaw [deg] defaults to 0",
+                    )
+        steps.append(_build(Footstep, table, where, f"footsteps.{i}"))
+    gait = raw.get("gait")
+    if isinstance(gait, dict):
+        for key in _GENERATING_FIELDS:
+            if key in gait:
+                raise ScenarioError(
+                    where,
+                    f"gait.{key}",
+                    f"must not be given with [[footsteps]]: the {len(listed)} footsteps listed "
+                    f"are the steps (remove gait.{key} or the list)",
+                )
+    return tuple(steps)
+
+
 def scenario_from_dict(raw: dict[str, Any], where: str, name: str) -> Scenario:
     """Validate a raw TOML table into a Scenario (``where`` names the file in errors)."""
     for key in raw:
@@ -543,6 +834,9 @@ def scenario_from_dict(raw: dict[str, Any], where: str, name: str) -> Scenario:
     if not isinstance(pushes, list):
         raise ScenarioError(where, "pushes", "must be an array of tables ([[pushes]])")
     kwargs["pushes"] = tuple(_build(Push, p, where, f"pushes.{i}") for i, p in enumerate(pushes))
+    if "footsteps" in raw:
+        kwargs["footsteps"] = _footsteps(raw, where)
+        kwargs["gait"] = replace(kwargs.get("gait", Gait()), steps=len(kwargs["footsteps"]))
     s = Scenario(**kwargs)
     _check(s, where)
     return s
@@ -596,7 +890,7 @@ def _apply_override(raw: dict[str, Any], key: str, value: Any) -> None:
             node = node[int(part)]
         elif isinstance(node, dict):
             if part not in node:
-                node[part] = [] if (i == 0 and part == "pushes") else {}
+                node[part] = [] if (i == 0 and part in ("pushes", "footsteps")) else {}
             node = node[part]
         else:
             raise ScenarioError("--set", here, "is not a table")

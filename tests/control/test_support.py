@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -32,3 +34,37 @@ def test_an_outside_point_projects_to_the_closest_boundary_point():
         p = np.array(point)
         assert not poly.contains(p)
         np.testing.assert_array_equal(poly.project(p), poly.closest_boundary_point(p))
+
+
+def test_a_turned_sole_s_polygon_reaches_half_its_length_along_its_heading_only():
+    yaw = math.radians(30.0)
+    centre = np.array([0.4, 0.2])
+    poly = SupportPolygon.from_points(foot_corners(centre, 0.2, 0.08, yaw))
+    along = np.array([math.cos(yaw), math.sin(yaw)])
+    across = np.array([-math.sin(yaw), math.cos(yaw)])
+    assert poly.contains(centre + 0.099 * along) and not poly.contains(centre + 0.101 * along)
+    assert poly.contains(centre + 0.039 * across) and not poly.contains(centre + 0.041 * across)
+    # an axis-aligned sole would hold this point, the turned one does not
+    corner = centre + np.array([0.099, -0.039])
+    assert not poly.contains(corner)
+    # the desired ZMP clipped into it lands on the turned toe edge
+    np.testing.assert_allclose(poly.project(centre + 0.3 * along), centre + 0.1 * along, atol=1e-15)
+    assert foot_corners(centre, 0.2, 0.08, 0.0).tolist() == foot_corners(centre, 0.2, 0.08).tolist()
+
+
+def test_the_double_support_polygon_of_turned_soles_is_the_straight_one_turned():
+    """Two soles 0.2 m apart fore-aft and 0.1 m sideways, both turned by psi about the origin:
+    the hull is the axis-aligned double-support hull turned by psi (6 vertices, the same area)."""
+    psi = math.radians(40.0)
+    r = np.array([[math.cos(psi), -math.sin(psi)], [math.sin(psi), math.cos(psi)]])
+    centres = [np.array([0.0, 0.05]), np.array([0.2, -0.05])]
+    straight = SupportPolygon.from_points(np.vstack([foot_corners(c, 0.2, 0.08) for c in centres]))
+    turned = SupportPolygon.from_points(
+        np.vstack([foot_corners(r @ c, 0.2, 0.08, psi) for c in centres])
+    )
+    assert len(turned.vertices) == len(straight.vertices) == 6
+    expected = straight.vertices @ r.T
+    for vertex in turned.vertices:
+        assert np.min(np.linalg.norm(expected - vertex, axis=1)) < 1e-12
+    assert turned.contains(r @ np.array([0.1, 0.0]))  # between the feet
+    assert not turned.contains(r @ np.array([-0.05, -0.08]))  # off the hull behind the front foot

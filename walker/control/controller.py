@@ -19,7 +19,8 @@ from walker.control.step_adjustment import (
     residual_dcm_error,
 )
 from walker.control.support import SupportPolygon, foot_corners
-from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState, plan_footsteps
+from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState
+from walker.planning.footsteps import rotation_2d
 from walker.scenario import Scenario
 
 __all__ = ["Measurement", "Command", "WalkingController"]
@@ -60,6 +61,9 @@ class Command:
     swing_side: int  # LEFT, RIGHT or 0
     demand_outside_support: bool
     adjusted: bool  # the footsteps changed this tick
+    left_foot_yaw: float = 0.0  # sole heading target [rad], counter-clockwise from world x
+    right_foot_yaw: float = 0.0
+    heading: float = 0.0  # base heading target: the mean of the soles' headings [rad]
 
 
 class WalkingController:
@@ -81,9 +85,7 @@ class WalkingController:
             scenario.simulation.settle_time,
             c.com_boundary,
         )
-        self.footsteps: FootstepPlan = plan_footsteps(
-            g.steps, g.step_length, g.step_lateral, g.step_width, g.first_swing
-        )
+        self.footsteps: FootstepPlan = scenario.footstep_plan()
         self.nominal_footsteps = self.footsteps.copy()
         # The whole walk, planned once: the nominal references (figures, and the end-of-step DCM
         # that step adjustment compares against).
@@ -140,14 +142,11 @@ class WalkingController:
         key = (int(plan.phase[row]), side)
         if key != self._polygon_key or self._polygon is None:
             feet = []
+            size = (self._foot_length, self._foot_width)
             if side != LEFT:
-                feet.append(
-                    foot_corners(plan.left_foot[row, :2], self._foot_length, self._foot_width)
-                )
+                feet.append(foot_corners(plan.left_foot[row, :2], *size, plan.left_yaw[row]))
             if side != -LEFT:
-                feet.append(
-                    foot_corners(plan.right_foot[row, :2], self._foot_length, self._foot_width)
-                )
+                feet.append(foot_corners(plan.right_foot[row, :2], *size, plan.right_yaw[row]))
             self._polygon = SupportPolygon.from_points(np.vstack(feet))
             self._polygon_key = key
         return self._polygon
@@ -182,21 +181,35 @@ class WalkingController:
             self._offset = np.zeros(2)
             self._offset_step = phase
         support = self.footsteps.support(phase)
+        side = int(self.footsteps.swing_side[phase - 1])
+        # The reach box, the ankle's reach and the clearance rule are the stance foot's: on a
+        # turned foot they apply in its frame (rotation is None when it points along +x).
+        stance_yaw = self.footsteps.yaw_at_phase_start(phase, -side)
+        rotation = None if stance_yaw == 0.0 else rotation_2d(stance_yaw)
         if sa.prediction == "support":
             predicted = predict_end_of_step_dcm(dcm_est, support, time_left, self.omega)  # eq. (11)
             error = predicted - (self._nominal_end_dcm[phase] + self._shift)
+            if rotation is not None:
+                error = rotation.T @ error
         else:  # what the ankle cannot absorb of the present DCM error
             # against the nominal plan (shifted by earlier steps' offsets), not the re-planned one,
             # which this very adjustment moves
             nominal = self.nominal_plan.dcm[tick] + self._shift
-            error = residual_dcm_error(dcm_est - nominal, self._ankle_reach, time_left, self.omega)
+            dcm_error = dcm_est - nominal if rotation is None else rotation.T @ (dcm_est - nominal)
+            error = residual_dcm_error(dcm_error, self._ankle_reach, time_left, self.omega)
         offset = landing_offset(error, sa.margin, sa.slope, np.asarray(sa.max_offset))
         # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
-        side = int(self.footsteps.swing_side[phase - 1])
-        nominal_y = self.footsteps.landings[phase - 1, 1] - self._offset[1]
-        lowest = support[1] + side * sa.min_foot_separation
+        if rotation is None:
+            nominal_y = self.footsteps.landings[phase - 1, 1] - self._offset[1]
+            lowest = support[1] + side * sa.min_foot_separation
+        else:  # in the stance foot's frame, from its centre
+            landing = self.footsteps.landings[phase - 1] - self._offset - support
+            nominal_y = float((rotation.T @ landing)[1])
+            lowest = side * sa.min_foot_separation
         if side * (nominal_y + offset[1]) < side * lowest:
             offset[1] = lowest - nominal_y
+        if rotation is not None:
+            offset = rotation @ offset
         if np.max(np.abs(offset - self._offset)) < REPLAN_TOLERANCE:
             return False
         self.footsteps.shift_from(phase, offset - self._offset)
@@ -297,4 +310,7 @@ class WalkingController:
             swing_side=int(plan.swing_side[row]),
             demand_outside_support=outside,
             adjusted=adjusted,
+            left_foot_yaw=float(plan.left_yaw[row]),
+            right_foot_yaw=float(plan.right_yaw[row]),
+            heading=0.5 * (float(plan.left_yaw[row]) + float(plan.right_yaw[row])),
         )

@@ -8,11 +8,18 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
+from walker.planning.footsteps import sole_corners
+
 __all__ = ["SupportPolygon", "foot_corners"]
 
 
-def foot_corners(centre: NDArray[np.float64], length: float, width: float) -> NDArray[np.float64]:
-    """Corners of an axis-aligned foot sole [m], shape (4, 2)."""
+def foot_corners(
+    centre: NDArray[np.float64], length: float, width: float, yaw: float = 0.0
+) -> NDArray[np.float64]:
+    """Corners of a foot sole [m], shape (4, 2): axis-aligned, or turned by ``yaw`` [rad] about
+    its centre (counter-clockwise)."""
+    if yaw != 0.0:
+        return sole_corners(centre, yaw, length, width)
     hx, hy = 0.5 * length, 0.5 * width
     return centre + np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
 
