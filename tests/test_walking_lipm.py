@@ -73,3 +73,26 @@ def test_step_adjustment_survives_a_stronger_mid_step_push_than_fixed_footsteps(
     assert adjusted > fixed + FORCE_RESOLUTION
     # the physics bound for fixed footsteps (ENGINEERING.md) is about 940 N for 10 ms
     assert fixed < 1000.0
+
+
+# The criteria for the turning scenarios, on both backends
+TURN_SCENARIOS = ("turn_in_place_90", "circle", "footstep_list")
+TURN_LANDING_LIMIT = 0.01  # [m] every foot within 1 cm of its plan
+TURN_HEADING_LIMIT = 2.0  # [deg] every landing's heading, and the base's at the end
+
+
+def check_turning_walk(s: dict) -> None:
+    assert s["status"] == "ok", s["failure_reason"]
+    assert s["steps_taken"] == s["steps_planned"]
+    assert s["max_landing_error_m"] <= TURN_LANDING_LIMIT, s["landing_errors_m"]
+    assert s["max_landing_heading_error_deg"] <= TURN_HEADING_LIMIT
+    assert s["final_heading_error_deg"] < TURN_HEADING_LIMIT
+
+
+@pytest.mark.parametrize("name", TURN_SCENARIOS)
+def test_the_turning_scenarios_walk_and_end_facing_where_they_planned(name):
+    r = run(load_scenario(name), "lipm")
+    check_turning_walk(r.summary)
+    # on lipm the headings are the plan's: the base ends as the plan does
+    assert r.summary["final_heading_deg"] == pytest.approx(r.summary["planned_final_heading_deg"])
+    np.testing.assert_array_equal(r.log["heading"], r.log["heading_reference"])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -10,7 +11,8 @@ from numpy.typing import NDArray
 
 from walker.control import Measurement, SupportPolygon, WalkingController, foot_corners
 from walker.errors import BackendUnavailableError
-from walker.planning import LEFT, plan_footsteps
+from walker.planning import LEFT
+from walker.planning.footsteps import wrap_angle
 from walker.scenario import Scenario
 from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
 
@@ -59,13 +61,13 @@ def make_full_body(scenario: Scenario):
     from walker.sim.mujoco_backend import ROBOT, MujocoRobot
 
     robot = MujocoRobot(scenario)
+    plan = scenario.footstep_plan()
     stabilizer = Stabilizer(
         robot.description,
         CommandKinematics(ROBOT),
         scenario.controller.control_dt,
+        heading_tracking=plan.turns,
     )
-    g = scenario.gait
-    plan = plan_footsteps(g.steps, g.step_length, g.step_lateral, g.step_width, g.first_swing)
     return FullBodyBackend(
         robot, stabilizer, np.append(plan.initial_left, 0.0), np.append(plan.initial_right, 0.0)
     )
@@ -103,6 +105,11 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     log["swing_side"] = np.zeros(n, dtype=np.int64)
     log["left_foot"] = np.full((n, 3), np.nan)
     log["right_foot"] = np.full((n, 3), np.nan)
+    # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
+    log["left_foot_yaw"] = np.full(n, np.nan)
+    log["right_foot_yaw"] = np.full(n, np.nan)
+    log["heading"] = np.full(n, np.nan)
+    log["heading_reference"] = np.full(n, np.nan)
     log["demand_outside_support"] = np.zeros(n, dtype=bool)
     log["push_force"] = np.zeros((n, 3))
     substeps = int(round(scenario.controller.control_dt / scenario.simulation.dt))
@@ -111,7 +118,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
         log["qpos"] = np.full((n, qpos.size), np.nan)
     status, reason, fail_time = "ok", "", None
     demand_left_time = None
-    landings = []  # (step, time, planned, landed)
+    landings = []  # (step, time, planned, landed, planned yaw, landed yaw)
     prev_swing = 0
     landed_step = 0
     ticks_done = 0
@@ -119,6 +126,8 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     outside_log, push_log = log["demand_outside_support"], log["push_force"]
     zmp_measured = planar[:, _LOG_PLANAR.index("zmp_measured")]
     left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
+    yaw_logs = (log["left_foot_yaw"], log["right_foot_yaw"], log["heading"])
+    heading_reference_log = log["heading_reference"]
     # measure() only reads the state, so the measurement after one step is the next tick's
     true = sim.measure()
     for tick in range(n):
@@ -133,6 +142,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
             cmd.dcm_estimate, cmd.com_desired, true.zmp_offset,
         )  # _LOG_PLANAR order; zmp_measured is filled after the step  # fmt: skip
         phase_log[tick] = cmd.phase
+        heading_reference_log[tick] = cmd.heading
         swing_log[tick] = cmd.swing_side
         outside_log[tick] = cmd.demand_outside_support
         if cmd.demand_outside_support and demand_left_time is None:
@@ -145,12 +155,19 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
         zmp_measured[tick] = after.zmp
         left_log[tick] = after.left_foot
         right_log[tick] = after.right_foot
+        yaw_logs[0][tick] = after.left_foot_yaw
+        yaw_logs[1][tick] = after.right_foot_yaw
+        yaw_logs[2][tick] = after.heading
         if qpos_log is not None:
             qpos_log[tick] = sim.qpos
         if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
             planned = ctrl.footsteps.landings[landed_step]
             foot = after.left_foot if prev_swing == LEFT else after.right_foot
-            landings.append((landed_step + 1, cmd.time, planned.copy(), foot[:2].copy()))
+            yaw = after.left_foot_yaw if prev_swing == LEFT else after.right_foot_yaw
+            planned_yaw = float(ctrl.footsteps.landing_yaws[landed_step])
+            landings.append(
+                (landed_step + 1, cmd.time, planned.copy(), foot[:2].copy(), planned_yaw, yaw)
+            )
             landed_step += 1
         true = after
         prev_swing = cmd.swing_side
@@ -163,9 +180,12 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
     else:
         # Standing at the end: the DCM must be capturable by the final double support.
         final = true  # the state after the last step
+        # the soles where they are, turned as planned (a real one is within a few degrees)
+        end = ctrl.footsteps.phases - 1
+        sole = (scenario.robot.foot_length, scenario.robot.foot_width)
         feet = np.vstack([
-            foot_corners(final.left_foot[:2], scenario.robot.foot_length, scenario.robot.foot_width),
-            foot_corners(final.right_foot[:2], scenario.robot.foot_length, scenario.robot.foot_width),
+            foot_corners(final.left_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, LEFT)),
+            foot_corners(final.right_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, -LEFT)),
         ])  # fmt: skip
         dcm_end = final.com + final.com_velocity / omega
         if not SupportPolygon.from_points(feet).contains(dcm_end):
@@ -179,15 +199,23 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
             log[key] = np.ascontiguousarray(planar[done, _LOG_PLANAR.index(key)])
         else:
             log[key] = log[key][done]
+    for key in ("left_foot_yaw", "right_foot_yaw", "heading"):  # continuous across +-pi
+        log[key] = np.unwrap(log[key]) if log[key].size else log[key]
     log["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
     log["footsteps_final"] = ctrl.footsteps.landings.copy()
     log["footsteps_landed"] = np.array([lnd[3] for lnd in landings]).reshape(-1, 2)
+    log["footsteps_planned_yaw"] = ctrl.nominal_footsteps.landing_yaws.copy()
+    log["footsteps_final_yaw"] = ctrl.footsteps.landing_yaws.copy()
+    log["footsteps_landed_yaw"] = np.array([lnd[5] for lnd in landings])
     log["landing_times"] = np.array([lnd[1] for lnd in landings])
     log["pushes"] = np.array([[w.time, w.duration, *w.force] for w in pushes.windows]).reshape(
         -1, 5
     )
     log["adjustments"] = np.array([[t, k, *off] for t, k, off in ctrl.adjustments]).reshape(-1, 4)
     landing_errors = [float(np.linalg.norm(lnd[3] - lnd[2])) for lnd in landings]
+    heading_errors = [abs(math.degrees(wrap_angle(lnd[5] - lnd[4]))) for lnd in landings]
+    final_heading = float(log["heading"][-1]) if ticks_done else 0.0
+    planned_heading = ctrl.footsteps.final_heading()
     offsets = np.array([off for _, _, off in ctrl.adjustments]).reshape(-1, 2)
     adjusted_steps = sorted({k for _, k, _ in ctrl.adjustments})
     dcm_err = log["dcm_true"] - log["dcm_reference"]
@@ -217,6 +245,11 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
         "rms_dcm_measurement_error_m": _rms(log["dcm_measured"] - log["dcm_true"]),
         "landing_errors_m": landing_errors,
         "max_landing_error_m": max(landing_errors, default=0.0),
+        "landing_heading_errors_deg": heading_errors,
+        "max_landing_heading_error_deg": max(heading_errors, default=0.0),
+        "final_heading_deg": math.degrees(final_heading),
+        "planned_final_heading_deg": math.degrees(planned_heading),
+        "final_heading_error_deg": abs(math.degrees(wrap_angle(final_heading - planned_heading))),
         "zmp_demand_left_support": demand_left_time is not None,
         "zmp_demand_left_support_time_s": demand_left_time,
         "pushes": pushes.summary(),

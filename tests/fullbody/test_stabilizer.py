@@ -147,6 +147,56 @@ def test_one_tick_ramps_the_servo_targets_from_the_last_solution_to_the_new_one(
     assert first.q_des.shape == (12,)
 
 
+def _turn_z(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@pytest.mark.parametrize("swing_side", [1, 0])
+def test_turning_the_robot_and_its_targets_about_the_vertical_leaves_the_ankle_torques_unchanged(
+    robot, swing_side
+):
+    """The whole scene turned by psi about the world z axis: the same ankle torques, when the
+    stabilizer reads each sole's CoP bounds and tilt in the sole's own frame (heading tracking).
+
+    The desired ZMP is 6 cm to the side of the stance sole, beyond its 4.25 mm-inset half-width:
+    clipped in world axes it would be cut along the wrong edge once the foot is turned.
+    """
+    psi = 0.7  # [rad]
+    r3 = _turn_z(psi)
+    r2 = r3[:2, :2]
+    s = robot.sensors()
+    turned = _with(
+        s,
+        base_position=r3 @ s.base_position,
+        base_orientation=r3 @ s.base_orientation,
+        foot_force=s.foot_force @ r3.T,
+        foot_moment=s.foot_moment @ r3.T,
+    )
+    zmp = np.array([0.03, -0.05 - 0.06])  # beside the right sole
+    straight = _stabilizer(robot)
+    tracking = Stabilizer(
+        robot.description, CommandKinematics(ROBOT), 0.005, StabilizerGains(), heading_tracking=True
+    )
+    a = straight.update(_command(zmp, swing_side=swing_side), s)
+    base = _command(r2 @ zmp, swing_side=swing_side)
+    command = Command(**{
+        **{k: getattr(base, k) for k in base.__dataclass_fields__},
+        "left_foot": r3 @ base.left_foot, "right_foot": r3 @ base.right_foot,
+        "left_foot_yaw": psi, "right_foot_yaw": psi, "heading": psi,
+    })  # fmt: skip
+    b = tracking.update(command, turned)
+    assert np.any(a.tau_ff != 0.0)
+    np.testing.assert_allclose(b.tau_ff, a.tau_ff, atol=MOMENT_TOLERANCE)
+    np.testing.assert_allclose(tracking.weights, straight.weights, atol=CONTACT_TOLERANCE)
+    # the stance sole is held where it is, turned as it is measured
+    held = tracking._held_rotation[1]
+    sole = tracking.fk.sole(1)[1]
+    assert np.arctan2(held[1, 0], held[0, 0]) == pytest.approx(
+        np.arctan2(sole[1, 0], sole[0, 0]), abs=1e-15
+    )
+
+
 def _with(s: SensorReadings, **changes) -> SensorReadings:
     fields = {k: getattr(s, k) for k in s.__dataclass_fields__}
     return SensorReadings(**(fields | changes))

@@ -22,6 +22,7 @@ def test_a_push_changes_the_lipm_com_velocity_by_impulse_over_mass():
     class Hold:  # a command that keeps the ZMP under the COM
         zmp_desired = np.zeros(2)
         left_foot = right_foot = np.zeros(3)
+        left_foot_yaw = right_foot_yaw = heading = 0.0
         com_reference = np.zeros(2)
 
     b.step(Hold(), sched)  # one 5 ms control period: half the push

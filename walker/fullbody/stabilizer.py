@@ -39,7 +39,9 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
 6. **Kinematics.** One warm-started Pinocchio IK iteration per tick places the COM on the
    controller's command, the swing foot on its spline and each stance foot where it was latched
    ``stance_latch_time`` after touch-down (plus ``dz / 2``), with the torso on its corrected
-   target. The hip and knee joints are the robot's stiff position servos on those angles; the
+   target. On a plan that turns (``heading_tracking``) the stance sole is latched turned as it
+   was measured, the swing sole and the torso take the plan's headings, and step 3 reads the
+   CoP bounds and the sole tilt in each sole's own frame. The hip and knee joints are the robot's stiff position servos on those angles; the
    command ramps each target from the last tick's solution to this one over the tick.
 
 This module imports no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
@@ -90,6 +92,10 @@ class Stabilizer:
         kinematics: whole-body IK on the same model (COM, soles, torso targets).
         control_dt: the control period [s].
         gains: see ``StabilizerGains``.
+        heading_tracking: for plans that turn the feet: each stance sole is latched with its
+            measured heading as well, the swing sole and the torso get the plan's headings,
+            and the CoP targets are clipped and the sole tilt read in each foot's own frame.
+            Off, every sole and the torso point along +x, exactly as before headings existed.
     """
 
     def __init__(
@@ -98,8 +104,10 @@ class Stabilizer:
         kinematics: CommandKinematics,
         control_dt: float,
         gains: StabilizerGains | None = None,
+        heading_tracking: bool = False,
     ) -> None:
         self.description = description
+        self.heading_tracking = heading_tracking
         self.gains = g = gains or StabilizerGains()
         self.kinematics = kinematics
         self.dt = control_dt
@@ -134,6 +142,7 @@ class Stabilizer:
         self._q_prev: NDArray[np.float64] | None = None
         self._stance_ticks = [self._latch_ticks, self._latch_ticks]
         self._held: list[NDArray[np.float64] | None] = [None, None]
+        self._held_rotation = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         self._dz = 0.0
         self._tilt_correction = np.zeros(2)
         self._ik_misses = 0
@@ -163,6 +172,8 @@ class Stabilizer:
             self._stance_ticks[i] += 1
             if self._held[i] is None and self._stance_ticks[i] >= self._latch_ticks:
                 self._held[i] = np.array([poses[i][0][0], poses[i][0][1], 0.0])
+                if self.heading_tracking:  # and its measured heading, the sole flat
+                    self._held_rotation[i] = _yaw_rotation(_yaw(poses[i][1]))
             weights[i] = min(max((fz[i] - self._f_low) / self._f_span, 0.0), 1.0)
         self.weights = weights
         # 2. the desired ZMP over the loaded feet: one CoP offset from the load-weighted centre
@@ -177,13 +188,24 @@ class Stabilizer:
         for i in range(2):
             if weights[i] == 0.0:
                 continue
-            cop = centres[i] + np.clip(offset, -self._cop_half[i], self._cop_half[i])
             sole, rotation = poses[i]
+            if self.heading_tracking:  # the sole's half-size bounds the offset in its own frame
+                yaw = _yaw(rotation)
+                c, s = math.cos(yaw), math.sin(yaw)
+                local = np.array([c * offset[0] + s * offset[1], -s * offset[0] + c * offset[1]])
+                local = np.clip(local, -self._cop_half[i], self._cop_half[i])
+                cop = centres[i] + np.array(
+                    [c * local[0] - s * local[1], s * local[0] + c * local[1]]
+                )
+            else:
+                cop = centres[i] + np.clip(offset, -self._cop_half[i], self._cop_half[i])
             lever = np.array([cop[0], cop[1], sole[2]]) - fk.ankle(i)
             axes = fk.ankle_axes(i)
             # the sole's measured roll and pitch: a CoP pushed past an edge by a load that changed
             # within the tick rolls the foot back instead of tipping it over
             tilt = np.array([rotation[2, 1], -rotation[2, 0], 0.0])
+            if self.heading_tracking:  # roll and pitch are about the sole's axes: to world
+                tilt = np.array([c * tilt[0] - s * tilt[1], s * tilt[0] + c * tilt[1], 0.0])
             # ((c - a) x e_j) . F = e_j . (F x (c - a)): one cross product per foot
             (fx, fy, fz_), (lx, ly, lz) = force[i].tolist(), lever.tolist()
             moment = np.array([fy * lz - fz_ * ly, fz_ * lx - fx * lz, fx * ly - fy * lx])
@@ -200,10 +222,14 @@ class Stabilizer:
             self._dz -= self.dt * self._dz / g.dfz_release_time
         self._dz = min(max(self._dz, -g.dfz_limit), g.dfz_limit)
         feet = [command.left_foot, command.right_foot]
+        soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
+        if self.heading_tracking:
+            soles = [_yaw_rotation(command.left_foot_yaw), _yaw_rotation(command.right_foot_yaw)]
         for i, side in enumerate(_SIDES):
             held = self._held[i]
             if held is not None:
                 feet[i] = held + np.array([0.0, 0.0, 0.5 * side * self._dz])
+                soles[i] = self._held_rotation[i]
         # 5. torso attitude: integrate the measured tilt into the IK's torso target
         torso = IDENTITY_ROTATION
         if g.torso_time_constant > 0:
@@ -211,10 +237,14 @@ class Stabilizer:
             self._tilt_correction[0] += self.dt / g.torso_time_constant * r[2, 1]
             self._tilt_correction[1] -= self.dt / g.torso_time_constant * r[2, 0]
             torso = _tilt_rotation(-self._tilt_correction)
+        if self.heading_tracking:  # the tilt correction is about the heading's axes
+            torso = _yaw_rotation(command.heading) @ torso
         # 6. kinematics: one warm-started IK iteration per tick
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         try:
-            q = self.kinematics.track(command.com_desired, feet[0], feet[1], torso)
+            q = self.kinematics.track(
+                command.com_desired, feet[0], feet[1], torso, soles[0], soles[1]
+            )
             self._ik_misses = 0 if self.kinematics.converged else self._ik_misses + 1
             self._last_ik_error = ""
         except IKError as exc:
@@ -247,3 +277,16 @@ def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:
     rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
     ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     return ry @ rx
+
+
+def _yaw(rotation: NDArray[np.float64]) -> float:
+    """The heading of a rotation's x axis about world z [rad]."""
+    return math.atan2(rotation[1, 0], rotation[0, 0])
+
+
+def _yaw_rotation(yaw: float) -> NDArray[np.float64]:
+    """The rotation by ``yaw`` about world z; the identity itself at 0 (the IK's fast path)."""
+    if yaw == 0.0:
+        return IDENTITY_ROTATION
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

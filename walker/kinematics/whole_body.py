@@ -58,9 +58,12 @@ class CommandKinematics:
         left_foot: NDArray[np.float64],
         right_foot: NDArray[np.float64],
         torso_rotation: NDArray[np.float64] = _FLAT,
+        left_foot_rotation: NDArray[np.float64] = _FLAT,
+        right_foot_rotation: NDArray[np.float64] = _FLAT,
     ) -> NDArray[np.float64]:
         """One warm-started IK iteration toward the COM (x, y at the model's COM height), the
-        soles (flat) and the torso orientation: the joint positions [rad] it reaches.
+        soles (flat unless given their orientation, sole to world) and the torso orientation:
+        the joint positions [rad] it reaches.
 
         At the control rate the targets move little between ticks, so one Newton step keeps the
         solution within tens of micrometres of the exact one (``WholeBodyIK.track``);
@@ -72,9 +75,9 @@ class CommandKinematics:
         self.last = self.ik.track_arrays(
             com_world,
             np.asarray(left_foot, dtype=np.float64),
-            _FLAT,
+            left_foot_rotation,
             np.asarray(right_foot, dtype=np.float64),
-            _FLAT,
+            right_foot_rotation,
             torso_rotation,
         )
         return self.last.joint_positions

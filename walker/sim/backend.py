@@ -25,6 +25,9 @@ class TrueState:
     right_foot: NDArray[np.float64]
     # ZMP minus CMP: what the centroidal angular momentum adds to the ZMP (0 for a LIPM) [m], (2,)
     zmp_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    left_foot_yaw: float = 0.0  # sole heading, counter-clockwise from world x [rad]
+    right_foot_yaw: float = 0.0
+    heading: float = 0.0  # the base's heading [rad]
 
 
 class Backend(Protocol):

@@ -1,6 +1,7 @@
 """The reduced-model backend: the true LIPM with its own COM height, pushed by F / m.
 
-The feet are kinematic (they are where the command puts them); the ZMP is the commanded one.
+The feet are kinematic (they are where the command puts them, turned as it turns them, and the
+base heading is the commanded one); the ZMP is the commanded one.
 Fall criterion: the COM strays more than ``simulation.fall_com_error`` from its reference, which
 for an unstable LIPM means the DCM error has grown past recovery (it grows as exp(omega t)).
 """
@@ -54,6 +55,7 @@ class LipmBackend:
         self._zmp = start.copy()
         self._left = np.array([0.0, 0.5 * self.scenario.gait.step_width, 0.0])
         self._right = np.array([0.0, -0.5 * self.scenario.gait.step_width, 0.0])
+        self._yaws = (0.0, 0.0, 0.0)  # left sole, right sole, base [rad]
         self._failure: tuple[str, str] | None = None
         self._com_ref = start.copy()
 
@@ -75,6 +77,7 @@ class LipmBackend:
         self._zmp = p.copy()
         self._left = command.left_foot.copy()
         self._right = command.right_foot.copy()
+        self._yaws = (command.left_foot_yaw, command.right_foot_yaw, command.heading)
         self._com_ref = command.com_reference
         if not np.isfinite(x).all():
             self._failure = ("diverged", "state is not finite")
@@ -91,6 +94,8 @@ class LipmBackend:
             self._zmp.copy(),
             self._left.copy(),
             self._right.copy(),
+            np.zeros(2),
+            *self._yaws,
         )
 
     def failure(self) -> tuple[str, str] | None:

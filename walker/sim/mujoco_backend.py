@@ -26,6 +26,7 @@ Fall: any robot geom other than the foot boxes touches the floor, or the base dr
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import mujoco
@@ -338,6 +339,8 @@ class MujocoRobot:
 
     def truth(self) -> TrueState:
         d = self.data
+        left, right = d.site_xmat[self._sole_ids[0]], d.site_xmat[self._sole_ids[1]]
+        base = d.xmat[self._base]
         return TrueState(
             d.subtree_com[self._base][:2].copy(),
             d.subtree_linvel[self._base][:2].copy(),
@@ -345,6 +348,10 @@ class MujocoRobot:
             d.site_xpos[self._sole_ids[0]].copy(),
             d.site_xpos[self._sole_ids[1]].copy(),
             self._zmp_offset.copy(),
+            # headings of the x axes about world z (xmat is row-major: [0] R_xx, [3] R_yx)
+            math.atan2(left[3], left[0]),
+            math.atan2(right[3], right[0]),
+            math.atan2(base[3], base[0]),
         )
 
     def failure(self) -> tuple[str, str] | None:
