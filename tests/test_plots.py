@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import walker
-from walker.plots import support_bounds, write_run_plots
+from walker.plots import draw_feet, support_bounds, write_run_plots
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MIN_PNG_BYTES = 10_000  # a blank 1000x800 PNG is ~5 kB; a plot with lines is well above
@@ -50,3 +50,33 @@ def test_support_bounds_cover_both_feet_standing_and_the_stance_foot_in_swing():
     lo, hi = support_bounds(left, right, swing, axis=0, foot_length_m=0.2)
     np.testing.assert_allclose(lo, [-0.1, 0.1])
     np.testing.assert_allclose(hi, [0.1, 0.3])
+
+
+def test_turned_soles_widen_the_support_band_by_their_projection():
+    # one sole turned 90 deg: its 0.2 m length now lies along y, its 0.08 m width along x
+    left = np.array([[0.0, 0.1, 0.0]])
+    right = np.array([[0.0, -0.1, 0.0]])
+    swing = np.array([-1])  # standing on the left foot
+    quarter = np.array([np.pi / 2])
+    lo, hi = support_bounds(left, right, swing, 0, 0.2, 0.08, quarter, np.zeros(1))
+    np.testing.assert_allclose([lo[0], hi[0]], [-0.04, 0.04], atol=1e-15)
+    lo, hi = support_bounds(left, right, swing, 1, 0.2, 0.08, quarter, np.zeros(1))
+    np.testing.assert_allclose([lo[0], hi[0]], [0.0, 0.2], atol=1e-15)
+    # at 30 deg: |cos| L / 2 + |sin| W / 2 along x
+    lo, hi = support_bounds(left, right, swing, 0, 0.2, 0.08, np.radians([30.0]), np.zeros(1))
+    assert hi[0] == pytest.approx(0.1 * np.cos(np.pi / 6) + 0.04 * 0.5, abs=1e-15)
+
+
+def test_the_top_view_draws_each_sole_turned_to_its_heading():
+    from matplotlib.figure import Figure
+
+    from walker.planning.footsteps import sole_corners
+
+    ax = Figure().subplots()
+    centres, yaws = np.array([[0.3, 0.2], [0.5, -0.1]]), np.radians([25.0, -60.0])
+    draw_feet(ax, centres, "k", "soles", (0.2, 0.08), yaws=yaws)
+    for patch, centre, yaw in zip(ax.patches, centres, yaws, strict=True):
+        drawn = patch.get_patch_transform().transform([[0, 0], [1, 0], [1, 1], [0, 1]])
+        expected = sole_corners(centre, yaw, 0.2, 0.08)
+        for corner in drawn:
+            assert np.min(np.linalg.norm(expected - corner, axis=1)) < 1e-12

@@ -238,3 +238,15 @@ def test_an_oblique_step_bound_grows_the_polygon_by_the_reach_box_not_just_along
         a = push_bound(s, direction, 2.125, 0.01)
         expected = a.dcm_jump_m + a.step_reach_m * math.exp(-omega * a.time_left_s)
         assert a.dcm_jump_with_step_m == pytest.approx(expected, abs=1e-12)
+
+
+def test_the_bound_on_a_turned_stance_foot_is_measured_along_that_foot_s_own_axes():
+    """Step 3 of the 90 deg turn in place stands on a foot turned 30 deg: a push along its
+    heading meets the toe half a sole length away, one across it the side half a width away."""
+    s = walker.load_scenario("turn_in_place_90")
+    omega = omega_for_height(s.robot.com_height)
+    along = push_bound(s, 30.0, 3.2, 0.01)
+    across = push_bound(s, 120.0, 3.2, 0.01)
+    assert along.dcm_jump_m == pytest.approx(0.5 * s.robot.foot_length, abs=1e-12)
+    assert across.dcm_jump_m == pytest.approx(0.5 * s.robot.foot_width, abs=1e-12)
+    assert along.force_n == pytest.approx(s.robot.mass * omega * 0.1 / 0.01, rel=1e-12)

@@ -15,7 +15,7 @@ FIELDS = (
     "direction_deg", "push_time_s", "duration_s", "max_force_n", "impulse_ns", "delta_v_mps",
     "dcm_jump_m", "omega_1ps", "bound_force_n", "bound_force_with_step_n", "fraction_of_bound",
     "sims", "wall_time_s", "backend", "scenario", "step_adjustment", "survived_at_max",
-    "fell_at_max_plus_resolution", "resolution_n",
+    "fell_at_max_plus_resolution", "resolution_n", "direction_frame",
 )  # fmt: skip
 PHYSICS_TOLERANCE = 1e-9  # relative, for the unit conversions
 
@@ -43,6 +43,7 @@ def test_threshold_json_has_every_field_and_the_survive_fall_check_holds(forward
     assert result["survived_at_max"] is True and result["fell_at_max_plus_resolution"] is True
     assert result["max_force_n"] > 0 and result["max_force_n"] % 50 == 0
     assert result["direction_deg"] == 0.0 and result["push_time_s"] == 2.5
+    assert result["direction_frame"] == "world"  # not the robot's heading on a turning gait
     mass = 30.0
     assert result["impulse_ns"] == pytest.approx(
         result["max_force_n"] * 0.01, rel=PHYSICS_TOLERANCE

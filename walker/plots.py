@@ -5,8 +5,8 @@
 - ``tracking_sagittal.png`` and ``tracking_frontal.png``: ZMP, COM and DCM against time in one
   plane (x forward, y left), each as reference, estimate, measurement and truth; push windows
   shaded; the extent of the support polygon in that plane as a grey band.
-- ``footsteps.png``: top view of the planned, adjusted and landed footsteps, with the COM, DCM and
-  desired-ZMP paths.
+- ``footsteps.png``: top view of the planned, adjusted and landed footsteps (soles turned to
+  their headings), with the COM, DCM and desired-ZMP paths.
 
 Matplotlib is used through ``matplotlib.figure.Figure`` and the Agg canvas directly (no pyplot, no
 display, no global state). Every file is written to a temporary name in the same directory and
@@ -67,16 +67,29 @@ def support_bounds(
     axis: int,
     foot_length_m: float = FOOT_LENGTH_M,
     foot_width_m: float = FOOT_WIDTH_M,
+    left_yaw: NDArray[np.float64] | None = None,
+    right_yaw: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Lower and upper extent of the support polygon along ``axis`` (0 x, 1 y) at each tick [m].
 
     A foot is on the ground unless it is the swing foot (``swing_side`` 1 left, -1 right, 0 none).
+    A sole turned by ``yaw`` [rad] reaches ``|cos| L / 2 + |sin| W / 2`` along x and
+    ``|sin| L / 2 + |cos| W / 2`` along y from its centre.
     """
     half = 0.5 * (foot_length_m if axis == 0 else foot_width_m)
+    halves = []
+    for yaw in (left_yaw, right_yaw):
+        if yaw is None or not np.any(yaw):
+            halves.append(half)
+            continue
+        c, s = np.abs(np.cos(yaw)), np.abs(np.sin(yaw))
+        along, across = (c, s) if axis == 0 else (s, c)
+        halves.append(0.5 * (along * foot_length_m + across * foot_width_m))
     left_on, right_on = swing_side != 1, swing_side != -1
     lx, rx = left_foot[:, axis], right_foot[:, axis]
-    lo = np.minimum(np.where(left_on, lx - half, np.inf), np.where(right_on, rx - half, np.inf))
-    hi = np.maximum(np.where(left_on, lx + half, -np.inf), np.where(right_on, rx + half, -np.inf))
+    lh, rh = halves
+    lo = np.minimum(np.where(left_on, lx - lh, np.inf), np.where(right_on, rx - rh, np.inf))
+    hi = np.maximum(np.where(left_on, lx + lh, -np.inf), np.where(right_on, rx + rh, -np.inf))
     return lo, hi
 
 
@@ -122,7 +135,10 @@ def plot_quantity(
 
 
 def plot_support(ax: Axes, log: Mapping[str, NDArray], axis: int, foot: tuple[float, float]):
-    lo, hi = support_bounds(log["left_foot"], log["right_foot"], log["swing_side"], axis, *foot)
+    lo, hi = support_bounds(
+        log["left_foot"], log["right_foot"], log["swing_side"], axis, *foot,
+        log.get("left_foot_yaw"), log.get("right_foot_yaw"),
+    )  # fmt: skip
     ax.fill_between(
         log["time"], lo, hi, color=SUPPORT_COLOUR, lw=0, step="post", label="support polygon"
     )
@@ -176,13 +192,18 @@ def draw_feet(
     foot: tuple[float, float] = (FOOT_LENGTH_M, FOOT_WIDTH_M),
     fill: bool = False,
     numbers: bool = False,
+    yaws: NDArray[np.float64] | None = None,
 ) -> None:
-    """Draw axis-aligned foot soles centred at ``centres`` (k, 2) on a top view."""
+    """Draw foot soles centred at ``centres`` (k, 2) on a top view, turned by ``yaws`` (k,)
+    [rad] about their centres (axis-aligned without)."""
     length, width = foot
-    for i, (x, y) in enumerate(np.asarray(centres).reshape(-1, 2)):
+    centres = np.asarray(centres).reshape(-1, 2)
+    yaws = np.zeros(len(centres)) if yaws is None else np.asarray(yaws, dtype=float).reshape(-1)
+    for i, ((x, y), yaw) in enumerate(zip(centres, yaws, strict=True)):
         ax.add_patch(
             Rectangle(
                 (x - 0.5 * length, y - 0.5 * width), length, width,
+                angle=float(np.degrees(yaw)), rotation_point="center",
                 facecolor=colour if fill else "none", edgecolor=colour,
                 alpha=0.35 if fill else 0.9, lw=1.2, label=label if i == 0 else None,
             )
@@ -190,7 +211,7 @@ def draw_feet(
         if numbers:  # at the toe, clear of the landing marker at the centre
             ax.annotate(
                 str(i + 1),
-                (x + 0.35 * length, y),
+                (x + 0.35 * length * np.cos(yaw), y + 0.35 * length * np.sin(yaw)),
                 ha="center",
                 va="center",
                 fontsize=7,
@@ -205,12 +226,18 @@ def top_view(
 ) -> None:
     """Footsteps (initial, planned, adjusted, landed) and the COM, DCM, ZMP paths from above."""
     initial = np.array([log["left_foot"][0, :2], log["right_foot"][0, :2]])
-    draw_feet(ax, initial, LANDED_COLOUR, "initial feet", foot, fill=True)
+    initial_yaw = None
+    if "left_foot_yaw" in log and len(log["left_foot_yaw"]):
+        initial_yaw = np.array([log["left_foot_yaw"][0], log["right_foot_yaw"][0]])
+    draw_feet(ax, initial, LANDED_COLOUR, "initial feet", foot, fill=True, yaws=initial_yaw)
     planned, final = log["footsteps_planned"], log["footsteps_final"]
-    draw_feet(ax, planned, PLANNED_COLOUR, "planned", foot, numbers=True)
+    planned_yaw = log.get("footsteps_planned_yaw")
+    final_yaw = log.get("footsteps_final_yaw")
+    draw_feet(ax, planned, PLANNED_COLOUR, "planned", foot, numbers=True, yaws=planned_yaw)
     moved = np.linalg.norm(final - planned, axis=1) > ADJUSTED_TOLERANCE_M
     if np.any(moved):
-        draw_feet(ax, final[moved], ADJUSTED_COLOUR, "adjusted", foot, fill=True)
+        yaws = None if final_yaw is None else np.asarray(final_yaw)[moved]
+        draw_feet(ax, final[moved], ADJUSTED_COLOUR, "adjusted", foot, fill=True, yaws=yaws)
     landed = log["footsteps_landed"]
     if len(landed):
         ax.plot(landed[:, 0], landed[:, 1], "x", color=LANDED_COLOUR, ms=5, label="landed")

@@ -45,7 +45,7 @@ from numpy.typing import NDArray
 from walker.control import SupportPolygon, foot_corners
 from walker.control.lipm import omega_for_height
 from walker.errors import BackendUnavailableError, ScenarioError, WalkerError
-from walker.planning import plan_footsteps
+from walker.planning.footsteps import rotation_2d
 from walker.scenario import Push, Scenario
 
 __all__ = [
@@ -72,7 +72,8 @@ Progress = Callable[[str], None]
 def parse_direction(text: str | float, option: str = "--direction") -> float:
     """A direction word (forward, backward, left, right) or an angle in degrees -> [0, 360) deg.
 
-    Angles are counter-clockwise from the walking direction (+x): forward 0, left 90.
+    Angles are counter-clockwise from world +x, the direction the walk starts in: forward 0,
+    left 90. They stay in the world frame on a turning gait (not the robot's heading).
     """
     if isinstance(text, int | float) and not isinstance(text, bool):
         value = float(text)
@@ -188,22 +189,25 @@ def push_bound(scenario: Scenario, direction_deg: float, time: float, duration: 
     g, r, sa = scenario.gait, scenario.robot, scenario.step_adjustment
     omega = omega_for_height(r.com_height)
     u = np.array([math.cos(math.radians(direction_deg)), math.sin(math.radians(direction_deg))])
-    steps = plan_footsteps(g.steps, g.step_length, g.step_lateral, g.step_width, g.first_swing)
+    steps = scenario.footstep_plan()
     sd, ssd = g.step_duration, g.single_support_duration
     phase = min(int(math.floor(time / sd + 1e-9)), steps.steps + 1)
     in_single = 1 <= phase <= steps.steps and time - phase * sd < ssd - 1e-9
     if in_single:
         stance = steps.support(phase)
-        corners = foot_corners(stance, r.foot_length, r.foot_width)
+        stance_yaw = steps.yaw_at_phase_start(phase, -int(steps.swing_side[phase - 1]))
+        corners = foot_corners(stance, r.foot_length, r.foot_width, stance_yaw)
         origin = stance
     else:  # standing or double support: both feet, ZMP reference between them (midpoint)
         side_phase = min(phase + 1, steps.phases - 1) if 1 <= phase <= steps.steps else phase
         left = steps.foot_at_phase_start(side_phase, 1)
         right = steps.foot_at_phase_start(side_phase, -1)
+        left_yaw = steps.yaw_at_phase_start(side_phase, 1)
+        right_yaw = steps.yaw_at_phase_start(side_phase, -1)
         corners = np.vstack(
             [
-                foot_corners(left, r.foot_length, r.foot_width),
-                foot_corners(right, r.foot_length, r.foot_width),
+                foot_corners(left, r.foot_length, r.foot_width, left_yaw),
+                foot_corners(right, r.foot_length, r.foot_width, right_yaw),
             ]
         )
         origin = 0.5 * (left + right)
@@ -214,7 +218,14 @@ def push_bound(scenario: Scenario, direction_deg: float, time: float, duration: 
     for k in range(max(phase, 1), steps.steps + 1):
         left_s = k * sd + ssd - time
         if left_s > sa.lock_time + 1e-9:
-            reach, time_left = _box_reach(np.asarray(sa.max_offset), u), left_s
+            # the reach box is the stance foot's (step adjustment works in its frame)
+            yaw = steps.yaw_at_phase_start(k, -int(steps.swing_side[k - 1]))
+            u_stance = u if yaw == 0.0 else rotation_2d(-yaw) @ u
+            reach, time_left, stance_yaw = (
+                _box_reach(np.asarray(sa.max_offset), u_stance),
+                left_s,
+                yaw,
+            )
             break
     jump_step = jump
     if time_left is not None:
@@ -223,6 +234,8 @@ def push_bound(scenario: Scenario, direction_deg: float, time: float, duration: 
         # jump + reach exp(-omega time_left), obliquely it is a little more.
         hx, hy = np.asarray(sa.max_offset) * math.exp(-omega * time_left)
         box = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+        if stance_yaw != 0.0:
+            box = box @ rotation_2d(stance_yaw).T
         grown = (corners[:, None, :] + box[None, :, :]).reshape(-1, 2)
         jump_step = _ray_to_edge(SupportPolygon.from_points(grown), origin, u)
     scale = r.mass * omega / duration  # F = m omega jump / duration
@@ -349,6 +362,9 @@ class ThresholdResult:
     jobs: int
     wall_time_s: float
     overrides: tuple[str, ...] = ()
+    # direction_deg is counter-clockwise from world +x (where the walk starts heading), also on
+    # a turning gait, where the robot's own heading at push_time_s differs
+    direction_frame: str = "world"
 
     def to_dict(self) -> dict:
         d = asdict(self)

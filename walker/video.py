@@ -56,9 +56,12 @@ SCENE_XML = MODEL_DIR / "biped" / "scene.xml"
 ROBOT_BODY = "pelvis"
 FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.095
 
-# Camera: a free camera that follows the COM from the side and slightly in front.
+# Camera: a free camera that follows the COM from the side and slightly in front, and turns with
+# the plan's heading (log["heading_reference"]), so it stays on the robot's left around a turn.
 CAMERA_DISTANCE_M = 3.4
-CAMERA_AZIMUTH_DEG = 110.0  # 90 looks at the robot's left side; more is from in front
+CAMERA_AZIMUTH_DEG = (
+    110.0  # from the heading: 90 looks at the robot's left side; more is from in front
+)
 CAMERA_ELEVATION_DEG = -22.0
 CAMERA_LOOKAT_HEIGHT_M = 0.55
 
@@ -173,18 +176,26 @@ def _add_connector(scn, mujoco, geom_type, width, start, end, rgba) -> None:
         mujoco.mjv_connector(g, geom_type, width, np.asarray(start, float), np.asarray(end, float))
 
 
+def _yaw_matrix(yaw: float) -> NDArray[np.float64]:
+    """The rotation by ``yaw`` [rad] about z, row-major (3, 3), for a marker's ``mat``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def _draw_markers(scn, mujoco, log, row, t, com3, foot, moved) -> None:
     """Overlay markers for log row ``row`` (time ``t``); ``com3`` is the whole-body COM [m]."""
     G = mujoco.mjtGeom
     z = MARKER_LIFT_M
     length, width = foot
+    planned_yaw = log.get("footsteps_planned_yaw", np.zeros(len(log["footsteps_planned"])))
+    final_yaw = log.get("footsteps_final_yaw", planned_yaw)
     for i, (x, y) in enumerate(log["footsteps_planned"]):
         _add_geom(scn, mujoco, G.mjGEOM_BOX, (0.5 * length, 0.5 * width, 0.001), (x, y, 0.001),
-                  RGBA["planned"])  # fmt: skip
+                  RGBA["planned"], _yaw_matrix(planned_yaw[i]))  # fmt: skip
         if moved[i]:
             fx, fy = log["footsteps_final"][i]
             _add_geom(scn, mujoco, G.mjGEOM_BOX, (0.5 * length, 0.5 * width, 0.0015),
-                      (fx, fy, 0.0015), RGBA["adjusted"])  # fmt: skip
+                      (fx, fy, 0.0015), RGBA["adjusted"], _yaw_matrix(final_yaw[i]))  # fmt: skip
     com_xy = log["com_true"][row] if "com_true" in log else com3[:2]
     ground = np.array([com_xy[0], com_xy[1], 0.002])
     _add_geom(scn, mujoco, G.mjGEOM_SPHERE, (0.03, 0, 0), com3, RGBA["com"])
@@ -252,6 +263,7 @@ def _render_here(
         diff = np.asarray(log["footsteps_final"]) - np.asarray(log["footsteps_planned"])
         moved = np.linalg.norm(diff, axis=1) > ADJUSTED_TOLERANCE_M
     log = {"footsteps_planned": np.zeros((0, 2)), **log}
+    heading = np.asarray(log["heading_reference"]) if "heading_reference" in log else None
     bar = _Progress(len(rows), progress)
     t0 = time.perf_counter()
     try:
@@ -268,6 +280,8 @@ def _render_here(
                     mujoco.mj_forward(model, data)
                     com3 = data.subtree_com[body].copy()
                     cam.lookat[:] = (com3[0], com3[1], CAMERA_LOOKAT_HEIGHT_M)
+                    if heading is not None:  # turn with the robot
+                        cam.azimuth = CAMERA_AZIMUTH_DEG + math.degrees(heading[row])
                     renderer.update_scene(data, cam, opt)
                     scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
                     scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
