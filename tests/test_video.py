@@ -74,7 +74,9 @@ def test_the_gl_fallback_child_process_renders_the_same_frame_count(synthetic, t
     log, scenario = synthetic
     short = {k: (v[:100] if len(v) == len(log["time"]) else v) for k, v in log.items()}  # 0.5 s
     out = tmp_path / "child.mp4"
-    info = _render_in_child(short, out, 10.0, 160, 120, (0.2, 0.08), SCENE_XML, False, "egl")
+    info = _render_in_child(
+        short, out, 10.0, 160, 120, (0.2, 0.08), SCENE_XML, False, (3.4, -22.0), "egl"
+    )
     _meta, frames = _decode(out)
     assert len(frames) == info.frames == math.floor(0.495 * 10) + 1
     assert info.gl == "egl"

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from walker import bundled_scenarios, load_scenario, run
+from walker.results import format_summary
 
 DCM_RMS_LIMIT = 0.005  # [m] per plane, ten_steps on lipm (issue 2)
 ESTIMATE_FRACTION = 0.5  # the Kalman estimate error must be under half the raw noise
@@ -96,3 +97,13 @@ def test_the_turning_scenarios_walk_and_end_facing_where_they_planned(name):
     # on lipm the headings are the plan's: the base ends as the plan does
     assert r.summary["final_heading_deg"] == pytest.approx(r.summary["planned_final_heading_deg"])
     np.testing.assert_array_equal(r.log["heading"], r.log["heading_reference"])
+    planned = r.summary["planned_final_heading_deg"]
+    assert f"final heading {planned:.1f} deg (planned {planned:.1f} deg)" in format_summary(
+        r.summary
+    )
+
+
+def test_a_straight_walk_prints_no_heading_line():
+    s = run(load_scenario("ten_steps", ["gait.steps=2"]), "lipm").summary
+    assert not s["plan_turns"] and s["final_heading_error_deg"] == 0.0
+    assert "heading" not in format_summary(s)

@@ -45,6 +45,12 @@ def format_summary(s: dict) -> str:
         f"ZMP demand left the support polygon: {'yes' if s['zmp_demand_left_support'] else 'no'}; "
         f"step adjustments {sa['count']} (max offset {sa['max_offset_m'] * 1000:.1f} mm)",
     ]
+    if s.get("plan_turns"):
+        lines.append(
+            f"  max landing heading error {s['max_landing_heading_error_deg']:.2f} deg; final "
+            f"heading {s['final_heading_deg']:.1f} deg (planned {s['planned_final_heading_deg']:.1f}"
+            f" deg), error {s['final_heading_error_deg']:.2f} deg"
+        )
     for p in s["pushes"]:
         f = p["force_n"]
         lines.append(

@@ -245,6 +245,7 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
         "rms_dcm_measurement_error_m": _rms(log["dcm_measured"] - log["dcm_true"]),
         "landing_errors_m": landing_errors,
         "max_landing_error_m": max(landing_errors, default=0.0),
+        "plan_turns": ctrl.footsteps.turns,
         "landing_heading_errors_deg": heading_errors,
         "max_landing_heading_error_deg": max(heading_errors, default=0.0),
         "final_heading_deg": math.degrees(final_heading),

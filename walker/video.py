@@ -10,8 +10,9 @@ frames, which is ``sim_time * fps`` to within one frame (``sim_time = t_last + c
 
 Markers drawn into the scene (after ``update_scene``): the whole-body COM with a plumb line to its
 ground projection (green), the desired ZMP (red disc), the measured ZMP (orange dot), the DCM (blue
-disc), the planned footsteps (grey outlines) and the adjusted ones (purple), and an arrow at the
-COM along each push, held on screen for at least ``PUSH_ARROW_MIN_S`` so a 10 ms push is seen.
+disc), the planned footsteps (grey outlines, turned to their headings) and the adjusted ones
+(purple), and an arrow at the COM along each push, held on screen for at least
+``PUSH_ARROW_MIN_S`` so a 10 ms push is seen.
 
 OpenGL: ``MUJOCO_GL`` selects MuJoCo's GL backend when ``mujoco`` is first imported. Importing this
 module sets it to ``egl`` (headless, works on Mesa llvmpipe without a GPU) unless the user has set
@@ -57,11 +58,10 @@ ROBOT_BODY = "pelvis"
 FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.095
 
 # Camera: a free camera that follows the COM from the side and slightly in front, and turns with
-# the plan's heading (log["heading_reference"]), so it stays on the robot's left around a turn.
+# the plan's heading (log["heading_reference"], when the log has it), so it keeps its view of the
+# robot around a turn: the azimuth is this plus the heading.
 CAMERA_DISTANCE_M = 3.4
-CAMERA_AZIMUTH_DEG = (
-    110.0  # from the heading: 90 looks at the robot's left side; more is from in front
-)
+CAMERA_AZIMUTH_DEG = 110.0  # 90 looks at the robot's left side; more is from in front
 CAMERA_ELEVATION_DEG = -22.0
 CAMERA_LOOKAT_HEIGHT_M = 0.55
 
@@ -232,6 +232,7 @@ def _render_here(
     foot: tuple[float, float],
     model_path: Path,
     progress: bool | None,
+    camera: tuple[float, float] = (CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG),
 ) -> VideoInfo:
     import imageio.v2 as imageio
     import mujoco
@@ -254,9 +255,7 @@ def _render_here(
     body = model.body(ROBOT_BODY).id
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
-    cam.distance, cam.azimuth, cam.elevation = (
-        CAMERA_DISTANCE_M, CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG
-    )  # fmt: skip
+    cam.distance, cam.azimuth, cam.elevation = camera[0], CAMERA_AZIMUTH_DEG, camera[1]
     opt = mujoco.MjvOption()
     moved = np.zeros(len(log.get("footsteps_planned", ())), dtype=bool)
     if "footsteps_final" in log and len(moved):
@@ -298,14 +297,17 @@ def _render_here(
                      float(log["time"][-1]) + dt, wall, os.environ.get("MUJOCO_GL", ""))  # fmt: skip
 
 
-def _render_in_child(log, path, fps, width, height, foot, model_path, progress, gl) -> VideoInfo:
+def _render_in_child(
+    log, path, fps, width, height, foot, model_path, progress, camera, gl
+) -> VideoInfo:
     """Render in a fresh Python process with ``MUJOCO_GL=gl`` (the GL backend is fixed at import)."""
     with tempfile.TemporaryDirectory(prefix="walker-video-") as tmp:
         log_path = Path(tmp) / "log.npz"
         np.savez(log_path, **{k: np.asarray(v) for k, v in log.items()})
         job = {"log": str(log_path), "path": str(path), "fps": fps, "width": width,
                "height": height, "foot": list(foot), "model": str(model_path),
-               "progress": progress, "info": str(Path(tmp) / "info.json")}  # fmt: skip
+               "progress": progress, "camera": list(camera),
+               "info": str(Path(tmp) / "info.json")}  # fmt: skip
         job_path = Path(tmp) / "job.json"
         job_path.write_text(json.dumps(job))
         env = {**os.environ, "MUJOCO_GL": gl, "PYOPENGL_PLATFORM": gl}
@@ -330,6 +332,8 @@ def render_video(
     *,
     model_path: str | Path | None = None,
     progress: bool | None = None,
+    camera_distance_m: float = CAMERA_DISTANCE_M,
+    camera_elevation_deg: float = CAMERA_ELEVATION_DEG,
 ) -> VideoInfo:
     """Render ``log["qpos"]`` to an H.264 MP4 at ``path`` that plays in real time.
 
@@ -342,6 +346,8 @@ def render_video(
         width, height: frame size in pixels (even, within the scene's offscreen buffer).
         model_path: MJCF scene to replay in (default ``models/biped/scene.xml``).
         progress: progress bar on stderr; default only when stderr is a terminal.
+        camera_distance_m: the following camera's distance from the COM [m].
+        camera_elevation_deg: its elevation (negative looks down) [deg].
 
     Returns:
         What was written: frame count, size, simulated and wall time, the GL backend used.
@@ -358,7 +364,8 @@ def render_video(
     path = Path(path)
     model_path = Path(model_path) if model_path is not None else SCENE_XML
     foot = _foot_size(summary_or_scenario)
-    args = (log, path, float(fps), int(width), int(height), foot, model_path, progress)
+    camera = (float(camera_distance_m), float(camera_elevation_deg))
+    args = (log, path, float(fps), int(width), int(height), foot, model_path, progress, camera)
     try:
         return _render_here(*args)
     except _GLUnavailable as exc:
@@ -434,7 +441,7 @@ def _child_main(argv: list[str]) -> int:
         log = {k: z[k] for k in z.files}
     info = _render_here(
         log, Path(job["path"]), job["fps"], job["width"], job["height"], tuple(job["foot"]),
-        Path(job["model"]), job["progress"],
+        Path(job["model"]), job["progress"], tuple(job["camera"]),
     )  # fmt: skip
     Path(job["info"]).write_text(json.dumps(asdict(info)))
     return 0

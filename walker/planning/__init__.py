@@ -2,9 +2,16 @@
 
 from walker.planning.com import ComPhase, com_eq5, solve_com_phase
 from walker.planning.dcm import dcm_from_com
-from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan, plan_footsteps
+from walker.planning.footsteps import (
+    LEFT,
+    RIGHT,
+    FootstepPlan,
+    footsteps_from_list,
+    plan_footsteps,
+    sole_clearance,
+)
 from walker.planning.reference import COM_BOUNDARY_MODES, Plan, ReferencePlanner, SwingState
-from walker.planning.swing import swing_trajectory
+from walker.planning.swing import swing_trajectory, swing_yaw
 from walker.planning.zmp import zmp_at, zmp_segments
 
 __all__ = [
@@ -18,9 +25,12 @@ __all__ = [
     "SwingState",
     "com_eq5",
     "dcm_from_com",
+    "footsteps_from_list",
     "plan_footsteps",
+    "sole_clearance",
     "solve_com_phase",
     "swing_trajectory",
+    "swing_yaw",
     "zmp_at",
     "zmp_segments",
 ]
