@@ -74,7 +74,9 @@ def test_the_gl_fallback_child_process_renders_the_same_frame_count(synthetic, t
     log, scenario = synthetic
     short = {k: (v[:100] if len(v) == len(log["time"]) else v) for k, v in log.items()}  # 0.5 s
     out = tmp_path / "child.mp4"
-    info = _render_in_child(short, out, 10.0, 160, 120, (0.2, 0.08), SCENE_XML, False, "egl")
+    info = _render_in_child(
+        short, out, 10.0, 160, 120, (0.2, 0.08), SCENE_XML, False, (3.4, -22.0), "egl"
+    )
     _meta, frames = _decode(out)
     assert len(frames) == info.frames == math.floor(0.495 * 10) + 1
     assert info.gl == "egl"
@@ -101,3 +103,21 @@ def test_walker_video_on_the_lipm_backend_exits_2_and_says_it_needs_qpos(tmp_pat
     assert code == 2
     assert "qpos" in capsys.readouterr().err
     assert not (tmp_path / "x.mp4").exists()
+
+
+def test_the_camera_turns_with_the_plan_s_heading(synthetic, tmp_path):
+    """A robot standing still: the frames stay the same unless the plan's heading turns."""
+    log, scenario = synthetic
+    n = 60  # 0.3 s
+    still = {k: (v[:n] if len(v) == len(log["time"]) else v) for k, v in log.items()}
+    still["qpos"] = np.tile(log["qpos"][0], (n, 1))
+    still["heading_reference"] = np.zeros(n)
+    turning = {**still, "heading_reference": np.linspace(0.0, 0.5 * np.pi, n)}
+    changes = []
+    for name, case in (("still", still), ("turning", turning)):
+        out = tmp_path / f"{name}.mp4"
+        render_video(case, scenario, out, fps=FPS, width=WIDTH, height=HEIGHT)
+        _meta, frames = _decode(out)
+        changes.append(np.abs(frames[0].mean(axis=2) - frames[-1].mean(axis=2)).mean())
+    assert changes[0] < 0.1 * MIN_MEAN_ABS_CHANGE  # the same view (up to encoding)
+    assert changes[1] > MIN_MEAN_ABS_CHANGE  # the camera went a quarter turn round

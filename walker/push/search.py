@@ -73,7 +73,8 @@ Progress = Callable[[SearchProgress], None]
 def parse_direction(text: str | float, option: str = "--direction") -> float:
     """A direction word (forward, backward, left, right) or an angle in degrees -> [0, 360) deg.
 
-    Angles are counter-clockwise from the walking direction (+x): forward 0, left 90.
+    Angles are counter-clockwise from world +x, the direction the walk starts in: forward 0,
+    left 90. They stay in the world frame on a turning gait (not the robot's heading).
     """
     if isinstance(text, int | float) and not isinstance(text, bool):
         value = float(text)
@@ -181,6 +182,9 @@ class ThresholdResult:
     wall_time_s: float
     overrides: tuple[str, ...] = ()
     step_timing: bool = False
+    # direction_deg is counter-clockwise from world +x (where the walk starts heading), also on
+    # a turning gait, where the robot's own heading at push_time_s differs
+    direction_frame: str = "world"
 
     def to_dict(self) -> dict:
         d = asdict(self)
