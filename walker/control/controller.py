@@ -189,6 +189,13 @@ class WalkingController:
             )
         )
 
+    def _begin_step(self, phase: int) -> None:
+        """On a new step, commit the previous step's landing offset to every later landing."""
+        if phase != self._offset_step:
+            self._shift += self._offset
+            self._offset = np.zeros(2)
+            self._offset_step = phase
+
     def _adjust(self, tick: int, phase: int, row: int, dcm_est: NDArray[np.float64]) -> bool:
         sa = self.scenario.step_adjustment
         g = self.scenario.gait
@@ -201,10 +208,7 @@ class WalkingController:
         time_left = t_land - t
         if time_left <= sa.lock_time:
             return False
-        if phase != self._offset_step:  # a new step: commit the previous step's offset
-            self._shift += self._offset
-            self._offset = np.zeros(2)
-            self._offset_step = phase
+        self._begin_step(phase)
         support = self.footsteps.support(phase)
         side = int(self.footsteps.swing_side[phase - 1])
         # The reach box, the ankle's reach and the clearance rule are the stance foot's: on a
@@ -258,10 +262,7 @@ class WalkingController:
         time_left = (land_tick - tick) * dt
         if time_left <= sa.lock_time:
             return False
-        if phase != self._offset_step:  # a new step: commit the previous step's offset
-            self._shift += self._offset
-            self._offset = np.zeros(2)
-            self._offset_step = phase
+        self._begin_step(phase)
         support = self.footsteps.support(phase)
         nominal_landing = self.nominal_footsteps.landings[phase - 1]
         landing_nominal = nominal_landing + self._shift
