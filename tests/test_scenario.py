@@ -270,3 +270,11 @@ def test_a_footstep_without_x_or_y_is_refused_naming_it(tmp_path):
     path.write_text("[[footsteps]]\nx = 0.1\ny = 0.05\n[[footsteps]]\ny = -0.05\n")
     with pytest.raises(ScenarioError, match="field 'footsteps.1.x': missing"):
         load_scenario(path)
+
+
+def test_the_sharpest_turn_in_place_allowed_is_where_the_heels_touch():
+    # SW 0.15 m, soles 0.2 x 0.095 m: 2 atan((0.15 - 0.095) / 0.2) = 30.75 deg (test_footsteps)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario("turn_in_place_90", {"gait.turn": 34.0})
+    allowed = float(str(info.value).split("allowed: |turn| <= ")[1].split(" deg")[0])
+    assert allowed == pytest.approx(math.degrees(2 * math.atan(0.055 / 0.2)), abs=0.06)

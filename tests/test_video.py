@@ -106,18 +106,25 @@ def test_walker_video_on_the_lipm_backend_exits_2_and_says_it_needs_qpos(tmp_pat
 
 
 def test_the_camera_turns_with_the_plan_s_heading(synthetic, tmp_path):
-    """A robot standing still: the frames stay the same unless the plan's heading turns."""
+    """A robot standing still: the frames stay the same until the plan's heading turns.
+
+    The heading holds for 0.3 s, then turns a quarter turn in 0.3 s. Rendered in a child process
+    with EGL, as the fallback test does: a second in-process context after a failed one (a
+    suite that imported mujoco before MUJOCO_GL was set) aborts the process.
+    """
     log, scenario = synthetic
-    n = 60  # 0.3 s
+    n, hold = 120, 60  # 0.6 s at 5 ms, the first 0.3 s without a turn
     still = {k: (v[:n] if len(v) == len(log["time"]) else v) for k, v in log.items()}
     still["qpos"] = np.tile(log["qpos"][0], (n, 1))
-    still["heading_reference"] = np.zeros(n)
-    turning = {**still, "heading_reference": np.linspace(0.0, 0.5 * np.pi, n)}
-    changes = []
-    for name, case in (("still", still), ("turning", turning)):
-        out = tmp_path / f"{name}.mp4"
-        render_video(case, scenario, out, fps=FPS, width=WIDTH, height=HEIGHT)
-        _meta, frames = _decode(out)
-        changes.append(np.abs(frames[0].mean(axis=2) - frames[-1].mean(axis=2)).mean())
-    assert changes[0] < 0.1 * MIN_MEAN_ABS_CHANGE  # the same view (up to encoding)
-    assert changes[1] > MIN_MEAN_ABS_CHANGE  # the camera went a quarter turn round
+    still["heading_reference"] = np.concatenate(
+        [np.zeros(hold), np.linspace(0.0, 0.5 * np.pi, n - hold)]
+    )
+    out = tmp_path / "turning.mp4"
+    _render_in_child(
+        still, out, FPS, WIDTH, HEIGHT, (0.2, 0.095), SCENE_XML, False, (3.4, -22.0), "egl"
+    )
+    _meta, frames = _decode(out)
+    grey = [f.mean(axis=2) for f in frames]
+    held = int(0.3 * FPS) - 1  # the last frame before the turn starts
+    assert np.abs(grey[0] - grey[held]).mean() < 0.1 * MIN_MEAN_ABS_CHANGE  # the same view
+    assert np.abs(grey[held] - grey[-1]).mean() > MIN_MEAN_ABS_CHANGE  # a quarter turn round

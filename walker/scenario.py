@@ -12,10 +12,13 @@ import typing
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from walker.errors import ScenarioError
 from walker.paths import MODEL_DIR, SCENARIO_DIR
+
+if TYPE_CHECKING:
+    from walker.planning.footsteps import FootstepPlan
 
 __all__ = [
     "Gait",
@@ -235,9 +238,9 @@ class Scenario:
     def with_seed(self, seed: int) -> Scenario:
         return replace(self, simulation=replace(self.simulation, seed=seed))
 
-    def footstep_plan(self):
-        """The walk's footsteps (a ``walker.planning.FootstepPlan``): the explicit list when
-        there is one, else the gait's generated steps (an arc when ``gait.turn`` is not 0)."""
+    def footstep_plan(self) -> FootstepPlan:
+        """The walk's footsteps: the explicit list when there is one, else the gait's generated
+        steps (an arc, or a turn in place, when ``gait.turn`` is not 0)."""
         from walker.planning.footsteps import footsteps_from_list, plan_footsteps
 
         g = self.gait
@@ -479,6 +482,14 @@ def _check_foot_gap(g: Gait, foot_width: float, where: str) -> None:
     )
 
 
+def _leg_facts(leg: LegGeometry, side: str, model_path: Path) -> str:
+    return (
+        f"more than the {leg.reach:.3f} m the {side} leg of {model_path.name} reaches (thigh "
+        f"{leg.thigh:g} m + shank {leg.shank:g} m, knee bent at least {MIN_KNEE_BEND:g} rad, "
+        f"hip {leg.hip_height:.3f} m above the floor)"
+    )
+
+
 def _check_reach(g: Gait, model_path: Path, where: str) -> None:
     """Refuse a gait whose double-support stance the legs of the model cannot reach."""
     for side in ("left", "right"):
@@ -489,11 +500,7 @@ def _check_reach(g: Gait, model_path: Path, where: str) -> None:
         extension = worst_leg_extension(g, leg)
         if extension <= reach + GEOMETRY_TOLERANCE:
             continue
-        facts = (
-            f"more than the {reach:.3f} m the {side} leg of {model_path.name} reaches (thigh "
-            f"{leg.thigh:g} m + shank {leg.shank:g} m, knee bent at least {MIN_KNEE_BEND:g} rad, "
-            f"hip {leg.hip_height:.3f} m above the floor)"
-        )
+        facts = _leg_facts(leg, side, model_path)
         stand = leg.extension(0.0, g.step_width)
         if stand > reach + GEOMETRY_TOLERANCE:  # standing still already out of reach
             raise ScenarioError(
@@ -532,6 +539,8 @@ def hip_yaw_limit(model_path: Path) -> float | None:
         root = ET.parse(model_path).getroot()
     except (OSError, ET.ParseError):
         return None
+    compiler = root.find("compiler")
+    degrees = compiler is None or compiler.get("angle", "degree") == "degree"  # MJCF's default
     bounds = []
     for joint in root.iter("joint"):
         if joint.get("name") in ("left_hip_yaw", "right_hip_yaw") and joint.get("range"):
@@ -540,7 +549,9 @@ def hip_yaw_limit(model_path: Path) -> float | None:
             except ValueError:
                 return None
             bounds.append(min(abs(lo), abs(hi)))
-    return min(bounds) if bounds else None
+    if not bounds:
+        return None
+    return math.radians(min(bounds)) if degrees else min(bounds)
 
 
 @dataclass(frozen=True)
@@ -551,14 +562,6 @@ class _StepProblem:
     step: int
     coordinate: str
     problem: str
-
-
-def _leg_facts(leg: LegGeometry, side: str, model_path: Path) -> str:
-    return (
-        f"more than the {leg.reach:.3f} m the {side} leg of {model_path.name} reaches (thigh "
-        f"{leg.thigh:g} m + shank {leg.shank:g} m, knee bent at least {MIN_KNEE_BEND:g} rad, "
-        f"hip {leg.hip_height:.3f} m above the floor)"
-    )
 
 
 def _stance_extension(leg: LegGeometry, left, left_yaw, right, right_yaw) -> float:
@@ -756,11 +759,14 @@ def _check(s: Scenario, where: str) -> None:
             "gait.double_support_duration",
             f"must be 0 or a whole multiple of controller.control_dt ({c.control_dt:g} s)",
         )
+    _check_foot_gap(g, s.robot.foot_width, where)  # with a footstep list: the initial stance
+    if s.footsteps and g.steps != len(s.footsteps):  # a Scenario built in code, not from TOML
+        raise ScenarioError(
+            where, "gait.steps", f"must be the number of footsteps listed ({len(s.footsteps)})"
+        )
     if s.footsteps:
-        _check_foot_gap(g, s.robot.foot_width, where)  # the initial stance: step_width apart
         _check_footstep_list(s, ROBOT_MODEL_PATH, where)
     else:
-        _check_foot_gap(g, s.robot.foot_width, where)
         _check_reach(g, ROBOT_MODEL_PATH, where)
         if g.turn != 0:
             _check_turn(s, ROBOT_MODEL_PATH, where)

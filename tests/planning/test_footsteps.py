@@ -191,3 +191,21 @@ def test_a_straight_swing_keeps_the_lateral_gap_and_one_across_the_stance_foot_i
         stance, 0.0, np.array([0.0, 0.1]), 0.0, np.array([0.0, -0.1]), 0.0, *SOLE
     )
     assert lowest == pytest.approx(-width, abs=EXACT) and where == pytest.approx(0.5)
+
+
+def test_turning_in_place_the_soles_touch_heel_to_heel_where_tan_half_the_turn_is_gap_over_length():
+    """The two soles of a turn in place are one rotated by (turn + 180 deg) about the centre:
+    mirror images across a line through it, which their inner heel corners, (-L / 2, (SW - w) / 2)
+    from the centre, reach when tan(turn / 2) = (SW - w) / L."""
+    length, width, step_width = 0.2, 0.095, 0.15
+    touching = 2.0 * math.atan((step_width - width) / length)  # 30.75 deg
+    for turn, sign in ((touching, 0), (touching - 0.01, 1), (touching + 0.01, -1)):
+        fs = plan_footsteps(3, 0.0, 0.0, step_width, turn=turn)
+        gap = sole_clearance(
+            fs.initial_right, 0.0, fs.landings[0], fs.landing_yaws[0], length, width
+        )
+        assert fs.swing_side[0] == LEFT
+        if sign == 0:
+            assert gap == pytest.approx(0.0, abs=EXACT)
+        else:
+            assert np.sign(gap) == sign
