@@ -759,14 +759,15 @@ def _check(s: Scenario, where: str) -> None:
             "gait.double_support_duration",
             f"must be 0 or a whole multiple of controller.control_dt ({c.control_dt:g} s)",
         )
-    _check_foot_gap(g, s.robot.foot_width, where)  # with a footstep list: the initial stance
-    if s.footsteps and g.steps != len(s.footsteps):  # a Scenario built in code, not from TOML
-        raise ScenarioError(
-            where, "gait.steps", f"must be the number of footsteps listed ({len(s.footsteps)})"
-        )
     if s.footsteps:
+        if g.steps != len(s.footsteps):  # a Scenario built in code, not from TOML
+            raise ScenarioError(
+                where, "gait.steps", f"must be the number of footsteps listed ({len(s.footsteps)})"
+            )
+        _check_foot_gap(g, s.robot.foot_width, where)  # the initial stance: step_width apart
         _check_footstep_list(s, ROBOT_MODEL_PATH, where)
     else:
+        _check_foot_gap(g, s.robot.foot_width, where)
         _check_reach(g, ROBOT_MODEL_PATH, where)
         if g.turn != 0:
             _check_turn(s, ROBOT_MODEL_PATH, where)
