@@ -73,6 +73,7 @@ from walker.errors import IKError
 from walker.fullbody.robot import JointCommand, RobotDescription, SensorReadings
 from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
+from walker.planning.footsteps import rotation_2d
 
 __all__ = ["StabilizerGains", "Stabilizer"]
 
@@ -176,11 +177,9 @@ class Stabilizer:
         inside the sole (in the sole's own frame when the plan turns)."""
         if not self.heading_tracking:
             return centre + np.clip(offset, -self._cop_half[i], self._cop_half[i])
-        yaw = _yaw(rotation)
-        c, s = math.cos(yaw), math.sin(yaw)
-        local = np.array([c * offset[0] + s * offset[1], -s * offset[0] + c * offset[1]])
-        local = np.clip(local, -self._cop_half[i], self._cop_half[i])
-        return centre + np.array([c * local[0] - s * local[1], s * local[0] + c * local[1]])
+        turn = rotation_2d(_yaw(rotation))
+        local = np.clip(turn.T @ offset, -self._cop_half[i], self._cop_half[i])
+        return centre + turn @ local
 
     # -- the tick -------------------------------------------------------------------------------
     def update(self, command: Command, sensors: SensorReadings) -> JointCommand:
@@ -225,9 +224,7 @@ class Stabilizer:
             # within the tick rolls the foot back instead of tipping it over
             tilt = np.array([rotation[2, 1], -rotation[2, 0], 0.0])
             if self.heading_tracking:  # roll and pitch are about the sole's axes: to world
-                yaw = _yaw(rotation)
-                c, s = math.cos(yaw), math.sin(yaw)
-                tilt = np.array([c * tilt[0] - s * tilt[1], s * tilt[0] + c * tilt[1], 0.0])
+                tilt[:2] = rotation_2d(_yaw(rotation)) @ tilt[:2]
             # ((c - a) x e_j) . F = e_j . (F x (c - a)): one cross product per foot
             (fx, fy, fz_), (lx, ly, lz) = force[i].tolist(), lever.tolist()
             moment = np.array([fy * lz - fz_ * ly, fz_ * lx - fx * lz, fx * ly - fy * lx])
