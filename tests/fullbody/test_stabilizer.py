@@ -129,7 +129,7 @@ def test_the_legs_feed_forward_holds_the_swing_leg_up_and_the_stance_leg_on_its_
     desired ZMP): tau_j = e_j . ((c_j - a_j) x m_j g z) - e_j . ((r - a_j) x F). The swing leg's
     servos are at swing_leg_stiffness of the model's gains; the loaded stance leg's at all of them.
     """
-    stab = _stabilizer(robot, torso_time_constant=0.0)
+    stab = _stabilizer(robot, torso_time_constant=0.0, swing_inertia=False)
     s = robot.sensors()
     stab.update(_command([0.0, 0.0], swing_side=1), s)  # the measured kinematics
     right = stab.fk.sole(1)[0]
@@ -161,6 +161,63 @@ def test_the_legs_feed_forward_holds_the_swing_leg_up_and_the_stance_leg_on_its_
             assert command.kd[j] == pytest.approx(gain * d.joint_kd[j], rel=1e-12)
 
 
+def test_the_swing_leg_s_feed_forward_adds_its_own_inertia_on_the_commanded_acceleration(robot):
+    """M(q) qdd of the swing leg with the base fixed, against MuJoCo's joint-space inertia
+    (rotor armature included) at the same configuration: the leg's block of mj_fullM."""
+    stab = _stabilizer(robot)
+    s = robot.sensors()
+    stab.update(_command([0.0, 0.0], swing_side=1), s)
+    rng = np.random.default_rng(0)
+    left = np.array(robot.description.feet[0].leg_joints)
+    qdd = np.zeros(len(s.joint_positions))
+    qdd[left] = rng.uniform(-5.0, 5.0, len(left))
+    inertia = stab.fk.gravity_and_inertia(qdd) - stab.fk.gravity()
+    m = robot.model
+    data, joints = _mujoco_at(robot, s)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, data, full)
+    dofs = m.jnt_dofadr[joints]
+    expected = full[np.ix_(dofs, dofs)] @ qdd
+    np.testing.assert_allclose(inertia, expected, atol=FF_TOLERANCE)
+    assert np.abs(expected[left]).max() > 1.0  # an acceleration the test can see
+
+
+@pytest.mark.parametrize("world", [True, False])
+def test_the_swing_foot_goes_to_its_world_target_from_wherever_the_base_really_is(robot, world):
+    """The base 6 mm behind and 0.5 degrees pitched from where the IK put it (a free stance ankle
+    leans the robot): the swing leg's joints are corrected from the measured base, so MuJoCo's
+    own forward kinematics puts the swing sole on its world target, flat (the correction is one
+    warm-started Gauss-Newton step per tick, converged after these ticks); without it the sole is
+    off by the base's offset and lean."""
+    gains = {} if world else {"swing_world_time": 0.0}
+    stab = _stabilizer(robot, torso_time_constant=0.0, **gains)
+    s = robot.sensors()
+    leaned = _with(
+        s,
+        base_position=s.base_position + np.array([-0.006, 0.002, -0.001]),
+        base_orientation=_tilt_rotation(np.array([0.003, 0.009])) @ s.base_orientation,
+    )
+    target = np.array([0.04, 0.1, 0.03])  # the left sole, lifted and forward
+    base = _command([0.0, 0.0], swing_side=1)
+    fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
+    command = Command(**(fields | {"left_foot": target, "com_desired": np.array([0.0, 0.02])}))
+    ticks = int(np.ceil(StabilizerGains().swing_world_time / stab.dt)) + 20  # IK converged too
+    for _ in range(ticks):
+        stab.update(command, leaned)
+    joints = leaned.joint_positions.copy()
+    left = np.array(robot.description.feet[0].leg_joints)
+    joints[left] = stab._q_prev[left]  # where this tick's servo ramp ends
+    data, _ = _mujoco_at(robot, _with(leaned, joint_positions=joints))
+    site = data.site(robot.description.feet[0].sole_frame)
+    error = np.linalg.norm(site.xpos - target)
+    tilt = np.arccos(min(1.0, site.xmat.reshape(3, 3)[2, 2]))
+    if world:
+        assert error < 1e-6, error
+        assert tilt < 1e-6, tilt
+    else:
+        assert error > 5e-3, error
+
+
 def test_contact_weights_ramp_with_the_measured_load_between_the_two_thresholds(robot):
     stab = _stabilizer(robot)
     s = robot.sensors()
@@ -177,6 +234,23 @@ def test_contact_weights_ramp_with_the_measured_load_between_the_two_thresholds(
         force[:, 2] = fz
         stab.update(_command([0.0, 0.0]), _with(s, foot_force=force))
         np.testing.assert_allclose(stab.weights, expected, atol=CONTACT_TOLERANCE)
+
+
+@pytest.mark.parametrize("latch", [True, False])
+def test_a_support_foot_s_weight_only_rises_until_the_plan_lifts_it(robot, latch):
+    """Loaded, unloaded, loaded again in double support: latched, the weight stays 1 until the
+    plan swings the foot (then 0, and it builds again from the force); unlatched it follows."""
+    stab = _stabilizer(robot, latch_contact=latch)
+    s = robot.sensors()
+    weight = MODEL_MASS * 9.81
+    force = s.foot_force.copy()
+    seen = []
+    for fz, swing in ((weight, 0), (0.0, 0), (0.0, 1), (0.0, 0), (weight, 0)):
+        force[:, 2] = fz
+        stab.update(_command([0.0, 0.0], swing_side=swing), _with(s, foot_force=force))
+        seen.append(stab.weights[0])
+    expected = [1.0, 1.0, 0.0, 0.0, 1.0] if latch else [1.0, 0.0, 0.0, 0.0, 1.0]
+    np.testing.assert_allclose(seen, expected, atol=CONTACT_TOLERANCE)
 
 
 def test_force_difference_control_raises_the_foot_that_carries_more_than_its_share(robot):

@@ -7,6 +7,10 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
 1. **Contact.** A foot the plan puts in support carries load as its measured vertical force
    ``F_i`` builds: its contact weight is ``w_i = clip((F_i - F_lo) / (F_hi - F_lo), 0, 1)``
    (``contact_force_low/high``, fractions of the robot's weight). A swing foot has weight 0.
+   The weight is latched (``latch_contact``): it only rises until the plan lifts the foot, so a
+   load that bounces between the feet in double support cannot soften the leg that carries it
+   (measured: the two stiff legs' closed chain passed the whole weight back and forth, 0 to 300 N
+   in 25 ms, and each foot slid a few millimetres while unloaded).
 2. **ZMP distribution.** The desired ZMP ``p`` is shared by the loaded feet. Each foot's centre of
    pressure is its sole centre ``s_i`` plus one common offset ``o``, so the total
    ``sum w_i F_i (s_i + o) / sum w_i F_i`` is ``p`` when ``o = p - sum w_i F_i s_i / sum w_i F_i``
@@ -42,12 +46,20 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    target. On a plan that turns (``heading_tracking``) the stance sole is latched turned as it
    was measured, the swing sole and the torso take the plan's headings, and step 3 reads the
    CoP bounds and the sole tilt in each sole's own frame. The command ramps each target from the
-   last tick's solution to this one over the tick.
+   last tick's solution to this one over the tick. The swing leg's joints are then corrected from
+   the *measured* base pose (one warm-started Gauss-Newton step per tick on the swing sole's 6-D
+   error, phased in over ``swing_world_time`` after lift-off): the free stance ankle and the
+   torso do not put the base where the IK did, and without this the swing foot landed by that
+   difference off its plan, 10-30 mm short on 0.3 m steps, growing every step, and touched down
+   early (a straight leg is stiff vertically whatever its servo gains, so an early foot took the
+   whole weight before double support began).
 7. **The legs.** The hips and knees are servos on those angles with a torque feed-forward
    ``tau = g(q) - J^T f`` (Pinocchio, at the measured configuration): ``g`` holds the leg below
    each joint against gravity, and ``f`` is the foot's share of the LIPM's ground wrench, the
    force ``m g (1, (c - p) / z)`` times the plan's share (1 on the stance foot, 0 on the swing
-   foot, ``alpha`` and ``1 - alpha`` in double support) acting at the foot's CoP target. The
+   foot, ``alpha`` and ``1 - alpha`` in double support) acting at the foot's CoP target; the
+   swing leg's also includes its own inertia ``M(q) qdd`` on the commanded joint acceleration
+   (``swing_inertia``; Pinocchio's RNEA with the base fixed, rotor armature included). The
    servo gains scale with the measured load, from ``swing_leg_stiffness`` of the model's on an
    unloaded leg to all of them on a loaded one, and stay at the low end while the plan swings the
    leg. So the swing leg follows its spline on feed-forward rather than on a stiff position error
@@ -95,6 +107,9 @@ class StabilizerGains:
     dfz_limit: float = 0.01  # [m] bound on the height difference
     dfz_leak_time: float = 0.047  # [s] leak of the height difference in double support
     dfz_release_time: float = 0.047  # [s] its return to zero in single support
+    swing_world_time: float = 0.15  # [s] over which the swing leg moves to world targets
+    swing_inertia: bool = True  # the swing leg's feed-forward includes M(q) qdd
+    latch_contact: bool = True  # a support foot's contact weight only rises until lift-off
     torso_time_constant: float = 0.1  # [s] of the torso tilt correction (0: off)
     ik_failure_time: float = 2.0  # [s] of unreachable IK targets before the run ends
 
@@ -137,6 +152,7 @@ class Stabilizer:
             tuple(tuple(names[j] for j in f.ankle_joints) for f in feet),
         )
         self._ankle_idx = [np.array(f.ankle_joints) for f in feet]
+        self._leg_idx = [np.array(f.leg_joints) for f in feet]
         self._upper_idx = [
             np.array([j for j in f.leg_joints if j not in f.ankle_joints]) for f in feet
         ]
@@ -158,7 +174,10 @@ class Stabilizer:
     def reset(self) -> None:
         self.kinematics.reset()
         self._q_prev: NDArray[np.float64] | None = None
+        self._qd_prev: NDArray[np.float64] | None = None
         self._stance_ticks = [self._latch_ticks, self._latch_ticks]
+        self._swing_ticks = [0, 0]
+        self._swing_offset = [np.zeros(0), np.zeros(0)]  # the swing leg's world correction
         self._held: list[NDArray[np.float64] | None] = [None, None]
         self._held_rotation = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         self._dz = 0.0
@@ -193,15 +212,20 @@ class Stabilizer:
         weights = np.zeros(2)
         for i, side in enumerate(_SIDES):
             if command.swing_side == side:
+                self._swing_ticks[i] += 1
                 self._stance_ticks[i] = 0
                 self._held[i] = None
                 continue
             self._stance_ticks[i] += 1
+            self._swing_ticks[i] = 0
             if self._held[i] is None and self._stance_ticks[i] >= self._latch_ticks:
                 self._held[i] = np.array([poses[i][0][0], poses[i][0][1], 0.0])
                 if self.heading_tracking:  # and its measured heading, the sole flat
                     self._held_rotation[i] = _yaw_rotation(_yaw(poses[i][1]))
-            weights[i] = min(max((fz[i] - self._f_low) / self._f_span, 0.0), 1.0)
+            measured = min(max((fz[i] - self._f_low) / self._f_span, 0.0), 1.0)
+            # latched: a support foot's weight never falls until the plan lifts it, so a load
+            # that bounces between the feet cannot soften the leg that carries it
+            weights[i] = max(self.weights[i], measured) if g.latch_contact else measured
         self.weights = weights
         # 2. the desired ZMP over the loaded feet: one CoP offset from the load-weighted centre
         zmp = command.zmp_desired
@@ -284,13 +308,40 @@ class Stabilizer:
             if self._ik_misses >= self._ik_fail_ticks:
                 reason = self._last_ik_error or self.kinematics.residual_text()
                 self._failure = ("ik_failed", reason)
+        if g.swing_world_time > 0 and command.swing_side != 0:
+            # the swing leg's joints from the measured base: the torso and the stance ankle
+            # are not where the IK put them, and the swing foot must land where the plan
+            # says in the world; phased in over the start of the swing
+            # (the correction is warm-started from the last tick's, like the IK: one
+            # Gauss-Newton step per tick keeps it converged on targets that move smoothly)
+            i = _SIDES.index(command.swing_side)
+            leg = self._leg_idx[i]
+            if self._swing_ticks[i] <= 1:
+                self._swing_offset[i] = np.zeros(len(leg))
+            offset = self._swing_offset[i]
+            mixed = sensors.joint_positions.copy()
+            mixed[leg] = q[leg] + offset
+            offset += fk.sole_correction(i, mixed, leg, feet[i], soles[i])
+            blend = min(1.0, self._swing_ticks[i] * self.dt / g.swing_world_time)
+            q = q.copy()
+            q[leg] += blend * offset
         self._q_prev = q
+        qd = (q - q_prev) / self.dt
+        qdd = np.zeros_like(qd) if self._qd_prev is None else (qd - self._qd_prev) / self.dt
+        self._qd_prev = qd
         d = self.description
         kp = d.joint_kp.copy()
         kd = d.joint_kd.copy()
         # 7. the legs: each carries its share of the LIPM's ground force by feed-forward, on
         # servos whose stiffness comes with the load the foot measures
-        gravity = fk.gravity()
+        if g.swing_inertia and command.swing_side != 0:
+            # the swing leg's own inertia on its commanded acceleration (base fixed)
+            swing = self._upper_idx[_SIDES.index(command.swing_side)]
+            accel = np.zeros_like(qdd)
+            accel[swing] = qdd[swing]
+            gravity = fk.gravity_and_inertia(accel)
+        else:
+            gravity = fk.gravity()
         weight = d.mass * GRAVITY
         lean = (command.com_desired - zmp) * (weight / self.kinematics.com_height)
         for i, side in enumerate(_SIDES):
@@ -310,7 +361,7 @@ class Stabilizer:
             kp[up] *= scale
             kd[up] *= scale
         # the servo target ramps from the last tick's solution to this one over the tick
-        return JointCommand(q_prev, (q - q_prev) / self.dt, kp, kd, tau)
+        return JointCommand(q_prev, qd, kp, kd, tau)
 
 
 def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:

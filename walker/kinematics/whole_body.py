@@ -136,6 +136,10 @@ class MeasuredKinematics:
             for ids in self._joint_ids
         ]
         self._q = q.copy()
+        self._data_correction = self._model.createData()
+        self._q_correction = q.copy()
+        self._v0 = np.zeros(self._model.nv)
+        self._a = np.zeros(self._model.nv)
 
     def update(
         self,
@@ -155,6 +159,13 @@ class MeasuredKinematics:
         fixed [N m], joint order (each leg's entries: what its servos carry of the leg below)."""
         return pin.computeGeneralizedGravity(self._model, self._data, self._q)[6:]
 
+    def gravity_and_inertia(self, joint_acceleration: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``gravity()`` plus the joint torques that give the joints ``joint_acceleration``
+        [rad/s^2] from rest with the base fixed [N m]: ``g(q) + M(q) qdd`` (Pinocchio's RNEA)."""
+        a = self._a
+        a[6:] = joint_acceleration
+        return pin.rnea(self._model, self._data, self._q, self._v0, a)[6:]
+
     def sole_jacobian(self, foot: int) -> NDArray[np.float64]:
         """The sole frame's Jacobian at the measured configuration, (6, nv): rows the linear then
         angular velocity in world-aligned axes at the sole centre; ``J.T @ [F; M]`` is the
@@ -162,6 +173,33 @@ class MeasuredKinematics:
         return pin.computeFrameJacobian(
             self._model, self._data, self._q, self._sole_ids[foot], pin.LOCAL_WORLD_ALIGNED
         )
+
+    def sole_correction(
+        self,
+        foot: int,
+        joints: NDArray[np.float64],
+        leg: NDArray[np.intp],
+        position: NDArray[np.float64],
+        rotation: NDArray[np.float64],
+        damping: float = 1e-3,
+    ) -> NDArray[np.float64]:
+        """The change of the ``leg`` joints (indices into the joint order) that moves foot
+        ``foot``'s sole from where ``joints`` put it, on the measured base pose of the last
+        ``update``, to ``position`` and ``rotation`` (world): one damped Gauss-Newton step on the
+        sole's 6-D error, its own Pinocchio data (the measured kinematics are left untouched)."""
+        model, data, q = self._model, self._data_correction, self._q_correction
+        q[:7] = self._q[:7]
+        q[7:] = joints
+        frame = self._sole_ids[foot]
+        pin.forwardKinematics(model, data, q)
+        placement = pin.updateFramePlacement(model, data, frame)
+        error = np.concatenate([
+            position - placement.translation,
+            pin.log3(rotation @ placement.rotation.T),
+        ])  # fmt: skip
+        jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:, 6 + leg]
+        lhs = jac.T @ jac + damping**2 * np.eye(len(leg))
+        return np.linalg.solve(lhs, jac.T @ error)
 
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""
