@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -13,11 +14,11 @@ from walker.control import Measurement, SupportPolygon, WalkingController, foot_
 from walker.errors import BackendUnavailableError
 from walker.planning import LEFT
 from walker.planning.footsteps import wrap_angle
-from walker.scenario import Scenario
+from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
 from walker.versions import versions
 
-__all__ = ["RunResult", "run", "BACKENDS", "make_backend", "make_full_body"]
+__all__ = ["RunResult", "Walk", "run", "BACKENDS", "make_backend", "make_full_body"]
 
 BACKENDS = ("lipm", "mujoco")
 
@@ -79,6 +80,296 @@ def _rms(x: NDArray) -> dict[str, float]:
     return {"x": float(r[0]), "y": float(r[1])}
 
 
+class Walk:
+    """A run in progress: the backend, the controller, the pushes, the noise and the log so far.
+
+    ``run(scenario)`` is ``Walk(scenario).finish()``. A push search forks a walk at the push
+    instead of simulating the walk up to it again for every force: ``run_until(push time)`` once,
+    then ``fork(pushes)`` per force, which continues a deep copy of everything the walk holds.
+    A fork continues exactly as a run from t = 0 with those pushes would: nothing a push has not
+    reached yet depends on it (the controller, estimator and planner never read the pushes; the
+    measurement noise is drawn up front, for the whole run, from the scenario's seed), and the
+    copy carries the whole simulator state (the MuJoCo model and data, the Pinocchio IK's warm
+    start and buffers, the Kalman filters, the log buffers and the loop's own counters).
+    """
+
+    def __init__(self, scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> None:
+        """A walk at t = 0 (the robot standing in the plan's initial stance).
+
+        Args:
+            scenario: the experiment (see walker.scenario.load_scenario).
+            backend: "lipm" (reduced model) or "mujoco" (full body).
+            seed: overrides ``scenario.simulation.seed`` (measurement noise).
+        """
+        if seed is not None:
+            scenario = scenario.with_seed(seed)
+        self.scenario = scenario
+        self.backend = backend
+        self._sim = make_backend(backend, scenario)
+        wall0 = _time.perf_counter()
+        self._ctrl = ctrl = WalkingController(scenario)
+        self._pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
+        n = (
+            ctrl.max_ticks
+        )  # step timing can make the walk longer (n_ticks is the walk as it stands)
+        self._n = n
+        rng = np.random.default_rng(scenario.simulation.seed)
+        # the whole run's noise, drawn now: a fork needs no generator state
+        self._noise = bounded_gaussian(rng, (n, 2, 2), scenario.noise.std, scenario.noise.bound)
+        # The planar logs share one (tick, key, plane) buffer, filled with one assignment per tick
+        # and split into the named arrays at the end.
+        self._planar = np.full((n, len(_LOG_PLANAR), 2), np.nan)
+        log: dict[str, NDArray] = dict.fromkeys(_LOG_PLANAR)  # type: ignore[arg-type]
+        log["time"] = np.arange(n) * ctrl.dt
+        log["phase"] = np.zeros(n, dtype=np.int64)
+        log["swing_side"] = np.zeros(n, dtype=np.int64)
+        log["left_foot"] = np.full((n, 3), np.nan)
+        log["right_foot"] = np.full((n, 3), np.nan)
+        # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
+        log["left_foot_yaw"] = np.full(n, np.nan)
+        log["right_foot_yaw"] = np.full(n, np.nan)
+        log["heading"] = np.full(n, np.nan)
+        log["heading_reference"] = np.full(n, np.nan)
+        log["demand_outside_support"] = np.zeros(n, dtype=bool)
+        log["push_force"] = np.zeros((n, 3))
+        self._substeps = int(round(scenario.controller.control_dt / scenario.simulation.dt))
+        qpos = getattr(self._sim, "qpos", None)
+        if qpos is not None:  # full body: the configuration at every tick (for video)
+            log["qpos"] = np.full((n, qpos.size), np.nan)
+        self._log = log
+        self._status, self._reason, self._fail_time = "ok", "", None
+        self._demand_left_time = None
+        self._landings: list = []  # (step, time, planned, landed, planned yaw, landed yaw)
+        self._prev_swing = 0
+        self._landed_step = 0
+        self._tick = 0  # control ticks done
+        self._over = False  # fallen, diverged, or the walk has no ticks left
+        # measure() only reads the state, so the measurement after one step is the next tick's
+        self._true = self._sim.measure()
+        self._wall = _time.perf_counter() - wall0  # [s] spent on this walk, outside make_backend
+
+    @property
+    def time(self) -> float:
+        """Simulated time so far [s]."""
+        return self._tick * self._ctrl.dt
+
+    @property
+    def over(self) -> bool:
+        """Whether the walk has ended (fallen, diverged, or every tick simulated)."""
+        return self._over
+
+    def run_until(self, time: float) -> None:
+        """Simulate every control period that ends by ``time`` [s] (counted in whole physics
+        steps, as pushes are), or until the walk ends: a push starting at ``time`` or later can
+        still be added by ``fork``."""
+        first_step = int(round(time / self.scenario.simulation.dt))
+        self._advance(min(first_step // self._substeps, self._n))
+
+    def fork(self, pushes: tuple[Push, ...]) -> Walk:
+        """A copy of this walk with ``pushes`` added to the scenario's, to continue from here.
+
+        Raises:
+            ValueError: a push would start before the walk's current time (it has passed).
+        """
+        dt = self.scenario.simulation.dt
+        now = self._tick * self._substeps  # the next physics step
+        for p in pushes:
+            if int(round(p.time / dt)) < now:
+                raise ValueError(
+                    f"a push at t = {p.time:g} s cannot be added to a walk already at "
+                    f"t = {now * dt:g} s"
+                )
+        walk = copy.deepcopy(self)
+        walk.scenario = replace(self.scenario, pushes=(*self.scenario.pushes, *pushes))
+        walk._pushes = PushSchedule(walk.scenario.pushes, dt)
+        return walk
+
+    def _advance(self, stop: int) -> None:
+        """Run control ticks up to (not including) ``stop``, unless the walk ends first."""
+        if self._over or self._tick >= stop:
+            return
+        wall0 = _time.perf_counter()
+        # Locals for the loop (attribute look-ups cost per tick); the views are made here, not
+        # kept, so that a deep copy of the walk holds no views of its own buffers.
+        sim, ctrl, pushes, noise, log = self._sim, self._ctrl, self._pushes, self._noise, self._log
+        planar, substeps, omega = self._planar, self._substeps, ctrl.omega
+        true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
+        landings = self._landings
+        demand_left_time = self._demand_left_time
+        phase_log, swing_log = log["phase"], log["swing_side"]
+        outside_log, push_log = log["demand_outside_support"], log["push_force"]
+        zmp_measured = planar[:, _LOG_PLANAR.index("zmp_measured")]
+        left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
+        yaw_logs = (log["left_foot_yaw"], log["right_foot_yaw"], log["heading"])
+        heading_reference_log = log["heading_reference"]
+        tick = self._tick
+        while tick < stop:
+            if tick == ctrl.n_ticks:  # the walk's steps were shortened: it is over already
+                self._over = True
+                break
+            dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
+            meas = Measurement(
+                true.com + noise[tick, 0], dcm_true + noise[tick, 1], true.zmp, true.zmp_offset
+            )
+            cmd = ctrl.update(tick, meas)
+            planar[tick] = (
+                cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, _NAN2, cmd.com_reference,
+                cmd.dcm_reference, true.com, dcm_true, meas.com, meas.dcm, cmd.com_estimate,
+                cmd.dcm_estimate, cmd.com_desired, true.zmp_offset,
+            )  # _LOG_PLANAR order; zmp_measured is filled after the step  # fmt: skip
+            phase_log[tick] = cmd.phase
+            heading_reference_log[tick] = cmd.heading
+            swing_log[tick] = cmd.swing_side
+            outside_log[tick] = cmd.demand_outside_support
+            if cmd.demand_outside_support and demand_left_time is None:
+                demand_left_time = cmd.time
+            first = tick * substeps
+            if pushes.acts_during(first, substeps):  # else the mean force is zero, as preallocated
+                push_log[tick] = np.mean(
+                    [pushes.force_at(first + i) for i in range(substeps)], axis=0
+                )
+            sim.step(cmd, pushes)
+            after = sim.measure()
+            zmp_measured[tick] = after.zmp
+            left_log[tick] = after.left_foot
+            right_log[tick] = after.right_foot
+            yaw_logs[0][tick] = after.left_foot_yaw
+            yaw_logs[1][tick] = after.right_foot_yaw
+            yaw_logs[2][tick] = after.heading
+            if qpos_log is not None:
+                qpos_log[tick] = sim.qpos
+            if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
+                planned = ctrl.footsteps.landings[landed_step]
+                foot = after.left_foot if prev_swing == LEFT else after.right_foot
+                yaw = after.left_foot_yaw if prev_swing == LEFT else after.right_foot_yaw
+                planned_yaw = float(ctrl.footsteps.landing_yaws[landed_step])
+                landings.append(
+                    (landed_step + 1, cmd.time, planned.copy(), foot[:2].copy(), planned_yaw, yaw)
+                )
+                landed_step += 1
+            true = after
+            prev_swing = cmd.swing_side
+            tick += 1
+            failure = sim.failure()
+            if failure is not None:
+                self._status, self._reason = failure
+                self._fail_time = tick * ctrl.dt
+                self._over = True
+                break
+        if tick >= self._n:
+            self._over = True
+        self._tick, self._true, self._prev_swing, self._landed_step = (
+            tick, true, prev_swing, landed_step,
+        )  # fmt: skip
+        self._demand_left_time = demand_left_time
+        self._wall += _time.perf_counter() - wall0
+
+    def finish(self) -> RunResult:
+        """Simulate the rest of the walk and return its summary and log (the walk is over)."""
+        self._advance(self._n)
+        self._over = True
+        wall0 = _time.perf_counter()
+        scenario, ctrl, pushes, log = self.scenario, self._ctrl, self._pushes, dict(self._log)
+        omega, landings, ticks_done = ctrl.omega, self._landings, self._tick
+        status, reason, fail_time = self._status, self._reason, self._fail_time
+        demand_left_time = self._demand_left_time
+        if status == "ok":
+            # Standing at the end: the DCM must be capturable by the final double support.
+            final = self._true  # the state after the last step
+            # the soles where they are, turned as planned (a real one is within a few degrees)
+            end = ctrl.footsteps.phases - 1
+            sole = (scenario.robot.foot_length, scenario.robot.foot_width)
+            feet = np.vstack([
+                foot_corners(final.left_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, LEFT)),
+                foot_corners(final.right_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, -LEFT)),
+            ])  # fmt: skip
+            dcm_end = final.com + final.com_velocity / omega
+            if not SupportPolygon.from_points(feet).contains(dcm_end):
+                status, reason = "fell", "the DCM is outside the final support polygon at the end"
+                fail_time = ticks_done * ctrl.dt
+        wall = self._wall + _time.perf_counter() - wall0
+        sim_time = ticks_done * ctrl.dt
+        done = slice(0, ticks_done)
+        planar = self._planar
+        for key in list(log):
+            if key in _LOG_PLANAR:
+                log[key] = np.ascontiguousarray(planar[done, _LOG_PLANAR.index(key)])
+            else:
+                log[key] = log[key][done]
+        for key in ("left_foot_yaw", "right_foot_yaw", "heading"):  # continuous across +-pi
+            log[key] = np.unwrap(log[key]) if log[key].size else log[key]
+        log["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
+        log["footsteps_final"] = ctrl.footsteps.landings.copy()
+        log["footsteps_landed"] = np.array([lnd[3] for lnd in landings]).reshape(-1, 2)
+        log["footsteps_planned_yaw"] = ctrl.nominal_footsteps.landing_yaws.copy()
+        log["footsteps_final_yaw"] = ctrl.footsteps.landing_yaws.copy()
+        log["footsteps_landed_yaw"] = np.array([lnd[5] for lnd in landings])
+        log["landing_times"] = np.array([lnd[1] for lnd in landings])
+        log["pushes"] = np.array([[w.time, w.duration, *w.force] for w in pushes.windows]).reshape(
+            -1, 5
+        )
+        log["adjustments"] = np.array([[t, k, *off] for t, k, off in ctrl.adjustments]).reshape(
+            -1, 4
+        )
+        if scenario.step_adjustment.timing:  # (time, step, touch-down time) of each re-timing [s]
+            log["retimings"] = np.array(ctrl.retimings).reshape(-1, 3)
+        landing_errors = [float(np.linalg.norm(lnd[3] - lnd[2])) for lnd in landings]
+        heading_errors = [abs(math.degrees(wrap_angle(lnd[5] - lnd[4]))) for lnd in landings]
+        final_heading = float(log["heading"][-1]) if ticks_done else 0.0
+        planned_heading = ctrl.footsteps.final_heading()
+        offsets = np.array([off for _, _, off in ctrl.adjustments]).reshape(-1, 2)
+        adjusted_steps = sorted({k for _, k, _ in ctrl.adjustments})
+        dcm_err = log["dcm_true"] - log["dcm_reference"]
+        summary = {
+            "scenario": scenario.name,
+            "description": scenario.description,
+            "backend": self.backend,
+            "seed": scenario.simulation.seed,
+            "status": status,
+            "fell": status == "fell",
+            "diverged": status == "diverged",
+            "fall_time_s": fail_time,
+            "failure_reason": reason,
+            "sim_time_s": sim_time,
+            "wall_time_s": wall,
+            "realtime_factor": sim_time / wall if wall > 0 else None,
+            "control_dt_s": ctrl.dt,
+            "physics_dt_s": scenario.simulation.dt,
+            "steps_planned": scenario.gait.steps,
+            "steps_taken": len(landings),
+            "rms_dcm_error_m": _rms(dcm_err),
+            "max_dcm_error_m": float(np.max(np.abs(dcm_err))) if dcm_err.size else 0.0,
+            "rms_com_error_m": _rms(log["com_true"] - log["com_reference"]),
+            "rms_zmp_error_m": _rms(log["zmp_desired"] - log["zmp_reference"]),
+            "rms_zmp_measured_vs_desired_m": _rms(log["zmp_measured"] - log["zmp_desired"]),
+            "rms_dcm_estimate_error_m": _rms(log["dcm_estimate"] - log["dcm_true"]),
+            "rms_dcm_measurement_error_m": _rms(log["dcm_measured"] - log["dcm_true"]),
+            "landing_errors_m": landing_errors,
+            "max_landing_error_m": max(landing_errors, default=0.0),
+            "plan_turns": ctrl.footsteps.turns,
+            "landing_heading_errors_deg": heading_errors,
+            "max_landing_heading_error_deg": max(heading_errors, default=0.0),
+            "final_heading_deg": math.degrees(final_heading),
+            "planned_final_heading_deg": math.degrees(planned_heading),
+            "final_heading_error_deg": abs(
+                math.degrees(wrap_angle(final_heading - planned_heading))
+            ),
+            "zmp_demand_left_support": demand_left_time is not None,
+            "zmp_demand_left_support_time_s": demand_left_time,
+            "pushes": pushes.summary(),
+            "step_adjustments": {
+                "count": len(ctrl.adjustments),
+                "steps_adjusted": adjusted_steps,
+                "max_offset_m": float(np.max(np.abs(offsets))) if offsets.size else 0.0,
+            },
+            "versions": versions(),  # what made this result
+        }
+        if scenario.step_adjustment.timing:
+            summary["step_adjustments"]["retimings"] = len(ctrl.retimings)
+            summary["step_adjustments"]["steps_retimed"] = sorted({k for _, k, _ in ctrl.retimings})
+        return RunResult(summary, log)
+
+
 def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:
     """Run ``scenario`` on ``backend`` and return the summary and log.
 
@@ -87,186 +378,4 @@ def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> R
         backend: "lipm" (reduced model) or "mujoco" (full body).
         seed: overrides ``scenario.simulation.seed`` (measurement noise).
     """
-    if seed is not None:
-        scenario = scenario.with_seed(seed)
-    sim = make_backend(backend, scenario)
-    wall0 = _time.perf_counter()
-    ctrl = WalkingController(scenario)
-    pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
-    n = ctrl.max_ticks  # step timing can make the walk longer (n_ticks is the walk as it stands)
-    rng = np.random.default_rng(scenario.simulation.seed)
-    noise = bounded_gaussian(rng, (n, 2, 2), scenario.noise.std, scenario.noise.bound)
-    omega = ctrl.omega
-    # The planar logs share one (tick, key, plane) buffer, filled with one assignment per tick
-    # and split into the named arrays at the end.
-    planar = np.full((n, len(_LOG_PLANAR), 2), np.nan)
-    log: dict[str, NDArray] = dict.fromkeys(_LOG_PLANAR)  # type: ignore[arg-type]
-    log["time"] = np.arange(n) * ctrl.dt
-    log["phase"] = np.zeros(n, dtype=np.int64)
-    log["swing_side"] = np.zeros(n, dtype=np.int64)
-    log["left_foot"] = np.full((n, 3), np.nan)
-    log["right_foot"] = np.full((n, 3), np.nan)
-    # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
-    log["left_foot_yaw"] = np.full(n, np.nan)
-    log["right_foot_yaw"] = np.full(n, np.nan)
-    log["heading"] = np.full(n, np.nan)
-    log["heading_reference"] = np.full(n, np.nan)
-    log["demand_outside_support"] = np.zeros(n, dtype=bool)
-    log["push_force"] = np.zeros((n, 3))
-    substeps = int(round(scenario.controller.control_dt / scenario.simulation.dt))
-    qpos = getattr(sim, "qpos", None)
-    if qpos is not None:  # full body: the configuration at every tick (for video)
-        log["qpos"] = np.full((n, qpos.size), np.nan)
-    status, reason, fail_time = "ok", "", None
-    demand_left_time = None
-    landings = []  # (step, time, planned, landed, planned yaw, landed yaw)
-    prev_swing = 0
-    landed_step = 0
-    ticks_done = 0
-    phase_log, swing_log = log["phase"], log["swing_side"]
-    outside_log, push_log = log["demand_outside_support"], log["push_force"]
-    zmp_measured = planar[:, _LOG_PLANAR.index("zmp_measured")]
-    left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
-    yaw_logs = (log["left_foot_yaw"], log["right_foot_yaw"], log["heading"])
-    heading_reference_log = log["heading_reference"]
-    # measure() only reads the state, so the measurement after one step is the next tick's
-    true = sim.measure()
-    for tick in range(n):
-        if tick == ctrl.n_ticks:  # the walk's steps were shortened: it is over already
-            break
-        dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
-        meas = Measurement(
-            true.com + noise[tick, 0], dcm_true + noise[tick, 1], true.zmp, true.zmp_offset
-        )
-        cmd = ctrl.update(tick, meas)
-        planar[tick] = (
-            cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, _NAN2, cmd.com_reference,
-            cmd.dcm_reference, true.com, dcm_true, meas.com, meas.dcm, cmd.com_estimate,
-            cmd.dcm_estimate, cmd.com_desired, true.zmp_offset,
-        )  # _LOG_PLANAR order; zmp_measured is filled after the step  # fmt: skip
-        phase_log[tick] = cmd.phase
-        heading_reference_log[tick] = cmd.heading
-        swing_log[tick] = cmd.swing_side
-        outside_log[tick] = cmd.demand_outside_support
-        if cmd.demand_outside_support and demand_left_time is None:
-            demand_left_time = cmd.time
-        first = tick * substeps
-        if pushes.acts_during(first, substeps):  # else the mean force is zero, as preallocated
-            push_log[tick] = np.mean([pushes.force_at(first + i) for i in range(substeps)], axis=0)
-        sim.step(cmd, pushes)
-        after = sim.measure()
-        zmp_measured[tick] = after.zmp
-        left_log[tick] = after.left_foot
-        right_log[tick] = after.right_foot
-        yaw_logs[0][tick] = after.left_foot_yaw
-        yaw_logs[1][tick] = after.right_foot_yaw
-        yaw_logs[2][tick] = after.heading
-        if qpos_log is not None:
-            qpos_log[tick] = sim.qpos
-        if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
-            planned = ctrl.footsteps.landings[landed_step]
-            foot = after.left_foot if prev_swing == LEFT else after.right_foot
-            yaw = after.left_foot_yaw if prev_swing == LEFT else after.right_foot_yaw
-            planned_yaw = float(ctrl.footsteps.landing_yaws[landed_step])
-            landings.append(
-                (landed_step + 1, cmd.time, planned.copy(), foot[:2].copy(), planned_yaw, yaw)
-            )
-            landed_step += 1
-        true = after
-        prev_swing = cmd.swing_side
-        ticks_done = tick + 1
-        failure = sim.failure()
-        if failure is not None:
-            status, reason = failure
-            fail_time = (tick + 1) * ctrl.dt
-            break
-    if status == "ok":
-        # Standing at the end: the DCM must be capturable by the final double support.
-        final = true  # the state after the last step
-        # the soles where they are, turned as planned (a real one is within a few degrees)
-        end = ctrl.footsteps.phases - 1
-        sole = (scenario.robot.foot_length, scenario.robot.foot_width)
-        feet = np.vstack([
-            foot_corners(final.left_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, LEFT)),
-            foot_corners(final.right_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, -LEFT)),
-        ])  # fmt: skip
-        dcm_end = final.com + final.com_velocity / omega
-        if not SupportPolygon.from_points(feet).contains(dcm_end):
-            status, reason = "fell", "the DCM is outside the final support polygon at the end"
-            fail_time = ticks_done * ctrl.dt
-    wall = _time.perf_counter() - wall0
-    sim_time = ticks_done * ctrl.dt
-    done = slice(0, ticks_done)
-    for key in list(log):
-        if key in _LOG_PLANAR:
-            log[key] = np.ascontiguousarray(planar[done, _LOG_PLANAR.index(key)])
-        else:
-            log[key] = log[key][done]
-    for key in ("left_foot_yaw", "right_foot_yaw", "heading"):  # continuous across +-pi
-        log[key] = np.unwrap(log[key]) if log[key].size else log[key]
-    log["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
-    log["footsteps_final"] = ctrl.footsteps.landings.copy()
-    log["footsteps_landed"] = np.array([lnd[3] for lnd in landings]).reshape(-1, 2)
-    log["footsteps_planned_yaw"] = ctrl.nominal_footsteps.landing_yaws.copy()
-    log["footsteps_final_yaw"] = ctrl.footsteps.landing_yaws.copy()
-    log["footsteps_landed_yaw"] = np.array([lnd[5] for lnd in landings])
-    log["landing_times"] = np.array([lnd[1] for lnd in landings])
-    log["pushes"] = np.array([[w.time, w.duration, *w.force] for w in pushes.windows]).reshape(
-        -1, 5
-    )
-    log["adjustments"] = np.array([[t, k, *off] for t, k, off in ctrl.adjustments]).reshape(-1, 4)
-    if scenario.step_adjustment.timing:  # (time, step, touch-down time) of each re-timing [s]
-        log["retimings"] = np.array(ctrl.retimings).reshape(-1, 3)
-    landing_errors = [float(np.linalg.norm(lnd[3] - lnd[2])) for lnd in landings]
-    heading_errors = [abs(math.degrees(wrap_angle(lnd[5] - lnd[4]))) for lnd in landings]
-    final_heading = float(log["heading"][-1]) if ticks_done else 0.0
-    planned_heading = ctrl.footsteps.final_heading()
-    offsets = np.array([off for _, _, off in ctrl.adjustments]).reshape(-1, 2)
-    adjusted_steps = sorted({k for _, k, _ in ctrl.adjustments})
-    dcm_err = log["dcm_true"] - log["dcm_reference"]
-    summary = {
-        "scenario": scenario.name,
-        "description": scenario.description,
-        "backend": backend,
-        "seed": scenario.simulation.seed,
-        "status": status,
-        "fell": status == "fell",
-        "diverged": status == "diverged",
-        "fall_time_s": fail_time,
-        "failure_reason": reason,
-        "sim_time_s": sim_time,
-        "wall_time_s": wall,
-        "realtime_factor": sim_time / wall if wall > 0 else None,
-        "control_dt_s": ctrl.dt,
-        "physics_dt_s": scenario.simulation.dt,
-        "steps_planned": scenario.gait.steps,
-        "steps_taken": len(landings),
-        "rms_dcm_error_m": _rms(dcm_err),
-        "max_dcm_error_m": float(np.max(np.abs(dcm_err))) if dcm_err.size else 0.0,
-        "rms_com_error_m": _rms(log["com_true"] - log["com_reference"]),
-        "rms_zmp_error_m": _rms(log["zmp_desired"] - log["zmp_reference"]),
-        "rms_zmp_measured_vs_desired_m": _rms(log["zmp_measured"] - log["zmp_desired"]),
-        "rms_dcm_estimate_error_m": _rms(log["dcm_estimate"] - log["dcm_true"]),
-        "rms_dcm_measurement_error_m": _rms(log["dcm_measured"] - log["dcm_true"]),
-        "landing_errors_m": landing_errors,
-        "max_landing_error_m": max(landing_errors, default=0.0),
-        "plan_turns": ctrl.footsteps.turns,
-        "landing_heading_errors_deg": heading_errors,
-        "max_landing_heading_error_deg": max(heading_errors, default=0.0),
-        "final_heading_deg": math.degrees(final_heading),
-        "planned_final_heading_deg": math.degrees(planned_heading),
-        "final_heading_error_deg": abs(math.degrees(wrap_angle(final_heading - planned_heading))),
-        "zmp_demand_left_support": demand_left_time is not None,
-        "zmp_demand_left_support_time_s": demand_left_time,
-        "pushes": pushes.summary(),
-        "step_adjustments": {
-            "count": len(ctrl.adjustments),
-            "steps_adjusted": adjusted_steps,
-            "max_offset_m": float(np.max(np.abs(offsets))) if offsets.size else 0.0,
-        },
-        "versions": versions(),  # what made this result
-    }
-    if scenario.step_adjustment.timing:
-        summary["step_adjustments"]["retimings"] = len(ctrl.retimings)
-        summary["step_adjustments"]["steps_retimed"] = sorted({k for _, k, _ in ctrl.retimings})
-    return RunResult(summary, log)
+    return Walk(scenario, backend, seed).finish()

@@ -710,3 +710,35 @@ class WholeBodyIK:
             max(result.com_error_m, result.foot_error_m) <= self.accept_m
             and max(result.foot_error_rad, result.torso_error_rad) <= self.accept_rad
         )
+
+    def __deepcopy__(self, memo: dict) -> WholeBodyIK:
+        """A copy that solves and tracks exactly as this one would from here on.
+
+        Everything is deep-copied (the Pinocchio model and data, the warm start, the buffers),
+        then the views are made again on the copy's own storage: a numpy view deep-copies to a
+        separate array, and the eigenpy maps of Pinocchio's data would keep showing this IK's
+        data. A walk forked at a push (``walker.runner.Walk.fork``) relies on it.
+        """
+        import copy
+
+        new = object.__new__(type(self))
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            setattr(new, key, copy.deepcopy(value, memo))
+        new._error_blocks = new._error.reshape(6, 3)
+        err = new._track_error
+        new._track_error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))
+        nv = new.model.nv
+        new._track_normal_diagonal = new._track_normal.ravel(order="K")[:: nv + 1]
+        data = new._track_data
+        left, right, torso = (data.oMf[i] for i in (new._left_id, new._right_id, new._torso_id))
+        new._track_views = (
+            data.com[0],
+            left.translation,
+            left.rotation,
+            right.translation,
+            right.rotation,
+            torso.rotation,
+            data.Jcom,
+        )
+        return new
