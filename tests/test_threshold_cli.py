@@ -86,6 +86,16 @@ def test_two_jobs_give_the_same_threshold_as_one(forward_runs):
     # the machine's load: that is a speed figure, measured in benchmarks/, not asserted here.
 
 
+def test_no_fork_runs_every_simulation_from_zero_and_gives_the_same_threshold(
+    forward_runs, tmp_path
+):
+    r = _walker(["threshold", *FAST, "--no-fork", "--json", "cold.json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    cold, forked = json.loads((tmp_path / "cold.json").read_text()), forward_runs[1][0]
+    assert cold["forked"] is False and forked["forked"] is True
+    assert cold["max_force_n"] == forked["max_force_n"] and cold["sims"] == forked["sims"]
+
+
 def test_a_scenario_that_falls_unpushed_reports_no_threshold_and_exits_one(tmp_path):
     r = _walker(
         ["threshold", *FAST, "--set", "controller.feedback=false", "--json", "ff.json"], tmp_path

@@ -90,6 +90,7 @@ def _command(args: argparse.Namespace, out: Path) -> list[str]:
     cmd += ["--directions", str(args.directions), "--phases", str(args.phases)]
     cmd += ["--step", str(args.step), "--duration", f"{args.duration:g}"]
     cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
+    cmd += [] if args.fork else ["--no-fork"]
     return [*cmd, "--jobs", str(args.jobs), "--out", str(out)]
 
 
@@ -115,6 +116,7 @@ def run_command(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             command=shlex.join(_command(args, out)),
             progress=_show_map(bar),
+            fork=args.fork,
         )
     plot_map(data, out / PLOT_FILE)
     print(format_map(data))

@@ -99,6 +99,11 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="override a scenario field before the push, e.g. step_adjustment.enabled=true",
     )  # fmt: skip
+    p.add_argument(
+        "--no-fork", dest="fork", action="store_false",
+        help="run every simulation from t = 0 instead of forking one walk at the push "
+        "(the same answer, slower; for benchmarks and checks)",
+    )  # fmt: skip
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -141,6 +146,7 @@ def run_command(args: argparse.Namespace) -> int:
             start_force=args.start,
             progress=_show_search(bar),
             overrides=tuple(args.overrides),
+            fork=args.fork,
         )
     print(format_threshold(result))
     if args.json is not None:

@@ -1,7 +1,10 @@
 """Where the push searches' simulations run: in this process, or on a pool of worker processes.
 
-Every simulation is a fresh ``walker.run`` of the scenario with one extra horizontal push
-appended to its pushes; nothing but the scenario is shared between runs. ``SearchRunner`` runs the
+Every simulation is the scenario with one extra horizontal push appended to its pushes. By
+default it is forked at the push (``walker.runner.Walk.fork``): each process simulates the walk up
+to the push time once, keeps it (``_WalkCache``, a few per process) and continues a copy of it
+with each force, which ends exactly as a fresh ``walker.run`` from t = 0 would; ``fork=False``
+runs every one from t = 0 (the cold path, for benchmarks and checks). ``SearchRunner`` runs the
 forces a threshold search asks for: one at a time with one job, or, with more, keeping every
 worker busy with the forces the sequential search may ask for next (``lattice.speculate``).
 ``run_cells`` runs the cells of a map, one cell (a whole search) per worker.
@@ -9,11 +12,12 @@ worker busy with the forces the sequential search may ask for next (``lattice.sp
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, as_completed, wait
 from dataclasses import replace
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,23 +25,78 @@ from numpy.typing import NDArray
 from walker.push.lattice import speculate
 from walker.scenario import Push, Scenario
 
+if TYPE_CHECKING:
+    from walker.runner import Walk
+
 __all__ = ["Outcome", "simulate_push", "SearchRunner", "run_cells"]
 
 Outcome = tuple[bool, str, float | None]  # survived, status, fall time [s]
 
 
+WALKS_KEPT = 4  # walks run up to a push kept per process (a map's cell needs one)
+
+
+class _WalkCache:
+    """Walks run up to a push time, kept per process and forked for every force pushed there.
+
+    Keyed by the scenario's ``repr`` (exact: it spells every float so that it reads back the
+    same, and tells -0.0 from 0.0), the backend and the push's physics step; the walks kept are
+    never advanced again (``Walk.fork`` copies). The least recently used goes first.
+    """
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self._walks: OrderedDict[tuple, Walk] = OrderedDict()
+
+    def at(self, scenario: Scenario, backend: str, time: float) -> Walk:
+        """The scenario's walk run up to ``time`` [s] (simulated on the first call)."""
+        from walker.runner import Walk
+
+        key = (repr(scenario), backend, int(round(time / scenario.simulation.dt)))
+        walk = self._walks.get(key)
+        if walk is None:
+            walk = Walk(scenario, backend)
+            walk.run_until(time)
+            self._walks[key] = walk
+            while len(self._walks) > self.size:
+                self._walks.popitem(last=False)
+        else:
+            self._walks.move_to_end(key)
+        return walk
+
+
+# One per process, as functools.lru_cache would be: pool and Ray workers live for many tasks.
+_WALKS = _WalkCache(WALKS_KEPT)
+
+
+def _push(force: NDArray, time: float, duration: float) -> Push:
+    return Push(time=time, duration=duration, force=tuple(float(f) for f in force), point="com")
+
+
 def _pushed(scenario: Scenario, force: NDArray, time: float, duration: float) -> Scenario:
-    push = Push(time=time, duration=duration, force=tuple(float(f) for f in force), point="com")
-    return replace(scenario, pushes=(*scenario.pushes, push))
+    return replace(scenario, pushes=(*scenario.pushes, _push(force, time, duration)))
 
 
 def simulate_push(
-    scenario: Scenario, force: NDArray, time: float, duration: float, backend: str
+    scenario: Scenario,
+    force: NDArray,
+    time: float,
+    duration: float,
+    backend: str,
+    fork: bool = True,
 ) -> Outcome:
-    """One fresh run with the extra push: (survived, status, fall time [s])."""
-    from walker.runner import run
+    """The scenario with the extra push: (survived, status, fall time [s]).
 
-    summary = run(_pushed(scenario, force, time, duration), backend=backend).summary
+    With ``fork`` the walk up to the push is simulated once per process and forked; without,
+    every run starts at t = 0. Both give the same outcome, bit for bit.
+    """
+    if fork:
+        walk = _WALKS.at(scenario, backend, time).fork((_push(force, time, duration),))
+        summary = walk.finish().summary
+    else:
+        from walker.runner import run
+
+        summary = run(_pushed(scenario, force, time, duration), backend=backend).summary
     return summary["status"] == "ok", str(summary["status"]), summary["fall_time_s"]
 
 
@@ -48,11 +107,12 @@ def simulate_lattice_push(
     time: float,
     duration: float,
     backend: str,
+    fork: bool,
     k: int,
 ) -> Outcome:
     """``simulate_push`` at the lattice force ``k * resolution`` along the unit ``direction``."""
     force = np.array([*(k * resolution * direction), 0.0])
-    return simulate_push(scenario, force, time, duration, backend)
+    return simulate_push(scenario, force, time, duration, backend, fork)
 
 
 class SearchRunner:
@@ -73,13 +133,18 @@ class SearchRunner:
         self._running: dict[int, Future] = {}
 
     def advance(
-        self, outcome: dict[int, bool], start: int, cap: int, needed: int
+        self,
+        outcome: dict[int, bool],
+        start: int,
+        cap: int,
+        needed: int,
+        guess: int | None = None,
     ) -> dict[int, Outcome]:
         """Outcomes that finished, ``needed``'s among them with one job (k -> outcome)."""
         if self._pool is None:
             return {needed: self.run_here(needed)}
         free = self.jobs - len(self._running)
-        for k in speculate(outcome, start, cap, free, frozenset(self._running)):
+        for k in speculate(outcome, start, cap, free, frozenset(self._running), guess):
             self._running[k] = self._pool.submit(self.simulate, k)
             self.sims += 1
         wait(self._running.values(), return_when=FIRST_COMPLETED)

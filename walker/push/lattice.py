@@ -6,13 +6,23 @@ lattice step apart: ``replay`` says which k it needs next given the outcomes kno
 ``speculate`` lists the k it may need after that, breadth-first over its possible outcomes
 ("survive" first), so that parallel workers can run them before they are asked for; since the
 search is replayed over everything known, its answer does not depend on how many ran.
+
+``replay_from`` is the same search warm-started from a guess g (a neighbouring cell's threshold in
+a map): it tries g, then steps away from it by 1, 2, 4, ... lattice steps until the outcome
+changes, then bisects. Both end on a simulated pair "k survives, k + 1 falls". What is
+guaranteed: if every force either search simulates is ordered (each one survived below each one
+fallen; in particular if survival is monotone in the force), both name the same k. Proof: the
+cold k survived and the warm k + 1 fell, so cold k < warm k + 1, and the other way round. Where
+the outcome is not monotone (a push survived above one that fell), they may name different
+transitions, each of them real. The bracket search itself cannot notice: the forces it visits
+are ordered by construction.
 """
 
 from __future__ import annotations
 
 from collections import deque
 
-__all__ = ["replay", "speculate"]
+__all__ = ["next_force", "replay", "replay_from", "speculate"]
 
 
 def replay(outcome: dict[int, bool], start: int, cap: int) -> tuple[int | None, int, int]:
@@ -56,18 +66,75 @@ def replay(outcome: dict[int, bool], start: int, cap: int) -> tuple[int | None, 
     return None, lo, hi
 
 
+def replay_from(outcome: dict[int, bool], guess: int, cap: int) -> tuple[int | None, int, int]:
+    """The search warm-started at ``guess``, replayed over known outcomes (k -> survived).
+
+    Returns (next k to simulate or None when done, lo, hi) as ``replay`` does.
+    """
+    k = min(max(guess, 0), cap)
+    if k not in outcome:
+        return k, -1, -1
+    step = 1
+    if outcome[k]:  # survived: step up, doubling the step, until a fall
+        lo = k
+        while True:
+            if lo >= cap:
+                return None, lo, -1  # survives the largest allowed push
+            hi = min(lo + step, cap)
+            if hi not in outcome:
+                return hi, lo, -1
+            if not outcome[hi]:
+                break
+            lo, step = hi, 2 * step
+    else:  # fell: step down, doubling the step, until a survival
+        hi = k
+        while True:
+            if hi == 0:
+                return None, -1, 0  # falls without a push
+            lo = max(hi - step, 0)
+            if lo not in outcome:
+                return lo, -1, hi
+            if outcome[lo]:
+                break
+            hi, step = lo, 2 * step
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if mid not in outcome:
+            return mid, lo, hi
+        if outcome[mid]:
+            lo = mid
+        else:
+            hi = mid
+    return None, lo, hi
+
+
+def next_force(
+    outcome: dict[int, bool], start: int, cap: int, guess: int | None = None
+) -> tuple[int | None, int, int]:
+    """``replay_from(guess)`` when there is a guess, else the cold ``replay(start)``."""
+    if guess is None:
+        return replay(outcome, start, cap)
+    return replay_from(outcome, guess, cap)
+
+
 def speculate(
-    outcome: dict[int, bool], start: int, cap: int, n: int, skip: frozenset[int] = frozenset()
+    outcome: dict[int, bool],
+    start: int,
+    cap: int,
+    n: int,
+    skip: frozenset[int] = frozenset(),
+    guess: int | None = None,
 ) -> list[int]:
-    """The next ``n`` distinct forces the sequential search may ask for, breadth-first over its
-    possible outcomes ("survive" first), leaving out those in ``skip`` (already running)."""
+    """The next ``n`` distinct forces the sequential search (``next_force``) may ask for,
+    breadth-first over its possible outcomes ("survive" first), leaving out those in ``skip``
+    (already running)."""
     queries: list[int] = []
     frontier = deque([outcome])
     pops = 0
     while frontier and len(queries) < n and pops < 64 * (n + len(skip)):
         known = frontier.popleft()
         pops += 1
-        k = replay(known, start, cap)[0]
+        k = next_force(known, start, cap, guess)[0]
         if k is None:
             continue
         if k not in queries and k not in skip:

@@ -126,6 +126,7 @@ def _cell(
     duration: float,
     backend: str,
     resolution: float,
+    fork: bool = True,
 ) -> dict:
     from walker.scenario import load_scenario
 
@@ -139,6 +140,7 @@ def _cell(
         backend=backend,
         resolution=resolution,
         overrides=full,
+        fork=fork,
     )
     return {"ablation": ablation, **r.to_dict()}
 
@@ -175,6 +177,7 @@ def compute_map(
     jobs: int = 1,
     command: str = "",
     progress: Callable[[MapProgress], None] | None = None,
+    fork: bool = True,
 ) -> dict:
     """Compute the missing cells of ``out/map.json`` (one cell per worker), saving after each.
 
@@ -225,7 +228,10 @@ def compute_map(
             progress(MapProgress(done=len(data["cells"]), total=total, current=current))
 
     report()
-    args = [(name, tuple(overrides), a, t, d, duration, backend, resolution) for a, _, t, d in todo]
+    args = [
+        (name, tuple(overrides), a, t, d, duration, backend, resolution, fork)
+        for a, _, t, d in todo
+    ]
     for n, cell in run_cells(_cell, args, jobs):
         data["cells"].append({"phase_index": todo[n][1], **cell})
         atomic_write_json(path, data)

@@ -2,8 +2,9 @@
 
 The search runs on a lattice of forces ``k * resolution`` (k a whole number, ``lattice``): it
 doubles k from a start value until the robot falls, then bisects the last survive/fall bracket
-until the two ends are one lattice step apart. Every simulation is a fresh run of the scenario
-with one extra horizontal push (``executors``). The answer therefore satisfies, by construction,
+until the two ends are one lattice step apart. Every simulation is the scenario with one extra
+horizontal push, continued from one walk forked at the push unless ``fork=False``
+(``executors``; the outcome is the same bit for bit). The answer therefore satisfies, by construction,
 "a run at ``max_force_n`` survives and a run at ``max_force_n + resolution`` falls" (both runs are
 part of the search and are reported).
 
@@ -27,7 +28,7 @@ import numpy as np
 from walker.errors import BackendUnavailableError, ScenarioError, WalkerError
 from walker.push.bound import push_bound
 from walker.push.executors import SearchRunner, simulate_lattice_push
-from walker.push.lattice import replay
+from walker.push.lattice import next_force
 from walker.scenario import Scenario
 
 __all__ = [
@@ -185,6 +186,10 @@ class ThresholdResult:
     # direction_deg is counter-clockwise from world +x (where the walk starts heading), also on
     # a turning gait, where the robot's own heading at push_time_s differs
     direction_frame: str = "world"
+    # the simulations were forked at the push (False: each ran from t = 0; the same answer)
+    forked: bool = True
+    # the warm start the search began from (None: the cold start_force) [N]
+    guess_n: float | None = None
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -204,6 +209,8 @@ def find_threshold(
     start_force: float = DEFAULT_START_FORCE_N,
     progress: Progress | None = None,
     overrides: tuple[str, ...] = (),
+    fork: bool = True,
+    guess_force: float | None = None,
 ) -> ThresholdResult:
     """The largest horizontal push force (a multiple of ``resolution``) the scenario survives.
 
@@ -216,6 +223,12 @@ def find_threshold(
         start_force: first force of the doubling phase [N].
         progress: told a ``SearchProgress`` after every round.
         overrides: the ``--set`` strings that made ``scenario`` (recorded in the result only).
+        fork: simulate the walk up to the push once per process and fork it for every force
+            (``executors``); False runs every simulation from t = 0. The answer is the same.
+        guess_force: a warm start, e.g. a neighbouring map cell's threshold [N]: tried first,
+            then forces 1, 2, 4, ... resolutions away until the outcome changes, then bisection
+            (``lattice.replay_from``). The same answer as the cold search (from ``start_force``)
+            whenever survival is monotone in the force; see ``walker.push.lattice``.
 
     Raises:
         ScenarioError: bad direction, time, duration, resolution or jobs.
@@ -230,11 +243,20 @@ def find_threshold(
     u = np.array([math.cos(math.radians(direction_deg)), math.sin(math.radians(direction_deg))])
     start = max(1, int(round(start_force / resolution)))
     cap = int(MAX_FORCE_N // resolution)
+    guess = None
+    if guess_force is not None:
+        if not (math.isfinite(guess_force) and guess_force >= 0):
+            raise ScenarioError(
+                "guess_force", "guess_force", f"must be a force >= 0 [N], got {guess_force!r}"
+            )
+        guess = int(round(guess_force / resolution))
     outcome: dict[int, bool] = {}
     detail: dict[int, tuple[str, float | None]] = {}
     wall0 = _time.perf_counter()
     rounds = 0
-    simulate = partial(simulate_lattice_push, scenario, u, resolution, time, duration, backend)
+    simulate = partial(
+        simulate_lattice_push, scenario, u, resolution, time, duration, backend, fork
+    )
     runner = SearchRunner(simulate, jobs)
 
     def record(k: int, result: tuple[bool, str, float | None]) -> None:
@@ -243,15 +265,15 @@ def find_threshold(
 
     with runner:
         while True:
-            needed = replay(outcome, start, cap)[0]
+            needed = next_force(outcome, start, cap, guess)[0]
             if needed is None or any(f is not None and f <= time for _, f in detail.values()):
                 break  # done, or fell before the push began (then no force can matter)
-            for k, result in runner.advance(outcome, start, cap, needed).items():
+            for k, result in runner.advance(outcome, start, cap, needed, guess).items():
                 record(k, result)
             if needed in outcome:
                 rounds += 1
             if progress is not None:
-                _, lo, hi = replay(outcome, start, cap)
+                _, lo, hi = next_force(outcome, start, cap, guess)
                 bracketed = lo >= 0 and hi >= 0
                 progress(
                     SearchProgress(
@@ -263,15 +285,18 @@ def find_threshold(
                     )
                 )
     early = [f for _, f in detail.values() if f is not None and f <= time]
-    if early or replay(outcome, start, cap)[1] < 0:  # fell before the push, or even at 0 N
+    if (
+        early or next_force(outcome, start, cap, guess)[1] < 0
+    ):  # fell before the push, or even at 0 N
         if 0 not in outcome:  # confirm with an unpushed run
             record(0, runner.run_here(0))
         if not outcome[0]:
             return _result(
                 scenario, backend, direction_deg, time, duration, resolution, None, False,
-                True, detail[0], runner.sims, rounds, jobs, wall0, overrides,
+                True, detail[0], runner.sims, rounds, jobs, wall0, overrides, fork,
+                guess_force,
             )  # fmt: skip
-    _, lo, hi = replay(outcome, start, cap)
+    _, lo, hi = next_force(outcome, start, cap, guess)
     if hi < 0:
         raise WalkerError(
             f"the robot survives the largest push allowed ({MAX_FORCE_N:g} N) in {direction_deg:g} deg"
@@ -282,7 +307,7 @@ def find_threshold(
     return _result(
         scenario, backend, direction_deg, time, duration, resolution, float(lo * resolution),
         outcome[lo], not outcome[lo + 1], detail[lo + 1], runner.sims, rounds, jobs, wall0,
-        overrides,
+        overrides, fork, guess_force,
     )  # fmt: skip
 
 
@@ -302,6 +327,8 @@ def _result(
     jobs: int,
     wall0: float,
     overrides: tuple[str, ...],
+    fork: bool,
+    guess_force: float | None,
 ) -> ThresholdResult:
     bound = push_bound(scenario, direction_deg, time, duration)
     none = max_force is None
@@ -339,4 +366,6 @@ def _result(
         wall_time_s=_time.perf_counter() - wall0,
         overrides=tuple(overrides),
         step_timing=scenario.step_adjustment.timing,
+        forked=fork,
+        guess_n=None if guess_force is None else float(guess_force),
     )
