@@ -4,8 +4,10 @@
 
 Every figure that matters is a ratio measured in the same run (these machines are shared and
 noisy): the full-body loop's wall time over bare ``mj_step`` of the same model for the same
-simulated time, the 200-step walk's cost per simulated second over the ten-step walk's, and the
-threshold search with ``--jobs 2`` over ``--jobs 1``. Wall times are medians over repeats.
+simulated time, the 200-step walk's cost per simulated second over the ten-step walk's, the
+threshold search with ``--jobs 2`` over ``--jobs 1``, one full-body threshold search forked at the
+push over the same from t = 0, and a small full-body map on a local Ray over worker processes
+(with its cells per second). Wall times are medians over repeats, the push searches' single runs.
 """
 
 from __future__ import annotations
@@ -154,6 +156,56 @@ def _threshold_wall(jobs: int) -> float:
     return time.perf_counter() - t0
 
 
+def _walker_wall(args: list[str], cwd: Path | None = None) -> float:
+    """Wall time of one ``walker`` command in a fresh process [s]."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "walker.cli", *args], check=True, capture_output=True,
+                   cwd=cwd)  # fmt: skip
+    return time.perf_counter() - t0
+
+
+# One forward full-body search at t = 2.5 s, coarse enough to take seconds, not minutes.
+FULL_BODY_SEARCH = ["threshold", "ten_steps", "--backend", "mujoco", "--direction", "forward",
+                    "--time", "2.5", "--resolution", "100"]  # fmt: skip
+# A small full-body map: 4 ablations x 2 directions x 1 phase = 8 cells.
+SMALL_MAP = ["map", "ten_steps", "--backend", "mujoco", "--directions", "2", "--phases", "1",
+             "--resolution", "200", "--jobs", "2"]  # fmt: skip
+
+
+def _fork_and_maps() -> dict:
+    """The fork's and the maps' figures: forked over cold, cells per second, Ray over processes."""
+    import importlib.util
+    import tempfile
+
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        forked = _walker_wall([*FULL_BODY_SEARCH, "--json", str(tmp / "f.json")])
+        cold = _walker_wall([*FULL_BODY_SEARCH, "--no-fork", "--json", str(tmp / "c.json")])
+        f, c = (json.loads((tmp / n).read_text()) for n in ("f.json", "c.json"))
+        out["threshold_forked_wall_s"], out["threshold_cold_wall_s"] = forked, cold
+        out["threshold_forked_over_cold"] = forked / cold
+        out["threshold_forked_equals_cold"] = f["max_force_n"] == c["max_force_n"]
+        out["threshold_sims"] = f["sims"]
+        wall = _walker_wall([*SMALL_MAP, "--out", str(tmp / "processes")])
+        cells = json.loads((tmp / "processes" / "map.json").read_text())["cells"]
+        out["map_cells"], out["map_processes_wall_s"] = len(cells), wall
+        out["map_cells_per_s"] = len(cells) / wall
+        out["map_sims"] = sum(c["sims"] for c in cells)
+        if importlib.util.find_spec("ray") is None:
+            out["map_ray_over_processes"] = None
+            out["map_ray_note"] = "ray is not installed (pip install 'walker[cluster]')"
+        else:
+            ray_wall = _walker_wall([*SMALL_MAP, "--executor", "ray", "--out", str(tmp / "ray")])
+            ray_cells = json.loads((tmp / "ray" / "map.json").read_text())["cells"]
+            out["map_ray_wall_s"] = ray_wall  # with the local Ray's start and stop
+            out["map_ray_over_processes"] = ray_wall / wall
+            out["map_ray_equals_processes"] = [c["max_force_n"] for c in ray_cells] == [
+                c["max_force_n"] for c in cells
+            ]
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", type=Path, default=None)
@@ -186,6 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     cost_long = long_walk["wall_s"] / long_walk["sim_time_s"]
     # threshold search, jobs 1 vs 2
     thr = {f"jobs{j}": statistics.median(_threshold_wall(j) for _ in range(2)) for j in (1, 2)}
+    push = _fork_and_maps()  # once each: about a minute and a half here
     results = {
         "date": time.strftime("%Y-%m-%d"),
         "machine": {
@@ -207,6 +260,11 @@ def main(argv: list[str] | None = None) -> int:
         "lipm_realtime_factor": sim_time / statistics.median(lipm),
         "threshold_wall_s": thr,
         "threshold_jobs2_over_jobs1": thr["jobs2"] / thr["jobs1"],
+        # one full-body search forked at the push over the same from t = 0 (issue 15: <= 0.85)
+        "threshold_forked_over_cold": push["threshold_forked_over_cold"],
+        "map_cells_per_s": push["map_cells_per_s"],  # the small full-body map, --jobs 2
+        "map_ray_over_processes": push["map_ray_over_processes"],  # local Ray (target <= 1.2)
+        "push_searches": push,
         "peak_rss_mb": long_walk["peak_rss_mb"],
     }
     text = json.dumps(results, indent=2)

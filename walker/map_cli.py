@@ -30,6 +30,8 @@ __all__ = ["add_arguments", "format_map", "run_command"]
 def _cell_text(cell: dict | None) -> str:
     if cell is None:
         return f"{'-':>13s}"
+    if "failure" in cell:
+        return f"{'failed':>13s}"
     if cell["max_force_n"] is None:
         return f"{'falls unpushed':>13s}"
     return f"{cell['max_force_n']:13g}"
@@ -48,22 +50,34 @@ def _show_map(bar: tqdm) -> Callable[[MapProgress], None]:
 
 
 def format_map(data: dict) -> str:
-    """One table per push time: direction x ablation [N], and the fixed-footstep bound."""
+    """One table per push time: direction x ablation [N], and the fixed-footstep bound; then
+    the cells that failed, with why."""
     lines = []
     names = list(ABLATIONS)
-    for t in sorted({c["push_time_s"] for c in data["cells"]}):
+    failed = data.get("failed", [])
+    everything = [*data["cells"], *failed]
+    for t in sorted({c["push_time_s"] for c in everything}):
         lines.append(f"push at t = {t:.3f} s   [N]")
         lines.append("  dir [deg]  " + "  ".join(f"{n:>13s}" for n in names) + "      bound")
-        for d in sorted({c["direction_deg"] for c in data["cells"]}):
+        for d in sorted({c["direction_deg"] for c in everything}):
             by = {
                 c["ablation"]: c
-                for c in data["cells"]
+                for c in everything
                 if c["push_time_s"] == t and c["direction_deg"] == d
             }
             vals = "  ".join(_cell_text(by.get(n)) for n in names)
-            bound = next(iter(by.values()))["bound_force_n"] if by else float("nan")
+            bounds = [c["bound_force_n"] for c in by.values() if "bound_force_n" in c]
+            bound = bounds[0] if bounds else float("nan")
             lines.append(f"  {d:9g}  {vals}  {bound:9.0f}")
+    for f in failed:
+        lines.append(
+            f"  failed after {f['attempts']} attempts: {_cell_label_of(f)}: {f['failure']}"
+        )
     return "\n".join(lines)
+
+
+def _cell_label_of(cell: dict) -> str:
+    return f"{cell['ablation']} {cell['direction_deg']:g} deg t = {cell['push_time_s']:g} s"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -81,6 +95,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--out", type=Path, default=None, help="output directory (default runs/SCENARIO_map)"
     )
+    p.add_argument(
+        "--no-warm", dest="warm", action="store_false",
+        help="start every cell's search from the default force, not from a finished "
+        "neighbour's threshold (the same map where survival is monotone in the force)",
+    )  # fmt: skip
+    p.add_argument(
+        "--executor", default="processes",
+        help="where cells run: processes (--jobs worker processes, default) or ray "
+        "(pip install 'walker[cluster]'): a local Ray of --jobs CPUs, or the cluster at --address",
+    )  # fmt: skip
+    p.add_argument(
+        "--address", default=None, metavar="ADDR",
+        help="with --executor ray: join the Ray cluster there (e.g. HOST:6379, or auto)",
+    )  # fmt: skip
 
 
 def _command(args: argparse.Namespace, out: Path) -> list[str]:
@@ -91,11 +119,17 @@ def _command(args: argparse.Namespace, out: Path) -> list[str]:
     cmd += ["--step", str(args.step), "--duration", f"{args.duration:g}"]
     cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
     cmd += [] if args.fork else ["--no-fork"]
+    cmd += [] if args.warm else ["--no-warm"]
+    if args.executor != "processes":
+        cmd += ["--executor", args.executor]
+    if args.address is not None:
+        cmd += ["--address", args.address]
     return [*cmd, "--jobs", str(args.jobs), "--out", str(out)]
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """``walker map``: compute the missing cells, write map.json and map.png."""
+    """``walker map``: compute the missing cells, write map.json and map.png; 0 when every cell
+    has a threshold, 1 when some failed (they are listed, and a rerun tries them again)."""
     import shlex
 
     name = args.scenario
@@ -117,8 +151,11 @@ def run_command(args: argparse.Namespace) -> int:
             command=shlex.join(_command(args, out)),
             progress=_show_map(bar),
             fork=args.fork,
+            warm=args.warm,
+            executor=args.executor,
+            address=args.address,
         )
     plot_map(data, out / PLOT_FILE)
     print(format_map(data))
     print(f"  wrote {out / MAP_FILE}, {out / PLOT_FILE}")
-    return 0
+    return 1 if data.get("failed") else 0

@@ -7,15 +7,19 @@ with each force, which ends exactly as a fresh ``walker.run`` from t = 0 would; 
 runs every one from t = 0 (the cold path, for benchmarks and checks). ``SearchRunner`` runs the
 forces a threshold search asks for: one at a time with one job, or, with more, keeping every
 worker busy with the forces the sequential search may ask for next (``lattice.speculate``).
-``run_cells`` runs the cells of a map, one cell (a whole search) per worker.
+``run_cells`` runs the cells of a map, one cell (a whole search) per worker, on a ``cell_pool``:
+in this process, on worker processes or on Ray (``--executor ray``, the optional extra
+``walker[cluster]``), retrying a failed cell once.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, as_completed, wait
-from dataclasses import replace
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
 from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
@@ -28,7 +32,17 @@ from walker.scenario import Push, Scenario
 if TYPE_CHECKING:
     from walker.runner import Walk
 
-__all__ = ["Outcome", "simulate_push", "SearchRunner", "run_cells"]
+__all__ = [
+    "CELL_ATTEMPTS",
+    "EXECUTORS",
+    "CellFailure",
+    "Outcome",
+    "SearchRunner",
+    "cell_pool",
+    "check_executor",
+    "run_cells",
+    "simulate_push",
+]
 
 Outcome = tuple[bool, str, float | None]  # survived, status, fall time [s]
 
@@ -173,16 +187,200 @@ class SearchRunner:
         self.close()
 
 
+# -- the cells of a map ---------------------------------------------------------------------------
+EXECUTORS = ("processes", "ray")
+CELL_ATTEMPTS = 2  # a cell that fails (worker lost, simulation error) is retried once
+RAY_OBJECT_STORE_BYTES = 100 * 1024**2  # a local Ray's shared memory: cells return small dicts
+
+
+@dataclass(frozen=True)
+class CellFailure:
+    """A cell that failed every attempt: why the last one did."""
+
+    reason: str
+    attempts: int
+
+
+def _reason(exc: BaseException) -> str:
+    cause = getattr(exc, "cause", None)  # a Ray task error carries the worker's exception
+    exc = cause if isinstance(cause, BaseException) else exc
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+class _SerialPool:
+    """Cells run here, one at a time, when waited for."""
+
+    capacity = 1
+
+    def __init__(self) -> None:
+        self._queue: dict[int, tuple[Callable[..., Any], tuple]] = {}
+        self._next = 0
+
+    def submit(self, fn: Callable[..., Any], args: tuple) -> int:
+        self._next += 1
+        self._queue[self._next] = (fn, args)
+        return self._next
+
+    def wait(self, handles: Sequence[int]) -> list[tuple[int, bool, Any]]:
+        handle = handles[0]
+        fn, args = self._queue.pop(handle)
+        try:
+            return [(handle, True, fn(*args))]
+        except Exception as exc:  # recorded as the cell's failure; Ctrl-C is not an Exception
+            return [(handle, False, _reason(exc))]
+
+    def close(self) -> None:
+        self._queue.clear()
+
+
+class _ProcessPool:
+    """Cells on ``jobs`` worker processes; a pool that loses a worker is replaced."""
+
+    def __init__(self, jobs: int) -> None:
+        self.capacity = jobs
+        self._pool: ProcessPoolExecutor | None = None
+
+    def submit(self, fn: Callable[..., Any], args: tuple) -> Future:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.capacity)
+        return self._pool.submit(fn, *args)
+
+    def wait(self, handles: Sequence[Future]) -> list[tuple[Future, bool, Any]]:
+        done, _ = wait(handles, return_when=FIRST_COMPLETED)
+        out = []
+        for f in done:
+            exc = f.exception()
+            if isinstance(exc, BrokenProcessPool) and self._pool is not None:
+                # a worker died (killed, out of memory): every cell running with it failed
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = None
+            out.append((f, exc is None, f.result() if exc is None else _reason(exc)))
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+
+class _RayPool:
+    """Cells as Ray tasks: on a local Ray of ``jobs`` CPUs, or on the cluster at ``address``."""
+
+    def __init__(self, jobs: int, address: str | None) -> None:
+        import ray  # checked by cell_pool
+
+        self._ray = ray
+        if address is None:
+            ray.init(
+                num_cpus=jobs,
+                include_dashboard=False,
+                object_store_memory=RAY_OBJECT_STORE_BYTES,
+                log_to_driver=False,
+                configure_logging=False,
+            )
+            self.capacity = jobs
+        else:
+            ray.init(address=address, log_to_driver=False, configure_logging=False)
+            self.capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        # retries are this module's (CELL_ATTEMPTS), whatever the failure: none from Ray itself
+        self._call = ray.remote(max_retries=0, num_cpus=1)(_call)
+
+    def submit(self, fn: Callable[..., Any], args: tuple) -> Any:
+        return self._call.remote(fn, args)
+
+    def wait(self, handles: Sequence[Any]) -> list[tuple[Any, bool, Any]]:
+        ray = self._ray
+        done, _ = ray.wait(list(handles), num_returns=1)
+        out = []
+        for ref in done:
+            try:
+                out.append((ref, True, ray.get(ref)))
+            except Exception as exc:  # the task raised, or its worker or node was lost
+                out.append((ref, False, _reason(exc)))
+        return out
+
+    def close(self) -> None:
+        self._ray.shutdown()
+
+
+def _call(fn: Callable[..., Any], args: tuple) -> Any:
+    return fn(*args)
+
+
+def check_executor(executor: str, address: str | None) -> None:
+    """Refuse an unknown executor, an address without Ray, and Ray when it is not installed.
+
+    Raises:
+        ScenarioError: naming ``--executor`` or ``--address``.
+    """
+    from walker.errors import ScenarioError
+
+    if executor not in EXECUTORS:
+        raise ScenarioError(
+            "--executor", "executor", f"must be one of {', '.join(EXECUTORS)}, got {executor!r}"
+        )
+    if address is not None and executor != "ray":
+        raise ScenarioError("--address", "address", "joins a Ray cluster: needs --executor ray")
+    if executor == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ScenarioError(
+                "--executor",
+                "executor",
+                "ray is not installed; install it with pip install 'walker[cluster]'",
+            ) from None
+
+
+@contextmanager
+def cell_pool(executor: str = "processes", jobs: int = 1, address: str | None = None):
+    """Where a map's cells run: here (processes, one job), on worker processes, or on Ray."""
+    check_executor(executor, address)
+    if executor == "ray":
+        pool: Any = _RayPool(jobs, address)
+    elif jobs == 1:
+        pool = _SerialPool()
+    else:
+        pool = _ProcessPool(jobs)
+    try:
+        yield pool
+    finally:
+        pool.close()
+
+
 def run_cells(
-    fn: Callable[..., Any], cells: Sequence[tuple], jobs: int
+    fn: Callable[..., Any],
+    n: int,
+    args_for: Callable[[int], tuple | None],
+    pool: Any,
 ) -> Iterator[tuple[int, Any]]:
-    """``fn(*cell)`` for every cell: (index into ``cells``, result), in order with one job and as
-    they finish with more (``jobs`` processes, one cell each)."""
-    if jobs == 1:
-        for i, cell in enumerate(cells):
-            yield i, fn(*cell)
-        return
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(fn, *cell): i for i, cell in enumerate(cells)}
-        for f in as_completed(futures):
-            yield futures[f], f.result()
+    """``fn(*args_for(i))`` for cells ``i`` in ``range(n)``: (i, result or ``CellFailure``).
+
+    ``args_for(i)`` is asked when the cell could start and returns None while it must wait
+    (a map cell waits for the one it is warm-started from); it sees every result yielded so far.
+    Cells start in order as the pool has room, and are yielded as they finish (in order with
+    one job). A cell that fails is run again, up to ``CELL_ATTEMPTS`` in all.
+    """
+    waiting = list(range(n))
+    attempts = dict.fromkeys(waiting, 0)
+    running: dict[Any, int] = {}
+    while waiting or running:
+        for i in list(waiting):
+            if len(running) >= pool.capacity:
+                break
+            args = args_for(i)
+            if args is not None:
+                waiting.remove(i)
+                attempts[i] += 1
+                running[pool.submit(fn, args)] = i
+        if not running:
+            raise RuntimeError(f"cells {waiting} wait for cells that never finish")
+        for handle, ok, value in pool.wait(list(running)):
+            i = running.pop(handle)
+            if ok:
+                yield i, value
+            elif attempts[i] < CELL_ATTEMPTS:
+                waiting.insert(0, i)  # first in line again
+            else:
+                yield i, CellFailure(value, attempts[i])

@@ -7,8 +7,16 @@ are spread over one step of the walk (``--step``, default step 2: the paper's pu
 is its middle): t = step SD + (i + 0.5) / phases SD.
 
 ``DIR/map.json`` is rewritten (atomically) after every finished cell, so an interrupted map resumes
-where it stopped: a rerun with the same settings computes only the missing cells. ``DIR/map.png``
+where it stopped: a rerun with the same settings computes only the missing cells, whichever
+executor (worker processes or Ray) made the others. A cell whose search fails twice is listed
+under ``failed`` with the reason, never as a threshold, and a rerun tries it again. ``DIR/map.png``
 is a polar plot per push phase, one curve per ablation, with the LIPM bounds drawn in.
+
+Each cell's search starts from the threshold of a neighbour that is already done (the next
+direction towards direction 0, or for direction 0 the previous ablation's cell) instead of the
+default first force: two simulations when the thresholds agree. Which neighbour is fixed in
+advance, so the map does not depend on the order cells finish in, and it is the cold map
+wherever survival is monotone in the force (``walker.push.lattice``).
 """
 
 from __future__ import annotations
@@ -24,7 +32,7 @@ import numpy as np
 
 from walker.atomic import atomic_write_json
 from walker.errors import ScenarioError
-from walker.push.executors import run_cells
+from walker.push.executors import CellFailure, cell_pool, check_executor, run_cells
 from walker.push.search import (
     _check_backend,
     _check_jobs,
@@ -127,6 +135,7 @@ def _cell(
     backend: str,
     resolution: float,
     fork: bool = True,
+    guess: float | None = None,
 ) -> dict:
     from walker.scenario import load_scenario
 
@@ -141,6 +150,7 @@ def _cell(
         resolution=resolution,
         overrides=full,
         fork=fork,
+        guess_force=guess,
     )
     return {"ablation": ablation, **r.to_dict()}
 
@@ -178,10 +188,24 @@ def compute_map(
     command: str = "",
     progress: Callable[[MapProgress], None] | None = None,
     fork: bool = True,
+    warm: bool = True,
+    executor: str = "processes",
+    address: str | None = None,
 ) -> dict:
     """Compute the missing cells of ``out/map.json`` (one cell per worker), saving after each.
 
-    ``progress`` is told a ``MapProgress`` before the first missing cell and after every cell.
+    Args:
+        fork: fork each search's walk at the push (``find_threshold``'s ``fork``).
+        warm: start each cell's search from a finished neighbour's threshold (``_warm_source``;
+            the same answers as cold searches wherever survival is monotone in the force, see
+            ``walker.push.lattice``); False starts every search from the default force.
+        executor: "processes" (``jobs`` worker processes; here with one job) or "ray"
+            (``walker[cluster]``): on a local Ray of ``jobs`` CPUs, or on the cluster at
+            ``address``. The map is the same whichever ran it, and resumes from either.
+        progress: told a ``MapProgress`` before the first missing cell and after every cell.
+
+    A cell that fails (a simulation error, a lost worker) is tried once more, then recorded
+    under ``failed`` with the reason and never as a threshold; a rerun tries it again.
     """
     from walker.scenario import load_scenario
 
@@ -190,6 +214,7 @@ def compute_map(
             raise ScenarioError(option, option[2:], f"must be a positive integer, got {value!r}")
     _check_resolution(resolution)
     _check_jobs(jobs)
+    check_executor(executor, address)
     base = load_scenario(name, list(overrides))
     if not (1 <= step <= base.gait.steps):
         raise ScenarioError(
@@ -213,35 +238,93 @@ def compute_map(
     path = Path(out) / MAP_FILE
     data = _load_existing(path, settings)
     data["command"] = command or data.get("command", "")
-    done = {_key(c["ablation"], c["push_time_s"], c["direction_deg"]) for c in data["cells"]}
-    todo = [c for c in map_cells(directions, times) if _key(c[0], c[2], c[3]) not in done]
-    total = len(map_cells(directions, times))
+    data.setdefault("failed", [])
+    results = {_key(c["ablation"], c["push_time_s"], c["direction_deg"]): c for c in data["cells"]}
+    cells = map_cells(directions, times)
+    todo = [c for c in cells if _key(c[0], c[2], c[3]) not in results]
+    total = len(cells)
     if not todo:
         return data
+    angles = sorted({c[3] for c in cells})
+    keys = [_key(a, t, d) for a, _, t, d in todo]
+    unfinished = set(keys)
+    failed_now: set[str] = set()
 
-    finished: set[int] = set()
+    def args_for(i: int) -> tuple | None:
+        ablation, phase, t, d = todo[i]
+        guess = None
+        source = _warm_source(ablation, phase, angles.index(d), directions) if warm else None
+        if source is not None:
+            s_ablation, s_phase, s_direction = source
+            source_key = _key(s_ablation, times[s_phase], angles[s_direction])
+            if source_key in unfinished:
+                return None  # wait for it: the guess each cell starts from is fixed
+            if source_key in results:  # else it failed: start cold
+                guess = results[source_key]["max_force_n"]  # None: it fell unpushed
+        return (name, tuple(overrides), ablation, t, d, duration, backend, resolution, fork, guess)
 
     def report() -> None:
         if progress is not None:
-            running = next((i for i in range(len(todo)) if i not in finished), None)
+            running = next((i for i, k in enumerate(keys) if k in unfinished), None)
             current = None if running is None else _cell_label(*todo[running])
-            progress(MapProgress(done=len(data["cells"]), total=total, current=current))
+            done = len(data["cells"]) + len(failed_now)
+            progress(MapProgress(done=done, total=total, current=current))
+
+    def save(key: str, record: dict, failed: bool) -> None:
+        unfinished.discard(key)
+        data["failed"] = [f for f in data["failed"] if _key(*_cell_id(f)) != key]
+        if failed:
+            data["failed"].append(record)
+            failed_now.add(key)
+        else:
+            data["cells"].append(record)
+            results[key] = record
+        atomic_write_json(path, data)
 
     report()
-    args = [
-        (name, tuple(overrides), a, t, d, duration, backend, resolution, fork)
-        for a, _, t, d in todo
-    ]
-    for n, cell in run_cells(_cell, args, jobs):
-        data["cells"].append({"phase_index": todo[n][1], **cell})
-        atomic_write_json(path, data)
-        finished.add(n)
-        report()
-    data["cells"].sort(
-        key=lambda c: (list(ABLATIONS).index(c["ablation"]), c["push_time_s"], c["direction_deg"])
-    )
+    with cell_pool(executor, jobs, address) as pool:
+        for i, value in run_cells(_cell, len(todo), args_for, pool):
+            ablation, phase, t, d = todo[i]
+            if isinstance(value, CellFailure):  # never written as a threshold
+                record = {
+                    "ablation": ablation, "phase_index": phase, "push_time_s": t,
+                    "direction_deg": d, "failure": value.reason, "attempts": value.attempts,
+                }  # fmt: skip
+                save(keys[i], record, failed=True)
+            else:
+                save(keys[i], {"phase_index": phase, **value}, failed=False)
+            report()
+    order = list(ABLATIONS)
+    for group in ("cells", "failed"):
+        data[group].sort(
+            key=lambda c: (order.index(c["ablation"]), c["push_time_s"], c["direction_deg"])
+        )
     atomic_write_json(path, data)
     return data
+
+
+def _cell_id(cell: dict) -> tuple[str, float, float]:
+    return cell["ablation"], cell["push_time_s"], cell["direction_deg"]
+
+
+def _warm_source(
+    ablation: str, phase: int, direction: int, directions: int
+) -> tuple[str, int, int] | None:
+    """The cell a map cell is warm-started from: (ablation, phase index, direction index).
+
+    The neighbouring direction one step nearer to direction 0 (directions fan out both ways
+    from it, so a map of n directions has two chains of n / 2), and for direction 0 the
+    previous ablation's; the first ablation's direction 0 starts cold. Fixed in advance, so a
+    cell's guess does not depend on which cells happened to finish first.
+    """
+    if direction > 0:
+        return (
+            ablation,
+            phase,
+            direction - 1 if direction <= directions // 2 else (direction + 1) % directions,
+        )
+    index = list(ABLATIONS).index(ablation)
+    return (list(ABLATIONS)[index - 1], phase, 0) if index > 0 else None
 
 
 def plot_map(data: dict, path: Path) -> None:
