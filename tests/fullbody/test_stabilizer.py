@@ -182,13 +182,20 @@ def test_the_swing_leg_s_feed_forward_adds_its_own_inertia_on_the_commanded_acce
     assert np.abs(expected[left]).max() > 1.0  # an acceleration the test can see
 
 
-@pytest.mark.parametrize("world", [True, False])
-def test_the_swing_foot_goes_to_its_world_target_from_wherever_the_base_really_is(robot, world):
+@pytest.mark.parametrize(
+    "world, dcm_error, touched", [(True, 0.0, False), (False, 0.0, False), (True, 0.08, False),
+                                  (True, 0.0, True)]
+)  # fmt: skip
+def test_the_swing_foot_goes_to_its_world_target_from_wherever_the_base_really_is(
+    robot, world, dcm_error, touched
+):
     """The base 6 mm behind and 0.5 degrees pitched from where the IK put it (a free stance ankle
     leans the robot): the swing leg's joints are corrected from the measured base, so MuJoCo's
     own forward kinematics puts the swing sole on its world target, flat (the correction is one
     warm-started Gauss-Newton step per tick, converged after these ticks); without it the sole is
-    off by the base's offset and lean."""
+    off by the base's offset and lean. So it is when the DCM is far off its plan (a push): the
+    swing leg then follows the body, as it would without the correction; and a swing foot that
+    already carries load (down early) stays where it touched."""
     gains = {} if world else {"swing_world_time": 0.0}
     stab = _stabilizer(robot, torso_time_constant=0.0, **gains)
     s = robot.sensors()
@@ -196,11 +203,17 @@ def test_the_swing_foot_goes_to_its_world_target_from_wherever_the_base_really_i
         s,
         base_position=s.base_position + np.array([-0.006, 0.002, -0.001]),
         base_orientation=_tilt_rotation(np.array([0.003, 0.009])) @ s.base_orientation,
+        foot_force=s.foot_force * np.array([[1.0 if touched else 0.0], [2.0]]),
     )
     target = np.array([0.04, 0.1, 0.03])  # the left sole, lifted and forward
     base = _command([0.0, 0.0], swing_side=1)
     fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
-    command = Command(**(fields | {"left_foot": target, "com_desired": np.array([0.0, 0.02])}))
+    command = Command(**(fields | {
+        "left_foot": target,
+        "com_desired": np.array([0.0, 0.02]),
+        "dcm_estimate": np.array([dcm_error, 0.0]),
+    }))  # fmt: skip
+    assert StabilizerGains().swing_world_dcm[1] < 0.08  # the push case is past the fade
     ticks = int(np.ceil(StabilizerGains().swing_world_time / stab.dt)) + 20  # IK converged too
     for _ in range(ticks):
         stab.update(command, leaned)
@@ -211,7 +224,7 @@ def test_the_swing_foot_goes_to_its_world_target_from_wherever_the_base_really_i
     site = data.site(robot.description.feet[0].sole_frame)
     error = np.linalg.norm(site.xpos - target)
     tilt = np.arccos(min(1.0, site.xmat.reshape(3, 3)[2, 2]))
-    if world:
+    if world and not dcm_error and not touched:
         assert error < 1e-6, error
         assert tilt < 1e-6, tilt
     else:

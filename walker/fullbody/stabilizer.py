@@ -52,7 +52,12 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    torso do not put the base where the IK did, and without this the swing foot landed by that
    difference off its plan, 10-30 mm short on 0.3 m steps, growing every step, and touched down
    early (a straight leg is stiff vertically whatever its servo gains, so an early foot took the
-   whole weight before double support began).
+   whole weight before double support began). The correction stops updating once the swing foot
+   carries load (down early, it stays where it touched), and fades out as the DCM error grows
+   over ``swing_world_dcm`` (3 to 6 cm): a pushed robot's swing foot follows its body and lands
+   early where the lean takes it, which catches it sooner (measured: with the exact landing
+   under pushes too, the forward thresholds fell from 900 to 850 N with the LQG and from 1175 to
+   1000 N with step adjustment).
 7. **The legs.** The hips and knees are servos on those angles with a torque feed-forward
    ``tau = g(q) - J^T f`` (Pinocchio, at the measured configuration): ``g`` holds the leg below
    each joint against gravity, and ``f`` is the foot's share of the LIPM's ground wrench, the
@@ -108,6 +113,7 @@ class StabilizerGains:
     dfz_leak_time: float = 0.047  # [s] leak of the height difference in double support
     dfz_release_time: float = 0.047  # [s] its return to zero in single support
     swing_world_time: float = 0.15  # [s] over which the swing leg moves to world targets
+    swing_world_dcm: tuple[float, float] = (0.03, 0.06)  # [m] DCM errors it fades out over
     swing_inertia: bool = True  # the swing leg's feed-forward includes M(q) qdd
     latch_contact: bool = True  # a support foot's contact weight only rises until lift-off
     torso_time_constant: float = 0.1  # [s] of the torso tilt correction (0: off)
@@ -319,10 +325,15 @@ class Stabilizer:
             if self._swing_ticks[i] <= 1:
                 self._swing_offset[i] = np.zeros(len(leg))
             offset = self._swing_offset[i]
-            mixed = sensors.joint_positions.copy()
-            mixed[leg] = q[leg] + offset
-            offset += fk.sole_correction(i, mixed, leg, feet[i], soles[i])
+            if fz[i] < self._f_low:  # on the floor early, the foot stays where it touched
+                mixed = sensors.joint_positions.copy()
+                mixed[leg] = q[leg] + offset
+                offset += fk.sole_correction(i, mixed, leg, feet[i], soles[i])
             blend = min(1.0, self._swing_ticks[i] * self.dt / g.swing_world_time)
+            if g.swing_world_dcm[1] > 0:
+                lo, hi = g.swing_world_dcm
+                error = float(np.linalg.norm(command.dcm_estimate - command.dcm_reference))
+                blend *= min(1.0, max(0.0, (hi - error) / (hi - lo)))
             q = q.copy()
             q[leg] += blend * offset
         self._q_prev = q
