@@ -39,6 +39,8 @@ from walker.scenario import (
     load_scenario,
 )
 
+pytestmark = pytest.mark.xdist_group("test_bad_input_properties")  # its module fixtures once
+
 SETTINGS = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 BASE_SCENARIO = "ten_steps"
 WALKER = [sys.executable, "-m", "walker.cli"]

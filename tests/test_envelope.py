@@ -32,6 +32,8 @@ from walker.envelope import (
 from walker.errors import ScenarioError
 from walker.scenario import Controller, Gait, Robot, load_scenario
 
+pytestmark = pytest.mark.xdist_group("test_envelope")  # its module fixtures once
+
 WALKER = [sys.executable, "-m", "walker.cli"]
 TICK_S = Controller().control_dt  # the 5 ms control tick
 FOOT_WIDTH_M = Robot().foot_width

@@ -6,6 +6,8 @@ import pytest
 import walker
 from walker.plots import draw_feet, support_bounds, write_run_plots
 
+pytestmark = pytest.mark.xdist_group("test_plots")  # its module fixtures once
+
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MIN_PNG_BYTES = 10_000  # a blank 1000x800 PNG is ~5 kB; a plot with lines is well above
 

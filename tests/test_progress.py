@@ -66,7 +66,7 @@ def test_piped_stderr_gets_no_bar_and_lines_reach_stdout_unchanged(monkeypatch, 
 def test_compute_map_reports_every_cell_resumed_ones_included_and_none_running_at_the_end(
     tmp_path, monkeypatch
 ):
-    def cell(name, overrides, ablation, time, direction, duration, backend, resolution):
+    def cell(name, overrides, ablation, time, direction, duration, backend, resolution, *search):
         force = 100.0 + direction
         return {"ablation": ablation, "push_time_s": time, "direction_deg": direction,
                 "max_force_n": force, "bound_force_n": 940.0}  # fmt: skip
@@ -81,6 +81,7 @@ def test_compute_map_reports_every_cell_resumed_ones_included_and_none_running_a
     assert seen[-1].current is None
     # Resumed: the cells already in map.json count as done from the first report on.
     data = json.loads((tmp_path / "map.json").read_text())
+    assert data["failed"] == [] and len(data["cells"]) == cells
     (tmp_path / "map.json").write_text(json.dumps({**data, "cells": data["cells"][:4]}))
     seen.clear()
     compute_map("ten_steps", tmp_path, **settings, progress=seen.append)

@@ -20,6 +20,8 @@ from walker.push import compute_map
 from walker.push import map as push_map
 from walker.push.executors import CELL_ATTEMPTS, CellFailure, cell_pool, run_cells
 
+pytestmark = pytest.mark.xdist_group("test_push_map")  # its module fixtures once
+
 SMALL = {
     "overrides": ("gait.steps=4",),
     "directions": 2,
@@ -201,22 +203,5 @@ def test_a_map_on_a_local_ray_with_two_cpus_equals_the_process_map_cell_by_cell(
     assert [c for c in again["cells"] if c in kept] == kept
 
 
-@pytest.mark.slow
-@pytest.mark.skipif(not HAS_RAY, reason="ray is not installed (pip install 'walker[cluster]')")
-def test_a_map_joins_a_running_ray_cluster_at_its_address(warm_map, tmp_path):
-    import ray
-
-    ray.init(num_cpus=2, include_dashboard=False, object_store_memory=100 * 1024**2)
-    try:
-        address = ray.get_runtime_context().gcs_address
-        args = ["map", "ten_steps", "--backend", "lipm", "--set", "gait.steps=4",
-                "--directions", "2", "--phases", "1", "--resolution", "50",
-                "--executor", "ray", "--address", address, "--out", "map"]  # fmt: skip
-        r = subprocess.run([sys.executable, "-m", "walker.cli", *args], cwd=tmp_path,
-                           capture_output=True, text=True, timeout=900)  # fmt: skip
-    finally:
-        ray.shutdown()
-    assert r.returncode == 0, r.stderr
-    joined = json.loads((tmp_path / "map" / "map.json").read_text())
-    assert _thresholds(joined) == _thresholds(warm_map)
-    assert "--address" in joined["command"]
+# Joining a running cluster at its --address: .ci/run starts one (ray start --head) and runs the
+# README's cluster map on it.

@@ -11,6 +11,8 @@ from walker.errors import ScenarioError
 from walker.push import find_threshold
 from walker.push.lattice import next_force, speculate
 
+pytestmark = pytest.mark.xdist_group("test_push_search")  # its module fixtures once
+
 FAST = ["gait.steps=4"]  # a 9 s walk
 # what may differ between two searches with the same answer: their cost, and how they ran
 COST = ("wall_time_s", "sims", "rounds", "forked", "jobs", "guess_n")

@@ -21,6 +21,8 @@ from walker.paths import DATA_DIR
 from walker.push import find_threshold, parse_direction, push_bound
 from walker.push.lattice import replay, speculate
 
+pytestmark = pytest.mark.xdist_group("push_thresholds")  # its fixture once
+
 DATA_FILE = DATA_DIR / "push_thresholds.json"
 RECORD = json.loads(DATA_FILE.read_text())
 TEST_RESOLUTION_N = RECORD["test_resolution_n"]
@@ -29,14 +31,12 @@ WEAKENED = ["controller.lqr_q=[1,0.01,0]", "controller.lqr_r=100"]
 BOUND_TOLERANCE_N = 1e-6  # closed form vs polygon ray casting [N]
 
 ALL_RECORDS = [(b, r) for b, recs in RECORD["thresholds"].items() for r in recs]
-# Recomputed by a search: every lipm record, and one full-body search (forward, LQG). The other
-# full-body records are each checked where they stand, by the bracket test below (survive at the
-# record, fall one resolution above); a full search of each would cost the suite minutes more.
-RECOMPUTED = [
-    (b, r)
-    for b, r in ALL_RECORDS
-    if b == "lipm" or (r["direction"], r["ablation"]) == ("forward", "lqg")
-]
+# Recomputed by a search: every lipm record. Each full-body record is checked where it stands by
+# the bracket test below (survive at the record, fall one resolution above); full-body searches
+# are run end to end by tests/test_threshold_cli.py (the CLI's default, forward) and
+# tests/test_push_search.py (forked against cold), and a search of each record here would cost
+# the suite minutes more.
+RECOMPUTED = [(b, r) for b, r in ALL_RECORDS if b == "lipm"]
 
 
 def _test_resolution(rec: dict) -> float:
@@ -149,7 +149,7 @@ def test_recomputed_threshold_is_within_tolerance_of_the_record(recomputed, item
 
 @pytest.mark.slow
 def test_recomputed_thresholds_are_ordered_step_adjustment_above_lqg_above_feed_forward(recomputed):
-    for backend in ("lipm",):  # the backend recomputed in full
+    for backend in {b for b, _ in RECOMPUTED}:
         for direction in ("forward", "backward"):
             ff = recomputed[(backend, direction, "feed_forward")]
             lqg = recomputed[(backend, direction, "lqg")]

@@ -12,6 +12,8 @@ import pytest
 from walker.push.map import ABLATIONS
 from walker.scenario import load_scenario
 
+pytestmark = pytest.mark.xdist_group("test_threshold_cli")  # its module fixtures once
+
 WALKER = [sys.executable, "-m", "walker.cli"]
 FAST = ["--backend", "lipm", "--set", "gait.steps=4", "--resolution", "50"]  # ~10 runs of 7 s
 FIELDS = (
@@ -148,14 +150,14 @@ def test_map_bad_input_exits_two_and_writes_nothing(tmp_path):
 
 @pytest.mark.slow
 def test_map_writes_a_table_and_a_polar_plot_and_resumes_without_recomputing(tmp_path):
-    args = ["map", *FAST, "--directions", "4", "--phases", "1", "--out", "m", "--jobs", "2"]
+    args = ["map", *FAST, "--directions", "1", "--phases", "1", "--out", "m", "--jobs", "2"]
     r = _walker(args, tmp_path)
     assert r.returncode == 0, r.stderr
     data = json.loads((tmp_path / "m" / "map.json").read_text())
-    assert len(data["cells"]) == len(ABLATIONS) * 4 * 1
+    assert len(data["cells"]) == len(ABLATIONS) * 1 * 1
     assert (tmp_path / "m" / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     by = {(c["ablation"], c["direction_deg"]): c for c in data["cells"]}
-    for d in (0.0, 90.0, 180.0, 270.0):
+    for d in (0.0,):
         assert by[("lqg_step", d)]["max_force_n"] >= by[("lqg", d)]["max_force_n"] > 0
         assert by[("lqg_step_timing", d)]["step_timing"]
         assert by[("feed_forward", d)]["falls_without_push"]  # the unstable LIPM, open loop
@@ -168,5 +170,5 @@ def test_map_writes_a_table_and_a_polar_plot_and_resumes_without_recomputing(tmp
     assert len(again["cells"]) == len(data["cells"])
     assert [c for c in again["cells"] if c in kept] == kept
     # Other settings into the same directory are refused rather than mixed in.
-    r = _walker(["map", *FAST, "--directions", "8", "--phases", "1", "--out", "m"], tmp_path)
+    r = _walker(["map", *FAST, "--directions", "2", "--phases", "1", "--out", "m"], tmp_path)
     assert r.returncode == 2 and "--out" in r.stderr

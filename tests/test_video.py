@@ -13,6 +13,8 @@ import walker
 from walker.cli import main
 from walker.video import SCENE_XML, _render_in_child, frame_ticks, render_video
 
+pytestmark = pytest.mark.xdist_group("test_video")  # its module fixtures once
+
 LOG_SECONDS = 2.5
 FPS = 30
 WIDTH, HEIGHT = 320, 240

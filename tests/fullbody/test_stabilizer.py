@@ -16,6 +16,8 @@ from walker.kinematics.whole_body import CommandKinematics
 from walker.runner import make_full_body
 from walker.sim.mujoco_backend import ROBOT, MujocoRobot
 
+pytestmark = pytest.mark.xdist_group("test_stabilizer")  # its module fixtures once
+
 MODEL_MASS = 30.0  # [kg] models/biped/README.md
 SOLE_HALF = (0.1, 0.0475)  # [m] half length and width of the box soles
 CONTACT_TOLERANCE = 1e-9

@@ -17,6 +17,8 @@ from walker.kinematics import (
 )
 from walker.model_check import DEFAULT_SCENE_PATH
 
+pytestmark = pytest.mark.xdist_group("test_conventions")  # its module fixtures once
+
 EXACT_TOL = 1e-12
 FK_TOL = 1e-9
 # MuJoCo integrates a free joint on R3 x SO3, Pinocchio on SE3: the two agree to first order only,

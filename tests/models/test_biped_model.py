@@ -13,6 +13,8 @@ from walker.kinematics import JOINT_NAMES, qpos_mujoco_to_pinocchio, read_keyfra
 from walker.model_check import format_model_report, model_report
 from walker.paths import MODEL_DIR
 
+pytestmark = pytest.mark.xdist_group("test_biped_model")  # its module fixtures once
+
 SCENE = MODEL_DIR / "biped" / "scene.xml"
 ROBOT = MODEL_DIR / "biped" / "biped.xml"
 ALL_SCENES = sorted(MODEL_DIR.glob("*/scene.xml"))

@@ -9,6 +9,8 @@ from walker.scenario import Push
 from walker.sim import PushSchedule
 from walker.sim.mujoco_backend import PAYLOAD_HEIGHT, MujocoRobot
 
+pytestmark = pytest.mark.xdist_group("test_mujoco_walking")  # its module fixtures once
+
 LANDING_LIMIT = 0.01  # [m] every foot lands within 1 cm of its planned point
 DCM_RMS_LIMIT = 0.01  # [m] per plane
 COP_TOLERANCE = 1e-3  # [m] contact-point CoP vs the hull of the soles
