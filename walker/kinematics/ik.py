@@ -519,11 +519,8 @@ class WholeBodyIK:
         self._track_q: NDArray[np.float64] | None = None  # the q ``_track_data`` is at
         self._track_jacobian = np.zeros((18, nv))
         self._track_error = np.zeros(18)
-        err = self._track_error
-        self._track_error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))
         # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
         self._track_normal = np.zeros((nv, nv), order="F")
-        self._track_normal_diagonal = self._track_normal.ravel(order="K")[:: nv + 1]
         self._track_rhs = np.zeros(nv)
         # conventions owns the MuJoCo order. For a configuration it is a permutation: read it
         # off once here, as indexing with it costs a tenth of calling the function.
@@ -531,6 +528,16 @@ class WholeBodyIK:
         self._track_mujoco_order = qpos_pinocchio_to_mujoco(positions).astype(np.intp)
         pin.jacobianCenterOfMass(model, data, self._q_home, False)
         pin.updateFramePlacements(model, data)
+        self._make_tracking_views()
+
+    def _make_tracking_views(self) -> None:
+        """The views ``track`` writes and reads through, on this object's own buffers and
+        Pinocchio data (made again on a deep copy, whose buffers are new)."""
+        err = self._track_error
+        self._track_error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))
+        nv = self.model.nv
+        self._track_normal_diagonal = self._track_normal.ravel(order="K")[:: nv + 1]
+        data = self._track_data
         left, right, torso = (data.oMf[i] for i in (self._left_id, self._right_id, self._torso_id))
         self._track_views = (
             data.com[0],
@@ -726,19 +733,5 @@ class WholeBodyIK:
         for key, value in self.__dict__.items():
             setattr(new, key, copy.deepcopy(value, memo))
         new._error_blocks = new._error.reshape(6, 3)
-        err = new._track_error
-        new._track_error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))
-        nv = new.model.nv
-        new._track_normal_diagonal = new._track_normal.ravel(order="K")[:: nv + 1]
-        data = new._track_data
-        left, right, torso = (data.oMf[i] for i in (new._left_id, new._right_id, new._torso_id))
-        new._track_views = (
-            data.com[0],
-            left.translation,
-            left.rotation,
-            right.translation,
-            right.rotation,
-            torso.rotation,
-            data.Jcom,
-        )
+        new._make_tracking_views()
         return new

@@ -55,15 +55,7 @@ def replay(outcome: dict[int, bool], start: int, cap: int) -> tuple[int | None, 
             if outcome[lo]:
                 break
             hi = lo
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if mid not in outcome:
-            return mid, lo, hi
-        if outcome[mid]:
-            lo = mid
-        else:
-            hi = mid
-    return None, lo, hi
+    return _bisect(outcome, lo, hi)
 
 
 def replay_from(outcome: dict[int, bool], guess: int, cap: int) -> tuple[int | None, int, int]:
@@ -97,15 +89,7 @@ def replay_from(outcome: dict[int, bool], guess: int, cap: int) -> tuple[int | N
             if outcome[lo]:
                 break
             hi, step = lo, 2 * step
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if mid not in outcome:
-            return mid, lo, hi
-        if outcome[mid]:
-            lo = mid
-        else:
-            hi = mid
-    return None, lo, hi
+    return _bisect(outcome, lo, hi)
 
 
 def next_force(
@@ -142,3 +126,16 @@ def speculate(
         frontier.append({**known, k: True})
         frontier.append({**known, k: False})
     return queries
+
+
+def _bisect(outcome: dict[int, bool], lo: int, hi: int) -> tuple[int | None, int, int]:
+    """Bisection between a survival at ``lo`` and a fall at ``hi`` over known outcomes."""
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if mid not in outcome:
+            return mid, lo, hi
+        if outcome[mid]:
+            lo = mid
+        else:
+            hi = mid
+    return None, lo, hi
