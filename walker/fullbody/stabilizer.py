@@ -362,9 +362,10 @@ class Stabilizer:
             up = self._upper_idx[i]
             ff = gravity[up]
             if share[i] > 0.0:
-                f = share[i] * np.array([lean[0], lean[1], weight])
-                arm = np.array([cops[i][0] - centres[i][0], cops[i][1] - centres[i][1], 0.0])
-                wrench = np.concatenate([f, np.cross(arm, f)])
+                fx, fy, fz_ = (share[i] * float(v) for v in (lean[0], lean[1], weight))
+                ax, ay = (float(v) for v in cops[i] - centres[i])  # the arm, in the floor
+                # the force at the CoP target and its moment about the sole centre, arm x f
+                wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
                 ff = ff - (fk.sole_jacobian(i).T @ wrench)[6:][up]
             tau[up] += ff
             unloaded = 1.0 if command.swing_side == side else 1.0 - weights[i]
