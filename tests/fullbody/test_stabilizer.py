@@ -356,6 +356,11 @@ def _with(s: SensorReadings, **changes) -> SensorReadings:
 EDGES = {
     "double support 0.2 s at SD 1 s": ["gait.double_support_duration=0.2"],
     "SL 0.3 m at SD 1 s": ["gait.step_length=0.3"],
+    # fell at 9.9 s before the swing leg's world correction (landings 10-30 mm short and early)
+    "SL 0.3 m with 0.2 s double support": [
+        "gait.step_length=0.3",
+        "gait.double_support_duration=0.2",
+    ],
     "SW 0.15 m": ["gait.step_width=0.15"],
     "SW 0.2 m": ["gait.step_width=0.2"],
     "SD 0.5 s with SL 0.25 m": ["gait.step_duration=0.5", "gait.step_length=0.25"],
