@@ -191,13 +191,13 @@ class MeasuredKinematics:
         q[:7] = self._q[:7]
         q[7:] = joints
         frame = self._sole_ids[foot]
-        pin.forwardKinematics(model, data, q)
-        placement = pin.updateFramePlacement(model, data, frame)
+        # one kinematics pass: the frame Jacobian at q also places the frame (data.oMf)
+        jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:, 6 + leg]
+        placement = data.oMf[frame]
         error = np.concatenate([
             position - placement.translation,
             pin.log3(rotation @ placement.rotation.T),
         ])  # fmt: skip
-        jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:, 6 + leg]
         lhs = jac.T @ jac + damping**2 * np.eye(len(leg))
         return np.linalg.solve(lhs, jac.T @ error)
 
