@@ -168,6 +168,7 @@ class Stabilizer:
         self._cop_half = np.array(
             [[f.sole_half_length - g.cop_margin, f.sole_half_width - g.cop_margin] for f in feet]
         )
+        self._cop_half_list = self._cop_half.tolist()
         # a soft, critically damped ankle impedance on the joint's own inertia (rotor + foot)
         self._swing_kd = [
             2.0 * np.sqrt(g.swing_ankle_stiffness * description.joint_armature[i])
@@ -201,7 +202,8 @@ class Stabilizer:
         """Foot ``i``'s CoP target: its sole centre plus the common offset, kept ``cop_margin``
         inside the sole (in the sole's own frame when the plan turns)."""
         if not self.heading_tracking:
-            return centre + np.clip(offset, -self._cop_half[i], self._cop_half[i])
+            (hx, hy), (ox, oy) = self._cop_half_list[i], offset
+            return centre + np.array([min(max(ox, -hx), hx), min(max(oy, -hy), hy)])
         turn = rotation_2d(_yaw(rotation))
         local = np.clip(turn.T @ offset, -self._cop_half[i], self._cop_half[i])
         return centre + turn @ local
@@ -214,6 +216,7 @@ class Stabilizer:
         poses = [fk.sole(0), fk.sole(1)]
         force = sensors.foot_force
         fz = force[:, 2]
+        fz_list = fz.tolist()
         # 1. contact: the feet the plan puts in support carry load as their force builds
         weights = np.zeros(2)
         for i, side in enumerate(_SIDES):
@@ -228,7 +231,7 @@ class Stabilizer:
                 self._held[i] = np.array([poses[i][0][0], poses[i][0][1], 0.0])
                 if self.heading_tracking:  # and its measured heading, the sole flat
                     self._held_rotation[i] = _yaw_rotation(_yaw(poses[i][1]))
-            measured = min(max((fz[i] - self._f_low) / self._f_span, 0.0), 1.0)
+            measured = min(max((fz_list[i] - self._f_low) / self._f_span, 0.0), 1.0)
             # latched: a support foot's weight never falls until the plan lifts it, so a load
             # that bounces between the feet cannot soften the leg that carries it
             weights[i] = max(self.weights[i], measured) if g.latch_contact else measured
@@ -236,10 +239,10 @@ class Stabilizer:
         # 2. the desired ZMP over the loaded feet: one CoP offset from the load-weighted centre
         zmp = command.zmp_desired
         load = weights * np.maximum(fz, 0.0)
-        total = float(load.sum())
+        total = float(load[0]) + float(load[1])  # the sum of two, as load.sum() adds them
         centres = np.array([poses[0][0][:2], poses[1][0][:2]])
-        nominal = load @ centres / total if total > 0 else centres.mean(axis=0)
-        offset = zmp - nominal
+        nominal = load.dot(centres) / total if total > 0 else centres.mean(axis=0)
+        offset = (zmp - nominal).tolist()
         # 3. CoP tracking and foot flatness: the ankles' torques
         tau = np.zeros(len(self.description.joint_names))
         cops = [self._cop_target(i, centres[i], offset, poses[i][1]) for i in range(2)]
@@ -248,31 +251,33 @@ class Stabilizer:
                 continue
             cop = cops[i]
             sole, rotation = poses[i]
-            lever = np.array([cop[0], cop[1], sole[2]]) - fk.ankle(i)
+            ankle = fk.ankle(i).tolist()
+            lx, ly, lz = cop[0] - ankle[0], cop[1] - ankle[1], sole[2] - ankle[2]
             axes = fk.ankle_axes(i)
             # the sole's measured roll and pitch: a CoP pushed past an edge by a load that changed
             # within the tick rolls the foot back instead of tipping it over
-            tilt = np.array([rotation[2, 1], -rotation[2, 0], 0.0])
+            tx, ty = float(rotation[2, 1]), -float(rotation[2, 0])
             if self.heading_tracking:  # roll and pitch are about the sole's axes: to world
-                tilt[:2] = rotation_2d(_yaw(rotation)) @ tilt[:2]
+                tx, ty = rotation_2d(_yaw(rotation)).dot(np.array([tx, ty])).tolist()
             # ((c - a) x e_j) . F = e_j . (F x (c - a)): one cross product per foot
-            (fx, fy, fz_), (lx, ly, lz) = force[i].tolist(), lever.tolist()
-            moment = np.array([fy * lz - fz_ * ly, fz_ * lx - fx * lz, fx * ly - fy * lx])
-            torque = axes @ (moment - g.sole_tilt_stiffness * tilt)
+            fx, fy, fz_ = force[i].tolist()
+            k = g.sole_tilt_stiffness
+            moment = [fy * lz - fz_ * ly, fz_ * lx - fx * lz, fx * ly - fy * lx]
+            torque = axes.dot(np.array([moment[0] - k * tx, moment[1] - k * ty, moment[2]]))
             tau[self._ankle_idx[i]] = weights[i] * torque
         # the plan's share of the load on each foot: in double support the ratio at which the
         # desired ZMP projects on the segment between the sole centres
         share = np.zeros(2)
         if command.swing_side == 0:
             axis = centres[0] - centres[1]
-            alpha = min(max(float((zmp - centres[1]) @ axis / (axis @ axis)), 0.0), 1.0)
+            alpha = min(max(float((zmp - centres[1]).dot(axis) / axis.dot(axis)), 0.0), 1.0)
             share[:] = (alpha, 1.0 - alpha)
         else:
             share[_SIDES.index(-command.swing_side)] = 1.0
         # 4. foot force difference control (double support)
         if command.swing_side == 0 and total > 0:
-            want = (2.0 * alpha - 1.0) * (fz[0] + fz[1])
-            got = fz[0] - fz[1]
+            want = (2.0 * alpha - 1.0) * (fz_list[0] + fz_list[1])
+            got = fz_list[0] - fz_list[1]
             self._dz += self.dt * (g.dfz_gain * (got - want) - self._dz / g.dfz_leak_time)
         else:  # single support: the height difference returns to zero
             self._dz -= self.dt * self._dz / g.dfz_release_time
@@ -325,14 +330,15 @@ class Stabilizer:
             if self._swing_ticks[i] <= 1:
                 self._swing_offset[i] = np.zeros(len(leg))
             offset = self._swing_offset[i]
-            if fz[i] < self._f_low:  # on the floor early, the foot stays where it touched
+            if fz_list[i] < self._f_low:  # on the floor early, the foot stays where it touched
                 mixed = sensors.joint_positions.copy()
                 mixed[leg] = q[leg] + offset
                 offset += fk.sole_correction(i, mixed, leg, feet[i], soles[i])
             blend = min(1.0, self._swing_ticks[i] * self.dt / g.swing_world_time)
             if g.swing_world_dcm[1] > 0:
                 lo, hi = g.swing_world_dcm
-                error = float(np.linalg.norm(command.dcm_estimate - command.dcm_reference))
+                miss = command.dcm_estimate - command.dcm_reference
+                error = math.sqrt(miss.dot(miss))  # np.linalg.norm's own sum
                 blend *= min(1.0, max(0.0, (hi - error) / (hi - lo)))
             q = q.copy()
             q[leg] += blend * offset
@@ -354,7 +360,9 @@ class Stabilizer:
         else:
             gravity = fk.gravity()
         weight = d.mass * GRAVITY
-        lean = (command.com_desired - zmp) * (weight / self.kinematics.com_height)
+        lean_x, lean_y = (
+            (command.com_desired - zmp) * (weight / self.kinematics.com_height)
+        ).tolist()
         for i, side in enumerate(_SIDES):
             idx = self._ankle_idx[i]
             kp[idx] = (1.0 - weights[i]) * g.swing_ankle_stiffness
@@ -362,11 +370,12 @@ class Stabilizer:
             up = self._upper_idx[i]
             ff = gravity[up]
             if share[i] > 0.0:
-                fx, fy, fz_ = (share[i] * float(v) for v in (lean[0], lean[1], weight))
-                ax, ay = (float(v) for v in cops[i] - centres[i])  # the arm, in the floor
+                part = float(share[i])
+                fx, fy, fz_ = part * lean_x, part * lean_y, part * weight
+                ax, ay = (cops[i] - centres[i]).tolist()  # the arm, in the floor
                 # the force at the CoP target and its moment about the sole centre, arm x f
                 wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
-                ff = ff - (fk.sole_jacobian(i).T @ wrench)[6:][up]
+                ff = ff - fk.sole_jacobian(i).T.dot(wrench)[6:][up]
             tau[up] += ff
             unloaded = 1.0 if command.swing_side == side else 1.0 - weights[i]
             scale = 1.0 - unloaded * (1.0 - g.swing_leg_stiffness)
@@ -380,9 +389,8 @@ def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:
     """The rotation by (roll, pitch) about world x then y, exactly orthonormal."""
     roll, pitch = float(roll_pitch[0]), float(roll_pitch[1])
     cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    return ry @ rx
+    # ry @ rx written out (the product's other terms are exact zeros)
+    return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
 
 
 def _yaw(rotation: NDArray[np.float64]) -> float:

@@ -135,6 +135,11 @@ class MeasuredKinematics:
             ]
             for ids in self._joint_ids
         ]
+        # an axis that is a coordinate axis of its joint's frame is a column of the joint's
+        # world rotation (the product with a unit vector, without the product)
+        self._axis_columns = [
+            [_unit_axis(axis) for axis in axes] for axes in self._axes_local
+        ]  # fmt: skip
         self._q = q.copy()
         self._data_correction = self._model.createData()
         self._q_correction = q.copy()
@@ -213,7 +218,18 @@ class MeasuredKinematics:
     def ankle_axes(self, foot: int) -> NDArray[np.float64]:
         """World axes of the ankle joints, (joint, 3)."""
         data = self._data
-        return np.array([
-            data.oMi[j].rotation @ axis
-            for j, axis in zip(self._joint_ids[foot], self._axes_local[foot], strict=True)
-        ])  # fmt: skip
+        axes = []
+        for j, axis, column in zip(
+            self._joint_ids[foot], self._axes_local[foot], self._axis_columns[foot], strict=True
+        ):
+            rotation = data.oMi[j].rotation
+            axes.append(rotation[:, column] if column is not None else rotation.dot(axis))
+        return np.array(axes)
+
+
+def _unit_axis(axis: NDArray[np.float64]) -> int | None:
+    """The index of the coordinate axis ``axis`` is exactly, or None."""
+    nonzero = np.flatnonzero(axis)
+    if nonzero.size == 1 and axis[nonzero[0]] == 1.0:
+        return int(nonzero[0])
+    return None
