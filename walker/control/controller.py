@@ -6,6 +6,7 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,7 +106,7 @@ class WalkingController:
         }
         # step timing adaptation: ticks added to each step's single support, and the phase starts
         self._extra_ticks = np.zeros(g.steps, dtype=np.int64)
-        self._starts = self.planner.phase_starts(self.footsteps)
+        self._set_starts(self.planner.phase_starts(self.footsteps))
         # the longest walk the timing can make (every step at step_adjustment.max_swing_time)
         self.max_ticks = self.n_ticks
         if scenario.step_adjustment.timing:
@@ -118,6 +119,7 @@ class WalkingController:
         self._foot_width = scenario.robot.foot_width - margin
         self._ankle_reach = 0.5 * np.array([self._foot_length, self._foot_width])
         self._horizon = c.horizon_phases
+        self._adjusting = scenario.step_adjustment.enabled  # else _adjust returns False at once
         self._set_plan(self.planner.plan(self.footsteps, 0, self._horizon))
         start = self.footsteps.support(0)
         # The two planes' filters run the same covariance recursion: they share one inverse.
@@ -136,6 +138,10 @@ class WalkingController:
         # Per-tick buffers: the filter input u (1, 1) and measurement z (2, 1) columns, and the
         # LQR state [COM error, DCM error, integral] per plane (2, 3), laid out as the
         # np.array / np.column_stack they replace made them.
+        # Per filter: whether its covariance has converged bit for bit (then the steady-state
+        # calls take over), and its last posterior covariance's bytes.
+        self._kf_steady = [False, False]
+        self._kf_posterior: list[bytes | None] = [None, None]
         self._u_column = np.zeros((1, 1))
         self._z_column = np.zeros((2, 1))
         self._lqr_state = np.zeros((2, 3))
@@ -154,7 +160,14 @@ class WalkingController:
     @property
     def n_ticks(self) -> int:
         """Ticks of the whole run: the walk under its present timing and the standing tail."""
-        return int(self._starts[-1]) + self.planner.settle_ticks
+        return self._n_ticks
+
+    def _set_starts(self, starts: NDArray[np.int64]) -> None:
+        """The phases' first ticks, also as a list of ints (``bisect`` on it finds a tick's phase
+        at a fraction of ``np.searchsorted``'s cost) and the run's tick count they imply."""
+        self._starts = starts
+        self._starts_list = [int(s) for s in starts]
+        self._n_ticks = self._starts_list[-1] + self.planner.settle_ticks
 
     # -- support polygon ---------------------------------------------------------------------
     def support_polygon(self, row: int) -> SupportPolygon:
@@ -327,7 +340,7 @@ class WalkingController:
         self._offset = offset
         if retimed:
             self._extra_ticks[phase - 1] = extra
-            self._starts = self.planner.phase_starts(self.footsteps, self._extra_ticks)
+            self._set_starts(self.planner.phase_starts(self.footsteps, self._extra_ticks))
             self.retimings.append((t, phase, (start + swing_ticks) * dt))
         swing = SwingState(t, foot[row].copy(), foot_vel[row].copy(), from_state=True)
         self._replan(tick, phase, swing)
@@ -350,15 +363,17 @@ class WalkingController:
             return np.stack([self.plan.com[nxt_row], self.plan.dcm[nxt_row]])
         start = est.T if self._com_command is None else self._com_command
         start = start + c.command_sync * (est.T - start)
-        return self.model.a_discrete @ start + self.model.b_discrete @ cmp_desired[None, :]
+        # b_discrete (2, 1) times the CMP as a row, broadcast: the outer product @ would form,
+        # bit for bit (one product per entry), without the matmul's overhead
+        return self.model.a_discrete @ start + self.model.b_discrete * cmp_desired
 
     # -- the control law ------------------------------------------------------------------------
     def update(self, tick: int, measurement: Measurement) -> Command:
         """One control tick: estimate, (re-plan), LQR, clip, predict the COM."""
         c = self.scenario.controller
-        phases = self.footsteps.phases
-        phase = int(np.searchsorted(self._starts, tick, side="right")) - 1
-        if tick > 0 and tick == self._starts[phase] and phase < phases:
+        starts = self._starts_list
+        phase = bisect_right(starts, tick) - 1  # np.searchsorted(side="right") on a list
+        if tick > 0 and tick == starts[phase] and phase < self.footsteps.phases:
             self._replan(tick, phase, None)
         if tick >= self.plan.last_tick:
             raise RuntimeError(f"tick {tick} is beyond the plan ({self.plan.last_tick} ticks)")
@@ -370,16 +385,30 @@ class WalkingController:
             u_prev = measurement.zmp - offset
         est = np.empty((2, 2))
         u_column, z_column = self._u_column, self._z_column
+        steady, posteriors = self._kf_steady, self._kf_posterior
         for i, kf in enumerate(self._kf):
-            if u_prev is not None:
-                u_column[0, 0] = u_prev[i]
-                kf.predict(u=u_column)
             z_column[0, 0] = measurement.com[i]
             z_column[1, 0] = measurement.dcm[i]
-            # passing H tells filterpy that z is already a (dim_z, 1) column: no reshape_z
-            kf.update(z_column, H=kf.H)
+            if u_prev is None:
+                kf.update(z_column, H=kf.H)
+            elif steady[i]:
+                # The covariance recursion has reached its fixed point: filterpy's steady-state
+                # calls compute x exactly as predict/update would, with the same K.
+                u_column[0, 0] = u_prev[i]
+                kf.predict_steadystate(u=u_column)
+                kf.update_steadystate(z_column)
+            else:
+                u_column[0, 0] = u_prev[i]
+                kf.predict(u=u_column)
+                # passing H tells filterpy that z is already a (dim_z, 1) column: no reshape_z
+                kf.update(z_column, H=kf.H)
+                # P, K and S do not depend on the data: a posterior P equal bit for bit to the
+                # last tick's is a fixed point, and every later tick would repeat it.
+                posterior = kf.P.tobytes()
+                steady[i] = posterior == posteriors[i]
+                posteriors[i] = posterior
             est[i] = kf.x[:, 0]
-        adjusted = self._adjust(tick, phase, self.plan.row(tick), est[:, 1])
+        adjusted = self._adjusting and self._adjust(tick, phase, self.plan.row(tick), est[:, 1])
         row = self.plan.row(tick)
         plan = self.plan
         err = est - self._plan_state[row]  # (plane, [COM, DCM])

@@ -12,6 +12,10 @@ from walker.planning.footsteps import sole_corners
 
 __all__ = ["SupportPolygon", "foot_corners"]
 
+# A point this far [m] or more from an edge's line is on the same side of it however n . p is
+# rounded (the rounding differences are ~1e-16 m on walking-sized coordinates).
+_DECISIVE = 1e-9
+
 
 def foot_corners(
     centre: NDArray[np.float64], length: float, width: float, yaw: float = 0.0
@@ -41,7 +45,24 @@ class SupportPolygon:
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         return cls(v, normals, np.einsum("ij,ij->i", normals, v))
 
+    def __post_init__(self) -> None:
+        # (n_x, n_y, offset) per edge as floats, for contains' fast path
+        rows = [(*n, c) for n, c in zip(self.normals.tolist(), self.offsets.tolist(), strict=True)]
+        object.__setattr__(self, "_rows", rows)
+
     def contains(self, point: NDArray[np.float64], tol: float = 1e-12) -> bool:
+        # Fast path in floats, decisive when every edge is clearly on one side: BLAS rounds
+        # n . p another way (fused multiply-add), but by far less than _DECISIVE.
+        x, y = point.tolist()
+        for nx, ny, c in self._rows:
+            gap = nx * x + ny * y - (c + tol)
+            if gap < -_DECISIVE:
+                continue
+            if gap > _DECISIVE:
+                return False
+            break  # too close to an edge to tell in floats (or NaN): decide as numpy does
+        else:
+            return True
         return bool((self.normals @ point <= self.offsets + tol).all())
 
     def distance_outside(self, point: NDArray[np.float64]) -> float:
