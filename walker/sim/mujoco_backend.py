@@ -217,10 +217,19 @@ class MujocoRobot:
         )
         self._act_index = m.actuator_actadr[self._actuators]
         m.actuator_ctrllimited[self._actuators] = 0
-        self._kp = np.full(len(joints), np.nan)
-        self._kd = np.full(len(joints), np.nan)
+        # The same selections as slices where they are runs (the usual model order): basic
+        # indexing costs a fraction of fancy indexing and reads or writes the same entries.
+        self._qpos_select = _as_slice(self._qpos_index)
+        self._qvel_select = _as_slice(self._qvel_index)
+        self._act_select = _as_slice(self._act_index)
+        self._actuator_select = _as_slice(self._actuators)
+        # the last gains written, as lists (NaN: none yet, unequal to any command)
+        self._kp: list[float] = [math.nan] * len(joints)
+        self._kd: list[float] = [math.nan] * len(joints)
         self._foot_body_ids = np.array([m.site(f.sole_frame).bodyid[0] for f in d.feet])
         self._sole_ids = np.array([m.site(f.sole_frame).id for f in d.feet])
+        self._left_body, self._right_body = (int(b) for b in self._foot_body_ids)
+        self._left_sole, self._right_sole = (int(i) for i in self._sole_ids)
         feet = {
             g
             for g in range(m.ngeom)
@@ -230,10 +239,12 @@ class MujocoRobot:
         robot_geoms = m.body_rootid[m.geom_bodyid] == self._base
         self._bad_geom = robot_geoms.copy()
         self._bad_geom[list(feet)] = False
+        self._bad_geom_ids = frozenset(np.flatnonzero(self._bad_geom).tolist())
         # mj_step computes cfrc_ext only for sensors that need it (the ankle force/torque sensors)
         needs = (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)
         self._rne_post = not any(t in needs for t in m.sensor_type)
         self._mass = float(m.body_subtreemass[self._base])  # with any payload: the real robot
+        self._weight = self._mass * GRAVITY  # [N]
         self._force = np.zeros(6)
 
     # -- the Robot interface ---------------------------------------------------------------------
@@ -267,24 +278,27 @@ class MujocoRobot:
         self._pushed = self._foot_pushed = False
         self._failure: tuple[str, str] | None = None
         mujoco.mj_subtreeVel(m, d)
-        self._momentum = d.subtree_angmom[self._base].copy()
+        self._momentum = d.subtree_angmom[self._base].tolist()
         self._zmp_offset = np.zeros(2)
         self._zmp = d.subtree_com[self._base][:2].copy()  # kept while no foot touches the floor
         self._read_feet()
 
     def apply(self, command: JointCommand) -> None:
         m, d = self.model, self.data
-        acts = self._actuators
-        if not np.array_equal(command.kp, self._kp):
+        acts = self._actuator_select
+        # list equality is np.array_equal here (same length, every entry ==, NaN unequal)
+        kp = command.kp.tolist()
+        if kp != self._kp:
             m.actuator_gainprm[acts, 0] = command.kp
             m.actuator_biasprm[acts, 1] = -command.kp
-            self._kp = command.kp.copy()
-        if not np.array_equal(command.kd, self._kd):
+            self._kp = kp
+        kd = command.kd.tolist()
+        if kd != self._kd:
             m.actuator_biasprm[acts, 2] = -command.kd
-            self._kd = command.kd.copy()
+            self._kd = kd
         m.actuator_biasprm[acts, 0] = command.kd * command.qd_des + command.tau_ff
         desc = self.description
-        d.act[self._act_index] = np.minimum(
+        d.act[self._act_select] = np.minimum(
             np.maximum(command.q_des, desc.joint_lower), desc.joint_upper
         )
         d.ctrl[acts] = command.qd_des
@@ -310,27 +324,31 @@ class MujocoRobot:
         self._read_feet()
         # What the centroidal angular momentum adds to the ZMP: (-Ldot_y, Ldot_x) / (m g).
         mujoco.mj_subtreeVel(m, d)
-        momentum = d.subtree_angmom[self._base].copy()
-        rate = (momentum - self._momentum) / (n * self.dt)
+        # in floats, the same operations as on the arrays (entry by entry)
+        momentum = d.subtree_angmom[self._base].tolist()
+        period = n * self.dt
+        previous = self._momentum
+        rate_x = (momentum[0] - previous[0]) / period
+        rate_y = (momentum[1] - previous[1]) / period
         self._momentum = momentum
-        self._zmp_offset = np.array([-rate[1], rate[0]]) / (self._mass * GRAVITY)
+        self._zmp_offset = np.array([-rate_y / self._weight, rate_x / self._weight])
         bad = self._touching_floor()
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             self._failure = ("diverged", "the MuJoCo state is not finite")
         elif d.warning.number.any():
             which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
             self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
         elif bad is not None:
             self._failure = ("fell", f"{bad} touched the floor")
-        elif d.xpos[self._base][2] < MIN_BASE_HEIGHT:
+        elif d.xpos[self._base, 2] < MIN_BASE_HEIGHT:
             self._failure = ("fell", f"the base dropped below {MIN_BASE_HEIGHT} m")
 
     def sensors(self) -> SensorReadings:
         d = self.data
         return SensorReadings(
             time=self._step * self.dt,
-            joint_positions=d.qpos[self._qpos_index].copy(),
-            joint_velocities=d.qvel[self._qvel_index].copy(),
+            joint_positions=d.qpos[self._qpos_select].copy(),
+            joint_velocities=d.qvel[self._qvel_select].copy(),
             base_position=d.qpos[:3].copy(),
             base_orientation=d.xmat[self._base].reshape(3, 3).copy(),
             base_angular_velocity=d.qvel[3:6].copy(),
@@ -340,19 +358,19 @@ class MujocoRobot:
 
     def truth(self) -> TrueState:
         d = self.data
-        left, right = d.site_xmat[self._sole_ids[0]], d.site_xmat[self._sole_ids[1]]
-        base = d.xmat[self._base]
+        left_sole, right_sole, base = self._left_sole, self._right_sole, self._base
+        # headings of the x axes about world z (xmat is row-major: [0] R_xx, [3] R_yx)
+        site_xmat, xmat = d.site_xmat, d.xmat
         return TrueState(
-            d.subtree_com[self._base][:2].copy(),
-            d.subtree_linvel[self._base][:2].copy(),
+            d.subtree_com[base, :2].copy(),
+            d.subtree_linvel[base, :2].copy(),
             self._zmp.copy(),
-            d.site_xpos[self._sole_ids[0]].copy(),
-            d.site_xpos[self._sole_ids[1]].copy(),
+            d.site_xpos[left_sole].copy(),
+            d.site_xpos[right_sole].copy(),
             self._zmp_offset.copy(),
-            # headings of the x axes about world z (xmat is row-major: [0] R_xx, [3] R_yx)
-            math.atan2(left[3], left[0]),
-            math.atan2(right[3], right[0]),
-            math.atan2(base[3], base[0]),
+            math.atan2(site_xmat[left_sole, 3], site_xmat[left_sole, 0]),
+            math.atan2(site_xmat[right_sole, 3], site_xmat[right_sole, 0]),
+            math.atan2(xmat[base, 3], xmat[base, 0]),
         )
 
     def failure(self) -> tuple[str, str] | None:
@@ -389,6 +407,9 @@ class MujocoRobot:
         """The name of a robot geom other than the feet that touches the floor, if any."""
         m, d = self.model, self.data
         geoms = d.contact.geom[: d.ncon]
+        # a set look-up first: the usual answer (only the soles touch) at a third of the cost
+        if self._bad_geom_ids.isdisjoint(geoms.ravel().tolist()):
+            return None
         if geoms.size and self._bad_geom[geoms].any():
             other = int(geoms[self._bad_geom[geoms]][0])
             return m.geom(other).name or f"geom {other}"
@@ -398,15 +419,18 @@ class MujocoRobot:
         """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole point)
         and the ZMP of their sum."""
         d = self.data
+        if not self._foot_pushed:
+            self._read_feet_floats()
+            return
         # cfrc_ext: [torque, force] of the contacts on each foot, about the root's subtree COM (the
         # model's force/torque sensors make mj_step compute it)
         wrench = d.cfrc_ext[self._foot_body_ids].copy()
         ref = d.subtree_com[self._base]
-        if self._foot_pushed:  # cfrc_ext includes xfrc_applied: leave only the contacts
-            applied = d.xfrc_applied[self._foot_body_ids]
-            lever = d.xipos[self._foot_body_ids] - ref
-            wrench[:, 3:] -= applied[:, :3]
-            wrench[:, :3] -= applied[:, 3:] + _cross(lever, applied[:, :3])
+        # cfrc_ext includes xfrc_applied: leave only the contacts
+        applied = d.xfrc_applied[self._foot_body_ids]
+        lever = d.xipos[self._foot_body_ids] - ref
+        wrench[:, 3:] -= applied[:, :3]
+        wrench[:, :3] -= applied[:, 3:] + _cross(lever, applied[:, :3])
         force = wrench[:, 3:]
         soles = d.site_xpos[self._sole_ids]
         self._foot_force = force
@@ -416,3 +440,38 @@ class MujocoRobot:
         if total[2] > 1e-9:
             # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
             self._zmp = np.array([-moment[1], moment[0]]) / total[2]
+
+    def _read_feet_floats(self) -> None:
+        """``_read_feet`` when no push acts on a foot, in Python floats: the same operations entry
+        by entry (products, differences and two-term sums round alike), without the overhead of
+        numpy calls on 3-vectors."""
+        d = self.data
+        cfrc_ext, site_xpos = d.cfrc_ext, d.site_xpos
+        lt0, lt1, lt2, lf0, lf1, lf2 = cfrc_ext[self._left_body].tolist()
+        rt0, rt1, rt2, rf0, rf1, rf2 = cfrc_ext[self._right_body].tolist()
+        c0, c1, c2 = d.subtree_com[self._base].tolist()
+        ls0, ls1, ls2 = site_xpos[self._left_sole].tolist()
+        rs0, rs1, rs2 = site_xpos[self._right_sole].tolist()
+        self._foot_force = np.array([[lf0, lf1, lf2], [rf0, rf1, rf2]])
+        # each foot's moment about its sole point: torque + (ref - sole) x force
+        a0, a1, a2 = c0 - ls0, c1 - ls1, c2 - ls2
+        b0, b1, b2 = c0 - rs0, c1 - rs1, c2 - rs2
+        self._foot_moment = np.array([
+            [lt0 + (a1 * lf2 - a2 * lf1), lt1 + (a2 * lf0 - a0 * lf2), lt2 + (a0 * lf1 - a1 * lf0)],
+            [rt0 + (b1 * rf2 - b2 * rf1), rt1 + (b2 * rf0 - b0 * rf2), rt2 + (b0 * rf1 - b1 * rf0)],
+        ])  # fmt: skip
+        total_z = lf2 + rf2
+        if total_z > 1e-9:
+            # the summed moment about the world origin: torque + ref x force, per foot
+            moment_x = (lt0 + (c1 * lf2 - c2 * lf1)) + (rt0 + (c1 * rf2 - c2 * rf1))
+            moment_y = (lt1 + (c2 * lf0 - c0 * lf2)) + (rt1 + (c2 * rf0 - c0 * rf2))
+            # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
+            self._zmp = np.array([-moment_y / total_z, moment_x / total_z])
+
+
+def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
+    """``index`` as the equivalent slice when it is a run of consecutive integers."""
+    first = int(index[0]) if index.size else 0
+    if index.size and np.array_equal(index, np.arange(first, first + index.size)):
+        return slice(first, first + index.size)
+    return index
