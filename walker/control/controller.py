@@ -361,8 +361,17 @@ class WalkingController:
         if not c.feedback:
             nxt_row = min(row + 1, self.plan.time.size - 1)
             return np.stack([self.plan.com[nxt_row], self.plan.dcm[nxt_row]])
-        start = est.T if self._com_command is None else self._com_command
-        start = start + c.command_sync * (est.T - start)
+        # start + command_sync * (est.T - start) in floats, entry by entry as numpy would
+        (c0, d0), (c1, d1) = est.tolist()  # (plane, [COM, DCM])
+        if self._com_command is None:
+            (sc0, sc1), (sd0, sd1) = (c0, c1), (d0, d1)
+        else:
+            (sc0, sc1), (sd0, sd1) = self._com_command.tolist()  # (state, plane)
+        sync = c.command_sync
+        start = np.array([
+            [sc0 + sync * (c0 - sc0), sc1 + sync * (c1 - sc1)],
+            [sd0 + sync * (d0 - sd0), sd1 + sync * (d1 - sd1)],
+        ])  # fmt: skip
         # b_discrete (2, 1) times the CMP as a row, broadcast: the outer product @ would form,
         # bit for bit (one product per entry), without the matmul's overhead
         return self.model.a_discrete @ start + self.model.b_discrete * cmp_desired
@@ -432,6 +441,7 @@ class WalkingController:
         self._last_cmp = cmp_desired
         self._com_command = self._next_com_command(est, cmp_desired, row)
         nxt = self._com_command
+        left_yaw, right_yaw = float(plan.left_yaw[row]), float(plan.right_yaw[row])
         return Command(
             tick=tick,
             time=tick * self.dt,
@@ -450,7 +460,7 @@ class WalkingController:
             swing_side=int(plan.swing_side[row]),
             demand_outside_support=outside,
             adjusted=adjusted,
-            left_foot_yaw=float(plan.left_yaw[row]),
-            right_foot_yaw=float(plan.right_yaw[row]),
-            heading=0.5 * (float(plan.left_yaw[row]) + float(plan.right_yaw[row])),
+            left_foot_yaw=left_yaw,
+            right_foot_yaw=right_yaw,
+            heading=0.5 * (left_yaw + right_yaw),
         )
