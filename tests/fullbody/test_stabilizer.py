@@ -216,7 +216,8 @@ def test_the_swing_foot_goes_to_its_world_target_from_wherever_the_base_really_i
         "dcm_estimate": np.array([dcm_error, 0.0]),
     }))  # fmt: skip
     assert StabilizerGains().swing_world_dcm[1] < 0.08  # the push case is past the fade
-    ticks = int(np.ceil(StabilizerGains().swing_world_time / stab.dt)) + 20  # IK converged too
+    # first order with time constant swing_world_time: 30 of them leave e^-30 of the 6 mm
+    ticks = int(np.ceil(30 * StabilizerGains().swing_world_time / stab.dt)) + 20
     for _ in range(ticks):
         stab.update(command, leaned)
     joints = leaned.joint_positions.copy()
@@ -231,6 +232,66 @@ def test_the_swing_foot_goes_to_its_world_target_from_wherever_the_base_really_i
         assert tilt < 1e-6, tilt
     else:
         assert error > 5e-3, error
+
+
+def test_a_leg_s_world_correction_never_jumps_and_a_loaded_leg_releases_it(robot):
+    """The swing leg corrected for a base 6 mm and 0.5 degrees off the IK's: at touch-down
+    (double support, the foot loaded) the offset does not vanish in one tick; it decays by
+    ``1 - dt / swing_world_release`` a tick, so the leg's servo targets move by that fraction
+    of it, not by all of it; the other, loaded leg never gets one."""
+    stab = _stabilizer(robot, torso_time_constant=0.0)
+    s = robot.sensors()
+    leaned = _with(
+        s,
+        base_position=s.base_position + np.array([-0.006, 0.002, -0.001]),
+        base_orientation=_tilt_rotation(np.array([0.003, 0.009])) @ s.base_orientation,
+        foot_force=s.foot_force * np.array([[0.0], [2.0]]),
+    )
+    swing = _command([0.0, 0.0], swing_side=1)
+    for _ in range(60):
+        stab.update(swing, leaned)
+    left, right = (np.array(f.leg_joints) for f in robot.description.feet)
+    offset = stab._swing_offset[0].copy()
+    assert np.abs(offset).max() > 3e-3  # a correction the test can see
+    assert np.all(stab._swing_offset[1] == 0.0)
+    landed = _with(leaned, foot_force=s.foot_force)  # both feet loaded
+    before = stab._q_prev[left].copy()
+    stab.update(_command([0.0, 0.0], swing_side=0), landed)
+    g = stab.gains
+    np.testing.assert_allclose(
+        stab._swing_offset[0], offset * (1.0 - stab.dt / g.swing_world_release), rtol=1e-12
+    )
+    step = np.abs(stab._q_prev[left] - before).max()
+    assert step < 0.2 * np.abs(offset).max(), step  # no jump by the whole offset
+    for _ in range(int(np.ceil(20 * g.swing_world_release / stab.dt))):
+        stab.update(_command([0.0, 0.0], swing_side=0), landed)
+    assert np.abs(stab._swing_offset[0]).max() < 1e-8  # released: the IK's solution
+    assert np.all(stab._swing_offset[1] == 0.0)
+
+
+@pytest.mark.parametrize("share_stiffness", [0.5, 0.0])
+def test_in_double_support_the_leg_the_plan_unloads_is_the_softer(robot, share_stiffness):
+    """Both feet loaded, the desired ZMP at 10 % of the way from the right sole to the left:
+    the left leg's planned share is 0.1, and its hips and knee get the servo gains of a leg
+    that carries ``min(1, 0.1 / share_stiffness)`` of a load (0.2: 1 - 0.8 (1 - 0.1) = 0.28 of
+    the model's), the right leg all of them; with ``share_stiffness`` 0 both get all."""
+    stab = _stabilizer(robot, torso_time_constant=0.0, share_stiffness=share_stiffness)
+    s = robot.sensors()
+    stab.update(_command([0.0, 0.0]), s)
+    centres = [stab.fk.sole(i)[0][:2] for i in range(2)]
+    zmp = centres[1] + 0.1 * (centres[0] - centres[1])
+    command = stab.update(_command(zmp), s)
+    np.testing.assert_allclose(stab.weights, 1.0)
+    d = robot.description
+    g = stab.gains
+    carried = min(1.0, 0.1 / share_stiffness) if share_stiffness else 1.0
+    expected = (1.0 - (1.0 - carried) * (1.0 - g.swing_leg_stiffness), 1.0)
+    for foot, scale in zip(d.feet, expected, strict=True):
+        for j in foot.leg_joints:
+            if j in foot.ankle_joints:
+                continue
+            assert command.kp[j] == pytest.approx(scale * d.joint_kp[j], rel=1e-9)
+            assert command.kd[j] == pytest.approx(scale * d.joint_kd[j], rel=1e-9)
 
 
 def test_contact_weights_ramp_with_the_measured_load_between_the_two_thresholds(robot):

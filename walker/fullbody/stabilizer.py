@@ -46,18 +46,26 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    target. On a plan that turns (``heading_tracking``) the stance sole is latched turned as it
    was measured, the swing sole and the torso take the plan's headings, and step 3 reads the
    CoP bounds and the sole tilt in each sole's own frame. The command ramps each target from the
-   last tick's solution to this one over the tick. The swing leg's joints are then corrected from
-   the *measured* base pose (one warm-started Gauss-Newton step per tick on the swing sole's 6-D
-   error, phased in over ``swing_world_time`` after lift-off): the free stance ankle and the
-   torso do not put the base where the IK did, and without this the swing foot landed by that
-   difference off its plan, 10-30 mm short on 0.3 m steps, growing every step, and touched down
-   early (a straight leg is stiff vertically whatever its servo gains, so an early foot took the
-   whole weight before double support began). The correction stops updating once the swing foot
-   carries load (down early, it stays where it touched), and fades out as the DCM error grows
-   over ``swing_world_dcm`` (3 to 6 cm): a pushed robot's swing foot follows its body and lands
-   early where the lean takes it, which catches it sooner (measured: with the exact landing
-   under pushes too, the forward thresholds fell from 900 to 850 N with the LQG and from 1175 to
-   1000 N with step adjustment).
+   last tick's solution to this one over the tick. Each leg's joints are then corrected from
+   the *measured* base pose: the free stance ankle and the torso do not put the base where the
+   IK did, and without this the swing foot landed by that difference off its plan, 10-30 mm
+   short on 0.3 m steps, growing every step, and touched down early (a straight leg is stiff
+   vertically whatever its servo gains, so an early foot took the whole weight before double
+   support began). The correction is a joint offset per leg that changes continuously:
+   while the foot is free (swinging, or landed and not yet loaded) it moves toward the sole's
+   world target, one warm-started Gauss-Newton step on the sole's 6-D error per tick, first
+   order with time constant ``swing_world_time``; once the foot carries load it stops and
+   decays to zero with ``swing_world_release``, so the loaded leg returns to the IK's solution
+   (which carries the torso correction of step 5: an offset kept on a stance leg cancelled it,
+   and the torso correction wound up 7 mrad a step until the robot fell). It never jumps: a
+   correction dropped in one tick at touch-down moved the landing leg's targets by up to 13 mm
+   and 0.1 rad in one tick, and the servo's velocity term on that jump kicked both feet off the
+   floor (measured: the base turned 7 degrees about z while both feet were in the air). The
+   correction stops moving as the DCM error grows over ``swing_world_dcm`` (3 to 6 cm): a
+   pushed robot's swing foot follows its body and lands early where the lean takes it, which
+   catches it sooner (measured with the correction at full strength under pushes too: the
+   forward thresholds fell from 900 to 850 N with the LQG and from 1175 to 1000 N with step
+   adjustment).
 7. **The legs.** The hips and knees are servos on those angles with a torque feed-forward
    ``tau = g(q) - J^T f`` (Pinocchio, at the measured configuration): ``g`` holds the leg below
    each joint against gravity, and ``f`` is the foot's share of the LIPM's ground wrench, the
@@ -65,9 +73,15 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    foot, ``alpha`` and ``1 - alpha`` in double support) acting at the foot's CoP target; the
    swing leg's also includes its own inertia ``M(q) qdd`` on the commanded joint acceleration
    (``swing_inertia``; Pinocchio's RNEA with the base fixed, rotor armature included). The
-   servo gains scale with the measured load, from ``swing_leg_stiffness`` of the model's on an
-   unloaded leg to all of them on a loaded one, and stay at the low end while the plan swings the
-   leg. So the swing leg follows its spline on feed-forward rather than on a stiff position error
+   servo gains scale with the load the leg carries, from ``swing_leg_stiffness`` of the model's
+   on an unloaded leg to all of them on a loaded one, and stay at the low end while the plan
+   swings the leg. The load a leg carries is its contact weight times its planned share over
+   ``share_stiffness`` (at most 1): in double support the leg the plan unloads gives way to the
+   other, so the two stiff legs' closed chain does not decide the load split against the plan
+   (measured on backward steps with the feet 0.18-0.22 m apart: at full stiffness the landing
+   foot took a 390 N spike and then carried nothing for the rest of a 0.16 s double support, the
+   ZMP stayed on the other foot, and the DCM left 3 cm outward of the new stance foot's reach),
+   and a foot that lands with no planned load yet is met by a soft leg. So the swing leg follows its spline on feed-forward rather than on a stiff position error
    (a foot that touches down early gives way instead of taking the load in one tick), and the
    landing foot in double support is pushed down with its planned load instead of hovering on a
    stiff position target a fraction of a millimetre above the floor (measured: without it the
@@ -112,9 +126,11 @@ class StabilizerGains:
     dfz_limit: float = 0.01  # [m] bound on the height difference
     dfz_leak_time: float = 0.047  # [s] leak of the height difference in double support
     dfz_release_time: float = 0.047  # [s] its return to zero in single support
-    swing_world_time: float = 0.15  # [s] over which the swing leg moves to world targets
-    swing_world_dcm: tuple[float, float] = (0.03, 0.06)  # [m] DCM errors it fades out over
+    swing_world_time: float = 0.05  # [s] time constant of a free foot's world correction
+    swing_world_release: float = 0.1  # [s] time constant of its release on a loaded foot
+    swing_world_dcm: tuple[float, float] = (0.03, 0.06)  # [m] DCM errors that stop it over
     swing_inertia: bool = True  # the swing leg's feed-forward includes M(q) qdd
+    share_stiffness: float = 0.5  # of the load: a leg planned to carry less is softer
     latch_contact: bool = True  # a support foot's contact weight only rises until lift-off
     torso_time_constant: float = 0.1  # [s] of the torso tilt correction (0: off)
     ik_failure_time: float = 2.0  # [s] of unreachable IK targets before the run ends
@@ -183,8 +199,8 @@ class Stabilizer:
         self._q_prev: NDArray[np.float64] | None = None
         self._qd_prev: NDArray[np.float64] | None = None
         self._stance_ticks = [self._latch_ticks, self._latch_ticks]
-        self._swing_ticks = [0, 0]
-        self._swing_offset = [np.zeros(0), np.zeros(0)]  # the swing leg's world correction
+        # each leg's world correction of its joints (see step 6)
+        self._swing_offset = [np.zeros(len(leg)) for leg in self._leg_idx]
         self._held: list[NDArray[np.float64] | None] = [None, None]
         self._held_rotation = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         self._dz = 0.0
@@ -221,12 +237,10 @@ class Stabilizer:
         weights = np.zeros(2)
         for i, side in enumerate(_SIDES):
             if command.swing_side == side:
-                self._swing_ticks[i] += 1
                 self._stance_ticks[i] = 0
                 self._held[i] = None
                 continue
             self._stance_ticks[i] += 1
-            self._swing_ticks[i] = 0
             if self._held[i] is None and self._stance_ticks[i] >= self._latch_ticks:
                 self._held[i] = np.array([poses[i][0][0], poses[i][0][1], 0.0])
                 if self.heading_tracking:  # and its measured heading, the sole flat
@@ -319,29 +333,35 @@ class Stabilizer:
             if self._ik_misses >= self._ik_fail_ticks:
                 reason = self._last_ik_error or self.kinematics.residual_text()
                 self._failure = ("ik_failed", reason)
-        if g.swing_world_time > 0 and command.swing_side != 0:
-            # the swing leg's joints from the measured base: the torso and the stance ankle
-            # are not where the IK put them, and the swing foot must land where the plan
-            # says in the world; phased in over the start of the swing
-            # (the correction is warm-started from the last tick's, like the IK: one
-            # Gauss-Newton step per tick keeps it converged on targets that move smoothly)
-            i = _SIDES.index(command.swing_side)
-            leg = self._leg_idx[i]
-            if self._swing_ticks[i] <= 1:
-                self._swing_offset[i] = np.zeros(len(leg))
-            offset = self._swing_offset[i]
-            if fz_list[i] < self._f_low:  # on the floor early, the foot stays where it touched
-                mixed = sensors.joint_positions.copy()
-                mixed[leg] = q[leg] + offset
-                offset += fk.sole_correction(i, mixed, leg, feet[i], soles[i])
-            blend = min(1.0, self._swing_ticks[i] * self.dt / g.swing_world_time)
-            if g.swing_world_dcm[1] > 0:
+        if g.swing_world_time > 0:
+            # each leg's joints from the measured base: the torso and the stance ankle are not
+            # where the IK put them, and a swing foot must land where the plan says in the
+            # world. The correction is each leg's own and lasts: it moves toward the world
+            # target (one Gauss-Newton step per tick, first order with time constant
+            # ``swing_world_time``) while the foot is free (swinging, or landed and not yet
+            # loaded), and holds while the foot carries load, through the stance and into the
+            # next swing, so that the joint targets never jump (a jump is a kick: the servo's
+            # velocity term on it put both feet in the air at touch-down).
+            rate = min(1.0, self.dt / g.swing_world_time)
+            release = max(0.0, 1.0 - self.dt / g.swing_world_release)
+            if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
                 lo, hi = g.swing_world_dcm
                 miss = command.dcm_estimate - command.dcm_reference
                 error = math.sqrt(miss.dot(miss))  # np.linalg.norm's own sum
-                blend *= min(1.0, max(0.0, (hi - error) / (hi - lo)))
+                rate *= min(1.0, max(0.0, (hi - error) / (hi - lo)))
             q = q.copy()
-            q[leg] += blend * offset
+            for i, side in enumerate(_SIDES):
+                leg, offset = self._leg_idx[i], self._swing_offset[i]
+                free = command.swing_side == side or (command.swing_side == 0 and weights[i] == 0.0)
+                if free and fz_list[i] < self._f_low:
+                    if rate > 0.0:
+                        mixed = sensors.joint_positions.copy()
+                        mixed[leg] = q[leg] + offset
+                        step = fk.sole_correction(i, mixed, leg, feet[i], soles[i])
+                        offset += rate * step
+                elif not free:  # a loaded foot's leg returns to the IK's solution
+                    offset *= release
+                q[leg] += offset
         self._q_prev = q
         qd = (q - q_prev) / self.dt
         qdd = np.zeros_like(qd) if self._qd_prev is None else (qd - self._qd_prev) / self.dt
@@ -377,7 +397,10 @@ class Stabilizer:
                 wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
                 ff = ff - fk.sole_jacobian(i).T.dot(wrench)[6:][up]
             tau[up] += ff
-            unloaded = 1.0 if command.swing_side == side else 1.0 - weights[i]
+            carried = weights[i]
+            if g.share_stiffness > 0:  # a leg the plan unloads gives way to the other
+                carried *= min(1.0, float(share[i]) / g.share_stiffness)
+            unloaded = 1.0 if command.swing_side == side else 1.0 - carried
             scale = 1.0 - unloaded * (1.0 - g.swing_leg_stiffness)
             kp[up] *= scale
             kd[up] *= scale
