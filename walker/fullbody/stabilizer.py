@@ -61,10 +61,11 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    correction dropped in one tick at touch-down moved the landing leg's targets by up to 13 mm
    and 0.1 rad in one tick, and the servo's velocity term on that jump kicked both feet off the
    floor (measured: the base turned 7 degrees about z while both feet were in the air). The
-   correction stops moving as the DCM error grows over ``swing_world_dcm`` (3 to 6 cm): a
-   pushed robot's swing foot follows its body and lands early where the lean takes it, which
-   catches it sooner (measured with the correction at full strength under pushes too: the
-   forward thresholds fell from 900 to 850 N with the LQG and from 1175 to 1000 N with step
+   correction stops moving, and lets go as a loaded foot's does, as the DCM error grows over
+   ``swing_world_dcm`` (3 to 6 cm): a pushed robot's swing foot follows its body and lands early
+   where the lean takes it, which catches it sooner (measured with the correction at full
+   strength under pushes too: the forward thresholds fell from 900 to 850 N with the LQG and
+   from 1175 to 1000 N with step adjustment; frozen instead of let go, 1150 N with step
    adjustment).
 7. **The legs.** The hips and knees are servos on those angles with a torque feed-forward
    ``tau = g(q) - J^T f`` (Pinocchio, at the measured configuration): ``g`` holds the leg below
@@ -334,33 +335,35 @@ class Stabilizer:
                 reason = self._last_ik_error or self.kinematics.residual_text()
                 self._failure = ("ik_failed", reason)
         if g.swing_world_time > 0:
-            # each leg's joints from the measured base: the torso and the stance ankle are not
-            # where the IK put them, and a swing foot must land where the plan says in the
-            # world. The correction is each leg's own and lasts: it moves toward the world
-            # target (one Gauss-Newton step per tick, first order with time constant
-            # ``swing_world_time``) while the foot is free (swinging, or landed and not yet
-            # loaded), and holds while the foot carries load, through the stance and into the
-            # next swing, so that the joint targets never jump (a jump is a kick: the servo's
-            # velocity term on it put both feet in the air at touch-down).
+            # each leg's joints from the measured base (see step 6): a joint offset per leg
+            # that never jumps (a jump is a kick: the servo's velocity term on it put both
+            # feet in the air at touch-down). While the foot is free (swinging, or landed and
+            # not yet loaded) it moves toward the sole's world target, one Gauss-Newton step
+            # a tick, first order with time constant ``swing_world_time``; on a loaded foot it
+            # decays with ``swing_world_release``, the leg back on the IK's solution.
             rate = min(1.0, self.dt / g.swing_world_time)
-            release = max(0.0, 1.0 - self.dt / g.swing_world_release)
+            fade = 1.0
             if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
                 lo, hi = g.swing_world_dcm
                 miss = command.dcm_estimate - command.dcm_reference
                 error = math.sqrt(miss.dot(miss))  # np.linalg.norm's own sum
-                rate *= min(1.0, max(0.0, (hi - error) / (hi - lo)))
+                fade = min(1.0, max(0.0, (hi - error) / (hi - lo)))
+            loaded_release = max(0.0, 1.0 - self.dt / g.swing_world_release)
+            free_release = max(0.0, 1.0 - (1.0 - fade) * self.dt / g.swing_world_release)
             q = q.copy()
             for i, side in enumerate(_SIDES):
                 leg, offset = self._leg_idx[i], self._swing_offset[i]
                 free = command.swing_side == side or (command.swing_side == 0 and weights[i] == 0.0)
-                if free and fz_list[i] < self._f_low:
-                    if rate > 0.0:
+                if not free:  # a loaded foot's leg returns to the IK's solution
+                    offset *= loaded_release
+                elif fz_list[i] < self._f_low:
+                    if fade > 0.0:
                         mixed = sensors.joint_positions.copy()
                         mixed[leg] = q[leg] + offset
                         step = fk.sole_correction(i, mixed, leg, feet[i], soles[i])
-                        offset += rate * step
-                elif not free:  # a loaded foot's leg returns to the IK's solution
-                    offset *= release
+                        offset += (rate * fade) * step
+                    if fade < 1.0:  # and lets go of it, as a loaded one does
+                        offset *= free_release
                 q[leg] += offset
         self._q_prev = q
         qd = (q - q_prev) / self.dt
