@@ -127,7 +127,7 @@ class StabilizerGains:
     dfz_limit: float = 0.01  # [m] bound on the height difference
     dfz_leak_time: float = 0.047  # [s] leak of the height difference in double support
     dfz_release_time: float = 0.047  # [s] its return to zero in single support
-    swing_world_time: float = 0.05  # [s] time constant of a free foot's world correction
+    swing_world_time: float = 0.1  # [s] time constant of a free foot's world correction
     swing_world_release: float = 0.1  # [s] time constant of its release on a loaded foot
     swing_world_dcm: tuple[float, float] = (0.03, 0.06)  # [m] DCM errors that stop it over
     swing_inertia: bool = True  # the swing leg's feed-forward includes M(q) qdd
