@@ -82,7 +82,8 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    (measured on backward steps with the feet 0.18-0.22 m apart: at full stiffness the landing
    foot took a 390 N spike and then carried nothing for the rest of a 0.16 s double support, the
    ZMP stayed on the other foot, and the DCM left 3 cm outward of the new stance foot's reach),
-   and a foot that lands with no planned load yet is met by a soft leg. So the swing leg follows its spline on feed-forward rather than on a stiff position error
+   and a foot that lands with no planned load yet is met by a soft leg. So the swing leg
+   follows its spline on feed-forward rather than on a stiff position error
    (a foot that touches down early gives way instead of taking the load in one tick), and the
    landing foot in double support is pushed down with its planned load instead of hovering on a
    stiff position target a fraction of a millimetre above the floor (measured: without it the
