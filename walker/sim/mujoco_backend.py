@@ -407,13 +407,11 @@ class MujocoRobot:
         """The name of a robot geom other than the feet that touches the floor, if any."""
         m, d = self.model, self.data
         geoms = d.contact.geom[: d.ncon]
-        # a set look-up first: the usual answer (only the soles touch) at a third of the cost
+        # a set look-up: the usual answer (only the soles touch) at a third of an array test's cost
         if self._bad_geom_ids.isdisjoint(geoms.ravel().tolist()):
             return None
-        if geoms.size and self._bad_geom[geoms].any():
-            other = int(geoms[self._bad_geom[geoms]][0])
-            return m.geom(other).name or f"geom {other}"
-        return None
+        other = int(geoms[self._bad_geom[geoms]][0])  # one is there: the set said so
+        return m.geom(other).name or f"geom {other}"
 
     def _read_feet(self) -> None:
         """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole point)
