@@ -66,15 +66,6 @@ def _payload_mass(robot_mass: float, robot_com: float, target_com: float) -> flo
     return robot_mass * (target_com - robot_com) / (PAYLOAD_HEIGHT - target_com)
 
 
-def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
-    """a x b over the last axis (3), broadcast: ``np.cross`` costs ten times more for (2, 3)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-    return out
-
-
 def _root_body(m: mujoco.MjModel) -> int:
     """The floating base: the body of the model's free joint."""
     free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
@@ -415,39 +406,13 @@ class MujocoRobot:
 
     def _read_feet(self) -> None:
         """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole point)
-        and the ZMP of their sum."""
+        and the ZMP of their sum, in Python floats (numpy calls on 3-vectors cost more than the
+        arithmetic)."""
         d = self.data
-        if not self._foot_pushed:
-            self._read_feet_floats()
-            return
-        # cfrc_ext: [torque, force] of the contacts on each foot, about the root's subtree COM (the
-        # model's force/torque sensors make mj_step compute it)
-        wrench = d.cfrc_ext[self._foot_body_ids].copy()
-        ref = d.subtree_com[self._base]
-        # cfrc_ext includes xfrc_applied: leave only the contacts
-        applied = d.xfrc_applied[self._foot_body_ids]
-        lever = d.xipos[self._foot_body_ids] - ref
-        wrench[:, 3:] -= applied[:, :3]
-        wrench[:, :3] -= applied[:, 3:] + _cross(lever, applied[:, :3])
-        force = wrench[:, 3:]
-        soles = d.site_xpos[self._sole_ids]
-        self._foot_force = force
-        self._foot_moment = wrench[:, :3] + _cross(ref - soles, force)
-        total = force.sum(axis=0)
-        moment = (wrench[:, :3] + _cross(ref, force)).sum(axis=0)  # about the world origin
-        if total[2] > 1e-9:
-            # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
-            self._zmp = np.array([-moment[1], moment[0]]) / total[2]
-
-    def _read_feet_floats(self) -> None:
-        """``_read_feet`` when no push acts on a foot, in Python floats: the same operations entry
-        by entry (products, differences and two-term sums round alike), without the overhead of
-        numpy calls on 3-vectors."""
-        d = self.data
-        cfrc_ext, site_xpos = d.cfrc_ext, d.site_xpos
-        lt0, lt1, lt2, lf0, lf1, lf2 = cfrc_ext[self._left_body].tolist()
-        rt0, rt1, rt2, rf0, rf1, rf2 = cfrc_ext[self._right_body].tolist()
         c0, c1, c2 = d.subtree_com[self._base].tolist()
+        lt0, lt1, lt2, lf0, lf1, lf2 = self._contact_wrench(self._left_body, c0, c1, c2)
+        rt0, rt1, rt2, rf0, rf1, rf2 = self._contact_wrench(self._right_body, c0, c1, c2)
+        site_xpos = d.site_xpos
         ls0, ls1, ls2 = site_xpos[self._left_sole].tolist()
         rs0, rs1, rs2 = site_xpos[self._right_sole].tolist()
         self._foot_force = np.array([[lf0, lf1, lf2], [rf0, rf1, rf2]])
@@ -465,6 +430,26 @@ class MujocoRobot:
             moment_y = (lt1 + (c2 * lf0 - c0 * lf2)) + (rt1 + (c2 * rf0 - c0 * rf2))
             # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
             self._zmp = np.array([-moment_y / total_z, moment_x / total_z])
+
+    def _contact_wrench(self, body: int, c0: float, c1: float, c2: float) -> list[float]:
+        """[torque, force] of the contacts on a foot body about the root's subtree COM ``c``:
+        cfrc_ext (the model's force/torque sensors make mj_step compute it), less the push's
+        force and moment when one acts on the foot (cfrc_ext includes xfrc_applied)."""
+        d = self.data
+        t0, t1, t2, f0, f1, f2 = d.cfrc_ext[body].tolist()
+        if not self._foot_pushed:
+            return [t0, t1, t2, f0, f1, f2]
+        af0, af1, af2, at0, at1, at2 = d.xfrc_applied[body].tolist()
+        x0, x1, x2 = d.xipos[body].tolist()
+        l0, l1, l2 = x0 - c0, x1 - c1, x2 - c2  # the push's point relative to the COM
+        return [
+            t0 - (at0 + (l1 * af2 - l2 * af1)),
+            t1 - (at1 + (l2 * af0 - l0 * af2)),
+            t2 - (at2 + (l0 * af1 - l1 * af0)),
+            f0 - af0,
+            f1 - af1,
+            f2 - af2,
+        ]
 
 
 def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
