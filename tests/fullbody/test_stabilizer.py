@@ -269,12 +269,50 @@ def test_a_leg_s_world_correction_never_jumps_and_a_loaded_leg_releases_it(robot
     assert np.all(stab._swing_offset[1] == 0.0)
 
 
-@pytest.mark.parametrize("share_stiffness", [0.5, 0.0])
+def test_a_landed_foot_that_bounces_off_the_floor_keeps_going_to_its_world_target(robot):
+    """The swing leg corrected for a base 6 mm and 0.5 degrees off the IK's, then double support:
+    the foot touches (its latched weight rises) and bounces off (no force). While it is off the
+    floor its offset goes on toward the sole's world target, ``1 - dt / landed_world_time`` of
+    the way a tick, instead of being released as a loaded foot's is (measured on backward steps
+    with the feet 0.2 m apart: released, the landing leg's servo target stayed 0.5 mm above the
+    floor for the whole double support, the landing foot carried 0-40 N of its planned share,
+    and the DCM left each left-foot double support 30 mm off sideways)."""
+    stab = _stabilizer(robot, torso_time_constant=0.0)
+    s = robot.sensors()
+    leaned = _with(
+        s,
+        base_position=s.base_position + np.array([-0.006, 0.002, -0.001]),
+        base_orientation=_tilt_rotation(np.array([0.003, 0.009])) @ s.base_orientation,
+        foot_force=s.foot_force * np.array([[0.0], [2.0]]),
+    )
+    g = stab.gains
+    reference = _stabilizer(robot, torso_time_constant=0.0)  # the fully converged correction
+    for _ in range(int(np.ceil(40 * g.swing_world_time / stab.dt))):
+        reference.update(_command([0.0, 0.0], swing_side=1), leaned)
+    target = reference._swing_offset[0]
+    for _ in range(40):  # 0.2 s of swing: part of the way there
+        stab.update(_command([0.0, 0.0], swing_side=1), leaned)
+    touched = _with(leaned, foot_force=s.foot_force * np.array([[0.5], [1.5]]))
+    stab.update(_command([0.0, 0.0], swing_side=0), touched)
+    assert stab.weights[0] > 0.0
+    before = np.abs(stab._swing_offset[0] - target).max()
+    assert before > 1e-4  # a gap the test can see
+    ticks = stab._latch_ticks - 2  # before the stance foot's position is latched
+    for _ in range(ticks):
+        stab.update(_command([0.0, 0.0], swing_side=0), leaned)  # bounced: no force
+    assert stab.weights[0] > 0.0  # still latched: the leg is a support leg
+    after = np.abs(stab._swing_offset[0] - target).max()
+    expected = (1.0 - stab.dt / g.landed_world_time) ** ticks
+    assert after < 1.1 * expected * before, (after / before, expected)
+
+
+@pytest.mark.parametrize("share_stiffness", [1.0, 0.5, 0.0])
 def test_in_double_support_the_leg_the_plan_unloads_is_the_softer(robot, share_stiffness):
     """Both feet loaded, the desired ZMP at 10 % of the way from the right sole to the left:
     the left leg's planned share is 0.1, and its hips and knee get the servo gains of a leg
-    that carries ``min(1, 0.1 / share_stiffness)`` of a load (0.2: 1 - 0.8 (1 - 0.1) = 0.28 of
-    the model's), the right leg all of them; with ``share_stiffness`` 0 both get all."""
+    that carries ``min(1, 0.1 / share_stiffness)`` of a load (0.5: 1 - 0.8 (1 - 0.1) = 0.28 of
+    the model's), the right leg those of ``min(1, 0.9 / share_stiffness)`` (all of them at 0.5,
+    0.91 at 1); with ``share_stiffness`` 0 both get all."""
     stab = _stabilizer(robot, torso_time_constant=0.0, share_stiffness=share_stiffness)
     s = robot.sensors()
     stab.update(_command([0.0, 0.0]), s)
@@ -284,8 +322,10 @@ def test_in_double_support_the_leg_the_plan_unloads_is_the_softer(robot, share_s
     np.testing.assert_allclose(stab.weights, 1.0)
     d = robot.description
     g = stab.gains
-    carried = min(1.0, 0.1 / share_stiffness) if share_stiffness else 1.0
-    expected = (1.0 - (1.0 - carried) * (1.0 - g.swing_leg_stiffness), 1.0)
+    carried = [
+        min(1.0, share / share_stiffness) if share_stiffness else 1.0 for share in (0.1, 0.9)
+    ]
+    expected = [1.0 - (1.0 - c) * (1.0 - g.swing_leg_stiffness) for c in carried]
     for foot, scale in zip(d.feet, expected, strict=True):
         for j in foot.leg_joints:
             if j in foot.ankle_joints:

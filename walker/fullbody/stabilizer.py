@@ -52,10 +52,16 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    short on 0.3 m steps, growing every step, and touched down early (a straight leg is stiff
    vertically whatever its servo gains, so an early foot took the whole weight before double
    support began). The correction is a joint offset per leg that changes continuously:
-   while the foot is free (swinging, or landed and not yet loaded) it moves toward the sole's
-   world target, one warm-started Gauss-Newton step on the sole's 6-D error per tick, first
-   order with time constant ``swing_world_time``; once the foot carries load it stops and
-   decays to zero with ``swing_world_release``, so the loaded leg returns to the IK's solution
+   while the foot is free (swinging, or landed and off the floor this tick) it moves toward the
+   sole's world target, one warm-started Gauss-Newton step on the sole's 6-D error per tick,
+   first order with time constant ``swing_world_time`` in swing and ``landed_world_time`` once
+   the plan puts the foot down (a foot that touched and bounced off goes on being corrected:
+   released instead, as its latched weight once said, the landing leg's servo target stayed
+   0.5 mm above the floor through a whole double support on backward steps with the feet 0.2 m
+   apart, the foot carried 0-40 N of its planned share, and the DCM left that double support
+   3 cm off sideways; at ``swing_world_time`` the target still lagged 0.5 mm behind); once the
+   foot carries load it stops and decays to zero with ``swing_world_release``, so the loaded leg
+   returns to the IK's solution
    (which carries the torso correction of step 5: an offset kept on a stance leg cancelled it,
    and the torso correction wound up 7 mrad a step until the robot fell). It never jumps: a
    correction dropped in one tick at touch-down moved the landing leg's targets by up to 13 mm
@@ -77,7 +83,9 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    servo gains scale with the load the leg carries, from ``swing_leg_stiffness`` of the model's
    on an unloaded leg to all of them on a loaded one, and stay at the low end while the plan
    swings the leg. The load a leg carries is its contact weight times its planned share over
-   ``share_stiffness`` (at most 1): in double support the leg the plan unloads gives way to the
+   ``share_stiffness`` (at most 1; at 1 a leg is fully stiff only when the plan puts all the
+   load on it, which walked 118 of 120 sampled gaits against 114 at 0.5, with the faster landed
+   correction of step 6): in double support the leg the plan unloads gives way to the
    other, so the two stiff legs' closed chain does not decide the load split against the plan
    (measured on backward steps with the feet 0.18-0.22 m apart: at full stiffness the landing
    foot took a 390 N spike and then carried nothing for the rest of a 0.16 s double support, the
@@ -130,9 +138,10 @@ class StabilizerGains:
     dfz_release_time: float = 0.047  # [s] its return to zero in single support
     swing_world_time: float = 0.1  # [s] time constant of a free foot's world correction
     swing_world_release: float = 0.1  # [s] time constant of its release on a loaded foot
+    landed_world_time: float = 0.02  # [s] the same on a landed foot not yet touching the floor
     swing_world_dcm: tuple[float, float] = (0.03, 0.06)  # [m] DCM errors that stop it over
     swing_inertia: bool = True  # the swing leg's feed-forward includes M(q) qdd
-    share_stiffness: float = 0.5  # of the load: a leg planned to carry less is softer
+    share_stiffness: float = 1.0  # of the load: a leg planned to carry less is softer
     latch_contact: bool = True  # a support foot's contact weight only rises until lift-off
     torso_time_constant: float = 0.1  # [s] of the torso tilt correction (0: off)
     ik_failure_time: float = 2.0  # [s] of unreachable IK targets before the run ends
@@ -237,6 +246,7 @@ class Stabilizer:
         fz_list = fz.tolist()
         # 1. contact: the feet the plan puts in support carry load as their force builds
         weights = np.zeros(2)
+        touching = [False, False]  # the foot's force is over contact_force_low this tick
         for i, side in enumerate(_SIDES):
             if command.swing_side == side:
                 self._stance_ticks[i] = 0
@@ -248,6 +258,7 @@ class Stabilizer:
                 if self.heading_tracking:  # and its measured heading, the sole flat
                     self._held_rotation[i] = _yaw_rotation(_yaw(poses[i][1]))
             measured = min(max((fz_list[i] - self._f_low) / self._f_span, 0.0), 1.0)
+            touching[i] = measured > 0.0
             # latched: a support foot's weight never falls until the plan lifts it, so a load
             # that bounces between the feet cannot soften the leg that carries it
             weights[i] = max(self.weights[i], measured) if g.latch_contact else measured
@@ -343,6 +354,7 @@ class Stabilizer:
             # a tick, first order with time constant ``swing_world_time``; on a loaded foot it
             # decays with ``swing_world_release``, the leg back on the IK's solution.
             rate = min(1.0, self.dt / g.swing_world_time)
+            landed_rate = min(1.0, self.dt / g.landed_world_time)
             fade = 1.0
             if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
                 lo, hi = g.swing_world_dcm
@@ -354,7 +366,7 @@ class Stabilizer:
             q = q.copy()
             for i, side in enumerate(_SIDES):
                 leg, offset = self._leg_idx[i], self._swing_offset[i]
-                free = command.swing_side == side or (command.swing_side == 0 and weights[i] == 0.0)
+                free = command.swing_side == side or (command.swing_side == 0 and not touching[i])
                 if not free:  # a loaded foot's leg returns to the IK's solution
                     offset *= loaded_release
                 elif fz_list[i] < self._f_low:
@@ -362,7 +374,9 @@ class Stabilizer:
                         mixed = sensors.joint_positions.copy()
                         mixed[leg] = q[leg] + offset
                         step = fk.sole_correction(i, mixed, leg, feet[i], soles[i])
-                        offset += (rate * fade) * step
+                        offset += (
+                            (rate if command.swing_side == side else landed_rate) * fade
+                        ) * step
                     if fade < 1.0:  # and lets go of it, as a loaded one does
                         offset *= free_release
                 q[leg] += offset
