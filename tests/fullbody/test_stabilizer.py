@@ -201,12 +201,7 @@ def test_the_swing_foot_goes_to_its_world_target_from_wherever_the_base_really_i
     gains = {} if world else {"swing_world_time": 0.0}
     stab = _stabilizer(robot, torso_time_constant=0.0, **gains)
     s = robot.sensors()
-    leaned = _with(
-        s,
-        base_position=s.base_position + np.array([-0.006, 0.002, -0.001]),
-        base_orientation=_tilt_rotation(np.array([0.003, 0.009])) @ s.base_orientation,
-        foot_force=s.foot_force * np.array([[1.0 if touched else 0.0], [2.0]]),
-    )
+    leaned = _leaned(s, 1.0 if touched else 0.0)
     target = np.array([0.04, 0.1, 0.03])  # the left sole, lifted and forward
     base = _command([0.0, 0.0], swing_side=1)
     fields = {k: getattr(base, k) for k in base.__dataclass_fields__}
@@ -241,12 +236,7 @@ def test_a_leg_s_world_correction_never_jumps_and_a_loaded_leg_releases_it(robot
     of it, not by all of it; the other, loaded leg never gets one."""
     stab = _stabilizer(robot, torso_time_constant=0.0)
     s = robot.sensors()
-    leaned = _with(
-        s,
-        base_position=s.base_position + np.array([-0.006, 0.002, -0.001]),
-        base_orientation=_tilt_rotation(np.array([0.003, 0.009])) @ s.base_orientation,
-        foot_force=s.foot_force * np.array([[0.0], [2.0]]),
-    )
+    leaned = _leaned(s)
     swing = _command([0.0, 0.0], swing_side=1)
     for _ in range(60):
         stab.update(swing, leaned)
@@ -279,12 +269,7 @@ def test_a_landed_foot_that_bounces_off_the_floor_keeps_going_to_its_world_targe
     and the DCM left each left-foot double support 30 mm off sideways)."""
     stab = _stabilizer(robot, torso_time_constant=0.0)
     s = robot.sensors()
-    leaned = _with(
-        s,
-        base_position=s.base_position + np.array([-0.006, 0.002, -0.001]),
-        base_orientation=_tilt_rotation(np.array([0.003, 0.009])) @ s.base_orientation,
-        foot_force=s.foot_force * np.array([[0.0], [2.0]]),
-    )
+    leaned = _leaned(s)
     g = stab.gains
     reference = _stabilizer(robot, torso_time_constant=0.0)  # the fully converged correction
     for _ in range(int(np.ceil(40 * g.swing_world_time / stab.dt))):
@@ -451,6 +436,17 @@ def test_turning_the_robot_and_its_targets_about_the_vertical_leaves_the_ankle_t
 def _with(s: SensorReadings, **changes) -> SensorReadings:
     fields = {k: getattr(s, k) for k in s.__dataclass_fields__}
     return SensorReadings(**(fields | changes))
+
+
+def _leaned(s: SensorReadings, left_load: float = 0.0) -> SensorReadings:
+    """The readings with the base 6 mm and 0.5 degrees off where the IK has it, the right foot
+    carrying twice its standing load and the left ``left_load`` times its own."""
+    return _with(
+        s,
+        base_position=s.base_position + np.array([-0.006, 0.002, -0.001]),
+        base_orientation=_tilt_rotation(np.array([0.003, 0.009])) @ s.base_orientation,
+        foot_force=s.foot_force * np.array([[left_load], [2.0]]),
+    )
 
 
 # The issue's named edge gaits (ten_steps with one change each)
