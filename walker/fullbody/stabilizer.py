@@ -61,9 +61,9 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    apart, the foot carried 0-40 N of its planned share, and the DCM left that double support
    3 cm off sideways; at ``swing_world_time`` the target still lagged 0.5 mm behind); once the
    foot carries load it stops and decays to zero with ``swing_world_release``, so the loaded leg
-   returns to the IK's solution
-   (which carries the torso correction of step 5: an offset kept on a stance leg cancelled it,
-   and the torso correction wound up 7 mrad a step until the robot fell). It never jumps: a
+   returns to the IK's solution (which carries the torso correction of step 5: an offset kept on
+   a stance leg cancelled it, and the torso correction wound up 7 mrad a step until the robot
+   fell). It never jumps: a
    correction dropped in one tick at touch-down moved the landing leg's targets by up to 13 mm
    and 0.1 rad in one tick, and the servo's velocity term on that jump kicked both feet off the
    floor (measured: the base turned 7 degrees about z while both feet were in the air). The
@@ -138,7 +138,7 @@ class StabilizerGains:
     dfz_release_time: float = 0.047  # [s] its return to zero in single support
     swing_world_time: float = 0.1  # [s] time constant of a free foot's world correction
     swing_world_release: float = 0.1  # [s] time constant of its release on a loaded foot
-    landed_world_time: float = 0.02  # [s] the same on a landed foot not yet touching the floor
+    landed_world_time: float = 0.02  # [s] the same on a foot put down but off the floor
     swing_world_dcm: tuple[float, float] = (0.03, 0.06)  # [m] DCM errors that stop it over
     swing_inertia: bool = True  # the swing leg's feed-forward includes M(q) qdd
     share_stiffness: float = 1.0  # of the load: a leg planned to carry less is softer
@@ -246,7 +246,6 @@ class Stabilizer:
         fz_list = fz.tolist()
         # 1. contact: the feet the plan puts in support carry load as their force builds
         weights = np.zeros(2)
-        touching = [False, False]  # the foot's force is over contact_force_low this tick
         for i, side in enumerate(_SIDES):
             if command.swing_side == side:
                 self._stance_ticks[i] = 0
@@ -258,7 +257,6 @@ class Stabilizer:
                 if self.heading_tracking:  # and its measured heading, the sole flat
                     self._held_rotation[i] = _yaw_rotation(_yaw(poses[i][1]))
             measured = min(max((fz_list[i] - self._f_low) / self._f_span, 0.0), 1.0)
-            touching[i] = measured > 0.0
             # latched: a support foot's weight never falls until the plan lifts it, so a load
             # that bounces between the feet cannot soften the leg that carries it
             weights[i] = max(self.weights[i], measured) if g.latch_contact else measured
@@ -349,10 +347,12 @@ class Stabilizer:
         if g.swing_world_time > 0:
             # each leg's joints from the measured base (see step 6): a joint offset per leg
             # that never jumps (a jump is a kick: the servo's velocity term on it put both
-            # feet in the air at touch-down). While the foot is free (swinging, or landed and
-            # not yet loaded) it moves toward the sole's world target, one Gauss-Newton step
-            # a tick, first order with time constant ``swing_world_time``; on a loaded foot it
-            # decays with ``swing_world_release``, the leg back on the IK's solution.
+            # feet in the air at touch-down). While the foot is free (swinging, or put down by
+            # the plan and off the floor this tick) it moves toward the sole's world target,
+            # one Gauss-Newton step a tick, first order with time constant ``swing_world_time``
+            # in swing and ``landed_world_time`` once down; on a foot the plan has put down
+            # that is on the floor it decays with ``swing_world_release``, the leg back on the
+            # IK's solution.
             rate = min(1.0, self.dt / g.swing_world_time)
             landed_rate = min(1.0, self.dt / g.landed_world_time)
             fade = 1.0
@@ -366,10 +366,11 @@ class Stabilizer:
             q = q.copy()
             for i, side in enumerate(_SIDES):
                 leg, offset = self._leg_idx[i], self._swing_offset[i]
-                free = command.swing_side == side or (command.swing_side == 0 and not touching[i])
+                off_floor = fz_list[i] < self._f_low
+                free = command.swing_side == side or (command.swing_side == 0 and off_floor)
                 if not free:  # a loaded foot's leg returns to the IK's solution
                     offset *= loaded_release
-                elif fz_list[i] < self._f_low:
+                elif off_floor:  # a swing foot down early stays where it touched
                     if fade > 0.0:
                         mixed = sensors.joint_positions.copy()
                         mixed[leg] = q[leg] + offset
