@@ -209,7 +209,11 @@ class Walk:
                 break
             dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
             meas = Measurement(
-                true.com + noise[tick, 0], dcm_true + noise[tick, 1], true.zmp, true.zmp_offset
+                true.com + noise[tick, 0],
+                dcm_true + noise[tick, 1],
+                true.zmp,
+                true.zmp_offset,
+                sim.expected_zmp_offset(),
             )
             cmd = ctrl.update(tick, meas)
             planar[tick] = (

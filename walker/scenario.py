@@ -129,6 +129,20 @@ class Controller:
     support_margin: float = _f(
         0.01, 0.0, 0.04, doc="keep the desired ZMP this far inside the soles [m]"
     )
+    momentum_feedforward: float = _f(
+        0.5,
+        0.0,
+        1.0,
+        doc="fraction of the commanded motion's angular-momentum ZMP offset added to the "
+        "desired ZMP (full body)",
+    )
+    momentum_fade: tuple[float, float] = _f(
+        (0.03, 0.06),
+        0.0,
+        1.0,
+        length=2,
+        doc="DCM errors over which that feed-forward fades out [m]",
+    )
     kalman_input: str = _f(
         "measured",
         choices=("measured", "desired"),
@@ -725,6 +739,76 @@ def _check_turn(s: Scenario, model_path: Path, where: str) -> None:
     )
 
 
+@functools.lru_cache(maxsize=256)
+def _support_change_extensions(s: Scenario, model_path: Path) -> tuple[float, int, str, float]:
+    """The longest hip-to-ankle distance of a foot on the floor at any support change of the
+    walk's reference plan (touch-down and lift-off), with where it happens: (distance [m],
+    the step (1-based) in whose phase it is, the leg, the time [s]).
+
+    The double-support checks put the pelvis midway between the soles, where the COM crosses
+    in the middle of a double support; at its start and end the COM is behind or ahead of that
+    by how far it travels in half the double support (up to 9 cm on 0.27 m steps with 0.77 s of
+    double support), and the leg that lands or lifts reaches that much further. Here the hips
+    are at the planned COM (at the model's hip height, ``hip_lateral`` to each side of it along
+    the feet's mean heading), which is where the whole-body IK puts the pelvis up to the swing
+    leg's share of the COM.
+    """
+    import numpy as np
+
+    from walker.control.lipm import omega_for_height
+    from walker.planning.reference import ReferencePlanner
+
+    g, c = s.gait, s.controller
+    planner = ReferencePlanner(
+        omega_for_height(c.com_height),
+        g.step_duration,
+        g.double_support_duration,
+        g.swing_height,
+        c.control_dt,
+        s.simulation.settle_time,
+        c.com_boundary,
+    )
+    plan = planner.plan(s.footstep_plan())
+    legs = [(name, leg_geometry(model_path, name)) for name in ("left", "right")]
+    swing = plan.swing_side
+    changes = np.flatnonzero(swing[1:] != swing[:-1]) + 1
+    worst = (0.0, 0, "left", 0.0)
+    for row in changes:
+        for i in (row - 1, row):  # the last tick of one support and the first of the next
+            com = plan.com[i]
+            heading = 0.5 * (float(plan.left_yaw[i]) + float(plan.right_yaw[i]))
+            across = np.array([-math.sin(heading), math.cos(heading)])
+            for (name, leg), foot, side in zip(
+                legs, (plan.left_foot[i], plan.right_foot[i]), (1, -1), strict=True
+            ):
+                if leg is None or int(swing[i]) == side:  # the swing foot is not on the floor
+                    continue
+                hip = com + side * leg.hip_lateral * across
+                d = float(np.hypot(foot[0] - hip[0], foot[1] - hip[1]))
+                extension = math.sqrt(d * d + (leg.hip_height - leg.ankle_height) ** 2)
+                if extension > worst[0]:
+                    worst = (extension, int(plan.phase[i]), name, float(plan.time[i]))
+    return worst
+
+
+def _check_planned_reach(s: Scenario, model_path: Path, where: str) -> None:
+    """Refuse a walk whose legs cannot reach their soles where its plan changes support."""
+    extension, step, side, time = _support_change_extensions(s, model_path)
+    leg = leg_geometry(model_path, side)
+    if leg is None or extension <= leg.reach + GEOMETRY_TOLERANCE:
+        return
+    step = min(max(step, 1), s.gait.steps)
+    field = f"footsteps.{step - 1}.x" if s.footsteps else "gait.step_length"
+    raise ScenarioError(
+        where,
+        field,
+        f"step beyond the leg's reach: where the support changes at t = {time:.3f} s (step "
+        f"{step}) the planned COM is so far from the {side} sole that the hip-to-ankle distance "
+        f"would be {extension:.3f} m, {_leg_facts(leg, side, model_path)}; allowed: a shorter "
+        f"step, a narrower step_width, or less double_support_duration (the COM travels in it)",
+    )
+
+
 def _check_footstep_list(s: Scenario, model_path: Path, where: str) -> None:
     """Refuse a footstep list whose steps the robot cannot take, naming footsteps.K and the
     coordinate: beyond the leg's reach, a foot placed through the other, a heading change
@@ -765,6 +849,12 @@ def _check(s: Scenario, where: str) -> None:
             where,
             "gait.double_support_duration",
             f"must be less than gait.step_duration ({g.step_duration:g} s)",
+        )
+    if c.momentum_fade[0] >= c.momentum_fade[1]:
+        raise ScenarioError(
+            where,
+            "controller.momentum_fade",
+            f"must be [start, end] with start < end [m], got {list(c.momentum_fade)}",
         )
     if not multiple(c.control_dt, sim.dt):
         raise ScenarioError(
@@ -819,6 +909,7 @@ def _check(s: Scenario, where: str) -> None:
         _check_reach(g, ROBOT_MODEL_PATH, where)
         if g.turn != 0:
             _check_turn(s, ROBOT_MODEL_PATH, where)
+    _check_planned_reach(s, ROBOT_MODEL_PATH, where)
     for i, p in enumerate(s.pushes):
         if p.time + p.duration > s.total_time:
             raise ScenarioError(

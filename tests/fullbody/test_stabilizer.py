@@ -1,5 +1,6 @@
 """The full-body stabilizer layer: its pieces against hand-computed truth, and the gaits it walks."""
 
+import dataclasses
 import functools
 import subprocess
 import sys
@@ -23,6 +24,8 @@ SOLE_HALF = (0.1, 0.0475)  # [m] half length and width of the box soles
 CONTACT_TOLERANCE = 1e-9
 MOMENT_TOLERANCE = 1e-9  # [N m]
 FF_TOLERANCE = 1e-6  # [N m] Pinocchio and MuJoCo on the same MJCF
+MOMENTUM_TOLERANCE = 1e-9  # [N m s] Pinocchio and MuJoCo, the same velocities
+OFFSET_TOLERANCE = 1e-9  # [m]
 # The issue's walking criteria inside the gait envelope
 DCM_RMS_LIMIT = 0.015  # [m] per plane
 LANDING_LIMIT = 0.015  # [m]
@@ -182,6 +185,71 @@ def test_the_swing_leg_s_feed_forward_adds_its_own_inertia_on_the_commanded_acce
     expected = full[np.ix_(dofs, dofs)] @ qdd
     np.testing.assert_allclose(inertia, expected, atol=FF_TOLERANCE)
     assert np.abs(expected[left]).max() > 1.0  # an acceleration the test can see
+
+
+def test_a_stance_sole_s_target_goes_to_where_it_was_latched_in_equal_steps(robot):
+    """The plan puts the left sole 3 mm ahead of where it really is. Once the stance latch time
+    has passed, the IK's target for it moves to the measured sole in stance_latch_ramp / dt + 1
+    equal steps, never in one jump, and stays there."""
+    gains = StabilizerGains()
+    stab = _stabilizer(robot, torso_time_constant=0.0)
+    targets = []
+    track = stab.kinematics.track
+
+    def spy(com, left, right, *rest):
+        targets.append(np.array(left, dtype=float))
+        return track(com, left, right, *rest)
+
+    stab.kinematics.track = spy
+    s = robot.sensors()
+    stab.update(_command([0.0, 0.0], swing_side=1), s)  # the left foot swings: no latch
+    sole = stab.fk.sole(0)[0]
+    plan = np.array([sole[0] + 0.003, sole[1], 0.0])
+    latch = round(gains.stance_latch_time / 0.005)
+    ramp = round(gains.stance_latch_ramp / 0.005)
+    for _ in range(latch + ramp + 3):  # the right foot swings: the left is the stance
+        stab.update(dataclasses.replace(_command([0.0, 0.0], swing_side=-1), left_foot=plan), s)
+    held = np.array([sole[0], sole[1], 0.0])
+    seen = np.array(targets[1:])
+    np.testing.assert_array_equal(seen[: latch - 1], np.tile(plan, (latch - 1, 1)))
+    steps = np.diff(seen[latch - 2 : latch + ramp], axis=0)  # from the plan to the held sole
+    np.testing.assert_allclose(steps, np.tile((held - plan) / (ramp + 1), (ramp + 1, 1)), atol=1e-15)
+    np.testing.assert_allclose(seen[latch + ramp - 1 :], np.tile(held, (4, 1)), atol=1e-15)
+
+
+def test_the_expected_zmp_offset_is_the_rate_of_the_commanded_motion_s_angular_momentum(robot):
+    """The commanded motion's centroidal angular momentum against MuJoCo's (the base's
+    subtree_angmom at the IK's configuration, with MuJoCo's own finite-difference velocity), and
+    the expected ZMP offset (-Ldot_y, Ldot_x) / (m g) made from it, the median of the last three
+    ticks'. The left sole accelerates forward below the COM: the leg's momentum about the COM
+    turns nose-down ever faster (Ldot_y < 0), so the pivot falls behind the ZMP (offset x > 0),
+    as it does at lift-off."""
+    stab = _stabilizer(robot, torso_time_constant=0.0)
+    s = robot.sensors()
+    m, dt = robot.model, 0.005
+    data = mujoco.MjData(m)
+    base = m.body("pelvis").id
+    qpos_before, mujoco_momenta = None, []
+    # the sole's x: held, then accelerating at 40 m/s^2
+    for x in [0.0] * 3 + [0.5 * 40.0 * (k * dt) ** 2 for k in range(1, 7)]:
+        foot = np.array([x, 0.05, 0.02])
+        stab.update(dataclasses.replace(_command([0.0, 0.0], swing_side=1), left_foot=foot), s)
+        qpos = stab.kinematics.last.qpos_mujoco
+        if qpos_before is not None:
+            mujoco.mj_differentiatePos(m, data.qvel, dt, qpos_before, qpos)
+            data.qpos[:] = qpos
+            mujoco.mj_forward(m, data)
+            mujoco.mj_subtreeVel(m, data)
+            mujoco_momenta.append(data.subtree_angmom[base].copy())
+            np.testing.assert_allclose(
+                stab.kinematics.angular_momentum(dt), mujoco_momenta[-1], atol=MOMENTUM_TOLERANCE
+            )
+        qpos_before = qpos.copy()
+    rates = np.diff(mujoco_momenta[-4:], axis=0) / dt  # the last three ticks'
+    offsets = np.column_stack([-rates[:, 1], rates[:, 0]]) / (MODEL_MASS * 9.81)
+    expected = np.median(offsets, axis=0)
+    np.testing.assert_allclose(stab.expected_zmp_offset, expected, atol=OFFSET_TOLERANCE)
+    assert np.all(rates[:, 1] < 0.0) and stab.expected_zmp_offset[0] > 0.01  # one it can see
 
 
 @pytest.mark.parametrize(

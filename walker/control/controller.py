@@ -6,6 +6,8 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 
 from __future__ import annotations
 
+import math
+
 from bisect import bisect_right
 from dataclasses import dataclass
 
@@ -47,6 +49,8 @@ class Measurement:
     zmp: NDArray[np.float64] | None = None  # ZMP measured over the last control period [m]
     # ZMP minus CMP from the centroidal angular momentum the LIPM ignores (0 for a LIPM) [m]
     zmp_offset: NDArray[np.float64] | None = None
+    # the same offset that the robot's commanded motion will make next (None: no prediction) [m]
+    zmp_offset_expected: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)
@@ -430,6 +434,24 @@ class WalkingController:
         else:
             u = np.zeros(2)
         demand = p_ref + u
+        expected = measurement.zmp_offset_expected
+        if expected is not None and c.momentum_feedforward > 0.0:
+            # The LQR's demand is where the COM's pivot (the CMP) should be. The robot's own
+            # motion (on the full body mostly the swing leg's: 0.1-0.4 m of ZMP at lift-off and
+            # touch-down on 0.5 s steps) moves the real pivot off the ZMP by the offset its
+            # angular momentum makes; the ZMP asked for carries a fraction of the offset the
+            # commanded motion makes, so that the pivot lands nearer the demand. Not the
+            # measured offset: that one also holds a push's moment about the COM, and moved
+            # the ZMP against every push (thresholds 25-75 N lower).
+            # It fades out as the DCM error grows over momentum_fade: recovering from a push,
+            # the ZMP is the feedback's, and the re-planned swing's momentum is no forecast
+            # (measured: at full strength step_adjust_push_120 fell, its 957 re-plans each a
+            # jerk of the swing foot's target).
+            lo, hi = c.momentum_fade
+            error = math.hypot(float(err[0, 1]), float(err[1, 1]))
+            fade = min(1.0, max(0.0, (hi - error) / (hi - lo)))
+            if fade > 0.0:
+                demand = demand + (c.momentum_feedforward * fade) * expected
         polygon = self.support_polygon(row)
         outside = not polygon.contains(demand)
         desired = polygon.closest_boundary_point(demand) if outside else demand

@@ -50,6 +50,9 @@ class FullBodyBackend:
     def measure(self) -> TrueState:
         return self.robot.truth()
 
+    def expected_zmp_offset(self) -> NDArray[np.float64]:
+        return self.stabilizer.expected_zmp_offset
+
     def failure(self) -> tuple[str, str] | None:
         return self.stabilizer.failure() or self.robot.failure()
 

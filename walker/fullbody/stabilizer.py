@@ -42,8 +42,11 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    hangs from the torso, level).
 6. **Kinematics.** One warm-started Pinocchio IK iteration per tick places the COM on the
    controller's command, the swing foot on its spline and each stance foot where it was latched
-   ``stance_latch_time`` after touch-down (plus ``dz / 2``), with the torso on its corrected
-   target. On a plan that turns (``heading_tracking``) the stance sole is latched turned as it
+   ``stance_latch_time`` after touch-down (plus ``dz / 2``), reached from the plan's landing in
+   equal steps over ``stance_latch_ramp`` (the 1-2 mm jump of a target in one tick moved the IK's
+   solution within the tick; with the momentum feed-forward of the controller the stance foot
+   then rocked onto its toe and heel 50 ms after every touch-down, the CoP tracking RMS 5.1 mm
+   against 1.2 mm ramped), with the torso on its corrected target. On a plan that turns (``heading_tracking``) the stance sole is latched turned as it
    was measured, the swing sole and the torso take the plan's headings, and step 3 reads the
    CoP bounds and the sole tilt in each sole's own frame. The command ramps each target from the
    last tick's solution to this one over the tick. Each leg's joints are then corrected from
@@ -129,6 +132,7 @@ class StabilizerGains:
     contact_force_low: float = 0.05  # of m g: below it a foot carries no CoP torque
     contact_force_high: float = 0.17  # of m g: above it a foot's ankles are torque sources
     stance_latch_time: float = 0.05  # [s] after touch-down a stance foot's position is latched
+    stance_latch_ramp: float = 0.02  # [s] its target moves from the plan's landing to it over
     swing_ankle_stiffness: float = 300.0  # [N m / rad] of an unloaded foot's ankle joints
     swing_leg_stiffness: float = 0.1  # of the servo gains, on an unloaded leg's hips and knee
     sole_tilt_stiffness: float = 100.0  # [N m / rad] of a loaded foot against its sole's tilt
@@ -202,6 +206,7 @@ class Stabilizer:
             for i in self._ankle_idx
         ]
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
+        self._latch_ramp_ticks = max(0, int(round(g.stance_latch_ramp / control_dt)))
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
         self.reset()
 
@@ -221,9 +226,34 @@ class Stabilizer:
         self.ik_failures = 0
         self._failure: tuple[str, str] | None = None
         self.weights = np.zeros(2)  # the last tick's contact weights
+        # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6)
+        self.expected_zmp_offset = np.zeros(2)
+        self._momentum: NDArray[np.float64] | None = None
+        self._recent_offsets = [[0.0, 0.0]] * 3  # the last three ticks' raw offsets
 
     def failure(self) -> tuple[str, str] | None:
         return self._failure
+
+    def _expect_offset(self) -> None:
+        """The ZMP offset the commanded motion makes: its centroidal angular momentum's rate
+        over the last two ticks, as the robot's measured offset is formed, (-Ldot_y, Ldot_x) /
+        (m g), the median of the last three ticks' (per axis). It lags the command by one to two
+        ticks; the controller adds part of it to the ZMP it asks for
+        (``controller.momentum_feedforward``).
+
+        The median: a target that jumps (a stance sole latched where it landed, a swing sole
+        released from its latch at lift-off) moves the IK's solution within a tick or two, and
+        the momentum of that jump is a +S, -S pair of rates of up to 0.5 m of ZMP that no body
+        motion makes; passed on, each was a one-tick kick of the ZMP to the sole's edge (measured:
+        two wide backward gaits with long double supports fell that walk without them)."""
+        momentum = self.kinematics.angular_momentum(self.dt)
+        if momentum is not None and self._momentum is not None:
+            scale = 1.0 / (self.dt * self.description.mass * GRAVITY)
+            rate_x, rate_y, _ = ((momentum - self._momentum) * scale).tolist()
+            recent = self._recent_offsets
+            recent = self._recent_offsets = [recent[1], recent[2], [-rate_y, rate_x]]
+            self.expected_zmp_offset = np.array([_median3(*axis) for axis in zip(*recent)])
+        self._momentum = momentum
 
     def _cop_target(self, i, centre, offset, rotation) -> NDArray[np.float64]:
         """Foot ``i``'s CoP target: its sole centre plus the common offset, kept ``cop_margin``
@@ -314,6 +344,9 @@ class Stabilizer:
         for i, side in enumerate(_SIDES):
             held = self._held[i]
             if held is not None:
+                since = self._stance_ticks[i] - self._latch_ticks  # ticks since the latch
+                if since < self._latch_ramp_ticks:  # from the plan's landing to it, in steps
+                    held = feet[i] + (since + 1) / (self._latch_ramp_ticks + 1) * (held - feet[i])
                 feet[i] = held + np.array([0.0, 0.0, 0.5 * side * self._dz])
                 soles[i] = self._held_rotation[i]
         # 5. torso attitude: integrate the measured tilt into the IK's torso target
@@ -333,6 +366,7 @@ class Stabilizer:
             )
             self._ik_misses = 0 if self.kinematics.converged else self._ik_misses + 1
             self._last_ik_error = ""
+            self._expect_offset()
         except IKError as exc:
             # Unreachable targets: hold the last joint targets and let the physics go on, so a
             # robot that is falling is reported as fallen; persistent misses end the run.
@@ -425,6 +459,11 @@ class Stabilizer:
             kd[up] *= scale
         # the servo target ramps from the last tick's solution to this one over the tick
         return JointCommand(q_prev, qd, kp, kd, tau)
+
+
+def _median3(a: float, b: float, c: float) -> float:
+    """The middle one of three numbers."""
+    return max(min(a, b), min(max(a, b), c))
 
 
 def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:

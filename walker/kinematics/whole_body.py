@@ -30,6 +30,8 @@ class CommandKinematics:
         home = self.ik.home_configuration()
         self.com_height = float(self.ik.center_of_mass(home)[2])
         self.last: IKResult | None = None
+        self._before: IKResult | None = None  # the track before ``last``
+        self._momentum_data = self.ik.model.createData()
         self._start = home
         self._com = np.array([0.0, 0.0, self.com_height])
 
@@ -51,6 +53,18 @@ class CommandKinematics:
 
     def reset(self) -> None:
         self.ik.reset(self._start)
+        self.last = self._before = None
+
+    def angular_momentum(self, dt: float) -> NDArray[np.float64] | None:
+        """The centroidal angular momentum [N m s] (world axes, about the COM) of the commanded
+        motion: the whole body at the last ``track``'s configuration, moving as it did from the
+        one before it over ``dt`` [s]. None until two tracks have run since ``reset``."""
+        if self.last is None or self._before is None:
+            return None
+        model = self.ik.model
+        v = pin.difference(model, self._before.q, self.last.q) / dt
+        hg = pin.computeCentroidalMomentum(model, self._momentum_data, self.last.q, v)
+        return hg.angular.copy()
 
     def track(
         self,
@@ -72,7 +86,7 @@ class CommandKinematics:
         com_world = self._com
         com_world[0] = com[0]
         com_world[1] = com[1]
-        self.last = self.ik.track_arrays(
+        result = self.ik.track_arrays(
             com_world,
             np.asarray(left_foot, dtype=np.float64),
             left_foot_rotation,
@@ -80,6 +94,7 @@ class CommandKinematics:
             right_foot_rotation,
             torso_rotation,
         )
+        self._before, self.last = self.last, result
         return self.last.joint_positions
 
     @property

@@ -42,5 +42,10 @@ class Backend(Protocol):
 
     def measure(self) -> TrueState: ...
 
+    def expected_zmp_offset(self) -> NDArray[np.float64] | None:
+        """ZMP minus CMP that the robot's own commanded motion will add over the next period
+        (the angular momentum of the joints' motion the controller does not plan), or None
+        where there is none (a LIPM)."""
+
     def failure(self) -> tuple[str, str] | None:
         """(status, reason) once the robot has fallen or the simulation diverged, else None."""

@@ -87,6 +87,9 @@ class LipmBackend:
                 f"COM more than {self.scenario.simulation.fall_com_error} m from its reference",
             )
 
+    def expected_zmp_offset(self) -> None:
+        return None  # a point mass has no angular momentum
+
     def measure(self) -> TrueState:
         return TrueState(
             self._x[:, 0].copy(),
