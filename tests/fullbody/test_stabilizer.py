@@ -213,7 +213,9 @@ def test_a_stance_sole_s_target_goes_to_where_it_was_latched_in_equal_steps(robo
     seen = np.array(targets[1:])
     np.testing.assert_array_equal(seen[: latch - 1], np.tile(plan, (latch - 1, 1)))
     steps = np.diff(seen[latch - 2 : latch + ramp], axis=0)  # from the plan to the held sole
-    np.testing.assert_allclose(steps, np.tile((held - plan) / (ramp + 1), (ramp + 1, 1)), atol=1e-15)
+    np.testing.assert_allclose(
+        steps, np.tile((held - plan) / (ramp + 1), (ramp + 1, 1)), atol=1e-15
+    )
     np.testing.assert_allclose(seen[latch + ramp - 1 :], np.tile(held, (4, 1)), atol=1e-15)
 
 

@@ -7,7 +7,6 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 from __future__ import annotations
 
 import math
-
 from bisect import bisect_right
 from dataclasses import dataclass
 

@@ -252,7 +252,8 @@ class Stabilizer:
             rate_x, rate_y, _ = ((momentum - self._momentum) * scale).tolist()
             recent = self._recent_offsets
             recent = self._recent_offsets = [recent[1], recent[2], [-rate_y, rate_x]]
-            self.expected_zmp_offset = np.array([_median3(*axis) for axis in zip(*recent)])
+            (a0, a1), (b0, b1), (c0, c1) = recent
+            self.expected_zmp_offset = np.array([_median3(a0, b0, c0), _median3(a1, b1, c1)])
         self._momentum = momentum
 
     def _cop_target(self, i, centre, offset, rotation) -> NDArray[np.float64]:
