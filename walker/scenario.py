@@ -421,8 +421,12 @@ class LegGeometry:
         height, and the COM crosses the feet midpoint when the support changes), so each ankle
         is half the separation from the pelvis and ``hip_lateral`` of that is the hip's own.
         """
-        dx = 0.5 * separation_forward
-        dy = 0.5 * separation_lateral - self.hip_lateral
+        return self.hip_to_ankle(
+            0.5 * separation_forward, 0.5 * separation_lateral - self.hip_lateral
+        )
+
+    def hip_to_ankle(self, dx: float, dy: float) -> float:
+        """Hip-to-ankle distance [m] of a flat sole ``dx``, ``dy`` [m] from the hip on the floor."""
         dz = self.hip_height - self.ankle_height
         return math.sqrt(dx * dx + dy * dy + dz * dz)
 
@@ -755,20 +759,9 @@ def _support_change_extensions(s: Scenario, model_path: Path) -> tuple[float, in
     """
     import numpy as np
 
-    from walker.control.lipm import omega_for_height
-    from walker.planning.reference import ReferencePlanner
+    from walker.control.controller import reference_planner
 
-    g, c = s.gait, s.controller
-    planner = ReferencePlanner(
-        omega_for_height(c.com_height),
-        g.step_duration,
-        g.double_support_duration,
-        g.swing_height,
-        c.control_dt,
-        s.simulation.settle_time,
-        c.com_boundary,
-    )
-    plan = planner.plan(s.footstep_plan())
+    plan = reference_planner(s).plan(s.footstep_plan())
     legs = [(name, leg_geometry(model_path, name)) for name in ("left", "right")]
     swing = plan.swing_side
     changes = np.flatnonzero(swing[1:] != swing[:-1]) + 1
@@ -784,8 +777,7 @@ def _support_change_extensions(s: Scenario, model_path: Path) -> tuple[float, in
                 if leg is None or int(swing[i]) == side:  # the swing foot is not on the floor
                     continue
                 hip = com + side * leg.hip_lateral * across
-                d = float(np.hypot(foot[0] - hip[0], foot[1] - hip[1]))
-                extension = math.sqrt(d * d + (leg.hip_height - leg.ankle_height) ** 2)
+                extension = leg.hip_to_ankle(float(foot[0] - hip[0]), float(foot[1] - hip[1]))
                 if extension > worst[0]:
                     worst = (extension, int(plan.phase[i]), name, float(plan.time[i]))
     return worst

@@ -78,6 +78,21 @@ class Command:
     heading: float = 0.0  # base heading target: the mean of the soles' headings [rad]
 
 
+def reference_planner(scenario: Scenario) -> ReferencePlanner:
+    """The reference planner of a scenario's walk: its gait, as the controller assumes the COM
+    height (omega), at the control rate."""
+    g, c = scenario.gait, scenario.controller
+    return ReferencePlanner(
+        omega_for_height(c.com_height),
+        g.step_duration,
+        g.double_support_duration,
+        g.swing_height,
+        c.control_dt,
+        scenario.simulation.settle_time,
+        c.com_boundary,
+    )
+
+
 class WalkingController:
     """Closed-loop DCM tracking (LQG) with optional online footstep adjustment."""
 
@@ -88,15 +103,7 @@ class WalkingController:
         self.dt = c.control_dt
         self.model = LipmModel.create(self.omega, self.dt)
         self.gains: LqrGains = design_lqr(self.model, c.lqr_q, c.lqr_r)
-        self.planner = ReferencePlanner(
-            self.omega,
-            g.step_duration,
-            g.double_support_duration,
-            g.swing_height,
-            self.dt,
-            scenario.simulation.settle_time,
-            c.com_boundary,
-        )
+        self.planner = reference_planner(scenario)
         self.footsteps: FootstepPlan = scenario.footstep_plan()
         self.nominal_footsteps = self.footsteps.copy()
         # The whole walk, planned once: the nominal references (figures, and the end-of-step DCM

@@ -46,9 +46,10 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    equal steps over ``stance_latch_ramp`` (the 1-2 mm jump of a target in one tick moved the IK's
    solution within the tick; with the momentum feed-forward of the controller the stance foot
    then rocked onto its toe and heel 50 ms after every touch-down, the CoP tracking RMS 5.1 mm
-   against 1.2 mm ramped), with the torso on its corrected target. On a plan that turns (``heading_tracking``) the stance sole is latched turned as it
-   was measured, the swing sole and the torso take the plan's headings, and step 3 reads the
-   CoP bounds and the sole tilt in each sole's own frame. The command ramps each target from the
+   against 1.2 mm ramped), with the torso on its corrected target. On a plan that turns
+   (``heading_tracking``) the stance sole is latched turned as it was measured, the swing sole
+   and the torso take the plan's headings, and step 3 reads the CoP bounds and the sole tilt in
+   each sole's own frame. The command ramps each target from the
    last tick's solution to this one over the tick. Each leg's joints are then corrected from
    the *measured* base pose: the free stance ankle and the torso do not put the base where the
    IK did, and without this the swing foot landed by that difference off its plan, 10-30 mm
