@@ -131,8 +131,9 @@ def _bad_value(draw: st.DrawFn, typ: typing.Any, meta: dict) -> object:
     if typ is int:
         options.append(_floats(allow_nan=False))  # any float: a count is written as an integer
     value = draw(st.one_of(options))
-    if typ is int and isinstance(value, float) and math.isfinite(value) and value > hi:
-        value = draw(st.sampled_from([value, int(value)]))  # huge counts, as ints too
+    if typ is int and isinstance(value, float) and math.isfinite(value) and int(value) > hi:
+        # huge counts, as ints too (only when truncation keeps them out of range: 50.5 -> 50 is in)
+        value = draw(st.sampled_from([value, int(value)]))
     return value
 
 
