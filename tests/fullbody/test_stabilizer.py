@@ -336,12 +336,15 @@ def test_a_landed_foot_that_bounces_off_the_floor_keeps_going_to_its_world_targe
     the way a tick, instead of being released as a loaded foot's is (measured on backward steps
     with the feet 0.2 m apart: released, the landing leg's servo target stayed 0.5 mm above the
     floor for the whole double support, the landing foot carried 0-40 N of its planned share,
-    and the DCM left each left-foot double support 30 mm off sideways)."""
-    stab = _stabilizer(robot, torso_time_constant=0.0)
+    and the DCM left each left-foot double support 30 mm off sideways). The foot force
+    difference control is off: the bounced foot's missing load would otherwise move the stance
+    foot's target, and with it the world target this correction goes to."""
+    stab = _stabilizer(robot, torso_time_constant=0.0, dfz_gain=0.0)
     s = robot.sensors()
     leaned = _leaned(s)
     g = stab.gains
-    reference = _stabilizer(robot, torso_time_constant=0.0)  # the fully converged correction
+    # the fully converged correction
+    reference = _stabilizer(robot, torso_time_constant=0.0, dfz_gain=0.0)
     for _ in range(int(np.ceil(40 * g.swing_world_time / stab.dt))):
         reference.update(_command([0.0, 0.0], swing_side=1), leaned)
     target = reference._swing_offset[0]
@@ -424,16 +427,27 @@ def test_a_support_foot_s_weight_only_rises_until_the_plan_lifts_it(robot, latch
     np.testing.assert_allclose(seen, expected, atol=CONTACT_TOLERANCE)
 
 
-def test_force_difference_control_raises_the_foot_that_carries_more_than_its_share(robot):
-    stab = _stabilizer(robot, torso_time_constant=0.0)
+@pytest.mark.parametrize("filter_time", [0.0, 0.02])
+def test_force_difference_control_raises_the_foot_that_carries_more_than_its_share(
+    robot, filter_time
+):
+    """A constant 206 N excess on the left foot with the desired ZMP midway: the error is
+    low-passed (first order, dt / filter_time a tick; none at 0) and dz integrates it with its
+    leak, d(dz)/dt = gain e - dz / leak, tick by tick."""
+    stab = _stabilizer(robot, torso_time_constant=0.0, dfz_filter_time=filter_time)
     s = robot.sensors()
     force = s.foot_force.copy()
     force[0, 2], force[1, 2] = 250.0, 44.0  # left carries most, the desired ZMP is midway
-    stab.update(_command([0.0, 0.0]), _with(s, foot_force=force))
-    g = stab.gains
-    expected = stab.dt * g.dfz_gain * (250.0 - 44.0)  # one tick from dz = 0
-    assert stab._dz == pytest.approx(expected, rel=1e-12)
+    g, dt = stab.gains, stab.dt
+    a = min(1.0, dt / filter_time) if filter_time > 0 else 1.0
+    error = dz = 0.0
+    for _ in range(5):
+        stab.update(_command([0.0, 0.0]), _with(s, foot_force=force))
+        error += a * ((250.0 - 44.0) - error)
+        dz += dt * (g.dfz_gain * error - dz / g.dfz_leak_time)
+        assert stab._dz == pytest.approx(dz, rel=1e-12)
     assert stab._dz > 0  # z_left - z_right: the loaded left foot is raised
+    assert error == pytest.approx(206.0 * (1.0 - (1.0 - a) ** 5), rel=1e-12)
 
 
 def test_the_torso_correction_rotation_is_exactly_orthonormal_and_small_angle_exact():

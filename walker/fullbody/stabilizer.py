@@ -29,13 +29,16 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    as the load builds, over the ticks the force takes to rise, never in one switch.
 4. **Foot force difference control** (Kajita et al. 2010; the DFz admittance of Caron et al.
    2019): in double support the feet's height difference ``dz = z_left - z_right`` follows
-   ``d(dz)/dt = dfz_gain (dF - dF_des) - dz / dfz_leak_time`` with
-   ``dF_des = (2 alpha - 1)(F_left + F_right)``, ``alpha`` the ratio at which ``p`` projects on
-   the segment between the sole centres; in single support ``dz`` returns to zero with
-   ``dfz_release_time``. At the default gains ``dz`` settles at ``dfz_gain * dfz_leak_time``
-   = 0.47 mm per kN of force-difference error: a gentle correction. Stronger force tracking is
-   not better here: with a 2 cm support margin a 0.3 s leak walked 40 of a 60-gait sample
-   against 36, but made the paper's step-adjustment scenario fall; a 1 s leak walked 38.
+   ``d(dz)/dt = dfz_gain e - dz / dfz_leak_time``, ``e`` the error ``dF - dF_des`` low-passed
+   over ``dfz_filter_time``, with ``dF_des = (2 alpha - 1)(F_left + F_right)``, ``alpha`` the
+   ratio at which ``p`` projects on the segment between the sole centres; in single support
+   ``dz`` returns to zero with ``dfz_release_time``. At the default gains ``dz`` settles at
+   ``dfz_gain * dfz_leak_time`` = 15 mm per kN of force-difference error (at most
+   ``dfz_limit``). The filter is what allows that gain: the servos' velocity term turns a
+   height change within one tick into a force at once, so unfiltered, any gain above about
+   2e-5 m/(N s) made the feet's loads alternate from tick to tick; at 1e-5 and a 0.047 s leak
+   ``dz`` stayed under 0.2 mm and the outer foot of a 0.28 m wide double support carried
+   20-40 % of the load the plan gave it.
 5. **Torso attitude.** The base's measured roll and pitch (IMU) are integrated into a correction
    of the IK's torso target, time constant ``torso_time_constant``, so the real torso stays
    upright whatever the free stance ankle does to the leg (it also keeps the swing leg, which
@@ -137,10 +140,11 @@ class StabilizerGains:
     swing_ankle_stiffness: float = 300.0  # [N m / rad] of an unloaded foot's ankle joints
     swing_leg_stiffness: float = 0.1  # of the servo gains, on an unloaded leg's hips and knee
     sole_tilt_stiffness: float = 100.0  # [N m / rad] of a loaded foot against its sole's tilt
-    dfz_gain: float = 1e-5  # [m / (N s)] foot height difference per force difference error
+    dfz_gain: float = 1e-4  # [m / (N s)] foot height difference per force difference error
     dfz_limit: float = 0.01  # [m] bound on the height difference
-    dfz_leak_time: float = 0.047  # [s] leak of the height difference in double support
+    dfz_leak_time: float = 0.15  # [s] leak of the height difference in double support
     dfz_release_time: float = 0.047  # [s] its return to zero in single support
+    dfz_filter_time: float = 0.04  # [s] low-pass of the force difference error (0: none)
     swing_world_time: float = 0.1  # [s] time constant of a free foot's world correction
     swing_world_release: float = 0.1  # [s] time constant of its release on a loaded foot
     landed_world_time: float = 0.02  # [s] the same on a foot put down but off the floor
@@ -221,6 +225,7 @@ class Stabilizer:
         self._held: list[NDArray[np.float64] | None] = [None, None]
         self._held_rotation = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         self._dz = 0.0
+        self._dfz_error = 0.0  # the filtered force difference error [N]
         self._tilt_correction = np.zeros(2)
         self._ik_misses = 0
         self._last_ik_error = ""  # the IK's refusal of the last tick, if it refused
@@ -335,9 +340,16 @@ class Stabilizer:
         if command.swing_side == 0 and total > 0:
             want = (2.0 * alpha - 1.0) * (fz_list[0] + fz_list[1])
             got = fz_list[0] - fz_list[1]
-            self._dz += self.dt * (g.dfz_gain * (got - want) - self._dz / g.dfz_leak_time)
+            error = got - want
+            if g.dfz_filter_time > 0:
+                error = self._dfz_error + min(1.0, self.dt / g.dfz_filter_time) * (
+                    error - self._dfz_error
+                )
+            self._dfz_error = error
+            self._dz += self.dt * (g.dfz_gain * error - self._dz / g.dfz_leak_time)
         else:  # single support: the height difference returns to zero
             self._dz -= self.dt * self._dz / g.dfz_release_time
+            self._dfz_error = 0.0
         self._dz = min(max(self._dz, -g.dfz_limit), g.dfz_limit)
         feet = [command.left_foot, command.right_foot]
         soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]

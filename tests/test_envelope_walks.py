@@ -1,0 +1,80 @@
+"""The gait envelope, sampled: every gait the loader accepts inside it walks on the full body
+within the walking criteria (no fall, DCM tracking RMS at most 15 mm per plane, every foot within
+15 mm of its planned landing).
+
+Hypothesis draws the gaits on the envelope's lattice (ticks of the control period, millimetres),
+derandomized, with hypothesis pinned in ``pyproject.toml`` (the draw depends on its version), so
+that CI runs the same 40 gaits every time: about 3.7 min of one core here. Gaits the loader
+refuses (feet that would collide, a step the leg cannot reach) are bad input, tested in
+``tests/test_envelope.py`` and ``tests/test_gait_envelope.py``; they are not counted here. A
+failing gait is reported as drawn, not shrunk: each shrinking step would be another walk.
+
+The envelope is not walked everywhere: of 120 gaits ``walker.envelope.sample_gaits`` drew with
+seeds 1, 3 and 4 on 2026-12-17, 119 met the criteria, and the one that fell is a slow, wide
+backward step with a long double support (see the README's envelope section). A draw that meets
+such a gait fails here, as it should.
+"""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, Phase, assume, given, settings
+from hypothesis import strategies as st
+
+from walker.envelope import ENVELOPE, _run_gait, gait_overrides
+from walker.errors import ScenarioError
+from walker.scenario import load_scenario
+
+EXAMPLES = 40  # accepted gaits, as the stabilizer issue asks
+
+
+def _lattice(lo: float, hi: float, resolution: float) -> st.SearchStrategy[float]:
+    """Values ``k * resolution`` between ``lo`` and ``hi`` (both ends included)."""
+    k_lo, k_hi = round(lo / resolution), round(hi / resolution)
+    return st.integers(k_lo, k_hi).map(lambda k: round(k * resolution, 10))
+
+
+@st.composite
+def envelope_gaits(draw: st.DrawFn) -> dict:
+    """A gait anywhere in the envelope (the same fields and lattices as ``sample_gaits``)."""
+    e = ENVELOPE
+    dres, lres = e.duration_resolution, e.length_resolution
+    sd = draw(_lattice(*e.step_duration, dres))
+    lo, hi = e.double_support_fraction
+    dsd = draw(_lattice(lo * sd, hi * sd, dres).filter(lambda d: lo * sd <= d <= hi * sd))
+    reach = e.max_speed * sd
+    sl = draw(_lattice(max(e.step_length[0], -reach), min(e.step_length[1], reach), lres))
+    return {
+        "steps": draw(st.integers(*e.steps)),
+        "step_length": sl,
+        "step_lateral": draw(_lattice(*e.step_lateral, lres)),
+        "step_width": draw(_lattice(*e.step_width, lres)),
+        "step_duration": sd,
+        "double_support_duration": dsd,
+        "swing_height": draw(_lattice(*e.swing_height, lres)),
+    }
+
+
+def _accepted(gait: dict) -> bool:
+    try:
+        load_scenario("ten_steps", gait_overrides(gait))
+    except ScenarioError:
+        return False
+    return True
+
+
+@pytest.mark.slow
+@settings(
+    max_examples=EXAMPLES,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    phases=(Phase.explicit, Phase.reuse, Phase.generate),  # no shrinking: a walk per step
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(gait=envelope_gaits())
+def test_every_accepted_gait_in_the_envelope_walks_within_the_criteria_on_the_full_body(gait):
+    assume(_accepted(gait))
+    r = _run_gait("ten_steps", gait, "mujoco")
+    assert r.status == "ok", (r.status, r.fall_time_s, r.reason)
+    assert r.meets_criteria, (r.rms_dcm_error_m, r.max_landing_error_m)
