@@ -364,6 +364,28 @@ def test_a_landed_foot_that_bounces_off_the_floor_keeps_going_to_its_world_targe
     assert after < 1.1 * expected * before, (after / before, expected)
 
 
+def test_in_double_support_the_foot_that_did_not_just_land_is_not_pushed_back_to_the_floor(robot):
+    """The left foot swings and lands on a base 6 mm and 0.5 degrees off the IK's; in the double
+    support that follows the right foot, a support foot since the start, carries nothing (the
+    plan is unloading it and it has lifted). Its leg is not corrected toward the floor: its
+    offset stays zero (pushed back down, it slammed into the floor and the load went back and
+    forth between the feet on a 0.26 m wide double support). The left foot, off the floor too,
+    is the one that has just landed, and its correction goes on."""
+    stab = _stabilizer(robot, torso_time_constant=0.0, dfz_gain=0.0)
+    s = robot.sensors()
+    leaned = _leaned(s)
+    for _ in range(40):  # 0.2 s of the left foot's swing
+        stab.update(_command([0.0, 0.0], swing_side=1), leaned)
+    assert np.all(stab._swing_offset[1] == 0.0)
+    landed = np.abs(stab._swing_offset[0]).max()
+    assert landed > 1e-4  # a correction the test can see
+    lifted = _with(leaned, foot_force=np.zeros_like(s.foot_force))  # both feet off the floor
+    for _ in range(5):
+        stab.update(_command([0.0, 0.0], swing_side=0), lifted)
+    assert np.all(stab._swing_offset[1] == 0.0)  # the right leg: the IK's solution
+    assert np.abs(stab._swing_offset[0]).max() != landed  # the left: still being corrected
+
+
 @pytest.mark.parametrize("share_stiffness", [1.0, 0.5, 0.0])
 def test_in_double_support_the_leg_the_plan_unloads_is_the_softer(robot, share_stiffness):
     """Both feet loaded, the desired ZMP at 10 % of the way from the right sole to the left:

@@ -415,7 +415,13 @@ class Stabilizer:
             for i, side in enumerate(_SIDES):
                 leg, offset = self._leg_idx[i], self._swing_offset[i]
                 off_floor = fz_list[i] < self._f_low
-                free = command.swing_side == side or (command.swing_side == 0 and off_floor)
+                # in double support only the foot that has just landed (the later of the two to
+                # become a support foot) is corrected while off the floor: the other is the one
+                # the plan unloads, and pushing it back down passed the load back and forth
+                landing = self._stance_ticks[i] < self._stance_ticks[1 - i]
+                free = command.swing_side == side or (
+                    command.swing_side == 0 and off_floor and landing
+                )
                 if not free:  # a loaded foot's leg returns to the IK's solution
                     offset *= loaded_release
                 elif off_floor:  # a swing foot down early stays where it touched
