@@ -1,6 +1,6 @@
 """Control: the LIPM/DCM model (eq. 3), LQG tracking, support clipping, step adjustment and timing."""
 
-from walker.control.controller import Command, Measurement, WalkingController
+from walker.control.controller import Command, Measurement, WalkingController, fade_out
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import (
     LqrGains,
@@ -32,6 +32,7 @@ __all__ = [
     "WalkingController",
     "augmented_system",
     "design_lqr",
+    "fade_out",
     "foot_corners",
     "landing_offset",
     "make_kalman_filter",

@@ -33,7 +33,7 @@ from walker.planning import (
 from walker.planning.footsteps import rotation_2d
 from walker.scenario import Scenario
 
-__all__ = ["Measurement", "Command", "WalkingController"]
+__all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 
 # A landing offset that changes by less than this does not trigger a re-plan [m].
 REPLAN_TOLERANCE = 1e-3
@@ -76,6 +76,11 @@ class Command:
     left_foot_yaw: float = 0.0  # sole heading target [rad], counter-clockwise from world x
     right_foot_yaw: float = 0.0
     heading: float = 0.0  # base heading target: the mean of the soles' headings [rad]
+
+
+def fade_out(error: float, start: float, end: float) -> float:
+    """1 up to an ``error`` of ``start``, 0 from ``end`` on, linear between (``start < end``)."""
+    return min(1.0, max(0.0, (end - error) / (end - start)))
 
 
 def reference_planner(scenario: Scenario) -> ReferencePlanner:
@@ -453,9 +458,8 @@ class WalkingController:
             # the ZMP is the feedback's, and the re-planned swing's momentum is no forecast
             # (measured: at full strength step_adjust_push_120 fell, its 957 re-plans each a
             # jerk of the swing foot's target).
-            lo, hi = c.momentum_fade
             error = math.hypot(float(err[0, 1]), float(err[1, 1]))
-            fade = min(1.0, max(0.0, (hi - error) / (hi - lo)))
+            fade = fade_out(error, *c.momentum_fade)
             if fade > 0.0:
                 demand = demand + (c.momentum_feedforward * fade) * expected
         polygon = self.support_polygon(row)

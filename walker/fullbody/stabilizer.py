@@ -116,7 +116,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control import GRAVITY, Command
+from walker.control import GRAVITY, Command, fade_out
 from walker.errors import IKError
 from walker.fullbody.robot import JointCommand, RobotDescription, SensorReadings
 from walker.kinematics import IDENTITY_ROTATION
@@ -212,6 +212,10 @@ class Stabilizer:
         ]
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
         self._latch_ramp_ticks = max(0, int(round(g.stance_latch_ramp / control_dt)))
+        # the share of the new force difference error the filtered one takes each tick (None: off)
+        self._dfz_blend = (
+            min(1.0, control_dt / g.dfz_filter_time) if g.dfz_filter_time > 0 else None
+        )
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
         self.reset()
 
@@ -341,10 +345,8 @@ class Stabilizer:
             want = (2.0 * alpha - 1.0) * (fz_list[0] + fz_list[1])
             got = fz_list[0] - fz_list[1]
             error = got - want
-            if g.dfz_filter_time > 0:
-                error = self._dfz_error + min(1.0, self.dt / g.dfz_filter_time) * (
-                    error - self._dfz_error
-                )
+            if self._dfz_blend is not None:
+                error = self._dfz_error + self._dfz_blend * (error - self._dfz_error)
             self._dfz_error = error
             self._dz += self.dt * (g.dfz_gain * error - self._dz / g.dfz_leak_time)
         else:  # single support: the height difference returns to zero
@@ -405,10 +407,9 @@ class Stabilizer:
             landed_rate = min(1.0, self.dt / g.landed_world_time)
             fade = 1.0
             if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
-                lo, hi = g.swing_world_dcm
                 miss = command.dcm_estimate - command.dcm_reference
                 error = math.sqrt(miss.dot(miss))  # np.linalg.norm's own sum
-                fade = min(1.0, max(0.0, (hi - error) / (hi - lo)))
+                fade = fade_out(error, *g.swing_world_dcm)
             loaded_release = max(0.0, 1.0 - self.dt / g.swing_world_release)
             free_release = max(0.0, 1.0 - (1.0 - fade) * self.dt / g.swing_world_release)
             q = q.copy()
