@@ -21,7 +21,7 @@ import pytest
 from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
-from walker.envelope import ENVELOPE, _run_gait, gait_overrides
+from walker.envelope import ENVELOPE, _run_gait, _ticks, _value, gait_overrides
 from walker.errors import ScenarioError
 from walker.scenario import load_scenario
 
@@ -29,9 +29,9 @@ EXAMPLES = 40  # accepted gaits, as the stabilizer issue asks
 
 
 def _lattice(lo: float, hi: float, resolution: float) -> st.SearchStrategy[float]:
-    """Values ``k * resolution`` between ``lo`` and ``hi`` (both ends included)."""
-    k_lo, k_hi = round(lo / resolution), round(hi / resolution)
-    return st.integers(k_lo, k_hi).map(lambda k: round(k * resolution, 10))
+    """The values ``sample_gaits`` draws from: ``k * resolution`` with ``lo <= k resolution <=
+    hi`` (both ends included), rounded as it rounds them."""
+    return st.integers(*_ticks(lo, hi, resolution)).map(lambda k: _value(k, resolution))
 
 
 @st.composite
@@ -41,7 +41,7 @@ def envelope_gaits(draw: st.DrawFn) -> dict:
     dres, lres = e.duration_resolution, e.length_resolution
     sd = draw(_lattice(*e.step_duration, dres))
     lo, hi = e.double_support_fraction
-    dsd = draw(_lattice(lo * sd, hi * sd, dres).filter(lambda d: lo * sd <= d <= hi * sd))
+    dsd = draw(_lattice(lo * sd, hi * sd, dres))
     reach = e.max_speed * sd
     sl = draw(_lattice(max(e.step_length[0], -reach), min(e.step_length[1], reach), lres))
     return {
