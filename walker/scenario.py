@@ -231,6 +231,12 @@ class StepAdjustment:
     weight_offset: float = _f(
         10.0, 0.0, 1e6, lo_open=True, doc="timing QP: weight on the end-of-step DCM offset"
     )
+    lookahead_steps: int = _f(
+        2,
+        1,
+        2,
+        doc="timing QP: steps it plans (2: the next one too, capture over two steps)",
+    )
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ import pytest
 from walker.control import omega_for_height
 from walker.control.step_timing import (
     CHORD_SPACING,
+    NextStep,
     StepTimingProblem,
     StepTimingWeights,
     solve_step_timing,
@@ -243,3 +244,143 @@ def test_a_forward_push_shortens_the_step_the_plan_follows_and_the_robot_survive
         assert np.max(np.abs(np.diff(r.log[foot], axis=0))) < MAX_FOOT_STEP
     ticks = np.flatnonzero(np.diff(r.log["phase"])) + 1
     np.testing.assert_allclose(r.log["time"][ticks][1:11], landed, atol=1e-9)
+
+
+# -- two-step lookahead ---------------------------------------------------------------------------
+NEXT_LANDING = np.array([0.6, 0.05])  # u2_nom: the left foot's next landing
+NEXT_REACH = np.array([0.1, 0.1])
+# b_nom of the periodic 1 s walk without double support through STANCE, LANDING, NEXT_LANDING
+# (0.2 m steps, feet 0.1 m apart): b_x = L / (e - 1), b_y = W / (e + 1), e = exp(omega 1 s)
+_E = math.exp(OMEGA * 1.0)
+PERIODIC = np.array([0.2 / (_E - 1.0), 0.1 / (_E + 1.0)])
+ANKLE_REACH = 0.0475 - 0.01  # half the 9.5 cm sole, less the 1 cm support margin [m]
+NEXT_PERIODIC = PERIODIC * [1.0, -1.0]  # the left foot's: the DCM inward of it is to its right
+
+
+def _two_step(dy=0.0, **kw) -> StepTimingProblem:
+    """The periodic walk's step with a next step, the DCM now moved by dy to the left."""
+    dcm = STANCE + (LANDING + PERIODIC - STANCE) * math.exp(-OMEGA * T_NOM) + np.array([0.0, dy])
+    base = dict(dcm=dcm, offset_nominal=PERIODIC, next_step=_next(shortest=0.2))
+    base.update(kw)
+    return _problem(**base)
+
+
+def _next(**kw) -> NextStep:
+    base = dict(
+        landing_nominal=NEXT_LANDING,
+        lower=-NEXT_REACH,
+        upper=NEXT_REACH,
+        double_support=0.0,  # a 1 s step without double support, as b_nom's 9 mm ahead makes it
+        single_support=1.0,
+    )
+    base.update(kw)
+    return NextStep(**base)
+
+
+@pytest.mark.parametrize("double_support", [0.0, 0.2, 0.4])
+def test_the_next_steps_dcm_map_is_the_integral_of_the_lipm_through_its_ramp_and_single_support(
+    double_support,
+):
+    """xi' = omega (xi - zmp(t)), the ZMP ramping from p to u over D then held on u, integrated
+    with a fine RK4 against the closed form c_u u + c_tau xi_td + c_p p."""
+    nxt = _next(double_support=double_support)
+    p, u, xi = np.array([0.2, 0.05]), np.array([0.4, -0.05]), np.array([0.43, 0.01])
+    d, s = double_support, 0.8
+    nxt = replace(nxt, single_support=s)
+    c_u, c_tau, c_p = nxt.dcm_map(OMEGA, s)
+    assert c_u + c_tau + c_p == pytest.approx(1.0, abs=1e-12)  # a shift moves everything
+
+    def zmp(t):
+        return p + (u - p) * min(t / d, 1.0) if d > 0 else u
+
+    def f(t, x):
+        return OMEGA * (x - zmp(t))
+
+    x = xi.copy()
+    for t0, length in ((0.0, d), (d, s)):  # each piece on its own: the ZMP has a kink at D
+        steps = 2000
+        h = length / steps
+        for k in range(steps):
+            t = t0 + k * h
+            k1 = f(t, x)
+            k2 = f(t + h / 2, x + h / 2 * k1)
+            k3 = f(t + h / 2, x + h / 2 * k2)
+            k4 = f(t + h, x + h * k3)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    np.testing.assert_allclose(c_u * u + c_tau * xi + c_p * p, x, atol=1e-9)
+
+
+def test_with_a_next_step_and_no_disturbance_both_steps_are_the_nominal_ones():
+    problem = _two_step()
+    sol = solve_step_timing(problem, WEIGHTS)
+    np.testing.assert_allclose(sol.next_offset, NEXT_PERIODIC, atol=1e-9)  # the model's b2_nom
+    np.testing.assert_allclose(sol.landing, LANDING, atol=SOLVER_TOL)
+    np.testing.assert_allclose(sol.next_landing, NEXT_LANDING, atol=SOLVER_TOL)
+    assert sol.time_left == pytest.approx(T_NOM, abs=SOLVER_TOL)
+    _assert_dynamics(problem, sol)
+
+
+def test_the_next_steps_offset_is_where_the_dcm_map_takes_the_chosen_step():
+    problem = _two_step(dcm=_nominal_dcm() + np.array([0.02, -0.01]), next_step=_next())
+    sol = solve_step_timing(problem, WEIGHTS)
+    c_u, c_tau, c_p = problem.next_step.dcm_map(OMEGA, 1.0)
+    xi2 = c_u * sol.landing + c_tau * sol.dcm_end + c_p * problem.zmp
+    np.testing.assert_allclose(sol.next_landing + sol.next_offset, xi2, atol=1e-6)
+    _assert_dynamics(problem, sol)
+
+
+def test_pushed_toward_the_stance_side_the_next_step_catches_the_dcm_the_swing_foot_cannot():
+    """Standing on the left foot, the DCM pushed 2 cm to the left: with the ZMP held on the
+    stance foot it leaves the foot's centre outward, and the right foot may not cross (its
+    landing is held at the separation). Capture over two steps: the left foot's next step is
+    planned quick and out beyond where the later steps move with this one, and it ends with the
+    DCM over that foot's sole, where its ankle can hold it. The one-step answer plans
+    nothing after its own touch-down: continued by a nominal-length next step, its DCM ends
+    metres away."""
+    separation = STANCE[1] - 0.09  # the right foot's centre at most here
+    lower = LANDING - REACH
+    upper = np.array([LANDING[0] + REACH[0], separation])
+    two = _two_step(0.02, landing_lower=lower, landing_upper=upper, time_left_min=0.2, margin=0.01)
+    sol = solve_step_timing(two, WEIGHTS)
+    assert sol.landing[1] == pytest.approx(separation, abs=SOLVER_TOL)
+    assert sol.next_single_support == 0.2
+    moved = sol.landing - LANDING  # the later steps move with this one; the next one goes further
+    assert sol.next_landing[1] > NEXT_LANDING[1] + moved[1] + 0.02
+    assert abs(sol.next_offset[1]) < ANKLE_REACH  # caught sideways: over the next foot's sole
+    _assert_dynamics(two, sol)
+    one = solve_step_timing(replace(two, next_step=None), WEIGHTS)
+    c_u, c_tau, c_p = two.next_step.dcm_map(OMEGA, 1.0)
+    assert (c_u * one.landing + c_tau * one.dcm_end + c_p * STANCE)[1] > 1.0
+
+
+def test_the_next_step_never_crosses_the_foot_that_lands_now():
+    """Its bounds, set by the caller, hold: pushed toward the right while the right foot
+    swings, the left (next) foot is kept at its bound however much it would like to follow."""
+    pushed = _nominal_dcm() + np.array([0.0, -0.05])
+    upper_y = -0.01  # d2_y at most this: the left foot stays 0.09 m off the right one
+    nxt = _next(lower=np.array([-0.1, -0.2]), upper=np.array([0.1, upper_y]), shortest=0.2)
+    sol = solve_step_timing(_problem(dcm=pushed, next_step=nxt), WEIGHTS)
+    moved = sol.landing - LANDING
+    assert sol.next_landing[1] - (NEXT_LANDING[1] + moved[1]) <= upper_y + SOLVER_TOL
+
+
+def test_the_next_swing_keeps_to_the_speed_bound_over_the_single_support_it_assumes():
+    """The stance-side push above: without a bound on the next swing the plan is a 0.2 s next
+    step of 0.3 m that no swing foot makes; with it the next foot's mean speed from the stance
+    foot stays within max_speed over travel_fraction of the single support the answer assumed."""
+    separation = STANCE[1] - 0.09
+    upper = np.array([LANDING[0] + REACH[0], separation])
+    speed = 1.0
+    free = _two_step(0.02, landing_upper=upper, time_left_min=0.2, margin=0.01, max_speed=speed)
+    bound = replace(free, next_step=_next(shortest=0.2, swing_from=STANCE))
+    a, b = solve_step_timing(free, WEIGHTS), solve_step_timing(bound, WEIGHTS)
+    h = math.sqrt(0.5)
+    octagon = np.array([[1.0, 0.0], [0.0, 1.0], [h, h], [h, -h]])
+
+    def travel(s):
+        return float(np.max(np.abs(octagon @ (s.next_landing - STANCE))))
+
+    allowed = speed * bound.travel_fraction
+    assert travel(a) > allowed * a.next_single_support + 0.05  # it would bind
+    assert travel(b) <= allowed * b.next_single_support + SOLVER_TOL
+    _assert_dynamics(bound, b)

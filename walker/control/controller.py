@@ -20,7 +20,12 @@ from walker.control.step_adjustment import (
     predict_end_of_step_dcm,
     residual_dcm_error,
 )
-from walker.control.step_timing import StepTimingProblem, StepTimingWeights, solve_step_timing
+from walker.control.step_timing import (
+    NextStep,
+    StepTimingProblem,
+    StepTimingWeights,
+    solve_step_timing,
+)
 from walker.control.support import SupportPolygon, foot_corners
 from walker.planning import (
     HORIZONTAL_FRACTION,
@@ -334,6 +339,7 @@ class WalkingController:
             travel_fraction=HORIZONTAL_FRACTION,
             current_landing=self.footsteps.landings[phase - 1],
             current_time_left=time_left,
+            next_step=self._next_step(phase, side, landing_nominal),
         )
         weights = StepTimingWeights(sa.weight_landing, sa.weight_timing, sa.weight_offset)
         solution = solve_step_timing(problem, weights)
@@ -360,6 +366,37 @@ class WalkingController:
         swing = SwingState(t, foot[row].copy(), foot_vel[row].copy(), from_state=True)
         self._replan(tick, phase, swing)
         return True
+
+    def _next_step(
+        self, phase: int, side: int, landing_nominal: NDArray[np.float64]
+    ) -> NextStep | None:
+        """The step after ``phase``'s for the timing QP's two-step lookahead, or None (one step
+        looked at, or none follows). Its reach box is the one this step has, moved with this
+        step's landing, and narrowed so that the next swing foot does not cross the foot that
+        lands now (``min_foot_separation``)."""
+        sa, g = self.scenario.step_adjustment, self.scenario.gait
+        if sa.lookahead_steps < 2 or phase >= g.steps:
+            return None
+        nominal = self.nominal_footsteps.landings
+        next_nominal = nominal[phase] + self._shift
+        reach = np.asarray(sa.max_offset, dtype=float)
+        lower, upper = -reach.copy(), reach.copy()
+        # the next swing is the other foot (-side): d2_y keeps it min_foot_separation off this one
+        gap = float(next_nominal[1] - landing_nominal[1])  # nominal u2_y - u_y
+        lowest = -side * sa.min_foot_separation - gap  # d2_y on the clear side of this
+        if side == LEFT:  # the next foot is the right one: u2_y - u_y <= -separation
+            lower[1], upper[1] = min(lower[1], lowest), min(upper[1], lowest)
+        else:
+            lower[1], upper[1] = max(lower[1], lowest), max(upper[1], lowest)
+        return NextStep(
+            next_nominal,
+            lower,
+            upper,
+            g.double_support_duration,
+            g.single_support_duration,
+            sa.min_swing_time,
+            self.footsteps.support(phase),
+        )
 
     def _next_com_command(
         self, est: NDArray[np.float64], cmp_desired: NDArray[np.float64], row: int

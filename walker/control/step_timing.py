@@ -28,6 +28,24 @@ constraint linear and on the safe side. The speed allowed is never less than wha
 plan already asks (``current_landing``, ``current_time_left``), so the step being walked stays a
 feasible answer.
 
+Two-step lookahead (``NextStep``): a landing that leaves the DCM where the *next* step cannot
+catch it is no answer, however close its own offset is to b_nom. Toward the stance side that is
+the rule, not the exception: the swing foot may not cross the stance leg, so the step after it
+must do the catching (capture over two steps). With a next step, its landing
+u2 = u2_nom + (u - u_nom) + d2 (the later steps move with this one, d2 in the next step's reach
+box and clear of the foot that lands now) and its end-of-step offset b2 = xi2 - u2 join the QP.
+The DCM xi2 at the next touch-down follows from xi at this one: the double support's ZMP moves
+linearly from p to u (duration D), then stays on u for the single support S:
+
+    xi(D) = e^{omega D} xi_td - (e^{omega D} - 1) p - kappa (u - p),  kappa = (e^{omega D} - 1 - omega D) / (omega D)
+    xi2   = u + e^{omega S} (xi(D) - u)
+
+which is affine in u and tau, so the problem stays a QP, with b2 = b2_nom + delta2 + s2 costing
+like b (w_b beyond the margin) and d2 like u - u_nom; b itself is then free, what matters is
+where it leaves the step after. b2_nom is what this model makes of the nominal step, so a walk
+without a disturbance is still the QP's answer. The next step's timing is held at its nominal:
+when it comes, its own QP chooses it.
+
 Solved with qpsolvers' daqp backend (a dual active-set solver for small dense QPs).
 """
 
@@ -43,12 +61,14 @@ __all__ = [
     "CHORD_SPACING",
     "StepTimingWeights",
     "StepTimingProblem",
+    "NextStep",
     "StepTimingSolution",
     "solve_step_timing",
     "QP_SOLVER",
 ]
 
 QP_SOLVER = "daqp"
+NEXT_STEP_LENGTHS = 4  # the next step's single supports tried (two-step lookahead)
 CHORD_SPACING = 0.1  # [s] between the knots of the piecewise-linear T(tau) in the speed bound
 # The weight on delta relative to w_b: small enough to be free, large enough for a strictly convex
 # QP (so its answer is unique).
@@ -57,6 +77,8 @@ _FREE_WEIGHT = 1e-6
 _DIRECTIONS = np.array(
     [[1.0, 0.0], [0.0, 1.0], [math.sqrt(0.5), math.sqrt(0.5)], [math.sqrt(0.5), -math.sqrt(0.5)]]
 )
+_SIGNS = np.array([1.0, -1.0])
+_SIGNED = (_DIRECTIONS[:, None, :] * _SIGNS[None, :, None]).reshape(-1, 2)  # (8, 2): +-d
 
 
 @dataclass(frozen=True)
@@ -66,6 +88,49 @@ class StepTimingWeights:
     landing: float = 1.0  # [1/m^2]
     timing: float = 0.1  # on the relative change of tau, ~ (omega dT)^2
     offset: float = 10.0  # [1/m^2]
+
+
+@dataclass(frozen=True)
+class NextStep:
+    """The step after the one being chosen (two-step lookahead), world frame.
+
+    Attributes:
+        landing_nominal: u2_nom [m], (2,): where it lands if this step lands at u_nom.
+        lower, upper: bounds on d2 = u2 - u2_nom - (u - u_nom) [m], (2,) each: the next step's
+            reach box, already narrowed so that it keeps clear of the foot that lands now.
+        double_support, single_support: its nominal phase lengths [s] (the ZMP from p to u,
+            then on u).
+        shortest: the shortest single support it can make [s] (``min_swing_time``), tried as
+            well: a step that has to catch the DCM is a quick one.
+        swing_from: where its swing foot starts (the present stance foot) [m], (2,); with the
+            problem's ``max_speed`` its mean horizontal speed is bounded like this step's, over
+            ``travel_fraction`` of its single support (None: no bound).
+    """
+
+    landing_nominal: NDArray[np.float64]
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    double_support: float
+    single_support: float
+    shortest: float | None = None
+    swing_from: NDArray[np.float64] | None = None
+
+    def single_supports(self) -> list[float]:
+        """The next step's single-support lengths the QP is solved for [s]: its nominal, and
+        NEXT_STEP_LENGTHS - 1 more evenly from its shortest up."""
+        if self.shortest is None or self.shortest >= self.single_support - 1e-9:
+            return [self.single_support]
+        more = np.linspace(self.shortest, self.single_support, NEXT_STEP_LENGTHS)[:-1]
+        return [self.single_support, *(float(t) for t in more)]
+
+    def dcm_map(self, omega: float, single_support: float) -> tuple[float, float, float]:
+        """(c_u, c_tau, c_p): xi2 = c_u u + c_tau xi_td + c_p p, with xi_td the DCM at this
+        step's touch-down, p the ZMP held until then and u the landing (module docstring)."""
+        e_s = math.exp(omega * single_support)
+        x = omega * self.double_support
+        e_d = math.exp(x)
+        kappa = math.expm1(x) / x - 1.0 if x > 0.0 else 0.0
+        return 1.0 - e_s * (1.0 + kappa), e_s * e_d, e_s * (kappa + 1.0 - e_d)
 
 
 @dataclass(frozen=True)
@@ -106,6 +171,7 @@ class StepTimingProblem:
     travel_fraction: float = 1.0
     current_landing: NDArray[np.float64] | None = None
     current_time_left: float | None = None
+    next_step: NextStep | None = None
 
     def chords(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Lines T = a + k tau whose minimum interpolates T(tau) = ln(tau) / omega.
@@ -138,68 +204,167 @@ class StepTimingSolution:
     offset: NDArray[np.float64]  # b [m], (2,)
     time_left: float  # T = ln(tau) / omega [s]
     dcm_end: NDArray[np.float64]  # xi at touch-down = u + b [m], (2,)
+    next_landing: NDArray[np.float64] | None = None  # u2 [m], (2,), with a next step
+    next_offset: NDArray[np.float64] | None = None  # b2 [m], (2,), with a next step
+    next_single_support: float | None = None  # the next step's single support it assumed [s]
 
 
 def solve_step_timing(
     problem: StepTimingProblem, weights: StepTimingWeights = StepTimingWeights()
 ) -> StepTimingSolution | None:
-    """Solve the step-timing QP; None when it has no solution (the caller keeps its plan)."""
-    # imported here: qpsolvers takes most of a second to import, which only timing runs need
-    import qpsolvers
+    """Solve the step-timing QP; None when it has no solution (the caller keeps its plan).
 
+    With a next step, one QP per single-support length it may take (``single_supports``); the
+    answer is the one of least cost, that length's timing cost included."""
     pr = problem
-    w = pr.omega
     if not (0.0 < pr.time_left_min <= pr.time_left_max):
         raise ValueError("need 0 < time_left_min <= time_left_max")
-    tau_nom = math.exp(w * pr.time_left_nominal)
-    tau_lo, tau_hi = math.exp(w * pr.time_left_min), math.exp(w * pr.time_left_max)
-    p = np.asarray(pr.zmp, dtype=float)
-    rel = np.asarray(pr.dcm, dtype=float) - p  # xi - p
-    b_nom = np.asarray(pr.offset_nominal, dtype=float)
-    # x = (u_x, u_y, tau, s_x, s_y, delta_x, delta_y), b = b_nom + delta + s
-    nominal = np.array([*pr.landing_nominal, tau_nom, 0.0, 0.0, 0.0, 0.0])
-    w_s, w_d = weights.offset, weights.offset * _FREE_WEIGHT
-    diag = np.array(
-        [weights.landing, weights.landing, weights.timing / tau_nom**2, w_s, w_s, w_d, w_d]
-    )
-    cost_p = np.diag(diag)
-    cost_q = -diag * nominal
-    # u + delta + s - (xi - p) tau = p - b_nom
-    eq_a = np.array(
-        [[1.0, 0.0, -rel[0], 1.0, 0.0, 1.0, 0.0], [0.0, 1.0, -rel[1], 0.0, 1.0, 0.0, 1.0]]
-    )
-    eq_b = p - b_nom
-    big = 1e9  # s is free: a bound no answer comes near
-    m = pr.margin
-    lower = np.array([*pr.landing_lower, tau_lo, -big, -big, -m, -m])
-    upper = np.array([*pr.landing_upper, tau_hi, big, big, m, m])
-    g, h = None, None
-    if math.isfinite(pr.max_speed):
-        # mean speed along d: |d . (u - f)| <= v h T_chord(tau), T_chord = min_j (a_j + k_j tau)
+    qp = _Qp(pr, weights)
+    if pr.next_step is None:
+        answer = qp.solve(None)
+        return None if answer is None else answer[0]
+    best: tuple[StepTimingSolution, float] | None = None
+    nominal = pr.next_step.single_support
+    for single_support in pr.next_step.single_supports():
+        answer = qp.solve(single_support)
+        if answer is None:
+            continue
+        tau_ratio = math.exp(pr.omega * (single_support - nominal))  # tau2 / tau2_nom
+        cost = answer[1] + weights.timing * (tau_ratio - 1.0) ** 2
+        if best is None or cost < best[1]:
+            best = (answer[0], cost)
+    return None if best is None else best[0]
+
+
+class _Qp:
+    """The QP's matrices: what every next-step length shares, built once; ``solve`` adds the
+    rest for one length and solves."""
+
+    def __init__(self, pr: StepTimingProblem, weights: StepTimingWeights) -> None:
+        self.pr = pr
+        w = pr.omega
+        self.tau_nom = tau_nom = math.exp(w * pr.time_left_nominal)
+        self.tau_lo, self.tau_hi = math.exp(w * pr.time_left_min), math.exp(w * pr.time_left_max)
+        self.p = p = np.asarray(pr.zmp, dtype=float)
+        self.rel = rel = np.asarray(pr.dcm, dtype=float) - p  # xi - p
+        self.b_nom = b_nom = np.asarray(pr.offset_nominal, dtype=float)
+        # x = (u_x, u_y, tau, s_x, s_y, delta_x, delta_y), b = b_nom + delta + s; with a next
+        # step also (d2_x, d2_y, s2_x, s2_y, delta2_x, delta2_y), b2 = b2_nom + delta2 + s2
+        nxt = pr.next_step
+        self.n = n = 7 if nxt is None else 13
+        self.nominal = np.zeros(n)
+        self.nominal[:3] = [*pr.landing_nominal, tau_nom]
+        w_s, w_d = weights.offset, weights.offset * _FREE_WEIGHT
+        diag = np.full(n, w_d)
+        diag[:3] = [weights.landing, weights.landing, weights.timing / tau_nom**2]
+        # b's cost is on the last step looked at: with a next step, this one's offset is free
+        diag[3:5] = w_s if nxt is None else w_d
+        # u + delta + s - (xi - p) tau = p - b_nom
+        self.eq_a = np.zeros((2 if nxt is None else 4, n))
+        self.eq_a[:2, :7] = [
+            [1.0, 0.0, -rel[0], 1.0, 0.0, 1.0, 0.0],
+            [0.0, 1.0, -rel[1], 0.0, 1.0, 0.0, 1.0],
+        ]
+        self.eq_b = [*(p - b_nom)]
+        big = 1e9  # s is free: a bound no answer comes near
+        m = pr.margin
+        lower = np.array([*pr.landing_lower, self.tau_lo, -big, -big, -m, -m])
+        upper = np.array([*pr.landing_upper, self.tau_hi, big, big, m, m])
+        if nxt is not None:
+            diag[7:9] = weights.landing
+            diag[9:11] = w_s
+            self.u_nom = u_nom = np.asarray(pr.landing_nominal, dtype=float)
+            self.u2_nom = u2_nom = np.asarray(nxt.landing_nominal, dtype=float)
+            # b2_nom: where the model takes the nominal step (u_nom, xi_td = u_nom + b_nom)
+            # with the next step at its nominal length
+            c_u, c_tau, c_p = nxt.dcm_map(w, nxt.single_support)
+            self.b2_nom = c_u * u_nom + c_tau * (u_nom + b_nom) + c_p * p - u2_nom
+            lower = np.concatenate([lower, nxt.lower, [-big, -big, -m, -m]])
+            upper = np.concatenate([upper, nxt.upper, [big, big, m, m]])
+        self.diag, self.lower, self.upper = diag, lower, upper
+        self.g, self.h = self._speed_rows()
+        self.next_speed: float | None = None
+        if self.g is not None and nxt is not None and nxt.swing_from is not None:
+            # the next swing: |d . (u2 - f2)| <= v h S with u2 = u2_nom + (u - u_nom) + d2, as
+            # 8 rows whose right side is this base plus next_speed S (solve adds it); the speed
+            # allowed is at least what its nominal step asks (as for this one)
+            f2 = np.asarray(nxt.swing_from, dtype=float)
+            need = float(np.max(np.abs(_DIRECTIONS @ (u2_nom - f2))))
+            speed = max(pr.max_speed, need / (pr.travel_fraction * nxt.single_support))
+            self.next_speed = speed * (1.0 + 1e-9) * pr.travel_fraction
+            rows = np.zeros((_SIGNED.shape[0], n))
+            rows[:, 0:2] = rows[:, 7:9] = _SIGNED
+            self.g = np.vstack([self.g, rows])
+            self.h = np.concatenate([self.h, -_SIGNED @ (u2_nom - u_nom - f2)])
+
+    def _speed_rows(self) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
+        """This swing's mean speed: |d . (u - f)| <= v h T_chord(tau), T_chord = min_j (a_j + k_j
+        tau), per chord j, direction d and sign: sign d.u - c k_j tau <= sign d.f + c a_j."""
+        pr = self.pr
+        if not math.isfinite(pr.max_speed):
+            return None, None
         speed = pr.max_speed
         f = np.asarray(pr.swing_foot, dtype=float)
         if pr.current_landing is not None and pr.current_time_left is not None:
-            tau_now = min(max(math.exp(w * pr.current_time_left), tau_lo), tau_hi)
+            tau_now = min(max(math.exp(pr.omega * pr.current_time_left), self.tau_lo), self.tau_hi)
             travel = pr.travel_fraction * pr.chord_time(tau_now)
             need = float(np.max(np.abs(_DIRECTIONS @ (np.asarray(pr.current_landing) - f))))
             if need > 0.0:
                 # what the current plan asks, a hair more so that rounding keeps it feasible
                 speed = max(speed, need / travel * (1.0 + 1e-9))
         c = speed * pr.travel_fraction
-        rows, rhs = [], []
-        for a, k in zip(*pr.chords(), strict=True):
-            for d in _DIRECTIONS:
-                for sign in (1.0, -1.0):
-                    # sign d.u - c k tau <= sign d.f + c a
-                    rows.append([sign * d[0], sign * d[1], -c * k, 0.0, 0.0, 0.0, 0.0])
-                    rhs.append(sign * float(d @ f) + c * a)
-        g, h = np.array(rows), np.array(rhs)
-    x = qpsolvers.solve_qp(
-        cost_p, cost_q, G=g, h=h, A=eq_a, b=eq_b, lb=lower, ub=upper, solver=QP_SOLVER
-    )
-    if x is None or not np.all(np.isfinite(x)):
-        return None
-    tau = float(min(max(x[2], tau_lo), tau_hi))
-    landing = x[:2].copy()
-    offset = b_nom + x[3:5] + x[5:7]
-    return StepTimingSolution(landing, tau, offset, math.log(tau) / w, landing + offset)
+        a, k = pr.chords()
+        d_f = np.repeat([float(d @ f) for d in _DIRECTIONS], 2) * np.tile(_SIGNS, 4)
+        g = np.zeros((a.size * _SIGNED.shape[0], self.n))
+        g[:, :2] = np.tile(_SIGNED, (a.size, 1))
+        g[:, 2] = np.repeat(-c * k, _SIGNED.shape[0])
+        return g, (d_f[None, :] + c * a[:, None]).ravel()
+
+    def solve(self, next_single_support: float | None) -> tuple[StepTimingSolution, float] | None:
+        """The QP with the next step (if any) held at ``next_single_support``: answer and cost."""
+        # imported here: qpsolvers takes most of a second to import, which only timing runs need
+        import qpsolvers
+
+        pr, nxt = self.pr, self.pr.next_step
+        eq_a, eq_b, g, h = self.eq_a, self.eq_b, self.g, self.h
+        if nxt is not None:
+            eq_a, eq_b = eq_a.copy(), list(eq_b)
+            p, u_nom, u2_nom = self.p, self.u_nom, self.u2_nom
+            # b2 = c_u u + c_tau (p + (xi - p) tau) + c_p p - u2_nom - (u - u_nom) - d2
+            #    = b2_nom + delta2 + s2
+            c_u, c_tau, c_p = nxt.dcm_map(pr.omega, next_single_support)
+            for i in range(2):
+                row = eq_a[2 + i]
+                row[i] = c_u - 1.0
+                row[2] = c_tau * self.rel[i]
+                row[7 + i] = row[9 + i] = row[11 + i] = -1.0
+                eq_b.append(self.b2_nom[i] + u2_nom[i] - u_nom[i] - (c_tau + c_p) * p[i])
+            if self.next_speed is not None:
+                # the next swing's rows (the last 8 of g): only their reach depends on S
+                h = h.copy()
+                h[-_SIGNED.shape[0] :] += self.next_speed * next_single_support
+        diag, nominal = self.diag, self.nominal
+        x = qpsolvers.solve_qp(
+            np.diag(diag), -diag * nominal, G=g, h=h, A=eq_a, b=np.array(eq_b),
+            lb=self.lower, ub=self.upper, solver=QP_SOLVER,
+        )  # fmt: skip
+        if x is None or not np.all(np.isfinite(x)):
+            return None
+        cost = float(diag @ (x - nominal) ** 2)
+        tau = float(min(max(x[2], self.tau_lo), self.tau_hi))
+        landing = x[:2].copy()
+        offset = self.b_nom + x[3:5] + x[5:7]
+        time_left = math.log(tau) / pr.omega
+        if nxt is None:
+            return StepTimingSolution(landing, tau, offset, time_left, landing + offset), cost
+        solution = StepTimingSolution(
+            landing,
+            tau,
+            offset,
+            time_left,
+            landing + offset,
+            next_landing=self.u2_nom + (landing - self.u_nom) + x[7:9],
+            next_offset=self.b2_nom + x[9:11] + x[11:13],
+            next_single_support=next_single_support,
+        )
+        return solution, cost
