@@ -59,6 +59,23 @@ def test_a_warm_started_map_equals_the_cold_map_cell_by_cell(warm_map, tmp_path)
     # (whether it saves simulations depends on how close neighbours are: benchmarks/ says)
 
 
+@pytest.mark.slow
+def test_every_ablation_that_adds_something_survives_what_the_one_before_it_does(warm_map):
+    """feed_forward < lqg <= lqg_step <= lqg_step_timing, cell by cell, less one resolution:
+    step adjustment and then timing never make a push worse (issue 13). The same held over a
+    lipm map of 8 directions x 4 phases at 25 N on 2026-12-17 (README)."""
+    order = ("feed_forward", "lqg", "lqg_step", "lqg_step_timing")
+    by = {(c["ablation"], c["push_time_s"], c["direction_deg"]): c for c in warm_map["cells"]}
+    cells = {(t, d) for _, t, d in by}
+    assert len(cells) == 2 and warm_map["failed"] == []
+    resolution = warm_map["settings"]["resolution_n"]
+    for t, d in cells:
+        assert by[("feed_forward", t, d)]["falls_without_push"]  # lipm: before any push
+        for before, after in zip(order[1:], order[2:], strict=False):
+            survived = by[(before, t, d)]["max_force_n"]
+            assert by[(after, t, d)]["max_force_n"] >= survived - resolution, (after, t, d)
+
+
 def test_the_neighbour_each_cell_starts_from_is_fixed_in_advance():
     source = push_map._warm_source
     # 8 directions fan out both ways from direction 0: 1 <- 0, 4 <- 3, 7 <- 0, 5 <- 6

@@ -40,11 +40,17 @@ linearly from p to u (duration D), then stays on u for the single support S:
     xi(D) = e^{omega D} xi_td - (e^{omega D} - 1) p - kappa (u - p),  kappa = (e^{omega D} - 1 - omega D) / (omega D)
     xi2   = u + e^{omega S} (xi(D) - u)
 
-which is affine in u and tau, so the problem stays a QP, with b2 = b2_nom + delta2 + s2 costing
-like b (w_b beyond the margin) and d2 like u - u_nom; b itself is then free, what matters is
-where it leaves the step after. b2_nom is what this model makes of the nominal step, so a walk
-without a disturbance is still the QP's answer. The next step's timing is held at its nominal:
-when it comes, its own QP chooses it.
+which is affine in u and tau, so the problem stays a QP. Sideways the offset cost moves from b to
+b2 = b2_nom + delta2 + s2 (w_b beyond the margin; b_y is then free: what matters is where it
+leaves the step after), and d2 costs like u - u_nom. In the sagittal plane the cost stays on b:
+nothing but the reach box stands between a forward or backward push and the step being taken, and
+a terminal cost on b2_x lets the QP choose quick short steps that its next-step model holds
+feasible but that no later step turns into a capture (measured: the full body then fell at
+2000 N forward, which the one-step cost survives at 2100 N). b2_nom is what this model makes of
+the nominal step, so a walk without a disturbance is still the QP's answer. The next step's
+single support is tried at its nominal and at NEXT_STEP_LENGTHS - 1 lengths from its shortest
+up, each QP adding the timing cost of that length; the cheapest answer is taken, and only this
+step's landing and timing are committed: when the next step comes, its own QP chooses it.
 
 Solved with qpsolvers' daqp backend (a dual active-set solver for small dense QPs).
 """
@@ -257,8 +263,11 @@ class _Qp:
         w_s, w_d = weights.offset, weights.offset * _FREE_WEIGHT
         diag = np.full(n, w_d)
         diag[:3] = [weights.landing, weights.landing, weights.timing / tau_nom**2]
-        # b's cost is on the last step looked at: with a next step, this one's offset is free
-        diag[3:5] = w_s if nxt is None else w_d
+        # b's cost: sagittal always on this step's offset; lateral on the next step's when
+        # there is one (module docstring), this one's then free
+        diag[3:5] = w_s
+        if nxt is not None:
+            diag[4] = w_d
         # u + delta + s - (xi - p) tau = p - b_nom
         self.eq_a = np.zeros((2 if nxt is None else 4, n))
         self.eq_a[:2, :7] = [
@@ -272,7 +281,7 @@ class _Qp:
         upper = np.array([*pr.landing_upper, self.tau_hi, big, big, m, m])
         if nxt is not None:
             diag[7:9] = weights.landing
-            diag[9:11] = w_s
+            diag[10] = w_s  # b2_y; b2_x is free
             self.u_nom = u_nom = np.asarray(pr.landing_nominal, dtype=float)
             self.u2_nom = u2_nom = np.asarray(nxt.landing_nominal, dtype=float)
             # b2_nom: where the model takes the nominal step (u_nom, xi_td = u_nom + b_nom)
