@@ -1,5 +1,7 @@
 """The full-body biped in MuJoCo, closed loop: the issue's acceptance figures, measured."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -27,9 +29,16 @@ TURN_HEADING_LIMIT = 2.0  # [deg] every landing's heading, and the base's at the
 MAX_HEADING_LAG_DEG = 5.0  # [deg] the base heading against the plan's, at every tick
 
 
+@functools.cache
+def _bundled(name: str):
+    """A bundled scenario's full-body run, once per worker process: the tests of this module
+    (one xdist group) that walk the same scenario as it is share the run (deterministic)."""
+    return run(load_scenario(name), "mujoco")
+
+
 @pytest.fixture(scope="module")
 def ten_steps():
-    return run(load_scenario("ten_steps"), "mujoco")
+    return _bundled("ten_steps")
 
 
 @pytest.mark.slow
@@ -81,7 +90,7 @@ def test_the_measured_zmp_stays_inside_the_feet_in_contact(ten_steps):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(bundled_scenarios()))
 def test_every_bundled_scenario_completes_on_the_full_body(name):
-    s = run(load_scenario(name), "mujoco").summary
+    s = _bundled(name).summary
     assert s["status"] == "ok", s["failure_reason"]
     assert s["steps_taken"] == s["steps_planned"]
     if name == "step_adjust_push_120":
@@ -152,7 +161,7 @@ def test_a_forty_step_walk_completes_on_the_full_body():
 @pytest.mark.parametrize("name", TURN_SCENARIOS)
 def test_the_turning_scenarios_walk_on_the_full_body_and_land_on_their_plan(name):
     """Every foot within 1 cm and 2 deg of its plan, the base within 2 deg at the end."""
-    r = run(load_scenario(name), "mujoco")
+    r = _bundled(name)
     s = r.summary
     assert s["status"] == "ok", s["failure_reason"]
     assert s["steps_taken"] == s["steps_planned"]

@@ -229,14 +229,23 @@ def solve_step_timing(
     if pr.next_step is None:
         answer = qp.solve(None)
         return None if answer is None else answer[0]
-    best: tuple[StepTimingSolution, float] | None = None
     nominal = pr.next_step.single_support
-    for single_support in pr.next_step.single_supports():
+
+    def timing_cost(single_support: float) -> float:
+        tau_ratio = math.exp(pr.omega * (single_support - nominal))  # tau2 / tau2_nom
+        return weights.timing * (tau_ratio - 1.0) ** 2
+
+    # cheapest timing first: once the best total is at most a length's timing cost alone, no
+    # later length can beat it (the QP's own cost is >= 0), and its QP need not be solved
+    best: tuple[StepTimingSolution, float] | None = None
+    for single_support in sorted(pr.next_step.single_supports(), key=timing_cost):
+        extra = timing_cost(single_support)
+        if best is not None and best[1] <= extra:
+            break
         answer = qp.solve(single_support)
         if answer is None:
             continue
-        tau_ratio = math.exp(pr.omega * (single_support - nominal))  # tau2 / tau2_nom
-        cost = answer[1] + weights.timing * (tau_ratio - 1.0) ** 2
+        cost = answer[1] + extra
         if best is None or cost < best[1]:
             best = (answer[0], cost)
     return None if best is None else best[0]
