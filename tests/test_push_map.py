@@ -64,9 +64,10 @@ def test_every_ablation_that_adds_something_survives_what_the_one_before_it_does
     """feed_forward < lqg <= lqg_step <= lqg_step_timing, cell by cell, less one resolution:
     step adjustment and then timing never make a push worse (issue 13). The same held over a
     lipm map of 8 directions x 4 phases at 25 N on 2026-12-17 (README)."""
-    order = ("feed_forward", "lqg", "lqg_step", "lqg_step_timing")
+    order = tuple(push_map.ABLATIONS)  # each adds to the one before
     by = {(c["ablation"], c["push_time_s"], c["direction_deg"]): c for c in warm_map["cells"]}
     cells = {(t, d) for _, t, d in by}
+    assert order == ("feed_forward", "lqg", "lqg_step", "lqg_step_timing")
     assert len(cells) == 2 and warm_map["failed"] == []
     resolution = warm_map["settings"]["resolution_n"]
     for t, d in cells:

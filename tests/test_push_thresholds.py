@@ -20,6 +20,7 @@ from walker.control.lipm import omega_for_height
 from walker.paths import DATA_DIR
 from walker.push import find_threshold, parse_direction, push_bound
 from walker.push.lattice import replay, speculate
+from walker.push.map import ABLATIONS
 
 pytestmark = pytest.mark.xdist_group("push_thresholds")  # its fixture once
 
@@ -35,11 +36,11 @@ ALL_RECORDS = [(b, r) for b, recs in RECORD["thresholds"].items() for r in recs]
 # the bracket test below (survive at the record, fall one resolution above); full-body searches
 # are run end to end by tests/test_threshold_cli.py (the CLI's default, forward) and
 # tests/test_push_search.py (forked against cold), and a search of each record here would cost
-# the suite minutes more. The same holds for the lipm step-timing records: their runs solve four
-# QPs a tick (two-step lookahead), and their searches would cost a minute; the bracket test
-# checks them where they stand.
+# the suite minutes more. The same holds for the lipm step-timing records: their runs solve up
+# to four QPs a tick (two-step lookahead), and their searches would cost a minute; the bracket
+# test checks them where they stand.
 RECOMPUTED = [(b, r) for b, r in ALL_RECORDS if b == "lipm" and r["ablation"] != "lqg_step_timing"]
-ORDER = ("feed_forward", "lqg", "lqg_step", "lqg_step_timing")  # each adds to the one before
+ORDER = tuple(ABLATIONS)  # each adds to the one before
 
 
 def _test_resolution(rec: dict) -> float:

@@ -88,6 +88,18 @@ def fade_out(error: float, start: float, end: float) -> float:
     return min(1.0, max(0.0, (end - error) / (end - start)))
 
 
+def _keep_lateral_side(
+    lower: NDArray[np.float64], upper: NDArray[np.float64], side: int, bound: float
+) -> None:
+    """Narrow the lateral (index 1) bounds, in place, to the ``side`` side of ``bound``: a foot
+    on the left (``side`` = LEFT) at least ``bound``, on the right at most. A box wholly on the
+    wrong side collapses onto ``bound``."""
+    if side == LEFT:
+        lower[1], upper[1] = max(lower[1], bound), max(upper[1], bound)
+    else:
+        lower[1], upper[1] = min(lower[1], bound), min(upper[1], bound)
+
+
 def reference_planner(scenario: Scenario) -> ReferencePlanner:
     """The reference planner of a scenario's walk: its gait, as the controller assumes the COM
     height (omega), at the control rate."""
@@ -313,11 +325,7 @@ class WalkingController:
         lower, upper = landing_nominal - reach, landing_nominal + reach
         # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
         side = int(self.footsteps.swing_side[phase - 1])
-        lowest = support[1] + side * sa.min_foot_separation
-        if side == LEFT:
-            lower[1], upper[1] = max(lower[1], lowest), max(upper[1], lowest)
-        else:
-            lower[1], upper[1] = min(lower[1], lowest), min(upper[1], lowest)
+        _keep_lateral_side(lower, upper, side, support[1] + side * sa.min_foot_separation)
         foot = self.plan.left_foot if side == LEFT else self.plan.right_foot
         foot_vel = self.plan.left_foot_velocity if side == LEFT else self.plan.right_foot_velocity
         t_min = max(sa.min_swing_time - elapsed, dt)
@@ -381,13 +389,10 @@ class WalkingController:
         next_nominal = nominal[phase] + self._shift
         reach = np.asarray(sa.max_offset, dtype=float)
         lower, upper = -reach.copy(), reach.copy()
-        # the next swing is the other foot (-side): d2_y keeps it min_foot_separation off this one
+        # the next swing is the other foot (-side): d2_y keeps it min_foot_separation off this
+        # one, u2_y - u_y = gap + d2_y on the -side side of -side * separation
         gap = float(next_nominal[1] - landing_nominal[1])  # nominal u2_y - u_y
-        lowest = -side * sa.min_foot_separation - gap  # d2_y on the clear side of this
-        if side == LEFT:  # the next foot is the right one: u2_y - u_y <= -separation
-            lower[1], upper[1] = min(lower[1], lowest), min(upper[1], lowest)
-        else:
-            lower[1], upper[1] = max(lower[1], lowest), max(upper[1], lowest)
+        _keep_lateral_side(lower, upper, -side, -side * sa.min_foot_separation - gap)
         return NextStep(
             next_nominal,
             lower,
