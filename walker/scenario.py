@@ -197,7 +197,20 @@ class StepAdjustment:
     margin: float = _f(0.025, 0.0, 1.0, doc="compliance margin [m]")
     slope: float = _f(1.2, 0.0, 10.0, doc="offset per metre of DCM error beyond the margin")
     max_offset: tuple[float, float] = _f(
-        (0.1, 0.1), 0.0, 1.0, length=2, doc="reach limit x, y [m]: a 0.2 m step grows to 0.3 m"
+        (0.1, 0.1),
+        0.0,
+        1.0,
+        length=2,
+        doc="reach limit x, y [m] about the planned landing: a 0.2 m step grows to 0.3 m "
+        "(with timing, reach bounds the landing instead)",
+    )
+    reach: tuple[float, float, float] = _f(
+        (0.3, 0.4, 0.3),
+        0.0,
+        1.0,
+        length=3,
+        doc="timing: where a landing may go about the stance foot's centre, in its frame: at "
+        "most back, forward, out [m] (and min_foot_separation in; the nominal step always may)",
     )
     lock_time: float = _f(0.1, 0.0, 5.0, doc="no changes this close to touch-down [s]")
     min_foot_separation: float = _f(0.09, 0.0, 1.0, doc="min lateral gap of foot centres [m]")

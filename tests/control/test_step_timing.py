@@ -224,7 +224,9 @@ def test_with_timing_on_and_no_push_the_walk_is_the_nominal_one_to_the_bit():
 def test_a_forward_push_shortens_the_step_the_plan_follows_and_the_robot_survives():
     step_only = _run([*TIMING[:1], *_pushed(PUSH_N)])
     assert step_only.fell  # step adjustment alone cannot catch it
-    r = _run([*TIMING, *_pushed(PUSH_N)])
+    # the leg reaches 0.3 m ahead of the stance foot, as far as step adjustment's box: more than
+    # a longer step, the push needs a quicker one
+    r = _run([*TIMING, *_pushed(PUSH_N), "step_adjustment.reach=[0.3, 0.3, 0.3]"])
     assert r.status == "ok"
     landed = r.log["landing_times"]
     assert landed.size == 10 and landed[1] < 3.0 - 0.1  # step 2 touched down well before 3 s
@@ -384,3 +386,91 @@ def test_the_next_swing_keeps_to_the_speed_bound_over_the_single_support_it_assu
     assert travel(a) > allowed * a.next_single_support + 0.05  # it would bind
     assert travel(b) <= allowed * b.next_single_support + SOLVER_TOL
     _assert_dynamics(bound, b)
+
+
+def _turned(problem: StepTimingProblem, yaw: float) -> StepTimingProblem:
+    """The same problem with every point turned by ``yaw`` about the origin, and its reach
+    boxes (given about ``reach_origin``, and the next step's) turned with it."""
+    r = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    points = (
+        "dcm", "zmp", "landing_nominal", "offset_nominal", "swing_foot", "current_landing",
+        "reach_origin",
+    )  # fmt: skip
+    turned = {k: r @ getattr(problem, k) for k in points if getattr(problem, k) is not None}
+    nxt = problem.next_step
+    if nxt is not None:
+        swing_from = None if nxt.swing_from is None else r @ nxt.swing_from
+        turned["next_step"] = replace(
+            nxt, landing_nominal=r @ nxt.landing_nominal, swing_from=swing_from, yaw=nxt.yaw + yaw
+        )
+    return replace(problem, reach_yaw=problem.reach_yaw + yaw, **turned)
+
+
+@pytest.mark.parametrize(
+    ("yaw_deg", "max_speed"), [(90.0, 1.0), (30.0, math.inf), (-135.0, 1.0)]
+)  # the speed bound's octagon is the same turned by a multiple of 45 degrees
+def test_reach_boxes_in_the_feet_frames_turn_the_answer_with_the_walk(yaw_deg, max_speed):
+    """The stance-side push of above, with both reach boxes binding (the right foot held at the
+    separation, the next step out against its box): turned as a whole, the walk's answer is the
+    unturned one turned, and the touch-down time is the same."""
+    separation = 0.09
+    reach = np.array([[-0.1, -0.3], [0.4, -separation]])  # about the stance foot: x, y; lo, hi
+    flat = _two_step(
+        0.03,
+        landing_lower=reach[0],
+        landing_upper=reach[1],
+        reach_origin=STANCE,
+        time_left_min=0.2,
+        margin=0.01,
+        max_speed=max_speed,
+        next_step=_next(shortest=0.2, swing_from=STANCE, upper=np.array([0.1, 0.04])),
+    )
+    sol = solve_step_timing(flat, WEIGHTS)
+    assert sol.landing[1] - STANCE[1] == pytest.approx(-separation, abs=SOLVER_TOL)  # binds
+    moved = sol.landing - LANDING
+    assert sol.next_landing[1] - NEXT_LANDING[1] - moved[1] == pytest.approx(0.04, abs=1e-6)
+    yaw = math.radians(yaw_deg)
+    r = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    turned = solve_step_timing(_turned(flat, yaw), WEIGHTS)
+    np.testing.assert_allclose(turned.landing, r @ sol.landing, atol=1e-6)
+    np.testing.assert_allclose(turned.next_landing, r @ sol.next_landing, atol=1e-6)
+    assert turned.time_left == pytest.approx(sol.time_left, abs=1e-6)
+    assert turned.next_single_support == sol.next_single_support
+
+
+def _in_reach(final, side, reach, separation, nominal):
+    """Each landing about the foot it stands beside (the other foot's last landing), in that
+    foot's frame (these walks do not turn): within ``reach`` = (back, forward, out) and at least
+    ``separation`` to its own side, or where the nominal plan put it relative to that foot."""
+    back, forward, out = reach
+    feet = {1: np.array([0.0, 0.05]), -1: np.array([0.0, -0.05])}  # ten_steps' initial stance
+    nominal_feet = dict(feet)
+    for k, s in enumerate(side):
+        s = int(s)
+        rel = final[k] - feet[-s]
+        nominal_rel = nominal[k] - nominal_feet[-s]
+        lo = np.minimum([-back, separation], [nominal_rel[0], s * nominal_rel[1]])
+        hi = np.maximum([forward, out], [nominal_rel[0], s * nominal_rel[1]])
+        assert np.all(np.array([rel[0], s * rel[1]]) >= lo - 1e-9), (k, rel)
+        assert np.all(np.array([rel[0], s * rel[1]]) <= hi + 1e-9), (k, rel)
+        feet[s], nominal_feet[s] = final[k], nominal[k]
+
+
+def test_pushed_early_toward_the_stance_side_the_walk_side_steps_within_the_legs_reach():
+    """lipm, 600 N to the left 0.125 s into step 2 (standing on the left foot; 135 % of the
+    fixed-footstep bound). The right foot cannot cross, so the left foot's next step must catch
+    the DCM: it lands further out than step adjustment's box about its planned landing allows
+    (``max_offset`` 0.1 m), within the reach about the right foot. With the reach narrowed to
+    about that box (0.3 m ahead of the stance foot, 0.2 m out) the robot falls."""
+    push = ["pushes.0.force=[0.0, 600.0, 0.0]", "pushes.0.time=2.125"]
+    r = _run([*TIMING, *push])
+    assert r.status == "ok"
+    final, planned = r.log["footsteps_final"], r.log["footsteps_planned"]
+    assert np.max(np.abs(final[:, 1] - planned[:, 1])) > 0.1 + 0.05  # beyond the old box
+    import walker
+
+    scenario = walker.load_scenario("ten_steps", [*TIMING, *push])
+    sa = scenario.step_adjustment
+    sides = scenario.footstep_plan().swing_side
+    _in_reach(final, sides, sa.reach, sa.min_foot_separation, planned)
+    assert _run([*TIMING, *push, "step_adjustment.reach=[0.0, 0.3, 0.2]"]).fell

@@ -88,18 +88,6 @@ def fade_out(error: float, start: float, end: float) -> float:
     return min(1.0, max(0.0, (end - error) / (end - start)))
 
 
-def _keep_lateral_side(
-    lower: NDArray[np.float64], upper: NDArray[np.float64], side: int, bound: float
-) -> None:
-    """Narrow the lateral (index 1) bounds, in place, to the ``side`` side of ``bound``: a foot
-    on the left (``side`` = LEFT) at least ``bound``, on the right at most. A box wholly on the
-    wrong side collapses onto ``bound``."""
-    if side == LEFT:
-        lower[1], upper[1] = max(lower[1], bound), max(upper[1], bound)
-    else:
-        lower[1], upper[1] = min(lower[1], bound), min(upper[1], bound)
-
-
 def reference_planner(scenario: Scenario) -> ReferencePlanner:
     """The reference planner of a scenario's walk: its gait, as the controller assumes the COM
     height (omega), at the control rate."""
@@ -321,11 +309,9 @@ class WalkingController:
                 -self.omega * time_left_nominal
             )  # the nominal DCM now: single support, ZMP on the stance foot
             zmp = support + np.clip(dcm_est - reference, -self._ankle_reach, self._ankle_reach)
-        reach = np.asarray(sa.max_offset)
-        lower, upper = landing_nominal - reach, landing_nominal + reach
-        # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
         side = int(self.footsteps.swing_side[phase - 1])
-        _keep_lateral_side(lower, upper, side, support[1] + side * sa.min_foot_separation)
+        stance_yaw = self.footsteps.yaw_at_phase_start(phase, -side)
+        lower, upper = self._reach_box(side, landing_nominal - support, stance_yaw)
         foot = self.plan.left_foot if side == LEFT else self.plan.right_foot
         foot_vel = self.plan.left_foot_velocity if side == LEFT else self.plan.right_foot_velocity
         t_min = max(sa.min_swing_time - elapsed, dt)
@@ -348,6 +334,8 @@ class WalkingController:
             current_landing=self.footsteps.landings[phase - 1],
             current_time_left=time_left,
             next_step=self._next_step(phase, side, landing_nominal),
+            reach_origin=support,
+            reach_yaw=stance_yaw,
         )
         weights = StepTimingWeights(sa.weight_landing, sa.weight_timing, sa.weight_offset)
         solution = solve_step_timing(problem, weights)
@@ -379,29 +367,43 @@ class WalkingController:
         self, phase: int, side: int, landing_nominal: NDArray[np.float64]
     ) -> NextStep | None:
         """The step after ``phase``'s for the timing QP's two-step lookahead, or None (one step
-        looked at, or none follows). Its reach box is the one this step has, moved with this
-        step's landing, and narrowed so that the next swing foot does not cross the foot that
-        lands now (``min_foot_separation``)."""
+        looked at, or none follows). Its reach box is ``reach`` about the foot that lands now
+        (the next swing is the other foot, -side), in that foot's frame."""
         sa, g = self.scenario.step_adjustment, self.scenario.gait
         if sa.lookahead_steps < 2 or phase >= g.steps:
             return None
-        nominal = self.nominal_footsteps.landings
-        next_nominal = nominal[phase] + self._shift
-        reach = np.asarray(sa.max_offset, dtype=float)
-        lower, upper = -reach.copy(), reach.copy()
-        # the next swing is the other foot (-side): d2_y keeps it min_foot_separation off this
-        # one, u2_y - u_y = gap + d2_y on the -side side of -side * separation
-        gap = float(next_nominal[1] - landing_nominal[1])  # nominal u2_y - u_y
-        _keep_lateral_side(lower, upper, -side, -side * sa.min_foot_separation - gap)
+        next_nominal = self.nominal_footsteps.landings[phase] + self._shift
+        yaw = float(self.footsteps.landing_yaws[phase - 1])
+        # u2 - u = gap + d2 with gap = u2_nom - u_nom: the box on u2 - u, moved by the gap
+        gap = next_nominal - landing_nominal
+        lower, upper = self._reach_box(-side, gap, yaw)
+        gap_in_frame = gap if yaw == 0.0 else rotation_2d(yaw).T @ gap
         return NextStep(
             next_nominal,
-            lower,
-            upper,
+            lower - gap_in_frame,
+            upper - gap_in_frame,
             g.double_support_duration,
             g.single_support_duration,
             sa.min_swing_time,
             self.footsteps.support(phase),
+            yaw,
         )
+
+    def _reach_box(
+        self, side: int, nominal: NDArray[np.float64], yaw: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Where the ``side`` foot may land about the stance foot, in the stance foot's frame
+        (heading ``yaw``): ``reach`` = (back, forward, out) from its centre, and at least
+        ``min_foot_separation`` to the swing foot's own side (it never crosses the stance leg).
+        The box is grown to hold ``nominal`` (the nominal landing less the stance foot, world
+        frame), so the planned step is always an answer. Returns (lower, upper) [m], (2,) each."""
+        sa = self.scenario.step_adjustment
+        back, forward, out = sa.reach
+        sep = sa.min_foot_separation
+        lower = np.array([-back, sep if side == LEFT else -out])
+        upper = np.array([forward, out if side == LEFT else -sep])
+        rel = nominal if yaw == 0.0 else rotation_2d(yaw).T @ nominal
+        return np.minimum(lower, rel), np.maximum(upper, rel)
 
     def _next_com_command(
         self, est: NDArray[np.float64], cmp_desired: NDArray[np.float64], row: int

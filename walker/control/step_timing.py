@@ -8,7 +8,8 @@ chosen by a QP in u, tau and b = b_nom + delta + s:
 
     minimise  w_u |u - u_nom|^2 + w_tau ((tau - tau_nom) / tau_nom)^2 + w_b |s|^2 (+ eps |delta|^2)
     s.t.      u + b - (xi - p) tau = p                          (the DCM dynamics, both planes)
-              u_lower <= u <= u_upper                           (the leg's reach)
+              u_lower <= R^T (u - o) <= u_upper                 (the leg's reach, a box in the
+                                                                 stance foot's frame o, R)
               exp(omega T_min) <= tau <= exp(omega T_max)       (swing time limits)
               |delta| <= margin                                 (the compliance margin)
               |d . (u - f)| <= v_eff h T_chord(tau), d in 4 directions   (swing-foot speed)
@@ -63,6 +64,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.planning.footsteps import rotation_2d
+
 __all__ = [
     "CHORD_SPACING",
     "StepTimingWeights",
@@ -84,6 +87,7 @@ _DIRECTIONS = np.array(
     [[1.0, 0.0], [0.0, 1.0], [math.sqrt(0.5), math.sqrt(0.5)], [math.sqrt(0.5), -math.sqrt(0.5)]]
 )
 _SIGNS = np.array([1.0, -1.0])
+_BIG = 1e9  # a bound no answer comes near (a free variable)
 _SIGNED = (_DIRECTIONS[:, None, :] * _SIGNS[None, :, None]).reshape(-1, 2)  # (8, 2): +-d
 
 
@@ -102,8 +106,9 @@ class NextStep:
 
     Attributes:
         landing_nominal: u2_nom [m], (2,): where it lands if this step lands at u_nom.
-        lower, upper: bounds on d2 = u2 - u2_nom - (u - u_nom) [m], (2,) each: the next step's
-            reach box, already narrowed so that it keeps clear of the foot that lands now.
+        lower, upper: bounds on R(yaw)^T d2, d2 = u2 - u2_nom - (u - u_nom) [m], (2,) each: the
+            next step's reach box about the foot that lands now (whose heading is ``yaw``),
+            moved by the nominal u2_nom - u_nom.
         double_support, single_support: its nominal phase lengths [s] (the ZMP from p to u,
             then on u).
         shortest: the shortest single support it can make [s] (``min_swing_time``), tried as
@@ -120,6 +125,7 @@ class NextStep:
     single_support: float
     shortest: float | None = None
     swing_from: NDArray[np.float64] | None = None
+    yaw: float = 0.0  # [rad]: the frame of lower, upper
 
     def single_supports(self) -> list[float]:
         """The next step's single-support lengths the QP is solved for [s]: its nominal, and
@@ -141,7 +147,7 @@ class NextStep:
 
 @dataclass(frozen=True)
 class StepTimingProblem:
-    """One tick's step-timing QP, world frame (feet never rotate).
+    """One tick's step-timing QP, world frame; the reach boxes in their feet's frames.
 
     Attributes:
         omega: LIPM natural frequency [1/s].
@@ -152,7 +158,9 @@ class StepTimingProblem:
         margin: how far the offset may differ from b_nom at no cost, per plane [m].
         time_left_nominal: T_nom: the nominal time left to touch-down [s] (may be <= 0 in a
             step that has already been stretched).
-        landing_lower, landing_upper: the reach box of u [m], (2,) each.
+        landing_lower, landing_upper: the reach box of u [m], (2,) each, in the frame at
+            ``reach_origin`` (default: the world's origin) turned by ``reach_yaw`` [rad]:
+            bounds on R(reach_yaw)^T (u - reach_origin).
         time_left_min, time_left_max: the bounds on T [s], 0 < min <= max.
         swing_foot: where the swing foot is now (horizontally) [m], (2,).
         max_speed: the largest mean horizontal speed of the swing foot [m/s] (inf: no limit).
@@ -178,6 +186,8 @@ class StepTimingProblem:
     current_landing: NDArray[np.float64] | None = None
     current_time_left: float | None = None
     next_step: NextStep | None = None
+    reach_origin: NDArray[np.float64] | None = None
+    reach_yaw: float = 0.0
 
     def chords(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Lines T = a + k tau whose minimum interpolates T(tau) = ln(tau) / omega.
@@ -251,6 +261,34 @@ def solve_step_timing(
     return None if best is None else best[0]
 
 
+def _turned(rotation: NDArray[np.float64] | None, v: NDArray[np.float64]) -> NDArray[np.float64]:
+    return v if rotation is None else rotation @ v
+
+
+def _reach_box(
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    origin: NDArray[np.float64],
+    yaw: float,
+    n: int,
+    col: int,
+) -> tuple[
+    NDArray[np.float64], NDArray[np.float64], list[NDArray[np.float64]], list[NDArray[np.float64]]
+]:
+    """lower <= R(yaw)^T (x - origin) <= upper for the pair x = qp[col:col + 2]: as bounds on x
+    when the box is not turned, else as 4 rows G x <= h (and free bounds). Returns (lb, ub,
+    [G], [h]) with the lists empty when bounds do."""
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    if yaw == 0.0:
+        return origin + lower, origin + upper, [], []
+    r_t = rotation_2d(yaw).T
+    g = np.zeros((4, n))
+    g[:2, col : col + 2], g[2:, col : col + 2] = r_t, -r_t
+    at_origin = r_t @ origin
+    h = np.concatenate([upper + at_origin, -(lower + at_origin)])
+    return np.full(2, -_BIG), np.full(2, _BIG), [g], [h]
+
+
 class _Qp:
     """The QP's matrices: what every next-step length shares, built once; ``solve`` adds the
     rest for one length and solves."""
@@ -279,15 +317,21 @@ class _Qp:
             diag[4] = w_d
         # u + delta + s - (xi - p) tau = p - b_nom
         self.eq_a = np.zeros((2 if nxt is None else 4, n))
-        self.eq_a[:2, :7] = [
-            [1.0, 0.0, -rel[0], 1.0, 0.0, 1.0, 0.0],
-            [0.0, 1.0, -rel[1], 0.0, 1.0, 0.0, 1.0],
-        ]
+        # s and delta are in the walk's frame (the stance foot's, reach_yaw): b = b_nom + R (delta
+        # + s), so the sagittal and lateral costs and margins are the walk's, however it turns
+        self.turn = turn = None if pr.reach_yaw == 0.0 else rotation_2d(pr.reach_yaw)
+        self.eq_a[:2, :3] = [[1.0, 0.0, -rel[0]], [0.0, 1.0, -rel[1]]]
+        self.eq_a[:2, 3:5] = self.eq_a[:2, 5:7] = np.eye(2) if turn is None else turn
+        # b2's s2 and delta2: in the frame of the foot that lands now
+        self.turn2 = None if nxt is None or nxt.yaw == 0.0 else rotation_2d(nxt.yaw)
         self.eq_b = [*(p - b_nom)]
-        big = 1e9  # s is free: a bound no answer comes near
         m = pr.margin
-        lower = np.array([*pr.landing_lower, self.tau_lo, -big, -big, -m, -m])
-        upper = np.array([*pr.landing_upper, self.tau_hi, big, big, m, m])
+        origin = np.zeros(2) if pr.reach_origin is None else np.asarray(pr.reach_origin, float)
+        u_lo, u_hi, reach_g, reach_h = _reach_box(
+            pr.landing_lower, pr.landing_upper, origin, pr.reach_yaw, n, 0
+        )
+        lower = np.array([*u_lo, self.tau_lo, -_BIG, -_BIG, -m, -m])
+        upper = np.array([*u_hi, self.tau_hi, _BIG, _BIG, m, m])
         if nxt is not None:
             diag[7:9] = weights.landing
             diag[10] = w_s  # b2_y; b2_x is free
@@ -297,10 +341,15 @@ class _Qp:
             # with the next step at its nominal length
             c_u, c_tau, c_p = nxt.dcm_map(w, nxt.single_support)
             self.b2_nom = c_u * u_nom + c_tau * (u_nom + b_nom) + c_p * p - u2_nom
-            lower = np.concatenate([lower, nxt.lower, [-big, -big, -m, -m]])
-            upper = np.concatenate([upper, nxt.upper, [big, big, m, m]])
+            d2_lo, d2_hi, g2, h2 = _reach_box(nxt.lower, nxt.upper, np.zeros(2), nxt.yaw, n, 7)
+            lower = np.concatenate([lower, d2_lo, [-_BIG, -_BIG, -m, -m]])
+            upper = np.concatenate([upper, d2_hi, [_BIG, _BIG, m, m]])
+            reach_g, reach_h = reach_g + g2, reach_h + h2
         self.diag, self.lower, self.upper = diag, lower, upper
         self.g, self.h = self._speed_rows()
+        if reach_g:  # turned reach boxes, before the next swing's speed rows (solve's last 8)
+            self.g = np.vstack([g for g in (self.g, *reach_g) if g is not None])
+            self.h = np.concatenate([h for h in (self.h, *reach_h) if h is not None])
         self.next_speed: float | None = None
         if self.g is not None and nxt is not None and nxt.swing_from is not None:
             # the next swing: |d . (u2 - f2)| <= v h S with u2 = u2_nom + (u - u_nom) + d2, as
@@ -351,11 +400,13 @@ class _Qp:
             # b2 = c_u u + c_tau (p + (xi - p) tau) + c_p p - u2_nom - (u - u_nom) - d2
             #    = b2_nom + delta2 + s2
             c_u, c_tau, c_p = nxt.dcm_map(pr.omega, next_single_support)
+            turn2 = np.eye(2) if self.turn2 is None else self.turn2
             for i in range(2):
                 row = eq_a[2 + i]
                 row[i] = c_u - 1.0
                 row[2] = c_tau * self.rel[i]
-                row[7 + i] = row[9 + i] = row[11 + i] = -1.0
+                row[7 + i] = -1.0
+                row[9:11] = row[11:13] = -turn2[i]
                 eq_b.append(self.b2_nom[i] + u2_nom[i] - u_nom[i] - (c_tau + c_p) * p[i])
             if self.next_speed is not None:
                 # the next swing's rows (the last 8 of g): only their reach depends on S
@@ -371,7 +422,7 @@ class _Qp:
         cost = float(diag @ (x - nominal) ** 2)
         tau = float(min(max(x[2], self.tau_lo), self.tau_hi))
         landing = x[:2].copy()
-        offset = self.b_nom + x[3:5] + x[5:7]
+        offset = self.b_nom + _turned(self.turn, x[3:5] + x[5:7])
         time_left = math.log(tau) / pr.omega
         if nxt is None:
             return StepTimingSolution(landing, tau, offset, time_left, landing + offset), cost
@@ -382,7 +433,7 @@ class _Qp:
             time_left,
             landing + offset,
             next_landing=self.u2_nom + (landing - self.u_nom) + x[7:9],
-            next_offset=self.b2_nom + x[9:11] + x[11:13],
+            next_offset=self.b2_nom + _turned(self.turn2, x[9:11] + x[11:13]),
             next_single_support=next_single_support,
         )
         return solution, cost
