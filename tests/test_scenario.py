@@ -192,6 +192,24 @@ def test_step_timing_needs_step_adjustment_and_swing_bounds_around_single_suppor
     assert load_scenario("ten_steps", ["step_adjustment.min_swing_time=1.1"])
 
 
+def test_the_timing_reach_box_must_be_within_the_legs_reach_and_wider_than_the_feet_apart():
+    on = ["step_adjustment.enabled=true", "step_adjustment.timing=true"]
+    leg = leg_geometry(ROBOT_MODEL_PATH, "left")
+    assert leg is not None
+    back, forward, out = load_scenario("ten_steps", on).step_adjustment.reach
+    # the default's far corner (0.4 m ahead, 0.3 m out): the hip at home height midway
+    far = math.hypot(0.2, 0.15 - leg.hip_lateral, BIPED_HIP_HEIGHT - BIPED_ANKLE_HEIGHT)
+    assert leg.extension(forward, out) == pytest.approx(far, abs=EXACT) and far < leg.reach
+    beyond = "step_adjustment.reach=[0.3, 0.6, 0.3]"  # 0.916 m from the hip
+    with pytest.raises(
+        ScenarioError, match=r"field 'step_adjustment.reach'.*0\.916 m from the hip"
+    ):
+        load_scenario("ten_steps", [*on, beyond])
+    with pytest.raises(ScenarioError, match="field 'step_adjustment.reach'.*min_foot_separation"):
+        load_scenario("ten_steps", [*on, "step_adjustment.reach=[0.3, 0.4, 0.05]"])
+    assert load_scenario("ten_steps", [beyond])  # only timing uses it
+
+
 # -- turning gaits and footstep lists ---------------------------------------------------------
 TURN_SCENARIOS = ("turn_in_place_90", "circle", "footstep_list")
 

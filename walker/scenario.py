@@ -552,6 +552,33 @@ def _leg_facts(leg: LegGeometry, side: str, model_path: Path) -> str:
     )
 
 
+def _check_adjustment_reach(sa: StepAdjustment, model_path: Path, where: str) -> None:
+    """Refuse a timing reach box the legs cannot reach at its far corners (a landing as far
+    ahead or behind and as far out as it allows), or narrower than the feet's separation."""
+    back, forward, out = sa.reach
+    if out < sa.min_foot_separation:
+        raise ScenarioError(
+            where,
+            "step_adjustment.reach",
+            f"its out-reach ({out:g} m, the third entry) must be at least "
+            f"step_adjustment.min_foot_separation ({sa.min_foot_separation:g} m)",
+        )
+    for side in ("left", "right"):
+        leg = leg_geometry(model_path, side)
+        if leg is None:
+            continue
+        far = max(leg.extension(forward, out), leg.extension(back, out))
+        if far > leg.reach + GEOMETRY_TOLERANCE:
+            raise ScenarioError(
+                where,
+                "step_adjustment.reach",
+                f"[{back:g}, {forward:g}, {out:g}] m reaches beyond the leg: a landing "
+                f"{max(forward, back):g} m ahead or behind and {out:g} m out of the stance foot "
+                f"puts the ankle {far:.3f} m from the hip, {_leg_facts(leg, side, model_path)}; "
+                f"allowed: a reach whose far corners the leg reaches",
+            )
+
+
 def _check_reach(g: Gait, model_path: Path, where: str) -> None:
     """Refuse a gait whose double-support stance the legs of the model cannot reach."""
     for side in ("left", "right"):
@@ -908,6 +935,7 @@ def _check(s: Scenario, where: str) -> None:
                 f"must be at least the single support duration (gait.step_duration - "
                 f"gait.double_support_duration = {ssd:g} s), got {sa.max_swing_time:g}",
             )
+        _check_adjustment_reach(sa, ROBOT_MODEL_PATH, where)
     if s.footsteps:
         if g.steps != len(s.footsteps):  # a Scenario built in code, not from TOML
             raise ScenarioError(

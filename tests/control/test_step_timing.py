@@ -202,19 +202,20 @@ PUSH_N = 1300.0  # forward at t = 2.5 s: above the step-adjustment record (1032 
 MAX_FOOT_STEP = 0.02  # [m] the swing foot reference moves less than this in one 5 ms tick
 
 
-def _run(sets):
+def _run(sets, scenario="ten_steps"):
     import walker
 
-    return walker.run(walker.load_scenario("ten_steps", sets), backend="lipm")
+    return walker.run(walker.load_scenario(scenario, sets), backend="lipm")
 
 
 def _pushed(force_n):
     return [f"pushes.0.force=[{force_n!r}, 0.0, 0.0]", "pushes.0.time=2.5"]
 
 
-def test_with_timing_on_and_no_push_the_walk_is_the_nominal_one_to_the_bit():
-    off = _run(TIMING[:1])
-    on = _run(TIMING)
+@pytest.mark.parametrize("scenario", ["ten_steps", "circle"])  # circle: the feet turn
+def test_with_timing_on_and_no_push_the_walk_is_the_nominal_one_to_the_bit(scenario):
+    off = _run(TIMING[:1], scenario)
+    on = _run(TIMING, scenario)
     assert on.log["retimings"].shape == (0, 3) and on.summary["step_adjustments"]["count"] == 0
     assert set(on.log) - set(off.log) == {"retimings"}
     for key, value in off.log.items():
