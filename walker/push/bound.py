@@ -65,8 +65,10 @@ def _ray_to_edge(polygon: SupportPolygon, origin: NDArray, u: NDArray) -> float:
 
 def _box_reach(half: NDArray, u: NDArray) -> float:
     """Distance from the centre of an axis-aligned box of half-sides ``half`` to its edge along u."""
-    with np.errstate(divide="ignore"):
-        return float(np.min(np.where(np.abs(u) > 1e-12, half / np.abs(u), np.inf)))
+    along = np.abs(u)
+    return min(
+        (float(h / a) for h, a in zip(half, along, strict=True) if a > 1e-12), default=math.inf
+    )
 
 
 def push_bound(scenario: Scenario, direction_deg: float, time: float, duration: float) -> PushBound:
