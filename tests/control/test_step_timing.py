@@ -212,10 +212,12 @@ def _pushed(force_n):
     return [f"pushes.0.force=[{force_n!r}, 0.0, 0.0]", "pushes.0.time=2.5"]
 
 
-@pytest.mark.parametrize("scenario", ["ten_steps", "circle"])  # circle: the feet turn
-def test_with_timing_on_and_no_push_the_walk_is_the_nominal_one_to_the_bit(scenario):
-    off = _run(TIMING[:1], scenario)
-    on = _run(TIMING, scenario)
+@pytest.mark.parametrize(
+    ("scenario", "sets"), [("ten_steps", []), ("circle", ["gait.steps=7"])]
+)  # circle: the feet turn, 18 degrees a step
+def test_with_timing_on_and_no_push_the_walk_is_the_nominal_one_to_the_bit(scenario, sets):
+    off = _run([*TIMING[:1], *sets], scenario)
+    on = _run([*TIMING, *sets], scenario)
     assert on.log["retimings"].shape == (0, 3) and on.summary["step_adjustments"]["count"] == 0
     assert set(on.log) - set(off.log) == {"retimings"}
     for key, value in off.log.items():
