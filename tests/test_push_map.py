@@ -29,17 +29,21 @@ SMALL = {
     "backend": "lipm",
     "resolution": 50.0,
 }  # 8 cells of ~9 s lipm walks, about 60 simulations
+# the maps that are compared with warm_map cell by cell take two of its ablations (the timing
+# cells cost the most): LQG, then step adjustment warm-started from it
+PAIR = ("lqg", "lqg_step")
 # what may differ between two maps with the same thresholds: their cost, and how they ran
 COST = ("wall_time_s", "sims", "rounds", "forked", "jobs", "guess_n")
 HAS_RAY = importlib.util.find_spec("ray") is not None
 
 
-def _thresholds(data: dict) -> dict:
+def _thresholds(data: dict, ablations: tuple[str, ...] | None = None) -> dict:
     return {
         (c["ablation"], c["push_time_s"], c["direction_deg"]): {
             k: v for k, v in c.items() if k not in COST
         }
         for c in data["cells"]
+        if ablations is None or c["ablation"] in ablations
     }
 
 
@@ -50,9 +54,9 @@ def warm_map(tmp_path_factory):
 
 @pytest.mark.slow
 def test_a_warm_started_map_equals_the_cold_map_cell_by_cell(warm_map, tmp_path):
-    cold = compute_map("ten_steps", tmp_path, warm=False, **SMALL)
-    assert len(cold["cells"]) == len(warm_map["cells"]) == 8
-    assert _thresholds(warm_map) == _thresholds(cold)
+    cold = compute_map("ten_steps", tmp_path, warm=False, ablations=PAIR, **SMALL)
+    assert len(cold["cells"]) == 4 and len(warm_map["cells"]) == 8
+    assert _thresholds(warm_map, PAIR) == _thresholds(cold)
     assert [c for c in warm_map["cells"] if c["guess_n"] is not None]  # guesses were used
     assert all(c["guess_n"] is None for c in cold["cells"])
     assert warm_map["failed"] == cold["failed"] == []
@@ -100,10 +104,12 @@ def test_each_map_cell_starts_from_its_neighbours_threshold(warm_map):
 
 @pytest.mark.slow
 def test_two_worker_processes_make_the_same_map_as_one(warm_map, tmp_path):
-    two = compute_map("ten_steps", tmp_path, jobs=2, **SMALL)
-    assert _thresholds(two) == _thresholds(warm_map)
-    # and the same guesses: which neighbour a cell starts from does not depend on timing
-    assert {c["guess_n"] for c in two["cells"]} == {c["guess_n"] for c in warm_map["cells"]}
+    two = compute_map("ten_steps", tmp_path, jobs=2, ablations=PAIR, **SMALL)
+    assert _thresholds(two) == _thresholds(warm_map, PAIR)
+    # and the same guesses: which neighbour a cell starts from does not depend on timing (the
+    # pair's first ablation, lqg, starts cold at direction 0 as it does after feed-forward)
+    in_pair = [c for c in warm_map["cells"] if c["ablation"] in PAIR]
+    assert [c["guess_n"] for c in two["cells"]] == [c["guess_n"] for c in in_pair]
 
 
 # -- retries and failures ------------------------------------------------------------------------
@@ -151,7 +157,7 @@ def test_a_cell_whose_worker_process_dies_is_run_again_on_a_new_worker(tmp_path)
 
 def test_a_map_records_a_failing_cell_apart_from_the_thresholds_and_a_rerun_fills_it(tmp_path):
     real = push_map._cell
-    small = {**SMALL, "overrides": ("gait.steps=3",), "resolution": 200.0}
+    small = {**SMALL, "overrides": ("gait.steps=3",), "resolution": 200.0, "ablations": PAIR}
 
     def broken(*args):
         if args[2] == "lqg" and args[4] == 180.0:
@@ -164,12 +170,12 @@ def test_a_map_records_a_failing_cell_apart_from_the_thresholds_and_a_rerun_fill
     assert data["failed"][0]["failure"] == "RuntimeError: the simulation blew up"
     assert data["failed"][0]["attempts"] == CELL_ATTEMPTS
     assert ("lqg", 180.0) not in {(c["ablation"], c["direction_deg"]) for c in data["cells"]}
-    assert len(data["cells"]) == 7
+    assert len(data["cells"]) == 3
     on_disk = json.loads((tmp_path / "map.json").read_text())
-    assert on_disk["failed"] == data["failed"] and len(on_disk["cells"]) == 7
+    assert on_disk["failed"] == data["failed"] and len(on_disk["cells"]) == 3
     assert "failed after 2 attempts: lqg 180 deg" in format_map(data)
     again = compute_map("ten_steps", tmp_path, **small)  # only the failed cell runs again
-    assert again["failed"] == [] and len(again["cells"]) == 8
+    assert again["failed"] == [] and len(again["cells"]) == 4
     assert [c for c in again["cells"] if c in data["cells"]] == data["cells"]
 
 
@@ -193,6 +199,24 @@ def test_a_bad_executor_or_an_address_without_ray_exits_two_naming_it(args, need
     assert not (tmp_path / "m").exists()
 
 
+@pytest.mark.parametrize("ablations", ["lqg,bogus", "lqg,lqg", ","])
+def test_bad_ablations_exit_two_naming_them_and_write_nothing(ablations, tmp_path):
+    rc, err = _cli(
+        ["map", "--backend", "lipm", "--ablations", ablations, "--out", str(tmp_path / "m")]
+    )
+    assert rc == 2 and "--ablations" in err and "lqg_step_timing" in err  # what is allowed
+    assert not (tmp_path / "m").exists()
+
+
+def test_a_maps_ablations_keep_their_order_whatever_order_they_are_given_in():
+    assert push_map.check_ablations(("lqg_step_timing", "lqg")) == ("lqg", "lqg_step_timing")
+    assert push_map.map_cells(1, [2.5], ("lqg", "lqg_step")) == [
+        ("lqg", 0, 2.5, 0.0), ("lqg_step", 0, 2.5, 0.0),
+    ]  # fmt: skip
+    # direction 0 of a map's first ablation starts cold, whichever that is
+    assert push_map._warm_source("lqg_step", 0, 0, 2, ("lqg_step", "lqg_step_timing")) is None
+
+
 def test_ray_when_it_is_not_installed_exits_two_naming_executor_and_the_extra(tmp_path):
     with mock.patch.dict(sys.modules, {"ray": None}):  # import ray raises ImportError
         rc, err = _cli(["map", "--backend", "lipm", "--executor", "ray", "--out", str(tmp_path)])
@@ -205,19 +229,20 @@ def test_ray_when_it_is_not_installed_exits_two_naming_executor_and_the_extra(tm
 def test_a_map_on_a_local_ray_with_two_cpus_equals_the_process_map_cell_by_cell(warm_map, tmp_path):
     # the README's command
     args = ["map", "ten_steps", "--backend", "lipm", "--set", "gait.steps=4", "--directions", "2",
-            "--phases", "1", "--resolution", "50", "--executor", "ray", "--jobs", "2"]  # fmt: skip
+            "--phases", "1", "--resolution", "50", "--ablations", ",".join(PAIR),
+            "--executor", "ray", "--jobs", "2"]  # fmt: skip
     r = subprocess.run([sys.executable, "-m", "walker.cli", *args, "--out", "map"], cwd=tmp_path,
                        capture_output=True, text=True, timeout=900)  # fmt: skip
     assert r.returncode == 0, r.stderr
     tmp_path = tmp_path / "map"
     ray_map = json.loads((tmp_path / "map.json").read_text())
     assert ray_map["failed"] == []
-    assert _thresholds(ray_map) == _thresholds(warm_map)
+    assert _thresholds(ray_map) == _thresholds(warm_map, PAIR)
     # resumable across executors: a cell dropped from the Ray map is redone by processes
     kept = ray_map["cells"][1:]
     (tmp_path / "map.json").write_text(json.dumps({**ray_map, "cells": kept}))
-    again = compute_map("ten_steps", tmp_path, **SMALL)
-    assert _thresholds(again) == _thresholds(warm_map)
+    again = compute_map("ten_steps", tmp_path, ablations=PAIR, **SMALL)
+    assert _thresholds(again) == _thresholds(warm_map, PAIR)
     assert [c for c in again["cells"] if c in kept] == kept
 
 

@@ -19,6 +19,7 @@ from walker.push.map import (
     MAP_FILE,
     PLOT_FILE,
     MapProgress,
+    check_ablations,
     compute_map,
     plot_map,
 )
@@ -53,7 +54,7 @@ def format_map(data: dict) -> str:
     """One table per push time: direction x ablation [N], and the fixed-footstep bound; then
     the cells that failed, with why."""
     lines = []
-    names = list(ABLATIONS)
+    names = list(data.get("settings", {}).get("ablations", ABLATIONS))
     failed = data.get("failed", [])
     everything = [*data["cells"], *failed]
     for t in sorted({c["push_time_s"] for c in everything}):
@@ -101,6 +102,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "neighbour's threshold (the same map where survival is monotone in the force)",
     )  # fmt: skip
     p.add_argument(
+        "--ablations", default=",".join(ABLATIONS), metavar="A,B",
+        help=f"comma-separated, from {', '.join(ABLATIONS)} (default all of them)",
+    )  # fmt: skip
+    p.add_argument(
         "--executor", default="processes",
         help="where cells run: processes (--jobs worker processes, default) or ray "
         "(pip install 'walker[cluster]'): a local Ray of --jobs CPUs, or the cluster at --address",
@@ -120,11 +125,17 @@ def _command(args: argparse.Namespace, out: Path) -> list[str]:
     cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
     cmd += [] if args.fork else ["--no-fork"]
     cmd += [] if args.warm else ["--no-warm"]
+    if _ablations(args) != tuple(ABLATIONS):
+        cmd += ["--ablations", ",".join(_ablations(args))]
     if args.executor != "processes":
         cmd += ["--executor", args.executor]
     if args.address is not None:
         cmd += ["--address", args.address]
     return [*cmd, "--jobs", str(args.jobs), "--out", str(out)]
+
+
+def _ablations(args: argparse.Namespace) -> tuple[str, ...]:
+    return check_ablations(tuple(a.strip() for a in args.ablations.split(",") if a.strip()))
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -133,6 +144,7 @@ def run_command(args: argparse.Namespace) -> int:
     import shlex
 
     name = args.scenario
+    ablations = _ablations(args)  # bad input before anything runs
     out = args.out if args.out is not None else Path("runs") / f"{Path(name).stem}_map"
     if out.exists() and not out.is_dir():
         raise ScenarioError("--out", "out", f"{out} exists and is not a directory")
@@ -154,6 +166,7 @@ def run_command(args: argparse.Namespace) -> int:
             warm=args.warm,
             executor=args.executor,
             address=args.address,
+            ablations=ablations,
         )
     plot_map(data, out / PLOT_FILE)
     print(format_map(data))

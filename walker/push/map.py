@@ -95,10 +95,27 @@ def push_times(scenario: Scenario, step: int, phases: int) -> list[float]:
     return [round((step + (i + 0.5) / phases) * sd / dt) * dt for i in range(phases)]
 
 
-def map_cells(directions: int, times: list[float]) -> list[tuple[str, int, float, float]]:
+def map_cells(
+    directions: int, times: list[float], ablations: tuple[str, ...] = tuple(ABLATIONS)
+) -> list[tuple[str, int, float, float]]:
     """Every (ablation, phase index, push time [s], direction [deg]) of a map."""
     angles = [360.0 * j / directions for j in range(directions)]
-    return [(a, i, t, d) for a in ABLATIONS for i, t in enumerate(times) for d in angles]
+    return [(a, i, t, d) for a in ablations for i, t in enumerate(times) for d in angles]
+
+
+def check_ablations(ablations: tuple[str, ...]) -> tuple[str, ...]:
+    """The ablations of a map, in ``ABLATIONS``' order (each adds to the one before); a name
+    not among them, a repeat or none at all is bad input (``--ablations``)."""
+    names = list(ABLATIONS)
+    unknown = [a for a in ablations if a not in ABLATIONS]
+    if unknown or not ablations or len(set(ablations)) != len(ablations):
+        got = ",".join(ablations) or "nothing"
+        raise ScenarioError(
+            "--ablations",
+            "ablations",
+            f"must be distinct names from {', '.join(names)} (comma-separated), got {got}",
+        )
+    return tuple(sorted(ablations, key=names.index))
 
 
 @dataclass(frozen=True)
@@ -191,6 +208,7 @@ def compute_map(
     warm: bool = True,
     executor: str = "processes",
     address: str | None = None,
+    ablations: tuple[str, ...] = tuple(ABLATIONS),
 ) -> dict:
     """Compute the missing cells of ``out/map.json`` (one cell per worker), saving after each.
 
@@ -202,6 +220,7 @@ def compute_map(
         executor: "processes" (``jobs`` worker processes; here with one job) or "ray"
             (``walker[cluster]``): on a local Ray of ``jobs`` CPUs, or on the cluster at
             ``address``. The map is the same whichever ran it, and resumes from either.
+        ablations: which of ``ABLATIONS`` the map has (default all four; kept in their order).
         progress: told a ``MapProgress`` before the first missing cell and after every cell.
 
     A cell that fails (a simulation error, a lost worker) is tried once more, then recorded
@@ -214,6 +233,7 @@ def compute_map(
             raise ScenarioError(option, option[2:], f"must be a positive integer, got {value!r}")
     _check_resolution(resolution)
     _check_jobs(jobs)
+    ablations = check_ablations(tuple(ablations))
     check_executor(executor, address)
     base = load_scenario(name, list(overrides))
     if not (1 <= step <= base.gait.steps):
@@ -233,14 +253,14 @@ def compute_map(
         "step": step,
         "duration_s": duration,
         "resolution_n": resolution,
-        "ablations": {k: list(v[1]) for k, v in ABLATIONS.items()},
+        "ablations": {k: list(ABLATIONS[k][1]) for k in ablations},
     }
     path = Path(out) / MAP_FILE
     data = _load_existing(path, settings)
     data["command"] = command or data.get("command", "")
     data.setdefault("failed", [])
     results = {_key(c["ablation"], c["push_time_s"], c["direction_deg"]): c for c in data["cells"]}
-    cells = map_cells(directions, times)
+    cells = map_cells(directions, times, ablations)
     todo = [c for c in cells if _key(c[0], c[2], c[3]) not in results]
     total = len(cells)
     if not todo:
@@ -253,7 +273,9 @@ def compute_map(
     def args_for(i: int) -> tuple | None:
         ablation, phase, t, d = todo[i]
         guess = None
-        source = _warm_source(ablation, phase, angles.index(d), directions) if warm else None
+        source = (
+            _warm_source(ablation, phase, angles.index(d), directions, ablations) if warm else None
+        )
         if source is not None:
             s_ablation, s_phase, s_direction = source
             source_key = _key(s_ablation, times[s_phase], angles[s_direction])
@@ -294,7 +316,7 @@ def compute_map(
             else:
                 save(keys[i], {"phase_index": phase, **value}, failed=False)
             report()
-    order = list(ABLATIONS)
+    order = list(ablations)
     for group in ("cells", "failed"):
         data[group].sort(
             key=lambda c: (order.index(c["ablation"]), c["push_time_s"], c["direction_deg"])
@@ -308,13 +330,18 @@ def _cell_id(cell: dict) -> tuple[str, float, float]:
 
 
 def _warm_source(
-    ablation: str, phase: int, direction: int, directions: int
+    ablation: str,
+    phase: int,
+    direction: int,
+    directions: int,
+    ablations: tuple[str, ...] = tuple(ABLATIONS),
 ) -> tuple[str, int, int] | None:
     """The cell a map cell is warm-started from: (ablation, phase index, direction index).
 
     The neighbouring direction one step nearer to direction 0 (directions fan out both ways
     from it, so a map of n directions has two chains of n / 2), and for direction 0 the
-    previous ablation's; the first ablation's direction 0 starts cold. Fixed in advance, so a
+    previous ablation's (of the map's ``ablations``); the first ablation's direction 0 starts
+    cold. Fixed in advance, so a
     cell's guess does not depend on which cells happened to finish first.
     """
     if direction > 0:
@@ -323,8 +350,8 @@ def _warm_source(
             phase,
             direction - 1 if direction <= directions // 2 else (direction + 1) % directions,
         )
-    index = list(ABLATIONS).index(ablation)
-    return (list(ABLATIONS)[index - 1], phase, 0) if index > 0 else None
+    index = ablations.index(ablation)
+    return (ablations[index - 1], phase, 0) if index > 0 else None
 
 
 def plot_map(data: dict, path: Path) -> None:
