@@ -150,7 +150,9 @@ def test_map_bad_input_exits_two_and_writes_nothing(tmp_path):
 
 @pytest.mark.slow
 def test_map_writes_a_table_and_a_polar_plot_and_resumes_without_recomputing(tmp_path):
-    args = ["map", *FAST, "--directions", "1", "--phases", "1", "--out", "m", "--jobs", "2"]
+    # 200 N resolution (the last --resolution wins): the timing cell (about 2000 N) is the cost
+    args = ["map", *FAST, "--resolution", "200", "--directions", "1", "--phases", "1", "--out", "m",
+            "--jobs", "2"]  # fmt: skip
     r = _walker(args, tmp_path)
     assert r.returncode == 0, r.stderr
     data = json.loads((tmp_path / "m" / "map.json").read_text())
