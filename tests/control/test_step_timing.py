@@ -391,10 +391,14 @@ def test_the_next_swing_keeps_to_the_speed_bound_over_the_single_support_it_assu
     _assert_dynamics(bound, b)
 
 
+def _rotation(yaw: float) -> np.ndarray:
+    return np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+
+
 def _turned(problem: StepTimingProblem, yaw: float) -> StepTimingProblem:
     """The same problem with every point turned by ``yaw`` about the origin, and its reach
     boxes (given about ``reach_origin``, and the next step's) turned with it."""
-    r = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    r = _rotation(yaw)
     points = (
         "dcm", "zmp", "landing_nominal", "offset_nominal", "swing_foot", "current_landing",
         "reach_origin",
@@ -433,7 +437,7 @@ def test_reach_boxes_in_the_feet_frames_turn_the_answer_with_the_walk(yaw_deg, m
     moved = sol.landing - LANDING
     assert sol.next_landing[1] - NEXT_LANDING[1] - moved[1] == pytest.approx(0.04, abs=1e-6)
     yaw = math.radians(yaw_deg)
-    r = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    r = _rotation(yaw)
     turned = solve_step_timing(_turned(flat, yaw), WEIGHTS)
     np.testing.assert_allclose(turned.landing, r @ sol.landing, atol=1e-6)
     np.testing.assert_allclose(turned.next_landing, r @ sol.next_landing, atol=1e-6)

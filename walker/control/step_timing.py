@@ -351,7 +351,7 @@ class _Qp:
             self.g = np.vstack([g for g in (self.g, *reach_g) if g is not None])
             self.h = np.concatenate([h for h in (self.h, *reach_h) if h is not None])
         self.next_speed: float | None = None
-        if self.g is not None and nxt is not None and nxt.swing_from is not None:
+        if math.isfinite(pr.max_speed) and nxt is not None and nxt.swing_from is not None:
             # the next swing: |d . (u2 - f2)| <= v h S with u2 = u2_nom + (u - u_nom) + d2, as
             # 8 rows whose right side is this base plus next_speed S (solve adds it); the speed
             # allowed is at least what its nominal step asks (as for this one)
