@@ -8,10 +8,31 @@ The public API, as the CLI uses it::
     result.summary["fell"], result.log["dcm_true"]
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from walker.errors import BackendUnavailableError, IKError, ModelError, ScenarioError, WalkerError
-from walker.results import save_result
-from walker.runner import BACKENDS, RunResult, run
 from walker.scenario import Scenario, bundled_scenarios, load_scenario
+
+if TYPE_CHECKING:
+    from walker.results import save_result
+    from walker.runner import BACKENDS, RunResult, run
+
+# The runner pulls in the controller, Pinocchio and MuJoCo (seconds of imports): loaded on first
+# use (PEP 562), so that ``import walker.cli`` and a command refused as bad input stay quick.
+_LAZY = {"save_result": "walker.results", "BACKENDS": "walker.runner", "RunResult": "walker.runner",
+         "run": "walker.runner"}  # fmt: skip
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'walker' has no attribute {name!r}")
+
 
 __all__ = [
     "BACKENDS",

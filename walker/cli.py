@@ -77,7 +77,13 @@ class _Version(argparse.Action):
         parser.exit(EXIT_OK)
 
 
-def _build_parser() -> argparse.ArgumentParser:
+def _command_of(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` names (its first word that is not an option), if any."""
+    return next((a for a in argv if not a.startswith("-")), None)
+
+
+def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; given the subcommand about to run, only its plugin module is imported."""
     p = _Parser(prog="walker", description="DCM/LQG biped walking (Kasaei et al., IROS 2019).")
     p.add_argument(
         "--version", action=_Version, help="print the versions of walker, mujoco, pin and numpy"
@@ -101,9 +107,13 @@ def _build_parser() -> argparse.ArgumentParser:
                    help="also render an H.264 video of the run (full body only)")  # fmt: skip
     sub.add_parser("list", help="list the bundled scenarios")
     sub.add_parser("model", help="print the biped model's kinematic check")
+    # A plugin's module (and what it imports: the controller, matplotlib, Ray's glue) is loaded
+    # only for its own command; the others get their one-line help, which is all that
+    # ``walker --help`` shows of them.
     for name, (module, help_text) in _PLUGINS.items():
-        mod = importlib.import_module(module)
-        mod.add_arguments(sub.add_parser(name, help=help_text))
+        parser = sub.add_parser(name, help=help_text)
+        if command == name:
+            importlib.import_module(module).add_arguments(parser)
     return p
 
 
@@ -121,11 +131,12 @@ def _check_writable_dir(path: Path, option: str) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from walker.results import format_summary, save_result
-    from walker.runner import BACKENDS, run
     from walker.scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, args.overrides)
+    scenario = load_scenario(args.scenario, args.overrides)  # before the runner's imports
+    from walker.results import format_summary, save_result
+    from walker.runner import BACKENDS, run
+
     if args.backend not in BACKENDS:
         raise BackendUnavailableError(
             f"unknown backend {args.backend!r}; choose one of {', '.join(BACKENDS)}"
@@ -196,7 +207,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``walker`` console script; returns the exit status."""
     try:
         with _sigterm_as_interrupt():
-            args = _build_parser().parse_args(argv)
+            argv = sys.argv[1:] if argv is None else argv
+            args = _build_parser(_command_of(argv)).parse_args(argv)
             return _dispatch(args)
     except (ScenarioError, BackendUnavailableError, ModelError) as exc:
         print(f"walker: error: {exc}", file=sys.stderr)

@@ -57,6 +57,23 @@ def test_bad_input_exits_two_names_the_problem_and_writes_nothing(tmp_path, args
     assert os.listdir(tmp_path) == []
 
 
+def test_a_scenario_refused_as_bad_input_loads_neither_the_controller_nor_the_plots(tmp_path):
+    # filterpy (scipy.stats), matplotlib, Pinocchio and MuJoCo cost seconds of imports; an
+    # answer to a typo should not wait for them (4.3 s before, 0.2 s here after)
+    probe = (
+        "import sys; from walker.cli import main; "
+        "code = main(['run', '--set', 'gait.steps=-3', '--out', 'o']); "
+        "heavy = [m for m in ('filterpy', 'matplotlib', 'pinocchio', 'mujoco', 'walker.runner') "
+        "if m in sys.modules]; "
+        "print(code, heavy)"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
+    assert r.stdout.strip() == "2 []", (r.stdout, r.stderr)
+    assert "gait.steps" in r.stderr and os.listdir(tmp_path) == []
+
+
 def test_walker_list_names_every_bundled_scenario_with_its_description(tmp_path):
     r = _walker(["list"], tmp_path)
     assert r.returncode == 0

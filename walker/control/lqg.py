@@ -14,13 +14,17 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 from numpy.typing import NDArray
 from scipy.linalg import solve_discrete_are
 
 from walker.control.lipm import LipmModel
+
+if TYPE_CHECKING:  # filterpy's package imports scipy.stats and scipy.ndimage (2-3 s here): it is
+    # imported where a filter is made, so that a command that stops at bad input never loads it
+    from filterpy.kalman import KalmanFilter
 
 __all__ = ["LqrGains", "design_lqr", "make_kalman_filter", "augmented_system", "RepeatInverse"]
 
@@ -107,6 +111,8 @@ def make_kalman_filter(
         inverse: the matrix inverse the filter uses (``KalmanFilter.inv``), e.g. a
             ``RepeatInverse`` shared by the two planes; default ``np.linalg.inv``.
     """
+    from filterpy.kalman import KalmanFilter
+
     kf = KalmanFilter(dim_x=2, dim_z=2, dim_u=1)
     if inverse is not None:
         kf.inv = inverse
