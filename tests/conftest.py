@@ -1,9 +1,12 @@
-"""Suite-wide collection order: the slow tests first.
+"""Suite-wide collection order: the longest test first, then the other slow tests.
 
 pytest-xdist (``--dist loadgroup``) hands the tests to its two workers in collection order, a
 group at a time. With the long simulations first, the many short tests fill in at the end and
 both workers finish together; collected last, one long group kept one worker busy while the
-other waited (9 min 55 s against about 8.5 min of work per worker). The order of the tests
+other waited (9 min 55 s against about 8.5 min of work per worker). The envelope property test
+is the longest single test (4.3 min of one worker, half the other's whole share) and goes first
+of all: collected in file order among the slow ones it started 7 min in, and the other worker
+then sat idle for the last 2.2 min of an 11.5 min run (2026-12-17). The order of the tests
 within each kind is kept, and no test depends on another's order.
 """
 
@@ -11,6 +14,14 @@ from __future__ import annotations
 
 import pytest
 
+# the longest tests, started before everything else (longest first)
+FIRST = ("tests/test_envelope_walks.py::",)
+
+
+def _rank(item: pytest.Item) -> tuple[int, int]:
+    first = next((i for i, p in enumerate(FIRST) if item.nodeid.startswith(p)), len(FIRST))
+    return (item.get_closest_marker("slow") is None, first)
+
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)  # stable
+    items.sort(key=_rank)  # stable

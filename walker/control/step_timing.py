@@ -58,6 +58,7 @@ Solved with qpsolvers' daqp backend (a dual active-set solver for small dense QP
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -89,6 +90,15 @@ _DIRECTIONS = np.array(
 _SIGNS = np.array([1.0, -1.0])
 _BIG = 1e9  # a bound no answer comes near (a free variable)
 _SIGNED = (_DIRECTIONS[:, None, :] * _SIGNS[None, :, None]).reshape(-1, 2)  # (8, 2): +-d
+_SIGNS_TILED = np.tile(_SIGNS, _DIRECTIONS.shape[0])  # the sign of each row of _SIGNED
+
+
+@functools.cache
+def _signed_tiled(pieces: int) -> NDArray[np.float64]:
+    """_SIGNED stacked ``pieces`` times (one block per chord), made once per count (read-only)."""
+    tiled = np.tile(_SIGNED, (pieces, 1))
+    tiled.flags.writeable = False
+    return tiled
 
 
 @dataclass(frozen=True)
@@ -351,6 +361,7 @@ class _Qp:
             self.g = np.vstack([g for g in (self.g, *reach_g) if g is not None])
             self.h = np.concatenate([h for h in (self.h, *reach_h) if h is not None])
         self.next_speed: float | None = None
+        self._cost: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         if math.isfinite(pr.max_speed) and nxt is not None and nxt.swing_from is not None:
             # the next swing: |d . (u2 - f2)| <= v h S with u2 = u2_nom + (u - u_nom) + d2, as
             # 8 rows whose right side is this base plus next_speed S (solve adds it); the speed
@@ -372,19 +383,20 @@ class _Qp:
             return None, None
         speed = pr.max_speed
         f = np.asarray(pr.swing_foot, dtype=float)
+        a, k = pr.chords()  # once: chord_time(tau) is the same min(a + k tau)
         if pr.current_landing is not None and pr.current_time_left is not None:
             tau_now = min(max(math.exp(pr.omega * pr.current_time_left), self.tau_lo), self.tau_hi)
-            travel = pr.travel_fraction * pr.chord_time(tau_now)
+            travel = pr.travel_fraction * float(np.min(a + k * tau_now))
             need = float(np.max(np.abs(_DIRECTIONS @ (np.asarray(pr.current_landing) - f))))
             if need > 0.0:
                 # what the current plan asks, a hair more so that rounding keeps it feasible
                 speed = max(speed, need / travel * (1.0 + 1e-9))
         c = speed * pr.travel_fraction
-        a, k = pr.chords()
-        d_f = np.repeat([float(d @ f) for d in _DIRECTIONS], 2) * np.tile(_SIGNS, 4)
-        g = np.zeros((a.size * _SIGNED.shape[0], self.n))
-        g[:, :2] = np.tile(_SIGNED, (a.size, 1))
-        g[:, 2] = np.repeat(-c * k, _SIGNED.shape[0])
+        d_f = np.repeat([float(d @ f) for d in _DIRECTIONS], 2) * _SIGNS_TILED
+        rows = _SIGNED.shape[0]
+        g = np.zeros((a.size * rows, self.n))
+        g[:, :2] = _signed_tiled(a.size)
+        g[:, 2] = np.repeat(-c * k, rows)
         return g, (d_f[None, :] + c * a[:, None]).ravel()
 
     def solve(self, next_single_support: float | None) -> tuple[StepTimingSolution, float] | None:
@@ -413,8 +425,10 @@ class _Qp:
                 h = h.copy()
                 h[-_SIGNED.shape[0] :] += self.next_speed * next_single_support
         diag, nominal = self.diag, self.nominal
+        if self._cost is None:  # the same for every next-step length
+            self._cost = (np.diag(diag), -diag * nominal)
         x = qpsolvers.solve_qp(
-            np.diag(diag), -diag * nominal, G=g, h=h, A=eq_a, b=np.array(eq_b),
+            *self._cost, G=g, h=h, A=eq_a, b=np.array(eq_b),
             lb=self.lower, ub=self.upper, solver=QP_SOLVER,
         )  # fmt: skip
         if x is None or not np.all(np.isfinite(x)):
