@@ -27,7 +27,10 @@ pytestmark = pytest.mark.xdist_group("push_thresholds")  # its fixture once
 DATA_FILE = DATA_DIR / "push_thresholds.json"
 RECORD = json.loads(DATA_FILE.read_text())
 TEST_RESOLUTION_N = RECORD["test_resolution_n"]
-JOBS = 2  # the answer does not depend on it (test_parallel_rounds_give_the_sequential_answer)
+# the answer does not depend on it (test_parallel_rounds_give_the_sequential_answer); one job,
+# because the suite already keeps both cores busy and a second job's speculative runs are extra
+# CPU (10 runs against 8 for the full-body forward search at 100 N)
+JOBS = 1
 WEAKENED = ["controller.lqr_q=[1,0.01,0]", "controller.lqr_r=100"]
 BOUND_TOLERANCE_N = 1e-6  # closed form vs polygon ray casting [N]
 

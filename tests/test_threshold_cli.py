@@ -68,9 +68,12 @@ def test_threshold_json_has_every_field_and_the_survive_fall_check_holds(forward
 
 @pytest.mark.slow
 def test_the_default_full_body_threshold_prints_every_field_and_its_bracket_holds(tmp_path):
-    """The issue's check: ``walker threshold ten_steps --direction forward --json`` (full body)."""
+    """The issue's check: ``walker threshold ten_steps --direction forward --json`` (full body),
+    on a 3-step walk (8 s; each run from the push at 2.5 s is 5.5 s instead of 12.5 s): the
+    recorded full-body thresholds of the whole walk are checked by tests/test_push_thresholds.py."""
     args = ["threshold", "ten_steps", "--direction", "forward", "--resolution", "100"]
-    r = _walker([*args, "--jobs", "2", "--json", "t.json"], tmp_path)
+    args += ["--set", "gait.steps=3"]
+    r = _walker([*args, "--json", "t.json"], tmp_path)  # one job: --jobs 2 is tested below
     assert r.returncode == 0, r.stderr
     result = json.loads((tmp_path / "t.json").read_text())
     for key in FIELDS:

@@ -34,9 +34,10 @@ def test_walker_run_with_defaults_walks_and_writes_summary_and_log(tmp_path):
 
 
 def test_a_fall_exits_one_and_still_writes_the_summary(tmp_path):
-    r = _walker(
-        ["run", "push_forward_90", "--set", "pushes.0.force=[3000,0,0]", "--out", "o"], tmp_path
-    )
+    # the exit status is the CLI's, whatever the backend (the full body's falls are detected in
+    # tests/sim/test_failures.py and tests/sim/test_mujoco_walking.py); lipm runs it in 1 s
+    sets = ["--set", "pushes.0.force=[3000,0,0]", "--backend", "lipm", "--no-plots"]
+    r = _walker(["run", "push_forward_90", *sets, "--out", "o"], tmp_path)
     assert r.returncode == 1
     assert json.loads((tmp_path / "o" / "summary.json").read_text())["fell"] is True
 

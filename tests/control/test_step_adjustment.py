@@ -21,6 +21,49 @@ def test_predicted_end_of_step_dcm_is_where_the_lipm_takes_it_with_the_zmp_held(
     assert predicted[0] == pytest.approx(state[1], abs=1e-12)
 
 
+def _ankle_best_effort(e0: float, reach: float, time_left: float) -> float:
+    """|e| at the end of the step, integrated: de/dt = omega (e - dp) on the LIPM's exact
+    discretisation (1 ms), the ZMP offset dp = reach toward the error until the error is gone,
+    then whatever holds it at zero (a ZMP inside the reach; the clamp at 0)."""
+    m = LipmModel.create(OMEGA, 0.001)
+    a, b = m.a_discrete[1, 1], m.b_discrete[1, 0]  # the DCM row: zeta' = a zeta + b p
+    e = e0
+    for _ in range(round(time_left / 0.001)):
+        e = max(a * e + b * reach, 0.0)
+    return e
+
+
+@pytest.mark.parametrize("e0", [0.0, 0.01, 0.02, 0.03, 0.0374, 0.0375, 0.0376, 0.05, 0.09])
+@pytest.mark.parametrize("time_left", [0.05, 0.2, 0.6])
+def test_the_residual_is_what_the_ankle_at_its_best_leaves_at_the_end_of_the_step(e0, time_left):
+    # once the plane is engaged (its error has been past the reach in this step)
+    reach = 0.0375
+    engaged = np.array([True, True])
+    error = np.array([e0, -e0])
+    residual = residual_dcm_error(error, np.array([reach, reach]), time_left, OMEGA, engaged)
+    truth = _ankle_best_effort(e0, reach, time_left)
+    np.testing.assert_allclose(residual, [truth, -truth], atol=1e-9)
+    # before that, an error inside the reach is the ankle's alone: nothing left for a step
+    fresh = residual_dcm_error(error, np.array([reach, reach]), time_left, OMEGA)
+    if e0 <= reach:
+        np.testing.assert_array_equal(fresh, [0.0, 0.0])
+    else:
+        np.testing.assert_allclose(fresh, [truth, -truth], atol=1e-9)
+
+
+def test_once_engaged_the_residual_is_continuous_across_the_edge_of_the_foot():
+    # an error riding the edge (as the LQG holds one) must not switch the landing offset on and
+    # off: before 2026-12-17 just inside the reach counted as nothing left, just outside as the
+    # reach itself, and the offset flipped by 8 cm between two ticks on the full body
+    reach, time_left = np.array([0.09, 0.0375]), 0.14
+    engaged = np.array([True, True])  # it has been beyond the reach in this step
+    inside = residual_dcm_error(reach - 1e-4, reach, time_left, OMEGA, engaged)
+    outside = residual_dcm_error(reach + 1e-4, reach, time_left, OMEGA, engaged)
+    assert np.all(np.abs(outside - inside) < 4e-4)
+    offsets = [landing_offset(r, 0.025, 1.2, MAX) for r in (inside, outside)]
+    assert np.all(np.abs(offsets[1] - offsets[0]) < 5e-4) and np.all(offsets[0] > 0.01)
+
+
 def test_no_offset_inside_the_compliance_margin():
     off = landing_offset(np.array([0.02, -0.025]), 0.025, 1.2, MAX)
     np.testing.assert_array_equal(off, [0.0, 0.0])
@@ -83,3 +126,25 @@ def test_on_a_turned_stance_foot_the_landing_keeps_its_distance_in_that_foot_s_f
     assert side * before[1] - 0.1 < s.step_adjustment.min_foot_separation  # it would cross it
     assert after[1] == pytest.approx(side * s.step_adjustment.min_foot_separation, abs=1e-12)
     assert after[0] == pytest.approx(before[0], abs=1e-12)  # nothing along the foot
+
+
+def test_an_error_back_inside_the_reach_keeps_its_offset_in_the_step_and_not_in_the_next():
+    # the controller's latch: in step 2 a forward DCM error just past the ankle's reach, then
+    # just inside it two ticks later, keeps (nearly) the same offset; in step 3 the same error
+    # just inside the reach, never past it, moves nothing
+    from walker import load_scenario
+    from walker.control import WalkingController
+
+    s = load_scenario("ten_steps", ["step_adjustment.enabled=true"])
+    ctrl = WalkingController(s)
+    reach = float(ctrl._ankle_reach[0])
+    offsets = []
+    for phase, ticks, errors in ((2, (40, 42), (1.001, 0.999)), (3, (40,), (0.999,))):
+        for dt, e in zip(ticks, errors, strict=True):
+            tick = phase * ctrl.planner.ticks_per_phase + dt
+            dcm = ctrl.nominal_plan.dcm[tick] + ctrl._shift + np.array([e * reach, 0.0])
+            ctrl._adjust(tick, phase, ctrl.plan.row(tick), dcm)
+            offsets.append(ctrl._offset.copy())  # this step's landing offset
+    past, back, fresh = offsets
+    assert past[0] > 0.05 and abs(back[0] - past[0]) < 0.005  # no flip to zero
+    np.testing.assert_array_equal(fresh, [0.0, 0.0])

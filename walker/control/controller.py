@@ -174,6 +174,8 @@ class WalkingController:
         self._shift = np.zeros(2)  # committed footstep shift of earlier steps
         self._offset = np.zeros(2)  # offset of the current step's landing
         self._offset_step = 0
+        # per plane: has this step's DCM error been beyond the ankle's reach (residual_dcm_error)
+        self._engaged = np.zeros(2, dtype=bool)
         self.adjustments: list[tuple[float, int, NDArray[np.float64]]] = []  # (time, step, offset)
         self.retimings: list[tuple[float, int, float]] = []  # (time, step, touch-down time [s])
 
@@ -228,6 +230,7 @@ class WalkingController:
             self._shift += self._offset
             self._offset = np.zeros(2)
             self._offset_step = phase
+            self._engaged = np.zeros(2, dtype=bool)
 
     def _adjust(self, tick: int, phase: int, row: int, dcm_est: NDArray[np.float64]) -> bool:
         sa = self.scenario.step_adjustment
@@ -258,7 +261,10 @@ class WalkingController:
             # which this very adjustment moves
             nominal = self.nominal_plan.dcm[tick] + self._shift
             dcm_error = dcm_est - nominal if rotation is None else rotation.T @ (dcm_est - nominal)
-            error = residual_dcm_error(dcm_error, self._ankle_reach, time_left, self.omega)
+            error = residual_dcm_error(
+                dcm_error, self._ankle_reach, time_left, self.omega, self._engaged
+            )
+            self._engaged |= np.abs(dcm_error) > self._ankle_reach
         offset = landing_offset(error, sa.margin, sa.slope, np.asarray(sa.max_offset))
         # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
         if rotation is None:

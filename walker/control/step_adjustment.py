@@ -16,17 +16,38 @@ def predict_end_of_step_dcm(
 
 
 def residual_dcm_error(
-    dcm_error: NDArray[np.float64], ankle_reach: NDArray[np.float64], time_left: float, omega: float
+    dcm_error: NDArray[np.float64],
+    ankle_reach: NDArray[np.float64],
+    time_left: float,
+    omega: float,
+    engaged: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.float64]:
     """The DCM error left at the end of the step if the ZMP does its best inside the foot.
 
     The error e = zeta - zeta_ref obeys de/dt = omega (e - dp), with dp the ZMP's offset from the
-    reference, |dp| <= ankle_reach. An error within the reach can be driven back (nothing is
-    left); beyond it, the part the ankle cannot hold grows as exp(omega (T - t)), per plane.
+    reference, |dp| <= r (``ankle_reach``), per plane. The ZMP at the edge on the error's side,
+    dp = r sign(e), shrinks |e| fastest; from |e| = e0 that leaves
+
+        |e(T)| = max(0, r + (e0 - r) exp(omega T))
+
+    at the end of the step, T = ``time_left``: r if e0 = r (held at the edge), beyond r the
+    excess grown, and less than r inside it (nothing if e0 <= r (1 - exp(-omega T))).
+
+    An error inside the reach counts as nothing left until the plane is ``engaged`` (its error
+    has been beyond the reach in this step: the caller keeps the flag); from then on the
+    continuous form above holds. Without the latch an error riding the foot's edge, as the LQG
+    holds one, flipped the landing offset tick by tick between 0 and its full value (8 cm
+    forward within 5 ms at 337.5 deg, t = 2.625 s, 1000 N on the full body, 2026-12-17); with
+    the continuous form always, errors the ankle would absorb moved every later step and the
+    walk wandered off (the same map: 12 of 64 cells lower, 315 deg at t = 2.625 s from 1100 N to
+    450 N).
     """
-    excess = np.maximum(np.abs(dcm_error) - ankle_reach, 0.0)
-    grown = np.where(excess > 0, ankle_reach + excess * np.exp(omega * time_left), 0.0)
-    return np.sign(dcm_error) * grown
+    magnitude = np.abs(dcm_error)
+    left = np.maximum(ankle_reach + (magnitude - ankle_reach) * np.exp(omega * time_left), 0.0)
+    active = magnitude > ankle_reach
+    if engaged is not None:
+        active = active | engaged
+    return np.sign(dcm_error) * np.where(active, left, 0.0)
 
 
 def landing_offset(
