@@ -125,8 +125,9 @@ def _command(args: argparse.Namespace, out: Path) -> list[str]:
     cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
     cmd += [] if args.fork else ["--no-fork"]
     cmd += [] if args.warm else ["--no-warm"]
-    if _ablations(args) != tuple(ABLATIONS):
-        cmd += ["--ablations", ",".join(_ablations(args))]
+    ablations = _ablations(args)
+    if ablations != tuple(ABLATIONS):
+        cmd += ["--ablations", ",".join(ablations)]
     if args.executor != "processes":
         cmd += ["--executor", args.executor]
     if args.address is not None:

@@ -356,12 +356,13 @@ class _Qp:
             upper = np.concatenate([upper, d2_hi, [_BIG, _BIG, m, m]])
             reach_g, reach_h = reach_g + g2, reach_h + h2
         self.diag, self.lower, self.upper = diag, lower, upper
+        # P and q of the cost, the same for every next-step length ``solve`` is called with
+        self.cost = (np.diag(diag), -diag * self.nominal)
         self.g, self.h = self._speed_rows()
         if reach_g:  # turned reach boxes, before the next swing's speed rows (solve's last 8)
             self.g = np.vstack([g for g in (self.g, *reach_g) if g is not None])
             self.h = np.concatenate([h for h in (self.h, *reach_h) if h is not None])
         self.next_speed: float | None = None
-        self._cost: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         if math.isfinite(pr.max_speed) and nxt is not None and nxt.swing_from is not None:
             # the next swing: |d . (u2 - f2)| <= v h S with u2 = u2_nom + (u - u_nom) + d2, as
             # 8 rows whose right side is this base plus next_speed S (solve adds it); the speed
@@ -425,10 +426,8 @@ class _Qp:
                 h = h.copy()
                 h[-_SIGNED.shape[0] :] += self.next_speed * next_single_support
         diag, nominal = self.diag, self.nominal
-        if self._cost is None:  # the same for every next-step length
-            self._cost = (np.diag(diag), -diag * nominal)
         x = qpsolvers.solve_qp(
-            *self._cost, G=g, h=h, A=eq_a, b=np.array(eq_b),
+            *self.cost, G=g, h=h, A=eq_a, b=np.array(eq_b),
             lb=self.lower, ub=self.upper, solver=QP_SOLVER,
         )  # fmt: skip
         if x is None or not np.all(np.isfinite(x)):
