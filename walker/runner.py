@@ -214,6 +214,7 @@ class Walk:
                 true.zmp,
                 true.zmp_offset,
                 sim.expected_zmp_offset(),
+                sim.foot_forces(),
             )
             cmd = ctrl.update(tick, meas)
             planar[tick] = (
@@ -315,6 +316,8 @@ class Walk:
         log["adjustments"] = np.array([[t, k, *off] for t, k, off in ctrl.adjustments]).reshape(
             -1, 4
         )
+        if scenario.controller.touchdown_force > 0:  # (time, step, how early [s]) of each
+            log["touchdowns"] = np.array(ctrl.touchdowns).reshape(-1, 3)
         if scenario.step_adjustment.timing:  # (time, step, touch-down time) of each re-timing [s]
             log["retimings"] = np.array(ctrl.retimings).reshape(-1, 3)
         landing_errors = [float(np.linalg.norm(lnd[3] - lnd[2])) for lnd in landings]
@@ -368,6 +371,10 @@ class Walk:
             },
             "versions": versions(),  # what made this result
         }
+        if scenario.controller.touchdown_force > 0:
+            summary["early_touchdowns"] = [
+                [round(t, 6), k, round(e, 6)] for t, k, e in ctrl.touchdowns
+            ]
         if scenario.step_adjustment.timing:
             summary["step_adjustments"]["retimings"] = len(ctrl.retimings)
             summary["step_adjustments"]["steps_retimed"] = sorted({k for _, k, _ in ctrl.retimings})

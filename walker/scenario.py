@@ -143,6 +143,17 @@ class Controller:
         length=2,
         doc="DCM errors over which that feed-forward fades out [m]",
     )
+    touchdown_force: float = _f(
+        0.5,
+        0.0,
+        1.0,
+        doc="a swing foot whose measured vertical force reaches this fraction of the robot's "
+        "weight in the last touchdown_window of its swing has landed: the double support "
+        "starts at once (0: off; backends that measure foot forces)",
+    )
+    touchdown_window: float = _f(
+        0.1, 0.0, 5.0, doc="how early before its planned touch-down a landing is detected [s]"
+    )
     kalman_input: str = _f(
         "measured",
         choices=("measured", "desired"),

@@ -1,6 +1,7 @@
 """The full-body biped in MuJoCo, closed loop: the issue's acceptance figures, measured."""
 
 import functools
+import math
 
 import numpy as np
 import pytest
@@ -130,6 +131,30 @@ def test_a_push_far_beyond_the_bound_ends_the_full_body_run_as_a_fall():
     s = run(load_scenario("push_forward_90", ["pushes.0.force=[3000,0,0]"]), "mujoco").summary
     assert s["status"] == "fell" and s["fell"]
     assert 2.5 < s["fall_time_s"] < 6.0
+
+
+@pytest.mark.slow
+def test_a_swing_foot_brought_down_early_by_a_push_starts_the_double_support_when_it_lands():
+    # LQG alone, 500 N forward-left 0.125 s before step 2's planned touch-down: the leaning body
+    # brings the right foot down 50 ms early, carrying most of the weight
+    sets = [
+        "step_adjustment.enabled=false",
+        "pushes.0.time=2.875",
+        "pushes.0.duration=0.01",
+        f"pushes.0.force=[{500 * math.cos(math.pi / 8)!r}, {500 * math.sin(math.pi / 8)!r}, 0.0]",
+    ]
+    r = run(load_scenario("ten_steps", sets), "mujoco")
+    s = r.summary
+    assert s["status"] == "ok", s["failure_reason"]
+    (when, step, early), *_ = s["early_touchdowns"]
+    assert step == 2 and 2.885 <= when < 3.0 and early == pytest.approx(3.0 - when, abs=1e-9)
+    assert r.log["landing_times"][1] == pytest.approx(when, abs=1e-9)  # the plan's switch
+    # the same push with the plan calling the landed foot the swing foot until 3.0 s: the load on
+    # it is a ZMP on a foot the LQG does not count on, and the DCM leaves the new stance foot
+    blind = run(
+        load_scenario("ten_steps", [*sets, "controller.touchdown_force=0"]), "mujoco"
+    ).summary
+    assert blind["status"] == "fell"
 
 
 @pytest.mark.slow

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control.lipm import LipmModel, omega_for_height
+from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import LqrGains, RepeatInverse, design_lqr, make_kalman_filter
 from walker.control.step_adjustment import (
     landing_offset,
@@ -55,6 +55,8 @@ class Measurement:
     zmp_offset: NDArray[np.float64] | None = None
     # the same offset that the robot's commanded motion will make next (None: no prediction) [m]
     zmp_offset_expected: NDArray[np.float64] | None = None
+    # the feet's measured vertical forces (left, right) [N], None where nothing measures them
+    foot_force: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True)
@@ -178,6 +180,11 @@ class WalkingController:
         self._engaged = np.zeros(2, dtype=bool)
         self.adjustments: list[tuple[float, int, NDArray[np.float64]]] = []  # (time, step, offset)
         self.retimings: list[tuple[float, int, float]] = []  # (time, step, touch-down time [s])
+        # early touch-down: the load on the swing foot that means it has landed [N], 0: off
+        self._touchdown_load = c.touchdown_force * scenario.robot.mass * GRAVITY
+        self._touchdown_ticks = int(round(c.touchdown_window / self.dt))
+        self._land_row = land_row
+        self.touchdowns: list[tuple[float, int, float]] = []  # (time, step, how early [s])
 
     @property
     def n_ticks(self) -> int:
@@ -232,6 +239,34 @@ class WalkingController:
             self._offset_step = phase
             self._engaged = np.zeros(2, dtype=bool)
 
+    def _detect_touchdown(self, tick: int, phase: int, foot_force: NDArray[np.float64]) -> bool:
+        """End the single support now if the swing foot carries ``touchdown_force`` in the last
+        ``touchdown_window`` of its swing: it has landed early (the swing target is within
+        millimetres of the floor for its last tens of milliseconds, and a pushed body brings
+        it down), and a load the plan does not give it is a ZMP on a foot the LQG does not
+        count on. The step's single support is cut to the ticks it has had (the re-timing of
+        step timing adaptation: every later phase starts that much earlier), the double
+        support keeps its duration. Returns whether it did."""
+        if not (1 <= phase <= self.scenario.gait.steps):
+            return False
+        start = self._starts_list[phase]
+        swing_ticks = tick - start
+        early = self._land_row + int(self._extra_ticks[phase - 1]) - swing_ticks
+        if not 0 < early <= self._touchdown_ticks:
+            return False  # not in the swing's last window (or in the double support)
+        side = int(self.footsteps.swing_side[phase - 1])
+        if float(foot_force[0 if side == LEFT else 1]) < self._touchdown_load:
+            return False
+        self._extra_ticks[phase - 1] = swing_ticks - self._land_row
+        self._set_starts(self.planner.phase_starts(self.footsteps, self._extra_ticks))
+        self.touchdowns.append((tick * self.dt, phase, early * self.dt))
+        self._replan(tick, phase, None)
+        return True
+
+    def _shifted_ticks(self, phase: int) -> int:
+        """Ticks by which step ``phase`` starts later than planned (earlier: negative)."""
+        return int(self._extra_ticks[: phase - 1].sum())
+
     def _adjust(self, tick: int, phase: int, row: int, dcm_est: NDArray[np.float64]) -> bool:
         sa = self.scenario.step_adjustment
         g = self.scenario.gait
@@ -240,7 +275,11 @@ class WalkingController:
         if sa.timing:
             return self._adjust_timing(tick, phase, row, dcm_est)
         t = tick * self.dt
+        # the touch-down time (earlier touch-downs, detected, moved this step's start)
+        shifted = self._shifted_ticks(phase)
         t_land = phase * g.step_duration + g.single_support_duration
+        if shifted or self._extra_ticks[phase - 1]:
+            t_land += (shifted + int(self._extra_ticks[phase - 1])) * self.dt
         time_left = t_land - t
         if time_left <= sa.lock_time:
             return False
@@ -259,7 +298,7 @@ class WalkingController:
         else:  # what the ankle cannot absorb of the present DCM error
             # against the nominal plan (shifted by earlier steps' offsets), not the re-planned one,
             # which this very adjustment moves
-            nominal = self.nominal_plan.dcm[tick] + self._shift
+            nominal = self.nominal_plan.dcm[tick - shifted] + self._shift
             dcm_error = dcm_est - nominal if rotation is None else rotation.T @ (dcm_est - nominal)
             error = residual_dcm_error(
                 dcm_error, self._ankle_reach, time_left, self.omega, self._engaged
@@ -447,6 +486,13 @@ class WalkingController:
         c = self.scenario.controller
         starts = self._starts_list
         phase = bisect_right(starts, tick) - 1  # np.searchsorted(side="right") on a list
+        if (
+            measurement.foot_force is not None
+            and self._touchdown_load > 0.0
+            and self._detect_touchdown(tick, phase, measurement.foot_force)
+        ):  # the swing foot has landed: without double support the next step begins now
+            starts = self._starts_list
+            phase = bisect_right(starts, tick) - 1
         if tick > 0 and tick == starts[phase] and phase < self.footsteps.phases:
             self._replan(tick, phase, None)
         if tick >= self.plan.last_tick:

@@ -53,6 +53,9 @@ class FullBodyBackend:
     def expected_zmp_offset(self) -> NDArray[np.float64]:
         return self.stabilizer.expected_zmp_offset
 
+    def foot_forces(self) -> NDArray[np.float64]:
+        return self.robot.foot_forces()
+
     def failure(self) -> tuple[str, str] | None:
         return self.stabilizer.failure() or self.robot.failure()
 

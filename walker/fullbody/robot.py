@@ -141,6 +141,9 @@ class Robot(Protocol):
     def advance(self, pushes: PushSchedule) -> None:
         """Advance one control period, applying the pushes it spans."""
 
+    def foot_forces(self) -> NDArray[np.float64]:
+        """The feet's vertical forces (left, right) the force sensors read now [N], (2,)."""
+
     def truth(self) -> TrueState:
         """The real state, for logging and the runner's noisy measurements."""
 

@@ -356,7 +356,7 @@ class ReferencePlanner:
                     t0,
                     t0 + ssd,
                 )
-                self._swing_yaw(footsteps, k, time[rows], rows, (left_yaw, right_yaw))
+                self._swing_yaw(footsteps, k, time[rows], rows, (left_yaw, right_yaw), t0, ssd)
         if last == final and self.settle_ticks:
             rows = slice(int(starts[final + 1]) - first_tick, n_ticks)
             p = footsteps.support(final)
@@ -433,13 +433,13 @@ class ReferencePlanner:
         target[idx[~airborne], 2] = 0.0
         swing_side[idx[airborne]] = side
 
-    def _swing_yaw(self, footsteps, k, time, rows, yaws) -> None:
-        """The swing foot's heading in phase ``k``: from its lift-off heading to its landing one."""
+    def _swing_yaw(self, footsteps, k, time, rows, yaws, t0, single_support) -> None:
+        """The swing foot's heading in phase ``k`` (starting at ``t0``, its single support as
+        retimed): from its lift-off heading to its landing one."""
         side = int(footsteps.swing_side[k - 1])
         start = footsteps.yaw_at_phase_start(k, side)
         land = float(footsteps.landing_yaws[k - 1])
         if start == land:
             return  # already filled with the lift-off heading
-        t0 = self.phase_start_time(k)
-        yaw, _ = swing_yaw(time, t0, t0 + self.single_support_duration, start, land)
+        yaw, _ = swing_yaw(time, t0, t0 + single_support, start, land)
         yaws[0 if side == LEFT else 1][rows] = yaw

@@ -47,5 +47,9 @@ class Backend(Protocol):
         (the angular momentum of the joints' motion the controller does not plan), or None
         where there is none (a LIPM)."""
 
+    def foot_forces(self) -> NDArray[np.float64] | None:
+        """The feet's vertical forces (left, right) as the robot's force sensors read them
+        after the last step [N], or None where nothing measures them (a LIPM)."""
+
     def failure(self) -> tuple[str, str] | None:
         """(status, reason) once the robot has fallen or the simulation diverged, else None."""

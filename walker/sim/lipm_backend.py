@@ -90,6 +90,9 @@ class LipmBackend:
     def expected_zmp_offset(self) -> None:
         return None  # a point mass has no angular momentum
 
+    def foot_forces(self) -> None:
+        return None  # a point mass has no feet to measure
+
     def measure(self) -> TrueState:
         return TrueState(
             self._x[:, 0].copy(),

@@ -347,6 +347,9 @@ class MujocoRobot:
             foot_moment=self._foot_moment.copy(),
         )
 
+    def foot_forces(self) -> NDArray[np.float64]:
+        return self._foot_force[:, 2].copy()
+
     def truth(self) -> TrueState:
         d = self.data
         left_sole, right_sole, base = self._left_sole, self._right_sole, self._base
