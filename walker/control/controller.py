@@ -123,6 +123,7 @@ class WalkingController:
         self.nominal_plan = self.planner.plan(self.footsteps.copy())
         tpp = self.planner.ticks_per_phase
         land_row = int(round(g.single_support_duration / self.dt))
+        self._land_row = land_row  # ticks from a step's start to its nominal touch-down
         self._nominal_end_dcm = {
             k: self.nominal_plan.dcm[k * tpp + land_row] for k in range(1, g.steps + 1)
         }
@@ -183,7 +184,6 @@ class WalkingController:
         # early touch-down: the load on the swing foot that means it has landed [N], 0: off
         self._touchdown_load = c.touchdown_force * scenario.robot.mass * GRAVITY
         self._touchdown_ticks = int(round(c.touchdown_window / self.dt))
-        self._land_row = land_row
         self.touchdowns: list[tuple[float, int, float]] = []  # (time, step, how early [s])
 
     @property
@@ -249,23 +249,21 @@ class WalkingController:
         support keeps its duration. Returns whether it did."""
         if not (1 <= phase <= self.scenario.gait.steps):
             return False
-        start = self._starts_list[phase]
-        swing_ticks = tick - start
-        early = self._land_row + int(self._extra_ticks[phase - 1]) - swing_ticks
+        early = self._land_tick(phase) - tick
         if not 0 < early <= self._touchdown_ticks:
             return False  # not in the swing's last window (or in the double support)
         side = int(self.footsteps.swing_side[phase - 1])
         if float(foot_force[0 if side == LEFT else 1]) < self._touchdown_load:
             return False
-        self._extra_ticks[phase - 1] = swing_ticks - self._land_row
+        self._extra_ticks[phase - 1] -= early
         self._set_starts(self.planner.phase_starts(self.footsteps, self._extra_ticks))
         self.touchdowns.append((tick * self.dt, phase, early * self.dt))
         self._replan(tick, phase, None)
         return True
 
-    def _shifted_ticks(self, phase: int) -> int:
-        """Ticks by which step ``phase`` starts later than planned (earlier: negative)."""
-        return int(self._extra_ticks[: phase - 1].sum())
+    def _land_tick(self, phase: int) -> int:
+        """The touch-down tick of step ``phase`` under the present timing (re-timed or cut)."""
+        return self._starts_list[phase] + self._land_row + int(self._extra_ticks[phase - 1])
 
     def _adjust(self, tick: int, phase: int, row: int, dcm_est: NDArray[np.float64]) -> bool:
         sa = self.scenario.step_adjustment
@@ -275,11 +273,13 @@ class WalkingController:
         if sa.timing:
             return self._adjust_timing(tick, phase, row, dcm_est)
         t = tick * self.dt
-        # the touch-down time (earlier touch-downs, detected, moved this step's start)
-        shifted = self._shifted_ticks(phase)
+        # the touch-down time: earlier touch-downs, detected, moved this step's start (shifted),
+        # and its own may have been cut (late < 0); unmoved, the nominal time to the bit
+        shifted = self._starts_list[phase] - phase * self.planner.ticks_per_phase
+        late = self._land_tick(phase) - (phase * self.planner.ticks_per_phase + self._land_row)
         t_land = phase * g.step_duration + g.single_support_duration
-        if shifted or self._extra_ticks[phase - 1]:
-            t_land += (shifted + int(self._extra_ticks[phase - 1])) * self.dt
+        if late:
+            t_land += late * self.dt
         time_left = t_land - t
         if time_left <= sa.lock_time:
             return False
@@ -334,9 +334,7 @@ class WalkingController:
         g = self.scenario.gait
         dt = self.dt
         start = int(self._starts[phase])
-        land_tick = (
-            start + int(round(g.single_support_duration / dt)) + int(self._extra_ticks[phase - 1])
-        )
+        land_tick = self._land_tick(phase)
         time_left = (land_tick - tick) * dt
         if time_left <= sa.lock_time:
             return False
@@ -390,7 +388,7 @@ class WalkingController:
         ticks_max = int(round(sa.max_swing_time / dt))
         swing_ticks = (tick - start) + max(1, int(round(solution.time_left / dt)))
         swing_ticks = min(max(swing_ticks, ticks_min, tick - start + 1), ticks_max)
-        extra = swing_ticks - int(round(g.single_support_duration / dt))
+        extra = swing_ticks - self._land_row
         offset = solution.landing - landing_nominal
         retimed = extra != self._extra_ticks[phase - 1]
         if not retimed and np.max(np.abs(offset - self._offset)) < REPLAN_TOLERANCE:
