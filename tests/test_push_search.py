@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from walker import load_scenario
 from walker.errors import ScenarioError
-from walker.push import find_threshold
+from walker.push import find_threshold, parse_direction
 from walker.push.lattice import next_force, speculate
 
 pytestmark = pytest.mark.xdist_group("test_push_search")  # its module fixtures once
@@ -135,3 +135,17 @@ def test_a_warm_started_lipm_search_gives_the_cold_answer(guess, cold_forward):
 def test_a_guess_that_is_not_a_force_is_refused_naming_it():
     with pytest.raises(ScenarioError, match="guess_force"):
         find_threshold(load_scenario("ten_steps", FAST), guess_force=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("text", "deg"),
+    [("forward", 0.0), ("LEFT", 90.0), ("-90", 270.0), ("360", 0.0), ("-360", 0.0), (22.5, 22.5)],
+)
+def test_a_direction_is_a_word_or_an_angle_of_at_most_one_turn(text, deg):
+    assert parse_direction(text) == deg
+
+
+@pytest.mark.parametrize("text", ["700", "-361", 360.5, "sideways", "inf"])
+def test_a_direction_beyond_one_turn_or_not_a_direction_is_refused_not_wrapped(text):
+    with pytest.raises(ScenarioError, match="--direction"):
+        parse_direction(text)

@@ -116,6 +116,7 @@ def test_a_scenario_that_falls_unpushed_reports_no_threshold_and_exits_one(tmp_p
     [
         (["--direction", "up"], "--direction"),
         (["--direction", "nan"], "--direction"),
+        (["--direction", "700"], "-360 to 360"),  # not wrapped to 340 degrees
         (["--duration", "-0.01"], "--duration"),
         (["--time", "99"], "--time"),
         (["--resolution", "0"], "--resolution"),

@@ -115,7 +115,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_push_arguments(p)
     p.add_argument(
         "--direction", default="forward",
-        help="forward, backward, left, right or degrees from +x, counter-clockwise (default forward)",
+        help="forward (default), backward, left, right or -360 to 360 deg from +x, anticlockwise",
     )  # fmt: skip
     p.add_argument("--time", type=float, default=2.5, help="push start [s] (default 2.5)")
     p.add_argument("--resolution", type=float, default=1.0, help="force resolution [N] (default 1)")

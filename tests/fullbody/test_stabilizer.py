@@ -414,6 +414,36 @@ def test_in_double_support_the_leg_the_plan_unloads_is_the_softer(robot, share_s
             assert command.kd[j] == pytest.approx(scale * d.joint_kd[j], rel=1e-9)
 
 
+@pytest.mark.parametrize("latch_leg", [False, True])
+def test_a_support_foot_that_bounced_off_comes_back_down_on_a_soft_leg(robot, latch_leg):
+    """Double support, the desired ZMP midway (each leg's planned share 0.5): both feet loaded,
+    then the left one off the floor. Its latched weight stays 1, so its ankles stay torque
+    sources (no impedance), but its hips and knee get the servo gains of the weight measured in the tick, 0:
+    ``swing_leg_stiffness`` of the model's (with ``latch_leg_stiffness``, those of the latched
+    weight, ``1 - (1 - 0.5)(1 - swing_leg_stiffness)``). The right leg keeps its share's."""
+    stab = _stabilizer(robot, torso_time_constant=0.0, latch_leg_stiffness=latch_leg)
+    s = robot.sensors()
+    stab.update(_command([0.0, 0.0]), s)
+    centres = [stab.fk.sole(i)[0][:2] for i in range(2)]
+    zmp = 0.5 * (centres[0] + centres[1])
+    stab.update(_command(zmp), s)
+    force = s.foot_force.copy()
+    force[0] = 0.0  # the left foot has bounced off
+    command = stab.update(_command(zmp), _with(s, foot_force=force))
+    np.testing.assert_allclose(stab.weights, 1.0)  # latched
+    d, g = robot.description, stab.gains
+    for j in d.feet[0].ankle_joints:  # torque sources still: no impedance
+        assert command.kp[j] == 0.0 and command.kd[j] == 0.0
+    shared = 1.0 - 0.5 * (1.0 - g.swing_leg_stiffness)
+    expected = (shared if latch_leg else g.swing_leg_stiffness, shared)
+    for foot, scale in zip(d.feet, expected, strict=True):
+        for j in foot.leg_joints:
+            if j in foot.ankle_joints:
+                continue
+            assert command.kp[j] == pytest.approx(scale * d.joint_kp[j], rel=1e-9)
+            assert command.kd[j] == pytest.approx(scale * d.joint_kd[j], rel=1e-9)
+
+
 def test_contact_weights_ramp_with_the_measured_load_between_the_two_thresholds(robot):
     stab = _stabilizer(robot)
     s = robot.sensors()
@@ -567,6 +597,17 @@ EDGES = {
     "SW 0.15 m": ["gait.step_width=0.15"],
     "SW 0.2 m": ["gait.step_width=0.2"],
     "SD 0.5 s with SL 0.25 m": ["gait.step_duration=0.5", "gait.step_length=0.25"],
+    # fell at 27 s while the legs' servo gains followed the latched contact weight: the loads
+    # went back and forth between the feet in every double support toward the outer foot
+    "slow wide backward steps with long double support": [
+        "gait.steps=16",
+        "gait.step_duration=1.8",
+        "gait.double_support_duration=0.42",
+        "gait.step_length=-0.19",
+        "gait.step_lateral=-0.07",
+        "gait.step_width=0.19",
+        "gait.swing_height=0.1",
+    ],
 }
 
 

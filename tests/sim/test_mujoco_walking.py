@@ -135,13 +135,16 @@ def test_a_push_far_beyond_the_bound_ends_the_full_body_run_as_a_fall():
 
 @pytest.mark.slow
 def test_a_swing_foot_brought_down_early_by_a_push_starts_the_double_support_when_it_lands():
-    # LQG alone, 500 N forward-left 0.125 s before step 2's planned touch-down: the leaning body
-    # brings the right foot down 50 ms early, carrying most of the weight
+    # LQG alone, 650 N forward-right 0.125 s before step 2's planned touch-down: the leaning body
+    # brings the right foot down 65 ms early, carrying most of the weight. (The test pushed 500 N
+    # at 22.5 degrees until the legs' gains took the measured contact weight: since, that one
+    # is survived without detection too, 510 N against 520 N with it; here 600 N against 675 N.)
+    angle = -math.pi / 4
     sets = [
         "step_adjustment.enabled=false",
         "pushes.0.time=2.875",
         "pushes.0.duration=0.01",
-        f"pushes.0.force=[{500 * math.cos(math.pi / 8)!r}, {500 * math.sin(math.pi / 8)!r}, 0.0]",
+        f"pushes.0.force=[{650 * math.cos(angle)!r}, {650 * math.sin(angle)!r}, 0.0]",
     ]
     r = run(load_scenario("ten_steps", sets), "mujoco")
     s = r.summary

@@ -8,9 +8,18 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    ``F_i`` builds: its contact weight is ``w_i = clip((F_i - F_lo) / (F_hi - F_lo), 0, 1)``
    (``contact_force_low/high``, fractions of the robot's weight). A swing foot has weight 0.
    The weight is latched (``latch_contact``): it only rises until the plan lifts the foot, so a
-   load that bounces between the feet in double support cannot soften the leg that carries it
-   (measured: the two stiff legs' closed chain passed the whole weight back and forth, 0 to 300 N
-   in 25 ms, and each foot slid a few millimetres while unloaded).
+   foot whose load bounces in double support keeps its ankle torques and its part in the ZMP
+   distribution (measured: the two stiff legs' closed chain passed the whole weight back and
+   forth, 0 to 300 N in 25 ms, and each foot slid a few millimetres while unloaded). The legs'
+   servo gains (step 7) take the weight as measured in the tick instead
+   (``latch_leg_stiffness`` off): a foot that has bounced off the floor comes back down on a
+   soft leg. Measured on a slow, wide backward gait (SD 1.8 s, DSD 0.42 s, SL -0.19 m,
+   ``step_lateral`` -0.07 m, SW 0.19 m): with the latched weight the leg that had bounced off
+   stayed stiff at its planned share and slammed its foot back down, the load went back and
+   forth between the feet (0 to 545 N, 0.18 s a period), a foot was off the floor in 17 % of the
+   double-support ticks, and one double support ended with the DCM 28 mm outward of the new
+   stance sole's reach: it fell at 27 s. With the measured weight, 3 % of the ticks, and it
+   walks (DCM RMS 2.5 / 4.7 mm).
 2. **ZMP distribution.** The desired ZMP ``p`` is shared by the loaded feet. Each foot's centre of
    pressure is its sole centre ``s_i`` plus one common offset ``o``, so the total
    ``sum w_i F_i (s_i + o) / sum w_i F_i`` is ``p`` when ``o = p - sum w_i F_i s_i / sum w_i F_i``
@@ -89,10 +98,10 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    (``swing_inertia``; Pinocchio's RNEA with the base fixed, rotor armature included). The
    servo gains scale with the load the leg carries, from ``swing_leg_stiffness`` of the model's
    on an unloaded leg to all of them on a loaded one, and stay at the low end while the plan
-   swings the leg. The load a leg carries is its contact weight times its planned share over
-   ``share_stiffness`` (at most 1; at 1 a leg is fully stiff only when the plan puts all the
-   load on it, which walked 118 of 120 sampled gaits against 114 at 0.5, with the faster landed
-   correction of step 6): in double support the leg the plan unloads gives way to the
+   swings the leg. The load a leg carries is its contact weight (as measured in the tick, see
+   step 1) times its planned share over ``share_stiffness`` (at most 1; at 1 a leg is fully
+   stiff only when the plan puts all the load on it, which walked 118 of 120 sampled gaits
+   against 114 at 0.5, with the faster landed correction of step 6): in double support the leg the plan unloads gives way to the
    other, so the two stiff legs' closed chain does not decide the load split against the plan
    (measured on backward steps with the feet 0.18-0.22 m apart: at full stiffness the landing
    foot took a 390 N spike and then carried nothing for the rest of a 0.16 s double support, the
@@ -152,6 +161,7 @@ class StabilizerGains:
     swing_inertia: bool = True  # the swing leg's feed-forward includes M(q) qdd
     share_stiffness: float = 1.0  # of the load: a leg planned to carry less is softer
     latch_contact: bool = True  # a support foot's contact weight only rises until lift-off
+    latch_leg_stiffness: bool = False  # the legs' servo gains follow the latched weight too
     torso_time_constant: float = 0.1  # [s] of the torso tilt correction (0: off)
     ik_failure_time: float = 2.0  # [s] of unreachable IK targets before the run ends
 
@@ -287,6 +297,7 @@ class Stabilizer:
         fz_list = fz.tolist()
         # 1. contact: the feet the plan puts in support carry load as their force builds
         weights = np.zeros(2)
+        contact = [0.0, 0.0]  # the weights as measured this tick, not latched
         for i, side in enumerate(_SIDES):
             if command.swing_side == side:
                 self._stance_ticks[i] = 0
@@ -301,6 +312,7 @@ class Stabilizer:
             # latched: a support foot's weight never falls until the plan lifts it, so a load
             # that bounces between the feet cannot soften the leg that carries it
             weights[i] = max(self.weights[i], measured) if g.latch_contact else measured
+            contact[i] = measured
         self.weights = weights
         # 2. the desired ZMP over the loaded feet: one CoP offset from the load-weighted centre
         zmp = command.zmp_desired
@@ -471,7 +483,9 @@ class Stabilizer:
                 wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
                 ff = ff - fk.sole_jacobian(i).T.dot(wrench)[6:][up]
             tau[up] += ff
-            carried = weights[i]
+            # the measured weight, not the latched one: a support foot that bounces off the
+            # floor in double support is met by a soft leg when it comes back down
+            carried = weights[i] if g.latch_leg_stiffness else contact[i]
             if g.share_stiffness > 0:  # a leg the plan unloads gives way to the other
                 carried *= min(1.0, float(share[i]) / g.share_stiffness)
             unloaded = 1.0 if command.swing_side == side else 1.0 - carried

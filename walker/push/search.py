@@ -72,7 +72,8 @@ Progress = Callable[[SearchProgress], None]
 
 # -- input -------------------------------------------------------------------------------------
 def parse_direction(text: str | float, option: str = "--direction") -> float:
-    """A direction word (forward, backward, left, right) or an angle in degrees -> [0, 360) deg.
+    """A direction word (forward, backward, left, right) or an angle from -360 to 360 degrees ->
+    [0, 360) deg.
 
     Angles are counter-clockwise from world +x, the direction the walk starts in: forward 0,
     left 90. They stay in the world frame on a turning gait (not the robot's heading).
@@ -93,6 +94,10 @@ def parse_direction(text: str | float, option: str = "--direction") -> float:
             ) from None
     if not math.isfinite(value):
         raise ScenarioError(option, "direction", f"must be a finite angle in degrees, got {text!r}")
+    if abs(value) > 360.0:  # a typo more likely than a second turn: say so, do not wrap it
+        raise ScenarioError(
+            option, "direction", f"must be an angle from -360 to 360 degrees, got {text!r}"
+        )
     return value % 360.0
 
 
