@@ -154,6 +154,13 @@ class Controller:
     touchdown_window: float = _f(
         0.1, 0.0, 5.0, doc="how early before its planned touch-down a landing is detected [s]"
     )
+    touchdown_on_time: float = _f(
+        0.03,
+        0.0,
+        5.0,
+        doc="a landing at most this early is on time, not detected: the swing target is then "
+        "within about a millimetre of the floor [s] (less than touchdown_window)",
+    )
     kalman_input: str = _f(
         "measured",
         choices=("measured", "desired"),
@@ -898,6 +905,14 @@ def _check(s: Scenario, where: str) -> None:
             where,
             "gait.double_support_duration",
             f"must be less than gait.step_duration ({g.step_duration:g} s)",
+        )
+    if c.touchdown_on_time >= c.touchdown_window and c.touchdown_force > 0:
+        raise ScenarioError(
+            where,
+            "controller.touchdown_on_time",
+            f"must be less than controller.touchdown_window ({c.touchdown_window:g} s), or no "
+            f"touch-down is ever detected (set controller.touchdown_force = 0 for that), got "
+            f"{c.touchdown_on_time:g} s",
         )
     if c.momentum_fade[0] >= c.momentum_fade[1]:
         raise ScenarioError(

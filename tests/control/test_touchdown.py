@@ -10,17 +10,24 @@ import numpy as np
 import pytest
 
 from walker.control import GRAVITY, Measurement, WalkingController
+from walker.errors import ScenarioError
 from walker.planning import LEFT
 from walker.scenario import load_scenario
 
 THRESHOLD = 0.3  # of the robot's weight (not the default, to see that the field is read)
 WINDOW = 0.1  # [s]
+ON_TIME = 0.01  # [s]: 2 ticks (not the default either)
 
 
 def _controller(*sets: str) -> WalkingController:
     s = load_scenario(
         "ten_steps",
-        [f"controller.touchdown_force={THRESHOLD}", f"controller.touchdown_window={WINDOW}", *sets],
+        [
+            f"controller.touchdown_force={THRESHOLD}",
+            f"controller.touchdown_window={WINDOW}",
+            f"controller.touchdown_on_time={ON_TIME}",
+            *sets,
+        ],
     )
     return WalkingController(s)
 
@@ -94,6 +101,28 @@ def test_a_load_below_the_threshold_is_no_touch_down():
     _drive(ctrl, land + 2, _swing_load(1, land - 4, 0.99 * THRESHOLD * _weight(ctrl)))
     assert ctrl.touchdowns == []
     assert ctrl._starts_list == reference._starts_list
+
+
+def test_a_landing_in_the_swing_s_last_on_time_ticks_is_on_time_and_one_tick_earlier_is_not():
+    on_time = int(round(ON_TIME / 0.005))
+    for early, detected in ((on_time, False), (on_time + 1, True)):
+        ctrl, reference = _controller(), _controller()
+        land = _landing_tick(ctrl, 1)
+        _drive(ctrl, land + 2, _swing_load(1, land - early, 2.0 * THRESHOLD * _weight(ctrl)))
+        if detected:
+            assert [(k, round(e / ctrl.dt)) for _, k, e in ctrl.touchdowns] == [(1, early)]
+        else:
+            assert ctrl.touchdowns == []
+            assert ctrl._starts_list == reference._starts_list
+
+
+def test_an_on_time_margin_as_long_as_the_window_is_refused_while_detection_is_on():
+    with pytest.raises(ScenarioError, match="controller.touchdown_on_time"):
+        load_scenario("ten_steps", ["controller.touchdown_on_time=0.1"])
+    s = load_scenario(
+        "ten_steps", ["controller.touchdown_on_time=0.1", "controller.touchdown_force=0"]
+    )
+    assert s.controller.touchdown_force == 0.0
 
 
 def test_a_load_before_the_window_is_a_scuff_not_a_touch_down():

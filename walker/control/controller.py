@@ -184,6 +184,7 @@ class WalkingController:
         # early touch-down: the load on the swing foot that means it has landed [N], 0: off
         self._touchdown_load = c.touchdown_force * scenario.robot.mass * GRAVITY
         self._touchdown_ticks = int(round(c.touchdown_window / self.dt))
+        self._on_time_ticks = int(round(c.touchdown_on_time / self.dt))
         self.touchdowns: list[tuple[float, int, float]] = []  # (time, step, how early [s])
 
     @property
@@ -241,17 +242,24 @@ class WalkingController:
 
     def _detect_touchdown(self, tick: int, phase: int, foot_force: NDArray[np.float64]) -> bool:
         """End the single support now if the swing foot carries ``touchdown_force`` in the last
-        ``touchdown_window`` of its swing: it has landed early (the swing target is within
-        millimetres of the floor for its last tens of milliseconds, and a pushed body brings
-        it down), and a load the plan does not give it is a ZMP on a foot the LQG does not
-        count on. The step's single support is cut to the ticks it has had (the re-timing of
-        step timing adaptation: every later phase starts that much earlier), the double
-        support keeps its duration. Returns whether it did."""
+        ``touchdown_window`` of its swing but before its last ``touchdown_on_time``: it has
+        landed early (the swing target is within millimetres of the floor for its last tens of
+        milliseconds, and a pushed body brings it down), and a load the plan does not give it
+        is a ZMP on a foot the LQG does not count on. The step's single support is cut to the
+        ticks it has had (the re-timing of step timing adaptation: every later phase starts
+        that much earlier), the double support keeps its duration. Returns whether it did.
+
+        On time: fast steps land 10-25 ms early on every step, unpushed, with half the weight
+        and more (SD 0.6 s, SL 0.27 m, 0.23 s of double support), where the swing target is
+        0.5-1.5 mm above the floor; cut, every step of such a walk started earlier than planned
+        and the sagittal DCM fell behind its reference (RMS 23 mm against 19 mm uncut)."""
         if not (1 <= phase <= self.scenario.gait.steps):
             return False
         early = self._land_tick(phase) - tick
-        if not 0 < early <= self._touchdown_ticks:
-            return False  # not in the swing's last window (or in the double support)
+        if not self._on_time_ticks < early <= self._touchdown_ticks:
+            # not in the swing's last window (or in the double support), or on time: in its last
+            # touchdown_on_time the swing target is within about a millimetre of the floor
+            return False
         side = int(self.footsteps.swing_side[phase - 1])
         if float(foot_force[0 if side == LEFT else 1]) < self._touchdown_load:
             return False
