@@ -386,6 +386,16 @@ def test_in_double_support_the_foot_that_did_not_just_land_is_not_pushed_back_to
     assert np.abs(stab._swing_offset[0]).max() != landed  # the left: still being corrected
 
 
+def _assert_leg_gains(command, description, scales) -> None:
+    """Each leg's hips and knee (not its ankles) have ``scale`` of the model's servo gains."""
+    for foot, scale in zip(description.feet, scales, strict=True):
+        for j in foot.leg_joints:
+            if j in foot.ankle_joints:
+                continue
+            assert command.kp[j] == pytest.approx(scale * description.joint_kp[j], rel=1e-9)
+            assert command.kd[j] == pytest.approx(scale * description.joint_kd[j], rel=1e-9)
+
+
 @pytest.mark.parametrize("share_stiffness", [1.0, 0.5, 0.0])
 def test_in_double_support_the_leg_the_plan_unloads_is_the_softer(robot, share_stiffness):
     """Both feet loaded, the desired ZMP at 10 % of the way from the right sole to the left:
@@ -406,20 +416,15 @@ def test_in_double_support_the_leg_the_plan_unloads_is_the_softer(robot, share_s
         min(1.0, share / share_stiffness) if share_stiffness else 1.0 for share in (0.1, 0.9)
     ]
     expected = [1.0 - (1.0 - c) * (1.0 - g.swing_leg_stiffness) for c in carried]
-    for foot, scale in zip(d.feet, expected, strict=True):
-        for j in foot.leg_joints:
-            if j in foot.ankle_joints:
-                continue
-            assert command.kp[j] == pytest.approx(scale * d.joint_kp[j], rel=1e-9)
-            assert command.kd[j] == pytest.approx(scale * d.joint_kd[j], rel=1e-9)
+    _assert_leg_gains(command, d, expected)
 
 
 @pytest.mark.parametrize("latch_leg", [False, True])
 def test_a_support_foot_that_bounced_off_comes_back_down_on_a_soft_leg(robot, latch_leg):
     """Double support, the desired ZMP midway (each leg's planned share 0.5): both feet loaded,
     then the left one off the floor. Its latched weight stays 1, so its ankles stay torque
-    sources (no impedance), but its hips and knee get the servo gains of the weight measured in the tick, 0:
-    ``swing_leg_stiffness`` of the model's (with ``latch_leg_stiffness``, those of the latched
+    sources (no impedance), but its hips and knee get the servo gains of the weight measured in
+    the tick, 0: ``swing_leg_stiffness`` of the model's (with ``latch_leg_stiffness``, those of the latched
     weight, ``1 - (1 - 0.5)(1 - swing_leg_stiffness)``). The right leg keeps its share's."""
     stab = _stabilizer(robot, torso_time_constant=0.0, latch_leg_stiffness=latch_leg)
     s = robot.sensors()
@@ -436,12 +441,7 @@ def test_a_support_foot_that_bounced_off_comes_back_down_on_a_soft_leg(robot, la
         assert command.kp[j] == 0.0 and command.kd[j] == 0.0
     shared = 1.0 - 0.5 * (1.0 - g.swing_leg_stiffness)
     expected = (shared if latch_leg else g.swing_leg_stiffness, shared)
-    for foot, scale in zip(d.feet, expected, strict=True):
-        for j in foot.leg_joints:
-            if j in foot.ankle_joints:
-                continue
-            assert command.kp[j] == pytest.approx(scale * d.joint_kp[j], rel=1e-9)
-            assert command.kd[j] == pytest.approx(scale * d.joint_kd[j], rel=1e-9)
+    _assert_leg_gains(command, d, expected)
 
 
 def test_contact_weights_ramp_with_the_measured_load_between_the_two_thresholds(robot):
