@@ -424,8 +424,9 @@ def test_a_support_foot_that_bounced_off_comes_back_down_on_a_soft_leg(robot, la
     """Double support, the desired ZMP midway (each leg's planned share 0.5): both feet loaded,
     then the left one off the floor. Its latched weight stays 1, so its ankles stay torque
     sources (no impedance), but its hips and knee get the servo gains of the weight measured in
-    the tick, 0: ``swing_leg_stiffness`` of the model's (with ``latch_leg_stiffness``, those of the latched
-    weight, ``1 - (1 - 0.5)(1 - swing_leg_stiffness)``). The right leg keeps its share's."""
+    the tick, 0: ``swing_leg_stiffness`` of the model's (with ``latch_leg_stiffness``, those of
+    the latched weight, ``1 - (1 - 0.5)(1 - swing_leg_stiffness)``). The right leg keeps its
+    share's."""
     stab = _stabilizer(robot, torso_time_constant=0.0, latch_leg_stiffness=latch_leg)
     s = robot.sensors()
     stab.update(_command([0.0, 0.0]), s)

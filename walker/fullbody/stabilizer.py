@@ -101,8 +101,9 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    swings the leg. The load a leg carries is its contact weight (as measured in the tick, see
    step 1) times its planned share over ``share_stiffness`` (at most 1; at 1 a leg is fully
    stiff only when the plan puts all the load on it, which walked 118 of 120 sampled gaits
-   against 114 at 0.5, with the faster landed correction of step 6): in double support the leg the plan unloads gives way to the
-   other, so the two stiff legs' closed chain does not decide the load split against the plan
+   against 114 at 0.5, with the faster landed correction of step 6): in double support the
+   leg the plan unloads gives way to the other, so the two stiff legs' closed chain does not
+   decide the load split against the plan
    (measured on backward steps with the feet 0.18-0.22 m apart: at full stiffness the landing
    foot took a 390 N spike and then carried nothing for the rest of a 0.16 s double support, the
    ZMP stayed on the other foot, and the DCM left 3 cm outward of the new stance foot's reach),
@@ -309,8 +310,9 @@ class Stabilizer:
                 if self.heading_tracking:  # and its measured heading, the sole flat
                     self._held_rotation[i] = _yaw_rotation(_yaw(poses[i][1]))
             measured = min(max((fz_list[i] - self._f_low) / self._f_span, 0.0), 1.0)
-            # latched: a support foot's weight never falls until the plan lifts it, so a load
-            # that bounces between the feet cannot soften the leg that carries it
+            # latched: a support foot's weight never falls until the plan lifts it, so a foot
+            # whose load bounces keeps its ankle torques and its part in the ZMP distribution
+            # (the legs' servo gains take ``contact``, the weight measured in the tick)
             weights[i] = max(self.weights[i], measured) if g.latch_contact else measured
             contact[i] = measured
         self.weights = weights
