@@ -6,8 +6,9 @@ Every figure that matters is a ratio measured in the same run (these machines ar
 noisy): the full-body loop's wall time over bare ``mj_step`` of the same model for the same
 simulated time, the 200-step walk's cost per simulated second over the ten-step walk's, the
 threshold search with ``--jobs 2`` over ``--jobs 1``, one full-body threshold search forked at the
-push over the same from t = 0, and a small full-body map on a local Ray over worker processes
-(with its cells per second). Wall times are medians over repeats, the push searches' single runs.
+push over the same from t = 0, a small full-body map with survived runs stopped at recovery over
+the same with ``--full-runs``, and that map on a local Ray over worker processes (with its cells
+per second). Wall times are medians over repeats, the push searches' single runs.
 """
 
 from __future__ import annotations
@@ -167,9 +168,11 @@ def _walker_wall(args: list[str], cwd: Path | None = None) -> float:
 # One forward full-body search at t = 2.5 s, coarse enough to take seconds, not minutes.
 FULL_BODY_SEARCH = ["threshold", "ten_steps", "--backend", "mujoco", "--direction", "forward",
                     "--time", "2.5", "--resolution", "100"]  # fmt: skip
-# A small full-body map: 4 ablations x 2 directions x 1 phase = 8 cells.
-SMALL_MAP = ["map", "ten_steps", "--backend", "mujoco", "--directions", "2", "--phases", "1",
-             "--resolution", "200", "--jobs", "2"]  # fmt: skip
+# A small full-body map: 4 ablations x 4 directions x 1 phase = 16 cells. (8 cells at 200 N until
+# 2026-12-20: with survived runs stopped at recovery that map took about 15 s, a third of it the
+# local Ray's fixed start and stop, which ``map_ray_minus_processes_s`` now reports apart.)
+SMALL_MAP = ["map", "ten_steps", "--backend", "mujoco", "--directions", "4", "--phases", "1",
+             "--resolution", "100", "--jobs", "2"]  # fmt: skip
 
 
 def _fork_and_maps() -> dict:
@@ -192,6 +195,14 @@ def _fork_and_maps() -> dict:
         out["map_cells"], out["map_processes_wall_s"] = len(cells), wall
         out["map_cells_per_s"] = len(cells) / wall
         out["map_sims"] = sum(c["sims"] for c in cells)
+        # every survived push simulated to the end of the walk: what stopping at recovery saves
+        full = _walker_wall([*SMALL_MAP, "--full-runs", "--out", str(tmp / "full")])
+        full_cells = json.loads((tmp / "full" / "map.json").read_text())["cells"]
+        out["map_full_runs_wall_s"] = full
+        out["map_recovered_over_full_runs"] = wall / full
+        out["map_recovered_equals_full_runs"] = [c["max_force_n"] for c in full_cells] == [
+            c["max_force_n"] for c in cells
+        ]
         if importlib.util.find_spec("ray") is None:
             out["map_ray_over_processes"] = None
             out["map_ray_note"] = "ray is not installed (pip install 'walker[cluster]')"
@@ -200,6 +211,7 @@ def _fork_and_maps() -> dict:
             ray_cells = json.loads((tmp / "ray" / "map.json").read_text())["cells"]
             out["map_ray_wall_s"] = ray_wall  # with the local Ray's start and stop
             out["map_ray_over_processes"] = ray_wall / wall
+            out["map_ray_minus_processes_s"] = ray_wall - wall  # Ray's start, stop and imports
             out["map_ray_equals_processes"] = [c["max_force_n"] for c in ray_cells] == [
                 c["max_force_n"] for c in cells
             ]
@@ -264,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
         "threshold_forked_over_cold": push["threshold_forked_over_cold"],
         "map_cells_per_s": push["map_cells_per_s"],  # the small full-body map, --jobs 2
         "map_ray_over_processes": push["map_ray_over_processes"],  # local Ray (target <= 1.2)
+        # the small map with runs stopped at recovery over the same with --full-runs
+        "map_recovered_over_full_runs": push["map_recovered_over_full_runs"],
         "push_searches": push,
         "peak_rss_mb": long_walk["peak_rss_mb"],
     }

@@ -101,6 +101,16 @@ def test_no_fork_runs_every_simulation_from_zero_and_gives_the_same_threshold(
     assert cold["max_force_n"] == forked["max_force_n"] and cold["sims"] == forked["sims"]
 
 
+def test_full_runs_simulate_every_survived_push_to_the_end_and_give_the_same_threshold(
+    forward_runs, tmp_path
+):
+    r = _walker(["threshold", *FAST, "--full-runs", "--json", "full.json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    full, stopped = json.loads((tmp_path / "full.json").read_text()), forward_runs[1][0]
+    assert full["until_recovered"] is False and stopped["until_recovered"] is True
+    assert full["max_force_n"] == stopped["max_force_n"] and full["sims"] == stopped["sims"]
+
+
 def test_a_scenario_that_falls_unpushed_reports_no_threshold_and_exits_one(tmp_path):
     r = _walker(
         ["threshold", *FAST, "--set", "controller.feedback=false", "--json", "ff.json"], tmp_path

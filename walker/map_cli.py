@@ -124,6 +124,7 @@ def _command(args: argparse.Namespace, out: Path) -> list[str]:
     cmd += ["--step", str(args.step), "--duration", f"{args.duration:g}"]
     cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
     cmd += [] if args.fork else ["--no-fork"]
+    cmd += [] if args.recover else ["--full-runs"]
     cmd += [] if args.warm else ["--no-warm"]
     ablations = _ablations(args)
     if ablations != tuple(ABLATIONS):
@@ -164,6 +165,7 @@ def run_command(args: argparse.Namespace) -> int:
             command=shlex.join(_command(args, out)),
             progress=_show_map(bar),
             fork=args.fork,
+            recover=args.recover,
             warm=args.warm,
             executor=args.executor,
             address=args.address,

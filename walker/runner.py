@@ -18,9 +18,22 @@ from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
 from walker.versions import versions
 
-__all__ = ["RunResult", "Walk", "run", "BACKENDS", "make_backend", "make_full_body"]
+__all__ = [
+    "BACKENDS",
+    "RECOVERY_DCM_M",
+    "RECOVERY_STEPS",
+    "RunResult",
+    "Walk",
+    "make_backend",
+    "make_full_body",
+    "run",
+]
 
 BACKENDS = ("lipm", "mujoco")
+# A pushed walk has recovered once its true DCM has stayed this close to the reference in both
+# planes for this many step durations in a row (``Walk.run_until_recovered``).
+RECOVERY_DCM_M = 0.015
+RECOVERY_STEPS = 2
 
 _LOG_PLANAR = (
     "zmp_reference", "zmp_demand", "zmp_desired", "zmp_measured",
@@ -164,6 +177,41 @@ class Walk:
         still be added by ``fork``."""
         first_step = int(round(time / self.scenario.simulation.dt))
         self._advance(min(first_step // self._substeps, self._n))
+
+    def run_until_recovered(
+        self,
+        after: float,
+        tolerance: float = RECOVERY_DCM_M,
+        steps: int = RECOVERY_STEPS,
+    ) -> float | None:
+        """Simulate until the walk has recovered from what happened before ``after`` [s]: for
+        ``steps`` step durations in a row from then on, the true DCM stayed within
+        ``tolerance`` [m] of its reference in both planes. Returns the time it had [s], or None
+        if the walk ended first (fell, diverged, or every tick simulated; ``finish`` tells).
+
+        ``steps`` = 2 spans a whole gait cycle, a left and a right step with their double
+        supports. A push search stops a pushed walk here: back on its plan to within the
+        tolerance, it is walking as it does unpushed (the unpushed ``ten_steps`` stays within
+        7.7 mm sagittal, 4.3 mm sideways), and the rest is that walk.
+        """
+        window = self._ctrl.planner.ticks_per_phase
+        start = max(self._tick, int(math.ceil(after / self._ctrl.dt - 1e-9)))
+        dcm = _LOG_PLANAR.index("dcm_true")
+        ref = _LOG_PLANAR.index("dcm_reference")
+        clean = 0
+        while True:
+            end = start + window
+            self._advance(end)
+            if self._over or self._tick < end:
+                return None
+            chunk = self._planar[start:end]
+            if float(np.max(np.abs(chunk[:, dcm] - chunk[:, ref]))) <= tolerance:
+                clean += 1
+                if clean >= steps:
+                    return end * self._ctrl.dt
+            else:
+                clean = 0
+            start = end
 
     def fork(self, pushes: tuple[Push, ...]) -> Walk:
         """A copy of this walk with ``pushes`` added to the scenario's, to continue from here.

@@ -51,6 +51,7 @@ MAX_FOOTSTEP_COORDINATE = 1000.0  # [m] field range of footsteps.K.x / .y
 # singular (the robot stands at home with 0.6 rad)
 MIN_KNEE_BEND = 0.25
 GEOMETRY_TOLERANCE = 1e-9  # [m] float rounding allowed in the foot-gap and reach checks
+REPLAN_TOLERANCE_M = 1e-3  # [m] a landing offset that changes by less does not re-plan
 INF = math.inf
 ROBOT_MODEL_PATH = MODEL_DIR / "biped" / "biped.xml"  # the bodies a push may name, the legs' size
 
@@ -231,6 +232,14 @@ class StepAdjustment:
         "most back, forward, out [m] (and min_foot_separation in; the nominal step always may)",
     )
     lock_time: float = _f(0.1, 0.0, 5.0, doc="no changes this close to touch-down [s]")
+    max_landing_speed: float = _f(
+        1.0,
+        0.0,
+        100.0,
+        lo_open=True,
+        doc="without timing: how fast the landing point may move, per plane [m/s] (a late, "
+        "sudden move put the swing foot down short of it, early)",
+    )
     min_foot_separation: float = _f(0.09, 0.0, 1.0, doc="min lateral gap of foot centres [m]")
     prediction: str = _f(
         "ankle",
@@ -939,6 +948,15 @@ def _check(s: Scenario, where: str) -> None:
             f"must be 0 or a whole multiple of controller.control_dt ({c.control_dt:g} s)",
         )
     sa = s.step_adjustment
+    if sa.max_landing_speed * c.control_dt < REPLAN_TOLERANCE_M - 1e-12:
+        raise ScenarioError(
+            where,
+            "step_adjustment.max_landing_speed",
+            f"must move the landing at least {REPLAN_TOLERANCE_M * 1e3:g} mm per control tick "
+            f"(the smallest change that re-plans): at least "
+            f"{REPLAN_TOLERANCE_M / c.control_dt:g} m/s with controller.control_dt = "
+            f"{c.control_dt:g} s, got {sa.max_landing_speed:g}",
+        )
     if sa.timing:
         if not sa.enabled:
             raise ScenarioError(

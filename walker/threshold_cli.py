@@ -104,6 +104,11 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
         help="run every simulation from t = 0 instead of forking one walk at the push "
         "(the same answer, slower; for benchmarks and checks)",
     )  # fmt: skip
+    p.add_argument(
+        "--full-runs", dest="recover", action="store_false",
+        help="simulate every survived push to the end of the walk instead of stopping it once "
+        "it has recovered (back on its plan for a gait cycle; slower; for checks)",
+    )  # fmt: skip
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -147,6 +152,7 @@ def run_command(args: argparse.Namespace) -> int:
             progress=_show_search(bar),
             overrides=tuple(args.overrides),
             fork=args.fork,
+            recover=args.recover,
         )
     print(format_threshold(result))
     if args.json is not None:

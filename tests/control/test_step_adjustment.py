@@ -9,6 +9,7 @@ from walker.planning.footsteps import rotation_2d
 
 OMEGA = omega_for_height(1.0)
 MAX = np.array([0.15, 0.1])
+UNLIMITED = ["step_adjustment.max_landing_speed=100"]  # 0.5 m a tick: no limit within a tick
 
 
 def test_predicted_end_of_step_dcm_is_where_the_lipm_takes_it_with_the_zmp_held():
@@ -93,7 +94,8 @@ def _adjust_step_three(forward, inward):
     from walker import load_scenario
     from walker.control import WalkingController
 
-    s = load_scenario("turn_in_place_90", ["step_adjustment.enabled=true"])
+    # (the landing may jump in the one tick looked at: its speed limit is tested below)
+    s = load_scenario("turn_in_place_90", ["step_adjustment.enabled=true", *UNLIMITED])
     ctrl = WalkingController(s)
     phase = 3
     tick = phase * ctrl.planner.ticks_per_phase + 20
@@ -135,7 +137,7 @@ def test_an_error_back_inside_the_reach_keeps_its_offset_in_the_step_and_not_in_
     from walker import load_scenario
     from walker.control import WalkingController
 
-    s = load_scenario("ten_steps", ["step_adjustment.enabled=true"])
+    s = load_scenario("ten_steps", ["step_adjustment.enabled=true", *UNLIMITED])
     ctrl = WalkingController(s)
     reach = float(ctrl._ankle_reach[0])
     offsets = []
@@ -148,3 +150,37 @@ def test_an_error_back_inside_the_reach_keeps_its_offset_in_the_step_and_not_in_
     past, back, fresh = offsets
     assert past[0] > 0.05 and abs(back[0] - past[0]) < 0.005  # no flip to zero
     np.testing.assert_array_equal(fresh, [0.0, 0.0])
+
+
+def test_the_landing_moves_at_most_max_landing_speed_a_tick_toward_its_offset():
+    """A large forward error held from 0.2 s into step 2's swing: the offset grows by
+    max_landing_speed x control_dt a tick (forward), up to the reach (max_offset), then stays."""
+    from walker import load_scenario
+    from walker.control import WalkingController
+
+    s = load_scenario("ten_steps", ["step_adjustment.enabled=true"])
+    ctrl = WalkingController(s)
+    sa, phase = s.step_adjustment, 2
+    per_tick = sa.max_landing_speed * ctrl.dt
+    assert per_tick == pytest.approx(0.005)
+    first = phase * ctrl.planner.ticks_per_phase + 40
+    offsets = []
+    for n in range(30):
+        tick = first + n
+        dcm = ctrl.nominal_plan.dcm[tick] + ctrl._shift + np.array([0.3, 0.0])
+        ctrl._adjust(tick, phase, ctrl.plan.row(tick), dcm)
+        offsets.append(ctrl._offset.copy())
+    forward = np.array(offsets)[:, 0]
+    expected = np.minimum(per_tick * np.arange(1, 31), sa.max_offset[0])
+    np.testing.assert_allclose(forward, expected, atol=1e-12)
+    np.testing.assert_array_equal(np.array(offsets)[:, 1], 0.0)
+    assert forward[-1] == pytest.approx(sa.max_offset[0])  # reached in 20 ticks, 0.1 s
+
+
+def test_a_landing_speed_too_slow_to_re_plan_is_refused_naming_the_field():
+    from walker import load_scenario
+    from walker.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="step_adjustment.max_landing_speed.*0.2 m/s"):
+        load_scenario("ten_steps", ["step_adjustment.max_landing_speed=0.1"])
+    load_scenario("ten_steps", ["step_adjustment.max_landing_speed=0.2"])  # 1 mm a tick: fine

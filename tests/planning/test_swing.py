@@ -47,3 +47,19 @@ def test_a_swing_replanned_before_its_apex_still_lifts_to_the_step_height():
     assert pos[60, 2] == pytest.approx(HEIGHT)  # the apex half-way to the new touch-down
     assert vel[60, 2] == pytest.approx(0.0, abs=1e-12)
     assert pos[0, 2] == 0.0 and pos[-1, 2] == pytest.approx(0.0, abs=CONTINUITY_TOL)
+
+
+def test_a_landing_moved_late_in_the_swing_is_reached_most_of_the_way_to_touch_down():
+    """Re-planned 135 ms before touch-down (lifted off 1 s before it): the foot is over its new
+    landing HORIZONTAL_FRACTION of those 135 ms later, not 20 ms later, and at its peak speed
+    the cubic's 1.5 x the mean."""
+    t_begin, t_land = 2.865, 3.0
+    start, land = np.array([0.397, -0.05]), np.array([0.322, -0.05])
+    t = np.linspace(t_begin, t_land, 271)
+    pos, vel = swing_trajectory(t, t_begin, t_land, start, land, HEIGHT, None, 2.0)
+    t_over = t_begin + HORIZONTAL_FRACTION * (t_land - t_begin)
+    over = t >= t_over - 1e-12
+    np.testing.assert_allclose(pos[over, :2], np.tile(land, (over.sum(), 1)), atol=1e-12)
+    assert np.linalg.norm(pos[~over][-1, :2] - land) > 0  # and not before
+    peak = np.max(np.abs(vel[:, 0]))
+    assert peak == pytest.approx(1.5 * 0.075 / (t_over - t_begin), rel=1e-3)

@@ -36,12 +36,12 @@ from walker.planning import (
     SwingState,
 )
 from walker.planning.footsteps import rotation_2d
-from walker.scenario import Scenario
+from walker.scenario import REPLAN_TOLERANCE_M, Scenario
 
 __all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 
 # A landing offset that changes by less than this does not trigger a re-plan [m].
-REPLAN_TOLERANCE = 1e-3
+REPLAN_TOLERANCE = REPLAN_TOLERANCE_M
 
 
 @dataclass(frozen=True)
@@ -313,6 +313,15 @@ class WalkingController:
             )
             self._engaged |= np.abs(dcm_error) > self._ankle_reach
         offset = landing_offset(error, sa.margin, sa.slope, np.asarray(sa.max_offset))
+        # The landing moves at most max_landing_speed per plane: a change the swing foot can
+        # follow. Unlimited, an error crossing the margin 135 ms before touch-down moved the
+        # landing 8 cm within 20 ms while the foot was 11 mm above the floor; dragged back at
+        # 2 m/s it landed 80 ms early, 35 mm short, and the cut stance left the sideways DCM
+        # outside the new sole (157.5 deg, t = 2.625 s, 800 N on the full body: a fall, where
+        # LQG alone survived 820 N and 20 N more crossed the margin in time; 2026-12-20).
+        prev = self._offset if rotation is None else rotation.T @ self._offset
+        most = sa.max_landing_speed * self.dt
+        offset = np.clip(offset, prev - most, prev + most)
         # Never cross the stance foot: keep the foot centres at least min_foot_separation apart.
         if rotation is None:
             nominal_y = self.footsteps.landings[phase - 1, 1] - self._offset[1]

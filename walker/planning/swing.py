@@ -27,8 +27,11 @@ def swing_trajectory(
 
     The horizontal path is a cubic Hermite spline from ``start`` (with ``start_velocity``, zero by
     default) at ``t_begin`` to ``land`` with zero velocity, reached ``horizontal_fraction`` of the
-    way from lift-off to ``t_land`` (at least 20 ms after ``t_begin``); the foot then only
-    comes down. The height is a clamped
+    way from ``t_begin`` to ``t_land`` (at least 20 ms after ``t_begin``); the foot then only
+    comes down. A swing re-planned late therefore still has most of what is left of it to get
+    there: measured from lift-off instead, a landing moved 135 ms before touch-down had 20 ms,
+    and the foot dragged back at 2 m/s came down 80 ms early, 35 mm short (2026-12-20). The
+    height is a clamped
     cubic spline through 0 at lift-off, ``step_height`` half-way and 0 at touch-down. ``t_liftoff``
     (default ``t_begin``) is when the foot left the ground: a re-planned swing keeps its height
     profile while its horizontal target moves.
@@ -45,8 +48,7 @@ def swing_trajectory(
     t_up = t_begin if t_liftoff is None else t_liftoff
     # the foot is over its landing point before it comes down, so a touch-down a few
     # milliseconds early does not drag it along the floor
-    t_from = t_up if start_vertical is None else t_begin
-    t_over = max(t_from + horizontal_fraction * (t_land - t_from), min(t_begin + 0.02, t_land))
+    t_over = max(t_begin + horizontal_fraction * (t_land - t_begin), min(t_begin + 0.02, t_land))
     horizontal = CubicHermiteSpline(
         [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]), axis=0
     )

@@ -98,19 +98,24 @@ def simulate_push(
     duration: float,
     backend: str,
     fork: bool = True,
+    recover: bool = False,
 ) -> Outcome:
     """The scenario with the extra push: (survived, status, fall time [s]).
 
     With ``fork`` the walk up to the push is simulated once per process and forked; without,
-    every run starts at t = 0. Both give the same outcome, bit for bit.
+    every run starts at t = 0. Both give the same outcome, bit for bit. With ``recover`` a walk
+    that has recovered from the push (``Walk.run_until_recovered``) stops there, as survived,
+    with the status "recovered"; one that has not goes on to its end as before.
     """
+    from walker.runner import Walk
+
     if fork:
         walk = _WALKS.at(scenario, backend, time).fork((_push(force, time, duration),))
-        summary = walk.finish().summary
     else:
-        from walker.runner import run
-
-        summary = run(_pushed(scenario, force, time, duration), backend=backend).summary
+        walk = Walk(_pushed(scenario, force, time, duration), backend)
+    if recover and walk.run_until_recovered(time + duration) is not None:
+        return True, "recovered", None
+    summary = walk.finish().summary
     return summary["status"] == "ok", str(summary["status"]), summary["fall_time_s"]
 
 
@@ -122,11 +127,12 @@ def simulate_lattice_push(
     duration: float,
     backend: str,
     fork: bool,
+    recover: bool,
     k: int,
 ) -> Outcome:
     """``simulate_push`` at the lattice force ``k * resolution`` along the unit ``direction``."""
     force = np.array([*(k * resolution * direction), 0.0])
-    return simulate_push(scenario, force, time, duration, backend, fork)
+    return simulate_push(scenario, force, time, duration, backend, fork, recover)
 
 
 class SearchRunner:

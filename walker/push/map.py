@@ -153,6 +153,7 @@ def _cell(
     resolution: float,
     fork: bool = True,
     guess: float | None = None,
+    recover: bool = True,
 ) -> dict:
     from walker.scenario import load_scenario
 
@@ -168,6 +169,7 @@ def _cell(
         overrides=full,
         fork=fork,
         guess_force=guess,
+        recover=recover,
     )
     return {"ablation": ablation, **r.to_dict()}
 
@@ -205,6 +207,7 @@ def compute_map(
     command: str = "",
     progress: Callable[[MapProgress], None] | None = None,
     fork: bool = True,
+    recover: bool = True,
     warm: bool = True,
     executor: str = "processes",
     address: str | None = None,
@@ -214,6 +217,7 @@ def compute_map(
 
     Args:
         fork: fork each search's walk at the push (``find_threshold``'s ``fork``).
+        recover: stop a survived walk once it has recovered (``find_threshold``'s ``recover``).
         warm: start each cell's search from a finished neighbour's threshold (``_warm_source``;
             the same answers as cold searches wherever survival is monotone in the force, see
             ``walker.push.lattice``); False starts every search from the default force.
@@ -283,7 +287,10 @@ def compute_map(
                 return None  # wait for it: the guess each cell starts from is fixed
             if source_key in results:  # else it failed: start cold
                 guess = results[source_key]["max_force_n"]  # None: it fell unpushed
-        return (name, tuple(overrides), ablation, t, d, duration, backend, resolution, fork, guess)
+        return (
+            name, tuple(overrides), ablation, t, d, duration, backend, resolution, fork, guess,
+            recover,
+        )  # fmt: skip
 
     def report() -> None:
         if progress is not None:

@@ -195,6 +195,9 @@ class ThresholdResult:
     forked: bool = True
     # the warm start the search began from (None: the cold start_force) [N]
     guess_n: float | None = None
+    # a pushed walk that had recovered (``Walk.run_until_recovered``) stopped there, survived
+    # (False: every survived walk ran to its end)
+    until_recovered: bool = True
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -216,6 +219,7 @@ def find_threshold(
     overrides: tuple[str, ...] = (),
     fork: bool = True,
     guess_force: float | None = None,
+    recover: bool = True,
 ) -> ThresholdResult:
     """The largest horizontal push force (a multiple of ``resolution``) the scenario survives.
 
@@ -234,6 +238,9 @@ def find_threshold(
             then forces 1, 2, 4, ... resolutions away until the outcome changes, then bisection
             (``lattice.replay_from``). The same answer as the cold search (from ``start_force``)
             whenever survival is monotone in the force; see ``walker.push.lattice``.
+        recover: stop a pushed walk, survived, once it has recovered from the push (back on
+            its plan for a gait cycle, ``Walk.run_until_recovered``) instead of simulating it to
+            its end; False runs every one to its end (slower; for checks).
 
     Raises:
         ScenarioError: bad direction, time, duration, resolution or jobs.
@@ -260,7 +267,7 @@ def find_threshold(
     wall0 = _time.perf_counter()
     rounds = 0
     simulate = partial(
-        simulate_lattice_push, scenario, u, resolution, time, duration, backend, fork
+        simulate_lattice_push, scenario, u, resolution, time, duration, backend, fork, recover
     )
     runner = SearchRunner(simulate, jobs)
 
@@ -299,7 +306,7 @@ def find_threshold(
             return _result(
                 scenario, backend, direction_deg, time, duration, resolution, None, False,
                 True, detail[0], runner.sims, rounds, jobs, wall0, overrides, fork,
-                guess_force,
+                guess_force, recover,
             )  # fmt: skip
     _, lo, hi = next_force(outcome, start, cap, guess)
     if hi < 0:
@@ -312,7 +319,7 @@ def find_threshold(
     return _result(
         scenario, backend, direction_deg, time, duration, resolution, float(lo * resolution),
         outcome[lo], not outcome[lo + 1], detail[lo + 1], runner.sims, rounds, jobs, wall0,
-        overrides, fork, guess_force,
+        overrides, fork, guess_force, recover,
     )  # fmt: skip
 
 
@@ -334,6 +341,7 @@ def _result(
     overrides: tuple[str, ...],
     fork: bool,
     guess_force: float | None,
+    recover: bool,
 ) -> ThresholdResult:
     bound = push_bound(scenario, direction_deg, time, duration)
     none = max_force is None
@@ -372,5 +380,6 @@ def _result(
         overrides=tuple(overrides),
         step_timing=scenario.step_adjustment.timing,
         forked=fork,
+        until_recovered=recover,
         guess_n=None if guess_force is None else float(guess_force),
     )
