@@ -175,6 +175,20 @@ SMALL_MAP = ["map", "ten_steps", "--backend", "mujoco", "--directions", "4", "--
              "--resolution", "100", "--jobs", "2"]  # fmt: skip
 
 
+MAP_REPEATS = 2  # the small map per executor, interleaved
+
+
+def _small_map(args: list[str], out: Path) -> tuple[float, dict]:
+    """``SMALL_MAP`` with ``args``: its wall time [s] and its cells by (ablation, time, direction)."""
+    wall = _walker_wall([*SMALL_MAP, *args, "--out", str(out)])
+    cells = json.loads((out / "map.json").read_text())["cells"]
+    return wall, {(c["ablation"], c["push_time_s"], c["direction_deg"]): c for c in cells}
+
+
+def _forces(cells: dict) -> dict:
+    return {k: c["max_force_n"] for k, c in cells.items()}
+
+
 def _fork_and_maps() -> dict:
     """The fork's and the maps' figures: forked over cold, cells per second, Ray over processes."""
     import importlib.util
@@ -190,31 +204,40 @@ def _fork_and_maps() -> dict:
         out["threshold_forked_over_cold"] = forked / cold
         out["threshold_forked_equals_cold"] = f["max_force_n"] == c["max_force_n"]
         out["threshold_sims"] = f["sims"]
-        wall = _walker_wall([*SMALL_MAP, "--out", str(tmp / "processes")])
-        cells = json.loads((tmp / "processes" / "map.json").read_text())["cells"]
+        # the map with worker processes and on a local Ray, interleaved, twice: the machine's
+        # load drifts over a minute (one such pair measured 1.10, the next 1.24)
+        ray = importlib.util.find_spec("ray") is not None
+        walls: dict[str, list[float]] = {"processes": [], "ray": []}
+        maps: dict[str, dict] = {}
+        for i in range(MAP_REPEATS):
+            for executor in ("processes", "ray") if ray else ("processes",):
+                wall, cells = _small_map(["--executor", executor], tmp / f"{executor}{i}")
+                walls[executor].append(wall)
+                maps.setdefault(executor, cells)
+        wall = statistics.median(walls["processes"])
+        cells = maps["processes"]
         out["map_cells"], out["map_processes_wall_s"] = len(cells), wall
+        out["map_processes_walls_s"] = walls["processes"]
         out["map_cells_per_s"] = len(cells) / wall
-        out["map_sims"] = sum(c["sims"] for c in cells)
+        out["map_sims"] = sum(c["sims"] for c in cells.values())
         # every survived push simulated to the end of the walk: what stopping at recovery saves
-        full = _walker_wall([*SMALL_MAP, "--full-runs", "--out", str(tmp / "full")])
-        full_cells = json.loads((tmp / "full" / "map.json").read_text())["cells"]
+        full, full_cells = _small_map(["--full-runs"], tmp / "full")
         out["map_full_runs_wall_s"] = full
         out["map_recovered_over_full_runs"] = wall / full
-        out["map_recovered_equals_full_runs"] = [c["max_force_n"] for c in full_cells] == [
-            c["max_force_n"] for c in cells
-        ]
-        if importlib.util.find_spec("ray") is None:
+        out["map_recovered_equals_full_runs"] = _forces(full_cells) == _forces(cells)
+        if not ray:
             out["map_ray_over_processes"] = None
             out["map_ray_note"] = "ray is not installed (pip install 'walker[cluster]')"
         else:
-            ray_wall = _walker_wall([*SMALL_MAP, "--executor", "ray", "--out", str(tmp / "ray")])
-            ray_cells = json.loads((tmp / "ray" / "map.json").read_text())["cells"]
+            ray_wall = statistics.median(walls["ray"])
             out["map_ray_wall_s"] = ray_wall  # with the local Ray's start and stop
+            out["map_ray_walls_s"] = walls["ray"]
             out["map_ray_over_processes"] = ray_wall / wall
-            out["map_ray_minus_processes_s"] = ray_wall - wall  # Ray's start, stop and imports
-            out["map_ray_equals_processes"] = [c["max_force_n"] for c in ray_cells] == [
-                c["max_force_n"] for c in cells
+            out["map_ray_over_processes_each"] = [
+                r / p for r, p in zip(walls["ray"], walls["processes"], strict=True)
             ]
+            out["map_ray_minus_processes_s"] = ray_wall - wall  # Ray's start, stop and imports
+            out["map_ray_equals_processes"] = _forces(maps["ray"]) == _forces(cells)
     return out
 
 

@@ -91,24 +91,21 @@ def test_two_jobs_give_the_same_threshold_as_one(forward_runs):
     # the machine's load: that is a speed figure, measured in benchmarks/, not asserted here.
 
 
-def test_no_fork_runs_every_simulation_from_zero_and_gives_the_same_threshold(
-    forward_runs, tmp_path
+@pytest.mark.parametrize(
+    ("flag", "field"),
+    [
+        ("--no-fork", "forked"),  # every simulation from t = 0
+        ("--full-runs", "until_recovered"),  # every survived push simulated to the walk's end
+    ],
+)
+def test_the_slower_ways_of_searching_give_the_same_threshold_with_the_same_simulations(
+    flag, field, forward_runs, tmp_path
 ):
-    r = _walker(["threshold", *FAST, "--no-fork", "--json", "cold.json"], tmp_path)
+    r = _walker(["threshold", *FAST, flag, "--json", "slow.json"], tmp_path)
     assert r.returncode == 0, r.stderr
-    cold, forked = json.loads((tmp_path / "cold.json").read_text()), forward_runs[1][0]
-    assert cold["forked"] is False and forked["forked"] is True
-    assert cold["max_force_n"] == forked["max_force_n"] and cold["sims"] == forked["sims"]
-
-
-def test_full_runs_simulate_every_survived_push_to_the_end_and_give_the_same_threshold(
-    forward_runs, tmp_path
-):
-    r = _walker(["threshold", *FAST, "--full-runs", "--json", "full.json"], tmp_path)
-    assert r.returncode == 0, r.stderr
-    full, stopped = json.loads((tmp_path / "full.json").read_text()), forward_runs[1][0]
-    assert full["until_recovered"] is False and stopped["until_recovered"] is True
-    assert full["max_force_n"] == stopped["max_force_n"] and full["sims"] == stopped["sims"]
+    slow, default = json.loads((tmp_path / "slow.json").read_text()), forward_runs[1][0]
+    assert slow[field] is False and default[field] is True
+    assert slow["max_force_n"] == default["max_force_n"] and slow["sims"] == default["sims"]
 
 
 def test_a_scenario_that_falls_unpushed_reports_no_threshold_and_exits_one(tmp_path):
