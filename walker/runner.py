@@ -185,33 +185,32 @@ class Walk:
         steps: int = RECOVERY_STEPS,
     ) -> float | None:
         """Simulate until the walk has recovered from what happened before ``after`` [s]: for
-        ``steps`` step durations in a row from then on, the true DCM stayed within
-        ``tolerance`` [m] of its reference in both planes. Returns the time it had [s], or None
-        if the walk ended first (fell, diverged, or every tick simulated; ``finish`` tells).
+        ``steps`` step durations in a row after it, the true DCM stayed within ``tolerance``
+        [m] of its reference in both planes. Returns the time it had [s] (the first such
+        window's end: each tick past the tolerance moves the earliest one to a full span after
+        it), or None if the walk ended first (fell, diverged, or every tick simulated;
+        ``finish`` tells).
 
         ``steps`` = 2 spans a whole gait cycle, a left and a right step with their double
         supports. A push search stops a pushed walk here: back on its plan to within the
         tolerance, it is walking as it does unpushed (the unpushed ``ten_steps`` stays within
         7.7 mm sagittal, 4.3 mm sideways), and the rest is that walk.
         """
-        window = self._ctrl.planner.ticks_per_phase
+        span = steps * self._ctrl.planner.ticks_per_phase
         start = max(self._tick, int(math.ceil(after / self._ctrl.dt - 1e-9)))
         dcm = _LOG_PLANAR.index("dcm_true")
         ref = _LOG_PLANAR.index("dcm_reference")
-        clean = 0
+        checked, end = start, start + span  # ticks [start, checked) seen; the earliest end
         while True:
-            end = start + window
             self._advance(end)
             if self._over or self._tick < end:
                 return None
-            chunk = self._planar[start:end]
-            if float(np.max(np.abs(chunk[:, dcm] - chunk[:, ref]))) <= tolerance:
-                clean += 1
-                if clean >= steps:
-                    return end * self._ctrl.dt
-            else:
-                clean = 0
-            start = end
+            rows = self._planar[checked:end]
+            bad = np.flatnonzero(np.max(np.abs(rows[:, dcm] - rows[:, ref]), axis=1) > tolerance)
+            checked = end
+            if bad.size == 0:
+                return end * self._ctrl.dt
+            end = end - rows.shape[0] + int(bad[-1]) + 1 + span
 
     def fork(self, pushes: tuple[Push, ...]) -> Walk:
         """A copy of this walk with ``pushes`` added to the scenario's, to continue from here.

@@ -184,3 +184,59 @@ def test_a_landing_speed_too_slow_to_re_plan_is_refused_naming_the_field():
     with pytest.raises(ScenarioError, match="step_adjustment.max_landing_speed.*0.2 m/s"):
         load_scenario("ten_steps", ["step_adjustment.max_landing_speed=0.1"])
     load_scenario("ten_steps", ["step_adjustment.max_landing_speed=0.2"])  # 1 mm a tick: fine
+
+
+def _sagittal_errors_in_step_two(errors, clipped):
+    """Step 2 of ten_steps from 0.2 s into its swing: one tick per sagittal DCM error (in
+    reaches, behind the plan), the ZMP demand ``clipped`` [m] past the sole in x the tick
+    before. Returns the controller and the times left at each tick [s]."""
+    from walker import load_scenario
+    from walker.control import WalkingController
+
+    s = load_scenario("ten_steps", ["step_adjustment.enabled=true", *UNLIMITED])
+    ctrl = WalkingController(s)
+    reach = float(ctrl._ankle_reach[0])
+    phase, lefts = 2, []
+    land = phase * s.gait.step_duration + s.gait.single_support_duration
+    for n, e in enumerate(errors):
+        tick = phase * ctrl.planner.ticks_per_phase + 40 + n
+        ctrl._clipped = np.array([clipped, 0.0])
+        dcm = ctrl.nominal_plan.dcm[tick] + ctrl._shift + np.array([-e * reach, 0.0])
+        ctrl._adjust(tick, phase, ctrl.plan.row(tick), dcm)
+        lefts.append(land - tick * ctrl.dt)
+    return ctrl, reach, lefts
+
+
+def test_an_error_inside_the_reach_that_grows_against_a_saturated_zmp_moves_the_landing():
+    """The ankle is losing: the error (70 % of the reach and growing) grows while the demand is
+    past the heel. Its reach shrinks to the error it had at the first such tick, and the
+    residual is reckoned from that reach: the landing steps back."""
+    errors = [0.70, 0.71, 0.72, 0.73]
+    ctrl, reach, lefts = _sagittal_errors_in_step_two(errors, clipped=-0.02)
+    sa = ctrl.scenario.step_adjustment
+    held = errors[1] * reach  # the first tick cannot be growing: the second's error
+    assert ctrl._reach[0] == pytest.approx(held, abs=1e-12)
+    residual = residual_dcm_error(
+        np.array([-errors[-1] * reach, 0.0]),
+        np.array([held, ctrl._ankle_reach[1]]),
+        lefts[-1],
+        OMEGA,
+        np.array([True, False]),
+    )
+    expected = landing_offset(residual, sa.margin, sa.slope, np.asarray(sa.max_offset))
+    assert expected[0] < -0.02  # a real step back
+    np.testing.assert_allclose(ctrl._offset, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("errors", "clipped"),
+    [
+        ([0.70, 0.71, 0.72, 0.73], 0.0),  # growing, but the ZMP is not at its limit
+        ([0.70, 0.71, 0.72, 0.73], 0.02),  # at the limit on the other side
+        ([0.73, 0.72, 0.71, 0.70], -0.02),  # at its limit toward it, but the ankle gains
+    ],
+)
+def test_an_error_inside_the_reach_the_ankle_is_not_losing_moves_nothing(errors, clipped):
+    ctrl, reach, _ = _sagittal_errors_in_step_two(errors, clipped)
+    np.testing.assert_array_equal(ctrl._offset, [0.0, 0.0])
+    assert ctrl._reach[0] == pytest.approx(reach)

@@ -179,6 +179,11 @@ class WalkingController:
         self._offset_step = 0
         # per plane: has this step's DCM error been beyond the ankle's reach (residual_dcm_error)
         self._engaged = np.zeros(2, dtype=bool)
+        # per plane: the ankle's reach this step, shrunk to the error where the ankle was losing
+        # (the error grew with the ZMP demand past the sole toward it), and the last error seen
+        self._reach = self._ankle_reach.copy()
+        self._last_error = np.full(2, np.inf)
+        self._clipped = np.zeros(2)  # the last tick's ZMP demand beyond the support polygon
         self.adjustments: list[tuple[float, int, NDArray[np.float64]]] = []  # (time, step, offset)
         self.retimings: list[tuple[float, int, float]] = []  # (time, step, touch-down time [s])
         # early touch-down: the load on the swing foot that means it has landed [N], 0: off
@@ -239,6 +244,8 @@ class WalkingController:
             self._offset = np.zeros(2)
             self._offset_step = phase
             self._engaged = np.zeros(2, dtype=bool)
+            self._reach = self._ankle_reach.copy()
+            self._last_error = np.full(2, np.inf)
 
     def _detect_touchdown(self, tick: int, phase: int, foot_force: NDArray[np.float64]) -> bool:
         """End the single support now if the swing foot carries ``touchdown_force`` in the last
@@ -308,10 +315,24 @@ class WalkingController:
             # which this very adjustment moves
             nominal = self.nominal_plan.dcm[tick - shifted] + self._shift
             dcm_error = dcm_est - nominal if rotation is None else rotation.T @ (dcm_est - nominal)
-            error = residual_dcm_error(
-                dcm_error, self._ankle_reach, time_left, self.omega, self._engaged
+            # The ankle is losing where the error beyond the compliance margin still grows
+            # while the ZMP demand is past the sole toward it: there the LIPM's reach (the sole's
+            # edge) is more than the full body has, and what it holds is at most the error it
+            # has. Counted as absorbed, an error 1-3 mm inside the reach grew 66 -> 88 mm over
+            # step 2 with the ZMP at the heel, the step landed on its plan and the robot fell
+            # (202.5 deg, t = 2.375 s, 785 N, full body; 800-950 N walked: 2026-12-20).
+            clipped = self._clipped if rotation is None else rotation.T @ self._clipped
+            size = np.abs(dcm_error)
+            losing = (
+                (size > self._last_error)
+                & (size > sa.margin)
+                & (np.abs(clipped) > 1e-9)  # [m]
+                & (np.sign(clipped) == np.sign(dcm_error))
             )
-            self._engaged |= np.abs(dcm_error) > self._ankle_reach
+            self._last_error = size
+            self._reach = np.where(losing, np.minimum(self._reach, size), self._reach)
+            error = residual_dcm_error(dcm_error, self._reach, time_left, self.omega, self._engaged)
+            self._engaged |= size > self._reach
         offset = landing_offset(error, sa.margin, sa.slope, np.asarray(sa.max_offset))
         # The landing moves at most max_landing_speed per plane: a change the swing foot can
         # follow. Unlimited, an error crossing the margin 135 ms before touch-down moved the
@@ -576,6 +597,7 @@ class WalkingController:
         polygon = self.support_polygon(row)
         outside = not polygon.contains(demand)
         desired = polygon.closest_boundary_point(demand) if outside else demand
+        self._clipped = demand - desired if outside else np.zeros(2)
         if c.feedback and c.integrator and not outside:  # conditional integration: no wind-up
             self._integral += self.dt * err[:, 1]
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
