@@ -40,8 +40,9 @@ from walker.scenario import REPLAN_TOLERANCE_M, Scenario
 
 __all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 
-# A landing offset that changes by less than this does not trigger a re-plan [m].
-REPLAN_TOLERANCE = REPLAN_TOLERANCE_M
+# the demand's excess over the support polygon when it is inside it (read only)
+_NOT_CLIPPED = np.zeros(2)
+_NOT_CLIPPED.setflags(write=False)
 
 
 @dataclass(frozen=True)
@@ -183,7 +184,7 @@ class WalkingController:
         # (the error grew with the ZMP demand past the sole toward it), and the last error seen
         self._reach = self._ankle_reach.copy()
         self._last_error = np.full(2, np.inf)
-        self._clipped = np.zeros(2)  # the last tick's ZMP demand beyond the support polygon
+        self._clipped = _NOT_CLIPPED  # the last tick's ZMP demand beyond the support polygon
         self.adjustments: list[tuple[float, int, NDArray[np.float64]]] = []  # (time, step, offset)
         self.retimings: list[tuple[float, int, float]] = []  # (time, step, touch-down time [s])
         # early touch-down: the load on the swing foot that means it has landed [N], 0: off
@@ -355,7 +356,7 @@ class WalkingController:
             offset[1] = lowest - nominal_y
         if rotation is not None:
             offset = rotation @ offset
-        if np.max(np.abs(offset - self._offset)) < REPLAN_TOLERANCE:
+        if np.max(np.abs(offset - self._offset)) < REPLAN_TOLERANCE_M:
             return False
         self.footsteps.shift_from(phase, offset - self._offset)
         self._offset = offset
@@ -429,10 +430,10 @@ class WalkingController:
         extra = swing_ticks - self._land_row
         offset = solution.landing - landing_nominal
         retimed = extra != self._extra_ticks[phase - 1]
-        if not retimed and np.max(np.abs(offset - self._offset)) < REPLAN_TOLERANCE:
+        if not retimed and np.max(np.abs(offset - self._offset)) < REPLAN_TOLERANCE_M:
             return False
         t = tick * dt
-        if np.max(np.abs(offset - self._offset)) >= REPLAN_TOLERANCE:
+        if np.max(np.abs(offset - self._offset)) >= REPLAN_TOLERANCE_M:
             self.adjustments.append((t, phase, offset.copy()))
         self.footsteps.shift_from(phase, offset - self._offset)
         self._offset = offset
@@ -597,7 +598,7 @@ class WalkingController:
         polygon = self.support_polygon(row)
         outside = not polygon.contains(demand)
         desired = polygon.closest_boundary_point(demand) if outside else demand
-        self._clipped = demand - desired if outside else np.zeros(2)
+        self._clipped = demand - desired if outside else _NOT_CLIPPED
         if c.feedback and c.integrator and not outside:  # conditional integration: no wind-up
             self._integral += self.dt * err[:, 1]
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
