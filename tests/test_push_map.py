@@ -33,7 +33,7 @@ SMALL = {
 # cells cost the most): LQG, then step adjustment warm-started from it
 PAIR = ("lqg", "lqg_step")
 # what may differ between two maps with the same thresholds: their cost, and how they ran
-COST = ("wall_time_s", "sims", "rounds", "forked", "jobs", "guess_n")
+COST = ("wall_time_s", "sims", "rounds", "forked", "jobs", "guess_n", "guess_step_n")
 HAS_RAY = importlib.util.find_spec("ray") is not None
 
 
@@ -110,6 +110,27 @@ def test_two_worker_processes_make_the_same_map_as_one(warm_map, tmp_path):
     # pair's first ablation, lqg, starts cold at direction 0 as it does after feed-forward)
     in_pair = [c for c in warm_map["cells"] if c["ablation"] in PAIR]
     assert [c["guess_n"] for c in two["cells"]] == [c["guess_n"] for c in in_pair]
+
+
+@pytest.mark.slow
+def test_a_larger_first_warm_step_gives_the_same_map_where_survival_is_monotone(warm_map, tmp_path):
+    """``warm_step`` 0.3: each warm cell steps first by 30 % of its guess (rounded to the 50 N
+    lattice), and the cells are those of the default map; it records the step it took."""
+    wide = compute_map("ten_steps", tmp_path, warm_step=0.3, ablations=PAIR, **SMALL)
+    assert _thresholds(wide) == _thresholds(warm_map, PAIR)
+    assert wide["settings"]["warm_step"] == 0.3
+    assert "warm_step" not in warm_map["settings"]  # the default map's settings are unchanged
+    resolution = SMALL["resolution"]
+    for c in wide["cells"]:
+        if c["guess_n"] is None:
+            assert c["guess_step_n"] is None
+        else:
+            lattice = max(1, round(0.3 * round(c["guess_n"] / resolution)))
+            assert c["guess_step_n"] == lattice * resolution
+    steps = [c["guess_step_n"] for c in wide["cells"] if c["guess_step_n"] is not None]
+    assert steps and max(steps) > resolution  # some cell stepped by more than one resolution
+    default = [c["guess_step_n"] for c in warm_map["cells"] if c["guess_n"] is not None]
+    assert default and set(default) == {resolution}
 
 
 # -- retries and failures ------------------------------------------------------------------------
@@ -196,6 +217,13 @@ def _cli(args: list[str]) -> tuple[int, str]:
 def test_a_bad_executor_or_an_address_without_ray_exits_two_naming_it(args, needle, tmp_path):
     rc, err = _cli(["map", "--backend", "lipm", *args, "--out", str(tmp_path / "m")])
     assert rc == 2 and needle in err
+    assert not (tmp_path / "m").exists()
+
+
+@pytest.mark.parametrize("value", ["-0.1", "1.5", "nan"])
+def test_a_bad_warm_step_exits_two_naming_it_and_writes_nothing(value, tmp_path):
+    rc, err = _cli(["map", "--backend", "lipm", "--warm-step", value, "--out", str(tmp_path / "m")])
+    assert rc == 2 and "--warm-step" in err and "from 0 to 1" in err
     assert not (tmp_path / "m").exists()
 
 

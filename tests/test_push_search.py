@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -15,31 +17,59 @@ pytestmark = pytest.mark.xdist_group("test_push_search")  # its module fixtures 
 
 FAST = ["gait.steps=4"]  # a 9 s walk
 # what may differ between two searches with the same answer: their cost, and how they ran
-COST = ("wall_time_s", "sims", "rounds", "forked", "jobs", "guess_n")
+COST = ("wall_time_s", "sims", "rounds", "forked", "jobs", "guess_n", "guess_step_n")
 
 
 CAP = 2_000  # lattice steps of the synthetic searches
 COLD_START = 10
 
 
-def _search(survives, guess: int | None, jobs: int = 1) -> tuple[int, int, int]:
+def _search(survives, guess: int | None, jobs: int = 1, step: int = 1) -> tuple[int, int, int]:
     """find_threshold's loop over a synthetic outcome: (lo, hi, forces simulated)."""
     outcome: dict[int, bool] = {}
-    while queries := speculate(outcome, COLD_START, CAP, jobs, guess=guess):
+    while queries := speculate(outcome, COLD_START, CAP, jobs, guess=guess, step=step):
         outcome.update({k: survives(k) for k in queries})
-    _, lo, hi = next_force(outcome, COLD_START, CAP, guess)
+    _, lo, hi = next_force(outcome, COLD_START, CAP, guess, step)
     return lo, hi, len(outcome)
 
 
 @settings(max_examples=300, deadline=None)
-@given(threshold=st.integers(-1, CAP), guess=st.integers(0, CAP), jobs=st.integers(1, 4))
+@given(
+    threshold=st.integers(-1, CAP),
+    guess=st.integers(0, CAP),
+    jobs=st.integers(1, 4),
+    step=st.integers(1, 300),
+)
 def test_a_warm_start_anywhere_gives_the_cold_answer_when_survival_is_monotone(
-    threshold, guess, jobs
+    threshold, guess, jobs, step
 ):
     def survives(k: int) -> bool:
         return k <= threshold
 
-    assert _search(survives, guess, jobs)[:2] == _search(survives, None)[:2]
+    assert _search(survives, guess, jobs, step)[:2] == _search(survives, None)[:2]
+
+
+@given(threshold=st.integers(0, CAP - 1), step=st.integers(1, 300))
+def test_a_warm_start_near_the_threshold_costs_the_bisection_of_its_first_step(threshold, step):
+    """The guess survives, the force ``step`` above it falls: then the bisection of ``step``."""
+    guess = max(0, threshold - step // 2)
+    lo, hi, sims = _search(lambda k: k <= threshold, guess, step=step)
+    assert (lo, hi) == (threshold, threshold + 1)
+    if guess + step <= CAP:
+        assert 2 + math.floor(math.log2(step)) <= sims <= 2 + math.ceil(math.log2(step))
+
+
+def test_a_warm_start_steps_away_by_its_first_step_doubled():
+    """From a guess of 100 that falls, with a first step of 10: 100, 90, 70, 30 (survives),
+    then bisection of 30-70."""
+    seen: list[int] = []
+
+    def survives(k: int) -> bool:
+        seen.append(k)
+        return k <= 41
+
+    assert _search(survives, 100, step=10)[:2] == (41, 42)
+    assert seen[:4] == [100, 90, 70, 30]
 
 
 @given(threshold=st.integers(0, CAP - 1))

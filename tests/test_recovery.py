@@ -25,11 +25,15 @@ pytestmark = pytest.mark.xdist_group("test_recovery")
 SD = 1.0  # ten_steps' step duration [s]
 
 
-def test_an_unpushed_walk_has_recovered_a_gait_cycle_after_it_is_asked():
+def test_an_unpushed_walk_has_recovered_its_window_after_it_is_asked():
     walk = Walk(load_scenario("ten_steps"), "lipm")
     assert walk.run_until_recovered(2.5) == pytest.approx(2.5 + RECOVERY_STEPS * SD, abs=1e-12)
     assert not walk.over  # stopped there, the rest of the walk not simulated
-    assert walk.time == pytest.approx(4.5, abs=1e-12)
+    assert walk.time == pytest.approx(2.5 + RECOVERY_STEPS * SD, abs=1e-12)
+    # asked for two steps, it has them two steps after
+    again = Walk(load_scenario("ten_steps"), "lipm")
+    assert again.run_until_recovered(2.5, steps=2) == pytest.approx(4.5, abs=1e-12)
+    assert again.time == pytest.approx(4.5, abs=1e-12)
 
 
 def test_a_walk_never_within_the_tolerance_runs_to_its_end_and_is_not_recovered():
@@ -47,12 +51,15 @@ def test_a_walk_that_falls_after_the_push_has_not_recovered():
 
 
 def test_a_recovery_window_broken_by_a_push_starts_again():
-    """A second push after the first has died out: the clean steps before it do not count."""
-    pushes = ["pushes.0.time=2.5", "pushes.0.force=[400, 0, 0]"]
-    pushes += ["pushes.1.time=4.0", "pushes.1.duration=0.01", "pushes.1.force=[0, 300, 0]"]
-    walk = Walk(load_scenario("ten_steps", pushes), "lipm")
+    """A second push after the first has died out: the clean ticks before it do not count."""
+    first = ["pushes.0.time=2.5", "pushes.0.force=[400, 0, 0]"]
+    alone = Walk(load_scenario("ten_steps", first), "lipm").run_until_recovered(2.51)
+    # the first push alone: back within the tolerance more than 0.4 s before the second push
+    assert alone is not None and alone - RECOVERY_STEPS * SD < 3.3 - 0.4
+    second = ["pushes.1.time=3.3", "pushes.1.duration=0.01", "pushes.1.force=[0, 300, 0]"]
+    walk = Walk(load_scenario("ten_steps", first + second), "lipm")
     recovered = walk.run_until_recovered(2.51)
-    assert recovered is not None and recovered > 4.0 + RECOVERY_STEPS * SD - 0.01
+    assert recovered is not None and recovered > 3.3 + RECOVERY_STEPS * SD - 0.01
 
 
 @settings(

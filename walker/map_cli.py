@@ -102,6 +102,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "neighbour's threshold (the same map where survival is monotone in the force)",
     )  # fmt: skip
     p.add_argument(
+        "--warm-step", type=float, default=0.0, metavar="FRACTION",
+        help="a warm search's first step away from its guess, as a fraction of the guess "
+        "(default 0: one resolution; 0.1 takes about a fifth fewer simulations on the default "
+        "full-body map, and where survival is not monotone can find another transition)",
+    )  # fmt: skip
+    p.add_argument(
         "--ablations", default=",".join(ABLATIONS), metavar="A,B",
         help=f"comma-separated, from {', '.join(ABLATIONS)} (default all of them)",
     )  # fmt: skip
@@ -126,6 +132,7 @@ def _command(args: argparse.Namespace, out: Path) -> list[str]:
     cmd += [] if args.fork else ["--no-fork"]
     cmd += [] if args.recover else ["--full-runs"]
     cmd += [] if args.warm else ["--no-warm"]
+    cmd += ["--warm-step", f"{args.warm_step:g}"] if args.warm_step else []
     ablations = _ablations(args)
     if ablations != tuple(ABLATIONS):
         cmd += ["--ablations", ",".join(ablations)]
@@ -167,6 +174,7 @@ def run_command(args: argparse.Namespace) -> int:
             fork=args.fork,
             recover=args.recover,
             warm=args.warm,
+            warm_step=args.warm_step,
             executor=args.executor,
             address=args.address,
             ablations=ablations,

@@ -33,7 +33,7 @@ BACKENDS = ("lipm", "mujoco")
 # A pushed walk has recovered once its true DCM has stayed this close to the reference in both
 # planes for this many step durations in a row (``Walk.run_until_recovered``).
 RECOVERY_DCM_M = 0.015
-RECOVERY_STEPS = 2
+RECOVERY_STEPS = 1
 
 _LOG_PLANAR = (
     "zmp_reference", "zmp_demand", "zmp_desired", "zmp_measured",
@@ -191,10 +191,14 @@ class Walk:
         it), or None if the walk ended first (fell, diverged, or every tick simulated;
         ``finish`` tells).
 
-        ``steps`` = 2 spans a whole gait cycle, a left and a right step with their double
-        supports. A push search stops a pushed walk here: back on its plan to within the
-        tolerance, it is walking as it does unpushed (the unpushed ``ten_steps`` stays within
-        7.7 mm sagittal, 4.3 mm sideways), and the rest is that walk.
+        ``steps`` = 1 spans a whole step with its double support. A push search stops a pushed
+        walk here: back on its plan to within the tolerance, it is walking as it does unpushed
+        (the unpushed ``ten_steps`` stays within 7.7 mm sagittal, 4.3 mm sideways), and the rest
+        is that walk. Measured on the full body (119 pushes that fell, 97 that survived, run to
+        the end, about the thresholds of 24 cells of the default map, all three feedback
+        ablations): no walk that fell was within the tolerance at any tick after the push (its
+        DCM error never below 24.5 mm in norm), so one step is as safe as two there; the default map came out the
+        same with one step as with two (every cell's force and simulations).
         """
         span = steps * self._ctrl.planner.ticks_per_phase
         start = max(self._tick, int(math.ceil(after / self._ctrl.dt - 1e-9)))

@@ -107,7 +107,7 @@ def add_push_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--full-runs", dest="recover", action="store_false",
         help="simulate every survived push to the end of the walk instead of stopping it once "
-        "it has recovered (back on its plan for a gait cycle; slower; for checks)",
+        "it has recovered (back on its plan for a step; slower; for checks)",
     )  # fmt: skip
 
 

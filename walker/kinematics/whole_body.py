@@ -160,6 +160,26 @@ class MeasuredKinematics:
         self._q_correction = q.copy()
         self._v0 = np.zeros(self._model.nv)
         self._a = np.zeros(self._model.nv)
+        self._make_views()
+
+    def _make_views(self) -> None:
+        """Views of each ankle joint's world rotation in the measured kinematics' Pinocchio data
+        (eigenpy maps its storage without a copy; made again on a deep copy, whose data is new):
+        reading them costs a tenth of ``data.oMi[j].rotation``."""
+        oMi = self._data.oMi
+        self._joint_rotations = [[oMi[j].rotation for j in ids] for ids in self._joint_ids]
+
+    def __deepcopy__(self, memo: dict) -> MeasuredKinematics:
+        """A copy on its own Pinocchio data, its views made on that data (a walk forked at a
+        push, ``walker.runner.Walk.fork``, relies on it)."""
+        import copy
+
+        new = object.__new__(type(self))
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            setattr(new, key, copy.deepcopy(value, memo))
+        new._make_views()
+        return new
 
     def update(
         self,
@@ -218,7 +238,8 @@ class MeasuredKinematics:
             position - placement.translation,
             pin.log3(rotation @ placement.rotation.T),
         ])  # fmt: skip
-        lhs = jac.T @ jac + damping**2 * np.eye(len(leg))
+        lhs = jac.T @ jac
+        lhs.ravel()[:: len(leg) + 1] += damping**2  # + damping^2 I, entry for entry
         return np.linalg.solve(lhs, jac.T @ error)
 
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -232,12 +253,13 @@ class MeasuredKinematics:
 
     def ankle_axes(self, foot: int) -> NDArray[np.float64]:
         """World axes of the ankle joints, (joint, 3)."""
-        data = self._data
         axes = []
-        for j, axis, column in zip(
-            self._joint_ids[foot], self._axes_local[foot], self._axis_columns[foot], strict=True
+        for rotation, axis, column in zip(
+            self._joint_rotations[foot],
+            self._axes_local[foot],
+            self._axis_columns[foot],
+            strict=True,
         ):
-            rotation = data.oMi[j].rotation
             axes.append(rotation[:, column] if column is not None else rotation.dot(axis))
         return np.array(axes)
 

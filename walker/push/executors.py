@@ -159,12 +159,13 @@ class SearchRunner:
         cap: int,
         needed: int,
         guess: int | None = None,
+        step: int = 1,
     ) -> dict[int, Outcome]:
         """Outcomes that finished, ``needed``'s among them with one job (k -> outcome)."""
         if self._pool is None:
             return {needed: self.run_here(needed)}
         free = self.jobs - len(self._running)
-        for k in speculate(outcome, start, cap, free, frozenset(self._running), guess):
+        for k in speculate(outcome, start, cap, free, frozenset(self._running), guess, step):
             self._running[k] = self._pool.submit(self.simulate, k)
             self.sims += 1
         wait(self._running.values(), return_when=FIRST_COMPLETED)

@@ -8,8 +8,8 @@ lattice step apart: ``replay`` says which k it needs next given the outcomes kno
 search is replayed over everything known, its answer does not depend on how many ran.
 
 ``replay_from`` is the same search warm-started from a guess g (a neighbouring cell's threshold in
-a map): it tries g, then steps away from it by 1, 2, 4, ... lattice steps until the outcome
-changes, then bisects. Both end on a simulated pair "k survives, k + 1 falls". What is
+a map): it tries g, then steps away from it by s, 2 s, 4 s, ... lattice steps (s = ``step``, the
+first step) until the outcome changes, then bisects. Both end on a simulated pair "k survives, k + 1 falls". What is
 guaranteed: if every force either search simulates is ordered (each one survived below each one
 fallen; in particular if survival is monotone in the force), both name the same k. Proof: the
 cold k survived and the warm k + 1 fell, so cold k < warm k + 1, and the other way round. Where
@@ -58,15 +58,18 @@ def replay(outcome: dict[int, bool], start: int, cap: int) -> tuple[int | None, 
     return _bisect(outcome, lo, hi)
 
 
-def replay_from(outcome: dict[int, bool], guess: int, cap: int) -> tuple[int | None, int, int]:
-    """The search warm-started at ``guess``, replayed over known outcomes (k -> survived).
+def replay_from(
+    outcome: dict[int, bool], guess: int, cap: int, step: int = 1
+) -> tuple[int | None, int, int]:
+    """The search warm-started at ``guess``, replayed over known outcomes (k -> survived): its
+    first step away from the guess is ``step`` lattice steps (at least 1), doubled each time.
 
     Returns (next k to simulate or None when done, lo, hi) as ``replay`` does.
     """
     k = min(max(guess, 0), cap)
     if k not in outcome:
         return k, -1, -1
-    step = 1
+    step = max(1, step)
     if outcome[k]:  # survived: step up, doubling the step, until a fall
         lo = k
         while True:
@@ -93,12 +96,12 @@ def replay_from(outcome: dict[int, bool], guess: int, cap: int) -> tuple[int | N
 
 
 def next_force(
-    outcome: dict[int, bool], start: int, cap: int, guess: int | None = None
+    outcome: dict[int, bool], start: int, cap: int, guess: int | None = None, step: int = 1
 ) -> tuple[int | None, int, int]:
-    """``replay_from(guess)`` when there is a guess, else the cold ``replay(start)``."""
+    """``replay_from(guess, step)`` when there is a guess, else the cold ``replay(start)``."""
     if guess is None:
         return replay(outcome, start, cap)
-    return replay_from(outcome, guess, cap)
+    return replay_from(outcome, guess, cap, step)
 
 
 def speculate(
@@ -108,6 +111,7 @@ def speculate(
     n: int,
     skip: frozenset[int] = frozenset(),
     guess: int | None = None,
+    step: int = 1,
 ) -> list[int]:
     """The next ``n`` distinct forces the sequential search (``next_force``) may ask for,
     breadth-first over its possible outcomes ("survive" first), leaving out those in ``skip``
@@ -118,7 +122,7 @@ def speculate(
     while frontier and len(queries) < n and pops < 64 * (n + len(skip)):
         known = frontier.popleft()
         pops += 1
-        k = next_force(known, start, cap, guess)[0]
+        k = next_force(known, start, cap, guess, step)[0]
         if k is None:
             continue
         if k not in queries and k not in skip:

@@ -154,6 +154,7 @@ def _cell(
     fork: bool = True,
     guess: float | None = None,
     recover: bool = True,
+    guess_step: float | None = None,
 ) -> dict:
     from walker.scenario import load_scenario
 
@@ -170,6 +171,7 @@ def _cell(
         fork=fork,
         guess_force=guess,
         recover=recover,
+        guess_step=guess_step,
     )
     return {"ablation": ablation, **r.to_dict()}
 
@@ -209,6 +211,7 @@ def compute_map(
     fork: bool = True,
     recover: bool = True,
     warm: bool = True,
+    warm_step: float = 0.0,
     executor: str = "processes",
     address: str | None = None,
     ablations: tuple[str, ...] = tuple(ABLATIONS),
@@ -221,6 +224,10 @@ def compute_map(
         warm: start each cell's search from a finished neighbour's threshold (``_warm_source``;
             the same answers as cold searches wherever survival is monotone in the force, see
             ``walker.push.lattice``); False starts every search from the default force.
+        warm_step: a warm search's first step away from its guess, as a fraction of the guess
+            (0, the default: one resolution). A tenth brackets the default full-body map's cells
+            in about a fifth fewer simulations; where survival is not monotone in the force it
+            can name another real transition than the default does (see the README).
         executor: "processes" (``jobs`` worker processes; here with one job) or "ray"
             (``walker[cluster]``): on a local Ray of ``jobs`` CPUs, or on the cluster at
             ``address``. The map is the same whichever ran it, and resumes from either.
@@ -238,6 +245,10 @@ def compute_map(
     _check_resolution(resolution)
     _check_jobs(jobs)
     ablations = check_ablations(tuple(ablations))
+    if not (isinstance(warm_step, (int, float)) and 0.0 <= warm_step <= 1.0):
+        raise ScenarioError(
+            "--warm-step", "warm_step", f"must be a fraction from 0 to 1, got {warm_step!r}"
+        )
     check_executor(executor, address)
     base = load_scenario(name, list(overrides))
     if not (1 <= step <= base.gait.steps):
@@ -259,6 +270,8 @@ def compute_map(
         "resolution_n": resolution,
         "ablations": {k: list(ABLATIONS[k][1]) for k in ablations},
     }
+    if warm_step > 0.0:  # a map made before the option had none: it resumes as it was made
+        settings["warm_step"] = float(warm_step)
     path = Path(out) / MAP_FILE
     data = _load_existing(path, settings)
     data["command"] = command or data.get("command", "")
@@ -287,9 +300,10 @@ def compute_map(
                 return None  # wait for it: the guess each cell starts from is fixed
             if source_key in results:  # else it failed: start cold
                 guess = results[source_key]["max_force_n"]  # None: it fell unpushed
+        guess_step = warm_step * guess if guess is not None and warm_step > 0.0 else None
         return (
             name, tuple(overrides), ablation, t, d, duration, backend, resolution, fork, guess,
-            recover,
+            recover, guess_step,
         )  # fmt: skip
 
     def report() -> None:

@@ -195,6 +195,8 @@ class ThresholdResult:
     forked: bool = True
     # the warm start the search began from (None: the cold start_force) [N]
     guess_n: float | None = None
+    # its first step away from the guess [N] (doubled each time until the outcome changed)
+    guess_step_n: float | None = None
     # a pushed walk that had recovered (``Walk.run_until_recovered``) stopped there, survived
     # (False: every survived walk ran to its end)
     until_recovered: bool = True
@@ -220,6 +222,7 @@ def find_threshold(
     fork: bool = True,
     guess_force: float | None = None,
     recover: bool = True,
+    guess_step: float | None = None,
 ) -> ThresholdResult:
     """The largest horizontal push force (a multiple of ``resolution``) the scenario survives.
 
@@ -235,11 +238,14 @@ def find_threshold(
         fork: simulate the walk up to the push once per process and fork it for every force
             (``executors``); False runs every simulation from t = 0. The answer is the same.
         guess_force: a warm start, e.g. a neighbouring map cell's threshold [N]: tried first,
-            then forces 1, 2, 4, ... resolutions away until the outcome changes, then bisection
-            (``lattice.replay_from``). The same answer as the cold search (from ``start_force``)
+            then forces s, 2 s, 4 s, ... away until the outcome changes, then bisection
+            (``lattice.replay_from``), s = ``guess_step``. The same answer as the cold search (from ``start_force``)
             whenever survival is monotone in the force; see ``walker.push.lattice``.
+        guess_step: the warm start's first step s [N], rounded to the lattice, at least (and
+            by default) one resolution. A larger one brackets a distant threshold in fewer
+            simulations and a near one in more.
         recover: stop a pushed walk, survived, once it has recovered from the push (back on
-            its plan for a gait cycle, ``Walk.run_until_recovered``) instead of simulating it to
+            its plan for a step, ``Walk.run_until_recovered``) instead of simulating it to
             its end; False runs every one to its end (slower; for checks).
 
     Raises:
@@ -255,13 +261,19 @@ def find_threshold(
     u = np.array([math.cos(math.radians(direction_deg)), math.sin(math.radians(direction_deg))])
     start = max(1, int(round(start_force / resolution)))
     cap = int(MAX_FORCE_N // resolution)
-    guess = None
+    guess, step = None, 1
     if guess_force is not None:
         if not (math.isfinite(guess_force) and guess_force >= 0):
             raise ScenarioError(
                 "guess_force", "guess_force", f"must be a force >= 0 [N], got {guess_force!r}"
             )
         guess = int(round(guess_force / resolution))
+        if guess_step is not None:
+            if not (math.isfinite(guess_step) and guess_step >= 0):
+                raise ScenarioError(
+                    "guess_step", "guess_step", f"must be a force >= 0 [N], got {guess_step!r}"
+                )
+            step = max(1, int(round(guess_step / resolution)))
     outcome: dict[int, bool] = {}
     detail: dict[int, tuple[str, float | None]] = {}
     wall0 = _time.perf_counter()
@@ -277,15 +289,15 @@ def find_threshold(
 
     with runner:
         while True:
-            needed = next_force(outcome, start, cap, guess)[0]
+            needed = next_force(outcome, start, cap, guess, step)[0]
             if needed is None or any(f is not None and f <= time for _, f in detail.values()):
                 break  # done, or fell before the push began (then no force can matter)
-            for k, result in runner.advance(outcome, start, cap, needed, guess).items():
+            for k, result in runner.advance(outcome, start, cap, needed, guess, step).items():
                 record(k, result)
             if needed in outcome:
                 rounds += 1
             if progress is not None:
-                _, lo, hi = next_force(outcome, start, cap, guess)
+                _, lo, hi = next_force(outcome, start, cap, guess, step)
                 bracketed = lo >= 0 and hi >= 0
                 progress(
                     SearchProgress(
@@ -298,7 +310,7 @@ def find_threshold(
                 )
     early = [f for _, f in detail.values() if f is not None and f <= time]
     if (
-        early or next_force(outcome, start, cap, guess)[1] < 0
+        early or next_force(outcome, start, cap, guess, step)[1] < 0
     ):  # fell before the push, or even at 0 N
         if 0 not in outcome:  # confirm with an unpushed run
             record(0, runner.run_here(0))
@@ -306,9 +318,9 @@ def find_threshold(
             return _result(
                 scenario, backend, direction_deg, time, duration, resolution, None, False,
                 True, detail[0], runner.sims, rounds, jobs, wall0, overrides, fork,
-                guess_force, recover,
+                guess_force, recover, step,
             )  # fmt: skip
-    _, lo, hi = next_force(outcome, start, cap, guess)
+    _, lo, hi = next_force(outcome, start, cap, guess, step)
     if hi < 0:
         raise WalkerError(
             f"the robot survives the largest push allowed ({MAX_FORCE_N:g} N) in {direction_deg:g} deg"
@@ -319,7 +331,7 @@ def find_threshold(
     return _result(
         scenario, backend, direction_deg, time, duration, resolution, float(lo * resolution),
         outcome[lo], not outcome[lo + 1], detail[lo + 1], runner.sims, rounds, jobs, wall0,
-        overrides, fork, guess_force, recover,
+        overrides, fork, guess_force, recover, step,
     )  # fmt: skip
 
 
@@ -342,6 +354,7 @@ def _result(
     fork: bool,
     guess_force: float | None,
     recover: bool,
+    guess_step: int,
 ) -> ThresholdResult:
     bound = push_bound(scenario, direction_deg, time, duration)
     none = max_force is None
@@ -382,4 +395,5 @@ def _result(
         forked=fork,
         until_recovered=recover,
         guess_n=None if guess_force is None else float(guess_force),
+        guess_step_n=None if guess_force is None else float(guess_step * resolution),
     )
