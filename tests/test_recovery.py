@@ -8,7 +8,9 @@ full runs it stands in for.
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -103,3 +105,33 @@ def test_a_full_body_search_stopped_at_recovery_gives_the_full_run_answer():
     assert stopped.max_force_n == full.max_force_n
     assert stopped.status_at_max_plus_resolution == full.status_at_max_plus_resolution
     assert stopped.fall_time_at_max_plus_resolution_s == full.fall_time_at_max_plus_resolution_s
+
+
+_MAP = json.loads((Path(__file__).parents[1] / "walker/data/push_map_mujoco.json").read_text())
+_CELLS = [c for c in _MAP["cells"] if c["ablation"] != "feed_forward"]
+
+
+@pytest.mark.slow
+@settings(
+    max_examples=16,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(cell=st.sampled_from(_CELLS), scale=st.floats(0.8, 1.2))
+def test_stopped_at_recovery_a_full_body_push_has_the_outcome_of_its_full_run(cell, scale):
+    """Pushes about the recorded full-body map's thresholds, where the searches simulate most:
+    a walk stopped after its step back on the plan survives its full run, and one that was not
+    stopped is that full run (the one-step window, measured on 216 such pushes; README). The
+    16 derandomized draws are 7 recovered and 9 falls over the three feedback ablations."""
+    scenario = load_scenario("ten_steps", [*cell["overrides"]])
+    a = math.radians(cell["direction_deg"])
+    force = scale * cell["max_force_n"] * np.array([math.cos(a), math.sin(a), 0.0])
+    time = cell["push_time_s"]
+    full = simulate_push(scenario, force, time, 0.01, "mujoco", recover=False)
+    stopped = simulate_push(scenario, force, time, 0.01, "mujoco", recover=True)
+    assert stopped[0] == full[0]
+    if stopped[1] == "recovered":
+        assert full[1] == "ok"
+    else:
+        assert stopped == full
