@@ -20,6 +20,7 @@ import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -38,6 +39,7 @@ __all__ = [
     "IKResult",
     "IKTargets",
     "WholeBodyIK",
+    "copy_attributes",
     "read_keyframe_qpos",
 ]
 
@@ -726,12 +728,20 @@ class WholeBodyIK:
         separate array, and the eigenpy maps of Pinocchio's data would keep showing this IK's
         data. A walk forked at a push (``walker.runner.Walk.fork``) relies on it.
         """
-        import copy
-
-        new = object.__new__(type(self))
-        memo[id(self)] = new
-        for key, value in self.__dict__.items():
-            setattr(new, key, copy.deepcopy(value, memo))
+        new = copy_attributes(self, memo)
         new._error_blocks = new._error.reshape(6, 3)
         new._make_tracking_views()
         return new
+
+
+def copy_attributes(obj: object, memo: dict) -> Any:
+    """A new object of ``obj``'s type holding a deep copy of each of its attributes (``memo`` as
+    ``copy.deepcopy`` passes it): the start of a ``__deepcopy__`` that then makes its views of
+    Pinocchio's data again on the copy's own storage."""
+    import copy
+
+    new = object.__new__(type(obj))
+    memo[id(obj)] = new
+    for key, value in obj.__dict__.items():
+        setattr(new, key, copy.deepcopy(value, memo))
+    return new

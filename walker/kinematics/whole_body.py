@@ -8,7 +8,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from walker.kinematics.ik import IDENTITY_ROTATION, IKResult, IKTargets, WholeBodyIK
+from walker.kinematics.ik import (
+    IDENTITY_ROTATION,
+    IKResult,
+    IKTargets,
+    WholeBodyIK,
+    copy_attributes,
+)
 
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
 
@@ -172,12 +178,7 @@ class MeasuredKinematics:
     def __deepcopy__(self, memo: dict) -> MeasuredKinematics:
         """A copy on its own Pinocchio data, its views made on that data (a walk forked at a
         push, ``walker.runner.Walk.fork``, relies on it)."""
-        import copy
-
-        new = object.__new__(type(self))
-        memo[id(self)] = new
-        for key, value in self.__dict__.items():
-            setattr(new, key, copy.deepcopy(value, memo))
+        new = copy_attributes(self, memo)
         new._make_views()
         return new
 
