@@ -197,8 +197,8 @@ class Walk:
         is that walk. Measured on the full body (119 pushes that fell, 97 that survived, run to
         the end, about the thresholds of 24 cells of the default map, all three feedback
         ablations): no walk that fell was within the tolerance at any tick after the push (its
-        DCM error never below 24.5 mm in norm), so one step is as safe as two there; the default map came out the
-        same with one step as with two (every cell's force and simulations).
+        DCM error never below 24.5 mm in norm), so one step is as safe as two there; the default
+        map came out the same with one step as with two (every cell's force and simulations).
         """
         span = steps * self._ctrl.planner.ticks_per_phase
         start = max(self._tick, int(math.ceil(after / self._ctrl.dt - 1e-9)))

@@ -239,8 +239,9 @@ def find_threshold(
             (``executors``); False runs every simulation from t = 0. The answer is the same.
         guess_force: a warm start, e.g. a neighbouring map cell's threshold [N]: tried first,
             then forces s, 2 s, 4 s, ... away until the outcome changes, then bisection
-            (``lattice.replay_from``), s = ``guess_step``. The same answer as the cold search (from ``start_force``)
-            whenever survival is monotone in the force; see ``walker.push.lattice``.
+            (``lattice.replay_from``), s = ``guess_step``. The same answer as the cold search
+            (from ``start_force``) whenever survival is monotone in the force; see
+            ``walker.push.lattice``.
         guess_step: the warm start's first step s [N], rounded to the lattice, at least (and
             by default) one resolution. A larger one brackets a distant threshold in fewer
             simulations and a near one in more.
