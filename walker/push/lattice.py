@@ -10,12 +10,12 @@ search is replayed over everything known, its answer does not depend on how many
 ``replay_from`` is the same search warm-started from a guess g (a neighbouring cell's threshold in
 a map): it tries g, then steps away from it by s, 2 s, 4 s, ... lattice steps (s = ``step``, the
 first step) until the outcome changes, then bisects. Both end on a simulated pair "k survives,
-k + 1 falls". What is guaranteed: if every force either search simulates is ordered (each one survived below each one
-fallen; in particular if survival is monotone in the force), both name the same k. Proof: the
-cold k survived and the warm k + 1 fell, so cold k < warm k + 1, and the other way round. Where
-the outcome is not monotone (a push survived above one that fell), they may name different
-transitions, each of them real. The bracket search itself cannot notice: the forces it visits
-are ordered by construction.
+k + 1 falls". What is guaranteed: if every force either search simulates is ordered (each one
+survived below each one fallen; in particular if survival is monotone in the force), both name
+the same k. Proof: the cold k survived and the warm k + 1 fell, so cold k < warm k + 1, and the
+other way round. Where the outcome is not monotone (a push survived above one that fell), they
+may name different transitions, each of them real. The bracket search itself cannot notice: the
+forces it visits are ordered by construction.
 """
 
 from __future__ import annotations
