@@ -144,7 +144,7 @@ class WalkingController:
         self._ankle_reach = 0.5 * np.array([self._foot_length, self._foot_width])
         self._horizon = c.horizon_phases
         self._adjusting = scenario.step_adjustment.enabled  # else _adjust returns False at once
-        self._set_plan(self.planner.plan(self.footsteps, 0, self._horizon))
+        self._set_plan(self.planner.plan(self.footsteps, 0, self._horizon, lazy=True))
         start = self.footsteps.support(0)
         # The two planes' filters run the same covariance recursion: they share one inverse.
         inverse = RepeatInverse()
@@ -223,18 +223,28 @@ class WalkingController:
 
     # -- re-planning --------------------------------------------------------------------------
     def _set_plan(self, plan: Plan) -> None:
+        """Take a new (lazy) plan: each of its rows must be ``ensure``d before it is read."""
         self.plan = plan
-        # the desired state of every tick, (tick, plane, [COM, DCM]), stacked once per plan
-        self._plan_state = np.stack([plan.com, plan.dcm], axis=2)
         self._polygon_key = None
+
+    def _row(self, tick: int) -> int:
+        """The plan's row of ``tick``, sampled."""
+        row = self.plan.row(tick)
+        self.plan.ensure(row)
+        return row
 
     def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
         """Plan phases phase..phase+horizon, continuous with the current plan at the phase start."""
-        start_row = self.plan.row(int(self._starts[phase]))
-        com_start = self.plan.com[start_row].copy()
+        com_start = self.plan.com[self._row(int(self._starts[phase]))].copy()
         self._set_plan(
             self.planner.plan(
-                self.footsteps, phase, phase + self._horizon, com_start, swing, self._extra_ticks
+                self.footsteps,
+                phase,
+                phase + self._horizon,
+                com_start,
+                swing,
+                self._extra_ticks,
+                lazy=True,
             )
         )
 
@@ -501,6 +511,7 @@ class WalkingController:
         c = self.scenario.controller
         if not c.feedback:
             nxt_row = min(row + 1, self.plan.time.size - 1)
+            self.plan.ensure(nxt_row)
             return np.stack([self.plan.com[nxt_row], self.plan.dcm[nxt_row]])
         # start + command_sync * (est.T - start) in floats, entry by entry as numpy would
         (c0, d0), (c1, d1) = est.tolist()  # (plane, [COM, DCM])
@@ -565,10 +576,10 @@ class WalkingController:
                 steady[i] = posterior == posteriors[i]
                 posteriors[i] = posterior
             est[i] = kf.x[:, 0]
-        adjusted = self._adjusting and self._adjust(tick, phase, self.plan.row(tick), est[:, 1])
-        row = self.plan.row(tick)
+        adjusted = self._adjusting and self._adjust(tick, phase, self._row(tick), est[:, 1])
+        row = self._row(tick)
         plan = self.plan
-        err = est - self._plan_state[row]  # (plane, [COM, DCM])
+        err = est - plan.state[row]  # (plane, [COM, DCM])
         p_ref = plan.zmp[row]
         if c.feedback:
             z = self._lqr_state  # (plane, 3)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ComPhase", "solve_com_phase", "com_eq5"]
+__all__ = ["ComPhase", "solve_com_phase", "solve_com_phases", "com_eq5"]
 
 Segment = tuple[float, float, NDArray[np.float64], NDArray[np.float64]]
 
@@ -56,26 +56,38 @@ class ComPhase:
         self, t_world: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """ZMP, COM position and COM velocity at world times, each shape (len(t), 2)."""
-        tau = np.asarray(t_world, dtype=float) - self.t_start
-        starts = np.array([s[0] for s in self.segments])
-        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(self.segments) - 1)
-        w = self.omega
+        tau = np.asarray(t_world, dtype=float).reshape(-1) - self.t_start
+        segments = self.segments
+        if len(segments) == 1:  # one ZMP segment (no double support): every time is on it
+            return self._on_segment(0, tau[:, None])
+        starts = np.array([s[0] for s in segments])
+        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
+        j0 = int(idx[0]) if idx.size else 0
+        if idx.size and j0 == int(idx[-1]) and bool((idx == j0).all()):
+            return self._on_segment(j0, tau[:, None])
         zmp = np.empty((tau.size, 2))
         pos = np.empty((tau.size, 2))
         vel = np.empty((tau.size, 2))
-        for j, (a, b, pa, pb) in enumerate(self.segments):
+        for j in range(len(segments)):
             m = idx == j
             if not np.any(m):
                 continue
-            tj = tau[m][:, None]
-            slope = (pb - pa) / (b - a)
-            p = pa + slope * (tj - a)
-            sa, sb = np.sinh(w * (tj - a)), np.sinh(w * (tj - b))
-            ca, cb = np.cosh(w * (tj - a)), np.cosh(w * (tj - b))
-            zmp[m] = p
-            pos[m] = p + self.coeff_a[j] * sa + self.coeff_b[j] * sb
-            vel[m] = slope + w * (self.coeff_a[j] * ca + self.coeff_b[j] * cb)
+            zmp[m], pos[m], vel[m] = self._on_segment(j, tau[m][:, None])
         return zmp, pos, vel
+
+    def _on_segment(
+        self, j: int, tj: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """ZMP, COM position and velocity at phase times ``tj`` (a column) on segment ``j``."""
+        a, b, pa, pb = self.segments[j]
+        w = self.omega
+        slope = (pb - pa) / (b - a)
+        p = pa + slope * (tj - a)
+        sa, sb = np.sinh(w * (tj - a)), np.sinh(w * (tj - b))
+        ca, cb = np.cosh(w * (tj - a)), np.cosh(w * (tj - b))
+        pos = p + self.coeff_a[j] * sa + self.coeff_b[j] * sb
+        vel = slope + w * (self.coeff_a[j] * ca + self.coeff_b[j] * cb)
+        return p, pos, vel
 
 
 def _system(segments: tuple[Segment, ...], omega: float) -> NDArray[np.float64]:
@@ -107,14 +119,30 @@ def solve_com_phase(
     omega: float,
 ) -> ComPhase:
     """Solve the phase's boundary-value problem x(t_start) = x0, x(t_start + T) = xf (eq. 5)."""
+    return solve_com_phases(t_start, segments, [(x0, xf)], omega)[0]
+
+
+def solve_com_phases(
+    t_start: float,
+    segments: list[Segment],
+    boundary_values: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+    omega: float,
+) -> list[ComPhase]:
+    """``solve_com_phase`` for each (x0, xf) of ``boundary_values``, on one phase's segments (its
+    system matrix is built once; each solution is bit for bit ``solve_com_phase``'s)."""
     segs = tuple(segments)
     n = len(segs)
-    rhs = np.zeros((2 * n, 2))
-    rhs[0] = x0 - segs[0][2]
-    rhs[1] = xf - segs[-1][3]
+    system = _system(segs, omega)
+    slopes = np.zeros((2 * n, 2))
     for j in range(n - 1):
         a0, b0, pa0, pb0 = segs[j]
         a1, b1, pa1, pb1 = segs[j + 1]
-        rhs[3 + 2 * j] = (pb1 - pa1) / (b1 - a1) - (pb0 - pa0) / (b0 - a0)
-    coeff = np.linalg.solve(_system(segs, omega), rhs)
-    return ComPhase(t_start, segs, coeff[0::2].copy(), coeff[1::2].copy(), omega)
+        slopes[3 + 2 * j] = (pb1 - pa1) / (b1 - a1) - (pb0 - pa0) / (b0 - a0)
+    phases = []
+    for x0, xf in boundary_values:
+        rhs = slopes.copy()
+        rhs[0] = x0 - segs[0][2]
+        rhs[1] = xf - segs[-1][3]
+        coeff = np.linalg.solve(system, rhs)
+        phases.append(ComPhase(t_start, segs, coeff[0::2].copy(), coeff[1::2].copy(), omega))
+    return phases

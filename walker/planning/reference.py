@@ -17,15 +17,16 @@ step), so both modes coincide there.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.planning.com import ComPhase, solve_com_phase
+from walker.planning.com import ComPhase, solve_com_phase, solve_com_phases
 from walker.planning.dcm import dcm_from_com
 from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
-from walker.planning.swing import swing_trajectory, swing_yaw
+from walker.planning.swing import SwingPath, swing_yaw
 from walker.planning.zmp import zmp_segments
 
 __all__ = ["ReferencePlanner", "Plan", "SwingState", "COM_BOUNDARY_MODES"]
@@ -35,6 +36,10 @@ COM_BOUNDARY_MODES = ("continuous", "midpoint")
 # How many results of each kind a planner remembers: a re-plan window spans a few phases, and the
 # next window shares all but one of them.
 _MEMO_SIZE = 16
+# A lazy plan samples this many rows (at most, within one phase) when a row of them is asked for.
+# In a push recovery the controller re-plans every 2-3 ticks and reads one or two rows of each
+# plan; an eager plan samples four phases (800 rows at SD 1 s).
+_FILL_ROWS = 16
 
 
 def _exact_key(*parts: object) -> tuple:
@@ -113,6 +118,15 @@ class Plan:
     left_yaw: NDArray[np.float64]  # sole heading [rad], (n,)
     right_yaw: NDArray[np.float64]
     com_phases: list[ComPhase] = field(repr=False, default_factory=list)
+    # (tick, plane, [COM, DCM]): the desired state, as the controller compares it with its estimate
+    state: NDArray[np.float64] | None = field(repr=False, default=None)
+    # what samples the rows of a lazy plan not sampled yet (None once every row is)
+    _filler: _Filler | None = field(repr=False, default=None, compare=False)
+
+    def ensure(self, row: int) -> None:
+        """Sample row ``row`` (and the rows about it) if this lazy plan has not yet."""
+        if self._filler is not None:
+            self._filler.ensure(row)
 
     @property
     def heading(self) -> NDArray[np.float64]:
@@ -130,6 +144,41 @@ class Plan:
 
     def row(self, tick: int) -> int:
         return tick - self.first_tick
+
+
+class _Filler:
+    """Samples a lazy plan's rows piece by piece, as they are asked for."""
+
+    def __init__(self, planner, plan: Plan, starts, pieces: list[tuple], swing_start) -> None:
+        self._planner = planner
+        self._plan = plan
+        self._starts = starts
+        self._pieces = pieces
+        self._piece_starts = [p[0] for p in pieces]
+        self._done = [False] * len(pieces)
+        self._left = len(pieces)
+        self._swing_start = swing_start
+        self._paths: dict[int, SwingPath] = {}
+
+    def _path(self, k: int, t0: float, t_land: float) -> SwingPath:
+        path = self._paths.get(k)
+        if path is None:
+            start = self._swing_start if k == self._plan.first_phase else None
+            path = self._planner._swing_path(self._plan.footsteps, k, start, t0, t_land)
+            self._paths[k] = path
+        return path
+
+    def fill(self, i: int) -> None:
+        if self._done[i]:
+            return
+        self._planner._fill(self._plan, self._starts, self._pieces[i], self._path)
+        self._done[i] = True
+        self._left -= 1
+        if not self._left:
+            self._plan._filler = None
+
+    def ensure(self, row: int) -> None:
+        self.fill(bisect_right(self._piece_starts, row) - 1)
 
 
 class ReferencePlanner:
@@ -281,9 +330,9 @@ class ReferencePlanner:
         zero, one = np.zeros(2), np.ones(2)
         tf = t0 + duration
         maps = []
-        for x0, xf in ((zero, zero), (one, zero), (zero, one)):
-            ph = solve_com_phase(t0, segs, x0, xf, self.omega)
-            _, _, vel = ph.evaluate(np.array([t0, tf - 1e-12]))
+        times = np.array([t0, tf - 1e-12])
+        for ph in solve_com_phases(t0, segs, [(zero, zero), (one, zero), (zero, one)], self.omega):
+            _, _, vel = ph.evaluate(times)
             maps.append(vel)
         c = maps[0]
         d0 = maps[1] - c
@@ -298,6 +347,7 @@ class ReferencePlanner:
         com_start: NDArray[np.float64] | None = None,
         swing_start: SwingState | None = None,
         extra_ticks: NDArray | None = None,
+        lazy: bool = False,
     ) -> Plan:
         """Plan phases ``first_phase..last_phase`` (default: to the end of the walk).
 
@@ -309,6 +359,9 @@ class ReferencePlanner:
                 previous plan); default: the walk's start condition.
             swing_start: re-plan the swing of ``first_phase`` from this state.
             extra_ticks: ticks added to each step's single support (see ``phase_starts``).
+            lazy: sample the trajectories only when asked (``Plan.ensure``): a controller that
+                re-plans every few ticks reads a few rows of each plan. The rows are bit for bit
+                those of an eager plan; unsampled float rows are NaN.
         """
         final = footsteps.phases - 1
         last = final if last_phase is None else min(last_phase, final)
@@ -320,118 +373,131 @@ class ReferencePlanner:
         ticks = first_tick + np.arange(n_ticks)
         time = ticks * self.dt
         phase = np.minimum(np.searchsorted(starts, ticks, side="right") - 1, final + 1)
-        zmp = np.empty((n_ticks, 2))
-        com = np.empty((n_ticks, 2))
-        vel = np.empty((n_ticks, 2))
-        left = np.zeros((n_ticks, 3))
-        right = np.zeros((n_ticks, 3))
-        left_vel = np.zeros((n_ticks, 3))
-        right_vel = np.zeros((n_ticks, 3))
-        swing_side = np.zeros(n_ticks, dtype=np.int64)
-        left_yaw = np.zeros(n_ticks)
-        right_yaw = np.zeros(n_ticks)
+        fs = footsteps.copy()
         com_phases = []
+        pieces = []  # (first row, row past the last, phase): what one fill samples
         for k in range(first, last + 1):
             t0, ssd, _ = self._times(k, starts)
-            ph = solve_com_phase(
-                t0, self._segments(footsteps, k, ssd), b[k - first], b[k - first + 1], self.omega
-            )
-            com_phases.append(ph)
-            rows = slice(int(starts[k]) - first_tick, int(starts[k + 1]) - first_tick)
-            zmp[rows], com[rows], vel[rows] = ph.evaluate(time[rows])
-            left[rows, :2] = footsteps.foot_at_phase_start(k, LEFT)
-            right[rows, :2] = footsteps.foot_at_phase_start(k, RIGHT)
-            left_yaw[rows] = footsteps.yaw_at_phase_start(k, LEFT)
-            right_yaw[rows] = footsteps.yaw_at_phase_start(k, RIGHT)
-            if 1 <= k <= footsteps.steps:
-                self._swing(
-                    footsteps,
-                    k,
-                    time[rows],
-                    rows,
-                    (left, right),
-                    (left_vel, right_vel),
-                    swing_side,
-                    swing_start if k == first else None,
-                    t0,
-                    t0 + ssd,
+            com_phases.append(
+                solve_com_phase(
+                    t0, self._segments(fs, k, ssd), b[k - first], b[k - first + 1], self.omega
                 )
-                self._swing_yaw(footsteps, k, time[rows], rows, (left_yaw, right_yaw), t0, ssd)
+            )
+            rows = (int(starts[k]) - first_tick, int(starts[k + 1]) - first_tick)
+            pieces += [(r, min(r + _FILL_ROWS, rows[1]), k) for r in range(*rows, _FILL_ROWS)]
         if last == final and self.settle_ticks:
-            rows = slice(int(starts[final + 1]) - first_tick, n_ticks)
-            p = footsteps.support(final)
-            late = int(starts[final + 1]) - (final + 1) * self.ticks_per_phase
-            t_tail = self.phase_start_time(final + 1) + late * self.dt
-            decay = np.exp(-self.omega * (time[rows] - t_tail))[:, None]
-            zmp[rows] = p
-            com[rows] = p + (b[-1] - p) * decay
-            vel[rows] = -self.omega * (b[-1] - p) * decay
-            left[rows, :2] = footsteps.foot_at_phase_start(final, LEFT)
-            right[rows, :2] = footsteps.foot_at_phase_start(final, RIGHT)
-            left_yaw[rows] = footsteps.yaw_at_phase_start(final, LEFT)
-            right_yaw[rows] = footsteps.yaw_at_phase_start(final, RIGHT)
-        dcm = dcm_from_com(com, vel, self.omega)
-        return Plan(
+            tail = int(starts[final + 1]) - first_tick
+            pieces += [
+                (r, min(r + _FILL_ROWS, n_ticks), final + 1)
+                for r in range(tail, n_ticks, _FILL_ROWS)
+            ]
+
+        def nan(*shape: int) -> NDArray[np.float64]:
+            return np.full(shape, np.nan)
+
+        plan = Plan(
             self.dt,
             first_tick,
             first,
             last,
-            footsteps.copy(),
+            fs,
             time,
             phase,
-            zmp,
-            com,
-            vel,
-            dcm,
-            left,
-            right,
-            left_vel,
-            right_vel,
-            swing_side,
+            nan(n_ticks, 2),
+            nan(n_ticks, 2),
+            nan(n_ticks, 2),
+            nan(n_ticks, 2),
+            nan(n_ticks, 3),
+            nan(n_ticks, 3),
+            nan(n_ticks, 3),
+            nan(n_ticks, 3),
+            np.zeros(n_ticks, dtype=np.int64),
             b,
-            left_yaw,
-            right_yaw,
+            nan(n_ticks),
+            nan(n_ticks),
             com_phases,
+            nan(n_ticks, 2, 2),
         )
+        plan._filler = _Filler(self, plan, starts, pieces, swing_start)
+        if not lazy:
+            for i in range(len(pieces)):
+                plan._filler.fill(i)
+            plan._filler = None
+        return plan
 
-    def _swing(self, footsteps, k, time, rows, feet, feet_vel, swing_side, swing_start, t0, t_land):
-        side = int(footsteps.swing_side[k - 1])
-        land = footsteps.landings[k - 1]
+    def _fill(self, plan: Plan, starts: NDArray[np.int64], piece: tuple, swing) -> None:
+        """Sample rows ``piece[0]:piece[1]`` of ``plan``, all in phase ``piece[2]``."""
+        r0, r1, k = piece
+        fs = plan.footsteps
+        final = fs.phases - 1
+        rows = slice(r0, r1)
+        time = plan.time[rows]
+        left, right = plan.left_foot, plan.right_foot
+        left[rows] = 0.0
+        right[rows] = 0.0
+        plan.left_foot_velocity[rows] = 0.0
+        plan.right_foot_velocity[rows] = 0.0
+        plan.swing_side[rows] = 0
+        if k <= final:
+            ph = plan.com_phases[k - plan.first_phase]
+            plan.zmp[rows], plan.com[rows], plan.com_velocity[rows] = ph.evaluate(time)
+            left[rows, :2] = fs.foot_at_phase_start(k, LEFT)
+            right[rows, :2] = fs.foot_at_phase_start(k, RIGHT)
+            plan.left_yaw[rows] = fs.yaw_at_phase_start(k, LEFT)
+            plan.right_yaw[rows] = fs.yaw_at_phase_start(k, RIGHT)
+            if 1 <= k <= fs.steps:
+                t0, ssd, _ = self._times(k, starts)
+                self._swing(plan, k, time, rows, swing(k, t0, t0 + ssd), t0 + ssd)
+                self._swing_yaw(fs, k, time, rows, (plan.left_yaw, plan.right_yaw), t0, ssd)
+        else:  # the standing tail
+            p = fs.support(final)
+            late = int(starts[final + 1]) - (final + 1) * self.ticks_per_phase
+            t_tail = self.phase_start_time(final + 1) + late * self.dt
+            decay = np.exp(-self.omega * (time - t_tail))[:, None]
+            b = plan.boundaries[-1]
+            plan.zmp[rows] = p
+            plan.com[rows] = p + (b - p) * decay
+            plan.com_velocity[rows] = -self.omega * (b - p) * decay
+            left[rows, :2] = fs.foot_at_phase_start(final, LEFT)
+            right[rows, :2] = fs.foot_at_phase_start(final, RIGHT)
+            plan.left_yaw[rows] = fs.yaw_at_phase_start(final, LEFT)
+            plan.right_yaw[rows] = fs.yaw_at_phase_start(final, RIGHT)
+        plan.dcm[rows] = dcm_from_com(plan.com[rows], plan.com_velocity[rows], self.omega)
+        plan.state[rows, :, 0] = plan.com[rows]
+        plan.state[rows, :, 1] = plan.dcm[rows]
+
+    def _swing_path(self, fs: FootstepPlan, k: int, swing_start, t0: float, t_land: float):
+        """The swing of phase ``k`` (remembered by its exact inputs)."""
+        side = int(fs.swing_side[k - 1])
+        land = fs.landings[k - 1]
         vertical = None
         if swing_start is not None and t0 <= swing_start.time < t_land:
             t_begin, p0, v0 = swing_start.time, swing_start.position[:2], swing_start.velocity[:2]
             if swing_start.from_state:
                 vertical = np.array([swing_start.position[2], swing_start.velocity[2]])
         else:
-            t_begin, p0, v0 = t0, footsteps.foot_at_phase_start(k, side), None
-        key = _exact_key(
-            time, t_begin, t_land, np.asarray(p0), land, self.step_height, v0, t0, vertical
-        )
-        pos, vel = self._swing_memo.get(
+            t_begin, p0, v0 = t0, fs.foot_at_phase_start(k, side), None
+        key = _exact_key(t_begin, t_land, np.asarray(p0), land, self.step_height, v0, t0, vertical)
+        return self._swing_memo.get(
             key,
-            lambda: _read_only(
-                swing_trajectory(
-                    time,
-                    t_begin,
-                    t_land,
-                    p0,
-                    land,
-                    self.step_height,
-                    v0,
-                    t0,
-                    start_vertical=vertical,
-                )
+            lambda: SwingPath(
+                t_begin, t_land, p0, land, self.step_height, v0, t0, start_vertical=vertical
             ),
         )
+
+    def _swing(self, plan: Plan, k: int, time, rows: slice, path: SwingPath, t_land: float):
+        side = int(plan.footsteps.swing_side[k - 1])
+        land = plan.footsteps.landings[k - 1]
+        pos, vel = path(time)
         airborne = time < t_land
         idx = np.arange(rows.start, rows.stop)
-        target = feet[0] if side == LEFT else feet[1]
-        target_vel = feet_vel[0] if side == LEFT else feet_vel[1]
+        target = plan.left_foot if side == LEFT else plan.right_foot
+        target_vel = plan.left_foot_velocity if side == LEFT else plan.right_foot_velocity
         target[idx[airborne]] = pos[airborne]
         target_vel[idx[airborne]] = vel[airborne]
         target[idx[~airborne], :2] = land
         target[idx[~airborne], 2] = 0.0
-        swing_side[idx[airborne]] = side
+        plan.swing_side[idx[airborne]] = side
 
     def _swing_yaw(self, footsteps, k, time, rows, yaws, t0, single_support) -> None:
         """The swing foot's heading in phase ``k`` (starting at ``t0``, its single support as

@@ -6,9 +6,72 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
-__all__ = ["swing_trajectory", "swing_yaw", "HORIZONTAL_FRACTION"]
+__all__ = ["SwingPath", "swing_trajectory", "swing_yaw", "HORIZONTAL_FRACTION"]
 
 HORIZONTAL_FRACTION = 0.8  # of the swing: the foot is over its landing point by then
+
+
+class SwingPath:
+    """A swing foot's path: position and velocity at any times (see ``swing_trajectory``).
+
+    The splines are built once; each call evaluates them entry by entry, so the rows of a call
+    on part of the times are bit for bit those of a call on all of them.
+    """
+
+    def __init__(
+        self,
+        t_begin: float,
+        t_land: float,
+        start: NDArray[np.float64],
+        land: NDArray[np.float64],
+        step_height: float,
+        start_velocity: NDArray[np.float64] | None = None,
+        t_liftoff: float | None = None,
+        horizontal_fraction: float = HORIZONTAL_FRACTION,
+        start_vertical: NDArray[np.float64] | None = None,
+    ) -> None:
+        v0 = np.zeros(2) if start_velocity is None else np.asarray(start_velocity, dtype=float)
+        t_up = t_begin if t_liftoff is None else t_liftoff
+        # the foot is over its landing point before it comes down, so a touch-down a few
+        # milliseconds early does not drag it along the floor
+        t_over = max(
+            t_begin + horizontal_fraction * (t_land - t_begin), min(t_begin + 0.02, t_land)
+        )
+        self.t_begin, self.t_land, self.t_over = t_begin, t_land, t_over
+        self._horizontal = CubicHermiteSpline(
+            [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]), axis=0
+        )
+        if start_vertical is None:
+            self._vertical = CubicSpline(
+                [t_up, 0.5 * (t_up + t_land), t_land], [0.0, step_height, 0.0], bc_type="clamped"
+            )
+        else:
+            z0, vz0 = float(start_vertical[0]), float(start_vertical[1])
+            t_apex = 0.5 * (t_up + t_land)
+            if t_begin < t_apex - 1e-9:  # still rising: up to the apex half-way, then down
+                self._vertical = CubicHermiteSpline(
+                    [t_begin, t_apex, t_land], [z0, step_height, 0.0], [vz0, 0.0, 0.0]
+                )
+            else:  # coming down: from where the foot is
+                span = t_land - t_begin
+                # z(s) = (1 - s)^2 (z0 (1 + 2 s) + vz0 span s) stays >= 0 iff vz0 span >= -3 z0
+                vz0 = max(vz0, -3.0 * max(z0, 0.0) / span) if span > 0 else 0.0
+                self._vertical = CubicHermiteSpline(
+                    [t_begin, max(t_land, t_begin + 1e-9)], [z0, 0.0], [vz0, 0.0]
+                )
+
+    def __call__(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Position and velocity at times ``t`` [m, m/s], each shape (len(t), 3)."""
+        t = np.clip(np.asarray(t, dtype=float), self.t_begin, self.t_land)
+        t_over = self.t_over
+        pos = np.empty((t.size, 3))
+        vel = np.empty((t.size, 3))
+        th = np.minimum(t, t_over)
+        pos[:, :2] = self._horizontal(th)
+        vel[:, :2] = np.where((t < t_over)[:, None], self._horizontal(th, 1), 0.0)
+        pos[:, 2] = self._vertical(t)
+        vel[:, 2] = self._vertical(t, 1)
+        return pos, vel
 
 
 def swing_trajectory(
@@ -43,41 +106,17 @@ def swing_trajectory(
     above the floor is slowed to the fastest that does), and the foot is over ``land``
     ``horizontal_fraction`` of the way from ``t_begin`` to ``t_land``.
     """
-    t = np.clip(np.asarray(t, dtype=float), t_begin, t_land)
-    v0 = np.zeros(2) if start_velocity is None else np.asarray(start_velocity, dtype=float)
-    t_up = t_begin if t_liftoff is None else t_liftoff
-    # the foot is over its landing point before it comes down, so a touch-down a few
-    # milliseconds early does not drag it along the floor
-    t_over = max(t_begin + horizontal_fraction * (t_land - t_begin), min(t_begin + 0.02, t_land))
-    horizontal = CubicHermiteSpline(
-        [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]), axis=0
-    )
-    if start_vertical is None:
-        vertical = CubicSpline(
-            [t_up, 0.5 * (t_up + t_land), t_land], [0.0, step_height, 0.0], bc_type="clamped"
-        )
-    else:
-        z0, vz0 = float(start_vertical[0]), float(start_vertical[1])
-        t_apex = 0.5 * (t_up + t_land)
-        if t_begin < t_apex - 1e-9:  # still rising: up to the apex half-way, then down
-            vertical = CubicHermiteSpline(
-                [t_begin, t_apex, t_land], [z0, step_height, 0.0], [vz0, 0.0, 0.0]
-            )
-        else:  # coming down: from where the foot is
-            span = t_land - t_begin
-            # z(s) = (1 - s)^2 (z0 (1 + 2 s) + vz0 span s) stays >= 0 iff vz0 span >= -3 z0
-            vz0 = max(vz0, -3.0 * max(z0, 0.0) / span) if span > 0 else 0.0
-            vertical = CubicHermiteSpline(
-                [t_begin, max(t_land, t_begin + 1e-9)], [z0, 0.0], [vz0, 0.0]
-            )
-    pos = np.empty((t.size, 3))
-    vel = np.empty((t.size, 3))
-    th = np.minimum(t, t_over)
-    pos[:, :2] = horizontal(th)
-    vel[:, :2] = np.where((t < t_over)[:, None], horizontal(th, 1), 0.0)
-    pos[:, 2] = vertical(t)
-    vel[:, 2] = vertical(t, 1)
-    return pos, vel
+    return SwingPath(
+        t_begin,
+        t_land,
+        start,
+        land,
+        step_height,
+        start_velocity,
+        t_liftoff,
+        horizontal_fraction,
+        start_vertical,
+    )(t)
 
 
 def swing_yaw(

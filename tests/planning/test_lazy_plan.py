@@ -1,0 +1,101 @@
+"""A lazy plan (the controller's re-plans) samples its rows when asked, bit for bit as an eager
+plan does, and leaves the rows nobody asked for as NaN so that a missed ``ensure`` shows."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from walker.control.lipm import omega_for_height
+from walker.planning import ReferencePlanner, plan_footsteps, solve_com_phase, zmp_segments
+from walker.planning.com import solve_com_phases
+from walker.planning.reference import SwingState
+
+OMEGA = omega_for_height(1.0)
+DT = 0.005
+FLOAT_ROWS = (
+    "zmp", "com", "com_velocity", "dcm", "left_foot", "right_foot", "left_foot_velocity",
+    "right_foot_velocity", "left_yaw", "right_yaw", "state",
+)  # fmt: skip
+ALL_ROWS = (*FLOAT_ROWS, "time", "phase", "swing_side")
+
+
+@st.composite
+def _windows(draw):
+    steps = draw(st.integers(1, 6))
+    dsd = draw(st.sampled_from([0.0, 0.2]))
+    fs = plan_footsteps(
+        steps,
+        draw(st.floats(-0.2, 0.3)),
+        draw(st.floats(-0.05, 0.05)),
+        draw(st.floats(0.1, 0.2)),
+        turn=draw(st.sampled_from([0.0, 0.3])),
+    )
+    first = draw(st.integers(0, fs.phases - 1))
+    extra = np.array(draw(st.lists(st.integers(-40, 40), min_size=steps, max_size=steps)))
+    com_start = np.array([draw(st.floats(-0.05, 0.05)), draw(st.floats(-0.05, 0.05))])
+    swing = None
+    if 1 <= first <= steps and draw(st.booleans()):
+        t = first * 1.0 + int(extra[: first - 1].sum()) * DT + draw(st.floats(0.0, 0.5))
+        swing = SwingState(
+            t,
+            np.array([draw(st.floats(-0.1, 0.5)), draw(st.floats(-0.2, 0.2)), 0.03]),
+            np.array([draw(st.floats(-1, 1)), draw(st.floats(-1, 1)), draw(st.floats(-0.5, 0.5))]),
+            from_state=draw(st.booleans()),
+        )
+    order = draw(st.randoms(use_true_random=False))
+    return dsd, fs, first, first + draw(st.integers(0, 3)), com_start, swing, extra, order
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(_windows())
+def test_a_lazy_plan_sampled_in_any_order_is_the_eager_plan_to_the_bit(window):
+    dsd, fs, first, last, com_start, swing, extra, order = window
+    args = (fs, first, last, com_start, swing, extra)
+    eager = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args)
+    lazy = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args, lazy=True)
+    rows = list(range(lazy.time.size))
+    order.shuffle(rows)
+    for row in rows:
+        lazy.ensure(row)
+    for name in ALL_ROWS:
+        np.testing.assert_array_equal(getattr(lazy, name), getattr(eager, name), err_msg=name)
+
+
+def test_rows_a_lazy_plan_was_not_asked_for_are_nan():
+    fs = plan_footsteps(6, 0.2, 0.0, 0.1)
+    plan = ReferencePlanner(OMEGA, 1.0, 0.0, 0.05, DT, 1.0).plan(fs, 1, 4, lazy=True)
+    plan.ensure(250)
+    for name in FLOAT_ROWS:
+        rows = getattr(plan, name)
+        assert not np.isnan(rows[250]).any(), name
+        assert np.isnan(rows[0]).all() and np.isnan(rows[-1]).all(), name
+    eager = ReferencePlanner(OMEGA, 1.0, 0.0, 0.05, DT, 1.0).plan(fs, 1, 4)
+    for name in FLOAT_ROWS:
+        np.testing.assert_array_equal(getattr(plan, name)[250], getattr(eager, name)[250])
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(
+    st.sampled_from([0.0, 0.1, 0.2, 0.4]),  # the double support: no segment shorter than a tick
+    st.lists(st.floats(-0.3, 1.3), min_size=1, max_size=30),
+    st.floats(-0.2, 0.2),
+)
+def test_a_com_phase_gives_each_time_the_same_bits_alone_or_among_others(dsd, taus, x0):
+    support, nxt = np.array([0.1, -0.05]), np.array([0.3, 0.05])
+    segs = zmp_segments(support, nxt, 1.0 - dsd, dsd)
+    phase = solve_com_phase(2.0, segs, np.array([x0, 0.0]), np.array([0.2, 0.01]), OMEGA)
+    times = 2.0 + np.array(taus)
+    together = phase.evaluate(times)
+    for i, t in enumerate(times):
+        alone = phase.evaluate(np.array([t]))
+        for a, b in zip(alone, together, strict=True):
+            np.testing.assert_array_equal(a[0], b[i])
+
+
+def test_com_phases_sharing_one_system_are_each_solve_com_phase_to_the_bit():
+    segs = zmp_segments(np.array([0.1, -0.05]), np.array([0.3, 0.05]), 0.8, 0.2)
+    values = [(np.zeros(2), np.ones(2)), (np.array([0.05, 0.0]), np.array([0.2, -0.01]))]
+    for phase, (x0, xf) in zip(solve_com_phases(1.0, segs, values, OMEGA), values, strict=True):
+        alone = solve_com_phase(1.0, segs, x0, xf, OMEGA)
+        np.testing.assert_array_equal(phase.coeff_a, alone.coeff_a)
+        np.testing.assert_array_equal(phase.coeff_b, alone.coeff_b)
