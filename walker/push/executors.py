@@ -14,6 +14,7 @@ in this process, on worker processes or on Ray (``--executor ray``, the optional
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -277,6 +278,7 @@ class _RayPool:
     def __init__(self, jobs: int, address: str | None) -> None:
         import ray  # checked by cell_pool
 
+        _join_ray_shutdowns()  # a Ray this process stopped must be down before one starts
         self._ray = ray
         if address is None:
             ray.init(
@@ -308,7 +310,21 @@ class _RayPool:
         return out
 
     def close(self) -> None:
-        self._ray.shutdown()
+        # Stopping a local Ray takes 1.1-1.4 s here (its processes end one by one): it goes on
+        # in a thread while the caller writes and draws the map, and the interpreter waits for
+        # it at exit (the thread is not a daemon). ray.init cannot run off the main thread (its
+        # driver then lost the GCS within a minute, 2026-12-22); ray.shutdown can.
+        thread = threading.Thread(target=self._ray.shutdown, name="walker-ray-shutdown")
+        thread.start()
+        _RAY_SHUTDOWNS.append(thread)
+
+
+_RAY_SHUTDOWNS: list[threading.Thread] = []  # stops of Ray begun by _RayPool.close
+
+
+def _join_ray_shutdowns() -> None:
+    while _RAY_SHUTDOWNS:
+        _RAY_SHUTDOWNS.pop().join()
 
 
 def _call(fn: Callable[..., Any], args: tuple) -> Any:
