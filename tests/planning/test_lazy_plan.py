@@ -99,3 +99,13 @@ def test_com_phases_sharing_one_system_are_each_solve_com_phase_to_the_bit():
         alone = solve_com_phase(1.0, segs, x0, xf, OMEGA)
         np.testing.assert_array_equal(phase.coeff_a, alone.coeff_a)
         np.testing.assert_array_equal(phase.coeff_b, alone.coeff_b)
+
+
+def test_a_controller_shows_its_plan_whole_to_a_reader_from_outside():
+    from walker.control.controller import WalkingController
+    from walker.scenario import load_scenario
+
+    ctrl = WalkingController(load_scenario("ten_steps"))
+    assert ctrl._plan._filler is not None  # its own plan is lazy, nothing read yet
+    for name in FLOAT_ROWS:
+        assert not np.isnan(getattr(ctrl.plan, name)).any(), name

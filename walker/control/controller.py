@@ -207,7 +207,7 @@ class WalkingController:
 
     # -- support polygon ---------------------------------------------------------------------
     def support_polygon(self, row: int) -> SupportPolygon:
-        plan = self.plan
+        plan = self._plan
         side = int(plan.swing_side[row])
         key = (int(plan.phase[row]), side)
         if key != self._polygon_key or self._polygon is None:
@@ -222,20 +222,26 @@ class WalkingController:
         return self._polygon
 
     # -- re-planning --------------------------------------------------------------------------
+    @property
+    def plan(self) -> Plan:
+        """The plan the controller follows now, every row sampled (its own re-plans are lazy: it
+        samples the rows it reads, and a reader from outside gets the whole plan)."""
+        return self._plan.complete()
+
     def _set_plan(self, plan: Plan) -> None:
         """Take a new (lazy) plan: each of its rows must be ``ensure``d before it is read."""
-        self.plan = plan
+        self._plan = plan
         self._polygon_key = None
 
     def _row(self, tick: int) -> int:
         """The plan's row of ``tick``, sampled."""
-        row = self.plan.row(tick)
-        self.plan.ensure(row)
+        row = self._plan.row(tick)
+        self._plan.ensure(row)
         return row
 
     def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
         """Plan phases phase..phase+horizon, continuous with the current plan at the phase start."""
-        com_start = self.plan.com[self._row(int(self._starts[phase]))].copy()
+        com_start = self._plan.com[self._row(int(self._starts[phase]))].copy()
         self._set_plan(
             self.planner.plan(
                 self.footsteps,
@@ -371,8 +377,8 @@ class WalkingController:
         self.footsteps.shift_from(phase, offset - self._offset)
         self._offset = offset
         self.adjustments.append((t, phase, offset.copy()))
-        foot = self.plan.left_foot if side == LEFT else self.plan.right_foot
-        foot_vel = self.plan.left_foot_velocity if side == LEFT else self.plan.right_foot_velocity
+        foot = self._plan.left_foot if side == LEFT else self._plan.right_foot
+        foot_vel = self._plan.left_foot_velocity if side == LEFT else self._plan.right_foot_velocity
         swing = SwingState(t, foot[row].copy(), foot_vel[row].copy())
         self._replan(tick, phase, swing)
         return True
@@ -404,8 +410,8 @@ class WalkingController:
         side = int(self.footsteps.swing_side[phase - 1])
         stance_yaw = self.footsteps.yaw_at_phase_start(phase, -side)
         lower, upper = self._reach_box(side, landing_nominal - support, stance_yaw)
-        foot = self.plan.left_foot if side == LEFT else self.plan.right_foot
-        foot_vel = self.plan.left_foot_velocity if side == LEFT else self.plan.right_foot_velocity
+        foot = self._plan.left_foot if side == LEFT else self._plan.right_foot
+        foot_vel = self._plan.left_foot_velocity if side == LEFT else self._plan.right_foot_velocity
         t_min = max(sa.min_swing_time - elapsed, dt)
         t_max = max(sa.max_swing_time - elapsed, t_min)
         problem = StepTimingProblem(
@@ -510,9 +516,9 @@ class WalkingController:
         """
         c = self.scenario.controller
         if not c.feedback:
-            nxt_row = min(row + 1, self.plan.time.size - 1)
-            self.plan.ensure(nxt_row)
-            return np.stack([self.plan.com[nxt_row], self.plan.dcm[nxt_row]])
+            nxt_row = min(row + 1, self._plan.time.size - 1)
+            self._plan.ensure(nxt_row)
+            return np.stack([self._plan.com[nxt_row], self._plan.dcm[nxt_row]])
         # start + command_sync * (est.T - start) in floats, entry by entry as numpy would
         (c0, d0), (c1, d1) = est.tolist()  # (plane, [COM, DCM])
         if self._com_command is None:
@@ -543,8 +549,8 @@ class WalkingController:
             phase = bisect_right(starts, tick) - 1
         if tick > 0 and tick == starts[phase] and phase < self.footsteps.phases:
             self._replan(tick, phase, None)
-        if tick >= self.plan.last_tick:
-            raise RuntimeError(f"tick {tick} is beyond the plan ({self.plan.last_tick} ticks)")
+        if tick >= self._plan.last_tick:
+            raise RuntimeError(f"tick {tick} is beyond the plan ({self._plan.last_tick} ticks)")
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
         offset = np.zeros(2) if measurement.zmp_offset is None else measurement.zmp_offset
@@ -578,7 +584,7 @@ class WalkingController:
             est[i] = kf.x[:, 0]
         adjusted = self._adjusting and self._adjust(tick, phase, self._row(tick), est[:, 1])
         row = self._row(tick)
-        plan = self.plan
+        plan = self._plan
         err = est - plan.state[row]  # (plane, [COM, DCM])
         p_ref = plan.zmp[row]
         if c.feedback:

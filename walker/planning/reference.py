@@ -3,7 +3,11 @@
 A plan covers a window of phases, from ``first_phase`` to ``last_phase``, sampled at the control
 rate. The controller re-plans a short window (the current phase and a few ahead) at every phase
 start and after every footstep adjustment, so re-planning costs the same however long the walk is;
-a window that covers the whole walk is used for figures and tests.
+a window that covers the whole walk is used for figures and tests. The controller's plans are lazy:
+the boundary values of the whole window are solved at once, but the trajectories are sampled 16
+rows at a time when a row is first read (``Plan.ensure``). Recovering from a push with step
+timing, the controller re-plans every 2-3 ticks and reads one or two rows of each plan; sampling
+every row of the four phases took half of such a run's time (2026-12-22).
 
 COM boundary values. The paper puts the COM at the midpoint between successive supports at every
 step boundary (``com_boundary = "midpoint"``). That makes the COM velocity, hence the DCM,
@@ -96,6 +100,9 @@ class Plan:
 
     Row i of every array is tick ``first_tick + i`` (time ``(first_tick + i) * dt``).
     Phase index ``footsteps.phases`` (N+2) is the final standing tail of ``settle_time``.
+    A lazy plan (``ReferencePlanner.plan(lazy=True)``) has ``time``, ``phase``, ``boundaries``
+    and ``com_phases`` whole; its other rows are NaN (``swing_side`` 0) until ``ensure`` samples
+    them, bit for bit as an eager plan does.
     """
 
     dt: float
@@ -127,6 +134,13 @@ class Plan:
         """Sample row ``row`` (and the rows about it) if this lazy plan has not yet."""
         if self._filler is not None:
             self._filler.ensure(row)
+
+    def complete(self) -> Plan:
+        """Sample every row not sampled yet; returns the plan."""
+        filler = self._filler
+        if filler is not None:
+            filler.fill_all()
+        return self
 
     @property
     def heading(self) -> NDArray[np.float64]:
@@ -179,6 +193,10 @@ class _Filler:
 
     def ensure(self, row: int) -> None:
         self.fill(bisect_right(self._piece_starts, row) - 1)
+
+    def fill_all(self) -> None:
+        for i in range(len(self._pieces)):
+            self.fill(i)
 
 
 class ReferencePlanner:
@@ -419,11 +437,7 @@ class ReferencePlanner:
             nan(n_ticks, 2, 2),
         )
         plan._filler = _Filler(self, plan, starts, pieces, swing_start)
-        if not lazy:
-            for i in range(len(pieces)):
-                plan._filler.fill(i)
-            plan._filler = None
-        return plan
+        return plan if lazy else plan.complete()
 
     def _fill(self, plan: Plan, starts: NDArray[np.int64], piece: tuple, swing) -> None:
         """Sample rows ``piece[0]:piece[1]`` of ``plan``, all in phase ``piece[2]``."""
