@@ -173,7 +173,7 @@ class WalkingController:
         self._integral = np.zeros(2)
         self._last_cmp: NDArray[np.float64] | None = None
         self._com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
-        self._polygon_key: tuple[int, int] | None = None
+        self._polygon_key: tuple | None = None
         self._polygon: SupportPolygon | None = None
         self._shift = np.zeros(2)  # committed footstep shift of earlier steps
         self._offset = np.zeros(2)  # offset of the current step's landing
@@ -207,16 +207,24 @@ class WalkingController:
 
     # -- support polygon ---------------------------------------------------------------------
     def support_polygon(self, row: int) -> SupportPolygon:
+        """The soles on the ground at ``row``, made again only when where they are changes (a
+        re-plan after a footstep adjustment moves the swing foot, not the support: step timing
+        re-plans every 2-3 ticks)."""
         plan = self._plan
         side = int(plan.swing_side[row])
-        key = (int(plan.phase[row]), side)
+        left, right = plan.left_foot[row], plan.right_foot[row]
+        key = (  # the exact bits (0.0 and -0.0 differ)
+            side,
+            (left[:2].tobytes() + plan.left_yaw[row].tobytes()) if side != LEFT else None,
+            (right[:2].tobytes() + plan.right_yaw[row].tobytes()) if side != -LEFT else None,
+        )
         if key != self._polygon_key or self._polygon is None:
             feet = []
             size = (self._foot_length, self._foot_width)
             if side != LEFT:
-                feet.append(foot_corners(plan.left_foot[row, :2], *size, plan.left_yaw[row]))
+                feet.append(foot_corners(left[:2], *size, plan.left_yaw[row]))
             if side != -LEFT:
-                feet.append(foot_corners(plan.right_foot[row, :2], *size, plan.right_yaw[row]))
+                feet.append(foot_corners(right[:2], *size, plan.right_yaw[row]))
             self._polygon = SupportPolygon.from_points(np.vstack(feet))
             self._polygon_key = key
         return self._polygon
@@ -231,7 +239,6 @@ class WalkingController:
     def _set_plan(self, plan: Plan) -> None:
         """Take a new (lazy) plan: each of its rows must be ``ensure``d before it is read."""
         self._plan = plan
-        self._polygon_key = None
 
     def _row(self, tick: int) -> int:
         """The plan's row of ``tick``, sampled."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ComPhase", "solve_com_phase", "solve_com_phases", "com_eq5"]
+__all__ = ["ComPhase", "solve_com_phase", "solve_com_phases", "com_velocities", "com_eq5"]
 
 Segment = tuple[float, float, NDArray[np.float64], NDArray[np.float64]]
 
@@ -88,6 +88,38 @@ class ComPhase:
         pos = p + self.coeff_a[j] * sa + self.coeff_b[j] * sb
         vel = slope + w * (self.coeff_a[j] * ca + self.coeff_b[j] * cb)
         return p, pos, vel
+
+
+def com_velocities(
+    phases: list[ComPhase], t_world: NDArray[np.float64]
+) -> list[NDArray[np.float64]]:
+    """The COM velocity of each of ``phases`` at world times, each shape (len(t), 2): phases on
+    the same segments from the same start (solutions of one phase for other boundary values),
+    bit for bit what each one's ``evaluate`` gives, with the hyperbolic cosines computed once."""
+    first = phases[0]
+    tau = np.asarray(t_world, dtype=float).reshape(-1) - first.t_start
+    segments, w = first.segments, first.omega
+    if len(segments) == 1:
+        groups = [(0, None)]
+    else:
+        starts = np.array([s[0] for s in segments])
+        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
+        groups = [(j, idx == j) for j in range(len(segments))]
+    out = [np.empty((tau.size, 2)) for _ in phases]
+    for j, m in groups:
+        if m is not None and not np.any(m):
+            continue
+        tj = tau[:, None] if m is None else tau[m][:, None]
+        a, b, pa, pb = segments[j]
+        slope = (pb - pa) / (b - a)
+        ca, cb = np.cosh(w * (tj - a)), np.cosh(w * (tj - b))
+        for vel, phase in zip(out, phases, strict=True):
+            v = slope + w * (phase.coeff_a[j] * ca + phase.coeff_b[j] * cb)
+            if m is None:
+                vel[:] = v
+            else:
+                vel[m] = v
+    return out
 
 
 def _system(segments: tuple[Segment, ...], omega: float) -> NDArray[np.float64]:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.planning.com import ComPhase, solve_com_phase, solve_com_phases
+from walker.planning.com import ComPhase, com_velocities, solve_com_phase, solve_com_phases
 from walker.planning.dcm import dcm_from_com
 from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
 from walker.planning.swing import SwingPath, swing_yaw
@@ -347,11 +347,8 @@ class ReferencePlanner:
         """
         zero, one = np.zeros(2), np.ones(2)
         tf = t0 + duration
-        maps = []
-        times = np.array([t0, tf - 1e-12])
-        for ph in solve_com_phases(t0, segs, [(zero, zero), (one, zero), (zero, one)], self.omega):
-            _, _, vel = ph.evaluate(times)
-            maps.append(vel)
+        phases = solve_com_phases(t0, segs, [(zero, zero), (one, zero), (zero, one)], self.omega)
+        maps = com_velocities(phases, np.array([t0, tf - 1e-12]))
         c = maps[0]
         d0 = maps[1] - c
         d1 = maps[2] - c
