@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
@@ -12,7 +14,24 @@ HORIZONTAL_FRACTION = 0.8  # of the swing: the foot is over its landing point by
 
 
 class SwingPath:
-    """A swing foot's path: position and velocity at any times (see ``swing_trajectory``).
+    """A swing foot's path: position and velocity at any times [m, m/s].
+
+    The horizontal path is a cubic Hermite spline from ``start`` (with ``start_velocity``, zero by
+    default) at ``t_begin`` to ``land`` with zero velocity, reached ``horizontal_fraction`` of the
+    way from ``t_begin`` to ``t_land`` (at least 20 ms after ``t_begin``); the foot then only
+    comes down. A swing re-planned late therefore still has most of what is left of it to get
+    there: measured from lift-off instead, a landing moved 135 ms before touch-down had 20 ms,
+    and the foot dragged back at 2 m/s came down 80 ms early, 35 mm short (2026-12-20). The
+    height is a clamped cubic spline through 0 at lift-off, ``step_height`` half-way and 0 at
+    touch-down. ``t_liftoff`` (default ``t_begin``) is when the foot left the ground: a re-planned
+    swing keeps its height profile while its horizontal target moves.
+
+    ``start_vertical`` (height [m], vertical velocity [m/s] at ``t_begin``) re-plans a swing whose
+    landing time may have moved (step timing adaptation): the height is re-planned from that state,
+    through ``step_height`` half-way between lift-off and ``t_land`` if that is still ahead, and
+    down to 0 with zero velocity at ``t_land`` (cubic Hermite pieces; a descent too fast to stop
+    above the floor is slowed to the fastest that does), and the foot is over ``land``
+    ``horizontal_fraction`` of the way from ``t_begin`` to ``t_land``.
 
     The splines are built once; each call evaluates them entry by entry, so the rows of a call
     on part of the times are bit for bit those of a call on all of them.
@@ -75,48 +94,11 @@ class SwingPath:
 
 
 def swing_trajectory(
-    t: NDArray[np.float64],
-    t_begin: float,
-    t_land: float,
-    start: NDArray[np.float64],
-    land: NDArray[np.float64],
-    step_height: float,
-    start_velocity: NDArray[np.float64] | None = None,
-    t_liftoff: float | None = None,
-    horizontal_fraction: float = HORIZONTAL_FRACTION,
-    start_vertical: NDArray[np.float64] | None = None,
+    t: NDArray[np.float64], *path: Any, **options: Any
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Swing-foot position and velocity at times ``t`` [m, m/s], each shape (len(t), 3).
-
-    The horizontal path is a cubic Hermite spline from ``start`` (with ``start_velocity``, zero by
-    default) at ``t_begin`` to ``land`` with zero velocity, reached ``horizontal_fraction`` of the
-    way from ``t_begin`` to ``t_land`` (at least 20 ms after ``t_begin``); the foot then only
-    comes down. A swing re-planned late therefore still has most of what is left of it to get
-    there: measured from lift-off instead, a landing moved 135 ms before touch-down had 20 ms,
-    and the foot dragged back at 2 m/s came down 80 ms early, 35 mm short (2026-12-20). The
-    height is a clamped
-    cubic spline through 0 at lift-off, ``step_height`` half-way and 0 at touch-down. ``t_liftoff``
-    (default ``t_begin``) is when the foot left the ground: a re-planned swing keeps its height
-    profile while its horizontal target moves.
-
-    ``start_vertical`` (height [m], vertical velocity [m/s] at ``t_begin``) re-plans a swing whose
-    landing time may have moved (step timing adaptation): the height is re-planned from that state,
-    through ``step_height`` half-way between lift-off and ``t_land`` if that is still ahead, and
-    down to 0 with zero velocity at ``t_land`` (cubic Hermite pieces; a descent too fast to stop
-    above the floor is slowed to the fastest that does), and the foot is over ``land``
-    ``horizontal_fraction`` of the way from ``t_begin`` to ``t_land``.
-    """
-    return SwingPath(
-        t_begin,
-        t_land,
-        start,
-        land,
-        step_height,
-        start_velocity,
-        t_liftoff,
-        horizontal_fraction,
-        start_vertical,
-    )(t)
+    """Swing-foot position and velocity at times ``t`` [m, m/s], each shape (len(t), 3), on
+    ``SwingPath(*path, **options)``."""
+    return SwingPath(*path, **options)(t)
 
 
 def swing_yaw(
