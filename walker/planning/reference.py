@@ -391,6 +391,7 @@ class ReferencePlanner:
         fs = footsteps.copy()
         com_phases = []
         pieces = []  # (first row, row past the last, phase): what one fill samples
+        size = _FILL_ROWS if lazy else max(n_ticks, 1)  # an eager plan: a phase at a time
         for k in range(first, last + 1):
             t0, ssd, _ = self._times(k, starts)
             com_phases.append(
@@ -399,13 +400,10 @@ class ReferencePlanner:
                 )
             )
             rows = (int(starts[k]) - first_tick, int(starts[k + 1]) - first_tick)
-            pieces += [(r, min(r + _FILL_ROWS, rows[1]), k) for r in range(*rows, _FILL_ROWS)]
+            pieces += [(r, min(r + size, rows[1]), k) for r in range(*rows, size)]
         if last == final and self.settle_ticks:
             tail = int(starts[final + 1]) - first_tick
-            pieces += [
-                (r, min(r + _FILL_ROWS, n_ticks), final + 1)
-                for r in range(tail, n_ticks, _FILL_ROWS)
-            ]
+            pieces += [(r, min(r + size, n_ticks), final + 1) for r in range(tail, n_ticks, size)]
 
         def nan(*shape: int) -> NDArray[np.float64]:
             return np.full(shape, np.nan)
