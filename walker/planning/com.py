@@ -56,38 +56,53 @@ class ComPhase:
         self, t_world: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """ZMP, COM position and COM velocity at world times, each shape (len(t), 2)."""
-        tau = np.asarray(t_world, dtype=float).reshape(-1) - self.t_start
-        segments = self.segments
-        if len(segments) == 1:  # one ZMP segment (no double support): every time is on it
-            return self._on_segment(0, tau[:, None])
-        starts = np.array([s[0] for s in segments])
-        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
-        j0 = int(idx[0]) if idx.size else 0
-        if idx.size and j0 == int(idx[-1]) and bool((idx == j0).all()):
-            return self._on_segment(j0, tau[:, None])
+        tau = self._phase_times(t_world)
+        groups = self._segment_groups(tau)
+        if groups and groups[0][1] is None:
+            return self._on_segment(groups[0][0], tau[:, None])
         zmp = np.empty((tau.size, 2))
         pos = np.empty((tau.size, 2))
         vel = np.empty((tau.size, 2))
-        for j in range(len(segments)):
-            m = idx == j
-            if not np.any(m):
-                continue
+        for j, m in groups:
             zmp[m], pos[m], vel[m] = self._on_segment(j, tau[m][:, None])
         return zmp, pos, vel
+
+    def _phase_times(self, t_world: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.asarray(t_world, dtype=float).reshape(-1) - self.t_start
+
+    def _segment_groups(self, tau: NDArray[np.float64]) -> list[tuple[int, NDArray | None]]:
+        """(segment, mask of the times on it) for each segment a time is on; the mask is None
+        when every time is on that one segment (the usual case: no double support, or a few
+        neighbouring times)."""
+        segments = self.segments
+        if len(segments) == 1:
+            return [(0, None)]
+        starts = np.array([s[0] for s in segments])
+        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
+        if idx.size and bool((idx == idx[0]).all()):
+            return [(int(idx[0]), None)]
+        return [(j, m) for j in range(len(segments)) if np.any(m := idx == j)]
+
+    def _cosh_terms(self, j: int, tj: NDArray[np.float64]):
+        """(slope, cosh(w (t - a)), cosh(w (t - b))) of segment ``j`` at times ``tj``."""
+        a, b, pa, pb = self.segments[j]
+        w = self.omega
+        return (pb - pa) / (b - a), np.cosh(w * (tj - a)), np.cosh(w * (tj - b))
+
+    def _velocity(self, j: int, slope, ca, cb) -> NDArray[np.float64]:
+        return slope + self.omega * (self.coeff_a[j] * ca + self.coeff_b[j] * cb)
 
     def _on_segment(
         self, j: int, tj: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """ZMP, COM position and velocity at phase times ``tj`` (a column) on segment ``j``."""
-        a, b, pa, pb = self.segments[j]
+        a, b, pa, _ = self.segments[j]
         w = self.omega
-        slope = (pb - pa) / (b - a)
+        slope, ca, cb = self._cosh_terms(j, tj)
         p = pa + slope * (tj - a)
         sa, sb = np.sinh(w * (tj - a)), np.sinh(w * (tj - b))
-        ca, cb = np.cosh(w * (tj - a)), np.cosh(w * (tj - b))
         pos = p + self.coeff_a[j] * sa + self.coeff_b[j] * sb
-        vel = slope + w * (self.coeff_a[j] * ca + self.coeff_b[j] * cb)
-        return p, pos, vel
+        return p, pos, self._velocity(j, slope, ca, cb)
 
 
 def com_velocities(
@@ -97,28 +112,15 @@ def com_velocities(
     the same segments from the same start (solutions of one phase for other boundary values),
     bit for bit what each one's ``evaluate`` gives, with the hyperbolic cosines computed once."""
     first = phases[0]
-    tau = np.asarray(t_world, dtype=float).reshape(-1) - first.t_start
-    segments, w = first.segments, first.omega
-    if len(segments) == 1:
-        groups = [(0, None)]
-    else:
-        starts = np.array([s[0] for s in segments])
-        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
-        groups = [(j, idx == j) for j in range(len(segments))]
+    tau = first._phase_times(t_world)
     out = [np.empty((tau.size, 2)) for _ in phases]
-    for j, m in groups:
-        if m is not None and not np.any(m):
-            continue
-        tj = tau[:, None] if m is None else tau[m][:, None]
-        a, b, pa, pb = segments[j]
-        slope = (pb - pa) / (b - a)
-        ca, cb = np.cosh(w * (tj - a)), np.cosh(w * (tj - b))
+    for j, m in first._segment_groups(tau):
+        terms = first._cosh_terms(j, tau[:, None] if m is None else tau[m][:, None])
         for vel, phase in zip(out, phases, strict=True):
-            v = slope + w * (phase.coeff_a[j] * ca + phase.coeff_b[j] * cb)
             if m is None:
-                vel[:] = v
+                vel[:] = phase._velocity(j, *terms)
             else:
-                vel[m] = v
+                vel[m] = phase._velocity(j, *terms)
     return out
 
 
