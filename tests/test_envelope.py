@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import math
 import os
 import re
 import subprocess
@@ -21,11 +22,13 @@ from walker.envelope import (
     GAIT_FIELDS,
     MAX_DCM_RMS_M,
     MAX_LANDING_ERROR_M,
+    RANGE_FIELDS,
     count_results,
     feet_collide,
     gait_overrides,
     grid_gaits,
     meets_criteria,
+    narrow_envelope,
     run_envelope,
     sample_gaits,
 )
@@ -97,6 +100,104 @@ def test_the_same_seed_draws_the_same_gaits_and_another_seed_others():
     assert sample_gaits(8, 3) == sample_gaits(8, 3)
     assert sample_gaits(8, 3) != sample_gaits(8, 4)
     assert sample_gaits(3, 3) == sample_gaits(8, 3)[:3]
+
+
+@st.composite
+def _sub_box(draw) -> list[str]:
+    """``--within`` ranges: some of the envelope's ranges, each cut to a random lattice part."""
+    out = []
+    for name in draw(st.sets(st.sampled_from(RANGE_FIELDS))):
+        lo, hi = getattr(ENVELOPE, name)
+        if name == "steps":
+            a, b = sorted(draw(st.integers(lo, hi)) for _ in range(2))
+        elif name == "double_support_fraction":  # wide enough for a 0.01 s DSD at any SD
+            a = draw(st.sampled_from([0.0, 0.1, 0.2]))
+            b = a + draw(st.sampled_from([0.05, 0.1, 0.2]))
+        else:
+            k_lo = math.ceil(lo / 0.01 - 1e-9)
+            k_hi = math.floor(hi / 0.01 + 1e-9)
+            a, b = sorted(round(draw(st.integers(k_lo, k_hi)) * 0.01, 2) for _ in range(2))
+        out.append(f"{name}={a}:{b}")
+    return out
+
+
+@settings(derandomize=True, max_examples=80, deadline=None)
+@given(ranges=_sub_box(), seed=st.integers(0, 2**63 - 1))
+def test_samples_within_a_narrowed_range_stay_in_it_and_in_the_envelope(ranges, seed):
+    try:
+        env = narrow_envelope(ranges)
+    except ScenarioError as exc:  # only a step length too fast for every step duration
+        assert exc.field == "step_length" and "faster than" in exc.problem, exc
+        return
+    for g in sample_gaits(12, seed, env):
+        assert ENVELOPE.contains(g), ENVELOPE.violations(g)
+        for text in ranges:
+            name, bounds = text.split("=")
+            lo, hi = (float(v) for v in bounds.split(":"))
+            value = (
+                g["double_support_duration"] / g["step_duration"]
+                if name == "double_support_fraction"
+                else g[name]
+            )
+            assert lo - BOUND_TOLERANCE <= value <= hi + BOUND_TOLERANCE, (name, value)
+
+
+def test_no_ranges_draw_exactly_the_envelope_samples():
+    assert narrow_envelope([]) == ENVELOPE
+    assert sample_gaits(30, 5, narrow_envelope([])) == sample_gaits(30, 5)
+
+
+def test_a_fast_narrowed_step_length_draws_only_step_durations_that_allow_it():
+    env = narrow_envelope(["step_length=0.28:0.3", "step_duration=0.5:0.7"])
+    gaits = sample_gaits(40, 1, env)
+    assert min(g["step_duration"] for g in gaits) == 0.56  # 0.28 m at 0.5 m/s
+    assert all(0.28 <= g["step_length"] <= 0.3 for g in gaits)
+
+
+@pytest.mark.parametrize(
+    ("ranges", "field", "needle"),
+    [
+        (["step_duration"], "step_duration", "FIELD=LO:HI"),
+        (["=0:1"], "within", "FIELD=LO:HI"),
+        (["speed=0:1"], "speed", "not a range of the envelope"),
+        (["steps=2:3", "steps=4:5"], "steps", "given twice"),
+        (["swing_height=a:0.1"], "swing_height", "numbers"),
+        (["swing_height=0.1:0.05"], "swing_height", "LO <= HI"),
+        (["swing_height=0.02:0.05"], "swing_height", "leaves the envelope's 0.03:0.12"),
+        (["step_width=0.105:0.109"], "step_width", "no multiple of 0.01"),
+        (["steps=1.5:3"], "steps", "whole steps"),
+        (["step_length=0.3:0.3", "step_duration=0.5:0.59"], "step_length", "faster than"),
+    ],
+)
+def test_a_bad_range_is_refused_naming_within_and_the_field(ranges, field, needle):
+    with pytest.raises(ScenarioError, match=needle) as exc:
+        narrow_envelope(ranges)
+    assert exc.value.source == "--within" and exc.value.field == field
+
+
+def test_a_double_support_fraction_off_the_tick_lattice_is_refused_when_drawn():
+    env = narrow_envelope(["double_support_fraction=0.3:0.3", "step_duration=0.55:0.55"])
+    with pytest.raises(ScenarioError, match="double_support_fraction.*no multiple of 0.01 s"):
+        sample_gaits(1, 0, env)
+
+
+def test_the_command_records_the_narrowed_ranges_it_drew_from(tmp_path):
+    within = ["--within", "step_duration=0.5:0.8", "--within", "double_support_fraction=0.25:0.4"]
+    code, stdout, stderr = _main(
+        ["envelope", "--backend", "lipm", "--grid", "0", "--samples", "2", *within]
+        + ["--out", str(tmp_path)]
+    )
+    assert code == 0, stderr
+    data = json.loads((tmp_path / "envelope.json").read_text())
+    assert data["sampled_within"] == {
+        "step_duration": [0.5, 0.8],
+        "double_support_fraction": [0.25, 0.4],
+    }
+    assert "--within=step_duration=0.5:0.8" in data["command"]
+    for row in data["samples"]["results"]:
+        g = row["gait"]
+        assert 0.5 <= g["step_duration"] <= 0.8
+        assert 0.25 <= g["double_support_duration"] / g["step_duration"] <= 0.4 + BOUND_TOLERANCE
 
 
 def test_samples_reach_the_corners_of_the_envelope():
@@ -303,6 +404,9 @@ def test_a_crashed_run_exits_one_and_still_writes_the_files(tmp_path):
         (["--grid", "0", "--samples", "0"], "nothing to run"),
         (["--backend", "ode"], "unknown backend"),
         (["--out", "a_file"], "--out"),
+        (["--within", "step_duration=0.4:0.8"], "--within: field 'step_duration'"),
+        (["--within", "speed=0:1"], "--within: field 'speed'"),
+        (["--within", "step_length"], "FIELD=LO:HI"),
     ],
 )
 def test_bad_arguments_exit_two_name_the_argument_and_run_nothing(tmp_path, args, needle):

@@ -167,6 +167,11 @@ def test_a_guess_that_is_not_a_force_is_refused_naming_it():
         find_threshold(load_scenario("ten_steps", FAST), guess_force=-1.0)
 
 
+def test_a_first_step_without_a_guess_is_refused_not_ignored():
+    with pytest.raises(ScenarioError, match="guess_step.*needs guess_force"):
+        find_threshold(load_scenario("ten_steps", FAST), guess_step=50.0)
+
+
 @pytest.mark.parametrize(
     ("text", "deg"),
     [("forward", 0.0), ("LEFT", 90.0), ("-90", 270.0), ("360", 0.0), ("-360", 0.0), (22.5, 22.5)],

@@ -24,7 +24,7 @@ import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +47,8 @@ __all__ = [
     "meets_criteria",
     "gait_overrides",
     "sample_gaits",
+    "RANGE_FIELDS",
+    "narrow_envelope",
     "grid_gaits",
     "run_envelope",
     "measure_envelope",
@@ -134,6 +136,97 @@ class Envelope:
 ENVELOPE = Envelope()
 
 
+# the Envelope's ranges a sample may be narrowed to (``walker envelope --within``)
+RANGE_FIELDS = (
+    "step_duration",
+    "double_support_fraction",
+    "step_length",
+    "step_lateral",
+    "step_width",
+    "swing_height",
+    "steps",
+)
+_LATTICE = {  # each range's lattice, by the Envelope's resolution attribute (None: none)
+    "step_duration": "duration_resolution",
+    "double_support_fraction": None,
+    "step_length": "length_resolution",
+    "step_lateral": "length_resolution",
+    "step_width": "length_resolution",
+    "swing_height": "length_resolution",
+    "steps": None,
+}
+
+
+def narrow_envelope(ranges: Sequence[str], envelope: Envelope = ENVELOPE) -> Envelope:
+    """The envelope with some ranges narrowed by ``FIELD=LO:HI`` strings (``--within``).
+
+    Each range must lie inside the envelope's own and hold a value of its lattice (0.01 s,
+    0.01 m; whole steps); the speed limit stays. Samples drawn from the result are gaits of
+    the envelope, so ``--within`` looks closer at part of it and never outside it.
+
+    Raises:
+        ScenarioError: naming ``--within`` and the field: not ``FIELD=LO:HI``, an unknown or
+            repeated field, a bound that is not a number, ``LO > HI``, a range outside the
+            envelope's or without a lattice value.
+    """
+    narrowed: dict[str, tuple[float, float] | tuple[int, int]] = {}
+    for text in ranges:
+        name, sep, bounds = str(text).partition("=")
+        name = name.strip()
+        lo_text, colon, hi_text = bounds.partition(":")
+        if not (sep and colon and name):
+            raise ScenarioError("--within", name or "within", f"expected FIELD=LO:HI, got {text!r}")
+        if name not in RANGE_FIELDS:
+            raise ScenarioError(
+                "--within", name, f"not a range of the envelope; one of {', '.join(RANGE_FIELDS)}"
+            )
+        if name in narrowed:
+            raise ScenarioError("--within", name, "given twice")
+        elo, ehi = getattr(envelope, name)
+        try:
+            lo, hi = float(lo_text), float(hi_text)
+        except ValueError:
+            raise ScenarioError(
+                "--within", name, f"bounds must be numbers, got {bounds!r}"
+            ) from None
+        if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+            raise ScenarioError("--within", name, f"must be LO:HI with LO <= HI, got {bounds!r}")
+        if lo < elo - _EPS or hi > ehi + _EPS:
+            raise ScenarioError(
+                "--within", name, f"{lo:g}:{hi:g} leaves the envelope's {elo:g}:{ehi:g}"
+            )
+        if name == "steps":
+            if lo != int(lo) or hi != int(hi):
+                raise ScenarioError("--within", name, f"bounds must be whole steps, got {bounds!r}")
+            narrowed[name] = (int(lo), int(hi))
+            continue
+        lattice = _LATTICE[name]
+        if lattice is not None:
+            resolution = getattr(envelope, lattice)
+            k_lo, k_hi = _ticks(lo, hi, resolution)
+            if k_lo > k_hi:
+                raise ScenarioError(
+                    "--within", name, f"{lo:g}:{hi:g} holds no multiple of {resolution:g}"
+                )
+        narrowed[name] = (lo, hi)
+    out = replace(envelope, **narrowed)
+    sd_hi = out.step_duration[1]
+    if _shortest_step(out) > out.max_speed * sd_hi + _EPS:
+        raise ScenarioError(
+            "--within",
+            "step_length",
+            f"{out.step_length[0]:g}:{out.step_length[1]:g} is faster than "
+            f"{out.max_speed:g} m/s at every step duration up to {sd_hi:g} s",
+        )
+    return out
+
+
+def _shortest_step(envelope: Envelope) -> float:
+    """The smallest |step length| of the envelope's range [m] (0 unless narrowed off zero)."""
+    lo, hi = envelope.step_length
+    return 0.0 if lo <= 0.0 <= hi else min(abs(lo), abs(hi))
+
+
 def _on_lattice(value: float, resolution: float) -> bool:
     return abs(round(value / resolution) * resolution - value) < _EPS
 
@@ -169,14 +262,25 @@ def sample_gaits(n: int, seed: int, envelope: Envelope = ENVELOPE) -> list[dict[
         raise ScenarioError("--samples", "samples", f"must be a non-negative integer, got {n!r}")
     rng = np.random.default_rng(seed)
     dres, lres = envelope.duration_resolution, envelope.length_resolution
+    # the step durations at which some step length of the range is within the speed limit
+    # (all of them unless the range is narrowed away from zero, see narrow_envelope)
+    sd_lo, sd_hi = envelope.step_duration
+    sl_lo, sl_hi = envelope.step_length
+    sd_ticks = _ticks(max(sd_lo, _shortest_step(envelope) / envelope.max_speed), sd_hi, dres)
     gaits = []
     for _ in range(n):
-        sd_k = int(rng.integers(*_closed(_ticks(*envelope.step_duration, dres))))
+        sd_k = int(rng.integers(*_closed(sd_ticks)))
         sd = _value(sd_k, dres)
         lo, hi = envelope.double_support_fraction
-        dsd_k = int(rng.integers(*_closed(_ticks(lo * sd, hi * sd, dres))))
+        dsd_ticks = _ticks(lo * sd, hi * sd, dres)
+        if dsd_ticks[0] > dsd_ticks[1]:  # only a narrowed fraction can miss the lattice
+            raise ScenarioError(
+                "--within",
+                "double_support_fraction",
+                f"{lo:g}:{hi:g} of SD {sd:g} s holds no multiple of {dres:g} s",
+            )
+        dsd_k = int(rng.integers(*_closed(dsd_ticks)))
         reach = envelope.max_speed * sd
-        sl_lo, sl_hi = envelope.step_length
         sl_k = int(rng.integers(*_closed(_ticks(max(sl_lo, -reach), min(sl_hi, reach), lres))))
         lat_k = int(rng.integers(*_closed(_ticks(*envelope.step_lateral, lres))))
         sw_k = int(rng.integers(*_closed(_ticks(*envelope.step_width, lres))))
@@ -485,8 +589,12 @@ def measure_envelope(
     progress: Callable[[str, int, EnvelopeResult], None] | None = None,
     command: str = "",
     started: Callable[[list[tuple[str, int]]], None] | None = None,
+    within: Sequence[str] = (),
 ) -> dict[str, Any]:
     """The two maps (``grid`` x ``grid`` each, none if 0) and ``samples`` random gaits, run.
+
+    ``within`` narrows the random gaits' ranges (``narrow_envelope``: ``FIELD=LO:HI`` strings);
+    the maps span the whole envelope.
 
     Returns the JSON-ready record: settings, envelope, criteria, maps (axes, shape, results),
     samples, counts. ``started`` is told every gait's (kind, index), in the order they run, before
@@ -498,6 +606,7 @@ def measure_envelope(
         raise ScenarioError("--grid", "grid", f"must be 0 (no maps) or at least 2, got {grid!r}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise ScenarioError("--seed", "seed", f"must be a non-negative integer, got {seed!r}")
+    sampled_from = narrow_envelope(within)
     base_scenario = load_scenario(base)
     grids = [
         grid_gaits(
@@ -509,7 +618,7 @@ def measure_envelope(
         )
         for name in (MAPS if grid else ())
     ]
-    sampled = sample_gaits(samples, seed)
+    sampled = sample_gaits(samples, seed, sampled_from)
     if not grids and not sampled:
         raise ScenarioError("--grid/--samples", "grid", "nothing to run: both are 0")
     kinds = [(g.name, i) for g in grids for i in range(len(g.gaits))]
@@ -553,6 +662,12 @@ def measure_envelope(
         },
         "command": command,
         "envelope": {k: list(v) if isinstance(v, tuple) else v for k, v in env.items()},
+        # the ranges the random gaits were drawn from: the envelope's unless --within narrowed them
+        "sampled_within": {
+            name: list(getattr(sampled_from, name))
+            for name in RANGE_FIELDS
+            if getattr(sampled_from, name) != getattr(ENVELOPE, name)
+        },
         "criteria": {
             "max_dcm_rms_m": MAX_DCM_RMS_M,
             "max_landing_error_m": MAX_LANDING_ERROR_M,

@@ -14,9 +14,11 @@ from pathlib import Path
 from walker.envelope import (
     MAX_DCM_RMS_M,
     MAX_LANDING_ERROR_M,
+    RANGE_FIELDS,
     format_counts,
     format_result,
     measure_envelope,
+    narrow_envelope,
     plot_envelope,
     write_envelope_json,
 )
@@ -58,6 +60,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--seed", type=int, default=0, metavar="S", help="seed of the random gaits (default 0)"
     )
     p.add_argument(
+        "--within", action="append", default=[], metavar="FIELD=LO:HI",
+        help="draw the random gaits from this part of the envelope only, e.g. "
+        "step_duration=0.5:0.8 (repeatable; fields: " + ", ".join(RANGE_FIELDS) + ")",
+    )  # fmt: skip
+    p.add_argument(
         "--out", type=Path, default=Path("runs") / "envelope", metavar="DIR",
         help="output directory (default runs/envelope)",
     )  # fmt: skip
@@ -72,7 +79,7 @@ def _command(args: argparse.Namespace) -> str:
         [
             "walker", "envelope", "--backend", args.backend, "--jobs", str(args.jobs),
             "--grid", str(args.grid), "--samples", str(args.samples), "--seed", str(args.seed),
-            "--out", str(args.out),
+            *(f"--within={r}" for r in args.within), "--out", str(args.out),
         ]
     )  # fmt: skip
 
@@ -93,6 +100,7 @@ def run_command(args: argparse.Namespace) -> int:
         raise ScenarioError(
             "--seed", "seed", f"must be an integer in [0, {MAX_SEED}], got {args.seed}"
         )
+    narrow_envelope(args.within)  # refused before anything runs
     _check_writable_dir(args.out, "--out")
 
     with progress_bar("envelope", unit="gait") as bar:
@@ -118,6 +126,7 @@ def run_command(args: argparse.Namespace) -> int:
             progress=show,
             command=_command(args),
             started=started,
+            within=args.within,
         )
     json_path, png_path = args.out / JSON_FILE, args.out / PLOT_FILE
     try:

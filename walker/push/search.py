@@ -250,7 +250,8 @@ def find_threshold(
             its end; False runs every one to its end (slower; for checks).
 
     Raises:
-        ScenarioError: bad direction, time, duration, resolution or jobs.
+        ScenarioError: bad direction, time, duration, resolution, jobs, guess_force or
+            guess_step (given without guess_force).
         WalkerError: the scenario survives the largest allowed push.
     """
     direction_deg = parse_direction(direction)
@@ -263,6 +264,10 @@ def find_threshold(
     start = max(1, int(round(start_force / resolution)))
     cap = int(MAX_FORCE_N // resolution)
     guess, step = None, 1
+    if guess_step is not None and guess_force is None:
+        raise ScenarioError(
+            "guess_step", "guess_step", "is the warm start's first step: needs guess_force"
+        )
     if guess_force is not None:
         if not (math.isfinite(guess_force) and guess_force >= 0):
             raise ScenarioError(
