@@ -30,6 +30,7 @@ import numpy as np
 
 import walker
 from walker.sim import mujoco_backend as mb
+from walker.versions import machine
 
 REPEATS = 3
 
@@ -241,18 +242,6 @@ def _fork_and_maps() -> dict:
     return out
 
 
-def _cpu_model() -> str:
-    """The CPU's name: OpenBLAS picks its kernels by CPU, and their last bits move the chaotic
-    step-timing cells of a push map (the record's 10 of 64 differ on an AMD EPYC, 2026-12-22)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", type=Path, default=None)
@@ -292,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
             "python": platform.python_version(),
             "cpus": len(__import__("os").sched_getaffinity(0)),
             "platform": platform.platform(),
-            "cpu": _cpu_model(),
+            **machine(),  # the CPU and its BLAS kernels (walker.versions)
             "mujoco": mujoco.__version__,
         },  # fmt: skip
         "ten_steps_sim_time_s": sim_time,

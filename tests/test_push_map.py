@@ -19,6 +19,7 @@ from walker.map_cli import format_map
 from walker.push import compute_map
 from walker.push import map as push_map
 from walker.push.executors import CELL_ATTEMPTS, CellFailure, cell_pool, run_cells
+from walker.versions import machine
 
 pytestmark = pytest.mark.xdist_group("test_push_map")  # its module fixtures once
 
@@ -100,6 +101,12 @@ def test_each_map_cell_starts_from_its_neighbours_threshold(warm_map):
     assert by[("lqg_step", 0.0)]["guess_n"] == by[("lqg", 0.0)]["max_force_n"]
     assert by[("feed_forward", 0.0)]["guess_n"] is None
     assert by[("lqg", 0.0)]["guess_n"] is None  # feed-forward falls unpushed: nothing to start from
+
+
+def test_each_map_cell_records_the_machine_that_computed_it(warm_map):
+    # the cells' last bits depend on the CPU's BLAS kernels (walker.versions); on a Ray cluster
+    # each cell names its own node's
+    assert [c["machine"] for c in warm_map["cells"]] == [machine()] * len(warm_map["cells"])
 
 
 @pytest.mark.slow

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 import sys
 from importlib.metadata import version
@@ -9,9 +11,10 @@ from importlib.metadata import version
 import mujoco
 import numpy as np
 import pinocchio
+import pytest
 
 import walker
-from walker.versions import versions
+from walker.versions import format_machine, machine, versions
 
 WALKER = [sys.executable, "-m", "walker.cli"]
 
@@ -31,10 +34,40 @@ def test_walker_version_prints_one_line_per_library_and_exits_zero(tmp_path):
         [*WALKER, "--version"], cwd=tmp_path, capture_output=True, text=True, timeout=120
     )
     assert r.returncode == 0, r.stderr
-    assert r.stdout.splitlines() == [f"{name} {v}" for name, v in versions().items()]
+    lines = [f"{name} {v}" for name, v in versions().items()]
+    lines += [f"cpu {machine()['cpu']}", *(f"blas {b}" for b in machine()["blas"])]
+    assert r.stdout.splitlines() == lines
     assert r.stderr == ""
 
 
 def test_a_runs_summary_records_the_versions_that_made_it():
     scenario = walker.load_scenario("ten_steps", ["gait.steps=1", "simulation.settle_time=0.5"])
     assert walker.run(scenario, backend="lipm").summary["versions"] == versions()
+
+
+def test_a_runs_summary_records_the_machine_that_made_it():
+    scenario = walker.load_scenario("ten_steps", ["gait.steps=1", "simulation.settle_time=0.5"])
+    assert walker.run(scenario, backend="lipm").summary["machine"] == machine()
+
+
+def test_the_machine_names_the_cpu_and_numpys_blas_with_its_kernel():
+    found = machine()
+    assert found["cpu"] and found["cpu"] != "unknown"
+    numpy_blas = [b for b in found["blas"] if b.startswith("numpy: ")]
+    assert len(numpy_blas) == 1, found["blas"]
+    assert re.fullmatch(r"numpy: \w+ [\d.]+ \(\w+\)", numpy_blas[0]), numpy_blas
+    assert format_machine(found).splitlines()[0] == f"cpu {found['cpu']}"
+
+
+def test_the_blas_kernel_named_is_the_one_loaded_not_a_guess():
+    # OpenBLAS picks its kernel at load time; OPENBLAS_CORETYPE forces one (2026-12-22: it
+    # changes a walk's log), and the record must say so
+    if not any(b.startswith("numpy: openblas") for b in machine()["blas"]):
+        pytest.skip("numpy is not linked to OpenBLAS here")
+    code = "from walker.versions import machine; print(machine()['blas'])"
+    env = {**os.environ, "OPENBLAS_CORETYPE": "Sandybridge"}
+    r = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0, r.stderr
+    assert "numpy: openblas" in r.stdout and "(Sandybridge)" in r.stdout, r.stdout

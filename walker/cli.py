@@ -65,15 +65,17 @@ class _Parser(argparse.ArgumentParser):
 
 
 class _Version(argparse.Action):
-    """``--version``: walker's, MuJoCo's, Pinocchio's and NumPy's versions, then exit 0."""
+    """``--version``: walker's, MuJoCo's, Pinocchio's and NumPy's versions, the CPU and the BLAS
+    kernels, then exit 0."""
 
     def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
         super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
 
     def __call__(self, parser, namespace, values, option_string=None) -> None:
-        from walker.versions import format_versions, versions
+        from walker.versions import format_machine, format_versions, machine, versions
 
         print(format_versions(versions()))
+        print(format_machine(machine()))
         parser.exit(EXIT_OK)
 
 
@@ -86,7 +88,9 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The parser; given the subcommand about to run, only its plugin module is imported."""
     p = _Parser(prog="walker", description="DCM/LQG biped walking (Kasaei et al., IROS 2019).")
     p.add_argument(
-        "--version", action=_Version, help="print the versions of walker, mujoco, pin and numpy"
+        "--version",
+        action=_Version,
+        help="print the versions of walker, mujoco, pin and numpy, the CPU and the BLAS kernels",
     )
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario and write summary.json and log.npz")

@@ -16,7 +16,7 @@ from walker.planning import LEFT
 from walker.planning.footsteps import wrap_angle
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
-from walker.versions import versions
+from walker.versions import machine, versions
 
 __all__ = [
     "BACKENDS",
@@ -421,6 +421,7 @@ class Walk:
                 "max_offset_m": float(np.max(np.abs(offsets))) if offsets.size else 0.0,
             },
             "versions": versions(),  # what made this result
+            "machine": machine(),  # and where: the CPU and its BLAS kernels
         }
         if scenario.controller.touchdown_force > 0:
             summary["early_touchdowns"] = [

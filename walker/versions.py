@@ -1,15 +1,29 @@
-"""What made a result: walker's version and those of the libraries that decide its numbers.
+"""What made a result: walker's version, those of the libraries that decide its numbers, and the
+machine's CPU and BLAS kernels.
 
-``walker --version`` prints them and every run's ``summary.json`` records them (``versions``), so a
-result can be traced to the software that computed it. Versions are read from the installed
-distributions' metadata (``importlib.metadata``), without importing MuJoCo or Pinocchio.
+``walker --version`` prints them and every run's ``summary.json`` records them (``versions``,
+``machine``), so a result can be traced to the software that computed it. Versions are read from
+the installed distributions' metadata (``importlib.metadata``), without importing MuJoCo or
+Pinocchio.
+
+The machine matters too: OpenBLAS picks its kernels by CPU at load time, and their last bits
+move a pushed walk's log. Most push thresholds do not notice, but a step-timing map cell, one
+transition in a band hundreds of newtons wide, does: on an AMD EPYC (AVX2, no AVX-512) 10 of the
+recorded map's 64 step-timing cells differ by 5-160 N, also at the record's own commit, and
+``OPENBLAS_CORETYPE=Sandybridge`` changes the logs themselves (2026-12-22). ``machine`` names the
+CPU and, through threadpoolctl (which reads the loaded BLAS libraries, as scikit-learn does),
+each BLAS library's version and kernel.
 """
 
 from __future__ import annotations
 
+import platform
+from functools import cache
 from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
 
-__all__ = ["DISTRIBUTIONS", "versions", "format_versions"]
+__all__ = ["DISTRIBUTIONS", "versions", "format_versions", "machine", "format_machine", "cpu_model"]
 
 # name -> the distributions that may provide it (Pinocchio's wheel on PyPI is ``pin``; conda and
 # source builds install it as ``pinocchio``)
@@ -38,3 +52,42 @@ def versions() -> dict[str, str]:
 def format_versions(found: dict[str, str]) -> str:
     """One ``name version`` line each, walker first."""
     return "\n".join(f"{name} {v}" for name, v in found.items())
+
+
+def cpu_model() -> str:
+    """The CPU's name (``/proc/cpuinfo``'s model name, else ``platform.processor()``)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+@cache
+def _machine() -> tuple[str, tuple[str, ...]]:
+    import numpy  # noqa: F401  (their BLAS libraries are loaded when they are imported)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    blas = []
+    for lib in threadpool_info():
+        if lib.get("user_api") != "blas":
+            continue
+        owner = Path(lib.get("filepath", "")).parent.name.removesuffix(".libs")
+        kernel = lib.get("architecture") or "kernel unknown"
+        blas.append(f"{owner or lib['prefix']}: {lib['internal_api']} {lib['version']} ({kernel})")
+    return cpu_model(), tuple(sorted(blas))
+
+
+def machine() -> dict[str, Any]:
+    """The CPU and every loaded BLAS library as ``owner: library version (kernel)``, e.g.
+    ``numpy: openblas 0.3.31.188.0 (Haswell)``."""
+    cpu, blas = _machine()
+    return {"cpu": cpu, "blas": list(blas)}
+
+
+def format_machine(found: dict[str, Any]) -> str:
+    """``cpu NAME`` and one ``blas LIBRARY`` line each."""
+    return "\n".join([f"cpu {found['cpu']}", *(f"blas {b}" for b in found["blas"])])

@@ -41,6 +41,7 @@ from walker.push.search import (
     find_threshold,
 )
 from walker.scenario import Scenario
+from walker.versions import machine
 
 __all__ = [
     "ABLATIONS",
@@ -173,7 +174,8 @@ def _cell(
         recover=recover,
         guess_step=guess_step,
     )
-    return {"ablation": ablation, **r.to_dict()}
+    # where the cell was computed (a Ray cluster's nodes may differ): see walker.versions
+    return {"ablation": ablation, **r.to_dict(), "machine": machine()}
 
 
 def _load_existing(path: Path, settings: dict) -> dict:
