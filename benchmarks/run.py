@@ -39,7 +39,7 @@ class _Clock:
     """Accumulates wall time per named part of the loop.
 
     Everything inside the "setup" part (building the backend, settling the robot on its servos,
-    planning the walk) counts as setup only, so that the settle's mj_steps are not taken for
+    planning the walk, predicting the planned motion's momentum) counts as setup only, so that the settle's mj_steps are not taken for
     the loop's physics.
     """
 
@@ -87,6 +87,8 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
         (mb.MujocoRobot, "sensors", clock.wrap(mb.MujocoRobot, "sensors", "robot_io")),
         (mb.MujocoRobot, "apply", clock.wrap(mb.MujocoRobot, "apply", "robot_io")),
         (ctl.WalkingController, "__init__", clock.wrap(ctl.WalkingController, "__init__", "setup")),
+        # the momentum preview: the plan's motion run through the IK once, before the walk
+        (fb.FullBodyBackend, "predicted_zmp_offsets", clock.wrap(fb.FullBodyBackend, "predicted_zmp_offsets", "setup")),
         (mujoco, "mj_step", clock.wrap(mujoco, "mj_step", "physics")),
         (fb.FullBodyBackend, "measure", clock.wrap(fb.FullBodyBackend, "measure", "sensing")),
         (KalmanFilter, "predict", clock.wrap(KalmanFilter, "predict", "estimation")),

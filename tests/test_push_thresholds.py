@@ -100,7 +100,7 @@ def recomputed():
 
 # -- the record --------------------------------------------------------------------------------
 def test_the_record_names_its_date_command_resolution_and_tolerance():
-    assert RECORD["date"] == "2026-12-20"
+    assert RECORD["date"] == "2026-12-22"
     assert RECORD["resolution_n"] > 0 and RECORD["tolerance_n"] > 0
     for _, rec in ALL_RECORDS:
         assert rec["command"].startswith("walker threshold ")

@@ -785,7 +785,8 @@ def plot_envelope(data: Mapping[str, Any], path: Path) -> None:
     maps, samples = data["maps"], data["samples"]["results"]
     settings, env = data["settings"], data["envelope"]
     panels = [*maps, *(["samples"] if samples else [])]
-    fig = Figure(figsize=(5.2 * max(1, len(panels)), 5.4), layout="constrained")
+    # wide enough for the title with one panel too
+    fig = Figure(figsize=(max(9.0, 5.2 * len(panels)), 5.4), layout="constrained")
     axes = fig.subplots(1, max(1, len(panels)), squeeze=False)[0]
     for ax, name in zip(axes, panels, strict=False):
         if name == "sd_dsd":
@@ -833,10 +834,22 @@ def plot_envelope(data: Mapping[str, Any], path: Path) -> None:
             ax.plot(sd, np.maximum(-v * sd, env["step_length"][0]), color="0.5", ls=":", lw=1)
             ax.set_xlabel("step duration SD [s]")
             ax.set_ylabel("step length SL [m]")
+            within = data.get("sampled_within", {})
+            drawn = (
+                "drawn within " + ", ".join(f"{k} {lo:g}:{hi:g}" for k, (lo, hi) in within.items())
+                if within
+                else "all fields drawn"
+            )
+            if "step_duration" in within or "step_length" in within:  # the part drawn from
+                (s0, s1), (l0, l1) = (
+                    within.get(k, env[k]) for k in ("step_duration", "step_length")
+                )
+                ax.plot([s0, s1, s1, s0, s0], [l0, l0, l1, l1, l0], color="tab:blue", ls="--", lw=1)
             ax.set_title(
-                f"{len(samples)} random gaits (seed {settings['seed']}; all fields drawn; "
+                f"{len(samples)} random gaits (seed {settings['seed']}; {drawn}; "
                 f"dotted: the envelope)",
                 fontsize=9,
+                wrap=True,
             )
         _scatter(ax, pts)
         rows_here = samples if name == "samples" else maps[name]["results"]

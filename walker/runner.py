@@ -39,6 +39,7 @@ _LOG_PLANAR = (
     "zmp_reference", "zmp_demand", "zmp_desired", "zmp_measured",
     "com_reference", "dcm_reference", "com_true", "dcm_true",
     "com_measured", "dcm_measured", "com_estimate", "dcm_estimate", "com_command", "zmp_offset",
+    "dcm_preview",
 )  # fmt: skip
 _NAN2 = np.full(2, np.nan)  # the zmp_measured slot, filled after the step
 _NAN2.setflags(write=False)
@@ -121,6 +122,9 @@ class Walk:
         self._sim = make_backend(backend, scenario)
         wall0 = _time.perf_counter()
         self._ctrl = ctrl = WalkingController(scenario)
+        predict = getattr(self._sim, "predicted_zmp_offsets", None)  # the full body's
+        if scenario.controller.momentum_preview > 0.0 and predict is not None:
+            ctrl.set_momentum_preview(predict(ctrl.nominal_plan))
         self._pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
         n = (
             ctrl.max_ticks
@@ -271,7 +275,7 @@ class Walk:
             planar[tick] = (
                 cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, _NAN2, cmd.com_reference,
                 cmd.dcm_reference, true.com, dcm_true, meas.com, meas.dcm, cmd.com_estimate,
-                cmd.dcm_estimate, cmd.com_desired, true.zmp_offset,
+                cmd.dcm_estimate, cmd.com_desired, true.zmp_offset, cmd.dcm_preview,
             )  # _LOG_PLANAR order; zmp_measured is filled after the step  # fmt: skip
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading
@@ -396,6 +400,9 @@ class Walk:
             "steps_planned": scenario.gait.steps,
             "steps_taken": len(landings),
             "rms_dcm_error_m": _rms(dcm_err),
+            # against the LIPM's plan without the momentum preview's shift, and that shift
+            "rms_dcm_error_lipm_plan_m": _rms(dcm_err + log["dcm_preview"]),
+            "rms_dcm_preview_m": _rms(log["dcm_preview"]),
             "max_dcm_error_m": float(np.max(np.abs(dcm_err))) if dcm_err.size else 0.0,
             "rms_com_error_m": _rms(log["com_true"] - log["com_reference"]),
             "rms_zmp_error_m": _rms(log["zmp_desired"] - log["zmp_reference"]),

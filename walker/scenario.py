@@ -137,6 +137,13 @@ class Controller:
         doc="fraction of the commanded motion's angular-momentum ZMP offset added to the "
         "desired ZMP (full body)",
     )
+    momentum_preview: float = _f(
+        0.5,
+        0.0,
+        1.0,
+        doc="fraction of the angular-momentum ZMP offset of the planned motion (full body, "
+        "computed before the walk) that the COM and DCM references are planned for",
+    )
     momentum_fade: tuple[float, float] = _f(
         (0.03, 0.06),
         0.0,

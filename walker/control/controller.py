@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,6 +43,8 @@ __all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 # the demand's excess over the support polygon when it is inside it (read only)
 _NOT_CLIPPED = np.zeros(2)
 _NOT_CLIPPED.setflags(write=False)
+_NO_SHIFT = np.zeros(2)  # a reference not shifted by a momentum preview (read only)
+_NO_SHIFT.setflags(write=False)
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,8 @@ class Command:
     left_foot_yaw: float = 0.0  # sole heading target [rad], counter-clockwise from world x
     right_foot_yaw: float = 0.0
     heading: float = 0.0  # base heading target: the mean of the soles' headings [rad]
+    # the DCM reference's shift for the planned motion's own ZMP offset (momentum_preview) [m]
+    dcm_preview: NDArray[np.float64] = field(default_factory=lambda: _NO_SHIFT)
 
 
 def fade_out(error: float, start: float, end: float) -> float:
@@ -192,6 +196,47 @@ class WalkingController:
         self._touchdown_ticks = int(round(c.touchdown_window / self.dt))
         self._on_time_ticks = int(round(c.touchdown_on_time / self.dt))
         self.touchdowns: list[tuple[float, int, float]] = []  # (time, step, how early [s])
+        # controller.momentum_preview (set_momentum_preview): per nominal tick the references'
+        # shift (plane, [COM, DCM]) and the offset planned for, and the nominal phase starts
+        self._preview: NDArray[np.float64] | None = None
+        self._preview_offset: NDArray[np.float64] | None = None
+        self._preview_starts: list[int] = []
+
+    def set_momentum_preview(self, offsets: NDArray[np.float64]) -> None:
+        """Plan the COM and DCM references for the ZMP offset ``offsets`` [m] (nominal ticks, 2)
+        that the walk's own motion will make (``walker.fullbody.preview``), times
+        ``controller.momentum_preview``.
+
+        The COM obeys the CMP ``p - o``: with the ZMP on its plan ``p``, an offset ``o`` moves the
+        DCM by ``d`` with ``d' = omega (d + o)``, whose bounded solution is
+        ``d(t) = -omega int_t^inf exp(-omega (s - t)) o(s) ds``, and the COM by ``e`` with
+        ``e' = omega (d - e)`` from ``e = 0`` at the start (each exact for ``o`` constant over a
+        tick). The LQG tracks the references plus ``(e, d)``, so the ZMP it asks for stays on its
+        plan where the offset comes as planned; the momentum feed-forward adds only the part of
+        the commanded motion's offset that was not planned for. Each tick reads the shift of its
+        nominal tick: the same time into the same phase, so that a phase that starts early (a
+        touch-down) or lasts longer (step timing) keeps its own part of it.
+        """
+        c = self.scenario.controller
+        o = c.momentum_preview * np.asarray(offsets, dtype=float)
+        n = o.shape[0]
+        a = math.exp(-self.omega * self.dt)
+        shift = np.zeros((n, 2, 2))
+        for k in range(n - 2, -1, -1):  # the DCM's, backward from the end
+            shift[k, :, 1] = a * shift[k + 1, :, 1] - (1.0 - a) * o[k]
+        for k in range(n - 1):  # the COM's, forward from the start
+            shift[k + 1, :, 0] = a * shift[k, :, 0] + (1.0 - a) * shift[k, :, 1]
+        self._preview, self._preview_offset = shift, o
+        self._preview_starts = list(self._starts_list)
+
+    def _nominal_tick(self, tick: int, phase: int) -> int:
+        """The nominal plan's tick as far into ``phase`` as ``tick`` is (the phase's last one at
+        most)."""
+        nominal = self._preview_starts
+        k = nominal[phase] + (tick - self._starts_list[phase])
+        if phase + 1 < len(nominal):
+            k = min(k, nominal[phase + 1] - 1)
+        return min(k, len(self._preview) - 1)
 
     @property
     def n_ticks(self) -> int:
@@ -589,10 +634,18 @@ class WalkingController:
                 steady[i] = posterior == posteriors[i]
                 posteriors[i] = posterior
             est[i] = kf.x[:, 0]
-        adjusted = self._adjusting and self._adjust(tick, phase, self._row(tick), est[:, 1])
+        shift = None
+        if self._preview is not None:  # the references planned for the motion's own offset
+            k = self._nominal_tick(tick, phase)
+            shift = self._preview[k]
+        adjusted = self._adjusting and self._adjust(
+            tick, phase, self._row(tick), est[:, 1] if shift is None else est[:, 1] - shift[:, 1]
+        )
         row = self._row(tick)
         plan = self._plan
         err = est - plan.state[row]  # (plane, [COM, DCM])
+        if shift is not None:
+            err = err - shift
         p_ref = plan.zmp[row]
         if c.feedback:
             z = self._lqr_state  # (plane, 3)
@@ -603,6 +656,8 @@ class WalkingController:
             u = np.zeros(2)
         demand = p_ref + u
         expected = measurement.zmp_offset_expected
+        if expected is not None and shift is not None:  # what was not planned for
+            expected = expected - self._preview_offset[k]
         if expected is not None and c.momentum_feedforward > 0.0:
             # The LQR's demand is where the COM's pivot (the CMP) should be. The robot's own
             # motion (on the full body mostly the swing leg's: 0.1-0.4 m of ZMP at lift-off and
@@ -639,8 +694,8 @@ class WalkingController:
             zmp_reference=p_ref.copy(),
             zmp_demand=demand,
             zmp_desired=desired,
-            com_reference=plan.com[row].copy(),
-            dcm_reference=plan.dcm[row].copy(),
+            com_reference=plan.com[row].copy() if shift is None else plan.com[row] + shift[:, 0],
+            dcm_reference=plan.dcm[row].copy() if shift is None else plan.dcm[row] + shift[:, 1],
             com_estimate=est[:, 0].copy(),
             dcm_estimate=est[:, 1].copy(),
             com_desired=nxt[0].copy(),
@@ -653,4 +708,5 @@ class WalkingController:
             left_foot_yaw=left_yaw,
             right_foot_yaw=right_yaw,
             heading=0.5 * (left_yaw + right_yaw),
+            dcm_preview=_NO_SHIFT if shift is None else shift[:, 1].copy(),
         )

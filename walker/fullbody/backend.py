@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 from walker.control import Command
 from walker.fullbody.robot import Robot
 from walker.fullbody.stabilizer import Stabilizer
+from walker.planning import Plan
 from walker.sim.backend import TrueState
 from walker.sim.push import PushSchedule
 
@@ -46,6 +47,12 @@ class FullBodyBackend:
             return
         self.robot.apply(joint_command)
         self.robot.advance(pushes)
+
+    def predicted_zmp_offsets(self, plan: Plan) -> NDArray[np.float64]:
+        """The ZMP offset the plan's motion will make (``walker.fullbody.preview``)."""
+        from walker.fullbody.preview import predicted_zmp_offsets
+
+        return predicted_zmp_offsets(self.stabilizer, plan)
 
     def measure(self) -> TrueState:
         return self.robot.truth()

@@ -1,0 +1,97 @@
+"""The ZMP offset the planned walk's own motion will make: the whole body's angular momentum along
+the plan, computed before the walk (``controller.momentum_preview``).
+
+The LIPM's COM obeys the CMP, the ZMP less the offset the centroidal angular momentum makes,
+``(-Ldot_y, Ldot_x) / (m g)``. On the full body most of it is the swing leg: on fast steps it is
+0.1-0.5 m of ZMP at lift-off and touch-down, where the sole is 0.1 m from its centre to its toe.
+Fed back as it happens (``controller.momentum_feedforward``), the ZMP it asks for is often beyond
+the sole: measured on SD 0.63 s, SL 0.28 m, 0.24 s of double support, the ZMP demand was outside the
+support polygon 21 % of the time and the sagittal DCM ran 45 mm ahead of its plan after every
+lift-off. Known ahead, it can be planned for instead: ``predicted_zmp_offsets`` runs the stabilizer's
+own kinematics along the plan's targets (the COM reference one tick ahead, as the controller
+commands it, the feet's planned paths, the torso upright) and forms the offset of that motion
+exactly as the stabilizer forms the one it feeds back (``Stabilizer._expect_offset``: the
+momentum's rate over one tick, the median of three ticks).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+from collections import OrderedDict
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.control import GRAVITY
+from walker.fullbody.stabilizer import Stabilizer, _median3, _yaw_rotation
+from walker.kinematics import IDENTITY_ROTATION
+from walker.planning import Plan
+
+__all__ = ["predicted_zmp_offsets"]
+
+CACHED = 8  # predictions kept per process: a push map's cells share their scenario's
+_CACHE: OrderedDict[bytes, NDArray[np.float64]] = OrderedDict()
+
+
+def predicted_zmp_offsets(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
+    """The ZMP offset [m] (ticks, 2) that the plan's motion makes, one row per plan row.
+
+    Run on a copy of the stabilizer's kinematics at its reset stance, so the walk itself is not
+    touched; ``plan`` must be complete (every row sampled) and start at tick 0. The result depends
+    on nothing else, so it is kept per process, keyed by the exact bits of all of that (a push
+    search's or map's walks differ in their pushes only, which the plan does not see).
+    """
+    key = _key(stabilizer, plan)
+    cached = _CACHE.get(key)
+    if cached is None:
+        cached = _CACHE[key] = _predict(stabilizer, plan)
+        while len(_CACHE) > CACHED:
+            _CACHE.popitem(last=False)
+    else:
+        _CACHE.move_to_end(key)
+    return cached.copy()
+
+
+def _key(stabilizer: Stabilizer, plan: Plan) -> bytes:
+    digest = hashlib.blake2b(digest_size=32)
+    ik = stabilizer.kinematics.ik
+    start = stabilizer.kinematics._start
+    for part in (
+        plan.com, plan.left_foot, plan.right_foot, plan.left_yaw, plan.right_yaw,
+        np.asarray(start), np.array([stabilizer.dt, stabilizer.description.mass]),
+    ):  # fmt: skip
+        digest.update(np.ascontiguousarray(part, dtype=np.float64).tobytes())
+    digest.update(f"{ik.model.name}|{ik.model.nq}|{stabilizer.heading_tracking}".encode())
+    return digest.digest()
+
+
+def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
+    kinematics = copy.deepcopy(stabilizer.kinematics)
+    kinematics.reset()
+    dt = stabilizer.dt
+    weight = stabilizer.description.mass * GRAVITY
+    scale = 1.0 / (dt * weight)
+    turns = stabilizer.heading_tracking
+    n = plan.zmp.shape[0]
+    out = np.zeros((n, 2))
+    recent = [[0.0, 0.0]] * 3
+    before = None
+    for k in range(n):
+        com = plan.com[min(k + 1, n - 1)]  # the controller commands the COM one tick ahead
+        torso = left = right = IDENTITY_ROTATION
+        if turns:
+            left = _yaw_rotation(float(plan.left_yaw[k]))
+            right = _yaw_rotation(float(plan.right_yaw[k]))
+            torso = _yaw_rotation(0.5 * (float(plan.left_yaw[k]) + float(plan.right_yaw[k])))
+        # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
+        # last two ticks' solutions)
+        kinematics.track(com, plan.left_foot[k], plan.right_foot[k], torso, left, right)
+        momentum = kinematics.angular_momentum(dt)
+        if momentum is not None and before is not None:
+            rate_x, rate_y, _ = ((momentum - before) * scale).tolist()
+            recent = [recent[1], recent[2], [-rate_y, rate_x]]
+            (a0, a1), (b0, b1), (c0, c1) = recent
+            out[k] = (_median3(a0, b0, c0), _median3(a1, b1, c1))
+        before = momentum
+    return out
