@@ -82,13 +82,16 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
     from walker.kinematics import whole_body
 
     clock = _Clock()
+    preview_s = [0.0]
     restore = [
         (runner, "make_backend", clock.wrap(runner, "make_backend", "setup")),
         (mb.MujocoRobot, "sensors", clock.wrap(mb.MujocoRobot, "sensors", "robot_io")),
         (mb.MujocoRobot, "apply", clock.wrap(mb.MujocoRobot, "apply", "robot_io")),
         (ctl.WalkingController, "__init__", clock.wrap(ctl.WalkingController, "__init__", "setup")),
-        # the momentum preview: the plan's motion run through the IK once, before the walk
+        # the momentum preview: the plan's motion run through the IK once, before the walk (as
+        # setup, so its IK calls are not the loop's; its own time is reported apart)
         (fb.FullBodyBackend, "predicted_zmp_offsets", clock.wrap(fb.FullBodyBackend, "predicted_zmp_offsets", "setup")),
+        (fb.FullBodyBackend, "predicted_zmp_offsets", _wrap_preview(fb.FullBodyBackend, preview_s)),
         (mujoco, "mj_step", clock.wrap(mujoco, "mj_step", "physics")),
         (fb.FullBodyBackend, "measure", clock.wrap(fb.FullBodyBackend, "measure", "sensing")),
         (KalmanFilter, "predict", clock.wrap(KalmanFilter, "predict", "estimation")),
@@ -100,6 +103,9 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
         (fb.FullBodyBackend, "step", clock.wrap(fb.FullBodyBackend, "step", "backend_step")),
     ]  # fmt: skip
     try:
+        from walker.fullbody import preview
+
+        preview._CACHE.clear()  # as a fresh process: the prediction is timed (as setup)
         t0 = time.perf_counter()
         result = walker.run(scenario, backend)
         wall = time.perf_counter() - t0
@@ -122,7 +128,26 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
     loop = wall - t["setup"]
     per_tick["runner_and_logging"] = loop - t["controller"] - t["backend_step"] - t["sensing"]
     per_tick = {k: 1e6 * v / ticks for k, v in per_tick.items()}
-    return result.summary, per_tick | {"wall_s": wall, "setup_s": t["setup"]}
+    return result.summary, per_tick | {
+        "wall_s": wall,
+        "setup_s": t["setup"],
+        "preview_s": preview_s[0],
+    }
+
+
+def _wrap_preview(owner, total: list[float]):
+    """Time ``owner.predicted_zmp_offsets`` into ``total[0]``; returns what it replaced."""
+    original = owner.predicted_zmp_offsets
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            total[0] += time.perf_counter() - t0
+
+    owner.predicted_zmp_offsets = timed
+    return original
 
 
 def _bare_mj_step_seconds(sim_time: float) -> float:
@@ -138,6 +163,11 @@ def _bare_mj_step_seconds(sim_time: float) -> float:
 
 
 def _timed_run(scenario, backend: str) -> tuple[dict, float]:
+    """One run's wall time, as a fresh process's: the momentum preview's prediction is kept per
+    process (a push map's cells share it), so it is dropped first and every run pays for it."""
+    from walker.fullbody import preview
+
+    preview._CACHE.clear()
     t0 = time.perf_counter()
     r = walker.run(scenario, backend)
     return r.summary, time.perf_counter() - t0
@@ -292,8 +322,11 @@ def main(argv: list[str] | None = None) -> int:
         "bare_mj_step_wall_s": bare_s,
         "loop_vs_mj_step_ratio": loop_s / bare_s,
         "realtime_factor": sim_time / loop_s,
-        "per_tick_us": {k: v for k, v in breakdown.items() if k not in ("wall_s", "setup_s")},
+        "per_tick_us": {
+            k: v for k, v in breakdown.items() if k not in ("wall_s", "setup_s", "preview_s")
+        },
         "setup_s": breakdown["setup_s"],  # backend, settle and planning: outside the per-tick loop
+        "preview_s": breakdown["preview_s"],  # of it, the momentum preview's prediction
         "long_walk": long_walk | {"steps": args.long_steps},
         "long_walk_cost_ratio": cost_long / cost_ten,
         "lipm_realtime_factor": sim_time / statistics.median(lipm),
