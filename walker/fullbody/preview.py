@@ -6,8 +6,8 @@ The LIPM's COM obeys the CMP, the ZMP less the offset the centroidal angular mom
 0.1-0.5 m of ZMP at lift-off and touch-down, where the sole is 0.1 m from its centre to its toe.
 Fed back as it happens (``controller.momentum_feedforward``), the ZMP it asks for is often beyond
 the sole: measured on SD 0.63 s, SL 0.28 m, 0.24 s of double support, the ZMP demand was outside the
-support polygon 21 % of the time and the sagittal DCM ran 45 mm ahead of its plan after every
-lift-off. Known ahead, it can be planned for instead: ``predicted_zmp_offsets`` runs the stabilizer's
+support polygon in 21 % of the ticks while the robot walked (12 % of the run's) and the sagittal
+DCM ran 45 mm ahead of its plan after every lift-off. Known ahead, it can be planned for instead: ``predicted_zmp_offsets`` runs the stabilizer's
 own kinematics along the plan's targets (the COM reference one tick ahead, as the controller
 commands it, the feet's planned paths, the torso upright) and forms the offset of that motion
 exactly as the stabilizer forms the one it feeds back (``Stabilizer._expect_offset``: the
@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control import GRAVITY
-from walker.fullbody.stabilizer import Stabilizer, _median3, _yaw_rotation
+from walker.fullbody.stabilizer import Stabilizer, median3, yaw_rotation
 from walker.kinematics import IDENTITY_ROTATION
 from walker.planning import Plan
 
@@ -56,7 +56,7 @@ def predicted_zmp_offsets(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.floa
 def _key(stabilizer: Stabilizer, plan: Plan) -> bytes:
     digest = hashlib.blake2b(digest_size=32)
     ik = stabilizer.kinematics.ik
-    start = stabilizer.kinematics._start
+    start = stabilizer.kinematics.start_configuration
     for part in (
         plan.com, plan.left_foot, plan.right_foot, plan.left_yaw, plan.right_yaw,
         np.asarray(start), np.array([stabilizer.dt, stabilizer.description.mass]),
@@ -81,9 +81,9 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
         com = plan.com[min(k + 1, n - 1)]  # the controller commands the COM one tick ahead
         torso = left = right = IDENTITY_ROTATION
         if turns:
-            left = _yaw_rotation(float(plan.left_yaw[k]))
-            right = _yaw_rotation(float(plan.right_yaw[k]))
-            torso = _yaw_rotation(0.5 * (float(plan.left_yaw[k]) + float(plan.right_yaw[k])))
+            left = yaw_rotation(float(plan.left_yaw[k]))
+            right = yaw_rotation(float(plan.right_yaw[k]))
+            torso = yaw_rotation(0.5 * (float(plan.left_yaw[k]) + float(plan.right_yaw[k])))
         # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
         # last two ticks' solutions)
         kinematics.track(com, plan.left_foot[k], plan.right_foot[k], torso, left, right)
@@ -92,6 +92,6 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
             rate_x, rate_y, _ = ((momentum - before) * scale).tolist()
             recent = [recent[1], recent[2], [-rate_y, rate_x]]
             (a0, a1), (b0, b1), (c0, c1) = recent
-            out[k] = (_median3(a0, b0, c0), _median3(a1, b1, c1))
+            out[k] = (median3(a0, b0, c0), median3(a1, b1, c1))
         before = momentum
     return out

@@ -133,7 +133,7 @@ from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
 from walker.planning.footsteps import rotation_2d
 
-__all__ = ["StabilizerGains", "Stabilizer"]
+__all__ = ["StabilizerGains", "Stabilizer", "median3", "yaw_rotation"]
 
 _SIDES = (1, -1)  # left, right: the planner's LEFT / RIGHT
 
@@ -274,7 +274,7 @@ class Stabilizer:
             recent = self._recent_offsets
             recent = self._recent_offsets = [recent[1], recent[2], [-rate_y, rate_x]]
             (a0, a1), (b0, b1), (c0, c1) = recent
-            self.expected_zmp_offset = np.array([_median3(a0, b0, c0), _median3(a1, b1, c1)])
+            self.expected_zmp_offset = np.array([median3(a0, b0, c0), median3(a1, b1, c1)])
         self._momentum = momentum
 
     def _cop_target(self, i, centre, offset, rotation) -> NDArray[np.float64]:
@@ -308,7 +308,7 @@ class Stabilizer:
             if self._held[i] is None and self._stance_ticks[i] >= self._latch_ticks:
                 self._held[i] = np.array([poses[i][0][0], poses[i][0][1], 0.0])
                 if self.heading_tracking:  # and its measured heading, the sole flat
-                    self._held_rotation[i] = _yaw_rotation(_yaw(poses[i][1]))
+                    self._held_rotation[i] = yaw_rotation(_yaw(poses[i][1]))
             measured = min(max((fz_list[i] - self._f_low) / self._f_span, 0.0), 1.0)
             # latched: a support foot's weight never falls until the plan lifts it, so a foot
             # whose load bounces keeps its ankle torques and its part in the ZMP distribution
@@ -370,7 +370,7 @@ class Stabilizer:
         feet = [command.left_foot, command.right_foot]
         soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         if self.heading_tracking:
-            soles = [_yaw_rotation(command.left_foot_yaw), _yaw_rotation(command.right_foot_yaw)]
+            soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
         for i, side in enumerate(_SIDES):
             held = self._held[i]
             if held is not None:
@@ -387,7 +387,7 @@ class Stabilizer:
             self._tilt_correction[1] -= self.dt / g.torso_time_constant * r[2, 0]
             torso = _tilt_rotation(-self._tilt_correction)
         if self.heading_tracking:  # the tilt correction is about the heading's axes
-            torso = _yaw_rotation(command.heading) @ torso
+            torso = yaw_rotation(command.heading) @ torso
         # 6. kinematics: one warm-started IK iteration per tick
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         try:
@@ -498,7 +498,7 @@ class Stabilizer:
         return JointCommand(q_prev, qd, kp, kd, tau)
 
 
-def _median3(a: float, b: float, c: float) -> float:
+def median3(a: float, b: float, c: float) -> float:
     """The middle one of three numbers."""
     return max(min(a, b), min(max(a, b), c))
 
@@ -516,7 +516,7 @@ def _yaw(rotation: NDArray[np.float64]) -> float:
     return math.atan2(rotation[1, 0], rotation[0, 0])
 
 
-def _yaw_rotation(yaw: float) -> NDArray[np.float64]:
+def yaw_rotation(yaw: float) -> NDArray[np.float64]:
     """The rotation by ``yaw`` about world z; the identity itself at 0 (the IK's fast path)."""
     if yaw == 0.0:
         return IDENTITY_ROTATION

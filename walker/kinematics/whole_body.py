@@ -57,6 +57,11 @@ class CommandKinematics:
         self._start = result.q.copy()
         return result
 
+    @property
+    def start_configuration(self) -> NDArray[np.float64]:
+        """The configuration ``reset`` returns to (the last ``stance``, else ``home``)."""
+        return self._start
+
     def reset(self) -> None:
         self.ik.reset(self._start)
         self.last = self._before = None
