@@ -122,9 +122,10 @@ class Walk:
         self._sim = make_backend(backend, scenario)
         wall0 = _time.perf_counter()
         self._ctrl = ctrl = WalkingController(scenario)
-        predict = getattr(self._sim, "predicted_zmp_offsets", None)  # the full body's
-        if scenario.controller.momentum_preview > 0.0 and predict is not None:
-            ctrl.set_momentum_preview(predict(ctrl.nominal_plan))
+        if scenario.controller.momentum_preview > 0.0:
+            offsets = self._sim.predicted_zmp_offsets(ctrl.nominal_plan)
+            if offsets is not None:  # the full body's; a LIPM has none
+                ctrl.set_momentum_preview(offsets)
         self._pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
         n = (
             ctrl.max_ticks

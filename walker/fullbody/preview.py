@@ -10,8 +10,8 @@ support polygon in 21 % of the ticks while the robot walked (12 % of the run's) 
 DCM ran 45 mm ahead of its plan after every lift-off. Known ahead, it can be planned for instead: ``predicted_zmp_offsets`` runs the stabilizer's
 own kinematics along the plan's targets (the COM reference one tick ahead, as the controller
 commands it, the feet's planned paths, the torso upright) and forms the offset of that motion
-exactly as the stabilizer forms the one it feeds back (``Stabilizer._expect_offset``: the
-momentum's rate over one tick, the median of three ticks).
+exactly as the stabilizer forms the one it feeds back (``MomentumOffset``: the momentum's rate
+over one tick, the median of three ticks).
 """
 
 from __future__ import annotations
@@ -23,8 +23,7 @@ from collections import OrderedDict
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control import GRAVITY
-from walker.fullbody.stabilizer import Stabilizer, median3, yaw_rotation
+from walker.fullbody.stabilizer import MomentumOffset, Stabilizer, yaw_rotation
 from walker.kinematics import IDENTITY_ROTATION
 from walker.planning import Plan
 
@@ -70,13 +69,10 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
     kinematics = copy.deepcopy(stabilizer.kinematics)
     kinematics.reset()
     dt = stabilizer.dt
-    weight = stabilizer.description.mass * GRAVITY
-    scale = 1.0 / (dt * weight)
+    offsets = MomentumOffset(stabilizer.description.mass, dt)
     turns = stabilizer.heading_tracking
     n = plan.zmp.shape[0]
     out = np.zeros((n, 2))
-    recent = [[0.0, 0.0]] * 3
-    before = None
     for k in range(n):
         com = plan.com[min(k + 1, n - 1)]  # the controller commands the COM one tick ahead
         torso = left = right = IDENTITY_ROTATION
@@ -87,11 +83,7 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
         # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
         # last two ticks' solutions)
         kinematics.track(com, plan.left_foot[k], plan.right_foot[k], torso, left, right)
-        momentum = kinematics.angular_momentum(dt)
-        if momentum is not None and before is not None:
-            rate_x, rate_y, _ = ((momentum - before) * scale).tolist()
-            recent = [recent[1], recent[2], [-rate_y, rate_x]]
-            (a0, a1), (b0, b1), (c0, c1) = recent
-            out[k] = (median3(a0, b0, c0), median3(a1, b1, c1))
-        before = momentum
+        offset = offsets.update(kinematics.angular_momentum(dt))
+        if offset is not None:
+            out[k] = offset
     return out

@@ -133,7 +133,7 @@ from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
 from walker.planning.footsteps import rotation_2d
 
-__all__ = ["StabilizerGains", "Stabilizer", "median3", "yaw_rotation"]
+__all__ = ["StabilizerGains", "Stabilizer", "MomentumOffset", "yaw_rotation"]
 
 _SIDES = (1, -1)  # left, right: the planner's LEFT / RIGHT
 
@@ -249,8 +249,7 @@ class Stabilizer:
         self.weights = np.zeros(2)  # the last tick's contact weights
         # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6)
         self.expected_zmp_offset = np.zeros(2)
-        self._momentum: NDArray[np.float64] | None = None
-        self._recent_offsets = [[0.0, 0.0]] * 3  # the last three ticks' raw offsets
+        self._offsets = MomentumOffset(self.description.mass, self.dt)
 
     def failure(self) -> tuple[str, str] | None:
         return self._failure
@@ -267,15 +266,9 @@ class Stabilizer:
         the momentum of that jump is a +S, -S pair of rates of up to 0.5 m of ZMP that no body
         motion makes; passed on, each was a one-tick kick of the ZMP to the sole's edge (measured:
         two wide backward gaits with long double supports fell that walk without them)."""
-        momentum = self.kinematics.angular_momentum(self.dt)
-        if momentum is not None and self._momentum is not None:
-            scale = 1.0 / (self.dt * self.description.mass * GRAVITY)
-            rate_x, rate_y, _ = ((momentum - self._momentum) * scale).tolist()
-            recent = self._recent_offsets
-            recent = self._recent_offsets = [recent[1], recent[2], [-rate_y, rate_x]]
-            (a0, a1), (b0, b1), (c0, c1) = recent
-            self.expected_zmp_offset = np.array([median3(a0, b0, c0), median3(a1, b1, c1)])
-        self._momentum = momentum
+        offset = self._offsets.update(self.kinematics.angular_momentum(self.dt))
+        if offset is not None:
+            self.expected_zmp_offset = np.array(offset)
 
     def _cop_target(self, i, centre, offset, rotation) -> NDArray[np.float64]:
         """Foot ``i``'s CoP target: its sole centre plus the common offset, kept ``cop_margin``
@@ -498,7 +491,31 @@ class Stabilizer:
         return JointCommand(q_prev, qd, kp, kd, tau)
 
 
-def median3(a: float, b: float, c: float) -> float:
+class MomentumOffset:
+    """The ZMP offset ``(-Ldot_y, Ldot_x) / (m g)`` of a sequence of centroidal angular momenta
+    L, one a tick: the rate over the last tick, the median of the last three ticks' per axis
+    (see ``Stabilizer._expect_offset`` for why the median). The stabilizer feeds it the
+    commanded motion as it goes, ``walker.fullbody.preview`` the planned motion before the walk.
+    """
+
+    def __init__(self, mass: float, dt: float) -> None:
+        self._scale = 1.0 / (dt * mass * GRAVITY)
+        self._momentum: NDArray[np.float64] | None = None
+        self._recent = [[0.0, 0.0]] * 3  # the last three ticks' raw offsets
+
+    def update(self, momentum: NDArray[np.float64] | None) -> tuple[float, float] | None:
+        """This tick's offset [m], or None until two momenta have been given in a row."""
+        out = None
+        if momentum is not None and self._momentum is not None:
+            rate_x, rate_y, _ = ((momentum - self._momentum) * self._scale).tolist()
+            recent = self._recent = [self._recent[1], self._recent[2], [-rate_y, rate_x]]
+            (a0, a1), (b0, b1), (c0, c1) = recent
+            out = (_median3(a0, b0, c0), _median3(a1, b1, c1))
+        self._momentum = momentum
+        return out
+
+
+def _median3(a: float, b: float, c: float) -> float:
     """The middle one of three numbers."""
     return max(min(a, b), min(max(a, b), c))
 

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control import Command
+from walker.planning import Plan
 from walker.sim.push import PushSchedule
 
 __all__ = ["TrueState", "Backend"]
@@ -46,6 +47,10 @@ class Backend(Protocol):
         """ZMP minus CMP that the robot's own commanded motion will add over the next period
         (the angular momentum of the joints' motion the controller does not plan), or None
         where there is none (a LIPM)."""
+
+    def predicted_zmp_offsets(self, plan: Plan) -> NDArray[np.float64] | None:
+        """The same offset that the plan's motion will make, one row per plan row, predicted
+        before the walk (``controller.momentum_preview``), or None where there is none."""
 
     def foot_forces(self) -> NDArray[np.float64] | None:
         """The feet's vertical forces (left, right) as the robot's force sensors read them

@@ -13,6 +13,7 @@ from scipy.linalg import expm
 
 from walker.control import Command
 from walker.control.lipm import omega_for_height
+from walker.planning import Plan
 from walker.scenario import Scenario
 from walker.sim.backend import TrueState
 from walker.sim.push import PushSchedule
@@ -89,6 +90,9 @@ class LipmBackend:
 
     def expected_zmp_offset(self) -> None:
         return None  # a point mass has no angular momentum
+
+    def predicted_zmp_offsets(self, plan: Plan) -> None:
+        return None  # nor does the plan's motion
 
     def foot_forces(self) -> None:
         return None  # a point mass has no feet to measure
