@@ -18,41 +18,14 @@ such a gait fails here, as it should.
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, Phase, assume, given, settings
-from hypothesis import strategies as st
+from hypothesis import assume, given
+from sampling import envelope_gaits, walk_settings
 
-from walker.envelope import ENVELOPE, _run_gait, _ticks, _value, gait_overrides
+from walker.envelope import _run_gait, gait_overrides
 from walker.errors import ScenarioError
 from walker.scenario import load_scenario
 
 EXAMPLES = 40  # accepted gaits, as the stabilizer issue asks
-
-
-def _lattice(lo: float, hi: float, resolution: float) -> st.SearchStrategy[float]:
-    """The values ``sample_gaits`` draws from: ``k * resolution`` with ``lo <= k resolution <=
-    hi`` (both ends included), rounded as it rounds them."""
-    return st.integers(*_ticks(lo, hi, resolution)).map(lambda k: _value(k, resolution))
-
-
-@st.composite
-def envelope_gaits(draw: st.DrawFn) -> dict:
-    """A gait anywhere in the envelope (the same fields and lattices as ``sample_gaits``)."""
-    e = ENVELOPE
-    dres, lres = e.duration_resolution, e.length_resolution
-    sd = draw(_lattice(*e.step_duration, dres))
-    lo, hi = e.double_support_fraction
-    dsd = draw(_lattice(lo * sd, hi * sd, dres))
-    reach = e.max_speed * sd
-    sl = draw(_lattice(max(e.step_length[0], -reach), min(e.step_length[1], reach), lres))
-    return {
-        "steps": draw(st.integers(*e.steps)),
-        "step_length": sl,
-        "step_lateral": draw(_lattice(*e.step_lateral, lres)),
-        "step_width": draw(_lattice(*e.step_width, lres)),
-        "step_duration": sd,
-        "double_support_duration": dsd,
-        "swing_height": draw(_lattice(*e.swing_height, lres)),
-    }
 
 
 def _accepted(gait: dict) -> bool:
@@ -64,14 +37,7 @@ def _accepted(gait: dict) -> bool:
 
 
 @pytest.mark.slow
-@settings(
-    max_examples=EXAMPLES,
-    deadline=None,
-    derandomize=True,
-    database=None,
-    phases=(Phase.explicit, Phase.reuse, Phase.generate),  # no shrinking: a walk per step
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
-)
+@walk_settings(EXAMPLES)
 @given(gait=envelope_gaits())
 def test_every_accepted_gait_in_the_envelope_walks_within_the_criteria_on_the_full_body(gait):
     assume(_accepted(gait))

@@ -1,5 +1,6 @@
 """The gait envelope against the robot model: the legs as MuJoCo sees them, the worst stances as
-the footstep planner makes them, and every gait inside the envelope accepted."""
+the footstep planner makes them, and every gait inside the envelope accepted (but a swing its leg
+cannot reach, ``tests/test_swing_reach.py``)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from walker.errors import ScenarioError
 from walker.planning import LEFT, plan_footsteps
 from walker.scenario import ROBOT_MODEL_PATH, Gait, leg_geometry, load_scenario, worst_leg_extension
 
@@ -118,7 +120,13 @@ def envelope_gaits(draw: st.DrawFn) -> dict[str, object]:
 @SETTINGS
 @given(envelope_gaits())
 def test_every_gait_inside_the_envelope_whose_feet_keep_apart_loads(overrides):
-    s = load_scenario("ten_steps", overrides)
+    # unless its swing leg is asked past its reach along the planned swing (a long, slow, low
+    # step: tests/test_swing_reach.py), which the ranges alone do not rule out
+    try:
+        s = load_scenario("ten_steps", overrides)
+    except ScenarioError as exc:
+        assert "swing beyond the leg's reach" in str(exc), str(exc)
+        return
     assert s.gait.step_width == overrides["gait.step_width"]
     assert s.gait.step_lateral == overrides["gait.step_lateral"]
     assert s.robot.foot_width == FOOT_WIDTH

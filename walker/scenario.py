@@ -19,6 +19,7 @@ from walker.paths import MODEL_DIR, SCENARIO_DIR
 
 if TYPE_CHECKING:
     from walker.planning.footsteps import FootstepPlan
+    from walker.planning.reference import Plan
 
 __all__ = [
     "Gait",
@@ -824,7 +825,18 @@ def _check_turn(s: Scenario, model_path: Path, where: str) -> None:
 
 
 @functools.lru_cache(maxsize=256)
-def _support_change_extensions(s: Scenario, model_path: Path) -> tuple[float, int, str, float]:
+def _planned_extensions(
+    s: Scenario, model_path: Path
+) -> tuple[tuple[float, int, str, float], tuple[float, int, str, float, float]]:
+    """``_support_change_extensions`` and ``_swing_extensions`` of the walk's reference plan
+    (made once: the loader's checks and the tests ask for the same scenario again)."""
+    from walker.control.controller import reference_planner
+
+    plan = reference_planner(s).plan(s.footstep_plan())
+    return _support_change_extensions(plan, model_path), _swing_extensions(plan, model_path)
+
+
+def _support_change_extensions(plan: Plan, model_path: Path) -> tuple[float, int, str, float]:
     """The longest hip-to-ankle distance of a foot on the floor at any support change of the
     walk's reference plan (touch-down and lift-off), with where it happens: (distance [m],
     the step (1-based) in whose phase it is, the leg, the time [s]).
@@ -839,9 +851,6 @@ def _support_change_extensions(s: Scenario, model_path: Path) -> tuple[float, in
     """
     import numpy as np
 
-    from walker.control.controller import reference_planner
-
-    plan = reference_planner(s).plan(s.footstep_plan())
     legs = [(name, leg_geometry(model_path, name)) for name in ("left", "right")]
     swing = plan.swing_side
     changes = np.flatnonzero(swing[1:] != swing[:-1]) + 1
@@ -863,22 +872,70 @@ def _support_change_extensions(s: Scenario, model_path: Path) -> tuple[float, in
     return worst
 
 
+def _swing_extensions(plan: Plan, model_path: Path) -> tuple[float, int, str, float, float]:
+    """The longest hip-to-ankle distance of a swing leg along its planned path, with where it
+    happens: (distance [m], the step (1-based), the leg, the time [s], how far the planned COM
+    is behind the swing sole then, along the walk's heading [m]).
+
+    The hip is where ``_support_change_extensions`` puts it (at the planned COM, ``hip_lateral``
+    to its side, at the model's hip height); the ankle is ``ankle_height`` above the swing sole,
+    which is at its planned height. The swing foot is over its landing point
+    ``HORIZONTAL_FRACTION`` of the way through the swing and then only comes down, while the COM
+    of a slow step is still near the stance foot (the LIPM's COM moves off it as a cosh), so the
+    swing leg can be asked for more than the support changes show: a long, slow, low step.
+    """
+    import numpy as np
+
+    swing = plan.swing_side
+    heading = plan.heading
+    across = np.stack([-np.sin(heading), np.cos(heading)], axis=1)
+    along = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+    worst = (0.0, 0, "left", 0.0, 0.0)
+    for name, feet, side in (("left", plan.left_foot, 1), ("right", plan.right_foot, -1)):
+        leg = leg_geometry(model_path, name)
+        rows = np.flatnonzero(swing == side)
+        if leg is None or rows.size == 0:
+            continue
+        hip = plan.com[rows] + side * leg.hip_lateral * across[rows]
+        gap = feet[rows, :2] - hip
+        rise = leg.hip_height - leg.ankle_height - feet[rows, 2]
+        extension = np.sqrt((gap * gap).sum(axis=1) + rise * rise)
+        i = int(np.argmax(extension))
+        if extension[i] > worst[0]:
+            row = rows[i]
+            lag = float((feet[row, :2] - plan.com[row]) @ along[row])
+            worst = (float(extension[i]), int(plan.phase[row]), name, float(plan.time[row]), lag)
+    return worst
+
+
 def _check_planned_reach(s: Scenario, model_path: Path, where: str) -> None:
-    """Refuse a walk whose legs cannot reach their soles where its plan changes support."""
-    extension, step, side, time = _support_change_extensions(s, model_path)
-    leg = leg_geometry(model_path, side)
-    if leg is None or extension <= leg.reach + GEOMETRY_TOLERANCE:
-        return
-    step = min(max(step, 1), s.gait.steps)
-    field = f"footsteps.{step - 1}.x" if s.footsteps else "gait.step_length"
-    raise ScenarioError(
-        where,
-        field,
-        f"step beyond the leg's reach: where the support changes at t = {time:.3f} s (step "
-        f"{step}) the planned COM is so far from the {side} sole that the hip-to-ankle distance "
-        f"would be {extension:.3f} m, {_leg_facts(leg, side, model_path)}; allowed: a shorter "
-        f"step, a narrower step_width, or less double_support_duration (the COM travels in it)",
-    )
+    """Refuse a walk whose legs cannot reach their soles where its plan changes support, or
+    whose swing leg cannot reach its sole along the planned swing."""
+    (extension, step, side, time), swing = _planned_extensions(s, model_path)
+    swing_extension, swing_step, swing_side, swing_time, lag = swing
+    step, swing_step = (min(max(k, 1), s.gait.steps) for k in (step, swing_step))
+    checks = (
+        (extension, step, side, lambda leg: (
+            f"step beyond the leg's reach: where the support changes at t = {time:.3f} s (step "
+            f"{step}) the planned COM is so far from the {side} sole that the hip-to-ankle "
+            f"distance would be {extension:.3f} m, {_leg_facts(leg, side, model_path)}; allowed: "
+            f"a shorter step, a narrower step_width, or less double_support_duration (the COM "
+            f"travels in it)"
+        )),
+        (swing_extension, swing_step, swing_side, lambda leg: (
+            f"swing beyond the leg's reach: at t = {swing_time:.3f} s (step {swing_step}) the "
+            f"{swing_side} swing foot is on its planned path {lag:.3f} m ahead of the planned "
+            f"COM, and the hip-to-ankle distance would be {swing_extension:.3f} m, "
+            f"{_leg_facts(leg, swing_side, model_path)}; allowed: a shorter or narrower step, a "
+            f"shorter step_duration (the COM of a slow step lags the swing foot more), or a "
+            f"higher swing_height"
+        )),
+    )  # fmt: skip
+    for distance, at_step, leg_side, problem in checks:
+        leg = leg_geometry(model_path, leg_side)
+        if leg is not None and distance > leg.reach + GEOMETRY_TOLERANCE:
+            field = f"footsteps.{at_step - 1}.x" if s.footsteps else "gait.step_length"
+            raise ScenarioError(where, field, problem(leg))
 
 
 def _check_footstep_list(s: Scenario, model_path: Path, where: str) -> None:

@@ -53,7 +53,8 @@ single support is tried at its nominal and at NEXT_STEP_LENGTHS - 1 lengths from
 up, each QP adding the timing cost of that length; the cheapest answer is taken, and only this
 step's landing and timing are committed: when the next step comes, its own QP chooses it.
 
-Solved with qpsolvers' daqp backend (a dual active-set solver for small dense QPs).
+Solved with daqp (a dual active-set solver for small dense QPs), handed the problem exactly as
+qpsolvers' daqp interface hands it (``solve_qp``), without that interface's per-call checks.
 """
 
 from __future__ import annotations
@@ -74,6 +75,7 @@ __all__ = [
     "NextStep",
     "StepTimingSolution",
     "solve_step_timing",
+    "solve_qp",
     "QP_SOLVER",
 ]
 
@@ -91,6 +93,10 @@ _SIGNS = np.array([1.0, -1.0])
 _BIG = 1e9  # a bound no answer comes near (a free variable)
 _SIGNED = (_DIRECTIONS[:, None, :] * _SIGNS[None, :, None]).reshape(-1, 2)  # (8, 2): +-d
 _SIGNS_TILED = np.tile(_SIGNS, _DIRECTIONS.shape[0])  # the sign of each row of _SIGNED
+_COUNTS = np.arange(1024, dtype=np.float64)  # 0, 1, 2, ...: np.linspace's own ramp
+_COUNTS.flags.writeable = False
+_EYE2 = np.eye(2)
+_EYE2.flags.writeable = False
 
 
 @functools.cache
@@ -210,9 +216,16 @@ class StepTimingProblem:
         pieces = max(1, math.ceil((t_hi - t_lo) / CHORD_SPACING - 1e-9))
         if t_hi - t_lo <= 0.0:
             return np.array([t_lo]), np.array([0.0])
-        knots = np.linspace(t_lo, t_hi, pieces + 1)
+        # np.linspace(t_lo, t_hi, pieces + 1) and np.diff, as they compute them, written out
+        # (the step timing QP builds its chords every tick, and their Python costs most)
+        step = (t_hi - t_lo) / pieces
+        if pieces < _COUNTS.size and step != 0.0:
+            knots = _COUNTS[: pieces + 1] * step + t_lo
+            knots[-1] = t_hi
+        else:  # (a denormal step, which np.linspace treats apart)
+            knots = np.linspace(t_lo, t_hi, pieces + 1)
         taus = np.exp(self.omega * knots)
-        slope = np.diff(knots) / np.diff(taus)
+        slope = (knots[1:] - knots[:-1]) / (taus[1:] - taus[:-1])
         return knots[:-1] - slope * taus[:-1], slope
 
     def chord_time(self, tau: float) -> float:
@@ -269,6 +282,49 @@ def solve_step_timing(
         if best is None or cost < best[1]:
             best = (answer[0], cost)
     return None if best is None else best[0]
+
+
+def solve_qp(
+    p: NDArray[np.float64],
+    q: NDArray[np.float64],
+    g: NDArray[np.float64] | None,
+    h: NDArray[np.float64] | None,
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    lb: NDArray[np.float64],
+    ub: NDArray[np.float64],
+) -> NDArray[np.float64] | None:
+    """``qpsolvers.solve_qp(p, q, G=g, h=h, A=a, b=b, lb=lb, ub=ub, solver="daqp")``, to the bit.
+
+    min 1/2 x^T p x + q^T x s.t. g x <= h, a x = b, lb <= x <= ub; the answer, or None when daqp
+    finds none. It hands daqp the very arrays qpsolvers' daqp interface builds (the bounds first,
+    then the inequalities, then the equalities, sense 5), without qpsolvers' problem object and
+    checks, which cost a third of the call on this 7- or 13-variable QP solved every tick of a
+    timing recovery (about 17 of 60 us here); ``tests/test_fast_paths.py`` holds it to
+    ``qpsolvers.solve_qp`` on drawn problems. Every input is a float64 array of the right shape
+    (``g`` and ``h`` None together: no inequalities).
+    """
+    import daqp  # imported here, as qpsolvers was: only timing runs need it
+
+    n_bounds, n_ineq, n_eq = ub.size, 0 if g is None else g.shape[0], a.shape[0]
+    total = n_bounds + n_ineq + n_eq
+    upper = np.empty(total)
+    lower = np.full(total, -1e30)
+    upper[:n_bounds] = ub
+    lower[:n_bounds] = lb
+    if n_ineq:
+        upper[n_bounds : n_bounds + n_ineq] = h
+    upper[n_bounds + n_ineq :] = b
+    if n_ineq:
+        rows = np.empty((n_ineq + n_eq, q.size))
+        rows[:n_ineq] = g
+        rows[n_ineq:] = a
+    else:
+        rows = a
+    sense = np.zeros(total, dtype=np.intc)
+    sense[n_bounds + n_ineq :] = 5
+    x, _, exitflag, _ = daqp.solve(p, q, rows, upper, lower, sense, primal_start=None)
+    return x if exitflag > 0 else None
 
 
 def _turned(rotation: NDArray[np.float64] | None, v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -331,7 +387,7 @@ class _Qp:
         # + s), so the sagittal and lateral costs and margins are the walk's, however it turns
         self.turn = turn = None if pr.reach_yaw == 0.0 else rotation_2d(pr.reach_yaw)
         self.eq_a[:2, :3] = [[1.0, 0.0, -rel[0]], [0.0, 1.0, -rel[1]]]
-        self.eq_a[:2, 3:5] = self.eq_a[:2, 5:7] = np.eye(2) if turn is None else turn
+        self.eq_a[:2, 3:5] = self.eq_a[:2, 5:7] = _EYE2 if turn is None else turn
         # b2's s2 and delta2: in the frame of the foot that lands now
         self.turn2 = None if nxt is None or nxt.yaw == 0.0 else rotation_2d(nxt.yaw)
         self.eq_b = [*(p - b_nom)]
@@ -368,7 +424,7 @@ class _Qp:
             # 8 rows whose right side is this base plus next_speed S (solve adds it); the speed
             # allowed is at least what its nominal step asks (as for this one)
             f2 = np.asarray(nxt.swing_from, dtype=float)
-            need = float(np.max(np.abs(_DIRECTIONS @ (u2_nom - f2))))
+            need = float(np.abs(_DIRECTIONS @ (u2_nom - f2)).max())
             speed = max(pr.max_speed, need / (pr.travel_fraction * nxt.single_support))
             self.next_speed = speed * (1.0 + 1e-9) * pr.travel_fraction
             rows = np.zeros((_SIGNED.shape[0], n))
@@ -387,8 +443,8 @@ class _Qp:
         a, k = pr.chords()  # once: chord_time(tau) is the same min(a + k tau)
         if pr.current_landing is not None and pr.current_time_left is not None:
             tau_now = min(max(math.exp(pr.omega * pr.current_time_left), self.tau_lo), self.tau_hi)
-            travel = pr.travel_fraction * float(np.min(a + k * tau_now))
-            need = float(np.max(np.abs(_DIRECTIONS @ (np.asarray(pr.current_landing) - f))))
+            travel = pr.travel_fraction * float((a + k * tau_now).min())
+            need = float(np.abs(_DIRECTIONS @ (np.asarray(pr.current_landing) - f)).max())
             if need > 0.0:
                 # what the current plan asks, a hair more so that rounding keeps it feasible
                 speed = max(speed, need / travel * (1.0 + 1e-9))
@@ -402,9 +458,6 @@ class _Qp:
 
     def solve(self, next_single_support: float | None) -> tuple[StepTimingSolution, float] | None:
         """The QP with the next step (if any) held at ``next_single_support``: answer and cost."""
-        # imported here: qpsolvers takes most of a second to import, which only timing runs need
-        import qpsolvers
-
         pr, nxt = self.pr, self.pr.next_step
         eq_a, eq_b, g, h = self.eq_a, self.eq_b, self.g, self.h
         if nxt is not None:
@@ -413,7 +466,7 @@ class _Qp:
             # b2 = c_u u + c_tau (p + (xi - p) tau) + c_p p - u2_nom - (u - u_nom) - d2
             #    = b2_nom + delta2 + s2
             c_u, c_tau, c_p = nxt.dcm_map(pr.omega, next_single_support)
-            turn2 = np.eye(2) if self.turn2 is None else self.turn2
+            turn2 = _EYE2 if self.turn2 is None else self.turn2
             for i in range(2):
                 row = eq_a[2 + i]
                 row[i] = c_u - 1.0
@@ -426,11 +479,8 @@ class _Qp:
                 h = h.copy()
                 h[-_SIGNED.shape[0] :] += self.next_speed * next_single_support
         diag, nominal = self.diag, self.nominal
-        x = qpsolvers.solve_qp(
-            *self.cost, G=g, h=h, A=eq_a, b=np.array(eq_b),
-            lb=self.lower, ub=self.upper, solver=QP_SOLVER,
-        )  # fmt: skip
-        if x is None or not np.all(np.isfinite(x)):
+        x = solve_qp(*self.cost, g, h, eq_a, np.array(eq_b), self.lower, self.upper)
+        if x is None or not np.isfinite(x).all():
             return None
         cost = float(diag @ (x - nominal) ** 2)
         tau = float(min(max(x[2], self.tau_lo), self.tau_hi))

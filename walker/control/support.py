@@ -49,6 +49,11 @@ class SupportPolygon:
         # (n_x, n_y, offset) per edge as floats, for contains' fast path
         rows = [(*n, c) for n, c in zip(self.normals.tolist(), self.offsets.tolist(), strict=True)]
         object.__setattr__(self, "_rows", rows)
+        # the edges and their squared lengths, for closest_boundary_point (a clipped demand asks
+        # every tick of a push recovery)
+        edges = np.roll(self.vertices, -1, axis=0) - self.vertices
+        object.__setattr__(self, "_edges", edges)
+        object.__setattr__(self, "_edge_lengths_sq", np.einsum("ij,ij->i", edges, edges))
 
     def contains(self, point: NDArray[np.float64], tol: float = 1e-12) -> bool:
         # Fast path in floats, decisive when every edge is clearly on one side: BLAS rounds
@@ -79,8 +84,7 @@ class SupportPolygon:
 
     def closest_boundary_point(self, point: NDArray[np.float64]) -> NDArray[np.float64]:
         """The closest point of the polygon's boundary to ``point`` (its projection if outside)."""
-        v = self.vertices
-        e = np.roll(v, -1, axis=0) - v
-        s = np.clip(np.einsum("ij,ij->i", point - v, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+        v, e = self.vertices, self._edges
+        s = np.clip(np.einsum("ij,ij->i", point - v, e) / self._edge_lengths_sq, 0.0, 1.0)
         candidates = v + s[:, None] * e
         return candidates[np.argmin(np.linalg.norm(candidates - point, axis=1))]

@@ -228,6 +228,7 @@ class Stabilizer:
             min(1.0, control_dt / g.dfz_filter_time) if g.dfz_filter_time > 0 else None
         )
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
+        self._accel = np.zeros(len(names))  # the swing leg's commanded joint accelerations
         self.reset()
 
     def reset(self) -> None:
@@ -273,9 +274,9 @@ class Stabilizer:
     def _cop_target(self, i, centre, offset, rotation) -> NDArray[np.float64]:
         """Foot ``i``'s CoP target: its sole centre plus the common offset, kept ``cop_margin``
         inside the sole (in the sole's own frame when the plan turns)."""
-        if not self.heading_tracking:
-            (hx, hy), (ox, oy) = self._cop_half_list[i], offset
-            return centre + np.array([min(max(ox, -hx), hx), min(max(oy, -hy), hy)])
+        if not self.heading_tracking:  # in floats: centre + the clipped offset, entry by entry
+            (hx, hy), (ox, oy), (cx, cy) = self._cop_half_list[i], offset, centre.tolist()
+            return np.array([cx + min(max(ox, -hx), hx), cy + min(max(oy, -hy), hy)])
         turn = rotation_2d(_yaw(rotation))
         local = np.clip(turn.T @ offset, -self._cop_half[i], self._cop_half[i])
         return centre + turn @ local
@@ -455,7 +456,8 @@ class Stabilizer:
         if g.swing_inertia and command.swing_side != 0:
             # the swing leg's own inertia on its commanded acceleration (base fixed)
             swing = self._upper_idx[_SIDES.index(command.swing_side)]
-            accel = np.zeros_like(qdd)
+            accel = self._accel
+            accel.fill(0.0)
             accel[swing] = qdd[swing]
             gravity = fk.gravity_and_inertia(accel)
         else:

@@ -15,6 +15,7 @@ from walker.kinematics.ik import (
     WholeBodyIK,
     copy_attributes,
 )
+from walker.linalg import solve
 
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
 
@@ -246,7 +247,7 @@ class MeasuredKinematics:
         ])  # fmt: skip
         lhs = jac.T @ jac
         lhs.ravel()[:: len(leg) + 1] += damping**2  # + damping^2 I, entry for entry
-        return np.linalg.solve(lhs, jac.T @ error)
+        return solve(lhs, jac.T @ error)
 
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""

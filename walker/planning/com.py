@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.linalg import solve
+
 __all__ = ["ComPhase", "solve_com_phase", "solve_com_phases", "com_velocities", "com_eq5"]
 
 Segment = tuple[float, float, NDArray[np.float64], NDArray[np.float64]]
@@ -177,6 +179,6 @@ def solve_com_phases(
         rhs = slopes.copy()
         rhs[0] = x0 - segs[0][2]
         rhs[1] = xf - segs[-1][3]
-        coeff = np.linalg.solve(system, rhs)
+        coeff = solve(system, rhs)
         phases.append(ComPhase(t_start, segs, coeff[0::2].copy(), coeff[1::2].copy(), omega))
     return phases

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.linalg import solve
 from walker.planning.com import ComPhase, com_velocities, solve_com_phase, solve_com_phases
 from walker.planning.dcm import dcm_from_com
 from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
@@ -338,7 +339,7 @@ class ReferencePlanner:
         else:  # beyond the window: the steady-state (midpoint) value
             a[n, n] = 1.0
             r[n] = 0.5 * (sup[n - 1] + sup[n])
-        return np.stack([np.linalg.solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
+        return np.stack([solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
 
     def _velocity_response(self, segs, t0: float, duration: float):
         """COM velocity at the start and end of a phase as c + d0 * x0 + d1 * xf, by superposition.

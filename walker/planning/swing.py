@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
 __all__ = ["SwingPath", "swing_trajectory", "swing_yaw", "HORIZONTAL_FRACTION"]
 
@@ -34,7 +35,10 @@ class SwingPath:
     ``horizontal_fraction`` of the way from ``t_begin`` to ``t_land``.
 
     The splines are built once; each call evaluates them entry by entry, so the rows of a call
-    on part of the times are bit for bit those of a call on all of them.
+    on part of the times are bit for bit those of a call on all of them. The Hermite pieces are
+    scipy's ``CubicHermiteSpline`` built without its input checks (``_hermite``), and the clamped
+    height profile is built once per (lift-off, touch-down, height) (``_clamped_height``): a
+    controller that re-plans a swing every few ticks builds a path each time.
     """
 
     def __init__(
@@ -57,25 +61,23 @@ class SwingPath:
             t_begin + horizontal_fraction * (t_land - t_begin), min(t_begin + 0.02, t_land)
         )
         self.t_begin, self.t_land, self.t_over = t_begin, t_land, t_over
-        self._horizontal = CubicHermiteSpline(
-            [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]), axis=0
+        self._horizontal = _hermite(
+            [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)])
         )
         if start_vertical is None:
-            self._vertical = CubicSpline(
-                [t_up, 0.5 * (t_up + t_land), t_land], [0.0, step_height, 0.0], bc_type="clamped"
-            )
+            self._vertical = _clamped_height(float(t_up), float(t_land), float(step_height))
         else:
             z0, vz0 = float(start_vertical[0]), float(start_vertical[1])
             t_apex = 0.5 * (t_up + t_land)
             if t_begin < t_apex - 1e-9:  # still rising: up to the apex half-way, then down
-                self._vertical = CubicHermiteSpline(
+                self._vertical = _hermite(
                     [t_begin, t_apex, t_land], [z0, step_height, 0.0], [vz0, 0.0, 0.0]
                 )
             else:  # coming down: from where the foot is
                 span = t_land - t_begin
                 # z(s) = (1 - s)^2 (z0 (1 + 2 s) + vz0 span s) stays >= 0 iff vz0 span >= -3 z0
                 vz0 = max(vz0, -3.0 * max(z0, 0.0) / span) if span > 0 else 0.0
-                self._vertical = CubicHermiteSpline(
+                self._vertical = _hermite(
                     [t_begin, max(t_land, t_begin + 1e-9)], [z0, 0.0], [vz0, 0.0]
                 )
 
@@ -91,6 +93,43 @@ class SwingPath:
         pos[:, 2] = self._vertical(t)
         vel[:, 2] = self._vertical(t, 1)
         return pos, vel
+
+
+def _hermite(x: Any, y: Any, dydx: Any) -> PPoly:
+    """``CubicHermiteSpline(x, y, dydx)`` (axis 0), bit for bit, without its input checks.
+
+    The coefficients are scipy's own expressions (``scipy.interpolate.CubicHermiteSpline``), and
+    ``PPoly.construct_fast`` skips the validation that costs most of the constructor (about
+    100 us, and a re-planned swing builds two). Times that are not strictly increasing, or
+    values that are not finite, go to scipy's constructor, which refuses them as it always did.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    dydx = np.asarray(dydx, dtype=np.float64)
+    dx = np.diff(x)
+    if not (dx.min() > 0.0 and np.isfinite(y).all() and np.isfinite(dydx).all()):
+        return CubicHermiteSpline(x, y, dydx, axis=0)
+    dxr = dx.reshape((dx.shape[0],) + (1,) * (y.ndim - 1))
+    slope = np.diff(y, axis=0) / dxr
+    t = (dydx[:-1, ...] + dydx[1:, ...] - 2 * slope) / dxr
+    c = np.stack((t / dxr, (slope - dydx[:-1, ...]) / dxr - t, dydx[:-1, ...], y[:-1, ...]))
+    return PPoly.construct_fast(c, x)
+
+
+def _clamped_height(t_up: float, t_land: float, step_height: float) -> CubicSpline:
+    """The swing height: a clamped cubic spline through 0 at lift-off, ``step_height`` half-way
+    and 0 at touch-down. Built once per exact (lift-off, touch-down, height), told apart to the
+    bit (``float.hex``), and shared (it is only evaluated), so a swing re-planned for its landing
+    point keeps the very same one."""
+    return _clamped_height_exact(t_up.hex(), t_land.hex(), step_height.hex())
+
+
+@functools.lru_cache(maxsize=64)
+def _clamped_height_exact(t_up: str, t_land: str, step_height: str) -> CubicSpline:
+    up, land = float.fromhex(t_up), float.fromhex(t_land)
+    return CubicSpline(
+        [up, 0.5 * (up + land), land], [0.0, float.fromhex(step_height), 0.0], bc_type="clamped"
+    )
 
 
 def swing_trajectory(
