@@ -39,8 +39,8 @@ class _Clock:
     """Accumulates wall time per named part of the loop.
 
     Everything inside the "setup" part (building the backend, settling the robot on its servos,
-    planning the walk, predicting the planned motion's momentum) counts as setup only, so that the settle's mj_steps are not taken for
-    the loop's physics.
+    planning the walk, predicting the planned motion's momentum) counts as setup only, so that
+    the settle's mj_steps are not taken for the loop's physics.
     """
 
     def __init__(self) -> None:
