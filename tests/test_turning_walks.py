@@ -13,13 +13,13 @@ heading change beyond the hips' range, a stance out of the legs' reach) are bad 
 Derandomized, with hypothesis pinned, so CI draws the same plans every time; a failing plan is
 reported as drawn, not shrunk.
 
-Not walked everywhere (README, "Turning, sampled, and the soles' grip"): a fast, sharp turn asks
-the stance sole for more yaw moment than its friction gives. Of 147 accepted turning plans
-sampled on 2026-12-22 none fell and 146 met the criteria; the fastest sharp arc (SD 0.5 s, 32.3
-degrees a step, SL 0.18 m) landed 33 mm off its plan: its planned centroidal yaw-momentum rate
-peaks at 33 N m against 32.6 N m of grip (friction 1.0 x the weight x the sole's 0.11 m corner
-radius), and the inner stance foot spun 6-13 degrees in each of its stances. A draw that meets
-such a plan fails here, as it should.
+The fastest sharp arcs are where the soles' grip runs out (README, "Turning, sampled, and the
+soles' grip"): the ground's yaw moment about the CoP is all that turns the body, and a sole gives
+at most friction x weight x its 0.11 m corner radius, 32.6 N m. Until 2026-12-23 the base turned
+with the swing foot (the soles' mean heading), and SD 0.5 s, 32.3 degrees a step, SL 0.18 m asked
+for a planned yaw-momentum rate of 30 N m; its inner stance foot spun and it fell at 7.1 s. The
+base now turns over the whole step (``Plan.heading``): 23 N m, and it walks.
+``test_the_fast_sharp_arc_walks_within_the_criteria`` holds that case by name.
 """
 
 from __future__ import annotations
@@ -126,3 +126,14 @@ def test_every_accepted_footstep_list_walks_within_the_criteria_on_the_full_body
     except ScenarioError:
         assume(False)
     _walks_within_the_criteria(scenario)
+
+
+def test_the_fast_sharp_arc_walks_within_the_criteria():
+    """SD 0.5 s, 0.18 s of double support, SL 0.18 m, SW 0.17 m, 32.3 degrees a step, 21 steps
+    (1.9 turns in 11.5 s of walking): the sharpest fast arc the 2026-12-22 sample found. With the
+    base turned with the swing foot it fell at 7.1 s, its stance soles spinning up to 35 degrees."""
+    overrides = [
+        "gait.step_duration=0.5", "gait.double_support_duration=0.18", "gait.step_length=0.18",
+        "gait.step_width=0.17", "gait.turn=32.3", "gait.steps=21",
+    ]  # fmt: skip
+    _walks_within_the_criteria(load_scenario("ten_steps", overrides))

@@ -846,7 +846,7 @@ def _support_change_extensions(plan: Plan, model_path: Path) -> tuple[float, int
     by how far it travels in half the double support (up to 9 cm on 0.27 m steps with 0.77 s of
     double support), and the leg that lands or lifts reaches that much further. Here the hips
     are at the planned COM (at the model's hip height, ``hip_lateral`` to each side of it along
-    the feet's mean heading), which is where the whole-body IK puts the pelvis up to the swing
+    the plan's base heading), which is where the whole-body IK puts the pelvis up to the swing
     leg's share of the COM.
     """
     import numpy as np
@@ -858,7 +858,7 @@ def _support_change_extensions(plan: Plan, model_path: Path) -> tuple[float, int
     for row in changes:
         for i in (row - 1, row):  # the last tick of one support and the first of the next
             com = plan.com[i]
-            heading = 0.5 * (float(plan.left_yaw[i]) + float(plan.right_yaw[i]))
+            heading = float(plan.base_yaw[i])
             across = np.array([-math.sin(heading), math.cos(heading)])
             for (name, leg), foot, side in zip(
                 legs, (plan.left_foot[i], plan.right_foot[i]), (1, -1), strict=True

@@ -199,6 +199,72 @@ def test_a_turning_plan_turns_each_swing_sole_from_its_last_heading_to_its_landi
         turn = abs(fs.landing_yaws[k - 1] - fs.yaw_at_phase_start(k, side))
         if turn:
             assert change[0] < 1e-3 * turn and change[-1] == 0.0
-    np.testing.assert_allclose(plan.heading, 0.5 * (plan.left_yaw + plan.right_yaw))
     assert plan.heading[-1] == pytest.approx(fs.final_heading(), abs=1e-15)
     assert plan.heading[-1] == pytest.approx(4 * theta, abs=1e-12)
+
+
+def _mean_at_phase_start(fs, k):
+    return 0.5 * (fs.yaw_at_phase_start(k, 1) + fs.yaw_at_phase_start(k, -1))
+
+
+@pytest.mark.parametrize("dsd", [0.0, 0.3])
+def test_the_base_turns_over_the_whole_step_with_the_smooth_step(dsd):
+    """Unbounded (no base_yaw_range): in step k the base heading goes from the soles' mean at
+    the step's start to their mean at its end with h(s) = 3 s^2 - 2 s^3, s over the whole step
+    (single and double support); standing it is the soles' mean."""
+    theta = math.radians(20.0)
+    fs = plan_footsteps(5, 0.1, 0.0, 0.15, turn=theta)
+    plan = _planner(dsd=dsd).plan(fs)
+    tpp = int(round(1.0 / DT))
+    mean = 0.5 * (plan.left_yaw + plan.right_yaw)
+    np.testing.assert_array_equal(plan.heading[:tpp], mean[:tpp])  # the first, standing phase
+    tail = (fs.steps + 1) * tpp
+    np.testing.assert_array_equal(plan.heading[tail:], mean[tail:])  # the closing phase, settling
+    turns = []
+    for k in range(1, fs.steps + 1):
+        rows = slice(k * tpp, (k + 1) * tpp)
+        start, end = _mean_at_phase_start(fs, k), _mean_at_phase_start(fs, k + 1)
+        turns.append(abs(end - start))
+        s = (plan.time[rows] - k * 1.0) / 1.0
+        np.testing.assert_allclose(
+            plan.heading[rows], start + (end - start) * (3 * s**2 - 2 * s**3), atol=1e-12
+        )
+    # continuous across every phase boundary, with zero rate there: the steps join smoothly
+    change = np.abs(np.diff(plan.heading))
+    assert change.max() <= 1.5 * max(turns) * DT / 1.0 + 1e-12  # the smooth step's peak rate
+    assert change[tpp - 1] == 0.0 and change[2 * tpp - 1] < 1e-4 * theta
+
+
+def test_a_straight_plan_keeps_the_base_at_the_soles_mean_to_the_bit():
+    fs = plan_footsteps(4, 0.2, 0.0, 0.1)
+    plan = ReferencePlanner(OMEGA, 1.0, 0.2, 0.05, DT, 1.0, base_yaw_range=0.5).plan(fs)
+    np.testing.assert_array_equal(plan.heading, 0.5 * (plan.left_yaw + plan.right_yaw))
+
+
+@pytest.mark.parametrize("turn_deg", [10.0, 25.0, 34.0])
+@pytest.mark.parametrize("ssd_share", [0.5, 1.0])
+def test_a_bounded_base_turns_no_hip_beyond_the_range_and_stays_smooth(turn_deg, ssd_share):
+    """With base_yaw_range r: every tick's heading is within r of both soles' headings, and each
+    step's heading is one blend (0-1) between the soles' mean and the smooth turn, so it has no
+    kink: the largest change a tick is at most that of the mean or of the smooth turn."""
+    theta = math.radians(turn_deg)
+    r = 0.9 * 0.6
+    fs = plan_footsteps(6, 0.15, 0.0, 0.17, turn=theta)
+    sd = 0.5
+    planner = ReferencePlanner(OMEGA, sd, sd * (1 - ssd_share), 0.05, DT, 1.0, base_yaw_range=r)
+    plan = planner.plan(fs)
+    free = ReferencePlanner(OMEGA, sd, sd * (1 - ssd_share), 0.05, DT, 1.0).plan(fs)
+    mean = 0.5 * (plan.left_yaw + plan.right_yaw)
+    for foot in (plan.left_yaw, plan.right_yaw):
+        assert np.abs(foot - plan.heading).max() <= r + 1e-12
+    tpp = int(round(sd / DT))
+    for k in range(1, fs.steps + 1):
+        rows = slice(k * tpp, (k + 1) * tpp)
+        moving = np.abs(free.heading[rows] - mean[rows]) > 1e-9
+        blend = (plan.heading[rows] - mean[rows])[moving] / (free.heading[rows] - mean[rows])[
+            moving
+        ]
+        np.testing.assert_allclose(blend, blend[0], atol=1e-9)  # one number per step
+        assert 0.0 <= blend[0] <= 1.0 + 1e-12
+    step = np.abs(np.diff(plan.heading)).max()
+    assert step <= max(np.abs(np.diff(mean)).max(), np.abs(np.diff(free.heading)).max()) + 1e-12

@@ -36,7 +36,7 @@ from walker.planning import (
     SwingState,
 )
 from walker.planning.footsteps import rotation_2d
-from walker.scenario import REPLAN_TOLERANCE_M, Scenario
+from walker.scenario import REPLAN_TOLERANCE_M, ROBOT_MODEL_PATH, Scenario, hip_yaw_limit
 
 __all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 
@@ -45,6 +45,10 @@ _NOT_CLIPPED = np.zeros(2)
 _NOT_CLIPPED.setflags(write=False)
 _NO_SHIFT = np.zeros(2)  # a reference not shifted by a momentum preview (read only)
 _NO_SHIFT.setflags(write=False)
+# The share of the hips' yaw range the plan's base heading may use against either sole (the
+# gait checks keep the soles within the whole range of each other, so the soles' mean, which
+# uses half, is always allowed): the rest is the joints' room for tracking.
+BASE_YAW_SHARE = 0.9
 
 
 @dataclass(frozen=True)
@@ -85,7 +89,7 @@ class Command:
     adjusted: bool  # the footsteps changed this tick
     left_foot_yaw: float = 0.0  # sole heading target [rad], counter-clockwise from world x
     right_foot_yaw: float = 0.0
-    heading: float = 0.0  # base heading target: the mean of the soles' headings [rad]
+    heading: float = 0.0  # base heading target (``Plan.heading``) [rad]
     # the DCM reference's shift for the planned motion's own ZMP offset (momentum_preview) [m]
     dcm_preview: NDArray[np.float64] = field(default_factory=lambda: _NO_SHIFT)
 
@@ -107,7 +111,15 @@ def reference_planner(scenario: Scenario) -> ReferencePlanner:
         c.control_dt,
         scenario.simulation.settle_time,
         c.com_boundary,
+        base_yaw_range=_base_yaw_range(),
     )
+
+
+def _base_yaw_range() -> float | None:
+    """How far the base's heading may be from either sole's: ``BASE_YAW_SHARE`` of the hips'
+    yaw range (``hip_yaw_limit``), the rest left for tracking; None if the model has none."""
+    limit = hip_yaw_limit(ROBOT_MODEL_PATH)
+    return None if limit is None else BASE_YAW_SHARE * limit
 
 
 class WalkingController:
@@ -707,6 +719,6 @@ class WalkingController:
             adjusted=adjusted,
             left_foot_yaw=left_yaw,
             right_foot_yaw=right_yaw,
-            heading=0.5 * (left_yaw + right_yaw),
+            heading=float(plan.base_yaw[row]),
             dcm_preview=_NO_SHIFT if shift is None else shift[:, 1].copy(),
         )

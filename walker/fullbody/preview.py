@@ -10,8 +10,9 @@ the support polygon in 21 % of the ticks while the robot walked (12 % of the run
 sagittal DCM ran 45 mm ahead of its plan after every lift-off. Known ahead, it can be planned for
 instead: ``predicted_zmp_offsets`` runs the stabilizer's own kinematics along the plan's targets
 (the COM reference one tick ahead, as the controller commands it, the feet's planned paths, the
-torso upright) and forms the offset of that motion exactly as the stabilizer forms the one it
-feeds back (``MomentumOffset``: the momentum's rate over one tick, the median of three ticks).
+torso upright at the plan's base heading) and forms the offset of that motion exactly as the
+stabilizer forms the one it feeds back (``MomentumOffset``: the momentum's rate over one tick,
+the median of three ticks).
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ def _key(stabilizer: Stabilizer, plan: Plan) -> bytes:
     ik = stabilizer.kinematics.ik
     start = stabilizer.kinematics.start_configuration
     for part in (
-        plan.com, plan.left_foot, plan.right_foot, plan.left_yaw, plan.right_yaw,
+        plan.com, plan.left_foot, plan.right_foot, plan.left_yaw, plan.right_yaw, plan.base_yaw,
         np.asarray(start), np.array([stabilizer.dt, stabilizer.description.mass]),
     ):  # fmt: skip
         digest.update(np.ascontiguousarray(part, dtype=np.float64).tobytes())
@@ -79,7 +80,7 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
         if turns:
             left = yaw_rotation(float(plan.left_yaw[k]))
             right = yaw_rotation(float(plan.right_yaw[k]))
-            torso = yaw_rotation(0.5 * (float(plan.left_yaw[k]) + float(plan.right_yaw[k])))
+            torso = yaw_rotation(float(plan.base_yaw[k]))
         # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
         # last two ticks' solutions)
         kinematics.track(com, plan.left_foot[k], plan.right_foot[k], torso, left, right)

@@ -47,6 +47,12 @@ _MEMO_SIZE = 16
 _FILL_ROWS = 16
 
 
+def _smooth_turn(time, t0: float, duration: float, start: float, end: float) -> NDArray[np.float64]:
+    """From ``start`` at ``t0`` to ``end`` ``duration`` later with h(s) = 3 s^2 - 2 s^3 [rad]."""
+    s = np.clip((np.asarray(time) - t0) / duration, 0.0, 1.0)
+    return start + (end - start) * (s * s * (3.0 - 2.0 * s))
+
+
 def _exact_key(*parts: object) -> tuple:
     """A dict key for exact inputs: any two that differ in one bit (0.0 and -0.0 too) differ."""
     key = []
@@ -125,6 +131,7 @@ class Plan:
     boundaries: NDArray[np.float64]  # COM at the start of each phase and at the end, (n+1, 2)
     left_yaw: NDArray[np.float64]  # sole heading [rad], (n,)
     right_yaw: NDArray[np.float64]
+    base_yaw: NDArray[np.float64]  # base (pelvis and torso) heading [rad], (n,): see ``heading``
     com_phases: list[ComPhase] = field(repr=False, default_factory=list)
     # (tick, plane, [COM, DCM]): the desired state, as the controller compares it with its estimate
     state: NDArray[np.float64] | None = field(repr=False, default=None)
@@ -145,12 +152,19 @@ class Plan:
 
     @property
     def heading(self) -> NDArray[np.float64]:
-        """The base heading the plan asks for: the mean of the two soles' headings [rad], (n,).
+        """The base heading the plan asks for [rad], (n,) (``base_yaw``).
 
-        The headings are unwrapped, so this is their mean the short way round; each hip then
-        turns through half the angle between the feet.
+        In each step it moves from the mean of the soles' headings at the step's start to their
+        mean at its end with the smooth step h(s) = 3 s^2 - 2 s^3 over the whole step (single
+        and double support), not with the swing foot: the base is most of the body's yaw
+        inertia, and turning it in the swing's 80 % of single support asks the stance sole for
+        up to three times the yaw moment. A hip then yaws through up to nearly the whole angle
+        between the feet, so each step's turn is blended back toward the soles' mean (one blend
+        a step, ``ReferencePlanner._base_blend``) as far as keeps both soles within
+        ``base_yaw_range`` of it. Standing, and in a step that does not turn, it is the soles'
+        mean heading exactly.
         """
-        return 0.5 * (self.left_yaw + self.right_yaw)
+        return self.base_yaw
 
     @property
     def last_tick(self) -> int:
@@ -212,6 +226,7 @@ class ReferencePlanner:
         control_dt: float,
         settle_time: float,
         com_boundary: str = "continuous",
+        base_yaw_range: float | None = None,
     ) -> None:
         """
         Args:
@@ -222,6 +237,8 @@ class ReferencePlanner:
             control_dt: control period [s].
             settle_time: standing time after the final phase [s].
             com_boundary: "continuous" or "midpoint" (see the module docstring).
+            base_yaw_range: the base heading stays within this of each sole's heading [rad]
+                (how far the hips may turn); None: not bounded.
         """
         if com_boundary not in COM_BOUNDARY_MODES:
             raise ValueError(f"com_boundary must be one of {COM_BOUNDARY_MODES}")
@@ -234,11 +251,13 @@ class ReferencePlanner:
         self.ticks_per_phase = int(round(step_duration / control_dt))
         self.settle_ticks = int(round(settle_time / control_dt))
         self.com_boundary = com_boundary
+        self.base_yaw_range = base_yaw_range
         # Consecutive re-plan windows overlap: a phase's swing trajectory and its boundary-value
         # responses depend only on its footsteps and times, so they are computed once and reused
         # while those are bit-for-bit the same.
         self._swing_memo = _Memo()
         self._response_memo = _Memo()
+        self._blend_memo = _Memo()
 
     def total_ticks(self, footsteps: FootstepPlan, extra_ticks: NDArray | None = None) -> int:
         return int(self.phase_starts(footsteps, extra_ticks)[-1]) + self.settle_ticks
@@ -429,6 +448,7 @@ class ReferencePlanner:
             b,
             nan(n_ticks),
             nan(n_ticks),
+            nan(n_ticks),
             com_phases,
             nan(n_ticks, 2, 2),
         )
@@ -459,6 +479,7 @@ class ReferencePlanner:
                 t0, ssd, _ = self._times(k, starts)
                 self._swing(plan, k, time, rows, swing(k, t0, t0 + ssd), t0 + ssd)
                 self._swing_yaw(fs, k, time, rows, (plan.left_yaw, plan.right_yaw), t0, ssd)
+            self._base_yaw(plan, k, starts, rows)
         else:  # the standing tail
             p = fs.support(final)
             late = int(starts[final + 1]) - (final + 1) * self.ticks_per_phase
@@ -472,6 +493,7 @@ class ReferencePlanner:
             right[rows, :2] = fs.foot_at_phase_start(final, RIGHT)
             plan.left_yaw[rows] = fs.yaw_at_phase_start(final, LEFT)
             plan.right_yaw[rows] = fs.yaw_at_phase_start(final, RIGHT)
+            plan.base_yaw[rows] = 0.5 * (plan.left_yaw[rows] + plan.right_yaw[rows])
         plan.dcm[rows] = dcm_from_com(plan.com[rows], plan.com_velocity[rows], self.omega)
         plan.state[rows, :, 0] = plan.com[rows]
         plan.state[rows, :, 1] = plan.dcm[rows]
@@ -508,6 +530,55 @@ class ReferencePlanner:
         target[idx[~airborne], :2] = land
         target[idx[~airborne], 2] = 0.0
         plan.swing_side[idx[airborne]] = side
+
+    def _base_yaw(self, plan: Plan, k: int, starts: NDArray[np.int64], rows: slice) -> None:
+        """The base heading in phase ``k`` (see ``Plan.heading``), once its soles' are filled."""
+        fs = plan.footsteps
+        mean = 0.5 * (plan.left_yaw[rows] + plan.right_yaw[rows])
+        if not 1 <= k <= fs.steps:
+            plan.base_yaw[rows] = mean
+            return
+        start = 0.5 * (fs.yaw_at_phase_start(k, LEFT) + fs.yaw_at_phase_start(k, RIGHT))
+        end = 0.5 * (fs.yaw_at_phase_start(k + 1, LEFT) + fs.yaw_at_phase_start(k + 1, RIGHT))
+        if start == end:  # no turn in this step (a straight walk): the mean, to the bit
+            plan.base_yaw[rows] = mean
+            return
+        t0, ssd, duration = self._times(k, starts)
+        blend = self._base_blend(fs, k, t0, ssd, duration, start, end)
+        plan.base_yaw[rows] = mean + blend * (
+            _smooth_turn(plan.time[rows], t0, duration, start, end) - mean
+        )
+
+    def _base_blend(self, fs, k, t0, ssd, duration, start, end) -> float:
+        """How far (0-1) phase ``k``'s base heading goes from the soles' mean to the smooth turn
+        over the whole step: all the way unless that would turn a hip more than
+        ``base_yaw_range`` from its sole at some tick of the phase (one number per phase, so
+        the heading stays smooth; the mean itself turns each hip half the soles' angle, which
+        the gait checks keep within the hips' range)."""
+        if self.base_yaw_range is None:
+            return 1.0
+        side = int(fs.swing_side[k - 1])
+        yaws = (fs.yaw_at_phase_start(k, -side), fs.yaw_at_phase_start(k, side))
+        land = float(fs.landing_yaws[k - 1])
+        key = _exact_key(t0, ssd, duration, start, end, *yaws, land)
+        return self._blend_memo.get(
+            key, lambda: self._blend(t0, ssd, duration, start, end, *yaws, land)
+        )
+
+    def _blend(self, t0, ssd, duration, start, end, stance, lift, land) -> float:
+        time = t0 + self.dt * np.arange(int(round(duration / self.dt)) + 1)
+        swing, _ = swing_yaw(time, t0, t0 + ssd, lift, land)
+        mean = 0.5 * (swing + stance)
+        d = _smooth_turn(time, t0, duration, start, end) - mean
+        blend = 1.0
+        r = self.base_yaw_range
+        for foot in (swing, np.full_like(swing, stance)):
+            gap = foot - mean  # the hip's yaw at the mean heading; it becomes gap - blend d
+            moving = np.abs(d) > 1e-12
+            limit = np.where(d > 0, gap + r, gap - r)[moving] / d[moving]
+            if limit.size:
+                blend = min(blend, float(limit.min()))
+        return max(blend, 0.0)
 
     def _swing_yaw(self, footsteps, k, time, rows, yaws, t0, single_support) -> None:
         """The swing foot's heading in phase ``k`` (starting at ``t0``, its single support as
