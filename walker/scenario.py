@@ -479,10 +479,16 @@ class LegGeometry:
             0.5 * separation_forward, 0.5 * separation_lateral - self.hip_lateral
         )
 
-    def hip_to_ankle(self, dx: float, dy: float) -> float:
-        """Hip-to-ankle distance [m] of a flat sole ``dx``, ``dy`` [m] from the hip on the floor."""
-        dz = self.hip_height - self.ankle_height
-        return math.sqrt(dx * dx + dy * dy + dz * dz)
+    def hip_to_ankle(self, dx: Any, dy: Any, sole_height: Any = 0.0) -> Any:
+        """Hip-to-ankle distance [m] of a flat sole ``dx``, ``dy`` [m] from the hip and
+        ``sole_height`` [m] above the floor: floats, or numpy arrays entry by entry."""
+        dz = self.hip_height - self.ankle_height - sole_height
+        total = dx * dx + dy * dy + dz * dz
+        if isinstance(total, float):
+            return math.sqrt(total)
+        import numpy as np
+
+        return np.sqrt(total)
 
 
 def _position(element: ET.Element) -> tuple[float, float, float]:
@@ -898,8 +904,7 @@ def _swing_extensions(plan: Plan, model_path: Path) -> tuple[float, int, str, fl
             continue
         hip = plan.com[rows] + side * leg.hip_lateral * across[rows]
         gap = feet[rows, :2] - hip
-        rise = leg.hip_height - leg.ankle_height - feet[rows, 2]
-        extension = np.sqrt((gap * gap).sum(axis=1) + rise * rise)
+        extension = leg.hip_to_ankle(gap[:, 0], gap[:, 1], feet[rows, 2])
         i = int(np.argmax(extension))
         if extension[i] > worst[0]:
             row = rows[i]
