@@ -197,6 +197,27 @@ def _cmd_model() -> int:
     return EXIT_OK
 
 
+def _forget_unhandled_interrupt() -> None:
+    """Keep CPython from ending this process by SIGINT once it has exited with our status.
+
+    CPython remembers a KeyboardInterrupt that ended any code run through its ``PyRun_*`` API
+    (a process-wide flag, set although Python code up the stack catches the interrupt), and
+    when a ``python -m`` run has exited it kills itself with SIGINT if the flag is set: the
+    status a parent sees is then -2, not ``EXIT_INTERRUPTED``. Extension modules' inits run
+    code that way: measured here, 17 of 30 runs of ``python -m walker.cli run`` sent SIGINT
+    0.30-0.58 s in, while scipy's extension modules were being imported, printed the one line
+    and ended with -2 (the ``walker`` script, whose SystemExit ends the interpreter directly,
+    30 of 30 with 130). Each ``PyRun_*`` call clears the flag first, so an empty one forgets
+    the caught interrupt.
+    """
+    import ctypes
+
+    try:
+        ctypes.pythonapi.PyRun_SimpleStringFlags(b"", None)
+    except AttributeError:  # not CPython (no such function): nothing to forget
+        pass
+
+
 def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "run":
         return _cmd_run(args)
@@ -225,6 +246,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("walker: interrupted", file=sys.stderr)
+        _forget_unhandled_interrupt()
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # e.g. `walker list | head`: the reader left, nothing more to say
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

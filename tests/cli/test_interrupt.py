@@ -72,3 +72,26 @@ def test_a_signal_mid_run_exits_with_one_line_and_leaves_the_earlier_result_whol
     assert stderr == line + "\n"  # one line, no traceback
     assert stdout == ""
     assert _snapshot(out) == before  # nothing replaced, nothing added (no .tmp files)
+
+
+def test_an_interrupt_caught_after_a_nested_run_still_exits_with_130(tmp_path):
+    """CPython flags a KeyboardInterrupt that ends code run through its PyRun_* API (as an
+    extension module's init does), although Python catches it later, and a ``python -m`` run
+    then dies by SIGINT after a clean exit (status -2): a Ctrl-C during scipy's imports did that
+    to 17 of 30 runs of ``python -m walker.cli run``. Here the nested run is made on purpose, then
+    the interrupt reaches ``main`` as Ctrl-C's would; the status must still be 130."""
+    (tmp_path / "nested_interrupt.py").write_text(
+        "import ctypes, sys\n"
+        "from walker import cli\n"
+        "def dispatch(args):\n"
+        "    ctypes.pythonapi.PyRun_SimpleStringFlags(b'raise KeyboardInterrupt', None)\n"
+        "    raise KeyboardInterrupt\n"
+        "cli._dispatch = dispatch\n"
+        "sys.exit(cli.main(['list']))\n"
+    )
+    r = subprocess.run(
+        [sys.executable, "-m", "nested_interrupt"],
+        capture_output=True, text=True, timeout=120, cwd=tmp_path,
+    )  # fmt: skip
+    assert r.returncode == 130, (r.returncode, r.stderr)
+    assert r.stderr.endswith("walker: interrupted\n")
