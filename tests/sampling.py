@@ -1,8 +1,10 @@
-"""Shared by the tests that walk sampled plans on the full body (``test_envelope_walks``,
-``test_turning_walks``, ``test_push_gaits``): the envelope's lattices and gaits as hypothesis
-strategies, and their settings."""
+"""Shared by the tests that walk sampled plans (``test_envelope_walks``, ``test_turning_walks``,
+``test_push_gaits``, ``test_push_recovery``): the envelope's lattices and gaits as hypothesis
+strategies, their settings, and a horizontal push as ``--set`` overrides."""
 
 from __future__ import annotations
+
+import math
 
 from hypothesis import HealthCheck, Phase, settings
 from hypothesis import strategies as st
@@ -49,3 +51,16 @@ def envelope_gaits(draw: st.DrawFn) -> dict:
         "double_support_duration": dsd,
         "swing_height": draw(lattice(*e.swing_height, lres)),
     }
+
+
+def push_overrides(
+    force: float, direction_deg: float, time: float, duration: float = 0.01
+) -> list[str]:
+    """``--set`` overrides for one horizontal push of ``force`` [N] toward ``direction_deg``
+    (counter-clockwise from world x) at ``time`` [s] for ``duration`` [s]."""
+    a = math.radians(direction_deg)
+    return [
+        f"pushes.0.force=[{force * math.cos(a)!r}, {force * math.sin(a)!r}, 0.0]",
+        f"pushes.0.time={time!r}",
+        f"pushes.0.duration={duration!r}",
+    ]

@@ -14,12 +14,10 @@ loader refuses are bad input (``tests/test_envelope.py``), not counted here.
 
 from __future__ import annotations
 
-import math
-
 import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
-from sampling import envelope_gaits, walk_settings
+from sampling import envelope_gaits, push_overrides, walk_settings
 
 from walker.envelope import gait_overrides
 from walker.errors import ScenarioError
@@ -50,11 +48,6 @@ def test_half_the_bound_is_survived_on_any_accepted_gait_from_any_side(gait, dir
     sd, dsd = base.gait.step_duration, base.gait.double_support_duration
     time = round((2.0 * sd + phase * (sd - dsd)) / TICK) * TICK  # in step 3's single support
     force = FRACTION * push_bound(base, direction, time, 0.01).force_n
-    a = math.radians(direction)
-    push = [
-        f"pushes.0.force=[{force * math.cos(a)!r}, {force * math.sin(a)!r}, 0.0]",
-        f"pushes.0.time={time!r}",
-        "pushes.0.duration=0.01",
-    ]
+    push = push_overrides(force, direction, time)
     s = run(load_scenario("ten_steps", [*overrides, *push]), backend="mujoco").summary
     assert s["status"] == "ok", (direction, time, force, s["fall_time_s"], s["failure_reason"])

@@ -7,11 +7,10 @@ Toward the stance side the swing foot may not cross, and early in the step the c
 the one after it: the cases the reach box about the stance foot and the lookahead exist for.
 """
 
-import math
-
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from sampling import push_overrides
 
 import walker
 from walker.push.bound import push_bound
@@ -32,11 +31,6 @@ SETTINGS = settings(max_examples=12, deadline=None, derandomize=True)
 def test_with_timing_a_push_of_the_fixed_footstep_bound_is_survived_from_any_side(direction, time):
     base = walker.load_scenario("ten_steps", WALK)
     force = push_bound(base, direction, time, 0.01).force_n
-    a = math.radians(direction)
-    push = [
-        f"pushes.0.force=[{force * math.cos(a)!r}, {force * math.sin(a)!r}, 0.0]",
-        f"pushes.0.time={time!r}",
-        "pushes.0.duration=0.01",
-    ]
+    push = push_overrides(force, direction, time)
     r = walker.run(walker.load_scenario("ten_steps", [*WALK, *push]), backend="lipm")
     assert r.status == "ok", (direction, time, force, r.summary.get("fall_time_s"))
