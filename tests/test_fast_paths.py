@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
-from walker.control.step_timing import CHORD_SPACING, StepTimingProblem, solve_qp
+from walker.control.step_timing import CHORD_SPACING, QP_SOLVER, StepTimingProblem, solve_qp
 from walker.linalg import solve
 from walker.planning.swing import _clamped_height, _hermite
 
@@ -113,7 +113,7 @@ def test_the_timing_qp_is_qpsolvers_daqp_to_the_bit(n, n_ineq, n_eq, tight, seed
     h = rng.uniform(-0.5 if tight else 0.5, 2.0, n_ineq) if n_ineq else None
     a, b = rng.normal(size=(min(n_eq, n), n)), rng.normal(size=min(n_eq, n))
     lb, ub = -rng.uniform(0.1, 3.0, n), rng.uniform(0.1, 3.0, n)  # infeasible ones too: None
-    theirs = qpsolvers.solve_qp(p, q, G=g, h=h, A=a, b=b, lb=lb, ub=ub, solver="daqp")
+    theirs = qpsolvers.solve_qp(p, q, G=g, h=h, A=a, b=b, lb=lb, ub=ub, solver=QP_SOLVER)
     ours = solve_qp(p, q, g, h, a, b, lb, ub)
     assert (ours is None) == (theirs is None)
     if ours is not None:

@@ -312,15 +312,13 @@ def solve_qp(
     lower = np.full(total, -1e30)
     upper[:n_bounds] = ub
     lower[:n_bounds] = lb
+    upper[n_bounds + n_ineq :] = b
+    rows = a
     if n_ineq:
         upper[n_bounds : n_bounds + n_ineq] = h
-    upper[n_bounds + n_ineq :] = b
-    if n_ineq:
         rows = np.empty((n_ineq + n_eq, q.size))
         rows[:n_ineq] = g
         rows[n_ineq:] = a
-    else:
-        rows = a
     sense = np.zeros(total, dtype=np.intc)
     sense[n_bounds + n_ineq :] = 5
     x, _, exitflag, _ = daqp.solve(p, q, rows, upper, lower, sense, primal_start=None)

@@ -31,7 +31,7 @@ from walker.linalg import solve
 from walker.planning.com import ComPhase, com_velocities, solve_com_phase, solve_com_phases
 from walker.planning.dcm import dcm_from_com
 from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
-from walker.planning.swing import SwingPath, swing_yaw
+from walker.planning.swing import SwingPath, smooth_step, swing_yaw
 from walker.planning.zmp import zmp_segments
 
 __all__ = ["ReferencePlanner", "Plan", "SwingState", "COM_BOUNDARY_MODES"]
@@ -50,7 +50,7 @@ _FILL_ROWS = 16
 def _smooth_turn(time, t0: float, duration: float, start: float, end: float) -> NDArray[np.float64]:
     """From ``start`` at ``t0`` to ``end`` ``duration`` later with h(s) = 3 s^2 - 2 s^3 [rad]."""
     s = np.clip((np.asarray(time) - t0) / duration, 0.0, 1.0)
-    return start + (end - start) * (s * s * (3.0 - 2.0 * s))
+    return start + (end - start) * smooth_step(s)
 
 
 def _exact_key(*parts: object) -> tuple:
@@ -544,12 +544,12 @@ class ReferencePlanner:
             plan.base_yaw[rows] = mean
             return
         t0, ssd, duration = self._times(k, starts)
-        blend = self._base_blend(fs, k, t0, ssd, duration, start, end)
+        blend = self._base_blend(fs, k, t0, ssd, duration)
         plan.base_yaw[rows] = mean + blend * (
             _smooth_turn(plan.time[rows], t0, duration, start, end) - mean
         )
 
-    def _base_blend(self, fs, k, t0, ssd, duration, start, end) -> float:
+    def _base_blend(self, fs, k, t0, ssd, duration) -> float:
         """How far (0-1) phase ``k``'s base heading goes from the soles' mean to the smooth turn
         over the whole step: all the way unless that would turn a hip more than
         ``base_yaw_range`` from its sole at some tick of the phase (one number per phase, so
@@ -560,24 +560,24 @@ class ReferencePlanner:
         side = int(fs.swing_side[k - 1])
         yaws = (fs.yaw_at_phase_start(k, -side), fs.yaw_at_phase_start(k, side))
         land = float(fs.landing_yaws[k - 1])
-        key = _exact_key(t0, ssd, duration, start, end, *yaws, land)
-        return self._blend_memo.get(
-            key, lambda: self._blend(t0, ssd, duration, start, end, *yaws, land)
-        )
+        key = _exact_key(t0, ssd, duration, *yaws, land)
+        return self._blend_memo.get(key, lambda: self._blend(t0, ssd, duration, *yaws, land))
 
-    def _blend(self, t0, ssd, duration, start, end, stance, lift, land) -> float:
+    def _blend(self, t0, ssd, duration, stance, lift, land) -> float:
         time = t0 + self.dt * np.arange(int(round(duration / self.dt)) + 1)
         swing, _ = swing_yaw(time, t0, t0 + ssd, lift, land)
         mean = 0.5 * (swing + stance)
-        d = _smooth_turn(time, t0, duration, start, end) - mean
-        blend = 1.0
+        turn = _smooth_turn(time, t0, duration, 0.5 * (lift + stance), 0.5 * (land + stance))
+        d = turn - mean
+        moving = np.abs(d) > 1e-12
+        if not moving.any():
+            return 1.0
         r = self.base_yaw_range
-        for foot in (swing, np.full_like(swing, stance)):
-            gap = foot - mean  # the hip's yaw at the mean heading; it becomes gap - blend d
-            moving = np.abs(d) > 1e-12
-            limit = np.where(d > 0, gap + r, gap - r)[moving] / d[moving]
-            if limit.size:
-                blend = min(blend, float(limit.min()))
+        blend = 1.0
+        for foot in (swing, stance):
+            gap = (foot - mean)[moving]  # the hip's yaw at the mean heading; then gap - blend d
+            limit = np.where(d[moving] > 0, gap + r, gap - r) / d[moving]
+            blend = min(blend, float(limit.min()))
         return max(blend, 0.0)
 
     def _swing_yaw(self, footsteps, k, time, rows, yaws, t0, single_support) -> None:

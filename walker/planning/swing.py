@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
-__all__ = ["SwingPath", "swing_trajectory", "swing_yaw", "HORIZONTAL_FRACTION"]
+__all__ = ["SwingPath", "swing_trajectory", "swing_yaw", "smooth_step", "HORIZONTAL_FRACTION"]
 
 HORIZONTAL_FRACTION = 0.8  # of the swing: the foot is over its landing point by then
 
@@ -140,6 +140,11 @@ def swing_trajectory(
     return SwingPath(*path, **options)(t)
 
 
+def smooth_step(s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """h(s) = 3 s^2 - 2 s^3 of ``s`` in [0, 1]: 0 to 1 with zero rate at both ends."""
+    return s * s * (3.0 - 2.0 * s)
+
+
 def swing_yaw(
     t: NDArray[np.float64],
     t_liftoff: float,
@@ -162,6 +167,6 @@ def swing_yaw(
     span = max(t_over - t_liftoff, 1e-12)
     s = np.clip((t - t_liftoff) / span, 0.0, 1.0)
     turn = yaw_land - yaw_liftoff
-    yaw = np.where(s < 1.0, yaw_liftoff + turn * (s * s * (3.0 - 2.0 * s)), yaw_land)
+    yaw = np.where(s < 1.0, yaw_liftoff + turn * smooth_step(s), yaw_land)
     rate = turn * 6.0 * s * (1.0 - s) / span
     return yaw, rate
