@@ -162,6 +162,74 @@ def _bare_mj_step_seconds(sim_time: float) -> float:
     return time.perf_counter() - t0
 
 
+def _python_floor_seconds(sim_time: float, control_dt: float) -> tuple[float, dict]:
+    """Wall time of the loop's floor for ``sim_time``: per control tick only the calls the layering
+    makes through Python whatever the control logic (issue 12: why 2.5x bare mj_step is out of
+    reach in Python), on the same scene, holding the home targets:
+
+    - physics: one ``mj_step(model, data, nstep)``;
+    - sensing: copies of qpos, qvel, the sensors and the base rotation;
+    - estimation: the two planes' filterpy Kalman filters, a steady-state predict and update each;
+    - stabilizer: the measured forward kinematics, gravity torques, the two soles' Jacobians;
+    - ik: the one warm-started IK step (``WholeBodyIK.track_arrays``) on fixed targets;
+    - command: writing the actuators' controls.
+
+    No plan, no LQR, no contact logic, no pushes, no log: a controller that did nothing else
+    would cost this. Returns the wall time [s] and each part's time per tick [us]."""
+    from filterpy.kalman import KalmanFilter
+
+    from walker.fullbody.stabilizer import Stabilizer
+    from walker.kinematics.ik import IDENTITY_ROTATION
+    from walker.kinematics.whole_body import CommandKinematics
+
+    model = mujoco.MjModel.from_xml_path(str(mb.SCENE))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    nstep = int(round(control_dt / model.opt.timestep))
+    ticks = int(round(sim_time / control_dt))
+    kinematics = CommandKinematics(mb.ROBOT)
+    fk = Stabilizer(mb.describe(model, mb.SCENE), kinematics, control_dt).fk
+    ik = kinematics.ik
+    left, right = np.array([0.0, 0.05, 0.0]), np.array([0.0, -0.05, 0.0])
+    kinematics.stance(left, right)
+    com = np.array([0.0, 0.0, kinematics.com_height])
+    filters = []
+    for _ in range(2):
+        kf = KalmanFilter(dim_x=2, dim_z=2, dim_u=1)
+        kf.F, kf.B, kf.H, kf.K = np.eye(2), np.ones((2, 1)), np.eye(2), np.zeros((2, 2))
+        filters.append(kf)
+    z, u = np.zeros(2), np.zeros(1)
+    ctrl = data.ctrl.copy()
+    base = model.body("pelvis").id
+    parts = dict.fromkeys(("physics", "sensing", "estimation", "stabilizer", "ik", "command"), 0.0)
+    clock = time.perf_counter
+    t0 = clock()
+    for _ in range(ticks):
+        a = clock()
+        mujoco.mj_step(model, data, nstep)
+        b = clock()
+        qpos, _qvel, _sensors = data.qpos.copy(), data.qvel.copy(), data.sensordata.copy()
+        rotation = data.xmat[base].reshape(3, 3).copy()
+        c = clock()
+        for kf in filters:
+            kf.predict_steadystate(u)
+            kf.update_steadystate(z)
+        d = clock()
+        fk.update(qpos[:3], rotation, qpos[7:])
+        fk.gravity()
+        fk.sole_jacobian(0)
+        fk.sole_jacobian(1)
+        e = clock()
+        ik.track_arrays(com, left, IDENTITY_ROTATION, right, IDENTITY_ROTATION, IDENTITY_ROTATION)
+        f = clock()
+        data.ctrl[:] = ctrl
+        g = clock()
+        for name, span in zip(parts, (b - a, c - b, d - c, e - d, f - e, g - f), strict=True):
+            parts[name] += span
+    wall = clock() - t0
+    return wall, {k: 1e6 * v / ticks for k, v in parts.items()}
+
+
 def _timed_run(scenario, backend: str) -> tuple[dict, float]:
     """One run's wall time, as a fresh process's: the momentum preview's prediction is kept per
     process (a push map's cells share it), so it is dropped first and every run pays for it."""
@@ -180,6 +248,42 @@ def _long_walk_child(steps: int) -> None:
     rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     print(json.dumps({"status": summary["status"], "sim_time_s": summary["sim_time_s"],
                       "wall_s": wall, "peak_rss_mb": rss_kb / 1024.0}))  # fmt: skip
+
+
+def _warm_cell_worker() -> None:
+    """What a Ray worker imports for its first cell (cloudpickled by value from this script)."""
+    from filterpy.kalman import KalmanFilter  # noqa: F401
+
+    import walker.push.executors  # noqa: F401
+    import walker.runner  # noqa: F401
+
+
+def _ray_start_child(jobs: int) -> None:
+    """Prints the fixed cost of a map on a local Ray [s] as JSON: importing Ray, starting it with
+    ``jobs`` CPUs as ``walker map --executor ray`` does, one first task per CPU (a fresh worker
+    imports walker), and stopping it. The driver's own imports, which a map with worker processes
+    makes too, are done before the clock starts."""
+    from walker.push import executors
+
+    t0 = time.perf_counter()
+    pool = executors._RayPool(jobs, None)
+    handles = [pool.submit(_warm_cell_worker, ()) for _ in range(jobs)]
+    while handles:
+        for handle, ok, value in pool.wait(handles):
+            if not ok:
+                raise RuntimeError(value)
+            handles.remove(handle)
+    pool.close()
+    executors._join_ray_shutdowns()
+    print(json.dumps({"ray_start_s": time.perf_counter() - t0}))
+
+
+def _ray_start_seconds(jobs: int) -> float:
+    out = subprocess.run(
+        [sys.executable, __file__, "--child-ray-start", str(jobs)],
+        check=True, capture_output=True, text=True,
+    )  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])["ray_start_s"]
 
 
 def _threshold_wall(jobs: int) -> float:
@@ -270,6 +374,11 @@ def _fork_and_maps() -> dict:
                 r / p for r, p in zip(walls["ray"], walls["processes"], strict=True)
             ]
             out["map_ray_minus_processes_s"] = ray_wall - wall  # Ray's start, stop and imports
+            # Ray's fixed cost measured apart (import, start, first tasks' imports, stop), and
+            # the map on Ray less it over the map on processes: what the cells themselves cost
+            start = statistics.median(_ray_start_seconds(2) for _ in range(MAP_REPEATS))
+            out["map_ray_fixed_s"] = start
+            out["map_ray_less_fixed_over_processes"] = (ray_wall - start) / wall
             out["map_ray_equals_processes"] = _forces(maps["ray"]) == _forces(cells)
     return out
 
@@ -279,7 +388,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", type=Path, default=None)
     p.add_argument("--long-steps", type=int, default=200)
     p.add_argument("--child-long-walk", type=int, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--child-ray-start", type=int, default=None, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
+    if args.child_ray_start is not None:
+        _ray_start_child(args.child_ray_start)
+        return 0
     if args.child_long_walk is not None:
         _long_walk_child(args.child_long_walk)
         return 0
@@ -294,6 +407,13 @@ def main(argv: list[str] | None = None) -> int:
     sim_time = summary["sim_time_s"]
     loop_s, bare_s = statistics.median(loop), statistics.median(bare)
     _, breakdown = _instrumented_run(ten, "mujoco")
+    # the floor: only the calls the layering makes through Python, against bare mj_step again
+    floor, floor_bare = [], []
+    for _ in range(REPEATS):
+        floor.append(_python_floor_seconds(sim_time, ten.controller.control_dt))
+        floor_bare.append(_bare_mj_step_seconds(sim_time))
+    floor_s = statistics.median(w for w, _ in floor)
+    floor_parts = min(floor, key=lambda r: abs(r[0] - floor_s))[1]
     # lipm
     lipm = [_timed_run(ten, "lipm")[1] for _ in range(REPEATS)]
     # the long walk, in a child process so its peak RSS is its own
@@ -325,6 +445,9 @@ def main(argv: list[str] | None = None) -> int:
         "per_tick_us": {
             k: v for k, v in breakdown.items() if k not in ("wall_s", "setup_s", "preview_s")
         },
+        # the floor of any control logic in Python (see _python_floor_seconds): issue 12's 2.5x
+        "python_floor_vs_mj_step_ratio": floor_s / statistics.median(floor_bare),
+        "python_floor_per_tick_us": floor_parts,
         "setup_s": breakdown["setup_s"],  # backend, settle and planning: outside the per-tick loop
         "preview_s": breakdown["preview_s"],  # of it, the momentum preview's prediction
         "long_walk": long_walk | {"steps": args.long_steps},
@@ -336,6 +459,8 @@ def main(argv: list[str] | None = None) -> int:
         "threshold_forked_over_cold": push["threshold_forked_over_cold"],
         "map_cells_per_s": push["map_cells_per_s"],  # the small full-body map, --jobs 2
         "map_ray_over_processes": push["map_ray_over_processes"],  # local Ray (target <= 1.2)
+        # the same less Ray's fixed start and stop, measured apart (None without Ray)
+        "map_ray_less_fixed_over_processes": push.get("map_ray_less_fixed_over_processes"),
         # the small map with runs stopped at recovery over the same with --full-runs
         "map_recovered_over_full_runs": push["map_recovered_over_full_runs"],
         "push_searches": push,
