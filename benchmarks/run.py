@@ -198,7 +198,7 @@ def _python_floor_seconds(sim_time: float, control_dt: float) -> tuple[float, di
         kf = KalmanFilter(dim_x=2, dim_z=2, dim_u=1)
         kf.F, kf.B, kf.H, kf.K = np.eye(2), np.ones((2, 1)), np.eye(2), np.zeros((2, 2))
         filters.append(kf)
-    z, u = np.zeros(2), np.zeros(1)
+    z, u = np.zeros((2, 1)), np.zeros((1, 1))  # columns, as the controller passes them
     ctrl = data.ctrl.copy()
     base = model.body("pelvis").id
     parts = dict.fromkeys(("physics", "sensing", "estimation", "stabilizer", "ik", "command"), 0.0)
@@ -212,7 +212,7 @@ def _python_floor_seconds(sim_time: float, control_dt: float) -> tuple[float, di
         rotation = data.xmat[base].reshape(3, 3).copy()
         c = clock()
         for kf in filters:
-            kf.predict_steadystate(u)
+            kf.predict_steadystate(u=u)
             kf.update_steadystate(z)
         d = clock()
         fk.update(qpos[:3], rotation, qpos[7:])
