@@ -8,7 +8,10 @@ simulated time, the 200-step walk's cost per simulated second over the ten-step 
 threshold search with ``--jobs 2`` over ``--jobs 1``, one full-body threshold search forked at the
 push over the same from t = 0, a small full-body map with survived runs stopped at recovery over
 the same with ``--full-runs``, and that map on a local Ray over worker processes (with its cells
-per second). Wall times are medians over repeats, the push searches' single runs.
+per second). Two figures say what bounds the first and the last of those: the loop's floor
+(per tick only the calls the layering makes through Python, no control logic) over bare
+``mj_step``, and a local Ray's fixed start and stop, timed apart. Wall times are medians over
+repeats, the push searches' single runs.
 """
 
 from __future__ import annotations
@@ -266,14 +269,11 @@ def _ray_start_child(jobs: int) -> None:
     from walker.push import executors
 
     t0 = time.perf_counter()
-    pool = executors._RayPool(jobs, None)
-    handles = [pool.submit(_warm_cell_worker, ()) for _ in range(jobs)]
-    while handles:
-        for handle, ok, value in pool.wait(handles):
-            if not ok:
-                raise RuntimeError(value)
-            handles.remove(handle)
-    pool.close()
+    with executors.cell_pool("ray", jobs) as pool:
+        for _, value in executors.run_cells(_warm_cell_worker, jobs, lambda i: (), pool):
+            if isinstance(value, executors.CellFailure):
+                raise RuntimeError(value.reason)
+    # Ray stops in a thread (a map's process waits for it at exit): wait for it here, timed
     executors._join_ray_shutdowns()
     print(json.dumps({"ray_start_s": time.perf_counter() - t0}))
 
