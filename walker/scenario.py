@@ -893,7 +893,7 @@ def _swing_extensions(plan: Plan, model_path: Path) -> tuple[float, int, str, fl
     import numpy as np
 
     swing = plan.swing_side
-    heading = plan.heading
+    heading = plan.base_yaw
     across = np.stack([-np.sin(heading), np.cos(heading)], axis=1)
     along = np.stack([np.cos(heading), np.sin(heading)], axis=1)
     worst = (0.0, 0, "left", 0.0, 0.0)
