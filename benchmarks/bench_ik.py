@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from walker.kinematics import IDENTITY_ROTATION, IKTargets, WholeBodyIK  # noqa: E402
-from walker.model_check import DEFAULT_SCENE_PATH  # noqa: E402
+from walker.robot_model import load_robot_model  # noqa: E402
 
 CONTROL_RATE_HZ = 200.0
 STEP_DURATION_S = 1.0
@@ -130,7 +130,7 @@ def bench_targets(targets: list[IKTargets], upright: bool) -> float:
 
 
 def bench_mj_step() -> float:
-    model = mujoco.MjModel.from_xml_path(str(DEFAULT_SCENE_PATH))
+    model = mujoco.MjModel.from_xml_path(load_robot_model().path)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     start = time.perf_counter()

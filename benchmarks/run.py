@@ -32,6 +32,8 @@ import mujoco
 import numpy as np
 
 import walker
+from walker.fullbody.robot import RobotDescription
+from walker.robot_model import load_robot_model
 from walker.sim import mujoco_backend as mb
 from walker.versions import machine
 
@@ -155,7 +157,7 @@ def _wrap_preview(owner, total: list[float]):
 
 def _bare_mj_step_seconds(sim_time: float) -> float:
     """Wall time of plain mj_step on the same scene, holding the home targets, for sim_time."""
-    model = mujoco.MjModel.from_xml_path(str(mb.SCENE))
+    model = mujoco.MjModel.from_xml_path(load_robot_model().path)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     n = int(round(sim_time / model.opt.timestep))
@@ -185,13 +187,14 @@ def _python_floor_seconds(sim_time: float, control_dt: float) -> tuple[float, di
     from walker.kinematics.ik import IDENTITY_ROTATION
     from walker.kinematics.whole_body import CommandKinematics
 
-    model = mujoco.MjModel.from_xml_path(str(mb.SCENE))
+    robot = load_robot_model()
+    model = mujoco.MjModel.from_xml_path(robot.path)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     nstep = int(round(control_dt / model.opt.timestep))
     ticks = int(round(sim_time / control_dt))
-    kinematics = CommandKinematics(mb.ROBOT)
-    fk = Stabilizer(mb.describe(model, mb.SCENE), kinematics, control_dt).fk
+    kinematics = CommandKinematics(robot)
+    fk = Stabilizer(RobotDescription.from_model(robot), kinematics, control_dt).fk
     ik = kinematics.ik
     left, right = np.array([0.0, 0.05, 0.0]), np.array([0.0, -0.05, 0.0])
     kinematics.stance(left, right)
@@ -203,7 +206,7 @@ def _python_floor_seconds(sim_time: float, control_dt: float) -> tuple[float, di
         filters.append(kf)
     z, u = np.zeros((2, 1)), np.zeros((1, 1))  # columns, as the controller passes them
     ctrl = data.ctrl.copy()
-    base = model.body("pelvis").id
+    base = model.body(robot.base_body).id
     parts = dict.fromkeys(("physics", "sensing", "estimation", "stabilizer", "ik", "command"), 0.0)
     clock = time.perf_counter
     t0 = clock()

@@ -27,13 +27,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from walker.cli import main
+from walker.robot_model import load_robot_model
 from walker.scenario import (
     _SECTIONS,
     MAX_STEPS,
     MIN_KNEE_BEND,
-    ROBOT_MODEL_PATH,
     Footstep,
-    _robot_body_names,
     hip_yaw_limit,
     leg_geometry,
     load_scenario,
@@ -44,6 +43,8 @@ pytestmark = pytest.mark.xdist_group("test_bad_input_properties")  # its module 
 SETTINGS = settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 BASE_SCENARIO = "ten_steps"
 WALKER = [sys.executable, "-m", "walker.cli"]
+ROBOT = load_robot_model()  # the base scenario's
+ROBOT_FILE = Path(ROBOT.pinocchio_path)  # its robot MJCF
 
 
 @dataclass(frozen=True)
@@ -56,7 +57,7 @@ class BadInput:
     sets: tuple[str, ...] = ()
     directory: bool = False  # pass a directory where the scenario file should be
     missing: bool = False  # pass a path that does not exist
-    robot_model: Path | None = None  # check gaits against this robot MJCF, not biped.xml
+    robot_model: Path | None = None  # check gaits against this robot MJCF (robot.model)
 
 
 def _toml(value: object) -> str:
@@ -203,7 +204,7 @@ def bad_pushes(draw: st.DrawFn) -> BadInput:
         start = draw(_floats(total_time, 1e9))
         return BadInput("pushes.0.time", sets=(f"pushes.0.time={start!r}",))
     if kind == "body":
-        body = draw(IDENTIFIER.filter(lambda b: b not in {"com", *_robot_body_names()}))
+        body = draw(IDENTIFIER.filter(lambda b: b not in {"com", *ROBOT.body_names}))
         return BadInput("pushes.0.point", toml=f'[[pushes]]\ntime = 1.0\npoint = "{body}"\n')
     d = draw(st.one_of(_floats(max_value=0.0, allow_nan=False, allow_infinity=False), NOT_FINITE))
     return BadInput("pushes.0.duration", toml=f"[[pushes]]\ntime = 1.0\nduration = {_toml(d)}\n")
@@ -247,11 +248,10 @@ VARIANT_STEP_LENGTH = (0.2, 0.3)  # [m] out of the variant's reach, within biped
 @pytest.fixture(scope="module")
 def straight_knee_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """biped.xml with the pelvis raised and the home knees straightened to stand on its soles."""
-    leg = leg_geometry(ROBOT_MODEL_PATH, "left")
-    assert leg is not None
+    leg = leg_geometry(ROBOT, "left")
     height = leg.ankle_height + (leg.thigh + leg.shank) * math.cos(VARIANT_HOME_KNEE_BEND / 2)
-    tree = ET.parse(ROBOT_MODEL_PATH)
-    pelvis = tree.getroot().find(".//body[@name='pelvis']")
+    tree = ET.parse(ROBOT_FILE)
+    pelvis = tree.getroot().find(f".//body[@name='{ROBOT.base_body}']")
     home = tree.getroot().find(".//key[@name='home']")
     assert pelvis is not None and home is not None
     pelvis.set("pos", f"0 0 {height!r}")
@@ -265,7 +265,7 @@ def straight_knee_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
     ]
     home.set("qpos", " ".join(map(repr, [0, 0, height, 1, 0, 0, 0, *bend, *bend])))
     home.set("ctrl", " ".join(map(repr, [*bend, *bend])))
-    path = tmp_path_factory.mktemp("model") / "straight_knee_biped.xml"
+    path = tmp_path_factory.mktemp("model") / "straight_knee_robot.xml"
     tree.write(path)
     # by hand: the shortest generated step, ignoring dy (which only adds), vs the reach
     shortest = math.hypot(VARIANT_STEP_LENGTH[0] / 2, height - leg.ankle_height)
@@ -344,7 +344,7 @@ def footsteps_the_robot_cannot_take(draw: st.DrawFn) -> BadInput:
     if kind == "crossing":  # the right foot lands left of the left one
         step = {"x": draw(_floats(0.0, 0.3)), "y": draw(_floats(0.08, 0.4)), "yaw": yaw}
         return BadInput("footsteps.1.y", toml=_footstep_file([FIRST, step]))
-    limit = math.degrees(hip_yaw_limit(ROBOT_MODEL_PATH) or 0.0)  # 34.4 deg
+    limit = math.degrees(hip_yaw_limit(ROBOT) or 0.0)  # 34.4 deg
     turn = draw(_floats(limit + 0.1, 179.0)) * draw(st.sampled_from([-1.0, 1.0]))
     second = {"x": 0.2, "y": -0.075, "yaw": yaw + turn}
     return BadInput("footsteps.1.yaw", toml=_footstep_file([{**FIRST, "yaw": yaw}, second]))
@@ -354,7 +354,7 @@ def footsteps_the_robot_cannot_take(draw: st.DrawFn) -> BadInput:
 def turns_the_robot_cannot_make(draw: st.DrawFn) -> BadInput:
     """gait.turn beyond the hips' yaw range, or too sharp for feet 0.095-0.1 m apart."""
     sign = draw(st.sampled_from([-1.0, 1.0]))
-    limit = math.degrees(hip_yaw_limit(ROBOT_MODEL_PATH) or 0.0)
+    limit = math.degrees(hip_yaw_limit(ROBOT) or 0.0)
     if draw(st.booleans()):
         gait = {"turn": sign * draw(_floats(limit + 0.1, 90.0)), "step_width": 0.2}
     else:  # the soles 0-5 mm apart: a 10 deg turn already swings one into the other
@@ -442,14 +442,11 @@ def _run_cli(case: BadInput, tmp: Path) -> tuple[int, str, str, Path, str]:
     args = ["run", scenario, "--backend", "lipm", "--out", str(out)]
     for s in case.sets:
         args += ["--set", s]
+    if case.robot_model is not None:
+        args += ["--set", f'robot.model="{case.robot_model}"']
     stdout, stderr = io.StringIO(), io.StringIO()
     simulate = mock.patch("walker.runner.run", side_effect=AssertionError("the run started"))
-    model = (
-        mock.patch("walker.scenario.ROBOT_MODEL_PATH", case.robot_model)
-        if case.robot_model is not None
-        else contextlib.nullcontext()
-    )
-    with simulate, model, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
+    with simulate, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         rc = main(args)
     return rc, stdout.getvalue(), stderr.getvalue(), out, source
 
@@ -519,13 +516,10 @@ def test_swing_time_bounds_that_exclude_the_nominal_swing_exit_two_naming_the_bo
 
 
 def _reaches_the_run(sets: list[str], robot_model: Path | None, out: Path) -> bool:
-    model = (
-        mock.patch("walker.scenario.ROBOT_MODEL_PATH", robot_model)
-        if robot_model is not None
-        else contextlib.nullcontext()
-    )
+    if robot_model is not None:
+        sets = [*sets, f'robot.model="{robot_model}"']
     simulate = mock.patch("walker.runner.run", side_effect=KeyboardInterrupt)
-    with simulate as run, model, contextlib.redirect_stderr(io.StringIO()):
+    with simulate as run, contextlib.redirect_stderr(io.StringIO()):
         rc = main(["run", BASE_SCENARIO, "--backend", "lipm", "--out", str(out),
                    *(a for s in sets for a in ("--set", s))])  # fmt: skip
     return run.call_count == 1 and rc == 130

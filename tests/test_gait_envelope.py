@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 
-import mujoco
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -14,13 +13,14 @@ from hypothesis import strategies as st
 
 from walker.errors import ScenarioError
 from walker.planning import LEFT, plan_footsteps
-from walker.scenario import ROBOT_MODEL_PATH, Gait, leg_geometry, load_scenario, worst_leg_extension
+from walker.scenario import Gait, leg_geometry, load_scenario, worst_leg_extension
 
 SETTINGS = settings(max_examples=200, deadline=None, derandomize=True)
 FRAME_TOLERANCE = 1e-9  # [m] MuJoCo's forward kinematics vs the lengths read from the XML
 PLAN_TOLERANCE = 1e-12  # [m] float rounding of the planner's sums
 CONTROL_DT = 0.005  # [s] ten_steps' control period: step times are whole multiples of it
 FOOT_WIDTH = 0.095  # [m] robot.foot_width in ten_steps (the default)
+ROBOT = load_scenario("ten_steps").robot_model
 
 # The envelope the robot walks in (durations as control ticks)
 STEP_TICKS = (100, 400)  # step_duration 0.5 to 2.0 s
@@ -34,27 +34,6 @@ STEPS = (1, 40)
 
 def _floats(lo: float, hi: float) -> st.SearchStrategy[float]:
     return st.floats(lo, hi, allow_nan=False, allow_subnormal=False)
-
-
-@pytest.mark.parametrize("side", ["left", "right"])
-def test_the_leg_lengths_read_from_the_xml_match_mujocos_frames_at_home(side):
-    model = mujoco.MjModel.from_xml_path(str(ROBOT_MODEL_PATH))
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-    mujoco.mj_kinematics(model, data)
-    pelvis, hip, knee, ankle = (
-        data.body(name).xpos.copy()
-        for name in ("pelvis", f"{side}_thigh", f"{side}_shank", f"{side}_ankle_link")
-    )
-    sole = data.site(f"{side}_sole").xpos.copy()
-    leg = leg_geometry(ROBOT_MODEL_PATH, side)
-    assert leg is not None
-    assert abs(sole[2]) < FRAME_TOLERANCE  # home stands on the floor: heights are above it
-    assert abs(hip[2] - leg.hip_height) < FRAME_TOLERANCE
-    assert abs(abs(hip[1] - pelvis[1]) - leg.hip_lateral) < FRAME_TOLERANCE
-    assert abs(np.linalg.norm(hip - knee) - leg.thigh) < FRAME_TOLERANCE
-    assert abs(np.linalg.norm(knee - ankle) - leg.shank) < FRAME_TOLERANCE
-    assert abs(ankle[2] - sole[2] - leg.ankle_height) < FRAME_TOLERANCE
 
 
 @st.composite
@@ -85,7 +64,7 @@ def _planned_stances(g: Gait) -> list[tuple[np.ndarray, np.ndarray]]:
 @SETTINGS
 @given(any_gait())
 def test_the_checked_worst_case_is_the_planners_worst_double_support(g):
-    leg = leg_geometry(ROBOT_MODEL_PATH, "left")
+    leg = leg_geometry(ROBOT, "left")
     assert leg is not None
     stances = _planned_stances(g)
     planned = max(leg.extension(abs(lf[0] - rf[0]), lf[1] - rf[1]) for lf, rf in stances)

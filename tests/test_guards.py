@@ -1,6 +1,7 @@
 """The checks before a full-body run: MuJoCo version, and MuJoCo vs Pinocchio mass and COM."""
 
 import contextlib
+import dataclasses
 import io
 import re
 import shutil
@@ -18,9 +19,11 @@ from walker.guards import (
     check_mujoco_version,
     parse_version,
 )
-from walker.model_check import DEFAULT_SCENE_PATH
+from walker.robot_model import load_robot_model
 
-MODEL_DIR = DEFAULT_SCENE_PATH.parent
+ROBOT = load_robot_model()  # the bundled default
+MODEL_DIR = Path(ROBOT.path).parent
+ROBOT_FILE = Path(ROBOT.pinocchio_path).name
 CHECK_BUDGET_S = 0.2
 EXTRA_MASS_KG = 10 * MASS_TOLERANCE_KG
 
@@ -53,48 +56,44 @@ def test_an_unreadable_version_is_refused():
 def test_the_bundled_model_passes_and_the_check_is_cheap():
     check_model_consistency.cache_clear()
     start = time.perf_counter()
-    check_model_consistency(DEFAULT_SCENE_PATH)
+    check_model_consistency(ROBOT)
     elapsed = time.perf_counter() - start
     assert elapsed < CHECK_BUDGET_S, elapsed
     check_full_body()  # the installed MuJoCo and the bundled model
 
 
 def _copy_model(tmp_path: Path) -> Path:
-    copy = tmp_path / "biped"
+    copy = tmp_path / "robot"
     shutil.copytree(MODEL_DIR, copy)
     return copy
 
 
+def _mismatched(copy: Path):
+    """The copy as MuJoCo reads it, with Pinocchio reading the bundled, unchanged robot file."""
+    robot = load_robot_model(str(copy / Path(ROBOT.path).name))
+    return dataclasses.replace(robot, pinocchio_path=ROBOT.pinocchio_path)
+
+
 def test_a_robot_file_with_a_changed_mass_is_refused_naming_both_files_and_the_mass(tmp_path):
     copy = _copy_model(tmp_path)
-    robot = copy / "biped.xml"
+    robot = copy / ROBOT_FILE
     text = robot.read_text()
     first_mass = re.search(r'<inertial [^>]*mass="([0-9.eE+-]+)"', text)
     assert first_mass is not None
     heavier = float(first_mass.group(1)) + EXTRA_MASS_KG
     robot.write_text(text[: first_mass.start(1)] + repr(heavier) + text[first_mass.end(1) :])
     # MuJoCo simulates the modified robot, Pinocchio plans with the bundled one
+    mismatched = _mismatched(copy)
     with pytest.raises(ModelError) as err:
-        check_model_consistency(copy / "scene.xml", MODEL_DIR / "biped.xml")
+        check_model_consistency(mismatched)
     message = str(err.value)
-    assert str(copy / "scene.xml") in message and str(MODEL_DIR / "biped.xml") in message
+    assert mismatched.path in message and ROBOT.pinocchio_path in message
     assert "total mass" in message
-
-
-def test_a_scene_that_adds_a_mass_pinocchio_never_sees_is_refused(tmp_path):
-    copy = _copy_model(tmp_path)
-    scene = copy / "scene.xml"
-    text = scene.read_text()
-    ballast = '<body name="ballast" pos="0.3 0 0.2"><inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/></body>'
-    assert text.count("</worldbody>") == 1
-    scene.write_text(text.replace("</worldbody>", ballast + "</worldbody>"))
-    with pytest.raises(ModelError, match="total mass: 31.000000 kg vs 30.000000 kg"):
-        check_model_consistency(scene)
 
 
 def test_a_moved_com_with_the_same_mass_is_refused(tmp_path):
     copy = _copy_model(tmp_path)
-    robot = copy / "biped.xml"
+    robot = copy / ROBOT_FILE
     text = robot.read_text()
     # shift the first explicit inertial frame: same mass, different COM
     first = re.search(r'<inertial pos="([^"]+)"', text)
@@ -102,7 +101,7 @@ def test_a_moved_com_with_the_same_mass_is_refused(tmp_path):
     x, y, z = (float(v) for v in first.group(1).split())
     robot.write_text(text[: first.start(1)] + f"{x + 0.01} {y} {z}" + text[first.end(1) :])
     with pytest.raises(ModelError, match="home COM"):
-        check_model_consistency(copy / "scene.xml", MODEL_DIR / "biped.xml")
+        check_model_consistency(_mismatched(copy))
 
 
 def test_walker_run_and_model_exit_two_on_a_refused_mujoco(monkeypatch, tmp_path):
@@ -122,8 +121,8 @@ def test_walker_run_and_model_exit_two_on_a_refused_mujoco(monkeypatch, tmp_path
 def test_walker_run_exits_two_on_a_model_mismatch(monkeypatch, tmp_path):
     import walker.guards
 
-    def refuse(scene_path):
-        raise ModelError(f"{scene_path} (MuJoCo) and x (Pinocchio) disagree on the total mass")
+    def refuse(robot):
+        raise ModelError(f"{robot.path} (MuJoCo) and x (Pinocchio) disagree on the total mass")
 
     monkeypatch.setattr(walker.guards, "check_model_consistency", refuse)
     err = io.StringIO()

@@ -8,10 +8,14 @@ from pathlib import Path
 from walker import paths
 
 
-def test_the_bundled_directories_exist_and_hold_the_biped_scene_and_ten_steps():
+def test_the_bundled_directories_exist_and_hold_the_default_robot_and_ten_steps():
+    from walker.robot_model import DEFAULT_ROBOT, bundled_robots
+
     assert paths.MODEL_DIR.is_dir() and paths.SCENARIO_DIR.is_dir() and paths.DATA_DIR.is_dir()
-    assert (paths.MODEL_DIR / "biped" / "scene.xml").is_file()
-    assert (paths.MODEL_DIR / "biped" / "biped.xml").is_file()
+    robots = bundled_robots()
+    assert DEFAULT_ROBOT in robots
+    for name, scene in robots.items():
+        assert scene == paths.MODEL_DIR / name / "scene.xml" and scene.is_file()
     assert (paths.SCENARIO_DIR / "ten_steps.toml").is_file()
     assert (paths.DATA_DIR / "push_thresholds.json").is_file()
 

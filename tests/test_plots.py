@@ -42,10 +42,10 @@ def test_support_bounds_cover_both_feet_standing_and_the_stance_foot_in_swing():
     left = np.array([[0.0, 0.05, 0.0], [0.0, 0.05, 0.03]])
     right = np.array([[0.0, -0.05, 0.0], [0.2, -0.05, 0.0]])
     swing = np.array([0, 1])  # both down, then the left foot swings
-    lo, hi = support_bounds(left, right, swing, axis=1, foot_width_m=0.08)
+    lo, hi = support_bounds(left, right, swing, axis=1, foot_length_m=0.2, foot_width_m=0.08)
     np.testing.assert_allclose(lo, [-0.09, -0.09])
     np.testing.assert_allclose(hi, [0.09, -0.01])
-    lo, hi = support_bounds(left, right, swing, axis=0, foot_length_m=0.2)
+    lo, hi = support_bounds(left, right, swing, axis=0, foot_length_m=0.2, foot_width_m=0.08)
     np.testing.assert_allclose(lo, [-0.1, 0.1])
     np.testing.assert_allclose(hi, [0.1, 0.3])
 

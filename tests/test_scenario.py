@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from walker import ScenarioError, bundled_scenarios, load_scenario
+from walker.robot_model import load_robot_model
 from walker.scenario import (
     MIN_KNEE_BEND,
-    ROBOT_MODEL_PATH,
     Gait,
     Scenario,
     _check,
@@ -25,6 +25,7 @@ BIPED_ANKLE_HEIGHT = 0.06  # [m]
 FOOT_WIDTH = 0.095  # [m]
 BIPED_HIP_YAW_RANGE = 0.6  # [rad] left_hip_yaw / right_hip_yaw range="-0.6 0.6"
 EXACT = 1e-12  # [m] float rounding in a hand-computed length
+ROBOT = load_robot_model()  # the default: the bundled biped, whose numbers are above
 
 PAPER_SCENARIOS = {
     "ten_steps", "noise", "com_height_error", "step_adjust_push_120",
@@ -66,7 +67,9 @@ def test_overrides_set_fields_by_dotted_path_with_toml_values():
         ("controller.com_height=nan", "controller.com_height", "finite number"),
         ("noise.std=inf", "noise.std", "finite number"),
         ("controller.feedback=1", "controller.feedback", "true or false"),
-        ("gait.step_length=0.5", "gait.step_length", "[-0.3, 0.3]"),
+        ("gait.step_length=5", "gait.step_length", "[-3, 3]"),
+        ("gait.step_length=0.5", "gait.step_length", "beyond the leg's reach"),
+        ("robot.model=no/such/robot.xml", "robot.model", "no such file"),
         ("pushes.0.time=99", "pushes.0.time", "within the run"),
         ("pushes.0.force=[1,2]", "pushes.0.force", "list of 3"),
         ("pushes.5.force=[1,2,3]", "pushes.5", "index from 0 to 1"),
@@ -109,7 +112,7 @@ def test_an_override_without_equals_sign_names_itself():
 
 def test_the_legs_are_read_from_the_robot_model_file():
     for side in ("left", "right"):
-        leg = leg_geometry(ROBOT_MODEL_PATH, side)
+        leg = leg_geometry(ROBOT, side)
         assert leg is not None
         assert leg.hip_lateral == pytest.approx(BIPED_HIP_LATERAL, abs=EXACT)
         assert leg.hip_height == pytest.approx(BIPED_HIP_HEIGHT, abs=EXACT)
@@ -153,7 +156,6 @@ def test_a_step_the_leg_cannot_reach_is_refused_with_the_distance_and_the_limit(
     distance = math.sqrt(0.3**2 + 0.0**2 + dz**2)  # 0.9106 m
     limit = (BIPED_THIGH + BIPED_SHANK) * math.cos(MIN_KNEE_BEND / 2)  # 0.8930 m
     assert distance > limit
-    # the field range (|step_length| <= 0.3 m) refuses 0.6 m first: check the reach on its own
     with pytest.raises(ScenarioError) as info:
         _check(Scenario(gait=Gait(step_length=0.6, step_width=0.1)), "hand")
     msg = str(info.value)
@@ -169,7 +171,7 @@ def test_the_corner_of_the_gait_envelope_loads_and_stretches_the_leg_to_0_8785_m
     )
     # landing 0.3 m ahead and 0.2 + 0.1 m aside: dx = 0.15, dy = 0.15 - 0.05, dz = 0.8598 m
     hand = math.sqrt(0.15**2 + 0.10**2 + (BIPED_HIP_HEIGHT - BIPED_ANKLE_HEIGHT) ** 2)
-    leg = leg_geometry(ROBOT_MODEL_PATH, "left")
+    leg = leg_geometry(ROBOT, "left")
     assert leg is not None
     assert worst_leg_extension(s.gait, leg) == pytest.approx(hand, abs=EXACT)
     assert hand == pytest.approx(0.8785, abs=5e-5) and hand < leg.reach
@@ -194,7 +196,7 @@ def test_step_timing_needs_step_adjustment_and_swing_bounds_around_single_suppor
 
 def test_the_timing_reach_box_must_be_within_the_legs_reach_and_wider_than_the_feet_apart():
     on = ["step_adjustment.enabled=true", "step_adjustment.timing=true"]
-    leg = leg_geometry(ROBOT_MODEL_PATH, "left")
+    leg = leg_geometry(ROBOT, "left")
     assert leg is not None
     back, forward, out = load_scenario("ten_steps", on).step_adjustment.reach
     # the default's far corner (0.4 m ahead, 0.3 m out): the hip at home height midway
@@ -229,7 +231,7 @@ def test_the_turning_scenarios_load_and_end_where_their_names_say():
 
 
 def test_the_hips_yaw_range_is_read_from_the_robot_model_file():
-    assert hip_yaw_limit(ROBOT_MODEL_PATH) == pytest.approx(BIPED_HIP_YAW_RANGE, abs=EXACT)
+    assert hip_yaw_limit(ROBOT) == pytest.approx(BIPED_HIP_YAW_RANGE, abs=EXACT)
 
 
 def test_a_turn_beyond_the_hips_yaw_range_is_refused_naming_gait_turn():

@@ -21,7 +21,7 @@ import pytest
 from walker.control.controller import reference_planner
 from walker.errors import ScenarioError
 from walker.kinematics.whole_body import CommandKinematics
-from walker.scenario import ROBOT_MODEL_PATH, _check, _swing_extensions, leg_geometry, load_scenario
+from walker.scenario import _check, _swing_extensions, leg_geometry, load_scenario
 
 REFUSED = dict(steps=3, step_length=0.28, step_lateral=0.08, step_width=0.19, step_duration=1.71,
                double_support_duration=0.32, swing_height=0.03)  # fmt: skip
@@ -29,6 +29,7 @@ REFUSED = dict(steps=3, step_length=0.28, step_lateral=0.08, step_width=0.19, st
 NEAR = dict(steps=11, step_length=0.27, step_lateral=0.07, step_width=0.17, step_duration=0.6,
             double_support_duration=0.23, swing_height=0.03)  # fmt: skip
 IK_MISS_M = 1e-3  # [m] a sole target the one-iteration-a-tick IK leaves further off is not reached
+ROBOT = load_scenario("ten_steps").robot_model
 
 
 def _scenario(gait: dict):
@@ -40,7 +41,7 @@ def _ik_foot_misses(s) -> np.ndarray:
     """The IK's sole error along the plan, one warm-started iteration a tick, as the stabilizer
     and the momentum preview track it."""
     plan = reference_planner(s).plan(s.footstep_plan())
-    kinematics = CommandKinematics(ROBOT_MODEL_PATH)
+    kinematics = CommandKinematics(ROBOT)
     kinematics.stance(plan.left_foot[0], plan.right_foot[0])
     kinematics.reset()
     n = plan.time.size
@@ -62,15 +63,15 @@ def test_the_slow_long_diagonal_step_is_refused_naming_the_step_length():
 def test_the_ik_cannot_reach_the_refused_swing_and_reaches_the_accepted_one_every_tick():
     s = _scenario(REFUSED)
     plan = reference_planner(s).plan(s.footstep_plan())
-    extension, _, side, time, _ = _swing_extensions(plan, ROBOT_MODEL_PATH)
-    leg = leg_geometry(ROBOT_MODEL_PATH, side)
+    extension, _, side, time, _ = _swing_extensions(plan, ROBOT)
+    leg = leg_geometry(ROBOT, side)
     assert extension > leg.thigh + leg.shank > leg.reach  # past the straight leg
     misses = _ik_foot_misses(s)
     at = int(np.searchsorted(plan.time, time))
     assert misses[at] > IK_MISS_M  # the IK leaves the sole short where the check says
     near = _scenario(NEAR)
     near_plan = reference_planner(near).plan(near.footstep_plan())
-    assert _swing_extensions(near_plan, ROBOT_MODEL_PATH)[0] <= leg.reach
+    assert _swing_extensions(near_plan, ROBOT)[0] <= leg.reach
     load_scenario("ten_steps", [f"gait.{k}={v}" for k, v in NEAR.items()])  # accepted
     assert _ik_foot_misses(near).max() < IK_MISS_M
 
@@ -80,7 +81,7 @@ def test_a_higher_swing_needs_less_leg_and_a_quicker_step_lets_the_com_keep_up()
         s = _scenario(gait)
         return reference_planner(s).plan(s.footstep_plan())
 
-    base = _swing_extensions(plan(REFUSED), ROBOT_MODEL_PATH)[0]
-    higher = _swing_extensions(plan({**REFUSED, "swing_height": 0.12}), ROBOT_MODEL_PATH)[0]
-    quicker = _swing_extensions(plan({**REFUSED, "step_duration": 1.0}), ROBOT_MODEL_PATH)[0]
+    base = _swing_extensions(plan(REFUSED), ROBOT)[0]
+    higher = _swing_extensions(plan({**REFUSED, "swing_height": 0.12}), ROBOT)[0]
+    quicker = _swing_extensions(plan({**REFUSED, "step_duration": 1.0}), ROBOT)[0]
     assert higher < base and quicker < base

@@ -11,7 +11,7 @@ import pytest
 
 import walker
 from walker.cli import main
-from walker.video import SCENE_XML, _render_in_child, frame_ticks, render_video
+from walker.video import _render_in_child, _robot_of, frame_ticks, render_video
 
 pytestmark = pytest.mark.xdist_group("test_video")  # its module fixtures once
 
@@ -25,13 +25,12 @@ MIN_MEAN_ABS_CHANGE = 1.0  # first vs last frame, mean |difference| in grey leve
 
 @pytest.fixture(scope="module")
 def synthetic():
-    import mujoco
 
     scenario = walker.load_scenario("push_forward_90", ["pushes.0.time=1.5"])
     result = walker.run(scenario, backend="lipm")
     n = int(round(LOG_SECONDS / result.summary["control_dt_s"]))
     log = {k: (v[:n] if len(v) == len(result.log["time"]) else v) for k, v in result.log.items()}
-    home = mujoco.MjModel.from_xml_path(str(SCENE_XML)).key("home").qpos
+    home = np.array(scenario.robot_model.home_qpos)
     qpos = np.tile(home, (n, 1))
     qpos[:, 0:2] = log["com_true"]  # base follows the COM: motion the camera and frames must show
     log["qpos"] = qpos
@@ -77,7 +76,7 @@ def test_the_gl_fallback_child_process_renders_the_same_frame_count(synthetic, t
     short = {k: (v[:100] if len(v) == len(log["time"]) else v) for k, v in log.items()}  # 0.5 s
     out = tmp_path / "child.mp4"
     info = _render_in_child(
-        short, out, 10.0, 160, 120, (0.2, 0.08), SCENE_XML, False, (3.4, -22.0), "egl"
+        short, out, 10.0, 160, 120, (0.2, 0.08), _robot_of(scenario), False, (3.4, -22.0), "egl"
     )
     _meta, frames = _decode(out)
     assert len(frames) == info.frames == math.floor(0.495 * 10) + 1
@@ -123,7 +122,16 @@ def test_the_camera_turns_with_the_plan_s_heading(synthetic, tmp_path):
     )
     out = tmp_path / "turning.mp4"
     _render_in_child(
-        still, out, FPS, WIDTH, HEIGHT, (0.2, 0.095), SCENE_XML, False, (3.4, -22.0), "egl"
+        still,
+        out,
+        FPS,
+        WIDTH,
+        HEIGHT,
+        (0.2, 0.095),
+        _robot_of(scenario),
+        False,
+        (3.4, -22.0),
+        "egl",
     )
     _meta, frames = _decode(out)
     grey = [f.mean(axis=2) for f in frames]

@@ -109,8 +109,16 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     r.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
                    help="also render an H.264 video of the run (full body only)")  # fmt: skip
-    sub.add_parser("list", help="list the bundled scenarios")
-    sub.add_parser("model", help="print the biped model's kinematic check")
+    sub.add_parser("list", help="list the bundled scenarios and the robot each walks")
+    m = sub.add_parser(
+        "model", help="what walker read from a scenario's robot model, and MuJoCo vs Pinocchio"
+    )
+    m.add_argument("scenario", nargs="?", default="ten_steps", help="bundled name or .toml path")
+    m.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        help="override a scenario field, e.g. robot.model=path/to/robot.xml (default: none)",
+    )  # fmt: skip
+    m.add_argument("--json", action="store_true", help="print the report as JSON")
     # A plugin's module (and what it imports: the controller, matplotlib, Ray's glue) is loaded
     # only for its own command; the others get their one-line help, which is all that
     # ``walker --help`` shows of them.
@@ -154,7 +162,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.backend == "mujoco":
         from walker.guards import check_full_body
 
-        check_full_body()
+        check_full_body(scenario.robot_model)
     out = args.out if args.out is not None else Path("runs") / scenario.name
     _check_writable_dir(out, "--out")
     if args.video is not None:
@@ -173,7 +181,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.video is not None:
         from walker.video import render_video
 
-        render_video(result.log, result.summary, args.video)
+        render_video(result.log, scenario, args.video)
         written.append(args.video)
     print(format_summary(result.summary))
     print("  wrote " + ", ".join(str(w) for w in written))
@@ -184,16 +192,25 @@ def _cmd_list() -> int:
     from walker.scenario import bundled_scenarios, load_scenario
 
     for name in bundled_scenarios():
-        print(f"{name:24s} {load_scenario(name).description}")
+        scenario = load_scenario(name)
+        robot = scenario.robot.model
+        print(f"{name:24s} {robot:10s} {scenario.description}")
     return EXIT_OK
 
 
-def _cmd_model() -> int:
+def _cmd_model(args: argparse.Namespace) -> int:
+    import json
+
+    from walker.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.overrides)
     from walker.guards import check_full_body
     from walker.model_check import format_model_report, model_report
 
-    check_full_body()
-    print(format_model_report(model_report()))
+    robot = scenario.robot_model
+    check_full_body(robot)
+    report = model_report(robot, dt=scenario.simulation.dt)
+    print(json.dumps(report, indent=2) if args.json else format_model_report(report))
     return EXIT_OK
 
 
@@ -224,7 +241,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command == "list":
         return _cmd_list()
     if args.command == "model":
-        return _cmd_model()
+        return _cmd_model(args)
     return importlib.import_module(_PLUGINS[args.command][0]).run_command(args)
 
 

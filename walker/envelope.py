@@ -31,11 +31,12 @@ from typing import Any
 import numpy as np
 
 from walker.errors import BackendUnavailableError, ScenarioError, WalkerError
-from walker.scenario import Gait, Robot
+from walker.scenario import Gait
 
 __all__ = [
     "ENVELOPE",
     "Envelope",
+    "envelope_of",
     "GAIT_FIELDS",
     "MAX_DCM_RMS_M",
     "MAX_LANDING_ERROR_M",
@@ -73,6 +74,10 @@ GAIT_FIELDS = (
 FALL_STATUSES = ("fell", "diverged", "ik_failed")
 STATUSES = ("ok", *FALL_STATUSES, "refused", "crashed")  # crashed: the run raised (a bug)
 _EPS = 1e-9  # float slack when a value is compared with a bound on the lattice
+# The envelope's defaults are stated for a leg this long (the bundled biped's, hip to ankle) and
+# a sole this wide; ``Envelope.for_robot`` scales its lengths to another robot's leg.
+REFERENCE_LEG_M = 0.9
+REFERENCE_FOOT_WIDTH_M = 0.095
 
 
 @dataclass(frozen=True)
@@ -96,7 +101,7 @@ class Envelope:
     double_support_fraction: tuple[float, float] = (0.0, 0.4)
     step_length: tuple[float, float] = (-0.2, 0.3)
     step_lateral: tuple[float, float] = (-0.1, 0.1)
-    step_width: tuple[float, float] = (Robot().foot_width, 0.2)
+    step_width: tuple[float, float] = (REFERENCE_FOOT_WIDTH_M, 0.2)
     swing_height: tuple[float, float] = (0.03, 0.12)
     steps: tuple[int, int] = (1, 40)
     max_speed: float = 0.5
@@ -132,8 +137,38 @@ class Envelope:
         """Whether ``gait`` lies inside the envelope and on its lattice."""
         return not self.violations(gait)
 
+    @classmethod
+    def for_robot(cls, leg_length: float, foot_width: float) -> Envelope:
+        """The envelope of a robot whose leg is ``leg_length`` [m] (hip to ankle, straight) and
+        sole ``foot_width`` [m] wide: every length and the speed limit scaled by the leg's ratio
+        to ``REFERENCE_LEG_M`` (on the 0.01 m lattice), the widths starting at the sole's, the
+        durations and double-support fractions as they are (``ENVELOPE`` for the bundled biped).
+        """
+        base = cls()
+        ratio = leg_length / REFERENCE_LEG_M
+
+        def scaled(values: tuple[float, float]) -> tuple[float, float]:
+            lo, hi = values
+            return round(lo * ratio, 2), round(hi * ratio, 2)
+
+        widest = max(round(base.step_width[1] * ratio, 2), round(foot_width + 0.01, 2))
+        return replace(
+            base,
+            step_length=scaled(base.step_length),
+            step_lateral=scaled(base.step_lateral),
+            step_width=(foot_width, widest),
+            swing_height=scaled(base.swing_height),
+            max_speed=round(base.max_speed * ratio, 3),
+        )
+
 
 ENVELOPE = Envelope()
+
+
+def envelope_of(scenario: Any) -> Envelope:
+    """The envelope of a scenario's robot (``Envelope.for_robot``)."""
+    robot = scenario.robot_model
+    return Envelope.for_robot(robot.leg_length, robot.foot_width)
 
 
 # the Envelope's ranges a sample may be narrowed to (``walker envelope --within``)
@@ -240,7 +275,7 @@ def _value(k: int, resolution: float) -> float:
     return round(k * resolution, 9)  # 57 * 0.01 -> 0.57, not 0.5700000000000001
 
 
-def feet_collide(gait: Mapping[str, float], foot_width: float = Robot().foot_width) -> bool:
+def feet_collide(gait: Mapping[str, float], foot_width: float) -> bool:
     """The feet collide when the step width less the lateral advance is under the sole width."""
     return gait["step_width"] - abs(gait["step_lateral"]) < foot_width - _EPS
 
@@ -513,11 +548,12 @@ def _check_backend(base: str, backend: str) -> None:
         raise BackendUnavailableError(
             f"unknown backend {backend!r}; choose one of {', '.join(BACKENDS)}"
         )
+    scenario = load_scenario(base)
     if backend == "mujoco":
         from walker.guards import check_full_body
 
-        check_full_body()
-    make_backend(backend, load_scenario(base))
+        check_full_body(scenario.robot_model)
+    make_backend(backend, scenario)
 
 
 def run_envelope(
@@ -606,8 +642,9 @@ def measure_envelope(
         raise ScenarioError("--grid", "grid", f"must be 0 (no maps) or at least 2, got {grid!r}")
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise ScenarioError("--seed", "seed", f"must be a non-negative integer, got {seed!r}")
-    sampled_from = narrow_envelope(within)
     base_scenario = load_scenario(base)
+    envelope = envelope_of(base_scenario)
+    sampled_from = narrow_envelope(within, envelope)
     grids = [
         grid_gaits(
             name,
@@ -615,6 +652,7 @@ def measure_envelope(
             base_gait=base_scenario.gait,
             step_duration=sl_sw_step_duration,
             double_support_duration=sl_sw_double_support_duration,
+            envelope=envelope,
         )
         for name in (MAPS if grid else ())
     ]
@@ -646,7 +684,7 @@ def measure_envelope(
             "results": rows[at : at + len(g.gaits)],
         }
         at += len(g.gaits)
-    env = asdict(ENVELOPE)
+    env = asdict(envelope)
     return {
         "settings": {
             "base": base,
@@ -666,7 +704,7 @@ def measure_envelope(
         "sampled_within": {
             name: list(getattr(sampled_from, name))
             for name in RANGE_FIELDS
-            if getattr(sampled_from, name) != getattr(ENVELOPE, name)
+            if getattr(sampled_from, name) != getattr(envelope, name)
         },
         "criteria": {
             "max_dcm_rms_m": MAX_DCM_RMS_M,

@@ -15,6 +15,7 @@ from walker.envelope import (
     MAX_DCM_RMS_M,
     MAX_LANDING_ERROR_M,
     RANGE_FIELDS,
+    envelope_of,
     format_counts,
     format_result,
     measure_envelope,
@@ -35,12 +36,17 @@ MAX_SEED = 2**63 - 1  # as simulation.seed
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``walker envelope``."""
     p.description = (
-        "Walk/fall map over the gait envelope: SD x DSD/SD and SL x SW grids plus random gaits, "
-        "each run on ten_steps with gait overrides; writes DIR/envelope.json and DIR/envelope.png. "
+        "Walk/fall map over the gait envelope of a scenario's robot: SD x DSD/SD and SL x SW grids "
+        "plus random gaits, each run on the scenario with gait overrides; writes "
+        "DIR/envelope.json and DIR/envelope.png. "
         f"A gait meets the criteria when it does not fall, its DCM RMS is at most "
         f"{MAX_DCM_RMS_M * 1000:g} mm per plane and every landing is within "
         f"{MAX_LANDING_ERROR_M * 1000:g} mm of its plan."
     )
+    p.add_argument(
+        "scenario", nargs="?", default="ten_steps",
+        help="the base scenario (its robot's envelope; default ten_steps)",
+    )  # fmt: skip
     p.add_argument(
         "--backend", default="mujoco", metavar="mujoco|lipm",
         help="mujoco (full body, default) or lipm (reduced model)",
@@ -77,7 +83,7 @@ def _gait_label(kind: str, index: int) -> str:
 def _command(args: argparse.Namespace) -> str:
     return shlex.join(
         [
-            "walker", "envelope", "--backend", args.backend, "--jobs", str(args.jobs),
+            "walker", "envelope", args.scenario, "--backend", args.backend, "--jobs", str(args.jobs),
             "--grid", str(args.grid), "--samples", str(args.samples), "--seed", str(args.seed),
             *(f"--within={r}" for r in args.within), "--out", str(args.out),
         ]
@@ -100,7 +106,9 @@ def run_command(args: argparse.Namespace) -> int:
         raise ScenarioError(
             "--seed", "seed", f"must be an integer in [0, {MAX_SEED}], got {args.seed}"
         )
-    narrow_envelope(args.within)  # refused before anything runs
+    from walker.scenario import load_scenario
+
+    narrow_envelope(args.within, envelope_of(load_scenario(args.scenario)))  # refused here
     _check_writable_dir(args.out, "--out")
 
     with progress_bar("envelope", unit="gait") as bar:
@@ -127,6 +135,7 @@ def run_command(args: argparse.Namespace) -> int:
             command=_command(args),
             started=started,
             within=args.within,
+            base=args.scenario,
         )
     json_path, png_path = args.out / JSON_FILE, args.out / PLOT_FILE
     try:

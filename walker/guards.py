@@ -1,18 +1,21 @@
 """Checks made before a full-body run: a new enough MuJoCo, and one model as both libraries see it.
 
-The controller and the IK plan with Pinocchio's idea of the robot (``biped.xml``) while MuJoCo
-simulates the scene that includes it (``scene.xml``). If the two disagree on total mass or COM, every
-number a run reports is wrong in a way no test of the controller would notice, so ``walker`` refuses
-to start instead.
+The controller and the IK plan with Pinocchio's idea of the robot (its robot file) while MuJoCo
+simulates the file walker was given (a scene may include the robot). If the two disagree on total
+mass or COM, every number a run reports is wrong in a way no test of the controller would notice,
+so ``walker`` refuses to start instead.
 """
 
 from __future__ import annotations
 
 import functools
 import re
-from pathlib import Path
+from typing import TYPE_CHECKING
 
 from walker.errors import BackendUnavailableError, ModelError
+
+if TYPE_CHECKING:
+    from walker.robot_model import RobotModel
 
 __all__ = [
     "MIN_MUJOCO_VERSION",
@@ -65,18 +68,14 @@ def check_mujoco_version(version: str, minimum: tuple[int, ...] = MIN_MUJOCO_VER
 
 
 @functools.cache
-def check_model_consistency(scene_path: Path, robot_path: Path | None = None) -> None:
+def check_model_consistency(robot: RobotModel) -> None:
     """Refuse a model whose total mass or home COM differ between MuJoCo and Pinocchio.
 
-    Cached per process and per (scene, robot) pair: a process checks once (~60 ms, mostly
-    reading the two models).
-
-    Args:
-        scene_path: what MuJoCo loads (the scene, which includes the robot).
-        robot_path: what Pinocchio loads; defaults to the robot file the scene includes.
+    Cached per process and per robot: a process checks once (~60 ms, mostly reading the two
+    models).
 
     Raises:
-        ModelError: naming both files and what differs, beyond MASS_TOLERANCE_KG /
+        ModelError: naming the files and what differs, beyond MASS_TOLERANCE_KG /
             COM_TOLERANCE_M.
     """
     import mujoco
@@ -84,35 +83,28 @@ def check_model_consistency(scene_path: Path, robot_path: Path | None = None) ->
     import pinocchio as pin
 
     from walker.kinematics.conventions import qpos_mujoco_to_pinocchio
-    from walker.model_check import load_models
+    from walker.kinematics.pinocchio_model import build_pinocchio_model
+    from walker.sim.mujoco_backend import compile_robot
 
-    scene = Path(scene_path)
-    mj_model, pin_model, robot = load_models(scene, robot_path)
-    try:
-        home = mj_model.key("home").id
-    except KeyError:
-        raise ModelError(f"{scene}: no keyframe named 'home'") from None
+    mj_model = compile_robot(robot, robot.timestep)
+    pin_model = build_pinocchio_model(robot)
     mj_data = mujoco.MjData(mj_model)
-    mujoco.mj_resetDataKeyframe(mj_model, mj_data, home)
+    mj_data.qpos[:] = robot.home_qpos
     mujoco.mj_forward(mj_model, mj_data)
-    mass_mujoco = float(mj_model.body_subtreemass[0])
-    com_mujoco = mj_data.subtree_com[0].copy()
-
-    q = qpos_mujoco_to_pinocchio(mj_model.key_qpos[home])
-    if q.shape != (pin_model.nq,):
-        raise ModelError(
-            f"{scene} vs {robot}: MuJoCo has {q.size} position coordinates, "
-            f"Pinocchio {pin_model.nq}"
-        )
+    base = mj_model.body(robot.base_body).id
+    mass_mujoco = float(mj_model.body_subtreemass[base])
+    com_mujoco = mj_data.subtree_com[base].copy()
+    q = qpos_mujoco_to_pinocchio(np.array(robot.home_qpos))
     pin_data = pin_model.createData()
     com_pinocchio = pin.centerOfMass(pin_model, pin_data, q)
     mass_pinocchio = float(pin_data.mass[0])
 
-    what = f"{scene} (MuJoCo) and {robot} (Pinocchio) disagree on"
+    what = f"{robot.path} (MuJoCo) and {robot.pinocchio_path} (Pinocchio) disagree on"
     if abs(mass_mujoco - mass_pinocchio) > MASS_TOLERANCE_KG:
         raise ModelError(
             f"{what} the total mass: {mass_mujoco:.6f} kg vs {mass_pinocchio:.6f} kg "
-            f"(tolerance {MASS_TOLERANCE_KG:g} kg)"
+            f"(tolerance {MASS_TOLERANCE_KG:g} kg); give mesh geoms an explicit <inertial> or "
+            f'mass="0" (Pinocchio computes no mesh inertia)'
         )
     gap = float(np.max(np.abs(com_mujoco - com_pinocchio)))
     if gap > COM_TOLERANCE_M:
@@ -122,11 +114,11 @@ def check_model_consistency(scene_path: Path, robot_path: Path | None = None) ->
         )
 
 
-def check_full_body(scene_path: Path | None = None) -> None:
-    """Both checks for the bundled model (or ``scene_path``): what ``walker run`` does first."""
+def check_full_body(robot: RobotModel | None = None) -> None:
+    """Both checks for a robot (default: the bundled biped): what ``walker run`` does first."""
     import mujoco
 
-    from walker.model_check import DEFAULT_SCENE_PATH
+    from walker.robot_model import load_robot_model
 
     check_mujoco_version(mujoco.__version__)
-    check_model_consistency(Path(scene_path) if scene_path is not None else DEFAULT_SCENE_PATH)
+    check_model_consistency(robot if robot is not None else load_robot_model())

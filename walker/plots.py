@@ -32,8 +32,6 @@ __all__ = [
     "shade_pushes", "top_view", "draw_feet", "tracking_figure", "footsteps_figure", "STYLE",
 ]  # fmt: skip
 
-# Default sole size of the biped [m] (scenario.robot.foot_length / foot_width).
-FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.095
 DPI = 110
 
 # One colour per quantity, one line style per source: the same in every figure.
@@ -65,8 +63,8 @@ def support_bounds(
     right_foot: NDArray[np.float64],
     swing_side: NDArray[np.int64],
     axis: int,
-    foot_length_m: float = FOOT_LENGTH_M,
-    foot_width_m: float = FOOT_WIDTH_M,
+    foot_length_m: float,
+    foot_width_m: float,
     left_yaw: NDArray[np.float64] | None = None,
     right_yaw: NDArray[np.float64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -148,7 +146,7 @@ def tracking_figure(
     log: Mapping[str, NDArray],
     axis: int,
     title: str,
-    foot: tuple[float, float] = (FOOT_LENGTH_M, FOOT_WIDTH_M),
+    foot: tuple[float, float],
 ) -> Figure:
     """Stacked panels of one plane against time: ZMP, COM, DCM, and their errors (zoomed in)."""
     fig = Figure(figsize=(10, 9.5), layout="constrained")
@@ -189,7 +187,7 @@ def draw_feet(
     centres: NDArray[np.float64],
     colour: str,
     label: str,
-    foot: tuple[float, float] = (FOOT_LENGTH_M, FOOT_WIDTH_M),
+    foot: tuple[float, float],
     fill: bool = False,
     numbers: bool = False,
     yaws: NDArray[np.float64] | None = None,
@@ -222,7 +220,7 @@ def draw_feet(
 def top_view(
     ax: Axes,
     log: Mapping[str, NDArray],
-    foot: tuple[float, float] = (FOOT_LENGTH_M, FOOT_WIDTH_M),
+    foot: tuple[float, float],
 ) -> None:
     """Footsteps (initial, planned, adjusted, landed) and the COM, DCM, ZMP paths from above."""
     initial = np.array([log["left_foot"][0, :2], log["right_foot"][0, :2]])
@@ -266,7 +264,7 @@ def top_view(
 def footsteps_figure(
     log: Mapping[str, NDArray],
     title: str,
-    foot: tuple[float, float] = (FOOT_LENGTH_M, FOOT_WIDTH_M),
+    foot: tuple[float, float],
 ) -> Figure:
     span = np.ptp(np.vstack([log["footsteps_planned"], log["com_true"]]), axis=0) + 0.3
     fig = Figure(
@@ -296,8 +294,8 @@ def _title(summary: Mapping[str, Any]) -> str:
 def write_run_plots(
     result_or_log_and_summary: Any,
     out_dir: Path,
-    foot_length_m: float = FOOT_LENGTH_M,
-    foot_width_m: float = FOOT_WIDTH_M,
+    foot_length_m: float | None = None,
+    foot_width_m: float | None = None,
 ) -> list[Path]:
     """Write a run's plots into ``out_dir`` (beside its summary.json); returns the paths written.
 
@@ -306,12 +304,17 @@ def write_run_plots(
             arrays of a saved log.npz and the dict of its summary.json.
         out_dir: directory to write ``tracking_sagittal.png``, ``tracking_frontal.png`` and
             ``footsteps.png`` into (created if needed).
-        foot_length_m: sole length for the support polygon [m] (scenario.robot.foot_length).
-        foot_width_m: sole width [m] (scenario.robot.foot_width).
+        foot_length_m: sole length for the support polygon [m] (default: the summary's
+            ``robot.foot_length_m``, the scenario's robot.foot_length).
+        foot_width_m: sole width [m] (default: the summary's ``robot.foot_width_m``).
     """
     log, summary = _unpack(result_or_log_and_summary)
     out_dir = Path(out_dir)
-    foot = (foot_length_m, foot_width_m)
+    robot = summary.get("robot", {})
+    foot = (
+        foot_length_m if foot_length_m is not None else float(robot["foot_length_m"]),
+        foot_width_m if foot_width_m is not None else float(robot["foot_width_m"]),
+    )
     title = _title(summary)
     written = []
     for _name, axis, plane in PLANES:

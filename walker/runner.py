@@ -70,17 +70,17 @@ def make_backend(name: str, scenario: Scenario):
 
 
 def make_full_body(scenario: Scenario):
-    """The MuJoCo biped driven by the stabilizer, standing in the plan's initial stance."""
+    """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance."""
     # imports mujoco and pinocchio
     from walker.fullbody import FullBodyBackend, Stabilizer
     from walker.kinematics.whole_body import CommandKinematics
-    from walker.sim.mujoco_backend import ROBOT, MujocoRobot
+    from walker.sim.mujoco_backend import MujocoRobot
 
     robot = MujocoRobot(scenario)
     plan = scenario.footstep_plan()
     stabilizer = Stabilizer(
         robot.description,
-        CommandKinematics(ROBOT),
+        CommandKinematics(scenario.robot_model),
         scenario.controller.control_dt,
         heading_tracking=plan.turns,
     )
@@ -422,6 +422,13 @@ class Walk:
             ),
             "zmp_demand_left_support": demand_left_time is not None,
             "zmp_demand_left_support_time_s": demand_left_time,
+            "robot": {
+                "model": scenario.robot.model,
+                "mass_kg": scenario.robot.mass,
+                "com_height_m": scenario.robot.com_height,
+                "foot_length_m": scenario.robot.foot_length,
+                "foot_width_m": scenario.robot.foot_width,
+            },
             "pushes": pushes.summary(),
             "step_adjustments": {
                 "count": len(ctrl.adjustments),

@@ -9,13 +9,21 @@ import functools
 import math
 import tomllib
 import typing
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from walker.errors import ScenarioError
-from walker.paths import MODEL_DIR, SCENARIO_DIR
+from walker.errors import ModelError, ScenarioError
+from walker.paths import SCENARIO_DIR
+from walker.robot_model import (
+    DEFAULT_ROBOT,
+    MIN_KNEE_BEND,
+    LegGeometry,
+    RobotModel,
+    bundled_robots,
+    load_robot_model,
+    resolve_robot_path,
+)
 
 if TYPE_CHECKING:
     from walker.planning.footsteps import FootstepPlan
@@ -42,19 +50,17 @@ __all__ = [
     "worst_leg_extension",
     "hip_yaw_limit",
     "MAX_TURN_DEG",
+    "ROBOT_DEFAULTS",
 ]
 
-MAX_STEP_LENGTH = 0.3  # [m] field range of gait.step_length (the reach is checked on the model)
+MAX_STEP_LENGTH = 3.0  # [m] field range of gait.step_length (the reach is checked on the model)
 MAX_STEPS = 1000
 MAX_TURN_DEG = 90.0  # [deg] field range of gait.turn (the hip's yaw range is checked on the model)
 MAX_FOOTSTEP_COORDINATE = 1000.0  # [m] field range of footsteps.K.x / .y
-# [rad] knee flexion every double-support stance must leave: a straight knee makes the leg IK
-# singular (the robot stands at home with 0.6 rad)
-MIN_KNEE_BEND = 0.25
 GEOMETRY_TOLERANCE = 1e-9  # [m] float rounding allowed in the foot-gap and reach checks
 REPLAN_TOLERANCE_M = 1e-3  # [m] a landing offset that changes by less does not re-plan
 INF = math.inf
-ROBOT_MODEL_PATH = MODEL_DIR / "biped" / "biped.xml"  # the bodies a push may name, the legs' size
+DEFAULT_DIGITS = 4  # defaults that follow from the robot are rounded to 0.1 mm (and 0.1 mm/s)
 
 
 def _f(
@@ -70,13 +76,22 @@ class Gait:
 
     steps: int = _f(10, 1, MAX_STEPS, doc="number of steps N")
     step_length: float = _f(
-        0.2, -MAX_STEP_LENGTH, MAX_STEP_LENGTH, doc="SL: forward advance per step [m]"
+        None,
+        -MAX_STEP_LENGTH,
+        MAX_STEP_LENGTH,
+        doc="SL: forward advance per step [m] (default: 2/9 of the leg length, 0.2 m on the biped)",
     )
-    step_lateral: float = _f(0.0, -0.15, 0.15, doc="sideways advance per step [m]")
-    step_width: float = _f(0.1, 0.0, 0.3, lo_open=True, doc="SW: lateral distance between feet [m]")
+    step_lateral: float = _f(0.0, -1.0, 1.0, doc="sideways advance per step [m]")
+    step_width: float = _f(
+        None,
+        0.0,
+        2.0,
+        lo_open=True,
+        doc="SW: lateral distance between feet [m] (default: the robot's hip spacing)",
+    )
     step_duration: float = _f(1.0, 0.2, 5.0, doc="SD = SSD + DSD [s]")
     double_support_duration: float = _f(0.0, 0.0, 5.0, doc="DSD [s]")
-    swing_height: float = _f(0.05, 0.0, 0.15, doc="swing-foot apex [m]")
+    swing_height: float = _f(0.05, 0.0, 0.5, doc="swing-foot apex [m]")
     first_swing: str = _f("auto", choices=("auto", "left", "right"), doc="first foot to swing")
     turn: float = _f(
         0.0,
@@ -92,25 +107,52 @@ class Gait:
 
 @dataclass(frozen=True)
 class Robot:
-    """The real robot (what the simulation does)."""
+    """The real robot (what the simulation does): its model file, and the LIPM's numbers.
 
-    mass: float = _f(30.0, 0.0, 1000.0, lo_open=True, doc="total mass [kg]")
+    ``mass``, ``com_height``, ``foot_length`` and ``foot_width`` default to the model's (a
+    full-body run always uses the model's, and refuses others but ``com_height``, which it
+    reaches with a head payload); the lipm backend takes them as given.
+    """
+
+    model: str = _f(
+        DEFAULT_ROBOT,
+        doc="the robot: a bundled robot's name (walker list) or an MJCF file (a robot, or a "
+        "scene that includes one), relative to the scenario file",
+    )
+    left_foot: str = _f("", doc="the left foot's body, where the kinematic tree does not settle it")
+    right_foot: str = _f("", doc="the right foot's body, likewise")
+    mass: float = _f(None, 0.0, 1000.0, lo_open=True, doc="total mass [kg] (default: the model's)")
     com_height: float = _f(
-        1.0,
+        None,
         0.0,
         3.0,
         lo_open=True,
-        doc="true COM height (lipm; mujoco adds a head payload to reach it) [m]",
+        doc="true COM height [m] (default: the model's at home; lipm: as given; mujoco adds a "
+        "head payload to reach it)",
     )
-    foot_length: float = _f(0.2, 0.0, 0.5, lo_open=True, doc="sole length [m]")
-    foot_width: float = _f(0.095, 0.0, 0.3, lo_open=True, doc="sole width [m]")
+    foot_length: float = _f(
+        None, 0.0, 1.0, lo_open=True, doc="sole length [m] (default: the model's)"
+    )
+    foot_width: float = _f(
+        None, 0.0, 1.0, lo_open=True, doc="sole width [m] (default: the model's)"
+    )
+
+    @property
+    def foot_bodies(self) -> tuple[str | None, str | None]:
+        return self.left_foot or None, self.right_foot or None
 
 
 @dataclass(frozen=True)
 class Controller:
     """What planner, estimator and controller assume, and their gains."""
 
-    com_height: float = _f(1.0, 0.0, 3.0, lo_open=True, doc="assumed COM height [m]")
+    com_height: float = _f(
+        None,
+        0.0,
+        3.0,
+        lo_open=True,
+        doc="assumed COM height [m] (default: the model's at home, to 0.1 mm)",
+    )
     control_dt: float = _f(0.005, 0.0005, 0.05, doc="control period [s]")
     feedback: bool = _f(True, doc="LQG feedback on (false: feed-forward reference ZMP only)")
     com_boundary: str = _f(
@@ -129,7 +171,10 @@ class Controller:
         doc="per tick, pull the commanded COM state this fraction toward the estimate",
     )
     support_margin: float = _f(
-        0.01, 0.0, 0.04, doc="keep the desired ZMP this far inside the soles [m]"
+        None,
+        0.0,
+        0.2,
+        doc="keep the desired ZMP this far inside the soles [m] (default: 5 % of the sole length)",
     )
     momentum_feedforward: float = _f(
         0.5,
@@ -146,11 +191,12 @@ class Controller:
         "computed before the walk) that the COM and DCM references are planned for",
     )
     momentum_fade: tuple[float, float] = _f(
-        (0.03, 0.06),
+        None,
         0.0,
         1.0,
         length=2,
-        doc="DCM errors over which that feed-forward fades out [m]",
+        doc="DCM errors over which that feed-forward fades out [m] (default: 0.15 and 0.3 of "
+        "the sole length)",
     )
     touchdown_force: float = _f(
         0.5,
@@ -221,23 +267,27 @@ class StepAdjustment:
     """Online footstep adjustment (eq. 11 + compliance margin and slope)."""
 
     enabled: bool = _f(False, doc="adjust the next landing point")
-    margin: float = _f(0.025, 0.0, 1.0, doc="compliance margin [m]")
+    margin: float = _f(
+        None, 0.0, 1.0, doc="compliance margin [m] (default: 1/8 of the sole length)"
+    )
     slope: float = _f(1.2, 0.0, 10.0, doc="offset per metre of DCM error beyond the margin")
     max_offset: tuple[float, float] = _f(
-        (0.1, 0.1),
+        None,
         0.0,
-        1.0,
+        2.0,
         length=2,
-        doc="reach limit x, y [m] about the planned landing: a 0.2 m step grows to 0.3 m "
-        "(with timing, reach bounds the landing instead)",
+        doc="reach limit x, y [m] about the planned landing (default: 1/9 of the leg length "
+        "each: a 0.2 m step of the biped grows to 0.3 m; with timing, reach bounds the landing "
+        "instead)",
     )
     reach: tuple[float, float, float] = _f(
-        (0.3, 0.4, 0.3),
+        None,
         0.0,
-        1.0,
+        2.0,
         length=3,
         doc="timing: where a landing may go about the stance foot's centre, in its frame: at "
-        "most back, forward, out [m] (and min_foot_separation in; the nominal step always may)",
+        "most back, forward, out [m] (and min_foot_separation in; the nominal step always may; "
+        "default: 1/3, 4/9 and 1/3 of the leg length)",
     )
     lock_time: float = _f(0.1, 0.0, 5.0, doc="no changes this close to touch-down [s]")
     max_landing_speed: float = _f(
@@ -248,7 +298,12 @@ class StepAdjustment:
         doc="without timing: how fast the landing point may move, per plane [m/s] (a late, "
         "sudden move put the swing foot down short of it, early)",
     )
-    min_foot_separation: float = _f(0.09, 0.0, 1.0, doc="min lateral gap of foot centres [m]")
+    min_foot_separation: float = _f(
+        None,
+        0.0,
+        1.0,
+        doc="min lateral gap of foot centres [m] (default: 0.9 of the hip spacing)",
+    )
     prediction: str = _f(
         "ankle",
         choices=("support", "ankle"),
@@ -295,11 +350,12 @@ class Simulation:
     settle_time: float = _f(3.0, 0.0, 60.0, doc="standing time after the last step [s]")
     seed: int = _f(0, 0, 2**63 - 1, doc="random seed")
     fall_com_error: float = _f(
-        0.5,
+        None,
         0.0,
         10.0,
         lo_open=True,
-        doc="lipm: fall when the COM is this far off its reference [m]",
+        doc="lipm: fall when the COM is this far off its reference [m] (default: half the "
+        "model's COM height)",
     )
 
 
@@ -318,6 +374,24 @@ class Scenario:
     step_adjustment: StepAdjustment = field(default_factory=StepAdjustment)
     simulation: Simulation = field(default_factory=Simulation)
     footsteps: tuple[Footstep, ...] = ()  # explicit landings; then gait.steps is their count
+
+    def __post_init__(self) -> None:
+        """Fill every field left to the robot (``None``) from the robot model (``ROBOT_DEFAULTS``)."""
+        robot = self.robot_model
+        for section in _ROBOT_DEFAULT_SECTIONS:
+            values = getattr(self, section)
+            missing = {
+                f.name: ROBOT_DEFAULTS[section, f.name](robot)
+                for f in fields(values)
+                if getattr(values, f.name) is None
+            }
+            if missing:
+                object.__setattr__(self, section, replace(values, **missing))
+
+    @property
+    def robot_model(self) -> RobotModel:
+        """The robot this scenario walks, read from its model file (once per process)."""
+        return load_robot_model(self.robot.model, *self.robot.foot_bodies)
 
     @property
     def walk_time(self) -> float:
@@ -349,6 +423,44 @@ class Scenario:
             g.steps, g.step_length, g.step_lateral, g.step_width, g.first_swing, turn
         )
 
+
+def _length(value: float) -> float:
+    return round(value, DEFAULT_DIGITS)
+
+
+def _step_width(robot: RobotModel) -> float:
+    """The hip spacing on the 0.01 m lattice, at least a sole width (the feet must not touch)."""
+    width = round(max(robot.hip_spacing, robot.foot_width), 2)
+    return width if width >= robot.foot_width else round(width + 0.01, 2)
+
+
+# The defaults that follow from the robot (a field left None), stated relative to it: on the
+# bundled biped (leg 0.9 m, sole 0.2 x 0.095 m, hips 0.1 m apart, COM 1.0 m) they are the
+# numbers the paper's experiments use.
+ROBOT_DEFAULTS: dict[tuple[str, str], Any] = {
+    ("gait", "step_length"): lambda r: round(2.0 / 9.0 * r.leg_length, 2),
+    ("gait", "step_width"): _step_width,
+    ("robot", "mass"): lambda r: r.mass,
+    ("robot", "com_height"): lambda r: r.com_height,
+    ("robot", "foot_length"): lambda r: r.foot_length,
+    ("robot", "foot_width"): lambda r: r.foot_width,
+    ("controller", "com_height"): lambda r: r.com_height,
+    ("controller", "support_margin"): lambda r: _length(0.05 * r.foot_length),
+    ("controller", "momentum_fade"): lambda r: (
+        _length(0.15 * r.foot_length),
+        _length(0.3 * r.foot_length),
+    ),
+    ("step_adjustment", "margin"): lambda r: _length(0.125 * r.foot_length),
+    ("step_adjustment", "max_offset"): lambda r: (_length(r.leg_length / 9.0),) * 2,
+    ("step_adjustment", "reach"): lambda r: (
+        _length(r.leg_length / 3.0),
+        _length(4.0 * r.leg_length / 9.0),
+        _length(r.leg_length / 3.0),
+    ),
+    ("step_adjustment", "min_foot_separation"): lambda r: _length(0.9 * r.hip_spacing),
+    ("simulation", "fall_com_error"): lambda r: _length(0.5 * r.com_height),
+}
+_ROBOT_DEFAULT_SECTIONS = ("gait", "robot", "controller", "step_adjustment", "simulation")
 
 _SECTIONS = {
     "gait": Gait,
@@ -427,119 +539,9 @@ def _build(cls: type, raw: Any, where: str, prefix: str) -> Any:
     return cls(**kwargs)
 
 
-@functools.cache
-def _robot_body_names(model_path: Path = ROBOT_MODEL_PATH) -> tuple[str, ...]:
-    """Named bodies of the robot MJCF (read with xml.etree: no simulator needed to validate)."""
-    try:
-        root = ET.parse(model_path).getroot()
-    except (OSError, ET.ParseError):
-        return ()  # the model's own checks report an unreadable file; do not mask them here
-    return tuple(b.get("name", "") for b in root.iter("body") if b.get("name"))
-
-
-@dataclass(frozen=True)
-class LegGeometry:
-    """One leg's dimensions as the gait checks need them, read from the robot MJCF.
-
-    Attributes:
-        hip_lateral: lateral offset of the hip-pitch joint from the pelvis centre, outward [m].
-        hip_height: hip-pitch joint above the floor with the pelvis at the ``home`` keyframe [m].
-        thigh: hip-pitch joint to knee joint [m].
-        shank: knee joint to ankle joint [m].
-        ankle_height: ankle joint above the floor with the sole flat on it [m].
-    """
-
-    hip_lateral: float
-    hip_height: float
-    thigh: float
-    shank: float
-    ankle_height: float
-
-    @property
-    def reach(self) -> float:
-        """Longest hip-to-ankle distance the leg is allowed [m]: knee bent MIN_KNEE_BEND.
-
-        Law of cosines; with thigh = shank it is (thigh + shank) * cos(MIN_KNEE_BEND / 2).
-        """
-        a, b = self.thigh, self.shank
-        return math.sqrt(a * a + b * b + 2.0 * a * b * math.cos(MIN_KNEE_BEND))
-
-    def extension(self, separation_forward: float, separation_lateral: float) -> float:
-        """Hip-to-ankle distance [m] with both soles flat on the floor.
-
-        Args:
-            separation_forward: fore-aft distance between the two sole centres [m].
-            separation_lateral: lateral distance between the two sole centres [m].
-
-        The pelvis is at home height midway between the soles (the IK holds the model's home COM
-        height, and the COM crosses the feet midpoint when the support changes), so each ankle
-        is half the separation from the pelvis and ``hip_lateral`` of that is the hip's own.
-        """
-        return self.hip_to_ankle(
-            0.5 * separation_forward, 0.5 * separation_lateral - self.hip_lateral
-        )
-
-    def hip_to_ankle(self, dx: Any, dy: Any, sole_height: Any = 0.0) -> Any:
-        """Hip-to-ankle distance [m] of a flat sole ``dx``, ``dy`` [m] from the hip and
-        ``sole_height`` [m] above the floor: floats, or numpy arrays entry by entry."""
-        dz = self.hip_height - self.ankle_height - sole_height
-        total = dx * dx + dy * dy + dz * dz
-        if isinstance(total, float):
-            return math.sqrt(total)
-        import numpy as np
-
-        return np.sqrt(total)
-
-
-def _position(element: ET.Element) -> tuple[float, float, float]:
-    x, y, z = (float(v) for v in element.get("pos", "0 0 0").split())
-    return x, y, z
-
-
-@functools.cache
-def leg_geometry(model_path: Path, side: str) -> LegGeometry | None:
-    """The ``side`` ("left" or "right") leg of a robot MJCF (xml.etree: no simulator needed).
-
-    Reads the bodies ``<side>_thigh`` (its origin is the hip-pitch joint), ``<side>_shank`` (the
-    knee), ``<side>_ankle_link`` (the ankle) and ``<side>_foot`` with the site ``<side>_sole``, and
-    the base height from the ``home`` keyframe (qpos[2], else the root body's pos). Body frames
-    are taken unrotated, as in biped.xml. For biped.xml: hip_lateral 0.05 m, hip_height
-    0.9198 m, thigh 0.45 m, shank 0.45 m, ankle_height 0.06 m.
-
-    Returns:
-        The geometry, or None when the file is unreadable or lacks those names: the model's own
-        checks report that, and the gait is then not checked against the leg.
-    """
-    try:
-        root = ET.parse(model_path).getroot()
-    except (OSError, ET.ParseError):
-        return None
-    bodies = {b.get("name"): b for b in root.iter("body")}
-    sole = next((e for e in root.iter("site") if e.get("name") == f"{side}_sole"), None)
-    names = [f"{side}_{part}" for part in ("thigh", "shank", "ankle_link", "foot")]
-    if sole is None or any(n not in bodies for n in names):
-        return None
-    thigh, shank, ankle, foot = (bodies[n] for n in names)
-    parent = {child: node for node in root.iter() for child in node}
-    try:
-        hip = [0.0, 0.0, 0.0]  # the hip-pitch joint in the root body's frame
-        node = thigh
-        while parent.get(node) is not None and parent[node].tag == "body":
-            hip = [h + p for h, p in zip(hip, _position(node), strict=True)]
-            node = parent[node]
-        base_height = _position(node)[2]
-        for key in root.iter("key"):
-            if key.get("name") == "home" and key.get("qpos"):
-                base_height = float(key.get("qpos", "").split()[2])  # the free joint's z
-        return LegGeometry(
-            hip_lateral=abs(hip[1]),
-            hip_height=base_height + hip[2],
-            thigh=math.dist(_position(shank), (0.0, 0.0, 0.0)),
-            shank=math.dist(_position(ankle), (0.0, 0.0, 0.0)),
-            ankle_height=-(_position(foot)[2] + _position(sole)[2]),
-        )
-    except (ValueError, IndexError):
-        return None  # a malformed pos or qpos: the model's own checks report it
+def leg_geometry(robot: RobotModel, side: str) -> LegGeometry:
+    """The ``side`` ("left" or "right") leg of a robot, as the gait checks measure it."""
+    return robot.foot(side).leg
 
 
 def _double_support_stances(g: Gait) -> tuple[tuple[float, float], ...]:
@@ -585,15 +587,21 @@ def _check_foot_gap(g: Gait, foot_width: float, where: str) -> None:
     )
 
 
-def _leg_facts(leg: LegGeometry, side: str, model_path: Path) -> str:
+def _robot_file(robot: RobotModel) -> str:
+    """The robot's file name, as the messages name it (the robot file, not its scene)."""
+    return Path(robot.pinocchio_path).name
+
+
+def _leg_facts(leg: LegGeometry, side: str, robot: RobotModel) -> str:
+    offset = f" + {leg.knee_offset:g} m along the knee" if leg.knee_offset else ""
     return (
-        f"more than the {leg.reach:.3f} m the {side} leg of {model_path.name} reaches (thigh "
-        f"{leg.thigh:g} m + shank {leg.shank:g} m, knee bent at least {MIN_KNEE_BEND:g} rad, "
-        f"hip {leg.hip_height:.3f} m above the floor)"
+        f"more than the {leg.reach:.3f} m the {side} leg of {_robot_file(robot)} reaches (thigh "
+        f"{leg.thigh:g} m + shank {leg.shank:g} m{offset}, knee bent at least {MIN_KNEE_BEND:g} "
+        f"rad, hip {leg.hip_height:.3f} m above the floor)"
     )
 
 
-def _check_adjustment_reach(sa: StepAdjustment, model_path: Path, where: str) -> None:
+def _check_adjustment_reach(sa: StepAdjustment, robot: RobotModel, where: str) -> None:
     """Refuse a timing reach box the legs cannot reach at its far corners (a landing as far
     ahead or behind and as far out as it allows), or narrower than the feet's separation."""
     back, forward, out = sa.reach
@@ -605,7 +613,7 @@ def _check_adjustment_reach(sa: StepAdjustment, model_path: Path, where: str) ->
             f"step_adjustment.min_foot_separation ({sa.min_foot_separation:g} m)",
         )
     for side in ("left", "right"):
-        leg = leg_geometry(model_path, side)
+        leg = leg_geometry(robot, side)
         if leg is None:
             continue
         far = max(leg.extension(forward, out), leg.extension(back, out))
@@ -615,22 +623,22 @@ def _check_adjustment_reach(sa: StepAdjustment, model_path: Path, where: str) ->
                 "step_adjustment.reach",
                 f"[{back:g}, {forward:g}, {out:g}] m reaches beyond the leg: a landing "
                 f"{max(forward, back):g} m ahead or behind and {out:g} m out of the stance foot "
-                f"puts the ankle {far:.3f} m from the hip, {_leg_facts(leg, side, model_path)}; "
+                f"puts the ankle {far:.3f} m from the hip, {_leg_facts(leg, side, robot)}; "
                 f"allowed: a reach whose far corners the leg reaches",
             )
 
 
-def _check_reach(g: Gait, model_path: Path, where: str) -> None:
+def _check_reach(g: Gait, robot: RobotModel, where: str) -> None:
     """Refuse a gait whose double-support stance the legs of the model cannot reach."""
     for side in ("left", "right"):
-        leg = leg_geometry(model_path, side)
+        leg = leg_geometry(robot, side)
         if leg is None:
             continue
         reach = leg.reach
         extension = worst_leg_extension(g, leg)
         if extension <= reach + GEOMETRY_TOLERANCE:
             continue
-        facts = _leg_facts(leg, side, model_path)
+        facts = _leg_facts(leg, side, robot)
         stand = leg.extension(0.0, g.step_width)
         if stand > reach + GEOMETRY_TOLERANCE:  # standing still already out of reach
             raise ScenarioError(
@@ -655,33 +663,20 @@ def _check_reach(g: Gait, model_path: Path, where: str) -> None:
         )
 
 
-@functools.cache
-def hip_yaw_limit(model_path: Path) -> float | None:
-    """How far each hip can turn its leg about the vertical [rad]: the smaller bound of the
-    ``left_hip_yaw`` and ``right_hip_yaw`` joint ranges of a robot MJCF (0.6 rad for biped.xml).
+def hip_yaw_limit(robot: RobotModel) -> float | None:
+    """How far each hip can turn its leg about the vertical [rad] (``RobotModel.hip_yaw_limit``:
+    the smaller bound of the legs' most vertical hip joints; 0.6 rad on the bundled biped).
 
     The feet's relative heading in double support is the heading change of a step; with the
     base at their mean heading each hip turns through half of it. The gait checks allow a
     change up to the whole bound, so half the joint's range is left for the swing leg and the
-    torso's tracking. None when the model has no such joints with a range (nothing is checked).
+    torso's tracking. None when the model has no such joint with a range (nothing is checked).
     """
-    try:
-        root = ET.parse(model_path).getroot()
-    except (OSError, ET.ParseError):
-        return None
-    compiler = root.find("compiler")
-    degrees = compiler is None or compiler.get("angle", "degree") == "degree"  # MJCF's default
-    bounds = []
-    for joint in root.iter("joint"):
-        if joint.get("name") in ("left_hip_yaw", "right_hip_yaw") and joint.get("range"):
-            try:
-                lo, hi = (float(v) for v in joint.get("range", "").split())
-            except ValueError:
-                return None
-            bounds.append(min(abs(lo), abs(hi)))
-    if not bounds:
-        return None
-    return math.radians(min(bounds)) if degrees else min(bounds)
+    return robot.hip_yaw_limit
+
+
+def _yaw_joints(robot: RobotModel) -> str:
+    return "/".join(robot.hip_yaw_joints) or "hip yaw joints"
 
 
 @dataclass(frozen=True)
@@ -705,7 +700,7 @@ def _stance_extension(leg: LegGeometry, left, left_yaw, right, right_yaw) -> flo
 
 
 def _plan_problem(
-    plan, steps, foot_length: float, foot_width: float, model_path: Path
+    plan, steps, foot_length: float, foot_width: float, robot: RobotModel
 ) -> _StepProblem | None:
     """The first of ``steps`` (1-based) of a footstep plan that cannot be taken, else None.
 
@@ -717,8 +712,8 @@ def _plan_problem(
     """
     from walker.planning.footsteps import LEFT, sole_clearance, swing_clearance
 
-    limit = hip_yaw_limit(model_path)
-    legs = {side: leg_geometry(model_path, side) for side in ("left", "right")}
+    limit = hip_yaw_limit(robot)
+    legs = {side: leg_geometry(robot, side) for side in ("left", "right")}
     for k in steps:
         side = int(plan.swing_side[k - 1])
         name = "left" if side == LEFT else "right"
@@ -731,8 +726,8 @@ def _plan_problem(
                 k,
                 "yaw",
                 f"heading change {math.degrees(turn):.1f} deg from the stance foot is beyond the "
-                f"hips' yaw range (+-{math.degrees(limit):.1f} deg, left_hip_yaw/right_hip_yaw "
-                f"of {model_path.name}); allowed: within +-{math.degrees(limit):.1f} deg of the "
+                f"hips' yaw range (+-{math.degrees(limit):.1f} deg, {_yaw_joints(robot)} "
+                f"of {_robot_file(robot)}); allowed: within +-{math.degrees(limit):.1f} deg of the "
                 f"stance foot's heading {math.degrees(stance_yaw):.1f} deg",
             )
         c, s_ = math.cos(stance_yaw), math.sin(stance_yaw)
@@ -777,7 +772,7 @@ def _plan_problem(
                     k,
                     "x" if abs(d[0]) >= abs(d[1]) else "y",
                     f"step beyond the leg's reach: in double support the hip-to-ankle distance "
-                    f"would be {extension:.3f} m, {_leg_facts(leg, leg_side, model_path)}",
+                    f"would be {extension:.3f} m, {_leg_facts(leg, leg_side, robot)}",
                 )
     return None
 
@@ -789,17 +784,17 @@ def _turn_steps(n: int) -> list[int]:
     return sorted({k for k in (1, 2, 3, n - 1, n) if 1 <= k <= n})
 
 
-def _check_turn(s: Scenario, model_path: Path, where: str) -> None:
+def _check_turn(s: Scenario, robot: RobotModel, where: str) -> None:
     """Refuse an arc or turn in place whose feet would collide, cross, or need more hip yaw or
     leg than the model has."""
     g, r = s.gait, s.robot
-    limit = hip_yaw_limit(model_path)
+    limit = hip_yaw_limit(robot)
     if limit is not None and math.radians(abs(g.turn)) > limit + GEOMETRY_TOLERANCE:
         raise ScenarioError(
             where,
             "gait.turn",
             f"{g.turn:g} deg per step is beyond the hips' yaw range (+-"
-            f"{math.degrees(limit):.1f} deg, left_hip_yaw/right_hip_yaw of {model_path.name}): "
+            f"{math.degrees(limit):.1f} deg, {_yaw_joints(robot)} of {_robot_file(robot)}): "
             f"each step turns the feet that far apart; allowed: |turn| <= "
             f"{math.degrees(limit):.1f} deg",
         )
@@ -807,7 +802,7 @@ def _check_turn(s: Scenario, model_path: Path, where: str) -> None:
 
     def problem(turn_deg: float) -> _StepProblem | None:
         plan = replace(s, gait=replace(g, turn=turn_deg)).footstep_plan()
-        return _plan_problem(plan, steps, r.foot_length, r.foot_width, model_path)
+        return _plan_problem(plan, steps, r.foot_length, r.foot_width, robot)
 
     found = problem(g.turn)
     if found is None:
@@ -832,17 +827,17 @@ def _check_turn(s: Scenario, model_path: Path, where: str) -> None:
 
 @functools.lru_cache(maxsize=256)
 def _planned_extensions(
-    s: Scenario, model_path: Path
+    s: Scenario, robot: RobotModel
 ) -> tuple[tuple[float, int, str, float], tuple[float, int, str, float, float]]:
     """``_support_change_extensions`` and ``_swing_extensions`` of the walk's reference plan
     (made once: the loader's checks and the tests ask for the same scenario again)."""
     from walker.control.controller import reference_planner
 
     plan = reference_planner(s).plan(s.footstep_plan())
-    return _support_change_extensions(plan, model_path), _swing_extensions(plan, model_path)
+    return _support_change_extensions(plan, robot), _swing_extensions(plan, robot)
 
 
-def _support_change_extensions(plan: Plan, model_path: Path) -> tuple[float, int, str, float]:
+def _support_change_extensions(plan: Plan, robot: RobotModel) -> tuple[float, int, str, float]:
     """The longest hip-to-ankle distance of a foot on the floor at any support change of the
     walk's reference plan (touch-down and lift-off), with where it happens: (distance [m],
     the step (1-based) in whose phase it is, the leg, the time [s]).
@@ -857,7 +852,7 @@ def _support_change_extensions(plan: Plan, model_path: Path) -> tuple[float, int
     """
     import numpy as np
 
-    legs = [(name, leg_geometry(model_path, name)) for name in ("left", "right")]
+    legs = [(name, leg_geometry(robot, name)) for name in ("left", "right")]
     swing = plan.swing_side
     changes = np.flatnonzero(swing[1:] != swing[:-1]) + 1
     worst = (0.0, 0, "left", 0.0)
@@ -878,7 +873,7 @@ def _support_change_extensions(plan: Plan, model_path: Path) -> tuple[float, int
     return worst
 
 
-def _swing_extensions(plan: Plan, model_path: Path) -> tuple[float, int, str, float, float]:
+def _swing_extensions(plan: Plan, robot: RobotModel) -> tuple[float, int, str, float, float]:
     """The longest hip-to-ankle distance of a swing leg along its planned path, with where it
     happens: (distance [m], the step (1-based), the leg, the time [s], how far the planned COM
     is behind the swing sole then, along the walk's heading [m]).
@@ -898,7 +893,7 @@ def _swing_extensions(plan: Plan, model_path: Path) -> tuple[float, int, str, fl
     along = np.stack([np.cos(heading), np.sin(heading)], axis=1)
     worst = (0.0, 0, "left", 0.0, 0.0)
     for name, feet, side in (("left", plan.left_foot, 1), ("right", plan.right_foot, -1)):
-        leg = leg_geometry(model_path, name)
+        leg = leg_geometry(robot, name)
         rows = np.flatnonzero(swing == side)
         if leg is None or rows.size == 0:
             continue
@@ -913,17 +908,17 @@ def _swing_extensions(plan: Plan, model_path: Path) -> tuple[float, int, str, fl
     return worst
 
 
-def _check_planned_reach(s: Scenario, model_path: Path, where: str) -> None:
+def _check_planned_reach(s: Scenario, robot: RobotModel, where: str) -> None:
     """Refuse a walk whose legs cannot reach their soles where its plan changes support, or
     whose swing leg cannot reach its sole along the planned swing."""
-    (extension, step, side, time), swing = _planned_extensions(s, model_path)
+    (extension, step, side, time), swing = _planned_extensions(s, robot)
     swing_extension, swing_step, swing_side, swing_time, lag = swing
     step, swing_step = (min(max(k, 1), s.gait.steps) for k in (step, swing_step))
     checks = (
         (extension, step, side, lambda leg: (
             f"step beyond the leg's reach: where the support changes at t = {time:.3f} s (step "
             f"{step}) the planned COM is so far from the {side} sole that the hip-to-ankle "
-            f"distance would be {extension:.3f} m, {_leg_facts(leg, side, model_path)}; allowed: "
+            f"distance would be {extension:.3f} m, {_leg_facts(leg, side, robot)}; allowed: "
             f"a shorter step, a narrower step_width, or less double_support_duration (the COM "
             f"travels in it)"
         )),
@@ -931,26 +926,26 @@ def _check_planned_reach(s: Scenario, model_path: Path, where: str) -> None:
             f"swing beyond the leg's reach: at t = {swing_time:.3f} s (step {swing_step}) the "
             f"{swing_side} swing foot is on its planned path {lag:.3f} m ahead of the planned "
             f"COM, and the hip-to-ankle distance would be {swing_extension:.3f} m, "
-            f"{_leg_facts(leg, swing_side, model_path)}; allowed: a shorter or narrower step, a "
+            f"{_leg_facts(leg, swing_side, robot)}; allowed: a shorter or narrower step, a "
             f"shorter step_duration (the COM of a slow step lags the swing foot more), or a "
             f"higher swing_height"
         )),
     )  # fmt: skip
     for distance, at_step, leg_side, problem in checks:
-        leg = leg_geometry(model_path, leg_side)
+        leg = leg_geometry(robot, leg_side)
         if leg is not None and distance > leg.reach + GEOMETRY_TOLERANCE:
             field = f"footsteps.{at_step - 1}.x" if s.footsteps else "gait.step_length"
             raise ScenarioError(where, field, problem(leg))
 
 
-def _check_footstep_list(s: Scenario, model_path: Path, where: str) -> None:
+def _check_footstep_list(s: Scenario, robot: RobotModel, where: str) -> None:
     """Refuse a footstep list whose steps the robot cannot take, naming footsteps.K and the
     coordinate: beyond the leg's reach, a foot placed through the other, a heading change
     beyond the hips' yaw range. The initial stance is step_width apart, facing +x."""
     r = s.robot
     plan = s.footstep_plan()
     for side in ("left", "right"):
-        leg = leg_geometry(model_path, side)
+        leg = leg_geometry(robot, side)
         if leg is None:
             continue
         stand = leg.extension(0.0, s.gait.step_width)
@@ -959,9 +954,9 @@ def _check_footstep_list(s: Scenario, model_path: Path, where: str) -> None:
                 where,
                 "gait.step_width",
                 f"feet too far apart: standing step_width apart the hip-to-ankle distance is "
-                f"{stand:.3f} m, {_leg_facts(leg, side, model_path)}",
+                f"{stand:.3f} m, {_leg_facts(leg, side, robot)}",
             )
-    found = _plan_problem(plan, range(1, plan.steps + 1), r.foot_length, r.foot_width, model_path)
+    found = _plan_problem(plan, range(1, plan.steps + 1), r.foot_length, r.foot_width, robot)
     if found is not None:
         side = "left" if plan.swing_side[found.step - 1] == 1 else "right"
         raise ScenarioError(
@@ -973,6 +968,7 @@ def _check_footstep_list(s: Scenario, model_path: Path, where: str) -> None:
 
 def _check(s: Scenario, where: str) -> None:
     g, c, sim = s.gait, s.controller, s.simulation
+    robot = s.robot_model
 
     def multiple(value: float, of: float) -> bool:
         n = round(value / of)
@@ -1048,31 +1044,31 @@ def _check(s: Scenario, where: str) -> None:
                 f"must be at least the single support duration (gait.step_duration - "
                 f"gait.double_support_duration = {ssd:g} s), got {sa.max_swing_time:g}",
             )
-        _check_adjustment_reach(sa, ROBOT_MODEL_PATH, where)
+        _check_adjustment_reach(sa, robot, where)
     if s.footsteps:
         if g.steps != len(s.footsteps):  # a Scenario built in code, not from TOML
             raise ScenarioError(
                 where, "gait.steps", f"must be the number of footsteps listed ({len(s.footsteps)})"
             )
         _check_foot_gap(g, s.robot.foot_width, where)  # the initial stance: step_width apart
-        _check_footstep_list(s, ROBOT_MODEL_PATH, where)
+        _check_footstep_list(s, robot, where)
     else:
         _check_foot_gap(g, s.robot.foot_width, where)
-        _check_reach(g, ROBOT_MODEL_PATH, where)
+        _check_reach(g, robot, where)
         if g.turn != 0:
-            _check_turn(s, ROBOT_MODEL_PATH, where)
-    _check_planned_reach(s, ROBOT_MODEL_PATH, where)
+            _check_turn(s, robot, where)
+    _check_planned_reach(s, robot, where)
     for i, p in enumerate(s.pushes):
         if p.time + p.duration > s.total_time:
             raise ScenarioError(
                 where, f"pushes.{i}.time", f"push must end within the run (0 to {s.total_time:g} s)"
             )
-        bodies = _robot_body_names()
-        if p.point != "com" and bodies and p.point not in bodies:
+        bodies = robot.body_names
+        if p.point != "com" and p.point not in bodies:
             raise ScenarioError(
                 where,
                 f"pushes.{i}.point",
-                f"must be 'com' or a body of {ROBOT_MODEL_PATH.name} ({', '.join(bodies)}), "
+                f"must be 'com' or a body of {_robot_file(robot)} ({', '.join(bodies)}), "
                 f"got {p.point!r}",
             )
         if p.duration < sim.dt:
@@ -1115,8 +1111,30 @@ def _footsteps(raw: dict[str, Any], where: str) -> tuple[Footstep, ...]:
     return tuple(steps)
 
 
-def scenario_from_dict(raw: dict[str, Any], where: str, name: str) -> Scenario:
-    """Validate a raw TOML table into a Scenario (``where`` names the file in errors)."""
+def _robot_section(raw: dict[str, Any], where: str, base_dir: Path | None) -> Robot:
+    """The ``[robot]`` table with its model resolved (a bundled name as it is, a file as an
+    absolute path from ``base_dir``), the model read: a robot walker cannot use is refused
+    here, naming ``robot.model`` and what is wrong with the file."""
+    robot = _build(Robot, raw.get("robot", {}), where, "robot")
+    try:
+        if robot.model not in bundled_robots():
+            robot = replace(robot, model=str(resolve_robot_path(robot.model, base_dir)))
+        load_robot_model(robot.model, *robot.foot_bodies)
+    except ModelError as exc:
+        field = "robot.model"
+        text = str(exc)
+        for side in ("left", "right"):
+            if f"robot.{side}_foot:" in text:
+                field = f"robot.{side}_foot"
+        raise ScenarioError(where, field, text) from None
+    return robot
+
+
+def scenario_from_dict(
+    raw: dict[str, Any], where: str, name: str, base_dir: Path | None = None
+) -> Scenario:
+    """Validate a raw TOML table into a Scenario (``where`` names the file in errors; a relative
+    ``robot.model`` starts from ``base_dir``, else from the current directory)."""
     for key in raw:
         if key not in _TOP_KEYS:
             raise ScenarioError(where, key, "unknown key; allowed: " + ", ".join(sorted(_TOP_KEYS)))
@@ -1126,8 +1144,9 @@ def scenario_from_dict(raw: dict[str, Any], where: str, name: str) -> Scenario:
         raise ScenarioError(where, "description", f"must be a string, got {desc!r}")
     kwargs["description"] = desc
     for sec, cls in _SECTIONS.items():
-        if sec in raw:
+        if sec in raw and sec != "robot":
             kwargs[sec] = _build(cls, raw[sec], where, sec)
+    kwargs["robot"] = _robot_section(raw, where, base_dir)
     pushes = raw.get("pushes", [])
     if not isinstance(pushes, list):
         raise ScenarioError(where, "pushes", "must be an array of tables ([[pushes]])")
@@ -1243,9 +1262,19 @@ def load_scenario(
         else [parse_override(o) for o in overrides or []]
     )
     for key, value in items:
+        if key == "robot.model" and isinstance(value, str):
+            value = _from_here(value)  # a path on the command line starts where it is typed
         _apply_override(raw, key, value)
     where = str(path) + (" (with --set overrides)" if overrides else "")
-    return scenario_from_dict(raw, where, path.stem)
+    return scenario_from_dict(raw, where, path.stem, path.parent)
+
+
+def _from_here(model: str) -> str:
+    """A ``robot.model`` override: a bundled robot's name as it is, a path made absolute from
+    the current directory."""
+    if model in bundled_robots():
+        return model
+    return str(Path(model).expanduser().resolve())
 
 
 def scenario_to_dict(s: Any) -> Any:

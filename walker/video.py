@@ -45,7 +45,6 @@ from numpy.typing import NDArray
 
 from walker.atomic import atomic_path
 from walker.errors import BackendUnavailableError, ScenarioError, WalkerError
-from walker.paths import MODEL_DIR
 
 __all__ = ["render_video", "VideoInfo", "frame_ticks", "add_arguments", "run_command"]
 
@@ -53,9 +52,6 @@ _USER_MUJOCO_GL = os.environ.get("MUJOCO_GL")  # what the user asked for, before
 if _USER_MUJOCO_GL is None and "mujoco" not in sys.modules:
     os.environ["MUJOCO_GL"] = "egl"
 
-SCENE_XML = MODEL_DIR / "biped" / "scene.xml"
-ROBOT_BODY = "pelvis"
-FOOT_LENGTH_M, FOOT_WIDTH_M = 0.2, 0.095
 
 # Camera: a free camera that follows the COM from the side and slightly in front, and turns with
 # the plan's heading (log["heading_reference"], when the log has it), so it keeps its view of the
@@ -114,11 +110,23 @@ def frame_ticks(time_s: NDArray[np.float64], fps: float) -> NDArray[np.int64]:
     return np.clip(rows, 0, len(time_s) - 1)
 
 
-def _foot_size(summary_or_scenario: Any) -> tuple[float, float]:
-    robot = getattr(summary_or_scenario, "robot", None)
-    if robot is not None:
-        return float(robot.foot_length), float(robot.foot_width)
-    return FOOT_LENGTH_M, FOOT_WIDTH_M
+def _robot_of(scenario: Any) -> tuple[str, str | None, str | None, float]:
+    """What the replay model is made from: the scenario's robot (its model and feet) and the
+    physics step, as the run simulated it."""
+    robot = scenario.robot
+    return (robot.model, *robot.foot_bodies, float(scenario.simulation.dt))
+
+
+def _replay_model(robot: tuple[str, str | None, str | None, float], width: int, height: int):
+    """The robot's MuJoCo model as the run simulated it, with an offscreen buffer for the frames."""
+    from walker.robot_model import load_robot_model
+    from walker.sim.mujoco_backend import compile_robot
+
+    name, left, right, dt = robot
+    model = compile_robot(load_robot_model(name, left, right), dt)
+    buffer = model.vis.global_
+    buffer.offwidth, buffer.offheight = max(buffer.offwidth, width), max(buffer.offheight, height)
+    return model
 
 
 def _check_size(width: int, height: int, fps: float, off: tuple[int, int]) -> None:
@@ -230,20 +238,20 @@ def _render_here(
     width: int,
     height: int,
     foot: tuple[float, float],
-    model_path: Path,
+    robot: tuple[str, str | None, str | None, float],
     progress: bool | None,
     camera: tuple[float, float] = (CAMERA_DISTANCE_M, CAMERA_ELEVATION_DEG),
 ) -> VideoInfo:
     import imageio.v2 as imageio
     import mujoco
 
-    model = mujoco.MjModel.from_xml_path(str(model_path))
-    _check_size(width, height, fps, (model.vis.global_.offwidth, model.vis.global_.offheight))
+    _check_size(width, height, fps, (10**9, 10**9))
+    model = _replay_model(robot, width, height)
     qpos = np.asarray(log["qpos"], dtype=float)
     if qpos.ndim != 2 or qpos.shape[1] != model.nq or qpos.shape[0] != len(log["time"]):
         raise WalkerError(
             f"log['qpos'] has shape {qpos.shape}; expected ({len(log['time'])}, {model.nq}) for "
-            f"{model_path.name}"
+            f"the robot {robot[0]}"
         )
     model.vis.quality.offsamples = 0  # multisampling roughly halves the software frame rate
     data = mujoco.MjData(model)
@@ -252,7 +260,8 @@ def _render_here(
     except Exception as exc:  # noqa: BLE001 - any GL failure means: try another backend
         raise _GLUnavailable(f"{type(exc).__name__}: {exc}") from exc
     rows = frame_ticks(np.asarray(log["time"]), fps)
-    body = model.body(ROBOT_BODY).id
+    free = next(j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE)
+    body = int(model.jnt_bodyid[free])  # the floating base: its subtree is the robot
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.distance, cam.azimuth, cam.elevation = camera[0], CAMERA_AZIMUTH_DEG, camera[1]
@@ -297,15 +306,13 @@ def _render_here(
                      float(log["time"][-1]) + dt, wall, os.environ.get("MUJOCO_GL", ""))  # fmt: skip
 
 
-def _render_in_child(
-    log, path, fps, width, height, foot, model_path, progress, camera, gl
-) -> VideoInfo:
+def _render_in_child(log, path, fps, width, height, foot, robot, progress, camera, gl) -> VideoInfo:
     """Render in a fresh Python process with ``MUJOCO_GL=gl`` (the GL backend is fixed at import)."""
     with tempfile.TemporaryDirectory(prefix="walker-video-") as tmp:
         log_path = Path(tmp) / "log.npz"
         np.savez(log_path, **{k: np.asarray(v) for k, v in log.items()})
         job = {"log": str(log_path), "path": str(path), "fps": fps, "width": width,
-               "height": height, "foot": list(foot), "model": str(model_path),
+               "height": height, "foot": list(foot), "robot": list(robot),
                "progress": progress, "camera": list(camera),
                "info": str(Path(tmp) / "info.json")}  # fmt: skip
         job_path = Path(tmp) / "job.json"
@@ -324,13 +331,12 @@ def _render_in_child(
 
 def render_video(
     log: Mapping[str, NDArray],
-    summary_or_scenario: Any,
+    scenario: Any,
     path: str | Path,
     fps: float = 30,
     width: int = 640,
     height: int = 480,
     *,
-    model_path: str | Path | None = None,
     progress: bool | None = None,
     camera_distance_m: float = CAMERA_DISTANCE_M,
     camera_elevation_deg: float = CAMERA_ELEVATION_DEG,
@@ -340,11 +346,10 @@ def render_video(
     Args:
         log: a run's log; needs ``time`` (n,) and ``qpos`` (n, nq); uses, when present, the COM,
             ZMP and DCM traces, ``footsteps_planned``/``footsteps_final`` and ``pushes``.
-        summary_or_scenario: the run's Scenario (gives the foot size) or its summary dict.
+        scenario: the run's Scenario (gives the robot and its foot size).
         path: output file (written to a temporary name beside it, then renamed).
         fps: frames per second of video and of simulated time [1/s].
         width, height: frame size in pixels (even, within the scene's offscreen buffer).
-        model_path: MJCF scene to replay in (default ``models/biped/scene.xml``).
         progress: progress bar on stderr; default only when stderr is a terminal.
         camera_distance_m: the following camera's distance from the COM [m].
         camera_elevation_deg: its elevation (negative looks down) [deg].
@@ -362,10 +367,10 @@ def render_video(
             "backend (--backend mujoco)"
         )
     path = Path(path)
-    model_path = Path(model_path) if model_path is not None else SCENE_XML
-    foot = _foot_size(summary_or_scenario)
+    foot = (float(scenario.robot.foot_length), float(scenario.robot.foot_width))
     camera = (float(camera_distance_m), float(camera_elevation_deg))
-    args = (log, path, float(fps), int(width), int(height), foot, model_path, progress, camera)
+    robot = _robot_of(scenario)
+    args = (log, path, float(fps), int(width), int(height), foot, robot, progress, camera)
     try:
         return _render_here(*args)
     except _GLUnavailable as exc:
@@ -441,7 +446,7 @@ def _child_main(argv: list[str]) -> int:
         log = {k: z[k] for k in z.files}
     info = _render_here(
         log, Path(job["path"]), job["fps"], job["width"], job["height"], tuple(job["foot"]),
-        Path(job["model"]), job["progress"], tuple(job["camera"]),
+        tuple(job["robot"]), job["progress"], tuple(job["camera"]),
     )  # fmt: skip
     Path(job["info"]).write_text(json.dumps(asdict(info)))
     return 0

@@ -8,6 +8,13 @@
 
   <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
 
+  <!-- The drives take joint impedance commands (a target, its velocity, stiffness, damping and
+    a torque each tick, as torque-controlled drives with an inner impedance loop do): walker
+    schedules the gains, the servos' kp and kv below being the full stiffness. -->
+  <custom>
+    <text name="walker.drive" data="impedance"/>
+  </custom>
+
   <default>
     <default class="biped">
       <joint armature="0.2" damping="1" frictionloss="0"/>

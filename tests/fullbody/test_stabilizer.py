@@ -15,7 +15,7 @@ from walker.fullbody import SensorReadings, Stabilizer, StabilizerGains
 from walker.fullbody.stabilizer import _tilt_rotation
 from walker.kinematics.whole_body import CommandKinematics
 from walker.runner import make_full_body
-from walker.sim.mujoco_backend import ROBOT, MujocoRobot
+from walker.sim.mujoco_backend import MujocoRobot
 
 pytestmark = pytest.mark.xdist_group("test_stabilizer")  # its module fixtures once
 
@@ -39,7 +39,9 @@ def robot():
 
 
 def _stabilizer(robot, **gains):
-    return Stabilizer(robot.description, CommandKinematics(ROBOT), 0.005, StabilizerGains(**gains))
+    return Stabilizer(
+        robot.description, CommandKinematics(robot.robot_model), 0.005, StabilizerGains(**gains)
+    )
 
 
 def _command(zmp, swing_side=0, time=0.0):
@@ -55,23 +57,16 @@ def _command(zmp, swing_side=0, time=0.0):
 
 
 def test_the_description_is_read_from_the_model_not_written_in_code(robot):
-    d = robot.description
+    d, model = robot.description, robot.robot_model
     assert d.mass == pytest.approx(MODEL_MASS, abs=1e-9)
-    assert [d.joint_names[j] for j in d.feet[0].ankle_joints] == [
-        "left_ankle_pitch",
-        "left_ankle_roll",
-    ]
-    assert [d.joint_names[j] for j in d.feet[1].ankle_joints] == [
-        "right_ankle_pitch",
-        "right_ankle_roll",
-    ]
-    for foot, side in zip(d.feet, ("left", "right"), strict=True):
+    for foot, side in zip(d.feet, model.feet, strict=True):
+        assert [d.joint_names[j] for j in foot.ankle_joints] == list(side.ankle_joints)
+        assert [d.joint_names[j] for j in foot.leg_joints] == list(side.leg_joints)
         assert (foot.sole_half_length, foot.sole_half_width) == pytest.approx(SOLE_HALF)
-        assert [d.joint_names[j] for j in foot.leg_joints] == [
-            f"{side}_{j}"
-            for j in ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
-        ]
-    assert d.joint_kp.shape == (12,) and np.all(d.joint_kp > 0)
+        # the ankle joints are the last two of the leg, nearest the foot last
+        assert foot.leg_joints[-2:] == foot.ankle_joints
+    kp = [j.actuator.kp for j in model.joints]
+    assert d.joint_kp.tolist() == kp and np.all(d.joint_kp > 0)
 
 
 def test_the_stabilizer_layer_imports_no_mujoco():
@@ -230,7 +225,7 @@ def test_the_expected_zmp_offset_is_the_rate_of_the_commanded_motion_s_angular_m
     s = robot.sensors()
     m, dt = robot.model, 0.005
     data = mujoco.MjData(m)
-    base = m.body("pelvis").id
+    base = m.body(robot.robot_model.base_body).id
     qpos_before, mujoco_momenta = None, []
     # the sole's x: held, then accelerating at 40 m/s^2
     for x in [0.0] * 3 + [0.5 * 40.0 * (k * dt) ** 2 for k in range(1, 7)]:
@@ -549,7 +544,11 @@ def test_turning_the_robot_and_its_targets_about_the_vertical_leaves_the_ankle_t
     zmp = np.array([0.03, -0.05 - 0.06])  # beside the right sole
     straight = _stabilizer(robot)
     tracking = Stabilizer(
-        robot.description, CommandKinematics(ROBOT), 0.005, StabilizerGains(), heading_tracking=True
+        robot.description,
+        CommandKinematics(robot.robot_model),
+        0.005,
+        StabilizerGains(),
+        heading_tracking=True,
     )
     a = straight.update(_command(zmp, swing_side=swing_side), s)
     base = _command(r2 @ zmp, swing_side=swing_side)

@@ -15,7 +15,9 @@ from walker.kinematics import (
     qvel_mujoco_to_pinocchio,
     qvel_pinocchio_to_mujoco,
 )
-from walker.model_check import DEFAULT_SCENE_PATH
+from walker.model_check import compared_frames
+from walker.robot_model import load_robot_model
+from walker.sim.mujoco_backend import compile_robot
 
 pytestmark = pytest.mark.xdist_group("test_conventions")  # its module fixtures once
 
@@ -26,12 +28,13 @@ FK_TOL = 1e-9
 INTEGRATION_DT_S = 1e-6
 INTEGRATION_TOL = 1e-10
 N_RANDOM = 20
-SITES = ("left_sole", "right_sole", "left_ankle", "right_ankle", "imu")
+ROBOT = load_robot_model()  # the bundled default
+SITES = compared_frames(ROBOT)  # walker's sole and ankle frames, sites in MuJoCo
 
 
 @pytest.fixture(scope="module")
 def mj_model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_path(str(DEFAULT_SCENE_PATH))
+    return compile_robot(ROBOT, ROBOT.timestep)
 
 
 @pytest.fixture(scope="module")

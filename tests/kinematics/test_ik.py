@@ -13,12 +13,11 @@ from scipy.spatial.transform import Rotation
 from walker.errors import IKError, ModelError
 from walker.kinematics import (
     IDENTITY_ROTATION,
-    JOINT_NAMES,
     IKTargets,
     WholeBodyIK,
     qpos_pinocchio_to_mujoco,
 )
-from walker.model_check import DEFAULT_SCENE_PATH
+from walker.robot_model import load_robot_model
 
 POSITION_TOL_M = 1e-3
 ROTATION_TOL_RAD = 1e-3
@@ -100,10 +99,10 @@ def _gait_grid():
         yield com, [0.0, STANCE_Y_M, 0.0], swing
 
 
-def test_joint_names_are_the_twelve_leg_joints_left_first(ik: WholeBodyIK) -> None:
-    assert ik.joint_names == JOINT_NAMES
-    assert len(ik.joint_names) == 12
-    assert ik.joint_names[0] == "left_hip_yaw" and ik.joint_names[-1] == "right_ankle_roll"
+def test_joint_names_are_the_models_hinges_in_its_order(ik: WholeBodyIK) -> None:
+    robot = load_robot_model()
+    assert ik.joint_names == robot.joint_names == tuple(ik.model.names[2:])
+    assert ik.model.nq == 7 + len(robot.joints)
 
 
 def test_home_targets_are_met_by_home_without_iterating(ik: WholeBodyIK) -> None:
@@ -208,9 +207,18 @@ def test_a_non_rotation_matrix_is_rejected_naming_the_field() -> None:
         _targets([0, 0, 1.0], [0, 0.05, 0], [0, -0.05, 0], right_rot=2 * np.eye(3))
 
 
-def test_pinocchio_cannot_build_from_the_scene_so_the_error_says_which_file_to_use() -> None:
-    with pytest.raises(ModelError, match="biped.xml"):
-        WholeBodyIK(DEFAULT_SCENE_PATH)
+def test_pinocchio_builds_from_the_robot_file_the_scene_includes() -> None:
+    robot = load_robot_model()
+    assert robot.pinocchio_path != robot.path  # the bundled robots are scenes
+    assert WholeBodyIK(robot).model_path.name == robot.pinocchio_path.rsplit("/", 1)[-1]
+
+
+def test_a_robot_file_pinocchio_cannot_parse_is_refused_naming_it(tmp_path) -> None:
+    robot = load_robot_model()
+    broken = tmp_path / "robot.xml"
+    broken.write_text("<mujoco><worldbody><body><freejoint/></body></worldbody>")  # not closed
+    with pytest.raises(ModelError, match="robot.xml"):
+        WholeBodyIK(dataclasses.replace(robot, pinocchio_path=str(broken)))
 
 
 def test_the_identity_rotation_constant_is_taken_as_is_and_solves_like_any_identity(ik):

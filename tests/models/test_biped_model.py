@@ -9,15 +9,22 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from walker.kinematics import JOINT_NAMES, qpos_mujoco_to_pinocchio, read_keyframe_qpos
+from walker.kinematics import qpos_mujoco_to_pinocchio
 from walker.model_check import format_model_report, model_report
 from walker.paths import MODEL_DIR
+from walker.robot_model import load_robot_model
 
 pytestmark = pytest.mark.xdist_group("test_biped_model")  # its module fixtures once
 
 SCENE = MODEL_DIR / "biped" / "scene.xml"
 ROBOT = MODEL_DIR / "biped" / "biped.xml"
 ALL_SCENES = sorted(MODEL_DIR.glob("*/scene.xml"))
+JOINT_NAMES = tuple(
+    f"{side}_{joint}"
+    for side in ("left", "right")
+    for joint in ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
+)
+FRAME_TOLERANCE = 1e-9  # [m] MuJoCo's forward kinematics vs the lengths walker reads
 
 TOTAL_MASS_KG = 30.0
 MASS_TOL_KG = 0.01
@@ -39,7 +46,7 @@ RANDOM_CONTROL_HOLD_STEPS = 20
 
 @pytest.fixture(scope="module")
 def report() -> dict:
-    return model_report(SCENE, n_random=20, seed=0)
+    return model_report(load_robot_model("biped"), n_random=20, seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -81,17 +88,44 @@ def test_joint_order_is_left_leg_then_right_leg_in_both_libraries(report: dict) 
     assert [j["name"] for j in report["joints"]] == list(JOINT_NAMES)
 
 
-def test_soles_touch_the_floor_exactly_and_are_one_step_width_apart_at_home(report: dict) -> None:
-    assert abs(report["foot"]["sole_height_home_m"]) < SOLE_HEIGHT_TOL_M
-    assert report["foot"]["sole_separation_home_m"] == pytest.approx(SOLE_SEPARATION_M, abs=1e-12)
-    assert report["foot"]["length_m"] == pytest.approx(0.20)
+def test_soles_touch_the_floor_exactly_and_are_one_step_width_apart_at_home(
+    report: dict, mj_model: mujoco.MjModel
+) -> None:
+    data = _home_data(mj_model)
+    left, right = data.site("left_sole").xpos, data.site("right_sole").xpos
+    assert max(abs(left[2]), abs(right[2])) < SOLE_HEIGHT_TOL_M
+    assert np.linalg.norm(left - right) == pytest.approx(SOLE_SEPARATION_M, abs=1e-12)
+    for side in ("left", "right"):
+        foot = report["feet"][side]
+        assert (foot["sole_length_m"], foot["sole_width_m"]) == pytest.approx((0.20, 0.095))
+        # walker's sole frame is where the model's own sole site is
+        assert foot["sole_position_in_foot_m"] == [0.0, 0.0, -0.06]
 
 
-def test_pinocchio_reads_the_same_home_keyframe_as_xml_etree() -> None:
+def test_pinocchio_reads_the_same_home_keyframe_as_walker() -> None:
     model = pin.buildModelFromMJCF(str(ROBOT))
     from_parser = np.array(model.referenceConfigurations["home"])
-    from_etree = qpos_mujoco_to_pinocchio(read_keyframe_qpos(ROBOT))
-    assert np.allclose(from_parser, from_etree, atol=1e-12)
+    from_walker = qpos_mujoco_to_pinocchio(np.array(load_robot_model("biped").home_qpos))
+    assert np.allclose(from_parser, from_walker, atol=1e-12)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_the_leg_lengths_walker_reads_match_mujocos_frames_at_home(side):
+    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    data = _home_data(model)
+    pelvis, hip, knee, ankle = (
+        data.body(name).xpos.copy()
+        for name in ("pelvis", f"{side}_thigh", f"{side}_shank", f"{side}_ankle_link")
+    )
+    sole = data.site(f"{side}_sole").xpos.copy()
+    leg = load_robot_model("biped").foot(side).leg
+    assert abs(sole[2]) < FRAME_TOLERANCE  # home stands on the floor: heights are above it
+    assert abs(hip[2] - leg.hip_height) < FRAME_TOLERANCE
+    assert abs(abs(hip[1] - pelvis[1]) - leg.hip_lateral) < FRAME_TOLERANCE
+    assert abs(np.linalg.norm(hip - knee) - leg.thigh) < FRAME_TOLERANCE
+    assert abs(np.linalg.norm(knee - ankle) - leg.shank) < FRAME_TOLERANCE
+    assert abs(ankle[2] - sole[2] - leg.ankle_height) < FRAME_TOLERANCE
+    assert leg.knee_offset == 0.0
 
 
 def test_actuators_are_position_servos_named_after_their_joints_in_joint_order(

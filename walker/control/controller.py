@@ -36,7 +36,7 @@ from walker.planning import (
     SwingState,
 )
 from walker.planning.footsteps import rotation_2d
-from walker.scenario import REPLAN_TOLERANCE_M, ROBOT_MODEL_PATH, Scenario, hip_yaw_limit
+from walker.scenario import REPLAN_TOLERANCE_M, Scenario
 
 __all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 
@@ -111,14 +111,14 @@ def reference_planner(scenario: Scenario) -> ReferencePlanner:
         c.control_dt,
         scenario.simulation.settle_time,
         c.com_boundary,
-        base_yaw_range=_base_yaw_range(),
+        base_yaw_range=_base_yaw_range(scenario.robot_model.hip_yaw_limit),
     )
 
 
-def _base_yaw_range() -> float | None:
+def _base_yaw_range(limit: float | None) -> float | None:
     """How far the base's heading may be from either sole's: ``BASE_YAW_SHARE`` of the hips'
-    yaw range (``hip_yaw_limit``), the rest left for tracking; None if the model has none."""
-    limit = hip_yaw_limit(ROBOT_MODEL_PATH)
+    yaw range (``RobotModel.hip_yaw_limit``), the rest left for tracking; None if the model has
+    none."""
     return None if limit is None else BASE_YAW_SHARE * limit
 
 

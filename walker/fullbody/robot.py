@@ -21,6 +21,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.robot_model import RobotModel
 from walker.sim.backend import TrueState
 from walker.sim.push import PushSchedule
 
@@ -66,6 +67,9 @@ class RobotDescription:
         joint_lower: lower joint limits [rad].
         joint_upper: upper joint limits [rad].
         torque_limit: the actuators' torque bound [N m].
+        posture_joints: indices of the joints outside the legs (waist, arms, head).
+        drive: ``"impedance"`` (the drives take every command's gains) or ``"servo"`` (the
+            actuators keep the model's: a servo is sent its reference, a motor its torque).
     """
 
     joint_names: tuple[str, ...]
@@ -77,6 +81,38 @@ class RobotDescription:
     joint_lower: NDArray[np.float64]
     joint_upper: NDArray[np.float64]
     torque_limit: NDArray[np.float64]
+    posture_joints: tuple[int, ...] = ()
+    drive: str = "impedance"
+
+    @classmethod
+    def from_model(cls, robot: RobotModel) -> RobotDescription:
+        """The description of a robot read from its MJCF (``walker.robot_model``)."""
+        feet = tuple(
+            FootDescription(
+                side=f.sign,
+                sole_frame=f.sole_frame,
+                ankle_frame=f.ankle_frame,
+                ankle_joints=robot.indices(f.ankle_joints),
+                leg_joints=robot.indices(f.leg_joints),
+                sole_half_length=f.half_length,
+                sole_half_width=f.half_width,
+            )
+            for f in robot.feet
+        )
+        joints = robot.joints
+        return cls(
+            joint_names=robot.joint_names,
+            feet=(feet[0], feet[1]),
+            mass=robot.mass_exact,
+            joint_kp=np.array([j.actuator.kp for j in joints]),
+            joint_kd=np.array([j.actuator.kv for j in joints]),
+            joint_armature=np.array([j.armature for j in joints]),
+            joint_lower=np.array([j.lower for j in joints]),
+            joint_upper=np.array([j.upper for j in joints]),
+            torque_limit=np.array([j.actuator.torque_limit for j in joints]),
+            posture_joints=robot.indices(robot.posture_joints),
+            drive=robot.drive,
+        )
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Kinematics of the biped with Pinocchio: MuJoCo/Pinocchio conventions and whole-body IK.
+"""Kinematics of the robot with Pinocchio: MuJoCo/Pinocchio conventions and whole-body IK.
 
 Nothing here imports MuJoCo; the simulation backend converts with ``conventions``.
 """
@@ -11,26 +11,24 @@ from walker.kinematics.conventions import (
     qvel_pinocchio_to_mujoco,
 )
 from walker.kinematics.ik import (
-    DEFAULT_MODEL_PATH,
     IDENTITY_ROTATION,
-    JOINT_NAMES,
+    POSTURE_WEIGHT,
     IKResult,
     IKTargets,
     WholeBodyIK,
-    read_keyframe_qpos,
 )
+from walker.kinematics.pinocchio_model import build_pinocchio_model
 
 __all__ = [
-    "DEFAULT_MODEL_PATH",
     "IDENTITY_ROTATION",
-    "JOINT_NAMES",
+    "POSTURE_WEIGHT",
     "IKResult",
     "IKTargets",
     "WholeBodyIK",
+    "build_pinocchio_model",
     "qpos_mujoco_to_pinocchio",
     "qpos_pinocchio_to_mujoco",
     "quaternion_wxyz_to_rotation",
     "qvel_mujoco_to_pinocchio",
     "qvel_pinocchio_to_mujoco",
-    "read_keyframe_qpos",
 ]

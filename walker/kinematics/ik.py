@@ -1,23 +1,26 @@
-"""Whole-body inverse kinematics of the biped with Pinocchio: COM, two soles, torso orientation.
+"""Whole-body inverse kinematics of any humanoid with Pinocchio: COM, two soles, torso, posture.
 
-The task stacks the centre of mass (3 rows), the left and right sole frames (6 rows each) and the
-torso orientation (3 rows): 18 rows against the 18 velocity degrees of freedom of the floating
-base robot. The system is square and, away from straight knees, well conditioned, so a
+The task stacks the centre of mass (3 rows), the left and right sole frames (6 rows each), the
+base's orientation (3 rows) and a posture row for each joint outside the legs (waist, arms,
+head: ``RobotModel.posture_joints``, held at their home angles, weighted by
+``posture_weight``): 18 + P rows against the 6 + 12 + P velocity degrees of freedom of a robot
+with six-joint legs. The system is square and, away from straight knees, well conditioned, so a
 Levenberg-Marquardt (damped least squares) Newton iteration converges quadratically and a solve
 warm-started from the previous control tick needs one or two iterations. ``track`` takes just
-one per tick: a third of the cost of ``solve_detailed``, within a few 1e-5 m of its solution
-on a walking step. A QP (pink, qpsolvers) would add inequality-constrained joint limits, but it
-costs a QP per iteration for a problem with no redundancy to resolve; clipping to the joint
-limits and reporting the residual is enough here.
+one per tick: a third of the cost of ``solve_detailed``, within a few 1e-5 m of its solution on
+a walking step. Legs with more than six joints are redundant; the damping picks the least-norm
+step there. A QP (pink, qpsolvers) would add inequality-constrained joint limits, but it costs
+a QP per iteration (measured with pin-pink 4.4: 630-730 us a call against 100-230 us here) for a
+problem with no redundancy to resolve; clipping to the joint limits and reporting the residual is
+enough here.
 
-Pinocchio is built from ``models/biped/biped.xml``, the same MJCF file MuJoCo loads through
-``scene.xml``. This module never imports MuJoCo.
+Pinocchio is built from the robot's own MJCF (``walker.kinematics.pinocchio_model``), the file
+MuJoCo simulates. This module never imports MuJoCo.
 """
 
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -30,29 +33,21 @@ from scipy.linalg.lapack import dposv as _dposv
 
 from walker.errors import IKError, ModelError
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
-from walker.paths import MODEL_DIR
+from walker.kinematics.pinocchio_model import build_pinocchio_model
+from walker.robot_model import RobotModel, load_robot_model
 
 __all__ = [
-    "DEFAULT_MODEL_PATH",
     "IDENTITY_ROTATION",
-    "JOINT_NAMES",
+    "POSTURE_WEIGHT",
     "IKResult",
     "IKTargets",
     "WholeBodyIK",
     "copy_attributes",
-    "read_keyframe_qpos",
 ]
 
-DEFAULT_MODEL_PATH = MODEL_DIR / "biped" / "biped.xml"
-
-_LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
-JOINT_NAMES: tuple[str, ...] = tuple(
-    f"{side}_{joint}" for side in ("left", "right") for joint in _LEG_JOINTS
-)
-
-# The MJCF parser bounds the free-flyer coordinates by +-1.01, which would keep the base below
-# 1.01 m. Translation gets a generous box, the quaternion its true bound.
-_BASE_TRANSLATION_LIMIT_M = 100.0
+# [m per rad] a posture joint 1 mrad off its home angle costs as much as 10 um of COM or sole error:
+# the COM and the soles move the legs, not the arms
+POSTURE_WEIGHT = 10.0
 _ROTATION_ORTHONORMALITY_TOL = 1e-6
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)
@@ -143,42 +138,11 @@ class IKResult:
     torso_error_rad: float
 
 
-def read_keyframe_qpos(model_path: str | Path, key_name: str = "home") -> NDArray[np.float64]:
-    """The ``qpos`` of a named MJCF keyframe, in MuJoCo order, read with ``xml.etree``.
-
-    ``<include>`` elements are followed (relative to the including file), so a scene file works.
-
-    Raises:
-        ModelError: if the file cannot be read or has no such keyframe.
-    """
-    path = Path(model_path)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise ModelError(f"{path}: cannot read MJCF: {exc}") from exc
-    for key in root.iter("key"):
-        if key.get("name") == key_name:
-            qpos_text = key.get("qpos")
-            if qpos_text is None:
-                raise ModelError(f"{path}: keyframe '{key_name}' has no qpos")
-            return np.array([float(x) for x in qpos_text.split()], dtype=np.float64)
-    for include in root.iter("include"):
-        file_name = include.get("file")
-        if file_name is None:
-            continue
-        try:
-            return read_keyframe_qpos(path.parent / file_name, key_name)
-        except ModelError:
-            continue
-    raise ModelError(f"{path}: no keyframe named '{key_name}'")
-
-
 class WholeBodyIK:
     """Damped-least-squares whole-body IK, warm-started from its previous solution.
 
     Args:
-        model_path: the robot MJCF (``biped.xml``; Pinocchio does not follow ``<include>``, so not
-            ``scene.xml``). Defaults to the repository's ``models/biped/biped.xml``.
+        robot: the robot (``walker.robot_model``); defaults to the bundled biped.
         max_iterations: Newton steps before giving up.
         tolerance_m: stop when every position error is below this  # [m]
         tolerance_rad: stop when every orientation error is below this  # [rad]
@@ -186,15 +150,15 @@ class WholeBodyIK:
         accept_rad: after ``max_iterations``, accept within this orientation error  # [rad]
         damping: constant Levenberg-Marquardt damping on the normal equations.
         error_damping: extra damping times the squared error norm, for far-away targets.
-        torso_frame: the body whose orientation ``IKTargets.torso_rotation`` sets.
+        posture_weight: weight of the posture rows [m / rad] (``POSTURE_WEIGHT``).
 
     Raises:
-        ModelError: if the model cannot be built or lacks the expected joints or frames.
+        ModelError: if Pinocchio cannot build the model or disagrees with MuJoCo's joints.
     """
 
     def __init__(
         self,
-        model_path: str | Path | None = None,
+        robot: RobotModel | None = None,
         *,
         max_iterations: int = 50,
         tolerance_m: float = 1e-6,
@@ -203,40 +167,25 @@ class WholeBodyIK:
         accept_rad: float = 1e-3,
         damping: float = 1e-10,
         error_damping: float = 1e-2,
-        torso_frame: str = "pelvis",
+        posture_weight: float = POSTURE_WEIGHT,
     ) -> None:
-        self.model_path = Path(model_path) if model_path is not None else DEFAULT_MODEL_PATH
-        try:
-            model = pin.buildModelFromMJCF(str(self.model_path))
-        except Exception as exc:  # the parser raises plain RuntimeError/ValueError
-            raise ModelError(
-                f"{self.model_path}: Pinocchio cannot build a model from this MJCF "
-                f"(it does not follow <include>; pass biped.xml, not scene.xml): {exc}"
-            ) from exc
-        if model.nq != 7 + len(JOINT_NAMES) or model.nv != 6 + len(JOINT_NAMES):
-            raise ModelError(
-                f"{self.model_path}: expected a free flyer and {len(JOINT_NAMES)} hinges, "
-                f"got nq={model.nq}, nv={model.nv}"
-            )
-        names = tuple(model.names[2:])
-        if names != JOINT_NAMES:
-            raise ModelError(f"{self.model_path}: joint order {names} is not {JOINT_NAMES}")
-        model.lowerPositionLimit[:3] = -_BASE_TRANSLATION_LIMIT_M
-        model.upperPositionLimit[:3] = _BASE_TRANSLATION_LIMIT_M
-        model.lowerPositionLimit[3:7] = -1.0
-        model.upperPositionLimit[3:7] = 1.0
+        self.robot = robot if robot is not None else load_robot_model()
+        self.model_path = Path(self.robot.pinocchio_path)
+        model = build_pinocchio_model(self.robot)
         self.model = model
         self._data = model.createData()
         self._fk_data = model.createData()
-        self._frame_ids = {}
-        for frame in ("left_sole", "right_sole", "left_ankle", "right_ankle", torso_frame):
-            if not model.existFrame(frame):
-                raise ModelError(f"{self.model_path}: no frame named '{frame}'")
-            self._frame_ids[frame] = model.getFrameId(frame)
+        left, right = self.robot.feet
+        self._frame_ids = {
+            "left_sole": model.getFrameId(left.sole_frame),
+            "right_sole": model.getFrameId(right.sole_frame),
+            "left_ankle": model.getFrameId(left.ankle_frame),
+            "right_ankle": model.getFrameId(right.ankle_frame),
+        }
         self._left_id = self._frame_ids["left_sole"]
         self._right_id = self._frame_ids["right_sole"]
-        self._torso_id = self._frame_ids[torso_frame]
-        self.torso_frame = torso_frame
+        self.torso_frame = self.robot.base_body
+        self._torso_id = model.getFrameId(self.torso_frame, pin.BODY)
 
         self.max_iterations = int(max_iterations)
         self.tolerance_m = float(tolerance_m)
@@ -248,25 +197,45 @@ class WholeBodyIK:
 
         self._joint_lower = model.lowerPositionLimit[7:].copy()
         self._joint_upper = model.upperPositionLimit[7:].copy()
-        self._q_home = self._read_home()
+        self._q_home = qpos_mujoco_to_pinocchio(np.array(self.robot.home_qpos))
         self._q_last = self._q_home.copy()
         self._max_ankle_separation_m = self._ankle_separation_bound()
         self._sole_to_ankle = self._compute_sole_to_ankle()
+        # the posture rows: w (q_home - q) on the joints outside the legs
+        posture = self.robot.indices(self.robot.posture_joints)
+        self._posture_q = np.array([7 + i for i in posture], dtype=np.intp)
+        self._posture_v = np.array([6 + i for i in posture], dtype=np.intp)
+        self._posture_home = self._q_home[self._posture_q].copy()
+        self._posture_weight = float(posture_weight)
+        self._rows = 18 + len(posture)
 
         nv = model.nv
-        self._jacobian = np.zeros((18, nv))
-        self._error = np.zeros(18)
-        self._error_blocks = self._error.reshape(6, 3)  # a view: COM, L pos, L rot, R pos, ...
+        self._jacobian = np.zeros((self._rows, nv))
+        self._error = np.zeros(self._rows)
+        self._error_blocks = self._error[:18].reshape(6, 3)  # a view: COM, L pos, L rot, ...
+        self._fill_posture_jacobian(self._jacobian)
         self._eye = np.eye(nv)
         self._init_tracking()
+
+    def _fill_posture_jacobian(self, jac: NDArray[np.float64]) -> None:
+        """The posture rows of a stacked Jacobian (constant: the weight on each joint's column)."""
+        for row, column in enumerate(self._posture_v):
+            jac[18 + row, column] = self._posture_weight
+
+    def _posture_error(self, q: NDArray[np.float64], out: NDArray[np.float64]) -> float:
+        """The posture rows' error at ``q`` into ``out``; returns its squared norm."""
+        if not out.size:
+            return 0.0
+        np.multiply(self._posture_home - q[self._posture_q], self._posture_weight, out=out)
+        return float(out.dot(out))
 
     # ----------------------------------------------------------------------------------------
     # Configuration helpers
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """The 12 actuated joints, in configuration order (left leg, then right)."""
-        return JOINT_NAMES
+        """The actuated joints, in configuration order (the model's)."""
+        return self.robot.joint_names
 
     @property
     def joint_lower_limits(self) -> NDArray[np.float64]:
@@ -283,17 +252,8 @@ class WholeBodyIK:
         """The configuration the next solve starts from (a copy)."""
         return self._q_last.copy()
 
-    def _read_home(self) -> NDArray[np.float64]:
-        qpos = read_keyframe_qpos(self.model_path, "home")
-        if qpos.size != self.model.nq:
-            raise ModelError(
-                f"{self.model_path}: keyframe 'home' has {qpos.size} qpos values, "
-                f"the model has nq={self.model.nq}"
-            )
-        return qpos_mujoco_to_pinocchio(qpos)
-
     def home_configuration(self) -> NDArray[np.float64]:
-        """Pinocchio configuration of the MJCF ``home`` keyframe (a copy)."""
+        """Pinocchio configuration of the robot's home posture (a copy)."""
         return self._q_home.copy()
 
     def reset(self, q: ArrayLike | None = None) -> None:
@@ -312,21 +272,10 @@ class WholeBodyIK:
     def _ankle_separation_bound(self) -> float:
         """Largest possible distance between the two ankle points  # [m]
 
-        Each ankle stays within (thigh + shank) of its hip pitch axis, and the two hip points are a
-        fixed distance apart, so the ankles are never further apart than the sum.
+        Each ankle stays within its straight leg's length of its hip point, and the two hip
+        points are the hip spacing apart, so the ankles are never further apart than the sum.
         """
-        data = self._fk_data
-        q = self._q_home.copy()
-        q[7:] = 0.0
-        pin.framesForwardKinematics(self.model, data, q)
-        bound = 0.0
-        hips = []
-        for side in ("left", "right"):
-            hip = data.oMi[self.model.getJointId(f"{side}_hip_pitch")].translation.copy()
-            ankle = data.oMf[self._frame_ids[f"{side}_ankle"]].translation
-            bound += float(np.linalg.norm(ankle - hip))
-            hips.append(hip)
-        return bound + float(np.linalg.norm(hips[0] - hips[1]))
+        return sum(f.leg.length for f in self.robot.feet) + self.robot.hip_spacing
 
     # ----------------------------------------------------------------------------------------
     # Forward kinematics
@@ -399,7 +348,7 @@ class WholeBodyIK:
             )
 
     def _compute_sole_to_ankle(self) -> NDArray[np.float64]:
-        """Ankle point in the sole frame (the same for both feet in this model)  # [m]"""
+        """Ankle point in the sole frame (the left foot's; a reach bound for both)  # [m]"""
         data = self._fk_data
         pin.framesForwardKinematics(self.model, data, self._q_home)
         sole = data.oMf[self._left_id]
@@ -428,6 +377,7 @@ class WholeBodyIK:
 
         torso = data.oMf[self._torso_id]
         err[15:18] = pin.log3(targets.torso_rotation @ torso.rotation.T)
+        self._posture_error(q, err[18:])
 
         # Norms of the six 3-row blocks at once; np.linalg.norm's overhead dominates for 3-vectors.
         blocks = self._error_blocks
@@ -519,8 +469,9 @@ class WholeBodyIK:
         data = model.createData()
         self._track_data = data
         self._track_q: NDArray[np.float64] | None = None  # the q ``_track_data`` is at
-        self._track_jacobian = np.zeros((18, nv))
-        self._track_error = np.zeros(18)
+        self._track_jacobian = np.zeros((self._rows, nv))
+        self._fill_posture_jacobian(self._track_jacobian)
+        self._track_error = np.zeros(self._rows)
         # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
         self._track_normal = np.zeros((nv, nv), order="F")
         self._track_rhs = np.zeros(nv)
@@ -536,7 +487,7 @@ class WholeBodyIK:
         """The views ``track`` writes and reads through, on this object's own buffers and
         Pinocchio data (made again on a deep copy, whose buffers are new)."""
         err = self._track_error
-        self._track_error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))
+        self._track_error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))  # the tasks
         nv = self.model.nv
         self._track_normal_diagonal = self._track_normal.ravel(order="K")[:: nv + 1]
         data = self._track_data
@@ -562,6 +513,7 @@ class WholeBodyIK:
 
     def _track_residual(
         self,
+        q: NDArray[np.float64],
         com: NDArray[np.float64],
         left_position: NDArray[np.float64],
         left_rotation: NDArray[np.float64],
@@ -569,10 +521,10 @@ class WholeBodyIK:
         right_rotation: NDArray[np.float64],
         torso_rotation: NDArray[np.float64],
     ) -> tuple[float, float, float, float, float]:
-        """Fill ``_track_error`` at the configuration ``_track_kinematics`` last saw.
+        """Fill ``_track_error`` at ``q``, the configuration ``_track_kinematics`` last saw.
 
         Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
-        them) and the squared norm of the whole 18-row error. Errors are laid out as in
+        them) and the squared norm of the whole error, posture rows included. Errors are laid out as in
         ``_evaluate``: world-frame position differences and ``log3(R_target R^T)``.
         """
         com_now, left_p, left_r, right_p, right_r, torso_r, _ = self._track_views
@@ -588,12 +540,14 @@ class WholeBodyIK:
         e_t[:] = log3(torso_r.T if torso_rotation is identity else torso_rotation.dot(torso_r.T))
         # Norms in Python floats: np.linalg.norm costs more than the arithmetic on 3-vectors.
         c0, c1, c2, lp0, lp1, lp2, lr0, lr1, lr2, rp0, rp1, rp2, rr0, rr1, rr2, t0, t1, t2 = (
-            self._track_error.tolist()
+            self._track_error[:18].tolist()
         )
         hypot = math.hypot
         c, lp, lr = hypot(c0, c1, c2), hypot(lp0, lp1, lp2), hypot(lr0, lr1, lr2)
         rp, rr, t = hypot(rp0, rp1, rp2), hypot(rr0, rr1, rr2), hypot(t0, t1, t2)
         squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+        if self._rows > 18:
+            squared += self._posture_error(q, self._track_error[18:])
         return c, max(lp, rp), max(lr, rr), t, squared
 
     def track(self, targets: IKTargets) -> IKResult:
@@ -667,7 +621,7 @@ class WholeBodyIK:
             right_foot_rotation,
             torso_rotation,
         )
-        squared_error = self._track_residual(*targets)[4]
+        squared_error = self._track_residual(q, *targets)[4]
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
 
@@ -691,7 +645,7 @@ class WholeBodyIK:
         joints.clip(self._joint_lower, self._joint_upper, out=joints)
 
         self._track_kinematics(q_new)
-        residual = self._track_residual(*targets)
+        residual = self._track_residual(q_new, *targets)
         # Every coordinate moves a body with mass, so the COM, and with it the residual, is
         # finite only if the whole configuration is: this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
@@ -729,7 +683,7 @@ class WholeBodyIK:
         data. A walk forked at a push (``walker.runner.Walk.fork``) relies on it.
         """
         new = copy_attributes(self, memo)
-        new._error_blocks = new._error.reshape(6, 3)
+        new._error_blocks = new._error[:18].reshape(6, 3)
         new._make_tracking_views()
         return new
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -16,6 +14,7 @@ from walker.kinematics.ik import (
     copy_attributes,
 )
 from walker.linalg import solve
+from walker.robot_model import RobotModel
 
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
 
@@ -23,19 +22,20 @@ _FLAT = IDENTITY_ROTATION  # read-only; IKTargets takes it without re-checking i
 
 
 class CommandKinematics:
-    """Turns each command (COM, swing-foot and torso targets) into the 12 joint positions.
+    """Turns each command (COM, swing-foot and torso targets) into the joint positions.
 
-    The COM height target is the model's own COM height at ``home``: the controller's assumed COM
-    height is a belief about the robot, the IK holds the posture the model was built for.
+    The COM height target is the model's own COM height at home, above its soles: the
+    controller's assumed COM height is a belief about the robot, the IK holds the posture the
+    model was built for.
 
     Args:
-        robot_path: the robot MJCF Pinocchio reads.
+        robot: the robot (``walker.robot_model``).
     """
 
-    def __init__(self, robot_path: str | Path) -> None:
-        self.ik = WholeBodyIK(robot_path)
+    def __init__(self, robot: RobotModel) -> None:
+        self.ik = WholeBodyIK(robot)
         home = self.ik.home_configuration()
-        self.com_height = float(self.ik.center_of_mass(home)[2])
+        self.com_height = float(self.ik.center_of_mass(home)[2]) - robot.ground_offset
         self.last: IKResult | None = None
         self._before: IKResult | None = None  # the track before ``last``
         self._momentum_data = self.ik.model.createData()

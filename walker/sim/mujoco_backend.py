@@ -1,4 +1,4 @@
-"""The biped in MuJoCo, playing the robot: joint commands in, physics and pushes, sensor readings out.
+"""The robot in MuJoCo, playing the robot: joint commands in, physics and pushes, sensor readings out.
 
 ``MujocoRobot`` implements ``walker.fullbody.robot.Robot``. It never decides how to balance (that is
 ``walker.fullbody.stabilizer``): each control tick it takes one joint impedance command, holds it
@@ -6,28 +6,34 @@ over the tick's physics steps with one ``mujoco.mj_step(model, data, n)`` call (
 push starts or ends inside the tick), and reports what a robot's sensors would: joint encoders,
 the base pose and IMU, and each foot's force/torque sensor.
 
-Every actuator becomes, at load time, a servo on a target that MuJoCo itself ramps: its
-activation integrates ``ctrl`` (``dyntype="integrator"``), so with the activation set to the
-tick's start target and ``ctrl`` to the target velocity, the force over the tick is
-``tau = kp (q_des + qd_des (t - t0) - q) + kd (qd_des - qdot) + tau_ff`` (gain ``kp``, bias
-``kd qd_des + tau_ff - kp q - kd qdot``, set per command). A target held constant over the tick
-would make the stiff servos pulse at the tick rate (measured: the stance foot's load jumped from
-280 N to 330 N on every tick's first step). MuJoCo's implicit integration sees exactly the
-commanded damping ``kd``: a torque-controlled ankle (``kp = kd = 0``) carries no servo damping (a
-position servo made a torque source by offsetting its target would keep ``kv dt`` of implicit
-inertia on the joint, which couples the foot to the rolling leg and rocks it on its edges).
+The model is the robot's own file (``walker.robot_model.make_spec``: with walker's ground plane
+when it has no floor, and sites at the sole and ankle frames), at walker's ``simulation.dt``. How a
+command reaches the joints is the robot's ``drive``:
 
-Everything the stabilizer needs to know about the robot (joint order, ankle joints, sole sizes,
-mass, servo gains) is read from the model into a ``RobotDescription``.
+- ``servo`` (the default): the actuators are the model's, unmodified. A position servo of gain
+  ``kp`` and damping ``kv`` is sent the reference that makes it exert the commanded torque at the
+  tick's start, ``q + (kp_c (q_des - q) + kd_c (qd_des - qdot) + tau_ff + kv qdot) / kp``; with
+  the servo's own gains commanded that is ``q_des + (tau_ff + kv qd_des) / kp``, the reference
+  offset of a feed-forward torque. A motor is sent the commanded torque. Both within the
+  actuator's control range.
+- ``impedance``: drives that take an impedance command every tick. Each actuator becomes, at load
+  time, a servo on a target that MuJoCo itself ramps: its activation integrates ``ctrl``
+  (``dyntype="integrator"``), so with the activation set to the tick's start target and ``ctrl``
+  to the target velocity, the force over the tick is ``tau = kp (q_des + qd_des (t - t0) - q) +
+  kd (qd_des - qdot) + tau_ff`` (gain ``kp``, bias ``kd qd_des + tau_ff - kp q - kd qdot``, set
+  per command). A target held constant over the tick would make stiff servos pulse at the tick
+  rate (measured on the bundled biped: the stance foot's load jumped from 280 N to 330 N on every
+  tick's first step). MuJoCo's implicit integration sees exactly the commanded damping ``kd``: a
+  torque-controlled ankle (``kp = kd = 0``) carries no servo damping.
 
-Fall: any robot geom other than the foot boxes touches the floor, or the base drops below
-``MIN_BASE_HEIGHT``. Divergence: a non-finite state or any MuJoCo warning.
+Fall: a robot geom other than the feet's touches the floor, or the base drops below
+``MIN_BASE_HEIGHT`` of the model's COM height. Divergence: a non-finite state or any MuJoCo
+warning.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -35,35 +41,31 @@ from numpy.typing import NDArray
 
 from walker.control import GRAVITY
 from walker.errors import ModelError
-from walker.fullbody.robot import FootDescription, JointCommand, RobotDescription, SensorReadings
-from walker.paths import MODEL_DIR
+from walker.fullbody.robot import JointCommand, RobotDescription, SensorReadings
+from walker.robot_model import RobotModel, make_spec
 from walker.scenario import Scenario
 from walker.sim.backend import TrueState
 from walker.sim.push import PushSchedule
 
-__all__ = ["MujocoRobot", "MIN_BASE_HEIGHT", "PAYLOAD_HEIGHT", "SCENE", "ROBOT", "describe"]
+__all__ = ["MujocoRobot", "MIN_BASE_HEIGHT", "PAYLOAD_HEIGHT", "compile_robot"]
 
-SCENE = MODEL_DIR / "biped" / "scene.xml"
-ROBOT = MODEL_DIR / "biped" / "biped.xml"
-MIN_BASE_HEIGHT = 0.6  # [m]; the base is at 0.92 m standing at home
-PAYLOAD_HEIGHT = 1.6  # [m] above the floor at home: a load carried on the head
+MIN_BASE_HEIGHT = 0.6  # of the model's COM height at home: below it the base has fallen
+PAYLOAD_HEIGHT = 1.6  # of the model's COM height above the floor: a load carried on the head
 SETTLE_TIME = 2.0  # [s] standing still on the initial targets before t = 0
 PAYLOAD_TOLERANCE = 0.005  # [m]: robot.com_height this close to the model's means no payload
-_SOLE_SUFFIX = "_sole"
-_ANKLE_SUFFIX = "_ankle"
-_SIDE_OF = {"left": 1, "right": -1}
+MODEL_TOLERANCE = 1e-9  # robot.mass / foot sizes this close to the model's are the model's
 
 
-def _payload_mass(robot_mass: float, robot_com: float, target_com: float) -> float:
-    """Mass at PAYLOAD_HEIGHT that lifts the whole-body COM from robot_com to target_com [kg]."""
+def _payload_mass(robot_mass: float, robot_com: float, target_com: float, top: float) -> float:
+    """Mass at ``top`` that lifts the whole-body COM from robot_com to target_com [kg]."""
     if abs(target_com - robot_com) < PAYLOAD_TOLERANCE:
         return 0.0
-    if not robot_com < target_com < PAYLOAD_HEIGHT:
+    if not robot_com < target_com < top:
         raise ModelError(
             f"robot.com_height {target_com} m: a head payload can only raise the COM to between "
-            f"{robot_com:.3f} m and {PAYLOAD_HEIGHT} m"
+            f"{robot_com:.3f} m and {top:g} m"
         )
-    return robot_mass * (target_com - robot_com) / (PAYLOAD_HEIGHT - target_com)
+    return robot_mass * (target_com - robot_com) / (top - target_com)
 
 
 def _root_body(m: mujoco.MjModel) -> int:
@@ -74,104 +76,61 @@ def _root_body(m: mujoco.MjModel) -> int:
     return int(m.jnt_bodyid[free[0]])
 
 
-def describe(m: mujoco.MjModel, path: Path | str = "") -> RobotDescription:
-    """The robot's facts, read from the compiled model: joints, feet, mass, servo gains.
-
-    Joints are the hinges driven by actuators, in model order. A foot is a body with a site named
-    ``<side>_sole`` (side ``left`` or ``right``) and a site ``<side>_ankle``; its leg joints are
-    the hinges from the base down the tree to the foot body, the last two its ankle joints; its sole is the largest box collision geom on the foot body.
-    """
-    root = _root_body(m)
-    hinges = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE]
-    driven = {int(m.actuator_trnid[a, 0]): a for a in range(m.nu)}
-    missing = [m.joint(j).name for j in hinges if j not in driven]
-    if missing:
-        raise ModelError(f"{path}: joints without an actuator: {', '.join(missing)}")
-    names = tuple(m.joint(j).name for j in hinges)
-    index = {j: i for i, j in enumerate(hinges)}
-    feet = []
-    for side_name in ("left", "right"):
-        try:
-            sole = m.site(side_name + _SOLE_SUFFIX)
-            m.site(side_name + _ANKLE_SUFFIX)
-        except KeyError as exc:
-            raise ModelError(f"{path}: no site {exc}: each foot needs <side>_sole/_ankle") from exc
-        body = int(sole.bodyid[0])
-        leg: list[int] = []  # the hinges from the base down to the foot
-        b = body
-        while b != root:
-            leg = [
-                index[j] for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b])
-            ] + leg
-            b = int(m.body_parentid[b])
-        ankle = leg[-2:]
-        boxes = [
-            g
-            for g in range(m.ngeom)
-            if m.geom_bodyid[g] == body
-            and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
-            and (m.geom_contype[g] or m.geom_conaffinity[g])
-        ]
-        if not boxes or len(ankle) < 2:
-            raise ModelError(f"{path}: foot {side_name} needs a box sole and two ankle joints")
-        size = max((m.geom_size[g] for g in boxes), key=lambda s: s[0] * s[1])
-        feet.append(
-            FootDescription(
-                side=_SIDE_OF[side_name],
-                sole_frame=side_name + _SOLE_SUFFIX,
-                ankle_frame=side_name + _ANKLE_SUFFIX,
-                ankle_joints=tuple(ankle),
-                leg_joints=tuple(leg),
-                sole_half_length=float(size[0]),
-                sole_half_width=float(size[1]),
+def _check_robot_fields(scenario: Scenario, robot: RobotModel) -> None:
+    """A full-body run is the model: refuse a scenario that gives it another mass or sole."""
+    r = scenario.robot
+    for name, given, own in (
+        ("mass", r.mass, robot.mass),
+        ("foot_length", r.foot_length, robot.foot_length),
+        ("foot_width", r.foot_width, robot.foot_width),
+    ):
+        if abs(given - own) > MODEL_TOLERANCE:
+            raise ModelError(
+                f"robot.{name} = {given:g}: a full-body run uses the model's "
+                f"({own:g}, {robot.path}); only the lipm backend takes another"
             )
-        )
-    acts = np.array([driven[j] for j in hinges])
-    dofs = m.jnt_dofadr[hinges]
-    return RobotDescription(
-        joint_names=names,
-        feet=(feet[0], feet[1]),
-        mass=float(m.body_subtreemass[root]),
-        joint_kp=m.actuator_gainprm[acts, 0].copy(),
-        joint_kd=-m.actuator_biasprm[acts, 2].copy(),
-        joint_armature=m.dof_armature[dofs].copy(),
-        joint_lower=m.jnt_range[hinges, 0].copy(),
-        joint_upper=m.jnt_range[hinges, 1].copy(),
-        torque_limit=m.actuator_forcerange[acts, 1].copy(),
-    )
+
+
+def compile_robot(robot: RobotModel, dt: float) -> mujoco.MjModel:
+    """The robot's MuJoCo model as walker simulates it, unmodified but for ``make_spec``'s
+    additions, at the timestep ``dt`` [s] (for replays and renders)."""
+    spec = make_spec(robot)
+    spec.option.timestep = dt
+    return spec.compile()
 
 
 class MujocoRobot:
-    """The full-body biped in MuJoCo (see the module docstring)."""
+    """The full-body robot in MuJoCo (see the module docstring)."""
 
     name = "mujoco"
 
-    def __init__(self, scenario: Scenario, scene: Path = SCENE) -> None:
+    def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
-        spec = mujoco.MjSpec.from_file(str(scene))
+        robot = scenario.robot_model
+        _check_robot_fields(scenario, robot)
+        self.robot_model = robot
+        spec = make_spec(robot)
+        spec.option.timestep = scenario.simulation.dt  # walker's, whatever the file says
         base_model = spec.compile()
         # the description is of the robot the controller knows: without a payload
-        self.description = describe(base_model, scene)
+        self.description = RobotDescription.from_model(robot)
         root = _root_body(base_model)
         data = mujoco.MjData(base_model)
-        mujoco.mj_resetDataKeyframe(base_model, data, base_model.key("home").id)
+        self._reset_home(base_model, data)
         mujoco.mj_forward(base_model, data)
         robot_com = data.subtree_com[root].copy()
         # The real robot may carry an unknown payload (robot.com_height differs from the model's):
         # the controller and the IK never hear of it.
+        top = PAYLOAD_HEIGHT * robot.com_height
         self.payload_mass = _payload_mass(
-            self.description.mass, float(robot_com[2]), scenario.robot.com_height
+            self.description.mass, float(robot_com[2]), scenario.robot.com_height, top
         )
         if self.payload_mass > 0:
             root_name = base_model.body(root).name
             base_pos = data.xpos[root]
             body = spec.body(root_name).add_body(
                 name="payload",
-                pos=[
-                    robot_com[0] - base_pos[0],
-                    robot_com[1] - base_pos[1],
-                    PAYLOAD_HEIGHT - base_pos[2],
-                ],
+                pos=[robot_com[0] - base_pos[0], robot_com[1] - base_pos[1], top - base_pos[2]],
             )
             # the model computes no inertia from geoms: give the payload an explicit one (a
             # 0.16 x 0.16 x 0.1 m box)
@@ -184,30 +143,27 @@ class MujocoRobot:
                 type=mujoco.mjtGeom.mjGEOM_BOX, size=half, rgba=[0.9, 0.6, 0.1, 1],
                 contype=0, conaffinity=0, group=2,
             )  # fmt: skip
-        for actuator in spec.actuators:
-            actuator.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR  # the ramped target (module doc)
-            actuator.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        self._impedance = self.description.drive == "impedance"
+        if self._impedance:
+            for actuator in spec.actuators:
+                actuator.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR  # the ramped target (module doc)
+                actuator.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dt = m.opt.timestep
-        if abs(self.dt - scenario.simulation.dt) > 1e-12:
-            raise ModelError(
-                f"{scene}: timestep {self.dt} s differs from simulation.dt {scenario.simulation.dt} s"
-            )
         self.control_dt = scenario.controller.control_dt
         self.substeps = int(round(self.control_dt / self.dt))
         self._base = _root_body(m)
-        self._home = m.key("home").id
         d = self.description
         joints = [m.joint(n).id for n in d.joint_names]
         self._qpos_index = m.jnt_qposadr[joints]
         self._qvel_index = m.jnt_dofadr[joints]
-        self._actuators = np.array(
-            [next(a for a in range(m.nu) if m.actuator_trnid[a, 0] == j) for j in joints]
-        )
+        self._actuators = np.array([robot.joints[i].actuator.index for i in range(len(joints))])
         self._act_index = m.actuator_actadr[self._actuators]
-        m.actuator_ctrllimited[self._actuators] = 0
+        if self._impedance:
+            m.actuator_ctrllimited[self._actuators] = 0
+        self._servo_setup(robot)
         # The same selections as slices where they are runs (the usual model order): basic
         # indexing costs a fraction of fancy indexing and reads or writes the same entries.
         self._qpos_select = _as_slice(self._qpos_index)
@@ -217,26 +173,43 @@ class MujocoRobot:
         # the last gains written, as lists (NaN: none yet, unequal to any command)
         self._kp: list[float] = [math.nan] * len(joints)
         self._kd: list[float] = [math.nan] * len(joints)
-        self._foot_body_ids = np.array([m.site(f.sole_frame).bodyid[0] for f in d.feet])
+        self._foot_body_ids = np.array([m.body(f.body).id for f in robot.feet])
         self._sole_ids = np.array([m.site(f.sole_frame).id for f in d.feet])
         self._left_body, self._right_body = (int(b) for b in self._foot_body_ids)
         self._left_sole, self._right_sole = (int(i) for i in self._sole_ids)
-        feet = {
-            g
-            for g in range(m.ngeom)
-            if m.geom_bodyid[g] in self._foot_body_ids
-            and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
-        }
+        feet = {m.geom(name).id for f in robot.feet for name in f.collision_geoms}
         robot_geoms = m.body_rootid[m.geom_bodyid] == self._base
         self._bad_geom = robot_geoms.copy()
         self._bad_geom[list(feet)] = False
         self._bad_geom_ids = frozenset(np.flatnonzero(self._bad_geom).tolist())
-        # mj_step computes cfrc_ext only for sensors that need it (the ankle force/torque sensors)
+        self._min_base_height = MIN_BASE_HEIGHT * robot.com_height
+        # mj_step computes cfrc_ext only for sensors that need it (force/torque sensors)
         needs = (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)
         self._rne_post = not any(t in needs for t in m.sensor_type)
         self._mass = float(m.body_subtreemass[self._base])  # with any payload: the real robot
         self._weight = self._mass * GRAVITY  # [N]
         self._force = np.zeros(6)
+
+    def _reset_home(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
+        """The model's home posture: its keyframe, or the one ``walker.robot_model`` computed."""
+        key = self.robot_model.home_keyframe
+        if key is not None:
+            mujoco.mj_resetDataKeyframe(m, d, key)
+        else:
+            mujoco.mj_resetData(m, d)
+            d.qpos[:] = self.robot_model.home_qpos
+
+    def _servo_setup(self, robot: RobotModel) -> None:
+        """What a ``servo`` drive's command needs: each actuator's kind, gains and limits."""
+        joints = robot.joints
+        acts = [j.actuator for j in joints]
+        self._is_motor = np.array([a.kind == "motor" for a in acts])
+        self._servo_kp = np.array([a.kp if a.kind == "position" else 1.0 for a in acts])
+        self._servo_kv = np.array([a.kv for a in acts])
+        self._gear = np.array([a.gear for a in acts])
+        lo = np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts])
+        hi = np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts])
+        self._ctrl_lower, self._ctrl_upper = lo, hi
 
     # -- the Robot interface ---------------------------------------------------------------------
     def reset(
@@ -249,7 +222,7 @@ class MujocoRobot:
         servos settle on it for ``SETTLE_TIME``, so the walk does not begin with the drop onto
         the floor and the servo sag. Time restarts at 0."""
         m, d = self.model, self.data
-        mujoco.mj_resetDataKeyframe(m, d, self._home)
+        self._reset_home(m, d)
         if base_position is not None:
             d.qpos[:3] = base_position
         if base_quaternion_wxyz is not None:
@@ -275,6 +248,9 @@ class MujocoRobot:
         self._read_feet()
 
     def apply(self, command: JointCommand) -> None:
+        if not self._impedance:
+            self._apply_servo(command)
+            return
         m, d = self.model, self.data
         acts = self._actuator_select
         # list equality is np.array_equal here (same length, every entry ==, NaN unequal)
@@ -293,6 +269,18 @@ class MujocoRobot:
             np.maximum(command.q_des, desc.joint_lower), desc.joint_upper
         )
         d.ctrl[acts] = command.qd_des
+
+    def _apply_servo(self, command: JointCommand) -> None:
+        """The command through the model's own actuators (a ``servo`` drive, module doc): each
+        servo's reference and each motor's torque that give the commanded torque now."""
+        d = self.data
+        q = d.qpos[self._qpos_select]
+        qd = d.qvel[self._qvel_select]
+        target = command.q_des + (0.5 * self.control_dt) * command.qd_des  # the tick's mean
+        torque = command.kp * (target - q) + command.kd * (command.qd_des - qd) + command.tau_ff
+        reference = q + (torque + self._servo_kv * qd) / self._servo_kp
+        ctrl = np.where(self._is_motor, torque, reference) * self._gear
+        d.ctrl[self._actuator_select] = np.clip(ctrl, self._ctrl_lower, self._ctrl_upper)
 
     def advance(self, pushes: PushSchedule) -> None:
         m, d = self.model, self.data
@@ -331,8 +319,8 @@ class MujocoRobot:
             self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
         elif bad is not None:
             self._failure = ("fell", f"{bad} touched the floor")
-        elif d.xpos[self._base, 2] < MIN_BASE_HEIGHT:
-            self._failure = ("fell", f"the base dropped below {MIN_BASE_HEIGHT} m")
+        elif d.xpos[self._base, 2] < self._min_base_height:
+            self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")
 
     def sensors(self) -> SensorReadings:
         d = self.data
