@@ -138,12 +138,13 @@ class Envelope:
         return not self.violations(gait)
 
     @classmethod
-    def for_robot(cls, leg_length: float, foot_width: float) -> Envelope:
-        """The envelope of a robot whose leg is ``leg_length`` [m] (hip to ankle, straight) and
-        sole ``foot_width`` [m] wide: every length and the speed limit scaled by the leg's ratio
-        to ``REFERENCE_LEG_M`` (on the 0.01 m lattice), the widths starting at the sole's, the
-        durations and double-support fractions as they are (``ENVELOPE`` for the bundled biped).
-        """
+    def for_robot(cls, leg_length: float, foot_width: float, hip_spacing: float) -> Envelope:
+        """The envelope of a robot whose leg is ``leg_length`` [m] (hip to ankle, straight), sole
+        ``foot_width`` [m] wide and hips ``hip_spacing`` [m] apart: the step lengths, lateral
+        advances, swing heights and the speed limit scaled by the leg's ratio to
+        ``REFERENCE_LEG_M`` (on the 0.01 m lattice), the widths from the sole's to twice the
+        hips', the durations and double-support fractions as they are (``ENVELOPE`` for the
+        bundled biped)."""
         base = cls()
         ratio = leg_length / REFERENCE_LEG_M
 
@@ -151,7 +152,7 @@ class Envelope:
             lo, hi = values
             return round(lo * ratio, 2), round(hi * ratio, 2)
 
-        widest = max(round(base.step_width[1] * ratio, 2), round(foot_width + 0.01, 2))
+        widest = max(round(2.0 * hip_spacing, 2), round(foot_width + 0.01, 2))
         return replace(
             base,
             step_length=scaled(base.step_length),
@@ -168,7 +169,7 @@ ENVELOPE = Envelope()
 def envelope_of(scenario: Any) -> Envelope:
     """The envelope of a scenario's robot (``Envelope.for_robot``)."""
     robot = scenario.robot_model
-    return Envelope.for_robot(robot.leg_length, robot.foot_width)
+    return Envelope.for_robot(robot.leg_length, robot.foot_width, robot.hip_spacing)
 
 
 # the Envelope's ranges a sample may be narrowed to (``walker envelope --within``)

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -113,6 +113,8 @@ class Joint:
         lower, upper: its range [rad] (-inf, inf when unlimited).
         armature: reflected rotor inertia [kg m^2].
         damping: passive joint damping [N m s / rad].
+        inertia: what the joint moves at home, base held: its diagonal entry of the mass matrix
+            (the bodies below it about its axis, and the armature) [kg m^2].
         home: its angle at home [rad].
         actuator: what drives it.
         qpos_index, dof_index: its address in MuJoCo's qpos and qvel.
@@ -123,6 +125,7 @@ class Joint:
     upper: float
     armature: float
     damping: float
+    inertia: float
     home: float
     actuator: Actuator
     qpos_index: int
@@ -140,6 +143,10 @@ class LegGeometry:
         shank: the ankle point's distance from the knee axis [m].
         ankle_height: the ankle point above the sole plane [m].
         knee_offset: the hip and ankle points' distance apart along the knee axis [m].
+        hip_forward: the hip point ahead of the COM at home, in the base's frame [m] (the IK
+            holds the COM on the plan, so that is where the hips are) [m].
+        ankle_forward: the ankle point ahead of the sole centre, in the sole's frame [m].
+        ankle_outward: the ankle point outward of the sole centre (to the leg's own side) [m].
     """
 
     hip_lateral: float
@@ -148,6 +155,9 @@ class LegGeometry:
     shank: float
     ankle_height: float
     knee_offset: float = 0.0
+    hip_forward: float = 0.0
+    ankle_forward: float = 0.0
+    ankle_outward: float = 0.0
 
     @property
     def length(self) -> float:
@@ -166,18 +176,46 @@ class LegGeometry:
         return math.sqrt(s * s + a * a + b * b + 2.0 * a * b * math.cos(MIN_KNEE_BEND))
 
     def extension(self, separation_forward: float, separation_lateral: float) -> float:
-        """Hip-to-ankle distance [m] with both soles flat on the floor.
+        """Hip-to-ankle distance [m] with both soles flat on the floor, this one the front or the
+        rear sole (the longer of the two).
 
         Args:
             separation_forward: fore-aft distance between the two sole centres [m].
             separation_lateral: lateral distance between the two sole centres [m].
 
-        The base is at home height midway between the soles (the IK holds the model's home COM
-        height, and the COM crosses the feet midpoint when the support changes), so each ankle
-        is half the separation from the base and ``hip_lateral`` of that is the hip's own.
+        The COM is at home height midway between the soles (the IK holds the model's home COM
+        height, and the COM crosses the feet midpoint when the support changes), so each sole
+        is half the separation from it, the hip ``hip_forward`` ahead of it and ``hip_lateral``
+        out, the ankle ``ankle_forward`` and ``ankle_outward`` from its sole's centre.
         """
-        return self.hip_to_ankle(
-            0.5 * separation_forward, 0.5 * separation_lateral - self.hip_lateral
+        dy = 0.5 * separation_lateral + self.ankle_outward - self.hip_lateral
+        offset = self.ankle_forward - self.hip_forward
+        half = 0.5 * separation_forward
+        return max(self.hip_to_ankle(half + offset, dy), self.hip_to_ankle(-half + offset, dy))
+
+    def hip_point(self, com: Any, heading: Any, side: int) -> Any:
+        """The hip point's floor position [m] with the COM at ``com`` (x, y) and the base at
+        ``heading`` [rad] (floats, or arrays row by row); ``side`` +1 left, -1 right.
+
+        The robot is taken rigid above the knees: the hips are where they are about the COM at
+        home. Measured against the whole-body IK along walking plans, the hip-to-ankle distance
+        this gives is within 7 mm (biped) and 5 mm (humanoid) of the IK's at the leg's longest,
+        short of it: the legs' own mass moves with the feet and the hips with it. The knee's
+        margin (``MIN_KNEE_BEND``) covers that.
+        """
+        c, s = np.cos(heading), np.sin(heading)
+        along, across = self.hip_forward, side * self.hip_lateral
+        x = com[..., 0] + c * along - s * across
+        y = com[..., 1] + s * along + c * across
+        return np.stack([x, y], axis=-1)
+
+    def ankle_point(self, sole: Any, yaw: Any, side: int) -> Any:
+        """The ankle point's floor position [m] of a flat sole centred at ``sole`` (x, y),
+        heading ``yaw`` [rad] (floats, or arrays row by row); ``side`` +1 left, -1 right."""
+        c, s = np.cos(yaw), np.sin(yaw)
+        along, across = self.ankle_forward, side * self.ankle_outward
+        return np.stack(
+            [sole[..., 0] + c * along - s * across, sole[..., 1] + s * along + c * across], axis=-1
         )
 
     def hip_to_ankle(self, dx: Any, dy: Any, sole_height: Any = 0.0) -> Any:
@@ -1029,6 +1067,7 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
 
     file = Path(path)
     spec = _read_spec(file)
+    key_sizes = [len(k.qpos) for k in spec.keys]  # as written (compiling pads them)
     has_floor = bool(_world_geoms(spec))
     if not has_floor:
         _add_ground(spec)
@@ -1054,6 +1093,13 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
     keys = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(m.nkey)]
     home_key_index = keys.index("home") if "home" in keys else (0 if m.nkey else None)
     key = None if home_key_index is None else (keys[home_key_index] or str(home_key_index))
+    if home_key_index is not None:  # MuJoCo pads a short keyframe with qpos0: refuse it
+        given = key_sizes[home_key_index]
+        if given != m.nq:
+            raise ModelError(
+                f"{file}: keyframe '{key}' has {given} qpos values, the model has nq {m.nq} "
+                f"(7 for the free joint and one per hinge)"
+            )
     if home_key_index is not None:
         mujoco.mj_resetDataKeyframe(m, d, home_key_index)
         mujoco.mj_forward(m, d)
@@ -1061,6 +1107,16 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
         mujoco.mj_resetData(m, d)
         mujoco.mj_forward(m, d)
     left, right = _find_feet(ctx, left_foot, right_foot)
+    for side, body in zip(SIDES, (left, right), strict=True):
+        if not any(
+            int(m.geom_bodyid[g]) in _welded_bodies(m, body) and _is_collision(m, g, paired)
+            for g in range(m.ngeom)
+        ):
+            name = _name(m, mujoco.mjtObj.mjOBJ_BODY, body, "body")
+            raise ModelError(
+                f"{file}: the {side} foot '{name}' has no collision geometry (geoms with contype "
+                f"or conaffinity, or in a <pair>): walker needs its sole"
+            )
     paths = [_path_joints(m, base, b) for b in (left, right)]
     shared = set(paths[0]) & set(paths[1])
     legs = [[j for j in p if j not in shared] for p in paths]
@@ -1094,22 +1150,27 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
         )
         ankle_local = _round(foot_rot.T @ (ankle_world - foot_pos))
         ankle_world = foot_pos + foot_rot @ ankle_local
-        # the ankle point above the sole plane, in the foot's own frame
-        ankle_height = float(_round((sole_rot.T @ (ankle_local - sole_pos))[2]))
+        # the ankle point from the sole centre, in the sole's own frame
+        ankle_in_sole = _round(sole_rot.T @ (ankle_local - sole_pos))
         feet.append((side, body, leg, sole_pos, sole_rot, polygon, geoms, collision, ankle_local,
-                     ankle_world, ankle_height))  # fmt: skip
+                     ankle_world, ankle_in_sole))  # fmt: skip
     ground = float(_round(np.mean(heights)))
     _floor_contact_check(ctx, sole_geoms, has_floor)
     built = []
     hip_points = []
+    base_pos, base_rot = d.xpos[base], d.xmat[base].reshape(3, 3)
+    com_base = base_rot.T @ (d.subtree_com[base] - base_pos)  # the COM in the base's frame
     for side, body, leg, sole_pos, sole_rot, polygon, geoms, collision, ankle_local, ankle_world, \
-            ankle_height in feet:  # fmt: skip
+            ankle_in_sole in feet:  # fmt: skip
         names = tuple(_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in leg)
         geometry, hip_base = _leg_geometry(ctx, leg[:3], leg[3:-2], ankle_world, ground)
-        geometry = LegGeometry(
-            geometry.hip_lateral, geometry.hip_height, geometry.thigh, geometry.shank,
-            ankle_height, geometry.knee_offset,
-        )  # fmt: skip
+        geometry = replace(
+            geometry,
+            ankle_height=float(ankle_in_sole[2]),
+            hip_forward=round(float(hip_base[0] - com_base[0]), HEIGHT_DIGITS) + 0.0,
+            ankle_forward=float(ankle_in_sole[0]),
+            ankle_outward=float(ankle_in_sole[1]) * SIDE_SIGN[side] + 0.0,
+        )
         hip_points.append(hip_base)
         lo, hi = polygon.min(axis=0), polygon.max(axis=0)
         built.append(
@@ -1143,6 +1204,9 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
             yaw_limits.append(min(abs(float(lo)), abs(float(hi))))
             yaw_joints.append(_name(m, mujoco.mjtObj.mjOBJ_JOINT, vertical, "joint"))
     leg_sets = [set(leg) for leg in legs]
+    mujoco.mj_forward(m, d)
+    mass_matrix = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, mass_matrix)
     joints = tuple(
         Joint(
             name=_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"),
@@ -1150,6 +1214,7 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
             upper=float(m.jnt_range[j, 1]) if m.jnt_limited[j] else math.inf,
             armature=float(m.dof_armature[m.jnt_dofadr[j]]),
             damping=float(m.dof_damping[m.jnt_dofadr[j]]),
+            inertia=float(mass_matrix[m.jnt_dofadr[j], m.jnt_dofadr[j]]),
             home=float(home_qpos[m.jnt_qposadr[j]]),
             actuator=actuators[j],
             qpos_index=int(m.jnt_qposadr[j]),

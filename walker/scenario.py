@@ -614,8 +614,6 @@ def _check_adjustment_reach(sa: StepAdjustment, robot: RobotModel, where: str) -
         )
     for side in ("left", "right"):
         leg = leg_geometry(robot, side)
-        if leg is None:
-            continue
         far = max(leg.extension(forward, out), leg.extension(back, out))
         if far > leg.reach + GEOMETRY_TOLERANCE:
             raise ScenarioError(
@@ -632,8 +630,6 @@ def _check_reach(g: Gait, robot: RobotModel, where: str) -> None:
     """Refuse a gait whose double-support stance the legs of the model cannot reach."""
     for side in ("left", "right"):
         leg = leg_geometry(robot, side)
-        if leg is None:
-            continue
         reach = leg.reach
         extension = worst_leg_extension(g, leg)
         if extension <= reach + GEOMETRY_TOLERANCE:
@@ -648,11 +644,15 @@ def _check_reach(g: Gait, robot: RobotModel, where: str) -> None:
                 f"{stand:.3f} m, {facts}",
             )
         # the fore-aft room left by the worst sideways offset of a stepping stance
-        lateral = max(abs(0.5 * sep - leg.hip_lateral) for _, sep in _double_support_stances(g)[:2])
+        lateral = max(
+            abs(0.5 * sep + leg.ankle_outward - leg.hip_lateral)
+            for _, sep in _double_support_stances(g)[:2]
+        )
         room = reach**2 - (leg.hip_height - leg.ankle_height) ** 2 - lateral**2
+        longest = 2.0 * (math.sqrt(max(room, 0.0)) - abs(leg.ankle_forward - leg.hip_forward))
         allowed = (
-            f"|step_length| <= {2.0 * math.sqrt(room):.3f} m at this step_width and step_lateral"
-            if room > 0
+            f"|step_length| <= {longest:.3f} m at this step_width and step_lateral"
+            if longest > 0
             else "a smaller |step_lateral|"
         )
         raise ScenarioError(
@@ -689,14 +689,16 @@ class _StepProblem:
     problem: str
 
 
-def _stance_extension(leg: LegGeometry, left, left_yaw, right, right_yaw) -> float:
-    """Hip-to-ankle distance [m] in a double-support stance of turned feet: the pelvis midway
-    between the soles at their mean heading (``LegGeometry.extension`` in the pelvis frame)."""
+def _stance_extension(leg: LegGeometry, side: int, left, left_yaw, right, right_yaw) -> float:
+    """Hip-to-ankle distance [m] of the ``side`` leg (+1 left) in a double-support stance of
+    turned feet: the COM midway between the soles, the base at their mean heading."""
+    import numpy as np
+
     heading = 0.5 * (left_yaw + right_yaw)
-    c, s_ = math.cos(heading), math.sin(heading)
-    dx, dy = 0.5 * (left[0] - right[0]), 0.5 * (left[1] - right[1])
-    forward, lateral = c * dx + s_ * dy, -s_ * dx + c * dy  # the left sole, pelvis frame
-    return leg.extension(2.0 * forward, 2.0 * lateral)
+    mid = 0.5 * (np.asarray(left[:2]) + np.asarray(right[:2]))
+    sole, yaw = (left, left_yaw) if side > 0 else (right, right_yaw)
+    gap = leg.ankle_point(np.asarray(sole[:2]), yaw, side) - leg.hip_point(mid, heading, side)
+    return leg.hip_to_ankle(float(gap[0]), float(gap[1]))
 
 
 def _plan_problem(
@@ -764,9 +766,8 @@ def _plan_problem(
         left, right = (land, stance) if side == LEFT else (stance, land)
         left_yaw, right_yaw = (land_yaw, stance_yaw) if side == LEFT else (stance_yaw, land_yaw)
         for leg_side, leg in legs.items():
-            if leg is None:
-                continue
-            extension = _stance_extension(leg, left, left_yaw, right, right_yaw)
+            sign = 1 if leg_side == "left" else -1
+            extension = _stance_extension(leg, sign, left, left_yaw, right, right_yaw)
             if extension > leg.reach + GEOMETRY_TOLERANCE:
                 return _StepProblem(
                     k,
@@ -842,13 +843,14 @@ def _support_change_extensions(plan: Plan, robot: RobotModel) -> tuple[float, in
     walk's reference plan (touch-down and lift-off), with where it happens: (distance [m],
     the step (1-based) in whose phase it is, the leg, the time [s]).
 
-    The double-support checks put the pelvis midway between the soles, where the COM crosses
-    in the middle of a double support; at its start and end the COM is behind or ahead of that
-    by how far it travels in half the double support (up to 9 cm on 0.27 m steps with 0.77 s of
-    double support), and the leg that lands or lifts reaches that much further. Here the hips
-    are at the planned COM (at the model's hip height, ``hip_lateral`` to each side of it along
-    the plan's base heading), which is where the whole-body IK puts the pelvis up to the swing
-    leg's share of the COM.
+    The double-support checks put the COM midway between the soles, where it crosses in the
+    middle of a double support; at its start and end the COM is behind or ahead of that by how
+    far it travels in half the double support (up to 9 cm on 0.27 m steps with 0.77 s of double
+    support), and the leg that lands or lifts reaches that much further. Here the hips are
+    where they are about the planned COM at home (``LegGeometry.hip_point``: at the model's hip
+    height, ``hip_forward`` ahead along the plan's base heading and ``hip_lateral`` to each
+    side), which is where the whole-body IK puts them up to the swing leg's share of the COM,
+    and the ankles where they are about the soles (``ankle_point``).
     """
     import numpy as np
 
@@ -860,14 +862,15 @@ def _support_change_extensions(plan: Plan, robot: RobotModel) -> tuple[float, in
         for i in (row - 1, row):  # the last tick of one support and the first of the next
             com = plan.com[i]
             heading = float(plan.base_yaw[i])
-            across = np.array([-math.sin(heading), math.cos(heading)])
-            for (name, leg), foot, side in zip(
-                legs, (plan.left_foot[i], plan.right_foot[i]), (1, -1), strict=True
-            ):
-                if leg is None or int(swing[i]) == side:  # the swing foot is not on the floor
+            for (name, leg), foot, yaw, side in zip(
+                legs, (plan.left_foot[i], plan.right_foot[i]),
+                (plan.left_yaw[i], plan.right_yaw[i]), (1, -1), strict=True,
+            ):  # fmt: skip
+                if int(swing[i]) == side:  # the swing foot is not on the floor
                     continue
-                hip = com + side * leg.hip_lateral * across
-                extension = leg.hip_to_ankle(float(foot[0] - hip[0]), float(foot[1] - hip[1]))
+                hip = leg.hip_point(com, heading, side)
+                gap = leg.ankle_point(foot[:2], float(yaw), side) - hip
+                extension = leg.hip_to_ankle(float(gap[0]), float(gap[1]))
                 if extension > worst[0]:
                     worst = (extension, int(plan.phase[i]), name, float(plan.time[i]))
     return worst
@@ -889,16 +892,18 @@ def _swing_extensions(plan: Plan, robot: RobotModel) -> tuple[float, int, str, f
 
     swing = plan.swing_side
     heading = plan.base_yaw
-    across = np.stack([-np.sin(heading), np.cos(heading)], axis=1)
     along = np.stack([np.cos(heading), np.sin(heading)], axis=1)
     worst = (0.0, 0, "left", 0.0, 0.0)
-    for name, feet, side in (("left", plan.left_foot, 1), ("right", plan.right_foot, -1)):
+    for name, feet, yaws, side in (
+        ("left", plan.left_foot, plan.left_yaw, 1),
+        ("right", plan.right_foot, plan.right_yaw, -1),
+    ):
         leg = leg_geometry(robot, name)
         rows = np.flatnonzero(swing == side)
-        if leg is None or rows.size == 0:
+        if rows.size == 0:
             continue
-        hip = plan.com[rows] + side * leg.hip_lateral * across[rows]
-        gap = feet[rows, :2] - hip
+        hip = leg.hip_point(plan.com[rows], heading[rows], side)
+        gap = leg.ankle_point(feet[rows, :2], yaws[rows], side) - hip
         extension = leg.hip_to_ankle(gap[:, 0], gap[:, 1], feet[rows, 2])
         i = int(np.argmax(extension))
         if extension[i] > worst[0]:
@@ -933,7 +938,7 @@ def _check_planned_reach(s: Scenario, robot: RobotModel, where: str) -> None:
     )  # fmt: skip
     for distance, at_step, leg_side, problem in checks:
         leg = leg_geometry(robot, leg_side)
-        if leg is not None and distance > leg.reach + GEOMETRY_TOLERANCE:
+        if distance > leg.reach + GEOMETRY_TOLERANCE:
             field = f"footsteps.{at_step - 1}.x" if s.footsteps else "gait.step_length"
             raise ScenarioError(where, field, problem(leg))
 
@@ -946,8 +951,6 @@ def _check_footstep_list(s: Scenario, robot: RobotModel, where: str) -> None:
     plan = s.footstep_plan()
     for side in ("left", "right"):
         leg = leg_geometry(robot, side)
-        if leg is None:
-            continue
         stand = leg.extension(0.0, s.gait.step_width)
         if stand > leg.reach + GEOMETRY_TOLERANCE:
             raise ScenarioError(

@@ -35,10 +35,20 @@ class FullBodyBackend:
     def reset(self) -> None:
         """The robot stands in the plan's initial stance (soles at ``left_foot``/``right_foot``,
         COM over their midpoint, torso upright): a plan whose feet are elsewhere than the real
-        ones would put the first ZMP off the real sole."""
-        stance = self.stabilizer.kinematics.stance(*self._feet)
+        ones would put the first ZMP off the real sole.
+
+        The servos hold the stance with the torques standing needs by feed-forward where their
+        own stiffness would leave a joint further from its angle than the IK accepts
+        (``accept_rad``): soft servos cannot stand without it (a 34 kg humanoid on kp 75 N m /
+        rad servos sags to the floor), stiff ones hold the stance by themselves."""
+        kinematics = self.stabilizer.kinematics
+        stance = kinematics.stance(*self._feet)
         q = stance.qpos_mujoco  # [x y z qw qx qy qz, joints]
-        self.robot.reset(q[:3], q[3:7], stance.joint_positions)
+        torques = kinematics.standing_torques(stance.q)
+        sag = np.abs(torques) / np.maximum(self.stabilizer.description.joint_kp, 1e-300)
+        if float(np.max(sag)) <= kinematics.ik.accept_rad:
+            torques = None
+        self.robot.reset(q[:3], q[3:7], stance.joint_positions, torques)
         self.stabilizer.reset()
 
     def step(self, command: Command, pushes: PushSchedule) -> None:

@@ -67,6 +67,9 @@ class RobotDescription:
         joint_lower: lower joint limits [rad].
         joint_upper: upper joint limits [rad].
         torque_limit: the actuators' torque bound [N m].
+        joint_inertia: what each joint moves at home, base held [kg m^2].
+        leg_length: hip to ankle with the knee straight, the shorter leg's [m].
+        com_height: the COM above the soles at home, to 0.1 mm [m].
         posture_joints: indices of the joints outside the legs (waist, arms, head).
         drive: ``"impedance"`` (the drives take every command's gains) or ``"servo"`` (the
             actuators keep the model's: a servo is sent its reference, a motor its torque).
@@ -81,6 +84,9 @@ class RobotDescription:
     joint_lower: NDArray[np.float64]
     joint_upper: NDArray[np.float64]
     torque_limit: NDArray[np.float64]
+    joint_inertia: NDArray[np.float64] | None = None
+    leg_length: float = 0.9
+    com_height: float = 1.0
     posture_joints: tuple[int, ...] = ()
     drive: str = "impedance"
 
@@ -110,6 +116,9 @@ class RobotDescription:
             joint_lower=np.array([j.lower for j in joints]),
             joint_upper=np.array([j.upper for j in joints]),
             torque_limit=np.array([j.actuator.torque_limit for j in joints]),
+            joint_inertia=np.array([j.inertia for j in joints]),
+            leg_length=robot.leg_length,
+            com_height=robot.com_height,
             posture_joints=robot.indices(robot.posture_joints),
             drive=robot.drive,
         )
@@ -166,8 +175,15 @@ class Robot(Protocol):
     description: RobotDescription
     control_dt: float  # [s]
 
-    def reset(self) -> None:
-        """Stand still in the initial stance, ready for the first command."""
+    def reset(
+        self,
+        base_position: NDArray[np.float64] | None = None,
+        base_quaternion_wxyz: NDArray[np.float64] | None = None,
+        joint_positions: NDArray[np.float64] | None = None,
+        joint_torques: NDArray[np.float64] | None = None,
+    ) -> None:
+        """Stand still in the given stance (default: the model's home posture), holding
+        ``joint_torques`` [N m] by feed-forward, ready for the first command."""
 
     def sensors(self) -> SensorReadings: ...
 

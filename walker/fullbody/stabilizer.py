@@ -121,7 +121,7 @@ This module imports no MuJoCo: the robot is whatever implements ``walker.fullbod
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -138,9 +138,43 @@ __all__ = ["StabilizerGains", "Stabilizer", "MomentumOffset", "yaw_rotation"]
 _SIDES = (1, -1)  # left, right: the planner's LEFT / RIGHT
 
 
+# The robot the defaults of StabilizerGains are stated for: 30 kg, its COM 1 m up at home, soles
+# 0.2 m long, legs 0.9 m from hip to ankle (the bundled biped). ``StabilizerGains.for_robot``
+# scales them to another robot by dynamic similarity.
+REFERENCE_MASS_KG = 30.0
+REFERENCE_COM_HEIGHT_M = 1.0
+REFERENCE_FOOT_LENGTH_M = 0.2
+REFERENCE_LEG_M = 0.9
+# A servo drive's legs follow the IK's angles with the errors a fixed, soft servo leaves (tens
+# of mrad on a stance leg under a walking load), so its free foot is corrected toward its world
+# target within a swing, not over it
+SERVO_WORLD_TIME_S = 0.02
+# Gains are scheduled (an unloaded leg at swing_leg_stiffness of its servos, a loaded ankle a
+# torque source, a free one swing_ankle_stiffness) only on impedance drives whose leg servos
+# are at least this many times the robot's weight times its COM height stiff [N m / rad per
+# N m]: a leg at a tenth of that still holds its swing. Softer servos keep their gains, as a
+# servo drive's do (the bundled biped's legs are at 170; measured on its variants, the schedule
+# tracked better down to 20 and the fixed gains below about 12: landings within 3 mm against
+# 4-64 mm scheduled).
+SCHEDULED_STIFFNESS = 20.0
+
+
+def fixed_gains(description: RobotDescription) -> bool:
+    """Whether the stabilizer keeps the servos' own gains (a ``servo`` drive, or an impedance
+    drive too soft for the gain schedule: ``SCHEDULED_STIFFNESS``)."""
+    if description.drive == "servo":
+        return True
+    legs = sorted({j for f in description.feet for j in f.leg_joints})
+    stiffness = float(np.median(description.joint_kp[legs]))
+    weight_moment = description.mass * GRAVITY * description.com_height
+    return stiffness < SCHEDULED_STIFFNESS * weight_moment
+
+
 @dataclass(frozen=True)
 class StabilizerGains:
-    """The stabilizer's gains and time constants (forces as fractions of the robot's weight)."""
+    """The stabilizer's gains and time constants (forces as fractions of the robot's weight).
+
+    The defaults are for the reference robot above; ``for_robot`` scales them to any other."""
 
     cop_margin: float = 0.005  # [m] CoP targets stay this far inside the sole
     contact_force_low: float = 0.05  # of m g: below it a foot carries no CoP torque
@@ -164,7 +198,42 @@ class StabilizerGains:
     latch_contact: bool = True  # a support foot's contact weight only rises until lift-off
     latch_leg_stiffness: bool = False  # the legs' servo gains follow the latched weight too
     torso_time_constant: float = 0.1  # [s] of the torso tilt correction (0: off)
+    # fixed-gain servos (the ``servo`` drive): each joint is damped to at least this ratio of
+    # critical on what it moves (its servo's stiffness, its inertia at home), the extra damping
+    # sent through the servo's reference each tick (at most half the inertia per tick, which
+    # keeps the tick-rate damping from overshooting)
+    servo_damping_ratio: float = 0.7
     ik_failure_time: float = 2.0  # [s] of unreachable IK targets before the run ends
+
+    @classmethod
+    def for_robot(cls, description: RobotDescription) -> StabilizerGains:
+        """The defaults scaled to a robot by dynamic similarity with the reference robot:
+        stiffnesses [N m / rad] with its weight times its COM height, the force-difference gain
+        with sqrt(COM height) / mass (a length over a force and a time, time going as
+        sqrt(length / g)), the CoP margin and the DCM errors with its sole's length, the foot
+        height difference with its leg; forces are fractions of the weight already. A ``servo``
+        drive (or a soft impedance drive: ``fixed_gains``) corrects a free foot's world error
+        within ``SERVO_WORLD_TIME_S``."""
+        base = cls()
+        mass_ratio = description.mass / REFERENCE_MASS_KG
+        height_ratio = description.com_height / REFERENCE_COM_HEIGHT_M
+        leg_length = description.leg_length
+        foot = min(2.0 * f.sole_half_length for f in description.feet)
+        foot_ratio = foot / REFERENCE_FOOT_LENGTH_M
+        stiffness = mass_ratio * height_ratio
+        low, high = base.swing_world_dcm
+        scaled = replace(
+            base,
+            cop_margin=base.cop_margin * foot_ratio,
+            swing_ankle_stiffness=base.swing_ankle_stiffness * stiffness,
+            sole_tilt_stiffness=base.sole_tilt_stiffness * stiffness,
+            dfz_gain=base.dfz_gain * math.sqrt(height_ratio) / mass_ratio,
+            dfz_limit=base.dfz_limit * (leg_length / REFERENCE_LEG_M),
+            swing_world_dcm=(low * foot_ratio, high * foot_ratio),
+        )
+        if fixed_gains(description):
+            scaled = replace(scaled, swing_world_time=SERVO_WORLD_TIME_S)
+        return scaled
 
 
 class Stabilizer:
@@ -191,7 +260,7 @@ class Stabilizer:
     ) -> None:
         self.description = description
         self.heading_tracking = heading_tracking
-        self.gains = g = gains or StabilizerGains()
+        self.gains = g = gains if gains is not None else StabilizerGains.for_robot(description)
         self.kinematics = kinematics
         self.dt = control_dt
         names = description.joint_names
@@ -229,6 +298,22 @@ class Stabilizer:
         )
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
         self._accel = np.zeros(len(names))  # the swing leg's commanded joint accelerations
+        # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
+        # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
+        self._fixed_gains = fixed_gains(description)
+        self._posture_idx = np.array(description.posture_joints, dtype=np.intp)
+        ankles = {j for idx in self._ankle_idx for j in idx.tolist()}
+        self._body_idx = np.array(  # every joint but the ankles
+            [j for j in range(len(names)) if j not in ankles], dtype=np.intp
+        )
+        if self._fixed_gains and description.joint_inertia is not None:
+            inertia = description.joint_inertia
+            wanted = 2.0 * g.servo_damping_ratio * np.sqrt(description.joint_kp * inertia)
+            self._servo_kd = np.maximum(
+                description.joint_kd, np.minimum(wanted, 0.5 * inertia / control_dt)
+            )
+        else:
+            self._servo_kd = description.joint_kd
         self.reset()
 
     def reset(self) -> None:
@@ -450,9 +535,52 @@ class Stabilizer:
         self._qd_prev = qd
         d = self.description
         kp = d.joint_kp.copy()
-        kd = d.joint_kd.copy()
+        kd = self._servo_kd.copy()
         # 7. the legs: each carries its share of the LIPM's ground force by feed-forward, on
         # servos whose stiffness comes with the load the foot measures
+        weight = d.mass * GRAVITY
+        lean_x, lean_y = (
+            (command.com_desired - zmp) * (weight / self.kinematics.com_height)
+        ).tolist()
+        wrenches = []  # each foot's share of the LIPM's ground wrench, at its CoP target
+        for i in range(2):
+            wrench = None
+            if share[i] > 0.0:
+                part = float(share[i])
+                fx, fy, fz_ = part * lean_x, part * lean_y, part * weight
+                ax, ay = (cops[i] - centres[i]).tolist()  # the arm, in the floor
+                # the force at the CoP target and its moment about the sole centre, arm x f
+                wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
+            wrenches.append(wrench)
+        if self._fixed_gains:
+            self._servo_legs(tau, kp, kd, weights, wrenches, qdd)
+        else:
+            self._scheduled_legs(command, tau, kp, kd, weights, contact, share, wrenches, qdd)
+        # the servo target ramps from the last tick's solution to this one over the tick
+        return JointCommand(q_prev, qd, kp, kd, tau)
+
+    def _servo_legs(self, tau, kp, kd, weights, wrenches, qdd) -> None:
+        """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
+        floating-base inverse dynamics of the commanded accelerations with the feet's planned
+        wrenches (the swing leg's reaction on the stance leg included), an unloaded ankle is its
+        servo, a loaded one a torque source."""
+        fk = self.fk
+        contact = np.zeros(self.kinematics.ik.model.nv)
+        for i, wrench in enumerate(wrenches):
+            if wrench is not None:
+                contact += fk.sole_jacobian(i).T.dot(wrench)
+        ff = fk.floating_inverse_dynamics(qdd, contact)
+        for i in range(2):
+            idx = self._ankle_idx[i]
+            kp[idx] *= 1.0 - weights[i]
+            kd[idx] *= 1.0 - weights[i]
+        body = self._body_idx
+        tau[body] += ff[body]
+
+    def _scheduled_legs(self, command, tau, kp, kd, weights, contact, share, wrenches, qdd) -> None:
+        """Step 7 on impedance drives: each leg's hips and knee carry gravity less the foot's
+        planned wrench (and the swing leg its own inertia), on gains scaled with its load."""
+        g, fk = self.gains, self.fk
         if g.swing_inertia and command.swing_side != 0:
             # the swing leg's own inertia on its commanded acceleration (base fixed)
             swing = self._upper_idx[_SIDES.index(command.swing_side)]
@@ -462,23 +590,19 @@ class Stabilizer:
             gravity = fk.gravity_and_inertia(accel)
         else:
             gravity = fk.gravity()
-        weight = d.mass * GRAVITY
-        lean_x, lean_y = (
-            (command.com_desired - zmp) * (weight / self.kinematics.com_height)
-        ).tolist()
+        posture = self._posture_idx  # the joints outside the legs: gravity and the feet's load
+        posture_ff = gravity[posture].copy()
         for i, side in enumerate(_SIDES):
             idx = self._ankle_idx[i]
             kp[idx] = (1.0 - weights[i]) * g.swing_ankle_stiffness
             kd[idx] = (1.0 - weights[i]) * self._swing_kd[i]
             up = self._upper_idx[i]
             ff = gravity[up]
-            if share[i] > 0.0:
-                part = float(share[i])
-                fx, fy, fz_ = part * lean_x, part * lean_y, part * weight
-                ax, ay = (cops[i] - centres[i]).tolist()  # the arm, in the floor
-                # the force at the CoP target and its moment about the sole centre, arm x f
-                wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
-                ff = ff - fk.sole_jacobian(i).T.dot(wrench)[6:][up]
+            if wrenches[i] is not None:
+                generalized = fk.sole_jacobian(i).T.dot(wrenches[i])[6:]
+                ff = ff - generalized[up]
+                if posture.size:  # a waist between the base and the legs carries them too
+                    posture_ff -= generalized[posture]
             tau[up] += ff
             # the measured weight, not the latched one: a support foot that bounces off the
             # floor in double support is met by a soft leg when it comes back down
@@ -489,8 +613,8 @@ class Stabilizer:
             scale = 1.0 - unloaded * (1.0 - g.swing_leg_stiffness)
             kp[up] *= scale
             kd[up] *= scale
-        # the servo target ramps from the last tick's solution to this one over the tick
-        return JointCommand(q_prev, qd, kp, kd, tau)
+        if posture.size:
+            tau[posture] += posture_ff
 
 
 class MomentumOffset:

@@ -58,6 +58,21 @@ class CommandKinematics:
         self._start = result.q.copy()
         return result
 
+    def standing_torques(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The joint torques [N m] that hold configuration ``q`` (Pinocchio order) standing on
+        both soles at rest: gravity against the least-norm pair of sole wrenches that carry the
+        floating base, ``tau = g(q) - J^T f`` (inverse dynamics with the contact wrenches)."""
+        model, data = self.ik.model, self._momentum_data
+        gravity = pin.computeGeneralizedGravity(model, data, q).copy()
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        ids = (self.ik._left_id, self.ik._right_id)
+        jacobian = np.vstack(
+            [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED) for i in ids]
+        )
+        wrenches = np.linalg.lstsq(jacobian[:, :6].T, gravity[:6], rcond=None)[0]
+        return (gravity - jacobian.T @ wrenches)[6:]
+
     @property
     def start_configuration(self) -> NDArray[np.float64]:
         """The configuration ``reset`` returns to (the last ``stance``, else ``home``)."""
@@ -169,6 +184,7 @@ class MeasuredKinematics:
         ]  # fmt: skip
         self._q = q.copy()
         self._data_correction = self._model.createData()
+        self._data_dynamics = self._model.createData()
         self._q_correction = q.copy()
         self._v0 = np.zeros(self._model.nv)
         self._a = np.zeros(self._model.nv)
@@ -212,6 +228,30 @@ class MeasuredKinematics:
         a = self._a
         a[6:] = joint_acceleration
         return pin.rnea(self._model, self._data, self._q, self._v0, a)[6:]
+
+    def floating_inverse_dynamics(
+        self,
+        joint_acceleration: NDArray[np.float64],
+        contact_force: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """The joint torques [N m] that give the joints ``joint_acceleration`` [rad/s^2] from rest
+        at the measured configuration with the generalized contact force ``contact_force`` (nv,
+        ``J^T f`` of the soles' wrenches) acting, the floating base free: the base's
+        acceleration ``a_b`` follows from its six rows of ``M a + g = S^T tau + J^T f``, and
+        ``tau = M_jb a_b + M_jj qdd + g_j - (J^T f)_j``. So each joint carries what the base's
+        motion and the other limbs' (the swing leg's reaction on the stance leg) ask of it."""
+        model, data, q = self._model, self._data_dynamics, self._q
+        mass = pin.crba(model, data, q)
+        mass = np.triu(mass) + np.triu(mass, 1).T  # crba fills the upper triangle
+        gravity = pin.computeGeneralizedGravity(model, data, q)
+        base_rhs = contact_force[:6] - gravity[:6] - mass[:6, 6:].dot(joint_acceleration)
+        base_acceleration = np.linalg.solve(mass[:6, :6], base_rhs)
+        return (
+            mass[6:, :6].dot(base_acceleration)
+            + mass[6:, 6:].dot(joint_acceleration)
+            + gravity[6:]
+            - contact_force[6:]
+        )
 
     def sole_jacobian(self, foot: int) -> NDArray[np.float64]:
         """The sole frame's Jacobian at the measured configuration, (6, nv): rows the linear then

@@ -217,10 +217,12 @@ class MujocoRobot:
         base_position: NDArray[np.float64] | None = None,
         base_quaternion_wxyz: NDArray[np.float64] | None = None,
         joint_positions: NDArray[np.float64] | None = None,
+        joint_torques: NDArray[np.float64] | None = None,
     ) -> None:
-        """Stand in the given configuration (default: the model's ``home`` keyframe) and let the
-        servos settle on it for ``SETTLE_TIME``, so the walk does not begin with the drop onto
-        the floor and the servo sag. Time restarts at 0."""
+        """Stand in the given configuration (default: the model's home posture) and let the
+        servos settle on it for ``SETTLE_TIME``, holding ``joint_torques`` [N m] by feed-forward
+        (what standing needs: soft servos would sag to the floor without it), so the walk does
+        not begin with the drop onto the floor and the servo sag. Time restarts at 0."""
         m, d = self.model, self.data
         self._reset_home(m, d)
         if base_position is not None:
@@ -232,7 +234,8 @@ class MujocoRobot:
         q = d.qpos[self._qpos_index].copy()
         desc = self.description
         zero = np.zeros_like(q)
-        self.apply(JointCommand(q, zero, desc.joint_kp, desc.joint_kd, zero))
+        tau = zero if joint_torques is None else np.asarray(joint_torques, dtype=float)
+        self.apply(JointCommand(q, zero, desc.joint_kp, desc.joint_kd, tau))
         mujoco.mj_step(m, d, int(round(SETTLE_TIME / self.dt)))
         d.time = 0.0
         mujoco.mj_forward(m, d)
