@@ -31,7 +31,6 @@ from walker.robot_model import load_robot_model
 from walker.scenario import (
     _SECTIONS,
     MAX_STEPS,
-    MIN_KNEE_BEND,
     Footstep,
     hip_yaw_limit,
     leg_geometry,
@@ -239,43 +238,41 @@ def colliding_gaits(draw: st.DrawFn) -> BadInput:
     return _gait_case(field, gait, {"foot_width": foot_width}, draw(st.booleans()))
 
 
-# A variant of biped.xml standing at home with the knees bent 0.3 rad, not 0.6: its hip is 0.9499 m
-# up, so with MIN_KNEE_BEND = 0.25 rad its steps reach only |step_length| <= 0.149 m
-VARIANT_HOME_KNEE_BEND = 0.3  # [rad]
-VARIANT_STEP_LENGTH = (0.2, 0.3)  # [m] out of the variant's reach, within biped.xml's
+# The base scenario's robot at half its size (every length halved, the masses kept): it stands as
+# the original does at home, knees bent as much, so its steps reach half as far, |step_length| <=
+# 0.24 m at most (0.48 m on the original)
+VARIANT_SCALE = 0.5
+VARIANT_STEP_LENGTH = (0.25, 0.3)  # [m] out of the variant's reach, within the original's
+_LENGTHS = ("pos", "fromto", "size")
 
 
 @pytest.fixture(scope="module")
-def straight_knee_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """biped.xml with the pelvis raised and the home knees straightened to stand on its soles."""
+def small_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The robot file at VARIANT_SCALE: lengths scaled, the home keyframe's base height too."""
     leg = leg_geometry(ROBOT, "left")
-    height = leg.ankle_height + (leg.thigh + leg.shank) * math.cos(VARIANT_HOME_KNEE_BEND / 2)
     tree = ET.parse(ROBOT_FILE)
-    pelvis = tree.getroot().find(f".//body[@name='{ROBOT.base_body}']")
-    home = tree.getroot().find(".//key[@name='home']")
-    assert pelvis is not None and home is not None
-    pelvis.set("pos", f"0 0 {height!r}")
-    bend = [
-        0,
-        0,
-        -VARIANT_HOME_KNEE_BEND / 2,
-        VARIANT_HOME_KNEE_BEND,
-        -VARIANT_HOME_KNEE_BEND / 2,
-        0,
-    ]
-    home.set("qpos", " ".join(map(repr, [0, 0, height, 1, 0, 0, 0, *bend, *bend])))
-    home.set("ctrl", " ".join(map(repr, [*bend, *bend])))
-    path = tmp_path_factory.mktemp("model") / "straight_knee_robot.xml"
+    for element in tree.getroot().iter():
+        if element.tag in ("body", "geom", "site", "inertial"):
+            for attr in _LENGTHS:
+                if attr in element.attrib:
+                    values = (float(v) * VARIANT_SCALE for v in element.get(attr).split())
+                    element.set(attr, " ".join(repr(v) for v in values))
+        if element.tag == "key" and element.get("qpos"):
+            q = element.get("qpos").split()
+            q[2] = repr(float(q[2]) * VARIANT_SCALE)
+            element.set("qpos", " ".join(q))
+    path = tmp_path_factory.mktemp("model") / "small_robot.xml"
     tree.write(path)
-    # by hand: the shortest generated step, ignoring dy (which only adds), vs the reach
-    shortest = math.hypot(VARIANT_STEP_LENGTH[0] / 2, height - leg.ankle_height)
-    assert shortest > (leg.thigh + leg.shank) * math.cos(MIN_KNEE_BEND / 2)
+    # by hand: the shortest generated step, ignoring dy (which only adds), vs the small reach
+    dz = VARIANT_SCALE * (leg.hip_height - leg.ankle_height)
+    shortest = math.hypot(VARIANT_STEP_LENGTH[0] / 2, dz)
+    assert shortest > VARIANT_SCALE * leg.reach
     return path
 
 
 @st.composite
 def unreachable_gaits(draw: st.DrawFn) -> BadInput:
-    """For the straight-knee variant: gaits of the envelope with steps it cannot reach."""
+    """For the small variant: gaits of the envelope with steps it cannot reach."""
     width = draw(_floats(FOOT_WIDTH, 0.2))
     room = min(0.1, width - FOOT_WIDTH)
     gait = {
@@ -499,8 +496,8 @@ def test_feet_closer_sideways_than_a_sole_width_exit_two_naming_the_field(case):
 
 @SETTINGS
 @given(case=unreachable_gaits())
-def test_a_step_beyond_the_models_leg_reach_exits_two_naming_step_length(case, straight_knee_model):
-    _assert_refused(replace(case, robot_model=straight_knee_model))
+def test_a_step_beyond_the_models_leg_reach_exits_two_naming_step_length(case, small_model):
+    _assert_refused(replace(case, robot_model=small_model))
 
 
 @SETTINGS
@@ -525,13 +522,11 @@ def _reaches_the_run(sets: list[str], robot_model: Path | None, out: Path) -> bo
     return run.call_count == 1 and rc == 130
 
 
-def test_the_reach_comes_from_the_model_so_the_same_step_passes_on_biped_xml(
-    straight_knee_model, tmp_path
-):
+def test_the_reach_comes_from_the_model_so_the_same_step_passes_on_biped_xml(small_model, tmp_path):
     long_step = [f"gait.step_length={VARIANT_STEP_LENGTH[1]}"]
     assert _reaches_the_run(long_step, None, tmp_path / "a")
-    assert _reaches_the_run(["gait.step_length=0.1"], straight_knee_model, tmp_path / "b")
-    assert not _reaches_the_run(long_step, straight_knee_model, tmp_path / "c")
+    assert _reaches_the_run(["gait.step_length=0.1"], small_model, tmp_path / "b")
+    assert not _reaches_the_run(long_step, small_model, tmp_path / "c")
 
 
 @SETTINGS

@@ -201,15 +201,14 @@ def _cmd_list() -> int:
 def _cmd_model(args: argparse.Namespace) -> int:
     import json
 
-    from walker.scenario import load_scenario
+    from walker.scenario import load_robot
 
-    scenario = load_scenario(args.scenario, args.overrides)
+    robot = load_robot(args.scenario, args.overrides)
     from walker.guards import check_full_body
     from walker.model_check import format_model_report, model_report
 
-    robot = scenario.robot_model
     check_full_body(robot)
-    report = model_report(robot, dt=scenario.simulation.dt)
+    report = model_report(robot)
     print(json.dumps(report, indent=2) if args.json else format_model_report(report))
     return EXIT_OK
 

@@ -13,7 +13,7 @@ meshes) is read as MuJoCo reads it. From the compiled model and its home posture
   share, base first (at least six: three at the hip, then the knee, and the last two are the
   ankle); every other hinge (waist, arms, head) is held by a posture task;
 - the home posture: the keyframe named ``home``, else the first keyframe, else one computed with
-  the knees bent;
+  the knees bent (``HOME_KNEE_BEND``; a keyframe whose knees bend less is bent to it);
 - each sole: the floor-touching points of the foot's collision geoms (any shape) at home, their
   convex hull in the sole frame (the foot frame turned to the base's axes at home, its origin at
   the hull's bounding-box centre on the sole plane);
@@ -498,6 +498,22 @@ def _add_ground(spec: mujoco.MjSpec) -> None:
     )  # fmt: skip
 
 
+UNNAMED_GEOM = "walker_geom_{}"  # the name walker gives a geom its file leaves unnamed
+
+
+def _prepared_spec(path: Path) -> mujoco.MjSpec:
+    """The file's spec with every unnamed geom named (``UNNAMED_GEOM``, by its place in the
+    file, so walker can name a sole geom wherever it refers to it) and walker's ground plane
+    where the file has no floor (no geom on the world body)."""
+    spec = _read_spec(path)
+    for i, geom in enumerate(spec.geoms):
+        if not geom.name:
+            geom.name = UNNAMED_GEOM.format(i)
+    if not _world_geoms(spec):
+        _add_ground(spec)
+    return spec
+
+
 def make_spec(robot: RobotModel) -> mujoco.MjSpec:
     """The MjSpec walker simulates for ``robot``: its file as it is, with walker's ground plane
     (and floor contact pairs for soles that collide only through explicit pairs) where it has no
@@ -506,9 +522,8 @@ def make_spec(robot: RobotModel) -> mujoco.MjSpec:
     import mujoco
 
     path = Path(robot.path)
-    spec = _read_spec(path)
+    spec = _prepared_spec(path)
     if not robot.has_floor:
-        _add_ground(spec)
         for foot in robot.feet:
             for name in foot.sole_geoms:
                 geom = spec.geom(name)
@@ -950,21 +965,27 @@ def _home(ctx: _Context, key: str | None) -> None:
     mujoco.mj_forward(m, d)
 
 
-def _computed_home(ctx: _Context, feet: tuple[int, int], legs: list[list[int]]) -> None:
-    """A home posture from the model's zero one: each knee bent ``HOME_KNEE_BEND``, the hip and
-    ankle joints putting each foot back flat where it was (x, y, orientation), every other joint
-    at zero, and the base lowered until the soles stand on z = 0."""
+def _computed_home(
+    ctx: _Context, feet: tuple[int, int], legs: list[list[int]], start: NDArray | None = None
+) -> None:
+    """A home posture from ``start`` (default: the model's zero posture): each knee bent
+    ``HOME_KNEE_BEND`` (the way it bends), the hip and ankle joints putting each foot back where
+    it was (x, y, orientation), every other joint as it was, and the base lowered until the
+    soles stand on z = 0."""
     import mujoco
 
     m, d = ctx.m, ctx.d
     mujoco.mj_resetData(m, d)
+    if start is not None:
+        d.qpos[:] = start
     mujoco.mj_forward(m, d)
     targets = [(d.xpos[f].copy(), d.xmat[f].copy()) for f in feet]
     for leg in legs:
         for knee in leg[3:-2]:
             lo, hi = m.jnt_range[knee] if m.jnt_limited[knee] else (-math.pi, math.pi)
-            bend = HOME_KNEE_BEND if hi >= abs(lo) else -HOME_KNEE_BEND
-            d.qpos[m.jnt_qposadr[knee]] = min(max(bend, lo), hi)
+            now = float(d.qpos[m.jnt_qposadr[knee]])
+            sign = math.copysign(1.0, now) if now != 0.0 else (1.0 if hi >= abs(lo) else -1.0)
+            d.qpos[m.jnt_qposadr[knee]] = min(max(sign * HOME_KNEE_BEND, lo), hi)
     jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
     current, wanted, inverse, error_quat = (np.zeros(4) for _ in range(4))
     turn = np.zeros(3)
@@ -1066,11 +1087,9 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
     import mujoco
 
     file = Path(path)
-    spec = _read_spec(file)
+    spec = _prepared_spec(file)
     key_sizes = [len(k.qpos) for k in spec.keys]  # as written (compiling pads them)
-    has_floor = bool(_world_geoms(spec))
-    if not has_floor:
-        _add_ground(spec)
+    has_floor = not any(g.name == "walker_floor" for g in _world_geoms(spec))
     m = _compile(spec, file)
     d = mujoco.MjData(m)
     free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
@@ -1129,11 +1148,16 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
                 f"the hip, a knee, two at the ankle)"
             )
     home_source = f"keyframe '{key}'" if home_key_index is not None else "computed"
-    straight = [j for leg in legs for j in leg[3:-2] if _knee_bend(m, d, j) < MIN_KNEE_BEND]
-    if home_key_index is None or (straight and len(legs[0]) == 6):
-        if home_key_index is not None:
-            home_source = f"computed (keyframe '{key}' has straight knees)"
+    # walking needs room to stretch the legs: a home posture whose knees bend less than a
+    # computed one's is bent to it (its other joints kept)
+    bend = min(_knee_bend(m, d, j) for leg in legs for j in leg[3:-2])
+    if home_key_index is None:
         _computed_home(ctx, (left, right), legs)
+    elif bend < HOME_KNEE_BEND - 1e-9:
+        home_source = (
+            f"keyframe '{key}' with the knees bent from {bend:.2f} to {HOME_KNEE_BEND:g} rad"
+        )
+        _computed_home(ctx, (left, right), legs, d.qpos.copy())
     home_qpos = d.qpos.copy()
     mujoco.mj_forward(m, d)
     feet = []
@@ -1245,7 +1269,7 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
         posture_joints=posture,
         home_qpos=tuple(float(v) for v in home_qpos),
         home_source=home_source,
-        home_keyframe=home_key_index if home_source.startswith("keyframe") else None,
+        home_keyframe=home_key_index if home_source == f"keyframe '{key}'" else None,
         mass=round(mass_exact, MASS_DIGITS),
         mass_exact=mass_exact,
         com_height=round(com_exact, HEIGHT_DIGITS),

@@ -428,6 +428,21 @@ def _length(value: float) -> float:
     return round(value, DEFAULT_DIGITS)
 
 
+def _step_length(robot: RobotModel) -> float:
+    """2/9 of the leg on the 0.01 m lattice (the paper's 0.2 m on the biped), at most 0.8 of the
+    longest step both legs reach in double support at the default step width (a robot that
+    stands nearly straight-legged at home has little room)."""
+    width = _step_width(robot)
+    longest = math.inf
+    for foot in robot.feet:
+        leg = foot.leg
+        dy = 0.5 * width + leg.ankle_outward - leg.hip_lateral
+        room = leg.reach**2 - (leg.hip_height - leg.ankle_height) ** 2 - dy**2
+        half = math.sqrt(max(room, 0.0)) - abs(leg.ankle_forward - leg.hip_forward)
+        longest = min(longest, 2.0 * max(half, 0.0))
+    return round(min(2.0 / 9.0 * robot.leg_length, 0.8 * longest), 2)
+
+
 def _step_width(robot: RobotModel) -> float:
     """The hip spacing on the 0.01 m lattice, at least a sole width (the feet must not touch)."""
     width = round(max(robot.hip_spacing, robot.foot_width), 2)
@@ -438,7 +453,7 @@ def _step_width(robot: RobotModel) -> float:
 # bundled biped (leg 0.9 m, sole 0.2 x 0.095 m, hips 0.1 m apart, COM 1.0 m) they are the
 # numbers the paper's experiments use.
 ROBOT_DEFAULTS: dict[tuple[str, str], Any] = {
-    ("gait", "step_length"): lambda r: round(2.0 / 9.0 * r.leg_length, 2),
+    ("gait", "step_length"): _step_length,
     ("gait", "step_width"): _step_width,
     ("robot", "mass"): lambda r: r.mass,
     ("robot", "com_height"): lambda r: r.com_height,
@@ -1257,6 +1272,28 @@ def load_scenario(
         name_or_path: a bundled name (see ``walker list``) or a path to a .toml file.
         overrides: ``["gait.steps=4", ...]`` or ``{"gait.steps": 4}``.
     """
+    path, raw, where = _raw_with_overrides(name_or_path, overrides)
+    return scenario_from_dict(raw, where, path.stem, path.parent)
+
+
+def load_robot(
+    name_or_path: str | Path = "ten_steps", overrides: list[str] | dict[str, Any] | None = None
+) -> RobotModel:
+    """The robot model of a scenario (with ``--set`` overrides), without checking the rest of
+    the scenario against it: what ``walker model`` reports on.
+
+    Raises:
+        ScenarioError: naming ``robot.model`` (or the foot fields) and what is wrong.
+    """
+    path, raw, where = _raw_with_overrides(name_or_path, overrides)
+    robot = _robot_section(raw, where, path.parent)
+    return load_robot_model(robot.model, *robot.foot_bodies)
+
+
+def _raw_with_overrides(
+    name_or_path: str | Path, overrides: list[str] | dict[str, Any] | None
+) -> tuple[Path, dict[str, Any], str]:
+    """The scenario file, its raw table with the overrides applied, and how errors name it."""
     path = _resolve(name_or_path)
     raw = _read(path)
     items = (
@@ -1269,7 +1306,7 @@ def load_scenario(
             value = _from_here(value)  # a path on the command line starts where it is typed
         _apply_override(raw, key, value)
     where = str(path) + (" (with --set overrides)" if overrides else "")
-    return scenario_from_dict(raw, where, path.stem, path.parent)
+    return path, raw, where
 
 
 def _from_here(model: str) -> str:

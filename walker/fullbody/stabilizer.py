@@ -561,15 +561,18 @@ class Stabilizer:
 
     def _servo_legs(self, tau, kp, kd, weights, wrenches, qdd) -> None:
         """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
-        floating-base inverse dynamics of the commanded accelerations with the feet's planned
-        wrenches (the swing leg's reaction on the stance leg included), an unloaded ankle is its
-        servo, a loaded one a torque source."""
+        inverse dynamics of the commanded motion (the base's and the joints' accelerations) with
+        the feet's planned wrenches, corrected to carry the base as commanded
+        (``contact_inverse_dynamics``: the swing leg's reaction rests on the stance sole, not on
+        the stance leg's servos); an unloaded ankle is its servo, a loaded one a torque
+        source."""
         fk = self.fk
-        contact = np.zeros(self.kinematics.ik.model.nv)
-        for i, wrench in enumerate(wrenches):
-            if wrench is not None:
-                contact += fk.sole_jacobian(i).T.dot(wrench)
-        ff = fk.floating_inverse_dynamics(qdd, contact)
+        acceleration = self.kinematics.acceleration(self.dt)
+        if acceleration is None:  # the first ticks: the base taken at rest
+            acceleration = np.zeros(self.kinematics.ik.model.nv)
+        acceleration[6:] = qdd  # the joints', with the legs' world corrections
+        feet = [i for i, w in enumerate(wrenches) if w is not None]
+        ff = fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
         for i in range(2):
             idx = self._ankle_idx[i]
             kp[idx] *= 1.0 - weights[i]

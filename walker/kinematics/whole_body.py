@@ -38,6 +38,7 @@ class CommandKinematics:
         self.com_height = float(self.ik.center_of_mass(home)[2]) - robot.ground_offset
         self.last: IKResult | None = None
         self._before: IKResult | None = None  # the track before ``last``
+        self._earlier: IKResult | None = None  # and the one before that
         self._momentum_data = self.ik.model.createData()
         self._start = home
         self._com = np.array([0.0, 0.0, self.com_height])
@@ -80,7 +81,17 @@ class CommandKinematics:
 
     def reset(self) -> None:
         self.ik.reset(self._start)
-        self.last = self._before = None
+        self.last = self._before = self._earlier = None
+
+    def acceleration(self, dt: float) -> NDArray[np.float64] | None:
+        """The commanded motion's acceleration (nv: the base's, in its own frame, and the
+        joints') over the last three tracks, ``dt`` [s] apart; None until three have run."""
+        if self.last is None or self._before is None or self._earlier is None:
+            return None
+        model = self.ik.model
+        v_before = pin.difference(model, self._earlier.q, self._before.q) / dt
+        v_last = pin.difference(model, self._before.q, self.last.q) / dt
+        return (v_last - v_before) / dt
 
     def angular_momentum(self, dt: float) -> NDArray[np.float64] | None:
         """The centroidal angular momentum [N m s] (world axes, about the COM) of the commanded
@@ -121,7 +132,7 @@ class CommandKinematics:
             right_foot_rotation,
             torso_rotation,
         )
-        self._before, self.last = self.last, result
+        self._earlier, self._before, self.last = self._before, self.last, result
         return self.last.joint_positions
 
     @property
@@ -229,29 +240,32 @@ class MeasuredKinematics:
         a[6:] = joint_acceleration
         return pin.rnea(self._model, self._data, self._q, self._v0, a)[6:]
 
-    def floating_inverse_dynamics(
+    def contact_inverse_dynamics(
         self,
-        joint_acceleration: NDArray[np.float64],
-        contact_force: NDArray[np.float64],
+        acceleration: NDArray[np.float64],
+        feet: list[int],
+        wrenches: list[NDArray[np.float64]],
     ) -> NDArray[np.float64]:
-        """The joint torques [N m] that give the joints ``joint_acceleration`` [rad/s^2] from rest
-        at the measured configuration with the generalized contact force ``contact_force`` (nv,
-        ``J^T f`` of the soles' wrenches) acting, the floating base free: the base's
-        acceleration ``a_b`` follows from its six rows of ``M a + g = S^T tau + J^T f``, and
-        ``tau = M_jb a_b + M_jj qdd + g_j - (J^T f)_j``. So each joint carries what the base's
-        motion and the other limbs' (the swing leg's reaction on the stance leg) ask of it."""
+        """The joint torques [N m] of the commanded motion ``acceleration`` (nv: the base's and
+        the joints', from rest) at the measured configuration, with the soles of ``feet`` on the
+        floor carrying ``wrenches`` as near as the base's motion allows: the six base rows of
+        ``M a + g = S^T tau + J^T f`` fix the sum of the wrenches, so the planned ones are
+        corrected by the least-norm change that makes them carry the base as commanded (a swing
+        leg's yaw reaction, say, then rests on the stance sole's friction, not on the hips), and
+        ``tau = M_j a + g_j - (J^T f)_j``."""
         model, data, q = self._model, self._data_dynamics, self._q
         mass = pin.crba(model, data, q)
         mass = np.triu(mass) + np.triu(mass, 1).T  # crba fills the upper triangle
         gravity = pin.computeGeneralizedGravity(model, data, q)
-        base_rhs = contact_force[:6] - gravity[:6] - mass[:6, 6:].dot(joint_acceleration)
-        base_acceleration = np.linalg.solve(mass[:6, :6], base_rhs)
-        return (
-            mass[6:, :6].dot(base_acceleration)
-            + mass[6:, 6:].dot(joint_acceleration)
-            + gravity[6:]
-            - contact_force[6:]
-        )
+        jacobians = [self.sole_jacobian(i) for i in feet]
+        generalized = mass.dot(acceleration) + gravity
+        if jacobians:
+            stacked = np.vstack(jacobians)  # (6 k, nv)
+            planned = np.concatenate(wrenches)
+            residual = generalized[:6] - stacked[:, :6].T.dot(planned)
+            correction = np.linalg.lstsq(stacked[:, :6].T, residual, rcond=None)[0]
+            generalized = generalized - stacked.T.dot(planned + correction)
+        return generalized[6:]
 
     def sole_jacobian(self, foot: int) -> NDArray[np.float64]:
         """The sole frame's Jacobian at the measured configuration, (6, nv): rows the linear then
