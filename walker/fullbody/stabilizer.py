@@ -470,8 +470,14 @@ class Stabilizer:
         # 6. kinematics: one warm-started IK iteration per tick
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         try:
+            yielding = -1
+            if not self.kinematics.converged and self.kinematics.last is not None:
+                if command.swing_side != 0:
+                    yielding = _SIDES.index(command.swing_side)
+                else:  # the support foot the plan unloads: the earlier of the two down
+                    yielding = 0 if self._stance_ticks[0] > self._stance_ticks[1] else 1
             q = self.kinematics.track(
-                command.com_desired, feet[0], feet[1], torso, soles[0], soles[1]
+                command.com_desired, feet[0], feet[1], torso, soles[0], soles[1], yielding
             )
             self._ik_misses = 0 if self.kinematics.converged else self._ik_misses + 1
             self._last_ik_error = ""
@@ -564,19 +570,23 @@ class Stabilizer:
         inverse dynamics of the commanded motion (the base's and the joints' accelerations) with
         the feet's planned wrenches, corrected to carry the base as commanded
         (``contact_inverse_dynamics``: the swing leg's reaction rests on the stance sole, not on
-        the stance leg's servos); an unloaded ankle is its servo, a loaded one a torque
-        source."""
+        the stance leg's servos); an unloaded ankle is its servo carrying the same inverse
+        dynamics (without it a soft ankle let a stretched swing leg's foot hang toe down and
+        catch the floor), a loaded one a torque source (step 3)."""
         fk = self.fk
         acceleration = self.kinematics.acceleration(self.dt)
-        if acceleration is None:  # the first ticks: the base taken at rest
+        if acceleration is None:  # the first ticks, or a motion the IK could not make
             acceleration = np.zeros(self.kinematics.ik.model.nv)
-        acceleration[6:] = qdd  # the joints', with the legs' world corrections
+        else:
+            acceleration[6:] = qdd  # the joints', with the legs' world corrections
         feet = [i for i, w in enumerate(wrenches) if w is not None]
         ff = fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
         for i in range(2):
             idx = self._ankle_idx[i]
-            kp[idx] *= 1.0 - weights[i]
-            kd[idx] *= 1.0 - weights[i]
+            free = 1.0 - weights[i]
+            kp[idx] *= free
+            kd[idx] *= free
+            tau[idx] += free * ff[idx]
         body = self._body_idx
         tau[body] += ff[body]
 

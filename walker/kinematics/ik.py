@@ -4,7 +4,8 @@ The task stacks the centre of mass (3 rows), the left and right sole frames (6 r
 base's orientation (3 rows) and a posture row for each joint outside the legs (waist, arms,
 head: ``RobotModel.posture_joints``, held at their home angles, weighted by
 ``posture_weight``): 18 + P rows against the 6 + 12 + P velocity degrees of freedom of a robot
-with six-joint legs. The system is square and, away from straight knees, well conditioned, so a
+with six-joint legs. The system is square and, away from straight knees (each knee is kept
+``KNEE_MARGIN_RAD`` from straight), well conditioned, so a
 Levenberg-Marquardt (damped least squares) Newton iteration converges quadratically and a solve
 warm-started from the previous control tick needs one or two iterations. ``track`` takes just
 one per tick: a third of the cost of ``solve_detailed``, within a few 1e-5 m of its solution on
@@ -39,6 +40,8 @@ from walker.robot_model import RobotModel, load_robot_model
 __all__ = [
     "IDENTITY_ROTATION",
     "POSTURE_WEIGHT",
+    "KNEE_MARGIN_RAD",
+    "YIELD_WEIGHT",
     "IKResult",
     "IKTargets",
     "WholeBodyIK",
@@ -48,6 +51,16 @@ __all__ = [
 # [m per rad] a posture joint 1 mrad off its home angle costs as much as 10 um of COM or sole error:
 # the COM and the soles move the legs, not the arms
 POSTURE_WEIGHT = 10.0
+# [rad] the IK keeps each knee this far from straight. At a straight knee the leg cannot shorten
+# at first order, so a Newton step there bends the knee by a large amount for a small gain
+# elsewhere and the next step straightens it again: one tick to the next the solution jumped
+# between 0 and 0.2 rad (and up to the knee's other limit) on a leg stretched by a push. It
+# costs the leg (1 - cos 0.05) of its length in reach, 0.1 %; the loader's reach checks keep
+# MIN_KNEE_BEND (0.25 rad), more.
+KNEE_MARGIN_RAD = 0.1
+# weight of the yielding sole's rows in ``track`` (``yielding``): the COM and the other sole come
+# first when the targets are out of reach
+YIELD_WEIGHT = 0.1
 _ROTATION_ORTHONORMALITY_TOL = 1e-6
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)
@@ -198,6 +211,7 @@ class WholeBodyIK:
         self._joint_lower = model.lowerPositionLimit[7:].copy()
         self._joint_upper = model.upperPositionLimit[7:].copy()
         self._q_home = qpos_mujoco_to_pinocchio(np.array(self.robot.home_qpos))
+        self._keep_knees_bent()
         self._q_last = self._q_home.copy()
         self._max_ankle_separation_m = self._ankle_separation_bound()
         self._sole_to_ankle = self._compute_sole_to_ankle()
@@ -216,6 +230,34 @@ class WholeBodyIK:
         self._fill_posture_jacobian(self._jacobian)
         self._eye = np.eye(nv)
         self._init_tracking()
+
+    def _keep_knees_bent(self) -> None:
+        """Move each knee's limit on its straight side to ``KNEE_MARGIN_RAD`` from straight.
+
+        Straight is the knee angle that puts the ankle furthest from the hip (the leg's first
+        joint), found on the model with the other joints at home; a knee whose home is not bent
+        by more than the margin keeps its limits."""
+        model, data = self.model, self._fk_data
+        for foot in self.robot.feet:
+            hip = model.getJointId(foot.leg_joints[0])
+            ankle = model.getFrameId(foot.ankle_frame)
+            for name in foot.knee_joints:
+                i = self.robot.indices((name,))[0]
+                lower, upper = float(self._joint_lower[i]), float(self._joint_upper[i])
+                angles = np.linspace(lower, upper, 721)
+                q = self._q_home.copy()
+                reach = []
+                for angle in angles:
+                    q[7 + i] = angle
+                    pin.framesForwardKinematics(model, data, q)
+                    offset = data.oMf[ankle].translation - data.oMi[hip].translation
+                    reach.append(float(offset.dot(offset)))
+                straight = float(angles[int(np.argmax(reach))])
+                home = float(self._q_home[7 + i])
+                if home > straight + KNEE_MARGIN_RAD:
+                    self._joint_lower[i] = max(lower, straight + KNEE_MARGIN_RAD)
+                elif home < straight - KNEE_MARGIN_RAD:
+                    self._joint_upper[i] = min(upper, straight - KNEE_MARGIN_RAD)
 
     def _fill_posture_jacobian(self, jac: NDArray[np.float64]) -> None:
         """The posture rows of a stacked Jacobian (constant: the weight on each joint's column)."""
@@ -573,6 +615,7 @@ class WholeBodyIK:
         right_foot_position: NDArray[np.float64],
         right_foot_rotation: NDArray[np.float64],
         torso_rotation: NDArray[np.float64] = IDENTITY_ROTATION,
+        yielding: int = -1,
     ) -> IKResult:
         """``track`` without building ``IKTargets``: the arguments are taken as they are.
 
@@ -599,6 +642,10 @@ class WholeBodyIK:
         ``iterations`` is 1. Unlike ``solve_detailed``, ``track`` does not refuse a large
         residual: an unreachable target shows as residuals that stay above ``accept_m`` /
         ``accept_rad`` tick after tick (``accepts(result)`` is False), for the caller to count.
+
+        ``yielding`` (0 left, 1 right, -1 neither) weighs that sole's rows by ``YIELD_WEIGHT``:
+        when the targets are out of reach, a swing foot (or the support foot about to lift)
+        gives way and the COM, the other sole and the torso stay as commanded.
 
         Raises:
             IKError: as ``solve_detailed`` refuses, apart from the residual: feet further apart
@@ -631,17 +678,28 @@ class WholeBodyIK:
         jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, world)
         jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, world)
         jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, world)[3:]
+        error = self._track_error
+        if yielding >= 0:  # that sole's rows weigh less: the COM and the other sole come first
+            rows = slice(3 + 6 * yielding, 9 + 6 * yielding)
+            jac[rows] *= YIELD_WEIGHT
+            error = error.copy()
+            error[rows] *= YIELD_WEIGHT
         # The same Levenberg-Marquardt normal equations as solve_detailed, built in place:
         # dsyrk writes the upper triangle of J^T J, which is all dposv reads.
         normal, rhs = self._track_normal, self._track_rhs
         _dsyrk(1.0, jac.T, c=normal, overwrite_c=1)
         self._track_normal_diagonal += self.damping + self.error_damping * squared_error
-        np.dot(jac.T, self._track_error, out=rhs)
+        np.dot(jac.T, error, out=rhs)
         _, dv, info = _dposv(normal, rhs, overwrite_a=1, overwrite_b=1)
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
         q_new = pin.integrate(model, q, dv)
         joints = q_new[7:]
+        if (joints < self._joint_lower).any() or (joints > self._joint_upper).any():
+            # a joint the step takes past its limit stays there and the others do its part
+            dv = self._step_within_limits(q, dv, jac, error, squared_error)
+            q_new = pin.integrate(model, q, dv)
+            joints = q_new[7:]
         joints.clip(self._joint_lower, self._joint_upper, out=joints)
 
         self._track_kinematics(q_new)
@@ -662,6 +720,40 @@ class WholeBodyIK:
             residual[2],
             residual[3],
         )
+
+    def _step_within_limits(
+        self,
+        q: NDArray[np.float64],
+        dv: NDArray[np.float64],
+        jac: NDArray[np.float64],
+        error: NDArray[np.float64],
+        squared_error: float,
+    ) -> NDArray[np.float64]:
+        """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past a limit
+        held at that limit: the other coordinates solve what is left of the error, the same
+        damped normal equations on their columns (an active set, at most a few rounds). Clipping
+        alone left the others moved for a joint that did not move: 29 mm off a sole the leg
+        reaches, on a biped step near the leg's reach."""
+        joints, lower, upper = q[7:], self._joint_lower, self._joint_upper
+        held = np.zeros(dv.size, dtype=bool)
+        step = dv.copy()
+        for _ in range(len(joints)):
+            after = joints + step[6:]
+            low, high = after < lower - 1e-12, after > upper + 1e-12
+            if not (low.any() or high.any()):
+                break
+            held[6:] |= low | high
+            step[6:][low] = lower[low] - joints[low]
+            step[6:][high] = upper[high] - joints[high]
+            free = ~held
+            columns = jac[:, free]
+            normal = columns.T @ columns
+            normal[np.diag_indices_from(normal)] += (
+                self.damping + self.error_damping * squared_error
+            )
+            rest = error - jac[:, held] @ step[held]
+            step[free] = np.linalg.solve(normal, columns.T @ rest)
+        return step
 
     def accepts(self, result: IKResult) -> bool:
         """Whether ``result``'s residual is within ``accept_m`` and ``accept_rad``.

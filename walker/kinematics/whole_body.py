@@ -88,6 +88,9 @@ class CommandKinematics:
         joints') over the last three tracks, ``dt`` [s] apart; None until three have run."""
         if self.last is None or self._before is None or self._earlier is None:
             return None
+        ik = self.ik
+        if not (ik.accepts(self.last) and ik.accepts(self._before) and ik.accepts(self._earlier)):
+            return None
         model = self.ik.model
         v_before = pin.difference(model, self._earlier.q, self._before.q) / dt
         v_last = pin.difference(model, self._before.q, self.last.q) / dt
@@ -112,6 +115,7 @@ class CommandKinematics:
         torso_rotation: NDArray[np.float64] = _FLAT,
         left_foot_rotation: NDArray[np.float64] = _FLAT,
         right_foot_rotation: NDArray[np.float64] = _FLAT,
+        yielding: int = -1,
     ) -> NDArray[np.float64]:
         """One warm-started IK iteration toward the COM (x, y at the model's COM height), the
         soles (flat unless given their orientation, sole to world) and the torso orientation:
@@ -131,6 +135,7 @@ class CommandKinematics:
             np.asarray(right_foot, dtype=np.float64),
             right_foot_rotation,
             torso_rotation,
+            yielding,
         )
         self._earlier, self._before, self.last = self._before, self.last, result
         return self.last.joint_positions
