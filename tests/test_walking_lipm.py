@@ -77,7 +77,13 @@ def test_step_adjustment_survives_a_stronger_mid_step_push_than_fixed_footsteps(
 
 
 # The criteria for the turning scenarios, on both backends
-TURN_SCENARIOS = ("turn_in_place_90", "circle", "footstep_list")
+TURN_SCENARIOS = (
+    "turn_in_place_90",
+    "circle",
+    "footstep_list",
+    "humanoid_turn_in_place_90",
+    "humanoid_footstep_list",
+)
 TURN_LANDING_LIMIT = 0.01  # [m] every foot within 1 cm of its plan
 TURN_HEADING_LIMIT = 2.0  # [deg] every landing's heading, and the base's at the end
 

@@ -191,10 +191,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_list() -> int:
     from walker.scenario import bundled_scenarios, load_scenario
 
-    for name in bundled_scenarios():
-        scenario = load_scenario(name)
-        robot = scenario.robot.model
-        print(f"{name:24s} {robot:10s} {scenario.description}")
+    rows = [(name, load_scenario(name)) for name in bundled_scenarios()]
+    width = max(len(name) for name, _ in rows)
+    robots = max(len(scenario.robot.model) for _, scenario in rows)
+    for name, scenario in rows:
+        print(f"{name:{width}s}  {scenario.robot.model:{robots}s}  {scenario.description}")
     return EXIT_OK
 
 

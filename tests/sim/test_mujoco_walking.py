@@ -24,7 +24,13 @@ COM_HEIGHT_TOLERANCE = 0.01  # [m]
 COP_TRACKING_RMS = (0.005, 0.0025)
 SWITCH_WINDOW = 0.06  # [s] either side of a touch-down or lift-off: the impacts
 # The criteria for the turning scenarios (as tests/test_walking_lipm.py checks on lipm)
-TURN_SCENARIOS = ("turn_in_place_90", "circle", "footstep_list")
+TURN_SCENARIOS = (
+    "turn_in_place_90",
+    "circle",
+    "footstep_list",
+    "humanoid_turn_in_place_90",
+    "humanoid_footstep_list",
+)
 TURN_LANDING_LIMIT = 0.01  # [m] every foot within 1 cm of its plan
 TURN_HEADING_LIMIT = 2.0  # [deg] every landing's heading, and the base's at the end
 MAX_HEADING_LAG_DEG = 5.0  # [deg] the base heading against the plan's, at every tick
@@ -94,7 +100,7 @@ def test_every_bundled_scenario_completes_on_the_full_body(name):
     s = _bundled(name).summary
     assert s["status"] == "ok", s["failure_reason"]
     assert s["steps_taken"] == s["steps_planned"]
-    if name == "step_adjust_push_120":
+    if name in ("step_adjust_push_120", "humanoid_step_adjust_push"):
         assert s["step_adjustments"]["steps_adjusted"]
 
 

@@ -275,6 +275,8 @@ class Stabilizer:
         )
         self._ankle_idx = [np.array(f.ankle_joints) for f in feet]
         self._leg_idx = [np.array(f.leg_joints) for f in feet]
+        lower, upper = kinematics.ik.joint_lower_limits, kinematics.ik.joint_upper_limits
+        self._leg_limits = [(lower[idx], upper[idx]) for idx in self._leg_idx]
         self._upper_idx = [
             np.array([j for j in f.leg_joints if j not in f.ankle_joints]) for f in feet
         ]
@@ -534,7 +536,15 @@ class Stabilizer:
                         ) * step
                     if fade < 1.0:  # and lets go of it, as a loaded one does
                         offset *= free_release
-                q[leg] += offset
+                # within the IK's joint limits: from a base a push has carried ahead, the step
+                # toward an out-of-reach sole drove a knee 0.7 rad past straight, and its servo
+                # dragged the swing foot's toe along the floor
+                lower, upper = self._leg_limits[i]
+                target = q[leg] + offset
+                if (target < lower).any() or (target > upper).any():
+                    target = np.clip(target, lower, upper)
+                    offset[:] = target - q[leg]
+                q[leg] = target
         self._q_prev = q
         qd = (q - q_prev) / self.dt
         qdd = np.zeros_like(qd) if self._qd_prev is None else (qd - self._qd_prev) / self.dt
