@@ -17,7 +17,6 @@ import subprocess
 import sys
 import tempfile
 import typing
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from unittest import mock
@@ -25,6 +24,7 @@ from unittest import mock
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from robot_variants import Variant, write_variant
 
 from walker.cli import main
 from walker.robot_model import load_robot_model
@@ -241,32 +241,19 @@ def colliding_gaits(draw: st.DrawFn) -> BadInput:
 # The base scenario's robot at half its size (every length halved, the masses kept): it stands as
 # the original does at home, knees bent as much, so its steps reach half as far, |step_length| <=
 # 0.24 m at most (0.48 m on the original)
-VARIANT_SCALE = 0.5
+VARIANT = Variant(scale=0.5, mass=8.0)  # mass x M S^3 = 1
 VARIANT_STEP_LENGTH = (0.25, 0.3)  # [m] out of the variant's reach, within the original's
-_LENGTHS = ("pos", "fromto", "size")
 
 
 @pytest.fixture(scope="module")
 def small_model(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The robot file at VARIANT_SCALE: lengths scaled, the home keyframe's base height too."""
+    """The robot file at half its size (``tests/robot_variants.py``)."""
     leg = leg_geometry(ROBOT, "left")
-    tree = ET.parse(ROBOT_FILE)
-    for element in tree.getroot().iter():
-        if element.tag in ("body", "geom", "site", "inertial"):
-            for attr in _LENGTHS:
-                if attr in element.attrib:
-                    values = (float(v) * VARIANT_SCALE for v in element.get(attr).split())
-                    element.set(attr, " ".join(repr(v) for v in values))
-        if element.tag == "key" and element.get("qpos"):
-            q = element.get("qpos").split()
-            q[2] = repr(float(q[2]) * VARIANT_SCALE)
-            element.set("qpos", " ".join(q))
-    path = tmp_path_factory.mktemp("model") / "small_robot.xml"
-    tree.write(path)
+    path = write_variant(ROBOT_FILE, tmp_path_factory.mktemp("model") / "small_robot.xml", VARIANT)
     # by hand: the shortest generated step, ignoring dy (which only adds), vs the small reach
-    dz = VARIANT_SCALE * (leg.hip_height - leg.ankle_height)
+    dz = VARIANT.scale * (leg.hip_height - leg.ankle_height)
     shortest = math.hypot(VARIANT_STEP_LENGTH[0] / 2, dz)
-    assert shortest > VARIANT_SCALE * leg.reach
+    assert shortest > VARIANT.scale * leg.reach
     return path
 
 
