@@ -16,6 +16,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
+
 _LENGTHS = ("pos", "fromto", "size")
 _PLACED = ("body", "geom", "site", "inertial")
 # the ranges the issue names: size x0.7-1.2, mass x0.7-1.4, servo kp and kv down to 1/500
@@ -77,6 +79,32 @@ def write_variant(source: Path, out: Path, variant: Variant) -> Path:
             q = element.get("qpos").split()
             q[:3] = [repr(float(v) * s) for v in q[:3]]
             element.set("qpos", " ".join(q))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tree.write(out)
+    return out
+
+
+def write_motor_variant(source: Path, out: Path) -> Path:
+    """``source`` with every position servo a torque motor of the servo's force range (gear 1,
+    read from the compiled model, defaults resolved), the keyframes' servo references dropped
+    and walker's drive hint (``<custom><text name="walker.drive">``) removed: a robot whose
+    actuators are motors, driven as the model has them."""
+    compiled = mujoco.MjModel.from_xml_path(str(source))
+    tree = ET.parse(source)
+    root = tree.getroot()
+    for actuators in root.iter("actuator"):
+        for servo in [e for e in actuators if e.tag == "position"]:
+            index = mujoco.mj_name2id(compiled, mujoco.mjtObj.mjOBJ_ACTUATOR, servo.get("name"))
+            lo, hi = compiled.actuator_forcerange[index]
+            motor = ET.SubElement(actuators, "motor", name=servo.get("name"))
+            motor.set("joint", servo.get("joint"))
+            motor.set("ctrlrange", f"{float(lo)!r} {float(hi)!r}")
+            actuators.remove(servo)
+    for key in root.iter("key"):
+        key.attrib.pop("ctrl", None)
+    for custom in root.iter("custom"):
+        for text in [e for e in custom if e.get("name", "").startswith("walker.")]:
+            custom.remove(text)
     out.parent.mkdir(parents=True, exist_ok=True)
     tree.write(out)
     return out

@@ -9,7 +9,7 @@ import math
 from hypothesis import HealthCheck, Phase, settings
 from hypothesis import strategies as st
 
-from walker.envelope import ENVELOPE, _ticks, _value
+from walker.envelope import ENVELOPE, Envelope, _ticks, _value
 
 
 def lattice(lo: float, hi: float, resolution: float) -> st.SearchStrategy[float]:
@@ -33,9 +33,9 @@ def walk_settings(examples: int) -> settings:
 
 
 @st.composite
-def envelope_gaits(draw: st.DrawFn) -> dict:
-    """A gait anywhere in the envelope (the same fields and lattices as ``sample_gaits``)."""
-    e = ENVELOPE
+def envelope_gaits(draw: st.DrawFn, e: Envelope = ENVELOPE) -> dict:
+    """A gait anywhere in envelope ``e`` (the same fields and lattices as ``sample_gaits``; the
+    bundled biped's by default)."""
     dres, lres = e.duration_resolution, e.length_resolution
     sd = draw(lattice(*e.step_duration, dres))
     lo, hi = e.double_support_fraction

@@ -33,12 +33,12 @@ from walker.envelope import (
     sample_gaits,
 )
 from walker.errors import ScenarioError
-from walker.scenario import Controller, Gait, load_scenario
+from walker.scenario import Gait, load_scenario
 
 pytestmark = pytest.mark.xdist_group("test_envelope")  # its module fixtures once
 
 WALKER = [sys.executable, "-m", "walker.cli"]
-TICK_S = Controller().control_dt  # the 5 ms control tick
+TICK_S = load_scenario("ten_steps").controller.control_dt  # the biped's 5 ms control tick
 FOOT_WIDTH_M = load_scenario("ten_steps").robot.foot_width  # the default robot's sole
 LATTICE_TOLERANCE = 1e-9  # a value on the 0.01 lattice is within this of a multiple
 BOUND_TOLERANCE = 1e-12  # floats compared with the envelope's bounds

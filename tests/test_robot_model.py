@@ -301,6 +301,35 @@ def test_an_actuator_that_is_neither_a_servo_nor_a_motor_is_refused(tmp_path):
     )
 
 
+def test_a_robot_mixing_servos_and_motors_is_refused_naming_the_motors(tmp_path):
+    robot = _copy(tmp_path, BIPED_DIR) / "biped.xml"
+
+    def motor(root):
+        actuators = root.find("actuator")
+        actuators.remove(actuators.find("position[@joint='left_knee']"))
+        ET.SubElement(actuators, "motor", {"name": "left_knee", "joint": "left_knee",
+                                           "ctrlrange": "-200 200"})  # fmt: skip
+
+    _edit(robot, motor)
+    _refused(robot, "biped.xml", "mix position servos and torque motors", "motors: left_knee")
+
+
+def test_servos_too_soft_to_hold_the_robot_within_their_control_range_are_refused(tmp_path):
+    """A position servo driven as it is exerts at most kp times the room its reference has
+    before the end of its control range: kp 1 N m/rad cannot hold a knee."""
+    robot = _copy(tmp_path, HUMANOID_DIR) / "humanoid.xml"
+
+    def soften(root):
+        for position in root.iter("position"):
+            if position.get("kp"):
+                position.set("kp", "1")
+                position.set("kv", "0.1")
+
+    _edit(robot, soften)
+    _refused(robot.with_name("scene.xml"), "scene.xml", "cannot hold the robot at home",
+             r"a servo of kp 1 N m/rad")  # fmt: skip
+
+
 def test_a_bad_robot_exits_two_from_the_command_line_naming_robot_model_and_the_file(tmp_path):
     robot = _copy(tmp_path, BIPED_DIR) / "biped.xml"
 

@@ -10,12 +10,14 @@ every landing within a centimetre of its plan and the DCM tracked within a centi
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
-from robot_variants import STIFFNESS_RANGE, Variant, write_variant
+from robot_variants import STIFFNESS_RANGE, Variant, write_motor_variant, write_variant
 
 import walker
+from walker.fullbody.robot import MOTOR_IMPEDANCE_HZ, RobotDescription
 from walker.robot_model import load_robot_model
 
 pytestmark = pytest.mark.slow
@@ -31,6 +33,7 @@ VARIANTS = [
 LANDING_LIMIT = 0.01  # [m] as the bundled scenarios on the full body (tests/sim)
 DCM_RMS_LIMIT = 0.01  # [m] per plane
 BIPED_FILE = Path(load_robot_model("biped").pinocchio_path)
+HUMANOID = load_robot_model("humanoid")
 
 
 def test_the_variants_span_the_ranges():
@@ -56,3 +59,26 @@ def test_a_variant_of_the_biped_walks_ten_steps_on_its_plan(variant, tmp_path):
     assert max(s["landing_errors_m"]) < LANDING_LIMIT, s["landing_errors_m"]
     assert s["rms_dcm_error_m"]["x"] < DCM_RMS_LIMIT
     assert s["rms_dcm_error_m"]["y"] < DCM_RMS_LIMIT
+
+
+@pytest.mark.parametrize(
+    ("source", "base"),
+    [(BIPED_FILE, "ten_steps"), (Path(HUMANOID.pinocchio_path), "humanoid_ten_steps")],
+    ids=["biped", "humanoid"],
+)
+def test_a_robot_of_torque_motors_walks_on_walkers_own_joint_impedance(source, base, tmp_path):
+    """Each bundled robot with its servos made torque motors of the same force range: walker
+    drives them through its own impedance (``MOTOR_IMPEDANCE_HZ`` on each joint's inertia)."""
+    write_motor_variant(source, tmp_path / source.name)
+    model = tmp_path / "scene.xml"  # the robot's own scene, around the motor robot
+    model.write_text(source.with_name("scene.xml").read_text())
+    scenario = walker.load_scenario(base, [f'robot.model="{model}"'])
+    robot = scenario.robot_model
+    assert {j.actuator.kind for j in robot.joints} == {"motor"} and robot.drive == "impedance"
+    kp = RobotDescription.from_model(robot).joint_kp
+    for joint, gain in zip(robot.joints, kp, strict=True):
+        assert gain == pytest.approx((2 * math.pi * MOTOR_IMPEDANCE_HZ) ** 2 * joint.inertia)
+    s = walker.run(scenario, "mujoco").summary
+    assert s["status"] == "ok", s["failure_reason"]
+    assert s["steps_taken"] == s["steps_planned"]
+    assert max(s["landing_errors_m"]) < LANDING_LIMIT, s["landing_errors_m"]

@@ -392,6 +392,25 @@ class RobotModel:
     def actuator_kinds(self) -> tuple[str, ...]:
         return tuple(sorted({j.actuator.kind for j in self.joints}))
 
+    @property
+    def servo_frequency(self) -> float:
+        """The fastest mode of the robot's own position servos, ``max sqrt(kp / inertia)`` over
+        its joints (each joint's inertia at home, base held, armature included) [rad/s]; 0 for
+        a drive that takes impedance commands (its servos are walker's, ramped inside the
+        physics step).
+
+        A ``servo`` drive holds each control tick's reference over the tick, computed from the
+        state at its start: that sample-and-hold command only approximates the continuous one
+        while the tick is short against this mode."""
+        if self.drive != "servo":
+            return 0.0
+        modes = [
+            math.sqrt(j.actuator.kp / j.inertia)
+            for j in self.joints
+            if j.actuator.kind == "position" and j.actuator.kp > 0 and j.inertia > 0
+        ]
+        return max(modes, default=0.0)
+
     def describe(self) -> str:
         """One line: the file, mass, COM height and the feet."""
         return (
@@ -552,9 +571,18 @@ def _name(m: mujoco.MjModel, kind: Any, i: int, what: str) -> str:
     return mujoco.mj_id2name(m, kind, i) or f"{what} {i}"
 
 
-def _drive(m: mujoco.MjModel, path: Path) -> str:
+def _drive(m: mujoco.MjModel, path: Path, actuators: list[Actuator]) -> str:
+    """The file's ``walker.drive`` text; else ``servo`` for position servos, ``impedance`` for
+    torque motors (walker's own joint impedance, ``walker.fullbody.robot.joint_stiffness``)."""
     import mujoco
 
+    kinds = {a.kind for a in actuators}
+    if len(kinds) > 1:
+        motors = [a.name for a in actuators if a.kind == "motor"]
+        raise ModelError(
+            f"{path}: the joints mix position servos and torque motors (motors: "
+            f"{', '.join(motors)}); walker drives a robot whose joints are all one or the other"
+        )
     for i in range(m.ntext):
         if mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TEXT, i) == DRIVE_TEXT:
             start = int(m.text_adr[i])
@@ -566,7 +594,7 @@ def _drive(m: mujoco.MjModel, path: Path) -> str:
                     f"{', '.join(DRIVES)}, got {value!r}"
                 )
             return value
-    return "servo"
+    return "impedance" if kinds == {"motor"} else "servo"
 
 
 def _actuators(m: mujoco.MjModel, path: Path, hinges: list[int]) -> dict[int, Actuator]:
@@ -613,6 +641,9 @@ def _actuators(m: mujoco.MjModel, path: Path, hinges: list[int]) -> dict[int, Ac
         limit = math.inf
         if m.actuator_forcelimited[a]:
             lo, hi = m.actuator_forcerange[a]
+            limit = min(limit, abs(gear) * min(abs(float(lo)), abs(float(hi))))
+        if kind == "motor" and m.actuator_ctrllimited[a]:  # ctrl is the torque over the gear
+            lo, hi = m.actuator_ctrlrange[a]
             limit = min(limit, abs(gear) * min(abs(float(lo)), abs(float(hi))))
         if m.jnt_actfrclimited[joint]:
             lo, hi = m.jnt_actfrcrange[joint]
@@ -1025,9 +1056,13 @@ def _knee_bend(m: mujoco.MjModel, d: mujoco.MjData, knee: int) -> float:
     return abs(float(d.qpos[m.jnt_qposadr[knee]]))
 
 
-def _torque_check(ctx: _Context, feet: tuple[int, int], joints: list[int], actuators) -> None:
+def _torque_check(
+    ctx: _Context, feet: tuple[int, int], joints: list[int], actuators, drive: str
+) -> None:
     """Refuse a robot whose actuators cannot hold it at home: the joint torques of standing
-    (gravity against the soles' least-norm wrenches that carry the base) beyond their limits."""
+    (gravity against the soles' least-norm wrenches that carry the base) beyond their limits, or,
+    on a servo driven as it is (drive ``servo``), beyond what its reference can ask within the
+    control range, ``kp`` times the room between the home angle and the range's end."""
     import mujoco
 
     m, d = ctx.m, ctx.d
@@ -1045,15 +1080,23 @@ def _torque_check(ctx: _Context, feet: tuple[int, int], joints: list[int], actua
     worst = None
     for j in joints:
         act = actuators[j]
-        need = abs(float(tau[m.jnt_dofadr[j]]))
-        if need > act.torque_limit and (worst is None or need / act.torque_limit > worst[0]):
-            worst = (need / act.torque_limit, j, need, act.torque_limit)
+        signed = float(tau[m.jnt_dofadr[j]])
+        need, limit, why = abs(signed), act.torque_limit, ""
+        if drive == "servo" and act.kind == "position" and act.ctrl_range is not None:
+            q = float(d.qpos[m.jnt_qposadr[j]])
+            ends = sorted(c / act.gear for c in act.ctrl_range)  # the reference's range [rad]
+            room = max(ends[1] - q if signed > 0.0 else q - ends[0], 0.0)
+            if act.kp * room < limit:
+                limit = act.kp * room
+                why = f" (a servo of kp {act.kp:g} N m/rad {room:.2f} rad from its range's end)"
+        if need > limit and (worst is None or need / max(limit, 1e-12) > worst[0]):
+            worst = (need / max(limit, 1e-12), j, need, limit, why)
     if worst is not None:
-        _, j, need, limit = worst
+        _, j, need, limit, why = worst
         name = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
         raise ModelError(
             f"{ctx.path}: the actuators cannot hold the robot at home: joint '{name}' needs "
-            f"{need:.1f} N m to stand and its actuator gives at most {limit:.1f} N m"
+            f"{need:.1f} N m to stand and its actuator gives at most {limit:.1f} N m{why}"
         )
 
 
@@ -1219,7 +1262,8 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
         )
     mass_exact = float(m.body_subtreemass[base])
     com_exact = float(d.subtree_com[base][2]) - ground
-    _torque_check(ctx, (left, right), hinges, actuators)
+    drive = _drive(m, file, [actuators[j] for j in hinges])
+    _torque_check(ctx, (left, right), hinges, actuators, drive)
     yaw_limits, yaw_joints = [], []
     for leg in legs:
         vertical = max(leg[:3], key=lambda j: abs(float(d.xaxis[j][2])))
@@ -1277,7 +1321,7 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
         hip_spacing=float(_round(abs(hip_points[0][1] - hip_points[1][1]))),
         hip_yaw_limit=min(yaw_limits) if len(yaw_limits) == 2 else None,
         hip_yaw_joints=tuple(yaw_joints) if len(yaw_limits) == 2 else (),
-        drive=_drive(m, file),
+        drive=drive,
         body_names=bodies,
         ground_offset=ground,
     )

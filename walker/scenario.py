@@ -153,7 +153,13 @@ class Controller:
         lo_open=True,
         doc="assumed COM height [m] (default: the model's at home, to 0.1 mm)",
     )
-    control_dt: float = _f(0.005, 0.0005, 0.05, doc="control period [s]")
+    control_dt: float = _f(
+        None,
+        0.0005,
+        0.05,
+        doc="control period [s] (default: 5 ms, shorter for a servo drive whose servos are "
+        "faster than it resolves: ten ticks per period of their fastest mode)",
+    )
     feedback: bool = _f(True, doc="LQG feedback on (false: feed-forward reference ZMP only)")
     com_boundary: str = _f(
         "continuous", choices=("continuous", "midpoint"), doc="COM boundary values"
@@ -449,6 +455,32 @@ def _step_width(robot: RobotModel) -> float:
     return width if width >= robot.foot_width else round(width + 0.01, 2)
 
 
+# Control periods walker picks from: each divides every duration on a 10 ms lattice and is a
+# whole number of the default 1 ms physics steps
+CONTROL_PERIODS_S = (0.005, 0.002, 0.001)
+# [samples] per period of the robot's fastest servo mode, at least
+SAMPLES_PER_SERVO_PERIOD = 10.0
+
+
+def _control_dt(robot: RobotModel) -> float:
+    """The longest of ``CONTROL_PERIODS_S`` that samples the fastest mode of the robot's own
+    servos (``RobotModel.servo_frequency``) ``SAMPLES_PER_SERVO_PERIOD`` times a period.
+
+    A servo drive's command is held over the tick, its torques computed from the state at the
+    tick's start (the ankle's torque source, the damping sent through the reference, the
+    inverse dynamics of the commanded motion): on a servo faster than the tick resolves, that
+    sampled feedback oscillates at the tick rate and grows (on a humanoid of kp 500 servos,
+    modes of 220 rad/s, the torques alternated tick to tick and grew until it fell at 5 ms; it
+    walks at 2 ms). Impedance drives, walker's own servos ramped within the physics step, keep
+    the longest.
+    """
+    frequency = robot.servo_frequency
+    for period in CONTROL_PERIODS_S:
+        if frequency * period <= 2.0 * math.pi / SAMPLES_PER_SERVO_PERIOD:
+            return period
+    return CONTROL_PERIODS_S[-1]
+
+
 # The defaults that follow from the robot (a field left None), stated relative to it: on the
 # bundled biped (leg 0.9 m, sole 0.2 x 0.095 m, hips 0.1 m apart, COM 1.0 m) they are the
 # numbers the paper's experiments use.
@@ -460,6 +492,7 @@ ROBOT_DEFAULTS: dict[tuple[str, str], Any] = {
     ("robot", "foot_length"): lambda r: r.foot_length,
     ("robot", "foot_width"): lambda r: r.foot_width,
     ("controller", "com_height"): lambda r: r.com_height,
+    ("controller", "control_dt"): _control_dt,
     ("controller", "support_margin"): lambda r: _length(0.05 * r.foot_length),
     ("controller", "momentum_fade"): lambda r: (
         _length(0.15 * r.foot_length),

@@ -2,11 +2,14 @@
 
 import json
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+from walker.robot_model import load_robot_model
 from walker.versions import versions
 
 WALKER = [sys.executable, "-m", "walker.cli"]
@@ -114,3 +117,18 @@ def test_walker_video_runs_the_full_body_and_writes_the_mp4(tmp_path):
     r = _walker(["video", "ten_steps", "walk.mp4", *sets], tmp_path)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "walk.mp4").stat().st_size > 0
+
+
+def test_the_readmes_two_commands_walk_a_robot_of_ones_own(tmp_path):
+    """README, Bring your own robot: ``walker model`` and ``walker run`` on a robot file of one's
+    own (a copy of the bundled humanoid's), by a path relative to where they run."""
+    shutil.copytree(Path(load_robot_model("humanoid").path).parent, tmp_path / "my_robot")
+    model = 'robot.model="my_robot/scene.xml"'
+    r = _walker(["model", "--set", model], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert str(tmp_path / "my_robot" / "scene.xml") in r.stdout and "drive: servo" in r.stdout
+    r = _walker(
+        ["run", "ten_steps", "--no-plots", "--set", model, "--set", "gait.steps=2"], tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+    assert "walked without falling" in r.stdout

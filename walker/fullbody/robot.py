@@ -15,13 +15,14 @@ A stiff position servo is ``kp`` large and ``tau_ff`` zero; a torque source is `
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.robot_model import RobotModel
+from walker.robot_model import Joint, RobotModel
 from walker.sim.backend import TrueState
 from walker.sim.push import PushSchedule
 
@@ -51,6 +52,21 @@ class FootDescription:
     leg_joints: tuple[int, ...]
     sole_half_length: float
     sole_half_width: float
+
+
+# A torque motor has no stiffness of its own: walker gives its joint an impedance whose natural
+# frequency on the joint's inertia at home is MOTOR_IMPEDANCE_HZ (the stabilizer damps it to
+# StabilizerGains.servo_damping_ratio of critical, as it damps a servo), and the stabilizer's
+# inverse dynamics carry the load, as they do on a servo.
+MOTOR_IMPEDANCE_HZ = 10.0
+
+
+def joint_stiffness(joint: Joint) -> float:
+    """A joint's position gain [N m / rad]: its servo's ``kp``; for a motor, walker's impedance
+    ``(2 pi MOTOR_IMPEDANCE_HZ)^2 I`` on the joint's inertia ``I`` at home."""
+    if joint.actuator.kind == "motor":
+        return (2.0 * math.pi * MOTOR_IMPEDANCE_HZ) ** 2 * joint.inertia
+    return joint.actuator.kp
 
 
 @dataclass(frozen=True)
@@ -110,7 +126,7 @@ class RobotDescription:
             joint_names=robot.joint_names,
             feet=(feet[0], feet[1]),
             mass=robot.mass_exact,
-            joint_kp=np.array([j.actuator.kp for j in joints]),
+            joint_kp=np.array([joint_stiffness(j) for j in joints]),
             joint_kd=np.array([j.actuator.kv for j in joints]),
             joint_armature=np.array([j.armature for j in joints]),
             joint_lower=np.array([j.lower for j in joints]),

@@ -530,7 +530,9 @@ class Stabilizer:
                     if fade > 0.0:
                         mixed = sensors.joint_positions.copy()
                         mixed[leg] = q[leg] + offset
-                        step = fk.sole_correction(i, mixed, leg, feet[i], soles[i])
+                        step = fk.sole_correction(
+                            i, mixed, leg, feet[i], soles[i], limits=self._leg_limits[i]
+                        )
                         offset += (
                             (rate if command.swing_side == side else landed_rate) * fade
                         ) * step
@@ -542,8 +544,9 @@ class Stabilizer:
                 lower, upper = self._leg_limits[i]
                 target = q[leg] + offset
                 if (target < lower).any() or (target > upper).any():
+                    # the target, not the correction: held at a hip yaw's stop, a sharp arc's
+                    # correction let go of what it had built up and its landings missed by 5 cm
                     target = np.clip(target, lower, upper)
-                    offset[:] = target - q[leg]
                 q[leg] = target
         self._q_prev = q
         qd = (q - q_prev) / self.dt

@@ -288,11 +288,17 @@ class MeasuredKinematics:
         position: NDArray[np.float64],
         rotation: NDArray[np.float64],
         damping: float = 1e-3,
+        limits: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> NDArray[np.float64]:
         """The change of the ``leg`` joints (indices into the joint order) that moves foot
         ``foot``'s sole from where ``joints`` put it, on the measured base pose of the last
         ``update``, to ``position`` and ``rotation`` (world): one damped Gauss-Newton step on the
-        sole's 6-D error, its own Pinocchio data (the measured kinematics are left untouched)."""
+        sole's 6-D error, its own Pinocchio data (the measured kinematics are left untouched).
+
+        With ``limits`` (the leg joints' lower and upper bounds), a joint the step would take
+        past one is held and the others make the step (an active set, as ``WholeBodyIK.track``
+        does): a correction that moved a held knee would leave the rest of the leg moved for a
+        knee that does not move, and the sole off its target."""
         model, data, q = self._model, self._data_correction, self._q_correction
         q[:7] = self._q[:7]
         q[7:] = joints
@@ -306,7 +312,25 @@ class MeasuredKinematics:
         ])  # fmt: skip
         lhs = jac.T @ jac
         lhs.ravel()[:: len(leg) + 1] += damping**2  # + damping^2 I, entry for entry
-        return solve(lhs, jac.T @ error)
+        step = solve(lhs, jac.T @ error)
+        if limits is None:
+            return step
+        now = joints[leg]
+        held = np.zeros(len(leg), dtype=bool)
+        for _ in range(len(leg)):
+            after = now + step
+            out = ((after < limits[0]) & (step < 0.0)) | ((after > limits[1]) & (step > 0.0))
+            if not (out & ~held).any():
+                break
+            held |= out
+            free = ~held
+            step = np.zeros(len(leg))
+            if free.any():
+                columns = jac[:, free]
+                sub = columns.T @ columns
+                sub.ravel()[:: int(free.sum()) + 1] += damping**2
+                step[free] = solve(sub, columns.T @ error)
+        return step
 
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""

@@ -145,9 +145,18 @@ class MujocoRobot:
             )  # fmt: skip
         self._impedance = self.description.drive == "impedance"
         if self._impedance:
-            for actuator in spec.actuators:
+            for joint in robot.joints:
+                actuator = spec.actuators[joint.actuator.index]
                 actuator.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR  # the ramped target (module doc)
                 actuator.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
+                if joint.actuator.kind == "motor":  # a servo of the commanded gains, as strong
+                    actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+                    actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+                    actuator.gear = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+                    limit = joint.actuator.torque_limit
+                    if math.isfinite(limit):
+                        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                        actuator.forcerange = [-limit, limit]
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
