@@ -4,7 +4,8 @@
 
 Every figure that matters is a ratio measured in the same run (these machines are shared and
 noisy): the full-body loop's wall time over bare ``mj_step`` of the same model for the same
-simulated time, the 200-step walk's cost per simulated second over the ten-step walk's, the
+simulated time, the second bundled robot's (the humanoid's) ten-step walk per simulated second
+over the biped's, the 200-step walk's cost per simulated second over the ten-step walk's, the
 threshold search with ``--jobs 2`` over ``--jobs 1``, one full-body threshold search forked at the
 push over the same from t = 0, a small full-body map with survived runs stopped at recovery over
 the same with ``--full-runs``, and that map on a local Ray over worker processes (with its cells
@@ -401,14 +402,19 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     ten = walker.load_scenario("ten_steps")
-    # full body, ten steps: loop vs bare mj_step, medians over repeats, interleaved
-    loop, bare = [], []
+    humanoid = walker.load_scenario("humanoid_ten_steps")
+    # full body, ten steps: loop vs bare mj_step, and the second bundled robot's ten steps,
+    # medians over repeats, interleaved
+    loop, bare, second = [], [], []
     for _ in range(REPEATS):
         summary, wall = _timed_run(ten, "mujoco")
         loop.append(wall)
         bare.append(_bare_mj_step_seconds(summary["sim_time_s"]))
+        humanoid_summary, humanoid_wall = _timed_run(humanoid, "mujoco")
+        second.append(humanoid_wall)
     sim_time = summary["sim_time_s"]
     loop_s, bare_s = statistics.median(loop), statistics.median(bare)
+    humanoid_s = statistics.median(second)
     _, breakdown = _instrumented_run(ten, "mujoco")
     # the floor: only the calls the layering makes through Python, against bare mj_step again
     floor, floor_bare = [], []
@@ -444,6 +450,11 @@ def main(argv: list[str] | None = None) -> int:
         "loop_wall_s": loop_s,
         "bare_mj_step_wall_s": bare_s,
         "loop_vs_mj_step_ratio": loop_s / bare_s,
+        # the humanoid's ten steps per simulated second over the biped's (issue 34: <= 1.5)
+        "humanoid_ten_steps_status": humanoid_summary["status"],
+        "humanoid_ten_steps_sim_time_s": humanoid_summary["sim_time_s"],
+        "humanoid_loop_wall_s": humanoid_s,
+        "humanoid_cost_ratio": (humanoid_s / humanoid_summary["sim_time_s"]) / (loop_s / sim_time),
         "realtime_factor": sim_time / loop_s,
         "per_tick_us": {
             k: v for k, v in breakdown.items() if k not in ("wall_s", "setup_s", "preview_s")

@@ -607,7 +607,7 @@ def _double_support_stances(g: Gait) -> tuple[tuple[float, float], ...]:
 def worst_leg_extension(g: Gait, leg: LegGeometry) -> float:
     """The longest hip-to-ankle distance of ``leg`` over the double supports of the gait [m].
 
-    For biped.xml at the corner of the gait envelope (step_length 0.3 m, step_lateral 0.1 m,
+    For the bundled biped at the corner of its gait envelope (step_length 0.3 m, step_lateral 0.1 m,
     step_width 0.2 m): soles 0.3 m apart fore-aft and 0.3 m sideways, so dx = 0.15 m,
     dy = 0.15 - 0.05 = 0.10 m, dz = 0.9198 - 0.06 = 0.8598 m and the leg stretches to 0.8785 m,
     inside the 0.8930 m it reaches with the knee bent MIN_KNEE_BEND (0.25 rad).

@@ -101,14 +101,15 @@ def _rotation(value: ArrayLike, name: str) -> NDArray[np.float64]:
 
 @dataclass(frozen=True)
 class IKTargets:
-    """World-frame targets for one IK solve. Foot targets are for the sole sites.
+    """World-frame targets for one IK solve. Foot targets are for walker's sole frames (the sole
+    centre, on the floor, ``Foot.sole_frame``).
 
     Attributes:
         com_world: whole-body centre of mass  # [m]
-        left_foot_position: origin of the ``left_sole`` site  # [m]
-        left_foot_rotation: orientation of ``left_sole`` (sole to world)
-        right_foot_position: origin of the ``right_sole`` site  # [m]
-        right_foot_rotation: orientation of ``right_sole`` (sole to world)
+        left_foot_position: origin of the left sole frame  # [m]
+        left_foot_rotation: orientation of the left sole frame (sole to world)
+        right_foot_position: origin of the right sole frame  # [m]
+        right_foot_rotation: orientation of the right sole frame (sole to world)
         torso_rotation: orientation of the base body (torso to world); upright by default
     """
 
