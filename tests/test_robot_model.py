@@ -330,6 +330,24 @@ def test_servos_too_soft_to_hold_the_robot_within_their_control_range_are_refuse
              r"a servo of kp 1 N m/rad")  # fmt: skip
 
 
+def test_ankles_that_cannot_move_the_centre_of_pressure_over_the_soles_middle_are_refused(tmp_path):
+    """The bundled humanoid with every servo 0.3 as stiff: it stands, but a stance ankle (kp 12
+    N m/rad, 1.2 rad from its range's end) cannot carry the weight a quarter of the way to the
+    sole's front edge; let through, it falls at 1.1 s. At 0.4 as stiff it is accepted and walks
+    (tests/test_robot_variants.py)."""
+    robot = _copy(tmp_path, HUMANOID_DIR) / "humanoid.xml"
+
+    def soften(root):
+        for position in root.iter("position"):
+            for gain in ("kp", "kv"):
+                if position.get(gain):
+                    position.set(gain, repr(0.3 * float(position.get(gain))))
+
+    _edit(robot, soften)
+    _refused(robot.with_name("scene.xml"), "scene.xml", "the ankles cannot balance the robot on "
+             "one foot", "at the front of the sole's middle", "ankle_pitch")  # fmt: skip
+
+
 def test_a_bad_robot_exits_two_from_the_command_line_naming_robot_model_and_the_file(tmp_path):
     robot = _copy(tmp_path, BIPED_DIR) / "biped.xml"
 

@@ -82,3 +82,17 @@ def test_a_robot_of_torque_motors_walks_on_walkers_own_joint_impedance(source, b
     assert s["status"] == "ok", s["failure_reason"]
     assert s["steps_taken"] == s["steps_planned"]
     assert max(s["landing_errors_m"]) < LANDING_LIMIT, s["landing_errors_m"]
+
+
+@pytest.mark.parametrize("stiffness", [0.4, 1.0])
+def test_the_humanoid_with_softer_servos_that_walker_accepts_walks(stiffness, tmp_path):
+    """The bundled humanoid's own servos made softer: at 0.4 of their stiffness walker still
+    accepts it (its stance ankle moves the centre of pressure over the sole's middle, which at
+    0.35 it cannot: refused, tests/test_robot_model.py) and it walks."""
+    source = Path(HUMANOID.pinocchio_path)
+    write_variant(source, tmp_path / source.name, Variant(stiffness=stiffness))
+    model = tmp_path / "scene.xml"
+    model.write_text(source.with_name("scene.xml").read_text())
+    s = walker.run(walker.load_scenario("humanoid_ten_steps", [f'robot.model="{model}"']), "mujoco")
+    assert s.summary["status"] == "ok", s.summary["failure_reason"]
+    assert max(s.summary["landing_errors_m"]) < LANDING_LIMIT

@@ -52,6 +52,7 @@ __all__ = [
     "RobotModel",
     "DEFAULT_ROBOT",
     "MIN_KNEE_BEND",
+    "ANKLE_REACH",
     "SIDES",
     "bundled_robots",
     "load_robot_model",
@@ -1056,13 +1057,40 @@ def _knee_bend(m: mujoco.MjModel, d: mujoco.MjData, knee: int) -> float:
     return abs(float(d.qpos[m.jnt_qposadr[knee]]))
 
 
+def _authority(m, d, j: int, act: Actuator, signed: float, drive: str) -> tuple[float, str]:
+    """The most torque [N m] joint ``j``'s actuator gives in the direction of ``signed`` at the
+    state ``d``: its force limit, and on a servo driven as it is (drive ``servo``) ``kp`` times
+    the room between the joint's angle and its reference range's end; and why, when the servo's
+    room is the bound."""
+    limit, why = act.torque_limit, ""
+    if drive == "servo" and act.kind == "position" and act.ctrl_range is not None:
+        q = float(d.qpos[m.jnt_qposadr[j]])
+        ends = sorted(c / act.gear for c in act.ctrl_range)  # the reference's range [rad]
+        room = max(ends[1] - q if signed > 0.0 else q - ends[0], 0.0)
+        if act.kp * room < limit:
+            limit = act.kp * room
+            why = f" (a servo of kp {act.kp:g} N m/rad {room:.2f} rad from its range's end)"
+    return limit, why
+
+
+def _worst(m, d, tau, joints: list[int], actuators, drive: str):
+    """The joint whose torque need in ``tau`` exceeds its actuator's authority most, or None."""
+    worst = None
+    for j in joints:
+        signed = float(tau[m.jnt_dofadr[j]])
+        need = abs(signed)
+        limit, why = _authority(m, d, j, actuators[j], signed, drive)
+        if need > limit and (worst is None or need / max(limit, 1e-12) > worst[0]):
+            worst = (need / max(limit, 1e-12), j, need, limit, why)
+    return worst
+
+
 def _torque_check(
     ctx: _Context, feet: tuple[int, int], joints: list[int], actuators, drive: str
 ) -> None:
     """Refuse a robot whose actuators cannot hold it at home: the joint torques of standing
-    (gravity against the soles' least-norm wrenches that carry the base) beyond their limits, or,
-    on a servo driven as it is (drive ``servo``), beyond what its reference can ask within the
-    control range, ``kp`` times the room between the home angle and the range's end."""
+    (gravity against the soles' least-norm wrenches that carry the base) beyond what each
+    actuator gives (``_authority``)."""
     import mujoco
 
     m, d = ctx.m, ctx.d
@@ -1077,20 +1105,7 @@ def _torque_check(
     base_dofs = slice(0, 6)
     f = np.linalg.lstsq(jc[:, base_dofs].T, bias[base_dofs], rcond=None)[0]
     tau = bias - jc.T @ f
-    worst = None
-    for j in joints:
-        act = actuators[j]
-        signed = float(tau[m.jnt_dofadr[j]])
-        need, limit, why = abs(signed), act.torque_limit, ""
-        if drive == "servo" and act.kind == "position" and act.ctrl_range is not None:
-            q = float(d.qpos[m.jnt_qposadr[j]])
-            ends = sorted(c / act.gear for c in act.ctrl_range)  # the reference's range [rad]
-            room = max(ends[1] - q if signed > 0.0 else q - ends[0], 0.0)
-            if act.kp * room < limit:
-                limit = act.kp * room
-                why = f" (a servo of kp {act.kp:g} N m/rad {room:.2f} rad from its range's end)"
-        if need > limit and (worst is None or need / max(limit, 1e-12) > worst[0]):
-            worst = (need / max(limit, 1e-12), j, need, limit, why)
+    worst = _worst(m, d, tau, joints, actuators, drive)
     if worst is not None:
         _, j, need, limit, why = worst
         name = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
@@ -1098,6 +1113,52 @@ def _torque_check(
             f"{ctx.path}: the actuators cannot hold the robot at home: joint '{name}' needs "
             f"{need:.1f} N m to stand and its actuator gives at most {limit:.1f} N m{why}"
         )
+
+
+# walker balances on its ankles: the stance ankle must put the centre of pressure anywhere over the
+# middle of the sole, this fraction of its half-length and half-width about its centre (25 mm on a
+# 0.2 m sole: the bundled walks' desired ZMP stays within 5-8 mm RMS of the reference)
+ANKLE_REACH = 0.25
+_COP_POINTS = (("its centre", 0.0, 0.0), ("the front", 1.0, 0.0), ("the back", -1.0, 0.0),
+               ("the left", 0.0, 1.0), ("the right", 0.0, -1.0))  # fmt: skip
+
+
+def _ankle_check(ctx: _Context, feet, actuators, drive: str) -> None:
+    """Refuse a robot whose ankles cannot carry its weight on one sole with the centre of pressure
+    over the middle of the sole (its centre, and ``ANKLE_REACH`` of the way to each edge): each
+    ankle joint's torque of the foot's own gravity against the whole weight at such a point (what
+    the joint carries whatever the rest of the body does, the foot being all that is below it)
+    beyond what its actuator gives (``_authority``). A stance ankle that cannot move the centre
+    of pressure there cannot balance the robot: soft ankle servos with little room in their
+    range, as a copy of the bundled humanoid with its servos a quarter as stiff (the ankle could
+    carry the weight only 10 mm ahead of the sole's centre), fall as they first stand on one
+    foot, and walk with the ankles alone made stiffer."""
+    import mujoco
+
+    m, d = ctx.m, ctx.d
+    weight = float(m.body_subtreemass[ctx.base]) * float(-m.opt.gravity[2])
+    for body, ankles, sole_position, sole_rotation, polygon in feet:
+        rotation = d.xmat[body].reshape(3, 3)
+        lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+        half = 0.5 * (hi - lo) * ANKLE_REACH
+        for where, fx, fy in _COP_POINTS:
+            local = np.asarray(sole_position) + np.asarray(sole_rotation) @ np.array(
+                [fx * half[0], fy * half[1], 0.0]
+            )
+            point = d.xpos[body] + rotation @ local
+            jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+            mujoco.mj_jac(m, d, jp, jr, point, body)
+            tau = d.qfrc_bias - jp.T @ np.array([0.0, 0.0, weight])
+            worst = _worst(m, d, tau, ankles, actuators, drive)
+            if worst is not None:
+                _, j, need, limit, why = worst
+                name = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+                raise ModelError(
+                    f"{ctx.path}: the ankles cannot balance the robot on one foot: to carry its "
+                    f"weight with the centre of pressure at {where} of the sole's middle "
+                    f"({ANKLE_REACH:g} of the way to its edges), joint '{name}' needs "
+                    f"{need:.1f} N m and its actuator gives at most {limit:.1f} N m{why}"
+                )
 
 
 def _floor_contact_check(ctx: _Context, feet_geoms: list[list[int]], has_floor: bool) -> None:
@@ -1264,6 +1325,12 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
     com_exact = float(d.subtree_com[base][2]) - ground
     drive = _drive(m, file, [actuators[j] for j in hinges])
     _torque_check(ctx, (left, right), hinges, actuators, drive)
+    _ankle_check(
+        ctx,
+        [(body, leg[-2:], sole, rot, poly) for (_, body, leg, sole, rot, poly, *_rest) in feet],
+        actuators,
+        drive,
+    )
     yaw_limits, yaw_joints = [], []
     for leg in legs:
         vertical = max(leg[:3], key=lambda j: abs(float(d.xaxis[j][2])))

@@ -11,9 +11,9 @@ warm-started from the previous control tick needs one or two iterations. ``track
 one per tick: a third of the cost of ``solve_detailed``, within a few 1e-5 m of its solution on
 a walking step. Legs with more than six joints are redundant; the damping picks the least-norm
 step there. A QP (pink, qpsolvers) would add inequality-constrained joint limits, but it costs
-a QP per iteration (measured with pin-pink 4.4: 630-730 us a call against 100-230 us here) for a
-problem with no redundancy to resolve; clipping to the joint limits and reporting the residual is
-enough here.
+a QP per iteration (measured with pin-pink 4.4: 630-730 us a call, against 60-100 us for a
+``track`` step here); ``track`` holds a joint the step would take past its limit at the limit
+and solves the rest again (an active set), which is all a QP would add for this square problem.
 
 Pinocchio is built from the robot's own MJCF (``walker.kinematics.pinocchio_model``), the file
 MuJoCo simulates. This module never imports MuJoCo.
