@@ -1085,6 +1085,22 @@ def _worst(m, d, tau, joints: list[int], actuators, drive: str):
     return worst
 
 
+def _refuse_short(ctx: _Context, tau, joints: list[int], actuators, drive: str, what: str,
+                  doing: str) -> None:  # fmt: skip
+    """Raise ``what`` naming the joint whose need in ``tau`` (``doing`` something) its actuator
+    gives least of (``_worst``), if any."""
+    import mujoco
+
+    worst = _worst(ctx.m, ctx.d, tau, joints, actuators, drive)
+    if worst is not None:
+        _, j, need, limit, why = worst
+        name = _name(ctx.m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
+        raise ModelError(
+            f"{ctx.path}: {what}: joint '{name}' needs {need:.1f} N m {doing} and its actuator "
+            f"gives at most {limit:.1f} N m{why}"
+        )
+
+
 def _torque_check(
     ctx: _Context, feet: tuple[int, int], joints: list[int], actuators, drive: str
 ) -> None:
@@ -1105,14 +1121,8 @@ def _torque_check(
     base_dofs = slice(0, 6)
     f = np.linalg.lstsq(jc[:, base_dofs].T, bias[base_dofs], rcond=None)[0]
     tau = bias - jc.T @ f
-    worst = _worst(m, d, tau, joints, actuators, drive)
-    if worst is not None:
-        _, j, need, limit, why = worst
-        name = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
-        raise ModelError(
-            f"{ctx.path}: the actuators cannot hold the robot at home: joint '{name}' needs "
-            f"{need:.1f} N m to stand and its actuator gives at most {limit:.1f} N m{why}"
-        )
+    _refuse_short(ctx, tau, joints, actuators, drive, "the actuators cannot hold the robot at "
+                  "home", "to stand")  # fmt: skip
 
 
 # walker balances on its ankles: the stance ankle must put the centre of pressure anywhere over the
@@ -1149,16 +1159,12 @@ def _ankle_check(ctx: _Context, feet, actuators, drive: str) -> None:
             jp, jr = np.zeros((3, m.nv)), np.zeros((3, m.nv))
             mujoco.mj_jac(m, d, jp, jr, point, body)
             tau = d.qfrc_bias - jp.T @ np.array([0.0, 0.0, weight])
-            worst = _worst(m, d, tau, ankles, actuators, drive)
-            if worst is not None:
-                _, j, need, limit, why = worst
-                name = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
-                raise ModelError(
-                    f"{ctx.path}: the ankles cannot balance the robot on one foot: to carry its "
-                    f"weight with the centre of pressure at {where} of the sole's middle "
-                    f"({ANKLE_REACH:g} of the way to its edges), joint '{name}' needs "
-                    f"{need:.1f} N m and its actuator gives at most {limit:.1f} N m{why}"
-                )
+            doing = (
+                f"to carry the weight with the centre of pressure at {where} of the sole's "
+                f"middle ({ANKLE_REACH:g} of the way to its edges)"
+            )
+            _refuse_short(ctx, tau, ankles, actuators, drive, "the ankles cannot balance the "
+                          "robot on one foot", doing)  # fmt: skip
 
 
 def _floor_contact_check(ctx: _Context, feet_geoms: list[list[int]], has_floor: bool) -> None:
