@@ -12,8 +12,8 @@ from __future__ import annotations
 import json
 import math
 
-import numpy as np
 import pytest
+from sampling import push_overrides
 
 import walker
 from walker.control.lipm import omega_for_height
@@ -69,15 +69,7 @@ def _scenario(rec: dict, extra: list[str] | None = None):
 
 def _survives(rec: dict, force_n: float, backend: str) -> bool:
     """One run with the record's push at ``force_n`` (the scenario has no other push)."""
-    u = np.array(
-        [math.cos(math.radians(rec["direction_deg"])), math.sin(math.radians(rec["direction_deg"]))]
-    )
-    fx, fy = (float(v) for v in force_n * u)
-    push = [
-        f"pushes.0.force=[{fx!r},{fy!r},0.0]",
-        f"pushes.0.time={rec['push_time_s']!r}",
-        f"pushes.0.duration={rec['duration_s']!r}",
-    ]
+    push = push_overrides(force_n, rec["direction_deg"], rec["push_time_s"], rec["duration_s"])
     return walker.run(_scenario(rec, push), backend=backend).status == "ok"
 
 

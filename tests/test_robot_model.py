@@ -14,6 +14,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
+from robot_variants import Variant, write_variant
 
 from walker.cli import main
 from walker.errors import ModelError, ScenarioError
@@ -336,14 +337,7 @@ def test_ankles_that_cannot_move_the_centre_of_pressure_over_the_soles_middle_ar
     sole's front edge; let through, it falls at 1.1 s. At 0.4 as stiff it is accepted and walks
     (tests/test_robot_variants.py)."""
     robot = _copy(tmp_path, HUMANOID_DIR) / "humanoid.xml"
-
-    def soften(root):
-        for position in root.iter("position"):
-            for gain in ("kp", "kv"):
-                if position.get(gain):
-                    position.set(gain, repr(0.3 * float(position.get(gain))))
-
-    _edit(robot, soften)
+    write_variant(robot, robot, Variant(stiffness=0.3))
     _refused(robot.with_name("scene.xml"), "scene.xml", "the ankles cannot balance the robot on "
              "one foot", "at the front of the sole's middle", "ankle_pitch")  # fmt: skip
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from turning import TURN_SCENARIOS, check_turning_walk
 
 from walker import bundled_scenarios, load_scenario, run
 from walker.results import format_summary
@@ -74,26 +75,6 @@ def test_step_adjustment_survives_a_stronger_mid_step_push_than_fixed_footsteps(
     assert adjusted > fixed + FORCE_RESOLUTION
     # the physics bound for fixed footsteps (ENGINEERING.md) is about 940 N for 10 ms
     assert fixed < 1000.0
-
-
-# The criteria for the turning scenarios, on both backends
-TURN_SCENARIOS = (
-    "turn_in_place_90",
-    "circle",
-    "footstep_list",
-    "humanoid_turn_in_place_90",
-    "humanoid_footstep_list",
-)
-TURN_LANDING_LIMIT = 0.01  # [m] every foot within 1 cm of its plan
-TURN_HEADING_LIMIT = 2.0  # [deg] every landing's heading, and the base's at the end
-
-
-def check_turning_walk(s: dict) -> None:
-    assert s["status"] == "ok", s["failure_reason"]
-    assert s["steps_taken"] == s["steps_planned"]
-    assert s["max_landing_error_m"] <= TURN_LANDING_LIMIT, s["landing_errors_m"]
-    assert s["max_landing_heading_error_deg"] <= TURN_HEADING_LIMIT
-    assert s["final_heading_error_deg"] < TURN_HEADING_LIMIT
 
 
 @pytest.mark.parametrize("name", TURN_SCENARIOS)

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from turning import TURN_SCENARIOS, check_turning_walk
 
 from walker import bundled_scenarios, load_scenario, run
 from walker.control import SupportPolygon, foot_corners
@@ -23,16 +24,6 @@ COM_HEIGHT_TOLERANCE = 0.01  # [m]
 # torque mode) it was 15.3 mm and 3.0 mm, the foot rocking from edge to edge.
 COP_TRACKING_RMS = (0.005, 0.0025)
 SWITCH_WINDOW = 0.06  # [s] either side of a touch-down or lift-off: the impacts
-# The issue's criteria for the turning scenarios (as tests/test_walking_lipm.py checks on lipm)
-TURN_SCENARIOS = (
-    "turn_in_place_90",
-    "circle",
-    "footstep_list",
-    "humanoid_turn_in_place_90",
-    "humanoid_footstep_list",
-)
-TURN_LANDING_LIMIT = 0.01  # [m] every foot within 1 cm of its plan
-TURN_HEADING_LIMIT = 2.0  # [deg] every landing's heading, and the base's at the end
 MAX_HEADING_LAG_DEG = 5.0  # [deg] the base heading against the plan's, at every tick
 
 
@@ -196,12 +187,7 @@ def test_a_forty_step_walk_completes_on_the_full_body():
 def test_the_turning_scenarios_walk_on_the_full_body_and_land_on_their_plan(name):
     """Every foot within 1 cm and 2 deg of its plan, the base within 2 deg at the end."""
     r = _bundled(name)
-    s = r.summary
-    assert s["status"] == "ok", s["failure_reason"]
-    assert s["steps_taken"] == s["steps_planned"]
-    assert s["max_landing_error_m"] <= TURN_LANDING_LIMIT, s["landing_errors_m"]
-    assert s["max_landing_heading_error_deg"] <= TURN_HEADING_LIMIT
-    assert s["final_heading_error_deg"] < TURN_HEADING_LIMIT
+    check_turning_walk(r.summary)
     # the base did turn: its heading followed the plan's all the way round
     heading_error = np.degrees(np.abs(r.log["heading"] - r.log["heading_reference"]))
     assert heading_error.max() < MAX_HEADING_LAG_DEG, heading_error.max()
