@@ -1,0 +1,1 @@
+"""mkdocs hooks: pages generated from the code so that they cannot drift (filled in below)."""
