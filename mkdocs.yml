@@ -2,6 +2,8 @@ site_name: walker
 site_description: DCM/LQG biped walking (Kasaei, Lau, Pereira, IROS 2019) on a full-body MuJoCo humanoid
 repo_url: https://github.com/walker-locomotion/walker
 docs_dir: docs
+exclude_docs: |
+  hooks.py
 site_dir: site
 strict: true
 theme:
