@@ -6,7 +6,7 @@ checks and an ``np.errstate`` block that together cost 3-4 times the solve itsel
 ``solve`` calls the same gufunc directly, so its answer is the same to the bit; a singular
 matrix, which numpy's gufunc answers with NaN (and a RuntimeWarning, which ``np.linalg.solve``'s
 ``errstate`` would have turned into the error), is handed to ``np.linalg.solve`` so that it raises
-``LinAlgError`` as before. Only float64 arrays (a square matrix, and a vector or a matrix of
+``LinAlgError`` as it would from the start. Only float64 arrays (a square matrix, and a vector or a matrix of
 right-hand sides) are taken, as every caller here has them.
 """
 

@@ -199,11 +199,11 @@ class Walk:
         ``steps`` = 1 spans a whole step with its double support. A push search stops a pushed
         walk here: back on its plan to within the tolerance, it is walking as it does unpushed
         (the unpushed ``ten_steps`` stays within 7.7 mm sagittal, 4.3 mm sideways), and the rest
-        is that walk. Measured on the full body (119 pushes that fell, 97 that survived, run to
-        the end, about the thresholds of 24 cells of the default map, all three feedback
-        ablations): no walk that fell was within the tolerance at any tick after the push (its
-        DCM error never below 24.5 mm in norm), so one step is as safe as two there; the default
-        map came out the same with one step as with two (every cell's force and simulations).
+        is that walk. On the full body (pushes about the thresholds of the default map's cells,
+        all three feedback ablations, run to the end) no walk that falls is within the tolerance
+        at any tick after the push (its DCM error stays above 24 mm in norm), so one step is as
+        safe as two there, and the default map is the same with one step as with two (every
+        cell's force and simulations).
         """
         span = steps * self._ctrl.planner.ticks_per_phase
         start = max(self._tick, int(math.ceil(after / self._ctrl.dt - 1e-9)))

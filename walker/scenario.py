@@ -470,7 +470,7 @@ def _control_dt(robot: RobotModel) -> float:
     tick's start (the ankle's torque source, the damping sent through the reference, the
     inverse dynamics of the commanded motion): on a servo faster than the tick resolves, that
     sampled feedback oscillates at the tick rate and grows (on a humanoid of kp 500 servos,
-    modes of 220 rad/s, the torques alternated tick to tick and grew until it fell at 5 ms; it
+    modes of 220 rad/s, the torques alternate tick to tick and grow until it falls at 5 ms; it
     walks at 2 ms). Impedance drives, walker's own servos ramped within the physics step, keep
     the longest.
     """

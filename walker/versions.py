@@ -9,8 +9,8 @@ Pinocchio.
 The machine matters too: OpenBLAS picks its kernels by CPU at load time, and their last bits
 move a pushed walk's log. Most push thresholds do not notice, but a step-timing map cell, one
 transition in a band hundreds of newtons wide, does: on an AMD EPYC (AVX2, no AVX-512) 10 of the
-recorded map's 64 step-timing cells differ by 5-160 N, also at the record's own commit, and
-``OPENBLAS_CORETYPE=Sandybridge`` changes the logs themselves (2026-12-22). ``machine`` names the
+recorded map's 64 step-timing cells differ by 5-160 N from the record, and
+``OPENBLAS_CORETYPE=Sandybridge`` changes the logs themselves. ``machine`` names the
 CPU and, through threadpoolctl (which reads the loaded BLAS libraries, as scikit-learn does),
 each BLAS library's version and kernel.
 """

@@ -176,8 +176,8 @@ class WalkingController:
             for i in range(2)
         ]
         # Per-tick buffers: the filter input u (1, 1) and measurement z (2, 1) columns, and the
-        # LQR state [COM error, DCM error, integral] per plane (2, 3), laid out as the
-        # np.array / np.column_stack they replace made them.
+        # LQR state [COM error, DCM error, integral] per plane (2, 3), laid out as np.array /
+        # np.column_stack would make them.
         # Per filter: whether its covariance has converged bit for bit (then the steady-state
         # calls take over), and its last posterior covariance's bytes.
         self._kf_steady = [False, False]
@@ -339,8 +339,8 @@ class WalkingController:
 
         On time: fast steps land 10-25 ms early on every step, unpushed, with half the weight
         and more (SD 0.6 s, SL 0.27 m, 0.23 s of double support), where the swing target is
-        0.5-1.5 mm above the floor; cut, every step of such a walk started earlier than planned
-        and the sagittal DCM fell behind its reference (RMS 23 mm against 19 mm uncut)."""
+        0.5-1.5 mm above the floor; cut, every step of such a walk would start earlier than
+        planned and the sagittal DCM would fall behind its reference."""
         if not (1 <= phase <= self.scenario.gait.steps):
             return False
         early = self._land_tick(phase) - tick
@@ -399,9 +399,9 @@ class WalkingController:
             # The ankle is losing where the error beyond the compliance margin still grows
             # while the ZMP demand is past the sole toward it: there the LIPM's reach (the sole's
             # edge) is more than the full body has, and what it holds is at most the error it
-            # has. Counted as absorbed, an error 1-3 mm inside the reach grew 66 -> 88 mm over
-            # step 2 with the ZMP at the heel, the step landed on its plan and the robot fell
-            # (202.5 deg, t = 2.375 s, 785 N, full body; 800-950 N walked: 2026-12-20).
+            # has. Counted as absorbed, an error just inside the reach can go on growing with the
+            # ZMP at the heel while the step lands on its plan, and the robot falls to a push
+            # smaller than ones it survives (docs/step-adjustment.md).
             clipped = self._clipped if rotation is None else rotation.T @ self._clipped
             size = np.abs(dcm_error)
             losing = (
@@ -416,11 +416,10 @@ class WalkingController:
             self._engaged |= size > self._reach
         offset = landing_offset(error, sa.margin, sa.slope, np.asarray(sa.max_offset))
         # The landing moves at most max_landing_speed per plane: a change the swing foot can
-        # follow. Unlimited, an error crossing the margin 135 ms before touch-down moved the
-        # landing 8 cm within 20 ms while the foot was 11 mm above the floor; dragged back at
-        # 2 m/s it landed 80 ms early, 35 mm short, and the cut stance left the sideways DCM
-        # outside the new sole (157.5 deg, t = 2.625 s, 800 N on the full body: a fall, where
-        # LQG alone survived 820 N and 20 N more crossed the margin in time; 2026-12-20).
+        # follow. Unlimited, an error crossing the margin late in the swing moves the landing
+        # centimetres within a few ticks while the foot is just above the floor: dragged back
+        # that fast, the foot lands early and short, and the cut stance leaves the sideways DCM
+        # outside the new sole (docs/step-adjustment.md).
         prev = self._offset if rotation is None else rotation.T @ self._offset
         most = sa.max_landing_speed * self.dt
         offset = np.clip(offset, prev - most, prev + most)
@@ -676,12 +675,12 @@ class WalkingController:
             # touch-down on 0.5 s steps) moves the real pivot off the ZMP by the offset its
             # angular momentum makes; the ZMP asked for carries a fraction of the offset the
             # commanded motion makes, so that the pivot lands nearer the demand. Not the
-            # measured offset: that one also holds a push's moment about the COM, and moved
-            # the ZMP against every push (thresholds 25-75 N lower).
+            # measured offset: that one also holds a push's moment about the COM, and would
+            # move the ZMP against every push (lowering the push thresholds).
             # It fades out as the DCM error grows over momentum_fade: recovering from a push,
             # the ZMP is the feedback's, and the re-planned swing's momentum is no forecast
-            # (measured: at full strength step_adjust_push_120 fell, its 957 re-plans each a
-            # jerk of the swing foot's target).
+            # (at full strength every re-plan of a pushed walk is a jerk of the swing foot's
+            # target, and step_adjust_push_120 falls).
             error = math.hypot(float(err[0, 1]), float(err[1, 1]))
             fade = fade_out(error, *c.momentum_fade)
             if fade > 0.0:

@@ -36,11 +36,10 @@ def residual_dcm_error(
     An error inside the reach counts as nothing left until the plane is ``engaged`` (its error
     has been beyond the reach in this step: the caller keeps the flag); from then on the
     continuous form above holds. Without the latch an error riding the foot's edge, as the LQG
-    holds one, flipped the landing offset tick by tick between 0 and its full value (8 cm
-    forward within 5 ms at 337.5 deg, t = 2.625 s, 1000 N on the full body, 2026-12-17); with
-    the continuous form always, errors the ankle would absorb moved every later step and the
-    walk wandered off (the same map: 12 of 64 cells lower, 315 deg at t = 2.625 s from 1100 N to
-    450 N).
+    holds one, would flip the landing offset tick by tick between 0 and its full value
+    (centimetres within a few milliseconds); with the continuous form always, errors the ankle
+    would absorb would move every later step and the walk would wander off (lowering a fifth of
+    the step-adjustment push map's cells). See docs/step-adjustment.md.
     """
     magnitude = np.abs(dcm_error)
     left = np.maximum(ankle_reach + (magnitude - ankle_reach) * np.exp(omega * time_left), 0.0)

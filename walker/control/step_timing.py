@@ -46,8 +46,8 @@ b2 = b2_nom + delta2 + s2 (w_b beyond the margin; b_y is then free: what matters
 leaves the step after), and d2 costs like u - u_nom. In the sagittal plane the cost stays on b:
 nothing but the reach box stands between a forward or backward push and the step being taken, and
 a terminal cost on b2_x lets the QP choose quick short steps that its next-step model holds
-feasible but that no later step turns into a capture (measured: the full body then fell at
-2000 N forward, which the one-step cost survives at 2100 N). b2_nom is what this model makes of
+feasible but that no later step turns into a capture (with it the full body falls to forward
+pushes that the one-step cost survives). b2_nom is what this model makes of
 the nominal step, so a walk without a disturbance is still the QP's answer. The next step's
 single support is tried at its nominal and at NEXT_STEP_LENGTHS - 1 lengths from its shortest
 up, each QP adding the timing cost of that length; the cheapest answer is taken, and only this
@@ -304,7 +304,7 @@ def solve_qp(
     ``qpsolvers.solve_qp`` on drawn problems. Every input is a float64 array of the right shape
     (``g`` and ``h`` None together: no inequalities).
     """
-    import daqp  # imported here, as qpsolvers was: only timing runs need it
+    import daqp  # imported here: only timing runs need it
 
     n_bounds, n_ineq, n_eq = ub.size, 0 if g is None else g.shape[0], a.shape[0]
     total = n_bounds + n_ineq + n_eq

@@ -5,10 +5,9 @@ The LIPM's COM obeys the CMP, the ZMP less the offset the centroidal angular mom
 ``(-Ldot_y, Ldot_x) / (m g)``. On the full body most of it is the swing leg: on fast steps it is
 0.1-0.5 m of ZMP at lift-off and touch-down, where the sole is 0.1 m from its centre to its toe.
 Fed back as it happens (``controller.momentum_feedforward``), the ZMP it asks for is often beyond
-the sole: measured on SD 0.63 s, SL 0.28 m, 0.24 s of double support, the ZMP demand was outside
-the support polygon in 21 % of the ticks while the robot walked (12 % of the run's) and the
-sagittal DCM ran 45 mm ahead of its plan after every lift-off. Known ahead, it can be planned for
-instead: ``predicted_zmp_offsets`` runs the stabilizer's own kinematics along the plan's targets
+the sole: on SD 0.63 s, SL 0.28 m, 0.24 s of double support, the ZMP demand is outside the
+support polygon in about a fifth of the walking ticks and the sagittal DCM runs centimetres ahead
+of its plan after every lift-off. Known ahead, it can be planned for instead: ``predicted_zmp_offsets`` runs the stabilizer's own kinematics along the plan's targets
 (the COM reference one tick ahead, as the controller commands it, the feet's planned paths, the
 torso upright at the plan's base heading) and forms the offset of that motion exactly as the
 stabilizer forms the one it feeds back (``MomentumOffset``: the momentum's rate over one tick,

@@ -8,18 +8,11 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    ``F_i`` builds: its contact weight is ``w_i = clip((F_i - F_lo) / (F_hi - F_lo), 0, 1)``
    (``contact_force_low/high``, fractions of the robot's weight). A swing foot has weight 0.
    The weight is latched (``latch_contact``): it only rises until the plan lifts the foot, so a
-   foot whose load bounces in double support keeps its ankle torques and its part in the ZMP
-   distribution (measured: the two stiff legs' closed chain passed the whole weight back and
-   forth, 0 to 300 N in 25 ms, and each foot slid a few millimetres while unloaded). The legs'
-   servo gains (step 7) take the weight as measured in the tick instead
-   (``latch_leg_stiffness`` off): a foot that has bounced off the floor comes back down on a
-   soft leg. Measured on a slow, wide backward gait (SD 1.8 s, DSD 0.42 s, SL -0.19 m,
-   ``step_lateral`` -0.07 m, SW 0.19 m): with the latched weight the leg that had bounced off
-   stayed stiff at its planned share and slammed its foot back down, the load went back and
-   forth between the feet (0 to 545 N, 0.18 s a period), a foot was off the floor in 17 % of the
-   double-support ticks, and one double support ended with the DCM 28 mm outward of the new
-   stance sole's reach: it fell at 27 s. With the measured weight, 3 % of the ticks, and it
-   walks (DCM RMS 2.5 / 4.7 mm).
+   foot whose load bounces in double support (the two stiff legs' closed chain passes the
+   weight back and forth within tens of milliseconds) keeps its ankle torques and its part in
+   the ZMP distribution. The legs' servo gains (step 7) take the weight as measured in the tick
+   (``latch_leg_stiffness`` off), so a foot that has bounced off the floor comes back down on a
+   soft leg instead of slamming down on a stiff one.
 2. **ZMP distribution.** The desired ZMP ``p`` is shared by the loaded feet. Each foot's centre of
    pressure is its sole centre ``s_i`` plus one common offset ``o``, so the total
    ``sum w_i F_i (s_i + o) / sum w_i F_i`` is ``p`` when ``o = p - sum w_i F_i s_i / sum w_i F_i``
@@ -44,10 +37,9 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    ``dz`` returns to zero with ``dfz_release_time``. At the default gains ``dz`` settles at
    ``dfz_gain * dfz_leak_time`` = 15 mm per kN of force-difference error (at most
    ``dfz_limit``). The filter is what allows that gain: the servos' velocity term turns a
-   height change within one tick into a force at once, so unfiltered, any gain above about
-   2e-5 m/(N s) made the feet's loads alternate from tick to tick; at 1e-5 and a 0.047 s leak
-   ``dz`` stayed under 0.2 mm and the outer foot of a 0.28 m wide double support carried
-   20-40 % of the load the plan gave it.
+   height change within one tick into a force at once, so without it a gain above about
+   2e-5 m/(N s) makes the feet's loads alternate from tick to tick, and a gain low enough to
+   avoid that leaves the outer foot of a wide double support with a fraction of its planned load.
 5. **Torso attitude.** The base's measured roll and pitch (IMU) are integrated into a correction
    of the IK's torso target, time constant ``torso_time_constant``, so the real torso stays
    upright whatever the free stance ankle does to the leg (it also keeps the swing leg, which
@@ -55,40 +47,31 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
 6. **Kinematics.** One warm-started Pinocchio IK iteration per tick places the COM on the
    controller's command, the swing foot on its spline and each stance foot where it was latched
    ``stance_latch_time`` after touch-down (plus ``dz / 2``), reached from the plan's landing in
-   equal steps over ``stance_latch_ramp`` (the 1-2 mm jump of a target in one tick moved the IK's
-   solution within the tick; with the momentum feed-forward of the controller the stance foot
-   then rocked onto its toe and heel 50 ms after every touch-down, the CoP tracking RMS 5.1 mm
-   against 1.2 mm ramped), with the torso on its corrected target. On a plan that turns
-   (``heading_tracking``) the stance sole is latched turned as it was measured, the swing sole
-   and the torso take the plan's headings, and step 3 reads the CoP bounds and the sole tilt in
-   each sole's own frame. The command ramps each target from the
-   last tick's solution to this one over the tick. Each leg's joints are then corrected from
-   the *measured* base pose: the free stance ankle and the torso do not put the base where the
-   IK did, and without this the swing foot landed by that difference off its plan, 10-30 mm
-   short on 0.3 m steps, growing every step, and touched down early (a straight leg is stiff
-   vertically whatever its servo gains, so an early foot took the whole weight before double
-   support began). The correction is a joint offset per leg that changes continuously:
-   while the foot is free (swinging, or landed and off the floor this tick) it moves toward the
-   sole's world target, one warm-started Gauss-Newton step on the sole's 6-D error per tick,
-   first order with time constant ``swing_world_time`` in swing and ``landed_world_time`` once
-   the plan puts the foot down (a foot that touched and bounced off goes on being corrected:
-   released instead, as its latched weight once said, the landing leg's servo target stayed
-   0.5 mm above the floor through a whole double support on backward steps with the feet 0.2 m
-   apart, the foot carried 0-40 N of its planned share, and the DCM left that double support
-   3 cm off sideways; at ``swing_world_time`` the target still lagged 0.5 mm behind); once the
-   foot carries load it stops and decays to zero with ``swing_world_release``, so the loaded leg
-   returns to the IK's solution (which carries the torso correction of step 5: an offset kept on
-   a stance leg cancelled it, and the torso correction wound up 7 mrad a step until the robot
-   fell). It never jumps: a
-   correction dropped in one tick at touch-down moved the landing leg's targets by up to 13 mm
-   and 0.1 rad in one tick, and the servo's velocity term on that jump kicked both feet off the
-   floor (measured: the base turned 7 degrees about z while both feet were in the air). The
-   correction stops moving, and lets go as a loaded foot's does, as the DCM error grows over
-   ``swing_world_dcm`` (3 to 6 cm): a pushed robot's swing foot follows its body and lands early
-   where the lean takes it, which catches it sooner (measured with the correction at full
-   strength under pushes too: the forward thresholds fell from 900 to 850 N with the LQG and
-   from 1175 to 1000 N with step adjustment; frozen instead of let go, 1150 N with step
-   adjustment).
+   equal steps over ``stance_latch_ramp`` (a millimetre jump of a target in one tick moves the
+   IK's solution within the tick, and with the controller's momentum feed-forward rocks the
+   stance foot onto its toe and heel), with the torso on its corrected target. On a plan that
+   turns (``heading_tracking``) the stance sole is latched turned as it was measured, the swing
+   sole and the torso take the plan's headings, and step 3 reads the CoP bounds and the sole
+   tilt in each sole's own frame. The command ramps each target from the last tick's solution
+   to this one over the tick. Each leg's joints are then corrected from the *measured* base
+   pose: the free stance ankle and the torso do not put the base where the IK did, and without
+   the correction the swing foot lands off its plan by that difference, short and growing every
+   step, and touches down early (a straight leg is stiff vertically whatever its servo gains,
+   so an early foot takes the whole weight before double support begins). The correction is a
+   joint offset per leg that changes continuously: while the foot is free (swinging, or landed
+   and off the floor this tick) it moves toward the sole's world target, one warm-started
+   Gauss-Newton step on the sole's 6-D error per tick, first order with time constant
+   ``swing_world_time`` in swing and the faster ``landed_world_time`` once the plan puts the
+   foot down (a foot that touched and bounced off goes on being corrected, so that its servo
+   target does not hover above the floor through a double support); once the foot carries load
+   the correction stops and decays to zero with ``swing_world_release``, so the loaded leg
+   returns to the IK's solution, which carries the torso correction of step 5 (an offset kept on
+   a stance leg would cancel it and wind the torso correction up step after step). It never
+   jumps: dropped in one tick at touch-down, the servos' velocity term on the jump of the
+   landing leg's targets would kick both feet off the floor. The correction stops moving, and
+   lets go as a loaded foot's does, as the DCM error grows over ``swing_world_dcm``: a pushed
+   robot's swing foot follows its body and lands early where the lean takes it, which catches
+   it sooner and raises the push thresholds.
 7. **The legs.** The hips and knees are servos on those angles with a torque feed-forward
    ``tau = g(q) - J^T f`` (Pinocchio, at the measured configuration): ``g`` holds the leg below
    each joint against gravity, and ``f`` is the foot's share of the LIPM's ground wrench, the
@@ -100,22 +83,16 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
    on an unloaded leg to all of them on a loaded one, and stay at the low end while the plan
    swings the leg. The load a leg carries is its contact weight (as measured in the tick, see
    step 1) times its planned share over ``share_stiffness`` (at most 1; at 1 a leg is fully
-   stiff only when the plan puts all the load on it, which walked 118 of 120 sampled gaits
-   against 114 at 0.5, with the faster landed correction of step 6): in double support the
-   leg the plan unloads gives way to the other, so the two stiff legs' closed chain does not
-   decide the load split against the plan
-   (measured on backward steps with the feet 0.18-0.22 m apart: at full stiffness the landing
-   foot took a 390 N spike and then carried nothing for the rest of a 0.16 s double support, the
-   ZMP stayed on the other foot, and the DCM left 3 cm outward of the new stance foot's reach),
-   and a foot that lands with no planned load yet is met by a soft leg. So the swing leg
-   follows its spline on feed-forward rather than on a stiff position error
-   (a foot that touches down early gives way instead of taking the load in one tick), and the
+   stiff only when the plan puts all the load on it): in double support the leg the plan
+   unloads gives way to the other, so the two stiff legs' closed chain does not decide the load
+   split against the plan, and a foot that lands with no planned load yet is met by a soft leg.
+   So the swing leg follows its spline on feed-forward rather than on a stiff position error (a
+   foot that touches down early gives way instead of taking the load in one tick), and the
    landing foot in double support is pushed down with its planned load instead of hovering on a
-   stiff position target a fraction of a millimetre above the floor (measured: without it the
-   landing foot carried 0-40 N of its planned 140 N through a 0.11 s double support, and the
-   ZMP stayed on the other sole's inner edge until that foot lifted).
+   stiff position target a fraction of a millimetre above the floor.
 
-This module imports no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
+The measurements behind each of these choices are in ``docs/stabilizer.md``. This module imports
+no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 """
 
 from __future__ import annotations
@@ -153,9 +130,8 @@ SERVO_WORLD_TIME_S = 0.02
 # torque source, a free one swing_ankle_stiffness) only on impedance drives whose leg servos
 # are at least this many times the robot's weight times its COM height stiff [N m / rad per
 # N m]: a leg at a tenth of that still holds its swing. Softer servos keep their gains, as a
-# servo drive's do (the bundled biped's legs are at 170; measured on its variants, the schedule
-# tracked better down to 20 and the fixed gains below about 12: landings within 3 mm against
-# 4-64 mm scheduled).
+# servo drive's do (the bundled biped's legs are at 170; on its variants the schedule tracks
+# better down to about 20, the fixed gains below about 12).
 SCHEDULED_STIFFNESS = 20.0
 
 
@@ -352,8 +328,8 @@ class Stabilizer:
         The median: a target that jumps (a stance sole latched where it landed, a swing sole
         released from its latch at lift-off) moves the IK's solution within a tick or two, and
         the momentum of that jump is a +S, -S pair of rates of up to 0.5 m of ZMP that no body
-        motion makes; passed on, each was a one-tick kick of the ZMP to the sole's edge (measured:
-        two wide backward gaits with long double supports fell that walk without them)."""
+        motion makes; passed on, each would be a one-tick kick of the ZMP to the sole's edge (wide
+        backward gaits with long double supports fall with them and walk without)."""
         offset = self._offsets.update(self.kinematics.angular_momentum(self.dt))
         if offset is not None:
             self.expected_zmp_offset = np.array(offset)

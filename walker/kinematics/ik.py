@@ -53,7 +53,7 @@ __all__ = [
 POSTURE_WEIGHT = 10.0
 # [rad] the IK keeps each knee this far from straight. At a straight knee the leg cannot shorten
 # at first order, so a Newton step there bends the knee by a large amount for a small gain
-# elsewhere and the next step straightens it again: one tick to the next the solution jumped
+# elsewhere and the next step straightens it again: one tick to the next the solution jumps
 # between 0 and 0.2 rad (and up to the knee's other limit) on a leg stretched by a push. It
 # costs the leg (1 - cos 0.05) of its length in reach, 0.1 %; the loader's reach checks keep
 # MIN_KNEE_BEND (0.25 rad), more.

@@ -282,7 +282,7 @@ def plan_footsteps(
     for j in range(1, steps + 1):
         sides[j - 1] = side
         frame = j if j < steps else j - 1
-        if turn == 0:  # the straight walk, computed as it always was (bit for bit)
+        if turn == 0:  # the straight walk: exact multiples of the advance, no trigonometry
             path = advance * frame
             landings[j - 1] = path + side * half
         else:

@@ -6,8 +6,8 @@ start and after every footstep adjustment, so re-planning costs the same however
 a window that covers the whole walk is used for figures and tests. The controller's plans are lazy:
 the boundary values of the whole window are solved at once, but the trajectories are sampled 16
 rows at a time when a row is first read (``Plan.ensure``). Recovering from a push with step
-timing, the controller re-plans every 2-3 ticks and reads one or two rows of each plan; sampling
-every row of the four phases took half of such a run's time (2026-12-22).
+timing, the controller re-plans every 2-3 ticks and reads one or two rows of each plan, so
+sampling every row of the four phases would take about half of such a run's time.
 
 COM boundary values. The paper puts the COM at the midpoint between successive supports at every
 step boundary (``com_boundary = "midpoint"``). That makes the COM velocity, hence the DCM,

@@ -21,9 +21,9 @@ class SwingPath:
     default) at ``t_begin`` to ``land`` with zero velocity, reached ``horizontal_fraction`` of the
     way from ``t_begin`` to ``t_land`` (at least 20 ms after ``t_begin``); the foot then only
     comes down. A swing re-planned late therefore still has most of what is left of it to get
-    there: measured from lift-off instead, a landing moved 135 ms before touch-down had 20 ms,
-    and the foot dragged back at 2 m/s came down 80 ms early, 35 mm short (2026-12-20). The
-    height is a clamped cubic spline through 0 at lift-off, ``step_height`` half-way and 0 at
+    there (measured from lift-off, a landing moved late in the swing would leave the foot a few
+    ticks to get there: dragged back at metres per second, it would come down early and short).
+    The height is a clamped cubic spline through 0 at lift-off, ``step_height`` half-way and 0 at
     touch-down. ``t_liftoff`` (default ``t_begin``) is when the foot left the ground: a re-planned
     swing keeps its height profile while its horizontal target moves.
 

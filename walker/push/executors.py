@@ -106,7 +106,7 @@ def simulate_push(
     With ``fork`` the walk up to the push is simulated once per process and forked; without,
     every run starts at t = 0. Both give the same outcome, bit for bit. With ``recover`` a walk
     that has recovered from the push (``Walk.run_until_recovered``) stops there, as survived,
-    with the status "recovered"; one that has not goes on to its end as before.
+    with the status "recovered"; one that has not goes on to its end, as without ``recover``.
     """
     from walker.runner import Walk
 
@@ -313,7 +313,7 @@ class _RayPool:
         # Stopping a local Ray takes 1.1-1.4 s here (its processes end one by one): it goes on
         # in a thread while the caller writes and draws the map, and the interpreter waits for
         # it at exit (the thread is not a daemon). ray.init cannot run off the main thread (its
-        # driver then lost the GCS within a minute, 2026-12-22); ray.shutdown can.
+        # driver then loses the GCS within a minute); ray.shutdown can.
         thread = threading.Thread(target=self._ray.shutdown, name="walker-ray-shutdown")
         thread.start()
         _RAY_SHUTDOWNS.append(thread)

@@ -229,7 +229,7 @@ def compute_map(
         warm_step: a warm search's first step away from its guess, as a fraction of the guess
             (0, the default: one resolution). A tenth brackets the default full-body map's cells
             in about a fifth fewer simulations; where survival is not monotone in the force it
-            can name another real transition than the default does (see the README).
+            can name another real transition than the default does (see docs/pushes.md).
         executor: "processes" (``jobs`` worker processes; here with one job) or "ray"
             (``walker[cluster]``): on a local Ray of ``jobs`` CPUs, or on the cluster at
             ``address``. The map is the same whichever ran it, and resumes from either.
@@ -272,7 +272,7 @@ def compute_map(
         "resolution_n": resolution,
         "ablations": {k: list(ABLATIONS[k][1]) for k in ablations},
     }
-    if warm_step > 0.0:  # a map made before the option had none: it resumes as it was made
+    if warm_step > 0.0:  # a map made without the option has no such key: it resumes as made
         settings["warm_step"] = float(warm_step)
     path = Path(out) / MAP_FILE
     data = _load_existing(path, settings)

@@ -22,8 +22,8 @@ command reaches the joints is the robot's ``drive``:
   to the target velocity, the force over the tick is ``tau = kp (q_des + qd_des (t - t0) - q) +
   kd (qd_des - qdot) + tau_ff`` (gain ``kp``, bias ``kd qd_des + tau_ff - kp q - kd qdot``, set
   per command). A target held constant over the tick would make stiff servos pulse at the tick
-  rate (measured on the bundled biped: the stance foot's load jumped from 280 N to 330 N on every
-  tick's first step). MuJoCo's implicit integration sees exactly the commanded damping ``kd``: a
+  rate (on the bundled biped the stance foot's load would jump by about 50 N, a sixth of it, on
+  every tick's first step). MuJoCo's implicit integration sees exactly the commanded damping ``kd``: a
   torque-controlled ankle (``kp = kd = 0``) carries no servo damping.
 
 Fall: a robot geom other than the feet's touches the floor, or the base drops below
