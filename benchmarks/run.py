@@ -170,8 +170,8 @@ def _bare_mj_step_seconds(sim_time: float) -> float:
 
 def _python_floor_seconds(sim_time: float, control_dt: float) -> tuple[float, dict]:
     """Wall time of the loop's floor for ``sim_time``: per control tick only the calls the layering
-    makes through Python whatever the control logic (issue 12: why 2.5x bare mj_step is out of
-    reach in Python), on the same scene, holding the home targets:
+    makes through Python whatever the control logic (docs/speed.md: why 2.5x bare mj_step is out
+    of reach in Python), on the same scene, holding the home targets:
 
     - physics: one ``mj_step(model, data, nstep)``;
     - sensing: copies of qpos, qvel, the sensors and the base rotation;
@@ -309,9 +309,9 @@ def _walker_wall(args: list[str], cwd: Path | None = None) -> float:
 # One forward full-body search at t = 2.5 s, coarse enough to take seconds, not minutes.
 FULL_BODY_SEARCH = ["threshold", "ten_steps", "--backend", "mujoco", "--direction", "forward",
                     "--time", "2.5", "--resolution", "100"]  # fmt: skip
-# A small full-body map: 4 ablations x 4 directions x 1 phase = 16 cells. (8 cells at 200 N until
-# 2026-12-20: with survived runs stopped at recovery that map took about 15 s, a third of it the
-# local Ray's fixed start and stop, which ``map_ray_minus_processes_s`` now reports apart.)
+# A small full-body map: 4 ablations x 4 directions x 1 phase = 16 cells, enough work that the
+# local Ray's fixed start and stop (``map_ray_minus_processes_s``, reported apart) do not
+# dominate its wall time.
 SMALL_MAP = ["map", "ten_steps", "--backend", "mujoco", "--directions", "4", "--phases", "1",
              "--resolution", "100", "--jobs", "2"]  # fmt: skip
 
@@ -450,7 +450,7 @@ def main(argv: list[str] | None = None) -> int:
         "loop_wall_s": loop_s,
         "bare_mj_step_wall_s": bare_s,
         "loop_vs_mj_step_ratio": loop_s / bare_s,
-        # the humanoid's ten steps per simulated second over the biped's (issue 34: <= 1.5)
+        # the humanoid's ten steps per simulated second over the biped's (target <= 1.5)
         "humanoid_ten_steps_status": humanoid_summary["status"],
         "humanoid_ten_steps_sim_time_s": humanoid_summary["sim_time_s"],
         "humanoid_loop_wall_s": humanoid_s,
@@ -459,7 +459,7 @@ def main(argv: list[str] | None = None) -> int:
         "per_tick_us": {
             k: v for k, v in breakdown.items() if k not in ("wall_s", "setup_s", "preview_s")
         },
-        # the floor of any control logic in Python (see _python_floor_seconds): issue 12's 2.5x
+        # the floor of any control logic in Python (see _python_floor_seconds), against 2.5x
         "python_floor_vs_mj_step_ratio": floor_s / statistics.median(floor_bare),
         "python_floor_per_tick_us": floor_parts,
         "setup_s": breakdown["setup_s"],  # backend, settle and planning: outside the per-tick loop
@@ -469,7 +469,7 @@ def main(argv: list[str] | None = None) -> int:
         "lipm_realtime_factor": sim_time / statistics.median(lipm),
         "threshold_wall_s": thr,
         "threshold_jobs2_over_jobs1": thr["jobs2"] / thr["jobs1"],
-        # one full-body search forked at the push over the same from t = 0 (issue 15: <= 0.85)
+        # one full-body search forked at the push over the same from t = 0 (target <= 0.85)
         "threshold_forked_over_cold": push["threshold_forked_over_cold"],
         "map_cells_per_s": push["map_cells_per_s"],  # the small full-body map, --jobs 2
         "map_ray_over_processes": push["map_ray_over_processes"],  # local Ray (target <= 1.2)

@@ -2,12 +2,11 @@
 
 pytest-xdist (``--dist loadgroup``) hands the tests to its two workers in collection order, a
 group at a time. With the long simulations first, the many short tests fill in at the end and
-both workers finish together; collected last, one long group kept one worker busy while the
-other waited (9 min 55 s against about 8.5 min of work per worker). The envelope property test
-is the longest single test (4.3 min of one worker, half the other's whole share) and goes first
-of all: collected in file order among the slow ones it started 7 min in, and the other worker
-then sat idle for the last 2.2 min of an 11.5 min run (2026-12-17). The order of the tests
-within each kind is kept, and no test depends on another's order.
+both workers finish together; collected last, one long group keeps one worker busy while the
+other waits. The envelope property test is the longest single test (minutes of one worker, half
+the other's whole share) and goes first of all: collected in file order among the slow ones it
+would start minutes in, and the other worker would sit idle for the end of the run. The order
+of the tests within each kind is kept, and no test depends on another's order.
 """
 
 from __future__ import annotations

@@ -10,8 +10,8 @@ refuses (feet that would collide, a step the leg cannot reach) are bad input, te
 failing gait is reported as drawn, not shrunk: each shrinking step would be another walk.
 
 The envelope is not walked everywhere: of 120 gaits ``walker.envelope.sample_gaits`` drew with
-seeds 1, 3 and 4 on 2026-12-17, 119 met the criteria, and the one that fell is a slow, wide
-backward step with a long double support (see the README's envelope section). A draw that meets
+seeds 1, 3 and 4, 119 meet the criteria, and the one that falls is a slow, wide backward step
+with a long double support (docs/envelope.md). A draw that meets
 such a gait fails here, as it should.
 """
 

@@ -2,14 +2,14 @@
 (LQG, step adjustment and timing) survives a 10 ms push of half the fixed-footstep LIPM bound,
 from any side, at any time of its third step's single support.
 
-The push records are for ``ten_steps``; this is their neighbourhood across the envelope. Measured
-on 2026-12-22 (README, "Pushes on other gaits, sampled"): the thresholds of 47 sampled gait and
-push pairs were 0.67 to 3.97 times their bound. The least were pushes toward the stance side on
-slow gaits (SD 1.4 s and more, 0.67-1.25), where the swing foot lands too late to help and the
-ankle holds the DCM alone, with the ZMP 1 cm inside the 4.75 cm the bound counts. Half the bound
-is below every one of those thresholds; survival is not monotone in the force, though (README,
-"Push thresholds"), so a fall below a threshold would fail here too, as it should. Six steps each, so that three follow the push. Gaits the
-loader refuses are bad input (``tests/test_envelope.py``), not counted here.
+The push records are for ``ten_steps``; this is their neighbourhood across the envelope
+(docs/pushes.md): the thresholds of 47 sampled gait and push pairs are 0.67 to 3.97 times their
+bound. The least are pushes toward the stance side on slow gaits (SD 1.4 s and more,
+0.67-1.25), where the swing foot lands too late to help and the ankle holds the DCM alone, with
+the ZMP 1 cm inside the 4.75 cm the bound counts. Half the bound is below every one of those
+thresholds; survival is not monotone in the force, though (docs/pushes.md), so a fall below a
+threshold would fail here too, as it should. Six steps each, so that three follow the push.
+Gaits the loader refuses are bad input (``tests/test_envelope.py``), not counted here.
 """
 
 from __future__ import annotations

@@ -67,8 +67,8 @@ def test_a_warm_started_map_equals_the_cold_map_cell_by_cell(warm_map, tmp_path)
 @pytest.mark.slow
 def test_every_ablation_that_adds_something_survives_what_the_one_before_it_does(warm_map):
     """feed_forward < lqg <= lqg_step <= lqg_step_timing, cell by cell, less one resolution:
-    step adjustment and then timing never make a push worse (issue 13). The same held over a
-    lipm map of 8 directions x 4 phases at 25 N on 2026-12-17 (README)."""
+    step adjustment and then timing never make a push worse (docs/pushes.md), as on a lipm map
+    of 8 directions x 4 phases at 25 N."""
     order = tuple(push_map.ABLATIONS)  # each adds to the one before
     by = {(c["ablation"], c["push_time_s"], c["direction_deg"]): c for c in warm_map["cells"]}
     cells = {(t, d) for _, t, d in by}
@@ -262,7 +262,7 @@ def test_ray_when_it_is_not_installed_exits_two_naming_executor_and_the_extra(tm
 @pytest.mark.slow
 @pytest.mark.skipif(not HAS_RAY, reason="ray is not installed (pip install 'walker[cluster]')")
 def test_a_map_on_a_local_ray_with_two_cpus_equals_the_process_map_cell_by_cell(warm_map, tmp_path):
-    # the README's command
+    # the command of docs/pushes.md
     args = ["map", "ten_steps", "--backend", "lipm", "--set", "gait.steps=4", "--directions", "2",
             "--phases", "1", "--resolution", "50", "--ablations", ",".join(PAIR),
             "--executor", "ray", "--jobs", "2"]  # fmt: skip
@@ -282,4 +282,4 @@ def test_a_map_on_a_local_ray_with_two_cpus_equals_the_process_map_cell_by_cell(
 
 
 # Joining a running cluster at its --address: .ci/run starts one (ray start --head) and runs the
-# README's cluster map on it.
+# cluster map of docs/pushes.md on it.

@@ -3,10 +3,10 @@ push_map_humanoid.json for the bundled humanoid), checked and recomputed.
 
 Each is the default map of its robot's ten-step scenario, ``walker map SCENARIO --backend mujoco
 --jobs 2``: 16 directions at the four default push times of step 2, the four ablations, 5 N
-resolution (its ``command``). Issue 13 asks of the biped's: every ablation that adds something
+resolution (its ``command``). The claims made of the biped's: every ablation that adds something
 survives at least what the one before it does, less one resolution; with step timing every cell at
 least the fixed-footstep bound; LQG alone at least 60 % of it, or the cells that do not named with
-their physical reason (README, Push thresholds). Those claims are asserted on each record here,
+their physical reason (docs/pushes.md). Those claims are asserted on each record here,
 with each robot's exceptions named, and a few of its cells (the closest to breaking the order) are
 recomputed, from the same warm start, to the newton: the record must be what the code makes, not
 what it once made.
@@ -31,7 +31,7 @@ HUMANOID_DIRECTIONS = [22.5 * k for k in range(16)]
 @dataclass(frozen=True)
 class Record:
     """A recorded map and the places (push time [s] to the ms, direction [deg]) where it falls
-    short of issue 13's claims, each set with its physical reason in the README."""
+    short of the claims above, each set with its physical reason in docs/pushes.md."""
 
     file: str
     scenario: str

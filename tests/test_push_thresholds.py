@@ -119,7 +119,7 @@ def test_recorded_thresholds_are_ordered_step_adjustment_above_lqg_above_feed_fo
             timing = recs[(direction, "lqg_step_timing")]["max_force_n"]
             assert step["max_force_n"] > lqg
             # the fourth ablation survives at least what step adjustment alone does, less one
-            # resolution (issue 13's rule for an ablation that adds something)
+            # resolution (the rule for an ablation that adds something: docs/pushes.md)
             assert timing >= step["max_force_n"] - step["resolution_n"]
             # On lipm feed-forward walking falls before any push: below every threshold.
             assert ff["falls_without_push"] or ff["max_force_n"] < lqg

@@ -122,7 +122,7 @@ _CELLS = [c for c in _MAP["cells"] if c["ablation"] != "feed_forward"]
 def test_stopped_at_recovery_a_full_body_push_has_the_outcome_of_its_full_run(cell, scale):
     """Pushes about the recorded full-body map's thresholds, where the searches simulate most:
     a walk stopped after its step back on the plan survives its full run, and one that was not
-    stopped is that full run (the one-step window, measured on 216 such pushes; README). The
+    stopped is that full run (the one-step window: ``Walk.run_until_recovered``). The
     16 derandomized draws are 7 recovered and 9 falls over the three feedback ablations."""
     scenario = load_scenario("ten_steps", [*cell["overrides"]])
     a = math.radians(cell["direction_deg"])

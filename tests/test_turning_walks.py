@@ -13,12 +13,12 @@ heading change beyond the hips' range, a stance out of the legs' reach) are bad 
 Derandomized, with hypothesis pinned, so CI draws the same plans every time; a failing plan is
 reported as drawn, not shrunk.
 
-The fastest sharp arcs are where the soles' grip runs out (README, "Turning, sampled, and the
-soles' grip"): the ground's yaw moment about the CoP is all that turns the body, and a sole gives
-at most friction x weight x its 0.11 m corner radius, 32.6 N m. Until 2026-12-23 the base turned
-with the swing foot (the soles' mean heading), and SD 0.5 s, 32.3 degrees a step, SL 0.18 m asked
-for a planned yaw-momentum rate of 30 N m; its inner stance foot spun and it fell at 7.1 s. The
-base now turns over the whole step (``Plan.heading``): 23 N m, and it walks.
+The fastest sharp arcs are where the soles' grip runs out (docs/turning.md): the ground's yaw
+moment about the CoP is all that turns the body, and a sole gives at most friction x weight x its
+0.11 m corner radius, 32.6 N m. The base turns over the whole step (``Plan.heading``), so SD 0.5 s,
+32.3 degrees a step, SL 0.18 m asks for a planned yaw-momentum rate of 23 N m, and it walks; a base
+turned with the swing foot (the soles' mean heading) would ask for 30 N m, and its inner stance
+foot would spin.
 ``test_the_fast_sharp_arc_walks_within_the_criteria`` holds that case by name.
 """
 
@@ -130,8 +130,9 @@ def test_every_accepted_footstep_list_walks_within_the_criteria_on_the_full_body
 
 def test_the_fast_sharp_arc_walks_within_the_criteria():
     """SD 0.5 s, 0.18 s of double support, SL 0.18 m, SW 0.17 m, 32.3 degrees a step, 21 steps
-    (1.9 turns in 11.5 s of walking): the sharpest fast arc the 2026-12-22 sample found. With the
-    base turned with the swing foot it fell at 7.1 s, its stance soles spinning up to 35 degrees."""
+    (1.9 turns in 11.5 s of walking): the sharpest fast arc of the turning sample
+    (docs/turning.md). With the base turned with the swing foot it falls, its stance soles
+    spinning."""
     overrides = [
         "gait.step_duration=0.5", "gait.double_support_duration=0.18", "gait.step_length=0.18",
         "gait.step_width=0.17", "gait.turn=32.3", "gait.steps=21",

@@ -60,8 +60,8 @@ def test_the_machine_names_the_cpu_and_numpys_blas_with_its_kernel():
 
 
 def test_the_blas_kernel_named_is_the_one_loaded_not_a_guess():
-    # OpenBLAS picks its kernel at load time; OPENBLAS_CORETYPE forces one (2026-12-22: it
-    # changes a walk's log), and the record must say so
+    # OpenBLAS picks its kernel at load time; OPENBLAS_CORETYPE forces one (it changes a walk's
+    # log), and the record must say so
     if not any(b.startswith("numpy: openblas") for b in machine()["blas"]):
         pytest.skip("numpy is not linked to OpenBLAS here")
     code = "from walker.versions import machine; print(machine()['blas'])"

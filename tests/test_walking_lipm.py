@@ -7,7 +7,7 @@ from turning import TURN_SCENARIOS, check_turning_walk
 from walker import bundled_scenarios, load_scenario, run
 from walker.results import format_summary
 
-DCM_RMS_LIMIT = 0.005  # [m] per plane, ten_steps on lipm (issue 2)
+DCM_RMS_LIMIT = 0.005  # [m] per plane, ten_steps on lipm
 ESTIMATE_FRACTION = 0.5  # the Kalman estimate error must be under half the raw noise
 FORCE_RESOLUTION = 25.0  # [N] bisection resolution of the threshold search
 

@@ -54,8 +54,8 @@ def test_the_residual_is_what_the_ankle_at_its_best_leaves_at_the_end_of_the_ste
 
 def test_once_engaged_the_residual_is_continuous_across_the_edge_of_the_foot():
     # an error riding the edge (as the LQG holds one) must not switch the landing offset on and
-    # off: before 2026-12-17 just inside the reach counted as nothing left, just outside as the
-    # reach itself, and the offset flipped by 8 cm between two ticks on the full body
+    # off: were just inside the reach to count as nothing left and just outside as the reach
+    # itself, the offset would flip by centimetres between two ticks on the full body
     reach, time_left = np.array([0.09, 0.0375]), 0.14
     engaged = np.array([True, True])  # it has been beyond the reach in this step
     inside = residual_dcm_error(reach - 1e-4, reach, time_left, OMEGA, engaged)

@@ -10,8 +10,8 @@ from walker.runner import Walk, run
 
 pytestmark = pytest.mark.slow
 
-# a fast gait that missed the criteria without the preview (2026-12-22: sagittal DCM RMS 16.8 mm,
-# the ZMP demand outside the support polygon 21 % of the time)
+# a fast gait that misses the criteria without the preview (its sagittal DCM runs ahead of the
+# plan after every lift-off and the ZMP demand is outside the support polygon a fifth of the time)
 FAST = [
     "gait.steps=12",
     "gait.step_length=0.28",

@@ -585,11 +585,11 @@ def _leaned(s: SensorReadings, left_load: float = 0.0) -> SensorReadings:
     )
 
 
-# The issue's named edge gaits (ten_steps with one change each)
+# The named edge gaits (ten_steps with one change each)
 EDGES = {
     "double support 0.2 s at SD 1 s": ["gait.double_support_duration=0.2"],
     "SL 0.3 m at SD 1 s": ["gait.step_length=0.3"],
-    # fell at 9.9 s before the swing leg's world correction (landings 10-30 mm short and early)
+    # falls without the swing leg's world correction (landings 10-30 mm short and early)
     "SL 0.3 m with 0.2 s double support": [
         "gait.step_length=0.3",
         "gait.double_support_duration=0.2",
@@ -624,8 +624,8 @@ def test_the_named_edge_gaits_walk_on_the_full_body(name):
     assert s["steps_taken"] == s["steps_planned"]
 
 
-# SD 0.5 s / SL 0.25 m missed these on 2026-12-15 (16.1 mm DCM RMS, 17.2 mm landing) before the
-# legs' feed-forward; it meets them since.
+# SD 0.5 s / SL 0.25 m misses these without the legs' feed-forward (stabilizer step 7) and meets
+# them with it.
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(EDGES))
 def test_the_named_edge_gaits_meet_the_walking_criteria(name):

@@ -19,9 +19,9 @@ LANDING_LIMIT = 0.01  # [m] every foot lands within 1 cm of its planned point
 DCM_RMS_LIMIT = 0.01  # [m] per plane
 COP_TOLERANCE = 1e-3  # [m] contact-point CoP vs the hull of the soles
 COM_HEIGHT_TOLERANCE = 0.01  # [m]
-# The ankles' CoP control: measured ZMP vs desired, RMS away from the support switches [m]. Today
-# 2.9 mm (x) and 1.7 mm (y); with the ankle servos' damping left implicit (the first version's
-# torque mode) it was 15.3 mm and 3.0 mm, the foot rocking from edge to edge.
+# The ankles' CoP control: measured ZMP vs desired, RMS away from the support switches [m]. About
+# 3 mm (x) and 2 mm (y); with the ankle servos' damping left implicit (a pure torque mode) it is
+# about 15 mm and 3 mm, the foot rocking from edge to edge.
 COP_TRACKING_RMS = (0.005, 0.0025)
 SWITCH_WINDOW = 0.06  # [s] either side of a touch-down or lift-off: the impacts
 MAX_HEADING_LAG_DEG = 5.0  # [deg] the base heading against the plan's, at every tick
@@ -133,9 +133,8 @@ def test_a_push_far_beyond_the_bound_ends_the_full_body_run_as_a_fall():
 @pytest.mark.slow
 def test_a_swing_foot_brought_down_early_by_a_push_starts_the_double_support_when_it_lands():
     # LQG alone, 650 N forward-right 0.125 s before step 2's planned touch-down: the leaning body
-    # brings the right foot down 65 ms early, carrying most of the weight. (The test pushed 500 N
-    # at 22.5 degrees until the legs' gains took the measured contact weight: since, that one
-    # is survived without detection too, 510 N against 520 N with it; here 600 N against 675 N.)
+    # brings the right foot down 65 ms early, carrying most of the weight. (Without detection
+    # the walk survives 600 N of this push, with it 675 N.)
     angle = -math.pi / 4
     sets = [
         "step_adjustment.enabled=false",
