@@ -18,12 +18,22 @@ each BLAS library's version and kernel.
 from __future__ import annotations
 
 import platform
+import subprocess
 from functools import cache
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
-__all__ = ["DISTRIBUTIONS", "versions", "format_versions", "machine", "format_machine", "cpu_model"]
+__all__ = [
+    "DISTRIBUTIONS",
+    "versions",
+    "format_versions",
+    "machine",
+    "format_machine",
+    "cpu_model",
+    "git_commit",
+    "provenance",
+]
 
 # name -> the distributions that may provide it (Pinocchio's wheel on PyPI is ``pin``; conda and
 # source builds install it as ``pinocchio``)
@@ -91,3 +101,25 @@ def machine() -> dict[str, Any]:
 def format_machine(found: dict[str, Any]) -> str:
     """``cpu NAME`` and one ``blas LIBRARY`` line each."""
     return "\n".join([f"cpu {found['cpu']}", *(f"blas {b}" for b in found["blas"])])
+
+
+def git_commit() -> str | None:
+    """The git commit of the checkout walker is imported from, ``+modified`` appended if its
+    ``walker/`` has uncommitted changes; None for an installed wheel (no git) or without git."""
+    root = Path(__file__).resolve().parent.parent
+    if not (root / ".git").exists():  # a directory, or a worktree's file
+        return None
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                              text=True, timeout=10, check=True).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "walker"], cwd=root,
+                               capture_output=True, text=True, timeout=10, check=True).stdout  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+modified" if dirty.strip() else "")
+
+
+def provenance() -> dict[str, Any]:
+    """What a recorded result was generated with: walker's version, the git commit of its code
+    (``git_commit``) and the machine (``machine``), as ``generated_at`` of a record."""
+    return {"version": versions()["walker"], "commit": git_commit(), "machine": machine()}

@@ -41,7 +41,7 @@ from walker.push.search import (
     find_threshold,
 )
 from walker.scenario import Scenario
-from walker.versions import machine
+from walker.versions import machine, provenance
 
 __all__ = [
     "ABLATIONS",
@@ -284,6 +284,7 @@ def compute_map(
     total = len(cells)
     if not todo:
         return data
+    data["generated_at"] = provenance()  # the code and machine of the run that computes cells
     angles = sorted({c[3] for c in cells})
     keys = [_key(a, t, d) for a, _, t, d in todo]
     unfinished = set(keys)
