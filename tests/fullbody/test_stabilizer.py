@@ -328,10 +328,10 @@ def test_a_landed_foot_that_bounces_off_the_floor_keeps_going_to_its_world_targe
     """The swing leg corrected for a base 6 mm and 0.5 degrees off the IK's, then double support:
     the foot touches (its latched weight rises) and bounces off (no force). While it is off the
     floor its offset goes on toward the sole's world target, ``1 - dt / landed_world_time`` of
-    the way a tick, instead of being released as a loaded foot's is (measured on backward steps
-    with the feet 0.2 m apart: released, the landing leg's servo target stayed 0.5 mm above the
-    floor for the whole double support, the landing foot carried 0-40 N of its planned share,
-    and the DCM left each left-foot double support 30 mm off sideways). The foot force
+    the way a tick, instead of being released as a loaded foot's is (on backward steps with the
+    feet 0.2 m apart, released, the landing leg's servo target stays 0.5 mm above the floor for
+    the whole double support, the landing foot carries a fraction of its planned share, and the
+    DCM leaves each left-foot double support centimetres off sideways). The foot force
     difference control is off: the bounced foot's missing load would otherwise move the stance
     foot's target, and with it the world target this correction goes to."""
     stab = _stabilizer(robot, torso_time_constant=0.0, dfz_gain=0.0)
@@ -597,8 +597,8 @@ EDGES = {
     "SW 0.15 m": ["gait.step_width=0.15"],
     "SW 0.2 m": ["gait.step_width=0.2"],
     "SD 0.5 s with SL 0.25 m": ["gait.step_duration=0.5", "gait.step_length=0.25"],
-    # fell at 27 s while the legs' servo gains followed the latched contact weight: the loads
-    # went back and forth between the feet in every double support toward the outer foot
+    # falls with the legs' servo gains on the latched contact weight (latch_leg_stiffness): the
+    # loads go back and forth between the feet in every double support toward the outer foot
     "slow wide backward steps with long double support": [
         "gait.steps=16",
         "gait.step_duration=1.8",
