@@ -733,8 +733,8 @@ class WholeBodyIK:
         """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past a limit
         held at that limit: the other coordinates solve what is left of the error, the same
         damped normal equations on their columns (an active set, at most a few rounds). Clipping
-        alone left the others moved for a joint that did not move: 29 mm off a sole the leg
-        reaches, on a biped step near the leg's reach."""
+        alone would leave the others moved for a joint that did not move: on a biped step near
+        the leg's reach, centimetres off a sole the leg reaches."""
         joints, lower, upper = q[7:], self._joint_lower, self._joint_upper
         held = np.zeros(dv.size, dtype=bool)
         step = dv.copy()
