@@ -53,7 +53,7 @@ __all__ = [
 POSTURE_WEIGHT = 10.0
 # [rad] the IK keeps each knee this far from straight. At a straight knee the leg cannot shorten
 # at first order, so a Newton step there bends the knee by a large amount for a small gain
-# elsewhere and the next step straightens it again: one tick to the next the solution jumped
+# elsewhere and the next step straightens it again: one tick to the next the solution jumps
 # between 0 and 0.2 rad (and up to the knee's other limit) on a leg stretched by a push. It
 # costs the leg (1 - cos 0.05) of its length in reach, 0.1 %; the loader's reach checks keep
 # MIN_KNEE_BEND (0.25 rad), more.
@@ -733,8 +733,8 @@ class WholeBodyIK:
         """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past a limit
         held at that limit: the other coordinates solve what is left of the error, the same
         damped normal equations on their columns (an active set, at most a few rounds). Clipping
-        alone left the others moved for a joint that did not move: 29 mm off a sole the leg
-        reaches, on a biped step near the leg's reach."""
+        alone would leave the others moved for a joint that did not move: on a biped step near
+        the leg's reach, centimetres off a sole the leg reaches."""
         joints, lower, upper = q[7:], self._joint_lower, self._joint_upper
         held = np.zeros(dv.size, dtype=bool)
         step = dv.copy()
