@@ -63,7 +63,10 @@ def test_threshold_json_has_every_field_and_the_survive_fall_check_holds(forward
         result["max_force_n"] / result["bound_force_n"], rel=PHYSICS_TOLERANCE
     )
     assert "max force" in stdout and "LIPM bound" in stdout
-    assert stderr == ""  # no progress line when stderr is not a terminal
+    # no progress line when stderr is not a terminal: only the old spelling's deprecation
+    assert stderr.splitlines() == [
+        "walker: --json is deprecated, use --out DIR (it writes DIR/threshold.json)"
+    ]
 
 
 @pytest.mark.slow
@@ -101,7 +104,8 @@ def test_two_jobs_give_the_same_threshold_as_one(forward_runs):
 def test_the_slower_ways_of_searching_give_the_same_threshold_with_the_same_simulations(
     flag, field, forward_runs, tmp_path
 ):
-    r = _walker(["threshold", *FAST, flag, "--json", "slow.json"], tmp_path)
+    # one job, as the default it is compared with: with more, sims counts speculations
+    r = _walker(["threshold", *FAST, flag, "--jobs", "1", "--json", "slow.json"], tmp_path)
     assert r.returncode == 0, r.stderr
     slow, default = json.loads((tmp_path / "slow.json").read_text()), forward_runs[1][0]
     assert slow[field] is False and default[field] is True

@@ -12,6 +12,15 @@ from pathlib import Path
 from tqdm import tqdm
 
 from walker.atomic import atomic_write_json
+from walker.cli import (
+    add_backend_argument,
+    add_deprecated_alias,
+    add_jobs_argument,
+    add_scenario_argument,
+    add_seed_argument,
+    add_set_argument,
+    check_seed,
+)
 from walker.errors import ScenarioError
 from walker.progress import advance, progress_bar
 from walker.push.search import (
@@ -24,11 +33,15 @@ from walker.push.search import (
 )
 
 __all__ = [
+    "JSON_FILE",
     "add_arguments",
     "add_push_arguments",
+    "default_out",
     "format_threshold",
     "run_command",
 ]
+
+JSON_FILE = "threshold.json"
 
 
 def _show_search(bar: tqdm) -> Progress:
@@ -89,56 +102,94 @@ def format_threshold(r: ThresholdResult) -> str:
 
 def add_push_arguments(p: argparse.ArgumentParser) -> None:
     """The arguments ``walker threshold`` and ``walker map`` share."""
-    p.add_argument("scenario", nargs="?", default="ten_steps", help="bundled name or .toml path")
-    p.add_argument("--duration", type=float, default=0.01, help="push length [s] (default 0.01)")
+    add_scenario_argument(p)
     p.add_argument(
-        "--backend", default="mujoco", help="mujoco (full body, default) or lipm (reduced model)"
+        "--duration", type=float, default=0.01, metavar="S", help="push length [s] (default: 0.01)"
     )
-    p.add_argument("--jobs", type=int, default=1, help="simulations in parallel (default 1)")
-    p.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-        help="override a scenario field before the push, e.g. step_adjustment.enabled=true",
-    )  # fmt: skip
+    add_backend_argument(p)
+    add_seed_argument(p)
+    add_jobs_argument(p)
+    add_set_argument(p, "step_adjustment.enabled=true")
     p.add_argument(
         "--no-fork", dest="fork", action="store_false",
         help="run every simulation from t = 0 instead of forking one walk at the push "
-        "(the same answer, slower; for benchmarks and checks)",
+        "(the same answer, slower; for benchmarks and checks; default: fork)",
     )  # fmt: skip
     p.add_argument(
         "--full-runs", dest="recover", action="store_false",
         help="simulate every survived push to the end of the walk instead of stopping it once "
-        "it has recovered (back on its plan for a step; slower; for checks)",
+        "it has recovered (back on its plan for a step; slower; for checks; default: stop)",
     )  # fmt: skip
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``walker threshold``."""
     p.description = (
-        "Find the largest horizontal push a scenario survives (doubling, then bisection) and "
-        "compare it with the LIPM bound."
+        "Find the largest horizontal push a scenario survives (doubling, then bisection), "
+        "compare it with the LIPM bound and write DIR/threshold.json. Exit 0 when the bracket "
+        "holds (survives the force, falls at one resolution more), 1 when there is no "
+        "threshold (the robot falls unpushed, or survives the largest push)."
     )
     add_push_arguments(p)
     p.add_argument(
-        "--direction", default="forward",
-        help="forward (default), backward, left, right or -360 to 360 deg from +x, anticlockwise",
+        "--angle", default="forward", metavar="ANGLE",
+        help="push direction: forward, backward, left, right or -360 to 360 deg from +x, "
+        "anticlockwise (default: forward)",
     )  # fmt: skip
-    p.add_argument("--time", type=float, default=2.5, help="push start [s] (default 2.5)")
-    p.add_argument("--resolution", type=float, default=1.0, help="force resolution [N] (default 1)")
+    add_deprecated_alias(p, "--direction", "--angle", dest="angle")
     p.add_argument(
-        "--start", type=float, default=DEFAULT_START_FORCE_N,
-        help=f"first force tried [N] (default {DEFAULT_START_FORCE_N:g})",
+        "--time", type=float, default=2.5, metavar="S", help="push start [s] (default: 2.5)"
+    )
+    p.add_argument(
+        "--resolution", type=float, default=1.0, metavar="N",
+        help="force resolution [N] (default: 1)",
     )  # fmt: skip
-    p.add_argument("--json", type=Path, default=None, metavar="FILE", help="write the result here")
+    p.add_argument(
+        "--start", type=float, default=DEFAULT_START_FORCE_N, metavar="N",
+        help=f"first force tried [N] (default: {DEFAULT_START_FORCE_N:g})",
+    )  # fmt: skip
+    p.add_argument(
+        "--out", type=Path, default=None, metavar="DIR",
+        help=f"output directory, for DIR/{JSON_FILE} (default: runs/SCENARIO_threshold)",
+    )  # fmt: skip
+    add_deprecated_alias(
+        p, "--json", f"--out DIR (it writes DIR/{JSON_FILE})", dest="json", type=Path,
+        metavar="FILE", default=None,
+    )  # fmt: skip
+
+
+def default_out(scenario: str, command: str) -> Path:
+    """``runs/SCENARIO_COMMAND``, SCENARIO a bundled name or a .toml file's stem."""
+    return Path("runs") / f"{Path(scenario).stem}_{command}"
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """``walker threshold``: print the threshold (and write it with --json); 0 on success."""
+    """``walker threshold``: print the threshold and write it as JSON.
+
+    The JSON goes to ``--json FILE`` when that (old) spelling is given, else (and also when
+    ``--out`` is given too) to ``DIR/threshold.json``. 0 when the bracket holds, 1 when there
+    is no threshold; bad input raises ScenarioError before any simulation or file.
+    """
+    from walker.cli import _check_writable_dir
     from walker.scenario import load_scenario
 
-    direction = parse_direction(args.direction)
+    direction = parse_direction(args.angle, args.angle_option)
+    check_seed(args.seed)
     scenario = load_scenario(args.scenario, args.overrides)
-    if args.json is not None and args.json.is_dir():
-        raise ScenarioError("--json", "json", f"{args.json} is a directory, expected a file name")
+    if args.seed is not None:  # as walker run --seed
+        scenario = scenario.with_seed(args.seed)
+    targets = []
+    if args.json is not None:
+        if args.json.is_dir():
+            raise ScenarioError(
+                "--json", "json", f"{args.json} is a directory, expected a file name"
+            )
+        _check_writable_dir(args.json.parent, "--json")
+        targets.append(args.json)
+    if args.out is not None or args.json is None:
+        out = args.out if args.out is not None else default_out(args.scenario, "threshold")
+        _check_writable_dir(out, "--out")
+        targets.append(out / JSON_FILE)
     with progress_bar("threshold", unit="round") as bar:
         result = find_threshold(
             scenario,
@@ -155,7 +206,8 @@ def run_command(args: argparse.Namespace) -> int:
             recover=args.recover,
         )
     print(format_threshold(result))
-    if args.json is not None:
-        atomic_write_json(args.json, result.to_dict())
-        print(f"  wrote {args.json}")
+    record = {**result.to_dict(), "seed": scenario.simulation.seed}
+    for path in targets:
+        atomic_write_json(path, record)
+    print("  wrote " + ", ".join(str(t) for t in targets))
     return 0 if result.survived_at_max and result.fell_at_max_plus_resolution else 1
