@@ -23,7 +23,7 @@ from walker.push.map import (
     compute_map,
     plot_map,
 )
-from walker.threshold_cli import add_push_arguments
+from walker.threshold_cli import add_push_arguments, default_out
 
 __all__ = ["add_arguments", "format_map", "run_command"]
 
@@ -85,21 +85,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Arguments of ``walker map``."""
     p.description = (
         "Push thresholds over direction and push phase for feed-forward only, LQG, LQG + step "
-        "adjustment and LQG + step adjustment + timing; writes DIR/map.json (resumable) and "
-        "DIR/map.png."
+        "adjustment and LQG + step adjustment + timing; writes DIR/map.json (resumable: a "
+        "rerun computes only the missing cells) and DIR/map.png. Exit 0 when every cell has a "
+        "threshold, 1 when some failed."
     )
     add_push_arguments(p)
-    p.add_argument("--directions", type=int, default=16, help="push directions (default 16)")
-    p.add_argument("--phases", type=int, default=4, help="push times within the step (default 4)")
-    p.add_argument("--step", type=int, default=2, help="the step the pushes land in (default 2)")
-    p.add_argument("--resolution", type=float, default=5.0, help="force resolution [N] (default 5)")
     p.add_argument(
-        "--out", type=Path, default=None, help="output directory (default runs/SCENARIO_map)"
+        "--directions", type=int, default=16, metavar="N",
+        help="push directions, evenly spaced from 0 deg (default: 16)",
+    )  # fmt: skip
+    p.add_argument(
+        "--phases", type=int, default=4, metavar="N",
+        help="push times within the step (default: 4)",
+    )  # fmt: skip
+    p.add_argument(
+        "--step", type=int, default=2, metavar="K", help="the step the pushes land in (default: 2)"
     )
     p.add_argument(
+        "--resolution", type=float, default=5.0, metavar="N",
+        help="force resolution [N] (default: 5)",
+    )  # fmt: skip
+    p.add_argument(
+        "--out", type=Path, default=None, metavar="DIR",
+        help=f"output directory, for DIR/{MAP_FILE} and DIR/{PLOT_FILE} "
+        "(default: runs/SCENARIO_map)",
+    )  # fmt: skip
+    p.add_argument(
         "--no-warm", dest="warm", action="store_false",
-        help="start every cell's search from the default force, not from a finished "
-        "neighbour's threshold (the same map where survival is monotone in the force)",
+        help="start every cell's search from the first force of a cold search, not from a "
+        "finished neighbour's threshold (the same map where survival is monotone in the force; "
+        "default: warm starts)",
     )  # fmt: skip
     p.add_argument(
         "--warm-step", type=float, default=0.0, metavar="FRACTION",
@@ -109,16 +124,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     p.add_argument(
         "--ablations", default=",".join(ABLATIONS), metavar="A,B",
-        help=f"comma-separated, from {', '.join(ABLATIONS)} (default all of them)",
+        help=f"comma-separated, from {', '.join(ABLATIONS)} (default: all of them)",
     )  # fmt: skip
     p.add_argument(
-        "--executor", default="processes",
-        help="where cells run: processes (--jobs worker processes, default) or ray "
-        "(pip install 'walker[cluster]'): a local Ray of --jobs CPUs, or the cluster at --address",
+        "--executor", default="processes", metavar="processes|ray",
+        help="where cells run: processes (--jobs worker processes) or ray "
+        "(pip install 'walker[cluster]'): a local Ray of --jobs CPUs, or the cluster at --address "
+        "(default: processes)",
     )  # fmt: skip
     p.add_argument(
         "--address", default=None, metavar="ADDR",
-        help="with --executor ray: join the Ray cluster there (e.g. HOST:6379, or auto)",
+        help="with --executor ray: join the Ray cluster there, e.g. HOST:6379 or auto "
+        "(default: a local Ray)",
     )  # fmt: skip
 
 
@@ -126,6 +143,7 @@ def _command(args: argparse.Namespace, out: Path) -> list[str]:
     cmd = ["walker", "map", args.scenario]
     for o in args.overrides:
         cmd += ["--set", o]
+    cmd += [] if args.seed is None else ["--seed", str(args.seed)]
     cmd += ["--directions", str(args.directions), "--phases", str(args.phases)]
     cmd += ["--step", str(args.step), "--duration", f"{args.duration:g}"]
     cmd += ["--resolution", f"{args.resolution:g}", "--backend", args.backend]
@@ -147,21 +165,31 @@ def _ablations(args: argparse.Namespace) -> tuple[str, ...]:
     return check_ablations(tuple(a.strip() for a in args.ablations.split(",") if a.strip()))
 
 
+def _overrides(args: argparse.Namespace) -> tuple[str, ...]:
+    """The user's ``--set`` strings, then ``--seed`` as the override every cell's scenario is
+    loaded with: the same scenario as ``walker run --seed`` runs (``Scenario.with_seed``)."""
+    seed = () if args.seed is None else (f"simulation.seed={args.seed}",)
+    return (*args.overrides, *seed)
+
+
 def run_command(args: argparse.Namespace) -> int:
     """``walker map``: compute the missing cells, write map.json and map.png; 0 when every cell
     has a threshold, 1 when some failed (they are listed, and a rerun tries them again)."""
     import shlex
 
+    from walker.cli import check_seed
+
     name = args.scenario
     ablations = _ablations(args)  # bad input before anything runs
-    out = args.out if args.out is not None else Path("runs") / f"{Path(name).stem}_map"
+    check_seed(args.seed)
+    out = args.out if args.out is not None else default_out(name, "map")
     if out.exists() and not out.is_dir():
         raise ScenarioError("--out", "out", f"{out} exists and is not a directory")
     with progress_bar("map", unit="cell") as bar:
         data = compute_map(
             name,
             out,
-            overrides=tuple(args.overrides),
+            overrides=_overrides(args),
             directions=args.directions,
             phases=args.phases,
             step=args.step,
