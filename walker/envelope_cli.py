@@ -11,6 +11,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from walker.cli import add_backend_argument, add_jobs_argument, add_scenario_argument
 from walker.envelope import (
     MAX_DCM_RMS_M,
     MAX_LANDING_ERROR_M,
@@ -41,38 +42,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "DIR/envelope.json and DIR/envelope.png. "
         f"A gait meets the criteria when it does not fall, its DCM RMS is at most "
         f"{MAX_DCM_RMS_M * 1000:g} mm per plane and every landing is within "
-        f"{MAX_LANDING_ERROR_M * 1000:g} mm of its plan."
+        f"{MAX_LANDING_ERROR_M * 1000:g} mm of its plan. Exit 0 when every run ran (whether "
+        "it walked or fell), 1 when one crashed."
     )
-    p.add_argument(
-        "scenario", nargs="?", default="ten_steps",
-        help="the base scenario (its robot's envelope; default ten_steps)",
-    )  # fmt: skip
-    p.add_argument(
-        "--backend", default="mujoco", metavar="mujoco|lipm",
-        help="mujoco (full body, default) or lipm (reduced model)",
-    )  # fmt: skip
-    p.add_argument(
-        "--jobs", type=int, default=1, metavar="N", help="simulations in parallel (default 1)"
+    add_scenario_argument(
+        p, "the base scenario, whose robot's envelope is mapped (default: ten_steps)"
     )
+    add_backend_argument(p)
+    add_jobs_argument(p)
     p.add_argument(
         "--grid", type=int, default=DEFAULT_GRID, metavar="N",
-        help=f"points per axis of each map, 0 for no maps (default {DEFAULT_GRID})",
+        help=f"points per axis of each map, 0 for no maps (default: {DEFAULT_GRID})",
     )  # fmt: skip
     p.add_argument(
         "--samples", type=int, default=DEFAULT_SAMPLES, metavar="N",
-        help=f"random gaits drawn from the envelope (default {DEFAULT_SAMPLES})",
+        help=f"random gaits drawn from the envelope (default: {DEFAULT_SAMPLES})",
     )  # fmt: skip
     p.add_argument(
-        "--seed", type=int, default=0, metavar="S", help="seed of the random gaits (default 0)"
-    )
+        "--seed", type=int, default=0, metavar="S",
+        help="seed of the random gaits' draw, not the scenario's simulation.seed (default: 0)",
+    )  # fmt: skip
     p.add_argument(
         "--within", action="append", default=[], metavar="FIELD=LO:HI",
         help="draw the random gaits from this part of the envelope only, e.g. "
-        "step_duration=0.5:0.8 (repeatable; fields: " + ", ".join(RANGE_FIELDS) + ")",
+        "step_duration=0.5:0.8 (repeatable; fields: " + ", ".join(RANGE_FIELDS) + "; "
+        "default: the whole envelope)",
     )  # fmt: skip
     p.add_argument(
         "--out", type=Path, default=Path("runs") / "envelope", metavar="DIR",
-        help="output directory (default runs/envelope)",
+        help=f"output directory, for DIR/{JSON_FILE} and DIR/{PLOT_FILE} "
+        "(default: runs/envelope)",
     )  # fmt: skip
 
 
