@@ -432,11 +432,10 @@ def _forget_unhandled_interrupt() -> None:
     (a process-wide flag, set although Python code up the stack catches the interrupt), and
     when a ``python -m`` run has exited it kills itself with SIGINT if the flag is set: the
     status a parent sees is then -2, not ``EXIT_INTERRUPTED``. Extension modules' inits run
-    code that way: measured here, 17 of 30 runs of ``python -m walker.cli run`` sent SIGINT
-    0.30-0.58 s in, while scipy's extension modules were being imported, printed the one line
-    and ended with -2 (the ``walker`` script, whose SystemExit ends the interpreter directly,
-    30 of 30 with 130). Each ``PyRun_*`` call clears the flag first, so an empty one forgets
-    the caught interrupt.
+    code that way, so a ``python -m walker.cli run`` interrupted while scipy's extension
+    modules are imported (about half a second in) prints the one line and ends with -2; the
+    ``walker`` script, whose SystemExit ends the interpreter directly, ends with 130 either way.
+    Each ``PyRun_*`` call clears the flag first, so an empty one forgets the caught interrupt.
     """
     import ctypes
 

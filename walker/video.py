@@ -19,10 +19,10 @@ module sets it to ``egl`` (headless, works on Mesa llvmpipe without a GPU) unles
 it or mujoco is already imported. If EGL cannot make a context, the frames are rendered again in a
 child process with ``MUJOCO_GL=osmesa`` (needs ``libosmesa6``), with a message saying so.
 
-Speed (2-core CPU machine, Mesa llvmpipe, EGL, 640x480, render only): 7 frames/s with shadows,
-~15 with shadows off, ~45 with shadows, reflections and multisampling (offsamples) off, which is what
-``render_video`` sets. With mj_forward, markers and libx264 (preset veryfast, CRF 23) a 15 s walk at
-30 fps (450 frames) took 8-10 s: 45-58 frames/s end to end.
+Speed (2-core CPU machine, Mesa llvmpipe, EGL, 640x480, render only): about 7 frames/s with
+shadows, 15 with shadows off and 45 with shadows, reflections and multisampling (offsamples) off,
+which is what ``render_video`` sets. With mj_forward, markers and libx264 (preset veryfast, CRF 23)
+a 15 s walk at 30 fps (450 frames) renders and encodes at 45-58 frames/s end to end.
 """
 
 from __future__ import annotations

@@ -63,7 +63,7 @@ def test_bad_input_exits_two_names_the_problem_and_writes_nothing(tmp_path, args
 
 def test_a_scenario_refused_as_bad_input_loads_neither_the_controller_nor_the_plots(tmp_path):
     # filterpy (scipy.stats), matplotlib, Pinocchio and MuJoCo cost seconds of imports; an
-    # answer to a typo should not wait for them (4.3 s before, 0.2 s here after)
+    # answer to a typo should not wait for them (about 4 s with them, 0.2 s without)
     probe = (
         "import sys; from walker.cli import main; "
         "code = main(['run', '--set', 'gait.steps=-3', '--out', 'o']); "
