@@ -134,7 +134,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--angle", default="forward", metavar="ANGLE",
         help="push direction: forward, backward, left, right or -360 to 360 deg from +x, "
-        "anticlockwise (default: forward)",
+        "anticlockwise; --direction is its old spelling (default: forward)",
     )  # fmt: skip
     add_deprecated_alias(p, "--direction", "--angle", dest="angle")
     p.add_argument(
@@ -150,7 +150,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     p.add_argument(
         "--out", type=Path, default=None, metavar="DIR",
-        help=f"output directory, for DIR/{JSON_FILE} (default: runs/SCENARIO_threshold)",
+        help=f"output directory, for DIR/{JSON_FILE}; the old --json FILE writes FILE instead "
+        "(default: runs/SCENARIO_threshold)",
     )  # fmt: skip
     add_deprecated_alias(
         p, "--json", f"--out DIR (it writes DIR/{JSON_FILE})", dest="json", type=Path,
