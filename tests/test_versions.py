@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 from importlib.metadata import version
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -71,3 +72,28 @@ def test_the_blas_kernel_named_is_the_one_loaded_not_a_guess():
     )
     assert r.returncode == 0, r.stderr
     assert "numpy: openblas" in r.stdout and "(Sandybridge)" in r.stdout, r.stdout
+
+
+def test_provenance_names_version_commit_and_machine() -> None:
+    """A record's ``generated_at``: walker's version, the commit of this checkout (``+modified``
+    when walker/ differs from it), and the machine."""
+    import re
+    import subprocess
+
+    import walker
+    from walker.versions import git_commit, machine, provenance
+
+    stamp = provenance()
+    assert stamp["version"] == walker.__version__
+    assert stamp["machine"] == machine()
+    head = subprocess.run(
+        ["git", "rev-parse", "HEAD"],
+        capture_output=True,
+        text=True,
+        cwd=Path(walker.__file__).parent,
+    )
+    if head.returncode != 0:  # an installed wheel: no repository to name
+        assert git_commit() is None
+        return
+    assert re.fullmatch(r"[0-9a-f]{40}(\+modified)?", stamp["commit"])
+    assert stamp["commit"].split("+")[0] == head.stdout.strip()

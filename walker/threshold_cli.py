@@ -31,6 +31,7 @@ from walker.push.search import (
     find_threshold,
     parse_direction,
 )
+from walker.versions import provenance
 
 __all__ = [
     "JSON_FILE",
@@ -207,7 +208,7 @@ def run_command(args: argparse.Namespace) -> int:
             recover=args.recover,
         )
     print(format_threshold(result))
-    record = {**result.to_dict(), "seed": scenario.simulation.seed}
+    record = {**result.to_dict(), "seed": scenario.simulation.seed, "generated_at": provenance()}
     for path in targets:
         atomic_write_json(path, record)
     print("  wrote " + ", ".join(str(t) for t in targets))

@@ -35,7 +35,14 @@ COMMANDS = ("run", "list", "model", *_PLUGINS)
 WITH_BACKEND = ("run", "threshold", "map", "video", "envelope")
 WITH_JOBS = ("threshold", "map", "envelope")
 FAST = ["--backend", "lipm", "--set", "gait.steps=4", "--resolution", "50", "--jobs", "1"]
-THRESHOLD_KEYS = ("max_force_n", "direction_deg", "bound_force_n", "survived_at_max", "seed")
+THRESHOLD_KEYS = (
+    "max_force_n",
+    "direction_deg",
+    "bound_force_n",
+    "survived_at_max",
+    "seed",
+    "generated_at",
+)
 COST = {"wall_time_s", "sims", "rounds", "jobs"}  # how a result was found, not what it is
 
 
