@@ -141,6 +141,7 @@ class Walk:
         log["time"] = np.arange(n) * ctrl.dt
         log["phase"] = np.zeros(n, dtype=np.int64)
         log["swing_side"] = np.zeros(n, dtype=np.int64)
+        log["walking_state"] = np.zeros(n, dtype=np.int64)  # walker.walking_state codes
         log["left_foot"] = np.full((n, 3), np.nan)
         log["right_foot"] = np.full((n, 3), np.nan)
         # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
@@ -253,6 +254,7 @@ class Walk:
         landings = self._landings
         demand_left_time = self._demand_left_time
         phase_log, swing_log = log["phase"], log["swing_side"]
+        state_log = log["walking_state"]
         outside_log, push_log = log["demand_outside_support"], log["push_force"]
         zmp_measured = planar[:, _LOG_PLANAR.index("zmp_measured")]
         left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
@@ -281,6 +283,7 @@ class Walk:
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading
             swing_log[tick] = cmd.swing_side
+            state_log[tick] = cmd.walking_state
             outside_log[tick] = cmd.demand_outside_support
             if cmd.demand_outside_support and demand_left_time is None:
                 demand_left_time = cmd.time

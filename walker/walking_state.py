@@ -15,8 +15,9 @@ code  state               what holds
 
 The transitions a walk makes (``TRANSITIONS``): standing to double support (the first weight
 shift), double support to single support on the foot the ZMP has reached, single support to
-double support at touch-down, double support to standing after the last step. A walk never
-goes from one stance straight to the other, nor from standing to single support.
+double support at touch-down, double support to standing after the last step. A gait without
+double support (``gait.double_support_duration = 0``) goes from standing straight to the first
+stance, from each stance straight to the other, and from the last stance to standing.
 
 Sides follow the planner's convention, restated here so that this module imports nothing from
 walker: a swing side of +1 is the left foot, -1 the right foot, 0 none.
@@ -46,11 +47,12 @@ RIGHT_STANCE = 3
 NAMES = ("standing", "double_support", "left_stance", "right_stance")
 
 # state -> the states a walk may go to from it at the next tick (staying is always allowed)
+# (the stance-to-stance and standing-to-stance ones only without double support)
 TRANSITIONS: dict[int, frozenset[int]] = {
-    STANDING: frozenset({DOUBLE_SUPPORT}),
+    STANDING: frozenset({DOUBLE_SUPPORT, LEFT_STANCE, RIGHT_STANCE}),
     DOUBLE_SUPPORT: frozenset({LEFT_STANCE, RIGHT_STANCE, STANDING}),
-    LEFT_STANCE: frozenset({DOUBLE_SUPPORT}),
-    RIGHT_STANCE: frozenset({DOUBLE_SUPPORT}),
+    LEFT_STANCE: frozenset({DOUBLE_SUPPORT, RIGHT_STANCE, STANDING}),
+    RIGHT_STANCE: frozenset({DOUBLE_SUPPORT, LEFT_STANCE, STANDING}),
 }
 
 # per state: the foot that swings (+1 left, -1 right, 0 none) and the foot that stands alone

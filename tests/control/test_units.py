@@ -1,0 +1,67 @@
+"""The walking controller's units alone: the estimator and touch-down detection."""
+
+import numpy as np
+import pytest
+
+from walker.control.estimator import DcmEstimator
+from walker.control.lipm import LipmModel, omega_for_height
+from walker.control.lqg import make_kalman_filter
+from walker.control.touchdown import TouchdownDetector
+
+DT = 0.005
+
+
+def test_the_estimator_is_filterpy_s_filter_bit_for_bit_through_its_steady_state():
+    """The pair against two plain filterpy filters run with predict/update every tick: the same
+    estimates to the bit, also once the covariances have converged and the estimator runs
+    filterpy's steady-state calls instead."""
+    model = LipmModel.create(omega_for_height(1.0), DT)
+    start = np.array([0.02, -0.01])
+    est = DcmEstimator(model, 0.002, 0.005, start, 0.01)
+    plain = [make_kalman_filter(model, 0.002, 0.005, np.array([s, s]), 0.01) for s in start]
+    rng = np.random.default_rng(3)
+    u_prev = None
+    for tick in range(800):
+        com, dcm = rng.normal(0.0, 0.01, 2), rng.normal(0.0, 0.01, 2)
+        x = est.update(com, dcm, u_prev)
+        for i, kf in enumerate(plain):
+            if u_prev is not None:
+                kf.predict(u=np.array([[u_prev[i]]]))
+            kf.update(np.array([[com[i]], [dcm[i]]]))
+            assert x[i].tolist() == kf.x[:, 0].tolist(), (tick, i)
+        u_prev = rng.normal(0.0, 0.02, 2)
+    assert est.steady == [True, True]  # the steady-state calls were reached and agreed
+
+
+def _detector():
+    # 100 N means landed; the window is the swing's last 20 ticks, of which the last 2 are on time
+    return TouchdownDetector(load=100.0, window_ticks=20, on_time_ticks=2, dt=DT)
+
+
+def _first_detection(detector, land_tick, force_trace, side=1):
+    for tick, (left, right) in enumerate(force_trace):
+        if detector.detect(tick, 3, land_tick - tick, side, np.array([left, right])):
+            return tick
+    return None
+
+
+def test_a_swing_foot_loaded_inside_the_window_is_detected_at_its_first_loaded_tick():
+    trace = [(0.0, 300.0)] * 50 + [(150.0, 150.0)] * 20  # the left foot loaded from tick 50
+    detector = _detector()
+    assert _first_detection(detector, 60, trace) == 50
+    assert detector.touchdowns == [(pytest.approx(50 * DT), 3, pytest.approx(10 * DT))]
+
+
+def test_a_load_before_the_window_on_time_or_below_the_threshold_is_no_touch_down():
+    loaded = [(150.0, 150.0)] * 70
+    assert _first_detection(_detector(), 100, loaded[:79]) is None  # all before the window
+    # loaded from the start: found at the window's first tick, 20 ticks before the landing
+    assert _first_detection(_detector(), 60, loaded) == 40
+    on_time = [(0.0, 300.0)] * 59 + [(150.0, 150.0)] * 5  # loaded 1 tick before: on time
+    assert _first_detection(_detector(), 60, on_time) is None
+    light = [(0.0, 300.0)] * 45 + [(99.0, 201.0)] * 20
+    assert _first_detection(_detector(), 60, light) is None
+    # the right foot swinging: the left one's load is the stance foot's, not a touch-down
+    assert _first_detection(_detector(), 60, [(300.0, 0.0)] * 60, side=-1) is None
+    assert _first_detection(_detector(), 60, [(0.0, 300.0)] * 60, side=-1) == 40
+    assert not TouchdownDetector(0.0, 20, 2, DT).enabled
