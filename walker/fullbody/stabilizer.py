@@ -109,6 +109,7 @@ from walker.fullbody.robot import JointCommand, RobotDescription, SensorReadings
 from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
 from walker.planning.footsteps import rotation_2d
+from walker.walking_state import SWING_SIDE
 
 __all__ = ["StabilizerGains", "Stabilizer", "MomentumOffset", "yaw_rotation"]
 
@@ -212,8 +213,234 @@ class StabilizerGains:
         return scaled
 
 
+class ForceDifferenceControl:
+    """Step 4, foot force difference control: the feet's height difference ``dz`` (left less
+    right) from their force difference in double support, back to zero in single support.
+
+    Its explicit state: ``dz`` [m] and the low-passed force difference error [N]."""
+
+    def __init__(self, gains: StabilizerGains, dt: float) -> None:
+        self.gains, self.dt = gains, dt
+        # the share of the new force difference error the filtered one takes each tick (None: off)
+        self._blend = min(1.0, dt / gains.dfz_filter_time) if gains.dfz_filter_time > 0 else None
+        self.reset()
+
+    def reset(self) -> None:
+        self.dz = 0.0
+        self.error = 0.0  # the filtered force difference error [N]
+
+    def update(self, double_support: bool, alpha: float, fz_list: list[float]) -> float:
+        """This tick's ``dz`` [m]: in (loaded) double support from the feet's vertical forces
+        ``fz_list`` (left, right) [N] and the planned share ``alpha`` of the left foot."""
+        g = self.gains
+        if double_support:
+            want = (2.0 * alpha - 1.0) * (fz_list[0] + fz_list[1])
+            got = fz_list[0] - fz_list[1]
+            error = got - want
+            if self._blend is not None:
+                error = self.error + self._blend * (error - self.error)
+            self.error = error
+            self.dz += self.dt * (g.dfz_gain * error - self.dz / g.dfz_leak_time)
+        else:  # single support: the height difference returns to zero
+            self.dz -= self.dt * self.dz / g.dfz_release_time
+            self.error = 0.0
+        self.dz = min(max(self.dz, -g.dfz_limit), g.dfz_limit)
+        return self.dz
+
+
+class LegWorldCorrection:
+    """Step 6's correction of each leg's joints from the measured base pose: a joint offset per
+    leg that never jumps (a jump is a kick: the servo's velocity term on it put both feet in the
+    air at touch-down). While the foot is free (swinging, or put down by the plan and off the
+    floor this tick) it moves toward the sole's world target, one Gauss-Newton step a tick,
+    first order with time constant ``swing_world_time`` in swing and ``landed_world_time`` once
+    down; on a foot the plan has put down that is on the floor it decays with
+    ``swing_world_release``, the leg back on the IK's solution.
+
+    Its explicit state: the two legs' offsets [rad]."""
+
+    def __init__(self, gains, dt, fk, leg_idx, leg_limits, f_low: float) -> None:
+        self.gains, self.dt, self.fk = gains, dt, fk
+        self._leg_idx, self._leg_limits, self._f_low = leg_idx, leg_limits, f_low
+        self.reset()
+
+    def reset(self) -> None:
+        self.offsets = [np.zeros(len(leg)) for leg in self._leg_idx]
+
+    def apply(self, swing, command, sensors, q, fz_list, feet, soles, stance_ticks):
+        """The IK's joints ``q`` with each leg's offset, updated for this tick (a new array)."""
+        g, dt = self.gains, self.dt
+        rate = min(1.0, dt / g.swing_world_time)
+        landed_rate = min(1.0, dt / g.landed_world_time)
+        fade = 1.0
+        if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
+            miss = command.dcm_estimate - command.dcm_reference
+            error = math.sqrt(miss.dot(miss))  # np.linalg.norm's own sum
+            fade = fade_out(error, *g.swing_world_dcm)
+        loaded_release = max(0.0, 1.0 - dt / g.swing_world_release)
+        free_release = max(0.0, 1.0 - (1.0 - fade) * dt / g.swing_world_release)
+        q = q.copy()
+        for i, side in enumerate(_SIDES):
+            leg, offset = self._leg_idx[i], self.offsets[i]
+            off_floor = fz_list[i] < self._f_low
+            # in double support only the foot that has just landed (the later of the two to
+            # become a support foot) is corrected while off the floor: the other is the one
+            # the plan unloads, and pushing it back down passed the load back and forth
+            landing = stance_ticks[i] < stance_ticks[1 - i]
+            free = swing == side or (swing == 0 and off_floor and landing)
+            if not free:  # a loaded foot's leg returns to the IK's solution
+                offset *= loaded_release
+            elif off_floor:  # a swing foot down early stays where it touched
+                if fade > 0.0:
+                    mixed = sensors.joint_positions.copy()
+                    mixed[leg] = q[leg] + offset
+                    step = self.fk.sole_correction(
+                        i, mixed, leg, feet[i], soles[i], limits=self._leg_limits[i]
+                    )
+                    offset += ((rate if swing == side else landed_rate) * fade) * step
+                if fade < 1.0:  # and lets go of it, as a loaded one does
+                    offset *= free_release
+            # within the IK's joint limits: from a base a push has carried ahead, the step
+            # toward an out-of-reach sole drove a knee 0.7 rad past straight, and its servo
+            # dragged the swing foot's toe along the floor
+            lower, upper = self._leg_limits[i]
+            target = q[leg] + offset
+            if (target < lower).any() or (target > upper).any():
+                # the target, not the correction: held at a hip yaw's stop, a sharp arc's
+                # correction let go of what it had built up and its landings missed by 5 cm
+                target = np.clip(target, lower, upper)
+            q[leg] = target
+        return q
+
+
+class LegServos:
+    """Step 7, the legs: each carries its share of the LIPM's ground force by feed-forward, on
+    servos whose stiffness comes with the load the foot measures (impedance drives) or on the
+    servos' own gains (``fixed_gains``). No state of its own between ticks but a buffer."""
+
+    def __init__(self, description, kinematics, fk, gains, dt, ankle_idx) -> None:
+        self.description, self.kinematics, self.fk = description, kinematics, fk
+        self.gains, self.dt, self._ankle_idx = gains, dt, ankle_idx
+        feet, names = description.feet, description.joint_names
+        self._upper_idx = [
+            np.array([j for j in f.leg_joints if j not in f.ankle_joints]) for f in feet
+        ]
+        # a soft, critically damped ankle impedance on the joint's own inertia (rotor + foot)
+        self._swing_kd = [
+            2.0 * np.sqrt(gains.swing_ankle_stiffness * description.joint_armature[i])
+            for i in ankle_idx
+        ]
+        self._accel = np.zeros(len(names))  # the swing leg's commanded joint accelerations
+        # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
+        # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
+        self.fixed = fixed_gains(description)
+        self._posture_idx = np.array(description.posture_joints, dtype=np.intp)
+        ankles = {j for idx in ankle_idx for j in idx.tolist()}
+        self._body_idx = np.array(  # every joint but the ankles
+            [j for j in range(len(names)) if j not in ankles], dtype=np.intp
+        )
+        if self.fixed and description.joint_inertia is not None:
+            inertia = description.joint_inertia
+            wanted = 2.0 * gains.servo_damping_ratio * np.sqrt(description.joint_kp * inertia)
+            self._servo_kd = np.maximum(
+                description.joint_kd, np.minimum(wanted, 0.5 * inertia / dt)
+            )
+        else:
+            self._servo_kd = description.joint_kd
+
+    def command(self, swing, zmp, com_desired, tau, weights, contact, share, cops, centres, qdd):
+        """The legs' gains (kp, kd) for this tick; their feed-forward is added to ``tau``."""
+        d = self.description
+        kp = d.joint_kp.copy()
+        kd = self._servo_kd.copy()
+        weight = d.mass * GRAVITY
+        lean_x, lean_y = ((com_desired - zmp) * (weight / self.kinematics.com_height)).tolist()
+        wrenches = []  # each foot's share of the LIPM's ground wrench, at its CoP target
+        for i in range(2):
+            wrench = None
+            if share[i] > 0.0:
+                part = float(share[i])
+                fx, fy, fz_ = part * lean_x, part * lean_y, part * weight
+                ax, ay = (cops[i] - centres[i]).tolist()  # the arm, in the floor
+                # the force at the CoP target and its moment about the sole centre, arm x f
+                wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
+            wrenches.append(wrench)
+        if self.fixed:
+            self._servo_legs(tau, kp, kd, weights, wrenches, qdd)
+        else:
+            self._scheduled_legs(swing, tau, kp, kd, weights, contact, share, wrenches, qdd)
+        return kp, kd
+
+    def _servo_legs(self, tau, kp, kd, weights, wrenches, qdd) -> None:
+        """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
+        inverse dynamics of the commanded motion (the base's and the joints' accelerations) with
+        the feet's planned wrenches, corrected to carry the base as commanded
+        (``contact_inverse_dynamics``: the swing leg's reaction rests on the stance sole, not on
+        the stance leg's servos); an unloaded ankle is its servo carrying the same inverse
+        dynamics (without it a soft ankle let a stretched swing leg's foot hang toe down and
+        catch the floor), a loaded one a torque source (step 3)."""
+        fk = self.fk
+        acceleration = self.kinematics.acceleration(self.dt)
+        if acceleration is None:  # the first ticks, or a motion the IK could not make
+            acceleration = np.zeros(self.kinematics.ik.model.nv)
+        else:
+            acceleration[6:] = qdd  # the joints', with the legs' world corrections
+        feet = [i for i, w in enumerate(wrenches) if w is not None]
+        ff = fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
+        for i in range(2):
+            idx = self._ankle_idx[i]
+            free = 1.0 - weights[i]
+            kp[idx] *= free
+            kd[idx] *= free
+            tau[idx] += free * ff[idx]
+        body = self._body_idx
+        tau[body] += ff[body]
+
+    def _scheduled_legs(self, swing, tau, kp, kd, weights, contact, share, wrenches, qdd) -> None:
+        """Step 7 on impedance drives: each leg's hips and knee carry gravity less the foot's
+        planned wrench (and the swing leg its own inertia), on gains scaled with its load."""
+        g, fk = self.gains, self.fk
+        if g.swing_inertia and swing != 0:
+            # the swing leg's own inertia on its commanded acceleration (base fixed)
+            joints = self._upper_idx[_SIDES.index(swing)]
+            accel = self._accel
+            accel.fill(0.0)
+            accel[joints] = qdd[joints]
+            gravity = fk.gravity_and_inertia(accel)
+        else:
+            gravity = fk.gravity()
+        posture = self._posture_idx  # the joints outside the legs: gravity and the feet's load
+        posture_ff = gravity[posture].copy()
+        for i, side in enumerate(_SIDES):
+            idx = self._ankle_idx[i]
+            kp[idx] = (1.0 - weights[i]) * g.swing_ankle_stiffness
+            kd[idx] = (1.0 - weights[i]) * self._swing_kd[i]
+            up = self._upper_idx[i]
+            ff = gravity[up]
+            if wrenches[i] is not None:
+                generalized = fk.sole_jacobian(i).T.dot(wrenches[i])[6:]
+                ff = ff - generalized[up]
+                if posture.size:  # a waist between the base and the legs carries them too
+                    posture_ff -= generalized[posture]
+            tau[up] += ff
+            # the measured weight, not the latched one: a support foot that bounces off the
+            # floor in double support is met by a soft leg when it comes back down
+            carried = weights[i] if g.latch_leg_stiffness else contact[i]
+            if g.share_stiffness > 0:  # a leg the plan unloads gives way to the other
+                carried *= min(1.0, float(share[i]) / g.share_stiffness)
+            unloaded = 1.0 if swing == side else 1.0 - carried
+            scale = 1.0 - unloaded * (1.0 - g.swing_leg_stiffness)
+            kp[up] *= scale
+            kd[up] *= scale
+        if posture.size:
+            tau[posture] += posture_ff
+
+
 class Stabilizer:
     """Turns each walking command and sensor reading into a joint impedance command.
+
+    One method per step of the module's docstring; the force difference control (step 4), the
+    legs' world correction (step 6) and the leg servos (step 7) are their own small classes.
 
     Args:
         description: the robot, from its model file.
@@ -250,12 +477,9 @@ class Stabilizer:
             tuple(tuple(names[j] for j in f.ankle_joints) for f in feet),
         )
         self._ankle_idx = [np.array(f.ankle_joints) for f in feet]
-        self._leg_idx = [np.array(f.leg_joints) for f in feet]
+        leg_idx = [np.array(f.leg_joints) for f in feet]
         lower, upper = kinematics.ik.joint_lower_limits, kinematics.ik.joint_upper_limits
-        self._leg_limits = [(lower[idx], upper[idx]) for idx in self._leg_idx]
-        self._upper_idx = [
-            np.array([j for j in f.leg_joints if j not in f.ankle_joints]) for f in feet
-        ]
+        leg_limits = [(lower[idx], upper[idx]) for idx in leg_idx]
         weight = description.mass * GRAVITY
         self._f_low = g.contact_force_low * weight
         self._f_span = (g.contact_force_high - g.contact_force_low) * weight
@@ -263,35 +487,12 @@ class Stabilizer:
             [[f.sole_half_length - g.cop_margin, f.sole_half_width - g.cop_margin] for f in feet]
         )
         self._cop_half_list = self._cop_half.tolist()
-        # a soft, critically damped ankle impedance on the joint's own inertia (rotor + foot)
-        self._swing_kd = [
-            2.0 * np.sqrt(g.swing_ankle_stiffness * description.joint_armature[i])
-            for i in self._ankle_idx
-        ]
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
         self._latch_ramp_ticks = max(0, int(round(g.stance_latch_ramp / control_dt)))
-        # the share of the new force difference error the filtered one takes each tick (None: off)
-        self._dfz_blend = (
-            min(1.0, control_dt / g.dfz_filter_time) if g.dfz_filter_time > 0 else None
-        )
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
-        self._accel = np.zeros(len(names))  # the swing leg's commanded joint accelerations
-        # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
-        # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
-        self._fixed_gains = fixed_gains(description)
-        self._posture_idx = np.array(description.posture_joints, dtype=np.intp)
-        ankles = {j for idx in self._ankle_idx for j in idx.tolist()}
-        self._body_idx = np.array(  # every joint but the ankles
-            [j for j in range(len(names)) if j not in ankles], dtype=np.intp
-        )
-        if self._fixed_gains and description.joint_inertia is not None:
-            inertia = description.joint_inertia
-            wanted = 2.0 * g.servo_damping_ratio * np.sqrt(description.joint_kp * inertia)
-            self._servo_kd = np.maximum(
-                description.joint_kd, np.minimum(wanted, 0.5 * inertia / control_dt)
-            )
-        else:
-            self._servo_kd = description.joint_kd
+        self.force_difference = ForceDifferenceControl(g, control_dt)
+        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, self._f_low)
+        self.legs = LegServos(description, kinematics, self.fk, g, control_dt, self._ankle_idx)
         self.reset()
 
     def reset(self) -> None:
@@ -299,12 +500,10 @@ class Stabilizer:
         self._q_prev: NDArray[np.float64] | None = None
         self._qd_prev: NDArray[np.float64] | None = None
         self._stance_ticks = [self._latch_ticks, self._latch_ticks]
-        # each leg's world correction of its joints (see step 6)
-        self._swing_offset = [np.zeros(len(leg)) for leg in self._leg_idx]
+        self.world.reset()  # each leg's world correction of its joints (see step 6)
         self._held: list[NDArray[np.float64] | None] = [None, None]
         self._held_rotation = [IDENTITY_ROTATION, IDENTITY_ROTATION]
-        self._dz = 0.0
-        self._dfz_error = 0.0  # the filtered force difference error [N]
+        self.force_difference.reset()
         self._tilt_correction = np.zeros(2)
         self._ik_misses = 0
         self._last_ik_error = ""  # the IK's refusal of the last tick, if it refused
@@ -314,6 +513,9 @@ class Stabilizer:
         # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6)
         self.expected_zmp_offset = np.zeros(2)
         self._offsets = MomentumOffset(self.description.mass, self.dt)
+
+    _dz = property(lambda self: self.force_difference.dz, doc="step 4's height difference [m]")
+    _swing_offset = property(lambda self: self.world.offsets, doc="step 6's leg offsets [rad]")
 
     def failure(self) -> tuple[str, str] | None:
         return self._failure
@@ -346,18 +548,47 @@ class Stabilizer:
 
     # -- the tick -------------------------------------------------------------------------------
     def update(self, command: Command, sensors: SensorReadings) -> JointCommand:
-        g = self.gains
+        """Steps 1-7 of the module's docstring for one control tick."""
         fk = self.fk
         fk.update(sensors.base_position, sensors.base_orientation, sensors.joint_positions)
         poses = [fk.sole(0), fk.sole(1)]
         force = sensors.foot_force
         fz = force[:, 2]
         fz_list = fz.tolist()
-        # 1. contact: the feet the plan puts in support carry load as their force builds
+        swing = SWING_SIDE[command.walking_state]  # the walking state's swing foot, 0: none
+        weights, contact = self._contact(swing, poses, fz_list)  # 1.
+        zmp = command.zmp_desired
+        centres, cops, total = self._distribute(zmp, weights, fz, poses)  # 2.
+        tau = np.zeros(len(self.description.joint_names))
+        self._ankle_torques(weights, cops, poses, force, tau)  # 3.
+        share, alpha = self._shares(swing, zmp, centres)
+        dz = self.force_difference.update(swing == 0 and total > 0, alpha, fz_list)  # 4.
+        feet, soles = self._foot_targets(command, dz)
+        torso = self._torso(command, sensors)  # 5.
+        q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
+        q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
+        if self.gains.swing_world_time > 0:  # each leg's joints from the measured base
+            q = self.world.apply(
+                swing, command, sensors, q, fz_list, feet, soles, self._stance_ticks
+            )
+        self._q_prev = q
+        qd = (q - q_prev) / self.dt
+        qdd = np.zeros_like(qd) if self._qd_prev is None else (qd - self._qd_prev) / self.dt
+        self._qd_prev = qd
+        kp, kd = self.legs.command(  # 7.
+            swing, zmp, command.com_desired, tau, weights, contact, share, cops, centres, qdd
+        )
+        # the servo target ramps from the last tick's solution to this one over the tick
+        return JointCommand(q_prev, qd, kp, kd, tau)
+
+    def _contact(self, swing, poses, fz_list):
+        """Step 1: the feet the plan puts in support carry load as their force builds. Returns
+        the contact weights (latched) and the weights as measured this tick; latches each
+        stance foot's position ``stance_latch_time`` after its touch-down."""
         weights = np.zeros(2)
         contact = [0.0, 0.0]  # the weights as measured this tick, not latched
         for i, side in enumerate(_SIDES):
-            if command.swing_side == side:
+            if swing == side:
                 self._stance_ticks[i] = 0
                 self._held[i] = None
                 continue
@@ -370,19 +601,25 @@ class Stabilizer:
             # latched: a support foot's weight never falls until the plan lifts it, so a foot
             # whose load bounces keeps its ankle torques and its part in the ZMP distribution
             # (the legs' servo gains take ``contact``, the weight measured in the tick)
-            weights[i] = max(self.weights[i], measured) if g.latch_contact else measured
+            weights[i] = max(self.weights[i], measured) if self.gains.latch_contact else measured
             contact[i] = measured
         self.weights = weights
-        # 2. the desired ZMP over the loaded feet: one CoP offset from the load-weighted centre
-        zmp = command.zmp_desired
+        return weights, contact
+
+    def _distribute(self, zmp, weights, fz, poses):
+        """Step 2: the desired ZMP over the loaded feet, one CoP offset from the load-weighted
+        centre. Returns the sole centres, the CoP targets and the weighted load [N]."""
         load = weights * np.maximum(fz, 0.0)
         total = float(load[0]) + float(load[1])  # the sum of two, as load.sum() adds them
         centres = np.array([poses[0][0][:2], poses[1][0][:2]])
         nominal = load.dot(centres) / total if total > 0 else centres.mean(axis=0)
         offset = (zmp - nominal).tolist()
-        # 3. CoP tracking and foot flatness: the ankles' torques
-        tau = np.zeros(len(self.description.joint_names))
         cops = [self._cop_target(i, centres[i], offset, poses[i][1]) for i in range(2)]
+        return centres, cops, total
+
+    def _ankle_torques(self, weights, cops, poses, force, tau) -> None:
+        """Step 3: CoP tracking and foot flatness, the loaded feet's ankle torques into ``tau``."""
+        fk, k = self.fk, self.gains.sole_tilt_stiffness
         for i in range(2):
             if weights[i] == 0.0:
                 continue
@@ -398,32 +635,28 @@ class Stabilizer:
                 tx, ty = rotation_2d(_yaw(rotation)).dot(np.array([tx, ty])).tolist()
             # ((c - a) x e_j) . F = e_j . (F x (c - a)): one cross product per foot
             fx, fy, fz_ = force[i].tolist()
-            k = g.sole_tilt_stiffness
             moment = [fy * lz - fz_ * ly, fz_ * lx - fx * lz, fx * ly - fy * lx]
             torque = axes.dot(np.array([moment[0] - k * tx, moment[1] - k * ty, moment[2]]))
             tau[self._ankle_idx[i]] = weights[i] * torque
-        # the plan's share of the load on each foot: in double support the ratio at which the
-        # desired ZMP projects on the segment between the sole centres
-        share = np.zeros(2)
-        if command.swing_side == 0:
+
+    @staticmethod
+    def _shares(swing, zmp, centres):
+        """The plan's share of the load on each foot, and ``alpha`` (None in single support):
+        in double support the ratio at which the desired ZMP projects on the segment between
+        the sole centres."""
+        share, alpha = np.zeros(2), None
+        if swing == 0:
             axis = centres[0] - centres[1]
             alpha = min(max(float((zmp - centres[1]).dot(axis) / axis.dot(axis)), 0.0), 1.0)
             share[:] = (alpha, 1.0 - alpha)
         else:
-            share[_SIDES.index(-command.swing_side)] = 1.0
-        # 4. foot force difference control (double support)
-        if command.swing_side == 0 and total > 0:
-            want = (2.0 * alpha - 1.0) * (fz_list[0] + fz_list[1])
-            got = fz_list[0] - fz_list[1]
-            error = got - want
-            if self._dfz_blend is not None:
-                error = self._dfz_error + self._dfz_blend * (error - self._dfz_error)
-            self._dfz_error = error
-            self._dz += self.dt * (g.dfz_gain * error - self._dz / g.dfz_leak_time)
-        else:  # single support: the height difference returns to zero
-            self._dz -= self.dt * self._dz / g.dfz_release_time
-            self._dfz_error = 0.0
-        self._dz = min(max(self._dz, -g.dfz_limit), g.dfz_limit)
+            share[_SIDES.index(-swing)] = 1.0
+        return share, alpha
+
+    def _foot_targets(self, command, dz):
+        """The soles' targets for the IK (step 6): the plan's, a latched stance foot where it
+        was latched (reached from the plan's landing over ``stance_latch_ramp``) plus ``dz / 2``
+        (step 4), turned as the plan turns or as the latched foot was measured."""
         feet = [command.left_foot, command.right_foot]
         soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         if self.heading_tracking:
@@ -434,9 +667,13 @@ class Stabilizer:
                 since = self._stance_ticks[i] - self._latch_ticks  # ticks since the latch
                 if since < self._latch_ramp_ticks:  # from the plan's landing to it, in steps
                     held = feet[i] + (since + 1) / (self._latch_ramp_ticks + 1) * (held - feet[i])
-                feet[i] = held + np.array([0.0, 0.0, 0.5 * side * self._dz])
+                feet[i] = held + np.array([0.0, 0.0, 0.5 * side * dz])
                 soles[i] = self._held_rotation[i]
-        # 5. torso attitude: integrate the measured tilt into the IK's torso target
+        return feet, soles
+
+    def _torso(self, command, sensors):
+        """Step 5, torso attitude: the measured tilt integrated into the IK's torso target."""
+        g = self.gains
         torso = IDENTITY_ROTATION
         if g.torso_time_constant > 0:
             r = sensors.base_orientation
@@ -445,178 +682,36 @@ class Stabilizer:
             torso = _tilt_rotation(-self._tilt_correction)
         if self.heading_tracking:  # the tilt correction is about the heading's axes
             torso = yaw_rotation(command.heading) @ torso
-        # 6. kinematics: one warm-started IK iteration per tick
-        q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
+        return torso
+
+    def _kinematics(self, swing, command, feet, soles, torso, q_prev):
+        """Step 6, one warm-started IK iteration; on unreachable targets the last joint targets
+        ``q_prev`` are held and the physics goes on, so a robot that is falling is reported as
+        fallen, and persistent misses end the run (``failure``)."""
+        kinematics = self.kinematics
         try:
             yielding = -1
-            if not self.kinematics.converged and self.kinematics.last is not None:
-                if command.swing_side != 0:
-                    yielding = _SIDES.index(command.swing_side)
+            if not kinematics.converged and kinematics.last is not None:
+                if swing != 0:
+                    yielding = _SIDES.index(swing)
                 else:  # the support foot the plan unloads: the earlier of the two down
                     yielding = 0 if self._stance_ticks[0] > self._stance_ticks[1] else 1
-            q = self.kinematics.track(
+            q = kinematics.track(
                 command.com_desired, feet[0], feet[1], torso, soles[0], soles[1], yielding
             )
-            self._ik_misses = 0 if self.kinematics.converged else self._ik_misses + 1
+            self._ik_misses = 0 if kinematics.converged else self._ik_misses + 1
             self._last_ik_error = ""
             self._expect_offset()
         except IKError as exc:
-            # Unreachable targets: hold the last joint targets and let the physics go on, so a
-            # robot that is falling is reported as fallen; persistent misses end the run.
             q = q_prev
             self._ik_misses += 1
             self._last_ik_error = str(exc)
         if self._ik_misses:
             self.ik_failures += 1
             if self._ik_misses >= self._ik_fail_ticks:
-                reason = self._last_ik_error or self.kinematics.residual_text()
+                reason = self._last_ik_error or kinematics.residual_text()
                 self._failure = ("ik_failed", reason)
-        if g.swing_world_time > 0:
-            # each leg's joints from the measured base (see step 6): a joint offset per leg
-            # that never jumps (a jump is a kick: the servo's velocity term on it put both
-            # feet in the air at touch-down). While the foot is free (swinging, or put down by
-            # the plan and off the floor this tick) it moves toward the sole's world target,
-            # one Gauss-Newton step a tick, first order with time constant ``swing_world_time``
-            # in swing and ``landed_world_time`` once down; on a foot the plan has put down
-            # that is on the floor it decays with ``swing_world_release``, the leg back on the
-            # IK's solution.
-            rate = min(1.0, self.dt / g.swing_world_time)
-            landed_rate = min(1.0, self.dt / g.landed_world_time)
-            fade = 1.0
-            if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
-                miss = command.dcm_estimate - command.dcm_reference
-                error = math.sqrt(miss.dot(miss))  # np.linalg.norm's own sum
-                fade = fade_out(error, *g.swing_world_dcm)
-            loaded_release = max(0.0, 1.0 - self.dt / g.swing_world_release)
-            free_release = max(0.0, 1.0 - (1.0 - fade) * self.dt / g.swing_world_release)
-            q = q.copy()
-            for i, side in enumerate(_SIDES):
-                leg, offset = self._leg_idx[i], self._swing_offset[i]
-                off_floor = fz_list[i] < self._f_low
-                # in double support only the foot that has just landed (the later of the two to
-                # become a support foot) is corrected while off the floor: the other is the one
-                # the plan unloads, and pushing it back down passed the load back and forth
-                landing = self._stance_ticks[i] < self._stance_ticks[1 - i]
-                free = command.swing_side == side or (
-                    command.swing_side == 0 and off_floor and landing
-                )
-                if not free:  # a loaded foot's leg returns to the IK's solution
-                    offset *= loaded_release
-                elif off_floor:  # a swing foot down early stays where it touched
-                    if fade > 0.0:
-                        mixed = sensors.joint_positions.copy()
-                        mixed[leg] = q[leg] + offset
-                        step = fk.sole_correction(
-                            i, mixed, leg, feet[i], soles[i], limits=self._leg_limits[i]
-                        )
-                        offset += (
-                            (rate if command.swing_side == side else landed_rate) * fade
-                        ) * step
-                    if fade < 1.0:  # and lets go of it, as a loaded one does
-                        offset *= free_release
-                # within the IK's joint limits: from a base a push has carried ahead, the step
-                # toward an out-of-reach sole drove a knee 0.7 rad past straight, and its servo
-                # dragged the swing foot's toe along the floor
-                lower, upper = self._leg_limits[i]
-                target = q[leg] + offset
-                if (target < lower).any() or (target > upper).any():
-                    # the target, not the correction: held at a hip yaw's stop, a sharp arc's
-                    # correction let go of what it had built up and its landings missed by 5 cm
-                    target = np.clip(target, lower, upper)
-                q[leg] = target
-        self._q_prev = q
-        qd = (q - q_prev) / self.dt
-        qdd = np.zeros_like(qd) if self._qd_prev is None else (qd - self._qd_prev) / self.dt
-        self._qd_prev = qd
-        d = self.description
-        kp = d.joint_kp.copy()
-        kd = self._servo_kd.copy()
-        # 7. the legs: each carries its share of the LIPM's ground force by feed-forward, on
-        # servos whose stiffness comes with the load the foot measures
-        weight = d.mass * GRAVITY
-        lean_x, lean_y = (
-            (command.com_desired - zmp) * (weight / self.kinematics.com_height)
-        ).tolist()
-        wrenches = []  # each foot's share of the LIPM's ground wrench, at its CoP target
-        for i in range(2):
-            wrench = None
-            if share[i] > 0.0:
-                part = float(share[i])
-                fx, fy, fz_ = part * lean_x, part * lean_y, part * weight
-                ax, ay = (cops[i] - centres[i]).tolist()  # the arm, in the floor
-                # the force at the CoP target and its moment about the sole centre, arm x f
-                wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
-            wrenches.append(wrench)
-        if self._fixed_gains:
-            self._servo_legs(tau, kp, kd, weights, wrenches, qdd)
-        else:
-            self._scheduled_legs(command, tau, kp, kd, weights, contact, share, wrenches, qdd)
-        # the servo target ramps from the last tick's solution to this one over the tick
-        return JointCommand(q_prev, qd, kp, kd, tau)
-
-    def _servo_legs(self, tau, kp, kd, weights, wrenches, qdd) -> None:
-        """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
-        inverse dynamics of the commanded motion (the base's and the joints' accelerations) with
-        the feet's planned wrenches, corrected to carry the base as commanded
-        (``contact_inverse_dynamics``: the swing leg's reaction rests on the stance sole, not on
-        the stance leg's servos); an unloaded ankle is its servo carrying the same inverse
-        dynamics (without it a soft ankle let a stretched swing leg's foot hang toe down and
-        catch the floor), a loaded one a torque source (step 3)."""
-        fk = self.fk
-        acceleration = self.kinematics.acceleration(self.dt)
-        if acceleration is None:  # the first ticks, or a motion the IK could not make
-            acceleration = np.zeros(self.kinematics.ik.model.nv)
-        else:
-            acceleration[6:] = qdd  # the joints', with the legs' world corrections
-        feet = [i for i, w in enumerate(wrenches) if w is not None]
-        ff = fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
-        for i in range(2):
-            idx = self._ankle_idx[i]
-            free = 1.0 - weights[i]
-            kp[idx] *= free
-            kd[idx] *= free
-            tau[idx] += free * ff[idx]
-        body = self._body_idx
-        tau[body] += ff[body]
-
-    def _scheduled_legs(self, command, tau, kp, kd, weights, contact, share, wrenches, qdd) -> None:
-        """Step 7 on impedance drives: each leg's hips and knee carry gravity less the foot's
-        planned wrench (and the swing leg its own inertia), on gains scaled with its load."""
-        g, fk = self.gains, self.fk
-        if g.swing_inertia and command.swing_side != 0:
-            # the swing leg's own inertia on its commanded acceleration (base fixed)
-            swing = self._upper_idx[_SIDES.index(command.swing_side)]
-            accel = self._accel
-            accel.fill(0.0)
-            accel[swing] = qdd[swing]
-            gravity = fk.gravity_and_inertia(accel)
-        else:
-            gravity = fk.gravity()
-        posture = self._posture_idx  # the joints outside the legs: gravity and the feet's load
-        posture_ff = gravity[posture].copy()
-        for i, side in enumerate(_SIDES):
-            idx = self._ankle_idx[i]
-            kp[idx] = (1.0 - weights[i]) * g.swing_ankle_stiffness
-            kd[idx] = (1.0 - weights[i]) * self._swing_kd[i]
-            up = self._upper_idx[i]
-            ff = gravity[up]
-            if wrenches[i] is not None:
-                generalized = fk.sole_jacobian(i).T.dot(wrenches[i])[6:]
-                ff = ff - generalized[up]
-                if posture.size:  # a waist between the base and the legs carries them too
-                    posture_ff -= generalized[posture]
-            tau[up] += ff
-            # the measured weight, not the latched one: a support foot that bounces off the
-            # floor in double support is met by a soft leg when it comes back down
-            carried = weights[i] if g.latch_leg_stiffness else contact[i]
-            if g.share_stiffness > 0:  # a leg the plan unloads gives way to the other
-                carried *= min(1.0, float(share[i]) / g.share_stiffness)
-            unloaded = 1.0 if command.swing_side == side else 1.0 - carried
-            scale = 1.0 - unloaded * (1.0 - g.swing_leg_stiffness)
-            kp[up] *= scale
-            kd[up] *= scale
-        if posture.size:
-            tau[posture] += posture_ff
+        return q
 
 
 class MomentumOffset:
