@@ -152,6 +152,79 @@ class IKResult:
     torso_error_rad: float
 
 
+def keep_knees_bent(
+    robot: RobotModel, model, data, q_home: NDArray[np.float64], joint_lower, joint_upper
+) -> None:
+    """Move each knee's limit on its straight side to ``KNEE_MARGIN_RAD`` from straight (in
+    ``joint_lower`` / ``joint_upper``, in place; ``data`` is scratch for the model).
+
+    Straight is the knee angle that puts the ankle furthest from the hip (the leg's first
+    joint), found on the model with the other joints at home; a knee whose home is not bent
+    by more than the margin keeps its limits."""
+    for foot in robot.feet:
+        hip = model.getJointId(foot.leg_joints[0])
+        ankle = model.getFrameId(foot.ankle_frame)
+        for name in foot.knee_joints:
+            i = robot.indices((name,))[0]
+            lower, upper = float(joint_lower[i]), float(joint_upper[i])
+            angles = np.linspace(lower, upper, 721)
+            q = q_home.copy()
+            reach = []
+            for angle in angles:
+                q[7 + i] = angle
+                pin.framesForwardKinematics(model, data, q)
+                offset = data.oMf[ankle].translation - data.oMi[hip].translation
+                reach.append(float(offset.dot(offset)))
+            straight = float(angles[int(np.argmax(reach))])
+            home = float(q_home[7 + i])
+            if home > straight + KNEE_MARGIN_RAD:
+                joint_lower[i] = max(lower, straight + KNEE_MARGIN_RAD)
+            elif home < straight - KNEE_MARGIN_RAD:
+                joint_upper[i] = min(upper, straight - KNEE_MARGIN_RAD)
+
+
+class FootReach:
+    """The IK's cheap necessary condition on two sole targets, so that a hopeless target fails
+    fast and with a reason: the ankle points no further apart than the legs reach."""
+
+    def __init__(self, ik: WholeBodyIK) -> None:
+        robot, data = ik.robot, ik._fk_data
+        # Each ankle stays within its straight leg's length of its hip point, and the two hip
+        # points are the hip spacing apart, so the ankles are never further apart than the sum.
+        self.max_separation_m = sum(f.leg.length for f in robot.feet) + robot.hip_spacing
+        # the ankle point in the sole frame (the left foot's; a reach bound for both) [m]
+        pin.framesForwardKinematics(ik.model, data, ik._q_home)
+        sole = data.oMf[ik._left_id]
+        ankle = data.oMf[ik._frame_ids["left_ankle"]]
+        self.sole_to_ankle = sole.rotation.T @ (ankle.translation - sole.translation)
+
+    def check(
+        self,
+        left_position: NDArray[np.float64],
+        left_rotation: NDArray[np.float64],
+        right_position: NDArray[np.float64],
+        right_rotation: NDArray[np.float64],
+    ) -> None:
+        """Raise ``IKError`` if the soles' targets put the ankles further apart than the legs
+        reach."""
+        ankle_offset = self.sole_to_ankle
+        # The identity times a vector is that vector exactly, so skipping the product changes
+        # no bit of the result; the controller passes the identity for both soles.
+        left_offset = (
+            ankle_offset if left_rotation is IDENTITY_ROTATION else left_rotation @ ankle_offset
+        )
+        right_offset = (
+            left_offset if right_rotation is left_rotation else right_rotation @ ankle_offset
+        )
+        d = (left_position + left_offset) - (right_position + right_offset)
+        separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
+        if separation > self.max_separation_m:
+            raise IKError(
+                f"foot targets out of reach: ankles {separation:.3f} m apart, "
+                f"the legs reach at most {self.max_separation_m:.3f} m"
+            )
+
+
 class WholeBodyIK:
     """Damped-least-squares whole-body IK, warm-started from its previous solution.
 
@@ -187,7 +260,6 @@ class WholeBodyIK:
         self.model_path = Path(self.robot.pinocchio_path)
         model = build_pinocchio_model(self.robot)
         self.model = model
-        self._data = model.createData()
         self._fk_data = model.createData()
         left, right = self.robot.feet
         self._frame_ids = {
@@ -212,10 +284,11 @@ class WholeBodyIK:
         self._joint_lower = model.lowerPositionLimit[7:].copy()
         self._joint_upper = model.upperPositionLimit[7:].copy()
         self._q_home = qpos_mujoco_to_pinocchio(np.array(self.robot.home_qpos))
-        self._keep_knees_bent()
+        keep_knees_bent(
+            self.robot, model, self._fk_data, self._q_home, self._joint_lower, self._joint_upper
+        )
         self._q_last = self._q_home.copy()
-        self._max_ankle_separation_m = self._ankle_separation_bound()
-        self._sole_to_ankle = self._compute_sole_to_ankle()
+        self._reach = FootReach(self)
         # the posture rows: w (q_home - q) on the joints outside the legs
         posture = self.robot.indices(self.robot.posture_joints)
         self._posture_q = np.array([7 + i for i in posture], dtype=np.intp)
@@ -224,41 +297,8 @@ class WholeBodyIK:
         self._posture_weight = float(posture_weight)
         self._rows = 18 + len(posture)
 
-        nv = model.nv
-        self._jacobian = np.zeros((self._rows, nv))
-        self._error = np.zeros(self._rows)
-        self._error_blocks = self._error[:18].reshape(6, 3)  # a view: COM, L pos, L rot, ...
-        self._fill_posture_jacobian(self._jacobian)
-        self._eye = np.eye(nv)
-        self._init_tracking()
-
-    def _keep_knees_bent(self) -> None:
-        """Move each knee's limit on its straight side to ``KNEE_MARGIN_RAD`` from straight.
-
-        Straight is the knee angle that puts the ankle furthest from the hip (the leg's first
-        joint), found on the model with the other joints at home; a knee whose home is not bent
-        by more than the margin keeps its limits."""
-        model, data = self.model, self._fk_data
-        for foot in self.robot.feet:
-            hip = model.getJointId(foot.leg_joints[0])
-            ankle = model.getFrameId(foot.ankle_frame)
-            for name in foot.knee_joints:
-                i = self.robot.indices((name,))[0]
-                lower, upper = float(self._joint_lower[i]), float(self._joint_upper[i])
-                angles = np.linspace(lower, upper, 721)
-                q = self._q_home.copy()
-                reach = []
-                for angle in angles:
-                    q[7 + i] = angle
-                    pin.framesForwardKinematics(model, data, q)
-                    offset = data.oMf[ankle].translation - data.oMi[hip].translation
-                    reach.append(float(offset.dot(offset)))
-                straight = float(angles[int(np.argmax(reach))])
-                home = float(self._q_home[7 + i])
-                if home > straight + KNEE_MARGIN_RAD:
-                    self._joint_lower[i] = max(lower, straight + KNEE_MARGIN_RAD)
-                elif home < straight - KNEE_MARGIN_RAD:
-                    self._joint_upper[i] = min(upper, straight - KNEE_MARGIN_RAD)
+        self._solver = IKSolver(self)
+        self._tracker = IKTracker(self)
 
     def _fill_posture_jacobian(self, jac: NDArray[np.float64]) -> None:
         """The posture rows of a stacked Jacobian (constant: the weight on each joint's column)."""
@@ -312,14 +352,6 @@ class WholeBodyIK:
         arr[3:7] /= np.linalg.norm(arr[3:7])
         return arr
 
-    def _ankle_separation_bound(self) -> float:
-        """Largest possible distance between the two ankle points  # [m]
-
-        Each ankle stays within its straight leg's length of its hip point, and the two hip
-        points are the hip spacing apart, so the ankles are never further apart than the sum.
-        """
-        return sum(f.leg.length for f in self.robot.feet) + self.robot.hip_spacing
-
     # ----------------------------------------------------------------------------------------
     # Forward kinematics
 
@@ -357,86 +389,6 @@ class WholeBodyIK:
     # ----------------------------------------------------------------------------------------
     # Solve
 
-    def _check_reach(self, targets: IKTargets) -> None:
-        self._check_reach_arrays(
-            targets.left_foot_position,
-            targets.left_foot_rotation,
-            targets.right_foot_position,
-            targets.right_foot_rotation,
-        )
-
-    def _check_reach_arrays(
-        self,
-        left_position: NDArray[np.float64],
-        left_rotation: NDArray[np.float64],
-        right_position: NDArray[np.float64],
-        right_rotation: NDArray[np.float64],
-    ) -> None:
-        # A cheap necessary condition, so a hopeless target fails fast and with a reason.
-        ankle_offset = self._sole_to_ankle
-        # The identity times a vector is that vector exactly, so skipping the product changes
-        # no bit of the result; the controller passes the identity for both soles.
-        left_offset = (
-            ankle_offset if left_rotation is IDENTITY_ROTATION else left_rotation @ ankle_offset
-        )
-        right_offset = (
-            left_offset if right_rotation is left_rotation else right_rotation @ ankle_offset
-        )
-        d = (left_position + left_offset) - (right_position + right_offset)
-        separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
-        if separation > self._max_ankle_separation_m:
-            raise IKError(
-                f"foot targets out of reach: ankles {separation:.3f} m apart, "
-                f"the legs reach at most {self._max_ankle_separation_m:.3f} m"
-            )
-
-    def _compute_sole_to_ankle(self) -> NDArray[np.float64]:
-        """Ankle point in the sole frame (the left foot's; a reach bound for both)  # [m]"""
-        data = self._fk_data
-        pin.framesForwardKinematics(self.model, data, self._q_home)
-        sole = data.oMf[self._left_id]
-        ankle = data.oMf[self._frame_ids["left_ankle"]]
-        return sole.rotation.T @ (ankle.translation - sole.translation)
-
-    def _evaluate(
-        self, q: NDArray[np.float64], targets: IKTargets
-    ) -> tuple[float, float, float, float]:
-        """Fill the stacked error at ``q`` and return its four norms (see ``_fill_jacobian``)."""
-        model, data, jac, err = self.model, self._data, self._jacobian, self._error
-        # Forward kinematics only: jacobianCenterOfMass writes every joint's column of data.J
-        # (oMi.act(S)) itself, exactly as computeJointJacobians would.
-        pin.forwardKinematics(model, data, q)
-        jac[0:3] = pin.jacobianCenterOfMass(model, data, False)
-        pin.updateFramePlacements(model, data)
-        err[0:3] = targets.com_world - data.com[0]
-
-        left = data.oMf[self._left_id]
-        err[3:6] = targets.left_foot_position - left.translation
-        err[6:9] = pin.log3(targets.left_foot_rotation @ left.rotation.T)
-
-        right = data.oMf[self._right_id]
-        err[9:12] = targets.right_foot_position - right.translation
-        err[12:15] = pin.log3(targets.right_foot_rotation @ right.rotation.T)
-
-        torso = data.oMf[self._torso_id]
-        err[15:18] = pin.log3(targets.torso_rotation @ torso.rotation.T)
-        self._posture_error(q, err[18:])
-
-        # Norms of the six 3-row blocks at once; np.linalg.norm's overhead dominates for 3-vectors.
-        blocks = self._error_blocks
-        c, lp, lr, rp, rr, t = np.sqrt(np.einsum("ij,ij->i", blocks, blocks)).tolist()
-        return c, max(lp, rp), max(lr, rr), t
-
-    def _fill_jacobian(self) -> None:
-        """The frame rows of the stacked Jacobian at the configuration ``_evaluate`` last saw.
-
-        Only a step needs them, so the evaluation that finds the targets met skips them.
-        """
-        model, data, jac = self.model, self._data, self._jacobian
-        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, pin.LOCAL_WORLD_ALIGNED)
-        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, pin.LOCAL_WORLD_ALIGNED)
-        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, pin.LOCAL_WORLD_ALIGNED)[3:]
-
     def solve_detailed(self, targets: IKTargets, q_init: ArrayLike | None = None) -> IKResult:
         """Solve for ``targets``, starting from ``q_init`` or else from the previous solution.
 
@@ -446,52 +398,7 @@ class WholeBodyIK:
             IKError: if the targets are unreachable (residual above ``accept_m``/``accept_rad``
                 after ``max_iterations``, or feet further apart than the legs reach).
         """
-        self._check_reach(targets)
-        q = self._checked_q(q_init) if q_init is not None else self._q_last.copy()
-        model, jac, err, eye = self.model, self._jacobian, self._error, self._eye
-        iterations = 0
-        while True:
-            errors = self._evaluate(q, targets)
-            position_error = max(errors[0], errors[1])
-            rotation_error = max(errors[2], errors[3])
-            if position_error <= self.tolerance_m and rotation_error <= self.tolerance_rad:
-                break
-            if iterations >= self.max_iterations:
-                if position_error <= self.accept_m and rotation_error <= self.accept_rad:
-                    break
-                raise IKError(
-                    f"IK did not reach its targets in {iterations} iterations: COM error "
-                    f"{errors[0]:.4f} m, foot error {errors[1]:.4f} m / {errors[2]:.4f} rad, torso "
-                    f"error {errors[3]:.4f} rad (accepting {self.accept_m} m / "
-                    f"{self.accept_rad} rad)"
-                )
-            self._fill_jacobian()
-            # Levenberg-Marquardt: the damping grows with the error, so far targets take short,
-            # safe steps and near targets take full Newton steps.
-            lam = self.damping + self.error_damping * float(err @ err)
-            normal = jac.T @ jac
-            normal += lam * eye
-            # Cholesky through LAPACK directly: a third of np.linalg.solve's overhead at 18x18.
-            _, dv, info = _dposv(normal, jac.T @ err)
-            if info != 0:
-                raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
-            q = pin.integrate(model, q, dv)
-            joints = q[7:]
-            joints.clip(self._joint_lower, self._joint_upper, out=joints)
-            iterations += 1
-            if not math.isfinite(float(q.sum())):
-                raise IKError("IK diverged (non-finite configuration)")
-        self._q_last = q.copy()
-        return IKResult(
-            q=q,
-            qpos_mujoco=qpos_pinocchio_to_mujoco(q),
-            joint_positions=q[7:].copy(),
-            iterations=iterations,
-            com_error_m=errors[0],
-            foot_error_m=errors[1],
-            foot_error_rad=errors[2],
-            torso_error_rad=errors[3],
-        )
+        return self._solver.solve(targets, q_init)
 
     def solve(self, targets: IKTargets, q_init: ArrayLike | None = None) -> NDArray[np.float64]:
         """Solve for ``targets`` and return the Pinocchio configuration (see ``solve_detailed``)."""
@@ -499,99 +406,6 @@ class WholeBodyIK:
 
     # ----------------------------------------------------------------------------------------
     # Track: one Newton step per control tick
-
-    def _init_tracking(self) -> None:
-        """Buffers and Pinocchio views for ``track``, apart from those ``solve_detailed`` uses.
-
-        The views below alias Pinocchio's own storage (eigenpy maps it without a copy), so they
-        show the kinematics of whatever configuration ``_track_data`` last saw; the tests that
-        compare ``track``'s residual with separate forward kinematics would catch a stale view.
-        """
-        model = self.model
-        nv = model.nv
-        data = model.createData()
-        self._track_data = data
-        self._track_q: NDArray[np.float64] | None = None  # the q ``_track_data`` is at
-        self._track_jacobian = np.zeros((self._rows, nv))
-        self._fill_posture_jacobian(self._track_jacobian)
-        self._track_error = np.zeros(self._rows)
-        # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
-        self._track_normal = np.zeros((nv, nv), order="F")
-        self._track_rhs = np.zeros(nv)
-        # conventions owns the MuJoCo order. For a configuration it is a permutation: read it
-        # off once here, as indexing with it costs a tenth of calling the function.
-        positions = np.arange(model.nq, dtype=np.float64)
-        self._track_mujoco_order = qpos_pinocchio_to_mujoco(positions).astype(np.intp)
-        pin.jacobianCenterOfMass(model, data, self._q_home, False)
-        pin.updateFramePlacements(model, data)
-        self._make_tracking_views()
-
-    def _make_tracking_views(self) -> None:
-        """The views ``track`` writes and reads through, on this object's own buffers and
-        Pinocchio data (made again on a deep copy, whose buffers are new)."""
-        err = self._track_error
-        self._track_error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))  # the tasks
-        nv = self.model.nv
-        self._track_normal_diagonal = self._track_normal.ravel(order="K")[:: nv + 1]
-        data = self._track_data
-        left, right, torso = (data.oMf[i] for i in (self._left_id, self._right_id, self._torso_id))
-        self._track_views = (
-            data.com[0],
-            left.translation,
-            left.rotation,
-            right.translation,
-            right.rotation,
-            torso.rotation,
-            data.Jcom,
-        )
-
-    def _track_kinematics(self, q: NDArray[np.float64]) -> None:
-        """Joint placements, joint Jacobians (``data.J``), COM and its Jacobian, frame placements.
-
-        ``jacobianCenterOfMass`` with ``q`` runs the forward pass and writes every joint's column
-        of ``data.J`` itself, so ``getFrameJacobian`` needs nothing more.
-        """
-        pin.jacobianCenterOfMass(self.model, self._track_data, q, False)
-        pin.updateFramePlacements(self.model, self._track_data)
-
-    def _track_residual(
-        self,
-        q: NDArray[np.float64],
-        com: NDArray[np.float64],
-        left_position: NDArray[np.float64],
-        left_rotation: NDArray[np.float64],
-        right_position: NDArray[np.float64],
-        right_rotation: NDArray[np.float64],
-        torso_rotation: NDArray[np.float64],
-    ) -> tuple[float, float, float, float, float]:
-        """Fill ``_track_error`` at ``q``, the configuration ``_track_kinematics`` last saw.
-
-        Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
-        them) and the squared norm of the whole error, posture rows included. Errors are laid out as in
-        ``_evaluate``: world-frame position differences and ``log3(R_target R^T)``.
-        """
-        com_now, left_p, left_r, right_p, right_r, torso_r, _ = self._track_views
-        e_com, e_lp, e_lr, e_rp, e_rr, e_t = self._track_error_views
-        log3, subtract = pin.log3, np.subtract
-        subtract(com, com_now, out=e_com)
-        subtract(left_position, left_p, out=e_lp)
-        subtract(right_position, right_p, out=e_rp)
-        # log3(I R^T) is log3(R^T) bit for bit: skip the product for identity targets.
-        identity = IDENTITY_ROTATION
-        e_lr[:] = log3(left_r.T if left_rotation is identity else left_rotation.dot(left_r.T))
-        e_rr[:] = log3(right_r.T if right_rotation is identity else right_rotation.dot(right_r.T))
-        e_t[:] = log3(torso_r.T if torso_rotation is identity else torso_rotation.dot(torso_r.T))
-        # Norms in Python floats: np.linalg.norm costs more than the arithmetic on 3-vectors.
-        c0, c1, c2, lp0, lp1, lp2, lr0, lr1, lr2, rp0, rp1, rp2, rr0, rr1, rr2, t0, t1, t2 = (
-            self._track_error[:18].tolist()
-        )
-        hypot = math.hypot
-        c, lp, lr = hypot(c0, c1, c2), hypot(lp0, lp1, lp2), hypot(lr0, lr1, lr2)
-        rp, rr, t = hypot(rp0, rp1, rp2), hypot(rr0, rr1, rr2), hypot(t0, t1, t2)
-        squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
-        if self._rows > 18:
-            squared += self._posture_error(q, self._track_error[18:])
-        return c, max(lp, rp), max(lr, rr), t, squared
 
     def track(self, targets: IKTargets) -> IKResult:
         """One damped Newton step towards ``targets`` from the warm start: the per-tick IK.
@@ -654,107 +468,20 @@ class WholeBodyIK:
                 or a non-finite configuration; and on non-finite targets. The warm start is then
                 left unchanged.
         """
-        self._check_reach_arrays(
-            left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
-        )
-        q = self._q_last
-        if self._track_q is not q:  # a solve, a reset or a failed step since the last pass
-            self._track_kinematics(q)
-            self._track_q = q
-        targets = (
+        return self._tracker.step(
             com_world,
             left_foot_position,
             left_foot_rotation,
             right_foot_position,
             right_foot_rotation,
             torso_rotation,
-        )
-        squared_error = self._track_residual(q, *targets)[4]
-        if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
-            raise IKError("IK targets are not finite")
-
-        model, data, jac = self.model, self._track_data, self._track_jacobian
-        world = pin.LOCAL_WORLD_ALIGNED
-        jac[0:3] = self._track_views[6]  # data.Jcom
-        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, world)
-        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, world)
-        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, world)[3:]
-        error = self._track_error
-        if yielding >= 0:  # that sole's rows weigh less: the COM and the other sole come first
-            rows = slice(3 + 6 * yielding, 9 + 6 * yielding)
-            jac[rows] *= YIELD_WEIGHT
-            error = error.copy()
-            error[rows] *= YIELD_WEIGHT
-        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place:
-        # dsyrk writes the upper triangle of J^T J, which is all dposv reads.
-        normal, rhs = self._track_normal, self._track_rhs
-        _dsyrk(1.0, jac.T, c=normal, overwrite_c=1)
-        self._track_normal_diagonal += self.damping + self.error_damping * squared_error
-        np.dot(jac.T, error, out=rhs)
-        _, dv, info = _dposv(normal, rhs, overwrite_a=1, overwrite_b=1)
-        if info != 0:
-            raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
-        q_new = pin.integrate(model, q, dv)
-        joints = q_new[7:]
-        if (joints < self._joint_lower).any() or (joints > self._joint_upper).any():
-            # a joint the step takes past its limit stays there and the others do its part
-            dv = self._step_within_limits(q, dv, jac, error, squared_error)
-            q_new = pin.integrate(model, q, dv)
-            joints = q_new[7:]
-        joints.clip(self._joint_lower, self._joint_upper, out=joints)
-
-        self._track_kinematics(q_new)
-        residual = self._track_residual(q_new, *targets)
-        # Every coordinate moves a body with mass, so the COM, and with it the residual, is
-        # finite only if the whole configuration is: this is solve_detailed's non-finite check.
-        if not math.isfinite(residual[4]):
-            self._track_q = None  # _track_data now holds the failed configuration
-            raise IKError("IK diverged (non-finite configuration)")
-        self._q_last = self._track_q = q_new
-        return IKResult(
-            q_new.copy(),
-            q_new[self._track_mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
-            q_new[7:].copy(),
-            1,
-            residual[0],
-            residual[1],
-            residual[2],
-            residual[3],
+            yielding,
         )
 
-    def _step_within_limits(
-        self,
-        q: NDArray[np.float64],
-        dv: NDArray[np.float64],
-        jac: NDArray[np.float64],
-        error: NDArray[np.float64],
-        squared_error: float,
-    ) -> NDArray[np.float64]:
-        """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past a limit
-        held at that limit: the other coordinates solve what is left of the error, the same
-        damped normal equations on their columns (an active set, at most a few rounds). Clipping
-        alone would leave the others moved for a joint that did not move: on a biped step near
-        the leg's reach, centimetres off a sole the leg reaches."""
-        joints, lower, upper = q[7:], self._joint_lower, self._joint_upper
-        held = np.zeros(dv.size, dtype=bool)
-        step = dv.copy()
-        for _ in range(len(joints)):
-            after = joints + step[6:]
-            low, high = after < lower - 1e-12, after > upper + 1e-12
-            if not (low.any() or high.any()):
-                break
-            held[6:] |= low | high
-            step[6:][low] = lower[low] - joints[low]
-            step[6:][high] = upper[high] - joints[high]
-            free = ~held
-            columns = jac[:, free]
-            normal = columns.T @ columns
-            normal[np.diag_indices_from(normal)] += (
-                self.damping + self.error_damping * squared_error
-            )
-            rest = error - jac[:, held] @ step[held]
-            step[free] = np.linalg.solve(normal, columns.T @ rest)
-        return step
+    # the tracker's buffers and views, as the IK's own attributes (tests of a deep copy read them)
+    _track_views = property(lambda self: self._tracker.views)
+    _track_normal = property(lambda self: self._tracker.normal)
+    _track_normal_diagonal = property(lambda self: self._tracker.normal_diagonal)
 
     def accepts(self, result: IKResult) -> bool:
         """Whether ``result``'s residual is within ``accept_m`` and ``accept_rad``.
@@ -775,10 +502,352 @@ class WholeBodyIK:
         separate array, and the eigenpy maps of Pinocchio's data would keep showing this IK's
         data. A walk forked at a push (``walker.runner.Walk.fork``) relies on it.
         """
+        return copy_attributes(self, memo)  # the solver and tracker make their views again
+
+
+class IKSolver:
+    """``WholeBodyIK.solve_detailed``'s iterations: its own Pinocchio data and the stacked
+    error and Jacobian buffers. The warm start is the IK's."""
+
+    def __init__(self, ik: WholeBodyIK) -> None:
+        self.ik = ik
+        model = self.model = ik.model
+        self._left_id, self._right_id, self._torso_id = ik._left_id, ik._right_id, ik._torso_id
+        self.data = model.createData()
+        nv = model.nv
+        self.jacobian = np.zeros((ik._rows, nv))
+        self.error = np.zeros(ik._rows)
+        self.error_blocks = self.error[:18].reshape(6, 3)  # a view: COM, L pos, L rot, ...
+        ik._fill_posture_jacobian(self.jacobian)
+        self.eye = np.eye(nv)
+
+    def __deepcopy__(self, memo: dict) -> IKSolver:
         new = copy_attributes(self, memo)
-        new._error_blocks = new._error[:18].reshape(6, 3)
-        new._make_tracking_views()
+        new.error_blocks = new.error[:18].reshape(6, 3)
         return new
+
+    def evaluate(
+        self, q: NDArray[np.float64], targets: IKTargets
+    ) -> tuple[float, float, float, float]:
+        """Fill the stacked error at ``q`` and return its four norms (see ``fill_jacobian``)."""
+        model, data, jac, err = self.model, self.data, self.jacobian, self.error
+        # Forward kinematics only: jacobianCenterOfMass writes every joint's column of data.J
+        # (oMi.act(S)) itself, exactly as computeJointJacobians would.
+        pin.forwardKinematics(model, data, q)
+        jac[0:3] = pin.jacobianCenterOfMass(model, data, False)
+        pin.updateFramePlacements(model, data)
+        err[0:3] = targets.com_world - data.com[0]
+
+        left = data.oMf[self._left_id]
+        err[3:6] = targets.left_foot_position - left.translation
+        err[6:9] = pin.log3(targets.left_foot_rotation @ left.rotation.T)
+
+        right = data.oMf[self._right_id]
+        err[9:12] = targets.right_foot_position - right.translation
+        err[12:15] = pin.log3(targets.right_foot_rotation @ right.rotation.T)
+
+        torso = data.oMf[self._torso_id]
+        err[15:18] = pin.log3(targets.torso_rotation @ torso.rotation.T)
+        self.ik._posture_error(q, err[18:])
+
+        # Norms of the six 3-row blocks at once; np.linalg.norm's overhead dominates for 3-vectors.
+        blocks = self.error_blocks
+        c, lp, lr, rp, rr, t = np.sqrt(np.einsum("ij,ij->i", blocks, blocks)).tolist()
+        return c, max(lp, rp), max(lr, rr), t
+
+    def fill_jacobian(self) -> None:
+        """The frame rows of the stacked Jacobian at the configuration ``evaluate`` last saw.
+
+        Only a step needs them, so the evaluation that finds the targets met skips them.
+        """
+        model, data, jac = self.model, self.data, self.jacobian
+        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, pin.LOCAL_WORLD_ALIGNED)
+        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, pin.LOCAL_WORLD_ALIGNED)
+        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, pin.LOCAL_WORLD_ALIGNED)[3:]
+
+    def solve(self, targets: IKTargets, q_init: ArrayLike | None) -> IKResult:
+        """``WholeBodyIK.solve_detailed``."""
+        ik = self.ik
+        ik._reach.check(
+            targets.left_foot_position,
+            targets.left_foot_rotation,
+            targets.right_foot_position,
+            targets.right_foot_rotation,
+        )
+        q = ik._checked_q(q_init) if q_init is not None else ik._q_last.copy()
+        model, jac, err, eye = self.model, self.jacobian, self.error, self.eye
+        iterations = 0
+        while True:
+            errors = self.evaluate(q, targets)
+            position_error = max(errors[0], errors[1])
+            rotation_error = max(errors[2], errors[3])
+            if position_error <= ik.tolerance_m and rotation_error <= ik.tolerance_rad:
+                break
+            if iterations >= ik.max_iterations:
+                if position_error <= ik.accept_m and rotation_error <= ik.accept_rad:
+                    break
+                raise IKError(
+                    f"IK did not reach its targets in {iterations} iterations: COM error "
+                    f"{errors[0]:.4f} m, foot error {errors[1]:.4f} m / {errors[2]:.4f} rad, torso "
+                    f"error {errors[3]:.4f} rad (accepting {ik.accept_m} m / "
+                    f"{ik.accept_rad} rad)"
+                )
+            self.fill_jacobian()
+            # Levenberg-Marquardt: the damping grows with the error, so far targets take short,
+            # safe steps and near targets take full Newton steps.
+            lam = ik.damping + ik.error_damping * float(err @ err)
+            normal = jac.T @ jac
+            normal += lam * eye
+            # Cholesky through LAPACK directly: a third of np.linalg.solve's overhead at 18x18.
+            _, dv, info = _dposv(normal, jac.T @ err)
+            if info != 0:
+                raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
+            q = pin.integrate(model, q, dv)
+            joints = q[7:]
+            joints.clip(ik._joint_lower, ik._joint_upper, out=joints)
+            iterations += 1
+            if not math.isfinite(float(q.sum())):
+                raise IKError("IK diverged (non-finite configuration)")
+        ik._q_last = q.copy()
+        return IKResult(
+            q=q,
+            qpos_mujoco=qpos_pinocchio_to_mujoco(q),
+            joint_positions=q[7:].copy(),
+            iterations=iterations,
+            com_error_m=errors[0],
+            foot_error_m=errors[1],
+            foot_error_rad=errors[2],
+            torso_error_rad=errors[3],
+        )
+
+
+class IKTracker:
+    """``WholeBodyIK.track``'s per-tick step: its own Pinocchio data at the warm start, the
+    error, Jacobian and normal-equation buffers, and the views ``track`` writes and reads
+    through. The warm start itself is the IK's (``solve_detailed`` and ``track`` share it).
+
+    The views alias Pinocchio's own storage (eigenpy maps it without a copy), so they show the
+    kinematics of whatever configuration ``data`` last saw; the tests that compare ``track``'s
+    residual with separate forward kinematics would catch a stale view.
+    """
+
+    def __init__(self, ik: WholeBodyIK) -> None:
+        self.ik = ik
+        model = self.model = ik.model
+        self._left_id, self._right_id, self._torso_id = ik._left_id, ik._right_id, ik._torso_id
+        self._rows = ik._rows
+        nv = model.nv
+        data = model.createData()
+        self.data = data
+        self.q: NDArray[np.float64] | None = None  # the q ``data`` is at
+        self.jacobian = np.zeros((self._rows, nv))
+        ik._fill_posture_jacobian(self.jacobian)
+        self.error = np.zeros(self._rows)
+        # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
+        self.normal = np.zeros((nv, nv), order="F")
+        self.rhs = np.zeros(nv)
+        # conventions owns the MuJoCo order. For a configuration it is a permutation: read it
+        # off once here, as indexing with it costs a tenth of calling the function.
+        positions = np.arange(model.nq, dtype=np.float64)
+        self.mujoco_order = qpos_pinocchio_to_mujoco(positions).astype(np.intp)
+        pin.jacobianCenterOfMass(model, data, ik._q_home, False)
+        pin.updateFramePlacements(model, data)
+        self.make_views()
+
+    def make_views(self) -> None:
+        """The views ``track`` writes and reads through, on this object's own buffers and
+        Pinocchio data (made again on a deep copy, whose buffers are new)."""
+        err = self.error
+        self.error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))  # the tasks
+        nv = self.model.nv
+        self.normal_diagonal = self.normal.ravel(order="K")[:: nv + 1]
+        data = self.data
+        left, right, torso = (data.oMf[i] for i in (self._left_id, self._right_id, self._torso_id))
+        self.views = (
+            data.com[0],
+            left.translation,
+            left.rotation,
+            right.translation,
+            right.rotation,
+            torso.rotation,
+            data.Jcom,
+        )
+
+    def __deepcopy__(self, memo: dict) -> IKTracker:
+        new = copy_attributes(self, memo)
+        new.make_views()
+        return new
+
+    def kinematics(self, q: NDArray[np.float64]) -> None:
+        """Joint placements, joint Jacobians (``data.J``), COM and its Jacobian, frame placements.
+
+        ``jacobianCenterOfMass`` with ``q`` runs the forward pass and writes every joint's column
+        of ``data.J`` itself, so ``getFrameJacobian`` needs nothing more.
+        """
+        pin.jacobianCenterOfMass(self.model, self.data, q, False)
+        pin.updateFramePlacements(self.model, self.data)
+
+    def residual(
+        self,
+        q: NDArray[np.float64],
+        com: NDArray[np.float64],
+        left_position: NDArray[np.float64],
+        left_rotation: NDArray[np.float64],
+        right_position: NDArray[np.float64],
+        right_rotation: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+    ) -> tuple[float, float, float, float, float]:
+        """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw.
+
+        Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
+        them) and the squared norm of the whole error, posture rows included. Errors are laid
+        out as in ``WholeBodyIK._evaluate``: world-frame position differences and
+        ``log3(R_target R^T)``.
+        """
+        com_now, left_p, left_r, right_p, right_r, torso_r, _ = self.views
+        e_com, e_lp, e_lr, e_rp, e_rr, e_t = self.error_views
+        log3, subtract = pin.log3, np.subtract
+        subtract(com, com_now, out=e_com)
+        subtract(left_position, left_p, out=e_lp)
+        subtract(right_position, right_p, out=e_rp)
+        # log3(I R^T) is log3(R^T) bit for bit: skip the product for identity targets.
+        identity = IDENTITY_ROTATION
+        e_lr[:] = log3(left_r.T if left_rotation is identity else left_rotation.dot(left_r.T))
+        e_rr[:] = log3(right_r.T if right_rotation is identity else right_rotation.dot(right_r.T))
+        e_t[:] = log3(torso_r.T if torso_rotation is identity else torso_rotation.dot(torso_r.T))
+        # Norms in Python floats: np.linalg.norm costs more than the arithmetic on 3-vectors.
+        c0, c1, c2, lp0, lp1, lp2, lr0, lr1, lr2, rp0, rp1, rp2, rr0, rr1, rr2, t0, t1, t2 = (
+            self.error[:18].tolist()
+        )
+        hypot = math.hypot
+        c, lp, lr = hypot(c0, c1, c2), hypot(lp0, lp1, lp2), hypot(lr0, lr1, lr2)
+        rp, rr, t = hypot(rp0, rp1, rp2), hypot(rr0, rr1, rr2), hypot(t0, t1, t2)
+        squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+        if self._rows > 18:
+            squared += self.ik._posture_error(q, self.error[18:])
+        return c, max(lp, rp), max(lr, rr), t, squared
+
+    def step(
+        self,
+        com_world: NDArray[np.float64],
+        left_foot_position: NDArray[np.float64],
+        left_foot_rotation: NDArray[np.float64],
+        right_foot_position: NDArray[np.float64],
+        right_foot_rotation: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+        yielding: int,
+    ) -> IKResult:
+        """``WholeBodyIK.track_arrays``: one damped Newton step from the IK's warm start, which
+        it becomes."""
+        ik = self.ik
+        ik._reach.check(
+            left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
+        )
+        q = ik._q_last
+        if self.q is not q:  # a solve, a reset or a failed step since the last pass
+            self.kinematics(q)
+            self.q = q
+        targets = (
+            com_world,
+            left_foot_position,
+            left_foot_rotation,
+            right_foot_position,
+            right_foot_rotation,
+            torso_rotation,
+        )
+        squared_error = self.residual(q, *targets)[4]
+        if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
+            raise IKError("IK targets are not finite")
+        q_new = self._newton_step(q, squared_error, yielding)
+        self.kinematics(q_new)
+        residual = self.residual(q_new, *targets)
+        # Every coordinate moves a body with mass, so the COM, and with it the residual, is
+        # finite only if the whole configuration is: this is solve_detailed's non-finite check.
+        if not math.isfinite(residual[4]):
+            self.q = None  # ``data`` now holds the failed configuration
+            raise IKError("IK diverged (non-finite configuration)")
+        ik._q_last = self.q = q_new
+        return IKResult(
+            q_new.copy(),
+            q_new[self.mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
+            q_new[7:].copy(),
+            1,
+            residual[0],
+            residual[1],
+            residual[2],
+            residual[3],
+        )
+
+    def _newton_step(
+        self, q: NDArray[np.float64], squared_error: float, yielding: int
+    ) -> NDArray[np.float64]:
+        """The configuration one damped Newton step from ``q`` takes (joints within limits),
+        from the error ``residual`` left in ``error``."""
+        ik = self.ik
+        model, data, jac = self.model, self.data, self.jacobian
+        world = pin.LOCAL_WORLD_ALIGNED
+        jac[0:3] = self.views[6]  # data.Jcom
+        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, world)
+        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, world)
+        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, world)[3:]
+        error = self.error
+        if yielding >= 0:  # that sole's rows weigh less: the COM and the other sole come first
+            rows = slice(3 + 6 * yielding, 9 + 6 * yielding)
+            jac[rows] *= YIELD_WEIGHT
+            error = error.copy()
+            error[rows] *= YIELD_WEIGHT
+        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place:
+        # dsyrk writes the upper triangle of J^T J, which is all dposv reads.
+        normal, rhs = self.normal, self.rhs
+        _dsyrk(1.0, jac.T, c=normal, overwrite_c=1)
+        self.normal_diagonal += ik.damping + ik.error_damping * squared_error
+        np.dot(jac.T, error, out=rhs)
+        _, dv, info = _dposv(normal, rhs, overwrite_a=1, overwrite_b=1)
+        if info != 0:
+            raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
+        q_new = pin.integrate(model, q, dv)
+        joints = q_new[7:]
+        if (joints < ik._joint_lower).any() or (joints > ik._joint_upper).any():
+            # a joint the step takes past its limit stays there and the others do its part
+            dv = self._step_within_limits(q, dv, jac, error, squared_error)
+            q_new = pin.integrate(model, q, dv)
+            joints = q_new[7:]
+        joints.clip(ik._joint_lower, ik._joint_upper, out=joints)
+        return q_new
+
+    def _step_within_limits(
+        self,
+        q: NDArray[np.float64],
+        dv: NDArray[np.float64],
+        jac: NDArray[np.float64],
+        error: NDArray[np.float64],
+        squared_error: float,
+    ) -> NDArray[np.float64]:
+        """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past a limit
+        held at that limit: the other coordinates solve what is left of the error, the same
+        damped normal equations on their columns (an active set, at most a few rounds). Clipping
+        alone would leave the others moved for a joint that did not move: on a biped step near
+        the leg's reach, centimetres off a sole the leg reaches."""
+        joints, lower, upper = q[7:], self.ik._joint_lower, self.ik._joint_upper
+        held = np.zeros(dv.size, dtype=bool)
+        step = dv.copy()
+        for _ in range(len(joints)):
+            after = joints + step[6:]
+            low, high = after < lower - 1e-12, after > upper + 1e-12
+            if not (low.any() or high.any()):
+                break
+            held[6:] |= low | high
+            step[6:][low] = lower[low] - joints[low]
+            step[6:][high] = upper[high] - joints[high]
+            free = ~held
+            columns = jac[:, free]
+            normal = columns.T @ columns
+            normal[np.diag_indices_from(normal)] += (
+                self.ik.damping + self.ik.error_damping * squared_error
+            )
+            rest = error - jac[:, held] @ step[held]
+            step[free] = np.linalg.solve(normal, columns.T @ rest)
+        return step
 
 
 def copy_attributes(obj: object, memo: dict) -> Any:
