@@ -214,6 +214,152 @@ class _Filler:
             self.fill(i)
 
 
+class ComBoundaries:
+    """The COM at the phase boundaries of a plan's window (``com_boundary``: "continuous" or
+    "midpoint", see the module docstring). Its state: the phases' boundary-value responses,
+    remembered while their footsteps and times are bit for bit the same (consecutive re-plan
+    windows overlap)."""
+
+    def __init__(self, planner: ReferencePlanner) -> None:
+        self.planner = planner
+        self._memo = _Memo()
+
+    def solve(
+        self,
+        footsteps: FootstepPlan,
+        first: int,
+        last: int,
+        com_start: NDArray[np.float64] | None,
+        starts: NDArray[np.int64],
+    ) -> NDArray[np.float64]:
+        """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2)."""
+        final = footsteps.phases - 1
+        n = last - first + 1
+        planner = self.planner
+        w = planner.omega
+        sup = [footsteps.support(k) for k in range(first, last + 2)]
+        if planner.com_boundary == "midpoint":
+            b = np.empty((n + 1, 2))
+            b[0] = sup[0] if first == 0 else 0.5 * (footsteps.support(first - 1) + sup[0])
+            for j in range(1, n + 1):
+                b[j] = 0.5 * (sup[j - 1] + sup[j])
+            if last == final:
+                b[n] = sup[n - 1]
+            if com_start is not None:
+                b[0] = com_start
+            return b
+        # Continuous: COM velocity at each phase end/start is affine in its two boundary values:
+        # v = c + d0 * x0 + d1 * xf (see _velocity_response).
+        vs, ve = [], []
+        for k in range(first, last + 1):
+            t0, ssd, sd = planner._times(k, starts)
+            segs = planner._segments(footsteps, k, ssd)
+            key = _exact_key(t0, sd, w, *(x for seg in segs for x in seg))
+            start, end = self._memo.get(
+                key, lambda segs=segs, t0=t0, sd=sd: self._velocity_response(segs, t0, sd)
+            )
+            vs.append(start)
+            ve.append(end)
+        a = np.zeros((n + 1, n + 1, 2))
+        r = np.zeros((n + 1, 2))
+        # The DCM is fixed by the future ZMP alone (it is solved backwards from the end), so the
+        # start condition is on the COM: the walk's first support, or the previous plan's value.
+        a[0, 0] = 1.0
+        r[0] = sup[0] if com_start is None else com_start
+        for j in range(1, n):  # v_end(j-1) = v_start(j)
+            ce, e0, e1 = ve[j - 1]
+            cs, s0, s1 = vs[j]
+            a[j, j - 1] = e0
+            a[j, j] = e1 - s0
+            a[j, j + 1] = -s1
+            r[j] = cs - ce
+        if last == final:  # zeta(t_end) = final support
+            c, d0, d1 = ve[n - 1]
+            a[n, n - 1] = d0 / w
+            a[n, n] = 1.0 + d1 / w
+            r[n] = sup[n - 1] - c / w
+        else:  # beyond the window: the steady-state (midpoint) value
+            a[n, n] = 1.0
+            r[n] = 0.5 * (sup[n - 1] + sup[n])
+        return np.stack([solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
+
+    def _velocity_response(self, segs, t0: float, duration: float):
+        """COM velocity at the start and end of a phase as c + d0 * x0 + d1 * xf, by superposition.
+
+        Returns ((c, d0, d1) at the start, (c, d0, d1) at the end), each per plane.
+        """
+        zero, one = np.zeros(2), np.ones(2)
+        tf = t0 + duration
+        phases = solve_com_phases(
+            t0, segs, [(zero, zero), (one, zero), (zero, one)], self.planner.omega
+        )
+        maps = com_velocities(phases, np.array([t0, tf - 1e-12]))
+        c = maps[0]
+        d0 = maps[1] - c
+        d1 = maps[2] - c
+        return (c[0], d0[0], d1[0]), (c[1], d0[1], d1[1])
+
+
+class BaseHeading:
+    """The base's heading (``Plan.heading``): the soles' mean, blended toward a smooth turn over
+    each step as far as the hips' yaw range (``base_yaw_range``) allows. Its state: each
+    phase's blend, remembered by its exact inputs."""
+
+    def __init__(self, planner: ReferencePlanner) -> None:
+        self.planner = planner
+        self._memo = _Memo()
+
+    def fill(self, plan: Plan, k: int, starts: NDArray[np.int64], rows: slice) -> None:
+        """The base heading in phase ``k`` (see ``Plan.heading``), once its soles' are filled."""
+        fs = plan.footsteps
+        mean = 0.5 * (plan.left_yaw[rows] + plan.right_yaw[rows])
+        if not 1 <= k <= fs.steps:
+            plan.base_yaw[rows] = mean
+            return
+        start = 0.5 * (fs.yaw_at_phase_start(k, LEFT) + fs.yaw_at_phase_start(k, RIGHT))
+        end = 0.5 * (fs.yaw_at_phase_start(k + 1, LEFT) + fs.yaw_at_phase_start(k + 1, RIGHT))
+        if start == end:  # no turn in this step (a straight walk): the mean, to the bit
+            plan.base_yaw[rows] = mean
+            return
+        t0, ssd, duration = self.planner._times(k, starts)
+        blend = self._phase_blend(fs, k, t0, ssd, duration)
+        plan.base_yaw[rows] = mean + blend * (
+            _smooth_turn(plan.time[rows], t0, duration, start, end) - mean
+        )
+
+    def _phase_blend(self, fs, k, t0, ssd, duration) -> float:
+        """How far (0-1) phase ``k``'s base heading goes from the soles' mean to the smooth turn
+        over the whole step: all the way unless that would turn a hip more than
+        ``base_yaw_range`` from its sole at some tick of the phase (one number per phase, so
+        the heading stays smooth; the mean itself turns each hip half the soles' angle, which
+        the gait checks keep within the hips' range)."""
+        if self.planner.base_yaw_range is None:
+            return 1.0
+        side = int(fs.swing_side[k - 1])
+        yaws = (fs.yaw_at_phase_start(k, -side), fs.yaw_at_phase_start(k, side))
+        land = float(fs.landing_yaws[k - 1])
+        key = _exact_key(t0, ssd, duration, *yaws, land)
+        return self._memo.get(key, lambda: self._blend(t0, ssd, duration, *yaws, land))
+
+    def _blend(self, t0, ssd, duration, stance, lift, land) -> float:
+        dt = self.planner.dt
+        time = t0 + dt * np.arange(int(round(duration / dt)) + 1)
+        swing, _ = swing_yaw(time, t0, t0 + ssd, lift, land)
+        mean = 0.5 * (swing + stance)
+        turn = _smooth_turn(time, t0, duration, 0.5 * (lift + stance), 0.5 * (land + stance))
+        d = turn - mean
+        moving = np.abs(d) > 1e-12
+        if not moving.any():
+            return 1.0
+        r = self.planner.base_yaw_range
+        blend = 1.0
+        for foot in (swing, stance):
+            gap = (foot - mean)[moving]  # the hip's yaw at the mean heading; then gap - blend d
+            limit = np.where(d[moving] > 0, gap + r, gap - r) / d[moving]
+            blend = min(blend, float(limit.min()))
+        return max(blend, 0.0)
+
+
 class ReferencePlanner:
     """Plans reference trajectories for a gait; the same object serves every re-plan."""
 
@@ -256,8 +402,8 @@ class ReferencePlanner:
         # responses depend only on its footsteps and times, so they are computed once and reused
         # while those are bit-for-bit the same.
         self._swing_memo = _Memo()
-        self._response_memo = _Memo()
-        self._blend_memo = _Memo()
+        self._com_boundaries = ComBoundaries(self)
+        self._heading = BaseHeading(self)
 
     def total_ticks(self, footsteps: FootstepPlan, extra_ticks: NDArray | None = None) -> int:
         return int(self.phase_starts(footsteps, extra_ticks)[-1]) + self.settle_ticks
@@ -302,78 +448,6 @@ class ReferencePlanner:
         nxt = footsteps.support(phase + 1) if phase < final else support
         return zmp_segments(support, nxt, single_support, self.double_support_duration)
 
-    def _boundaries(
-        self,
-        footsteps: FootstepPlan,
-        first: int,
-        last: int,
-        com_start: NDArray[np.float64] | None,
-        starts: NDArray[np.int64],
-    ) -> NDArray[np.float64]:
-        """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2)."""
-        final = footsteps.phases - 1
-        n = last - first + 1
-        w = self.omega
-        sup = [footsteps.support(k) for k in range(first, last + 2)]
-        if self.com_boundary == "midpoint":
-            b = np.empty((n + 1, 2))
-            b[0] = sup[0] if first == 0 else 0.5 * (footsteps.support(first - 1) + sup[0])
-            for j in range(1, n + 1):
-                b[j] = 0.5 * (sup[j - 1] + sup[j])
-            if last == final:
-                b[n] = sup[n - 1]
-            if com_start is not None:
-                b[0] = com_start
-            return b
-        # Continuous: COM velocity at each phase end/start is affine in its two boundary values:
-        # v = c + d0 * x0 + d1 * xf (see _velocity_response).
-        vs, ve = [], []
-        for k in range(first, last + 1):
-            t0, ssd, sd = self._times(k, starts)
-            segs = self._segments(footsteps, k, ssd)
-            key = _exact_key(t0, sd, w, *(x for seg in segs for x in seg))
-            start, end = self._response_memo.get(
-                key, lambda segs=segs, t0=t0, sd=sd: self._velocity_response(segs, t0, sd)
-            )
-            vs.append(start)
-            ve.append(end)
-        a = np.zeros((n + 1, n + 1, 2))
-        r = np.zeros((n + 1, 2))
-        # The DCM is fixed by the future ZMP alone (it is solved backwards from the end), so the
-        # start condition is on the COM: the walk's first support, or the previous plan's value.
-        a[0, 0] = 1.0
-        r[0] = sup[0] if com_start is None else com_start
-        for j in range(1, n):  # v_end(j-1) = v_start(j)
-            ce, e0, e1 = ve[j - 1]
-            cs, s0, s1 = vs[j]
-            a[j, j - 1] = e0
-            a[j, j] = e1 - s0
-            a[j, j + 1] = -s1
-            r[j] = cs - ce
-        if last == final:  # zeta(t_end) = final support
-            c, d0, d1 = ve[n - 1]
-            a[n, n - 1] = d0 / w
-            a[n, n] = 1.0 + d1 / w
-            r[n] = sup[n - 1] - c / w
-        else:  # beyond the window: the steady-state (midpoint) value
-            a[n, n] = 1.0
-            r[n] = 0.5 * (sup[n - 1] + sup[n])
-        return np.stack([solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
-
-    def _velocity_response(self, segs, t0: float, duration: float):
-        """COM velocity at the start and end of a phase as c + d0 * x0 + d1 * xf, by superposition.
-
-        Returns ((c, d0, d1) at the start, (c, d0, d1) at the end), each per plane.
-        """
-        zero, one = np.zeros(2), np.ones(2)
-        tf = t0 + duration
-        phases = solve_com_phases(t0, segs, [(zero, zero), (one, zero), (zero, one)], self.omega)
-        maps = com_velocities(phases, np.array([t0, tf - 1e-12]))
-        c = maps[0]
-        d0 = maps[1] - c
-        d1 = maps[2] - c
-        return (c[0], d0[0], d1[0]), (c[1], d0[1], d1[1])
-
     def plan(
         self,
         footsteps: FootstepPlan,
@@ -402,7 +476,7 @@ class ReferencePlanner:
         last = final if last_phase is None else min(last_phase, final)
         first = min(first_phase, last)
         starts = self.phase_starts(footsteps, extra_ticks)
-        b = self._boundaries(footsteps, first, last, com_start, starts)
+        b = self._com_boundaries.solve(footsteps, first, last, com_start, starts)
         first_tick = int(starts[first])
         n_ticks = int(starts[last + 1]) - first_tick + (self.settle_ticks if last == final else 0)
         ticks = first_tick + np.arange(n_ticks)
@@ -479,7 +553,7 @@ class ReferencePlanner:
                 t0, ssd, _ = self._times(k, starts)
                 self._swing(plan, k, time, rows, swing(k, t0, t0 + ssd), t0 + ssd)
                 self._swing_yaw(fs, k, time, rows, (plan.left_yaw, plan.right_yaw), t0, ssd)
-            self._base_yaw(plan, k, starts, rows)
+            self._heading.fill(plan, k, starts, rows)
         else:  # the standing tail
             p = fs.support(final)
             late = int(starts[final + 1]) - (final + 1) * self.ticks_per_phase
@@ -530,55 +604,6 @@ class ReferencePlanner:
         target[idx[~airborne], :2] = land
         target[idx[~airborne], 2] = 0.0
         plan.swing_side[idx[airborne]] = side
-
-    def _base_yaw(self, plan: Plan, k: int, starts: NDArray[np.int64], rows: slice) -> None:
-        """The base heading in phase ``k`` (see ``Plan.heading``), once its soles' are filled."""
-        fs = plan.footsteps
-        mean = 0.5 * (plan.left_yaw[rows] + plan.right_yaw[rows])
-        if not 1 <= k <= fs.steps:
-            plan.base_yaw[rows] = mean
-            return
-        start = 0.5 * (fs.yaw_at_phase_start(k, LEFT) + fs.yaw_at_phase_start(k, RIGHT))
-        end = 0.5 * (fs.yaw_at_phase_start(k + 1, LEFT) + fs.yaw_at_phase_start(k + 1, RIGHT))
-        if start == end:  # no turn in this step (a straight walk): the mean, to the bit
-            plan.base_yaw[rows] = mean
-            return
-        t0, ssd, duration = self._times(k, starts)
-        blend = self._base_blend(fs, k, t0, ssd, duration)
-        plan.base_yaw[rows] = mean + blend * (
-            _smooth_turn(plan.time[rows], t0, duration, start, end) - mean
-        )
-
-    def _base_blend(self, fs, k, t0, ssd, duration) -> float:
-        """How far (0-1) phase ``k``'s base heading goes from the soles' mean to the smooth turn
-        over the whole step: all the way unless that would turn a hip more than
-        ``base_yaw_range`` from its sole at some tick of the phase (one number per phase, so
-        the heading stays smooth; the mean itself turns each hip half the soles' angle, which
-        the gait checks keep within the hips' range)."""
-        if self.base_yaw_range is None:
-            return 1.0
-        side = int(fs.swing_side[k - 1])
-        yaws = (fs.yaw_at_phase_start(k, -side), fs.yaw_at_phase_start(k, side))
-        land = float(fs.landing_yaws[k - 1])
-        key = _exact_key(t0, ssd, duration, *yaws, land)
-        return self._blend_memo.get(key, lambda: self._blend(t0, ssd, duration, *yaws, land))
-
-    def _blend(self, t0, ssd, duration, stance, lift, land) -> float:
-        time = t0 + self.dt * np.arange(int(round(duration / self.dt)) + 1)
-        swing, _ = swing_yaw(time, t0, t0 + ssd, lift, land)
-        mean = 0.5 * (swing + stance)
-        turn = _smooth_turn(time, t0, duration, 0.5 * (lift + stance), 0.5 * (land + stance))
-        d = turn - mean
-        moving = np.abs(d) > 1e-12
-        if not moving.any():
-            return 1.0
-        r = self.base_yaw_range
-        blend = 1.0
-        for foot in (swing, stance):
-            gap = (foot - mean)[moving]  # the hip's yaw at the mean heading; then gap - blend d
-            limit = np.where(d[moving] > 0, gap + r, gap - r) / d[moving]
-            blend = min(blend, float(limit.min()))
-        return max(blend, 0.0)
 
     def _swing_yaw(self, footsteps, k, time, rows, yaws, t0, single_support) -> None:
         """The swing foot's heading in phase ``k`` (starting at ``t0``, its single support as
