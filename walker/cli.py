@@ -27,6 +27,7 @@ _PLUGINS: dict[str, tuple[str, str]] = {
     "figures": ("walker.figures", "regenerate every figure of the paper (PNG + README index)"),
     "video": ("walker.video", "run a scenario and render it to an H.264 MP4 (offscreen)"),
     "envelope": ("walker.envelope_cli", "walk/fall map over the gait envelope (SD x DSD, SL x SW)"),
+    "view": ("walker.view_cli", "the closed loop live in MuJoCo's viewer, paced to real time"),
 }
 
 

@@ -227,6 +227,26 @@ class Walk:
         Raises:
             ValueError: a push would start before the walk's current time (it has passed).
         """
+        self._check_not_passed(pushes)
+        walk = copy.deepcopy(self)
+        walk.add_pushes(pushes)
+        return walk
+
+    def add_pushes(self, pushes: tuple[Push, ...]) -> None:
+        """Add ``pushes`` to this walk's scenario, from here on (a live push: ``walker view``).
+
+        The walk then continues as a run of the scenario with them from t = 0 would, for the
+        reason ``fork`` gives: a push starting at the next physics step or later has reached
+        nothing yet.
+
+        Raises:
+            ValueError: a push would start before the walk's current time (it has passed).
+        """
+        self._check_not_passed(pushes)
+        self.scenario = replace(self.scenario, pushes=(*self.scenario.pushes, *pushes))
+        self._pushes = PushSchedule(self.scenario.pushes, self.scenario.simulation.dt)
+
+    def _check_not_passed(self, pushes: tuple[Push, ...]) -> None:
         dt = self.scenario.simulation.dt
         now = self._tick * self._substeps  # the next physics step
         for p in pushes:
@@ -235,10 +255,44 @@ class Walk:
                     f"a push at t = {p.time:g} s cannot be added to a walk already at "
                     f"t = {now * dt:g} s"
                 )
-        walk = copy.deepcopy(self)
-        walk.scenario = replace(self.scenario, pushes=(*self.scenario.pushes, *pushes))
-        walk._pushes = PushSchedule(walk.scenario.pushes, dt)
-        return walk
+
+    def step(self) -> None:
+        """Simulate the next control tick, unless the walk is over (a live view's pace)."""
+        self._advance(self._tick + 1)
+
+    @property
+    def tick(self) -> int:
+        """Control ticks simulated so far."""
+        return self._tick
+
+    @property
+    def simulator(self):
+        """The backend this walk drives, to read (a view draws it), never to step."""
+        return self._sim
+
+    def snapshot(self) -> dict[str, NDArray]:
+        """What the last simulated tick logged (each planar signal a (2,) array, the feet,
+        the push force) and the footsteps as planned and as adjusted so far: a live view's
+        markers. Empty before the first tick."""
+        if self._tick == 0:
+            return {}
+        row = self._tick - 1
+        ctrl = self._ctrl
+        out = {key: self._planar[row, i].copy() for i, key in enumerate(_LOG_PLANAR)}
+        for key in ("left_foot", "right_foot", "push_force", "phase", "swing_side"):
+            out[key] = np.array(self._log[key][row])
+        out["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
+        out["footsteps_final"] = ctrl.footsteps.landings.copy()
+        out["footsteps_planned_yaw"] = ctrl.nominal_footsteps.landing_yaws.copy()
+        out["footsteps_final_yaw"] = ctrl.footsteps.landing_yaws.copy()
+        out["steps_taken"] = np.array(len(self._landings))
+        out["heading_reference"] = np.array(self._log["heading_reference"][row])
+        return out
+
+    @property
+    def status(self) -> tuple[str, str]:
+        """(status, reason) so far: "ok" until the robot falls or the simulation diverges."""
+        return self._status, self._reason
 
     def _advance(self, stop: int) -> None:
         """Run control ticks up to (not including) ``stop``, unless the walk ends first."""

@@ -260,6 +260,7 @@ class MujocoRobot:
         self._read_feet()
 
     def apply(self, command: JointCommand) -> None:
+        self.command = command  # the last one sent, for a recording (``walker.rerun_log``)
         if not self._impedance:
             self._apply_servo(command)
             return
