@@ -110,6 +110,8 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
     r.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
                    help="also render an H.264 video of the run (full body only)")  # fmt: skip
+    r.add_argument("--rerun", type=Path, default=None, metavar="FILE.rrd",
+                   help="also write a Rerun recording of the run (needs walker[rerun])")  # fmt: skip
     sub.add_parser("list", help="list the bundled scenarios and the robot each walks")
     m = sub.add_parser(
         "model", help="what walker read from a scenario's robot model, and MuJoCo vs Pinocchio"
@@ -168,7 +170,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     _check_writable_dir(out, "--out")
     if args.video is not None:
         _check_writable_dir(args.video.parent, "--video")
-    result = run(scenario, backend=args.backend, seed=args.seed)
+    if args.rerun is not None:
+        from walker.rerun_log import check_rerun, run_recorded
+
+        check_rerun()
+        _check_writable_dir(args.rerun.parent, "--rerun")
+        result = run_recorded(scenario, args.backend, args.seed, args.rerun)
+    else:
+        result = run(scenario, backend=args.backend, seed=args.seed)
     try:
         written = save_result(result, out)
         if not args.no_plots:
@@ -184,6 +193,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         render_video(result.log, scenario, args.video)
         written.append(args.video)
+    if args.rerun is not None:
+        written.append(args.rerun)
     print(format_summary(result.summary))
     print("  wrote " + ", ".join(str(w) for w in written))
     return EXIT_OK if result.status == "ok" else EXIT_FAILED
