@@ -1,0 +1,248 @@
+"""``walker view`` under an X server (Xvfb when there is no display).
+
+The window is read back from the X server itself (``xwd -root``), keys are sent to it as X
+events (``xdotool``): what is checked is what the viewer drew and what it did with a key. Skipped
+only where there is no X server to be had (no DISPLAY, no Xvfb) and ``CI`` is unset; in CI a
+missing X server, xwd or xdotool fails.
+"""
+
+from __future__ import annotations
+
+import atexit
+import json
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+# ten_steps with step adjustment on (the paper's Fig. 11 settings): a push moves the landings
+ADJUSTING = [
+    "step_adjustment.enabled=true", "step_adjustment.prediction=support",
+    "step_adjustment.margin=0.025",
+]  # fmt: skip
+
+
+def _unavailable(what: str) -> None:
+    if os.environ.get("CI"):
+        pytest.fail(f"{what} (CI installs xvfb, x11-apps and xdotool: see .ci/run)")
+    pytest.skip(what)
+
+
+@pytest.fixture(scope="module")
+def display():
+    """An X display: $DISPLAY, or a private Xvfb for this module."""
+    if os.environ.get("DISPLAY"):
+        yield os.environ["DISPLAY"]
+        return
+    if shutil.which("Xvfb") is None:
+        _unavailable("no X server: DISPLAY is unset and Xvfb is not installed")
+    for number in range(90, 110):
+        if (
+            not Path(f"/tmp/.X11-unix/X{number}").exists()
+            and not Path(f"/tmp/.X{number}-lock").exists()
+        ):
+            break
+    name = f":{number}"
+    proc = subprocess.Popen(
+        ["Xvfb", name, "-screen", "0", "1280x720x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    # Stopped when pytest exits, after GLFW has closed its connection (GLFW registers its own
+    # atexit clean-up when this module's viewer opens, later, so it runs first): an X server
+    # gone under a live connection ends the process with an X I/O error.
+    atexit.register(_stop, proc)
+    for _ in range(100):
+        if Path(f"/tmp/.X11-unix/X{number}").exists():
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"Xvfb {name} did not start")
+    yield name
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+def _tool(name: str) -> str:
+    path = shutil.which(name)
+    if path is None:
+        _unavailable(f"{name} is not installed")
+    return path
+
+
+def grab(display: str) -> np.ndarray:
+    """The X screen as (height, width, 3) RGB, from ``xwd -root`` (a ZPixmap, 24 or 32 bits)."""
+    raw = subprocess.run(
+        [_tool("xwd"), "-root", "-silent", "-display", display], check=True, capture_output=True
+    ).stdout
+    h = struct.unpack(">25I", raw[:100])
+    header, width, height, byte_order, bits, line, ncolors = (
+        h[0], h[4], h[5], h[7], h[11], h[12], h[19],
+    )  # fmt: skip
+    assert h[2] == 2 and bits in (24, 32), h  # ZPixmap, true colour
+    size = bits // 8
+    rows = np.frombuffer(raw, np.uint8, count=height * line, offset=header + 12 * ncolors)
+    px = rows.reshape(height, line)[:, : width * size].reshape(height, width, size)
+    return np.ascontiguousarray(px[:, :, [2, 1, 0]] if byte_order == 0 else px[:, :, -3:])
+
+
+def _env(display: str) -> dict[str, str]:
+    return {**os.environ, "DISPLAY": display, "PYTHONPATH": str(REPO)}
+
+
+def _load(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _assert_same_logs(a: Path, b: Path) -> None:
+    la, lb = _load(a), _load(b)
+    assert set(la) == set(lb)
+    for key in la:
+        assert np.array_equal(la[key], lb[key], equal_nan=la[key].dtype.kind == "f"), key
+
+
+def test_without_a_display_view_exits_2_naming_display(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    env["PYTHONPATH"] = str(REPO)
+    out = tmp_path / "rec"
+    r = subprocess.run(
+        [sys.executable, "-m", "walker.cli", "view", "ten_steps", "--record", str(out)],
+        env=env, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    assert "DISPLAY" in r.stderr and "--video" in r.stderr
+    assert not out.exists()
+
+
+def test_view_draws_the_robot_takes_a_key_push_and_replays(display: str, tmp_path: Path) -> None:
+    """The window shows the walk (not blank, and moving), the up key pushes it forward at half
+    the LIPM bound, the push is in the run's summary and log, and the recorded scenario replays
+    headless bit for bit."""
+    xdotool = _tool("xdotool")
+    _tool("xwd")
+    rec = tmp_path / "rec"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "walker.cli", "view", "ten_steps", "--set", "gait.steps=3",
+         "--record", str(rec), "--quit-at-end"],
+        env=_env(display), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        found = subprocess.run(
+            [xdotool, "search", "--sync", "--onlyvisible", "--name", "MuJoCo"],
+            env=_env(display), capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        window = found.stdout.split()[0]
+        time.sleep(1.5)  # standing, then the first step
+        first = grab(display)
+        subprocess.run([xdotool, "key", "--window", window, "Up"], env=_env(display), check=True)
+        time.sleep(1.0)
+        second = grab(display)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr
+    for image in (first, second):
+        assert image.std() > 10.0  # drawn: not one colour
+    changed = np.any(first != second, axis=2)
+    assert changed.mean() > 0.01, changed.mean()  # the robot walked and the camera followed
+    summary = json.loads((rec / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["steps_taken"] == 3
+    (push,) = summary["pushes"]  # ten_steps schedules none: this is the key's
+    assert push["point"] == "com" and push["duration_s"] == pytest.approx(0.01)
+    fx, fy, fz = push["force_n"]
+    assert fx > 100.0 and fy == fz == 0.0  # forward (the plan heads along +x)
+    from walker.push.bound import push_bound
+    from walker.scenario import load_scenario
+
+    bound = push_bound(load_scenario("ten_steps", ["gait.steps=3"]), 0.0, push["time_s"], 0.01)
+    assert fx == pytest.approx(0.5 * bound.force_n, rel=1e-12)
+    log = _load(rec / "log.npz")
+    assert log["pushes"].shape == (1, 5) and np.any(log["push_force"][:, 0] > 100.0)
+    replay = tmp_path / "replay"
+    r = subprocess.run(
+        [sys.executable, "-m", "walker.cli", "run", str(rec / "scenario.toml"), "--no-plots",
+         "--out", str(replay)],
+        env=_env(display), capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    _assert_same_logs(rec / "log.npz", replay / "log.npz")
+
+
+def test_pelvis_drag_is_answered_at_real_time_and_replays(
+    display: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """ten_steps in the viewer for its whole 15 s: paced to the clock within 5 %; a
+    ctrl+right-drag of the pelvis, made as the viewer makes it (``mjv_initPerturb`` on the
+    selected body, ``mjv_movePerturb`` for the drag, released after 0.3 s), reaches the walk
+    as per-tick pushes; the walk adjusts its steps and recovers; the recording replays bit for
+    bit."""
+    import mujoco
+
+    from walker.scenario import load_scenario
+    from walker.viewer import LiveViewer, ViewOptions, write_recording
+
+    monkeypatch.setenv("DISPLAY", display)
+    scenario = load_scenario("ten_steps", ADJUSTING)
+    pelvis = scenario.robot_model.base_body
+    drag = {"on": None, "off": None}
+
+    def on_frame(viewer, live) -> None:
+        t = live.walk.time
+        pert = viewer.perturb
+        if drag["on"] is None and t >= 3.0:
+            with viewer.lock():
+                scn = mujoco.MjvScene(vw.model, 2000)
+                pert.select = vw.model.body(pelvis).id
+                pert.localpos[:] = 0.0
+                mujoco.mjv_updateScene(vw.model, vw.data, viewer.opt, pert, viewer.cam,
+                                       mujoco.mjtCatBit.mjCAT_ALL, scn)  # fmt: skip
+                mujoco.mjv_initPerturb(vw.model, vw.data, scn, pert)
+                pert.active = int(mujoco.mjtPertBit.mjPERT_TRANSLATE)
+                # a drag across the window: the reference moves in the horizontal plane
+                mujoco.mjv_movePerturb(vw.model, vw.data, mujoco.mjtMouse.mjMOUSE_MOVE_H,
+                                       0.0, 0.02, scn, pert)  # fmt: skip
+            drag["on"] = t
+        elif drag["on"] is not None and drag["off"] is None and t >= drag["on"] + 0.3:
+            with viewer.lock():
+                pert.active = 0
+            drag["off"] = t
+
+    vw = LiveViewer(scenario, None, ViewOptions(quit_at_end=True), on_frame=on_frame)
+    live = vw.run()
+    ratio = vw.realtime_ratio
+    print(f"real-time ratio {ratio:.4f} over {vw.sim_walked:.2f} s, {vw.frames} frames")
+    assert ratio == pytest.approx(1.0, abs=0.05)
+    assert vw.sim_walked > 14.9
+    pushes = [p for p in live.live if p.point == pelvis]
+    assert len(pushes) >= 50  # 0.3 s of 5 ms ticks
+    assert all(drag["on"] - 0.05 <= p.time <= drag["off"] + 0.05 for p in pushes)
+    assert max(np.linalg.norm(p.force) for p in pushes) > 20.0
+    result = live.finish()
+    assert result.status == "ok" and result.summary["steps_taken"] == 10
+    err = np.linalg.norm(result.log["dcm_true"] - result.log["dcm_reference"], axis=1)
+    t = result.log["time"]
+    before = err[t < drag["on"]].max()
+    assert err.max() > 3 * before  # it was pushed
+    assert err[t > t[-1] - 2.0].max() < 2 * before + 0.005  # and recovered
+    assert result.summary["step_adjustments"]["count"] > 0  # by moving its steps
+    assert len(result.summary["pushes"]) == len(pushes)
+    rec = tmp_path / "rec"
+    write_recording(rec, result, "ten_steps", ADJUSTING, live.walk.scenario, live.live)
+    replay = tmp_path / "replay"
+    r = subprocess.run(
+        [sys.executable, "-m", "walker.cli", "run", str(rec / "scenario.toml"), "--no-plots",
+         "--out", str(replay)],
+        env=_env(display), capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    _assert_same_logs(rec / "log.npz", replay / "log.npz")
