@@ -21,12 +21,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# one worker runs them all (the module's Xvfb, and the real-time test not beside itself)
+pytestmark = pytest.mark.xdist_group("viewer")
 REPO = Path(__file__).resolve().parents[1]
-# ten_steps with step adjustment on (the paper's Fig. 11 settings): a push moves the landings
-ADJUSTING = [
-    "step_adjustment.enabled=true", "step_adjustment.prediction=support",
-    "step_adjustment.margin=0.025",
-]  # fmt: skip
 
 
 def _unavailable(what: str) -> None:
@@ -181,41 +178,48 @@ def test_view_draws_the_robot_takes_a_key_push_and_replays(display: str, tmp_pat
 def test_pelvis_drag_is_answered_at_real_time_and_replays(
     display: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """ten_steps in the viewer for its whole 15 s: paced to the clock within 5 %; a
-    ctrl+right-drag of the pelvis, made as the viewer makes it (``mjv_initPerturb`` on the
-    selected body, ``mjv_movePerturb`` for the drag, released after 0.3 s), reaches the walk
-    as per-tick pushes; the walk adjusts its steps and recovers; the recording replays bit for
-    bit."""
+    """ten_steps (step adjustment on) in the viewer for its whole 15 s: paced to the clock
+    within 5 %; a ctrl+right-drag of the pelvis, made as the viewer makes it
+    (``mjv_initPerturb`` on the selected body, then the reference held 2 cm to the robot's right
+    of the pelvis as a hand following it would, released after 0.3 s), reaches the walk as
+    per-tick pushes; the walk moves its steps (it moves none unpushed) and recovers; the
+    recording replays bit for bit."""
     import mujoco
 
+    from walker.runner import run
     from walker.scenario import load_scenario
     from walker.viewer import LiveViewer, ViewOptions, write_recording
 
     monkeypatch.setenv("DISPLAY", display)
-    scenario = load_scenario("ten_steps", ADJUSTING)
+    overrides = ["step_adjustment.enabled=true"]
+    scenario = load_scenario("ten_steps", overrides)
+    unpushed = run(scenario, "mujoco")
+    assert unpushed.summary["step_adjustments"]["count"] == 0
     pelvis = scenario.robot_model.base_body
+    offset = np.array([0.0, -0.02, 0.0])  # [m], world frame: to the right of the walk
     drag = {"on": None, "off": None}
 
     def on_frame(viewer, live) -> None:
         t = live.walk.time
         pert = viewer.perturb
+        body = vw.model.body(pelvis).id
         if drag["on"] is None and t >= 3.0:
             with viewer.lock():
                 scn = mujoco.MjvScene(vw.model, 2000)
-                pert.select = vw.model.body(pelvis).id
+                pert.select = body
                 pert.localpos[:] = 0.0
                 mujoco.mjv_updateScene(vw.model, vw.data, viewer.opt, pert, viewer.cam,
                                        mujoco.mjtCatBit.mjCAT_ALL, scn)  # fmt: skip
                 mujoco.mjv_initPerturb(vw.model, vw.data, scn, pert)
                 pert.active = int(mujoco.mjtPertBit.mjPERT_TRANSLATE)
-                # a drag across the window: the reference moves in the horizontal plane
-                mujoco.mjv_movePerturb(vw.model, vw.data, mujoco.mjtMouse.mjMOUSE_MOVE_H,
-                                       0.0, 0.02, scn, pert)  # fmt: skip
             drag["on"] = t
-        elif drag["on"] is not None and drag["off"] is None and t >= drag["on"] + 0.3:
-            with viewer.lock():
-                pert.active = 0
-            drag["off"] = t
+        if drag["on"] is not None and drag["off"] is None:
+            with viewer.lock():  # the mouse held beside the pelvis as it walks
+                pert.refselpos[:] = vw.data.xpos[body] + offset
+                pert.refpos[:] = vw.data.xipos[body] + offset
+                if t >= drag["on"] + 0.3:
+                    pert.active = 0
+                    drag["off"] = t
 
     vw = LiveViewer(scenario, None, ViewOptions(quit_at_end=True), on_frame=on_frame)
     live = vw.run()
@@ -224,7 +228,7 @@ def test_pelvis_drag_is_answered_at_real_time_and_replays(
     assert ratio == pytest.approx(1.0, abs=0.05)
     assert vw.sim_walked > 14.9
     pushes = [p for p in live.live if p.point == pelvis]
-    assert len(pushes) >= 50  # 0.3 s of 5 ms ticks
+    assert len(pushes) == len(live.live) >= 50  # 0.3 s of 5 ms ticks
     assert all(drag["on"] - 0.05 <= p.time <= drag["off"] + 0.05 for p in pushes)
     assert max(np.linalg.norm(p.force) for p in pushes) > 20.0
     result = live.finish()
@@ -237,7 +241,7 @@ def test_pelvis_drag_is_answered_at_real_time_and_replays(
     assert result.summary["step_adjustments"]["count"] > 0  # by moving its steps
     assert len(result.summary["pushes"]) == len(pushes)
     rec = tmp_path / "rec"
-    write_recording(rec, result, "ten_steps", ADJUSTING, live.walk.scenario, live.live)
+    write_recording(rec, result, "ten_steps", overrides, live.walk.scenario, live.live)
     replay = tmp_path / "replay"
     r = subprocess.run(
         [sys.executable, "-m", "walker.cli", "run", str(rec / "scenario.toml"), "--no-plots",
