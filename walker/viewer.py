@@ -78,8 +78,8 @@ SLOW_MOTION = 0.25
 FRAME_S = 1.0 / 60.0  # the loop's frame period [s]: one sync of the window per frame
 MAX_LAG_S = 0.1  # a loop further behind the clock than this restarts its pacing from now [s]
 MAX_FORCE_N = 1e5  # the push schema's bound on each component [N]
-# the viewer's own tracking camera, as the video's: from the side and slightly in front
-CAMERA_DISTANCE_M, CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG = 3.4, 110.0, -22.0
+# the tracking camera at the start: from the side and in front, closer than the video's
+CAMERA_DISTANCE_M, CAMERA_AZIMUTH_DEG, CAMERA_ELEVATION_DEG = 2.8, 140.0, -38.0
 
 
 def check_display() -> None:
@@ -431,6 +431,7 @@ class LiveViewer:
         import mujoco.viewer
 
         self._show_state()
+        before = set(threading.enumerate())
         try:
             viewer = mujoco.viewer.launch_passive(
                 self.model, self.data, key_callback=self._on_key,
@@ -441,6 +442,7 @@ class LiveViewer:
                 f"walker view cannot open a window on DISPLAY ({exc}); check the X server, or "
                 "render the walk headless: walker run SCENARIO --video FILE.mp4"
             ) from None
+        window_threads = set(threading.enumerate()) - before
         try:
             with viewer.lock():
                 cam = viewer.cam
@@ -461,6 +463,10 @@ class LiveViewer:
                 texts.join(timeout=1.0)
         finally:
             viewer.close()
+            # Wait for the window's thread to end: a process leaving while it still draws
+            # tears the X connection from under it (an X error, and a deadlock in GLFW's exit).
+            for thread in window_threads:
+                thread.join(timeout=5.0)
         return self.live
 
     def _loop(self, viewer) -> None:
