@@ -250,3 +250,37 @@ def test_pelvis_drag_is_answered_at_real_time_and_replays(
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     _assert_same_logs(rec / "log.npz", replay / "log.npz")
+
+
+def test_keys_and_a_fall_without_a_window() -> None:
+    """The key handling and the status line, on the viewer's loop without opening its window:
+    up pushes forward at half the LIPM bound from the next tick, space pauses, - and = set the
+    speed, a fall is reported as one, backspace restarts without the live pushes."""
+    from walker.push.bound import push_bound
+    from walker.scenario import load_scenario
+    from walker.viewer import KEY_BACKSPACE, KEY_EQUAL, KEY_MINUS, KEY_SPACE, KEY_UP, LiveViewer
+
+    scenario = load_scenario("ten_steps", ["gait.steps=3"])
+    vw = LiveViewer(scenario)
+    walk = vw.live.walk
+    while walk.time < 2.0:
+        walk.step()
+    for key in (KEY_UP, KEY_SPACE, KEY_MINUS):
+        vw._on_key(key)
+    vw._handle_keys()
+    (push,) = vw.live.live
+    assert push.time == pytest.approx(walk.time) and push.point == "com"
+    bound = push_bound(scenario, 0.0, push.time, 0.01)
+    assert push.force == pytest.approx((0.5 * bound.force_n, 0.0, 0.0), rel=1e-12)
+    assert vw.paused and vw.speed == 0.25
+    vw._on_key(KEY_EQUAL)
+    vw._handle_keys()
+    assert vw.speed == 1.0 and "walking" in vw.status() and "PAUSED" in vw.status()
+    vw.live.push_now((0.0, 3000.0, 0.0), 0.05)  # far beyond what it survives
+    while not walk.over:
+        walk.step()
+    assert walk.status[0] == "fell" and "FELL" in vw.status()
+    vw._on_key(KEY_BACKSPACE)
+    vw._handle_keys()
+    assert vw.live.walk is not walk and vw.live.walk.time == 0.0 and vw.live.live == []
+    assert vw.live.walk.scenario.pushes == ()
