@@ -108,9 +108,14 @@ def _assert_same_logs(a: Path, b: Path) -> None:
         assert np.array_equal(la[key], lb[key], equal_nan=la[key].dtype.kind == "f"), key
 
 
-def test_without_a_display_view_exits_2_naming_display(tmp_path: Path) -> None:
+@pytest.mark.parametrize("display_env", [None, "unreachable"])
+def test_without_a_display_view_exits_2_naming_display(tmp_path: Path, display_env) -> None:
+    """DISPLAY unset, or naming a display with no X server: exit 2, nothing written."""
     env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
     env["PYTHONPATH"] = str(REPO)
+    if display_env is not None:
+        free = next(n for n in range(150, 200) if not Path(f"/tmp/.X11-unix/X{n}").exists())
+        env["DISPLAY"] = f":{free}"
     out = tmp_path / "rec"
     r = subprocess.run(
         [sys.executable, "-m", "walker.cli", "view", "ten_steps", "--record", str(out)],

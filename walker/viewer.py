@@ -92,6 +92,32 @@ def check_display() -> None:
             "under X (or a virtual one: xvfb-run walker view ...), or render the walk headless "
             "instead: walker run SCENARIO --video FILE.mp4"
         )
+    if not _x_display_opens():
+        raise BackendUnavailableError(
+            f"walker view cannot open the X display DISPLAY={os.environ['DISPLAY']!r} (no X "
+            "server there, or no access to it); start one (Xvfb), fix DISPLAY, or render the "
+            "walk headless: walker run SCENARIO --video FILE.mp4"
+        )
+
+
+def _x_display_opens() -> bool:
+    """Whether Xlib can connect to $DISPLAY (GLFW would end the process if not); True where
+    there is no Xlib to ask."""
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("X11")
+    if name is None:
+        return True
+    x11 = ctypes.CDLL(name)
+    x11.XOpenDisplay.restype = ctypes.c_void_p
+    x11.XOpenDisplay.argtypes = [ctypes.c_char_p]
+    x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    display = x11.XOpenDisplay(None)
+    if not display:
+        return False
+    x11.XCloseDisplay(display)
+    return True
 
 
 @dataclass(frozen=True)
