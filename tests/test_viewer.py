@@ -180,6 +180,79 @@ def test_view_draws_the_robot_takes_a_key_push_and_replays(display: str, tmp_pat
     _assert_same_logs(rec / "log.npz", replay / "log.npz")
 
 
+def test_a_mouse_drag_in_the_window_reaches_the_walk_as_pushes(
+    display: str, tmp_path: Path
+) -> None:
+    """A real X mouse: a double-click on the robot at the window's centre (the tracking
+    camera looks at the COM) selects a body, a ctrl+right-drag pulls it; the walk gets one push
+    per tick of the drag on that body, and the recorded scenario replays them bit for bit.
+    Whether it walks on is not asserted: the drag lands at a time (and phase) the machine's pace
+    decides, and ten_steps, without step adjustment, falls from some of them (measured: 3 of 7
+    such drags of about 40 N for 0.2 s); the pelvis test holds recovery."""
+    xdotool = _tool("xdotool")
+    env = _env(display)
+    rec = tmp_path / "rec"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "walker.cli", "view", "ten_steps", "--set", "gait.steps=4",
+         "--record", str(rec), "--quit-at-end"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        found = subprocess.run(
+            [xdotool, "search", "--sync", "--onlyvisible", "--name", "MuJoCo"],
+            env=env, capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        window = found.stdout.split()[0]
+        shape = subprocess.run(
+            [xdotool, "getwindowgeometry", "--shell", window], env=env, capture_output=True,
+            text=True, check=True,
+        ).stdout  # fmt: skip
+        size = dict(line.split("=") for line in shape.split())
+        x, y = int(size["WIDTH"]) // 2, int(size["HEIGHT"]) // 2
+        time.sleep(3.0)
+
+        def xdo(*args: str) -> None:
+            subprocess.run([xdotool, *args], env=env, check=True)
+
+        xdo("mousemove", "--window", window, str(x), str(y))
+        xdo("click", "--repeat", "2", "--delay", "80", "1")  # select
+        time.sleep(0.3)
+        xdo("keydown", "ctrl")
+        xdo("mousedown", "3")
+        for _ in range(4):
+            xdo("mousemove_relative", "--", "3", "0")
+            time.sleep(0.04)
+        xdo("mouseup", "3")
+        xdo("keyup", "ctrl")
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    summary = json.loads((rec / "summary.json").read_text())
+    assert proc.returncode == (0 if summary["status"] == "ok" else 1), stderr
+    pushes = summary["pushes"]
+    most = max((float(np.linalg.norm(p["force_n"])) for p in pushes), default=0.0)
+    start = pushes[0]["time_s"] if pushes else None
+    print(
+        f"{len(pushes)} pushes on {sorted({p['point'] for p in pushes})} from {start} s, "
+        f"at most {most:.0f} N: {summary['status']} {summary['failure_reason']}"
+    )
+    assert len(pushes) >= 10, stdout
+    from walker.scenario import load_scenario
+
+    bodies = set(load_scenario("ten_steps").robot_model.body_names)
+    assert {p["point"] for p in pushes} <= bodies  # on a body of the robot, not the COM
+    assert all(p["duration_s"] == pytest.approx(0.005) for p in pushes)  # one tick each
+    assert max(np.linalg.norm(p["force_n"]) for p in pushes) > 1.0
+    replay = tmp_path / "replay"
+    r = subprocess.run(
+        [sys.executable, "-m", "walker.cli", "run", str(rec / "scenario.toml"), "--no-plots",
+         "--out", str(replay)],
+        env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == (0 if summary["status"] == "ok" else 1), r.stderr
+    _assert_same_logs(rec / "log.npz", replay / "log.npz")
+
+
 def test_pelvis_drag_is_answered_at_real_time_and_replays(
     display: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
