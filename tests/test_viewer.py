@@ -187,8 +187,9 @@ def test_a_mouse_drag_in_the_window_reaches_the_walk_as_pushes(
     camera looks at the COM) selects a body, a ctrl+right-drag pulls it; the walk gets one push
     per tick of the drag on that body, and the recorded scenario replays them bit for bit.
     Whether it walks on is not asserted: the drag lands at a time (and phase) the machine's pace
-    decides, and ten_steps, without step adjustment, falls from some of them (measured: 3 of 7
-    such drags of about 40 N for 0.2 s); the pelvis test holds recovery."""
+    decides, and ten_steps, without step adjustment, falls from some of them (of three such
+    drags here, of about 40 N for 0.2 s at 3.5-3.8 s, one fell); the pelvis test holds
+    recovery."""
     xdotool = _tool("xdotool")
     env = _env(display)
     rec = tmp_path / "rec"
