@@ -63,6 +63,10 @@ _PLUGINS: dict[str, tuple[str, str]] = {
         "walker.envelope_cli",
         "walk/fall map over the gait envelope (SD x DSD, SL x SW); write envelope.json, .png",
     ),
+    "view": (
+        "walker.view_cli",
+        "walk a scenario live in MuJoCo's viewer, paced to real time; push it by key or mouse",
+    ),
 }
 
 
@@ -299,6 +303,9 @@ def _build_parser(command: str | None = None) -> argparse.ArgumentParser:
     r.add_argument("--video", type=Path, default=None, metavar="FILE.mp4",
                    help="also render an H.264 video of the run, full body only (default: no "
                    "video; walker video does the same alone)")  # fmt: skip
+    r.add_argument("--rerun", type=Path, default=None, metavar="FILE.rrd",
+                   help="also write a Rerun recording of the run (needs walker[rerun]; default: "
+                   "none)")  # fmt: skip
     ls = command_parser(
         "list",
         "list the bundled scenarios and the robot each walks",
@@ -363,7 +370,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     _check_writable_dir(out, "--out")
     if args.video is not None:
         _check_writable_dir(args.video.parent, "--video")
-    result = run(scenario, backend=args.backend, seed=args.seed)
+    if args.rerun is not None:
+        from walker.rerun_log import check_rerun, run_recorded
+
+        check_rerun()
+        _check_writable_dir(args.rerun.parent, "--rerun")
+        result = run_recorded(scenario, args.backend, args.seed, args.rerun)
+    else:
+        result = run(scenario, backend=args.backend, seed=args.seed)
     try:
         written = save_result(result, out)
         if not args.no_plots:
@@ -379,6 +393,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         render_video(result.log, scenario, args.video)
         written.append(args.video)
+    if args.rerun is not None:
+        written.append(args.rerun)
     print(format_summary(result.summary))
     print("  wrote " + ", ".join(str(w) for w in written))
     return EXIT_OK if result.status == "ok" else EXIT_FAILED
