@@ -65,3 +65,52 @@ def test_a_load_before_the_window_on_time_or_below_the_threshold_is_no_touch_dow
     assert _first_detection(_detector(), 60, [(300.0, 0.0)] * 60, side=-1) is None
     assert _first_detection(_detector(), 60, [(0.0, 300.0)] * 60, side=-1) == 40
     assert not TouchdownDetector(0.0, 20, 2, DT).enabled
+
+
+def _ten_steps(*sets):
+    from walker.control import WalkingController
+    from walker.scenario import load_scenario
+
+    return WalkingController(load_scenario("ten_steps", list(sets)))
+
+
+def test_the_schedule_moves_every_later_phase_by_a_step_s_extra_ticks():
+    from walker.control.schedule import PhaseSchedule
+
+    ctrl = _ten_steps()
+    schedule = PhaseSchedule(ctrl.planner, ctrl.footsteps, ctrl.schedule.land_row)
+    before, n_before = list(schedule.starts_list), schedule.n_ticks
+    land = schedule.land_tick(2)
+    schedule.extra_ticks[1] = 7  # step 2's single support 7 ticks longer
+    schedule.retime(ctrl.footsteps)
+    assert schedule.starts_list[:3] == before[:3]
+    assert schedule.starts_list[3:] == [s + 7 for s in before[3:]]
+    assert schedule.land_tick(2) == land + 7 and schedule.n_ticks == n_before + 7
+    tick = before[2] + 3
+    assert schedule.phase(tick) == 2 and schedule.phase(before[3] + 6) == 2
+    assert schedule.phase(before[3] + 7) == 3
+
+
+def test_the_tracker_integrates_only_inside_the_support_and_feeds_forward_until_the_fade():
+    ctrl = _ten_steps()
+    tracker, c = ctrl.tracker, ctrl.scenario.controller
+    err = np.array([[0.0, 0.01], [0.0, -0.02]])  # (plane, [COM, DCM])
+    tracker.integrate(err, outside=True)
+    np.testing.assert_array_equal(tracker.integral, [0.0, 0.0])  # no wind-up
+    tracker.integrate(err, outside=False)
+    np.testing.assert_array_equal(tracker.integral, c.control_dt * err[:, 1])
+    u = tracker.feedback(err)
+    assert np.all(np.sign(u) == np.sign(err[:, 1]))  # the ZMP moves toward the DCM error
+    demand, expected = np.array([0.1, 0.0]), np.array([0.02, -0.01])
+    small = np.zeros((2, 2))
+    assert c.momentum_feedforward > 0.0
+    np.testing.assert_allclose(
+        tracker.feedforward(demand, expected, small), demand + c.momentum_feedforward * expected
+    )
+    beyond = np.array([[0.0, c.momentum_fade[1] + 0.01], [0.0, 0.0]])
+    assert tracker.feedforward(demand, expected, beyond) is demand  # faded out: untouched
+    assert tracker.feedforward(demand, None, small) is demand
+    off = _ten_steps("controller.feedback=false").tracker
+    np.testing.assert_array_equal(off.feedback(err), [0.0, 0.0])
+    off.integrate(err, outside=False)
+    np.testing.assert_array_equal(off.integral, [0.0, 0.0])

@@ -1,6 +1,14 @@
-"""Control: the LIPM/DCM model (eq. 3), LQG tracking, support clipping, step adjustment and timing."""
+"""Control: the LIPM/DCM model (eq. 3), LQG tracking, support clipping, step adjustment and timing.
 
+``WalkingController`` composes the units, each with its own state: ``PhaseSchedule`` (phase
+starts, walking states), ``DcmEstimator`` (the Kalman pair), ``DcmTracker`` (LQR, integrator,
+momentum feed-forward, COM command), ``MomentumPreview``, ``StepAdjuster`` (landing and timing)
+and ``TouchdownDetector``.
+"""
+
+from walker.control.adjuster import StepAdjuster
 from walker.control.controller import Command, Measurement, WalkingController, fade_out
+from walker.control.estimator import DcmEstimator
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import (
     LqrGains,
@@ -9,6 +17,7 @@ from walker.control.lqg import (
     design_lqr,
     make_kalman_filter,
 )
+from walker.control.schedule import PhaseSchedule
 from walker.control.step_adjustment import landing_offset, predict_end_of_step_dcm
 from walker.control.step_timing import (
     StepTimingProblem,
@@ -17,18 +26,26 @@ from walker.control.step_timing import (
     solve_step_timing,
 )
 from walker.control.support import SupportPolygon, foot_corners
+from walker.control.touchdown import TouchdownDetector
+from walker.control.tracker import DcmTracker, MomentumPreview
 
 __all__ = [
     "GRAVITY",
     "Command",
+    "DcmEstimator",
+    "DcmTracker",
     "LipmModel",
     "LqrGains",
     "Measurement",
+    "MomentumPreview",
+    "PhaseSchedule",
     "RepeatInverse",
+    "StepAdjuster",
     "StepTimingProblem",
     "StepTimingSolution",
     "StepTimingWeights",
     "SupportPolygon",
+    "TouchdownDetector",
     "WalkingController",
     "augmented_system",
     "design_lqr",
