@@ -1192,16 +1192,10 @@ def _floor_contact_check(ctx: _Context, feet_geoms: list[list[int]], has_floor: 
             )
 
 
-@functools.lru_cache(maxsize=16)
-def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple) -> RobotModel:
+def _floating_base(file: Path, m: mujoco.MjModel) -> tuple[int, list[int]]:
+    """The floating base body and the hinges: refuses anything but one free joint and hinges."""
     import mujoco
 
-    file = Path(path)
-    spec = _prepared_spec(file)
-    key_sizes = [len(k.qpos) for k in spec.keys]  # as written (compiling pads them)
-    has_floor = not any(g.name == "walker_floor" for g in _world_geoms(spec))
-    m = _compile(spec, file)
-    d = mujoco.MjData(m)
     free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
     if len(free) != 1:
         raise ModelError(f"{file}: expected one free joint (the floating base), found {len(free)}")
@@ -1214,11 +1208,16 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
             f"{file}: joint '{_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, 'joint')}' is a "
             f"{mujoco.mjtJoint(m.jnt_type[j]).name[6:].lower()} joint; walker drives hinges only"
         )
-    hinges = others
-    actuators = _actuators(m, file, hinges)
-    paired = {int(g) for g in m.pair_geom1[: m.npair]} | {int(g) for g in m.pair_geom2[: m.npair]}
-    floor_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == 0]
-    ctx = _Context(file, m, d, base, hinges, paired, floor_geoms)
+    return base, others
+
+
+def _home_keyframe(ctx: _Context, key_sizes: list[int]) -> tuple[int | None, str | None]:
+    """The home keyframe's index and name ("home", else the first; None without keyframes),
+    with ``ctx.d`` put in it (or in qpos0). ``key_sizes`` are the keyframes' qpos lengths as
+    written: MuJoCo pads a short keyframe with qpos0, which hides a mistake, so it is refused."""
+    import mujoco
+
+    m, d, file = ctx.m, ctx.d, ctx.path
     keys = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k) for k in range(m.nkey)]
     home_key_index = keys.index("home") if "home" in keys else (0 if m.nkey else None)
     key = None if home_key_index is None else (keys[home_key_index] or str(home_key_index))
@@ -1235,10 +1234,17 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
     else:
         mujoco.mj_resetData(m, d)
         mujoco.mj_forward(m, d)
-    left, right = _find_feet(ctx, left_foot, right_foot)
-    for side, body in zip(SIDES, (left, right), strict=True):
+    return home_key_index, key
+
+
+def _check_foot_geometry(ctx: _Context, feet: tuple[int, int]) -> None:
+    """Refuse a foot body without collision geometry (it has no sole to stand on)."""
+    import mujoco
+
+    m, file = ctx.m, ctx.path
+    for side, body in zip(SIDES, feet, strict=True):
         if not any(
-            int(m.geom_bodyid[g]) in _welded_bodies(m, body) and _is_collision(m, g, paired)
+            int(m.geom_bodyid[g]) in _welded_bodies(m, body) and _is_collision(m, g, ctx.paired)
             for g in range(m.ngeom)
         ):
             name = _name(m, mujoco.mjtObj.mjOBJ_BODY, body, "body")
@@ -1246,10 +1252,18 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
                 f"{file}: the {side} foot '{name}' has no collision geometry (geoms with contype "
                 f"or conaffinity, or in a <pair>): walker needs its sole"
             )
-    paths = [_path_joints(m, base, b) for b in (left, right)]
+
+
+def _legs(ctx: _Context, feet: tuple[int, int]) -> list[list[int]]:
+    """Each leg's joints, hip first: the base-to-foot path without the joints both paths share
+    (a waist); refuses a leg of fewer than six (three at the hip, a knee, two at the ankle)."""
+    import mujoco
+
+    m, file = ctx.m, ctx.path
+    paths = [_path_joints(m, ctx.base, b) for b in feet]
     shared = set(paths[0]) & set(paths[1])
     legs = [[j for j in p if j not in shared] for p in paths]
-    for side, leg, body in zip(SIDES, legs, (left, right), strict=True):
+    for side, leg, body in zip(SIDES, legs, feet, strict=True):
         if len(leg) < 6:
             names = ", ".join(_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in leg)
             raise ModelError(
@@ -1257,23 +1271,49 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
                 f" has {len(leg)} joints ({names or 'none'}); walker needs at least 6 (three at "
                 f"the hip, a knee, two at the ankle)"
             )
+    return legs
+
+
+def _home_posture(
+    ctx: _Context,
+    feet: tuple[int, int],
+    legs: list[list[int]],
+    home_key_index: int | None,
+    key: str | None,
+) -> str:
+    """Put ``ctx.d`` in the home posture walker walks from; returns where it comes from.
+
+    Walking needs room to stretch the legs: without a keyframe the posture is computed, and a
+    keyframe whose knees bend less than a computed posture's is bent to it (its other joints
+    kept)."""
+    m, d = ctx.m, ctx.d
     home_source = f"keyframe '{key}'" if home_key_index is not None else "computed"
-    # walking needs room to stretch the legs: a home posture whose knees bend less than a
-    # computed one's is bent to it (its other joints kept)
     bend = min(_knee_bend(m, d, j) for leg in legs for j in leg[3:-2])
     if home_key_index is None:
-        _computed_home(ctx, (left, right), legs)
+        _computed_home(ctx, feet, legs)
     elif bend < HOME_KNEE_BEND - 1e-9:
         home_source = (
             f"keyframe '{key}' with the knees bent from {bend:.2f} to {HOME_KNEE_BEND:g} rad"
         )
-        _computed_home(ctx, (left, right), legs, d.qpos.copy())
-    home_qpos = d.qpos.copy()
-    mujoco.mj_forward(m, d)
-    feet = []
+        _computed_home(ctx, feet, legs, d.qpos.copy())
+    return home_source
+
+
+def _foot_frames(
+    ctx: _Context, feet: tuple[int, int], legs: list[list[int]]
+) -> tuple[list[tuple], list[float], list[list[int]]]:
+    """Each foot's sole and ankle at home, the soles' heights and their geom ids.
+
+    A foot's tuple is (side, body, leg, sole position, sole rotation, sole polygon, sole geoms,
+    collision geoms, ankle in the foot frame, ankle in the world, ankle in the sole frame); the
+    ankle is the point nearest the two ankle axes, rounded in the foot's frame."""
+    import mujoco
+
+    m, d = ctx.m, ctx.d
+    frames = []
     heights = []
     sole_geoms = []
-    for side, body, leg in zip(SIDES, (left, right), legs, strict=True):
+    for side, body, leg in zip(SIDES, feet, legs, strict=True):
         sole_pos, sole_rot, polygon, geoms, collision, height = _sole(ctx, body, side)
         heights.append(height)
         sole_geoms.append([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g) for g in geoms])
@@ -1286,57 +1326,58 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
         ankle_world = foot_pos + foot_rot @ ankle_local
         # the ankle point from the sole centre, in the sole's own frame
         ankle_in_sole = _round(sole_rot.T @ (ankle_local - sole_pos))
-        feet.append((side, body, leg, sole_pos, sole_rot, polygon, geoms, collision, ankle_local,
-                     ankle_world, ankle_in_sole))  # fmt: skip
-    ground = float(_round(np.mean(heights)))
-    _floor_contact_check(ctx, sole_geoms, has_floor)
-    built = []
-    hip_points = []
-    base_pos, base_rot = d.xpos[base], d.xmat[base].reshape(3, 3)
-    com_base = base_rot.T @ (d.subtree_com[base] - base_pos)  # the COM in the base's frame
-    for side, body, leg, sole_pos, sole_rot, polygon, geoms, collision, ankle_local, ankle_world, \
-            ankle_in_sole in feet:  # fmt: skip
-        names = tuple(_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in leg)
-        geometry, hip_base = _leg_geometry(ctx, leg[:3], leg[3:-2], ankle_world, ground)
-        geometry = replace(
-            geometry,
-            ankle_height=float(ankle_in_sole[2]),
-            hip_forward=round(float(hip_base[0] - com_base[0]), HEIGHT_DIGITS) + 0.0,
-            ankle_forward=float(ankle_in_sole[0]),
-            ankle_outward=float(ankle_in_sole[1]) * SIDE_SIGN[side] + 0.0,
-        )
-        hip_points.append(hip_base)
-        lo, hi = polygon.min(axis=0), polygon.max(axis=0)
-        built.append(
-            Foot(
-                side=side,
-                sign=SIDE_SIGN[side],
-                body=_name(m, mujoco.mjtObj.mjOBJ_BODY, body, "body"),
-                leg_joints=names,
-                hip_joints=names[:3],
-                knee_joints=names[3:-2],
-                ankle_joints=names[-2:],
-                sole_position=tuple(float(v) for v in sole_pos),
-                sole_rotation=tuple(tuple(float(v) for v in row) for row in sole_rot),
-                ankle_position=tuple(float(v) for v in ankle_local),
-                sole_polygon=tuple((float(x), float(y)) for x, y in polygon),
-                half_length=float(_round(0.5 * (hi[0] - lo[0]))),
-                half_width=float(_round(0.5 * (hi[1] - lo[1]))),
-                sole_geoms=tuple(geoms),
-                collision_geoms=tuple(collision),
-                leg=geometry,
-            )  # fmt: skip
-        )
-    mass_exact = float(m.body_subtreemass[base])
-    com_exact = float(d.subtree_com[base][2]) - ground
-    drive = _drive(m, file, [actuators[j] for j in hinges])
-    _torque_check(ctx, (left, right), hinges, actuators, drive)
-    _ankle_check(
-        ctx,
-        [(body, leg[-2:], sole, rot, poly) for (_, body, leg, sole, rot, poly, *_rest) in feet],
-        actuators,
-        drive,
+        frames.append((side, body, leg, sole_pos, sole_rot, polygon, geoms, collision,
+                       ankle_local, ankle_world, ankle_in_sole))  # fmt: skip
+    return frames, heights, sole_geoms
+
+
+def _built_foot(
+    ctx: _Context, frame: tuple, ground: float, com_base: NDArray
+) -> tuple[Foot, NDArray]:
+    """The ``Foot`` of one of ``_foot_frames``' tuples, and its hip point in the base frame
+    (the leg's lengths measured down to ``ground``, the hip's forward offset from the COM)."""
+    import mujoco
+
+    m = ctx.m
+    side, body, leg, sole_pos, sole_rot, polygon, geoms, collision, ankle_local, ankle_world, \
+        ankle_in_sole = frame  # fmt: skip
+    names = tuple(_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint") for j in leg)
+    geometry, hip_base = _leg_geometry(ctx, leg[:3], leg[3:-2], ankle_world, ground)
+    geometry = replace(
+        geometry,
+        ankle_height=float(ankle_in_sole[2]),
+        hip_forward=round(float(hip_base[0] - com_base[0]), HEIGHT_DIGITS) + 0.0,
+        ankle_forward=float(ankle_in_sole[0]),
+        ankle_outward=float(ankle_in_sole[1]) * SIDE_SIGN[side] + 0.0,
     )
+    lo, hi = polygon.min(axis=0), polygon.max(axis=0)
+    foot = Foot(
+        side=side,
+        sign=SIDE_SIGN[side],
+        body=_name(m, mujoco.mjtObj.mjOBJ_BODY, body, "body"),
+        leg_joints=names,
+        hip_joints=names[:3],
+        knee_joints=names[3:-2],
+        ankle_joints=names[-2:],
+        sole_position=tuple(float(v) for v in sole_pos),
+        sole_rotation=tuple(tuple(float(v) for v in row) for row in sole_rot),
+        ankle_position=tuple(float(v) for v in ankle_local),
+        sole_polygon=tuple((float(x), float(y)) for x, y in polygon),
+        half_length=float(_round(0.5 * (hi[0] - lo[0]))),
+        half_width=float(_round(0.5 * (hi[1] - lo[1]))),
+        sole_geoms=tuple(geoms),
+        collision_geoms=tuple(collision),
+        leg=geometry,
+    )  # fmt: skip
+    return foot, hip_base
+
+
+def _hip_yaw(ctx: _Context, legs: list[list[int]]) -> tuple[list[float], list[str]]:
+    """Each leg's hip yaw limit [rad] and joint: its hip joint nearest the vertical, where it
+    is limited and within about 25 degrees of vertical (turning checks the limit)."""
+    import mujoco
+
+    m, d = ctx.m, ctx.d
     yaw_limits, yaw_joints = [], []
     for leg in legs:
         vertical = max(leg[:3], key=lambda j: abs(float(d.xaxis[j][2])))
@@ -1344,11 +1385,19 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
             lo, hi = m.jnt_range[vertical]
             yaw_limits.append(min(abs(float(lo)), abs(float(hi))))
             yaw_joints.append(_name(m, mujoco.mjtObj.mjOBJ_JOINT, vertical, "joint"))
-    leg_sets = [set(leg) for leg in legs]
+    return yaw_limits, yaw_joints
+
+
+def _joints(ctx: _Context, actuators: dict[int, Actuator], home_qpos: NDArray) -> tuple[Joint, ...]:
+    """Every hinge's ``Joint``: range, armature, damping, home angle, actuator, indices, and
+    its inertia (the mass matrix's diagonal at the home posture)."""
+    import mujoco
+
+    m, d = ctx.m, ctx.d
     mujoco.mj_forward(m, d)
     mass_matrix = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, mass_matrix)
-    joints = tuple(
+    return tuple(
         Joint(
             name=_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"),
             lower=float(m.jnt_range[j, 0]) if m.jnt_limited[j] else -math.inf,
@@ -1361,18 +1410,73 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
             qpos_index=int(m.jnt_qposadr[j]),
             dof_index=int(m.jnt_dofadr[j]),
         )
-        for j in hinges
+        for j in ctx.hinges
     )
+
+
+def _robot_bodies(ctx: _Context) -> tuple[str, ...]:
+    """The names of the robot's named bodies (those of the base's tree), in model order."""
+    import mujoco
+
+    m = ctx.m
+    root = int(m.body_rootid[ctx.base])
+    return tuple(
+        _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
+        for b in range(1, m.nbody)
+        if int(m.body_rootid[b]) == root and mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)
+    )
+
+
+@functools.lru_cache(maxsize=16)
+def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple) -> RobotModel:
+    """Read, check and measure the robot in ``path`` (cached while ``stamp`` is unchanged).
+
+    The steps run in a fixed order, each refusing what it cannot use with a ``ModelError``: the
+    joints and actuators, the home keyframe, the feet and legs, the home posture, the soles and
+    ankles, the floor contact, the joint torques, then what the model records."""
+    import mujoco
+
+    file = Path(path)
+    spec = _prepared_spec(file)
+    key_sizes = [len(k.qpos) for k in spec.keys]  # as written (compiling pads them)
+    has_floor = not any(g.name == "walker_floor" for g in _world_geoms(spec))
+    m = _compile(spec, file)
+    d = mujoco.MjData(m)
+    base, hinges = _floating_base(file, m)
+    actuators = _actuators(m, file, hinges)
+    paired = {int(g) for g in m.pair_geom1[: m.npair]} | {int(g) for g in m.pair_geom2[: m.npair]}
+    floor_geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == 0]
+    ctx = _Context(file, m, d, base, hinges, paired, floor_geoms)
+    home_key_index, key = _home_keyframe(ctx, key_sizes)
+    left, right = _find_feet(ctx, left_foot, right_foot)
+    _check_foot_geometry(ctx, (left, right))
+    legs = _legs(ctx, (left, right))
+    home_source = _home_posture(ctx, (left, right), legs, home_key_index, key)
+    home_qpos = d.qpos.copy()
+    mujoco.mj_forward(m, d)
+    feet, heights, sole_geoms = _foot_frames(ctx, (left, right), legs)
+    ground = float(_round(np.mean(heights)))
+    _floor_contact_check(ctx, sole_geoms, has_floor)
+    base_pos, base_rot = d.xpos[base], d.xmat[base].reshape(3, 3)
+    com_base = base_rot.T @ (d.subtree_com[base] - base_pos)  # the COM in the base's frame
+    built, hip_points = zip(*(_built_foot(ctx, f, ground, com_base) for f in feet), strict=True)
+    mass_exact = float(m.body_subtreemass[base])
+    com_exact = float(d.subtree_com[base][2]) - ground
+    drive = _drive(m, file, [actuators[j] for j in hinges])
+    _torque_check(ctx, (left, right), hinges, actuators, drive)
+    _ankle_check(
+        ctx,
+        [(body, leg[-2:], sole, rot, poly) for (_, body, leg, sole, rot, poly, *_rest) in feet],
+        actuators,
+        drive,
+    )
+    yaw_limits, yaw_joints = _hip_yaw(ctx, legs)
+    leg_sets = [set(leg) for leg in legs]
+    joints = _joints(ctx, actuators, home_qpos)
     posture = tuple(
         _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
         for j in hinges
         if not any(j in s for s in leg_sets)
-    )
-    root = int(m.body_rootid[base])
-    bodies = tuple(
-        _name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
-        for b in range(1, m.nbody)
-        if int(m.body_rootid[b]) == root and mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b)
     )
     return RobotModel(
         name=spec.modelname or file.stem,
@@ -1395,7 +1499,7 @@ def _load(path: str, left_foot: str | None, right_foot: str | None, stamp: tuple
         hip_yaw_limit=min(yaw_limits) if len(yaw_limits) == 2 else None,
         hip_yaw_joints=tuple(yaw_joints) if len(yaw_limits) == 2 else (),
         drive=drive,
-        body_names=bodies,
+        body_names=_robot_bodies(ctx),
         ground_offset=ground,
     )
 
