@@ -241,6 +241,47 @@ def compute_map(
     """
     from walker.scenario import load_scenario
 
+    ablations = _check_map_options(directions, phases, resolution, jobs, ablations, warm_step)
+    check_executor(executor, address)
+    base = load_scenario(name, list(overrides))
+    times = _map_push_times(base, step, phases, duration, backend)
+    settings = _map_settings(
+        name, overrides, backend, directions, phases, step, duration, resolution, ablations
+    )
+    if warm_step > 0.0:  # a map made without the option has no such key: it resumes as made
+        settings["warm_step"] = float(warm_step)
+    path = Path(out) / MAP_FILE
+    data = _load_existing(path, settings)
+    data["command"] = command or data.get("command", "")
+    data.setdefault("failed", [])
+    run = _MapRun(
+        path, data, times, map_cells(directions, times, ablations), directions, ablations,
+        (name, tuple(overrides)), (duration, backend, resolution, fork), recover, warm,
+        warm_step, progress,
+    )  # fmt: skip
+    if not run.todo:
+        return data
+    data["generated_at"] = provenance()  # the code and machine of the run that computes cells
+    run.report()
+    with cell_pool(executor, jobs, address) as pool:
+        for i, value in run_cells(_cell, len(run.todo), run.args_for, pool):
+            run.record(i, value)
+            run.report()
+    _sort_cells(data, ablations)
+    atomic_write_json(path, data)
+    return data
+
+
+def _check_map_options(
+    directions: int,
+    phases: int,
+    resolution: float,
+    jobs: int,
+    ablations: tuple[str, ...],
+    warm_step: float,
+) -> tuple[str, ...]:
+    """Refuse bad map options (``ScenarioError`` naming the option), in the order the CLI lists
+    them; returns the ablations in ``ABLATIONS``' order."""
     for value, option in ((directions, "--directions"), (phases, "--phases")):
         if not isinstance(value, int) or value < 1:
             raise ScenarioError(option, option[2:], f"must be a positive integer, got {value!r}")
@@ -251,8 +292,14 @@ def compute_map(
         raise ScenarioError(
             "--warm-step", "warm_step", f"must be a fraction from 0 to 1, got {warm_step!r}"
         )
-    check_executor(executor, address)
-    base = load_scenario(name, list(overrides))
+    return ablations
+
+
+def _map_push_times(
+    base: Scenario, step: int, phases: int, duration: float, backend: str
+) -> list[float]:
+    """The map's push times (``push_times``), once the step, every push window and the backend
+    are checked against the scenario."""
     if not (1 <= step <= base.gait.steps):
         raise ScenarioError(
             "--step", "step", f"must be a step from 1 to {base.gait.steps}, got {step}"
@@ -261,7 +308,22 @@ def compute_map(
     for t in times:
         _check_push(base, t, duration)
     _check_backend(base, backend)
-    settings = {
+    return times
+
+
+def _map_settings(
+    name: str,
+    overrides: tuple[str, ...],
+    backend: str,
+    directions: int,
+    phases: int,
+    step: int,
+    duration: float,
+    resolution: float,
+    ablations: tuple[str, ...],
+) -> dict:
+    """What makes a map this map: a ``map.json`` resumes only when its settings are these."""
+    return {
         "scenario": name,
         "overrides": list(overrides),
         "backend": backend,
@@ -272,81 +334,112 @@ def compute_map(
         "resolution_n": resolution,
         "ablations": {k: list(ABLATIONS[k][1]) for k in ablations},
     }
-    if warm_step > 0.0:  # a map made without the option has no such key: it resumes as made
-        settings["warm_step"] = float(warm_step)
-    path = Path(out) / MAP_FILE
-    data = _load_existing(path, settings)
-    data["command"] = command or data.get("command", "")
-    data.setdefault("failed", [])
-    results = {_key(c["ablation"], c["push_time_s"], c["direction_deg"]): c for c in data["cells"]}
-    cells = map_cells(directions, times, ablations)
-    todo = [c for c in cells if _key(c[0], c[2], c[3]) not in results]
-    total = len(cells)
-    if not todo:
-        return data
-    data["generated_at"] = provenance()  # the code and machine of the run that computes cells
-    angles = sorted({c[3] for c in cells})
-    keys = [_key(a, t, d) for a, _, t, d in todo]
-    unfinished = set(keys)
-    failed_now: set[str] = set()
 
-    def args_for(i: int) -> tuple | None:
-        ablation, phase, t, d = todo[i]
+
+class _MapRun:
+    """The missing cells of one map, and what ``run_cells`` asks about them as they finish.
+
+    ``args_for`` gives a cell's ``_cell`` arguments once its warm-start source is done (None
+    until then), ``record`` files a finished cell (a threshold or a ``CellFailure``) and saves
+    ``map.json``, ``report`` tells ``progress`` where the map stands."""
+
+    def __init__(
+        self,
+        path: Path,
+        data: dict,
+        times: list[float],
+        cells: list[tuple[str, int, float, float]],
+        directions: int,
+        ablations: tuple[str, ...],
+        scenario: tuple[str, tuple[str, ...]],
+        search: tuple[float, str, float, bool],
+        recover: bool,
+        warm: bool,
+        warm_step: float,
+        progress: Callable[[MapProgress], None] | None,
+    ) -> None:
+        self.path, self.data, self.times = path, data, times
+        self.directions, self.ablations = directions, ablations
+        self.scenario, self.search = scenario, search
+        self.recover, self.warm, self.warm_step = recover, warm, warm_step
+        self.progress = progress
+        self.results = {
+            _key(c["ablation"], c["push_time_s"], c["direction_deg"]): c for c in data["cells"]
+        }
+        self.todo = [c for c in cells if _key(c[0], c[2], c[3]) not in self.results]
+        self.total = len(cells)
+        self.angles = sorted({c[3] for c in cells})
+        self.keys = [_key(a, t, d) for a, _, t, d in self.todo]
+        self.unfinished = set(self.keys)
+        self.failed_now: set[str] = set()
+
+    def args_for(self, i: int) -> tuple | None:
+        """Cell ``i``'s ``_cell`` arguments, with its warm start; None while its source runs
+        (the guess each cell starts from is fixed in advance)."""
+        ablation, phase, t, d = self.todo[i]
         guess = None
         source = (
-            _warm_source(ablation, phase, angles.index(d), directions, ablations) if warm else None
+            _warm_source(ablation, phase, self.angles.index(d), self.directions, self.ablations)
+            if self.warm
+            else None
         )
         if source is not None:
             s_ablation, s_phase, s_direction = source
-            source_key = _key(s_ablation, times[s_phase], angles[s_direction])
-            if source_key in unfinished:
+            source_key = _key(s_ablation, self.times[s_phase], self.angles[s_direction])
+            if source_key in self.unfinished:
                 return None  # wait for it: the guess each cell starts from is fixed
-            if source_key in results:  # else it failed: start cold
-                guess = results[source_key]["max_force_n"]  # None: it fell unpushed
+            if source_key in self.results:  # else it failed: start cold
+                guess = self.results[source_key]["max_force_n"]  # None: it fell unpushed
+        warm_step = self.warm_step
         guess_step = warm_step * guess if guess is not None and warm_step > 0.0 else None
+        (name, overrides), (duration, backend, resolution, fork) = self.scenario, self.search
         return (
-            name, tuple(overrides), ablation, t, d, duration, backend, resolution, fork, guess,
-            recover, guess_step,
+            name, overrides, ablation, t, d, duration, backend, resolution, fork, guess,
+            self.recover, guess_step,
         )  # fmt: skip
 
-    def report() -> None:
-        if progress is not None:
-            running = next((i for i, k in enumerate(keys) if k in unfinished), None)
-            current = None if running is None else _cell_label(*todo[running])
-            done = len(data["cells"]) + len(failed_now)
-            progress(MapProgress(done=done, total=total, current=current))
+    def report(self) -> None:
+        """Tell ``progress`` the cells done and the earliest one still running."""
+        if self.progress is not None:
+            running = next((i for i, k in enumerate(self.keys) if k in self.unfinished), None)
+            current = None if running is None else _cell_label(*self.todo[running])
+            done = len(self.data["cells"]) + len(self.failed_now)
+            self.progress(MapProgress(done=done, total=self.total, current=current))
 
-    def save(key: str, record: dict, failed: bool) -> None:
-        unfinished.discard(key)
+    def record(self, i: int, value: dict | CellFailure) -> None:
+        """File cell ``i``'s outcome: a failure under ``failed`` (never as a threshold), else
+        its threshold under ``cells``."""
+        ablation, phase, t, d = self.todo[i]
+        if isinstance(value, CellFailure):  # never written as a threshold
+            record = {
+                "ablation": ablation, "phase_index": phase, "push_time_s": t,
+                "direction_deg": d, "failure": value.reason, "attempts": value.attempts,
+            }  # fmt: skip
+            self._save(self.keys[i], record, failed=True)
+        else:
+            self._save(self.keys[i], {"phase_index": phase, **value}, failed=False)
+
+    def _save(self, key: str, record: dict, failed: bool) -> None:
+        """Replace the cell's earlier failure (if any) by ``record`` and rewrite ``map.json``."""
+        data = self.data
+        self.unfinished.discard(key)
         data["failed"] = [f for f in data["failed"] if _key(*_cell_id(f)) != key]
         if failed:
             data["failed"].append(record)
-            failed_now.add(key)
+            self.failed_now.add(key)
         else:
             data["cells"].append(record)
-            results[key] = record
-        atomic_write_json(path, data)
+            self.results[key] = record
+        atomic_write_json(self.path, data)
 
-    report()
-    with cell_pool(executor, jobs, address) as pool:
-        for i, value in run_cells(_cell, len(todo), args_for, pool):
-            ablation, phase, t, d = todo[i]
-            if isinstance(value, CellFailure):  # never written as a threshold
-                record = {
-                    "ablation": ablation, "phase_index": phase, "push_time_s": t,
-                    "direction_deg": d, "failure": value.reason, "attempts": value.attempts,
-                }  # fmt: skip
-                save(keys[i], record, failed=True)
-            else:
-                save(keys[i], {"phase_index": phase, **value}, failed=False)
-            report()
+
+def _sort_cells(data: dict, ablations: tuple[str, ...]) -> None:
+    """Sort the cells and failures by ablation (in the map's order), push time, direction."""
     order = list(ablations)
     for group in ("cells", "failed"):
         data[group].sort(
             key=lambda c: (order.index(c["ablation"]), c["push_time_s"], c["direction_deg"])
         )
-    atomic_write_json(path, data)
-    return data
 
 
 def _cell_id(cell: dict) -> tuple[str, float, float]:
