@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time as _time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from functools import partial
 
 import numpy as np
@@ -263,6 +263,63 @@ def find_threshold(
     u = np.array([math.cos(math.radians(direction_deg)), math.sin(math.radians(direction_deg))])
     start = max(1, int(round(start_force / resolution)))
     cap = int(MAX_FORCE_N // resolution)
+    guess, step = _warm_start(guess_force, guess_step, resolution)
+    search = _Search(start, cap, guess, step)
+    wall0 = _time.perf_counter()
+    simulate = partial(
+        simulate_lattice_push, scenario, u, resolution, time, duration, backend, fork, recover
+    )
+    runner = SearchRunner(simulate, jobs)
+    with runner:
+        search.run(runner, time, resolution, progress)
+    outcome, detail, rounds = search.outcome, search.detail, search.rounds
+    if _falls_unpushed(search, runner, time):
+        return _result(
+            scenario, backend, direction_deg, time, duration, resolution, None, False,
+            True, detail[0], runner.sims, rounds, jobs, wall0, overrides, fork,
+            guess_force, recover, step,
+        )  # fmt: skip
+    lo = _verified_bracket(search, runner, direction_deg)
+    return _result(
+        scenario, backend, direction_deg, time, duration, resolution, float(lo * resolution),
+        outcome[lo], not outcome[lo + 1], detail[lo + 1], runner.sims, rounds, jobs, wall0,
+        overrides, fork, guess_force, recover, step,
+    )  # fmt: skip
+
+
+def _falls_unpushed(search: _Search, runner: SearchRunner, time: float) -> bool:
+    """Whether the walk falls without any push: when a walk fell before the push began at
+    ``time``, or the search found no force survived (not even 0 N), an unpushed run (already
+    in the search, or run here) decides."""
+    early = [f for _, f in search.detail.values() if f is not None and f <= time]
+    if early or search.next()[1] < 0:  # fell before the push, or even at 0 N
+        if 0 not in search.outcome:  # confirm with an unpushed run
+            search.record(0, runner.run_here(0))
+        if not search.outcome[0]:
+            return True
+    return False
+
+
+def _verified_bracket(search: _Search, runner: SearchRunner, direction_deg: float) -> int:
+    """The threshold's lattice index lo: lo survived and lo + 1 fell, both simulated (run here
+    if the search somehow did not). Refuses a scenario that survives the largest push allowed."""
+    _, lo, hi = search.next()
+    if hi < 0:
+        raise WalkerError(
+            f"the robot survives the largest push allowed ({MAX_FORCE_N:g} N) in {direction_deg:g} deg"
+        )
+    for k in (lo, lo + 1):  # both are in the search; verify anyway that they were simulated
+        if k not in search.outcome:
+            search.record(k, runner.run_here(k))
+    return lo
+
+
+def _warm_start(
+    guess_force: float | None, guess_step: float | None, resolution: float
+) -> tuple[int | None, int]:
+    """The warm start on the lattice: (the guess's k, None for a cold search; the first step
+    away from it, at least 1). Refuses a negative or non-finite guess or step, and a step
+    without a guess."""
     guess, step = None, 1
     if guess_step is not None and guess_force is None:
         raise ScenarioError(
@@ -280,65 +337,62 @@ def find_threshold(
                     "guess_step", "guess_step", f"must be a force >= 0 [N], got {guess_step!r}"
                 )
             step = max(1, int(round(guess_step / resolution)))
-    outcome: dict[int, bool] = {}
-    detail: dict[int, tuple[str, float | None]] = {}
-    wall0 = _time.perf_counter()
-    rounds = 0
-    simulate = partial(
-        simulate_lattice_push, scenario, u, resolution, time, duration, backend, fork, recover
-    )
-    runner = SearchRunner(simulate, jobs)
+    return guess, step
 
-    def record(k: int, result: tuple[bool, str, float | None]) -> None:
+
+@dataclass
+class _Search:
+    """A search's lattice and what it knows: the outcome (survived) and (status, fall time) of
+    every force index simulated, and the rounds it has waited for.
+
+    ``next`` is ``lattice.next_force`` over what is known: (the index needed next, None when
+    done; the largest survived index below the smallest fall; that fall), -1 where unknown."""
+
+    start: int
+    cap: int
+    guess: int | None
+    step: int
+    outcome: dict[int, bool] = field(default_factory=dict)
+    detail: dict[int, tuple[str, float | None]] = field(default_factory=dict)
+    rounds: int = 0
+
+    def next(self) -> tuple[int | None, int, int]:
+        return next_force(self.outcome, self.start, self.cap, self.guess, self.step)
+
+    def record(self, k: int, result: tuple[bool, str, float | None]) -> None:
         ok, status, fall_time = result
-        outcome[k], detail[k] = ok, (status, fall_time)
+        self.outcome[k], self.detail[k] = ok, (status, fall_time)
 
-    with runner:
+    def run(
+        self, runner: SearchRunner, time: float, resolution: float, progress: Progress | None
+    ) -> None:
+        """Ask ``runner`` for forces until the search is done, or a walk fell before the push
+        began at ``time`` (then no force can matter); ``progress`` is told after every round."""
         while True:
-            needed = next_force(outcome, start, cap, guess, step)[0]
-            if needed is None or any(f is not None and f <= time for _, f in detail.values()):
+            needed = self.next()[0]
+            if needed is None or any(f is not None and f <= time for _, f in self.detail.values()):
                 break  # done, or fell before the push began (then no force can matter)
-            for k, result in runner.advance(outcome, start, cap, needed, guess, step).items():
-                record(k, result)
-            if needed in outcome:
-                rounds += 1
+            advanced = runner.advance(
+                self.outcome, self.start, self.cap, needed, self.guess, self.step
+            )
+            for k, result in advanced.items():
+                self.record(k, result)
+            if needed in self.outcome:
+                self.rounds += 1
             if progress is not None:
-                _, lo, hi = next_force(outcome, start, cap, guess, step)
-                bracketed = lo >= 0 and hi >= 0
-                progress(
-                    SearchProgress(
-                        sims=runner.sims,
-                        rounds=rounds,
-                        rounds_left=math.ceil(math.log2(hi - lo)) if bracketed else None,
-                        survived_n=lo * resolution if lo >= 0 else None,
-                        fell_n=hi * resolution if hi >= 0 else None,
-                    )
-                )
-    early = [f for _, f in detail.values() if f is not None and f <= time]
-    if (
-        early or next_force(outcome, start, cap, guess, step)[1] < 0
-    ):  # fell before the push, or even at 0 N
-        if 0 not in outcome:  # confirm with an unpushed run
-            record(0, runner.run_here(0))
-        if not outcome[0]:
-            return _result(
-                scenario, backend, direction_deg, time, duration, resolution, None, False,
-                True, detail[0], runner.sims, rounds, jobs, wall0, overrides, fork,
-                guess_force, recover, step,
-            )  # fmt: skip
-    _, lo, hi = next_force(outcome, start, cap, guess, step)
-    if hi < 0:
-        raise WalkerError(
-            f"the robot survives the largest push allowed ({MAX_FORCE_N:g} N) in {direction_deg:g} deg"
+                progress(self._progress(runner, resolution))
+
+    def _progress(self, runner: SearchRunner, resolution: float) -> SearchProgress:
+        """Where the search stands: the bracket in [N] and, once bracketed, the rounds left."""
+        _, lo, hi = self.next()
+        bracketed = lo >= 0 and hi >= 0
+        return SearchProgress(
+            sims=runner.sims,
+            rounds=self.rounds,
+            rounds_left=math.ceil(math.log2(hi - lo)) if bracketed else None,
+            survived_n=lo * resolution if lo >= 0 else None,
+            fell_n=hi * resolution if hi >= 0 else None,
         )
-    for k in (lo, lo + 1):  # both are in the search; verify anyway that they were simulated
-        if k not in outcome:
-            record(k, runner.run_here(k))
-    return _result(
-        scenario, backend, direction_deg, time, duration, resolution, float(lo * resolution),
-        outcome[lo], not outcome[lo + 1], detail[lo + 1], runner.sims, rounds, jobs, wall0,
-        overrides, fork, guess_force, recover, step,
-    )  # fmt: skip
 
 
 def _result(
