@@ -644,6 +644,65 @@ def measure_envelope(
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
         raise ScenarioError("--seed", "seed", f"must be a non-negative integer, got {seed!r}")
     base_scenario = load_scenario(base)
+    envelope, sampled_from, grids, sampled = _envelope_gaits(
+        base_scenario, grid, samples, seed, within, sl_sw_step_duration,
+        sl_sw_double_support_duration,
+    )  # fmt: skip
+    kinds = [(g.name, i) for g in grids for i in range(len(g.gaits))]
+    kinds += [("sample", i) for i in range(len(sampled))]
+    gaits = [gait for g in grids for gait in g.gaits] + sampled
+
+    def step(i: int, r: EnvelopeResult) -> None:
+        if progress is not None:
+            progress(kinds[i][0], kinds[i][1], r)
+
+    if started is not None:
+        started(list(kinds))
+    wall0 = _time.perf_counter()
+    results = run_envelope(gaits, backend=backend, jobs=jobs, base=base, progress=step)
+    wall = _time.perf_counter() - wall0
+    rows = [r.to_dict() for r in results]
+    maps, at = _map_records(grids, rows)
+    settings = {
+        "base": base,
+        "backend": backend,
+        "grid": grid,
+        "samples": samples,
+        "seed": seed,
+        "jobs": jobs,
+        "sl_sw_step_duration_s": sl_sw_step_duration,
+        "sl_sw_double_support_duration_s": sl_sw_double_support_duration,
+        "foot_width_m": base_scenario.robot.foot_width,
+        "control_dt_s": base_scenario.controller.control_dt,
+    }
+    return {
+        "settings": settings,
+        "command": command,
+        **_envelope_ranges(envelope, sampled_from),
+        "criteria": {
+            "max_dcm_rms_m": MAX_DCM_RMS_M,
+            "max_landing_error_m": MAX_LANDING_ERROR_M,
+            "walks": "status ok (no fall, divergence, IK failure; the DCM ends capturable)",
+        },
+        "maps": maps,
+        "samples": {"results": rows[at:]},
+        "counts": count_results(results),
+        "wall_time_s": wall,
+    }
+
+
+def _envelope_gaits(
+    base_scenario: Any,
+    grid: int,
+    samples: int,
+    seed: int,
+    within: Sequence[str],
+    sl_sw_step_duration: float,
+    sl_sw_double_support_duration: float,
+) -> tuple[Envelope, Envelope, list[GaitGrid], list[dict[str, Any]]]:
+    """The gaits ``measure_envelope`` runs: (the robot's envelope, the one the random gaits are
+    drawn from, the maps, the random gaits). Refuses a ``--within`` outside the envelope and
+    a run of nothing (no maps and no samples)."""
     envelope = envelope_of(base_scenario)
     sampled_from = narrow_envelope(within, envelope)
     grids = [
@@ -660,20 +719,13 @@ def measure_envelope(
     sampled = sample_gaits(samples, seed, sampled_from)
     if not grids and not sampled:
         raise ScenarioError("--grid/--samples", "grid", "nothing to run: both are 0")
-    kinds = [(g.name, i) for g in grids for i in range(len(g.gaits))]
-    kinds += [("sample", i) for i in range(len(sampled))]
-    gaits = [gait for g in grids for gait in g.gaits] + sampled
+    return envelope, sampled_from, grids, sampled
 
-    def step(i: int, r: EnvelopeResult) -> None:
-        if progress is not None:
-            progress(kinds[i][0], kinds[i][1], r)
 
-    if started is not None:
-        started(list(kinds))
-    wall0 = _time.perf_counter()
-    results = run_envelope(gaits, backend=backend, jobs=jobs, base=base, progress=step)
-    wall = _time.perf_counter() - wall0
-    rows = [r.to_dict() for r in results]
+def _map_records(grids: Sequence[GaitGrid], rows: list[dict]) -> tuple[dict[str, Any], int]:
+    """Each map's record (its axes, shape and results, the map's share of ``rows``, which
+    hold the maps' results in ``grids``' order, then the samples'), and where the samples'
+    results start in ``rows``."""
     maps, at = {}, 0
     for g in grids:
         maps[g.name] = {
@@ -685,21 +737,14 @@ def measure_envelope(
             "results": rows[at : at + len(g.gaits)],
         }
         at += len(g.gaits)
+    return maps, at
+
+
+def _envelope_ranges(envelope: Envelope, sampled_from: Envelope) -> dict[str, Any]:
+    """The record's ``envelope`` (every range as a list) and ``sampled_within`` (the ranges
+    ``--within`` narrowed for the random gaits; empty when it narrowed none)."""
     env = asdict(envelope)
     return {
-        "settings": {
-            "base": base,
-            "backend": backend,
-            "grid": grid,
-            "samples": samples,
-            "seed": seed,
-            "jobs": jobs,
-            "sl_sw_step_duration_s": sl_sw_step_duration,
-            "sl_sw_double_support_duration_s": sl_sw_double_support_duration,
-            "foot_width_m": base_scenario.robot.foot_width,
-            "control_dt_s": base_scenario.controller.control_dt,
-        },
-        "command": command,
         "envelope": {k: list(v) if isinstance(v, tuple) else v for k, v in env.items()},
         # the ranges the random gaits were drawn from: the envelope's unless --within narrowed them
         "sampled_within": {
@@ -707,15 +752,6 @@ def measure_envelope(
             for name in RANGE_FIELDS
             if getattr(sampled_from, name) != getattr(envelope, name)
         },
-        "criteria": {
-            "max_dcm_rms_m": MAX_DCM_RMS_M,
-            "max_landing_error_m": MAX_LANDING_ERROR_M,
-            "walks": "status ok (no fall, divergence, IK failure; the DCM ends capturable)",
-        },
-        "maps": maps,
-        "samples": {"results": rows[at:]},
-        "counts": count_results(results),
-        "wall_time_s": wall,
     }
 
 
@@ -829,79 +865,13 @@ def plot_envelope(data: Mapping[str, Any], path: Path) -> None:
     axes = fig.subplots(1, max(1, len(panels)), squeeze=False)[0]
     for ax, name in zip(axes, panels, strict=False):
         if name == "sd_dsd":
-            rows = maps[name]["results"]
-            pts = [
-                (
-                    r["gait"]["step_duration"],
-                    r["gait"]["double_support_duration"] / r["gait"]["step_duration"],
-                    _category(r),
-                )
-                for r in rows
-            ]
-            ax.set_xlabel("step duration SD [s]")
-            ax.set_ylabel("double support DSD / SD [-]")
-            sl = sorted({r["gait"]["step_length"] for r in rows})
-            sl_text = f"{sl[0]:g} m" if len(sl) == 1 else f"{sl[0]:g} to {sl[-1]:g} m"
-            ax.set_title(
-                f"SD x DSD/SD (SL {sl_text}, at most {env['max_speed']:g} m/s; "
-                f"SW {rows[0]['gait']['step_width']:g} m)",
-                fontsize=9,
-            )
+            pts = _sd_dsd_panel(ax, maps[name]["results"], env)
         elif name == "sl_sw":
-            rows = maps[name]["results"]
-            pts = [(r["gait"]["step_length"], r["gait"]["step_width"], _category(r)) for r in rows]
-            ax.axhline(settings["foot_width_m"], color="0.5", ls=":", lw=1)
-            ax.text(
-                0.02, settings["foot_width_m"], " sole width", color="0.4", fontsize=8,
-                va="bottom", transform=ax.get_yaxis_transform(),
-            )  # fmt: skip
-            ax.set_xlabel("step length SL [m]")
-            ax.set_ylabel("step width SW [m]")
-            g = rows[0]["gait"]
-            ax.set_title(
-                f"SL x SW (SD {g['step_duration']:g} s, DSD {g['double_support_duration']:g} s)",
-                fontsize=9,
-            )
+            pts = _sl_sw_panel(ax, maps[name]["results"], settings)
         else:
-            pts = [
-                (r["gait"]["step_duration"], r["gait"]["step_length"], _category(r))
-                for r in samples
-            ]
-            sd = np.linspace(*env["step_duration"], 301)  # the speed limit bends the bounds
-            v = env["max_speed"]
-            ax.plot(sd, np.minimum(v * sd, env["step_length"][1]), color="0.5", ls=":", lw=1)
-            ax.plot(sd, np.maximum(-v * sd, env["step_length"][0]), color="0.5", ls=":", lw=1)
-            ax.set_xlabel("step duration SD [s]")
-            ax.set_ylabel("step length SL [m]")
-            within = data.get("sampled_within", {})
-            drawn = (
-                "drawn within " + ", ".join(f"{k} {lo:g}:{hi:g}" for k, (lo, hi) in within.items())
-                if within
-                else "all fields drawn"
-            )
-            if "step_duration" in within or "step_length" in within:  # the part drawn from
-                (s0, s1), (l0, l1) = (
-                    within.get(k, env[k]) for k in ("step_duration", "step_length")
-                )
-                ax.plot([s0, s1, s1, s0, s0], [l0, l0, l1, l1, l0], color="tab:blue", ls="--", lw=1)
-            ax.set_title(
-                f"{len(samples)} random gaits (seed {settings['seed']}; {drawn}; "
-                f"dotted: the envelope)",
-                fontsize=9,
-                wrap=True,
-            )
+            pts = _samples_panel(ax, samples, data)
         _scatter(ax, pts)
-        rows_here = samples if name == "samples" else maps[name]["results"]
-        collide = [
-            (x, y) for (x, y, _), r in zip(pts, rows_here, strict=True) if _collide_accepted(r)
-        ]
-        if collide:  # the collision rule says refuse, the loader did not: show the disagreement
-            xs, ys = zip(*collide, strict=True)
-            ax.scatter(
-                xs, ys, marker="o", s=190, facecolors="none", edgecolors="tab:purple",
-                linewidths=1.5, zorder=4,
-                label=f"feet collide (SW - |lateral| < sole width), not refused ({len(collide)})",
-            )  # fmt: skip
+        _mark_collisions(ax, pts, samples if name == "samples" else maps[name]["results"])
         ax.grid(True, alpha=0.3)
         ax.margins(0.08)
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
@@ -917,3 +887,92 @@ def plot_envelope(data: Mapping[str, Any], path: Path) -> None:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
     atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def _sd_dsd_panel(
+    ax: Any, rows: list[Mapping[str, Any]], env: Mapping[str, Any]
+) -> list[tuple[float, float, str]]:
+    """Label the SD x DSD/SD map's axes and title; returns its points (x, y, category)."""
+    pts = [
+        (
+            r["gait"]["step_duration"],
+            r["gait"]["double_support_duration"] / r["gait"]["step_duration"],
+            _category(r),
+        )
+        for r in rows
+    ]
+    ax.set_xlabel("step duration SD [s]")
+    ax.set_ylabel("double support DSD / SD [-]")
+    sl = sorted({r["gait"]["step_length"] for r in rows})
+    sl_text = f"{sl[0]:g} m" if len(sl) == 1 else f"{sl[0]:g} to {sl[-1]:g} m"
+    ax.set_title(
+        f"SD x DSD/SD (SL {sl_text}, at most {env['max_speed']:g} m/s; "
+        f"SW {rows[0]['gait']['step_width']:g} m)",
+        fontsize=9,
+    )
+    return pts
+
+
+def _sl_sw_panel(
+    ax: Any, rows: list[Mapping[str, Any]], settings: Mapping[str, Any]
+) -> list[tuple[float, float, str]]:
+    """Draw the sole width on the SL x SW map, label its axes and title; returns its points."""
+    pts = [(r["gait"]["step_length"], r["gait"]["step_width"], _category(r)) for r in rows]
+    ax.axhline(settings["foot_width_m"], color="0.5", ls=":", lw=1)
+    ax.text(
+        0.02, settings["foot_width_m"], " sole width", color="0.4", fontsize=8,
+        va="bottom", transform=ax.get_yaxis_transform(),
+    )  # fmt: skip
+    ax.set_xlabel("step length SL [m]")
+    ax.set_ylabel("step width SW [m]")
+    g = rows[0]["gait"]
+    ax.set_title(
+        f"SL x SW (SD {g['step_duration']:g} s, DSD {g['double_support_duration']:g} s)",
+        fontsize=9,
+    )
+    return pts
+
+
+def _samples_panel(
+    ax: Any, samples: list[Mapping[str, Any]], data: Mapping[str, Any]
+) -> list[tuple[float, float, str]]:
+    """Draw the random gaits' panel (SD x SL): the envelope's bounds, bent by the speed limit,
+    and the part ``--within`` drew from; label it; returns its points."""
+    settings, env = data["settings"], data["envelope"]
+    pts = [(r["gait"]["step_duration"], r["gait"]["step_length"], _category(r)) for r in samples]
+    sd = np.linspace(*env["step_duration"], 301)  # the speed limit bends the bounds
+    v = env["max_speed"]
+    ax.plot(sd, np.minimum(v * sd, env["step_length"][1]), color="0.5", ls=":", lw=1)
+    ax.plot(sd, np.maximum(-v * sd, env["step_length"][0]), color="0.5", ls=":", lw=1)
+    ax.set_xlabel("step duration SD [s]")
+    ax.set_ylabel("step length SL [m]")
+    within = data.get("sampled_within", {})
+    drawn = (
+        "drawn within " + ", ".join(f"{k} {lo:g}:{hi:g}" for k, (lo, hi) in within.items())
+        if within
+        else "all fields drawn"
+    )
+    if "step_duration" in within or "step_length" in within:  # the part drawn from
+        (s0, s1), (l0, l1) = (within.get(k, env[k]) for k in ("step_duration", "step_length"))
+        ax.plot([s0, s1, s1, s0, s0], [l0, l0, l1, l1, l0], color="tab:blue", ls="--", lw=1)
+    ax.set_title(
+        f"{len(samples)} random gaits (seed {settings['seed']}; {drawn}; dotted: the envelope)",
+        fontsize=9,
+        wrap=True,
+    )
+    return pts
+
+
+def _mark_collisions(
+    ax: Any, pts: list[tuple[float, float, str]], rows: list[Mapping[str, Any]]
+) -> None:
+    """Ring the gaits whose feet collide that the loader still accepted: the collision rule
+    says refuse, the loader did not, and the plot shows the disagreement."""
+    collide = [(x, y) for (x, y, _), r in zip(pts, rows, strict=True) if _collide_accepted(r)]
+    if collide:  # the collision rule says refuse, the loader did not: show the disagreement
+        xs, ys = zip(*collide, strict=True)
+        ax.scatter(
+            xs, ys, marker="o", s=190, facecolors="none", edgecolors="tab:purple",
+            linewidths=1.5, zorder=4,
+            label=f"feet collide (SW - |lateral| < sole width), not refused ({len(collide)})",
+        )  # fmt: skip
