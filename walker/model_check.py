@@ -139,19 +139,9 @@ def model_report(
     mj_data = mujoco.MjData(mj_model)
     pin_model = build_pinocchio_model(robot)
     pin_data = pin_model.createData()
-    home_qpos = np.array(robot.home_qpos)
     mj, pn = (mj_model, mj_data), (pin_model, pin_data)
-    home = _compare_state(robot, mj, pn, home_qpos, np.zeros(mj_model.nv))
-    base = mj_model.body(robot.base_body).id
-    com_mujoco = mj_data.subtree_com[base].tolist()
-    com_pinocchio = pin_data.com[0].tolist()
-    rng = np.random.default_rng(seed)
-    worst = dict.fromkeys(home, 0.0)
-    for _ in range(n_random):
-        qpos, qvel = _random_state(mj_model, rng, home_qpos)
-        for name, value in _compare_state(robot, mj, pn, qpos, qvel).items():
-            worst[name] = max(worst[name], value)
-    root = int(mj_model.body_rootid[base])
+    home, worst, com_home = _agreement(robot, mj, pn, n_random, seed)
+    root = int(mj_model.body_rootid[mj_model.body(robot.base_body).id])
     return {
         "name": robot.name,
         "path": robot.path,
@@ -165,7 +155,7 @@ def model_report(
             "mujoco": float(mj_model.body_subtreemass[root]),
             "pinocchio": float(sum(inertia.mass for inertia in pin_model.inertias)),
         },
-        "com_home_m": {"mujoco": com_mujoco, "pinocchio": com_pinocchio},
+        "com_home_m": com_home,
         "com_height_m": robot.com_height,
         "home": {
             "source": robot.home_source,
@@ -181,24 +171,51 @@ def model_report(
             for i in range(1, mj_model.nbody)
             if int(mj_model.body_rootid[i]) == root
         ],
-        "joints": [
-            {
-                "name": j.name,
-                "lower_rad": j.lower,
-                "upper_rad": j.upper,
-                "home_rad": j.home,
-                "armature": j.armature,
-                "actuator": j.actuator.name,
-                "kind": j.actuator.kind,
-                "kp_nm_per_rad": j.actuator.kp,
-                "kv_nms_per_rad": j.actuator.kv,
-                "torque_limit_nm": j.actuator.torque_limit,
-                "ctrl_range": list(j.actuator.ctrl_range) if j.actuator.ctrl_range else None,
-            }
-            for j in robot.joints
-        ],
+        "joints": [_joint_report(j) for j in robot.joints],
         "joint_order_matches": list(pin_model.names[2:]) == list(robot.joint_names),
         "agreement": {"n_random": n_random, "seed": seed, "home": home, "random_max": worst},
+    }
+
+
+def _agreement(
+    robot: RobotModel,
+    mj: tuple[mujoco.MjModel, mujoco.MjData],
+    pn: tuple[pin.Model, pin.Data],
+    n_random: int,
+    seed: int,
+) -> tuple[dict[str, float], dict[str, float], dict[str, list[float]]]:
+    """MuJoCo's and Pinocchio's differences at home and their worst over ``n_random`` random
+    states (drawn with ``seed``), and both libraries' COM at home."""
+    (mj_model, mj_data), (_, pin_data) = mj, pn
+    home_qpos = np.array(robot.home_qpos)
+    home = _compare_state(robot, mj, pn, home_qpos, np.zeros(mj_model.nv))
+    base = mj_model.body(robot.base_body).id
+    com_mujoco = mj_data.subtree_com[base].tolist()
+    com_pinocchio = pin_data.com[0].tolist()
+    rng = np.random.default_rng(seed)
+    worst = dict.fromkeys(home, 0.0)
+    for _ in range(n_random):
+        qpos, qvel = _random_state(mj_model, rng, home_qpos)
+        for name, value in _compare_state(robot, mj, pn, qpos, qvel).items():
+            worst[name] = max(worst[name], value)
+    return home, worst, {"mujoco": com_mujoco, "pinocchio": com_pinocchio}
+
+
+def _joint_report(j: Any) -> dict[str, Any]:
+    """One joint's row of the report (``j`` a ``walker.robot_model.Joint``): its range, home
+    angle, armature and actuator."""
+    return {
+        "name": j.name,
+        "lower_rad": j.lower,
+        "upper_rad": j.upper,
+        "home_rad": j.home,
+        "armature": j.armature,
+        "actuator": j.actuator.name,
+        "kind": j.actuator.kind,
+        "kp_nm_per_rad": j.actuator.kp,
+        "kv_nms_per_rad": j.actuator.kv,
+        "torque_limit_nm": j.actuator.torque_limit,
+        "ctrl_range": list(j.actuator.ctrl_range) if j.actuator.ctrl_range else None,
     }
 
 
