@@ -39,6 +39,7 @@ nav:
       - Commands: cli.md
       - Scenario fields: scenario-reference.md
       - Outputs: outputs.md
+      - Live viewer and Rerun: viewer.md
       - Your own robot: robots.md
       - Python API: api.md
   - How it works:
