@@ -111,90 +111,105 @@ def write_rrd(result, scenario, path: str | Path, joint_targets=None) -> Path:
     path = Path(path)
     log = result.log
     times = np.asarray(log["time"], dtype=float)
-    n = len(times)
     rec = rr.RecordingStream("walker", recording_id=f"{scenario.name}-{result.summary['seed']}")
     rec.set_log_time_enabled(False)  # the simulation's timeline only, not the wall clock's
     index = [rr.TimeColumn(TIMELINE, duration=times)]
-
-    def series(entity: str, values) -> None:
-        rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=values))
-
     with atomic_path(path, suffix=".tmp.rrd") as tmp:
         rec.save(tmp)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        # the footstep plan, before and after step adjustment, and the landings
-        length, width = scenario.robot.foot_length, scenario.robot.foot_width
-        for name, xy_key, yaw_key in (
-            ("planned", "footsteps_planned", "footsteps_planned_yaw"),
-            ("final", "footsteps_final", "footsteps_final_yaw"),
-        ):
-            xy = np.asarray(log[xy_key]).reshape(-1, 2)
-            yaw = np.asarray(log.get(yaw_key, np.zeros(len(xy))))
-            rec.log(
-                f"world/footsteps/{name}",
-                rr.Boxes3D(
-                    centers=np.column_stack([xy, np.full(len(xy), 0.001)]),
-                    half_sizes=[[length / 2, width / 2, 0.001]] * len(xy),
-                    rotation_axis_angles=[
-                        rr.RotationAxisAngle([0, 0, 1], radians=float(a)) for a in yaw
-                    ],  # fmt: skip
-                    colors=[[200, 200, 200] if name == "planned" else [165, 50, 230]] * len(xy),
-                ),
-                static=True,
-            )
-        landed = np.asarray(log["footsteps_landed"]).reshape(-1, 2)
-        for t, xy in zip(np.asarray(log["landing_times"]), landed, strict=True):
-            rec.set_time(TIMELINE, duration=float(t))
-            rec.log("world/footsteps/landed", rr.Points3D([[xy[0], xy[1], 0.002]], radii=0.01))
-        # the reference and measured signals per plane
-        signals = {
-            "zmp": (("reference", "zmp_reference"), ("desired", "zmp_desired"),
-                    ("measured", "zmp_measured")),
-            "com": (("reference", "com_reference"), ("measured", "com_true")),
-            "dcm": (("reference", "dcm_reference"), ("measured", "dcm_true")),
-        }  # fmt: skip
-        for quantity, keys in signals.items():
-            for label, key in keys:
-                values = np.asarray(log[key], dtype=float)
-                for i, plane in enumerate(_PLANES):
-                    series(f"signals/{quantity}/{plane}/{label}", values[:, i])
-        # the measured points on the floor
-        for quantity, key in (("com", "com_true"), ("dcm", "dcm_true"), ("zmp", "zmp_measured")):
-            xy = np.asarray(log[key], dtype=float)
-            rec.send_columns(
-                f"world/{quantity}", indexes=index,
-                columns=rr.Points3D.columns(positions=np.column_stack([xy, np.zeros(n)])),
-            )  # fmt: skip
-        # step adjustments: (time, step, offset x, offset y)
-        adjustments = np.asarray(log["adjustments"]).reshape(-1, 4)
-        for row in adjustments:
-            rec.set_time(TIMELINE, duration=float(row[0]))
-            for i, plane in enumerate(_PLANES):
-                rec.log(f"signals/step_adjustment/{plane}", rr.Scalars(float(row[2 + i])))
-        # the body poses and shapes, the joints
+        _log_footsteps(rr, rec, scenario, log)
+        _log_signals(rr, rec, log, index)
+        _log_adjustments(rr, rec, log)
         com3 = None
-        if "qpos" in log:
+        if "qpos" in log:  # the body poses and shapes, the joints
             com3 = _log_bodies(rr, rec, scenario, log, index)
             if joint_targets is not None:
                 _log_joints(rr, rec, scenario, log, joint_targets, index)
-        # the pushes, as arrows at the COM
-        com_at = com3 if com3 is not None else np.column_stack([log["com_true"], np.zeros(n)])
-        for t0, duration, *force in np.asarray(log["pushes"]).reshape(-1, 5):
-            f = np.asarray(force, dtype=float)
-            norm = float(np.linalg.norm(f))
-            if norm == 0.0:
-                continue
-            row = min(int(np.searchsorted(times, t0 - 1e-9)), n - 1)
-            length_m = float(np.clip(norm * PUSH_ARROW_M_PER_N, 0.15, 0.8))
-            vec = f / norm * length_m
-            rec.set_time(TIMELINE, duration=float(t0))
-            rec.log("world/pushes", rr.Arrows3D(origins=[com_at[row] - vec], vectors=[vec],
-                                                colors=[[255, 128, 0]]))  # fmt: skip
-            rec.set_time(TIMELINE, duration=float(t0 + max(duration, PUSH_ARROW_MIN_S)))
-            rec.log("world/pushes", rr.Clear(recursive=False))
+        _log_pushes(rr, rec, log, times, com3)
         rec.flush()
         rec.disconnect()
     return path
+
+
+def _log_footsteps(rr, rec, scenario, log) -> None:
+    """The footstep plan, before and after step adjustment (static), and each landing at its
+    touch-down time."""
+    length, width = scenario.robot.foot_length, scenario.robot.foot_width
+    for name, xy_key, yaw_key in (
+        ("planned", "footsteps_planned", "footsteps_planned_yaw"),
+        ("final", "footsteps_final", "footsteps_final_yaw"),
+    ):
+        xy = np.asarray(log[xy_key]).reshape(-1, 2)
+        yaw = np.asarray(log.get(yaw_key, np.zeros(len(xy))))
+        rec.log(
+            f"world/footsteps/{name}",
+            rr.Boxes3D(
+                centers=np.column_stack([xy, np.full(len(xy), 0.001)]),
+                half_sizes=[[length / 2, width / 2, 0.001]] * len(xy),
+                rotation_axis_angles=[
+                    rr.RotationAxisAngle([0, 0, 1], radians=float(a)) for a in yaw
+                ],  # fmt: skip
+                colors=[[200, 200, 200] if name == "planned" else [165, 50, 230]] * len(xy),
+            ),
+            static=True,
+        )
+    landed = np.asarray(log["footsteps_landed"]).reshape(-1, 2)
+    for t, xy in zip(np.asarray(log["landing_times"]), landed, strict=True):
+        rec.set_time(TIMELINE, duration=float(t))
+        rec.log("world/footsteps/landed", rr.Points3D([[xy[0], xy[1], 0.002]], radii=0.01))
+
+
+def _log_signals(rr, rec, log, index) -> None:
+    """The reference and measured ZMP, COM and DCM per plane, and the measured points on the
+    floor, one sample per tick."""
+    signals = {
+        "zmp": (("reference", "zmp_reference"), ("desired", "zmp_desired"),
+                ("measured", "zmp_measured")),
+        "com": (("reference", "com_reference"), ("measured", "com_true")),
+        "dcm": (("reference", "dcm_reference"), ("measured", "dcm_true")),
+    }  # fmt: skip
+    for quantity, keys in signals.items():
+        for label, key in keys:
+            values = np.asarray(log[key], dtype=float)
+            for i, plane in enumerate(_PLANES):
+                rec.send_columns(
+                    f"signals/{quantity}/{plane}/{label}", indexes=index,
+                    columns=rr.Scalars.columns(scalars=values[:, i]),
+                )  # fmt: skip
+    n = len(log["time"])
+    for quantity, key in (("com", "com_true"), ("dcm", "dcm_true"), ("zmp", "zmp_measured")):
+        xy = np.asarray(log[key], dtype=float)
+        rec.send_columns(
+            f"world/{quantity}", indexes=index,
+            columns=rr.Points3D.columns(positions=np.column_stack([xy, np.zeros(n)])),
+        )  # fmt: skip
+
+
+def _log_adjustments(rr, rec, log) -> None:
+    """Each step adjustment's landing offset per plane, at its time: (time, step, dx, dy)."""
+    for row in np.asarray(log["adjustments"]).reshape(-1, 4):
+        rec.set_time(TIMELINE, duration=float(row[0]))
+        for i, plane in enumerate(_PLANES):
+            rec.log(f"signals/step_adjustment/{plane}", rr.Scalars(float(row[2 + i])))
+
+
+def _log_pushes(rr, rec, log, times, com3) -> None:
+    """The pushes, as arrows ending at the COM (at least PUSH_ARROW_MIN_S on screen)."""
+    n = len(times)
+    com_at = com3 if com3 is not None else np.column_stack([log["com_true"], np.zeros(n)])
+    for t0, duration, *force in np.asarray(log["pushes"]).reshape(-1, 5):
+        f = np.asarray(force, dtype=float)
+        norm = float(np.linalg.norm(f))
+        if norm == 0.0:
+            continue
+        row = min(int(np.searchsorted(times, t0 - 1e-9)), n - 1)
+        length_m = float(np.clip(norm * PUSH_ARROW_M_PER_N, 0.15, 0.8))
+        vec = f / norm * length_m
+        rec.set_time(TIMELINE, duration=float(t0))
+        rec.log("world/pushes", rr.Arrows3D(origins=[com_at[row] - vec], vectors=[vec],
+                                            colors=[[255, 128, 0]]))  # fmt: skip
+        rec.set_time(TIMELINE, duration=float(t0 + max(duration, PUSH_ARROW_MIN_S)))
+        rec.log("world/pushes", rr.Clear(recursive=False))
 
 
 def _log_bodies(rr, rec, scenario, log, index) -> np.ndarray:
