@@ -33,7 +33,7 @@ import mujoco
 import numpy as np
 
 import walker
-from walker.fullbody.robot import RobotDescription
+from walker.interfaces import RobotDescription
 from walker.robot_model import load_robot_model
 from walker.sim import mujoco_backend as mb
 from walker.versions import machine

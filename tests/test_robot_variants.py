@@ -17,7 +17,7 @@ import pytest
 from robot_variants import STIFFNESS_RANGE, Variant, write_motor_variant, write_variant
 
 import walker
-from walker.fullbody.robot import MOTOR_IMPEDANCE_HZ, RobotDescription
+from walker.interfaces import MOTOR_IMPEDANCE_HZ, RobotDescription
 from walker.robot_model import load_robot_model
 
 pytestmark = pytest.mark.slow

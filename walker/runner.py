@@ -12,10 +12,11 @@ from numpy.typing import NDArray
 
 from walker.control import Measurement, SupportPolygon, WalkingController, foot_corners
 from walker.errors import BackendUnavailableError
+from walker.interfaces import PushSchedule
 from walker.planning import LEFT
 from walker.planning.footsteps import wrap_angle
 from walker.scenario import Push, Scenario
-from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
+from walker.sim import LipmBackend, bounded_gaussian
 from walker.versions import machine, versions
 
 __all__ = [

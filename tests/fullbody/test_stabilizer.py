@@ -11,8 +11,9 @@ import pytest
 
 from walker import load_scenario, run
 from walker.control import Command
-from walker.fullbody import SensorReadings, Stabilizer, StabilizerGains
+from walker.fullbody import Stabilizer, StabilizerGains
 from walker.fullbody.stabilizer import _tilt_rotation
+from walker.interfaces import SensorReadings
 from walker.kinematics.whole_body import CommandKinematics
 from walker.runner import make_full_body
 from walker.sim.mujoco_backend import MujocoRobot

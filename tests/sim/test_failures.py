@@ -9,8 +9,9 @@ import pytest
 
 from walker import load_scenario, run
 from walker.control import Measurement, WalkingController
+from walker.interfaces import PushSchedule
 from walker.runner import make_full_body
-from walker.sim import LipmBackend, PushSchedule
+from walker.sim import LipmBackend
 
 
 def _first_command(scenario):

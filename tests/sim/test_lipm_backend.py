@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
+from walker.interfaces import PushSchedule
 from walker.scenario import Push, load_scenario
-from walker.sim import LipmBackend, PushSchedule, bounded_gaussian
+from walker.sim import LipmBackend, bounded_gaussian
 
 
 def test_push_window_counts_whole_physics_steps_and_gives_the_exact_impulse():

@@ -9,8 +9,8 @@ from turning import TURN_SCENARIOS, check_turning_walk
 
 from walker import bundled_scenarios, load_scenario, run
 from walker.control import SupportPolygon, foot_corners
+from walker.interfaces import PushSchedule
 from walker.scenario import Push
-from walker.sim import PushSchedule
 from walker.sim.mujoco_backend import PAYLOAD_HEIGHT, MujocoRobot
 
 pytestmark = pytest.mark.xdist_group("test_mujoco_walking")  # its module fixtures once

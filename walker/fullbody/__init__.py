@@ -1,25 +1,11 @@
-"""The full-body layers: the robot interface, the stabilizer, and the backend that joins them.
+"""The full-body layers: the stabilizer, and the backend that joins it to a robot.
 
-Nothing here imports MuJoCo: ``walker.sim.mujoco_backend.MujocoRobot`` is one robot.
+The robot interface they drive (``Robot``, ``RobotDescription``, ``SensorReadings``,
+``JointCommand``) lives in ``walker.interfaces``. Nothing here imports MuJoCo or ``walker.sim``:
+``walker.sim.mujoco_backend.MujocoRobot`` is one robot.
 """
 
 from walker.fullbody.backend import FullBodyBackend
-from walker.fullbody.robot import (
-    FootDescription,
-    JointCommand,
-    Robot,
-    RobotDescription,
-    SensorReadings,
-)
 from walker.fullbody.stabilizer import Stabilizer, StabilizerGains
 
-__all__ = [
-    "FootDescription",
-    "FullBodyBackend",
-    "JointCommand",
-    "Robot",
-    "RobotDescription",
-    "SensorReadings",
-    "Stabilizer",
-    "StabilizerGains",
-]
+__all__ = ["FullBodyBackend", "Stabilizer", "StabilizerGains"]

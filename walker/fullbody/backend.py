@@ -6,11 +6,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control import Command
-from walker.fullbody.robot import Robot
 from walker.fullbody.stabilizer import Stabilizer
+from walker.interfaces import PushSchedule, Robot, TrueState
 from walker.planning import Plan
-from walker.sim.backend import TrueState
-from walker.sim.push import PushSchedule
 
 __all__ = ["FullBodyBackend"]
 

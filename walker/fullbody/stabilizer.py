@@ -105,7 +105,7 @@ from numpy.typing import NDArray
 
 from walker.control import GRAVITY, Command, fade_out
 from walker.errors import IKError
-from walker.fullbody.robot import JointCommand, RobotDescription, SensorReadings
+from walker.interfaces import JointCommand, RobotDescription, SensorReadings
 from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
 from walker.planning.footsteps import rotation_2d

@@ -13,10 +13,9 @@ from scipy.linalg import expm
 
 from walker.control import Command
 from walker.control.lipm import omega_for_height
+from walker.interfaces import PushSchedule, TrueState
 from walker.planning import Plan
 from walker.scenario import Scenario
-from walker.sim.backend import TrueState
-from walker.sim.push import PushSchedule
 
 __all__ = ["LipmBackend"]
 

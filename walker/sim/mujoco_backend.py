@@ -1,6 +1,6 @@
 """The robot in MuJoCo, playing the robot: joint commands in, physics and pushes, sensor readings out.
 
-``MujocoRobot`` implements ``walker.fullbody.robot.Robot``. It never decides how to balance (that is
+``MujocoRobot`` implements ``walker.interfaces.Robot``. It never decides how to balance (that is
 ``walker.fullbody.stabilizer``): each control tick it takes one joint impedance command, holds it
 over the tick's physics steps with one ``mujoco.mj_step(model, data, n)`` call (split only where a
 push starts or ends inside the tick), and reports what a robot's sensors would: joint encoders,
@@ -41,11 +41,15 @@ from numpy.typing import NDArray
 
 from walker.control import GRAVITY
 from walker.errors import ModelError
-from walker.fullbody.robot import JointCommand, RobotDescription, SensorReadings
+from walker.interfaces import (
+    JointCommand,
+    PushSchedule,
+    RobotDescription,
+    SensorReadings,
+    TrueState,
+)
 from walker.robot_model import RobotModel, make_spec
 from walker.scenario import Scenario
-from walker.sim.backend import TrueState
-from walker.sim.push import PushSchedule
 
 __all__ = ["MujocoRobot", "MIN_BASE_HEIGHT", "PAYLOAD_HEIGHT", "compile_robot"]
 

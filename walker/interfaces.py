@@ -1,4 +1,11 @@
-"""The robot interface the full-body stabilizer talks to: what it reads and what it commands.
+"""The interfaces between the layers: what a backend and a robot take and give.
+
+The controller and the runner talk to a backend (``Backend``: reset, step, measure); the
+full-body backend talks to a robot (``Robot``: the stabilizer's joint commands in, sensor
+readings out). Both sides import these types from here, so the simulation (``walker.sim``) and
+the full-body layers (``walker.fullbody``) never import each other. This module imports no
+other part of walker at run time (the annotations name the controller's ``Command``, the
+planner's ``Plan``, the scenario's ``Push`` and the robot model only for type checkers).
 
 A robot (the MuJoCo simulation, or hardware) describes itself once (``RobotDescription``), then
 every control tick hands over what its sensors say (``SensorReadings``) and takes one joint
@@ -16,19 +23,153 @@ A stiff position servo is ``kp`` large and ``tau_ff`` zero; a torque source is `
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Protocol
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.robot_model import Joint, RobotModel
-from walker.sim.backend import TrueState
-from walker.sim.push import PushSchedule
+if TYPE_CHECKING:
+    from walker.control import Command
+    from walker.planning import Plan
+    from walker.robot_model import Joint, RobotModel
+    from walker.scenario import Push
 
-__all__ = ["FootDescription", "RobotDescription", "SensorReadings", "JointCommand", "Robot"]
+__all__ = [
+    "Backend",
+    "FootDescription",
+    "JointCommand",
+    "MOTOR_IMPEDANCE_HZ",
+    "PushSchedule",
+    "PushWindow",
+    "Robot",
+    "RobotDescription",
+    "SensorReadings",
+    "TrueState",
+    "joint_stiffness",
+]
 
 
+# -- what every backend measures and takes ---------------------------------------------------------
+@dataclass(frozen=True)
+class TrueState:
+    """The simulated robot's real state, both planes (world frame)."""
+
+    com: NDArray[np.float64]  # [m], (2,)
+    com_velocity: NDArray[np.float64]  # [m/s], (2,)
+    zmp: NDArray[np.float64]  # ZMP acting over the last control period [m], (2,)
+    left_foot: NDArray[np.float64]  # sole centre [m], (3,)
+    right_foot: NDArray[np.float64]
+    # ZMP minus CMP: what the centroidal angular momentum adds to the ZMP (0 for a LIPM) [m], (2,)
+    zmp_offset: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    left_foot_yaw: float = 0.0  # sole heading, counter-clockwise from world x [rad]
+    right_foot_yaw: float = 0.0
+    heading: float = 0.0  # the base's heading [rad]
+
+
+# -- pushes: counted in whole physics steps, so that the impulse is exactly F * n * dt -------------
+@dataclass(frozen=True)
+class PushWindow:
+    first_step: int  # physics step index where the force starts
+    n_steps: int  # number of physics steps it lasts
+    force: NDArray[np.float64]  # world frame [N], (3,)
+    point: str
+    dt: float  # physics step [s]
+
+    @property
+    def time(self) -> float:
+        return self.first_step * self.dt
+
+    @property
+    def duration(self) -> float:
+        return self.n_steps * self.dt
+
+    @property
+    def impulse(self) -> NDArray[np.float64]:
+        """Applied impulse [N s], (3,)."""
+        return self.force * self.n_steps * self.dt
+
+
+class PushSchedule:
+    """The force acting at each physics step."""
+
+    def __init__(self, pushes: tuple[Push, ...], physics_dt: float) -> None:
+        self.windows = tuple(
+            PushWindow(
+                int(round(p.time / physics_dt)),
+                max(1, int(round(p.duration / physics_dt))),
+                np.asarray(p.force, dtype=float),
+                p.point,
+                physics_dt,
+            )
+            for p in pushes
+        )
+
+    def acts_during(self, first_step: int, n_steps: int) -> bool:
+        """Whether any push acts during physics steps ``first_step .. first_step + n_steps - 1``.
+
+        Lets a caller skip the per-step sums over a control period no push touches (most of them):
+        there ``force_at`` is exactly zero.
+        """
+        end = first_step + n_steps
+        return any(
+            w.first_step < end and first_step < w.first_step + w.n_steps for w in self.windows
+        )
+
+    def force_at(self, step: int) -> NDArray[np.float64]:
+        """Total push force during physics step ``step`` [N], (3,)."""
+        f = np.zeros(3)
+        for w in self.windows:
+            if w.first_step <= step < w.first_step + w.n_steps:
+                f += w.force
+        return f
+
+    def active(self, step: int) -> list[PushWindow]:
+        return [w for w in self.windows if w.first_step <= step < w.first_step + w.n_steps]
+
+    def summary(self) -> list[dict]:
+        return [
+            {
+                "time_s": w.time,
+                "duration_s": w.duration,
+                "force_n": w.force.tolist(),
+                "point": w.point,
+                "impulse_ns": w.impulse.tolist(),
+            }
+            for w in self.windows
+        ]
+
+
+class Backend(Protocol):
+    """reset, step, measure: nothing else. The closed loop lives in walker.runner."""
+
+    name: str
+
+    def reset(self) -> None: ...
+
+    def step(self, command: Command, pushes: PushSchedule) -> None:
+        """Advance one control period under ``command``, applying the pushes it spans."""
+
+    def measure(self) -> TrueState: ...
+
+    def expected_zmp_offset(self) -> NDArray[np.float64] | None:
+        """ZMP minus CMP that the robot's own commanded motion will add over the next period
+        (the angular momentum of the joints' motion the controller does not plan), or None
+        where there is none (a LIPM)."""
+
+    def predicted_zmp_offsets(self, plan: Plan) -> NDArray[np.float64] | None:
+        """The same offset that the plan's motion will make, one row per plan row, predicted
+        before the walk (``controller.momentum_preview``), or None where there is none."""
+
+    def foot_forces(self) -> NDArray[np.float64] | None:
+        """The feet's vertical forces (left, right) as the robot's force sensors read them
+        after the last step [N], or None where nothing measures them (a LIPM)."""
+
+    def failure(self) -> tuple[str, str] | None:
+        """(status, reason) once the robot has fallen or the simulation diverged, else None."""
+
+
+# -- the robot the full-body stabilizer drives ---------------------------------------------------
 @dataclass(frozen=True)
 class FootDescription:
     """One foot, as the model file states it.
