@@ -27,15 +27,9 @@ from hypothesis import strategies as st
 from robot_variants import Variant, write_variant
 
 from walker.cli import main
+from walker.feasibility import hip_yaw_limit, leg_geometry
 from walker.robot_model import load_robot_model
-from walker.scenario import (
-    _SECTIONS,
-    MAX_STEPS,
-    Footstep,
-    hip_yaw_limit,
-    leg_geometry,
-    load_scenario,
-)
+from walker.scenario import _SECTIONS, MAX_STEPS, Footstep, load_scenario
 
 pytestmark = pytest.mark.xdist_group("test_bad_input_properties")  # its module fixtures once
 

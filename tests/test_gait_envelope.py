@@ -12,8 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from walker.errors import ScenarioError
+from walker.feasibility import leg_geometry, worst_leg_extension
 from walker.planning import LEFT, plan_footsteps
-from walker.scenario import Gait, leg_geometry, load_scenario, worst_leg_extension
+from walker.scenario import Gait, load_scenario
 
 SETTINGS = settings(max_examples=200, deadline=None, derandomize=True)
 FRAME_TOLERANCE = 1e-9  # [m] MuJoCo's forward kinematics vs the lengths read from the XML

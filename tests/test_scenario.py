@@ -4,17 +4,9 @@ import numpy as np
 import pytest
 
 from walker import ScenarioError, bundled_scenarios, load_scenario
-from walker.robot_model import load_robot_model
-from walker.scenario import (
-    MIN_KNEE_BEND,
-    Gait,
-    Scenario,
-    _check,
-    hip_yaw_limit,
-    leg_geometry,
-    parse_override,
-    worst_leg_extension,
-)
+from walker.feasibility import hip_yaw_limit, leg_geometry, worst_leg_extension
+from walker.robot_model import MIN_KNEE_BEND, load_robot_model
+from walker.scenario import Gait, Scenario, _check, parse_override
 
 # biped.xml by hand: pelvis pos z (= home qpos[2]), hip_yaw_link pos y, shank and ankle_link pos z,
 # sole site pos z; the default sole width (robot.foot_width)

@@ -6,7 +6,7 @@ fell at 2.62 s. The swing foot is over its landing point 80 % of the way through
 then only comes down, while the COM of a slow step is still near the stance foot: the first swing
 asked the leg for 0.902 m from hip to ankle, more than its 0.9 m with the knee straight. The
 loader checked the legs only where the support changes; it checks the swing along its planned
-path as well now (``walker.scenario._swing_extensions``), and the IK is the judge here: along
+path as well now (``walker.feasibility._swing_extensions``), and the IK is the judge here: along
 the refused gait's plan it cannot place the swing sole, along an accepted gait near the limit it
 can, every tick.
 """
@@ -20,8 +20,9 @@ import pytest
 
 from walker.control.controller import reference_planner
 from walker.errors import ScenarioError
+from walker.feasibility import _swing_extensions, leg_geometry
 from walker.kinematics.whole_body import CommandKinematics
-from walker.scenario import _check, _swing_extensions, leg_geometry, load_scenario
+from walker.scenario import _check, load_scenario
 
 REFUSED = dict(steps=3, step_length=0.28, step_lateral=0.08, step_width=0.19, step_duration=1.71,
                double_support_duration=0.32, swing_height=0.03)  # fmt: skip

@@ -9,10 +9,12 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.control.constants import REPLAN_TOLERANCE_M
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import LqrGains, RepeatInverse, design_lqr, make_kalman_filter
 from walker.control.step_adjustment import (
@@ -36,7 +38,9 @@ from walker.planning import (
     SwingState,
 )
 from walker.planning.footsteps import rotation_2d
-from walker.scenario import REPLAN_TOLERANCE_M, Scenario
+
+if TYPE_CHECKING:
+    from walker.scenario import Scenario
 
 __all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 
@@ -111,7 +115,7 @@ def reference_planner(scenario: Scenario) -> ReferencePlanner:
         c.control_dt,
         scenario.simulation.settle_time,
         c.com_boundary,
-        base_yaw_range=_base_yaw_range(scenario.robot_model.hip_yaw_limit),
+        base_yaw_range=_base_yaw_range(scenario.hip_yaw_limit),
     )
 
 
