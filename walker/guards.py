@@ -78,22 +78,18 @@ def check_model_consistency(robot: RobotModel) -> None:
         ModelError: naming the files and what differs, beyond MASS_TOLERANCE_KG /
             COM_TOLERANCE_M.
     """
-    import mujoco
     import numpy as np
     import pinocchio as pin
 
     from walker.kinematics.conventions import qpos_mujoco_to_pinocchio
     from walker.kinematics.pinocchio_model import build_pinocchio_model
-    from walker.sim.mujoco_backend import compile_robot
+    from walker.sim.probe import MujocoProbe
 
-    mj_model = compile_robot(robot, robot.timestep)
+    probe = MujocoProbe(robot, robot.timestep)
     pin_model = build_pinocchio_model(robot)
-    mj_data = mujoco.MjData(mj_model)
-    mj_data.qpos[:] = robot.home_qpos
-    mujoco.mj_forward(mj_model, mj_data)
-    base = mj_model.body(robot.base_body).id
-    mass_mujoco = float(mj_model.body_subtreemass[base])
-    com_mujoco = mj_data.subtree_com[base].copy()
+    probe.set_state(robot.home_qpos, None)
+    mass_mujoco = probe.base_mass
+    com_mujoco = probe.com.copy()
     q = qpos_mujoco_to_pinocchio(np.array(robot.home_qpos))
     pin_data = pin_model.createData()
     com_pinocchio = pin.centerOfMass(pin_model, pin_data, q)
@@ -116,9 +112,8 @@ def check_model_consistency(robot: RobotModel) -> None:
 
 def check_full_body(robot: RobotModel | None = None) -> None:
     """Both checks for a robot (default: the bundled biped): what ``walker run`` does first."""
-    import mujoco
-
     from walker.robot_model import load_robot_model
+    from walker.sim.probe import mujoco_version
 
-    check_mujoco_version(mujoco.__version__)
+    check_mujoco_version(mujoco_version())
     check_model_consistency(robot if robot is not None else load_robot_model())
