@@ -56,7 +56,7 @@ _PLUGINS: dict[str, tuple[str, str]] = {
     ),
     "figures": ("walker.figures", "regenerate every figure of the paper (PNG + README index)"),
     "video": (
-        "walker.video",
+        "walker.video_cli",
         "run a scenario on the full body and render it to an H.264 MP4 (offscreen)",
     ),
     "envelope": (
