@@ -12,12 +12,12 @@ from numpy.typing import NDArray
 
 from walker.control import Measurement, SupportPolygon, WalkingController, foot_corners
 from walker.errors import BackendUnavailableError
-from walker.interfaces import PushSchedule
+from walker.interfaces import PushSchedule, TrueState
 from walker.planning import LEFT
-from walker.planning.footsteps import wrap_angle
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
-from walker.versions import machine, versions
+from walker.walk_log import LOG_PLANAR, NAN2, Landing, WalkLog
+from walker.walk_summary import Outcome, walk_summary
 
 __all__ = [
     "BACKENDS",
@@ -35,15 +35,6 @@ BACKENDS = ("lipm", "mujoco")
 # planes for this many step durations in a row (``Walk.run_until_recovered``).
 RECOVERY_DCM_M = 0.015
 RECOVERY_STEPS = 1
-
-_LOG_PLANAR = (
-    "zmp_reference", "zmp_demand", "zmp_desired", "zmp_measured",
-    "com_reference", "dcm_reference", "com_true", "dcm_true",
-    "com_measured", "dcm_measured", "com_estimate", "dcm_estimate", "com_command", "zmp_offset",
-    "dcm_preview",
-)  # fmt: skip
-_NAN2 = np.full(2, np.nan)  # the zmp_measured slot, filled after the step
-_NAN2.setflags(write=False)
 
 
 @dataclass
@@ -90,11 +81,6 @@ def make_full_body(scenario: Scenario):
     )
 
 
-def _rms(x: NDArray) -> dict[str, float]:
-    r = np.sqrt(np.mean(x**2, axis=0)) if x.size else np.zeros(2)
-    return {"x": float(r[0]), "y": float(r[1])}
-
-
 class Walk:
     """A run in progress: the backend, the controller, the pushes, the noise and the log so far.
 
@@ -135,30 +121,12 @@ class Walk:
         rng = np.random.default_rng(scenario.simulation.seed)
         # the whole run's noise, drawn now: a fork needs no generator state
         self._noise = bounded_gaussian(rng, (n, 2, 2), scenario.noise.std, scenario.noise.bound)
-        # The planar logs share one (tick, key, plane) buffer, filled with one assignment per tick
-        # and split into the named arrays at the end.
-        self._planar = np.full((n, len(_LOG_PLANAR), 2), np.nan)
-        log: dict[str, NDArray] = dict.fromkeys(_LOG_PLANAR)  # type: ignore[arg-type]
-        log["time"] = np.arange(n) * ctrl.dt
-        log["phase"] = np.zeros(n, dtype=np.int64)
-        log["swing_side"] = np.zeros(n, dtype=np.int64)
-        log["left_foot"] = np.full((n, 3), np.nan)
-        log["right_foot"] = np.full((n, 3), np.nan)
-        # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
-        log["left_foot_yaw"] = np.full(n, np.nan)
-        log["right_foot_yaw"] = np.full(n, np.nan)
-        log["heading"] = np.full(n, np.nan)
-        log["heading_reference"] = np.full(n, np.nan)
-        log["demand_outside_support"] = np.zeros(n, dtype=bool)
-        log["push_force"] = np.zeros((n, 3))
+        qpos = getattr(self._sim, "qpos", None)  # full body: logged at every tick (for video)
+        self._log = WalkLog(n, ctrl.dt, None if qpos is None else qpos.size)
         self._substeps = int(round(scenario.controller.control_dt / scenario.simulation.dt))
-        qpos = getattr(self._sim, "qpos", None)
-        if qpos is not None:  # full body: the configuration at every tick (for video)
-            log["qpos"] = np.full((n, qpos.size), np.nan)
-        self._log = log
         self._status, self._reason, self._fail_time = "ok", "", None
         self._demand_left_time = None
-        self._landings: list = []  # (step, time, planned, landed, planned yaw, landed yaw)
+        self._landings: list[Landing] = []
         self._prev_swing = 0
         self._landed_step = 0
         self._tick = 0  # control ticks done
@@ -208,14 +176,14 @@ class Walk:
         """
         span = steps * self._ctrl.planner.ticks_per_phase
         start = max(self._tick, int(math.ceil(after / self._ctrl.dt - 1e-9)))
-        dcm = _LOG_PLANAR.index("dcm_true")
-        ref = _LOG_PLANAR.index("dcm_reference")
+        dcm = LOG_PLANAR.index("dcm_true")
+        ref = LOG_PLANAR.index("dcm_reference")
         checked, end = start, start + span  # ticks [start, checked) seen; the earliest end
         while True:
             self._advance(end)
             if self._over or self._tick < end:
                 return None
-            rows = self._planar[checked:end]
+            rows = self._log.planar[checked:end]
             bad = np.flatnonzero(np.max(np.abs(rows[:, dcm] - rows[:, ref]), axis=1) > tolerance)
             checked = end
             if bad.size == 0:
@@ -248,14 +216,14 @@ class Walk:
         wall0 = _time.perf_counter()
         # Locals for the loop (attribute look-ups cost per tick); the views are made here, not
         # kept, so that a deep copy of the walk holds no views of its own buffers.
-        sim, ctrl, pushes, noise, log = self._sim, self._ctrl, self._pushes, self._noise, self._log
-        planar, substeps, omega = self._planar, self._substeps, ctrl.omega
+        sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
+        planar, log = self._log.planar, self._log.arrays
+        substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
-        landings = self._landings
         demand_left_time = self._demand_left_time
         phase_log, swing_log = log["phase"], log["swing_side"]
         outside_log, push_log = log["demand_outside_support"], log["push_force"]
-        zmp_measured = planar[:, _LOG_PLANAR.index("zmp_measured")]
+        zmp_measured = planar[:, LOG_PLANAR.index("zmp_measured")]
         left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
         yaw_logs = (log["left_foot_yaw"], log["right_foot_yaw"], log["heading"])
         heading_reference_log = log["heading_reference"]
@@ -275,10 +243,10 @@ class Walk:
             )
             cmd = ctrl.update(tick, meas)
             planar[tick] = (
-                cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, _NAN2, cmd.com_reference,
+                cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, NAN2, cmd.com_reference,
                 cmd.dcm_reference, true.com, dcm_true, meas.com, meas.dcm, cmd.com_estimate,
                 cmd.dcm_estimate, cmd.com_desired, true.zmp_offset, cmd.dcm_preview,
-            )  # _LOG_PLANAR order; zmp_measured is filled after the step  # fmt: skip
+            )  # LOG_PLANAR order; zmp_measured is filled after the step  # fmt: skip
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading
             swing_log[tick] = cmd.swing_side
@@ -301,13 +269,7 @@ class Walk:
             if qpos_log is not None:
                 qpos_log[tick] = sim.qpos
             if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
-                planned = ctrl.footsteps.landings[landed_step]
-                foot = after.left_foot if prev_swing == LEFT else after.right_foot
-                yaw = after.left_foot_yaw if prev_swing == LEFT else after.right_foot_yaw
-                planned_yaw = float(ctrl.footsteps.landing_yaws[landed_step])
-                landings.append(
-                    (landed_step + 1, cmd.time, planned.copy(), foot[:2].copy(), planned_yaw, yaw)
-                )
+                self._record_landing(landed_step, cmd.time, prev_swing, after)
                 landed_step += 1
             true = after
             prev_swing = cmd.swing_side
@@ -326,127 +288,52 @@ class Walk:
         self._demand_left_time = demand_left_time
         self._wall += _time.perf_counter() - wall0
 
+    def _record_landing(self, step: int, time: float, side: int, after: TrueState) -> None:
+        """Log where the swing foot of ``side`` has just landed: the 0-based ``step``'s
+        landing, at ``time`` [s], against the plan as it stands."""
+        footsteps = self._ctrl.footsteps
+        foot = after.left_foot if side == LEFT else after.right_foot
+        yaw = after.left_foot_yaw if side == LEFT else after.right_foot_yaw
+        planned_yaw = float(footsteps.landing_yaws[step])
+        self._landings.append(
+            (step + 1, time, footsteps.landings[step].copy(), foot[:2].copy(), planned_yaw, yaw)
+        )
+
     def finish(self) -> RunResult:
         """Simulate the rest of the walk and return its summary and log (the walk is over)."""
         self._advance(self._n)
         self._over = True
         wall0 = _time.perf_counter()
-        scenario, ctrl, pushes, log = self.scenario, self._ctrl, self._pushes, dict(self._log)
-        omega, landings, ticks_done = ctrl.omega, self._landings, self._tick
         status, reason, fail_time = self._status, self._reason, self._fail_time
-        demand_left_time = self._demand_left_time
-        if status == "ok":
-            # Standing at the end: the DCM must be capturable by the final double support.
-            final = self._true  # the state after the last step
-            # the soles where they are, turned as planned (a real one is within a few degrees)
-            end = ctrl.footsteps.phases - 1
-            sole = (scenario.robot.foot_length, scenario.robot.foot_width)
-            feet = np.vstack([
-                foot_corners(final.left_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, LEFT)),
-                foot_corners(final.right_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, -LEFT)),
-            ])  # fmt: skip
-            dcm_end = final.com + final.com_velocity / omega
-            if not SupportPolygon.from_points(feet).contains(dcm_end):
-                status, reason = "fell", "the DCM is outside the final support polygon at the end"
-                fail_time = ticks_done * ctrl.dt
+        if status == "ok" and not self._capturable_at_end():
+            status, reason = "fell", "the DCM is outside the final support polygon at the end"
+            fail_time = self._tick * self._ctrl.dt
         wall = self._wall + _time.perf_counter() - wall0
-        sim_time = ticks_done * ctrl.dt
-        done = slice(0, ticks_done)
-        planar = self._planar
-        for key in list(log):
-            if key in _LOG_PLANAR:
-                log[key] = np.ascontiguousarray(planar[done, _LOG_PLANAR.index(key)])
-            else:
-                log[key] = log[key][done]
-        for key in ("left_foot_yaw", "right_foot_yaw", "heading"):  # continuous across +-pi
-            log[key] = np.unwrap(log[key]) if log[key].size else log[key]
-        log["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
-        log["footsteps_final"] = ctrl.footsteps.landings.copy()
-        log["footsteps_landed"] = np.array([lnd[3] for lnd in landings]).reshape(-1, 2)
-        log["footsteps_planned_yaw"] = ctrl.nominal_footsteps.landing_yaws.copy()
-        log["footsteps_final_yaw"] = ctrl.footsteps.landing_yaws.copy()
-        log["footsteps_landed_yaw"] = np.array([lnd[5] for lnd in landings])
-        log["landing_times"] = np.array([lnd[1] for lnd in landings])
-        log["pushes"] = np.array([[w.time, w.duration, *w.force] for w in pushes.windows]).reshape(
-            -1, 5
+        outcome = Outcome(status, reason, fail_time, self._demand_left_time, self._tick, wall)
+        scenario, ctrl, pushes, landings = self.scenario, self._ctrl, self._pushes, self._landings
+        log = self._log.finished(
+            self._tick,
+            ctrl,
+            landings,
+            pushes,
+            touchdowns=scenario.controller.touchdown_force > 0,
+            retimings=scenario.step_adjustment.timing,
         )
-        log["adjustments"] = np.array([[t, k, *off] for t, k, off in ctrl.adjustments]).reshape(
-            -1, 4
-        )
-        if scenario.controller.touchdown_force > 0:  # (time, step, how early [s]) of each
-            log["touchdowns"] = np.array(ctrl.touchdowns).reshape(-1, 3)
-        if scenario.step_adjustment.timing:  # (time, step, touch-down time) of each re-timing [s]
-            log["retimings"] = np.array(ctrl.retimings).reshape(-1, 3)
-        landing_errors = [float(np.linalg.norm(lnd[3] - lnd[2])) for lnd in landings]
-        heading_errors = [abs(math.degrees(wrap_angle(lnd[5] - lnd[4]))) for lnd in landings]
-        final_heading = float(log["heading"][-1]) if ticks_done else 0.0
-        planned_heading = ctrl.footsteps.final_heading()
-        offsets = np.array([off for _, _, off in ctrl.adjustments]).reshape(-1, 2)
-        adjusted_steps = sorted({k for _, k, _ in ctrl.adjustments})
-        dcm_err = log["dcm_true"] - log["dcm_reference"]
-        summary = {
-            "scenario": scenario.name,
-            "description": scenario.description,
-            "backend": self.backend,
-            "seed": scenario.simulation.seed,
-            "status": status,
-            "fell": status == "fell",
-            "diverged": status == "diverged",
-            "fall_time_s": fail_time,
-            "failure_reason": reason,
-            "sim_time_s": sim_time,
-            "wall_time_s": wall,
-            "realtime_factor": sim_time / wall if wall > 0 else None,
-            "control_dt_s": ctrl.dt,
-            "physics_dt_s": scenario.simulation.dt,
-            "steps_planned": scenario.gait.steps,
-            "steps_taken": len(landings),
-            "rms_dcm_error_m": _rms(dcm_err),
-            # against the LIPM's plan without the momentum preview's shift, and that shift
-            "rms_dcm_error_lipm_plan_m": _rms(dcm_err + log["dcm_preview"]),
-            "rms_dcm_preview_m": _rms(log["dcm_preview"]),
-            "max_dcm_error_m": float(np.max(np.abs(dcm_err))) if dcm_err.size else 0.0,
-            "rms_com_error_m": _rms(log["com_true"] - log["com_reference"]),
-            "rms_zmp_error_m": _rms(log["zmp_desired"] - log["zmp_reference"]),
-            "rms_zmp_measured_vs_desired_m": _rms(log["zmp_measured"] - log["zmp_desired"]),
-            "rms_dcm_estimate_error_m": _rms(log["dcm_estimate"] - log["dcm_true"]),
-            "rms_dcm_measurement_error_m": _rms(log["dcm_measured"] - log["dcm_true"]),
-            "landing_errors_m": landing_errors,
-            "max_landing_error_m": max(landing_errors, default=0.0),
-            "plan_turns": ctrl.footsteps.turns,
-            "landing_heading_errors_deg": heading_errors,
-            "max_landing_heading_error_deg": max(heading_errors, default=0.0),
-            "final_heading_deg": math.degrees(final_heading),
-            "planned_final_heading_deg": math.degrees(planned_heading),
-            "final_heading_error_deg": abs(
-                math.degrees(wrap_angle(final_heading - planned_heading))
-            ),
-            "zmp_demand_left_support": demand_left_time is not None,
-            "zmp_demand_left_support_time_s": demand_left_time,
-            "robot": {
-                "model": scenario.robot.model,
-                "mass_kg": scenario.robot.mass,
-                "com_height_m": scenario.robot.com_height,
-                "foot_length_m": scenario.robot.foot_length,
-                "foot_width_m": scenario.robot.foot_width,
-            },
-            "pushes": pushes.summary(),
-            "step_adjustments": {
-                "count": len(ctrl.adjustments),
-                "steps_adjusted": adjusted_steps,
-                "max_offset_m": float(np.max(np.abs(offsets))) if offsets.size else 0.0,
-            },
-            "versions": versions(),  # what made this result
-            "machine": machine(),  # and where: the CPU and its BLAS kernels
-        }
-        if scenario.controller.touchdown_force > 0:
-            summary["early_touchdowns"] = [
-                [round(t, 6), k, round(e, 6)] for t, k, e in ctrl.touchdowns
-            ]
-        if scenario.step_adjustment.timing:
-            summary["step_adjustments"]["retimings"] = len(ctrl.retimings)
-            summary["step_adjustments"]["steps_retimed"] = sorted({k for _, k, _ in ctrl.retimings})
+        summary = walk_summary(scenario, self.backend, ctrl, pushes, log, landings, outcome)
         return RunResult(summary, log)
+
+    def _capturable_at_end(self) -> bool:
+        """Standing at the end: whether the final double support can capture the DCM (the
+        soles where they are, turned as planned: a real one is within a few degrees)."""
+        ctrl, final = self._ctrl, self._true  # the state after the last step
+        end = ctrl.footsteps.phases - 1
+        sole = (self.scenario.robot.foot_length, self.scenario.robot.foot_width)
+        feet = np.vstack([
+            foot_corners(final.left_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, LEFT)),
+            foot_corners(final.right_foot[:2], *sole, ctrl.footsteps.yaw_at_phase_start(end, -LEFT)),
+        ])  # fmt: skip
+        dcm_end = final.com + final.com_velocity / ctrl.omega
+        return SupportPolygon.from_points(feet).contains(dcm_end)
 
 
 def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:

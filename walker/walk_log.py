@@ -1,0 +1,103 @@
+"""The log of a walk: per-tick buffers the closed loop fills, and the arrays of a finished run.
+
+``walker.runner.Walk`` writes one row per control tick into buffers allocated for the longest
+walk up front; ``WalkLog.finished`` cuts them to the ticks simulated and adds what is known only
+at the end (the footsteps as planned, adjusted and landed, the pushes, the adjustments).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from walker.control import WalkingController
+    from walker.interfaces import PushSchedule
+
+__all__ = ["LOG_PLANAR", "NAN2", "Landing", "WalkLog"]
+
+# The planar signals, (tick, plane) each, in the order of the shared buffer's key axis
+LOG_PLANAR = (
+    "zmp_reference", "zmp_demand", "zmp_desired", "zmp_measured",
+    "com_reference", "dcm_reference", "com_true", "dcm_true",
+    "com_measured", "dcm_measured", "com_estimate", "dcm_estimate", "com_command", "zmp_offset",
+    "dcm_preview",
+)  # fmt: skip
+NAN2 = np.full(2, np.nan)  # the zmp_measured slot, filled after the step
+NAN2.setflags(write=False)
+
+# (step, time [s], planned landing (2,), landed sole (2,), planned yaw, landed yaw [rad])
+Landing = tuple[int, float, NDArray[np.float64], NDArray[np.float64], float, float]
+
+
+class WalkLog:
+    """The buffers of a walk of at most ``n`` ticks of ``dt`` [s].
+
+    Attributes:
+        planar: the planar signals, one (tick, ``LOG_PLANAR`` key, plane) buffer filled with one
+            assignment per tick and split into the named arrays at the end.
+        arrays: every other logged array by name (and the planar keys, None until the end);
+            ``qpos`` when the backend has a configuration of ``qpos_size`` entries (for video).
+    """
+
+    def __init__(self, n: int, dt: float, qpos_size: int | None) -> None:
+        self.planar = np.full((n, len(LOG_PLANAR), 2), np.nan)
+        log: dict[str, NDArray] = dict.fromkeys(LOG_PLANAR)  # type: ignore[arg-type]
+        log["time"] = np.arange(n) * dt
+        log["phase"] = np.zeros(n, dtype=np.int64)
+        log["swing_side"] = np.zeros(n, dtype=np.int64)
+        log["left_foot"] = np.full((n, 3), np.nan)
+        log["right_foot"] = np.full((n, 3), np.nan)
+        # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
+        log["left_foot_yaw"] = np.full(n, np.nan)
+        log["right_foot_yaw"] = np.full(n, np.nan)
+        log["heading"] = np.full(n, np.nan)
+        log["heading_reference"] = np.full(n, np.nan)
+        log["demand_outside_support"] = np.zeros(n, dtype=bool)
+        log["push_force"] = np.zeros((n, 3))
+        if qpos_size is not None:  # full body: the configuration at every tick
+            log["qpos"] = np.full((n, qpos_size), np.nan)
+        self.arrays = log
+
+    def finished(
+        self,
+        ticks: int,
+        ctrl: WalkingController,
+        landings: list[Landing],
+        pushes: PushSchedule,
+        touchdowns: bool,
+        retimings: bool,
+    ) -> dict[str, NDArray]:
+        """The run's log: the first ``ticks`` rows of every buffer, the headings unwrapped, and
+        the footsteps, landings, pushes and adjustments (with ``touchdowns`` and ``retimings``
+        when the scenario detects touch-downs or adapts the step timing)."""
+        log = dict(self.arrays)
+        done = slice(0, ticks)
+        planar = self.planar
+        for key in list(log):
+            if key in LOG_PLANAR:
+                log[key] = np.ascontiguousarray(planar[done, LOG_PLANAR.index(key)])
+            else:
+                log[key] = log[key][done]
+        for key in ("left_foot_yaw", "right_foot_yaw", "heading"):  # continuous across +-pi
+            log[key] = np.unwrap(log[key]) if log[key].size else log[key]
+        log["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
+        log["footsteps_final"] = ctrl.footsteps.landings.copy()
+        log["footsteps_landed"] = np.array([lnd[3] for lnd in landings]).reshape(-1, 2)
+        log["footsteps_planned_yaw"] = ctrl.nominal_footsteps.landing_yaws.copy()
+        log["footsteps_final_yaw"] = ctrl.footsteps.landing_yaws.copy()
+        log["footsteps_landed_yaw"] = np.array([lnd[5] for lnd in landings])
+        log["landing_times"] = np.array([lnd[1] for lnd in landings])
+        log["pushes"] = np.array([[w.time, w.duration, *w.force] for w in pushes.windows]).reshape(
+            -1, 5
+        )
+        log["adjustments"] = np.array([[t, k, *off] for t, k, off in ctrl.adjustments]).reshape(
+            -1, 4
+        )
+        if touchdowns:  # (time, step, how early [s]) of each
+            log["touchdowns"] = np.array(ctrl.touchdowns).reshape(-1, 3)
+        if retimings:  # (time, step, touch-down time) of each re-timing [s]
+            log["retimings"] = np.array(ctrl.retimings).reshape(-1, 3)
+        return log
