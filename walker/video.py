@@ -120,7 +120,7 @@ def _robot_of(scenario: Any) -> tuple[str, str | None, str | None, float]:
 def _replay_model(robot: tuple[str, str | None, str | None, float], width: int, height: int):
     """The robot's MuJoCo model as the run simulated it, with an offscreen buffer for the frames."""
     from walker.robot_model import load_robot_model
-    from walker.sim.mujoco_backend import compile_robot
+    from walker.sim.mujoco_model import compile_robot
 
     name, left, right, dt = robot
     model = compile_robot(load_robot_model(name, left, right), dt)

@@ -17,7 +17,7 @@ from walker.kinematics import (
 )
 from walker.model_check import compared_frames
 from walker.robot_model import load_robot_model
-from walker.sim.mujoco_backend import compile_robot
+from walker.sim.mujoco_model import compile_robot
 
 pytestmark = pytest.mark.xdist_group("test_conventions")  # its module fixtures once
 

@@ -11,7 +11,8 @@ from walker import bundled_scenarios, load_scenario, run
 from walker.control import SupportPolygon, foot_corners
 from walker.interfaces import PushSchedule
 from walker.scenario import Push
-from walker.sim.mujoco_backend import PAYLOAD_HEIGHT, MujocoRobot
+from walker.sim.mujoco_backend import MujocoRobot
+from walker.sim.mujoco_model import PAYLOAD_HEIGHT
 
 pytestmark = pytest.mark.xdist_group("test_mujoco_walking")  # its module fixtures once
 

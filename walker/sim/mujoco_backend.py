@@ -7,8 +7,9 @@ push starts or ends inside the tick), and reports what a robot's sensors would: 
 the base pose and IMU, and each foot's force/torque sensor.
 
 The model is the robot's own file (``walker.robot_model.make_spec``: with walker's ground plane
-when it has no floor, and sites at the sole and ankle frames), at walker's ``simulation.dt``. How a
-command reaches the joints is the robot's ``drive``:
+when it has no floor, and sites at the sole and ankle frames), at walker's ``simulation.dt``
+(``walker.sim.mujoco_model`` builds it). How a command reaches the joints is the robot's
+``drive``:
 
 - ``servo`` (the default): the actuators are the model's, unmodified. A position servo of gain
   ``kp`` and damping ``kv`` is sent the reference that makes it exert the commanded torque at the
@@ -40,67 +41,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control import GRAVITY
-from walker.errors import ModelError
 from walker.interfaces import (
     JointCommand,
     PushSchedule,
-    RobotDescription,
     SensorReadings,
     TrueState,
 )
-from walker.robot_model import RobotModel, make_spec
 from walker.scenario import Scenario
+from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
-__all__ = ["MujocoRobot", "MIN_BASE_HEIGHT", "PAYLOAD_HEIGHT", "compile_robot"]
+__all__ = ["MujocoRobot", "MIN_BASE_HEIGHT"]
 
 MIN_BASE_HEIGHT = 0.6  # of the model's COM height at home: below it the base has fallen
-PAYLOAD_HEIGHT = 1.6  # of the model's COM height above the floor: a load carried on the head
 SETTLE_TIME = 2.0  # [s] standing still on the initial targets before t = 0
-PAYLOAD_TOLERANCE = 0.005  # [m]: robot.com_height this close to the model's means no payload
-MODEL_TOLERANCE = 1e-9  # robot.mass / foot sizes this close to the model's are the model's
-
-
-def _payload_mass(robot_mass: float, robot_com: float, target_com: float, top: float) -> float:
-    """Mass at ``top`` that lifts the whole-body COM from robot_com to target_com [kg]."""
-    if abs(target_com - robot_com) < PAYLOAD_TOLERANCE:
-        return 0.0
-    if not robot_com < target_com < top:
-        raise ModelError(
-            f"robot.com_height {target_com} m: a head payload can only raise the COM to between "
-            f"{robot_com:.3f} m and {top:g} m"
-        )
-    return robot_mass * (target_com - robot_com) / (top - target_com)
-
-
-def _root_body(m: mujoco.MjModel) -> int:
-    """The floating base: the body of the model's free joint."""
-    free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-    if len(free) != 1:
-        raise ModelError(f"expected one free joint (the floating base), found {len(free)}")
-    return int(m.jnt_bodyid[free[0]])
-
-
-def _check_robot_fields(scenario: Scenario, robot: RobotModel) -> None:
-    """A full-body run is the model: refuse a scenario that gives it another mass or sole."""
-    r = scenario.robot
-    for name, given, own in (
-        ("mass", r.mass, robot.mass),
-        ("foot_length", r.foot_length, robot.foot_length),
-        ("foot_width", r.foot_width, robot.foot_width),
-    ):
-        if abs(given - own) > MODEL_TOLERANCE:
-            raise ModelError(
-                f"robot.{name} = {given:g}: a full-body run uses the model's "
-                f"({own:g}, {robot.path}); only the lipm backend takes another"
-            )
-
-
-def compile_robot(robot: RobotModel, dt: float) -> mujoco.MjModel:
-    """The robot's MuJoCo model as walker simulates it, unmodified but for ``make_spec``'s
-    additions, at the timestep ``dt`` [s] (for replays and renders)."""
-    spec = make_spec(robot)
-    spec.option.timestep = dt
-    return spec.compile()
 
 
 class MujocoRobot:
@@ -111,63 +64,18 @@ class MujocoRobot:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         robot = scenario.robot_model
-        _check_robot_fields(scenario, robot)
         self.robot_model = robot
-        spec = make_spec(robot)
-        spec.option.timestep = scenario.simulation.dt  # walker's, whatever the file says
-        base_model = spec.compile()
-        # the description is of the robot the controller knows: without a payload
-        self.description = RobotDescription.from_model(robot)
-        root = _root_body(base_model)
-        data = mujoco.MjData(base_model)
-        self._reset_home(base_model, data)
-        mujoco.mj_forward(base_model, data)
-        robot_com = data.subtree_com[root].copy()
-        # The real robot may carry an unknown payload (robot.com_height differs from the model's):
-        # the controller and the IK never hear of it.
-        top = PAYLOAD_HEIGHT * robot.com_height
-        self.payload_mass = _payload_mass(
-            self.description.mass, float(robot_com[2]), scenario.robot.com_height, top
-        )
-        if self.payload_mass > 0:
-            root_name = base_model.body(root).name
-            base_pos = data.xpos[root]
-            body = spec.body(root_name).add_body(
-                name="payload",
-                pos=[robot_com[0] - base_pos[0], robot_com[1] - base_pos[1], top - base_pos[2]],
-            )
-            # the model computes no inertia from geoms: give the payload an explicit one (a
-            # 0.16 x 0.16 x 0.1 m box)
-            body.explicitinertial = True
-            body.mass = self.payload_mass
-            body.ipos = [0.0, 0.0, 0.0]
-            half = np.array([0.08, 0.08, 0.05])
-            body.inertia = self.payload_mass / 3.0 * (half[[1, 0, 0]] ** 2 + half[[2, 2, 1]] ** 2)
-            body.add_geom(
-                type=mujoco.mjtGeom.mjGEOM_BOX, size=half, rgba=[0.9, 0.6, 0.1, 1],
-                contype=0, conaffinity=0, group=2,
-            )  # fmt: skip
+        built = build_model(scenario, robot)
+        self.model, self.description, self.payload_mass = (
+            built.model, built.description, built.payload_mass,
+        )  # fmt: skip
         self._impedance = self.description.drive == "impedance"
-        if self._impedance:
-            for joint in robot.joints:
-                actuator = spec.actuators[joint.actuator.index]
-                actuator.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR  # the ramped target (module doc)
-                actuator.actlimited = mujoco.mjtLimited.mjLIMITED_FALSE
-                if joint.actuator.kind == "motor":  # a servo of the commanded gains, as strong
-                    actuator.gaintype = mujoco.mjtGain.mjGAIN_FIXED
-                    actuator.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-                    actuator.gear = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-                    limit = joint.actuator.torque_limit
-                    if math.isfinite(limit):
-                        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-                        actuator.forcerange = [-limit, limit]
-        self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dt = m.opt.timestep
         self.control_dt = scenario.controller.control_dt
         self.substeps = int(round(self.control_dt / self.dt))
-        self._base = _root_body(m)
+        self._base = root_body(m)
         d = self.description
         joints = [m.joint(n).id for n in d.joint_names]
         self._qpos_index = m.jnt_qposadr[joints]
@@ -176,7 +84,10 @@ class MujocoRobot:
         self._act_index = m.actuator_actadr[self._actuators]
         if self._impedance:
             m.actuator_ctrllimited[self._actuators] = 0
-        self._servo_setup(robot)
+        # what a servo drive's command needs (``_apply_servo``)
+        servo = ServoActuators.of(robot)
+        self._is_motor, self._servo_kp, self._servo_kv = servo.is_motor, servo.kp, servo.kv
+        self._gear, self._ctrl_lower, self._ctrl_upper = servo.gear, servo.lower, servo.upper
         # The same selections as slices where they are runs (the usual model order): basic
         # indexing costs a fraction of fancy indexing and reads or writes the same entries.
         self._qpos_select = _as_slice(self._qpos_index)
@@ -203,27 +114,6 @@ class MujocoRobot:
         self._weight = self._mass * GRAVITY  # [N]
         self._force = np.zeros(6)
 
-    def _reset_home(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        """The model's home posture: its keyframe, or the one ``walker.robot_model`` computed."""
-        key = self.robot_model.home_keyframe
-        if key is not None:
-            mujoco.mj_resetDataKeyframe(m, d, key)
-        else:
-            mujoco.mj_resetData(m, d)
-            d.qpos[:] = self.robot_model.home_qpos
-
-    def _servo_setup(self, robot: RobotModel) -> None:
-        """What a ``servo`` drive's command needs: each actuator's kind, gains and limits."""
-        joints = robot.joints
-        acts = [j.actuator for j in joints]
-        self._is_motor = np.array([a.kind == "motor" for a in acts])
-        self._servo_kp = np.array([a.kp if a.kind == "position" else 1.0 for a in acts])
-        self._servo_kv = np.array([a.kv for a in acts])
-        self._gear = np.array([a.gear for a in acts])
-        lo = np.array([a.ctrl_range[0] if a.ctrl_range else -np.inf for a in acts])
-        hi = np.array([a.ctrl_range[1] if a.ctrl_range else np.inf for a in acts])
-        self._ctrl_lower, self._ctrl_upper = lo, hi
-
     # -- the Robot interface ---------------------------------------------------------------------
     def reset(
         self,
@@ -237,7 +127,7 @@ class MujocoRobot:
         (what standing needs: soft servos would sag to the floor without it), so the walk does
         not begin with the drop onto the floor and the servo sag. Time restarts at 0."""
         m, d = self.model, self.data
-        self._reset_home(m, d)
+        reset_home(self.robot_model, m, d)
         if base_position is not None:
             d.qpos[:3] = base_position
         if base_quaternion_wxyz is not None:

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.sim.mujoco_backend import compile_robot
+from walker.sim.mujoco_model import compile_robot
 
 if TYPE_CHECKING:
     from walker.robot_model import RobotModel
