@@ -6,6 +6,8 @@ fresh directory that holds copies of ``scenarios/`` and ``models/`` (a clone's t
 README's commands assume), and must exit 0. Every ``python`` block runs likewise. A line of a bash
 block that installs, builds the docs, runs the suite, the benchmark or a Ray cluster is what
 ``.ci/run`` does: such a line must appear in ``.ci/run`` as it is written, and is not run here.
+``walker view`` opens a window: it runs on a virtual X server (``xvfb-run``) with
+``--quit-at-end``, which closes the window when the walk ends, as a user would.
 """
 
 from __future__ import annotations
@@ -101,6 +103,10 @@ def test_bash_block_runs(script: str, tmp_path: Path) -> None:
     for line in _logical_lines(script):
         if line.startswith(CI_PREFIXES):
             assert line in ci, f"{line!r} is neither run here nor in .ci/run"
+        elif line.startswith("walker view"):
+            if shutil.which("xvfb-run") is None and not os.environ.get("CI"):
+                pytest.skip("walker view needs an X server: install xvfb (CI does)")
+            run.append(f"xvfb-run -a -s '-screen 0 1280x720x24' {line} --quit-at-end")
         elif not line.startswith("export "):  # the environment is set by _env
             run.append(line)
     if not run:
