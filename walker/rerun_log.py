@@ -202,7 +202,7 @@ def _log_bodies(rr, rec, scenario, log, index) -> np.ndarray:
     the whole-body COM per tick."""
     import mujoco
 
-    from walker.sim.mujoco_backend import compile_robot
+    from walker.sim.mujoco_model import compile_robot
 
     robot = scenario.robot_model
     model = compile_robot(robot, scenario.simulation.dt)
@@ -234,7 +234,7 @@ def _log_bodies(rr, rec, scenario, log, index) -> np.ndarray:
 
 def _log_joints(rr, rec, scenario, log, targets, index) -> None:
     """Each joint's target (``targets``: the joint names and one row per tick) and angle."""
-    from walker.sim.mujoco_backend import compile_robot
+    from walker.sim.mujoco_model import compile_robot
 
     names, values_per_tick = targets
     model = compile_robot(scenario.robot_model, scenario.simulation.dt)

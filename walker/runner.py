@@ -245,18 +245,7 @@ class Walk:
         markers. Empty before the first tick."""
         if self._tick == 0:
             return {}
-        row = self._tick - 1
-        ctrl = self._ctrl
-        out = {key: self._planar[row, i].copy() for i, key in enumerate(_LOG_PLANAR)}
-        for key in ("left_foot", "right_foot", "push_force", "phase", "swing_side"):
-            out[key] = np.array(self._log[key][row])
-        out["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
-        out["footsteps_final"] = ctrl.footsteps.landings.copy()
-        out["footsteps_planned_yaw"] = ctrl.nominal_footsteps.landing_yaws.copy()
-        out["footsteps_final_yaw"] = ctrl.footsteps.landing_yaws.copy()
-        out["steps_taken"] = np.array(len(self._landings))
-        out["heading_reference"] = np.array(self._log["heading_reference"][row])
-        return out
+        return self._log.snapshot(self._tick - 1, self._ctrl, len(self._landings))
 
     @property
     def status(self) -> tuple[str, str]:

@@ -61,6 +61,22 @@ class WalkLog:
             log["qpos"] = np.full((n, qpos_size), np.nan)
         self.arrays = log
 
+    def snapshot(self, row: int, ctrl: WalkingController, steps_taken: int) -> dict[str, NDArray]:
+        """Tick ``row``'s planar signals ((2,) each), feet, push force, phase and heading
+        reference, with the footsteps as planned and as ``ctrl`` has adjusted them so far and
+        the ``steps_taken``: ``walker.runner.Walk.snapshot``."""
+        log = self.arrays
+        out = {key: self.planar[row, i].copy() for i, key in enumerate(LOG_PLANAR)}
+        for key in ("left_foot", "right_foot", "push_force", "phase", "swing_side"):
+            out[key] = np.array(log[key][row])
+        out["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
+        out["footsteps_final"] = ctrl.footsteps.landings.copy()
+        out["footsteps_planned_yaw"] = ctrl.nominal_footsteps.landing_yaws.copy()
+        out["footsteps_final_yaw"] = ctrl.footsteps.landing_yaws.copy()
+        out["steps_taken"] = np.array(steps_taken)
+        out["heading_reference"] = np.array(log["heading_reference"][row])
+        return out
+
     def finished(
         self,
         ticks: int,
