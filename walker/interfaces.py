@@ -145,7 +145,8 @@ class Backend(Protocol):
 
     name: str
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """Back to t = 0: the robot standing still in its initial stance."""
 
     def step(self, command: Command, pushes: PushSchedule) -> None:
         """Advance one control period under ``command``, applying the pushes it spans."""
@@ -339,8 +340,14 @@ class Robot(Protocol):
         joint_positions: NDArray[np.float64] | None = None,
         joint_torques: NDArray[np.float64] | None = None,
     ) -> None:
-        """Stand still in the given stance (default: the model's home posture), holding
-        ``joint_torques`` [N m] by feed-forward, ready for the first command."""
+        """Stand still in the given stance, holding ``joint_torques`` [N m] by feed-forward,
+        ready for the first command; time restarts at 0.
+
+        ``walker.fullbody.backend.FullBodyBackend.reset`` passes all four: the base position
+        [m] (3,), its orientation as a unit quaternion (w, x, y, z), the joint angles [rad] in
+        ``description.joint_names`` order, and the torques standing needs, or None where the
+        joints' own stiffness holds the stance. Each one left None is the model's home
+        posture's (or no feed-forward)."""
 
     def sensors(self) -> SensorReadings: ...
 
