@@ -574,7 +574,7 @@ def _name(m: mujoco.MjModel, kind: Any, i: int, what: str) -> str:
 
 def _drive(m: mujoco.MjModel, path: Path, actuators: list[Actuator]) -> str:
     """The file's ``walker.drive`` text; else ``servo`` for position servos, ``impedance`` for
-    torque motors (walker's own joint impedance, ``walker.fullbody.robot.joint_stiffness``)."""
+    torque motors (walker's own joint impedance, ``walker.interfaces.joint_stiffness``)."""
     import mujoco
 
     kinds = {a.kind for a in actuators}
