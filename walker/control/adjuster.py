@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.control.constants import REPLAN_TOLERANCE_M
 from walker.control.schedule import PhaseSchedule
 from walker.control.step_adjustment import (
     landing_offset,
@@ -25,7 +26,6 @@ from walker.control.step_timing import (
 )
 from walker.planning import HORIZONTAL_FRACTION, LEFT, FootstepPlan, Plan, SwingState
 from walker.planning.footsteps import rotation_2d
-from walker.scenario import REPLAN_TOLERANCE_M
 
 __all__ = ["StepAdjuster"]
 

@@ -101,7 +101,7 @@ def reference_planner(scenario: Scenario) -> ReferencePlanner:
         c.control_dt,
         scenario.simulation.settle_time,
         c.com_boundary,
-        base_yaw_range=_base_yaw_range(scenario.robot_model.hip_yaw_limit),
+        base_yaw_range=_base_yaw_range(scenario.hip_yaw_limit),
     )
 
 
