@@ -123,7 +123,6 @@ class Walk:
         self._noise = bounded_gaussian(rng, (n, 2, 2), scenario.noise.std, scenario.noise.bound)
         qpos = getattr(self._sim, "qpos", None)  # full body: logged at every tick (for video)
         self._log = WalkLog(n, ctrl.dt, None if qpos is None else qpos.size)
-        self._log.arrays["walking_state"] = np.zeros(n, dtype=np.int64)  # walker.walking_state
         self._substeps = int(round(scenario.controller.control_dt / scenario.simulation.dt))
         self._status, self._reason, self._fail_time = "ok", "", None
         self._demand_left_time = None

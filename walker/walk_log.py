@@ -48,6 +48,7 @@ class WalkLog:
         log["time"] = np.arange(n) * dt
         log["phase"] = np.zeros(n, dtype=np.int64)
         log["swing_side"] = np.zeros(n, dtype=np.int64)
+        log["walking_state"] = np.zeros(n, dtype=np.int64)  # walker.walking_state codes
         log["left_foot"] = np.full((n, 3), np.nan)
         log["right_foot"] = np.full((n, 3), np.nan)
         # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
@@ -67,7 +68,14 @@ class WalkLog:
         the ``steps_taken``: ``walker.runner.Walk.snapshot``."""
         log = self.arrays
         out = {key: self.planar[row, i].copy() for i, key in enumerate(LOG_PLANAR)}
-        for key in ("left_foot", "right_foot", "push_force", "phase", "swing_side"):
+        for key in (
+            "left_foot",
+            "right_foot",
+            "push_force",
+            "phase",
+            "swing_side",
+            "walking_state",
+        ):
             out[key] = np.array(log[key][row])
         out["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
         out["footsteps_final"] = ctrl.footsteps.landings.copy()
