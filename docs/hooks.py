@@ -14,6 +14,7 @@ import argparse
 import math
 import os
 import re
+import types
 import typing
 from dataclasses import MISSING, fields, is_dataclass
 from pathlib import Path
@@ -32,7 +33,7 @@ def _type_name(tp: object) -> str:
         if len(args) == 2 and args[1] is Ellipsis:
             return f"list of {_type_name(args[0])}"
         return "[" + ", ".join(_type_name(a) for a in args) + "]"
-    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+    if origin in (typing.Union, types.UnionType):
         return " or ".join(_type_name(a) for a in typing.get_args(tp) if a is not type(None))
     if is_dataclass(tp):
         return "table"

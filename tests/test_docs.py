@@ -88,6 +88,16 @@ def _env() -> dict[str, str]:
     return env
 
 
+def _runs_in_a_clone(argv: list[str], tmp_path: Path) -> None:
+    """Run ``argv`` in a clone-like directory (``_workdir``) and require exit 0."""
+    proc = subprocess.run(
+        argv, cwd=_workdir(tmp_path), env=_env(), capture_output=True, text=True, timeout=600
+    )
+    assert proc.returncode == 0, (
+        f"exit {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    )
+
+
 def test_the_pages_have_commands() -> None:
     """The harness sees the README's blocks (a parser that finds nothing would pass vacuously)."""
     readme = [b for b in _blocks(ROOT / "README.md") if b[0] == "bash"]
@@ -111,35 +121,13 @@ def test_bash_block_runs(script: str, tmp_path: Path) -> None:
             run.append(line)
     if not run:
         return
-    work = _workdir(tmp_path)
-    proc = subprocess.run(
-        ["bash", "-euo", "pipefail", "-c", "\n".join(run)],
-        cwd=work,
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert proc.returncode == 0, (
-        f"exit {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    )
+    _runs_in_a_clone(["bash", "-euo", "pipefail", "-c", "\n".join(run)], tmp_path)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("code", _cases("python"))
 def test_python_block_runs(code: str, tmp_path: Path) -> None:
-    work = _workdir(tmp_path)
-    proc = subprocess.run(
-        [sys.executable, "-c", code],
-        cwd=work,
-        env=_env(),
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert proc.returncode == 0, (
-        f"exit {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
-    )
+    _runs_in_a_clone([sys.executable, "-c", code], tmp_path)
 
 
 def test_readme_is_a_short_guide() -> None:

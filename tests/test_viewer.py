@@ -101,6 +101,18 @@ def _load(path: Path) -> dict[str, np.ndarray]:
         return {k: z[k] for k in z.files}
 
 
+def _assert_replays(rec: Path, replay: Path, env: dict[str, str], status: str = "ok") -> None:
+    """``walker run REC/scenario.toml`` reproduces the recorded log bit for bit (and exits as a
+    run that ends in ``status`` does)."""
+    r = subprocess.run(
+        [sys.executable, "-m", "walker.cli", "run", str(rec / "scenario.toml"), "--no-plots",
+         "--out", str(replay)],
+        env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == (0 if status == "ok" else 1), r.stderr
+    _assert_same_logs(rec / "log.npz", replay / "log.npz")
+
+
 def _assert_same_logs(a: Path, b: Path) -> None:
     la, lb = _load(a), _load(b)
     assert set(la) == set(lb)
@@ -170,14 +182,7 @@ def test_view_draws_the_robot_takes_a_key_push_and_replays(display: str, tmp_pat
     assert fx == pytest.approx(0.5 * bound.force_n, rel=1e-12)
     log = _load(rec / "log.npz")
     assert log["pushes"].shape == (1, 5) and np.any(log["push_force"][:, 0] > 100.0)
-    replay = tmp_path / "replay"
-    r = subprocess.run(
-        [sys.executable, "-m", "walker.cli", "run", str(rec / "scenario.toml"), "--no-plots",
-         "--out", str(replay)],
-        env=_env(display), capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    _assert_same_logs(rec / "log.npz", replay / "log.npz")
+    _assert_replays(rec, tmp_path / "replay", _env(display))
 
 
 def test_a_mouse_drag_in_the_window_reaches_the_walk_as_pushes(
@@ -244,14 +249,7 @@ def test_a_mouse_drag_in_the_window_reaches_the_walk_as_pushes(
     assert {p["point"] for p in pushes} <= bodies  # on a body of the robot, not the COM
     assert all(p["duration_s"] == pytest.approx(0.005) for p in pushes)  # one tick each
     assert max(np.linalg.norm(p["force_n"]) for p in pushes) > 1.0
-    replay = tmp_path / "replay"
-    r = subprocess.run(
-        [sys.executable, "-m", "walker.cli", "run", str(rec / "scenario.toml"), "--no-plots",
-         "--out", str(replay)],
-        env=env, capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert r.returncode == (0 if summary["status"] == "ok" else 1), r.stderr
-    _assert_same_logs(rec / "log.npz", replay / "log.npz")
+    _assert_replays(rec, tmp_path / "replay", env, summary["status"])
 
 
 def test_pelvis_drag_is_answered_at_real_time_and_replays(
@@ -321,14 +319,7 @@ def test_pelvis_drag_is_answered_at_real_time_and_replays(
     assert len(result.summary["pushes"]) == len(pushes)
     rec = tmp_path / "rec"
     write_recording(rec, result, "ten_steps", overrides, live.walk.scenario, live.live)
-    replay = tmp_path / "replay"
-    r = subprocess.run(
-        [sys.executable, "-m", "walker.cli", "run", str(rec / "scenario.toml"), "--no-plots",
-         "--out", str(replay)],
-        env=_env(display), capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    _assert_same_logs(rec / "log.npz", replay / "log.npz")
+    _assert_replays(rec, tmp_path / "replay", _env(display))
 
 
 def test_keys_and_a_fall_without_a_window() -> None:
