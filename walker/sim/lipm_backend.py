@@ -16,8 +16,12 @@ from walker.control.lipm import omega_for_height
 from walker.interfaces import PushSchedule, TrueState
 from walker.planning import Plan
 from walker.scenario import Scenario
+from walker.sim.lipm_kernels import lipm_steps
 
 __all__ = ["LipmBackend"]
+
+_NO_OFFSET = np.zeros(2)  # a point mass's ZMP offset (read only)
+_NO_OFFSET.setflags(write=False)
 
 
 class LipmBackend:
@@ -39,12 +43,13 @@ class LipmBackend:
         phi = expm(big * self.dt)
         self._ad = phi[:2, :2]
         self._bd = phi[:2, 2:4]
-        # Per-step work, hoisted: the transposed views the update multiplies by, and the input
-        # matrix (plane, [p, a]), C-contiguous like the np.stack it replaces, so the products are
-        # the same BLAS calls on the same operands.
+        # The transposed matrices the update multiplies by (``walker.sim.lipm_kernels``), and the
+        # push's acceleration per physics step of a period (plane): zero unless a push acts.
         self._ad_t = self._ad.T
         self._bd_t = self._bd.T
-        self._u = np.zeros((2, 2))
+        self._no_push = np.zeros((self.substeps, 2))
+        self._no_push.setflags(write=False)
+        self._accel = np.zeros((self.substeps, 2))
         self.reset()
 
     def reset(self) -> None:
@@ -61,31 +66,25 @@ class LipmBackend:
 
     def step(self, command: Command, pushes: PushSchedule) -> None:
         p = command.zmp_desired
-        mass = self.scenario.robot.mass
-        u = self._u  # (plane, [p, a])
-        u[:, 0] = p
-        pushed = pushes.acts_during(self._step, self.substeps)
-        if not pushed:
-            u[:, 1] = 0.0  # what force_at(step)[:2] / mass is with no push acting
-        x, ad_t, bd_t = self._x, self._ad_t, self._bd_t
-        for i in range(self.substeps):
-            if pushed:
-                u[:, 1] = pushes.force_at(self._step + i)[:2] / mass
-            x = x @ ad_t + u @ bd_t
-        self._x = x
+        accel = self._no_push
+        if pushes.acts_during(self._step, self.substeps):
+            accel, mass = self._accel, self.scenario.robot.mass
+            for i in range(self.substeps):
+                accel[i] = pushes.force_at(self._step + i)[:2] / mass
+        x = self._x
+        finite = lipm_steps(x, self._ad_t, self._bd_t, p, accel)
         self._step += self.substeps
+        # private copies: measure hands these out as they are
         self._zmp = p.copy()
         self._left = command.left_foot.copy()
         self._right = command.right_foot.copy()
         self._yaws = (command.left_foot_yaw, command.right_foot_yaw, command.heading)
-        self._com_ref = command.com_reference
-        if not np.isfinite(x).all():
+        self._com_ref = ref = command.com_reference
+        fall = self.scenario.simulation.fall_com_error
+        if not finite:
             self._failure = ("diverged", "state is not finite")
-        elif np.abs(x[:, 0] - self._com_ref).max() > self.scenario.simulation.fall_com_error:
-            self._failure = (
-                "fell",
-                f"COM more than {self.scenario.simulation.fall_com_error} m from its reference",
-            )
+        elif max(abs(float(x[0, 0]) - float(ref[0])), abs(float(x[1, 0]) - float(ref[1]))) > fall:
+            self._failure = ("fell", f"COM more than {fall} m from its reference")
 
     def expected_zmp_offset(self) -> None:
         return None  # a point mass has no angular momentum
@@ -97,13 +96,16 @@ class LipmBackend:
         return None  # a point mass has no feet to measure
 
     def measure(self) -> TrueState:
+        # The state is copied (the kernel updates it in place); the ZMP and the feet are the
+        # backend's own copies, replaced (never written) by the next step.
+        x = self._x
         return TrueState(
-            self._x[:, 0].copy(),
-            self._x[:, 1].copy(),
-            self._zmp.copy(),
-            self._left.copy(),
-            self._right.copy(),
-            np.zeros(2),
+            x[:, 0].copy(),
+            x[:, 1].copy(),
+            self._zmp,
+            self._left,
+            self._right,
+            _NO_OFFSET,
             *self._yaws,
         )
 
