@@ -20,9 +20,6 @@ from walker.sim.lipm_kernels import lipm_steps
 
 __all__ = ["LipmBackend"]
 
-_NO_OFFSET = np.zeros(2)  # a point mass's ZMP offset (read only)
-_NO_OFFSET.setflags(write=False)
-
 
 class LipmBackend:
     """x'' = omega_true^2 (x - p) + F / m per plane, integrated exactly at the physics step."""
@@ -47,8 +44,7 @@ class LipmBackend:
         # push's acceleration per physics step of a period (plane): zero unless a push acts.
         self._ad_t = self._ad.T
         self._bd_t = self._bd.T
-        self._no_push = np.zeros((self.substeps, 2))
-        self._no_push.setflags(write=False)
+        self._no_push = np.zeros((self.substeps, 2))  # never written (writable: one kernel type)
         self._accel = np.zeros((self.substeps, 2))
         self.reset()
 
@@ -105,7 +101,7 @@ class LipmBackend:
             self._zmp,
             self._left,
             self._right,
-            _NO_OFFSET,
+            np.zeros(2),
             *self._yaws,
         )
 
