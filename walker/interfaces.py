@@ -112,9 +112,10 @@ class PushSchedule:
         there ``force_at`` is exactly zero.
         """
         end = first_step + n_steps
-        return any(
-            w.first_step < end and first_step < w.first_step + w.n_steps for w in self.windows
-        )
+        for w in self.windows:
+            if w.first_step < end and first_step < w.first_step + w.n_steps:
+                return True
+        return False
 
     def force_at(self, step: int) -> NDArray[np.float64]:
         """Total push force during physics step ``step`` [N], (3,)."""

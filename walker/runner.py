@@ -261,6 +261,7 @@ class Walk:
         # kept, so that a deep copy of the walk holds no views of its own buffers.
         sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
         planar, log = self._log.planar, self._log.arrays
+        planar_rows = planar.reshape(planar.shape[0], -1)  # a tick's row, flat (a view)
         substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
@@ -286,11 +287,12 @@ class Walk:
                 sim.foot_forces(),
             )
             cmd = ctrl.update(tick, meas)
-            planar[tick] = (
+            # LOG_PLANAR order; zmp_measured is filled after the step
+            np.concatenate((
                 cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, NAN2, cmd.com_reference,
                 cmd.dcm_reference, true.com, dcm_true, meas.com, meas.dcm, cmd.com_estimate,
                 cmd.dcm_estimate, cmd.com_desired, true.zmp_offset, cmd.dcm_preview,
-            )  # LOG_PLANAR order; zmp_measured is filled after the step  # fmt: skip
+            ), out=planar_rows[tick])  # fmt: skip
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading
             swing_log[tick] = cmd.swing_side

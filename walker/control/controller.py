@@ -89,6 +89,15 @@ class Command:
             object.__setattr__(self, "walking_state", from_swing_side(self.swing_side))
 
 
+def _command(**fields) -> Command:
+    """A ``Command`` of every field, built as its ``__init__`` would build it: the frozen
+    dataclass's own sets its 23 fields one ``object.__setattr__`` at a time (about 2 us, a tick's
+    largest single cost after the kernels), this fills the instance's dict at once."""
+    command = object.__new__(Command)
+    command.__dict__.update(fields)
+    return command
+
+
 def reference_planner(scenario: Scenario) -> ReferencePlanner:
     """The reference planner of a scenario's walk: its gait, as the controller assumes the COM
     height (omega), at the control rate."""
@@ -362,7 +371,7 @@ class WalkingController:
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
         nxt, velocity = tracker.advance(err, outside, est, desired, offset, plan, row)
         swing_side = int(plan.swing_side[row])
-        return Command(
+        return _command(
             tick=tick,
             time=tick * self.dt,
             phase=phase,
