@@ -190,7 +190,6 @@ class WalkingController:
         self._polygon_key: tuple | None = None
         self._polygon: SupportPolygon | None = None
         self._clipped = _NOT_CLIPPED  # the last tick's ZMP demand beyond the support polygon
-        self._zero_shift = np.zeros((2, 2))  # no momentum preview's shift (never written)
         # controller.momentum_preview (set_momentum_preview), None until set
         self.preview: MomentumPreview | None = None
 
@@ -355,10 +354,11 @@ class WalkingController:
         )
         row = self._row(tick)
         plan = self._plan
+        err = est - plan.state[row]  # (plane, [COM, DCM])
+        if shift is not None:
+            err = err - shift
         p_ref = plan.zmp[row]
-        err, demand = tracker.demand(
-            est, plan.state[row], self._zero_shift if shift is None else shift, p_ref
-        )
+        demand = p_ref + tracker.feedback(err)
         expected = measurement.zmp_offset_expected
         if expected is not None and shift is not None:  # what was not planned for
             expected = expected - preview.offset[k]
@@ -367,9 +367,10 @@ class WalkingController:
         outside = not polygon.contains(demand)
         desired = polygon.closest_boundary_point(demand) if outside else demand
         self._clipped = demand - desired if outside else _NOT_CLIPPED
+        tracker.integrate(err, outside)
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
-        nxt, velocity = tracker.advance(err, outside, est, desired, offset, plan, row)
+        nxt = tracker.command(est, desired - offset, plan, row)
         swing_side = int(plan.swing_side[row])
         return _command(
             tick=tick,
@@ -383,7 +384,7 @@ class WalkingController:
             com_estimate=est[:, 0].copy(),
             dcm_estimate=est[:, 1].copy(),
             com_desired=nxt[0].copy(),
-            com_velocity_desired=velocity,
+            com_velocity_desired=self.omega * (nxt[1] - nxt[0]),
             left_foot=plan.left_foot[row].copy(),
             right_foot=plan.right_foot[row].copy(),
             swing_side=swing_side,

@@ -2,9 +2,7 @@
 
 Its explicit state is the two filters (filterpy's, their state and covariance), whether each
 covariance has converged bit for bit, and the per-tick input and measurement columns it fills
-in place. Once both covariances have converged, the state lives in ``x_steady`` and one kernel
-(``walker.control.estimator_kernels``) does what filterpy's steady-state calls would; the
-filters keep the state and covariance they converged with.
+in place; once both covariances have converged, both planes' state in one array (``_steady``).
 """
 
 from __future__ import annotations
@@ -12,13 +10,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control.estimator_kernels import (
-    STEADY_B,
-    STEADY_F,
-    STEADY_H,
-    STEADY_K,
-    steady_predict_correct,
-)
 from walker.control.lipm import LipmModel
 from walker.control.lqg import RepeatInverse, make_kalman_filter
 
@@ -62,10 +53,8 @@ class DcmEstimator:
         # the filter input u (1, 1) and measurement z (2, 1) columns, filled in place each tick
         self._u_column = np.zeros((1, 1))
         self._z_column = np.zeros((2, 1))
-        # Both planes converged: the state (plane, [COM, DCM]) the steady kernel updates in
-        # place, and its constants (F, H, B, the two gains K); None during the transient.
-        self.x_steady: NDArray[np.float64] | None = None
-        self._steady_constants: NDArray[np.float64] | None = None
+        # Both planes converged (``_SteadyPair``), None during the transient
+        self._steady: _SteadyPair | None = None
 
     def update(
         self,
@@ -76,10 +65,9 @@ class DcmEstimator:
         """Predict with the CMP ``u_prev`` that drove the COM over the last period (None: the
         first tick, no prediction), correct with the measured ``com`` and ``dcm``. Returns the
         estimate (plane, [COM, DCM]), a new array."""
+        if u_prev is not None and (self._steady is not None or self._start_steady()):
+            return self._steady.update(com, dcm, u_prev)
         est = np.empty((2, 2))
-        if u_prev is not None and (self.x_steady is not None or self._start_steady()):
-            steady_predict_correct(self._steady_constants, self.x_steady, u_prev, com, dcm, est)
-            return est
         u_column, z_column = self._u_column, self._z_column
         steady, posteriors = self.steady, self._posterior
         for i, kf in enumerate(self.filters):
@@ -107,22 +95,53 @@ class DcmEstimator:
         return est
 
     def _start_steady(self) -> bool:
-        """Hand both planes to the steady-state kernel once both covariances have converged:
-        their state into ``x_steady``, their F, H, B and gains K into its constants. Returns
-        whether it did."""
+        """Hand both planes to one ``_SteadyPair`` once both covariances have converged to the
+        same gain (they run the same recursion). Returns whether it did."""
         if not all(self.steady):
             return False
         first, second = self.filters
-        m = np.zeros((5, 2, 2))
-        m[STEADY_F] = first.F
-        m[STEADY_H] = first.H
-        m[STEADY_B, :, 0] = first.B[:, 0]
-        m[STEADY_K] = first.K
-        m[STEADY_K + 1] = second.K
-        if not (np.array_equal(first.F, second.F) and np.array_equal(first.H, second.H)):
-            return False  # the kernel assumes one model for both planes
-        if not np.array_equal(first.B, second.B):
-            return False
-        self._steady_constants = m
-        self.x_steady = np.array([first.x[:, 0], second.x[:, 0]])
-        return True
+        same = all(
+            np.array_equal(getattr(first, m), getattr(second, m)) for m in ("F", "B", "H", "K")
+        )
+        if same:
+            self._steady = _SteadyPair(first, second)
+        return same
+
+
+def _reversed(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``a`` with its rows and columns in reverse order, C-contiguous."""
+    return np.ascontiguousarray(a[::-1, ::-1])
+
+
+class _SteadyPair:
+    """Both planes' steady-state filters as one matrix product per step, bit for bit as
+    filterpy's ``predict_steadystate`` and ``update_steadystate`` per plane.
+
+    filterpy computes ``x = F x + B u`` and ``x = x + K (z - H x)`` with ``dot`` on a (2, 1)
+    column, which OpenBLAS forms per row as ``fma(a_0, x_0, a_1 x_1)``. A (2, 2) product of two
+    C-contiguous matrices forms each entry as ``fma(a_1, b_1, a_0 b_0)`` instead: with the
+    states in reverse order ([DCM, COM] by rows, one column a plane) and each matrix reversed in
+    both axes, that is the same rounding of the same products, for both planes at once.
+    """
+
+    def __init__(self, first, second) -> None:
+        self._f = _reversed(first.F)
+        self._h = _reversed(first.H)
+        self._k = _reversed(first.K)
+        self._b = np.ascontiguousarray(first.B[::-1])  # (2, 1)
+        # (state reversed: DCM, COM; plane)
+        self._x = np.array([[first.x[1, 0], second.x[1, 0]], [first.x[0, 0], second.x[0, 0]]])
+        self._z = np.zeros((2, 2))  # the measurement in the same layout, filled each tick
+
+    def update(
+        self, com: NDArray[np.float64], dcm: NDArray[np.float64], u: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Predict with the input ``u`` (2,), correct with the measured ``com`` and ``dcm``;
+        returns the estimate (plane, [COM, DCM]), a new array."""
+        z = self._z
+        z[0] = dcm
+        z[1] = com
+        x = self._f @ self._x + self._b * u
+        x = x + self._k @ (z - self._h @ x)
+        self._x = x
+        return x[::-1].T.copy()

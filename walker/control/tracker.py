@@ -14,7 +14,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel
-from walker.control.tracker_kernels import integrate_and_command, lqr_demand
 
 __all__ = ["DcmTracker", "MomentumPreview", "fade_out"]
 
@@ -45,64 +44,6 @@ class DcmTracker:
         self.integral = np.zeros(2)
         self.last_cmp: NDArray[np.float64] | None = None
         self.com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
-        # the kernels' operands: K as a row (3,), the model, the tick's error (2, 2)
-        self._k = np.ascontiguousarray(k[0], dtype=float)
-        self._ad, self._bd = model.a_discrete, model.b_discrete
-        self._err = np.zeros((2, 2))
-
-    def demand(
-        self,
-        est: NDArray[np.float64],
-        state: NDArray[np.float64],
-        shift: NDArray[np.float64],
-        zmp_reference: NDArray[np.float64],
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The tracking error ``est - state - shift`` (plane, [COM, DCM]) [m] and the ZMP
-        demand ``zmp_reference + feedback(err)`` [m] (a new array), in one kernel
-        (``lqr_demand``). The error is this tracker's buffer, valid until the next call."""
-        err, demand = self._err, np.empty(2)
-        lqr_demand(est, state, shift, self.integral, self._k, zmp_reference, self.c.feedback,
-                   err, demand)  # fmt: skip
-        return err, demand
-
-    def advance(
-        self,
-        err: NDArray[np.float64],
-        outside: bool,
-        est: NDArray[np.float64],
-        desired: NDArray[np.float64],
-        offset: NDArray[np.float64],
-        plan,
-        row: int,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``integrate(err, outside)`` then ``command(est, desired - offset, plan, row)``; with
-        feedback in one kernel (``integrate_and_command``). Returns the command (state, plane)
-        [m] and its COM velocity ``omega (DCM - COM)`` [m/s], new arrays."""
-        c = self.c
-        if not c.feedback:
-            nxt = self.command(est, desired - offset, plan, row)
-            return nxt, self.model.omega * (nxt[1] - nxt[0])
-        out = np.empty((4, 2))  # command rows, CMP, COM velocity: new each tick, never written
-        previous = self.com_command
-        integrate_and_command(
-            err,
-            self.integral,
-            c.integrator and not outside,
-            self.dt,
-            est,
-            out if previous is None else previous,
-            previous is not None,
-            c.command_sync,
-            self._ad,
-            self._bd,
-            self.model.omega,
-            desired,
-            offset,
-            out,
-        )
-        self.last_cmp = out[2]
-        self.com_command = out[:2]
-        return self.com_command, out[3]
 
     def feedback(self, err: NDArray[np.float64]) -> NDArray[np.float64]:
         """The LQR's ZMP correction for the error (plane, [COM, DCM]) [m], (2,)."""

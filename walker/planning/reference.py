@@ -43,8 +43,23 @@ COM_BOUNDARY_MODES = ("continuous", "midpoint")
 _MEMO_SIZE = 16
 # A lazy plan samples this many rows (at most, within one phase) when a row of them is asked for.
 # In a push recovery the controller re-plans every 2-3 ticks and reads one or two rows of each
-# plan; an eager plan samples four phases (800 rows at SD 1 s).
+# plan; an eager plan samples four phases (800 rows at SD 1 s). Further into a phase the pieces
+# double (16, 16, 32, 64, ...): a plan read that far is followed on, and each piece costs about
+# as much to sample however many rows it has.
 _FILL_ROWS = 16
+
+
+def _phase_pieces(start: int, stop: int, phase: int, size: int) -> list[tuple[int, int, int]]:
+    """Rows ``start:stop`` of ``phase`` in pieces (first row, row past the last, phase): two of
+    ``size`` rows, then each twice the last."""
+    pieces, r, n = [], start, size
+    while r < stop:
+        end = min(r + n, stop)
+        pieces.append((r, end, phase))
+        r = end
+        if len(pieces) >= 2:
+            n *= 2
+    return pieces
 
 
 def _smooth_turn(time, t0: float, duration: float, start: float, end: float) -> NDArray[np.float64]:
@@ -494,10 +509,10 @@ class ReferencePlanner:
                 )
             )
             rows = (int(starts[k]) - first_tick, int(starts[k + 1]) - first_tick)
-            pieces += [(r, min(r + size, rows[1]), k) for r in range(*rows, size)]
+            pieces += _phase_pieces(*rows, k, size)
         if last == final and self.settle_ticks:
             tail = int(starts[final + 1]) - first_tick
-            pieces += [(r, min(r + size, n_ticks), final + 1) for r in range(tail, n_ticks, size)]
+            pieces += _phase_pieces(tail, n_ticks, final + 1, size)
 
         def nan(*shape: int) -> NDArray[np.float64]:
             return np.full(shape, np.nan)

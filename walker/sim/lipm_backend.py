@@ -8,6 +8,8 @@ for an unstable LIPM means the DCM error has grown past recovery (it grows as ex
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.linalg import expm
 
@@ -16,7 +18,6 @@ from walker.control.lipm import omega_for_height
 from walker.interfaces import PushSchedule, TrueState
 from walker.planning import Plan
 from walker.scenario import Scenario
-from walker.sim.lipm_kernels import lipm_steps
 
 __all__ = ["LipmBackend"]
 
@@ -40,12 +41,12 @@ class LipmBackend:
         phi = expm(big * self.dt)
         self._ad = phi[:2, :2]
         self._bd = phi[:2, 2:4]
-        # The transposed matrices the update multiplies by (``walker.sim.lipm_kernels``), and the
-        # push's acceleration per physics step of a period (plane): zero unless a push acts.
+        # Per-step work, hoisted: the transposed views the update multiplies by, and the input
+        # matrix (plane, [p, a]), C-contiguous like the np.stack it replaces, so the products are
+        # the same BLAS calls on the same operands.
         self._ad_t = self._ad.T
         self._bd_t = self._bd.T
-        self._no_push = np.zeros((self.substeps, 2))  # never written (writable: one kernel type)
-        self._accel = np.zeros((self.substeps, 2))
+        self._u = np.zeros((2, 2))
         self.reset()
 
     def reset(self) -> None:
@@ -62,13 +63,20 @@ class LipmBackend:
 
     def step(self, command: Command, pushes: PushSchedule) -> None:
         p = command.zmp_desired
-        accel = self._no_push
+        u = self._u  # (plane, [p, a])
+        u[:, 0] = p
+        x, ad_t, bd_t = self._x, self._ad_t, self._bd_t
         if pushes.acts_during(self._step, self.substeps):
-            accel, mass = self._accel, self.scenario.robot.mass
+            mass = self.scenario.robot.mass
             for i in range(self.substeps):
-                accel[i] = pushes.force_at(self._step + i)[:2] / mass
-        x = self._x
-        finite = lipm_steps(x, self._ad_t, self._bd_t, p, accel)
+                u[:, 1] = pushes.force_at(self._step + i)[:2] / mass
+                x = x @ ad_t + u @ bd_t
+        else:
+            u[:, 1] = 0.0  # what force_at(step)[:2] / mass is with no push acting
+            drive = u @ bd_t  # the same every physics step of the period
+            for _ in range(self.substeps):
+                x = x @ ad_t + drive
+        self._x = x
         self._step += self.substeps
         # private copies: measure hands these out as they are
         self._zmp = p.copy()
@@ -77,9 +85,12 @@ class LipmBackend:
         self._yaws = (command.left_foot_yaw, command.right_foot_yaw, command.heading)
         self._com_ref = ref = command.com_reference
         fall = self.scenario.simulation.fall_com_error
-        if not finite:
+        (x0, v0), (x1, v1) = x.tolist()
+        if not (
+            math.isfinite(x0) and math.isfinite(v0) and math.isfinite(x1) and math.isfinite(v1)
+        ):
             self._failure = ("diverged", "state is not finite")
-        elif max(abs(float(x[0, 0]) - float(ref[0])), abs(float(x[1, 0]) - float(ref[1]))) > fall:
+        elif max(abs(x0 - float(ref[0])), abs(x1 - float(ref[1]))) > fall:
             self._failure = ("fell", f"COM more than {fall} m from its reference")
 
     def expected_zmp_offset(self) -> None:
@@ -92,8 +103,8 @@ class LipmBackend:
         return None  # a point mass has no feet to measure
 
     def measure(self) -> TrueState:
-        # The state is copied (the kernel updates it in place); the ZMP and the feet are the
-        # backend's own copies, replaced (never written) by the next step.
+        # the state's columns are copies; the ZMP and the feet are the backend's own copies,
+        # replaced (never written) by the next step
         x = self._x
         return TrueState(
             x[:, 0].copy(),
