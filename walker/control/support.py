@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,8 +53,17 @@ class SupportPolygon:
         # the edges and their squared lengths, for closest_boundary_point (a clipped demand asks
         # every tick of a push recovery)
         edges = np.roll(self.vertices, -1, axis=0) - self.vertices
+        lengths_sq = np.einsum("ij,ij->i", edges, edges)
         object.__setattr__(self, "_edges", edges)
-        object.__setattr__(self, "_edge_lengths_sq", np.einsum("ij,ij->i", edges, edges))
+        object.__setattr__(self, "_edge_lengths_sq", lengths_sq)
+        # (vertex x, y, edge x, y, squared length) per edge as floats
+        segments = [
+            (*v, *e, l2)
+            for v, e, l2 in zip(
+                self.vertices.tolist(), edges.tolist(), lengths_sq.tolist(), strict=True
+            )
+        ]
+        object.__setattr__(self, "_segments", segments)
 
     def contains(self, point: NDArray[np.float64], tol: float = 1e-12) -> bool:
         # Fast path in floats, decisive when every edge is clearly on one side: BLAS rounds
@@ -83,8 +93,20 @@ class SupportPolygon:
         return self.closest_boundary_point(point)
 
     def closest_boundary_point(self, point: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The closest point of the polygon's boundary to ``point`` (its projection if outside)."""
-        v, e = self.vertices, self._edges
-        s = np.clip(np.einsum("ij,ij->i", point - v, e) / self._edge_lengths_sq, 0.0, 1.0)
-        candidates = v + s[:, None] * e
-        return candidates[np.argmin(np.linalg.norm(candidates - point, axis=1))]
+        """The closest point of the polygon's boundary to ``point`` (its projection if outside).
+
+        Per edge: the point at ``s = clip((point - v) . e / |e|^2, 0, 1)`` along it, the
+        nearest of those (the first of equals) in floats, each operation rounded as numpy's
+        vectorised form of it rounds (``einsum`` and ``norm`` sum the two products in order).
+        """
+        x, y = point.tolist()
+        best, best_distance = None, math.inf
+        for vx, vy, ex, ey, length_sq in self._segments:
+            s = ((x - vx) * ex + (y - vy) * ey) / length_sq
+            s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
+            cx, cy = vx + s * ex, vy + s * ey
+            dx, dy = cx - x, cy - y
+            distance = math.sqrt(dx * dx + dy * dy)
+            if best is None or distance < best_distance:
+                best, best_distance = (cx, cy), distance
+        return np.array(best)
