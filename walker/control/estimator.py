@@ -141,7 +141,8 @@ class _SteadyPair:
         z = self._z
         z[0] = dcm
         z[1] = com
-        x = self._f @ self._x + self._b * u
-        x = x + self._k @ (z - self._h @ x)
+        dot = np.dot  # the same BLAS product as @ here, with less overhead per call
+        x = dot(self._f, self._x) + self._b * u
+        x = x + dot(self._k, z - dot(self._h, x))
         self._x = x
         return x[::-1].T.copy()

@@ -52,7 +52,7 @@ class DcmTracker:
         z = self._lqr_state  # (plane, 3)
         z[:, :2] = err
         z[:, 2] = self.integral
-        return -(z @ self._k_t)[:, 0]
+        return -np.dot(z, self._k_t)[:, 0]  # the BLAS product @ makes, called for less
 
     def feedforward(
         self,
@@ -85,7 +85,12 @@ class DcmTracker:
         """Integrate the DCM error, conditionally: not while the demand is clipped (no wind-up)."""
         c = self.c
         if c.feedback and c.integrator and not outside:
-            self.integral += self.dt * err[:, 1]
+            # integral += dt * err[:, 1], entry by entry in floats
+            integral, dt = self.integral, self.dt
+            (_, e0), (_, e1) = err.tolist()
+            i0, i1 = integral.tolist()
+            integral[0] = i0 + dt * e0
+            integral[1] = i1 + dt * e1
 
     def command(self, est: NDArray[np.float64], cmp_desired: NDArray[np.float64], plan, row: int):
         """Take the desired CMP and return the commanded [COM; DCM] (state, plane) one control
@@ -115,9 +120,12 @@ class DcmTracker:
             [sc0 + sync * (c0 - sc0), sc1 + sync * (c1 - sc1)],
             [sd0 + sync * (d0 - sd0), sd1 + sync * (d1 - sd1)],
         ])  # fmt: skip
-        # b_discrete (2, 1) times the CMP as a row, broadcast: the outer product @ would form,
-        # bit for bit (one product per entry), without the matmul's overhead
-        self.com_command = self.model.a_discrete @ start + self.model.b_discrete * cmp_desired
+        # Ad start by np.dot (the BLAS product @ makes, with less overhead); b_discrete (2, 1)
+        # times the CMP as a row, broadcast: the outer product @ would form, bit for bit (one
+        # product per entry), without the matmul's overhead
+        self.com_command = (
+            np.dot(self.model.a_discrete, start) + self.model.b_discrete * cmp_desired
+        )
         return self.com_command
 
 

@@ -65,17 +65,18 @@ class LipmBackend:
         p = command.zmp_desired
         u = self._u  # (plane, [p, a])
         u[:, 0] = p
-        x, ad_t, bd_t = self._x, self._ad_t, self._bd_t
+        # np.dot: the same BLAS product as @ on these operands, with less overhead per call
+        x, ad_t, bd_t, dot = self._x, self._ad_t, self._bd_t, np.dot
         if pushes.acts_during(self._step, self.substeps):
             mass = self.scenario.robot.mass
             for i in range(self.substeps):
                 u[:, 1] = pushes.force_at(self._step + i)[:2] / mass
-                x = x @ ad_t + u @ bd_t
+                x = dot(x, ad_t) + dot(u, bd_t)
         else:
             u[:, 1] = 0.0  # what force_at(step)[:2] / mass is with no push acting
-            drive = u @ bd_t  # the same every physics step of the period
+            drive = dot(u, bd_t)  # the same every physics step of the period
             for _ in range(self.substeps):
-                x = x @ ad_t + drive
+                x = dot(x, ad_t) + drive
         self._x = x
         self._step += self.substeps
         # private copies: measure hands these out as they are
