@@ -68,3 +68,24 @@ def test_the_double_support_polygon_of_turned_soles_is_the_straight_one_turned()
         assert np.min(np.linalg.norm(expected - vertex, axis=1)) < 1e-12
     assert turned.contains(r @ np.array([0.1, 0.0]))  # between the feet
     assert not turned.contains(r @ np.array([-0.05, -0.08]))  # off the hull behind the front foot
+
+
+def _closest_boundary_point_numpy(poly, point):
+    """The vectorised form closest_boundary_point's floats must reproduce."""
+    v, e = poly.vertices, np.roll(poly.vertices, -1, axis=0) - poly.vertices
+    s = np.clip(np.einsum("ij,ij->i", point - v, e) / np.einsum("ij,ij->i", e, e), 0.0, 1.0)
+    candidates = v + s[:, None] * e
+    return candidates[np.argmin(np.linalg.norm(candidates - point, axis=1))]
+
+
+def test_the_closest_boundary_point_is_the_vectorised_projection_to_the_bit():
+    rng = np.random.default_rng(11)
+    for trial in range(2000):
+        feet = [
+            foot_corners(rng.normal(0.0, 0.2, 2), 0.2, 0.1, rng.uniform(-0.6, 0.6) * (trial % 2))
+            for _ in range(1 + trial % 2)
+        ]
+        poly = SupportPolygon.from_points(np.vstack(feet))
+        point = rng.normal(0.0, 0.3, 2)
+        got = poly.closest_boundary_point(point)
+        assert got.tobytes() == _closest_boundary_point_numpy(poly, point).tobytes(), trial

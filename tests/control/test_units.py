@@ -31,6 +31,7 @@ def test_the_estimator_is_filterpy_s_filter_bit_for_bit_through_its_steady_state
             assert x[i].tolist() == kf.x[:, 0].tolist(), (tick, i)
         u_prev = rng.normal(0.0, 0.02, 2)
     assert est.steady == [True, True]  # the steady-state calls were reached and agreed
+    assert est._steady is not None  # and the planes' one-product steady state was checked
 
 
 def _detector():
@@ -114,3 +115,22 @@ def test_the_tracker_integrates_only_inside_the_support_and_feeds_forward_until_
     np.testing.assert_array_equal(off.feedback(err), [0.0, 0.0])
     off.integrate(err, outside=False)
     np.testing.assert_array_equal(off.integral, [0.0, 0.0])
+
+
+def test_the_controller_s_commands_are_the_dataclass_s_own_field_for_field():
+    """``_command`` (one dict update) builds what ``Command(...)`` builds: every field, equal,
+    and still frozen."""
+    import dataclasses
+
+    import walker
+    from walker.control.controller import Command, Measurement, WalkingController
+
+    ctrl = WalkingController(walker.load_scenario("ten_steps"))
+    cmd = ctrl.update(0, Measurement(np.zeros(2), np.zeros(2)))
+    fields = {f.name: getattr(cmd, f.name) for f in dataclasses.fields(Command)}
+    assert set(vars(cmd)) == set(fields)
+    again = Command(**fields)
+    for name, value in fields.items():
+        np.testing.assert_array_equal(getattr(again, name), value, err_msg=name)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cmd.tick = 1

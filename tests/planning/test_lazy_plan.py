@@ -122,3 +122,14 @@ def test_com_velocities_of_one_phase_s_solutions_are_each_evaluate_s_to_the_bit(
     times = 2.0 + np.array(taus)
     for phase, vel in zip(phases, com_velocities(phases, times), strict=True):
         np.testing.assert_array_equal(vel, phase.evaluate(times)[2])
+
+
+def test_a_lazy_plan_s_pieces_cover_each_phase_once_doubling_after_the_first_two():
+    from walker.planning.reference import _phase_pieces
+
+    pieces = _phase_pieces(10, 210, 3, 16)
+    assert [(b - a) for a, b, _ in pieces] == [16, 16, 32, 64, 72]
+    assert pieces[0][0] == 10 and pieces[-1][1] == 210 and {k for *_, k in pieces} == {3}
+    assert all(a[1] == b[0] for a, b in zip(pieces[:-1], pieces[1:], strict=True))
+    assert _phase_pieces(0, 5, 1, 16) == [(0, 5, 1)]
+    assert _phase_pieces(0, 800, 0, 800) == [(0, 800, 0)]  # an eager plan: one piece

@@ -48,3 +48,34 @@ def test_acts_during_is_true_exactly_for_the_control_periods_a_push_touches():
         touched = any(sched.force_at(first + i).any() for i in range(5))
         assert sched.acts_during(first, 5) == touched, first
     assert not PushSchedule((), 0.001).acts_during(0, 5)
+
+
+class _Command:  # what LipmBackend.step reads of a command
+    def __init__(self, zmp):
+        self.zmp_desired = np.asarray(zmp, dtype=float)
+        self.left_foot = np.array([0.0, 0.1, 0.0])
+        self.right_foot = np.array([0.0, -0.1, 0.0])
+        self.left_foot_yaw = self.right_foot_yaw = self.heading = 0.0
+        self.com_reference = np.zeros(2)
+
+
+@pytest.mark.parametrize("pushed", [False, True])
+def test_a_control_period_is_the_exact_step_repeated_per_physics_step_to_the_bit(pushed):
+    """The backend's period (the ZMP's drive computed once when no push acts) against the
+    plain update s <- s Ad^T + [p, F / m] Bd^T at every physics step."""
+    s = load_scenario("ten_steps")
+    force = (120.0, -40.0, 0.0) if pushed else (0.0, 0.0, 0.0)
+    sched = PushSchedule((Push(time=0.002, duration=0.011, force=force),), s.simulation.dt)
+    backend = LipmBackend(s)
+    x = np.array([[0.01, 0.05], [-0.02, 0.03]])
+    backend._x = x.copy()
+    rng = np.random.default_rng(5)
+    for period in range(4):
+        zmp = rng.normal(0.0, 0.05, 2)
+        backend.step(_Command(zmp), sched)
+        for i in range(backend.substeps):
+            step = period * backend.substeps + i
+            u = np.column_stack([zmp, sched.force_at(step)[:2] / s.robot.mass])
+            x = x @ backend._ad.T + u @ backend._bd.T
+        assert backend.measure().com.tobytes() == x[:, 0].tobytes(), period
+        assert backend.measure().com_velocity.tobytes() == x[:, 1].tobytes(), period
