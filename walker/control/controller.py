@@ -236,14 +236,17 @@ class WalkingController:
         re-plan after a footstep adjustment moves the swing foot, not the support: step timing
         re-plans every 2-3 ticks)."""
         plan = self._plan
-        side = int(plan.swing_side[row])
-        left, right = plan.left_foot[row], plan.right_foot[row]
-        key = (  # the exact bits (0.0 and -0.0 differ)
+        side = plan.swing_side.item(row)
+        # The soles' exact bits (0.0 and -0.0 differ; a sole's height only ever makes the same
+        # polygon again) and headings (equal headings make equal corners: +-0.0 both leave the
+        # sole axis-aligned)
+        key = (
             side,
-            (left[:2].tobytes() + plan.left_yaw[row].tobytes()) if side != LEFT else None,
-            (right[:2].tobytes() + plan.right_yaw[row].tobytes()) if side != -LEFT else None,
+            (plan.left_foot[row].tobytes(), plan.left_yaw.item(row)) if side != LEFT else None,
+            (plan.right_foot[row].tobytes(), plan.right_yaw.item(row)) if side != -LEFT else None,
         )
         if key != self._polygon_key or self._polygon is None:
+            left, right = plan.left_foot[row], plan.right_foot[row]
             feet = []
             size = (self._foot_length, self._foot_width)
             if side != LEFT:
