@@ -1,0 +1,83 @@
+"""walker.jit: where compiled kernels are cached, and the WALKER_NO_JIT switch.
+
+Each check runs in a fresh interpreter, since the switch and the cache directory are read when a
+kernel module is imported.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+# A kernel defined in a file of its own (numba caches by source file), called once.
+KERNEL_SOURCE = """
+from walker.jit import kernel
+
+@kernel
+def axpy(a, x, y):
+    out = 0.0
+    for i in range(x.shape[0]):
+        out += a * x[i] + y[i]
+    return out
+"""
+
+PROBE = """
+import json, sys
+import numpy as np
+sys.path.insert(0, {folder!r})
+import probe_kernels
+value = probe_kernels.axpy(0.5, np.arange(4.0), np.ones(4))
+print(json.dumps({{"value": value, "numba": "numba" in sys.modules,
+                   "compiled": hasattr(probe_kernels.axpy, "signatures")}}))
+"""
+
+
+def _probe(tmp_path: Path, env_extra: dict[str, str]) -> dict:
+    folder = tmp_path / "src"
+    folder.mkdir(exist_ok=True)
+    (folder / "probe_kernels.py").write_text(KERNEL_SOURCE)
+    env = {k: v for k, v in os.environ.items() if k not in ("WALKER_NO_JIT", "NUMBA_CACHE_DIR")}
+    env |= env_extra
+    out = subprocess.run(
+        [sys.executable, "-c", PROBE.format(folder=str(folder))],
+        env=env, capture_output=True, text=True, check=True, timeout=120,
+    )  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+EXPECTED = sum(0.5 * i + 1.0 for i in range(4))
+
+
+def test_a_kernel_is_compiled_and_cached_in_the_given_cache_dir(tmp_path):
+    cache = tmp_path / "cache"
+    got = _probe(tmp_path, {"NUMBA_CACHE_DIR": str(cache)})
+    assert got == {"value": EXPECTED, "numba": True, "compiled": True}
+    cached = [p.name for p in cache.rglob("*") if p.suffix in (".nbi", ".nbc")]
+    assert any(n.endswith(".nbi") for n in cached) and any(n.endswith(".nbc") for n in cached)
+    # nothing beside the source: a read-only install would have no writable __pycache__
+    assert not any((tmp_path / "src").rglob("*.nbi"))
+
+
+def test_the_default_cache_is_the_user_cache_dir(tmp_path):
+    home = tmp_path / "home"
+    got = _probe(tmp_path, {"XDG_CACHE_HOME": str(home / ".cache"), "HOME": str(home)})
+    assert got["compiled"]
+    assert list((home / ".cache" / "walker" / "numba").rglob("*.nbi"))
+
+
+@pytest.mark.parametrize("value", ["1", "yes"])
+def test_walker_no_jit_runs_the_plain_function_without_numba(tmp_path, value):
+    cache = tmp_path / "cache"
+    got = _probe(tmp_path, {"WALKER_NO_JIT": value, "NUMBA_CACHE_DIR": str(cache)})
+    assert got == {"value": EXPECTED, "numba": False, "compiled": False}
+    assert not cache.exists()
+
+
+def test_walker_no_jit_0_keeps_the_jit(tmp_path):
+    got = _probe(tmp_path, {"WALKER_NO_JIT": "0", "NUMBA_CACHE_DIR": str(tmp_path / "c")})
+    assert got["compiled"] and got["numba"]
