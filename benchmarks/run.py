@@ -11,8 +11,11 @@ push over the same from t = 0, a small full-body map with survived runs stopped 
 the same with ``--full-runs``, and that map on a local Ray over worker processes (with its cells
 per second). Two figures say what bounds the first and the last of those: the loop's floor
 (per tick only the calls the layering makes through Python, no control logic) over bare
-``mj_step``, and a local Ray's fixed start and stop, timed apart. Wall times are medians over
-repeats, the push searches' single runs.
+``mj_step``, and a local Ray's fixed start and stop, timed apart. The loop and its floor are
+measured for both bundled robots, each against its own model's ``mj_step``. The compiled kernels'
+cost is timed apart too: the first ``walker run`` after install (an empty kernel cache: numba
+compiles) over a cached one, and the same run under ``WALKER_NO_JIT=1``. Wall times are medians
+over repeats, the push searches' single runs.
 """
 
 from __future__ import annotations
@@ -156,9 +159,9 @@ def _wrap_preview(owner, total: list[float]):
     return original
 
 
-def _bare_mj_step_seconds(sim_time: float) -> float:
-    """Wall time of plain mj_step on the same scene, holding the home targets, for sim_time."""
-    model = mujoco.MjModel.from_xml_path(load_robot_model().path)
+def _bare_mj_step_seconds(sim_time: float, robot: str = "biped") -> float:
+    """Wall time of plain mj_step on ``robot``'s scene, holding the home targets, for sim_time."""
+    model = mujoco.MjModel.from_xml_path(load_robot_model(robot).path)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
     n = int(round(sim_time / model.opt.timestep))
@@ -168,7 +171,9 @@ def _bare_mj_step_seconds(sim_time: float) -> float:
     return time.perf_counter() - t0
 
 
-def _python_floor_seconds(sim_time: float, control_dt: float) -> tuple[float, dict]:
+def _python_floor_seconds(
+    sim_time: float, control_dt: float, robot_name: str = "biped"
+) -> tuple[float, dict]:
     """Wall time of the loop's floor for ``sim_time``: per control tick only the calls the layering
     makes through Python whatever the control logic (docs/speed.md: why 2.5x bare mj_step is out
     of reach in Python), on the same scene, holding the home targets:
@@ -188,7 +193,7 @@ def _python_floor_seconds(sim_time: float, control_dt: float) -> tuple[float, di
     from walker.kinematics.ik import IDENTITY_ROTATION
     from walker.kinematics.whole_body import CommandKinematics
 
-    robot = load_robot_model()
+    robot = load_robot_model(robot_name)
     model = mujoco.MjModel.from_xml_path(robot.path)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
@@ -290,12 +295,44 @@ def _ray_start_seconds(jobs: int) -> float:
     return json.loads(out.stdout.strip().splitlines()[-1])["ray_start_s"]
 
 
-def _threshold_wall(jobs: int) -> float:
-    cmd = [sys.executable, "-m", "walker.cli", "threshold", "ten_steps", "--backend", "lipm",
-           "--direction", "forward", "--resolution", "5", "--jobs", str(jobs)]  # fmt: skip
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, capture_output=True)
-    return time.perf_counter() - t0
+def _threshold_wall(jobs: int) -> tuple[float, float]:
+    """One lipm threshold search as a command: its wall time and the search's own [s] (the
+    ``wall_time_s`` it records: the simulations, without the process start and its imports)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        cmd = [sys.executable, "-m", "walker.cli", "threshold", "ten_steps", "--backend", "lipm",
+               "--angle", "0", "--resolution", "5", "--jobs", str(jobs), "--out", d]  # fmt: skip
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        wall = time.perf_counter() - t0
+        search = json.loads((Path(d) / "threshold.json").read_text())["wall_time_s"]
+    return wall, search
+
+
+def _first_run() -> dict:
+    """The first full-body run after install against a cached one: ``walker run ten_steps`` in
+    fresh processes, with an empty kernel cache (numba compiles every kernel), then with the cache
+    that run filled, then with ``WALKER_NO_JIT=1`` (the same code interpreted)."""
+    import os
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        env = os.environ | {"NUMBA_CACHE_DIR": str(Path(d) / "cache")}
+        env.pop("WALKER_NO_JIT", None)
+        cmd = [sys.executable, "-m", "walker.cli", "run", "ten_steps", "--no-plots",
+               "--out", str(Path(d) / "out")]  # fmt: skip
+
+        def timed(environment: dict) -> float:
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, env=environment)
+            return time.perf_counter() - t0
+
+        first = timed(env)
+        cached = statistics.median(timed(env) for _ in range(2))
+        no_jit = timed(env | {"WALKER_NO_JIT": "1"})
+    return {"first_run_s": first, "cached_run_s": cached, "first_minus_cached_s": first - cached,
+            "no_jit_run_s": no_jit}  # fmt: skip
 
 
 def _walker_wall(args: list[str], cwd: Path | None = None) -> float:
@@ -403,26 +440,41 @@ def main(argv: list[str] | None = None) -> int:
 
     ten = walker.load_scenario("ten_steps")
     humanoid = walker.load_scenario("humanoid_ten_steps")
-    # full body, ten steps: loop vs bare mj_step, and the second bundled robot's ten steps,
-    # medians over repeats, interleaved
-    loop, bare, second = [], [], []
+    robots = {"biped": ten, "humanoid": humanoid}
+    for scenario in robots.values():  # warm: the kernels' load is timed apart (_first_run)
+        walker.run(scenario, "mujoco")
+    # full body, ten steps, each robot: the loop vs bare mj_step of the same model, medians over
+    # repeats, interleaved
+    walls: dict[str, list[float]] = {name: [] for name in robots}
+    bares: dict[str, list[float]] = {name: [] for name in robots}
+    summaries: dict[str, dict] = {}
     for _ in range(REPEATS):
-        summary, wall = _timed_run(ten, "mujoco")
-        loop.append(wall)
-        bare.append(_bare_mj_step_seconds(summary["sim_time_s"]))
-        humanoid_summary, humanoid_wall = _timed_run(humanoid, "mujoco")
-        second.append(humanoid_wall)
+        for name, scenario in robots.items():
+            summaries[name], wall = _timed_run(scenario, "mujoco")
+            walls[name].append(wall)
+            bares[name].append(_bare_mj_step_seconds(summaries[name]["sim_time_s"], name))
+    summary, humanoid_summary = summaries["biped"], summaries["humanoid"]
     sim_time = summary["sim_time_s"]
-    loop_s, bare_s = statistics.median(loop), statistics.median(bare)
-    humanoid_s = statistics.median(second)
-    _, breakdown = _instrumented_run(ten, "mujoco")
+    loop_s, bare_s = statistics.median(walls["biped"]), statistics.median(bares["biped"])
+    humanoid_s = statistics.median(walls["humanoid"])
+    humanoid_bare_s = statistics.median(bares["humanoid"])
+    breakdowns = {name: _instrumented_run(s, "mujoco")[1] for name, s in robots.items()}
+    breakdown = breakdowns["biped"]
     # the floor: only the calls the layering makes through Python, against bare mj_step again
-    floor, floor_bare = [], []
-    for _ in range(REPEATS):
-        floor.append(_python_floor_seconds(sim_time, ten.controller.control_dt))
-        floor_bare.append(_bare_mj_step_seconds(sim_time))
-    floor_s = statistics.median(w for w, _ in floor)
-    floor_parts = min(floor, key=lambda r: abs(r[0] - floor_s))[1]
+    floors: dict[str, dict] = {}
+    for name, scenario in robots.items():
+        t = summaries[name]["sim_time_s"]
+        floor, floor_bare = [], []
+        for _ in range(REPEATS):
+            floor.append(_python_floor_seconds(t, scenario.controller.control_dt, name))
+            floor_bare.append(_bare_mj_step_seconds(t, name))
+        floor_s = statistics.median(w for w, _ in floor)
+        floors[name] = {
+            "wall_s": floor_s,
+            "vs_mj_step": floor_s / statistics.median(floor_bare),
+            "per_tick_us": min(floor, key=lambda r: abs(r[0] - floor_s))[1],
+        }
+    floor_parts = floors["biped"]["per_tick_us"]
     # lipm
     lipm = [_timed_run(ten, "lipm")[1] for _ in range(REPEATS)]
     # the long walk, in a child process so its peak RSS is its own
@@ -434,7 +486,10 @@ def main(argv: list[str] | None = None) -> int:
     cost_ten = loop_s / sim_time
     cost_long = long_walk["wall_s"] / long_walk["sim_time_s"]
     # threshold search, jobs 1 vs 2
-    thr = {f"jobs{j}": statistics.median(_threshold_wall(j) for _ in range(2)) for j in (1, 2)}
+    thr_runs = {j: [_threshold_wall(j) for _ in range(2)] for j in (1, 2)}
+    thr = {f"jobs{j}": statistics.median(w for w, _ in runs) for j, runs in thr_runs.items()}
+    thr_search = {f"jobs{j}": statistics.median(s for _, s in r) for j, r in thr_runs.items()}
+    first_run = _first_run()
     push = _fork_and_maps()  # once each: about a minute and a half here
     results = {
         "date": time.strftime("%Y-%m-%d"),
@@ -455,12 +510,30 @@ def main(argv: list[str] | None = None) -> int:
         "humanoid_ten_steps_sim_time_s": humanoid_summary["sim_time_s"],
         "humanoid_loop_wall_s": humanoid_s,
         "humanoid_cost_ratio": (humanoid_s / humanoid_summary["sim_time_s"]) / (loop_s / sim_time),
+        # each robot's whole run (setup included) over bare mj_step of its own model (target <= 5)
+        "humanoid_bare_mj_step_wall_s": humanoid_bare_s,
+        "humanoid_loop_vs_mj_step_ratio": humanoid_s / humanoid_bare_s,
+        # the same without the setup (backend, settle, plan, preview), the per-tick loop alone
+        "loop_without_setup_vs_mj_step_ratio": (loop_s - breakdown["setup_s"]) / bare_s,
+        "humanoid_loop_without_setup_vs_mj_step_ratio": (
+            humanoid_s - breakdowns["humanoid"]["setup_s"]
+        )
+        / humanoid_bare_s,
+        # the whole run over the Python floor of the same robot (target <= 1.6)
+        "loop_vs_python_floor_ratio": loop_s / floors["biped"]["wall_s"],
+        "humanoid_loop_vs_python_floor_ratio": humanoid_s / floors["humanoid"]["wall_s"],
+        "humanoid_per_tick_us": {
+            k: v
+            for k, v in breakdowns["humanoid"].items()
+            if k not in ("wall_s", "setup_s", "preview_s")
+        },
         "realtime_factor": sim_time / loop_s,
         "per_tick_us": {
             k: v for k, v in breakdown.items() if k not in ("wall_s", "setup_s", "preview_s")
         },
         # the floor of any control logic in Python (see _python_floor_seconds), against 2.5x
-        "python_floor_vs_mj_step_ratio": floor_s / statistics.median(floor_bare),
+        "python_floor_vs_mj_step_ratio": floors["biped"]["vs_mj_step"],
+        "humanoid_python_floor_vs_mj_step_ratio": floors["humanoid"]["vs_mj_step"],
         "python_floor_per_tick_us": floor_parts,
         "setup_s": breakdown["setup_s"],  # backend, settle and planning: outside the per-tick loop
         "preview_s": breakdown["preview_s"],  # of it, the momentum preview's prediction
@@ -469,6 +542,10 @@ def main(argv: list[str] | None = None) -> int:
         "lipm_realtime_factor": sim_time / statistics.median(lipm),
         "threshold_wall_s": thr,
         "threshold_jobs2_over_jobs1": thr["jobs2"] / thr["jobs1"],
+        # the lipm search's own time, without the process start (target < 1 s)
+        "threshold_search_s": thr_search,
+        # the first run after install (kernels compiled) over a cached one (target: <= 15 s more)
+        "first_run": first_run,
         # one full-body search forked at the push over the same from t = 0 (target <= 0.85)
         "threshold_forked_over_cold": push["threshold_forked_over_cold"],
         "map_cells_per_s": push["map_cells_per_s"],  # the small full-body map, --jobs 2

@@ -81,3 +81,34 @@ def test_walker_no_jit_runs_the_plain_function_without_numba(tmp_path, value):
 def test_walker_no_jit_0_keeps_the_jit(tmp_path):
     got = _probe(tmp_path, {"WALKER_NO_JIT": "0", "NUMBA_CACHE_DIR": str(tmp_path / "c")})
     assert got["compiled"] and got["numba"]
+
+
+def _walk(tmp_path: Path, name: str, backend: str, no_jit: bool) -> dict:
+    """A short walk through ``walker run`` in a fresh process: its log arrays."""
+    import numpy as np
+
+    out = tmp_path / name
+    env = {k: v for k, v in os.environ.items() if k != "WALKER_NO_JIT"}
+    if no_jit:
+        env["WALKER_NO_JIT"] = "1"
+    cmd = [sys.executable, "-m", "walker.cli", "run", "ten_steps", "--backend", backend,
+           "--no-plots", "--out", str(out), "--set", "gait.steps=3",
+           "--set", "pushes=[{time=2.5, force=[150.0, 60.0, 0.0], duration=0.01}]"]  # fmt: skip
+    subprocess.run(cmd, env=env, check=True, capture_output=True, timeout=600)
+    with np.load(out / "log.npz") as log:
+        return {k: log[k] for k in log.files}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("backend", ["mujoco", "lipm"])
+def test_the_compiled_and_the_interpreted_kernels_walk_the_same_bits(tmp_path, backend):
+    import numpy as np
+
+    compiled = _walk(tmp_path, "jit", backend, no_jit=False)
+    interpreted = _walk(tmp_path, "nojit", backend, no_jit=True)
+    assert compiled.keys() == interpreted.keys()
+    differ = [
+        k for k in compiled if not np.array_equal(compiled[k], interpreted[k], equal_nan=True)
+    ]
+    assert not differ, f"arrays that differ between the JIT and WALKER_NO_JIT=1: {differ}"
+    assert compiled["time"].size > 1000  # the walk ran (3 steps, 5 ms ticks)
