@@ -94,3 +94,15 @@ def test_a_straight_walk_prints_no_heading_line():
     s = run(load_scenario("ten_steps", ["gait.steps=2"]), "lipm").summary
     assert not s["plan_turns"] and s["final_heading_error_deg"] == 0.0
     assert "heading" not in format_summary(s)
+
+
+def test_many_pushes_print_as_one_line_and_a_few_one_line_each():
+    pushes = ", ".join(
+        f"{{time={2.5 + 0.005 * i:.3f}, duration=0.005, force=[20.0, 0.0, 0.0]}}" for i in range(8)
+    )
+    s = run(load_scenario("ten_steps", ["gait.steps=3", f"pushes=[{pushes}]"]), "lipm").summary
+    text = format_summary(s)
+    assert len(s["pushes"]) == 8 and "push at" not in text
+    assert "8 pushes from 2.500 to 2.540 s: peak 20 N, impulse 0.800 N s in all" in text
+    few = dict(s, pushes=s["pushes"][:2])
+    assert format_summary(few).count("push at") == 2

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -51,10 +52,31 @@ def format_summary(s: dict) -> str:
             f"heading {s['final_heading_deg']:.1f} deg (planned {s['planned_final_heading_deg']:.1f}"
             f" deg), error {s['final_heading_error_deg']:.2f} deg"
         )
-    for p in s["pushes"]:
+    lines += _push_lines(s["pushes"])
+    return "\n".join(lines)
+
+
+LISTED_PUSHES = 4  # more pushes than this (a recorded mouse drag: one per tick) print as one line
+
+
+def _push_lines(pushes: list[dict]) -> list[str]:
+    """One line per push, or for many pushes one line that sums them up."""
+
+    def impulse(p: dict) -> float:
+        return abs(p["impulse_ns"][0]) + abs(p["impulse_ns"][1])
+
+    if len(pushes) > LISTED_PUSHES:
+        peak = max(math.hypot(*p["force_n"]) for p in pushes)
+        return [
+            f"  {len(pushes)} pushes from {pushes[0]['time_s']:.3f} to "
+            f"{max(p['time_s'] + p['duration_s'] for p in pushes):.3f} s: peak {peak:.0f} N, "
+            f"impulse {sum(impulse(p) for p in pushes):.3f} N s in all (each in summary.json)"
+        ]
+    lines = []
+    for p in pushes:
         f = p["force_n"]
         lines.append(
             f"  push at {p['time_s']:.3f} s for {p['duration_s'] * 1000:.0f} ms: "
-            f"[{f[0]:g}, {f[1]:g}, {f[2]:g}] N, impulse {abs(p['impulse_ns'][0]) + abs(p['impulse_ns'][1]):.3f} N s"
+            f"[{f[0]:g}, {f[1]:g}, {f[2]:g}] N, impulse {impulse(p):.3f} N s"
         )
-    return "\n".join(lines)
+    return lines
