@@ -90,9 +90,9 @@ class Command:
 
 
 def _command(**fields) -> Command:
-    """A ``Command`` of every field, built as its ``__init__`` would build it: the frozen
-    dataclass's own sets its 23 fields one ``object.__setattr__`` at a time (about 2 us, a tick's
-    largest single cost after the kernels), this fills the instance's dict at once."""
+    """A ``Command`` of every field (``walking_state`` given), as its ``__init__`` would build
+    it: the frozen dataclass's own sets its 23 fields one ``object.__setattr__`` at a time
+    (about 2 us a tick), this fills the instance's dict at once."""
     command = object.__new__(Command)
     command.__dict__.update(fields)
     return command
