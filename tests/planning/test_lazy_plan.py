@@ -133,3 +133,19 @@ def test_a_lazy_plan_s_pieces_cover_each_phase_once_doubling_after_the_first_two
     assert all(a[1] == b[0] for a, b in zip(pieces[:-1], pieces[1:], strict=True))
     assert _phase_pieces(0, 5, 1, 16) == [(0, 5, 1)]
     assert _phase_pieces(0, 800, 0, 800) == [(0, 800, 0)]  # an eager plan: one piece
+
+
+def test_a_planner_s_deep_copy_shares_its_memos_and_plans_the_same_bits():
+    """A forked walk's planner remembers what the original did (the memos are of pure functions,
+    their results read-only), and both plan the same rows."""
+    import copy
+
+    fs = plan_footsteps(4, 0.2, 0.0, 0.15, turn=0.3)
+    planner = ReferencePlanner(OMEGA, 1.0, 0.2, 0.05, DT, 1.0)
+    planner.plan(fs.copy())
+    twin = copy.deepcopy(planner)
+    assert twin is not planner and twin._swing_memo is planner._swing_memo
+    assert twin._com_boundaries._memo is planner._com_boundaries._memo
+    mine, theirs = planner.plan(fs.copy(), 1, 3), twin.plan(fs.copy(), 1, 3)
+    for name in ALL_ROWS:
+        np.testing.assert_array_equal(getattr(mine, name), getattr(theirs, name), err_msg=name)

@@ -88,11 +88,18 @@ def _read_only(arrays: tuple[NDArray, ...]) -> tuple[NDArray, ...]:
 
 
 class _Memo:
-    """The last ``size`` results of a pure function, by exact input (see ``_exact_key``)."""
+    """The last ``size`` results of a pure function, by exact input (see ``_exact_key``).
+
+    A deep copy (a forked walk's planner) shares it: what it remembers is the same for every
+    copy, bit for bit, and its results are never written (arrays read-only).
+    """
 
     def __init__(self, size: int = _MEMO_SIZE) -> None:
         self._size = size
         self._results: dict[tuple, object] = {}
+
+    def __deepcopy__(self, memo: dict) -> _Memo:
+        return self
 
     def get(self, key: tuple, compute):
         if key in self._results:
