@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,8 +46,25 @@ __all__ = [
     "RobotDescription",
     "SensorReadings",
     "TrueState",
+    "frozen_instance",
     "joint_stiffness",
 ]
+
+
+_T = TypeVar("_T")
+
+
+def frozen_instance(cls: type[_T], **fields) -> _T:
+    """An instance of the frozen dataclass ``cls`` with every field given, as its ``__init__``
+    would make it but for ``__post_init__`` (the caller gives what that would derive).
+
+    A frozen dataclass's ``__init__`` sets each field through ``object.__setattr__`` (about
+    0.1 us a field); the per-tick records (``TrueState``, the controller's ``Measurement`` and
+    ``Command``) fill the instance's dict at once.
+    """
+    instance = object.__new__(cls)
+    instance.__dict__.update(fields)
+    return instance
 
 
 # -- what every backend measures and takes ---------------------------------------------------------

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from walker.control import Measurement, SupportPolygon, WalkingController, foot_corners
 from walker.errors import BackendUnavailableError
-from walker.interfaces import PushSchedule, TrueState
+from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
@@ -278,13 +278,14 @@ class Walk:
                 self._over = True
                 break
             dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
-            meas = Measurement(
-                true.com + noise[tick, 0],
-                dcm_true + noise[tick, 1],
-                true.zmp,
-                true.zmp_offset,
-                sim.expected_zmp_offset(),
-                sim.foot_forces(),
+            meas = frozen_instance(
+                Measurement,
+                com=true.com + noise[tick, 0],
+                dcm=dcm_true + noise[tick, 1],
+                zmp=true.zmp,
+                zmp_offset=true.zmp_offset,
+                zmp_offset_expected=sim.expected_zmp_offset(),
+                foot_force=sim.foot_forces(),
             )
             cmd = ctrl.update(tick, meas)
             # LOG_PLANAR order; zmp_measured is filled after the step

@@ -118,8 +118,8 @@ def test_the_tracker_integrates_only_inside_the_support_and_feeds_forward_until_
 
 
 def test_the_controller_s_commands_are_the_dataclass_s_own_field_for_field():
-    """``_command`` (one dict update) builds what ``Command(...)`` builds: every field, equal,
-    and still frozen."""
+    """``frozen_instance`` (one dict update) builds what ``Command(...)`` builds: every field,
+    equal, and still frozen; so does the LIPM's ``measure`` a ``TrueState``."""
     import dataclasses
 
     import walker
@@ -134,3 +134,10 @@ def test_the_controller_s_commands_are_the_dataclass_s_own_field_for_field():
         np.testing.assert_array_equal(getattr(again, name), value, err_msg=name)
     with pytest.raises(dataclasses.FrozenInstanceError):
         cmd.tick = 1
+    from walker.interfaces import TrueState
+    from walker.sim import LipmBackend
+
+    state = LipmBackend(walker.load_scenario("ten_steps")).measure()
+    fields = {f.name: getattr(state, f.name) for f in dataclasses.fields(TrueState)}
+    assert set(vars(state)) == set(fields)
+    assert repr(TrueState(**fields)) == repr(state)

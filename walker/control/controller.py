@@ -20,6 +20,7 @@ from walker.control.schedule import PhaseSchedule
 from walker.control.support import SupportPolygon, foot_corners
 from walker.control.touchdown import TouchdownDetector
 from walker.control.tracker import DcmTracker, MomentumPreview, fade_out
+from walker.interfaces import frozen_instance
 from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState
 from walker.walking_state import from_swing_side
 
@@ -87,15 +88,6 @@ class Command:
     def __post_init__(self) -> None:
         if self.walking_state is None:
             object.__setattr__(self, "walking_state", from_swing_side(self.swing_side))
-
-
-def _command(**fields) -> Command:
-    """A ``Command`` of every field (``walking_state`` given), as its ``__init__`` would build
-    it: the frozen dataclass's own sets its 23 fields one ``object.__setattr__`` at a time
-    (about 2 us a tick), this fills the instance's dict at once."""
-    command = object.__new__(Command)
-    command.__dict__.update(fields)
-    return command
 
 
 def reference_planner(scenario: Scenario) -> ReferencePlanner:
@@ -375,7 +367,8 @@ class WalkingController:
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
         nxt = tracker.command(est, desired - offset, plan, row)
         swing_side = int(plan.swing_side[row])
-        return _command(
+        return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
+            Command,
             tick=tick,
             time=tick * self.dt,
             phase=phase,

@@ -15,7 +15,7 @@ from scipy.linalg import expm
 
 from walker.control import Command
 from walker.control.lipm import omega_for_height
-from walker.interfaces import PushSchedule, TrueState
+from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import Plan
 from walker.scenario import Scenario
 
@@ -107,14 +107,18 @@ class LipmBackend:
         # the state's columns are copies; the ZMP and the feet are the backend's own copies,
         # replaced (never written) by the next step
         x = self._x
-        return TrueState(
-            x[:, 0].copy(),
-            x[:, 1].copy(),
-            self._zmp,
-            self._left,
-            self._right,
-            np.zeros(2),
-            *self._yaws,
+        left_yaw, right_yaw, heading = self._yaws
+        return frozen_instance(
+            TrueState,
+            com=x[:, 0].copy(),
+            com_velocity=x[:, 1].copy(),
+            zmp=self._zmp,
+            left_foot=self._left,
+            right_foot=self._right,
+            zmp_offset=np.zeros(2),
+            left_foot_yaw=left_yaw,
+            right_foot_yaw=right_yaw,
+            heading=heading,
         )
 
     def failure(self) -> tuple[str, str] | None:
