@@ -34,6 +34,7 @@ from scipy.linalg.lapack import dposv as _dposv
 
 from walker.errors import IKError, ModelError
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
+from walker.kinematics.ik_kernels import clip_joints, stack_jacobian, track_error
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
 
@@ -643,6 +644,13 @@ class IKTracker:
         self.jacobian = np.zeros((self._rows, nv))
         ik._fill_posture_jacobian(self.jacobian)
         self.error = np.zeros(self._rows)
+        self.weighted_error = np.zeros(self._rows)  # the error the step solves (``yielding``)
+        # which columns of the joint Jacobians move the left sole, the right sole, the torso
+        self.columns = np.zeros((3, nv), dtype=bool)
+        for row, frame in enumerate((self._left_id, self._right_id, self._torso_id)):
+            for joint in model.supports[model.frames[frame].parentJoint]:
+                first = model.joints[joint].idx_v
+                self.columns[row, first : first + model.joints[joint].nv] = True
         # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
         self.normal = np.zeros((nv, nv), order="F")
         self.rhs = np.zeros(nv)
@@ -671,7 +679,9 @@ class IKTracker:
             right.rotation,
             torso.rotation,
             data.Jcom,
+            data.J,
         )
+        self.posture_error = self.error[18:]
 
     def __deepcopy__(self, memo: dict) -> IKTracker:
         new = copy_attributes(self, memo)
@@ -704,12 +714,13 @@ class IKTracker:
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        com_now, left_p, left_r, right_p, right_r, torso_r, _ = self.views
-        e_com, e_lp, e_lr, e_rp, e_rr, e_t = self.error_views
-        log3, subtract = pin.log3, np.subtract
-        subtract(com, com_now, out=e_com)
-        subtract(left_position, left_p, out=e_lp)
-        subtract(right_position, right_p, out=e_rp)
+        com_now, left_p, left_r, right_p, right_r, torso_r, _, _ = self.views
+        _, _, e_lr, _, e_rr, e_t = self.error_views
+        ik, log3 = self.ik, pin.log3
+        track_error(
+            self.error, com_now, com, left_p, left_position, right_p, right_position, q,
+            ik._posture_q, ik._posture_home, ik._posture_weight,
+        )  # fmt: skip
         # log3(I R^T) is log3(R^T) bit for bit: skip the product for identity targets.
         identity = IDENTITY_ROTATION
         e_lr[:] = log3(left_r.T if left_rotation is identity else left_rotation.dot(left_r.T))
@@ -724,7 +735,8 @@ class IKTracker:
         rp, rr, t = hypot(rp0, rp1, rp2), hypot(rr0, rr1, rr2), hypot(t0, t1, t2)
         squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
         if self._rows > 18:
-            squared += self.ik._posture_error(q, self.error[18:])
+            posture = self.posture_error
+            squared += float(posture.dot(posture))
         return c, max(lp, rp), max(lr, rr), t, squared
 
     def step(
@@ -784,18 +796,15 @@ class IKTracker:
         """The configuration one damped Newton step from ``q`` takes (joints within limits),
         from the error ``residual`` left in ``error``."""
         ik = self.ik
-        model, data, jac = self.model, self.data, self.jacobian
-        world = pin.LOCAL_WORLD_ALIGNED
-        jac[0:3] = self.views[6]  # data.Jcom
-        jac[3:9] = pin.getFrameJacobian(model, data, self._left_id, world)
-        jac[9:15] = pin.getFrameJacobian(model, data, self._right_id, world)
-        jac[15:18] = pin.getFrameJacobian(model, data, self._torso_id, world)[3:]
-        error = self.error
-        if yielding >= 0:  # that sole's rows weigh less: the COM and the other sole come first
-            rows = slice(3 + 6 * yielding, 9 + 6 * yielding)
-            jac[rows] *= YIELD_WEIGHT
-            error = error.copy()
-            error[rows] *= YIELD_WEIGHT
+        model, jac, views = self.model, self.jacobian, self.views
+        # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
+        # gives them; when ``yielding``, that sole's rows weigh less (in the Jacobian and the
+        # error the step solves): the COM and the other sole come first
+        error = self.weighted_error
+        stack_jacobian(
+            jac, views[6], views[7], views[1], views[3], self.columns, yielding, YIELD_WEIGHT,
+            self.error, error,
+        )  # fmt: skip
         # The same Levenberg-Marquardt normal equations as solve_detailed, built in place:
         # dsyrk writes the upper triangle of J^T J, which is all dposv reads.
         normal, rhs = self.normal, self.rhs
@@ -806,13 +815,12 @@ class IKTracker:
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
         q_new = pin.integrate(model, q, dv)
-        joints = q_new[7:]
-        if (joints < ik._joint_lower).any() or (joints > ik._joint_upper).any():
+        lower, upper = ik._joint_lower, ik._joint_upper
+        if clip_joints(q_new[7:], lower, upper):
             # a joint the step takes past its limit stays there and the others do its part
             dv = self._step_within_limits(q, dv, jac, error, squared_error)
             q_new = pin.integrate(model, q, dv)
-            joints = q_new[7:]
-        joints.clip(ik._joint_lower, ik._joint_upper, out=joints)
+            clip_joints(q_new[7:], lower, upper)
         return q_new
 
     def _step_within_limits(

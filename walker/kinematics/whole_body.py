@@ -13,6 +13,7 @@ from walker.kinematics.ik import (
     WholeBodyIK,
     copy_attributes,
 )
+from walker.kinematics.ik_kernels import leg_limits_hit
 from walker.linalg import solve
 from walker.robot_model import RobotModel
 
@@ -306,23 +307,18 @@ class MeasuredKinematics:
         # one kinematics pass: the frame Jacobian at q also places the frame (data.oMf)
         jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:, 6 + leg]
         placement = data.oMf[frame]
-        error = np.concatenate([
-            position - placement.translation,
-            pin.log3(rotation @ placement.rotation.T),
-        ])  # fmt: skip
+        error = np.empty(6)
+        np.subtract(position, placement.translation, out=error[:3])
+        error[3:] = pin.log3(rotation @ placement.rotation.T)
         lhs = jac.T @ jac
         lhs.ravel()[:: len(leg) + 1] += damping**2  # + damping^2 I, entry for entry
         step = solve(lhs, jac.T @ error)
         if limits is None:
             return step
-        now = joints[leg]
         held = np.zeros(len(leg), dtype=bool)
         for _ in range(len(leg)):
-            after = now + step
-            out = ((after < limits[0]) & (step < 0.0)) | ((after > limits[1]) & (step > 0.0))
-            if not (out & ~held).any():
+            if not leg_limits_hit(joints, leg, step, limits[0], limits[1], held):
                 break
-            held |= out
             free = ~held
             step = np.zeros(len(leg))
             if free.any():

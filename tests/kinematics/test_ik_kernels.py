@@ -1,0 +1,109 @@
+"""The IK's kernels give Pinocchio's and numpy's answers bit for bit, compiled or interpreted."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from walker.kinematics import WholeBodyIK
+from walker.kinematics.ik import YIELD_WEIGHT
+from walker.kinematics.ik_kernels import clip_joints, leg_limits_hit, stack_jacobian, track_error
+from walker.robot_model import load_robot_model
+
+ROBOTS = ("biped", "humanoid")
+CONFIGURATIONS = 20  # random configurations per robot
+JOINT_SPREAD_RAD = 0.3  # about home
+
+
+def _configurations(ik: WholeBodyIK, rng: np.random.Generator) -> list[np.ndarray]:
+    out = []
+    for _ in range(CONFIGURATIONS):
+        q = ik.home_configuration()
+        q[:3] += rng.normal(scale=0.1, size=3)
+        q[3:7] = pin.Quaternion(pin.exp3(rng.normal(scale=0.3, size=3))).coeffs()
+        q[7:] += rng.normal(scale=JOINT_SPREAD_RAD, size=q.size - 7)
+        out.append(q)
+    return out
+
+
+def _stacked_with_pinocchio(ik: WholeBodyIK, data, yielding: int) -> np.ndarray:
+    """The stacked Jacobian's task rows as IKTracker built them with getFrameJacobian."""
+    model, world = ik.model, pin.LOCAL_WORLD_ALIGNED
+    jac = np.zeros((18, model.nv))
+    jac[0:3] = data.Jcom
+    jac[3:9] = pin.getFrameJacobian(model, data, ik._left_id, world)
+    jac[9:15] = pin.getFrameJacobian(model, data, ik._right_id, world)
+    jac[15:18] = pin.getFrameJacobian(model, data, ik._torso_id, world)[3:]
+    if yielding >= 0:
+        jac[3 + 6 * yielding : 9 + 6 * yielding] *= YIELD_WEIGHT
+    return jac
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("yielding", (-1, 0, 1))
+def test_stack_jacobian_is_getframejacobian_bit_for_bit(robot, yielding):
+    ik = WholeBodyIK(load_robot_model(robot))
+    tracker = ik._tracker
+    rng = np.random.default_rng(7)
+    for q in _configurations(ik, rng):
+        tracker.kinematics(q)
+        expected = _stacked_with_pinocchio(ik, tracker.data, yielding)
+        error = rng.normal(size=tracker.error.size)
+        weighted_expected = error.copy()
+        if yielding >= 0:
+            weighted_expected[3 + 6 * yielding : 9 + 6 * yielding] *= YIELD_WEIGHT
+        views = tracker.views
+        for fn in (stack_jacobian, stack_jacobian.py_func):
+            jac = np.full_like(tracker.jacobian, np.nan)
+            weighted = np.zeros_like(error)
+            fn(jac, views[6], views[7], views[1], views[3], tracker.columns, yielding,
+               YIELD_WEIGHT, error, weighted)  # fmt: skip
+            np.testing.assert_array_equal(jac[:18], expected)
+            np.testing.assert_array_equal(weighted, weighted_expected)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_track_error_is_the_numpy_difference_and_posture_rows(robot):
+    ik = WholeBodyIK(load_robot_model(robot))
+    rows = ik._rows
+    rng = np.random.default_rng(3)
+    q = _configurations(ik, rng)[0]
+    now, targets = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
+    expected = np.zeros(rows)
+    expected[0:3], expected[3:6], expected[9:12] = targets - now
+    expected[18:] = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
+    for fn in (track_error, track_error.py_func):
+        error = np.zeros(rows)
+        fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2], q,
+           ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
+        np.testing.assert_array_equal(error, expected)
+
+
+def test_clip_joints_is_np_clip_and_says_whether_it_clipped():
+    rng = np.random.default_rng(5)
+    lower, upper = -np.ones(12), np.ones(12)
+    for scale in (0.5, 2.0):
+        joints = rng.normal(scale=scale, size=12)
+        expected = np.clip(joints, lower, upper)
+        outside = bool((joints < lower).any() or (joints > upper).any())
+        for fn in (clip_joints, clip_joints.py_func):
+            got = joints.copy()
+            assert fn(got, lower, upper) == outside
+            np.testing.assert_array_equal(got, expected)
+
+
+def test_leg_limits_hit_is_the_active_set_round_of_sole_correction():
+    rng = np.random.default_rng(11)
+    leg = np.array([1, 3, 4, 6, 7, 9])
+    lower, upper = -0.5 * np.ones(6), 0.5 * np.ones(6)
+    for _ in range(50):
+        joints = rng.normal(scale=0.4, size=12)
+        step = rng.normal(scale=0.3, size=6)
+        held0 = rng.uniform(size=6) < 0.3
+        after = joints[leg] + step
+        out = ((after < lower) & (step < 0.0)) | ((after > upper) & (step > 0.0))
+        for fn in (leg_limits_hit, leg_limits_hit.py_func):
+            held = held0.copy()
+            assert fn(joints, leg, step, lower, upper, held) == bool((out & ~held0).any())
+            np.testing.assert_array_equal(held, held0 | out)
