@@ -8,7 +8,13 @@ import pytest
 
 from walker.kinematics import WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
-from walker.kinematics.ik_kernels import clip_joints, leg_limits_hit, stack_jacobian, track_error
+from walker.kinematics.ik_kernels import (
+    clip_joints,
+    leg_limits_hit,
+    log3_into,
+    stack_jacobian,
+    track_error,
+)
 from walker.robot_model import load_robot_model
 
 ROBOTS = ("biped", "humanoid")
@@ -64,20 +70,54 @@ def test_stack_jacobian_is_getframejacobian_bit_for_bit(robot, yielding):
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_track_error_is_the_numpy_difference_and_posture_rows(robot):
+def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
     ik = WholeBodyIK(load_robot_model(robot))
     rows = ik._rows
     rng = np.random.default_rng(3)
     q = _configurations(ik, rng)[0]
     now, targets = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
-    expected = np.zeros(rows)
-    expected[0:3], expected[3:6], expected[9:12] = targets - now
-    expected[18:] = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
-    for fn in (track_error, track_error.py_func):
-        error = np.zeros(rows)
-        fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2], q,
-           ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
-        np.testing.assert_array_equal(error, expected)
+    rotations = [pin.exp3(rng.normal(scale=0.2, size=3)) for _ in range(3)]
+    goals = [pin.exp3(rng.normal(scale=0.2, size=3)) for _ in range(3)]
+    products = np.array([g.dot(r.T) for g, r in zip(goals, rotations, strict=True)])
+    for upright in range(8):
+        expected = np.zeros(rows)
+        expected[0:3], expected[3:6], expected[9:12] = targets - now
+        for k, at in enumerate((6, 12, 15)):
+            rotation = rotations[k].T if upright & (1 << k) else products[k]
+            expected[at : at + 3] = pin.log3(rotation)
+        expected[18:] = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
+        for fn in (track_error, track_error.py_func):
+            error = np.zeros(rows)
+            fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2],
+               np.zeros((4, 3)), *rotations, products, upright, q,
+               ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
+            np.testing.assert_array_equal(error, expected)
+
+
+# angles [rad] about which log3 takes each of its branches: the series near 0, acos, the
+# expansion near pi and the singular axis at pi
+LOG3_ANGLES = (1e-9, 1e-6, 1e-4, 2e-3, 3e-3, 1e-2, 0.3, 1.0, 3.0, np.pi - 1e-3, np.pi - 1e-6, np.pi)
+LOG3_SAMPLES = 1000  # per angle, compiled
+LOG3_SAMPLES_INTERPRETED = 50  # per angle
+NOT_ORTHONORMAL = 1e-9  # noise on half the matrices: log3 renormalizes them first
+
+
+@pytest.mark.parametrize("interpreted", (False, True))
+def test_log3_into_is_pinocchio_log3_bit_for_bit(interpreted):
+    fn = log3_into.py_func if interpreted else log3_into
+    rng = np.random.default_rng(13)
+    scratch, out = np.zeros((4, 3)), np.zeros(3)
+    samples = LOG3_SAMPLES_INTERPRETED if interpreted else LOG3_SAMPLES
+    for angle in LOG3_ANGLES:
+        for k in range(samples):
+            axis = rng.normal(size=3)
+            rotation = pin.exp3(axis * (angle / np.linalg.norm(axis)))
+            if k % 2:
+                rotation = rotation + rng.normal(scale=NOT_ORTHONORMAL, size=(3, 3))
+            fn(np.ascontiguousarray(rotation), False, scratch, out, 0)
+            np.testing.assert_array_equal(out, pin.log3(rotation))
+            fn(np.asfortranarray(rotation.T), True, scratch, out, 0)
+            np.testing.assert_array_equal(out, pin.log3(rotation))
 
 
 def test_clip_joints_is_np_clip_and_says_whether_it_clipped():

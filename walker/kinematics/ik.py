@@ -645,6 +645,8 @@ class IKTracker:
         ik._fill_posture_jacobian(self.jacobian)
         self.error = np.zeros(self._rows)
         self.weighted_error = np.zeros(self._rows)  # the error the step solves (``yielding``)
+        self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
+        self.scratch = np.zeros((4, 3))  # log3's
         # which columns of the joint Jacobians move the left sole, the right sole, the torso
         self.columns = np.zeros((3, nv), dtype=bool)
         for row, frame in enumerate((self._left_id, self._right_id, self._torso_id)):
@@ -665,8 +667,6 @@ class IKTracker:
     def make_views(self) -> None:
         """The views ``track`` writes and reads through, on this object's own buffers and
         Pinocchio data (made again on a deep copy, whose buffers are new)."""
-        err = self.error
-        self.error_views = tuple(err[i : i + 3] for i in range(0, 18, 3))  # the tasks
         nv = self.model.nv
         self.normal_diagonal = self.normal.ravel(order="K")[:: nv + 1]
         data = self.data
@@ -715,17 +715,26 @@ class IKTracker:
         ``log3(R_target R^T)``.
         """
         com_now, left_p, left_r, right_p, right_r, torso_r, _, _ = self.views
-        _, _, e_lr, _, e_rr, e_t = self.error_views
-        ik, log3 = self.ik, pin.log3
+        ik, identity, products, dot = self.ik, IDENTITY_ROTATION, self.products, np.dot
+        # log3(I R^T) is log3(R^T) bit for bit: no product for identity targets (bit k set)
+        upright = 0
+        if left_rotation is identity:
+            upright = 1
+        else:
+            dot(left_rotation, left_r.T, out=products[0])
+        if right_rotation is identity:
+            upright |= 2
+        else:
+            dot(right_rotation, right_r.T, out=products[1])
+        if torso_rotation is identity:
+            upright |= 4
+        else:
+            dot(torso_rotation, torso_r.T, out=products[2])
         track_error(
-            self.error, com_now, com, left_p, left_position, right_p, right_position, q,
+            self.error, com_now, com, left_p, left_position, right_p, right_position,
+            self.scratch, left_r, right_r, torso_r, products, upright, q,
             ik._posture_q, ik._posture_home, ik._posture_weight,
         )  # fmt: skip
-        # log3(I R^T) is log3(R^T) bit for bit: skip the product for identity targets.
-        identity = IDENTITY_ROTATION
-        e_lr[:] = log3(left_r.T if left_rotation is identity else left_rotation.dot(left_r.T))
-        e_rr[:] = log3(right_r.T if right_rotation is identity else right_rotation.dot(right_r.T))
-        e_t[:] = log3(torso_r.T if torso_rotation is identity else torso_rotation.dot(torso_r.T))
         # Norms in Python floats: np.linalg.norm costs more than the arithmetic on 3-vectors.
         c0, c1, c2, lp0, lp1, lp2, lr0, lr1, lr2, rp0, rp1, rp2, rr0, rr1, rr2, t0, t1, t2 = (
             self.error[:18].tolist()

@@ -1,30 +1,122 @@
-"""Compiled kernels of the IK's per-tick step (``walker.jit.kernel``).
+"""Compiled kernels of the IK's per-tick step and the sole correction (``walker.jit.kernel``).
 
-Pinocchio computes the kinematics (placements, joint Jacobians, the COM and its Jacobian) and the
-rotation logarithms; these kernels do the arithmetic on its arrays that would cost a numpy call
-per 3-vector: the position and posture rows of the stacked task error, the stacked Jacobian
-built from the joint Jacobians, and the clamping to the joint limits. Each operation is the one
-Pinocchio or numpy performs, in the same order, so the results are the same to the bit (the
-tests compare them with Pinocchio's and with the interpreted kernels). A frame's Jacobian in
-world-aligned axes at the frame's origin is Pinocchio's ``getFrameJacobian(LOCAL_WORLD_ALIGNED)``
-(``translateJointJacobian``): on the columns of the joints that support the frame, the joint
-Jacobian's linear rows less ``p x omega``; zero elsewhere.
+Pinocchio computes the kinematics (placements, joint Jacobians, the COM and its Jacobian); these
+kernels do the arithmetic on its arrays that would cost a numpy or Pinocchio call per 3-vector:
+the stacked task error with its rotation logarithms, the stacked Jacobian built from the joint
+Jacobians, the clamping to the joint limits and a round of the sole correction's active set.
+Each operation is the one Pinocchio or numpy performs, in the same order, so the results are
+the same to the bit (the tests compare them with Pinocchio's and with the interpreted kernels):
 
-``log3`` stays Pinocchio's: a port of ``pinocchio::log3`` in the same operations differs from
-the wheel's in the last bit on about one rotation in a hundred of small angle (the angle is
-``acos`` of the trace, whose rounding the compiled Eigen sums its own way). The products BLAS
-and LAPACK compute (``J^T J``, the Cholesky solve, a target rotation times a measured one) stay
-in numpy and scipy outside the kernels, as a loop would sum in another order.
+- ``log3_into`` is ``pinocchio::log3`` (``spatial/log.hxx``): the rotation renormalized, the
+  angle from the trace (``acos``, or its expansion near 0 and pi), ``theta / sin(theta)`` times
+  the antisymmetric part, and the singular branch near pi.
+- a frame's Jacobian in world-aligned axes at the frame's origin is Pinocchio's
+  ``getFrameJacobian(LOCAL_WORLD_ALIGNED)`` (``translateJointJacobian``): on the columns of the
+  joints that support the frame, the joint Jacobian's linear rows less ``p x omega``; zero
+  elsewhere.
+
+The products BLAS and LAPACK compute (``J^T J``, the Cholesky solve, a target rotation times a
+measured one) stay in numpy and scipy outside the kernels, as a loop would sum in another order.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.jit import kernel
 
-__all__ = ["clip_joints", "stack_jacobian", "track_error"]
+__all__ = ["clip_joints", "leg_limits_hit", "log3_into", "stack_jacobian", "track_error"]
+
+
+@kernel
+def _theta_axis(i0: int, val: float, r: NDArray[np.float64], out: NDArray[np.float64]) -> float:
+    """``pinocchio::internal::compute_theta_axis<i0>`` on the renormalized rotation ``r``: the
+    axis into ``out`` (3), the angle returned."""
+    eps = 2.220446049250313e-16
+    i1 = (i0 + 1) % 3
+    i2 = (i0 + 2) % 3
+    s = math.sqrt(val + eps + eps * eps) * (1.0 if r[i2, i1] >= r[i1, i2] else -1.0)
+    out[i0] = s / 2.0
+    out[i1] = 1.0 / (2.0 * s) * (r[i1, i0] + r[i0, i1])
+    out[i2] = 1.0 / (2.0 * s) * (r[i2, i0] + r[i0, i2])
+    w = 1.0 / (2.0 * s) * (r[i2, i1] - r[i1, i2])
+    norm = math.sqrt((out[0] * out[0] + out[1] * out[1]) + out[2] * out[2])
+    angle = 2.0 * math.atan2(norm, w)
+    out[0] /= norm
+    out[1] /= norm
+    out[2] /= norm
+    return angle
+
+
+@kernel
+def log3_into(
+    m: NDArray[np.float64],
+    transpose: bool,
+    scratch: NDArray[np.float64],
+    out: NDArray[np.float64],
+    at: int,
+) -> None:
+    """``out[at:at + 3] = pinocchio.log3(m.T if transpose else m)``, bit for bit.
+
+    ``scratch`` is (4, 3) of workspace: the renormalized rotation in its first three rows, an
+    axis of the singular branch in its last. Eigen's sums of three terms are reproduced as the
+    wheel evaluates them: a contiguous vector's squared norm as ``(x0^2 + x1^2) + x2^2`` (a
+    packet of two, then the rest), the trace as ``r00 + (r11 + r22)`` (its unroller halves).
+    """
+    eps = 2.220446049250313e-16
+    prec = 6.055454452393343e-06  # TaylorSeriesExpansion<double>::precision<2>(), eps^(1/3)
+    r = scratch[:3]
+    for i in range(3):
+        for j in range(3):
+            r[i, j] = m[j, i] if transpose else m[i, j]
+    # renormalize_rotation_matrix: columns 0 and 1 normalized, then c2 = c0 x c1, c0 = c1 x c2
+    n0 = math.sqrt((r[0, 0] * r[0, 0] + r[1, 0] * r[1, 0]) + r[2, 0] * r[2, 0])
+    n1 = math.sqrt((r[0, 1] * r[0, 1] + r[1, 1] * r[1, 1]) + r[2, 1] * r[2, 1])
+    for i in range(3):
+        r[i, 0] = r[i, 0] / n0
+        r[i, 1] = r[i, 1] / n1
+    r[0, 2] = r[1, 0] * r[2, 1] - r[2, 0] * r[1, 1]
+    r[1, 2] = r[2, 0] * r[0, 1] - r[0, 0] * r[2, 1]
+    r[2, 2] = r[0, 0] * r[1, 1] - r[1, 0] * r[0, 1]
+    r[0, 0] = r[1, 1] * r[2, 2] - r[2, 1] * r[1, 2]
+    r[1, 0] = r[2, 1] * r[0, 2] - r[0, 1] * r[2, 2]
+    r[2, 0] = r[0, 1] * r[1, 2] - r[1, 1] * r[0, 2]
+    tr = r[0, 0] + (r[1, 1] + r[2, 2])
+    cos_value = (tr - 1.0) / 2.0
+    if cos_value >= -1.0 + prec:  # the nominal branch
+        expansion = math.sqrt(2.0 * (1.0 - cos_value) + eps * eps)
+        if tr <= 3.0 - prec:
+            theta = math.acos(cos_value) if tr >= -1.0 + prec else math.pi - expansion
+        else:
+            theta = expansion
+        a0 = 0.5 * (r[2, 1] - r[1, 2])
+        a1 = 0.5 * (r[0, 2] - r[2, 0])
+        a2 = 0.5 * (r[1, 0] - r[0, 1])
+        if theta >= prec:
+            t = theta / math.sin(theta)
+        else:
+            sq = (a0 * a0 + a1 * a1) + a2 * a2
+            t = 1.0 + sq / 6.0 + sq * sq * 3.0 / 40.0
+        out[at] = t * a0
+        out[at + 1] = t * a1
+        out[at + 2] = t * a2
+        return
+    # near pi: the axis from the largest diagonal term
+    v0 = 2.0 * r[0, 0] - tr + 1.0
+    v1 = 2.0 * r[1, 1] - tr + 1.0
+    v2 = 2.0 * r[2, 2] - tr + 1.0
+    if v0 >= v1:
+        i0, val = (0, v0) if v0 >= v2 else (2, v2)
+    else:
+        i0, val = (1, v1) if v1 >= v2 else (2, v2)
+    axis = scratch[3]
+    theta = _theta_axis(i0, val, r, axis)
+    out[at] = theta * axis[0]
+    out[at + 1] = theta * axis[1]
+    out[at + 2] = theta * axis[2]
 
 
 @kernel
@@ -36,19 +128,41 @@ def track_error(
     left: NDArray[np.float64],
     right_now: NDArray[np.float64],
     right: NDArray[np.float64],
+    scratch: NDArray[np.float64],
+    left_rotation: NDArray[np.float64],
+    right_rotation: NDArray[np.float64],
+    torso_rotation: NDArray[np.float64],
+    products: NDArray[np.float64],
+    identity: int,
     q: NDArray[np.float64],
     posture_q: NDArray[np.intp],
     posture_home: NDArray[np.float64],
     posture_weight: float,
 ) -> None:
-    """The position rows of the IK's stacked error (COM 0-2, left sole 3-5, right sole 9-11:
-    target less current) and its posture rows, ``(home - q[posture_q]) * posture_weight`` from
-    row 18, into ``error``. The rotation rows are Pinocchio's ``log3``, which the caller fills.
+    """The IK's stacked error into ``error``: COM, left sole position and rotation, right sole
+    position and rotation, torso rotation (3 rows each), then the posture rows.
+
+    Positions are target less current. Rotation ``k`` (left sole, right sole, torso) is
+    ``log3(R_now^T)`` when bit ``k`` of ``identity`` is set (an upright target: ``I R^T`` is
+    ``R^T``) and else ``log3(products[k])``, the product ``R_target R_now^T`` numpy formed. The
+    posture rows are ``(home - q[posture_q]) * posture_weight``. ``scratch`` is ``log3_into``'s.
     """
     for i in range(3):
         error[i] = com[i] - com_now[i]
         error[3 + i] = left[i] - left_now[i]
         error[9 + i] = right[i] - right_now[i]
+    if identity & 1:
+        log3_into(left_rotation, True, scratch, error, 6)
+    else:
+        log3_into(products[0], False, scratch, error, 6)
+    if identity & 2:
+        log3_into(right_rotation, True, scratch, error, 12)
+    else:
+        log3_into(products[1], False, scratch, error, 12)
+    if identity & 4:
+        log3_into(torso_rotation, True, scratch, error, 15)
+    else:
+        log3_into(products[2], False, scratch, error, 15)
     for k in range(posture_q.size):
         error[18 + k] = (posture_home[k] - q[posture_q[k]]) * posture_weight
 
