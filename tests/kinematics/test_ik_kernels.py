@@ -12,6 +12,7 @@ from walker.kinematics.ik_kernels import (
     clip_joints,
     leg_limits_hit,
     log3_into,
+    sole_error,
     stack_jacobian,
     track_error,
 )
@@ -147,3 +148,21 @@ def test_leg_limits_hit_is_the_active_set_round_of_sole_correction():
             held = held0.copy()
             assert fn(joints, leg, step, lower, upper, held) == bool((out & ~held0).any())
             np.testing.assert_array_equal(held, held0 | out)
+
+
+def test_sole_error_is_the_position_difference_log3_and_the_leg_columns():
+    rng = np.random.default_rng(17)
+    frame_jacobian = np.asfortranarray(rng.normal(size=(6, 18)))
+    leg = np.array([6, 7, 8, 9, 10, 11])
+    target, position = rng.normal(size=3), rng.normal(size=3)
+    rotation = pin.exp3(rng.normal(scale=0.2, size=3))
+    for transpose in (False, True):
+        expected = np.concatenate(
+            [target - position, pin.log3(rotation.T if transpose else rotation)]
+        )
+        for fn in (sole_error, sole_error.py_func):
+            error, jac = np.empty(6), np.empty((6, leg.size), order="F")
+            fn(error, np.zeros((4, 3)), target, position, rotation, transpose, frame_jacobian,
+               leg, jac)  # fmt: skip
+            np.testing.assert_array_equal(error, expected)
+            np.testing.assert_array_equal(jac, frame_jacobian[:, 6 + leg])

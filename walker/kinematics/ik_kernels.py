@@ -258,3 +258,26 @@ def leg_limits_hit(
             hit = hit or not held[i]
             held[i] = True
     return hit
+
+
+@kernel
+def sole_error(
+    error: NDArray[np.float64],
+    scratch: NDArray[np.float64],
+    target: NDArray[np.float64],
+    position: NDArray[np.float64],
+    rotation: NDArray[np.float64],
+    transpose: bool,
+    frame_jacobian: NDArray[np.float64],
+    leg: NDArray[np.intp],
+    leg_jacobian: NDArray[np.float64],
+) -> None:
+    """A sole's 6-D error into ``error``: ``target - position``, then ``log3(rotation^T)`` when
+    ``transpose`` (an upright target) or else ``log3(rotation)`` (the product ``R_target R^T``
+    numpy formed); and the columns ``6 + leg`` of the sole's Jacobian into ``leg_jacobian``."""
+    for i in range(3):
+        error[i] = target[i] - position[i]
+    log3_into(rotation, transpose, scratch, error, 3)
+    for i in range(6):
+        for k in range(leg.size):
+            leg_jacobian[i, k] = frame_jacobian[i, 6 + leg[k]]

@@ -13,7 +13,7 @@ from walker.kinematics.ik import (
     WholeBodyIK,
     copy_attributes,
 )
-from walker.kinematics.ik_kernels import leg_limits_hit
+from walker.kinematics.ik_kernels import leg_limits_hit, sole_error
 from walker.linalg import solve
 from walker.robot_model import RobotModel
 
@@ -205,6 +205,7 @@ class MeasuredKinematics:
         self._q_correction = q.copy()
         self._v0 = np.zeros(self._model.nv)
         self._a = np.zeros(self._model.nv)
+        self._scratch = np.zeros((4, 3))  # log3_into's
         self._make_views()
 
     def _make_views(self) -> None:
@@ -213,6 +214,9 @@ class MeasuredKinematics:
         reading them costs a tenth of ``data.oMi[j].rotation``."""
         oMi = self._data.oMi
         self._joint_rotations = [[oMi[j].rotation for j in ids] for ids in self._joint_ids]
+        # each sole's placement in the correction's data, as (translation, rotation) views
+        oMf = self._data_correction.oMf
+        self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
 
     def __deepcopy__(self, memo: dict) -> MeasuredKinematics:
         """A copy on its own Pinocchio data, its views made on that data (a walk forked at a
@@ -305,11 +309,17 @@ class MeasuredKinematics:
         q[7:] = joints
         frame = self._sole_ids[foot]
         # one kinematics pass: the frame Jacobian at q also places the frame (data.oMf)
-        jac = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:, 6 + leg]
-        placement = data.oMf[frame]
-        error = np.empty(6)
-        np.subtract(position, placement.translation, out=error[:3])
-        error[3:] = pin.log3(rotation @ placement.rotation.T)
+        full = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        translation, now = self._correction_poses[foot]
+        # log3(I R^T) is log3(R^T) bit for bit: no product for an upright target
+        upright = rotation is IDENTITY_ROTATION
+        # Fortran order, as the column selection of Pinocchio's Jacobian is: BLAS forms J^T J
+        # from it the same way
+        error, jac = np.empty(6), np.empty((6, len(leg)), order="F")
+        sole_error(
+            error, self._scratch, position, translation, now if upright else rotation @ now.T,
+            upright, full, leg, jac,
+        )  # fmt: skip
         lhs = jac.T @ jac
         lhs.ravel()[:: len(leg) + 1] += damping**2  # + damping^2 I, entry for entry
         step = solve(lhs, jac.T @ error)
