@@ -48,6 +48,7 @@ from walker.interfaces import (
     TrueState,
 )
 from walker.scenario import Scenario
+from walker.sim.mujoco_kernels import all_finite, read_tick, servo_controls
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
 __all__ = ["MujocoRobot", "MIN_BASE_HEIGHT"]
@@ -78,8 +79,8 @@ class MujocoRobot:
         self._base = root_body(m)
         d = self.description
         joints = [m.joint(n).id for n in d.joint_names]
-        self._qpos_index = m.jnt_qposadr[joints]
-        self._qvel_index = m.jnt_dofadr[joints]
+        self._qpos_index = m.jnt_qposadr[joints].astype(np.intp)
+        self._qvel_index = m.jnt_dofadr[joints].astype(np.intp)
         self._actuators = np.array([robot.joints[i].actuator.index for i in range(len(joints))])
         self._act_index = m.actuator_actadr[self._actuators]
         if self._impedance:
@@ -88,6 +89,7 @@ class MujocoRobot:
         servo = ServoActuators.of(robot)
         self._is_motor, self._servo_kp, self._servo_kv = servo.is_motor, servo.kp, servo.kv
         self._gear, self._ctrl_lower, self._ctrl_upper = servo.gear, servo.lower, servo.upper
+        self._half_tick = 0.5 * self.control_dt  # [s]
         # The same selections as slices where they are runs (the usual model order): basic
         # indexing costs a fraction of fancy indexing and reads or writes the same entries.
         self._qpos_select = _as_slice(self._qpos_index)
@@ -113,6 +115,15 @@ class MujocoRobot:
         self._mass = float(m.body_subtreemass[self._base])  # with any payload: the real robot
         self._weight = self._mass * GRAVITY  # [N]
         self._force = np.zeros(6)
+        # read_tick's: the root, the foot bodies, the sole sites; its workspace and outputs
+        self._feet_ids = np.array(
+            [self._base, self._left_body, self._right_body, self._left_sole, self._right_sole],
+            dtype=np.intp,
+        )
+        self._wrenches = np.zeros((2, 6))
+        self._foot_force = np.zeros((2, 3))
+        self._foot_moment = np.zeros((2, 3))
+        self._zmp = np.zeros(2)
 
     # -- the Robot interface ---------------------------------------------------------------------
     def reset(
@@ -150,7 +161,7 @@ class MujocoRobot:
         mujoco.mj_subtreeVel(m, d)
         self._momentum = d.subtree_angmom[self._base].tolist()
         self._zmp_offset = np.zeros(2)
-        self._zmp = d.subtree_com[self._base][:2].copy()  # kept while no foot touches the floor
+        self._zmp[:] = d.subtree_com[self._base][:2]  # kept while no foot touches the floor
         self._read_feet()
 
     def apply(self, command: JointCommand) -> None:
@@ -179,15 +190,15 @@ class MujocoRobot:
 
     def _apply_servo(self, command: JointCommand) -> None:
         """The command through the model's own actuators (a ``servo`` drive, module doc): each
-        servo's reference and each motor's torque that give the commanded torque now."""
+        servo's reference and each motor's torque that give the commanded torque now, at the
+        tick's mean target."""
         d = self.data
-        q = d.qpos[self._qpos_select]
-        qd = d.qvel[self._qvel_select]
-        target = command.q_des + (0.5 * self.control_dt) * command.qd_des  # the tick's mean
-        torque = command.kp * (target - q) + command.kd * (command.qd_des - qd) + command.tau_ff
-        reference = q + (torque + self._servo_kv * qd) / self._servo_kp
-        ctrl = np.where(self._is_motor, torque, reference) * self._gear
-        d.ctrl[self._actuator_select] = np.clip(ctrl, self._ctrl_lower, self._ctrl_upper)
+        servo_controls(
+            d.qpos, d.qvel, self._qpos_index, self._qvel_index, command.q_des, command.qd_des,
+            command.kp, command.kd, command.tau_ff, self._half_tick, self._is_motor,
+            self._servo_kp, self._servo_kv, self._gear, self._ctrl_lower, self._ctrl_upper,
+            self._actuators, d.ctrl,
+        )  # fmt: skip
 
     def advance(self, pushes: PushSchedule) -> None:
         m, d = self.model, self.data
@@ -219,7 +230,7 @@ class MujocoRobot:
         self._momentum = momentum
         self._zmp_offset = np.array([-rate_y / self._weight, rate_x / self._weight])
         bad = self._touching_floor()
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        if not all_finite(d.qpos, d.qvel):
             self._failure = ("diverged", "the MuJoCo state is not finite")
         elif d.warning.number.any():
             which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
@@ -303,51 +314,13 @@ class MujocoRobot:
         return m.geom(other).name or f"geom {other}"
 
     def _read_feet(self) -> None:
-        """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole point)
-        and the ZMP of their sum, in Python floats (numpy calls on 3-vectors cost more than the
-        arithmetic)."""
+        """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole
+        point) and the ZMP of their sum (``walker.sim.mujoco_kernels.read_tick``)."""
         d = self.data
-        c0, c1, c2 = d.subtree_com[self._base].tolist()
-        lt0, lt1, lt2, lf0, lf1, lf2 = self._contact_wrench(self._left_body, c0, c1, c2)
-        rt0, rt1, rt2, rf0, rf1, rf2 = self._contact_wrench(self._right_body, c0, c1, c2)
-        site_xpos = d.site_xpos
-        ls0, ls1, ls2 = site_xpos[self._left_sole].tolist()
-        rs0, rs1, rs2 = site_xpos[self._right_sole].tolist()
-        self._foot_force = np.array([[lf0, lf1, lf2], [rf0, rf1, rf2]])
-        # each foot's moment about its sole point: torque + (ref - sole) x force
-        a0, a1, a2 = c0 - ls0, c1 - ls1, c2 - ls2
-        b0, b1, b2 = c0 - rs0, c1 - rs1, c2 - rs2
-        self._foot_moment = np.array([
-            [lt0 + (a1 * lf2 - a2 * lf1), lt1 + (a2 * lf0 - a0 * lf2), lt2 + (a0 * lf1 - a1 * lf0)],
-            [rt0 + (b1 * rf2 - b2 * rf1), rt1 + (b2 * rf0 - b0 * rf2), rt2 + (b0 * rf1 - b1 * rf0)],
-        ])  # fmt: skip
-        total_z = lf2 + rf2
-        if total_z > 1e-9:
-            # the summed moment about the world origin: torque + ref x force, per foot
-            moment_x = (lt0 + (c1 * lf2 - c2 * lf1)) + (rt0 + (c1 * rf2 - c2 * rf1))
-            moment_y = (lt1 + (c2 * lf0 - c0 * lf2)) + (rt1 + (c2 * rf0 - c0 * rf2))
-            # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
-            self._zmp = np.array([-moment_y / total_z, moment_x / total_z])
-
-    def _contact_wrench(self, body: int, c0: float, c1: float, c2: float) -> list[float]:
-        """[torque, force] of the contacts on a foot body about the root's subtree COM ``c``:
-        cfrc_ext (the model's force/torque sensors make mj_step compute it), less the push's
-        force and moment when one acts on the foot (cfrc_ext includes xfrc_applied)."""
-        d = self.data
-        t0, t1, t2, f0, f1, f2 = d.cfrc_ext[body].tolist()
-        if not self._foot_pushed:
-            return [t0, t1, t2, f0, f1, f2]
-        af0, af1, af2, at0, at1, at2 = d.xfrc_applied[body].tolist()
-        x0, x1, x2 = d.xipos[body].tolist()
-        l0, l1, l2 = x0 - c0, x1 - c1, x2 - c2  # the push's point relative to the COM
-        return [
-            t0 - (at0 + (l1 * af2 - l2 * af1)),
-            t1 - (at1 + (l2 * af0 - l0 * af2)),
-            t2 - (at2 + (l0 * af1 - l1 * af0)),
-            f0 - af0,
-            f1 - af1,
-            f2 - af2,
-        ]
+        read_tick(
+            d.subtree_com, d.cfrc_ext, d.xfrc_applied, d.xipos, d.site_xpos, self._feet_ids,
+            self._foot_pushed, self._wrenches, self._foot_force, self._foot_moment, self._zmp,
+        )  # fmt: skip
 
 
 def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
