@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from walker.sim.mujoco_kernels import all_finite, read_tick, servo_controls
+from walker.sim.mujoco_kernels import all_finite, impedance_controls, read_tick, servo_controls
 
 BODIES, SITES = 8, 6
 IDS = np.array([1, 4, 6, 2, 5], dtype=np.intp)  # root, left foot, right foot, left sole, right sole
@@ -113,3 +113,36 @@ def test_all_finite_finds_a_nan_or_an_inf_in_either_array():
                 arr[2] = bad
                 assert not fn(a, b)
                 arr[2] = 0.0
+
+
+def test_impedance_controls_write_what_the_numpy_command_wrote_and_gains_only_on_change():
+    rng = np.random.default_rng(3)
+    n, nu = 12, 14
+    actuators = rng.permutation(nu)[:n].astype(np.intp)
+    act_index = rng.permutation(nu)[:n].astype(np.intp)
+    lower, upper = -rng.uniform(0.5, 2, size=n), rng.uniform(0.5, 2, size=n)
+    kd = np.full(n, 2.0)
+    for fn in (impedance_controls, impedance_controls.py_func):
+        gainprm, biasprm = np.zeros((nu, 10)), np.zeros((nu, 10))
+        act, ctrl = np.zeros(nu), np.zeros(nu)
+        last_kp, last_kd = np.full(n, np.nan), np.full(n, np.nan)
+        for _ in range(CASES):
+            q_des, qd_des, tau_ff = rng.normal(size=(3, n))
+            kp = rng.uniform(0, 300, size=n)
+            fn(gainprm, biasprm, act, ctrl, actuators, act_index, q_des, qd_des, kp, kd, tau_ff,
+               lower, upper, last_kp, last_kd)  # fmt: skip
+            np.testing.assert_array_equal(gainprm[actuators, 0], kp)
+            np.testing.assert_array_equal(biasprm[actuators, 1], -kp)
+            np.testing.assert_array_equal(biasprm[actuators, 2], -kd)
+            np.testing.assert_array_equal(biasprm[actuators, 0], kd * qd_des + tau_ff)
+            np.testing.assert_array_equal(
+                act[act_index], np.minimum(np.maximum(q_des, lower), upper)
+            )
+            np.testing.assert_array_equal(ctrl[actuators], qd_des)
+            # the same gains again: left as they are (a marker written over them stays)
+            gainprm[actuators, 0] = -1.0
+            biasprm[actuators, 2] = -1.0
+            fn(gainprm, biasprm, act, ctrl, actuators, act_index, q_des, qd_des, kp, kd, tau_ff,
+               lower, upper, last_kp, last_kd)  # fmt: skip
+            assert (gainprm[actuators, 0] == -1.0).all() and (biasprm[actuators, 2] == -1.0).all()
+            biasprm[actuators, 2] = -kd

@@ -48,7 +48,12 @@ from walker.interfaces import (
     TrueState,
 )
 from walker.scenario import Scenario
-from walker.sim.mujoco_kernels import all_finite, read_tick, servo_controls
+from walker.sim.mujoco_kernels import (
+    all_finite,
+    impedance_controls,
+    read_tick,
+    servo_controls,
+)
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
 __all__ = ["MujocoRobot", "MIN_BASE_HEIGHT"]
@@ -81,8 +86,10 @@ class MujocoRobot:
         joints = [m.joint(n).id for n in d.joint_names]
         self._qpos_index = m.jnt_qposadr[joints].astype(np.intp)
         self._qvel_index = m.jnt_dofadr[joints].astype(np.intp)
-        self._actuators = np.array([robot.joints[i].actuator.index for i in range(len(joints))])
-        self._act_index = m.actuator_actadr[self._actuators]
+        self._actuators = np.array(
+            [robot.joints[i].actuator.index for i in range(len(joints))], dtype=np.intp
+        )
+        self._act_index = m.actuator_actadr[self._actuators].astype(np.intp)
         if self._impedance:
             m.actuator_ctrllimited[self._actuators] = 0
         # what a servo drive's command needs (``_apply_servo``)
@@ -94,11 +101,9 @@ class MujocoRobot:
         # indexing costs a fraction of fancy indexing and reads or writes the same entries.
         self._qpos_select = _as_slice(self._qpos_index)
         self._qvel_select = _as_slice(self._qvel_index)
-        self._act_select = _as_slice(self._act_index)
-        self._actuator_select = _as_slice(self._actuators)
-        # the last gains written, as lists (NaN: none yet, unequal to any command)
-        self._kp: list[float] = [math.nan] * len(joints)
-        self._kd: list[float] = [math.nan] * len(joints)
+        # the last gains written (NaN: none yet, unequal to any command)
+        self._kp = np.full(len(joints), np.nan)
+        self._kd = np.full(len(joints), np.nan)
         self._foot_body_ids = np.array([m.body(f.body).id for f in robot.feet])
         self._sole_ids = np.array([m.site(f.sole_frame).id for f in d.feet])
         self._left_body, self._right_body = (int(b) for b in self._foot_body_ids)
@@ -169,24 +174,12 @@ class MujocoRobot:
         if not self._impedance:
             self._apply_servo(command)
             return
-        m, d = self.model, self.data
-        acts = self._actuator_select
-        # list equality is np.array_equal here (same length, every entry ==, NaN unequal)
-        kp = command.kp.tolist()
-        if kp != self._kp:
-            m.actuator_gainprm[acts, 0] = command.kp
-            m.actuator_biasprm[acts, 1] = -command.kp
-            self._kp = kp
-        kd = command.kd.tolist()
-        if kd != self._kd:
-            m.actuator_biasprm[acts, 2] = -command.kd
-            self._kd = kd
-        m.actuator_biasprm[acts, 0] = command.kd * command.qd_des + command.tau_ff
-        desc = self.description
-        d.act[self._act_select] = np.minimum(
-            np.maximum(command.q_des, desc.joint_lower), desc.joint_upper
-        )
-        d.ctrl[acts] = command.qd_des
+        m, d, desc = self.model, self.data, self.description
+        impedance_controls(
+            m.actuator_gainprm, m.actuator_biasprm, d.act, d.ctrl, self._actuators,
+            self._act_index, command.q_des, command.qd_des, command.kp, command.kd,
+            command.tau_ff, desc.joint_lower, desc.joint_upper, self._kp, self._kd,
+        )  # fmt: skip
 
     def _apply_servo(self, command: JointCommand) -> None:
         """The command through the model's own actuators (a ``servo`` drive, module doc): each

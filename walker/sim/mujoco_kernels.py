@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from walker.jit import kernel
 
-__all__ = ["all_finite", "read_tick", "servo_controls"]
+__all__ = ["all_finite", "impedance_controls", "read_tick", "servo_controls"]
 
 
 @kernel
@@ -149,3 +149,56 @@ def servo_controls(
         elif value > upper[i]:
             value = upper[i]
         ctrl[actuators[i]] = value
+
+
+@kernel
+def impedance_controls(
+    gainprm: NDArray[np.float64],
+    biasprm: NDArray[np.float64],
+    act: NDArray[np.float64],
+    ctrl: NDArray[np.float64],
+    actuators: NDArray[np.intp],
+    act_index: NDArray[np.intp],
+    q_des: NDArray[np.float64],
+    qd_des: NDArray[np.float64],
+    kp: NDArray[np.float64],
+    kd: NDArray[np.float64],
+    tau_ff: NDArray[np.float64],
+    lower: NDArray[np.float64],
+    upper: NDArray[np.float64],
+    last_kp: NDArray[np.float64],
+    last_kd: NDArray[np.float64],
+) -> None:
+    """An ``impedance`` drive's command into the model and data (joint ``i`` is actuator
+    ``actuators[i]``, activation ``act_index[i]``): the gain ``kp`` and the bias ``-kp``, ``-kd``
+    rewritten only when they differ from ``last_kp``/``last_kd`` (which then take them; NaN
+    differs from everything), the bias ``kd qd_des + tau_ff``, the ramp's start ``q_des``
+    within the joint's range as the activation and its rate ``qd_des`` as the control."""
+    n = actuators.size
+    changed = False
+    for i in range(n):
+        if kp[i] != last_kp[i]:
+            changed = True
+    if changed:
+        for i in range(n):
+            gainprm[actuators[i], 0] = kp[i]
+            biasprm[actuators[i], 1] = -kp[i]
+            last_kp[i] = kp[i]
+    changed = False
+    for i in range(n):
+        if kd[i] != last_kd[i]:
+            changed = True
+    if changed:
+        for i in range(n):
+            biasprm[actuators[i], 2] = -kd[i]
+            last_kd[i] = kd[i]
+    for i in range(n):
+        a = actuators[i]
+        biasprm[a, 0] = kd[i] * qd_des[i] + tau_ff[i]
+        x = q_des[i]
+        if x < lower[i]:
+            x = lower[i]
+        if x > upper[i]:
+            x = upper[i]
+        act[act_index[i]] = x
+        ctrl[a] = qd_des[i]
