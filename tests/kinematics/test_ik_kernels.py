@@ -12,6 +12,7 @@ from walker.kinematics.ik_kernels import (
     clip_joints,
     leg_limits_hit,
     log3_into,
+    measured_configuration,
     sole_error,
     stack_jacobian,
     track_error,
@@ -166,3 +167,27 @@ def test_sole_error_is_the_position_difference_log3_and_the_leg_columns():
                leg, jac)  # fmt: skip
             np.testing.assert_array_equal(error, expected)
             np.testing.assert_array_equal(jac, frame_jacobian[:, 6 + leg])
+
+
+QUATERNION_ANGLES = (1e-6, 0.1, 1.0, 2.5, 3.1, np.pi)  # [rad]: the trace positive and not
+QUATERNION_SAMPLES = 500  # per angle
+
+
+def test_measured_configuration_is_pinocchio_quaternion_and_the_copies_bit_for_bit():
+    rng = np.random.default_rng(19)
+    position, joints = rng.normal(size=3), rng.normal(size=12)
+    for angle in QUATERNION_ANGLES:
+        for k in range(QUATERNION_SAMPLES):
+            axis = rng.normal(size=3)
+            rotation = pin.exp3(axis * (angle / np.linalg.norm(axis)))
+            if k % 2:
+                rotation = rotation + rng.normal(scale=NOT_ORTHONORMAL, size=(3, 3))
+            rotation = np.ascontiguousarray(rotation)
+            expected = np.concatenate([position, pin.Quaternion(rotation).coeffs(), joints])
+            fns = (measured_configuration,)
+            if k < 10:
+                fns += (measured_configuration.py_func,)
+            for fn in fns:
+                q = np.zeros(19)
+                fn(q, position, rotation, joints)
+                np.testing.assert_array_equal(q, expected)

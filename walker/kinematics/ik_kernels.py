@@ -3,13 +3,15 @@
 Pinocchio computes the kinematics (placements, joint Jacobians, the COM and its Jacobian); these
 kernels do the arithmetic on its arrays that would cost a numpy or Pinocchio call per 3-vector:
 the stacked task error with its rotation logarithms, the stacked Jacobian built from the joint
-Jacobians, the clamping to the joint limits and a round of the sole correction's active set.
+Jacobians, the clamping to the joint limits, a round of the sole correction's active set and
+the measured configuration with its base quaternion.
 Each operation is the one Pinocchio or numpy performs, in the same order, so the results are
 the same to the bit (the tests compare them with Pinocchio's and with the interpreted kernels):
 
 - ``log3_into`` is ``pinocchio::log3`` (``spatial/log.hxx``): the rotation renormalized, the
   angle from the trace (``acos``, or its expansion near 0 and pi), ``theta / sin(theta)`` times
   the antisymmetric part, and the singular branch near pi.
+- ``measured_configuration``'s quaternion is Eigen's ``Quaternion(Matrix3)`` (Shepperd's method).
 - a frame's Jacobian in world-aligned axes at the frame's origin is Pinocchio's
   ``getFrameJacobian(LOCAL_WORLD_ALIGNED)`` (``translateJointJacobian``): on the columns of the
   joints that support the frame, the joint Jacobian's linear rows less ``p x omega``; zero
@@ -28,7 +30,15 @@ from numpy.typing import NDArray
 
 from walker.jit import kernel
 
-__all__ = ["clip_joints", "leg_limits_hit", "log3_into", "stack_jacobian", "track_error"]
+__all__ = [
+    "clip_joints",
+    "leg_limits_hit",
+    "log3_into",
+    "measured_configuration",
+    "sole_error",
+    "stack_jacobian",
+    "track_error",
+]
 
 
 @kernel
@@ -281,3 +291,42 @@ def sole_error(
     for i in range(6):
         for k in range(leg.size):
             leg_jacobian[i, k] = frame_jacobian[i, 6 + leg[k]]
+
+
+@kernel
+def measured_configuration(
+    q: NDArray[np.float64],
+    base_position: NDArray[np.float64],
+    base_rotation: NDArray[np.float64],
+    joints: NDArray[np.float64],
+) -> None:
+    """``q = [base_position, quaternion (x y z w) of base_rotation, joints]`` (Pinocchio order),
+    the quaternion as Eigen's ``Quaternion(Matrix3)`` forms it (Shepperd's method: from the
+    trace when it is positive, else from the largest diagonal entry), bit for bit."""
+    for i in range(3):
+        q[i] = base_position[i]
+    m = base_rotation
+    t = m[0, 0] + (m[1, 1] + m[2, 2])  # Eigen's trace, as its unroller halves it
+    if t > 0.0:
+        t = math.sqrt(t + 1.0)
+        q[6] = 0.5 * t
+        t = 0.5 / t
+        q[3] = (m[2, 1] - m[1, 2]) * t
+        q[4] = (m[0, 2] - m[2, 0]) * t
+        q[5] = (m[1, 0] - m[0, 1]) * t
+    else:
+        i = 0
+        if m[1, 1] > m[0, 0]:
+            i = 1
+        if m[2, 2] > m[i, i]:
+            i = 2
+        j = (i + 1) % 3
+        k = (j + 1) % 3
+        t = math.sqrt(m[i, i] - m[j, j] - m[k, k] + 1.0)
+        q[3 + i] = 0.5 * t
+        t = 0.5 / t
+        q[6] = (m[k, j] - m[j, k]) * t
+        q[3 + j] = (m[j, i] + m[i, j]) * t
+        q[3 + k] = (m[k, i] + m[i, k]) * t
+    for i in range(joints.size):
+        q[7 + i] = joints[i]

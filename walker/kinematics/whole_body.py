@@ -13,7 +13,7 @@ from walker.kinematics.ik import (
     WholeBodyIK,
     copy_attributes,
 )
-from walker.kinematics.ik_kernels import leg_limits_hit, sole_error
+from walker.kinematics.ik_kernels import leg_limits_hit, measured_configuration, sole_error
 from walker.linalg import solve
 from walker.robot_model import RobotModel
 
@@ -233,9 +233,8 @@ class MeasuredKinematics:
     ) -> None:
         """Forward kinematics at the measured configuration."""
         q = self._q
-        q[:3] = base_position
-        q[3:7] = pin.Quaternion(base_rotation).coeffs()
-        q[7:] = joints
+        # [position, pin.Quaternion(base_rotation).coeffs(), joints], bit for bit
+        measured_configuration(q, base_position, base_rotation, joints)
         pin.forwardKinematics(self._model, self._data, q)
 
     def gravity(self) -> NDArray[np.float64]:
