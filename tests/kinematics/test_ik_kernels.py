@@ -81,6 +81,7 @@ def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
     rotations = [pin.exp3(rng.normal(scale=0.2, size=3)) for _ in range(3)]
     goals = [pin.exp3(rng.normal(scale=0.2, size=3)) for _ in range(3)]
     products = np.array([g.dot(r.T) for g, r in zip(goals, rotations, strict=True)])
+    transposed = [np.asfortranarray(r) for r in rotations]  # Pinocchio's layout
     for upright in range(8):
         expected = np.zeros(rows)
         expected[0:3], expected[3:6], expected[9:12] = targets - now
@@ -91,7 +92,7 @@ def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
         for fn in (track_error, track_error.py_func):
             error = np.zeros(rows)
             fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2],
-               np.zeros((4, 3)), *rotations, products, upright, q,
+               np.zeros((4, 3)), *(r.T for r in transposed), products, upright, q,
                ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
             np.testing.assert_array_equal(error, expected)
 
@@ -116,9 +117,7 @@ def test_log3_into_is_pinocchio_log3_bit_for_bit(interpreted):
             rotation = pin.exp3(axis * (angle / np.linalg.norm(axis)))
             if k % 2:
                 rotation = rotation + rng.normal(scale=NOT_ORTHONORMAL, size=(3, 3))
-            fn(np.ascontiguousarray(rotation), False, scratch, out, 0)
-            np.testing.assert_array_equal(out, pin.log3(rotation))
-            fn(np.asfortranarray(rotation.T), True, scratch, out, 0)
+            fn(np.ascontiguousarray(rotation), scratch, out)
             np.testing.assert_array_equal(out, pin.log3(rotation))
 
 
@@ -157,14 +156,11 @@ def test_sole_error_is_the_position_difference_log3_and_the_leg_columns():
     leg = np.array([6, 7, 8, 9, 10, 11])
     target, position = rng.normal(size=3), rng.normal(size=3)
     rotation = pin.exp3(rng.normal(scale=0.2, size=3))
-    for transpose in (False, True):
-        expected = np.concatenate(
-            [target - position, pin.log3(rotation.T if transpose else rotation)]
-        )
+    for matrix in (rotation, np.asfortranarray(rotation).T):  # a product, a transposed view
+        expected = np.concatenate([target - position, pin.log3(matrix)])
         for fn in (sole_error, sole_error.py_func):
             error, jac = np.empty(6), np.empty((6, leg.size), order="F")
-            fn(error, np.zeros((4, 3)), target, position, rotation, transpose, frame_jacobian,
-               leg, jac)  # fmt: skip
+            fn(error, np.zeros((4, 3)), target, position, matrix, frame_jacobian, leg, jac)
             np.testing.assert_array_equal(error, expected)
             np.testing.assert_array_equal(jac, frame_jacobian[:, 6 + leg])
 

@@ -681,6 +681,8 @@ class IKTracker:
             data.Jcom,
             data.J,
         )
+        # R^T of the soles and the torso, C-ordered views (Pinocchio's matrices are Fortran's)
+        self.transposed = (left.rotation.T, right.rotation.T, torso.rotation.T)
         self.posture_error = self.error[18:]
 
     def __deepcopy__(self, memo: dict) -> IKTracker:
@@ -732,7 +734,7 @@ class IKTracker:
             dot(torso_rotation, torso_r.T, out=products[2])
         track_error(
             self.error, com_now, com, left_p, left_position, right_p, right_position,
-            self.scratch, left_r, right_r, torso_r, products, upright, q,
+            self.scratch, *self.transposed, products, upright, q,
             ik._posture_q, ik._posture_home, ik._posture_weight,
         )  # fmt: skip
         # Norms in Python floats: np.linalg.norm costs more than the arithmetic on 3-vectors.

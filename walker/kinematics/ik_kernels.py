@@ -63,25 +63,23 @@ def _theta_axis(i0: int, val: float, r: NDArray[np.float64], out: NDArray[np.flo
 
 @kernel
 def log3_into(
-    m: NDArray[np.float64],
-    transpose: bool,
-    scratch: NDArray[np.float64],
-    out: NDArray[np.float64],
-    at: int,
+    m: NDArray[np.float64], scratch: NDArray[np.float64], out: NDArray[np.float64]
 ) -> None:
-    """``out[at:at + 3] = pinocchio.log3(m.T if transpose else m)``, bit for bit.
+    """``out[:] = pinocchio.log3(m)`` (3), bit for bit.
 
     ``scratch`` is (4, 3) of workspace: the renormalized rotation in its first three rows, an
     axis of the singular branch in its last. Eigen's sums of three terms are reproduced as the
     wheel evaluates them: a contiguous vector's squared norm as ``(x0^2 + x1^2) + x2^2`` (a
     packet of two, then the rest), the trace as ``r00 + (r11 + r22)`` (its unroller halves).
+    Callers pass C-ordered matrices (a transposed view of Pinocchio's Fortran-ordered ones) and a
+    slice of their output, so that it compiles once.
     """
     eps = 2.220446049250313e-16
     prec = 6.055454452393343e-06  # TaylorSeriesExpansion<double>::precision<2>(), eps^(1/3)
     r = scratch[:3]
     for i in range(3):
         for j in range(3):
-            r[i, j] = m[j, i] if transpose else m[i, j]
+            r[i, j] = m[i, j]
     # renormalize_rotation_matrix: columns 0 and 1 normalized, then c2 = c0 x c1, c0 = c1 x c2
     n0 = math.sqrt((r[0, 0] * r[0, 0] + r[1, 0] * r[1, 0]) + r[2, 0] * r[2, 0])
     n1 = math.sqrt((r[0, 1] * r[0, 1] + r[1, 1] * r[1, 1]) + r[2, 1] * r[2, 1])
@@ -110,9 +108,9 @@ def log3_into(
         else:
             sq = (a0 * a0 + a1 * a1) + a2 * a2
             t = 1.0 + sq / 6.0 + sq * sq * 3.0 / 40.0
-        out[at] = t * a0
-        out[at + 1] = t * a1
-        out[at + 2] = t * a2
+        out[0] = t * a0
+        out[1] = t * a1
+        out[2] = t * a2
         return
     # near pi: the axis from the largest diagonal term
     v0 = 2.0 * r[0, 0] - tr + 1.0
@@ -124,9 +122,9 @@ def log3_into(
         i0, val = (1, v1) if v1 >= v2 else (2, v2)
     axis = scratch[3]
     theta = _theta_axis(i0, val, r, axis)
-    out[at] = theta * axis[0]
-    out[at + 1] = theta * axis[1]
-    out[at + 2] = theta * axis[2]
+    out[0] = theta * axis[0]
+    out[1] = theta * axis[1]
+    out[2] = theta * axis[2]
 
 
 @kernel
@@ -139,9 +137,9 @@ def track_error(
     right_now: NDArray[np.float64],
     right: NDArray[np.float64],
     scratch: NDArray[np.float64],
-    left_rotation: NDArray[np.float64],
-    right_rotation: NDArray[np.float64],
-    torso_rotation: NDArray[np.float64],
+    left_rotation_t: NDArray[np.float64],
+    right_rotation_t: NDArray[np.float64],
+    torso_rotation_t: NDArray[np.float64],
     products: NDArray[np.float64],
     identity: int,
     q: NDArray[np.float64],
@@ -153,26 +151,18 @@ def track_error(
     position and rotation, torso rotation (3 rows each), then the posture rows.
 
     Positions are target less current. Rotation ``k`` (left sole, right sole, torso) is
-    ``log3(R_now^T)`` when bit ``k`` of ``identity`` is set (an upright target: ``I R^T`` is
-    ``R^T``) and else ``log3(products[k])``, the product ``R_target R_now^T`` numpy formed. The
+    ``log3(R_now^T)`` (``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an
+    upright target: ``I R^T`` is ``R^T``) and else ``log3(products[k])``, the product
+    ``R_target R_now^T`` numpy formed. The
     posture rows are ``(home - q[posture_q]) * posture_weight``. ``scratch`` is ``log3_into``'s.
     """
     for i in range(3):
         error[i] = com[i] - com_now[i]
         error[3 + i] = left[i] - left_now[i]
         error[9 + i] = right[i] - right_now[i]
-    if identity & 1:
-        log3_into(left_rotation, True, scratch, error, 6)
-    else:
-        log3_into(products[0], False, scratch, error, 6)
-    if identity & 2:
-        log3_into(right_rotation, True, scratch, error, 12)
-    else:
-        log3_into(products[1], False, scratch, error, 12)
-    if identity & 4:
-        log3_into(torso_rotation, True, scratch, error, 15)
-    else:
-        log3_into(products[2], False, scratch, error, 15)
+    log3_into(left_rotation_t if identity & 1 else products[0], scratch, error[6:9])
+    log3_into(right_rotation_t if identity & 2 else products[1], scratch, error[12:15])
+    log3_into(torso_rotation_t if identity & 4 else products[2], scratch, error[15:18])
     for k in range(posture_q.size):
         error[18 + k] = (posture_home[k] - q[posture_q[k]]) * posture_weight
 
@@ -201,8 +191,9 @@ def stack_jacobian(
     """
     nv = jac.shape[1]
     for j in range(nv):
-        for i in range(3):
-            jac[i, j] = com_jacobian[i, j]
+        jac[0, j] = com_jacobian[0, j]
+        jac[1, j] = com_jacobian[1, j]
+        jac[2, j] = com_jacobian[2, j]
         wx, wy, wz = joint_jacobians[3, j], joint_jacobians[4, j], joint_jacobians[5, j]
         for foot in range(2):
             row = 3 + 6 * foot
@@ -218,11 +209,12 @@ def stack_jacobian(
             else:
                 for i in range(6):
                     jac[row + i, j] = 0.0
-        if columns[2, j]:
-            jac[15, j], jac[16, j], jac[17, j] = wx, wy, wz
-        else:
-            jac[15, j] = jac[16, j] = jac[17, j] = 0.0
-    weighted_error[:] = error
+        on = columns[2, j]
+        jac[15, j] = wx if on else 0.0
+        jac[16, j] = wy if on else 0.0
+        jac[17, j] = wz if on else 0.0
+    for i in range(error.size):
+        weighted_error[i] = error[i]
     if yielding >= 0:
         first = 3 + 6 * yielding
         for i in range(first, first + 6):
@@ -277,17 +269,16 @@ def sole_error(
     target: NDArray[np.float64],
     position: NDArray[np.float64],
     rotation: NDArray[np.float64],
-    transpose: bool,
     frame_jacobian: NDArray[np.float64],
     leg: NDArray[np.intp],
     leg_jacobian: NDArray[np.float64],
 ) -> None:
-    """A sole's 6-D error into ``error``: ``target - position``, then ``log3(rotation^T)`` when
-    ``transpose`` (an upright target) or else ``log3(rotation)`` (the product ``R_target R^T``
-    numpy formed); and the columns ``6 + leg`` of the sole's Jacobian into ``leg_jacobian``."""
+    """A sole's 6-D error into ``error``: ``target - position``, then ``log3(rotation)``
+    (``R_target R^T``, or ``R^T`` for an upright target, C-ordered); and the columns ``6 + leg``
+    of the sole's Jacobian into ``leg_jacobian``."""
     for i in range(3):
         error[i] = target[i] - position[i]
-    log3_into(rotation, transpose, scratch, error, 3)
+    log3_into(rotation, scratch, error[3:6])
     for i in range(6):
         for k in range(leg.size):
             leg_jacobian[i, k] = frame_jacobian[i, 6 + leg[k]]

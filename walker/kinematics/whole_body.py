@@ -217,6 +217,8 @@ class MeasuredKinematics:
         # each sole's placement in the correction's data, as (translation, rotation) views
         oMf = self._data_correction.oMf
         self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
+        # and each sole's R^T, a C-ordered view (Pinocchio's matrices are Fortran's)
+        self._correction_transposed = [oMf[i].rotation.T for i in self._sole_ids]
 
     def __deepcopy__(self, memo: dict) -> MeasuredKinematics:
         """A copy on its own Pinocchio data, its views made on that data (a walk forked at a
@@ -316,8 +318,8 @@ class MeasuredKinematics:
         # from it the same way
         error, jac = np.empty(6), np.empty((6, len(leg)), order="F")
         sole_error(
-            error, self._scratch, position, translation, now if upright else rotation @ now.T,
-            upright, full, leg, jac,
+            error, self._scratch, position, translation,
+            self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
         )  # fmt: skip
         lhs = jac.T @ jac
         lhs.ravel()[:: len(leg) + 1] += damping**2  # + damping^2 I, entry for entry
