@@ -34,6 +34,7 @@ warning.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import mujoco
@@ -129,6 +130,47 @@ class MujocoRobot:
         self._foot_force = np.zeros((2, 3))
         self._foot_moment = np.zeros((2, 3))
         self._zmp = np.zeros(2)
+        self._zmp_offset = np.zeros(2)
+        self._make_views()
+
+    # the attributes that are views of ``data`` (made again on a copy, whose data is new)
+    _DATA_VIEWS = (
+        "_joint_q", "_joint_qd", "_base_position", "_base_xmat", "_base_rotation",
+        "_base_omega", "_com_xy", "_com_velocity_xy", "_left_sole_xpos", "_right_sole_xpos",
+        "_left_sole_xmat", "_right_sole_xmat", "_base_angmom", "_base_xpos", "_warnings",
+    )  # fmt: skip
+
+    def _make_views(self) -> None:
+        """Views of the MjData arrays each tick reads (MuJoCo allocates them once per MjData):
+        indexing them costs a fraction of reaching them through ``data`` every tick."""
+        d, base = self.data, self._base
+        # the joints' entries, where they are a run (else read through the index every tick)
+        runs = isinstance(self._qpos_select, slice) and isinstance(self._qvel_select, slice)
+        self._joint_q = d.qpos[self._qpos_select] if runs else None
+        self._joint_qd = d.qvel[self._qvel_select] if runs else None
+        self._base_position, self._base_omega = d.qpos[:3], d.qvel[3:6]
+        self._base_xmat, self._base_xpos = d.xmat[base], d.xpos[base]
+        self._base_rotation = self._base_xmat.reshape(3, 3)  # a view: the row is contiguous
+        self._com_xy, self._com_velocity_xy = d.subtree_com[base, :2], d.subtree_linvel[base, :2]
+        self._base_angmom = d.subtree_angmom[base]
+        self._left_sole_xpos, self._right_sole_xpos = (
+            d.site_xpos[self._left_sole], d.site_xpos[self._right_sole]
+        )  # fmt: skip
+        self._left_sole_xmat, self._right_sole_xmat = (
+            d.site_xmat[self._left_sole], d.site_xmat[self._right_sole]
+        )  # fmt: skip
+        self._warnings = d.warning.number
+
+    def __deepcopy__(self, memo: dict) -> MujocoRobot:
+        """A copy on its own MjData (a walk forked at a push, ``walker.runner.Walk.fork``), its
+        views made on that data."""
+        new = object.__new__(type(self))
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            if key not in self._DATA_VIEWS:
+                setattr(new, key, copy.deepcopy(value, memo))
+        new._make_views()
+        return new
 
     # -- the Robot interface ---------------------------------------------------------------------
     def reset(
@@ -165,7 +207,7 @@ class MujocoRobot:
         self._failure: tuple[str, str] | None = None
         mujoco.mj_subtreeVel(m, d)
         self._momentum = d.subtree_angmom[self._base].tolist()
-        self._zmp_offset = np.zeros(2)
+        self._zmp_offset[:] = 0.0
         self._zmp[:] = d.subtree_com[self._base][:2]  # kept while no foot touches the floor
         self._read_feet()
 
@@ -215,33 +257,38 @@ class MujocoRobot:
         # What the centroidal angular momentum adds to the ZMP: (-Ldot_y, Ldot_x) / (m g).
         mujoco.mj_subtreeVel(m, d)
         # in floats, the same operations as on the arrays (entry by entry)
-        momentum = d.subtree_angmom[self._base].tolist()
+        momentum = self._base_angmom.tolist()
         period = n * self.dt
         previous = self._momentum
         rate_x = (momentum[0] - previous[0]) / period
         rate_y = (momentum[1] - previous[1]) / period
         self._momentum = momentum
-        self._zmp_offset = np.array([-rate_y / self._weight, rate_x / self._weight])
+        offset = self._zmp_offset
+        offset[0] = -rate_y / self._weight
+        offset[1] = rate_x / self._weight
         bad = self._touching_floor()
         if not all_finite(d.qpos, d.qvel):
             self._failure = ("diverged", "the MuJoCo state is not finite")
-        elif d.warning.number.any():
-            which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
+        elif self._warnings.any():
+            which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(self._warnings)]
             self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
         elif bad is not None:
             self._failure = ("fell", f"{bad} touched the floor")
-        elif d.xpos[self._base, 2] < self._min_base_height:
+        elif self._base_xpos[2] < self._min_base_height:
             self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")
 
     def sensors(self) -> SensorReadings:
-        d = self.data
+        if self._joint_q is not None:
+            q, qd = self._joint_q.copy(), self._joint_qd.copy()
+        else:  # fancy indexing makes the copies
+            q, qd = self.data.qpos[self._qpos_select], self.data.qvel[self._qvel_select]
         return SensorReadings(
             time=self._step * self.dt,
-            joint_positions=d.qpos[self._qpos_select].copy(),
-            joint_velocities=d.qvel[self._qvel_select].copy(),
-            base_position=d.qpos[:3].copy(),
-            base_orientation=d.xmat[self._base].reshape(3, 3).copy(),
-            base_angular_velocity=d.qvel[3:6].copy(),
+            joint_positions=q,
+            joint_velocities=qd,
+            base_position=self._base_position.copy(),
+            base_orientation=self._base_rotation.copy(),
+            base_angular_velocity=self._base_omega.copy(),
             foot_force=self._foot_force.copy(),
             foot_moment=self._foot_moment.copy(),
         )
@@ -250,20 +297,18 @@ class MujocoRobot:
         return self._foot_force[:, 2].copy()
 
     def truth(self) -> TrueState:
-        d = self.data
-        left_sole, right_sole, base = self._left_sole, self._right_sole, self._base
         # headings of the x axes about world z (xmat is row-major: [0] R_xx, [3] R_yx)
-        site_xmat, xmat = d.site_xmat, d.xmat
+        left, right, base = self._left_sole_xmat, self._right_sole_xmat, self._base_xmat
         return TrueState(
-            d.subtree_com[base, :2].copy(),
-            d.subtree_linvel[base, :2].copy(),
+            self._com_xy.copy(),
+            self._com_velocity_xy.copy(),
             self._zmp.copy(),
-            d.site_xpos[left_sole].copy(),
-            d.site_xpos[right_sole].copy(),
+            self._left_sole_xpos.copy(),
+            self._right_sole_xpos.copy(),
             self._zmp_offset.copy(),
-            math.atan2(site_xmat[left_sole, 3], site_xmat[left_sole, 0]),
-            math.atan2(site_xmat[right_sole, 3], site_xmat[right_sole, 0]),
-            math.atan2(xmat[base, 3], xmat[base, 0]),
+            math.atan2(left[3], left[0]),
+            math.atan2(right[3], right[0]),
+            math.atan2(base[3], base[0]),
         )
 
     def failure(self) -> tuple[str, str] | None:

@@ -1,0 +1,44 @@
+"""A deep copy of the MuJoCo robot (a walk forked at a push) reads its own MjData, not the original's."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+
+from walker import load_scenario
+from walker.interfaces import PushSchedule
+from walker.sim.mujoco_backend import MujocoRobot
+
+TICKS = 5
+
+
+def _readings(robot: MujocoRobot) -> list[np.ndarray]:
+    s, t = robot.sensors(), robot.truth()
+    arrays = [s.joint_positions, s.joint_velocities, s.base_position, s.base_orientation]
+    arrays += [s.base_angular_velocity, s.foot_force, s.foot_moment]
+    return arrays + [np.asarray(x, dtype=float) for x in dataclasses.astuple(t)]
+
+
+def test_a_deep_copy_reads_and_steps_its_own_data_and_leaves_the_original_alone():
+    scenario = load_scenario("ten_steps")
+    robot = MujocoRobot(scenario)
+    robot.reset()
+    pushes = PushSchedule((), scenario.simulation.dt)
+    twin = copy.deepcopy(robot)
+    before = _readings(robot)
+    for _ in range(TICKS):
+        twin.apply(twin.command)
+        twin.advance(pushes)
+    for got, expected in zip(_readings(robot), before, strict=True):
+        np.testing.assert_array_equal(got, expected)  # the original did not move
+    assert not np.array_equal(twin.sensors().joint_velocities, robot.sensors().joint_velocities)
+    # the twin's readings are those of its own data
+    np.testing.assert_array_equal(twin.sensors().base_position, twin.data.qpos[:3])
+    np.testing.assert_array_equal(twin.truth().com, twin.data.subtree_com[twin._base, :2])
+    for _ in range(TICKS):
+        robot.apply(robot.command)
+        robot.advance(pushes)
+    for got, expected in zip(_readings(robot), _readings(twin), strict=True):
+        np.testing.assert_array_equal(got, expected)  # the same ticks, the same bits
