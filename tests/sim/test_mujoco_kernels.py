@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from walker.sim.mujoco_kernels import all_finite, impedance_controls, read_tick, servo_controls
+from walker.sim.mujoco_kernels import (
+    all_finite,
+    first_bad_contact,
+    impedance_controls,
+    read_tick,
+    servo_controls,
+)
 
 BODIES, SITES = 8, 6
 IDS = np.array([1, 4, 6, 2, 5], dtype=np.intp)  # root, left foot, right foot, left sole, right sole
@@ -146,3 +152,14 @@ def test_impedance_controls_write_what_the_numpy_command_wrote_and_gains_only_on
                lower, upper, last_kp, last_kd)  # fmt: skip
             assert (gainprm[actuators, 0] == -1.0).all() and (biasprm[actuators, 2] == -1.0).all()
             biasprm[actuators, 2] = -kd
+
+
+def test_first_bad_contact_is_the_first_marked_geom_in_row_order():
+    bad = np.zeros(10, dtype=bool)
+    bad[[4, 7]] = True
+    pairs = np.array([[0, 1], [0, 2], [7, 0], [4, 0]], dtype=np.int32)
+    for fn in (first_bad_contact, first_bad_contact.py_func):
+        assert fn(pairs, bad) == 7
+        assert fn(pairs[:2], bad) == -1
+        assert fn(pairs[3:], bad) == 4
+        assert fn(pairs[:0], bad) == -1

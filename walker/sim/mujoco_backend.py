@@ -51,6 +51,7 @@ from walker.interfaces import (
 from walker.scenario import Scenario
 from walker.sim.mujoco_kernels import (
     all_finite,
+    first_bad_contact,
     impedance_controls,
     read_tick,
     servo_controls,
@@ -113,7 +114,6 @@ class MujocoRobot:
         robot_geoms = m.body_rootid[m.geom_bodyid] == self._base
         self._bad_geom = robot_geoms.copy()
         self._bad_geom[list(feet)] = False
-        self._bad_geom_ids = frozenset(np.flatnonzero(self._bad_geom).tolist())
         self._min_base_height = MIN_BASE_HEIGHT * robot.com_height
         # mj_step computes cfrc_ext only for sensors that need it (force/torque sensors)
         needs = (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)
@@ -344,11 +344,9 @@ class MujocoRobot:
     def _touching_floor(self) -> str | None:
         """The name of a robot geom other than the feet that touches the floor, if any."""
         m, d = self.model, self.data
-        geoms = d.contact.geom[: d.ncon]
-        # a set look-up: the usual answer (only the soles touch) at a third of an array test's cost
-        if self._bad_geom_ids.isdisjoint(geoms.ravel().tolist()):
+        other = first_bad_contact(d.contact.geom[: d.ncon], self._bad_geom)
+        if other < 0:
             return None
-        other = int(geoms[self._bad_geom[geoms]][0])  # one is there: the set said so
         return m.geom(other).name or f"geom {other}"
 
     def _read_feet(self) -> None:

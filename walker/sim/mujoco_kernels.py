@@ -16,7 +16,13 @@ from numpy.typing import NDArray
 
 from walker.jit import kernel
 
-__all__ = ["all_finite", "impedance_controls", "read_tick", "servo_controls"]
+__all__ = [
+    "all_finite",
+    "first_bad_contact",
+    "impedance_controls",
+    "read_tick",
+    "servo_controls",
+]
 
 
 @kernel
@@ -202,3 +208,14 @@ def impedance_controls(
             x = upper[i]
         act[act_index[i]] = x
         ctrl[a] = qd_des[i]
+
+
+@kernel
+def first_bad_contact(geoms: NDArray[np.int32], bad: NDArray[np.bool_]) -> int:
+    """The first geom (in ``geoms``' row order, the contacts' ``geom`` pairs) that ``bad``
+    marks, or -1."""
+    for i in range(geoms.shape[0]):
+        for j in range(geoms.shape[1]):
+            if bad[geoms[i, j]]:
+                return geoms[i, j]
+    return -1

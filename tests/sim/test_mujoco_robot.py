@@ -1,4 +1,4 @@
-"""A deep copy of the MuJoCo robot (a walk forked at a push) reads its own MjData, not the original's."""
+"""The MuJoCo robot: a deep copy (a walk forked at a push) reads its own MjData; a fall is named."""
 
 from __future__ import annotations
 
@@ -42,3 +42,17 @@ def test_a_deep_copy_reads_and_steps_its_own_data_and_leaves_the_original_alone(
         robot.advance(pushes)
     for got, expected in zip(_readings(robot), _readings(twin), strict=True):
         np.testing.assert_array_equal(got, expected)  # the same ticks, the same bits
+
+
+def test_a_robot_geom_other_than_the_feet_on_the_floor_is_named():
+    import mujoco
+
+    robot = MujocoRobot(load_scenario("ten_steps"))
+    robot.reset()
+    assert robot._touching_floor() is None  # standing: only the soles touch
+    m, d = robot.model, robot.data
+    d.qpos[2] -= 0.6  # the base sunk into the floor: the legs' and the trunk's geoms touch it
+    mujoco.mj_forward(m, d)
+    geoms = d.contact.geom[: d.ncon].ravel()
+    first = int(geoms[robot._bad_geom[geoms]][0])  # the first non-foot geom in contact order
+    assert robot._touching_floor() == (m.geom(first).name or f"geom {first}")
