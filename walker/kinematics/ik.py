@@ -453,8 +453,8 @@ class WholeBodyIK:
         Residual: the ``IKResult`` errors are the exact residual *after* the step, at the
         returned configuration, against these targets. It costs no second kinematics pass: the
         pass at the new configuration is the one the next call needs for its error and Jacobian
-        at its warm start, so the next call reuses it (only the error arithmetic, ~4 us, is done
-        twice).
+        at its warm start, so the next call reuses it (only the error arithmetic, one kernel call
+        of ``walker.kinematics.ik_kernels``, is done twice).
         ``iterations`` is 1. Unlike ``solve_detailed``, ``track`` does not refuse a large
         residual: an unreachable target shows as residuals that stay above ``accept_m`` /
         ``accept_rad`` tick after tick (``accepts(result)`` is False), for the caller to count.
