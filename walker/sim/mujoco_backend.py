@@ -34,6 +34,7 @@ warning.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import mujoco
@@ -48,6 +49,13 @@ from walker.interfaces import (
     TrueState,
 )
 from walker.scenario import Scenario
+from walker.sim.mujoco_kernels import (
+    all_finite,
+    first_bad_contact,
+    impedance_controls,
+    read_tick,
+    servo_controls,
+)
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
 __all__ = ["MujocoRobot", "MIN_BASE_HEIGHT"]
@@ -78,25 +86,26 @@ class MujocoRobot:
         self._base = root_body(m)
         d = self.description
         joints = [m.joint(n).id for n in d.joint_names]
-        self._qpos_index = m.jnt_qposadr[joints]
-        self._qvel_index = m.jnt_dofadr[joints]
-        self._actuators = np.array([robot.joints[i].actuator.index for i in range(len(joints))])
-        self._act_index = m.actuator_actadr[self._actuators]
+        self._qpos_index = m.jnt_qposadr[joints].astype(np.intp)
+        self._qvel_index = m.jnt_dofadr[joints].astype(np.intp)
+        self._actuators = np.array(
+            [robot.joints[i].actuator.index for i in range(len(joints))], dtype=np.intp
+        )
+        self._act_index = m.actuator_actadr[self._actuators].astype(np.intp)
         if self._impedance:
             m.actuator_ctrllimited[self._actuators] = 0
         # what a servo drive's command needs (``_apply_servo``)
         servo = ServoActuators.of(robot)
         self._is_motor, self._servo_kp, self._servo_kv = servo.is_motor, servo.kp, servo.kv
         self._gear, self._ctrl_lower, self._ctrl_upper = servo.gear, servo.lower, servo.upper
+        self._half_tick = 0.5 * self.control_dt  # [s]
         # The same selections as slices where they are runs (the usual model order): basic
         # indexing costs a fraction of fancy indexing and reads or writes the same entries.
         self._qpos_select = _as_slice(self._qpos_index)
         self._qvel_select = _as_slice(self._qvel_index)
-        self._act_select = _as_slice(self._act_index)
-        self._actuator_select = _as_slice(self._actuators)
-        # the last gains written, as lists (NaN: none yet, unequal to any command)
-        self._kp: list[float] = [math.nan] * len(joints)
-        self._kd: list[float] = [math.nan] * len(joints)
+        # the last gains written (NaN: none yet, unequal to any command)
+        self._kp = np.full(len(joints), np.nan)
+        self._kd = np.full(len(joints), np.nan)
         self._foot_body_ids = np.array([m.body(f.body).id for f in robot.feet])
         self._sole_ids = np.array([m.site(f.sole_frame).id for f in d.feet])
         self._left_body, self._right_body = (int(b) for b in self._foot_body_ids)
@@ -105,7 +114,6 @@ class MujocoRobot:
         robot_geoms = m.body_rootid[m.geom_bodyid] == self._base
         self._bad_geom = robot_geoms.copy()
         self._bad_geom[list(feet)] = False
-        self._bad_geom_ids = frozenset(np.flatnonzero(self._bad_geom).tolist())
         self._min_base_height = MIN_BASE_HEIGHT * robot.com_height
         # mj_step computes cfrc_ext only for sensors that need it (force/torque sensors)
         needs = (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)
@@ -113,6 +121,56 @@ class MujocoRobot:
         self._mass = float(m.body_subtreemass[self._base])  # with any payload: the real robot
         self._weight = self._mass * GRAVITY  # [N]
         self._force = np.zeros(6)
+        # read_tick's: the root, the foot bodies, the sole sites; its workspace and outputs
+        self._feet_ids = np.array(
+            [self._base, self._left_body, self._right_body, self._left_sole, self._right_sole],
+            dtype=np.intp,
+        )
+        self._wrenches = np.zeros((2, 6))
+        self._foot_force = np.zeros((2, 3))
+        self._foot_moment = np.zeros((2, 3))
+        self._zmp = np.zeros(2)
+        self._zmp_offset = np.zeros(2)
+        self._make_views()
+
+    # the attributes that are views of ``data`` (made again on a copy, whose data is new)
+    _DATA_VIEWS = (
+        "_joint_q", "_joint_qd", "_base_position", "_base_xmat", "_base_rotation",
+        "_base_omega", "_com_xy", "_com_velocity_xy", "_left_sole_xpos", "_right_sole_xpos",
+        "_left_sole_xmat", "_right_sole_xmat", "_base_angmom", "_base_xpos", "_warnings",
+    )  # fmt: skip
+
+    def _make_views(self) -> None:
+        """Views of the MjData arrays each tick reads (MuJoCo allocates them once per MjData):
+        indexing them costs a fraction of reaching them through ``data`` every tick."""
+        d, base = self.data, self._base
+        # the joints' entries, where they are a run (else read through the index every tick)
+        runs = isinstance(self._qpos_select, slice) and isinstance(self._qvel_select, slice)
+        self._joint_q = d.qpos[self._qpos_select] if runs else None
+        self._joint_qd = d.qvel[self._qvel_select] if runs else None
+        self._base_position, self._base_omega = d.qpos[:3], d.qvel[3:6]
+        self._base_xmat, self._base_xpos = d.xmat[base], d.xpos[base]
+        self._base_rotation = self._base_xmat.reshape(3, 3)  # a view: the row is contiguous
+        self._com_xy, self._com_velocity_xy = d.subtree_com[base, :2], d.subtree_linvel[base, :2]
+        self._base_angmom = d.subtree_angmom[base]
+        self._left_sole_xpos, self._right_sole_xpos = (
+            d.site_xpos[self._left_sole], d.site_xpos[self._right_sole]
+        )  # fmt: skip
+        self._left_sole_xmat, self._right_sole_xmat = (
+            d.site_xmat[self._left_sole], d.site_xmat[self._right_sole]
+        )  # fmt: skip
+        self._warnings = d.warning.number
+
+    def __deepcopy__(self, memo: dict) -> MujocoRobot:
+        """A copy on its own MjData (a walk forked at a push, ``walker.runner.Walk.fork``), its
+        views made on that data."""
+        new = object.__new__(type(self))
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            if key not in self._DATA_VIEWS:
+                setattr(new, key, copy.deepcopy(value, memo))
+        new._make_views()
+        return new
 
     # -- the Robot interface ---------------------------------------------------------------------
     def reset(
@@ -149,8 +207,8 @@ class MujocoRobot:
         self._failure: tuple[str, str] | None = None
         mujoco.mj_subtreeVel(m, d)
         self._momentum = d.subtree_angmom[self._base].tolist()
-        self._zmp_offset = np.zeros(2)
-        self._zmp = d.subtree_com[self._base][:2].copy()  # kept while no foot touches the floor
+        self._zmp_offset[:] = 0.0
+        self._zmp[:] = d.subtree_com[self._base][:2]  # kept while no foot touches the floor
         self._read_feet()
 
     def apply(self, command: JointCommand) -> None:
@@ -158,36 +216,24 @@ class MujocoRobot:
         if not self._impedance:
             self._apply_servo(command)
             return
-        m, d = self.model, self.data
-        acts = self._actuator_select
-        # list equality is np.array_equal here (same length, every entry ==, NaN unequal)
-        kp = command.kp.tolist()
-        if kp != self._kp:
-            m.actuator_gainprm[acts, 0] = command.kp
-            m.actuator_biasprm[acts, 1] = -command.kp
-            self._kp = kp
-        kd = command.kd.tolist()
-        if kd != self._kd:
-            m.actuator_biasprm[acts, 2] = -command.kd
-            self._kd = kd
-        m.actuator_biasprm[acts, 0] = command.kd * command.qd_des + command.tau_ff
-        desc = self.description
-        d.act[self._act_select] = np.minimum(
-            np.maximum(command.q_des, desc.joint_lower), desc.joint_upper
-        )
-        d.ctrl[acts] = command.qd_des
+        m, d, desc = self.model, self.data, self.description
+        impedance_controls(
+            m.actuator_gainprm, m.actuator_biasprm, d.act, d.ctrl, self._actuators,
+            self._act_index, command.q_des, command.qd_des, command.kp, command.kd,
+            command.tau_ff, desc.joint_lower, desc.joint_upper, self._kp, self._kd,
+        )  # fmt: skip
 
     def _apply_servo(self, command: JointCommand) -> None:
         """The command through the model's own actuators (a ``servo`` drive, module doc): each
-        servo's reference and each motor's torque that give the commanded torque now."""
+        servo's reference and each motor's torque that give the commanded torque now, at the
+        tick's mean target."""
         d = self.data
-        q = d.qpos[self._qpos_select]
-        qd = d.qvel[self._qvel_select]
-        target = command.q_des + (0.5 * self.control_dt) * command.qd_des  # the tick's mean
-        torque = command.kp * (target - q) + command.kd * (command.qd_des - qd) + command.tau_ff
-        reference = q + (torque + self._servo_kv * qd) / self._servo_kp
-        ctrl = np.where(self._is_motor, torque, reference) * self._gear
-        d.ctrl[self._actuator_select] = np.clip(ctrl, self._ctrl_lower, self._ctrl_upper)
+        servo_controls(
+            d.qpos, d.qvel, self._qpos_index, self._qvel_index, command.q_des, command.qd_des,
+            command.kp, command.kd, command.tau_ff, self._half_tick, self._is_motor,
+            self._servo_kp, self._servo_kv, self._gear, self._ctrl_lower, self._ctrl_upper,
+            self._actuators, d.ctrl,
+        )  # fmt: skip
 
     def advance(self, pushes: PushSchedule) -> None:
         m, d = self.model, self.data
@@ -211,33 +257,38 @@ class MujocoRobot:
         # What the centroidal angular momentum adds to the ZMP: (-Ldot_y, Ldot_x) / (m g).
         mujoco.mj_subtreeVel(m, d)
         # in floats, the same operations as on the arrays (entry by entry)
-        momentum = d.subtree_angmom[self._base].tolist()
+        momentum = self._base_angmom.tolist()
         period = n * self.dt
         previous = self._momentum
         rate_x = (momentum[0] - previous[0]) / period
         rate_y = (momentum[1] - previous[1]) / period
         self._momentum = momentum
-        self._zmp_offset = np.array([-rate_y / self._weight, rate_x / self._weight])
+        offset = self._zmp_offset
+        offset[0] = -rate_y / self._weight
+        offset[1] = rate_x / self._weight
         bad = self._touching_floor()
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        if not all_finite(d.qpos, d.qvel):
             self._failure = ("diverged", "the MuJoCo state is not finite")
-        elif d.warning.number.any():
-            which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(d.warning.number)]
+        elif self._warnings.any():
+            which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(self._warnings)]
             self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
         elif bad is not None:
             self._failure = ("fell", f"{bad} touched the floor")
-        elif d.xpos[self._base, 2] < self._min_base_height:
+        elif self._base_xpos[2] < self._min_base_height:
             self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")
 
     def sensors(self) -> SensorReadings:
-        d = self.data
+        if self._joint_q is not None:
+            q, qd = self._joint_q.copy(), self._joint_qd.copy()
+        else:  # fancy indexing makes the copies
+            q, qd = self.data.qpos[self._qpos_select], self.data.qvel[self._qvel_select]
         return SensorReadings(
             time=self._step * self.dt,
-            joint_positions=d.qpos[self._qpos_select].copy(),
-            joint_velocities=d.qvel[self._qvel_select].copy(),
-            base_position=d.qpos[:3].copy(),
-            base_orientation=d.xmat[self._base].reshape(3, 3).copy(),
-            base_angular_velocity=d.qvel[3:6].copy(),
+            joint_positions=q,
+            joint_velocities=qd,
+            base_position=self._base_position.copy(),
+            base_orientation=self._base_rotation.copy(),
+            base_angular_velocity=self._base_omega.copy(),
             foot_force=self._foot_force.copy(),
             foot_moment=self._foot_moment.copy(),
         )
@@ -246,20 +297,18 @@ class MujocoRobot:
         return self._foot_force[:, 2].copy()
 
     def truth(self) -> TrueState:
-        d = self.data
-        left_sole, right_sole, base = self._left_sole, self._right_sole, self._base
         # headings of the x axes about world z (xmat is row-major: [0] R_xx, [3] R_yx)
-        site_xmat, xmat = d.site_xmat, d.xmat
+        left, right, base = self._left_sole_xmat, self._right_sole_xmat, self._base_xmat
         return TrueState(
-            d.subtree_com[base, :2].copy(),
-            d.subtree_linvel[base, :2].copy(),
+            self._com_xy.copy(),
+            self._com_velocity_xy.copy(),
             self._zmp.copy(),
-            d.site_xpos[left_sole].copy(),
-            d.site_xpos[right_sole].copy(),
+            self._left_sole_xpos.copy(),
+            self._right_sole_xpos.copy(),
             self._zmp_offset.copy(),
-            math.atan2(site_xmat[left_sole, 3], site_xmat[left_sole, 0]),
-            math.atan2(site_xmat[right_sole, 3], site_xmat[right_sole, 0]),
-            math.atan2(xmat[base, 3], xmat[base, 0]),
+            math.atan2(left[3], left[0]),
+            math.atan2(right[3], right[0]),
+            math.atan2(base[3], base[0]),
         )
 
     def failure(self) -> tuple[str, str] | None:
@@ -295,59 +344,19 @@ class MujocoRobot:
     def _touching_floor(self) -> str | None:
         """The name of a robot geom other than the feet that touches the floor, if any."""
         m, d = self.model, self.data
-        geoms = d.contact.geom[: d.ncon]
-        # a set look-up: the usual answer (only the soles touch) at a third of an array test's cost
-        if self._bad_geom_ids.isdisjoint(geoms.ravel().tolist()):
+        other = first_bad_contact(d.contact.geom[: d.ncon], self._bad_geom)
+        if other < 0:
             return None
-        other = int(geoms[self._bad_geom[geoms]][0])  # one is there: the set said so
         return m.geom(other).name or f"geom {other}"
 
     def _read_feet(self) -> None:
-        """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole point)
-        and the ZMP of their sum, in Python floats (numpy calls on 3-vectors cost more than the
-        arithmetic)."""
+        """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole
+        point) and the ZMP of their sum (``walker.sim.mujoco_kernels.read_tick``)."""
         d = self.data
-        c0, c1, c2 = d.subtree_com[self._base].tolist()
-        lt0, lt1, lt2, lf0, lf1, lf2 = self._contact_wrench(self._left_body, c0, c1, c2)
-        rt0, rt1, rt2, rf0, rf1, rf2 = self._contact_wrench(self._right_body, c0, c1, c2)
-        site_xpos = d.site_xpos
-        ls0, ls1, ls2 = site_xpos[self._left_sole].tolist()
-        rs0, rs1, rs2 = site_xpos[self._right_sole].tolist()
-        self._foot_force = np.array([[lf0, lf1, lf2], [rf0, rf1, rf2]])
-        # each foot's moment about its sole point: torque + (ref - sole) x force
-        a0, a1, a2 = c0 - ls0, c1 - ls1, c2 - ls2
-        b0, b1, b2 = c0 - rs0, c1 - rs1, c2 - rs2
-        self._foot_moment = np.array([
-            [lt0 + (a1 * lf2 - a2 * lf1), lt1 + (a2 * lf0 - a0 * lf2), lt2 + (a0 * lf1 - a1 * lf0)],
-            [rt0 + (b1 * rf2 - b2 * rf1), rt1 + (b2 * rf0 - b0 * rf2), rt2 + (b0 * rf1 - b1 * rf0)],
-        ])  # fmt: skip
-        total_z = lf2 + rf2
-        if total_z > 1e-9:
-            # the summed moment about the world origin: torque + ref x force, per foot
-            moment_x = (lt0 + (c1 * lf2 - c2 * lf1)) + (rt0 + (c1 * rf2 - c2 * rf1))
-            moment_y = (lt1 + (c2 * lf0 - c0 * lf2)) + (rt1 + (c2 * rf0 - c0 * rf2))
-            # the ZMP: the floor point about which the feet's summed wrench has no horizontal moment
-            self._zmp = np.array([-moment_y / total_z, moment_x / total_z])
-
-    def _contact_wrench(self, body: int, c0: float, c1: float, c2: float) -> list[float]:
-        """[torque, force] of the contacts on a foot body about the root's subtree COM ``c``:
-        cfrc_ext (the model's force/torque sensors make mj_step compute it), less the push's
-        force and moment when one acts on the foot (cfrc_ext includes xfrc_applied)."""
-        d = self.data
-        t0, t1, t2, f0, f1, f2 = d.cfrc_ext[body].tolist()
-        if not self._foot_pushed:
-            return [t0, t1, t2, f0, f1, f2]
-        af0, af1, af2, at0, at1, at2 = d.xfrc_applied[body].tolist()
-        x0, x1, x2 = d.xipos[body].tolist()
-        l0, l1, l2 = x0 - c0, x1 - c1, x2 - c2  # the push's point relative to the COM
-        return [
-            t0 - (at0 + (l1 * af2 - l2 * af1)),
-            t1 - (at1 + (l2 * af0 - l0 * af2)),
-            t2 - (at2 + (l0 * af1 - l1 * af0)),
-            f0 - af0,
-            f1 - af1,
-            f2 - af2,
-        ]
+        read_tick(
+            d.subtree_com, d.cfrc_ext, d.xfrc_applied, d.xipos, d.site_xpos, self._feet_ids,
+            self._foot_pushed, self._wrenches, self._foot_force, self._foot_moment, self._zmp,
+        )  # fmt: skip
 
 
 def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
