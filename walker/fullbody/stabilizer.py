@@ -105,6 +105,19 @@ from numpy.typing import NDArray
 
 from walker.control import GRAVITY, Command, fade_out
 from walker.errors import IKError
+from walker.fullbody.stabilizer_kernels import (
+    CORRECT,
+    DECAY,
+    DIFFERENCE_PARAMS,
+    HOLD,
+    PARAMS,
+    contact_and_distribution,
+    force_difference,
+    index_table,
+    joint_targets,
+    leg_commands,
+    torques_and_targets,
+)
 from walker.interfaces import JointCommand, RobotDescription, SensorReadings
 from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
@@ -217,35 +230,34 @@ class ForceDifferenceControl:
     """Step 4, foot force difference control: the feet's height difference ``dz`` (left less
     right) from their force difference in double support, back to zero in single support.
 
-    Its explicit state: ``dz`` [m] and the low-passed force difference error [N]."""
+    Its explicit state, ``state``: ``dz`` [m] and the low-passed force difference error [N]; its
+    constants, ``params`` (``stabilizer_kernels.DIFFERENCE_PARAMS``). The stabilizer's tick runs
+    the same kernel on them (``stabilizer_kernels.force_difference``)."""
 
     def __init__(self, gains: StabilizerGains, dt: float) -> None:
         self.gains, self.dt = gains, dt
-        # the share of the new force difference error the filtered one takes each tick (None: off)
-        self._blend = min(1.0, dt / gains.dfz_filter_time) if gains.dfz_filter_time > 0 else None
+        self.params = np.zeros(1, dtype=DIFFERENCE_PARAMS)
+        p = self.params[0]
+        p["gain"], p["limit"], p["dt"] = gains.dfz_gain, gains.dfz_limit, dt
+        p["leak_time"], p["release_time"] = gains.dfz_leak_time, gains.dfz_release_time
+        # the share of the new force difference error the filtered one takes each tick
+        p["filtered"] = gains.dfz_filter_time > 0
+        p["blend"] = min(1.0, dt / gains.dfz_filter_time) if gains.dfz_filter_time > 0 else 1.0
+        self.state = np.zeros(2)
         self.reset()
 
     def reset(self) -> None:
-        self.dz = 0.0
-        self.error = 0.0  # the filtered force difference error [N]
+        self.state[:] = 0.0
+
+    dz = property(lambda self: float(self.state[0]), doc="the height difference [m]")
+    error = property(lambda self: float(self.state[1]), doc="the filtered error [N]")
 
     def update(self, double_support: bool, alpha: float, fz_list: list[float]) -> float:
         """This tick's ``dz`` [m]: in (loaded) double support from the feet's vertical forces
         ``fz_list`` (left, right) [N] and the planned share ``alpha`` of the left foot."""
-        g = self.gains
-        if double_support:
-            want = (2.0 * alpha - 1.0) * (fz_list[0] + fz_list[1])
-            got = fz_list[0] - fz_list[1]
-            error = got - want
-            if self._blend is not None:
-                error = self.error + self._blend * (error - self.error)
-            self.error = error
-            self.dz += self.dt * (g.dfz_gain * error - self.dz / g.dfz_leak_time)
-        else:  # single support: the height difference returns to zero
-            self.dz -= self.dt * self.dz / g.dfz_release_time
-            self.error = 0.0
-        self.dz = min(max(self.dz, -g.dfz_limit), g.dfz_limit)
-        return self.dz
+        return float(
+            force_difference(self.params, self.state, double_support, alpha, fz_list[0], fz_list[1])
+        )
 
 
 class LegWorldCorrection:
@@ -257,31 +269,42 @@ class LegWorldCorrection:
     down; on a foot the plan has put down that is on the floor it decays with
     ``swing_world_release``, the leg back on the IK's solution.
 
-    Its explicit state: the two legs' offsets [rad]."""
+    Its explicit state: the two legs' offsets [rad], ``offsets`` (a row per leg, in the order of
+    its joints, padded with zeros). ``prepare`` decides each leg's mode and takes the
+    Gauss-Newton steps; ``stabilizer_kernels.joint_targets`` applies them."""
 
     def __init__(self, gains, dt, fk, leg_idx, leg_limits, f_low: float) -> None:
         self.gains, self.dt, self.fk = gains, dt, fk
         self._leg_idx, self._leg_limits, self._f_low = leg_idx, leg_limits, f_low
+        self._rate = min(1.0, dt / gains.swing_world_time) if gains.swing_world_time > 0 else 0.0
+        self._landed_rate = min(1.0, dt / gains.landed_world_time)
+        width = max(len(leg) for leg in leg_idx)
+        self.offsets = np.zeros((2, width))
+        self.modes = np.zeros(2, dtype=np.int64)  # DECAY, CORRECT or HOLD, this tick
+        self.rates = np.zeros(2)  # the share of each leg's step taken this tick
+        self.steps = np.zeros((2, width))  # each leg's Gauss-Newton step this tick [rad]
         self.reset()
 
     def reset(self) -> None:
-        self.offsets = [np.zeros(len(leg)) for leg in self._leg_idx]
+        self.offsets[:] = 0.0
 
-    def apply(self, swing, command, sensors, q, fz_list, feet, soles, stance_ticks):
-        """The IK's joints ``q`` with each leg's offset, updated for this tick (a new array)."""
-        g, dt = self.gains, self.dt
-        rate = min(1.0, dt / g.swing_world_time)
-        landed_rate = min(1.0, dt / g.landed_world_time)
+    def leg_offsets(self) -> list[NDArray[np.float64]]:
+        """Each leg's offset [rad] (views)."""
+        return [self.offsets[i, : len(leg)] for i, leg in enumerate(self._leg_idx)]
+
+    def prepare(self, swing, command, joints, q, fz_list, feet, soles, stance_ticks):
+        """Each leg's mode this tick, and the step toward its world target of a free foot off
+        the floor (on the measured ``joints``, the IK's ``q`` with the leg's offset). Returns
+        the DCM fade (1 near the plan, 0 past ``swing_world_dcm``) and the free feet's release
+        factor."""
+        g = self.gains
         fade = 1.0
         if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
-            miss = command.dcm_estimate - command.dcm_reference
-            error = math.sqrt(miss.dot(miss))  # np.linalg.norm's own sum
-            fade = fade_out(error, *g.swing_world_dcm)
-        loaded_release = max(0.0, 1.0 - dt / g.swing_world_release)
-        free_release = max(0.0, 1.0 - (1.0 - fade) * dt / g.swing_world_release)
-        q = q.copy()
+            (ex, ey), (rx, ry) = command.dcm_estimate.tolist(), command.dcm_reference.tolist()
+            mx, my = ex - rx, ey - ry
+            fade = fade_out(math.sqrt(mx * mx + my * my), *g.swing_world_dcm)  # np.dot's sum
+        free_release = max(0.0, 1.0 - (1.0 - fade) * self.dt / g.swing_world_release)
         for i, side in enumerate(_SIDES):
-            leg, offset = self._leg_idx[i], self.offsets[i]
             off_floor = fz_list[i] < self._f_low
             # in double support only the foot that has just landed (the later of the two to
             # become a support foot) is corrected while off the floor: the other is the one
@@ -289,89 +312,82 @@ class LegWorldCorrection:
             landing = stance_ticks[i] < stance_ticks[1 - i]
             free = swing == side or (swing == 0 and off_floor and landing)
             if not free:  # a loaded foot's leg returns to the IK's solution
-                offset *= loaded_release
-            elif off_floor:  # a swing foot down early stays where it touched
+                self.modes[i] = DECAY
+            elif not off_floor:  # a swing foot down early stays where it touched
+                self.modes[i] = HOLD
+            else:
+                self.modes[i] = CORRECT
                 if fade > 0.0:
-                    mixed = sensors.joint_positions.copy()
-                    mixed[leg] = q[leg] + offset
-                    step = self.fk.sole_correction(
+                    leg = self._leg_idx[i]
+                    mixed = joints.copy()
+                    mixed[leg] = q[leg] + self.offsets[i, : len(leg)]
+                    self.steps[i, : len(leg)] = self.fk.sole_correction(
                         i, mixed, leg, feet[i], soles[i], limits=self._leg_limits[i]
                     )
-                    offset += ((rate if swing == side else landed_rate) * fade) * step
-                if fade < 1.0:  # and lets go of it, as a loaded one does
-                    offset *= free_release
-            # within the IK's joint limits: from a base a push has carried ahead, the step
-            # toward an out-of-reach sole drove a knee 0.7 rad past straight, and its servo
-            # dragged the swing foot's toe along the floor
-            lower, upper = self._leg_limits[i]
-            target = q[leg] + offset
-            if (target < lower).any() or (target > upper).any():
-                # the target, not the correction: held at a hip yaw's stop, a sharp arc's
-                # correction let go of what it had built up and its landings missed by 5 cm
-                target = np.clip(target, lower, upper)
-            q[leg] = target
-        return q
+                    self.rates[i] = (self._rate if swing == side else self._landed_rate) * fade
+        return fade, free_release
 
 
 class LegServos:
     """Step 7, the legs: each carries its share of the LIPM's ground force by feed-forward, on
     servos whose stiffness comes with the load the foot measures (impedance drives) or on the
-    servos' own gains (``fixed_gains``). No state of its own between ticks but a buffer."""
+    servos' own gains (``fixed_gains``). No state of its own between ticks but buffers."""
 
-    def __init__(self, description, kinematics, fk, gains, dt, ankle_idx) -> None:
+    def __init__(self, description, kinematics, fk, gains, dt, ankle_idx, params, index) -> None:
         self.description, self.kinematics, self.fk = description, kinematics, fk
         self.gains, self.dt, self._ankle_idx = gains, dt, ankle_idx
-        feet, names = description.feet, description.joint_names
-        self._upper_idx = [
-            np.array([j for j in f.leg_joints if j not in f.ankle_joints]) for f in feet
-        ]
-        # a soft, critically damped ankle impedance on the joint's own inertia (rotor + foot)
-        self._swing_kd = [
-            2.0 * np.sqrt(gains.swing_ankle_stiffness * description.joint_armature[i])
-            for i in ankle_idx
-        ]
-        self._accel = np.zeros(len(names))  # the swing leg's commanded joint accelerations
+        self._params, self._index = params, index
+        n = len(description.joint_names)
+        self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
+        self._generalized = np.zeros((2, kinematics.ik.model.nv))  # each foot's J^T f
         # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
         # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
         self.fixed = fixed_gains(description)
-        self._posture_idx = np.array(description.posture_joints, dtype=np.intp)
-        ankles = {j for idx in ankle_idx for j in idx.tolist()}
-        self._body_idx = np.array(  # every joint but the ankles
-            [j for j in range(len(names)) if j not in ankles], dtype=np.intp
-        )
         if self.fixed and description.joint_inertia is not None:
             inertia = description.joint_inertia
             wanted = 2.0 * gains.servo_damping_ratio * np.sqrt(description.joint_kp * inertia)
-            self._servo_kd = np.maximum(
-                description.joint_kd, np.minimum(wanted, 0.5 * inertia / dt)
-            )
+            servo_kd = np.maximum(description.joint_kd, np.minimum(wanted, 0.5 * inertia / dt))
         else:
-            self._servo_kd = description.joint_kd
+            servo_kd = description.joint_kd
+        # per joint: the servos' kp and kd, and a soft, critically damped ankle impedance's
+        # damping on the joint's own inertia (rotor + foot)
+        self._servo_gains = np.zeros((3, n))
+        self._servo_gains[0], self._servo_gains[1] = description.joint_kp, servo_kd
+        for idx in ankle_idx:
+            swing_kd = 2.0 * np.sqrt(gains.swing_ankle_stiffness * description.joint_armature[idx])
+            self._servo_gains[2, idx] = swing_kd
 
-    def command(self, swing, zmp, com_desired, tau, weights, contact, share, cops, centres, qdd):
-        """The legs' gains (kp, kd) for this tick; their feed-forward is added to ``tau``."""
-        d = self.description
-        kp = d.joint_kp.copy()
-        kd = self._servo_kd.copy()
-        weight = d.mass * GRAVITY
-        lean_x, lean_y = ((com_desired - zmp) * (weight / self.kinematics.com_height)).tolist()
-        wrenches = []  # each foot's share of the LIPM's ground wrench, at its CoP target
-        for i in range(2):
-            wrench = None
-            if share[i] > 0.0:
-                part = float(share[i])
-                fx, fy, fz_ = part * lean_x, part * lean_y, part * weight
-                ax, ay = (cops[i] - centres[i]).tolist()  # the arm, in the floor
-                # the force at the CoP target and its moment about the sole centre, arm x f
-                wrench = np.array([fx, fy, fz_, ay * fz_, -ax * fz_, ax * fy - ay * fx])
-            wrenches.append(wrench)
+    def accel_leg(self, swing: int) -> int:
+        """The foot whose hips and knee get the commanded acceleration in ``accel`` this tick
+        (the swing leg's own inertia, step 7), or -1."""
+        if self.fixed or not self.gains.swing_inertia or swing == 0:
+            return -1
+        return _SIDES.index(swing)
+
+    def command(self, swing, weights, contact, share, wrenches, torques, qdd):
+        """The joints' gains and feed-forward (kp, kd, tau) for this tick: the loaded ankles'
+        ``torques`` (step 3) and the legs' share of the planned ``wrenches``."""
+        fk = self.fk
+        generalized = self._generalized
         if self.fixed:
-            self._servo_legs(tau, kp, kd, weights, wrenches, qdd)
+            feedforward = self._inverse_dynamics(share, wrenches, qdd)
         else:
-            self._scheduled_legs(swing, tau, kp, kd, weights, contact, share, wrenches, qdd)
-        return kp, kd
+            if self.accel_leg(swing) >= 0:  # the swing leg's own inertia (base fixed)
+                feedforward = fk.gravity_and_inertia(self.accel)
+            else:
+                feedforward = fk.gravity()
+            for i in range(2):
+                if share[i] > 0.0:
+                    generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
+        n = len(self.description.joint_names)
+        kp, kd, tau = np.empty(n), np.empty(n), np.empty(n)
+        leg_commands(
+            self._params, self._index, self._servo_gains, self.fixed, swing, weights, contact,
+            share, torques, feedforward, generalized, kp, kd, tau,
+        )  # fmt: skip
+        return kp, kd, tau
 
-    def _servo_legs(self, tau, kp, kd, weights, wrenches, qdd) -> None:
+    def _inverse_dynamics(self, share, wrenches, qdd) -> NDArray[np.float64]:
         """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
         inverse dynamics of the commanded motion (the base's and the joints' accelerations) with
         the feet's planned wrenches, corrected to carry the base as commanded
@@ -379,68 +395,22 @@ class LegServos:
         the stance leg's servos); an unloaded ankle is its servo carrying the same inverse
         dynamics (without it a soft ankle let a stretched swing leg's foot hang toe down and
         catch the floor), a loaded one a torque source (step 3)."""
-        fk = self.fk
         acceleration = self.kinematics.acceleration(self.dt)
         if acceleration is None:  # the first ticks, or a motion the IK could not make
             acceleration = np.zeros(self.kinematics.ik.model.nv)
         else:
             acceleration[6:] = qdd  # the joints', with the legs' world corrections
-        feet = [i for i, w in enumerate(wrenches) if w is not None]
-        ff = fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
-        for i in range(2):
-            idx = self._ankle_idx[i]
-            free = 1.0 - weights[i]
-            kp[idx] *= free
-            kd[idx] *= free
-            tau[idx] += free * ff[idx]
-        body = self._body_idx
-        tau[body] += ff[body]
-
-    def _scheduled_legs(self, swing, tau, kp, kd, weights, contact, share, wrenches, qdd) -> None:
-        """Step 7 on impedance drives: each leg's hips and knee carry gravity less the foot's
-        planned wrench (and the swing leg its own inertia), on gains scaled with its load."""
-        g, fk = self.gains, self.fk
-        if g.swing_inertia and swing != 0:
-            # the swing leg's own inertia on its commanded acceleration (base fixed)
-            joints = self._upper_idx[_SIDES.index(swing)]
-            accel = self._accel
-            accel.fill(0.0)
-            accel[joints] = qdd[joints]
-            gravity = fk.gravity_and_inertia(accel)
-        else:
-            gravity = fk.gravity()
-        posture = self._posture_idx  # the joints outside the legs: gravity and the feet's load
-        posture_ff = gravity[posture].copy()
-        for i, side in enumerate(_SIDES):
-            idx = self._ankle_idx[i]
-            kp[idx] = (1.0 - weights[i]) * g.swing_ankle_stiffness
-            kd[idx] = (1.0 - weights[i]) * self._swing_kd[i]
-            up = self._upper_idx[i]
-            ff = gravity[up]
-            if wrenches[i] is not None:
-                generalized = fk.sole_jacobian(i).T.dot(wrenches[i])[6:]
-                ff = ff - generalized[up]
-                if posture.size:  # a waist between the base and the legs carries them too
-                    posture_ff -= generalized[posture]
-            tau[up] += ff
-            # the measured weight, not the latched one: a support foot that bounces off the
-            # floor in double support is met by a soft leg when it comes back down
-            carried = weights[i] if g.latch_leg_stiffness else contact[i]
-            if g.share_stiffness > 0:  # a leg the plan unloads gives way to the other
-                carried *= min(1.0, float(share[i]) / g.share_stiffness)
-            unloaded = 1.0 if swing == side else 1.0 - carried
-            scale = 1.0 - unloaded * (1.0 - g.swing_leg_stiffness)
-            kp[up] *= scale
-            kd[up] *= scale
-        if posture.size:
-            tau[posture] += posture_ff
+        feet = [i for i in range(2) if share[i] > 0.0]
+        return self.fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
 
 
 class Stabilizer:
     """Turns each walking command and sensor reading into a joint impedance command.
 
-    One method per step of the module's docstring; the force difference control (step 4), the
-    legs' world correction (step 6) and the leg servos (step 7) are their own small classes.
+    One method per group of the module docstring's steps, each a kernel of
+    ``walker.fullbody.stabilizer_kernels`` on arrays allocated here, with the Pinocchio calls
+    between them; the force difference control (step 4), the legs' world correction (step 6)
+    and the leg servos (step 7) are their own small classes.
 
     Args:
         description: the robot, from its model file.
@@ -480,42 +450,97 @@ class Stabilizer:
         leg_idx = [np.array(f.leg_joints) for f in feet]
         lower, upper = kinematics.ik.joint_lower_limits, kinematics.ik.joint_upper_limits
         leg_limits = [(lower[idx], upper[idx]) for idx in leg_idx]
-        weight = description.mass * GRAVITY
-        self._f_low = g.contact_force_low * weight
-        self._f_span = (g.contact_force_high - g.contact_force_low) * weight
-        self._cop_half = np.array(
-            [[f.sole_half_length - g.cop_margin, f.sole_half_width - g.cop_margin] for f in feet]
-        )
-        self._cop_half_list = self._cop_half.tolist()
+        self._limits = np.array([lower, upper], dtype=np.float64)
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
-        self._latch_ramp_ticks = max(0, int(round(g.stance_latch_ramp / control_dt)))
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
+        self._params = self._make_params()
+        ankles = {j for f in feet for j in f.ankle_joints}
+        self._index = index_table(
+            [f.ankle_joints for f in feet]
+            + [[j for j in f.leg_joints if j not in f.ankle_joints] for f in feet]
+            + [f.leg_joints for f in feet]
+            + [description.posture_joints, [j for j in range(len(names)) if j not in ankles]]
+        )
         self.force_difference = ForceDifferenceControl(g, control_dt)
-        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, self._f_low)
-        self.legs = LegServos(description, kinematics, self.fk, g, control_dt, self._ankle_idx)
+        f_low = float(self._params[0]["f_low"])
+        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, f_low)
+        self.legs = LegServos(
+            description, kinematics, self.fk, g, control_dt, self._ankle_idx, self._params,
+            self._index,
+        )  # fmt: skip
+        self._allocate()
         self.reset()
+
+    def _make_params(self) -> NDArray:
+        """The constants of the kernels (``stabilizer_kernels.PARAMS``)."""
+        g, d, dt = self.gains, self.description, self.dt
+        weight = d.mass * GRAVITY
+        params = np.zeros(1, dtype=PARAMS)
+        p = params[0]
+        p["f_low"] = g.contact_force_low * weight
+        p["f_span"] = (g.contact_force_high - g.contact_force_low) * weight
+        p["latch_contact"], p["latch_ticks"] = g.latch_contact, self._latch_ticks
+        p["ramp_ticks"] = max(0, int(round(g.stance_latch_ramp / dt)))
+        p["heading"] = self.heading_tracking
+        p["cop_half"] = [
+            [f.sole_half_length - g.cop_margin, f.sole_half_width - g.cop_margin] for f in d.feet
+        ]
+        p["tilt_stiffness"] = g.sole_tilt_stiffness
+        p["torso_on"] = g.torso_time_constant > 0
+        p["torso_rate"] = dt / g.torso_time_constant if g.torso_time_constant > 0 else 0.0
+        p["weight"] = weight
+        p["swing_ankle_stiffness"] = g.swing_ankle_stiffness
+        p["swing_leg_stiffness"] = g.swing_leg_stiffness
+        p["share_stiffness"] = g.share_stiffness
+        p["latch_leg_stiffness"] = g.latch_leg_stiffness
+        p["loaded_release"] = max(0.0, 1.0 - dt / g.swing_world_release)
+        p["dt"] = dt
+        return params
+
+    def _allocate(self) -> None:
+        """The tick's arrays, per foot (left, right) where they have two rows."""
+        self._weights = np.zeros(2)  # the contact weights (latched)
+        self._contact = np.zeros(2)  # the contact weights as measured this tick
+        self._stance_ticks = np.zeros(2, dtype=np.int64)  # ticks since each touch-down
+        self._held = np.zeros((2, 3))  # each latched stance sole's position [m]
+        self._held_on = np.zeros(2, dtype=np.int64)  # whether it is latched
+        self._latched = np.zeros(2, dtype=np.int64)  # whether it was latched this tick
+        self._soles = np.zeros((2, 3))  # the measured sole centres [m]
+        self._tilt = np.zeros((2, 2))  # their roll and pitch [rad]
+        self._cops = np.zeros((2, 2))  # the CoP targets [m]
+        self._local = np.zeros((2, 2))  # heading tracking: the CoP offsets, sole frame [m]
+        self._ankles = np.zeros((2, 3))  # the loaded feet's ankle points [m]
+        self._moments = np.zeros((2, 3))  # their ankle moments, before the joint axes [N m]
+        self._torques = np.zeros((2, self._index.shape[1]))  # their ankle torques [N m]
+        self._share = np.zeros(2)  # the plan's share of the load
+        self._feet = np.zeros((2, 3))  # the IK's sole targets [m]
+        self._tilt_correction = np.zeros(2)  # step 5's state [rad]
+        self._torso = np.zeros((3, 3))  # the IK's torso target
+        self._wrenches = np.zeros((2, 6))  # the planned ground wrenches [N, N m]
+        self._qdd = np.zeros(len(self.description.joint_names))  # [rad/s^2]
 
     def reset(self) -> None:
         self.kinematics.reset()
         self._q_prev: NDArray[np.float64] | None = None
         self._qd_prev: NDArray[np.float64] | None = None
-        self._stance_ticks = [self._latch_ticks, self._latch_ticks]
+        self._stance_ticks[:] = self._latch_ticks
         self.world.reset()  # each leg's world correction of its joints (see step 6)
-        self._held: list[NDArray[np.float64] | None] = [None, None]
+        self._held_on[:] = 0
         self._held_rotation = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         self.force_difference.reset()
-        self._tilt_correction = np.zeros(2)
+        self._tilt_correction[:] = 0.0
         self._ik_misses = 0
         self._last_ik_error = ""  # the IK's refusal of the last tick, if it refused
         self.ik_failures = 0
         self._failure: tuple[str, str] | None = None
-        self.weights = np.zeros(2)  # the last tick's contact weights
+        self._weights[:] = 0.0
         # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6)
         self.expected_zmp_offset = np.zeros(2)
         self._offsets = MomentumOffset(self.description.mass, self.dt)
 
+    weights = property(lambda self: self._weights.copy(), doc="the last tick's contact weights")
     _dz = property(lambda self: self.force_difference.dz, doc="step 4's height difference [m]")
-    _swing_offset = property(lambda self: self.world.offsets, doc="step 6's leg offsets [rad]")
+    _swing_offset = property(lambda self: self.world.leg_offsets(), doc="step 6's [rad]")
 
     def failure(self) -> tuple[str, str] | None:
         return self._failure
@@ -536,153 +561,80 @@ class Stabilizer:
         if offset is not None:
             self.expected_zmp_offset = np.array(offset)
 
-    def _cop_target(self, i, centre, offset, rotation) -> NDArray[np.float64]:
-        """Foot ``i``'s CoP target: its sole centre plus the common offset, kept ``cop_margin``
-        inside the sole (in the sole's own frame when the plan turns)."""
-        if not self.heading_tracking:  # in floats: centre + the clipped offset, entry by entry
-            (hx, hy), (ox, oy), (cx, cy) = self._cop_half_list[i], offset, centre.tolist()
-            return np.array([cx + min(max(ox, -hx), hx), cy + min(max(oy, -hy), hy)])
-        turn = rotation_2d(_yaw(rotation))
-        local = np.clip(turn.T @ offset, -self._cop_half[i], self._cop_half[i])
-        return centre + turn @ local
-
     # -- the tick -------------------------------------------------------------------------------
     def update(self, command: Command, sensors: SensorReadings) -> JointCommand:
         """Steps 1-7 of the module's docstring for one control tick."""
-        fk = self.fk
-        fk.update(sensors.base_position, sensors.base_orientation, sensors.joint_positions)
-        poses = [fk.sole(0), fk.sole(1)]
-        force = sensors.foot_force
-        fz = force[:, 2]
-        fz_list = fz.tolist()
+        self.fk.update(sensors.base_position, sensors.base_orientation, sensors.joint_positions)
         swing = SWING_SIDE[command.walking_state]  # the walking state's swing foot, 0: none
-        weights, contact = self._contact(swing, poses, fz_list)  # 1.
-        zmp = command.zmp_desired
-        centres, cops, total = self._distribute(zmp, weights, fz, poses)  # 2.
-        tau = np.zeros(len(self.description.joint_names))
-        self._ankle_torques(weights, cops, poses, force, tau)  # 3.
-        share, alpha = self._shares(swing, zmp, centres)
-        dz = self.force_difference.update(swing == 0 and total > 0, alpha, fz_list)  # 4.
-        feet, soles = self._foot_targets(command, dz)
-        torso = self._torso(command, sensors)  # 5.
+        total = self._contact_and_distribution(swing, command.zmp_desired, sensors)  # 1., 2.
+        self._torques_and_targets(swing, command, sensors, total)  # 3., 4., 5.
+        feet, soles, torso = self._ik_targets(command)
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
-        if self.gains.swing_world_time > 0:  # each leg's joints from the measured base
-            q = self.world.apply(
-                swing, command, sensors, q, fz_list, feet, soles, self._stance_ticks
-            )
-        self._q_prev = q
-        qd = (q - q_prev) / self.dt
-        qdd = np.zeros_like(qd) if self._qd_prev is None else (qd - self._qd_prev) / self.dt
-        self._qd_prev = qd
-        kp, kd = self.legs.command(  # 7.
-            swing, zmp, command.com_desired, tau, weights, contact, share, cops, centres, qdd
-        )
+        qd = self._joint_targets(swing, command, sensors, q, q_prev, feet, soles)
+        kp, kd, tau = self.legs.command(  # 7.
+            swing, self._weights, self._contact, self._share, self._wrenches, self._torques,
+            self._qdd,
+        )  # fmt: skip
         # the servo target ramps from the last tick's solution to this one over the tick
         return JointCommand(q_prev, qd, kp, kd, tau)
 
-    def _contact(self, swing, poses, fz_list):
-        """Step 1: the feet the plan puts in support carry load as their force builds. Returns
-        the contact weights (latched) and the weights as measured this tick; latches each
-        stance foot's position ``stance_latch_time`` after its touch-down."""
-        weights = np.zeros(2)
-        contact = [0.0, 0.0]  # the weights as measured this tick, not latched
-        for i, side in enumerate(_SIDES):
-            if swing == side:
-                self._stance_ticks[i] = 0
-                self._held[i] = None
-                continue
-            self._stance_ticks[i] += 1
-            if self._held[i] is None and self._stance_ticks[i] >= self._latch_ticks:
-                self._held[i] = np.array([poses[i][0][0], poses[i][0][1], 0.0])
-                if self.heading_tracking:  # and its measured heading, the sole flat
-                    self._held_rotation[i] = yaw_rotation(_yaw(poses[i][1]))
-            measured = min(max((fz_list[i] - self._f_low) / self._f_span, 0.0), 1.0)
-            # latched: a support foot's weight never falls until the plan lifts it, so a foot
-            # whose load bounces keeps its ankle torques and its part in the ZMP distribution
-            # (the legs' servo gains take ``contact``, the weight measured in the tick)
-            weights[i] = max(self.weights[i], measured) if self.gains.latch_contact else measured
-            contact[i] = measured
-        self.weights = weights
-        return weights, contact
+    def _contact_and_distribution(self, swing, zmp, sensors) -> float:
+        """Steps 1 and 2: the contact weights, the stance soles' latches and the CoP targets
+        (``stabilizer_kernels.contact_and_distribution``). Returns the weighted load [N]."""
+        (left, left_rotation), (right, right_rotation) = self.fk.sole(0), self.fk.sole(1)
+        total = contact_and_distribution(
+            self._params, swing, sensors.foot_force, left, right, left_rotation, right_rotation,
+            zmp, self._weights, self._contact, self._stance_ticks, self._held, self._held_on,
+            self._latched, self._soles, self._tilt, self._cops, self._local,
+        )  # fmt: skip
+        if self.heading_tracking:  # the sole's frame back to the world's, in NumPy's products
+            for i, rotation in enumerate((left_rotation, right_rotation)):
+                yaw = _yaw(rotation)
+                if self._latched[i]:  # the latched sole keeps its measured heading, flat
+                    self._held_rotation[i] = yaw_rotation(yaw)
+                turn = rotation_2d(yaw)
+                self._cops[i] = self._soles[i, :2] + turn @ self._local[i]
+                if self._weights[i] != 0.0:  # roll and pitch are about the sole's axes
+                    self._tilt[i] = turn.dot(self._tilt[i])
+        return total
 
-    def _distribute(self, zmp, weights, fz, poses):
-        """Step 2: the desired ZMP over the loaded feet, one CoP offset from the load-weighted
-        centre. Returns the sole centres, the CoP targets and the weighted load [N]."""
-        load = weights * np.maximum(fz, 0.0)
-        total = float(load[0]) + float(load[1])  # the sum of two, as load.sum() adds them
-        centres = np.array([poses[0][0][:2], poses[1][0][:2]])
-        nominal = load.dot(centres) / total if total > 0 else centres.mean(axis=0)
-        offset = (zmp - nominal).tolist()
-        cops = [self._cop_target(i, centres[i], offset, poses[i][1]) for i in range(2)]
-        return centres, cops, total
-
-    def _ankle_torques(self, weights, cops, poses, force, tau) -> None:
-        """Step 3: CoP tracking and foot flatness, the loaded feet's ankle torques into ``tau``."""
-        fk, k = self.fk, self.gains.sole_tilt_stiffness
+    def _torques_and_targets(self, swing, command, sensors, total) -> None:
+        """Steps 3 to 5 (``stabilizer_kernels.torques_and_targets``): the loaded feet's ankle
+        torques, the force difference control's ``dz``, the soles' and the torso's targets, and
+        the planned wrenches of step 7."""
+        fk, weights = self.fk, self._weights
         for i in range(2):
-            if weights[i] == 0.0:
-                continue
-            cop = cops[i]
-            sole, rotation = poses[i]
-            ankle = fk.ankle(i).tolist()
-            lx, ly, lz = cop[0] - ankle[0], cop[1] - ankle[1], sole[2] - ankle[2]
-            axes = fk.ankle_axes(i)
-            # the sole's measured roll and pitch: a CoP pushed past an edge by a load that changed
-            # within the tick rolls the foot back instead of tipping it over
-            tx, ty = float(rotation[2, 1]), -float(rotation[2, 0])
-            if self.heading_tracking:  # roll and pitch are about the sole's axes: to world
-                tx, ty = rotation_2d(_yaw(rotation)).dot(np.array([tx, ty])).tolist()
-            # ((c - a) x e_j) . F = e_j . (F x (c - a)): one cross product per foot
-            fx, fy, fz_ = force[i].tolist()
-            moment = [fy * lz - fz_ * ly, fz_ * lx - fx * lz, fx * ly - fy * lx]
-            torque = axes.dot(np.array([moment[0] - k * tx, moment[1] - k * ty, moment[2]]))
-            tau[self._ankle_idx[i]] = weights[i] * torque
+            if weights[i] != 0.0:
+                self._ankles[i] = fk.ankle(i)
+        fd = self.force_difference
+        torques_and_targets(
+            self._params, fd.params, fd.state, swing, total, sensors.foot_force, self._soles,
+            self._tilt, self._ankles, command.zmp_desired, command.com_desired,
+            self.kinematics.com_height, command.left_foot, command.right_foot,
+            sensors.base_orientation, weights, self._stance_ticks, self._held, self._held_on,
+            self._cops, self._moments, self._share, self._feet, self._tilt_correction,
+            self._torso, self._wrenches,
+        )  # fmt: skip
+        for i in range(2):  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
+            if weights[i] != 0.0:
+                self._torques[i, : len(self._ankle_idx[i])] = fk.ankle_axes(i).dot(self._moments[i])
 
-    @staticmethod
-    def _shares(swing, zmp, centres):
-        """The plan's share of the load on each foot, and ``alpha`` (None in single support):
-        in double support the ratio at which the desired ZMP projects on the segment between
-        the sole centres."""
-        share, alpha = np.zeros(2), None
-        if swing == 0:
-            axis = centres[0] - centres[1]
-            alpha = min(max(float((zmp - centres[1]).dot(axis) / axis.dot(axis)), 0.0), 1.0)
-            share[:] = (alpha, 1.0 - alpha)
-        else:
-            share[_SIDES.index(-swing)] = 1.0
-        return share, alpha
-
-    def _foot_targets(self, command, dz):
-        """The soles' targets for the IK (step 6): the plan's, a latched stance foot where it
-        was latched (reached from the plan's landing over ``stance_latch_ramp``) plus ``dz / 2``
-        (step 4), turned as the plan turns or as the latched foot was measured."""
-        feet = [command.left_foot, command.right_foot]
+    def _ik_targets(self, command):
+        """The IK's targets (step 6): the soles' (views of this tick's array, read by the IK
+        within the tick), turned as the plan turns or as a latched foot was measured, and the
+        torso's."""
+        feet = (self._feet[0], self._feet[1])
         soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         if self.heading_tracking:
             soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
-        for i, side in enumerate(_SIDES):
-            held = self._held[i]
-            if held is not None:
-                since = self._stance_ticks[i] - self._latch_ticks  # ticks since the latch
-                if since < self._latch_ramp_ticks:  # from the plan's landing to it, in steps
-                    held = feet[i] + (since + 1) / (self._latch_ramp_ticks + 1) * (held - feet[i])
-                feet[i] = held + np.array([0.0, 0.0, 0.5 * side * dz])
+        for i in range(2):
+            if self._held_on[i]:
                 soles[i] = self._held_rotation[i]
-        return feet, soles
-
-    def _torso(self, command, sensors):
-        """Step 5, torso attitude: the measured tilt integrated into the IK's torso target."""
-        g = self.gains
-        torso = IDENTITY_ROTATION
-        if g.torso_time_constant > 0:
-            r = sensors.base_orientation
-            self._tilt_correction[0] += self.dt / g.torso_time_constant * r[2, 1]
-            self._tilt_correction[1] -= self.dt / g.torso_time_constant * r[2, 0]
-            torso = _tilt_rotation(-self._tilt_correction)
+        torso = self._torso if self.gains.torso_time_constant > 0 else IDENTITY_ROTATION
         if self.heading_tracking:  # the tilt correction is about the heading's axes
             torso = yaw_rotation(command.heading) @ torso
-        return torso
+        return feet, soles, torso
 
     def _kinematics(self, swing, command, feet, soles, torso, q_prev):
         """Step 6, one warm-started IK iteration; on unreachable targets the last joint targets
@@ -713,6 +665,31 @@ class Stabilizer:
                 self._failure = ("ik_failed", reason)
         return q
 
+    def _joint_targets(self, swing, command, sensors, q, q_prev, feet, soles):
+        """Step 6's legs' world correction of the IK's joints ``q`` and the tick's ramp from
+        ``q_prev`` (``stabilizer_kernels.joint_targets``): the joint targets become the next
+        tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
+        ``_qdd``, and the swing leg's to ``legs.accel``)."""
+        world = self.world
+        corrected = self.gains.swing_world_time > 0  # each leg's joints from the measured base
+        fade = free_release = 1.0
+        if corrected:
+            fade, free_release = world.prepare(
+                swing, command, sensors.joint_positions, q, sensors.foot_force[:, 2].tolist(),
+                feet, soles, self._stance_ticks,
+            )  # fmt: skip
+        n = len(q)
+        target, qd = np.empty(n), np.empty(n)
+        previous = self._qd_prev
+        joint_targets(
+            self._params, self._index, self._limits, corrected, world.modes, world.rates, fade,
+            free_release, world.steps, world.offsets, q, q_prev,
+            qd if previous is None else previous, previous is not None,
+            self.legs.accel_leg(swing), target, qd, self._qdd, self.legs.accel,
+        )  # fmt: skip
+        self._q_prev, self._qd_prev = target, qd
+        return qd
+
 
 class MomentumOffset:
     """The ZMP offset ``(-Ldot_y, Ldot_x) / (m g)`` of a sequence of centroidal angular momenta
@@ -723,18 +700,20 @@ class MomentumOffset:
 
     def __init__(self, mass: float, dt: float) -> None:
         self._scale = 1.0 / (dt * mass * GRAVITY)
-        self._momentum: NDArray[np.float64] | None = None
+        self._momentum: list[float] | None = None  # the last one, x y z [N m s]
         self._recent = [[0.0, 0.0]] * 3  # the last three ticks' raw offsets
 
     def update(self, momentum: NDArray[np.float64] | None) -> tuple[float, float] | None:
         """This tick's offset [m], or None until two momenta have been given in a row."""
         out = None
-        if momentum is not None and self._momentum is not None:
-            rate_x, rate_y, _ = ((momentum - self._momentum) * self._scale).tolist()
+        now = None if momentum is None else momentum.tolist()
+        if now is not None and self._momentum is not None:
+            before, scale = self._momentum, self._scale  # in floats, as the arrays' entries
+            rate_x, rate_y = (now[0] - before[0]) * scale, (now[1] - before[1]) * scale
             recent = self._recent = [self._recent[1], self._recent[2], [-rate_y, rate_x]]
             (a0, a1), (b0, b1), (c0, c1) = recent
             out = (_median3(a0, b0, c0), _median3(a1, b1, c1))
-        self._momentum = momentum
+        self._momentum = now
         return out
 
 
@@ -744,7 +723,8 @@ def _median3(a: float, b: float, c: float) -> float:
 
 
 def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The rotation by (roll, pitch) about world x then y, exactly orthonormal."""
+    """The rotation by (roll, pitch) about world x then y, exactly orthonormal (the kernel
+    ``torques_and_targets`` builds the torso's the same way)."""
     roll, pitch = float(roll_pitch[0]), float(roll_pitch[1])
     cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
     # ry @ rx written out (the product's other terms are exact zeros)

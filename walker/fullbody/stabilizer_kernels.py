@@ -1,0 +1,418 @@
+"""The stabilizer's per-tick arithmetic, compiled (``walker.jit.kernel``).
+
+Each kernel does a group of the steps of ``walker.fullbody.stabilizer``'s docstring on arrays
+the stabilizer allocates once, in the same floating-point operations and in the same order as
+the float and NumPy expressions they stand for, so a walk logs the same bits with or without
+numba (``WALKER_NO_JIT=1`` runs these functions as Python). ``min`` and ``max`` are spelled out
+(``_least``, ``_most`` as Python's builtins choose, ``_np_least``, ``_np_most`` as NumPy's
+``minimum``, ``maximum`` and ``clip`` do), so that ties and signed zeros come out as they did.
+
+The products NumPy hands to BLAS stay NumPy calls between the kernels: a sole Jacobian's
+transpose times a wrench, the ankle axes times a moment, a 2-D rotation times a vector (a
+turned sole's CoP target and tilt). OpenBLAS forms them with fused multiply-adds in an order
+of its own, which a loop here would not reproduce.
+
+The feet are indexed 0 (left, the planner's side +1) and 1 (right, side -1). Joint index sets
+come as rows of one table (``index_table``), each row padded with -1.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from walker.jit import kernel
+
+__all__ = [
+    "PARAMS",
+    "DIFFERENCE_PARAMS",
+    "ANKLES",
+    "UPPER",
+    "LEGS",
+    "POSTURE",
+    "BODY",
+    "DECAY",
+    "CORRECT",
+    "HOLD",
+    "index_table",
+    "force_difference",
+    "contact_and_distribution",
+    "torques_and_targets",
+    "joint_targets",
+    "leg_commands",
+]
+
+# The stabilizer's constants, one record (``Stabilizer.__init__`` fills it)
+PARAMS = np.dtype([
+    ("f_low", "f8"),  # [N] contact force below which a foot has weight 0
+    ("f_span", "f8"),  # [N] from there to weight 1
+    ("latch_contact", "i8"),  # a support foot's weight only rises until lift-off
+    ("latch_ticks", "i8"),  # ticks after touch-down at which a stance sole is latched
+    ("ramp_ticks", "i8"),  # ticks over which its target goes from the plan's to the latch
+    ("heading", "i8"),  # heading tracking: CoP bounds and tilt in the sole's own frame
+    ("cop_half", "f8", (2, 2)),  # [m] per foot, half length and width less the CoP margin
+    ("tilt_stiffness", "f8"),  # [N m / rad] sole_tilt_stiffness
+    ("torso_on", "i8"),  # torso_time_constant > 0
+    ("torso_rate", "f8"),  # dt / torso_time_constant
+    ("weight", "f8"),  # [N] m g
+    ("swing_ankle_stiffness", "f8"),  # [N m / rad]
+    ("swing_leg_stiffness", "f8"),  # of the servo gains
+    ("share_stiffness", "f8"),
+    ("latch_leg_stiffness", "i8"),
+    ("loaded_release", "f8"),  # a loaded leg's world offset's factor a tick
+    ("dt", "f8"),  # [s] the control period
+])  # fmt: skip
+
+# Step 4's constants (``ForceDifferenceControl``)
+DIFFERENCE_PARAMS = np.dtype([
+    ("gain", "f8"),  # [m / (N s)] dfz_gain
+    ("limit", "f8"),  # [m] dfz_limit
+    ("leak_time", "f8"),  # [s]
+    ("release_time", "f8"),  # [s]
+    ("filtered", "i8"),  # dfz_filter_time > 0
+    ("blend", "f8"),  # the share of a new error the filtered one takes a tick
+    ("dt", "f8"),  # [s]
+])  # fmt: skip
+
+# rows of the joint index table: per foot (left, right) its ankle joints, its hips and knee,
+# its whole leg; then the joints outside the legs, and every joint but the ankles
+ANKLES, UPPER, LEGS, POSTURE, BODY = 0, 2, 4, 6, 7
+
+# what a leg's world correction does this tick (``LegWorldCorrection``)
+DECAY, CORRECT, HOLD = 0, 1, 2
+
+
+def index_table(rows: Sequence[Sequence[int]]) -> NDArray[np.int64]:
+    """The joint index sets as one int64 table, a row each, padded with -1."""
+    width = max(1, max(len(r) for r in rows))
+    table = np.full((len(rows), width), -1, dtype=np.int64)
+    for k, row in enumerate(rows):
+        table[k, : len(row)] = row
+    return table
+
+
+@kernel
+def _least(a: float, b: float) -> float:
+    """``min(a, b)``: ``b`` only if it is smaller."""
+    return b if b < a else a
+
+
+@kernel
+def _most(a: float, b: float) -> float:
+    """``max(a, b)``: ``b`` only if it is larger."""
+    return b if b > a else a
+
+
+@kernel
+def _np_least(a: float, b: float) -> float:
+    """``np.minimum(a, b)``: ``a`` unless ``b`` is smaller (NaN ``a`` wins)."""
+    return a if (a <= b or a != a) else b
+
+
+@kernel
+def _np_most(a: float, b: float) -> float:
+    """``np.maximum(a, b)``: ``a`` unless ``b`` is larger (NaN ``a`` wins)."""
+    return a if (a >= b or a != a) else b
+
+
+@kernel
+def force_difference(
+    params: NDArray, state: NDArray[np.float64], double_support: bool, alpha: float,
+    fz_left: float, fz_right: float,
+) -> float:  # fmt: skip
+    """Step 4 for one tick: ``state`` (dz [m], the filtered error [N]) updated; returns dz."""
+    p = params[0]
+    dz = state[0]
+    if double_support:
+        want = (2.0 * alpha - 1.0) * (fz_left + fz_right)
+        got = fz_left - fz_right
+        error = got - want
+        if p["filtered"]:
+            error = state[1] + p["blend"] * (error - state[1])
+        state[1] = error
+        dz += p["dt"] * (p["gain"] * error - dz / p["leak_time"])
+    else:  # single support: the height difference returns to zero
+        dz -= p["dt"] * dz / p["release_time"]
+        state[1] = 0.0
+    dz = _least(_most(dz, -p["limit"]), p["limit"])
+    state[0] = dz
+    return dz
+
+
+@kernel
+def contact_and_distribution(
+    params: NDArray, swing: int, force: NDArray[np.float64],
+    left_position: NDArray[np.float64], right_position: NDArray[np.float64],
+    left_rotation: NDArray[np.float64], right_rotation: NDArray[np.float64],
+    zmp: NDArray[np.float64], weights: NDArray[np.float64], contact: NDArray[np.float64],
+    stance_ticks: NDArray[np.int64], held: NDArray[np.float64], held_on: NDArray[np.int64],
+    latched: NDArray[np.int64], soles: NDArray[np.float64], tilt: NDArray[np.float64],
+    cops: NDArray[np.float64], local: NDArray[np.float64],
+) -> float:  # fmt: skip
+    """Steps 1 and 2: the contact weights (latched, and as measured: ``weights``, ``contact``),
+    each stance sole latched ``latch_ticks`` after touch-down (``held``, ``held_on``; ``latched``
+    marks a latch this tick), the soles' positions and flat tilt (``soles``, ``tilt``: roll and
+    pitch, world axes) and the CoP targets (``cops``; with heading tracking, the clipped offset in
+    the sole's frame, ``local``, for the caller to turn back). Returns the weighted load [N]."""
+    p = params[0]
+    for i in range(2):
+        position = left_position if i == 0 else right_position
+        rotation = left_rotation if i == 0 else right_rotation
+        for e in range(3):
+            soles[i, e] = position[e]
+        tilt[i, 0] = rotation[2, 1]
+        tilt[i, 1] = -rotation[2, 0]
+        latched[i] = 0
+        if swing == 1 - 2 * i:  # the swing foot: no weight, no latch
+            stance_ticks[i] = 0
+            held_on[i] = 0
+            weights[i] = 0.0
+            contact[i] = 0.0
+            continue
+        stance_ticks[i] += 1
+        if held_on[i] == 0 and stance_ticks[i] >= p["latch_ticks"]:
+            held[i, 0] = position[0]
+            held[i, 1] = position[1]
+            held[i, 2] = 0.0
+            held_on[i] = 1
+            latched[i] = 1
+        measured = _least(_most((force[i, 2] - p["f_low"]) / p["f_span"], 0.0), 1.0)
+        weights[i] = _most(weights[i], measured) if p["latch_contact"] else measured
+        contact[i] = measured
+    # 2. one CoP offset from the load-weighted centre of the sole centres
+    load_left = weights[0] * _np_most(force[0, 2], 0.0)
+    load_right = weights[1] * _np_most(force[1, 2], 0.0)
+    total = load_left + load_right
+    if total > 0:
+        nominal_x = (load_left * soles[0, 0] + load_right * soles[1, 0]) / total
+        nominal_y = (load_left * soles[0, 1] + load_right * soles[1, 1]) / total
+    else:  # the mean of the two
+        nominal_x = (soles[0, 0] + soles[1, 0]) / 2.0
+        nominal_y = (soles[0, 1] + soles[1, 1]) / 2.0
+    ox, oy = zmp[0] - nominal_x, zmp[1] - nominal_y
+    for i in range(2):
+        hx, hy = p["cop_half"][i, 0], p["cop_half"][i, 1]
+        if p["heading"]:  # clipped in the sole's frame: turn.T @ offset
+            rotation = left_rotation if i == 0 else right_rotation
+            yaw = math.atan2(rotation[1, 0], rotation[0, 0])
+            c, s = math.cos(yaw), math.sin(yaw)
+            local[i, 0] = _np_least(_np_most(c * ox + s * oy, -hx), hx)
+            local[i, 1] = _np_least(_np_most(-s * ox + c * oy, -hy), hy)
+        else:
+            cops[i, 0] = soles[i, 0] + _least(_most(ox, -hx), hx)
+            cops[i, 1] = soles[i, 1] + _least(_most(oy, -hy), hy)
+    return total
+
+
+@kernel
+def torques_and_targets(
+    params: NDArray, difference_params: NDArray, difference: NDArray[np.float64], swing: int,
+    total: float, force: NDArray[np.float64], soles: NDArray[np.float64],
+    tilt: NDArray[np.float64], ankles: NDArray[np.float64], zmp: NDArray[np.float64],
+    com_desired: NDArray[np.float64], com_height: float, left_foot: NDArray[np.float64],
+    right_foot: NDArray[np.float64], base_rotation: NDArray[np.float64],
+    weights: NDArray[np.float64], stance_ticks: NDArray[np.int64], held: NDArray[np.float64],
+    held_on: NDArray[np.int64], cops: NDArray[np.float64], moments: NDArray[np.float64],
+    share: NDArray[np.float64], feet: NDArray[np.float64], tilt_correction: NDArray[np.float64],
+    torso: NDArray[np.float64], wrenches: NDArray[np.float64],
+) -> float:  # fmt: skip
+    """Step 3's moments, the plan's shares, step 4, the soles' targets, step 5 and step 7's
+    planned wrenches. Fills ``moments`` (each loaded foot's ``F x (c - a)`` less the tilt term:
+    its ankle torques are the joint axes times it), ``share``, ``feet`` (the IK's sole targets),
+    ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share). Returns
+    the height difference dz [m]."""
+    p = params[0]
+    k = p["tilt_stiffness"]
+    for i in range(2):  # 3.
+        if weights[i] == 0.0:
+            continue
+        lx, ly = cops[i, 0] - ankles[i, 0], cops[i, 1] - ankles[i, 1]
+        lz = soles[i, 2] - ankles[i, 2]
+        fx, fy, fz = force[i, 0], force[i, 1], force[i, 2]
+        moments[i, 0] = (fy * lz - fz * ly) - k * tilt[i, 0]
+        moments[i, 1] = (fz * lx - fx * lz) - k * tilt[i, 1]
+        moments[i, 2] = fx * ly - fy * lx
+    alpha = 0.0  # the plan's share of the left foot in double support
+    if swing == 0:  # where the desired ZMP projects on the segment between the sole centres
+        ax, ay = soles[0, 0] - soles[1, 0], soles[0, 1] - soles[1, 1]
+        along = (zmp[0] - soles[1, 0]) * ax + (zmp[1] - soles[1, 1]) * ay
+        alpha = _least(_most(along / (ax * ax + ay * ay), 0.0), 1.0)
+        share[0], share[1] = alpha, 1.0 - alpha
+    else:
+        share[0] = 1.0 if swing == -1 else 0.0
+        share[1] = 1.0 if swing == 1 else 0.0
+    dz = force_difference(  # 4.
+        difference_params, difference, swing == 0 and total > 0, alpha, force[0, 2], force[1, 2]
+    )
+    ramp = p["ramp_ticks"]
+    for i in range(2):  # the soles' targets
+        foot = left_foot if i == 0 else right_foot
+        if held_on[i] == 0:
+            for e in range(3):
+                feet[i, e] = foot[e]
+            continue
+        since = stance_ticks[i] - p["latch_ticks"]  # ticks since the latch
+        lift = (0.5 * (1 - 2 * i)) * dz
+        for e in range(3):
+            target = held[i, e]
+            if since < ramp:  # from the plan's landing to it, in equal steps
+                target = foot[e] + (since + 1) / (ramp + 1) * (target - foot[e])
+            feet[i, e] = target + (lift if e == 2 else 0.0)
+    if p["torso_on"]:  # 5.
+        tilt_correction[0] += p["torso_rate"] * base_rotation[2, 1]
+        tilt_correction[1] -= p["torso_rate"] * base_rotation[2, 0]
+        roll, pitch = -tilt_correction[0], -tilt_correction[1]
+        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+        torso[0, 0], torso[0, 1], torso[0, 2] = cp, sp * sr, sp * cr
+        torso[1, 0], torso[1, 1], torso[1, 2] = 0.0, cr, -sr
+        torso[2, 0], torso[2, 1], torso[2, 2] = -sp, cp * sr, cp * cr
+    weight = p["weight"]  # 7.'s wrenches: the LIPM's ground force at each CoP target
+    scale = weight / com_height
+    lean_x, lean_y = (com_desired[0] - zmp[0]) * scale, (com_desired[1] - zmp[1]) * scale
+    for i in range(2):
+        part = share[i]
+        if part > 0.0:
+            fx, fy, fz = part * lean_x, part * lean_y, part * weight
+            ax, ay = cops[i, 0] - soles[i, 0], cops[i, 1] - soles[i, 1]  # the arm, in the floor
+            wrenches[i, 0], wrenches[i, 1], wrenches[i, 2] = fx, fy, fz
+            wrenches[i, 3], wrenches[i, 4], wrenches[i, 5] = ay * fz, -ax * fz, ax * fy - ay * fx
+    return dz
+
+
+@kernel
+def joint_targets(
+    params: NDArray, index: NDArray[np.int64], limits: NDArray[np.float64], world: bool,
+    modes: NDArray[np.int64], rates: NDArray[np.float64], fade: float, free_release: float,
+    steps: NDArray[np.float64], offsets: NDArray[np.float64], q_ik: NDArray[np.float64],
+    q_prev: NDArray[np.float64], qd_prev: NDArray[np.float64], has_qd_prev: bool,
+    accel_leg: int, q: NDArray[np.float64], qd: NDArray[np.float64],
+    qdd: NDArray[np.float64], accel: NDArray[np.float64],
+) -> None:  # fmt: skip
+    """Step 6's leg world correction and the command's ramp: ``q`` the IK's joints with each
+    leg's offset (``offsets``, updated by its ``modes``, ``rates`` times ``steps`` and the
+    releases), within ``limits`` (lower, upper per joint); ``qd`` its velocity from ``q_prev``
+    over the tick, ``qdd`` its acceleration (0 without ``qd_prev``). With ``accel_leg`` >= 0,
+    ``accel`` is ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
+    p = params[0]
+    n = q_ik.shape[0]
+    for j in range(n):
+        q[j] = q_ik[j]
+    if world:
+        for i in range(2):
+            mode = modes[i]
+            for k in range(index.shape[1]):
+                j = index[LEGS + i, k]
+                if j < 0:
+                    break
+                offset = offsets[i, k]
+                if mode == DECAY:  # a loaded foot's leg returns to the IK's solution
+                    offset *= p["loaded_release"]
+                elif mode == CORRECT:  # a free foot off the floor goes to its world target
+                    if fade > 0.0:
+                        offset += rates[i] * steps[i, k]
+                    if fade < 1.0:  # and lets go of it as the DCM error grows
+                        offset *= free_release
+                offsets[i, k] = offset
+                target = q_ik[j] + offset
+                if target < limits[0, j]:
+                    target = limits[0, j]
+                elif target > limits[1, j]:
+                    target = limits[1, j]
+                q[j] = target
+    dt = p["dt"]
+    for j in range(n):
+        qd[j] = (q[j] - q_prev[j]) / dt
+        qdd[j] = (qd[j] - qd_prev[j]) / dt if has_qd_prev else 0.0
+    if accel_leg >= 0:
+        for j in range(n):
+            accel[j] = 0.0
+        for k in range(index.shape[1]):
+            j = index[UPPER + accel_leg, k]
+            if j < 0:
+                break
+            accel[j] = qdd[j]
+
+
+@kernel
+def leg_commands(
+    params: NDArray, index: NDArray[np.int64], servo_gains: NDArray[np.float64], fixed: bool,
+    swing: int, weights: NDArray[np.float64], contact: NDArray[np.float64],
+    share: NDArray[np.float64], torques: NDArray[np.float64], feedforward: NDArray[np.float64],
+    generalized: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
+    tau: NDArray[np.float64],
+) -> None:  # fmt: skip
+    """Steps 3 and 7's gains and torques: ``kp``, ``kd`` from ``servo_gains`` (the servos' kp,
+    kd, and the swing ankle's damping, per joint), ``tau`` the loaded ankles' torques
+    (``torques``: weight times them) and the legs' feed-forward. ``fixed``: ``feedforward`` is
+    the commanded motion's inverse dynamics; else it is the gravity (and swing inertia) torque,
+    and ``generalized`` holds each foot's ``J^T f`` (nv, rows of the feet with a share)."""
+    p = params[0]
+    n = kp.shape[0]
+    for j in range(n):
+        kp[j] = servo_gains[0, j]
+        kd[j] = servo_gains[1, j]
+        tau[j] = 0.0
+    width = index.shape[1]
+    for i in range(2):  # 3.
+        if weights[i] != 0.0:
+            for k in range(width):
+                j = index[ANKLES + i, k]
+                if j < 0:
+                    break
+                tau[j] = weights[i] * torques[i, k]
+    if fixed:  # a free ankle is its servo on the inverse dynamics, a loaded one a torque source
+        for i in range(2):
+            free = 1.0 - weights[i]
+            for k in range(width):
+                j = index[ANKLES + i, k]
+                if j < 0:
+                    break
+                kp[j] *= free
+                kd[j] *= free
+                tau[j] += free * feedforward[j]
+        for k in range(width):
+            j = index[BODY, k]
+            if j < 0:
+                break
+            tau[j] += feedforward[j]
+        return
+    for i in range(2):  # impedance drives: gains scheduled on the load
+        free = 1.0 - weights[i]
+        for k in range(width):
+            j = index[ANKLES + i, k]
+            if j < 0:
+                break
+            kp[j] = free * p["swing_ankle_stiffness"]
+            kd[j] = free * servo_gains[2, j]
+        for k in range(width):
+            j = index[UPPER + i, k]
+            if j < 0:
+                break
+            ff = feedforward[j]
+            if share[i] > 0.0:
+                ff = ff - generalized[i, 6 + j]
+            tau[j] += ff
+        # the measured weight, not the latched one (unless latch_leg_stiffness)
+        carried = weights[i] if p["latch_leg_stiffness"] else contact[i]
+        if p["share_stiffness"] > 0:  # a leg the plan unloads gives way to the other
+            carried *= _least(1.0, share[i] / p["share_stiffness"])
+        unloaded = 1.0 if swing == 1 - 2 * i else 1.0 - carried
+        scale = 1.0 - unloaded * (1.0 - p["swing_leg_stiffness"])
+        for k in range(width):
+            j = index[UPPER + i, k]
+            if j < 0:
+                break
+            kp[j] *= scale
+            kd[j] *= scale
+    for k in range(width):  # a waist between the base and the legs carries them too
+        j = index[POSTURE, k]
+        if j < 0:
+            break
+        ff = feedforward[j]
+        for i in range(2):
+            if share[i] > 0.0:
+                ff -= generalized[i, 6 + j]
+        tau[j] += ff
