@@ -339,7 +339,7 @@ class LegServos:
         self._params, self._index = params, index
         n = len(description.joint_names)
         self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
-        self._generalized = np.zeros((2, kinematics.ik.model.nv))  # each foot's J^T f
+        self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without torques or share
         # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
         # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
         self.fixed = fixed_gains(description)
@@ -356,6 +356,7 @@ class LegServos:
         for idx in ankle_idx:
             swing_kd = 2.0 * np.sqrt(gains.swing_ankle_stiffness * description.joint_armature[idx])
             self._servo_gains[2, idx] = swing_kd
+        self._constants = (params, index, self._servo_gains, self.fixed)
 
     def accel_leg(self, swing: int) -> int:
         """The foot whose hips and knee get the commanded acceleration in ``accel`` this tick
@@ -366,9 +367,10 @@ class LegServos:
 
     def command(self, swing, weights, contact, share, wrenches, torques, qdd):
         """The joints' gains and feed-forward (kp, kd, tau) for this tick: the loaded ankles'
-        ``torques`` (step 3) and the legs' share of the planned ``wrenches``."""
+        ``torques`` (step 3: per foot, None on an unloaded one) and the legs' share of the
+        planned ``wrenches``."""
         fk = self.fk
-        generalized = self._generalized
+        generalized = [self._unused, self._unused]  # each foot's J^T f
         if self.fixed:
             feedforward = self._inverse_dynamics(share, wrenches, qdd)
         else:
@@ -381,9 +383,10 @@ class LegServos:
                     generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
         n = len(self.description.joint_names)
         kp, kd, tau = np.empty(n), np.empty(n), np.empty(n)
+        left, right = (self._unused if t is None else t for t in torques)
         leg_commands(
-            self._params, self._index, self._servo_gains, self.fixed, swing, weights, contact,
-            share, torques, feedforward, generalized, kp, kd, tau,
+            swing, left, right, feedforward, generalized[0], generalized[1], kp, kd, tau,
+            *self._constants, weights, contact, share,
         )  # fmt: skip
         return kp, kd, tau
 
@@ -509,15 +512,29 @@ class Stabilizer:
         self._tilt = np.zeros((2, 2))  # their roll and pitch [rad]
         self._cops = np.zeros((2, 2))  # the CoP targets [m]
         self._local = np.zeros((2, 2))  # heading tracking: the CoP offsets, sole frame [m]
-        self._ankles = np.zeros((2, 3))  # the loaded feet's ankle points [m]
-        self._moments = np.zeros((2, 3))  # their ankle moments, before the joint axes [N m]
-        self._torques = np.zeros((2, self._index.shape[1]))  # their ankle torques [N m]
+        self._moments = np.zeros((2, 3))  # the loaded feet's ankle moments, before the axes
         self._share = np.zeros(2)  # the plan's share of the load
         self._feet = np.zeros((2, 3))  # the IK's sole targets [m]
         self._tilt_correction = np.zeros(2)  # step 5's state [rad]
         self._torso = np.zeros((3, 3))  # the IK's torso target
         self._wrenches = np.zeros((2, 6))  # the planned ground wrenches [N, N m]
         self._qdd = np.zeros(len(self.description.joint_names))  # [rad/s^2]
+        self._no_ankle = np.zeros(3)  # an unloaded foot's ankle point: not read
+        # each kernel's arrays, in the order of its arguments (the same arrays: never rebound)
+        fd, world = self.force_difference, self.world
+        self._distribution_arrays = (
+            self._params, self._weights, self._contact, self._stance_ticks, self._held,
+            self._held_on, self._latched, self._soles, self._tilt, self._cops, self._local,
+        )  # fmt: skip
+        self._target_arrays = (
+            self._params, fd.params, fd.state, self._soles, self._tilt, self._weights,
+            self._stance_ticks, self._held, self._held_on, self._cops, self._moments, self._share,
+            self._feet, self._tilt_correction, self._torso, self._wrenches,
+        )  # fmt: skip
+        self._joint_arrays = (
+            self._params, self._index, self._limits, world.modes, world.rates, world.steps,
+            world.offsets, self._qdd, self.legs.accel,
+        )  # fmt: skip
 
     def reset(self) -> None:
         self.kinematics.reset()
@@ -567,15 +584,14 @@ class Stabilizer:
         self.fk.update(sensors.base_position, sensors.base_orientation, sensors.joint_positions)
         swing = SWING_SIDE[command.walking_state]  # the walking state's swing foot, 0: none
         total = self._contact_and_distribution(swing, command.zmp_desired, sensors)  # 1., 2.
-        self._torques_and_targets(swing, command, sensors, total)  # 3., 4., 5.
+        torques = self._torques_and_targets(swing, command, sensors, total)  # 3., 4., 5.
         feet, soles, torso = self._ik_targets(command)
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
         qd = self._joint_targets(swing, command, sensors, q, q_prev, feet, soles)
         kp, kd, tau = self.legs.command(  # 7.
-            swing, self._weights, self._contact, self._share, self._wrenches, self._torques,
-            self._qdd,
-        )  # fmt: skip
+            swing, self._weights, self._contact, self._share, self._wrenches, torques, self._qdd
+        )
         # the servo target ramps from the last tick's solution to this one over the tick
         return JointCommand(q_prev, qd, kp, kd, tau)
 
@@ -584,9 +600,8 @@ class Stabilizer:
         (``stabilizer_kernels.contact_and_distribution``). Returns the weighted load [N]."""
         (left, left_rotation), (right, right_rotation) = self.fk.sole(0), self.fk.sole(1)
         total = contact_and_distribution(
-            self._params, swing, sensors.foot_force, left, right, left_rotation, right_rotation,
-            zmp, self._weights, self._contact, self._stance_ticks, self._held, self._held_on,
-            self._latched, self._soles, self._tilt, self._cops, self._local,
+            swing, sensors.foot_force, left, right, left_rotation, right_rotation, zmp,
+            *self._distribution_arrays,
         )  # fmt: skip
         if self.heading_tracking:  # the sole's frame back to the world's, in NumPy's products
             for i, rotation in enumerate((left_rotation, right_rotation)):
@@ -599,26 +614,20 @@ class Stabilizer:
                     self._tilt[i] = turn.dot(self._tilt[i])
         return total
 
-    def _torques_and_targets(self, swing, command, sensors, total) -> None:
-        """Steps 3 to 5 (``stabilizer_kernels.torques_and_targets``): the loaded feet's ankle
-        torques, the force difference control's ``dz``, the soles' and the torso's targets, and
-        the planned wrenches of step 7."""
+    def _torques_and_targets(self, swing, command, sensors, total):
+        """Steps 3 to 5 (``stabilizer_kernels.torques_and_targets``): the force difference
+        control's ``dz``, the soles' and the torso's targets and the planned wrenches of step 7;
+        returns the feet's ankle torques [N m] (None on an unloaded foot)."""
         fk, weights = self.fk, self._weights
-        for i in range(2):
-            if weights[i] != 0.0:
-                self._ankles[i] = fk.ankle(i)
-        fd = self.force_difference
+        loaded = (weights[0] != 0.0, weights[1] != 0.0)
+        left, right = (fk.ankle(i) if loaded[i] else self._no_ankle for i in range(2))
         torques_and_targets(
-            self._params, fd.params, fd.state, swing, total, sensors.foot_force, self._soles,
-            self._tilt, self._ankles, command.zmp_desired, command.com_desired,
-            self.kinematics.com_height, command.left_foot, command.right_foot,
-            sensors.base_orientation, weights, self._stance_ticks, self._held, self._held_on,
-            self._cops, self._moments, self._share, self._feet, self._tilt_correction,
-            self._torso, self._wrenches,
+            swing, total, sensors.foot_force, left, right, command.zmp_desired,
+            command.com_desired, self.kinematics.com_height, command.left_foot,
+            command.right_foot, sensors.base_orientation, *self._target_arrays,
         )  # fmt: skip
-        for i in range(2):  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
-            if weights[i] != 0.0:
-                self._torques[i, : len(self._ankle_idx[i])] = fk.ankle_axes(i).dot(self._moments[i])
+        # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
+        return [fk.ankle_axes(i).dot(self._moments[i]) if loaded[i] else None for i in range(2)]
 
     def _ik_targets(self, command):
         """The IK's targets (step 6): the soles' (views of this tick's array, read by the IK
@@ -682,10 +691,8 @@ class Stabilizer:
         target, qd = np.empty(n), np.empty(n)
         previous = self._qd_prev
         joint_targets(
-            self._params, self._index, self._limits, corrected, world.modes, world.rates, fade,
-            free_release, world.steps, world.offsets, q, q_prev,
-            qd if previous is None else previous, previous is not None,
-            self.legs.accel_leg(swing), target, qd, self._qdd, self.legs.accel,
+            corrected, fade, free_release, q, q_prev, qd if previous is None else previous,
+            previous is not None, self.legs.accel_leg(swing), target, qd, *self._joint_arrays,
         )  # fmt: skip
         self._q_prev, self._qd_prev = target, qd
         return qd
@@ -718,8 +725,11 @@ class MomentumOffset:
 
 
 def _median3(a: float, b: float, c: float) -> float:
-    """The middle one of three numbers."""
-    return max(min(a, b), min(max(a, b), c))
+    """The middle one of three numbers: ``max(min(a, b), min(max(a, b), c))``, the builtins'
+    choices written out."""
+    low, high = (b if b < a else a), (b if b > a else a)
+    middle = c if c < high else high
+    return middle if middle > low else low
 
 
 def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -144,10 +144,11 @@ def force_difference(
 
 @kernel
 def contact_and_distribution(
-    params: NDArray, swing: int, force: NDArray[np.float64],
+    swing: int, force: NDArray[np.float64],
     left_position: NDArray[np.float64], right_position: NDArray[np.float64],
     left_rotation: NDArray[np.float64], right_rotation: NDArray[np.float64],
-    zmp: NDArray[np.float64], weights: NDArray[np.float64], contact: NDArray[np.float64],
+    zmp: NDArray[np.float64],
+    params: NDArray, weights: NDArray[np.float64], contact: NDArray[np.float64],
     stance_ticks: NDArray[np.int64], held: NDArray[np.float64], held_on: NDArray[np.int64],
     latched: NDArray[np.int64], soles: NDArray[np.float64], tilt: NDArray[np.float64],
     cops: NDArray[np.float64], local: NDArray[np.float64],
@@ -209,19 +210,21 @@ def contact_and_distribution(
 
 @kernel
 def torques_and_targets(
-    params: NDArray, difference_params: NDArray, difference: NDArray[np.float64], swing: int,
-    total: float, force: NDArray[np.float64], soles: NDArray[np.float64],
-    tilt: NDArray[np.float64], ankles: NDArray[np.float64], zmp: NDArray[np.float64],
+    swing: int, total: float, force: NDArray[np.float64], left_ankle: NDArray[np.float64],
+    right_ankle: NDArray[np.float64], zmp: NDArray[np.float64],
     com_desired: NDArray[np.float64], com_height: float, left_foot: NDArray[np.float64],
     right_foot: NDArray[np.float64], base_rotation: NDArray[np.float64],
+    params: NDArray, difference_params: NDArray, difference: NDArray[np.float64],
+    soles: NDArray[np.float64], tilt: NDArray[np.float64],
     weights: NDArray[np.float64], stance_ticks: NDArray[np.int64], held: NDArray[np.float64],
     held_on: NDArray[np.int64], cops: NDArray[np.float64], moments: NDArray[np.float64],
     share: NDArray[np.float64], feet: NDArray[np.float64], tilt_correction: NDArray[np.float64],
     torso: NDArray[np.float64], wrenches: NDArray[np.float64],
 ) -> float:  # fmt: skip
     """Step 3's moments, the plan's shares, step 4, the soles' targets, step 5 and step 7's
-    planned wrenches. Fills ``moments`` (each loaded foot's ``F x (c - a)`` less the tilt term:
-    its ankle torques are the joint axes times it), ``share``, ``feet`` (the IK's sole targets),
+    planned wrenches. Fills ``moments`` (each loaded foot's ``F x (c - a)`` less the tilt term,
+    ``a`` its ankle point: its ankle torques are the joint axes times it), ``share``, ``feet``
+    (the IK's sole targets),
     ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share). Returns
     the height difference dz [m]."""
     p = params[0]
@@ -229,8 +232,8 @@ def torques_and_targets(
     for i in range(2):  # 3.
         if weights[i] == 0.0:
             continue
-        lx, ly = cops[i, 0] - ankles[i, 0], cops[i, 1] - ankles[i, 1]
-        lz = soles[i, 2] - ankles[i, 2]
+        ankle = left_ankle if i == 0 else right_ankle
+        lx, ly, lz = cops[i, 0] - ankle[0], cops[i, 1] - ankle[1], soles[i, 2] - ankle[2]
         fx, fy, fz = force[i, 0], force[i, 1], force[i, 2]
         moments[i, 0] = (fy * lz - fz * ly) - k * tilt[i, 0]
         moments[i, 1] = (fz * lx - fx * lz) - k * tilt[i, 1]
@@ -284,12 +287,12 @@ def torques_and_targets(
 
 @kernel
 def joint_targets(
-    params: NDArray, index: NDArray[np.int64], limits: NDArray[np.float64], world: bool,
-    modes: NDArray[np.int64], rates: NDArray[np.float64], fade: float, free_release: float,
-    steps: NDArray[np.float64], offsets: NDArray[np.float64], q_ik: NDArray[np.float64],
+    world: bool, fade: float, free_release: float, q_ik: NDArray[np.float64],
     q_prev: NDArray[np.float64], qd_prev: NDArray[np.float64], has_qd_prev: bool,
     accel_leg: int, q: NDArray[np.float64], qd: NDArray[np.float64],
-    qdd: NDArray[np.float64], accel: NDArray[np.float64],
+    params: NDArray, index: NDArray[np.int64], limits: NDArray[np.float64],
+    modes: NDArray[np.int64], rates: NDArray[np.float64], steps: NDArray[np.float64],
+    offsets: NDArray[np.float64], qdd: NDArray[np.float64], accel: NDArray[np.float64],
 ) -> None:  # fmt: skip
     """Step 6's leg world correction and the command's ramp: ``q`` the IK's joints with each
     leg's offset (``offsets``, updated by its ``modes``, ``rates`` times ``steps`` and the
@@ -338,17 +341,19 @@ def joint_targets(
 
 @kernel
 def leg_commands(
-    params: NDArray, index: NDArray[np.int64], servo_gains: NDArray[np.float64], fixed: bool,
-    swing: int, weights: NDArray[np.float64], contact: NDArray[np.float64],
-    share: NDArray[np.float64], torques: NDArray[np.float64], feedforward: NDArray[np.float64],
-    generalized: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
-    tau: NDArray[np.float64],
+    swing: int, left_torques: NDArray[np.float64], right_torques: NDArray[np.float64],
+    feedforward: NDArray[np.float64], left_generalized: NDArray[np.float64],
+    right_generalized: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
+    tau: NDArray[np.float64], params: NDArray, index: NDArray[np.int64],
+    servo_gains: NDArray[np.float64], fixed: bool, weights: NDArray[np.float64],
+    contact: NDArray[np.float64], share: NDArray[np.float64],
 ) -> None:  # fmt: skip
     """Steps 3 and 7's gains and torques: ``kp``, ``kd`` from ``servo_gains`` (the servos' kp,
-    kd, and the swing ankle's damping, per joint), ``tau`` the loaded ankles' torques
-    (``torques``: weight times them) and the legs' feed-forward. ``fixed``: ``feedforward`` is
-    the commanded motion's inverse dynamics; else it is the gravity (and swing inertia) torque,
-    and ``generalized`` holds each foot's ``J^T f`` (nv, rows of the feet with a share)."""
+    kd, and the swing ankle's damping, per joint), ``tau`` the loaded ankles' torques (weight
+    times ``left_torques``, ``right_torques``, in the order of the foot's ankle joints) and the
+    legs' feed-forward. ``fixed``: ``feedforward`` is the commanded motion's inverse dynamics;
+    else it is the gravity (and swing inertia) torque, and ``left_generalized``,
+    ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a foot with a share)."""
     p = params[0]
     n = kp.shape[0]
     for j in range(n):
@@ -358,11 +363,12 @@ def leg_commands(
     width = index.shape[1]
     for i in range(2):  # 3.
         if weights[i] != 0.0:
+            torques = left_torques if i == 0 else right_torques
             for k in range(width):
                 j = index[ANKLES + i, k]
                 if j < 0:
                     break
-                tau[j] = weights[i] * torques[i, k]
+                tau[j] = weights[i] * torques[k]
     if fixed:  # a free ankle is its servo on the inverse dynamics, a loaded one a torque source
         for i in range(2):
             free = 1.0 - weights[i]
@@ -393,7 +399,7 @@ def leg_commands(
                 break
             ff = feedforward[j]
             if share[i] > 0.0:
-                ff = ff - generalized[i, 6 + j]
+                ff = ff - (left_generalized if i == 0 else right_generalized)[6 + j]
             tau[j] += ff
         # the measured weight, not the latched one (unless latch_leg_stiffness)
         carried = weights[i] if p["latch_leg_stiffness"] else contact[i]
@@ -412,7 +418,8 @@ def leg_commands(
         if j < 0:
             break
         ff = feedforward[j]
-        for i in range(2):
-            if share[i] > 0.0:
-                ff -= generalized[i, 6 + j]
+        if share[0] > 0.0:
+            ff -= left_generalized[6 + j]
+        if share[1] > 0.0:
+            ff -= right_generalized[6 + j]
         tau[j] += ff

@@ -1,0 +1,283 @@
+"""The stabilizer's kernels: compiled against their own Python (bit for bit) and against the
+arithmetic they stand for."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from walker.fullbody import stabilizer_kernels as k
+
+DT = 0.005  # [s]
+WEIGHT = 30.0 * 9.81  # [N]
+HALF = (0.095, 0.0425)  # [m] half length and width of a sole less the CoP margin
+N_JOINTS = 14  # two legs of six, a waist of two
+LEGS = [list(range(6)), list(range(6, 12))]
+ANKLES = [[4, 5], [10, 11]]
+POSTURE = [12, 13]
+
+
+def _params(heading=False, torso=True, latch=True):
+    params = np.zeros(1, dtype=k.PARAMS)
+    p = params[0]
+    p["f_low"], p["f_span"] = 0.05 * WEIGHT, 0.12 * WEIGHT
+    p["latch_contact"], p["latch_ticks"], p["ramp_ticks"] = latch, 10, 4
+    p["heading"] = heading
+    p["cop_half"] = [HALF, HALF]
+    p["tilt_stiffness"] = 100.0
+    p["torso_on"], p["torso_rate"] = torso, DT / 0.1
+    p["weight"] = WEIGHT
+    p["swing_ankle_stiffness"], p["swing_leg_stiffness"], p["share_stiffness"] = 300.0, 0.1, 1.0
+    p["latch_leg_stiffness"], p["loaded_release"], p["dt"] = False, 1.0 - DT / 0.1, DT
+    return params
+
+
+def _difference_params():
+    params = np.zeros(1, dtype=k.DIFFERENCE_PARAMS)
+    p = params[0]
+    p["gain"], p["limit"], p["leak_time"], p["release_time"] = 1e-4, 0.01, 0.15, 0.047
+    p["filtered"], p["blend"], p["dt"] = True, DT / 0.04, DT
+    return params
+
+
+def _index():
+    upper = [[j for j in leg if j not in a] for leg, a in zip(LEGS, ANKLES, strict=True)]
+    ankles = {j for a in ANKLES for j in a}
+    body = [j for j in range(N_JOINTS) if j not in ankles]
+    return k.index_table(ANKLES + upper + LEGS + [POSTURE, body])
+
+
+def _rotation(rng, yaw_range=0.0):
+    """A rotation near the upright (small roll and pitch), turned by a random yaw."""
+    roll, pitch = rng.uniform(-0.05, 0.05, 2)
+    yaw = rng.uniform(-yaw_range, yaw_range)
+    cr, sr, cp, sp, cy, sy = (f(a) for a in (roll, pitch, yaw) for f in (np.cos, np.sin))
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _support_case(rng, swing, heading):
+    """One tick's inputs and buffers for the two support kernels."""
+    force = np.column_stack([rng.normal(0, 20, 2), rng.normal(0, 20, 2), rng.uniform(-5, 300, 2)])
+    left, right = np.array([0.01, 0.05, 0.0]), np.array([-0.02, -0.05, 0.001])
+    return {
+        "inputs": (swing, force, left + rng.normal(0, 0.01, 3), right + rng.normal(0, 0.01, 3),
+                   _rotation(rng, 3.0 if heading else 0.0), _rotation(rng, 3.0 if heading else 0.0),
+                   rng.normal(0, 0.05, 2)),
+        "weights": rng.uniform(0, 1, 2), "contact": np.zeros(2),
+        "stance_ticks": rng.integers(0, 20, 2), "held": rng.normal(0, 0.05, (2, 3)),
+        "held_on": rng.integers(0, 2, 2), "latched": np.zeros(2, dtype=np.int64),
+        "soles": np.zeros((2, 3)), "tilt": np.zeros((2, 2)), "cops": np.zeros((2, 2)),
+        "local": np.zeros((2, 2)),
+    }  # fmt: skip
+
+
+def _distribution(fn, params, case):
+    return fn(
+        *case["inputs"], params, case["weights"], case["contact"], case["stance_ticks"],
+        case["held"], case["held_on"], case["latched"], case["soles"], case["tilt"],
+        case["cops"], case["local"],
+    )  # fmt: skip
+
+
+def _targets(fn, params, difference, case, rng_state):
+    rng = np.random.default_rng(rng_state)
+    swing, force = case["inputs"][:2]
+    buffers = {
+        "moments": np.zeros((2, 3)), "share": np.zeros(2), "feet": np.zeros((2, 3)),
+        "tilt_correction": rng.normal(0, 0.01, 2), "torso": np.zeros((3, 3)),
+        "wrenches": np.zeros((2, 6)),
+    }  # fmt: skip
+    dz = fn(
+        swing, 250.0, force, rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), case["inputs"][6],
+        rng.normal(0, 0.05, 2), 1.0, rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3),
+        _rotation(rng), params, _difference_params(), difference, case["soles"], case["tilt"],
+        case["weights"], case["stance_ticks"], case["held"], case["held_on"], case["cops"],
+        buffers["moments"], buffers["share"], buffers["feet"], buffers["tilt_correction"],
+        buffers["torso"], buffers["wrenches"],
+    )  # fmt: skip
+    return dz, buffers
+
+
+def _same_bits(a, b) -> bool:
+    return np.asarray(a).tobytes() == np.asarray(b).tobytes()
+
+
+@pytest.mark.parametrize("heading", [False, True])
+@pytest.mark.parametrize("swing", [1, 0, -1])
+def test_the_compiled_support_kernels_are_their_python_to_the_bit(swing, heading):
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        params = _params(heading=heading, latch=bool(seed % 2))
+        case = _support_case(rng, swing, heading)
+        twin = copy.deepcopy(case)
+        total = _distribution(k.contact_and_distribution, params, case)
+        expected = _distribution(k.contact_and_distribution.py_func, params, twin)
+        assert _same_bits(total, expected)
+        difference, twin_difference = np.array([0.002, 30.0]), np.array([0.002, 30.0])
+        dz, out = _targets(k.torques_and_targets, params, difference, case, seed)
+        dz_py, out_py = _targets(k.torques_and_targets.py_func, params, twin_difference, twin, seed)
+        assert _same_bits(dz, dz_py) and _same_bits(difference, twin_difference)
+        for name in case:
+            if name != "inputs":
+                assert _same_bits(case[name], twin[name]), name
+        for name in out:
+            assert _same_bits(out[name], out_py[name]), name
+
+
+def _joints_case(rng):
+    n = N_JOINTS
+    lower, upper = -0.5 * np.ones(n), 0.5 * np.ones(n)
+    return {
+        "inputs": (True, 0.7, 0.99, rng.uniform(-0.6, 0.6, n), rng.uniform(-0.5, 0.5, n),
+                   rng.normal(0, 1, n), True, 0),
+        "q": np.zeros(n), "qd": np.zeros(n),
+        "arrays": (_params(), _index(), np.array([lower, upper]),
+                   np.array([k.DECAY, k.CORRECT]), np.array([0.05, 0.1]),
+                   rng.normal(0, 0.01, (2, 6)), rng.normal(0, 0.01, (2, 6)), np.zeros(n),
+                   np.zeros(n)),
+    }  # fmt: skip
+
+
+def _joints(fn, case):
+    fn(*case["inputs"], case["q"], case["qd"], *case["arrays"])
+
+
+def test_the_compiled_joint_targets_are_their_python_to_the_bit():
+    for seed in range(20):
+        case = _joints_case(np.random.default_rng(seed))
+        twin = copy.deepcopy(case)
+        _joints(k.joint_targets, case)
+        _joints(k.joint_targets.py_func, twin)
+        assert _same_bits(case["q"], twin["q"]) and _same_bits(case["qd"], twin["qd"])
+        for a, b in zip(case["arrays"], twin["arrays"], strict=True):
+            assert _same_bits(a, b)
+
+
+def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within_limits():
+    case = _joints_case(np.random.default_rng(0))
+    params, index, limits, modes, rates, steps, offsets, qdd, accel = case["arrays"]
+    before = offsets.copy()
+    _joints(k.joint_targets, case)
+    _, fade, free_release, q_ik, q_prev, qd_prev, _, _ = case["inputs"]
+    loaded = before[0] * params[0]["loaded_release"]
+    free = (before[1] + rates[1] * steps[1]) * free_release
+    np.testing.assert_array_equal(offsets, [loaded, free])
+    legs = np.array(LEGS)
+    np.testing.assert_array_equal(case["q"][legs], np.clip(q_ik[legs] + offsets, -0.5, 0.5))
+    np.testing.assert_array_equal(case["q"][POSTURE], q_ik[POSTURE])
+    np.testing.assert_array_equal(case["qd"], (case["q"] - q_prev) / DT)
+    np.testing.assert_array_equal(qdd, (case["qd"] - qd_prev) / DT)
+    upper = [0, 1, 2, 3]  # the left leg's hips and knee: the commanded acceleration
+    np.testing.assert_array_equal(accel[upper], qdd[upper])
+    assert np.all(np.delete(accel, upper) == 0.0)
+
+
+def _legs_case(rng, fixed, swing):
+    n = N_JOINTS
+    nv = n + 6
+    gains = np.array([rng.uniform(50, 300, n), rng.uniform(1, 5, n), rng.uniform(0.1, 1, n)])
+    share = np.array([0.3, 0.7]) if swing == 0 else np.array([swing == -1, swing == 1], float)
+    return {
+        "inputs": (swing, rng.normal(0, 5, 2), rng.normal(0, 5, 2), rng.normal(0, 10, n),
+                   rng.normal(0, 10, nv), rng.normal(0, 10, nv)),
+        "out": (np.empty(n), np.empty(n), np.empty(n)),
+        "arrays": (_params(), _index(), gains, fixed, rng.uniform(0, 1, 2), rng.uniform(0, 1, 2),
+                   share),
+    }  # fmt: skip
+
+
+def _legs(fn, case):
+    fn(*case["inputs"], *case["out"], *case["arrays"])
+
+
+@pytest.mark.parametrize("fixed", [False, True])
+@pytest.mark.parametrize("swing", [1, 0, -1])
+def test_the_compiled_leg_commands_are_their_python_to_the_bit(fixed, swing):
+    for seed in range(10):
+        case = _legs_case(np.random.default_rng(seed), fixed, swing)
+        twin = copy.deepcopy(case)
+        _legs(k.leg_commands, case)
+        _legs(k.leg_commands.py_func, twin)
+        for a, b in zip(case["out"], twin["out"], strict=True):
+            assert _same_bits(a, b)
+
+
+def test_fixed_servos_make_a_loaded_ankle_a_torque_source_and_carry_the_inverse_dynamics():
+    case = _legs_case(np.random.default_rng(1), True, 1)
+    _legs(k.leg_commands, case)
+    swing, left_torques, right_torques, ff = case["inputs"][:4]
+    kp, kd, tau = case["out"]
+    gains, weights = case["arrays"][2], case["arrays"][4]
+    for i, torques in enumerate((left_torques, right_torques)):
+        a = ANKLES[i]
+        free = 1.0 - weights[i]
+        np.testing.assert_allclose(kp[a], free * gains[0, a], rtol=1e-15)
+        np.testing.assert_allclose(tau[a], weights[i] * torques + free * ff[a], rtol=1e-12)
+    body = [j for j in range(N_JOINTS) if j not in ANKLES[0] + ANKLES[1]]
+    np.testing.assert_array_equal(tau[body], ff[body])
+    np.testing.assert_array_equal(kp[body], gains[0, body])
+
+
+def test_impedance_legs_carry_gravity_less_their_planned_wrench_on_gains_of_their_load():
+    case = _legs_case(np.random.default_rng(2), False, 0)
+    _legs(k.leg_commands, case)
+    _, _, _, gravity, left_jtf, right_jtf = case["inputs"]
+    kp, kd, tau = case["out"]
+    gains, _, weights, contact, share = case["arrays"][2:]
+    for i, jtf in enumerate((left_jtf, right_jtf)):
+        upper = [j for j in LEGS[i] if j not in ANKLES[i]]
+        np.testing.assert_allclose(tau[upper], gravity[upper] - jtf[6:][upper], rtol=1e-12)
+        scale = 1.0 - (1.0 - contact[i] * share[i]) * (1.0 - 0.1)
+        np.testing.assert_allclose(kp[upper], scale * gains[0, upper], rtol=1e-12)
+        np.testing.assert_allclose(kd[ANKLES[i]], (1 - weights[i]) * gains[2, ANKLES[i]])
+    expected = gravity[POSTURE] - left_jtf[6:][POSTURE] - right_jtf[6:][POSTURE]
+    np.testing.assert_allclose(tau[POSTURE], expected, rtol=1e-12)
+
+
+def test_double_support_puts_the_load_weighted_centre_of_pressure_on_the_desired_zmp():
+    rng = np.random.default_rng(3)
+    params = _params()
+    case = _support_case(rng, 0, False)
+    swing, force, left, right, lr, rr, _ = case["inputs"]
+    force[:, 2] = (200.0, 100.0)  # both above the high threshold: weight 1 each
+    zmp = 0.5 * (left[:2] + right[:2]) + np.array([0.01, 0.003])  # inside both soles' bounds
+    case["inputs"] = (swing, force, left, right, lr, rr, zmp)
+    total = _distribution(k.contact_and_distribution, params, case)
+    np.testing.assert_array_equal(case["weights"], 1.0)
+    assert total == 300.0
+    cop = (200.0 * case["cops"][0] + 100.0 * case["cops"][1]) / 300.0
+    np.testing.assert_allclose(cop, zmp, atol=1e-15)
+    # each CoP is its sole centre plus one common offset
+    np.testing.assert_allclose(case["cops"][0] - left[:2], case["cops"][1] - right[:2], atol=1e-15)
+
+
+def test_single_support_puts_the_stance_centre_of_pressure_on_the_zmp_within_its_margin():
+    rng = np.random.default_rng(4)
+    params = _params()
+    case = _support_case(rng, 1, False)  # the left foot swings
+    swing, force, left, right, lr, rr, _ = case["inputs"]
+    force[:, 2] = (0.0, 200.0)
+    zmp = right[:2] + np.array([0.2, -0.01])  # past the right sole's toe
+    case["inputs"] = (swing, force, left, right, lr, rr, zmp)
+    _distribution(k.contact_and_distribution, params, case)
+    assert case["weights"][0] == 0.0 and case["stance_ticks"][0] == 0
+    np.testing.assert_allclose(case["cops"][1], right[:2] + [HALF[0], -0.01], atol=1e-15)
+
+
+@pytest.mark.parametrize("filtered", [False, True])
+def test_force_difference_integrates_the_error_with_its_leak_as_the_python_does(filtered):
+    params = _difference_params()
+    params[0]["filtered"] = filtered
+    state, twin = np.zeros(2), np.zeros(2)
+    p = params[0]
+    dz = error = 0.0
+    for _ in range(50):
+        got = k.force_difference(params, state, True, 0.4, 250.0, 100.0)
+        assert got == k.force_difference.py_func(params, twin, True, 0.4, 250.0, 100.0)
+        e = (250.0 - 100.0) - (2 * 0.4 - 1) * 350.0
+        error = error + p["blend"] * (e - error) if filtered else e
+        dz = min(max(dz + DT * (p["gain"] * error - dz / p["leak_time"]), -0.01), 0.01)
+        assert got == pytest.approx(dz, rel=1e-12)
