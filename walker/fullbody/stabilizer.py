@@ -292,9 +292,10 @@ class LegWorldCorrection:
         """Each leg's offset [rad] (views)."""
         return [self.offsets[i, : len(leg)] for i, leg in enumerate(self._leg_idx)]
 
-    def prepare(self, swing, command, joints, q, fz_list, feet, soles, stance_ticks):
+    def prepare(self, swing, command, joints, q, force, feet, soles, stance_ticks):
         """Each leg's mode this tick, and the step toward its world target of a free foot off
-        the floor (on the measured ``joints``, the IK's ``q`` with the leg's offset). Returns
+        the floor (``force`` the feet's measured ones, on the measured ``joints``, the IK's ``q``
+        with the leg's offset). Returns
         the DCM fade (1 near the plan, 0 past ``swing_world_dcm``) and the free feet's release
         factor."""
         g = self.gains
@@ -305,7 +306,7 @@ class LegWorldCorrection:
             fade = fade_out(math.sqrt(mx * mx + my * my), *g.swing_world_dcm)  # np.dot's sum
         free_release = max(0.0, 1.0 - (1.0 - fade) * self.dt / g.swing_world_release)
         for i, side in enumerate(_SIDES):
-            off_floor = fz_list[i] < self._f_low
+            off_floor = force[i, 2] < self._f_low
             # in double support only the foot that has just landed (the later of the two to
             # become a support foot) is corrected while off the floor: the other is the one
             # the plan unloads, and pushing it back down passed the load back and forth
@@ -383,7 +384,9 @@ class LegServos:
                     generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
         n = len(self.description.joint_names)
         kp, kd, tau = np.empty(n), np.empty(n), np.empty(n)
-        left, right = (self._unused if t is None else t for t in torques)
+        unused = self._unused
+        left = unused if torques[0] is None else torques[0]
+        right = unused if torques[1] is None else torques[1]
         leg_commands(
             swing, left, right, feedforward, generalized[0], generalized[1], kp, kd, tau,
             *self._constants, weights, contact, share,
@@ -619,15 +622,19 @@ class Stabilizer:
         control's ``dz``, the soles' and the torso's targets and the planned wrenches of step 7;
         returns the feet's ankle torques [N m] (None on an unloaded foot)."""
         fk, weights = self.fk, self._weights
-        loaded = (weights[0] != 0.0, weights[1] != 0.0)
-        left, right = (fk.ankle(i) if loaded[i] else self._no_ankle for i in range(2))
+        left_loaded, right_loaded = weights[0] != 0.0, weights[1] != 0.0
         torques_and_targets(
-            swing, total, sensors.foot_force, left, right, command.zmp_desired,
+            swing, total, sensors.foot_force, fk.ankle(0) if left_loaded else self._no_ankle,
+            fk.ankle(1) if right_loaded else self._no_ankle, command.zmp_desired,
             command.com_desired, self.kinematics.com_height, command.left_foot,
             command.right_foot, sensors.base_orientation, *self._target_arrays,
         )  # fmt: skip
         # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
-        return [fk.ankle_axes(i).dot(self._moments[i]) if loaded[i] else None for i in range(2)]
+        moments = self._moments
+        return (
+            fk.ankle_axes(0).dot(moments[0]) if left_loaded else None,
+            fk.ankle_axes(1).dot(moments[1]) if right_loaded else None,
+        )
 
     def _ik_targets(self, command):
         """The IK's targets (step 6): the soles' (views of this tick's array, read by the IK
@@ -684,8 +691,8 @@ class Stabilizer:
         fade = free_release = 1.0
         if corrected:
             fade, free_release = world.prepare(
-                swing, command, sensors.joint_positions, q, sensors.foot_force[:, 2].tolist(),
-                feet, soles, self._stance_ticks,
+                swing, command, sensors.joint_positions, q, sensors.foot_force, feet, soles,
+                self._stance_ticks,
             )  # fmt: skip
         n = len(q)
         target, qd = np.empty(n), np.empty(n)

@@ -354,38 +354,66 @@ def leg_commands(
     legs' feed-forward. ``fixed``: ``feedforward`` is the commanded motion's inverse dynamics;
     else it is the gravity (and swing inertia) torque, and ``left_generalized``,
     ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a foot with a share)."""
-    p = params[0]
-    n = kp.shape[0]
-    for j in range(n):
+    for j in range(kp.shape[0]):
         kp[j] = servo_gains[0, j]
         kd[j] = servo_gains[1, j]
         tau[j] = 0.0
-    width = index.shape[1]
     for i in range(2):  # 3.
         if weights[i] != 0.0:
             torques = left_torques if i == 0 else right_torques
-            for k in range(width):
+            for k in range(index.shape[1]):
                 j = index[ANKLES + i, k]
                 if j < 0:
                     break
                 tau[j] = weights[i] * torques[k]
-    if fixed:  # a free ankle is its servo on the inverse dynamics, a loaded one a torque source
-        for i in range(2):
-            free = 1.0 - weights[i]
-            for k in range(width):
-                j = index[ANKLES + i, k]
-                if j < 0:
-                    break
-                kp[j] *= free
-                kd[j] *= free
-                tau[j] += free * feedforward[j]
+    if fixed:
+        _fixed_legs(feedforward, kp, kd, tau, index, weights)
+    else:
+        _scheduled_legs(
+            swing, feedforward, left_generalized, right_generalized, kp, kd, tau, params, index,
+            servo_gains, weights, contact, share,
+        )  # fmt: skip
+
+
+@kernel
+def _fixed_legs(
+    feedforward: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
+    tau: NDArray[np.float64], index: NDArray[np.int64], weights: NDArray[np.float64],
+) -> None:  # fmt: skip
+    """Step 7 on servos of fixed gains: every joint carries the inverse dynamics
+    ``feedforward``, a free ankle as its servo (on the gains of its freedom), a loaded one as a
+    torque source."""
+    width = index.shape[1]
+    for i in range(2):
+        free = 1.0 - weights[i]
         for k in range(width):
-            j = index[BODY, k]
+            j = index[ANKLES + i, k]
             if j < 0:
                 break
-            tau[j] += feedforward[j]
-        return
-    for i in range(2):  # impedance drives: gains scheduled on the load
+            kp[j] *= free
+            kd[j] *= free
+            tau[j] += free * feedforward[j]
+    for k in range(width):
+        j = index[BODY, k]
+        if j < 0:
+            break
+        tau[j] += feedforward[j]
+
+
+@kernel
+def _scheduled_legs(
+    swing: int, gravity: NDArray[np.float64], left_generalized: NDArray[np.float64],
+    right_generalized: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
+    tau: NDArray[np.float64], params: NDArray, index: NDArray[np.int64],
+    servo_gains: NDArray[np.float64], weights: NDArray[np.float64],
+    contact: NDArray[np.float64], share: NDArray[np.float64],
+) -> None:  # fmt: skip
+    """Step 7 on impedance drives: an unloaded ankle a soft impedance; each leg's hips and knee
+    carry ``gravity`` less the foot's planned ``J^T f``, on gains scaled with its load; a waist
+    carries gravity less both feet's."""
+    p = params[0]
+    width = index.shape[1]
+    for i in range(2):
         free = 1.0 - weights[i]
         for k in range(width):
             j = index[ANKLES + i, k]
@@ -397,7 +425,7 @@ def leg_commands(
             j = index[UPPER + i, k]
             if j < 0:
                 break
-            ff = feedforward[j]
+            ff = gravity[j]
             if share[i] > 0.0:
                 ff = ff - (left_generalized if i == 0 else right_generalized)[6 + j]
             tau[j] += ff
@@ -417,7 +445,7 @@ def leg_commands(
         j = index[POSTURE, k]
         if j < 0:
             break
-        ff = feedforward[j]
+        ff = gravity[j]
         if share[0] > 0.0:
             ff -= left_generalized[6 + j]
         if share[1] > 0.0:
