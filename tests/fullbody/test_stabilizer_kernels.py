@@ -281,3 +281,45 @@ def test_force_difference_integrates_the_error_with_its_leak_as_the_python_does(
         error = error + p["blend"] * (e - error) if filtered else e
         dz = min(max(dz + DT * (p["gain"] * error - dz / p["leak_time"]), -0.01), 0.01)
         assert got == pytest.approx(dz, rel=1e-12)
+
+
+@pytest.mark.parametrize("swing", [1, 0, -1])
+def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
+    for seed in range(10):
+        rng = np.random.default_rng(seed)
+        params = _params()
+        case = _support_case(rng, swing, False)
+        twin = copy.deepcopy(case)
+        rng = np.random.default_rng(100 + seed)
+        ankles = rng.normal(0, 0.05, (2, 3))
+        command = (rng.normal(0, 0.05, 2), 1.0, rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3))
+        base, difference = _rotation(rng), np.array([0.002, 30.0])
+        out = {n: np.zeros(s) for n, s in (("moments", (2, 3)), ("share", 2), ("feet", (2, 3)),
+                                           ("torso", (3, 3)), ("wrenches", (2, 6)))}  # fmt: skip
+        tilt_correction = np.array([0.01, -0.02])
+        twin_out, twin_difference = copy.deepcopy(out), difference.copy()
+        twin_tilt_correction = tilt_correction.copy()
+        for fn in (k.support, k.support.py_func):
+            dz = fn(
+                *case["inputs"], ankles[0], ankles[1], *command, base, params,
+                _difference_params(), difference, case["weights"], case["contact"],
+                case["stance_ticks"], case["held"], case["held_on"], case["latched"],
+                case["soles"], case["tilt"], case["cops"], case["local"], out["moments"],
+                out["share"], out["feet"], tilt_correction, out["torso"], out["wrenches"],
+            )  # fmt: skip
+            total = _distribution(k.contact_and_distribution, params, twin)
+            dz_two = k.torques_and_targets(
+                twin["inputs"][0], total, twin["inputs"][1], ankles[0], ankles[1],
+                twin["inputs"][6], *command, base, params, _difference_params(),
+                twin_difference, twin["soles"], twin["tilt"], twin["weights"],
+                twin["stance_ticks"], twin["held"], twin["held_on"], twin["cops"],
+                twin_out["moments"], twin_out["share"], twin_out["feet"], twin_tilt_correction,
+                twin_out["torso"], twin_out["wrenches"],
+            )  # fmt: skip
+            assert _same_bits(dz, dz_two) and _same_bits(difference, twin_difference)
+            assert _same_bits(tilt_correction, twin_tilt_correction)
+            for name in case:
+                if name != "inputs":
+                    assert _same_bits(case[name], twin[name]), name
+            for name in out:
+                assert _same_bits(out[name], twin_out[name]), name

@@ -116,6 +116,7 @@ from walker.fullbody.stabilizer_kernels import (
     index_table,
     joint_targets,
     leg_commands,
+    support,
     torques_and_targets,
 )
 from walker.interfaces import JointCommand, RobotDescription, SensorReadings
@@ -529,6 +530,12 @@ class Stabilizer:
             self._params, self._weights, self._contact, self._stance_ticks, self._held,
             self._held_on, self._latched, self._soles, self._tilt, self._cops, self._local,
         )  # fmt: skip
+        self._support_arrays = (
+            self._params, fd.params, fd.state, self._weights, self._contact, self._stance_ticks,
+            self._held, self._held_on, self._latched, self._soles, self._tilt, self._cops,
+            self._local, self._moments, self._share, self._feet, self._tilt_correction,
+            self._torso, self._wrenches,
+        )  # fmt: skip
         self._target_arrays = (
             self._params, fd.params, fd.state, self._soles, self._tilt, self._weights,
             self._stance_ticks, self._held, self._held_on, self._cops, self._moments, self._share,
@@ -586,8 +593,7 @@ class Stabilizer:
         """Steps 1-7 of the module's docstring for one control tick."""
         self.fk.update(sensors.base_position, sensors.base_orientation, sensors.joint_positions)
         swing = SWING_SIDE[command.walking_state]  # the walking state's swing foot, 0: none
-        total = self._contact_and_distribution(swing, command.zmp_desired, sensors)  # 1., 2.
-        torques = self._torques_and_targets(swing, command, sensors, total)  # 3., 4., 5.
+        torques = self._support(swing, command, sensors)  # 1. to 5.
         feet, soles, torso = self._ik_targets(command)
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
@@ -598,43 +604,53 @@ class Stabilizer:
         # the servo target ramps from the last tick's solution to this one over the tick
         return JointCommand(q_prev, qd, kp, kd, tau)
 
-    def _contact_and_distribution(self, swing, zmp, sensors) -> float:
-        """Steps 1 and 2: the contact weights, the stance soles' latches and the CoP targets
-        (``stabilizer_kernels.contact_and_distribution``). Returns the weighted load [N]."""
-        (left, left_rotation), (right, right_rotation) = self.fk.sole(0), self.fk.sole(1)
-        total = contact_and_distribution(
-            swing, sensors.foot_force, left, right, left_rotation, right_rotation, zmp,
-            *self._distribution_arrays,
-        )  # fmt: skip
-        if self.heading_tracking:  # the sole's frame back to the world's, in NumPy's products
-            for i, rotation in enumerate((left_rotation, right_rotation)):
-                yaw = _yaw(rotation)
-                if self._latched[i]:  # the latched sole keeps its measured heading, flat
-                    self._held_rotation[i] = yaw_rotation(yaw)
-                turn = rotation_2d(yaw)
-                self._cops[i] = self._soles[i, :2] + turn @ self._local[i]
-                if self._weights[i] != 0.0:  # roll and pitch are about the sole's axes
-                    self._tilt[i] = turn.dot(self._tilt[i])
-        return total
-
-    def _torques_and_targets(self, swing, command, sensors, total):
-        """Steps 3 to 5 (``stabilizer_kernels.torques_and_targets``): the force difference
-        control's ``dz``, the soles' and the torso's targets and the planned wrenches of step 7;
-        returns the feet's ankle torques [N m] (None on an unloaded foot)."""
+    def _support(self, swing, command, sensors):
+        """Steps 1 to 5 (``stabilizer_kernels.support``): the contact weights, the stance
+        soles' latches, the CoP targets, the force difference control's ``dz``, the soles' and
+        the torso's targets and the planned wrenches of step 7. Returns the feet's ankle torques
+        [N m] (step 3; None on an unloaded foot)."""
         fk, weights = self.fk, self._weights
-        left_loaded, right_loaded = weights[0] != 0.0, weights[1] != 0.0
-        torques_and_targets(
-            swing, total, sensors.foot_force, fk.ankle(0) if left_loaded else self._no_ankle,
-            fk.ankle(1) if right_loaded else self._no_ankle, command.zmp_desired,
+        (left, left_rotation), (right, right_rotation) = fk.sole(0), fk.sole(1)
+        force, zmp, no_ankle = sensors.foot_force, command.zmp_desired, self._no_ankle
+        targets = (
             command.com_desired, self.kinematics.com_height, command.left_foot,
-            command.right_foot, sensors.base_orientation, *self._target_arrays,
+            command.right_foot, sensors.base_orientation,
         )  # fmt: skip
-        # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
-        moments = self._moments
+        if not self.heading_tracking:  # one call: each support foot's ankle point read before
+            support(
+                swing, force, left, right, left_rotation, right_rotation, zmp,
+                fk.ankle(0) if swing != 1 else no_ankle, fk.ankle(1) if swing != -1 else no_ankle,
+                *targets, *self._support_arrays,
+            )  # fmt: skip
+        else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
+            total = contact_and_distribution(
+                swing, force, left, right, left_rotation, right_rotation, zmp,
+                *self._distribution_arrays,
+            )  # fmt: skip
+            self._turn_back(left_rotation, right_rotation)
+            torques_and_targets(
+                swing, total, force, fk.ankle(0) if weights[0] != 0.0 else no_ankle,
+                fk.ankle(1) if weights[1] != 0.0 else no_ankle, zmp, *targets,
+                *self._target_arrays,
+            )  # fmt: skip
+        moments = self._moments  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
         return (
-            fk.ankle_axes(0).dot(moments[0]) if left_loaded else None,
-            fk.ankle_axes(1).dot(moments[1]) if right_loaded else None,
+            fk.ankle_axes(0).dot(moments[0]) if weights[0] != 0.0 else None,
+            fk.ankle_axes(1).dot(moments[1]) if weights[1] != 0.0 else None,
         )
+
+    def _turn_back(self, left_rotation, right_rotation) -> None:
+        """Heading tracking: each CoP target from its offset in the sole's frame, a loaded
+        sole's tilt from its own axes to the world's, a sole latched this tick with its
+        measured heading (flat)."""
+        for i, rotation in enumerate((left_rotation, right_rotation)):
+            yaw = _yaw(rotation)
+            if self._latched[i]:
+                self._held_rotation[i] = yaw_rotation(yaw)
+            turn = rotation_2d(yaw)
+            self._cops[i] = self._soles[i, :2] + turn @ self._local[i]
+            if self._weights[i] != 0.0:
+                self._tilt[i] = turn.dot(self._tilt[i])
 
     def _ik_targets(self, command):
         """The IK's targets (step 6): the soles' (views of this tick's array, read by the IK

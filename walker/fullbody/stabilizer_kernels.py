@@ -41,6 +41,7 @@ __all__ = [
     "force_difference",
     "contact_and_distribution",
     "torques_and_targets",
+    "support",
     "joint_targets",
     "leg_commands",
 ]
@@ -283,6 +284,38 @@ def torques_and_targets(
             wrenches[i, 0], wrenches[i, 1], wrenches[i, 2] = fx, fy, fz
             wrenches[i, 3], wrenches[i, 4], wrenches[i, 5] = ay * fz, -ax * fz, ax * fy - ay * fx
     return dz
+
+
+@kernel
+def support(
+    swing: int, force: NDArray[np.float64],
+    left_position: NDArray[np.float64], right_position: NDArray[np.float64],
+    left_rotation: NDArray[np.float64], right_rotation: NDArray[np.float64],
+    zmp: NDArray[np.float64], left_ankle: NDArray[np.float64],
+    right_ankle: NDArray[np.float64], com_desired: NDArray[np.float64], com_height: float,
+    left_foot: NDArray[np.float64], right_foot: NDArray[np.float64],
+    base_rotation: NDArray[np.float64],
+    params: NDArray, difference_params: NDArray, difference: NDArray[np.float64],
+    weights: NDArray[np.float64], contact: NDArray[np.float64],
+    stance_ticks: NDArray[np.int64], held: NDArray[np.float64], held_on: NDArray[np.int64],
+    latched: NDArray[np.int64], soles: NDArray[np.float64], tilt: NDArray[np.float64],
+    cops: NDArray[np.float64], local: NDArray[np.float64], moments: NDArray[np.float64],
+    share: NDArray[np.float64], feet: NDArray[np.float64], tilt_correction: NDArray[np.float64],
+    torso: NDArray[np.float64], wrenches: NDArray[np.float64],
+) -> float:  # fmt: skip
+    """Steps 1 to 5 in one call without heading tracking (the CoP targets need no product
+    between the two): ``contact_and_distribution`` then ``torques_and_targets``, the ankle
+    points of the feet that may carry load read beforehand. Returns dz [m]."""
+    total = contact_and_distribution(
+        swing, force, left_position, right_position, left_rotation, right_rotation, zmp, params,
+        weights, contact, stance_ticks, held, held_on, latched, soles, tilt, cops, local,
+    )  # fmt: skip
+    return torques_and_targets(
+        swing, total, force, left_ankle, right_ankle, zmp, com_desired, com_height, left_foot,
+        right_foot, base_rotation, params, difference_params, difference, soles, tilt, weights,
+        stance_ticks, held, held_on, cops, moments, share, feet, tilt_correction, torso,
+        wrenches,
+    )  # fmt: skip
 
 
 @kernel
