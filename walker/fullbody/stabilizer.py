@@ -93,6 +93,11 @@ joints, the stabilizer decides how the two feet realise that ZMP, from sensor re
 
 The measurements behind each of these choices are in ``docs/stabilizer.md``. This module imports
 no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
+
+Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
+(steps 1 to 5 in one call, the legs' world correction and ramp in one, the leg servos in one)
+on arrays allocated once; Pinocchio's kinematics and the products NumPy gives to BLAS run
+between them, so that a walk logs the same bits with numba as without (``WALKER_NO_JIT=1``).
 """
 
 from __future__ import annotations
