@@ -131,13 +131,11 @@ def _joints_case(rng):
     n = N_JOINTS
     lower, upper = -0.5 * np.ones(n), 0.5 * np.ones(n)
     return {
-        "inputs": (True, 0.7, 0.99, rng.uniform(-0.6, 0.6, n), rng.uniform(-0.5, 0.5, n),
-                   rng.normal(0, 1, n), True, 0),
+        "inputs": (True, 0.7, 0.99, k.DECAY, k.CORRECT, 0.05, 0.1, rng.uniform(-0.6, 0.6, n),
+                   rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n), True, 0),
         "q": np.zeros(n), "qd": np.zeros(n),
-        "arrays": (_params(), _index(), np.array([lower, upper]),
-                   np.array([k.DECAY, k.CORRECT]), np.array([0.05, 0.1]),
-                   rng.normal(0, 0.01, (2, 6)), rng.normal(0, 0.01, (2, 6)), np.zeros(n),
-                   np.zeros(n)),
+        "arrays": (_params(), _index(), np.array([lower, upper]), rng.normal(0, 0.01, (2, 6)),
+                   rng.normal(0, 0.01, (2, 6)), np.zeros(n), np.zeros(n)),
     }  # fmt: skip
 
 
@@ -158,12 +156,12 @@ def test_the_compiled_joint_targets_are_their_python_to_the_bit():
 
 def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within_limits():
     case = _joints_case(np.random.default_rng(0))
-    params, index, limits, modes, rates, steps, offsets, qdd, accel = case["arrays"]
+    params, index, limits, steps, offsets, qdd, accel = case["arrays"]
     before = offsets.copy()
     _joints(k.joint_targets, case)
-    _, fade, free_release, q_ik, q_prev, qd_prev, _, _ = case["inputs"]
+    _, fade, free_release, _, _, _, rate, q_ik, q_prev, qd_prev, _, _ = case["inputs"]
     loaded = before[0] * params[0]["loaded_release"]
-    free = (before[1] + rates[1] * steps[1]) * free_release
+    free = (before[1] + rate * steps[1]) * free_release
     np.testing.assert_array_equal(offsets, [loaded, free])
     legs = np.array(LEGS)
     np.testing.assert_array_equal(case["q"][legs], np.clip(q_ik[legs] + offsets, -0.5, 0.5))

@@ -286,8 +286,6 @@ class LegWorldCorrection:
         self._landed_rate = min(1.0, dt / gains.landed_world_time)
         width = max(len(leg) for leg in leg_idx)
         self.offsets = np.zeros((2, width))
-        self.modes = np.zeros(2, dtype=np.int64)  # DECAY, CORRECT or HOLD, this tick
-        self.rates = np.zeros(2)  # the share of each leg's step taken this tick
         self.steps = np.zeros((2, width))  # each leg's Gauss-Newton step this tick [rad]
         self.reset()
 
@@ -299,11 +297,11 @@ class LegWorldCorrection:
         return [self.offsets[i, : len(leg)] for i, leg in enumerate(self._leg_idx)]
 
     def prepare(self, swing, command, joints, q, force, feet, soles, stance_ticks):
-        """Each leg's mode this tick, and the step toward its world target of a free foot off
-        the floor (``force`` the feet's measured ones, on the measured ``joints``, the IK's ``q``
-        with the leg's offset). Returns
-        the DCM fade (1 near the plan, 0 past ``swing_world_dcm``) and the free feet's release
-        factor."""
+        """Each leg's mode this tick (``DECAY``, ``CORRECT`` or ``HOLD``), and the step toward
+        its world target of a free foot off the floor into ``steps`` (``force`` the feet's
+        measured forces; on the measured ``joints``, the IK's ``q`` with the leg's offset).
+        Returns the DCM fade (1 near the plan, 0 past ``swing_world_dcm``), the free feet's
+        release factor, the two legs' modes and the shares of their steps taken."""
         g = self.gains
         fade = 1.0
         if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
@@ -311,19 +309,21 @@ class LegWorldCorrection:
             mx, my = ex - rx, ey - ry
             fade = fade_out(math.sqrt(mx * mx + my * my), *g.swing_world_dcm)  # np.dot's sum
         free_release = max(0.0, 1.0 - (1.0 - fade) * self.dt / g.swing_world_release)
+        modes, rates = [DECAY, DECAY], [0.0, 0.0]
+        ticks = stance_ticks.tolist()
         for i, side in enumerate(_SIDES):
             off_floor = force[i, 2] < self._f_low
             # in double support only the foot that has just landed (the later of the two to
             # become a support foot) is corrected while off the floor: the other is the one
             # the plan unloads, and pushing it back down passed the load back and forth
-            landing = stance_ticks[i] < stance_ticks[1 - i]
+            landing = ticks[i] < ticks[1 - i]
             free = swing == side or (swing == 0 and off_floor and landing)
             if not free:  # a loaded foot's leg returns to the IK's solution
-                self.modes[i] = DECAY
-            elif not off_floor:  # a swing foot down early stays where it touched
-                self.modes[i] = HOLD
+                continue
+            if not off_floor:  # a swing foot down early stays where it touched
+                modes[i] = HOLD
             else:
-                self.modes[i] = CORRECT
+                modes[i] = CORRECT
                 if fade > 0.0:
                     leg = self._leg_idx[i]
                     mixed = joints.copy()
@@ -331,8 +331,8 @@ class LegWorldCorrection:
                     self.steps[i, : len(leg)] = self.fk.sole_correction(
                         i, mixed, leg, feet[i], soles[i], limits=self._leg_limits[i]
                     )
-                    self.rates[i] = (self._rate if swing == side else self._landed_rate) * fade
-        return fade, free_release
+                    rates[i] = (self._rate if swing == side else self._landed_rate) * fade
+        return fade, free_release, modes, rates
 
 
 class LegServos:
@@ -547,8 +547,8 @@ class Stabilizer:
             self._feet, self._tilt_correction, self._torso, self._wrenches,
         )  # fmt: skip
         self._joint_arrays = (
-            self._params, self._index, self._limits, world.modes, world.rates, world.steps,
-            world.offsets, self._qdd, self.legs.accel,
+            self._params, self._index, self._limits, world.steps, world.offsets, self._qdd,
+            self.legs.accel,
         )  # fmt: skip
 
     def reset(self) -> None:
@@ -709,9 +709,9 @@ class Stabilizer:
         ``_qdd``, and the swing leg's to ``legs.accel``)."""
         world = self.world
         corrected = self.gains.swing_world_time > 0  # each leg's joints from the measured base
-        fade = free_release = 1.0
+        fade, free_release, modes, rates = 1.0, 1.0, (DECAY, DECAY), (0.0, 0.0)
         if corrected:
-            fade, free_release = world.prepare(
+            fade, free_release, modes, rates = world.prepare(
                 swing, command, sensors.joint_positions, q, sensors.foot_force, feet, soles,
                 self._stance_ticks,
             )  # fmt: skip
@@ -719,7 +719,8 @@ class Stabilizer:
         target, qd = np.empty(n), np.empty(n)
         previous = self._qd_prev
         joint_targets(
-            corrected, fade, free_release, q, q_prev, qd if previous is None else previous,
+            corrected, fade, free_release, *modes, *rates, q, q_prev,
+            qd if previous is None else previous,
             previous is not None, self.legs.accel_leg(swing), target, qd, *self._joint_arrays,
         )  # fmt: skip
         self._q_prev, self._qd_prev = target, qd

@@ -320,15 +320,16 @@ def support(
 
 @kernel
 def joint_targets(
-    world: bool, fade: float, free_release: float, q_ik: NDArray[np.float64],
+    world: bool, fade: float, free_release: float, left_mode: int, right_mode: int,
+    left_rate: float, right_rate: float, q_ik: NDArray[np.float64],
     q_prev: NDArray[np.float64], qd_prev: NDArray[np.float64], has_qd_prev: bool,
     accel_leg: int, q: NDArray[np.float64], qd: NDArray[np.float64],
     params: NDArray, index: NDArray[np.int64], limits: NDArray[np.float64],
-    modes: NDArray[np.int64], rates: NDArray[np.float64], steps: NDArray[np.float64],
-    offsets: NDArray[np.float64], qdd: NDArray[np.float64], accel: NDArray[np.float64],
+    steps: NDArray[np.float64], offsets: NDArray[np.float64], qdd: NDArray[np.float64],
+    accel: NDArray[np.float64],
 ) -> None:  # fmt: skip
     """Step 6's leg world correction and the command's ramp: ``q`` the IK's joints with each
-    leg's offset (``offsets``, updated by its ``modes``, ``rates`` times ``steps`` and the
+    leg's offset (``offsets``, updated by its mode, its rate times its row of ``steps`` and the
     releases), within ``limits`` (lower, upper per joint); ``qd`` its velocity from ``q_prev``
     over the tick, ``qdd`` its acceleration (0 without ``qd_prev``). With ``accel_leg`` >= 0,
     ``accel`` is ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
@@ -338,7 +339,7 @@ def joint_targets(
         q[j] = q_ik[j]
     if world:
         for i in range(2):
-            mode = modes[i]
+            mode, rate = (left_mode, left_rate) if i == 0 else (right_mode, right_rate)
             for k in range(index.shape[1]):
                 j = index[LEGS + i, k]
                 if j < 0:
@@ -348,7 +349,7 @@ def joint_targets(
                     offset *= p["loaded_release"]
                 elif mode == CORRECT:  # a free foot off the floor goes to its world target
                     if fade > 0.0:
-                        offset += rates[i] * steps[i, k]
+                        offset += rate * steps[i, k]
                     if fade < 1.0:  # and lets go of it as the DCM error grows
                         offset *= free_release
                 offsets[i, k] = offset
