@@ -2,6 +2,9 @@
 arithmetic they stand for."""
 
 import copy
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -321,3 +324,29 @@ def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
                     assert _same_bits(case[name], twin[name]), name
             for name in out:
                 assert _same_bits(out[name], twin_out[name]), name
+
+
+WALK_DIGEST = """
+import hashlib, numpy as np, walker
+r = walker.run(walker.load_scenario({name!r}, ["gait.steps=2"]), "mujoco")
+h = hashlib.sha1()
+for key in sorted(r.log):
+    h.update(key.encode()); h.update(np.ascontiguousarray(r.log[key]).tobytes())
+print(r.summary["status"], h.hexdigest())
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["ten_steps", "humanoid_turn_in_place_90"])
+def test_a_walk_logs_the_same_bits_with_the_kernels_compiled_and_interpreted(name):
+    """Both robots (impedance and servo drives), with and without heading tracking."""
+    runs = []
+    for no_jit in ("0", "1"):
+        env = {k: v for k, v in os.environ.items() if k != "WALKER_NO_JIT"}
+        env["WALKER_NO_JIT"] = no_jit
+        out = subprocess.run(
+            [sys.executable, "-c", WALK_DIGEST.format(name=name)],
+            env=env, capture_output=True, text=True, check=True, timeout=600,
+        )  # fmt: skip
+        runs.append(out.stdout.strip().splitlines()[-1])
+    assert runs[0].startswith("ok ") and runs[0] == runs[1], runs
