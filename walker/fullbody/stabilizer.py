@@ -232,6 +232,36 @@ class StabilizerGains:
         return scaled
 
 
+def _kernel_params(
+    gains: StabilizerGains, description: RobotDescription, dt: float, heading_tracking: bool
+) -> NDArray:
+    """The stabilizer's constants as its kernels read them (``stabilizer_kernels.PARAMS``)."""
+    g, d = gains, description
+    weight = d.mass * GRAVITY
+    params = np.zeros(1, dtype=PARAMS)
+    p = params[0]
+    p["f_low"] = g.contact_force_low * weight
+    p["f_span"] = (g.contact_force_high - g.contact_force_low) * weight
+    p["latch_contact"] = g.latch_contact
+    p["latch_ticks"] = max(1, int(round(g.stance_latch_time / dt)))
+    p["ramp_ticks"] = max(0, int(round(g.stance_latch_ramp / dt)))
+    p["heading"] = heading_tracking
+    p["cop_half"] = [
+        [f.sole_half_length - g.cop_margin, f.sole_half_width - g.cop_margin] for f in d.feet
+    ]
+    p["tilt_stiffness"] = g.sole_tilt_stiffness
+    p["torso_on"] = g.torso_time_constant > 0
+    p["torso_rate"] = dt / g.torso_time_constant if g.torso_time_constant > 0 else 0.0
+    p["weight"] = weight
+    p["swing_ankle_stiffness"] = g.swing_ankle_stiffness
+    p["swing_leg_stiffness"] = g.swing_leg_stiffness
+    p["share_stiffness"] = g.share_stiffness
+    p["latch_leg_stiffness"] = g.latch_leg_stiffness
+    p["loaded_release"] = max(0.0, 1.0 - dt / g.swing_world_release)
+    p["dt"] = dt
+    return params
+
+
 class ForceDifferenceControl:
     """Step 4, foot force difference control: the feet's height difference ``dz`` (left less
     right) from their force difference in double support, back to zero in single support.
@@ -465,7 +495,7 @@ class Stabilizer:
         self._limits = np.array([lower, upper], dtype=np.float64)
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
-        self._params = self._make_params()
+        self._params = _kernel_params(g, description, control_dt, heading_tracking)
         ankles = {j for f in feet for j in f.ankle_joints}
         self._index = index_table(
             [f.ankle_joints for f in feet]
@@ -482,32 +512,6 @@ class Stabilizer:
         )  # fmt: skip
         self._allocate()
         self.reset()
-
-    def _make_params(self) -> NDArray:
-        """The constants of the kernels (``stabilizer_kernels.PARAMS``)."""
-        g, d, dt = self.gains, self.description, self.dt
-        weight = d.mass * GRAVITY
-        params = np.zeros(1, dtype=PARAMS)
-        p = params[0]
-        p["f_low"] = g.contact_force_low * weight
-        p["f_span"] = (g.contact_force_high - g.contact_force_low) * weight
-        p["latch_contact"], p["latch_ticks"] = g.latch_contact, self._latch_ticks
-        p["ramp_ticks"] = max(0, int(round(g.stance_latch_ramp / dt)))
-        p["heading"] = self.heading_tracking
-        p["cop_half"] = [
-            [f.sole_half_length - g.cop_margin, f.sole_half_width - g.cop_margin] for f in d.feet
-        ]
-        p["tilt_stiffness"] = g.sole_tilt_stiffness
-        p["torso_on"] = g.torso_time_constant > 0
-        p["torso_rate"] = dt / g.torso_time_constant if g.torso_time_constant > 0 else 0.0
-        p["weight"] = weight
-        p["swing_ankle_stiffness"] = g.swing_ankle_stiffness
-        p["swing_leg_stiffness"] = g.swing_leg_stiffness
-        p["share_stiffness"] = g.share_stiffness
-        p["latch_leg_stiffness"] = g.latch_leg_stiffness
-        p["loaded_release"] = max(0.0, 1.0 - dt / g.swing_world_release)
-        p["dt"] = dt
-        return params
 
     def _allocate(self) -> None:
         """The tick's arrays, per foot (left, right) where they have two rows."""
