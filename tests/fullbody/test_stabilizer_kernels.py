@@ -350,3 +350,20 @@ def test_a_walk_logs_the_same_bits_with_the_kernels_compiled_and_interpreted(nam
         )  # fmt: skip
         runs.append(out.stdout.strip().splitlines()[-1])
     assert runs[0].startswith("ok ") and runs[0] == runs[1], runs
+
+
+def test_a_deep_copy_of_the_stabilizer_hands_its_kernels_its_own_arrays():
+    """A forked walk (``walker.runner.Walk.fork``) deep-copies the stabilizer: the tuples of
+    each kernel's arrays must hold the copy's arrays, not the original's."""
+    from walker import load_scenario
+    from walker.runner import make_full_body
+
+    original = make_full_body(load_scenario("ten_steps")).stabilizer
+    forked = copy.deepcopy(original)
+    for name in ("_support_arrays", "_distribution_arrays", "_target_arrays", "_joint_arrays"):
+        for mine, theirs in zip(getattr(forked, name), getattr(original, name), strict=True):
+            assert mine is not theirs, name
+    assert forked._support_arrays[3] is forked._weights
+    assert forked._target_arrays[2] is forked.force_difference.state
+    assert forked._joint_arrays[4] is forked.world.offsets
+    assert forked.legs._constants[0] is forked._params
