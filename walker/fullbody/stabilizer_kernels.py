@@ -13,7 +13,9 @@ turned sole's CoP target and tilt). OpenBLAS forms them with fused multiply-adds
 of its own, which a loop here would not reproduce.
 
 The feet are indexed 0 (left, the planner's side +1) and 1 (right, side -1). Joint index sets
-come as rows of one table (``index_table``), each row padded with -1.
+come as rows of one table (``index_table``), each row padded with -1. The arguments come in
+order: this tick's inputs first, then the arrays that persist (which the stabilizer passes as
+one tuple made once).
 """
 
 from __future__ import annotations
@@ -46,7 +48,8 @@ __all__ = [
     "leg_commands",
 ]
 
-# The stabilizer's constants, one record (``Stabilizer.__init__`` fills it)
+# The stabilizer's constants, one record (``walker.fullbody.stabilizer._kernel_params`` fills
+# it): one argument for all of them, where numba's dispatch costs about 0.1 us an array
 PARAMS = np.dtype([
     ("f_low", "f8"),  # [N] contact force below which a foot has weight 0
     ("f_span", "f8"),  # [N] from there to weight 1
