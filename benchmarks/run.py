@@ -39,6 +39,7 @@ import walker
 from walker.interfaces import RobotDescription
 from walker.robot_model import load_robot_model
 from walker.sim import mujoco_backend as mb
+from walker.sim.mujoco_model import compile_robot
 from walker.versions import machine
 
 REPEATS = 3
@@ -159,11 +160,21 @@ def _wrap_preview(owner, total: list[float]):
     return original
 
 
-def _bare_mj_step_seconds(sim_time: float, robot: str = "biped") -> float:
-    """Wall time of plain mj_step on ``robot``'s scene, holding the home targets, for sim_time."""
-    model = mujoco.MjModel.from_xml_path(load_robot_model(robot).path)
+def _bare_model(robot: str, dt: float) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """``robot``'s own model at walker's physics step ``dt`` [s] (the file's timestep may differ:
+    the humanoid's is 2 ms), reset to its home keyframe, controls and all."""
+    model = compile_robot(load_robot_model(robot), dt)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    return model, data
+
+
+def _bare_mj_step_seconds(sim_time: float, robot: str = "biped", dt: float = 0.001) -> float:
+    """Wall time of plain mj_step on ``robot``'s model at walker's ``dt``, holding the home
+    keyframe's controls, for sim_time. The biped stands on them; the humanoid's servos are too
+    soft to hold it without the gravity torques walker adds, so it sinks to the floor and lies
+    there (its steps cost about what a standing robot's do: its contacts are as many)."""
+    model, data = _bare_model(robot, dt)
     n = int(round(sim_time / model.opt.timestep))
     t0 = time.perf_counter()
     for _ in range(n):
@@ -172,7 +183,7 @@ def _bare_mj_step_seconds(sim_time: float, robot: str = "biped") -> float:
 
 
 def _python_floor_seconds(
-    sim_time: float, control_dt: float, robot_name: str = "biped"
+    sim_time: float, control_dt: float, robot_name: str = "biped", dt: float = 0.001
 ) -> tuple[float, dict]:
     """Wall time of the loop's floor for ``sim_time``: per control tick only the calls the layering
     makes through Python whatever the control logic (docs/speed.md: why 2.5x bare mj_step is out
@@ -194,9 +205,7 @@ def _python_floor_seconds(
     from walker.kinematics.whole_body import CommandKinematics
 
     robot = load_robot_model(robot_name)
-    model = mujoco.MjModel.from_xml_path(robot.path)
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    model, data = _bare_model(robot_name, dt)
     nstep = int(round(control_dt / model.opt.timestep))
     ticks = int(round(sim_time / control_dt))
     kinematics = CommandKinematics(robot)
@@ -452,7 +461,9 @@ def main(argv: list[str] | None = None) -> int:
         for name, scenario in robots.items():
             summaries[name], wall = _timed_run(scenario, "mujoco")
             walls[name].append(wall)
-            bares[name].append(_bare_mj_step_seconds(summaries[name]["sim_time_s"], name))
+            bares[name].append(
+                _bare_mj_step_seconds(summaries[name]["sim_time_s"], name, scenario.simulation.dt)
+            )
     summary, humanoid_summary = summaries["biped"], summaries["humanoid"]
     sim_time = summary["sim_time_s"]
     loop_s, bare_s = statistics.median(walls["biped"]), statistics.median(bares["biped"])
@@ -466,8 +477,9 @@ def main(argv: list[str] | None = None) -> int:
         t = summaries[name]["sim_time_s"]
         floor, floor_bare = [], []
         for _ in range(REPEATS):
-            floor.append(_python_floor_seconds(t, scenario.controller.control_dt, name))
-            floor_bare.append(_bare_mj_step_seconds(t, name))
+            dt = scenario.simulation.dt
+            floor.append(_python_floor_seconds(t, scenario.controller.control_dt, name, dt))
+            floor_bare.append(_bare_mj_step_seconds(t, name, dt))
         floor_s = statistics.median(w for w, _ in floor)
         floors[name] = {
             "wall_s": floor_s,
