@@ -154,3 +154,23 @@ def test_a_preview_gain_outside_zero_to_one_is_refused_naming_it(bad):
 
     with pytest.raises(ScenarioError, match="controller.momentum_preview"):
         load_scenario("ten_steps", [f"controller.momentum_preview={bad}"])
+
+
+def _shift_on_arrays(offsets: np.ndarray, omega: float, dt: float) -> np.ndarray:
+    """The shifts' recursions written on the arrays' rows, as the plain statement of them."""
+    n, a = offsets.shape[0], math.exp(-omega * dt)
+    shift = np.zeros((n, 2, 2))
+    for k in range(n - 2, -1, -1):
+        shift[k, :, 1] = a * shift[k + 1, :, 1] - (1.0 - a) * offsets[k]
+    for k in range(n - 1):
+        shift[k + 1, :, 0] = a * shift[k, :, 0] + (1.0 - a) * shift[k, :, 1]
+    return shift
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 700])
+def test_the_shift_in_floats_is_the_recursion_on_the_arrays_bit_for_bit(n):
+    from walker.control.tracker import MomentumPreview
+
+    offsets = np.random.default_rng(n).normal(scale=0.1, size=(n, 2))
+    preview = MomentumPreview(offsets, 3.3, 0.005, [0])
+    assert preview.shift.tobytes() == _shift_on_arrays(offsets, 3.3, 0.005).tobytes()

@@ -147,11 +147,20 @@ class MomentumPreview:
         o = np.asarray(offsets, dtype=float)
         n = o.shape[0]
         a = math.exp(-omega * dt)
+        b = 1.0 - a
         shift = np.zeros((n, 2, 2))
-        for k in range(n - 2, -1, -1):  # the DCM's, backward from the end
-            shift[k, :, 1] = a * shift[k + 1, :, 1] - (1.0 - a) * o[k]
-        for k in range(n - 1):  # the COM's, forward from the start
-            shift[k + 1, :, 0] = a * shift[k, :, 0] + (1.0 - a) * shift[k, :, 1]
+        # Each plane's recursions in Python floats, the same products and differences as on the
+        # arrays' entries: a loop of numpy operations on 2-vectors costs ten times as much.
+        for plane in range(2):
+            offset = o[:, plane].tolist()
+            dcm = [0.0] * n
+            for k in range(n - 2, -1, -1):  # the DCM's, backward from the end
+                dcm[k] = a * dcm[k + 1] - b * offset[k]
+            com = [0.0] * n
+            for k in range(n - 1):  # the COM's, forward from the start
+                com[k + 1] = a * com[k] + b * dcm[k]
+            shift[:, plane, 1] = dcm
+            shift[:, plane, 0] = com
         self.shift = shift  # (nominal tick, plane, [COM, DCM]) [m]
         self.offset = o  # the offset planned for, (nominal tick, 2) [m]
         self.starts = list(starts)  # the nominal phase starts
