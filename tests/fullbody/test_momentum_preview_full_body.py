@@ -68,3 +68,41 @@ def test_a_prediction_is_kept_per_process_and_equals_a_fresh_one_bit_for_bit():
     assert preview._key(longer._sim.stabilizer, longer._ctrl.nominal_plan) != preview._key(
         stabilizer, plan
     )
+
+
+def _predict_row_by_row(stabilizer, plan) -> np.ndarray:
+    """The prediction as its plain statement: each plan row's targets read as it comes."""
+    import copy
+
+    from walker.fullbody.stabilizer import MomentumOffset, yaw_rotation
+    from walker.kinematics import IDENTITY_ROTATION
+
+    kinematics = copy.deepcopy(stabilizer.kinematics)
+    kinematics.reset()
+    offsets = MomentumOffset(stabilizer.description.mass, stabilizer.dt)
+    n = plan.zmp.shape[0]
+    out = np.zeros((n, 2))
+    for k in range(n):
+        torso = left = right = IDENTITY_ROTATION
+        if stabilizer.heading_tracking:
+            left = yaw_rotation(float(plan.left_yaw[k]))
+            right = yaw_rotation(float(plan.right_yaw[k]))
+            torso = yaw_rotation(float(plan.base_yaw[k]))
+        com = plan.com[min(k + 1, n - 1)]
+        kinematics.track(com, plan.left_foot[k], plan.right_foot[k], torso, left, right)
+        offset = offsets.update(kinematics.angular_momentum(stabilizer.dt))
+        if offset is not None:
+            out[k] = offset
+    return out
+
+
+@pytest.mark.parametrize(
+    "name", ["ten_steps", "turn_in_place_90", "humanoid_ten_steps", "humanoid_turn_in_place_90"]
+)
+def test_the_prediction_is_the_row_by_row_loop_bit_for_bit(name):
+    from walker.fullbody import preview
+
+    walk = Walk(load_scenario(name, ["gait.steps=2"]), "mujoco")
+    stabilizer, plan = walk._sim.stabilizer, walk._ctrl.nominal_plan
+    predicted = preview._predict(stabilizer, plan)
+    assert predicted.tobytes() == _predict_row_by_row(stabilizer, plan).tobytes()
