@@ -112,3 +112,42 @@ def test_the_compiled_and_the_interpreted_kernels_walk_the_same_bits(tmp_path, b
     ]
     assert not differ, f"arrays that differ between the JIT and WALKER_NO_JIT=1: {differ}"
     assert compiled["time"].size > 1000  # the walk ran (3 steps, 5 ms ticks)
+
+
+COMPILED_PROBE = """
+import importlib, json, pkgutil, sys
+import walker
+walker.run(walker.load_scenario("ten_steps", ["gait.steps=2"]), "mujoco")
+kernels = {}
+for info in pkgutil.walk_packages(walker.__path__, "walker."):
+    if info.name.endswith("_kernels"):
+        module = importlib.import_module(info.name)
+        found = [v for v in vars(module).values() if hasattr(v, "py_func")]
+        kernels[info.name] = [len(getattr(k, "signatures", [])) for k in found]
+print(json.dumps({"numba": "numba" in sys.modules, "kernels": kernels}))
+"""
+
+
+def test_a_full_body_walk_runs_compiled_kernels_of_every_kernel_module(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "WALKER_NO_JIT"}
+    out = subprocess.run(
+        [sys.executable, "-c", COMPILED_PROBE], env=env, capture_output=True, text=True,
+        check=True, timeout=600,
+    )  # fmt: skip
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["numba"]
+    assert {"walker.fullbody.stabilizer_kernels", "walker.kinematics.ik_kernels",
+            "walker.sim.mujoco_kernels"} <= set(got["kernels"])  # fmt: skip
+    for name, signatures in got["kernels"].items():
+        assert any(signatures), f"{name}: no kernel compiled by a full-body walk"
+
+
+def test_a_lipm_walk_does_not_load_numba():
+    """numba's start-up (about 0.3 s a process) would cost a lipm threshold search more than
+    kernels could save it: the reduced model's path runs NumPy only."""
+    code = (
+        "import sys, walker; walker.run(walker.load_scenario('ten_steps', ['gait.steps=2']), "
+        "'lipm'); print('numba' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "False"
