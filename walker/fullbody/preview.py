@@ -69,35 +69,21 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
     kinematics = copy.deepcopy(stabilizer.kinematics)
     kinematics.reset()
     dt = stabilizer.dt
-    update = MomentumOffset(stabilizer.description.mass, dt).update
-    track, momentum = kinematics.track, kinematics.angular_momentum
+    offsets = MomentumOffset(stabilizer.description.mass, dt)
+    turns = stabilizer.heading_tracking
     n = plan.zmp.shape[0]
-    # The rows as lists of views (a list item costs less than an array's row, tick by tick); the
-    # COM's one tick ahead, as the controller commands it, the last row's at the end.
-    coms = list(plan.com[1:]) + list(plan.com[-1:])
-    lefts, rights = list(plan.left_foot), list(plan.right_foot)
-    rotations = _rotations(plan, n) if stabilizer.heading_tracking else None
-    flat = IDENTITY_ROTATION
-    offsets = [None] * n
+    out = np.zeros((n, 2))
     for k in range(n):
+        com = plan.com[min(k + 1, n - 1)]  # the controller commands the COM one tick ahead
+        torso = left = right = IDENTITY_ROTATION
+        if turns:
+            left = yaw_rotation(float(plan.left_yaw[k]))
+            right = yaw_rotation(float(plan.right_yaw[k]))
+            torso = yaw_rotation(float(plan.base_yaw[k]))
         # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
         # last two ticks' solutions)
-        if rotations is None:
-            track(coms[k], lefts[k], rights[k], flat, flat, flat)
-        else:
-            track(coms[k], lefts[k], rights[k], *rotations[k])
-        offsets[k] = update(momentum(dt))
-    out = np.zeros((n, 2))
-    for k, offset in enumerate(offsets):
+        kinematics.track(com, plan.left_foot[k], plan.right_foot[k], torso, left, right)
+        offset = offsets.update(kinematics.angular_momentum(dt))
         if offset is not None:
             out[k] = offset
     return out
-
-
-def _rotations(plan: Plan, n: int) -> list[tuple[NDArray[np.float64], ...]]:
-    """The torso's, the left sole's and the right sole's rotations (``track``'s order) at each
-    of the plan's ``n`` rows: upright at the plan's base heading, flat at the feet's yaws."""
-    lefts, rights, bases = plan.left_yaw.tolist(), plan.right_yaw.tolist(), plan.base_yaw.tolist()
-    return [
-        (yaw_rotation(bases[k]), yaw_rotation(lefts[k]), yaw_rotation(rights[k])) for k in range(n)
-    ]
