@@ -14,8 +14,16 @@ from walker.kinematics.ik import (
     copy_attributes,
 )
 from walker.kinematics.ik_kernels import leg_limits_hit, measured_configuration, sole_error
+from walker.kinematics.whole_body_kernels import symmetric_from_upper
 from walker.linalg import solve
 from walker.robot_model import RobotModel
+
+try:  # numpy's own least-squares gufunc (what np.linalg.lstsq calls)
+    from numpy.linalg import _umath_linalg
+
+    _LSTSQ = _umath_linalg.lstsq
+except (ImportError, AttributeError):  # pragma: no cover - a numpy without it: its public call
+    _LSTSQ = None
 
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
 
@@ -205,6 +213,7 @@ class MeasuredKinematics:
         self._q_correction = q.copy()
         self._v0 = np.zeros(self._model.nv)
         self._a = np.zeros(self._model.nv)
+        self._dynamics = _ContactDynamicsBuffers(self._model.nv)
         self._scratch = np.zeros((4, 3))  # log3_into's
         self._make_views()
 
@@ -264,18 +273,27 @@ class MeasuredKinematics:
         corrected by the least-norm change that makes them carry the base as commanded (a swing
         leg's yaw reaction, say, then rests on the stance sole's friction, not on the hips), and
         ``tau = M_j a + g_j - (J^T f)_j``."""
-        model, data, q = self._model, self._data_dynamics, self._q
-        mass = pin.crba(model, data, q)
-        mass = np.triu(mass) + np.triu(mass, 1).T  # crba fills the upper triangle
+        model, data, q, buffers = self._model, self._data_dynamics, self._q, self._dynamics
+        mass, generalized = buffers.mass, buffers.generalized
+        # crba fills the upper triangle; numpy's product is taken on the full, C-ordered matrix
+        symmetric_from_upper(mass, pin.crba(model, data, q))
         gravity = pin.computeGeneralizedGravity(model, data, q)
-        jacobians = [self.sole_jacobian(i) for i in feet]
-        generalized = mass.dot(acceleration) + gravity
-        if jacobians:
-            stacked = np.vstack(jacobians)  # (6 k, nv)
-            planned = np.concatenate(wrenches)
-            residual = generalized[:6] - stacked[:, :6].T.dot(planned)
-            correction = np.linalg.lstsq(stacked[:, :6].T, residual, rcond=None)[0]
-            generalized = generalized - stacked.T.dot(planned + correction)
+        np.dot(mass, acceleration, out=generalized)
+        np.add(generalized, gravity, out=generalized)
+        k = len(feet)
+        if k:
+            # the stacked (6 k, nv) Jacobian and wrenches, C-ordered as np.vstack makes them
+            stacked, planned, residual = buffers.stacked[k], buffers.planned[k], buffers.residual
+            for row, (foot, wrench) in enumerate(zip(feet, wrenches, strict=True)):
+                stacked[6 * row : 6 * row + 6] = self.sole_jacobian(foot)
+                planned[6 * row : 6 * row + 6] = wrench
+            base = stacked[:, :6].T
+            np.dot(base, planned, out=residual)
+            np.subtract(generalized[:6], residual, out=residual)
+            planned += _least_norm(base, residual, buffers.rcond[k])
+            np.subtract(
+                generalized, np.dot(stacked.T, planned, out=buffers.reaction), out=generalized
+            )
         return generalized[6:]
 
     def sole_jacobian(self, foot: int) -> NDArray[np.float64]:
@@ -367,3 +385,32 @@ def _unit_axis(axis: NDArray[np.float64]) -> int | None:
     if nonzero.size == 1 and axis[nonzero[0]] == 1.0:
         return int(nonzero[0])
     return None
+
+
+class _ContactDynamicsBuffers:
+    """``contact_inverse_dynamics``'s arrays, for ``nv`` velocities and up to two soles."""
+
+    def __init__(self, nv: int) -> None:
+        self.mass = np.zeros((nv, nv))  # the full inertia matrix, C order
+        self.generalized = np.zeros(nv)  # M a + g, then less J^T f
+        self.reaction = np.zeros(nv)  # J^T f
+        self.residual = np.zeros(6)  # the base rows' force the planned wrenches leave
+        # per number of soles k: the stacked Jacobian (6 k, nv), the wrenches (6 k) and
+        # np.linalg.lstsq's default rcond for the (6, 6 k) base block
+        self.stacked = [np.zeros((6 * k, nv)) for k in range(3)]
+        self.planned = [np.zeros(6 * k) for k in range(3)]
+        self.rcond = [np.finfo(np.float64).eps * max(6, 6 * k) for k in range(3)]
+
+
+def _least_norm(
+    a: NDArray[np.float64], b: NDArray[np.float64], rcond: float
+) -> NDArray[np.float64]:
+    """``np.linalg.lstsq(a, b, rcond)[0]`` for a float64 (m, n) ``a`` and (m,) ``b``, bit for bit:
+    the same LAPACK ``gelsd`` call (numpy's ``_umath_linalg`` gufunc) without the wrapper's
+    checks. A failed solve (NaN) is handed to ``np.linalg.lstsq``, which raises ``LinAlgError``."""
+    if _LSTSQ is None:  # pragma: no cover - a numpy without the gufunc
+        return np.linalg.lstsq(a, b, rcond=rcond)[0]
+    x = _LSTSQ(a, b[:, None], rcond, signature="ddd->ddid")[0][:, 0]
+    if x[0] != x[0]:
+        return np.linalg.lstsq(a, b, rcond=rcond)[0]
+    return x
