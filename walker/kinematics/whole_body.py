@@ -49,6 +49,8 @@ class CommandKinematics:
         self._before: IKResult | None = None  # the track before ``last``
         self._earlier: IKResult | None = None  # and the one before that
         self._momentum_data = self.ik.model.createData()
+        # (earlier, later, dt, velocity) of the last pairs of tracks ``_velocity`` computed
+        self._velocities: list[tuple[IKResult, IKResult, float, NDArray[np.float64]]] = []
         self._start = home
         self._com = np.array([0.0, 0.0, self.com_height])
 
@@ -91,6 +93,7 @@ class CommandKinematics:
     def reset(self) -> None:
         self.ik.reset(self._start)
         self.last = self._before = self._earlier = None
+        self._velocities = []
 
     def acceleration(self, dt: float) -> NDArray[np.float64] | None:
         """The commanded motion's acceleration (nv: the base's, in its own frame, and the
@@ -100,9 +103,8 @@ class CommandKinematics:
         ik = self.ik
         if not (ik.accepts(self.last) and ik.accepts(self._before) and ik.accepts(self._earlier)):
             return None
-        model = self.ik.model
-        v_before = pin.difference(model, self._earlier.q, self._before.q) / dt
-        v_last = pin.difference(model, self._before.q, self.last.q) / dt
+        v_before = self._velocity(self._earlier, self._before, dt)
+        v_last = self._velocity(self._before, self.last, dt)
         return (v_last - v_before) / dt
 
     def angular_momentum(self, dt: float) -> NDArray[np.float64] | None:
@@ -111,10 +113,21 @@ class CommandKinematics:
         one before it over ``dt`` [s]. None until two tracks have run since ``reset``."""
         if self.last is None or self._before is None:
             return None
-        model = self.ik.model
-        v = pin.difference(model, self._before.q, self.last.q) / dt
-        hg = pin.computeCentroidalMomentum(model, self._momentum_data, self.last.q, v)
+        v = self._velocity(self._before, self.last, dt)
+        hg = pin.computeCentroidalMomentum(self.ik.model, self._momentum_data, self.last.q, v)
         return hg.angular.copy()
+
+    def _velocity(self, earlier: IKResult, later: IKResult, dt: float) -> NDArray[np.float64]:
+        """The velocity (nv) that moves ``earlier``'s configuration to ``later``'s in ``dt`` [s]:
+        computed once per pair of tracks, as ``acceleration`` and ``angular_momentum`` read the
+        same pair in a tick and ``acceleration`` the last tick's pair again (read-only)."""
+        for pair in self._velocities:
+            if pair[0] is earlier and pair[1] is later and pair[2] == dt:
+                return pair[3]
+        v = pin.difference(self.ik.model, earlier.q, later.q) / dt
+        # the last three pairs: this tick's, the last tick's, and one of another ``dt``
+        self._velocities = [(earlier, later, dt, v), *self._velocities[:2]]
+        return v
 
     def track(
         self,
@@ -215,6 +228,14 @@ class MeasuredKinematics:
         self._a = np.zeros(self._model.nv)
         self._dynamics = _ContactDynamicsBuffers(self._model.nv)
         self._scratch = np.zeros((4, 3))  # log3_into's
+        self._ankle_axes = [np.zeros((len(ids), 3)) for ids in self._joint_ids]
+        # sole_correction's 6-D error and, per number of leg joints, its Jacobian (Fortran
+        # order, as the column selection of Pinocchio's Jacobian is: BLAS forms J^T J from it
+        # the same way)
+        self._error = np.zeros(6)
+        self._leg_jacobians = {
+            n: np.zeros((6, n), order="F") for n in range(1, self._model.nv - 5)
+        }  # fmt: skip
         self._make_views()
 
     def _make_views(self) -> None:
@@ -332,9 +353,7 @@ class MeasuredKinematics:
         translation, now = self._correction_poses[foot]
         # log3(I R^T) is log3(R^T) bit for bit: no product for an upright target
         upright = rotation is IDENTITY_ROTATION
-        # Fortran order, as the column selection of Pinocchio's Jacobian is: BLAS forms J^T J
-        # from it the same way
-        error, jac = np.empty(6), np.empty((6, len(leg)), order="F")
+        error, jac = self._error, self._leg_jacobians[len(leg)]
         sole_error(
             error, self._scratch, position, translation,
             self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
@@ -367,16 +386,19 @@ class MeasuredKinematics:
         return pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot]).translation
 
     def ankle_axes(self, foot: int) -> NDArray[np.float64]:
-        """World axes of the ankle joints, (joint, 3)."""
-        axes = []
-        for rotation, axis, column in zip(
-            self._joint_rotations[foot],
-            self._axes_local[foot],
-            self._axis_columns[foot],
-            strict=True,
+        """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
+        next call for the same foot."""
+        axes = self._ankle_axes[foot]
+        for j, (rotation, axis, column) in enumerate(
+            zip(
+                self._joint_rotations[foot],
+                self._axes_local[foot],
+                self._axis_columns[foot],
+                strict=True,
+            )
         ):
-            axes.append(rotation[:, column] if column is not None else rotation.dot(axis))
-        return np.array(axes)
+            axes[j] = rotation[:, column] if column is not None else rotation.dot(axis)
+        return axes
 
 
 def _unit_axis(axis: NDArray[np.float64]) -> int | None:
