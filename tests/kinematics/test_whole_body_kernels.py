@@ -1,0 +1,154 @@
+"""The measured kinematics' fast paths give numpy's and Pinocchio's answers bit for bit."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from walker import load_scenario
+from walker.fullbody import Stabilizer, StabilizerGains
+from walker.kinematics.whole_body import CommandKinematics, _least_norm
+from walker.kinematics.whole_body_kernels import symmetric_from_upper
+from walker.sim.mujoco_backend import MujocoRobot
+
+SCENARIOS = {"biped": "ten_steps", "humanoid": "humanoid_ten_steps"}
+CONFIGURATIONS = 10  # random measured configurations per robot
+JOINT_SPREAD_RAD = 0.3  # about home
+CONTROL_DT = 0.005  # [s]
+
+
+def _bits(x: np.ndarray) -> np.ndarray:
+    """The float64 array's bit patterns (so that -0.0 and 0.0 differ)."""
+    return np.ascontiguousarray(x, dtype=np.float64).view(np.int64)
+
+
+@pytest.fixture(scope="module", params=sorted(SCENARIOS))
+def stabilizer(request) -> Stabilizer:
+    robot = MujocoRobot(load_scenario(SCENARIOS[request.param]))
+    return Stabilizer(
+        robot.description, CommandKinematics(robot.robot_model), CONTROL_DT, StabilizerGains()
+    )
+
+
+def _measured(stabilizer: Stabilizer, rng: np.random.Generator):
+    """The measured kinematics updated at random base poses and joint angles about home."""
+    fk = stabilizer.fk
+    home = stabilizer.kinematics.ik.home_configuration()
+    for _ in range(CONFIGURATIONS):
+        rotation = pin.exp3(rng.normal(scale=0.3, size=3))
+        joints = home[7:] + rng.normal(scale=JOINT_SPREAD_RAD, size=home.size - 7)
+        fk.update(home[:3] + rng.normal(scale=0.1, size=3), rotation, joints)
+        yield fk
+
+
+def _contact_inverse_dynamics_numpy(fk, acceleration, feet, wrenches) -> np.ndarray:
+    """The contact inverse dynamics as the documented numpy expressions compute it."""
+    model, data, q = fk._model, fk._data_dynamics, fk._q
+    mass = pin.crba(model, data, q)
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    gravity = pin.computeGeneralizedGravity(model, data, q)
+    generalized = mass.dot(acceleration) + gravity
+    if feet:
+        stacked = np.vstack([fk.sole_jacobian(i) for i in feet])
+        planned = np.concatenate(wrenches)
+        residual = generalized[:6] - stacked[:, :6].T.dot(planned)
+        correction = np.linalg.lstsq(stacked[:, :6].T, residual, rcond=None)[0]
+        generalized = generalized - stacked.T.dot(planned + correction)
+    return generalized[6:]
+
+
+@pytest.mark.parametrize("compiled", (True, False))
+def test_symmetric_from_upper_is_numpys_triu_sum_bit_for_bit(compiled):
+    rng = np.random.default_rng(3)
+    fn = symmetric_from_upper if compiled else symmetric_from_upper.py_func
+    for n in (1, 6, 26):
+        upper = rng.normal(size=(n, n))
+        upper[rng.random((n, n)) < 0.3] = -0.0  # numpy's sum turns a -0.0 into 0.0
+        for matrix in (upper, np.asfortranarray(upper)):
+            out = np.full((n, n), np.nan)
+            fn(out, matrix)
+            expected = np.triu(matrix) + np.triu(matrix, 1).T
+            assert np.array_equal(_bits(out), _bits(expected))
+
+
+def test_least_norm_is_lstsq_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for columns in (6, 12):
+        rcond = np.finfo(np.float64).eps * columns
+        for _ in range(50):
+            a = rng.normal(size=(columns, 6)).T  # a transposed view, as the caller's
+            b = rng.normal(size=6)
+            expected = np.linalg.lstsq(a, b, rcond=None)[0]
+            assert np.array_equal(_bits(_least_norm(a, b, rcond)), _bits(expected))
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in lstsq")
+def test_least_norm_raises_as_lstsq_on_a_matrix_it_cannot_decompose():
+    a = np.full((6, 12), np.nan)
+    with pytest.raises(np.linalg.LinAlgError):
+        _least_norm(a, np.ones(6), np.finfo(np.float64).eps * 12)
+
+
+@pytest.mark.parametrize("feet", ([], [0], [1], [0, 1]))
+def test_contact_inverse_dynamics_is_the_numpy_expressions_bit_for_bit(stabilizer, feet):
+    rng = np.random.default_rng(11)
+    nv = stabilizer.fk._model.nv
+    for fk in _measured(stabilizer, rng):
+        acceleration = rng.normal(size=nv)
+        wrenches = [rng.normal(scale=50.0, size=6) for _ in feet]
+        expected = _contact_inverse_dynamics_numpy(fk, acceleration, feet, wrenches).copy()
+        got = fk.contact_inverse_dynamics(acceleration, feet, wrenches)
+        assert np.array_equal(_bits(got), _bits(expected))
+
+
+def test_ankle_axes_are_the_joint_rotations_times_the_local_axes(stabilizer):
+    rng = np.random.default_rng(13)
+    for fk in _measured(stabilizer, rng):
+        for foot in range(2):
+            expected = np.array(
+                [
+                    fk._data.oMi[j].rotation.dot(axis)
+                    for j, axis in zip(fk._joint_ids[foot], fk._axes_local[foot], strict=True)
+                ]
+            )
+            assert np.array_equal(_bits(fk.ankle_axes(foot)), _bits(expected))
+
+
+def test_a_copy_solves_on_its_own_buffers(stabilizer):
+    rng = np.random.default_rng(17)
+    fk = next(_measured(stabilizer, rng))
+    twin = copy.deepcopy(fk)
+    acceleration = rng.normal(size=fk._model.nv)
+    wrench = [rng.normal(scale=50.0, size=6)]
+    mine = fk.contact_inverse_dynamics(acceleration, [0], wrench).copy()
+    theirs = twin.contact_inverse_dynamics(np.zeros_like(acceleration), [1], wrench)
+    assert not np.shares_memory(theirs, fk.contact_inverse_dynamics(acceleration, [0], wrench))
+    assert np.array_equal(
+        _bits(fk.contact_inverse_dynamics(acceleration, [0], wrench)), _bits(mine)
+    )
+
+
+def test_acceleration_and_momentum_read_the_tracks_velocities(stabilizer):
+    kinematics = copy.deepcopy(stabilizer.kinematics)
+    kinematics.reset()
+    ik, model = kinematics.ik, kinematics.ik.model
+    home = ik.home_configuration()
+    com = ik.center_of_mass(home)
+    targets = ik.forward_kinematics(home)
+    left, right = targets.left_foot_position, targets.right_foot_position
+    for shift in (0.0, 0.002, 0.005, 0.009):
+        kinematics.track(com + np.array([shift, 0.0, 0.0]), left, right)
+        if kinematics._earlier is None:
+            continue
+        earlier, before, last = kinematics._earlier.q, kinematics._before.q, kinematics.last.q
+        v_before = pin.difference(model, earlier, before) / CONTROL_DT
+        v_last = pin.difference(model, before, last) / CONTROL_DT
+        momentum = pin.computeCentroidalMomentum(model, model.createData(), last, v_last)
+        assert np.array_equal(
+            _bits(kinematics.angular_momentum(CONTROL_DT)), _bits(momentum.angular)
+        )
+        expected = (v_last - v_before) / CONTROL_DT
+        assert np.array_equal(_bits(kinematics.acceleration(CONTROL_DT)), _bits(expected))
