@@ -152,3 +152,17 @@ def test_acceleration_and_momentum_read_the_tracks_velocities(stabilizer):
         )
         expected = (v_last - v_before) / CONTROL_DT
         assert np.array_equal(_bits(kinematics.acceleration(CONTROL_DT)), _bits(expected))
+
+
+def test_soles_and_ankles_are_pinocchios_frame_placements(stabilizer):
+    rng = np.random.default_rng(19)
+    for fk in _measured(stabilizer, rng):
+        for foot in range(2):
+            position, rotation = fk.sole(foot)
+            data = fk._model.createData()
+            pin.forwardKinematics(fk._model, data, fk._q)
+            sole = pin.updateFramePlacement(fk._model, data, fk._sole_ids[foot])
+            ankle = pin.updateFramePlacement(fk._model, data, fk._ankle_ids[foot])
+            assert np.array_equal(_bits(position), _bits(sole.translation))
+            assert np.array_equal(_bits(rotation), _bits(sole.rotation))
+            assert np.array_equal(_bits(fk.ankle(foot)), _bits(ankle.translation))

@@ -244,6 +244,10 @@ class MeasuredKinematics:
         reading them costs a tenth of ``data.oMi[j].rotation``."""
         oMi = self._data.oMi
         self._joint_rotations = [[oMi[j].rotation for j in ids] for ids in self._joint_ids]
+        # each sole's and ankle's placement in the measured data, as views
+        oMf = self._data.oMf
+        self._sole_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
+        self._ankle_points = [oMf[i].translation for i in self._ankle_ids]
         # each sole's placement in the correction's data, as (translation, rotation) views
         oMf = self._data_correction.oMf
         self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
@@ -378,12 +382,15 @@ class MeasuredKinematics:
 
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""
-        placement = pin.updateFramePlacement(self._model, self._data, self._sole_ids[foot])
-        return placement.translation.copy(), placement.rotation.copy()
+        pin.updateFramePlacement(self._model, self._data, self._sole_ids[foot])
+        translation, rotation = self._sole_poses[foot]
+        return translation.copy(), rotation.copy()
 
     def ankle(self, foot: int) -> NDArray[np.float64]:
-        """World position of the ankle point [m]."""
-        return pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot]).translation
+        """World position of the ankle point [m]: a view of the measured kinematics' data, valid
+        until the next ``update``."""
+        pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot])
+        return self._ankle_points[foot]
 
     def ankle_axes(self, foot: int) -> NDArray[np.float64]:
         """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
