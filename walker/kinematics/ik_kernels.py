@@ -3,8 +3,9 @@
 Pinocchio computes the kinematics (placements, joint Jacobians, the COM and its Jacobian); these
 kernels do the arithmetic on its arrays that would cost a numpy or Pinocchio call per 3-vector:
 the stacked task error with its rotation logarithms, the stacked Jacobian built from the joint
-Jacobians, the clamping to the joint limits, a round of the sole correction's active set and
-the measured configuration with its base quaternion.
+Jacobians, the clamping to the joint limits, a round of the sole correction's active set, the
+measured configuration with its base quaternion, and the full inertia matrix of the contact
+inverse dynamics from the triangle Pinocchio fills.
 Each operation is the one Pinocchio or numpy performs, in the same order, so the results are
 the same to the bit (the tests compare them with Pinocchio's and with the interpreted kernels):
 
@@ -12,6 +13,9 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   angle from the trace (``acos``, or its expansion near 0 and pi), ``theta / sin(theta)`` times
   the antisymmetric part, and the singular branch near pi.
 - ``measured_configuration``'s quaternion is Eigen's ``Quaternion(Matrix3)`` (Shepperd's method).
+- ``symmetric_from_upper`` is ``np.triu(m) + np.triu(m, 1).T`` on the upper triangle that
+  ``crba`` fills: each entry the sum with the zero the other triangle contributes (so a ``-0.0``
+  becomes ``0.0``, as in numpy's sum).
 - a frame's Jacobian in world-aligned axes at the frame's origin is Pinocchio's
   ``getFrameJacobian(LOCAL_WORLD_ALIGNED)`` (``translateJointJacobian``): on the columns of the
   joints that support the frame, the joint Jacobian's linear rows less ``p x omega``; zero
@@ -37,6 +41,7 @@ __all__ = [
     "measured_configuration",
     "sole_error",
     "stack_jacobian",
+    "symmetric_from_upper",
     "track_error",
 ]
 
@@ -321,3 +326,16 @@ def measured_configuration(
         q[3 + k] = (m[k, i] + m[i, k]) * t
     for i in range(joints.size):
         q[7 + i] = joints[i]
+
+
+@kernel
+def symmetric_from_upper(out: NDArray[np.float64], upper: NDArray[np.float64]) -> None:
+    """Writes into ``out`` (n, n) the symmetric matrix whose upper triangle (diagonal included)
+    is ``upper``'s: ``np.triu(upper) + np.triu(upper, 1).T``, bit for bit."""
+    n = upper.shape[0]
+    for i in range(n):
+        for j in range(i, n):
+            value = upper[i, j]
+            out[i, j] = value + 0.0  # triu(m) + the 0 of triu(m, 1).T
+            if j > i:
+                out[j, i] = 0.0 + value  # the 0 of triu(m) + triu(m, 1).T

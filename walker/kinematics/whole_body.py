@@ -13,8 +13,12 @@ from walker.kinematics.ik import (
     WholeBodyIK,
     copy_attributes,
 )
-from walker.kinematics.ik_kernels import leg_limits_hit, measured_configuration, sole_error
-from walker.kinematics.whole_body_kernels import symmetric_from_upper
+from walker.kinematics.ik_kernels import (
+    leg_limits_hit,
+    measured_configuration,
+    sole_error,
+    symmetric_from_upper,
+)
 from walker.linalg import solve
 from walker.robot_model import RobotModel
 

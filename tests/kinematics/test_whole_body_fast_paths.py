@@ -10,8 +10,8 @@ import pytest
 
 from walker import load_scenario
 from walker.fullbody import Stabilizer, StabilizerGains
+from walker.kinematics.ik_kernels import symmetric_from_upper
 from walker.kinematics.whole_body import CommandKinematics, _least_norm
-from walker.kinematics.whole_body_kernels import symmetric_from_upper
 from walker.sim.mujoco_backend import MujocoRobot
 
 SCENARIOS = {"biped": "ten_steps", "humanoid": "humanoid_ten_steps"}
