@@ -13,9 +13,21 @@ from walker.kinematics.ik import (
     WholeBodyIK,
     copy_attributes,
 )
-from walker.kinematics.ik_kernels import leg_limits_hit, measured_configuration, sole_error
+from walker.kinematics.ik_kernels import (
+    leg_limits_hit,
+    measured_configuration,
+    sole_error,
+    symmetric_from_upper,
+)
 from walker.linalg import solve
 from walker.robot_model import RobotModel
+
+try:  # numpy's own least-squares gufunc (what np.linalg.lstsq calls)
+    from numpy.linalg import _umath_linalg
+
+    _LSTSQ = _umath_linalg.lstsq
+except (ImportError, AttributeError):  # pragma: no cover - a numpy without it: its public call
+    _LSTSQ = None
 
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
 
@@ -41,6 +53,8 @@ class CommandKinematics:
         self._before: IKResult | None = None  # the track before ``last``
         self._earlier: IKResult | None = None  # and the one before that
         self._momentum_data = self.ik.model.createData()
+        # (earlier, later, dt, velocity) of the last pairs of tracks ``_velocity`` computed
+        self._velocities: list[tuple[IKResult, IKResult, float, NDArray[np.float64]]] = []
         self._start = home
         self._com = np.array([0.0, 0.0, self.com_height])
 
@@ -83,6 +97,7 @@ class CommandKinematics:
     def reset(self) -> None:
         self.ik.reset(self._start)
         self.last = self._before = self._earlier = None
+        self._velocities = []
 
     def acceleration(self, dt: float) -> NDArray[np.float64] | None:
         """The commanded motion's acceleration (nv: the base's, in its own frame, and the
@@ -92,9 +107,8 @@ class CommandKinematics:
         ik = self.ik
         if not (ik.accepts(self.last) and ik.accepts(self._before) and ik.accepts(self._earlier)):
             return None
-        model = self.ik.model
-        v_before = pin.difference(model, self._earlier.q, self._before.q) / dt
-        v_last = pin.difference(model, self._before.q, self.last.q) / dt
+        v_before = self._velocity(self._earlier, self._before, dt)
+        v_last = self._velocity(self._before, self.last, dt)
         return (v_last - v_before) / dt
 
     def angular_momentum(self, dt: float) -> NDArray[np.float64] | None:
@@ -103,10 +117,21 @@ class CommandKinematics:
         one before it over ``dt`` [s]. None until two tracks have run since ``reset``."""
         if self.last is None or self._before is None:
             return None
-        model = self.ik.model
-        v = pin.difference(model, self._before.q, self.last.q) / dt
-        hg = pin.computeCentroidalMomentum(model, self._momentum_data, self.last.q, v)
+        v = self._velocity(self._before, self.last, dt)
+        hg = pin.computeCentroidalMomentum(self.ik.model, self._momentum_data, self.last.q, v)
         return hg.angular.copy()
+
+    def _velocity(self, earlier: IKResult, later: IKResult, dt: float) -> NDArray[np.float64]:
+        """The velocity (nv) that moves ``earlier``'s configuration to ``later``'s in ``dt`` [s]:
+        computed once per pair of tracks, as ``acceleration`` and ``angular_momentum`` read the
+        same pair in a tick and ``acceleration`` the last tick's pair again (read-only)."""
+        for pair in self._velocities:
+            if pair[0] is earlier and pair[1] is later and pair[2] == dt:
+                return pair[3]
+        v = pin.difference(self.ik.model, earlier.q, later.q) / dt
+        # the last three pairs: this tick's, the last tick's, and one of another ``dt``
+        self._velocities = [(earlier, later, dt, v), *self._velocities[:2]]
+        return v
 
     def track(
         self,
@@ -205,7 +230,16 @@ class MeasuredKinematics:
         self._q_correction = q.copy()
         self._v0 = np.zeros(self._model.nv)
         self._a = np.zeros(self._model.nv)
+        self._dynamics = _ContactDynamicsBuffers(self._model.nv)
         self._scratch = np.zeros((4, 3))  # log3_into's
+        self._ankle_axes = [np.zeros((len(ids), 3)) for ids in self._joint_ids]
+        # sole_correction's 6-D error and, per number of leg joints, its Jacobian (Fortran
+        # order, as the column selection of Pinocchio's Jacobian is: BLAS forms J^T J from it
+        # the same way)
+        self._error = np.zeros(6)
+        self._leg_jacobians = {
+            n: np.zeros((6, n), order="F") for n in range(1, self._model.nv - 5)
+        }  # fmt: skip
         self._make_views()
 
     def _make_views(self) -> None:
@@ -214,6 +248,10 @@ class MeasuredKinematics:
         reading them costs a tenth of ``data.oMi[j].rotation``."""
         oMi = self._data.oMi
         self._joint_rotations = [[oMi[j].rotation for j in ids] for ids in self._joint_ids]
+        # each sole's and ankle's placement in the measured data, as views
+        oMf = self._data.oMf
+        self._sole_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
+        self._ankle_points = [oMf[i].translation for i in self._ankle_ids]
         # each sole's placement in the correction's data, as (translation, rotation) views
         oMf = self._data_correction.oMf
         self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
@@ -264,18 +302,27 @@ class MeasuredKinematics:
         corrected by the least-norm change that makes them carry the base as commanded (a swing
         leg's yaw reaction, say, then rests on the stance sole's friction, not on the hips), and
         ``tau = M_j a + g_j - (J^T f)_j``."""
-        model, data, q = self._model, self._data_dynamics, self._q
-        mass = pin.crba(model, data, q)
-        mass = np.triu(mass) + np.triu(mass, 1).T  # crba fills the upper triangle
+        model, data, q, buffers = self._model, self._data_dynamics, self._q, self._dynamics
+        mass, generalized = buffers.mass, buffers.generalized
+        # crba fills the upper triangle; numpy's product is taken on the full, C-ordered matrix
+        symmetric_from_upper(mass, pin.crba(model, data, q))
         gravity = pin.computeGeneralizedGravity(model, data, q)
-        jacobians = [self.sole_jacobian(i) for i in feet]
-        generalized = mass.dot(acceleration) + gravity
-        if jacobians:
-            stacked = np.vstack(jacobians)  # (6 k, nv)
-            planned = np.concatenate(wrenches)
-            residual = generalized[:6] - stacked[:, :6].T.dot(planned)
-            correction = np.linalg.lstsq(stacked[:, :6].T, residual, rcond=None)[0]
-            generalized = generalized - stacked.T.dot(planned + correction)
+        np.dot(mass, acceleration, out=generalized)
+        np.add(generalized, gravity, out=generalized)
+        k = len(feet)
+        if k:
+            # the stacked (6 k, nv) Jacobian and wrenches, C-ordered as np.vstack makes them
+            stacked, planned, residual = buffers.stacked[k], buffers.planned[k], buffers.residual
+            for row, (foot, wrench) in enumerate(zip(feet, wrenches, strict=True)):
+                stacked[6 * row : 6 * row + 6] = self.sole_jacobian(foot)
+                planned[6 * row : 6 * row + 6] = wrench
+            base = stacked[:, :6].T
+            np.dot(base, planned, out=residual)
+            np.subtract(generalized[:6], residual, out=residual)
+            planned += _least_norm(base, residual, buffers.rcond[k])
+            np.subtract(
+                generalized, np.dot(stacked.T, planned, out=buffers.reaction), out=generalized
+            )
         return generalized[6:]
 
     def sole_jacobian(self, foot: int) -> NDArray[np.float64]:
@@ -314,9 +361,7 @@ class MeasuredKinematics:
         translation, now = self._correction_poses[foot]
         # log3(I R^T) is log3(R^T) bit for bit: no product for an upright target
         upright = rotation is IDENTITY_ROTATION
-        # Fortran order, as the column selection of Pinocchio's Jacobian is: BLAS forms J^T J
-        # from it the same way
-        error, jac = np.empty(6), np.empty((6, len(leg)), order="F")
+        error, jac = self._error, self._leg_jacobians[len(leg)]
         sole_error(
             error, self._scratch, position, translation,
             self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
@@ -341,24 +386,30 @@ class MeasuredKinematics:
 
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""
-        placement = pin.updateFramePlacement(self._model, self._data, self._sole_ids[foot])
-        return placement.translation.copy(), placement.rotation.copy()
+        pin.updateFramePlacement(self._model, self._data, self._sole_ids[foot])
+        translation, rotation = self._sole_poses[foot]
+        return translation.copy(), rotation.copy()
 
     def ankle(self, foot: int) -> NDArray[np.float64]:
-        """World position of the ankle point [m]."""
-        return pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot]).translation
+        """World position of the ankle point [m]: a view of the measured kinematics' data, valid
+        until the next ``update``."""
+        pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot])
+        return self._ankle_points[foot]
 
     def ankle_axes(self, foot: int) -> NDArray[np.float64]:
-        """World axes of the ankle joints, (joint, 3)."""
-        axes = []
-        for rotation, axis, column in zip(
-            self._joint_rotations[foot],
-            self._axes_local[foot],
-            self._axis_columns[foot],
-            strict=True,
+        """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
+        next call for the same foot."""
+        axes = self._ankle_axes[foot]
+        for j, (rotation, axis, column) in enumerate(
+            zip(
+                self._joint_rotations[foot],
+                self._axes_local[foot],
+                self._axis_columns[foot],
+                strict=True,
+            )
         ):
-            axes.append(rotation[:, column] if column is not None else rotation.dot(axis))
-        return np.array(axes)
+            axes[j] = rotation[:, column] if column is not None else rotation.dot(axis)
+        return axes
 
 
 def _unit_axis(axis: NDArray[np.float64]) -> int | None:
@@ -367,3 +418,32 @@ def _unit_axis(axis: NDArray[np.float64]) -> int | None:
     if nonzero.size == 1 and axis[nonzero[0]] == 1.0:
         return int(nonzero[0])
     return None
+
+
+class _ContactDynamicsBuffers:
+    """``contact_inverse_dynamics``'s arrays, for ``nv`` velocities and up to two soles."""
+
+    def __init__(self, nv: int) -> None:
+        self.mass = np.zeros((nv, nv))  # the full inertia matrix, C order
+        self.generalized = np.zeros(nv)  # M a + g, then less J^T f
+        self.reaction = np.zeros(nv)  # J^T f
+        self.residual = np.zeros(6)  # the base rows' force the planned wrenches leave
+        # per number of soles k: the stacked Jacobian (6 k, nv), the wrenches (6 k) and
+        # np.linalg.lstsq's default rcond for the (6, 6 k) base block
+        self.stacked = [np.zeros((6 * k, nv)) for k in range(3)]
+        self.planned = [np.zeros(6 * k) for k in range(3)]
+        self.rcond = [np.finfo(np.float64).eps * max(6, 6 * k) for k in range(3)]
+
+
+def _least_norm(
+    a: NDArray[np.float64], b: NDArray[np.float64], rcond: float
+) -> NDArray[np.float64]:
+    """``np.linalg.lstsq(a, b, rcond)[0]`` for a float64 (m, n) ``a`` and (m,) ``b``, bit for bit:
+    the same LAPACK ``gelsd`` call (numpy's ``_umath_linalg`` gufunc) without the wrapper's
+    checks. A failed solve (NaN) is handed to ``np.linalg.lstsq``, which raises ``LinAlgError``."""
+    if _LSTSQ is None:  # pragma: no cover - a numpy without the gufunc
+        return np.linalg.lstsq(a, b, rcond=rcond)[0]
+    x = _LSTSQ(a, b[:, None], rcond, signature="ddd->ddid")[0][:, 0]
+    if x[0] != x[0]:
+        return np.linalg.lstsq(a, b, rcond=rcond)[0]
+    return x
