@@ -75,3 +75,17 @@ def test_two_filters_sharing_a_repeat_inverse_match_filters_using_numpys_bit_for
                 kf.update(z[i], H=kf.H)
             np.testing.assert_array_equal(fast[i].x, plain[i].x)
             np.testing.assert_array_equal(fast[i].P, plain[i].P)
+
+
+def test_a_design_asked_again_is_the_riccati_solve_bit_for_bit_and_read_only():
+    from walker.control.lqg import augmented_system
+
+    model = LipmModel.create(omega_for_height(0.8), 0.005)
+    q, r = (1.0, 50.0, 100.0), 100.0
+    first, again = design_lqr(model, q, r), design_lqr(model, q, r)
+    a, b = augmented_system(model)
+    p = solve_discrete_are(a, b, np.diag(q), np.array([[r]]))
+    k = np.linalg.solve(np.array([[r]]) + b.T @ p @ b, b.T @ p @ a)
+    for gains in (first, again):
+        assert gains.k.tobytes() == k.tobytes() and gains.p.tobytes() == p.tobytes()
+        assert not gains.k.flags.writeable and not gains.p.flags.writeable

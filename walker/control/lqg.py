@@ -12,6 +12,7 @@ and u = -K [x_est - x_des; x_i] is added to the reference ZMP. K is the discrete
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -62,11 +63,25 @@ def design_lqr(model: LipmModel, q_diag: tuple[float, float, float], r: float) -
         r: weight on the ZMP offset^2.
     """
     a, b = augmented_system(model)
+    k, p = _riccati(a.tobytes(), b.tobytes(), tuple(map(float, q_diag)), float(r))
+    return LqrGains(k, p, a, b)
+
+
+@functools.lru_cache(maxsize=16)
+def _riccati(
+    a_bytes: bytes, b_bytes: bytes, q_diag: tuple[float, ...], r: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """K and P of ``design_lqr`` for the system whose (3, 3) and (3, 1) matrices have these
+    bytes, read-only: every walk of a push search or map asks for the same ones, and the Riccati
+    solve costs from 0.3 ms to 20 ms (when OpenBLAS's threads wait for a busy core)."""
+    a = np.frombuffer(a_bytes).reshape(3, 3)
+    b = np.frombuffer(b_bytes).reshape(3, 1)
     q = np.diag(q_diag)
     rr = np.array([[r]])
     p = solve_discrete_are(a, b, q, rr)
     k = np.linalg.solve(rr + b.T @ p @ b, b.T @ p @ a)
-    return LqrGains(k, p, a, b)
+    k.flags.writeable = p.flags.writeable = False
+    return k, p
 
 
 class RepeatInverse:
