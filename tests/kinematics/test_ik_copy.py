@@ -44,7 +44,7 @@ def test_a_deep_copy_tracks_bit_for_bit_as_the_original_would_and_leaves_it_alon
     copied = _results(twin, after)
     # the copy's views are on its own storage, not the original's
     assert not np.shares_memory(twin._track_views[6], ik._track_views[6])
-    assert np.shares_memory(twin._track_normal_diagonal, twin._track_normal)
+    assert not np.shares_memory(twin._track_normal, ik._track_normal)
     original = _results(ik, after)  # the original, untouched by the copy's ticks
     for a, b in zip(copied, original, strict=True):
         np.testing.assert_array_equal(a, b)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from scipy.linalg.blas import dsyrk
 
 from walker.kinematics import WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
@@ -22,6 +23,7 @@ from walker.robot_model import load_robot_model
 ROBOTS = ("biped", "humanoid")
 CONFIGURATIONS = 20  # random configurations per robot
 JOINT_SPREAD_RAD = 0.3  # about home
+DAMPING = 1.234e-3  # a Levenberg-Marquardt damping with every bit of its mantissa in play
 
 
 def _configurations(ik: WholeBodyIK, rng: np.random.Generator) -> list[np.ndarray]:
@@ -62,13 +64,38 @@ def test_stack_jacobian_is_getframejacobian_bit_for_bit(robot, yielding):
         if yielding >= 0:
             weighted_expected[3 + 6 * yielding : 9 + 6 * yielding] *= YIELD_WEIGHT
         views = tracker.views
+        nv = ik.model.nv
         for fn in (stack_jacobian, stack_jacobian.py_func):
             jac = np.full_like(tracker.jacobian, np.nan)
             weighted = np.zeros_like(error)
+            normal = np.full((nv, nv), np.nan, order="F")
             fn(jac, views[6], views[7], views[1], views[3], tracker.columns, yielding,
-               YIELD_WEIGHT, error, weighted)  # fmt: skip
+               YIELD_WEIGHT, error, weighted, normal, DAMPING)  # fmt: skip
             np.testing.assert_array_equal(jac[:18], expected)
             np.testing.assert_array_equal(weighted, weighted_expected)
+            np.testing.assert_array_equal(normal, DAMPING * np.eye(nv))
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_dsyrk_onto_the_damping_is_the_damping_added_to_j_transpose_j_bit_for_bit(robot):
+    """``track``'s normal equations: dsyrk with ``beta = 1`` on the kernel's damped identity
+    gives the upper triangle of ``J^T J`` formed alone plus the damping on its diagonal."""
+    ik = WholeBodyIK(load_robot_model(robot))
+    tracker = ik._tracker
+    nv = ik.model.nv
+    rng = np.random.default_rng(11)
+    for q in _configurations(ik, rng):
+        tracker.kinematics(q)
+        views, error = tracker.views, rng.normal(size=tracker.error.size)
+        jac, weighted = tracker.jacobian, np.zeros_like(error)
+        normal = np.zeros((nv, nv), order="F")
+        stack_jacobian(jac, views[6], views[7], views[1], views[3], tracker.columns, -1,
+                       YIELD_WEIGHT, error, weighted, normal, DAMPING)  # fmt: skip
+        dsyrk(1.0, jac.T, beta=1.0, c=normal, overwrite_c=1)
+        alone = dsyrk(1.0, jac.T)
+        alone[np.diag_indices(nv)] += DAMPING
+        upper = np.triu_indices(nv)
+        np.testing.assert_array_equal(normal[upper], alone[upper])
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

@@ -33,6 +33,7 @@ from scipy.linalg.blas import dsyrk as _dsyrk
 from scipy.linalg.lapack import dposv as _dposv
 
 from walker.errors import IKError, ModelError
+from walker.interfaces import frozen_instance
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
 from walker.kinematics.ik_kernels import clip_joints, stack_jacobian, track_error
 from walker.kinematics.pinocchio_model import build_pinocchio_model
@@ -198,6 +199,7 @@ class FootReach:
         sole = data.oMf[ik._left_id]
         ankle = data.oMf[ik._frame_ids["left_ankle"]]
         self.sole_to_ankle = sole.rotation.T @ (ankle.translation - sole.translation)
+        self._offset = tuple(self.sole_to_ankle.tolist())
 
     def check(
         self,
@@ -208,17 +210,26 @@ class FootReach:
     ) -> None:
         """Raise ``IKError`` if the soles' targets put the ankles further apart than the legs
         reach."""
-        ankle_offset = self.sole_to_ankle
-        # The identity times a vector is that vector exactly, so skipping the product changes
-        # no bit of the result; the controller passes the identity for both soles.
-        left_offset = (
-            ankle_offset if left_rotation is IDENTITY_ROTATION else left_rotation @ ankle_offset
-        )
-        right_offset = (
-            left_offset if right_rotation is left_rotation else right_rotation @ ankle_offset
-        )
-        d = (left_position + left_offset) - (right_position + right_offset)
-        separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
+        if left_rotation is IDENTITY_ROTATION and right_rotation is IDENTITY_ROTATION:
+            # the controller's upright soles: the identity times a vector is that vector
+            # exactly, so in Python floats, without the numpy calls on 3-vectors
+            a0, a1, a2 = self._offset
+            l0, l1, l2 = left_position.tolist()
+            r0, r1, r2 = right_position.tolist()
+            d0, d1, d2 = (l0 + a0) - (r0 + a0), (l1 + a1) - (r1 + a1), (l2 + a2) - (r2 + a2)
+            separation = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        else:
+            ankle_offset = self.sole_to_ankle
+            left_offset = (
+                ankle_offset
+                if left_rotation is IDENTITY_ROTATION
+                else left_rotation @ ankle_offset
+            )
+            right_offset = (
+                left_offset if right_rotation is left_rotation else right_rotation @ ankle_offset
+            )
+            d = (left_position + left_offset) - (right_position + right_offset)
+            separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
         if separation > self.max_separation_m:
             raise IKError(
                 f"foot targets out of reach: ankles {separation:.3f} m apart, "
@@ -482,7 +493,6 @@ class WholeBodyIK:
     # the tracker's buffers and views, as the IK's own attributes (tests of a deep copy read them)
     _track_views = property(lambda self: self._tracker.views)
     _track_normal = property(lambda self: self._tracker.normal)
-    _track_normal_diagonal = property(lambda self: self._tracker.normal_diagonal)
 
     def accepts(self, result: IKResult) -> bool:
         """Whether ``result``'s residual is within ``accept_m`` and ``accept_rad``.
@@ -667,8 +677,6 @@ class IKTracker:
     def make_views(self) -> None:
         """The views ``track`` writes and reads through, on this object's own buffers and
         Pinocchio data (made again on a deep copy, whose buffers are new)."""
-        nv = self.model.nv
-        self.normal_diagonal = self.normal.ravel(order="K")[:: nv + 1]
         data = self.data
         left, right, torso = (data.oMf[i] for i in (self._left_id, self._right_id, self._torso_id))
         self.views = (
@@ -790,15 +798,17 @@ class IKTracker:
             self.q = None  # ``data`` now holds the failed configuration
             raise IKError("IK diverged (non-finite configuration)")
         ik._q_last = self.q = q_new
-        return IKResult(
-            q_new.copy(),
-            q_new[self.mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
-            q_new[7:].copy(),
-            1,
-            residual[0],
-            residual[1],
-            residual[2],
-            residual[3],
+        # every field given, so without the frozen dataclass's per-field __setattr__
+        return frozen_instance(
+            IKResult,
+            q=q_new.copy(),
+            qpos_mujoco=q_new[self.mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
+            joint_positions=q_new[7:].copy(),
+            iterations=1,
+            com_error_m=residual[0],
+            foot_error_m=residual[1],
+            foot_error_rad=residual[2],
+            torso_error_rad=residual[3],
         )
 
     def _newton_step(
@@ -811,16 +821,15 @@ class IKTracker:
         # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
         # gives them; when ``yielding``, that sole's rows weigh less (in the Jacobian and the
         # error the step solves): the COM and the other sole come first
-        error = self.weighted_error
+        error, normal, rhs = self.weighted_error, self.normal, self.rhs
+        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place: the
+        # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
+        # triangle of J^T J, which is all dposv reads.
         stack_jacobian(
             jac, views[6], views[7], views[1], views[3], self.columns, yielding, YIELD_WEIGHT,
-            self.error, error,
+            self.error, error, normal, ik.damping + ik.error_damping * squared_error,
         )  # fmt: skip
-        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place:
-        # dsyrk writes the upper triangle of J^T J, which is all dposv reads.
-        normal, rhs = self.normal, self.rhs
-        _dsyrk(1.0, jac.T, c=normal, overwrite_c=1)
-        self.normal_diagonal += ik.damping + ik.error_damping * squared_error
+        _dsyrk(1.0, jac.T, beta=1.0, c=normal, overwrite_c=1)
         np.dot(jac.T, error, out=rhs)
         _, dv, info = _dposv(normal, rhs, overwrite_a=1, overwrite_b=1)
         if info != 0:

@@ -179,6 +179,8 @@ def stack_jacobian(
     yield_weight: float,
     error: NDArray[np.float64],
     weighted_error: NDArray[np.float64],
+    normal: NDArray[np.float64],
+    damping: float,
 ) -> None:
     """The task rows of the IK's stacked Jacobian from Pinocchio's joint Jacobians (``data.J``,
     world frame) and the COM Jacobian: rows 0-2 the COM's, 3-8 the left sole's and 9-14 the
@@ -188,8 +190,15 @@ def stack_jacobian(
 
     With ``yielding`` 0 or 1 that sole's six rows, and its rows of ``error`` in
     ``weighted_error`` (a copy of ``error`` otherwise), are multiplied by ``yield_weight``.
+
+    ``normal`` (nv, nv) becomes ``damping`` times the identity, for BLAS's ``dsyrk`` to add
+    ``J^T J`` to (``beta = 1``): each entry is then ``damping + (J^T J)_ij``, the same sum as
+    adding the damping to the diagonal of a ``J^T J`` formed alone, to the bit.
     """
     nv = jac.shape[1]
+    for j in range(nv):
+        for i in range(nv):
+            normal[i, j] = damping if i == j else 0.0
     for j in range(nv):
         jac[0, j] = com_jacobian[0, j]
         jac[1, j] = com_jacobian[1, j]
