@@ -11,6 +11,7 @@ from walker.sim.mujoco_kernels import (
     impedance_controls,
     read_tick,
     servo_controls,
+    tick_failure,
 )
 
 BODIES, SITES = 8, 6
@@ -163,3 +164,19 @@ def test_first_bad_contact_is_the_first_marked_geom_in_row_order():
         assert fn(pairs[:2], bad) == -1
         assert fn(pairs[3:], bad) == 4
         assert fn(pairs[:0], bad) == -1
+
+
+def test_tick_failure_reports_a_non_finite_state_then_a_warning_then_a_bad_contact():
+    qpos, qvel = np.zeros(5), np.zeros(4)
+    warnings = np.zeros(8, dtype=np.int32)
+    bad = np.zeros(10, dtype=bool)
+    bad[7] = True
+    pairs = np.array([[0, 1], [7, 0]], dtype=np.int32)
+    for fn in (tick_failure, tick_failure.py_func):
+        assert fn(qpos, qvel, warnings, pairs[:1], bad) == -1
+        assert fn(qpos, qvel, warnings, pairs, bad) == 7
+        warnings[3] = 1
+        assert fn(qpos, qvel, warnings, pairs, bad) == -2
+        qvel[1] = np.nan
+        assert fn(qpos, qvel, warnings, pairs, bad) == -3
+        qvel[1], warnings[3] = 0.0, 0

@@ -124,7 +124,7 @@ from walker.fullbody.stabilizer_kernels import (
     support,
     torques_and_targets,
 )
-from walker.interfaces import JointCommand, RobotDescription, SensorReadings
+from walker.interfaces import JointCommand, RobotDescription, SensorReadings, frozen_instance
 from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
 from walker.planning.footsteps import rotation_2d
@@ -611,7 +611,8 @@ class Stabilizer:
             swing, self._weights, self._contact, self._share, self._wrenches, torques, self._qdd
         )
         # the servo target ramps from the last tick's solution to this one over the tick
-        return JointCommand(q_prev, qd, kp, kd, tau)
+        # (every field given: without the frozen dataclass's per-field __setattr__)
+        return frozen_instance(JointCommand, q_des=q_prev, qd_des=qd, kp=kp, kd=kd, tau_ff=tau)
 
     def _support(self, swing, command, sensors):
         """Steps 1 to 5 (``stabilizer_kernels.support``): the contact weights, the stance

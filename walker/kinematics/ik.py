@@ -221,9 +221,7 @@ class FootReach:
         else:
             ankle_offset = self.sole_to_ankle
             left_offset = (
-                ankle_offset
-                if left_rotation is IDENTITY_ROTATION
-                else left_rotation @ ankle_offset
+                ankle_offset if left_rotation is IDENTITY_ROTATION else left_rotation @ ankle_offset
             )
             right_offset = (
                 left_offset if right_rotation is left_rotation else right_rotation @ ankle_offset

@@ -47,14 +47,15 @@ from walker.interfaces import (
     PushSchedule,
     SensorReadings,
     TrueState,
+    frozen_instance,
 )
 from walker.scenario import Scenario
 from walker.sim.mujoco_kernels import (
-    all_finite,
     first_bad_contact,
     impedance_controls,
     read_tick,
     servo_controls,
+    tick_failure,
 )
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
@@ -138,6 +139,8 @@ class MujocoRobot:
         "_joint_q", "_joint_qd", "_base_position", "_base_xmat", "_base_rotation",
         "_base_omega", "_com_xy", "_com_velocity_xy", "_left_sole_xpos", "_right_sole_xpos",
         "_left_sole_xmat", "_right_sole_xmat", "_base_angmom", "_base_xpos", "_warnings",
+        "_qpos", "_qvel", "_ctrl", "_act", "_subtree_com", "_cfrc_ext", "_xfrc_applied",
+        "_xipos", "_site_xpos",
     )  # fmt: skip
 
     def _make_views(self) -> None:
@@ -160,6 +163,12 @@ class MujocoRobot:
             d.site_xmat[self._left_sole], d.site_xmat[self._right_sole]
         )  # fmt: skip
         self._warnings = d.warning.number
+        # whole arrays the kernels take each tick (each ``data.x`` makes a new view, ~0.3 us)
+        self._qpos, self._qvel, self._ctrl, self._act = d.qpos, d.qvel, d.ctrl, d.act
+        self._subtree_com, self._cfrc_ext, self._xfrc_applied = (
+            d.subtree_com, d.cfrc_ext, d.xfrc_applied
+        )  # fmt: skip
+        self._xipos, self._site_xpos = d.xipos, d.site_xpos
 
     def __deepcopy__(self, memo: dict) -> MujocoRobot:
         """A copy on its own MjData (a walk forked at a push, ``walker.runner.Walk.fork``), its
@@ -216,9 +225,9 @@ class MujocoRobot:
         if not self._impedance:
             self._apply_servo(command)
             return
-        m, d, desc = self.model, self.data, self.description
+        m, desc = self.model, self.description
         impedance_controls(
-            m.actuator_gainprm, m.actuator_biasprm, d.act, d.ctrl, self._actuators,
+            m.actuator_gainprm, m.actuator_biasprm, self._act, self._ctrl, self._actuators,
             self._act_index, command.q_des, command.qd_des, command.kp, command.kd,
             command.tau_ff, desc.joint_lower, desc.joint_upper, self._kp, self._kd,
         )  # fmt: skip
@@ -227,12 +236,11 @@ class MujocoRobot:
         """The command through the model's own actuators (a ``servo`` drive, module doc): each
         servo's reference and each motor's torque that give the commanded torque now, at the
         tick's mean target."""
-        d = self.data
         servo_controls(
-            d.qpos, d.qvel, self._qpos_index, self._qvel_index, command.q_des, command.qd_des,
+            self._qpos, self._qvel, self._qpos_index, self._qvel_index, command.q_des, command.qd_des,
             command.kp, command.kd, command.tau_ff, self._half_tick, self._is_motor,
             self._servo_kp, self._servo_kv, self._gear, self._ctrl_lower, self._ctrl_upper,
-            self._actuators, d.ctrl,
+            self._actuators, self._ctrl,
         )  # fmt: skip
 
     def advance(self, pushes: PushSchedule) -> None:
@@ -266,23 +274,26 @@ class MujocoRobot:
         offset = self._zmp_offset
         offset[0] = -rate_y / self._weight
         offset[1] = rate_x / self._weight
-        bad = self._touching_floor()
-        if not all_finite(d.qpos, d.qvel):
+        # a robot geom other than the feet's on the floor (``contact`` holds the ncon contacts)
+        code = tick_failure(self._qpos, self._qvel, self._warnings, d.contact.geom, self._bad_geom)
+        if code == -1:
+            if self._base_xpos[2] < self._min_base_height:
+                self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")
+        elif code == -3:
             self._failure = ("diverged", "the MuJoCo state is not finite")
-        elif self._warnings.any():
+        elif code == -2:
             which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(self._warnings)]
             self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
-        elif bad is not None:
-            self._failure = ("fell", f"{bad} touched the floor")
-        elif self._base_xpos[2] < self._min_base_height:
-            self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")
+        else:
+            self._failure = ("fell", f"{self._touching_floor()} touched the floor")
 
     def sensors(self) -> SensorReadings:
         if self._joint_q is not None:
             q, qd = self._joint_q.copy(), self._joint_qd.copy()
         else:  # fancy indexing makes the copies
             q, qd = self.data.qpos[self._qpos_select], self.data.qvel[self._qvel_select]
-        return SensorReadings(
+        return frozen_instance(  # every field: without the frozen dataclass's __setattr__s
+            SensorReadings,
             time=self._step * self.dt,
             joint_positions=q,
             joint_velocities=qd,
@@ -299,16 +310,17 @@ class MujocoRobot:
     def truth(self) -> TrueState:
         # headings of the x axes about world z (xmat is row-major: [0] R_xx, [3] R_yx)
         left, right, base = self._left_sole_xmat, self._right_sole_xmat, self._base_xmat
-        return TrueState(
-            self._com_xy.copy(),
-            self._com_velocity_xy.copy(),
-            self._zmp.copy(),
-            self._left_sole_xpos.copy(),
-            self._right_sole_xpos.copy(),
-            self._zmp_offset.copy(),
-            math.atan2(left[3], left[0]),
-            math.atan2(right[3], right[0]),
-            math.atan2(base[3], base[0]),
+        return frozen_instance(  # every field: without the frozen dataclass's __setattr__s
+            TrueState,
+            com=self._com_xy.copy(),
+            com_velocity=self._com_velocity_xy.copy(),
+            zmp=self._zmp.copy(),
+            left_foot=self._left_sole_xpos.copy(),
+            right_foot=self._right_sole_xpos.copy(),
+            zmp_offset=self._zmp_offset.copy(),
+            left_foot_yaw=math.atan2(left[3], left[0]),
+            right_foot_yaw=math.atan2(right[3], right[0]),
+            heading=math.atan2(base[3], base[0]),
         )
 
     def failure(self) -> tuple[str, str] | None:
@@ -344,7 +356,7 @@ class MujocoRobot:
     def _touching_floor(self) -> str | None:
         """The name of a robot geom other than the feet that touches the floor, if any."""
         m, d = self.model, self.data
-        other = first_bad_contact(d.contact.geom[: d.ncon], self._bad_geom)
+        other = first_bad_contact(d.contact.geom, self._bad_geom)
         if other < 0:
             return None
         return m.geom(other).name or f"geom {other}"
@@ -352,9 +364,9 @@ class MujocoRobot:
     def _read_feet(self) -> None:
         """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole
         point) and the ZMP of their sum (``walker.sim.mujoco_kernels.read_tick``)."""
-        d = self.data
         read_tick(
-            d.subtree_com, d.cfrc_ext, d.xfrc_applied, d.xipos, d.site_xpos, self._feet_ids,
+            self._subtree_com, self._cfrc_ext, self._xfrc_applied, self._xipos, self._site_xpos,
+            self._feet_ids,
             self._foot_pushed, self._wrenches, self._foot_force, self._foot_moment, self._zmp,
         )  # fmt: skip
 

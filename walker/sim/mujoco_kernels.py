@@ -22,6 +22,7 @@ __all__ = [
     "impedance_controls",
     "read_tick",
     "servo_controls",
+    "tick_failure",
 ]
 
 
@@ -219,3 +220,22 @@ def first_bad_contact(geoms: NDArray[np.int32], bad: NDArray[np.bool_]) -> int:
             if bad[geoms[i, j]]:
                 return geoms[i, j]
     return -1
+
+
+@kernel
+def tick_failure(
+    qpos: NDArray[np.float64],
+    qvel: NDArray[np.float64],
+    warnings: NDArray[np.int32],
+    geoms: NDArray[np.int32],
+    bad: NDArray[np.bool_],
+) -> int:
+    """What ended the tick, in the order ``MujocoRobot.advance`` reports it: -3 a non-finite
+    state (``all_finite``), else -2 a MuJoCo warning (a nonzero count in ``warnings``), else the
+    first contact's geom that ``bad`` marks (``first_bad_contact``), else -1."""
+    if not all_finite(qpos, qvel):
+        return -3
+    for i in range(warnings.size):
+        if warnings[i] != 0:
+            return -2
+    return first_bad_contact(geoms, bad)
