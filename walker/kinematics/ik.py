@@ -714,11 +714,14 @@ class IKTracker:
         right_position: NDArray[np.float64],
         right_rotation: NDArray[np.float64],
         torso_rotation: NDArray[np.float64],
+        squared: bool = True,
     ) -> tuple[float, float, float, float, float]:
         """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw.
 
         Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
-        them) and the squared norm of the whole error, posture rows included. Errors are laid
+        them) and the squared norm of the whole error, posture rows included (with ``squared``
+        False, in its place the square of the COM error alone, finite when the configuration
+        is: every coordinate moves a body with mass, and so the COM). Errors are laid
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
@@ -750,11 +753,13 @@ class IKTracker:
         hypot = math.hypot
         c, lp, lr = hypot(c0, c1, c2), hypot(lp0, lp1, lp2), hypot(lr0, lr1, lr2)
         rp, rr, t = hypot(rp0, rp1, rp2), hypot(rr0, rr1, rr2), hypot(t0, t1, t2)
-        squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+        if not squared:
+            return c, max(lp, rp), max(lr, rr), t, c * c
+        total = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
         if self._rows > 18:
             posture = self.posture_error
-            squared += float(posture.dot(posture))
-        return c, max(lp, rp), max(lr, rr), t, squared
+            total += float(posture.dot(posture))
+        return c, max(lp, rp), max(lr, rr), t, total
 
     def step(
         self,
@@ -789,9 +794,9 @@ class IKTracker:
             raise IKError("IK targets are not finite")
         q_new = self._newton_step(q, squared_error, yielding)
         self.kinematics(q_new)
-        residual = self.residual(q_new, *targets)
-        # Every coordinate moves a body with mass, so the COM, and with it the residual, is
-        # finite only if the whole configuration is: this is solve_detailed's non-finite check.
+        residual = self.residual(q_new, *targets, squared=False)
+        # Every coordinate moves a body with mass, so the COM error is finite only if the whole
+        # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
             self.q = None  # ``data`` now holds the failed configuration
             raise IKError("IK diverged (non-finite configuration)")
@@ -827,9 +832,12 @@ class IKTracker:
             jac, views[6], views[7], views[1], views[3], self.columns, yielding, YIELD_WEIGHT,
             self.error, error, normal, ik.damping + ik.error_damping * squared_error,
         )  # fmt: skip
-        _dsyrk(1.0, jac.T, beta=1.0, c=normal, overwrite_c=1)
+        # f2py's wrappers parse positional arguments faster than keywords (a few tenths of a us):
+        # dsyrk(alpha, a, beta, c, trans, lower, overwrite_c), dposv(a, b, lower, overwrite_a,
+        # overwrite_b)
+        _dsyrk(1.0, jac.T, 1.0, normal, 0, 0, 1)
         np.dot(jac.T, error, out=rhs)
-        _, dv, info = _dposv(normal, rhs, overwrite_a=1, overwrite_b=1)
+        _, dv, info = _dposv(normal, rhs, 0, 1, 1)
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
         q_new = pin.integrate(model, q, dv)
