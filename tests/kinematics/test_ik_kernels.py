@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -11,6 +13,7 @@ from walker.kinematics import WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
 from walker.kinematics.ik_kernels import (
     clip_joints,
+    hypot3,
     leg_limits_hit,
     log3_into,
     measured_configuration,
@@ -118,10 +121,35 @@ def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
         expected[18:] = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
         for fn in (track_error, track_error.py_func):
             error = np.zeros(rows)
-            fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2],
-               np.zeros((4, 3)), *(r.T for r in transposed), products, upright, q,
-               ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
+            norms = fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2],
+                       np.zeros((4, 3)), *(r.T for r in transposed), products, upright, q,
+                       ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
             np.testing.assert_array_equal(error, expected)
+            c, lp, lr, rp, rr, t = (math.hypot(*block) for block in expected[:18].reshape(6, 3))
+            squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+            assert tuple(norms) == (c, max(lp, rp), max(lr, rr), t, squared)
+
+
+HYPOT_SAMPLES = 20000  # random triples, compiled
+HYPOT_SAMPLES_INTERPRETED = 2000
+
+
+@pytest.mark.parametrize("interpreted", (False, True))
+def test_hypot3_is_math_hypot_bit_for_bit(interpreted):
+    """Over 35 decades of magnitude, with zeros, subnormals, infinities and NaN."""
+    fn = hypot3.py_func if interpreted else hypot3
+    n = HYPOT_SAMPLES_INTERPRETED if interpreted else HYPOT_SAMPLES
+    rng = np.random.default_rng(5)
+    values = rng.normal(size=(n, 3)) * np.exp(rng.uniform(-70.0, 10.0, size=(n, 3)))
+    values[::5, 1] = 0.0
+    special = [
+        (0.0, 0.0, 0.0), (-0.0, 0.0, -0.0), (5e-324, 0.0, 1e-310), (1e-310, -2e-309, 3e-320),
+        (np.inf, np.nan, 1.0), (np.nan, 1.0, 2.0), (-np.inf, 0.0, 0.0), (1e300, 1e300, 1e300),
+        (3.0, 4.0, 12.0), (1.0, 1e-300, 0.0),
+    ]  # fmt: skip
+    for a, b, c in [*values.tolist(), *special]:
+        expected, got = math.hypot(a, b, c), fn(a, b, c)
+        assert got == expected or (math.isnan(got) and math.isnan(expected)), (a, b, c)
 
 
 # angles [rad] about which log3 takes each of its branches: the series near 0, acos, the

@@ -719,9 +719,9 @@ class IKTracker:
         """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw.
 
         Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
-        them) and the squared norm of the whole error, posture rows included (with ``squared``
-        False, in its place the square of the COM error alone, finite when the configuration
-        is: every coordinate moves a body with mass, and so the COM). Errors are laid
+        them) and the squared norm of the whole error, posture rows included (without them when
+        ``squared`` is False: finite all the same when the configuration is, as every
+        coordinate moves a body with mass, and so the COM). Errors are laid
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
@@ -741,25 +741,15 @@ class IKTracker:
             upright |= 4
         else:
             dot(torso_rotation, torso_r.T, out=products[2])
-        track_error(
+        c, foot_m, foot_rad, t, total = track_error(
             self.error, com_now, com, left_p, left_position, right_p, right_position,
             self.scratch, *self.transposed, products, upright, q,
             ik._posture_q, ik._posture_home, ik._posture_weight,
         )  # fmt: skip
-        # Norms in Python floats: np.linalg.norm costs more than the arithmetic on 3-vectors.
-        c0, c1, c2, lp0, lp1, lp2, lr0, lr1, lr2, rp0, rp1, rp2, rr0, rr1, rr2, t0, t1, t2 = (
-            self.error[:18].tolist()
-        )
-        hypot = math.hypot
-        c, lp, lr = hypot(c0, c1, c2), hypot(lp0, lp1, lp2), hypot(lr0, lr1, lr2)
-        rp, rr, t = hypot(rp0, rp1, rp2), hypot(rr0, rr1, rr2), hypot(t0, t1, t2)
-        if not squared:
-            return c, max(lp, rp), max(lr, rr), t, c * c
-        total = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
-        if self._rows > 18:
+        if squared and self._rows > 18:
             posture = self.posture_error
             total += float(posture.dot(posture))
-        return c, max(lp, rp), max(lr, rr), t, total
+        return c, foot_m, foot_rad, t, total
 
     def step(
         self,

@@ -32,6 +32,7 @@ from walker.jit import kernel
 
 __all__ = [
     "clip_joints",
+    "hypot3",
     "leg_limits_hit",
     "log3_into",
     "measured_configuration",
@@ -127,6 +128,67 @@ def log3_into(
     out[2] = theta * axis[2]
 
 
+_DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
+
+
+@kernel
+def _two_product(x: float, y: float) -> tuple[float, float]:
+    """``x * y`` and its rounding error, exactly (Dekker's ``mul12``; the same pair as
+    ``fma(x, y, -x * y)`` gives wherever nothing underflows)."""
+    z = x * y
+    split = 134217729.0  # 2^27 + 1
+    t = split * x
+    hx = t - (t - x)
+    tx = x - hx
+    t = split * y
+    hy = t - (t - y)
+    ty = y - hy
+    return z, (((hx * hy - z) + hx * ty) + tx * hy) + tx * ty
+
+
+@kernel
+def hypot3(a: float, b: float, c: float) -> float:
+    """``math.hypot(a, b, c)``, bit for bit: CPython's ``vector_norm`` (``mathmodule.c``), the
+    coordinates scaled by a power of two, squared and summed exactly but for two lossy
+    fractions, and the square root corrected once."""
+    x0, x1, x2 = abs(a), abs(b), abs(c)
+    largest = 0.0
+    if x0 > largest:
+        largest = x0
+    if x1 > largest:
+        largest = x1
+    if x2 > largest:
+        largest = x2
+    if math.isinf(largest):
+        return largest
+    if math.isnan(x0) or math.isnan(x1) or math.isnan(x2):
+        return math.nan
+    if largest == 0.0:
+        return largest
+    exponent = math.frexp(largest)[1]
+    factor = 1.0
+    if exponent < -1023:  # subnormal: scale to normal numbers first, as CPython recurses
+        x0, x1, x2 = x0 / _DBL_MIN, x1 / _DBL_MIN, x2 / _DBL_MIN
+        exponent = math.frexp(largest / _DBL_MIN)[1]
+        factor = _DBL_MIN
+    scale = math.ldexp(1.0, -exponent)
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for x in (x0 * scale, x1 * scale, x2 * scale):
+        high, low = _two_product(x, x)
+        total = csum + high
+        frac2 += (csum - total) + high
+        csum = total
+        frac1 += low
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    high, low = _two_product(-h, h)
+    total = csum + high
+    frac2 += (csum - total) + high
+    csum = total
+    frac1 += low
+    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
+    return h / scale if factor == 1.0 else factor * (h / scale)
+
+
 @kernel
 def track_error(
     error: NDArray[np.float64],
@@ -146,9 +208,12 @@ def track_error(
     posture_q: NDArray[np.intp],
     posture_home: NDArray[np.float64],
     posture_weight: float,
-) -> None:
+) -> tuple[float, float, float, float, float]:
     """The IK's stacked error into ``error``: COM, left sole position and rotation, right sole
-    position and rotation, torso rotation (3 rows each), then the posture rows.
+    position and rotation, torso rotation (3 rows each), then the posture rows. Returns the
+    COM error's norm, the larger of the soles' position and of their rotation error norms, the
+    torso's (``IKResult``'s errors; ``math.hypot``'s norms and Python's ``max``, bit for bit)
+    and the sum of the six 3-row blocks' squared norms (each norm squared, in row order).
 
     Positions are target less current. Rotation ``k`` (left sole, right sole, torso) is
     ``log3(R_now^T)`` (``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an
@@ -165,6 +230,15 @@ def track_error(
     log3_into(torso_rotation_t if identity & 4 else products[2], scratch, error[15:18])
     for k in range(posture_q.size):
         error[18 + k] = (posture_home[k] - q[posture_q[k]]) * posture_weight
+    c = hypot3(error[0], error[1], error[2])
+    lp = hypot3(error[3], error[4], error[5])
+    lr = hypot3(error[6], error[7], error[8])
+    rp = hypot3(error[9], error[10], error[11])
+    rr = hypot3(error[12], error[13], error[14])
+    t = hypot3(error[15], error[16], error[17])
+    squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+    # max(a, b) is a unless b is larger
+    return c, rp if rp > lp else lp, rr if rr > lr else lr, t, squared
 
 
 @kernel
