@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from walker.sim.mujoco_kernels import (
+    after_tick,
     all_finite,
     first_bad_contact,
     impedance_controls,
@@ -180,3 +181,38 @@ def test_tick_failure_reports_a_non_finite_state_then_a_warning_then_a_bad_conta
         qvel[1] = np.nan
         assert fn(qpos, qvel, warnings, pairs, bad) == -3
         qvel[1], warnings[3] = 0.0, 0
+
+
+def test_after_tick_is_read_tick_the_python_floats_momentum_offset_and_tick_failure():
+    rng = np.random.default_rng(4)
+    period, weight = 0.005, 321.0
+    bad = np.zeros(BODIES, dtype=bool)
+    bad[0] = True
+    for case in range(CASES):
+        d = {
+            "subtree_com": rng.normal(size=(BODIES, 3)),
+            "cfrc_ext": rng.normal(scale=100.0, size=(BODIES, 6)),
+            "xfrc_applied": rng.normal(scale=50.0, size=(BODIES, 6)),
+            "xipos": rng.normal(size=(BODIES, 3)),
+            "site_xpos": rng.normal(size=(SITES, 3)),
+        }
+        momentum, before = rng.normal(size=3), rng.normal(size=3)
+        now, was = momentum.tolist(), before.tolist()  # MujocoRobot.advance's floats
+        rate_x, rate_y = (now[0] - was[0]) / period, (now[1] - was[1]) / period
+        offset = [-rate_y / weight, rate_x / weight]
+        pairs = np.array([[1, 2], [case % 2, 1]], dtype=np.int32)  # geom 0 is bad
+        state = np.zeros(4), np.zeros(3), np.zeros(8, dtype=np.int32), pairs, bad
+        for fn in (after_tick, after_tick.py_func):
+            out = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2)
+            expected = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2)
+            read_tick(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"],
+                      d["site_xpos"], IDS, False, np.zeros((2, 6)), *expected)  # fmt: skip
+            previous, zmp_offset = before.copy(), np.zeros(2)
+            code = fn(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"],
+                      d["site_xpos"], IDS, False, np.zeros((2, 6)), *out, momentum, previous,
+                      period, weight, zmp_offset, *state)  # fmt: skip
+            for got, want in zip(out, expected, strict=True):
+                np.testing.assert_array_equal(got, want)
+            np.testing.assert_array_equal(previous, momentum)
+            assert zmp_offset.tolist() == offset
+            assert code == tick_failure(*state) == (0 if case % 2 == 0 else -1)

@@ -51,11 +51,11 @@ from walker.interfaces import (
 )
 from walker.scenario import Scenario
 from walker.sim.mujoco_kernels import (
+    after_tick,
     first_bad_contact,
     impedance_controls,
     read_tick,
     servo_controls,
-    tick_failure,
 )
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
@@ -132,6 +132,7 @@ class MujocoRobot:
         self._foot_moment = np.zeros((2, 3))
         self._zmp = np.zeros(2)
         self._zmp_offset = np.zeros(2)
+        self._momentum = np.zeros(3)  # the last tick's subtree angular momentum [N m s]
         self._make_views()
 
     # the attributes that are views of ``data`` (made again on a copy, whose data is new)
@@ -215,7 +216,7 @@ class MujocoRobot:
         self._pushed = self._foot_pushed = False
         self._failure: tuple[str, str] | None = None
         mujoco.mj_subtreeVel(m, d)
-        self._momentum = d.subtree_angmom[self._base].tolist()
+        self._momentum[:] = self._base_angmom
         self._zmp_offset[:] = 0.0
         self._zmp[:] = d.subtree_com[self._base][:2]  # kept while no foot touches the floor
         self._read_feet()
@@ -261,21 +262,18 @@ class MujocoRobot:
         self._step = end
         if self._rne_post:
             mujoco.mj_rnePostConstraint(m, d)
-        self._read_feet()
-        # What the centroidal angular momentum adds to the ZMP: (-Ldot_y, Ldot_x) / (m g).
         mujoco.mj_subtreeVel(m, d)
-        # in floats, the same operations as on the arrays (entry by entry)
-        momentum = self._base_angmom.tolist()
-        period = n * self.dt
-        previous = self._momentum
-        rate_x = (momentum[0] - previous[0]) / period
-        rate_y = (momentum[1] - previous[1]) / period
-        self._momentum = momentum
-        offset = self._zmp_offset
-        offset[0] = -rate_y / self._weight
-        offset[1] = rate_x / self._weight
-        # a robot geom other than the feet's on the floor (``contact`` holds the ncon contacts)
-        code = tick_failure(self._qpos, self._qvel, self._warnings, d.contact.geom, self._bad_geom)
+        # the feet's wrenches and the ZMP (``_read_feet``); what the centroidal angular momentum
+        # adds to the ZMP, (-Ldot_y, Ldot_x) / (m g); and whether the tick failed: the state not
+        # finite, a MuJoCo warning, or a robot geom other than the feet's on the floor
+        # (``contact`` holds the ncon contacts)
+        code = after_tick(
+            self._subtree_com, self._cfrc_ext, self._xfrc_applied, self._xipos, self._site_xpos,
+            self._feet_ids, self._foot_pushed, self._wrenches, self._foot_force,
+            self._foot_moment, self._zmp, self._base_angmom, self._momentum, n * self.dt,
+            self._weight, self._zmp_offset, self._qpos, self._qvel, self._warnings,
+            d.contact.geom, self._bad_geom,
+        )  # fmt: skip
         if code == -1:
             if self._base_xpos[2] < self._min_base_height:
                 self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")

@@ -21,6 +21,7 @@ __all__ = [
     "first_bad_contact",
     "impedance_controls",
     "read_tick",
+    "after_tick",
     "servo_controls",
     "tick_failure",
 ]
@@ -239,3 +240,45 @@ def tick_failure(
         if warnings[i] != 0:
             return -2
     return first_bad_contact(geoms, bad)
+
+
+@kernel
+def after_tick(
+    subtree_com: NDArray[np.float64],
+    cfrc_ext: NDArray[np.float64],
+    xfrc_applied: NDArray[np.float64],
+    xipos: NDArray[np.float64],
+    site_xpos: NDArray[np.float64],
+    ids: NDArray[np.intp],
+    foot_pushed: bool,
+    wrenches: NDArray[np.float64],
+    foot_force: NDArray[np.float64],
+    foot_moment: NDArray[np.float64],
+    zmp: NDArray[np.float64],
+    momentum: NDArray[np.float64],
+    previous: NDArray[np.float64],
+    period: float,
+    weight: float,
+    zmp_offset: NDArray[np.float64],
+    qpos: NDArray[np.float64],
+    qvel: NDArray[np.float64],
+    warnings: NDArray[np.int32],
+    geoms: NDArray[np.int32],
+    bad: NDArray[np.bool_],
+) -> int:
+    """A tick's readings in one call, after its physics: ``read_tick``; the ZMP offset the
+    centroidal angular momentum makes, ``(-Ldot_y, Ldot_x) / (m g)`` into ``zmp_offset`` (2),
+    its rate over ``period`` [s] from ``previous`` to ``momentum`` (the root's subtree angular
+    momentum, copied into ``previous`` for the next tick), ``weight`` [N] the robot's; and
+    ``tick_failure``'s code, returned."""
+    read_tick(
+        subtree_com, cfrc_ext, xfrc_applied, xipos, site_xpos, ids, foot_pushed, wrenches,
+        foot_force, foot_moment, zmp,
+    )  # fmt: skip
+    rate_x = (momentum[0] - previous[0]) / period
+    rate_y = (momentum[1] - previous[1]) / period
+    for i in range(3):
+        previous[i] = momentum[i]
+    zmp_offset[0] = -rate_y / weight
+    zmp_offset[1] = rate_x / weight
+    return tick_failure(qpos, qvel, warnings, geoms, bad)
