@@ -12,7 +12,6 @@ from walker.sim.mujoco_kernels import (
     impedance_controls,
     read_tick,
     servo_controls,
-    tick_failure,
 )
 
 BODIES, SITES = 8, 6
@@ -167,23 +166,7 @@ def test_first_bad_contact_is_the_first_marked_geom_in_row_order():
         assert fn(pairs[:0], bad) == -1
 
 
-def test_tick_failure_reports_a_non_finite_state_then_a_warning_then_a_bad_contact():
-    qpos, qvel = np.zeros(5), np.zeros(4)
-    warnings = np.zeros(8, dtype=np.int32)
-    bad = np.zeros(10, dtype=bool)
-    bad[7] = True
-    pairs = np.array([[0, 1], [7, 0]], dtype=np.int32)
-    for fn in (tick_failure, tick_failure.py_func):
-        assert fn(qpos, qvel, warnings, pairs[:1], bad) == -1
-        assert fn(qpos, qvel, warnings, pairs, bad) == 7
-        warnings[3] = 1
-        assert fn(qpos, qvel, warnings, pairs, bad) == -2
-        qvel[1] = np.nan
-        assert fn(qpos, qvel, warnings, pairs, bad) == -3
-        qvel[1], warnings[3] = 0.0, 0
-
-
-def test_after_tick_is_read_tick_the_python_floats_momentum_offset_and_tick_failure():
+def test_after_tick_is_read_tick_the_python_floats_momentum_offset_and_the_failure_code():
     rng = np.random.default_rng(4)
     period, weight = 0.005, 321.0
     bad = np.zeros(BODIES, dtype=bool)
@@ -200,19 +183,25 @@ def test_after_tick_is_read_tick_the_python_floats_momentum_offset_and_tick_fail
         now, was = momentum.tolist(), before.tolist()  # MujocoRobot.advance's floats
         rate_x, rate_y = (now[0] - was[0]) / period, (now[1] - was[1]) / period
         offset = [-rate_y / weight, rate_x / weight]
-        pairs = np.array([[1, 2], [case % 2, 1]], dtype=np.int32)  # geom 0 is bad
-        state = np.zeros(4), np.zeros(3), np.zeros(8, dtype=np.int32), pairs, bad
+        # geom 0 is bad; then a warning; then a non-finite state: each outranks the one before
+        qpos, qvel, warnings = np.zeros(4), np.zeros(3), np.zeros(8, dtype=np.int32)
+        pairs = np.array([[1, 2], [case % 2, 1]], dtype=np.int32)
+        code = 0 if case % 2 == 0 else -1
+        if case % 3 == 1:
+            warnings[5], code = 2, -2
+        if case % 4 == 3:
+            qvel[1], code = np.inf, -3
         for fn in (after_tick, after_tick.py_func):
             out = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2)
             expected = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2)
             read_tick(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"],
                       d["site_xpos"], IDS, False, np.zeros((2, 6)), *expected)  # fmt: skip
             previous, zmp_offset = before.copy(), np.zeros(2)
-            code = fn(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"],
-                      d["site_xpos"], IDS, False, np.zeros((2, 6)), *out, momentum, previous,
-                      period, weight, zmp_offset, *state)  # fmt: skip
-            for got, want in zip(out, expected, strict=True):
-                np.testing.assert_array_equal(got, want)
+            got = fn(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"],
+                     d["site_xpos"], IDS, False, np.zeros((2, 6)), *out, momentum, previous,
+                     period, weight, zmp_offset, qpos, qvel, warnings, pairs, bad)  # fmt: skip
+            for value, want in zip(out, expected, strict=True):
+                np.testing.assert_array_equal(value, want)
             np.testing.assert_array_equal(previous, momentum)
             assert zmp_offset.tolist() == offset
-            assert code == tick_failure(*state) == (0 if case % 2 == 0 else -1)
+            assert got == code

@@ -23,7 +23,6 @@ __all__ = [
     "read_tick",
     "after_tick",
     "servo_controls",
-    "tick_failure",
 ]
 
 
@@ -224,25 +223,6 @@ def first_bad_contact(geoms: NDArray[np.int32], bad: NDArray[np.bool_]) -> int:
 
 
 @kernel
-def tick_failure(
-    qpos: NDArray[np.float64],
-    qvel: NDArray[np.float64],
-    warnings: NDArray[np.int32],
-    geoms: NDArray[np.int32],
-    bad: NDArray[np.bool_],
-) -> int:
-    """What ended the tick, in the order ``MujocoRobot.advance`` reports it: -3 a non-finite
-    state (``all_finite``), else -2 a MuJoCo warning (a nonzero count in ``warnings``), else the
-    first contact's geom that ``bad`` marks (``first_bad_contact``), else -1."""
-    if not all_finite(qpos, qvel):
-        return -3
-    for i in range(warnings.size):
-        if warnings[i] != 0:
-            return -2
-    return first_bad_contact(geoms, bad)
-
-
-@kernel
 def after_tick(
     subtree_com: NDArray[np.float64],
     cfrc_ext: NDArray[np.float64],
@@ -270,7 +250,9 @@ def after_tick(
     centroidal angular momentum makes, ``(-Ldot_y, Ldot_x) / (m g)`` into ``zmp_offset`` (2),
     its rate over ``period`` [s] from ``previous`` to ``momentum`` (the root's subtree angular
     momentum, copied into ``previous`` for the next tick), ``weight`` [N] the robot's; and
-    ``tick_failure``'s code, returned."""
+    what ended the tick, in the order ``MujocoRobot.advance`` reports it: -3 a non-finite state
+    (``all_finite``), else -2 a MuJoCo warning (a nonzero count in ``warnings``), else the
+    first contact's geom that ``bad`` marks (``first_bad_contact``), else -1."""
     read_tick(
         subtree_com, cfrc_ext, xfrc_applied, xipos, site_xpos, ids, foot_pushed, wrenches,
         foot_force, foot_moment, zmp,
@@ -281,4 +263,9 @@ def after_tick(
         previous[i] = momentum[i]
     zmp_offset[0] = -rate_y / weight
     zmp_offset[1] = rate_x / weight
-    return tick_failure(qpos, qvel, warnings, geoms, bad)
+    if not all_finite(qpos, qvel):
+        return -3
+    for i in range(warnings.size):
+        if warnings[i] != 0:
+            return -2
+    return first_bad_contact(geoms, bad)
