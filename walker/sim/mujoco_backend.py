@@ -166,10 +166,8 @@ class MujocoRobot:
         self._warnings = d.warning.number
         # whole arrays the kernels take each tick (each ``data.x`` makes a new view, ~0.3 us)
         self._qpos, self._qvel, self._ctrl, self._act = d.qpos, d.qvel, d.ctrl, d.act
-        self._subtree_com, self._cfrc_ext, self._xfrc_applied = (
-            d.subtree_com, d.cfrc_ext, d.xfrc_applied
-        )  # fmt: skip
-        self._xipos, self._site_xpos = d.xipos, d.site_xpos
+        self._subtree_com, self._cfrc_ext = d.subtree_com, d.cfrc_ext
+        self._xfrc_applied, self._xipos, self._site_xpos = d.xfrc_applied, d.xipos, d.site_xpos
 
     def __deepcopy__(self, memo: dict) -> MujocoRobot:
         """A copy on its own MjData (a walk forked at a push, ``walker.runner.Walk.fork``), its
@@ -263,10 +261,8 @@ class MujocoRobot:
         if self._rne_post:
             mujoco.mj_rnePostConstraint(m, d)
         mujoco.mj_subtreeVel(m, d)
-        # the feet's wrenches and the ZMP (``_read_feet``); what the centroidal angular momentum
-        # adds to the ZMP, (-Ldot_y, Ldot_x) / (m g); and whether the tick failed: the state not
-        # finite, a MuJoCo warning, or a robot geom other than the feet's on the floor
-        # (``contact`` holds the ncon contacts)
+        # the feet (``_read_feet``), the momentum's ZMP offset (-Ldot_y, Ldot_x) / (m g), and a
+        # failure: a non-finite state, a warning, a geom but the feet's on the floor (ncon's)
         code = after_tick(
             self._subtree_com, self._cfrc_ext, self._xfrc_applied, self._xipos, self._site_xpos,
             self._feet_ids, self._foot_pushed, self._wrenches, self._foot_force,
@@ -274,16 +270,15 @@ class MujocoRobot:
             self._weight, self._zmp_offset, self._qpos, self._qvel, self._warnings,
             d.contact.geom, self._bad_geom,
         )  # fmt: skip
-        if code == -1:
-            if self._base_xpos[2] < self._min_base_height:
-                self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")
-        elif code == -3:
+        if code == -3:
             self._failure = ("diverged", "the MuJoCo state is not finite")
         elif code == -2:
             which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(self._warnings)]
             self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
-        else:
+        elif code >= 0:
             self._failure = ("fell", f"{self._touching_floor()} touched the floor")
+        elif self._base_xpos[2] < self._min_base_height:
+            self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")
 
     def sensors(self) -> SensorReadings:
         if self._joint_q is not None:
