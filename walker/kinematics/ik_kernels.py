@@ -13,6 +13,8 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   angle from the trace (``acos``, or its expansion near 0 and pi), ``theta / sin(theta)`` times
   the antisymmetric part, and the singular branch near pi.
 - ``measured_configuration``'s quaternion is Eigen's ``Quaternion(Matrix3)`` (Shepperd's method).
+- ``hypot3`` is ``math.hypot`` of three coordinates (CPython's ``vector_norm``), which the
+  residual's norms were taken with.
 - ``symmetric_from_upper`` is ``np.triu(m) + np.triu(m, 1).T`` on the upper triangle that
   ``crba`` fills: each entry the sum with the zero the other triangle contributes (so a ``-0.0``
   becomes ``0.0``, as in numpy's sum).
@@ -22,7 +24,8 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   elsewhere.
 
 The products BLAS and LAPACK compute (``J^T J``, the Cholesky solve, a target rotation times a
-measured one) stay in numpy and scipy outside the kernels, as a loop would sum in another order.
+measured one) stay in numpy and scipy outside the kernels, as a loop would sum in another order;
+``stack_jacobian`` only writes the damping's diagonal for BLAS's ``dsyrk`` to add ``J^T J`` to.
 """
 
 from __future__ import annotations
