@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
+from scipy.linalg.blas import dsyrk
 
 from walker.kinematics import WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
 from walker.kinematics.ik_kernels import (
     clip_joints,
+    hypot3,
     leg_limits_hit,
     log3_into,
     measured_configuration,
@@ -22,6 +26,7 @@ from walker.robot_model import load_robot_model
 ROBOTS = ("biped", "humanoid")
 CONFIGURATIONS = 20  # random configurations per robot
 JOINT_SPREAD_RAD = 0.3  # about home
+DAMPING = 1.234e-3  # a Levenberg-Marquardt damping with every bit of its mantissa in play
 
 
 def _configurations(ik: WholeBodyIK, rng: np.random.Generator) -> list[np.ndarray]:
@@ -62,13 +67,38 @@ def test_stack_jacobian_is_getframejacobian_bit_for_bit(robot, yielding):
         if yielding >= 0:
             weighted_expected[3 + 6 * yielding : 9 + 6 * yielding] *= YIELD_WEIGHT
         views = tracker.views
+        nv = ik.model.nv
         for fn in (stack_jacobian, stack_jacobian.py_func):
             jac = np.full_like(tracker.jacobian, np.nan)
             weighted = np.zeros_like(error)
+            normal = np.full((nv, nv), np.nan, order="F")
             fn(jac, views[6], views[7], views[1], views[3], tracker.columns, yielding,
-               YIELD_WEIGHT, error, weighted)  # fmt: skip
+               YIELD_WEIGHT, error, weighted, normal, DAMPING)  # fmt: skip
             np.testing.assert_array_equal(jac[:18], expected)
             np.testing.assert_array_equal(weighted, weighted_expected)
+            np.testing.assert_array_equal(normal, DAMPING * np.eye(nv))
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_dsyrk_onto_the_damping_is_the_damping_added_to_j_transpose_j_bit_for_bit(robot):
+    """``track``'s normal equations: dsyrk with ``beta = 1`` on the kernel's damped identity
+    gives the upper triangle of ``J^T J`` formed alone plus the damping on its diagonal."""
+    ik = WholeBodyIK(load_robot_model(robot))
+    tracker = ik._tracker
+    nv = ik.model.nv
+    rng = np.random.default_rng(11)
+    for q in _configurations(ik, rng):
+        tracker.kinematics(q)
+        views, error = tracker.views, rng.normal(size=tracker.error.size)
+        jac, weighted = tracker.jacobian, np.zeros_like(error)
+        normal = np.zeros((nv, nv), order="F")
+        stack_jacobian(jac, views[6], views[7], views[1], views[3], tracker.columns, -1,
+                       YIELD_WEIGHT, error, weighted, normal, DAMPING)  # fmt: skip
+        dsyrk(1.0, jac.T, beta=1.0, c=normal, overwrite_c=1)
+        alone = dsyrk(1.0, jac.T)
+        alone[np.diag_indices(nv)] += DAMPING
+        upper = np.triu_indices(nv)
+        np.testing.assert_array_equal(normal[upper], alone[upper])
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -91,10 +121,35 @@ def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
         expected[18:] = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
         for fn in (track_error, track_error.py_func):
             error = np.zeros(rows)
-            fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2],
-               np.zeros((4, 3)), *(r.T for r in transposed), products, upright, q,
-               ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
+            norms = fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2],
+                       np.zeros((4, 3)), *(r.T for r in transposed), products, upright, q,
+                       ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
             np.testing.assert_array_equal(error, expected)
+            c, lp, lr, rp, rr, t = (math.hypot(*block) for block in expected[:18].reshape(6, 3))
+            squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+            assert tuple(norms) == (c, max(lp, rp), max(lr, rr), t, squared)
+
+
+HYPOT_SAMPLES = 20000  # random triples, compiled
+HYPOT_SAMPLES_INTERPRETED = 2000
+
+
+@pytest.mark.parametrize("interpreted", (False, True))
+def test_hypot3_is_math_hypot_bit_for_bit(interpreted):
+    """Over 35 decades of magnitude, with zeros, subnormals, infinities and NaN."""
+    fn = hypot3.py_func if interpreted else hypot3
+    n = HYPOT_SAMPLES_INTERPRETED if interpreted else HYPOT_SAMPLES
+    rng = np.random.default_rng(5)
+    values = rng.normal(size=(n, 3)) * np.exp(rng.uniform(-70.0, 10.0, size=(n, 3)))
+    values[::5, 1] = 0.0
+    special = [
+        (0.0, 0.0, 0.0), (-0.0, 0.0, -0.0), (5e-324, 0.0, 1e-310), (1e-310, -2e-309, 3e-320),
+        (np.inf, np.nan, 1.0), (np.nan, 1.0, 2.0), (-np.inf, 0.0, 0.0), (1e300, 1e300, 1e300),
+        (3.0, 4.0, 12.0), (1.0, 1e-300, 0.0),
+    ]  # fmt: skip
+    for a, b, c in [*values.tolist(), *special]:
+        expected, got = math.hypot(a, b, c), fn(a, b, c)
+        assert got == expected or (math.isnan(got) and math.isnan(expected)), (a, b, c)
 
 
 # angles [rad] about which log3 takes each of its branches: the series near 0, acos, the

@@ -33,6 +33,7 @@ from scipy.linalg.blas import dsyrk as _dsyrk
 from scipy.linalg.lapack import dposv as _dposv
 
 from walker.errors import IKError, ModelError
+from walker.interfaces import frozen_instance
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
 from walker.kinematics.ik_kernels import clip_joints, stack_jacobian, track_error
 from walker.kinematics.pinocchio_model import build_pinocchio_model
@@ -198,6 +199,7 @@ class FootReach:
         sole = data.oMf[ik._left_id]
         ankle = data.oMf[ik._frame_ids["left_ankle"]]
         self.sole_to_ankle = sole.rotation.T @ (ankle.translation - sole.translation)
+        self._offset = tuple(self.sole_to_ankle.tolist())
 
     def check(
         self,
@@ -208,17 +210,24 @@ class FootReach:
     ) -> None:
         """Raise ``IKError`` if the soles' targets put the ankles further apart than the legs
         reach."""
-        ankle_offset = self.sole_to_ankle
-        # The identity times a vector is that vector exactly, so skipping the product changes
-        # no bit of the result; the controller passes the identity for both soles.
-        left_offset = (
-            ankle_offset if left_rotation is IDENTITY_ROTATION else left_rotation @ ankle_offset
-        )
-        right_offset = (
-            left_offset if right_rotation is left_rotation else right_rotation @ ankle_offset
-        )
-        d = (left_position + left_offset) - (right_position + right_offset)
-        separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
+        if left_rotation is IDENTITY_ROTATION and right_rotation is IDENTITY_ROTATION:
+            # the controller's upright soles: the identity times a vector is that vector
+            # exactly, so in Python floats, without the numpy calls on 3-vectors
+            a0, a1, a2 = self._offset
+            l0, l1, l2 = left_position.tolist()
+            r0, r1, r2 = right_position.tolist()
+            d0, d1, d2 = (l0 + a0) - (r0 + a0), (l1 + a1) - (r1 + a1), (l2 + a2) - (r2 + a2)
+            separation = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        else:
+            ankle_offset = self.sole_to_ankle
+            left_offset = (
+                ankle_offset if left_rotation is IDENTITY_ROTATION else left_rotation @ ankle_offset
+            )
+            right_offset = (
+                left_offset if right_rotation is left_rotation else right_rotation @ ankle_offset
+            )
+            d = (left_position + left_offset) - (right_position + right_offset)
+            separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
         if separation > self.max_separation_m:
             raise IKError(
                 f"foot targets out of reach: ankles {separation:.3f} m apart, "
@@ -482,7 +491,6 @@ class WholeBodyIK:
     # the tracker's buffers and views, as the IK's own attributes (tests of a deep copy read them)
     _track_views = property(lambda self: self._tracker.views)
     _track_normal = property(lambda self: self._tracker.normal)
-    _track_normal_diagonal = property(lambda self: self._tracker.normal_diagonal)
 
     def accepts(self, result: IKResult) -> bool:
         """Whether ``result``'s residual is within ``accept_m`` and ``accept_rad``.
@@ -667,8 +675,6 @@ class IKTracker:
     def make_views(self) -> None:
         """The views ``track`` writes and reads through, on this object's own buffers and
         Pinocchio data (made again on a deep copy, whose buffers are new)."""
-        nv = self.model.nv
-        self.normal_diagonal = self.normal.ravel(order="K")[:: nv + 1]
         data = self.data
         left, right, torso = (data.oMf[i] for i in (self._left_id, self._right_id, self._torso_id))
         self.views = (
@@ -708,11 +714,14 @@ class IKTracker:
         right_position: NDArray[np.float64],
         right_rotation: NDArray[np.float64],
         torso_rotation: NDArray[np.float64],
+        squared: bool = True,
     ) -> tuple[float, float, float, float, float]:
         """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw.
 
         Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
-        them) and the squared norm of the whole error, posture rows included. Errors are laid
+        them) and the squared norm of the whole error, posture rows included (without them when
+        ``squared`` is False: finite all the same when the configuration is, as every
+        coordinate moves a body with mass, and so the COM). Errors are laid
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
@@ -732,23 +741,15 @@ class IKTracker:
             upright |= 4
         else:
             dot(torso_rotation, torso_r.T, out=products[2])
-        track_error(
+        c, foot_m, foot_rad, t, total = track_error(
             self.error, com_now, com, left_p, left_position, right_p, right_position,
             self.scratch, *self.transposed, products, upright, q,
             ik._posture_q, ik._posture_home, ik._posture_weight,
         )  # fmt: skip
-        # Norms in Python floats: np.linalg.norm costs more than the arithmetic on 3-vectors.
-        c0, c1, c2, lp0, lp1, lp2, lr0, lr1, lr2, rp0, rp1, rp2, rr0, rr1, rr2, t0, t1, t2 = (
-            self.error[:18].tolist()
-        )
-        hypot = math.hypot
-        c, lp, lr = hypot(c0, c1, c2), hypot(lp0, lp1, lp2), hypot(lr0, lr1, lr2)
-        rp, rr, t = hypot(rp0, rp1, rp2), hypot(rr0, rr1, rr2), hypot(t0, t1, t2)
-        squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
-        if self._rows > 18:
+        if squared and self._rows > 18:
             posture = self.posture_error
-            squared += float(posture.dot(posture))
-        return c, max(lp, rp), max(lr, rr), t, squared
+            total += float(posture.dot(posture))
+        return c, foot_m, foot_rad, t, total
 
     def step(
         self,
@@ -783,22 +784,24 @@ class IKTracker:
             raise IKError("IK targets are not finite")
         q_new = self._newton_step(q, squared_error, yielding)
         self.kinematics(q_new)
-        residual = self.residual(q_new, *targets)
-        # Every coordinate moves a body with mass, so the COM, and with it the residual, is
-        # finite only if the whole configuration is: this is solve_detailed's non-finite check.
+        residual = self.residual(q_new, *targets, squared=False)
+        # Every coordinate moves a body with mass, so the COM error is finite only if the whole
+        # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
             self.q = None  # ``data`` now holds the failed configuration
             raise IKError("IK diverged (non-finite configuration)")
         ik._q_last = self.q = q_new
-        return IKResult(
-            q_new.copy(),
-            q_new[self.mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
-            q_new[7:].copy(),
-            1,
-            residual[0],
-            residual[1],
-            residual[2],
-            residual[3],
+        # every field given, so without the frozen dataclass's per-field __setattr__
+        return frozen_instance(
+            IKResult,
+            q=q_new.copy(),
+            qpos_mujoco=q_new[self.mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
+            joint_positions=q_new[7:].copy(),
+            iterations=1,
+            com_error_m=residual[0],
+            foot_error_m=residual[1],
+            foot_error_rad=residual[2],
+            torso_error_rad=residual[3],
         )
 
     def _newton_step(
@@ -811,18 +814,20 @@ class IKTracker:
         # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
         # gives them; when ``yielding``, that sole's rows weigh less (in the Jacobian and the
         # error the step solves): the COM and the other sole come first
-        error = self.weighted_error
+        error, normal, rhs = self.weighted_error, self.normal, self.rhs
+        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place: the
+        # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
+        # triangle of J^T J, which is all dposv reads.
         stack_jacobian(
             jac, views[6], views[7], views[1], views[3], self.columns, yielding, YIELD_WEIGHT,
-            self.error, error,
+            self.error, error, normal, ik.damping + ik.error_damping * squared_error,
         )  # fmt: skip
-        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place:
-        # dsyrk writes the upper triangle of J^T J, which is all dposv reads.
-        normal, rhs = self.normal, self.rhs
-        _dsyrk(1.0, jac.T, c=normal, overwrite_c=1)
-        self.normal_diagonal += ik.damping + ik.error_damping * squared_error
+        # f2py's wrappers parse positional arguments faster than keywords (a few tenths of a us):
+        # dsyrk(alpha, a, beta, c, trans, lower, overwrite_c), dposv(a, b, lower, overwrite_a,
+        # overwrite_b)
+        _dsyrk(1.0, jac.T, 1.0, normal, 0, 0, 1)
         np.dot(jac.T, error, out=rhs)
-        _, dv, info = _dposv(normal, rhs, overwrite_a=1, overwrite_b=1)
+        _, dv, info = _dposv(normal, rhs, 0, 1, 1)
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
         q_new = pin.integrate(model, q, dv)

@@ -13,6 +13,8 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   angle from the trace (``acos``, or its expansion near 0 and pi), ``theta / sin(theta)`` times
   the antisymmetric part, and the singular branch near pi.
 - ``measured_configuration``'s quaternion is Eigen's ``Quaternion(Matrix3)`` (Shepperd's method).
+- ``hypot3`` is ``math.hypot`` of three coordinates (CPython's ``vector_norm``), which the
+  residual's norms were taken with.
 - ``symmetric_from_upper`` is ``np.triu(m) + np.triu(m, 1).T`` on the upper triangle that
   ``crba`` fills: each entry the sum with the zero the other triangle contributes (so a ``-0.0``
   becomes ``0.0``, as in numpy's sum).
@@ -22,7 +24,8 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   elsewhere.
 
 The products BLAS and LAPACK compute (``J^T J``, the Cholesky solve, a target rotation times a
-measured one) stay in numpy and scipy outside the kernels, as a loop would sum in another order.
+measured one) stay in numpy and scipy outside the kernels, as a loop would sum in another order;
+``stack_jacobian`` only writes the damping's diagonal for BLAS's ``dsyrk`` to add ``J^T J`` to.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from walker.jit import kernel
 
 __all__ = [
     "clip_joints",
+    "hypot3",
     "leg_limits_hit",
     "log3_into",
     "measured_configuration",
@@ -132,6 +136,67 @@ def log3_into(
     out[2] = theta * axis[2]
 
 
+_DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
+
+
+@kernel
+def _two_product(x: float, y: float) -> tuple[float, float]:
+    """``x * y`` and its rounding error, exactly (Dekker's ``mul12``; the same pair as
+    ``fma(x, y, -x * y)`` gives wherever nothing underflows)."""
+    z = x * y
+    split = 134217729.0  # 2^27 + 1
+    t = split * x
+    hx = t - (t - x)
+    tx = x - hx
+    t = split * y
+    hy = t - (t - y)
+    ty = y - hy
+    return z, (((hx * hy - z) + hx * ty) + tx * hy) + tx * ty
+
+
+@kernel
+def hypot3(a: float, b: float, c: float) -> float:
+    """``math.hypot(a, b, c)``, bit for bit: CPython's ``vector_norm`` (``mathmodule.c``), the
+    coordinates scaled by a power of two, squared and summed exactly but for two lossy
+    fractions, and the square root corrected once."""
+    x0, x1, x2 = abs(a), abs(b), abs(c)
+    largest = 0.0
+    if x0 > largest:
+        largest = x0
+    if x1 > largest:
+        largest = x1
+    if x2 > largest:
+        largest = x2
+    if math.isinf(largest):
+        return largest
+    if math.isnan(x0) or math.isnan(x1) or math.isnan(x2):
+        return math.nan
+    if largest == 0.0:
+        return largest
+    exponent = math.frexp(largest)[1]
+    factor = 1.0
+    if exponent < -1023:  # subnormal: scale to normal numbers first, as CPython recurses
+        x0, x1, x2 = x0 / _DBL_MIN, x1 / _DBL_MIN, x2 / _DBL_MIN
+        exponent = math.frexp(largest / _DBL_MIN)[1]
+        factor = _DBL_MIN
+    scale = math.ldexp(1.0, -exponent)
+    csum, frac1, frac2 = 1.0, 0.0, 0.0
+    for x in (x0 * scale, x1 * scale, x2 * scale):
+        high, low = _two_product(x, x)
+        total = csum + high
+        frac2 += (csum - total) + high
+        csum = total
+        frac1 += low
+    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
+    high, low = _two_product(-h, h)
+    total = csum + high
+    frac2 += (csum - total) + high
+    csum = total
+    frac1 += low
+    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
+    return h / scale if factor == 1.0 else factor * (h / scale)
+
+
 @kernel
 def track_error(
     error: NDArray[np.float64],
@@ -151,9 +216,12 @@ def track_error(
     posture_q: NDArray[np.intp],
     posture_home: NDArray[np.float64],
     posture_weight: float,
-) -> None:
+) -> tuple[float, float, float, float, float]:
     """The IK's stacked error into ``error``: COM, left sole position and rotation, right sole
-    position and rotation, torso rotation (3 rows each), then the posture rows.
+    position and rotation, torso rotation (3 rows each), then the posture rows. Returns the
+    COM error's norm, the larger of the soles' position and of their rotation error norms, the
+    torso's (``IKResult``'s errors; ``math.hypot``'s norms and Python's ``max``, bit for bit)
+    and the sum of the six 3-row blocks' squared norms (each norm squared, in row order).
 
     Positions are target less current. Rotation ``k`` (left sole, right sole, torso) is
     ``log3(R_now^T)`` (``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an
@@ -170,6 +238,15 @@ def track_error(
     log3_into(torso_rotation_t if identity & 4 else products[2], scratch, error[15:18])
     for k in range(posture_q.size):
         error[18 + k] = (posture_home[k] - q[posture_q[k]]) * posture_weight
+    c = hypot3(error[0], error[1], error[2])
+    lp = hypot3(error[3], error[4], error[5])
+    lr = hypot3(error[6], error[7], error[8])
+    rp = hypot3(error[9], error[10], error[11])
+    rr = hypot3(error[12], error[13], error[14])
+    t = hypot3(error[15], error[16], error[17])
+    squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+    # max(a, b) is a unless b is larger
+    return c, rp if rp > lp else lp, rr if rr > lr else lr, t, squared
 
 
 @kernel
@@ -184,6 +261,8 @@ def stack_jacobian(
     yield_weight: float,
     error: NDArray[np.float64],
     weighted_error: NDArray[np.float64],
+    normal: NDArray[np.float64],
+    damping: float,
 ) -> None:
     """The task rows of the IK's stacked Jacobian from Pinocchio's joint Jacobians (``data.J``,
     world frame) and the COM Jacobian: rows 0-2 the COM's, 3-8 the left sole's and 9-14 the
@@ -193,8 +272,15 @@ def stack_jacobian(
 
     With ``yielding`` 0 or 1 that sole's six rows, and its rows of ``error`` in
     ``weighted_error`` (a copy of ``error`` otherwise), are multiplied by ``yield_weight``.
+
+    ``normal`` (nv, nv) becomes ``damping`` times the identity, for BLAS's ``dsyrk`` to add
+    ``J^T J`` to (``beta = 1``): each entry is then ``damping + (J^T J)_ij``, the same sum as
+    adding the damping to the diagonal of a ``J^T J`` formed alone, to the bit.
     """
     nv = jac.shape[1]
+    for j in range(nv):
+        for i in range(nv):
+            normal[i, j] = damping if i == j else 0.0
     for j in range(nv):
         jac[0, j] = com_jacobian[0, j]
         jac[1, j] = com_jacobian[1, j]
