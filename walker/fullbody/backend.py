@@ -38,14 +38,9 @@ class FullBodyBackend:
     def robot(self) -> Robot:
         """The robot, settled: what reads or drives it waits for ``reset``'s settle."""
         if self._settle is not None:
-            self._wait()
+            self._settle.wait()
+            self._settle = None
         return self._robot
-
-    def _wait(self) -> None:
-        """Wait for the settle (the per-tick methods test ``_settle`` themselves: a property
-        costs more than the test)."""
-        self._settle.wait()
-        self._settle = None
 
     def __getstate__(self) -> dict:
         """A copy (``Walk.fork``) or a pickle of the backend is of the settled robot."""
@@ -76,9 +71,7 @@ class FullBodyBackend:
         self._settle = _Settle(robot.reset, q[:3], q[3:7], stance.joint_positions, torques)
 
     def step(self, command: Command, pushes: PushSchedule) -> None:
-        if self._settle is not None:
-            self._wait()
-        robot = self._robot
+        robot = self.robot
         joint_command = self.stabilizer.update(command, robot.sensors())
         if self.stabilizer.failure() is not None:
             return
@@ -92,28 +85,20 @@ class FullBodyBackend:
         return predicted_zmp_offsets(self.stabilizer, plan)
 
     def measure(self) -> TrueState:
-        if self._settle is not None:
-            self._wait()
-        return self._robot.truth()
+        return self.robot.truth()
 
     def expected_zmp_offset(self) -> NDArray[np.float64]:
         return self.stabilizer.expected_zmp_offset
 
     def foot_forces(self) -> NDArray[np.float64]:
-        if self._settle is not None:
-            self._wait()
-        return self._robot.foot_forces()
+        return self.robot.foot_forces()
 
     def failure(self) -> tuple[str, str] | None:
-        if self._settle is not None:
-            self._wait()
-        return self.stabilizer.failure() or self._robot.failure()
+        return self.stabilizer.failure() or self.robot.failure()
 
     @property
     def qpos(self) -> NDArray:
-        if self._settle is not None:
-            self._wait()
-        return self._robot.qpos
+        return self.robot.qpos
 
     @property
     def ik_failures(self) -> int:
