@@ -1,6 +1,6 @@
 """Compiled kernels: numba's ``njit`` with walker's cache directory and the ``WALKER_NO_JIT`` switch.
 
-The per-tick arithmetic that pays to compile (the stabilizer's, the IK's, the estimator's) is
+The per-tick arithmetic that pays to compile (the stabilizer's, the IK's, the MuJoCo robot's) is
 written as plain functions of floats and NumPy arrays in the ``*_kernels`` modules and decorated
 with :func:`kernel`. With numba (a dependency: wheels for Linux, macOS and Windows, no compiler at
 install) each becomes a machine-code function, compiled on its first call and cached on disk, so
