@@ -254,3 +254,33 @@ def test_only_the_simulation_and_the_renderers_import_mujoco():
             importers.add(part_of(name, SUBPACKAGES))
     assert importers <= MUJOCO_MODULES
     assert "walker.sim" in importers
+
+
+MAX_CLASS_LINES = 300  # ../STYLE: a class past ~300 lines or a function past ~80 is two concepts
+MAX_FUNCTION_LINES = 80
+
+
+def _oversized(tree: ast.AST) -> list[str]:
+    found = []
+    for node in ast.walk(tree):
+        size = getattr(node, "end_lineno", 0) - getattr(node, "lineno", 0) + 1
+        if isinstance(node, ast.ClassDef) and size > MAX_CLASS_LINES:
+            found.append(f"class {node.name}: {size} lines")
+        elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and size > MAX_FUNCTION_LINES:
+            found.append(f"function {node.name}: {size} lines")
+    return found
+
+
+def test_the_size_check_finds_a_long_function():
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES))
+    assert _oversized(ast.parse(f"def f():\n{body}\n")) == [
+        f"function f: {MAX_FUNCTION_LINES + 1} lines"
+    ]
+
+
+def test_no_class_over_300_lines_and_no_function_over_80():
+    found = {
+        str(path.relative_to(PACKAGE_DIR)): _oversized(ast.parse(path.read_text()))
+        for path in sorted(PACKAGE_DIR.rglob("*.py"))
+    }
+    assert not {k: v for k, v in found.items() if v}

@@ -257,16 +257,14 @@ class Walk:
         if self._over or self._tick >= stop:
             return
         wall0 = _time.perf_counter()
-        # Locals for the loop (attribute look-ups cost per tick); the views are made here, not
-        # kept, so that a deep copy of the walk holds no views of its own buffers.
+        # Locals for the loop; views made here, not kept: a deep copy of the walk holds none.
         sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
         planar, log = self._log.planar, self._log.arrays
         planar_rows = planar.reshape(planar.shape[0], -1)  # a tick's row, flat (a view)
         substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
-        phase_log, swing_log = log["phase"], log["swing_side"]
-        state_log = log["walking_state"]
+        phase_log, swing_log, state_log = log["phase"], log["swing_side"], log["walking_state"]
         outside_log, push_log = log["demand_outside_support"], log["push_force"]
         zmp_measured = planar[:, LOG_PLANAR.index("zmp_measured")]
         left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
@@ -328,12 +326,10 @@ class Walk:
                 self._fail_time = tick * ctrl.dt
                 self._over = True
                 break
-        if tick >= self._n:
-            self._over = True
-        self._tick, self._true, self._prev_swing, self._landed_step = (
-            tick, true, prev_swing, landed_step,
+        self._over = self._over or tick >= self._n
+        self._tick, self._true, self._prev_swing, self._landed_step, self._demand_left_time = (
+            tick, true, prev_swing, landed_step, demand_left_time,
         )  # fmt: skip
-        self._demand_left_time = demand_left_time
         self._wall += _time.perf_counter() - wall0
 
     def _record_landing(self, step: int, time: float, side: int, after: TrueState) -> None:
