@@ -54,9 +54,16 @@ def _version(candidates: tuple[str, ...]) -> str:
     return "not installed"
 
 
+@cache
+def _versions() -> tuple[tuple[str, str], ...]:
+    # read once a process: importlib.metadata reads them from disk each time (about 9 ms, a tenth
+    # of a reduced-model run), and the installed distributions do not change under a process
+    return tuple((name, _version(candidates)) for name, candidates in DISTRIBUTIONS.items())
+
+
 def versions() -> dict[str, str]:
     """walker's, MuJoCo's, Pinocchio's (``pin``) and NumPy's version, by those names."""
-    return {name: _version(candidates) for name, candidates in DISTRIBUTIONS.items()}
+    return dict(_versions())
 
 
 def format_versions(found: dict[str, str]) -> str:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -20,10 +19,6 @@ if TYPE_CHECKING:
     from walker.walk_log import Landing
 
 __all__ = ["Outcome", "walk_summary"]
-
-# The installed distributions' versions, read once a process: importlib.metadata reads them from
-# disk each time (about 9 ms, a tenth of a reduced-model run), and they do not change under it.
-_versions = functools.cache(versions)
 
 
 @dataclass(frozen=True)
@@ -128,7 +123,7 @@ def walk_summary(
             "steps_adjusted": sorted({k for _, k, _ in ctrl.adjustments}),
             "max_offset_m": float(np.max(np.abs(offsets))) if offsets.size else 0.0,
         },
-        "versions": dict(_versions()),  # what made this result
+        "versions": versions(),  # what made this result
         "machine": machine(),  # and where: the CPU and its BLAS kernels
     }
     if scenario.controller.touchdown_force > 0:
