@@ -11,7 +11,8 @@ import pytest
 from walker import load_scenario
 from walker.fullbody import Stabilizer, StabilizerGains
 from walker.kinematics.ik_kernels import symmetric_from_upper
-from walker.kinematics.whole_body import CommandKinematics, _least_norm
+from walker.kinematics.whole_body import CommandKinematics
+from walker.linalg import least_norm
 from walker.sim.mujoco_backend import MujocoRobot
 
 SCENARIOS = {"biped": "ten_steps", "humanoid": "humanoid_ten_steps"}
@@ -82,14 +83,14 @@ def test_least_norm_is_lstsq_bit_for_bit():
             a = rng.normal(size=(columns, 6)).T  # a transposed view, as the caller's
             b = rng.normal(size=6)
             expected = np.linalg.lstsq(a, b, rcond=None)[0]
-            assert np.array_equal(_bits(_least_norm(a, b, rcond)), _bits(expected))
+            assert np.array_equal(_bits(least_norm(a, b, rcond)), _bits(expected))
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered in lstsq")
 def test_least_norm_raises_as_lstsq_on_a_matrix_it_cannot_decompose():
     a = np.full((6, 12), np.nan)
     with pytest.raises(np.linalg.LinAlgError):
-        _least_norm(a, np.ones(6), np.finfo(np.float64).eps * 12)
+        least_norm(a, np.ones(6), np.finfo(np.float64).eps * 12)
 
 
 @pytest.mark.parametrize("feet", ([], [0], [1], [0, 1]))

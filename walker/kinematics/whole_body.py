@@ -19,15 +19,8 @@ from walker.kinematics.ik_kernels import (
     sole_error,
     symmetric_from_upper,
 )
-from walker.linalg import solve
+from walker.linalg import least_norm, solve
 from walker.robot_model import RobotModel
-
-try:  # numpy's own least-squares gufunc (what np.linalg.lstsq calls)
-    from numpy.linalg import _umath_linalg
-
-    _LSTSQ = _umath_linalg.lstsq
-except (ImportError, AttributeError):  # pragma: no cover - a numpy without it: its public call
-    _LSTSQ = None
 
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
 
@@ -319,7 +312,7 @@ class MeasuredKinematics:
             base = stacked[:, :6].T
             np.dot(base, planned, out=residual)
             np.subtract(generalized[:6], residual, out=residual)
-            planned += _least_norm(base, residual, buffers.rcond[k])
+            planned += least_norm(base, residual, buffers.rcond[k])
             np.subtract(
                 generalized, np.dot(stacked.T, planned, out=buffers.reaction), out=generalized
             )
@@ -433,17 +426,3 @@ class _ContactDynamicsBuffers:
         self.stacked = [np.zeros((6 * k, nv)) for k in range(3)]
         self.planned = [np.zeros(6 * k) for k in range(3)]
         self.rcond = [np.finfo(np.float64).eps * max(6, 6 * k) for k in range(3)]
-
-
-def _least_norm(
-    a: NDArray[np.float64], b: NDArray[np.float64], rcond: float
-) -> NDArray[np.float64]:
-    """``np.linalg.lstsq(a, b, rcond)[0]`` for a float64 (m, n) ``a`` and (m,) ``b``, bit for bit:
-    the same LAPACK ``gelsd`` call (numpy's ``_umath_linalg`` gufunc) without the wrapper's
-    checks. A failed solve (NaN) is handed to ``np.linalg.lstsq``, which raises ``LinAlgError``."""
-    if _LSTSQ is None:  # pragma: no cover - a numpy without the gufunc
-        return np.linalg.lstsq(a, b, rcond=rcond)[0]
-    x = _LSTSQ(a, b[:, None], rcond, signature="ddd->ddid")[0][:, 0]
-    if x[0] != x[0]:
-        return np.linalg.lstsq(a, b, rcond=rcond)[0]
-    return x
