@@ -50,13 +50,10 @@ class SupportPolygon:
         # (n_x, n_y, offset) per edge as floats, for contains' fast path
         rows = [(*n, c) for n, c in zip(self.normals.tolist(), self.offsets.tolist(), strict=True)]
         object.__setattr__(self, "_rows", rows)
-        # the edges and their squared lengths, for closest_boundary_point (a clipped demand asks
-        # every tick of a push recovery)
+        # (vertex x, y, edge x, y, squared length) per edge as floats, for closest_boundary_point
+        # (a clipped demand asks every tick of a push recovery)
         edges = np.roll(self.vertices, -1, axis=0) - self.vertices
         lengths_sq = np.einsum("ij,ij->i", edges, edges)
-        object.__setattr__(self, "_edges", edges)
-        object.__setattr__(self, "_edge_lengths_sq", lengths_sq)
-        # (vertex x, y, edge x, y, squared length) per edge as floats
         segments = [
             (*v, *e, l2)
             for v, e, l2 in zip(
