@@ -83,10 +83,9 @@ class _Clock:
 
 def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
     """One run with its per-part wall time (includes the timers' own small cost)."""
-    from filterpy.kalman import KalmanFilter
-
     from walker import runner
     from walker.control import controller as ctl
+    from walker.control.estimator import DcmEstimator
     from walker.fullbody import backend as fb
     from walker.fullbody import stabilizer as st
     from walker.kinematics import whole_body
@@ -104,8 +103,7 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
         (fb.FullBodyBackend, "predicted_zmp_offsets", _wrap_preview(fb.FullBodyBackend, preview_s)),
         (mujoco, "mj_step", clock.wrap(mujoco, "mj_step", "physics")),
         (fb.FullBodyBackend, "measure", clock.wrap(fb.FullBodyBackend, "measure", "sensing")),
-        (KalmanFilter, "predict", clock.wrap(KalmanFilter, "predict", "estimation")),
-        (KalmanFilter, "update", clock.wrap(KalmanFilter, "update", "estimation")),
+        (DcmEstimator, "update", clock.wrap(DcmEstimator, "update", "estimation")),
         (ctl.WalkingController, "_adjust", clock.wrap(ctl.WalkingController, "_adjust", "step_adjustment")),
         (ctl.WalkingController, "update", clock.wrap(ctl.WalkingController, "update", "controller")),
         (whole_body.CommandKinematics, "track", clock.wrap(whole_body.CommandKinematics, "track", "ik")),
@@ -191,15 +189,16 @@ def _python_floor_seconds(
 
     - physics: one ``mj_step(model, data, nstep)``;
     - sensing: copies of qpos, qvel, the sensors and the base rotation;
-    - estimation: the two planes' filterpy Kalman filters, a steady-state predict and update each;
+    - estimation: the controller's ``DcmEstimator`` update, in its steady state (both planes in
+      one product, as once the filters' covariances have converged);
     - stabilizer: the measured forward kinematics, gravity torques, the two soles' Jacobians;
     - ik: the one warm-started IK step (``WholeBodyIK.track_arrays``) on fixed targets;
     - command: writing the actuators' controls.
 
     No plan, no LQR, no contact logic, no pushes, no log: a controller that did nothing else
     would cost this. Returns the wall time [s] and each part's time per tick [us]."""
-    from filterpy.kalman import KalmanFilter
-
+    from walker.control.estimator import DcmEstimator
+    from walker.control.lipm import LipmModel, omega_for_height
     from walker.fullbody.stabilizer import Stabilizer
     from walker.kinematics.ik import IDENTITY_ROTATION
     from walker.kinematics.whole_body import CommandKinematics
@@ -214,12 +213,12 @@ def _python_floor_seconds(
     left, right = np.array([0.0, 0.05, 0.0]), np.array([0.0, -0.05, 0.0])
     kinematics.stance(left, right)
     com = np.array([0.0, 0.0, kinematics.com_height])
-    filters = []
-    for _ in range(2):
-        kf = KalmanFilter(dim_x=2, dim_z=2, dim_u=1)
-        kf.F, kf.B, kf.H, kf.K = np.eye(2), np.ones((2, 1)), np.eye(2), np.zeros((2, 2))
-        filters.append(kf)
-    z, u = np.zeros((2, 1)), np.zeros((1, 1))  # columns, as the controller passes them
+    lipm = LipmModel.create(omega_for_height(robot.com_height), control_dt)
+    estimator = DcmEstimator(lipm, 1e-3, 1e-3, np.zeros(2), 1e-2)
+    z, u = np.zeros(2), np.zeros(2)
+    while not all(estimator.steady):  # the covariance's transient, before the clock starts
+        estimator.update(z, z, u)
+    estimator.update(z, z, u)  # the first steady tick hands both planes to one product
     ctrl = data.ctrl.copy()
     base = model.body(robot.base_body).id
     parts = dict.fromkeys(("physics", "sensing", "estimation", "stabilizer", "ik", "command"), 0.0)
@@ -232,9 +231,7 @@ def _python_floor_seconds(
         qpos, _qvel, _sensors = data.qpos.copy(), data.qvel.copy(), data.sensordata.copy()
         rotation = data.xmat[base].reshape(3, 3).copy()
         c = clock()
-        for kf in filters:
-            kf.predict_steadystate(u=u)
-            kf.update_steadystate(z)
+        estimator.update(z, z, u)
         d = clock()
         fk.update(qpos[:3], rotation, qpos[7:])
         fk.gravity()

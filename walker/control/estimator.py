@@ -28,8 +28,8 @@ class DcmEstimator:
     def __init__(
         self,
         model: LipmModel,
-        process_noise_std: tuple[float, float],
-        measurement_noise_std: tuple[float, float],
+        process_noise_std: float,
+        measurement_noise_std: float,
         start: NDArray[np.float64],
         initial_std: float,
     ) -> None:
