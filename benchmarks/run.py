@@ -181,7 +181,7 @@ def _bare_mj_step_seconds(sim_time: float, robot: str = "biped", dt: float = 0.0
 
 
 def _python_floor_seconds(
-    sim_time: float, control_dt: float, robot_name: str = "biped", dt: float = 0.001
+    sim_time: float, controller, robot_name: str = "biped", dt: float = 0.001
 ) -> tuple[float, dict]:
     """Wall time of the loop's floor for ``sim_time``: per control tick only the calls the layering
     makes through Python whatever the control logic (docs/speed.md: why 2.5x bare mj_step is out
@@ -196,7 +196,8 @@ def _python_floor_seconds(
     - command: writing the actuators' controls.
 
     No plan, no LQR, no contact logic, no pushes, no log: a controller that did nothing else
-    would cost this. Returns the wall time [s] and each part's time per tick [us]."""
+    would cost this. ``controller`` is the scenario's ``controller`` section (its tick and its
+    filters' noise). Returns the wall time [s] and each part's time per tick [us]."""
     from walker.control.estimator import DcmEstimator
     from walker.control.lipm import LipmModel, omega_for_height
     from walker.fullbody.stabilizer import Stabilizer
@@ -205,6 +206,7 @@ def _python_floor_seconds(
 
     robot = load_robot_model(robot_name)
     model, data = _bare_model(robot_name, dt)
+    control_dt = controller.control_dt
     nstep = int(round(control_dt / model.opt.timestep))
     ticks = int(round(sim_time / control_dt))
     kinematics = CommandKinematics(robot)
@@ -213,11 +215,18 @@ def _python_floor_seconds(
     left, right = np.array([0.0, 0.05, 0.0]), np.array([0.0, -0.05, 0.0])
     kinematics.stance(left, right)
     com = np.array([0.0, 0.0, kinematics.com_height])
-    lipm = LipmModel.create(omega_for_height(robot.com_height), control_dt)
-    estimator = DcmEstimator(lipm, 1e-3, 1e-3, np.zeros(2), 1e-2)
+    lipm = LipmModel.create(omega_for_height(controller.com_height), control_dt)
+    estimator = DcmEstimator(
+        lipm, controller.process_noise_std, controller.measurement_noise_std, np.zeros(2),
+        controller.initial_std,
+    )  # fmt: skip
     z, u = np.zeros(2), np.zeros(2)
-    while not all(estimator.steady):  # the covariance's transient, before the clock starts
+    for _ in range(ticks):  # the covariance's transient, before the clock starts
+        if all(estimator.steady):
+            break
         estimator.update(z, z, u)
+    else:
+        raise RuntimeError("the floor's Kalman filters did not reach their steady state")
     estimator.update(z, z, u)  # the first steady tick hands both planes to one product
     ctrl = data.ctrl.copy()
     base = model.body(robot.base_body).id
@@ -475,7 +484,7 @@ def main(argv: list[str] | None = None) -> int:
         floor, floor_bare = [], []
         for _ in range(REPEATS):
             dt = scenario.simulation.dt
-            floor.append(_python_floor_seconds(t, scenario.controller.control_dt, name, dt))
+            floor.append(_python_floor_seconds(t, scenario.controller, name, dt))
             floor_bare.append(_bare_mj_step_seconds(t, name, dt))
         floor_s = statistics.median(w for w, _ in floor)
         floors[name] = {
