@@ -94,6 +94,13 @@ class DcmEstimator:
             est[i] = kf.x[:, 0]
         return est
 
+    def steady_pair(self) -> _SteadyPair | None:
+        """Both planes' steady state (``_SteadyPair``) once both covariances have converged to
+        the same gain (it is made here, as ``update`` would make it), else None."""
+        if self._steady is None:
+            self._start_steady()
+        return self._steady
+
     def _start_steady(self) -> bool:
         """Hand both planes to one ``_SteadyPair`` once both covariances have converged to the
         same gain (they run the same recursion). Returns whether it did."""
@@ -132,6 +139,16 @@ class _SteadyPair:
         # (state reversed: DCM, COM; plane)
         self._x = np.array([[first.x[1, 0], second.x[1, 0]], [first.x[0, 0], second.x[0, 0]]])
         self._z = np.zeros((2, 2))  # the measurement in the same layout, filled each tick
+        # F, H, K and B (in column 0) in the states' own order, for the controller's kernel
+        # (``walker.control.tick_kernels``), which updates ``state`` in place
+        self.constants = np.zeros((4, 2, 2))
+        self.constants[0], self.constants[1], self.constants[2] = first.F, first.H, first.K
+        self.constants[3, :, 0] = first.B[:, 0]
+
+    @property
+    def state(self) -> NDArray[np.float64]:
+        """The state (rows DCM, COM; a column a plane) [m], (2, 2)."""
+        return self._x
 
     def update(
         self, com: NDArray[np.float64], dcm: NDArray[np.float64], u: NDArray[np.float64]

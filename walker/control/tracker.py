@@ -44,6 +44,9 @@ class DcmTracker:
         self.integral = np.zeros(2)
         self.last_cmp: NDArray[np.float64] | None = None
         self.com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
+        # what the controller's kernel (walker.control.tick) writes them into, in place
+        self.cmp_buffer = np.zeros(2)
+        self.command_buffer = np.zeros((2, 2))
 
     def feedback(self, err: NDArray[np.float64]) -> NDArray[np.float64]:
         """The LQR's ZMP correction for the error (plane, [COM, DCM]) [m], (2,)."""
