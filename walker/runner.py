@@ -108,7 +108,8 @@ class Walk:
         self.backend = backend
         self._sim = make_backend(backend, scenario)
         wall0 = _time.perf_counter()
-        self._ctrl = ctrl = WalkingController(scenario)
+        # compiled where the backend loads numba anyway (the full body), NumPy for a LIPM walk
+        self._ctrl = ctrl = WalkingController(scenario, compiled=backend != "lipm")
         if scenario.controller.momentum_preview > 0.0:
             offsets = self._sim.predicted_zmp_offsets(ctrl.nominal_plan)
             if offsets is not None:  # the full body's; a LIPM has none

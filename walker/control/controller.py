@@ -6,109 +6,34 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.control.adjuster import StepAdjuster
+from walker.control.command import NO_SHIFT as _NO_SHIFT
+from walker.control.command import NOT_CLIPPED as _NOT_CLIPPED
+from walker.control.command import Command, Measurement
 from walker.control.estimator import DcmEstimator
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import LqrGains, design_lqr
 from walker.control.schedule import PhaseSchedule
 from walker.control.support import SupportPolygon, foot_corners
-from walker.control.tick import ControlTick
-from walker.control.tick_kernels import (
-    CLIPPED,
-    COM_DESIRED,
-    COM_ESTIMATE,
-    COM_REFERENCE,
-    COM_VELOCITY,
-    DCM_ESTIMATE,
-    DCM_PREVIEW,
-    DCM_REFERENCE,
-    DEMAND,
-    DESIRED,
-    ESTIMATE,
-    GIVEN,
-    LEFT_FOOT,
-    MEASURED_INPUT,
-    OUT_SIZE,
-    RIGHT_FOOT,
-    TRACK,
-    ZMP_REFERENCE,
-)
 from walker.control.touchdown import TouchdownDetector
 from walker.control.tracker import DcmTracker, MomentumPreview, fade_out
 from walker.interfaces import frozen_instance
 from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState
-from walker.walking_state import from_swing_side
 
 if TYPE_CHECKING:
     from walker.scenario import Scenario
 
 __all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 
-# the demand's excess over the support polygon when it is inside it (read only)
-_NOT_CLIPPED = np.zeros(2)
-_NOT_CLIPPED.setflags(write=False)
-_NO_SHIFT = np.zeros(2)  # a reference not shifted by a momentum preview (read only)
-_NO_SHIFT.setflags(write=False)
 # The share of the hips' yaw range the plan's base heading may use against either sole (the
 # gait checks keep the soles within the whole range of each other, so the soles' mean, which
 # uses half, is always allowed): the rest is the joints' room for tracking.
 BASE_YAW_SHARE = 0.9
-
-
-@dataclass(frozen=True)
-class Measurement:
-    """What the controller is told each tick (both planes, world frame)."""
-
-    com: NDArray[np.float64]  # measured COM position [m], (2,)
-    dcm: NDArray[np.float64]  # measured DCM [m], (2,)
-    zmp: NDArray[np.float64] | None = None  # ZMP measured over the last control period [m]
-    # ZMP minus CMP from the centroidal angular momentum the LIPM ignores (0 for a LIPM) [m]
-    zmp_offset: NDArray[np.float64] | None = None
-    # the same offset that the robot's commanded motion will make next (None: no prediction) [m]
-    zmp_offset_expected: NDArray[np.float64] | None = None
-    # the feet's measured vertical forces (left, right) [N], None where nothing measures them
-    foot_force: NDArray[np.float64] | None = None
-
-
-@dataclass(frozen=True)
-class Command:
-    """What the controller asks of the robot for the next control period."""
-
-    tick: int
-    time: float  # [s]
-    phase: int
-    zmp_reference: NDArray[np.float64]  # planned ZMP [m]
-    zmp_demand: NDArray[np.float64]  # reference + LQR output, unconstrained [m]
-    zmp_desired: NDArray[np.float64]  # demand kept inside the support polygon [m]
-    com_reference: NDArray[np.float64]
-    dcm_reference: NDArray[np.float64]
-    com_estimate: NDArray[np.float64]
-    dcm_estimate: NDArray[np.float64]
-    com_desired: NDArray[np.float64]  # COM one control period ahead under zmp_desired [m]
-    com_velocity_desired: NDArray[np.float64]  # [m/s]
-    left_foot: NDArray[np.float64]  # sole centre target [m], (3,)
-    right_foot: NDArray[np.float64]
-    swing_side: int  # LEFT, RIGHT or 0
-    demand_outside_support: bool
-    adjusted: bool  # the footsteps changed this tick
-    left_foot_yaw: float = 0.0  # sole heading target [rad], counter-clockwise from world x
-    right_foot_yaw: float = 0.0
-    heading: float = 0.0  # base heading target (``Plan.heading``) [rad]
-    # the DCM reference's shift for the planned motion's own ZMP offset (momentum_preview) [m]
-    dcm_preview: NDArray[np.float64] = field(default_factory=lambda: _NO_SHIFT)
-    # the walking phase (``walker.walking_state`` codes); None: the one ``swing_side`` implies
-    # (a stance, or double support)
-    walking_state: int | None = None
-
-    def __post_init__(self) -> None:
-        if self.walking_state is None:
-            object.__setattr__(self, "walking_state", from_swing_side(self.swing_side))
 
 
 def reference_planner(scenario: Scenario) -> ReferencePlanner:
@@ -143,9 +68,15 @@ class WalkingController:
     feed-forward, the COM command), step adjustment and timing (``adjuster``), touch-down
     detection (``touchdown``) and the momentum preview (``preview``, once set). The controller
     itself holds the plan it follows, the support polygon and the last tick's clipping.
+
+    Args:
+        scenario: the walk.
+        compiled: run each tick's arithmetic as one compiled kernel (``walker.control.tick``,
+            the same floats), as the full-body loop does; else in NumPy, as a LIPM walk does:
+            loading numba costs a short reduced-model search more than the kernel saves it.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, compiled: bool = False) -> None:
         g, c = scenario.gait, scenario.controller
         self.scenario = scenario
         self.omega = omega_for_height(c.com_height)
@@ -183,8 +114,11 @@ class WalkingController:
             c.initial_std,
         )
         self.tracker = DcmTracker(self.model, self.gains.k, c)
-        self._tick = ControlTick(self.model, self.gains.k, c, self.tracker)
-        self._measured_input = c.kalman_input == "measured"
+        self._tick = None  # the compiled tick (ControlTick), or None: NumPy
+        if compiled:
+            from walker.control.tick import ControlTick
+
+            self._tick = ControlTick(self.model, self.gains.k, c, self.tracker)
         self.adjuster = StepAdjuster(
             scenario,
             self.omega,
@@ -347,63 +281,73 @@ class WalkingController:
     # -- the control law ------------------------------------------------------------------------
     def update(self, tick: int, measurement: Measurement) -> Command:
         """One control tick: estimate, (re-plan), LQR, clip, predict the COM."""
+        if self._tick is not None:
+            return self._tick.update(self, tick, measurement)
         phase = self._phase(tick, measurement.foot_force)
         if tick >= self._plan.last_tick:
             raise RuntimeError(f"tick {tick} is beyond the plan ({self._plan.last_tick} ticks)")
-        m, tracker, preview, run = measurement, self.tracker, self.preview, self._tick
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
-        offset = run.zeros if m.zmp_offset is None else m.zmp_offset
+        offset = np.zeros(2) if measurement.zmp_offset is None else measurement.zmp_offset
+        tracker = self.tracker
         u_prev = tracker.last_cmp
-        measured = self._measured_input and m.zmp is not None and u_prev is not None
-        pair = None if u_prev is None else self.estimator.steady_pair()
-        if pair is None:  # the filters' transient (filterpy), or the first tick
-            u = m.zmp - offset if measured else u_prev
-            est, flags = self.estimator.update(m.com, m.dcm, u), GIVEN
-        else:  # both planes' steady step, in the kernel
-            est, flags = None, ESTIMATE | (MEASURED_INPUT if measured else 0)
-        k = -1 if preview is None else preview.nominal_tick(tick, phase, self.schedule.starts_list)
-        out = np.empty(OUT_SIZE)  # the tick's numbers; the command's arrays are views of it
-        adjusted = False
-        if self._adjusting:  # the estimate first, for the step adjustment
-            run.run(flags, 0, k, est, pair, m, offset, self._plan, preview, None, out)
-            dcm_est = out[DCM_ESTIMATE : DCM_ESTIMATE + 2]
-            if k >= 0:  # the references planned for the motion's own offset
-                dcm_est = dcm_est - preview.shift[k][:, 1]
-            adjusted = self._adjust(tick, phase, self._row(tick), dcm_est)
-            flags = 0
+        if (
+            self.scenario.controller.kalman_input == "measured"
+            and measurement.zmp is not None
+            and u_prev is not None
+        ):
+            u_prev = measurement.zmp - offset
+        est = self.estimator.update(measurement.com, measurement.dcm, u_prev)
+        shift = None
+        preview = self.preview
+        if preview is not None:  # the references planned for the motion's own offset
+            k = preview.nominal_tick(tick, phase, self.schedule.starts_list)
+            shift = preview.shift[k]
+        adjusted = self._adjusting and self._adjust(
+            tick, phase, self._row(tick), est[:, 1] if shift is None else est[:, 1] - shift[:, 1]
+        )
         row = self._row(tick)
         plan = self._plan
-        if not self.scenario.controller.feedback:  # the command replays the plan's next row
-            plan.ensure(min(row + 1, plan.time.size - 1))
+        err = est - plan.state[row]  # (plane, [COM, DCM])
+        if shift is not None:
+            err = err - shift
+        p_ref = plan.zmp[row]
+        demand = p_ref + tracker.feedback(err)
+        expected = measurement.zmp_offset_expected
+        if expected is not None and shift is not None:  # what was not planned for
+            expected = expected - preview.offset[k]
+        demand = tracker.feedforward(demand, expected, err)
+        polygon = self.support_polygon(row)
+        outside = not polygon.contains(demand)
+        desired = polygon.closest_boundary_point(demand) if outside else demand
+        self._clipped = demand - desired if outside else _NOT_CLIPPED
+        tracker.integrate(err, outside)
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
-        outside = run.run(flags | TRACK, row, k, est, pair, m, offset, plan, preview,
-                          self.support_polygon, out)  # fmt: skip
-        self._clipped = out[CLIPPED : CLIPPED + 2] if outside else _NOT_CLIPPED
-        swing_side = plan.swing_side.item(row)
+        nxt = tracker.command(est, desired - offset, plan, row)
+        swing_side = int(plan.swing_side[row])
         return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
             Command,
             tick=tick,
             time=tick * self.dt,
             phase=phase,
-            zmp_reference=out[ZMP_REFERENCE : ZMP_REFERENCE + 2],
-            zmp_demand=out[DEMAND : DEMAND + 2],
-            zmp_desired=out[DESIRED : DESIRED + 2],
-            com_reference=out[COM_REFERENCE : COM_REFERENCE + 2],
-            dcm_reference=out[DCM_REFERENCE : DCM_REFERENCE + 2],
-            com_estimate=out[COM_ESTIMATE : COM_ESTIMATE + 2],
-            dcm_estimate=out[DCM_ESTIMATE : DCM_ESTIMATE + 2],
-            com_desired=out[COM_DESIRED : COM_DESIRED + 2],
-            com_velocity_desired=out[COM_VELOCITY : COM_VELOCITY + 2],
-            left_foot=out[LEFT_FOOT : LEFT_FOOT + 3],
-            right_foot=out[RIGHT_FOOT : RIGHT_FOOT + 3],
+            zmp_reference=p_ref.copy(),
+            zmp_demand=demand,
+            zmp_desired=desired,
+            com_reference=plan.com[row].copy() if shift is None else plan.com[row] + shift[:, 0],
+            dcm_reference=plan.dcm[row].copy() if shift is None else plan.dcm[row] + shift[:, 1],
+            com_estimate=est[:, 0].copy(),
+            dcm_estimate=est[:, 1].copy(),
+            com_desired=nxt[0].copy(),
+            com_velocity_desired=self.omega * (nxt[1] - nxt[0]),
+            left_foot=plan.left_foot[row].copy(),
+            right_foot=plan.right_foot[row].copy(),
             swing_side=swing_side,
             demand_outside_support=outside,
             adjusted=adjusted,
-            left_foot_yaw=plan.left_yaw.item(row),
-            right_foot_yaw=plan.right_yaw.item(row),
-            heading=plan.base_yaw.item(row),
-            dcm_preview=_NO_SHIFT if k < 0 else out[DCM_PREVIEW : DCM_PREVIEW + 2],
+            left_foot_yaw=float(plan.left_yaw[row]),
+            right_foot_yaw=float(plan.right_yaw[row]),
+            heading=float(plan.base_yaw[row]),
+            dcm_preview=_NO_SHIFT if shift is None else shift[:, 1].copy(),
             walking_state=self.schedule.state(tick, phase, swing_side),
         )

@@ -1,6 +1,8 @@
-"""The controller's per-tick arithmetic as one kernel call (``walker.control.tick_kernels``):
-the constants it reads, the support polygon's soles it was last given, and the questions it
-asks back answered as the Python units would answer them.
+"""The walking controller's tick with its arithmetic in one kernel call (``walker.control.
+tick_kernels``): the constants it reads, the support polygon's soles it was last given, and the
+questions it asks back answered as the Python units would answer them. ``WalkingController(...,
+compiled=True)`` (the full-body loop) runs its ticks here; the NumPy ``update`` is the same
+arithmetic, bit for bit.
 """
 
 from __future__ import annotations
@@ -11,9 +13,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control import tick_kernels as tk
+from walker.control.command import NO_SHIFT, NOT_CLIPPED, Command, Measurement
 from walker.control.lipm import LipmModel
 from walker.control.support import SupportPolygon
 from walker.control.tracker import DcmTracker, fade_out
+from walker.interfaces import frozen_instance
 
 __all__ = ["ControlTick"]
 
@@ -45,11 +49,13 @@ class ControlTick:
         self.cfg = cfg
         self.fade = tuple(c.momentum_fade)
         self.tracker = tracker
+        self._feedback = c.feedback
+        self._measured_input = c.kalman_input == "measured"
         # the soles the polygon was made of: side, left x y z yaw, right x y z yaw (NaN: none)
         self.key = np.full(9, np.nan)
         self.polygon: SupportPolygon | None = None
         # what a tick may not have (never written; writable, as the arrays they stand for)
-        self.zeros = np.zeros(2)
+        self._zeros = np.zeros(2)
         self._zeros_2x2 = np.zeros((2, 2))
         self._no_steady = np.zeros((4, 2, 2))
         self._no_shift = np.zeros((1, 2, 2))
@@ -57,7 +63,72 @@ class ControlTick:
         self._no_edges = np.zeros((0, 3))
         self._no_segments = np.zeros((0, 5))
 
-    def run(self, flags: int, row: int, k: int, est, pair, measurement, offset, plan, preview,
+    def update(self, ctrl, tick: int, measurement: Measurement) -> Command:
+        """``ctrl.update`` (a ``WalkingController``'s tick), its arithmetic in the kernel: the
+        same command, bit for bit, as the NumPy units make it."""
+        phase = ctrl._phase(tick, measurement.foot_force)
+        if tick >= ctrl._plan.last_tick:
+            raise RuntimeError(f"tick {tick} is beyond the plan ({ctrl._plan.last_tick} ticks)")
+        m, tracker, preview = measurement, self.tracker, ctrl.preview
+        # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
+        # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
+        offset = self._zeros if m.zmp_offset is None else m.zmp_offset
+        u_prev = tracker.last_cmp
+        measured = self._measured_input and m.zmp is not None and u_prev is not None
+        pair = None if u_prev is None else ctrl.estimator.steady_pair()
+        if pair is None:  # the filters' transient (filterpy), or the first tick
+            u = m.zmp - offset if measured else u_prev
+            est, flags = ctrl.estimator.update(m.com, m.dcm, u), tk.GIVEN
+        else:  # both planes' steady step, in the kernel
+            est, flags = None, tk.ESTIMATE | (tk.MEASURED_INPUT if measured else 0)
+        k = -1 if preview is None else preview.nominal_tick(tick, phase, ctrl.schedule.starts_list)
+        out = np.empty(tk.OUT_SIZE)  # the tick's numbers; the command's arrays are views of it
+        adjusted = False
+        if ctrl._adjusting:  # the estimate first, for the step adjustment
+            self._call(flags, 0, k, est, pair, m, offset, ctrl._plan, preview, None, out)
+            dcm_est = out[tk.DCM_ESTIMATE : tk.DCM_ESTIMATE + 2]
+            if k >= 0:  # the references planned for the motion's own offset
+                dcm_est = dcm_est - preview.shift[k][:, 1]
+            adjusted = ctrl._adjust(tick, phase, ctrl._row(tick), dcm_est)
+            flags = 0
+        row = ctrl._row(tick)
+        plan = ctrl._plan
+        if not self._feedback:  # the command replays the plan's next row: sample it
+            plan.ensure(min(row + 1, plan.time.size - 1))
+        # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
+        # with the CMP, which is the desired ZMP less the angular-momentum offset.
+        flags |= tk.TRACK
+        polygon_for = ctrl.support_polygon
+        outside = self._call(flags, row, k, est, pair, m, offset, plan, preview, polygon_for, out)
+        ctrl._clipped = out[tk.CLIPPED : tk.CLIPPED + 2] if outside else NOT_CLIPPED
+        swing_side = plan.swing_side.item(row)
+        return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
+            Command,
+            tick=tick,
+            time=tick * ctrl.dt,
+            phase=phase,
+            zmp_reference=out[tk.ZMP_REFERENCE : tk.ZMP_REFERENCE + 2],
+            zmp_demand=out[tk.DEMAND : tk.DEMAND + 2],
+            zmp_desired=out[tk.DESIRED : tk.DESIRED + 2],
+            com_reference=out[tk.COM_REFERENCE : tk.COM_REFERENCE + 2],
+            dcm_reference=out[tk.DCM_REFERENCE : tk.DCM_REFERENCE + 2],
+            com_estimate=out[tk.COM_ESTIMATE : tk.COM_ESTIMATE + 2],
+            dcm_estimate=out[tk.DCM_ESTIMATE : tk.DCM_ESTIMATE + 2],
+            com_desired=out[tk.COM_DESIRED : tk.COM_DESIRED + 2],
+            com_velocity_desired=out[tk.COM_VELOCITY : tk.COM_VELOCITY + 2],
+            left_foot=out[tk.LEFT_FOOT : tk.LEFT_FOOT + 3],
+            right_foot=out[tk.RIGHT_FOOT : tk.RIGHT_FOOT + 3],
+            swing_side=swing_side,
+            demand_outside_support=outside,
+            adjusted=adjusted,
+            left_foot_yaw=plan.left_yaw.item(row),
+            right_foot_yaw=plan.right_yaw.item(row),
+            heading=plan.base_yaw.item(row),
+            dcm_preview=NO_SHIFT if k < 0 else out[tk.DCM_PREVIEW : tk.DCM_PREVIEW + 2],
+            walking_state=ctrl.schedule.state(tick, phase, swing_side),
+        )
+
+    def _call(self, flags: int, row: int, k: int, est, pair, measurement, offset, plan, preview,
             polygon_for, out: NDArray[np.float64]) -> int:  # fmt: skip
         """One call of ``control_tick`` (and as many again as its questions need).
 
@@ -74,7 +145,7 @@ class ControlTick:
         Returns:
             Whether the demand is outside the support polygon (with TRACK).
         """
-        z, t = self.zeros, self.tracker
+        z, t = self._zeros, self.tracker
         zmp = z if measurement.zmp is None else measurement.zmp
         expected = measurement.zmp_offset_expected
         if expected is None:
