@@ -136,15 +136,17 @@ def test_a_full_body_walk_runs_compiled_kernels_of_every_kernel_module(tmp_path)
     )  # fmt: skip
     got = json.loads(out.stdout.strip().splitlines()[-1])
     assert got["numba"]
-    assert {"walker.fullbody.stabilizer_kernels", "walker.kinematics.ik_kernels",
-            "walker.sim.mujoco_kernels"} <= set(got["kernels"])  # fmt: skip
+    modules = {"walker.control.tick_kernels", "walker.fullbody.stabilizer_kernels",
+               "walker.kinematics.ik_kernels", "walker.sim.mujoco_kernels"}  # fmt: skip
+    assert modules <= set(got["kernels"])
     for name, signatures in got["kernels"].items():
         assert any(signatures), f"{name}: no kernel compiled by a full-body walk"
 
 
 def test_a_lipm_walk_does_not_load_numba():
     """numba's start-up (about 0.3 s a process) would cost a lipm threshold search more than
-    kernels could save it: the reduced model's path runs NumPy only."""
+    kernels could save it: the reduced model's path runs NumPy only (the controller too: the
+    runner makes it ``compiled`` for the full body alone)."""
     code = (
         "import sys, walker; walker.run(walker.load_scenario('ten_steps', ['gait.steps=2']), "
         "'lipm'); print('numba' in sys.modules)"

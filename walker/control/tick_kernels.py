@@ -2,13 +2,14 @@
 tracking error, the LQR's ZMP demand, the momentum feed-forward, the support polygon's test and
 clip, the integrator and the COM command, written into one output block.
 
-Each product is written as OpenBLAS forms it in the NumPy it stands for (``walker.control.
-fma_kernels``): the steady filters' ``F x``, ``H x`` and ``K y`` and the command's ``Ad start``
-(2x2 matrix products) as ``fma(a_i1, b_1j, a_i0 b_0j)``, the LQR's ``[e, integral] K^T`` (a
-matrix-vector product, 3 terms) as ``fma(z2, k2, fma(z0, k0, z1 k1))``; sums, differences,
-scalings and square roots are single roundings either way, in the order the Python writes
-them. So the floats are those of the units' NumPy and Python (``DcmEstimator``, ``DcmTracker``,
-``SupportPolygon``) bit for bit.
+Each product is written as OpenBLAS forms it in the NumPy it stands for (``walker.control.fma``):
+a 2x2 matrix product (``gemm``) forms entry (i, j) as ``fma(a_i1, b_1j, a_i0 b_0j)``, so the
+command's ``Ad start`` is that, and the steady filters' ``F x``, ``H x`` and ``K y``, which
+``_SteadyPair`` multiplies with the states in reverse order, are ``fma(f_s0, com, f_s1 dcm)``
+per state ``s``; the LQR's ``[e, integral] K^T`` (a matrix-vector product, 3 terms) is
+``fma(z2, k2, fma(z0, k0, z1 k1))``. Sums, differences, scalings and square roots are single
+roundings either way, in the order the Python writes them. So the floats are those of the units'
+NumPy and Python (``DcmEstimator``, ``DcmTracker``, ``SupportPolygon``) bit for bit.
 
 Where a float decision could round another way than the Python it stands for, the kernel does
 not guess: it returns a code (``NEED_*``) before it has changed any state, and the caller
@@ -21,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-from walker.control.fma_kernels import fma
+from walker.control.fma import fma
 from walker.jit import jit_enabled, kernel
 
 __all__ = ["control_tick"]  # and the flags, codes and offsets below

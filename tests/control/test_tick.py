@@ -1,0 +1,122 @@
+"""The compiled tick (``walker.control.tick``, ``tick_kernels``) against the NumPy units it stands
+for: the same commands to the bit, through the filters' transient and steady state, clipped and
+unclipped demands, the momentum feed-forward's fade, a momentum preview and step adjustment."""
+
+from __future__ import annotations
+
+import dataclasses
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+import walker
+from walker.control import Command, Measurement, SupportPolygon, WalkingController, foot_corners
+from walker.control import tick_kernels as tk
+from walker.control.fma import fma
+
+TICKS = 700  # past the filters' transient (about 190 ticks) into their steady state
+# DCM errors that cross the feed-forward's fade (0.15 to 0.3 of a 0.2 m sole: 30 to 60 mm)
+ERROR_SCALE_M = 0.03
+
+
+def _bits(value) -> bytes:
+    return np.asarray(value, dtype=float).tobytes()
+
+
+def _measurements(ctrl: WalkingController, rng: np.random.Generator):
+    """Measurements about the nominal plan: noise, a push-like excursion (the demand leaves the
+    soles, the DCM error crosses the fade), measured ZMPs and momentum offsets."""
+    plan = ctrl.nominal_plan
+    for tick in range(TICKS):
+        row = min(tick, plan.time.size - 1)
+        # a push's excursion: a DCM error that grows through the fade and back over 100 ticks
+        excursion = max(0.0, 1.0 - abs(tick - 350) / 50.0) * ERROR_SCALE_M * np.array([2.0, 1.0])
+        bump = excursion + 0.003 * rng.standard_normal(2)
+        yield Measurement(
+            com=plan.com[row] + 0.002 * rng.standard_normal(2),
+            dcm=plan.dcm[row] + bump,
+            zmp=plan.zmp[row] + 0.01 * rng.standard_normal(2),
+            zmp_offset=0.005 * rng.standard_normal(2),
+            zmp_offset_expected=0.02 * rng.standard_normal(2) if tick % 3 else None,
+        )
+
+
+@pytest.mark.parametrize(
+    "sets",
+    [[], ["step_adjustment.enabled=true"], ["controller.feedback=false"],
+     ["controller.kalman_input='desired'", "controller.integrator=false"]],
+)  # fmt: skip
+@pytest.mark.parametrize("preview", [False, True])
+def test_the_compiled_tick_commands_what_the_numpy_tick_commands_to_the_bit(
+    sets, preview, monkeypatch
+):
+    import walker.control.tick as tick_module
+
+    faded = []  # the DCM errors the kernel asked the fade of (NEED_FADE)
+    fade_out = tick_module.fade_out
+    monkeypatch.setattr(tick_module, "fade_out", lambda e, *a: faded.append(e) or fade_out(e, *a))
+    scenario = walker.load_scenario("ten_steps", ["gait.steps=3", *sets])
+    numpy_ctrl = WalkingController(scenario)
+    compiled = WalkingController(scenario, compiled=True)
+    if preview:
+        offsets = 0.01 * np.sin(np.arange(numpy_ctrl.n_ticks)[:, None] * [0.05, 0.08])
+        numpy_ctrl.set_momentum_preview(offsets)
+        compiled.set_momentum_preview(offsets)
+    fields = [f.name for f in dataclasses.fields(Command)]
+    outside = 0
+    for tick, m in enumerate(_measurements(numpy_ctrl, np.random.default_rng(7))):
+        want, got = numpy_ctrl.update(tick, m), compiled.update(tick, m)
+        for name in fields:
+            assert _bits(getattr(got, name)) == _bits(getattr(want, name)), (tick, name)
+        outside += want.demand_outside_support
+    assert compiled.estimator.steady == [True, True]  # the kernel's steady step ran
+    if not sets:  # both the clip and the plain demand were taken, and the fade asked
+        assert 0 < outside < TICKS and faded
+    np.testing.assert_array_equal(compiled.tracker.integral, numpy_ctrl.tracker.integral)
+    assert len(tk.control_tick.signatures) <= 1  # one compiled signature for every case
+
+
+def test_the_fade_and_the_polygon_questions_are_asked_back():
+    """Near an edge and inside the fade the kernel asks (NEED_CONTAINS, NEED_FADE) instead of
+    rounding a decision another way than SupportPolygon.contains and math.hypot would."""
+    poly = SupportPolygon.from_points(foot_corners(np.zeros(2), 0.2, 0.1))
+    edges = poly.edge_rows
+    assert tk._contains(edges, 0.1, 0.0) == -1  # on the edge x = 0.1
+    assert tk._contains(edges, 0.1 + 1e-6, 0.0) == 0
+    assert tk._contains(edges, 0.05, 0.02) == 1
+    out = np.zeros(tk.OUT_SIZE)
+    tk._closest(poly.segment_rows, 0.3, 0.01, out)
+    assert (
+        out[tk.DESIRED : tk.DESIRED + 2].tolist()
+        == poly.closest_boundary_point(np.array([0.3, 0.01])).tolist()
+    )
+
+
+def test_fma_rounds_once():
+    """The interpreted fma is a * b + c exact, rounded once: (1 + 2^-30)(1 - 2^-30) - 1 is
+    -2^-60, which a * b + c rounds to 0."""
+    a, b = 1.0 + 2.0**-30, 1.0 - 2.0**-30
+    assert a * b + -1.0 == 0.0
+    assert fma(a, b, -1.0) == -(2.0**-60)
+    rng = np.random.default_rng(1)
+    for x, y, z in rng.standard_normal((200, 3)).tolist():
+        assert fma(x, y, z) == float(Fraction(x) * Fraction(y) + Fraction(z))
+
+
+def test_the_compiled_fma_is_the_interpreted_one():
+    numba = pytest.importorskip("numba")
+    from walker.jit import jit_enabled
+
+    if not jit_enabled():
+        pytest.skip("WALKER_NO_JIT")
+
+    @numba.njit
+    def fused(x, y, z):
+        return fma(x, y, z)
+
+    a, b = 1.0 + 2.0**-30, 1.0 - 2.0**-30
+    assert fused(a, b, -1.0) == -(2.0**-60)
+    rng = np.random.default_rng(2)
+    for x, y, z in (rng.standard_normal((200, 3)) * [1.0, 1e3, 1e-3]).tolist():
+        assert fused(x, y, z) == fma(x, y, z)
