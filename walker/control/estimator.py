@@ -8,6 +8,7 @@ in place; once both covariances have converged, both planes' state in one array 
 from __future__ import annotations
 
 import numpy as np
+from numpy import dot
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel
@@ -70,22 +71,25 @@ class DcmEstimator:
         est = np.empty((2, 2))
         u_column, z_column = self._u_column, self._z_column
         steady, posteriors = self.steady, self._posterior
+        predict = u_prev is not None
+        if not (predict and steady[0]):  # both planes' covariance: one recursion (see _covariance)
+            self._covariance(predict)
         for i, kf in enumerate(self.filters):
             z_column[0, 0] = com[i]
             z_column[1, 0] = dcm[i]
-            if u_prev is None:
-                kf.update(z_column, H=kf.H)
-            elif steady[i]:
+            if predict:
+                u_column[0, 0] = u_prev[i]
+            if predict and steady[i]:
                 # The covariance recursion has reached its fixed point: filterpy's steady-state
                 # calls compute x exactly as predict/update would, with the same K.
-                u_column[0, 0] = u_prev[i]
                 kf.predict_steadystate(u=u_column)
                 kf.update_steadystate(z_column)
             else:
-                u_column[0, 0] = u_prev[i]
-                kf.predict(u=u_column)
-                # passing H tells filterpy that z is already a (dim_z, 1) column: no reshape_z
-                kf.update(z_column, H=kf.H)
+                # filterpy's predict and update of x (``dot`` on the (2, 1) columns), with the
+                # gain _covariance has just set
+                x = dot(kf.F, kf.x) + dot(kf.B, u_column) if predict else kf.x
+                kf.x = x + dot(kf.K, z_column - dot(kf.H, x))
+            if predict and not steady[i]:
                 # P, K and S do not depend on the data: a posterior P equal bit for bit to the
                 # last tick's is a fixed point, and every later tick would repeat it.
                 posterior = kf.P.tobytes()
@@ -93,6 +97,24 @@ class DcmEstimator:
                 posteriors[i] = posterior
             est[i] = kf.x[:, 0]
         return est
+
+    def _covariance(self, predict: bool) -> None:
+        """filterpy's covariance recursion, predict's ``P`` (if ``predict``) then update's ``S``,
+        ``K`` and ``P``, with the same NumPy calls in the same order, once for both planes: the
+        same model and initial covariance make the same ``P`` and ``K`` every tick (the inverse
+        filterpy's update of the second plane would take is the first's, ``RepeatInverse``).
+        Sets both filters' ``K`` and ``P``: a filterpy update less its copies and bookkeeping
+        (about 60 us a plane)."""
+        first = self.filters[0]
+        f, h, r, p = first.F, first.H, first.R, first.P
+        if predict:
+            p = first._alpha_sq * dot(dot(f, p), f.T) + first.Q
+        pht = dot(p, h.T)
+        k = dot(pht, first.inv(dot(h, pht) + r))
+        i_kh = first._I - dot(k, h)
+        p = dot(dot(i_kh, p), i_kh.T) + dot(dot(k, r), k.T)
+        for kf in self.filters:
+            kf.K, kf.P = k, p
 
     def steady_pair(self) -> _SteadyPair | None:
         """Both planes' steady state (``_SteadyPair``) once both covariances have converged to
