@@ -23,15 +23,17 @@ from __future__ import annotations
 import math
 
 from walker.control.fma import fma
+from walker.control.support import _DECISIVE  # how far from an edge a float test decides [m]
 from walker.jit import jit_enabled, kernel
+from walker.planning import LEFT
 
 __all__ = ["control_tick"]  # and the flags, codes and offsets below
 
 
 def _inline(fn):
     """A part of ``control_tick``: numba inlines it there (it is compiled with the kernel, in
-    its cache entry, not on its own: a second of compile time less); under WALKER_NO_JIT, the
-    plain function."""
+    its cache entry, not each part on its own: a fifth less compile time); under WALKER_NO_JIT,
+    the plain function."""
     if not jit_enabled():
         return fn
     import numba
@@ -56,13 +58,9 @@ NEED_POLYGON = -1  # the soles under the polygon are not those of ``key``
 NEED_CONTAINS = -2  # the demand is within _DECISIVE of an edge: pass ``inside``
 NEED_FADE = -3  # the DCM error is within the feed-forward's fade: pass ``fade``
 
-# A point this far [m] or more from an edge's line is on the same side of it however n . p is
-# rounded (``walker.control.support``)
-_DECISIVE = 1e-9
 _TOL = 1e-12  # SupportPolygon.contains's default tolerance [m]
 # a square root this far inside [start, end] of the fade is on the same side as math.hypot
 _FADE_MARGIN = 1e-12
-_LEFT = 1  # walker.planning.LEFT
 
 
 # -- the output block (floats): each pair is (x, y) [m] unless noted ----------------------------
@@ -112,13 +110,13 @@ def _same_support(key, side: int, left, right, left_yaw, right_yaw, row: int) ->
     yaw, right x y z yaw): the ones the polygon was made of (``support_polygon``'s key)."""
     if key[0] != side:
         return False
-    if side != _LEFT:
+    if side != LEFT:
         for i in range(3):
             if not _same_bits(left[row, i], key[1 + i]):
                 return False
         if left_yaw[row] != key[4]:
             return False
-    if side != -_LEFT:
+    if side != -LEFT:
         for i in range(3):
             if not _same_bits(right[row, i], key[5 + i]):
                 return False
