@@ -12,7 +12,10 @@ from scipy.linalg.blas import dsyrk
 from walker.kinematics import WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
 from walker.kinematics.ik_kernels import (
+    POSTURE_DOT_ROWS,
+    _rotation_product,
     clip_joints,
+    fma,
     hypot3,
     leg_limits_hit,
     log3_into,
@@ -110,24 +113,72 @@ def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
     now, targets = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
     rotations = [pin.exp3(rng.normal(scale=0.2, size=3)) for _ in range(3)]
     goals = [pin.exp3(rng.normal(scale=0.2, size=3)) for _ in range(3)]
-    products = np.array([g.dot(r.T) for g, r in zip(goals, rotations, strict=True)])
     transposed = [np.asfortranarray(r) for r in rotations]  # Pinocchio's layout
+    products = [g.dot(f.T) for g, f in zip(goals, transposed, strict=True)]  # as ik.py did
     for upright in range(8):
         expected = np.zeros(rows)
         expected[0:3], expected[3:6], expected[9:12] = targets - now
         for k, at in enumerate((6, 12, 15)):
             rotation = rotations[k].T if upright & (1 << k) else products[k]
             expected[at : at + 3] = pin.log3(rotation)
-        expected[18:] = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
+        posture = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
+        expected[18:] = posture
         for fn in (track_error, track_error.py_func):
             error = np.zeros(rows)
             norms = fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2],
-                       np.zeros((4, 3)), *(r.T for r in transposed), products, upright, q,
-                       ik._posture_q, ik._posture_home, ik._posture_weight)  # fmt: skip
+                       np.zeros((4, 3)), *(r.T for r in transposed), *goals,
+                       np.zeros((3, 3, 3)), upright, q, ik._posture_q, ik._posture_home,
+                       ik._posture_weight)  # fmt: skip
             np.testing.assert_array_equal(error, expected)
             c, lp, lr, rp, rr, t = (math.hypot(*block) for block in expected[:18].reshape(6, 3))
             squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
-            assert tuple(norms) == (c, max(lp, rp), max(lr, rr), t, squared)
+            assert tuple(norms[:5]) == (c, max(lp, rp), max(lr, rr), t, squared)
+            assert norms[5] == float(posture.dot(posture))
+
+
+PRODUCT_SAMPLES = 20000  # random rotation pairs, compiled
+PRODUCT_SAMPLES_INTERPRETED = 500
+
+
+@pytest.mark.parametrize("interpreted", (False, True))
+def test_rotation_product_is_numpy_dot_bit_for_bit(interpreted):
+    """A target rotation times a measured one's transpose (a C-ordered view of Pinocchio's
+    Fortran-ordered matrix), as the IK's residual took it with ``np.dot``, and general 3x3
+    matrices over many magnitudes."""
+    fn = _rotation_product.py_func if interpreted else _rotation_product
+    rng = np.random.default_rng(11)
+    out = np.zeros((3, 3))
+    for n in range(PRODUCT_SAMPLES_INTERPRETED if interpreted else PRODUCT_SAMPLES):
+        if n % 2:
+            target, now = pin.exp3(rng.normal(size=3)), pin.exp3(rng.normal(size=3))
+        else:
+            target = rng.normal(size=(3, 3)) * 10.0 ** rng.integers(-8, 8, size=(3, 3))
+            now = rng.normal(size=(3, 3)) * 10.0 ** rng.integers(-8, 8, size=(3, 3))
+        now_t = np.asfortranarray(now).T
+        fn(target, now_t, out)
+        assert np.array_equal(out, np.dot(target, now_t)), (target, now)
+
+
+@pytest.mark.parametrize("rows", range(1, POSTURE_DOT_ROWS))
+def test_posture_rows_summed_in_order_are_numpy_dot(rows):
+    """The sum ``track_error`` returns for the posture rows is ``np.dot`` of the rows with
+    themselves below ``POSTURE_DOT_ROWS`` (the residual adds it in np.dot's place)."""
+    rng = np.random.default_rng(rows)
+    for _ in range(2000):
+        values = rng.normal(size=rows) * 10.0 ** rng.integers(-6, 6, size=rows)
+        total = 0.0
+        for x in values.tolist():
+            total += x * x
+        assert total == float(values.dot(values))
+
+
+def test_fma_rounds_once():
+    """The interpreted fused multiply-add keeps what a rounded product loses (compiled, the
+    products above compare it with BLAS's own)."""
+    a, b = 1.0 + 2.0**-30, 1.0 - 2.0**-30  # a * b = 1 - 2^-60, which rounds to 1
+    assert a * b - 1.0 == 0.0
+    assert fma(a, b, -1.0) == -(2.0**-60)
+    assert math.isnan(fma(math.inf, 0.0, 1.0)) and fma(1.0, 1.0, math.inf) == math.inf
 
 
 HYPOT_SAMPLES = 20000  # random triples, compiled

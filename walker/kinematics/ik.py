@@ -35,7 +35,12 @@ from scipy.linalg.lapack import dposv as _dposv
 from walker.errors import IKError, ModelError
 from walker.interfaces import frozen_instance
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
-from walker.kinematics.ik_kernels import clip_joints, stack_jacobian, track_error
+from walker.kinematics.ik_kernels import (
+    POSTURE_DOT_ROWS,
+    clip_joints,
+    stack_jacobian,
+    track_error,
+)
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
 
@@ -654,6 +659,8 @@ class IKTracker:
         self.error = np.zeros(self._rows)
         self.weighted_error = np.zeros(self._rows)  # the error the step solves (``yielding``)
         self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
+        self._posture_q, self._posture_home = ik._posture_q, ik._posture_home
+        self._posture_weight = ik._posture_weight
         self.scratch = np.zeros((4, 3))  # log3's
         # which columns of the joint Jacobians move the left sole, the right sole, the torso
         self.columns = np.zeros((3, nv), dtype=bool)
@@ -725,30 +732,28 @@ class IKTracker:
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        com_now, left_p, left_r, right_p, right_r, torso_r, _, _ = self.views
-        ik, identity, products, dot = self.ik, IDENTITY_ROTATION, self.products, np.dot
-        # log3(I R^T) is log3(R^T) bit for bit: no product for identity targets (bit k set)
+        com_now, left_p, _, right_p, _, _, _, _ = self.views
+        identity, products = IDENTITY_ROTATION, self.products
+        # log3(I R^T) is log3(R^T) bit for bit: no product for identity targets (bit k set,
+        # and a scratch block passed in the target's place, never read)
         upright = 0
         if left_rotation is identity:
-            upright = 1
-        else:
-            dot(left_rotation, left_r.T, out=products[0])
+            upright, left_rotation = 1, products[0]
         if right_rotation is identity:
-            upright |= 2
-        else:
-            dot(right_rotation, right_r.T, out=products[1])
+            upright, right_rotation = upright | 2, products[1]
         if torso_rotation is identity:
-            upright |= 4
-        else:
-            dot(torso_rotation, torso_r.T, out=products[2])
-        c, foot_m, foot_rad, t, total = track_error(
+            upright, torso_rotation = upright | 4, products[2]
+        c, foot_m, foot_rad, t, total, posture = track_error(
             self.error, com_now, com, left_p, left_position, right_p, right_position,
-            self.scratch, *self.transposed, products, upright, q,
-            ik._posture_q, ik._posture_home, ik._posture_weight,
+            self.scratch, *self.transposed, left_rotation, right_rotation, torso_rotation,
+            products, upright, q, self._posture_q, self._posture_home, self._posture_weight,
         )  # fmt: skip
         if squared and self._rows > 18:
-            posture = self.posture_error
-            total += float(posture.dot(posture))
+            if self._rows - 18 < POSTURE_DOT_ROWS:  # the kernel's sum is np.dot's
+                total += posture
+            else:
+                posture_error = self.posture_error
+                total += float(posture_error.dot(posture_error))
         return c, foot_m, foot_rad, t, total
 
     def step(

@@ -23,22 +23,80 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   joints that support the frame, the joint Jacobian's linear rows less ``p x omega``; zero
   elsewhere.
 
-The products BLAS and LAPACK compute (``J^T J``, the Cholesky solve, a target rotation times a
-measured one) stay in numpy and scipy outside the kernels, as a loop would sum in another order;
+The products BLAS and LAPACK compute on the step's matrices (``J^T J``, ``J^T e``, the Cholesky
+solve) stay in numpy and scipy outside the kernels, as a loop would sum in another order;
 ``stack_jacobian`` only writes the damping's diagonal for BLAS's ``dsyrk`` to add ``J^T J`` to.
+Two small sums are written as OpenBLAS forms them, so that they need no call of their own: a
+target rotation times a measured one's transpose (``dgemm``: each entry's three products summed
+in order with fused multiply-adds, ``fma``) and the posture rows' squared norm of fewer than
+``POSTURE_DOT_ROWS`` rows (``ddot``: added one by one); the tests compare both with numpy's.
 """
 
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.jit import kernel
+from walker.jit import jit_enabled, kernel
+
+# np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
+# block its vector kernel takes (16): ``track_error``'s posture sum is that sum for fewer rows
+POSTURE_DOT_ROWS = 16
+
+
+def fma(a: float, b: float, c: float) -> float:
+    """``a * b + c`` rounded once (IEEE 754 fusedMultiplyAdd, round to nearest even), as BLAS's
+    products form their sums. Compiled, LLVM's ``llvm.fma.f64`` (one instruction where the CPU
+    has it, a correctly rounded library call where not); interpreted, computed exactly in
+    rationals and rounded once (slow, and the same floats)."""
+    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        return a * b + c  # inf and NaN come out as the fused operation gives them
+    try:
+        exact = Fraction(a) * Fraction(b) + Fraction(c)
+        result = float(exact)
+    except OverflowError:
+        return a * b + c  # beyond the largest float: the same infinity
+    if exact == 0:
+        return a * b + c  # an exact zero: its sign as IEEE gives it (a * b is then exact)
+    return result
+
+
+def _register_fma() -> None:
+    """Teach numba that a kernel's call of :func:`fma` is the ``llvm.fma.f64`` intrinsic."""
+    from llvmlite import ir
+    from numba.core import types
+    from numba.extending import intrinsic, overload
+
+    @intrinsic
+    def _llvm_fma(typingctx, a, b, c):  # noqa: ARG001 (numba's signature)
+        sig = types.float64(types.float64, types.float64, types.float64)
+
+        def codegen(context, builder, signature, args):  # noqa: ARG001
+            double = ir.DoubleType()
+            fnty = ir.FunctionType(double, [double, double, double])
+            fn = builder.module.declare_intrinsic("llvm.fma", [double], fnty)
+            return builder.call(fn, args)
+
+        return sig, codegen
+
+    @overload(fma)
+    def _fma_overload(a, b, c):  # noqa: ARG001
+        def impl(a, b, c):
+            return _llvm_fma(float(a), float(b), float(c))
+
+        return impl
+
+
+if jit_enabled():
+    _register_fma()
 
 __all__ = [
+    "POSTURE_DOT_ROWS",
     "clip_joints",
+    "fma",
     "hypot3",
     "leg_limits_hit",
     "log3_into",
@@ -198,6 +256,19 @@ def hypot3(a: float, b: float, c: float) -> float:
 
 
 @kernel
+def _rotation_product(
+    target: NDArray[np.float64], now_t: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:
+    """``out = target @ now_t`` (3x3) as OpenBLAS's ``dgemm`` forms it for numpy's ``np.dot``:
+    each entry ``fma(a2, b2, fma(a1, b1, a0 * b0))``, the products summed in order with one
+    rounding each (``tests/kinematics/test_ik_kernels.py`` compares it with ``np.dot``)."""
+    for i in range(3):
+        for j in range(3):
+            first = target[i, 0] * now_t[0, j]
+            out[i, j] = fma(target[i, 2], now_t[2, j], fma(target[i, 1], now_t[1, j], first))
+
+
+@kernel
 def track_error(
     error: NDArray[np.float64],
     com_now: NDArray[np.float64],
@@ -210,34 +281,49 @@ def track_error(
     left_rotation_t: NDArray[np.float64],
     right_rotation_t: NDArray[np.float64],
     torso_rotation_t: NDArray[np.float64],
+    left_target: NDArray[np.float64],
+    right_target: NDArray[np.float64],
+    torso_target: NDArray[np.float64],
     products: NDArray[np.float64],
     identity: int,
     q: NDArray[np.float64],
     posture_q: NDArray[np.intp],
     posture_home: NDArray[np.float64],
     posture_weight: float,
-) -> tuple[float, float, float, float, float]:
+) -> tuple[float, float, float, float, float, float]:
     """The IK's stacked error into ``error``: COM, left sole position and rotation, right sole
     position and rotation, torso rotation (3 rows each), then the posture rows. Returns the
     COM error's norm, the larger of the soles' position and of their rotation error norms, the
-    torso's (``IKResult``'s errors; ``math.hypot``'s norms and Python's ``max``, bit for bit)
-    and the sum of the six 3-row blocks' squared norms (each norm squared, in row order).
+    torso's (``IKResult``'s errors; ``math.hypot``'s norms and Python's ``max``, bit for bit),
+    the sum of the six 3-row blocks' squared norms (each norm squared, in row order) and the
+    posture rows' squared norm summed in row order (what ``np.dot`` of fewer than
+    ``POSTURE_DOT_ROWS`` rows gives: OpenBLAS's ``ddot`` adds them one by one below its block).
 
     Positions are target less current. Rotation ``k`` (left sole, right sole, torso) is
     ``log3(R_now^T)`` (``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an
-    upright target: ``I R^T`` is ``R^T``) and else ``log3(products[k])``, the product
-    ``R_target R_now^T`` numpy formed. The
-    posture rows are ``(home - q[posture_q]) * posture_weight``. ``scratch`` is ``log3_into``'s.
+    upright target: ``I R^T`` is ``R^T``, and ``*_target`` is not read) and else
+    ``log3(R_target R_now^T)``, the product formed into ``products[k]`` as numpy's ``np.dot``
+    forms it (``_rotation_product``). The posture rows are
+    ``(home - q[posture_q]) * posture_weight``. ``scratch`` is ``log3_into``'s.
     """
     for i in range(3):
         error[i] = com[i] - com_now[i]
         error[3 + i] = left[i] - left_now[i]
         error[9 + i] = right[i] - right_now[i]
+    if not identity & 1:
+        _rotation_product(left_target, left_rotation_t, products[0])
+    if not identity & 2:
+        _rotation_product(right_target, right_rotation_t, products[1])
+    if not identity & 4:
+        _rotation_product(torso_target, torso_rotation_t, products[2])
     log3_into(left_rotation_t if identity & 1 else products[0], scratch, error[6:9])
     log3_into(right_rotation_t if identity & 2 else products[1], scratch, error[12:15])
     log3_into(torso_rotation_t if identity & 4 else products[2], scratch, error[15:18])
+    posture = 0.0
     for k in range(posture_q.size):
-        error[18 + k] = (posture_home[k] - q[posture_q[k]]) * posture_weight
+        row = (posture_home[k] - q[posture_q[k]]) * posture_weight
+        error[18 + k] = row
+        posture += row * row
     c = hypot3(error[0], error[1], error[2])
     lp = hypot3(error[3], error[4], error[5])
     lr = hypot3(error[6], error[7], error[8])
@@ -246,7 +332,7 @@ def track_error(
     t = hypot3(error[15], error[16], error[17])
     squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
     # max(a, b) is a unless b is larger
-    return c, rp if rp > lp else lp, rr if rr > lr else lr, t, squared
+    return c, rp if rp > lp else lp, rr if rr > lr else lr, t, squared, posture
 
 
 @kernel
