@@ -167,3 +167,21 @@ def test_soles_and_ankles_are_pinocchios_frame_placements(stabilizer):
             assert np.array_equal(_bits(position), _bits(sole.translation))
             assert np.array_equal(_bits(rotation), _bits(sole.rotation))
             assert np.array_equal(_bits(fk.ankle(foot)), _bits(ankle.translation))
+
+
+def test_placed_frames_are_views_of_pinocchios_placements_after_one_pass(stabilizer):
+    rng = np.random.default_rng(23)
+    for fk in _measured(stabilizer, rng):
+        soles, ankles = fk.place_frames()
+        data = fk._model.createData()
+        pin.forwardKinematics(fk._model, data, fk._q)
+        for foot in range(2):
+            sole = pin.updateFramePlacement(fk._model, data, fk._sole_ids[foot])
+            ankle = pin.updateFramePlacement(fk._model, data, fk._ankle_ids[foot])
+            assert np.array_equal(_bits(soles[foot][0]), _bits(sole.translation))
+            assert np.array_equal(_bits(soles[foot][1]), _bits(sole.rotation))
+            assert np.array_equal(_bits(ankles[foot]), _bits(ankle.translation))
+    twin = copy.deepcopy(fk)  # a copy's views show its own data
+    twin.update(np.ones(3), np.eye(3), twin._q[7:] + 0.1)
+    twin_soles, _ = twin.place_frames()
+    assert not np.shares_memory(twin_soles[0][0], fk.place_frames()[0][0][0])

@@ -532,7 +532,6 @@ class Stabilizer:
         self._torso = np.zeros((3, 3))  # the IK's torso target
         self._wrenches = np.zeros((2, 6))  # the planned ground wrenches [N, N m]
         self._qdd = np.zeros(len(self.description.joint_names))  # [rad/s^2]
-        self._no_ankle = np.zeros(3)  # an unloaded foot's ankle point: not read
         # each kernel's arrays, in the order of its arguments (the same arrays: never rebound)
         fd, world = self.force_difference, self.world
         self._distribution_arrays = (
@@ -620,17 +619,17 @@ class Stabilizer:
         the torso's targets and the planned wrenches of step 7. Returns the feet's ankle torques
         [N m] (step 3; None on an unloaded foot)."""
         fk, weights = self.fk, self._weights
-        (left, left_rotation), (right, right_rotation) = fk.sole(0), fk.sole(1)
-        force, zmp, no_ankle = sensors.foot_force, command.zmp_desired, self._no_ankle
+        # views of the measured data's placements, read before the next fk.update
+        ((left, left_rotation), (right, right_rotation)), ankles = fk.place_frames()
+        force, zmp = sensors.foot_force, command.zmp_desired
         targets = (
             command.com_desired, self.kinematics.com_height, command.left_foot,
             command.right_foot, sensors.base_orientation,
         )  # fmt: skip
         if not self.heading_tracking:  # one call: each support foot's ankle point read before
             support(
-                swing, force, left, right, left_rotation, right_rotation, zmp,
-                fk.ankle(0) if swing != 1 else no_ankle, fk.ankle(1) if swing != -1 else no_ankle,
-                *targets, *self._support_arrays,
+                swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
+                ankles[1], *targets, *self._support_arrays,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
             total = contact_and_distribution(
@@ -639,8 +638,7 @@ class Stabilizer:
             )  # fmt: skip
             self._turn_back(left_rotation, right_rotation)
             torques_and_targets(
-                swing, total, force, fk.ankle(0) if weights[0] != 0.0 else no_ankle,
-                fk.ankle(1) if weights[1] != 0.0 else no_ankle, zmp, *targets,
+                swing, total, force, ankles[0], ankles[1], zmp, *targets,
                 *self._target_arrays,
             )  # fmt: skip
         moments = self._moments  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term

@@ -245,6 +245,17 @@ class MeasuredKinematics:
         oMf = self._data.oMf
         self._sole_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
         self._ankle_points = [oMf[i].translation for i in self._ankle_ids]
+        # per ankle joint, where its world axis comes from: a view of its rotation's column
+        # (a coordinate axis, ``_axis_columns``) with no local axis, or the rotation and the axis
+        self._axis_sources = [
+            [
+                (rotation[:, column], None) if column is not None else (rotation, axis)
+                for rotation, axis, column in zip(rotations, axes, columns, strict=True)
+            ]
+            for rotations, axes, columns in zip(
+                self._joint_rotations, self._axes_local, self._axis_columns, strict=True
+            )
+        ]
         # each sole's placement in the correction's data, as (translation, rotation) views
         oMf = self._data_correction.oMf
         self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
@@ -383,6 +394,16 @@ class MeasuredKinematics:
         translation, rotation = self._sole_poses[foot]
         return translation.copy(), rotation.copy()
 
+    def place_frames(
+        self,
+    ) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]], list[NDArray[np.float64]]]:
+        """Every frame placed at the measured configuration, in one pass: the soles' (world
+        position [m], rotation) and the ankle points [m] (0 left, 1 right) as views of the
+        measured kinematics' data, valid until the next ``update`` (``sole`` and ``ankle`` copy
+        or place one frame at a time)."""
+        pin.updateFramePlacements(self._model, self._data)
+        return self._sole_poses, self._ankle_points
+
     def ankle(self, foot: int) -> NDArray[np.float64]:
         """World position of the ankle point [m]: a view of the measured kinematics' data, valid
         until the next ``update``."""
@@ -393,15 +414,8 @@ class MeasuredKinematics:
         """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
         next call for the same foot."""
         axes = self._ankle_axes[foot]
-        for j, (rotation, axis, column) in enumerate(
-            zip(
-                self._joint_rotations[foot],
-                self._axes_local[foot],
-                self._axis_columns[foot],
-                strict=True,
-            )
-        ):
-            axes[j] = rotation[:, column] if column is not None else rotation.dot(axis)
+        for j, (source, axis) in enumerate(self._axis_sources[foot]):
+            axes[j] = source if axis is None else source.dot(axis)
         return axes
 
 
