@@ -15,6 +15,7 @@ from walker.kinematics.ik_kernels import (
     POSTURE_DOT_ROWS,
     _rotation_product,
     clip_joints,
+    correction_configuration,
     fma,
     hypot3,
     leg_limits_hit,
@@ -238,6 +239,22 @@ def test_clip_joints_is_np_clip_and_says_whether_it_clipped():
             got = joints.copy()
             assert fn(got, lower, upper) == outside
             np.testing.assert_array_equal(got, expected)
+
+
+def test_correction_configuration_is_the_measured_base_and_the_mixed_joints():
+    rng = np.random.default_rng(29)
+    measured, joints, base = rng.normal(size=19), rng.normal(size=12), rng.normal(size=12)
+    joints[3] = -0.0  # a signed zero stays as it is where nothing is added
+    leg = np.array([6, 7, 8, 9, 10, 11], dtype=np.intp)
+    offsets = rng.normal(size=6)
+    mixed = joints.copy()
+    mixed[leg] = base[leg] + offsets
+    for fn in (correction_configuration, correction_configuration.py_func):
+        for mix, expected in ((False, joints), (True, mixed)):
+            q = np.full(19, np.nan)
+            fn(q, measured, joints, leg, base, offsets, mix)
+            assert np.array_equal(q[:7], measured[:7])
+            assert np.array_equal(q[7:].view(np.int64), expected.view(np.int64))
 
 
 def test_leg_limits_hit_is_the_active_set_round_of_sole_correction():

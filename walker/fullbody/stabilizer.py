@@ -355,12 +355,11 @@ class LegWorldCorrection:
             else:
                 modes[i] = CORRECT
                 if fade > 0.0:
-                    leg = self._leg_idx[i]
-                    mixed = joints.copy()
-                    mixed[leg] = q[leg] + self.offsets[i, : len(leg)]
+                    leg = self._leg_idx[i]  # the leg's joints: the IK's with its offset
                     self.steps[i, : len(leg)] = self.fk.sole_correction(
-                        i, mixed, leg, feet[i], soles[i], limits=self._leg_limits[i]
-                    )
+                        i, joints, leg, feet[i], soles[i], limits=self._leg_limits[i],
+                        leg_joints=(q, self.offsets[i, : len(leg)]),
+                    )  # fmt: skip
                     rates[i] = (self._rate if swing == side else self._landed_rate) * fade
         return fade, free_release, modes, rates
 

@@ -96,6 +96,7 @@ if jit_enabled():
 __all__ = [
     "POSTURE_DOT_ROWS",
     "clip_joints",
+    "correction_configuration",
     "fma",
     "hypot3",
     "leg_limits_hit",
@@ -459,6 +460,28 @@ def sole_error(
     for i in range(6):
         for k in range(leg.size):
             leg_jacobian[i, k] = frame_jacobian[i, 6 + leg[k]]
+
+
+@kernel
+def correction_configuration(
+    q: NDArray[np.float64],
+    measured: NDArray[np.float64],
+    joints: NDArray[np.float64],
+    leg: NDArray[np.intp],
+    leg_base: NDArray[np.float64],
+    leg_offsets: NDArray[np.float64],
+    mix: bool,
+) -> None:
+    """``q = [measured[:7], joints]`` (a configuration on the measured base pose), with, when
+    ``mix``, the ``leg`` joints ``leg_base[leg] + leg_offsets`` instead (``leg_offsets`` in the
+    order of ``leg``)."""
+    for i in range(7):
+        q[i] = measured[i]
+    for i in range(joints.size):
+        q[7 + i] = joints[i]
+    if mix:
+        for k in range(leg.size):
+            q[7 + leg[k]] = leg_base[leg[k]] + leg_offsets[k]
 
 
 @kernel

@@ -14,6 +14,7 @@ from walker.kinematics.ik import (
     copy_attributes,
 )
 from walker.kinematics.ik_kernels import (
+    correction_configuration,
     leg_limits_hit,
     measured_configuration,
     sole_error,
@@ -259,6 +260,7 @@ class MeasuredKinematics:
         # each sole's placement in the correction's data, as (translation, rotation) views
         oMf = self._data_correction.oMf
         self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
+        self._joints_correction = self._q_correction[7:]  # a view of the correction's joints
         # and each sole's R^T, a C-ordered view (Pinocchio's matrices are Fortran's)
         self._correction_transposed = [oMf[i].rotation.T for i in self._sole_ids]
 
@@ -346,19 +348,25 @@ class MeasuredKinematics:
         rotation: NDArray[np.float64],
         damping: float = 1e-3,
         limits: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+        leg_joints: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> NDArray[np.float64]:
         """The change of the ``leg`` joints (indices into the joint order) that moves foot
         ``foot``'s sole from where ``joints`` put it, on the measured base pose of the last
         ``update``, to ``position`` and ``rotation`` (world): one damped Gauss-Newton step on the
         sole's 6-D error, its own Pinocchio data (the measured kinematics are left untouched).
+        With ``leg_joints`` ``(base, offsets)``, the leg's own joints are ``base[leg] + offsets``
+        (``offsets`` in the order of ``leg``) and the others ``joints``'.
 
         With ``limits`` (the leg joints' lower and upper bounds), a joint the step would take
         past one is held and the others make the step (an active set, as ``WholeBodyIK.track``
         does): a correction that moved a held knee would leave the rest of the leg moved for a
         knee that does not move, and the sole off its target."""
         model, data, q = self._model, self._data_correction, self._q_correction
-        q[:7] = self._q[:7]
-        q[7:] = joints
+        if leg_joints is None:
+            correction_configuration(q, self._q, joints, leg, joints, joints, False)
+        else:
+            correction_configuration(q, self._q, joints, leg, *leg_joints, True)
+        joints = self._joints_correction  # q[7:], the joints the step starts from
         frame = self._sole_ids[foot]
         # one kinematics pass: the frame Jacobian at q also places the frame (data.oMf)
         full = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
