@@ -140,8 +140,8 @@ class IKResult:
 
     Attributes:
         q: Pinocchio configuration ``[x y z qx qy qz qw, 12 joints]``  # [m, -, rad]
-        qpos_mujoco: the same configuration in MuJoCo order ``[x y z qw qx qy qz, 12 joints]``
         joint_positions: the 12 joint angles in ``WholeBodyIK.joint_names`` order  # [rad]
+            (a view of ``q``'s)
         iterations: Newton steps taken (0 when the initial guess already met the tolerance)
         com_error_m: COM position error norm  # [m]
         foot_error_m: larger of the two sole position error norms  # [m]
@@ -150,13 +150,18 @@ class IKResult:
     """
 
     q: NDArray[np.float64]
-    qpos_mujoco: NDArray[np.float64]
     joint_positions: NDArray[np.float64]
     iterations: int
     com_error_m: float
     foot_error_m: float
     foot_error_rad: float
     torso_error_rad: float
+
+    @property
+    def qpos_mujoco(self) -> NDArray[np.float64]:
+        """The configuration in MuJoCo order ``[x y z qw qx qy qz, 12 joints]`` (a new array;
+        formed on request, as the per-tick ``track`` results are never asked for it)."""
+        return qpos_pinocchio_to_mujoco(self.q)
 
 
 def keep_knees_bent(
@@ -625,8 +630,7 @@ class IKSolver:
         ik._q_last = q.copy()
         return IKResult(
             q=q,
-            qpos_mujoco=qpos_pinocchio_to_mujoco(q),
-            joint_positions=q[7:].copy(),
+            joint_positions=q[7:],
             iterations=iterations,
             com_error_m=errors[0],
             foot_error_m=errors[1],
@@ -671,10 +675,6 @@ class IKTracker:
         # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
         self.normal = np.zeros((nv, nv), order="F")
         self.rhs = np.zeros(nv)
-        # conventions owns the MuJoCo order. For a configuration it is a permutation: read it
-        # off once here, as indexing with it costs a tenth of calling the function.
-        positions = np.arange(model.nq, dtype=np.float64)
-        self.mujoco_order = qpos_pinocchio_to_mujoco(positions).astype(np.intp)
         pin.jacobianCenterOfMass(model, data, ik._q_home, False)
         pin.updateFramePlacements(model, data)
         self.make_views()
@@ -796,12 +796,13 @@ class IKTracker:
             self.q = None  # ``data`` now holds the failed configuration
             raise IKError("IK diverged (non-finite configuration)")
         ik._q_last = self.q = q_new
-        # every field given, so without the frozen dataclass's per-field __setattr__
+        # every field given, so without the frozen dataclass's per-field __setattr__; the
+        # result's own copy of the configuration (the warm start is the IK's)
+        q = q_new.copy()
         return frozen_instance(
             IKResult,
-            q=q_new.copy(),
-            qpos_mujoco=q_new[self.mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
-            joint_positions=q_new[7:].copy(),
+            q=q,
+            joint_positions=q[7:],
             iterations=1,
             com_error_m=residual[0],
             foot_error_m=residual[1],

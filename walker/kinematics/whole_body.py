@@ -46,6 +46,8 @@ class CommandKinematics:
         self.last: IKResult | None = None
         self._before: IKResult | None = None  # the track before ``last``
         self._earlier: IKResult | None = None  # and the one before that
+        # whether the IK accepts each of them (``WholeBodyIK.accepts``, taken once a track)
+        self._accepted = (False, False, False)  # earlier, before, last
         self._momentum_data = self.ik.model.createData()
         # (earlier, later, dt, velocity) of the last pairs of tracks ``_velocity`` computed
         self._velocities: list[tuple[IKResult, IKResult, float, NDArray[np.float64]]] = []
@@ -91,6 +93,7 @@ class CommandKinematics:
     def reset(self) -> None:
         self.ik.reset(self._start)
         self.last = self._before = self._earlier = None
+        self._accepted = (False, False, False)
         self._velocities = []
 
     def acceleration(self, dt: float) -> NDArray[np.float64] | None:
@@ -98,8 +101,7 @@ class CommandKinematics:
         joints') over the last three tracks, ``dt`` [s] apart; None until three have run."""
         if self.last is None or self._before is None or self._earlier is None:
             return None
-        ik = self.ik
-        if not (ik.accepts(self.last) and ik.accepts(self._before) and ik.accepts(self._earlier)):
+        if self._accepted != (True, True, True):
             return None
         v_before = self._velocity(self._earlier, self._before, dt)
         v_last = self._velocity(self._before, self.last, dt)
@@ -158,12 +160,14 @@ class CommandKinematics:
             yielding,
         )
         self._earlier, self._before, self.last = self._before, self.last, result
-        return self.last.joint_positions
+        accepted = self._accepted
+        self._accepted = (accepted[1], accepted[2], self.ik.accepts(result))
+        return result.joint_positions
 
     @property
     def converged(self) -> bool:
         """Whether the last ``track`` met the IK's acceptance bounds."""
-        return self.last is not None and self.ik.accepts(self.last)
+        return self._accepted[2]
 
     def residual_text(self) -> str:
         """The last solve's residual, for a failure reason."""
