@@ -24,6 +24,7 @@ from walker.kinematics.ik_kernels import (
     sole_error,
     stack_jacobian,
     track_error,
+    track_system,
 )
 from walker.robot_model import load_robot_model
 
@@ -135,6 +136,46 @@ def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
             squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
             assert tuple(norms[:5]) == (c, max(lp, rp), max(lr, rr), t, squared)
             assert norms[5] == float(posture.dot(posture))
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_track_system_is_track_error_then_stack_jacobian(robot):
+    """The fused call writes what the two kernels write in turn, with the damping the step
+    formed in Python floats from the squared error; a non-finite error leaves the Jacobian."""
+    ik = WholeBodyIK(load_robot_model(robot))
+    tracker, nv, rows = ik._tracker, ik.model.nv, ik._rows
+    rng = np.random.default_rng(31)
+    torso = pin.exp3(rng.normal(scale=0.2, size=3))
+    for n, q in enumerate(_configurations(ik, rng)[:4]):
+        tracker.kinematics(q)
+        views = tracker.views
+        com, left, right = (views[k] + rng.normal(scale=0.01, size=3) for k in (0, 1, 3))
+        if n == 3:
+            com[0] = np.nan
+        yielding = n % 3 - 1
+        head = (views[0], com, views[1], left, views[3], right, np.zeros((4, 3)),
+                *tracker.transposed)  # fmt: skip
+        tail = (q, ik._posture_q, ik._posture_home, ik._posture_weight)
+        error, weighted = np.zeros(rows), np.zeros(rows)
+        jac, normal = np.full((rows, nv), 7.0), np.full((nv, nv), 7.0, order="F")
+        norms = track_error(error, *head, np.eye(3), np.eye(3), torso, np.zeros((3, 3, 3)),
+                            3, *tail)  # fmt: skip
+        squared = norms[4] + norms[5] if ik._posture_q.size else norms[4]
+        if np.isfinite(squared):
+            stack_jacobian(jac, views[6], views[7], views[1], views[3], tracker.columns,
+                           yielding, YIELD_WEIGHT, error, weighted,
+                           normal, ik.damping + ik.error_damping * squared)  # fmt: skip
+        for fn in (track_system, track_system.py_func):
+            got_error, got_weighted = np.zeros(rows), np.zeros(rows)
+            got_jac, got_normal = np.full((rows, nv), 7.0), np.full((nv, nv), 7.0, order="F")
+            got = fn(got_error, *head, np.eye(3), np.eye(3), torso, np.zeros((3, 3, 3)), 3,
+                     *tail, got_jac, views[6], views[7], tracker.columns, yielding,
+                     YIELD_WEIGHT, got_weighted, got_normal, ik.damping,
+                     ik.error_damping)  # fmt: skip
+            assert np.array_equal(np.float64(got), np.float64(squared), equal_nan=True)
+            for a, b in ((got_error, error), (got_weighted, weighted), (got_jac, jac),
+                         (got_normal, normal)):  # fmt: skip
+                np.testing.assert_array_equal(a, b)
 
 
 PRODUCT_SAMPLES = 20000  # random rotation pairs, compiled

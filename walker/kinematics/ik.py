@@ -40,6 +40,7 @@ from walker.kinematics.ik_kernels import (
     clip_joints,
     stack_jacobian,
     track_error,
+    track_system,
 )
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
@@ -733,20 +734,11 @@ class IKTracker:
         ``log3(R_target R^T)``.
         """
         com_now, left_p, _, right_p, _, _, _, _ = self.views
-        identity, products = IDENTITY_ROTATION, self.products
-        # log3(I R^T) is log3(R^T) bit for bit: no product for identity targets (bit k set,
-        # and a scratch block passed in the target's place, never read)
-        upright = 0
-        if left_rotation is identity:
-            upright, left_rotation = 1, products[0]
-        if right_rotation is identity:
-            upright, right_rotation = upright | 2, products[1]
-        if torso_rotation is identity:
-            upright, torso_rotation = upright | 4, products[2]
         c, foot_m, foot_rad, t, total, posture = track_error(
             self.error, com_now, com, left_p, left_position, right_p, right_position,
-            self.scratch, *self.transposed, left_rotation, right_rotation, torso_rotation,
-            products, upright, q, self._posture_q, self._posture_home, self._posture_weight,
+            self.scratch, *self.transposed,
+            *self._rotation_targets(left_rotation, right_rotation, torso_rotation), q,
+            self._posture_q, self._posture_home, self._posture_weight,
         )  # fmt: skip
         if squared and self._rows > 18:
             if self._rows - 18 < POSTURE_DOT_ROWS:  # the kernel's sum is np.dot's
@@ -755,6 +747,33 @@ class IKTracker:
                 posture_error = self.posture_error
                 total += float(posture_error.dot(posture_error))
         return c, foot_m, foot_rad, t, total
+
+    def _rotation_targets(self, left, right, torso) -> tuple:
+        """``track_error``'s target rotations, its products' scratch and its ``identity`` bits:
+        log3(I R^T) is log3(R^T) bit for bit, so an identity target (bit k set) takes no
+        product, and a scratch block is passed in its place (never read)."""
+        identity, products = IDENTITY_ROTATION, self.products
+        upright = 0
+        if left is identity:
+            upright, left = 1, products[0]
+        if right is identity:
+            upright, right = upright | 2, products[1]
+        if torso is identity:
+            upright, torso = upright | 4, products[2]
+        return left, right, torso, products, upright
+
+    def _system(self, q, com, left_position, rotations, right_position, yielding) -> float:
+        """The step's error at ``q`` and, when finite, its Jacobian and damped normal matrix
+        (``track_system``: ``residual`` then ``_newton_step``'s ``stack_jacobian`` in one call,
+        where the posture rows' squared norm is the kernel's). Returns the squared error."""
+        ik, views = self.ik, self.views
+        return track_system(
+            self.error, views[0], com, views[1], left_position, views[3], right_position,
+            self.scratch, *self.transposed, *self._rotation_targets(*rotations), q,
+            self._posture_q, self._posture_home, self._posture_weight, self.jacobian, views[6],
+            views[7], self.columns, yielding, YIELD_WEIGHT, self.weighted_error, self.normal,
+            ik.damping, ik.error_damping,
+        )  # fmt: skip
 
     def step(
         self,
@@ -784,10 +803,17 @@ class IKTracker:
             right_foot_rotation,
             torso_rotation,
         )
-        squared_error = self.residual(q, *targets)[4]
+        fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
+        if fused:
+            rotations = (left_foot_rotation, right_foot_rotation, torso_rotation)
+            squared_error = self._system(
+                q, com_world, left_foot_position, rotations, right_foot_position, yielding
+            )
+        else:
+            squared_error = self.residual(q, *targets)[4]
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
-        q_new = self._newton_step(q, squared_error, yielding)
+        q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
         self.kinematics(q_new)
         residual = self.residual(q_new, *targets, squared=False)
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
@@ -811,10 +837,11 @@ class IKTracker:
         )
 
     def _newton_step(
-        self, q: NDArray[np.float64], squared_error: float, yielding: int
+        self, q: NDArray[np.float64], squared_error: float, yielding: int, stacked: bool = False
     ) -> NDArray[np.float64]:
         """The configuration one damped Newton step from ``q`` takes (joints within limits),
-        from the error ``residual`` left in ``error``."""
+        from the error ``residual`` left in ``error`` (and, when ``stacked``, the Jacobian and
+        normal matrix ``_system`` built with it)."""
         ik = self.ik
         model, jac, views = self.model, self.jacobian, self.views
         # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
@@ -824,10 +851,12 @@ class IKTracker:
         # The same Levenberg-Marquardt normal equations as solve_detailed, built in place: the
         # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
         # triangle of J^T J, which is all dposv reads.
-        stack_jacobian(
-            jac, views[6], views[7], views[1], views[3], self.columns, yielding, YIELD_WEIGHT,
-            self.error, error, normal, ik.damping + ik.error_damping * squared_error,
-        )  # fmt: skip
+        if not stacked:
+            stack_jacobian(
+                jac, views[6], views[7], views[1], views[3], self.columns, yielding,
+                YIELD_WEIGHT, self.error, error, normal,
+                ik.damping + ik.error_damping * squared_error,
+            )  # fmt: skip
         # f2py's wrappers parse positional arguments faster than keywords (a few tenths of a us):
         # dsyrk(alpha, a, beta, c, trans, lower, overwrite_c), dposv(a, b, lower, overwrite_a,
         # overwrite_b)

@@ -106,6 +106,7 @@ __all__ = [
     "stack_jacobian",
     "symmetric_from_upper",
     "track_error",
+    "track_system",
 ]
 
 
@@ -399,6 +400,60 @@ def stack_jacobian(
             for j in range(nv):
                 jac[i, j] *= yield_weight
             weighted_error[i] *= yield_weight
+
+
+@kernel
+def track_system(
+    error: NDArray[np.float64],
+    com_now: NDArray[np.float64],
+    com: NDArray[np.float64],
+    left_now: NDArray[np.float64],
+    left: NDArray[np.float64],
+    right_now: NDArray[np.float64],
+    right: NDArray[np.float64],
+    scratch: NDArray[np.float64],
+    left_rotation_t: NDArray[np.float64],
+    right_rotation_t: NDArray[np.float64],
+    torso_rotation_t: NDArray[np.float64],
+    left_target: NDArray[np.float64],
+    right_target: NDArray[np.float64],
+    torso_target: NDArray[np.float64],
+    products: NDArray[np.float64],
+    identity: int,
+    q: NDArray[np.float64],
+    posture_q: NDArray[np.intp],
+    posture_home: NDArray[np.float64],
+    posture_weight: float,
+    jac: NDArray[np.float64],
+    com_jacobian: NDArray[np.float64],
+    joint_jacobians: NDArray[np.float64],
+    columns: NDArray[np.bool_],
+    yielding: int,
+    yield_weight: float,
+    weighted_error: NDArray[np.float64],
+    normal: NDArray[np.float64],
+    damping: float,
+    error_damping: float,
+) -> float:
+    """The IK step's system in one call: ``track_error`` (its arguments first), and, when the
+    error's squared norm (the six blocks', plus the posture rows', fewer than
+    ``POSTURE_DOT_ROWS``) is finite, ``stack_jacobian`` (its arguments next; the soles'
+    positions are ``left_now`` and ``right_now``) with the damping
+    ``damping + error_damping * squared``. Returns the squared norm."""
+    norms = track_error(
+        error, com_now, com, left_now, left, right_now, right, scratch, left_rotation_t,
+        right_rotation_t, torso_rotation_t, left_target, right_target, torso_target, products,
+        identity, q, posture_q, posture_home, posture_weight,
+    )  # fmt: skip
+    squared = norms[4]
+    if posture_q.size > 0:
+        squared += norms[5]
+    if math.isfinite(squared):
+        stack_jacobian(
+            jac, com_jacobian, joint_jacobians, left_now, right_now, columns, yielding,
+            yield_weight, error, weighted_error, normal, damping + error_damping * squared,
+        )  # fmt: skip
+    return squared
 
 
 @kernel
