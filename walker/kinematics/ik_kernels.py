@@ -3,9 +3,10 @@
 Pinocchio computes the kinematics (placements, joint Jacobians, the COM and its Jacobian); these
 kernels do the arithmetic on its arrays that would cost a numpy or Pinocchio call per 3-vector:
 the stacked task error with its rotation logarithms, the stacked Jacobian built from the joint
-Jacobians, the clamping to the joint limits, a round of the sole correction's active set, the
-measured configuration with its base quaternion, and the full inertia matrix of the contact
-inverse dynamics from the triangle Pinocchio fills.
+Jacobians (the two in one call for the step, ``track_system``), the clamping to the joint limits,
+the sole correction's configuration and a round of its active set, the measured configuration
+with its base quaternion, and the full inertia matrix of the contact inverse dynamics from the
+triangle Pinocchio fills.
 Each operation is the one Pinocchio or numpy performs, in the same order, so the results are
 the same to the bit (the tests compare them with Pinocchio's and with the interpreted kernels):
 

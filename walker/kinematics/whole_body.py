@@ -124,7 +124,8 @@ class CommandKinematics:
         for pair in self._velocities:
             if pair[0] is earlier and pair[1] is later and pair[2] == dt:
                 return pair[3]
-        v = pin.difference(self.ik.model, earlier.q, later.q) / dt
+        v = pin.difference(self.ik.model, earlier.q, later.q)
+        v /= dt  # in place: the same quotients, no second array
         # the last three pairs: this tick's, the last tick's, and one of another ``dt``
         self._velocities = [(earlier, later, dt, v), *self._velocities[:2]]
         return v
