@@ -2,6 +2,7 @@
 arithmetic they stand for."""
 
 import copy
+import math
 import os
 import subprocess
 import sys
@@ -9,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+from walker.control import fade_out
 from walker.fullbody import stabilizer_kernels as k
 
 DT = 0.005  # [s]
@@ -32,6 +34,8 @@ def _params(heading=False, torso=True, latch=True):
     p["weight"] = WEIGHT
     p["swing_ankle_stiffness"], p["swing_leg_stiffness"], p["share_stiffness"] = 300.0, 0.1, 1.0
     p["latch_leg_stiffness"], p["loaded_release"], p["dt"] = False, 1.0 - DT / 0.1, DT
+    p["dcm_low"], p["dcm_high"], p["world_release"] = 0.03, 0.06, 0.1
+    p["world_rate"], p["landed_rate"] = DT / 0.1, DT / 0.02
     return params
 
 
@@ -367,3 +371,50 @@ def test_a_deep_copy_of_the_stabilizer_hands_its_kernels_its_own_arrays():
     assert forked._target_arrays[2] is forked.force_difference.state
     assert forked._joint_arrays[4] is forked.world.offsets
     assert forked.legs._constants[0] is forked._params
+
+
+def _world_modes_in_python(swing, estimate, reference, force, ticks, p):
+    """``LegWorldCorrection.prepare``'s decisions as floats and builtins (``fade_out``)."""
+    fade = 1.0
+    if p["dcm_high"] > 0:
+        (ex, ey), (rx, ry) = estimate.tolist(), reference.tolist()
+        mx, my = ex - rx, ey - ry
+        fade = fade_out(math.sqrt(mx * mx + my * my), float(p["dcm_low"]), float(p["dcm_high"]))
+    free_release = max(0.0, 1.0 - (1.0 - fade) * float(p["dt"]) / float(p["world_release"]))
+    modes, rates = [k.DECAY, k.DECAY], [0.0, 0.0]
+    ticks = ticks.tolist()
+    for i, side in enumerate((1, -1)):
+        off_floor = force[i, 2] < p["f_low"]
+        landing = ticks[i] < ticks[1 - i]
+        if not (swing == side or (swing == 0 and off_floor and landing)):
+            continue
+        if not off_floor:
+            modes[i] = k.HOLD
+        else:
+            modes[i] = k.CORRECT
+            if fade > 0.0:
+                rate = float(p["world_rate"] if swing == side else p["landed_rate"])
+                rates[i] = rate * fade
+    return (fade, free_release, *modes, *rates)
+
+
+def test_world_modes_are_the_corrections_decisions_in_python_to_the_bit():
+    params = _params()
+    p = params[0]
+    rng = np.random.default_rng(41)
+    seen = set()
+    for n in range(3000):
+        if n == 2000:
+            p["dcm_high"] = 0.0  # no DCM fade
+        swing = int(rng.integers(-1, 2))
+        estimate, reference = rng.normal(0, 0.04, 2), rng.normal(0, 0.01, 2)
+        force = rng.normal(0, 1, (2, 3))
+        force[:, 2] = rng.uniform(0.0, 2.0 * p["f_low"], 2)
+        ticks = rng.integers(0, 4, 2)
+        expected = _world_modes_in_python(swing, estimate, reference, force, ticks, p)
+        for fn in (k.world_modes, k.world_modes.py_func):
+            got = fn(swing, estimate, reference, force, ticks, params)
+            assert all(_same_bits(a, b) for a, b in zip(got, expected, strict=True)), (n, got)
+        seen.add(expected[2:4])
+    # at most one leg is free in a tick: each of the two holds or corrects while the other decays
+    assert seen == {(0, 0), (1, 0), (2, 0), (0, 1), (0, 2)}

@@ -95,8 +95,8 @@ The measurements behind each of these choices are in ``docs/stabilizer.md``. Thi
 no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 
 Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
-(steps 1 to 5 in one call, the legs' world correction and ramp in one, the leg servos in one)
-on arrays allocated once; Pinocchio's kinematics and the products NumPy gives to BLAS run
+(steps 1 to 5 in one call, what the legs' world correction does in one, the correction and
+the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the products NumPy gives to BLAS run
 between them, so that a walk logs the same bits with numba as without (``WALKER_NO_JIT=1``).
 """
 
@@ -108,13 +108,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control import GRAVITY, Command, fade_out
+from walker.control import GRAVITY, Command
 from walker.errors import IKError
 from walker.fullbody.stabilizer_kernels import (
     CORRECT,
     DECAY,
     DIFFERENCE_PARAMS,
-    HOLD,
     PARAMS,
     contact_and_distribution,
     force_difference,
@@ -123,6 +122,7 @@ from walker.fullbody.stabilizer_kernels import (
     leg_commands,
     support,
     torques_and_targets,
+    world_modes,
 )
 from walker.interfaces import JointCommand, RobotDescription, SensorReadings, frozen_instance
 from walker.kinematics import IDENTITY_ROTATION
@@ -259,6 +259,10 @@ def _kernel_params(
     p["latch_leg_stiffness"] = g.latch_leg_stiffness
     p["loaded_release"] = max(0.0, 1.0 - dt / g.swing_world_release)
     p["dt"] = dt
+    p["dcm_low"], p["dcm_high"] = g.swing_world_dcm
+    p["world_release"] = g.swing_world_release
+    p["world_rate"] = min(1.0, dt / g.swing_world_time) if g.swing_world_time > 0 else 0.0
+    p["landed_rate"] = min(1.0, dt / g.landed_world_time)
     return params
 
 
@@ -309,11 +313,9 @@ class LegWorldCorrection:
     its joints, padded with zeros). ``prepare`` decides each leg's mode and takes the
     Gauss-Newton steps; ``stabilizer_kernels.joint_targets`` applies them."""
 
-    def __init__(self, gains, dt, fk, leg_idx, leg_limits, f_low: float) -> None:
+    def __init__(self, gains, dt, fk, leg_idx, leg_limits, params: NDArray) -> None:
         self.gains, self.dt, self.fk = gains, dt, fk
-        self._leg_idx, self._leg_limits, self._f_low = leg_idx, leg_limits, f_low
-        self._rate = min(1.0, dt / gains.swing_world_time) if gains.swing_world_time > 0 else 0.0
-        self._landed_rate = min(1.0, dt / gains.landed_world_time)
+        self._leg_idx, self._leg_limits, self._params = leg_idx, leg_limits, params
         width = max(len(leg) for leg in leg_idx)
         self.offsets = np.zeros((2, width))
         self.steps = np.zeros((2, width))  # each leg's Gauss-Newton step this tick [rad]
@@ -331,37 +333,20 @@ class LegWorldCorrection:
         its world target of a free foot off the floor into ``steps`` (``force`` the feet's
         measured forces; on the measured ``joints``, the IK's ``q`` with the leg's offset).
         Returns the DCM fade (1 near the plan, 0 past ``swing_world_dcm``), the free feet's
-        release factor, the two legs' modes and the shares of their steps taken."""
-        g = self.gains
-        fade = 1.0
-        if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
-            (ex, ey), (rx, ry) = command.dcm_estimate.tolist(), command.dcm_reference.tolist()
-            mx, my = ex - rx, ey - ry
-            fade = fade_out(math.sqrt(mx * mx + my * my), *g.swing_world_dcm)  # np.dot's sum
-        free_release = max(0.0, 1.0 - (1.0 - fade) * self.dt / g.swing_world_release)
-        modes, rates = [DECAY, DECAY], [0.0, 0.0]
-        ticks = stance_ticks.tolist()
-        for i, side in enumerate(_SIDES):
-            off_floor = force[i, 2] < self._f_low
-            # in double support only the foot that has just landed (the later of the two to
-            # become a support foot) is corrected while off the floor: the other is the one
-            # the plan unloads, and pushing it back down passed the load back and forth
-            landing = ticks[i] < ticks[1 - i]
-            free = swing == side or (swing == 0 and off_floor and landing)
-            if not free:  # a loaded foot's leg returns to the IK's solution
-                continue
-            if not off_floor:  # a swing foot down early stays where it touched
-                modes[i] = HOLD
-            else:
-                modes[i] = CORRECT
-                if fade > 0.0:
-                    leg = self._leg_idx[i]  # the leg's joints: the IK's with its offset
+        release factor, the two legs' modes and the shares of their steps taken (the modes
+        and the rest: ``stabilizer_kernels.world_modes``)."""
+        fade, free_release, left, right, left_rate, right_rate = world_modes(
+            swing, command.dcm_estimate, command.dcm_reference, force, stance_ticks, self._params
+        )
+        if fade > 0.0:
+            for i, mode in ((0, left), (1, right)):
+                if mode == CORRECT:  # the leg's joints: the IK's with its offset
+                    leg = self._leg_idx[i]
                     self.steps[i, : len(leg)] = self.fk.sole_correction(
                         i, joints, leg, feet[i], soles[i], limits=self._leg_limits[i],
                         leg_joints=(q, self.offsets[i, : len(leg)]),
                     )  # fmt: skip
-                    rates[i] = (self._rate if swing == side else self._landed_rate) * fade
-        return fade, free_release, modes, rates
+        return fade, free_release, (left, right), (left_rate, right_rate)
 
 
 class LegServos:
@@ -503,8 +488,7 @@ class Stabilizer:
             + [description.posture_joints, [j for j in range(len(names)) if j not in ankles]]
         )
         self.force_difference = ForceDifferenceControl(g, control_dt)
-        f_low = float(self._params[0]["f_low"])
-        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, f_low)
+        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, self._params)
         self.legs = LegServos(
             description, kinematics, self.fk, g, control_dt, self._ankle_idx, self._params,
             self._index,

@@ -44,6 +44,7 @@ __all__ = [
     "contact_and_distribution",
     "torques_and_targets",
     "support",
+    "world_modes",
     "joint_targets",
     "leg_commands",
 ]
@@ -68,6 +69,11 @@ PARAMS = np.dtype([
     ("latch_leg_stiffness", "i8"),
     ("loaded_release", "f8"),  # a loaded leg's world offset's factor a tick
     ("dt", "f8"),  # [s] the control period
+    ("dcm_low", "f8"),  # [m] swing_world_dcm: the DCM errors over which a free foot's
+    ("dcm_high", "f8"),  # [m] correction stops and lets go (none at dcm_high <= 0)
+    ("world_release", "f8"),  # [s] swing_world_release
+    ("world_rate", "f8"),  # a swinging foot's share of its step a tick
+    ("landed_rate", "f8"),  # the same for a foot put down but off the floor
 ])  # fmt: skip
 
 # Step 4's constants (``ForceDifferenceControl``)
@@ -319,6 +325,43 @@ def support(
         stance_ticks, held, held_on, cops, moments, share, feet, tilt_correction, torso,
         wrenches,
     )  # fmt: skip
+
+
+@kernel
+def world_modes(
+    swing: int, dcm_estimate: NDArray[np.float64], dcm_reference: NDArray[np.float64],
+    force: NDArray[np.float64], stance_ticks: NDArray[np.int64], params: NDArray,
+) -> tuple[float, float, int, int, float, float]:  # fmt: skip
+    """What step 6's world correction does this tick (``LegWorldCorrection.prepare``): the DCM
+    fade (1 near the plan, 0 past ``dcm_high``; ``fade_out`` of the error's norm), the free
+    feet's release factor, and per leg (left, right) its mode and the share of its
+    Gauss-Newton step it takes (0 unless it corrects and the fade is on)."""
+    p = params[0]
+    fade = 1.0
+    high = p["dcm_high"]
+    if high > 0:  # a pushed robot's swing foot follows its body
+        mx, my = dcm_estimate[0] - dcm_reference[0], dcm_estimate[1] - dcm_reference[1]
+        error = math.sqrt(mx * mx + my * my)
+        fade = _least(1.0, _most(0.0, (high - error) / (high - p["dcm_low"])))
+    free_release = _most(0.0, 1.0 - (1.0 - fade) * p["dt"] / p["world_release"])
+    left_mode, right_mode, left_rate, right_rate = DECAY, DECAY, 0.0, 0.0
+    for i in range(2):
+        side = 1 - 2 * i
+        off_floor = force[i, 2] < p["f_low"]
+        # in double support only the later of the two feet to become a support foot
+        landing = stance_ticks[i] < stance_ticks[1 - i]
+        if not (swing == side or (swing == 0 and off_floor and landing)):
+            continue  # a loaded foot's leg returns to the IK's solution
+        mode, rate = HOLD, 0.0  # a swing foot down early stays where it touched
+        if off_floor:
+            mode = CORRECT
+            if fade > 0.0:
+                rate = (p["world_rate"] if swing == side else p["landed_rate"]) * fade
+        if i == 0:
+            left_mode, left_rate = mode, rate
+        else:
+            right_mode, right_rate = mode, rate
+    return fade, free_release, left_mode, right_mode, left_rate, right_rate
 
 
 @kernel
