@@ -358,7 +358,7 @@ class LegServos:
         self.description, self.kinematics, self.fk = description, kinematics, fk
         self.gains, self.dt, self._ankle_idx = gains, dt, ankle_idx
         self._params, self._index = params, index
-        n = len(description.joint_names)
+        n = self._joints = len(description.joint_names)
         self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
         self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without torques or share
         # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
@@ -402,7 +402,7 @@ class LegServos:
             for i in range(2):
                 if share[i] > 0.0:
                     generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
-        n = len(self.description.joint_names)
+        n = self._joints
         kp, kd, tau = np.empty(n), np.empty(n), np.empty(n)
         unused = self._unused
         left = unused if torques[0] is None else torques[0]
