@@ -96,8 +96,9 @@ no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 
 Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
 (steps 1 to 5 in one call, what the legs' world correction does in one, the correction and
-the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the products NumPy gives to BLAS run
-between them, so that a walk logs the same bits with numba as without (``WALKER_NO_JIT=1``).
+the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
+products NumPy gives to BLAS run between them, so that a walk logs the same bits with numba as
+without (``WALKER_NO_JIT=1``).
 """
 
 from __future__ import annotations
@@ -609,7 +610,7 @@ class Stabilizer:
             command.com_desired, self.kinematics.com_height, command.left_foot,
             command.right_foot, sensors.base_orientation,
         )  # fmt: skip
-        if not self.heading_tracking:  # one call: each support foot's ankle point read before
+        if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
                 swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
                 ankles[1], *targets, *self._support_arrays,
