@@ -107,6 +107,13 @@ def _rotation(value: ArrayLike, name: str) -> NDArray[np.float64]:
     return arr
 
 
+def _writable(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``rotation`` itself if it is the identity target or writable, else a writable copy."""
+    if rotation is IDENTITY_ROTATION or rotation.flags.writeable:
+        return rotation
+    return rotation.copy()
+
+
 @dataclass(frozen=True)
 class IKTargets:
     """World-frame targets for one IK solve. Foot targets are for walker's sole frames (the sole
@@ -432,15 +439,17 @@ class WholeBodyIK:
         """One damped Newton step towards ``targets`` from the warm start: the per-tick IK.
 
         ``IKTargets`` were validated when built, so this only unpacks them into ``track_arrays``,
-        which documents the step, the reported residual and the errors raised.
+        which documents the step, the reported residual and the errors raised. Their rotations
+        are read-only: a writable copy of each but the identity goes to the kernel, which is
+        compiled for the writable arrays the per-tick callers pass.
         """
         return self.track_arrays(
             targets.com_world,
             targets.left_foot_position,
-            targets.left_foot_rotation,
+            _writable(targets.left_foot_rotation),
             targets.right_foot_position,
-            targets.right_foot_rotation,
-            targets.torso_rotation,
+            _writable(targets.right_foot_rotation),
+            _writable(targets.torso_rotation),
         )
 
     def track_arrays(
@@ -748,7 +757,9 @@ class IKTracker:
                 total += float(posture_error.dot(posture_error))
         return c, foot_m, foot_rad, t, total
 
-    def _rotation_targets(self, left, right, torso) -> tuple:
+    def _rotation_targets(
+        self, left: NDArray[np.float64], right: NDArray[np.float64], torso: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray, int]:
         """``track_error``'s target rotations, its products' scratch and its ``identity`` bits:
         log3(I R^T) is log3(R^T) bit for bit, so an identity target (bit k set) takes no
         product, and a scratch block is passed in its place (never read)."""
@@ -762,7 +773,15 @@ class IKTracker:
             upright, torso = upright | 4, products[2]
         return left, right, torso, products, upright
 
-    def _system(self, q, com, left_position, rotations, right_position, yielding) -> float:
+    def _system(
+        self,
+        q: NDArray[np.float64],
+        com: NDArray[np.float64],
+        left_position: NDArray[np.float64],
+        rotations: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+        right_position: NDArray[np.float64],
+        yielding: int,
+    ) -> float:
         """The step's error at ``q`` and, when finite, its Jacobian and damped normal matrix
         (``track_system``: ``residual`` then ``_newton_step``'s ``stack_jacobian`` in one call,
         where the posture rows' squared norm is the kernel's). Returns the squared error."""
