@@ -113,6 +113,10 @@ def build_model(scenario: Scenario, robot: RobotModel) -> SimulatedModel:
     _check_robot_fields(scenario, robot)
     spec = make_spec(robot)
     spec.option.timestep = scenario.simulation.dt  # walker's, whatever the file says
+    if robot.drive == "impedance":
+        # the actuators' dynamics leave the home posture's COM as it is: made before the one
+        # compile that a walk without a payload needs
+        _ramped_servos(spec, robot)
     base_model = spec.compile()
     # the description is of the robot the controller knows: without a payload
     description = RobotDescription.from_model(robot)
@@ -127,12 +131,9 @@ def build_model(scenario: Scenario, robot: RobotModel) -> SimulatedModel:
     payload_mass = _payload_mass(
         description.mass, float(robot_com[2]), scenario.robot.com_height, top
     )
-    if payload_mass > 0:
-        _add_payload(
-            spec, base_model.body(root).name, data.xpos[root], robot_com, top, payload_mass
-        )
-    if description.drive == "impedance":
-        _ramped_servos(spec, robot)
+    if payload_mass == 0:
+        return SimulatedModel(base_model, description, payload_mass)
+    _add_payload(spec, base_model.body(root).name, data.xpos[root], robot_com, top, payload_mass)
     return SimulatedModel(spec.compile(), description, payload_mass)
 
 
