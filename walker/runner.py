@@ -16,7 +16,7 @@ from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
-from walker.walk_log import LOG_PLANAR, NAN2, Landing, WalkLog
+from walker.walk_log import COMMAND_PLANAR, PLANAR_SLOT, Landing, WalkLog, fill_measured
 from walker.walk_summary import Outcome, walk_summary
 
 __all__ = [
@@ -176,8 +176,7 @@ class Walk:
         """
         span = steps * self._ctrl.planner.ticks_per_phase
         start = max(self._tick, int(math.ceil(after / self._ctrl.dt - 1e-9)))
-        dcm = LOG_PLANAR.index("dcm_true")
-        ref = LOG_PLANAR.index("dcm_reference")
+        dcm, ref = PLANAR_SLOT["dcm_true"], PLANAR_SLOT["dcm_reference"]
         checked, end = start, start + span  # ticks [start, checked) seen; the earliest end
         while True:
             self._advance(end)
@@ -260,38 +259,44 @@ class Walk:
         # Locals for the loop; views made here, not kept: a deep copy of the walk holds none.
         sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
         planar, log = self._log.planar, self._log.arrays
-        planar_rows = planar.reshape(planar.shape[0], -1)  # a tick's row, flat (a view)
+        # a tick's command rows, flat (a view: planar is C-contiguous)
+        command_rows = planar.reshape(planar.shape[0], -1)[:, : 2 * len(COMMAND_PLANAR)]
+        com_measured, dcm_measured = PLANAR_SLOT["com_measured"], PLANAR_SLOT["dcm_measured"]
+        measured = _measured_filler(self.backend)
         substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
         phase_log, swing_log, state_log = log["phase"], log["swing_side"], log["walking_state"]
         outside_log, push_log = log["demand_outside_support"], log["push_force"]
-        zmp_measured = planar[:, LOG_PLANAR.index("zmp_measured")]
+        zmp_measured = planar[:, PLANAR_SLOT["zmp_measured"]]
         left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
         yaw_logs = (log["left_foot_yaw"], log["right_foot_yaw"], log["heading"])
         heading_reference_log = log["heading_reference"]
+        expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
         tick = self._tick
         while tick < stop:
             if tick == ctrl.n_ticks:  # the walk's steps were shortened: it is over already
                 self._over = True
                 break
-            dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
+            # the true and measured COM and DCM, into the log's rows; the controller is handed
+            # those rows (each tick's row is written this once)
+            measured(planar, tick, true.com, true.com_velocity, true.zmp_offset, omega, noise)
             meas = frozen_instance(
                 Measurement,
-                com=true.com + noise[tick, 0],
-                dcm=dcm_true + noise[tick, 1],
+                com=planar[tick, com_measured],
+                dcm=planar[tick, dcm_measured],
                 zmp=true.zmp,
                 zmp_offset=true.zmp_offset,
-                zmp_offset_expected=sim.expected_zmp_offset(),
-                foot_force=sim.foot_forces(),
+                zmp_offset_expected=expected_offset(),
+                foot_force=foot_forces(),
             )
             cmd = ctrl.update(tick, meas)
-            # LOG_PLANAR order; zmp_measured is filled after the step
+            # COMMAND_PLANAR order; zmp_measured is filled after the step
             np.concatenate((
-                cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, NAN2, cmd.com_reference,
-                cmd.dcm_reference, true.com, dcm_true, meas.com, meas.dcm, cmd.com_estimate,
-                cmd.dcm_estimate, cmd.com_desired, true.zmp_offset, cmd.dcm_preview,
-            ), out=planar_rows[tick])  # fmt: skip
+                cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, cmd.com_reference,
+                cmd.dcm_reference, cmd.com_estimate, cmd.dcm_estimate, cmd.com_desired,
+                cmd.dcm_preview,
+            ), out=command_rows[tick])  # fmt: skip
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading
             swing_log[tick] = cmd.swing_side
@@ -378,6 +383,16 @@ class Walk:
         ])  # fmt: skip
         dcm_end = final.com + final.com_velocity / ctrl.omega
         return SupportPolygon.from_points(feet).contains(dcm_end)
+
+
+def _measured_filler(backend: str):
+    """``walker.walk_log.fill_measured`` as ``backend``'s loop runs it: compiled on the full
+    body, the plain function on a lipm walk (which does not load numba)."""
+    if backend == "lipm":
+        return fill_measured
+    from walker.runner_kernels import fill_measured as compiled
+
+    return compiled
 
 
 def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:

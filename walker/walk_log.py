@@ -16,17 +16,64 @@ if TYPE_CHECKING:
     from walker.control import WalkingController
     from walker.interfaces import PushSchedule
 
-__all__ = ["LOG_PLANAR", "NAN2", "Landing", "WalkLog"]
+__all__ = [
+    "COMMAND_PLANAR",
+    "LOG_PLANAR",
+    "MEASURED_PLANAR",
+    "PLANAR_SLOT",
+    "Landing",
+    "WalkLog",
+    "fill_measured",
+]
 
-# The planar signals, (tick, plane) each, in the order of the shared buffer's key axis
+# The planar signals, (tick, plane) each, in the order of the log's keys
 LOG_PLANAR = (
     "zmp_reference", "zmp_demand", "zmp_desired", "zmp_measured",
     "com_reference", "dcm_reference", "com_true", "dcm_true",
     "com_measured", "dcm_measured", "com_estimate", "dcm_estimate", "com_command", "zmp_offset",
     "dcm_preview",
 )  # fmt: skip
-NAN2 = np.full(2, np.nan)  # the zmp_measured slot, filled after the step
-NAN2.setflags(write=False)
+# The shared buffer's key axis, in the order a tick fills it: what the controller's command
+# gives (one concatenation), what the runner derives from the true state (``fill_measured``),
+# then the ZMP measured over the tick's physics (after the step).
+COMMAND_PLANAR = (
+    "zmp_reference", "zmp_demand", "zmp_desired", "com_reference", "dcm_reference",
+    "com_estimate", "dcm_estimate", "com_command", "dcm_preview",
+)  # fmt: skip
+MEASURED_PLANAR = ("com_true", "dcm_true", "com_measured", "dcm_measured", "zmp_offset")
+PLANAR_SLOT = {key: i for i, key in enumerate((*COMMAND_PLANAR, *MEASURED_PLANAR, "zmp_measured"))}
+assert PLANAR_SLOT.keys() == set(LOG_PLANAR)
+_MEASURED_FIRST = len(COMMAND_PLANAR)  # PLANAR_SLOT["com_true"]: a constant to numba
+
+
+def fill_measured(
+    planar: NDArray[np.float64],
+    tick: int,
+    com: NDArray[np.float64],
+    com_velocity: NDArray[np.float64],
+    zmp_offset: NDArray[np.float64],
+    omega: float,
+    noise: NDArray[np.float64],
+) -> None:
+    """Tick ``tick``'s ``MEASURED_PLANAR`` rows of ``planar`` (ticks, ``PLANAR_SLOT``, plane)
+    from the true COM [m], its velocity [m/s] and the ZMP offset [m] (2,) each: the true DCM
+    ``com + com_velocity / omega`` (``omega`` [1/s], the DCM as the controller defines it) and
+    the measured COM and DCM, the true ones plus ``noise[tick]`` ((ticks, 2, 2): COM, DCM).
+
+    Plain floats, the IEEE operations NumPy's array arithmetic does: ``walker.runner_kernels``
+    compiles it for the full body; a lipm walk runs it as it is (numba is not loaded there).
+    """
+    row = planar[tick]
+    first = _MEASURED_FIRST
+    for i in range(2):
+        c = com[i]
+        d = c + com_velocity[i] / omega
+        row[first, i] = c
+        row[first + 1, i] = d
+        row[first + 2, i] = c + noise[tick, 0, i]
+        row[first + 3, i] = d + noise[tick, 1, i]
+        row[first + 4, i] = zmp_offset[i]
+
 
 # (step, time [s], planned landing (2,), landed sole (2,), planned yaw, landed yaw [rad])
 Landing = tuple[int, float, NDArray[np.float64], NDArray[np.float64], float, float]
@@ -36,14 +83,14 @@ class WalkLog:
     """The buffers of a walk of at most ``n`` ticks of ``dt`` [s].
 
     Attributes:
-        planar: the planar signals, one (tick, ``LOG_PLANAR`` key, plane) buffer filled with one
-            assignment per tick and split into the named arrays at the end.
+        planar: the planar signals, one (tick, ``PLANAR_SLOT`` key, plane) buffer filled with
+            three writes per tick and split into the named arrays at the end.
         arrays: every other logged array by name (and the planar keys, None until the end);
             ``qpos`` when the backend has a configuration of ``qpos_size`` entries (for video).
     """
 
     def __init__(self, n: int, dt: float, qpos_size: int | None) -> None:
-        self.planar = np.full((n, len(LOG_PLANAR), 2), np.nan)
+        self.planar = np.full((n, len(PLANAR_SLOT), 2), np.nan)
         log: dict[str, NDArray] = dict.fromkeys(LOG_PLANAR)  # type: ignore[arg-type]
         log["time"] = np.arange(n) * dt
         log["phase"] = np.zeros(n, dtype=np.int64)
@@ -67,7 +114,7 @@ class WalkLog:
         reference, with the footsteps as planned and as ``ctrl`` has adjusted them so far and
         the ``steps_taken``: ``walker.runner.Walk.snapshot``."""
         log = self.arrays
-        out = {key: self.planar[row, i].copy() for i, key in enumerate(LOG_PLANAR)}
+        out = {key: self.planar[row, PLANAR_SLOT[key]].copy() for key in LOG_PLANAR}
         for key in (
             "left_foot",
             "right_foot",
@@ -102,7 +149,7 @@ class WalkLog:
         planar = self.planar
         for key in list(log):
             if key in LOG_PLANAR:
-                log[key] = np.ascontiguousarray(planar[done, LOG_PLANAR.index(key)])
+                log[key] = np.ascontiguousarray(planar[done, PLANAR_SLOT[key]])
             else:
                 log[key] = log[key][done]
         for key in ("left_foot_yaw", "right_foot_yaw", "heading"):  # continuous across +-pi

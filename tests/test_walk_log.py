@@ -1,0 +1,87 @@
+"""The walk's log: the measured rows a tick writes, and the named arrays a finished run splits."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from walker.walk_log import (
+    COMMAND_PLANAR,
+    LOG_PLANAR,
+    MEASURED_PLANAR,
+    PLANAR_SLOT,
+    WalkLog,
+    fill_measured,
+)
+
+TICKS = 40
+OMEGA = 3.13  # [1/s], a LIPM frequency
+
+
+def _inputs(rng: np.random.Generator, tick: int):
+    com, com_velocity, zmp_offset = rng.normal(size=(3, 2)) * (0.3, 0.5)
+    noise = rng.normal(0.0, 1e-3, size=(TICKS, 2, 2))
+    return com, com_velocity, zmp_offset, noise
+
+
+def test_the_buffer_slots_are_each_logged_signal_once():
+    assert sorted(PLANAR_SLOT) == sorted(LOG_PLANAR)
+    assert sorted(PLANAR_SLOT.values()) == list(range(len(LOG_PLANAR)))
+    measured = [PLANAR_SLOT[k] for k in MEASURED_PLANAR]
+    assert measured == list(range(len(COMMAND_PLANAR), len(COMMAND_PLANAR) + len(measured)))
+
+
+def test_fill_measured_writes_the_true_and_noisy_com_and_dcm_of_its_tick_only():
+    rng = np.random.default_rng(3)
+    for tick in (0, 17, TICKS - 1):
+        com, com_velocity, zmp_offset, noise = _inputs(rng, tick)
+        planar = np.full((TICKS, len(PLANAR_SLOT), 2), np.nan)
+        fill_measured(planar, tick, com, com_velocity, zmp_offset, OMEGA, noise)
+        dcm = com + com_velocity / OMEGA  # the DCM as the controller defines it (NumPy's floats)
+        expected = {
+            "com_true": com,
+            "dcm_true": dcm,
+            "com_measured": com + noise[tick, 0],
+            "dcm_measured": dcm + noise[tick, 1],
+            "zmp_offset": zmp_offset,
+        }
+        for key, value in expected.items():
+            assert np.array_equal(planar[tick, PLANAR_SLOT[key]], value), key
+        others = np.delete(planar, tick, axis=0)
+        unwritten = [PLANAR_SLOT[k] for k in LOG_PLANAR if k not in MEASURED_PLANAR]
+        assert np.isnan(others).all() and np.isnan(planar[tick, unwritten]).all()
+
+
+def test_the_compiled_fill_measured_is_the_python_function_bit_for_bit():
+    from walker.runner_kernels import fill_measured as compiled
+
+    rng = np.random.default_rng(11)
+    for tick in range(TICKS):
+        com, com_velocity, zmp_offset, noise = _inputs(rng, tick)
+        a = np.full((TICKS, len(PLANAR_SLOT), 2), np.nan)
+        b = a.copy()
+        compiled(a, tick, com, com_velocity, zmp_offset, OMEGA, noise)
+        compiled.py_func(b, tick, com, com_velocity, zmp_offset, OMEGA, noise)
+        assert a.tobytes() == b.tobytes()
+
+
+def test_a_finished_log_names_each_slot_in_the_log_key_order():
+    log = WalkLog(TICKS, 0.005, None)
+    for slot in PLANAR_SLOT.values():
+        log.planar[:, slot] = slot + np.arange(2)
+
+    class _Footsteps:
+        landings = np.zeros((0, 2))
+        landing_yaws = np.zeros(0)
+
+    class _Controller:
+        nominal_footsteps = footsteps = _Footsteps()
+        adjustments: list = []
+
+    class _Pushes:
+        windows = ()
+
+    out = log.finished(TICKS - 5, _Controller(), [], _Pushes(), False, False)
+    assert [k for k in out if k in PLANAR_SLOT] == list(LOG_PLANAR)
+    for key, slot in PLANAR_SLOT.items():
+        assert out[key].shape == (TICKS - 5, 2) and out[key].flags.c_contiguous
+        assert np.array_equal(out[key], np.tile(slot + np.arange(2.0), (TICKS - 5, 1))), key

@@ -1,0 +1,16 @@
+"""Compiled kernels of the closed loop's per-tick logging (``walker.jit.kernel``).
+
+``walker.walk_log.fill_measured`` compiled: the true and measured COM and DCM a tick logs and
+hands the controller, one call instead of five NumPy operations on 2-vectors. Only the full
+body's loop imports this module (numba is loaded there anyway); a lipm walk runs the plain
+function.
+"""
+
+from __future__ import annotations
+
+from walker import walk_log
+from walker.jit import kernel
+
+__all__ = ["fill_measured"]
+
+fill_measured = kernel(walk_log.fill_measured)
