@@ -270,6 +270,10 @@ class Walk:
         outside_log, push_log = log["demand_outside_support"], log["push_force"]
         zmp_measured = planar[:, PLANAR_SLOT["zmp_measured"]]
         left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
+        # the configuration as the simulator holds it (a view, read after each step), if it
+        # lends one; else the copy its ``qpos`` makes
+        qpos_now = None if qpos_log is None else getattr(sim, "qpos_view", None)
+        step, measure, failed = sim.step, sim.measure, sim.failure
         yaw_logs = (log["left_foot_yaw"], log["right_foot_yaw"], log["heading"])
         heading_reference_log = log["heading_reference"]
         expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
@@ -309,8 +313,8 @@ class Walk:
                 push_log[tick] = np.mean(
                     [pushes.force_at(first + i) for i in range(substeps)], axis=0
                 )
-            sim.step(cmd, pushes)
-            after = sim.measure()
+            step(cmd, pushes)
+            after = measure()
             zmp_measured[tick] = after.zmp
             left_log[tick] = after.left_foot
             right_log[tick] = after.right_foot
@@ -318,14 +322,14 @@ class Walk:
             yaw_logs[1][tick] = after.right_foot_yaw
             yaw_logs[2][tick] = after.heading
             if qpos_log is not None:
-                qpos_log[tick] = sim.qpos
+                qpos_log[tick] = sim.qpos if qpos_now is None else qpos_now
             if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
                 self._record_landing(landed_step, cmd.time, prev_swing, after)
                 landed_step += 1
             true = after
             prev_swing = cmd.swing_side
             tick += 1
-            failure = sim.failure()
+            failure = failed()
             if failure is not None:
                 self._status, self._reason = failure
                 self._fail_time = tick * ctrl.dt

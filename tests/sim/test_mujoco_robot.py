@@ -56,3 +56,19 @@ def test_a_robot_geom_other_than_the_feet_on_the_floor_is_named():
     geoms = d.contact.geom[: d.ncon].ravel()
     first = int(geoms[robot._bad_geom[geoms]][0])  # the first non-foot geom in contact order
     assert robot._touching_floor() == (m.geom(first).name or f"geom {first}")
+
+
+def test_the_qpos_view_is_the_data_the_robot_steps_and_a_copy_has_its_own():
+    scenario = load_scenario("ten_steps")
+    robot = MujocoRobot(scenario)
+    robot.reset()
+    twin = copy.deepcopy(robot)
+    assert np.shares_memory(robot.qpos_view, robot.data.qpos)
+    assert np.shares_memory(twin.qpos_view, twin.data.qpos)
+    assert not np.shares_memory(twin.qpos_view, robot.data.qpos)
+    before = robot.qpos
+    twin.apply(twin.command)
+    twin.advance(PushSchedule((), scenario.simulation.dt))
+    np.testing.assert_array_equal(robot.qpos_view, before)  # the original did not move
+    np.testing.assert_array_equal(twin.qpos_view, twin.data.qpos)
+    assert not np.array_equal(twin.qpos_view, before)

@@ -50,11 +50,12 @@ class FullBodyBackend:
         self.stabilizer.reset()
 
     def step(self, command: Command, pushes: PushSchedule) -> None:
-        joint_command = self.stabilizer.update(command, self.robot.sensors())
-        if self.stabilizer.failure() is not None:
+        robot, stabilizer = self.robot, self.stabilizer
+        joint_command = stabilizer.update(command, robot.sensors())
+        if stabilizer.failure() is not None:
             return
-        self.robot.apply(joint_command)
-        self.robot.advance(pushes)
+        robot.apply(joint_command)
+        robot.advance(pushes)
 
     def predicted_zmp_offsets(self, plan: Plan) -> NDArray[np.float64]:
         """The ZMP offset the plan's motion will make (``walker.fullbody.preview``)."""
@@ -77,6 +78,12 @@ class FullBodyBackend:
     @property
     def qpos(self) -> NDArray:
         return self.robot.qpos
+
+    @property
+    def qpos_view(self) -> NDArray | None:
+        """The robot's ``qpos_view`` (a live view of its configuration: read it, never keep it),
+        or None for a robot that lends none (``qpos`` copies)."""
+        return getattr(self.robot, "qpos_view", None)
 
     @property
     def ik_failures(self) -> int:

@@ -323,6 +323,12 @@ class MujocoRobot:
     def qpos(self) -> NDArray[np.float64]:
         return self.data.qpos.copy()
 
+    @property
+    def qpos_view(self) -> NDArray[np.float64]:
+        """``qpos`` without the copy: MuJoCo's own array, which the next step changes (a
+        logger's read after each step; never kept)."""
+        return self._qpos
+
     # -- internals -------------------------------------------------------------------------------
     def _clear_pushes(self) -> None:
         if self._pushed:
