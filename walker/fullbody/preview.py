@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import itertools
 from collections import OrderedDict
 
 import numpy as np
@@ -72,18 +73,21 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
     offsets = MomentumOffset(stabilizer.description.mass, dt)
     turns = stabilizer.heading_tracking
     n = plan.zmp.shape[0]
-    out = np.zeros((n, 2))
-    for k in range(n):
-        com = plan.com[min(k + 1, n - 1)]  # the controller commands the COM one tick ahead
-        torso = left = right = IDENTITY_ROTATION
+    track, momentum, update = kinematics.track, kinematics.angular_momentum, offsets.update
+    # the controller commands the COM one tick ahead (the last row: the plan's last)
+    com_ahead = itertools.chain(plan.com[1:n], plan.com[n - 1 : n])
+    rows = zip(com_ahead, plan.left_foot[:n], plan.right_foot[:n], strict=True)
+    out: list[tuple[float, float]] = [(0.0, 0.0)] * n  # rows without an offset yet: zero
+    torso = left = right = IDENTITY_ROTATION
+    for k, (com, left_foot, right_foot) in enumerate(rows):
         if turns:
             left = yaw_rotation(float(plan.left_yaw[k]))
             right = yaw_rotation(float(plan.right_yaw[k]))
             torso = yaw_rotation(float(plan.base_yaw[k]))
         # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
         # last two ticks' solutions)
-        kinematics.track(com, plan.left_foot[k], plan.right_foot[k], torso, left, right)
-        offset = offsets.update(kinematics.angular_momentum(dt))
+        track(com, left_foot, right_foot, torso, left, right)
+        offset = update(momentum(dt))
         if offset is not None:
             out[k] = offset
-    return out
+    return np.array(out, dtype=np.float64).reshape(n, 2)
