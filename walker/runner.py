@@ -16,7 +16,7 @@ from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
-from walker.walk_log import COMMAND_PLANAR, PLANAR_SLOT, Landing, WalkLog, fill_measured
+from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured
 from walker.walk_summary import Outcome, walk_summary
 
 __all__ = [
@@ -258,24 +258,18 @@ class Walk:
         wall0 = _time.perf_counter()
         # Locals for the loop; views made here, not kept: a deep copy of the walk holds none.
         sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
-        planar, log = self._log.planar, self._log.arrays
-        # a tick's command rows, flat (a view: planar is C-contiguous)
-        command_rows = planar.reshape(planar.shape[0], -1)[:, : 2 * len(COMMAND_PLANAR)]
+        planar = self._log.planar
+        (command_rows, zmp_measured, phase_log, heading_reference_log, swing_log, state_log,
+         outside_log, push_log, left_log, right_log, left_yaw_log, right_yaw_log, heading_log,
+         qpos_log) = self._log.tick_buffers()  # fmt: skip
         com_measured, dcm_measured = PLANAR_SLOT["com_measured"], PLANAR_SLOT["dcm_measured"]
         measured = _measured_filler(self.backend)
         substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
-        phase_log, swing_log, state_log = log["phase"], log["swing_side"], log["walking_state"]
-        outside_log, push_log = log["demand_outside_support"], log["push_force"]
-        zmp_measured = planar[:, PLANAR_SLOT["zmp_measured"]]
-        left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
-        # the configuration as the simulator holds it (a view, read after each step), if it
-        # lends one; else the copy its ``qpos`` makes
+        # the simulator's own configuration (a view, read after each step) if it lends one
         qpos_now = None if qpos_log is None else getattr(sim, "qpos_view", None)
         step, measure, failed = sim.step, sim.measure, sim.failure
-        yaw_logs = (log["left_foot_yaw"], log["right_foot_yaw"], log["heading"])
-        heading_reference_log = log["heading_reference"]
         expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
         tick = self._tick
         while tick < stop:
@@ -286,14 +280,10 @@ class Walk:
             # those rows (each tick's row is written this once)
             measured(planar, tick, true.com, true.com_velocity, true.zmp_offset, omega, noise)
             meas = frozen_instance(
-                Measurement,
-                com=planar[tick, com_measured],
-                dcm=planar[tick, dcm_measured],
-                zmp=true.zmp,
-                zmp_offset=true.zmp_offset,
-                zmp_offset_expected=expected_offset(),
+                Measurement, com=planar[tick, com_measured], dcm=planar[tick, dcm_measured],
+                zmp=true.zmp, zmp_offset=true.zmp_offset, zmp_offset_expected=expected_offset(),
                 foot_force=foot_forces(),
-            )
+            )  # fmt: skip
             cmd = ctrl.update(tick, meas)
             # COMMAND_PLANAR order; zmp_measured is filled after the step
             np.concatenate((
@@ -318,9 +308,9 @@ class Walk:
             zmp_measured[tick] = after.zmp
             left_log[tick] = after.left_foot
             right_log[tick] = after.right_foot
-            yaw_logs[0][tick] = after.left_foot_yaw
-            yaw_logs[1][tick] = after.right_foot_yaw
-            yaw_logs[2][tick] = after.heading
+            left_yaw_log[tick] = after.left_foot_yaw
+            right_yaw_log[tick] = after.right_foot_yaw
+            heading_log[tick] = after.heading
             if qpos_log is not None:
                 qpos_log[tick] = sim.qpos if qpos_now is None else qpos_now
             if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed

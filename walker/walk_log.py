@@ -21,6 +21,7 @@ __all__ = [
     "LOG_PLANAR",
     "MEASURED_PLANAR",
     "PLANAR_SLOT",
+    "TICK_ARRAYS",
     "Landing",
     "WalkLog",
     "fill_measured",
@@ -75,6 +76,12 @@ def fill_measured(
         row[first + 4, i] = zmp_offset[i]
 
 
+# The per-tick arrays ``WalkLog.tick_buffers`` hands out, in its order
+TICK_ARRAYS = (
+    "phase", "heading_reference", "swing_side", "walking_state", "demand_outside_support",
+    "push_force", "left_foot", "right_foot", "left_foot_yaw", "right_foot_yaw", "heading",
+)  # fmt: skip
+
 # (step, time [s], planned landing (2,), landed sole (2,), planned yaw, landed yaw [rad])
 Landing = tuple[int, float, NDArray[np.float64], NDArray[np.float64], float, float]
 
@@ -108,6 +115,16 @@ class WalkLog:
         if qpos_size is not None:  # full body: the configuration at every tick
             log["qpos"] = np.full((n, qpos_size), np.nan)
         self.arrays = log
+
+    def tick_buffers(self) -> tuple[NDArray | None, ...]:
+        """Views of what a tick writes, for a run of ticks (made per run, never kept: a deep
+        copy of the log holds none): the command's rows, flat ((ticks, 2 len(COMMAND_PLANAR)),
+        ``COMMAND_PLANAR`` order), the measured ZMP's, then the arrays ``TICK_ARRAYS`` names
+        and ``qpos`` (None without one)."""
+        planar, log = self.planar, self.arrays
+        command_rows = planar.reshape(planar.shape[0], -1)[:, : 2 * len(COMMAND_PLANAR)]
+        zmp_measured = planar[:, PLANAR_SLOT["zmp_measured"]]
+        return (command_rows, zmp_measured, *(log[k] for k in TICK_ARRAYS), log.get("qpos"))
 
     def snapshot(self, row: int, ctrl: WalkingController, steps_taken: int) -> dict[str, NDArray]:
         """Tick ``row``'s planar signals ((2,) each), feet, push force, phase and heading

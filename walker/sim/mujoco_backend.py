@@ -71,9 +71,8 @@ class MujocoRobot:
     name = "mujoco"
 
     def __init__(self, scenario: Scenario) -> None:
-        self.scenario = scenario
-        robot = scenario.robot_model
-        self.robot_model = robot
+        self.scenario, self.robot_model = scenario, scenario.robot_model
+        robot = self.robot_model
         built = build_model(scenario, robot)
         self.model, self.description, self.payload_mass = (
             built.model, built.description, built.payload_mass,
@@ -243,8 +242,7 @@ class MujocoRobot:
         )  # fmt: skip
 
     def advance(self, pushes: PushSchedule) -> None:
-        m, d = self.model, self.data
-        n = self.substeps
+        m, d, n = self.model, self.data, self.substeps
         first, end = self._step, self._step + n
         if pushes.acts_during(first, n):
             cuts = {first, end}
@@ -325,8 +323,7 @@ class MujocoRobot:
 
     @property
     def qpos_view(self) -> NDArray[np.float64]:
-        """``qpos`` without the copy: MuJoCo's own array, which the next step changes (a
-        logger's read after each step; never kept)."""
+        """``qpos`` uncopied: MuJoCo's array, which each step changes (read it, never keep it)."""
         return self._qpos
 
     # -- internals -------------------------------------------------------------------------------
