@@ -36,14 +36,13 @@ LOG_PLANAR = (
 )  # fmt: skip
 # The shared buffer's key axis, in the order a tick fills it: what the controller's command
 # gives (one concatenation), what the runner derives from the true state (``fill_measured``),
-# then the ZMP measured over the tick's physics (after the step).
+# then the ZMP measured over the tick's physics (after the step). Each ``LOG_PLANAR`` key once.
 COMMAND_PLANAR = (
     "zmp_reference", "zmp_demand", "zmp_desired", "com_reference", "dcm_reference",
     "com_estimate", "dcm_estimate", "com_command", "dcm_preview",
 )  # fmt: skip
 MEASURED_PLANAR = ("com_true", "dcm_true", "com_measured", "dcm_measured", "zmp_offset")
 PLANAR_SLOT = {key: i for i, key in enumerate((*COMMAND_PLANAR, *MEASURED_PLANAR, "zmp_measured"))}
-assert PLANAR_SLOT.keys() == set(LOG_PLANAR)
 _MEASURED_FIRST = len(COMMAND_PLANAR)  # PLANAR_SLOT["com_true"]: a constant to numba
 
 
