@@ -16,7 +16,7 @@ from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
-from walker.walk_log import LOG_PLANAR, NAN2, Landing, WalkLog
+from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured
 from walker.walk_summary import Outcome, walk_summary
 
 __all__ = [
@@ -176,8 +176,7 @@ class Walk:
         """
         span = steps * self._ctrl.planner.ticks_per_phase
         start = max(self._tick, int(math.ceil(after / self._ctrl.dt - 1e-9)))
-        dcm = LOG_PLANAR.index("dcm_true")
-        ref = LOG_PLANAR.index("dcm_reference")
+        dcm, ref = PLANAR_SLOT["dcm_true"], PLANAR_SLOT["dcm_reference"]
         checked, end = start, start + span  # ticks [start, checked) seen; the earliest end
         while True:
             self._advance(end)
@@ -259,39 +258,39 @@ class Walk:
         wall0 = _time.perf_counter()
         # Locals for the loop; views made here, not kept: a deep copy of the walk holds none.
         sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
-        planar, log = self._log.planar, self._log.arrays
-        planar_rows = planar.reshape(planar.shape[0], -1)  # a tick's row, flat (a view)
+        planar = self._log.planar
+        (command_rows, zmp_measured, phase_log, heading_reference_log, swing_log, state_log,
+         outside_log, push_log, left_log, right_log, left_yaw_log, right_yaw_log, heading_log,
+         qpos_log) = self._log.tick_buffers()  # fmt: skip
+        com_measured, dcm_measured = PLANAR_SLOT["com_measured"], PLANAR_SLOT["dcm_measured"]
+        measured = _measured_filler(self.backend)
         substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
-        phase_log, swing_log, state_log = log["phase"], log["swing_side"], log["walking_state"]
-        outside_log, push_log = log["demand_outside_support"], log["push_force"]
-        zmp_measured = planar[:, LOG_PLANAR.index("zmp_measured")]
-        left_log, right_log, qpos_log = log["left_foot"], log["right_foot"], log.get("qpos")
-        yaw_logs = (log["left_foot_yaw"], log["right_foot_yaw"], log["heading"])
-        heading_reference_log = log["heading_reference"]
+        # the simulator's own configuration (a view, read after each step) if it lends one
+        qpos_now = None if qpos_log is None else getattr(sim, "qpos_view", None)
+        step, measure, failed = sim.step, sim.measure, sim.failure
+        expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
         tick = self._tick
         while tick < stop:
             if tick == ctrl.n_ticks:  # the walk's steps were shortened: it is over already
                 self._over = True
                 break
-            dcm_true = true.com + true.com_velocity / omega  # the DCM as the controller defines it
+            # the true and measured COM and DCM, into the log's rows; the controller is handed
+            # those rows (each tick's row is written this once)
+            measured(planar, tick, true.com, true.com_velocity, true.zmp_offset, omega, noise)
             meas = frozen_instance(
-                Measurement,
-                com=true.com + noise[tick, 0],
-                dcm=dcm_true + noise[tick, 1],
-                zmp=true.zmp,
-                zmp_offset=true.zmp_offset,
-                zmp_offset_expected=sim.expected_zmp_offset(),
-                foot_force=sim.foot_forces(),
-            )
+                Measurement, com=planar[tick, com_measured], dcm=planar[tick, dcm_measured],
+                zmp=true.zmp, zmp_offset=true.zmp_offset, zmp_offset_expected=expected_offset(),
+                foot_force=foot_forces(),
+            )  # fmt: skip
             cmd = ctrl.update(tick, meas)
-            # LOG_PLANAR order; zmp_measured is filled after the step
+            # COMMAND_PLANAR order; zmp_measured is filled after the step
             np.concatenate((
-                cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, NAN2, cmd.com_reference,
-                cmd.dcm_reference, true.com, dcm_true, meas.com, meas.dcm, cmd.com_estimate,
-                cmd.dcm_estimate, cmd.com_desired, true.zmp_offset, cmd.dcm_preview,
-            ), out=planar_rows[tick])  # fmt: skip
+                cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, cmd.com_reference,
+                cmd.dcm_reference, cmd.com_estimate, cmd.dcm_estimate, cmd.com_desired,
+                cmd.dcm_preview,
+            ), out=command_rows[tick])  # fmt: skip
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading
             swing_log[tick] = cmd.swing_side
@@ -304,23 +303,23 @@ class Walk:
                 push_log[tick] = np.mean(
                     [pushes.force_at(first + i) for i in range(substeps)], axis=0
                 )
-            sim.step(cmd, pushes)
-            after = sim.measure()
+            step(cmd, pushes)
+            after = measure()
             zmp_measured[tick] = after.zmp
             left_log[tick] = after.left_foot
             right_log[tick] = after.right_foot
-            yaw_logs[0][tick] = after.left_foot_yaw
-            yaw_logs[1][tick] = after.right_foot_yaw
-            yaw_logs[2][tick] = after.heading
+            left_yaw_log[tick] = after.left_foot_yaw
+            right_yaw_log[tick] = after.right_foot_yaw
+            heading_log[tick] = after.heading
             if qpos_log is not None:
-                qpos_log[tick] = sim.qpos
+                qpos_log[tick] = sim.qpos if qpos_now is None else qpos_now
             if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
                 self._record_landing(landed_step, cmd.time, prev_swing, after)
                 landed_step += 1
             true = after
             prev_swing = cmd.swing_side
             tick += 1
-            failure = sim.failure()
+            failure = failed()
             if failure is not None:
                 self._status, self._reason = failure
                 self._fail_time = tick * ctrl.dt
@@ -378,6 +377,16 @@ class Walk:
         ])  # fmt: skip
         dcm_end = final.com + final.com_velocity / ctrl.omega
         return SupportPolygon.from_points(feet).contains(dcm_end)
+
+
+def _measured_filler(backend: str):
+    """``walker.walk_log.fill_measured`` as ``backend``'s loop runs it: compiled on the full
+    body, the plain function on a lipm walk (which does not load numba)."""
+    if backend == "lipm":
+        return fill_measured
+    from walker.runner_kernels import fill_measured as compiled
+
+    return compiled
 
 
 def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:
