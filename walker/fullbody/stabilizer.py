@@ -95,9 +95,10 @@ The measurements behind each of these choices are in ``docs/stabilizer.md``. Thi
 no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 
 Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
-(steps 1 to 5 in one call, the legs' world correction and ramp in one, the leg servos in one)
-on arrays allocated once; Pinocchio's kinematics and the products NumPy gives to BLAS run
-between them, so that a walk logs the same bits with numba as without (``WALKER_NO_JIT=1``).
+(steps 1 to 5 in one call, what the legs' world correction does in one, the correction and
+the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
+products NumPy gives to BLAS run between them, so that a walk logs the same bits with numba as
+without (``WALKER_NO_JIT=1``).
 """
 
 from __future__ import annotations
@@ -108,13 +109,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control import GRAVITY, Command, fade_out
+from walker.control import GRAVITY, Command
 from walker.errors import IKError
 from walker.fullbody.stabilizer_kernels import (
     CORRECT,
     DECAY,
     DIFFERENCE_PARAMS,
-    HOLD,
     PARAMS,
     contact_and_distribution,
     force_difference,
@@ -123,6 +123,7 @@ from walker.fullbody.stabilizer_kernels import (
     leg_commands,
     support,
     torques_and_targets,
+    world_modes,
 )
 from walker.interfaces import JointCommand, RobotDescription, SensorReadings, frozen_instance
 from walker.kinematics import IDENTITY_ROTATION
@@ -259,6 +260,10 @@ def _kernel_params(
     p["latch_leg_stiffness"] = g.latch_leg_stiffness
     p["loaded_release"] = max(0.0, 1.0 - dt / g.swing_world_release)
     p["dt"] = dt
+    p["dcm_low"], p["dcm_high"] = g.swing_world_dcm
+    p["world_release"] = g.swing_world_release
+    p["world_rate"] = min(1.0, dt / g.swing_world_time) if g.swing_world_time > 0 else 0.0
+    p["landed_rate"] = min(1.0, dt / g.landed_world_time)
     return params
 
 
@@ -309,11 +314,9 @@ class LegWorldCorrection:
     its joints, padded with zeros). ``prepare`` decides each leg's mode and takes the
     Gauss-Newton steps; ``stabilizer_kernels.joint_targets`` applies them."""
 
-    def __init__(self, gains, dt, fk, leg_idx, leg_limits, f_low: float) -> None:
+    def __init__(self, gains, dt, fk, leg_idx, leg_limits, params: NDArray) -> None:
         self.gains, self.dt, self.fk = gains, dt, fk
-        self._leg_idx, self._leg_limits, self._f_low = leg_idx, leg_limits, f_low
-        self._rate = min(1.0, dt / gains.swing_world_time) if gains.swing_world_time > 0 else 0.0
-        self._landed_rate = min(1.0, dt / gains.landed_world_time)
+        self._leg_idx, self._leg_limits, self._params = leg_idx, leg_limits, params
         width = max(len(leg) for leg in leg_idx)
         self.offsets = np.zeros((2, width))
         self.steps = np.zeros((2, width))  # each leg's Gauss-Newton step this tick [rad]
@@ -331,38 +334,20 @@ class LegWorldCorrection:
         its world target of a free foot off the floor into ``steps`` (``force`` the feet's
         measured forces; on the measured ``joints``, the IK's ``q`` with the leg's offset).
         Returns the DCM fade (1 near the plan, 0 past ``swing_world_dcm``), the free feet's
-        release factor, the two legs' modes and the shares of their steps taken."""
-        g = self.gains
-        fade = 1.0
-        if g.swing_world_dcm[1] > 0:  # a pushed robot's swing foot follows its body
-            (ex, ey), (rx, ry) = command.dcm_estimate.tolist(), command.dcm_reference.tolist()
-            mx, my = ex - rx, ey - ry
-            fade = fade_out(math.sqrt(mx * mx + my * my), *g.swing_world_dcm)  # np.dot's sum
-        free_release = max(0.0, 1.0 - (1.0 - fade) * self.dt / g.swing_world_release)
-        modes, rates = [DECAY, DECAY], [0.0, 0.0]
-        ticks = stance_ticks.tolist()
-        for i, side in enumerate(_SIDES):
-            off_floor = force[i, 2] < self._f_low
-            # in double support only the foot that has just landed (the later of the two to
-            # become a support foot) is corrected while off the floor: the other is the one
-            # the plan unloads, and pushing it back down passed the load back and forth
-            landing = ticks[i] < ticks[1 - i]
-            free = swing == side or (swing == 0 and off_floor and landing)
-            if not free:  # a loaded foot's leg returns to the IK's solution
-                continue
-            if not off_floor:  # a swing foot down early stays where it touched
-                modes[i] = HOLD
-            else:
-                modes[i] = CORRECT
-                if fade > 0.0:
+        release factor, the two legs' modes and the shares of their steps taken (the modes
+        and the rest: ``stabilizer_kernels.world_modes``)."""
+        fade, free_release, left, right, left_rate, right_rate = world_modes(
+            swing, command.dcm_estimate, command.dcm_reference, force, stance_ticks, self._params
+        )
+        if fade > 0.0:
+            for i, mode in ((0, left), (1, right)):
+                if mode == CORRECT:  # the leg's joints: the IK's with its offset
                     leg = self._leg_idx[i]
-                    mixed = joints.copy()
-                    mixed[leg] = q[leg] + self.offsets[i, : len(leg)]
                     self.steps[i, : len(leg)] = self.fk.sole_correction(
-                        i, mixed, leg, feet[i], soles[i], limits=self._leg_limits[i]
-                    )
-                    rates[i] = (self._rate if swing == side else self._landed_rate) * fade
-        return fade, free_release, modes, rates
+                        i, joints, leg, feet[i], soles[i], limits=self._leg_limits[i],
+                        leg_joints=(q, self.offsets[i, : len(leg)]),
+                    )  # fmt: skip
+        return fade, free_release, (left, right), (left_rate, right_rate)
 
 
 class LegServos:
@@ -374,7 +359,7 @@ class LegServos:
         self.description, self.kinematics, self.fk = description, kinematics, fk
         self.gains, self.dt, self._ankle_idx = gains, dt, ankle_idx
         self._params, self._index = params, index
-        n = len(description.joint_names)
+        n = self._joints = len(description.joint_names)
         self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
         self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without torques or share
         # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
@@ -418,7 +403,7 @@ class LegServos:
             for i in range(2):
                 if share[i] > 0.0:
                     generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
-        n = len(self.description.joint_names)
+        n = self._joints
         kp, kd, tau = np.empty(n), np.empty(n), np.empty(n)
         unused = self._unused
         left = unused if torques[0] is None else torques[0]
@@ -504,8 +489,7 @@ class Stabilizer:
             + [description.posture_joints, [j for j in range(len(names)) if j not in ankles]]
         )
         self.force_difference = ForceDifferenceControl(g, control_dt)
-        f_low = float(self._params[0]["f_low"])
-        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, f_low)
+        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, self._params)
         self.legs = LegServos(
             description, kinematics, self.fk, g, control_dt, self._ankle_idx, self._params,
             self._index,
@@ -532,7 +516,6 @@ class Stabilizer:
         self._torso = np.zeros((3, 3))  # the IK's torso target
         self._wrenches = np.zeros((2, 6))  # the planned ground wrenches [N, N m]
         self._qdd = np.zeros(len(self.description.joint_names))  # [rad/s^2]
-        self._no_ankle = np.zeros(3)  # an unloaded foot's ankle point: not read
         # each kernel's arrays, in the order of its arguments (the same arrays: never rebound)
         fd, world = self.force_difference, self.world
         self._distribution_arrays = (
@@ -620,17 +603,17 @@ class Stabilizer:
         the torso's targets and the planned wrenches of step 7. Returns the feet's ankle torques
         [N m] (step 3; None on an unloaded foot)."""
         fk, weights = self.fk, self._weights
-        (left, left_rotation), (right, right_rotation) = fk.sole(0), fk.sole(1)
-        force, zmp, no_ankle = sensors.foot_force, command.zmp_desired, self._no_ankle
+        # views of the measured data's placements, read before the next fk.update
+        ((left, left_rotation), (right, right_rotation)), ankles = fk.place_frames()
+        force, zmp = sensors.foot_force, command.zmp_desired
         targets = (
             command.com_desired, self.kinematics.com_height, command.left_foot,
             command.right_foot, sensors.base_orientation,
         )  # fmt: skip
-        if not self.heading_tracking:  # one call: each support foot's ankle point read before
+        if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
-                swing, force, left, right, left_rotation, right_rotation, zmp,
-                fk.ankle(0) if swing != 1 else no_ankle, fk.ankle(1) if swing != -1 else no_ankle,
-                *targets, *self._support_arrays,
+                swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
+                ankles[1], *targets, *self._support_arrays,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
             total = contact_and_distribution(
@@ -639,8 +622,7 @@ class Stabilizer:
             )  # fmt: skip
             self._turn_back(left_rotation, right_rotation)
             torques_and_targets(
-                swing, total, force, fk.ankle(0) if weights[0] != 0.0 else no_ankle,
-                fk.ankle(1) if weights[1] != 0.0 else no_ankle, zmp, *targets,
+                swing, total, force, ankles[0], ankles[1], zmp, *targets,
                 *self._target_arrays,
             )  # fmt: skip
         moments = self._moments  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term

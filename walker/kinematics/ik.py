@@ -35,7 +35,13 @@ from scipy.linalg.lapack import dposv as _dposv
 from walker.errors import IKError, ModelError
 from walker.interfaces import frozen_instance
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
-from walker.kinematics.ik_kernels import clip_joints, stack_jacobian, track_error
+from walker.kinematics.ik_kernels import (
+    POSTURE_DOT_ROWS,
+    clip_joints,
+    stack_jacobian,
+    track_error,
+    track_system,
+)
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
 
@@ -101,6 +107,13 @@ def _rotation(value: ArrayLike, name: str) -> NDArray[np.float64]:
     return arr
 
 
+def _writable(rotation: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``rotation`` itself if it is the identity target or writable, else a writable copy."""
+    if rotation is IDENTITY_ROTATION or rotation.flags.writeable:
+        return rotation
+    return rotation.copy()
+
+
 @dataclass(frozen=True)
 class IKTargets:
     """World-frame targets for one IK solve. Foot targets are for walker's sole frames (the sole
@@ -135,8 +148,8 @@ class IKResult:
 
     Attributes:
         q: Pinocchio configuration ``[x y z qx qy qz qw, 12 joints]``  # [m, -, rad]
-        qpos_mujoco: the same configuration in MuJoCo order ``[x y z qw qx qy qz, 12 joints]``
         joint_positions: the 12 joint angles in ``WholeBodyIK.joint_names`` order  # [rad]
+            (a view of ``q``'s)
         iterations: Newton steps taken (0 when the initial guess already met the tolerance)
         com_error_m: COM position error norm  # [m]
         foot_error_m: larger of the two sole position error norms  # [m]
@@ -145,13 +158,18 @@ class IKResult:
     """
 
     q: NDArray[np.float64]
-    qpos_mujoco: NDArray[np.float64]
     joint_positions: NDArray[np.float64]
     iterations: int
     com_error_m: float
     foot_error_m: float
     foot_error_rad: float
     torso_error_rad: float
+
+    @property
+    def qpos_mujoco(self) -> NDArray[np.float64]:
+        """The configuration in MuJoCo order ``[x y z qw qx qy qz, 12 joints]`` (a new array;
+        formed on request, as the per-tick ``track`` results are never asked for it)."""
+        return qpos_pinocchio_to_mujoco(self.q)
 
 
 def keep_knees_bent(
@@ -421,15 +439,17 @@ class WholeBodyIK:
         """One damped Newton step towards ``targets`` from the warm start: the per-tick IK.
 
         ``IKTargets`` were validated when built, so this only unpacks them into ``track_arrays``,
-        which documents the step, the reported residual and the errors raised.
+        which documents the step, the reported residual and the errors raised. Their rotations
+        are read-only: a writable copy of each but the identity goes to the kernel, which is
+        compiled for the writable arrays the per-tick callers pass.
         """
         return self.track_arrays(
             targets.com_world,
             targets.left_foot_position,
-            targets.left_foot_rotation,
+            _writable(targets.left_foot_rotation),
             targets.right_foot_position,
-            targets.right_foot_rotation,
-            targets.torso_rotation,
+            _writable(targets.right_foot_rotation),
+            _writable(targets.torso_rotation),
         )
 
     def track_arrays(
@@ -620,8 +640,7 @@ class IKSolver:
         ik._q_last = q.copy()
         return IKResult(
             q=q,
-            qpos_mujoco=qpos_pinocchio_to_mujoco(q),
-            joint_positions=q[7:].copy(),
+            joint_positions=q[7:],
             iterations=iterations,
             com_error_m=errors[0],
             foot_error_m=errors[1],
@@ -654,6 +673,8 @@ class IKTracker:
         self.error = np.zeros(self._rows)
         self.weighted_error = np.zeros(self._rows)  # the error the step solves (``yielding``)
         self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
+        self._posture_q, self._posture_home = ik._posture_q, ik._posture_home
+        self._posture_weight = ik._posture_weight
         self.scratch = np.zeros((4, 3))  # log3's
         # which columns of the joint Jacobians move the left sole, the right sole, the torso
         self.columns = np.zeros((3, nv), dtype=bool)
@@ -664,10 +685,6 @@ class IKTracker:
         # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
         self.normal = np.zeros((nv, nv), order="F")
         self.rhs = np.zeros(nv)
-        # conventions owns the MuJoCo order. For a configuration it is a permutation: read it
-        # off once here, as indexing with it costs a tenth of calling the function.
-        positions = np.arange(model.nq, dtype=np.float64)
-        self.mujoco_order = qpos_pinocchio_to_mujoco(positions).astype(np.intp)
         pin.jacobianCenterOfMass(model, data, ik._q_home, False)
         pin.updateFramePlacements(model, data)
         self.make_views()
@@ -725,31 +742,57 @@ class IKTracker:
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        com_now, left_p, left_r, right_p, right_r, torso_r, _, _ = self.views
-        ik, identity, products, dot = self.ik, IDENTITY_ROTATION, self.products, np.dot
-        # log3(I R^T) is log3(R^T) bit for bit: no product for identity targets (bit k set)
-        upright = 0
-        if left_rotation is identity:
-            upright = 1
-        else:
-            dot(left_rotation, left_r.T, out=products[0])
-        if right_rotation is identity:
-            upright |= 2
-        else:
-            dot(right_rotation, right_r.T, out=products[1])
-        if torso_rotation is identity:
-            upright |= 4
-        else:
-            dot(torso_rotation, torso_r.T, out=products[2])
-        c, foot_m, foot_rad, t, total = track_error(
+        com_now, left_p, _, right_p, _, _, _, _ = self.views
+        c, foot_m, foot_rad, t, total, posture = track_error(
             self.error, com_now, com, left_p, left_position, right_p, right_position,
-            self.scratch, *self.transposed, products, upright, q,
-            ik._posture_q, ik._posture_home, ik._posture_weight,
+            self.scratch, *self.transposed,
+            *self._rotation_targets(left_rotation, right_rotation, torso_rotation), q,
+            self._posture_q, self._posture_home, self._posture_weight,
         )  # fmt: skip
         if squared and self._rows > 18:
-            posture = self.posture_error
-            total += float(posture.dot(posture))
+            if self._rows - 18 < POSTURE_DOT_ROWS:  # the kernel's sum is np.dot's
+                total += posture
+            else:
+                posture_error = self.posture_error
+                total += float(posture_error.dot(posture_error))
         return c, foot_m, foot_rad, t, total
+
+    def _rotation_targets(
+        self, left: NDArray[np.float64], right: NDArray[np.float64], torso: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray, int]:
+        """``track_error``'s target rotations, its products' scratch and its ``identity`` bits:
+        log3(I R^T) is log3(R^T) bit for bit, so an identity target (bit k set) takes no
+        product, and a scratch block is passed in its place (never read)."""
+        identity, products = IDENTITY_ROTATION, self.products
+        upright = 0
+        if left is identity:
+            upright, left = 1, products[0]
+        if right is identity:
+            upright, right = upright | 2, products[1]
+        if torso is identity:
+            upright, torso = upright | 4, products[2]
+        return left, right, torso, products, upright
+
+    def _system(
+        self,
+        q: NDArray[np.float64],
+        com: NDArray[np.float64],
+        left_position: NDArray[np.float64],
+        rotations: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+        right_position: NDArray[np.float64],
+        yielding: int,
+    ) -> float:
+        """The step's error at ``q`` and, when finite, its Jacobian and damped normal matrix
+        (``track_system``: ``residual`` then ``_newton_step``'s ``stack_jacobian`` in one call,
+        where the posture rows' squared norm is the kernel's). Returns the squared error."""
+        ik, views = self.ik, self.views
+        return track_system(
+            self.error, views[0], com, views[1], left_position, views[3], right_position,
+            self.scratch, *self.transposed, *self._rotation_targets(*rotations), q,
+            self._posture_q, self._posture_home, self._posture_weight, self.jacobian, views[6],
+            views[7], self.columns, yielding, YIELD_WEIGHT, self.weighted_error, self.normal,
+            ik.damping, ik.error_damping,
+        )  # fmt: skip
 
     def step(
         self,
@@ -779,10 +822,17 @@ class IKTracker:
             right_foot_rotation,
             torso_rotation,
         )
-        squared_error = self.residual(q, *targets)[4]
+        fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
+        if fused:
+            rotations = (left_foot_rotation, right_foot_rotation, torso_rotation)
+            squared_error = self._system(
+                q, com_world, left_foot_position, rotations, right_foot_position, yielding
+            )
+        else:
+            squared_error = self.residual(q, *targets)[4]
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
-        q_new = self._newton_step(q, squared_error, yielding)
+        q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
         self.kinematics(q_new)
         residual = self.residual(q_new, *targets, squared=False)
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
@@ -791,12 +841,13 @@ class IKTracker:
             self.q = None  # ``data`` now holds the failed configuration
             raise IKError("IK diverged (non-finite configuration)")
         ik._q_last = self.q = q_new
-        # every field given, so without the frozen dataclass's per-field __setattr__
+        # every field given, so without the frozen dataclass's per-field __setattr__; the
+        # result's own copy of the configuration (the warm start is the IK's)
+        q = q_new.copy()
         return frozen_instance(
             IKResult,
-            q=q_new.copy(),
-            qpos_mujoco=q_new[self.mujoco_order],  # qpos_pinocchio_to_mujoco(q_new), bit for bit
-            joint_positions=q_new[7:].copy(),
+            q=q,
+            joint_positions=q[7:],
             iterations=1,
             com_error_m=residual[0],
             foot_error_m=residual[1],
@@ -805,10 +856,11 @@ class IKTracker:
         )
 
     def _newton_step(
-        self, q: NDArray[np.float64], squared_error: float, yielding: int
+        self, q: NDArray[np.float64], squared_error: float, yielding: int, stacked: bool = False
     ) -> NDArray[np.float64]:
         """The configuration one damped Newton step from ``q`` takes (joints within limits),
-        from the error ``residual`` left in ``error``."""
+        from the error ``residual`` left in ``error`` (and, when ``stacked``, the Jacobian and
+        normal matrix ``_system`` built with it)."""
         ik = self.ik
         model, jac, views = self.model, self.jacobian, self.views
         # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
@@ -818,10 +870,12 @@ class IKTracker:
         # The same Levenberg-Marquardt normal equations as solve_detailed, built in place: the
         # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
         # triangle of J^T J, which is all dposv reads.
-        stack_jacobian(
-            jac, views[6], views[7], views[1], views[3], self.columns, yielding, YIELD_WEIGHT,
-            self.error, error, normal, ik.damping + ik.error_damping * squared_error,
-        )  # fmt: skip
+        if not stacked:
+            stack_jacobian(
+                jac, views[6], views[7], views[1], views[3], self.columns, yielding,
+                YIELD_WEIGHT, self.error, error, normal,
+                ik.damping + ik.error_damping * squared_error,
+            )  # fmt: skip
         # f2py's wrappers parse positional arguments faster than keywords (a few tenths of a us):
         # dsyrk(alpha, a, beta, c, trans, lower, overwrite_c), dposv(a, b, lower, overwrite_a,
         # overwrite_b)
