@@ -14,6 +14,7 @@ from walker.kinematics.ik import (
     copy_attributes,
 )
 from walker.kinematics.ik_kernels import (
+    correction_configuration,
     leg_limits_hit,
     measured_configuration,
     sole_error,
@@ -45,6 +46,8 @@ class CommandKinematics:
         self.last: IKResult | None = None
         self._before: IKResult | None = None  # the track before ``last``
         self._earlier: IKResult | None = None  # and the one before that
+        # whether the IK accepts each of them (``WholeBodyIK.accepts``, taken once a track)
+        self._accepted = (False, False, False)  # earlier, before, last
         self._momentum_data = self.ik.model.createData()
         # (earlier, later, dt, velocity) of the last pairs of tracks ``_velocity`` computed
         self._velocities: list[tuple[IKResult, IKResult, float, NDArray[np.float64]]] = []
@@ -90,6 +93,7 @@ class CommandKinematics:
     def reset(self) -> None:
         self.ik.reset(self._start)
         self.last = self._before = self._earlier = None
+        self._accepted = (False, False, False)
         self._velocities = []
 
     def acceleration(self, dt: float) -> NDArray[np.float64] | None:
@@ -97,8 +101,7 @@ class CommandKinematics:
         joints') over the last three tracks, ``dt`` [s] apart; None until three have run."""
         if self.last is None or self._before is None or self._earlier is None:
             return None
-        ik = self.ik
-        if not (ik.accepts(self.last) and ik.accepts(self._before) and ik.accepts(self._earlier)):
+        if self._accepted != (True, True, True):
             return None
         v_before = self._velocity(self._earlier, self._before, dt)
         v_last = self._velocity(self._before, self.last, dt)
@@ -121,7 +124,8 @@ class CommandKinematics:
         for pair in self._velocities:
             if pair[0] is earlier and pair[1] is later and pair[2] == dt:
                 return pair[3]
-        v = pin.difference(self.ik.model, earlier.q, later.q) / dt
+        v = pin.difference(self.ik.model, earlier.q, later.q)
+        v /= dt  # in place: the same quotients, no second array
         # the last three pairs: this tick's, the last tick's, and one of another ``dt``
         self._velocities = [(earlier, later, dt, v), *self._velocities[:2]]
         return v
@@ -157,12 +161,14 @@ class CommandKinematics:
             yielding,
         )
         self._earlier, self._before, self.last = self._before, self.last, result
-        return self.last.joint_positions
+        accepted = self._accepted
+        self._accepted = (accepted[1], accepted[2], self.ik.accepts(result))
+        return result.joint_positions
 
     @property
     def converged(self) -> bool:
         """Whether the last ``track`` met the IK's acceptance bounds."""
-        return self.last is not None and self.ik.accepts(self.last)
+        return self._accepted[2]
 
     def residual_text(self) -> str:
         """The last solve's residual, for a failure reason."""
@@ -245,9 +251,21 @@ class MeasuredKinematics:
         oMf = self._data.oMf
         self._sole_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
         self._ankle_points = [oMf[i].translation for i in self._ankle_ids]
+        # per ankle joint, where its world axis comes from: a view of its rotation's column
+        # (a coordinate axis, ``_axis_columns``) with no local axis, or the rotation and the axis
+        self._axis_sources = [
+            [
+                (rotation[:, column], None) if column is not None else (rotation, axis)
+                for rotation, axis, column in zip(rotations, axes, columns, strict=True)
+            ]
+            for rotations, axes, columns in zip(
+                self._joint_rotations, self._axes_local, self._axis_columns, strict=True
+            )
+        ]
         # each sole's placement in the correction's data, as (translation, rotation) views
         oMf = self._data_correction.oMf
         self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
+        self._joints_correction = self._q_correction[7:]  # a view of the correction's joints
         # and each sole's R^T, a C-ordered view (Pinocchio's matrices are Fortran's)
         self._correction_transposed = [oMf[i].rotation.T for i in self._sole_ids]
 
@@ -335,19 +353,25 @@ class MeasuredKinematics:
         rotation: NDArray[np.float64],
         damping: float = 1e-3,
         limits: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+        leg_joints: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
     ) -> NDArray[np.float64]:
         """The change of the ``leg`` joints (indices into the joint order) that moves foot
         ``foot``'s sole from where ``joints`` put it, on the measured base pose of the last
         ``update``, to ``position`` and ``rotation`` (world): one damped Gauss-Newton step on the
         sole's 6-D error, its own Pinocchio data (the measured kinematics are left untouched).
+        With ``leg_joints`` ``(base, offsets)``, the leg's own joints are ``base[leg] + offsets``
+        (``offsets`` in the order of ``leg``) and the others ``joints``'.
 
         With ``limits`` (the leg joints' lower and upper bounds), a joint the step would take
         past one is held and the others make the step (an active set, as ``WholeBodyIK.track``
         does): a correction that moved a held knee would leave the rest of the leg moved for a
         knee that does not move, and the sole off its target."""
         model, data, q = self._model, self._data_correction, self._q_correction
-        q[:7] = self._q[:7]
-        q[7:] = joints
+        if leg_joints is None:
+            correction_configuration(q, self._q, joints, leg, joints, joints, False)
+        else:
+            correction_configuration(q, self._q, joints, leg, *leg_joints, True)
+        joints = self._joints_correction  # q[7:], the joints the step starts from
         frame = self._sole_ids[foot]
         # one kinematics pass: the frame Jacobian at q also places the frame (data.oMf)
         full = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
@@ -383,6 +407,16 @@ class MeasuredKinematics:
         translation, rotation = self._sole_poses[foot]
         return translation.copy(), rotation.copy()
 
+    def place_frames(
+        self,
+    ) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]], list[NDArray[np.float64]]]:
+        """Every frame placed at the measured configuration, in one pass: the soles' (world
+        position [m], rotation) and the ankle points [m] (0 left, 1 right) as views of the
+        measured kinematics' data, valid until the next ``update`` (``sole`` and ``ankle`` copy
+        or place one frame at a time)."""
+        pin.updateFramePlacements(self._model, self._data)
+        return self._sole_poses, self._ankle_points
+
     def ankle(self, foot: int) -> NDArray[np.float64]:
         """World position of the ankle point [m]: a view of the measured kinematics' data, valid
         until the next ``update``."""
@@ -393,15 +427,8 @@ class MeasuredKinematics:
         """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
         next call for the same foot."""
         axes = self._ankle_axes[foot]
-        for j, (rotation, axis, column) in enumerate(
-            zip(
-                self._joint_rotations[foot],
-                self._axes_local[foot],
-                self._axis_columns[foot],
-                strict=True,
-            )
-        ):
-            axes[j] = rotation[:, column] if column is not None else rotation.dot(axis)
+        for j, (source, axis) in enumerate(self._axis_sources[foot]):
+            axes[j] = source if axis is None else source.dot(axis)
         return axes
 
 
