@@ -77,20 +77,14 @@ def test_the_compiled_tick_commands_what_the_numpy_tick_commands_to_the_bit(
     assert len(tk.control_tick.signatures) <= 1  # one compiled signature for every case
 
 
-def test_the_fade_and_the_polygon_questions_are_asked_back():
-    """Near an edge and inside the fade the kernel asks (NEED_CONTAINS, NEED_FADE) instead of
-    rounding a decision another way than SupportPolygon.contains and math.hypot would."""
+def test_a_demand_near_an_edge_is_asked_back():
+    """Near an edge the kernel asks (NEED_CONTAINS) instead of rounding the decision another way
+    than SupportPolygon.contains would (the fade's and the clip's questions: the test above)."""
     poly = SupportPolygon.from_points(foot_corners(np.zeros(2), 0.2, 0.1))
     edges = poly.edge_rows
     assert tk._contains(edges, 0.1, 0.0) == -1  # on the edge x = 0.1
     assert tk._contains(edges, 0.1 + 1e-6, 0.0) == 0
     assert tk._contains(edges, 0.05, 0.02) == 1
-    out = np.zeros(tk.OUT_SIZE)
-    tk._closest(poly.segment_rows, 0.3, 0.01, out)
-    assert (
-        out[tk.DESIRED : tk.DESIRED + 2].tolist()
-        == poly.closest_boundary_point(np.array([0.3, 0.01])).tolist()
-    )
 
 
 def test_fma_rounds_once():

@@ -61,9 +61,8 @@ class SupportPolygon:
             )
         ]
         object.__setattr__(self, "_segments", segments)
-        # the same rows as arrays, for the controller's kernel (walker.control.tick_kernels)
+        # the half-planes' rows as an array, for the controller's kernel (walker.control.tick)
         object.__setattr__(self, "edge_rows", np.array(rows, dtype=float).reshape(-1, 3))
-        object.__setattr__(self, "segment_rows", np.array(segments, dtype=float).reshape(-1, 5))
 
     def contains(self, point: NDArray[np.float64], tol: float = 1e-12) -> bool:
         # Fast path in floats, decisive when every edge is clearly on one side: BLAS rounds

@@ -61,7 +61,6 @@ class ControlTick:
         self._no_shift = np.zeros((1, 2, 2))
         self._no_offsets = np.zeros((1, 2))
         self._no_edges = np.zeros((0, 3))
-        self._no_segments = np.zeros((0, 5))
 
     def update(self, ctrl, tick: int, measurement: Measurement) -> Command:
         """``ctrl.update`` (a ``WalkingController``'s tick), its arithmetic in the kernel: the
@@ -167,25 +166,29 @@ class ControlTick:
             flags |= tk.HAS_COMMAND
         polygon = self.polygon
         if polygon is None:
-            edges, segments = self._no_edges, self._no_segments
+            edges = self._no_edges
         else:
-            edges, segments = polygon.edge_rows, polygon.segment_rows
+            edges = polygon.edge_rows
         inside, fade = -1, math.nan
         while True:
             code = tk.control_tick(
                 flags, row, k, inside, fade, self.cfg, steady, x, est, measurement.com,
                 measurement.dcm, zmp, offset, expected, plan.state, plan.zmp, plan.left_foot,
                 plan.right_foot, plan.left_yaw, plan.right_yaw, plan.swing_side, shift, planned,
-                self.key, edges, segments, t.integral, t.cmp_buffer, t.command_buffer, out,
+                self.key, edges, t.integral, t.cmp_buffer, t.command_buffer, out,
             )  # fmt: skip
             if code >= 0:
                 break
             flags &= _NOT_ESTIMATING  # the estimate is in the block
             if code == tk.NEED_POLYGON:
                 polygon = self._take_polygon(polygon_for(row), plan, row)
-                edges, segments = polygon.edge_rows, polygon.segment_rows
+                edges = polygon.edge_rows
             elif code == tk.NEED_CONTAINS:
                 inside = 1 if polygon.contains(out[tk.DEMAND : tk.DEMAND + 2]) else 0
+            elif code == tk.NEED_CLOSEST:
+                demand = out[tk.DEMAND : tk.DEMAND + 2]
+                out[tk.DESIRED : tk.DESIRED + 2] = polygon.closest_boundary_point(demand)
+                inside = tk.CLIPPED_GIVEN
             else:  # NEED_FADE
                 error = math.hypot(out[tk.ERROR + 1], out[tk.ERROR + 3])
                 fade = fade_out(error, *self.fade)

@@ -1,6 +1,6 @@
 """The walking controller's per-tick arithmetic in one kernel: the estimator's steady step, the
-tracking error, the LQR's ZMP demand, the momentum feed-forward, the support polygon's test and
-clip, the integrator and the COM command, written into one output block.
+tracking error, the LQR's ZMP demand, the momentum feed-forward, the support polygon's test, the
+integrator and the COM command, written into one output block.
 
 Each product is written as OpenBLAS forms it in the NumPy it stands for (``walker.control.fma``):
 a 2x2 matrix product (``gemm``) forms entry (i, j) as ``fma(a_i1, b_1j, a_i0 b_0j)``, so the
@@ -15,7 +15,10 @@ Where a float decision could round another way than the Python it stands for, th
 not guess: it returns a code (``NEED_*``) before it has changed any state, and the caller
 answers the question as the Python does and calls again (``walker.control.tick``): the support
 polygon to use (when the soles under it have moved), a point within ``_DECISIVE`` of an edge,
-and a DCM error within the feed-forward's fade (``math.hypot`` is not a plain square root).
+and a DCM error within the feed-forward's fade (``math.hypot`` is not a plain square root). A
+demand outside the polygon is clipped by ``SupportPolygon.closest_boundary_point`` itself
+(NEED_CLOSEST): it is asked on few ticks (pushes), and compiled it was a fifth of the kernel's
+compile time.
 """
 
 from __future__ import annotations
@@ -57,6 +60,10 @@ ESTIMATED = 2  # done, without TRACK: the estimate is in the block
 NEED_POLYGON = -1  # the soles under the polygon are not those of ``key``
 NEED_CONTAINS = -2  # the demand is within _DECISIVE of an edge: pass ``inside``
 NEED_FADE = -3  # the DCM error is within the feed-forward's fade: pass ``fade``
+# the demand is outside: write the polygon's closest point into the block's DESIRED and pass
+# ``inside`` = CLIPPED_GIVEN (a rare tick: SupportPolygon.closest_boundary_point, not compiled)
+NEED_CLOSEST = -4
+CLIPPED_GIVEN = 2
 
 _TOL = 1e-12  # SupportPolygon.contains's default tolerance [m]
 # a square root this far inside [start, end] of the fade is on the same side as math.hypot
@@ -139,25 +146,6 @@ def _contains(edges, x: float, y: float) -> int:
 
 
 @_inline
-def _closest(segments, x: float, y: float, out) -> None:
-    """``SupportPolygon.closest_boundary_point`` of (x, y) into the block's desired ZMP."""
-    found, best_x, best_y, best_distance = False, 0.0, 0.0, math.inf
-    for e in range(segments.shape[0]):
-        vx, vy, ex, ey, length_sq = (
-            segments[e, 0], segments[e, 1], segments[e, 2], segments[e, 3], segments[e, 4]
-        )  # fmt: skip
-        s = ((x - vx) * ex + (y - vy) * ey) / length_sq
-        s = 0.0 if s < 0.0 else (1.0 if s > 1.0 else s)
-        cx, cy = vx + s * ex, vy + s * ey
-        dx, dy = cx - x, cy - y
-        distance = math.sqrt(dx * dx + dy * dy)
-        if not found or distance < best_distance:
-            found, best_x, best_y, best_distance = True, cx, cy, distance
-    out[DESIRED] = best_x
-    out[DESIRED + 1] = best_y
-
-
-@_inline
 def _demand(flags: int, fade: float, cfg, row: int, k: int, state, zmp_reference, shift,
             expected, planned, integral, out) -> int:  # fmt: skip
     """The error, the LQR's demand and the momentum feed-forward into the block (``DcmTracker.
@@ -234,14 +222,15 @@ def _command(flags: int, outside: bool, cfg, row: int, state, offset, integral, 
 @kernel
 def control_tick(flags: int, row: int, k: int, inside: int, fade: float, cfg, steady, x, est,
                  com, dcm, zmp, offset, expected, state, zmp_reference, left, right, left_yaw,
-                 right_yaw, swing_side, shift, planned, key, edges, segments, integral, cmp,
+                 right_yaw, swing_side, shift, planned, key, edges, integral, cmp,
                  command, out) -> int:  # fmt: skip
     """One control tick's arithmetic (see the module docstring) into the block ``out``.
 
     Args:
         flags: the bits above (ESTIMATE, GIVEN, TRACK, ...).
         row, k: the plan's row of the tick; the momentum preview's nominal tick (PREVIEW).
-        inside: -1, or whether the demand is inside the support polygon (NEED_CONTAINS's answer).
+        inside: -1, or whether the demand is inside the support polygon (1 or 0: NEED_CONTAINS's
+            answer), or CLIPPED_GIVEN: outside, and the block's DESIRED is its closest point.
         fade: NaN, or the feed-forward's fade (NEED_FADE's answer).
         cfg: the constants (``C_*``).
         steady, x: the steady filters' F, H, K, B (4, 2, 2) and their state (ESTIMATE).
@@ -250,8 +239,8 @@ def control_tick(flags: int, row: int, k: int, inside: int, fade: float, cfg, st
         expected: the offset the commanded motion will make [m], (2,) (EXPECTED).
         state, zmp_reference, left, right, left_yaw, right_yaw, swing_side: the plan's arrays.
         shift, planned: the momentum preview's shifts (n, 2, 2) and offsets (n, 2) [m].
-        key, edges, segments: the soles the support polygon is made of (``_same_support``), its
-            half-planes (m, 3) and its edges (m, 5) (``SupportPolygon``).
+        key, edges: the soles the support polygon is made of (``_same_support``) and its
+            half-planes (m, 3) (``SupportPolygon``).
         integral, cmp, command: the tracker's state, updated in place: the DCM error's integral
             [m s] (2,), the CMP asked for [m] (2,), the command (state, plane) [m] (2, 2).
         out: the block, written (the offsets above).
@@ -280,10 +269,10 @@ def control_tick(flags: int, row: int, k: int, inside: int, fade: float, cfg, st
         inside = _contains(edges, x_demand, y_demand)
         if inside < 0:
             return NEED_CONTAINS
-    outside = inside == 0
-    if outside:
-        _closest(segments, x_demand, y_demand, out)
-    else:
+    if inside == 0:
+        return NEED_CLOSEST
+    outside = inside == CLIPPED_GIVEN
+    if not outside:
         out[DESIRED], out[DESIRED + 1] = x_demand, y_demand
     for i in range(2):
         out[CLIPPED + i] = out[DEMAND + i] - out[DESIRED + i] if outside else 0.0
