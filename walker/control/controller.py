@@ -6,13 +6,15 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.control.adjuster import StepAdjuster
+from walker.control.command import NO_SHIFT as _NO_SHIFT
+from walker.control.command import NOT_CLIPPED as _NOT_CLIPPED
+from walker.control.command import Command, Measurement
 from walker.control.estimator import DcmEstimator
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import LqrGains, design_lqr
@@ -22,72 +24,16 @@ from walker.control.touchdown import TouchdownDetector
 from walker.control.tracker import DcmTracker, MomentumPreview, fade_out
 from walker.interfaces import frozen_instance
 from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState
-from walker.walking_state import from_swing_side
 
 if TYPE_CHECKING:
     from walker.scenario import Scenario
 
 __all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
 
-# the demand's excess over the support polygon when it is inside it (read only)
-_NOT_CLIPPED = np.zeros(2)
-_NOT_CLIPPED.setflags(write=False)
-_NO_SHIFT = np.zeros(2)  # a reference not shifted by a momentum preview (read only)
-_NO_SHIFT.setflags(write=False)
 # The share of the hips' yaw range the plan's base heading may use against either sole (the
 # gait checks keep the soles within the whole range of each other, so the soles' mean, which
 # uses half, is always allowed): the rest is the joints' room for tracking.
 BASE_YAW_SHARE = 0.9
-
-
-@dataclass(frozen=True)
-class Measurement:
-    """What the controller is told each tick (both planes, world frame)."""
-
-    com: NDArray[np.float64]  # measured COM position [m], (2,)
-    dcm: NDArray[np.float64]  # measured DCM [m], (2,)
-    zmp: NDArray[np.float64] | None = None  # ZMP measured over the last control period [m]
-    # ZMP minus CMP from the centroidal angular momentum the LIPM ignores (0 for a LIPM) [m]
-    zmp_offset: NDArray[np.float64] | None = None
-    # the same offset that the robot's commanded motion will make next (None: no prediction) [m]
-    zmp_offset_expected: NDArray[np.float64] | None = None
-    # the feet's measured vertical forces (left, right) [N], None where nothing measures them
-    foot_force: NDArray[np.float64] | None = None
-
-
-@dataclass(frozen=True)
-class Command:
-    """What the controller asks of the robot for the next control period."""
-
-    tick: int
-    time: float  # [s]
-    phase: int
-    zmp_reference: NDArray[np.float64]  # planned ZMP [m]
-    zmp_demand: NDArray[np.float64]  # reference + LQR output, unconstrained [m]
-    zmp_desired: NDArray[np.float64]  # demand kept inside the support polygon [m]
-    com_reference: NDArray[np.float64]
-    dcm_reference: NDArray[np.float64]
-    com_estimate: NDArray[np.float64]
-    dcm_estimate: NDArray[np.float64]
-    com_desired: NDArray[np.float64]  # COM one control period ahead under zmp_desired [m]
-    com_velocity_desired: NDArray[np.float64]  # [m/s]
-    left_foot: NDArray[np.float64]  # sole centre target [m], (3,)
-    right_foot: NDArray[np.float64]
-    swing_side: int  # LEFT, RIGHT or 0
-    demand_outside_support: bool
-    adjusted: bool  # the footsteps changed this tick
-    left_foot_yaw: float = 0.0  # sole heading target [rad], counter-clockwise from world x
-    right_foot_yaw: float = 0.0
-    heading: float = 0.0  # base heading target (``Plan.heading``) [rad]
-    # the DCM reference's shift for the planned motion's own ZMP offset (momentum_preview) [m]
-    dcm_preview: NDArray[np.float64] = field(default_factory=lambda: _NO_SHIFT)
-    # the walking phase (``walker.walking_state`` codes); None: the one ``swing_side`` implies
-    # (a stance, or double support)
-    walking_state: int | None = None
-
-    def __post_init__(self) -> None:
-        if self.walking_state is None:
-            object.__setattr__(self, "walking_state", from_swing_side(self.swing_side))
 
 
 def reference_planner(scenario: Scenario) -> ReferencePlanner:
@@ -122,9 +68,15 @@ class WalkingController:
     feed-forward, the COM command), step adjustment and timing (``adjuster``), touch-down
     detection (``touchdown``) and the momentum preview (``preview``, once set). The controller
     itself holds the plan it follows, the support polygon and the last tick's clipping.
+
+    Args:
+        scenario: the walk.
+        compiled: run each tick's arithmetic as one compiled kernel (``walker.control.tick``,
+            the same floats), as the full-body loop does; else in NumPy, as a LIPM walk does:
+            loading numba costs a short reduced-model search more than the kernel saves it.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, compiled: bool = False) -> None:
         g, c = scenario.gait, scenario.controller
         self.scenario = scenario
         self.omega = omega_for_height(c.com_height)
@@ -162,6 +114,11 @@ class WalkingController:
             c.initial_std,
         )
         self.tracker = DcmTracker(self.model, self.gains.k, c)
+        self._tick = None  # the compiled tick (ControlTick), or None: NumPy
+        if compiled:
+            from walker.control.tick import ControlTick
+
+            self._tick = ControlTick(self.model, self.gains.k, c, self.tracker)
         self.adjuster = StepAdjuster(
             scenario,
             self.omega,
@@ -324,6 +281,8 @@ class WalkingController:
     # -- the control law ------------------------------------------------------------------------
     def update(self, tick: int, measurement: Measurement) -> Command:
         """One control tick: estimate, (re-plan), LQR, clip, predict the COM."""
+        if self._tick is not None:
+            return self._tick.update(self, tick, measurement)
         phase = self._phase(tick, measurement.foot_force)
         if tick >= self._plan.last_tick:
             raise RuntimeError(f"tick {tick} is beyond the plan ({self._plan.last_tick} ticks)")
