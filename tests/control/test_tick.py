@@ -5,7 +5,6 @@ unclipped demands, the momentum feed-forward's fade, a momentum preview and step
 from __future__ import annotations
 
 import dataclasses
-from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -13,7 +12,6 @@ import pytest
 import walker
 from walker.control import Command, Measurement, SupportPolygon, WalkingController, foot_corners
 from walker.control import tick_kernels as tk
-from walker.control.fma import fma
 
 TICKS = 700  # past the filters' transient (about 190 ticks) into their steady state
 # DCM errors that cross the feed-forward's fade (0.15 to 0.3 of a 0.2 m sole: 30 to 60 mm)
@@ -85,32 +83,3 @@ def test_a_demand_near_an_edge_is_asked_back():
     assert tk._contains(edges, 0.1, 0.0) == -1  # on the edge x = 0.1
     assert tk._contains(edges, 0.1 + 1e-6, 0.0) == 0
     assert tk._contains(edges, 0.05, 0.02) == 1
-
-
-def test_fma_rounds_once():
-    """The interpreted fma is a * b + c exact, rounded once: (1 + 2^-30)(1 - 2^-30) - 1 is
-    -2^-60, which a * b + c rounds to 0."""
-    a, b = 1.0 + 2.0**-30, 1.0 - 2.0**-30
-    assert a * b + -1.0 == 0.0
-    assert fma(a, b, -1.0) == -(2.0**-60)
-    rng = np.random.default_rng(1)
-    for x, y, z in rng.standard_normal((200, 3)).tolist():
-        assert fma(x, y, z) == float(Fraction(x) * Fraction(y) + Fraction(z))
-
-
-def test_the_compiled_fma_is_the_interpreted_one():
-    numba = pytest.importorskip("numba")
-    from walker.jit import jit_enabled
-
-    if not jit_enabled():
-        pytest.skip("WALKER_NO_JIT")
-
-    @numba.njit
-    def fused(x, y, z):
-        return fma(x, y, z)
-
-    a, b = 1.0 + 2.0**-30, 1.0 - 2.0**-30
-    assert fused(a, b, -1.0) == -(2.0**-60)
-    rng = np.random.default_rng(2)
-    for x, y, z in (rng.standard_normal((200, 3)) * [1.0, 1e3, 1e-3]).tolist():
-        assert fused(x, y, z) == fma(x, y, z)

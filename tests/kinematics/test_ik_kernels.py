@@ -16,7 +16,6 @@ from walker.kinematics.ik_kernels import (
     _rotation_product,
     clip_joints,
     correction_configuration,
-    fma,
     hypot3,
     leg_limits_hit,
     log3_into,
@@ -212,15 +211,6 @@ def test_posture_rows_summed_in_order_are_numpy_dot(rows):
         for x in values.tolist():
             total += x * x
         assert total == float(values.dot(values))
-
-
-def test_fma_rounds_once():
-    """The interpreted fused multiply-add keeps what a rounded product loses (compiled, the
-    products above compare it with BLAS's own)."""
-    a, b = 1.0 + 2.0**-30, 1.0 - 2.0**-30  # a * b = 1 - 2^-60, which rounds to 1
-    assert a * b - 1.0 == 0.0
-    assert fma(a, b, -1.0) == -(2.0**-60)
-    assert math.isnan(fma(math.inf, 0.0, 1.0)) and fma(1.0, 1.0, math.inf) == math.inf
 
 
 HYPOT_SAMPLES = 20000  # random triples, compiled

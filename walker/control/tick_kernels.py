@@ -2,7 +2,7 @@
 tracking error, the LQR's ZMP demand, the momentum feed-forward, the support polygon's test, the
 integrator and the COM command, written into one output block.
 
-Each product is written as OpenBLAS forms it in the NumPy it stands for (``walker.control.fma``):
+Each product is written as OpenBLAS forms it in the NumPy it stands for (``walker.fma``):
 a 2x2 matrix product (``gemm``) forms entry (i, j) as ``fma(a_i1, b_1j, a_i0 b_0j)``, so the
 command's ``Ad start`` is that, and the steady filters' ``F x``, ``H x`` and ``K y``, which
 ``_SteadyPair`` multiplies with the states in reverse order, are ``fma(f_s0, com, f_s1 dcm)``
@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import math
 
-from walker.control.fma import fma
 from walker.control.support import _DECISIVE  # how far from an edge a float test decides [m]
+from walker.fma import fma
 from walker.jit import jit_enabled, kernel
 from walker.planning import LEFT
 

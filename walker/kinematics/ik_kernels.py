@@ -36,69 +36,22 @@ in order with fused multiply-adds, ``fma``) and the posture rows' squared norm o
 from __future__ import annotations
 
 import math
-from fractions import Fraction
 
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.jit import jit_enabled, kernel
+from walker.fma import fma
+from walker.jit import kernel
 
 # np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
 # block its vector kernel takes (16): ``track_error``'s posture sum is that sum for fewer rows
 POSTURE_DOT_ROWS = 16
 
 
-def fma(a: float, b: float, c: float) -> float:
-    """``a * b + c`` rounded once (IEEE 754 fusedMultiplyAdd, round to nearest even), as BLAS's
-    products form their sums. Compiled, LLVM's ``llvm.fma.f64`` (one instruction where the CPU
-    has it, a correctly rounded library call where not); interpreted, computed exactly in
-    rationals and rounded once (slow, and the same floats)."""
-    if not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
-        return a * b + c  # inf and NaN come out as the fused operation gives them
-    try:
-        exact = Fraction(a) * Fraction(b) + Fraction(c)
-        result = float(exact)
-    except OverflowError:
-        return a * b + c  # beyond the largest float: the same infinity
-    if exact == 0:
-        return a * b + c  # an exact zero: its sign as IEEE gives it (a * b is then exact)
-    return result
-
-
-def _register_fma() -> None:
-    """Teach numba that a kernel's call of :func:`fma` is the ``llvm.fma.f64`` intrinsic."""
-    from llvmlite import ir
-    from numba.core import types
-    from numba.extending import intrinsic, overload
-
-    @intrinsic
-    def _llvm_fma(typingctx, a, b, c):  # noqa: ARG001 (numba's signature)
-        sig = types.float64(types.float64, types.float64, types.float64)
-
-        def codegen(context, builder, signature, args):  # noqa: ARG001
-            double = ir.DoubleType()
-            fnty = ir.FunctionType(double, [double, double, double])
-            fn = builder.module.declare_intrinsic("llvm.fma", [double], fnty)
-            return builder.call(fn, args)
-
-        return sig, codegen
-
-    @overload(fma)
-    def _fma_overload(a, b, c):  # noqa: ARG001
-        def impl(a, b, c):
-            return _llvm_fma(float(a), float(b), float(c))
-
-        return impl
-
-
-if jit_enabled():
-    _register_fma()
-
 __all__ = [
     "POSTURE_DOT_ROWS",
     "clip_joints",
     "correction_configuration",
-    "fma",
     "hypot3",
     "leg_limits_hit",
     "log3_into",

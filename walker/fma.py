@@ -4,7 +4,9 @@ OpenBLAS (the wheel numpy and scipy ship) forms the 2-term dot products of 2x2 m
 with one fused multiply-add: ``fma(a0, b0, a1 * b1)`` in a matrix-vector product (``gemv``),
 ``fma(a1, b1, a0 * b0)`` in a matrix-matrix product (``gemm``), each rounded once where
 ``a0 * b0 + a1 * b1`` rounds twice. A kernel that replaces such a product writes it with
-:func:`fma` in the same order, so that its floats are numpy's.
+:func:`fma` in the same order, so that its floats are numpy's: the control tick's
+(``walker.control.tick_kernels``) and the IK step's (``walker.kinematics.ik_kernels``: a target
+rotation times a measured one's transpose, ``dgemm``'s three-term sums).
 
 Compiled (numba), :func:`fma` is LLVM's ``llvm.fma.f64``: one instruction where the CPU has it,
 a correctly rounded library call where not. Interpreted (``WALKER_NO_JIT=1``) it is computed
