@@ -103,6 +103,7 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
         (fb.FullBodyBackend, "predicted_zmp_offsets", _wrap_preview(fb.FullBodyBackend, preview_s)),
         (mujoco, "mj_step", clock.wrap(mujoco, "mj_step", "physics")),
         (fb.FullBodyBackend, "measure", clock.wrap(fb.FullBodyBackend, "measure", "sensing")),
+        # on the full body only the filters' transient: their steady step is in the control tick
         (DcmEstimator, "update", clock.wrap(DcmEstimator, "update", "estimation")),
         (ctl.WalkingController, "_adjust", clock.wrap(ctl.WalkingController, "_adjust", "step_adjustment")),
         (ctl.WalkingController, "update", clock.wrap(ctl.WalkingController, "update", "controller")),
