@@ -6,6 +6,7 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -85,6 +86,8 @@ class WalkingController:
         self.gains: LqrGains = design_lqr(self.model, c.lqr_q, c.lqr_r)
         self.planner = reference_planner(scenario)
         self.footsteps: FootstepPlan = scenario.footstep_plan()
+        # the walk's step and phase counts (adjustments move footsteps, never add any)
+        self._steps, self._phases = self.footsteps.steps, self.footsteps.phases
         self.nominal_footsteps = self.footsteps.copy()
         # The whole walk, planned once: the nominal references (figures, and the end-of-step DCM
         # that step adjustment compares against).
@@ -118,7 +121,7 @@ class WalkingController:
         if compiled:
             from walker.control.tick import ControlTick
 
-            self._tick = ControlTick(self.model, self.gains.k, c, self.tracker)
+            self._tick = ControlTick(self.model, self.gains.k, c, self.tracker, self.schedule)
         self.adjuster = StepAdjuster(
             scenario,
             self.omega,
@@ -218,9 +221,13 @@ class WalkingController:
         self._plan = plan
 
     def _row(self, tick: int) -> int:
-        """The plan's row of ``tick``, sampled."""
-        row = self._plan.row(tick)
-        self._plan.ensure(row)
+        """The plan's row of ``tick``, sampled (``Plan.row`` and ``Plan.ensure``, inline: every
+        tick asks twice)."""
+        plan = self._plan
+        row = tick - plan.first_tick
+        filler = plan._filler
+        if filler is not None:
+            filler.ensure(row)
         return row
 
     def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
@@ -242,14 +249,16 @@ class WalkingController:
         """The phase of ``tick``, after an early touch-down has cut the step short and a new
         phase has been re-planned."""
         schedule = self.schedule
-        phase = schedule.phase(tick)
+        starts = schedule.starts_list
+        phase = bisect_right(starts, tick) - 1  # schedule.phase(tick)
         if (
             foot_force is not None
             and self.touchdown.load > 0.0
             and self._detect_touchdown(tick, phase, foot_force)
         ):  # the swing foot has landed: without double support the next step begins now
-            phase = schedule.phase(tick)
-        if tick > 0 and tick == schedule.starts_list[phase] and phase < self.footsteps.phases:
+            starts = schedule.starts_list
+            phase = bisect_right(starts, tick) - 1
+        if tick == starts[phase] and tick > 0 and phase < self._phases:
             self._replan(tick, phase, None)
         return phase
 
@@ -258,11 +267,14 @@ class WalkingController:
         (``TouchdownDetector``): the step's single support is cut to the ticks it has had (the
         re-timing of step timing adaptation: every later phase starts that much earlier), the
         double support keeps its duration. Returns whether it did."""
-        if not (1 <= phase <= self.scenario.gait.steps):
+        if not (1 <= phase <= self._steps):
             return False
         early = self.schedule.land_tick(phase) - tick
+        touchdown = self.touchdown
+        if not touchdown.on_time_ticks < early <= touchdown.window_ticks:
+            return False  # not in the swing's last window (detect's first test, without a call)
         side = int(self.footsteps.swing_side[phase - 1])
-        if not self.touchdown.detect(tick, phase, early, side, foot_force):
+        if not touchdown.detect(tick, phase, early, side, foot_force):
             return False
         self.schedule.extra_ticks[phase - 1] -= early
         self.schedule.retime(self.footsteps)

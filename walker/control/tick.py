@@ -15,9 +15,11 @@ from numpy.typing import NDArray
 from walker.control import tick_kernels as tk
 from walker.control.command import NO_SHIFT, NOT_CLIPPED, Command, Measurement
 from walker.control.lipm import LipmModel
+from walker.control.schedule import PhaseSchedule
 from walker.control.support import SupportPolygon
 from walker.control.tracker import DcmTracker, fade_out
 from walker.interfaces import frozen_instance
+from walker.walking_state import phase_state
 
 __all__ = ["ControlTick"]
 
@@ -33,9 +35,17 @@ class ControlTick:
         k: the LQR gain (1, 3).
         controller: the scenario's ``controller`` section.
         tracker: the DCM tracker whose state (integral, CMP, command) the kernel updates.
+        schedule: the controller's phase schedule (its touch-down row and step count).
     """
 
-    def __init__(self, model: LipmModel, k: NDArray[np.float64], controller, tracker: DcmTracker):
+    def __init__(
+        self,
+        model: LipmModel,
+        k: NDArray[np.float64],
+        controller,
+        tracker: DcmTracker,
+        schedule: PhaseSchedule,
+    ) -> None:
         c = controller
         cfg = np.zeros(tk.CFG_SIZE)
         cfg[tk.C_FEEDBACK] = 1.0 if c.feedback else 0.0
@@ -61,74 +71,92 @@ class ControlTick:
         self._no_shift = np.zeros((1, 2, 2))
         self._no_offsets = np.zeros((1, 2))
         self._no_edges = np.zeros((0, 3))
+        # the command's fields in the block, in Command's order (slices made once, not per tick)
+        self._slices = tuple(
+            slice(i, i + n)
+            for i, n in (
+                (tk.ZMP_REFERENCE, 2), (tk.DEMAND, 2), (tk.DESIRED, 2), (tk.COM_REFERENCE, 2),
+                (tk.DCM_REFERENCE, 2), (tk.COM_ESTIMATE, 2), (tk.DCM_ESTIMATE, 2),
+                (tk.COM_DESIRED, 2), (tk.COM_VELOCITY, 2), (tk.LEFT_FOOT, 3), (tk.RIGHT_FOOT, 3),
+                (tk.DCM_PREVIEW, 2),
+            )
+        )  # fmt: skip
+        self._dt = c.control_dt
+        self._land_row, self._steps = schedule.land_row, schedule.steps
 
     def update(self, ctrl, tick: int, measurement: Measurement) -> Command:
         """``ctrl.update`` (a ``WalkingController``'s tick), its arithmetic in the kernel: the
         same command, bit for bit, as the NumPy units make it."""
         phase = ctrl._phase(tick, measurement.foot_force)
-        if tick >= ctrl._plan.last_tick:
-            raise RuntimeError(f"tick {tick} is beyond the plan ({ctrl._plan.last_tick} ticks)")
+        plan = ctrl._plan
+        if tick >= plan.first_tick + plan.time.size:  # plan.last_tick
+            raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
         m, tracker, preview = measurement, self.tracker, ctrl.preview
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
         offset = self._zeros if m.zmp_offset is None else m.zmp_offset
         u_prev = tracker.last_cmp
         measured = self._measured_input and m.zmp is not None and u_prev is not None
-        pair = None if u_prev is None else ctrl.estimator.steady_pair()
+        estimator = ctrl.estimator
+        pair = None if u_prev is None else estimator._steady or estimator.steady_pair()
         if pair is None:  # the filters' transient (filterpy), or the first tick
             u = m.zmp - offset if measured else u_prev
-            est, flags = ctrl.estimator.update(m.com, m.dcm, u), tk.GIVEN
+            est, flags = estimator.update(m.com, m.dcm, u), tk.GIVEN
         else:  # both planes' steady step, in the kernel
             est, flags = None, tk.ESTIMATE | (tk.MEASURED_INPUT if measured else 0)
-        k = -1 if preview is None else preview.nominal_tick(tick, phase, ctrl.schedule.starts_list)
+        starts = ctrl.schedule.starts_list
+        k = -1 if preview is None else preview.nominal_tick(tick, phase, starts)
         out = np.empty(tk.OUT_SIZE)  # the tick's numbers; the command's arrays are views of it
         adjusted = False
         if ctrl._adjusting:  # the estimate first, for the step adjustment
-            self._call(flags, 0, k, est, pair, m, offset, ctrl._plan, preview, None, out)
+            self._call(flags, 0, k, est, pair, m, offset, plan, preview, None, out)
             dcm_est = out[tk.DCM_ESTIMATE : tk.DCM_ESTIMATE + 2]
             if k >= 0:  # the references planned for the motion's own offset
                 dcm_est = dcm_est - preview.shift[k][:, 1]
             adjusted = ctrl._adjust(tick, phase, ctrl._row(tick), dcm_est)
             flags = 0
+            plan = ctrl._plan
+            starts = ctrl.schedule.starts_list
         row = ctrl._row(tick)
-        plan = ctrl._plan
         if not self._feedback:  # the command replays the plan's next row: sample it
             plan.ensure(min(row + 1, plan.time.size - 1))
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
         flags |= tk.TRACK
-        polygon_for = ctrl.support_polygon
-        outside = self._call(flags, row, k, est, pair, m, offset, plan, preview, polygon_for, out)
+        outside = self._call(flags, row, k, est, pair, m, offset, plan, preview, ctrl, out)
         ctrl._clipped = out[tk.CLIPPED : tk.CLIPPED + 2] if outside else NOT_CLIPPED
         swing_side = plan.swing_side.item(row)
+        s = self._slices
         return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
             Command,
             tick=tick,
-            time=tick * ctrl.dt,
+            time=tick * self._dt,
             phase=phase,
-            zmp_reference=out[tk.ZMP_REFERENCE : tk.ZMP_REFERENCE + 2],
-            zmp_demand=out[tk.DEMAND : tk.DEMAND + 2],
-            zmp_desired=out[tk.DESIRED : tk.DESIRED + 2],
-            com_reference=out[tk.COM_REFERENCE : tk.COM_REFERENCE + 2],
-            dcm_reference=out[tk.DCM_REFERENCE : tk.DCM_REFERENCE + 2],
-            com_estimate=out[tk.COM_ESTIMATE : tk.COM_ESTIMATE + 2],
-            dcm_estimate=out[tk.DCM_ESTIMATE : tk.DCM_ESTIMATE + 2],
-            com_desired=out[tk.COM_DESIRED : tk.COM_DESIRED + 2],
-            com_velocity_desired=out[tk.COM_VELOCITY : tk.COM_VELOCITY + 2],
-            left_foot=out[tk.LEFT_FOOT : tk.LEFT_FOOT + 3],
-            right_foot=out[tk.RIGHT_FOOT : tk.RIGHT_FOOT + 3],
+            zmp_reference=out[s[0]],
+            zmp_demand=out[s[1]],
+            zmp_desired=out[s[2]],
+            com_reference=out[s[3]],
+            dcm_reference=out[s[4]],
+            com_estimate=out[s[5]],
+            dcm_estimate=out[s[6]],
+            com_desired=out[s[7]],
+            com_velocity_desired=out[s[8]],
+            left_foot=out[s[9]],
+            right_foot=out[s[10]],
             swing_side=swing_side,
             demand_outside_support=outside,
             adjusted=adjusted,
             left_foot_yaw=plan.left_yaw.item(row),
             right_foot_yaw=plan.right_yaw.item(row),
             heading=plan.base_yaw.item(row),
-            dcm_preview=NO_SHIFT if k < 0 else out[tk.DCM_PREVIEW : tk.DCM_PREVIEW + 2],
-            walking_state=ctrl.schedule.state(tick, phase, swing_side),
+            dcm_preview=NO_SHIFT if k < 0 else out[s[11]],
+            walking_state=phase_state(
+                phase, swing_side, tick - starts[phase], self._land_row, self._steps
+            ),  # ctrl.schedule.state(tick, phase, swing_side)
         )
 
     def _call(self, flags: int, row: int, k: int, est, pair, measurement, offset, plan, preview,
-            polygon_for, out: NDArray[np.float64]) -> int:  # fmt: skip
+            ctrl, out: NDArray[np.float64]) -> int:  # fmt: skip
         """One call of ``control_tick`` (and as many again as its questions need).
 
         Args:
@@ -138,7 +166,8 @@ class ControlTick:
             pair: the estimator's steady pair with ESTIMATE, else None.
             measurement: the tick's ``Measurement``; ``offset`` its ZMP offset (zeros if None).
             plan, preview: the plan followed, the ``MomentumPreview`` (or None).
-            polygon_for: the controller's ``support_polygon`` (called when the soles change).
+            ctrl: the controller (its ``support_polygon`` is asked when the soles change), or
+                None without TRACK.
             out: the tick's block, written.
 
         Returns:
@@ -181,7 +210,7 @@ class ControlTick:
                 break
             flags &= _NOT_ESTIMATING  # the estimate is in the block
             if code == tk.NEED_POLYGON:
-                polygon = self._take_polygon(polygon_for(row), plan, row)
+                polygon = self._take_polygon(ctrl.support_polygon(row), plan, row)
                 edges = polygon.edge_rows
             elif code == tk.NEED_CONTAINS:
                 inside = 1 if polygon.contains(out[tk.DEMAND : tk.DEMAND + 2]) else 0

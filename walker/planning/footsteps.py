@@ -195,8 +195,9 @@ class FootstepPlan:
 
         Steps alternate feet, so it is one of the two previous steps: O(1) however long the walk.
         """
+        steps, sides = self.landings.shape[0], self.swing_side
         for k in (phase - 1, phase - 2):
-            if 1 <= k <= self.steps and self.swing_side[k - 1] == side:
+            if 1 <= k <= steps and sides.item(k - 1) == side:
                 return k
         return 0
 

@@ -21,6 +21,7 @@ step), so both modes coincide there.
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 from dataclasses import dataclass, field
 
@@ -47,6 +48,9 @@ _MEMO_SIZE = 16
 # double (16, 16, 32, 64, ...): a plan read that far is followed on, and each piece costs about
 # as much to sample however many rows it has.
 _FILL_ROWS = 16
+# The floats a plan holds per row: zmp, com, com_velocity, dcm (2 each), the feet and their
+# velocities (3 each), three headings, state (4)
+_PLAN_FLOATS = 4 * 2 + 4 * 3 + 3 + 4
 
 
 def _phase_pieces(start: int, stop: int, phase: int, size: int) -> list[tuple[int, int, int]]:
@@ -521,8 +525,16 @@ class ReferencePlanner:
             tail = int(starts[final + 1]) - first_tick
             pieces += _phase_pieces(tail, n_ticks, final + 1, size)
 
+        # every float array of the plan in one NaN block (one allocation, not twelve), each a
+        # C-contiguous view of its own part
+        block = np.full(n_ticks * _PLAN_FLOATS, np.nan)
+        used = [0]
+
         def nan(*shape: int) -> NDArray[np.float64]:
-            return np.full(shape, np.nan)
+            size = math.prod(shape)
+            part = block[used[0] : used[0] + size].reshape(shape)
+            used[0] += size
+            return part
 
         plan = Plan(
             self.dt,
@@ -573,7 +585,7 @@ class ReferencePlanner:
             plan.right_yaw[rows] = fs.yaw_at_phase_start(k, RIGHT)
             if 1 <= k <= fs.steps:
                 t0, ssd, _ = self._times(k, starts)
-                self._swing(plan, k, time, rows, swing(k, t0, t0 + ssd), t0 + ssd)
+                self._swing(plan, k, time, rows, swing, t0, t0 + ssd)
                 self._swing_yaw(fs, k, time, rows, (plan.left_yaw, plan.right_yaw), t0, ssd)
             self._heading.fill(plan, k, starts, rows)
         else:  # the standing tail
@@ -613,19 +625,26 @@ class ReferencePlanner:
             ),
         )
 
-    def _swing(self, plan: Plan, k: int, time, rows: slice, path: SwingPath, t_land: float):
-        side = int(plan.footsteps.swing_side[k - 1])
-        land = plan.footsteps.landings[k - 1]
-        pos, vel = path(time)
-        airborne = time < t_land
-        idx = np.arange(rows.start, rows.stop)
+    def _swing(self, plan: Plan, k: int, time, rows: slice, swing, t0: float, t_land: float):
+        """The swing foot of phase ``k`` at ``time`` (rows ``rows``): on its path while airborne,
+        then on its landing. The times increase, so the airborne rows are the first ones; the
+        path (``swing(k, t0, t_land)``, made only if a row is airborne) is evaluated on those
+        alone (each row's value is its own: the same bits as on all of them)."""
+        fs = plan.footsteps
+        side = int(fs.swing_side[k - 1])
+        airborne = int(np.count_nonzero(time < t_land))  # the first rows
+        r0, r1 = rows.start, rows.stop
+        r_land = r0 + airborne
         target = plan.left_foot if side == LEFT else plan.right_foot
-        target_vel = plan.left_foot_velocity if side == LEFT else plan.right_foot_velocity
-        target[idx[airborne]] = pos[airborne]
-        target_vel[idx[airborne]] = vel[airborne]
-        target[idx[~airborne], :2] = land
-        target[idx[~airborne], 2] = 0.0
-        plan.swing_side[idx[airborne]] = side
+        if airborne:
+            target_vel = plan.left_foot_velocity if side == LEFT else plan.right_foot_velocity
+            pos, vel = swing(k, t0, t_land)(time[:airborne])
+            target[r0:r_land] = pos
+            target_vel[r0:r_land] = vel
+            plan.swing_side[r0:r_land] = side
+        if r_land < r1:
+            target[r_land:r1, :2] = fs.landings[k - 1]
+            target[r_land:r1, 2] = 0.0
 
     def _swing_yaw(self, footsteps, k, time, rows, yaws, t0, single_support) -> None:
         """The swing foot's heading in phase ``k`` (starting at ``t0``, its single support as
