@@ -25,3 +25,16 @@ def test_a_push_acceleration_moves_only_the_dcm_in_the_continuous_model():
     np.testing.assert_allclose(m.a_continuous, [[-OMEGA, OMEGA], [0.0, OMEGA]], atol=EXACT)
     np.testing.assert_allclose(m.b_continuous[:, 0], [0.0, -OMEGA], atol=EXACT)
     np.testing.assert_allclose(m.e_continuous[:, 0], [0.0, 1.0 / OMEGA], atol=EXACT)
+
+
+def test_the_remembered_matrix_exponential_is_scipys_to_the_bit_and_a_private_copy():
+    from scipy.linalg import expm
+
+    from walker.control.lipm import exact_expm
+
+    a = np.array([[0.0, 1.0], [OMEGA**2, 0.0]]) * 0.001
+    first, second = exact_expm(a), exact_expm(a.copy())
+    assert first.tobytes() == second.tobytes() == expm(a).tobytes()
+    first[0, 0] = 7.0  # each caller's own array: the remembered one is not changed
+    assert exact_expm(a).tobytes() == second.tobytes()
+    assert exact_expm(-a).tobytes() == expm(-a).tobytes()  # other bits, another answer

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-__all__ = ["GRAVITY", "LipmModel", "omega_for_height"]
+__all__ = ["GRAVITY", "LipmModel", "exact_expm", "omega_for_height"]
 
 GRAVITY = 9.81  # [m/s^2]
 
@@ -16,6 +17,26 @@ GRAVITY = 9.81  # [m/s^2]
 def omega_for_height(com_height: float, gravity: float = GRAVITY) -> float:
     """Natural frequency sqrt(g / z) of the LIPM [1/s] (eq. 1 with zddot = 0)."""
     return float(np.sqrt(gravity / com_height))
+
+
+def exact_expm(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``scipy.linalg.expm(a)`` of a float64 matrix, remembered by ``a``'s exact bits (a new,
+    writable copy each call).
+
+    Every walk discretises the same few matrices (the controller's LIPM, the lipm backend's),
+    and scipy's Pade step calls a threaded LAPACK solve that takes milliseconds on a busy
+    host for a 4x4 matrix (18 us with one thread): a tenth of a reduced-model walk, each run of
+    a search. The same bits in give the same bits out, so the answer is scipy's first one.
+    """
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    return _expm_of_bits(a.shape, a.tobytes()).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _expm_of_bits(shape: tuple[int, ...], data: bytes) -> NDArray[np.float64]:
+    result = expm(np.frombuffer(data, dtype=np.float64).reshape(shape))
+    result.setflags(write=False)  # shared by every caller: each gets a copy
+    return result
 
 
 @dataclass(frozen=True)
@@ -51,5 +72,5 @@ class LipmModel:
         big[:2, :2] = a
         big[:2, 2:3] = b
         big[:2, 3:4] = e
-        phi = expm(big * dt)
+        phi = exact_expm(big * dt)
         return cls(omega, dt, a, b, e, phi[:2, :2], phi[:2, 2:3], phi[:2, 3:4])

@@ -11,10 +11,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
 from walker.control import Command
-from walker.control.lipm import omega_for_height
+from walker.control.lipm import exact_expm, omega_for_height
 from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import Plan
 from walker.scenario import Scenario
@@ -38,7 +37,7 @@ class LipmBackend:
         big[:2, :2] = [[0.0, 1.0], [w2, 0.0]]
         big[1, 2] = -w2
         big[1, 3] = 1.0
-        phi = expm(big * self.dt)
+        phi = exact_expm(big * self.dt)
         self._ad = phi[:2, :2]
         self._bd = phi[:2, 2:4]
         # Per-step work, hoisted: the transposed views the update multiplies by, and the input
