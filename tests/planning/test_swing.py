@@ -63,3 +63,25 @@ def test_a_landing_moved_late_in_the_swing_is_reached_most_of_the_way_to_touch_d
     assert np.linalg.norm(pos[~over][-1, :2] - land) > 0  # and not before
     peak = np.max(np.abs(vel[:, 0]))
     assert peak == pytest.approx(1.5 * 0.075 / (t_over - t_begin), rel=1e-3)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_swing_s_spline_evaluator_gives_ppoly_s_own_floats(seed):
+    """``_Evaluator`` (scipy's compiled evaluation without PPoly's call around it) against
+    ``PPoly.__call__``, bit for bit: values and rates, planar and height pieces, at times
+    inside, on the breakpoints of and outside the pieces."""
+    from scipy.interpolate import CubicHermiteSpline, CubicSpline
+
+    from walker.planning.swing import _Evaluator, _hermite
+
+    rng = np.random.default_rng(seed)
+    x = np.cumsum(rng.uniform(0.01, 0.5, 3)) + rng.uniform(0.0, 3.0)
+    planar = _hermite(x[:2], rng.standard_normal((2, 2)), rng.standard_normal((2, 2)))
+    height = CubicHermiteSpline(x, rng.standard_normal(3), rng.standard_normal(3))
+    clamped = CubicSpline(x, [0.0, 0.05, 0.0], bc_type="clamped")
+    t = np.concatenate([x, rng.uniform(x[0] - 0.1, x[-1] + 0.1, 200)])
+    for poly in (planar, height, clamped):
+        for nu in (0, 1):
+            ours, theirs = _Evaluator(poly)(t, nu), poly(t, nu)
+            assert ours.shape == theirs.shape
+            assert ours.tobytes() == theirs.tobytes()

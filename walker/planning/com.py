@@ -16,7 +16,14 @@ from numpy.typing import NDArray
 
 from walker.linalg import solve
 
-__all__ = ["ComPhase", "solve_com_phase", "solve_com_phases", "com_velocities", "com_eq5"]
+__all__ = [
+    "ComPhase",
+    "solve_com_phase",
+    "solve_com_phases",
+    "com_velocities",
+    "com_eq5",
+    "velocity_responses",
+]
 
 Segment = tuple[float, float, NDArray[np.float64], NDArray[np.float64]]
 
@@ -73,17 +80,7 @@ class ComPhase:
         return np.asarray(t_world, dtype=float).reshape(-1) - self.t_start
 
     def _segment_groups(self, tau: NDArray[np.float64]) -> list[tuple[int, NDArray | None]]:
-        """(segment, mask of the times on it) for each segment a time is on; the mask is None
-        when every time is on that one segment (the usual case: no double support, or a few
-        neighbouring times)."""
-        segments = self.segments
-        if len(segments) == 1:
-            return [(0, None)]
-        starts = np.array([s[0] for s in segments])
-        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
-        if idx.size and bool((idx == idx[0]).all()):
-            return [(int(idx[0]), None)]
-        return [(j, m) for j in range(len(segments)) if np.any(m := idx == j)]
+        return _segment_groups(self.segments, tau)
 
     def _cosh_terms(self, j: int, tj: NDArray[np.float64]):
         """(slope, cosh(w (t - a)), cosh(w (t - b))) of segment ``j`` at times ``tj``."""
@@ -105,6 +102,21 @@ class ComPhase:
         sa, sb = np.sinh(w * (tj - a)), np.sinh(w * (tj - b))
         pos = p + self.coeff_a[j] * sa + self.coeff_b[j] * sb
         return p, pos, self._velocity(j, slope, ca, cb)
+
+
+def _segment_groups(
+    segments: tuple[Segment, ...], tau: NDArray[np.float64]
+) -> list[tuple[int, NDArray | None]]:
+    """(segment, mask of the times on it) for each segment a time is on; the mask is None
+    when every time is on that one segment (the usual case: no double support, or a few
+    neighbouring times)."""
+    if len(segments) == 1:
+        return [(0, None)]
+    starts = np.array([s[0] for s in segments])
+    idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
+    if idx.size and bool((idx == idx[0]).all()):
+        return [(int(idx[0]), None)]
+    return [(j, m) for j in range(len(segments)) if np.any(m := idx == j)]
 
 
 def com_velocities(
@@ -158,6 +170,50 @@ def solve_com_phase(
     return solve_com_phases(t_start, segments, [(x0, xf)], omega)[0]
 
 
+def velocity_responses(
+    t_start: float,
+    segments: list[Segment],
+    boundary_values: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+    omega: float,
+    t_world: NDArray[np.float64],
+) -> list[NDArray[np.float64]]:
+    """``com_velocities(solve_com_phases(t_start, segments, boundary_values, omega), t_world)``
+    bit for bit, without the ``ComPhase`` objects: the same system, solves and products (a
+    re-plan asks this of every phase whose footsteps moved)."""
+    segs = tuple(segments)
+    system, slopes = _system(segs, omega), _junction_slopes(segs)
+    coeffs = []
+    for x0, xf in boundary_values:
+        rhs = slopes.copy()
+        rhs[0] = x0 - segs[0][2]
+        rhs[1] = xf - segs[-1][3]
+        coeffs.append(solve(system, rhs))
+    tau = np.asarray(t_world, dtype=float).reshape(-1) - t_start
+    out = [np.empty((tau.size, 2)) for _ in coeffs]
+    for j, m in _segment_groups(segs, tau):
+        a, b, pa, pb = segs[j]
+        tj = tau[:, None] if m is None else tau[m][:, None]
+        slope, ca, cb = (pb - pa) / (b - a), np.cosh(omega * (tj - a)), np.cosh(omega * (tj - b))
+        for vel, coeff in zip(out, coeffs, strict=True):  # ComPhase._velocity
+            v = slope + omega * (coeff[2 * j] * ca + coeff[2 * j + 1] * cb)
+            if m is None:
+                vel[:] = v
+            else:
+                vel[m] = v
+    return out
+
+
+def _junction_slopes(segs: tuple[Segment, ...]) -> NDArray[np.float64]:
+    """The right-hand side's junction rows: the change of the ZMP's slope at each junction."""
+    n = len(segs)
+    slopes = np.zeros((2 * n, 2))
+    for j in range(n - 1):
+        a0, b0, pa0, pb0 = segs[j]
+        a1, b1, pa1, pb1 = segs[j + 1]
+        slopes[3 + 2 * j] = (pb1 - pa1) / (b1 - a1) - (pb0 - pa0) / (b0 - a0)
+    return slopes
+
+
 def solve_com_phases(
     t_start: float,
     segments: list[Segment],
@@ -167,13 +223,7 @@ def solve_com_phases(
     """``solve_com_phase`` for each (x0, xf) of ``boundary_values``, on one phase's segments (its
     system matrix is built once; each solution is bit for bit ``solve_com_phase``'s)."""
     segs = tuple(segments)
-    n = len(segs)
-    system = _system(segs, omega)
-    slopes = np.zeros((2 * n, 2))
-    for j in range(n - 1):
-        a0, b0, pa0, pb0 = segs[j]
-        a1, b1, pa1, pb1 = segs[j + 1]
-        slopes[3 + 2 * j] = (pb1 - pa1) / (b1 - a1) - (pb0 - pa0) / (b0 - a0)
+    system, slopes = _system(segs, omega), _junction_slopes(segs)
     phases = []
     for x0, xf in boundary_values:
         rhs = slopes.copy()

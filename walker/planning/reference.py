@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.linalg import solve
-from walker.planning.com import ComPhase, com_velocities, solve_com_phase, solve_com_phases
+from walker.planning.com import ComPhase, solve_com_phase, velocity_responses
 from walker.planning.dcm import dcm_from_com
 from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
 from walker.planning.swing import SwingPath, smooth_step, swing_yaw
@@ -257,13 +257,20 @@ class ComBoundaries:
         last: int,
         com_start: NDArray[np.float64] | None,
         starts: NDArray[np.int64],
+        sup: list[NDArray[np.float64]] | None = None,
+        segments: list | None = None,
     ) -> NDArray[np.float64]:
-        """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2)."""
+        """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2).
+
+        ``sup`` (the supports of phases first..last+1) and ``segments`` (the ZMP segments of
+        phases first..last), if given, are ``footsteps``' (the caller has them already).
+        """
         final = footsteps.phases - 1
         n = last - first + 1
         planner = self.planner
         w = planner.omega
-        sup = [footsteps.support(k) for k in range(first, last + 2)]
+        if sup is None:
+            sup = [footsteps.support(k) for k in range(first, last + 2)]
         if planner.com_boundary == "midpoint":
             b = np.empty((n + 1, 2))
             b[0] = sup[0] if first == 0 else 0.5 * (footsteps.support(first - 1) + sup[0])
@@ -279,7 +286,10 @@ class ComBoundaries:
         vs, ve = [], []
         for k in range(first, last + 1):
             t0, ssd, sd = planner._times(k, starts)
-            segs = planner._segments(footsteps, k, ssd)
+            if segments is None:
+                segs = planner._segments(footsteps, k, ssd)
+            else:
+                segs = segments[k - first]
             key = _exact_key(t0, sd, w, *(x for seg in segs for x in seg))
             start, end = self._memo.get(
                 key, lambda segs=segs, t0=t0, sd=sd: self._velocity_response(segs, t0, sd)
@@ -316,10 +326,13 @@ class ComBoundaries:
         """
         zero, one = np.zeros(2), np.ones(2)
         tf = t0 + duration
-        phases = solve_com_phases(
-            t0, segs, [(zero, zero), (one, zero), (zero, one)], self.planner.omega
+        maps = velocity_responses(
+            t0,
+            segs,
+            [(zero, zero), (one, zero), (zero, one)],
+            self.planner.omega,
+            np.array([t0, tf - 1e-12]),
         )
-        maps = com_velocities(phases, np.array([t0, tf - 1e-12]))
         c = maps[0]
         d0 = maps[1] - c
         d1 = maps[2] - c
@@ -502,23 +515,27 @@ class ReferencePlanner:
         last = final if last_phase is None else min(last_phase, final)
         first = min(first_phase, last)
         starts = self.phase_starts(footsteps, extra_ticks)
-        b = self._com_boundaries.solve(footsteps, first, last, com_start, starts)
+        fs = footsteps.copy()  # the plan's own: the controller moves its footsteps in place
+        # the supports of phases first..last+1 and the phases' times and ZMP segments, once
+        sup = [fs.support(k) for k in range(first, last + 2)]
+        times = [self._times(k, starts) for k in range(first, last + 1)]
+        dsd = self.double_support_duration
+        segments = [
+            zmp_segments(sup[j], sup[j + 1] if first + j < final else sup[j], ssd, dsd)
+            for j, (_, ssd, _) in enumerate(times)
+        ]  # _segments(fs, k, ssd)
+        b = self._com_boundaries.solve(fs, first, last, com_start, starts, sup, segments)
         first_tick = int(starts[first])
         n_ticks = int(starts[last + 1]) - first_tick + (self.settle_ticks if last == final else 0)
         ticks = first_tick + np.arange(n_ticks)
         time = ticks * self.dt
         phase = np.minimum(np.searchsorted(starts, ticks, side="right") - 1, final + 1)
-        fs = footsteps.copy()
         com_phases = []
         pieces = []  # (first row, row past the last, phase): what one fill samples
         size = _FILL_ROWS if lazy else max(n_ticks, 1)  # an eager plan: a phase at a time
         for k in range(first, last + 1):
-            t0, ssd, _ = self._times(k, starts)
-            com_phases.append(
-                solve_com_phase(
-                    t0, self._segments(fs, k, ssd), b[k - first], b[k - first + 1], self.omega
-                )
-            )
+            j = k - first
+            com_phases.append(solve_com_phase(times[j][0], segments[j], b[j], b[j + 1], self.omega))
             rows = (int(starts[k]) - first_tick, int(starts[k + 1]) - first_tick)
             pieces += _phase_pieces(*rows, k, size)
         if last == final and self.settle_ticks:

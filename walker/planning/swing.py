@@ -9,6 +9,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
+try:  # the compiled evaluation PPoly.__call__ runs (its private module)
+    from scipy.interpolate import _ppoly
+except ImportError:  # pragma: no cover - a scipy without it: PPoly's own call
+    _ppoly = None
+
 __all__ = ["SwingPath", "swing_trajectory", "swing_yaw", "smooth_step", "HORIZONTAL_FRACTION"]
 
 HORIZONTAL_FRACTION = 0.8  # of the swing: the foot is over its landing point by then
@@ -61,8 +66,8 @@ class SwingPath:
             t_begin + horizontal_fraction * (t_land - t_begin), min(t_begin + 0.02, t_land)
         )
         self.t_begin, self.t_land, self.t_over = t_begin, t_land, t_over
-        self._horizontal = _hermite(
-            [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)])
+        self._horizontal = _Evaluator(
+            _hermite([t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]))
         )
         if start_vertical is None:
             self._vertical = _clamped_height(float(t_up), float(t_land), float(step_height))
@@ -70,15 +75,15 @@ class SwingPath:
             z0, vz0 = float(start_vertical[0]), float(start_vertical[1])
             t_apex = 0.5 * (t_up + t_land)
             if t_begin < t_apex - 1e-9:  # still rising: up to the apex half-way, then down
-                self._vertical = _hermite(
-                    [t_begin, t_apex, t_land], [z0, step_height, 0.0], [vz0, 0.0, 0.0]
+                self._vertical = _Evaluator(
+                    _hermite([t_begin, t_apex, t_land], [z0, step_height, 0.0], [vz0, 0.0, 0.0])
                 )
             else:  # coming down: from where the foot is
                 span = t_land - t_begin
                 # z(s) = (1 - s)^2 (z0 (1 + 2 s) + vz0 span s) stays >= 0 iff vz0 span >= -3 z0
                 vz0 = max(vz0, -3.0 * max(z0, 0.0) / span) if span > 0 else 0.0
-                self._vertical = _hermite(
-                    [t_begin, max(t_land, t_begin + 1e-9)], [z0, 0.0], [vz0, 0.0]
+                self._vertical = _Evaluator(
+                    _hermite([t_begin, max(t_land, t_begin + 1e-9)], [z0, 0.0], [vz0, 0.0])
                 )
 
     def __call__(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -93,6 +98,33 @@ class SwingPath:
         pos[:, 2] = self._vertical(t)
         vel[:, 2] = self._vertical(t, 1)
         return pos, vel
+
+
+class _Evaluator:
+    """A ``PPoly``'s values (``nu`` = 0) or derivative (1) at increasing or any float64 times
+    ``t`` (1-D, C-contiguous), by the compiled routine ``PPoly.__call__`` runs
+    (``scipy.interpolate._ppoly.evaluate``) on the same coefficients, breakpoints and
+    extrapolation: the same floats, without the call's checks, copies and reshapes (a fill
+    of a re-planned swing evaluates four)."""
+
+    __slots__ = ("_poly", "_c", "_x", "_extrapolate", "_width", "_shape")
+
+    def __init__(self, poly: PPoly) -> None:
+        c = poly.c
+        self._poly = poly
+        self._c = np.ascontiguousarray(c.reshape(c.shape[0], c.shape[1], -1))
+        self._x = np.ascontiguousarray(poly.x, dtype=np.float64)
+        self._extrapolate = poly.extrapolate
+        self._width = self._c.shape[2]
+        self._shape = c.shape[2:]
+
+    def __call__(self, t: NDArray[np.float64], nu: int = 0) -> NDArray[np.float64]:
+        if _ppoly is None or not isinstance(self._extrapolate, bool):  # pragma: no cover
+            return self._poly(t, nu)
+        n = t.shape[0]
+        out = np.empty((n, self._width))
+        _ppoly.evaluate(self._c, self._x, t, nu, self._extrapolate, out)
+        return out.reshape((n, *self._shape))
 
 
 def _hermite(x: Any, y: Any, dydx: Any) -> PPoly:
@@ -116,7 +148,7 @@ def _hermite(x: Any, y: Any, dydx: Any) -> PPoly:
     return PPoly.construct_fast(c, x)
 
 
-def _clamped_height(t_up: float, t_land: float, step_height: float) -> CubicSpline:
+def _clamped_height(t_up: float, t_land: float, step_height: float) -> _Evaluator:
     """The swing height: a clamped cubic spline through 0 at lift-off, ``step_height`` half-way
     and 0 at touch-down. Built once per exact (lift-off, touch-down, height), told apart to the
     bit (``float.hex``), and shared (it is only evaluated), so a swing re-planned for its landing
@@ -125,10 +157,14 @@ def _clamped_height(t_up: float, t_land: float, step_height: float) -> CubicSpli
 
 
 @functools.lru_cache(maxsize=64)
-def _clamped_height_exact(t_up: str, t_land: str, step_height: str) -> CubicSpline:
+def _clamped_height_exact(t_up: str, t_land: str, step_height: str) -> _Evaluator:
     up, land = float.fromhex(t_up), float.fromhex(t_land)
-    return CubicSpline(
-        [up, 0.5 * (up + land), land], [0.0, float.fromhex(step_height), 0.0], bc_type="clamped"
+    return _Evaluator(
+        CubicSpline(
+            [up, 0.5 * (up + land), land],
+            [0.0, float.fromhex(step_height), 0.0],
+            bc_type="clamped",
+        )
     )
 
 
