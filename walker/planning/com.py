@@ -95,13 +95,16 @@ class ComPhase:
         self, j: int, tj: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """ZMP, COM position and velocity at phase times ``tj`` (a column) on segment ``j``."""
-        a, b, pa, _ = self.segments[j]
+        a, b, pa, pb = self.segments[j]
         w = self.omega
-        slope, ca, cb = self._cosh_terms(j, tj)
-        p = pa + slope * (tj - a)
-        sa, sb = np.sinh(w * (tj - a)), np.sinh(w * (tj - b))
-        pos = p + self.coeff_a[j] * sa + self.coeff_b[j] * sb
-        return p, pos, self._velocity(j, slope, ca, cb)
+        # _cosh_terms' expressions, each formed once for the sines and cosines both
+        since_a = tj - a
+        wa, wb = w * since_a, w * (tj - b)
+        slope, ca, cb = (pb - pa) / (b - a), np.cosh(wa), np.cosh(wb)
+        p = pa + slope * since_a
+        coeff_a, coeff_b = self.coeff_a[j], self.coeff_b[j]
+        pos = p + coeff_a * np.sinh(wa) + coeff_b * np.sinh(wb)
+        return p, pos, slope + w * (coeff_a * ca + coeff_b * cb)  # _velocity
 
 
 def _segment_groups(

@@ -214,6 +214,7 @@ class _Filler:
         self._left = len(pieces)
         self._swing_start = swing_start
         self._paths: dict[int, SwingPath] = {}
+        self._constants: dict[int, tuple] = {}
 
     def _path(self, k: int, t0: float, t_land: float) -> SwingPath:
         path = self._paths.get(k)
@@ -223,10 +224,24 @@ class _Filler:
             self._paths[k] = path
         return path
 
+    def _phase_constants(self, k: int) -> tuple:
+        """What every piece of phase ``k`` writes the same (``ReferencePlanner._phase_constants``)."""
+        constants = self._constants.get(k)
+        if constants is None:
+            constants = self._planner._phase_constants(self._plan.footsteps, k, self._starts)
+            self._constants[k] = constants
+        return constants
+
     def fill(self, i: int) -> None:
         if self._done[i]:
             return
-        self._planner._fill(self._plan, self._starts, self._pieces[i], self._path)
+        piece = self._pieces[i]
+        planner, plan = self._planner, self._plan
+        if piece[2] < plan.footsteps.phases:
+            constants = self._phase_constants(piece[2])
+        else:
+            constants = None  # the standing tail
+        planner._fill(plan, self._starts, piece, self._path, constants)
         self._done[i] = True
         self._left -= 1
         if not self._left:
@@ -348,18 +363,27 @@ class BaseHeading:
         self.planner = planner
         self._memo = _Memo()
 
-    def fill(self, plan: Plan, k: int, starts: NDArray[np.int64], rows: slice) -> None:
-        """The base heading in phase ``k`` (see ``Plan.heading``), once its soles' are filled."""
-        fs = plan.footsteps
-        mean = 0.5 * (plan.left_yaw[rows] + plan.right_yaw[rows])
+    @staticmethod
+    def turn(fs: FootstepPlan, k: int) -> tuple[float, float] | None:
+        """The soles' mean heading at the start and at the end of step ``k`` [rad], or None
+        where the base follows the mean alone (not a step, or a step that does not turn)."""
         if not 1 <= k <= fs.steps:
-            plan.base_yaw[rows] = mean
-            return
+            return None
         start = 0.5 * (fs.yaw_at_phase_start(k, LEFT) + fs.yaw_at_phase_start(k, RIGHT))
         end = 0.5 * (fs.yaw_at_phase_start(k + 1, LEFT) + fs.yaw_at_phase_start(k + 1, RIGHT))
-        if start == end:  # no turn in this step (a straight walk): the mean, to the bit
+        return None if start == end else (start, end)
+
+    def fill(self, plan: Plan, k: int, starts: NDArray[np.int64], rows: slice, turn=False) -> None:
+        """The base heading in phase ``k`` (see ``Plan.heading``), once its soles' are filled
+        (``turn``: the phase's ``turn``, if the caller has it)."""
+        fs = plan.footsteps
+        mean = 0.5 * (plan.left_yaw[rows] + plan.right_yaw[rows])
+        if turn is False:
+            turn = self.turn(fs, k)
+        if turn is None:  # not a step, or no turn in it (a straight walk): the mean, to the bit
             plan.base_yaw[rows] = mean
             return
+        start, end = turn
         t0, ssd, duration = self.planner._times(k, starts)
         blend = self._phase_blend(fs, k, t0, ssd, duration)
         plan.base_yaw[rows] = mean + blend * (
@@ -580,32 +604,44 @@ class ReferencePlanner:
         plan._filler = _Filler(self, plan, starts, pieces, swing_start)
         return plan if lazy else plan.complete()
 
-    def _fill(self, plan: Plan, starts: NDArray[np.int64], piece: tuple, swing) -> None:
-        """Sample rows ``piece[0]:piece[1]`` of ``plan``, all in phase ``piece[2]``."""
+    def _phase_constants(self, fs: FootstepPlan, k: int, starts: NDArray[np.int64]) -> tuple:
+        """What each row of phase ``k`` (not the tail) starts from: the soles (x, y, 0) and
+        headings at the phase start, the phase's (start time, single support) [s] if it is a
+        step (else None), and its base turn (``BaseHeading.turn``)."""
+        left = np.array([*fs.foot_at_phase_start(k, LEFT).tolist(), 0.0])
+        right = np.array([*fs.foot_at_phase_start(k, RIGHT).tolist(), 0.0])
+        yaws = (fs.yaw_at_phase_start(k, LEFT), fs.yaw_at_phase_start(k, RIGHT))
+        times = self._times(k, starts)[:2] if 1 <= k <= fs.steps else None
+        return left, right, yaws, times, self._heading.turn(fs, k)
+
+    def _fill(self, plan: Plan, starts: NDArray[np.int64], piece: tuple, swing, constants) -> None:
+        """Sample rows ``piece[0]:piece[1]`` of ``plan``, all in phase ``piece[2]``
+        (``constants``: the phase's ``_phase_constants``; None for the standing tail)."""
         r0, r1, k = piece
         fs = plan.footsteps
         final = fs.phases - 1
         rows = slice(r0, r1)
         time = plan.time[rows]
         left, right = plan.left_foot, plan.right_foot
-        left[rows] = 0.0
-        right[rows] = 0.0
         plan.left_foot_velocity[rows] = 0.0
         plan.right_foot_velocity[rows] = 0.0
         plan.swing_side[rows] = 0
         if k <= final:
+            left_start, right_start, (left_yaw, right_yaw), times, turn = constants
             ph = plan.com_phases[k - plan.first_phase]
             plan.zmp[rows], plan.com[rows], plan.com_velocity[rows] = ph.evaluate(time)
-            left[rows, :2] = fs.foot_at_phase_start(k, LEFT)
-            right[rows, :2] = fs.foot_at_phase_start(k, RIGHT)
-            plan.left_yaw[rows] = fs.yaw_at_phase_start(k, LEFT)
-            plan.right_yaw[rows] = fs.yaw_at_phase_start(k, RIGHT)
-            if 1 <= k <= fs.steps:
-                t0, ssd, _ = self._times(k, starts)
+            left[rows] = left_start  # (x, y, 0): the sole on the floor where it starts
+            right[rows] = right_start
+            plan.left_yaw[rows] = left_yaw
+            plan.right_yaw[rows] = right_yaw
+            if times is not None:
+                t0, ssd = times
                 self._swing(plan, k, time, rows, swing, t0, t0 + ssd)
                 self._swing_yaw(fs, k, time, rows, (plan.left_yaw, plan.right_yaw), t0, ssd)
-            self._heading.fill(plan, k, starts, rows)
+            self._heading.fill(plan, k, starts, rows, turn)
         else:  # the standing tail
+            left[rows] = 0.0
+            right[rows] = 0.0
             p = fs.support(final)
             late = int(starts[final + 1]) - (final + 1) * self.ticks_per_phase
             t_tail = self.phase_start_time(final + 1) + late * self.dt
