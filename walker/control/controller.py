@@ -108,6 +108,7 @@ class WalkingController:
         ankle_reach = 0.5 * np.array([self._foot_length, self._foot_width])
         self._horizon = c.horizon_phases
         self._adjusting = scenario.step_adjustment.enabled  # else _adjust returns False at once
+        self._measured_input = c.kalman_input == "measured"  # the filters' input: the ZMP's
         self._set_plan(self.planner.plan(self.footsteps, 0, self._horizon, lazy=True))
         self.estimator = DcmEstimator(
             self.model,
@@ -296,18 +297,15 @@ class WalkingController:
         if self._tick is not None:
             return self._tick.update(self, tick, measurement)
         phase = self._phase(tick, measurement.foot_force)
-        if tick >= self._plan.last_tick:
-            raise RuntimeError(f"tick {tick} is beyond the plan ({self._plan.last_tick} ticks)")
+        plan = self._plan
+        if tick >= plan.first_tick + plan.time.size:  # plan.last_tick
+            raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
         offset = np.zeros(2) if measurement.zmp_offset is None else measurement.zmp_offset
         tracker = self.tracker
         u_prev = tracker.last_cmp
-        if (
-            self.scenario.controller.kalman_input == "measured"
-            and measurement.zmp is not None
-            and u_prev is not None
-        ):
+        if self._measured_input and measurement.zmp is not None and u_prev is not None:
             u_prev = measurement.zmp - offset
         est = self.estimator.update(measurement.com, measurement.dcm, u_prev)
         shift = None
@@ -337,7 +335,7 @@ class WalkingController:
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
         nxt = tracker.command(est, desired - offset, plan, row)
-        swing_side = int(plan.swing_side[row])
+        swing_side = plan.swing_side.item(row)
         return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
             Command,
             tick=tick,
@@ -357,9 +355,9 @@ class WalkingController:
             swing_side=swing_side,
             demand_outside_support=outside,
             adjusted=adjusted,
-            left_foot_yaw=float(plan.left_yaw[row]),
-            right_foot_yaw=float(plan.right_yaw[row]),
-            heading=float(plan.base_yaw[row]),
+            left_foot_yaw=plan.left_yaw.item(row),
+            right_foot_yaw=plan.right_yaw.item(row),
+            heading=plan.base_yaw.item(row),
             dcm_preview=_NO_SHIFT if shift is None else shift[:, 1].copy(),
             walking_state=self.schedule.state(tick, phase, swing_side),
         )

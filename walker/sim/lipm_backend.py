@@ -46,6 +46,7 @@ class LipmBackend:
         self._ad_t = self._ad.T
         self._bd_t = self._bd.T
         self._u = np.zeros((2, 2))
+        self._fall = scenario.simulation.fall_com_error  # [m]
         self.reset()
 
     def reset(self) -> None:
@@ -84,13 +85,14 @@ class LipmBackend:
         self._right = command.right_foot.copy()
         self._yaws = (command.left_foot_yaw, command.right_foot_yaw, command.heading)
         self._com_ref = ref = command.com_reference
-        fall = self.scenario.simulation.fall_com_error
+        fall = self._fall
         (x0, v0), (x1, v1) = x.tolist()
+        r0, r1 = ref.tolist()
         if not (
             math.isfinite(x0) and math.isfinite(v0) and math.isfinite(x1) and math.isfinite(v1)
         ):
             self._failure = ("diverged", "state is not finite")
-        elif max(abs(x0 - float(ref[0])), abs(x1 - float(ref[1]))) > fall:
+        elif max(abs(x0 - r0), abs(x1 - r1)) > fall:
             self._failure = ("fell", f"COM more than {fall} m from its reference")
 
     def expected_zmp_offset(self) -> None:
@@ -103,14 +105,14 @@ class LipmBackend:
         return None  # a point mass has no feet to measure
 
     def measure(self) -> TrueState:
-        # the state's columns are copies; the ZMP and the feet are the backend's own copies,
+        # the state's columns are rows of a copy; the ZMP and the feet are the backend's own copies,
         # replaced (never written) by the next step
-        x = self._x
+        columns = self._x.T.copy()  # ([position, velocity], plane), a new array
         left_yaw, right_yaw, heading = self._yaws
         return frozen_instance(
             TrueState,
-            com=x[:, 0].copy(),
-            com_velocity=x[:, 1].copy(),
+            com=columns[0],
+            com_velocity=columns[1],
             zmp=self._zmp,
             left_foot=self._left,
             right_foot=self._right,
