@@ -142,6 +142,9 @@ class WalkingController:
         )
         self._polygon_key: tuple | None = None
         self._polygon: SupportPolygon | None = None
+        # the plan, phase and swing side the polygon was last asked for (see support_polygon)
+        self._polygon_plan: Plan | None = None
+        self._polygon_phase, self._polygon_side = -1, 0
         self._clipped = _NOT_CLIPPED  # the last tick's ZMP demand beyond the support polygon
         # controller.momentum_preview (set_momentum_preview), None until set
         self.preview: MomentumPreview | None = None
@@ -190,6 +193,16 @@ class WalkingController:
         re-plans every 2-3 ticks)."""
         plan = self._plan
         side = plan.swing_side.item(row)
+        phase = plan.phase.item(row)
+        # Within one plan's phase the soles on the ground are the same rows for one swing side
+        # (a stance sole is where the phase started, a landed one where it landed, both filled
+        # from the phase's constants): the polygon of the last tick, without the key's bytes.
+        if (
+            plan is self._polygon_plan
+            and phase == self._polygon_phase
+            and side == self._polygon_side
+        ):
+            return self._polygon
         # The soles' exact bits (0.0 and -0.0 differ; a sole's height only ever makes the same
         # polygon again) and headings (equal headings make equal corners: +-0.0 both leave the
         # sole axis-aligned)
@@ -208,6 +221,7 @@ class WalkingController:
                 feet.append(foot_corners(right[:2], *size, plan.right_yaw[row]))
             self._polygon = SupportPolygon.from_points(np.vstack(feet))
             self._polygon_key = key
+        self._polygon_plan, self._polygon_phase, self._polygon_side = plan, phase, side
         return self._polygon
 
     # -- re-planning --------------------------------------------------------------------------

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from typing import Any
 
 import numpy as np
@@ -66,9 +67,7 @@ class SwingPath:
             t_begin + horizontal_fraction * (t_land - t_begin), min(t_begin + 0.02, t_land)
         )
         self.t_begin, self.t_land, self.t_over = t_begin, t_land, t_over
-        self._horizontal = _Evaluator(
-            _hermite([t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)]))
-        )
+        self._horizontal = _Evaluator(_hermite([t_begin, t_over], [start, land], [v0, (0.0, 0.0)]))
         if start_vertical is None:
             self._vertical = _clamped_height(float(t_up), float(t_land), float(step_height))
         else:
@@ -130,22 +129,51 @@ class _Evaluator:
 def _hermite(x: Any, y: Any, dydx: Any) -> PPoly:
     """``CubicHermiteSpline(x, y, dydx)`` (axis 0), bit for bit, without its input checks.
 
-    The coefficients are scipy's own expressions (``scipy.interpolate.CubicHermiteSpline``), and
-    ``PPoly.construct_fast`` skips the validation that costs most of the constructor (about
-    100 us, and a re-planned swing builds two). Times that are not strictly increasing, or
-    values that are not finite, go to scipy's constructor, which refuses them as it always did.
+    The coefficients are scipy's own expressions (``scipy.interpolate.CubicHermiteSpline``),
+    each an elementwise operation rounded once, formed here in Python floats in the same order
+    (a NumPy call per 2-vector costs more than the arithmetic), and ``PPoly.construct_fast``
+    skips the validation that costs most of the constructor (about 100 us, and a re-planned
+    swing builds two). Times that are not strictly increasing, or values that are not finite,
+    go to scipy's constructor, which refuses them as it always did.
     """
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    dydx = np.asarray(dydx, dtype=np.float64)
-    dx = np.diff(x)
-    if not (dx.min() > 0.0 and np.isfinite(y).all() and np.isfinite(dydx).all()):
-        return CubicHermiteSpline(x, y, dydx, axis=0)
-    dxr = dx.reshape((dx.shape[0],) + (1,) * (y.ndim - 1))
-    slope = np.diff(y, axis=0) / dxr
-    t = (dydx[:-1, ...] + dydx[1:, ...] - 2 * slope) / dxr
-    c = np.stack((t / dxr, (slope - dydx[:-1, ...]) / dxr - t, dydx[:-1, ...], y[:-1, ...]))
-    return PPoly.construct_fast(c, x)
+    xs = [float(v) for v in x]
+    (ys, one_d), (ds, _) = _rows(y), _rows(dydx)
+    dxs = [b - a for a, b in zip(xs[:-1], xs[1:], strict=True)]
+    if not (
+        all(dx > 0.0 for dx in dxs)
+        and all(math.isfinite(v) for row in ys for v in row)
+        and all(math.isfinite(v) for row in ds for v in row)
+    ):
+        return CubicHermiteSpline(np.asarray(x, float), np.asarray(y, float), dydx, axis=0)
+    c = np.empty((4, len(dxs), len(ys[0])))
+    for i, dx in enumerate(dxs):
+        for j, (y0, y1, d0, d1) in enumerate(zip(ys[i], ys[i + 1], ds[i], ds[i + 1], strict=True)):
+            slope = (y1 - y0) / dx
+            t = (d0 + d1 - 2 * slope) / dx
+            c[0, i, j] = t / dx
+            c[1, i, j] = (slope - d0) / dx - t
+            c[2, i, j] = d0
+            c[3, i, j] = y0
+    if one_d:
+        c = c.reshape(4, len(dxs))
+    return PPoly.construct_fast(c, np.array(xs))
+
+
+def _rows(values: Any) -> tuple[list[list[float]], bool]:
+    """The rows of a 1-D (one value a row) or 2-D sequence or array as lists of floats, and
+    whether it was 1-D."""
+    if isinstance(values, np.ndarray):
+        values = values.tolist()
+    rows, one_d = [], False
+    for row in values:
+        if isinstance(row, np.ndarray):
+            rows.append([float(v) for v in row.tolist()])
+        elif isinstance(row, (list, tuple)):
+            rows.append([float(v) for v in row])
+        else:
+            rows.append([float(row)])
+            one_d = True
+    return rows, one_d
 
 
 def _clamped_height(t_up: float, t_land: float, step_height: float) -> _Evaluator:
