@@ -124,6 +124,27 @@ def test_com_velocities_of_one_phase_s_solutions_are_each_evaluate_s_to_the_bit(
         np.testing.assert_array_equal(vel, phase.evaluate(times)[2])
 
 
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(
+    st.sampled_from([0.0, 0.1, 0.2, 0.4]),
+    st.lists(st.floats(-0.3, 1.3), min_size=1, max_size=8),
+    st.tuples(*[st.floats(-0.5, 0.5)] * 4),
+)
+def test_velocity_responses_are_the_phases_velocities_to_the_bit(dsd, taus, supports):
+    """The re-plan's boundary responses (``velocity_responses``: the solves batched, the
+    velocities formed together) against each ``ComPhase``'s own."""
+    from walker.planning.com import velocity_responses
+
+    support, nxt = np.array(supports[:2]), np.array(supports[2:])
+    segs = zmp_segments(support, nxt, 1.0 - dsd, dsd)
+    values = [(np.zeros(2), np.zeros(2)), (np.ones(2), np.zeros(2)), (np.zeros(2), np.ones(2))]
+    times = 2.0 + np.array(taus)
+    phases = solve_com_phases(2.0, segs, values, OMEGA)
+    ours = velocity_responses(2.0, segs, values, OMEGA, times)
+    for vel, phase in zip(ours, phases, strict=True):
+        assert vel.tobytes() == phase.evaluate(times)[2].tobytes()
+
+
 def test_a_lazy_plan_s_pieces_cover_each_phase_once_doubling_after_the_first_two():
     from walker.planning.reference import _phase_pieces
 

@@ -9,6 +9,7 @@ with continuous position and velocity.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -142,10 +143,18 @@ def com_velocities(
 
 
 def _system(segments: tuple[Segment, ...], omega: float) -> NDArray[np.float64]:
-    """The linear map from [A_0, B_0, A_1, B_1, ...] to the boundary and junction conditions."""
-    n = len(segments)
+    """The linear map from [A_0, B_0, A_1, B_1, ...] to the boundary and junction conditions
+    (read only: shared by every phase of the same segment durations)."""
+    return _system_of(tuple(b - a for a, b, _, _ in segments), omega)
+
+
+@functools.lru_cache(maxsize=64)
+def _system_of(dur: tuple[float, ...], omega: float) -> NDArray[np.float64]:
+    """``_system`` of segments of durations ``dur`` [s]: it depends on nothing else, and every
+    phase of a walk's nominal timing has the same ones (durations are positive: equal floats
+    are equal bits)."""
+    n = len(dur)
     m = np.zeros((2 * n, 2 * n))
-    dur = [b - a for a, b, _, _ in segments]
     s = [np.sinh(omega * d) for d in dur]
     c = [np.cosh(omega * d) for d in dur]
     m[0, 1] = -s[0]  # x(start) = p_a0 - B_0 S_0
@@ -159,6 +168,7 @@ def _system(segments: tuple[Segment, ...], omega: float) -> NDArray[np.float64]:
         m[3 + 2 * j, 2 * j + 1] = omega
         m[3 + 2 * j, 2 * j + 2] = -omega
         m[3 + 2 * j, 2 * j + 3] = -omega * c[j + 1]
+    m.setflags(write=False)
     return m
 
 
@@ -185,25 +195,27 @@ def velocity_responses(
     re-plan asks this of every phase whose footsteps moved)."""
     segs = tuple(segments)
     system, slopes = _system(segs, omega), _junction_slopes(segs)
-    coeffs = []
-    for x0, xf in boundary_values:
-        rhs = slopes.copy()
-        rhs[0] = x0 - segs[0][2]
-        rhs[1] = xf - segs[-1][3]
-        coeffs.append(solve(system, rhs))
+    rhs = np.empty((len(boundary_values), *slopes.shape))
+    rhs[:] = slopes
+    for i, (x0, xf) in enumerate(boundary_values):
+        rhs[i, 0] = x0 - segs[0][2]
+        rhs[i, 1] = xf - segs[-1][3]
+    # one gufunc call, one LAPACK solve of ``system`` per boundary value set: each the floats
+    # of its own call
+    coeffs = solve(system, rhs)
     tau = np.asarray(t_world, dtype=float).reshape(-1) - t_start
-    out = [np.empty((tau.size, 2)) for _ in coeffs]
+    out = np.empty((len(boundary_values), tau.size, 2))
     for j, m in _segment_groups(segs, tau):
         a, b, pa, pb = segs[j]
         tj = tau[:, None] if m is None else tau[m][:, None]
         slope, ca, cb = (pb - pa) / (b - a), np.cosh(omega * (tj - a)), np.cosh(omega * (tj - b))
-        for vel, coeff in zip(out, coeffs, strict=True):  # ComPhase._velocity
-            v = slope + omega * (coeff[2 * j] * ca + coeff[2 * j + 1] * cb)
-            if m is None:
-                vel[:] = v
-            else:
-                vel[m] = v
-    return out
+        # ComPhase._velocity of every solution at once (elementwise: the same roundings)
+        v = slope + omega * (coeffs[:, 2 * j, None, :] * ca + coeffs[:, 2 * j + 1, None, :] * cb)
+        if m is None:
+            out[:] = v
+        else:
+            out[:, m] = v
+    return list(out)
 
 
 def _junction_slopes(segs: tuple[Segment, ...]) -> NDArray[np.float64]:

@@ -87,7 +87,8 @@ class SwingPath:
 
     def __call__(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Position and velocity at times ``t`` [m, m/s], each shape (len(t), 3)."""
-        t = np.clip(np.asarray(t, dtype=float), self.t_begin, self.t_land)
+        # np.clip's arithmetic (max, then min) without its wrapper
+        t = np.minimum(np.maximum(np.asarray(t, dtype=float), self.t_begin), self.t_land)
         t_over = self.t_over
         pos = np.empty((t.size, 3))
         vel = np.empty((t.size, 3))
