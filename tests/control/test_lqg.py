@@ -57,8 +57,8 @@ def test_a_repeat_inverse_gives_numpys_inverse_bit_for_bit_and_a_fresh_copy_each
     np.testing.assert_array_equal(inverse(s.copy()), np.linalg.inv(s))
     other = s + np.eye(2) * 1e-9
     np.testing.assert_array_equal(inverse(other), np.linalg.inv(other))
-    with pytest.raises(np.linalg.LinAlgError):
-        inverse(np.zeros((2, 2)))
+    with pytest.raises(np.linalg.LinAlgError), np.errstate(invalid="ignore"):
+        inverse(np.zeros((2, 2)))  # the gufunc's NaN warns before numpy's own call raises
 
 
 def test_two_filters_sharing_a_repeat_inverse_match_filters_using_numpys_bit_for_bit():
@@ -89,3 +89,14 @@ def test_a_design_asked_again_is_the_riccati_solve_bit_for_bit_and_read_only():
     for gains in (first, again):
         assert gains.k.tobytes() == k.tobytes() and gains.p.tobytes() == p.tobytes()
         assert not gains.k.flags.writeable and not gains.p.flags.writeable
+
+
+def test_the_inverse_is_numpys_to_the_bit_and_a_singular_matrix_still_raises():
+    from walker.control.lqg import _inverse
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        a = rng.standard_normal((2, 2)) + 2.0 * np.eye(2)
+        assert _inverse(a).tobytes() == np.linalg.inv(a).tobytes()
+    with pytest.raises(np.linalg.LinAlgError), np.errstate(invalid="ignore"):
+        _inverse(np.ones((2, 2)))

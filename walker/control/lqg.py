@@ -23,6 +23,13 @@ from scipy.linalg import solve_discrete_are
 
 from walker.control.lipm import LipmModel
 
+try:  # numpy's own inversion gufunc (what np.linalg.inv calls)
+    from numpy.linalg import _umath_linalg
+
+    _INV = _umath_linalg.inv
+except (ImportError, AttributeError):  # pragma: no cover - a numpy without it: its public call
+    _INV = None
+
 if TYPE_CHECKING:  # filterpy's package imports scipy.stats and scipy.ndimage (2-3 s here): it is
     # imported where a filter is made, so that a command that stops at bad input never loads it
     from filterpy.kalman import KalmanFilter
@@ -84,6 +91,19 @@ def _riccati(
     return k, p
 
 
+def _inverse(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``np.linalg.inv(a)`` of a float64 matrix, bit for bit: the gufunc it calls, without its
+    checks and ``errstate`` (3 of its 4 us, as ``walker.linalg.solve``); a singular matrix
+    (numpy fills the whole answer with NaN when ``getrf`` fails) is handed to
+    ``np.linalg.inv``, which raises ``LinAlgError``."""
+    if _INV is None or a.dtype != np.float64:  # pragma: no cover
+        return np.linalg.inv(a)
+    x = _INV(a, signature="d->d")
+    if x.flat[0] != x.flat[0]:
+        return np.linalg.inv(a)
+    return x
+
+
 class RepeatInverse:
     """``np.linalg.inv`` that returns a copy of its last answer when asked the same matrix again.
 
@@ -102,7 +122,7 @@ class RepeatInverse:
         a = np.asarray(a)
         key = (a.shape, a.dtype.str, a.tobytes())
         if key != self._key:
-            self._value = np.linalg.inv(a)  # raises (and remembers nothing) if singular
+            self._value = _inverse(a)  # raises (and remembers nothing) if singular
             self._key = key
         return self._value.copy()
 
