@@ -89,3 +89,27 @@ def test_the_closest_boundary_point_is_the_vectorised_projection_to_the_bit():
         point = rng.normal(0.0, 0.3, 2)
         got = poly.closest_boundary_point(point)
         assert got.tobytes() == _closest_boundary_point_numpy(poly, point).tobytes(), trial
+
+
+@pytest.mark.parametrize(
+    "sets", [[], ["gait.double_support_duration=0.2", "gait.turn=0.2"]], ids=["paper", "turning"]
+)
+def test_the_kept_support_polygon_is_the_one_of_each_row_s_own_soles(sets):
+    """``SoleSupport`` keeps its polygon while the plan, phase and swing side stay: the soles on
+    the ground are then the same, so every row gets what its own soles make."""
+    from walker.control.controller import WalkingController
+    from walker.control.support import SoleSupport
+    from walker.planning import LEFT
+    from walker.scenario import load_scenario
+
+    ctrl = WalkingController(load_scenario("ten_steps", ["gait.steps=4", *sets]))
+    plan, size = ctrl.nominal_plan, (ctrl._foot_length, ctrl._foot_width)
+    support = SoleSupport(*size)
+    for row in range(plan.time.size):
+        side, feet = plan.swing_side[row], []
+        if side != LEFT:
+            feet.append(foot_corners(plan.left_foot[row, :2], *size, plan.left_yaw[row]))
+        if side != -LEFT:
+            feet.append(foot_corners(plan.right_foot[row, :2], *size, plan.right_yaw[row]))
+        own = SupportPolygon.from_points(np.vstack(feet))
+        assert support.polygon(plan, row).vertices.tobytes() == own.vertices.tobytes(), row

@@ -20,11 +20,11 @@ from walker.control.estimator import DcmEstimator
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import LqrGains, design_lqr
 from walker.control.schedule import PhaseSchedule
-from walker.control.support import SupportPolygon, foot_corners
+from walker.control.support import SoleSupport, SupportPolygon
 from walker.control.touchdown import TouchdownDetector
 from walker.control.tracker import DcmTracker, MomentumPreview, fade_out
 from walker.interfaces import frozen_instance
-from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState
+from walker.planning import FootstepPlan, Plan, ReferencePlanner, SwingState
 
 if TYPE_CHECKING:
     from walker.scenario import Scenario
@@ -140,11 +140,7 @@ class WalkingController:
             int(round(c.touchdown_on_time / self.dt)),
             self.dt,
         )
-        self._polygon_key: tuple | None = None
-        self._polygon: SupportPolygon | None = None
-        # the plan, phase and swing side the polygon was last asked for (see support_polygon)
-        self._polygon_plan: Plan | None = None
-        self._polygon_phase, self._polygon_side = -1, 0
+        self._support = SoleSupport(self._foot_length, self._foot_width)
         self._clipped = _NOT_CLIPPED  # the last tick's ZMP demand beyond the support polygon
         # controller.momentum_preview (set_momentum_preview), None until set
         self.preview: MomentumPreview | None = None
@@ -188,41 +184,8 @@ class WalkingController:
 
     # -- support polygon ---------------------------------------------------------------------
     def support_polygon(self, row: int) -> SupportPolygon:
-        """The soles on the ground at ``row``, made again only when where they are changes (a
-        re-plan after a footstep adjustment moves the swing foot, not the support: step timing
-        re-plans every 2-3 ticks)."""
-        plan = self._plan
-        side = plan.swing_side.item(row)
-        phase = plan.phase.item(row)
-        # Within one plan's phase the soles on the ground are the same rows for one swing side
-        # (a stance sole is where the phase started, a landed one where it landed, both filled
-        # from the phase's constants): the polygon of the last tick, without the key's bytes.
-        if (
-            plan is self._polygon_plan
-            and phase == self._polygon_phase
-            and side == self._polygon_side
-        ):
-            return self._polygon
-        # The soles' exact bits (0.0 and -0.0 differ; a sole's height only ever makes the same
-        # polygon again) and headings (equal headings make equal corners: +-0.0 both leave the
-        # sole axis-aligned)
-        key = (
-            side,
-            (plan.left_foot[row].tobytes(), plan.left_yaw.item(row)) if side != LEFT else None,
-            (plan.right_foot[row].tobytes(), plan.right_yaw.item(row)) if side != -LEFT else None,
-        )
-        if key != self._polygon_key or self._polygon is None:
-            left, right = plan.left_foot[row], plan.right_foot[row]
-            feet = []
-            size = (self._foot_length, self._foot_width)
-            if side != LEFT:
-                feet.append(foot_corners(left[:2], *size, plan.left_yaw[row]))
-            if side != -LEFT:
-                feet.append(foot_corners(right[:2], *size, plan.right_yaw[row]))
-            self._polygon = SupportPolygon.from_points(np.vstack(feet))
-            self._polygon_key = key
-        self._polygon_plan, self._polygon_phase, self._polygon_side = plan, phase, side
-        return self._polygon
+        """The soles on the ground at ``row`` of the plan followed (``SoleSupport``)."""
+        return self._support.polygon(self._plan, row)
 
     # -- re-planning --------------------------------------------------------------------------
     @property

@@ -9,9 +9,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
-from walker.planning.footsteps import sole_corners
+from walker.planning.footsteps import LEFT, sole_corners
 
-__all__ = ["SupportPolygon", "foot_corners"]
+__all__ = ["SoleSupport", "SupportPolygon", "foot_corners"]
 
 # A point this far [m] or more from an edge's line is on the same side of it however n . p is
 # rounded (the rounding differences are ~1e-16 m on walking-sized coordinates).
@@ -109,3 +109,50 @@ class SupportPolygon:
             if best is None or distance < best_distance:
                 best, best_distance = (cx, cy), distance
         return np.array(best)
+
+
+class SoleSupport:
+    """The support polygon of the soles on the ground at a plan's row, made again only when
+    where they are changes (a re-plan after a footstep adjustment moves the swing foot, not the
+    support: step timing re-plans every 2-3 ticks).
+
+    Args:
+        foot_length, foot_width: the soles' size kept inside [m].
+    """
+
+    def __init__(self, foot_length: float, foot_width: float) -> None:
+        self._size = (foot_length, foot_width)
+        self._key: tuple | None = None
+        self._polygon: SupportPolygon | None = None
+        # the plan, phase and swing side the polygon was last asked for
+        self._plan = None
+        self._phase, self._side = -1, 0
+
+    def polygon(self, plan, row: int) -> SupportPolygon:
+        """The soles on the ground at ``row`` of ``plan`` (a ``walker.planning.Plan``)."""
+        side = plan.swing_side.item(row)
+        phase = plan.phase.item(row)
+        # Within one plan's phase the soles on the ground are the same rows for one swing side
+        # (a stance sole is where the phase started, a landed one where it landed, both filled
+        # from the phase's constants): the polygon of the last tick, without the key's bytes.
+        if plan is self._plan and phase == self._phase and side == self._side:
+            return self._polygon
+        # The soles' exact bits (0.0 and -0.0 differ; a sole's height only ever makes the same
+        # polygon again) and headings (equal headings make equal corners: +-0.0 both leave the
+        # sole axis-aligned)
+        key = (
+            side,
+            (plan.left_foot[row].tobytes(), plan.left_yaw.item(row)) if side != LEFT else None,
+            (plan.right_foot[row].tobytes(), plan.right_yaw.item(row)) if side != -LEFT else None,
+        )
+        if key != self._key or self._polygon is None:
+            left, right = plan.left_foot[row], plan.right_foot[row]
+            feet = []
+            if side != LEFT:
+                feet.append(foot_corners(left[:2], *self._size, plan.left_yaw[row]))
+            if side != -LEFT:
+                feet.append(foot_corners(right[:2], *self._size, plan.right_yaw[row]))
+            self._polygon = SupportPolygon.from_points(np.vstack(feet))
+            self._key = key
+        self._plan, self._phase, self._side = plan, phase, side
+        return self._polygon

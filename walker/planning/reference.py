@@ -201,6 +201,26 @@ class Plan:
         return tick - self.first_tick
 
 
+def _unsampled_rows(n_ticks: int, boundaries: NDArray[np.float64]) -> list:
+    """``Plan``'s arrays from ``zmp`` to ``base_yaw`` and ``state`` for ``n_ticks`` rows, not
+    sampled yet: the float ones NaN, each a C-contiguous view of one block (one allocation, not
+    twelve), ``swing_side`` zeros; ``boundaries`` in its place, ``com_phases`` an empty list."""
+    block = np.full(n_ticks * _PLAN_FLOATS, np.nan)
+    used = 0
+
+    def nan(*shape: int) -> NDArray[np.float64]:
+        nonlocal used
+        size = math.prod(shape)
+        part = block[used : used + size].reshape(shape)
+        used += size
+        return part
+
+    floats = [nan(n_ticks, n) for n in (2, 2, 2, 2, 3, 3, 3, 3)]
+    yaws = [nan(n_ticks) for _ in range(3)]
+    side = np.zeros(n_ticks, dtype=np.int64)
+    return [*floats, side, boundaries, *yaws, [], nan(n_ticks, 2, 2)]
+
+
 class _Filler:
     """Samples a lazy plan's rows piece by piece, as they are asked for."""
 
@@ -566,41 +586,8 @@ class ReferencePlanner:
             tail = int(starts[final + 1]) - first_tick
             pieces += _phase_pieces(tail, n_ticks, final + 1, size)
 
-        # every float array of the plan in one NaN block (one allocation, not twelve), each a
-        # C-contiguous view of its own part
-        block = np.full(n_ticks * _PLAN_FLOATS, np.nan)
-        used = [0]
-
-        def nan(*shape: int) -> NDArray[np.float64]:
-            size = math.prod(shape)
-            part = block[used[0] : used[0] + size].reshape(shape)
-            used[0] += size
-            return part
-
-        plan = Plan(
-            self.dt,
-            first_tick,
-            first,
-            last,
-            fs,
-            time,
-            phase,
-            nan(n_ticks, 2),
-            nan(n_ticks, 2),
-            nan(n_ticks, 2),
-            nan(n_ticks, 2),
-            nan(n_ticks, 3),
-            nan(n_ticks, 3),
-            nan(n_ticks, 3),
-            nan(n_ticks, 3),
-            np.zeros(n_ticks, dtype=np.int64),
-            b,
-            nan(n_ticks),
-            nan(n_ticks),
-            nan(n_ticks),
-            com_phases,
-            nan(n_ticks, 2, 2),
-        )
+        plan = Plan(self.dt, first_tick, first, last, fs, time, phase, *_unsampled_rows(n_ticks, b))
+        plan.com_phases = com_phases
         plan._filler = _Filler(self, plan, starts, pieces, swing_start)
         return plan if lazy else plan.complete()
 
