@@ -61,6 +61,22 @@ def test_a_lazy_plan_sampled_in_any_order_is_the_eager_plan_to_the_bit(window):
         np.testing.assert_array_equal(getattr(lazy, name), getattr(eager, name), err_msg=name)
 
 
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(_windows())
+def test_a_lazy_plan_s_com_at_a_row_is_the_eager_plan_s_without_sampling_it(window):
+    dsd, fs, first, last, com_start, swing, extra, order = window
+    args = (fs, first, last, com_start, swing, extra)
+    eager = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args)
+    lazy = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args, lazy=True)
+    rows = list(range(lazy.time.size))
+    order.shuffle(rows)
+    for row in rows[:20]:
+        sampled = lazy._filler is None or lazy._filler.sampled(row)
+        assert lazy.com_at(row).tobytes() == eager.com[row].tobytes(), row
+        if not sampled and lazy.phase[row] <= lazy.last_phase:  # asked, not sampled
+            assert np.isnan(lazy.com[row]).all(), row
+
+
 def test_rows_a_lazy_plan_was_not_asked_for_are_nan():
     fs = plan_footsteps(6, 0.2, 0.0, 0.1)
     plan = ReferencePlanner(OMEGA, 1.0, 0.0, 0.05, DT, 1.0).plan(fs, 1, 4, lazy=True)

@@ -210,7 +210,8 @@ class WalkingController:
 
     def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
         """Plan phases phase..phase+horizon, continuous with the current plan at the phase start."""
-        com_start = self._plan.com[self._row(int(self.schedule.starts[phase]))].copy()
+        plan = self._plan
+        com_start = plan.com_at(self.schedule.starts_list[phase] - plan.first_tick)
         self._set_plan(
             self.planner.plan(
                 self.footsteps,

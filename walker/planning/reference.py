@@ -169,6 +169,19 @@ class Plan:
         if self._filler is not None:
             self._filler.ensure(row)
 
+    def com_at(self, row: int) -> NDArray[np.float64]:
+        """The COM of row ``row`` [m], (2,), a new array: the sampled row, or, in a phase's row
+        not sampled yet, its phase's COM at that time alone (the same floats: a phase is
+        evaluated entry by entry), without sampling the rows about it (a re-plan starts from
+        the COM at the phase start, a row the plan it replaces seldom read)."""
+        filler = self._filler
+        k = self.phase.item(row)
+        if filler is None or filler.sampled(row) or k > self.last_phase:
+            self.ensure(row)
+            return self.com[row].copy()
+        phase = self.com_phases[k - self.first_phase]
+        return phase.evaluate(self.time[row : row + 1])[1][0]
+
     def complete(self) -> Plan:
         """Sample every row not sampled yet; returns the plan."""
         filler = self._filler
@@ -269,6 +282,10 @@ class _Filler:
 
     def ensure(self, row: int) -> None:
         self.fill(bisect_right(self._piece_starts, row) - 1)
+
+    def sampled(self, row: int) -> bool:
+        """Whether row ``row`` has been sampled."""
+        return self._done[bisect_right(self._piece_starts, row) - 1]
 
     def fill_all(self) -> None:
         for i in range(len(self._pieces)):
