@@ -22,6 +22,7 @@ step), so both modes coincide there.
 from __future__ import annotations
 
 import math
+import struct
 from bisect import bisect_right
 from dataclasses import dataclass, field
 
@@ -83,6 +84,19 @@ def _exact_key(*parts: object) -> tuple:
         else:
             key.append((type(part).__name__, float(part).hex()))
     return tuple(key)
+
+
+_PACK_3 = struct.Struct("<3d").pack
+_PACK_2 = struct.Struct("<2d").pack
+
+
+def _phase_key(t0: float, duration: float, omega: float, segments) -> bytes:
+    """``_exact_key`` of a phase's times and ZMP segments (each (a, b, p_a, p_b), the points
+    float64 (2,)), as one string of their bits: what ``ComBoundaries`` remembers a phase by."""
+    parts = [_PACK_3(t0, duration, omega)]
+    for a, b, pa, pb in segments:
+        parts += (_PACK_2(a, b), pa.tobytes(), pb.tobytes())
+    return b"".join(parts)
 
 
 def _read_only(arrays: tuple[NDArray, ...]) -> tuple[NDArray, ...]:
@@ -342,7 +356,7 @@ class ComBoundaries:
                 segs = planner._segments(footsteps, k, ssd)
             else:
                 segs = segments[k - first]
-            key = _exact_key(t0, sd, w, *(x for seg in segs for x in seg))
+            key = _phase_key(t0, sd, w, segs)
             start, end = self._memo.get(
                 key, lambda segs=segs, t0=t0, sd=sd: self._velocity_response(segs, t0, sd)
             )
@@ -369,7 +383,11 @@ class ComBoundaries:
         else:  # beyond the window: the steady-state (midpoint) value
             a[n, n] = 1.0
             r[n] = 0.5 * (sup[n - 1] + sup[n])
-        return np.stack([solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
+        # both planes' systems in one gufunc call (a LAPACK solve each, as two calls would make)
+        x = solve(a.transpose(2, 0, 1), r.T[:, :, None])
+        if x[1, 0, 0] != x[1, 0, 0]:  # the second plane's failed (solve tests the first's)
+            np.linalg.solve(a[:, :, 1], r[:, 1])  # raises LinAlgError("Singular matrix")
+        return np.ascontiguousarray(x[:, :, 0].T)
 
     def _velocity_response(self, segs, t0: float, duration: float):
         """COM velocity at the start and end of a phase as c + d0 * x0 + d1 * xf, by superposition.
