@@ -314,6 +314,7 @@ class WalkingController:
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
         nxt = tracker.command(est, desired - offset, plan, row)
         swing_side = plan.swing_side.item(row)
+        columns = est.T.copy()  # the estimate's COM and DCM, rows of one new array
         return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
             Command,
             tick=tick,
@@ -324,8 +325,8 @@ class WalkingController:
             zmp_desired=desired,
             com_reference=plan.com[row].copy() if shift is None else plan.com[row] + shift[:, 0],
             dcm_reference=plan.dcm[row].copy() if shift is None else plan.dcm[row] + shift[:, 1],
-            com_estimate=est[:, 0].copy(),
-            dcm_estimate=est[:, 1].copy(),
+            com_estimate=columns[0],
+            dcm_estimate=columns[1],
             com_desired=nxt[0].copy(),
             com_velocity_desired=self.omega * (nxt[1] - nxt[0]),
             left_foot=plan.left_foot[row].copy(),

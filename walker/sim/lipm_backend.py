@@ -46,6 +46,7 @@ class LipmBackend:
         self._ad_t = self._ad.T
         self._bd_t = self._bd.T
         self._u = np.zeros((2, 2))
+        self._pushed = False  # whether _u's accelerations may not be zero
         self._fall = scenario.simulation.fall_com_error  # [m]
         self.reset()
 
@@ -69,11 +70,14 @@ class LipmBackend:
         x, ad_t, bd_t, dot = self._x, self._ad_t, self._bd_t, np.dot
         if pushes.acts_during(self._step, self.substeps):
             mass = self.scenario.robot.mass
+            self._pushed = True
             for i in range(self.substeps):
                 u[:, 1] = pushes.force_at(self._step + i)[:2] / mass
                 x = dot(x, ad_t) + dot(u, bd_t)
         else:
-            u[:, 1] = 0.0  # what force_at(step)[:2] / mass is with no push acting
+            if self._pushed:  # what force_at(step)[:2] / mass is with no push acting
+                u[:, 1] = 0.0
+                self._pushed = False
             drive = dot(u, bd_t)  # the same every physics step of the period
             for _ in range(self.substeps):
                 x = dot(x, ad_t) + drive
