@@ -67,27 +67,47 @@ def _key(stabilizer: Stabilizer, plan: Plan) -> bytes:
 
 
 def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
+    """The stabilizer's per-tick kinematics along the plan (``CommandKinematics.track`` then
+    ``angular_momentum``, as ``Stabilizer._expect_offset`` runs them), without what the walk
+    keeps of a tick and the preview never reads (the residual, ``IKResult``, the velocity
+    cache): the same floats. The reach check of upright soles is made for every row at once,
+    raising at the first row that fails, where ``track`` would have."""
     kinematics = copy.deepcopy(stabilizer.kinematics)
     kinematics.reset()
     dt = stabilizer.dt
     offsets = MomentumOffset(stabilizer.description.mass, dt)
     turns = stabilizer.heading_tracking
     n = plan.zmp.shape[0]
-    track, momentum, update = kinematics.track, kinematics.angular_momentum, offsets.update
+    ik = kinematics.ik
+    advance, momentum, update = (
+        kinematics.advance,
+        kinematics.momentum_between,
+        offsets.update_floats,
+    )
+    check = ik.check_reach
+    left_feet, right_feet = plan.left_foot[:n], plan.right_foot[:n]
+    # the first row the reach check refuses (upright soles; a plan that turns checks each row)
+    refused = -1 if turns else ik.first_out_of_reach(left_feet, right_feet)
     # the controller commands the COM one tick ahead (the last row: the plan's last)
     com_ahead = itertools.chain(plan.com[1:n], plan.com[n - 1 : n])
-    rows = zip(com_ahead, plan.left_foot[:n], plan.right_foot[:n], strict=True)
+    rows = zip(com_ahead, left_feet, right_feet, strict=True)
     out: list[tuple[float, float]] = [(0.0, 0.0)] * n  # rows without an offset yet: zero
     torso = left = right = IDENTITY_ROTATION
+    before = None  # the last row's configuration
     for k, (com, left_foot, right_foot) in enumerate(rows):
         if turns:
             left = yaw_rotation(float(plan.left_yaw[k]))
             right = yaw_rotation(float(plan.right_yaw[k]))
             torso = yaw_rotation(float(plan.base_yaw[k]))
+            check(left_foot, left, right_foot, right)
+        elif k == refused:
+            check(left_foot, left, right_foot, right)  # raises
         # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
         # last two ticks' solutions)
-        track(com, left_foot, right_foot, torso, left, right)
-        offset = update(momentum(dt))
-        if offset is not None:
-            out[k] = offset
+        q = advance(com, left_foot, right_foot, torso, left, right)
+        if before is not None:
+            offset = update(momentum(before, q, dt))
+            if offset is not None:
+                out[k] = offset
+        before = q
     return np.array(out, dtype=np.float64).reshape(n, 2)

@@ -728,10 +728,17 @@ class MomentumOffset:
 
     def update(self, momentum: NDArray[np.float64] | None) -> tuple[float, float] | None:
         """This tick's offset [m], or None until two momenta have been given in a row."""
+        if momentum is None:
+            self._momentum = None
+            return None
+        return self.update_floats(momentum.tolist())
+
+    def update_floats(self, now: list[float]) -> tuple[float, float] | None:
+        """``update`` for a momentum given as its three floats [N m s]."""
         out = None
-        now = None if momentum is None else momentum.tolist()
-        if now is not None and self._momentum is not None:
-            before, scale = self._momentum, self._scale  # in floats, as the arrays' entries
+        before = self._momentum
+        if before is not None:
+            scale = self._scale  # in floats, as the arrays' entries
             rate_x, rate_y = (now[0] - before[0]) * scale, (now[1] - before[1]) * scale
             recent = self._recent = [self._recent[1], self._recent[2], [-rate_y, rate_x]]
             (a0, a1), (b0, b1), (c0, c1) = recent

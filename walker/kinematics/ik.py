@@ -252,6 +252,19 @@ class FootReach:
                 f"the legs reach at most {self.max_separation_m:.3f} m"
             )
 
+    def first_out_of_reach(
+        self, left_positions: NDArray[np.float64], right_positions: NDArray[np.float64]
+    ) -> int:
+        """The first row of a sequence of upright sole targets (n, 3) each that ``check`` would
+        refuse, or -1: ``check``'s own separations, each the same float (numpy's element-wise
+        sums in ``check``'s order and its correctly rounded square root)."""
+        a = self.sole_to_ankle
+        d = (left_positions + a) - (right_positions + a)
+        d0, d1, d2 = d[:, 0], d[:, 1], d[:, 2]
+        separation = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        out = np.flatnonzero(separation > self.max_separation_m)
+        return int(out[0]) if out.size else -1
+
 
 class WholeBodyIK:
     """Damped-least-squares whole-body IK, warm-started from its previous solution.
@@ -508,6 +521,45 @@ class WholeBodyIK:
             yielding,
         )
 
+    def advance(
+        self,
+        com_world: NDArray[np.float64],
+        left_foot_position: NDArray[np.float64],
+        left_foot_rotation: NDArray[np.float64],
+        right_foot_position: NDArray[np.float64],
+        right_foot_rotation: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """``track_arrays``'s step (``yielding`` -1) to its new configuration and nothing more:
+        no reach check (``first_out_of_reach`` makes it for a whole sequence), no residual after
+        the step, no ``IKResult``. Returns the new warm start itself (read-only).
+
+        Raises:
+            IKError: on non-finite targets, singular normal equations or a non-finite
+                configuration (the warm start is then left unchanged).
+        """
+        return self._tracker.advance(
+            com_world, left_foot_position, left_foot_rotation, right_foot_position,
+            right_foot_rotation, torso_rotation,
+        )  # fmt: skip
+
+    def first_out_of_reach(
+        self, left_positions: NDArray[np.float64], right_positions: NDArray[np.float64]
+    ) -> int:
+        """The first row of a sequence of upright sole targets (n, 3) each that ``track``
+        would refuse as out of reach, or -1 (``FootReach.first_out_of_reach``)."""
+        return self._reach.first_out_of_reach(left_positions, right_positions)
+
+    def check_reach(
+        self,
+        left_position: NDArray[np.float64],
+        left_rotation: NDArray[np.float64],
+        right_position: NDArray[np.float64],
+        right_rotation: NDArray[np.float64],
+    ) -> None:
+        """``track``'s reach check alone (``FootReach.check``): raises ``IKError``."""
+        self._reach.check(left_position, left_rotation, right_position, right_rotation)
+
     # the tracker's buffers and views, as the IK's own attributes (tests of a deep copy read them)
     _track_views = property(lambda self: self._tracker.views)
     _track_normal = property(lambda self: self._tracker.normal)
@@ -707,6 +759,16 @@ class IKTracker:
         # R^T of the soles and the torso, C-ordered views (Pinocchio's matrices are Fortran's)
         self.transposed = (left.rotation.T, right.rotation.T, torso.rotation.T)
         self.posture_error = self.error[18:]
+        # ``track_system``'s arguments that never change, in its order: after the soles'
+        # positions, and after the configuration and after ``yielding`` (built once, passed
+        # unpacked: fewer lookups a call)
+        ik = self.ik
+        self.system_arguments = (
+            (self.scratch, *self.transposed),
+            (self._posture_q, self._posture_home, self._posture_weight, self.jacobian,
+             *self.views[6:8], self.columns),
+            (YIELD_WEIGHT, self.weighted_error, self.normal, ik.damping, ik.error_damping),
+        )  # fmt: skip
 
     def __deepcopy__(self, memo: dict) -> IKTracker:
         new = copy_attributes(self, memo)
@@ -785,13 +847,12 @@ class IKTracker:
         """The step's error at ``q`` and, when finite, its Jacobian and damped normal matrix
         (``track_system``: ``residual`` then ``_newton_step``'s ``stack_jacobian`` in one call,
         where the posture rows' squared norm is the kernel's). Returns the squared error."""
-        ik, views = self.ik, self.views
+        views = self.views
+        after_positions, after_q, after_yielding = self.system_arguments
         return track_system(
             self.error, views[0], com, views[1], left_position, views[3], right_position,
-            self.scratch, *self.transposed, *self._rotation_targets(*rotations), q,
-            self._posture_q, self._posture_home, self._posture_weight, self.jacobian, views[6],
-            views[7], self.columns, yielding, YIELD_WEIGHT, self.weighted_error, self.normal,
-            ik.damping, ik.error_damping,
+            *after_positions, *self._rotation_targets(*rotations), q, *after_q, yielding,
+            *after_yielding,
         )  # fmt: skip
 
     def step(
@@ -810,10 +871,6 @@ class IKTracker:
         ik._reach.check(
             left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
         )
-        q = ik._q_last
-        if self.q is not q:  # a solve, a reset or a failed step since the last pass
-            self.kinematics(q)
-            self.q = q
         targets = (
             com_world,
             left_foot_position,
@@ -822,23 +879,11 @@ class IKTracker:
             right_foot_rotation,
             torso_rotation,
         )
-        fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
-        if fused:
-            rotations = (left_foot_rotation, right_foot_rotation, torso_rotation)
-            squared_error = self._system(
-                q, com_world, left_foot_position, rotations, right_foot_position, yielding
-            )
-        else:
-            squared_error = self.residual(q, *targets)[4]
-        if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
-            raise IKError("IK targets are not finite")
-        q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
-        self.kinematics(q_new)
+        q_new = self._step_to(targets, yielding)
         residual = self.residual(q_new, *targets, squared=False)
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
         # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
-            self.q = None  # ``data`` now holds the failed configuration
             raise IKError("IK diverged (non-finite configuration)")
         ik._q_last = self.q = q_new
         # every field given, so without the frozen dataclass's per-field __setattr__; the
@@ -854,6 +899,67 @@ class IKTracker:
             foot_error_rad=residual[2],
             torso_error_rad=residual[3],
         )
+
+    def advance(
+        self,
+        com_world: NDArray[np.float64],
+        left_foot_position: NDArray[np.float64],
+        left_foot_rotation: NDArray[np.float64],
+        right_foot_position: NDArray[np.float64],
+        right_foot_rotation: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """``step``'s configuration without its bookkeeping, for a caller that runs a whole
+        sequence of targets (``walker.fullbody.preview``): the same Newton step from the warm
+        start, which it becomes, but no reach check (the caller makes it), no residual after the
+        step and no ``IKResult``. Returns the new warm start itself (not a copy: never written).
+
+        Raises:
+            IKError: on non-finite targets, singular normal equations or a non-finite
+                configuration, as ``step`` does.
+        """
+        targets = (
+            com_world,
+            left_foot_position,
+            left_foot_rotation,
+            right_foot_position,
+            right_foot_rotation,
+            torso_rotation,
+        )
+        q_new = self._step_to(targets, -1)
+        # step's non-finite check: its residual is finite exactly when the COM is, as every
+        # coordinate moves a body with mass (and a sum is finite only if every term is)
+        x, y, z = self.views[0].tolist()
+        if not math.isfinite(x + y + z):
+            raise IKError("IK diverged (non-finite configuration)")
+        self.ik._q_last = self.q = q_new
+        return q_new
+
+    def _step_to(
+        self, targets: tuple[NDArray[np.float64], ...], yielding: int
+    ) -> NDArray[np.float64]:
+        """The configuration one Newton step from the warm start takes towards ``targets``
+        (``step``'s order), with ``data`` moved to it (its kinematics, which the next step's
+        error and Jacobian reuse once it becomes the warm start: until then ``q`` is None)."""
+        q = self.ik._q_last
+        if self.q is not q:  # a solve, a reset or a failed step since the last pass
+            self.kinematics(q)
+            self.q = q
+        com_world, left_foot_position, left_rotation, right_foot_position = targets[:4]
+        fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
+        if fused:
+            rotations = (left_rotation, targets[4], targets[5])
+            squared_error = self._system(
+                q, com_world, left_foot_position, rotations, right_foot_position, yielding
+            )
+        else:
+            squared_error = self.residual(q, *targets)[4]
+        if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
+            raise IKError("IK targets are not finite")
+        q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
+        self.kinematics(q_new)
+        self.q = None  # ``data`` now holds a configuration that is not the warm start yet
+        return q_new
 
     def _newton_step(
         self, q: NDArray[np.float64], squared_error: float, yielding: int, stacked: bool = False

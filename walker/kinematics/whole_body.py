@@ -117,6 +117,16 @@ class CommandKinematics:
         hg = pin.computeCentroidalMomentum(self.ik.model, self._momentum_data, self.last.q, v)
         return hg.angular.copy()
 
+    def momentum_between(
+        self, earlier: NDArray[np.float64], later: NDArray[np.float64], dt: float
+    ) -> list[float]:
+        """``angular_momentum``'s three floats [N m s] for configurations ``earlier`` and
+        ``later`` (Pinocchio order) ``dt`` [s] apart, without its bookkeeping (the preview's)."""
+        model = self.ik.model
+        v = pin.difference(model, earlier, later)
+        v /= dt
+        return pin.computeCentroidalMomentum(model, self._momentum_data, later, v).angular.tolist()
+
     def _velocity(self, earlier: IKResult, later: IKResult, dt: float) -> NDArray[np.float64]:
         """The velocity (nv) that moves ``earlier``'s configuration to ``later``'s in ``dt`` [s]:
         computed once per pair of tracks, as ``acceleration`` and ``angular_momentum`` read the
@@ -164,6 +174,28 @@ class CommandKinematics:
         accepted = self._accepted
         self._accepted = (accepted[1], accepted[2], self.ik.accepts(result))
         return result.joint_positions
+
+    def advance(
+        self,
+        com: NDArray[np.float64],
+        left_foot: NDArray[np.float64],
+        right_foot: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+        left_foot_rotation: NDArray[np.float64],
+        right_foot_rotation: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """``track``'s Newton step (``yielding`` -1) without its bookkeeping, for a run along a
+        whole plan (``walker.fullbody.preview``): no reach check (``WholeBodyIK``'s ``FootReach``
+        is the caller's to make), no residual, no ``IKResult`` and neither ``last`` nor
+        ``converged`` updated. Returns the configuration (Pinocchio order; the IK's warm start,
+        read-only)."""
+        com_world = self._com
+        com_world[0] = com[0]
+        com_world[1] = com[1]
+        return self.ik.advance(
+            com_world, left_foot, left_foot_rotation, right_foot, right_foot_rotation,
+            torso_rotation,
+        )  # fmt: skip
 
     @property
     def converged(self) -> bool:
