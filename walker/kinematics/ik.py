@@ -804,12 +804,23 @@ class IKTracker:
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        com_now, left_p, _, right_p, _, _, _, _ = self.views
+        rotation_arguments = self._rotation_targets(left_rotation, right_rotation, torso_rotation)
+        return self._residual(q, com, left_position, right_position, rotation_arguments, squared)
+
+    def _residual(
+        self,
+        q: NDArray[np.float64],
+        com: NDArray[np.float64],
+        left_position: NDArray[np.float64],
+        right_position: NDArray[np.float64],
+        rotation_arguments: tuple,
+        squared: bool,
+    ) -> tuple[float, float, float, float, float]:
+        """``residual`` on the rotation targets as ``_rotation_targets`` gave them."""
+        views = self.views
         c, foot_m, foot_rad, t, total, posture = track_error(
-            self.error, com_now, com, left_p, left_position, right_p, right_position,
-            self.scratch, *self.transposed,
-            *self._rotation_targets(left_rotation, right_rotation, torso_rotation), q,
-            self._posture_q, self._posture_home, self._posture_weight,
+            self.error, views[0], com, views[1], left_position, views[3], right_position,
+            *self.system_arguments[0], *rotation_arguments, q, *self.system_arguments[1][:3],
         )  # fmt: skip
         if squared and self._rows > 18:
             if self._rows - 18 < POSTURE_DOT_ROWS:  # the kernel's sum is np.dot's
@@ -840,18 +851,19 @@ class IKTracker:
         q: NDArray[np.float64],
         com: NDArray[np.float64],
         left_position: NDArray[np.float64],
-        rotations: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+        rotation_arguments: tuple,
         right_position: NDArray[np.float64],
         yielding: int,
     ) -> float:
         """The step's error at ``q`` and, when finite, its Jacobian and damped normal matrix
         (``track_system``: ``residual`` then ``_newton_step``'s ``stack_jacobian`` in one call,
-        where the posture rows' squared norm is the kernel's). Returns the squared error."""
+        where the posture rows' squared norm is the kernel's), on the rotation targets as
+        ``_rotation_targets`` gave them. Returns the squared error."""
         views = self.views
         after_positions, after_q, after_yielding = self.system_arguments
         return track_system(
             self.error, views[0], com, views[1], left_position, views[3], right_position,
-            *after_positions, *self._rotation_targets(*rotations), q, *after_q, yielding,
+            *after_positions, *rotation_arguments, q, *after_q, yielding,
             *after_yielding,
         )  # fmt: skip
 
@@ -879,8 +891,13 @@ class IKTracker:
             right_foot_rotation,
             torso_rotation,
         )
-        q_new = self._step_to(targets, yielding)
-        residual = self.residual(q_new, *targets, squared=False)
+        rotation_arguments = self._rotation_targets(
+            left_foot_rotation, right_foot_rotation, torso_rotation
+        )
+        q_new = self._step_to(targets, yielding, rotation_arguments)
+        residual = self._residual(
+            q_new, com_world, left_foot_position, right_foot_position, rotation_arguments, False
+        )
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
         # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
@@ -926,7 +943,10 @@ class IKTracker:
             right_foot_rotation,
             torso_rotation,
         )
-        q_new = self._step_to(targets, -1)
+        rotation_arguments = self._rotation_targets(
+            left_foot_rotation, right_foot_rotation, torso_rotation
+        )
+        q_new = self._step_to(targets, -1, rotation_arguments)
         # step's non-finite check: its residual is finite exactly when the COM is, as every
         # coordinate moves a body with mass (and a sum is finite only if every term is)
         x, y, z = self.views[0].tolist()
@@ -936,24 +956,27 @@ class IKTracker:
         return q_new
 
     def _step_to(
-        self, targets: tuple[NDArray[np.float64], ...], yielding: int
+        self, targets: tuple[NDArray[np.float64], ...], yielding: int, rotation_arguments: tuple
     ) -> NDArray[np.float64]:
         """The configuration one Newton step from the warm start takes towards ``targets``
-        (``step``'s order), with ``data`` moved to it (its kinematics, which the next step's
-        error and Jacobian reuse once it becomes the warm start: until then ``q`` is None)."""
+        (``step``'s order; their rotations also as ``_rotation_targets`` gave them), with
+        ``data`` moved to it (its kinematics, which the next step's error and Jacobian reuse
+        once it becomes the warm start: until then ``q`` is None)."""
         q = self.ik._q_last
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
             self.q = q
-        com_world, left_foot_position, left_rotation, right_foot_position = targets[:4]
+        com_world, left_foot_position, right_foot_position = targets[0], targets[1], targets[3]
         fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
         if fused:
-            rotations = (left_rotation, targets[4], targets[5])
             squared_error = self._system(
-                q, com_world, left_foot_position, rotations, right_foot_position, yielding
-            )
+                q, com_world, left_foot_position, rotation_arguments, right_foot_position,
+                yielding,
+            )  # fmt: skip
         else:
-            squared_error = self.residual(q, *targets)[4]
+            squared_error = self._residual(
+                q, com_world, left_foot_position, right_foot_position, rotation_arguments, True
+            )[4]
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
         q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
