@@ -1,0 +1,88 @@
+"""``WholeBodyIK.advance``, the preview's lean step, is ``track_arrays``'s step without its
+bookkeeping: the same configurations bit for bit, the reach checked for a whole sequence at
+once as ``track`` checks each row, and the momentum of two configurations as
+``angular_momentum`` forms it."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from walker.errors import IKError
+from walker.kinematics import IDENTITY_ROTATION
+from walker.kinematics.whole_body import CommandKinematics
+from walker.robot_model import load_robot_model
+
+CONTROL_DT = 0.005  # [s]
+TICKS = 60  # a swing's worth of targets at control rate, lifting and moving the left sole
+SWING_SPEED = 0.5  # [m/s] forward, of the left sole
+LIFT_M = 0.04
+
+
+def _targets(tick: int, width: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    s = tick * CONTROL_DT
+    left = np.array([SWING_SPEED * s, width, LIFT_M * np.sin(np.pi * tick / TICKS)])
+    right = np.array([0.0, -width, 0.0])
+    com = np.array([0.3 * SWING_SPEED * s, 0.5 * width])
+    return com, left, right
+
+
+@pytest.fixture(scope="module")
+def kinematics() -> CommandKinematics:
+    kinematics = CommandKinematics(load_robot_model())
+    kinematics.stance(np.array([0.0, 0.1, 0.0]), np.array([0.0, -0.1, 0.0]))
+    kinematics.reset()
+    return kinematics
+
+
+def test_advance_takes_tracks_steps_bit_for_bit(kinematics):
+    tracked, lean = copy.deepcopy(kinematics), copy.deepcopy(kinematics)
+    turned = np.array(
+        [[np.cos(0.2), -np.sin(0.2), 0.0], [np.sin(0.2), np.cos(0.2), 0.0], [0.0, 0.0, 1.0]]
+    )
+    for tick in range(TICKS):
+        com, left, right = _targets(tick, 0.1)
+        rotation = turned if tick % 2 else IDENTITY_ROTATION  # both of the step's paths
+        tracked.track(com, left, right, IDENTITY_ROTATION, rotation, IDENTITY_ROTATION)
+        q = lean.advance(com, left, right, IDENTITY_ROTATION, rotation, IDENTITY_ROTATION)
+        assert q.tobytes() == tracked.last.q.tobytes()
+    assert lean.ik.last_solution.tobytes() == tracked.ik.last_solution.tobytes()
+
+
+def test_advance_refuses_non_finite_targets_and_keeps_the_warm_start(kinematics):
+    lean = copy.deepcopy(kinematics)
+    before = lean.ik.last_solution
+    com, left, right = _targets(0, 0.1)
+    left[0] = np.nan
+    with pytest.raises(IKError, match="not finite"):
+        lean.advance(com, left, right, IDENTITY_ROTATION, IDENTITY_ROTATION, IDENTITY_ROTATION)
+    assert lean.ik.last_solution.tobytes() == before.tobytes()
+
+
+def test_first_out_of_reach_is_the_first_row_the_reach_check_refuses(kinematics):
+    ik = kinematics.ik
+    n = 50
+    left = np.zeros((n, 3))
+    right = np.zeros((n, 3))
+    left[:, 1] = np.linspace(0.1, 4.0, n)  # soles further apart row by row, past the reach
+    refused = []
+    for k in range(n):
+        try:
+            ik.check_reach(left[k], IDENTITY_ROTATION, right[k], IDENTITY_ROTATION)
+        except IKError:
+            refused.append(k)
+    assert 0 < refused[0] < n - 1
+    assert ik.first_out_of_reach(left, right) == refused[0]
+    assert ik.first_out_of_reach(left[: refused[0]], right[: refused[0]]) == -1
+
+
+def test_momentum_between_two_tracks_is_angular_momentum_bit_for_bit(kinematics):
+    tracked = copy.deepcopy(kinematics)
+    for tick in range(3):
+        tracked.track(*_targets(tick, 0.1))
+    expected = tracked.angular_momentum(CONTROL_DT)
+    got = tracked.momentum_between(tracked._before.q, tracked.last.q, CONTROL_DT)
+    assert np.abs(expected).max() > 0.0
+    assert np.array(got).tobytes() == expected.tobytes()
