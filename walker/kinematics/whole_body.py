@@ -271,6 +271,10 @@ class MeasuredKinematics:
         self._leg_jacobians = {
             n: np.zeros((6, n), order="F") for n in range(1, self._model.nv - 5)
         }  # fmt: skip
+        # and its normal matrix J^T J (with a view of its diagonal) and right-hand side J^T e,
+        # which np.matmul writes in place (the same BLAS calls as ``@``)
+        self._normals = {n: np.zeros((n, n)) for n in self._leg_jacobians}
+        self._rhs = {n: np.zeros(n) for n in self._leg_jacobians}
         self._make_views()
 
     def _make_views(self) -> None:
@@ -300,6 +304,8 @@ class MeasuredKinematics:
         self._joints_correction = self._q_correction[7:]  # a view of the correction's joints
         # and each sole's R^T, a C-ordered view (Pinocchio's matrices are Fortran's)
         self._correction_transposed = [oMf[i].rotation.T for i in self._sole_ids]
+        # the diagonal of each of sole_correction's normal matrices (views)
+        self._diagonals = {n: normal.ravel()[:: n + 1] for n, normal in self._normals.items()}
 
     def __deepcopy__(self, memo: dict) -> MeasuredKinematics:
         """A copy on its own Pinocchio data, its views made on that data (a walk forked at a
@@ -415,9 +421,11 @@ class MeasuredKinematics:
             error, self._scratch, position, translation,
             self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
         )  # fmt: skip
-        lhs = jac.T @ jac
-        lhs.ravel()[:: len(leg) + 1] += damping**2  # + damping^2 I, entry for entry
-        step = solve(lhs, jac.T @ error)
+        n = len(leg)
+        lhs, rhs = self._normals[n], self._rhs[n]
+        np.matmul(jac.T, jac, out=lhs)
+        self._diagonals[n] += damping**2  # + damping^2 I, entry for entry
+        step = solve(lhs, np.matmul(jac.T, error, out=rhs))
         if limits is None:
             return step
         held = np.zeros(len(leg), dtype=bool)
