@@ -70,12 +70,12 @@ def test_first_out_of_reach_is_the_first_row_the_reach_check_refuses(kinematics)
     refused = []
     for k in range(n):
         try:
-            ik.check_reach(left[k], IDENTITY_ROTATION, right[k], IDENTITY_ROTATION)
+            ik.reach.check(left[k], IDENTITY_ROTATION, right[k], IDENTITY_ROTATION)
         except IKError:
             refused.append(k)
     assert 0 < refused[0] < n - 1
-    assert ik.first_out_of_reach(left, right) == refused[0]
-    assert ik.first_out_of_reach(left[: refused[0]], right[: refused[0]]) == -1
+    assert ik.reach.first_out_of_reach(left, right) == refused[0]
+    assert ik.reach.first_out_of_reach(left[: refused[0]], right[: refused[0]]) == -1
 
 
 def test_momentum_between_two_tracks_is_angular_momentum_bit_for_bit(kinematics):

@@ -84,10 +84,10 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
         kinematics.momentum_between,
         offsets.update_floats,
     )
-    check = ik.check_reach
+    check = ik.reach.check
     left_feet, right_feet = plan.left_foot[:n], plan.right_foot[:n]
     # the first row the reach check refuses (upright soles; a plan that turns checks each row)
-    refused = -1 if turns else ik.first_out_of_reach(left_feet, right_feet)
+    refused = -1 if turns else ik.reach.first_out_of_reach(left_feet, right_feet)
     # the controller commands the COM one tick ahead (the last row: the plan's last)
     com_ahead = itertools.chain(plan.com[1:n], plan.com[n - 1 : n])
     rows = zip(com_ahead, left_feet, right_feet, strict=True)

@@ -521,44 +521,14 @@ class WholeBodyIK:
             yielding,
         )
 
-    def advance(
-        self,
-        com_world: NDArray[np.float64],
-        left_foot_position: NDArray[np.float64],
-        left_foot_rotation: NDArray[np.float64],
-        right_foot_position: NDArray[np.float64],
-        right_foot_rotation: NDArray[np.float64],
-        torso_rotation: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """``track_arrays``'s step (``yielding`` -1) to its new configuration and nothing more:
-        no reach check (``first_out_of_reach`` makes it for a whole sequence), no residual after
-        the step, no ``IKResult``. Returns the new warm start itself (read-only).
-
-        Raises:
-            IKError: on non-finite targets, singular normal equations or a non-finite
-                configuration (the warm start is then left unchanged).
-        """
-        return self._tracker.advance(
-            com_world, left_foot_position, left_foot_rotation, right_foot_position,
-            right_foot_rotation, torso_rotation,
-        )  # fmt: skip
-
-    def first_out_of_reach(
-        self, left_positions: NDArray[np.float64], right_positions: NDArray[np.float64]
-    ) -> int:
-        """The first row of a sequence of upright sole targets (n, 3) each that ``track``
-        would refuse as out of reach, or -1 (``FootReach.first_out_of_reach``)."""
-        return self._reach.first_out_of_reach(left_positions, right_positions)
-
-    def check_reach(
-        self,
-        left_position: NDArray[np.float64],
-        left_rotation: NDArray[np.float64],
-        right_position: NDArray[np.float64],
-        right_rotation: NDArray[np.float64],
-    ) -> None:
-        """``track``'s reach check alone (``FootReach.check``): raises ``IKError``."""
-        self._reach.check(left_position, left_rotation, right_position, right_rotation)
+    advance = property(
+        lambda self: self._tracker.advance,
+        doc="``track_arrays``'s step (``yielding`` -1) to its new configuration and nothing "
+        "more, for a whole sequence of targets (``IKTracker.advance``)",
+    )
+    reach = property(
+        lambda self: self._reach, doc="the reach check ``track`` makes first (``FootReach``)"
+    )
 
     # the tracker's buffers and views, as the IK's own attributes (tests of a deep copy read them)
     _track_views = property(lambda self: self._tracker.views)
@@ -789,13 +759,12 @@ class IKTracker:
         q: NDArray[np.float64],
         com: NDArray[np.float64],
         left_position: NDArray[np.float64],
-        left_rotation: NDArray[np.float64],
         right_position: NDArray[np.float64],
-        right_rotation: NDArray[np.float64],
-        torso_rotation: NDArray[np.float64],
-        squared: bool = True,
+        rotation_arguments: tuple,
+        squared: bool,
     ) -> tuple[float, float, float, float, float]:
-        """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw.
+        """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw, for the rotation
+        targets as ``_rotation_targets`` gives them (``rotation_arguments``).
 
         Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
         them) and the squared norm of the whole error, posture rows included (without them when
@@ -804,19 +773,6 @@ class IKTracker:
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        rotation_arguments = self._rotation_targets(left_rotation, right_rotation, torso_rotation)
-        return self._residual(q, com, left_position, right_position, rotation_arguments, squared)
-
-    def _residual(
-        self,
-        q: NDArray[np.float64],
-        com: NDArray[np.float64],
-        left_position: NDArray[np.float64],
-        right_position: NDArray[np.float64],
-        rotation_arguments: tuple,
-        squared: bool,
-    ) -> tuple[float, float, float, float, float]:
-        """``residual`` on the rotation targets as ``_rotation_targets`` gave them."""
         views = self.views
         c, foot_m, foot_rad, t, total, posture = track_error(
             self.error, views[0], com, views[1], left_position, views[3], right_position,
@@ -884,18 +840,14 @@ class IKTracker:
             left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
         )
         targets = (
-            com_world,
-            left_foot_position,
-            left_foot_rotation,
-            right_foot_position,
-            right_foot_rotation,
-            torso_rotation,
-        )
+            com_world, left_foot_position, left_foot_rotation, right_foot_position,
+            right_foot_rotation, torso_rotation,
+        )  # fmt: skip
         rotation_arguments = self._rotation_targets(
             left_foot_rotation, right_foot_rotation, torso_rotation
         )
         q_new = self._step_to(targets, yielding, rotation_arguments)
-        residual = self._residual(
+        residual = self.residual(
             q_new, com_world, left_foot_position, right_foot_position, rotation_arguments, False
         )
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
@@ -936,13 +888,9 @@ class IKTracker:
                 configuration, as ``step`` does.
         """
         targets = (
-            com_world,
-            left_foot_position,
-            left_foot_rotation,
-            right_foot_position,
-            right_foot_rotation,
-            torso_rotation,
-        )
+            com_world, left_foot_position, left_foot_rotation, right_foot_position,
+            right_foot_rotation, torso_rotation,
+        )  # fmt: skip
         rotation_arguments = self._rotation_targets(
             left_foot_rotation, right_foot_rotation, torso_rotation
         )
@@ -974,7 +922,7 @@ class IKTracker:
                 yielding,
             )  # fmt: skip
         else:
-            squared_error = self._residual(
+            squared_error = self.residual(
                 q, com_world, left_foot_position, right_foot_position, rotation_arguments, True
             )[4]
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
@@ -1017,44 +965,44 @@ class IKTracker:
         lower, upper = ik._joint_lower, ik._joint_upper
         if clip_joints(q_new[7:], lower, upper):
             # a joint the step takes past its limit stays there and the others do its part
-            dv = self._step_within_limits(q, dv, jac, error, squared_error)
+            dv = _step_within_limits(ik, q, dv, jac, error, squared_error)
             q_new = pin.integrate(model, q, dv)
             clip_joints(q_new[7:], lower, upper)
         return q_new
 
-    def _step_within_limits(
-        self,
-        q: NDArray[np.float64],
-        dv: NDArray[np.float64],
-        jac: NDArray[np.float64],
-        error: NDArray[np.float64],
-        squared_error: float,
-    ) -> NDArray[np.float64]:
-        """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past a limit
-        held at that limit: the other coordinates solve what is left of the error, the same
-        damped normal equations on their columns (an active set, at most a few rounds). Clipping
-        alone would leave the others moved for a joint that did not move: on a biped step near
-        the leg's reach, centimetres off a sole the leg reaches."""
-        joints, lower, upper = q[7:], self.ik._joint_lower, self.ik._joint_upper
-        held = np.zeros(dv.size, dtype=bool)
-        step = dv.copy()
-        for _ in range(len(joints)):
-            after = joints + step[6:]
-            low, high = after < lower - 1e-12, after > upper + 1e-12
-            if not (low.any() or high.any()):
-                break
-            held[6:] |= low | high
-            step[6:][low] = lower[low] - joints[low]
-            step[6:][high] = upper[high] - joints[high]
-            free = ~held
-            columns = jac[:, free]
-            normal = columns.T @ columns
-            normal[np.diag_indices_from(normal)] += (
-                self.ik.damping + self.ik.error_damping * squared_error
-            )
-            rest = error - jac[:, held] @ step[held]
-            step[free] = np.linalg.solve(normal, columns.T @ rest)
-        return step
+
+def _step_within_limits(
+    ik: WholeBodyIK,
+    q: NDArray[np.float64],
+    dv: NDArray[np.float64],
+    jac: NDArray[np.float64],
+    error: NDArray[np.float64],
+    squared_error: float,
+) -> NDArray[np.float64]:
+    """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past one of
+    ``ik``'s limits held at that limit: the other coordinates solve what is left of the error,
+    the same damped normal equations on their columns (an active set, at most a few rounds,
+    on ``ik``'s damping). Clipping
+    alone would leave the others moved for a joint that did not move: on a biped step near
+    the leg's reach, centimetres off a sole the leg reaches."""
+    joints, lower, upper = q[7:], ik._joint_lower, ik._joint_upper
+    held = np.zeros(dv.size, dtype=bool)
+    step = dv.copy()
+    for _ in range(len(joints)):
+        after = joints + step[6:]
+        low, high = after < lower - 1e-12, after > upper + 1e-12
+        if not (low.any() or high.any()):
+            break
+        held[6:] |= low | high
+        step[6:][low] = lower[low] - joints[low]
+        step[6:][high] = upper[high] - joints[high]
+        free = ~held
+        columns = jac[:, free]
+        normal = columns.T @ columns
+        normal[np.diag_indices_from(normal)] += ik.damping + ik.error_damping * squared_error
+        rest = error - jac[:, held] @ step[held]
+        step[free] = np.linalg.solve(normal, columns.T @ rest)
+    return step
 
 
 def copy_attributes(obj: object, memo: dict) -> Any:
