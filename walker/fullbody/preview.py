@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import itertools
+import math
 from collections import OrderedDict
 
 import numpy as np
@@ -94,11 +95,10 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
     out: list[tuple[float, float]] = [(0.0, 0.0)] * n  # rows without an offset yet: zero
     torso = left = right = IDENTITY_ROTATION
     before = None  # the last row's configuration
+    headings = _Headings(plan) if turns else None
     for k, (com, left_foot, right_foot) in enumerate(rows):
         if turns:
-            left = yaw_rotation(float(plan.left_yaw[k]))
-            right = yaw_rotation(float(plan.right_yaw[k]))
-            torso = yaw_rotation(float(plan.base_yaw[k]))
+            left, right, torso = headings.rotations(k)
             check(left_foot, left, right_foot, right)
         elif k == refused:
             check(left_foot, left, right_foot, right)  # raises
@@ -111,3 +111,25 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
                 out[k] = offset
         before = q
     return np.array(out, dtype=np.float64).reshape(n, 2)
+
+
+class _Headings:
+    """The soles' and the torso's rotations along a plan that turns (``yaw_rotation`` of its
+    headings), each made again only when its heading changes: the plan holds a heading for
+    most rows, and the IK reads its rotation targets without writing them."""
+
+    def __init__(self, plan: Plan) -> None:
+        self._yaws = (plan.left_yaw.tolist(), plan.right_yaw.tolist(), plan.base_yaw.tolist())
+        self._last = [(math.nan, IDENTITY_ROTATION)] * 3  # (heading, its rotation) per channel
+
+    def rotations(self, row: int) -> list[NDArray[np.float64]]:
+        """The left sole's, the right sole's and the torso's rotation at ``row``."""
+        out = []
+        for channel, yaws in enumerate(self._yaws):
+            yaw = yaws[row]
+            last_yaw, rotation = self._last[channel]
+            if yaw != last_yaw:
+                rotation = yaw_rotation(yaw)
+                self._last[channel] = (yaw, rotation)
+            out.append(rotation)
+        return out
