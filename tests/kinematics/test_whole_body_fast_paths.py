@@ -10,6 +10,7 @@ import pytest
 
 from walker import load_scenario
 from walker.fullbody import Stabilizer, StabilizerGains
+from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.ik_kernels import symmetric_from_upper
 from walker.kinematics.whole_body import CommandKinematics
 from walker.linalg import least_norm
@@ -185,3 +186,22 @@ def test_placed_frames_are_views_of_pinocchios_placements_after_one_pass(stabili
     twin.update(np.ones(3), np.eye(3), twin._q[7:] + 0.1)
     twin_soles, _ = twin.place_frames()
     assert not np.shares_memory(twin_soles[0][0], fk.place_frames()[0][0][0])
+
+
+def test_a_copy_corrects_a_sole_on_its_own_buffers_as_the_original(stabilizer):
+    """``sole_correction`` writes J^T J in place and adds the damping on a view of its
+    diagonal: a deep copy's view is of the copy's own matrix (a stale one would leave the
+    copy's diagonal undamped and the two steps apart)."""
+    rng = np.random.default_rng(23)
+    fk = next(_measured(stabilizer, rng))
+    twin = copy.deepcopy(fk)
+    leg = np.array(stabilizer.description.feet[0].leg_joints)
+    joints = fk._q[7:].copy()
+    target = fk.sole(0)[0] + np.array([0.01, -0.005, 0.02])
+    mine = fk.sole_correction(0, joints, leg, target, IDENTITY_ROTATION, damping=0.1)
+    theirs = twin.sole_correction(0, joints, leg, target, IDENTITY_ROTATION, damping=0.1)
+    n = len(leg)
+    assert not np.shares_memory(twin._diagonals[n], fk._normals[n])
+    assert np.shares_memory(twin._diagonals[n], twin._normals[n])
+    assert np.abs(mine).max() > 0.0
+    assert np.array_equal(_bits(mine), _bits(theirs))
