@@ -117,6 +117,16 @@ class CommandKinematics:
         hg = pin.computeCentroidalMomentum(self.ik.model, self._momentum_data, self.last.q, v)
         return hg.angular.copy()
 
+    def momentum_between(
+        self, earlier: NDArray[np.float64], later: NDArray[np.float64], dt: float
+    ) -> list[float]:
+        """``angular_momentum``'s three floats [N m s] for configurations ``earlier`` and
+        ``later`` (Pinocchio order) ``dt`` [s] apart, without its bookkeeping (the preview's)."""
+        model = self.ik.model
+        v = pin.difference(model, earlier, later)
+        v /= dt
+        return pin.computeCentroidalMomentum(model, self._momentum_data, later, v).angular.tolist()
+
     def _velocity(self, earlier: IKResult, later: IKResult, dt: float) -> NDArray[np.float64]:
         """The velocity (nv) that moves ``earlier``'s configuration to ``later``'s in ``dt`` [s]:
         computed once per pair of tracks, as ``acceleration`` and ``angular_momentum`` read the
@@ -164,6 +174,28 @@ class CommandKinematics:
         accepted = self._accepted
         self._accepted = (accepted[1], accepted[2], self.ik.accepts(result))
         return result.joint_positions
+
+    def advance(
+        self,
+        com: NDArray[np.float64],
+        left_foot: NDArray[np.float64],
+        right_foot: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+        left_foot_rotation: NDArray[np.float64],
+        right_foot_rotation: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """``track``'s Newton step (``yielding`` -1) without its bookkeeping, for a run along a
+        whole plan (``walker.fullbody.preview``): no reach check (``WholeBodyIK``'s ``FootReach``
+        is the caller's to make), no residual, no ``IKResult`` and neither ``last`` nor
+        ``converged`` updated. Returns the configuration (Pinocchio order; the IK's warm start,
+        read-only)."""
+        com_world = self._com
+        com_world[0] = com[0]
+        com_world[1] = com[1]
+        return self.ik.advance(
+            com_world, left_foot, left_foot_rotation, right_foot, right_foot_rotation,
+            torso_rotation,
+        )  # fmt: skip
 
     @property
     def converged(self) -> bool:
@@ -239,6 +271,10 @@ class MeasuredKinematics:
         self._leg_jacobians = {
             n: np.zeros((6, n), order="F") for n in range(1, self._model.nv - 5)
         }  # fmt: skip
+        # and its normal matrix J^T J (with a view of its diagonal) and right-hand side J^T e,
+        # which np.matmul writes in place (the same BLAS calls as ``@``)
+        self._normals = {n: np.zeros((n, n)) for n in self._leg_jacobians}
+        self._rhs = {n: np.zeros(n) for n in self._leg_jacobians}
         self._make_views()
 
     def _make_views(self) -> None:
@@ -268,6 +304,8 @@ class MeasuredKinematics:
         self._joints_correction = self._q_correction[7:]  # a view of the correction's joints
         # and each sole's R^T, a C-ordered view (Pinocchio's matrices are Fortran's)
         self._correction_transposed = [oMf[i].rotation.T for i in self._sole_ids]
+        # the diagonal of each of sole_correction's normal matrices (views)
+        self._diagonals = {n: normal.ravel()[:: n + 1] for n, normal in self._normals.items()}
 
     def __deepcopy__(self, memo: dict) -> MeasuredKinematics:
         """A copy on its own Pinocchio data, its views made on that data (a walk forked at a
@@ -383,9 +421,11 @@ class MeasuredKinematics:
             error, self._scratch, position, translation,
             self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
         )  # fmt: skip
-        lhs = jac.T @ jac
-        lhs.ravel()[:: len(leg) + 1] += damping**2  # + damping^2 I, entry for entry
-        step = solve(lhs, jac.T @ error)
+        n = len(leg)
+        lhs, rhs = self._normals[n], self._rhs[n]
+        np.matmul(jac.T, jac, out=lhs)
+        self._diagonals[n] += damping**2  # + damping^2 I, entry for entry
+        step = solve(lhs, np.matmul(jac.T, error, out=rhs))
         if limits is None:
             return step
         held = np.zeros(len(leg), dtype=bool)
