@@ -252,6 +252,19 @@ class FootReach:
                 f"the legs reach at most {self.max_separation_m:.3f} m"
             )
 
+    def first_out_of_reach(
+        self, left_positions: NDArray[np.float64], right_positions: NDArray[np.float64]
+    ) -> int:
+        """The first row of a sequence of upright sole targets (n, 3) each that ``check`` would
+        refuse, or -1: ``check``'s own separations, each the same float (numpy's element-wise
+        sums in ``check``'s order and its correctly rounded square root)."""
+        a = self.sole_to_ankle
+        d = (left_positions + a) - (right_positions + a)
+        d0, d1, d2 = d[:, 0], d[:, 1], d[:, 2]
+        separation = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        out = np.flatnonzero(separation > self.max_separation_m)
+        return int(out[0]) if out.size else -1
+
 
 class WholeBodyIK:
     """Damped-least-squares whole-body IK, warm-started from its previous solution.
@@ -508,6 +521,15 @@ class WholeBodyIK:
             yielding,
         )
 
+    advance = property(
+        lambda self: self._tracker.advance,
+        doc="``track_arrays``'s step (``yielding`` -1) to its new configuration and nothing "
+        "more, for a whole sequence of targets (``IKTracker.advance``)",
+    )
+    reach = property(
+        lambda self: self._reach, doc="the reach check ``track`` makes first (``FootReach``)"
+    )
+
     # the tracker's buffers and views, as the IK's own attributes (tests of a deep copy read them)
     _track_views = property(lambda self: self._tracker.views)
     _track_normal = property(lambda self: self._tracker.normal)
@@ -707,6 +729,16 @@ class IKTracker:
         # R^T of the soles and the torso, C-ordered views (Pinocchio's matrices are Fortran's)
         self.transposed = (left.rotation.T, right.rotation.T, torso.rotation.T)
         self.posture_error = self.error[18:]
+        # ``track_system``'s arguments that never change, in its order: after the soles'
+        # positions, and after the configuration and after ``yielding`` (built once, passed
+        # unpacked: fewer lookups a call)
+        ik = self.ik
+        self.system_arguments = (
+            (self.scratch, *self.transposed),
+            (self._posture_q, self._posture_home, self._posture_weight, self.jacobian,
+             *self.views[6:8], self.columns),
+            (YIELD_WEIGHT, self.weighted_error, self.normal, ik.damping, ik.error_damping),
+        )  # fmt: skip
 
     def __deepcopy__(self, memo: dict) -> IKTracker:
         new = copy_attributes(self, memo)
@@ -727,13 +759,12 @@ class IKTracker:
         q: NDArray[np.float64],
         com: NDArray[np.float64],
         left_position: NDArray[np.float64],
-        left_rotation: NDArray[np.float64],
         right_position: NDArray[np.float64],
-        right_rotation: NDArray[np.float64],
-        torso_rotation: NDArray[np.float64],
-        squared: bool = True,
+        rotation_arguments: tuple,
+        squared: bool,
     ) -> tuple[float, float, float, float, float]:
-        """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw.
+        """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw, for the rotation
+        targets as ``_rotation_targets`` gives them (``rotation_arguments``).
 
         Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
         them) and the squared norm of the whole error, posture rows included (without them when
@@ -742,12 +773,10 @@ class IKTracker:
         out as in ``WholeBodyIK._evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        com_now, left_p, _, right_p, _, _, _, _ = self.views
+        views = self.views
         c, foot_m, foot_rad, t, total, posture = track_error(
-            self.error, com_now, com, left_p, left_position, right_p, right_position,
-            self.scratch, *self.transposed,
-            *self._rotation_targets(left_rotation, right_rotation, torso_rotation), q,
-            self._posture_q, self._posture_home, self._posture_weight,
+            self.error, views[0], com, views[1], left_position, views[3], right_position,
+            *self.system_arguments[0], *rotation_arguments, q, *self.system_arguments[1][:3],
         )  # fmt: skip
         if squared and self._rows > 18:
             if self._rows - 18 < POSTURE_DOT_ROWS:  # the kernel's sum is np.dot's
@@ -778,20 +807,20 @@ class IKTracker:
         q: NDArray[np.float64],
         com: NDArray[np.float64],
         left_position: NDArray[np.float64],
-        rotations: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+        rotation_arguments: tuple,
         right_position: NDArray[np.float64],
         yielding: int,
     ) -> float:
         """The step's error at ``q`` and, when finite, its Jacobian and damped normal matrix
         (``track_system``: ``residual`` then ``_newton_step``'s ``stack_jacobian`` in one call,
-        where the posture rows' squared norm is the kernel's). Returns the squared error."""
-        ik, views = self.ik, self.views
+        where the posture rows' squared norm is the kernel's), on the rotation targets as
+        ``_rotation_targets`` gave them. Returns the squared error."""
+        views = self.views
+        after_positions, after_q, after_yielding = self.system_arguments
         return track_system(
             self.error, views[0], com, views[1], left_position, views[3], right_position,
-            self.scratch, *self.transposed, *self._rotation_targets(*rotations), q,
-            self._posture_q, self._posture_home, self._posture_weight, self.jacobian, views[6],
-            views[7], self.columns, yielding, YIELD_WEIGHT, self.weighted_error, self.normal,
-            ik.damping, ik.error_damping,
+            *after_positions, *rotation_arguments, q, *after_q, yielding,
+            *after_yielding,
         )  # fmt: skip
 
     def step(
@@ -810,35 +839,20 @@ class IKTracker:
         ik._reach.check(
             left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
         )
-        q = ik._q_last
-        if self.q is not q:  # a solve, a reset or a failed step since the last pass
-            self.kinematics(q)
-            self.q = q
         targets = (
-            com_world,
-            left_foot_position,
-            left_foot_rotation,
-            right_foot_position,
-            right_foot_rotation,
-            torso_rotation,
+            com_world, left_foot_position, left_foot_rotation, right_foot_position,
+            right_foot_rotation, torso_rotation,
+        )  # fmt: skip
+        rotation_arguments = self._rotation_targets(
+            left_foot_rotation, right_foot_rotation, torso_rotation
         )
-        fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
-        if fused:
-            rotations = (left_foot_rotation, right_foot_rotation, torso_rotation)
-            squared_error = self._system(
-                q, com_world, left_foot_position, rotations, right_foot_position, yielding
-            )
-        else:
-            squared_error = self.residual(q, *targets)[4]
-        if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
-            raise IKError("IK targets are not finite")
-        q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
-        self.kinematics(q_new)
-        residual = self.residual(q_new, *targets, squared=False)
+        q_new = self._step_to(targets, yielding, rotation_arguments)
+        residual = self.residual(
+            q_new, com_world, left_foot_position, right_foot_position, rotation_arguments, False
+        )
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
         # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
-            self.q = None  # ``data`` now holds the failed configuration
             raise IKError("IK diverged (non-finite configuration)")
         ik._q_last = self.q = q_new
         # every field given, so without the frozen dataclass's per-field __setattr__; the
@@ -854,6 +868,69 @@ class IKTracker:
             foot_error_rad=residual[2],
             torso_error_rad=residual[3],
         )
+
+    def advance(
+        self,
+        com_world: NDArray[np.float64],
+        left_foot_position: NDArray[np.float64],
+        left_foot_rotation: NDArray[np.float64],
+        right_foot_position: NDArray[np.float64],
+        right_foot_rotation: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """``step``'s configuration without its bookkeeping, for a caller that runs a whole
+        sequence of targets (``walker.fullbody.preview``): the same Newton step from the warm
+        start, which it becomes, but no reach check (the caller makes it), no residual after the
+        step and no ``IKResult``. Returns the new warm start itself (not a copy: never written).
+
+        Raises:
+            IKError: on non-finite targets, singular normal equations or a non-finite
+                configuration, as ``step`` does.
+        """
+        targets = (
+            com_world, left_foot_position, left_foot_rotation, right_foot_position,
+            right_foot_rotation, torso_rotation,
+        )  # fmt: skip
+        rotation_arguments = self._rotation_targets(
+            left_foot_rotation, right_foot_rotation, torso_rotation
+        )
+        q_new = self._step_to(targets, -1, rotation_arguments)
+        # step's non-finite check: its residual is finite exactly when the COM is, as every
+        # coordinate moves a body with mass (and a sum is finite only if every term is)
+        x, y, z = self.views[0].tolist()
+        if not math.isfinite(x + y + z):
+            raise IKError("IK diverged (non-finite configuration)")
+        self.ik._q_last = self.q = q_new
+        return q_new
+
+    def _step_to(
+        self, targets: tuple[NDArray[np.float64], ...], yielding: int, rotation_arguments: tuple
+    ) -> NDArray[np.float64]:
+        """The configuration one Newton step from the warm start takes towards ``targets``
+        (``step``'s order; their rotations also as ``_rotation_targets`` gave them), with
+        ``data`` moved to it (its kinematics, which the next step's error and Jacobian reuse
+        once it becomes the warm start: until then ``q`` is None)."""
+        q = self.ik._q_last
+        if self.q is not q:  # a solve, a reset or a failed step since the last pass
+            self.kinematics(q)
+            self.q = q
+        com_world, left_foot_position, right_foot_position = targets[0], targets[1], targets[3]
+        fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
+        if fused:
+            squared_error = self._system(
+                q, com_world, left_foot_position, rotation_arguments, right_foot_position,
+                yielding,
+            )  # fmt: skip
+        else:
+            squared_error = self.residual(
+                q, com_world, left_foot_position, right_foot_position, rotation_arguments, True
+            )[4]
+        if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
+            raise IKError("IK targets are not finite")
+        q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
+        self.kinematics(q_new)
+        self.q = None  # ``data`` now holds a configuration that is not the warm start yet
+        return q_new
 
     def _newton_step(
         self, q: NDArray[np.float64], squared_error: float, yielding: int, stacked: bool = False
@@ -888,44 +965,44 @@ class IKTracker:
         lower, upper = ik._joint_lower, ik._joint_upper
         if clip_joints(q_new[7:], lower, upper):
             # a joint the step takes past its limit stays there and the others do its part
-            dv = self._step_within_limits(q, dv, jac, error, squared_error)
+            dv = _step_within_limits(ik, q, dv, jac, error, squared_error)
             q_new = pin.integrate(model, q, dv)
             clip_joints(q_new[7:], lower, upper)
         return q_new
 
-    def _step_within_limits(
-        self,
-        q: NDArray[np.float64],
-        dv: NDArray[np.float64],
-        jac: NDArray[np.float64],
-        error: NDArray[np.float64],
-        squared_error: float,
-    ) -> NDArray[np.float64]:
-        """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past a limit
-        held at that limit: the other coordinates solve what is left of the error, the same
-        damped normal equations on their columns (an active set, at most a few rounds). Clipping
-        alone would leave the others moved for a joint that did not move: on a biped step near
-        the leg's reach, centimetres off a sole the leg reaches."""
-        joints, lower, upper = q[7:], self.ik._joint_lower, self.ik._joint_upper
-        held = np.zeros(dv.size, dtype=bool)
-        step = dv.copy()
-        for _ in range(len(joints)):
-            after = joints + step[6:]
-            low, high = after < lower - 1e-12, after > upper + 1e-12
-            if not (low.any() or high.any()):
-                break
-            held[6:] |= low | high
-            step[6:][low] = lower[low] - joints[low]
-            step[6:][high] = upper[high] - joints[high]
-            free = ~held
-            columns = jac[:, free]
-            normal = columns.T @ columns
-            normal[np.diag_indices_from(normal)] += (
-                self.ik.damping + self.ik.error_damping * squared_error
-            )
-            rest = error - jac[:, held] @ step[held]
-            step[free] = np.linalg.solve(normal, columns.T @ rest)
-        return step
+
+def _step_within_limits(
+    ik: WholeBodyIK,
+    q: NDArray[np.float64],
+    dv: NDArray[np.float64],
+    jac: NDArray[np.float64],
+    error: NDArray[np.float64],
+    squared_error: float,
+) -> NDArray[np.float64]:
+    """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past one of
+    ``ik``'s limits held at that limit: the other coordinates solve what is left of the error,
+    the same damped normal equations on their columns (an active set, at most a few rounds,
+    on ``ik``'s damping). Clipping
+    alone would leave the others moved for a joint that did not move: on a biped step near
+    the leg's reach, centimetres off a sole the leg reaches."""
+    joints, lower, upper = q[7:], ik._joint_lower, ik._joint_upper
+    held = np.zeros(dv.size, dtype=bool)
+    step = dv.copy()
+    for _ in range(len(joints)):
+        after = joints + step[6:]
+        low, high = after < lower - 1e-12, after > upper + 1e-12
+        if not (low.any() or high.any()):
+            break
+        held[6:] |= low | high
+        step[6:][low] = lower[low] - joints[low]
+        step[6:][high] = upper[high] - joints[high]
+        free = ~held
+        columns = jac[:, free]
+        normal = columns.T @ columns
+        normal[np.diag_indices_from(normal)] += ik.damping + ik.error_damping * squared_error
+        rest = error - jac[:, held] @ step[held]
+        step[free] = np.linalg.solve(normal, columns.T @ rest)
+    return step
 
 
 def copy_attributes(obj: object, memo: dict) -> Any:
