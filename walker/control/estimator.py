@@ -56,6 +56,8 @@ class DcmEstimator:
         self._z_column = np.zeros((2, 1))
         # Both planes converged (``_SteadyPair``), None during the transient
         self._steady: _SteadyPair | None = None
+        # the transient's predicting ticks, both planes as one pair with each tick's gain
+        self._transient: _SteadyPair | None = None
 
     def update(
         self,
@@ -68,10 +70,12 @@ class DcmEstimator:
         estimate (plane, [COM, DCM]), a new array."""
         if u_prev is not None and (self._steady is not None or self._start_steady()):
             return self._steady.update(com, dcm, u_prev)
-        est = np.empty((2, 2))
-        u_column, z_column = self._u_column, self._z_column
         steady, posteriors = self.steady, self._posterior
         predict = u_prev is not None
+        if predict and not (steady[0] or steady[1]):
+            return self._transient_step(com, dcm, u_prev)
+        est = np.empty((2, 2))
+        u_column, z_column = self._u_column, self._z_column
         if not (predict and steady[0]):  # both planes' covariance: one recursion (see _covariance)
             self._covariance(predict)
         for i, kf in enumerate(self.filters):
@@ -96,6 +100,33 @@ class DcmEstimator:
                 steady[i] = posterior == posteriors[i]
                 posteriors[i] = posterior
             est[i] = kf.x[:, 0]
+        return est
+
+    def _transient_step(
+        self, com: NDArray[np.float64], dcm: NDArray[np.float64], u_prev: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """A predicting tick of the transient, both planes at once: the covariance recursion
+        (``_covariance``), then filterpy's predict and update of ``x`` with its new gain as one
+        ``_SteadyPair`` step (the same products as filterpy's per plane, see ``_SteadyPair``)
+        with that gain. The filters' own states are written back once a covariance converges
+        (the per-plane calls and the steady pair take them from there)."""
+        self._covariance(True)
+        first, second = self.filters
+        pair = self._transient
+        if pair is None:  # the filters' states, F, H and B, once
+            pair = self._transient = _SteadyPair(first, second)
+        pair._k = _reversed(first.K)  # this tick's gain (both filters hold it)
+        est = pair.update(com, dcm, u_prev)
+        steady, posteriors = self.steady, self._posterior
+        posterior = first.P.tobytes()  # both filters hold the same P
+        for i in range(2):
+            steady[i] = posterior == posteriors[i]
+            posteriors[i] = posterior
+        if steady[0] or steady[1]:  # the per-plane calls and the steady pair go on from here
+            x = pair.state  # (rows DCM, COM; a column a plane)
+            first.x = np.array([[x[1, 0]], [x[0, 0]]])
+            second.x = np.array([[x[1, 1]], [x[0, 1]]])
+            self._transient = None
         return est
 
     def _covariance(self, predict: bool) -> None:
