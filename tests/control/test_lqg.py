@@ -100,3 +100,25 @@ def test_the_inverse_is_numpys_to_the_bit_and_a_singular_matrix_still_raises():
         assert _inverse(a).tobytes() == np.linalg.inv(a).tobytes()
     with pytest.raises(np.linalg.LinAlgError), np.errstate(invalid="ignore"):
         _inverse(np.ones((2, 2)))
+
+
+def test_the_estimator_is_filterpys_two_filters_to_the_bit_through_transient_and_steady_state():
+    """``DcmEstimator`` (its transient both planes at once, then the steady pair) against two
+    plain filterpy filters predicting and updating per plane, over the covariance's
+    convergence (about 190 ticks) and beyond."""
+    from walker.control.estimator import DcmEstimator
+
+    m = LipmModel.create(OMEGA, 0.005)
+    rng = np.random.default_rng(2)
+    start = np.array([0.01, -0.02])
+    estimator = DcmEstimator(m, 0.001, 0.02, start, 0.1)
+    plain = [make_kalman_filter(m, 0.001, 0.02, np.array([s, s]), 0.1) for s in start]
+    for tick in range(400):
+        com, dcm, u = rng.normal(scale=0.05, size=(3, 2))
+        got = estimator.update(com, dcm, None if tick == 0 else u)
+        for i, kf in enumerate(plain):
+            if tick:
+                kf.predict(u=np.array([[u[i]]]))
+            kf.update(np.array([[com[i]], [dcm[i]]]), H=kf.H)
+            assert got[i].tobytes() == kf.x[:, 0].tobytes(), (tick, i)
+    assert estimator.steady == [True, True]
