@@ -66,46 +66,46 @@ def _rotation(rng, yaw_range=0.0):
 
 
 def _support_case(rng, swing, heading):
-    """One tick's inputs and buffers for the two support kernels."""
+    """One tick's inputs and the stabilizer's tables (``new_state``) for the support kernels."""
     force = np.column_stack([rng.normal(0, 20, 2), rng.normal(0, 20, 2), rng.uniform(-5, 300, 2)])
     left, right = np.array([0.01, 0.05, 0.0]), np.array([-0.02, -0.05, 0.001])
-    return {
-        "inputs": (swing, force, left + rng.normal(0, 0.01, 3), right + rng.normal(0, 0.01, 3),
-                   _rotation(rng, 3.0 if heading else 0.0), _rotation(rng, 3.0 if heading else 0.0),
-                   rng.normal(0, 0.05, 2)),
-        "weights": rng.uniform(0, 1, 2), "contact": np.zeros(2),
-        "stance_ticks": rng.integers(0, 20, 2), "held": rng.normal(0, 0.05, (2, 3)),
-        "held_on": rng.integers(0, 2, 2), "latched": np.zeros(2, dtype=np.int64),
-        "soles": np.zeros((2, 3)), "tilt": np.zeros((2, 2)), "cops": np.zeros((2, 2)),
-        "local": np.zeros((2, 2)),
-    }  # fmt: skip
+    inputs = (swing, force, left + rng.normal(0, 0.01, 3), right + rng.normal(0, 0.01, 3),
+              _rotation(rng, 3.0 if heading else 0.0), _rotation(rng, 3.0 if heading else 0.0),
+              rng.normal(0, 0.05, 2))  # fmt: skip
+    state, ticks = k.new_state()
+    view = k.state_views(state, ticks)
+    view["weights"][:] = rng.uniform(0, 1, 2)
+    view["stance_ticks"][:] = rng.integers(0, 20, 2)
+    view["held"][:] = rng.normal(0, 0.05, (2, 3))
+    view["held_on"][:] = rng.integers(0, 2, 2)
+    view["tilt_correction"][:] = rng.normal(0, 0.01, 2)
+    view["difference"][:] = (0.002, 30.0)
+    return {"inputs": inputs, "state": state, "ticks": ticks}
+
+
+def _view(case, name):
+    """One array of a case's tables."""
+    return k.state_views(case["state"], case["ticks"])[name]
 
 
 def _distribution(fn, params, case):
+    return fn(*case["inputs"], params, case["state"], case["ticks"])
+
+
+def _target_inputs(rng):
+    """Step 3 to 7's inputs but the distribution's: the ankle points, the command's COM,
+    height and soles, the base's orientation."""
+    return (rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 2), 1.0,
+            rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), _rotation(rng))  # fmt: skip
+
+
+def _targets(fn, params, case, rng_state):
+    left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(rng_state))
+    swing, force, zmp = case["inputs"][0], case["inputs"][1], case["inputs"][6]
     return fn(
-        *case["inputs"], params, case["weights"], case["contact"], case["stance_ticks"],
-        case["held"], case["held_on"], case["latched"], case["soles"], case["tilt"],
-        case["cops"], case["local"],
+        swing, 250.0, force, left_ankle, right_ankle, zmp, *command, params,
+        _difference_params(), case["state"], case["ticks"],
     )  # fmt: skip
-
-
-def _targets(fn, params, difference, case, rng_state):
-    rng = np.random.default_rng(rng_state)
-    swing, force = case["inputs"][:2]
-    buffers = {
-        "moments": np.zeros((2, 3)), "share": np.zeros(2), "feet": np.zeros((2, 3)),
-        "tilt_correction": rng.normal(0, 0.01, 2), "torso": np.zeros((3, 3)),
-        "wrenches": np.zeros((2, 6)),
-    }  # fmt: skip
-    dz = fn(
-        swing, 250.0, force, rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), case["inputs"][6],
-        rng.normal(0, 0.05, 2), 1.0, rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3),
-        _rotation(rng), params, _difference_params(), difference, case["soles"], case["tilt"],
-        case["weights"], case["stance_ticks"], case["held"], case["held_on"], case["cops"],
-        buffers["moments"], buffers["share"], buffers["feet"], buffers["tilt_correction"],
-        buffers["torso"], buffers["wrenches"],
-    )  # fmt: skip
-    return dz, buffers
 
 
 def _same_bits(a, b) -> bool:
@@ -123,15 +123,14 @@ def test_the_compiled_support_kernels_are_their_python_to_the_bit(swing, heading
         total = _distribution(k.contact_and_distribution, params, case)
         expected = _distribution(k.contact_and_distribution.py_func, params, twin)
         assert _same_bits(total, expected)
-        difference, twin_difference = np.array([0.002, 30.0]), np.array([0.002, 30.0])
-        dz, out = _targets(k.torques_and_targets, params, difference, case, seed)
-        dz_py, out_py = _targets(k.torques_and_targets.py_func, params, twin_difference, twin, seed)
-        assert _same_bits(dz, dz_py) and _same_bits(difference, twin_difference)
-        for name in case:
-            if name != "inputs":
-                assert _same_bits(case[name], twin[name]), name
-        for name in out:
-            assert _same_bits(out[name], out_py[name]), name
+        assert _same_bits(case["state"], twin["state"])
+        assert _same_bits(case["ticks"], twin["ticks"])
+        dz = _targets(k.torques_and_targets, params, case, seed)
+        dz_py = _targets(k.torques_and_targets.py_func, params, twin, seed)
+        assert _same_bits(dz, dz_py)
+        assert _same_bits(case["state"], twin["state"])
+        assert _same_bits(case["ticks"], twin["ticks"])
+        assert dz == _view(case, "difference")[0]
 
 
 def _joints_case(rng):
@@ -251,12 +250,13 @@ def test_double_support_puts_the_load_weighted_centre_of_pressure_on_the_desired
     zmp = 0.5 * (left[:2] + right[:2]) + np.array([0.01, 0.003])  # inside both soles' bounds
     case["inputs"] = (swing, force, left, right, lr, rr, zmp)
     total = _distribution(k.contact_and_distribution, params, case)
-    np.testing.assert_array_equal(case["weights"], 1.0)
+    np.testing.assert_array_equal(_view(case, "weights"), 1.0)
     assert total == 300.0
-    cop = (200.0 * case["cops"][0] + 100.0 * case["cops"][1]) / 300.0
+    cops = _view(case, "cops")
+    cop = (200.0 * cops[0] + 100.0 * cops[1]) / 300.0
     np.testing.assert_allclose(cop, zmp, atol=1e-15)
     # each CoP is its sole centre plus one common offset
-    np.testing.assert_allclose(case["cops"][0] - left[:2], case["cops"][1] - right[:2], atol=1e-15)
+    np.testing.assert_allclose(cops[0] - left[:2], cops[1] - right[:2], atol=1e-15)
 
 
 def test_single_support_puts_the_stance_centre_of_pressure_on_the_zmp_within_its_margin():
@@ -268,8 +268,8 @@ def test_single_support_puts_the_stance_centre_of_pressure_on_the_zmp_within_its
     zmp = right[:2] + np.array([0.2, -0.01])  # past the right sole's toe
     case["inputs"] = (swing, force, left, right, lr, rr, zmp)
     _distribution(k.contact_and_distribution, params, case)
-    assert case["weights"][0] == 0.0 and case["stance_ticks"][0] == 0
-    np.testing.assert_allclose(case["cops"][1], right[:2] + [HALF[0], -0.01], atol=1e-15)
+    assert _view(case, "weights")[0] == 0.0 and _view(case, "stance_ticks")[0] == 0
+    np.testing.assert_allclose(_view(case, "cops")[1], right[:2] + [HALF[0], -0.01], atol=1e-15)
 
 
 @pytest.mark.parametrize("filtered", [False, True])
@@ -294,40 +294,37 @@ def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
         rng = np.random.default_rng(seed)
         params = _params()
         case = _support_case(rng, swing, False)
-        twin = copy.deepcopy(case)
-        rng = np.random.default_rng(100 + seed)
-        ankles = rng.normal(0, 0.05, (2, 3))
-        command = (rng.normal(0, 0.05, 2), 1.0, rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3))
-        base, difference = _rotation(rng), np.array([0.002, 30.0])
-        out = {n: np.zeros(s) for n, s in (("moments", (2, 3)), ("share", 2), ("feet", (2, 3)),
-                                           ("torso", (3, 3)), ("wrenches", (2, 6)))}  # fmt: skip
-        tilt_correction = np.array([0.01, -0.02])
-        twin_out, twin_difference = copy.deepcopy(out), difference.copy()
-        twin_tilt_correction = tilt_correction.copy()
+        left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(100 + seed))
         for fn in (k.support, k.support.py_func):
+            one, two = copy.deepcopy(case), copy.deepcopy(case)
             dz = fn(
-                *case["inputs"], ankles[0], ankles[1], *command, base, params,
-                _difference_params(), difference, case["weights"], case["contact"],
-                case["stance_ticks"], case["held"], case["held_on"], case["latched"],
-                case["soles"], case["tilt"], case["cops"], case["local"], out["moments"],
-                out["share"], out["feet"], tilt_correction, out["torso"], out["wrenches"],
+                *one["inputs"], left_ankle, right_ankle, *command, params, _difference_params(),
+                one["state"], one["ticks"],
             )  # fmt: skip
-            total = _distribution(k.contact_and_distribution, params, twin)
+            total = _distribution(k.contact_and_distribution, params, two)
             dz_two = k.torques_and_targets(
-                twin["inputs"][0], total, twin["inputs"][1], ankles[0], ankles[1],
-                twin["inputs"][6], *command, base, params, _difference_params(),
-                twin_difference, twin["soles"], twin["tilt"], twin["weights"],
-                twin["stance_ticks"], twin["held"], twin["held_on"], twin["cops"],
-                twin_out["moments"], twin_out["share"], twin_out["feet"], twin_tilt_correction,
-                twin_out["torso"], twin_out["wrenches"],
+                swing, total, two["inputs"][1], left_ankle, right_ankle, two["inputs"][6],
+                *command, params, _difference_params(), two["state"], two["ticks"],
             )  # fmt: skip
-            assert _same_bits(dz, dz_two) and _same_bits(difference, twin_difference)
-            assert _same_bits(tilt_correction, twin_tilt_correction)
-            for name in case:
-                if name != "inputs":
-                    assert _same_bits(case[name], twin[name]), name
-            for name in out:
-                assert _same_bits(out[name], twin_out[name]), name
+            assert _same_bits(dz, dz_two)
+            assert _same_bits(one["state"], two["state"])
+            assert _same_bits(one["ticks"], two["ticks"])
+
+
+def test_the_state_views_are_disjoint_blocks_that_cover_the_tables():
+    """Each of the stabilizer's arrays its own entries of the two tables, and no entry left
+    unused but the pairs' third column."""
+    state, ticks = k.new_state()
+    for n, view in enumerate(k.state_views(state, ticks).values(), start=1):
+        table = state if view.dtype == np.float64 else ticks
+        assert np.shares_memory(view, table)
+        assert np.all(view == 0), "overlaps an earlier view"
+        view[...] = n
+    pairs = [k.ROW_WEIGHTS, k.ROW_CONTACT, k.ROW_SHARE, k.ROW_TILT_CORRECTION, k.ROW_DIFFERENCE]
+    pairs += [k.ROW_TILT, k.ROW_TILT + 1, k.ROW_COPS, k.ROW_COPS + 1, k.ROW_LOCAL, k.ROW_LOCAL + 1]
+    unused = np.zeros(state.shape, dtype=bool)
+    unused[pairs, 2] = True
+    assert np.all((state == 0) == unused) and np.all(ticks != 0)
 
 
 WALK_DIGEST = """
@@ -357,18 +354,21 @@ def test_a_walk_logs_the_same_bits_with_the_kernels_compiled_and_interpreted(nam
 
 
 def test_a_deep_copy_of_the_stabilizer_hands_its_kernels_its_own_arrays():
-    """A forked walk (``walker.runner.Walk.fork``) deep-copies the stabilizer: the tuples of
-    each kernel's arrays must hold the copy's arrays, not the original's."""
+    """A forked walk (``walker.runner.Walk.fork``) deep-copies the stabilizer: its views must be
+    of the copy's tables, and the joint kernel's tuple hold the copy's arrays."""
     from walker import load_scenario
     from walker.runner import make_full_body
 
     original = make_full_body(load_scenario("ten_steps")).stabilizer
     forked = copy.deepcopy(original)
-    for name in ("_support_arrays", "_distribution_arrays", "_target_arrays", "_joint_arrays"):
-        for mine, theirs in zip(getattr(forked, name), getattr(original, name), strict=True):
-            assert mine is not theirs, name
-    assert forked._support_arrays[3] is forked._weights
-    assert forked._target_arrays[2] is forked.force_difference.state
+    assert forked._state is not original._state and forked._ticks is not original._ticks
+    for name in k.state_views(forked._state, forked._ticks):
+        view = getattr(forked, "_" + name)
+        assert np.shares_memory(view, forked._state) or np.shares_memory(view, forked._ticks)
+        assert not np.shares_memory(view, getattr(original, "_" + name)), name
+    assert forked.force_difference.state is forked._difference
+    for mine, theirs in zip(forked._joint_arrays, original._joint_arrays, strict=True):
+        assert mine is not theirs
     assert forked._joint_arrays[4] is forked.world.offsets
     assert forked.legs._constants[0] is forked._params
 

@@ -121,6 +121,8 @@ from walker.fullbody.stabilizer_kernels import (
     index_table,
     joint_targets,
     leg_commands,
+    new_state,
+    state_views,
     support,
     torques_and_targets,
     world_modes,
@@ -273,7 +275,8 @@ class ForceDifferenceControl:
 
     Its explicit state, ``state``: ``dz`` [m] and the low-passed force difference error [N]; its
     constants, ``params`` (``stabilizer_kernels.DIFFERENCE_PARAMS``). The stabilizer's tick runs
-    the same kernel on them (``stabilizer_kernels.force_difference``)."""
+    the same kernel on them (``stabilizer_kernels.force_difference``), its ``state`` a view of
+    the stabilizer's table."""
 
     def __init__(self, gains: StabilizerGains, dt: float) -> None:
         self.gains, self.dt = gains, dt
@@ -498,45 +501,35 @@ class Stabilizer:
         self.reset()
 
     def _allocate(self) -> None:
-        """The tick's arrays, per foot (left, right) where they have two rows."""
-        self._weights = np.zeros(2)  # the contact weights (latched)
-        self._contact = np.zeros(2)  # the contact weights as measured this tick
-        self._stance_ticks = np.zeros(2, dtype=np.int64)  # ticks since each touch-down
-        self._held = np.zeros((2, 3))  # each latched stance sole's position [m]
-        self._held_on = np.zeros(2, dtype=np.int64)  # whether it is latched
-        self._latched = np.zeros(2, dtype=np.int64)  # whether it was latched this tick
-        self._soles = np.zeros((2, 3))  # the measured sole centres [m]
-        self._tilt = np.zeros((2, 2))  # their roll and pitch [rad]
-        self._cops = np.zeros((2, 2))  # the CoP targets [m]
-        self._local = np.zeros((2, 2))  # heading tracking: the CoP offsets, sole frame [m]
-        self._moments = np.zeros((2, 3))  # the loaded feet's ankle moments, before the axes
-        self._share = np.zeros(2)  # the plan's share of the load
-        self._feet = np.zeros((2, 3))  # the IK's sole targets [m]
-        self._tilt_correction = np.zeros(2)  # step 5's state [rad]
-        self._torso = np.zeros((3, 3))  # the IK's torso target
-        self._wrenches = np.zeros((2, 6))  # the planned ground wrenches [N, N m]
-        self._qdd = np.zeros(len(self.description.joint_names))  # [rad/s^2]
-        # each kernel's arrays, in the order of its arguments (the same arrays: never rebound)
-        fd, world = self.force_difference, self.world
-        self._distribution_arrays = (
-            self._params, self._weights, self._contact, self._stance_ticks, self._held,
-            self._held_on, self._latched, self._soles, self._tilt, self._cops, self._local,
-        )  # fmt: skip
-        self._support_arrays = (
-            self._params, fd.params, fd.state, self._weights, self._contact, self._stance_ticks,
-            self._held, self._held_on, self._latched, self._soles, self._tilt, self._cops,
-            self._local, self._moments, self._share, self._feet, self._tilt_correction,
-            self._torso, self._wrenches,
-        )  # fmt: skip
-        self._target_arrays = (
-            self._params, fd.params, fd.state, self._soles, self._tilt, self._weights,
-            self._stance_ticks, self._held, self._held_on, self._cops, self._moments, self._share,
-            self._feet, self._tilt_correction, self._torso, self._wrenches,
-        )  # fmt: skip
+        """The tick's arrays: views of the two tables the support kernels take whole
+        (``stabilizer_kernels.new_state``), and the joint accelerations [rad/s^2]."""
+        self._state, self._ticks = new_state()
+        self._views()
+        self._qdd = np.zeros(len(self.description.joint_names))
+        # the joint kernel's arrays, in the order of its arguments (the same arrays: never
+        # rebound)
+        world = self.world
         self._joint_arrays = (
             self._params, self._index, self._limits, world.steps, world.offsets, self._qdd,
             self.legs.accel,
         )  # fmt: skip
+
+    def _views(self) -> None:
+        """The tables' arrays as attributes (``_weights``, ``_held``, ...: see
+        ``stabilizer_kernels.state_views``), step 4's state among them."""
+        for name, view in state_views(self._state, self._ticks).items():
+            setattr(self, "_" + name, view)
+        self.force_difference.state = self._difference
+
+    def __getstate__(self) -> dict:
+        """The attributes but the tables' views, which a copy makes again on its own tables (a
+        deep copy of a view is an array of its own)."""
+        names = {"_" + name for name in state_views(self._state, self._ticks)}
+        return {key: value for key, value in self.__dict__.items() if key not in names}
+
+    def __setstate__(self, attributes: dict) -> None:
+        self.__dict__.update(attributes)
+        self._views()
 
     def reset(self) -> None:
         self.kinematics.reset()
@@ -610,20 +603,21 @@ class Stabilizer:
             command.com_desired, self.kinematics.com_height, command.left_foot,
             command.right_foot, sensors.base_orientation,
         )  # fmt: skip
+        params, state, ticks = self._params, self._state, self._ticks
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
                 swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
-                ankles[1], *targets, *self._support_arrays,
+                ankles[1], *targets, params, self.force_difference.params, state, ticks,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
             total = contact_and_distribution(
-                swing, force, left, right, left_rotation, right_rotation, zmp,
-                *self._distribution_arrays,
+                swing, force, left, right, left_rotation, right_rotation, zmp, params, state,
+                ticks,
             )  # fmt: skip
             self._turn_back(left_rotation, right_rotation)
             torques_and_targets(
-                swing, total, force, ankles[0], ankles[1], zmp, *targets,
-                *self._target_arrays,
+                swing, total, force, ankles[0], ankles[1], zmp, *targets, params,
+                self.force_difference.params, state, ticks,
             )  # fmt: skip
         moments = self._moments  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
         return (

@@ -14,8 +14,10 @@ of its own, which a loop here would not reproduce.
 
 The feet are indexed 0 (left, the planner's side +1) and 1 (right, side -1). Joint index sets
 come as rows of one table (``index_table``), each row padded with -1. The arguments come in
-order: this tick's inputs first, then the arrays that persist (which the stabilizer passes as
-one tuple made once).
+order: this tick's inputs first, then the arrays that persist. The stabilizer's own per-tick
+arrays are blocks of two tables (``new_state``: floats and ints), which the support kernels take
+whole and slice as ``state_views`` does (numba unboxes each array argument of a call, about
+0.1 us apiece: two tables instead of eighteen arrays).
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ __all__ = [
     "CORRECT",
     "HOLD",
     "index_table",
+    "new_state",
+    "state_views",
     "force_difference",
     "contact_and_distribution",
     "torques_and_targets",
@@ -94,6 +98,25 @@ ANKLES, UPPER, LEGS, POSTURE, BODY = 0, 2, 4, 6, 7
 # what a leg's world correction does this tick (``LegWorldCorrection``)
 DECAY, CORRECT, HOLD = 0, 1, 2
 
+# The rows of the stabilizer's float table (``new_state``: three columns), per foot (left,
+# right) where an array has two rows. A pair is the first two entries of one row: the contact
+# weights (latched, and as measured this tick), the plan's shares of the load, step 5's tilt
+# correction [rad], step 4's state (dz [m], the filtered error [N])
+ROW_WEIGHTS, ROW_CONTACT, ROW_SHARE, ROW_TILT_CORRECTION, ROW_DIFFERENCE = 0, 1, 2, 3, 4
+# two rows of three: each latched stance sole's position [m], the measured sole centres [m],
+# the loaded feet's ankle moments (before the axes) [N m], the IK's sole targets [m]
+ROW_HELD, ROW_SOLES, ROW_MOMENTS, ROW_FEET = 5, 7, 9, 11
+# two rows of two: the soles' roll and pitch [rad], the CoP targets [m], with heading tracking
+# the CoP offsets in the soles' frames [m]
+ROW_TILT, ROW_COPS, ROW_LOCAL = 13, 15, 17
+ROW_TORSO = 19  # three rows: the IK's torso target
+ROW_WRENCHES = 22  # four rows, read as two of six: the planned ground wrenches [N, N m]
+STATE_ROWS = 26
+# the rows of the int table (two columns): ticks since each touch-down, whether each stance
+# sole is latched, whether it was latched this tick
+TICK_STANCE, TICK_HELD_ON, TICK_LATCHED = 0, 1, 2
+TICK_ROWS = 3
+
 
 def index_table(rows: Sequence[Sequence[int]]) -> NDArray[np.int64]:
     """The joint index sets as one int64 table, a row each, padded with -1."""
@@ -102,6 +125,28 @@ def index_table(rows: Sequence[Sequence[int]]) -> NDArray[np.int64]:
     for k, row in enumerate(rows):
         table[k, : len(row)] = row
     return table
+
+
+def new_state() -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The stabilizer's per-tick tables, zero: floats (``STATE_ROWS`` x 3) and ints
+    (``TICK_ROWS`` x 2)."""
+    return np.zeros((STATE_ROWS, 3)), np.zeros((TICK_ROWS, 2), dtype=np.int64)
+
+
+def state_views(state: NDArray[np.float64], ticks: NDArray[np.int64]) -> dict[str, NDArray]:
+    """The arrays of the two tables by name, views as the kernels slice them."""
+    return {
+        "weights": state[ROW_WEIGHTS, :2], "contact": state[ROW_CONTACT, :2],
+        "share": state[ROW_SHARE, :2], "tilt_correction": state[ROW_TILT_CORRECTION, :2],
+        "difference": state[ROW_DIFFERENCE, :2], "held": state[ROW_HELD : ROW_HELD + 2],
+        "soles": state[ROW_SOLES : ROW_SOLES + 2], "moments": state[ROW_MOMENTS : ROW_MOMENTS + 2],
+        "feet": state[ROW_FEET : ROW_FEET + 2], "tilt": state[ROW_TILT : ROW_TILT + 2, :2],
+        "cops": state[ROW_COPS : ROW_COPS + 2, :2], "local": state[ROW_LOCAL : ROW_LOCAL + 2, :2],
+        "torso": state[ROW_TORSO : ROW_TORSO + 3],
+        "wrenches": state[ROW_WRENCHES : ROW_WRENCHES + 4].reshape(2, 6),
+        "stance_ticks": ticks[TICK_STANCE], "held_on": ticks[TICK_HELD_ON],
+        "latched": ticks[TICK_LATCHED],
+    }  # fmt: skip
 
 
 @kernel
@@ -157,18 +202,21 @@ def contact_and_distribution(
     swing: int, force: NDArray[np.float64],
     left_position: NDArray[np.float64], right_position: NDArray[np.float64],
     left_rotation: NDArray[np.float64], right_rotation: NDArray[np.float64],
-    zmp: NDArray[np.float64],
-    params: NDArray, weights: NDArray[np.float64], contact: NDArray[np.float64],
-    stance_ticks: NDArray[np.int64], held: NDArray[np.float64], held_on: NDArray[np.int64],
-    latched: NDArray[np.int64], soles: NDArray[np.float64], tilt: NDArray[np.float64],
-    cops: NDArray[np.float64], local: NDArray[np.float64],
+    zmp: NDArray[np.float64], params: NDArray, state: NDArray[np.float64],
+    ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Steps 1 and 2: the contact weights (latched, and as measured: ``weights``, ``contact``),
     each stance sole latched ``latch_ticks`` after touch-down (``held``, ``held_on``; ``latched``
     marks a latch this tick), the soles' positions and flat tilt (``soles``, ``tilt``: roll and
     pitch, world axes) and the CoP targets (``cops``; with heading tracking, the clipped offset in
-    the sole's frame, ``local``, for the caller to turn back). Returns the weighted load [N]."""
+    the sole's frame, ``local``, for the caller to turn back), in the tables ``state`` and
+    ``ticks`` (``state_views``). Returns the weighted load [N]."""
     p = params[0]
+    weights, contact = state[ROW_WEIGHTS, :2], state[ROW_CONTACT, :2]
+    held, soles = state[ROW_HELD : ROW_HELD + 2], state[ROW_SOLES : ROW_SOLES + 2]
+    tilt, cops = state[ROW_TILT : ROW_TILT + 2, :2], state[ROW_COPS : ROW_COPS + 2, :2]
+    local = state[ROW_LOCAL : ROW_LOCAL + 2, :2]
+    stance_ticks, held_on, latched = ticks[TICK_STANCE], ticks[TICK_HELD_ON], ticks[TICK_LATCHED]
     for i in range(2):
         position = left_position if i == 0 else right_position
         rotation = left_rotation if i == 0 else right_rotation
@@ -224,20 +272,24 @@ def torques_and_targets(
     right_ankle: NDArray[np.float64], zmp: NDArray[np.float64],
     com_desired: NDArray[np.float64], com_height: float, left_foot: NDArray[np.float64],
     right_foot: NDArray[np.float64], base_rotation: NDArray[np.float64],
-    params: NDArray, difference_params: NDArray, difference: NDArray[np.float64],
-    soles: NDArray[np.float64], tilt: NDArray[np.float64],
-    weights: NDArray[np.float64], stance_ticks: NDArray[np.int64], held: NDArray[np.float64],
-    held_on: NDArray[np.int64], cops: NDArray[np.float64], moments: NDArray[np.float64],
-    share: NDArray[np.float64], feet: NDArray[np.float64], tilt_correction: NDArray[np.float64],
-    torso: NDArray[np.float64], wrenches: NDArray[np.float64],
+    params: NDArray, difference_params: NDArray, state: NDArray[np.float64],
+    ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Step 3's moments, the plan's shares, step 4, the soles' targets, step 5 and step 7's
-    planned wrenches. Fills ``moments`` (each loaded foot's ``F x (c - a)`` less the tilt term,
-    ``a`` its ankle point: its ankle torques are the joint axes times it), ``share``, ``feet``
-    (the IK's sole targets),
-    ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share). Returns
-    the height difference dz [m]."""
+    planned wrenches, in the tables ``state`` and ``ticks`` (``state_views``). Fills ``moments``
+    (each loaded foot's ``F x (c - a)`` less the tilt term, ``a`` its ankle point: its ankle
+    torques are the joint axes times it), ``share``, ``feet`` (the IK's sole targets),
+    ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share), and
+    step 4's ``difference``. Returns the height difference dz [m]."""
     p = params[0]
+    weights, share = state[ROW_WEIGHTS, :2], state[ROW_SHARE, :2]
+    tilt_correction, difference = state[ROW_TILT_CORRECTION, :2], state[ROW_DIFFERENCE, :2]
+    held, soles = state[ROW_HELD : ROW_HELD + 2], state[ROW_SOLES : ROW_SOLES + 2]
+    moments, feet = state[ROW_MOMENTS : ROW_MOMENTS + 2], state[ROW_FEET : ROW_FEET + 2]
+    tilt, cops = state[ROW_TILT : ROW_TILT + 2, :2], state[ROW_COPS : ROW_COPS + 2, :2]
+    torso = state[ROW_TORSO : ROW_TORSO + 3]
+    wrenches = state[ROW_WRENCHES : ROW_WRENCHES + 4].reshape((2, 6))
+    stance_ticks, held_on = ticks[TICK_STANCE], ticks[TICK_HELD_ON]
     k = p["tilt_stiffness"]
     for i in range(2):  # 3.
         if weights[i] == 0.0:
@@ -303,27 +355,19 @@ def support(
     zmp: NDArray[np.float64], left_ankle: NDArray[np.float64],
     right_ankle: NDArray[np.float64], com_desired: NDArray[np.float64], com_height: float,
     left_foot: NDArray[np.float64], right_foot: NDArray[np.float64],
-    base_rotation: NDArray[np.float64],
-    params: NDArray, difference_params: NDArray, difference: NDArray[np.float64],
-    weights: NDArray[np.float64], contact: NDArray[np.float64],
-    stance_ticks: NDArray[np.int64], held: NDArray[np.float64], held_on: NDArray[np.int64],
-    latched: NDArray[np.int64], soles: NDArray[np.float64], tilt: NDArray[np.float64],
-    cops: NDArray[np.float64], local: NDArray[np.float64], moments: NDArray[np.float64],
-    share: NDArray[np.float64], feet: NDArray[np.float64], tilt_correction: NDArray[np.float64],
-    torso: NDArray[np.float64], wrenches: NDArray[np.float64],
+    base_rotation: NDArray[np.float64], params: NDArray, difference_params: NDArray,
+    state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Steps 1 to 5 in one call without heading tracking (the CoP targets need no product
     between the two): ``contact_and_distribution`` then ``torques_and_targets``, the ankle
     points of the feet that may carry load read beforehand. Returns dz [m]."""
     total = contact_and_distribution(
         swing, force, left_position, right_position, left_rotation, right_rotation, zmp, params,
-        weights, contact, stance_ticks, held, held_on, latched, soles, tilt, cops, local,
+        state, ticks,
     )  # fmt: skip
     return torques_and_targets(
         swing, total, force, left_ankle, right_ankle, zmp, com_desired, com_height, left_foot,
-        right_foot, base_rotation, params, difference_params, difference, soles, tilt, weights,
-        stance_ticks, held, held_on, cops, moments, share, feet, tilt_correction, torso,
-        wrenches,
+        right_foot, base_rotation, params, difference_params, state, ticks,
     )  # fmt: skip
 
 
