@@ -16,8 +16,9 @@ The feet are indexed 0 (left, the planner's side +1) and 1 (right, side -1). Joi
 come as rows of one table (``index_table``), each row padded with -1. The arguments come in
 order: this tick's inputs first, then the arrays that persist. The stabilizer's own per-tick
 arrays are blocks of two tables (``new_state``: floats and ints), which the support kernels take
-whole and slice as ``state_views`` does (numba unboxes each array argument of a call, about
-0.1 us apiece: two tables instead of eighteen arrays).
+whole and index by the rows ``state_views`` names (numba unboxes each array argument of a
+call, about 0.1 us apiece: two tables instead of eighteen arrays; and an entry read by its row
+compiles to less than a view sliced in the kernel).
 """
 
 from __future__ import annotations
@@ -212,45 +213,42 @@ def contact_and_distribution(
     the sole's frame, ``local``, for the caller to turn back), in the tables ``state`` and
     ``ticks`` (``state_views``). Returns the weighted load [N]."""
     p = params[0]
-    weights, contact = state[ROW_WEIGHTS, :2], state[ROW_CONTACT, :2]
-    held, soles = state[ROW_HELD : ROW_HELD + 2], state[ROW_SOLES : ROW_SOLES + 2]
-    tilt, cops = state[ROW_TILT : ROW_TILT + 2, :2], state[ROW_COPS : ROW_COPS + 2, :2]
-    local = state[ROW_LOCAL : ROW_LOCAL + 2, :2]
-    stance_ticks, held_on, latched = ticks[TICK_STANCE], ticks[TICK_HELD_ON], ticks[TICK_LATCHED]
     for i in range(2):
         position = left_position if i == 0 else right_position
         rotation = left_rotation if i == 0 else right_rotation
         for e in range(3):
-            soles[i, e] = position[e]
-        tilt[i, 0] = rotation[2, 1]
-        tilt[i, 1] = -rotation[2, 0]
-        latched[i] = 0
+            state[ROW_SOLES + i, e] = position[e]
+        state[ROW_TILT + i, 0] = rotation[2, 1]
+        state[ROW_TILT + i, 1] = -rotation[2, 0]
+        ticks[TICK_LATCHED, i] = 0
         if swing == 1 - 2 * i:  # the swing foot: no weight, no latch
-            stance_ticks[i] = 0
-            held_on[i] = 0
-            weights[i] = 0.0
-            contact[i] = 0.0
+            ticks[TICK_STANCE, i] = 0
+            ticks[TICK_HELD_ON, i] = 0
+            state[ROW_WEIGHTS, i] = 0.0
+            state[ROW_CONTACT, i] = 0.0
             continue
-        stance_ticks[i] += 1
-        if held_on[i] == 0 and stance_ticks[i] >= p["latch_ticks"]:
-            held[i, 0] = position[0]
-            held[i, 1] = position[1]
-            held[i, 2] = 0.0
-            held_on[i] = 1
-            latched[i] = 1
+        ticks[TICK_STANCE, i] += 1
+        if ticks[TICK_HELD_ON, i] == 0 and ticks[TICK_STANCE, i] >= p["latch_ticks"]:
+            state[ROW_HELD + i, 0] = position[0]
+            state[ROW_HELD + i, 1] = position[1]
+            state[ROW_HELD + i, 2] = 0.0
+            ticks[TICK_HELD_ON, i] = 1
+            ticks[TICK_LATCHED, i] = 1
         measured = _least(_most((force[i, 2] - p["f_low"]) / p["f_span"], 0.0), 1.0)
-        weights[i] = _most(weights[i], measured) if p["latch_contact"] else measured
-        contact[i] = measured
+        state[ROW_WEIGHTS, i] = (
+            _most(state[ROW_WEIGHTS, i], measured) if p["latch_contact"] else measured
+        )
+        state[ROW_CONTACT, i] = measured
     # 2. one CoP offset from the load-weighted centre of the sole centres
-    load_left = weights[0] * _np_most(force[0, 2], 0.0)
-    load_right = weights[1] * _np_most(force[1, 2], 0.0)
+    load_left = state[ROW_WEIGHTS, 0] * _np_most(force[0, 2], 0.0)
+    load_right = state[ROW_WEIGHTS, 1] * _np_most(force[1, 2], 0.0)
     total = load_left + load_right
     if total > 0:
-        nominal_x = (load_left * soles[0, 0] + load_right * soles[1, 0]) / total
-        nominal_y = (load_left * soles[0, 1] + load_right * soles[1, 1]) / total
+        nominal_x = (load_left * state[ROW_SOLES, 0] + load_right * state[ROW_SOLES + 1, 0]) / total
+        nominal_y = (load_left * state[ROW_SOLES, 1] + load_right * state[ROW_SOLES + 1, 1]) / total
     else:  # the mean of the two
-        nominal_x = (soles[0, 0] + soles[1, 0]) / 2.0
-        nominal_y = (soles[0, 1] + soles[1, 1]) / 2.0
+        nominal_x = (state[ROW_SOLES, 0] + state[ROW_SOLES + 1, 0]) / 2.0
+        nominal_y = (state[ROW_SOLES, 1] + state[ROW_SOLES + 1, 1]) / 2.0
     ox, oy = zmp[0] - nominal_x, zmp[1] - nominal_y
     for i in range(2):
         hx, hy = p["cop_half"][i, 0], p["cop_half"][i, 1]
@@ -258,11 +256,11 @@ def contact_and_distribution(
             rotation = left_rotation if i == 0 else right_rotation
             yaw = math.atan2(rotation[1, 0], rotation[0, 0])
             c, s = math.cos(yaw), math.sin(yaw)
-            local[i, 0] = _np_least(_np_most(c * ox + s * oy, -hx), hx)
-            local[i, 1] = _np_least(_np_most(-s * ox + c * oy, -hy), hy)
+            state[ROW_LOCAL + i, 0] = _np_least(_np_most(c * ox + s * oy, -hx), hx)
+            state[ROW_LOCAL + i, 1] = _np_least(_np_most(-s * ox + c * oy, -hy), hy)
         else:
-            cops[i, 0] = soles[i, 0] + _least(_most(ox, -hx), hx)
-            cops[i, 1] = soles[i, 1] + _least(_most(oy, -hy), hy)
+            state[ROW_COPS + i, 0] = state[ROW_SOLES + i, 0] + _least(_most(ox, -hx), hx)
+            state[ROW_COPS + i, 1] = state[ROW_SOLES + i, 1] + _least(_most(oy, -hy), hy)
     return total
 
 
@@ -282,68 +280,67 @@ def torques_and_targets(
     ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share), and
     step 4's ``difference``. Returns the height difference dz [m]."""
     p = params[0]
-    weights, share = state[ROW_WEIGHTS, :2], state[ROW_SHARE, :2]
-    tilt_correction, difference = state[ROW_TILT_CORRECTION, :2], state[ROW_DIFFERENCE, :2]
-    held, soles = state[ROW_HELD : ROW_HELD + 2], state[ROW_SOLES : ROW_SOLES + 2]
-    moments, feet = state[ROW_MOMENTS : ROW_MOMENTS + 2], state[ROW_FEET : ROW_FEET + 2]
-    tilt, cops = state[ROW_TILT : ROW_TILT + 2, :2], state[ROW_COPS : ROW_COPS + 2, :2]
-    torso = state[ROW_TORSO : ROW_TORSO + 3]
-    wrenches = state[ROW_WRENCHES : ROW_WRENCHES + 4].reshape((2, 6))
-    stance_ticks, held_on = ticks[TICK_STANCE], ticks[TICK_HELD_ON]
     k = p["tilt_stiffness"]
     for i in range(2):  # 3.
-        if weights[i] == 0.0:
+        if state[ROW_WEIGHTS, i] == 0.0:
             continue
         ankle = left_ankle if i == 0 else right_ankle
-        lx, ly, lz = cops[i, 0] - ankle[0], cops[i, 1] - ankle[1], soles[i, 2] - ankle[2]
+        lx, ly = state[ROW_COPS + i, 0] - ankle[0], state[ROW_COPS + i, 1] - ankle[1]
+        lz = state[ROW_SOLES + i, 2] - ankle[2]
         fx, fy, fz = force[i, 0], force[i, 1], force[i, 2]
-        moments[i, 0] = (fy * lz - fz * ly) - k * tilt[i, 0]
-        moments[i, 1] = (fz * lx - fx * lz) - k * tilt[i, 1]
-        moments[i, 2] = fx * ly - fy * lx
+        state[ROW_MOMENTS + i, 0] = (fy * lz - fz * ly) - k * state[ROW_TILT + i, 0]
+        state[ROW_MOMENTS + i, 1] = (fz * lx - fx * lz) - k * state[ROW_TILT + i, 1]
+        state[ROW_MOMENTS + i, 2] = fx * ly - fy * lx
     alpha = 0.0  # the plan's share of the left foot in double support
     if swing == 0:  # where the desired ZMP projects on the segment between the sole centres
-        ax, ay = soles[0, 0] - soles[1, 0], soles[0, 1] - soles[1, 1]
-        along = (zmp[0] - soles[1, 0]) * ax + (zmp[1] - soles[1, 1]) * ay
+        ax = state[ROW_SOLES, 0] - state[ROW_SOLES + 1, 0]
+        ay = state[ROW_SOLES, 1] - state[ROW_SOLES + 1, 1]
+        along = (zmp[0] - state[ROW_SOLES + 1, 0]) * ax + (zmp[1] - state[ROW_SOLES + 1, 1]) * ay
         alpha = _least(_most(along / (ax * ax + ay * ay), 0.0), 1.0)
-        share[0], share[1] = alpha, 1.0 - alpha
+        state[ROW_SHARE, 0], state[ROW_SHARE, 1] = alpha, 1.0 - alpha
     else:
-        share[0] = 1.0 if swing == -1 else 0.0
-        share[1] = 1.0 if swing == 1 else 0.0
+        state[ROW_SHARE, 0] = 1.0 if swing == -1 else 0.0
+        state[ROW_SHARE, 1] = 1.0 if swing == 1 else 0.0
     dz = force_difference(  # 4.
-        difference_params, difference, swing == 0 and total > 0, alpha, force[0, 2], force[1, 2]
-    )
+        difference_params, state[ROW_DIFFERENCE], swing == 0 and total > 0, alpha, force[0, 2],
+        force[1, 2],
+    )  # fmt: skip
     ramp = p["ramp_ticks"]
     for i in range(2):  # the soles' targets
         foot = left_foot if i == 0 else right_foot
-        if held_on[i] == 0:
+        if ticks[TICK_HELD_ON, i] == 0:
             for e in range(3):
-                feet[i, e] = foot[e]
+                state[ROW_FEET + i, e] = foot[e]
             continue
-        since = stance_ticks[i] - p["latch_ticks"]  # ticks since the latch
+        since = ticks[TICK_STANCE, i] - p["latch_ticks"]  # ticks since the latch
         lift = (0.5 * (1 - 2 * i)) * dz
         for e in range(3):
-            target = held[i, e]
+            target = state[ROW_HELD + i, e]
             if since < ramp:  # from the plan's landing to it, in equal steps
                 target = foot[e] + (since + 1) / (ramp + 1) * (target - foot[e])
-            feet[i, e] = target + (lift if e == 2 else 0.0)
+            state[ROW_FEET + i, e] = target + (lift if e == 2 else 0.0)
     if p["torso_on"]:  # 5.
-        tilt_correction[0] += p["torso_rate"] * base_rotation[2, 1]
-        tilt_correction[1] -= p["torso_rate"] * base_rotation[2, 0]
-        roll, pitch = -tilt_correction[0], -tilt_correction[1]
+        state[ROW_TILT_CORRECTION, 0] += p["torso_rate"] * base_rotation[2, 1]
+        state[ROW_TILT_CORRECTION, 1] -= p["torso_rate"] * base_rotation[2, 0]
+        roll, pitch = -state[ROW_TILT_CORRECTION, 0], -state[ROW_TILT_CORRECTION, 1]
         cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-        torso[0, 0], torso[0, 1], torso[0, 2] = cp, sp * sr, sp * cr
-        torso[1, 0], torso[1, 1], torso[1, 2] = 0.0, cr, -sr
-        torso[2, 0], torso[2, 1], torso[2, 2] = -sp, cp * sr, cp * cr
+        r = ROW_TORSO
+        state[r, 0], state[r, 1], state[r, 2] = cp, sp * sr, sp * cr
+        state[r + 1, 0], state[r + 1, 1], state[r + 1, 2] = 0.0, cr, -sr
+        state[r + 2, 0], state[r + 2, 1], state[r + 2, 2] = -sp, cp * sr, cp * cr
     weight = p["weight"]  # 7.'s wrenches: the LIPM's ground force at each CoP target
     scale = weight / com_height
     lean_x, lean_y = (com_desired[0] - zmp[0]) * scale, (com_desired[1] - zmp[1]) * scale
     for i in range(2):
-        part = share[i]
+        part = state[ROW_SHARE, i]
         if part > 0.0:
             fx, fy, fz = part * lean_x, part * lean_y, part * weight
-            ax, ay = cops[i, 0] - soles[i, 0], cops[i, 1] - soles[i, 1]  # the arm, in the floor
-            wrenches[i, 0], wrenches[i, 1], wrenches[i, 2] = fx, fy, fz
-            wrenches[i, 3], wrenches[i, 4], wrenches[i, 5] = ay * fz, -ax * fz, ax * fy - ay * fx
+            ax = state[ROW_COPS + i, 0] - state[ROW_SOLES + i, 0]  # the arm, in the floor
+            ay = state[ROW_COPS + i, 1] - state[ROW_SOLES + i, 1]
+            force_row, moment_row = ROW_WRENCHES + 2 * i, ROW_WRENCHES + 2 * i + 1
+            state[force_row, 0], state[force_row, 1], state[force_row, 2] = fx, fy, fz
+            state[moment_row, 0], state[moment_row, 1] = ay * fz, -ax * fz
+            state[moment_row, 2] = ax * fy - ay * fx
     return dz
 
 
