@@ -184,17 +184,21 @@ def _legs_case(rng, fixed, swing):
     nv = n + 6
     gains = np.array([rng.uniform(50, 300, n), rng.uniform(1, 5, n), rng.uniform(0.1, 1, n)])
     share = np.array([0.3, 0.7]) if swing == 0 else np.array([swing == -1, swing == 1], float)
+    inputs = (swing, rng.normal(0, 5, 2), rng.normal(0, 5, 2), rng.normal(0, 10, n),
+              rng.normal(0, 10, nv), rng.normal(0, 10, nv))  # fmt: skip
+    state, ticks = k.new_state()
+    view = k.state_views(state, ticks)
+    view["weights"][:], view["contact"][:] = rng.uniform(0, 1, 2), rng.uniform(0, 1, 2)
+    view["share"][:] = share
     return {
-        "inputs": (swing, rng.normal(0, 5, 2), rng.normal(0, 5, 2), rng.normal(0, 10, n),
-                   rng.normal(0, 10, nv), rng.normal(0, 10, nv)),
-        "out": (np.empty(n), np.empty(n), np.empty(n)),
-        "arrays": (_params(), _index(), gains, fixed, rng.uniform(0, 1, 2), rng.uniform(0, 1, 2),
-                   share),
+        "inputs": inputs, "out": np.empty((3, n)),
+        "arrays": (_params(), _index(), gains, fixed, state),
+        "weights": view["weights"], "contact": view["contact"], "share": view["share"],
     }  # fmt: skip
 
 
 def _legs(fn, case):
-    fn(*case["inputs"], *case["out"], *case["arrays"])
+    fn(*case["inputs"], case["out"], *case["arrays"])
 
 
 @pytest.mark.parametrize("fixed", [False, True])
@@ -205,8 +209,7 @@ def test_the_compiled_leg_commands_are_their_python_to_the_bit(fixed, swing):
         twin = copy.deepcopy(case)
         _legs(k.leg_commands, case)
         _legs(k.leg_commands.py_func, twin)
-        for a, b in zip(case["out"], twin["out"], strict=True):
-            assert _same_bits(a, b)
+        assert _same_bits(case["out"], twin["out"])
 
 
 def test_fixed_servos_make_a_loaded_ankle_a_torque_source_and_carry_the_inverse_dynamics():
@@ -214,7 +217,7 @@ def test_fixed_servos_make_a_loaded_ankle_a_torque_source_and_carry_the_inverse_
     _legs(k.leg_commands, case)
     swing, left_torques, right_torques, ff = case["inputs"][:4]
     kp, kd, tau = case["out"]
-    gains, weights = case["arrays"][2], case["arrays"][4]
+    gains, weights = case["arrays"][2], case["weights"]
     for i, torques in enumerate((left_torques, right_torques)):
         a = ANKLES[i]
         free = 1.0 - weights[i]
@@ -230,7 +233,12 @@ def test_impedance_legs_carry_gravity_less_their_planned_wrench_on_gains_of_thei
     _legs(k.leg_commands, case)
     _, _, _, gravity, left_jtf, right_jtf = case["inputs"]
     kp, kd, tau = case["out"]
-    gains, _, weights, contact, share = case["arrays"][2:]
+    gains, weights, contact, share = (
+        case["arrays"][2],
+        case["weights"],
+        case["contact"],
+        case["share"],
+    )
     for i, jtf in enumerate((left_jtf, right_jtf)):
         upper = [j for j in LEGS[i] if j not in ANKLES[i]]
         np.testing.assert_allclose(tau[upper], gravity[upper] - jtf[6:][upper], rtol=1e-12)

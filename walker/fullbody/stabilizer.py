@@ -390,10 +390,11 @@ class LegServos:
             return -1
         return _SIDES.index(swing)
 
-    def command(self, swing, weights, contact, share, wrenches, torques, qdd):
-        """The joints' gains and feed-forward (kp, kd, tau) for this tick: the loaded ankles'
-        ``torques`` (step 3: per foot, None on an unloaded one) and the legs' share of the
-        planned ``wrenches``."""
+    def command(self, swing, state, share, wrenches, torques, qdd):
+        """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
+        tick: the loaded ankles' ``torques`` (step 3: per foot, None on an unloaded one) and the
+        legs' share of the planned ``wrenches``, on the contact weights of the stabilizer's
+        ``state`` table (``stabilizer_kernels.state_views``)."""
         fk = self.fk
         generalized = [self._unused, self._unused]  # each foot's J^T f
         if self.fixed:
@@ -406,16 +407,15 @@ class LegServos:
             for i in range(2):
                 if share[i] > 0.0:
                     generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
-        n = self._joints
-        kp, kd, tau = np.empty(n), np.empty(n), np.empty(n)
+        out = np.empty((3, self._joints))
         unused = self._unused
         left = unused if torques[0] is None else torques[0]
         right = unused if torques[1] is None else torques[1]
         leg_commands(
-            swing, left, right, feedforward, generalized[0], generalized[1], kp, kd, tau,
-            *self._constants, weights, contact, share,
+            swing, left, right, feedforward, generalized[0], generalized[1], out,
+            *self._constants, state,
         )  # fmt: skip
-        return kp, kd, tau
+        return out[0], out[1], out[2]
 
     def _inverse_dynamics(self, share, wrenches, qdd) -> NDArray[np.float64]:
         """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
@@ -584,7 +584,7 @@ class Stabilizer:
         q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
         qd = self._joint_targets(swing, command, sensors, q, q_prev, feet, soles)
         kp, kd, tau = self.legs.command(  # 7.
-            swing, self._weights, self._contact, self._share, self._wrenches, torques, self._qdd
+            swing, self._state, self._share, self._wrenches, torques, self._qdd
         )
         # the servo target ramps from the last tick's solution to this one over the tick
         # (every field given: without the frozen dataclass's per-field __setattr__)

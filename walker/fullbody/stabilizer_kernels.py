@@ -464,17 +464,20 @@ def joint_targets(
 def leg_commands(
     swing: int, left_torques: NDArray[np.float64], right_torques: NDArray[np.float64],
     feedforward: NDArray[np.float64], left_generalized: NDArray[np.float64],
-    right_generalized: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
-    tau: NDArray[np.float64], params: NDArray, index: NDArray[np.int64],
-    servo_gains: NDArray[np.float64], fixed: bool, weights: NDArray[np.float64],
-    contact: NDArray[np.float64], share: NDArray[np.float64],
+    right_generalized: NDArray[np.float64], out: NDArray[np.float64], params: NDArray,
+    index: NDArray[np.int64], servo_gains: NDArray[np.float64], fixed: bool,
+    state: NDArray[np.float64],
 ) -> None:  # fmt: skip
-    """Steps 3 and 7's gains and torques: ``kp``, ``kd`` from ``servo_gains`` (the servos' kp,
-    kd, and the swing ankle's damping, per joint), ``tau`` the loaded ankles' torques (weight
-    times ``left_torques``, ``right_torques``, in the order of the foot's ankle joints) and the
-    legs' feed-forward. ``fixed``: ``feedforward`` is the commanded motion's inverse dynamics;
-    else it is the gravity (and swing inertia) torque, and ``left_generalized``,
-    ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a foot with a share)."""
+    """Steps 3 and 7's gains and torques, the rows of ``out``: ``kp``, ``kd`` from
+    ``servo_gains`` (the servos' kp, kd, and the swing ankle's damping, per joint), ``tau`` the
+    loaded ankles' torques (weight times ``left_torques``, ``right_torques``, in the order of
+    the foot's ankle joints) and the legs' feed-forward. ``fixed``: ``feedforward`` is the
+    commanded motion's inverse dynamics; else it is the gravity (and swing inertia) torque, and
+    ``left_generalized``, ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a
+    foot with a share). The contact weights and the shares are rows of the stabilizer's
+    ``state`` table."""
+    kp, kd, tau = out[0], out[1], out[2]
+    weights, contact, share = state[ROW_WEIGHTS], state[ROW_CONTACT], state[ROW_SHARE]
     for j in range(kp.shape[0]):
         kp[j] = servo_gains[0, j]
         kd[j] = servo_gains[1, j]
