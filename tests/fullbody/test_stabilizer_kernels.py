@@ -135,18 +135,19 @@ def test_the_compiled_support_kernels_are_their_python_to_the_bit(swing, heading
 
 def _joints_case(rng):
     n = N_JOINTS
-    lower, upper = -0.5 * np.ones(n), 0.5 * np.ones(n)
+    table = k.new_joint_table(n)
+    view = k.joint_views(table, 6)
+    view["limits"][:] = (-0.5 * np.ones(n), 0.5 * np.ones(n))
+    view["steps"][:], view["offsets"][:] = rng.normal(0, 0.01, (2, 6)), rng.normal(0, 0.01, (2, 6))
     return {
         "inputs": (True, 0.7, 0.99, k.DECAY, k.CORRECT, 0.05, 0.1, rng.uniform(-0.6, 0.6, n),
                    rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n), True, 0),
-        "q": np.zeros(n), "qd": np.zeros(n),
-        "arrays": (_params(), _index(), np.array([lower, upper]), rng.normal(0, 0.01, (2, 6)),
-                   rng.normal(0, 0.01, (2, 6)), np.zeros(n), np.zeros(n)),
+        "out": np.zeros((2, n)), "table": table,
     }  # fmt: skip
 
 
 def _joints(fn, case):
-    fn(*case["inputs"], case["q"], case["qd"], *case["arrays"])
+    fn(*case["inputs"], case["out"], _params(), _index(), case["table"])
 
 
 def test_the_compiled_joint_targets_are_their_python_to_the_bit():
@@ -155,25 +156,27 @@ def test_the_compiled_joint_targets_are_their_python_to_the_bit():
         twin = copy.deepcopy(case)
         _joints(k.joint_targets, case)
         _joints(k.joint_targets.py_func, twin)
-        assert _same_bits(case["q"], twin["q"]) and _same_bits(case["qd"], twin["qd"])
-        for a, b in zip(case["arrays"], twin["arrays"], strict=True):
-            assert _same_bits(a, b)
+        assert _same_bits(case["out"], twin["out"])
+        assert _same_bits(case["table"], twin["table"])
 
 
 def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within_limits():
     case = _joints_case(np.random.default_rng(0))
-    params, index, limits, steps, offsets, qdd, accel = case["arrays"]
+    params = _params()
+    view = k.joint_views(case["table"], 6)
+    steps, offsets, qdd, accel = view["steps"], view["offsets"], view["qdd"], view["accel"]
     before = offsets.copy()
     _joints(k.joint_targets, case)
     _, fade, free_release, _, _, _, rate, q_ik, q_prev, qd_prev, _, _ = case["inputs"]
     loaded = before[0] * params[0]["loaded_release"]
     free = (before[1] + rate * steps[1]) * free_release
     np.testing.assert_array_equal(offsets, [loaded, free])
+    q, qd = case["out"]
     legs = np.array(LEGS)
-    np.testing.assert_array_equal(case["q"][legs], np.clip(q_ik[legs] + offsets, -0.5, 0.5))
-    np.testing.assert_array_equal(case["q"][POSTURE], q_ik[POSTURE])
-    np.testing.assert_array_equal(case["qd"], (case["q"] - q_prev) / DT)
-    np.testing.assert_array_equal(qdd, (case["qd"] - qd_prev) / DT)
+    np.testing.assert_array_equal(q[legs], np.clip(q_ik[legs] + offsets, -0.5, 0.5))
+    np.testing.assert_array_equal(q[POSTURE], q_ik[POSTURE])
+    np.testing.assert_array_equal(qd, (q - q_prev) / DT)
+    np.testing.assert_array_equal(qdd, (qd - qd_prev) / DT)
     upper = [0, 1, 2, 3]  # the left leg's hips and knee: the commanded acceleration
     np.testing.assert_array_equal(accel[upper], qdd[upper])
     assert np.all(np.delete(accel, upper) == 0.0)
@@ -377,7 +380,10 @@ def test_a_deep_copy_of_the_stabilizer_hands_its_kernels_its_own_arrays():
     assert forked.force_difference.state is forked._difference
     for mine, theirs in zip(forked._joint_arrays, original._joint_arrays, strict=True):
         assert mine is not theirs
-    assert forked._joint_arrays[4] is forked.world.offsets
+    assert forked._joint_arrays[2] is forked._joint_table
+    for view in (forked.world.offsets, forked.world.steps, forked.legs.accel, forked._qdd):
+        assert np.shares_memory(view, forked._joint_table)
+        assert not np.shares_memory(view, original._joint_table)
     assert forked.legs._constants[0] is forked._params
 
 

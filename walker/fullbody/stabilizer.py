@@ -120,7 +120,9 @@ from walker.fullbody.stabilizer_kernels import (
     force_difference,
     index_table,
     joint_targets,
+    joint_views,
     leg_commands,
+    new_joint_table,
     new_state,
     state_views,
     support,
@@ -502,29 +504,34 @@ class Stabilizer:
 
     def _allocate(self) -> None:
         """The tick's arrays: views of the two tables the support kernels take whole
-        (``stabilizer_kernels.new_state``), and the joint accelerations [rad/s^2]."""
+        (``stabilizer_kernels.new_state``) and of the joint table the joint kernel takes
+        (``stabilizer_kernels.new_joint_table``: the joint limits, accelerations, the legs'
+        world offsets and steps)."""
         self._state, self._ticks = new_state()
+        self._joint_table = new_joint_table(self._limits.shape[1])
+        self._leg_width = self.world.offsets.shape[1]
+        joint_views(self._joint_table, self._leg_width)["limits"][:] = self._limits
         self._views()
-        self._qdd = np.zeros(len(self.description.joint_names))
-        # the joint kernel's arrays, in the order of its arguments (the same arrays: never
-        # rebound)
-        world = self.world
-        self._joint_arrays = (
-            self._params, self._index, self._limits, world.steps, world.offsets, self._qdd,
-            self.legs.accel,
-        )  # fmt: skip
+        # the joint kernel's arrays, in the order of its arguments (never rebound)
+        self._joint_arrays = (self._params, self._index, self._joint_table)
 
     def _views(self) -> None:
         """The tables' arrays as attributes (``_weights``, ``_held``, ...: see
-        ``stabilizer_kernels.state_views``), step 4's state among them."""
+        ``stabilizer_kernels.state_views``), step 4's state among them, and the joint table's
+        (``joint_views``: the legs' world offsets and steps, the swing leg's accelerations)."""
         for name, view in state_views(self._state, self._ticks).items():
             setattr(self, "_" + name, view)
         self.force_difference.state = self._difference
+        joints = joint_views(self._joint_table, self._leg_width)
+        self._limits, self._qdd = joints["limits"], joints["qdd"]
+        self.world.offsets, self.world.steps = joints["offsets"], joints["steps"]
+        self.legs.accel = joints["accel"]
 
     def __getstate__(self) -> dict:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
+        names |= {"_limits", "_qdd"}
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
     def __setstate__(self, attributes: dict) -> None:
@@ -696,16 +703,15 @@ class Stabilizer:
                 swing, command, sensors.joint_positions, q, sensors.foot_force, feet, soles,
                 self._stance_ticks,
             )  # fmt: skip
-        n = len(q)
-        target, qd = np.empty(n), np.empty(n)
+        out = np.empty((2, len(q)))  # the joint targets and their velocity
         previous = self._qd_prev
         joint_targets(
             corrected, fade, free_release, *modes, *rates, q, q_prev,
-            qd if previous is None else previous,
-            previous is not None, self.legs.accel_leg(swing), target, qd, *self._joint_arrays,
+            q if previous is None else previous,  # (not read without one)
+            previous is not None, self.legs.accel_leg(swing), out, *self._joint_arrays,
         )  # fmt: skip
-        self._q_prev, self._qd_prev = target, qd
-        return qd
+        self._q_prev, self._qd_prev = out[0], out[1]
+        return self._qd_prev
 
 
 class MomentumOffset:

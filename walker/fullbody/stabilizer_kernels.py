@@ -45,6 +45,8 @@ __all__ = [
     "index_table",
     "new_state",
     "state_views",
+    "new_joint_table",
+    "joint_views",
     "force_difference",
     "contact_and_distribution",
     "torques_and_targets",
@@ -117,6 +119,12 @@ STATE_ROWS = 26
 # sole is latched, whether it was latched this tick
 TICK_STANCE, TICK_HELD_ON, TICK_LATCHED = 0, 1, 2
 TICK_ROWS = 3
+# The rows of the stabilizer's joint table (``new_joint_table``: a column per joint): the
+# joints' lower and upper limits [rad], the command's accelerations [rad/s^2], the swing leg's
+# (step 7's inertia), then per leg (left, right) its world offsets [rad] and this tick's
+# Gauss-Newton steps [rad], in the order of its joints (padded with zeros)
+JOINT_LOWER, JOINT_UPPER, JOINT_QDD, JOINT_ACCEL, JOINT_OFFSETS, JOINT_STEPS = 0, 1, 2, 3, 4, 6
+JOINT_ROWS = 8
 
 
 def index_table(rows: Sequence[Sequence[int]]) -> NDArray[np.int64]:
@@ -147,6 +155,20 @@ def state_views(state: NDArray[np.float64], ticks: NDArray[np.int64]) -> dict[st
         "wrenches": state[ROW_WRENCHES : ROW_WRENCHES + 4].reshape(2, 6),
         "stance_ticks": ticks[TICK_STANCE], "held_on": ticks[TICK_HELD_ON],
         "latched": ticks[TICK_LATCHED],
+    }  # fmt: skip
+
+
+def new_joint_table(joints: int) -> NDArray[np.float64]:
+    """The stabilizer's joint table, zero (``JOINT_ROWS`` x ``joints``)."""
+    return np.zeros((JOINT_ROWS, joints))
+
+
+def joint_views(table: NDArray[np.float64], width: int) -> dict[str, NDArray[np.float64]]:
+    """The arrays of the joint table by name (views); the legs' rows ``width`` joints wide."""
+    return {
+        "limits": table[JOINT_LOWER : JOINT_UPPER + 1], "qdd": table[JOINT_QDD],
+        "accel": table[JOINT_ACCEL], "offsets": table[JOINT_OFFSETS : JOINT_OFFSETS + 2, :width],
+        "steps": table[JOINT_STEPS : JOINT_STEPS + 2, :width],
     }  # fmt: skip
 
 
@@ -410,20 +432,20 @@ def joint_targets(
     world: bool, fade: float, free_release: float, left_mode: int, right_mode: int,
     left_rate: float, right_rate: float, q_ik: NDArray[np.float64],
     q_prev: NDArray[np.float64], qd_prev: NDArray[np.float64], has_qd_prev: bool,
-    accel_leg: int, q: NDArray[np.float64], qd: NDArray[np.float64],
-    params: NDArray, index: NDArray[np.int64], limits: NDArray[np.float64],
-    steps: NDArray[np.float64], offsets: NDArray[np.float64], qdd: NDArray[np.float64],
-    accel: NDArray[np.float64],
+    accel_leg: int, out: NDArray[np.float64], params: NDArray, index: NDArray[np.int64],
+    joints: NDArray[np.float64],
 ) -> None:  # fmt: skip
-    """Step 6's leg world correction and the command's ramp: ``q`` the IK's joints with each
-    leg's offset (``offsets``, updated by its mode, its rate times its row of ``steps`` and the
-    releases), within ``limits`` (lower, upper per joint); ``qd`` its velocity from ``q_prev``
-    over the tick, ``qdd`` its acceleration (0 without ``qd_prev``). With ``accel_leg`` >= 0,
-    ``accel`` is ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
+    """Step 6's leg world correction and the command's ramp, in the rows of ``out`` and of the
+    stabilizer's joint table ``joints`` (``joint_views``): ``q`` (``out[0]``) the IK's joints
+    with each leg's offset (``offsets``, updated by its mode, its rate times its row of
+    ``steps`` and the releases), within ``limits`` (lower, upper per joint); ``qd``
+    (``out[1]``) its velocity from ``q_prev`` over the tick, ``qdd`` its acceleration (0
+    without ``qd_prev``). With ``accel_leg`` >= 0, ``accel`` is ``qdd`` on that foot's hips and
+    knee and 0 elsewhere (step 7's swing inertia)."""
     p = params[0]
     n = q_ik.shape[0]
     for j in range(n):
-        q[j] = q_ik[j]
+        out[0, j] = q_ik[j]
     if world:
         for i in range(2):
             mode, rate = (left_mode, left_rate) if i == 0 else (right_mode, right_rate)
@@ -431,33 +453,33 @@ def joint_targets(
                 j = index[LEGS + i, k]
                 if j < 0:
                     break
-                offset = offsets[i, k]
+                offset = joints[JOINT_OFFSETS + i, k]
                 if mode == DECAY:  # a loaded foot's leg returns to the IK's solution
                     offset *= p["loaded_release"]
                 elif mode == CORRECT:  # a free foot off the floor goes to its world target
                     if fade > 0.0:
-                        offset += rate * steps[i, k]
+                        offset += rate * joints[JOINT_STEPS + i, k]
                     if fade < 1.0:  # and lets go of it as the DCM error grows
                         offset *= free_release
-                offsets[i, k] = offset
+                joints[JOINT_OFFSETS + i, k] = offset
                 target = q_ik[j] + offset
-                if target < limits[0, j]:
-                    target = limits[0, j]
-                elif target > limits[1, j]:
-                    target = limits[1, j]
-                q[j] = target
+                if target < joints[JOINT_LOWER, j]:
+                    target = joints[JOINT_LOWER, j]
+                elif target > joints[JOINT_UPPER, j]:
+                    target = joints[JOINT_UPPER, j]
+                out[0, j] = target
     dt = p["dt"]
     for j in range(n):
-        qd[j] = (q[j] - q_prev[j]) / dt
-        qdd[j] = (qd[j] - qd_prev[j]) / dt if has_qd_prev else 0.0
+        out[1, j] = (out[0, j] - q_prev[j]) / dt
+        joints[JOINT_QDD, j] = (out[1, j] - qd_prev[j]) / dt if has_qd_prev else 0.0
     if accel_leg >= 0:
         for j in range(n):
-            accel[j] = 0.0
+            joints[JOINT_ACCEL, j] = 0.0
         for k in range(index.shape[1]):
             j = index[UPPER + accel_leg, k]
             if j < 0:
                 break
-            accel[j] = qdd[j]
+            joints[JOINT_ACCEL, j] = joints[JOINT_QDD, j]
 
 
 @kernel
