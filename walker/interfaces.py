@@ -60,11 +60,16 @@ def frozen_instance(cls: type[_T], **fields) -> _T:
 
     A frozen dataclass's ``__init__`` sets each field through ``object.__setattr__`` (about
     0.1 us a field); the per-tick records (``TrueState``, the controller's ``Measurement`` and
-    ``Command``) fill the instance's dict at once.
+    ``Command``) take the call's own keyword dict as the instance's ``__dict__`` (a new dict
+    per call, owned by nobody else), without copying it.
     """
-    instance = object.__new__(cls)
-    instance.__dict__.update(fields)
+    instance = _new(cls)
+    _setattr(instance, "__dict__", fields)
     return instance
+
+
+# bound once: each is a global lookup per call instead of an attribute chain
+_new, _setattr = object.__new__, object.__setattr__
 
 
 # -- what every backend measures and takes ---------------------------------------------------------

@@ -50,13 +50,8 @@ from walker.interfaces import (
     frozen_instance,
 )
 from walker.scenario import Scenario
-from walker.sim.mujoco_kernels import (
-    after_tick,
-    first_bad_contact,
-    impedance_controls,
-    read_tick,
-    servo_controls,
-)
+from walker.sim import mujoco_kernels as k
+from walker.sim.mujoco_kernels import after_tick, impedance_controls, servo_controls
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
 __all__ = ["MujocoRobot", "MIN_BASE_HEIGHT"]
@@ -91,21 +86,14 @@ class MujocoRobot:
         self._actuators = np.array(
             [robot.joints[i].actuator.index for i in range(len(joints))], dtype=np.intp
         )
-        self._act_index = m.actuator_actadr[self._actuators].astype(np.intp)
         if self._impedance:
             m.actuator_ctrllimited[self._actuators] = 0
-        # what a servo drive's command needs (``_apply_servo``)
-        servo = ServoActuators.of(robot)
-        self._is_motor, self._servo_kp, self._servo_kv = servo.is_motor, servo.kp, servo.kv
-        self._gear, self._ctrl_lower, self._ctrl_upper = servo.gear, servo.lower, servo.upper
         self._half_tick = 0.5 * self.control_dt  # [s]
+        self._joint_ints, self._joint_floats = _joint_tables(m, robot, joints, d)
         # The same selections as slices where they are runs (the usual model order): basic
         # indexing costs a fraction of fancy indexing and reads or writes the same entries.
         self._qpos_select = _as_slice(self._qpos_index)
         self._qvel_select = _as_slice(self._qvel_index)
-        # the last gains written (NaN: none yet, unequal to any command)
-        self._kp = np.full(len(joints), np.nan)
-        self._kd = np.full(len(joints), np.nan)
         self._foot_body_ids = np.array([m.body(f.body).id for f in robot.feet])
         self._sole_ids = np.array([m.site(f.sole_frame).id for f in d.feet])
         self._left_body, self._right_body = (int(b) for b in self._foot_body_ids)
@@ -114,33 +102,33 @@ class MujocoRobot:
         robot_geoms = m.body_rootid[m.geom_bodyid] == self._base
         self._bad_geom = robot_geoms.copy()
         self._bad_geom[list(feet)] = False
-        self._min_base_height = MIN_BASE_HEIGHT * robot.com_height
         # mj_step computes cfrc_ext only for sensors that need it (force/torque sensors)
         needs = (mujoco.mjtSensor.mjSENS_FORCE, mujoco.mjtSensor.mjSENS_TORQUE)
         self._rne_post = not any(t in needs for t in m.sensor_type)
         self._mass = float(m.body_subtreemass[self._base])  # with any payload: the real robot
-        self._weight = self._mass * GRAVITY  # [N]
         self._force = np.zeros(6)
-        # read_tick's: the root, the foot bodies, the sole sites; its workspace and outputs
-        self._feet_ids = np.array(
-            [self._base, self._left_body, self._right_body, self._left_sole, self._right_sole],
-            dtype=np.intp,
-        )
-        self._wrenches = np.zeros((2, 6))
-        self._foot_force = np.zeros((2, 3))
-        self._foot_moment = np.zeros((2, 3))
-        self._zmp = np.zeros(2)
-        self._zmp_offset = np.zeros(2)
-        self._momentum = np.zeros(3)  # the last tick's subtree angular momentum [N m s]
+        # after_tick's packed numbers (``walker.sim.mujoco_kernels``' layout)
+        ints = np.zeros(k.BAD_GEOMS + m.ngeom, dtype=np.intp)
+        ints[: k.FOOT_PUSHED] = (
+            self._base, self._left_body, self._right_body, self._left_sole, self._right_sole
+        )  # fmt: skip
+        ints[k.BAD_GEOMS :] = self._bad_geom
+        self._tick_ints = ints
+        self._tick_floats = np.zeros(k.TICK_FLOATS)
+        self._tick_floats[k.PERIOD] = self.substeps * self.dt
+        self._tick_floats[k.WEIGHT] = self._mass * GRAVITY
+        self._tick_floats[k.MIN_BASE_HEIGHT] = MIN_BASE_HEIGHT * robot.com_height
+        self._no_contact = int(np.flatnonzero(~self._bad_geom)[0])  # a geom that is no fall
         self._make_views()
 
     # the attributes that are views of ``data`` (made again on a copy, whose data is new)
     _DATA_VIEWS = (
         "_joint_q", "_joint_qd", "_base_position", "_base_xmat", "_base_rotation",
         "_base_omega", "_com_xy", "_com_velocity_xy", "_left_sole_xpos", "_right_sole_xpos",
-        "_left_sole_xmat", "_right_sole_xmat", "_base_angmom", "_base_xpos", "_warnings",
+        "_left_sole_xmat", "_right_sole_xmat", "_base_angmom", "_warnings",
         "_qpos", "_qvel", "_ctrl", "_act", "_subtree_com", "_cfrc_ext", "_xfrc_applied",
-        "_xipos", "_site_xpos",
+        "_xipos", "_site_xpos", "_xpos", "_foot_force", "_foot_moment", "_zmp", "_zmp_offset",
+        "_contact_row",
     )  # fmt: skip
 
     def _make_views(self) -> None:
@@ -152,7 +140,7 @@ class MujocoRobot:
         self._joint_q = d.qpos[self._qpos_select] if runs else None
         self._joint_qd = d.qvel[self._qvel_select] if runs else None
         self._base_position, self._base_omega = d.qpos[:3], d.qvel[3:6]
-        self._base_xmat, self._base_xpos = d.xmat[base], d.xpos[base]
+        self._base_xmat = d.xmat[base]
         self._base_rotation = self._base_xmat.reshape(3, 3)  # a view: the row is contiguous
         self._com_xy, self._com_velocity_xy = d.subtree_com[base, :2], d.subtree_linvel[base, :2]
         self._base_angmom = d.subtree_angmom[base]
@@ -167,6 +155,17 @@ class MujocoRobot:
         self._qpos, self._qvel, self._ctrl, self._act = d.qpos, d.qvel, d.ctrl, d.act
         self._subtree_com, self._cfrc_ext = d.subtree_com, d.cfrc_ext
         self._xfrc_applied, self._xipos, self._site_xpos = d.xfrc_applied, d.xipos, d.site_xpos
+        self._xpos = d.xpos
+        # views of the robot's own tick array (made again on a copy, whose array is new)
+        floats = self._tick_floats
+        self._foot_force = floats[k.FOOT_FORCE : k.FOOT_FORCE + 6].reshape(2, 3)
+        self._foot_moment = floats[k.FOOT_MOMENT : k.FOOT_MOMENT + 6].reshape(2, 3)
+        self._zmp, self._zmp_offset = (
+            floats[k.ZMP : k.ZMP + 2],
+            floats[k.ZMP_OFFSET : k.ZMP_OFFSET + 2],
+        )
+        # fewer than two contacts go through this (1, 2) view, strided as MuJoCo's are
+        self._contact_row = np.zeros((1, 4), dtype=np.int32)[:, ::2]
 
     def __deepcopy__(self, memo: dict) -> MujocoRobot:
         """A copy on its own MjData (a walk forked at a push, ``walker.runner.Walk.fork``), its
@@ -210,24 +209,24 @@ class MujocoRobot:
         if self._rne_post:
             mujoco.mj_rnePostConstraint(m, d)
         self._step = 0
-        self._pushed = self._foot_pushed = False
+        self._pushed = False
+        self._tick_ints[k.FOOT_PUSHED] = 0
         self._failure: tuple[str, str] | None = None
         mujoco.mj_subtreeVel(m, d)
-        self._momentum[:] = self._base_angmom
-        self._zmp_offset[:] = 0.0
         self._zmp[:] = d.subtree_com[self._base][:2]  # kept while no foot touches the floor
-        self._read_feet()
+        self._after_tick()  # the feet's wrenches and the ZMP; the momentum kept, as it is now
+        self._zmp_offset[:] = 0.0
 
     def apply(self, command: JointCommand) -> None:
         self.command = command  # the last one sent, for a recording (``walker.rerun_log``)
         if not self._impedance:
             self._apply_servo(command)
             return
-        m, desc = self.model, self.description
+        m = self.model
         impedance_controls(
-            m.actuator_gainprm, m.actuator_biasprm, self._act, self._ctrl, self._actuators,
-            self._act_index, command.q_des, command.qd_des, command.kp, command.kd,
-            command.tau_ff, desc.joint_lower, desc.joint_upper, self._kp, self._kd,
+            m.actuator_gainprm, m.actuator_biasprm, self._act, self._ctrl, command.q_des,
+            command.qd_des, command.kp, command.kd, command.tau_ff, self._joint_ints,
+            self._joint_floats,
         )  # fmt: skip
 
     def _apply_servo(self, command: JointCommand) -> None:
@@ -235,10 +234,8 @@ class MujocoRobot:
         servo's reference and each motor's torque that give the commanded torque now, at the
         tick's mean target."""
         servo_controls(
-            self._qpos, self._qvel, self._qpos_index, self._qvel_index, command.q_des, command.qd_des,
-            command.kp, command.kd, command.tau_ff, self._half_tick, self._is_motor,
-            self._servo_kp, self._servo_kv, self._gear, self._ctrl_lower, self._ctrl_upper,
-            self._actuators, self._ctrl,
+            self._qpos, self._qvel, self._ctrl, command.q_des, command.qd_des, command.kp,
+            command.kd, command.tau_ff, self._half_tick, self._joint_ints, self._joint_floats,
         )  # fmt: skip
 
     def advance(self, pushes: PushSchedule) -> None:
@@ -259,24 +256,9 @@ class MujocoRobot:
         if self._rne_post:
             mujoco.mj_rnePostConstraint(m, d)
         mujoco.mj_subtreeVel(m, d)
-        # the feet (``_read_feet``), the momentum's ZMP offset (-Ldot_y, Ldot_x) / (m g), and a
-        # failure: a non-finite state, a warning, a geom but the feet's on the floor (ncon's)
-        code = after_tick(
-            self._subtree_com, self._cfrc_ext, self._xfrc_applied, self._xipos, self._site_xpos,
-            self._feet_ids, self._foot_pushed, self._wrenches, self._foot_force,
-            self._foot_moment, self._zmp, self._base_angmom, self._momentum, n * self.dt,
-            self._weight, self._zmp_offset, self._qpos, self._qvel, self._warnings,
-            d.contact.geom, self._bad_geom,
-        )  # fmt: skip
-        if code == -3:
-            self._failure = ("diverged", "the MuJoCo state is not finite")
-        elif code == -2:
-            which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(self._warnings)]
-            self._failure = ("diverged", "MuJoCo warning " + ", ".join(which))
-        elif code >= 0:
-            self._failure = ("fell", f"{self._touching_floor()} touched the floor")
-        elif self._base_xpos[2] < self._min_base_height:
-            self._failure = ("fell", f"the base dropped below {self._min_base_height:g} m")
+        code = self._after_tick()
+        if code != -1:
+            self._failure = self._failure_of(code)
 
     def sensors(self) -> SensorReadings:
         if self._joint_q is not None:
@@ -330,7 +312,8 @@ class MujocoRobot:
     def _clear_pushes(self) -> None:
         if self._pushed:
             self.data.xfrc_applied[:] = 0.0
-            self._pushed = self._foot_pushed = False
+            self._pushed = False
+            self._tick_ints[k.FOOT_PUSHED] = 0
 
     def _apply_pushes(self, pushes: PushSchedule, step: int) -> None:
         """The pushes acting at physics step ``step`` as body wrenches (cleared first)."""
@@ -347,24 +330,46 @@ class MujocoRobot:
                 self._force[3:] = np.cross(lever, w.force)
             d.xfrc_applied[body] += self._force
             self._pushed = True
-            self._foot_pushed |= body in self._foot_body_ids
+            if body in self._foot_body_ids:
+                self._tick_ints[k.FOOT_PUSHED] = 1
+
+    def _after_tick(self) -> int:
+        """The feet's wrenches (the force/torque sensors' readings, moved to the sole points),
+        the ZMP of their sum, the momentum's ZMP offset (-Ldot_y, Ldot_x) / (m g) and what
+        ended the tick (``walker.sim.mujoco_kernels.after_tick``: its code)."""
+        geoms = self.data.contact.geom
+        if geoms.shape[0] < 2:  # numpy calls this view contiguous: copied to a strided one
+            row = self._contact_row
+            row[0] = geoms[0] if geoms.shape[0] else self._no_contact
+            geoms = row
+        return after_tick(
+            self._subtree_com, self._cfrc_ext, self._xfrc_applied, self._xipos, self._xpos,
+            self._site_xpos, self._base_angmom, self._qpos, self._qvel, self._warnings, geoms,
+            self._tick_ints, self._tick_floats,
+        )  # fmt: skip
+
+    def _failure_of(self, code: int) -> tuple[str, str]:
+        """(status, reason) of ``after_tick``'s ``code`` (not -1)."""
+        if code == -3:
+            return ("diverged", "the MuJoCo state is not finite")
+        if code == -2:
+            which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(self._warnings)]
+            return ("diverged", "MuJoCo warning " + ", ".join(which))
+        if code >= 0:
+            return ("fell", f"{self.model.geom(code).name or f'geom {code}'} touched the floor")
+        height = self._tick_floats[k.MIN_BASE_HEIGHT]
+        return ("fell", f"the base dropped below {height:g} m")
 
     def _touching_floor(self) -> str | None:
-        """The name of a robot geom other than the feet that touches the floor, if any."""
-        m, d = self.model, self.data
-        other = first_bad_contact(d.contact.geom, self._bad_geom)
-        if other < 0:
+        """The name of a robot geom other than the feet that touches the floor, if any (the
+        first in the contacts' order)."""
+        d = self.data
+        geoms = d.contact.geom[: d.ncon].ravel()
+        hits = geoms[self._bad_geom[geoms]]
+        if hits.size == 0:
             return None
-        return m.geom(other).name or f"geom {other}"
-
-    def _read_feet(self) -> None:
-        """Each foot's contact wrench (the force/torque sensor's reading, moved to the sole
-        point) and the ZMP of their sum (``walker.sim.mujoco_kernels.read_tick``)."""
-        read_tick(
-            self._subtree_com, self._cfrc_ext, self._xfrc_applied, self._xipos, self._site_xpos,
-            self._feet_ids,
-            self._foot_pushed, self._wrenches, self._foot_force, self._foot_moment, self._zmp,
-        )  # fmt: skip
+        other = int(hits[0])
+        return self.model.geom(other).name or f"geom {other}"
 
 
 def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
@@ -373,3 +378,22 @@ def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
     if index.size and np.array_equal(index, np.arange(first, first + index.size)):
         return slice(first, first + index.size)
     return index
+
+
+def _joint_tables(m: mujoco.MjModel, robot, joints: list[int], description):
+    """The kernels' (joints, ``JOINT_INTS``) int and (joints, ``JOINT_FLOATS``) float rows of
+    the joints ``joints`` (model ids, command order): their qpos and qvel addresses, actuator,
+    activation address, whether a motor drives it; the servo's gains, gear and control range
+    (``ServoActuators``), the joint's range, and the last gains written (NaN: none yet, unequal
+    to any command)."""
+    actuators = np.array([robot.joints[i].actuator.index for i in range(len(joints))], np.intp)
+    servo = ServoActuators.of(robot)
+    ints = np.zeros((len(joints), k.JOINT_INTS), dtype=np.intp)
+    ints[:, k.QPOS], ints[:, k.QVEL] = m.jnt_qposadr[joints], m.jnt_dofadr[joints]
+    ints[:, k.ACTUATOR], ints[:, k.ACT] = actuators, m.actuator_actadr[actuators]
+    ints[:, k.IS_MOTOR] = servo.is_motor
+    floats = np.full((len(joints), k.JOINT_FLOATS), np.nan)
+    floats[:, k.SERVO_KP], floats[:, k.SERVO_KV], floats[:, k.GEAR] = servo.kp, servo.kv, servo.gear
+    floats[:, k.CTRL_LOWER], floats[:, k.CTRL_UPPER] = servo.lower, servo.upper
+    floats[:, k.LOWER], floats[:, k.UPPER] = description.joint_lower, description.joint_upper
+    return ints, floats
