@@ -16,7 +16,7 @@ from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
-from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured
+from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured, record_pose
 from walker.walk_summary import Outcome, walk_summary
 
 __all__ = [
@@ -259,17 +259,17 @@ class Walk:
         wall0 = _time.perf_counter()
         # Locals for the loop; views made here, not kept: a deep copy of the walk holds none.
         sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
-        planar = self._log.planar
-        (command_rows, zmp_measured, phase_log, heading_reference_log, swing_log, state_log,
-         outside_log, push_log, left_log, right_log, left_yaw_log, right_yaw_log, heading_log,
-         qpos_log) = self._log.tick_buffers()  # fmt: skip
+        planar, poses = self._log.planar, self._log.poses
+        (command_rows, phase_log, heading_reference_log, swing_log, state_log, outside_log,
+         push_log, qpos_log) = self._log.tick_buffers()  # fmt: skip
         com_measured, dcm_measured = PLANAR_SLOT["com_measured"], PLANAR_SLOT["dcm_measured"]
-        measured = _measured_filler(self.backend)
+        measured, record = _tick_recorders(self.backend)
         substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
-        # the simulator's own configuration (a view, read after each step) if it lends one
-        qpos_now = None if qpos_log is None else getattr(sim, "qpos_view", None)
+        # the simulator's own configuration (a view, read after each step) if it lends one;
+        # none logged: an empty one
+        qpos_now = getattr(sim, "qpos_view", None) if qpos_log.shape[1] else np.empty(0)
         step, measure, failed = sim.step, sim.measure, sim.failure
         expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
         tick = self._tick
@@ -306,14 +306,11 @@ class Walk:
                 )
             step(cmd, pushes)
             after = measure()
-            zmp_measured[tick] = after.zmp
-            left_log[tick] = after.left_foot
-            right_log[tick] = after.right_foot
-            left_yaw_log[tick] = after.left_foot_yaw
-            right_yaw_log[tick] = after.right_foot_yaw
-            heading_log[tick] = after.heading
-            if qpos_log is not None:
-                qpos_log[tick] = sim.qpos if qpos_now is None else qpos_now
+            record(
+                planar, poses, qpos_log, tick, after.zmp, after.left_foot, after.right_foot,
+                after.left_foot_yaw, after.right_foot_yaw, after.heading,
+                sim.qpos if qpos_now is None else qpos_now,
+            )  # fmt: skip
             if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
                 self._record_landing(landed_step, cmd.time, prev_swing, after)
                 landed_step += 1
@@ -380,14 +377,15 @@ class Walk:
         return SupportPolygon.from_points(feet).contains(dcm_end)
 
 
-def _measured_filler(backend: str):
-    """``walker.walk_log.fill_measured`` as ``backend``'s loop runs it: compiled on the full
-    body, the plain function on a lipm walk (which does not load numba)."""
+def _tick_recorders(backend: str):
+    """``walker.walk_log``'s ``fill_measured`` and ``record_pose`` as ``backend``'s loop runs
+    them: compiled on the full body, the plain functions on a lipm walk (which does not load
+    numba)."""
     if backend == "lipm":
-        return fill_measured
-    from walker.runner_kernels import fill_measured as compiled
+        return fill_measured, record_pose
+    from walker import runner_kernels
 
-    return compiled
+    return runner_kernels.fill_measured, runner_kernels.record_pose
 
 
 def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:

@@ -1,9 +1,10 @@
 """Compiled kernels of the closed loop's per-tick logging (``walker.jit.kernel``).
 
 ``walker.walk_log.fill_measured`` compiled: the true and measured COM and DCM a tick logs and
-hands the controller, one call instead of five NumPy operations on 2-vectors. Only the full
-body's loop imports this module (numba is loaded there anyway); a lipm walk runs the plain
-function.
+hands the controller, one call instead of five NumPy operations on 2-vectors; and
+``walker.walk_log.record_pose``: the state after a tick's physics into the log, one call instead
+of seven row writes. Only the full body's loop imports this module (numba is loaded there
+anyway); a lipm walk runs the plain functions.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 from walker import walk_log
 from walker.jit import kernel
 
-__all__ = ["fill_measured"]
+__all__ = ["fill_measured", "record_pose"]
 
 fill_measured = kernel(walk_log.fill_measured)
+record_pose = kernel(walk_log.record_pose)

@@ -21,10 +21,12 @@ __all__ = [
     "LOG_PLANAR",
     "MEASURED_PLANAR",
     "PLANAR_SLOT",
+    "POSE_COLUMNS",
     "TICK_ARRAYS",
     "Landing",
     "WalkLog",
     "fill_measured",
+    "record_pose",
 ]
 
 # The planar signals, (tick, plane) each, in the order of the log's keys
@@ -75,10 +77,49 @@ def fill_measured(
         row[first + 4, i] = zmp_offset[i]
 
 
+# The measured feet and heading share one (tick, 9) buffer: these keys' columns in it
+POSE_COLUMNS = {
+    "left_foot": slice(0, 3), "right_foot": slice(3, 6), "left_foot_yaw": 6,
+    "right_foot_yaw": 7, "heading": 8,
+}  # fmt: skip
+_ZMP_MEASURED = PLANAR_SLOT["zmp_measured"]  # a constant to numba
+
+
+def record_pose(
+    planar: NDArray[np.float64],
+    poses: NDArray[np.float64],
+    qpos_log: NDArray[np.float64],
+    tick: int,
+    zmp: NDArray[np.float64],
+    left_foot: NDArray[np.float64],
+    right_foot: NDArray[np.float64],
+    left_foot_yaw: float,
+    right_foot_yaw: float,
+    heading: float,
+    qpos: NDArray[np.float64],
+) -> None:
+    """Tick ``tick``'s state after its physics into the log's buffers: the ZMP measured over
+    it [m] (2,) into ``planar``'s ``zmp_measured``, the soles [m] (3,) each, their headings and
+    the base's [rad] into ``poses`` (``POSE_COLUMNS``), and the configuration ``qpos`` into
+    ``qpos_log`` (empty ones: nothing). Copies only: ``walker.runner_kernels`` compiles it for
+    the full body; a lipm walk runs it as it is."""
+    planar[tick, _ZMP_MEASURED, 0] = zmp[0]
+    planar[tick, _ZMP_MEASURED, 1] = zmp[1]
+    row = poses[tick]
+    for i in range(3):
+        row[i] = left_foot[i]
+        row[3 + i] = right_foot[i]
+    row[6] = left_foot_yaw
+    row[7] = right_foot_yaw
+    row[8] = heading
+    for i in range(qpos.size):
+        qpos_log[tick, i] = qpos[i]
+
+
 # The per-tick arrays ``WalkLog.tick_buffers`` hands out, in its order
 TICK_ARRAYS = (
     "phase", "heading_reference", "swing_side", "walking_state", "demand_outside_support",
-    "push_force", "left_foot", "right_foot", "left_foot_yaw", "right_foot_yaw", "heading",
+    "push_force",
 )  # fmt: skip
 
 # (step, time [s], planned landing (2,), landed sole (2,), planned yaw, landed yaw [rad])
@@ -91,8 +132,11 @@ class WalkLog:
     Attributes:
         planar: the planar signals, one (tick, ``PLANAR_SLOT`` key, plane) buffer filled with
             three writes per tick and split into the named arrays at the end.
-        arrays: every other logged array by name (and the planar keys, None until the end);
-            ``qpos`` when the backend has a configuration of ``qpos_size`` entries (for video).
+        poses: the soles' positions, their headings and the base's, (tick, 9), split by
+            ``POSE_COLUMNS`` at the end.
+        arrays: every other logged array by name (and the planar and pose keys, None until
+            the end); ``qpos`` when the backend has a configuration of ``qpos_size`` entries
+            (for video).
     """
 
     def __init__(self, n: int, dt: float, qpos_size: int | None) -> None:
@@ -102,12 +146,10 @@ class WalkLog:
         log["phase"] = np.zeros(n, dtype=np.int64)
         log["swing_side"] = np.zeros(n, dtype=np.int64)
         log["walking_state"] = np.zeros(n, dtype=np.int64)  # walker.walking_state codes
-        log["left_foot"] = np.full((n, 3), np.nan)
-        log["right_foot"] = np.full((n, 3), np.nan)
-        # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
-        log["left_foot_yaw"] = np.full(n, np.nan)
-        log["right_foot_yaw"] = np.full(n, np.nan)
-        log["heading"] = np.full(n, np.nan)
+        # the soles [m]; headings [rad]: each sole's and the base's (measured; the plan's on
+        # lipm), in ``poses``; the plan's heading
+        self.poses = np.full((n, 9), np.nan)
+        log.update(dict.fromkeys(POSE_COLUMNS))  # type: ignore[arg-type]
         log["heading_reference"] = np.full(n, np.nan)
         log["demand_outside_support"] = np.zeros(n, dtype=bool)
         log["push_force"] = np.zeros((n, 3))
@@ -115,15 +157,17 @@ class WalkLog:
             log["qpos"] = np.full((n, qpos_size), np.nan)
         self.arrays = log
 
-    def tick_buffers(self) -> tuple[NDArray | None, ...]:
+    def tick_buffers(self) -> tuple[NDArray, ...]:
         """Views of what a tick writes, for a run of ticks (made per run, never kept: a deep
         copy of the log holds none): the command's rows, flat ((ticks, 2 len(COMMAND_PLANAR)),
-        ``COMMAND_PLANAR`` order), the measured ZMP's, then the arrays ``TICK_ARRAYS`` names
-        and ``qpos`` (None without one)."""
+        ``COMMAND_PLANAR`` order), then the arrays ``TICK_ARRAYS`` names and ``qpos`` ((ticks,
+        0) without one)."""
         planar, log = self.planar, self.arrays
         command_rows = planar.reshape(planar.shape[0], -1)[:, : 2 * len(COMMAND_PLANAR)]
-        zmp_measured = planar[:, PLANAR_SLOT["zmp_measured"]]
-        return (command_rows, zmp_measured, *(log[k] for k in TICK_ARRAYS), log.get("qpos"))
+        qpos = log.get("qpos")
+        if qpos is None:
+            qpos = np.empty((planar.shape[0], 0))
+        return (command_rows, *(log[k] for k in TICK_ARRAYS), qpos)
 
     def snapshot(self, row: int, ctrl: WalkingController, steps_taken: int) -> dict[str, NDArray]:
         """Tick ``row``'s planar signals ((2,) each), feet, push force, phase and heading
@@ -131,14 +175,9 @@ class WalkLog:
         the ``steps_taken``: ``walker.runner.Walk.snapshot``."""
         log = self.arrays
         out = {key: self.planar[row, PLANAR_SLOT[key]].copy() for key in LOG_PLANAR}
-        for key in (
-            "left_foot",
-            "right_foot",
-            "push_force",
-            "phase",
-            "swing_side",
-            "walking_state",
-        ):
+        for key in ("left_foot", "right_foot"):
+            out[key] = np.array(self.poses[row, POSE_COLUMNS[key]])
+        for key in ("push_force", "phase", "swing_side", "walking_state"):
             out[key] = np.array(log[key][row])
         out["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
         out["footsteps_final"] = ctrl.footsteps.landings.copy()
@@ -162,10 +201,12 @@ class WalkLog:
         when the scenario detects touch-downs or adapts the step timing)."""
         log = dict(self.arrays)
         done = slice(0, ticks)
-        planar = self.planar
+        planar, poses = self.planar, self.poses
         for key in list(log):
             if key in LOG_PLANAR:
                 log[key] = np.ascontiguousarray(planar[done, PLANAR_SLOT[key]])
+            elif key in POSE_COLUMNS:
+                log[key] = np.ascontiguousarray(poses[done, POSE_COLUMNS[key]])
             else:
                 log[key] = log[key][done]
         for key in ("left_foot_yaw", "right_foot_yaw", "heading"):  # continuous across +-pi
