@@ -35,7 +35,6 @@ warning.
 from __future__ import annotations
 
 import copy
-import math
 
 import mujoco
 import numpy as np
@@ -124,11 +123,11 @@ class MujocoRobot:
     # the attributes that are views of ``data`` (made again on a copy, whose data is new)
     _DATA_VIEWS = (
         "_joint_q", "_joint_qd", "_base_position", "_base_xmat", "_base_rotation",
-        "_base_omega", "_com_xy", "_com_velocity_xy", "_left_sole_xpos", "_right_sole_xpos",
-        "_left_sole_xmat", "_right_sole_xmat", "_base_angmom", "_warnings",
+        "_base_omega", "_base_angmom", "_warnings",
         "_qpos", "_qvel", "_ctrl", "_act", "_subtree_com", "_cfrc_ext", "_xfrc_applied",
         "_xipos", "_site_xpos", "_xpos", "_foot_force", "_foot_moment", "_zmp", "_zmp_offset",
-        "_contact_row",
+        "_contact_row", "_truth", "_vertical", "_subtree_linvel", "_xmat", "_site_xmat",
+        "_gainprm", "_biasprm",
     )  # fmt: skip
 
     def _make_views(self) -> None:
@@ -142,24 +141,24 @@ class MujocoRobot:
         self._base_position, self._base_omega = d.qpos[:3], d.qvel[3:6]
         self._base_xmat = d.xmat[base]
         self._base_rotation = self._base_xmat.reshape(3, 3)  # a view: the row is contiguous
-        self._com_xy, self._com_velocity_xy = d.subtree_com[base, :2], d.subtree_linvel[base, :2]
         self._base_angmom = d.subtree_angmom[base]
-        self._left_sole_xpos, self._right_sole_xpos = (
-            d.site_xpos[self._left_sole], d.site_xpos[self._right_sole]
-        )  # fmt: skip
-        self._left_sole_xmat, self._right_sole_xmat = (
-            d.site_xmat[self._left_sole], d.site_xmat[self._right_sole]
-        )  # fmt: skip
         self._warnings = d.warning.number
         # whole arrays the kernels take each tick (each ``data.x`` makes a new view, ~0.3 us)
         self._qpos, self._qvel, self._ctrl, self._act = d.qpos, d.qvel, d.ctrl, d.act
         self._subtree_com, self._cfrc_ext = d.subtree_com, d.cfrc_ext
         self._xfrc_applied, self._xipos, self._site_xpos = d.xfrc_applied, d.xipos, d.site_xpos
-        self._xpos = d.xpos
+        self._xpos, self._xmat, self._site_xmat = d.xpos, d.xmat, d.site_xmat
+        self._subtree_linvel = d.subtree_linvel
+        # the model's (a copy has its own model too)
+        self._gainprm, self._biasprm = self.model.actuator_gainprm, self.model.actuator_biasprm
         # views of the robot's own tick array (made again on a copy, whose array is new)
         floats = self._tick_floats
         self._foot_force = floats[k.FOOT_FORCE : k.FOOT_FORCE + 6].reshape(2, 3)
         self._foot_moment = floats[k.FOOT_MOMENT : k.FOOT_MOMENT + 6].reshape(2, 3)
+        self._truth, self._vertical = (
+            floats[k.TRUTH : k.TRUTH_END],
+            floats[k.VERTICAL : k.VERTICAL + 2],
+        )
         self._zmp, self._zmp_offset = (
             floats[k.ZMP : k.ZMP + 2],
             floats[k.ZMP_OFFSET : k.ZMP_OFFSET + 2],
@@ -222,9 +221,8 @@ class MujocoRobot:
         if not self._impedance:
             self._apply_servo(command)
             return
-        m = self.model
         impedance_controls(
-            m.actuator_gainprm, m.actuator_biasprm, self._act, self._ctrl, command.q_des,
+            self._gainprm, self._biasprm, self._act, self._ctrl, command.q_des,
             command.qd_des, command.kp, command.kd, command.tau_ff, self._joint_ints,
             self._joint_floats,
         )  # fmt: skip
@@ -278,23 +276,18 @@ class MujocoRobot:
         )
 
     def foot_forces(self) -> NDArray[np.float64]:
-        return self._foot_force[:, 2].copy()
+        return self._vertical.copy()
 
     def truth(self) -> TrueState:
-        # headings of the x axes about world z (xmat is row-major: [0] R_xx, [3] R_yx)
-        left, right, base = self._left_sole_xmat, self._right_sole_xmat, self._base_xmat
+        """The state the last tick's readings hold (``after_tick``: the headings of the soles'
+        and the root's x axes about world z), as one copy of them."""
+        t = self._truth.copy()  # TrueState's fields in order; the arrays are views of it
+        left_yaw, right_yaw, heading = t[14:].tolist()
         return frozen_instance(  # every field: without the frozen dataclass's __setattr__s
-            TrueState,
-            com=self._com_xy.copy(),
-            com_velocity=self._com_velocity_xy.copy(),
-            zmp=self._zmp.copy(),
-            left_foot=self._left_sole_xpos.copy(),
-            right_foot=self._right_sole_xpos.copy(),
-            zmp_offset=self._zmp_offset.copy(),
-            left_foot_yaw=math.atan2(left[3], left[0]),
-            right_foot_yaw=math.atan2(right[3], right[0]),
-            heading=math.atan2(base[3], base[0]),
-        )
+            TrueState, com=t[0:2], com_velocity=t[2:4], zmp=t[4:6], left_foot=t[6:9],
+            right_foot=t[9:12], zmp_offset=t[12:14], left_foot_yaw=left_yaw,
+            right_foot_yaw=right_yaw, heading=heading,
+        )  # fmt: skip
 
     def failure(self) -> tuple[str, str] | None:
         return self._failure
@@ -343,8 +336,9 @@ class MujocoRobot:
             row[0] = geoms[0] if geoms.shape[0] else self._no_contact
             geoms = row
         return after_tick(
-            self._subtree_com, self._cfrc_ext, self._xfrc_applied, self._xipos, self._xpos,
-            self._site_xpos, self._base_angmom, self._qpos, self._qvel, self._warnings, geoms,
+            self._subtree_com, self._subtree_linvel, self._cfrc_ext, self._xfrc_applied,
+            self._xipos, self._xpos, self._xmat, self._site_xpos, self._site_xmat,
+            self._base_angmom, self._qpos, self._qvel, self._warnings, geoms,
             self._tick_ints, self._tick_floats,
         )  # fmt: skip
 

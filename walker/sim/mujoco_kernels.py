@@ -24,16 +24,24 @@ from walker.jit import kernel
 
 __all__ = [
     "BAD_GEOMS",
+    "COM",
+    "COM_VELOCITY",
     "FOOT_FORCE",
     "FOOT_MOMENT",
     "FOOT_PUSHED",
     "JOINT_FLOATS",
     "JOINT_INTS",
+    "LEFT_FOOT",
     "MIN_BASE_HEIGHT",
     "MOMENTUM",
     "PERIOD",
+    "RIGHT_FOOT",
     "TICK_FLOATS",
+    "TRUTH",
+    "TRUTH_END",
+    "VERTICAL",
     "WEIGHT",
+    "YAWS",
     "ZMP",
     "ZMP_OFFSET",
     "after_tick",
@@ -48,13 +56,20 @@ __all__ = [
 WRENCHES = 0  # (2, 6) [torque, force] of each foot's contacts: workspace
 FOOT_FORCE = 12  # (2, 3) each foot's force [N]
 FOOT_MOMENT = 18  # (2, 3) its moment about the sole point [N m]
-ZMP = 24  # (2,) [m], kept while no foot carries load
-ZMP_OFFSET = 26  # (2,) the momentum's ZMP offset [m]
-MOMENTUM = 28  # (3,) the last tick's subtree angular momentum [N m s]
-PERIOD = 31  # the control tick [s]
-WEIGHT = 32  # the robot's weight [N]
-MIN_BASE_HEIGHT = 33  # [m]: below it the base has fallen
-TICK_FLOATS = 34
+# the true state, in ``TrueState``'s field order, from TRUTH to TRUTH_END:
+TRUTH = COM = 24  # (2,) the root's subtree COM [m]
+COM_VELOCITY = 26  # (2,) its velocity [m/s]
+ZMP = 28  # (2,) [m], kept while no foot carries load
+LEFT_FOOT, RIGHT_FOOT = 30, 33  # (3,) each: the sole sites [m]
+ZMP_OFFSET = 36  # (2,) the momentum's ZMP offset [m]
+YAWS = 38  # (3,) the left and right soles' headings, the root's [rad]
+TRUTH_END = 41
+VERTICAL = 41  # (2,) the feet's vertical forces [N]
+MOMENTUM = 43  # (3,) the last tick's subtree angular momentum [N m s]
+PERIOD = 46  # the control tick [s]
+WEIGHT = 47  # the robot's weight [N]
+MIN_BASE_HEIGHT = 48  # [m]: below it the base has fallen
+TICK_FLOATS = 49
 # The tick's int array: body and site ids, whether a push acts on a foot, the geoms' marks
 ROOT, LEFT_BODY, RIGHT_BODY, LEFT_SOLE, RIGHT_SOLE = 0, 1, 2, 3, 4
 FOOT_PUSHED = 5  # 1 while a push acts on a foot body
@@ -126,6 +141,7 @@ def read_tick(
         floats[m] = t0 + (a1 * f2 - a2 * f1)
         floats[m + 1] = t1 + (a2 * f0 - a0 * f2)
         floats[m + 2] = t2 + (a0 * f1 - a1 * f0)
+        floats[VERTICAL + foot] = f2
     lt0, lt1, lf0, lf1, lf2 = (
         floats[WRENCHES], floats[WRENCHES + 1], floats[WRENCHES + 3], floats[WRENCHES + 4],
         floats[WRENCHES + 5],
@@ -253,13 +269,41 @@ def first_bad_contact(geoms: NDArray[np.int32], ints: NDArray[np.intp]) -> int:
 
 
 @kernel
+def _true_state(
+    subtree_com: NDArray[np.float64],
+    subtree_linvel: NDArray[np.float64],
+    xmat: NDArray[np.float64],
+    site_xpos: NDArray[np.float64],
+    site_xmat: NDArray[np.float64],
+    ints: NDArray[np.intp],
+    floats: NDArray[np.float64],
+) -> None:
+    """The true state's COM, its velocity, the soles and the headings into ``floats`` (the ZMP
+    and its offset are there already): the headings of the x axes about world z (``xmat`` is
+    row-major: [0] R_xx, [3] R_yx)."""
+    root, left, right = ints[ROOT], ints[LEFT_SOLE], ints[RIGHT_SOLE]
+    for i in range(2):
+        floats[COM + i] = subtree_com[root, i]
+        floats[COM_VELOCITY + i] = subtree_linvel[root, i]
+    for i in range(3):
+        floats[LEFT_FOOT + i] = site_xpos[left, i]
+        floats[RIGHT_FOOT + i] = site_xpos[right, i]
+    floats[YAWS] = math.atan2(site_xmat[left, 3], site_xmat[left, 0])
+    floats[YAWS + 1] = math.atan2(site_xmat[right, 3], site_xmat[right, 0])
+    floats[YAWS + 2] = math.atan2(xmat[root, 3], xmat[root, 0])
+
+
+@kernel
 def after_tick(
     subtree_com: NDArray[np.float64],
+    subtree_linvel: NDArray[np.float64],
     cfrc_ext: NDArray[np.float64],
     xfrc_applied: NDArray[np.float64],
     xipos: NDArray[np.float64],
     xpos: NDArray[np.float64],
+    xmat: NDArray[np.float64],
     site_xpos: NDArray[np.float64],
+    site_xmat: NDArray[np.float64],
     momentum: NDArray[np.float64],
     qpos: NDArray[np.float64],
     qvel: NDArray[np.float64],
@@ -268,8 +312,9 @@ def after_tick(
     ints: NDArray[np.intp],
     floats: NDArray[np.float64],
 ) -> int:
-    """A tick's readings in one call, after its physics: ``read_tick``; the ZMP offset the
-    centroidal angular momentum makes, ``(-Ldot_y, Ldot_x) / (m g)`` into ``floats``'
+    """A tick's readings in one call, after its physics: ``read_tick``; the true state
+    (``_true_state``: ``floats`` from ``TRUTH`` to ``TRUTH_END`` is a ``TrueState`` in its
+    fields' order); the ZMP offset the centroidal angular momentum makes, ``(-Ldot_y, Ldot_x) / (m g)`` into ``floats``'
     ``ZMP_OFFSET``, its rate over ``PERIOD`` [s] from its ``MOMENTUM`` to ``momentum`` (the
     root's subtree angular momentum, copied there for the next tick), ``WEIGHT`` [N] the
     robot's; and what ended the tick, in the order ``MujocoRobot.advance`` reports it: -3 a
@@ -289,6 +334,7 @@ def after_tick(
         floats[MOMENTUM + i] = momentum[i]
     floats[ZMP_OFFSET] = -rate_y / weight
     floats[ZMP_OFFSET + 1] = rate_x / weight
+    _true_state(subtree_com, subtree_linvel, xmat, site_xpos, site_xmat, ints, floats)
     if not all_finite(qpos, qvel):
         return -3
     for i in range(warnings.size):
