@@ -9,8 +9,10 @@ from walker.walk_log import (
     LOG_PLANAR,
     MEASURED_PLANAR,
     PLANAR_SLOT,
+    POSE_COLUMNS,
     WalkLog,
     fill_measured,
+    record_pose,
 )
 
 TICKS = 40
@@ -85,3 +87,64 @@ def test_a_finished_log_names_each_slot_in_the_log_key_order():
     for key, slot in PLANAR_SLOT.items():
         assert out[key].shape == (TICKS - 5, 2) and out[key].flags.c_contiguous
         assert np.array_equal(out[key], np.tile(slot + np.arange(2.0), (TICKS - 5, 1))), key
+
+
+def test_record_pose_writes_its_tick_s_zmp_feet_headings_and_qpos_compiled_or_not():
+    from walker.runner_kernels import record_pose as compiled
+
+    rng = np.random.default_rng(5)
+    nq = 9
+    for tick in (0, 17, TICKS - 1):
+        zmp, left, right, qpos = (
+            rng.normal(size=2),
+            rng.normal(size=3),
+            rng.normal(size=3),
+            rng.normal(size=nq),
+        )
+        yaws = rng.uniform(-np.pi, np.pi, size=3).tolist()
+        results = []
+        for fn in (compiled, compiled.py_func):
+            planar = np.full((TICKS, len(PLANAR_SLOT), 2), np.nan)
+            poses, qpos_log = np.full((TICKS, 9), np.nan), np.full((TICKS, nq), np.nan)
+            fn(planar, poses, qpos_log, tick, zmp, left, right, *yaws, qpos)
+            results.append((planar, poses, qpos_log))
+            assert planar[tick, PLANAR_SLOT["zmp_measured"]].tolist() == zmp.tolist()
+            for key, value in (("left_foot", left), ("right_foot", right)):
+                assert poses[tick, POSE_COLUMNS[key]].tolist() == value.tolist()
+            keys = ("left_foot_yaw", "right_foot_yaw", "heading")
+            assert [poses[tick, POSE_COLUMNS[key]] for key in keys] == yaws
+            assert qpos_log[tick].tolist() == qpos.tolist()
+            others = np.delete(np.arange(TICKS), tick)
+            assert np.isnan(poses[others]).all() and np.isnan(qpos_log[others]).all()
+        for a, b in zip(*results, strict=True):
+            assert a.tobytes() == b.tobytes()
+        # no configuration logged: an empty one
+        record_pose(planar, poses, np.empty((TICKS, 0)), tick, zmp, left, right, *yaws, np.empty(0))
+
+
+def test_a_finished_log_splits_the_poses_into_the_feet_and_headings_in_key_order():
+    log = WalkLog(TICKS, 0.005, None)
+    log.poses[:] = np.arange(TICKS * 9.0).reshape(TICKS, 9)
+
+    class _Footsteps:
+        landings = np.zeros((0, 2))
+        landing_yaws = np.zeros(0)
+
+    class _Controller:
+        nominal_footsteps = footsteps = _Footsteps()
+        adjustments: list = []
+
+    class _Pushes:
+        windows = ()
+
+    ticks = TICKS - 5
+    out = log.finished(ticks, _Controller(), [], _Pushes(), False, False)
+    keys = list(out)
+    assert keys.index("walking_state") + 1 == keys.index("left_foot")
+    assert keys[keys.index("left_foot") : keys.index("heading") + 1] == list(POSE_COLUMNS)
+    for key, columns in POSE_COLUMNS.items():
+        expected = log.poses[:ticks, columns]
+        if key in ("left_foot_yaw", "right_foot_yaw", "heading"):
+            expected = np.unwrap(expected)
+        assert out[key].flags.c_contiguous and out[key].dtype == np.float64
+        assert np.array_equal(out[key], expected), key

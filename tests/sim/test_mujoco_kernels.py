@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
+from walker.sim import mujoco_kernels as k
 from walker.sim.mujoco_kernels import (
     after_tick,
     all_finite,
@@ -14,9 +17,26 @@ from walker.sim.mujoco_kernels import (
     servo_controls,
 )
 
-BODIES, SITES = 8, 6
+BODIES, SITES, GEOMS = 8, 6, 8
 IDS = np.array([1, 4, 6, 2, 5], dtype=np.intp)  # root, left foot, right foot, left sole, right sole
 CASES = 30
+
+
+def _ints(pushed: bool, bad: np.ndarray | None = None) -> np.ndarray:
+    """The kernels' packed int array: ``IDS``, whether a foot is pushed, the bad geoms."""
+    ints = np.zeros(k.BAD_GEOMS + GEOMS, dtype=np.intp)
+    ints[: k.FOOT_PUSHED] = IDS
+    ints[k.FOOT_PUSHED] = pushed
+    if bad is not None:
+        ints[k.BAD_GEOMS :] = bad
+    return ints
+
+
+def _feet(floats: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The foot forces, moments and ZMP in the packed float array."""
+    force = floats[k.FOOT_FORCE : k.FOOT_FORCE + 6].reshape(2, 3)
+    moment = floats[k.FOOT_MOMENT : k.FOOT_MOMENT + 6].reshape(2, 3)
+    return force, moment, floats[k.ZMP : k.ZMP + 2]
 
 
 def _wrench_in_floats(d: dict, body: int, c: list[float], pushed: bool) -> list[float]:
@@ -76,11 +96,13 @@ def test_read_tick_is_the_python_floats_foot_wrenches_and_zmp(pushed):
         previous = rng.normal(size=2)
         force, moment, zmp = _feet_in_floats(d, pushed, previous.copy())
         for fn in (read_tick, read_tick.py_func):
-            out = np.zeros((2, 3)), np.zeros((2, 3)), previous.copy()
+            floats = np.zeros(k.TICK_FLOATS)
+            floats[k.ZMP : k.ZMP + 2] = previous
             fn(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"], d["site_xpos"],
-               IDS, pushed, np.zeros((2, 6)), *out)  # fmt: skip
-            for got, expected in zip(out, (force, moment, zmp), strict=True):
+               _ints(pushed), floats)  # fmt: skip
+            for got, expected in zip(_feet(floats), (force, moment, zmp), strict=True):
                 np.testing.assert_array_equal(got, expected)
+            np.testing.assert_array_equal(floats[k.VERTICAL : k.VERTICAL + 2], force[:, 2])
 
 
 def test_servo_controls_are_the_numpy_servo_references_and_motor_torques():
@@ -104,10 +126,15 @@ def test_servo_controls_are_the_numpy_servo_references_and_motor_torques():
         reference = q + (torque + servo_kv * qd) / servo_kp
         expected = np.zeros(n)
         expected[actuators] = np.clip(np.where(is_motor, torque, reference) * gear, lower, upper)
+        ints = np.zeros((n, k.JOINT_INTS), dtype=np.intp)
+        ints[:, k.QPOS], ints[:, k.QVEL], ints[:, k.ACTUATOR] = qpos_index, qvel_index, actuators
+        ints[:, k.IS_MOTOR] = is_motor
+        floats = np.full((n, k.JOINT_FLOATS), np.nan)
+        floats[:, k.SERVO_KP], floats[:, k.SERVO_KV], floats[:, k.GEAR] = servo_kp, servo_kv, gear
+        floats[:, k.CTRL_LOWER], floats[:, k.CTRL_UPPER] = lower, upper
         for fn in (servo_controls, servo_controls.py_func):
             ctrl = np.full(n, np.nan)
-            fn(qpos, qvel, qpos_index, qvel_index, q_des, qd_des, kp, kd, tau_ff, half_tick,
-               is_motor, servo_kp, servo_kv, gear, lower, upper, actuators, ctrl)  # fmt: skip
+            fn(qpos, qvel, ctrl, q_des, qd_des, kp, kd, tau_ff, half_tick, ints, floats)
             np.testing.assert_array_equal(ctrl, expected)
 
 
@@ -129,15 +156,17 @@ def test_impedance_controls_write_what_the_numpy_command_wrote_and_gains_only_on
     act_index = rng.permutation(nu)[:n].astype(np.intp)
     lower, upper = -rng.uniform(0.5, 2, size=n), rng.uniform(0.5, 2, size=n)
     kd = np.full(n, 2.0)
+    ints = np.zeros((n, k.JOINT_INTS), dtype=np.intp)
+    ints[:, k.ACTUATOR], ints[:, k.ACT] = actuators, act_index
     for fn in (impedance_controls, impedance_controls.py_func):
         gainprm, biasprm = np.zeros((nu, 10)), np.zeros((nu, 10))
         act, ctrl = np.zeros(nu), np.zeros(nu)
-        last_kp, last_kd = np.full(n, np.nan), np.full(n, np.nan)
+        floats = np.full((n, k.JOINT_FLOATS), np.nan)  # the last gains: none yet
+        floats[:, k.LOWER], floats[:, k.UPPER] = lower, upper
         for _ in range(CASES):
             q_des, qd_des, tau_ff = rng.normal(size=(3, n))
             kp = rng.uniform(0, 300, size=n)
-            fn(gainprm, biasprm, act, ctrl, actuators, act_index, q_des, qd_des, kp, kd, tau_ff,
-               lower, upper, last_kp, last_kd)  # fmt: skip
+            fn(gainprm, biasprm, act, ctrl, q_des, qd_des, kp, kd, tau_ff, ints, floats)
             np.testing.assert_array_equal(gainprm[actuators, 0], kp)
             np.testing.assert_array_equal(biasprm[actuators, 1], -kp)
             np.testing.assert_array_equal(biasprm[actuators, 2], -kd)
@@ -149,27 +178,40 @@ def test_impedance_controls_write_what_the_numpy_command_wrote_and_gains_only_on
             # the same gains again: left as they are (a marker written over them stays)
             gainprm[actuators, 0] = -1.0
             biasprm[actuators, 2] = -1.0
-            fn(gainprm, biasprm, act, ctrl, actuators, act_index, q_des, qd_des, kp, kd, tau_ff,
-               lower, upper, last_kp, last_kd)  # fmt: skip
+            fn(gainprm, biasprm, act, ctrl, q_des, qd_des, kp, kd, tau_ff, ints, floats)
             assert (gainprm[actuators, 0] == -1.0).all() and (biasprm[actuators, 2] == -1.0).all()
             biasprm[actuators, 2] = -kd
 
 
 def test_first_bad_contact_is_the_first_marked_geom_in_row_order():
-    bad = np.zeros(10, dtype=bool)
+    bad = np.zeros(GEOMS, dtype=bool)
     bad[[4, 7]] = True
+    ints = _ints(False, bad)
     pairs = np.array([[0, 1], [0, 2], [7, 0], [4, 0]], dtype=np.int32)
     for fn in (first_bad_contact, first_bad_contact.py_func):
-        assert fn(pairs, bad) == 7
-        assert fn(pairs[:2], bad) == -1
-        assert fn(pairs[3:], bad) == 4
-        assert fn(pairs[:0], bad) == -1
+        assert fn(pairs, ints) == 7
+        assert fn(pairs[:2], ints) == -1
+        assert fn(pairs[3:], ints) == 4
+        assert fn(pairs[:0], ints) == -1
 
 
-def test_after_tick_is_read_tick_the_python_floats_momentum_offset_and_the_failure_code():
+def _strided(pairs: list[list[int]]) -> np.ndarray:
+    """Contact geom pairs in a strided view, as MuJoCo's contact structs hold them."""
+    out = np.zeros((len(pairs), 4), dtype=np.int32)[:, ::2]
+    out[:] = pairs
+    return out
+
+
+def _rotations(rng: np.random.Generator, rows: int) -> np.ndarray:
+    """``rows`` rotation matrices, row-major (9,) each, as MuJoCo's ``xmat``."""
+    q, _ = np.linalg.qr(rng.normal(size=(rows, 3, 3)))
+    return q.reshape(rows, 9)
+
+
+def test_after_tick_is_read_tick_the_python_floats_true_state_offset_and_failure_code():
     rng = np.random.default_rng(4)
-    period, weight = 0.005, 321.0
-    bad = np.zeros(BODIES, dtype=bool)
+    period, weight, min_height = 0.005, 321.0, 0.4
+    bad = np.zeros(GEOMS, dtype=bool)
     bad[0] = True
     for case in range(CASES):
         d = {
@@ -179,29 +221,65 @@ def test_after_tick_is_read_tick_the_python_floats_momentum_offset_and_the_failu
             "xipos": rng.normal(size=(BODIES, 3)),
             "site_xpos": rng.normal(size=(SITES, 3)),
         }
+        linvel, xpos = rng.normal(size=(BODIES, 3)), rng.uniform(0.0, 1.0, size=(BODIES, 3))
+        xmat, site_xmat = _rotations(rng, BODIES), _rotations(rng, SITES)
         momentum, before = rng.normal(size=3), rng.normal(size=3)
         now, was = momentum.tolist(), before.tolist()  # MujocoRobot.advance's floats
         rate_x, rate_y = (now[0] - was[0]) / period, (now[1] - was[1]) / period
         offset = [-rate_y / weight, rate_x / weight]
-        # geom 0 is bad; then a warning; then a non-finite state: each outranks the one before
+        # the base too low; geom 0 is bad; then a warning; then a non-finite state: each
+        # outranks the one before
         qpos, qvel, warnings = np.zeros(4), np.zeros(3), np.zeros(8, dtype=np.int32)
-        pairs = np.array([[1, 2], [case % 2, 1]], dtype=np.int32)
-        code = 0 if case % 2 == 0 else -1
+        pairs = _strided([[1, 2], [case % 2, 1]])
+        low = xpos[IDS[0], 2] < min_height
+        code = 0 if case % 2 == 0 else (-4 if low else -1)
         if case % 3 == 1:
             warnings[5], code = 2, -2
         if case % 4 == 3:
             qvel[1], code = np.inf, -3
+        ints = _ints(False, bad)
+        expected = np.zeros(k.TICK_FLOATS)
+        read_tick(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"],
+                  d["site_xpos"], ints, expected)  # fmt: skip
+        root, left, right = IDS[0], IDS[3], IDS[4]
+        truth = [*d["subtree_com"][root, :2], *linvel[root, :2], *expected[k.ZMP : k.ZMP + 2]]
+        truth += [*d["site_xpos"][left], *d["site_xpos"][right], *offset]
+        truth += [math.atan2(r[3], r[0]) for r in (site_xmat[left], site_xmat[right], xmat[root])]
         for fn in (after_tick, after_tick.py_func):
-            out = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2)
-            expected = np.zeros((2, 3)), np.zeros((2, 3)), np.zeros(2)
-            read_tick(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"],
-                      d["site_xpos"], IDS, False, np.zeros((2, 6)), *expected)  # fmt: skip
-            previous, zmp_offset = before.copy(), np.zeros(2)
-            got = fn(d["subtree_com"], d["cfrc_ext"], d["xfrc_applied"], d["xipos"],
-                     d["site_xpos"], IDS, False, np.zeros((2, 6)), *out, momentum, previous,
-                     period, weight, zmp_offset, qpos, qvel, warnings, pairs, bad)  # fmt: skip
-            for value, want in zip(out, expected, strict=True):
+            floats = np.zeros(k.TICK_FLOATS)
+            floats[k.MOMENTUM : k.MOMENTUM + 3] = before
+            floats[k.PERIOD], floats[k.WEIGHT], floats[k.MIN_BASE_HEIGHT] = (
+                period,
+                weight,
+                min_height,
+            )
+            got = fn(
+                d["subtree_com"], linvel, d["cfrc_ext"], d["xfrc_applied"], d["xipos"], xpos,
+                xmat, d["site_xpos"], site_xmat, momentum, qpos, qvel, warnings, pairs, ints,
+                floats,
+            )  # fmt: skip
+            for value, want in zip(_feet(floats), _feet(expected), strict=True):
                 np.testing.assert_array_equal(value, want)
-            np.testing.assert_array_equal(previous, momentum)
-            assert zmp_offset.tolist() == offset
+            np.testing.assert_array_equal(floats[k.MOMENTUM : k.MOMENTUM + 3], momentum)
+            assert floats[k.TRUTH : k.TRUTH_END].tolist() == truth  # the same bits
             assert got == code
+
+
+def test_after_tick_compiles_once_for_the_robot_s_contacts_however_many():
+    """The robot hands MuJoCo's strided contact view, or a strided copy of fewer than two."""
+    import mujoco
+
+    from walker import load_scenario
+    from walker.sim.mujoco_backend import MujocoRobot
+
+    if not hasattr(after_tick, "signatures"):
+        pytest.skip("WALKER_NO_JIT: nothing is compiled")
+    robot = MujocoRobot(load_scenario("ten_steps"))
+    robot.reset()
+    m, d = robot.model, robot.data
+    for lift in (0.0, 0.5):  # standing (several contacts), then in the air (none)
+        d.qpos[2] += lift
+        mujoco.mj_forward(m, d)
+        robot._after_tick()
+    assert d.ncon == 0
+    assert {str(signature[-3]) for signature in after_tick.signatures} == {"array(int32, 2d, A)"}
