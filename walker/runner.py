@@ -262,7 +262,10 @@ class Walk:
         planar, poses = self._log.planar, self._log.poses
         (command_rows, phase_log, heading_reference_log, swing_log, state_log, outside_log,
          push_log, qpos_log) = self._log.tick_buffers()  # fmt: skip
-        com_measured, dcm_measured = PLANAR_SLOT["com_measured"], PLANAR_SLOT["dcm_measured"]
+        com_rows, dcm_rows = (
+            planar[:, PLANAR_SLOT["com_measured"]],
+            planar[:, PLANAR_SLOT["dcm_measured"]],
+        )
         measured, record = _tick_recorders(self.backend)
         substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
@@ -281,7 +284,7 @@ class Walk:
             # those rows (each tick's row is written this once)
             measured(planar, tick, true.com, true.com_velocity, true.zmp_offset, omega, noise)
             meas = frozen_instance(
-                Measurement, com=planar[tick, com_measured], dcm=planar[tick, dcm_measured],
+                Measurement, com=com_rows[tick], dcm=dcm_rows[tick],
                 zmp=true.zmp, zmp_offset=true.zmp_offset, zmp_offset_expected=expected_offset(),
                 foot_force=foot_forces(),
             )  # fmt: skip

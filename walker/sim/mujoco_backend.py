@@ -256,7 +256,7 @@ class MujocoRobot:
         mujoco.mj_subtreeVel(m, d)
         code = self._after_tick()
         if code != -1:
-            self._failure = self._failure_of(code)
+            self._failure = _failure_of(self.model, self._warnings, self._tick_floats, code)
 
     def sensors(self) -> SensorReadings:
         if self._joint_q is not None:
@@ -342,18 +342,6 @@ class MujocoRobot:
             self._tick_ints, self._tick_floats,
         )  # fmt: skip
 
-    def _failure_of(self, code: int) -> tuple[str, str]:
-        """(status, reason) of ``after_tick``'s ``code`` (not -1)."""
-        if code == -3:
-            return ("diverged", "the MuJoCo state is not finite")
-        if code == -2:
-            which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(self._warnings)]
-            return ("diverged", "MuJoCo warning " + ", ".join(which))
-        if code >= 0:
-            return ("fell", f"{self.model.geom(code).name or f'geom {code}'} touched the floor")
-        height = self._tick_floats[k.MIN_BASE_HEIGHT]
-        return ("fell", f"the base dropped below {height:g} m")
-
     def _touching_floor(self) -> str | None:
         """The name of a robot geom other than the feet that touches the floor, if any (the
         first in the contacts' order)."""
@@ -364,6 +352,21 @@ class MujocoRobot:
             return None
         other = int(hits[0])
         return self.model.geom(other).name or f"geom {other}"
+
+
+def _failure_of(
+    model: mujoco.MjModel, warnings: NDArray[np.int32], floats: NDArray[np.float64], code: int
+) -> tuple[str, str]:
+    """(status, reason) of ``after_tick``'s ``code`` (not -1), from the model's geom names,
+    MuJoCo's warning counts and the tick's floats (the base's least height)."""
+    if code == -3:
+        return ("diverged", "the MuJoCo state is not finite")
+    if code == -2:
+        which = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warnings)]
+        return ("diverged", "MuJoCo warning " + ", ".join(which))
+    if code >= 0:
+        return ("fell", f"{model.geom(code).name or f'geom {code}'} touched the floor")
+    return ("fell", f"the base dropped below {floats[k.MIN_BASE_HEIGHT]:g} m")
 
 
 def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
