@@ -12,7 +12,7 @@ from walker.walk_log import (
     POSE_COLUMNS,
     WalkLog,
     fill_measured,
-    record_pose,
+    record_tick,
 )
 
 TICKS = 40
@@ -89,37 +89,39 @@ def test_a_finished_log_names_each_slot_in_the_log_key_order():
         assert np.array_equal(out[key], np.tile(slot + np.arange(2.0), (TICKS - 5, 1))), key
 
 
-def test_record_pose_writes_its_tick_s_zmp_feet_headings_and_qpos_compiled_or_not():
-    from walker.runner_kernels import record_pose as compiled
+def test_record_tick_writes_its_tick_s_command_zmp_feet_headings_and_qpos_compiled_or_not():
+    from walker.runner_kernels import record_tick as compiled
 
     rng = np.random.default_rng(5)
     nq = 9
     for tick in (0, 17, TICKS - 1):
-        zmp, left, right, qpos = (
-            rng.normal(size=2),
-            rng.normal(size=3),
-            rng.normal(size=3),
-            rng.normal(size=nq),
-        )
-        yaws = rng.uniform(-np.pi, np.pi, size=3).tolist()
+        command = rng.normal(size=(len(COMMAND_PLANAR), 2))
+        zmp, left, right = rng.normal(size=2), rng.normal(size=3), rng.normal(size=3)
+        qpos, yaws = rng.normal(size=nq), rng.uniform(-np.pi, np.pi, size=3).tolist()
         results = []
         for fn in (compiled, compiled.py_func):
             planar = np.full((TICKS, len(PLANAR_SLOT), 2), np.nan)
             poses, qpos_log = np.full((TICKS, 9), np.nan), np.full((TICKS, nq), np.nan)
-            fn(planar, poses, qpos_log, tick, zmp, left, right, *yaws, qpos)
+            fn(planar, poses, qpos_log, tick, *command, zmp, left, right, *yaws, qpos)
             results.append((planar, poses, qpos_log))
+            for key, value in zip(COMMAND_PLANAR, command, strict=True):
+                assert planar[tick, PLANAR_SLOT[key]].tolist() == value.tolist(), key
             assert planar[tick, PLANAR_SLOT["zmp_measured"]].tolist() == zmp.tolist()
+            unwritten = [PLANAR_SLOT[key] for key in MEASURED_PLANAR]
+            assert np.isnan(planar[tick, unwritten]).all()
             for key, value in (("left_foot", left), ("right_foot", right)):
                 assert poses[tick, POSE_COLUMNS[key]].tolist() == value.tolist()
             keys = ("left_foot_yaw", "right_foot_yaw", "heading")
             assert [poses[tick, POSE_COLUMNS[key]] for key in keys] == yaws
             assert qpos_log[tick].tolist() == qpos.tolist()
             others = np.delete(np.arange(TICKS), tick)
-            assert np.isnan(poses[others]).all() and np.isnan(qpos_log[others]).all()
+            assert np.isnan(planar[others]).all() and np.isnan(poses[others]).all()
+            assert np.isnan(qpos_log[others]).all()
         for a, b in zip(*results, strict=True):
             assert a.tobytes() == b.tobytes()
         # no configuration logged: an empty one
-        record_pose(planar, poses, np.empty((TICKS, 0)), tick, zmp, left, right, *yaws, np.empty(0))
+        empty = np.empty((TICKS, 0))
+        record_tick(planar, poses, empty, tick, *command, zmp, left, right, *yaws, empty[0])
 
 
 def test_a_finished_log_splits_the_poses_into_the_feet_and_headings_in_key_order():

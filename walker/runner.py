@@ -16,7 +16,7 @@ from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
-from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured, record_pose
+from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured, record_tick
 from walker.walk_summary import Outcome, walk_summary
 
 __all__ = [
@@ -260,8 +260,8 @@ class Walk:
         # Locals for the loop; views made here, not kept: a deep copy of the walk holds none.
         sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
         planar, poses = self._log.planar, self._log.poses
-        (command_rows, phase_log, heading_reference_log, swing_log, state_log, outside_log,
-         push_log, qpos_log) = self._log.tick_buffers()  # fmt: skip
+        (phase_log, heading_reference_log, swing_log, state_log, outside_log, push_log,
+         qpos_log) = self._log.tick_buffers()  # fmt: skip
         com_rows, dcm_rows = (
             planar[:, PLANAR_SLOT["com_measured"]],
             planar[:, PLANAR_SLOT["dcm_measured"]],
@@ -289,12 +289,6 @@ class Walk:
                 foot_force=foot_forces(),
             )  # fmt: skip
             cmd = ctrl.update(tick, meas)
-            # COMMAND_PLANAR order; zmp_measured is filled after the step
-            np.concatenate((
-                cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired, cmd.com_reference,
-                cmd.dcm_reference, cmd.com_estimate, cmd.dcm_estimate, cmd.com_desired,
-                cmd.dcm_preview,
-            ), out=command_rows[tick])  # fmt: skip
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading
             swing_log[tick] = cmd.swing_side
@@ -309,9 +303,13 @@ class Walk:
                 )
             step(cmd, pushes)
             after = measure()
+            # the command's planar signals (COMMAND_PLANAR order: the step reads them, never
+            # writes them) and the state after the step
             record(
-                planar, poses, qpos_log, tick, after.zmp, after.left_foot, after.right_foot,
-                after.left_foot_yaw, after.right_foot_yaw, after.heading,
+                planar, poses, qpos_log, tick, cmd.zmp_reference, cmd.zmp_demand,
+                cmd.zmp_desired, cmd.com_reference, cmd.dcm_reference, cmd.com_estimate,
+                cmd.dcm_estimate, cmd.com_desired, cmd.dcm_preview, after.zmp, after.left_foot,
+                after.right_foot, after.left_foot_yaw, after.right_foot_yaw, after.heading,
                 sim.qpos if qpos_now is None else qpos_now,
             )  # fmt: skip
             if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
@@ -381,14 +379,14 @@ class Walk:
 
 
 def _tick_recorders(backend: str):
-    """``walker.walk_log``'s ``fill_measured`` and ``record_pose`` as ``backend``'s loop runs
+    """``walker.walk_log``'s ``fill_measured`` and ``record_tick`` as ``backend``'s loop runs
     them: compiled on the full body, the plain functions on a lipm walk (which does not load
     numba)."""
     if backend == "lipm":
-        return fill_measured, record_pose
+        return fill_measured, record_tick
     from walker import runner_kernels
 
-    return runner_kernels.fill_measured, runner_kernels.record_pose
+    return runner_kernels.fill_measured, runner_kernels.record_tick
 
 
 def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:

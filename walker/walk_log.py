@@ -26,7 +26,7 @@ __all__ = [
     "Landing",
     "WalkLog",
     "fill_measured",
-    "record_pose",
+    "record_tick",
 ]
 
 # The planar signals, (tick, plane) each, in the order of the log's keys
@@ -36,9 +36,10 @@ LOG_PLANAR = (
     "com_measured", "dcm_measured", "com_estimate", "dcm_estimate", "com_command", "zmp_offset",
     "dcm_preview",
 )  # fmt: skip
-# The shared buffer's key axis, in the order a tick fills it: what the controller's command
-# gives (one concatenation), what the runner derives from the true state (``fill_measured``),
-# then the ZMP measured over the tick's physics (after the step). Each ``LOG_PLANAR`` key once.
+# The shared buffer's key axis: what the controller's command gives, what the runner derives
+# from the true state (``fill_measured``, before the controller's update), then the ZMP
+# measured over the tick's physics (the command's and that one after the step,
+# ``record_tick``). Each ``LOG_PLANAR`` key once.
 COMMAND_PLANAR = (
     "zmp_reference", "zmp_demand", "zmp_desired", "com_reference", "dcm_reference",
     "com_estimate", "dcm_estimate", "com_command", "dcm_preview",
@@ -85,11 +86,20 @@ POSE_COLUMNS = {
 _ZMP_MEASURED = PLANAR_SLOT["zmp_measured"]  # a constant to numba
 
 
-def record_pose(
+def record_tick(
     planar: NDArray[np.float64],
     poses: NDArray[np.float64],
     qpos_log: NDArray[np.float64],
     tick: int,
+    zmp_reference: NDArray[np.float64],
+    zmp_demand: NDArray[np.float64],
+    zmp_desired: NDArray[np.float64],
+    com_reference: NDArray[np.float64],
+    dcm_reference: NDArray[np.float64],
+    com_estimate: NDArray[np.float64],
+    dcm_estimate: NDArray[np.float64],
+    com_command: NDArray[np.float64],
+    dcm_preview: NDArray[np.float64],
     zmp: NDArray[np.float64],
     left_foot: NDArray[np.float64],
     right_foot: NDArray[np.float64],
@@ -98,20 +108,32 @@ def record_pose(
     heading: float,
     qpos: NDArray[np.float64],
 ) -> None:
-    """Tick ``tick``'s state after its physics into the log's buffers: the ZMP measured over
-    it [m] (2,) into ``planar``'s ``zmp_measured``, the soles [m] (3,) each, their headings and
-    the base's [rad] into ``poses`` (``POSE_COLUMNS``), and the configuration ``qpos`` into
-    ``qpos_log`` (empty ones: nothing). Copies only: ``walker.runner_kernels`` compiles it for
-    the full body; a lipm walk runs it as it is."""
-    planar[tick, _ZMP_MEASURED, 0] = zmp[0]
-    planar[tick, _ZMP_MEASURED, 1] = zmp[1]
-    row = poses[tick]
+    """Tick ``tick``'s command and its state after the physics into the log's buffers: the
+    command's planar signals [m] (2,) each into ``planar``'s ``COMMAND_PLANAR`` rows (the
+    first slots, in that order), the ZMP measured over the tick [m] (2,) into its
+    ``zmp_measured``, the soles [m] (3,) each, their headings and the base's [rad] into
+    ``poses`` (``POSE_COLUMNS``), and the configuration ``qpos`` into ``qpos_log`` (empty ones:
+    nothing). Copies only: ``walker.runner_kernels`` compiles it for the full body; a lipm
+    walk runs it as it is."""
+    row = planar[tick]
+    for i in range(2):  # COMMAND_PLANAR order
+        row[0, i] = zmp_reference[i]
+        row[1, i] = zmp_demand[i]
+        row[2, i] = zmp_desired[i]
+        row[3, i] = com_reference[i]
+        row[4, i] = dcm_reference[i]
+        row[5, i] = com_estimate[i]
+        row[6, i] = dcm_estimate[i]
+        row[7, i] = com_command[i]
+        row[8, i] = dcm_preview[i]
+        row[_ZMP_MEASURED, i] = zmp[i]
+    pose = poses[tick]
     for i in range(3):
-        row[i] = left_foot[i]
-        row[3 + i] = right_foot[i]
-    row[6] = left_foot_yaw
-    row[7] = right_foot_yaw
-    row[8] = heading
+        pose[i] = left_foot[i]
+        pose[3 + i] = right_foot[i]
+    pose[6] = left_foot_yaw
+    pose[7] = right_foot_yaw
+    pose[8] = heading
     for i in range(qpos.size):
         qpos_log[tick, i] = qpos[i]
 
@@ -158,16 +180,14 @@ class WalkLog:
         self.arrays = log
 
     def tick_buffers(self) -> tuple[NDArray, ...]:
-        """Views of what a tick writes, for a run of ticks (made per run, never kept: a deep
-        copy of the log holds none): the command's rows, flat ((ticks, 2 len(COMMAND_PLANAR)),
-        ``COMMAND_PLANAR`` order), then the arrays ``TICK_ARRAYS`` names and ``qpos`` ((ticks,
-        0) without one)."""
-        planar, log = self.planar, self.arrays
-        command_rows = planar.reshape(planar.shape[0], -1)[:, : 2 * len(COMMAND_PLANAR)]
+        """What a tick writes besides ``planar`` and ``poses``, for a run of ticks (never kept:
+        a deep copy of the log holds no second reference): the arrays ``TICK_ARRAYS`` names,
+        then ``qpos`` ((ticks, 0) without one)."""
+        log = self.arrays
         qpos = log.get("qpos")
         if qpos is None:
-            qpos = np.empty((planar.shape[0], 0))
-        return (command_rows, *(log[k] for k in TICK_ARRAYS), qpos)
+            qpos = np.empty((self.planar.shape[0], 0))
+        return (*(log[k] for k in TICK_ARRAYS), qpos)
 
     def snapshot(self, row: int, ctrl: WalkingController, steps_taken: int) -> dict[str, NDArray]:
         """Tick ``row``'s planar signals ((2,) each), feet, push force, phase and heading

@@ -134,7 +134,7 @@ def test_servo_controls_are_the_numpy_servo_references_and_motor_torques():
         floats[:, k.CTRL_LOWER], floats[:, k.CTRL_UPPER] = lower, upper
         for fn in (servo_controls, servo_controls.py_func):
             ctrl = np.full(n, np.nan)
-            fn(qpos, qvel, ctrl, q_des, qd_des, kp, kd, tau_ff, half_tick, ints, floats)
+            fn(qpos, qvel, ctrl, half_tick, ints, floats, q_des, qd_des, kp, kd, tau_ff)
             np.testing.assert_array_equal(ctrl, expected)
 
 
@@ -166,7 +166,7 @@ def test_impedance_controls_write_what_the_numpy_command_wrote_and_gains_only_on
         for _ in range(CASES):
             q_des, qd_des, tau_ff = rng.normal(size=(3, n))
             kp = rng.uniform(0, 300, size=n)
-            fn(gainprm, biasprm, act, ctrl, q_des, qd_des, kp, kd, tau_ff, ints, floats)
+            fn(gainprm, biasprm, act, ctrl, ints, floats, q_des, qd_des, kp, kd, tau_ff)
             np.testing.assert_array_equal(gainprm[actuators, 0], kp)
             np.testing.assert_array_equal(biasprm[actuators, 1], -kp)
             np.testing.assert_array_equal(biasprm[actuators, 2], -kd)
@@ -178,7 +178,7 @@ def test_impedance_controls_write_what_the_numpy_command_wrote_and_gains_only_on
             # the same gains again: left as they are (a marker written over them stays)
             gainprm[actuators, 0] = -1.0
             biasprm[actuators, 2] = -1.0
-            fn(gainprm, biasprm, act, ctrl, q_des, qd_des, kp, kd, tau_ff, ints, floats)
+            fn(gainprm, biasprm, act, ctrl, ints, floats, q_des, qd_des, kp, kd, tau_ff)
             assert (gainprm[actuators, 0] == -1.0).all() and (biasprm[actuators, 2] == -1.0).all()
             biasprm[actuators, 2] = -kd
 
@@ -255,8 +255,8 @@ def test_after_tick_is_read_tick_the_python_floats_true_state_offset_and_failure
             )
             got = fn(
                 d["subtree_com"], linvel, d["cfrc_ext"], d["xfrc_applied"], d["xipos"], xpos,
-                xmat, d["site_xpos"], site_xmat, momentum, qpos, qvel, warnings, pairs, ints,
-                floats,
+                xmat, d["site_xpos"], site_xmat, momentum, qpos, qvel, warnings, ints, floats,
+                pairs,
             )  # fmt: skip
             for value, want in zip(_feet(floats), _feet(expected), strict=True):
                 np.testing.assert_array_equal(value, want)
@@ -282,4 +282,4 @@ def test_after_tick_compiles_once_for_the_robot_s_contacts_however_many():
         mujoco.mj_forward(m, d)
         robot._after_tick()
     assert d.ncon == 0
-    assert {str(signature[-3]) for signature in after_tick.signatures} == {"array(int32, 2d, A)"}
+    assert {str(signature[-1]) for signature in after_tick.signatures} == {"array(int32, 2d, A)"}

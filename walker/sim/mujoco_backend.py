@@ -127,7 +127,7 @@ class MujocoRobot:
         "_qpos", "_qvel", "_ctrl", "_act", "_subtree_com", "_cfrc_ext", "_xfrc_applied",
         "_xipos", "_site_xpos", "_xpos", "_foot_force", "_foot_moment", "_zmp", "_zmp_offset",
         "_contact_row", "_truth", "_vertical", "_subtree_linvel", "_xmat", "_site_xmat",
-        "_gainprm", "_biasprm",
+        "_gainprm", "_biasprm", "_apply_args", "_after_args",
     )  # fmt: skip
 
     def _make_views(self) -> None:
@@ -163,6 +163,23 @@ class MujocoRobot:
             floats[k.ZMP : k.ZMP + 2],
             floats[k.ZMP_OFFSET : k.ZMP_OFFSET + 2],
         )
+        # the kernels' arguments that are the same every tick, in their order
+        if self._impedance:
+            self._apply_args = (
+                self._gainprm, self._biasprm, self._act, self._ctrl, self._joint_ints,
+                self._joint_floats,
+            )  # fmt: skip
+        else:
+            self._apply_args = (
+                self._qpos, self._qvel, self._ctrl, self._half_tick, self._joint_ints,
+                self._joint_floats,
+            )  # fmt: skip
+        self._after_args = (
+            self._subtree_com, self._subtree_linvel, self._cfrc_ext, self._xfrc_applied,
+            self._xipos, self._xpos, self._xmat, self._site_xpos, self._site_xmat,
+            self._base_angmom, self._qpos, self._qvel, self._warnings, self._tick_ints,
+            self._tick_floats,
+        )  # fmt: skip
         # fewer than two contacts go through this (1, 2) view, strided as MuJoCo's are
         self._contact_row = np.zeros((1, 4), dtype=np.int32)[:, ::2]
 
@@ -217,24 +234,14 @@ class MujocoRobot:
         self._zmp_offset[:] = 0.0
 
     def apply(self, command: JointCommand) -> None:
+        """The command as the drive takes it (module doc): an ``impedance`` drive's gains,
+        bias, ramp start and rate; a ``servo`` drive's references (and motors' torques) that
+        give the commanded torque now, at the tick's mean target, through the model's own
+        actuators."""
         self.command = command  # the last one sent, for a recording (``walker.rerun_log``)
-        if not self._impedance:
-            self._apply_servo(command)
-            return
-        impedance_controls(
-            self._gainprm, self._biasprm, self._act, self._ctrl, command.q_des,
-            command.qd_des, command.kp, command.kd, command.tau_ff, self._joint_ints,
-            self._joint_floats,
-        )  # fmt: skip
-
-    def _apply_servo(self, command: JointCommand) -> None:
-        """The command through the model's own actuators (a ``servo`` drive, module doc): each
-        servo's reference and each motor's torque that give the commanded torque now, at the
-        tick's mean target."""
-        servo_controls(
-            self._qpos, self._qvel, self._ctrl, command.q_des, command.qd_des, command.kp,
-            command.kd, command.tau_ff, self._half_tick, self._joint_ints, self._joint_floats,
-        )  # fmt: skip
+        controls = impedance_controls if self._impedance else servo_controls
+        c = command
+        controls(*self._apply_args, c.q_des, c.qd_des, c.kp, c.kd, c.tau_ff)
 
     def advance(self, pushes: PushSchedule) -> None:
         m, d, n = self.model, self.data, self.substeps
@@ -335,12 +342,7 @@ class MujocoRobot:
             row = self._contact_row
             row[0] = geoms[0] if geoms.shape[0] else self._no_contact
             geoms = row
-        return after_tick(
-            self._subtree_com, self._subtree_linvel, self._cfrc_ext, self._xfrc_applied,
-            self._xipos, self._xpos, self._xmat, self._site_xpos, self._site_xmat,
-            self._base_angmom, self._qpos, self._qvel, self._warnings, geoms,
-            self._tick_ints, self._tick_floats,
-        )  # fmt: skip
+        return after_tick(*self._after_args, geoms)
 
     def _touching_floor(self) -> str | None:
         """The name of a robot geom other than the feet that touches the floor, if any (the

@@ -6,7 +6,8 @@ references before it. Done in Python floats and numpy calls on 3- and 12-vectors
 more than the arithmetic; here each is one call on MuJoCo's own arrays, with the same IEEE
 operations in the same order (no ``fastmath``), so the results are the same to the bit.
 
-A kernel's dispatch costs about 70 ns an argument, so the robot's own numbers travel packed: the
+A kernel's dispatch costs about 70 ns an argument, so the robot's own numbers travel packed (and
+the arguments that are the same every tick come first, for the caller to keep as one tuple): the
 tick's readings and constants in one float array (``TICK_FLOATS`` entries at the offsets below)
 and its body, site and geom indices in one int array (``BAD_GEOMS`` + ngeom entries); a joint's
 actuator indices and limits in one row of a (joints, ``JOINT_INTS``) int and a (joints,
@@ -177,14 +178,14 @@ def servo_controls(
     qpos: NDArray[np.float64],
     qvel: NDArray[np.float64],
     ctrl: NDArray[np.float64],
+    half_tick: float,
+    joint_ints: NDArray[np.intp],
+    joint_floats: NDArray[np.float64],
     q_des: NDArray[np.float64],
     qd_des: NDArray[np.float64],
     kp: NDArray[np.float64],
     kd: NDArray[np.float64],
     tau_ff: NDArray[np.float64],
-    half_tick: float,
-    joint_ints: NDArray[np.intp],
-    joint_floats: NDArray[np.float64],
 ) -> None:
     """A ``servo`` drive's controls into ``ctrl`` (joint order): the torque the command asks for
     at the tick's mean target, ``kp (q_des + half_tick qd_des - q) + kd (qd_des - qdot) +
@@ -213,13 +214,13 @@ def impedance_controls(
     biasprm: NDArray[np.float64],
     act: NDArray[np.float64],
     ctrl: NDArray[np.float64],
+    joint_ints: NDArray[np.intp],
+    joint_floats: NDArray[np.float64],
     q_des: NDArray[np.float64],
     qd_des: NDArray[np.float64],
     kp: NDArray[np.float64],
     kd: NDArray[np.float64],
     tau_ff: NDArray[np.float64],
-    joint_ints: NDArray[np.intp],
-    joint_floats: NDArray[np.float64],
 ) -> None:
     """An ``impedance`` drive's command into the model and data (joint ``i``'s actuator and
     activation are row ``i`` of ``joint_ints``): the gain ``kp`` and the bias ``-kp``, ``-kd``
@@ -308,9 +309,9 @@ def after_tick(
     qpos: NDArray[np.float64],
     qvel: NDArray[np.float64],
     warnings: NDArray[np.int32],
-    geoms: NDArray[np.int32],
     ints: NDArray[np.intp],
     floats: NDArray[np.float64],
+    geoms: NDArray[np.int32],
 ) -> int:
     """A tick's readings in one call, after its physics: ``read_tick``; the true state
     (``_true_state``: ``floats`` from ``TRUTH`` to ``TRUTH_END`` is a ``TrueState`` in its
