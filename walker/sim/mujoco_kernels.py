@@ -96,7 +96,10 @@ def _wrench(
 ) -> None:
     """[torque, force] of the contacts on a foot body about the root's subtree COM ``c`` into
     ``out[at:at + 6]``: ``cfrc_ext`` (``mj_rnePostConstraint`` computes it), less the push's
-    force and moment when one acts on the foot (``cfrc_ext`` includes ``xfrc_applied``)."""
+    force and moment when one acts on the foot (``cfrc_ext`` includes ``xfrc_applied``).
+
+    ``at`` is a runtime integer at every call (a constant would be a literal type to numba,
+    which compiles this once more for each)."""
     for i in range(6):
         out[at + i] = cfrc_ext[body, i]
     if not pushed:
@@ -129,8 +132,9 @@ def read_tick(
     c = subtree_com[ints[ROOT]]
     c0, c1, c2 = c[0], c[1], c[2]
     pushed = ints[FOOT_PUSHED] != 0
-    _wrench(cfrc_ext, xfrc_applied, xipos, ints[LEFT_BODY], pushed, c, floats, WRENCHES)
-    _wrench(cfrc_ext, xfrc_applied, xipos, ints[RIGHT_BODY], pushed, c, floats, WRENCHES + 6)
+    for foot in range(2):
+        body, at = ints[LEFT_BODY + foot], WRENCHES + 6 * foot
+        _wrench(cfrc_ext, xfrc_applied, xipos, body, pushed, c, floats, at)
     for foot in range(2):
         w, f, m = WRENCHES + 6 * foot, FOOT_FORCE + 3 * foot, FOOT_MOMENT + 3 * foot
         t0, t1, t2 = floats[w], floats[w + 1], floats[w + 2]
@@ -270,31 +274,6 @@ def first_bad_contact(geoms: NDArray[np.int32], ints: NDArray[np.intp]) -> int:
 
 
 @kernel
-def _true_state(
-    subtree_com: NDArray[np.float64],
-    subtree_linvel: NDArray[np.float64],
-    xmat: NDArray[np.float64],
-    site_xpos: NDArray[np.float64],
-    site_xmat: NDArray[np.float64],
-    ints: NDArray[np.intp],
-    floats: NDArray[np.float64],
-) -> None:
-    """The true state's COM, its velocity, the soles and the headings into ``floats`` (the ZMP
-    and its offset are there already): the headings of the x axes about world z (``xmat`` is
-    row-major: [0] R_xx, [3] R_yx)."""
-    root, left, right = ints[ROOT], ints[LEFT_SOLE], ints[RIGHT_SOLE]
-    for i in range(2):
-        floats[COM + i] = subtree_com[root, i]
-        floats[COM_VELOCITY + i] = subtree_linvel[root, i]
-    for i in range(3):
-        floats[LEFT_FOOT + i] = site_xpos[left, i]
-        floats[RIGHT_FOOT + i] = site_xpos[right, i]
-    floats[YAWS] = math.atan2(site_xmat[left, 3], site_xmat[left, 0])
-    floats[YAWS + 1] = math.atan2(site_xmat[right, 3], site_xmat[right, 0])
-    floats[YAWS + 2] = math.atan2(xmat[root, 3], xmat[root, 0])
-
-
-@kernel
 def after_tick(
     subtree_com: NDArray[np.float64],
     subtree_linvel: NDArray[np.float64],
@@ -314,8 +293,9 @@ def after_tick(
     geoms: NDArray[np.int32],
 ) -> int:
     """A tick's readings in one call, after its physics: ``read_tick``; the true state
-    (``_true_state``: ``floats`` from ``TRUTH`` to ``TRUTH_END`` is a ``TrueState`` in its
-    fields' order); the ZMP offset the centroidal angular momentum makes, ``(-Ldot_y, Ldot_x) / (m g)`` into ``floats``'
+    (``floats`` from ``TRUTH`` to ``TRUTH_END`` is a ``TrueState`` in its fields' order: the
+    root's COM and its velocity, the ZMP, the soles, the ZMP offset, and the headings of the
+    soles' and the root's x axes about world z); the ZMP offset the centroidal angular momentum makes, ``(-Ldot_y, Ldot_x) / (m g)`` into ``floats``'
     ``ZMP_OFFSET``, its rate over ``PERIOD`` [s] from its ``MOMENTUM`` to ``momentum`` (the
     root's subtree angular momentum, copied there for the next tick), ``WEIGHT`` [N] the
     robot's; and what ended the tick, in the order ``MujocoRobot.advance`` reports it: -3 a
@@ -335,7 +315,17 @@ def after_tick(
         floats[MOMENTUM + i] = momentum[i]
     floats[ZMP_OFFSET] = -rate_y / weight
     floats[ZMP_OFFSET + 1] = rate_x / weight
-    _true_state(subtree_com, subtree_linvel, xmat, site_xpos, site_xmat, ints, floats)
+    root, left, right = ints[ROOT], ints[LEFT_SOLE], ints[RIGHT_SOLE]
+    for i in range(2):
+        floats[COM + i] = subtree_com[root, i]
+        floats[COM_VELOCITY + i] = subtree_linvel[root, i]
+    for i in range(3):
+        floats[LEFT_FOOT + i] = site_xpos[left, i]
+        floats[RIGHT_FOOT + i] = site_xpos[right, i]
+    # xmat is row-major: [0] R_xx, [3] R_yx
+    floats[YAWS] = math.atan2(site_xmat[left, 3], site_xmat[left, 0])
+    floats[YAWS + 1] = math.atan2(site_xmat[right, 3], site_xmat[right, 0])
+    floats[YAWS + 2] = math.atan2(xmat[root, 3], xmat[root, 0])
     if not all_finite(qpos, qvel):
         return -3
     for i in range(warnings.size):
@@ -344,6 +334,6 @@ def after_tick(
     geom = first_bad_contact(geoms, ints)
     if geom >= 0:
         return geom
-    if xpos[ints[ROOT], 2] < floats[MIN_BASE_HEIGHT]:
+    if xpos[root, 2] < floats[MIN_BASE_HEIGHT]:
         return -4
     return -1
