@@ -10,8 +10,6 @@ import pytest
 from walker.sim import mujoco_kernels as k
 from walker.sim.mujoco_kernels import (
     after_tick,
-    all_finite,
-    first_bad_contact,
     impedance_controls,
     read_tick,
     servo_controls,
@@ -138,17 +136,6 @@ def test_servo_controls_are_the_numpy_servo_references_and_motor_torques():
             np.testing.assert_array_equal(ctrl, expected)
 
 
-def test_all_finite_finds_a_nan_or_an_inf_in_either_array():
-    a, b = np.zeros(5), np.zeros(4)
-    for fn in (all_finite, all_finite.py_func):
-        assert fn(a, b)
-        for bad in (np.nan, np.inf, -np.inf):
-            for arr in (a, b):
-                arr[2] = bad
-                assert not fn(a, b)
-                arr[2] = 0.0
-
-
 def test_impedance_controls_write_what_the_numpy_command_wrote_and_gains_only_on_change():
     rng = np.random.default_rng(3)
     n, nu = 12, 14
@@ -183,16 +170,40 @@ def test_impedance_controls_write_what_the_numpy_command_wrote_and_gains_only_on
             biasprm[actuators, 2] = -kd
 
 
-def test_first_bad_contact_is_the_first_marked_geom_in_row_order():
+def _failure_code(fn, pairs: np.ndarray, bad: np.ndarray, qpos=None, qvel=None) -> int:
+    """``fn``'s (``after_tick``'s) code on a quiet tick with contacts ``pairs`` and marks ``bad``."""
+    rng = np.random.default_rng(6)
+    a = rng.normal(size=(BODIES, 3))
+    floats = np.ones(k.TICK_FLOATS)  # a nonzero period and weight; the base above its height
+    floats[k.MIN_BASE_HEIGHT] = -np.inf
+    qpos = np.zeros(4) if qpos is None else qpos
+    qvel = np.zeros(3) if qvel is None else qvel
+    return fn(
+        a, a, np.zeros((BODIES, 6)), np.zeros((BODIES, 6)), a, a, np.zeros((BODIES, 9)),
+        np.zeros((SITES, 3)), np.zeros((SITES, 9)), np.zeros(3), qpos, qvel,
+        np.zeros(8, dtype=np.int32), _ints(False, bad), floats, pairs,
+    )  # fmt: skip
+
+
+def test_the_failure_code_is_the_first_marked_geom_in_row_order():
     bad = np.zeros(GEOMS, dtype=bool)
     bad[[4, 7]] = True
-    ints = _ints(False, bad)
-    pairs = np.array([[0, 1], [0, 2], [7, 0], [4, 0]], dtype=np.int32)
-    for fn in (first_bad_contact, first_bad_contact.py_func):
-        assert fn(pairs, ints) == 7
-        assert fn(pairs[:2], ints) == -1
-        assert fn(pairs[3:], ints) == 4
-        assert fn(pairs[:0], ints) == -1
+    pairs = [[0, 1], [0, 2], [7, 0], [4, 0]]
+    for fn in (after_tick, after_tick.py_func):
+        assert _failure_code(fn, _strided(pairs), bad) == 7
+        assert _failure_code(fn, _strided(pairs[:2]), bad) == -1
+        assert _failure_code(fn, _strided(pairs[3:]), bad) == 4
+        assert _failure_code(fn, _strided([[1, 2]]), bad) == -1  # as the robot hands none
+
+
+def test_the_failure_code_finds_a_nan_or_an_inf_in_qpos_or_qvel():
+    bad, pairs = np.zeros(GEOMS, dtype=bool), _strided([[0, 1], [0, 2]])
+    for fn in (after_tick, after_tick.py_func):
+        for value in (np.nan, np.inf, -np.inf):
+            for which in ("qpos", "qvel"):
+                arrays = {"qpos": np.zeros(4), "qvel": np.zeros(3)}
+                arrays[which][2] = value
+                assert _failure_code(fn, pairs, bad, **arrays) == -3
 
 
 def _strided(pairs: list[list[int]]) -> np.ndarray:

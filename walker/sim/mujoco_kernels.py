@@ -46,8 +46,6 @@ __all__ = [
     "ZMP",
     "ZMP_OFFSET",
     "after_tick",
-    "all_finite",
-    "first_bad_contact",
     "impedance_controls",
     "read_tick",
     "servo_controls",
@@ -166,18 +164,6 @@ def read_tick(
 
 
 @kernel
-def all_finite(a: NDArray[np.float64], b: NDArray[np.float64]) -> bool:
-    """Whether every entry of ``a`` and ``b`` is finite."""
-    for i in range(a.size):
-        if not math.isfinite(a[i]):
-            return False
-    for i in range(b.size):
-        if not math.isfinite(b[i]):
-            return False
-    return True
-
-
-@kernel
 def servo_controls(
     qpos: NDArray[np.float64],
     qvel: NDArray[np.float64],
@@ -263,17 +249,6 @@ def impedance_controls(
 
 
 @kernel
-def first_bad_contact(geoms: NDArray[np.int32], ints: NDArray[np.intp]) -> int:
-    """The first geom (in ``geoms``' row order, the contacts' ``geom`` pairs) that ``ints``
-    marks (from ``BAD_GEOMS`` on), or -1."""
-    for i in range(geoms.shape[0]):
-        for j in range(geoms.shape[1]):
-            if ints[BAD_GEOMS + geoms[i, j]] != 0:
-                return geoms[i, j]
-    return -1
-
-
-@kernel
 def after_tick(
     subtree_com: NDArray[np.float64],
     subtree_linvel: NDArray[np.float64],
@@ -295,13 +270,15 @@ def after_tick(
     """A tick's readings in one call, after its physics: ``read_tick``; the true state
     (``floats`` from ``TRUTH`` to ``TRUTH_END`` is a ``TrueState`` in its fields' order: the
     root's COM and its velocity, the ZMP, the soles, the ZMP offset, and the headings of the
-    soles' and the root's x axes about world z); the ZMP offset the centroidal angular momentum makes, ``(-Ldot_y, Ldot_x) / (m g)`` into ``floats``'
-    ``ZMP_OFFSET``, its rate over ``PERIOD`` [s] from its ``MOMENTUM`` to ``momentum`` (the
-    root's subtree angular momentum, copied there for the next tick), ``WEIGHT`` [N] the
-    robot's; and what ended the tick, in the order ``MujocoRobot.advance`` reports it: -3 a
-    non-finite state (``all_finite``), else -2 a MuJoCo warning (a nonzero count in
-    ``warnings``), else the first contact's geom that ``ints`` marks (``first_bad_contact``),
-    else -4 the root body below ``MIN_BASE_HEIGHT``, else -1.
+    soles' and the root's x axes about world z); the ZMP offset the centroidal angular
+    momentum makes, ``(-Ldot_y, Ldot_x) / (m g)`` into ``floats``' ``ZMP_OFFSET``, its rate
+    over ``PERIOD`` [s] from its ``MOMENTUM`` to ``momentum`` (the root's subtree angular
+    momentum, copied there for the next tick), ``WEIGHT`` [N] the robot's; and what ended the
+    tick, in the order ``MujocoRobot.advance`` reports it: -3 a non-finite entry in ``qpos``
+    or ``qvel``, else -2 a MuJoCo warning (a nonzero count in ``warnings``), else the first
+    geom (in ``geoms``' row order, the contacts' pairs) that ``ints`` marks from
+    ``BAD_GEOMS`` on, else -4 the root body below ``MIN_BASE_HEIGHT``, else -1. The checks are
+    inline: each nested kernel would be one more compile.
 
     ``geoms`` is (contacts, 2), strided in MuJoCo's contact structs: a caller passes a view of
     the same layout when there are fewer than two (numpy calls such a view contiguous, and
@@ -326,14 +303,19 @@ def after_tick(
     floats[YAWS] = math.atan2(site_xmat[left, 3], site_xmat[left, 0])
     floats[YAWS + 1] = math.atan2(site_xmat[right, 3], site_xmat[right, 0])
     floats[YAWS + 2] = math.atan2(xmat[root, 3], xmat[root, 0])
-    if not all_finite(qpos, qvel):
-        return -3
+    for i in range(qpos.size):
+        if not math.isfinite(qpos[i]):
+            return -3
+    for i in range(qvel.size):
+        if not math.isfinite(qvel[i]):
+            return -3
     for i in range(warnings.size):
         if warnings[i] != 0:
             return -2
-    geom = first_bad_contact(geoms, ints)
-    if geom >= 0:
-        return geom
+    for i in range(geoms.shape[0]):  # the first bad geom, in the contacts' order
+        for j in range(2):
+            if ints[BAD_GEOMS + geoms[i, j]] != 0:
+                return geoms[i, j]
     if xpos[root, 2] < floats[MIN_BASE_HEIGHT]:
         return -4
     return -1
