@@ -120,7 +120,8 @@ class MujocoRobot:
         self._no_contact = int(np.flatnonzero(~self._bad_geom)[0])  # a geom that is no fall
         self._make_views()
 
-    # the attributes that are views of ``data`` (made again on a copy, whose data is new)
+    # the attributes that are views of ``data``, of the model or of the tick's own arrays, and
+    # the tuples of them (made again on a copy, whose data, model and arrays are new)
     _DATA_VIEWS = (
         "_joint_q", "_joint_qd", "_base_position", "_base_xmat", "_base_rotation",
         "_base_omega", "_base_angmom", "_warnings",
