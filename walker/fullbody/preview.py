@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import hashlib
 import itertools
+import math
 from collections import OrderedDict
 
 import numpy as np
@@ -67,27 +68,68 @@ def _key(stabilizer: Stabilizer, plan: Plan) -> bytes:
 
 
 def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
+    """The stabilizer's per-tick kinematics along the plan (``CommandKinematics.track`` then
+    ``angular_momentum``, as ``Stabilizer._expect_offset`` runs them), without what the walk
+    keeps of a tick and the preview never reads (the residual, ``IKResult``, the velocity
+    cache): the same floats. The reach check of upright soles is made for every row at once,
+    raising at the first row that fails, where ``track`` would have."""
     kinematics = copy.deepcopy(stabilizer.kinematics)
     kinematics.reset()
     dt = stabilizer.dt
     offsets = MomentumOffset(stabilizer.description.mass, dt)
     turns = stabilizer.heading_tracking
     n = plan.zmp.shape[0]
-    track, momentum, update = kinematics.track, kinematics.angular_momentum, offsets.update
+    ik = kinematics.ik
+    advance, momentum, update = (
+        kinematics.advance,
+        kinematics.momentum_between,
+        offsets.update_floats,
+    )
+    check = ik.reach.check
+    left_feet, right_feet = plan.left_foot[:n], plan.right_foot[:n]
+    # the first row the reach check refuses (upright soles; a plan that turns checks each row)
+    refused = -1 if turns else ik.reach.first_out_of_reach(left_feet, right_feet)
     # the controller commands the COM one tick ahead (the last row: the plan's last)
     com_ahead = itertools.chain(plan.com[1:n], plan.com[n - 1 : n])
-    rows = zip(com_ahead, plan.left_foot[:n], plan.right_foot[:n], strict=True)
+    rows = zip(com_ahead, left_feet, right_feet, strict=True)
     out: list[tuple[float, float]] = [(0.0, 0.0)] * n  # rows without an offset yet: zero
     torso = left = right = IDENTITY_ROTATION
+    before = None  # the last row's configuration
+    headings = _Headings(plan) if turns else None
     for k, (com, left_foot, right_foot) in enumerate(rows):
         if turns:
-            left = yaw_rotation(float(plan.left_yaw[k]))
-            right = yaw_rotation(float(plan.right_yaw[k]))
-            torso = yaw_rotation(float(plan.base_yaw[k]))
+            left, right, torso = headings.rotations(k)
+            check(left_foot, left, right_foot, right)
+        elif k == refused:
+            check(left_foot, left, right_foot, right)  # raises
         # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
         # last two ticks' solutions)
-        track(com, left_foot, right_foot, torso, left, right)
-        offset = update(momentum(dt))
-        if offset is not None:
-            out[k] = offset
+        q = advance(com, left_foot, right_foot, torso, left, right)
+        if before is not None:
+            offset = update(momentum(before, q, dt))
+            if offset is not None:
+                out[k] = offset
+        before = q
     return np.array(out, dtype=np.float64).reshape(n, 2)
+
+
+class _Headings:
+    """The soles' and the torso's rotations along a plan that turns (``yaw_rotation`` of its
+    headings), each made again only when its heading changes: the plan holds a heading for
+    most rows, and the IK reads its rotation targets without writing them."""
+
+    def __init__(self, plan: Plan) -> None:
+        self._yaws = (plan.left_yaw.tolist(), plan.right_yaw.tolist(), plan.base_yaw.tolist())
+        self._last = [(math.nan, IDENTITY_ROTATION)] * 3  # (heading, its rotation) per channel
+
+    def rotations(self, row: int) -> list[NDArray[np.float64]]:
+        """The left sole's, the right sole's and the torso's rotation at ``row``."""
+        out = []
+        for channel, yaws in enumerate(self._yaws):
+            yaw = yaws[row]
+            last_yaw, rotation = self._last[channel]
+            if yaw != last_yaw:
+                rotation = yaw_rotation(yaw)
+                self._last[channel] = (yaw, rotation)
+            out.append(rotation)
+        return out
