@@ -13,6 +13,7 @@ from walker.walk_log import (
     WalkLog,
     fill_measured,
     record_tick,
+    record_tick_numpy,
 )
 
 TICKS = 40
@@ -89,7 +90,7 @@ def test_a_finished_log_names_each_slot_in_the_log_key_order():
         assert np.array_equal(out[key], np.tile(slot + np.arange(2.0), (TICKS - 5, 1))), key
 
 
-def test_record_tick_writes_its_tick_s_command_zmp_feet_headings_and_qpos_compiled_or_not():
+def test_record_tick_writes_its_tick_s_command_zmp_feet_headings_and_qpos_every_way():
     from walker.runner_kernels import record_tick as compiled
 
     rng = np.random.default_rng(5)
@@ -99,7 +100,7 @@ def test_record_tick_writes_its_tick_s_command_zmp_feet_headings_and_qpos_compil
         zmp, left, right = rng.normal(size=2), rng.normal(size=3), rng.normal(size=3)
         qpos, yaws = rng.normal(size=nq), rng.uniform(-np.pi, np.pi, size=3).tolist()
         results = []
-        for fn in (compiled, compiled.py_func):
+        for fn in (compiled, compiled.py_func, record_tick_numpy):
             planar = np.full((TICKS, len(PLANAR_SLOT), 2), np.nan)
             poses, qpos_log = np.full((TICKS, 9), np.nan), np.full((TICKS, nq), np.nan)
             fn(planar, poses, qpos_log, tick, *command, zmp, left, right, *yaws, qpos)
@@ -117,11 +118,13 @@ def test_record_tick_writes_its_tick_s_command_zmp_feet_headings_and_qpos_compil
             others = np.delete(np.arange(TICKS), tick)
             assert np.isnan(planar[others]).all() and np.isnan(poses[others]).all()
             assert np.isnan(qpos_log[others]).all()
-        for a, b in zip(*results, strict=True):
-            assert a.tobytes() == b.tobytes()
+        for others in results[1:]:
+            for a, b in zip(results[0], others, strict=True):
+                assert a.tobytes() == b.tobytes()
         # no configuration logged: an empty one
         empty = np.empty((TICKS, 0))
-        record_tick(planar, poses, empty, tick, *command, zmp, left, right, *yaws, empty[0])
+        for fn in (record_tick, record_tick_numpy):
+            fn(planar, poses, empty, tick, *command, zmp, left, right, *yaws, empty[0])
 
 
 def test_a_finished_log_splits_the_poses_into_the_feet_and_headings_in_key_order():

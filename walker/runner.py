@@ -16,7 +16,7 @@ from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
-from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured, record_tick
+from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured, record_tick_numpy
 from walker.walk_summary import Outcome, walk_summary
 
 __all__ = [
@@ -380,10 +380,10 @@ class Walk:
 
 def _tick_recorders(backend: str):
     """``walker.walk_log``'s ``fill_measured`` and ``record_tick`` as ``backend``'s loop runs
-    them: compiled on the full body, the plain functions on a lipm walk (which does not load
-    numba)."""
+    them: compiled on the full body; on a lipm walk (which does not load numba) the plain
+    ``fill_measured`` and ``record_tick``'s NumPy twin."""
     if backend == "lipm":
-        return fill_measured, record_tick
+        return fill_measured, record_tick_numpy
     from walker import runner_kernels
 
     return runner_kernels.fill_measured, runner_kernels.record_tick

@@ -27,6 +27,7 @@ __all__ = [
     "WalkLog",
     "fill_measured",
     "record_tick",
+    "record_tick_numpy",
 ]
 
 # The planar signals, (tick, plane) each, in the order of the log's keys
@@ -114,7 +115,8 @@ def record_tick(
     ``zmp_measured``, the soles [m] (3,) each, their headings and the base's [rad] into
     ``poses`` (``POSE_COLUMNS``), and the configuration ``qpos`` into ``qpos_log`` (empty ones:
     nothing). Copies only: ``walker.runner_kernels`` compiles it for the full body; a lipm
-    walk runs it as it is."""
+    walk runs ``record_tick_numpy``, the same copies in NumPy calls (fewer Python operations
+    where nothing is compiled)."""
     row = planar[tick]
     for i in range(2):  # COMMAND_PLANAR order
         row[0, i] = zmp_reference[i]
@@ -136,6 +138,46 @@ def record_tick(
     pose[8] = heading
     for i in range(qpos.size):
         qpos_log[tick, i] = qpos[i]
+
+
+def record_tick_numpy(
+    planar: NDArray[np.float64],
+    poses: NDArray[np.float64],
+    qpos_log: NDArray[np.float64],
+    tick: int,
+    zmp_reference: NDArray[np.float64],
+    zmp_demand: NDArray[np.float64],
+    zmp_desired: NDArray[np.float64],
+    com_reference: NDArray[np.float64],
+    dcm_reference: NDArray[np.float64],
+    com_estimate: NDArray[np.float64],
+    dcm_estimate: NDArray[np.float64],
+    com_command: NDArray[np.float64],
+    dcm_preview: NDArray[np.float64],
+    zmp: NDArray[np.float64],
+    left_foot: NDArray[np.float64],
+    right_foot: NDArray[np.float64],
+    left_foot_yaw: float,
+    right_foot_yaw: float,
+    heading: float,
+    qpos: NDArray[np.float64],
+) -> None:
+    """``record_tick`` (the same arguments, the same entries written) in NumPy calls."""
+    row = planar[tick]
+    np.concatenate(
+        (
+            zmp_reference, zmp_demand, zmp_desired, com_reference, dcm_reference, com_estimate,
+            dcm_estimate, com_command, dcm_preview,
+        ),
+        out=row[: len(COMMAND_PLANAR)].reshape(-1),  # a view: the row is contiguous
+    )  # fmt: skip
+    row[_ZMP_MEASURED] = zmp
+    pose = poses[tick]
+    pose[0:3] = left_foot
+    pose[3:6] = right_foot
+    pose[6], pose[7], pose[8] = left_foot_yaw, right_foot_yaw, heading
+    if qpos.size:
+        qpos_log[tick] = qpos
 
 
 # The per-tick arrays ``WalkLog.tick_buffers`` hands out, in its order
