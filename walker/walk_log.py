@@ -21,10 +21,13 @@ __all__ = [
     "LOG_PLANAR",
     "MEASURED_PLANAR",
     "PLANAR_SLOT",
+    "POSE_COLUMNS",
     "TICK_ARRAYS",
     "Landing",
     "WalkLog",
     "fill_measured",
+    "record_tick",
+    "record_tick_numpy",
 ]
 
 # The planar signals, (tick, plane) each, in the order of the log's keys
@@ -34,9 +37,10 @@ LOG_PLANAR = (
     "com_measured", "dcm_measured", "com_estimate", "dcm_estimate", "com_command", "zmp_offset",
     "dcm_preview",
 )  # fmt: skip
-# The shared buffer's key axis, in the order a tick fills it: what the controller's command
-# gives (one concatenation), what the runner derives from the true state (``fill_measured``),
-# then the ZMP measured over the tick's physics (after the step). Each ``LOG_PLANAR`` key once.
+# The shared buffer's key axis: what the controller's command gives, what the runner derives
+# from the true state (``fill_measured``, before the controller's update), then the ZMP
+# measured over the tick's physics (the command's and that one after the step,
+# ``record_tick``). Each ``LOG_PLANAR`` key once.
 COMMAND_PLANAR = (
     "zmp_reference", "zmp_demand", "zmp_desired", "com_reference", "dcm_reference",
     "com_estimate", "dcm_estimate", "com_command", "dcm_preview",
@@ -75,10 +79,111 @@ def fill_measured(
         row[first + 4, i] = zmp_offset[i]
 
 
+# The measured feet and heading share one (tick, 9) buffer: these keys' columns in it
+POSE_COLUMNS = {
+    "left_foot": slice(0, 3), "right_foot": slice(3, 6), "left_foot_yaw": 6,
+    "right_foot_yaw": 7, "heading": 8,
+}  # fmt: skip
+_ZMP_MEASURED = PLANAR_SLOT["zmp_measured"]  # a constant to numba
+
+
+def record_tick(
+    planar: NDArray[np.float64],
+    poses: NDArray[np.float64],
+    qpos_log: NDArray[np.float64],
+    tick: int,
+    zmp_reference: NDArray[np.float64],
+    zmp_demand: NDArray[np.float64],
+    zmp_desired: NDArray[np.float64],
+    com_reference: NDArray[np.float64],
+    dcm_reference: NDArray[np.float64],
+    com_estimate: NDArray[np.float64],
+    dcm_estimate: NDArray[np.float64],
+    com_command: NDArray[np.float64],
+    dcm_preview: NDArray[np.float64],
+    zmp: NDArray[np.float64],
+    left_foot: NDArray[np.float64],
+    right_foot: NDArray[np.float64],
+    left_foot_yaw: float,
+    right_foot_yaw: float,
+    heading: float,
+    qpos: NDArray[np.float64],
+) -> None:
+    """Tick ``tick``'s command and its state after the physics into the log's buffers: the
+    command's planar signals [m] (2,) each into ``planar``'s ``COMMAND_PLANAR`` rows (the
+    first slots, in that order), the ZMP measured over the tick [m] (2,) into its
+    ``zmp_measured``, the soles [m] (3,) each, their headings and the base's [rad] into
+    ``poses`` (``POSE_COLUMNS``), and the configuration ``qpos`` into ``qpos_log`` (empty ones:
+    nothing). Copies only: ``walker.runner_kernels`` compiles it for the full body; a lipm
+    walk runs ``record_tick_numpy``, the same copies in NumPy calls (fewer Python operations
+    where nothing is compiled)."""
+    row = planar[tick]
+    for i in range(2):  # COMMAND_PLANAR order
+        row[0, i] = zmp_reference[i]
+        row[1, i] = zmp_demand[i]
+        row[2, i] = zmp_desired[i]
+        row[3, i] = com_reference[i]
+        row[4, i] = dcm_reference[i]
+        row[5, i] = com_estimate[i]
+        row[6, i] = dcm_estimate[i]
+        row[7, i] = com_command[i]
+        row[8, i] = dcm_preview[i]
+        row[_ZMP_MEASURED, i] = zmp[i]
+    pose = poses[tick]
+    for i in range(3):
+        pose[i] = left_foot[i]
+        pose[3 + i] = right_foot[i]
+    pose[6] = left_foot_yaw
+    pose[7] = right_foot_yaw
+    pose[8] = heading
+    for i in range(qpos.size):
+        qpos_log[tick, i] = qpos[i]
+
+
+def record_tick_numpy(
+    planar: NDArray[np.float64],
+    poses: NDArray[np.float64],
+    qpos_log: NDArray[np.float64],
+    tick: int,
+    zmp_reference: NDArray[np.float64],
+    zmp_demand: NDArray[np.float64],
+    zmp_desired: NDArray[np.float64],
+    com_reference: NDArray[np.float64],
+    dcm_reference: NDArray[np.float64],
+    com_estimate: NDArray[np.float64],
+    dcm_estimate: NDArray[np.float64],
+    com_command: NDArray[np.float64],
+    dcm_preview: NDArray[np.float64],
+    zmp: NDArray[np.float64],
+    left_foot: NDArray[np.float64],
+    right_foot: NDArray[np.float64],
+    left_foot_yaw: float,
+    right_foot_yaw: float,
+    heading: float,
+    qpos: NDArray[np.float64],
+) -> None:
+    """``record_tick`` (the same arguments, the same entries written) in NumPy calls."""
+    row = planar[tick]
+    np.concatenate(
+        (
+            zmp_reference, zmp_demand, zmp_desired, com_reference, dcm_reference, com_estimate,
+            dcm_estimate, com_command, dcm_preview,
+        ),
+        out=row[: len(COMMAND_PLANAR)].reshape(-1),  # a view: the row is contiguous
+    )  # fmt: skip
+    row[_ZMP_MEASURED] = zmp
+    pose = poses[tick]
+    pose[0:3] = left_foot
+    pose[3:6] = right_foot
+    pose[6], pose[7], pose[8] = left_foot_yaw, right_foot_yaw, heading
+    if qpos.size:
+        qpos_log[tick] = qpos
+
+
 # The per-tick arrays ``WalkLog.tick_buffers`` hands out, in its order
 TICK_ARRAYS = (
     "phase", "heading_reference", "swing_side", "walking_state", "demand_outside_support",
-    "push_force", "left_foot", "right_foot", "left_foot_yaw", "right_foot_yaw", "heading",
+    "push_force",
 )  # fmt: skip
 
 # (step, time [s], planned landing (2,), landed sole (2,), planned yaw, landed yaw [rad])
@@ -91,8 +196,11 @@ class WalkLog:
     Attributes:
         planar: the planar signals, one (tick, ``PLANAR_SLOT`` key, plane) buffer filled with
             three writes per tick and split into the named arrays at the end.
-        arrays: every other logged array by name (and the planar keys, None until the end);
-            ``qpos`` when the backend has a configuration of ``qpos_size`` entries (for video).
+        poses: the soles' positions, their headings and the base's, (tick, 9), split by
+            ``POSE_COLUMNS`` at the end.
+        arrays: every other logged array by name (and the planar and pose keys, None until
+            the end); ``qpos`` when the backend has a configuration of ``qpos_size`` entries
+            (for video).
     """
 
     def __init__(self, n: int, dt: float, qpos_size: int | None) -> None:
@@ -102,12 +210,10 @@ class WalkLog:
         log["phase"] = np.zeros(n, dtype=np.int64)
         log["swing_side"] = np.zeros(n, dtype=np.int64)
         log["walking_state"] = np.zeros(n, dtype=np.int64)  # walker.walking_state codes
-        log["left_foot"] = np.full((n, 3), np.nan)
-        log["right_foot"] = np.full((n, 3), np.nan)
-        # headings [rad]: each sole's and the base's (measured; the plan's on lipm), and the plan's
-        log["left_foot_yaw"] = np.full(n, np.nan)
-        log["right_foot_yaw"] = np.full(n, np.nan)
-        log["heading"] = np.full(n, np.nan)
+        # the soles [m]; headings [rad]: each sole's and the base's (measured; the plan's on
+        # lipm), in ``poses``; the plan's heading
+        self.poses = np.full((n, 9), np.nan)
+        log.update(dict.fromkeys(POSE_COLUMNS))  # type: ignore[arg-type]
         log["heading_reference"] = np.full(n, np.nan)
         log["demand_outside_support"] = np.zeros(n, dtype=bool)
         log["push_force"] = np.zeros((n, 3))
@@ -115,15 +221,15 @@ class WalkLog:
             log["qpos"] = np.full((n, qpos_size), np.nan)
         self.arrays = log
 
-    def tick_buffers(self) -> tuple[NDArray | None, ...]:
-        """Views of what a tick writes, for a run of ticks (made per run, never kept: a deep
-        copy of the log holds none): the command's rows, flat ((ticks, 2 len(COMMAND_PLANAR)),
-        ``COMMAND_PLANAR`` order), the measured ZMP's, then the arrays ``TICK_ARRAYS`` names
-        and ``qpos`` (None without one)."""
-        planar, log = self.planar, self.arrays
-        command_rows = planar.reshape(planar.shape[0], -1)[:, : 2 * len(COMMAND_PLANAR)]
-        zmp_measured = planar[:, PLANAR_SLOT["zmp_measured"]]
-        return (command_rows, zmp_measured, *(log[k] for k in TICK_ARRAYS), log.get("qpos"))
+    def tick_buffers(self) -> tuple[NDArray, ...]:
+        """What a tick writes besides ``planar`` and ``poses``, for a run of ticks (never kept:
+        a deep copy of the log holds no second reference): the arrays ``TICK_ARRAYS`` names,
+        then ``qpos`` ((ticks, 0) without one)."""
+        log = self.arrays
+        qpos = log.get("qpos")
+        if qpos is None:
+            qpos = np.empty((self.planar.shape[0], 0))
+        return (*(log[k] for k in TICK_ARRAYS), qpos)
 
     def snapshot(self, row: int, ctrl: WalkingController, steps_taken: int) -> dict[str, NDArray]:
         """Tick ``row``'s planar signals ((2,) each), feet, push force, phase and heading
@@ -131,14 +237,9 @@ class WalkLog:
         the ``steps_taken``: ``walker.runner.Walk.snapshot``."""
         log = self.arrays
         out = {key: self.planar[row, PLANAR_SLOT[key]].copy() for key in LOG_PLANAR}
-        for key in (
-            "left_foot",
-            "right_foot",
-            "push_force",
-            "phase",
-            "swing_side",
-            "walking_state",
-        ):
+        for key in ("left_foot", "right_foot"):
+            out[key] = np.array(self.poses[row, POSE_COLUMNS[key]])
+        for key in ("push_force", "phase", "swing_side", "walking_state"):
             out[key] = np.array(log[key][row])
         out["footsteps_planned"] = ctrl.nominal_footsteps.landings.copy()
         out["footsteps_final"] = ctrl.footsteps.landings.copy()
@@ -162,10 +263,12 @@ class WalkLog:
         when the scenario detects touch-downs or adapts the step timing)."""
         log = dict(self.arrays)
         done = slice(0, ticks)
-        planar = self.planar
+        planar, poses = self.planar, self.poses
         for key in list(log):
             if key in LOG_PLANAR:
                 log[key] = np.ascontiguousarray(planar[done, PLANAR_SLOT[key]])
+            elif key in POSE_COLUMNS:
+                log[key] = np.ascontiguousarray(poses[done, POSE_COLUMNS[key]])
             else:
                 log[key] = log[key][done]
         for key in ("left_foot_yaw", "right_foot_yaw", "heading"):  # continuous across +-pi
