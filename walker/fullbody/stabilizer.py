@@ -120,7 +120,11 @@ from walker.fullbody.stabilizer_kernels import (
     force_difference,
     index_table,
     joint_targets,
+    joint_views,
     leg_commands,
+    new_joint_table,
+    new_state,
+    state_views,
     support,
     torques_and_targets,
     world_modes,
@@ -273,7 +277,8 @@ class ForceDifferenceControl:
 
     Its explicit state, ``state``: ``dz`` [m] and the low-passed force difference error [N]; its
     constants, ``params`` (``stabilizer_kernels.DIFFERENCE_PARAMS``). The stabilizer's tick runs
-    the same kernel on them (``stabilizer_kernels.force_difference``)."""
+    the same kernel on them (``stabilizer_kernels.force_difference``), its ``state`` a view of
+    the stabilizer's table."""
 
     def __init__(self, gains: StabilizerGains, dt: float) -> None:
         self.gains, self.dt = gains, dt
@@ -387,10 +392,11 @@ class LegServos:
             return -1
         return _SIDES.index(swing)
 
-    def command(self, swing, weights, contact, share, wrenches, torques, qdd):
-        """The joints' gains and feed-forward (kp, kd, tau) for this tick: the loaded ankles'
-        ``torques`` (step 3: per foot, None on an unloaded one) and the legs' share of the
-        planned ``wrenches``."""
+    def command(self, swing, state, share, wrenches, torques, qdd):
+        """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
+        tick: the loaded ankles' ``torques`` (step 3: per foot, None on an unloaded one) and the
+        legs' share of the planned ``wrenches``, on the contact weights of the stabilizer's
+        ``state`` table (``stabilizer_kernels.state_views``)."""
         fk = self.fk
         generalized = [self._unused, self._unused]  # each foot's J^T f
         if self.fixed:
@@ -403,16 +409,15 @@ class LegServos:
             for i in range(2):
                 if share[i] > 0.0:
                     generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
-        n = self._joints
-        kp, kd, tau = np.empty(n), np.empty(n), np.empty(n)
+        out = np.empty((3, self._joints))
         unused = self._unused
         left = unused if torques[0] is None else torques[0]
         right = unused if torques[1] is None else torques[1]
         leg_commands(
-            swing, left, right, feedforward, generalized[0], generalized[1], kp, kd, tau,
-            *self._constants, weights, contact, share,
+            swing, left, right, feedforward, generalized[0], generalized[1], out,
+            *self._constants, state,
         )  # fmt: skip
-        return kp, kd, tau
+        return out[0], out[1], out[2]
 
     def _inverse_dynamics(self, share, wrenches, qdd) -> NDArray[np.float64]:
         """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
@@ -498,45 +503,40 @@ class Stabilizer:
         self.reset()
 
     def _allocate(self) -> None:
-        """The tick's arrays, per foot (left, right) where they have two rows."""
-        self._weights = np.zeros(2)  # the contact weights (latched)
-        self._contact = np.zeros(2)  # the contact weights as measured this tick
-        self._stance_ticks = np.zeros(2, dtype=np.int64)  # ticks since each touch-down
-        self._held = np.zeros((2, 3))  # each latched stance sole's position [m]
-        self._held_on = np.zeros(2, dtype=np.int64)  # whether it is latched
-        self._latched = np.zeros(2, dtype=np.int64)  # whether it was latched this tick
-        self._soles = np.zeros((2, 3))  # the measured sole centres [m]
-        self._tilt = np.zeros((2, 2))  # their roll and pitch [rad]
-        self._cops = np.zeros((2, 2))  # the CoP targets [m]
-        self._local = np.zeros((2, 2))  # heading tracking: the CoP offsets, sole frame [m]
-        self._moments = np.zeros((2, 3))  # the loaded feet's ankle moments, before the axes
-        self._share = np.zeros(2)  # the plan's share of the load
-        self._feet = np.zeros((2, 3))  # the IK's sole targets [m]
-        self._tilt_correction = np.zeros(2)  # step 5's state [rad]
-        self._torso = np.zeros((3, 3))  # the IK's torso target
-        self._wrenches = np.zeros((2, 6))  # the planned ground wrenches [N, N m]
-        self._qdd = np.zeros(len(self.description.joint_names))  # [rad/s^2]
-        # each kernel's arrays, in the order of its arguments (the same arrays: never rebound)
-        fd, world = self.force_difference, self.world
-        self._distribution_arrays = (
-            self._params, self._weights, self._contact, self._stance_ticks, self._held,
-            self._held_on, self._latched, self._soles, self._tilt, self._cops, self._local,
-        )  # fmt: skip
-        self._support_arrays = (
-            self._params, fd.params, fd.state, self._weights, self._contact, self._stance_ticks,
-            self._held, self._held_on, self._latched, self._soles, self._tilt, self._cops,
-            self._local, self._moments, self._share, self._feet, self._tilt_correction,
-            self._torso, self._wrenches,
-        )  # fmt: skip
-        self._target_arrays = (
-            self._params, fd.params, fd.state, self._soles, self._tilt, self._weights,
-            self._stance_ticks, self._held, self._held_on, self._cops, self._moments, self._share,
-            self._feet, self._tilt_correction, self._torso, self._wrenches,
-        )  # fmt: skip
-        self._joint_arrays = (
-            self._params, self._index, self._limits, world.steps, world.offsets, self._qdd,
-            self.legs.accel,
-        )  # fmt: skip
+        """The tick's arrays: views of the two tables the support kernels take whole
+        (``stabilizer_kernels.new_state``) and of the joint table the joint kernel takes
+        (``stabilizer_kernels.new_joint_table``: the joint limits, accelerations, the legs'
+        world offsets and steps)."""
+        self._state, self._ticks = new_state()
+        self._joint_table = new_joint_table(self._limits.shape[1])
+        self._leg_width = self.world.offsets.shape[1]
+        joint_views(self._joint_table, self._leg_width)["limits"][:] = self._limits
+        self._views()
+        # the joint kernel's arrays, in the order of its arguments (never rebound)
+        self._joint_arrays = (self._params, self._index, self._joint_table)
+
+    def _views(self) -> None:
+        """The tables' arrays as attributes (``_weights``, ``_held``, ...: see
+        ``stabilizer_kernels.state_views``), step 4's state among them, and the joint table's
+        (``joint_views``: the legs' world offsets and steps, the swing leg's accelerations)."""
+        for name, view in state_views(self._state, self._ticks).items():
+            setattr(self, "_" + name, view)
+        self.force_difference.state = self._difference
+        joints = joint_views(self._joint_table, self._leg_width)
+        self._limits, self._qdd = joints["limits"], joints["qdd"]
+        self.world.offsets, self.world.steps = joints["offsets"], joints["steps"]
+        self.legs.accel = joints["accel"]
+
+    def __getstate__(self) -> dict:
+        """The attributes but the tables' views, which a copy makes again on its own tables (a
+        deep copy of a view is an array of its own)."""
+        names = {"_" + name for name in state_views(self._state, self._ticks)}
+        names |= {"_limits", "_qdd"}
+        return {key: value for key, value in self.__dict__.items() if key not in names}
+
+    def __setstate__(self, attributes: dict) -> None:
+        self.__dict__.update(attributes)
+        self._views()
 
     def reset(self) -> None:
         self.kinematics.reset()
@@ -591,7 +591,7 @@ class Stabilizer:
         q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
         qd = self._joint_targets(swing, command, sensors, q, q_prev, feet, soles)
         kp, kd, tau = self.legs.command(  # 7.
-            swing, self._weights, self._contact, self._share, self._wrenches, torques, self._qdd
+            swing, self._state, self._share, self._wrenches, torques, self._qdd
         )
         # the servo target ramps from the last tick's solution to this one over the tick
         # (every field given: without the frozen dataclass's per-field __setattr__)
@@ -610,20 +610,21 @@ class Stabilizer:
             command.com_desired, self.kinematics.com_height, command.left_foot,
             command.right_foot, sensors.base_orientation,
         )  # fmt: skip
+        params, state, ticks = self._params, self._state, self._ticks
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
                 swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
-                ankles[1], *targets, *self._support_arrays,
+                ankles[1], *targets, params, self.force_difference.params, state, ticks,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
             total = contact_and_distribution(
-                swing, force, left, right, left_rotation, right_rotation, zmp,
-                *self._distribution_arrays,
+                swing, force, left, right, left_rotation, right_rotation, zmp, params, state,
+                ticks,
             )  # fmt: skip
             self._turn_back(left_rotation, right_rotation)
             torques_and_targets(
-                swing, total, force, ankles[0], ankles[1], zmp, *targets,
-                *self._target_arrays,
+                swing, total, force, ankles[0], ankles[1], zmp, *targets, params,
+                self.force_difference.params, state, ticks,
             )  # fmt: skip
         moments = self._moments  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
         return (
@@ -702,16 +703,15 @@ class Stabilizer:
                 swing, command, sensors.joint_positions, q, sensors.foot_force, feet, soles,
                 self._stance_ticks,
             )  # fmt: skip
-        n = len(q)
-        target, qd = np.empty(n), np.empty(n)
+        out = np.empty((2, len(q)))  # the joint targets and their velocity
         previous = self._qd_prev
         joint_targets(
             corrected, fade, free_release, *modes, *rates, q, q_prev,
-            qd if previous is None else previous,
-            previous is not None, self.legs.accel_leg(swing), target, qd, *self._joint_arrays,
+            q if previous is None else previous,  # (not read without one)
+            previous is not None, self.legs.accel_leg(swing), out, *self._joint_arrays,
         )  # fmt: skip
-        self._q_prev, self._qd_prev = target, qd
-        return qd
+        self._q_prev, self._qd_prev = out[0], out[1]
+        return self._qd_prev
 
 
 class MomentumOffset:
