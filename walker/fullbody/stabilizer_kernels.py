@@ -14,8 +14,11 @@ of its own, which a loop here would not reproduce.
 
 The feet are indexed 0 (left, the planner's side +1) and 1 (right, side -1). Joint index sets
 come as rows of one table (``index_table``), each row padded with -1. The arguments come in
-order: this tick's inputs first, then the arrays that persist (which the stabilizer passes as
-one tuple made once).
+order: this tick's inputs first, then the arrays that persist. The stabilizer's own per-tick
+arrays are blocks of two tables (``new_state``: floats and ints), which the support kernels take
+whole and index by the rows ``state_views`` names (numba unboxes each array argument of a
+call, about 0.1 us apiece: two tables instead of eighteen arrays; and an entry read by its row
+compiles to less than a view sliced in the kernel).
 """
 
 from __future__ import annotations
@@ -40,6 +43,10 @@ __all__ = [
     "CORRECT",
     "HOLD",
     "index_table",
+    "new_state",
+    "state_views",
+    "new_joint_table",
+    "joint_views",
     "force_difference",
     "contact_and_distribution",
     "torques_and_targets",
@@ -94,6 +101,31 @@ ANKLES, UPPER, LEGS, POSTURE, BODY = 0, 2, 4, 6, 7
 # what a leg's world correction does this tick (``LegWorldCorrection``)
 DECAY, CORRECT, HOLD = 0, 1, 2
 
+# The rows of the stabilizer's float table (``new_state``: three columns), per foot (left,
+# right) where an array has two rows. A pair is the first two entries of one row: the contact
+# weights (latched, and as measured this tick), the plan's shares of the load, step 5's tilt
+# correction [rad], step 4's state (dz [m], the filtered error [N])
+ROW_WEIGHTS, ROW_CONTACT, ROW_SHARE, ROW_TILT_CORRECTION, ROW_DIFFERENCE = 0, 1, 2, 3, 4
+# two rows of three: each latched stance sole's position [m], the measured sole centres [m],
+# the loaded feet's ankle moments (before the axes) [N m], the IK's sole targets [m]
+ROW_HELD, ROW_SOLES, ROW_MOMENTS, ROW_FEET = 5, 7, 9, 11
+# two rows of two: the soles' roll and pitch [rad], the CoP targets [m], with heading tracking
+# the CoP offsets in the soles' frames [m]
+ROW_TILT, ROW_COPS, ROW_LOCAL = 13, 15, 17
+ROW_TORSO = 19  # three rows: the IK's torso target
+ROW_WRENCHES = 22  # four rows, read as two of six: the planned ground wrenches [N, N m]
+STATE_ROWS = 26
+# the rows of the int table (two columns): ticks since each touch-down, whether each stance
+# sole is latched, whether it was latched this tick
+TICK_STANCE, TICK_HELD_ON, TICK_LATCHED = 0, 1, 2
+TICK_ROWS = 3
+# The rows of the stabilizer's joint table (``new_joint_table``: a column per joint): the
+# joints' lower and upper limits [rad], the command's accelerations [rad/s^2], the swing leg's
+# (step 7's inertia), then per leg (left, right) its world offsets [rad] and this tick's
+# Gauss-Newton steps [rad], in the order of its joints (padded with zeros)
+JOINT_LOWER, JOINT_UPPER, JOINT_QDD, JOINT_ACCEL, JOINT_OFFSETS, JOINT_STEPS = 0, 1, 2, 3, 4, 6
+JOINT_ROWS = 8
+
 
 def index_table(rows: Sequence[Sequence[int]]) -> NDArray[np.int64]:
     """The joint index sets as one int64 table, a row each, padded with -1."""
@@ -102,6 +134,42 @@ def index_table(rows: Sequence[Sequence[int]]) -> NDArray[np.int64]:
     for k, row in enumerate(rows):
         table[k, : len(row)] = row
     return table
+
+
+def new_state() -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The stabilizer's per-tick tables, zero: floats (``STATE_ROWS`` x 3) and ints
+    (``TICK_ROWS`` x 2)."""
+    return np.zeros((STATE_ROWS, 3)), np.zeros((TICK_ROWS, 2), dtype=np.int64)
+
+
+def state_views(state: NDArray[np.float64], ticks: NDArray[np.int64]) -> dict[str, NDArray]:
+    """The arrays of the two tables by name, views as the kernels slice them."""
+    return {
+        "weights": state[ROW_WEIGHTS, :2], "contact": state[ROW_CONTACT, :2],
+        "share": state[ROW_SHARE, :2], "tilt_correction": state[ROW_TILT_CORRECTION, :2],
+        "difference": state[ROW_DIFFERENCE, :2], "held": state[ROW_HELD : ROW_HELD + 2],
+        "soles": state[ROW_SOLES : ROW_SOLES + 2], "moments": state[ROW_MOMENTS : ROW_MOMENTS + 2],
+        "feet": state[ROW_FEET : ROW_FEET + 2], "tilt": state[ROW_TILT : ROW_TILT + 2, :2],
+        "cops": state[ROW_COPS : ROW_COPS + 2, :2], "local": state[ROW_LOCAL : ROW_LOCAL + 2, :2],
+        "torso": state[ROW_TORSO : ROW_TORSO + 3],
+        "wrenches": state[ROW_WRENCHES : ROW_WRENCHES + 4].reshape(2, 6),
+        "stance_ticks": ticks[TICK_STANCE], "held_on": ticks[TICK_HELD_ON],
+        "latched": ticks[TICK_LATCHED],
+    }  # fmt: skip
+
+
+def new_joint_table(joints: int) -> NDArray[np.float64]:
+    """The stabilizer's joint table, zero (``JOINT_ROWS`` x ``joints``)."""
+    return np.zeros((JOINT_ROWS, joints))
+
+
+def joint_views(table: NDArray[np.float64], width: int) -> dict[str, NDArray[np.float64]]:
+    """The arrays of the joint table by name (views); the legs' rows ``width`` joints wide."""
+    return {
+        "limits": table[JOINT_LOWER : JOINT_UPPER + 1], "qdd": table[JOINT_QDD],
+        "accel": table[JOINT_ACCEL], "offsets": table[JOINT_OFFSETS : JOINT_OFFSETS + 2, :width],
+        "steps": table[JOINT_STEPS : JOINT_STEPS + 2, :width],
+    }  # fmt: skip
 
 
 @kernel
@@ -157,52 +225,52 @@ def contact_and_distribution(
     swing: int, force: NDArray[np.float64],
     left_position: NDArray[np.float64], right_position: NDArray[np.float64],
     left_rotation: NDArray[np.float64], right_rotation: NDArray[np.float64],
-    zmp: NDArray[np.float64],
-    params: NDArray, weights: NDArray[np.float64], contact: NDArray[np.float64],
-    stance_ticks: NDArray[np.int64], held: NDArray[np.float64], held_on: NDArray[np.int64],
-    latched: NDArray[np.int64], soles: NDArray[np.float64], tilt: NDArray[np.float64],
-    cops: NDArray[np.float64], local: NDArray[np.float64],
+    zmp: NDArray[np.float64], params: NDArray, state: NDArray[np.float64],
+    ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Steps 1 and 2: the contact weights (latched, and as measured: ``weights``, ``contact``),
     each stance sole latched ``latch_ticks`` after touch-down (``held``, ``held_on``; ``latched``
     marks a latch this tick), the soles' positions and flat tilt (``soles``, ``tilt``: roll and
     pitch, world axes) and the CoP targets (``cops``; with heading tracking, the clipped offset in
-    the sole's frame, ``local``, for the caller to turn back). Returns the weighted load [N]."""
+    the sole's frame, ``local``, for the caller to turn back), in the tables ``state`` and
+    ``ticks`` (``state_views``). Returns the weighted load [N]."""
     p = params[0]
     for i in range(2):
         position = left_position if i == 0 else right_position
         rotation = left_rotation if i == 0 else right_rotation
         for e in range(3):
-            soles[i, e] = position[e]
-        tilt[i, 0] = rotation[2, 1]
-        tilt[i, 1] = -rotation[2, 0]
-        latched[i] = 0
+            state[ROW_SOLES + i, e] = position[e]
+        state[ROW_TILT + i, 0] = rotation[2, 1]
+        state[ROW_TILT + i, 1] = -rotation[2, 0]
+        ticks[TICK_LATCHED, i] = 0
         if swing == 1 - 2 * i:  # the swing foot: no weight, no latch
-            stance_ticks[i] = 0
-            held_on[i] = 0
-            weights[i] = 0.0
-            contact[i] = 0.0
+            ticks[TICK_STANCE, i] = 0
+            ticks[TICK_HELD_ON, i] = 0
+            state[ROW_WEIGHTS, i] = 0.0
+            state[ROW_CONTACT, i] = 0.0
             continue
-        stance_ticks[i] += 1
-        if held_on[i] == 0 and stance_ticks[i] >= p["latch_ticks"]:
-            held[i, 0] = position[0]
-            held[i, 1] = position[1]
-            held[i, 2] = 0.0
-            held_on[i] = 1
-            latched[i] = 1
+        ticks[TICK_STANCE, i] += 1
+        if ticks[TICK_HELD_ON, i] == 0 and ticks[TICK_STANCE, i] >= p["latch_ticks"]:
+            state[ROW_HELD + i, 0] = position[0]
+            state[ROW_HELD + i, 1] = position[1]
+            state[ROW_HELD + i, 2] = 0.0
+            ticks[TICK_HELD_ON, i] = 1
+            ticks[TICK_LATCHED, i] = 1
         measured = _least(_most((force[i, 2] - p["f_low"]) / p["f_span"], 0.0), 1.0)
-        weights[i] = _most(weights[i], measured) if p["latch_contact"] else measured
-        contact[i] = measured
+        state[ROW_WEIGHTS, i] = (
+            _most(state[ROW_WEIGHTS, i], measured) if p["latch_contact"] else measured
+        )
+        state[ROW_CONTACT, i] = measured
     # 2. one CoP offset from the load-weighted centre of the sole centres
-    load_left = weights[0] * _np_most(force[0, 2], 0.0)
-    load_right = weights[1] * _np_most(force[1, 2], 0.0)
+    load_left = state[ROW_WEIGHTS, 0] * _np_most(force[0, 2], 0.0)
+    load_right = state[ROW_WEIGHTS, 1] * _np_most(force[1, 2], 0.0)
     total = load_left + load_right
     if total > 0:
-        nominal_x = (load_left * soles[0, 0] + load_right * soles[1, 0]) / total
-        nominal_y = (load_left * soles[0, 1] + load_right * soles[1, 1]) / total
+        nominal_x = (load_left * state[ROW_SOLES, 0] + load_right * state[ROW_SOLES + 1, 0]) / total
+        nominal_y = (load_left * state[ROW_SOLES, 1] + load_right * state[ROW_SOLES + 1, 1]) / total
     else:  # the mean of the two
-        nominal_x = (soles[0, 0] + soles[1, 0]) / 2.0
-        nominal_y = (soles[0, 1] + soles[1, 1]) / 2.0
+        nominal_x = (state[ROW_SOLES, 0] + state[ROW_SOLES + 1, 0]) / 2.0
+        nominal_y = (state[ROW_SOLES, 1] + state[ROW_SOLES + 1, 1]) / 2.0
     ox, oy = zmp[0] - nominal_x, zmp[1] - nominal_y
     for i in range(2):
         hx, hy = p["cop_half"][i, 0], p["cop_half"][i, 1]
@@ -210,11 +278,11 @@ def contact_and_distribution(
             rotation = left_rotation if i == 0 else right_rotation
             yaw = math.atan2(rotation[1, 0], rotation[0, 0])
             c, s = math.cos(yaw), math.sin(yaw)
-            local[i, 0] = _np_least(_np_most(c * ox + s * oy, -hx), hx)
-            local[i, 1] = _np_least(_np_most(-s * ox + c * oy, -hy), hy)
+            state[ROW_LOCAL + i, 0] = _np_least(_np_most(c * ox + s * oy, -hx), hx)
+            state[ROW_LOCAL + i, 1] = _np_least(_np_most(-s * ox + c * oy, -hy), hy)
         else:
-            cops[i, 0] = soles[i, 0] + _least(_most(ox, -hx), hx)
-            cops[i, 1] = soles[i, 1] + _least(_most(oy, -hy), hy)
+            state[ROW_COPS + i, 0] = state[ROW_SOLES + i, 0] + _least(_most(ox, -hx), hx)
+            state[ROW_COPS + i, 1] = state[ROW_SOLES + i, 1] + _least(_most(oy, -hy), hy)
     return total
 
 
@@ -224,74 +292,77 @@ def torques_and_targets(
     right_ankle: NDArray[np.float64], zmp: NDArray[np.float64],
     com_desired: NDArray[np.float64], com_height: float, left_foot: NDArray[np.float64],
     right_foot: NDArray[np.float64], base_rotation: NDArray[np.float64],
-    params: NDArray, difference_params: NDArray, difference: NDArray[np.float64],
-    soles: NDArray[np.float64], tilt: NDArray[np.float64],
-    weights: NDArray[np.float64], stance_ticks: NDArray[np.int64], held: NDArray[np.float64],
-    held_on: NDArray[np.int64], cops: NDArray[np.float64], moments: NDArray[np.float64],
-    share: NDArray[np.float64], feet: NDArray[np.float64], tilt_correction: NDArray[np.float64],
-    torso: NDArray[np.float64], wrenches: NDArray[np.float64],
+    params: NDArray, difference_params: NDArray, state: NDArray[np.float64],
+    ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Step 3's moments, the plan's shares, step 4, the soles' targets, step 5 and step 7's
-    planned wrenches. Fills ``moments`` (each loaded foot's ``F x (c - a)`` less the tilt term,
-    ``a`` its ankle point: its ankle torques are the joint axes times it), ``share``, ``feet``
-    (the IK's sole targets),
-    ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share). Returns
-    the height difference dz [m]."""
+    planned wrenches, in the tables ``state`` and ``ticks`` (``state_views``). Fills ``moments``
+    (each loaded foot's ``F x (c - a)`` less the tilt term, ``a`` its ankle point: its ankle
+    torques are the joint axes times it), ``share``, ``feet`` (the IK's sole targets),
+    ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share), and
+    step 4's ``difference``. Returns the height difference dz [m]."""
     p = params[0]
     k = p["tilt_stiffness"]
     for i in range(2):  # 3.
-        if weights[i] == 0.0:
+        if state[ROW_WEIGHTS, i] == 0.0:
             continue
         ankle = left_ankle if i == 0 else right_ankle
-        lx, ly, lz = cops[i, 0] - ankle[0], cops[i, 1] - ankle[1], soles[i, 2] - ankle[2]
+        lx, ly = state[ROW_COPS + i, 0] - ankle[0], state[ROW_COPS + i, 1] - ankle[1]
+        lz = state[ROW_SOLES + i, 2] - ankle[2]
         fx, fy, fz = force[i, 0], force[i, 1], force[i, 2]
-        moments[i, 0] = (fy * lz - fz * ly) - k * tilt[i, 0]
-        moments[i, 1] = (fz * lx - fx * lz) - k * tilt[i, 1]
-        moments[i, 2] = fx * ly - fy * lx
+        state[ROW_MOMENTS + i, 0] = (fy * lz - fz * ly) - k * state[ROW_TILT + i, 0]
+        state[ROW_MOMENTS + i, 1] = (fz * lx - fx * lz) - k * state[ROW_TILT + i, 1]
+        state[ROW_MOMENTS + i, 2] = fx * ly - fy * lx
     alpha = 0.0  # the plan's share of the left foot in double support
     if swing == 0:  # where the desired ZMP projects on the segment between the sole centres
-        ax, ay = soles[0, 0] - soles[1, 0], soles[0, 1] - soles[1, 1]
-        along = (zmp[0] - soles[1, 0]) * ax + (zmp[1] - soles[1, 1]) * ay
+        ax = state[ROW_SOLES, 0] - state[ROW_SOLES + 1, 0]
+        ay = state[ROW_SOLES, 1] - state[ROW_SOLES + 1, 1]
+        along = (zmp[0] - state[ROW_SOLES + 1, 0]) * ax + (zmp[1] - state[ROW_SOLES + 1, 1]) * ay
         alpha = _least(_most(along / (ax * ax + ay * ay), 0.0), 1.0)
-        share[0], share[1] = alpha, 1.0 - alpha
+        state[ROW_SHARE, 0], state[ROW_SHARE, 1] = alpha, 1.0 - alpha
     else:
-        share[0] = 1.0 if swing == -1 else 0.0
-        share[1] = 1.0 if swing == 1 else 0.0
+        state[ROW_SHARE, 0] = 1.0 if swing == -1 else 0.0
+        state[ROW_SHARE, 1] = 1.0 if swing == 1 else 0.0
     dz = force_difference(  # 4.
-        difference_params, difference, swing == 0 and total > 0, alpha, force[0, 2], force[1, 2]
-    )
+        difference_params, state[ROW_DIFFERENCE], swing == 0 and total > 0, alpha, force[0, 2],
+        force[1, 2],
+    )  # fmt: skip
     ramp = p["ramp_ticks"]
     for i in range(2):  # the soles' targets
         foot = left_foot if i == 0 else right_foot
-        if held_on[i] == 0:
+        if ticks[TICK_HELD_ON, i] == 0:
             for e in range(3):
-                feet[i, e] = foot[e]
+                state[ROW_FEET + i, e] = foot[e]
             continue
-        since = stance_ticks[i] - p["latch_ticks"]  # ticks since the latch
+        since = ticks[TICK_STANCE, i] - p["latch_ticks"]  # ticks since the latch
         lift = (0.5 * (1 - 2 * i)) * dz
         for e in range(3):
-            target = held[i, e]
+            target = state[ROW_HELD + i, e]
             if since < ramp:  # from the plan's landing to it, in equal steps
                 target = foot[e] + (since + 1) / (ramp + 1) * (target - foot[e])
-            feet[i, e] = target + (lift if e == 2 else 0.0)
+            state[ROW_FEET + i, e] = target + (lift if e == 2 else 0.0)
     if p["torso_on"]:  # 5.
-        tilt_correction[0] += p["torso_rate"] * base_rotation[2, 1]
-        tilt_correction[1] -= p["torso_rate"] * base_rotation[2, 0]
-        roll, pitch = -tilt_correction[0], -tilt_correction[1]
+        state[ROW_TILT_CORRECTION, 0] += p["torso_rate"] * base_rotation[2, 1]
+        state[ROW_TILT_CORRECTION, 1] -= p["torso_rate"] * base_rotation[2, 0]
+        roll, pitch = -state[ROW_TILT_CORRECTION, 0], -state[ROW_TILT_CORRECTION, 1]
         cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-        torso[0, 0], torso[0, 1], torso[0, 2] = cp, sp * sr, sp * cr
-        torso[1, 0], torso[1, 1], torso[1, 2] = 0.0, cr, -sr
-        torso[2, 0], torso[2, 1], torso[2, 2] = -sp, cp * sr, cp * cr
+        r = ROW_TORSO
+        state[r, 0], state[r, 1], state[r, 2] = cp, sp * sr, sp * cr
+        state[r + 1, 0], state[r + 1, 1], state[r + 1, 2] = 0.0, cr, -sr
+        state[r + 2, 0], state[r + 2, 1], state[r + 2, 2] = -sp, cp * sr, cp * cr
     weight = p["weight"]  # 7.'s wrenches: the LIPM's ground force at each CoP target
     scale = weight / com_height
     lean_x, lean_y = (com_desired[0] - zmp[0]) * scale, (com_desired[1] - zmp[1]) * scale
     for i in range(2):
-        part = share[i]
+        part = state[ROW_SHARE, i]
         if part > 0.0:
             fx, fy, fz = part * lean_x, part * lean_y, part * weight
-            ax, ay = cops[i, 0] - soles[i, 0], cops[i, 1] - soles[i, 1]  # the arm, in the floor
-            wrenches[i, 0], wrenches[i, 1], wrenches[i, 2] = fx, fy, fz
-            wrenches[i, 3], wrenches[i, 4], wrenches[i, 5] = ay * fz, -ax * fz, ax * fy - ay * fx
+            ax = state[ROW_COPS + i, 0] - state[ROW_SOLES + i, 0]  # the arm, in the floor
+            ay = state[ROW_COPS + i, 1] - state[ROW_SOLES + i, 1]
+            force_row, moment_row = ROW_WRENCHES + 2 * i, ROW_WRENCHES + 2 * i + 1
+            state[force_row, 0], state[force_row, 1], state[force_row, 2] = fx, fy, fz
+            state[moment_row, 0], state[moment_row, 1] = ay * fz, -ax * fz
+            state[moment_row, 2] = ax * fy - ay * fx
     return dz
 
 
@@ -303,27 +374,19 @@ def support(
     zmp: NDArray[np.float64], left_ankle: NDArray[np.float64],
     right_ankle: NDArray[np.float64], com_desired: NDArray[np.float64], com_height: float,
     left_foot: NDArray[np.float64], right_foot: NDArray[np.float64],
-    base_rotation: NDArray[np.float64],
-    params: NDArray, difference_params: NDArray, difference: NDArray[np.float64],
-    weights: NDArray[np.float64], contact: NDArray[np.float64],
-    stance_ticks: NDArray[np.int64], held: NDArray[np.float64], held_on: NDArray[np.int64],
-    latched: NDArray[np.int64], soles: NDArray[np.float64], tilt: NDArray[np.float64],
-    cops: NDArray[np.float64], local: NDArray[np.float64], moments: NDArray[np.float64],
-    share: NDArray[np.float64], feet: NDArray[np.float64], tilt_correction: NDArray[np.float64],
-    torso: NDArray[np.float64], wrenches: NDArray[np.float64],
+    base_rotation: NDArray[np.float64], params: NDArray, difference_params: NDArray,
+    state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Steps 1 to 5 in one call without heading tracking (the CoP targets need no product
     between the two): ``contact_and_distribution`` then ``torques_and_targets``, the ankle
     points of the feet that may carry load read beforehand. Returns dz [m]."""
     total = contact_and_distribution(
         swing, force, left_position, right_position, left_rotation, right_rotation, zmp, params,
-        weights, contact, stance_ticks, held, held_on, latched, soles, tilt, cops, local,
+        state, ticks,
     )  # fmt: skip
     return torques_and_targets(
         swing, total, force, left_ankle, right_ankle, zmp, com_desired, com_height, left_foot,
-        right_foot, base_rotation, params, difference_params, difference, soles, tilt, weights,
-        stance_ticks, held, held_on, cops, moments, share, feet, tilt_correction, torso,
-        wrenches,
+        right_foot, base_rotation, params, difference_params, state, ticks,
     )  # fmt: skip
 
 
@@ -369,20 +432,20 @@ def joint_targets(
     world: bool, fade: float, free_release: float, left_mode: int, right_mode: int,
     left_rate: float, right_rate: float, q_ik: NDArray[np.float64],
     q_prev: NDArray[np.float64], qd_prev: NDArray[np.float64], has_qd_prev: bool,
-    accel_leg: int, q: NDArray[np.float64], qd: NDArray[np.float64],
-    params: NDArray, index: NDArray[np.int64], limits: NDArray[np.float64],
-    steps: NDArray[np.float64], offsets: NDArray[np.float64], qdd: NDArray[np.float64],
-    accel: NDArray[np.float64],
+    accel_leg: int, out: NDArray[np.float64], params: NDArray, index: NDArray[np.int64],
+    joints: NDArray[np.float64],
 ) -> None:  # fmt: skip
-    """Step 6's leg world correction and the command's ramp: ``q`` the IK's joints with each
-    leg's offset (``offsets``, updated by its mode, its rate times its row of ``steps`` and the
-    releases), within ``limits`` (lower, upper per joint); ``qd`` its velocity from ``q_prev``
-    over the tick, ``qdd`` its acceleration (0 without ``qd_prev``). With ``accel_leg`` >= 0,
-    ``accel`` is ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
+    """Step 6's leg world correction and the command's ramp, in the rows of ``out`` and of the
+    stabilizer's joint table ``joints`` (``joint_views``): ``q`` (``out[0]``) the IK's joints
+    with each leg's offset (``offsets``, updated by its mode, its rate times its row of
+    ``steps`` and the releases), within ``limits`` (lower, upper per joint); ``qd``
+    (``out[1]``) its velocity from ``q_prev`` over the tick, ``qdd`` its acceleration (0
+    without ``qd_prev``). With ``accel_leg`` >= 0, ``accel`` is ``qdd`` on that foot's hips and
+    knee and 0 elsewhere (step 7's swing inertia)."""
     p = params[0]
     n = q_ik.shape[0]
     for j in range(n):
-        q[j] = q_ik[j]
+        out[0, j] = q_ik[j]
     if world:
         for i in range(2):
             mode, rate = (left_mode, left_rate) if i == 0 else (right_mode, right_rate)
@@ -390,50 +453,53 @@ def joint_targets(
                 j = index[LEGS + i, k]
                 if j < 0:
                     break
-                offset = offsets[i, k]
+                offset = joints[JOINT_OFFSETS + i, k]
                 if mode == DECAY:  # a loaded foot's leg returns to the IK's solution
                     offset *= p["loaded_release"]
                 elif mode == CORRECT:  # a free foot off the floor goes to its world target
                     if fade > 0.0:
-                        offset += rate * steps[i, k]
+                        offset += rate * joints[JOINT_STEPS + i, k]
                     if fade < 1.0:  # and lets go of it as the DCM error grows
                         offset *= free_release
-                offsets[i, k] = offset
+                joints[JOINT_OFFSETS + i, k] = offset
                 target = q_ik[j] + offset
-                if target < limits[0, j]:
-                    target = limits[0, j]
-                elif target > limits[1, j]:
-                    target = limits[1, j]
-                q[j] = target
+                if target < joints[JOINT_LOWER, j]:
+                    target = joints[JOINT_LOWER, j]
+                elif target > joints[JOINT_UPPER, j]:
+                    target = joints[JOINT_UPPER, j]
+                out[0, j] = target
     dt = p["dt"]
     for j in range(n):
-        qd[j] = (q[j] - q_prev[j]) / dt
-        qdd[j] = (qd[j] - qd_prev[j]) / dt if has_qd_prev else 0.0
+        out[1, j] = (out[0, j] - q_prev[j]) / dt
+        joints[JOINT_QDD, j] = (out[1, j] - qd_prev[j]) / dt if has_qd_prev else 0.0
     if accel_leg >= 0:
         for j in range(n):
-            accel[j] = 0.0
+            joints[JOINT_ACCEL, j] = 0.0
         for k in range(index.shape[1]):
             j = index[UPPER + accel_leg, k]
             if j < 0:
                 break
-            accel[j] = qdd[j]
+            joints[JOINT_ACCEL, j] = joints[JOINT_QDD, j]
 
 
 @kernel
 def leg_commands(
     swing: int, left_torques: NDArray[np.float64], right_torques: NDArray[np.float64],
     feedforward: NDArray[np.float64], left_generalized: NDArray[np.float64],
-    right_generalized: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
-    tau: NDArray[np.float64], params: NDArray, index: NDArray[np.int64],
-    servo_gains: NDArray[np.float64], fixed: bool, weights: NDArray[np.float64],
-    contact: NDArray[np.float64], share: NDArray[np.float64],
+    right_generalized: NDArray[np.float64], out: NDArray[np.float64], params: NDArray,
+    index: NDArray[np.int64], servo_gains: NDArray[np.float64], fixed: bool,
+    state: NDArray[np.float64],
 ) -> None:  # fmt: skip
-    """Steps 3 and 7's gains and torques: ``kp``, ``kd`` from ``servo_gains`` (the servos' kp,
-    kd, and the swing ankle's damping, per joint), ``tau`` the loaded ankles' torques (weight
-    times ``left_torques``, ``right_torques``, in the order of the foot's ankle joints) and the
-    legs' feed-forward. ``fixed``: ``feedforward`` is the commanded motion's inverse dynamics;
-    else it is the gravity (and swing inertia) torque, and ``left_generalized``,
-    ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a foot with a share)."""
+    """Steps 3 and 7's gains and torques, the rows of ``out``: ``kp``, ``kd`` from
+    ``servo_gains`` (the servos' kp, kd, and the swing ankle's damping, per joint), ``tau`` the
+    loaded ankles' torques (weight times ``left_torques``, ``right_torques``, in the order of
+    the foot's ankle joints) and the legs' feed-forward. ``fixed``: ``feedforward`` is the
+    commanded motion's inverse dynamics; else it is the gravity (and swing inertia) torque, and
+    ``left_generalized``, ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a
+    foot with a share). The contact weights and the shares are rows of the stabilizer's
+    ``state`` table."""
+    kp, kd, tau = out[0], out[1], out[2]
+    weights, contact, share = state[ROW_WEIGHTS], state[ROW_CONTACT], state[ROW_SHARE]
     for j in range(kp.shape[0]):
         kp[j] = servo_gains[0, j]
         kd[j] = servo_gains[1, j]
