@@ -61,6 +61,22 @@ def test_a_lazy_plan_sampled_in_any_order_is_the_eager_plan_to_the_bit(window):
         np.testing.assert_array_equal(getattr(lazy, name), getattr(eager, name), err_msg=name)
 
 
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(_windows())
+def test_a_lazy_plan_s_com_at_a_row_is_the_eager_plan_s_without_sampling_it(window):
+    dsd, fs, first, last, com_start, swing, extra, order = window
+    args = (fs, first, last, com_start, swing, extra)
+    eager = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args)
+    lazy = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args, lazy=True)
+    rows = list(range(lazy.time.size))
+    order.shuffle(rows)
+    for row in rows[:20]:
+        sampled = lazy._filler is None or lazy._filler.sampled(row)
+        assert lazy.com_at(row).tobytes() == eager.com[row].tobytes(), row
+        if not sampled and lazy.phase[row] <= lazy.last_phase:  # asked, not sampled
+            assert np.isnan(lazy.com[row]).all(), row
+
+
 def test_rows_a_lazy_plan_was_not_asked_for_are_nan():
     fs = plan_footsteps(6, 0.2, 0.0, 0.1)
     plan = ReferencePlanner(OMEGA, 1.0, 0.0, 0.05, DT, 1.0).plan(fs, 1, 4, lazy=True)
@@ -122,6 +138,27 @@ def test_com_velocities_of_one_phase_s_solutions_are_each_evaluate_s_to_the_bit(
     times = 2.0 + np.array(taus)
     for phase, vel in zip(phases, com_velocities(phases, times), strict=True):
         np.testing.assert_array_equal(vel, phase.evaluate(times)[2])
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(
+    st.sampled_from([0.0, 0.1, 0.2, 0.4]),
+    st.lists(st.floats(-0.3, 1.3), min_size=1, max_size=8),
+    st.tuples(*[st.floats(-0.5, 0.5)] * 4),
+)
+def test_velocity_responses_are_the_phases_velocities_to_the_bit(dsd, taus, supports):
+    """The re-plan's boundary responses (``velocity_responses``: the solves batched, the
+    velocities formed together) against each ``ComPhase``'s own."""
+    from walker.planning.com import velocity_responses
+
+    support, nxt = np.array(supports[:2]), np.array(supports[2:])
+    segs = zmp_segments(support, nxt, 1.0 - dsd, dsd)
+    values = [(np.zeros(2), np.zeros(2)), (np.ones(2), np.zeros(2)), (np.zeros(2), np.ones(2))]
+    times = 2.0 + np.array(taus)
+    phases = solve_com_phases(2.0, segs, values, OMEGA)
+    ours = velocity_responses(2.0, segs, values, OMEGA, times)
+    for vel, phase in zip(ours, phases, strict=True):
+        assert vel.tobytes() == phase.evaluate(times)[2].tobytes()
 
 
 def test_a_lazy_plan_s_pieces_cover_each_phase_once_doubling_after_the_first_two():

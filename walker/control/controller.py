@@ -6,6 +6,7 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,11 +20,11 @@ from walker.control.estimator import DcmEstimator
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import LqrGains, design_lqr
 from walker.control.schedule import PhaseSchedule
-from walker.control.support import SupportPolygon, foot_corners
+from walker.control.support import SoleSupport, SupportPolygon
 from walker.control.touchdown import TouchdownDetector
 from walker.control.tracker import DcmTracker, MomentumPreview, fade_out
 from walker.interfaces import frozen_instance
-from walker.planning import LEFT, FootstepPlan, Plan, ReferencePlanner, SwingState
+from walker.planning import FootstepPlan, Plan, ReferencePlanner, SwingState
 
 if TYPE_CHECKING:
     from walker.scenario import Scenario
@@ -85,6 +86,8 @@ class WalkingController:
         self.gains: LqrGains = design_lqr(self.model, c.lqr_q, c.lqr_r)
         self.planner = reference_planner(scenario)
         self.footsteps: FootstepPlan = scenario.footstep_plan()
+        # the walk's step and phase counts (adjustments move footsteps, never add any)
+        self._steps, self._phases = self.footsteps.steps, self.footsteps.phases
         self.nominal_footsteps = self.footsteps.copy()
         # The whole walk, planned once: the nominal references (figures, and the end-of-step DCM
         # that step adjustment compares against).
@@ -105,6 +108,7 @@ class WalkingController:
         ankle_reach = 0.5 * np.array([self._foot_length, self._foot_width])
         self._horizon = c.horizon_phases
         self._adjusting = scenario.step_adjustment.enabled  # else _adjust returns False at once
+        self._measured_input = c.kalman_input == "measured"  # the filters' input: the ZMP's
         self._set_plan(self.planner.plan(self.footsteps, 0, self._horizon, lazy=True))
         self.estimator = DcmEstimator(
             self.model,
@@ -118,7 +122,7 @@ class WalkingController:
         if compiled:
             from walker.control.tick import ControlTick
 
-            self._tick = ControlTick(self.model, self.gains.k, c, self.tracker)
+            self._tick = ControlTick(self.model, self.gains.k, c, self.tracker, self.schedule)
         self.adjuster = StepAdjuster(
             scenario,
             self.omega,
@@ -136,8 +140,7 @@ class WalkingController:
             int(round(c.touchdown_on_time / self.dt)),
             self.dt,
         )
-        self._polygon_key: tuple | None = None
-        self._polygon: SupportPolygon | None = None
+        self._support = SoleSupport(self._foot_length, self._foot_width)
         self._clipped = _NOT_CLIPPED  # the last tick's ZMP demand beyond the support polygon
         # controller.momentum_preview (set_momentum_preview), None until set
         self.preview: MomentumPreview | None = None
@@ -181,30 +184,8 @@ class WalkingController:
 
     # -- support polygon ---------------------------------------------------------------------
     def support_polygon(self, row: int) -> SupportPolygon:
-        """The soles on the ground at ``row``, made again only when where they are changes (a
-        re-plan after a footstep adjustment moves the swing foot, not the support: step timing
-        re-plans every 2-3 ticks)."""
-        plan = self._plan
-        side = plan.swing_side.item(row)
-        # The soles' exact bits (0.0 and -0.0 differ; a sole's height only ever makes the same
-        # polygon again) and headings (equal headings make equal corners: +-0.0 both leave the
-        # sole axis-aligned)
-        key = (
-            side,
-            (plan.left_foot[row].tobytes(), plan.left_yaw.item(row)) if side != LEFT else None,
-            (plan.right_foot[row].tobytes(), plan.right_yaw.item(row)) if side != -LEFT else None,
-        )
-        if key != self._polygon_key or self._polygon is None:
-            left, right = plan.left_foot[row], plan.right_foot[row]
-            feet = []
-            size = (self._foot_length, self._foot_width)
-            if side != LEFT:
-                feet.append(foot_corners(left[:2], *size, plan.left_yaw[row]))
-            if side != -LEFT:
-                feet.append(foot_corners(right[:2], *size, plan.right_yaw[row]))
-            self._polygon = SupportPolygon.from_points(np.vstack(feet))
-            self._polygon_key = key
-        return self._polygon
+        """The soles on the ground at ``row`` of the plan followed (``SoleSupport``)."""
+        return self._support.polygon(self._plan, row)
 
     # -- re-planning --------------------------------------------------------------------------
     @property
@@ -218,14 +199,19 @@ class WalkingController:
         self._plan = plan
 
     def _row(self, tick: int) -> int:
-        """The plan's row of ``tick``, sampled."""
-        row = self._plan.row(tick)
-        self._plan.ensure(row)
+        """The plan's row of ``tick``, sampled (``Plan.row`` and ``Plan.ensure``, inline: every
+        tick asks twice)."""
+        plan = self._plan
+        row = tick - plan.first_tick
+        filler = plan._filler
+        if filler is not None:
+            filler.ensure(row)
         return row
 
     def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
         """Plan phases phase..phase+horizon, continuous with the current plan at the phase start."""
-        com_start = self._plan.com[self._row(int(self.schedule.starts[phase]))].copy()
+        plan = self._plan
+        com_start = plan.com_at(self.schedule.starts_list[phase] - plan.first_tick)
         self._set_plan(
             self.planner.plan(
                 self.footsteps,
@@ -242,14 +228,16 @@ class WalkingController:
         """The phase of ``tick``, after an early touch-down has cut the step short and a new
         phase has been re-planned."""
         schedule = self.schedule
-        phase = schedule.phase(tick)
+        starts = schedule.starts_list
+        phase = bisect_right(starts, tick) - 1  # schedule.phase(tick)
         if (
             foot_force is not None
             and self.touchdown.load > 0.0
             and self._detect_touchdown(tick, phase, foot_force)
         ):  # the swing foot has landed: without double support the next step begins now
-            phase = schedule.phase(tick)
-        if tick > 0 and tick == schedule.starts_list[phase] and phase < self.footsteps.phases:
+            starts = schedule.starts_list
+            phase = bisect_right(starts, tick) - 1
+        if tick == starts[phase] and tick > 0 and phase < self._phases:
             self._replan(tick, phase, None)
         return phase
 
@@ -258,11 +246,14 @@ class WalkingController:
         (``TouchdownDetector``): the step's single support is cut to the ticks it has had (the
         re-timing of step timing adaptation: every later phase starts that much earlier), the
         double support keeps its duration. Returns whether it did."""
-        if not (1 <= phase <= self.scenario.gait.steps):
+        if not (1 <= phase <= self._steps):
             return False
         early = self.schedule.land_tick(phase) - tick
+        touchdown = self.touchdown
+        if not touchdown.on_time_ticks < early <= touchdown.window_ticks:
+            return False  # not in the swing's last window (detect's first test, without a call)
         side = int(self.footsteps.swing_side[phase - 1])
-        if not self.touchdown.detect(tick, phase, early, side, foot_force):
+        if not touchdown.detect(tick, phase, early, side, foot_force):
             return False
         self.schedule.extra_ticks[phase - 1] -= early
         self.schedule.retime(self.footsteps)
@@ -284,18 +275,15 @@ class WalkingController:
         if self._tick is not None:
             return self._tick.update(self, tick, measurement)
         phase = self._phase(tick, measurement.foot_force)
-        if tick >= self._plan.last_tick:
-            raise RuntimeError(f"tick {tick} is beyond the plan ({self._plan.last_tick} ticks)")
+        plan = self._plan
+        if tick >= plan.first_tick + plan.time.size:  # plan.last_tick
+            raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
         offset = np.zeros(2) if measurement.zmp_offset is None else measurement.zmp_offset
         tracker = self.tracker
         u_prev = tracker.last_cmp
-        if (
-            self.scenario.controller.kalman_input == "measured"
-            and measurement.zmp is not None
-            and u_prev is not None
-        ):
+        if self._measured_input and measurement.zmp is not None and u_prev is not None:
             u_prev = measurement.zmp - offset
         est = self.estimator.update(measurement.com, measurement.dcm, u_prev)
         shift = None
@@ -325,7 +313,8 @@ class WalkingController:
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
         nxt = tracker.command(est, desired - offset, plan, row)
-        swing_side = int(plan.swing_side[row])
+        swing_side = plan.swing_side.item(row)
+        columns = est.T.copy()  # the estimate's COM and DCM, rows of one new array
         return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
             Command,
             tick=tick,
@@ -336,8 +325,8 @@ class WalkingController:
             zmp_desired=desired,
             com_reference=plan.com[row].copy() if shift is None else plan.com[row] + shift[:, 0],
             dcm_reference=plan.dcm[row].copy() if shift is None else plan.dcm[row] + shift[:, 1],
-            com_estimate=est[:, 0].copy(),
-            dcm_estimate=est[:, 1].copy(),
+            com_estimate=columns[0],
+            dcm_estimate=columns[1],
             com_desired=nxt[0].copy(),
             com_velocity_desired=self.omega * (nxt[1] - nxt[0]),
             left_foot=plan.left_foot[row].copy(),
@@ -345,9 +334,9 @@ class WalkingController:
             swing_side=swing_side,
             demand_outside_support=outside,
             adjusted=adjusted,
-            left_foot_yaw=float(plan.left_yaw[row]),
-            right_foot_yaw=float(plan.right_yaw[row]),
-            heading=float(plan.base_yaw[row]),
+            left_foot_yaw=plan.left_yaw.item(row),
+            right_foot_yaw=plan.right_yaw.item(row),
+            heading=plan.base_yaw.item(row),
             dcm_preview=_NO_SHIFT if shift is None else shift[:, 1].copy(),
             walking_state=self.schedule.state(tick, phase, swing_side),
         )

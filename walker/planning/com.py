@@ -9,6 +9,7 @@ with continuous position and velocity.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,14 @@ from numpy.typing import NDArray
 
 from walker.linalg import solve
 
-__all__ = ["ComPhase", "solve_com_phase", "solve_com_phases", "com_velocities", "com_eq5"]
+__all__ = [
+    "ComPhase",
+    "solve_com_phase",
+    "solve_com_phases",
+    "com_velocities",
+    "com_eq5",
+    "velocity_responses",
+]
 
 Segment = tuple[float, float, NDArray[np.float64], NDArray[np.float64]]
 
@@ -73,17 +81,7 @@ class ComPhase:
         return np.asarray(t_world, dtype=float).reshape(-1) - self.t_start
 
     def _segment_groups(self, tau: NDArray[np.float64]) -> list[tuple[int, NDArray | None]]:
-        """(segment, mask of the times on it) for each segment a time is on; the mask is None
-        when every time is on that one segment (the usual case: no double support, or a few
-        neighbouring times)."""
-        segments = self.segments
-        if len(segments) == 1:
-            return [(0, None)]
-        starts = np.array([s[0] for s in segments])
-        idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
-        if idx.size and bool((idx == idx[0]).all()):
-            return [(int(idx[0]), None)]
-        return [(j, m) for j in range(len(segments)) if np.any(m := idx == j)]
+        return _segment_groups(self.segments, tau)
 
     def _cosh_terms(self, j: int, tj: NDArray[np.float64]):
         """(slope, cosh(w (t - a)), cosh(w (t - b))) of segment ``j`` at times ``tj``."""
@@ -98,13 +96,31 @@ class ComPhase:
         self, j: int, tj: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """ZMP, COM position and velocity at phase times ``tj`` (a column) on segment ``j``."""
-        a, b, pa, _ = self.segments[j]
+        a, b, pa, pb = self.segments[j]
         w = self.omega
-        slope, ca, cb = self._cosh_terms(j, tj)
-        p = pa + slope * (tj - a)
-        sa, sb = np.sinh(w * (tj - a)), np.sinh(w * (tj - b))
-        pos = p + self.coeff_a[j] * sa + self.coeff_b[j] * sb
-        return p, pos, self._velocity(j, slope, ca, cb)
+        # _cosh_terms' expressions, each formed once for the sines and cosines both
+        since_a = tj - a
+        wa, wb = w * since_a, w * (tj - b)
+        slope, ca, cb = (pb - pa) / (b - a), np.cosh(wa), np.cosh(wb)
+        p = pa + slope * since_a
+        coeff_a, coeff_b = self.coeff_a[j], self.coeff_b[j]
+        pos = p + coeff_a * np.sinh(wa) + coeff_b * np.sinh(wb)
+        return p, pos, slope + w * (coeff_a * ca + coeff_b * cb)  # _velocity
+
+
+def _segment_groups(
+    segments: tuple[Segment, ...], tau: NDArray[np.float64]
+) -> list[tuple[int, NDArray | None]]:
+    """(segment, mask of the times on it) for each segment a time is on; the mask is None
+    when every time is on that one segment (the usual case: no double support, or a few
+    neighbouring times)."""
+    if len(segments) == 1:
+        return [(0, None)]
+    starts = np.array([s[0] for s in segments])
+    idx = np.clip(np.searchsorted(starts, tau, side="right") - 1, 0, len(segments) - 1)
+    if idx.size and bool((idx == idx[0]).all()):
+        return [(int(idx[0]), None)]
+    return [(j, m) for j in range(len(segments)) if np.any(m := idx == j)]
 
 
 def com_velocities(
@@ -127,10 +143,18 @@ def com_velocities(
 
 
 def _system(segments: tuple[Segment, ...], omega: float) -> NDArray[np.float64]:
-    """The linear map from [A_0, B_0, A_1, B_1, ...] to the boundary and junction conditions."""
-    n = len(segments)
+    """The linear map from [A_0, B_0, A_1, B_1, ...] to the boundary and junction conditions
+    (read only: shared by every phase of the same segment durations)."""
+    return _system_of(tuple(b - a for a, b, _, _ in segments), omega)
+
+
+@functools.lru_cache(maxsize=64)
+def _system_of(dur: tuple[float, ...], omega: float) -> NDArray[np.float64]:
+    """``_system`` of segments of durations ``dur`` [s]: it depends on nothing else, and every
+    phase of a walk's nominal timing has the same ones (durations are positive: equal floats
+    are equal bits)."""
+    n = len(dur)
     m = np.zeros((2 * n, 2 * n))
-    dur = [b - a for a, b, _, _ in segments]
     s = [np.sinh(omega * d) for d in dur]
     c = [np.cosh(omega * d) for d in dur]
     m[0, 1] = -s[0]  # x(start) = p_a0 - B_0 S_0
@@ -144,6 +168,7 @@ def _system(segments: tuple[Segment, ...], omega: float) -> NDArray[np.float64]:
         m[3 + 2 * j, 2 * j + 1] = omega
         m[3 + 2 * j, 2 * j + 2] = -omega
         m[3 + 2 * j, 2 * j + 3] = -omega * c[j + 1]
+    m.setflags(write=False)
     return m
 
 
@@ -158,6 +183,52 @@ def solve_com_phase(
     return solve_com_phases(t_start, segments, [(x0, xf)], omega)[0]
 
 
+def velocity_responses(
+    t_start: float,
+    segments: list[Segment],
+    boundary_values: list[tuple[NDArray[np.float64], NDArray[np.float64]]],
+    omega: float,
+    t_world: NDArray[np.float64],
+) -> list[NDArray[np.float64]]:
+    """``com_velocities(solve_com_phases(t_start, segments, boundary_values, omega), t_world)``
+    bit for bit, without the ``ComPhase`` objects: the same system, solves and products (a
+    re-plan asks this of every phase whose footsteps moved)."""
+    segs = tuple(segments)
+    system, slopes = _system(segs, omega), _junction_slopes(segs)
+    rhs = np.empty((len(boundary_values), *slopes.shape))
+    rhs[:] = slopes
+    for i, (x0, xf) in enumerate(boundary_values):
+        rhs[i, 0] = x0 - segs[0][2]
+        rhs[i, 1] = xf - segs[-1][3]
+    # one gufunc call, one LAPACK solve of ``system`` per boundary value set: each the floats
+    # of its own call
+    coeffs = solve(system, rhs)
+    tau = np.asarray(t_world, dtype=float).reshape(-1) - t_start
+    out = np.empty((len(boundary_values), tau.size, 2))
+    for j, m in _segment_groups(segs, tau):
+        a, b, pa, pb = segs[j]
+        tj = tau[:, None] if m is None else tau[m][:, None]
+        slope, ca, cb = (pb - pa) / (b - a), np.cosh(omega * (tj - a)), np.cosh(omega * (tj - b))
+        # ComPhase._velocity of every solution at once (elementwise: the same roundings)
+        v = slope + omega * (coeffs[:, 2 * j, None, :] * ca + coeffs[:, 2 * j + 1, None, :] * cb)
+        if m is None:
+            out[:] = v
+        else:
+            out[:, m] = v
+    return list(out)
+
+
+def _junction_slopes(segs: tuple[Segment, ...]) -> NDArray[np.float64]:
+    """The right-hand side's junction rows: the change of the ZMP's slope at each junction."""
+    n = len(segs)
+    slopes = np.zeros((2 * n, 2))
+    for j in range(n - 1):
+        a0, b0, pa0, pb0 = segs[j]
+        a1, b1, pa1, pb1 = segs[j + 1]
+        slopes[3 + 2 * j] = (pb1 - pa1) / (b1 - a1) - (pb0 - pa0) / (b0 - a0)
+    return slopes
+
+
 def solve_com_phases(
     t_start: float,
     segments: list[Segment],
@@ -167,13 +238,7 @@ def solve_com_phases(
     """``solve_com_phase`` for each (x0, xf) of ``boundary_values``, on one phase's segments (its
     system matrix is built once; each solution is bit for bit ``solve_com_phase``'s)."""
     segs = tuple(segments)
-    n = len(segs)
-    system = _system(segs, omega)
-    slopes = np.zeros((2 * n, 2))
-    for j in range(n - 1):
-        a0, b0, pa0, pb0 = segs[j]
-        a1, b1, pa1, pb1 = segs[j + 1]
-        slopes[3 + 2 * j] = (pb1 - pa1) / (b1 - a1) - (pb0 - pa0) / (b0 - a0)
+    system, slopes = _system(segs, omega), _junction_slopes(segs)
     phases = []
     for x0, xf in boundary_values:
         rhs = slopes.copy()

@@ -21,6 +21,8 @@ step), so both modes coincide there.
 
 from __future__ import annotations
 
+import math
+import struct
 from bisect import bisect_right
 from dataclasses import dataclass, field
 
@@ -28,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.linalg import solve
-from walker.planning.com import ComPhase, com_velocities, solve_com_phase, solve_com_phases
+from walker.planning.com import ComPhase, solve_com_phase, velocity_responses
 from walker.planning.dcm import dcm_from_com
 from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
 from walker.planning.swing import SwingPath, smooth_step, swing_yaw
@@ -47,6 +49,9 @@ _MEMO_SIZE = 16
 # double (16, 16, 32, 64, ...): a plan read that far is followed on, and each piece costs about
 # as much to sample however many rows it has.
 _FILL_ROWS = 16
+# The floats a plan holds per row: zmp, com, com_velocity, dcm (2 each), the feet and their
+# velocities (3 each), three headings, state (4)
+_PLAN_FLOATS = 4 * 2 + 4 * 3 + 3 + 4
 
 
 def _phase_pieces(start: int, stop: int, phase: int, size: int) -> list[tuple[int, int, int]]:
@@ -79,6 +84,19 @@ def _exact_key(*parts: object) -> tuple:
         else:
             key.append((type(part).__name__, float(part).hex()))
     return tuple(key)
+
+
+_PACK_3 = struct.Struct("<3d").pack
+_PACK_2 = struct.Struct("<2d").pack
+
+
+def _phase_key(t0: float, duration: float, omega: float, segments) -> bytes:
+    """``_exact_key`` of a phase's times and ZMP segments (each (a, b, p_a, p_b), the points
+    float64 (2,)), as one string of their bits: what ``ComBoundaries`` remembers a phase by."""
+    parts = [_PACK_3(t0, duration, omega)]
+    for a, b, pa, pb in segments:
+        parts += (_PACK_2(a, b), pa.tobytes(), pb.tobytes())
+    return b"".join(parts)
 
 
 def _read_only(arrays: tuple[NDArray, ...]) -> tuple[NDArray, ...]:
@@ -165,6 +183,19 @@ class Plan:
         if self._filler is not None:
             self._filler.ensure(row)
 
+    def com_at(self, row: int) -> NDArray[np.float64]:
+        """The COM of row ``row`` [m], (2,), a new array: the sampled row, or, in a phase's row
+        not sampled yet, its phase's COM at that time alone (the same floats: a phase is
+        evaluated entry by entry), without sampling the rows about it (a re-plan starts from
+        the COM at the phase start, a row the plan it replaces seldom read)."""
+        filler = self._filler
+        k = self.phase.item(row)
+        if filler is None or filler.sampled(row) or k > self.last_phase:
+            self.ensure(row)
+            return self.com[row].copy()
+        phase = self.com_phases[k - self.first_phase]
+        return phase.evaluate(self.time[row : row + 1])[1][0]
+
     def complete(self) -> Plan:
         """Sample every row not sampled yet; returns the plan."""
         filler = self._filler
@@ -197,6 +228,26 @@ class Plan:
         return tick - self.first_tick
 
 
+def _unsampled_rows(n_ticks: int, boundaries: NDArray[np.float64]) -> list:
+    """``Plan``'s arrays from ``zmp`` to ``base_yaw`` and ``state`` for ``n_ticks`` rows, not
+    sampled yet: the float ones NaN, each a C-contiguous view of one block (one allocation, not
+    twelve), ``swing_side`` zeros; ``boundaries`` in its place, ``com_phases`` an empty list."""
+    block = np.full(n_ticks * _PLAN_FLOATS, np.nan)
+    used = 0
+
+    def nan(*shape: int) -> NDArray[np.float64]:
+        nonlocal used
+        size = math.prod(shape)
+        part = block[used : used + size].reshape(shape)
+        used += size
+        return part
+
+    floats = [nan(n_ticks, n) for n in (2, 2, 2, 2, 3, 3, 3, 3)]
+    yaws = [nan(n_ticks) for _ in range(3)]
+    side = np.zeros(n_ticks, dtype=np.int64)
+    return [*floats, side, boundaries, *yaws, [], nan(n_ticks, 2, 2)]
+
+
 class _Filler:
     """Samples a lazy plan's rows piece by piece, as they are asked for."""
 
@@ -210,6 +261,7 @@ class _Filler:
         self._left = len(pieces)
         self._swing_start = swing_start
         self._paths: dict[int, SwingPath] = {}
+        self._constants: dict[int, tuple] = {}
 
     def _path(self, k: int, t0: float, t_land: float) -> SwingPath:
         path = self._paths.get(k)
@@ -219,10 +271,24 @@ class _Filler:
             self._paths[k] = path
         return path
 
+    def _phase_constants(self, k: int) -> tuple:
+        """What every piece of phase ``k`` writes the same (``ReferencePlanner._phase_constants``)."""
+        constants = self._constants.get(k)
+        if constants is None:
+            constants = self._planner._phase_constants(self._plan.footsteps, k, self._starts)
+            self._constants[k] = constants
+        return constants
+
     def fill(self, i: int) -> None:
         if self._done[i]:
             return
-        self._planner._fill(self._plan, self._starts, self._pieces[i], self._path)
+        piece = self._pieces[i]
+        planner, plan = self._planner, self._plan
+        if piece[2] < plan.footsteps.phases:
+            constants = self._phase_constants(piece[2])
+        else:
+            constants = None  # the standing tail
+        planner._fill(plan, self._starts, piece, self._path, constants)
         self._done[i] = True
         self._left -= 1
         if not self._left:
@@ -230,6 +296,10 @@ class _Filler:
 
     def ensure(self, row: int) -> None:
         self.fill(bisect_right(self._piece_starts, row) - 1)
+
+    def sampled(self, row: int) -> bool:
+        """Whether row ``row`` has been sampled."""
+        return self._done[bisect_right(self._piece_starts, row) - 1]
 
     def fill_all(self) -> None:
         for i in range(len(self._pieces)):
@@ -253,13 +323,20 @@ class ComBoundaries:
         last: int,
         com_start: NDArray[np.float64] | None,
         starts: NDArray[np.int64],
+        sup: list[NDArray[np.float64]] | None = None,
+        segments: list | None = None,
     ) -> NDArray[np.float64]:
-        """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2)."""
+        """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2).
+
+        ``sup`` (the supports of phases first..last+1) and ``segments`` (the ZMP segments of
+        phases first..last), if given, are ``footsteps``' (the caller has them already).
+        """
         final = footsteps.phases - 1
         n = last - first + 1
         planner = self.planner
         w = planner.omega
-        sup = [footsteps.support(k) for k in range(first, last + 2)]
+        if sup is None:
+            sup = [footsteps.support(k) for k in range(first, last + 2)]
         if planner.com_boundary == "midpoint":
             b = np.empty((n + 1, 2))
             b[0] = sup[0] if first == 0 else 0.5 * (footsteps.support(first - 1) + sup[0])
@@ -275,8 +352,11 @@ class ComBoundaries:
         vs, ve = [], []
         for k in range(first, last + 1):
             t0, ssd, sd = planner._times(k, starts)
-            segs = planner._segments(footsteps, k, ssd)
-            key = _exact_key(t0, sd, w, *(x for seg in segs for x in seg))
+            if segments is None:
+                segs = planner._segments(footsteps, k, ssd)
+            else:
+                segs = segments[k - first]
+            key = _phase_key(t0, sd, w, segs)
             start, end = self._memo.get(
                 key, lambda segs=segs, t0=t0, sd=sd: self._velocity_response(segs, t0, sd)
             )
@@ -303,7 +383,11 @@ class ComBoundaries:
         else:  # beyond the window: the steady-state (midpoint) value
             a[n, n] = 1.0
             r[n] = 0.5 * (sup[n - 1] + sup[n])
-        return np.stack([solve(a[:, :, i], r[:, i]) for i in range(2)], axis=1)
+        # both planes' systems in one gufunc call (a LAPACK solve each, as two calls would make)
+        x = solve(a.transpose(2, 0, 1), r.T[:, :, None])
+        if x[1, 0, 0] != x[1, 0, 0]:  # the second plane's failed (solve tests the first's)
+            np.linalg.solve(a[:, :, 1], r[:, 1])  # raises LinAlgError("Singular matrix")
+        return np.ascontiguousarray(x[:, :, 0].T)
 
     def _velocity_response(self, segs, t0: float, duration: float):
         """COM velocity at the start and end of a phase as c + d0 * x0 + d1 * xf, by superposition.
@@ -312,10 +396,13 @@ class ComBoundaries:
         """
         zero, one = np.zeros(2), np.ones(2)
         tf = t0 + duration
-        phases = solve_com_phases(
-            t0, segs, [(zero, zero), (one, zero), (zero, one)], self.planner.omega
+        maps = velocity_responses(
+            t0,
+            segs,
+            [(zero, zero), (one, zero), (zero, one)],
+            self.planner.omega,
+            np.array([t0, tf - 1e-12]),
         )
-        maps = com_velocities(phases, np.array([t0, tf - 1e-12]))
         c = maps[0]
         d0 = maps[1] - c
         d1 = maps[2] - c
@@ -331,18 +418,27 @@ class BaseHeading:
         self.planner = planner
         self._memo = _Memo()
 
-    def fill(self, plan: Plan, k: int, starts: NDArray[np.int64], rows: slice) -> None:
-        """The base heading in phase ``k`` (see ``Plan.heading``), once its soles' are filled."""
-        fs = plan.footsteps
-        mean = 0.5 * (plan.left_yaw[rows] + plan.right_yaw[rows])
+    @staticmethod
+    def turn(fs: FootstepPlan, k: int) -> tuple[float, float] | None:
+        """The soles' mean heading at the start and at the end of step ``k`` [rad], or None
+        where the base follows the mean alone (not a step, or a step that does not turn)."""
         if not 1 <= k <= fs.steps:
-            plan.base_yaw[rows] = mean
-            return
+            return None
         start = 0.5 * (fs.yaw_at_phase_start(k, LEFT) + fs.yaw_at_phase_start(k, RIGHT))
         end = 0.5 * (fs.yaw_at_phase_start(k + 1, LEFT) + fs.yaw_at_phase_start(k + 1, RIGHT))
-        if start == end:  # no turn in this step (a straight walk): the mean, to the bit
+        return None if start == end else (start, end)
+
+    def fill(self, plan: Plan, k: int, starts: NDArray[np.int64], rows: slice, turn=False) -> None:
+        """The base heading in phase ``k`` (see ``Plan.heading``), once its soles' are filled
+        (``turn``: the phase's ``turn``, if the caller has it)."""
+        fs = plan.footsteps
+        mean = 0.5 * (plan.left_yaw[rows] + plan.right_yaw[rows])
+        if turn is False:
+            turn = self.turn(fs, k)
+        if turn is None:  # not a step, or no turn in it (a straight walk): the mean, to the bit
             plan.base_yaw[rows] = mean
             return
+        start, end = turn
         t0, ssd, duration = self.planner._times(k, starts)
         blend = self._phase_blend(fs, k, t0, ssd, duration)
         plan.base_yaw[rows] = mean + blend * (
@@ -498,85 +594,76 @@ class ReferencePlanner:
         last = final if last_phase is None else min(last_phase, final)
         first = min(first_phase, last)
         starts = self.phase_starts(footsteps, extra_ticks)
-        b = self._com_boundaries.solve(footsteps, first, last, com_start, starts)
+        fs = footsteps.copy()  # the plan's own: the controller moves its footsteps in place
+        # the supports of phases first..last+1 and the phases' times and ZMP segments, once
+        sup = [fs.support(k) for k in range(first, last + 2)]
+        times = [self._times(k, starts) for k in range(first, last + 1)]
+        dsd = self.double_support_duration
+        segments = [
+            zmp_segments(sup[j], sup[j + 1] if first + j < final else sup[j], ssd, dsd)
+            for j, (_, ssd, _) in enumerate(times)
+        ]  # _segments(fs, k, ssd)
+        b = self._com_boundaries.solve(fs, first, last, com_start, starts, sup, segments)
         first_tick = int(starts[first])
         n_ticks = int(starts[last + 1]) - first_tick + (self.settle_ticks if last == final else 0)
         ticks = first_tick + np.arange(n_ticks)
         time = ticks * self.dt
         phase = np.minimum(np.searchsorted(starts, ticks, side="right") - 1, final + 1)
-        fs = footsteps.copy()
         com_phases = []
         pieces = []  # (first row, row past the last, phase): what one fill samples
         size = _FILL_ROWS if lazy else max(n_ticks, 1)  # an eager plan: a phase at a time
         for k in range(first, last + 1):
-            t0, ssd, _ = self._times(k, starts)
-            com_phases.append(
-                solve_com_phase(
-                    t0, self._segments(fs, k, ssd), b[k - first], b[k - first + 1], self.omega
-                )
-            )
+            j = k - first
+            com_phases.append(solve_com_phase(times[j][0], segments[j], b[j], b[j + 1], self.omega))
             rows = (int(starts[k]) - first_tick, int(starts[k + 1]) - first_tick)
             pieces += _phase_pieces(*rows, k, size)
         if last == final and self.settle_ticks:
             tail = int(starts[final + 1]) - first_tick
             pieces += _phase_pieces(tail, n_ticks, final + 1, size)
 
-        def nan(*shape: int) -> NDArray[np.float64]:
-            return np.full(shape, np.nan)
-
-        plan = Plan(
-            self.dt,
-            first_tick,
-            first,
-            last,
-            fs,
-            time,
-            phase,
-            nan(n_ticks, 2),
-            nan(n_ticks, 2),
-            nan(n_ticks, 2),
-            nan(n_ticks, 2),
-            nan(n_ticks, 3),
-            nan(n_ticks, 3),
-            nan(n_ticks, 3),
-            nan(n_ticks, 3),
-            np.zeros(n_ticks, dtype=np.int64),
-            b,
-            nan(n_ticks),
-            nan(n_ticks),
-            nan(n_ticks),
-            com_phases,
-            nan(n_ticks, 2, 2),
-        )
+        plan = Plan(self.dt, first_tick, first, last, fs, time, phase, *_unsampled_rows(n_ticks, b))
+        plan.com_phases = com_phases
         plan._filler = _Filler(self, plan, starts, pieces, swing_start)
         return plan if lazy else plan.complete()
 
-    def _fill(self, plan: Plan, starts: NDArray[np.int64], piece: tuple, swing) -> None:
-        """Sample rows ``piece[0]:piece[1]`` of ``plan``, all in phase ``piece[2]``."""
+    def _phase_constants(self, fs: FootstepPlan, k: int, starts: NDArray[np.int64]) -> tuple:
+        """What each row of phase ``k`` (not the tail) starts from: the soles (x, y, 0) and
+        headings at the phase start, the phase's (start time, single support) [s] if it is a
+        step (else None), and its base turn (``BaseHeading.turn``)."""
+        left = np.array([*fs.foot_at_phase_start(k, LEFT).tolist(), 0.0])
+        right = np.array([*fs.foot_at_phase_start(k, RIGHT).tolist(), 0.0])
+        yaws = (fs.yaw_at_phase_start(k, LEFT), fs.yaw_at_phase_start(k, RIGHT))
+        times = self._times(k, starts)[:2] if 1 <= k <= fs.steps else None
+        return left, right, yaws, times, self._heading.turn(fs, k)
+
+    def _fill(self, plan: Plan, starts: NDArray[np.int64], piece: tuple, swing, constants) -> None:
+        """Sample rows ``piece[0]:piece[1]`` of ``plan``, all in phase ``piece[2]``
+        (``constants``: the phase's ``_phase_constants``; None for the standing tail)."""
         r0, r1, k = piece
         fs = plan.footsteps
         final = fs.phases - 1
         rows = slice(r0, r1)
         time = plan.time[rows]
         left, right = plan.left_foot, plan.right_foot
-        left[rows] = 0.0
-        right[rows] = 0.0
         plan.left_foot_velocity[rows] = 0.0
         plan.right_foot_velocity[rows] = 0.0
         plan.swing_side[rows] = 0
         if k <= final:
+            left_start, right_start, (left_yaw, right_yaw), times, turn = constants
             ph = plan.com_phases[k - plan.first_phase]
             plan.zmp[rows], plan.com[rows], plan.com_velocity[rows] = ph.evaluate(time)
-            left[rows, :2] = fs.foot_at_phase_start(k, LEFT)
-            right[rows, :2] = fs.foot_at_phase_start(k, RIGHT)
-            plan.left_yaw[rows] = fs.yaw_at_phase_start(k, LEFT)
-            plan.right_yaw[rows] = fs.yaw_at_phase_start(k, RIGHT)
-            if 1 <= k <= fs.steps:
-                t0, ssd, _ = self._times(k, starts)
-                self._swing(plan, k, time, rows, swing(k, t0, t0 + ssd), t0 + ssd)
+            left[rows] = left_start  # (x, y, 0): the sole on the floor where it starts
+            right[rows] = right_start
+            plan.left_yaw[rows] = left_yaw
+            plan.right_yaw[rows] = right_yaw
+            if times is not None:
+                t0, ssd = times
+                self._swing(plan, k, time, rows, swing, t0, t0 + ssd)
                 self._swing_yaw(fs, k, time, rows, (plan.left_yaw, plan.right_yaw), t0, ssd)
-            self._heading.fill(plan, k, starts, rows)
+            self._heading.fill(plan, k, starts, rows, turn)
         else:  # the standing tail
+            left[rows] = 0.0
+            right[rows] = 0.0
             p = fs.support(final)
             late = int(starts[final + 1]) - (final + 1) * self.ticks_per_phase
             t_tail = self.phase_start_time(final + 1) + late * self.dt
@@ -613,19 +700,26 @@ class ReferencePlanner:
             ),
         )
 
-    def _swing(self, plan: Plan, k: int, time, rows: slice, path: SwingPath, t_land: float):
-        side = int(plan.footsteps.swing_side[k - 1])
-        land = plan.footsteps.landings[k - 1]
-        pos, vel = path(time)
-        airborne = time < t_land
-        idx = np.arange(rows.start, rows.stop)
+    def _swing(self, plan: Plan, k: int, time, rows: slice, swing, t0: float, t_land: float):
+        """The swing foot of phase ``k`` at ``time`` (rows ``rows``): on its path while airborne,
+        then on its landing. The times increase, so the airborne rows are the first ones; the
+        path (``swing(k, t0, t_land)``, made only if a row is airborne) is evaluated on those
+        alone (each row's value is its own: the same bits as on all of them)."""
+        fs = plan.footsteps
+        side = int(fs.swing_side[k - 1])
+        airborne = int(np.count_nonzero(time < t_land))  # the first rows
+        r0, r1 = rows.start, rows.stop
+        r_land = r0 + airborne
         target = plan.left_foot if side == LEFT else plan.right_foot
-        target_vel = plan.left_foot_velocity if side == LEFT else plan.right_foot_velocity
-        target[idx[airborne]] = pos[airborne]
-        target_vel[idx[airborne]] = vel[airborne]
-        target[idx[~airborne], :2] = land
-        target[idx[~airborne], 2] = 0.0
-        plan.swing_side[idx[airborne]] = side
+        if airborne:
+            target_vel = plan.left_foot_velocity if side == LEFT else plan.right_foot_velocity
+            pos, vel = swing(k, t0, t_land)(time[:airborne])
+            target[r0:r_land] = pos
+            target_vel[r0:r_land] = vel
+            plan.swing_side[r0:r_land] = side
+        if r_land < r1:
+            target[r_land:r1, :2] = fs.landings[k - 1]
+            target[r_land:r1, 2] = 0.0
 
     def _swing_yaw(self, footsteps, k, time, rows, yaws, t0, single_support) -> None:
         """The swing foot's heading in phase ``k`` (starting at ``t0``, its single support as

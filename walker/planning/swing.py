@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import functools
+import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
+
+try:  # the compiled evaluation PPoly.__call__ runs (its private module)
+    from scipy.interpolate import _ppoly
+except ImportError:  # pragma: no cover - a scipy without it: PPoly's own call
+    _ppoly = None
 
 __all__ = ["SwingPath", "swing_trajectory", "swing_yaw", "smooth_step", "HORIZONTAL_FRACTION"]
 
@@ -61,29 +67,28 @@ class SwingPath:
             t_begin + horizontal_fraction * (t_land - t_begin), min(t_begin + 0.02, t_land)
         )
         self.t_begin, self.t_land, self.t_over = t_begin, t_land, t_over
-        self._horizontal = _hermite(
-            [t_begin, t_over], np.vstack([start, land]), np.vstack([v0, np.zeros(2)])
-        )
+        self._horizontal = _Evaluator(_hermite([t_begin, t_over], [start, land], [v0, (0.0, 0.0)]))
         if start_vertical is None:
             self._vertical = _clamped_height(float(t_up), float(t_land), float(step_height))
         else:
             z0, vz0 = float(start_vertical[0]), float(start_vertical[1])
             t_apex = 0.5 * (t_up + t_land)
             if t_begin < t_apex - 1e-9:  # still rising: up to the apex half-way, then down
-                self._vertical = _hermite(
-                    [t_begin, t_apex, t_land], [z0, step_height, 0.0], [vz0, 0.0, 0.0]
+                self._vertical = _Evaluator(
+                    _hermite([t_begin, t_apex, t_land], [z0, step_height, 0.0], [vz0, 0.0, 0.0])
                 )
             else:  # coming down: from where the foot is
                 span = t_land - t_begin
                 # z(s) = (1 - s)^2 (z0 (1 + 2 s) + vz0 span s) stays >= 0 iff vz0 span >= -3 z0
                 vz0 = max(vz0, -3.0 * max(z0, 0.0) / span) if span > 0 else 0.0
-                self._vertical = _hermite(
-                    [t_begin, max(t_land, t_begin + 1e-9)], [z0, 0.0], [vz0, 0.0]
+                self._vertical = _Evaluator(
+                    _hermite([t_begin, max(t_land, t_begin + 1e-9)], [z0, 0.0], [vz0, 0.0])
                 )
 
     def __call__(self, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Position and velocity at times ``t`` [m, m/s], each shape (len(t), 3)."""
-        t = np.clip(np.asarray(t, dtype=float), self.t_begin, self.t_land)
+        # np.clip's arithmetic (max, then min) without its wrapper
+        t = np.minimum(np.maximum(np.asarray(t, dtype=float), self.t_begin), self.t_land)
         t_over = self.t_over
         pos = np.empty((t.size, 3))
         vel = np.empty((t.size, 3))
@@ -95,28 +100,84 @@ class SwingPath:
         return pos, vel
 
 
+class _Evaluator:
+    """A ``PPoly``'s values (``nu`` = 0) or derivative (1) at increasing or any float64 times
+    ``t`` (1-D, C-contiguous), by the compiled routine ``PPoly.__call__`` runs
+    (``scipy.interpolate._ppoly.evaluate``) on the same coefficients, breakpoints and
+    extrapolation: the same floats, without the call's checks, copies and reshapes (a fill
+    of a re-planned swing evaluates four)."""
+
+    __slots__ = ("_poly", "_c", "_x", "_extrapolate", "_width", "_shape")
+
+    def __init__(self, poly: PPoly) -> None:
+        c = poly.c
+        self._poly = poly
+        self._c = np.ascontiguousarray(c.reshape(c.shape[0], c.shape[1], -1))
+        self._x = np.ascontiguousarray(poly.x, dtype=np.float64)
+        self._extrapolate = poly.extrapolate
+        self._width = self._c.shape[2]
+        self._shape = c.shape[2:]
+
+    def __call__(self, t: NDArray[np.float64], nu: int = 0) -> NDArray[np.float64]:
+        if _ppoly is None or not isinstance(self._extrapolate, bool):  # pragma: no cover
+            return self._poly(t, nu)
+        n = t.shape[0]
+        out = np.empty((n, self._width))
+        _ppoly.evaluate(self._c, self._x, t, nu, self._extrapolate, out)
+        return out.reshape((n, *self._shape))
+
+
 def _hermite(x: Any, y: Any, dydx: Any) -> PPoly:
     """``CubicHermiteSpline(x, y, dydx)`` (axis 0), bit for bit, without its input checks.
 
-    The coefficients are scipy's own expressions (``scipy.interpolate.CubicHermiteSpline``), and
-    ``PPoly.construct_fast`` skips the validation that costs most of the constructor (about
-    100 us, and a re-planned swing builds two). Times that are not strictly increasing, or
-    values that are not finite, go to scipy's constructor, which refuses them as it always did.
+    The coefficients are scipy's own expressions (``scipy.interpolate.CubicHermiteSpline``),
+    each an elementwise operation rounded once, formed here in Python floats in the same order
+    (a NumPy call per 2-vector costs more than the arithmetic), and ``PPoly.construct_fast``
+    skips the validation that costs most of the constructor (about 100 us, and a re-planned
+    swing builds two). Times that are not strictly increasing, or values that are not finite,
+    go to scipy's constructor, which refuses them as it always did.
     """
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    dydx = np.asarray(dydx, dtype=np.float64)
-    dx = np.diff(x)
-    if not (dx.min() > 0.0 and np.isfinite(y).all() and np.isfinite(dydx).all()):
-        return CubicHermiteSpline(x, y, dydx, axis=0)
-    dxr = dx.reshape((dx.shape[0],) + (1,) * (y.ndim - 1))
-    slope = np.diff(y, axis=0) / dxr
-    t = (dydx[:-1, ...] + dydx[1:, ...] - 2 * slope) / dxr
-    c = np.stack((t / dxr, (slope - dydx[:-1, ...]) / dxr - t, dydx[:-1, ...], y[:-1, ...]))
-    return PPoly.construct_fast(c, x)
+    xs = [float(v) for v in x]
+    (ys, one_d), (ds, _) = _rows(y), _rows(dydx)
+    dxs = [b - a for a, b in zip(xs[:-1], xs[1:], strict=True)]
+    if not (
+        all(dx > 0.0 for dx in dxs)
+        and all(math.isfinite(v) for row in ys for v in row)
+        and all(math.isfinite(v) for row in ds for v in row)
+    ):
+        return CubicHermiteSpline(np.asarray(x, float), np.asarray(y, float), dydx, axis=0)
+    c = np.empty((4, len(dxs), len(ys[0])))
+    for i, dx in enumerate(dxs):
+        for j, (y0, y1, d0, d1) in enumerate(zip(ys[i], ys[i + 1], ds[i], ds[i + 1], strict=True)):
+            slope = (y1 - y0) / dx
+            t = (d0 + d1 - 2 * slope) / dx
+            c[0, i, j] = t / dx
+            c[1, i, j] = (slope - d0) / dx - t
+            c[2, i, j] = d0
+            c[3, i, j] = y0
+    if one_d:
+        c = c.reshape(4, len(dxs))
+    return PPoly.construct_fast(c, np.array(xs))
 
 
-def _clamped_height(t_up: float, t_land: float, step_height: float) -> CubicSpline:
+def _rows(values: Any) -> tuple[list[list[float]], bool]:
+    """The rows of a 1-D (one value a row) or 2-D sequence or array as lists of floats, and
+    whether it was 1-D."""
+    if isinstance(values, np.ndarray):
+        values = values.tolist()
+    rows, one_d = [], False
+    for row in values:
+        if isinstance(row, np.ndarray):
+            rows.append([float(v) for v in row.tolist()])
+        elif isinstance(row, (list, tuple)):
+            rows.append([float(v) for v in row])
+        else:
+            rows.append([float(row)])
+            one_d = True
+    return rows, one_d
+
+
+def _clamped_height(t_up: float, t_land: float, step_height: float) -> _Evaluator:
     """The swing height: a clamped cubic spline through 0 at lift-off, ``step_height`` half-way
     and 0 at touch-down. Built once per exact (lift-off, touch-down, height), told apart to the
     bit (``float.hex``), and shared (it is only evaluated), so a swing re-planned for its landing
@@ -125,10 +186,14 @@ def _clamped_height(t_up: float, t_land: float, step_height: float) -> CubicSpli
 
 
 @functools.lru_cache(maxsize=64)
-def _clamped_height_exact(t_up: str, t_land: str, step_height: str) -> CubicSpline:
+def _clamped_height_exact(t_up: str, t_land: str, step_height: str) -> _Evaluator:
     up, land = float.fromhex(t_up), float.fromhex(t_land)
-    return CubicSpline(
-        [up, 0.5 * (up + land), land], [0.0, float.fromhex(step_height), 0.0], bc_type="clamped"
+    return _Evaluator(
+        CubicSpline(
+            [up, 0.5 * (up + land), land],
+            [0.0, float.fromhex(step_height), 0.0],
+            bc_type="clamped",
+        )
     )
 
 

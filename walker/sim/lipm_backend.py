@@ -11,10 +11,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
 from walker.control import Command
-from walker.control.lipm import omega_for_height
+from walker.control.lipm import exact_expm, omega_for_height
 from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import Plan
 from walker.scenario import Scenario
@@ -38,7 +37,7 @@ class LipmBackend:
         big[:2, :2] = [[0.0, 1.0], [w2, 0.0]]
         big[1, 2] = -w2
         big[1, 3] = 1.0
-        phi = expm(big * self.dt)
+        phi = exact_expm(big * self.dt)
         self._ad = phi[:2, :2]
         self._bd = phi[:2, 2:4]
         # Per-step work, hoisted: the transposed views the update multiplies by, and the input
@@ -47,6 +46,8 @@ class LipmBackend:
         self._ad_t = self._ad.T
         self._bd_t = self._bd.T
         self._u = np.zeros((2, 2))
+        self._pushed = False  # whether _u's accelerations may not be zero
+        self._fall = scenario.simulation.fall_com_error  # [m]
         self.reset()
 
     def reset(self) -> None:
@@ -69,11 +70,14 @@ class LipmBackend:
         x, ad_t, bd_t, dot = self._x, self._ad_t, self._bd_t, np.dot
         if pushes.acts_during(self._step, self.substeps):
             mass = self.scenario.robot.mass
+            self._pushed = True
             for i in range(self.substeps):
                 u[:, 1] = pushes.force_at(self._step + i)[:2] / mass
                 x = dot(x, ad_t) + dot(u, bd_t)
         else:
-            u[:, 1] = 0.0  # what force_at(step)[:2] / mass is with no push acting
+            if self._pushed:  # what force_at(step)[:2] / mass is with no push acting
+                u[:, 1] = 0.0
+                self._pushed = False
             drive = dot(u, bd_t)  # the same every physics step of the period
             for _ in range(self.substeps):
                 x = dot(x, ad_t) + drive
@@ -85,13 +89,14 @@ class LipmBackend:
         self._right = command.right_foot.copy()
         self._yaws = (command.left_foot_yaw, command.right_foot_yaw, command.heading)
         self._com_ref = ref = command.com_reference
-        fall = self.scenario.simulation.fall_com_error
+        fall = self._fall
         (x0, v0), (x1, v1) = x.tolist()
+        r0, r1 = ref.tolist()
         if not (
             math.isfinite(x0) and math.isfinite(v0) and math.isfinite(x1) and math.isfinite(v1)
         ):
             self._failure = ("diverged", "state is not finite")
-        elif max(abs(x0 - float(ref[0])), abs(x1 - float(ref[1]))) > fall:
+        elif max(abs(x0 - r0), abs(x1 - r1)) > fall:
             self._failure = ("fell", f"COM more than {fall} m from its reference")
 
     def expected_zmp_offset(self) -> None:
@@ -104,14 +109,14 @@ class LipmBackend:
         return None  # a point mass has no feet to measure
 
     def measure(self) -> TrueState:
-        # the state's columns are copies; the ZMP and the feet are the backend's own copies,
+        # the state's columns are rows of a copy; the ZMP and the feet are the backend's own copies,
         # replaced (never written) by the next step
-        x = self._x
+        columns = self._x.T.copy()  # ([position, velocity], plane), a new array
         left_yaw, right_yaw, heading = self._yaws
         return frozen_instance(
             TrueState,
-            com=x[:, 0].copy(),
-            com_velocity=x[:, 1].copy(),
+            com=columns[0],
+            com_velocity=columns[1],
             zmp=self._zmp,
             left_foot=self._left,
             right_foot=self._right,
