@@ -112,9 +112,7 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
         (fb.FullBodyBackend, "step", clock.wrap(fb.FullBodyBackend, "step", "backend_step")),
     ]  # fmt: skip
     try:
-        from walker.fullbody import preview
-
-        preview._CACHE.clear()  # as a fresh process: the prediction is timed (as setup)
+        _forget_process_memos()  # as a fresh process: the prediction is timed (as setup)
         t0 = time.perf_counter()
         result = walker.run(scenario, backend)
         wall = time.perf_counter() - t0
@@ -258,12 +256,25 @@ def _python_floor_seconds(
     return wall, {k: 1e6 * v / ticks for k, v in parts.items()}
 
 
-def _timed_run(scenario, backend: str) -> tuple[dict, float]:
-    """One run's wall time, as a fresh process's: the momentum preview's prediction is kept per
-    process (a push map's cells share it), so it is dropped first and every run pays for it."""
+def _forget_process_memos() -> None:
+    """Drop what ``walker.run`` remembers per process, so a run here costs what one in a fresh
+    process (after ``load_scenario``) does: the momentum preview's prediction, the LIPM's
+    matrix exponential, the LQR's Riccati solution, the COM planner's boundary systems and the
+    swing splines."""
+    from walker.control import lipm, lqg
     from walker.fullbody import preview
+    from walker.planning import com, swing
 
     preview._CACHE.clear()
+    for memo in (lipm._expm_of_bits, lqg._riccati, com._system_of, swing._clamped_height_exact):
+        memo.cache_clear()
+
+
+def _timed_run(scenario, backend: str) -> tuple[dict, float]:
+    """One run's wall time, as a fresh process's: what walker keeps per process (the momentum
+    preview's prediction, a push map's cells share it; the memoised LIPM discretisation, Riccati
+    solutions and spline pieces) is dropped first, so every run pays for it."""
+    _forget_process_memos()
     t0 = time.perf_counter()
     r = walker.run(scenario, backend)
     return r.summary, time.perf_counter() - t0
