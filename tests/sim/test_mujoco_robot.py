@@ -47,15 +47,22 @@ def test_a_deep_copy_reads_and_steps_its_own_data_and_leaves_the_original_alone(
 def test_a_robot_geom_other_than_the_feet_on_the_floor_is_named():
     import mujoco
 
+    from walker.sim.mujoco_backend import _failure_of
+
     robot = MujocoRobot(load_scenario("ten_steps"))
     robot.reset()
-    assert robot._touching_floor() is None  # standing: only the soles touch
+    assert robot._after_tick() == -1  # standing: only the soles touch
     m, d = robot.model, robot.data
     d.qpos[2] -= 0.6  # the base sunk into the floor: the legs' and the trunk's geoms touch it
     mujoco.mj_forward(m, d)
     geoms = d.contact.geom[: d.ncon].ravel()
     first = int(geoms[robot._bad_geom[geoms]][0])  # the first non-foot geom in contact order
-    assert robot._touching_floor() == (m.geom(first).name or f"geom {first}")
+    code = robot._after_tick()
+    assert code == first
+    name = m.geom(first).name or f"geom {first}"
+    assert _failure_of(m, robot._warnings, robot._tick_floats, code) == (
+        "fell", f"{name} touched the floor"
+    )  # fmt: skip
 
 
 def test_the_qpos_view_is_the_data_the_robot_steps_and_a_copy_has_its_own():

@@ -88,7 +88,7 @@ class MujocoRobot:
         if self._impedance:
             m.actuator_ctrllimited[self._actuators] = 0
         self._half_tick = 0.5 * self.control_dt  # [s]
-        self._joint_ints, self._joint_floats = _joint_tables(m, robot, joints, d)
+        self._joint_ints, self._joint_floats = _joint_tables(m, robot, joints, self._actuators, d)
         # The same selections as slices where they are runs (the usual model order): basic
         # indexing costs a fraction of fancy indexing and reads or writes the same entries.
         self._qpos_select = _as_slice(self._qpos_index)
@@ -345,17 +345,6 @@ class MujocoRobot:
             geoms = row
         return after_tick(*self._after_args, geoms)
 
-    def _touching_floor(self) -> str | None:
-        """The name of a robot geom other than the feet that touches the floor, if any (the
-        first in the contacts' order)."""
-        d = self.data
-        geoms = d.contact.geom[: d.ncon].ravel()
-        hits = geoms[self._bad_geom[geoms]]
-        if hits.size == 0:
-            return None
-        other = int(hits[0])
-        return self.model.geom(other).name or f"geom {other}"
-
 
 def _failure_of(
     model: mujoco.MjModel, warnings: NDArray[np.int32], floats: NDArray[np.float64], code: int
@@ -380,13 +369,14 @@ def _as_slice(index: NDArray[np.intp]) -> slice | NDArray[np.intp]:
     return index
 
 
-def _joint_tables(m: mujoco.MjModel, robot, joints: list[int], description):
+def _joint_tables(
+    m: mujoco.MjModel, robot, joints: list[int], actuators: NDArray[np.intp], description
+):
     """The kernels' (joints, ``JOINT_INTS``) int and (joints, ``JOINT_FLOATS``) float rows of
-    the joints ``joints`` (model ids, command order): their qpos and qvel addresses, actuator,
-    activation address, whether a motor drives it; the servo's gains, gear and control range
-    (``ServoActuators``), the joint's range, and the last gains written (NaN: none yet, unequal
-    to any command)."""
-    actuators = np.array([robot.joints[i].actuator.index for i in range(len(joints))], np.intp)
+    the joints ``joints`` (model ids, command order) and their ``actuators``: their qpos and
+    qvel addresses, actuator, activation address, whether a motor drives it; the servo's gains,
+    gear and control range (``ServoActuators``), the joint's range, and the last gains written
+    (NaN: none yet, unequal to any command)."""
     servo = ServoActuators.of(robot)
     ints = np.zeros((len(joints), k.JOINT_INTS), dtype=np.intp)
     ints[:, k.QPOS], ints[:, k.QVEL] = m.jnt_qposadr[joints], m.jnt_dofadr[joints]
