@@ -839,14 +839,10 @@ class IKTracker:
         ik._reach.check(
             left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
         )
-        targets = (
+        q_new, rotation_arguments = self._step_to(
             com_world, left_foot_position, left_foot_rotation, right_foot_position,
-            right_foot_rotation, torso_rotation,
+            right_foot_rotation, torso_rotation, yielding,
         )  # fmt: skip
-        rotation_arguments = self._rotation_targets(
-            left_foot_rotation, right_foot_rotation, torso_rotation
-        )
-        q_new = self._step_to(targets, yielding, rotation_arguments)
         residual = self.residual(
             q_new, com_world, left_foot_position, right_foot_position, rotation_arguments, False
         )
@@ -887,14 +883,10 @@ class IKTracker:
             IKError: on non-finite targets, singular normal equations or a non-finite
                 configuration, as ``step`` does.
         """
-        targets = (
+        q_new, _ = self._step_to(
             com_world, left_foot_position, left_foot_rotation, right_foot_position,
-            right_foot_rotation, torso_rotation,
+            right_foot_rotation, torso_rotation, -1,
         )  # fmt: skip
-        rotation_arguments = self._rotation_targets(
-            left_foot_rotation, right_foot_rotation, torso_rotation
-        )
-        q_new = self._step_to(targets, -1, rotation_arguments)
         # step's non-finite check: its residual is finite exactly when the COM is, as every
         # coordinate moves a body with mass (and a sum is finite only if every term is)
         x, y, z = self.views[0].tolist()
@@ -904,17 +896,26 @@ class IKTracker:
         return q_new
 
     def _step_to(
-        self, targets: tuple[NDArray[np.float64], ...], yielding: int, rotation_arguments: tuple
-    ) -> NDArray[np.float64]:
-        """The configuration one Newton step from the warm start takes towards ``targets``
-        (``step``'s order; their rotations also as ``_rotation_targets`` gave them), with
-        ``data`` moved to it (its kinematics, which the next step's error and Jacobian reuse
-        once it becomes the warm start: until then ``q`` is None)."""
+        self,
+        com_world: NDArray[np.float64],
+        left_foot_position: NDArray[np.float64],
+        left_foot_rotation: NDArray[np.float64],
+        right_foot_position: NDArray[np.float64],
+        right_foot_rotation: NDArray[np.float64],
+        torso_rotation: NDArray[np.float64],
+        yielding: int,
+    ) -> tuple[NDArray[np.float64], tuple]:
+        """The configuration one Newton step from the warm start takes towards the targets
+        (``step``'s), with ``data`` moved to it (its kinematics, which the next step's error and
+        Jacobian reuse once it becomes the warm start: until then ``q`` is None), and the
+        rotation targets as ``_rotation_targets`` gives them (for the residual after it)."""
+        rotation_arguments = self._rotation_targets(
+            left_foot_rotation, right_foot_rotation, torso_rotation
+        )
         q = self.ik._q_last
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
             self.q = q
-        com_world, left_foot_position, right_foot_position = targets[0], targets[1], targets[3]
         fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
         if fused:
             squared_error = self._system(
@@ -930,7 +931,7 @@ class IKTracker:
         q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
         self.kinematics(q_new)
         self.q = None  # ``data`` now holds a configuration that is not the warm start yet
-        return q_new
+        return q_new, rotation_arguments
 
     def _newton_step(
         self, q: NDArray[np.float64], squared_error: float, yielding: int, stacked: bool = False
@@ -982,9 +983,8 @@ def _step_within_limits(
     """``track``'s step ``dv`` from ``q`` solved again with each joint it takes past one of
     ``ik``'s limits held at that limit: the other coordinates solve what is left of the error,
     the same damped normal equations on their columns (an active set, at most a few rounds,
-    on ``ik``'s damping). Clipping
-    alone would leave the others moved for a joint that did not move: on a biped step near
-    the leg's reach, centimetres off a sole the leg reaches."""
+    on ``ik``'s damping). Clipping alone would leave the others moved for a joint that did not
+    move: on a biped step near the leg's reach, centimetres off a sole the leg reaches."""
     joints, lower, upper = q[7:], ik._joint_lower, ik._joint_upper
     held = np.zeros(dv.size, dtype=bool)
     step = dv.copy()
