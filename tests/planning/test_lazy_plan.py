@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from walker.control.lipm import omega_for_height
 from walker.planning import ReferencePlanner, plan_footsteps, solve_com_phase, zmp_segments
-from walker.planning.com import com_velocities, solve_com_phases
+from walker.planning.com import solve_com_phases
 from walker.planning.reference import SwingState
 
 OMEGA = omega_for_height(1.0)
@@ -125,19 +125,6 @@ def test_a_controller_shows_its_plan_whole_to_a_reader_from_outside():
     assert ctrl._plan._filler is not None  # its own plan is lazy, nothing read yet
     for name in FLOAT_ROWS:
         assert not np.isnan(getattr(ctrl.plan, name)).any(), name
-
-
-@settings(max_examples=30, deadline=None, derandomize=True)
-@given(
-    st.sampled_from([0.0, 0.1, 0.2, 0.4]), st.lists(st.floats(-0.3, 1.3), min_size=1, max_size=8)
-)
-def test_com_velocities_of_one_phase_s_solutions_are_each_evaluate_s_to_the_bit(dsd, taus):
-    segs = zmp_segments(np.array([0.1, -0.05]), np.array([0.3, 0.05]), 1.0 - dsd, dsd)
-    values = [(np.zeros(2), np.zeros(2)), (np.ones(2), np.zeros(2)), (np.zeros(2), np.ones(2))]
-    phases = solve_com_phases(2.0, segs, values, OMEGA)
-    times = 2.0 + np.array(taus)
-    for phase, vel in zip(phases, com_velocities(phases, times), strict=True):
-        np.testing.assert_array_equal(vel, phase.evaluate(times)[2])
 
 
 @settings(max_examples=30, deadline=None, derandomize=True)

@@ -21,7 +21,6 @@ __all__ = [
     "ComPhase",
     "solve_com_phase",
     "solve_com_phases",
-    "com_velocities",
     "com_eq5",
     "velocity_responses",
 ]
@@ -83,29 +82,20 @@ class ComPhase:
     def _segment_groups(self, tau: NDArray[np.float64]) -> list[tuple[int, NDArray | None]]:
         return _segment_groups(self.segments, tau)
 
-    def _cosh_terms(self, j: int, tj: NDArray[np.float64]):
-        """(slope, cosh(w (t - a)), cosh(w (t - b))) of segment ``j`` at times ``tj``."""
-        a, b, pa, pb = self.segments[j]
-        w = self.omega
-        return (pb - pa) / (b - a), np.cosh(w * (tj - a)), np.cosh(w * (tj - b))
-
-    def _velocity(self, j: int, slope, ca, cb) -> NDArray[np.float64]:
-        return slope + self.omega * (self.coeff_a[j] * ca + self.coeff_b[j] * cb)
-
     def _on_segment(
         self, j: int, tj: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """ZMP, COM position and velocity at phase times ``tj`` (a column) on segment ``j``."""
         a, b, pa, pb = self.segments[j]
         w = self.omega
-        # _cosh_terms' expressions, each formed once for the sines and cosines both
+        # the slope and the arguments formed once for the sines and cosines both
         since_a = tj - a
         wa, wb = w * since_a, w * (tj - b)
         slope, ca, cb = (pb - pa) / (b - a), np.cosh(wa), np.cosh(wb)
         p = pa + slope * since_a
         coeff_a, coeff_b = self.coeff_a[j], self.coeff_b[j]
         pos = p + coeff_a * np.sinh(wa) + coeff_b * np.sinh(wb)
-        return p, pos, slope + w * (coeff_a * ca + coeff_b * cb)  # _velocity
+        return p, pos, slope + w * (coeff_a * ca + coeff_b * cb)
 
 
 def _segment_groups(
@@ -121,25 +111,6 @@ def _segment_groups(
     if idx.size and bool((idx == idx[0]).all()):
         return [(int(idx[0]), None)]
     return [(j, m) for j in range(len(segments)) if np.any(m := idx == j)]
-
-
-def com_velocities(
-    phases: list[ComPhase], t_world: NDArray[np.float64]
-) -> list[NDArray[np.float64]]:
-    """The COM velocity of each of ``phases`` at world times, each shape (len(t), 2): phases on
-    the same segments from the same start (solutions of one phase for other boundary values),
-    bit for bit what each one's ``evaluate`` gives, with the hyperbolic cosines computed once."""
-    first = phases[0]
-    tau = first._phase_times(t_world)
-    out = [np.empty((tau.size, 2)) for _ in phases]
-    for j, m in first._segment_groups(tau):
-        terms = first._cosh_terms(j, tau[:, None] if m is None else tau[m][:, None])
-        for vel, phase in zip(out, phases, strict=True):
-            if m is None:
-                vel[:] = phase._velocity(j, *terms)
-            else:
-                vel[m] = phase._velocity(j, *terms)
-    return out
 
 
 def _system(segments: tuple[Segment, ...], omega: float) -> NDArray[np.float64]:
@@ -190,8 +161,9 @@ def velocity_responses(
     omega: float,
     t_world: NDArray[np.float64],
 ) -> list[NDArray[np.float64]]:
-    """``com_velocities(solve_com_phases(t_start, segments, boundary_values, omega), t_world)``
-    bit for bit, without the ``ComPhase`` objects: the same system, solves and products (a
+    """The COM velocity at world times ``t_world`` (each (len(t), 2)) of
+    ``solve_com_phases(t_start, segments, boundary_values, omega)``'s phases, bit for bit what
+    each one's ``evaluate`` gives, without the ``ComPhase`` objects: the same system, solves and products (a
     re-plan asks this of every phase whose footsteps moved)."""
     segs = tuple(segments)
     system, slopes = _system(segs, omega), _junction_slopes(segs)
@@ -209,7 +181,8 @@ def velocity_responses(
         a, b, pa, pb = segs[j]
         tj = tau[:, None] if m is None else tau[m][:, None]
         slope, ca, cb = (pb - pa) / (b - a), np.cosh(omega * (tj - a)), np.cosh(omega * (tj - b))
-        # ComPhase._velocity of every solution at once (elementwise: the same roundings)
+        # ComPhase._on_segment's velocity of every solution at once (elementwise: the same
+        # roundings)
         v = slope + omega * (coeffs[:, 2 * j, None, :] * ca + coeffs[:, 2 * j + 1, None, :] * cb)
         if m is None:
             out[:] = v
