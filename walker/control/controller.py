@@ -6,7 +6,6 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -122,7 +121,7 @@ class WalkingController:
         if compiled:
             from walker.control.tick import ControlTick
 
-            self._tick = ControlTick(self.model, self.gains.k, c, self.tracker, self.schedule)
+            self._tick = ControlTick(self.model, self.gains.k, c, self.tracker)
         self.adjuster = StepAdjuster(
             scenario,
             self.omega,
@@ -199,13 +198,10 @@ class WalkingController:
         self._plan = plan
 
     def _row(self, tick: int) -> int:
-        """The plan's row of ``tick``, sampled (``Plan.row`` and ``Plan.ensure``, inline: every
-        tick asks twice)."""
+        """The plan's row of ``tick``, sampled."""
         plan = self._plan
-        row = tick - plan.first_tick
-        filler = plan._filler
-        if filler is not None:
-            filler.ensure(row)
+        row = plan.row(tick)
+        plan.ensure(row)
         return row
 
     def _replan(self, tick: int, phase: int, swing: SwingState | None) -> None:
@@ -228,16 +224,14 @@ class WalkingController:
         """The phase of ``tick``, after an early touch-down has cut the step short and a new
         phase has been re-planned."""
         schedule = self.schedule
-        starts = schedule.starts_list
-        phase = bisect_right(starts, tick) - 1  # schedule.phase(tick)
+        phase = schedule.phase(tick)
         if (
             foot_force is not None
             and self.touchdown.load > 0.0
             and self._detect_touchdown(tick, phase, foot_force)
         ):  # the swing foot has landed: without double support the next step begins now
-            starts = schedule.starts_list
-            phase = bisect_right(starts, tick) - 1
-        if tick == starts[phase] and tick > 0 and phase < self._phases:
+            phase = schedule.phase(tick)
+        if tick == schedule.starts_list[phase] and tick > 0 and phase < self._phases:
             self._replan(tick, phase, None)
         return phase
 
@@ -276,7 +270,7 @@ class WalkingController:
             return self._tick.update(self, tick, measurement)
         phase = self._phase(tick, measurement.foot_force)
         plan = self._plan
-        if tick >= plan.first_tick + plan.time.size:  # plan.last_tick
+        if tick >= plan.last_tick:
             raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.

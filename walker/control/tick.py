@@ -15,11 +15,9 @@ from numpy.typing import NDArray
 from walker.control import tick_kernels as tk
 from walker.control.command import NO_SHIFT, NOT_CLIPPED, Command, Measurement
 from walker.control.lipm import LipmModel
-from walker.control.schedule import PhaseSchedule
 from walker.control.support import SupportPolygon
 from walker.control.tracker import DcmTracker, fade_out
 from walker.interfaces import frozen_instance
-from walker.walking_state import phase_state
 
 __all__ = ["ControlTick"]
 
@@ -35,7 +33,6 @@ class ControlTick:
         k: the LQR gain (1, 3).
         controller: the scenario's ``controller`` section.
         tracker: the DCM tracker whose state (integral, CMP, command) the kernel updates.
-        schedule: the controller's phase schedule (its touch-down row and step count).
     """
 
     def __init__(
@@ -44,7 +41,6 @@ class ControlTick:
         k: NDArray[np.float64],
         controller,
         tracker: DcmTracker,
-        schedule: PhaseSchedule,
     ) -> None:
         c = controller
         cfg = np.zeros(tk.CFG_SIZE)
@@ -82,14 +78,13 @@ class ControlTick:
             )
         )  # fmt: skip
         self._dt = c.control_dt
-        self._land_row, self._steps = schedule.land_row, schedule.steps
 
     def update(self, ctrl, tick: int, measurement: Measurement) -> Command:
         """``ctrl.update`` (a ``WalkingController``'s tick), its arithmetic in the kernel: the
         same command, bit for bit, as the NumPy units make it."""
         phase = ctrl._phase(tick, measurement.foot_force)
         plan = ctrl._plan
-        if tick >= plan.first_tick + plan.time.size:  # plan.last_tick
+        if tick >= plan.last_tick:
             raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
         m, tracker, preview = measurement, self.tracker, ctrl.preview
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
@@ -104,8 +99,7 @@ class ControlTick:
             est, flags = estimator.update(m.com, m.dcm, u), tk.GIVEN
         else:  # both planes' steady step, in the kernel
             est, flags = None, tk.ESTIMATE | (tk.MEASURED_INPUT if measured else 0)
-        starts = ctrl.schedule.starts_list
-        k = -1 if preview is None else preview.nominal_tick(tick, phase, starts)
+        k = -1 if preview is None else preview.nominal_tick(tick, phase, ctrl.schedule.starts_list)
         out = np.empty(tk.OUT_SIZE)  # the tick's numbers; the command's arrays are views of it
         adjusted = False
         if ctrl._adjusting:  # the estimate first, for the step adjustment
@@ -116,7 +110,6 @@ class ControlTick:
             adjusted = ctrl._adjust(tick, phase, ctrl._row(tick), dcm_est)
             flags = 0
             plan = ctrl._plan
-            starts = ctrl.schedule.starts_list
         row = ctrl._row(tick)
         if not self._feedback:  # the command replays the plan's next row: sample it
             plan.ensure(min(row + 1, plan.time.size - 1))
@@ -150,9 +143,7 @@ class ControlTick:
             right_foot_yaw=plan.right_yaw.item(row),
             heading=plan.base_yaw.item(row),
             dcm_preview=NO_SHIFT if k < 0 else out[s[11]],
-            walking_state=phase_state(
-                phase, swing_side, tick - starts[phase], self._land_row, self._steps
-            ),  # ctrl.schedule.state(tick, phase, swing_side)
+            walking_state=ctrl.schedule.state(tick, phase, swing_side),
         )
 
     def _call(self, flags: int, row: int, k: int, est, pair, measurement, offset, plan, preview,
