@@ -12,7 +12,11 @@ from scipy.linalg.blas import dsyrk
 from walker.kinematics import WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
 from walker.kinematics.ik_kernels import (
+    ERROR_AND_SYSTEM,
+    ERROR_ONLY,
+    GIVEN_SQUARED_AT,
     POSTURE_DOT_ROWS,
+    SYSTEM_ONLY,
     _rotation_product,
     clip_joints,
     correction_configuration,
@@ -21,9 +25,8 @@ from walker.kinematics.ik_kernels import (
     log3_into,
     measured_configuration,
     sole_error,
-    stack_jacobian,
-    track_error,
     track_system,
+    track_views,
 )
 from walker.robot_model import load_robot_model
 
@@ -57,12 +60,33 @@ def _stacked_with_pinocchio(ik: WholeBodyIK, data, yielding: int) -> np.ndarray:
     return jac
 
 
+def _tables(tracker) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """A copy of the tracker's tables (the posture rows of its Jacobian in place) and their
+    views."""
+    table, ints = tracker.table.copy(), tracker.ints.copy()
+    return table, ints, track_views(table, ints)
+
+
+def _system(fn, tracker, table, ints, targets, rotations, q, yielding, mode):
+    """``fn`` (``track_system`` or its ``py_func``) on the tracker's Pinocchio views and the
+    given tables, ``targets`` (com, left, right) and ``rotations`` (left, right, torso,
+    identity bits)."""
+    views = tracker.views
+    head = (table, ints, views[0], views[1], views[3], *tracker.transposed, np.zeros((3, 3, 3)),
+            views[6], views[7])  # fmt: skip
+    return fn(*head, *targets, *rotations, q, yielding, mode)
+
+
+UNREAD_ROTATIONS = (np.eye(3), np.eye(3), np.eye(3), 7)  # what a SYSTEM_ONLY call is given
+
+
 @pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("yielding", (-1, 0, 1))
-def test_stack_jacobian_is_getframejacobian_bit_for_bit(robot, yielding):
+def test_track_system_jacobian_is_getframejacobian_bit_for_bit(robot, yielding):
     ik = WholeBodyIK(load_robot_model(robot))
     tracker = ik._tracker
     rng = np.random.default_rng(7)
+    squared = 0.37
     for q in _configurations(ik, rng):
         tracker.kinematics(q)
         expected = _stacked_with_pinocchio(ik, tracker.data, yielding)
@@ -70,17 +94,21 @@ def test_stack_jacobian_is_getframejacobian_bit_for_bit(robot, yielding):
         weighted_expected = error.copy()
         if yielding >= 0:
             weighted_expected[3 + 6 * yielding : 9 + 6 * yielding] *= YIELD_WEIGHT
-        views = tracker.views
         nv = ik.model.nv
-        for fn in (stack_jacobian, stack_jacobian.py_func):
-            jac = np.full_like(tracker.jacobian, np.nan)
-            weighted = np.zeros_like(error)
-            normal = np.full((nv, nv), np.nan, order="F")
-            fn(jac, views[6], views[7], views[1], views[3], tracker.columns, yielding,
-               YIELD_WEIGHT, error, weighted, normal, DAMPING)  # fmt: skip
-            np.testing.assert_array_equal(jac[:18], expected)
-            np.testing.assert_array_equal(weighted, weighted_expected)
-            np.testing.assert_array_equal(normal, DAMPING * np.eye(nv))
+        views = tracker.views
+        for fn in (track_system, track_system.py_func):
+            table, ints, named = _tables(tracker)
+            named["jacobian"][:18] = np.nan
+            named["normal"][:] = np.nan
+            named["error"][:] = error
+            named["constants"][GIVEN_SQUARED_AT] = squared
+            _system(fn, tracker, table, ints, (views[0], views[1], views[3]), UNREAD_ROTATIONS,
+                    q, yielding, SYSTEM_ONLY)  # fmt: skip
+            np.testing.assert_array_equal(named["jacobian"][:18], expected)
+            np.testing.assert_array_equal(named["jacobian"][18:], tracker.jacobian[18:])
+            np.testing.assert_array_equal(named["weighted_error"], weighted_expected)
+            damping = ik.damping + ik.error_damping * squared
+            np.testing.assert_array_equal(named["normal"], damping * np.eye(nv))
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -93,22 +121,24 @@ def test_dsyrk_onto_the_damping_is_the_damping_added_to_j_transpose_j_bit_for_bi
     rng = np.random.default_rng(11)
     for q in _configurations(ik, rng):
         tracker.kinematics(q)
-        views, error = tracker.views, rng.normal(size=tracker.error.size)
-        jac, weighted = tracker.jacobian, np.zeros_like(error)
-        normal = np.zeros((nv, nv), order="F")
-        stack_jacobian(jac, views[6], views[7], views[1], views[3], tracker.columns, -1,
-                       YIELD_WEIGHT, error, weighted, normal, DAMPING)  # fmt: skip
+        views = tracker.views
+        table, ints, named = _tables(tracker)
+        named["error"][:] = rng.normal(size=tracker.error.size)
+        named["constants"][GIVEN_SQUARED_AT] = DAMPING
+        _system(track_system, tracker, table, ints, (views[0], views[1], views[3]),
+                UNREAD_ROTATIONS, q, -1, SYSTEM_ONLY)  # fmt: skip
+        jac, normal = named["jacobian"], named["normal"]
         dsyrk(1.0, jac.T, beta=1.0, c=normal, overwrite_c=1)
         alone = dsyrk(1.0, jac.T)
-        alone[np.diag_indices(nv)] += DAMPING
+        alone[np.diag_indices(nv)] += ik.damping + ik.error_damping * DAMPING
         upper = np.triu_indices(nv)
         np.testing.assert_array_equal(normal[upper], alone[upper])
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
+def test_track_system_error_is_the_numpy_difference_log3_and_posture_rows(robot):
     ik = WholeBodyIK(load_robot_model(robot))
-    rows = ik._rows
+    tracker, rows = ik._tracker, ik._rows
     rng = np.random.default_rng(3)
     q = _configurations(ik, rng)[0]
     now, targets = rng.normal(size=(3, 3)), rng.normal(size=(3, 3))
@@ -116,6 +146,7 @@ def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
     goals = [pin.exp3(rng.normal(scale=0.2, size=3)) for _ in range(3)]
     transposed = [np.asfortranarray(r) for r in rotations]  # Pinocchio's layout
     products = [g.dot(f.T) for g, f in zip(goals, transposed, strict=True)]  # as ik.py did
+    views = tracker.views
     for upright in range(8):
         expected = np.zeros(rows)
         expected[0:3], expected[3:6], expected[9:12] = targets - now
@@ -124,57 +155,54 @@ def test_track_error_is_the_numpy_difference_log3_and_posture_rows(robot):
             expected[at : at + 3] = pin.log3(rotation)
         posture = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
         expected[18:] = posture
-        for fn in (track_error, track_error.py_func):
-            error = np.zeros(rows)
-            norms = fn(error, now[0], targets[0], now[1], targets[1], now[2], targets[2],
-                       np.zeros((4, 3)), *(r.T for r in transposed), *goals,
-                       np.zeros((3, 3, 3)), upright, q, ik._posture_q, ik._posture_home,
-                       ik._posture_weight)  # fmt: skip
-            np.testing.assert_array_equal(error, expected)
+        for fn in (track_system, track_system.py_func):
+            table, ints, named = _tables(tracker)
+            norms = fn(table, ints, now[0], now[1], now[2], *(r.T for r in transposed),
+                       np.zeros((3, 3, 3)), views[6], views[7], *targets, *goals, upright, q,
+                       -1, ERROR_ONLY)  # fmt: skip
+            np.testing.assert_array_equal(named["error"], expected)
             c, lp, lr, rp, rr, t = (math.hypot(*block) for block in expected[:18].reshape(6, 3))
             squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
-            assert tuple(norms[:5]) == (c, max(lp, rp), max(lr, rr), t, squared)
-            assert norms[5] == float(posture.dot(posture))
+            if posture.size:
+                squared += float(posture.dot(posture))
+            assert tuple(norms) == (c, max(lp, rp), max(lr, rr), t, squared)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_track_system_is_track_error_then_stack_jacobian(robot):
-    """The fused call writes what the two kernels write in turn, with the damping the step
-    formed in Python floats from the squared error; a non-finite error leaves the Jacobian."""
+def test_track_system_is_its_error_then_its_system(robot):
+    """The fused call writes what an error-only call and a system-only call on its squared
+    error write in turn; a non-finite error leaves the Jacobian and the normal matrix."""
     ik = WholeBodyIK(load_robot_model(robot))
-    tracker, nv, rows = ik._tracker, ik.model.nv, ik._rows
+    tracker = ik._tracker
     rng = np.random.default_rng(31)
     torso = pin.exp3(rng.normal(scale=0.2, size=3))
+    rotations = (np.eye(3), np.eye(3), torso, 3)
     for n, q in enumerate(_configurations(ik, rng)[:4]):
         tracker.kinematics(q)
         views = tracker.views
-        com, left, right = (views[k] + rng.normal(scale=0.01, size=3) for k in (0, 1, 3))
+        targets = tuple(views[k] + rng.normal(scale=0.01, size=3) for k in (0, 1, 3))
         if n == 3:
-            com[0] = np.nan
+            targets[0][0] = np.nan
         yielding = n % 3 - 1
-        head = (views[0], com, views[1], left, views[3], right, np.zeros((4, 3)),
-                *tracker.transposed)  # fmt: skip
-        tail = (q, ik._posture_q, ik._posture_home, ik._posture_weight)
-        error, weighted = np.zeros(rows), np.zeros(rows)
-        jac, normal = np.full((rows, nv), 7.0), np.full((nv, nv), 7.0, order="F")
-        norms = track_error(error, *head, np.eye(3), np.eye(3), torso, np.zeros((3, 3, 3)),
-                            3, *tail)  # fmt: skip
-        squared = norms[4] + norms[5] if ik._posture_q.size else norms[4]
-        if np.isfinite(squared):
-            stack_jacobian(jac, views[6], views[7], views[1], views[3], tracker.columns,
-                           yielding, YIELD_WEIGHT, error, weighted,
-                           normal, ik.damping + ik.error_damping * squared)  # fmt: skip
+        table, ints, named = _tables(tracker)
+        for name in ("jacobian", "normal"):
+            named[name][:] = 7.0
+        norms = _system(track_system, tracker, table, ints, targets, rotations, q, -1,
+                        ERROR_ONLY)  # fmt: skip
+        if np.isfinite(norms[4]):
+            named["constants"][GIVEN_SQUARED_AT] = norms[4]
+            _system(track_system, tracker, table, ints, targets, rotations, q, yielding,
+                    SYSTEM_ONLY)  # fmt: skip
         for fn in (track_system, track_system.py_func):
-            got_error, got_weighted = np.zeros(rows), np.zeros(rows)
-            got_jac, got_normal = np.full((rows, nv), 7.0), np.full((nv, nv), 7.0, order="F")
-            got = fn(got_error, *head, np.eye(3), np.eye(3), torso, np.zeros((3, 3, 3)), 3,
-                     *tail, got_jac, views[6], views[7], tracker.columns, yielding,
-                     YIELD_WEIGHT, got_weighted, got_normal, ik.damping,
-                     ik.error_damping)  # fmt: skip
-            assert np.array_equal(np.float64(got), np.float64(squared), equal_nan=True)
-            for a, b in ((got_error, error), (got_weighted, weighted), (got_jac, jac),
-                         (got_normal, normal)):  # fmt: skip
-                np.testing.assert_array_equal(a, b)
+            got_table, got_ints, _ = _tables(tracker)
+            got_named = track_views(got_table, got_ints)
+            for name in ("jacobian", "normal"):
+                got_named[name][:] = 7.0
+            got_named["constants"][:] = named["constants"]  # the given squared error, unread
+            got = _system(fn, tracker, got_table, got_ints, targets, rotations, q, yielding,
+                          ERROR_AND_SYSTEM)  # fmt: skip
+            assert np.array_equal(np.float64(got), np.float64(norms), equal_nan=True)
+            np.testing.assert_array_equal(got_table, table)
 
 
 PRODUCT_SAMPLES = 20000  # random rotation pairs, compiled
@@ -202,7 +230,7 @@ def test_rotation_product_is_numpy_dot_bit_for_bit(interpreted):
 
 @pytest.mark.parametrize("rows", range(1, POSTURE_DOT_ROWS))
 def test_posture_rows_summed_in_order_are_numpy_dot(rows):
-    """The sum ``track_error`` returns for the posture rows is ``np.dot`` of the rows with
+    """The sum ``track_system`` adds for the posture rows is ``np.dot`` of the rows with
     themselves below ``POSTURE_DOT_ROWS`` (the residual adds it in np.dot's place)."""
     rng = np.random.default_rng(rows)
     for _ in range(2000):
@@ -247,7 +275,7 @@ NOT_ORTHONORMAL = 1e-9  # noise on half the matrices: log3 renormalizes them fir
 def test_log3_into_is_pinocchio_log3_bit_for_bit(interpreted):
     fn = log3_into.py_func if interpreted else log3_into
     rng = np.random.default_rng(13)
-    scratch, out = np.zeros((4, 3)), np.zeros(3)
+    out = np.zeros(3)
     samples = LOG3_SAMPLES_INTERPRETED if interpreted else LOG3_SAMPLES
     for angle in LOG3_ANGLES:
         for k in range(samples):
@@ -255,7 +283,7 @@ def test_log3_into_is_pinocchio_log3_bit_for_bit(interpreted):
             rotation = pin.exp3(axis * (angle / np.linalg.norm(axis)))
             if k % 2:
                 rotation = rotation + rng.normal(scale=NOT_ORTHONORMAL, size=(3, 3))
-            fn(np.ascontiguousarray(rotation), scratch, out)
+            fn(np.ascontiguousarray(rotation), out)
             np.testing.assert_array_equal(out, pin.log3(rotation))
 
 
@@ -314,7 +342,7 @@ def test_sole_error_is_the_position_difference_log3_and_the_leg_columns():
         expected = np.concatenate([target - position, pin.log3(matrix)])
         for fn in (sole_error, sole_error.py_func):
             error, jac = np.empty(6), np.empty((6, leg.size), order="F")
-            fn(error, np.zeros((4, 3)), target, position, matrix, frame_jacobian, leg, jac)
+            fn(error, target, position, matrix, frame_jacobian, leg, jac)
             np.testing.assert_array_equal(error, expected)
             np.testing.assert_array_equal(jac, frame_jacobian[:, 6 + leg])
 

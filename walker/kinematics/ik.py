@@ -36,11 +36,15 @@ from walker.errors import IKError, ModelError
 from walker.interfaces import frozen_instance
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
 from walker.kinematics.ik_kernels import (
+    ERROR_AND_SYSTEM,
+    ERROR_ONLY,
+    GIVEN_SQUARED_AT,
     POSTURE_DOT_ROWS,
+    SYSTEM_ONLY,
     clip_joints,
-    stack_jacobian,
-    track_error,
     track_system,
+    track_tables,
+    track_views,
 )
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
@@ -690,30 +694,29 @@ class IKTracker:
         data = model.createData()
         self.data = data
         self.q: NDArray[np.float64] | None = None  # the q ``data`` is at
-        self.jacobian = np.zeros((self._rows, nv))
-        ik._fill_posture_jacobian(self.jacobian)
-        self.error = np.zeros(self._rows)
-        self.weighted_error = np.zeros(self._rows)  # the error the step solves (``yielding``)
-        self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
-        self._posture_q, self._posture_home = ik._posture_q, ik._posture_home
-        self._posture_weight = ik._posture_weight
-        self.scratch = np.zeros((4, 3))  # log3's
         # which columns of the joint Jacobians move the left sole, the right sole, the torso
-        self.columns = np.zeros((3, nv), dtype=bool)
+        columns = np.zeros((3, nv), dtype=bool)
         for row, frame in enumerate((self._left_id, self._right_id, self._torso_id)):
             for joint in model.supports[model.frames[frame].parentJoint]:
                 first = model.joints[joint].idx_v
-                self.columns[row, first : first + model.joints[joint].nv] = True
-        # Fortran order lets BLAS and LAPACK work in place, without the copies f2py makes.
-        self.normal = np.zeros((nv, nv), order="F")
+                columns[row, first : first + model.joints[joint].nv] = True
+        # the error, the weighted error the step solves (``yielding``), the Jacobian, the
+        # normal matrix (Fortran order lets BLAS and LAPACK work in place, without the copies
+        # f2py makes): ``track_system``'s tables, of which this object holds views
+        self.table, self.ints = track_tables(
+            self._rows, ik._posture_q, ik._posture_home, columns,
+            (ik._posture_weight, YIELD_WEIGHT, ik.damping, ik.error_damping),
+        )  # fmt: skip
         self.rhs = np.zeros(nv)
+        self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
         pin.jacobianCenterOfMass(model, data, ik._q_home, False)
         pin.updateFramePlacements(model, data)
         self.make_views()
+        ik._fill_posture_jacobian(self.jacobian)
 
     def make_views(self) -> None:
-        """The views ``track`` writes and reads through, on this object's own buffers and
-        Pinocchio data (made again on a deep copy, whose buffers are new)."""
+        """The views ``track`` writes and reads through, on this object's own tables and
+        Pinocchio data (made again on a deep copy, whose tables and data are new)."""
         data = self.data
         left, right, torso = (data.oMf[i] for i in (self._left_id, self._right_id, self._torso_id))
         self.views = (
@@ -728,17 +731,19 @@ class IKTracker:
         )
         # R^T of the soles and the torso, C-ordered views (Pinocchio's matrices are Fortran's)
         self.transposed = (left.rotation.T, right.rotation.T, torso.rotation.T)
-        self.posture_error = self.error[18:]
-        # ``track_system``'s arguments that never change, in its order: after the soles'
-        # positions, and after the configuration and after ``yielding`` (built once, passed
+        named = track_views(self.table, self.ints)
+        self.error, self.weighted_error = named["error"], named["weighted_error"]
+        self.jacobian, self.normal = named["jacobian"], named["normal"]
+        self.posture_error, self.constants = self.error[18:], named["constants"]
+        # ``track_system``'s arguments that never change, in its order (built once, passed
         # unpacked: fewer lookups a call)
-        ik = self.ik
-        self.system_arguments = (
-            (self.scratch, *self.transposed),
-            (self._posture_q, self._posture_home, self._posture_weight, self.jacobian,
-             *self.views[6:8], self.columns),
-            (YIELD_WEIGHT, self.weighted_error, self.normal, ik.damping, ik.error_damping),
+        views = self.views
+        self.head = (
+            self.table, self.ints, views[0], views[1], views[3], *self.transposed,
+            self.products, *views[6:8],
         )  # fmt: skip
+        # the targets' places in a ``SYSTEM_ONLY`` call, which reads none of them
+        self._unread = (views[0], views[1], views[3], *self.products, 7)
 
     def __deepcopy__(self, memo: dict) -> IKTracker:
         new = copy_attributes(self, memo)
@@ -761,37 +766,30 @@ class IKTracker:
         left_position: NDArray[np.float64],
         right_position: NDArray[np.float64],
         rotation_arguments: tuple,
-        squared: bool,
     ) -> tuple[float, float, float, float, float]:
         """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw, for the rotation
         targets as ``_rotation_targets`` gives them (``rotation_arguments``).
 
         Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
-        them) and the squared norm of the whole error, posture rows included (without them when
-        ``squared`` is False: finite all the same when the configuration is, as every
-        coordinate moves a body with mass, and so the COM). Errors are laid
-        out as in ``WholeBodyIK._evaluate``: world-frame position differences and
+        them) and the squared norm of the whole error, posture rows included. Errors are laid
+        out as in ``IKSolver.evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        views = self.views
-        c, foot_m, foot_rad, t, total, posture = track_error(
-            self.error, views[0], com, views[1], left_position, views[3], right_position,
-            *self.system_arguments[0], *rotation_arguments, q, *self.system_arguments[1][:3],
+        c, foot_m, foot_rad, t, total = track_system(
+            *self.head, com, left_position, right_position, *rotation_arguments, q, -1,
+            ERROR_ONLY,
         )  # fmt: skip
-        if squared and self._rows > 18:
-            if self._rows - 18 < POSTURE_DOT_ROWS:  # the kernel's sum is np.dot's
-                total += posture
-            else:
-                posture_error = self.posture_error
-                total += float(posture_error.dot(posture_error))
+        if self._rows - 18 >= POSTURE_DOT_ROWS:  # else the kernel's sum is np.dot's
+            posture_error = self.posture_error
+            total += float(posture_error.dot(posture_error))
         return c, foot_m, foot_rad, t, total
 
     def _rotation_targets(
         self, left: NDArray[np.float64], right: NDArray[np.float64], torso: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray, int]:
-        """``track_error``'s target rotations, its products' scratch and its ``identity`` bits:
-        log3(I R^T) is log3(R^T) bit for bit, so an identity target (bit k set) takes no
-        product, and a scratch block is passed in its place (never read)."""
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]:
+        """``track_system``'s target rotations and its ``identity`` bits: log3(I R^T) is
+        log3(R^T) bit for bit, so an identity target (bit k set) takes no product, and a
+        block of the products' scratch is passed in its place (never read)."""
         identity, products = IDENTITY_ROTATION, self.products
         upright = 0
         if left is identity:
@@ -800,7 +798,7 @@ class IKTracker:
             upright, right = upright | 2, products[1]
         if torso is identity:
             upright, torso = upright | 4, products[2]
-        return left, right, torso, products, upright
+        return left, right, torso, upright
 
     def _system(
         self,
@@ -812,16 +810,13 @@ class IKTracker:
         yielding: int,
     ) -> float:
         """The step's error at ``q`` and, when finite, its Jacobian and damped normal matrix
-        (``track_system``: ``residual`` then ``_newton_step``'s ``stack_jacobian`` in one call,
-        where the posture rows' squared norm is the kernel's), on the rotation targets as
+        (``track_system``: ``residual``'s error and the system ``_newton_step`` solves in one
+        call, where the posture rows' squared norm is the kernel's), on the rotation targets as
         ``_rotation_targets`` gave them. Returns the squared error."""
-        views = self.views
-        after_positions, after_q, after_yielding = self.system_arguments
         return track_system(
-            self.error, views[0], com, views[1], left_position, views[3], right_position,
-            *after_positions, *rotation_arguments, q, *after_q, yielding,
-            *after_yielding,
-        )  # fmt: skip
+            *self.head, com, left_position, right_position, *rotation_arguments, q, yielding,
+            ERROR_AND_SYSTEM,
+        )[4]  # fmt: skip
 
     def step(
         self,
@@ -844,7 +839,7 @@ class IKTracker:
             right_foot_rotation, torso_rotation, yielding,
         )  # fmt: skip
         residual = self.residual(
-            q_new, com_world, left_foot_position, right_foot_position, rotation_arguments, False
+            q_new, com_world, left_foot_position, right_foot_position, rotation_arguments
         )
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
         # configuration is (the targets are): this is solve_detailed's non-finite check.
@@ -924,7 +919,7 @@ class IKTracker:
             )  # fmt: skip
         else:
             squared_error = self.residual(
-                q, com_world, left_foot_position, right_foot_position, rotation_arguments, True
+                q, com_world, left_foot_position, right_foot_position, rotation_arguments
             )[4]
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
@@ -940,7 +935,7 @@ class IKTracker:
         from the error ``residual`` left in ``error`` (and, when ``stacked``, the Jacobian and
         normal matrix ``_system`` built with it)."""
         ik = self.ik
-        model, jac, views = self.model, self.jacobian, self.views
+        model, jac = self.model, self.jacobian
         # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
         # gives them; when ``yielding``, that sole's rows weigh less (in the Jacobian and the
         # error the step solves): the COM and the other sole come first
@@ -949,11 +944,8 @@ class IKTracker:
         # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
         # triangle of J^T J, which is all dposv reads.
         if not stacked:
-            stack_jacobian(
-                jac, views[6], views[7], views[1], views[3], self.columns, yielding,
-                YIELD_WEIGHT, self.error, error, normal,
-                ik.damping + ik.error_damping * squared_error,
-            )  # fmt: skip
+            self.constants[GIVEN_SQUARED_AT] = squared_error
+            track_system(*self.head, *self._unread, q, yielding, SYSTEM_ONLY)
         # f2py's wrappers parse positional arguments faster than keywords (a few tenths of a us):
         # dsyrk(alpha, a, beta, c, trans, lower, overwrite_c), dposv(a, b, lower, overwrite_a,
         # overwrite_b)

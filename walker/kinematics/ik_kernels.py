@@ -7,6 +7,12 @@ Jacobians (the two in one call for the step, ``track_system``), the clamping to 
 the sole correction's configuration and a round of its active set, the measured configuration
 with its base quaternion, and the full inertia matrix of the contact inverse dynamics from the
 triangle Pinocchio fills.
+
+``track_system`` takes the step's own arrays as two tables (``track_tables``: floats and ints,
+made once; the tracker holds views of them, ``track_views``) and Pinocchio's as they are: fewer
+arguments to type, lower and unbox, for numba's first compile and for every call. The kernels
+it calls are called once each (a loop over the three rotations, one over the six norms), and
+read matrices into floats once: numba's compile time grows with the code it types and lowers.
 Each operation is the one Pinocchio or numpy performs, in the same order, so the results are
 the same to the bit (the tests compare them with Pinocchio's and with the interpreted kernels):
 
@@ -26,7 +32,7 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
 
 The products BLAS and LAPACK compute on the step's matrices (``J^T J``, ``J^T e``, the Cholesky
 solve) stay in numpy and scipy outside the kernels, as a loop would sum in another order;
-``stack_jacobian`` only writes the damping's diagonal for BLAS's ``dsyrk`` to add ``J^T J`` to.
+``track_system`` only writes the damping's diagonal for BLAS's ``dsyrk`` to add ``J^T J`` to.
 Two small sums are written as OpenBLAS forms them, so that they need no call of their own: a
 target rotation times a measured one's transpose (``dgemm``: each entry's three products summed
 in order with fused multiply-adds, ``fma``) and the posture rows' squared norm of fewer than
@@ -44,12 +50,21 @@ from walker.fma import fma
 from walker.jit import kernel
 
 # np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
-# block its vector kernel takes (16): ``track_error``'s posture sum is that sum for fewer rows
+# block its vector kernel takes (16): ``track_system``'s posture sum is that sum for fewer rows
 POSTURE_DOT_ROWS = 16
 
 
 __all__ = [
+    "CONSTANTS",
+    "DAMPING_AT",
+    "ERROR_AND_SYSTEM",
+    "ERROR_DAMPING_AT",
+    "ERROR_ONLY",
+    "GIVEN_SQUARED_AT",
     "POSTURE_DOT_ROWS",
+    "POSTURE_WEIGHT_AT",
+    "SYSTEM_ONLY",
+    "YIELD_WEIGHT_AT",
     "clip_joints",
     "correction_configuration",
     "hypot3",
@@ -57,65 +72,98 @@ __all__ = [
     "log3_into",
     "measured_configuration",
     "sole_error",
-    "stack_jacobian",
     "symmetric_from_upper",
-    "track_error",
     "track_system",
+    "track_tables",
+    "track_views",
 ]
 
 
 @kernel
-def _theta_axis(i0: int, val: float, r: NDArray[np.float64], out: NDArray[np.float64]) -> float:
-    """``pinocchio::internal::compute_theta_axis<i0>`` on the renormalized rotation ``r``: the
-    axis into ``out`` (3), the angle returned."""
+def _log3_near_pi(
+    r00: float,
+    r01: float,
+    r02: float,
+    r10: float,
+    r11: float,
+    r12: float,
+    r20: float,
+    r21: float,
+    r22: float,
+    tr: float,
+    out: NDArray[np.float64],
+) -> None:
+    """``log3_into``'s branch near pi on the renormalized rotation ``r`` and its trace ``tr``:
+    pinocchio's ``compute_theta_axis<i0>``, ``i0`` the largest diagonal term's (``i1``, ``i2``
+    the next two, cyclically), the rotation's entries picked for ``i0`` as floats."""
     eps = 2.220446049250313e-16
-    i1 = (i0 + 1) % 3
-    i2 = (i0 + 2) % 3
-    s = math.sqrt(val + eps + eps * eps) * (1.0 if r[i2, i1] >= r[i1, i2] else -1.0)
-    out[i0] = s / 2.0
-    out[i1] = 1.0 / (2.0 * s) * (r[i1, i0] + r[i0, i1])
-    out[i2] = 1.0 / (2.0 * s) * (r[i2, i0] + r[i0, i2])
-    w = 1.0 / (2.0 * s) * (r[i2, i1] - r[i1, i2])
-    norm = math.sqrt((out[0] * out[0] + out[1] * out[1]) + out[2] * out[2])
-    angle = 2.0 * math.atan2(norm, w)
-    out[0] /= norm
-    out[1] /= norm
-    out[2] /= norm
-    return angle
+    v0 = 2.0 * r00 - tr + 1.0
+    v1 = 2.0 * r11 - tr + 1.0
+    v2 = 2.0 * r22 - tr + 1.0
+    if v0 >= v1:
+        i0 = 0 if v0 >= v2 else 2
+    else:
+        i0 = 1 if v1 >= v2 else 2
+    # val, r[i2, i1], r[i1, i2], r[i1, i0] + r[i0, i1] and r[i2, i0] + r[i0, i2]
+    if i0 == 0:
+        val, upper, lower, near, far = v0, r21, r12, r10 + r01, r20 + r02
+    elif i0 == 1:
+        val, upper, lower, near, far = v1, r02, r20, r21 + r12, r01 + r10
+    else:
+        val, upper, lower, near, far = v2, r10, r01, r02 + r20, r12 + r21
+    s = math.sqrt(val + eps + eps * eps) * (1.0 if upper >= lower else -1.0)
+    a0 = s / 2.0  # the axis's i0, i1 and i2 coordinates
+    a1 = 1.0 / (2.0 * s) * near
+    a2 = 1.0 / (2.0 * s) * far
+    w = 1.0 / (2.0 * s) * (upper - lower)
+    if i0 == 0:
+        x0, x1, x2 = a0, a1, a2
+    elif i0 == 1:
+        x0, x1, x2 = a2, a0, a1
+    else:
+        x0, x1, x2 = a1, a2, a0
+    norm = math.sqrt((x0 * x0 + x1 * x1) + x2 * x2)
+    theta = 2.0 * math.atan2(norm, w)
+    out[0] = theta * (x0 / norm)
+    out[1] = theta * (x1 / norm)
+    out[2] = theta * (x2 / norm)
 
 
 @kernel
-def log3_into(
-    m: NDArray[np.float64], scratch: NDArray[np.float64], out: NDArray[np.float64]
-) -> None:
+def log3_into(m: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     """``out[:] = pinocchio.log3(m)`` (3), bit for bit.
 
-    ``scratch`` is (4, 3) of workspace: the renormalized rotation in its first three rows, an
-    axis of the singular branch in its last. Eigen's sums of three terms are reproduced as the
-    wheel evaluates them: a contiguous vector's squared norm as ``(x0^2 + x1^2) + x2^2`` (a
-    packet of two, then the rest), the trace as ``r00 + (r11 + r22)`` (its unroller halves).
-    Callers pass C-ordered matrices (a transposed view of Pinocchio's Fortran-ordered ones) and a
-    slice of their output, so that it compiles once.
+    Eigen's sums of three terms are reproduced as the wheel evaluates them: a contiguous
+    vector's squared norm as ``(x0^2 + x1^2) + x2^2`` (a packet of two, then the rest), the
+    trace as ``r00 + (r11 + r22)`` (its unroller halves). The entries are read once into
+    floats (fewer array accesses for numba to type and lower: this kernel is inside two
+    others). Callers pass C-ordered matrices (a transposed view of Pinocchio's
+    Fortran-ordered ones) and a slice of their output, so that it compiles once.
     """
     eps = 2.220446049250313e-16
     prec = 6.055454452393343e-06  # TaylorSeriesExpansion<double>::precision<2>(), eps^(1/3)
-    r = scratch[:3]
-    for i in range(3):
-        for j in range(3):
-            r[i, j] = m[i, j]
+    m00 = m[0, 0]
+    m01 = m[0, 1]
+    m10 = m[1, 0]
+    m11 = m[1, 1]
+    m20 = m[2, 0]
+    m21 = m[2, 1]
     # renormalize_rotation_matrix: columns 0 and 1 normalized, then c2 = c0 x c1, c0 = c1 x c2
-    n0 = math.sqrt((r[0, 0] * r[0, 0] + r[1, 0] * r[1, 0]) + r[2, 0] * r[2, 0])
-    n1 = math.sqrt((r[0, 1] * r[0, 1] + r[1, 1] * r[1, 1]) + r[2, 1] * r[2, 1])
-    for i in range(3):
-        r[i, 0] = r[i, 0] / n0
-        r[i, 1] = r[i, 1] / n1
-    r[0, 2] = r[1, 0] * r[2, 1] - r[2, 0] * r[1, 1]
-    r[1, 2] = r[2, 0] * r[0, 1] - r[0, 0] * r[2, 1]
-    r[2, 2] = r[0, 0] * r[1, 1] - r[1, 0] * r[0, 1]
-    r[0, 0] = r[1, 1] * r[2, 2] - r[2, 1] * r[1, 2]
-    r[1, 0] = r[2, 1] * r[0, 2] - r[0, 1] * r[2, 2]
-    r[2, 0] = r[0, 1] * r[1, 2] - r[1, 1] * r[0, 2]
-    tr = r[0, 0] + (r[1, 1] + r[2, 2])
+    n0 = math.sqrt((m00 * m00 + m10 * m10) + m20 * m20)
+    n1 = math.sqrt((m01 * m01 + m11 * m11) + m21 * m21)
+    r00 = m00 / n0
+    r10 = m10 / n0
+    r20 = m20 / n0
+    r01 = m01 / n1
+    r11 = m11 / n1
+    r21 = m21 / n1
+    r02 = r10 * r21 - r20 * r11
+    r12 = r20 * r01 - r00 * r21
+    r22 = r00 * r11 - r10 * r01
+    r00 = r11 * r22 - r21 * r12
+    r10 = r21 * r02 - r01 * r22
+    r20 = r01 * r12 - r11 * r02
+    tr = r00 + (r11 + r22)
     cos_value = (tr - 1.0) / 2.0
     if cos_value >= -1.0 + prec:  # the nominal branch
         expansion = math.sqrt(2.0 * (1.0 - cos_value) + eps * eps)
@@ -123,9 +171,9 @@ def log3_into(
             theta = math.acos(cos_value) if tr >= -1.0 + prec else math.pi - expansion
         else:
             theta = expansion
-        a0 = 0.5 * (r[2, 1] - r[1, 2])
-        a1 = 0.5 * (r[0, 2] - r[2, 0])
-        a2 = 0.5 * (r[1, 0] - r[0, 1])
+        a0 = 0.5 * (r21 - r12)
+        a1 = 0.5 * (r02 - r20)
+        a2 = 0.5 * (r10 - r01)
         if theta >= prec:
             t = theta / math.sin(theta)
         else:
@@ -134,20 +182,8 @@ def log3_into(
         out[0] = t * a0
         out[1] = t * a1
         out[2] = t * a2
-        return
-    # near pi: the axis from the largest diagonal term
-    v0 = 2.0 * r[0, 0] - tr + 1.0
-    v1 = 2.0 * r[1, 1] - tr + 1.0
-    v2 = 2.0 * r[2, 2] - tr + 1.0
-    if v0 >= v1:
-        i0, val = (0, v0) if v0 >= v2 else (2, v2)
     else:
-        i0, val = (1, v1) if v1 >= v2 else (2, v2)
-    axis = scratch[3]
-    theta = _theta_axis(i0, val, r, axis)
-    out[0] = theta * axis[0]
-    out[1] = theta * axis[1]
-    out[2] = theta * axis[2]
+        _log3_near_pi(r00, r01, r02, r10, r11, r12, r20, r21, r22, tr, out)
 
 
 _DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
@@ -173,7 +209,9 @@ def hypot3(a: float, b: float, c: float) -> float:
     """``math.hypot(a, b, c)``, bit for bit: CPython's ``vector_norm`` (``mathmodule.c``), the
     coordinates scaled by a power of two, squared and summed exactly but for two lossy
     fractions, and the square root corrected once."""
-    x0, x1, x2 = abs(a), abs(b), abs(c)
+    x0 = abs(a)
+    x1 = abs(b)
+    x2 = abs(c)
     largest = 0.0
     if x0 > largest:
         largest = x0
@@ -224,190 +262,270 @@ def _rotation_product(
             out[i, j] = fma(target[i, 2], now_t[2, j], fma(target[i, 1], now_t[1, j], first))
 
 
+# The IK step's int table (``track_tables``): a header, then the posture joints' indices into
+# the configuration, then which columns of the joint Jacobians move the left sole, the right
+# sole and the torso (three rows of nv, 0 or 1). The header holds the sizes and where each block
+# of the float table starts.
+ROWS, VELOCITIES, POSTURE, WEIGHTED, JACOBIAN, NORMAL, NORMS, HOME, CONSTANTS = range(9)
+HEADER = 9
+# the float table's constants, from ``ints[CONSTANTS]`` on: the posture rows' weight, the
+# yielding sole's, the damping and the error damping, and the squared error a ``SYSTEM_ONLY``
+# call damps with
+POSTURE_WEIGHT_AT, YIELD_WEIGHT_AT, DAMPING_AT, ERROR_DAMPING_AT, GIVEN_SQUARED_AT = range(5)
+# ``track_system``'s modes: the error alone, the error and the system, the system alone
+ERROR_ONLY, ERROR_AND_SYSTEM, SYSTEM_ONLY = range(3)
+
+
+def track_tables(
+    rows: int,
+    posture_q: NDArray[np.intp],
+    posture_home: NDArray[np.float64],
+    columns: NDArray[np.bool_],
+    constants: tuple[float, float, float, float],
+) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """The IK step's two tables (``track_system``'s first two arguments): floats (the error,
+    the weighted error, the stacked Jacobian, the normal matrix, the six block norms, the
+    posture rows' home angles and ``constants``: the posture weight, the yield weight, the
+    damping and the error damping) and ints (the header, the posture joints' indices into the
+    configuration, the ``columns`` (3, nv) as 0 and 1). ``track_views`` names them."""
+    nv, posture = columns.shape[1], posture_q.size
+    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, 5)
+    starts = np.cumsum((0, *sizes))
+    ints = np.zeros(HEADER + posture + 3 * nv, dtype=np.intp)
+    ints[ROWS], ints[VELOCITIES], ints[POSTURE] = rows, nv, posture
+    ints[WEIGHTED : CONSTANTS + 1] = starts[1:-1]
+    ints[HEADER : HEADER + posture] = posture_q
+    ints[HEADER + posture :] = columns.ravel()
+    table = np.zeros(int(starts[-1]))
+    table[ints[HOME] : ints[HOME] + posture] = posture_home
+    table[ints[CONSTANTS] : ints[CONSTANTS] + 4] = constants
+    return table, ints
+
+
+def track_views(table: NDArray[np.float64], ints: NDArray[np.intp]) -> dict[str, NDArray]:
+    """The arrays of ``track_tables``' tables by name, views of the blocks ``track_system``
+    reads and writes: ``jacobian`` (rows, nv) C-ordered and ``normal`` (nv, nv)
+    Fortran-ordered, for BLAS and LAPACK to work on in place."""
+    rows, nv, posture = ints[:3].tolist()
+    at = ints.tolist()
+
+    def block(k: int, size: int) -> NDArray[np.float64]:
+        return table[at[k] : at[k] + size]
+
+    return {
+        "error": table[:rows],
+        "weighted_error": block(WEIGHTED, rows),
+        "jacobian": block(JACOBIAN, rows * nv).reshape(rows, nv),
+        "normal": block(NORMAL, nv * nv).reshape(nv, nv).T,
+        "norms": block(NORMS, 6),
+        "posture_home": block(HOME, posture),
+        "constants": block(CONSTANTS, 5),
+        "posture_q": ints[HEADER : HEADER + posture],
+        "columns": ints[HEADER + posture :].reshape(3, nv),
+    }
+
+
 @kernel
-def track_error(
-    error: NDArray[np.float64],
+def _task_error(
+    table: NDArray[np.float64],
+    ints: NDArray[np.intp],
     com_now: NDArray[np.float64],
-    com: NDArray[np.float64],
     left_now: NDArray[np.float64],
-    left: NDArray[np.float64],
     right_now: NDArray[np.float64],
-    right: NDArray[np.float64],
-    scratch: NDArray[np.float64],
     left_rotation_t: NDArray[np.float64],
     right_rotation_t: NDArray[np.float64],
     torso_rotation_t: NDArray[np.float64],
+    products: NDArray[np.float64],
+    com: NDArray[np.float64],
+    left: NDArray[np.float64],
+    right: NDArray[np.float64],
     left_target: NDArray[np.float64],
     right_target: NDArray[np.float64],
     torso_target: NDArray[np.float64],
-    products: NDArray[np.float64],
     identity: int,
     q: NDArray[np.float64],
-    posture_q: NDArray[np.intp],
-    posture_home: NDArray[np.float64],
-    posture_weight: float,
-) -> tuple[float, float, float, float, float, float]:
-    """The IK's stacked error into ``error``: COM, left sole position and rotation, right sole
-    position and rotation, torso rotation (3 rows each), then the posture rows. Returns the
-    COM error's norm, the larger of the soles' position and of their rotation error norms, the
-    torso's (``IKResult``'s errors; ``math.hypot``'s norms and Python's ``max``, bit for bit),
-    the sum of the six 3-row blocks' squared norms (each norm squared, in row order) and the
-    posture rows' squared norm summed in row order (what ``np.dot`` of fewer than
-    ``POSTURE_DOT_ROWS`` rows gives: OpenBLAS's ``ddot`` adds them one by one below its block).
-
-    Positions are target less current. Rotation ``k`` (left sole, right sole, torso) is
-    ``log3(R_now^T)`` (``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an
-    upright target: ``I R^T`` is ``R^T``, and ``*_target`` is not read) and else
-    ``log3(R_target R_now^T)``, the product formed into ``products[k]`` as numpy's ``np.dot``
-    forms it (``_rotation_product``). The posture rows are
-    ``(home - q[posture_q]) * posture_weight``. ``scratch`` is ``log3_into``'s.
-    """
+) -> tuple[float, float, float, float, float]:
+    """``track_system``'s error (its arguments, without the Jacobians, ``yielding`` and
+    ``mode``); returns what it returns."""
+    rows = ints[ROWS]
+    posture = ints[POSTURE]
+    error = table[:rows]
     for i in range(3):
         error[i] = com[i] - com_now[i]
         error[3 + i] = left[i] - left_now[i]
         error[9 + i] = right[i] - right_now[i]
-    if not identity & 1:
-        _rotation_product(left_target, left_rotation_t, products[0])
-    if not identity & 2:
-        _rotation_product(right_target, right_rotation_t, products[1])
-    if not identity & 4:
-        _rotation_product(torso_target, torso_rotation_t, products[2])
-    log3_into(left_rotation_t if identity & 1 else products[0], scratch, error[6:9])
-    log3_into(right_rotation_t if identity & 2 else products[1], scratch, error[12:15])
-    log3_into(torso_rotation_t if identity & 4 else products[2], scratch, error[15:18])
-    posture = 0.0
-    for k in range(posture_q.size):
-        row = (posture_home[k] - q[posture_q[k]]) * posture_weight
+    for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
+        if k == 0:
+            now_t = left_rotation_t
+            target = left_target
+        elif k == 1:
+            now_t = right_rotation_t
+            target = right_target
+        else:
+            now_t = torso_rotation_t
+            target = torso_target
+        rotation = now_t
+        if not identity & (1 << k):
+            _rotation_product(target, now_t, products[k])
+            rotation = products[k]
+        at = 6 + 6 * k - 3 * (k >> 1)  # 6, 12, 15
+        log3_into(rotation, error[at : at + 3])
+    home = ints[HOME]
+    weight = table[ints[CONSTANTS] + POSTURE_WEIGHT_AT]
+    posture_sum = 0.0
+    for k in range(posture):
+        row = (table[home + k] - q[ints[HEADER + k]]) * weight
         error[18 + k] = row
-        posture += row * row
-    c = hypot3(error[0], error[1], error[2])
-    lp = hypot3(error[3], error[4], error[5])
-    lr = hypot3(error[6], error[7], error[8])
-    rp = hypot3(error[9], error[10], error[11])
-    rr = hypot3(error[12], error[13], error[14])
-    t = hypot3(error[15], error[16], error[17])
-    squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
+        posture_sum += row * row
+    norms = table[ints[NORMS] : ints[NORMS] + 6]
+    squared = 0.0  # the six blocks' norms squared, in row order (0 + x is x for x >= 0)
+    for b in range(6):
+        norm = hypot3(error[3 * b], error[3 * b + 1], error[3 * b + 2])
+        norms[b] = norm
+        squared += norm * norm
+    if 0 < posture < POSTURE_DOT_ROWS:
+        squared += posture_sum
+    # blocks: COM, left position, left rotation, right position, right rotation, torso;
     # max(a, b) is a unless b is larger
-    return c, rp if rp > lp else lp, rr if rr > lr else lr, t, squared, posture
+    lp = norms[1]
+    lr = norms[2]
+    rp = norms[3]
+    rr = norms[4]
+    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared
 
 
 @kernel
-def stack_jacobian(
-    jac: NDArray[np.float64],
+def _task_jacobian(
+    table: NDArray[np.float64],
+    ints: NDArray[np.intp],
     com_jacobian: NDArray[np.float64],
     joint_jacobians: NDArray[np.float64],
     left_position: NDArray[np.float64],
     right_position: NDArray[np.float64],
-    columns: NDArray[np.bool_],
     yielding: int,
-    yield_weight: float,
-    error: NDArray[np.float64],
-    weighted_error: NDArray[np.float64],
-    normal: NDArray[np.float64],
     damping: float,
 ) -> None:
-    """The task rows of the IK's stacked Jacobian from Pinocchio's joint Jacobians (``data.J``,
-    world frame) and the COM Jacobian: rows 0-2 the COM's, 3-8 the left sole's and 9-14 the
-    right sole's 6-D Jacobians in world-aligned axes at the sole origins (``left_position``,
-    ``right_position``), 15-17 the torso's angular rows. ``columns`` (3, nv) says which columns
-    support the left sole, the right sole and the torso (zero elsewhere).
-
-    With ``yielding`` 0 or 1 that sole's six rows, and its rows of ``error`` in
-    ``weighted_error`` (a copy of ``error`` otherwise), are multiplied by ``yield_weight``.
-
-    ``normal`` (nv, nv) becomes ``damping`` times the identity, for BLAS's ``dsyrk`` to add
-    ``J^T J`` to (``beta = 1``): each entry is then ``damping + (J^T J)_ij``, the same sum as
-    adding the damping to the diagonal of a ``J^T J`` formed alone, to the bit.
+    """``track_system``'s system in ``track_tables``' tables: the Jacobian's task rows from
+    Pinocchio's joint Jacobians (``data.J``, world frame) and the COM's. Rows 0-2 are the COM's,
+    3-8 the left sole's and 9-14 the right sole's 6-D Jacobians in world-aligned axes at the
+    sole origins (``getFrameJacobian(LOCAL_WORLD_ALIGNED)``: on the columns that support the
+    sole the joint Jacobian's linear rows less ``p x omega``, zero elsewhere), 15-17 the
+    torso's angular rows; the posture rows are the caller's. With ``yielding`` 0 or 1 that
+    sole's six rows, and its rows of the error in ``weighted_error`` (a copy of the error
+    otherwise), are multiplied by the yield weight. ``normal`` becomes ``damping`` times the
+    identity, for BLAS's ``dsyrk`` to add ``J^T J`` to (``beta = 1``): each entry is then
+    ``damping + (J^T J)_ij``, the same sum as adding the damping to the diagonal of a
+    ``J^T J`` formed alone, to the bit.
     """
-    nv = jac.shape[1]
+    rows = ints[ROWS]
+    nv = ints[VELOCITIES]
+    normal = table[ints[NORMAL] : ints[NORMAL] + nv * nv]
+    for i in range(nv * nv):
+        normal[i] = 0.0
+    for i in range(nv):
+        normal[i * (nv + 1)] = damping
+    first = ints[JACOBIAN]  # the Jacobian's entry (i, j) is table[first + i * nv + j]
+    columns = ints[HEADER + ints[POSTURE] :]
     for j in range(nv):
-        for i in range(nv):
-            normal[i, j] = damping if i == j else 0.0
-    for j in range(nv):
-        jac[0, j] = com_jacobian[0, j]
-        jac[1, j] = com_jacobian[1, j]
-        jac[2, j] = com_jacobian[2, j]
-        wx, wy, wz = joint_jacobians[3, j], joint_jacobians[4, j], joint_jacobians[5, j]
+        at = first + j  # row 0
+        for i in range(3):
+            table[at + i * nv] = com_jacobian[i, j]
+        wx = joint_jacobians[3, j]
+        wy = joint_jacobians[4, j]
+        wz = joint_jacobians[5, j]
         for foot in range(2):
-            row = 3 + 6 * foot
-            if columns[foot, j]:
+            at = first + (3 + 6 * foot) * nv + j
+            if columns[foot * nv + j]:
                 p = left_position if foot == 0 else right_position
                 # v - p x omega (Pinocchio's translateJointJacobian)
-                jac[row, j] = joint_jacobians[0, j] - (p[1] * wz - p[2] * wy)
-                jac[row + 1, j] = joint_jacobians[1, j] - (p[2] * wx - p[0] * wz)
-                jac[row + 2, j] = joint_jacobians[2, j] - (p[0] * wy - p[1] * wx)
-                jac[row + 3, j] = wx
-                jac[row + 4, j] = wy
-                jac[row + 5, j] = wz
+                table[at] = joint_jacobians[0, j] - (p[1] * wz - p[2] * wy)
+                table[at + nv] = joint_jacobians[1, j] - (p[2] * wx - p[0] * wz)
+                table[at + 2 * nv] = joint_jacobians[2, j] - (p[0] * wy - p[1] * wx)
+                table[at + 3 * nv] = wx
+                table[at + 4 * nv] = wy
+                table[at + 5 * nv] = wz
             else:
                 for i in range(6):
-                    jac[row + i, j] = 0.0
-        on = columns[2, j]
-        jac[15, j] = wx if on else 0.0
-        jac[16, j] = wy if on else 0.0
-        jac[17, j] = wz if on else 0.0
-    for i in range(error.size):
-        weighted_error[i] = error[i]
+                    table[at + i * nv] = 0.0
+        on = columns[2 * nv + j] != 0
+        at = first + 15 * nv + j
+        table[at] = wx if on else 0.0
+        table[at + nv] = wy if on else 0.0
+        table[at + 2 * nv] = wz if on else 0.0
+    weighted = table[ints[WEIGHTED] : ints[WEIGHTED] + rows]
+    for i in range(rows):
+        weighted[i] = table[i]
     if yielding >= 0:
-        first = 3 + 6 * yielding
-        for i in range(first, first + 6):
-            for j in range(nv):
-                jac[i, j] *= yield_weight
-            weighted_error[i] *= yield_weight
+        weight = table[ints[CONSTANTS] + YIELD_WEIGHT_AT]
+        for i in range(3 + 6 * yielding, 9 + 6 * yielding):
+            for j in range(first + i * nv, first + (i + 1) * nv):
+                table[j] *= weight
+            weighted[i] *= weight
 
 
 @kernel
 def track_system(
-    error: NDArray[np.float64],
+    table: NDArray[np.float64],
+    ints: NDArray[np.intp],
     com_now: NDArray[np.float64],
-    com: NDArray[np.float64],
     left_now: NDArray[np.float64],
-    left: NDArray[np.float64],
     right_now: NDArray[np.float64],
-    right: NDArray[np.float64],
-    scratch: NDArray[np.float64],
     left_rotation_t: NDArray[np.float64],
     right_rotation_t: NDArray[np.float64],
     torso_rotation_t: NDArray[np.float64],
+    products: NDArray[np.float64],
+    com_jacobian: NDArray[np.float64],
+    joint_jacobians: NDArray[np.float64],
+    com: NDArray[np.float64],
+    left: NDArray[np.float64],
+    right: NDArray[np.float64],
     left_target: NDArray[np.float64],
     right_target: NDArray[np.float64],
     torso_target: NDArray[np.float64],
-    products: NDArray[np.float64],
     identity: int,
     q: NDArray[np.float64],
-    posture_q: NDArray[np.intp],
-    posture_home: NDArray[np.float64],
-    posture_weight: float,
-    jac: NDArray[np.float64],
-    com_jacobian: NDArray[np.float64],
-    joint_jacobians: NDArray[np.float64],
-    columns: NDArray[np.bool_],
     yielding: int,
-    yield_weight: float,
-    weighted_error: NDArray[np.float64],
-    normal: NDArray[np.float64],
-    damping: float,
-    error_damping: float,
-) -> float:
-    """The IK step's system in one call: ``track_error`` (its arguments first), and, when the
-    error's squared norm (the six blocks', plus the posture rows', fewer than
-    ``POSTURE_DOT_ROWS``) is finite, ``stack_jacobian`` (its arguments next; the soles'
-    positions are ``left_now`` and ``right_now``) with the damping
-    ``damping + error_damping * squared``. Returns the squared norm."""
-    norms = track_error(
-        error, com_now, com, left_now, left, right_now, right, scratch, left_rotation_t,
-        right_rotation_t, torso_rotation_t, left_target, right_target, torso_target, products,
-        identity, q, posture_q, posture_home, posture_weight,
-    )  # fmt: skip
-    squared = norms[4]
-    if posture_q.size > 0:
-        squared += norms[5]
-    if math.isfinite(squared):
-        stack_jacobian(
-            jac, com_jacobian, joint_jacobians, left_now, right_now, columns, yielding,
-            yield_weight, error, weighted_error, normal, damping + error_damping * squared,
+    mode: int,
+) -> tuple[float, float, float, float, float]:
+    """The IK step's error and system, in ``track_tables``' tables (``track_views``' names).
+
+    Unless ``mode`` is ``SYSTEM_ONLY``, the error: COM, left sole position and rotation, right
+    sole position and rotation, torso rotation (3 rows each), then the posture rows
+    ``(home - q[posture_q]) * posture_weight``. Positions are target less current (``*_now``,
+    Pinocchio's). Rotation ``k`` (left sole, right sole, torso) is ``log3(R_now^T)``
+    (``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an upright target:
+    ``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else ``log3(R_target R_now^T)``,
+    the product formed in ``products[k]`` as numpy's ``np.dot`` forms it
+    (``_rotation_product``). Returns the COM error's norm, the larger of the soles' position and
+    of their rotation error norms, the torso's (``IKResult``'s errors; ``math.hypot``'s norms
+    and Python's ``max``, bit for bit) and the squared error: the six blocks' norms squared in
+    row order, plus the posture rows' squares summed in row order when there are fewer than
+    ``POSTURE_DOT_ROWS`` (``np.dot``'s sum: OpenBLAS's ``ddot`` adds them one by one below its
+    block; the caller adds ``np.dot``'s for more). With ``SYSTEM_ONLY`` the errors are 0 and
+    the squared error is the table's ``GIVEN_SQUARED_AT``.
+
+    Unless ``mode`` is ``ERROR_ONLY``, and when the squared error is finite, the system
+    (``_task_jacobian``) damped with ``damping + error_damping * squared``.
+    """
+    c = 0.0
+    foot_m = 0.0
+    foot_rad = 0.0
+    torso = 0.0
+    constants = ints[CONSTANTS]
+    squared = table[constants + GIVEN_SQUARED_AT]
+    if mode != SYSTEM_ONLY:
+        c, foot_m, foot_rad, torso, squared = _task_error(
+            table, ints, com_now, left_now, right_now, left_rotation_t, right_rotation_t,
+            torso_rotation_t, products, com, left, right, left_target, right_target,
+            torso_target, identity, q,
         )  # fmt: skip
-    return squared
+    if mode == ERROR_ONLY or not math.isfinite(squared):
+        return c, foot_m, foot_rad, torso, squared
+    damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared
+    _task_jacobian(
+        table, ints, com_jacobian, joint_jacobians, left_now, right_now, yielding, damping
+    )
+    return c, foot_m, foot_rad, torso, squared
 
 
 @kernel
@@ -452,7 +570,6 @@ def leg_limits_hit(
 @kernel
 def sole_error(
     error: NDArray[np.float64],
-    scratch: NDArray[np.float64],
     target: NDArray[np.float64],
     position: NDArray[np.float64],
     rotation: NDArray[np.float64],
@@ -465,7 +582,7 @@ def sole_error(
     of the sole's Jacobian into ``leg_jacobian``."""
     for i in range(3):
         error[i] = target[i] - position[i]
-    log3_into(rotation, scratch, error[3:6])
+    log3_into(rotation, error[3:6])
     for i in range(6):
         for k in range(leg.size):
             leg_jacobian[i, k] = frame_jacobian[i, 6 + leg[k]]

@@ -262,7 +262,6 @@ class MeasuredKinematics:
         self._v0 = np.zeros(self._model.nv)
         self._a = np.zeros(self._model.nv)
         self._dynamics = _ContactDynamicsBuffers(self._model.nv)
-        self._scratch = np.zeros((4, 3))  # log3_into's
         self._ankle_axes = [np.zeros((len(ids), 3)) for ids in self._joint_ids]
         # sole_correction's 6-D error and, per number of leg joints, its Jacobian (Fortran
         # order, as the column selection of Pinocchio's Jacobian is: BLAS forms J^T J from it
@@ -418,7 +417,7 @@ class MeasuredKinematics:
         upright = rotation is IDENTITY_ROTATION
         error, jac = self._error, self._leg_jacobians[len(leg)]
         sole_error(
-            error, self._scratch, position, translation,
+            error, position, translation,
             self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
         )  # fmt: skip
         n = len(leg)
