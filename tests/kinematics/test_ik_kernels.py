@@ -17,7 +17,7 @@ from walker.kinematics.ik_kernels import (
     GIVEN_SQUARED_AT,
     POSTURE_DOT_ROWS,
     SYSTEM_ONLY,
-    _rotation_product,
+    _task_error,
     clip_joints,
     correction_configuration,
     hypot3,
@@ -211,21 +211,27 @@ PRODUCT_SAMPLES_INTERPRETED = 500
 
 @pytest.mark.parametrize("interpreted", (False, True))
 def test_rotation_product_is_numpy_dot_bit_for_bit(interpreted):
-    """A target rotation times a measured one's transpose (a C-ordered view of Pinocchio's
-    Fortran-ordered matrix), as the IK's residual took it with ``np.dot``, and general 3x3
-    matrices over many magnitudes."""
-    fn = _rotation_product.py_func if interpreted else _rotation_product
+    """The error's product of a target rotation and a measured one's transpose (a C-ordered view
+    of Pinocchio's Fortran-ordered matrix), left in ``products``, is ``np.dot``'s, as the IK's
+    residual took it; compiled, also for general 3x3 matrices over many magnitudes (the
+    interpreted log3 of such a matrix would take a square root of a negative number)."""
+    fn = _task_error.py_func if interpreted else _task_error
+    tracker = WholeBodyIK(load_robot_model())._tracker
+    table, ints, _ = _tables(tracker)
+    views, q = tracker.views, tracker.ik.home_configuration()
     rng = np.random.default_rng(11)
-    out = np.zeros((3, 3))
+    products = np.zeros((3, 3, 3))
     for n in range(PRODUCT_SAMPLES_INTERPRETED if interpreted else PRODUCT_SAMPLES):
-        if n % 2:
+        if n % 2 or interpreted:
             target, now = pin.exp3(rng.normal(size=3)), pin.exp3(rng.normal(size=3))
         else:
             target = rng.normal(size=(3, 3)) * 10.0 ** rng.integers(-8, 8, size=(3, 3))
             now = rng.normal(size=(3, 3)) * 10.0 ** rng.integers(-8, 8, size=(3, 3))
         now_t = np.asfortranarray(now).T
-        fn(target, now_t, out)
-        assert np.array_equal(out, np.dot(target, now_t)), (target, now)
+        # the left sole's product alone (identity bits 2 and 4: the others upright)
+        fn(table, ints, views[0], views[1], views[3], now_t, *tracker.transposed[1:], products,
+           views[0], views[1], views[3], target, target, target, 6, q)  # fmt: skip
+        assert np.array_equal(products[0], np.dot(target, now_t)), (target, now)
 
 
 @pytest.mark.parametrize("rows", range(1, POSTURE_DOT_ROWS))

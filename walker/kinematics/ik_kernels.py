@@ -190,25 +190,13 @@ _DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
 
 
 @kernel
-def _two_product(x: float, y: float) -> tuple[float, float]:
-    """``x * y`` and its rounding error, exactly (Dekker's ``mul12``; the same pair as
-    ``fma(x, y, -x * y)`` gives wherever nothing underflows)."""
-    z = x * y
-    split = 134217729.0  # 2^27 + 1
-    t = split * x
-    hx = t - (t - x)
-    tx = x - hx
-    t = split * y
-    hy = t - (t - y)
-    ty = y - hy
-    return z, (((hx * hy - z) + hx * ty) + tx * hy) + tx * ty
-
-
-@kernel
 def hypot3(a: float, b: float, c: float) -> float:
     """``math.hypot(a, b, c)``, bit for bit: CPython's ``vector_norm`` (``mathmodule.c``), the
     coordinates scaled by a power of two, squared and summed exactly but for two lossy
-    fractions, and the square root corrected once."""
+    fractions, and the square root corrected once. Each product ``x * y`` is taken with its
+    rounding error exactly as CPython's ``dl_mul`` takes it (Dekker's ``mul12``: the same pair
+    as ``fma(x, y, -x * y)`` gives wherever nothing underflows), written out at both places
+    (a kernel of its own would be compiled, linked and optimized once more)."""
     x0 = abs(a)
     x1 = abs(b)
     x2 = abs(c)
@@ -233,33 +221,32 @@ def hypot3(a: float, b: float, c: float) -> float:
         factor = _DBL_MIN
     scale = math.ldexp(1.0, -exponent)
     csum, frac1, frac2 = 1.0, 0.0, 0.0
+    split = 134217729.0  # 2^27 + 1
     for x in (x0 * scale, x1 * scale, x2 * scale):
-        high, low = _two_product(x, x)
+        high = x * x
+        t = split * x
+        hx = t - (t - x)
+        tx = x - hx
+        low = (((hx * hx - high) + hx * tx) + tx * hx) + tx * tx
         total = csum + high
         frac2 += (csum - total) + high
         csum = total
         frac1 += low
     h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    high, low = _two_product(-h, h)
+    high = -h * h
+    t = split * -h
+    hx = t - (t - -h)
+    tx = -h - hx
+    t = split * h
+    hy = t - (t - h)
+    ty = h - hy
+    low = (((hx * hy - high) + hx * ty) + tx * hy) + tx * ty
     total = csum + high
     frac2 += (csum - total) + high
     csum = total
     frac1 += low
     h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
     return h / scale if factor == 1.0 else factor * (h / scale)
-
-
-@kernel
-def _rotation_product(
-    target: NDArray[np.float64], now_t: NDArray[np.float64], out: NDArray[np.float64]
-) -> None:
-    """``out = target @ now_t`` (3x3) as OpenBLAS's ``dgemm`` forms it for numpy's ``np.dot``:
-    each entry ``fma(a2, b2, fma(a1, b1, a0 * b0))``, the products summed in order with one
-    rounding each (``tests/kinematics/test_ik_kernels.py`` compares it with ``np.dot``)."""
-    for i in range(3):
-        for j in range(3):
-            first = target[i, 0] * now_t[0, j]
-            out[i, j] = fma(target[i, 2], now_t[2, j], fma(target[i, 1], now_t[1, j], first))
 
 
 # The IK step's int table (``track_tables``): a header, then the posture joints' indices into
@@ -366,8 +353,15 @@ def _task_error(
             target = torso_target
         rotation = now_t
         if not identity & (1 << k):
-            _rotation_product(target, now_t, products[k])
+            # target @ now_t as OpenBLAS's dgemm forms it for np.dot: each entry
+            # fma(a2, b2, fma(a1, b1, a0 * b0)), the products summed in order, rounded once each
             rotation = products[k]
+            for i in range(3):
+                for j in range(3):
+                    first = target[i, 0] * now_t[0, j]
+                    rotation[i, j] = fma(
+                        target[i, 2], now_t[2, j], fma(target[i, 1], now_t[1, j], first)
+                    )
         at = 6 + 6 * k - 3 * (k >> 1)  # 6, 12, 15
         log3_into(rotation, error[at : at + 3])
     home = ints[HOME]
@@ -495,8 +489,7 @@ def track_system(
     Pinocchio's). Rotation ``k`` (left sole, right sole, torso) is ``log3(R_now^T)``
     (``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an upright target:
     ``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else ``log3(R_target R_now^T)``,
-    the product formed in ``products[k]`` as numpy's ``np.dot`` forms it
-    (``_rotation_product``). Returns the COM error's norm, the larger of the soles' position and
+    the product formed in ``products[k]`` as numpy's ``np.dot`` forms it. Returns the COM error's norm, the larger of the soles' position and
     of their rotation error norms, the torso's (``IKResult``'s errors; ``math.hypot``'s norms
     and Python's ``max``, bit for bit) and the squared error: the six blocks' norms squared in
     row order, plus the posture rows' squares summed in row order when there are fewer than
