@@ -80,83 +80,23 @@ __all__ = [
 
 
 @kernel
-def _log3_near_pi(
-    r00: float,
-    r01: float,
-    r02: float,
-    r10: float,
-    r11: float,
-    r12: float,
-    r20: float,
-    r21: float,
-    r22: float,
-    tr: float,
-    out: NDArray[np.float64],
-) -> None:
-    """``log3_into``'s branch near pi on the renormalized rotation ``r`` and its trace ``tr``:
-    pinocchio's ``compute_theta_axis<i0>``, ``i0`` the largest diagonal term's (``i1``, ``i2``
-    the next two, cyclically), the rotation's entries picked for ``i0`` as floats."""
-    eps = 2.220446049250313e-16
-    v0 = 2.0 * r00 - tr + 1.0
-    v1 = 2.0 * r11 - tr + 1.0
-    v2 = 2.0 * r22 - tr + 1.0
-    if v0 >= v1:
-        i0 = 0 if v0 >= v2 else 2
-    else:
-        i0 = 1 if v1 >= v2 else 2
-    # val, r[i2, i1], r[i1, i2], r[i1, i0] + r[i0, i1] and r[i2, i0] + r[i0, i2]
-    if i0 == 0:
-        val, upper, lower, near, far = v0, r21, r12, r10 + r01, r20 + r02
-    elif i0 == 1:
-        val, upper, lower, near, far = v1, r02, r20, r21 + r12, r01 + r10
-    else:
-        val, upper, lower, near, far = v2, r10, r01, r02 + r20, r12 + r21
-    s = math.sqrt(val + eps + eps * eps) * (1.0 if upper >= lower else -1.0)
-    a0 = s / 2.0  # the axis's i0, i1 and i2 coordinates
-    a1 = 1.0 / (2.0 * s) * near
-    a2 = 1.0 / (2.0 * s) * far
-    w = 1.0 / (2.0 * s) * (upper - lower)
-    if i0 == 0:
-        x0, x1, x2 = a0, a1, a2
-    elif i0 == 1:
-        x0, x1, x2 = a2, a0, a1
-    else:
-        x0, x1, x2 = a1, a2, a0
-    norm = math.sqrt((x0 * x0 + x1 * x1) + x2 * x2)
-    theta = 2.0 * math.atan2(norm, w)
-    out[0] = theta * (x0 / norm)
-    out[1] = theta * (x1 / norm)
-    out[2] = theta * (x2 / norm)
-
-
-@kernel
 def log3_into(m: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     """``out[:] = pinocchio.log3(m)`` (3), bit for bit.
 
     Eigen's sums of three terms are reproduced as the wheel evaluates them: a contiguous
     vector's squared norm as ``(x0^2 + x1^2) + x2^2`` (a packet of two, then the rest), the
-    trace as ``r00 + (r11 + r22)`` (its unroller halves). The entries are read once into
-    floats (fewer array accesses for numba to type and lower: this kernel is inside two
-    others). Callers pass C-ordered matrices (a transposed view of Pinocchio's
-    Fortran-ordered ones) and a slice of their output, so that it compiles once.
+    trace as ``r00 + (r11 + r22)`` (its unroller halves). The entries are read once into floats
+    (fewer array accesses for numba to type and lower). Callers pass C-ordered matrices (a
+    transposed view of Pinocchio's Fortran-ordered ones) and a slice of their output, so that
+    it compiles once.
     """
     eps = 2.220446049250313e-16
     prec = 6.055454452393343e-06  # TaylorSeriesExpansion<double>::precision<2>(), eps^(1/3)
-    m00 = m[0, 0]
-    m01 = m[0, 1]
-    m10 = m[1, 0]
-    m11 = m[1, 1]
-    m20 = m[2, 0]
-    m21 = m[2, 1]
+    m00, m01, m10, m11, m20, m21 = m[0, 0], m[0, 1], m[1, 0], m[1, 1], m[2, 0], m[2, 1]
     # renormalize_rotation_matrix: columns 0 and 1 normalized, then c2 = c0 x c1, c0 = c1 x c2
     n0 = math.sqrt((m00 * m00 + m10 * m10) + m20 * m20)
     n1 = math.sqrt((m01 * m01 + m11 * m11) + m21 * m21)
-    r00 = m00 / n0
-    r10 = m10 / n0
-    r20 = m20 / n0
-    r01 = m01 / n1
-    r11 = m11 / n1
-    r21 = m21 / n1
+    r00, r10, r20, r01, r11, r21 = m00 / n0, m10 / n0, m20 / n0, m01 / n1, m11 / n1, m21 / n1
     r02 = r10 * r21 - r20 * r11
     r12 = r20 * r01 - r00 * r21
     r22 = r00 * r11 - r10 * r01
@@ -171,19 +111,40 @@ def log3_into(m: NDArray[np.float64], out: NDArray[np.float64]) -> None:
             theta = math.acos(cos_value) if tr >= -1.0 + prec else math.pi - expansion
         else:
             theta = expansion
-        a0 = 0.5 * (r21 - r12)
-        a1 = 0.5 * (r02 - r20)
-        a2 = 0.5 * (r10 - r01)
+        a0, a1, a2 = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
         if theta >= prec:
             t = theta / math.sin(theta)
         else:
             sq = (a0 * a0 + a1 * a1) + a2 * a2
             t = 1.0 + sq / 6.0 + sq * sq * 3.0 / 40.0
-        out[0] = t * a0
-        out[1] = t * a1
-        out[2] = t * a2
+        out[0], out[1], out[2] = t * a0, t * a1, t * a2
+        return
+    # near pi: pinocchio's compute_theta_axis<i0>, i0 the largest diagonal term's (i1, i2 the
+    # next two, cyclically): val, r[i2, i1], r[i1, i2], r[i1, i0] + r[i0, i1], r[i2, i0] + r[i0, i2]
+    v0, v1, v2 = 2.0 * r00 - tr + 1.0, 2.0 * r11 - tr + 1.0, 2.0 * r22 - tr + 1.0
+    if v0 >= v1:
+        i0 = 0 if v0 >= v2 else 2
     else:
-        _log3_near_pi(r00, r01, r02, r10, r11, r12, r20, r21, r22, tr, out)
+        i0 = 1 if v1 >= v2 else 2
+    if i0 == 0:
+        val, upper, lower, near, far = v0, r21, r12, r10 + r01, r20 + r02
+    elif i0 == 1:
+        val, upper, lower, near, far = v1, r02, r20, r21 + r12, r01 + r10
+    else:
+        val, upper, lower, near, far = v2, r10, r01, r02 + r20, r12 + r21
+    s = math.sqrt(val + eps + eps * eps) * (1.0 if upper >= lower else -1.0)
+    # the axis's i0, i1 and i2 coordinates, then in the order 0, 1, 2
+    a0, a1, a2 = s / 2.0, 1.0 / (2.0 * s) * near, 1.0 / (2.0 * s) * far
+    w = 1.0 / (2.0 * s) * (upper - lower)
+    if i0 == 0:
+        x0, x1, x2 = a0, a1, a2
+    elif i0 == 1:
+        x0, x1, x2 = a2, a0, a1
+    else:
+        x0, x1, x2 = a1, a2, a0
+    norm = math.sqrt((x0 * x0 + x1 * x1) + x2 * x2)
+    theta = 2.0 * math.atan2(norm, w)
+    out[0], out[1], out[2] = theta * (x0 / norm), theta * (x1 / norm), theta * (x2 / norm)
 
 
 _DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
