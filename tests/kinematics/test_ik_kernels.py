@@ -17,7 +17,6 @@ from walker.kinematics.ik_kernels import (
     GIVEN_SQUARED_AT,
     POSTURE_DOT_ROWS,
     SYSTEM_ONLY,
-    _task_error,
     clip_joints,
     correction_configuration,
     hypot3,
@@ -213,16 +212,15 @@ PRODUCT_SAMPLES_INTERPRETED = 500
 def test_rotation_product_is_numpy_dot_bit_for_bit(interpreted):
     """The error's product of a target rotation and a measured one's transpose (a C-ordered view
     of Pinocchio's Fortran-ordered matrix), left in ``products``, is ``np.dot``'s, as the IK's
-    residual took it; compiled, also for general 3x3 matrices over many magnitudes (the
-    interpreted log3 of such a matrix would take a square root of a negative number)."""
-    fn = _task_error.py_func if interpreted else _task_error
+    residual took it, and for general 3x3 matrices over many magnitudes."""
+    fn = track_system.py_func if interpreted else track_system
     tracker = WholeBodyIK(load_robot_model())._tracker
     table, ints, _ = _tables(tracker)
     views, q = tracker.views, tracker.ik.home_configuration()
     rng = np.random.default_rng(11)
     products = np.zeros((3, 3, 3))
     for n in range(PRODUCT_SAMPLES_INTERPRETED if interpreted else PRODUCT_SAMPLES):
-        if n % 2 or interpreted:
+        if n % 2:
             target, now = pin.exp3(rng.normal(size=3)), pin.exp3(rng.normal(size=3))
         else:
             target = rng.normal(size=(3, 3)) * 10.0 ** rng.integers(-8, 8, size=(3, 3))
@@ -230,7 +228,8 @@ def test_rotation_product_is_numpy_dot_bit_for_bit(interpreted):
         now_t = np.asfortranarray(now).T
         # the left sole's product alone (identity bits 2 and 4: the others upright)
         fn(table, ints, views[0], views[1], views[3], now_t, *tracker.transposed[1:], products,
-           views[0], views[1], views[3], target, target, target, 6, q)  # fmt: skip
+           views[6], views[7], views[0], views[1], views[3], target, target, target, 6, q, -1,
+           ERROR_ONLY)  # fmt: skip
         assert np.array_equal(products[0], np.dot(target, now_t)), (target, now)
 
 

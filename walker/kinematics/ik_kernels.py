@@ -8,11 +8,26 @@ the sole correction's configuration and a round of its active set, the measured 
 with its base quaternion, and the full inertia matrix of the contact inverse dynamics from the
 triangle Pinocchio fills.
 
-``track_system`` takes the step's own arrays as two tables (``track_tables``: floats and ints,
-made once; the tracker holds views of them, ``track_views``) and Pinocchio's as they are: fewer
-arguments to type, lower and unbox, for numba's first compile and for every call. The kernels
-it calls are called once each (a loop over the three rotations, one over the six norms), and
-read matrices into floats once: numba's compile time grows with the code it types and lowers.
+``track_system`` is the step's error and its system in one call. Unless its ``mode`` is
+``SYSTEM_ONLY``, the error: COM, left sole position and rotation, right sole position and
+rotation, torso rotation (3 rows each), then the posture rows
+``(home - q[posture_q]) * posture_weight``. Positions are target less current (``*_now``,
+Pinocchio's). Rotation ``k`` (left sole, right sole, torso) is ``log3(R_now^T)``
+(``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an upright target:
+``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else ``log3(R_target R_now^T)``, the
+product formed in ``products[k]``. Its norms are ``math.hypot``'s, the larger of two is Python's
+``max``, and the squared error is the six blocks' norms squared in row order, plus the posture
+rows' squares summed in row order when there are fewer than ``POSTURE_DOT_ROWS`` (the caller
+adds ``np.dot``'s for more); with ``SYSTEM_ONLY`` it is the table's ``GIVEN_SQUARED_AT``. Unless
+the mode is ``ERROR_ONLY``, and when the squared error is finite, the system (``_task_jacobian``)
+damped with ``damping + error_damping * squared``.
+
+It takes the step's own arrays as two tables (``track_tables``: floats and ints, made once;
+the tracker holds views of them, ``track_views``) and Pinocchio's as they are: fewer arguments
+to type, lower and unbox, for numba's first compile and for every call. The kernels it calls
+are called once each (a loop over the three rotations, one over the six norms), at most two
+deep, and read matrices into floats once: numba's first compile grows with the code it types
+and lowers, and each kernel inside another is linked and optimized again with it.
 Each operation is the one Pinocchio or numpy performs, in the same order, so the results are
 the same to the bit (the tests compare them with Pinocchio's and with the interpreted kernels):
 
@@ -274,82 +289,6 @@ def track_views(table: NDArray[np.float64], ints: NDArray[np.intp]) -> dict[str,
 
 
 @kernel
-def _task_error(
-    table: NDArray[np.float64],
-    ints: NDArray[np.intp],
-    com_now: NDArray[np.float64],
-    left_now: NDArray[np.float64],
-    right_now: NDArray[np.float64],
-    left_rotation_t: NDArray[np.float64],
-    right_rotation_t: NDArray[np.float64],
-    torso_rotation_t: NDArray[np.float64],
-    products: NDArray[np.float64],
-    com: NDArray[np.float64],
-    left: NDArray[np.float64],
-    right: NDArray[np.float64],
-    left_target: NDArray[np.float64],
-    right_target: NDArray[np.float64],
-    torso_target: NDArray[np.float64],
-    identity: int,
-    q: NDArray[np.float64],
-) -> tuple[float, float, float, float, float]:
-    """``track_system``'s error (its arguments, without the Jacobians, ``yielding`` and
-    ``mode``); returns what it returns."""
-    rows = ints[ROWS]
-    posture = ints[POSTURE]
-    error = table[:rows]
-    for i in range(3):
-        error[i] = com[i] - com_now[i]
-        error[3 + i] = left[i] - left_now[i]
-        error[9 + i] = right[i] - right_now[i]
-    for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
-        if k == 0:
-            now_t = left_rotation_t
-            target = left_target
-        elif k == 1:
-            now_t = right_rotation_t
-            target = right_target
-        else:
-            now_t = torso_rotation_t
-            target = torso_target
-        rotation = now_t
-        if not identity & (1 << k):
-            # target @ now_t as OpenBLAS's dgemm forms it for np.dot: each entry
-            # fma(a2, b2, fma(a1, b1, a0 * b0)), the products summed in order, rounded once each
-            rotation = products[k]
-            for i in range(3):
-                for j in range(3):
-                    first = target[i, 0] * now_t[0, j]
-                    rotation[i, j] = fma(
-                        target[i, 2], now_t[2, j], fma(target[i, 1], now_t[1, j], first)
-                    )
-        at = 6 + 6 * k - 3 * (k >> 1)  # 6, 12, 15
-        log3_into(rotation, error[at : at + 3])
-    home = ints[HOME]
-    weight = table[ints[CONSTANTS] + POSTURE_WEIGHT_AT]
-    posture_sum = 0.0
-    for k in range(posture):
-        row = (table[home + k] - q[ints[HEADER + k]]) * weight
-        error[18 + k] = row
-        posture_sum += row * row
-    norms = table[ints[NORMS] : ints[NORMS] + 6]
-    squared = 0.0  # the six blocks' norms squared, in row order (0 + x is x for x >= 0)
-    for b in range(6):
-        norm = hypot3(error[3 * b], error[3 * b + 1], error[3 * b + 2])
-        norms[b] = norm
-        squared += norm * norm
-    if 0 < posture < POSTURE_DOT_ROWS:
-        squared += posture_sum
-    # blocks: COM, left position, left rotation, right position, right rotation, torso;
-    # max(a, b) is a unless b is larger
-    lp = norms[1]
-    lr = norms[2]
-    rp = norms[3]
-    rr = norms[4]
-    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared
-
-
-@kernel
 def _task_jacobian(
     table: NDArray[np.float64],
     ints: NDArray[np.intp],
@@ -442,44 +381,59 @@ def track_system(
     yielding: int,
     mode: int,
 ) -> tuple[float, float, float, float, float]:
-    """The IK step's error and system, in ``track_tables``' tables (``track_views``' names).
-
-    Unless ``mode`` is ``SYSTEM_ONLY``, the error: COM, left sole position and rotation, right
-    sole position and rotation, torso rotation (3 rows each), then the posture rows
-    ``(home - q[posture_q]) * posture_weight``. Positions are target less current (``*_now``,
-    Pinocchio's). Rotation ``k`` (left sole, right sole, torso) is ``log3(R_now^T)``
-    (``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an upright target:
-    ``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else ``log3(R_target R_now^T)``,
-    the product formed in ``products[k]`` as numpy's ``np.dot`` forms it. Returns the COM error's norm, the larger of the soles' position and
-    of their rotation error norms, the torso's (``IKResult``'s errors; ``math.hypot``'s norms
-    and Python's ``max``, bit for bit) and the squared error: the six blocks' norms squared in
-    row order, plus the posture rows' squares summed in row order when there are fewer than
-    ``POSTURE_DOT_ROWS`` (``np.dot``'s sum: OpenBLAS's ``ddot`` adds them one by one below its
-    block; the caller adds ``np.dot``'s for more). With ``SYSTEM_ONLY`` the errors are 0 and
-    the squared error is the table's ``GIVEN_SQUARED_AT``.
-
-    Unless ``mode`` is ``ERROR_ONLY``, and when the squared error is finite, the system
-    (``_task_jacobian``) damped with ``damping + error_damping * squared``.
-    """
-    c = 0.0
-    foot_m = 0.0
-    foot_rad = 0.0
-    torso = 0.0
-    constants = ints[CONSTANTS]
+    """The IK step's error and system in ``track_tables``' tables (``track_views``' names), as
+    the module docstring's ``track_system`` describes them; returns the COM error's norm, the
+    larger of the soles' position and of their rotation error norms, the torso's and the
+    squared error (the given one, and zero errors, with ``SYSTEM_ONLY``)."""
+    rows, posture, constants = ints[ROWS], ints[POSTURE], ints[CONSTANTS]
+    error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
     squared = table[constants + GIVEN_SQUARED_AT]
     if mode != SYSTEM_ONLY:
-        c, foot_m, foot_rad, torso, squared = _task_error(
-            table, ints, com_now, left_now, right_now, left_rotation_t, right_rotation_t,
-            torso_rotation_t, products, com, left, right, left_target, right_target,
-            torso_target, identity, q,
-        )  # fmt: skip
-    if mode == ERROR_ONLY or not math.isfinite(squared):
-        return c, foot_m, foot_rad, torso, squared
-    damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared
-    _task_jacobian(
-        table, ints, com_jacobian, joint_jacobians, left_now, right_now, yielding, damping
-    )
-    return c, foot_m, foot_rad, torso, squared
+        for i in range(3):
+            error[i] = com[i] - com_now[i]
+            error[3 + i] = left[i] - left_now[i]
+            error[9 + i] = right[i] - right_now[i]
+        for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
+            if k == 0:
+                now_t, target = left_rotation_t, left_target
+            elif k == 1:
+                now_t, target = right_rotation_t, right_target
+            else:
+                now_t, target = torso_rotation_t, torso_target
+            rotation = now_t
+            if not identity & (1 << k):
+                rotation = products[k]  # target @ now_t as OpenBLAS's dgemm forms it
+                for i in range(3):
+                    for j in range(3):
+                        first = target[i, 0] * now_t[0, j]
+                        rotation[i, j] = fma(
+                            target[i, 2], now_t[2, j], fma(target[i, 1], now_t[1, j], first)
+                        )
+            at = 6 + 6 * k - 3 * (k >> 1)  # 6, 12, 15
+            log3_into(rotation, error[at : at + 3])
+        home, weight = ints[HOME], table[constants + POSTURE_WEIGHT_AT]
+        posture_sum = 0.0
+        for k in range(posture):
+            row = (table[home + k] - q[ints[HEADER + k]]) * weight
+            error[18 + k] = row
+            posture_sum += row * row
+        squared = 0.0  # the six blocks' norms squared, in row order (0 + x is x for x >= 0)
+        for b in range(6):
+            norms[b] = hypot3(error[3 * b], error[3 * b + 1], error[3 * b + 2])
+            squared += norms[b] * norms[b]
+        if 0 < posture < POSTURE_DOT_ROWS:
+            squared += posture_sum
+    if mode != ERROR_ONLY and math.isfinite(squared):
+        damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared
+        _task_jacobian(
+            table, ints, com_jacobian, joint_jacobians, left_now, right_now, yielding, damping
+        )
+    if mode == SYSTEM_ONLY:
+        return 0.0, 0.0, 0.0, 0.0, squared
+    # blocks: COM, left position, left rotation, right position, right rotation, torso;
+    # max(a, b) is a unless b is larger
+    lp, lr, rp, rr = norms[1], norms[2], norms[3], norms[4]
+    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared
 
 
 @kernel
