@@ -690,6 +690,8 @@ class IKTracker:
         model = self.model = ik.model
         self._left_id, self._right_id, self._torso_id = ik._left_id, ik._right_id, ik._torso_id
         self._rows = ik._rows
+        # whether the posture rows' squared norm is the kernel's (np.dot's, for fewer rows)
+        self._fused = self._rows - 18 < POSTURE_DOT_ROWS
         nv = model.nv
         data = model.createData()
         self.data = data
@@ -742,8 +744,10 @@ class IKTracker:
             self.table, self.ints, views[0], views[1], views[3], *self.transposed,
             self.products, *views[6:8],
         )  # fmt: skip
-        # the targets' places in a ``SYSTEM_ONLY`` call, which reads none of them
-        self._unread = (views[0], views[1], views[3], *self.products, 7)
+        # the rotation arguments of three upright targets (``_rotation_targets``), and the
+        # targets' places in a ``SYSTEM_ONLY`` call, which reads none of them
+        self._upright = (*self.products, 7)
+        self._unread = (views[0], views[1], views[3], *self._upright)
 
     def __deepcopy__(self, memo: dict) -> IKTracker:
         new = copy_attributes(self, memo)
@@ -779,7 +783,7 @@ class IKTracker:
             *self.head, com, left_position, right_position, *rotation_arguments, q, -1,
             ERROR_ONLY,
         )  # fmt: skip
-        if self._rows - 18 >= POSTURE_DOT_ROWS:  # else the kernel's sum is np.dot's
+        if not self._fused:  # else the kernel's sum is np.dot's
             posture_error = self.posture_error
             total += float(posture_error.dot(posture_error))
         return c, foot_m, foot_rad, t, total
@@ -791,6 +795,8 @@ class IKTracker:
         log3(R^T) bit for bit, so an identity target (bit k set) takes no product, and a
         block of the products' scratch is passed in its place (never read)."""
         identity, products = IDENTITY_ROTATION, self.products
+        if left is identity and right is identity and torso is identity:
+            return self._upright  # the controller's targets, built once
         upright = 0
         if left is identity:
             upright, left = 1, products[0]
@@ -799,24 +805,6 @@ class IKTracker:
         if torso is identity:
             upright, torso = upright | 4, products[2]
         return left, right, torso, upright
-
-    def _system(
-        self,
-        q: NDArray[np.float64],
-        com: NDArray[np.float64],
-        left_position: NDArray[np.float64],
-        rotation_arguments: tuple,
-        right_position: NDArray[np.float64],
-        yielding: int,
-    ) -> float:
-        """The step's error at ``q`` and, when finite, its Jacobian and damped normal matrix
-        (``track_system``: ``residual``'s error and the system ``_newton_step`` solves in one
-        call, where the posture rows' squared norm is the kernel's), on the rotation targets as
-        ``_rotation_targets`` gave them. Returns the squared error."""
-        return track_system(
-            *self.head, com, left_position, right_position, *rotation_arguments, q, yielding,
-            ERROR_AND_SYSTEM,
-        )[4]  # fmt: skip
 
     def step(
         self,
@@ -911,12 +899,12 @@ class IKTracker:
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
             self.q = q
-        fused = self._rows - 18 < POSTURE_DOT_ROWS  # the posture rows' norm is the kernel's
-        if fused:
-            squared_error = self._system(
-                q, com_world, left_foot_position, rotation_arguments, right_foot_position,
-                yielding,
-            )  # fmt: skip
+        fused = self._fused
+        if fused:  # the error and the system the step solves, in one call
+            squared_error = track_system(
+                *self.head, com_world, left_foot_position, right_foot_position,
+                *rotation_arguments, q, yielding, ERROR_AND_SYSTEM,
+            )[4]  # fmt: skip
         else:
             squared_error = self.residual(
                 q, com_world, left_foot_position, right_foot_position, rotation_arguments
@@ -933,7 +921,7 @@ class IKTracker:
     ) -> NDArray[np.float64]:
         """The configuration one damped Newton step from ``q`` takes (joints within limits),
         from the error ``residual`` left in ``error`` (and, when ``stacked``, the Jacobian and
-        normal matrix ``_system`` built with it)."""
+        normal matrix the fused ``track_system`` call built with it)."""
         ik = self.ik
         model, jac = self.model, self.jacobian
         # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
