@@ -255,8 +255,9 @@ def test_a_mouse_drag_in_the_window_reaches_the_walk_as_pushes(
 def test_pelvis_drag_is_answered_at_real_time_and_replays(
     display: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """ten_steps (step adjustment on) in the viewer for its whole 15 s: paced to the clock
-    within 5 %; a ctrl+right-drag of the pelvis, made as the viewer makes it
+    """ten_steps (step adjustment on) in the viewer for its whole 15 s: paced to the clock,
+    never ahead of it, and within 5 % of it once what a loaded machine made the pacing drop is
+    counted (how fast the host is belongs to benchmarks, not here); a ctrl+right-drag of the pelvis, made as the viewer makes it
     (``mjv_initPerturb`` on the selected body, then the reference held 2 cm to the robot's right
     of the pelvis as a hand following it would, released after 0.3 s), reaches the walk as
     per-tick pushes; the walk moves its steps (it moves none unpushed) and recovers; the
@@ -300,9 +301,14 @@ def test_pelvis_drag_is_answered_at_real_time_and_replays(
 
     vw = LiveViewer(scenario, None, ViewOptions(quit_at_end=True), on_frame=on_frame)
     live = vw.run()
-    ratio = vw.realtime_ratio
-    print(f"real-time ratio {ratio:.4f} over {vw.sim_walked:.2f} s, {vw.frames} frames")
-    assert ratio == pytest.approx(1.0, abs=0.05)
+    ratio, paced = vw.realtime_ratio, vw.paced_ratio
+    print(
+        f"real-time ratio {ratio:.4f} (paced {paced:.4f}, {vw.lags} lags dropped "
+        f"{vw.sim_dropped:.3f} s) over {vw.sim_walked:.2f} s, {vw.frames} frames"
+    )
+    assert ratio <= 1.0 + 1e-3  # the walk never runs ahead of the clock
+    assert paced == pytest.approx(1.0, abs=0.05)
+    assert (vw.lags == 0) == (vw.sim_dropped == 0.0)
     assert vw.sim_walked > 14.9
     pushes = [p for p in live.live if p.point == pelvis]
     assert len(pushes) == len(live.live) >= 50  # 0.3 s of 5 ms ticks

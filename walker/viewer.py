@@ -320,6 +320,10 @@ class LiveViewer:
         self.sim_walked = 0.0
         self.wall_walked = 0.0
         self.frames = 0
+        # what the pacing gave up when the machine fell behind the clock by more than MAX_LAG_S:
+        # simulated seconds not walked (the walk goes on from where it is) and how many times
+        self.sim_dropped = 0.0
+        self.lags = 0
 
     # the key callback runs on the window's thread: it only queues
     def _on_key(self, key: int) -> None:
@@ -515,7 +519,10 @@ class LiveViewer:
                     if time.perf_counter() - frame > 0.5 * FRAME_S:
                         break  # draw now; the pacing catches up next frame
                 if target - walk.time > MAX_LAG_S * speed:  # the machine is too slow: go on
-                    anchor_wall, anchor_sim = time.perf_counter(), walk.time  # from here
+                    now = time.perf_counter()
+                    self.sim_dropped += target + (now - frame) * speed - walk.time
+                    self.lags += 1
+                    anchor_wall, anchor_sim = now, walk.time  # from here
                 self.sim_walked += walk.time - t_before
             self._show_state()
             if self.on_frame is not None:
@@ -536,6 +543,15 @@ class LiveViewer:
     def realtime_ratio(self) -> float | None:
         """Simulated over wall seconds while walking (not paused), at the current speed's 1."""
         return self.sim_walked / self.wall_walked if self.wall_walked > 0 else None
+
+    @property
+    def paced_ratio(self) -> float | None:
+        """The simulated seconds walked and those the pacing dropped (``sim_dropped``) over the
+        wall seconds walking: 1 when the pacing follows the clock, however slow the machine (a
+        slow one drops, it does not fall further behind); ``realtime_ratio`` is this less what
+        the machine could not keep up with."""
+        walked = self.sim_walked + self.sim_dropped
+        return walked / self.wall_walked if self.wall_walked > 0 else None
 
 
 def _copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
