@@ -5,7 +5,8 @@
 Every figure that matters is a ratio measured in the same run (these machines are shared and
 noisy): the full-body loop's wall time over bare ``mj_step`` of the same model for the same
 simulated time, the second bundled robot's (the humanoid's) ten-step walk per simulated second
-over the biped's, the 200-step walk's cost per simulated second over the ten-step walk's, the
+over the biped's, the 200-step walk's cost per simulated second over the ten-step walk's (each
+over bare ``mj_step`` timed beside it, as the two run minutes apart), the
 threshold search with ``--jobs 2`` over ``--jobs 1``, one full-body threshold search forked at the
 push over the same from t = 0, a small full-body map with survived runs stopped at recovery over
 the same with ``--full-runs``, and that map on a local Ray over worker processes (with its cells
@@ -281,12 +282,21 @@ def _timed_run(scenario, backend: str) -> tuple[dict, float]:
 
 
 def _long_walk_child(steps: int) -> None:
-    """Subprocess: a long full-body walk; prints its timing and peak RSS as JSON."""
+    """Subprocess: a long full-body walk; prints its timing, bare ``mj_step``'s for the same
+    simulated time (the mean of one just before and one just after it: the host's speed drifts
+    over minutes, so the long walk is compared with the ten-step one as ratios to their own bare
+    ``mj_step``) and peak RSS as JSON. A one-step walk first loads the compiled kernels from the
+    cache, as the parent's warm runs do for the ten-step walk."""
+    _timed_run(walker.load_scenario("ten_steps", ["gait.steps=1"]), "mujoco")
     s = walker.load_scenario("ten_steps", [f"gait.steps={steps}"])
+    sim_time = s.walk_time  # about the walk's; bare is taken per second
+    before = _bare_mj_step_seconds(sim_time, "biped", s.simulation.dt) / sim_time
     summary, wall = _timed_run(s, "mujoco")
+    after = _bare_mj_step_seconds(sim_time, "biped", s.simulation.dt) / sim_time
     rss_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     print(json.dumps({"status": summary["status"], "sim_time_s": summary["sim_time_s"],
-                      "wall_s": wall, "peak_rss_mb": rss_kb / 1024.0}))  # fmt: skip
+                      "wall_s": wall, "bare_s": 0.5 * (before + after) * summary["sim_time_s"],
+                      "peak_rss_mb": rss_kb / 1024.0}))  # fmt: skip
 
 
 def _warm_cell_worker() -> None:
@@ -513,8 +523,9 @@ def main(argv: list[str] | None = None) -> int:
         check=True, capture_output=True, text=True,
     )  # fmt: skip
     long_walk = json.loads(out.stdout.strip().splitlines()[-1])
-    cost_ten = loop_s / sim_time
-    cost_long = long_walk["wall_s"] / long_walk["sim_time_s"]
+    cost_ten = loop_s / bare_s  # each walk's cost over bare mj_step of its own minutes
+    cost_long = long_walk["wall_s"] / long_walk["bare_s"]
+    raw_ratio = (long_walk["wall_s"] / long_walk["sim_time_s"]) / (loop_s / sim_time)
     # threshold search, jobs 1 vs 2
     thr_runs = {j: [_threshold_wall(j) for _ in range(2)] for j in (1, 2)}
     thr = {f"jobs{j}": statistics.median(w for w, _ in runs) for j, runs in thr_runs.items()}
@@ -568,7 +579,10 @@ def main(argv: list[str] | None = None) -> int:
         "setup_s": breakdown["setup_s"],  # backend, settle and planning: outside the per-tick loop
         "preview_s": breakdown["preview_s"],  # of it, the momentum preview's prediction
         "long_walk": long_walk | {"steps": args.long_steps},
+        # per simulated second, each over bare mj_step timed beside it (target within 10 %)
         "long_walk_cost_ratio": cost_long / cost_ten,
+        # the same in wall seconds alone: it moves with the host's speed between the two
+        "long_walk_wall_ratio": raw_ratio,
         "lipm_realtime_factor": sim_time / statistics.median(lipm),
         "threshold_wall_s": thr,
         "threshold_jobs2_over_jobs1": thr["jobs2"] / thr["jobs1"],
