@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 from scipy.linalg.blas import dsyrk
 
-from walker.kinematics import WholeBodyIK
+from walker.kinematics import IDENTITY_ROTATION, WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
 from walker.kinematics.ik_kernels import (
     ERROR_AND_SYSTEM,
@@ -202,6 +202,28 @@ def test_track_system_is_its_error_then_its_system(robot):
                           ERROR_AND_SYSTEM)  # fmt: skip
             assert np.array_equal(np.float64(got), np.float64(norms), equal_nan=True)
             np.testing.assert_array_equal(got_table, table)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_a_step_on_a_system_only_call_is_the_fused_step_bit_for_bit(robot):
+    """``_newton_step`` unfused (its own ``SYSTEM_ONLY`` call on the error and squared error a
+    residual left, as for ``POSTURE_DOT_ROWS`` posture rows or more) takes the step the fused
+    call's system takes."""
+    ik = WholeBodyIK(load_robot_model(robot))
+    tracker = ik._tracker
+    rng = np.random.default_rng(37)
+    for n, q in enumerate(_configurations(ik, rng)[:6]):
+        tracker.kinematics(q)
+        views = tracker.views
+        targets = tuple(views[k] + rng.normal(scale=0.01, size=3) for k in (0, 1, 3))
+        rotations = tracker._rotation_targets(IDENTITY_ROTATION, IDENTITY_ROTATION,
+                                              IDENTITY_ROTATION)  # fmt: skip
+        yielding = n % 3 - 1
+        steps = []
+        for mode in (ERROR_AND_SYSTEM, ERROR_ONLY):
+            squared = track_system(*tracker.head, *targets, *rotations, q, yielding, mode)[4]
+            steps.append(tracker._newton_step(q, squared, yielding, mode == ERROR_AND_SYSTEM))
+        np.testing.assert_array_equal(steps[0], steps[1])
 
 
 PRODUCT_SAMPLES = 20000  # random rotation pairs, compiled
