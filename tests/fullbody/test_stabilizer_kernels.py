@@ -36,6 +36,7 @@ def _params(heading=False, torso=True, latch=True):
     p["latch_leg_stiffness"], p["loaded_release"], p["dt"] = False, 1.0 - DT / 0.1, DT
     p["dcm_low"], p["dcm_high"], p["world_release"] = 0.03, 0.06, 0.1
     p["world_rate"], p["landed_rate"] = DT / 0.1, DT / 0.02
+    p["world_on"], p["com_height"] = True, 1.0
     return params
 
 
@@ -80,7 +81,8 @@ def _support_case(rng, swing, heading):
     view["held_on"][:] = rng.integers(0, 2, 2)
     view["tilt_correction"][:] = rng.normal(0, 0.01, 2)
     view["difference"][:] = (0.002, 30.0)
-    return {"inputs": inputs, "state": state, "ticks": ticks}
+    dcm = (rng.normal(0, 0.04, 2), rng.normal(0, 0.01, 2))  # the estimate, the reference
+    return {"inputs": inputs, "dcm": dcm, "state": state, "ticks": ticks}
 
 
 def _view(case, name):
@@ -89,13 +91,13 @@ def _view(case, name):
 
 
 def _distribution(fn, params, case):
-    return fn(*case["inputs"], params, case["state"], case["ticks"])
+    return fn(*case["inputs"], *case["dcm"], params, case["state"], case["ticks"])
 
 
 def _target_inputs(rng):
-    """Step 3 to 7's inputs but the distribution's: the ankle points, the command's COM,
-    height and soles, the base's orientation."""
-    return (rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 2), 1.0,
+    """Step 3 to 7's inputs but the distribution's: the ankle points, the command's COM and
+    soles, the base's orientation."""
+    return (rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 2),
             rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), _rotation(rng))  # fmt: skip
 
 
@@ -139,15 +141,19 @@ def _joints_case(rng):
     view = k.joint_views(table, 6)
     view["limits"][:] = (-0.5 * np.ones(n), 0.5 * np.ones(n))
     view["steps"][:], view["offsets"][:] = rng.normal(0, 0.01, (2, 6)), rng.normal(0, 0.01, (2, 6))
+    state, ticks = k.new_state()  # the support kernels' decisions: the left leg decays, the
+    world = k.state_views(state, ticks)  # right one corrects, the DCM fade on part way
+    world["fade"][:], world["rates"][:], world["modes"][:] = (0.7, 0.99), (0.05, 0.1), (0, 1)
     return {
-        "inputs": (True, 0.7, 0.99, k.DECAY, k.CORRECT, 0.05, 0.1, rng.uniform(-0.6, 0.6, n),
-                   rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n), True, 0),
-        "out": np.zeros((2, n)), "table": table,
+        "inputs": (rng.uniform(-0.6, 0.6, n), rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n),
+                   True, 0),
+        "out": np.zeros((2, n)), "table": table, "state": state, "ticks": ticks,
     }  # fmt: skip
 
 
 def _joints(fn, case):
-    fn(*case["inputs"], case["out"], _params(), _index(), case["table"])
+    fn(*case["inputs"], case["out"], _params(), _index(), case["table"], case["state"],
+       case["ticks"])  # fmt: skip
 
 
 def test_the_compiled_joint_targets_are_their_python_to_the_bit():
@@ -167,7 +173,10 @@ def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within
     steps, offsets, qdd, accel = view["steps"], view["offsets"], view["qdd"], view["accel"]
     before = offsets.copy()
     _joints(k.joint_targets, case)
-    _, fade, free_release, _, _, _, rate, q_ik, q_prev, qd_prev, _, _ = case["inputs"]
+    q_ik, q_prev, qd_prev, _, _ = case["inputs"]
+    world = k.state_views(case["state"], case["ticks"])
+    assert world["modes"].tolist() == [k.DECAY, k.CORRECT]
+    (_, rate), (_, free_release) = world["rates"], world["fade"]
     loaded = before[0] * params[0]["loaded_release"]
     free = (before[1] + rate * steps[1]) * free_release
     np.testing.assert_array_equal(offsets, [loaded, free])
@@ -309,8 +318,8 @@ def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
         for fn in (k.support, k.support.py_func):
             one, two = copy.deepcopy(case), copy.deepcopy(case)
             dz = fn(
-                *one["inputs"], left_ankle, right_ankle, *command, params, _difference_params(),
-                one["state"], one["ticks"],
+                *one["inputs"], left_ankle, right_ankle, *command, *one["dcm"], params,
+                _difference_params(), one["state"], one["ticks"],
             )  # fmt: skip
             total = _distribution(k.contact_and_distribution, params, two)
             dz_two = k.torques_and_targets(
@@ -320,6 +329,29 @@ def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
             assert _same_bits(dz, dz_two)
             assert _same_bits(one["state"], two["state"])
             assert _same_bits(one["ticks"], two["ticks"])
+
+
+@pytest.mark.parametrize("swing", [1, 0, -1])
+def test_the_support_kernels_leave_the_world_corrections_decisions_in_the_tables(swing):
+    seen = set()
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        params = _params()
+        case = _support_case(rng, swing, False)
+        case["inputs"][1][:, 2] = rng.uniform(0.0, 2.0 * params[0]["f_low"], 2)
+        left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(200 + seed))
+        k.support(
+            *case["inputs"], left_ankle, right_ankle, *command, *case["dcm"], params,
+            _difference_params(), case["state"], case["ticks"],
+        )  # fmt: skip
+        view = k.state_views(case["state"], case["ticks"])
+        expected = k.world_modes.py_func(
+            swing, *case["dcm"], case["inputs"][1], view["stance_ticks"], params
+        )
+        got = (*view["fade"], *view["modes"], *view["rates"])
+        assert all(_same_bits(a, b) for a, b in zip(got, expected, strict=True)), seed
+        seen.add(tuple(view["modes"]))
+    assert len(seen) > 1  # the cases reach more than one mode
 
 
 def test_the_state_views_are_disjoint_blocks_that_cover_the_tables():
@@ -333,6 +365,7 @@ def test_the_state_views_are_disjoint_blocks_that_cover_the_tables():
         view[...] = n
     pairs = [k.ROW_WEIGHTS, k.ROW_CONTACT, k.ROW_SHARE, k.ROW_TILT_CORRECTION, k.ROW_DIFFERENCE]
     pairs += [k.ROW_TILT, k.ROW_TILT + 1, k.ROW_COPS, k.ROW_COPS + 1, k.ROW_LOCAL, k.ROW_LOCAL + 1]
+    pairs += [k.ROW_WORLD, k.ROW_RATES]
     unused = np.zeros(state.shape, dtype=bool)
     unused[pairs, 2] = True
     assert np.all((state == 0) == unused) and np.all(ticks != 0)

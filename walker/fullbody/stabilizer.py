@@ -95,8 +95,8 @@ The measurements behind each of these choices are in ``docs/stabilizer.md``. Thi
 no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 
 Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
-(steps 1 to 5 in one call, what the legs' world correction does in one, the correction and
-the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
+(steps 1 to 5 and what the legs' world correction does this tick in one call, the correction
+and the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
 products NumPy gives to BLAS run between them, so that a walk logs the same bits with numba as
 without (``WALKER_NO_JIT=1``).
 """
@@ -113,7 +113,6 @@ from walker.control import GRAVITY, Command
 from walker.errors import IKError
 from walker.fullbody.stabilizer_kernels import (
     CORRECT,
-    DECAY,
     DIFFERENCE_PARAMS,
     PARAMS,
     contact_and_distribution,
@@ -127,7 +126,6 @@ from walker.fullbody.stabilizer_kernels import (
     state_views,
     support,
     torques_and_targets,
-    world_modes,
 )
 from walker.interfaces import JointCommand, RobotDescription, SensorReadings, frozen_instance
 from walker.kinematics import IDENTITY_ROTATION
@@ -268,6 +266,7 @@ def _kernel_params(
     p["world_release"] = g.swing_world_release
     p["world_rate"] = min(1.0, dt / g.swing_world_time) if g.swing_world_time > 0 else 0.0
     p["landed_rate"] = min(1.0, dt / g.landed_world_time)
+    p["world_on"] = g.swing_world_time > 0  # each leg's joints from the measured base
     return params
 
 
@@ -316,12 +315,13 @@ class LegWorldCorrection:
     ``swing_world_release``, the leg back on the IK's solution.
 
     Its explicit state: the two legs' offsets [rad], ``offsets`` (a row per leg, in the order of
-    its joints, padded with zeros). ``prepare`` decides each leg's mode and takes the
-    Gauss-Newton steps; ``stabilizer_kernels.joint_targets`` applies them."""
+    its joints, padded with zeros). The support kernels decide each leg's mode
+    (``stabilizer_kernels.world_modes``), ``prepare`` takes the Gauss-Newton steps,
+    ``stabilizer_kernels.joint_targets`` applies them."""
 
-    def __init__(self, gains, dt, fk, leg_idx, leg_limits, params: NDArray) -> None:
+    def __init__(self, gains, dt, fk, leg_idx, leg_limits) -> None:
         self.gains, self.dt, self.fk = gains, dt, fk
-        self._leg_idx, self._leg_limits, self._params = leg_idx, leg_limits, params
+        self._leg_idx, self._leg_limits = leg_idx, leg_limits
         width = max(len(leg) for leg in leg_idx)
         self.offsets = np.zeros((2, width))
         self.steps = np.zeros((2, width))  # each leg's Gauss-Newton step this tick [rad]
@@ -334,25 +334,20 @@ class LegWorldCorrection:
         """Each leg's offset [rad] (views)."""
         return [self.offsets[i, : len(leg)] for i, leg in enumerate(self._leg_idx)]
 
-    def prepare(self, swing, command, joints, q, force, feet, soles, stance_ticks):
-        """Each leg's mode this tick (``DECAY``, ``CORRECT`` or ``HOLD``), and the step toward
-        its world target of a free foot off the floor into ``steps`` (``force`` the feet's
-        measured forces; on the measured ``joints``, the IK's ``q`` with the leg's offset).
-        Returns the DCM fade (1 near the plan, 0 past ``swing_world_dcm``), the free feet's
-        release factor, the two legs' modes and the shares of their steps taken (the modes
-        and the rest: ``stabilizer_kernels.world_modes``)."""
-        fade, free_release, left, right, left_rate, right_rate = world_modes(
-            swing, command.dcm_estimate, command.dcm_reference, force, stance_ticks, self._params
-        )
-        if fade > 0.0:
-            for i, mode in ((0, left), (1, right)):
+    def prepare(self, joints, q, feet, soles, fade, modes) -> None:
+        """The step toward its world target of a free foot off the floor into ``steps`` (on the
+        measured ``joints``, the IK's ``q`` with the leg's offset), from what the correction
+        does this tick (``stabilizer_kernels.world_modes``, run by the support kernels): the DCM
+        fade and the free feet's release factor ``fade``, the legs' ``modes`` (``DECAY``,
+        ``CORRECT`` or ``HOLD``)."""
+        if fade[0] > 0.0:
+            for i, mode in enumerate(modes.tolist()):
                 if mode == CORRECT:  # the leg's joints: the IK's with its offset
                     leg = self._leg_idx[i]
                     self.steps[i, : len(leg)] = self.fk.sole_correction(
                         i, joints, leg, feet[i], soles[i], limits=self._leg_limits[i],
                         leg_joints=(q, self.offsets[i, : len(leg)]),
                     )  # fmt: skip
-        return fade, free_release, (left, right), (left_rate, right_rate)
 
 
 class LegServos:
@@ -486,6 +481,8 @@ class Stabilizer:
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
         self._params = _kernel_params(g, description, control_dt, heading_tracking)
+        self._params[0]["com_height"] = kinematics.com_height
+        self._world_on = g.swing_world_time > 0  # step 6's world correction
         ankles = {j for f in feet for j in f.ankle_joints}
         self._index = index_table(
             [f.ankle_joints for f in feet]
@@ -494,7 +491,7 @@ class Stabilizer:
             + [description.posture_joints, [j for j in range(len(names)) if j not in ankles]]
         )
         self.force_difference = ForceDifferenceControl(g, control_dt)
-        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, self._params)
+        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits)
         self.legs = LegServos(
             description, kinematics, self.fk, g, control_dt, self._ankle_idx, self._params,
             self._index,
@@ -513,7 +510,8 @@ class Stabilizer:
         joint_views(self._joint_table, self._leg_width)["limits"][:] = self._limits
         self._views()
         # the joint kernel's arrays, in the order of its arguments (never rebound)
-        self._joint_arrays = (self._params, self._index, self._joint_table)
+        tables = (self._joint_table, self._state, self._ticks)
+        self._joint_arrays = (self._params, self._index, *tables)
 
     def _views(self) -> None:
         """The tables' arrays as attributes (``_weights``, ``_held``, ...: see
@@ -589,7 +587,7 @@ class Stabilizer:
         feet, soles, torso = self._ik_targets(command)
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
-        qd = self._joint_targets(swing, command, sensors, q, q_prev, feet, soles)
+        qd = self._joint_targets(swing, sensors, q, q_prev, feet, soles)
         kp, kd, tau = self.legs.command(  # 7.
             swing, self._state, self._share, self._wrenches, torques, self._qdd
         )
@@ -606,25 +604,24 @@ class Stabilizer:
         # views of the measured data's placements, read before the next fk.update
         ((left, left_rotation), (right, right_rotation)), ankles = fk.place_frames()
         force, zmp = sensors.foot_force, command.zmp_desired
-        targets = (
-            command.com_desired, self.kinematics.com_height, command.left_foot,
-            command.right_foot, sensors.base_orientation,
-        )  # fmt: skip
+        dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
+        targets = (command.com_desired, command.left_foot, command.right_foot)
         params, state, ticks = self._params, self._state, self._ticks
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
                 swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
-                ankles[1], *targets, params, self.force_difference.params, state, ticks,
+                ankles[1], *targets, sensors.base_orientation, *dcm, params,
+                self.force_difference.params, state, ticks,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
             total = contact_and_distribution(
-                swing, force, left, right, left_rotation, right_rotation, zmp, params, state,
-                ticks,
+                swing, force, left, right, left_rotation, right_rotation, zmp, *dcm, params,
+                state, ticks,
             )  # fmt: skip
             self._turn_back(left_rotation, right_rotation)
             torques_and_targets(
-                swing, total, force, ankles[0], ankles[1], zmp, *targets, params,
-                self.force_difference.params, state, ticks,
+                swing, total, force, ankles[0], ankles[1], zmp, *targets,
+                sensors.base_orientation, params, self.force_difference.params, state, ticks,
             )  # fmt: skip
         moments = self._moments  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
         return (
@@ -690,24 +687,17 @@ class Stabilizer:
                 self._failure = ("ik_failed", reason)
         return q
 
-    def _joint_targets(self, swing, command, sensors, q, q_prev, feet, soles):
+    def _joint_targets(self, swing, sensors, q, q_prev, feet, soles):
         """Step 6's legs' world correction of the IK's joints ``q`` and the tick's ramp from
         ``q_prev`` (``stabilizer_kernels.joint_targets``): the joint targets become the next
         tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
         ``_qdd``, and the swing leg's to ``legs.accel``)."""
-        world = self.world
-        corrected = self.gains.swing_world_time > 0  # each leg's joints from the measured base
-        fade, free_release, modes, rates = 1.0, 1.0, (DECAY, DECAY), (0.0, 0.0)
-        if corrected:
-            fade, free_release, modes, rates = world.prepare(
-                swing, command, sensors.joint_positions, q, sensors.foot_force, feet, soles,
-                self._stance_ticks,
-            )  # fmt: skip
+        if self._world_on:  # each leg's joints from the measured base
+            self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, self._modes)
         out = np.empty((2, len(q)))  # the joint targets and their velocity
         previous = self._qd_prev
         joint_targets(
-            corrected, fade, free_release, *modes, *rates, q, q_prev,
-            q if previous is None else previous,  # (not read without one)
+            q, q_prev, q if previous is None else previous,  # (not read without one)
             previous is not None, self.legs.accel_leg(swing), out, *self._joint_arrays,
         )  # fmt: skip
         self._q_prev, self._qd_prev = out[0], out[1]

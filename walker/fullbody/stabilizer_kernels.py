@@ -81,6 +81,8 @@ PARAMS = np.dtype([
     ("world_release", "f8"),  # [s] swing_world_release
     ("world_rate", "f8"),  # a swinging foot's share of its step a tick
     ("landed_rate", "f8"),  # the same for a foot put down but off the floor
+    ("world_on", "i8"),  # swing_world_time > 0: the legs' world correction runs
+    ("com_height", "f8"),  # [m] the IK's COM height above the soles (the LIPM's, step 7)
 ])  # fmt: skip
 
 # Step 4's constants (``ForceDifferenceControl``)
@@ -114,11 +116,14 @@ ROW_HELD, ROW_SOLES, ROW_MOMENTS, ROW_FEET = 5, 7, 9, 11
 ROW_TILT, ROW_COPS, ROW_LOCAL = 13, 15, 17
 ROW_TORSO = 19  # three rows: the IK's torso target
 ROW_WRENCHES = 22  # four rows, read as two of six: the planned ground wrenches [N, N m]
-STATE_ROWS = 26
+# step 6's world correction this tick (``world_modes``): the DCM fade and the free feet's
+# release factor (a pair), and the share of its Gauss-Newton step each leg takes
+ROW_WORLD, ROW_RATES = 26, 27
+STATE_ROWS = 28
 # the rows of the int table (two columns): ticks since each touch-down, whether each stance
-# sole is latched, whether it was latched this tick
-TICK_STANCE, TICK_HELD_ON, TICK_LATCHED = 0, 1, 2
-TICK_ROWS = 3
+# sole is latched, whether it was latched this tick, each leg's world correction mode
+TICK_STANCE, TICK_HELD_ON, TICK_LATCHED, TICK_MODES = 0, 1, 2, 3
+TICK_ROWS = 4
 # The rows of the stabilizer's joint table (``new_joint_table``: a column per joint): the
 # joints' lower and upper limits [rad], the command's accelerations [rad/s^2], the swing leg's
 # (step 7's inertia), then per leg (left, right) its world offsets [rad] and this tick's
@@ -153,8 +158,9 @@ def state_views(state: NDArray[np.float64], ticks: NDArray[np.int64]) -> dict[st
         "cops": state[ROW_COPS : ROW_COPS + 2, :2], "local": state[ROW_LOCAL : ROW_LOCAL + 2, :2],
         "torso": state[ROW_TORSO : ROW_TORSO + 3],
         "wrenches": state[ROW_WRENCHES : ROW_WRENCHES + 4].reshape(2, 6),
+        "fade": state[ROW_WORLD, :2], "rates": state[ROW_RATES, :2],
         "stance_ticks": ticks[TICK_STANCE], "held_on": ticks[TICK_HELD_ON],
-        "latched": ticks[TICK_LATCHED],
+        "latched": ticks[TICK_LATCHED], "modes": ticks[TICK_MODES],
     }  # fmt: skip
 
 
@@ -225,7 +231,8 @@ def contact_and_distribution(
     swing: int, force: NDArray[np.float64],
     left_position: NDArray[np.float64], right_position: NDArray[np.float64],
     left_rotation: NDArray[np.float64], right_rotation: NDArray[np.float64],
-    zmp: NDArray[np.float64], params: NDArray, state: NDArray[np.float64],
+    zmp: NDArray[np.float64], dcm_estimate: NDArray[np.float64],
+    dcm_reference: NDArray[np.float64], params: NDArray, state: NDArray[np.float64],
     ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Steps 1 and 2: the contact weights (latched, and as measured: ``weights``, ``contact``),
@@ -233,7 +240,9 @@ def contact_and_distribution(
     marks a latch this tick), the soles' positions and flat tilt (``soles``, ``tilt``: roll and
     pitch, world axes) and the CoP targets (``cops``; with heading tracking, the clipped offset in
     the sole's frame, ``local``, for the caller to turn back), in the tables ``state`` and
-    ``ticks`` (``state_views``). Returns the weighted load [N]."""
+    ``ticks`` (``state_views``); with step 6's world correction on, what it does this tick
+    (``fade``, ``modes``, ``rates``: ``world_modes``, from the DCM's estimate and reference
+    [m]). Returns the weighted load [N]."""
     p = params[0]
     for i in range(2):
         position = left_position if i == 0 else right_position
@@ -261,6 +270,11 @@ def contact_and_distribution(
             _most(state[ROW_WEIGHTS, i], measured) if p["latch_contact"] else measured
         )
         state[ROW_CONTACT, i] = measured
+    if p["world_on"]:  # 6.: the DCM fade, each leg's mode and the share of its step it takes
+        world = world_modes(swing, dcm_estimate, dcm_reference, force, ticks[TICK_STANCE], params)
+        state[ROW_WORLD, 0], state[ROW_WORLD, 1] = world[0], world[1]
+        ticks[TICK_MODES, 0], ticks[TICK_MODES, 1] = world[2], world[3]
+        state[ROW_RATES, 0], state[ROW_RATES, 1] = world[4], world[5]
     # 2. one CoP offset from the load-weighted centre of the sole centres
     load_left = state[ROW_WEIGHTS, 0] * _np_most(force[0, 2], 0.0)
     load_right = state[ROW_WEIGHTS, 1] * _np_most(force[1, 2], 0.0)
@@ -290,7 +304,7 @@ def contact_and_distribution(
 def torques_and_targets(
     swing: int, total: float, force: NDArray[np.float64], left_ankle: NDArray[np.float64],
     right_ankle: NDArray[np.float64], zmp: NDArray[np.float64],
-    com_desired: NDArray[np.float64], com_height: float, left_foot: NDArray[np.float64],
+    com_desired: NDArray[np.float64], left_foot: NDArray[np.float64],
     right_foot: NDArray[np.float64], base_rotation: NDArray[np.float64],
     params: NDArray, difference_params: NDArray, state: NDArray[np.float64],
     ticks: NDArray[np.int64],
@@ -351,7 +365,7 @@ def torques_and_targets(
         state[r + 1, 0], state[r + 1, 1], state[r + 1, 2] = 0.0, cr, -sr
         state[r + 2, 0], state[r + 2, 1], state[r + 2, 2] = -sp, cp * sr, cp * cr
     weight = p["weight"]  # 7.'s wrenches: the LIPM's ground force at each CoP target
-    scale = weight / com_height
+    scale = weight / p["com_height"]
     lean_x, lean_y = (com_desired[0] - zmp[0]) * scale, (com_desired[1] - zmp[1]) * scale
     for i in range(2):
         part = state[ROW_SHARE, i]
@@ -372,21 +386,22 @@ def support(
     left_position: NDArray[np.float64], right_position: NDArray[np.float64],
     left_rotation: NDArray[np.float64], right_rotation: NDArray[np.float64],
     zmp: NDArray[np.float64], left_ankle: NDArray[np.float64],
-    right_ankle: NDArray[np.float64], com_desired: NDArray[np.float64], com_height: float,
+    right_ankle: NDArray[np.float64], com_desired: NDArray[np.float64],
     left_foot: NDArray[np.float64], right_foot: NDArray[np.float64],
-    base_rotation: NDArray[np.float64], params: NDArray, difference_params: NDArray,
+    base_rotation: NDArray[np.float64], dcm_estimate: NDArray[np.float64],
+    dcm_reference: NDArray[np.float64], params: NDArray, difference_params: NDArray,
     state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Steps 1 to 5 in one call without heading tracking (the CoP targets need no product
     between the two): ``contact_and_distribution`` then ``torques_and_targets``, the ankle
     points of the feet that may carry load read beforehand. Returns dz [m]."""
     total = contact_and_distribution(
-        swing, force, left_position, right_position, left_rotation, right_rotation, zmp, params,
-        state, ticks,
+        swing, force, left_position, right_position, left_rotation, right_rotation, zmp,
+        dcm_estimate, dcm_reference, params, state, ticks,
     )  # fmt: skip
     return torques_and_targets(
-        swing, total, force, left_ankle, right_ankle, zmp, com_desired, com_height, left_foot,
-        right_foot, base_rotation, params, difference_params, state, ticks,
+        swing, total, force, left_ankle, right_ankle, zmp, com_desired, left_foot, right_foot,
+        base_rotation, params, difference_params, state, ticks,
     )  # fmt: skip
 
 
@@ -429,26 +444,27 @@ def world_modes(
 
 @kernel
 def joint_targets(
-    world: bool, fade: float, free_release: float, left_mode: int, right_mode: int,
-    left_rate: float, right_rate: float, q_ik: NDArray[np.float64],
-    q_prev: NDArray[np.float64], qd_prev: NDArray[np.float64], has_qd_prev: bool,
-    accel_leg: int, out: NDArray[np.float64], params: NDArray, index: NDArray[np.int64],
-    joints: NDArray[np.float64],
+    q_ik: NDArray[np.float64], q_prev: NDArray[np.float64], qd_prev: NDArray[np.float64],
+    has_qd_prev: bool, accel_leg: int, out: NDArray[np.float64], params: NDArray,
+    index: NDArray[np.int64], joints: NDArray[np.float64], state: NDArray[np.float64],
+    ticks: NDArray[np.int64],
 ) -> None:  # fmt: skip
     """Step 6's leg world correction and the command's ramp, in the rows of ``out`` and of the
     stabilizer's joint table ``joints`` (``joint_views``): ``q`` (``out[0]``) the IK's joints
-    with each leg's offset (``offsets``, updated by its mode, its rate times its row of
-    ``steps`` and the releases), within ``limits`` (lower, upper per joint); ``qd``
-    (``out[1]``) its velocity from ``q_prev`` over the tick, ``qdd`` its acceleration (0
-    without ``qd_prev``). With ``accel_leg`` >= 0, ``accel`` is ``qdd`` on that foot's hips and
-    knee and 0 elsewhere (step 7's swing inertia)."""
+    with each leg's offset (with the world correction on, ``offsets`` updated by the leg's
+    mode, its rate times its row of ``steps`` and the releases: ``modes``, ``rates`` and
+    ``fade`` of the tables ``state`` and ``ticks``), within ``limits`` (lower, upper per
+    joint); ``qd`` (``out[1]``) its velocity from ``q_prev`` over the tick, ``qdd`` its
+    acceleration (0 without ``qd_prev``). With ``accel_leg`` >= 0, ``accel`` is ``qdd`` on that
+    foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
     p = params[0]
     n = q_ik.shape[0]
     for j in range(n):
         out[0, j] = q_ik[j]
-    if world:
+    if p["world_on"]:
+        fade, free_release = state[ROW_WORLD, 0], state[ROW_WORLD, 1]
         for i in range(2):
-            mode, rate = (left_mode, left_rate) if i == 0 else (right_mode, right_rate)
+            mode, rate = ticks[TICK_MODES, i], state[ROW_RATES, i]
             for k in range(index.shape[1]):
                 j = index[LEGS + i, k]
                 if j < 0:
