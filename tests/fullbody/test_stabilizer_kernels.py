@@ -23,8 +23,8 @@ POSTURE = [12, 13]
 
 
 def _params(heading=False, torso=True, latch=True):
-    params = np.zeros(1, dtype=k.PARAMS)
-    p = params[0]
+    params = k.new_params()
+    p = k.named(params)
     p["f_low"], p["f_span"] = 0.05 * WEIGHT, 0.12 * WEIGHT
     p["latch_contact"], p["latch_ticks"], p["ramp_ticks"] = latch, 10, 4
     p["heading"] = heading
@@ -41,8 +41,8 @@ def _params(heading=False, torso=True, latch=True):
 
 
 def _difference_params():
-    params = np.zeros(1, dtype=k.DIFFERENCE_PARAMS)
-    p = params[0]
+    params = k.new_params(k.DIFFERENCE_PARAMS)
+    p = k.named(params, k.DIFFERENCE_PARAMS)
     p["gain"], p["limit"], p["leak_time"], p["release_time"] = 1e-4, 0.01, 0.15, 0.047
     p["filtered"], p["blend"], p["dt"] = True, DT / 0.04, DT
     return params
@@ -177,7 +177,7 @@ def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within
     world = k.state_views(case["state"], case["ticks"])
     assert world["modes"].tolist() == [k.DECAY, k.CORRECT]
     (_, rate), (_, free_release) = world["rates"], world["fade"]
-    loaded = before[0] * params[0]["loaded_release"]
+    loaded = before[0] * k.named(params)["loaded_release"]
     free = (before[1] + rate * steps[1]) * free_release
     np.testing.assert_array_equal(offsets, [loaded, free])
     q, qd = case["out"]
@@ -295,9 +295,9 @@ def test_single_support_puts_the_stance_centre_of_pressure_on_the_zmp_within_its
 @pytest.mark.parametrize("filtered", [False, True])
 def test_force_difference_integrates_the_error_with_its_leak_as_the_python_does(filtered):
     params = _difference_params()
-    params[0]["filtered"] = filtered
+    k.named(params, k.DIFFERENCE_PARAMS)["filtered"] = filtered
     state, twin = np.zeros(2), np.zeros(2)
-    p = params[0]
+    p = k.named(params, k.DIFFERENCE_PARAMS)
     dz = error = 0.0
     for _ in range(50):
         got = k.force_difference(params, state, True, 0.4, 250.0, 100.0)
@@ -338,7 +338,7 @@ def test_the_support_kernels_leave_the_world_corrections_decisions_in_the_tables
         rng = np.random.default_rng(seed)
         params = _params()
         case = _support_case(rng, swing, False)
-        case["inputs"][1][:, 2] = rng.uniform(0.0, 2.0 * params[0]["f_low"], 2)
+        case["inputs"][1][:, 2] = rng.uniform(0.0, 2.0 * k.named(params)["f_low"], 2)
         left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(200 + seed))
         k.support(
             *case["inputs"], left_ankle, right_ankle, *command, *case["dcm"], params,
@@ -352,6 +352,17 @@ def test_the_support_kernels_leave_the_world_corrections_decisions_in_the_tables
         assert all(_same_bits(a, b) for a, b in zip(got, expected, strict=True)), seed
         seen.add(tuple(view["modes"]))
     assert len(seen) > 1  # the cases reach more than one mode
+
+
+@pytest.mark.parametrize(("dtype", "prefix"), [(k.PARAMS, "P_"), (k.DIFFERENCE_PARAMS, "D_")])
+def test_each_constant_s_index_is_where_its_named_field_writes(dtype, prefix):
+    params = k.new_params(dtype)
+    record = k.named(params, dtype)
+    for n, name in enumerate(dtype.names, start=1):
+        record[name] = n  # every entry of a nested field (cop_half) too
+    for n, name in enumerate(dtype.names, start=1):
+        assert params[getattr(k, prefix + name.upper())] == n, name
+    assert np.all(params != 0.0)  # the fields cover the array
 
 
 def test_the_state_views_are_disjoint_blocks_that_cover_the_tables():
@@ -447,7 +458,7 @@ def _world_modes_in_python(swing, estimate, reference, force, ticks, p):
 
 def test_world_modes_are_the_corrections_decisions_in_python_to_the_bit():
     params = _params()
-    p = params[0]
+    p = k.named(params)
     rng = np.random.default_rng(41)
     seen = set()
     for n in range(3000):

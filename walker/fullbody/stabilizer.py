@@ -121,7 +121,9 @@ from walker.fullbody.stabilizer_kernels import (
     joint_targets,
     joint_views,
     leg_commands,
+    named,
     new_joint_table,
+    new_params,
     new_state,
     state_views,
     support,
@@ -241,8 +243,8 @@ def _kernel_params(
     """The stabilizer's constants as its kernels read them (``stabilizer_kernels.PARAMS``)."""
     g, d = gains, description
     weight = d.mass * GRAVITY
-    params = np.zeros(1, dtype=PARAMS)
-    p = params[0]
+    params = new_params(PARAMS)
+    p = named(params)
     p["f_low"] = g.contact_force_low * weight
     p["f_span"] = (g.contact_force_high - g.contact_force_low) * weight
     p["latch_contact"] = g.latch_contact
@@ -281,8 +283,8 @@ class ForceDifferenceControl:
 
     def __init__(self, gains: StabilizerGains, dt: float) -> None:
         self.gains, self.dt = gains, dt
-        self.params = np.zeros(1, dtype=DIFFERENCE_PARAMS)
-        p = self.params[0]
+        self.params = new_params(DIFFERENCE_PARAMS)
+        p = named(self.params, DIFFERENCE_PARAMS)
         p["gain"], p["limit"], p["dt"] = gains.dfz_gain, gains.dfz_limit, dt
         p["leak_time"], p["release_time"] = gains.dfz_leak_time, gains.dfz_release_time
         # the share of the new force difference error the filtered one takes each tick
@@ -481,7 +483,7 @@ class Stabilizer:
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
         self._params = _kernel_params(g, description, control_dt, heading_tracking)
-        self._params[0]["com_height"] = kinematics.com_height
+        named(self._params)["com_height"] = kinematics.com_height
         self._world_on = g.swing_world_time > 0  # step 6's world correction
         ankles = {j for f in feet for j in f.ankle_joints}
         self._index = index_table(

@@ -42,6 +42,8 @@ __all__ = [
     "DECAY",
     "CORRECT",
     "HOLD",
+    "new_params",
+    "named",
     "index_table",
     "new_state",
     "state_views",
@@ -56,24 +58,27 @@ __all__ = [
     "leg_commands",
 ]
 
-# The stabilizer's constants, one record (``walker.fullbody.stabilizer._kernel_params`` fills
-# it): one argument for all of them, where numba's dispatch costs about 0.1 us an array
+# The stabilizer's constants (``walker.fullbody.stabilizer._kernel_params`` fills them): one
+# float64 array for all of them (``new_params``), read by the kernels at the indices ``P_*``
+# below, which ``PARAMS`` names (``named``). One argument where numba's dispatch costs about
+# 0.1 us an array, and a plain array, where a record array's costs several times that; flags
+# and tick counts are whole floats, exactly the integers they stand for.
 PARAMS = np.dtype([
     ("f_low", "f8"),  # [N] contact force below which a foot has weight 0
     ("f_span", "f8"),  # [N] from there to weight 1
-    ("latch_contact", "i8"),  # a support foot's weight only rises until lift-off
-    ("latch_ticks", "i8"),  # ticks after touch-down at which a stance sole is latched
-    ("ramp_ticks", "i8"),  # ticks over which its target goes from the plan's to the latch
-    ("heading", "i8"),  # heading tracking: CoP bounds and tilt in the sole's own frame
+    ("latch_contact", "f8"),  # a support foot's weight only rises until lift-off
+    ("latch_ticks", "f8"),  # ticks after touch-down at which a stance sole is latched
+    ("ramp_ticks", "f8"),  # ticks over which its target goes from the plan's to the latch
+    ("heading", "f8"),  # heading tracking: CoP bounds and tilt in the sole's own frame
     ("cop_half", "f8", (2, 2)),  # [m] per foot, half length and width less the CoP margin
     ("tilt_stiffness", "f8"),  # [N m / rad] sole_tilt_stiffness
-    ("torso_on", "i8"),  # torso_time_constant > 0
+    ("torso_on", "f8"),  # torso_time_constant > 0
     ("torso_rate", "f8"),  # dt / torso_time_constant
     ("weight", "f8"),  # [N] m g
     ("swing_ankle_stiffness", "f8"),  # [N m / rad]
     ("swing_leg_stiffness", "f8"),  # of the servo gains
     ("share_stiffness", "f8"),
-    ("latch_leg_stiffness", "i8"),
+    ("latch_leg_stiffness", "f8"),
     ("loaded_release", "f8"),  # a loaded leg's world offset's factor a tick
     ("dt", "f8"),  # [s] the control period
     ("dcm_low", "f8"),  # [m] swing_world_dcm: the DCM errors over which a free foot's
@@ -81,20 +86,49 @@ PARAMS = np.dtype([
     ("world_release", "f8"),  # [s] swing_world_release
     ("world_rate", "f8"),  # a swinging foot's share of its step a tick
     ("landed_rate", "f8"),  # the same for a foot put down but off the floor
-    ("world_on", "i8"),  # swing_world_time > 0: the legs' world correction runs
+    ("world_on", "f8"),  # swing_world_time > 0: the legs' world correction runs
     ("com_height", "f8"),  # [m] the IK's COM height above the soles (the LIPM's, step 7)
 ])  # fmt: skip
 
-# Step 4's constants (``ForceDifferenceControl``)
+# Step 4's constants (``ForceDifferenceControl``), read at the indices ``D_*`` below
 DIFFERENCE_PARAMS = np.dtype([
     ("gain", "f8"),  # [m / (N s)] dfz_gain
     ("limit", "f8"),  # [m] dfz_limit
     ("leak_time", "f8"),  # [s]
     ("release_time", "f8"),  # [s]
-    ("filtered", "i8"),  # dfz_filter_time > 0
+    ("filtered", "f8"),  # dfz_filter_time > 0
     ("blend", "f8"),  # the share of a new error the filtered one takes a tick
     ("dt", "f8"),  # [s]
 ])  # fmt: skip
+
+
+def _indices(dtype: np.dtype) -> tuple[int, ...]:
+    """Each field's index in the float64 array that ``dtype`` names (its first entry)."""
+    return tuple(dtype.fields[name][1] // 8 for name in dtype.names)
+
+
+def new_params(dtype: np.dtype = PARAMS) -> NDArray[np.float64]:
+    """Constants the kernels read (``PARAMS`` or ``DIFFERENCE_PARAMS``), zero: a float64
+    array, an entry per number (four for ``cop_half``)."""
+    return np.zeros(dtype.itemsize // 8)
+
+
+def named(params: NDArray[np.float64], dtype: np.dtype = PARAMS) -> np.void:
+    """The constants ``params`` as a record of ``dtype``'s fields (a view: writing a field
+    writes the array)."""
+    return params.view(dtype)[0]
+
+
+(
+    P_F_LOW, P_F_SPAN, P_LATCH_CONTACT, P_LATCH_TICKS, P_RAMP_TICKS, P_HEADING, P_COP_HALF,
+    P_TILT_STIFFNESS, P_TORSO_ON, P_TORSO_RATE, P_WEIGHT, P_SWING_ANKLE_STIFFNESS,
+    P_SWING_LEG_STIFFNESS, P_SHARE_STIFFNESS, P_LATCH_LEG_STIFFNESS, P_LOADED_RELEASE, P_DT,
+    P_DCM_LOW, P_DCM_HIGH, P_WORLD_RELEASE, P_WORLD_RATE, P_LANDED_RATE, P_WORLD_ON,
+    P_COM_HEIGHT,
+) = _indices(PARAMS)  # fmt: skip
+(
+    D_GAIN, D_LIMIT, D_LEAK_TIME, D_RELEASE_TIME, D_FILTERED, D_BLEND, D_DT,
+) = _indices(DIFFERENCE_PARAMS)  # fmt: skip
 
 # rows of the joint index table: per foot (left, right) its ankle joints, its hips and knee,
 # its whole leg; then the joints outside the legs, and every joint but the ankles
@@ -208,20 +242,20 @@ def force_difference(
     fz_left: float, fz_right: float,
 ) -> float:  # fmt: skip
     """Step 4 for one tick: ``state`` (dz [m], the filtered error [N]) updated; returns dz."""
-    p = params[0]
+    p = params
     dz = state[0]
     if double_support:
         want = (2.0 * alpha - 1.0) * (fz_left + fz_right)
         got = fz_left - fz_right
         error = got - want
-        if p["filtered"]:
-            error = state[1] + p["blend"] * (error - state[1])
+        if p[D_FILTERED]:
+            error = state[1] + p[D_BLEND] * (error - state[1])
         state[1] = error
-        dz += p["dt"] * (p["gain"] * error - dz / p["leak_time"])
+        dz += p[D_DT] * (p[D_GAIN] * error - dz / p[D_LEAK_TIME])
     else:  # single support: the height difference returns to zero
-        dz -= p["dt"] * dz / p["release_time"]
+        dz -= p[D_DT] * dz / p[D_RELEASE_TIME]
         state[1] = 0.0
-    dz = _least(_most(dz, -p["limit"]), p["limit"])
+    dz = _least(_most(dz, -p[D_LIMIT]), p[D_LIMIT])
     state[0] = dz
     return dz
 
@@ -243,7 +277,7 @@ def contact_and_distribution(
     ``ticks`` (``state_views``); with step 6's world correction on, what it does this tick
     (``fade``, ``modes``, ``rates``: ``world_modes``, from the DCM's estimate and reference
     [m]). Returns the weighted load [N]."""
-    p = params[0]
+    p = params
     for i in range(2):
         position = left_position if i == 0 else right_position
         rotation = left_rotation if i == 0 else right_rotation
@@ -259,18 +293,18 @@ def contact_and_distribution(
             state[ROW_CONTACT, i] = 0.0
             continue
         ticks[TICK_STANCE, i] += 1
-        if ticks[TICK_HELD_ON, i] == 0 and ticks[TICK_STANCE, i] >= p["latch_ticks"]:
+        if ticks[TICK_HELD_ON, i] == 0 and ticks[TICK_STANCE, i] >= p[P_LATCH_TICKS]:
             state[ROW_HELD + i, 0] = position[0]
             state[ROW_HELD + i, 1] = position[1]
             state[ROW_HELD + i, 2] = 0.0
             ticks[TICK_HELD_ON, i] = 1
             ticks[TICK_LATCHED, i] = 1
-        measured = _least(_most((force[i, 2] - p["f_low"]) / p["f_span"], 0.0), 1.0)
+        measured = _least(_most((force[i, 2] - p[P_F_LOW]) / p[P_F_SPAN], 0.0), 1.0)
         state[ROW_WEIGHTS, i] = (
-            _most(state[ROW_WEIGHTS, i], measured) if p["latch_contact"] else measured
+            _most(state[ROW_WEIGHTS, i], measured) if p[P_LATCH_CONTACT] else measured
         )
         state[ROW_CONTACT, i] = measured
-    if p["world_on"]:  # 6.: the DCM fade, each leg's mode and the share of its step it takes
+    if p[P_WORLD_ON]:  # 6.: the DCM fade, each leg's mode and the share of its step it takes
         world = world_modes(swing, dcm_estimate, dcm_reference, force, ticks[TICK_STANCE], params)
         state[ROW_WORLD, 0], state[ROW_WORLD, 1] = world[0], world[1]
         ticks[TICK_MODES, 0], ticks[TICK_MODES, 1] = world[2], world[3]
@@ -287,8 +321,8 @@ def contact_and_distribution(
         nominal_y = (state[ROW_SOLES, 1] + state[ROW_SOLES + 1, 1]) / 2.0
     ox, oy = zmp[0] - nominal_x, zmp[1] - nominal_y
     for i in range(2):
-        hx, hy = p["cop_half"][i, 0], p["cop_half"][i, 1]
-        if p["heading"]:  # clipped in the sole's frame: turn.T @ offset
+        hx, hy = p[P_COP_HALF + 2 * i], p[P_COP_HALF + 2 * i + 1]
+        if p[P_HEADING]:  # clipped in the sole's frame: turn.T @ offset
             rotation = left_rotation if i == 0 else right_rotation
             yaw = math.atan2(rotation[1, 0], rotation[0, 0])
             c, s = math.cos(yaw), math.sin(yaw)
@@ -315,8 +349,8 @@ def torques_and_targets(
     torques are the joint axes times it), ``share``, ``feet`` (the IK's sole targets),
     ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share), and
     step 4's ``difference``. Returns the height difference dz [m]."""
-    p = params[0]
-    k = p["tilt_stiffness"]
+    p = params
+    k = p[P_TILT_STIFFNESS]
     for i in range(2):  # 3.
         if state[ROW_WEIGHTS, i] == 0.0:
             continue
@@ -341,31 +375,31 @@ def torques_and_targets(
         difference_params, state[ROW_DIFFERENCE], swing == 0 and total > 0, alpha, force[0, 2],
         force[1, 2],
     )  # fmt: skip
-    ramp = p["ramp_ticks"]
+    ramp = p[P_RAMP_TICKS]
     for i in range(2):  # the soles' targets
         foot = left_foot if i == 0 else right_foot
         if ticks[TICK_HELD_ON, i] == 0:
             for e in range(3):
                 state[ROW_FEET + i, e] = foot[e]
             continue
-        since = ticks[TICK_STANCE, i] - p["latch_ticks"]  # ticks since the latch
+        since = ticks[TICK_STANCE, i] - p[P_LATCH_TICKS]  # ticks since the latch
         lift = (0.5 * (1 - 2 * i)) * dz
         for e in range(3):
             target = state[ROW_HELD + i, e]
             if since < ramp:  # from the plan's landing to it, in equal steps
                 target = foot[e] + (since + 1) / (ramp + 1) * (target - foot[e])
             state[ROW_FEET + i, e] = target + (lift if e == 2 else 0.0)
-    if p["torso_on"]:  # 5.
-        state[ROW_TILT_CORRECTION, 0] += p["torso_rate"] * base_rotation[2, 1]
-        state[ROW_TILT_CORRECTION, 1] -= p["torso_rate"] * base_rotation[2, 0]
+    if p[P_TORSO_ON]:  # 5.
+        state[ROW_TILT_CORRECTION, 0] += p[P_TORSO_RATE] * base_rotation[2, 1]
+        state[ROW_TILT_CORRECTION, 1] -= p[P_TORSO_RATE] * base_rotation[2, 0]
         roll, pitch = -state[ROW_TILT_CORRECTION, 0], -state[ROW_TILT_CORRECTION, 1]
         cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
         r = ROW_TORSO
         state[r, 0], state[r, 1], state[r, 2] = cp, sp * sr, sp * cr
         state[r + 1, 0], state[r + 1, 1], state[r + 1, 2] = 0.0, cr, -sr
         state[r + 2, 0], state[r + 2, 1], state[r + 2, 2] = -sp, cp * sr, cp * cr
-    weight = p["weight"]  # 7.'s wrenches: the LIPM's ground force at each CoP target
-    scale = weight / p["com_height"]
+    weight = p[P_WEIGHT]  # 7.'s wrenches: the LIPM's ground force at each CoP target
+    scale = weight / p[P_COM_HEIGHT]
     lean_x, lean_y = (com_desired[0] - zmp[0]) * scale, (com_desired[1] - zmp[1]) * scale
     for i in range(2):
         part = state[ROW_SHARE, i]
@@ -414,18 +448,18 @@ def world_modes(
     fade (1 near the plan, 0 past ``dcm_high``; ``fade_out`` of the error's norm), the free
     feet's release factor, and per leg (left, right) its mode and the share of its
     Gauss-Newton step it takes (0 unless it corrects and the fade is on)."""
-    p = params[0]
+    p = params
     fade = 1.0
-    high = p["dcm_high"]
+    high = p[P_DCM_HIGH]
     if high > 0:  # a pushed robot's swing foot follows its body
         mx, my = dcm_estimate[0] - dcm_reference[0], dcm_estimate[1] - dcm_reference[1]
         error = math.sqrt(mx * mx + my * my)
-        fade = _least(1.0, _most(0.0, (high - error) / (high - p["dcm_low"])))
-    free_release = _most(0.0, 1.0 - (1.0 - fade) * p["dt"] / p["world_release"])
+        fade = _least(1.0, _most(0.0, (high - error) / (high - p[P_DCM_LOW])))
+    free_release = _most(0.0, 1.0 - (1.0 - fade) * p[P_DT] / p[P_WORLD_RELEASE])
     left_mode, right_mode, left_rate, right_rate = DECAY, DECAY, 0.0, 0.0
     for i in range(2):
         side = 1 - 2 * i
-        off_floor = force[i, 2] < p["f_low"]
+        off_floor = force[i, 2] < p[P_F_LOW]
         # in double support only the later of the two feet to become a support foot
         landing = stance_ticks[i] < stance_ticks[1 - i]
         if not (swing == side or (swing == 0 and off_floor and landing)):
@@ -434,7 +468,7 @@ def world_modes(
         if off_floor:
             mode = CORRECT
             if fade > 0.0:
-                rate = (p["world_rate"] if swing == side else p["landed_rate"]) * fade
+                rate = (p[P_WORLD_RATE] if swing == side else p[P_LANDED_RATE]) * fade
         if i == 0:
             left_mode, left_rate = mode, rate
         else:
@@ -457,11 +491,11 @@ def joint_targets(
     joint); ``qd`` (``out[1]``) its velocity from ``q_prev`` over the tick, ``qdd`` its
     acceleration (0 without ``qd_prev``). With ``accel_leg`` >= 0, ``accel`` is ``qdd`` on that
     foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
-    p = params[0]
+    p = params
     n = q_ik.shape[0]
     for j in range(n):
         out[0, j] = q_ik[j]
-    if p["world_on"]:
+    if p[P_WORLD_ON]:
         fade, free_release = state[ROW_WORLD, 0], state[ROW_WORLD, 1]
         for i in range(2):
             mode, rate = ticks[TICK_MODES, i], state[ROW_RATES, i]
@@ -471,7 +505,7 @@ def joint_targets(
                     break
                 offset = joints[JOINT_OFFSETS + i, k]
                 if mode == DECAY:  # a loaded foot's leg returns to the IK's solution
-                    offset *= p["loaded_release"]
+                    offset *= p[P_LOADED_RELEASE]
                 elif mode == CORRECT:  # a free foot off the floor goes to its world target
                     if fade > 0.0:
                         offset += rate * joints[JOINT_STEPS + i, k]
@@ -484,7 +518,7 @@ def joint_targets(
                 elif target > joints[JOINT_UPPER, j]:
                     target = joints[JOINT_UPPER, j]
                 out[0, j] = target
-    dt = p["dt"]
+    dt = p[P_DT]
     for j in range(n):
         out[1, j] = (out[0, j] - q_prev[j]) / dt
         joints[JOINT_QDD, j] = (out[1, j] - qd_prev[j]) / dt if has_qd_prev else 0.0
@@ -573,7 +607,7 @@ def _scheduled_legs(
     """Step 7 on impedance drives: an unloaded ankle a soft impedance; each leg's hips and knee
     carry ``gravity`` less the foot's planned ``J^T f``, on gains scaled with its load; a waist
     carries gravity less both feet's."""
-    p = params[0]
+    p = params
     width = index.shape[1]
     for i in range(2):
         free = 1.0 - weights[i]
@@ -581,7 +615,7 @@ def _scheduled_legs(
             j = index[ANKLES + i, k]
             if j < 0:
                 break
-            kp[j] = free * p["swing_ankle_stiffness"]
+            kp[j] = free * p[P_SWING_ANKLE_STIFFNESS]
             kd[j] = free * servo_gains[2, j]
         for k in range(width):
             j = index[UPPER + i, k]
@@ -592,11 +626,11 @@ def _scheduled_legs(
                 ff = ff - (left_generalized if i == 0 else right_generalized)[6 + j]
             tau[j] += ff
         # the measured weight, not the latched one (unless latch_leg_stiffness)
-        carried = weights[i] if p["latch_leg_stiffness"] else contact[i]
-        if p["share_stiffness"] > 0:  # a leg the plan unloads gives way to the other
-            carried *= _least(1.0, share[i] / p["share_stiffness"])
+        carried = weights[i] if p[P_LATCH_LEG_STIFFNESS] else contact[i]
+        if p[P_SHARE_STIFFNESS] > 0:  # a leg the plan unloads gives way to the other
+            carried *= _least(1.0, share[i] / p[P_SHARE_STIFFNESS])
         unloaded = 1.0 if swing == 1 - 2 * i else 1.0 - carried
-        scale = 1.0 - unloaded * (1.0 - p["swing_leg_stiffness"])
+        scale = 1.0 - unloaded * (1.0 - p[P_SWING_LEG_STIFFNESS])
         for k in range(width):
             j = index[UPPER + i, k]
             if j < 0:
