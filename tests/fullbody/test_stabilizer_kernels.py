@@ -191,17 +191,24 @@ def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within
     assert np.all(np.delete(accel, upper) == 0.0)
 
 
+def _axes(rng, joints=2):
+    """A foot's ankle joint axes (a unit row each, world frame) as ``ankle_axes`` gives them."""
+    axes = rng.normal(0, 1, (joints, 3))
+    return axes / np.linalg.norm(axes, axis=1, keepdims=True)
+
+
 def _legs_case(rng, fixed, swing):
     n = N_JOINTS
     nv = n + 6
     gains = np.array([rng.uniform(50, 300, n), rng.uniform(1, 5, n), rng.uniform(0.1, 1, n)])
     share = np.array([0.3, 0.7]) if swing == 0 else np.array([swing == -1, swing == 1], float)
-    inputs = (swing, rng.normal(0, 5, 2), rng.normal(0, 5, 2), rng.normal(0, 10, n),
-              rng.normal(0, 10, nv), rng.normal(0, 10, nv))  # fmt: skip
+    inputs = (swing, _axes(rng), _axes(rng), rng.normal(0, 10, n), rng.normal(0, 10, nv),
+              rng.normal(0, 10, nv))  # fmt: skip
     state, ticks = k.new_state()
     view = k.state_views(state, ticks)
     view["weights"][:], view["contact"][:] = rng.uniform(0, 1, 2), rng.uniform(0, 1, 2)
     view["share"][:] = share
+    view["moments"][:] = rng.normal(0, 20, (2, 3))
     return {
         "inputs": inputs, "out": np.empty((3, n)),
         "arrays": (_params(), _index(), gains, fixed, state),
@@ -227,10 +234,12 @@ def test_the_compiled_leg_commands_are_their_python_to_the_bit(fixed, swing):
 def test_fixed_servos_make_a_loaded_ankle_a_torque_source_and_carry_the_inverse_dynamics():
     case = _legs_case(np.random.default_rng(1), True, 1)
     _legs(k.leg_commands, case)
-    swing, left_torques, right_torques, ff = case["inputs"][:4]
+    swing, left_axes, right_axes, ff = case["inputs"][:4]
     kp, kd, tau = case["out"]
     gains, weights = case["arrays"][2], case["weights"]
-    for i, torques in enumerate((left_torques, right_torques)):
+    moments = k.state_views(case["arrays"][-1], k.new_state()[1])["moments"]
+    for i, axes in enumerate((left_axes, right_axes)):
+        torques = axes.dot(moments[i])  # step 3: (c - a) x e_j . F = e_j . m
         a = ANKLES[i]
         free = 1.0 - weights[i]
         np.testing.assert_allclose(kp[a], free * gains[0, a], rtol=1e-15)
@@ -238,6 +247,29 @@ def test_fixed_servos_make_a_loaded_ankle_a_torque_source_and_carry_the_inverse_
     body = [j for j in range(N_JOINTS) if j not in ANKLES[0] + ANKLES[1]]
     np.testing.assert_array_equal(tau[body], ff[body])
     np.testing.assert_array_equal(kp[body], gains[0, body])
+
+
+def test_the_ankle_torques_are_numpy_s_product_of_the_axes_and_the_moment_to_the_bit():
+    """The kernel forms ``axes.dot(moment)`` as OpenBLAS's dgemv does (``walker.fma``), for
+    moments of any size and sign and axes with zeros among them (a loaded foot of weight 1:
+    its ankles' torques are the products themselves)."""
+    rng = np.random.default_rng(11)
+    for seed in range(500):
+        case = _legs_case(rng, False, 1 - seed % 3)
+        swing, _, _, *rest = case["inputs"]
+        params, index, gains, fixed, state = case["arrays"]
+        view = k.state_views(state, k.new_state()[1])
+        view["weights"][:] = (1.0, 1.0)
+        view["moments"][:] = rng.normal(0, 1, (2, 3)) * 10.0 ** rng.uniform(-4, 4, (2, 3))
+        view["moments"][rng.random((2, 3)) < 0.1] = 0.0
+        axes = [_axes(rng), _axes(rng)]
+        axes[seed % 2][rng.integers(2), rng.integers(3)] = 0.0
+        for fn in (k.leg_commands, k.leg_commands.py_func):
+            out = np.zeros_like(case["out"])
+            fn(swing, *axes, *rest, out, params, index, gains, fixed, state)
+            for i in range(2):
+                expected = axes[i].dot(view["moments"][i])
+                assert _same_bits(out[2, ANKLES[i]], expected), (seed, fn)
 
 
 def test_impedance_legs_carry_gravity_less_their_planned_wrench_on_gains_of_their_load():

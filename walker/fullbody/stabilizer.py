@@ -325,16 +325,24 @@ class LegWorldCorrection:
         self.gains, self.dt, self.fk = gains, dt, fk
         self._leg_idx, self._leg_limits = leg_idx, leg_limits
         width = max(len(leg) for leg in leg_idx)
-        self.offsets = np.zeros((2, width))
-        self.steps = np.zeros((2, width))  # each leg's Gauss-Newton step this tick [rad]
+        # each leg's Gauss-Newton step this tick [rad], as offsets
+        self.bind(np.zeros((2, width)), np.zeros((2, width)))
         self.reset()
+
+    def bind(self, offsets: NDArray[np.float64], steps: NDArray[np.float64]) -> None:
+        """Keep the offsets and the steps in these (2, width) arrays (the stabilizer's joint
+        table's rows), and each leg's part of them as views."""
+        self.offsets, self.steps = offsets, steps
+        self._rows = [
+            (offsets[i, : len(leg)], steps[i, : len(leg)]) for i, leg in enumerate(self._leg_idx)
+        ]
 
     def reset(self) -> None:
         self.offsets[:] = 0.0
 
     def leg_offsets(self) -> list[NDArray[np.float64]]:
         """Each leg's offset [rad] (views)."""
-        return [self.offsets[i, : len(leg)] for i, leg in enumerate(self._leg_idx)]
+        return [offsets for offsets, _ in self._rows]
 
     def prepare(self, joints, q, feet, soles, fade, modes) -> None:
         """The step toward its world target of a free foot off the floor into ``steps`` (on the
@@ -345,10 +353,10 @@ class LegWorldCorrection:
         if fade[0] > 0.0:
             for i, mode in enumerate(modes.tolist()):
                 if mode == CORRECT:  # the leg's joints: the IK's with its offset
-                    leg = self._leg_idx[i]
-                    self.steps[i, : len(leg)] = self.fk.sole_correction(
-                        i, joints, leg, feet[i], soles[i], limits=self._leg_limits[i],
-                        leg_joints=(q, self.offsets[i, : len(leg)]),
+                    offsets, steps = self._rows[i]
+                    steps[:] = self.fk.sole_correction(
+                        i, joints, self._leg_idx[i], feet[i], soles[i],
+                        limits=self._leg_limits[i], leg_joints=(q, offsets),
                     )  # fmt: skip
 
 
@@ -363,7 +371,12 @@ class LegServos:
         self._params, self._index = params, index
         n = self._joints = len(description.joint_names)
         self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
-        self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without torques or share
+        self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without a share
+        # leg_commands forms a loaded foot's ankle torques as dgemv forms the product of two or
+        # more axes with the foot's moment (an unloaded foot's axes, these, are not read)
+        if any(len(idx) < 2 for idx in ankle_idx):
+            raise ValueError("each foot needs two or more ankle joints")
+        self._no_axes = np.zeros((len(ankle_idx[0]), 3))
         # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
         # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
         self.fixed = fixed_gains(description)
@@ -381,35 +394,40 @@ class LegServos:
             swing_kd = 2.0 * np.sqrt(gains.swing_ankle_stiffness * description.joint_armature[idx])
             self._servo_gains[2, idx] = swing_kd
         self._constants = (params, index, self._servo_gains, self.fixed)
+        self._inertia = not self.fixed and gains.swing_inertia  # the swing leg's, step 7
 
     def accel_leg(self, swing: int) -> int:
         """The foot whose hips and knee get the commanded acceleration in ``accel`` this tick
         (the swing leg's own inertia, step 7), or -1."""
-        if self.fixed or not self.gains.swing_inertia or swing == 0:
+        if not self._inertia or swing == 0:
             return -1
-        return _SIDES.index(swing)
+        return 0 if swing == 1 else 1  # the planner's LEFT, RIGHT: feet 0, 1
 
-    def command(self, swing, state, share, wrenches, torques, qdd):
+    def command(self, swing, accel_leg, state, weights, share, wrenches, qdd):
         """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
-        tick: the loaded ankles' ``torques`` (step 3: per foot, None on an unloaded one) and the
-        legs' share of the planned ``wrenches``, on the contact weights of the stabilizer's
-        ``state`` table (``stabilizer_kernels.state_views``)."""
+        tick: the loaded ankles' torques (step 3: the ankle axes times each loaded foot's
+        moment of ``state``) and the legs' share of the planned ``wrenches`` (per foot), on the
+        contact ``weights`` and the plan's ``share`` (views of the stabilizer's ``state``
+        table: ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries
+        its own inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint
+        accelerations [rad/s^2]."""
         fk = self.fk
+        # the axes first: the measured data as the tick's forward kinematics placed it
+        left, right = weights.tolist()
+        left = fk.ankle_axes(0) if left != 0.0 else self._no_axes
+        right = fk.ankle_axes(1) if right != 0.0 else self._no_axes
         generalized = [self._unused, self._unused]  # each foot's J^T f
         if self.fixed:
             feedforward = self._inverse_dynamics(share, wrenches, qdd)
         else:
-            if self.accel_leg(swing) >= 0:  # the swing leg's own inertia (base fixed)
+            if accel_leg >= 0:  # the swing leg's own inertia (base fixed)
                 feedforward = fk.gravity_and_inertia(self.accel)
             else:
                 feedforward = fk.gravity()
-            for i in range(2):
-                if share[i] > 0.0:
+            for i, part in enumerate(share.tolist()):
+                if part > 0.0:
                     generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
         out = np.empty((3, self._joints))
-        unused = self._unused
-        left = unused if torques[0] is None else torques[0]
-        right = unused if torques[1] is None else torques[1]
         leg_commands(
             swing, left, right, feedforward, generalized[0], generalized[1], out,
             *self._constants, state,
@@ -485,6 +503,7 @@ class Stabilizer:
         self._params = _kernel_params(g, description, control_dt, heading_tracking)
         named(self._params)["com_height"] = kinematics.com_height
         self._world_on = g.swing_world_time > 0  # step 6's world correction
+        self._torso_on = g.torso_time_constant > 0  # step 5's
         ankles = {j for f in feet for j in f.ankle_joints}
         self._index = index_table(
             [f.ankle_joints for f in feet]
@@ -521,17 +540,20 @@ class Stabilizer:
         (``joint_views``: the legs' world offsets and steps, the swing leg's accelerations)."""
         for name, view in state_views(self._state, self._ticks).items():
             setattr(self, "_" + name, view)
+        # per foot, the rows the IK and the legs read each tick (views made once)
+        self._feet_rows = (self._feet[0], self._feet[1])
+        self._wrench_rows = (self._wrenches[0], self._wrenches[1])
         self.force_difference.state = self._difference
         joints = joint_views(self._joint_table, self._leg_width)
         self._limits, self._qdd = joints["limits"], joints["qdd"]
-        self.world.offsets, self.world.steps = joints["offsets"], joints["steps"]
+        self.world.bind(joints["offsets"], joints["steps"])
         self.legs.accel = joints["accel"]
 
     def __getstate__(self) -> dict:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
-        names |= {"_limits", "_qdd"}
+        names |= {"_limits", "_qdd", "_feet_rows", "_wrench_rows"}
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
     def __setstate__(self, attributes: dict) -> None:
@@ -585,26 +607,29 @@ class Stabilizer:
         """Steps 1-7 of the module's docstring for one control tick."""
         self.fk.update(sensors.base_position, sensors.base_orientation, sensors.joint_positions)
         swing = SWING_SIDE[command.walking_state]  # the walking state's swing foot, 0: none
-        torques = self._support(swing, command, sensors)  # 1. to 5.
+        self._support(swing, command, sensors)  # 1. to 5.
         feet, soles, torso = self._ik_targets(command)
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
-        qd = self._joint_targets(swing, sensors, q, q_prev, feet, soles)
-        kp, kd, tau = self.legs.command(  # 7.
-            swing, self._state, self._share, self._wrenches, torques, self._qdd
-        )
+        legs = self.legs
+        accel_leg = legs.accel_leg(swing)
+        qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles)
+        kp, kd, tau = legs.command(  # 7.
+            swing, accel_leg, self._state, self._weights, self._share, self._wrench_rows,
+            self._qdd,
+        )  # fmt: skip
         # the servo target ramps from the last tick's solution to this one over the tick
         # (every field given: without the frozen dataclass's per-field __setattr__)
         return frozen_instance(JointCommand, q_des=q_prev, qd_des=qd, kp=kp, kd=kd, tau_ff=tau)
 
-    def _support(self, swing, command, sensors):
+    def _support(self, swing, command, sensors) -> None:
         """Steps 1 to 5 (``stabilizer_kernels.support``): the contact weights, the stance
         soles' latches, the CoP targets, the force difference control's ``dz``, the soles' and
-        the torso's targets and the planned wrenches of step 7. Returns the feet's ankle torques
-        [N m] (step 3; None on an unloaded foot)."""
-        fk, weights = self.fk, self._weights
+        the torso's targets, the planned wrenches of step 7, the ankle moments of step 3 (the
+        ankle axes times them are the torques: ``LegServos.command``) and what step 6's world
+        correction does this tick."""
         # views of the measured data's placements, read before the next fk.update
-        ((left, left_rotation), (right, right_rotation)), ankles = fk.place_frames()
+        ((left, left_rotation), (right, right_rotation)), ankles = self.fk.place_frames()
         force, zmp = sensors.foot_force, command.zmp_desired
         dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
         targets = (command.com_desired, command.left_foot, command.right_foot)
@@ -625,11 +650,6 @@ class Stabilizer:
                 swing, total, force, ankles[0], ankles[1], zmp, *targets,
                 sensors.base_orientation, params, self.force_difference.params, state, ticks,
             )  # fmt: skip
-        moments = self._moments  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
-        return (
-            fk.ankle_axes(0).dot(moments[0]) if weights[0] != 0.0 else None,
-            fk.ankle_axes(1).dot(moments[1]) if weights[1] != 0.0 else None,
-        )
 
     def _turn_back(self, left_rotation, right_rotation) -> None:
         """Heading tracking: each CoP target from its offset in the sole's frame, a loaded
@@ -648,14 +668,14 @@ class Stabilizer:
         """The IK's targets (step 6): the soles' (views of this tick's array, read by the IK
         within the tick), turned as the plan turns or as a latched foot was measured, and the
         torso's."""
-        feet = (self._feet[0], self._feet[1])
+        feet = self._feet_rows
         soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         if self.heading_tracking:
             soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
         for i in range(2):
             if self._held_on[i]:
                 soles[i] = self._held_rotation[i]
-        torso = self._torso if self.gains.torso_time_constant > 0 else IDENTITY_ROTATION
+        torso = self._torso if self._torso_on else IDENTITY_ROTATION
         if self.heading_tracking:  # the tilt correction is about the heading's axes
             torso = yaw_rotation(command.heading) @ torso
         return feet, soles, torso
@@ -689,18 +709,18 @@ class Stabilizer:
                 self._failure = ("ik_failed", reason)
         return q
 
-    def _joint_targets(self, swing, sensors, q, q_prev, feet, soles):
+    def _joint_targets(self, accel_leg, sensors, q, q_prev, feet, soles):
         """Step 6's legs' world correction of the IK's joints ``q`` and the tick's ramp from
         ``q_prev`` (``stabilizer_kernels.joint_targets``): the joint targets become the next
         tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
-        ``_qdd``, and the swing leg's to ``legs.accel``)."""
+        ``_qdd``, and with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
         if self._world_on:  # each leg's joints from the measured base
             self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, self._modes)
         out = np.empty((2, len(q)))  # the joint targets and their velocity
         previous = self._qd_prev
         joint_targets(
             q, q_prev, q if previous is None else previous,  # (not read without one)
-            previous is not None, self.legs.accel_leg(swing), out, *self._joint_arrays,
+            previous is not None, accel_leg, out, *self._joint_arrays,
         )  # fmt: skip
         self._q_prev, self._qd_prev = out[0], out[1]
         return self._qd_prev

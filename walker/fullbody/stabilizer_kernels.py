@@ -8,9 +8,13 @@ numba (``WALKER_NO_JIT=1`` runs these functions as Python). ``min`` and ``max`` 
 ``minimum``, ``maximum`` and ``clip`` do), so that ties and signed zeros come out as they did.
 
 The products NumPy hands to BLAS stay NumPy calls between the kernels: a sole Jacobian's
-transpose times a wrench, the ankle axes times a moment, a 2-D rotation times a vector (a
-turned sole's CoP target and tilt). OpenBLAS forms them with fused multiply-adds in an order
-of its own, which a loop here would not reproduce.
+transpose times a wrench, a 2-D rotation times a vector (a turned sole's CoP target and tilt).
+OpenBLAS forms them with fused multiply-adds in an order of its own (the Jacobian's in an
+order that changes with the column's place in its SIMD blocks), which a loop here would not
+reproduce. The one such product in a kernel is the ankle axes (two or more rows) times a
+foot's moment in ``leg_commands``: ``dgemv`` forms each row's three terms as
+``fma(a2, m2, fma(a0, m0, a1 m1))`` (``walker.fma``) added to its zeroed output, and the kernel
+does the same (the tests check it against NumPy, signed zeros included).
 
 The feet are indexed 0 (left, the planner's side +1) and 1 (right, side -1). Joint index sets
 come as rows of one table (``index_table``), each row padded with -1. The arguments come in
@@ -29,6 +33,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.fma import fma
 from walker.jit import kernel
 
 __all__ = [
@@ -534,7 +539,7 @@ def joint_targets(
 
 @kernel
 def leg_commands(
-    swing: int, left_torques: NDArray[np.float64], right_torques: NDArray[np.float64],
+    swing: int, left_axes: NDArray[np.float64], right_axes: NDArray[np.float64],
     feedforward: NDArray[np.float64], left_generalized: NDArray[np.float64],
     right_generalized: NDArray[np.float64], out: NDArray[np.float64], params: NDArray,
     index: NDArray[np.int64], servo_gains: NDArray[np.float64], fixed: bool,
@@ -542,8 +547,9 @@ def leg_commands(
 ) -> None:  # fmt: skip
     """Steps 3 and 7's gains and torques, the rows of ``out``: ``kp``, ``kd`` from
     ``servo_gains`` (the servos' kp, kd, and the swing ankle's damping, per joint), ``tau`` the
-    loaded ankles' torques (weight times ``left_torques``, ``right_torques``, in the order of
-    the foot's ankle joints) and the legs' feed-forward. ``fixed``: ``feedforward`` is the
+    loaded ankles' torques (weight times ``e_j . m``: the foot's ankle axes ``left_axes``,
+    ``right_axes``, a row per ankle joint in its order, read only for a loaded foot, times its
+    ``moments`` row of ``state``) and the legs' feed-forward. ``fixed``: ``feedforward`` is the
     commanded motion's inverse dynamics; else it is the gravity (and swing inertia) torque, and
     ``left_generalized``, ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a
     foot with a share). The contact weights and the shares are rows of the stabilizer's
@@ -556,12 +562,17 @@ def leg_commands(
         tau[j] = 0.0
     for i in range(2):  # 3.
         if weights[i] != 0.0:
-            torques = left_torques if i == 0 else right_torques
+            axes = left_axes if i == 0 else right_axes
+            row = ROW_MOMENTS + i
+            mx, my, mz = state[row, 0], state[row, 1], state[row, 2]
             for k in range(index.shape[1]):
                 j = index[ANKLES + i, k]
                 if j < 0:
                     break
-                tau[j] = weights[i] * torques[k]
+                # the axes times the moment as OpenBLAS's dgemv forms a row of two or more
+                # (added to the zeroed output: a -0 comes out +0)
+                torque = 0.0 + fma(axes[k, 2], mz, fma(axes[k, 0], mx, axes[k, 1] * my))
+                tau[j] = weights[i] * torque
     if fixed:
         _fixed_legs(feedforward, kp, kd, tau, index, weights)
     else:
