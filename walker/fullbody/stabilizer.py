@@ -447,7 +447,7 @@ class LegServos:
             acceleration = np.zeros(self.kinematics.ik.model.nv)
         else:
             acceleration[6:] = qdd  # the joints', with the legs' world corrections
-        feet = [i for i in range(2) if share[i] > 0.0]
+        feet = [i for i, part in enumerate(share.tolist()) if part > 0.0]
         return self.fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
 
 
