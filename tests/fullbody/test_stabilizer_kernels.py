@@ -23,8 +23,8 @@ POSTURE = [12, 13]
 
 
 def _params(heading=False, torso=True, latch=True):
-    params = np.zeros(1, dtype=k.PARAMS)
-    p = params[0]
+    params = k.new_params()
+    p = k.named(params)
     p["f_low"], p["f_span"] = 0.05 * WEIGHT, 0.12 * WEIGHT
     p["latch_contact"], p["latch_ticks"], p["ramp_ticks"] = latch, 10, 4
     p["heading"] = heading
@@ -36,12 +36,13 @@ def _params(heading=False, torso=True, latch=True):
     p["latch_leg_stiffness"], p["loaded_release"], p["dt"] = False, 1.0 - DT / 0.1, DT
     p["dcm_low"], p["dcm_high"], p["world_release"] = 0.03, 0.06, 0.1
     p["world_rate"], p["landed_rate"] = DT / 0.1, DT / 0.02
+    p["world_on"], p["com_height"] = True, 1.0
     return params
 
 
 def _difference_params():
-    params = np.zeros(1, dtype=k.DIFFERENCE_PARAMS)
-    p = params[0]
+    params = k.new_params(k.DIFFERENCE_PARAMS)
+    p = k.named(params, k.DIFFERENCE_PARAMS)
     p["gain"], p["limit"], p["leak_time"], p["release_time"] = 1e-4, 0.01, 0.15, 0.047
     p["filtered"], p["blend"], p["dt"] = True, DT / 0.04, DT
     return params
@@ -80,7 +81,8 @@ def _support_case(rng, swing, heading):
     view["held_on"][:] = rng.integers(0, 2, 2)
     view["tilt_correction"][:] = rng.normal(0, 0.01, 2)
     view["difference"][:] = (0.002, 30.0)
-    return {"inputs": inputs, "state": state, "ticks": ticks}
+    dcm = (rng.normal(0, 0.04, 2), rng.normal(0, 0.01, 2))  # the estimate, the reference
+    return {"inputs": inputs, "dcm": dcm, "state": state, "ticks": ticks}
 
 
 def _view(case, name):
@@ -89,13 +91,13 @@ def _view(case, name):
 
 
 def _distribution(fn, params, case):
-    return fn(*case["inputs"], params, case["state"], case["ticks"])
+    return fn(*case["inputs"], *case["dcm"], params, case["state"], case["ticks"])
 
 
 def _target_inputs(rng):
-    """Step 3 to 7's inputs but the distribution's: the ankle points, the command's COM,
-    height and soles, the base's orientation."""
-    return (rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 2), 1.0,
+    """Step 3 to 7's inputs but the distribution's: the ankle points, the command's COM and
+    soles, the base's orientation."""
+    return (rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 2),
             rng.normal(0, 0.05, 3), rng.normal(0, 0.05, 3), _rotation(rng))  # fmt: skip
 
 
@@ -139,15 +141,19 @@ def _joints_case(rng):
     view = k.joint_views(table, 6)
     view["limits"][:] = (-0.5 * np.ones(n), 0.5 * np.ones(n))
     view["steps"][:], view["offsets"][:] = rng.normal(0, 0.01, (2, 6)), rng.normal(0, 0.01, (2, 6))
+    state, ticks = k.new_state()  # the support kernels' decisions: the left leg decays, the
+    world = k.state_views(state, ticks)  # right one corrects, the DCM fade on part way
+    world["fade"][:], world["rates"][:], world["modes"][:] = (0.7, 0.99), (0.05, 0.1), (0, 1)
     return {
-        "inputs": (True, 0.7, 0.99, k.DECAY, k.CORRECT, 0.05, 0.1, rng.uniform(-0.6, 0.6, n),
-                   rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n), True, 0),
-        "out": np.zeros((2, n)), "table": table,
+        "inputs": (rng.uniform(-0.6, 0.6, n), rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n),
+                   True, 0),
+        "out": np.zeros((2, n)), "table": table, "state": state, "ticks": ticks,
     }  # fmt: skip
 
 
 def _joints(fn, case):
-    fn(*case["inputs"], case["out"], _params(), _index(), case["table"])
+    fn(*case["inputs"], case["out"], _params(), _index(), case["table"], case["state"],
+       case["ticks"])  # fmt: skip
 
 
 def test_the_compiled_joint_targets_are_their_python_to_the_bit():
@@ -167,8 +173,11 @@ def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within
     steps, offsets, qdd, accel = view["steps"], view["offsets"], view["qdd"], view["accel"]
     before = offsets.copy()
     _joints(k.joint_targets, case)
-    _, fade, free_release, _, _, _, rate, q_ik, q_prev, qd_prev, _, _ = case["inputs"]
-    loaded = before[0] * params[0]["loaded_release"]
+    q_ik, q_prev, qd_prev, _, _ = case["inputs"]
+    world = k.state_views(case["state"], case["ticks"])
+    assert world["modes"].tolist() == [k.DECAY, k.CORRECT]
+    (_, rate), (_, free_release) = world["rates"], world["fade"]
+    loaded = before[0] * k.named(params)["loaded_release"]
     free = (before[1] + rate * steps[1]) * free_release
     np.testing.assert_array_equal(offsets, [loaded, free])
     q, qd = case["out"]
@@ -182,17 +191,24 @@ def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within
     assert np.all(np.delete(accel, upper) == 0.0)
 
 
+def _axes(rng, joints=2):
+    """A foot's ankle joint axes (a unit row each, world frame) as ``ankle_axes`` gives them."""
+    axes = rng.normal(0, 1, (joints, 3))
+    return axes / np.linalg.norm(axes, axis=1, keepdims=True)
+
+
 def _legs_case(rng, fixed, swing):
     n = N_JOINTS
     nv = n + 6
     gains = np.array([rng.uniform(50, 300, n), rng.uniform(1, 5, n), rng.uniform(0.1, 1, n)])
     share = np.array([0.3, 0.7]) if swing == 0 else np.array([swing == -1, swing == 1], float)
-    inputs = (swing, rng.normal(0, 5, 2), rng.normal(0, 5, 2), rng.normal(0, 10, n),
-              rng.normal(0, 10, nv), rng.normal(0, 10, nv))  # fmt: skip
+    inputs = (swing, _axes(rng), _axes(rng), rng.normal(0, 10, n), rng.normal(0, 10, nv),
+              rng.normal(0, 10, nv))  # fmt: skip
     state, ticks = k.new_state()
     view = k.state_views(state, ticks)
     view["weights"][:], view["contact"][:] = rng.uniform(0, 1, 2), rng.uniform(0, 1, 2)
     view["share"][:] = share
+    view["moments"][:] = rng.normal(0, 20, (2, 3))
     return {
         "inputs": inputs, "out": np.empty((3, n)),
         "arrays": (_params(), _index(), gains, fixed, state),
@@ -218,10 +234,12 @@ def test_the_compiled_leg_commands_are_their_python_to_the_bit(fixed, swing):
 def test_fixed_servos_make_a_loaded_ankle_a_torque_source_and_carry_the_inverse_dynamics():
     case = _legs_case(np.random.default_rng(1), True, 1)
     _legs(k.leg_commands, case)
-    swing, left_torques, right_torques, ff = case["inputs"][:4]
+    swing, left_axes, right_axes, ff = case["inputs"][:4]
     kp, kd, tau = case["out"]
     gains, weights = case["arrays"][2], case["weights"]
-    for i, torques in enumerate((left_torques, right_torques)):
+    moments = k.state_views(case["arrays"][-1], k.new_state()[1])["moments"]
+    for i, axes in enumerate((left_axes, right_axes)):
+        torques = axes.dot(moments[i])  # step 3: (c - a) x e_j . F = e_j . m
         a = ANKLES[i]
         free = 1.0 - weights[i]
         np.testing.assert_allclose(kp[a], free * gains[0, a], rtol=1e-15)
@@ -229,6 +247,29 @@ def test_fixed_servos_make_a_loaded_ankle_a_torque_source_and_carry_the_inverse_
     body = [j for j in range(N_JOINTS) if j not in ANKLES[0] + ANKLES[1]]
     np.testing.assert_array_equal(tau[body], ff[body])
     np.testing.assert_array_equal(kp[body], gains[0, body])
+
+
+def test_the_ankle_torques_are_numpy_s_product_of_the_axes_and_the_moment_to_the_bit():
+    """The kernel forms ``axes.dot(moment)`` as OpenBLAS's dgemv does (``walker.fma``), for
+    moments of any size and sign and axes with zeros among them (a loaded foot of weight 1:
+    its ankles' torques are the products themselves)."""
+    rng = np.random.default_rng(11)
+    for seed in range(500):
+        case = _legs_case(rng, False, 1 - seed % 3)
+        swing, _, _, *rest = case["inputs"]
+        params, index, gains, fixed, state = case["arrays"]
+        view = k.state_views(state, k.new_state()[1])
+        view["weights"][:] = (1.0, 1.0)
+        view["moments"][:] = rng.normal(0, 1, (2, 3)) * 10.0 ** rng.uniform(-4, 4, (2, 3))
+        view["moments"][rng.random((2, 3)) < 0.1] = 0.0
+        axes = [_axes(rng), _axes(rng)]
+        axes[seed % 2][rng.integers(2), rng.integers(3)] = 0.0
+        for fn in (k.leg_commands, k.leg_commands.py_func):
+            out = np.zeros_like(case["out"])
+            fn(swing, *axes, *rest, out, params, index, gains, fixed, state)
+            for i in range(2):
+                expected = axes[i].dot(view["moments"][i])
+                assert _same_bits(out[2, ANKLES[i]], expected), (seed, fn)
 
 
 def test_impedance_legs_carry_gravity_less_their_planned_wrench_on_gains_of_their_load():
@@ -286,9 +327,9 @@ def test_single_support_puts_the_stance_centre_of_pressure_on_the_zmp_within_its
 @pytest.mark.parametrize("filtered", [False, True])
 def test_force_difference_integrates_the_error_with_its_leak_as_the_python_does(filtered):
     params = _difference_params()
-    params[0]["filtered"] = filtered
+    k.named(params, k.DIFFERENCE_PARAMS)["filtered"] = filtered
     state, twin = np.zeros(2), np.zeros(2)
-    p = params[0]
+    p = k.named(params, k.DIFFERENCE_PARAMS)
     dz = error = 0.0
     for _ in range(50):
         got = k.force_difference(params, state, True, 0.4, 250.0, 100.0)
@@ -309,8 +350,8 @@ def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
         for fn in (k.support, k.support.py_func):
             one, two = copy.deepcopy(case), copy.deepcopy(case)
             dz = fn(
-                *one["inputs"], left_ankle, right_ankle, *command, params, _difference_params(),
-                one["state"], one["ticks"],
+                *one["inputs"], left_ankle, right_ankle, *command, *one["dcm"], params,
+                _difference_params(), one["state"], one["ticks"],
             )  # fmt: skip
             total = _distribution(k.contact_and_distribution, params, two)
             dz_two = k.torques_and_targets(
@@ -320,6 +361,40 @@ def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
             assert _same_bits(dz, dz_two)
             assert _same_bits(one["state"], two["state"])
             assert _same_bits(one["ticks"], two["ticks"])
+
+
+@pytest.mark.parametrize("swing", [1, 0, -1])
+def test_the_support_kernels_leave_the_world_corrections_decisions_in_the_tables(swing):
+    seen = set()
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        params = _params()
+        case = _support_case(rng, swing, False)
+        case["inputs"][1][:, 2] = rng.uniform(0.0, 2.0 * k.named(params)["f_low"], 2)
+        left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(200 + seed))
+        k.support(
+            *case["inputs"], left_ankle, right_ankle, *command, *case["dcm"], params,
+            _difference_params(), case["state"], case["ticks"],
+        )  # fmt: skip
+        view = k.state_views(case["state"], case["ticks"])
+        expected = k.world_modes.py_func(
+            swing, *case["dcm"], case["inputs"][1], view["stance_ticks"], params
+        )
+        got = (*view["fade"], *view["modes"], *view["rates"])
+        assert all(_same_bits(a, b) for a, b in zip(got, expected, strict=True)), seed
+        seen.add(tuple(view["modes"]))
+    assert len(seen) > 1  # the cases reach more than one mode
+
+
+@pytest.mark.parametrize(("dtype", "prefix"), [(k.PARAMS, "P_"), (k.DIFFERENCE_PARAMS, "D_")])
+def test_each_constant_s_index_is_where_its_named_field_writes(dtype, prefix):
+    params = k.new_params(dtype)
+    record = k.named(params, dtype)
+    for n, name in enumerate(dtype.names, start=1):
+        record[name] = n  # every entry of a nested field (cop_half) too
+    for n, name in enumerate(dtype.names, start=1):
+        assert params[getattr(k, prefix + name.upper())] == n, name
+    assert np.all(params != 0.0)  # the fields cover the array
 
 
 def test_the_state_views_are_disjoint_blocks_that_cover_the_tables():
@@ -333,6 +408,7 @@ def test_the_state_views_are_disjoint_blocks_that_cover_the_tables():
         view[...] = n
     pairs = [k.ROW_WEIGHTS, k.ROW_CONTACT, k.ROW_SHARE, k.ROW_TILT_CORRECTION, k.ROW_DIFFERENCE]
     pairs += [k.ROW_TILT, k.ROW_TILT + 1, k.ROW_COPS, k.ROW_COPS + 1, k.ROW_LOCAL, k.ROW_LOCAL + 1]
+    pairs += [k.ROW_WORLD, k.ROW_RATES]
     unused = np.zeros(state.shape, dtype=bool)
     unused[pairs, 2] = True
     assert np.all((state == 0) == unused) and np.all(ticks != 0)
@@ -414,7 +490,7 @@ def _world_modes_in_python(swing, estimate, reference, force, ticks, p):
 
 def test_world_modes_are_the_corrections_decisions_in_python_to_the_bit():
     params = _params()
-    p = params[0]
+    p = k.named(params)
     rng = np.random.default_rng(41)
     seen = set()
     for n in range(3000):

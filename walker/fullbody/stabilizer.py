@@ -95,8 +95,8 @@ The measurements behind each of these choices are in ``docs/stabilizer.md``. Thi
 no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 
 Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
-(steps 1 to 5 in one call, what the legs' world correction does in one, the correction and
-the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
+(steps 1 to 5 and what the legs' world correction does this tick in one call, the correction
+and the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
 products NumPy gives to BLAS run between them, so that a walk logs the same bits with numba as
 without (``WALKER_NO_JIT=1``).
 """
@@ -113,7 +113,6 @@ from walker.control import GRAVITY, Command
 from walker.errors import IKError
 from walker.fullbody.stabilizer_kernels import (
     CORRECT,
-    DECAY,
     DIFFERENCE_PARAMS,
     PARAMS,
     contact_and_distribution,
@@ -122,12 +121,13 @@ from walker.fullbody.stabilizer_kernels import (
     joint_targets,
     joint_views,
     leg_commands,
+    named,
     new_joint_table,
+    new_params,
     new_state,
     state_views,
     support,
     torques_and_targets,
-    world_modes,
 )
 from walker.interfaces import JointCommand, RobotDescription, SensorReadings, frozen_instance
 from walker.kinematics import IDENTITY_ROTATION
@@ -243,8 +243,8 @@ def _kernel_params(
     """The stabilizer's constants as its kernels read them (``stabilizer_kernels.PARAMS``)."""
     g, d = gains, description
     weight = d.mass * GRAVITY
-    params = np.zeros(1, dtype=PARAMS)
-    p = params[0]
+    params = new_params(PARAMS)
+    p = named(params)
     p["f_low"] = g.contact_force_low * weight
     p["f_span"] = (g.contact_force_high - g.contact_force_low) * weight
     p["latch_contact"] = g.latch_contact
@@ -268,6 +268,7 @@ def _kernel_params(
     p["world_release"] = g.swing_world_release
     p["world_rate"] = min(1.0, dt / g.swing_world_time) if g.swing_world_time > 0 else 0.0
     p["landed_rate"] = min(1.0, dt / g.landed_world_time)
+    p["world_on"] = g.swing_world_time > 0  # each leg's joints from the measured base
     return params
 
 
@@ -282,8 +283,8 @@ class ForceDifferenceControl:
 
     def __init__(self, gains: StabilizerGains, dt: float) -> None:
         self.gains, self.dt = gains, dt
-        self.params = np.zeros(1, dtype=DIFFERENCE_PARAMS)
-        p = self.params[0]
+        self.params = new_params(DIFFERENCE_PARAMS)
+        p = named(self.params, DIFFERENCE_PARAMS)
         p["gain"], p["limit"], p["dt"] = gains.dfz_gain, gains.dfz_limit, dt
         p["leak_time"], p["release_time"] = gains.dfz_leak_time, gains.dfz_release_time
         # the share of the new force difference error the filtered one takes each tick
@@ -316,43 +317,47 @@ class LegWorldCorrection:
     ``swing_world_release``, the leg back on the IK's solution.
 
     Its explicit state: the two legs' offsets [rad], ``offsets`` (a row per leg, in the order of
-    its joints, padded with zeros). ``prepare`` decides each leg's mode and takes the
-    Gauss-Newton steps; ``stabilizer_kernels.joint_targets`` applies them."""
+    its joints, padded with zeros). The support kernels decide each leg's mode
+    (``stabilizer_kernels.world_modes``), ``prepare`` takes the Gauss-Newton steps,
+    ``stabilizer_kernels.joint_targets`` applies them."""
 
-    def __init__(self, gains, dt, fk, leg_idx, leg_limits, params: NDArray) -> None:
+    def __init__(self, gains, dt, fk, leg_idx, leg_limits) -> None:
         self.gains, self.dt, self.fk = gains, dt, fk
-        self._leg_idx, self._leg_limits, self._params = leg_idx, leg_limits, params
+        self._leg_idx, self._leg_limits = leg_idx, leg_limits
         width = max(len(leg) for leg in leg_idx)
-        self.offsets = np.zeros((2, width))
-        self.steps = np.zeros((2, width))  # each leg's Gauss-Newton step this tick [rad]
+        # each leg's Gauss-Newton step this tick [rad], as offsets
+        self.bind(np.zeros((2, width)), np.zeros((2, width)))
         self.reset()
+
+    def bind(self, offsets: NDArray[np.float64], steps: NDArray[np.float64]) -> None:
+        """Keep the offsets and the steps in these (2, width) arrays (the stabilizer's joint
+        table's rows), and each leg's part of them as views."""
+        self.offsets, self.steps = offsets, steps
+        self._rows = [
+            (offsets[i, : len(leg)], steps[i, : len(leg)]) for i, leg in enumerate(self._leg_idx)
+        ]
 
     def reset(self) -> None:
         self.offsets[:] = 0.0
 
     def leg_offsets(self) -> list[NDArray[np.float64]]:
         """Each leg's offset [rad] (views)."""
-        return [self.offsets[i, : len(leg)] for i, leg in enumerate(self._leg_idx)]
+        return [offsets for offsets, _ in self._rows]
 
-    def prepare(self, swing, command, joints, q, force, feet, soles, stance_ticks):
-        """Each leg's mode this tick (``DECAY``, ``CORRECT`` or ``HOLD``), and the step toward
-        its world target of a free foot off the floor into ``steps`` (``force`` the feet's
-        measured forces; on the measured ``joints``, the IK's ``q`` with the leg's offset).
-        Returns the DCM fade (1 near the plan, 0 past ``swing_world_dcm``), the free feet's
-        release factor, the two legs' modes and the shares of their steps taken (the modes
-        and the rest: ``stabilizer_kernels.world_modes``)."""
-        fade, free_release, left, right, left_rate, right_rate = world_modes(
-            swing, command.dcm_estimate, command.dcm_reference, force, stance_ticks, self._params
-        )
-        if fade > 0.0:
-            for i, mode in ((0, left), (1, right)):
+    def prepare(self, joints, q, feet, soles, fade, modes) -> None:
+        """The step toward its world target of a free foot off the floor into ``steps`` (on the
+        measured ``joints``, the IK's ``q`` with the leg's offset), from what the correction
+        does this tick (``stabilizer_kernels.world_modes``, run by the support kernels): the DCM
+        fade and the free feet's release factor ``fade``, the legs' ``modes`` (``DECAY``,
+        ``CORRECT`` or ``HOLD``)."""
+        if fade[0] > 0.0:
+            for i, mode in enumerate(modes.tolist()):
                 if mode == CORRECT:  # the leg's joints: the IK's with its offset
-                    leg = self._leg_idx[i]
-                    self.steps[i, : len(leg)] = self.fk.sole_correction(
-                        i, joints, leg, feet[i], soles[i], limits=self._leg_limits[i],
-                        leg_joints=(q, self.offsets[i, : len(leg)]),
+                    offsets, steps = self._rows[i]
+                    steps[:] = self.fk.sole_correction(
+                        i, joints, self._leg_idx[i], feet[i], soles[i],
+                        limits=self._leg_limits[i], leg_joints=(q, offsets),
                     )  # fmt: skip
-        return fade, free_release, (left, right), (left_rate, right_rate)
 
 
 class LegServos:
@@ -366,7 +371,12 @@ class LegServos:
         self._params, self._index = params, index
         n = self._joints = len(description.joint_names)
         self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
-        self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without torques or share
+        self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without a share
+        # leg_commands forms a loaded foot's ankle torques as dgemv forms the product of two or
+        # more axes with the foot's moment (an unloaded foot's axes, these, are not read)
+        if any(len(idx) < 2 for idx in ankle_idx):
+            raise ValueError("each foot needs two or more ankle joints")
+        self._no_axes = np.zeros((len(ankle_idx[0]), 3))
         # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
         # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
         self.fixed = fixed_gains(description)
@@ -384,35 +394,40 @@ class LegServos:
             swing_kd = 2.0 * np.sqrt(gains.swing_ankle_stiffness * description.joint_armature[idx])
             self._servo_gains[2, idx] = swing_kd
         self._constants = (params, index, self._servo_gains, self.fixed)
+        self._inertia = not self.fixed and gains.swing_inertia  # the swing leg's, step 7
 
     def accel_leg(self, swing: int) -> int:
         """The foot whose hips and knee get the commanded acceleration in ``accel`` this tick
         (the swing leg's own inertia, step 7), or -1."""
-        if self.fixed or not self.gains.swing_inertia or swing == 0:
+        if not self._inertia or swing == 0:
             return -1
-        return _SIDES.index(swing)
+        return 0 if swing == 1 else 1  # the planner's LEFT, RIGHT: feet 0, 1
 
-    def command(self, swing, state, share, wrenches, torques, qdd):
+    def command(self, swing, accel_leg, state, weights, share, wrenches, qdd):
         """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
-        tick: the loaded ankles' ``torques`` (step 3: per foot, None on an unloaded one) and the
-        legs' share of the planned ``wrenches``, on the contact weights of the stabilizer's
-        ``state`` table (``stabilizer_kernels.state_views``)."""
+        tick: the loaded ankles' torques (step 3: the ankle axes times each loaded foot's
+        moment of ``state``) and the legs' share of the planned ``wrenches`` (per foot), on the
+        contact ``weights`` and the plan's ``share`` (views of the stabilizer's ``state``
+        table: ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries
+        its own inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint
+        accelerations [rad/s^2]."""
         fk = self.fk
+        # the axes first: the measured data as the tick's forward kinematics placed it
+        left, right = weights.tolist()
+        left = fk.ankle_axes(0) if left != 0.0 else self._no_axes
+        right = fk.ankle_axes(1) if right != 0.0 else self._no_axes
         generalized = [self._unused, self._unused]  # each foot's J^T f
         if self.fixed:
             feedforward = self._inverse_dynamics(share, wrenches, qdd)
         else:
-            if self.accel_leg(swing) >= 0:  # the swing leg's own inertia (base fixed)
+            if accel_leg >= 0:  # the swing leg's own inertia (base fixed)
                 feedforward = fk.gravity_and_inertia(self.accel)
             else:
                 feedforward = fk.gravity()
-            for i in range(2):
-                if share[i] > 0.0:
+            for i, part in enumerate(share.tolist()):
+                if part > 0.0:
                     generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
         out = np.empty((3, self._joints))
-        unused = self._unused
-        left = unused if torques[0] is None else torques[0]
-        right = unused if torques[1] is None else torques[1]
         leg_commands(
             swing, left, right, feedforward, generalized[0], generalized[1], out,
             *self._constants, state,
@@ -432,7 +447,7 @@ class LegServos:
             acceleration = np.zeros(self.kinematics.ik.model.nv)
         else:
             acceleration[6:] = qdd  # the joints', with the legs' world corrections
-        feet = [i for i in range(2) if share[i] > 0.0]
+        feet = [i for i, part in enumerate(share.tolist()) if part > 0.0]
         return self.fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
 
 
@@ -486,6 +501,9 @@ class Stabilizer:
         self._latch_ticks = max(1, int(round(g.stance_latch_time / control_dt)))
         self._ik_fail_ticks = max(1, int(round(g.ik_failure_time / control_dt)))
         self._params = _kernel_params(g, description, control_dt, heading_tracking)
+        named(self._params)["com_height"] = kinematics.com_height
+        self._world_on = g.swing_world_time > 0  # step 6's world correction
+        self._torso_on = g.torso_time_constant > 0  # step 5's
         ankles = {j for f in feet for j in f.ankle_joints}
         self._index = index_table(
             [f.ankle_joints for f in feet]
@@ -494,7 +512,7 @@ class Stabilizer:
             + [description.posture_joints, [j for j in range(len(names)) if j not in ankles]]
         )
         self.force_difference = ForceDifferenceControl(g, control_dt)
-        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits, self._params)
+        self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits)
         self.legs = LegServos(
             description, kinematics, self.fk, g, control_dt, self._ankle_idx, self._params,
             self._index,
@@ -513,7 +531,8 @@ class Stabilizer:
         joint_views(self._joint_table, self._leg_width)["limits"][:] = self._limits
         self._views()
         # the joint kernel's arrays, in the order of its arguments (never rebound)
-        self._joint_arrays = (self._params, self._index, self._joint_table)
+        tables = (self._joint_table, self._state, self._ticks)
+        self._joint_arrays = (self._params, self._index, *tables)
 
     def _views(self) -> None:
         """The tables' arrays as attributes (``_weights``, ``_held``, ...: see
@@ -521,17 +540,20 @@ class Stabilizer:
         (``joint_views``: the legs' world offsets and steps, the swing leg's accelerations)."""
         for name, view in state_views(self._state, self._ticks).items():
             setattr(self, "_" + name, view)
+        # per foot, the rows the IK and the legs read each tick (views made once)
+        self._feet_rows = (self._feet[0], self._feet[1])
+        self._wrench_rows = (self._wrenches[0], self._wrenches[1])
         self.force_difference.state = self._difference
         joints = joint_views(self._joint_table, self._leg_width)
         self._limits, self._qdd = joints["limits"], joints["qdd"]
-        self.world.offsets, self.world.steps = joints["offsets"], joints["steps"]
+        self.world.bind(joints["offsets"], joints["steps"])
         self.legs.accel = joints["accel"]
 
     def __getstate__(self) -> dict:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
-        names |= {"_limits", "_qdd"}
+        names |= {"_limits", "_qdd", "_feet_rows", "_wrench_rows"}
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
     def __setstate__(self, attributes: dict) -> None:
@@ -585,52 +607,49 @@ class Stabilizer:
         """Steps 1-7 of the module's docstring for one control tick."""
         self.fk.update(sensors.base_position, sensors.base_orientation, sensors.joint_positions)
         swing = SWING_SIDE[command.walking_state]  # the walking state's swing foot, 0: none
-        torques = self._support(swing, command, sensors)  # 1. to 5.
+        self._support(swing, command, sensors)  # 1. to 5.
         feet, soles, torso = self._ik_targets(command)
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
-        qd = self._joint_targets(swing, command, sensors, q, q_prev, feet, soles)
-        kp, kd, tau = self.legs.command(  # 7.
-            swing, self._state, self._share, self._wrenches, torques, self._qdd
-        )
+        legs = self.legs
+        accel_leg = legs.accel_leg(swing)
+        qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles)
+        kp, kd, tau = legs.command(  # 7.
+            swing, accel_leg, self._state, self._weights, self._share, self._wrench_rows,
+            self._qdd,
+        )  # fmt: skip
         # the servo target ramps from the last tick's solution to this one over the tick
         # (every field given: without the frozen dataclass's per-field __setattr__)
         return frozen_instance(JointCommand, q_des=q_prev, qd_des=qd, kp=kp, kd=kd, tau_ff=tau)
 
-    def _support(self, swing, command, sensors):
+    def _support(self, swing, command, sensors) -> None:
         """Steps 1 to 5 (``stabilizer_kernels.support``): the contact weights, the stance
         soles' latches, the CoP targets, the force difference control's ``dz``, the soles' and
-        the torso's targets and the planned wrenches of step 7. Returns the feet's ankle torques
-        [N m] (step 3; None on an unloaded foot)."""
-        fk, weights = self.fk, self._weights
+        the torso's targets, the planned wrenches of step 7, the ankle moments of step 3 (the
+        ankle axes times them are the torques: ``LegServos.command``) and what step 6's world
+        correction does this tick."""
         # views of the measured data's placements, read before the next fk.update
-        ((left, left_rotation), (right, right_rotation)), ankles = fk.place_frames()
+        ((left, left_rotation), (right, right_rotation)), ankles = self.fk.place_frames()
         force, zmp = sensors.foot_force, command.zmp_desired
-        targets = (
-            command.com_desired, self.kinematics.com_height, command.left_foot,
-            command.right_foot, sensors.base_orientation,
-        )  # fmt: skip
+        dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
+        targets = (command.com_desired, command.left_foot, command.right_foot)
         params, state, ticks = self._params, self._state, self._ticks
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
                 swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
-                ankles[1], *targets, params, self.force_difference.params, state, ticks,
+                ankles[1], *targets, sensors.base_orientation, *dcm, params,
+                self.force_difference.params, state, ticks,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
             total = contact_and_distribution(
-                swing, force, left, right, left_rotation, right_rotation, zmp, params, state,
-                ticks,
+                swing, force, left, right, left_rotation, right_rotation, zmp, *dcm, params,
+                state, ticks,
             )  # fmt: skip
             self._turn_back(left_rotation, right_rotation)
             torques_and_targets(
-                swing, total, force, ankles[0], ankles[1], zmp, *targets, params,
-                self.force_difference.params, state, ticks,
+                swing, total, force, ankles[0], ankles[1], zmp, *targets,
+                sensors.base_orientation, params, self.force_difference.params, state, ticks,
             )  # fmt: skip
-        moments = self._moments  # ((c - a) x e_j) . F = e_j . (F x (c - a)), less the tilt term
-        return (
-            fk.ankle_axes(0).dot(moments[0]) if weights[0] != 0.0 else None,
-            fk.ankle_axes(1).dot(moments[1]) if weights[1] != 0.0 else None,
-        )
 
     def _turn_back(self, left_rotation, right_rotation) -> None:
         """Heading tracking: each CoP target from its offset in the sole's frame, a loaded
@@ -649,14 +668,14 @@ class Stabilizer:
         """The IK's targets (step 6): the soles' (views of this tick's array, read by the IK
         within the tick), turned as the plan turns or as a latched foot was measured, and the
         torso's."""
-        feet = (self._feet[0], self._feet[1])
+        feet = self._feet_rows
         soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         if self.heading_tracking:
             soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
         for i in range(2):
             if self._held_on[i]:
                 soles[i] = self._held_rotation[i]
-        torso = self._torso if self.gains.torso_time_constant > 0 else IDENTITY_ROTATION
+        torso = self._torso if self._torso_on else IDENTITY_ROTATION
         if self.heading_tracking:  # the tilt correction is about the heading's axes
             torso = yaw_rotation(command.heading) @ torso
         return feet, soles, torso
@@ -690,25 +709,18 @@ class Stabilizer:
                 self._failure = ("ik_failed", reason)
         return q
 
-    def _joint_targets(self, swing, command, sensors, q, q_prev, feet, soles):
+    def _joint_targets(self, accel_leg, sensors, q, q_prev, feet, soles):
         """Step 6's legs' world correction of the IK's joints ``q`` and the tick's ramp from
         ``q_prev`` (``stabilizer_kernels.joint_targets``): the joint targets become the next
         tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
-        ``_qdd``, and the swing leg's to ``legs.accel``)."""
-        world = self.world
-        corrected = self.gains.swing_world_time > 0  # each leg's joints from the measured base
-        fade, free_release, modes, rates = 1.0, 1.0, (DECAY, DECAY), (0.0, 0.0)
-        if corrected:
-            fade, free_release, modes, rates = world.prepare(
-                swing, command, sensors.joint_positions, q, sensors.foot_force, feet, soles,
-                self._stance_ticks,
-            )  # fmt: skip
+        ``_qdd``, and with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
+        if self._world_on:  # each leg's joints from the measured base
+            self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, self._modes)
         out = np.empty((2, len(q)))  # the joint targets and their velocity
         previous = self._qd_prev
         joint_targets(
-            corrected, fade, free_release, *modes, *rates, q, q_prev,
-            q if previous is None else previous,  # (not read without one)
-            previous is not None, self.legs.accel_leg(swing), out, *self._joint_arrays,
+            q, q_prev, q if previous is None else previous,  # (not read without one)
+            previous is not None, accel_leg, out, *self._joint_arrays,
         )  # fmt: skip
         self._q_prev, self._qd_prev = out[0], out[1]
         return self._qd_prev
