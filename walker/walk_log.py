@@ -85,6 +85,7 @@ POSE_COLUMNS = {
     "right_foot_yaw": 7, "heading": 8,
 }  # fmt: skip
 _ZMP_MEASURED = PLANAR_SLOT["zmp_measured"]  # a constant to numba
+_COMMANDS = len(COMMAND_PLANAR)
 
 
 def record_tick(
@@ -164,12 +165,10 @@ def record_tick_numpy(
 ) -> None:
     """``record_tick`` (the same arguments, the same entries written) in NumPy calls."""
     row = planar[tick]
-    np.concatenate(
-        (
-            zmp_reference, zmp_demand, zmp_desired, com_reference, dcm_reference, com_estimate,
-            dcm_estimate, com_command, dcm_preview,
-        ),
-        out=row[: len(COMMAND_PLANAR)].reshape(-1),  # a view: the row is contiguous
+    # one assignment of the nine (2,) arrays (NumPy stacks them into the rows it writes)
+    row[:_COMMANDS] = (
+        zmp_reference, zmp_demand, zmp_desired, com_reference, dcm_reference, com_estimate,
+        dcm_estimate, com_command, dcm_preview,
     )  # fmt: skip
     row[_ZMP_MEASURED] = zmp
     pose = poses[tick]

@@ -299,7 +299,7 @@ class WalkingController:
         if expected is not None and shift is not None:  # what was not planned for
             expected = expected - preview.offset[k]
         demand = tracker.feedforward(demand, expected, err)
-        polygon = self.support_polygon(row)
+        polygon = self._support.polygon(plan, row)  # support_polygon(row)
         outside = not polygon.contains(demand)
         desired = polygon.closest_boundary_point(demand) if outside else demand
         self._clipped = demand - desired if outside else _NOT_CLIPPED
@@ -308,23 +308,27 @@ class WalkingController:
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
         nxt = tracker.command(est, desired - offset, plan, row)
         swing_side = plan.swing_side.item(row)
-        columns = est.T.copy()  # the estimate's COM and DCM, rows of one new array
+        (c0, c1), (d0, d1) = nxt.tolist()  # the commanded COM and DCM (a new array)
+        omega = self.omega
+        # The plan's rows are sampled once and never written again, and nothing writes a
+        # command's arrays: its fields are views of them (and of the tick's new arrays).
         return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
             Command,
             tick=tick,
             time=tick * self.dt,
             phase=phase,
-            zmp_reference=p_ref.copy(),
+            zmp_reference=p_ref,
             zmp_demand=demand,
             zmp_desired=desired,
-            com_reference=plan.com[row].copy() if shift is None else plan.com[row] + shift[:, 0],
-            dcm_reference=plan.dcm[row].copy() if shift is None else plan.dcm[row] + shift[:, 1],
-            com_estimate=columns[0],
-            dcm_estimate=columns[1],
-            com_desired=nxt[0].copy(),
-            com_velocity_desired=self.omega * (nxt[1] - nxt[0]),
-            left_foot=plan.left_foot[row].copy(),
-            right_foot=plan.right_foot[row].copy(),
+            com_reference=plan.com[row] if shift is None else plan.com[row] + shift[:, 0],
+            dcm_reference=plan.dcm[row] if shift is None else plan.dcm[row] + shift[:, 1],
+            com_estimate=est[:, 0],
+            dcm_estimate=est[:, 1],
+            com_desired=nxt[0],
+            # omega * (nxt[1] - nxt[0]) entry by entry, in floats
+            com_velocity_desired=np.array([omega * (d0 - c0), omega * (d1 - c1)]),
+            left_foot=plan.left_foot[row],
+            right_foot=plan.right_foot[row],
             swing_side=swing_side,
             demand_outside_support=outside,
             adjusted=adjusted,

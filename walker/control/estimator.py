@@ -8,7 +8,6 @@ in place; once both covariances have converged, both planes' state in one array 
 from __future__ import annotations
 
 import numpy as np
-from numpy import dot
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel
@@ -89,10 +88,10 @@ class DcmEstimator:
                 kf.predict_steadystate(u=u_column)
                 kf.update_steadystate(z_column)
             else:
-                # filterpy's predict and update of x (``dot`` on the (2, 1) columns), with the
-                # gain _covariance has just set
-                x = dot(kf.F, kf.x) + dot(kf.B, u_column) if predict else kf.x
-                kf.x = x + dot(kf.K, z_column - dot(kf.H, x))
+                # filterpy's predict and update of x (``dot`` on the (2, 1) columns, here
+                # ndarray.dot), with the gain _covariance has just set
+                x = kf.F.dot(kf.x) + kf.B.dot(u_column) if predict else kf.x
+                kf.x = x + kf.K.dot(z_column - kf.H.dot(x))
             if predict and not steady[i]:
                 # P, K and S do not depend on the data: a posterior P equal bit for bit to the
                 # last tick's is a fixed point, and every later tick would repeat it.
@@ -138,12 +137,13 @@ class DcmEstimator:
         (about 60 us a plane)."""
         first = self.filters[0]
         f, h, r, p = first.F, first.H, first.R, first.P
+        # ndarray.dot: np.dot's C function without its Python dispatch
         if predict:
-            p = first._alpha_sq * dot(dot(f, p), f.T) + first.Q
-        pht = dot(p, h.T)
-        k = dot(pht, first.inv(dot(h, pht) + r))
-        i_kh = first._I - dot(k, h)
-        p = dot(dot(i_kh, p), i_kh.T) + dot(dot(k, r), k.T)
+            p = first._alpha_sq * f.dot(p).dot(f.T) + first.Q
+        pht = p.dot(h.T)
+        k = pht.dot(first.inv(h.dot(pht) + r))
+        i_kh = first._I - k.dot(h)
+        p = i_kh.dot(p).dot(i_kh.T) + k.dot(r).dot(k.T)
         for kf in self.filters:
             kf.K, kf.P = k, p
 
@@ -211,8 +211,11 @@ class _SteadyPair:
         z = self._z
         z[0] = dcm
         z[1] = com
-        dot = np.dot  # the same BLAS product as @ here, with less overhead per call
-        x = dot(self._f, self._x) + self._b * u
-        x = x + dot(self._k, z - dot(self._h, x))
+        # ndarray.dot: np.dot's C function (the BLAS product @ makes here) without its Python
+        # dispatch; the sums add into the products' new arrays
+        x = self._f.dot(self._x)
+        x += self._b * u
+        z -= self._h.dot(x)
+        x += self._k.dot(z)
         self._x = x
         return x[::-1].T.copy()

@@ -47,6 +47,7 @@ class DcmTracker:
         # what the controller's kernel (walker.control.tick) writes them into, in place
         self.cmp_buffer = np.zeros(2)
         self.command_buffer = np.zeros((2, 2))
+        self._start = np.zeros((2, 2))  # command's start (state, plane), filled each tick
 
     def feedback(self, err: NDArray[np.float64]) -> NDArray[np.float64]:
         """The LQR's ZMP correction for the error (plane, [COM, DCM]) [m], (2,)."""
@@ -55,7 +56,8 @@ class DcmTracker:
         z = self._lqr_state  # (plane, 3)
         z[:, :2] = err
         z[:, 2] = self.integral
-        return -np.dot(z, self._k_t)[:, 0]  # the BLAS product @ makes, called for less
+        # ndarray.dot: the BLAS product @ makes, without np.dot's Python dispatch
+        return -z.dot(self._k_t)[:, 0]
 
     def feedforward(
         self,
@@ -119,16 +121,17 @@ class DcmTracker:
         else:
             (sc0, sc1), (sd0, sd1) = self.com_command.tolist()  # (state, plane)
         sync = c.command_sync
-        start = np.array([
-            [sc0 + sync * (c0 - sc0), sc1 + sync * (c1 - sc1)],
-            [sd0 + sync * (d0 - sd0), sd1 + sync * (d1 - sd1)],
-        ])  # fmt: skip
-        # Ad start by np.dot (the BLAS product @ makes, with less overhead); b_discrete (2, 1)
+        start = self._start  # only the product's operand: filled in place
+        start[0, 0] = sc0 + sync * (c0 - sc0)
+        start[0, 1] = sc1 + sync * (c1 - sc1)
+        start[1, 0] = sd0 + sync * (d0 - sd0)
+        start[1, 1] = sd1 + sync * (d1 - sd1)
+        # Ad start by ndarray.dot (the BLAS product @ makes, with less overhead); b_discrete (2, 1)
         # times the CMP as a row, broadcast: the outer product @ would form, bit for bit (one
         # product per entry), without the matmul's overhead
-        self.com_command = (
-            np.dot(self.model.a_discrete, start) + self.model.b_discrete * cmp_desired
-        )
+        command = self.model.a_discrete.dot(start)
+        command += self.model.b_discrete * cmp_desired
+        self.com_command = command
         return self.com_command
 
 

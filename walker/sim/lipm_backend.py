@@ -20,6 +20,10 @@ from walker.scenario import Scenario
 
 __all__ = ["LipmBackend"]
 
+# a point mass's ZMP offset: none (read only, handed out by every measurement)
+_NO_OFFSET = np.zeros(2)
+_NO_OFFSET.setflags(write=False)
+
 
 class LipmBackend:
     """x'' = omega_true^2 (x - p) + F / m per plane, integrated exactly at the physics step."""
@@ -66,31 +70,46 @@ class LipmBackend:
         p = command.zmp_desired
         u = self._u  # (plane, [p, a])
         u[:, 0] = p
-        # np.dot: the same BLAS product as @ on these operands, with less overhead per call
-        x, ad_t, bd_t, dot = self._x, self._ad_t, self._bd_t, np.dot
+        # ndarray.dot: the BLAS product np.dot and @ make on these operands (np.dot's own C
+        # function), without np.dot's Python dispatch; ``+=`` adds into the product's new array
+        x, ad_t, bd_t = self._x, self._ad_t, self._bd_t
         if pushes.acts_during(self._step, self.substeps):
             mass = self.scenario.robot.mass
             self._pushed = True
             for i in range(self.substeps):
                 u[:, 1] = pushes.force_at(self._step + i)[:2] / mass
-                x = dot(x, ad_t) + dot(u, bd_t)
+                x = x.dot(ad_t)
+                x += u.dot(bd_t)
         else:
             if self._pushed:  # what force_at(step)[:2] / mass is with no push acting
                 u[:, 1] = 0.0
                 self._pushed = False
-            drive = dot(u, bd_t)  # the same every physics step of the period
+            drive = u.dot(bd_t)  # the same every physics step of the period
             for _ in range(self.substeps):
-                x = dot(x, ad_t) + drive
+                x = x.dot(ad_t)
+                x += drive
         self._x = x
         self._step += self.substeps
-        # private copies: measure hands these out as they are
-        self._zmp = p.copy()
-        self._left = command.left_foot.copy()
-        self._right = command.right_foot.copy()
+        # A command's arrays are never written once it is made (the plan's rows it hands out are
+        # sampled once): measure hands them out as they are, uncopied.
+        self._zmp = p
+        self._left = command.left_foot
+        self._right = command.right_foot
         self._yaws = (command.left_foot_yaw, command.right_foot_yaw, command.heading)
         self._com_ref = ref = command.com_reference
-        fall = self._fall
         (x0, v0), (x1, v1) = x.tolist()
+        total = x0 + v0 + x1 + v1
+        if total - total != 0.0:  # an entry is not finite (or their sum overflowed)
+            self._check_failure(x0, v0, x1, v1, ref)
+        else:
+            r0, r1 = ref.tolist()
+            if abs(x0 - r0) > self._fall or abs(x1 - r1) > self._fall:
+                self._check_failure(x0, v0, x1, v1, ref)
+
+    def _check_failure(self, x0: float, v0: float, x1: float, v1: float, ref) -> None:
+        """Set the failure the state after a step means: not finite, or the COM [m] (x0, x1)
+        more than ``simulation.fall_com_error`` from its reference ``ref`` [m] (2,)."""
+        fall = self._fall
         r0, r1 = ref.tolist()
         if not (
             math.isfinite(x0) and math.isfinite(v0) and math.isfinite(x1) and math.isfinite(v1)
@@ -109,18 +128,18 @@ class LipmBackend:
         return None  # a point mass has no feet to measure
 
     def measure(self) -> TrueState:
-        # the state's columns are rows of a copy; the ZMP and the feet are the backend's own copies,
-        # replaced (never written) by the next step
-        columns = self._x.T.copy()  # ([position, velocity], plane), a new array
+        # Views of what the last step made: its state (a new array each step, never written
+        # once made), the command's ZMP and feet, and the one read-only zero offset.
+        x = self._x  # (plane, [position, velocity])
         left_yaw, right_yaw, heading = self._yaws
         return frozen_instance(
             TrueState,
-            com=columns[0],
-            com_velocity=columns[1],
+            com=x[:, 0],
+            com_velocity=x[:, 1],
             zmp=self._zmp,
             left_foot=self._left,
             right_foot=self._right,
-            zmp_offset=np.zeros(2),
+            zmp_offset=_NO_OFFSET,
             left_foot_yaw=left_yaw,
             right_foot_yaw=right_yaw,
             heading=heading,
