@@ -28,7 +28,12 @@ from walker.planning import FootstepPlan, Plan, ReferencePlanner, SwingState
 if TYPE_CHECKING:
     from walker.scenario import Scenario
 
-__all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
+__all__ = ["NO_ZMP_OFFSET", "Measurement", "Command", "WalkingController", "fade_out"]
+
+# The ZMP offset of a body without angular momentum (read only; a LIPM's measurements hand out
+# this one): its CMP is its ZMP, the same floats as the ZMP less +0.0, without the subtraction.
+NO_ZMP_OFFSET = np.zeros(2)
+NO_ZMP_OFFSET.setflags(write=False)
 
 # The share of the hips' yaw range the plan's base heading may use against either sole (the
 # gait checks keep the soles within the whole range of each other, so the soles' mean, which
@@ -274,11 +279,12 @@ class WalkingController:
             raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
-        offset = np.zeros(2) if measurement.zmp_offset is None else measurement.zmp_offset
+        offset = measurement.zmp_offset
+        none = offset is None or offset is NO_ZMP_OFFSET  # the CMP is the ZMP
         tracker = self.tracker
         u_prev = tracker.last_cmp
         if self._measured_input and measurement.zmp is not None and u_prev is not None:
-            u_prev = measurement.zmp - offset
+            u_prev = measurement.zmp if none else measurement.zmp - offset
         est = self.estimator.update(measurement.com, measurement.dcm, u_prev)
         shift = None
         preview = self.preview
@@ -298,7 +304,8 @@ class WalkingController:
         expected = measurement.zmp_offset_expected
         if expected is not None and shift is not None:  # what was not planned for
             expected = expected - preview.offset[k]
-        demand = tracker.feedforward(demand, expected, err)
+        if expected is not None:  # else feedforward returns the demand as it is
+            demand = tracker.feedforward(demand, expected, err)
         polygon = self._support.polygon(plan, row)  # support_polygon(row)
         outside = not polygon.contains(demand)
         desired = polygon.closest_boundary_point(demand) if outside else demand
@@ -306,7 +313,7 @@ class WalkingController:
         tracker.integrate(err, outside)
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
-        nxt = tracker.command(est, desired - offset, plan, row)
+        nxt = tracker.command(est, desired if none else desired - offset, plan, row)
         swing_side = plan.swing_side.item(row)
         (c0, c1), (d0, d1) = nxt.tolist()  # the commanded COM and DCM (a new array)
         omega = self.omega

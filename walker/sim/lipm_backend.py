@@ -13,16 +13,13 @@ import math
 import numpy as np
 
 from walker.control import Command
+from walker.control.controller import NO_ZMP_OFFSET
 from walker.control.lipm import exact_expm, omega_for_height
 from walker.interfaces import PushSchedule, TrueState, frozen_instance
 from walker.planning import Plan
 from walker.scenario import Scenario
 
 __all__ = ["LipmBackend"]
-
-# a point mass's ZMP offset: none (read only, handed out by every measurement)
-_NO_OFFSET = np.zeros(2)
-_NO_OFFSET.setflags(write=False)
 
 
 class LipmBackend:
@@ -129,7 +126,7 @@ class LipmBackend:
 
     def measure(self) -> TrueState:
         # Views of what the last step made: its state (a new array each step, never written
-        # once made), the command's ZMP and feet, and the one read-only zero offset.
+        # once made), the command's ZMP and feet; a point mass's ZMP offset is none.
         x = self._x  # (plane, [position, velocity])
         left_yaw, right_yaw, heading = self._yaws
         return frozen_instance(
@@ -139,7 +136,7 @@ class LipmBackend:
             zmp=self._zmp,
             left_foot=self._left,
             right_foot=self._right,
-            zmp_offset=_NO_OFFSET,
+            zmp_offset=NO_ZMP_OFFSET,
             left_foot_yaw=left_yaw,
             right_foot_yaw=right_yaw,
             heading=heading,
