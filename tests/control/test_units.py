@@ -141,3 +141,44 @@ def test_the_controller_s_commands_are_the_dataclass_s_own_field_for_field():
     fields = {f.name: getattr(state, f.name) for f in dataclasses.fields(TrueState)}
     assert set(vars(state)) == set(fields)
     assert repr(TrueState(**fields)) == repr(state)
+
+
+_EDGE_FLOATS = [0.0, -0.0, 1e-310, -1e-310, 0.1, -3.5, np.inf, -np.inf, np.nan, -np.nan]
+
+
+def test_a_value_less_the_zero_offset_is_the_value_bit_for_bit():
+    """Why the controller takes the ZMP itself as the CMP for ``NO_ZMP_OFFSET``: ``p - 0.0``
+    is ``p`` to the bit (signed zeros, subnormals, infinities and NaNs too)."""
+    from walker.control.controller import NO_ZMP_OFFSET
+
+    values = np.array(_EDGE_FLOATS)
+    for a in values:
+        for b in values:
+            p = np.array([a, b])
+            assert (p - NO_ZMP_OFFSET).tobytes() == p.tobytes(), (a, b)
+
+
+def test_the_controller_s_commands_are_the_same_with_no_offset_and_with_a_zero_one():
+    """``NO_ZMP_OFFSET`` (no subtraction), ``None`` and a fresh ``np.zeros(2)`` (subtracted),
+    with the measured ZMP as the filters' input: the same commands to the bit."""
+    from walker.control import Measurement, WalkingController
+    from walker.control.controller import NO_ZMP_OFFSET
+    from walker.scenario import load_scenario
+
+    scenario = load_scenario("ten_steps", ["gait.steps=2", "controller.kalman_input='measured'"])
+    rng = np.random.default_rng(4)
+    ticks = 300
+    com, dcm, zmp = rng.normal(0.0, 0.01, (3, ticks, 2))
+    runs = []
+    for offset in (NO_ZMP_OFFSET, None, "zeros"):
+        ctrl = WalkingController(scenario)
+        commands = []
+        for tick in range(ticks):
+            o = np.zeros(2) if isinstance(offset, str) else offset
+            m = Measurement(com=com[tick], dcm=dcm[tick], zmp=zmp[tick], zmp_offset=o)
+            cmd = ctrl.update(tick, m)
+            commands.append(
+                {k: v.tobytes() for k, v in vars(cmd).items() if isinstance(v, np.ndarray)}
+            )
+        runs.append(commands)
+    assert runs[0] == runs[1] == runs[2]

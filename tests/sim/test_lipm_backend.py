@@ -79,3 +79,50 @@ def test_a_control_period_is_the_exact_step_repeated_per_physics_step_to_the_bit
             x = x @ backend._ad.T + u @ backend._bd.T
         assert backend.measure().com.tobytes() == x[:, 0].tobytes(), period
         assert backend.measure().com_velocity.tobytes() == x[:, 1].tobytes(), period
+
+
+def _arrays(record) -> dict[str, bytes]:
+    """The bytes of every array field of a ``Command`` or ``TrueState``."""
+    return {k: v.tobytes() for k, v in vars(record).items() if isinstance(v, np.ndarray)}
+
+
+@pytest.mark.parametrize(
+    ("name", "sets"),
+    [
+        ("ten_steps", ["gait.steps=4"]),
+        ("step_adjust_push_120", ["gait.steps=4", "step_adjustment.timing=true"]),
+    ],
+)
+def test_no_array_a_lipm_walk_hands_out_is_written_later(name, sets):
+    """A lipm walk's commands and measurements hold views, not copies (the plan's sampled rows,
+    the estimate, the commanded COM, the state after a step, the command's ZMP and feet): each
+    tick's arrays must keep the bytes they had when handed out, through re-plans, step
+    adjustment and re-timing, to the walk's end."""
+    from walker.runner import Walk
+
+    walk = Walk(load_scenario(name, sets), "lipm")
+    ctrl, sim = walk._ctrl, walk._sim
+    handed: list[tuple[object, dict[str, bytes]]] = []
+
+    def keep(fn):
+        def wrapped(*args):
+            record = fn(*args)
+            handed.append((record, _arrays(record)))
+            return record
+
+        return wrapped
+
+    ctrl.update, sim.measure = keep(ctrl.update), keep(sim.measure)
+    result = walk.finish()
+    assert result.status == "ok" and len(handed) == 2 * walk.tick  # every tick's two
+    if name == "step_adjust_push_120":
+        assert len(result.log["adjustments"]) or len(result.log["retimings"])
+    for i, (record, at_hand_out) in enumerate(handed):
+        assert _arrays(record) == at_hand_out, (i, type(record).__name__)
+
+
+def test_a_lipm_measurement_s_zmp_offset_is_the_read_only_none():
+    from walker.control.controller import NO_ZMP_OFFSET
+
+    offset = LipmBackend(load_scenario("ten_steps")).measure().zmp_offset
+    assert offset is NO_ZMP_OFFSET and not offset.flags.writeable and not offset.any()
