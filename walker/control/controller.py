@@ -201,6 +201,7 @@ class WalkingController:
     def _set_plan(self, plan: Plan) -> None:
         """Take a new (lazy) plan: each of its rows must be ``ensure``d before it is read."""
         self._plan = plan
+        self._plan_end = plan.last_tick  # fixed for a plan: its rows are its ticks
 
     def _row(self, tick: int) -> int:
         """The plan's row of ``tick``, sampled."""
@@ -274,9 +275,8 @@ class WalkingController:
         if self._tick is not None:
             return self._tick.update(self, tick, measurement)
         phase = self._phase(tick, measurement.foot_force)
-        plan = self._plan
-        if tick >= plan.last_tick:
-            raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
+        if tick >= self._plan_end:
+            raise RuntimeError(f"tick {tick} is beyond the plan ({self._plan_end} ticks)")
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
         offset = measurement.zmp_offset
