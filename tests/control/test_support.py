@@ -113,3 +113,43 @@ def test_the_kept_support_polygon_is_the_one_of_each_row_s_own_soles(sets):
             feet.append(foot_corners(plan.right_foot[row, :2], *size, plan.right_yaw[row]))
         own = SupportPolygon.from_points(np.vstack(feet))
         assert support.polygon(plan, row).vertices.tobytes() == own.vertices.tobytes(), row
+
+
+def _from_points_numpy(points):
+    """The vectorised form ``SupportPolygon.from_points``'s floats must reproduce."""
+    from scipy.spatial import ConvexHull
+
+    v = points[ConvexHull(points).vertices]
+    edges = np.roll(v, -1, axis=0) - v
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return SupportPolygon(v, normals, np.einsum("ij,ij->i", normals, v))  # its tables too
+
+
+def _tables(poly) -> list[bytes]:
+    return [
+        poly.vertices.tobytes(),
+        poly.normals.tobytes(),
+        poly.offsets.tobytes(),
+        np.array(poly._rows).tobytes(),
+        np.array(poly._segments).tobytes(),
+        poly.edge_rows.tobytes(),
+    ]
+
+
+def test_a_polygon_from_points_is_the_vectorised_one_to_the_bit():
+    """Its edges, normals, offsets and per-edge tables in floats against the NumPy expressions
+    (and the tables ``__post_init__`` makes from them): on drawn soles, turned and not, one or
+    two, and on a rectangle with a corner at x = 0, whose left edge's offset is -0.0 + -0.0
+    (+0.0 as einsum sums it)."""
+    rng = np.random.default_rng(12)
+    cases = [np.array([[0.0, 0.0], [0.2, 0.0], [0.2, 0.1], [0.0, 0.1]])]
+    for trial in range(1000):
+        feet = [
+            foot_corners(rng.normal(0.0, 0.2, 2), 0.2, 0.1, rng.uniform(-0.6, 0.6) * (trial % 2))
+            for _ in range(1 + trial % 2)
+        ]
+        cases.append(np.vstack(feet))
+    for i, points in enumerate(cases):
+        assert _tables(SupportPolygon.from_points(points)) == _tables(_from_points_numpy(points)), i
+    assert 0.0 in SupportPolygon.from_points(cases[0]).offsets.tolist()

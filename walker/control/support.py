@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
+from walker.interfaces import frozen_instance
 from walker.planning.footsteps import LEFT, sole_corners
 
 __all__ = ["SoleSupport", "SupportPolygon", "foot_corners"]
@@ -39,17 +40,37 @@ class SupportPolygon:
 
     @classmethod
     def from_points(cls, points: NDArray[np.float64]) -> SupportPolygon:
+        """The convex hull of ``points`` [m] (n, 2).
+
+        Its edges, unit normals and offsets in floats, each rounded as the vectorised form
+        rounds it (``np.roll(v, -1) - v``; the normals ``(e_y, -e_x)`` over
+        ``np.linalg.norm(axis=1)``, a correctly rounded square root of ``x^2 + y^2``;
+        ``einsum("ij,ij->i")``, the two products added to a zero, which makes a -0.0 sum +0.0):
+        a polygon per support change, at a third of the vectorised form's cost."""
         hull = ConvexHull(points)
-        v = points[hull.vertices]  # counter-clockwise in 2-D
-        edges = np.roll(v, -1, axis=0) - v
-        normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        return cls(v, normals, np.einsum("ij,ij->i", normals, v))
+        vertices = points[hull.vertices]  # counter-clockwise in 2-D
+        corners = vertices.tolist()
+        normals, offsets, segments = [], [], []
+        for (vx, vy), (wx, wy) in zip(corners, corners[1:] + corners[:1], strict=True):
+            ex, ey = wx - vx, wy - vy
+            nx, ny = ey, -ex
+            norm = math.sqrt(nx * nx + ny * ny)
+            nx, ny = nx / norm, ny / norm
+            normals.append((nx, ny))
+            offsets.append(0.0 + (nx * vx + ny * vy))
+            segments.append((vx, vy, ex, ey, ex * ex + ey * ey))
+        # every field given, the tables set below: __post_init__ would make them again
+        polygon = frozen_instance(
+            cls, vertices=vertices, normals=np.array(normals), offsets=np.array(offsets)
+        )
+        # (n_x, n_y, offset) per edge as floats, for contains' fast path
+        rows = [(nx, ny, c) for (nx, ny), c in zip(normals, offsets, strict=True)]
+        polygon._set_tables(rows, segments)
+        return polygon
 
     def __post_init__(self) -> None:
         # (n_x, n_y, offset) per edge as floats, for contains' fast path
         rows = [(*n, c) for n, c in zip(self.normals.tolist(), self.offsets.tolist(), strict=True)]
-        object.__setattr__(self, "_rows", rows)
         # (vertex x, y, edge x, y, squared length) per edge as floats, for closest_boundary_point
         # (a clipped demand asks every tick of a push recovery)
         edges = np.roll(self.vertices, -1, axis=0) - self.vertices
@@ -60,8 +81,14 @@ class SupportPolygon:
                 self.vertices.tolist(), edges.tolist(), lengths_sq.tolist(), strict=True
             )
         ]
+        self._set_tables(rows, segments)
+
+    def _set_tables(self, rows: list[tuple], segments: list[tuple]) -> None:
+        """The per-edge float tables (``rows``: n_x, n_y, offset; ``segments``: vertex x, y,
+        edge x, y, squared length) and the half-planes' rows as an array, for the controller's
+        kernel (walker.control.tick)."""
+        object.__setattr__(self, "_rows", rows)
         object.__setattr__(self, "_segments", segments)
-        # the half-planes' rows as an array, for the controller's kernel (walker.control.tick)
         object.__setattr__(self, "edge_rows", np.array(rows, dtype=float).reshape(-1, 3))
 
     def contains(self, point: NDArray[np.float64], tol: float = 1e-12) -> bool:
