@@ -122,3 +122,30 @@ def test_the_estimator_is_filterpys_two_filters_to_the_bit_through_transient_and
             kf.update(np.array([[com[i]], [dcm[i]]]), H=kf.H)
             assert got[i].tobytes() == kf.x[:, 0].tobytes(), (tick, i)
     assert estimator.steady == [True, True]
+
+
+def test_a_second_estimator_on_the_model_takes_the_remembered_recursion_and_is_filterpy_s():
+    """The covariance recursion is remembered by its exact inputs (``_recursion``): a second
+    estimator on the same model gets the first one's read-only gains and covariances, and both
+    are two plain filterpy filters to the bit."""
+    from walker.control.estimator import DcmEstimator
+
+    m = LipmModel.create(OMEGA, 0.005)
+    start = np.array([0.03, 0.01])
+    gains = []
+    for seed in (5, 6):
+        rng = np.random.default_rng(seed)
+        estimator = DcmEstimator(m, 0.0013, 0.017, start, 0.07)
+        plain = [make_kalman_filter(m, 0.0013, 0.017, np.array([s, s]), 0.07) for s in start]
+        ticks = []
+        for tick in range(250):
+            com, dcm, u = rng.normal(scale=0.05, size=(3, 2))
+            got = estimator.update(com, dcm, None if tick == 0 else u)
+            for i, kf in enumerate(plain):
+                if tick:
+                    kf.predict(u=np.array([[u[i]]]))
+                kf.update(np.array([[com[i]], [dcm[i]]]), H=kf.H)
+                assert got[i].tobytes() == kf.x[:, 0].tobytes(), (seed, tick, i)
+            ticks.append(estimator.filters[0].K)
+        gains.append(ticks)
+    assert all(a is b and not a.flags.writeable for a, b in zip(*gains, strict=True))

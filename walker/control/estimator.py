@@ -7,11 +7,13 @@ in place; once both covariances have converged, both planes' state in one array 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel
-from walker.control.lqg import RepeatInverse, make_kalman_filter
+from walker.control.lqg import make_kalman_filter
 
 __all__ = ["DcmEstimator"]
 
@@ -33,8 +35,7 @@ class DcmEstimator:
         start: NDArray[np.float64],
         initial_std: float,
     ) -> None:
-        # The two planes' filters run the same covariance recursion: they share one inverse.
-        inverse = RepeatInverse()
+        # The two planes' filters run the same covariance recursion (``_covariance``).
         self.filters = [
             make_kalman_filter(
                 model,
@@ -42,7 +43,6 @@ class DcmEstimator:
                 measurement_noise_std,
                 np.array([start[i], start[i]]),
                 initial_std,
-                inverse,
             )
             for i in range(2)
         ]
@@ -57,6 +57,13 @@ class DcmEstimator:
         self._steady: _SteadyPair | None = None
         # the transient's predicting ticks, both planes as one pair with each tick's gain
         self._transient: _SteadyPair | None = None
+        # what the covariance recursion depends on besides the covariance (``_recursion``)
+        first = self.filters[0]
+        self._recursion_key = (
+            *(np.ascontiguousarray(a, dtype=float).tobytes() for a in
+              (first.F, first.H, first.R, first.Q, first._I)),
+            float(first._alpha_sq),
+        )  # fmt: skip
 
     def update(
         self,
@@ -109,12 +116,12 @@ class DcmEstimator:
         ``_SteadyPair`` step (the same products as filterpy's per plane, see ``_SteadyPair``)
         with that gain. The filters' own states are written back once a covariance converges
         (the per-plane calls and the steady pair take them from there)."""
-        self._covariance(True)
+        gain = self._covariance(True)
         first, second = self.filters
         pair = self._transient
         if pair is None:  # the filters' states, F, H and B, once
             pair = self._transient = _SteadyPair(first, second)
-        pair._k = _reversed(first.K)  # this tick's gain (both filters hold it)
+        pair._k = gain  # this tick's gain (both filters hold it), reversed as the pair's
         est = pair.update(com, dcm, u_prev)
         steady, posteriors = self.steady, self._posterior
         posterior = first.P.tobytes()  # both filters hold the same P
@@ -128,24 +135,16 @@ class DcmEstimator:
             self._transient = None
         return est
 
-    def _covariance(self, predict: bool) -> None:
-        """filterpy's covariance recursion, predict's ``P`` (if ``predict``) then update's ``S``,
-        ``K`` and ``P``, with the same NumPy calls in the same order, once for both planes: the
-        same model and initial covariance make the same ``P`` and ``K`` every tick (the inverse
-        filterpy's update of the second plane would take is the first's, ``RepeatInverse``).
-        Sets both filters' ``K`` and ``P``: a filterpy update less its copies and bookkeeping
-        (about 60 us a plane)."""
+    def _covariance(self, predict: bool) -> NDArray[np.float64]:
+        """filterpy's covariance recursion (``_recursion``) once for both planes: the same
+        model and initial covariance make the same ``P`` and ``K`` every tick. Sets both
+        filters' ``K`` and ``P`` (read only); returns ``K`` reversed in both axes (as
+        ``_SteadyPair`` holds it)."""
         first = self.filters[0]
-        f, h, r, p = first.F, first.H, first.R, first.P
-        # ndarray.dot: np.dot's C function without its Python dispatch
-        if predict:
-            p = first._alpha_sq * f.dot(p).dot(f.T) + first.Q
-        pht = p.dot(h.T)
-        k = pht.dot(first.inv(h.dot(pht) + r))
-        i_kh = first._I - k.dot(h)
-        p = i_kh.dot(p).dot(i_kh.T) + k.dot(r).dot(k.T)
+        k, p, k_reversed = _recursion(self._recursion_key, first.P.tobytes(), predict)
         for kf in self.filters:
             kf.K, kf.P = k, p
+        return k_reversed
 
     def steady_pair(self) -> _SteadyPair | None:
         """Both planes' steady state (``_SteadyPair``) once both covariances have converged to
@@ -166,6 +165,34 @@ class DcmEstimator:
         if same:
             self._steady = _SteadyPair(first, second)
         return same
+
+
+@functools.lru_cache(maxsize=4096)
+def _recursion(
+    key: tuple, posterior: bytes, predict: bool
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """One step of filterpy's covariance recursion from the (2, 2) covariance whose bytes are
+    ``posterior``: predict's ``P`` (if ``predict``), then update's ``S``, ``K`` and ``P``, with
+    the same NumPy calls in the same order (the inverse ``np.linalg.inv``'s, to the bit);
+    ``key`` holds the bytes of the filter's F, H, R, Q and identity and its alpha squared.
+    Returns ``K``, ``P`` and ``K`` reversed in both axes, read only.
+
+    It does not depend on the data: every walk on one model runs the same transient (about 190
+    ticks, 15 us a tick computed), so a push search or map computes it once.
+    """
+    f, h, r, q, eye = (np.frombuffer(b).reshape(2, 2).copy() for b in key[:5])
+    p = np.frombuffer(posterior).reshape(2, 2).copy()
+    # ndarray.dot: np.dot's C function without its Python dispatch
+    if predict:
+        p = key[5] * f.dot(p).dot(f.T) + q
+    pht = p.dot(h.T)
+    k = pht.dot(np.linalg.inv(h.dot(pht) + r))
+    i_kh = eye - k.dot(h)
+    p = i_kh.dot(p).dot(i_kh.T) + k.dot(r).dot(k.T)
+    k_reversed = _reversed(k)
+    for a in (k, p, k_reversed):
+        a.flags.writeable = False
+    return k, p, k_reversed
 
 
 def _reversed(a: NDArray[np.float64]) -> NDArray[np.float64]:
