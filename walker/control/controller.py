@@ -280,11 +280,11 @@ class WalkingController:
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
         offset = measurement.zmp_offset
-        none = offset is None or offset is NO_ZMP_OFFSET  # the CMP is the ZMP
+        cmp_is_zmp = offset is None or offset is NO_ZMP_OFFSET
         tracker = self.tracker
         u_prev = tracker.last_cmp
         if self._measured_input and measurement.zmp is not None and u_prev is not None:
-            u_prev = measurement.zmp if none else measurement.zmp - offset
+            u_prev = measurement.zmp if cmp_is_zmp else measurement.zmp - offset
         est = self.estimator.update(measurement.com, measurement.dcm, u_prev)
         shift = None
         preview = self.preview
@@ -313,7 +313,7 @@ class WalkingController:
         tracker.integrate(err, outside)
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
-        nxt = tracker.command(est, desired if none else desired - offset, plan, row)
+        nxt = tracker.command(est, desired if cmp_is_zmp else desired - offset, plan, row)
         swing_side = plan.swing_side.item(row)
         (c0, c1), (d0, d1) = nxt.tolist()  # the commanded COM and DCM (a new array)
         omega = self.omega
