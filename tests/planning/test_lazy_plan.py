@@ -77,6 +77,27 @@ def test_a_lazy_plan_s_com_at_a_row_is_the_eager_plan_s_without_sampling_it(wind
             assert np.isnan(lazy.com[row]).all(), row
 
 
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(_windows())
+def test_the_rows_a_lazy_plan_remembers_as_sampled_are_sampled_and_hold_the_row(window):
+    """``ensure``'s early return rests on ``_sampled_rows``: after each call it holds the row
+    asked for, and every row in it is sampled (none NaN) as the eager plan has it."""
+    dsd, fs, first, last, com_start, swing, extra, order = window
+    args = (fs, first, last, com_start, swing, extra)
+    eager = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args)
+    lazy = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args, lazy=True)
+    rows = list(range(lazy.time.size))
+    order.shuffle(rows)
+    for row in rows[:40]:
+        lazy.ensure(row)
+        if lazy._filler is None:  # every row sampled: ensure returns at once
+            np.testing.assert_array_equal(lazy.com, eager.com)
+            continue
+        begin, end = lazy._sampled_rows
+        assert begin <= row < end <= lazy.time.size, (row, begin, end)
+        np.testing.assert_array_equal(lazy.com[begin:end], eager.com[begin:end])
+
+
 def test_rows_a_lazy_plan_was_not_asked_for_are_nan():
     fs = plan_footsteps(6, 0.2, 0.0, 0.1)
     plan = ReferencePlanner(OMEGA, 1.0, 0.0, 0.05, DT, 1.0).plan(fs, 1, 4, lazy=True)

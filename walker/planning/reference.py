@@ -177,11 +177,17 @@ class Plan:
     state: NDArray[np.float64] | None = field(repr=False, default=None)
     # what samples the rows of a lazy plan not sampled yet (None once every row is)
     _filler: _Filler | None = field(repr=False, default=None, compare=False)
+    # rows [first, end) known sampled: the piece the last ``ensure`` sampled (a tick's rows are
+    # consecutive, so most calls end at this test)
+    _sampled_rows: tuple[int, int] = field(repr=False, default=(0, 0), compare=False)
 
     def ensure(self, row: int) -> None:
         """Sample row ``row`` (and the rows about it) if this lazy plan has not yet."""
+        first, end = self._sampled_rows
+        if first <= row < end:
+            return
         if self._filler is not None:
-            self._filler.ensure(row)
+            self._sampled_rows = self._filler.ensure(row)
 
     def com_at(self, row: int) -> NDArray[np.float64]:
         """The COM of row ``row`` [m], (2,), a new array: the sampled row, or, in a phase's row
@@ -294,8 +300,15 @@ class _Filler:
         if not self._left:
             self._plan._filler = None
 
-    def ensure(self, row: int) -> None:
-        self.fill(bisect_right(self._piece_starts, row) - 1)
+    def ensure(self, row: int) -> tuple[int, int]:
+        """Sample the piece of row ``row``; returns its rows [first, end) ((0, 0) for a row
+        before the first piece)."""
+        i = bisect_right(self._piece_starts, row) - 1
+        self.fill(i)
+        if i < 0:
+            return 0, 0
+        first, end, _ = self._pieces[i]
+        return first, end
 
     def sampled(self, row: int) -> bool:
         """Whether row ``row`` has been sampled."""
