@@ -45,8 +45,10 @@ __all__ = [
     "Robot",
     "RobotDescription",
     "SensorReadings",
+    "TRUE_STATE_SIZE",
     "TrueState",
     "frozen_instance",
+    "true_state_of",
     "joint_stiffness",
 ]
 
@@ -87,6 +89,25 @@ class TrueState:
     left_foot_yaw: float = 0.0  # sole heading, counter-clockwise from world x [rad]
     right_foot_yaw: float = 0.0
     heading: float = 0.0  # the base's heading [rad]
+
+
+# A ``TrueState`` packed in one float array, its fields in order: the offsets of each field
+# (``true_state_of``; a backend that keeps its state so hands one copy a tick, and the
+# runner's compiled log reads it whole)
+TS_COM, TS_COM_VELOCITY, TS_ZMP, TS_LEFT_FOOT, TS_RIGHT_FOOT, TS_ZMP_OFFSET = 0, 2, 4, 6, 9, 12
+TS_LEFT_YAW, TS_RIGHT_YAW, TS_HEADING = 14, 15, 16
+TRUE_STATE_SIZE = 17
+
+
+def true_state_of(block: NDArray[np.float64]) -> TrueState:
+    """The ``TrueState`` packed in ``block`` (``TRUE_STATE_SIZE`` floats, the fields in order):
+    its arrays are views of ``block`` (whose owner hands it over, never writing it again)."""
+    left_yaw, right_yaw, heading = block[TS_LEFT_YAW:].tolist()
+    return frozen_instance(  # every field: without the frozen dataclass's __setattr__s
+        TrueState, com=block[0:2], com_velocity=block[2:4], zmp=block[4:6],
+        left_foot=block[6:9], right_foot=block[9:12], zmp_offset=block[12:14],
+        left_foot_yaw=left_yaw, right_foot_yaw=right_yaw, heading=heading,
+    )  # fmt: skip
 
 
 # -- pushes: counted in whole physics steps, so that the impulse is exactly F * n * dt -------------

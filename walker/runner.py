@@ -266,7 +266,8 @@ class Walk:
             planar[:, PLANAR_SLOT["com_measured"]],
             planar[:, PLANAR_SLOT["dcm_measured"]],
         )
-        measured, record = _tick_recorders(self.backend)
+        measured, record, packed = _tick_recorders(self.backend, sim)
+        filled = False  # whether this tick's measured rows are written
         substeps, omega = self._substeps, ctrl.omega
         true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
@@ -282,7 +283,8 @@ class Walk:
                 break
             # the true and measured COM and DCM, into the log's rows; the controller is handed
             # those rows (each tick's row is written this once)
-            measured(planar, tick, true.com, true.com_velocity, true.zmp_offset, omega, noise)
+            if not filled:
+                measured(planar, tick, true.com, true.com_velocity, true.zmp_offset, omega, noise)
             meas = frozen_instance(
                 Measurement, com=com_rows[tick], dcm=dcm_rows[tick],
                 zmp=true.zmp, zmp_offset=true.zmp_offset, zmp_offset_expected=expected_offset(),
@@ -303,15 +305,15 @@ class Walk:
                 )
             step(cmd, pushes)
             after = measure()
-            # the command's planar signals (COMMAND_PLANAR order: the step reads them, never
-            # writes them) and the state after the step
-            record(
-                planar, poses, qpos_log, tick, cmd.zmp_reference, cmd.zmp_demand,
-                cmd.zmp_desired, cmd.com_reference, cmd.dcm_reference, cmd.com_estimate,
-                cmd.dcm_estimate, cmd.com_desired, cmd.dcm_preview, after.zmp, after.left_foot,
-                after.right_foot, after.left_foot_yaw, after.right_foot_yaw, after.heading,
-                sim.qpos if qpos_now is None else qpos_now,
-            )  # fmt: skip
+            qpos = sim.qpos if qpos_now is None else qpos_now
+            if packed is not None:  # the controller's block: its command's arrays' base
+                packed(
+                    planar, poses, qpos_log, tick, cmd.zmp_reference.base, cmd.dcm_preview,
+                    after.com.base, qpos, omega, noise,
+                )  # fmt: skip
+                filled = True
+            else:
+                _record_fields(record, planar, poses, qpos_log, tick, cmd, after, qpos)
             if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
                 self._record_landing(landed_step, cmd.time, prev_swing, after)
                 landed_step += 1
@@ -378,15 +380,33 @@ class Walk:
         return SupportPolygon.from_points(feet).contains(dcm_end)
 
 
-def _tick_recorders(backend: str):
+def _record_fields(record, planar, poses, qpos_log, tick: int, cmd, after: TrueState, qpos) -> None:
+    """``record`` (``record_tick`` or its NumPy twin) of tick ``tick``: the command's planar
+    signals (``COMMAND_PLANAR`` order: the step reads them, never writes them) and the state
+    after the step."""
+    record(
+        planar, poses, qpos_log, tick, cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired,
+        cmd.com_reference, cmd.dcm_reference, cmd.com_estimate, cmd.dcm_estimate,
+        cmd.com_desired, cmd.dcm_preview, after.zmp, after.left_foot, after.right_foot,
+        after.left_foot_yaw, after.right_foot_yaw, after.heading, qpos,
+    )  # fmt: skip
+
+
+def _tick_recorders(backend: str, sim):
     """``walker.walk_log``'s ``fill_measured`` and ``record_tick`` as ``backend``'s loop runs
-    them: compiled on the full body; on a lipm walk (which does not load numba) the plain
-    ``fill_measured`` and ``record_tick``'s NumPy twin."""
+    them, and the one call that does both on a packed state (or None): on a lipm walk (which
+    does not load numba) the plain ``fill_measured`` and ``record_tick``'s NumPy twin; on the
+    full body, compiled. A backend whose true state is packed (``packed_truth``: the MuJoCo
+    robot's; the full body's controller is compiled, its command's arrays views of one block)
+    logs each tick with ``runner_kernels.record_packed``, which fills the next tick's measured
+    rows too: the plain ``fill_measured`` is left for a run of ticks' first (the same floats)."""
     if backend == "lipm":
-        return fill_measured, record_tick_numpy
+        return fill_measured, record_tick_numpy, None
     from walker import runner_kernels
 
-    return runner_kernels.fill_measured, runner_kernels.record_tick
+    if getattr(sim, "packed_truth", False):
+        return fill_measured, None, runner_kernels.record_packed
+    return runner_kernels.fill_measured, runner_kernels.record_tick, None
 
 
 def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:

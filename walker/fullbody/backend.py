@@ -76,6 +76,12 @@ class FullBodyBackend:
         return self.stabilizer.failure() or self.robot.failure()
 
     @property
+    def packed_truth(self) -> bool:
+        """Whether ``measure``'s arrays are views of one block, ``TrueState``'s fields packed
+        in order (``walker.interfaces.true_state_of``): the robot's ``packed_truth``."""
+        return getattr(self.robot, "packed_truth", False)
+
+    @property
     def qpos(self) -> NDArray:
         return self.robot.qpos
 

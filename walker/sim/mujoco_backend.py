@@ -47,6 +47,7 @@ from walker.interfaces import (
     SensorReadings,
     TrueState,
     frozen_instance,
+    true_state_of,
 )
 from walker.scenario import Scenario
 from walker.sim import mujoco_kernels as k
@@ -63,6 +64,9 @@ class MujocoRobot:
     """The full-body robot in MuJoCo (see the module docstring)."""
 
     name = "mujoco"
+    # truth()'s arrays are views of one block, TrueState's fields packed in order
+    # (``walker.interfaces.true_state_of``): the runner's compiled log reads the block whole
+    packed_truth = True
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario, self.robot_model = scenario, scenario.robot_model
@@ -288,14 +292,9 @@ class MujocoRobot:
 
     def truth(self) -> TrueState:
         """The state the last tick's readings hold (``after_tick``: the headings of the soles'
-        and the root's x axes about world z), as one copy of them."""
-        t = self._truth.copy()  # TrueState's fields in order; the arrays are views of it
-        left_yaw, right_yaw, heading = t[14:].tolist()
-        return frozen_instance(  # every field: without the frozen dataclass's __setattr__s
-            TrueState, com=t[0:2], com_velocity=t[2:4], zmp=t[4:6], left_foot=t[6:9],
-            right_foot=t[9:12], zmp_offset=t[12:14], left_foot_yaw=left_yaw,
-            right_foot_yaw=right_yaw, heading=heading,
-        )  # fmt: skip
+        and the root's x axes about world z), as one copy of them: its arrays are views of one
+        block, ``TrueState``'s fields in order (``packed_truth``)."""
+        return true_state_of(self._truth.copy())
 
     def failure(self) -> tuple[str, str] | None:
         return self._failure
