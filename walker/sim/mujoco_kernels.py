@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.jit import kernel
+from walker.jit import jit_enabled, kernel
 
 __all__ = [
     "BAD_GEOMS",
@@ -50,6 +50,20 @@ __all__ = [
     "read_tick",
     "servo_controls",
 ]
+
+
+def _inline(fn):
+    """``fn`` compiled into the kernel that calls it (inlined: one compile and one cache entry
+    for the caller, not one more for each part), and callable on its own (compiled then, for
+    the tests); under WALKER_NO_JIT the plain function (``py_func`` itself, as ``kernel``
+    makes it)."""
+    if not jit_enabled():
+        fn.py_func = fn  # type: ignore[attr-defined]
+        return fn
+    import numba
+
+    return numba.njit(inline="always")(fn)
+
 
 # The tick's float array: readings (written each tick), then constants
 WRENCHES = 0  # (2, 6) [torque, force] of each foot's contacts: workspace
@@ -81,7 +95,7 @@ SERVO_KP, SERVO_KV, GEAR, CTRL_LOWER, CTRL_UPPER, LOWER, UPPER, LAST_KP, LAST_KD
 JOINT_FLOATS = 9
 
 
-@kernel
+@_inline
 def _wrench(
     cfrc_ext: NDArray[np.float64],
     xfrc_applied: NDArray[np.float64],
@@ -96,8 +110,8 @@ def _wrench(
     ``out[at:at + 6]``: ``cfrc_ext`` (``mj_rnePostConstraint`` computes it), less the push's
     force and moment when one acts on the foot (``cfrc_ext`` includes ``xfrc_applied``).
 
-    ``at`` is a runtime integer at every call (a constant would be a literal type to numba,
-    which compiles this once more for each)."""
+    Inlined into ``read_tick`` (and so into ``after_tick``): ``at`` is a runtime integer at
+    every call."""
     for i in range(6):
         out[at + i] = cfrc_ext[body, i]
     if not pushed:
@@ -114,7 +128,7 @@ def _wrench(
     out[at + 5] = out[at + 5] - af2
 
 
-@kernel
+@_inline
 def read_tick(
     subtree_com: NDArray[np.float64],
     cfrc_ext: NDArray[np.float64],
@@ -278,7 +292,8 @@ def after_tick(
     or ``qvel``, else -2 a MuJoCo warning (a nonzero count in ``warnings``), else the first
     geom (in ``geoms``' row order, the contacts' pairs) that ``ints`` marks from
     ``BAD_GEOMS`` on, else -4 the root body below ``MIN_BASE_HEIGHT``, else -1. The checks are
-    inline: each nested kernel would be one more compile.
+    written here and ``read_tick`` and ``_wrench`` are inlined: each nested kernel would be one
+    more compile (inlined, the one compile is less than half of the three).
 
     ``geoms`` is (contacts, 2), strided in MuJoCo's contact structs: a caller passes a view of
     the same layout when there are fewer than two (numpy calls such a view contiguous, and
