@@ -79,3 +79,25 @@ def test_the_qpos_view_is_the_data_the_robot_steps_and_a_copy_has_its_own():
     np.testing.assert_array_equal(robot.qpos_view, before)  # the original did not move
     np.testing.assert_array_equal(twin.qpos_view, twin.data.qpos)
     assert not np.array_equal(twin.qpos_view, before)
+
+
+def test_the_true_state_is_one_new_block_a_tick_in_field_order_as_packed_truth_says():
+    from walker.interfaces import TRUE_STATE_SIZE, true_state_of
+
+    scenario = load_scenario("ten_steps")
+    robot = MujocoRobot(scenario)
+    robot.reset()
+    assert robot.packed_truth
+    first = robot.truth()
+    block = first.com.base
+    assert block.shape == (TRUE_STATE_SIZE,) and block is not robot._truth
+    for name in ("com", "com_velocity", "zmp", "left_foot", "right_foot", "zmp_offset"):
+        assert getattr(first, name).base is block, name
+    again = true_state_of(block.copy())
+    for field in dataclasses.fields(first):
+        a, b = getattr(again, field.name), getattr(first, field.name)
+        assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), field.name
+    robot.apply(robot.command)
+    robot.advance(PushSchedule((), scenario.simulation.dt))
+    np.testing.assert_array_equal(first.com, block[:2])  # the first block is not written again
+    assert robot.truth().com.base is not block
