@@ -47,6 +47,7 @@ __all__ = [
     "SensorReadings",
     "TRUE_STATE_SIZE",
     "TrueState",
+    "frozen_from",
     "frozen_instance",
     "true_state_of",
     "joint_stiffness",
@@ -64,6 +65,18 @@ def frozen_instance(cls: type[_T], **fields) -> _T:
     0.1 us a field); the per-tick records (``TrueState``, the controller's ``Measurement`` and
     ``Command``) take the call's own keyword dict as the instance's ``__dict__`` (a new dict
     per call, owned by nobody else), without copying it.
+    """
+    instance = _new(cls)
+    _setattr(instance, "__dict__", fields)
+    return instance
+
+
+def frozen_from(cls: type[_T], fields: dict) -> _T:
+    """``frozen_instance`` of a dict the caller has made (a literal: every field of ``cls``,
+    a new dict owned by nobody else), which becomes the instance's ``__dict__``.
+
+    Two positional arguments where ``frozen_instance`` takes one keyword a field: a call with
+    twenty keywords costs about twice the dict literal of them (the per-tick ``Command``).
     """
     instance = _new(cls)
     _setattr(instance, "__dict__", fields)
@@ -103,10 +116,13 @@ def true_state_of(block: NDArray[np.float64]) -> TrueState:
     """The ``TrueState`` packed in ``block`` (``TRUE_STATE_SIZE`` floats, the fields in order):
     its arrays are views of ``block`` (whose owner hands it over, never writing it again)."""
     left_yaw, right_yaw, heading = block[TS_LEFT_YAW:].tolist()
-    return frozen_instance(  # every field: without the frozen dataclass's __setattr__s
-        TrueState, com=block[0:2], com_velocity=block[2:4], zmp=block[4:6],
-        left_foot=block[6:9], right_foot=block[9:12], zmp_offset=block[12:14],
-        left_foot_yaw=left_yaw, right_foot_yaw=right_yaw, heading=heading,
+    return frozen_from(  # every field: without the frozen dataclass's __setattr__s
+        TrueState,
+        {
+            "com": block[0:2], "com_velocity": block[2:4], "zmp": block[4:6],
+            "left_foot": block[6:9], "right_foot": block[9:12], "zmp_offset": block[12:14],
+            "left_foot_yaw": left_yaw, "right_foot_yaw": right_yaw, "heading": heading,
+        },
     )  # fmt: skip
 
 

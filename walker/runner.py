@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from walker.control import Measurement, SupportPolygon, WalkingController, foot_corners
 from walker.errors import BackendUnavailableError
-from walker.interfaces import PushSchedule, TrueState, frozen_instance
+from walker.interfaces import PushSchedule, TrueState, frozen_from
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
@@ -285,11 +285,11 @@ class Walk:
             # those rows (each tick's row is written this once)
             if not filled:
                 measured(planar, tick, true.com, true.com_velocity, true.zmp_offset, omega, noise)
-            meas = frozen_instance(
-                Measurement, com=com_rows[tick], dcm=dcm_rows[tick],
-                zmp=true.zmp, zmp_offset=true.zmp_offset, zmp_offset_expected=expected_offset(),
-                foot_force=foot_forces(),
-            )  # fmt: skip
+            meas = frozen_from(Measurement, {
+                "com": com_rows[tick], "dcm": dcm_rows[tick], "zmp": true.zmp,
+                "zmp_offset": true.zmp_offset, "zmp_offset_expected": expected_offset(),
+                "foot_force": foot_forces(),
+            })  # fmt: skip
             cmd = ctrl.update(tick, meas)
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading

@@ -17,7 +17,7 @@ from walker.control.command import NO_SHIFT, NOT_CLIPPED, Command, Measurement
 from walker.control.lipm import LipmModel
 from walker.control.support import SupportPolygon
 from walker.control.tracker import DcmTracker, fade_out
-from walker.interfaces import frozen_instance
+from walker.interfaces import frozen_from
 
 __all__ = ["ControlTick"]
 
@@ -120,30 +120,32 @@ class ControlTick:
         ctrl._clipped = out[tk.CLIPPED : tk.CLIPPED + 2] if outside else NOT_CLIPPED
         swing_side = plan.swing_side.item(row)
         s = self._slices
-        return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
+        return frozen_from(  # every field, walking_state too: Command(...) less 2 us
             Command,
-            tick=tick,
-            time=tick * self._dt,
-            phase=phase,
-            zmp_reference=out[s[0]],
-            zmp_demand=out[s[1]],
-            zmp_desired=out[s[2]],
-            com_reference=out[s[3]],
-            dcm_reference=out[s[4]],
-            com_estimate=out[s[5]],
-            dcm_estimate=out[s[6]],
-            com_desired=out[s[7]],
-            com_velocity_desired=out[s[8]],
-            left_foot=out[s[9]],
-            right_foot=out[s[10]],
-            swing_side=swing_side,
-            demand_outside_support=outside,
-            adjusted=adjusted,
-            left_foot_yaw=plan.left_yaw.item(row),
-            right_foot_yaw=plan.right_yaw.item(row),
-            heading=plan.base_yaw.item(row),
-            dcm_preview=NO_SHIFT if k < 0 else out[s[11]],
-            walking_state=ctrl.schedule.state(tick, phase, swing_side),
+            {
+                "tick": tick,
+                "time": tick * self._dt,
+                "phase": phase,
+                "zmp_reference": out[s[0]],
+                "zmp_demand": out[s[1]],
+                "zmp_desired": out[s[2]],
+                "com_reference": out[s[3]],
+                "dcm_reference": out[s[4]],
+                "com_estimate": out[s[5]],
+                "dcm_estimate": out[s[6]],
+                "com_desired": out[s[7]],
+                "com_velocity_desired": out[s[8]],
+                "left_foot": out[s[9]],
+                "right_foot": out[s[10]],
+                "swing_side": swing_side,
+                "demand_outside_support": outside,
+                "adjusted": adjusted,
+                "left_foot_yaw": plan.left_yaw.item(row),
+                "right_foot_yaw": plan.right_yaw.item(row),
+                "heading": plan.base_yaw.item(row),
+                "dcm_preview": NO_SHIFT if k < 0 else out[s[11]],
+                "walking_state": ctrl.schedule.state(tick, phase, swing_side),
+            },
         )
 
     def _call(self, flags: int, row: int, k: int, est, pair, measurement, offset, plan, preview,

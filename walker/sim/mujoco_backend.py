@@ -46,7 +46,7 @@ from walker.interfaces import (
     PushSchedule,
     SensorReadings,
     TrueState,
-    frozen_instance,
+    frozen_from,
     true_state_of,
 )
 from walker.scenario import Scenario
@@ -275,16 +275,18 @@ class MujocoRobot:
             q, qd = self._joint_q.copy(), self._joint_qd.copy()
         else:  # fancy indexing makes the copies
             q, qd = self.data.qpos[self._qpos_select], self.data.qvel[self._qvel_select]
-        return frozen_instance(  # every field: without the frozen dataclass's __setattr__s
+        return frozen_from(  # every field: without the frozen dataclass's __setattr__s
             SensorReadings,
-            time=self._step * self.dt,
-            joint_positions=q,
-            joint_velocities=qd,
-            base_position=self._base_position.copy(),
-            base_orientation=self._base_rotation.copy(),
-            base_angular_velocity=self._base_omega.copy(),
-            foot_force=self._foot_force.copy(),
-            foot_moment=self._foot_moment.copy(),
+            {
+                "time": self._step * self.dt,
+                "joint_positions": q,
+                "joint_velocities": qd,
+                "base_position": self._base_position.copy(),
+                "base_orientation": self._base_rotation.copy(),
+                "base_angular_velocity": self._base_omega.copy(),
+                "foot_force": self._foot_force.copy(),
+                "foot_moment": self._foot_moment.copy(),
+            },
         )
 
     def foot_forces(self) -> NDArray[np.float64]:
