@@ -281,8 +281,8 @@ class Walk:
             if tick == ctrl.n_ticks:  # the walk's steps were shortened: it is over already
                 self._over = True
                 break
-            # the true and measured COM and DCM, into the log's rows; the controller is handed
-            # those rows (each tick's row is written this once)
+            # the true and measured COM and DCM, into the log's rows (the last tick's packed
+            # record wrote them, on the full body); the controller is handed those rows
             if not filled:
                 measured(planar, tick, true.com, true.com_velocity, true.zmp_offset, omega, noise)
             meas = frozen_from(Measurement, {
