@@ -13,8 +13,9 @@ tick_kernels``' offsets, its first eight planar signals in ``COMMAND_PLANAR`` or
 the MuJoCo robot's true state views of another (``walker.interfaces.true_state_of``), so the
 call takes two arrays where ``record_tick`` takes fifteen. It records the tick, then fills the
 next tick's measured rows from the same state (the state after this tick's physics is the one
-the next tick measures): ``fill_measured`` and ``record_tick`` themselves, inlined, so the
-floats are theirs.
+the next tick measures): ``record_tick``'s copies and ``fill_measured``'s arithmetic, entry by
+entry on the blocks (no array views made in the kernel: a fraction of the compile time of
+the two inlined), the same floats (the tests compare it with both, bit for bit).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from walker.interfaces import (
     TS_ZMP,
     TS_ZMP_OFFSET,
 )
-from walker.jit import jit_enabled, kernel
+from walker.jit import kernel
 
 __all__ = ["fill_measured", "record_packed", "record_tick"]
 
@@ -40,23 +41,24 @@ fill_measured = kernel(walk_log.fill_measured)
 record_tick = kernel(walk_log.record_tick)
 
 
-def _inline(fn):
-    """``fn`` inlined into the kernel that calls it (compiled with it, in its cache entry);
-    under WALKER_NO_JIT, the plain function."""
-    if not jit_enabled():
-        return fn
-    import numba
-
-    return numba.njit(inline="always")(fn)
-
-
-_fill, _record = _inline(walk_log.fill_measured), _inline(walk_log.record_tick)
 _C = (
     tk.ZMP_REFERENCE, tk.DEMAND, tk.DESIRED, tk.COM_REFERENCE, tk.DCM_REFERENCE,
     tk.COM_ESTIMATE, tk.DCM_ESTIMATE, tk.COM_DESIRED,
 )  # fmt: skip
-# the command block's first planar signals are COMMAND_PLANAR's, in its order, 2 floats each
+# the command block's first planar signals are COMMAND_PLANAR's, in its order, 2 floats each,
+# and the measured ones fill_measured writes are MEASURED_PLANAR's, in its order
 assert _C == tuple(range(0, 16, 2)) and walk_log.COMMAND_PLANAR[7] == "com_command"
+_SLOT = walk_log.PLANAR_SLOT
+_PREVIEW, _ZMP, _MEASURED = _SLOT["dcm_preview"], _SLOT["zmp_measured"], _SLOT["com_true"]
+assert [_SLOT[k] - _MEASURED for k in walk_log.MEASURED_PLANAR] == list(range(5))
+assert walk_log.MEASURED_PLANAR[:2] == ("com_true", "dcm_true")
+assert walk_log.POSE_COLUMNS["left_foot"] == slice(0, 3)
+assert walk_log.POSE_COLUMNS["right_foot"] == slice(3, 6)
+assert [walk_log.POSE_COLUMNS[k] for k in ("left_foot_yaw", "right_foot_yaw", "heading")] == [
+    6,
+    7,
+    8,
+]
 
 
 @kernel
@@ -76,16 +78,30 @@ def record_packed(planar, poses, qpos_log, tick: int, command, dcm_preview, trut
         qpos: the configuration after it (empty: none logged).
         omega, noise: ``fill_measured``'s.
     """
-    _record(
-        planar, poses, qpos_log, tick, command[0:2], command[2:4], command[4:6], command[6:8],
-        command[8:10], command[10:12], command[12:14], command[14:16], dcm_preview,
-        truth[TS_ZMP : TS_ZMP + 2], truth[TS_LEFT_FOOT : TS_LEFT_FOOT + 3],
-        truth[TS_RIGHT_FOOT : TS_RIGHT_FOOT + 3], truth[TS_LEFT_YAW], truth[TS_RIGHT_YAW],
-        truth[TS_HEADING], qpos,
-    )  # fmt: skip
-    if tick + 1 < planar.shape[0]:
-        _fill(
-            planar, tick + 1, truth[TS_COM : TS_COM + 2],
-            truth[TS_COM_VELOCITY : TS_COM_VELOCITY + 2], truth[TS_ZMP_OFFSET : TS_ZMP_OFFSET + 2],
-            omega, noise,
-        )  # fmt: skip
+    row = planar[tick]
+    for i in range(2):  # record_tick: COMMAND_PLANAR order, then the ZMP measured
+        for j in range(8):
+            row[j, i] = command[2 * j + i]
+        row[_PREVIEW, i] = dcm_preview[i]
+        row[_ZMP, i] = truth[TS_ZMP + i]
+    pose = poses[tick]
+    for i in range(3):
+        pose[i] = truth[TS_LEFT_FOOT + i]
+        pose[3 + i] = truth[TS_RIGHT_FOOT + i]
+    pose[6] = truth[TS_LEFT_YAW]
+    pose[7] = truth[TS_RIGHT_YAW]
+    pose[8] = truth[TS_HEADING]
+    for i in range(qpos.size):
+        qpos_log[tick, i] = qpos[i]
+    nxt = tick + 1
+    if nxt >= planar.shape[0]:
+        return
+    row = planar[nxt]
+    for i in range(2):  # fill_measured's floats
+        c = truth[TS_COM + i]
+        d = c + truth[TS_COM_VELOCITY + i] / omega
+        row[_MEASURED, i] = c
+        row[_MEASURED + 1, i] = d
+        row[_MEASURED + 2, i] = c + noise[nxt, 0, i]
+        row[_MEASURED + 3, i] = d + noise[nxt, 1, i]
+        row[_MEASURED + 4, i] = truth[TS_ZMP_OFFSET + i]
