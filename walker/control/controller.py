@@ -28,7 +28,12 @@ from walker.planning import FootstepPlan, Plan, ReferencePlanner, SwingState
 if TYPE_CHECKING:
     from walker.scenario import Scenario
 
-__all__ = ["Measurement", "Command", "WalkingController", "fade_out"]
+__all__ = ["NO_ZMP_OFFSET", "Measurement", "Command", "WalkingController", "fade_out"]
+
+# The ZMP offset of a body without angular momentum (read only; a LIPM's measurements hand out
+# this one): its CMP is its ZMP, the same floats as the ZMP less +0.0, without the subtraction.
+NO_ZMP_OFFSET = np.zeros(2)
+NO_ZMP_OFFSET.setflags(write=False)
 
 # The share of the hips' yaw range the plan's base heading may use against either sole (the
 # gait checks keep the soles within the whole range of each other, so the soles' mean, which
@@ -196,6 +201,7 @@ class WalkingController:
     def _set_plan(self, plan: Plan) -> None:
         """Take a new (lazy) plan: each of its rows must be ``ensure``d before it is read."""
         self._plan = plan
+        self._plan_end = plan.last_tick  # fixed for a plan: its rows are its ticks
 
     def _row(self, tick: int) -> int:
         """The plan's row of ``tick``, sampled."""
@@ -269,16 +275,16 @@ class WalkingController:
         if self._tick is not None:
             return self._tick.update(self, tick, measurement)
         phase = self._phase(tick, measurement.foot_force)
-        plan = self._plan
-        if tick >= plan.last_tick:
-            raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
+        if tick >= self._plan_end:
+            raise RuntimeError(f"tick {tick} is beyond the plan ({self._plan_end} ticks)")
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
-        offset = np.zeros(2) if measurement.zmp_offset is None else measurement.zmp_offset
+        offset = measurement.zmp_offset
+        cmp_is_zmp = offset is None or offset is NO_ZMP_OFFSET
         tracker = self.tracker
         u_prev = tracker.last_cmp
         if self._measured_input and measurement.zmp is not None and u_prev is not None:
-            u_prev = measurement.zmp - offset
+            u_prev = measurement.zmp if cmp_is_zmp else measurement.zmp - offset
         est = self.estimator.update(measurement.com, measurement.dcm, u_prev)
         shift = None
         preview = self.preview
@@ -298,33 +304,38 @@ class WalkingController:
         expected = measurement.zmp_offset_expected
         if expected is not None and shift is not None:  # what was not planned for
             expected = expected - preview.offset[k]
-        demand = tracker.feedforward(demand, expected, err)
-        polygon = self.support_polygon(row)
+        if expected is not None:  # else feedforward returns the demand as it is
+            demand = tracker.feedforward(demand, expected, err)
+        polygon = self._support.polygon(plan, row)  # support_polygon(row)
         outside = not polygon.contains(demand)
         desired = polygon.closest_boundary_point(demand) if outside else demand
         self._clipped = demand - desired if outside else _NOT_CLIPPED
         tracker.integrate(err, outside)
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
-        nxt = tracker.command(est, desired - offset, plan, row)
+        nxt = tracker.command(est, desired if cmp_is_zmp else desired - offset, plan, row)
         swing_side = plan.swing_side.item(row)
-        columns = est.T.copy()  # the estimate's COM and DCM, rows of one new array
+        (c0, c1), (d0, d1) = nxt.tolist()  # the commanded COM and DCM (a new array)
+        omega = self.omega
+        # The plan's rows are sampled once and never written again, and nothing writes a
+        # command's arrays: its fields are views of them (and of the tick's new arrays).
         return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
             Command,
             tick=tick,
             time=tick * self.dt,
             phase=phase,
-            zmp_reference=p_ref.copy(),
+            zmp_reference=p_ref,
             zmp_demand=demand,
             zmp_desired=desired,
-            com_reference=plan.com[row].copy() if shift is None else plan.com[row] + shift[:, 0],
-            dcm_reference=plan.dcm[row].copy() if shift is None else plan.dcm[row] + shift[:, 1],
-            com_estimate=columns[0],
-            dcm_estimate=columns[1],
-            com_desired=nxt[0].copy(),
-            com_velocity_desired=self.omega * (nxt[1] - nxt[0]),
-            left_foot=plan.left_foot[row].copy(),
-            right_foot=plan.right_foot[row].copy(),
+            com_reference=plan.com[row] if shift is None else plan.com[row] + shift[:, 0],
+            dcm_reference=plan.dcm[row] if shift is None else plan.dcm[row] + shift[:, 1],
+            com_estimate=est[:, 0],
+            dcm_estimate=est[:, 1],
+            com_desired=nxt[0],
+            # omega * (nxt[1] - nxt[0]) entry by entry, in floats
+            com_velocity_desired=np.array([omega * (d0 - c0), omega * (d1 - c1)]),
+            left_foot=plan.left_foot[row],
+            right_foot=plan.right_foot[row],
             swing_side=swing_side,
             demand_outside_support=outside,
             adjusted=adjusted,
