@@ -48,7 +48,6 @@ __all__ = [
     "TRUE_STATE_SIZE",
     "TrueState",
     "frozen_from",
-    "frozen_instance",
     "true_state_of",
     "joint_stiffness",
 ]
@@ -57,26 +56,15 @@ __all__ = [
 _T = TypeVar("_T")
 
 
-def frozen_instance(cls: type[_T], **fields) -> _T:
-    """An instance of the frozen dataclass ``cls`` with every field given, as its ``__init__``
-    would make it but for ``__post_init__`` (the caller gives what that would derive).
+def frozen_from(cls: type[_T], fields: dict) -> _T:
+    """An instance of the frozen dataclass ``cls`` whose ``__dict__`` is ``fields``, a dict the
+    caller has made (a literal of every field of ``cls``, owned by nobody else), as its
+    ``__init__`` would make it but for ``__post_init__`` (the caller gives what that would derive).
 
     A frozen dataclass's ``__init__`` sets each field through ``object.__setattr__`` (about
-    0.1 us a field); the per-tick records (``TrueState``, the controller's ``Measurement`` and
-    ``Command``) take the call's own keyword dict as the instance's ``__dict__`` (a new dict
-    per call, owned by nobody else), without copying it.
-    """
-    instance = _new(cls)
-    _setattr(instance, "__dict__", fields)
-    return instance
-
-
-def frozen_from(cls: type[_T], fields: dict) -> _T:
-    """``frozen_instance`` of a dict the caller has made (a literal: every field of ``cls``,
-    a new dict owned by nobody else), which becomes the instance's ``__dict__``.
-
-    Two positional arguments where ``frozen_instance`` takes one keyword a field: a call with
-    twenty keywords costs about twice the dict literal of them (the per-tick ``Command``).
+    0.1 us a field); the per-tick records (``TrueState``, ``SensorReadings``, the controller's
+    ``Measurement`` and ``Command``) are made this way. A dict literal, not keywords: a call with
+    twenty keywords costs about twice the literal of them.
     """
     instance = _new(cls)
     _setattr(instance, "__dict__", fields)

@@ -118,8 +118,8 @@ def test_the_tracker_integrates_only_inside_the_support_and_feeds_forward_until_
 
 
 def test_the_controller_s_commands_are_the_dataclass_s_own_field_for_field():
-    """``frozen_instance`` (one dict update) builds what ``Command(...)`` builds: every field,
-    equal, and still frozen; so does the LIPM's ``measure`` a ``TrueState``."""
+    """``frozen_from`` (the dict as the instance's own) builds what ``Command(...)`` builds:
+    every field, equal, and still frozen; so does the LIPM's ``measure`` a ``TrueState``."""
     import dataclasses
 
     import walker

@@ -22,7 +22,7 @@ from walker.control.schedule import PhaseSchedule
 from walker.control.support import SoleSupport, SupportPolygon
 from walker.control.touchdown import TouchdownDetector
 from walker.control.tracker import DcmTracker, MomentumPreview, fade_out
-from walker.interfaces import frozen_instance
+from walker.interfaces import frozen_from
 from walker.planning import FootstepPlan, Plan, ReferencePlanner, SwingState
 
 if TYPE_CHECKING:
@@ -319,29 +319,31 @@ class WalkingController:
         omega = self.omega
         # The plan's rows are sampled once and never written again, and nothing writes a
         # command's arrays: its fields are views of them (and of the tick's new arrays).
-        return frozen_instance(  # every field, walking_state too: Command(...) less 2 us
+        return frozen_from(  # every field, walking_state too: Command(...) less 2 us
             Command,
-            tick=tick,
-            time=tick * self.dt,
-            phase=phase,
-            zmp_reference=p_ref,
-            zmp_demand=demand,
-            zmp_desired=desired,
-            com_reference=plan.com[row] if shift is None else plan.com[row] + shift[:, 0],
-            dcm_reference=plan.dcm[row] if shift is None else plan.dcm[row] + shift[:, 1],
-            com_estimate=est[:, 0],
-            dcm_estimate=est[:, 1],
-            com_desired=nxt[0],
-            # omega * (nxt[1] - nxt[0]) entry by entry, in floats
-            com_velocity_desired=np.array([omega * (d0 - c0), omega * (d1 - c1)]),
-            left_foot=plan.left_foot[row],
-            right_foot=plan.right_foot[row],
-            swing_side=swing_side,
-            demand_outside_support=outside,
-            adjusted=adjusted,
-            left_foot_yaw=plan.left_yaw.item(row),
-            right_foot_yaw=plan.right_yaw.item(row),
-            heading=plan.base_yaw.item(row),
-            dcm_preview=_NO_SHIFT if shift is None else shift[:, 1].copy(),
-            walking_state=self.schedule.state(tick, phase, swing_side),
+            {
+                "tick": tick,
+                "time": tick * self.dt,
+                "phase": phase,
+                "zmp_reference": p_ref,
+                "zmp_demand": demand,
+                "zmp_desired": desired,
+                "com_reference": plan.com[row] if shift is None else plan.com[row] + shift[:, 0],
+                "dcm_reference": plan.dcm[row] if shift is None else plan.dcm[row] + shift[:, 1],
+                "com_estimate": est[:, 0],
+                "dcm_estimate": est[:, 1],
+                "com_desired": nxt[0],
+                # omega * (nxt[1] - nxt[0]) entry by entry, in floats
+                "com_velocity_desired": np.array([omega * (d0 - c0), omega * (d1 - c1)]),
+                "left_foot": plan.left_foot[row],
+                "right_foot": plan.right_foot[row],
+                "swing_side": swing_side,
+                "demand_outside_support": outside,
+                "adjusted": adjusted,
+                "left_foot_yaw": plan.left_yaw.item(row),
+                "right_foot_yaw": plan.right_yaw.item(row),
+                "heading": plan.base_yaw.item(row),
+                "dcm_preview": _NO_SHIFT if shift is None else shift[:, 1].copy(),
+                "walking_state": self.schedule.state(tick, phase, swing_side),
+            },
         )

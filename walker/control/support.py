@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
-from walker.interfaces import frozen_instance
+from walker.interfaces import frozen_from
 from walker.planning.footsteps import LEFT, sole_corners
 
 __all__ = ["SoleSupport", "SupportPolygon", "foot_corners"]
@@ -60,8 +60,8 @@ class SupportPolygon:
             offsets.append(0.0 + (nx * vx + ny * vy))
             segments.append((vx, vy, ex, ey, ex * ex + ey * ey))
         # every field given, the tables set below: __post_init__ would make them again
-        polygon = frozen_instance(
-            cls, vertices=vertices, normals=np.array(normals), offsets=np.array(offsets)
+        polygon = frozen_from(
+            cls, {"vertices": vertices, "normals": np.array(normals), "offsets": np.array(offsets)}
         )
         # (n_x, n_y, offset) per edge as floats, for contains' fast path
         rows = [(nx, ny, c) for (nx, ny), c in zip(normals, offsets, strict=True)]

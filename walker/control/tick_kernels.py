@@ -27,21 +27,10 @@ import math
 
 from walker.control.support import _DECISIVE  # how far from an edge a float test decides [m]
 from walker.fma import fma
-from walker.jit import jit_enabled, kernel
+from walker.jit import inline, kernel
 from walker.planning import LEFT
 
 __all__ = ["control_tick"]  # and the flags, codes and offsets below
-
-
-def _inline(fn):
-    """A part of ``control_tick``: numba inlines it there (it is compiled with the kernel, in
-    its cache entry, not each part on its own: a fifth less compile time); under WALKER_NO_JIT,
-    the plain function."""
-    if not jit_enabled():
-        return fn
-    import numba
-
-    return numba.njit(inline="always")(fn)
 
 
 # -- the flags (bits of ``flags``) -----------------------------------------------------------------
@@ -84,7 +73,7 @@ C_K, C_AD, C_BD = 8, 11, 15  # the LQR gain (3), Ad by rows (4), Bd (2)
 CFG_SIZE = 17
 
 
-@_inline
+@inline
 def _steady_step(m, x, u0, u1, com, dcm, out) -> None:
     """Both planes' steady Kalman step (``DcmEstimator``'s ``_SteadyPair``) into the block.
 
@@ -105,13 +94,13 @@ def _steady_step(m, x, u0, u1, com, dcm, out) -> None:
         out[DCM_ESTIMATE + j] = n1
 
 
-@_inline
+@inline
 def _same_bits(a: float, b: float) -> bool:
     """Whether two finite floats have the same bits (0.0 and -0.0 differ; NaN never matches)."""
     return a == b and (a != 0.0 or math.copysign(1.0, a) == math.copysign(1.0, b))
 
 
-@_inline
+@inline
 def _same_support(key, side: int, left, right, left_yaw, right_yaw, row: int) -> bool:
     """Whether the soles on the ground at ``row`` are those ``key`` holds (side, left x y z
     yaw, right x y z yaw): the ones the polygon was made of (``support_polygon``'s key)."""
@@ -132,7 +121,7 @@ def _same_support(key, side: int, left, right, left_yaw, right_yaw, row: int) ->
     return True
 
 
-@_inline
+@inline
 def _contains(edges, x: float, y: float) -> int:
     """``SupportPolygon.contains``'s fast path: 1 inside, 0 outside, -1 too close to tell."""
     for e in range(edges.shape[0]):
@@ -145,7 +134,7 @@ def _contains(edges, x: float, y: float) -> int:
     return 1
 
 
-@_inline
+@inline
 def _demand(flags: int, fade: float, cfg, row: int, k: int, state, zmp_reference, shift,
             expected, planned, integral, out) -> int:  # fmt: skip
     """The error, the LQR's demand and the momentum feed-forward into the block (``DcmTracker.
@@ -186,7 +175,7 @@ def _demand(flags: int, fade: float, cfg, row: int, k: int, state, zmp_reference
     return 0
 
 
-@_inline
+@inline
 def _command(flags: int, outside: bool, cfg, row: int, state, offset, integral, cmp, command,
              out) -> None:  # fmt: skip
     """Integrate the DCM error (not while clipped) and command the next [COM; DCM] (``DcmTracker

@@ -129,7 +129,7 @@ from walker.fullbody.stabilizer_kernels import (
     support,
     torques_and_targets,
 )
-from walker.interfaces import JointCommand, RobotDescription, SensorReadings, frozen_instance
+from walker.interfaces import JointCommand, RobotDescription, SensorReadings, frozen_from
 from walker.kinematics import IDENTITY_ROTATION
 from walker.kinematics.whole_body import CommandKinematics, MeasuredKinematics
 from walker.planning.footsteps import rotation_2d
@@ -620,7 +620,9 @@ class Stabilizer:
         )  # fmt: skip
         # the servo target ramps from the last tick's solution to this one over the tick
         # (every field given: without the frozen dataclass's per-field __setattr__)
-        return frozen_instance(JointCommand, q_des=q_prev, qd_des=qd, kp=kp, kd=kd, tau_ff=tau)
+        return frozen_from(
+            JointCommand, {"q_des": q_prev, "qd_des": qd, "kp": kp, "kd": kd, "tau_ff": tau}
+        )
 
     def _support(self, swing, command, sensors) -> None:
         """Steps 1 to 5 (``stabilizer_kernels.support``): the contact weights, the stance

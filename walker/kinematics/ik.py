@@ -33,7 +33,7 @@ from scipy.linalg.blas import dsyrk as _dsyrk
 from scipy.linalg.lapack import dposv as _dposv
 
 from walker.errors import IKError, ModelError
-from walker.interfaces import frozen_instance
+from walker.interfaces import frozen_from
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
 from walker.kinematics.ik_kernels import (
     ERROR_AND_SYSTEM,
@@ -837,15 +837,17 @@ class IKTracker:
         # every field given, so without the frozen dataclass's per-field __setattr__; the
         # result's own copy of the configuration (the warm start is the IK's)
         q = q_new.copy()
-        return frozen_instance(
+        return frozen_from(
             IKResult,
-            q=q,
-            joint_positions=q[7:],
-            iterations=1,
-            com_error_m=residual[0],
-            foot_error_m=residual[1],
-            foot_error_rad=residual[2],
-            torso_error_rad=residual[3],
+            {
+                "q": q,
+                "joint_positions": q[7:],
+                "iterations": 1,
+                "com_error_m": residual[0],
+                "foot_error_m": residual[1],
+                "foot_error_rad": residual[2],
+                "torso_error_rad": residual[3],
+            },
         )
 
     def advance(

@@ -15,7 +15,7 @@ import numpy as np
 from walker.control import Command
 from walker.control.controller import NO_ZMP_OFFSET
 from walker.control.lipm import exact_expm, omega_for_height
-from walker.interfaces import PushSchedule, TrueState, frozen_instance
+from walker.interfaces import PushSchedule, TrueState, frozen_from
 from walker.planning import Plan
 from walker.scenario import Scenario
 
@@ -129,17 +129,19 @@ class LipmBackend:
         # once made), the command's ZMP and feet; a point mass's ZMP offset is none.
         x = self._x  # (plane, [position, velocity])
         left_yaw, right_yaw, heading = self._yaws
-        return frozen_instance(
+        return frozen_from(
             TrueState,
-            com=x[:, 0],
-            com_velocity=x[:, 1],
-            zmp=self._zmp,
-            left_foot=self._left,
-            right_foot=self._right,
-            zmp_offset=NO_ZMP_OFFSET,
-            left_foot_yaw=left_yaw,
-            right_foot_yaw=right_yaw,
-            heading=heading,
+            {
+                "com": x[:, 0],
+                "com_velocity": x[:, 1],
+                "zmp": self._zmp,
+                "left_foot": self._left,
+                "right_foot": self._right,
+                "zmp_offset": NO_ZMP_OFFSET,
+                "left_foot_yaw": left_yaw,
+                "right_foot_yaw": right_yaw,
+                "heading": heading,
+            },
         )
 
     def failure(self) -> tuple[str, str] | None:

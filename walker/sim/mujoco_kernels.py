@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.jit import jit_enabled, kernel
+from walker.jit import inline, kernel
 
 __all__ = [
     "BAD_GEOMS",
@@ -50,19 +50,6 @@ __all__ = [
     "read_tick",
     "servo_controls",
 ]
-
-
-def _inline(fn):
-    """``fn`` compiled into the kernel that calls it (inlined: one compile and one cache entry
-    for the caller, not one more for each part), and callable on its own (compiled then, for
-    the tests); under WALKER_NO_JIT the plain function (``py_func`` itself, as ``kernel``
-    makes it)."""
-    if not jit_enabled():
-        fn.py_func = fn  # type: ignore[attr-defined]
-        return fn
-    import numba
-
-    return numba.njit(inline="always")(fn)
 
 
 # The tick's float array: readings (written each tick), then constants
@@ -95,7 +82,7 @@ SERVO_KP, SERVO_KV, GEAR, CTRL_LOWER, CTRL_UPPER, LOWER, UPPER, LAST_KP, LAST_KD
 JOINT_FLOATS = 9
 
 
-@_inline
+@inline
 def _wrench(
     cfrc_ext: NDArray[np.float64],
     xfrc_applied: NDArray[np.float64],
@@ -128,7 +115,7 @@ def _wrench(
     out[at + 5] = out[at + 5] - af2
 
 
-@_inline
+@inline
 def read_tick(
     subtree_com: NDArray[np.float64],
     cfrc_ext: NDArray[np.float64],
