@@ -306,7 +306,8 @@ def test_pelvis_drag_is_answered_at_real_time_and_replays(
         f"real-time ratio {ratio:.4f} (paced {paced:.4f}, {vw.lags} lags dropped "
         f"{vw.sim_dropped:.3f} s) over {vw.sim_walked:.2f} s, {vw.frames} frames"
     )
-    assert ratio <= 1.0 + 1e-3  # the walk never runs ahead of the clock
+    # the walk never runs ahead of the clock: at most its last tick's 5 ms over the 15 s
+    assert ratio <= 1.0 + 1e-3
     assert paced == pytest.approx(1.0, abs=0.05)
     assert (vw.lags == 0) == (vw.sim_dropped == 0.0)
     assert vw.sim_walked > 14.9

@@ -503,8 +503,11 @@ class LiveViewer:
         dt = self.scenario.controller.control_dt
         anchor_wall, anchor_sim, anchor_walk = time.perf_counter(), 0.0, self.live.walk
         anchor_sim = anchor_walk.time
+        walked_from = None  # the last frame's start, if it walked: wall time counts frame to frame
         while viewer.is_running():
             frame = time.perf_counter()
+            if walked_from is not None:
+                self.wall_walked += frame - walked_from
             self._handle_keys()
             walk = self.live.walk
             if walk is not anchor_walk or self.paused or walk.over:
@@ -535,8 +538,7 @@ class LiveViewer:
             rest = frame + FRAME_S - time.perf_counter()
             if rest > 0:
                 time.sleep(rest)
-            if not (self.paused or self.live.walk.over):
-                self.wall_walked += time.perf_counter() - frame
+            walked_from = None if self.paused or self.live.walk.over else frame
         return
 
     @property
