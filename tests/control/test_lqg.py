@@ -1,10 +1,8 @@
 import numpy as np
-import pytest
 from scipy.linalg import solve_discrete_are
 
 from walker.control import (
     LipmModel,
-    RepeatInverse,
     design_lqr,
     make_kalman_filter,
     omega_for_height,
@@ -48,35 +46,6 @@ def test_kalman_filter_covariance_converges_to_the_steady_state_riccati_solution
     np.testing.assert_allclose(kf.P, p_prior, rtol=1e-6, atol=KALMAN_TOL)
 
 
-def test_a_repeat_inverse_gives_numpys_inverse_bit_for_bit_and_a_fresh_copy_each_call():
-    inverse = RepeatInverse()
-    s = np.array([[4.1e-4, 2.0e-7], [2.0e-7, 4.3e-4]])
-    first = inverse(s)
-    np.testing.assert_array_equal(first, np.linalg.inv(s))
-    first[0, 0] = 0.0  # the caller's copy: the remembered answer is unchanged
-    np.testing.assert_array_equal(inverse(s.copy()), np.linalg.inv(s))
-    other = s + np.eye(2) * 1e-9
-    np.testing.assert_array_equal(inverse(other), np.linalg.inv(other))
-    with pytest.raises(np.linalg.LinAlgError), np.errstate(invalid="ignore"):
-        inverse(np.zeros((2, 2)))  # the gufunc's NaN warns before numpy's own call raises
-
-
-def test_two_filters_sharing_a_repeat_inverse_match_filters_using_numpys_bit_for_bit():
-    m = LipmModel.create(OMEGA, 0.005)
-    rng = np.random.default_rng(1)
-    shared = RepeatInverse()
-    fast = [make_kalman_filter(m, 0.001, 0.02, np.zeros(2), 0.1, shared) for _ in range(2)]
-    plain = [make_kalman_filter(m, 0.001, 0.02, np.zeros(2), 0.1) for _ in range(2)]
-    for _ in range(400):
-        u, z = rng.normal(size=(2, 1, 1)), rng.normal(size=(2, 2, 1))
-        for i in range(2):
-            for kf in (fast[i], plain[i]):
-                kf.predict(u=u[i])
-                kf.update(z[i], H=kf.H)
-            np.testing.assert_array_equal(fast[i].x, plain[i].x)
-            np.testing.assert_array_equal(fast[i].P, plain[i].P)
-
-
 def test_a_design_asked_again_is_the_riccati_solve_bit_for_bit_and_read_only():
     from walker.control.lqg import augmented_system
 
@@ -89,17 +58,6 @@ def test_a_design_asked_again_is_the_riccati_solve_bit_for_bit_and_read_only():
     for gains in (first, again):
         assert gains.k.tobytes() == k.tobytes() and gains.p.tobytes() == p.tobytes()
         assert not gains.k.flags.writeable and not gains.p.flags.writeable
-
-
-def test_the_inverse_is_numpys_to_the_bit_and_a_singular_matrix_still_raises():
-    from walker.control.lqg import _inverse
-
-    rng = np.random.default_rng(3)
-    for _ in range(50):
-        a = rng.standard_normal((2, 2)) + 2.0 * np.eye(2)
-        assert _inverse(a).tobytes() == np.linalg.inv(a).tobytes()
-    with pytest.raises(np.linalg.LinAlgError), np.errstate(invalid="ignore"):
-        _inverse(np.ones((2, 2)))
 
 
 def test_the_estimator_is_filterpys_two_filters_to_the_bit_through_transient_and_steady_state():

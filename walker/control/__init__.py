@@ -12,7 +12,6 @@ from walker.control.estimator import DcmEstimator
 from walker.control.lipm import GRAVITY, LipmModel, omega_for_height
 from walker.control.lqg import (
     LqrGains,
-    RepeatInverse,
     augmented_system,
     design_lqr,
     make_kalman_filter,
@@ -39,7 +38,6 @@ __all__ = [
     "Measurement",
     "MomentumPreview",
     "PhaseSchedule",
-    "RepeatInverse",
     "StepAdjuster",
     "StepTimingProblem",
     "StepTimingSolution",

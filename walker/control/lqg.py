@@ -23,18 +23,11 @@ from scipy.linalg import solve_discrete_are
 
 from walker.control.lipm import LipmModel
 
-try:  # numpy's own inversion gufunc (what np.linalg.inv calls)
-    from numpy.linalg import _umath_linalg
-
-    _INV = _umath_linalg.inv
-except (ImportError, AttributeError):  # pragma: no cover - a numpy without it: its public call
-    _INV = None
-
 if TYPE_CHECKING:  # filterpy's package imports scipy.stats and scipy.ndimage (2-3 s here): it is
     # imported where a filter is made, so that a command that stops at bad input never loads it
     from filterpy.kalman import KalmanFilter
 
-__all__ = ["LqrGains", "design_lqr", "make_kalman_filter", "augmented_system", "RepeatInverse"]
+__all__ = ["LqrGains", "design_lqr", "make_kalman_filter", "augmented_system"]
 
 
 def augmented_system(model: LipmModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -91,42 +84,6 @@ def _riccati(
     return k, p
 
 
-def _inverse(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``np.linalg.inv(a)`` of a float64 matrix, bit for bit: the gufunc it calls, without its
-    checks and ``errstate`` (3 of its 4 us, as ``walker.linalg.solve``); a singular matrix
-    (numpy fills the whole answer with NaN when ``getrf`` fails) is handed to
-    ``np.linalg.inv``, which raises ``LinAlgError``."""
-    if _INV is None or a.dtype != np.float64:  # pragma: no cover
-        return np.linalg.inv(a)
-    x = _INV(a, signature="d->d")
-    if x.flat[0] != x.flat[0]:
-        return np.linalg.inv(a)
-    return x
-
-
-class RepeatInverse:
-    """``np.linalg.inv`` that returns a copy of its last answer when asked the same matrix again.
-
-    A Kalman filter's covariance recursion does not depend on the data: filters on the same model
-    with the same initial covariance (the two planes) invert the same innovation covariance S
-    every tick, and once the recursion has converged S repeats bit for bit. A matrix that is
-    byte-identical to the last one gets the last result, which is exactly what ``np.linalg.inv``
-    would compute again. Give one instance to filters that should share it (``KalmanFilter.inv``).
-    """
-
-    def __init__(self) -> None:
-        self._key: tuple | None = None
-        self._value: NDArray[np.float64] | None = None
-
-    def __call__(self, a: NDArray[np.float64]) -> NDArray[np.float64]:
-        a = np.asarray(a)
-        key = (a.shape, a.dtype.str, a.tobytes())
-        if key != self._key:
-            self._value = _inverse(a)  # raises (and remembers nothing) if singular
-            self._key = key
-        return self._value.copy()
-
-
 def make_kalman_filter(
     model: LipmModel,
     process_noise_std: float,
@@ -143,8 +100,8 @@ def make_kalman_filter(
         measurement_noise_std: std of the COM and DCM measurement noise [m].
         initial_state: [x, zeta] at start [m].
         initial_std: std of the initial state estimate [m].
-        inverse: the matrix inverse the filter uses (``KalmanFilter.inv``), e.g. a
-            ``RepeatInverse`` shared by the two planes; default ``np.linalg.inv``.
+        inverse: the matrix inverse the filter uses (``KalmanFilter.inv``); default
+            ``np.linalg.inv``.
     """
     from filterpy.kalman import KalmanFilter
 
