@@ -67,11 +67,17 @@ def test_the_estimator_is_filterpys_two_filters_to_the_bit_through_transient_and
     from walker.control.estimator import DcmEstimator
 
     m = LipmModel.create(OMEGA, 0.005)
-    rng = np.random.default_rng(2)
     start = np.array([0.01, -0.02])
     estimator = DcmEstimator(m, 0.001, 0.02, start, 0.1)
     plain = [make_kalman_filter(m, 0.001, 0.02, np.array([s, s]), 0.1) for s in start]
-    for tick in range(400):
+    _assert_filterpy_s(estimator, plain, np.random.default_rng(2), 400)
+    assert estimator.steady == [True, True]
+
+
+def _assert_filterpy_s(estimator, plain, rng, ticks: int, each_tick=None) -> None:
+    """``estimator``'s estimates are the ``plain`` filterpy filters' (one a plane) to the bit,
+    tick for tick over ``ticks`` random measurements and inputs; ``each_tick()`` after each."""
+    for tick in range(ticks):
         com, dcm, u = rng.normal(scale=0.05, size=(3, 2))
         got = estimator.update(com, dcm, None if tick == 0 else u)
         for i, kf in enumerate(plain):
@@ -79,7 +85,8 @@ def test_the_estimator_is_filterpys_two_filters_to_the_bit_through_transient_and
                 kf.predict(u=np.array([[u[i]]]))
             kf.update(np.array([[com[i]], [dcm[i]]]), H=kf.H)
             assert got[i].tobytes() == kf.x[:, 0].tobytes(), (tick, i)
-    assert estimator.steady == [True, True]
+        if each_tick is not None:
+            each_tick()
 
 
 def test_a_second_estimator_on_the_model_takes_the_remembered_recursion_and_is_filterpy_s():
@@ -92,18 +99,12 @@ def test_a_second_estimator_on_the_model_takes_the_remembered_recursion_and_is_f
     start = np.array([0.03, 0.01])
     gains = []
     for seed in (5, 6):
-        rng = np.random.default_rng(seed)
         estimator = DcmEstimator(m, 0.0013, 0.017, start, 0.07)
         plain = [make_kalman_filter(m, 0.0013, 0.017, np.array([s, s]), 0.07) for s in start]
         ticks = []
-        for tick in range(250):
-            com, dcm, u = rng.normal(scale=0.05, size=(3, 2))
-            got = estimator.update(com, dcm, None if tick == 0 else u)
-            for i, kf in enumerate(plain):
-                if tick:
-                    kf.predict(u=np.array([[u[i]]]))
-                kf.update(np.array([[com[i]], [dcm[i]]]), H=kf.H)
-                assert got[i].tobytes() == kf.x[:, 0].tobytes(), (seed, tick, i)
-            ticks.append(estimator.filters[0].K)
+        _assert_filterpy_s(
+            estimator, plain, np.random.default_rng(seed), 250,
+            lambda e=estimator, t=ticks: t.append(e.filters[0].K),
+        )  # fmt: skip
         gains.append(ticks)
     assert all(a is b and not a.flags.writeable for a, b in zip(*gains, strict=True))

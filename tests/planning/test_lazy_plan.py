@@ -46,15 +46,21 @@ def _windows(draw):
     return dsd, fs, first, first + draw(st.integers(0, 3)), com_start, swing, extra, order
 
 
-@settings(max_examples=60, deadline=None, derandomize=True)
-@given(_windows())
-def test_a_lazy_plan_sampled_in_any_order_is_the_eager_plan_to_the_bit(window):
+def _eager_lazy_and_rows(window):
+    """The window's eager plan, its lazy plan (nothing sampled) and the rows in a drawn order."""
     dsd, fs, first, last, com_start, swing, extra, order = window
     args = (fs, first, last, com_start, swing, extra)
     eager = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args)
     lazy = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args, lazy=True)
     rows = list(range(lazy.time.size))
     order.shuffle(rows)
+    return eager, lazy, rows
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(_windows())
+def test_a_lazy_plan_sampled_in_any_order_is_the_eager_plan_to_the_bit(window):
+    eager, lazy, rows = _eager_lazy_and_rows(window)
     for row in rows:
         lazy.ensure(row)
     for name in ALL_ROWS:
@@ -64,12 +70,7 @@ def test_a_lazy_plan_sampled_in_any_order_is_the_eager_plan_to_the_bit(window):
 @settings(max_examples=30, deadline=None, derandomize=True)
 @given(_windows())
 def test_a_lazy_plan_s_com_at_a_row_is_the_eager_plan_s_without_sampling_it(window):
-    dsd, fs, first, last, com_start, swing, extra, order = window
-    args = (fs, first, last, com_start, swing, extra)
-    eager = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args)
-    lazy = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args, lazy=True)
-    rows = list(range(lazy.time.size))
-    order.shuffle(rows)
+    eager, lazy, rows = _eager_lazy_and_rows(window)
     for row in rows[:20]:
         sampled = lazy._filler is None or lazy._filler.sampled(row)
         assert lazy.com_at(row).tobytes() == eager.com[row].tobytes(), row
@@ -82,12 +83,7 @@ def test_a_lazy_plan_s_com_at_a_row_is_the_eager_plan_s_without_sampling_it(wind
 def test_the_rows_a_lazy_plan_remembers_as_sampled_are_sampled_and_hold_the_row(window):
     """``ensure``'s early return rests on ``_sampled_rows``: after each call it holds the row
     asked for, and every row in it is sampled (none NaN) as the eager plan has it."""
-    dsd, fs, first, last, com_start, swing, extra, order = window
-    args = (fs, first, last, com_start, swing, extra)
-    eager = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args)
-    lazy = ReferencePlanner(OMEGA, 1.0, dsd, 0.05, DT, 1.0).plan(*args, lazy=True)
-    rows = list(range(lazy.time.size))
-    order.shuffle(rows)
+    eager, lazy, rows = _eager_lazy_and_rows(window)
     for row in rows[:40]:
         lazy.ensure(row)
         if lazy._filler is None:  # every row sampled: ensure returns at once
