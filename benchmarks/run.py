@@ -482,16 +482,22 @@ def main(argv: list[str] | None = None) -> int:
         walker.run(scenario, "mujoco")
     # full body, ten steps, each robot: the loop vs bare mj_step of the same model, medians over
     # repeats, interleaved
+    # and the floor (only the calls the layering makes through Python) right after each run:
+    # the host's speed drifts over minutes, so the loop over the floor is the median of each
+    # repeat's ratio of the two, timed side by side
     walls: dict[str, list[float]] = {name: [] for name in robots}
     bares: dict[str, list[float]] = {name: [] for name in robots}
+    floor_runs: dict[str, list[tuple[float, dict]]] = {name: [] for name in robots}
+    floor_bares: dict[str, list[float]] = {name: [] for name in robots}
     summaries: dict[str, dict] = {}
     for _ in range(REPEATS):
         for name, scenario in robots.items():
             summaries[name], wall = _timed_run(scenario, "mujoco")
             walls[name].append(wall)
-            bares[name].append(
-                _bare_mj_step_seconds(summaries[name]["sim_time_s"], name, scenario.simulation.dt)
-            )
+            t, dt = summaries[name]["sim_time_s"], scenario.simulation.dt
+            bares[name].append(_bare_mj_step_seconds(t, name, dt))
+            floor_runs[name].append(_python_floor_seconds(t, scenario.controller, name, dt))
+            floor_bares[name].append(_bare_mj_step_seconds(t, name, dt))
     summary, humanoid_summary = summaries["biped"], summaries["humanoid"]
     sim_time = summary["sim_time_s"]
     loop_s, bare_s = statistics.median(walls["biped"]), statistics.median(bares["biped"])
@@ -499,20 +505,18 @@ def main(argv: list[str] | None = None) -> int:
     humanoid_bare_s = statistics.median(bares["humanoid"])
     breakdowns = {name: _instrumented_run(s, "mujoco")[1] for name, s in robots.items()}
     breakdown = breakdowns["biped"]
-    # the floor: only the calls the layering makes through Python, against bare mj_step again
     floors: dict[str, dict] = {}
-    for name, scenario in robots.items():
-        t = summaries[name]["sim_time_s"]
-        floor, floor_bare = [], []
-        for _ in range(REPEATS):
-            dt = scenario.simulation.dt
-            floor.append(_python_floor_seconds(t, scenario.controller, name, dt))
-            floor_bare.append(_bare_mj_step_seconds(t, name, dt))
+    for name in robots:
+        floor = floor_runs[name]
         floor_s = statistics.median(w for w, _ in floor)
         floors[name] = {
             "wall_s": floor_s,
-            "vs_mj_step": floor_s / statistics.median(floor_bare),
+            "vs_mj_step": floor_s / statistics.median(floor_bares[name]),
             "per_tick_us": min(floor, key=lambda r: abs(r[0] - floor_s))[1],
+            # each repeat's whole run over the floor timed after it
+            "loop_over": statistics.median(
+                w / f for w, (f, _) in zip(walls[name], floor, strict=True)
+            ),
         }
     floor_parts = floors["biped"]["per_tick_us"]
     # lipm
@@ -560,9 +564,9 @@ def main(argv: list[str] | None = None) -> int:
             humanoid_s - breakdowns["humanoid"]["setup_s"]
         )
         / humanoid_bare_s,
-        # the whole run over the Python floor of the same robot (target <= 1.6)
-        "loop_vs_python_floor_ratio": loop_s / floors["biped"]["wall_s"],
-        "humanoid_loop_vs_python_floor_ratio": humanoid_s / floors["humanoid"]["wall_s"],
+        # the whole run over the Python floor of the same robot timed beside it (target <= 1.6)
+        "loop_vs_python_floor_ratio": floors["biped"]["loop_over"],
+        "humanoid_loop_vs_python_floor_ratio": floors["humanoid"]["loop_over"],
         "humanoid_per_tick_us": {
             k: v
             for k, v in breakdowns["humanoid"].items()
