@@ -13,7 +13,6 @@ from walker.walk_log import (
     WalkLog,
     fill_measured,
     record_tick,
-    record_tick_numpy,
 )
 
 TICKS = 40
@@ -54,19 +53,6 @@ def test_fill_measured_writes_the_true_and_noisy_com_and_dcm_of_its_tick_only():
         assert np.isnan(others).all() and np.isnan(planar[tick, unwritten]).all()
 
 
-def test_the_compiled_fill_measured_is_the_python_function_bit_for_bit():
-    from walker.runner_kernels import fill_measured as compiled
-
-    rng = np.random.default_rng(11)
-    for tick in range(TICKS):
-        com, com_velocity, zmp_offset, noise = _inputs(rng, tick)
-        a = np.full((TICKS, len(PLANAR_SLOT), 2), np.nan)
-        b = a.copy()
-        compiled(a, tick, com, com_velocity, zmp_offset, OMEGA, noise)
-        compiled.py_func(b, tick, com, com_velocity, zmp_offset, OMEGA, noise)
-        assert a.tobytes() == b.tobytes()
-
-
 def test_a_finished_log_names_each_slot_in_the_log_key_order():
     log = WalkLog(TICKS, 0.005, None)
     for slot in PLANAR_SLOT.values():
@@ -90,41 +76,32 @@ def test_a_finished_log_names_each_slot_in_the_log_key_order():
         assert np.array_equal(out[key], np.tile(slot + np.arange(2.0), (TICKS - 5, 1))), key
 
 
-def test_record_tick_writes_its_tick_s_command_zmp_feet_headings_and_qpos_every_way():
-    from walker.runner_kernels import record_tick as compiled
-
+def test_record_tick_writes_its_tick_s_command_zmp_feet_headings_and_qpos():
     rng = np.random.default_rng(5)
     nq = 9
     for tick in (0, 17, TICKS - 1):
         command = rng.normal(size=(len(COMMAND_PLANAR), 2))
         zmp, left, right = rng.normal(size=2), rng.normal(size=3), rng.normal(size=3)
         qpos, yaws = rng.normal(size=nq), rng.uniform(-np.pi, np.pi, size=3).tolist()
-        results = []
-        for fn in (compiled, compiled.py_func, record_tick_numpy):
-            planar = np.full((TICKS, len(PLANAR_SLOT), 2), np.nan)
-            poses, qpos_log = np.full((TICKS, 9), np.nan), np.full((TICKS, nq), np.nan)
-            fn(planar, poses, qpos_log, tick, *command, zmp, left, right, *yaws, qpos)
-            results.append((planar, poses, qpos_log))
-            for key, value in zip(COMMAND_PLANAR, command, strict=True):
-                assert planar[tick, PLANAR_SLOT[key]].tolist() == value.tolist(), key
-            assert planar[tick, PLANAR_SLOT["zmp_measured"]].tolist() == zmp.tolist()
-            unwritten = [PLANAR_SLOT[key] for key in MEASURED_PLANAR]
-            assert np.isnan(planar[tick, unwritten]).all()
-            for key, value in (("left_foot", left), ("right_foot", right)):
-                assert poses[tick, POSE_COLUMNS[key]].tolist() == value.tolist()
-            keys = ("left_foot_yaw", "right_foot_yaw", "heading")
-            assert [poses[tick, POSE_COLUMNS[key]] for key in keys] == yaws
-            assert qpos_log[tick].tolist() == qpos.tolist()
-            others = np.delete(np.arange(TICKS), tick)
-            assert np.isnan(planar[others]).all() and np.isnan(poses[others]).all()
-            assert np.isnan(qpos_log[others]).all()
-        for others in results[1:]:
-            for a, b in zip(results[0], others, strict=True):
-                assert a.tobytes() == b.tobytes()
+        planar = np.full((TICKS, len(PLANAR_SLOT), 2), np.nan)
+        poses, qpos_log = np.full((TICKS, 9), np.nan), np.full((TICKS, nq), np.nan)
+        record_tick(planar, poses, qpos_log, tick, *command, zmp, left, right, *yaws, qpos)
+        for key, value in zip(COMMAND_PLANAR, command, strict=True):
+            assert planar[tick, PLANAR_SLOT[key]].tolist() == value.tolist(), key
+        assert planar[tick, PLANAR_SLOT["zmp_measured"]].tolist() == zmp.tolist()
+        unwritten = [PLANAR_SLOT[key] for key in MEASURED_PLANAR]
+        assert np.isnan(planar[tick, unwritten]).all()
+        for key, value in (("left_foot", left), ("right_foot", right)):
+            assert poses[tick, POSE_COLUMNS[key]].tolist() == value.tolist()
+        keys = ("left_foot_yaw", "right_foot_yaw", "heading")
+        assert [poses[tick, POSE_COLUMNS[key]] for key in keys] == yaws
+        assert qpos_log[tick].tolist() == qpos.tolist()
+        others = np.delete(np.arange(TICKS), tick)
+        assert np.isnan(planar[others]).all() and np.isnan(poses[others]).all()
+        assert np.isnan(qpos_log[others]).all()
         # no configuration logged: an empty one
         empty = np.empty((TICKS, 0))
-        for fn in (record_tick, record_tick_numpy):
-            fn(planar, poses, empty, tick, *command, zmp, left, right, *yaws, empty[0])
+        record_tick(planar, poses, empty, tick, *command, zmp, left, right, *yaws, empty[0])
 
 
 def test_a_finished_log_splits_the_poses_into_the_feet_and_headings_in_key_order():

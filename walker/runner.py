@@ -16,7 +16,7 @@ from walker.interfaces import PushSchedule, TrueState, frozen_from
 from walker.planning import LEFT
 from walker.scenario import Push, Scenario
 from walker.sim import LipmBackend, bounded_gaussian
-from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured, record_tick_numpy
+from walker.walk_log import PLANAR_SLOT, Landing, WalkLog, fill_measured, record_tick
 from walker.walk_summary import Outcome, walk_summary
 
 __all__ = [
@@ -381,7 +381,7 @@ class Walk:
 
 
 def _record_fields(record, planar, poses, qpos_log, tick: int, cmd, after: TrueState, qpos) -> None:
-    """``record`` (``record_tick`` or its NumPy twin) of tick ``tick``: the command's planar
+    """``record`` (``walker.walk_log.record_tick``) of tick ``tick``: the command's planar
     signals (``COMMAND_PLANAR`` order: the step reads them, never writes them) and the state
     after the step."""
     record(
@@ -394,19 +394,17 @@ def _record_fields(record, planar, poses, qpos_log, tick: int, cmd, after: TrueS
 
 def _tick_recorders(backend: str, sim):
     """``walker.walk_log``'s ``fill_measured`` and ``record_tick`` as ``backend``'s loop runs
-    them, and the one call that does both on a packed state (or None): on a lipm walk (which
-    does not load numba) the plain ``fill_measured`` and ``record_tick``'s NumPy twin; on the
-    full body, compiled. A backend whose true state is packed (``packed_truth``: the MuJoCo
-    robot's; the full body's controller is compiled, its command's arrays views of one block)
-    logs each tick with ``runner_kernels.record_packed``, which fills the next tick's measured
-    rows too: the plain ``fill_measured`` is left for a run of ticks' first (the same floats)."""
-    if backend == "lipm":
-        return fill_measured, record_tick_numpy, None
-    from walker import runner_kernels
+    them, and the one compiled call that does both on a packed state (or None). A backend whose
+    true state is packed (``packed_truth``: the MuJoCo robot's; the full body's controller is
+    compiled, its command's arrays views of one block) logs each tick with
+    ``runner_kernels.record_packed``, which fills the next tick's measured rows too:
+    ``fill_measured`` is left for a run of ticks' first (the same floats). A lipm walk (which
+    does not load numba) and any other backend run the two plain functions."""
+    if backend != "lipm" and getattr(sim, "packed_truth", False):
+        from walker import runner_kernels
 
-    if getattr(sim, "packed_truth", False):
         return fill_measured, None, runner_kernels.record_packed
-    return runner_kernels.fill_measured, runner_kernels.record_tick, None
+    return fill_measured, record_tick, None
 
 
 def run(scenario: Scenario, backend: str = "lipm", seed: int | None = None) -> RunResult:

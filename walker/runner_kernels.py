@@ -1,21 +1,14 @@
-"""Compiled kernels of the closed loop's per-tick logging (``walker.jit.kernel``).
+"""The full body's per-tick log call, compiled: ``walker.walk_log``'s ``record_tick`` and
+``fill_measured`` as one call (a lipm walk, which does not load numba, runs those two).
 
-``walker.walk_log.fill_measured`` compiled: the true and measured COM and DCM a tick logs and
-hands the controller, one call instead of five NumPy operations on 2-vectors; and
-``walker.walk_log.record_tick``: the tick's command and the state after its physics into the
-log, one call instead of a concatenation and seven row writes. Only the full body's loop
-imports this module (numba is loaded there anyway); a lipm walk runs the plain
-``fill_measured`` and ``record_tick_numpy``.
-
-The full body's loop runs both as one call a tick, ``record_packed``, on the blocks the tick
-already has: the compiled controller's command is views of one block (``walker.control.
-tick_kernels``' offsets, its first eight planar signals in ``COMMAND_PLANAR`` order) and
-the MuJoCo robot's true state views of another (``walker.interfaces.true_state_of``), so the
-call takes two arrays where ``record_tick`` takes fifteen. It records the tick, then fills the
-next tick's measured rows from the same state (the state after this tick's physics is the one
-the next tick measures): ``record_tick``'s copies and ``fill_measured``'s arithmetic, entry by
-entry on the blocks (no array views made in the kernel: a fraction of the compile time of
-the two inlined), the same floats (the tests compare it with both, bit for bit).
+``record_packed`` works on the blocks the tick already has: the compiled controller's command
+is views of one block (``walker.control.tick_kernels``' offsets, its first eight planar signals
+in ``COMMAND_PLANAR`` order) and the MuJoCo robot's true state views of another
+(``walker.interfaces.true_state_of``), so the call takes two arrays where ``record_tick`` takes
+fifteen. It records the tick, then fills the next tick's measured rows from the same state (the
+state after this tick's physics is the one the next tick measures): ``record_tick``'s copies and
+``fill_measured``'s arithmetic, entry by entry on the blocks (no array views made in the kernel),
+the same floats (the tests compare it with both, bit for bit).
 """
 
 from __future__ import annotations
@@ -35,10 +28,7 @@ from walker.interfaces import (
 )
 from walker.jit import kernel
 
-__all__ = ["fill_measured", "record_packed", "record_tick"]
-
-fill_measured = kernel(walk_log.fill_measured)
-record_tick = kernel(walk_log.record_tick)
+__all__ = ["record_packed"]
 
 
 _C = (

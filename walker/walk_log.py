@@ -27,7 +27,6 @@ __all__ = [
     "WalkLog",
     "fill_measured",
     "record_tick",
-    "record_tick_numpy",
 ]
 
 # The planar signals, (tick, plane) each, in the order of the log's keys
@@ -64,8 +63,9 @@ def fill_measured(
     ``com + com_velocity / omega`` (``omega`` [1/s], the DCM as the controller defines it) and
     the measured COM and DCM, the true ones plus ``noise[tick]`` ((ticks, 2, 2): COM, DCM).
 
-    Plain floats, the IEEE operations NumPy's array arithmetic does: ``walker.runner_kernels``
-    compiles it for the full body; a lipm walk runs it as it is (numba is not loaded there).
+    Plain floats, the IEEE operations NumPy's array arithmetic does: the lipm walk's and a
+    full-body run of ticks' first; ``walker.runner_kernels.record_packed`` does the same
+    arithmetic for the full body's later ticks.
     """
     row = planar[tick]
     first = _MEASURED_FIRST
@@ -84,7 +84,7 @@ POSE_COLUMNS = {
     "left_foot": slice(0, 3), "right_foot": slice(3, 6), "left_foot_yaw": 6,
     "right_foot_yaw": 7, "heading": 8,
 }  # fmt: skip
-_ZMP_MEASURED = PLANAR_SLOT["zmp_measured"]  # a constant to numba
+_ZMP_MEASURED = PLANAR_SLOT["zmp_measured"]
 _COMMANDS = len(COMMAND_PLANAR)
 
 
@@ -115,55 +115,8 @@ def record_tick(
     first slots, in that order), the ZMP measured over the tick [m] (2,) into its
     ``zmp_measured``, the soles [m] (3,) each, their headings and the base's [rad] into
     ``poses`` (``POSE_COLUMNS``), and the configuration ``qpos`` into ``qpos_log`` (empty ones:
-    nothing). Copies only: ``walker.runner_kernels`` compiles it for the full body; a lipm
-    walk runs ``record_tick_numpy``, the same copies in NumPy calls (fewer Python operations
-    where nothing is compiled)."""
-    row = planar[tick]
-    for i in range(2):  # COMMAND_PLANAR order
-        row[0, i] = zmp_reference[i]
-        row[1, i] = zmp_demand[i]
-        row[2, i] = zmp_desired[i]
-        row[3, i] = com_reference[i]
-        row[4, i] = dcm_reference[i]
-        row[5, i] = com_estimate[i]
-        row[6, i] = dcm_estimate[i]
-        row[7, i] = com_command[i]
-        row[8, i] = dcm_preview[i]
-        row[_ZMP_MEASURED, i] = zmp[i]
-    pose = poses[tick]
-    for i in range(3):
-        pose[i] = left_foot[i]
-        pose[3 + i] = right_foot[i]
-    pose[6] = left_foot_yaw
-    pose[7] = right_foot_yaw
-    pose[8] = heading
-    for i in range(qpos.size):
-        qpos_log[tick, i] = qpos[i]
-
-
-def record_tick_numpy(
-    planar: NDArray[np.float64],
-    poses: NDArray[np.float64],
-    qpos_log: NDArray[np.float64],
-    tick: int,
-    zmp_reference: NDArray[np.float64],
-    zmp_demand: NDArray[np.float64],
-    zmp_desired: NDArray[np.float64],
-    com_reference: NDArray[np.float64],
-    dcm_reference: NDArray[np.float64],
-    com_estimate: NDArray[np.float64],
-    dcm_estimate: NDArray[np.float64],
-    com_command: NDArray[np.float64],
-    dcm_preview: NDArray[np.float64],
-    zmp: NDArray[np.float64],
-    left_foot: NDArray[np.float64],
-    right_foot: NDArray[np.float64],
-    left_foot_yaw: float,
-    right_foot_yaw: float,
-    heading: float,
-    qpos: NDArray[np.float64],
-) -> None:
-    """``record_tick`` (the same arguments, the same entries written) in NumPy calls."""
+    nothing). Copies only, in NumPy calls: the lipm walk's; the full body's loop makes the same
+    copies in its compiled ``walker.runner_kernels.record_packed``."""
     row = planar[tick]
     # one assignment of the nine (2,) arrays (NumPy stacks them into the rows it writes)
     row[:_COMMANDS] = (
