@@ -63,6 +63,9 @@ def make_backend(name: str, scenario: Scenario):
 
 def make_full_body(scenario: Scenario):
     """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance."""
+    from walker.jit_warm import warm_kernels
+
+    warm_kernels()  # a cold kernel cache is compiled on all cores, before the first call
     # imports mujoco and pinocchio
     from walker.fullbody import FullBodyBackend, Stabilizer
     from walker.kinematics.whole_body import CommandKinematics
