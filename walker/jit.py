@@ -15,6 +15,15 @@ that later processes load it instead of compiling it again.
 
 numba is imported by the first module that defines kernels, not by ``import walker``: a command
 that never reaches the full-body loop (``walker list``, bad input) does not pay for it.
+
+- **A cold cache** (the first run after install, or after an upgrade) is compiled on all usable
+  cores: as a full-body walk is built, :mod:`walker.jit_warm` looks up the kernels listed in
+  ``walker/data/jit_signatures.json`` (their argument types, recorded from live walks of both
+  bundled robots by ``python -m walker.jit_record --write``; a test fails when the list is
+  stale) and, if more than a couple of seconds of compiling are missing, starts helper processes
+  that compile a share each into the same cache while the walking process compiles the rest.
+  A warm cache costs the lookup only (a few milliseconds); anything the list lacks compiles at
+  its first call, as above. The cached machine code, hence every float, is the same either way.
 """
 
 from __future__ import annotations

@@ -53,7 +53,7 @@ MAX_HELPERS = 3
 MIN_MISSING_S = 2.0  # less compiling than this [s] does not pay for a helper's start (~1.5 s)
 LOCK_NAME = "walker-warm.lock"
 LOCK_WAIT_S = 600.0  # longest wait for another process's compile [s]; then compile lazily
-HELPER_WAIT_S = 600.0  # longest wait for a helper to finish [s]; then it is stopped
+HELPER_WAIT_S = 120.0  # longest wait for the helpers once this share is done [s]; then stopped
 LOCK_POLL_S = 0.05
 
 try:
