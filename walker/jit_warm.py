@@ -23,7 +23,11 @@ call. The machine code is the same whichever process compiled it, so the run's f
   for that lock, then finds the kernels cached. So one cold cache has one set of helpers.
 - **Cache files written by two processes**: numba writes each index and data file to a
   temporary name and renames it over the old one (``numba.core.caching._CacheFile``), so a reader
-  sees a whole file. Each listed kernel is claimed by one process, so no two write its index.
+  sees a whole file. Each listed kernel is claimed by one process, so no two write its index;
+  a kernel called only from kernels may be compiled by two callers' processes, for its one
+  signature, and both write the same entry. (numba's index is read, extended and written back:
+  two processes adding two different signatures of one function at once could lose one or
+  mismatch a data file, which is why one cold cache gets one compile at a time.)
 - **Nothing happens** under ``WALKER_NO_JIT``, with one usable core, without ``fcntl``
   (Windows), or when the cache directory cannot hold the lock file (read-only).
 """
