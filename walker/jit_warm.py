@@ -2,7 +2,7 @@
 
 numba compiles a kernel at its first call, one after another, on one core. The kernels a
 full-body walk calls from Python, and their argument types, are listed in
-``walker/data/jit_signatures.json`` (written by ``python -m walker.jit_warm --write``; a test
+``walker/data/jit_signatures.json`` (written by ``python -m walker.jit_record --write``; a test
 fails when it no longer matches a live run's). :func:`warm_kernels`, called once as the full-body
 walk is built, looks each listed signature up in numba's cache index; when more than a few
 seconds of compiling are missing, it starts helper processes (one fewer than the usable cores, at
@@ -28,6 +28,10 @@ call. The machine code is the same whichever process compiled it, so the run's f
   signature, and both write the same entry. (numba's index is read, extended and written back:
   two processes adding two different signatures of one function at once could lose one or
   mismatch a data file, which is why one cold cache gets one compile at a time.)
+- **What it costs**: a helper spends about 1.5 s of CPU importing walker before it compiles,
+  and numba's own start again; on two idle cores the first run's compile takes about 0.7 of
+  its time on one. Where every core is busy with other work it cannot help (Linux shares the
+  CPU between sessions, not processes, when ``sched_autogroup`` is on).
 - **Nothing happens** under ``WALKER_NO_JIT``, with one usable core, without ``fcntl``
   (Windows), or when the cache directory cannot hold the lock file (read-only).
 """
