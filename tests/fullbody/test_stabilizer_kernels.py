@@ -202,14 +202,13 @@ def _legs_case(rng, fixed, swing):
     nv = n + 6
     gains = np.array([rng.uniform(50, 300, n), rng.uniform(1, 5, n), rng.uniform(0.1, 1, n)])
     share = np.array([0.3, 0.7]) if swing == 0 else np.array([swing == -1, swing == 1], float)
-    inputs = (swing, _axes(rng), _axes(rng), rng.normal(0, 10, n), rng.normal(0, 1, (6, nv)),
-              rng.normal(0, 1, (6, nv)))  # fmt: skip
+    inputs = (swing, _axes(rng), _axes(rng), rng.normal(0, 10, n), rng.normal(0, 10, nv),
+              rng.normal(0, 10, nv))  # fmt: skip
     state, ticks = k.new_state()
     view = k.state_views(state, ticks)
     view["weights"][:], view["contact"][:] = rng.uniform(0, 1, 2), rng.uniform(0, 1, 2)
     view["share"][:] = share
     view["moments"][:] = rng.normal(0, 20, (2, 3))
-    view["wrenches"][:] = rng.normal(0, 50, (2, 6))
     return {
         "inputs": inputs, "out": np.empty((3, n)),
         "arrays": (_params(), _index(), gains, fixed, state),
@@ -273,37 +272,10 @@ def test_the_ankle_torques_are_numpy_s_product_of_the_axes_and_the_moment_to_the
                 assert _same_bits(out[2, ANKLES[i]], expected), (seed, fn)
 
 
-# the robots' velocity counts: the bundled biped's and humanoid's, and around them
-JACOBIAN_WIDTHS = (18, 19, 23, 24, 29, 30, 34, 35, 38, 41)
-
-
-def test_a_foot_s_generalized_force_is_numpy_s_jacobian_product_to_the_bit():
-    """``generalized_force`` is ``J.T.dot(f)`` as NumPy forms it (OpenBLAS's dgemv), compiled
-    and interpreted, on Pinocchio's C-ordered (6, nv) Jacobians of the robots' widths, entries
-    of any size and sign and some exact zeros; empty for a foot without a share."""
-    rng = np.random.default_rng(17)
-    state, ticks = k.new_state()
-    view = k.state_views(state, ticks)
-    for draw in range(4000):
-        nv = JACOBIAN_WIDTHS[draw % len(JACOBIAN_WIDTHS)]
-        jacobian = rng.normal(0, 1, (6, nv)) * 10.0 ** rng.uniform(-3, 1, (6, nv))
-        jacobian[rng.random((6, nv)) < 0.2] = 0.0
-        view["wrenches"][:] = rng.normal(0, 1, (2, 6)) * 10.0 ** rng.uniform(-2, 3, (2, 6))
-        view["share"][:] = rng.uniform(0.01, 1.0, 2)
-        foot = draw % 2
-        expected = jacobian.T.dot(view["wrenches"][foot])
-        for fn in (k.generalized_force, k.generalized_force.py_func):
-            assert _same_bits(fn(jacobian, state, foot), expected), (draw, fn)
-    view["share"][:] = 0.0
-    assert k.generalized_force(jacobian, state, 0).shape == (0,)
-
-
 def test_impedance_legs_carry_gravity_less_their_planned_wrench_on_gains_of_their_load():
     case = _legs_case(np.random.default_rng(2), False, 0)
     _legs(k.leg_commands, case)
-    _, _, _, gravity, left_jacobian, right_jacobian = case["inputs"]
-    wrenches = k.state_views(case["arrays"][-1], k.new_state()[1])["wrenches"]
-    left_jtf, right_jtf = left_jacobian.T @ wrenches[0], right_jacobian.T @ wrenches[1]
+    _, _, _, gravity, left_jtf, right_jtf = case["inputs"]
     kp, kd, tau = case["out"]
     gains, weights, contact, share = (
         case["arrays"][2],

@@ -371,9 +371,7 @@ class LegServos:
         self._params, self._index = params, index
         n = self._joints = len(description.joint_names)
         self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
-        # a sole Jacobian's stand-in for a foot without a share (not read), C-ordered as
-        # Pinocchio's are: the kernel's one signature
-        self._unused = np.zeros((6, kinematics.ik.model.nv))
+        self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without a share
         # leg_commands forms a loaded foot's ankle torques as dgemv forms the product of two or
         # more axes with the foot's moment (an unloaded foot's axes, these, are not read)
         if any(len(idx) < 2 for idx in ankle_idx):
@@ -418,8 +416,7 @@ class LegServos:
         left, right = weights.tolist()
         left = fk.ankle_axes(0) if left != 0.0 else self._no_axes
         right = fk.ankle_axes(1) if right != 0.0 else self._no_axes
-        # each foot's sole Jacobian, for the kernel's J^T f of a foot with a share
-        left_jacobian = right_jacobian = self._unused
+        generalized = [self._unused, self._unused]  # each foot's J^T f
         if self.fixed:
             feedforward = self._inverse_dynamics(share, wrenches, qdd)
         else:
@@ -427,18 +424,15 @@ class LegServos:
                 feedforward = fk.gravity_and_inertia(self.accel)
             else:
                 feedforward = fk.gravity()
-            left_share, right_share = share.tolist()
-            if left_share > 0.0:
-                left_jacobian = fk.sole_jacobian(0)
-            if right_share > 0.0:
-                right_jacobian = fk.sole_jacobian(1)
+            for i, part in enumerate(share.tolist()):
+                if part > 0.0:
+                    generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
         out = np.empty((3, self._joints))
         leg_commands(
-            swing, left, right, feedforward, left_jacobian, right_jacobian, out,
+            swing, left, right, feedforward, generalized[0], generalized[1], out,
             *self._constants, state,
         )  # fmt: skip
-        kp, kd, tau = out
-        return kp, kd, tau
+        return out[0], out[1], out[2]
 
     def _inverse_dynamics(self, share, wrenches, qdd) -> NDArray[np.float64]:
         """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the

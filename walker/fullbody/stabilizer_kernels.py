@@ -7,15 +7,14 @@ numba (``WALKER_NO_JIT=1`` runs these functions as Python). ``min`` and ``max`` 
 (``_least``, ``_most`` as Python's builtins choose, ``_np_least``, ``_np_most`` as NumPy's
 ``minimum``, ``maximum`` and ``clip`` do), so that ties and signed zeros come out as they did.
 
-The products NumPy hands to BLAS are formed as BLAS forms them. A sole Jacobian's transpose
-times a wrench (``generalized_force``) is numba's ``np.dot``, a call of the same OpenBLAS
-``dgemv`` (SciPy's build, which gives NumPy's floats on these shapes: the tests check it), as
-no loop here would reproduce its fused multiply-adds, whose order changes with a column's place
-in its SIMD blocks. The ankle axes (two or more rows) times a foot's moment in ``leg_commands``
-is a loop: ``dgemv`` forms each row's three terms as ``fma(a2, m2, fma(a0, m0, a1 m1))``
-(``walker.fma``) added to its zeroed output, and the kernel does the same (the tests check it
-against NumPy, signed zeros included). A 2-D rotation times a vector (a turned sole's CoP
-target and tilt) stays a NumPy call between the kernels.
+The products NumPy hands to BLAS stay NumPy calls between the kernels: a sole Jacobian's
+transpose times a wrench, a 2-D rotation times a vector (a turned sole's CoP target and tilt).
+OpenBLAS forms them with fused multiply-adds in an order of its own (the Jacobian's in an
+order that changes with the column's place in its SIMD blocks), which a loop here would not
+reproduce. The one such product in a kernel is the ankle axes (two or more rows) times a
+foot's moment in ``leg_commands``: ``dgemv`` forms each row's three terms as
+``fma(a2, m2, fma(a0, m0, a1 m1))`` (``walker.fma``) added to its zeroed output, and the kernel
+does the same (the tests check it against NumPy, signed zeros included).
 
 The feet are indexed 0 (left, the planner's side +1) and 1 (right, side -1). Joint index sets
 come as rows of one table (``index_table``), each row padded with -1. The arguments come in
@@ -62,7 +61,6 @@ __all__ = [
     "world_modes",
     "joint_targets",
     "leg_commands",
-    "generalized_force",
 ]
 
 # The stabilizer's constants (``walker.fullbody.stabilizer._kernel_params`` fills them): one
@@ -542,8 +540,8 @@ def joint_targets(
 @kernel
 def leg_commands(
     swing: int, left_axes: NDArray[np.float64], right_axes: NDArray[np.float64],
-    feedforward: NDArray[np.float64], left_jacobian: NDArray[np.float64],
-    right_jacobian: NDArray[np.float64], out: NDArray[np.float64], params: NDArray,
+    feedforward: NDArray[np.float64], left_generalized: NDArray[np.float64],
+    right_generalized: NDArray[np.float64], out: NDArray[np.float64], params: NDArray,
     index: NDArray[np.int64], servo_gains: NDArray[np.float64], fixed: bool,
     state: NDArray[np.float64],
 ) -> None:  # fmt: skip
@@ -553,9 +551,8 @@ def leg_commands(
     ``right_axes``, a row per ankle joint in its order, read only for a loaded foot, times its
     ``moments`` row of ``state``) and the legs' feed-forward. ``fixed``: ``feedforward`` is the
     commanded motion's inverse dynamics; else it is the gravity (and swing inertia) torque, and
-    ``left_jacobian``, ``right_jacobian`` are the soles' Jacobians (6, nv; read only for a foot
-    with a share, whose ``J^T f`` with its ``wrenches`` row of ``state`` the legs carry:
-    ``generalized_force``). The contact weights and the shares are rows of the stabilizer's
+    ``left_generalized``, ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a
+    foot with a share). The contact weights and the shares are rows of the stabilizer's
     ``state`` table."""
     kp, kd, tau = out[0], out[1], out[2]
     weights, contact, share = state[ROW_WEIGHTS], state[ROW_CONTACT], state[ROW_SHARE]
@@ -579,31 +576,10 @@ def leg_commands(
     if fixed:
         _fixed_legs(feedforward, kp, kd, tau, index, weights)
     else:
-        left = generalized_force(left_jacobian, state, 0)
-        right = generalized_force(right_jacobian, state, 1)
         _scheduled_legs(
-            swing, feedforward, left, right, kp, kd, tau, params, index, servo_gains, weights,
-            contact, share,
+            swing, feedforward, left_generalized, right_generalized, kp, kd, tau, params, index,
+            servo_gains, weights, contact, share,
         )  # fmt: skip
-
-
-@kernel
-def generalized_force(
-    jacobian: NDArray[np.float64], state: NDArray[np.float64], foot: int
-) -> NDArray[np.float64]:
-    """Foot ``foot``'s ``J^T f`` (nv) [N, N m]: its sole's Jacobian ``jacobian`` (6, nv, as
-    Pinocchio gives it) transposed times its planned wrench (force, moment: its ``wrenches``
-    row of ``state``); an empty array for a foot the plan gives no share. The product is
-    ``np.dot``, which numba hands to the same OpenBLAS ``dgemv`` as NumPy's ``J.T.dot(f)``
-    (the tests check it bit for bit on the robots' shapes)."""
-    if not state[ROW_SHARE, foot] > 0.0:
-        return np.zeros(0)
-    wrench = np.empty(6)
-    row = ROW_WRENCHES + 2 * foot
-    for e in range(3):
-        wrench[e] = state[row, e]
-        wrench[3 + e] = state[row + 1, e]
-    return np.dot(jacobian.T, wrench)
 
 
 @kernel
