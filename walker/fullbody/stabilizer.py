@@ -512,6 +512,7 @@ class Stabilizer:
             + [description.posture_joints, [j for j in range(len(names)) if j not in ankles]]
         )
         self.force_difference = ForceDifferenceControl(g, control_dt)
+        self._difference_params = self.force_difference.params
         self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits)
         self.legs = LegServos(
             description, kinematics, self.fk, g, control_dt, self._ankle_idx, self._params,
@@ -634,13 +635,13 @@ class Stabilizer:
         ((left, left_rotation), (right, right_rotation)), ankles = self.fk.place_frames()
         force, zmp = sensors.foot_force, command.zmp_desired
         dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
-        targets = (command.com_desired, command.left_foot, command.right_foot)
         params, state, ticks = self._params, self._state, self._ticks
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
                 swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
-                ankles[1], *targets, sensors.base_orientation, *dcm, params,
-                self.force_difference.params, state, ticks,
+                ankles[1], command.com_desired, command.left_foot, command.right_foot,
+                sensors.base_orientation, dcm[0], dcm[1], params, self._difference_params,
+                state, ticks,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
             total = contact_and_distribution(
@@ -648,6 +649,7 @@ class Stabilizer:
                 state, ticks,
             )  # fmt: skip
             self._turn_back(left_rotation, right_rotation)
+            targets = (command.com_desired, command.left_foot, command.right_foot)
             torques_and_targets(
                 swing, total, force, ankles[0], ankles[1], zmp, *targets,
                 sensors.base_orientation, params, self.force_difference.params, state, ticks,
@@ -674,9 +676,11 @@ class Stabilizer:
         soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
         if self.heading_tracking:
             soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
-        for i in range(2):
-            if self._held_on[i]:
-                soles[i] = self._held_rotation[i]
+        left_held, right_held = self._held_on.tolist()
+        if left_held:
+            soles[0] = self._held_rotation[0]
+        if right_held:
+            soles[1] = self._held_rotation[1]
         torso = self._torso if self._torso_on else IDENTITY_ROTATION
         if self.heading_tracking:  # the tilt correction is about the heading's axes
             torso = yaw_rotation(command.heading) @ torso
@@ -716,7 +720,7 @@ class Stabilizer:
         ``q_prev`` (``stabilizer_kernels.joint_targets``): the joint targets become the next
         tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
         ``_qdd``, and with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
-        if self._world_on:  # each leg's joints from the measured base
+        if self._world_on and CORRECT in self._modes.tolist():  # legs from the measured base
             self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, self._modes)
         out = np.empty((2, len(q)))  # the joint targets and their velocity
         previous = self._qd_prev
@@ -738,7 +742,8 @@ class MomentumOffset:
     def __init__(self, mass: float, dt: float) -> None:
         self._scale = 1.0 / (dt * mass * GRAVITY)
         self._momentum: list[float] | None = None  # the last one, x y z [N m s]
-        self._recent = [[0.0, 0.0]] * 3  # the last three ticks' raw offsets
+        # the last three ticks' raw offsets, oldest first, x y each
+        self._recent = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def update(self, momentum: NDArray[np.float64] | None) -> tuple[float, float] | None:
         """This tick's offset [m], or None until two momenta have been given in a row."""
@@ -749,24 +754,22 @@ class MomentumOffset:
 
     def update_floats(self, now: list[float]) -> tuple[float, float] | None:
         """``update`` for a momentum given as its three floats [N m s]."""
-        out = None
         before = self._momentum
-        if before is not None:
-            scale = self._scale  # in floats, as the arrays' entries
-            rate_x, rate_y = (now[0] - before[0]) * scale, (now[1] - before[1]) * scale
-            recent = self._recent = [self._recent[1], self._recent[2], [-rate_y, rate_x]]
-            (a0, a1), (b0, b1), (c0, c1) = recent
-            out = (_median3(a0, b0, c0), _median3(a1, b1, c1))
         self._momentum = now
-        return out
-
-
-def _median3(a: float, b: float, c: float) -> float:
-    """The middle one of three numbers: ``max(min(a, b), min(max(a, b), c))``, the builtins'
-    choices written out."""
-    low, high = (b if b < a else a), (b if b > a else a)
-    middle = c if c < high else high
-    return middle if middle > low else low
+        if before is None:
+            return None
+        scale = self._scale  # in floats, as the arrays' entries
+        rate_x, rate_y = (now[0] - before[0]) * scale, (now[1] - before[1]) * scale
+        _, _, a0, a1, b0, b1 = self._recent
+        c0, c1 = -rate_y, rate_x
+        self._recent = (a0, a1, b0, b1, c0, c1)
+        # the median per axis, max(min(a, b), min(max(a, b), c)) as the builtins choose
+        low, high = (b0 if b0 < a0 else a0), (b0 if b0 > a0 else a0)
+        middle = c0 if c0 < high else high
+        x = middle if middle > low else low
+        low, high = (b1 if b1 < a1 else a1), (b1 if b1 > a1 else a1)
+        middle = c1 if c1 < high else high
+        return x, (middle if middle > low else low)
 
 
 def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:
