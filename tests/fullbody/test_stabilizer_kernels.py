@@ -37,6 +37,7 @@ def _params(heading=False, torso=True, latch=True):
     p["dcm_low"], p["dcm_high"], p["world_release"] = 0.03, 0.06, 0.1
     p["world_rate"], p["landed_rate"] = DT / 0.1, DT / 0.02
     p["world_on"], p["com_height"] = True, 1.0
+    p["difference"] = _difference_params()
     return params
 
 
@@ -105,8 +106,8 @@ def _targets(fn, params, case, rng_state):
     left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(rng_state))
     swing, force, zmp = case["inputs"][0], case["inputs"][1], case["inputs"][6]
     return fn(
-        swing, 250.0, force, left_ankle, right_ankle, zmp, *command, params,
-        _difference_params(), case["state"], case["ticks"],
+        swing, 250.0, force, left_ankle, right_ankle, zmp, *command, params, case["state"],
+        case["ticks"],
     )  # fmt: skip
 
 
@@ -144,9 +145,9 @@ def _joints_case(rng):
     state, ticks = k.new_state()  # the support kernels' decisions: the left leg decays, the
     world = k.state_views(state, ticks)  # right one corrects, the DCM fade on part way
     world["fade"][:], world["rates"][:], world["modes"][:] = (0.7, 0.99), (0.05, 0.1), (0, 1)
+    view["previous"][:] = rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n)  # the last q, qd
     return {
-        "inputs": (rng.uniform(-0.6, 0.6, n), rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n),
-                   True, 0),
+        "inputs": (rng.uniform(-0.6, 0.6, n), True, 0),
         "out": np.zeros((2, n)), "table": table, "state": state, "ticks": ticks,
     }  # fmt: skip
 
@@ -172,8 +173,9 @@ def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within
     view = k.joint_views(case["table"], 6)
     steps, offsets, qdd, accel = view["steps"], view["offsets"], view["qdd"], view["accel"]
     before = offsets.copy()
+    q_prev, qd_prev = view["previous"].copy()
     _joints(k.joint_targets, case)
-    q_ik, q_prev, qd_prev, _, _ = case["inputs"]
+    q_ik = case["inputs"][0]
     world = k.state_views(case["state"], case["ticks"])
     assert world["modes"].tolist() == [k.DECAY, k.CORRECT]
     (_, rate), (_, free_release) = world["rates"], world["fade"]
@@ -189,6 +191,7 @@ def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within
     upper = [0, 1, 2, 3]  # the left leg's hips and knee: the commanded acceleration
     np.testing.assert_array_equal(accel[upper], qdd[upper])
     assert np.all(np.delete(accel, upper) == 0.0)
+    np.testing.assert_array_equal(view["previous"], [q, qd])  # the next tick ramps from them
 
 
 def _axes(rng, joints=2):
@@ -351,12 +354,12 @@ def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
             one, two = copy.deepcopy(case), copy.deepcopy(case)
             dz = fn(
                 *one["inputs"], left_ankle, right_ankle, *command, *one["dcm"], params,
-                _difference_params(), one["state"], one["ticks"],
+                one["state"], one["ticks"],
             )  # fmt: skip
             total = _distribution(k.contact_and_distribution, params, two)
             dz_two = k.torques_and_targets(
                 swing, total, two["inputs"][1], left_ankle, right_ankle, two["inputs"][6],
-                *command, params, _difference_params(), two["state"], two["ticks"],
+                *command, params, two["state"], two["ticks"],
             )  # fmt: skip
             assert _same_bits(dz, dz_two)
             assert _same_bits(one["state"], two["state"])
@@ -374,7 +377,7 @@ def test_the_support_kernels_leave_the_world_corrections_decisions_in_the_tables
         left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(200 + seed))
         k.support(
             *case["inputs"], left_ankle, right_ankle, *command, *case["dcm"], params,
-            _difference_params(), case["state"], case["ticks"],
+            case["state"], case["ticks"],
         )  # fmt: skip
         view = k.state_views(case["state"], case["ticks"])
         expected = k.world_modes.py_func(

@@ -278,8 +278,8 @@ class ForceDifferenceControl:
 
     Its explicit state, ``state``: ``dz`` [m] and the low-passed force difference error [N]; its
     constants, ``params`` (``stabilizer_kernels.DIFFERENCE_PARAMS``). The stabilizer's tick runs
-    the same kernel on them (``stabilizer_kernels.force_difference``), its ``state`` a view of
-    the stabilizer's table."""
+    the same kernel (``stabilizer_kernels.force_difference``) on a copy of them (the
+    ``difference`` block of its own constants) and on ``state``, a view of its table."""
 
     def __init__(self, gains: StabilizerGains, dt: float) -> None:
         self.gains, self.dt = gains, dt
@@ -512,7 +512,7 @@ class Stabilizer:
             + [description.posture_joints, [j for j in range(len(names)) if j not in ankles]]
         )
         self.force_difference = ForceDifferenceControl(g, control_dt)
-        self._difference_params = self.force_difference.params
+        named(self._params)["difference"] = self.force_difference.params  # step 4's, copied
         self.world = LegWorldCorrection(g, control_dt, self.fk, leg_idx, leg_limits)
         self.legs = LegServos(
             description, kinematics, self.fk, g, control_dt, self._ankle_idx, self._params,
@@ -547,6 +547,7 @@ class Stabilizer:
         self.force_difference.state = self._difference
         joints = joint_views(self._joint_table, self._leg_width)
         self._limits, self._qdd = joints["limits"], joints["qdd"]
+        self._previous = joints["previous"]  # the kernel's copy of _q_prev and _qd_prev
         self.world.bind(joints["offsets"], joints["steps"])
         self.legs.accel = joints["accel"]
 
@@ -554,7 +555,7 @@ class Stabilizer:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
-        names |= {"_limits", "_qdd", "_feet_rows", "_wrench_rows"}
+        names |= {"_limits", "_qdd", "_previous", "_feet_rows", "_wrench_rows"}
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
     def __setstate__(self, attributes: dict) -> None:
@@ -640,8 +641,7 @@ class Stabilizer:
             support(
                 swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
                 ankles[1], command.com_desired, command.left_foot, command.right_foot,
-                sensors.base_orientation, dcm[0], dcm[1], params, self._difference_params,
-                state, ticks,
+                sensors.base_orientation, dcm[0], dcm[1], params, state, ticks,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
             total = contact_and_distribution(
@@ -652,7 +652,7 @@ class Stabilizer:
             targets = (command.com_desired, command.left_foot, command.right_foot)
             torques_and_targets(
                 swing, total, force, ankles[0], ankles[1], zmp, *targets,
-                sensors.base_orientation, params, self.force_difference.params, state, ticks,
+                sensors.base_orientation, params, state, ticks,
             )  # fmt: skip
 
     def _turn_back(self, left_rotation, right_rotation) -> None:
@@ -717,17 +717,16 @@ class Stabilizer:
 
     def _joint_targets(self, accel_leg, sensors, q, q_prev, feet, soles):
         """Step 6's legs' world correction of the IK's joints ``q`` and the tick's ramp from
-        ``q_prev`` (``stabilizer_kernels.joint_targets``): the joint targets become the next
+        ``q_prev`` (``stabilizer_kernels.joint_targets``, which reads the last tick's targets
+        and velocity from its copy of them, ``_previous``): the joint targets become the next
         tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
         ``_qdd``, and with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
         if self._world_on and CORRECT in self._modes.tolist():  # legs from the measured base
             self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, self._modes)
+        if self._q_prev is None:  # the first tick ramps from the measured joints
+            self._previous[0] = q_prev
         out = np.empty((2, len(q)))  # the joint targets and their velocity
-        previous = self._qd_prev
-        joint_targets(
-            q, q_prev, q if previous is None else previous,  # (not read without one)
-            previous is not None, accel_leg, out, *self._joint_arrays,
-        )  # fmt: skip
+        joint_targets(q, self._qd_prev is not None, accel_leg, out, *self._joint_arrays)
         self._q_prev, self._qd_prev = out[0], out[1]
         return self._qd_prev
 

@@ -21,7 +21,7 @@ come as rows of one table (``index_table``), each row padded with -1. The argume
 order: this tick's inputs first, then the arrays that persist. The stabilizer's own per-tick
 arrays are blocks of two tables (``new_state``: floats and ints), which the support kernels take
 whole and index by the rows ``state_views`` names (numba unboxes each array argument of a
-call, about 0.1 us apiece: two tables instead of eighteen arrays; and an entry read by its row
+call, 0.1 to 0.2 us apiece: two tables instead of eighteen arrays; and an entry read by its row
 compiles to less than a view sliced in the kernel).
 """
 
@@ -63,10 +63,21 @@ __all__ = [
     "leg_commands",
 ]
 
+# Step 4's constants (``ForceDifferenceControl``), read at the indices ``D_*`` below
+DIFFERENCE_PARAMS = np.dtype([
+    ("gain", "f8"),  # [m / (N s)] dfz_gain
+    ("limit", "f8"),  # [m] dfz_limit
+    ("leak_time", "f8"),  # [s]
+    ("release_time", "f8"),  # [s]
+    ("filtered", "f8"),  # dfz_filter_time > 0
+    ("blend", "f8"),  # the share of a new error the filtered one takes a tick
+    ("dt", "f8"),  # [s]
+])  # fmt: skip
+
 # The stabilizer's constants (``walker.fullbody.stabilizer._kernel_params`` fills them): one
 # float64 array for all of them (``new_params``), read by the kernels at the indices ``P_*``
 # below, which ``PARAMS`` names (``named``). One argument where numba's dispatch costs about
-# 0.1 us an array, and a plain array, where a record array's costs several times that; flags
+# 0.1 to 0.2 us an array, and a plain array, where a record array's costs several times that; flags
 # and tick counts are whole floats, exactly the integers they stand for.
 PARAMS = np.dtype([
     ("f_low", "f8"),  # [N] contact force below which a foot has weight 0
@@ -93,17 +104,9 @@ PARAMS = np.dtype([
     ("landed_rate", "f8"),  # the same for a foot put down but off the floor
     ("world_on", "f8"),  # swing_world_time > 0: the legs' world correction runs
     ("com_height", "f8"),  # [m] the IK's COM height above the soles (the LIPM's, step 7)
-])  # fmt: skip
-
-# Step 4's constants (``ForceDifferenceControl``), read at the indices ``D_*`` below
-DIFFERENCE_PARAMS = np.dtype([
-    ("gain", "f8"),  # [m / (N s)] dfz_gain
-    ("limit", "f8"),  # [m] dfz_limit
-    ("leak_time", "f8"),  # [s]
-    ("release_time", "f8"),  # [s]
-    ("filtered", "f8"),  # dfz_filter_time > 0
-    ("blend", "f8"),  # the share of a new error the filtered one takes a tick
-    ("dt", "f8"),  # [s]
+    # step 4's (``DIFFERENCE_PARAMS``: the force difference control's own), for the support
+    # kernels, which read them from here rather than take a second array
+    ("difference", "f8", (DIFFERENCE_PARAMS.itemsize // 8,)),
 ])  # fmt: skip
 
 
@@ -129,8 +132,9 @@ def named(params: NDArray[np.float64], dtype: np.dtype = PARAMS) -> np.void:
     P_TILT_STIFFNESS, P_TORSO_ON, P_TORSO_RATE, P_WEIGHT, P_SWING_ANKLE_STIFFNESS,
     P_SWING_LEG_STIFFNESS, P_SHARE_STIFFNESS, P_LATCH_LEG_STIFFNESS, P_LOADED_RELEASE, P_DT,
     P_DCM_LOW, P_DCM_HIGH, P_WORLD_RELEASE, P_WORLD_RATE, P_LANDED_RATE, P_WORLD_ON,
-    P_COM_HEIGHT,
+    P_COM_HEIGHT, P_DIFFERENCE,
 ) = _indices(PARAMS)  # fmt: skip
+P_DIFFERENCE_END = P_DIFFERENCE + DIFFERENCE_PARAMS.itemsize // 8
 (
     D_GAIN, D_LIMIT, D_LEAK_TIME, D_RELEASE_TIME, D_FILTERED, D_BLEND, D_DT,
 ) = _indices(DIFFERENCE_PARAMS)  # fmt: skip
@@ -166,9 +170,12 @@ TICK_ROWS = 4
 # The rows of the stabilizer's joint table (``new_joint_table``: a column per joint): the
 # joints' lower and upper limits [rad], the command's accelerations [rad/s^2], the swing leg's
 # (step 7's inertia), then per leg (left, right) its world offsets [rad] and this tick's
-# Gauss-Newton steps [rad], in the order of its joints (padded with zeros)
+# Gauss-Newton steps [rad], in the order of its joints (padded with zeros); then the last
+# tick's joint targets [rad] and their velocity [rad/s], which ``joint_targets`` ramps from
+# (kept here rather than passed: numba unboxes each array argument of a call)
 JOINT_LOWER, JOINT_UPPER, JOINT_QDD, JOINT_ACCEL, JOINT_OFFSETS, JOINT_STEPS = 0, 1, 2, 3, 4, 6
-JOINT_ROWS = 8
+JOINT_PREVIOUS = 8  # two rows: the last tick's targets, their velocity
+JOINT_ROWS = 10
 
 
 def index_table(rows: Sequence[Sequence[int]]) -> NDArray[np.int64]:
@@ -214,6 +221,7 @@ def joint_views(table: NDArray[np.float64], width: int) -> dict[str, NDArray[np.
         "limits": table[JOINT_LOWER : JOINT_UPPER + 1], "qdd": table[JOINT_QDD],
         "accel": table[JOINT_ACCEL], "offsets": table[JOINT_OFFSETS : JOINT_OFFSETS + 2, :width],
         "steps": table[JOINT_STEPS : JOINT_STEPS + 2, :width],
+        "previous": table[JOINT_PREVIOUS : JOINT_PREVIOUS + 2],
     }  # fmt: skip
 
 
@@ -345,15 +353,15 @@ def torques_and_targets(
     right_ankle: NDArray[np.float64], zmp: NDArray[np.float64],
     com_desired: NDArray[np.float64], left_foot: NDArray[np.float64],
     right_foot: NDArray[np.float64], base_rotation: NDArray[np.float64],
-    params: NDArray, difference_params: NDArray, state: NDArray[np.float64],
-    ticks: NDArray[np.int64],
+    params: NDArray, state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Step 3's moments, the plan's shares, step 4, the soles' targets, step 5 and step 7's
     planned wrenches, in the tables ``state`` and ``ticks`` (``state_views``). Fills ``moments``
     (each loaded foot's ``F x (c - a)`` less the tilt term, ``a`` its ankle point: its ankle
     torques are the joint axes times it), ``share``, ``feet`` (the IK's sole targets),
     ``tilt_correction`` and ``torso`` (when on), ``wrenches`` (of the feet with a share), and
-    step 4's ``difference``. Returns the height difference dz [m]."""
+    step 4's ``difference`` (its constants the ``difference`` block of ``params``). Returns the
+    height difference dz [m]."""
     p = params
     k = p[P_TILT_STIFFNESS]
     for i in range(2):  # 3.
@@ -377,8 +385,8 @@ def torques_and_targets(
         state[ROW_SHARE, 0] = 1.0 if swing == -1 else 0.0
         state[ROW_SHARE, 1] = 1.0 if swing == 1 else 0.0
     dz = force_difference(  # 4.
-        difference_params, state[ROW_DIFFERENCE], swing == 0 and total > 0, alpha, force[0, 2],
-        force[1, 2],
+        params[P_DIFFERENCE:P_DIFFERENCE_END], state[ROW_DIFFERENCE], swing == 0 and total > 0,
+        alpha, force[0, 2], force[1, 2],
     )  # fmt: skip
     ramp = p[P_RAMP_TICKS]
     for i in range(2):  # the soles' targets
@@ -428,8 +436,8 @@ def support(
     right_ankle: NDArray[np.float64], com_desired: NDArray[np.float64],
     left_foot: NDArray[np.float64], right_foot: NDArray[np.float64],
     base_rotation: NDArray[np.float64], dcm_estimate: NDArray[np.float64],
-    dcm_reference: NDArray[np.float64], params: NDArray, difference_params: NDArray,
-    state: NDArray[np.float64], ticks: NDArray[np.int64],
+    dcm_reference: NDArray[np.float64], params: NDArray, state: NDArray[np.float64],
+    ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Steps 1 to 5 in one call without heading tracking (the CoP targets need no product
     between the two): ``contact_and_distribution`` then ``torques_and_targets``, the ankle
@@ -440,7 +448,7 @@ def support(
     )  # fmt: skip
     return torques_and_targets(
         swing, total, force, left_ankle, right_ankle, zmp, com_desired, left_foot, right_foot,
-        base_rotation, params, difference_params, state, ticks,
+        base_rotation, params, state, ticks,
     )  # fmt: skip
 
 
@@ -483,19 +491,19 @@ def world_modes(
 
 @kernel
 def joint_targets(
-    q_ik: NDArray[np.float64], q_prev: NDArray[np.float64], qd_prev: NDArray[np.float64],
-    has_qd_prev: bool, accel_leg: int, out: NDArray[np.float64], params: NDArray,
-    index: NDArray[np.int64], joints: NDArray[np.float64], state: NDArray[np.float64],
-    ticks: NDArray[np.int64],
+    q_ik: NDArray[np.float64], has_qd_prev: bool, accel_leg: int, out: NDArray[np.float64],
+    params: NDArray, index: NDArray[np.int64], joints: NDArray[np.float64],
+    state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> None:  # fmt: skip
     """Step 6's leg world correction and the command's ramp, in the rows of ``out`` and of the
     stabilizer's joint table ``joints`` (``joint_views``): ``q`` (``out[0]``) the IK's joints
     with each leg's offset (with the world correction on, ``offsets`` updated by the leg's
     mode, its rate times its row of ``steps`` and the releases: ``modes``, ``rates`` and
     ``fade`` of the tables ``state`` and ``ticks``), within ``limits`` (lower, upper per
-    joint); ``qd`` (``out[1]``) its velocity from ``q_prev`` over the tick, ``qdd`` its
-    acceleration (0 without ``qd_prev``). With ``accel_leg`` >= 0, ``accel`` is ``qdd`` on that
-    foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
+    joint); ``qd`` (``out[1]``) its velocity from the last tick's targets over the tick,
+    ``qdd`` its acceleration from their velocity (0 without one: ``has_qd_prev``), both rows
+    of ``previous`` then this tick's ``q`` and ``qd``. With ``accel_leg`` >= 0, ``accel`` is
+    ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
     p = params
     n = q_ik.shape[0]
     for j in range(n):
@@ -525,8 +533,10 @@ def joint_targets(
                 out[0, j] = target
     dt = p[P_DT]
     for j in range(n):
-        out[1, j] = (out[0, j] - q_prev[j]) / dt
-        joints[JOINT_QDD, j] = (out[1, j] - qd_prev[j]) / dt if has_qd_prev else 0.0
+        out[1, j] = (out[0, j] - joints[JOINT_PREVIOUS, j]) / dt
+        qd_prev = joints[JOINT_PREVIOUS + 1, j]
+        joints[JOINT_QDD, j] = (out[1, j] - qd_prev) / dt if has_qd_prev else 0.0
+        joints[JOINT_PREVIOUS, j], joints[JOINT_PREVIOUS + 1, j] = out[0, j], out[1, j]
     if accel_leg >= 0:
         for j in range(n):
             joints[JOINT_ACCEL, j] = 0.0
