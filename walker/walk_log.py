@@ -67,16 +67,24 @@ def fill_measured(
     full-body run of ticks' first; ``walker.runner_kernels.record_packed`` does the same
     arithmetic for the full body's later ticks.
     """
+    # Python floats (the same IEEE operations as on NumPy's scalars, at a third of the cost),
+    # written entry by entry: a tuple of rows costs NumPy more to parse than eight stores
     row = planar[tick]
     first = _MEASURED_FIRST
-    for i in range(2):
-        c = com[i]
-        d = c + com_velocity[i] / omega
-        row[first, i] = c
-        row[first + 1, i] = d
-        row[first + 2, i] = c + noise[tick, 0, i]
-        row[first + 3, i] = d + noise[tick, 1, i]
-        row[first + 4, i] = zmp_offset[i]
+    c0, c1 = com.tolist()
+    v0, v1 = com_velocity.tolist()
+    (nc0, nc1), (nd0, nd1) = noise[tick].tolist()
+    d0 = c0 + v0 / omega
+    d1 = c1 + v1 / omega
+    row[first, 0] = c0
+    row[first, 1] = c1
+    row[first + 1, 0] = d0
+    row[first + 1, 1] = d1
+    row[first + 2, 0] = c0 + nc0
+    row[first + 2, 1] = c1 + nc1
+    row[first + 3, 0] = d0 + nd0
+    row[first + 3, 1] = d1 + nd1
+    row[first + 4] = zmp_offset
 
 
 # The measured feet and heading share one (tick, 9) buffer: these keys' columns in it

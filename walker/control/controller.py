@@ -6,6 +6,7 @@ a command (desired ZMP, the COM motion it implies, foot targets). It knows nothi
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -24,6 +25,7 @@ from walker.control.touchdown import TouchdownDetector
 from walker.control.tracker import DcmTracker, MomentumPreview, fade_out
 from walker.interfaces import frozen_from
 from walker.planning import FootstepPlan, Plan, ReferencePlanner, SwingState
+from walker.walking_state import LEFT_STANCE, RIGHT_STANCE
 
 if TYPE_CHECKING:
     from walker.scenario import Scenario
@@ -39,6 +41,9 @@ NO_ZMP_OFFSET.setflags(write=False)
 # gait checks keep the soles within the whole range of each other, so the soles' mean, which
 # uses half, is always allowed): the rest is the joints' room for tracking.
 BASE_YAW_SHARE = 0.9
+
+# The walking state of a tick by its plan's swing side, a foot swinging (index 1 or -1)
+_STANCE = (None, RIGHT_STANCE, LEFT_STANCE)
 
 
 def reference_planner(scenario: Scenario) -> ReferencePlanner:
@@ -230,7 +235,7 @@ class WalkingController:
         """The phase of ``tick``, after an early touch-down has cut the step short and a new
         phase has been re-planned."""
         schedule = self.schedule
-        phase = schedule.phase(tick)
+        phase = bisect_right(schedule.starts_list, tick) - 1  # schedule.phase(tick), inlined
         if (
             foot_force is not None
             and self.touchdown.load > 0.0
@@ -294,8 +299,9 @@ class WalkingController:
         adjusted = self._adjusting and self._adjust(
             tick, phase, self._row(tick), est[:, 1] if shift is None else est[:, 1] - shift[:, 1]
         )
-        row = self._row(tick)
         plan = self._plan
+        row = tick - plan.first_tick  # self._row(tick), inlined
+        plan.ensure(row)
         err = est - plan.state[row]  # (plane, [COM, DCM])
         if shift is not None:
             err = err - shift
@@ -317,6 +323,8 @@ class WalkingController:
         swing_side = plan.swing_side.item(row)
         (c0, c1), (d0, d1) = nxt.tolist()  # the commanded COM and DCM (a new array)
         omega = self.omega
+        # a stance is its swing side's (schedule.state's first tests, without the call)
+        state = _STANCE[swing_side] if swing_side else self.schedule.state(tick, phase, 0)
         # The plan's rows are sampled once and never written again, and nothing writes a
         # command's arrays: its fields are views of them (and of the tick's new arrays).
         return frozen_from(  # every field, walking_state too: Command(...) less 2 us
@@ -344,6 +352,6 @@ class WalkingController:
                 "right_foot_yaw": plan.right_yaw.item(row),
                 "heading": plan.base_yaw.item(row),
                 "dcm_preview": _NO_SHIFT if shift is None else shift[:, 1].copy(),
-                "walking_state": self.schedule.state(tick, phase, swing_side),
+                "walking_state": state,
             },
         )

@@ -41,6 +41,8 @@ class DcmTracker:
         # would lay it out
         self._lqr_state = np.zeros((2, 3))
         self._k_t = k.T
+        # the discrete LIPM's matrices, bound once (the model is frozen)
+        self._ad, self._bd = model.a_discrete, model.b_discrete
         self.integral = np.zeros(2)
         self.last_cmp: NDArray[np.float64] | None = None
         self.com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
@@ -129,8 +131,8 @@ class DcmTracker:
         # Ad start by ndarray.dot (the BLAS product @ makes, with less overhead); b_discrete (2, 1)
         # times the CMP as a row, broadcast: the outer product @ would form, bit for bit (one
         # product per entry), without the matmul's overhead
-        command = self.model.a_discrete.dot(start)
-        command += self.model.b_discrete * cmp_desired
+        command = self._ad.dot(start)
+        command += self._bd * cmp_desired
         self.com_command = command
         return self.com_command
 
