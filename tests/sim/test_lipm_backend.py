@@ -59,18 +59,26 @@ class _Command:  # what LipmBackend.step reads of a command
         self.com_reference = np.zeros(2)
 
 
-@pytest.mark.parametrize("pushed", [False, True])
-def test_a_control_period_is_the_exact_step_repeated_per_physics_step_to_the_bit(pushed):
-    """The backend's period (the ZMP's drive computed once when no push acts) against the
-    plain update s <- s Ad^T + [p, F / m] Bd^T at every physics step."""
+# the exact ZOH over a period against its physics steps' and the closed form [m, m/s]
+PERIOD_TOLERANCE = 1e-12
+
+
+def _start(backend: LipmBackend, x: np.ndarray) -> None:
+    """Put the backend at the state ``x`` (plane, [pos, vel])."""
+    backend._x = np.column_stack([x, np.zeros(2)])
+
+
+def test_a_period_a_push_acts_in_is_the_exact_step_repeated_per_physics_step_to_the_bit():
+    """A pushed period against the plain update s <- s Ad^T + [p, F / m] Bd^T at every physics
+    step (the push covers physics steps 2-12: the first three periods)."""
     s = load_scenario("ten_steps")
-    force = (120.0, -40.0, 0.0) if pushed else (0.0, 0.0, 0.0)
-    sched = PushSchedule((Push(time=0.002, duration=0.011, force=force),), s.simulation.dt)
+    sched = PushSchedule((Push(time=0.002, duration=0.011, force=(120.0, -40.0, 0.0)),), 0.001)
     backend = LipmBackend(s)
     x = np.array([[0.01, 0.05], [-0.02, 0.03]])
-    backend._x = x.copy()
+    _start(backend, x)
     rng = np.random.default_rng(5)
-    for period in range(4):
+    for period in range(3):
+        assert sched.acts_during(period * backend.substeps, backend.substeps)
         zmp = rng.normal(0.0, 0.05, 2)
         backend.step(_Command(zmp), sched)
         for i in range(backend.substeps):
@@ -79,6 +87,41 @@ def test_a_control_period_is_the_exact_step_repeated_per_physics_step_to_the_bit
             x = x @ backend._ad.T + u @ backend._bd.T
         assert backend.measure().com.tobytes() == x[:, 0].tobytes(), period
         assert backend.measure().com_velocity.tobytes() == x[:, 1].tobytes(), period
+
+
+def test_a_period_no_push_acts_in_is_the_closed_form_lipm_under_the_held_zmp():
+    """An unpushed period is one product by the period's exact ZOH matrix, and that is the
+    LIPM's closed form over the period (x - p) cosh + v / omega sinh, and the physics steps'
+    repeated update, to rounding."""
+    s = load_scenario("ten_steps")
+    none = PushSchedule((), s.simulation.dt)
+    backend = LipmBackend(s)
+    x = np.array([[0.01, 0.05], [-0.02, 0.03]])
+    _start(backend, x)
+    w, t = backend.omega, backend.substeps * backend.dt
+    rng = np.random.default_rng(7)
+    for period in range(6):
+        zmp = rng.normal(0.0, 0.05, 2)
+        before = backend._x.copy()
+        backend.step(_Command(zmp), none)
+        after = backend.measure()
+        product = np.column_stack([before[:, :2], zmp]) @ backend._period
+        assert after.com.tobytes() == product[:, 0].tobytes(), period
+        assert after.com_velocity.tobytes() == product[:, 1].tobytes(), period
+        d = x[:, 0] - zmp
+        closed = np.column_stack([
+            zmp + d * np.cosh(w * t) + x[:, 1] / w * np.sinh(w * t),
+            d * w * np.sinh(w * t) + x[:, 1] * np.cosh(w * t),
+        ])  # fmt: skip
+        stepped = x
+        for _ in range(backend.substeps):
+            stepped = stepped @ backend._ad.T + np.column_stack([zmp, np.zeros(2)]) @ backend._bd.T
+        for expected in (closed, stepped):
+            np.testing.assert_allclose(after.com, expected[:, 0], rtol=0, atol=PERIOD_TOLERANCE)
+            np.testing.assert_allclose(
+                after.com_velocity, expected[:, 1], rtol=0, atol=PERIOD_TOLERANCE
+            )
+        x = np.column_stack([after.com, after.com_velocity])
 
 
 def _arrays(record) -> dict[str, bytes]:
