@@ -153,3 +153,28 @@ def test_a_polygon_from_points_is_the_vectorised_one_to_the_bit():
     for i, points in enumerate(cases):
         assert _tables(SupportPolygon.from_points(points)) == _tables(_from_points_numpy(points)), i
     assert 0.0 in SupportPolygon.from_points(cases[0]).offsets.tolist()
+
+
+def test_a_polygon_has_qhull_s_vertices_in_qhull_s_order_and_asks_qhull_once_per_points(
+    monkeypatch,
+):
+    """from_points remembers ConvexHull's vertices by the points' exact bits: the same
+    vertices in the same order as qhull's own answer, qhull called again only for new points."""
+    from scipy.spatial import ConvexHull
+
+    from walker.control import support
+
+    rng = np.random.default_rng(11)
+    for _ in range(50):
+        pts = rng.normal(0.0, 0.1, (int(rng.integers(3, 10)), 2))
+        poly = SupportPolygon.from_points(pts)
+        assert poly.vertices.tobytes() == pts[ConvexHull(pts).vertices].tobytes()
+    calls = []
+    real = support.ConvexHull
+    monkeypatch.setattr(support, "ConvexHull", lambda p: calls.append(1) or real(p))
+    pts = rng.normal(0.0, 0.1, (8, 2))
+    first = SupportPolygon.from_points(pts)
+    again = SupportPolygon.from_points(pts.copy())
+    assert len(calls) == 1 and again.vertices.tobytes() == first.vertices.tobytes()
+    SupportPolygon.from_points(pts + 1e-3)
+    assert len(calls) == 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -47,8 +48,9 @@ class SupportPolygon:
         ``np.linalg.norm(axis=1)``, a correctly rounded square root of ``x^2 + y^2``;
         ``einsum("ij,ij->i")``, the two products added to a zero, which makes a -0.0 sum +0.0):
         a polygon per support change, at a third of the vectorised form's cost."""
-        hull = ConvexHull(points)
-        vertices = points[hull.vertices]  # counter-clockwise in 2-D
+        exact = np.ascontiguousarray(points, dtype=np.float64)
+        # counter-clockwise in 2-D
+        vertices = points[list(_hull_vertices(exact.shape, exact.tobytes()))]
         corners = vertices.tolist()
         normals, offsets, segments = [], [], []
         for (vx, vy), (wx, wy) in zip(corners, corners[1:] + corners[:1], strict=True):
@@ -136,6 +138,19 @@ class SupportPolygon:
             if best is None or distance < best_distance:
                 best, best_distance = (cx, cy), distance
         return np.array(best)
+
+
+@functools.lru_cache(maxsize=1024)
+def _hull_vertices(shape: tuple[int, ...], data: bytes) -> tuple[int, ...]:
+    """``scipy.spatial.ConvexHull(points).vertices`` of the float64 points whose bytes are
+    ``data``, remembered by those exact bits.
+
+    Qhull answers the same points with the same vertices in the same order, at 50 us or more
+    a call (several support changes a second of walking): every walk of a search or map
+    stands on the same soles until its push, and one that takes no adjusted step on the same
+    ones to its end.
+    """
+    return tuple(ConvexHull(np.frombuffer(data, dtype=np.float64).reshape(shape)).vertices.tolist())
 
 
 class SoleSupport:
