@@ -216,6 +216,7 @@ class _SteadyPair:
         self._h = _reversed(first.H)
         self._k = _reversed(first.K)
         self._b = np.ascontiguousarray(first.B[::-1])  # (2, 1)
+        self._b_entries = tuple(self._b[:, 0].tolist())
         # (state reversed: DCM, COM; plane)
         self._x = np.array([[first.x[1, 0], second.x[1, 0]], [first.x[0, 0], second.x[0, 0]]])
         self._z = np.zeros((2, 2))  # the measurement in the same layout, filled each tick
@@ -239,9 +240,17 @@ class _SteadyPair:
         z[0] = dcm
         z[1] = com
         # ndarray.dot: np.dot's C function (the BLAS product @ makes here) without its Python
-        # dispatch; the sums add into the products' new arrays
+        # dispatch; the sums add into the products' new arrays. B u: the input times u as a
+        # row, each entry's product and sum in floats, as the broadcast ``x += b * u`` rounds
+        # them, at half its cost.
         x = self._f.dot(self._x)
-        x += self._b * u
+        b0, b1 = self._b_entries
+        u0, u1 = u.tolist()
+        (x00, x01), (x10, x11) = x.tolist()
+        x[0, 0] = x00 + b0 * u0
+        x[0, 1] = x01 + b0 * u1
+        x[1, 0] = x10 + b1 * u0
+        x[1, 1] = x11 + b1 * u1
         z -= self._h.dot(x)
         x += self._k.dot(z)
         self._x = x

@@ -41,8 +41,10 @@ class DcmTracker:
         # would lay it out
         self._lqr_state = np.zeros((2, 3))
         self._k_t = k.T
-        # the discrete LIPM's matrices, bound once (the model is frozen)
+        # the discrete LIPM's matrices, bound once (the model is frozen), and b_discrete's
+        # entries as floats
         self._ad, self._bd = model.a_discrete, model.b_discrete
+        self._bd_entries = tuple(model.b_discrete[:, 0].tolist())
         self.integral = np.zeros(2)
         self.last_cmp: NDArray[np.float64] | None = None
         self.com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
@@ -128,11 +130,18 @@ class DcmTracker:
         start[0, 1] = sc1 + sync * (c1 - sc1)
         start[1, 0] = sd0 + sync * (d0 - sd0)
         start[1, 1] = sd1 + sync * (d1 - sd1)
-        # Ad start by ndarray.dot (the BLAS product @ makes, with less overhead); b_discrete (2, 1)
-        # times the CMP as a row, broadcast: the outer product @ would form, bit for bit (one
-        # product per entry), without the matmul's overhead
+        # Ad start by ndarray.dot (the BLAS product @ makes, with less overhead), plus
+        # b_discrete (2, 1) times the CMP as a row: the outer product @ would form (one product
+        # per entry), each entry's product and sum in floats, as the broadcast ``+= b * cmp``
+        # rounds them, at half its cost
         command = self._ad.dot(start)
-        command += self._bd * cmp_desired
+        b0, b1 = self._bd_entries
+        p0, p1 = cmp_desired.tolist()
+        (a00, a01), (a10, a11) = command.tolist()
+        command[0, 0] = a00 + b0 * p0
+        command[0, 1] = a01 + b0 * p1
+        command[1, 0] = a10 + b1 * p0
+        command[1, 1] = a11 + b1 * p1
         self.com_command = command
         return self.com_command
 
