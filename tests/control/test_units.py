@@ -182,3 +182,41 @@ def test_the_controller_s_commands_are_the_same_with_no_offset_and_with_a_zero_o
             )
         runs.append(commands)
     assert runs[0] == runs[1] == runs[2]
+
+
+def test_the_estimator_s_plane_filter_is_make_kalman_filter_s_and_steps_as_filterpy_does():
+    """Each plane's filter holds what ``make_kalman_filter``'s filterpy filter holds, to the
+    bit, and its steady step is filterpy's predict_steadystate then update_steadystate."""
+    from walker.control.estimator import _PlaneFilter
+
+    model = LipmModel.create(omega_for_height(1.0), DT)
+    start = np.array([0.02, -0.01])
+    ours = _PlaneFilter(model, 0.002, 0.005, start, 0.01)
+    theirs = make_kalman_filter(model, 0.002, 0.005, start, 0.01)
+    for name in ("F", "B", "H", "Q", "R", "P", "x", "K", "_I"):
+        a, b = getattr(ours, name), getattr(theirs, name)
+        assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    assert ours._alpha_sq == theirs._alpha_sq
+    rng = np.random.default_rng(9)
+    gain = rng.normal(0.0, 0.5, (2, 2))
+    ours.K, theirs.K = gain.copy(), gain.copy()
+    for _ in range(50):
+        u, z = rng.normal(0.0, 0.05, (1, 1)), rng.normal(0.0, 0.05, (2, 1))
+        ours.steady_step(u, z)
+        theirs.predict_steadystate(u=u)
+        theirs.update_steadystate(z)
+        assert ours.x.tobytes() == theirs.x.tobytes()
+
+
+def test_a_walk_does_not_load_filterpy():
+    """The estimator runs its own steps: filterpy (and the scipy.stats its package imports,
+    about 0.6 s) stays the tests' reference."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, walker; walker.run(walker.load_scenario('ten_steps', ['gait.steps=1']), "
+        "'lipm'); print('filterpy' in sys.modules, 'scipy.stats' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]

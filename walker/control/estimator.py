@@ -1,8 +1,14 @@
 """The state estimator: one Kalman filter per plane on the LIPM's [COM, DCM] (eq. 3).
 
-Its explicit state is the two filters (filterpy's, their state and covariance), whether each
-covariance has converged bit for bit, and the per-tick input and measurement columns it fills
-in place; once both covariances have converged, both planes' state in one array (``_steady``).
+Its explicit state is the two filters (each plane's state and covariance, held as filterpy's
+``KalmanFilter`` holds them, ``_PlaneFilter``), whether each covariance has converged bit for
+bit, and the per-tick input and measurement columns it fills in place; once both covariances
+have converged, both planes' state in one array (``_steady``).
+
+filterpy is the reference it reproduces to the bit (``walker.control.lqg.make_kalman_filter``,
+the tests), not code it runs: every step here is its own (the covariance recursion, the steady
+pair) or filterpy's steady-state calls written out, and filterpy's package imports
+scipy.stats (about 0.6 s, most of a reduced-model search's time).
 """
 
 from __future__ import annotations
@@ -13,7 +19,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel
-from walker.control.lqg import make_kalman_filter
 
 __all__ = ["DcmEstimator"]
 
@@ -37,7 +42,7 @@ class DcmEstimator:
     ) -> None:
         # The two planes' filters run the same covariance recursion (``_covariance``).
         self.filters = [
-            make_kalman_filter(
+            _PlaneFilter(
                 model,
                 process_noise_std,
                 measurement_noise_std,
@@ -92,8 +97,7 @@ class DcmEstimator:
             if predict and steady[i]:
                 # The covariance recursion has reached its fixed point: filterpy's steady-state
                 # calls compute x exactly as predict/update would, with the same K.
-                kf.predict_steadystate(u=u_column)
-                kf.update_steadystate(z_column)
+                kf.steady_step(u_column, z_column)
             else:
                 # filterpy's predict and update of x (``dot`` on the (2, 1) columns, here
                 # ndarray.dot), with the gain _covariance has just set
@@ -165,6 +169,44 @@ class DcmEstimator:
         if same:
             self._steady = _SteadyPair(first, second)
         return same
+
+
+class _PlaneFilter:
+    """One plane's Kalman filter on [x, zeta], as ``make_kalman_filter`` makes filterpy's
+    ``KalmanFilter`` (the same attributes and initial values; K zero until the first update),
+    without filterpy: the estimator runs the steps itself.
+
+    Args:
+        model: the discretised LIPM (F = Ad, B = Bd).
+        process_noise_std, measurement_noise_std, initial_std: as ``make_kalman_filter``'s [m].
+        initial_state: [x, zeta] at start [m], (2,).
+    """
+
+    def __init__(
+        self,
+        model: LipmModel,
+        process_noise_std: float,
+        measurement_noise_std: float,
+        initial_state: NDArray[np.float64],
+        initial_std: float,
+    ) -> None:
+        self.F = model.a_discrete.copy()
+        self.B = model.b_discrete.copy()
+        self.H = np.eye(2)
+        self.Q = np.eye(2) * process_noise_std**2
+        self.R = np.eye(2) * measurement_noise_std**2
+        self.P = np.eye(2) * initial_std**2
+        self.x = np.asarray(initial_state, dtype=float).reshape(2, 1)
+        self.K = np.zeros((2, 2))
+        self._I = np.eye(2)
+        self._alpha_sq = 1.0  # filterpy's fading memory, off
+
+    def steady_step(self, u: NDArray[np.float64], z: NDArray[np.float64]) -> None:
+        """filterpy's ``predict_steadystate(u=u)`` then ``update_steadystate(z)`` on ``x``: the
+        input ``u`` (1, 1) and the measurement ``z`` (2, 1) columns, the same ``np.dot`` calls
+        in the same order, with the gain ``K`` as it stands."""
+        x = np.dot(self.F, self.x) + np.dot(self.B, u)
+        self.x = x + np.dot(self.K, z - np.dot(self.H, x))
 
 
 @functools.lru_cache(maxsize=4096)
