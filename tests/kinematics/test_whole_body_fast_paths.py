@@ -189,9 +189,8 @@ def test_placed_frames_are_views_of_pinocchios_placements_after_one_pass(stabili
 
 
 def test_a_copy_corrects_a_sole_on_its_own_buffers_as_the_original(stabilizer):
-    """``sole_correction`` writes J^T J in place and adds the damping on a view of its
-    diagonal: a deep copy's view is of the copy's own matrix (a stale one would leave the
-    copy's diagonal undamped and the two steps apart)."""
+    """``sole_correction`` writes its normal matrix and step in buffers of its own: a deep
+    copy's are the copy's (shared ones would let one correction overwrite the other's step)."""
     rng = np.random.default_rng(23)
     fk = next(_measured(stabilizer, rng))
     twin = copy.deepcopy(fk)
@@ -201,7 +200,8 @@ def test_a_copy_corrects_a_sole_on_its_own_buffers_as_the_original(stabilizer):
     mine = fk.sole_correction(0, joints, leg, target, IDENTITY_ROTATION, damping=0.1)
     theirs = twin.sole_correction(0, joints, leg, target, IDENTITY_ROTATION, damping=0.1)
     n = len(leg)
-    assert not np.shares_memory(twin._diagonals[n], fk._normals[n])
-    assert np.shares_memory(twin._diagonals[n], twin._normals[n])
+    assert not np.shares_memory(twin._normals[n], fk._normals[n])
+    assert not np.shares_memory(twin._steps[n], fk._steps[n])
+    assert not np.shares_memory(mine, fk._steps[n])  # the caller's own copy
     assert np.abs(mine).max() > 0.0
     assert np.array_equal(_bits(mine), _bits(theirs))

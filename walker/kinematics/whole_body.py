@@ -17,9 +17,9 @@ from walker.kinematics.ik_kernels import (
     correction_configuration,
     leg_limits_hit,
     measured_configuration,
-    sole_error,
     symmetric_from_upper,
 )
+from walker.kinematics.whole_body_kernels import sole_step
 from walker.linalg import least_norm, solve
 from walker.robot_model import RobotModel
 
@@ -270,10 +270,14 @@ class MeasuredKinematics:
         self._leg_jacobians = {
             n: np.zeros((6, n), order="F") for n in range(1, self._model.nv - 5)
         }  # fmt: skip
-        # and its normal matrix J^T J (with a view of its diagonal) and right-hand side J^T e,
-        # which np.matmul writes in place (the same BLAS calls as ``@``)
-        self._normals = {n: np.zeros((n, n)) for n in self._leg_jacobians}
-        self._rhs = {n: np.zeros(n) for n in self._leg_jacobians}
+        # and ``sole_step``'s normal matrix (Fortran order, LAPACK's), step, pivots and held
+        # joints; empty bounds for a correction without limits
+        legs = self._leg_jacobians
+        self._normals = {n: np.zeros((n, n), order="F") for n in legs}
+        self._steps = {n: np.zeros(n) for n in legs}
+        self._pivots = {n: np.zeros(n, dtype=np.int32) for n in legs}
+        self._held = {n: np.zeros(n, dtype=bool) for n in legs}
+        self._no_limits = (np.zeros(0), np.zeros(0))
         self._make_views()
 
     def _make_views(self) -> None:
@@ -303,8 +307,6 @@ class MeasuredKinematics:
         self._joints_correction = self._q_correction[7:]  # a view of the correction's joints
         # and each sole's R^T, a C-ordered view (Pinocchio's matrices are Fortran's)
         self._correction_transposed = [oMf[i].rotation.T for i in self._sole_ids]
-        # the diagonal of each of sole_correction's normal matrices (views)
-        self._diagonals = {n: normal.ravel()[:: n + 1] for n, normal in self._normals.items()}
 
     def __deepcopy__(self, memo: dict) -> MeasuredKinematics:
         """A copy on its own Pinocchio data, its views made on that data (a walk forked at a
@@ -415,24 +417,25 @@ class MeasuredKinematics:
         translation, now = self._correction_poses[foot]
         # log3(I R^T) is log3(R^T) bit for bit: no product for an upright target
         upright = rotation is IDENTITY_ROTATION
-        error, jac = self._error, self._leg_jacobians[len(leg)]
-        sole_error(
+        n = len(leg)
+        error, jac, held = self._error, self._leg_jacobians[n], self._held[n]
+        bounds = self._no_limits if limits is None else limits
+        status = sole_step(
             error, position, translation,
             self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
+            self._normals[n], self._steps[n], self._pivots[n], damping**2, joints, *bounds, held,
         )  # fmt: skip
-        n = len(leg)
-        lhs, rhs = self._normals[n], self._rhs[n]
-        np.matmul(jac.T, jac, out=lhs)
-        self._diagonals[n] += damping**2  # + damping^2 I, entry for entry
-        step = solve(lhs, np.matmul(jac.T, error, out=rhs))
-        if limits is None:
+        if status < 0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        step = self._steps[n].copy()
+        if status == 0:
             return step
-        held = np.zeros(len(leg), dtype=bool)
-        for _ in range(len(leg)):
-            if not leg_limits_hit(joints, leg, step, limits[0], limits[1], held):
+        # a joint the step takes past its limit (``held``): the others make the step
+        for round_ in range(n):
+            if round_ and not leg_limits_hit(joints, leg, step, limits[0], limits[1], held):
                 break
             free = ~held
-            step = np.zeros(len(leg))
+            step = np.zeros(n)
             if free.any():
                 columns = jac[:, free]
                 sub = columns.T @ columns
