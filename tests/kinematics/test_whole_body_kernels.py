@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from walker.kinematics.ik_kernels import leg_limits_hit
-from walker.kinematics.whole_body_kernels import sole_step
+from walker.kinematics.whole_body_kernels import contact_torques, sole_step
 from walker.linalg import solve
 
 SOLE_DRAWS = 4000  # random sole steps compared with numpy's, per leg size
@@ -110,3 +110,66 @@ def test_sole_step_reports_singular_normal_equations():
             0.0, np.zeros(NV - 6), empty, empty, held,
         )  # fmt: skip
         assert status == -1
+
+
+CONTACT_DRAWS = 2000  # random contact inverse dynamics per number of soles and robot
+ROBOT_VELOCITIES = (18, 41)  # the biped's and the humanoid's nv
+
+
+def _numpy_contact_torques(upper, acceleration, gravity, jacobians, wrenches):
+    """``contact_inverse_dynamics``'s arithmetic as numpy forms it (the Python the kernel
+    replaces: np.vstack, np.dot on the non-contiguous base block, np.linalg.lstsq)."""
+    mass = np.triu(upper) + np.triu(upper, 1).T
+    generalized = np.dot(mass, acceleration) + gravity
+    k = len(jacobians)
+    if not k:
+        return generalized
+    stacked, planned = np.vstack(jacobians), np.concatenate(wrenches)
+    base = stacked[:, :6].T
+    residual = generalized[:6] - np.dot(base, planned)
+    rcond = np.finfo(np.float64).eps * max(6, 6 * k)
+    planned = planned + np.linalg.lstsq(base, residual, rcond=rcond)[0]
+    return generalized - np.dot(stacked.T, planned)
+
+
+def _contact_buffers(nv: int, k: int):
+    return dict(
+        mass=np.zeros((nv, nv)),
+        generalized=np.zeros(nv),
+        stacked=np.zeros((6 * k, nv)),
+        planned=np.zeros(6 * k),
+        base=np.zeros((6, 6 * k)),
+        factor=np.zeros((6, 6 * k), order="F"),
+        work=np.zeros(max(6, 6 * k)),
+        singular=np.zeros(6),
+        rank=np.zeros(1, dtype=np.int32),
+        reaction=np.zeros(nv),
+    )
+
+
+@pytest.mark.parametrize("nv", ROBOT_VELOCITIES)
+@pytest.mark.parametrize("k", (0, 1, 2))
+def test_contact_torques_are_numpys_inverse_dynamics_bit_for_bit(nv, k):
+    rng = np.random.default_rng(31 + 3 * nv + k)
+    unused_jacobian, unused_wrench = np.zeros((6, nv)), np.zeros(6)
+    for draw in range(CONTACT_DRAWS):
+        square = rng.normal(size=(nv, nv))
+        upper = np.triu(square @ square.T + nv * np.eye(nv))  # crba's triangle, zeros below
+        acceleration = rng.normal(scale=3.0, size=nv)
+        gravity = rng.normal(scale=20.0, size=nv)
+        jacobians = [rng.normal(size=(6, nv)) for _ in range(k)]
+        wrenches = [rng.normal(scale=50.0, size=6) for _ in range(k)]
+        expected = _numpy_contact_torques(upper, acceleration, gravity, jacobians, wrenches)
+        padded_j = jacobians + [unused_jacobian] * (2 - k)
+        padded_w = wrenches + [unused_wrench] * (2 - k)
+        rcond = np.finfo(np.float64).eps * max(6, 6 * k)
+        fns = (contact_torques, contact_torques.py_func) if draw < 20 else (contact_torques,)
+        for fn in fns:
+            b = _contact_buffers(nv, k)
+            info = fn(
+                upper, b["mass"], acceleration, gravity, b["generalized"], *padded_j, *padded_w,
+                b["stacked"], b["planned"], b["base"], b["factor"], b["work"], b["singular"],
+                b["rank"], rcond, b["reaction"],
+            )  # fmt: skip
+            assert info == 0
+            assert np.array_equal(b["generalized"].view(np.int64), expected.view(np.int64))

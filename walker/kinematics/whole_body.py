@@ -17,10 +17,9 @@ from walker.kinematics.ik_kernels import (
     correction_configuration,
     leg_limits_hit,
     measured_configuration,
-    symmetric_from_upper,
 )
-from walker.kinematics.whole_body_kernels import sole_step
-from walker.linalg import least_norm, solve
+from walker.kinematics.whole_body_kernels import contact_torques, sole_step
+from walker.linalg import solve
 from walker.robot_model import RobotModel
 
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
@@ -353,27 +352,21 @@ class MeasuredKinematics:
         leg's yaw reaction, say, then rests on the stance sole's friction, not on the hips), and
         ``tau = M_j a + g_j - (J^T f)_j``."""
         model, data, q, buffers = self._model, self._data_dynamics, self._q, self._dynamics
-        mass, generalized = buffers.mass, buffers.generalized
-        # crba fills the upper triangle; numpy's product is taken on the full, C-ordered matrix
-        symmetric_from_upper(mass, pin.crba(model, data, q))
+        upper = pin.crba(model, data, q)  # the upper triangle
         gravity = pin.computeGeneralizedGravity(model, data, q)
-        np.dot(mass, acceleration, out=generalized)
-        np.add(generalized, gravity, out=generalized)
         k = len(feet)
-        if k:
-            # the stacked (6 k, nv) Jacobian and wrenches, C-ordered as np.vstack makes them
-            stacked, planned, residual = buffers.stacked[k], buffers.planned[k], buffers.residual
-            for row, (foot, wrench) in enumerate(zip(feet, wrenches, strict=True)):
-                stacked[6 * row : 6 * row + 6] = self.sole_jacobian(foot)
-                planned[6 * row : 6 * row + 6] = wrench
-            base = stacked[:, :6].T
-            np.dot(base, planned, out=residual)
-            np.subtract(generalized[:6], residual, out=residual)
-            planned += least_norm(base, residual, buffers.rcond[k])
-            np.subtract(
-                generalized, np.dot(stacked.T, planned, out=buffers.reaction), out=generalized
-            )
-        return generalized[6:]
+        jacobians = [self.sole_jacobian(foot) for foot in feet]
+        jacobians += [buffers.unused_jacobian] * (2 - k)
+        wrenches = [*wrenches, *[buffers.unused_wrench] * (2 - k)]
+        info = contact_torques(
+            upper, buffers.mass, acceleration, gravity, buffers.generalized, *jacobians,
+            *wrenches, buffers.stacked[k], buffers.planned[k], buffers.base[k],
+            buffers.factor[k], buffers.work[k], buffers.singular, buffers.rank,
+            buffers.rcond[k], buffers.reaction,
+        )  # fmt: skip
+        if info != 0:
+            raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
+        return buffers.generalized[6:]
 
     def sole_jacobian(self, foot: int) -> NDArray[np.float64]:
         """The sole frame's Jacobian at the measured configuration, (6, nv): rows the linear then
@@ -489,9 +482,19 @@ class _ContactDynamicsBuffers:
         self.mass = np.zeros((nv, nv))  # the full inertia matrix, C order
         self.generalized = np.zeros(nv)  # M a + g, then less J^T f
         self.reaction = np.zeros(nv)  # J^T f
-        self.residual = np.zeros(6)  # the base rows' force the planned wrenches leave
-        # per number of soles k: the stacked Jacobian (6 k, nv), the wrenches (6 k) and
-        # np.linalg.lstsq's default rcond for the (6, 6 k) base block
+        # per number of soles k: the stacked Jacobian (6 k, nv) C-ordered as np.vstack makes
+        # it, the wrenches (6 k), the (6, 6 k) base block (C-ordered, as numpy's product copies
+        # it, and Fortran-ordered for LAPACK), dgelsd's right-hand side and answer (6 k) and
+        # np.linalg.lstsq's default rcond for the base block
         self.stacked = [np.zeros((6 * k, nv)) for k in range(3)]
         self.planned = [np.zeros(6 * k) for k in range(3)]
+        self.base = [np.zeros((6, 6 * k)) for k in range(3)]
+        self.factor = [np.zeros((6, 6 * k), order="F") for k in range(3)]
+        self.work = [np.zeros(max(6, 6 * k)) for k in range(3)]
         self.rcond = [np.finfo(np.float64).eps * max(6, 6 * k) for k in range(3)]
+        self.singular = np.zeros(6)  # dgelsd's singular values
+        self.rank = np.zeros(1, dtype=np.int32)  # and the base block's rank
+        # the arguments of an absent sole, never read (C-ordered, as Pinocchio's Jacobians:
+        # one compiled signature)
+        self.unused_jacobian = np.zeros((6, nv))
+        self.unused_wrench = np.zeros(6)
