@@ -29,7 +29,6 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg.blas import dsyrk as _dsyrk
 from scipy.linalg.lapack import dposv as _dposv
 
 from walker.errors import IKError, ModelError
@@ -42,10 +41,12 @@ from walker.kinematics.ik_kernels import (
     POSTURE_DOT_ROWS,
     SYSTEM_ONLY,
     clip_joints,
+    normal_solve,
     track_system,
     track_tables,
     track_views,
 )
+from walker.kinematics.lapack_kernels import ROUTINES, fortran_ints
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
 
@@ -710,6 +711,8 @@ class IKTracker:
             (ik._posture_weight, YIELD_WEIGHT, ik.damping, ik.error_damping),
         )  # fmt: skip
         self.rhs = np.zeros(nv)
+        # ``normal_solve``'s Fortran scalars and its alpha and beta
+        self._fortran, self._scalars = fortran_ints(), np.array([1.0, 0.0])
         self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
         pin.jacobianCenterOfMass(model, data, ik._q_home, False)
         pin.updateFramePlacements(model, data)
@@ -936,12 +939,8 @@ class IKTracker:
         if not stacked:
             self.constants[GIVEN_SQUARED_AT] = squared_error
             track_system(*self.head, *self._unread, q, yielding, SYSTEM_ONLY)
-        # f2py's wrappers parse positional arguments faster than keywords (a few tenths of a us):
-        # dsyrk(alpha, a, beta, c, trans, lower, overwrite_c), dposv(a, b, lower, overwrite_a,
-        # overwrite_b)
-        _dsyrk(1.0, jac.T, 1.0, normal, 0, 0, 1)
-        np.dot(jac.T, error, out=rhs)
-        _, dv, info = _dposv(normal, rhs, 0, 1, 1)
+        info = normal_solve(jac, error, normal, rhs, ROUTINES, self._fortran, self._scalars)
+        dv = rhs
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
         q_new = pin.integrate(model, q, dv)

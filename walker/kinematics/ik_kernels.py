@@ -46,8 +46,10 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   elsewhere.
 
 The products BLAS and LAPACK compute on the step's matrices (``J^T J``, ``J^T e``, the Cholesky
-solve) stay in numpy and scipy outside the kernels, as a loop would sum in another order;
-``track_system`` only writes the damping's diagonal for BLAS's ``dsyrk`` to add ``J^T J`` to.
+solve) stay BLAS's and LAPACK's, as a loop would sum in another order: ``normal_solve`` calls
+SciPy's ``dsyrk``, ``dgemv`` and ``dposv`` (``lapack_kernels``), the routines the interpreted
+step calls through ``scipy.linalg``; ``track_system`` only writes the damping's diagonal for
+``dsyrk`` to add ``J^T J`` to.
 Two small sums are written as OpenBLAS forms them, so that they need no call of their own: a
 target rotation times a measured one's transpose (``dgemm``: each entry's three products summed
 in order with fused multiply-adds, ``fma``) and the posture rows' squared norm of fewer than
@@ -63,6 +65,7 @@ from numpy.typing import NDArray
 
 from walker.fma import fma
 from walker.jit import kernel
+from walker.kinematics.lapack_kernels import normal_solve_into
 
 # np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
 # block its vector kernel takes (16): ``track_system``'s posture sum is that sum for fewer rows
@@ -86,6 +89,7 @@ __all__ = [
     "leg_limits_hit",
     "log3_into",
     "measured_configuration",
+    "normal_solve",
     "sole_error",
     "symmetric_from_upper",
     "track_system",
@@ -434,6 +438,22 @@ def track_system(
     # max(a, b) is a unless b is larger
     lp, lr, rp, rr = norms[1], norms[2], norms[3], norms[4]
     return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared
+
+
+@kernel
+def normal_solve(
+    jacobian: NDArray[np.float64],
+    error: NDArray[np.float64],
+    normal: NDArray[np.float64],
+    rhs: NDArray[np.float64],
+    routines: NDArray[np.int64],
+    ints: NDArray[np.int32],
+    scalars: NDArray[np.float64],
+) -> int:
+    """The IK step's normal equations on ``track_system``'s system, solved into ``rhs``
+    (``lapack_kernels.normal_solve_into``: SciPy's ``dsyrk``, ``dgemv`` and ``dposv``, as
+    the interpreted step calls them through ``scipy.linalg``); ``dposv``'s ``info``."""
+    return normal_solve_into(jacobian, error, normal, rhs, routines, ints, scalars)
 
 
 @kernel
