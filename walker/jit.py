@@ -10,8 +10,10 @@ that later processes load it instead of compiling it again.
   ``numba/``), never the installed package's own directory, so that a read-only install works.
   ``NUMBA_CACHE_DIR``, when set, wins (numba's own variable).
 - **``WALKER_NO_JIT=1``** runs the same functions as interpreted Python: numba is not imported at
-  all. The kernels use only IEEE arithmetic in a fixed order (no ``fastmath``, no BLAS calls), so
-  both ways give the same floats; the tests run a small case both ways.
+  all. The kernels use only IEEE arithmetic in a fixed order (no ``fastmath``) and, where a
+  kernel solves or multiplies matrices, the BLAS and LAPACK routines NumPy itself calls on the
+  same operands (``walker.kinematics.lapack``), so both ways give the same floats; the tests run
+  a small case both ways and compare each such kernel with its interpreted self bit for bit.
 
 numba is imported by the first module that defines kernels, not by ``import walker``: a command
 that never reaches the full-body loop (``walker list``, bad input) does not pay for it.

@@ -46,7 +46,7 @@ from walker.kinematics.ik_kernels import (
     track_tables,
     track_views,
 )
-from walker.kinematics.lapack_kernels import ROUTINES, fortran_ints
+from walker.kinematics.lapack import ROUTINES, fortran_ints
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
 

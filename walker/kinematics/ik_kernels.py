@@ -47,7 +47,7 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
 
 The products BLAS and LAPACK compute on the step's matrices (``J^T J``, ``J^T e``, the Cholesky
 solve) stay BLAS's and LAPACK's, as a loop would sum in another order: ``normal_solve`` calls
-SciPy's ``dsyrk``, ``dgemv`` and ``dposv`` (``lapack_kernels``), the routines the interpreted
+SciPy's ``dsyrk``, ``dgemv`` and ``dposv`` (``lapack``), the routines the interpreted
 step calls through ``scipy.linalg``; ``track_system`` only writes the damping's diagonal for
 ``dsyrk`` to add ``J^T J`` to.
 Two small sums are written as OpenBLAS forms them, so that they need no call of their own: a
@@ -65,7 +65,7 @@ from numpy.typing import NDArray
 
 from walker.fma import fma
 from walker.jit import kernel
-from walker.kinematics.lapack_kernels import normal_solve_into
+from walker.kinematics.lapack import normal_solve_into
 
 # np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
 # block its vector kernel takes (16): ``track_system``'s posture sum is that sum for fewer rows
@@ -451,7 +451,7 @@ def normal_solve(
     scalars: NDArray[np.float64],
 ) -> int:
     """The IK step's normal equations on ``track_system``'s system, solved into ``rhs``
-    (``lapack_kernels.normal_solve_into``: SciPy's ``dsyrk``, ``dgemv`` and ``dposv``, as
+    (``lapack.normal_solve_into``: SciPy's ``dsyrk``, ``dgemv`` and ``dposv``, as
     the interpreted step calls them through ``scipy.linalg``); ``dposv``'s ``info``."""
     return normal_solve_into(jacobian, error, normal, rhs, routines, ints, scalars)
 

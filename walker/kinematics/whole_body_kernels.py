@@ -3,7 +3,7 @@
 ``MeasuredKinematics.sole_correction`` and ``contact_inverse_dynamics`` take a Pinocchio
 Jacobian or two and then a handful of small products and one LAPACK solve; each kernel here is
 all of that arithmetic after Pinocchio, in one call, the products and solves through
-``walker.kinematics.lapack_kernels`` (the BLAS and LAPACK routines numpy calls, on the same
+``walker.kinematics.lapack`` (the BLAS and LAPACK routines numpy calls, on the same
 operands: numpy's floats to the bit; the tests compare each kernel with its interpreted self,
 which makes numpy's calls, on many random operands of the real shapes).
 """
@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from walker.jit import kernel
 from walker.kinematics.ik_kernels import leg_limits_hit, sole_error, symmetric_from_upper
-from walker.kinematics.lapack_kernels import gemv_into, gram_into, least_norm_into, solve_into
+from walker.kinematics.lapack import gemv_into, gram_into, least_norm_into, solve_into
 
 __all__ = ["contact_torques", "sole_step"]
 

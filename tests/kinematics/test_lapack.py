@@ -9,7 +9,7 @@ from scipy.linalg.blas import dsyrk
 from scipy.linalg.lapack import dposv
 
 from walker.kinematics.ik_kernels import normal_solve
-from walker.kinematics.lapack_kernels import ROUTINES, fortran_ints
+from walker.kinematics.lapack import ROUTINES, fortran_ints
 
 DRAWS = 3000  # random systems per robot size
 SIZES = ((18, 18), (41, 41), (30, 24))  # (rows, nv): the biped's, the humanoid's, a tall one
