@@ -110,15 +110,22 @@ def test_a_warm_cache_starts_no_helper(monkeypatch) -> None:
     cheap = _cheap()
     jit_warm.compile_entries(cheap)  # this process's cache now holds them
     assert jit_warm.missing(cheap) == []
+    monkeypatch.setattr(jit_warm, "_WARM", set())  # as a process that has not looked yet
     monkeypatch.setattr(jit_warm, "load_entries", lambda: cheap)
     monkeypatch.setattr(jit_warm, "MIN_MISSING_S", 0.0)
     monkeypatch.setattr(subprocess, "Popen", _no_helper)
+    looked = []
+    monkeypatch.setattr(jit_warm, "missing", lambda entries: looked.append(1) or [])
     jit_warm.warm_kernels()
+    assert looked == [1]
+    jit_warm.warm_kernels()  # the next walk of the process: the cache is not looked up again
+    assert looked == [1]
 
 
 @pytest.mark.parametrize("variable", ["WALKER_NO_JIT", jit_warm.ENV_CHILD])
 def test_no_helper_starts_without_jit_or_inside_a_helper(monkeypatch, variable) -> None:
     monkeypatch.setenv(variable, "1")
+    monkeypatch.setattr(jit_warm, "_WARM", set())
     monkeypatch.setattr(jit_warm, "missing", lambda entries: list(entries))
     monkeypatch.setattr(jit_warm, "MIN_MISSING_S", 0.0)
     monkeypatch.setattr(subprocess, "Popen", _no_helper)

@@ -207,10 +207,20 @@ def _worth_helpers(todo: Sequence[Entry]) -> bool:
     return len(todo) > 1 and sum(e.seconds for e in todo) >= MIN_MISSING_S
 
 
+_WARM: set[str] = set()  # the cache directories this process has found or made warm
+
+
 def warm_kernels() -> None:
-    """Compile the listed kernels the cache lacks on all usable cores (see the module doc)."""
+    """Compile the listed kernels the cache lacks on all usable cores (see the module doc).
+
+    Once per cache directory and process: looking the kernels up costs a few milliseconds,
+    which the many walks of one push search or map would pay each."""
     if not jit_enabled() or os.environ.get(ENV_CHILD) or fcntl is None:
         return
+    where = str(cache_dir())
+    if where in _WARM:
+        return
+    _WARM.add(where)
     helpers = min(_usable_cores() - 1, MAX_HELPERS)
     if helpers < 1:
         return
