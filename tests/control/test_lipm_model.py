@@ -1,6 +1,7 @@
 import numpy as np
 
 from walker.control import LipmModel, omega_for_height
+from walker.control.lipm import add_column_times_row
 
 OMEGA = omega_for_height(1.0)
 EXACT = 1e-12
@@ -38,3 +39,16 @@ def test_the_remembered_matrix_exponential_is_scipys_to_the_bit_and_a_private_co
     first[0, 0] = 7.0  # each caller's own array: the remembered one is not changed
     assert exact_expm(a).tobytes() == second.tobytes()
     assert exact_expm(-a).tobytes() == expm(-a).tobytes()  # other bits, another answer
+
+
+def test_a_column_times_a_row_added_in_floats_is_the_broadcast_to_the_bit() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(3000):
+        x = rng.standard_normal((2, 2)) * 10.0 ** rng.integers(-6, 3, (2, 2))
+        column = rng.standard_normal((2, 1)) * 10.0 ** rng.integers(-6, 1)
+        row = rng.standard_normal(2)
+        want = x.copy()
+        want += column * row  # the broadcast the estimator and the tracker replaced
+        got = x.copy()
+        add_column_times_row(got, (float(column[0, 0]), float(column[1, 0])), row)
+        assert np.array_equal(got.view(np.int64), want.view(np.int64))

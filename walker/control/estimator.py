@@ -18,7 +18,7 @@ import functools
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control.lipm import LipmModel
+from walker.control.lipm import LipmModel, add_column_times_row
 
 __all__ = ["DcmEstimator"]
 
@@ -283,16 +283,9 @@ class _SteadyPair:
         z[1] = com
         # ndarray.dot: np.dot's C function (the BLAS product @ makes here) without its Python
         # dispatch; the sums add into the products' new arrays. B u: the input times u as a
-        # row, each entry's product and sum in floats, as the broadcast ``x += b * u`` rounds
-        # them, at half its cost.
+        # row (add_column_times_row: the broadcast ``x += b * u``'s floats).
         x = self._f.dot(self._x)
-        b0, b1 = self._b_entries
-        u0, u1 = u.tolist()
-        (x00, x01), (x10, x11) = x.tolist()
-        x[0, 0] = x00 + b0 * u0
-        x[0, 1] = x01 + b0 * u1
-        x[1, 0] = x10 + b1 * u0
-        x[1, 1] = x11 + b1 * u1
+        add_column_times_row(x, self._b_entries, u)
         z -= self._h.dot(x)
         x += self._k.dot(z)
         self._x = x

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import expm
 
-__all__ = ["GRAVITY", "LipmModel", "exact_expm", "omega_for_height"]
+__all__ = ["GRAVITY", "LipmModel", "add_column_times_row", "exact_expm", "omega_for_height"]
 
 GRAVITY = 9.81  # [m/s^2]
 
@@ -74,3 +74,18 @@ class LipmModel:
         big[:2, 3:4] = e
         phi = exact_expm(big * dt)
         return cls(omega, dt, a, b, e, phi[:2, :2], phi[:2, 2:3], phi[:2, 3:4])
+
+
+def add_column_times_row(
+    x: NDArray[np.float64], column: tuple[float, float], row: NDArray[np.float64]
+) -> None:
+    """``x += column[:, None] * row`` for a (2, 2) ``x`` (a discrete input matrix's (2, 1)
+    column times both planes' input as a row), each entry's product and sum in floats: the
+    broadcast's rounding to the bit, at half its cost on arrays this small."""
+    b0, b1 = column
+    u0, u1 = row.tolist()
+    (x00, x01), (x10, x11) = x.tolist()
+    x[0, 0] = x00 + b0 * u0
+    x[0, 1] = x01 + b0 * u1
+    x[1, 0] = x10 + b1 * u0
+    x[1, 1] = x11 + b1 * u1

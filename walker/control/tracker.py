@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from walker.control.lipm import LipmModel
+from walker.control.lipm import LipmModel, add_column_times_row
 
 __all__ = ["DcmTracker", "MomentumPreview", "fade_out"]
 
@@ -131,17 +131,10 @@ class DcmTracker:
         start[1, 0] = sd0 + sync * (d0 - sd0)
         start[1, 1] = sd1 + sync * (d1 - sd1)
         # Ad start by ndarray.dot (the BLAS product @ makes, with less overhead), plus
-        # b_discrete (2, 1) times the CMP as a row: the outer product @ would form (one product
-        # per entry), each entry's product and sum in floats, as the broadcast ``+= b * cmp``
-        # rounds them, at half its cost
+        # b_discrete (2, 1) times the CMP as a row (add_column_times_row: the broadcast
+        # ``+= b * cmp``'s floats)
         command = self._ad.dot(start)
-        b0, b1 = self._bd_entries
-        p0, p1 = cmp_desired.tolist()
-        (a00, a01), (a10, a11) = command.tolist()
-        command[0, 0] = a00 + b0 * p0
-        command[0, 1] = a01 + b0 * p1
-        command[1, 0] = a10 + b1 * p0
-        command[1, 1] = a11 + b1 * p1
+        add_column_times_row(command, self._bd_entries, cmp_desired)
         self.com_command = command
         return self.com_command
 
