@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel, add_column_times_row
+from walker.control.lqg import kalman_matrices
 
 __all__ = ["DcmEstimator"]
 
@@ -190,13 +191,11 @@ class _PlaneFilter:
         initial_state: NDArray[np.float64],
         initial_std: float,
     ) -> None:
-        self.F = model.a_discrete.copy()
-        self.B = model.b_discrete.copy()
-        self.H = np.eye(2)
-        self.Q = np.eye(2) * process_noise_std**2
-        self.R = np.eye(2) * measurement_noise_std**2
-        self.P = np.eye(2) * initial_std**2
-        self.x = np.asarray(initial_state, dtype=float).reshape(2, 1)
+        matrices = kalman_matrices(
+            model, process_noise_std, measurement_noise_std, initial_state, initial_std
+        )
+        self.F, self.B, self.H = matrices["F"], matrices["B"], matrices["H"]
+        self.Q, self.R, self.P, self.x = matrices["Q"], matrices["R"], matrices["P"], matrices["x"]
         self.K = np.zeros((2, 2))
         self._I = np.eye(2)
         self._alpha_sq = 1.0  # filterpy's fading memory, off

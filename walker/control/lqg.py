@@ -27,7 +27,7 @@ if TYPE_CHECKING:  # filterpy's package imports scipy.stats and scipy.ndimage (2
     # imported where a filter is made, so that a command that stops at bad input never loads it
     from filterpy.kalman import KalmanFilter
 
-__all__ = ["LqrGains", "design_lqr", "make_kalman_filter", "augmented_system"]
+__all__ = ["LqrGains", "design_lqr", "kalman_matrices", "make_kalman_filter", "augmented_system"]
 
 
 def augmented_system(model: LipmModel) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -108,11 +108,28 @@ def make_kalman_filter(
     kf = KalmanFilter(dim_x=2, dim_z=2, dim_u=1)
     if inverse is not None:
         kf.inv = inverse
-    kf.F = model.a_discrete.copy()
-    kf.B = model.b_discrete.copy()
-    kf.H = np.eye(2)
-    kf.Q = np.eye(2) * process_noise_std**2
-    kf.R = np.eye(2) * measurement_noise_std**2
-    kf.P = np.eye(2) * initial_std**2
-    kf.x = np.asarray(initial_state, dtype=float).reshape(2, 1)  # filterpy wants a column
+    for name, value in kalman_matrices(
+        model, process_noise_std, measurement_noise_std, initial_state, initial_std
+    ).items():
+        setattr(kf, name, value)
     return kf
+
+
+def kalman_matrices(
+    model: LipmModel,
+    process_noise_std: float,
+    measurement_noise_std: float,
+    initial_state: NDArray[np.float64],
+    initial_std: float,
+) -> dict[str, NDArray[np.float64]]:
+    """``make_kalman_filter``'s filter matrices and initial state, by filterpy's attribute
+    names (F, B, H, Q, R, P and x, a column as filterpy wants it); the arguments are its."""
+    return {
+        "F": model.a_discrete.copy(),
+        "B": model.b_discrete.copy(),
+        "H": np.eye(2),
+        "Q": np.eye(2) * process_noise_std**2,
+        "R": np.eye(2) * measurement_noise_std**2,
+        "P": np.eye(2) * initial_std**2,
+        "x": np.asarray(initial_state, dtype=float).reshape(2, 1),
+    }
