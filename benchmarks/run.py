@@ -257,17 +257,42 @@ def _python_floor_seconds(
     return wall, {k: 1e6 * v / ticks for k, v in parts.items()}
 
 
+# Per-process memos a fresh process fills once whatever it walks (by ``load_scenario``, or the
+# versions and machine a summary records): kept, as the imports and the kernels' load are
+PROCESS_MEMOS = frozenset({
+    "walker.robot_model._load",
+    "walker.feasibility._planned_extensions",
+    "walker.guards.check_model_consistency",
+    "walker.versions._versions",
+    "walker.versions._machine",
+})  # fmt: skip
+
+
+def walk_memos() -> dict[str, object]:
+    """Every functools memo in walker's loaded modules but ``PROCESS_MEMOS``, by qualified name:
+    what a walk computes and remembers (the LIPM's matrix exponential, the Riccati solution, the
+    Kalman transient, the support polygons' hulls, the COM planner's systems, the swing
+    splines, ...)."""
+    found = {}
+    for name, module in list(sys.modules.items()):
+        if name != "walker" and not name.startswith("walker."):
+            continue
+        for attr, value in vars(module).items():
+            qualified = f"{name}.{attr}"
+            if hasattr(value, "cache_clear") and hasattr(value, "cache_info"):
+                if getattr(value, "__module__", name) == name and qualified not in PROCESS_MEMOS:
+                    found[qualified] = value
+    return found
+
+
 def _forget_process_memos() -> None:
     """Drop what ``walker.run`` remembers per process, so a run here costs what one in a fresh
-    process (after ``load_scenario``) does: the momentum preview's prediction, the LIPM's
-    matrix exponential, the LQR's Riccati solution, the COM planner's boundary systems and the
-    swing splines."""
-    from walker.control import lipm, lqg
+    process (after ``load_scenario``) does: the momentum preview's prediction and every memo of
+    ``walk_memos``."""
     from walker.fullbody import preview
-    from walker.planning import com, swing
 
     preview._CACHE.clear()
-    for memo in (lipm._expm_of_bits, lqg._riccati, com._system_of, swing._clamped_height_exact):
+    for memo in walk_memos().values():
         memo.cache_clear()
 
 
