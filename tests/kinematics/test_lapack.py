@@ -28,7 +28,6 @@ def _f2py_step(jacobian, error, normal):
 @pytest.mark.parametrize(("rows", "nv"), SIZES)
 def test_normal_solve_is_scipys_dsyrk_dgemv_and_dposv_bit_for_bit(rows, nv):
     rng = np.random.default_rng(rows * 100 + nv)
-    scalars = np.array([1.0, 0.0])
     for draw in range(DRAWS):
         jacobian = rng.normal(size=(rows, nv)) * rng.uniform(0.1, 2.0)
         error = rng.normal(scale=1e-2, size=rows)
@@ -38,7 +37,7 @@ def test_normal_solve_is_scipys_dsyrk_dgemv_and_dposv_bit_for_bit(rows, nv):
         fns = (normal_solve, normal_solve.py_func) if draw < 20 else (normal_solve,)
         for fn in fns:
             normal, rhs = damped.copy(order="F"), np.zeros(nv)
-            info = fn(jacobian, error, normal, rhs, ROUTINES, fortran_ints(), scalars)
+            info = fn(jacobian, error, normal, rhs, ROUTINES, fortran_ints())
             assert info == expected_info == 0
             assert np.array_equal(rhs.view(np.int64), expected.view(np.int64))
             assert np.array_equal(normal, factor)  # the same Cholesky factor in place
@@ -49,9 +48,7 @@ def test_normal_solve_reports_a_matrix_that_is_not_positive_definite():
     jacobian, error = np.zeros((nv, nv)), np.ones(nv)
     for fn in (normal_solve, normal_solve.py_func):
         normal = np.zeros((nv, nv), order="F")  # J = 0 and no damping
-        info = fn(
-            jacobian, error, normal, np.zeros(nv), ROUTINES, fortran_ints(), np.array([1.0, 0.0])
-        )
+        info = fn(jacobian, error, normal, np.zeros(nv), ROUTINES, fortran_ints())
         assert info > 0
 
 

@@ -711,8 +711,7 @@ class IKTracker:
             (ik._posture_weight, YIELD_WEIGHT, ik.damping, ik.error_damping),
         )  # fmt: skip
         self.rhs = np.zeros(nv)
-        # ``normal_solve``'s Fortran scalars and its alpha and beta
-        self._fortran, self._scalars = fortran_ints(), np.array([1.0, 0.0])
+        self._fortran = fortran_ints()  # ``normal_solve``'s Fortran scalars
         self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
         pin.jacobianCenterOfMass(model, data, ik._q_home, False)
         pin.updateFramePlacements(model, data)
@@ -939,7 +938,7 @@ class IKTracker:
         if not stacked:
             self.constants[GIVEN_SQUARED_AT] = squared_error
             track_system(*self.head, *self._unread, q, yielding, SYSTEM_ONLY)
-        info = normal_solve(jac, error, normal, rhs, ROUTINES, self._fortran, self._scalars)
+        info = normal_solve(jac, error, normal, rhs, ROUTINES, self._fortran)
         dv = rhs
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")

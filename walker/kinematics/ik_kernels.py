@@ -448,12 +448,11 @@ def normal_solve(
     rhs: NDArray[np.float64],
     routines: NDArray[np.int64],
     ints: NDArray[np.int32],
-    scalars: NDArray[np.float64],
 ) -> int:
     """The IK step's normal equations on ``track_system``'s system, solved into ``rhs``
     (``lapack.normal_solve_into``: SciPy's ``dsyrk``, ``dgemv`` and ``dposv``, as
     the interpreted step calls them through ``scipy.linalg``); ``dposv``'s ``info``."""
-    return normal_solve_into(jacobian, error, normal, rhs, routines, ints, scalars)
+    return normal_solve_into(jacobian, error, normal, rhs, routines, ints)
 
 
 @kernel

@@ -85,13 +85,12 @@ def normal_solve_into(
     rhs: NDArray[np.float64],
     routines: NDArray[np.int64],
     ints: NDArray[np.int32],
-    scalars: NDArray[np.float64],
 ) -> int:
     """The IK step's damped normal equations solved in place: ``normal`` (n, n, Fortran order,
     the damping's diagonal) gets ``J^T J`` added to its upper triangle (``dsyrk``, on the
     C-ordered (k, n) ``jacobian``), ``rhs`` (n) becomes ``J^T error`` (``dgemv``) and then the
-    solution (``dposv``: Cholesky of the upper triangle). ``routines`` (``routines()``),
-    ``ints`` (``fortran_ints()``) and ``scalars`` (1.0, 0.0) are the compiled call's. Returns
+    solution (``dposv``: Cholesky of the upper triangle). ``routines`` (``routines()``)
+    and ``ints`` (``fortran_ints()``) are the compiled call's. Returns
     ``dposv``'s ``info``: 0, or positive for a matrix that is not positive definite."""
     # f2py's wrappers parse positional arguments faster than keywords: dsyrk(alpha, a, beta,
     # c, trans, lower, overwrite_c), dposv(a, b, lower, overwrite_a, overwrite_b)
@@ -268,14 +267,15 @@ if jit_enabled():
 
     @overload(normal_solve_into)
     def _normal_solve_into_compiled(  # type: ignore[no-untyped-def]
-        jacobian, error, normal, rhs, routines, ints, scalars
+        jacobian, error, normal, rhs, routines, ints
     ):
-        def impl(jacobian, error, normal, rhs, routines, ints, scalars):  # type: ignore[no-untyped-def]
+        def impl(jacobian, error, normal, rhs, routines, ints):  # type: ignore[no-untyped-def]
             k, n = jacobian.shape  # as Fortran's: the (n, k) transpose, leading dimension n
             ints[_N], ints[_K] = n, k
             size, depth, one = ints[_N:].ctypes.data, ints[_K:].ctypes.data, ints[_ONE:].ctypes.data
             upper, plain = ints[_UPPER:].ctypes.data, ints[_PLAIN_CHAR:].ctypes.data
-            alpha, beta = scalars.ctypes.data, scalars[1:].ctypes.data
+            alpha = _alpha_beta()  # 1.0, then 0.0 (beta) 8 bytes on
+            beta = alpha + 8
             a, c, b = jacobian.ctypes.data, normal.ctypes.data, rhs.ctypes.data
             # dsyrk("U", "N", n, k, 1, J^T, n, 1, normal, n): normal += J^T J (upper)
             _call_at(routines[0], (upper, plain, size, depth, alpha, a, size, alpha, c, size))
