@@ -151,8 +151,16 @@ def test_a_polygon_from_points_is_the_vectorised_one_to_the_bit():
         ]
         cases.append(np.vstack(feet))
     for i, points in enumerate(cases):
-        assert _tables(SupportPolygon.from_points(points)) == _tables(_from_points_numpy(points)), i
+        poly = SupportPolygon.from_points(points)
+        assert _tables(poly) == _tables(_from_points_numpy(points)), i
+        assert np.array(poly._segments).tobytes() == _segments_numpy(poly.vertices).tobytes(), i
     assert 0.0 in SupportPolygon.from_points(cases[0]).offsets.tolist()
+
+
+def _segments_numpy(v):
+    """The per-edge table (vertex, edge, squared length) as NumPy's expressions make it."""
+    edges = np.roll(v, -1, axis=0) - v
+    return np.column_stack([v, edges, np.einsum("ij,ij->i", edges, edges)])
 
 
 def test_a_polygon_has_qhull_s_vertices_in_qhull_s_order_and_asks_qhull_once_per_points(

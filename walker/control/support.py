@@ -52,7 +52,7 @@ class SupportPolygon:
         # counter-clockwise in 2-D
         vertices = points[list(_hull_vertices(exact.shape, exact.tobytes()))]
         corners = vertices.tolist()
-        normals, offsets, segments = [], [], []
+        normals, offsets = [], []
         for (vx, vy), (wx, wy) in zip(corners, corners[1:] + corners[:1], strict=True):
             ex, ey = wx - vx, wy - vy
             nx, ny = ey, -ex
@@ -60,30 +60,19 @@ class SupportPolygon:
             nx, ny = nx / norm, ny / norm
             normals.append((nx, ny))
             offsets.append(0.0 + (nx * vx + ny * vy))
-            segments.append((vx, vy, ex, ey, ex * ex + ey * ey))
         # every field given, the tables set below: __post_init__ would make them again
         polygon = frozen_from(
             cls, {"vertices": vertices, "normals": np.array(normals), "offsets": np.array(offsets)}
         )
         # (n_x, n_y, offset) per edge as floats, for contains' fast path
         rows = [(nx, ny, c) for (nx, ny), c in zip(normals, offsets, strict=True)]
-        polygon._set_tables(rows, segments)
+        polygon._set_tables(rows, _segments(corners))
         return polygon
 
     def __post_init__(self) -> None:
         # (n_x, n_y, offset) per edge as floats, for contains' fast path
         rows = [(*n, c) for n, c in zip(self.normals.tolist(), self.offsets.tolist(), strict=True)]
-        # (vertex x, y, edge x, y, squared length) per edge as floats, for closest_boundary_point
-        # (a clipped demand asks every tick of a push recovery)
-        edges = np.roll(self.vertices, -1, axis=0) - self.vertices
-        lengths_sq = np.einsum("ij,ij->i", edges, edges)
-        segments = [
-            (*v, *e, l2)
-            for v, e, l2 in zip(
-                self.vertices.tolist(), edges.tolist(), lengths_sq.tolist(), strict=True
-            )
-        ]
-        self._set_tables(rows, segments)
+        self._set_tables(rows, _segments(self.vertices.tolist()))
 
     def _set_tables(self, rows: list[tuple], segments: list[tuple]) -> None:
         """The per-edge float tables (``rows``: n_x, n_y, offset; ``segments``: vertex x, y,
@@ -138,6 +127,17 @@ class SupportPolygon:
             if best is None or distance < best_distance:
                 best, best_distance = (cx, cy), distance
         return np.array(best)
+
+
+def _segments(corners: list[list[float]]) -> list[tuple[float, float, float, float, float]]:
+    """(vertex x, y, edge x, y, squared length) per edge of the polygon of ``corners`` (in
+    order), in floats, for ``closest_boundary_point`` (a clipped demand asks every tick of a
+    push recovery): as ``np.roll(v, -1) - v`` and ``einsum("ij,ij->i")`` of the edges round
+    them (two squares added to a zero)."""
+    return [
+        (vx, vy, wx - vx, wy - vy, (wx - vx) * (wx - vx) + (wy - vy) * (wy - vy))
+        for (vx, vy), (wx, wy) in zip(corners, corners[1:] + corners[:1], strict=True)
+    ]
 
 
 @functools.lru_cache(maxsize=1024)
