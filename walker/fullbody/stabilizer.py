@@ -762,13 +762,15 @@ class MomentumOffset:
         _, _, a0, a1, b0, b1 = self._recent
         c0, c1 = -rate_y, rate_x
         self._recent = (a0, a1, b0, b1, c0, c1)
-        # the median per axis, max(min(a, b), min(max(a, b), c)) as the builtins choose
-        low, high = (b0 if b0 < a0 else a0), (b0 if b0 > a0 else a0)
-        middle = c0 if c0 < high else high
-        x = middle if middle > low else low
-        low, high = (b1 if b1 < a1 else a1), (b1 if b1 > a1 else a1)
-        middle = c1 if c1 < high else high
-        return x, (middle if middle > low else low)
+        return _median3(a0, b0, c0), _median3(a1, b1, c1)
+
+
+def _median3(a: float, b: float, c: float) -> float:
+    """The middle one of three numbers: ``max(min(a, b), min(max(a, b), c))``, the builtins'
+    choices written out."""
+    low, high = (b if b < a else a), (b if b > a else a)
+    middle = c if c < high else high
+    return middle if middle > low else low
 
 
 def _tilt_rotation(roll_pitch: NDArray[np.float64]) -> NDArray[np.float64]:
