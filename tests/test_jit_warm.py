@@ -83,7 +83,7 @@ def test_a_helper_compiles_what_it_claims_and_skips_what_another_process_claimed
 ) -> None:
     claims = tmp_path / "claims"
     claims.mkdir()
-    (claims / "entries.json").write_text(json.dumps([e.__dict__ for e in _cheap()]))
+    jit_warm.write_entries(claims / "entries.json", _cheap())
     (claims / "0.claim").touch()  # a process that died with the first kernel claimed
     action = f"jit_warm._child_main([{str(claims)!r}, str(__import__('os').getppid())])"
     left = json.loads(_fresh(tmp_path, AFTER.format(cheap=CHEAP, action=action)))
@@ -94,7 +94,7 @@ def test_a_helper_compiles_what_it_claims_and_skips_what_another_process_claimed
 def test_a_helper_stops_once_its_parent_is_gone(tmp_path) -> None:
     claims = tmp_path / "claims"
     claims.mkdir()
-    (claims / "entries.json").write_text(json.dumps([e.__dict__ for e in _cheap()]))
+    jit_warm.write_entries(claims / "entries.json", _cheap())
     not_parent = "1"  # init: never this helper's parent
     action = f"jit_warm._child_main([{str(claims)!r}, {not_parent!r}])"
     left = json.loads(_fresh(tmp_path, AFTER.format(cheap=CHEAP, action=action)))

@@ -10,7 +10,6 @@ differences, when the shipped file lists other kernels or signatures than the wa
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
@@ -18,7 +17,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from walker.jit_warm import ENV_CHILD, SIGNATURES, Entry, load_entries
+from walker.jit_warm import ENV_CHILD, SIGNATURES, Entry, load_entries, write_entries
 
 __all__ = ["RUNS", "record", "stale", "main"]
 
@@ -102,12 +101,9 @@ def stale(shipped: Sequence[Entry], live: Sequence[Entry]) -> list[str]:
 def _write(path: Path) -> None:
     """Record :data:`RUNS` with an empty cache (real compile times) and write ``path``."""
     os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="walker-record-")
-    rows = [
-        {"module": e.module, "name": e.name, "signatures": list(e.signatures), "seconds": e.seconds}
-        for e in record()
-    ]
-    path.write_text(json.dumps({"note": _NOTE, "kernels": rows}, indent=1) + "\n")
-    print(f"wrote {len(rows)} kernels to {path}")
+    entries = record()
+    write_entries(path, entries, note=_NOTE)
+    print(f"wrote {len(entries)} kernels to {path}")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -53,7 +53,15 @@ from pathlib import Path
 
 from walker.jit import cache_dir, jit_enabled
 
-__all__ = ["SIGNATURES", "Entry", "load_entries", "missing", "warm_kernels", "compile_entries"]
+__all__ = [
+    "SIGNATURES",
+    "Entry",
+    "load_entries",
+    "write_entries",
+    "missing",
+    "warm_kernels",
+    "compile_entries",
+]
 
 SIGNATURES = Path(__file__).with_name("data") / "jit_signatures.json"
 ENV_CHILD = "WALKER_JIT_CHILD"
@@ -88,10 +96,17 @@ class Entry:
 
 
 def load_entries(path: Path = SIGNATURES) -> list[Entry]:
-    """The kernels of ``path`` (default: the shipped file), longest compile first."""
+    """The kernels of ``path`` (default: the shipped file; ``write_entries``' format), longest
+    compile first (a stable sort: a list written in that order reads back in it)."""
     rows = json.loads(path.read_text())["kernels"]
     entries = [Entry(r["module"], r["name"], tuple(r["signatures"]), r["seconds"]) for r in rows]
     return sorted(entries, key=lambda e: -e.seconds)
+
+
+def write_entries(path: Path, entries: Sequence[Entry], **extra: str) -> None:
+    """Write ``entries`` to ``path`` as ``load_entries`` reads them, with ``extra`` fields."""
+    document = {**extra, "kernels": [asdict(e) for e in entries]}
+    path.write_text(json.dumps(document, indent=1) + "\n")
 
 
 def _dispatcher(entry: Entry):
@@ -247,7 +262,7 @@ def _compile_in_parallel(todo: Sequence[Entry], helpers: int) -> None:
     claims = Path(tempfile.mkdtemp(prefix="walker-warm-"))
     procs: list[subprocess.Popen] = []
     try:
-        (claims / "entries.json").write_text(json.dumps([asdict(e) for e in todo]))
+        write_entries(claims / "entries.json", todo)
         root = str(Path(__file__).resolve().parent.parent)  # the walker this process runs
         env = os.environ | {ENV_CHILD: "1", "NUMBA_CACHE_DIR": str(cache_dir())}
         for _ in range(helpers):
@@ -279,6 +294,5 @@ def _compile_in_parallel(todo: Sequence[Entry], helpers: int) -> None:
 def _child_main(argv: Sequence[str]) -> None:
     """A helper: compile the claims directory's entries that no other process claims first."""
     claims, parent = Path(argv[0]), int(argv[1])
-    rows = json.loads((claims / "entries.json").read_text())
-    entries = [Entry(r["module"], r["name"], tuple(r["signatures"]), r["seconds"]) for r in rows]
+    entries = load_entries(claims / "entries.json")  # in the parent's order
     compile_entries(entries, claims, go_on=lambda: os.getppid() == parent and claims.is_dir())
