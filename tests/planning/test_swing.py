@@ -85,3 +85,33 @@ def test_the_swing_s_spline_evaluator_gives_ppoly_s_own_floats(seed):
             ours, theirs = _Evaluator(poly)(t, nu), poly(t, nu)
             assert ours.shape == theirs.shape
             assert ours.tobytes() == theirs.tobytes()
+
+
+def test_the_swing_height_spline_is_scipy_s_clamped_cubic_spline_bit_for_bit():
+    """``_clamped_spline`` (the same LAPACK solve without ``CubicSpline``'s checks) against
+    ``CubicSpline(bc_type="clamped")`` on random lift-offs, spans (short and long: the solve
+    pivots past a second) and heights, on the control rate's grid and off it: the same
+    breakpoints, coefficients and extrapolation, bit for bit."""
+    from scipy.interpolate import CubicSpline
+
+    from walker.planning.swing import _clamped_spline
+
+    rng = np.random.default_rng(7)
+    for i in range(2000):
+        up = rng.uniform(-1.0, 30.0) if i % 2 else 0.005 * rng.integers(0, 6000)
+        land = up + (rng.uniform(0.01, 4.0) if i % 3 else 0.005 * rng.integers(1, 800))
+        height = rng.uniform(-0.05, 0.2) if i % 5 else HEIGHT
+        mid = 0.5 * (up + land)
+        theirs = CubicSpline([up, mid, land], [0.0, height, 0.0], bc_type="clamped")
+        ours = _clamped_spline(up, mid, land, height)
+        assert ours.c.shape == theirs.c.shape
+        assert ours.c.tobytes() == theirs.c.tobytes()
+        assert ours.x.tobytes() == theirs.x.tobytes()
+        assert ours.extrapolate == theirs.extrapolate
+
+
+def test_a_swing_height_without_time_is_refused_as_scipy_refuses_it():
+    from walker.planning.swing import _clamped_spline
+
+    with pytest.raises(ValueError, match="strictly increasing"):
+        _clamped_spline(1.0, 1.0, 1.0, HEIGHT)

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
+from scipy.linalg.lapack import dgtsv as _gtsv
 
 try:  # the compiled evaluation PPoly.__call__ runs (its private module)
     from scipy.interpolate import _ppoly
@@ -188,13 +189,35 @@ def _clamped_height(t_up: float, t_land: float, step_height: float) -> _Evaluato
 @functools.lru_cache(maxsize=64)
 def _clamped_height_exact(t_up: str, t_land: str, step_height: str) -> _Evaluator:
     up, land = float.fromhex(t_up), float.fromhex(t_land)
-    return _Evaluator(
-        CubicSpline(
-            [up, 0.5 * (up + land), land],
-            [0.0, float.fromhex(step_height), 0.0],
-            bc_type="clamped",
-        )
-    )
+    return _Evaluator(_clamped_spline(up, 0.5 * (up + land), land, float.fromhex(step_height)))
+
+
+def _clamped_spline(x0: float, x1: float, x2: float, height: float) -> PPoly:
+    """``CubicSpline([x0, x1, x2], [0, height, 0], bc_type="clamped")``, bit for bit, without
+    its input checks and array handling (about 200 us of a fresh walk's setup per swing).
+
+    The rates at the knots solve the same tridiagonal system with the same LAPACK routine
+    (``dgtsv``, which ``solve_banded`` calls for one band each side), its entries formed in
+    Python floats as scipy's elementwise expressions form them (``dx``, ``slope``, the middle
+    row's ``2 (dx0 + dx1)`` and ``3 (dx1 slope0 + dx0 slope1)``; the clamped rows are 1 with
+    a zero right side); the pieces are then the Hermite spline of those rates (``_hermite``,
+    as ``CubicSpline`` hands them to ``CubicHermiteSpline``). Knots that are not strictly
+    increasing, or not finite, go to scipy's constructor, which refuses them as it always did.
+    """
+    dx0, dx1 = x1 - x0, x2 - x1
+    if not (dx0 > 0.0 and dx1 > 0.0 and math.isfinite(x2 - x0) and math.isfinite(height)):
+        return CubicSpline([x0, x1, x2], [0.0, height, 0.0], bc_type="clamped")
+    slope0, slope1 = (height - 0.0) / dx0, (0.0 - height) / dx1
+    _, _, _, rates, info = _gtsv(
+        np.array([dx1, 0.0]),  # the lower band (scipy's A[-1, :-2] = dx[1:], the clamped 0)
+        np.array([1.0, 2 * (dx0 + dx1), 1.0]),
+        np.array([0.0, dx0]),  # the upper band (A[0, 1] = 0 clamped, A[0, 2:] = dx[:-1])
+        np.array([[0.0], [3 * (dx1 * slope0 + dx0 * slope1)], [0.0]]),
+        1, 1, 1, 1,
+    )  # fmt: skip
+    if info != 0:  # pragma: no cover - the system is diagonally dominant: never singular
+        return CubicSpline([x0, x1, x2], [0.0, height, 0.0], bc_type="clamped")
+    return _hermite([x0, x1, x2], [0.0, height, 0.0], rates[:, 0])
 
 
 def swing_trajectory(
