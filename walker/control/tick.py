@@ -8,6 +8,7 @@ arithmetic, bit for bit.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,10 +19,42 @@ from walker.control.lipm import LipmModel
 from walker.control.support import SupportPolygon
 from walker.control.tracker import DcmTracker, fade_out
 from walker.interfaces import frozen_from
+from walker.walking_state import LEFT_STANCE, RIGHT_STANCE
 
 __all__ = ["ControlTick"]
 
 _NOT_ESTIMATING = ~(tk.ESTIMATE | tk.GIVEN)
+# The walking state of a tick by its plan's swing side, a foot swinging (index 1 or -1)
+_STANCE = (None, RIGHT_STANCE, LEFT_STANCE)
+# a phase without an end (the standing tail) ends past every tick
+_NO_END = sys.maxsize
+
+
+def _phase_ticks(ctrl, phase: int) -> tuple:
+    """What the ticks of ``phase`` share under the controller's present phase starts and
+    momentum preview, for ``ControlTick.update``: (the starts list, the preview, the phase's
+    first tick, its end, the touch-down window [lo, hi) in which ``ctrl._phase`` may detect a
+    landing, the phase, and the preview's nominal tick as ``min(tick + shift, cap)``: a tick
+    strictly inside the phase and outside the window is in ``phase`` with no re-plan and no
+    touch-down test to make, and its nominal tick is ``preview.nominal_tick``'s.
+    """
+    schedule, preview, touchdown = ctrl.schedule, ctrl.preview, ctrl.touchdown
+    starts = schedule.starts_list
+    first = starts[phase]
+    end = starts[phase + 1] if phase + 1 < len(starts) else _NO_END
+    lo = hi = 0
+    if touchdown.load > 0.0 and 1 <= phase <= ctrl._steps:
+        # _detect_touchdown tests on_time < land - tick <= window
+        land = schedule.land_tick(phase)
+        lo, hi = land - touchdown.window_ticks, land - touchdown.on_time_ticks
+    if preview is None:
+        shift, cap = 0, -1
+    else:  # tracker.MomentumPreview.nominal_tick: the same integers, its two caps as one
+        nominal = preview.starts
+        shift, cap = nominal[phase] - first, len(preview.shift) - 1
+        if phase + 1 < len(nominal):
+            cap = min(nominal[phase + 1] - 1, cap)
+    return starts, preview, first, end, lo, hi, phase, shift, cap
 
 
 class ControlTick:
@@ -78,15 +111,28 @@ class ControlTick:
             )
         )  # fmt: skip
         self._dt = c.control_dt
+        # what the last phase's ticks share (``_phase_ticks``); none yet
+        self._phase_ticks: tuple = (None,) * 9
 
     def update(self, ctrl, tick: int, measurement: Measurement) -> Command:
         """``ctrl.update`` (a ``WalkingController``'s tick), its arithmetic in the kernel: the
         same command, bit for bit, as the NumPy units make it."""
-        phase = ctrl._phase(tick, measurement.foot_force)
-        plan = ctrl._plan
-        if tick >= plan.last_tick:
-            raise RuntimeError(f"tick {tick} is beyond the plan ({plan.last_tick} ticks)")
-        m, tracker, preview = measurement, self.tracker, ctrl.preview
+        m, schedule, preview = measurement, ctrl.schedule, ctrl.preview
+        c = self._phase_ticks
+        if (
+            c[0] is schedule.starts_list
+            and c[1] is preview
+            and c[2] < tick < c[3]
+            and not c[4] <= tick < c[5]
+        ):  # inside the phase, out of its touch-down window: ctrl._phase's answer, without it
+            phase = c[6]
+        else:
+            phase = ctrl._phase(tick, m.foot_force)
+            c = self._phase_ticks = _phase_ticks(ctrl, phase)
+        k = min(tick + c[7], c[8])  # preview.nominal_tick(tick, phase, ...), -1 without one
+        if tick >= ctrl._plan_end:
+            raise RuntimeError(f"tick {tick} is beyond the plan ({ctrl._plan_end} ticks)")
+        tracker = self.tracker
         # Kalman filter: predict with the CMP that drove the COM over the last period, correct.
         # The LIPM is driven by the CMP: the ZMP less what the angular momentum adds to it.
         offset = self._zeros if m.zmp_offset is None else m.zmp_offset
@@ -99,26 +145,25 @@ class ControlTick:
             est, flags = estimator.update(m.com, m.dcm, u), tk.GIVEN
         else:  # both planes' steady step, in the kernel
             est, flags = None, tk.ESTIMATE | (tk.MEASURED_INPUT if measured else 0)
-        k = -1 if preview is None else preview.nominal_tick(tick, phase, ctrl.schedule.starts_list)
         out = np.empty(tk.OUT_SIZE)  # the tick's numbers; the command's arrays are views of it
         adjusted = False
         if ctrl._adjusting:  # the estimate first, for the step adjustment
-            self._call(flags, 0, k, est, pair, m, offset, plan, preview, None, out)
-            dcm_est = out[tk.DCM_ESTIMATE : tk.DCM_ESTIMATE + 2]
-            if k >= 0:  # the references planned for the motion's own offset
-                dcm_est = dcm_est - preview.shift[k][:, 1]
-            adjusted = ctrl._adjust(tick, phase, ctrl._row(tick), dcm_est)
+            adjusted = self._adjust(ctrl, tick, phase, flags, k, est, pair, m, offset, out)
             flags = 0
-            plan = ctrl._plan
-        row = ctrl._row(tick)
+        plan = ctrl._plan
+        row = tick - plan.first_tick  # ctrl._row(tick), inlined
+        plan.ensure(row)
         if not self._feedback:  # the command replays the plan's next row: sample it
             plan.ensure(min(row + 1, plan.time.size - 1))
         # The COM must move so that the whole body's ZMP is the desired one: it obeys the LIPM
         # with the CMP, which is the desired ZMP less the angular-momentum offset.
-        flags |= tk.TRACK
-        outside = self._call(flags, row, k, est, pair, m, offset, plan, preview, ctrl, out)
+        outside = self._call(
+            flags | tk.TRACK, row, k, est, pair, m, offset, plan, preview, ctrl, out
+        )
         ctrl._clipped = out[tk.CLIPPED : tk.CLIPPED + 2] if outside else NOT_CLIPPED
         swing_side = plan.swing_side.item(row)
+        # a stance is its swing side's (schedule.state's first tests, without the call)
+        state = _STANCE[swing_side] if swing_side else schedule.state(tick, phase, 0)
         s = self._slices
         return frozen_from(  # every field, walking_state too: Command(...) less 2 us
             Command,
@@ -144,9 +189,20 @@ class ControlTick:
                 "right_foot_yaw": plan.right_yaw.item(row),
                 "heading": plan.base_yaw.item(row),
                 "dcm_preview": NO_SHIFT if k < 0 else out[s[11]],
-                "walking_state": ctrl.schedule.state(tick, phase, swing_side),
+                "walking_state": state,
             },
         )
+
+    def _adjust(self, ctrl, tick: int, phase: int, flags: int, k: int, est, pair, measurement,
+                offset, out: NDArray[np.float64]) -> bool:  # fmt: skip
+        """The tick's estimate into ``out`` (``_call`` without TRACK), then the controller's step
+        adjustment (``ctrl._adjust``) from it; returns whether the footsteps moved."""
+        preview = ctrl.preview
+        self._call(flags, 0, k, est, pair, measurement, offset, ctrl._plan, preview, None, out)
+        dcm_est = out[tk.DCM_ESTIMATE : tk.DCM_ESTIMATE + 2]
+        if k >= 0:  # the references planned for the motion's own offset
+            dcm_est = dcm_est - preview.shift[k][:, 1]
+        return ctrl._adjust(tick, phase, ctrl._row(tick), dcm_est)
 
     def _call(self, flags: int, row: int, k: int, est, pair, measurement, offset, plan, preview,
             ctrl, out: NDArray[np.float64]) -> int:  # fmt: skip
