@@ -165,14 +165,15 @@ def test_velocity_responses_are_the_phases_velocities_to_the_bit(dsd, taus, supp
         assert vel.tobytes() == phase.evaluate(times)[2].tobytes()
 
 
-def test_a_lazy_plan_s_pieces_cover_each_phase_once_doubling_after_the_first_two():
+def test_a_lazy_plan_s_pieces_cover_each_phase_once_the_rest_after_the_first_two():
     from walker.planning.reference import _phase_pieces
 
     pieces = _phase_pieces(10, 210, 3, 16)
-    assert [(b - a) for a, b, _ in pieces] == [16, 16, 32, 64, 72]
+    assert [(b - a) for a, b, _ in pieces] == [16, 16, 168]
     assert pieces[0][0] == 10 and pieces[-1][1] == 210 and {k for *_, k in pieces} == {3}
     assert all(a[1] == b[0] for a, b in zip(pieces[:-1], pieces[1:], strict=True))
     assert _phase_pieces(0, 5, 1, 16) == [(0, 5, 1)]
+    assert _phase_pieces(0, 20, 1, 16) == [(0, 16, 1), (16, 20, 1)]
     assert _phase_pieces(0, 800, 0, 800) == [(0, 800, 0)]  # an eager plan: one piece
 
 

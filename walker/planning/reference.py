@@ -4,8 +4,8 @@ A plan covers a window of phases, from ``first_phase`` to ``last_phase``, sample
 rate. The controller re-plans a short window (the current phase and a few ahead) at every phase
 start and after every footstep adjustment, so re-planning costs the same however long the walk is;
 a window that covers the whole walk is used for figures and tests. The controller's plans are lazy:
-the boundary values of the whole window are solved at once, but the trajectories are sampled 16
-rows at a time when a row is first read (``Plan.ensure``). Recovering from a push with step
+the boundary values of the whole window are solved at once, but the trajectories are sampled in
+pieces (16 rows, 16 more, then the rest of the phase) when a row is first read (``Plan.ensure``). Recovering from a push with step
 timing, the controller re-plans every 2-3 ticks and reads one or two rows of each plan, so
 sampling every row of the four phases would take about half of such a run's time.
 
@@ -45,9 +45,10 @@ COM_BOUNDARY_MODES = ("continuous", "midpoint")
 _MEMO_SIZE = 16
 # A lazy plan samples this many rows (at most, within one phase) when a row of them is asked for.
 # In a push recovery the controller re-plans every 2-3 ticks and reads one or two rows of each
-# plan; an eager plan samples four phases (800 rows at SD 1 s). Further into a phase the pieces
-# double (16, 16, 32, 64, ...): a plan read that far is followed on, and each piece costs about
-# as much to sample however many rows it has.
+# plan; an eager plan samples four phases (800 rows at SD 1 s). Further into a phase, the third
+# piece is the rest of it: a plan read that far is followed on to the phase's end (the next
+# re-plan), and a piece costs about as much to sample however many rows it has (some 55 us, and
+# 0.16 us a row).
 _FILL_ROWS = 16
 # The floats a plan holds per row: zmp, com, com_velocity, dcm (2 each), the feet and their
 # velocities (3 each), three headings, state (4)
@@ -56,14 +57,12 @@ _PLAN_FLOATS = 4 * 2 + 4 * 3 + 3 + 4
 
 def _phase_pieces(start: int, stop: int, phase: int, size: int) -> list[tuple[int, int, int]]:
     """Rows ``start:stop`` of ``phase`` in pieces (first row, row past the last, phase): two of
-    ``size`` rows, then each twice the last."""
-    pieces, r, n = [], start, size
+    ``size`` rows, then the rest."""
+    pieces, r = [], start
     while r < stop:
-        end = min(r + n, stop)
+        end = min(r + size, stop) if len(pieces) < 2 else stop
         pieces.append((r, end, phase))
         r = end
-        if len(pieces) >= 2:
-            n *= 2
     return pieces
 
 
