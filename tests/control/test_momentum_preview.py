@@ -174,3 +174,21 @@ def test_the_shift_in_floats_is_the_recursion_on_the_arrays_bit_for_bit(n):
     offsets = np.random.default_rng(n).normal(scale=0.1, size=(n, 2))
     preview = MomentumPreview(offsets, 3.3, 0.005, [0])
     assert preview.shift.tobytes() == _shift_on_arrays(offsets, 3.3, 0.005).tobytes()
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3000])
+def test_the_compiled_shifts_are_the_python_floats_bit_for_bit(n):
+    """``tick_kernels.preview_shifts`` (compiled, and its interpreted self) against the shifts in
+    Python floats, on offsets of a walk's size and on the edge cases."""
+    from walker.control.tick_kernels import preview_shifts
+    from walker.control.tracker import MomentumPreview
+
+    offsets = np.random.default_rng(100 + n).normal(scale=0.02, size=(n, 2))
+    plain = MomentumPreview(offsets, 3.3, 0.005, [0])
+    compiled = MomentumPreview(offsets, 3.3, 0.005, [0], compiled=True)
+    assert compiled.shift.tobytes() == plain.shift.tobytes()
+    assert compiled.offset.tobytes() == plain.offset.tobytes()
+    a = math.exp(-3.3 * 0.005)
+    shift = np.zeros((n, 2, 2))
+    getattr(preview_shifts, "py_func", preview_shifts)(offsets, a, 1.0 - a, shift)
+    assert shift.tobytes() == plain.shift.tobytes()

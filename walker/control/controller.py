@@ -162,7 +162,9 @@ class WalkingController:
         comes as planned; the momentum feed-forward adds only the part of the commanded
         motion's offset that was not planned for."""
         o = self.scenario.controller.momentum_preview * np.asarray(offsets, dtype=float)
-        self.preview = MomentumPreview(o, self.omega, self.dt, self.schedule.starts_list)
+        starts = self.schedule.starts_list
+        compiled = self._tick is not None  # the kernel where the tick is compiled too
+        self.preview = MomentumPreview(o, self.omega, self.dt, starts, compiled)
 
     # -- the units' state, as the controller's own attributes ---------------------------------
     n_ticks = property(lambda self: self.schedule.n_ticks, doc="Ticks of the whole run: the "

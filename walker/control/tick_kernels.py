@@ -30,7 +30,7 @@ from walker.fma import fma
 from walker.jit import inline, kernel
 from walker.planning import LEFT
 
-__all__ = ["control_tick"]  # and the flags, codes and offsets below
+__all__ = ["control_tick", "preview_shifts"]  # and the flags, codes and offsets below
 
 
 # -- the flags (bits of ``flags``) -----------------------------------------------------------------
@@ -276,3 +276,17 @@ def control_tick(flags: int, row: int, k: int, inside: int, fade: float, cfg, st
         out[LEFT_FOOT + i] = left[row, i]
         out[RIGHT_FOOT + i] = right[row, i]
     return 1 if outside else 0
+
+
+@kernel
+def preview_shifts(offsets, a: float, b: float, shift) -> None:
+    """``MomentumPreview``'s shifts of the offsets ``offsets`` (n, 2) [m] into ``shift`` (zeros,
+    (n, 2, 2): nominal tick, plane, [COM, DCM]), each plane's DCM backward from the end, then
+    its COM forward from the start, at decay ``a`` and gain ``b = 1 - a`` per tick: the products
+    and differences of ``tracker._preview_shifts``, in its order."""
+    n = offsets.shape[0]
+    for plane in range(2):
+        for k in range(n - 2, -1, -1):
+            shift[k, plane, 1] = a * shift[k + 1, plane, 1] - b * offsets[k, plane]
+        for k in range(n - 1):
+            shift[k + 1, plane, 0] = a * shift[k, plane, 0] + b * shift[k, plane, 1]

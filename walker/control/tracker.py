@@ -153,24 +153,24 @@ class MomentumPreview:
     part of it.
     """
 
-    def __init__(self, offsets: NDArray[np.float64], omega: float, dt: float, starts) -> None:
+    def __init__(
+        self, offsets: NDArray[np.float64], omega: float, dt: float, starts, compiled: bool = False
+    ) -> None:
+        """``compiled``: run the recursions as a kernel (``tick_kernels.preview_shifts``, the
+        same floats), as the full-body loop does: in Python floats they cost about 0.8 ms a
+        ten-step walk."""
         o = np.asarray(offsets, dtype=float)
         n = o.shape[0]
         a = math.exp(-omega * dt)
         b = 1.0 - a
         shift = np.zeros((n, 2, 2))
-        # Each plane's recursions in Python floats, the same products and differences as on the
-        # arrays' entries: a loop of numpy operations on 2-vectors costs ten times as much.
-        for plane in range(2):
-            offset = o[:, plane].tolist()
-            dcm = [0.0] * n
-            for k in range(n - 2, -1, -1):  # the DCM's, backward from the end
-                dcm[k] = a * dcm[k + 1] - b * offset[k]
-            com = [0.0] * n
-            for k in range(n - 1):  # the COM's, forward from the start
-                com[k + 1] = a * com[k] + b * dcm[k]
-            shift[:, plane, 1] = dcm
-            shift[:, plane, 0] = com
+        if compiled:
+            from walker.control.tick_kernels import preview_shifts
+
+            o = np.ascontiguousarray(o)
+            preview_shifts(o, a, b, shift)
+        else:
+            _preview_shifts(o, a, b, shift)
         self.shift = shift  # (nominal tick, plane, [COM, DCM]) [m]
         self.offset = o  # the offset planned for, (nominal tick, 2) [m]
         self.starts = list(starts)  # the nominal phase starts
@@ -183,3 +183,24 @@ class MomentumPreview:
         if phase + 1 < len(nominal):
             k = min(k, nominal[phase + 1] - 1)
         return min(k, len(self.shift) - 1)
+
+
+def _preview_shifts(o: NDArray[np.float64], a: float, b: float, shift: NDArray[np.float64]) -> None:
+    """``MomentumPreview``'s shifts (zeros, (n, 2, 2)) of the offsets ``o`` (n, 2), filled in
+    place with the DCM's recursion (backward from the end) and the COM's (forward from the
+    start) at decay ``a`` and gain ``b = 1 - a`` per tick.
+
+    Each plane's recursions in Python floats, the same products and differences as on the
+    arrays' entries: a loop of numpy operations on 2-vectors costs ten times as much.
+    """
+    n = o.shape[0]
+    for plane in range(2):
+        offset = o[:, plane].tolist()
+        dcm = [0.0] * n
+        for k in range(n - 2, -1, -1):  # the DCM's, backward from the end
+            dcm[k] = a * dcm[k + 1] - b * offset[k]
+        com = [0.0] * n
+        for k in range(n - 1):  # the COM's, forward from the start
+            com[k + 1] = a * com[k] + b * dcm[k]
+        shift[:, plane, 1] = dcm
+        shift[:, plane, 0] = com
