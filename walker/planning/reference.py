@@ -337,11 +337,13 @@ class ComBoundaries:
         starts: NDArray[np.int64],
         sup: list[NDArray[np.float64]] | None = None,
         segments: list | None = None,
+        times: list | None = None,
     ) -> NDArray[np.float64]:
         """COM at the start of phases first..last and at the end of ``last``, shape (n+1, 2).
 
-        ``sup`` (the supports of phases first..last+1) and ``segments`` (the ZMP segments of
-        phases first..last), if given, are ``footsteps``' (the caller has them already).
+        ``sup`` (the supports of phases first..last+1), ``segments`` (the ZMP segments of
+        phases first..last) and ``times`` (their ``ReferencePlanner._times``), if given, are
+        ``footsteps``' and ``starts``' (the caller has them already).
         """
         final = footsteps.phases - 1
         n = last - first + 1
@@ -363,7 +365,7 @@ class ComBoundaries:
         # v = c + d0 * x0 + d1 * xf (see _velocity_response).
         vs, ve = [], []
         for k in range(first, last + 1):
-            t0, ssd, sd = planner._times(k, starts)
+            t0, ssd, sd = planner._times(k, starts) if times is None else times[k - first]
             if segments is None:
                 segs = planner._segments(footsteps, k, ssd)
             else:
@@ -615,7 +617,7 @@ class ReferencePlanner:
             zmp_segments(sup[j], sup[j + 1] if first + j < final else sup[j], ssd, dsd)
             for j, (_, ssd, _) in enumerate(times)
         ]  # _segments(fs, k, ssd)
-        b = self._com_boundaries.solve(fs, first, last, com_start, starts, sup, segments)
+        b = self._com_boundaries.solve(fs, first, last, com_start, starts, sup, segments, times)
         first_tick = int(starts[first])
         n_ticks = int(starts[last + 1]) - first_tick + (self.settle_ticks if last == final else 0)
         ticks = first_tick + np.arange(n_ticks)
