@@ -442,6 +442,11 @@ def _fork_and_maps() -> dict:
         f, c = (json.loads((tmp / n).read_text()) for n in ("f.json", "c.json"))
         out["threshold_forked_wall_s"], out["threshold_cold_wall_s"] = forked, cold
         out["threshold_forked_over_cold"] = forked / cold
+        # the same over the searches' own time (``wall_time_s``: without the process start and
+        # imports, a fixed ~2 s that both commands pay and that forking cannot save)
+        out["threshold_search_forked_s"] = f["wall_time_s"]
+        out["threshold_search_cold_s"] = c["wall_time_s"]
+        out["threshold_search_forked_over_cold"] = f["wall_time_s"] / c["wall_time_s"]
         out["threshold_forked_equals_cold"] = f["max_force_n"] == c["max_force_n"]
         out["threshold_sims"] = f["sims"]
         # the map with worker processes and on a local Ray, interleaved, twice: the machine's
@@ -621,6 +626,8 @@ def main(argv: list[str] | None = None) -> int:
         "first_run": first_run,
         # one full-body search forked at the push over the same from t = 0 (target <= 0.85)
         "threshold_forked_over_cold": push["threshold_forked_over_cold"],
+        # the same over the searches' own time, without the process start both commands pay
+        "threshold_search_forked_over_cold": push["threshold_search_forked_over_cold"],
         "map_cells_per_s": push["map_cells_per_s"],  # the small full-body map, --jobs 2
         "map_ray_over_processes": push["map_ray_over_processes"],  # local Ray (target <= 1.2)
         # the same less Ray's fixed start and stop, measured apart (None without Ray)
