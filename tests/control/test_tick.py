@@ -83,3 +83,43 @@ def test_a_demand_near_an_edge_is_asked_back():
     assert tk._contains(edges, 0.1, 0.0) == -1  # on the edge x = 0.1
     assert tk._contains(edges, 0.1 + 1e-6, 0.0) == 0
     assert tk._contains(edges, 0.05, 0.02) == 1
+
+
+def test_the_compiled_tick_follows_early_touch_downs_as_the_numpy_tick_does():
+    """The compiled tick takes a tick's phase from what its phase's ticks share, and asks
+    ``ctrl._phase`` only at a phase's first tick and in its touch-down window: with the swing
+    foot loaded in that window (each step lands early), both ticks detect the same touch-downs,
+    re-time the same phases and command the same floats, with and without a momentum preview."""
+    scenario = walker.load_scenario("ten_steps", ["gait.steps=4"])
+    numpy_ctrl = WalkingController(scenario)
+    compiled = WalkingController(scenario, compiled=True)
+    offsets = 0.01 * np.sin(np.arange(numpy_ctrl.n_ticks)[:, None] * [0.05, 0.08])
+    numpy_ctrl.set_momentum_preview(offsets)
+    compiled.set_momentum_preview(offsets)
+    assert numpy_ctrl.touchdown.load > 0.0
+    plan, weight = numpy_ctrl.nominal_plan, scenario.robot.mass * 9.81
+    fields = [f.name for f in dataclasses.fields(Command)]
+    rng = np.random.default_rng(3)
+    for tick in range(numpy_ctrl.n_ticks - 60):  # the walk shortened by its cut steps
+        row = min(tick, plan.time.size - 1)
+        phase = numpy_ctrl.schedule.phase(tick)
+        early = numpy_ctrl.schedule.land_tick(phase) - tick if 1 <= phase <= 4 else 0
+        force = np.full(2, weight)  # both soles loaded: the swing one has landed when asked
+        # loaded 40-60 ms before its planned touch-down (the window is 100 ms, on time 30 ms)
+        if not 8 <= early <= 12:  # else the swing foot is in the air
+            side = int(numpy_ctrl.footsteps.swing_side[phase - 1]) if 1 <= phase <= 4 else 0
+            if side:
+                force[0 if side == 1 else 1] = 0.0
+        m = Measurement(
+            com=plan.com[row] + 0.001 * rng.standard_normal(2),
+            dcm=plan.dcm[row] + 0.001 * rng.standard_normal(2),
+            zmp=plan.zmp[row],
+            zmp_offset=np.zeros(2),
+            foot_force=force,
+        )
+        want, got = numpy_ctrl.update(tick, m), compiled.update(tick, m)
+        for name in fields:
+            assert _bits(getattr(got, name)) == _bits(getattr(want, name)), (tick, name)
+    assert len(numpy_ctrl.touchdowns) >= 3  # the steps were cut short
+    assert compiled.touchdowns == numpy_ctrl.touchdowns
+    assert compiled.schedule.starts_list == numpy_ctrl.schedule.starts_list
