@@ -14,8 +14,10 @@ scipy.stats (about 0.6 s, most of a reduced-model search's time).
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel, add_column_times_row
@@ -63,6 +65,9 @@ class DcmEstimator:
         self._steady: _SteadyPair | None = None
         # the transient's predicting ticks, both planes as one pair with each tick's gain
         self._transient: _SteadyPair | None = None
+        # the covariance recursion's rows (``_recursion``) and the row of the last tick
+        self._sequence: _Sequence | None = None
+        self._row = -1
         # what the covariance recursion depends on besides the covariance (``_recursion``)
         first = self.filters[0]
         self._recursion_key = (
@@ -141,15 +146,21 @@ class DcmEstimator:
         return est
 
     def _covariance(self, predict: bool) -> NDArray[np.float64]:
-        """filterpy's covariance recursion (``_recursion``) once for both planes: the same
-        model and initial covariance make the same ``P`` and ``K`` every tick. Sets both
-        filters' ``K`` and ``P`` (read only); returns ``K`` reversed in both axes (as
-        ``_SteadyPair`` holds it)."""
-        first = self.filters[0]
-        k, p, k_reversed = _recursion(self._recursion_key, first.P.tobytes(), predict)
+        """filterpy's covariance recursion once for both planes: the same model and initial
+        covariance make the same ``P`` and ``K`` every tick, read from the sequence
+        ``_recursion`` computes in one call (a new one from the current ``P`` when a tick
+        does not predict, or at the sequence's end). Sets both filters' ``K`` and ``P`` (read
+        only); returns ``K`` reversed in both axes (as ``_SteadyPair`` holds it)."""
+        sequence, row = self._sequence, self._row + 1
+        if sequence is None or not predict or row == len(sequence.gains):
+            first = self.filters[0]
+            sequence = self._sequence = _recursion(self._recursion_key, first.P.tobytes(), predict)
+            row = 0
+        self._row = row
+        k, p = sequence.gains[row], sequence.covariances[row]
         for kf in self.filters:
             kf.K, kf.P = k, p
-        return k_reversed
+        return sequence.reversed_gains[row]
 
     def steady_pair(self) -> _SteadyPair | None:
         """Both planes' steady state (``_SteadyPair``) once both covariances have converged to
@@ -208,32 +219,75 @@ class _PlaneFilter:
         self.x = x + np.dot(self.K, z - np.dot(self.H, x))
 
 
-@functools.lru_cache(maxsize=4096)
-def _recursion(
-    key: tuple, posterior: bytes, predict: bool
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """One step of filterpy's covariance recursion from the (2, 2) covariance whose bytes are
-    ``posterior``: predict's ``P`` (if ``predict``), then update's ``S``, ``K`` and ``P``, with
-    the same NumPy calls in the same order (the inverse ``np.linalg.inv``'s, to the bit);
-    ``key`` holds the bytes of the filter's F, H, R, Q and identity and its alpha squared.
-    Returns ``K``, ``P`` and ``K`` reversed in both axes, read only.
+# the longest sequence one ``_recursion`` call computes: the transients seen take about 190
+# ticks; a covariance that has not converged by then goes on in a further sequence from its last P
+_MAX_ROWS = 4096
+
+
+class _Sequence(NamedTuple):
+    """The covariance recursion's rows from one covariance (``_recursion``): per tick, the gain
+    ``K``, the posterior ``P`` (read only, the same objects for every estimator on the model)
+    and ``K`` reversed in both axes (as ``_SteadyPair`` holds it)."""
+
+    gains: tuple[NDArray[np.float64], ...]
+    covariances: tuple[NDArray[np.float64], ...]
+    reversed_gains: tuple[NDArray[np.float64], ...]
+
+
+@functools.lru_cache(maxsize=64)
+def _recursion(key: tuple, posterior: bytes, predict: bool) -> _Sequence:
+    """filterpy's covariance recursion from the (2, 2) covariance whose bytes are ``posterior``,
+    tick after tick until its fixed point: the first tick predicts if ``predict``, every later
+    one does (predict's ``P``, then update's ``S``, ``K`` and ``P``), with the same NumPy calls
+    in the same order (the inverse ``np.linalg.inv``'s LAPACK call, to the bit). ``key`` holds
+    the bytes of the filter's F, H, R, Q and identity and its alpha squared.
 
     It does not depend on the data: every walk on one model runs the same transient (about 190
-    ticks, 15 us a tick computed), so a push search or map computes it once.
+    ticks), computed here in one call, so a push search or map computes it once. The last row is
+    the first predicting one whose ``P`` is bit for bit the previous predicting row's (a fixed
+    point: every later tick would repeat it), or row ``_MAX_ROWS - 1``.
     """
     f, h, r, q, eye = (np.frombuffer(b).reshape(2, 2).copy() for b in key[:5])
+    alpha_sq = key[5]
     p = np.frombuffer(posterior).reshape(2, 2).copy()
-    # ndarray.dot: np.dot's C function without its Python dispatch
-    if predict:
-        p = key[5] * f.dot(p).dot(f.T) + q
-    pht = p.dot(h.T)
-    k = pht.dot(np.linalg.inv(h.dot(pht) + r))
-    i_kh = eye - k.dot(h)
-    p = i_kh.dot(p).dot(i_kh.T) + k.dot(r).dot(k.T)
-    k_reversed = _reversed(k)
-    for a in (k, p, k_reversed):
-        a.flags.writeable = False
-    return k, p, k_reversed
+    f_t, h_t = f.T, h.T  # the transposed views filterpy's ``.T`` makes
+    gains, covariances, reversed_gains = [], [], []
+    last = None  # the last predicting row's bytes
+    # np.linalg.inv's own LAPACK call and error state, once for the whole sequence
+    with np.errstate(
+        call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
+    ):
+        for row in range(_MAX_ROWS):
+            # ndarray.dot: np.dot's C function without its Python dispatch
+            if predict or row:
+                p = f.dot(p).dot(f_t)
+                if alpha_sq != 1.0:  # filterpy's fading memory (times 1.0 is the same floats)
+                    p = alpha_sq * p
+                p = p + q
+            pht = p.dot(h_t)
+            k = pht.dot(_inverse(h.dot(pht) + r, signature="d->d"))
+            i_kh = eye - k.dot(h)
+            p = i_kh.dot(p).dot(i_kh.T) + k.dot(r).dot(k.T)
+            k_reversed = _reversed(k)
+            for a in (k, p, k_reversed):
+                a.flags.writeable = False
+            gains.append(k)
+            covariances.append(p)
+            reversed_gains.append(k_reversed)
+            if predict or row:
+                bits = p.tobytes()
+                if bits == last:
+                    break
+                last = bits
+    return _Sequence(tuple(gains), tuple(covariances), tuple(reversed_gains))
+
+
+_inverse = _umath_linalg.inv  # np.linalg.inv's gufunc (LAPACK dgesv against the identity)
+
+
+def _singular(err: str, flag: int) -> None:
+    """np.linalg.inv's answer to a singular matrix (its error callback)."""
+    raise np.linalg.LinAlgError("Singular matrix")
 
 
 def _reversed(a: NDArray[np.float64]) -> NDArray[np.float64]:
