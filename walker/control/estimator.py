@@ -126,23 +126,11 @@ class DcmEstimator:
         ``_SteadyPair`` step (the same products as filterpy's per plane, see ``_SteadyPair``)
         with that gain. The filters' own states are written back once a covariance converges
         (the per-plane calls and the steady pair take them from there)."""
-        gain = self._covariance(True)
-        first, second = self.filters
-        pair = self._transient
-        if pair is None:  # the filters' states, F, H and B, once
-            pair = self._transient = _SteadyPair(first, second)
-        pair._k = gain  # this tick's gain (both filters hold it), reversed as the pair's
+        pair = self._transient_pair(self._covariance(True))
         est = pair.update(com, dcm, u_prev)
-        steady, posteriors = self.steady, self._posterior
-        posterior = first.P.tobytes()  # both filters hold the same P
-        for i in range(2):
-            steady[i] = posterior == posteriors[i]
-            posteriors[i] = posterior
-        if steady[0] or steady[1]:  # the per-plane calls and the steady pair go on from here
-            x = pair.state  # (rows DCM, COM; a column a plane)
-            first.x = np.array([[x[1, 0]], [x[0, 0]]])
-            second.x = np.array([[x[1, 1]], [x[0, 1]]])
-            self._transient = None
+        self._check_fixed_point()
+        if self.steady[0]:  # the per-plane calls and the steady pair go on from here
+            self._hand_back()
         return est
 
     def _covariance(self, predict: bool) -> NDArray[np.float64]:
@@ -163,17 +151,51 @@ class DcmEstimator:
         return sequence.reversed_gains[row]
 
     def steady_pair(self) -> _SteadyPair | None:
-        """Both planes' steady state (``_SteadyPair``) once both covariances have converged to
-        the same gain (it is made here, as ``update`` would make it), else None."""
-        if self._steady is None:
-            self._start_steady()
+        """The pair whose state the caller's kernel steps this tick (``_SteadyPair.constants``
+        and ``state``, as ``walker.control.tick_kernels`` does), or None before the first tick.
+
+        Once both covariances have converged to the same gain, both planes' steady state (made
+        here, as ``update`` would make it). During the transient, this predicting tick's: the
+        covariance recursion steps (``_covariance``, the filters' ``K``, ``P`` and ``steady``
+        as ``update`` sets them) and the pair of the transient holds this tick's gain, so a
+        call stands for one predicting tick, which the caller then steps. The floats are
+        ``update``'s: the kernel's step is ``_SteadyPair.update``'s with that gain.
+        """
+        if self._steady is None and not self._start_steady():
+            if self._sequence is None:  # the first tick does not predict: ``update``'s
+                return None
+            k = self._covariance(True)
+            pair = self._transient_pair(k)
+            pair.constants[2] = self.filters[0].K
+            self._check_fixed_point()
+            return pair
         return self._steady
+
+    def _transient_pair(self, gain: NDArray[np.float64]) -> _SteadyPair:
+        """The transient's pair (both planes, made from the filters' states once) with this
+        tick's ``gain`` reversed in both axes."""
+        pair = self._transient
+        if pair is None:  # the filters' states, F, H and B, once
+            pair = self._transient = _SteadyPair(*self.filters)
+        pair._k = gain
+        return pair
+
+    def _check_fixed_point(self) -> None:
+        """Whether this predicting tick's posterior covariance is the last one's bit for bit
+        (both filters hold the same P): then each later tick would repeat it."""
+        steady, posteriors = self.steady, self._posterior
+        posterior = self.filters[0].P.tobytes()
+        for i in range(2):
+            steady[i] = posterior == posteriors[i]
+            posteriors[i] = posterior
 
     def _start_steady(self) -> bool:
         """Hand both planes to one ``_SteadyPair`` once both covariances have converged to the
         same gain (they run the same recursion). Returns whether it did."""
         if not all(self.steady):
             return False
+        if self._transient is not None:  # stepped by the caller's kernel since its last tick
+            self._hand_back()
         first, second = self.filters
         same = all(
             np.array_equal(getattr(first, m), getattr(second, m)) for m in ("F", "B", "H", "K")
@@ -181,6 +203,15 @@ class DcmEstimator:
         if same:
             self._steady = _SteadyPair(first, second)
         return same
+
+    def _hand_back(self) -> None:
+        """The transient pair's state back into the filters' own (the per-plane calls and the
+        steady pair go on from there)."""
+        x = self._transient.state  # (rows DCM, COM; a column a plane)
+        first, second = self.filters
+        first.x = np.array([[x[1, 0]], [x[0, 0]]])
+        second.x = np.array([[x[1, 1]], [x[0, 1]]])
+        self._transient = None
 
 
 class _PlaneFilter:
