@@ -91,6 +91,8 @@ class DcmEstimator:
         predict = u_prev is not None
         if predict and not (steady[0] or steady[1]):
             return self._transient_step(com, dcm, u_prev)
+        if self._transient is not None:  # a tick without input mid-transient: the pair's states
+            self._hand_back()
         est = np.empty((2, 2))
         u_column, z_column = self._u_column, self._z_column
         if not (predict and steady[0]):  # both planes' covariance: one recursion (see _covariance)
@@ -260,7 +262,7 @@ class _Sequence(NamedTuple):
     ``K``, the posterior ``P`` (read only, the same objects for every estimator on the model)
     and ``K`` reversed in both axes (as ``_SteadyPair`` holds it)."""
 
-    gains: tuple[NDArray[np.float64], ...]
+    gains: tuple[NDArray[np.float64], ...]  # views of one (rows, 2, 2) array each
     covariances: tuple[NDArray[np.float64], ...]
     reversed_gains: tuple[NDArray[np.float64], ...]
 
@@ -282,38 +284,43 @@ def _recursion(key: tuple, posterior: bytes, predict: bool) -> _Sequence:
     alpha_sq = key[5]
     p = np.frombuffer(posterior).reshape(2, 2).copy()
     f_t, h_t = f.T, h.T  # the transposed views filterpy's ``.T`` makes
-    gains, covariances, reversed_gains = [], [], []
+    gains, covariances = [], []
     last = None  # the last predicting row's bytes
     # np.linalg.inv's own LAPACK call and error state, once for the whole sequence
     with np.errstate(
         call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
     ):
         for row in range(_MAX_ROWS):
-            # ndarray.dot: np.dot's C function without its Python dispatch
+            # ndarray.dot: np.dot's C function without its Python dispatch; each sum adds
+            # into its left term's new array (the same rounding as ``a + b``)
             if predict or row:
                 p = f.dot(p).dot(f_t)
                 if alpha_sq != 1.0:  # filterpy's fading memory (times 1.0 is the same floats)
                     p = alpha_sq * p
-                p = p + q
+                p += q
             pht = p.dot(h_t)
-            k = pht.dot(_inverse(h.dot(pht) + r, signature="d->d"))
+            s = h.dot(pht)
+            s += r
+            k = pht.dot(_inverse(s))
             i_kh = eye - k.dot(h)
-            p = i_kh.dot(p).dot(i_kh.T) + k.dot(r).dot(k.T)
-            k_reversed = _reversed(k)
-            for a in (k, p, k_reversed):
-                a.flags.writeable = False
+            p = i_kh.dot(p).dot(i_kh.T)
+            p += k.dot(r).dot(k.T)
             gains.append(k)
             covariances.append(p)
-            reversed_gains.append(k_reversed)
             if predict or row:
                 bits = p.tobytes()
                 if bits == last:
                     break
                 last = bits
-    return _Sequence(tuple(gains), tuple(covariances), tuple(reversed_gains))
+    stacks = np.array(gains), np.array(covariances)
+    stacks += (np.ascontiguousarray(stacks[0][:, ::-1, ::-1]),)  # each gain reversed
+    for a in stacks:
+        a.flags.writeable = False
+    return _Sequence(*(tuple(a) for a in stacks))
 
 
-_inverse = _umath_linalg.inv  # np.linalg.inv's gufunc (LAPACK dgesv against the identity)
+# np.linalg.inv's gufunc (LAPACK dgesv against the identity), its float64 loop
+_inverse = _umath_linalg.inv
 
 
 def _singular(err: str, flag: int) -> None:
