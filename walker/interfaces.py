@@ -92,18 +92,19 @@ class TrueState:
     heading: float = 0.0  # the base's heading [rad]
 
 
-# A ``TrueState`` packed in one float array, its fields in order: the offsets of each field
-# (``true_state_of``; a backend that keeps its state so hands one copy a tick, and the
-# runner's compiled log reads it whole)
+# A ``TrueState`` packed in one float array, its fields in order from the array's start: the
+# offsets of each field (``true_state_of``; a backend that keeps its state so hands out views of
+# it, and the runner's compiled log reads the array whole)
 TS_COM, TS_COM_VELOCITY, TS_ZMP, TS_LEFT_FOOT, TS_RIGHT_FOOT, TS_ZMP_OFFSET = 0, 2, 4, 6, 9, 12
 TS_LEFT_YAW, TS_RIGHT_YAW, TS_HEADING = 14, 15, 16
 TRUE_STATE_SIZE = 17
 
 
 def true_state_of(block: NDArray[np.float64]) -> TrueState:
-    """The ``TrueState`` packed in ``block`` (``TRUE_STATE_SIZE`` floats, the fields in order):
-    its arrays are views of ``block`` (whose owner hands it over, never writing it again)."""
-    left_yaw, right_yaw, heading = block[TS_LEFT_YAW:].tolist()
+    """The ``TrueState`` packed in ``block``'s first ``TRUE_STATE_SIZE`` floats (the fields in
+    order; the block may go on with other numbers): its arrays are views of ``block``, its
+    headings the floats it holds now."""
+    left_yaw, right_yaw, heading = block[TS_LEFT_YAW:TRUE_STATE_SIZE].tolist()
     return frozen_from(  # every field: without the frozen dataclass's __setattr__s
         TrueState,
         {

@@ -9,6 +9,7 @@ import numpy as np
 
 from walker import load_scenario
 from walker.interfaces import PushSchedule
+from walker.sim import mujoco_kernels as k
 from walker.sim.mujoco_backend import MujocoRobot
 
 TICKS = 5
@@ -81,7 +82,7 @@ def test_the_qpos_view_is_the_data_the_robot_steps_and_a_copy_has_its_own():
     assert not np.array_equal(twin.qpos_view, before)
 
 
-def test_the_true_state_is_one_new_block_a_tick_in_field_order_as_packed_truth_says():
+def test_the_true_state_is_one_live_record_of_the_tick_array_in_field_order():
     from walker.interfaces import TRUE_STATE_SIZE, true_state_of
 
     scenario = load_scenario("ten_steps")
@@ -90,14 +91,39 @@ def test_the_true_state_is_one_new_block_a_tick_in_field_order_as_packed_truth_s
     assert robot.packed_truth
     first = robot.truth()
     block = first.com.base
-    assert block.shape == (TRUE_STATE_SIZE,) and block is not robot._truth
+    assert block is robot._tick_floats and block.size >= TRUE_STATE_SIZE
     for name in ("com", "com_velocity", "zmp", "left_foot", "right_foot", "zmp_offset"):
         assert getattr(first, name).base is block, name
-    again = true_state_of(block.copy())
+    again = true_state_of(block[:TRUE_STATE_SIZE].copy())
     for field in dataclasses.fields(first):
         a, b = getattr(again, field.name), getattr(first, field.name)
         assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), field.name
     robot.apply(robot.command)
     robot.advance(PushSchedule((), scenario.simulation.dt))
-    np.testing.assert_array_equal(first.com, block[:2])  # the first block is not written again
-    assert robot.truth().com.base is not block
+    after = robot.truth()
+    assert after is first  # refreshed in place: the arrays are the tick's, the headings set now
+    np.testing.assert_array_equal(after.com, robot.data.subtree_com[robot._base, :2])
+    yaws = block[k.YAWS : k.TRUTH_END].tolist()
+    assert [after.left_foot_yaw, after.right_foot_yaw, after.heading] == yaws
+
+
+def test_the_sensor_readings_are_live_views_and_the_first_command_is_kept_as_sent():
+    scenario = load_scenario("ten_steps")
+    robot = MujocoRobot(scenario)
+    robot.reset()
+    readings = robot.sensors()
+    d = robot.data
+    assert np.shares_memory(readings.joint_positions, d.qpos)
+    assert np.shares_memory(readings.base_orientation, d.xmat)
+    np.testing.assert_array_equal(readings.base_position, d.qpos[:3])
+    np.testing.assert_array_equal(readings.joint_positions, d.qpos[robot._qpos_index])
+    np.testing.assert_array_equal(readings.joint_velocities, d.qvel[robot._qvel_index])
+    command = dataclasses.replace(robot.command, q_des=readings.joint_positions)
+    sent = readings.joint_positions.copy()
+    robot.apply(command)  # a ramp from the measured joints (the stabilizer's first tick)
+    robot.advance(PushSchedule((), scenario.simulation.dt))
+    assert robot.command.q_des is not readings.joint_positions
+    np.testing.assert_array_equal(robot.command.q_des, sent)
+    again = robot.sensors()
+    assert again is readings and again.time == robot.substeps * robot.dt
+    assert not np.array_equal(again.joint_positions, sent)  # the joints moved: live

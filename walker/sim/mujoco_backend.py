@@ -35,6 +35,7 @@ warning.
 from __future__ import annotations
 
 import copy
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -64,8 +65,8 @@ class MujocoRobot:
     """The full-body robot in MuJoCo (see the module docstring)."""
 
     name = "mujoco"
-    # truth()'s arrays are views of one block, TrueState's fields packed in order
-    # (``walker.interfaces.true_state_of``): the runner's compiled log reads the block whole
+    # truth()'s arrays are views of one block that starts with TrueState's fields packed in
+    # order (``walker.interfaces.true_state_of``): the runner's compiled log reads it whole
     packed_truth = True
 
     def __init__(self, scenario: Scenario) -> None:
@@ -111,16 +112,7 @@ class MujocoRobot:
         self._mass = float(m.body_subtreemass[self._base])  # with any payload: the real robot
         self._force = np.zeros(6)
         # after_tick's packed numbers (``walker.sim.mujoco_kernels``' layout)
-        ints = np.zeros(k.BAD_GEOMS + m.ngeom, dtype=np.intp)
-        ints[: k.FOOT_PUSHED] = (
-            self._base, self._left_body, self._right_body, self._left_sole, self._right_sole
-        )  # fmt: skip
-        ints[k.BAD_GEOMS :] = self._bad_geom
-        self._tick_ints = ints
-        self._tick_floats = np.zeros(k.TICK_FLOATS)
-        self._tick_floats[k.PERIOD] = self.substeps * self.dt
-        self._tick_floats[k.WEIGHT] = self._mass * GRAVITY
-        self._tick_floats[k.MIN_BASE_HEIGHT] = MIN_BASE_HEIGHT * robot.com_height
+        self._tick_ints, self._tick_floats = _tick_arrays(self, robot.com_height)
         self._no_contact = int(np.flatnonzero(~self._bad_geom)[0])  # a geom that is no fall
         self._make_views()
 
@@ -131,8 +123,8 @@ class MujocoRobot:
         "_base_omega", "_base_angmom", "_warnings",
         "_qpos", "_qvel", "_ctrl", "_act", "_subtree_com", "_cfrc_ext", "_xfrc_applied",
         "_xipos", "_site_xpos", "_xpos", "_foot_force", "_foot_moment", "_zmp", "_zmp_offset",
-        "_contact_row", "_truth", "_vertical", "_subtree_linvel", "_xmat", "_site_xmat",
-        "_gainprm", "_biasprm", "_apply_args", "_after_args",
+        "_contact_row", "_vertical", "_subtree_linvel", "_xmat", "_site_xmat",
+        "_gainprm", "_biasprm", "_apply_args", "_after_args", "_readings", "_state", "_yaws",
     )  # fmt: skip
 
     def _make_views(self) -> None:
@@ -160,10 +152,8 @@ class MujocoRobot:
         floats = self._tick_floats
         self._foot_force = floats[k.FOOT_FORCE : k.FOOT_FORCE + 6].reshape(2, 3)
         self._foot_moment = floats[k.FOOT_MOMENT : k.FOOT_MOMENT + 6].reshape(2, 3)
-        self._truth, self._vertical = (
-            floats[k.TRUTH : k.TRUTH_END],
-            floats[k.VERTICAL : k.VERTICAL + 2],
-        )
+        self._vertical = floats[k.VERTICAL : k.VERTICAL + 2]
+        self._yaws = floats[k.YAWS : k.TRUTH_END]
         self._zmp, self._zmp_offset = (
             floats[k.ZMP : k.ZMP + 2],
             floats[k.ZMP_OFFSET : k.ZMP_OFFSET + 2],
@@ -187,6 +177,8 @@ class MujocoRobot:
         )  # fmt: skip
         # fewer than two contacts go through this (1, 2) view, strided as MuJoCo's are
         self._contact_row = np.zeros((1, 4), dtype=np.int32)[:, ::2]
+        self._state = true_state_of(floats)  # truth(): its arrays live, its floats refreshed
+        self._readings = None if self._joint_q is None else _live_readings(self)
 
     def __deepcopy__(self, memo: dict) -> MujocoRobot:
         """A copy on its own MjData (a walk forked at a push, ``walker.runner.Walk.fork``), its
@@ -243,9 +235,11 @@ class MujocoRobot:
         bias, ramp start and rate; a ``servo`` drive's references (and motors' torques) that
         give the commanded torque now, at the tick's mean target, through the model's own
         actuators."""
+        c = command
+        if c.q_des is self._joint_q:  # the first tick's ramp starts at the live readings'
+            command = replace(c, q_des=c.q_des.copy())  # kept as sent, not as the joints move
         self.command = command  # the last one sent, for a recording (``walker.rerun_log``)
         controls = impedance_controls if self._impedance else servo_controls
-        c = command
         controls(*self._apply_args, c.q_des, c.qd_des, c.kp, c.kd, c.tau_ff)
 
     def advance(self, pushes: PushSchedule) -> None:
@@ -271,32 +265,26 @@ class MujocoRobot:
             self._failure = _failure_of(self.model, self._warnings, self._tick_floats, code)
 
     def sensors(self) -> SensorReadings:
-        if self._joint_q is not None:
-            q, qd = self._joint_q.copy(), self._joint_qd.copy()
-        else:  # fancy indexing makes the copies
-            q, qd = self.data.qpos[self._qpos_select], self.data.qvel[self._qvel_select]
-        return frozen_from(  # every field: without the frozen dataclass's __setattr__s
-            SensorReadings,
-            {
-                "time": self._step * self.dt,
-                "joint_positions": q,
-                "joint_velocities": qd,
-                "base_position": self._base_position.copy(),
-                "base_orientation": self._base_rotation.copy(),
-                "base_angular_velocity": self._base_omega.copy(),
-                "foot_force": self._foot_force.copy(),
-                "foot_moment": self._foot_moment.copy(),
-            },
-        )
+        """What the sensors read now: one record of live views of the data and the tick array,
+        its time set now (read it within the tick; the next ``advance`` changes it), or, where
+        the joints are not a run of MuJoCo's arrays, a record of copies."""
+        readings = self._readings
+        if readings is not None:
+            readings.__dict__["time"] = self._step * self.dt
+            return readings
+        return _copied_readings(self)
 
     def foot_forces(self) -> NDArray[np.float64]:
         return self._vertical.copy()
 
     def truth(self) -> TrueState:
         """The state the last tick's readings hold (``after_tick``: the headings of the soles'
-        and the root's x axes about world z), as one copy of them: its arrays are views of one
-        block, ``TrueState``'s fields in order (``packed_truth``)."""
-        return true_state_of(self._truth.copy())
+        and the root's x axes about world z): one record, its arrays live views of the tick
+        array (``packed_truth``), its headings set now. Read it within the tick."""
+        state = self._state
+        fields = state.__dict__
+        fields["left_foot_yaw"], fields["right_foot_yaw"], fields["heading"] = self._yaws.tolist()
+        return state
 
     def failure(self) -> tuple[str, str] | None:
         return self._failure
@@ -345,6 +333,56 @@ class MujocoRobot:
             row[0] = geoms[0] if geoms.shape[0] else self._no_contact
             geoms = row
         return after_tick(*self._after_args, geoms)
+
+
+def _tick_arrays(robot: MujocoRobot, com_height: float) -> tuple[NDArray, NDArray]:
+    """``after_tick``'s int and float arrays for ``robot`` (its bodies, sites and geom marks;
+    the tick's constants, ``com_height`` [m] the model's COM height at home)."""
+    ints = np.zeros(k.BAD_GEOMS + robot.model.ngeom, dtype=np.intp)
+    ints[: k.FOOT_PUSHED] = (
+        robot._base, robot._left_body, robot._right_body, robot._left_sole, robot._right_sole
+    )  # fmt: skip
+    ints[k.BAD_GEOMS :] = robot._bad_geom
+    floats = np.zeros(k.TICK_FLOATS)
+    floats[k.PERIOD] = robot.substeps * robot.dt
+    floats[k.WEIGHT] = robot._mass * GRAVITY
+    floats[k.MIN_BASE_HEIGHT] = MIN_BASE_HEIGHT * com_height
+    return ints, floats
+
+
+def _copied_readings(robot: MujocoRobot) -> SensorReadings:
+    """``robot``'s sensor readings as copies (its joints not a run: fancy indexing copies)."""
+    d = robot.data
+    return frozen_from(  # every field: without the frozen dataclass's __setattr__s
+        SensorReadings,
+        {
+            "time": robot._step * robot.dt,
+            "joint_positions": d.qpos[robot._qpos_select],
+            "joint_velocities": d.qvel[robot._qvel_select],
+            "base_position": robot._base_position.copy(),
+            "base_orientation": robot._base_rotation.copy(),
+            "base_angular_velocity": robot._base_omega.copy(),
+            "foot_force": robot._foot_force.copy(),
+            "foot_moment": robot._foot_moment.copy(),
+        },
+    )
+
+
+def _live_readings(robot: MujocoRobot) -> SensorReadings:
+    """``robot``'s sensor readings as views of its data and tick array (its joints a run)."""
+    return frozen_from(  # every field: without the frozen dataclass's __setattr__s
+        SensorReadings,
+        {
+            "time": 0.0,
+            "joint_positions": robot._joint_q,
+            "joint_velocities": robot._joint_qd,
+            "base_position": robot._base_position,
+            "base_orientation": robot._base_rotation,
+            "base_angular_velocity": robot._base_omega,
+            "foot_force": robot._foot_force,
+            "foot_moment": robot._foot_moment,
+        },
+    )
 
 
 def _failure_of(

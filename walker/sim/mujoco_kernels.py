@@ -52,18 +52,19 @@ __all__ = [
 ]
 
 
-# The tick's float array: readings (written each tick), then constants
-WRENCHES = 0  # (2, 6) [torque, force] of each foot's contacts: workspace
-FOOT_FORCE = 12  # (2, 3) each foot's force [N]
-FOOT_MOMENT = 18  # (2, 3) its moment about the sole point [N m]
-# the true state, in ``TrueState``'s field order, from TRUTH to TRUTH_END:
-TRUTH = COM = 24  # (2,) the root's subtree COM [m]
-COM_VELOCITY = 26  # (2,) its velocity [m/s]
-ZMP = 28  # (2,) [m], kept while no foot carries load
-LEFT_FOOT, RIGHT_FOOT = 30, 33  # (3,) each: the sole sites [m]
-ZMP_OFFSET = 36  # (2,) the momentum's ZMP offset [m]
-YAWS = 38  # (3,) the left and right soles' headings, the root's [rad]
-TRUTH_END = 41
+# The tick's float array: the true state first (the array is the block ``TrueState``'s views
+# are of, ``walker.interfaces.true_state_of``'s layout), from TRUTH to TRUTH_END in its fields'
+# order, then the other readings (written each tick), then constants
+TRUTH = COM = 0  # (2,) the root's subtree COM [m]
+COM_VELOCITY = 2  # (2,) its velocity [m/s]
+ZMP = 4  # (2,) [m], kept while no foot carries load
+LEFT_FOOT, RIGHT_FOOT = 6, 9  # (3,) each: the sole sites [m]
+ZMP_OFFSET = 12  # (2,) the momentum's ZMP offset [m]
+YAWS = 14  # (3,) the left and right soles' headings, the root's [rad]
+TRUTH_END = 17
+WRENCHES = 17  # (2, 6) [torque, force] of each foot's contacts: workspace
+FOOT_FORCE = 29  # (2, 3) each foot's force [N]
+FOOT_MOMENT = 35  # (2, 3) its moment about the sole point [N m]
 VERTICAL = 41  # (2,) the feet's vertical forces [N]
 MOMENTUM = 43  # (3,) the last tick's subtree angular momentum [N m s]
 PERIOD = 46  # the control tick [s]
