@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import copy
 import math
+import threading
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -53,16 +55,21 @@ class RunResult:
         return str(self.summary["status"])
 
 
-def make_backend(name: str, scenario: Scenario):
+def make_backend(name: str, scenario: Scenario, model: Callable[[], object] | None = None):
+    """The backend ``name`` for ``scenario``; ``model``: for the full body, what returns its
+    compiled model (``walker.sim.mujoco_model.build_model``'s, being made elsewhere: called
+    when the robot needs it), or None to compile it here."""
     if name == "lipm":
         return LipmBackend(scenario)
     if name == "mujoco":
-        return make_full_body(scenario)
+        return make_full_body(scenario, model)
     raise BackendUnavailableError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
 
 
-def make_full_body(scenario: Scenario):
-    """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance."""
+def make_full_body(scenario: Scenario, model: Callable[[], object] | None = None):
+    """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance;
+    ``model``: what returns its compiled model (``walker.sim.mujoco_model.build_model``'s) when
+    it is being made elsewhere, called once the kinematics are built; None: compiled here."""
     from walker.jit_warm import warm_kernels
 
     warm_kernels()  # a cold kernel cache is compiled on all cores, before the first call
@@ -71,11 +78,12 @@ def make_full_body(scenario: Scenario):
     from walker.kinematics.whole_body import CommandKinematics
     from walker.sim.mujoco_backend import MujocoRobot
 
-    robot = MujocoRobot(scenario)
+    kinematics = CommandKinematics(scenario.robot_model)  # while a model given compiles
+    robot = MujocoRobot(scenario, None if model is None else model())
     plan = scenario.footstep_plan()
     stabilizer = Stabilizer(
         robot.description,
-        CommandKinematics(scenario.robot_model),
+        kinematics,
         scenario.controller.control_dt,
         heading_tracking=plan.turns,
     )
@@ -109,10 +117,9 @@ class Walk:
             scenario = scenario.with_seed(seed)
         self.scenario = scenario
         self.backend = backend
-        self._sim = make_backend(backend, scenario)
+        self._sim, self._ctrl, controller_s = _backend_and_controller(backend, scenario)
+        ctrl = self._ctrl
         wall0 = _time.perf_counter()
-        # compiled where the backend loads numba anyway (the full body), NumPy for a LIPM walk
-        self._ctrl = ctrl = WalkingController(scenario, compiled=backend != "lipm")
         if scenario.controller.momentum_preview > 0.0:
             offsets = self._sim.predicted_zmp_offsets(ctrl.nominal_plan)
             if offsets is not None:  # the full body's; a LIPM has none
@@ -137,7 +144,8 @@ class Walk:
         self._over = False  # fallen, diverged, or the walk has no ticks left
         # measure() only reads the state, so the measurement after one step is the next tick's
         self._true = self._sim.measure()
-        self._wall = _time.perf_counter() - wall0  # [s] spent on this walk, outside make_backend
+        # [s] spent on this walk outside make_backend: the controller's construction and this
+        self._wall = controller_s + _time.perf_counter() - wall0
 
     @property
     def time(self) -> float:
@@ -381,6 +389,69 @@ class Walk:
         ])  # fmt: skip
         dcm_end = final.com + final.com_velocity / ctrl.omega
         return SupportPolygon.from_points(feet).contains(dcm_end)
+
+
+def _backend_and_controller(
+    backend: str, scenario: Scenario
+) -> tuple[object, WalkingController, float]:
+    """``make_backend(backend, scenario)``, the walk's ``WalkingController`` (compiled where the
+    backend loads numba anyway, the full body; NumPy for a LIPM walk) and the seconds its
+    construction took.
+
+    The full body's model is compiled on a second thread while this one builds the controller
+    and the backend's kinematics: MuJoCo's compile (most of it the scene's skybox texture)
+    holds no GIL, so they overlap on a second core; the rest of the backend is made here after
+    them. The compile reads the
+    robot's file and the scenario, the controller shares nothing with it, so each is what it
+    would be alone, to the bit. The kernels are loaded (or compiled, on a cold cache) and the
+    full body's modules imported first, as the sequential order did, so no module is imported
+    by both threads at once. An error of the model's is raised before one of the controller's,
+    as in that order."""
+    compiled = backend != "lipm"
+    if backend != "mujoco":
+        sim = make_backend(backend, scenario)
+        t0 = _time.perf_counter()
+        return sim, WalkingController(scenario, compiled=compiled), _time.perf_counter() - t0
+    from walker.sim.mujoco_model import build_model
+
+    _load_full_body()
+    made: dict[str, object] = {}
+
+    def build() -> None:
+        try:
+            made["model"] = build_model(scenario, scenario.robot_model)
+        except BaseException as exc:  # re-raised on the caller's thread
+            made["error"] = exc
+
+    def built():
+        """The model, once the compile is done (its error raised here)."""
+        thread.join()
+        if "error" in made:
+            raise made["error"]
+        return made["model"]
+
+    thread = threading.Thread(target=build, name="walker-compile", daemon=True)
+    thread.start()
+    t0 = _time.perf_counter()
+    try:
+        ctrl = WalkingController(scenario, compiled=compiled)
+    except BaseException:  # the model's error first, the controller's if it has none
+        built()
+        raise
+    seconds = _time.perf_counter() - t0
+    return make_backend(backend, scenario, built), ctrl, seconds
+
+
+def _load_full_body() -> None:
+    """What ``make_full_body`` loads before it builds anything: the kernels (compiled on all
+    cores when the cache is cold, ``walker.jit_warm``) and the full body's modules."""
+    from walker.jit_warm import warm_kernels
+
+    warm_kernels()
+    import walker.fullbody  # noqa: F401  (imports mujoco and pinocchio)
+    import walker.kinematics.whole_body  # noqa: F401
+    import walker.sim.mujoco_backend  # noqa: F401
+    import walker.sim.mujoco_model  # noqa: F401
 
 
 def _record_fields(record, planar, poses, qpos_log, tick: int, cmd, after: TrueState, qpos) -> None:

@@ -1,0 +1,49 @@
+"""The walk's setup: the full body's model, compiled on a second thread while the controller is
+built, makes the backend a sequential construction makes, and its errors come first."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from walker import load_scenario
+from walker.control import WalkingController
+from walker.errors import ModelError
+from walker.runner import Walk, _backend_and_controller, make_backend
+
+
+def test_the_backend_built_beside_the_controller_is_the_sequential_ones_to_the_bit():
+    scenario = load_scenario("ten_steps")
+    sim, ctrl, seconds = _backend_and_controller("mujoco", scenario)
+    alone = make_backend("mujoco", scenario)
+    assert seconds > 0.0
+    np.testing.assert_array_equal(sim.robot.data.qpos, alone.robot.data.qpos)
+    np.testing.assert_array_equal(sim.robot.data.qvel, alone.robot.data.qvel)
+    assert sim.robot._tick_floats.tobytes() == alone.robot._tick_floats.tobytes()
+    plan = WalkingController(scenario, compiled=True).nominal_plan
+    assert ctrl.nominal_plan.zmp.tobytes() == plan.zmp.tobytes()
+
+
+def test_the_full_body_model_is_compiled_off_the_calling_thread_and_only_once(monkeypatch):
+    import walker.sim.mujoco_model as mujoco_model
+
+    threads = []
+    original = mujoco_model.build_model
+
+    def spy(scenario, robot):
+        threads.append(threading.current_thread())
+        return original(scenario, robot)
+
+    monkeypatch.setattr(mujoco_model, "build_model", spy)
+    sim, _, _ = _backend_and_controller("mujoco", load_scenario("ten_steps"))
+    assert threads and threads[0] is not threading.current_thread()  # beside the controller
+    assert len(threads) == 1  # the backend is made on that model, not on one of its own
+    assert sim.robot.model.opt.timestep == load_scenario("ten_steps").simulation.dt
+
+
+def test_a_model_error_is_raised_from_the_walk_before_the_controllers():
+    scenario = load_scenario("ten_steps", ["robot.mass=50"])
+    with pytest.raises(ModelError, match="robot.mass"):
+        Walk(scenario, "mujoco")
