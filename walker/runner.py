@@ -288,8 +288,9 @@ class Walk:
         step, measure, failed = sim.step, sim.measure, sim.failure
         expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
         tick = self._tick
+        schedule = ctrl.schedule  # its n_ticks: the walk's ticks under its present timing
         while tick < stop:
-            if tick == ctrl.n_ticks:  # the walk's steps were shortened: it is over already
+            if tick == schedule.n_ticks:  # the walk's steps were shortened: it is over already
                 self._over = True
                 break
             # the true and measured COM and DCM, into the log's rows (the last tick's packed

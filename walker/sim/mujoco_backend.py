@@ -284,7 +284,9 @@ class MujocoRobot:
         return _copied_readings(self)
 
     def foot_forces(self) -> NDArray[np.float64]:
-        return self._vertical.copy()
+        """The feet's vertical forces (left, right) [N]: a live view of the tick's array, as
+        ``truth``'s are (read within the tick)."""
+        return self._vertical
 
     def truth(self) -> TrueState:
         """The state the last tick's readings hold (``after_tick``: the headings of the soles'
