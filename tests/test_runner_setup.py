@@ -1,5 +1,6 @@
 """The walk's setup: the full body's model, compiled on a second thread while the controller is
-built, makes the backend a sequential construction makes, and its errors come first."""
+built, and its stance, settled on one while the momentum preview is computed, make the backend
+a sequential construction makes; the model's errors come first."""
 
 from __future__ import annotations
 
@@ -17,6 +18,9 @@ from walker.runner import Walk, _backend_and_controller, make_backend
 def test_the_backend_built_beside_the_controller_is_the_sequential_ones_to_the_bit():
     scenario = load_scenario("ten_steps")
     sim, ctrl, seconds = _backend_and_controller("mujoco", scenario)
+    assert sim.robot._settling is not None  # the stance settles on a second thread ...
+    sim.settled()
+    assert sim.robot._settling is None  # ... until settled() has waited for it
     alone = make_backend("mujoco", scenario)
     assert seconds > 0.0
     np.testing.assert_array_equal(sim.robot.data.qpos, alone.robot.data.qpos)
@@ -47,3 +51,18 @@ def test_a_model_error_is_raised_from_the_walk_before_the_controllers():
     scenario = load_scenario("ten_steps", ["robot.mass=50"])
     with pytest.raises(ModelError, match="robot.mass"):
         Walk(scenario, "mujoco")
+
+
+def test_a_settle_in_the_background_ends_in_the_state_of_one_in_the_foreground():
+    from walker.sim.mujoco_backend import MujocoRobot
+
+    scenario = load_scenario("ten_steps")
+    here, there = MujocoRobot(scenario), MujocoRobot(scenario)
+    here.reset()
+    there.reset(background=True)
+    there.settled()
+    there.settled()  # a second call has nothing left to do
+    assert here.data.qpos.tobytes() == there.data.qpos.tobytes()
+    assert here.data.qvel.tobytes() == there.data.qvel.tobytes()
+    assert here._tick_floats.tobytes() == there._tick_floats.tobytes()
+    assert here.data.time == there.data.time == 0.0

@@ -55,21 +55,34 @@ class RunResult:
         return str(self.summary["status"])
 
 
-def make_backend(name: str, scenario: Scenario, model: Callable[[], object] | None = None):
-    """The backend ``name`` for ``scenario``; ``model``: for the full body, what returns its
-    compiled model (``walker.sim.mujoco_model.build_model``'s, being made elsewhere: called
-    when the robot needs it), or None to compile it here."""
+def make_backend(
+    name: str,
+    scenario: Scenario,
+    model: Callable[[], object] | None = None,
+    settle_later: bool = False,
+):
+    """The backend ``name`` for ``scenario``; the full body's ``model`` and ``settle_later``
+    are ``make_full_body``'s."""
     if name == "lipm":
         return LipmBackend(scenario)
     if name == "mujoco":
-        return make_full_body(scenario, model)
+        return make_full_body(scenario, model, settle_later)
     raise BackendUnavailableError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
 
 
-def make_full_body(scenario: Scenario, model: Callable[[], object] | None = None):
-    """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance;
-    ``model``: what returns its compiled model (``walker.sim.mujoco_model.build_model``'s) when
-    it is being made elsewhere, called once the kinematics are built; None: compiled here."""
+def make_full_body(
+    scenario: Scenario, model: Callable[[], object] | None = None, settle_later: bool = False
+):
+    """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance.
+
+    Args:
+        scenario: the experiment.
+        model: what returns the robot's compiled model (``walker.sim.mujoco_model``'s
+            ``build_model``) when it is being made elsewhere, called once the kinematics are
+            built; None: compiled here.
+        settle_later: the stance's settle runs on a second thread: the backend's ``settled``
+            must come before anything else reads or steps it.
+    """
     from walker.jit_warm import warm_kernels
 
     warm_kernels()  # a cold kernel cache is compiled on all cores, before the first call
@@ -87,9 +100,8 @@ def make_full_body(scenario: Scenario, model: Callable[[], object] | None = None
         scenario.controller.control_dt,
         heading_tracking=plan.turns,
     )
-    return FullBodyBackend(
-        robot, stabilizer, np.append(plan.initial_left, 0.0), np.append(plan.initial_right, 0.0)
-    )
+    feet = (np.append(plan.initial_left, 0.0), np.append(plan.initial_right, 0.0))
+    return FullBodyBackend(robot, stabilizer, *feet, settle_later=settle_later)
 
 
 class Walk:
@@ -124,10 +136,11 @@ class Walk:
             offsets = self._sim.predicted_zmp_offsets(ctrl.nominal_plan)
             if offsets is not None:  # the full body's; a LIPM has none
                 ctrl.set_momentum_preview(offsets)
+        settled = getattr(self._sim, "settled", None)
+        if settled is not None:  # the full body's settle, run beside the preview
+            settled()
         self._pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
-        n = (
-            ctrl.max_ticks
-        )  # step timing can make the walk longer (n_ticks is the walk as it stands)
+        n = ctrl.max_ticks  # step timing can make the walk longer (n_ticks: as it stands)
         self._n = n
         rng = np.random.default_rng(scenario.simulation.seed)
         # the whole run's noise, drawn now: a fork needs no generator state
@@ -404,7 +417,9 @@ def _backend_and_controller(
     holds no GIL, so they overlap on a second core; the rest of the backend is made here after
     them. The compile reads the
     robot's file and the scenario, the controller shares nothing with it, so each is what it
-    would be alone, to the bit. The kernels are loaded (or compiled, on a cold cache) and the
+    would be alone, to the bit. The backend's stance then settles on a second thread too (its
+    one ``mj_step`` call holds no GIL), while the walk's momentum preview is computed on this
+    one (``Walk`` calls the backend's ``settled`` before it reads it). The kernels are loaded (or compiled, on a cold cache) and the
     full body's modules imported first, as the sequential order did, so no module is imported
     by both threads at once. An error of the model's is raised before one of the controller's,
     as in that order."""
@@ -440,7 +455,7 @@ def _backend_and_controller(
         built()
         raise
     seconds = _time.perf_counter() - t0
-    return make_backend(backend, scenario, built), ctrl, seconds
+    return make_backend(backend, scenario, built, settle_later=True), ctrl, seconds
 
 
 def _load_full_body() -> None:

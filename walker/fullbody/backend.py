@@ -23,14 +23,18 @@ class FullBodyBackend:
         stabilizer: Stabilizer,
         left_foot: NDArray[np.float64],
         right_foot: NDArray[np.float64],
+        settle_later: bool = False,
     ) -> None:
+        """The backend on ``robot``, standing (``reset``); ``settle_later``: the robot's settle
+        runs on a second thread (a ``MujocoRobot``'s ``reset(background=True)``) and
+        ``settled`` must come before anything else reads or steps the backend."""
         self.robot = robot
         self.stabilizer = stabilizer
         self.name = robot.name
         self._feet = (np.asarray(left_foot, dtype=float), np.asarray(right_foot, dtype=float))
-        self.reset()
+        self.reset(settle_later)
 
-    def reset(self) -> None:
+    def reset(self, settle_later: bool = False) -> None:
         """The robot stands in the plan's initial stance (soles at ``left_foot``/``right_foot``,
         COM over their midpoint, torso upright): a plan whose feet are elsewhere than the real
         ones would put the first ZMP off the real sole.
@@ -38,7 +42,9 @@ class FullBodyBackend:
         The servos hold the stance with the torques standing needs by feed-forward where their
         own stiffness would leave a joint further from its angle than the IK accepts
         (``accept_rad``): soft servos cannot stand without it (a 34 kg humanoid on kp 75 N m /
-        rad servos sags to the floor), stiff ones hold the stance by themselves."""
+        rad servos sags to the floor), stiff ones hold the stance by themselves.
+
+        ``settle_later``: the robot's settle runs on a second thread, ``settled`` finishes it."""
         kinematics = self.stabilizer.kinematics
         stance = kinematics.stance(*self._feet)
         q = stance.qpos_mujoco  # [x y z qw qx qy qz, joints]
@@ -46,8 +52,18 @@ class FullBodyBackend:
         sag = np.abs(torques) / np.maximum(self.stabilizer.description.joint_kp, 1e-300)
         if float(np.max(sag)) <= kinematics.ik.accept_rad:
             torques = None
-        self.robot.reset(q[:3], q[3:7], stance.joint_positions, torques)
+        if settle_later:
+            self.robot.reset(q[:3], q[3:7], stance.joint_positions, torques, background=True)
+        else:
+            self.robot.reset(q[:3], q[3:7], stance.joint_positions, torques)
         self.stabilizer.reset()
+
+    def settled(self) -> None:
+        """Wait for a settle left to a second thread (``reset(settle_later=True)``) and finish
+        the robot's reset; nothing to do otherwise."""
+        settled = getattr(self.robot, "settled", None)
+        if settled is not None:
+            settled()
 
     def step(self, command: Command, pushes: PushSchedule) -> None:
         robot, stabilizer = self.robot, self.stabilizer

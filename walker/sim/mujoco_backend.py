@@ -35,6 +35,7 @@ warning.
 from __future__ import annotations
 
 import copy
+import threading
 from dataclasses import replace
 
 import mujoco
@@ -123,6 +124,7 @@ class MujocoRobot:
         # after_tick's packed numbers (``walker.sim.mujoco_kernels``' layout)
         self._tick_ints, self._tick_floats = _tick_arrays(self, robot.com_height)
         self._no_contact = int(np.flatnonzero(~self._bad_geom)[0])  # a geom that is no fall
+        self._settling: _Settle | None = None  # a reset's settle running on a second thread
         self._make_views()
 
     # the attributes that are views of ``data``, of the model or of the tick's own arrays, and
@@ -207,11 +209,15 @@ class MujocoRobot:
         base_quaternion_wxyz: NDArray[np.float64] | None = None,
         joint_positions: NDArray[np.float64] | None = None,
         joint_torques: NDArray[np.float64] | None = None,
+        background: bool = False,
     ) -> None:
         """Stand in the given configuration (default: the model's home posture) and let the
         servos settle on it for ``SETTLE_TIME``, holding ``joint_torques`` [N m] by feed-forward
         (what standing needs: soft servos would sag to the floor without it), so the walk does
-        not begin with the drop onto the floor and the servo sag. Time restarts at 0."""
+        not begin with the drop onto the floor and the servo sag. Time restarts at 0.
+
+        ``background``: the settle's ``mj_step`` (no GIL held) runs on a second thread, and
+        ``settled`` finishes the reset: nothing may read or drive the robot before it."""
         m, d = self.model, self.data
         reset_home(self.robot_model, m, d)
         if base_position is not None:
@@ -225,7 +231,26 @@ class MujocoRobot:
         zero = np.zeros_like(q)
         tau = zero if joint_torques is None else np.asarray(joint_torques, dtype=float)
         self.apply(JointCommand(q, zero, desc.joint_kp, desc.joint_kd, tau))
-        mujoco.mj_step(m, d, int(round(SETTLE_TIME / self.dt)))
+        steps = int(round(SETTLE_TIME / self.dt))
+        if background:
+            self._settling = _Settle(m, d, steps)
+            return
+        mujoco.mj_step(m, d, steps)
+        self._after_settle()
+
+    def settled(self) -> None:
+        """Finish a reset whose settle runs on a second thread (``reset(background=True)``):
+        wait for its physics (raising its error), read the settled state; else nothing."""
+        settling = self._settling
+        if settling is None:
+            return
+        self._settling = None
+        settling.wait()
+        self._after_settle()
+
+    def _after_settle(self) -> None:
+        """The reset's end, once the settle's physics is done: time 0 and the tick's readings."""
+        m, d = self.model, self.data
         d.time = 0.0
         mujoco.mj_forward(m, d)
         if self._rne_post:
@@ -284,8 +309,7 @@ class MujocoRobot:
         return _copied_readings(self)
 
     def foot_forces(self) -> NDArray[np.float64]:
-        """The feet's vertical forces (left, right) [N]: a live view of the tick's array, as
-        ``truth``'s are (read within the tick)."""
+        """The feet's vertical forces (left, right) [N]: a live view, as ``truth``'s arrays."""
         return self._vertical
 
     def truth(self) -> TrueState:
@@ -344,6 +368,29 @@ class MujocoRobot:
             row[0] = geoms[0] if geoms.shape[0] else self._no_contact
             geoms = row
         return after_tick(*self._after_args, geoms)
+
+
+class _Settle:
+    """``mujoco.mj_step(model, data, steps)`` on a second thread (it releases the GIL)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> None:
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(
+            target=self._run, args=(model, data, steps), name="walker-settle", daemon=True
+        )
+        self._thread.start()
+
+    def _run(self, model: mujoco.MjModel, data: mujoco.MjData, steps: int) -> None:
+        try:
+            mujoco.mj_step(model, data, steps)
+        except BaseException as exc:  # raised by ``wait``, on the caller's thread
+            self._error = exc
+
+    def wait(self) -> None:
+        """Until the steps are done; their error, if any, raised here."""
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
 
 
 def _tick_arrays(robot: MujocoRobot, com_height: float) -> tuple[NDArray, NDArray]:
