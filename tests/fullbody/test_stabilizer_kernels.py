@@ -200,27 +200,40 @@ def _axes(rng, joints=2):
     return axes / np.linalg.norm(axes, axis=1, keepdims=True)
 
 
+def _axis_table(left_axes, right_axes):
+    """The axes as ``MeasuredKinematics.axis_table`` holds them: rows 3 to 5 of each ankle
+    joint's velocity column (6 + its joint index), (6, nv) Fortran order."""
+    table = np.zeros((6, N_JOINTS + 6), order="F")
+    for axes, ankles in zip((left_axes, right_axes), ANKLES, strict=True):
+        table[3:, [6 + j for j in ankles]] = axes.T
+    return table
+
+
 def _legs_case(rng, fixed, swing):
     n = N_JOINTS
     nv = n + 6
     gains = np.array([rng.uniform(50, 300, n), rng.uniform(1, 5, n), rng.uniform(0.1, 1, n)])
     share = np.array([0.3, 0.7]) if swing == 0 else np.array([swing == -1, swing == 1], float)
-    inputs = (swing, _axes(rng), _axes(rng), rng.normal(0, 10, n), rng.normal(0, 10, nv),
-              rng.normal(0, 10, nv))  # fmt: skip
+    left_axes, right_axes = _axes(rng), _axes(rng)
+    # the feed-forward and each sole's Jacobian (C order, as Pinocchio's frame Jacobians)
+    inputs = (swing, rng.normal(0, 10, n), rng.normal(0, 1, (6, nv)), rng.normal(0, 1, (6, nv)))
     state, ticks = k.new_state()
     view = k.state_views(state, ticks)
     view["weights"][:], view["contact"][:] = rng.uniform(0, 1, 2), rng.uniform(0, 1, 2)
     view["share"][:] = share
     view["moments"][:] = rng.normal(0, 20, (2, 3))
+    view["wrenches"][:] = rng.normal(0, 100, (2, 6))
     return {
         "inputs": inputs, "out": np.empty((3, n)),
         "arrays": (_params(), _index(), gains, fixed, state),
-        "weights": view["weights"], "contact": view["contact"], "share": view["share"],
+        "axes": (left_axes, right_axes), "table": _axis_table(left_axes, right_axes),
+        "generalized": np.zeros((2, nv)), "weights": view["weights"],
+        "contact": view["contact"], "share": view["share"], "wrenches": view["wrenches"],
     }  # fmt: skip
 
 
 def _legs(fn, case):
-    fn(*case["inputs"], case["out"], *case["arrays"])
+    fn(*case["inputs"], case["out"], *case["arrays"], case["table"], case["generalized"])
 
 
 @pytest.mark.parametrize("fixed", [False, True])
@@ -232,16 +245,17 @@ def test_the_compiled_leg_commands_are_their_python_to_the_bit(fixed, swing):
         _legs(k.leg_commands, case)
         _legs(k.leg_commands.py_func, twin)
         assert _same_bits(case["out"], twin["out"])
+        assert _same_bits(case["generalized"], twin["generalized"])
 
 
 def test_fixed_servos_make_a_loaded_ankle_a_torque_source_and_carry_the_inverse_dynamics():
     case = _legs_case(np.random.default_rng(1), True, 1)
     _legs(k.leg_commands, case)
-    swing, left_axes, right_axes, ff = case["inputs"][:4]
+    ff = case["inputs"][1]
     kp, kd, tau = case["out"]
     gains, weights = case["arrays"][2], case["weights"]
     moments = k.state_views(case["arrays"][-1], k.new_state()[1])["moments"]
-    for i, axes in enumerate((left_axes, right_axes)):
+    for i, axes in enumerate(case["axes"]):
         torques = axes.dot(moments[i])  # step 3: (c - a) x e_j . F = e_j . m
         a = ANKLES[i]
         free = 1.0 - weights[i]
@@ -259,7 +273,6 @@ def test_the_ankle_torques_are_numpy_s_product_of_the_axes_and_the_moment_to_the
     rng = np.random.default_rng(11)
     for seed in range(500):
         case = _legs_case(rng, False, 1 - seed % 3)
-        swing, _, _, *rest = case["inputs"]
         params, index, gains, fixed, state = case["arrays"]
         view = k.state_views(state, k.new_state()[1])
         view["weights"][:] = (1.0, 1.0)
@@ -267,24 +280,54 @@ def test_the_ankle_torques_are_numpy_s_product_of_the_axes_and_the_moment_to_the
         view["moments"][rng.random((2, 3)) < 0.1] = 0.0
         axes = [_axes(rng), _axes(rng)]
         axes[seed % 2][rng.integers(2), rng.integers(3)] = 0.0
+        table = _axis_table(*axes)
         for fn in (k.leg_commands, k.leg_commands.py_func):
             out = np.zeros_like(case["out"])
-            fn(swing, *axes, *rest, out, params, index, gains, fixed, state)
+            fn(*case["inputs"], out, params, index, gains, fixed, state, table,
+               case["generalized"])  # fmt: skip
             for i in range(2):
                 expected = axes[i].dot(view["moments"][i])
                 assert _same_bits(out[2, ANKLES[i]], expected), (seed, fn)
 
 
+def test_a_foot_s_planned_wrench_goes_through_numpy_s_product_with_its_jacobian_to_the_bit():
+    """Each foot with a share gets ``J.T.dot(f)`` (numpy's dgemv on Pinocchio's C-ordered
+    Jacobian), of Jacobians of several widths and wrenches of any size;
+    a foot without a share leaves its row as it was."""
+    rng = np.random.default_rng(12)
+    for seed in range(400):
+        case = _legs_case(rng, False, 1 - seed % 3)
+        nv = (N_JOINTS + 6, 26, 41)[seed % 3]  # the test's joints, the humanoid's, more
+        wide = [rng.normal(0, 1, (6, nv)) * 10.0 ** rng.uniform(-3, 1) for _ in range(2)]
+        case["inputs"] = (*case["inputs"][:2], *wide)
+        case["generalized"] = np.full((2, nv), np.nan)
+        case["wrenches"][:] = rng.normal(0, 1, (2, 6)) * 10.0 ** rng.uniform(-2, 3, (2, 6))
+        table = np.zeros((6, nv), order="F")
+        table[:, : N_JOINTS + 6] = case["table"]
+        case["table"] = table
+        for fn in (k.leg_commands, k.leg_commands.py_func):
+            _legs(fn, case)
+            for i in range(2):
+                if case["share"][i] > 0.0:
+                    expected = wide[i].T.dot(case["wrenches"][i])
+                    assert _same_bits(case["generalized"][i], expected), (seed, fn)
+                else:
+                    assert np.all(np.isnan(case["generalized"][i]))
+
+
 def test_impedance_legs_carry_gravity_less_their_planned_wrench_on_gains_of_their_load():
     case = _legs_case(np.random.default_rng(2), False, 0)
     _legs(k.leg_commands, case)
-    _, _, _, gravity, left_jtf, right_jtf = case["inputs"]
+    _, gravity, left_jacobian, right_jacobian = case["inputs"]
     kp, kd, tau = case["out"]
     gains, weights, contact, share = (
         case["arrays"][2],
         case["weights"],
         case["contact"],
         case["share"],
+    )
+    left_jtf, right_jtf = (
+        j.T @ w for j, w in zip((left_jacobian, right_jacobian), case["wrenches"], strict=True)
     )
     for i, jtf in enumerate((left_jtf, right_jtf)):
         upper = [j for j in LEGS[i] if j not in ANKLES[i]]

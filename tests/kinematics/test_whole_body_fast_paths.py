@@ -119,6 +119,40 @@ def test_ankle_axes_are_the_joint_rotations_times_the_local_axes(stabilizer):
             assert np.array_equal(_bits(fk.ankle_axes(foot)), _bits(expected))
 
 
+def test_the_axis_table_holds_the_ankle_axes_after_the_tick_s_other_kinematics(stabilizer):
+    """Rows 3 to 5 of each ankle joint's velocity column are its world axis, bit for bit as
+    ``ankle_axes`` forms it, also once the legs' gravity, inertia and sole Jacobians have run
+    on the same data (as in a tick), and the measured placements are ``forwardKinematics``'."""
+    rng = np.random.default_rng(19)
+    fk = stabilizer.fk
+    reference = fk._model.createData()
+    for fk in _measured(stabilizer, rng):
+        pin.forwardKinematics(fk._model, reference, fk._q)
+        for j in range(fk._model.njoints):
+            assert np.array_equal(
+                _bits(reference.oMi[j].homogeneous), _bits(fk._data.oMi[j].homogeneous)
+            )
+        fk.gravity_and_inertia(rng.normal(size=fk._model.nv - 6))
+        fk.gravity()
+        fk.sole_jacobian(0), fk.sole_jacobian(1)
+        table = fk.axis_table()
+        assert table.shape == (6, fk._model.nv) and table.flags.f_contiguous
+        for foot, columns in enumerate(fk.ankle_columns):
+            assert np.array_equal(_bits(table[3:, columns].T), _bits(fk.ankle_axes(foot)))
+
+
+def test_without_coordinate_axes_the_axis_table_is_filled_from_the_rotations(stabilizer):
+    """An ankle axis that is not a coordinate axis of its joint's frame: the table is
+    ``ankle_axes``' rotations times the local axes, and the update is ``forwardKinematics``."""
+    twin = copy.deepcopy(stabilizer)
+    twin.fk._axes_in_jacobian = False
+    rng = np.random.default_rng(23)
+    for fk in _measured(twin, rng):
+        table = fk.axis_table()
+        for foot, columns in enumerate(fk.ankle_columns):
+            assert np.array_equal(_bits(table[3:, columns].T), _bits(fk.ankle_axes(foot)))
+
+
 def test_a_copy_solves_on_its_own_buffers(stabilizer):
     rng = np.random.default_rng(17)
     fk = next(_measured(stabilizer, rng))

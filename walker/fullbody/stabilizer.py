@@ -371,12 +371,17 @@ class LegServos:
         self._params, self._index = params, index
         n = self._joints = len(description.joint_names)
         self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
-        self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without a share
+        nv = kinematics.ik.model.nv
+        # the Jacobian of a foot without a share (not read; C order, as Pinocchio's frame
+        # Jacobians: one compiled signature) and each foot's J^T f
+        self._no_jacobian = np.zeros((6, nv))
+        self._generalized = np.zeros((2, nv))
         # leg_commands forms a loaded foot's ankle torques as dgemv forms the product of two or
-        # more axes with the foot's moment (an unloaded foot's axes, these, are not read)
+        # more axes with the foot's moment, and reads joint j's axis in velocity column 6 + j
         if any(len(idx) < 2 for idx in ankle_idx):
             raise ValueError("each foot needs two or more ankle joints")
-        self._no_axes = np.zeros((len(ankle_idx[0]), 3))
+        if fk.ankle_columns != [[6 + int(j) for j in idx] for idx in ankle_idx]:
+            raise ValueError("the model's velocity order differs from the robot's joint order")
         # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
         # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
         self.fixed = fixed_gains(description)
@@ -403,20 +408,17 @@ class LegServos:
             return -1
         return 0 if swing == 1 else 1  # the planner's LEFT, RIGHT: feet 0, 1
 
-    def command(self, swing, accel_leg, state, weights, share, wrenches, qdd):
+    def command(self, swing, accel_leg, state, share, wrenches, qdd):
         """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
         tick: the loaded ankles' torques (step 3: the ankle axes times each loaded foot's
         moment of ``state``) and the legs' share of the planned ``wrenches`` (per foot), on the
-        contact ``weights`` and the plan's ``share`` (views of the stabilizer's ``state``
-        table: ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries
-        its own inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint
-        accelerations [rad/s^2]."""
+        contact weights and the plan's ``share`` (views of the stabilizer's ``state`` table:
+        ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries its own
+        inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint accelerations
+        [rad/s^2]."""
         fk = self.fk
-        # the axes first: the measured data as the tick's forward kinematics placed it
-        left, right = weights.tolist()
-        left = fk.ankle_axes(0) if left != 0.0 else self._no_axes
-        right = fk.ankle_axes(1) if right != 0.0 else self._no_axes
-        generalized = [self._unused, self._unused]  # each foot's J^T f
+        axes = fk.axis_table()  # first: the measured data as the tick's kinematics placed it
+        left = right = self._no_jacobian  # each foot's sole Jacobian, for its J^T f
         if self.fixed:
             feedforward = self._inverse_dynamics(share, wrenches, qdd)
         else:
@@ -424,15 +426,16 @@ class LegServos:
                 feedforward = fk.gravity_and_inertia(self.accel)
             else:
                 feedforward = fk.gravity()
-            for i, part in enumerate(share.tolist()):
-                if part > 0.0:
-                    generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
+            left_share, right_share = share.tolist()
+            if left_share > 0.0:
+                left = fk.sole_jacobian(0)
+            if right_share > 0.0:
+                right = fk.sole_jacobian(1)
         out = np.empty((3, self._joints))
         leg_commands(
-            swing, left, right, feedforward, generalized[0], generalized[1], out,
-            *self._constants, state,
-        )  # fmt: skip
-        return out[0], out[1], out[2]
+            swing, feedforward, left, right, out, *self._constants, state, axes, self._generalized
+        )
+        return out
 
     def _inverse_dynamics(self, share, wrenches, qdd) -> NDArray[np.float64]:
         """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
@@ -617,9 +620,8 @@ class Stabilizer:
         accel_leg = legs.accel_leg(swing)
         qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles)
         kp, kd, tau = legs.command(  # 7.
-            swing, accel_leg, self._state, self._weights, self._share, self._wrench_rows,
-            self._qdd,
-        )  # fmt: skip
+            swing, accel_leg, self._state, self._share, self._wrench_rows, self._qdd
+        )
         # the servo target ramps from the last tick's solution to this one over the tick
         # (every field given: without the frozen dataclass's per-field __setattr__)
         return frozen_from(

@@ -7,14 +7,15 @@ numba (``WALKER_NO_JIT=1`` runs these functions as Python). ``min`` and ``max`` 
 (``_least``, ``_most`` as Python's builtins choose, ``_np_least``, ``_np_most`` as NumPy's
 ``minimum``, ``maximum`` and ``clip`` do), so that ties and signed zeros come out as they did.
 
-The products NumPy hands to BLAS stay NumPy calls between the kernels: a sole Jacobian's
-transpose times a wrench, a 2-D rotation times a vector (a turned sole's CoP target and tilt).
-OpenBLAS forms them with fused multiply-adds in an order of its own (the Jacobian's in an
-order that changes with the column's place in its SIMD blocks), which a loop here would not
-reproduce. The one such product in a kernel is the ankle axes (two or more rows) times a
-foot's moment in ``leg_commands``: ``dgemv`` forms each row's three terms as
-``fma(a2, m2, fma(a0, m0, a1 m1))`` (``walker.fma``) added to its zeroed output, and the kernel
-does the same (the tests check it against NumPy, signed zeros included).
+OpenBLAS forms the products NumPy hands it with fused multiply-adds in an order of its own (a
+Jacobian's in an order that changes with the column's place in its SIMD blocks), which a loop
+here would not reproduce. So a 2-D rotation times a vector (a turned sole's CoP target and
+tilt) stays a NumPy call between the kernels, and a sole Jacobian's transpose times a wrench
+is BLAS's own ``dgemv`` in ``leg_commands`` (``walker.kinematics.lapack.gemv_into``: the
+routine and operands of numpy's ``J.T.dot(f)``). The ankle axes (two or more rows) times a
+foot's moment, also in ``leg_commands``, is written out: ``dgemv`` forms each row's three
+terms as ``fma(a2, m2, fma(a0, m0, a1 m1))`` (``walker.fma``) added to its zeroed output, and
+the kernel does the same (the tests check it against NumPy, signed zeros included).
 
 The feet are indexed 0 (left, the planner's side +1) and 1 (right, side -1). Joint index sets
 come as rows of one table (``index_table``), each row padded with -1. The arguments come in
@@ -35,6 +36,7 @@ from numpy.typing import NDArray
 
 from walker.fma import fma
 from walker.jit import kernel
+from walker.kinematics.lapack import gemv_into
 
 __all__ = [
     "PARAMS",
@@ -549,21 +551,23 @@ def joint_targets(
 
 @kernel
 def leg_commands(
-    swing: int, left_axes: NDArray[np.float64], right_axes: NDArray[np.float64],
-    feedforward: NDArray[np.float64], left_generalized: NDArray[np.float64],
-    right_generalized: NDArray[np.float64], out: NDArray[np.float64], params: NDArray,
+    swing: int, feedforward: NDArray[np.float64], left_jacobian: NDArray[np.float64],
+    right_jacobian: NDArray[np.float64], out: NDArray[np.float64], params: NDArray,
     index: NDArray[np.int64], servo_gains: NDArray[np.float64], fixed: bool,
-    state: NDArray[np.float64],
+    state: NDArray[np.float64], axes: NDArray[np.float64], generalized: NDArray[np.float64],
 ) -> None:  # fmt: skip
     """Steps 3 and 7's gains and torques, the rows of ``out``: ``kp``, ``kd`` from
     ``servo_gains`` (the servos' kp, kd, and the swing ankle's damping, per joint), ``tau`` the
-    loaded ankles' torques (weight times ``e_j . m``: the foot's ankle axes ``left_axes``,
-    ``right_axes``, a row per ankle joint in its order, read only for a loaded foot, times its
+    loaded ankles' torques (weight times ``e_j . m``: ankle joint ``j``'s world axis ``e_j``,
+    rows 3 to 5 of column ``6 + j`` of ``axes`` (nv columns: the measured joint Jacobians'
+    angular rows, ``MeasuredKinematics.axis_table``), read only for a loaded foot, times its
     ``moments`` row of ``state``) and the legs' feed-forward. ``fixed``: ``feedforward`` is the
     commanded motion's inverse dynamics; else it is the gravity (and swing inertia) torque, and
-    ``left_generalized``, ``right_generalized`` are the feet's ``J^T f`` (nv; read only for a
-    foot with a share). The contact weights and the shares are rows of the stabilizer's
-    ``state`` table."""
+    each foot with a share carries its planned wrench (its ``wrenches`` row of ``state``)
+    through its sole's Jacobian ``left_jacobian``, ``right_jacobian`` ((6, nv), C order, as
+    Pinocchio's frame Jacobians come; read only for a foot with a share): ``J^T f`` into its row of
+    ``generalized`` (2, nv), as numpy's ``J.T.dot(f)`` forms it (``dgemv``). The contact
+    weights and the shares are rows of the stabilizer's ``state`` table."""
     kp, kd, tau = out[0], out[1], out[2]
     weights, contact, share = state[ROW_WEIGHTS], state[ROW_CONTACT], state[ROW_SHARE]
     for j in range(kp.shape[0]):
@@ -572,24 +576,30 @@ def leg_commands(
         tau[j] = 0.0
     for i in range(2):  # 3.
         if weights[i] != 0.0:
-            axes = left_axes if i == 0 else right_axes
             row = ROW_MOMENTS + i
             mx, my, mz = state[row, 0], state[row, 1], state[row, 2]
             for k in range(index.shape[1]):
                 j = index[ANKLES + i, k]
                 if j < 0:
                     break
+                ex, ey, ez = axes[3, 6 + j], axes[4, 6 + j], axes[5, 6 + j]
                 # the axes times the moment as OpenBLAS's dgemv forms a row of two or more
                 # (added to the zeroed output: a -0 comes out +0)
-                torque = 0.0 + fma(axes[k, 2], mz, fma(axes[k, 0], mx, axes[k, 1] * my))
+                torque = 0.0 + fma(ez, mz, fma(ex, mx, ey * my))
                 tau[j] = weights[i] * torque
     if fixed:
         _fixed_legs(feedforward, kp, kd, tau, index, weights)
-    else:
-        _scheduled_legs(
-            swing, feedforward, left_generalized, right_generalized, kp, kd, tau, params, index,
-            servo_gains, weights, contact, share,
-        )  # fmt: skip
+        return
+    wrenches = state.reshape(-1)[3 * ROW_WRENCHES : 3 * ROW_WRENCHES + 12]
+    for i in range(2):  # each foot's J^T f
+        if share[i] > 0.0:
+            jacobian = left_jacobian if i == 0 else right_jacobian
+            # J C-ordered: its transpose is Fortran's (nv, 6), as numpy hands it to dgemv
+            gemv_into(False, jacobian.T, wrenches[6 * i : 6 * i + 6], generalized[i])
+    _scheduled_legs(
+        swing, feedforward, generalized, kp, kd, tau, params, index, servo_gains, weights,
+        contact, share,
+    )  # fmt: skip
 
 
 @kernel
@@ -619,15 +629,15 @@ def _fixed_legs(
 
 @kernel
 def _scheduled_legs(
-    swing: int, gravity: NDArray[np.float64], left_generalized: NDArray[np.float64],
-    right_generalized: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
+    swing: int, gravity: NDArray[np.float64], generalized: NDArray[np.float64],
+    kp: NDArray[np.float64], kd: NDArray[np.float64],
     tau: NDArray[np.float64], params: NDArray, index: NDArray[np.int64],
     servo_gains: NDArray[np.float64], weights: NDArray[np.float64],
     contact: NDArray[np.float64], share: NDArray[np.float64],
 ) -> None:  # fmt: skip
     """Step 7 on impedance drives: an unloaded ankle a soft impedance; each leg's hips and knee
-    carry ``gravity`` less the foot's planned ``J^T f``, on gains scaled with its load; a waist
-    carries gravity less both feet's."""
+    carry ``gravity`` less the foot's planned ``J^T f`` (its row of ``generalized``, nv), on
+    gains scaled with its load; a waist carries gravity less both feet's."""
     p = params
     width = index.shape[1]
     for i in range(2):
@@ -644,7 +654,7 @@ def _scheduled_legs(
                 break
             ff = gravity[j]
             if share[i] > 0.0:
-                ff = ff - (left_generalized if i == 0 else right_generalized)[6 + j]
+                ff = ff - generalized[i, 6 + j]
             tau[j] += ff
         # the measured weight, not the latched one (unless latch_leg_stiffness)
         carried = weights[i] if p[P_LATCH_LEG_STIFFNESS] else contact[i]
@@ -664,7 +674,7 @@ def _scheduled_legs(
             break
         ff = gravity[j]
         if share[0] > 0.0:
-            ff -= left_generalized[6 + j]
+            ff -= generalized[0, 6 + j]
         if share[1] > 0.0:
-            ff -= right_generalized[6 + j]
+            ff -= generalized[1, 6 + j]
         tau[j] += ff

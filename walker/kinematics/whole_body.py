@@ -254,6 +254,16 @@ class MeasuredKinematics:
         self._axis_columns = [
             [_unit_axis(axis) for axis in axes] for axes in self._axes_local
         ]  # fmt: skip
+        # each ankle joint's velocity column; with every ankle axis a coordinate axis of its
+        # joint's frame, the joint Jacobians' angular rows there are the world axes (Pinocchio
+        # forms a revolute joint's column as its world rotation's column: the same floats), so
+        # ``update`` computes them (``computeJointJacobians``: the same placements as
+        # ``forwardKinematics``) and ``axis_table`` is that matrix; else a table of its own
+        self._ankle_columns = [[model.joints[j].idx_v for j in ids] for ids in self._joint_ids]
+        self._axes_in_jacobian = all(
+            column is not None for columns in self._axis_columns for column in columns
+        )
+        self._axis_table = np.zeros((6, model.nv), order="F")
         self._q = q.copy()
         self._data_correction = self._model.createData()
         self._data_dynamics = self._model.createData()
@@ -284,6 +294,7 @@ class MeasuredKinematics:
         (eigenpy maps its storage without a copy; made again on a deep copy, whose data is new):
         reading them costs a tenth of ``data.oMi[j].rotation``."""
         oMi = self._data.oMi
+        self._joint_jacobians = self._data.J  # a view, (6, nv) Fortran order
         self._joint_rotations = [[oMi[j].rotation for j in ids] for ids in self._joint_ids]
         # each sole's and ankle's placement in the measured data, as views
         oMf = self._data.oMf
@@ -324,7 +335,10 @@ class MeasuredKinematics:
         q = self._q
         # [position, pin.Quaternion(base_rotation).coeffs(), joints], bit for bit
         measured_configuration(q, base_position, base_rotation, joints)
-        pin.forwardKinematics(self._model, self._data, q)
+        if self._axes_in_jacobian:  # the placements and the joint Jacobians (see __init__)
+            pin.computeJointJacobians(self._model, self._data, q)
+        else:
+            pin.forwardKinematics(self._model, self._data, q)
 
     def gravity(self) -> NDArray[np.float64]:
         """The joint torques that hold the measured configuration against gravity with the base
@@ -457,6 +471,25 @@ class MeasuredKinematics:
         until the next ``update``."""
         pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot])
         return self._ankle_points[foot]
+
+    @property
+    def ankle_columns(self) -> list[list[int]]:
+        """Per foot (0 left, 1 right), each ankle joint's velocity column (its index in nv)."""
+        return [list(columns) for columns in self._ankle_columns]
+
+    def axis_table(self) -> NDArray[np.float64]:
+        """The ankle joints' world axes at the measured configuration as a (6, nv) Fortran-ordered
+        matrix: rows 3 to 5 of each ankle joint's column (``ankle_columns``) its axis, the rows
+        of ``ankle_axes`` (the other entries are not these axes). The measured joint Jacobians
+        themselves when every ankle axis is a coordinate axis of its joint (valid until the
+        next ``update``), else an array of this object's, rewritten by the next call."""
+        if self._axes_in_jacobian:
+            return self._joint_jacobians
+        table = self._axis_table
+        for columns, sources in zip(self._ankle_columns, self._axis_sources, strict=True):
+            for column, (source, axis) in zip(columns, sources, strict=True):
+                table[3:, column] = source if axis is None else source.dot(axis)
+        return table
 
     def ankle_axes(self, foot: int) -> NDArray[np.float64]:
         """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
