@@ -239,3 +239,27 @@ def test_a_copy_corrects_a_sole_on_its_own_buffers_as_the_original(stabilizer):
     assert not np.shares_memory(mine, fk._steps[n])  # the caller's own copy
     assert np.abs(mine).max() > 0.0
     assert np.array_equal(_bits(mine), _bits(theirs))
+
+
+@pytest.mark.parametrize("limited", [False, True])
+def test_a_correction_into_out_is_the_one_returned_bit_for_bit(stabilizer, limited):
+    """With ``out`` the step is written there (and returned), the same floats as the new array
+    without it, also when a joint limit holds joints (the active set's rounds)."""
+    rng = np.random.default_rng(29)
+    leg = np.array(stabilizer.description.feet[1].leg_joints)
+    held = 0  # corrections that held a joint
+    for fk in _measured(stabilizer, rng):
+        joints = fk._q[7:].copy()
+        target = fk.sole(1)[0] + rng.normal(scale=0.03, size=3)
+        limits = None
+        if limited:  # bounds the step crosses on about half the joints
+            lower, upper = joints[leg] - 1e-3, joints[leg] + 1e-3
+            limits = (lower, upper)
+        expected = fk.sole_correction(1, joints, leg, target, IDENTITY_ROTATION, limits=limits)
+        out = np.full(len(leg), np.nan)
+        got = fk.sole_correction(1, joints, leg, target, IDENTITY_ROTATION, limits=limits, out=out)
+        assert got is out
+        assert np.array_equal(_bits(out), _bits(expected))
+        held += int(fk._held[len(leg)].any())
+    if limited:
+        assert held > 0  # the active set's rounds ran

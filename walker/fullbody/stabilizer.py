@@ -348,15 +348,15 @@ class LegWorldCorrection:
         """The step toward its world target of a free foot off the floor into ``steps`` (on the
         measured ``joints``, the IK's ``q`` with the leg's offset), from what the correction
         does this tick (``stabilizer_kernels.world_modes``, run by the support kernels): the DCM
-        fade and the free feet's release factor ``fade``, the legs' ``modes`` (``DECAY``,
-        ``CORRECT`` or ``HOLD``)."""
+        fade and the free feet's release factor ``fade``, the legs' ``modes`` (a list of
+        ``DECAY``, ``CORRECT`` or ``HOLD``)."""
         if fade[0] > 0.0:
-            for i, mode in enumerate(modes.tolist()):
+            for i, mode in enumerate(modes):
                 if mode == CORRECT:  # the leg's joints: the IK's with its offset
                     offsets, steps = self._rows[i]
-                    steps[:] = self.fk.sole_correction(
+                    self.fk.sole_correction(
                         i, joints, self._leg_idx[i], feet[i], soles[i],
-                        limits=self._leg_limits[i], leg_joints=(q, offsets),
+                        limits=self._leg_limits[i], leg_joints=(q, offsets), out=steps,
                     )  # fmt: skip
 
 
@@ -603,9 +603,14 @@ class Stabilizer:
         the momentum of that jump is a +S, -S pair of rates of up to 0.5 m of ZMP that no body
         motion makes; passed on, each would be a one-tick kick of the ZMP to the sole's edge (wide
         backward gaits with long double supports fall with them and walk without)."""
-        offset = self._offsets.update(self.kinematics.angular_momentum(self.dt))
-        if offset is not None:
-            self.expected_zmp_offset = np.array(offset)
+        momentum = self.kinematics.angular_momentum(self.dt)
+        if momentum is None:
+            self._offsets.update(None)
+            return
+        offset = self._offsets.update_floats(momentum.tolist())
+        if offset is not None:  # into the array the controller reads within the tick
+            expected = self.expected_zmp_offset
+            expected[0], expected[1] = offset
 
     # -- the tick -------------------------------------------------------------------------------
     def update(self, command: Command, sensors: SensorReadings) -> JointCommand:
@@ -723,8 +728,9 @@ class Stabilizer:
         and velocity from its copy of them, ``_previous``): the joint targets become the next
         tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
         ``_qdd``, and with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
-        if self._world_on and CORRECT in self._modes.tolist():  # legs from the measured base
-            self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, self._modes)
+        modes = self._modes.tolist()
+        if self._world_on and CORRECT in modes:  # legs from the measured base
+            self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, modes)
         if self._q_prev is None:  # the first tick ramps from the measured joints
             self._previous[0] = q_prev
         out = np.empty((2, len(q)))  # the joint targets and their velocity

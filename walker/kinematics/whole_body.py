@@ -369,14 +369,15 @@ class MeasuredKinematics:
         upper = pin.crba(model, data, q)  # the upper triangle
         gravity = pin.computeGeneralizedGravity(model, data, q)
         k = len(feet)
-        jacobians = [self.sole_jacobian(foot) for foot in feet]
-        jacobians += [buffers.unused_jacobian] * (2 - k)
-        wrenches = [*wrenches, *[buffers.unused_wrench] * (2 - k)]
+        first = second = buffers.unused_jacobian
+        first_wrench = second_wrench = buffers.unused_wrench
+        if k:
+            first, first_wrench = self.sole_jacobian(feet[0]), wrenches[0]
+            if k == 2:
+                second, second_wrench = self.sole_jacobian(feet[1]), wrenches[1]
         info = contact_torques(
-            upper, buffers.mass, acceleration, gravity, buffers.generalized, *jacobians,
-            *wrenches, buffers.stacked[k], buffers.planned[k], buffers.base[k],
-            buffers.factor[k], buffers.work[k], buffers.singular, buffers.rank,
-            buffers.rcond[k], buffers.reaction,
+            upper, buffers.mass, acceleration, gravity, buffers.generalized, first, second,
+            first_wrench, second_wrench, *buffers.solve_arrays[k],
         )  # fmt: skip
         if info != 0:
             raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
@@ -400,6 +401,7 @@ class MeasuredKinematics:
         damping: float = 1e-3,
         limits: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
         leg_joints: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+        out: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """The change of the ``leg`` joints (indices into the joint order) that moves foot
         ``foot``'s sole from where ``joints`` put it, on the measured base pose of the last
@@ -411,7 +413,9 @@ class MeasuredKinematics:
         With ``limits`` (the leg joints' lower and upper bounds), a joint the step would take
         past one is held and the others make the step (an active set, as ``WholeBodyIK.track``
         does): a correction that moved a held knee would leave the rest of the leg moved for a
-        knee that does not move, and the sole off its target."""
+        knee that does not move, and the sole off its target.
+
+        Returns the change [rad], a new array, or ``out`` (contiguous, ``len(leg)``) with it."""
         model, data, q = self._model, self._data_correction, self._q_correction
         if leg_joints is None:
             correction_configuration(q, self._q, joints, leg, joints, joints, False)
@@ -427,16 +431,16 @@ class MeasuredKinematics:
         n = len(leg)
         error, jac, held = self._error, self._leg_jacobians[n], self._held[n]
         bounds = self._no_limits if limits is None else limits
+        step = self._steps[n] if out is None else out
         status = sole_step(
             error, position, translation,
             self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
-            self._normals[n], self._steps[n], self._pivots[n], damping**2, joints, *bounds, held,
+            self._normals[n], step, self._pivots[n], damping**2, joints, *bounds, held,
         )  # fmt: skip
         if status < 0:
             raise np.linalg.LinAlgError("Singular matrix")
-        step = self._steps[n].copy()
         if status == 0:
-            return step
+            return step.copy() if out is None else out
         # a joint the step takes past its limit (``held``): the others make the step
         for round_ in range(n):
             if round_ and not leg_limits_hit(joints, leg, step, limits[0], limits[1], held):
@@ -448,6 +452,9 @@ class MeasuredKinematics:
                 sub = columns.T @ columns
                 sub.ravel()[:: int(free.sum()) + 1] += damping**2
                 step[free] = solve(sub, columns.T @ error)
+        if out is not None:
+            out[:] = step
+            return out
         return step
 
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -531,3 +538,11 @@ class _ContactDynamicsBuffers:
         # one compiled signature)
         self.unused_jacobian = np.zeros((6, nv))
         self.unused_wrench = np.zeros(6)
+        # per k, contact_torques' arguments after the wrenches, in its order
+        self.solve_arrays = [
+            (
+                self.stacked[k], self.planned[k], self.base[k], self.factor[k], self.work[k],
+                self.singular, self.rank, self.rcond[k], self.reaction,
+            )
+            for k in range(3)
+        ]  # fmt: skip
