@@ -86,6 +86,15 @@ def _support_case(rng, swing, heading):
     return {"inputs": inputs, "dcm": dcm, "state": state, "ticks": ticks}
 
 
+def _support(fn, params, case, left_ankle, right_ankle, command):
+    """``support`` on a case: the tick's inputs first, then the placements and the tables."""
+    swing, force, left, right, left_rotation, right_rotation, zmp = case["inputs"]
+    return fn(
+        swing, force, zmp, *command, *case["dcm"], left, right, left_rotation, right_rotation,
+        left_ankle, right_ankle, params, case["state"], case["ticks"],
+    )  # fmt: skip
+
+
 def _view(case, name):
     """One array of a case's tables."""
     return k.state_views(case["state"], case["ticks"])[name]
@@ -395,10 +404,7 @@ def test_support_is_the_distribution_then_the_targets_in_one_call(swing):
         left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(100 + seed))
         for fn in (k.support, k.support.py_func):
             one, two = copy.deepcopy(case), copy.deepcopy(case)
-            dz = fn(
-                *one["inputs"], left_ankle, right_ankle, *command, *one["dcm"], params,
-                one["state"], one["ticks"],
-            )  # fmt: skip
+            dz = _support(fn, params, one, left_ankle, right_ankle, command)
             total = _distribution(k.contact_and_distribution, params, two)
             dz_two = k.torques_and_targets(
                 swing, total, two["inputs"][1], left_ankle, right_ankle, two["inputs"][6],
@@ -418,10 +424,7 @@ def test_the_support_kernels_leave_the_world_corrections_decisions_in_the_tables
         case = _support_case(rng, swing, False)
         case["inputs"][1][:, 2] = rng.uniform(0.0, 2.0 * k.named(params)["f_low"], 2)
         left_ankle, right_ankle, *command = _target_inputs(np.random.default_rng(200 + seed))
-        k.support(
-            *case["inputs"], left_ankle, right_ankle, *command, *case["dcm"], params,
-            case["state"], case["ticks"],
-        )  # fmt: skip
+        _support(k.support, params, case, left_ankle, right_ankle, command)
         view = k.state_views(case["state"], case["ticks"])
         expected = k.world_modes.py_func(
             swing, *case["dcm"], case["inputs"][1], view["stance_ticks"], params

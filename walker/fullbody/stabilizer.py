@@ -546,6 +546,13 @@ class Stabilizer:
             setattr(self, "_" + name, view)
         # per foot, the rows the IK and the legs read each tick (views made once)
         self._feet_rows = (self._feet[0], self._feet[1])
+        # the support kernel's arrays that persist, in its order: the measured soles' and
+        # ankles' placements (views of the measured kinematics' data), the tables
+        ((left, left_rotation), (right, right_rotation)), ankles = self.fk.frame_views()
+        self._support_arrays = (
+            left, right, left_rotation, right_rotation, ankles[0], ankles[1], self._params,
+            self._state, self._ticks,
+        )  # fmt: skip
         self._wrench_rows = (self._wrenches[0], self._wrenches[1])
         self.force_difference.state = self._difference
         joints = joint_views(self._joint_table, self._leg_width)
@@ -558,7 +565,7 @@ class Stabilizer:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
-        names |= {"_limits", "_qdd", "_previous", "_feet_rows", "_wrench_rows"}
+        names |= {"_limits", "_qdd", "_previous", "_feet_rows", "_wrench_rows", "_support_arrays"}
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
     def __setstate__(self, attributes: dict) -> None:
@@ -639,18 +646,19 @@ class Stabilizer:
         the torso's targets, the planned wrenches of step 7, the ankle moments of step 3 (the
         ankle axes times them are the torques: ``LegServos.command``) and what step 6's world
         correction does this tick."""
-        # views of the measured data's placements, read before the next fk.update
-        ((left, left_rotation), (right, right_rotation)), ankles = self.fk.place_frames()
+        # the measured frames placed, in the views ``_support_arrays`` holds
+        frames = self.fk.place_frames()
         force, zmp = sensors.foot_force, command.zmp_desired
-        dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
-        params, state, ticks = self._params, self._state, self._ticks
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
-                swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
-                ankles[1], command.com_desired, command.left_foot, command.right_foot,
-                sensors.base_orientation, dcm[0], dcm[1], params, state, ticks,
+                swing, force, zmp, command.com_desired, command.left_foot, command.right_foot,
+                sensors.base_orientation, command.dcm_estimate, command.dcm_reference,
+                *self._support_arrays,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
+            ((left, left_rotation), (right, right_rotation)), ankles = frames
+            dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
+            params, state, ticks = self._params, self._state, self._ticks
             total = contact_and_distribution(
                 swing, force, left, right, left_rotation, right_rotation, zmp, *dcm, params,
                 state, ticks,

@@ -431,19 +431,20 @@ def torques_and_targets(
 
 @kernel
 def support(
-    swing: int, force: NDArray[np.float64],
+    swing: int, force: NDArray[np.float64], zmp: NDArray[np.float64],
+    com_desired: NDArray[np.float64], left_foot: NDArray[np.float64],
+    right_foot: NDArray[np.float64], base_rotation: NDArray[np.float64],
+    dcm_estimate: NDArray[np.float64], dcm_reference: NDArray[np.float64],
     left_position: NDArray[np.float64], right_position: NDArray[np.float64],
     left_rotation: NDArray[np.float64], right_rotation: NDArray[np.float64],
-    zmp: NDArray[np.float64], left_ankle: NDArray[np.float64],
-    right_ankle: NDArray[np.float64], com_desired: NDArray[np.float64],
-    left_foot: NDArray[np.float64], right_foot: NDArray[np.float64],
-    base_rotation: NDArray[np.float64], dcm_estimate: NDArray[np.float64],
-    dcm_reference: NDArray[np.float64], params: NDArray, state: NDArray[np.float64],
-    ticks: NDArray[np.int64],
+    left_ankle: NDArray[np.float64], right_ankle: NDArray[np.float64], params: NDArray,
+    state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> float:  # fmt: skip
     """Steps 1 to 5 in one call without heading tracking (the CoP targets need no product
     between the two): ``contact_and_distribution`` then ``torques_and_targets``, the ankle
-    points of the feet that may carry load read beforehand. Returns dz [m]."""
+    points of the feet that may carry load read beforehand. The tick's sensor readings and
+    command come first, then the arrays that persist (the measured soles' and ankles'
+    placements, views of the measured kinematics' data, and the stabilizer's). Returns dz [m]."""
     total = contact_and_distribution(
         swing, force, left_position, right_position, left_rotation, right_rotation, zmp,
         dcm_estimate, dcm_reference, params, state, ticks,

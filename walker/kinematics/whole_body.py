@@ -471,6 +471,13 @@ class MeasuredKinematics:
         measured kinematics' data, valid until the next ``update`` (``sole`` and ``ankle`` copy
         or place one frame at a time)."""
         pin.updateFramePlacements(self._model, self._data)
+        return self.frame_views()
+
+    def frame_views(
+        self,
+    ) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]], list[NDArray[np.float64]]]:
+        """``place_frames``' views without placing the frames: the arrays Pinocchio writes the
+        soles' and ankles' placements into (the same objects until a deep copy)."""
         return self._sole_poses, self._ankle_points
 
     def ankle(self, foot: int) -> NDArray[np.float64]:
