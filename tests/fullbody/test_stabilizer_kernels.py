@@ -510,6 +510,15 @@ def test_a_deep_copy_of_the_stabilizer_hands_its_kernels_its_own_arrays():
         assert np.shares_memory(view, forked._joint_table)
         assert not np.shares_memory(view, original._joint_table)
     assert forked.legs._constants[0] is forked._params
+    # the support kernel's persistent arrays: the copy's placements' views and tables
+    ((left, left_rotation), (right, right_rotation)), ankles = forked.fk.frame_views()
+    placements = (left, right, left_rotation, right_rotation, *ankles)
+    assert all(a is b for a, b in zip(forked._support_arrays[:6], placements, strict=True))
+    assert forked._support_arrays[6:] == (forked._params, forked._state, forked._ticks)
+    for mine, theirs in zip(forked._support_arrays, original._support_arrays, strict=True):
+        assert not np.shares_memory(mine, theirs)
+    assert not np.shares_memory(forked.fk.axis_table(), original.fk.axis_table())
+    assert not np.shares_memory(forked.legs._generalized, original.legs._generalized)
 
 
 def _world_modes_in_python(swing, estimate, reference, force, ticks, p):
