@@ -254,6 +254,16 @@ class MeasuredKinematics:
         self._axis_columns = [
             [_unit_axis(axis) for axis in axes] for axes in self._axes_local
         ]  # fmt: skip
+        # each ankle joint's velocity column; with every ankle axis a coordinate axis of its
+        # joint's frame, the joint Jacobians' angular rows there are the world axes (Pinocchio
+        # forms a revolute joint's column as its world rotation's column: the same floats), so
+        # ``update`` computes them (``computeJointJacobians``: the same placements as
+        # ``forwardKinematics``) and ``axis_table`` is that matrix; else a table of its own
+        self._ankle_columns = [[model.joints[j].idx_v for j in ids] for ids in self._joint_ids]
+        self._axes_in_jacobian = all(
+            column is not None for columns in self._axis_columns for column in columns
+        )
+        self._axis_table = np.zeros((6, model.nv), order="F")
         self._q = q.copy()
         self._data_correction = self._model.createData()
         self._data_dynamics = self._model.createData()
@@ -284,6 +294,7 @@ class MeasuredKinematics:
         (eigenpy maps its storage without a copy; made again on a deep copy, whose data is new):
         reading them costs a tenth of ``data.oMi[j].rotation``."""
         oMi = self._data.oMi
+        self._joint_jacobians = self._data.J  # a view, (6, nv) Fortran order
         self._joint_rotations = [[oMi[j].rotation for j in ids] for ids in self._joint_ids]
         # each sole's and ankle's placement in the measured data, as views
         oMf = self._data.oMf
@@ -324,7 +335,10 @@ class MeasuredKinematics:
         q = self._q
         # [position, pin.Quaternion(base_rotation).coeffs(), joints], bit for bit
         measured_configuration(q, base_position, base_rotation, joints)
-        pin.forwardKinematics(self._model, self._data, q)
+        if self._axes_in_jacobian:  # the placements and the joint Jacobians (see __init__)
+            pin.computeJointJacobians(self._model, self._data, q)
+        else:
+            pin.forwardKinematics(self._model, self._data, q)
 
     def gravity(self) -> NDArray[np.float64]:
         """The joint torques that hold the measured configuration against gravity with the base
@@ -355,14 +369,15 @@ class MeasuredKinematics:
         upper = pin.crba(model, data, q)  # the upper triangle
         gravity = pin.computeGeneralizedGravity(model, data, q)
         k = len(feet)
-        jacobians = [self.sole_jacobian(foot) for foot in feet]
-        jacobians += [buffers.unused_jacobian] * (2 - k)
-        wrenches = [*wrenches, *[buffers.unused_wrench] * (2 - k)]
+        first = second = buffers.unused_jacobian
+        first_wrench = second_wrench = buffers.unused_wrench
+        if k:
+            first, first_wrench = self.sole_jacobian(feet[0]), wrenches[0]
+            if k == 2:
+                second, second_wrench = self.sole_jacobian(feet[1]), wrenches[1]
         info = contact_torques(
-            upper, buffers.mass, acceleration, gravity, buffers.generalized, *jacobians,
-            *wrenches, buffers.stacked[k], buffers.planned[k], buffers.base[k],
-            buffers.factor[k], buffers.work[k], buffers.singular, buffers.rank,
-            buffers.rcond[k], buffers.reaction,
+            upper, buffers.mass, acceleration, gravity, buffers.generalized, first, second,
+            first_wrench, second_wrench, *buffers.solve_arrays[k],
         )  # fmt: skip
         if info != 0:
             raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
@@ -386,6 +401,7 @@ class MeasuredKinematics:
         damping: float = 1e-3,
         limits: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
         leg_joints: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+        out: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """The change of the ``leg`` joints (indices into the joint order) that moves foot
         ``foot``'s sole from where ``joints`` put it, on the measured base pose of the last
@@ -397,7 +413,9 @@ class MeasuredKinematics:
         With ``limits`` (the leg joints' lower and upper bounds), a joint the step would take
         past one is held and the others make the step (an active set, as ``WholeBodyIK.track``
         does): a correction that moved a held knee would leave the rest of the leg moved for a
-        knee that does not move, and the sole off its target."""
+        knee that does not move, and the sole off its target.
+
+        Returns the change [rad], a new array, or ``out`` (contiguous, ``len(leg)``) with it."""
         model, data, q = self._model, self._data_correction, self._q_correction
         if leg_joints is None:
             correction_configuration(q, self._q, joints, leg, joints, joints, False)
@@ -413,16 +431,16 @@ class MeasuredKinematics:
         n = len(leg)
         error, jac, held = self._error, self._leg_jacobians[n], self._held[n]
         bounds = self._no_limits if limits is None else limits
+        step = self._steps[n] if out is None else out
         status = sole_step(
             error, position, translation,
             self._correction_transposed[foot] if upright else rotation @ now.T, full, leg, jac,
-            self._normals[n], self._steps[n], self._pivots[n], damping**2, joints, *bounds, held,
+            self._normals[n], step, self._pivots[n], damping**2, joints, *bounds, held,
         )  # fmt: skip
         if status < 0:
             raise np.linalg.LinAlgError("Singular matrix")
-        step = self._steps[n].copy()
         if status == 0:
-            return step
+            return step.copy() if out is None else out
         # a joint the step takes past its limit (``held``): the others make the step
         for round_ in range(n):
             if round_ and not leg_limits_hit(joints, leg, step, limits[0], limits[1], held):
@@ -434,6 +452,9 @@ class MeasuredKinematics:
                 sub = columns.T @ columns
                 sub.ravel()[:: int(free.sum()) + 1] += damping**2
                 step[free] = solve(sub, columns.T @ error)
+        if out is not None:
+            out[:] = step
+            return out
         return step
 
     def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -450,6 +471,13 @@ class MeasuredKinematics:
         measured kinematics' data, valid until the next ``update`` (``sole`` and ``ankle`` copy
         or place one frame at a time)."""
         pin.updateFramePlacements(self._model, self._data)
+        return self.frame_views()
+
+    def frame_views(
+        self,
+    ) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]], list[NDArray[np.float64]]]:
+        """``place_frames``' views without placing the frames: the arrays Pinocchio writes the
+        soles' and ankles' placements into (the same objects until a deep copy)."""
         return self._sole_poses, self._ankle_points
 
     def ankle(self, foot: int) -> NDArray[np.float64]:
@@ -457,6 +485,25 @@ class MeasuredKinematics:
         until the next ``update``."""
         pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot])
         return self._ankle_points[foot]
+
+    @property
+    def ankle_columns(self) -> list[list[int]]:
+        """Per foot (0 left, 1 right), each ankle joint's velocity column (its index in nv)."""
+        return [list(columns) for columns in self._ankle_columns]
+
+    def axis_table(self) -> NDArray[np.float64]:
+        """The ankle joints' world axes at the measured configuration as a (6, nv) Fortran-ordered
+        matrix: rows 3 to 5 of each ankle joint's column (``ankle_columns``) its axis, the rows
+        of ``ankle_axes`` (the other entries are not these axes). The measured joint Jacobians
+        themselves when every ankle axis is a coordinate axis of its joint (valid until the
+        next ``update``), else an array of this object's, rewritten by the next call."""
+        if self._axes_in_jacobian:
+            return self._joint_jacobians
+        table = self._axis_table
+        for columns, sources in zip(self._ankle_columns, self._axis_sources, strict=True):
+            for column, (source, axis) in zip(columns, sources, strict=True):
+                table[3:, column] = source if axis is None else source.dot(axis)
+        return table
 
     def ankle_axes(self, foot: int) -> NDArray[np.float64]:
         """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
@@ -498,3 +545,11 @@ class _ContactDynamicsBuffers:
         # one compiled signature)
         self.unused_jacobian = np.zeros((6, nv))
         self.unused_wrench = np.zeros(6)
+        # per k, contact_torques' arguments after the wrenches, in its order
+        self.solve_arrays = [
+            (
+                self.stacked[k], self.planned[k], self.base[k], self.factor[k], self.work[k],
+                self.singular, self.rank, self.rcond[k], self.reaction,
+            )
+            for k in range(3)
+        ]  # fmt: skip
