@@ -348,15 +348,15 @@ class LegWorldCorrection:
         """The step toward its world target of a free foot off the floor into ``steps`` (on the
         measured ``joints``, the IK's ``q`` with the leg's offset), from what the correction
         does this tick (``stabilizer_kernels.world_modes``, run by the support kernels): the DCM
-        fade and the free feet's release factor ``fade``, the legs' ``modes`` (``DECAY``,
-        ``CORRECT`` or ``HOLD``)."""
+        fade and the free feet's release factor ``fade``, the legs' ``modes`` (a list of
+        ``DECAY``, ``CORRECT`` or ``HOLD``)."""
         if fade[0] > 0.0:
-            for i, mode in enumerate(modes.tolist()):
+            for i, mode in enumerate(modes):
                 if mode == CORRECT:  # the leg's joints: the IK's with its offset
                     offsets, steps = self._rows[i]
-                    steps[:] = self.fk.sole_correction(
+                    self.fk.sole_correction(
                         i, joints, self._leg_idx[i], feet[i], soles[i],
-                        limits=self._leg_limits[i], leg_joints=(q, offsets),
+                        limits=self._leg_limits[i], leg_joints=(q, offsets), out=steps,
                     )  # fmt: skip
 
 
@@ -371,12 +371,17 @@ class LegServos:
         self._params, self._index = params, index
         n = self._joints = len(description.joint_names)
         self.accel = np.zeros(n)  # the swing leg's commanded joint accelerations
-        self._unused = np.zeros(kinematics.ik.model.nv)  # for a foot without a share
+        nv = kinematics.ik.model.nv
+        # the Jacobian of a foot without a share (not read; C order, as Pinocchio's frame
+        # Jacobians: one compiled signature) and each foot's J^T f
+        self._no_jacobian = np.zeros((6, nv))
+        self._generalized = np.zeros((2, nv))
         # leg_commands forms a loaded foot's ankle torques as dgemv forms the product of two or
-        # more axes with the foot's moment (an unloaded foot's axes, these, are not read)
+        # more axes with the foot's moment, and reads joint j's axis in velocity column 6 + j
         if any(len(idx) < 2 for idx in ankle_idx):
             raise ValueError("each foot needs two or more ankle joints")
-        self._no_axes = np.zeros((len(ankle_idx[0]), 3))
+        if fk.ankle_columns != [[6 + int(j) for j in idx] for idx in ankle_idx]:
+            raise ValueError("the model's velocity order differs from the robot's joint order")
         # servos of fixed gains (the ``servo`` drive) keep them: the legs are as stiff as their
         # servos, an unloaded ankle is its servo, a loaded one a torque source by its reference
         self.fixed = fixed_gains(description)
@@ -403,20 +408,17 @@ class LegServos:
             return -1
         return 0 if swing == 1 else 1  # the planner's LEFT, RIGHT: feet 0, 1
 
-    def command(self, swing, accel_leg, state, weights, share, wrenches, qdd):
+    def command(self, swing, accel_leg, state, share, wrenches, qdd):
         """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
         tick: the loaded ankles' torques (step 3: the ankle axes times each loaded foot's
         moment of ``state``) and the legs' share of the planned ``wrenches`` (per foot), on the
-        contact ``weights`` and the plan's ``share`` (views of the stabilizer's ``state``
-        table: ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries
-        its own inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint
-        accelerations [rad/s^2]."""
+        contact weights and the plan's ``share`` (views of the stabilizer's ``state`` table:
+        ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries its own
+        inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint accelerations
+        [rad/s^2]."""
         fk = self.fk
-        # the axes first: the measured data as the tick's forward kinematics placed it
-        left, right = weights.tolist()
-        left = fk.ankle_axes(0) if left != 0.0 else self._no_axes
-        right = fk.ankle_axes(1) if right != 0.0 else self._no_axes
-        generalized = [self._unused, self._unused]  # each foot's J^T f
+        axes = fk.axis_table()  # first: the measured data as the tick's kinematics placed it
+        left = right = self._no_jacobian  # each foot's sole Jacobian, for its J^T f
         if self.fixed:
             feedforward = self._inverse_dynamics(share, wrenches, qdd)
         else:
@@ -424,15 +426,16 @@ class LegServos:
                 feedforward = fk.gravity_and_inertia(self.accel)
             else:
                 feedforward = fk.gravity()
-            for i, part in enumerate(share.tolist()):
-                if part > 0.0:
-                    generalized[i] = fk.sole_jacobian(i).T.dot(wrenches[i])
+            left_share, right_share = share.tolist()
+            if left_share > 0.0:
+                left = fk.sole_jacobian(0)
+            if right_share > 0.0:
+                right = fk.sole_jacobian(1)
         out = np.empty((3, self._joints))
         leg_commands(
-            swing, left, right, feedforward, generalized[0], generalized[1], out,
-            *self._constants, state,
-        )  # fmt: skip
-        return out[0], out[1], out[2]
+            swing, feedforward, left, right, out, *self._constants, state, axes, self._generalized
+        )
+        return out
 
     def _inverse_dynamics(self, share, wrenches, qdd) -> NDArray[np.float64]:
         """Step 7 on servos of fixed gains: every joint but the ankles (step 3's) carries the
@@ -543,6 +546,13 @@ class Stabilizer:
             setattr(self, "_" + name, view)
         # per foot, the rows the IK and the legs read each tick (views made once)
         self._feet_rows = (self._feet[0], self._feet[1])
+        # the support kernel's arrays that persist, in its order: the measured soles' and
+        # ankles' placements (views of the measured kinematics' data), the tables
+        ((left, left_rotation), (right, right_rotation)), ankles = self.fk.frame_views()
+        self._support_arrays = (
+            left, right, left_rotation, right_rotation, ankles[0], ankles[1], self._params,
+            self._state, self._ticks,
+        )  # fmt: skip
         self._wrench_rows = (self._wrenches[0], self._wrenches[1])
         self.force_difference.state = self._difference
         joints = joint_views(self._joint_table, self._leg_width)
@@ -555,7 +565,7 @@ class Stabilizer:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
-        names |= {"_limits", "_qdd", "_previous", "_feet_rows", "_wrench_rows"}
+        names |= {"_limits", "_qdd", "_previous", "_feet_rows", "_wrench_rows", "_support_arrays"}
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
     def __setstate__(self, attributes: dict) -> None:
@@ -600,9 +610,14 @@ class Stabilizer:
         the momentum of that jump is a +S, -S pair of rates of up to 0.5 m of ZMP that no body
         motion makes; passed on, each would be a one-tick kick of the ZMP to the sole's edge (wide
         backward gaits with long double supports fall with them and walk without)."""
-        offset = self._offsets.update(self.kinematics.angular_momentum(self.dt))
-        if offset is not None:
-            self.expected_zmp_offset = np.array(offset)
+        momentum = self.kinematics.angular_momentum(self.dt)
+        if momentum is None:
+            self._offsets.update(None)
+            return
+        offset = self._offsets.update_floats(momentum.tolist())
+        if offset is not None:  # into the array the controller reads within the tick
+            expected = self.expected_zmp_offset
+            expected[0], expected[1] = offset
 
     # -- the tick -------------------------------------------------------------------------------
     def update(self, command: Command, sensors: SensorReadings) -> JointCommand:
@@ -617,9 +632,8 @@ class Stabilizer:
         accel_leg = legs.accel_leg(swing)
         qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles)
         kp, kd, tau = legs.command(  # 7.
-            swing, accel_leg, self._state, self._weights, self._share, self._wrench_rows,
-            self._qdd,
-        )  # fmt: skip
+            swing, accel_leg, self._state, self._share, self._wrench_rows, self._qdd
+        )
         # the servo target ramps from the last tick's solution to this one over the tick
         # (every field given: without the frozen dataclass's per-field __setattr__)
         return frozen_from(
@@ -632,18 +646,19 @@ class Stabilizer:
         the torso's targets, the planned wrenches of step 7, the ankle moments of step 3 (the
         ankle axes times them are the torques: ``LegServos.command``) and what step 6's world
         correction does this tick."""
-        # views of the measured data's placements, read before the next fk.update
-        ((left, left_rotation), (right, right_rotation)), ankles = self.fk.place_frames()
+        # the measured frames placed, in the views ``_support_arrays`` holds
+        frames = self.fk.place_frames()
         force, zmp = sensors.foot_force, command.zmp_desired
-        dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
-        params, state, ticks = self._params, self._state, self._ticks
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
-                swing, force, left, right, left_rotation, right_rotation, zmp, ankles[0],
-                ankles[1], command.com_desired, command.left_foot, command.right_foot,
-                sensors.base_orientation, dcm[0], dcm[1], params, state, ticks,
+                swing, force, zmp, command.com_desired, command.left_foot, command.right_foot,
+                sensors.base_orientation, command.dcm_estimate, command.dcm_reference,
+                *self._support_arrays,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
+            ((left, left_rotation), (right, right_rotation)), ankles = frames
+            dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
+            params, state, ticks = self._params, self._state, self._ticks
             total = contact_and_distribution(
                 swing, force, left, right, left_rotation, right_rotation, zmp, *dcm, params,
                 state, ticks,
@@ -721,8 +736,9 @@ class Stabilizer:
         and velocity from its copy of them, ``_previous``): the joint targets become the next
         tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
         ``_qdd``, and with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
-        if self._world_on and CORRECT in self._modes.tolist():  # legs from the measured base
-            self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, self._modes)
+        modes = self._modes.tolist()
+        if self._world_on and CORRECT in modes:  # legs from the measured base
+            self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, modes)
         if self._q_prev is None:  # the first tick ramps from the measured joints
             self._previous[0] = q_prev
         out = np.empty((2, len(q)))  # the joint targets and their velocity
