@@ -154,7 +154,8 @@ class DcmEstimator:
 
     def steady_pair(self) -> _SteadyPair | None:
         """The pair whose state the caller's kernel steps this tick (``_SteadyPair.constants``
-        and ``state``, as ``walker.control.tick_kernels`` does), or None before the first tick.
+        and ``state``, as ``walker.control.tick_kernels`` does), or None: before the first tick,
+        or once the planes have converged to gains that differ (``update`` steps them then).
 
         Once both covariances have converged to the same gain, both planes' steady state (made
         here, as ``update`` would make it). During the transient, this predicting tick's: the
@@ -164,7 +165,7 @@ class DcmEstimator:
         ``update``'s: the kernel's step is ``_SteadyPair.update``'s with that gain.
         """
         if self._steady is None and not self._start_steady():
-            if self._sequence is None:  # the first tick does not predict: ``update``'s
+            if self._sequence is None or all(self.steady):
                 return None
             k = self._covariance(True)
             pair = self._transient_pair(k)
