@@ -16,17 +16,24 @@ from walker.kinematics.ik_kernels import (
     ERROR_ONLY,
     GIVEN_SQUARED_AT,
     POSTURE_DOT_ROWS,
+    STEP,
     SYSTEM_ONLY,
+    SYSTEM_STEP,
     clip_joints,
     correction_configuration,
+    floats_at,
     hypot3,
+    int32s_at,
     leg_limits_hit,
     log3_into,
     measured_configuration,
+    normal_solve,
     sole_error,
+    track_addresses,
     track_system,
     track_views,
 )
+from walker.kinematics.lapack import ROUTINES, fortran_ints
 from walker.robot_model import load_robot_model
 
 ROBOTS = ("biped", "humanoid")
@@ -66,14 +73,27 @@ def _tables(tracker) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     return table, ints, track_views(table, ints)
 
 
+def _addresses(tracker, com_now=None, left_now=None, right_now=None, rotations=None):
+    """``track_system``'s address table on the tracker's Pinocchio arrays, or on the given ones
+    in their place (in Pinocchio's layout: rotations Fortran-ordered), and on new Fortran
+    scalars; with the arrays it points at, for the caller to keep while it calls."""
+    views = tracker.views
+    arrays = (
+        views[0] if com_now is None else com_now,
+        views[1] if left_now is None else left_now,
+        views[3] if right_now is None else right_now,
+        *((views[2], views[4], views[5]) if rotations is None else rotations),
+        views[6], views[7], fortran_ints(),
+    )  # fmt: skip
+    return track_addresses(*arrays), arrays
+
+
 def _system(fn, tracker, table, ints, targets, rotations, q, yielding, mode):
-    """``fn`` (``track_system`` or its ``py_func``) on the tracker's Pinocchio views and the
+    """``fn`` (``track_system`` or its ``py_func``) on the tracker's Pinocchio arrays and the
     given tables, ``targets`` (com, left, right) and ``rotations`` (left, right, torso,
     identity bits)."""
-    views = tracker.views
-    head = (table, ints, views[0], views[1], views[3], *tracker.transposed, np.zeros((3, 3, 3)),
-            views[6], views[7])  # fmt: skip
-    return fn(*head, *targets, *rotations, q, yielding, mode)
+    addresses, _kept = _addresses(tracker)
+    return fn(table, ints, addresses, *targets, *rotations, q, yielding, mode)
 
 
 UNREAD_ROTATIONS = (np.eye(3), np.eye(3), np.eye(3), 7)  # what a SYSTEM_ONLY call is given
@@ -145,7 +165,6 @@ def test_track_system_error_is_the_numpy_difference_log3_and_posture_rows(robot)
     goals = [pin.exp3(rng.normal(scale=0.2, size=3)) for _ in range(3)]
     transposed = [np.asfortranarray(r) for r in rotations]  # Pinocchio's layout
     products = [g.dot(f.T) for g, f in zip(goals, transposed, strict=True)]  # as ik.py did
-    views = tracker.views
     for upright in range(8):
         expected = np.zeros(rows)
         expected[0:3], expected[3:6], expected[9:12] = targets - now
@@ -154,17 +173,16 @@ def test_track_system_error_is_the_numpy_difference_log3_and_posture_rows(robot)
             expected[at : at + 3] = pin.log3(rotation)
         posture = (ik._posture_home - q[ik._posture_q]) * ik._posture_weight
         expected[18:] = posture
+        addresses, _kept = _addresses(tracker, now[0], now[1], now[2], transposed)
         for fn in (track_system, track_system.py_func):
             table, ints, named = _tables(tracker)
-            norms = fn(table, ints, now[0], now[1], now[2], *(r.T for r in transposed),
-                       np.zeros((3, 3, 3)), views[6], views[7], *targets, *goals, upright, q,
-                       -1, ERROR_ONLY)  # fmt: skip
+            norms = fn(table, ints, addresses, *targets, *goals, upright, q, -1, ERROR_ONLY)
             np.testing.assert_array_equal(named["error"], expected)
             c, lp, lr, rp, rr, t = (math.hypot(*block) for block in expected[:18].reshape(6, 3))
             squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
             if posture.size:
                 squared += float(posture.dot(posture))
-            assert tuple(norms) == (c, max(lp, rp), max(lr, rr), t, squared)
+            assert tuple(norms) == (c, max(lp, rp), max(lr, rr), t, squared, 0)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -220,10 +238,64 @@ def test_a_step_on_a_system_only_call_is_the_fused_step_bit_for_bit(robot):
                                               IDENTITY_ROTATION)  # fmt: skip
         yielding = n % 3 - 1
         steps = []
-        for mode in (ERROR_AND_SYSTEM, ERROR_ONLY):
-            squared = track_system(*tracker.head, *targets, *rotations, q, yielding, mode)[4]
-            steps.append(tracker._newton_step(q, squared, yielding, mode == ERROR_AND_SYSTEM))
+        for mode in (STEP, ERROR_ONLY):
+            got = track_system(*tracker.head, *targets, *rotations, q, yielding, mode)
+            steps.append(
+                tracker._newton_step(q, got[4], yielding, got[5] if mode == STEP else None)
+            )
         np.testing.assert_array_equal(steps[0], steps[1])
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_a_step_call_is_its_system_then_normal_solve_bit_for_bit(robot):
+    """``STEP`` writes what an ``ERROR_AND_SYSTEM`` call and ``normal_solve`` on its system
+    write in turn (the step in ``rhs``, the Cholesky factor in ``normal``), compiled and
+    interpreted; ``SYSTEM_STEP`` on the same squared error solves the same step."""
+    ik = WholeBodyIK(load_robot_model(robot))
+    tracker = ik._tracker
+    rng = np.random.default_rng(41)
+    rotations = (np.eye(3), np.eye(3), pin.exp3(rng.normal(scale=0.2, size=3)), 3)
+    for n, q in enumerate(_configurations(ik, rng)[:6]):
+        tracker.kinematics(q)
+        views = tracker.views
+        targets = tuple(views[k] + rng.normal(scale=0.01, size=3) for k in (0, 1, 3))
+        yielding = n % 3 - 1
+        table, ints, named = _tables(tracker)
+        norms = _system(track_system, tracker, table, ints, targets, rotations, q, yielding,
+                        ERROR_AND_SYSTEM)  # fmt: skip
+        info = normal_solve(named["jacobian"], named["weighted_error"], named["normal"],
+                            named["rhs"], ROUTINES, fortran_ints())  # fmt: skip
+        assert info == 0
+        for fn in (track_system, track_system.py_func):
+            got_table, got_ints, got_named = _tables(tracker)
+            got = _system(fn, tracker, got_table, got_ints, targets, rotations, q, yielding, STEP)
+            assert got == (*norms[:5], 0)
+            assert np.array_equal(got_table.view(np.int64), table.view(np.int64))
+            got_table, got_ints, got_named = _tables(tracker)
+            got_named["error"][:] = named["error"]
+            got_named["constants"][GIVEN_SQUARED_AT] = norms[4]
+            got = _system(fn, tracker, got_table, got_ints, targets, rotations, q, yielding,
+                          SYSTEM_STEP)  # fmt: skip
+            assert got == (0.0, 0.0, 0.0, 0.0, norms[4], 0)
+            np.testing.assert_array_equal(got_named["rhs"], named["rhs"])
+            np.testing.assert_array_equal(got_named["normal"], named["normal"])
+
+
+def test_track_addresses_refuses_an_array_laid_out_otherwise():
+    tracker = WholeBodyIK(load_robot_model())._tracker
+    with pytest.raises(ValueError, match="argument 3"):
+        _addresses(tracker, rotations=(np.eye(3).T[:, ::-1], np.eye(3), np.eye(3)))
+    with pytest.raises(ValueError, match="argument 0"):
+        _addresses(tracker, com_now=np.zeros(4)[::2])
+
+
+def test_floats_at_and_int32s_at_are_the_memory_at_the_address():
+    floats, ints = np.arange(5.0), np.arange(3, dtype=np.int32)
+    got = floats_at(floats.__array_interface__["data"][0], 5)
+    np.testing.assert_array_equal(got, floats)
+    got[1] = 7.0  # a view, not a copy
+    assert floats[1] == 7.0
+    np.testing.assert_array_equal(int32s_at(ints.__array_interface__["data"][0], 3), ints)
 
 
 PRODUCT_SAMPLES = 20000  # random rotation pairs, compiled
@@ -237,21 +309,23 @@ def test_rotation_product_is_numpy_dot_bit_for_bit(interpreted):
     residual took it, and for general 3x3 matrices over many magnitudes."""
     fn = track_system.py_func if interpreted else track_system
     tracker = WholeBodyIK(load_robot_model())._tracker
-    table, ints, _ = _tables(tracker)
+    table, ints, named = _tables(tracker)
     views, q = tracker.views, tracker.ik.home_configuration()
     rng = np.random.default_rng(11)
-    products = np.zeros((3, 3, 3))
+    products = named["products"]
+    now_fortran = np.zeros((3, 3), order="F")  # Pinocchio's layout
+    addresses, _kept = _addresses(tracker, rotations=(now_fortran, views[4], views[5]))
     for n in range(PRODUCT_SAMPLES_INTERPRETED if interpreted else PRODUCT_SAMPLES):
         if n % 2:
             target, now = pin.exp3(rng.normal(size=3)), pin.exp3(rng.normal(size=3))
         else:
             target = rng.normal(size=(3, 3)) * 10.0 ** rng.integers(-8, 8, size=(3, 3))
             now = rng.normal(size=(3, 3)) * 10.0 ** rng.integers(-8, 8, size=(3, 3))
-        now_t = np.asfortranarray(now).T
+        now_fortran[:] = now
+        now_t = now_fortran.T
         # the left sole's product alone (identity bits 2 and 4: the others upright)
-        fn(table, ints, views[0], views[1], views[3], now_t, *tracker.transposed[1:], products,
-           views[6], views[7], views[0], views[1], views[3], target, target, target, 6, q, -1,
-           ERROR_ONLY)  # fmt: skip
+        fn(table, ints, addresses, views[0], views[1], views[3], target, target, target, 6, q,
+           -1, ERROR_ONLY)  # fmt: skip
         assert np.array_equal(products[0], np.dot(target, now_t)), (target, now)
 
 

@@ -35,18 +35,18 @@ from walker.errors import IKError, ModelError
 from walker.interfaces import frozen_from
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
 from walker.kinematics.ik_kernels import (
-    ERROR_AND_SYSTEM,
     ERROR_ONLY,
     GIVEN_SQUARED_AT,
     POSTURE_DOT_ROWS,
-    SYSTEM_ONLY,
+    STEP,
+    SYSTEM_STEP,
     clip_joints,
-    normal_solve,
+    track_addresses,
     track_system,
     track_tables,
     track_views,
 )
-from walker.kinematics.lapack import ROUTINES, fortran_ints
+from walker.kinematics.lapack import fortran_ints
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
 
@@ -705,14 +705,12 @@ class IKTracker:
                 columns[row, first : first + model.joints[joint].nv] = True
         # the error, the weighted error the step solves (``yielding``), the Jacobian, the
         # normal matrix (Fortran order lets BLAS and LAPACK work in place, without the copies
-        # f2py makes): ``track_system``'s tables, of which this object holds views
+        # f2py makes), the step: ``track_system``'s tables, of which this object holds views
         self.table, self.ints = track_tables(
             self._rows, ik._posture_q, ik._posture_home, columns,
             (ik._posture_weight, YIELD_WEIGHT, ik.damping, ik.error_damping),
         )  # fmt: skip
-        self.rhs = np.zeros(nv)
-        self._fortran = fortran_ints()  # ``normal_solve``'s Fortran scalars
-        self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
+        self._fortran = fortran_ints()  # the solve's Fortran scalars (``track_addresses``)
         pin.jacobianCenterOfMass(model, data, ik._q_home, False)
         pin.updateFramePlacements(model, data)
         self.make_views()
@@ -739,15 +737,18 @@ class IKTracker:
         self.error, self.weighted_error = named["error"], named["weighted_error"]
         self.jacobian, self.normal = named["jacobian"], named["normal"]
         self.posture_error, self.constants = self.error[18:], named["constants"]
-        # ``track_system``'s arguments that never change, in its order (built once, passed
-        # unpacked: fewer lookups a call)
-        views = self.views
-        self.head = (
-            self.table, self.ints, views[0], views[1], views[3], *self.transposed,
-            self.products, *views[6:8],
+        # R_target R^T of the soles and torso; the step (``track_system`` solves it in place)
+        self.products, self.rhs = named["products"], named["rhs"]
+        # ``track_system``'s arguments that never change: the tables and the addresses of
+        # Pinocchio's arrays in ``data`` (which this object keeps) and of the solve's scalars
+        addresses = track_addresses(
+            data.com[0], left.translation, right.translation, left.rotation, right.rotation,
+            torso.rotation, data.Jcom, data.J, self._fortran,
         )  # fmt: skip
+        self.head = (self.table, self.ints, addresses)
         # the rotation arguments of three upright targets (``_rotation_targets``), and the
-        # targets' places in a ``SYSTEM_ONLY`` call, which reads none of them
+        # targets' places in a ``SYSTEM_STEP`` call, which reads none of them
+        views = self.views
         self._upright = (*self.products, 7)
         self._unread = (views[0], views[1], views[3], *self._upright)
 
@@ -781,7 +782,7 @@ class IKTracker:
         out as in ``IKSolver.evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        c, foot_m, foot_rad, t, total = track_system(
+        c, foot_m, foot_rad, t, total, _ = track_system(
             *self.head, com, left_position, right_position, *rotation_arguments, q, -1,
             ERROR_ONLY,
         )  # fmt: skip
@@ -903,50 +904,52 @@ class IKTracker:
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
             self.q = q
-        fused = self._fused
-        if fused:  # the error and the system the step solves, in one call
-            squared_error = track_system(
+        if self._fused:  # the error, the system and the step, in one call
+            squared_error, info = track_system(
                 *self.head, com_world, left_foot_position, right_foot_position,
-                *rotation_arguments, q, yielding, ERROR_AND_SYSTEM,
-            )[4]  # fmt: skip
+                *rotation_arguments, q, yielding, STEP,
+            )[4:]  # fmt: skip
         else:
             squared_error = self.residual(
                 q, com_world, left_foot_position, right_foot_position, rotation_arguments
             )[4]
+            info = None
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
-        q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
+        q_new = self._newton_step(q, squared_error, yielding, info)
         self.kinematics(q_new)
         self.q = None  # ``data`` now holds a configuration that is not the warm start yet
         return q_new, rotation_arguments
 
     def _newton_step(
-        self, q: NDArray[np.float64], squared_error: float, yielding: int, stacked: bool = False
+        self,
+        q: NDArray[np.float64],
+        squared_error: float,
+        yielding: int,
+        info: int | None = None,
     ) -> NDArray[np.float64]:
         """The configuration one damped Newton step from ``q`` takes (joints within limits),
-        from the error ``residual`` left in ``error`` (and, when ``stacked``, the Jacobian and
-        normal matrix the fused ``track_system`` call built with it)."""
+        from the error ``residual`` left in ``error``: the step a ``STEP`` call of
+        ``track_system`` solved with it (``dposv``'s ``info``), or, when ``info`` is None, the
+        step a ``SYSTEM_STEP`` call solves now on ``squared_error``."""
         ik = self.ik
-        model, jac = self.model, self.jacobian
-        # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
-        # gives them; when ``yielding``, that sole's rows weigh less (in the Jacobian and the
-        # error the step solves): the COM and the other sole come first
-        error, normal, rhs = self.weighted_error, self.normal, self.rhs
         # The same Levenberg-Marquardt normal equations as solve_detailed, built in place: the
         # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
-        # triangle of J^T J, which is all dposv reads.
-        if not stacked:
+        # triangle of J^T J, which is all dposv reads; the COM's, the soles' and the torso's
+        # rows are getFrameJacobian(LOCAL_WORLD_ALIGNED)'s, and when ``yielding``, that
+        # sole's rows weigh less (in the Jacobian and the error the step solves): the COM and
+        # the other sole come first
+        if info is None:
             self.constants[GIVEN_SQUARED_AT] = squared_error
-            track_system(*self.head, *self._unread, q, yielding, SYSTEM_ONLY)
-        info = normal_solve(jac, error, normal, rhs, ROUTINES, self._fortran)
-        dv = rhs
+            info = track_system(*self.head, *self._unread, q, yielding, SYSTEM_STEP)[5]
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
+        model, dv = self.model, self.rhs
         q_new = pin.integrate(model, q, dv)
         lower, upper = ik._joint_lower, ik._joint_upper
         if clip_joints(q_new[7:], lower, upper):
             # a joint the step takes past its limit stays there and the others do its part
-            dv = _step_within_limits(ik, q, dv, jac, error, squared_error)
+            dv = _step_within_limits(ik, q, dv, self.jacobian, self.weighted_error, squared_error)
             q_new = pin.integrate(model, q, dv)
             clip_joints(q_new[7:], lower, upper)
         return q_new

@@ -8,23 +8,28 @@ the sole correction's configuration and a round of its active set, the measured 
 with its base quaternion, and the full inertia matrix of the contact inverse dynamics from the
 triangle Pinocchio fills.
 
-``track_system`` is the step's error and its system in one call. Unless its ``mode`` is
-``SYSTEM_ONLY``, the error: COM, left sole position and rotation, right sole position and
+``track_system`` is the step's error, its system and the step itself in one call, each when its
+``mode`` has the bit (``ERROR_ONLY``, ``SYSTEM_ONLY``, ``SOLVE``; ``STEP`` is all three). The
+error: COM, left sole position and rotation, right sole position and
 rotation, torso rotation (3 rows each), then the posture rows
 ``(home - q[posture_q]) * posture_weight``. Positions are target less current (``*_now``,
 Pinocchio's). Rotation ``k`` (left sole, right sole, torso) is ``log3(R_now^T)``
-(``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an upright target:
-``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else ``log3(R_target R_now^T)``, the
-product formed in ``products[k]``. Its norms are ``math.hypot``'s, the larger of two is Python's
+(``R^T``: Pinocchio's Fortran-ordered matrix read in C order) when bit ``k`` of ``identity`` is
+set (an upright target: ``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else
+``log3(R_target R_now^T)``, the product formed in the table's ``products[k]``. Its norms are
+``math.hypot``'s, the larger of two is Python's
 ``max``, and the squared error is the six blocks' norms squared in row order, plus the posture
 rows' squares summed in row order when there are fewer than ``POSTURE_DOT_ROWS`` (the caller
-adds ``np.dot``'s for more); with ``SYSTEM_ONLY`` it is the table's ``GIVEN_SQUARED_AT``. Unless
-the mode is ``ERROR_ONLY``, and when the squared error is finite, the system (``_task_jacobian``)
-damped with ``damping + error_damping * squared``.
+adds ``np.dot``'s for more); without the error it is the table's ``GIVEN_SQUARED_AT``. With the
+system's bit, and when the squared error is finite, the system (``_task_jacobian``)
+damped with ``damping + error_damping * squared``, and with ``SOLVE`` the step solved from it
+into the table's ``rhs`` (``normal_solve_into``).
 
 It takes the step's own arrays as two tables (``track_tables``: floats and ints, made once;
-the tracker holds views of them, ``track_views``) and Pinocchio's as they are: fewer arguments
-to type, lower and unbox, for numba's first compile and for every call. The kernels it calls
+the tracker holds views of them, ``track_views``) and Pinocchio's as one table of their
+addresses (``track_addresses``; ``floats_at`` makes each an array without a copy): fewer
+arguments to type, lower and unbox, for numba's first compile and for every call (an array
+argument costs 0.1-0.2 us to unbox). The kernels it calls
 are called once each (a loop over the three rotations, one over the six norms), at most two
 deep, and read matrices into floats once: numba's first compile grows with the code it types
 and lowers, and each kernel inside another is linked and optimized again with it.
@@ -46,10 +51,10 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   elsewhere.
 
 The products BLAS and LAPACK compute on the step's matrices (``J^T J``, ``J^T e``, the Cholesky
-solve) stay BLAS's and LAPACK's, as a loop would sum in another order: ``normal_solve`` calls
-SciPy's ``dsyrk``, ``dgemv`` and ``dposv`` (``lapack``), the routines the interpreted
-step calls through ``scipy.linalg``; ``track_system`` only writes the damping's diagonal for
-``dsyrk`` to add ``J^T J`` to.
+solve) stay BLAS's and LAPACK's, as a loop would sum in another order: ``track_system``'s
+solve (and ``normal_solve``, the same solve alone) calls SciPy's ``dsyrk``, ``dgemv`` and
+``dposv`` (``lapack.normal_solve_into``), the routines the interpreted step calls through
+``scipy.linalg``, on the damping's diagonal for ``dsyrk`` to add ``J^T J`` to.
 Two small sums are written as OpenBLAS forms them, so that they need no call of their own: a
 target rotation times a measured one's transpose (``dgemm``: each entry's three products summed
 in order with fused multiply-adds, ``fma``) and the posture rows' squared norm of fewer than
@@ -58,14 +63,15 @@ in order with fused multiply-adds, ``fma``) and the posture rows' squared norm o
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.fma import fma
-from walker.jit import kernel
-from walker.kinematics.lapack import normal_solve_into
+from walker.jit import jit_enabled, kernel
+from walker.kinematics.lapack import FORTRAN_INTS, ROUTINES, normal_solve_into
 
 # np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
 # block its vector kernel takes (16): ``track_system``'s posture sum is that sum for fewer rows
@@ -81,17 +87,23 @@ __all__ = [
     "GIVEN_SQUARED_AT",
     "POSTURE_DOT_ROWS",
     "POSTURE_WEIGHT_AT",
+    "SOLVE",
+    "STEP",
     "SYSTEM_ONLY",
+    "SYSTEM_STEP",
     "YIELD_WEIGHT_AT",
     "clip_joints",
     "correction_configuration",
+    "floats_at",
     "hypot3",
+    "int32s_at",
     "leg_limits_hit",
     "log3_into",
     "measured_configuration",
     "normal_solve",
     "sole_error",
     "symmetric_from_upper",
+    "track_addresses",
     "track_system",
     "track_tables",
     "track_views",
@@ -234,13 +246,26 @@ def hypot3(a: float, b: float, c: float) -> float:
 # sole and the torso (three rows of nv, 0 or 1). The header holds the sizes and where each block
 # of the float table starts.
 ROWS, VELOCITIES, POSTURE, WEIGHTED, JACOBIAN, NORMAL, NORMS, HOME, CONSTANTS = range(9)
-HEADER = 9
+PRODUCTS, RHS = 9, 10
+HEADER = 11
 # the float table's constants, from ``ints[CONSTANTS]`` on: the posture rows' weight, the
 # yielding sole's, the damping and the error damping, and the squared error a ``SYSTEM_ONLY``
 # call damps with
 POSTURE_WEIGHT_AT, YIELD_WEIGHT_AT, DAMPING_AT, ERROR_DAMPING_AT, GIVEN_SQUARED_AT = range(5)
-# ``track_system``'s modes: the error alone, the error and the system, the system alone
-ERROR_ONLY, ERROR_AND_SYSTEM, SYSTEM_ONLY = range(3)
+# ``track_system``'s modes, bits: the error, the system, and the step solved from the system
+# (``normal_solve_into``)
+ERROR_ONLY, SYSTEM_ONLY, SOLVE = 1, 2, 4
+ERROR_AND_SYSTEM = ERROR_ONLY | SYSTEM_ONLY
+STEP = ERROR_AND_SYSTEM | SOLVE  # the error, the system and the step, in one call
+SYSTEM_STEP = SYSTEM_ONLY | SOLVE  # the system and the step on a given squared error
+# ``track_system``'s addresses (``track_addresses``): SciPy's dsyrk, dgemv and dposv (in
+# ``normal_solve_into``'s order, so that the table is its ``routines``), then Pinocchio's arrays
+# the step reads (the COM, the soles' origins, the soles' and the torso's rotations, the COM's
+# Jacobian, the joint Jacobians) and the Fortran scalars' scratch
+COM_NOW, LEFT_NOW, RIGHT_NOW = 3, 4, 5
+LEFT_ROTATION, RIGHT_ROTATION, TORSO_ROTATION = 6, 7, 8
+COM_JACOBIAN, JOINT_JACOBIANS, FORTRAN_SCALARS = 9, 10, 11
+ADDRESSES = 12
 
 
 def track_tables(
@@ -252,15 +277,16 @@ def track_tables(
 ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
     """The IK step's two tables (``track_system``'s first two arguments): floats (the error,
     the weighted error, the stacked Jacobian, the normal matrix, the six block norms, the
-    posture rows' home angles and ``constants``: the posture weight, the yield weight, the
-    damping and the error damping) and ints (the header, the posture joints' indices into the
+    posture rows' home angles, ``constants`` (the posture weight, the yield weight, the
+    damping and the error damping), the rotation products' scratch (3, 3, 3) and the step
+    solved from the normal equations, ``rhs``) and ints (the header, the posture joints' indices into the
     configuration, the ``columns`` (3, nv) as 0 and 1). ``track_views`` names them."""
     nv, posture = columns.shape[1], posture_q.size
-    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, 5)
+    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, 5, 27, nv)
     starts = np.cumsum((0, *sizes))
     ints = np.zeros(HEADER + posture + 3 * nv, dtype=np.intp)
     ints[ROWS], ints[VELOCITIES], ints[POSTURE] = rows, nv, posture
-    ints[WEIGHTED : CONSTANTS + 1] = starts[1:-1]
+    ints[WEIGHTED : RHS + 1] = starts[1:-1]
     ints[HEADER : HEADER + posture] = posture_q
     ints[HEADER + posture :] = columns.ravel()
     table = np.zeros(int(starts[-1]))
@@ -287,25 +313,112 @@ def track_views(table: NDArray[np.float64], ints: NDArray[np.intp]) -> dict[str,
         "norms": block(NORMS, 6),
         "posture_home": block(HOME, posture),
         "constants": block(CONSTANTS, 5),
+        "products": block(PRODUCTS, 27).reshape(3, 3, 3),
+        "rhs": block(RHS, nv),
         "posture_q": ints[HEADER : HEADER + posture],
         "columns": ints[HEADER + posture :].reshape(3, nv),
     }
+
+
+def track_addresses(
+    com_now: NDArray[np.float64],
+    left_now: NDArray[np.float64],
+    right_now: NDArray[np.float64],
+    left_rotation: NDArray[np.float64],
+    right_rotation: NDArray[np.float64],
+    torso_rotation: NDArray[np.float64],
+    com_jacobian: NDArray[np.float64],
+    joint_jacobians: NDArray[np.float64],
+    fortran: NDArray[np.int32],
+) -> NDArray[np.int64]:
+    """``track_system``'s address table: SciPy's routines (``lapack.ROUTINES``), then the data
+    addresses of the arrays in Pinocchio's layout, which the kernel reads where they are
+    (one argument, not eight to unbox a call): the COM (3), the soles' origins (3 each), the
+    soles' and the torso's rotations (3, 3, Fortran order: read in C order, each is its
+    transpose), the COM's Jacobian (3, nv) and the joint Jacobians (6, nv), both Fortran
+    order, and ``normal_solve_into``'s Fortran scalars (``lapack.fortran_ints``). The caller
+    keeps the arrays alive (Pinocchio's data, ``fortran``) for as long as it passes the table.
+
+    Raises:
+        ValueError: if an array is not laid out as the kernel reads it.
+    """
+    out = np.zeros(ADDRESSES, dtype=np.int64)
+    out[:3] = ROUTINES
+    arrays = (
+        (com_now, (3,)), (left_now, (3,)), (right_now, (3,)), (left_rotation, (3, 3)),
+        (right_rotation, (3, 3)), (torso_rotation, (3, 3)), (com_jacobian, (3, -1)),
+        (joint_jacobians, (6, -1)), (fortran, (FORTRAN_INTS,)),
+    )  # fmt: skip
+    for at, (array, shape) in enumerate(arrays, start=COM_NOW):
+        expected = array.dtype == (np.int32 if at == FORTRAN_SCALARS else np.float64)
+        if not (expected and array.flags.f_contiguous and array.shape[0] == shape[0]):
+            raise ValueError(f"track_addresses: argument {at - COM_NOW} is not {shape} laid out")
+        out[at] = array.__array_interface__["data"][0]
+    return out
+
+
+def floats_at(address: int, size: int) -> NDArray[np.float64]:
+    """The ``size`` float64 at ``address`` as a 1-D array (no copy: the memory's owner must
+    outlive it)."""
+    return np.ctypeslib.as_array(
+        ctypes.cast(int(address), ctypes.POINTER(ctypes.c_double)), (size,)
+    )
+
+
+def int32s_at(address: int, size: int) -> NDArray[np.int32]:
+    """The ``size`` int32 at ``address`` as a 1-D array (no copy, as ``floats_at``)."""
+    return np.ctypeslib.as_array(ctypes.cast(int(address), ctypes.POINTER(ctypes.c_int32)), (size,))
+
+
+if jit_enabled():
+    from llvmlite import ir
+    from numba import carray, types
+    from numba.extending import intrinsic, overload
+
+    def _pointer_intrinsic(target, element):  # type: ignore[no-untyped-def]
+        """An intrinsic that turns an integer address into a pointer to ``target``."""
+
+        def pointer(typingctx, address):  # type: ignore[no-untyped-def]
+            def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+                return builder.inttoptr(args[0], element.as_pointer())
+
+            return types.CPointer(target)(address), codegen
+
+        return intrinsic(pointer)
+
+    _float_pointer = _pointer_intrinsic(types.float64, ir.DoubleType())
+    _int32_pointer = _pointer_intrinsic(types.int32, ir.IntType(32))
+
+    @overload(floats_at)
+    def _floats_at_compiled(address, size):  # type: ignore[no-untyped-def]
+        def impl(address, size):  # type: ignore[no-untyped-def]
+            return carray(_float_pointer(address), (size,))
+
+        return impl
+
+    @overload(int32s_at)
+    def _int32s_at_compiled(address, size):  # type: ignore[no-untyped-def]
+        def impl(address, size):  # type: ignore[no-untyped-def]
+            return carray(_int32_pointer(address), (size,))
+
+        return impl
 
 
 @kernel
 def _task_jacobian(
     table: NDArray[np.float64],
     ints: NDArray[np.intp],
-    com_jacobian: NDArray[np.float64],
-    joint_jacobians: NDArray[np.float64],
+    com_jacobian_t: NDArray[np.float64],
+    joint_jacobians_t: NDArray[np.float64],
     left_position: NDArray[np.float64],
     right_position: NDArray[np.float64],
     yielding: int,
     damping: float,
 ) -> None:
     """``track_system``'s system in ``track_tables``' tables: the Jacobian's task rows from
-    Pinocchio's joint Jacobians (``data.J``, world frame) and the COM's. Rows 0-2 are the COM's,
-    3-8 the left sole's and 9-14 the right sole's 6-D Jacobians in world-aligned axes at the
+    Pinocchio's joint Jacobians (``data.J``, world frame) and the COM's, each read as its
+    transpose (``*_t``, (nv, 6) and (nv, 3) in C order: Pinocchio's Fortran-ordered memory).
+    Rows 0-2 are the COM's, 3-8 the left sole's and 9-14 the right sole's 6-D Jacobians in world-aligned axes at the
     sole origins (``getFrameJacobian(LOCAL_WORLD_ALIGNED)``: on the columns that support the
     sole the joint Jacobian's linear rows less ``p x omega``, zero elsewhere), 15-17 the
     torso's angular rows; the posture rows are the caller's. With ``yielding`` 0 or 1 that
@@ -327,18 +440,18 @@ def _task_jacobian(
     for j in range(nv):
         at = first + j  # row 0
         for i in range(3):
-            table[at + i * nv] = com_jacobian[i, j]
-        wx = joint_jacobians[3, j]
-        wy = joint_jacobians[4, j]
-        wz = joint_jacobians[5, j]
+            table[at + i * nv] = com_jacobian_t[j, i]
+        wx = joint_jacobians_t[j, 3]
+        wy = joint_jacobians_t[j, 4]
+        wz = joint_jacobians_t[j, 5]
         for foot in range(2):
             at = first + (3 + 6 * foot) * nv + j
             if columns[foot * nv + j]:
                 p = left_position if foot == 0 else right_position
                 # v - p x omega (Pinocchio's translateJointJacobian)
-                table[at] = joint_jacobians[0, j] - (p[1] * wz - p[2] * wy)
-                table[at + nv] = joint_jacobians[1, j] - (p[2] * wx - p[0] * wz)
-                table[at + 2 * nv] = joint_jacobians[2, j] - (p[0] * wy - p[1] * wx)
+                table[at] = joint_jacobians_t[j, 0] - (p[1] * wz - p[2] * wy)
+                table[at + nv] = joint_jacobians_t[j, 1] - (p[2] * wx - p[0] * wz)
+                table[at + 2 * nv] = joint_jacobians_t[j, 2] - (p[0] * wy - p[1] * wx)
                 table[at + 3 * nv] = wx
                 table[at + 4 * nv] = wy
                 table[at + 5 * nv] = wz
@@ -365,15 +478,7 @@ def _task_jacobian(
 def track_system(
     table: NDArray[np.float64],
     ints: NDArray[np.intp],
-    com_now: NDArray[np.float64],
-    left_now: NDArray[np.float64],
-    right_now: NDArray[np.float64],
-    left_rotation_t: NDArray[np.float64],
-    right_rotation_t: NDArray[np.float64],
-    torso_rotation_t: NDArray[np.float64],
-    products: NDArray[np.float64],
-    com_jacobian: NDArray[np.float64],
-    joint_jacobians: NDArray[np.float64],
+    addresses: NDArray[np.int64],
     com: NDArray[np.float64],
     left: NDArray[np.float64],
     right: NDArray[np.float64],
@@ -384,26 +489,34 @@ def track_system(
     q: NDArray[np.float64],
     yielding: int,
     mode: int,
-) -> tuple[float, float, float, float, float]:
-    """The IK step's error and system in ``track_tables``' tables (``track_views``' names), as
-    the module docstring's ``track_system`` describes them; returns the COM error's norm, the
-    larger of the soles' position and of their rotation error norms, the torso's and the
-    squared error (the given one, and zero errors, with ``SYSTEM_ONLY``)."""
-    rows, posture, constants = ints[ROWS], ints[POSTURE], ints[CONSTANTS]
+) -> tuple[float, float, float, float, float, int]:
+    """The IK step's error, system and step in ``track_tables``' tables (``track_views``'
+    names), as the module docstring's ``track_system`` describes them, on Pinocchio's arrays at
+    ``track_addresses``' ``addresses``; returns the COM error's norm, the larger of the soles'
+    position and of their rotation error norms, the torso's, the squared error (the given one,
+    and zero errors, without ``ERROR_ONLY`` in ``mode``) and ``dposv``'s ``info`` (0 unless
+    the step was solved and the normal matrix is not positive definite)."""
+    rows, nv, posture, constants = ints[ROWS], ints[VELOCITIES], ints[POSTURE], ints[CONSTANTS]
     error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
+    products = table[ints[PRODUCTS] : ints[PRODUCTS] + 27].reshape(3, 3, 3)
+    com_now = floats_at(addresses[COM_NOW], 3)
+    left_now = floats_at(addresses[LEFT_NOW], 3)
+    right_now = floats_at(addresses[RIGHT_NOW], 3)
     squared = table[constants + GIVEN_SQUARED_AT]
-    if mode != SYSTEM_ONLY:
+    if mode & ERROR_ONLY:
         for i in range(3):
             error[i] = com[i] - com_now[i]
             error[3 + i] = left[i] - left_now[i]
             error[9 + i] = right[i] - right_now[i]
         for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
+            # R^T, C-ordered: Pinocchio's Fortran-ordered rotation read in C order
+            now_t = floats_at(addresses[LEFT_ROTATION + k], 9).reshape(3, 3)
             if k == 0:
-                now_t, target = left_rotation_t, left_target
+                target = left_target
             elif k == 1:
-                now_t, target = right_rotation_t, right_target
+                target = right_target
             else:
-                now_t, target = torso_rotation_t, torso_target
+                target = torso_target
             rotation = now_t
             if not identity & (1 << k):
                 rotation = products[k]  # target @ now_t as OpenBLAS's dgemm forms it
@@ -427,17 +540,27 @@ def track_system(
             squared += norms[b] * norms[b]
         if 0 < posture < POSTURE_DOT_ROWS:
             squared += posture_sum
-    if mode != ERROR_ONLY and math.isfinite(squared):
+    info = 0
+    if mode & SYSTEM_ONLY and math.isfinite(squared):
         damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared
+        com_jacobian_t = floats_at(addresses[COM_JACOBIAN], 3 * nv).reshape(nv, 3)
+        joint_jacobians_t = floats_at(addresses[JOINT_JACOBIANS], 6 * nv).reshape(nv, 6)
         _task_jacobian(
-            table, ints, com_jacobian, joint_jacobians, left_now, right_now, yielding, damping
+            table, ints, com_jacobian_t, joint_jacobians_t, left_now, right_now, yielding, damping
         )
-    if mode == SYSTEM_ONLY:
-        return 0.0, 0.0, 0.0, 0.0, squared
+        if mode & SOLVE:
+            jacobian = table[ints[JACOBIAN] : ints[JACOBIAN] + rows * nv].reshape(rows, nv)
+            normal = table[ints[NORMAL] : ints[NORMAL] + nv * nv].reshape(nv, nv).T
+            weighted = table[ints[WEIGHTED] : ints[WEIGHTED] + rows]
+            rhs = table[ints[RHS] : ints[RHS] + nv]
+            fortran = int32s_at(addresses[FORTRAN_SCALARS], FORTRAN_INTS)
+            info = normal_solve_into(jacobian, weighted, normal, rhs, addresses, fortran)
+    if not mode & ERROR_ONLY:
+        return 0.0, 0.0, 0.0, 0.0, squared, info
     # blocks: COM, left position, left rotation, right position, right rotation, torso;
     # max(a, b) is a unless b is larger
     lp, lr, rp, rr = norms[1], norms[2], norms[3], norms[4]
-    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared
+    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared, info
 
 
 @kernel
