@@ -86,3 +86,36 @@ def test_momentum_between_two_tracks_is_angular_momentum_bit_for_bit(kinematics)
     got = tracked.momentum_between(tracked._before.q, tracked.last.q, CONTROL_DT)
     assert np.abs(expected).max() > 0.0
     assert np.array(got).tobytes() == expected.tobytes()
+
+
+def test_plan_stepper_is_track_then_angular_momentum_bit_for_bit(kinematics):
+    """The preview's row function: ``advance``'s configuration and the momentum since the row
+    before, as ``track`` then ``angular_momentum`` form them (None at the first row)."""
+    tracked, lean = copy.deepcopy(kinematics), copy.deepcopy(kinematics)
+    row = lean.plan_stepper(CONTROL_DT)
+    turned = np.array(
+        [[np.cos(0.2), -np.sin(0.2), 0.0], [np.sin(0.2), np.cos(0.2), 0.0], [0.0, 0.0, 1.0]]
+    )
+    for tick in range(TICKS):
+        com, left, right = _targets(tick, 0.1)
+        rotation = turned if tick % 3 == 1 else IDENTITY_ROTATION
+        tracked.track(com, left, right, IDENTITY_ROTATION, rotation, IDENTITY_ROTATION)
+        got = row(com.tolist(), left, right, IDENTITY_ROTATION, rotation, IDENTITY_ROTATION)
+        expected = tracked.angular_momentum(CONTROL_DT)
+        if tick == 0:
+            assert got is None and expected is None
+        else:
+            assert np.array(got).tobytes() == expected.tobytes()
+    assert lean.ik.last_solution.tobytes() == tracked.ik.last_solution.tobytes()
+
+
+def test_a_deep_copy_tracks_with_its_own_ik(kinematics):
+    """``track`` calls the step it bound at construction: a deep copy's is its own IK's."""
+    original = copy.deepcopy(kinematics)
+    twin = copy.deepcopy(original)
+    assert twin._step.__self__ is twin.ik._tracker
+    assert original._step.__self__ is original.ik._tracker
+    before = original.ik.last_solution
+    twin.track(*_targets(1, 0.1))
+    assert original.ik.last_solution.tobytes() == before.tobytes()
+    assert twin.ik.last_solution.tobytes() != before.tobytes()

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import copy
 import hashlib
-import itertools
 import math
 from collections import OrderedDict
 
@@ -80,21 +79,16 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
     turns = stabilizer.heading_tracking
     n = plan.zmp.shape[0]
     ik = kinematics.ik
-    advance, momentum, update = (
-        kinematics.advance,
-        kinematics.momentum_between,
-        offsets.update_floats,
-    )
+    row_step, update = kinematics.plan_stepper(dt), offsets.update_floats
     check = ik.reach.check
     left_feet, right_feet = plan.left_foot[:n], plan.right_foot[:n]
     # the first row the reach check refuses (upright soles; a plan that turns checks each row)
     refused = -1 if turns else ik.reach.first_out_of_reach(left_feet, right_feet)
-    # the controller commands the COM one tick ahead (the last row: the plan's last)
-    com_ahead = itertools.chain(plan.com[1:n], plan.com[n - 1 : n])
+    # the controller commands the COM one tick ahead (the last row: the plan's last), as floats
+    com_ahead = plan.com[1:n].tolist() + plan.com[n - 1 : n].tolist()
     rows = zip(com_ahead, left_feet, right_feet, strict=True)
     out: list[tuple[float, float]] = [(0.0, 0.0)] * n  # rows without an offset yet: zero
     torso = left = right = IDENTITY_ROTATION
-    before = None  # the last row's configuration
     headings = _Headings(plan) if turns else None
     for k, (com, left_foot, right_foot) in enumerate(rows):
         if turns:
@@ -104,12 +98,11 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
             check(left_foot, left, right_foot, right)  # raises
         # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
         # last two ticks' solutions)
-        q = advance(com, left_foot, right_foot, torso, left, right)
-        if before is not None:
-            offset = update(momentum(before, q, dt))
+        momentum = row_step(com, left_foot, right_foot, torso, left, right)
+        if momentum is not None:
+            offset = update(momentum)
             if offset is not None:
                 out[k] = offset
-        before = q
     return np.array(out, dtype=np.float64).reshape(n, 2)
 
 

@@ -531,6 +531,11 @@ class WholeBodyIK:
         doc="``track_arrays``'s step (``yielding`` -1) to its new configuration and nothing "
         "more, for a whole sequence of targets (``IKTracker.advance``)",
     )
+    track_step = property(
+        lambda self: self._tracker.step,
+        doc="``track_arrays`` itself, its arguments all given (``IKTracker.step``), for a "
+        "caller that binds it once",
+    )
     reach = property(
         lambda self: self._reach, doc="the reach check ``track`` makes first (``FootReach``)"
     )
@@ -829,9 +834,15 @@ class IKTracker:
             com_world, left_foot_position, left_foot_rotation, right_foot_position,
             right_foot_rotation, torso_rotation, yielding,
         )  # fmt: skip
-        residual = self.residual(
-            q_new, com_world, left_foot_position, right_foot_position, rotation_arguments
-        )
+        if self._fused:  # ``residual``, without its frame
+            residual = track_system(
+                *self.head, com_world, left_foot_position, right_foot_position,
+                *rotation_arguments, q_new, -1, ERROR_ONLY,
+            )  # fmt: skip
+        else:
+            residual = self.residual(
+                q_new, com_world, left_foot_position, right_foot_position, rotation_arguments
+            )
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
         # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
@@ -897,10 +908,17 @@ class IKTracker:
         (``step``'s), with ``data`` moved to it (its kinematics, which the next step's error and
         Jacobian reuse once it becomes the warm start: until then ``q`` is None), and the
         rotation targets as ``_rotation_targets`` gives them (for the residual after it)."""
-        rotation_arguments = self._rotation_targets(
-            left_foot_rotation, right_foot_rotation, torso_rotation
-        )
-        q = self.ik._q_last
+        identity = IDENTITY_ROTATION
+        if left_foot_rotation is identity and right_foot_rotation is identity:
+            if torso_rotation is identity:  # the controller's targets (``_rotation_targets``)
+                rotation_arguments = self._upright
+            else:
+                rotation_arguments = self._rotation_targets(identity, identity, torso_rotation)
+        else:
+            rotation_arguments = self._rotation_targets(
+                left_foot_rotation, right_foot_rotation, torso_rotation
+            )
+        q, model, data = self.ik._q_last, self.model, self.data
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
             self.q = q
@@ -917,7 +935,8 @@ class IKTracker:
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
         q_new = self._newton_step(q, squared_error, yielding, info)
-        self.kinematics(q_new)
+        pin.jacobianCenterOfMass(model, data, q_new, False)  # ``kinematics``, without its frame
+        pin.updateFramePlacements(model, data)
         self.q = None  # ``data`` now holds a configuration that is not the warm start yet
         return q_new, rotation_arguments
 

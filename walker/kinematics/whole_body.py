@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -52,6 +54,7 @@ class CommandKinematics:
         self._velocities: list[tuple[IKResult, IKResult, float, NDArray[np.float64]]] = []
         self._start = home
         self._com = np.array([0.0, 0.0, self.com_height])
+        self._step = self.ik.track_step  # bound once (a deep copy binds its own IK's)
 
     def stance(self, left_foot: NDArray[np.float64], right_foot: NDArray[np.float64]) -> IKResult:
         """Standing upright with the soles at ``left_foot``/``right_foot`` and the COM over their
@@ -126,6 +129,41 @@ class CommandKinematics:
         v /= dt
         return pin.computeCentroidalMomentum(model, self._momentum_data, later, v).angular.tolist()
 
+    def plan_stepper(self, dt: float) -> Callable[..., list[float] | None]:
+        """``advance`` then ``momentum_between`` of the configurations it reached at the row
+        before and at this one, ``dt`` [s] apart, as one function of a row's targets (``advance``'s
+        arguments), for a run along a whole plan (``walker.fullbody.preview``): the same floats,
+        with the layers between resolved once. The function returns the angular momentum
+        [N m s], or None at its first row (no row before it)."""
+        model, data, com_world = self.ik.model, self._momentum_data, self._com
+        advance, difference = self.ik.advance, pin.difference
+        centroidal = pin.computeCentroidalMomentum
+        before: list[NDArray[np.float64] | None] = [None]  # the last row's configuration
+
+        def row(
+            com: Sequence[float],
+            left_foot: NDArray[np.float64],
+            right_foot: NDArray[np.float64],
+            torso_rotation: NDArray[np.float64],
+            left_foot_rotation: NDArray[np.float64],
+            right_foot_rotation: NDArray[np.float64],
+        ) -> list[float] | None:
+            com_world[0] = com[0]
+            com_world[1] = com[1]
+            q = advance(
+                com_world, left_foot, left_foot_rotation, right_foot, right_foot_rotation,
+                torso_rotation,
+            )  # fmt: skip
+            earlier = before[0]
+            before[0] = q
+            if earlier is None:
+                return None
+            v = difference(model, earlier, q)
+            v /= dt
+            return centroidal(model, data, q, v).angular.tolist()
+
+        return row
+
     def _velocity(self, earlier: IKResult, later: IKResult, dt: float) -> NDArray[np.float64]:
         """The velocity (nv) that moves ``earlier``'s configuration to ``later``'s in ``dt`` [s]:
         computed once per pair of tracks, as ``acceleration`` and ``angular_momentum`` read the
@@ -160,7 +198,7 @@ class CommandKinematics:
         com_world = self._com
         com_world[0] = com[0]
         com_world[1] = com[1]
-        result = self.ik.track_arrays(
+        result = self._step(  # ``WholeBodyIK.track_arrays``, without its frame
             com_world,
             np.asarray(left_foot, dtype=np.float64),
             left_foot_rotation,
