@@ -24,6 +24,7 @@ from walker.kinematics.ik_kernels import (
     floats_at,
     hypot3,
     int32s_at,
+    integrate_into,
     leg_limits_hit,
     log3_into,
     measured_configuration,
@@ -83,7 +84,7 @@ def _addresses(tracker, com_now=None, left_now=None, right_now=None, rotations=N
         views[1] if left_now is None else left_now,
         views[3] if right_now is None else right_now,
         *((views[2], views[4], views[5]) if rotations is None else rotations),
-        views[6], views[7], fortran_ints(),
+        views[6], views[7], fortran_ints(), tracker.ik._joint_lower, tracker.ik._joint_upper,
     )  # fmt: skip
     return track_addresses(*arrays), arrays
 
@@ -182,7 +183,7 @@ def test_track_system_error_is_the_numpy_difference_log3_and_posture_rows(robot)
             squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
             if posture.size:
                 squared += float(posture.dot(posture))
-            assert tuple(norms) == (c, max(lp, rp), max(lr, rr), t, squared, 0)
+            assert tuple(norms) == (c, max(lp, rp), max(lr, rr), t, squared, 0, False)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -241,24 +242,28 @@ def test_a_step_on_a_system_only_call_is_the_fused_step_bit_for_bit(robot):
         for mode in (STEP, ERROR_ONLY):
             got = track_system(*tracker.head, *targets, *rotations, q, yielding, mode)
             steps.append(
-                tracker._newton_step(q, got[4], yielding, got[5] if mode == STEP else None)
+                tracker._newton_step(q, got[4], yielding, got[5:] if mode == STEP else None)
             )
         np.testing.assert_array_equal(steps[0], steps[1])
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_a_step_call_is_its_system_then_normal_solve_bit_for_bit(robot):
-    """``STEP`` writes what an ``ERROR_AND_SYSTEM`` call and ``normal_solve`` on its system
-    write in turn (the step in ``rhs``, the Cholesky factor in ``normal``), compiled and
+def test_a_step_call_is_its_system_then_normal_solve_and_integrate_bit_for_bit(robot):
+    """``STEP`` writes what an ``ERROR_AND_SYSTEM`` call, ``normal_solve`` on its system and
+    ``pin.integrate`` of its step then ``clip_joints`` write in turn (the step in ``rhs``, the
+    Cholesky factor in ``normal``, the configuration in ``configuration``), compiled and
     interpreted; ``SYSTEM_STEP`` on the same squared error solves the same step."""
     ik = WholeBodyIK(load_robot_model(robot))
     tracker = ik._tracker
     rng = np.random.default_rng(41)
     rotations = (np.eye(3), np.eye(3), pin.exp3(rng.normal(scale=0.2, size=3)), 3)
-    for n, q in enumerate(_configurations(ik, rng)[:6]):
+    clipped_seen = set()
+    for n, q in enumerate(_configurations(ik, rng)[:8]):
+        if n % 2:  # joints at their limits: the step takes some past them
+            q[7:] = ik._joint_lower
         tracker.kinematics(q)
         views = tracker.views
-        targets = tuple(views[k] + rng.normal(scale=0.01, size=3) for k in (0, 1, 3))
+        targets = tuple(views[k] + rng.normal(scale=0.05, size=3) for k in (0, 1, 3))
         yielding = n % 3 - 1
         table, ints, named = _tables(tracker)
         norms = _system(track_system, tracker, table, ints, targets, rotations, q, yielding,
@@ -266,19 +271,49 @@ def test_a_step_call_is_its_system_then_normal_solve_bit_for_bit(robot):
         info = normal_solve(named["jacobian"], named["weighted_error"], named["normal"],
                             named["rhs"], ROUTINES, fortran_ints())  # fmt: skip
         assert info == 0
+        named["configuration"][:] = pin.integrate(ik.model, q, named["rhs"])
+        clipped = clip_joints(named["configuration"][7:], ik._joint_lower, ik._joint_upper)
+        clipped_seen.add(clipped)
         for fn in (track_system, track_system.py_func):
             got_table, got_ints, got_named = _tables(tracker)
             got = _system(fn, tracker, got_table, got_ints, targets, rotations, q, yielding, STEP)
-            assert got == (*norms[:5], 0)
+            assert got == (*norms[:5], 0, clipped)
             assert np.array_equal(got_table.view(np.int64), table.view(np.int64))
             got_table, got_ints, got_named = _tables(tracker)
             got_named["error"][:] = named["error"]
             got_named["constants"][GIVEN_SQUARED_AT] = norms[4]
             got = _system(fn, tracker, got_table, got_ints, targets, rotations, q, yielding,
                           SYSTEM_STEP)  # fmt: skip
-            assert got == (0.0, 0.0, 0.0, 0.0, norms[4], 0)
-            np.testing.assert_array_equal(got_named["rhs"], named["rhs"])
-            np.testing.assert_array_equal(got_named["normal"], named["normal"])
+            assert got == (0.0, 0.0, 0.0, 0.0, norms[4], 0, clipped)
+            for name in ("rhs", "normal", "configuration"):
+                np.testing.assert_array_equal(got_named[name], named[name])
+    assert clipped_seen == {False, True}  # both of the step's ways
+
+
+INTEGRATE_DRAWS = 50000  # random configurations and velocities per robot, compiled
+INTEGRATE_DRAWS_INTERPRETED = 3000
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("interpreted", (False, True))
+def test_integrate_into_is_pinocchio_integrate_bit_for_bit(robot, interpreted):
+    """The free flyer's exp6 and quaternion product and the joints' sums, on velocities from
+    1e-12 to 20 (both of exp6's and exp3's series branches, quaternions whose sign turns),
+    zero angular velocity and zero velocity."""
+    model = WholeBodyIK(load_robot_model(robot)).model
+    fn = integrate_into.py_func if interpreted else integrate_into
+    rng = np.random.default_rng(43)
+    out = np.zeros(model.nq)
+    for n in range(INTEGRATE_DRAWS_INTERPRETED if interpreted else INTEGRATE_DRAWS):
+        q = pin.randomConfiguration(model) if n % 3 else pin.neutral(model)
+        q[:3] = rng.normal(size=3)
+        v = rng.normal(size=model.nv) * 10.0 ** rng.uniform(-12.0, 1.3)
+        if n % 97 == 0:
+            v[3:6] = 0.0
+        if n % 89 == 0:
+            v[:] = 0.0
+        fn(q, v, out)
+        assert out.tobytes() == pin.integrate(model, q, v).tobytes(), (q, v)
 
 
 def test_track_addresses_refuses_an_array_laid_out_otherwise():

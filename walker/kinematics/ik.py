@@ -743,12 +743,16 @@ class IKTracker:
         self.jacobian, self.normal = named["jacobian"], named["normal"]
         self.posture_error, self.constants = self.error[18:], named["constants"]
         # R_target R^T of the soles and torso; the step (``track_system`` solves it in place)
+        # and the configuration it takes to
         self.products, self.rhs = named["products"], named["rhs"]
+        self.configuration = named["configuration"]
         # ``track_system``'s arguments that never change: the tables and the addresses of
-        # Pinocchio's arrays in ``data`` (which this object keeps) and of the solve's scalars
+        # Pinocchio's arrays in ``data`` (which this object keeps), of the solve's scalars and
+        # of the IK's joint limits
         addresses = track_addresses(
             data.com[0], left.translation, right.translation, left.rotation, right.rotation,
-            torso.rotation, data.Jcom, data.J, self._fortran,
+            torso.rotation, data.Jcom, data.J, self._fortran, self.ik._joint_lower,
+            self.ik._joint_upper,
         )  # fmt: skip
         self.head = (self.table, self.ints, addresses)
         # the rotation arguments of three upright targets (``_rotation_targets``), and the
@@ -787,7 +791,7 @@ class IKTracker:
         out as in ``IKSolver.evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        c, foot_m, foot_rad, t, total, _ = track_system(
+        c, foot_m, foot_rad, t, total, _, _ = track_system(
             *self.head, com, left_position, right_position, *rotation_arguments, q, -1,
             ERROR_ONLY,
         )  # fmt: skip
@@ -922,19 +926,20 @@ class IKTracker:
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
             self.q = q
-        if self._fused:  # the error, the system and the step, in one call
-            squared_error, info = track_system(
+        if self._fused:  # the error, the system, the step and its configuration, in one call
+            squared_error, info, clipped = track_system(
                 *self.head, com_world, left_foot_position, right_foot_position,
                 *rotation_arguments, q, yielding, STEP,
             )[4:]  # fmt: skip
+            solved = (info, clipped)
         else:
             squared_error = self.residual(
                 q, com_world, left_foot_position, right_foot_position, rotation_arguments
             )[4]
-            info = None
+            solved = None
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
-        q_new = self._newton_step(q, squared_error, yielding, info)
+        q_new = self._newton_step(q, squared_error, yielding, solved)
         pin.jacobianCenterOfMass(model, data, q_new, False)  # ``kinematics``, without its frame
         pin.updateFramePlacements(model, data)
         self.q = None  # ``data`` now holds a configuration that is not the warm start yet
@@ -945,12 +950,13 @@ class IKTracker:
         q: NDArray[np.float64],
         squared_error: float,
         yielding: int,
-        info: int | None = None,
+        solved: tuple[int, bool] | None = None,
     ) -> NDArray[np.float64]:
         """The configuration one damped Newton step from ``q`` takes (joints within limits),
-        from the error ``residual`` left in ``error``: the step a ``STEP`` call of
-        ``track_system`` solved with it (``dposv``'s ``info``), or, when ``info`` is None, the
-        step a ``SYSTEM_STEP`` call solves now on ``squared_error``."""
+        from the error ``residual`` left in ``error``: the step and configuration a ``STEP``
+        call of ``track_system`` solved with it (``solved``: its ``info`` and whether it clamped
+        a joint), or, when ``solved`` is None, those a ``SYSTEM_STEP`` call solves now on
+        ``squared_error``."""
         ik = self.ik
         # The same Levenberg-Marquardt normal equations as solve_detailed, built in place: the
         # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
@@ -958,19 +964,18 @@ class IKTracker:
         # rows are getFrameJacobian(LOCAL_WORLD_ALIGNED)'s, and when ``yielding``, that
         # sole's rows weigh less (in the Jacobian and the error the step solves): the COM and
         # the other sole come first
-        if info is None:
+        if solved is None:
             self.constants[GIVEN_SQUARED_AT] = squared_error
-            info = track_system(*self.head, *self._unread, q, yielding, SYSTEM_STEP)[5]
+            solved = track_system(*self.head, *self._unread, q, yielding, SYSTEM_STEP)[5:]
+        info, clipped = solved
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
-        model, dv = self.model, self.rhs
-        q_new = pin.integrate(model, q, dv)
-        lower, upper = ik._joint_lower, ik._joint_upper
-        if clip_joints(q_new[7:], lower, upper):
-            # a joint the step takes past its limit stays there and the others do its part
-            dv = _step_within_limits(ik, q, dv, self.jacobian, self.weighted_error, squared_error)
-            q_new = pin.integrate(model, q, dv)
-            clip_joints(q_new[7:], lower, upper)
+        if not clipped:  # pin.integrate(model, q, dv), joints clamped to their limits
+            return self.configuration.copy()
+        # a joint the step takes past its limit stays there and the others do its part
+        dv = _step_within_limits(ik, q, self.rhs, self.jacobian, self.weighted_error, squared_error)
+        q_new = pin.integrate(self.model, q, dv)
+        clip_joints(q_new[7:], ik._joint_lower, ik._joint_upper)
         return q_new
 
 

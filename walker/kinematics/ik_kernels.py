@@ -178,6 +178,71 @@ def log3_into(m: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     out[0], out[1], out[2] = theta * (x0 / norm), theta * (x1 / norm), theta * (x2 / norm)
 
 
+# TaylorSeriesExpansion<double>::precision<3>(), eps^(1/4): exp6's and exp3's switch to series
+_SERIES_PRECISION = 2.220446049250313e-16**0.25
+
+
+@kernel
+def integrate_into(
+    q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:
+    """``out[:] = pinocchio.integrate(model, q, v)`` for a model of a free flyer (``q[:7]``,
+    ``v[:6]``) and one-coordinate joints (``q + v`` each), bit for bit: the free flyer's
+    ``SpecialEuclideanOperationTpl<3>::integrate_impl`` (``quaternion::exp6`` of ``v``, the
+    position ``quat * exp6's translation + q``, the quaternion ``quat * exp3(w)`` with its sign
+    turned to the side of ``quat`` and ``firstOrderNormalize``d) as the wheel evaluates it:
+    a 3-vector's squared norm ``(x^2 + y^2) + z^2``, a 4-vector's dot product
+    ``(a0 b0 + a2 b2) + (a1 b1 + a3 b3)`` (two packets of two), Eigen's ``_transformVector``
+    and its SSE quaternion product for doubles."""
+    eps2 = 2.220446049250313e-16 * 2.220446049250313e-16
+    vx, vy, vz, wx, wy, wz = v[0], v[1], v[2], v[3], v[4], v[5]
+    # exp6: the translation
+    s2 = (wx * wx + wy * wy) + wz * wz
+    t2 = s2 + eps2
+    t = math.sqrt(t2)
+    st, ct = math.sin(t), math.cos(t)
+    inv_t2 = 1.0 / t2
+    if t < _SERIES_PRECISION:
+        a_wxv, a_w2 = 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+    else:
+        a_wxv, a_w2 = (1.0 - ct) * inv_t2, (t - st) * inv_t2 / t
+    c0, c1, c2 = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx  # w x v
+    d0, d1, d2 = wy * c2 - wz * c1, wz * c0 - wx * c2, wx * c1 - wy * c0  # w x (w x v)
+    e0, e1, e2 = (
+        (vx + a_wxv * c0) + a_w2 * d0,
+        (vy + a_wxv * c1) + a_w2 * d1,
+        (vz + a_wxv * c2) + a_w2 * d2,
+    )
+    # exp3(w): the rotation's quaternion (x, y, z, w)
+    if s2 > _SERIES_PRECISION:
+        angle = math.sqrt(s2 + eps2)
+        half = math.sin(0.5 * angle)
+        bx, by, bz = half * (wx / angle), half * (wy / angle), half * (wz / angle)
+        bw = math.cos(0.5 * angle)
+    else:
+        h = s2 / 4.0
+        f = 0.5 * (1.0 - h / 6.0 + h * h / 120.0)
+        bx, by, bz, bw = f * wx, f * wy, f * wz, 1.0 - h / 2.0 + h * h / 24.0
+    ax, ay, az, aw = q[3], q[4], q[5], q[6]
+    # quat * e (_transformVector: uv = 2 (vec x e), e + w uv + vec x uv), plus q's position
+    u0, u1, u2 = ay * e2 - az * e1, az * e0 - ax * e2, ax * e1 - ay * e0
+    u0, u1, u2 = u0 + u0, u1 + u1, u2 + u2
+    out[0] = ((e0 + aw * u0) + (ay * u2 - az * u1)) + q[0]
+    out[1] = ((e1 + aw * u1) + (az * u0 - ax * u2)) + q[1]
+    out[2] = ((e2 + aw * u2) + (ax * u1 - ay * u0)) + q[2]
+    # quat * b, as Eigen's quat_product for SSE doubles pairs its terms
+    rx = (aw * bx + ay * bz) - (az * by - ax * bw)
+    ry = (aw * by + ay * bw) + (az * bx - ax * bz)
+    rz = (aw * bz - ay * bx) + (az * bw + ax * by)
+    rw = (aw * bw - ay * by) - (az * bz + ax * bx)
+    if (rx * ax + rz * az) + (ry * ay + rw * aw) < 0.0:
+        rx, ry, rz, rw = -rx, -ry, -rz, -rw
+    alpha = (3.0 - ((rx * rx + rz * rz) + (ry * ry + rw * rw))) / 2.0
+    out[3], out[4], out[5], out[6] = rx * alpha, ry * alpha, rz * alpha, rw * alpha
+    for i in range(7, q.size):
+        out[i] = q[i] + v[i - 1]
+
+
 _DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
 
 
@@ -246,8 +311,8 @@ def hypot3(a: float, b: float, c: float) -> float:
 # sole and the torso (three rows of nv, 0 or 1). The header holds the sizes and where each block
 # of the float table starts.
 ROWS, VELOCITIES, POSTURE, WEIGHTED, JACOBIAN, NORMAL, NORMS, HOME, CONSTANTS = range(9)
-PRODUCTS, RHS = 9, 10
-HEADER = 11
+PRODUCTS, RHS, CONFIGURATION = 9, 10, 11
+HEADER = 12
 # the float table's constants, from ``ints[CONSTANTS]`` on: the posture rows' weight, the
 # yielding sole's, the damping and the error damping, and the squared error a ``SYSTEM_ONLY``
 # call damps with
@@ -265,7 +330,8 @@ SYSTEM_STEP = SYSTEM_ONLY | SOLVE  # the system and the step on a given squared 
 COM_NOW, LEFT_NOW, RIGHT_NOW = 3, 4, 5
 LEFT_ROTATION, RIGHT_ROTATION, TORSO_ROTATION = 6, 7, 8
 COM_JACOBIAN, JOINT_JACOBIANS, FORTRAN_SCALARS = 9, 10, 11
-ADDRESSES = 12
+JOINT_LOWER, JOINT_UPPER = 12, 13  # the IK's joint limits
+ADDRESSES = 14
 
 
 def track_tables(
@@ -278,15 +344,15 @@ def track_tables(
     """The IK step's two tables (``track_system``'s first two arguments): floats (the error,
     the weighted error, the stacked Jacobian, the normal matrix, the six block norms, the
     posture rows' home angles, ``constants`` (the posture weight, the yield weight, the
-    damping and the error damping), the rotation products' scratch (3, 3, 3) and the step
-    solved from the normal equations, ``rhs``) and ints (the header, the posture joints' indices into the
+    damping and the error damping), the rotation products' scratch (3, 3, 3), the step
+    solved from the normal equations, ``rhs``, and the configuration it takes to) and ints (the header, the posture joints' indices into the
     configuration, the ``columns`` (3, nv) as 0 and 1). ``track_views`` names them."""
     nv, posture = columns.shape[1], posture_q.size
-    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, 5, 27, nv)
+    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, 5, 27, nv, nv + 1)
     starts = np.cumsum((0, *sizes))
     ints = np.zeros(HEADER + posture + 3 * nv, dtype=np.intp)
     ints[ROWS], ints[VELOCITIES], ints[POSTURE] = rows, nv, posture
-    ints[WEIGHTED : RHS + 1] = starts[1:-1]
+    ints[WEIGHTED : CONFIGURATION + 1] = starts[1:-1]
     ints[HEADER : HEADER + posture] = posture_q
     ints[HEADER + posture :] = columns.ravel()
     table = np.zeros(int(starts[-1]))
@@ -315,6 +381,7 @@ def track_views(table: NDArray[np.float64], ints: NDArray[np.intp]) -> dict[str,
         "constants": block(CONSTANTS, 5),
         "products": block(PRODUCTS, 27).reshape(3, 3, 3),
         "rhs": block(RHS, nv),
+        "configuration": block(CONFIGURATION, nv + 1),
         "posture_q": ints[HEADER : HEADER + posture],
         "columns": ints[HEADER + posture :].reshape(3, nv),
     }
@@ -330,13 +397,16 @@ def track_addresses(
     com_jacobian: NDArray[np.float64],
     joint_jacobians: NDArray[np.float64],
     fortran: NDArray[np.int32],
+    joint_lower: NDArray[np.float64],
+    joint_upper: NDArray[np.float64],
 ) -> NDArray[np.int64]:
     """``track_system``'s address table: SciPy's routines (``lapack.ROUTINES``), then the data
     addresses of the arrays in Pinocchio's layout, which the kernel reads where they are
     (one argument, not eight to unbox a call): the COM (3), the soles' origins (3 each), the
     soles' and the torso's rotations (3, 3, Fortran order: read in C order, each is its
     transpose), the COM's Jacobian (3, nv) and the joint Jacobians (6, nv), both Fortran
-    order, and ``normal_solve_into``'s Fortran scalars (``lapack.fortran_ints``). The caller
+    order, ``normal_solve_into``'s Fortran scalars (``lapack.fortran_ints``) and the joint
+    limits the step's configuration is clamped to (nv - 6 each). The caller
     keeps the arrays alive (Pinocchio's data, ``fortran``) for as long as it passes the table.
 
     Raises:
@@ -347,11 +417,13 @@ def track_addresses(
     arrays = (
         (com_now, (3,)), (left_now, (3,)), (right_now, (3,)), (left_rotation, (3, 3)),
         (right_rotation, (3, 3)), (torso_rotation, (3, 3)), (com_jacobian, (3, -1)),
-        (joint_jacobians, (6, -1)), (fortran, (FORTRAN_INTS,)),
+        (joint_jacobians, (6, -1)), (fortran, (FORTRAN_INTS,)), (joint_lower, (-1,)),
+        (joint_upper, (-1,)),
     )  # fmt: skip
     for at, (array, shape) in enumerate(arrays, start=COM_NOW):
         expected = array.dtype == (np.int32 if at == FORTRAN_SCALARS else np.float64)
-        if not (expected and array.flags.f_contiguous and array.shape[0] == shape[0]):
+        size_ok = shape[0] < 0 or array.shape[0] == shape[0]
+        if not (expected and array.flags.f_contiguous and size_ok):
             raise ValueError(f"track_addresses: argument {at - COM_NOW} is not {shape} laid out")
         out[at] = array.__array_interface__["data"][0]
     return out
@@ -489,13 +561,15 @@ def track_system(
     q: NDArray[np.float64],
     yielding: int,
     mode: int,
-) -> tuple[float, float, float, float, float, int]:
+) -> tuple[float, float, float, float, float, int, bool]:
     """The IK step's error, system and step in ``track_tables``' tables (``track_views``'
     names), as the module docstring's ``track_system`` describes them, on Pinocchio's arrays at
     ``track_addresses``' ``addresses``; returns the COM error's norm, the larger of the soles'
     position and of their rotation error norms, the torso's, the squared error (the given one,
-    and zero errors, without ``ERROR_ONLY`` in ``mode``) and ``dposv``'s ``info`` (0 unless
-    the step was solved and the normal matrix is not positive definite)."""
+    and zero errors, without ``ERROR_ONLY`` in ``mode``), ``dposv``'s ``info`` (0 unless
+    the step was solved and the normal matrix is not positive definite) and whether the solved
+    step's configuration (``integrate_into`` of ``q`` and the step, in the table's
+    ``configuration``) had a joint past its limits, which it is clamped to (``clip_joints``)."""
     rows, nv, posture, constants = ints[ROWS], ints[VELOCITIES], ints[POSTURE], ints[CONSTANTS]
     error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
     products = table[ints[PRODUCTS] : ints[PRODUCTS] + 27].reshape(3, 3, 3)
@@ -540,7 +614,7 @@ def track_system(
             squared += norms[b] * norms[b]
         if 0 < posture < POSTURE_DOT_ROWS:
             squared += posture_sum
-    info = 0
+    info, clipped = 0, False
     if mode & SYSTEM_ONLY and math.isfinite(squared):
         damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared
         com_jacobian_t = floats_at(addresses[COM_JACOBIAN], 3 * nv).reshape(nv, 3)
@@ -555,12 +629,19 @@ def track_system(
             rhs = table[ints[RHS] : ints[RHS] + nv]
             fortran = int32s_at(addresses[FORTRAN_SCALARS], FORTRAN_INTS)
             info = normal_solve_into(jacobian, weighted, normal, rhs, addresses, fortran)
+            if info == 0:
+                configuration = table[ints[CONFIGURATION] : ints[CONFIGURATION] + nv + 1]
+                integrate_into(q, rhs, configuration)
+                joints = nv - 6
+                lower = floats_at(addresses[JOINT_LOWER], joints)
+                upper = floats_at(addresses[JOINT_UPPER], joints)
+                clipped = clip_joints(configuration[7:], lower, upper)
     if not mode & ERROR_ONLY:
-        return 0.0, 0.0, 0.0, 0.0, squared, info
+        return 0.0, 0.0, 0.0, 0.0, squared, info, clipped
     # blocks: COM, left position, left rotation, right position, right rotation, torso;
     # max(a, b) is a unless b is larger
     lp, lr, rp, rr = norms[1], norms[2], norms[3], norms[4]
-    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared, info
+    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared, info, clipped
 
 
 @kernel
