@@ -193,19 +193,34 @@ def keep_knees_bent(
             i = robot.indices((name,))[0]
             lower, upper = float(joint_lower[i]), float(joint_upper[i])
             angles = np.linspace(lower, upper, 721)
-            q = q_home.copy()
-            reach = []
-            for angle in angles:
-                q[7 + i] = angle
-                pin.framesForwardKinematics(model, data, q)
-                offset = data.oMf[ankle].translation - data.oMi[hip].translation
-                reach.append(float(offset.dot(offset)))
+            reach = _ankle_reach(model, data, q_home, 7 + i, angles, hip, ankle)
             straight = float(angles[int(np.argmax(reach))])
             home = float(q_home[7 + i])
             if home > straight + KNEE_MARGIN_RAD:
                 joint_lower[i] = max(lower, straight + KNEE_MARGIN_RAD)
             elif home < straight - KNEE_MARGIN_RAD:
                 joint_upper[i] = min(upper, straight - KNEE_MARGIN_RAD)
+
+
+def _ankle_reach(
+    model, data, q_home: NDArray[np.float64], coordinate: int, angles: NDArray[np.float64],
+    hip: int, ankle: int,
+) -> NDArray[np.float64]:  # fmt: skip
+    """The squared distance [m^2] from the ``hip`` joint's origin to the ``ankle`` frame at
+    each of the knee's ``angles`` (``q_home`` with its ``coordinate`` at the angle): the
+    ankle's placement from the joints' forward pass (``framesForwardKinematics`` computes it
+    so), the hip's once (no joint below it moves it), the squares summed in order (as
+    ``ndarray.dot`` of the difference with itself sums three terms)."""
+    q = q_home.copy()
+    ankles = np.empty((angles.size, 3))
+    forward, place = pin.forwardKinematics, pin.updateFramePlacement
+    for k, angle in enumerate(angles.tolist()):
+        q[coordinate] = angle
+        forward(model, data, q)
+        ankles[k] = place(model, data, ankle).translation
+    offset = ankles - data.oMi[hip].translation
+    x, y, z = offset.T
+    return x * x + y * y + z * z
 
 
 class FootReach:
