@@ -21,6 +21,7 @@ from walker.kinematics.ik_kernels import (
     SYSTEM_STEP,
     clip_joints,
     correction_configuration,
+    difference_into,
     floats_at,
     hypot3,
     int32s_at,
@@ -505,3 +506,52 @@ def test_measured_configuration_is_pinocchio_quaternion_and_the_copies_bit_for_b
                 q = np.zeros(19)
                 fn(q, position, rotation, joints)
                 np.testing.assert_array_equal(q, expected)
+
+
+DIFFERENCE_DRAWS = 30000  # random pairs of configurations per robot, compiled
+DIFFERENCE_DRAWS_INTERPRETED = 2000
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("interpreted", (False, True))
+def test_difference_into_is_pinocchio_difference_bit_for_bit(robot, interpreted):
+    """On pairs one step apart (steps of 1e-12 to 3: both of log3's and log6's series
+    branches), pairs far apart (quaternions of either sign) and equal pairs."""
+    model = WholeBodyIK(load_robot_model(robot)).model
+    fn = difference_into.py_func if interpreted else difference_into
+    rng = np.random.default_rng(47)
+    out = np.zeros(model.nv)
+    for n in range(DIFFERENCE_DRAWS_INTERPRETED if interpreted else DIFFERENCE_DRAWS):
+        q0 = pin.randomConfiguration(model)
+        q0[:3] = rng.normal(size=3)
+        v = rng.normal(size=model.nv) * 10.0 ** rng.uniform(-12.0, 0.5)
+        if n % 97 == 0:
+            v[3:6] = 0.0
+        q1 = pin.integrate(model, q0, v) if n % 5 else pin.randomConfiguration(model)
+        if n % 89 == 0:
+            q1 = q0.copy()
+        fn(q0, q1, out)
+        assert out.tobytes() == pin.difference(model, q0, q1).tobytes(), (q0, q1)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_a_step_forms_its_velocity_over_the_given_time_bit_for_bit(robot):
+    """With ``velocity_over``, each step not clamped leaves ``pin.difference(q, q_new) / dt``
+    in ``velocity`` and says so (``velocity_ready``)."""
+    ik = WholeBodyIK(load_robot_model(robot))
+    tracker, dt = ik._tracker, 0.005
+    tracker.velocity_over(dt)
+    rng = np.random.default_rng(53)
+    com, left, right = (tracker.views[k].copy() for k in (0, 1, 3))
+    ready = 0
+    for _ in range(20):
+        q = ik.last_solution
+        shift = rng.normal(scale=0.01, size=3)
+        q_new = ik.advance(com + shift, left + shift, IDENTITY_ROTATION, right + shift,
+                           IDENTITY_ROTATION, IDENTITY_ROTATION)  # fmt: skip
+        if tracker.velocity_ready:
+            ready += 1
+            expected = pin.difference(ik.model, q, q_new)
+            expected /= dt
+            assert tracker.velocity.tobytes() == expected.tobytes()
+    assert ready > 0

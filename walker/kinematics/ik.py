@@ -40,6 +40,7 @@ from walker.kinematics.ik_kernels import (
     POSTURE_DOT_ROWS,
     STEP,
     SYSTEM_STEP,
+    VELOCITY_DT_AT,
     clip_joints,
     track_addresses,
     track_system,
@@ -757,10 +758,11 @@ class IKTracker:
         self.error, self.weighted_error = named["error"], named["weighted_error"]
         self.jacobian, self.normal = named["jacobian"], named["normal"]
         self.posture_error, self.constants = self.error[18:], named["constants"]
-        # R_target R^T of the soles and torso; the step (``track_system`` solves it in place)
-        # and the configuration it takes to
+        # R_target R^T of the soles and torso, the step, the configuration it takes to and
+        # the velocity there (``velocity_over``, when ``velocity_ready``): the kernel's
         self.products, self.rhs = named["products"], named["rhs"]
-        self.configuration = named["configuration"]
+        self.configuration, self.velocity = named["configuration"], named["velocity"]
+        self.velocity_ready = False
         # ``track_system``'s arguments that never change: the tables and the addresses of
         # Pinocchio's arrays in ``data`` (which this object keeps), of the solve's scalars and
         # of the IK's joint limits
@@ -770,8 +772,7 @@ class IKTracker:
             self.ik._joint_upper,
         )  # fmt: skip
         self.head = (self.table, self.ints, addresses)
-        # the rotation arguments of three upright targets (``_rotation_targets``), and the
-        # targets' places in a ``SYSTEM_STEP`` call, which reads none of them
+        # upright targets' rotation arguments; the targets of a SYSTEM_STEP call (unread)
         views = self.views
         self._upright = (*self.products, 7)
         self._unread = (views[0], views[1], views[3], *self._upright)
@@ -780,6 +781,12 @@ class IKTracker:
         new = copy_attributes(self, memo)
         new.make_views()
         return new
+
+    def velocity_over(self, dt: float) -> None:
+        """From the next step on, its kernel forms ``pin.difference(model, q, q_new) / dt`` (the
+        warm start to the step's configuration, ``dt`` [s]) in ``velocity``; ``velocity_ready``:
+        whether the last step did (not if it clamped a joint, then solved again)."""
+        self.constants[VELOCITY_DT_AT] = dt
 
     def kinematics(self, q: NDArray[np.float64]) -> None:
         """Joint placements, joint Jacobians (``data.J``), COM and its Jacobian, frame placements.
@@ -973,18 +980,16 @@ class IKTracker:
         a joint), or, when ``solved`` is None, those a ``SYSTEM_STEP`` call solves now on
         ``squared_error``."""
         ik = self.ik
-        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place: the
-        # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
-        # triangle of J^T J, which is all dposv reads; the COM's, the soles' and the torso's
-        # rows are getFrameJacobian(LOCAL_WORLD_ALIGNED)'s, and when ``yielding``, that
-        # sole's rows weigh less (in the Jacobian and the error the step solves): the COM and
-        # the other sole come first
+        # solve_detailed's normal equations, built in place (the damping's diagonal, to which
+        # dsyrk adds J^T J's upper triangle, all dposv reads); a ``yielding`` sole's rows weigh
+        # less (Jacobian and error): the COM and the other sole come first
         if solved is None:
             self.constants[GIVEN_SQUARED_AT] = squared_error
             solved = track_system(*self.head, *self._unread, q, yielding, SYSTEM_STEP)[5:]
         info, clipped = solved
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
+        self.velocity_ready = not clipped
         if not clipped:  # pin.integrate(model, q, dv), joints clamped to their limits
             return self.configuration.copy()
         # a joint the step takes past its limit stays there and the others do its part

@@ -243,6 +243,61 @@ def integrate_into(
         out[i] = q[i] + v[i - 1]
 
 
+# TaylorSeriesExpansion<double>::precision<2>(), eps^(1/3): log3's switch to its series
+_LOG_PRECISION = 2.220446049250313e-16 ** (1.0 / 3.0)
+
+
+@kernel
+def difference_into(
+    q0: NDArray[np.float64], q1: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:
+    """``out[:] = pinocchio.difference(model, q0, q1)`` for ``integrate_into``'s models, bit for
+    bit: the free flyer's ``difference_impl`` (``log6`` of ``conj(quat0) * quat1`` and of the
+    position difference turned by ``conj(quat0)``: ``quaternion::log3`` and the linear part's
+    ``vec - w x vec / 2 + beta w x (w x vec)``), with ``integrate_into``'s quaternion product,
+    ``_transformVector`` and squared norms, and the joints' differences."""
+    eps2 = 2.220446049250313e-16 * 2.220446049250313e-16
+    ax, ay, az, aw = -q0[3], -q0[4], -q0[5], q0[6]  # conj(quat0)
+    bx, by, bz, bw = q1[3], q1[4], q1[5], q1[6]
+    p0, p1, p2 = q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]
+    u0, u1, u2 = ay * p2 - az * p1, az * p0 - ax * p2, ax * p1 - ay * p0
+    u0, u1, u2 = u0 + u0, u1 + u1, u2 + u2
+    e0 = (p0 + aw * u0) + (ay * u2 - az * u1)
+    e1 = (p1 + aw * u1) + (az * u0 - ax * u2)
+    e2 = (p2 + aw * u2) + (ax * u1 - ay * u0)
+    rx = (aw * bx + ay * bz) - (az * by - ax * bw)
+    ry = (aw * by + ay * bw) + (az * bx - ax * bz)
+    rz = (aw * bz - ay * bx) + (az * bw + ax * by)
+    rw = (aw * bw - ay * by) - (az * bz + ax * bx)
+    # quaternion::log3 of (rx, ry, rz, rw), its angle theta
+    squared = (rx * rx + ry * ry) + rz * rz
+    norm = math.sqrt(squared + eps2)
+    sign = 1.0 if rw >= 0.0 else -1.0
+    pw = sign * rw
+    half = math.atan2(norm, pw)
+    if squared < _LOG_PRECISION:
+        theta = 2.0 * (1.0 - squared / (pw * pw) / 3.0) * (norm / pw)
+        th2_2 = theta * theta / 4.0
+        inv_sinc = 2.0 * (1.0 + th2_2 / 6.0 + 7.0 / 360.0 * th2_2 * th2_2)
+    else:
+        theta = 2.0 * half
+        inv_sinc = theta / math.sin(half)
+    w0, w1, w2 = inv_sinc * (sign * rx), inv_sinc * (sign * ry), inv_sinc * (sign * rz)
+    t2 = (w0 * w0 + w1 * w1) + w2 * w2
+    if theta <= _SERIES_PRECISION:
+        beta = (1.0 / 3.0 - t2 / 4.0 / 45.0) / 4.0
+    else:
+        beta = 1.0 / t2 - pw / norm * 0.5 / theta
+    c0, c1, c2 = w1 * e2 - w2 * e1, w2 * e0 - w0 * e2, w0 * e1 - w1 * e0
+    d0, d1, d2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
+    out[0] = (e0 - 0.5 * c0) + beta * d0
+    out[1] = (e1 - 0.5 * c1) + beta * d1
+    out[2] = (e2 - 0.5 * c2) + beta * d2
+    out[3], out[4], out[5] = w0, w1, w2
+    for i in range(7, q0.size):
+        out[i - 1] = q1[i] - q0[i]
+
+
 _DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
 
 
@@ -311,12 +366,14 @@ def hypot3(a: float, b: float, c: float) -> float:
 # sole and the torso (three rows of nv, 0 or 1). The header holds the sizes and where each block
 # of the float table starts.
 ROWS, VELOCITIES, POSTURE, WEIGHTED, JACOBIAN, NORMAL, NORMS, HOME, CONSTANTS = range(9)
-PRODUCTS, RHS, CONFIGURATION = 9, 10, 11
-HEADER = 12
+PRODUCTS, RHS, CONFIGURATION, VELOCITY = 9, 10, 11, 12
+HEADER = 13
 # the float table's constants, from ``ints[CONSTANTS]`` on: the posture rows' weight, the
-# yielding sole's, the damping and the error damping, and the squared error a ``SYSTEM_ONLY``
-# call damps with
+# yielding sole's, the damping and the error damping, the squared error a ``SYSTEM_ONLY``
+# call damps with, and the time [s] over which a solved step's velocity is taken (0: none)
 POSTURE_WEIGHT_AT, YIELD_WEIGHT_AT, DAMPING_AT, ERROR_DAMPING_AT, GIVEN_SQUARED_AT = range(5)
+VELOCITY_DT_AT = 5
+CONSTANT_COUNT = 6
 # ``track_system``'s modes, bits: the error, the system, and the step solved from the system
 # (``normal_solve_into``)
 ERROR_ONLY, SYSTEM_ONLY, SOLVE = 1, 2, 4
@@ -345,14 +402,15 @@ def track_tables(
     the weighted error, the stacked Jacobian, the normal matrix, the six block norms, the
     posture rows' home angles, ``constants`` (the posture weight, the yield weight, the
     damping and the error damping), the rotation products' scratch (3, 3, 3), the step
-    solved from the normal equations, ``rhs``, and the configuration it takes to) and ints (the header, the posture joints' indices into the
+    solved from the normal equations, ``rhs``, the configuration it takes to and the velocity
+    that moves there over the ``VELOCITY_DT_AT`` constant, when set) and ints (the header, the posture joints' indices into the
     configuration, the ``columns`` (3, nv) as 0 and 1). ``track_views`` names them."""
     nv, posture = columns.shape[1], posture_q.size
-    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, 5, 27, nv, nv + 1)
+    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, CONSTANT_COUNT, 27, nv, nv + 1, nv)
     starts = np.cumsum((0, *sizes))
     ints = np.zeros(HEADER + posture + 3 * nv, dtype=np.intp)
     ints[ROWS], ints[VELOCITIES], ints[POSTURE] = rows, nv, posture
-    ints[WEIGHTED : CONFIGURATION + 1] = starts[1:-1]
+    ints[WEIGHTED : VELOCITY + 1] = starts[1:-1]
     ints[HEADER : HEADER + posture] = posture_q
     ints[HEADER + posture :] = columns.ravel()
     table = np.zeros(int(starts[-1]))
@@ -378,10 +436,11 @@ def track_views(table: NDArray[np.float64], ints: NDArray[np.intp]) -> dict[str,
         "normal": block(NORMAL, nv * nv).reshape(nv, nv).T,
         "norms": block(NORMS, 6),
         "posture_home": block(HOME, posture),
-        "constants": block(CONSTANTS, 5),
+        "constants": block(CONSTANTS, CONSTANT_COUNT),
         "products": block(PRODUCTS, 27).reshape(3, 3, 3),
         "rhs": block(RHS, nv),
         "configuration": block(CONFIGURATION, nv + 1),
+        "velocity": block(VELOCITY, nv),
         "posture_q": ints[HEADER : HEADER + posture],
         "columns": ints[HEADER + posture :].reshape(3, nv),
     }
@@ -547,6 +606,41 @@ def _task_jacobian(
 
 
 @kernel
+def _solve_step(
+    table: NDArray[np.float64],
+    ints: NDArray[np.intp],
+    addresses: NDArray[np.int64],
+    q: NDArray[np.float64],
+) -> tuple[int, bool]:
+    """``track_system``'s ``SOLVE`` on the system it built: the step into the table's ``rhs``
+    (``normal_solve_into``), the configuration it takes ``q`` to into ``configuration``
+    (``integrate_into``), clamped to the joint limits (``clip_joints``), and, unless clamped
+    and with a ``VELOCITY_DT_AT`` constant above 0, the velocity ``difference_into(q, that) /
+    dt`` into ``velocity``; returns ``dposv``'s ``info`` and whether a joint was clamped."""
+    rows, nv, constants = ints[ROWS], ints[VELOCITIES], ints[CONSTANTS]
+    jacobian = table[ints[JACOBIAN] : ints[JACOBIAN] + rows * nv].reshape(rows, nv)
+    normal = table[ints[NORMAL] : ints[NORMAL] + nv * nv].reshape(nv, nv).T
+    weighted = table[ints[WEIGHTED] : ints[WEIGHTED] + rows]
+    rhs = table[ints[RHS] : ints[RHS] + nv]
+    fortran = int32s_at(addresses[FORTRAN_SCALARS], FORTRAN_INTS)
+    info = normal_solve_into(jacobian, weighted, normal, rhs, addresses, fortran)
+    if info != 0:
+        return info, False
+    configuration = table[ints[CONFIGURATION] : ints[CONFIGURATION] + nv + 1]
+    integrate_into(q, rhs, configuration)
+    lower = floats_at(addresses[JOINT_LOWER], nv - 6)
+    upper = floats_at(addresses[JOINT_UPPER], nv - 6)
+    clipped = clip_joints(configuration[7:], lower, upper)
+    dt = table[constants + VELOCITY_DT_AT]
+    if dt > 0.0 and not clipped:
+        velocity = table[ints[VELOCITY] : ints[VELOCITY] + nv]
+        difference_into(q, configuration, velocity)
+        for i in range(nv):
+            velocity[i] /= dt
+    return info, clipped
+
+
+@kernel
 def track_system(
     table: NDArray[np.float64],
     ints: NDArray[np.intp],
@@ -566,10 +660,8 @@ def track_system(
     names), as the module docstring's ``track_system`` describes them, on Pinocchio's arrays at
     ``track_addresses``' ``addresses``; returns the COM error's norm, the larger of the soles'
     position and of their rotation error norms, the torso's, the squared error (the given one,
-    and zero errors, without ``ERROR_ONLY`` in ``mode``), ``dposv``'s ``info`` (0 unless
-    the step was solved and the normal matrix is not positive definite) and whether the solved
-    step's configuration (``integrate_into`` of ``q`` and the step, in the table's
-    ``configuration``) had a joint past its limits, which it is clamped to (``clip_joints``)."""
+    and zero errors, without ``ERROR_ONLY`` in ``mode``), and ``_solve_step``'s ``info`` and
+    whether it clamped a joint (0 and False unless the step was solved)."""
     rows, nv, posture, constants = ints[ROWS], ints[VELOCITIES], ints[POSTURE], ints[CONSTANTS]
     error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
     products = table[ints[PRODUCTS] : ints[PRODUCTS] + 27].reshape(3, 3, 3)
@@ -623,23 +715,10 @@ def track_system(
             table, ints, com_jacobian_t, joint_jacobians_t, left_now, right_now, yielding, damping
         )
         if mode & SOLVE:
-            jacobian = table[ints[JACOBIAN] : ints[JACOBIAN] + rows * nv].reshape(rows, nv)
-            normal = table[ints[NORMAL] : ints[NORMAL] + nv * nv].reshape(nv, nv).T
-            weighted = table[ints[WEIGHTED] : ints[WEIGHTED] + rows]
-            rhs = table[ints[RHS] : ints[RHS] + nv]
-            fortran = int32s_at(addresses[FORTRAN_SCALARS], FORTRAN_INTS)
-            info = normal_solve_into(jacobian, weighted, normal, rhs, addresses, fortran)
-            if info == 0:
-                configuration = table[ints[CONFIGURATION] : ints[CONFIGURATION] + nv + 1]
-                integrate_into(q, rhs, configuration)
-                joints = nv - 6
-                lower = floats_at(addresses[JOINT_LOWER], joints)
-                upper = floats_at(addresses[JOINT_UPPER], joints)
-                clipped = clip_joints(configuration[7:], lower, upper)
+            info, clipped = _solve_step(table, ints, addresses, q)
     if not mode & ERROR_ONLY:
         return 0.0, 0.0, 0.0, 0.0, squared, info, clipped
-    # blocks: COM, left position, left rotation, right position, right rotation, torso;
-    # max(a, b) is a unless b is larger
+    # blocks: COM, left position and rotation, right's, torso; max(a, b): a unless b is larger
     lp, lr, rp, rr = norms[1], norms[2], norms[3], norms[4]
     return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared, info, clipped
 

@@ -133,10 +133,13 @@ class CommandKinematics:
         """``advance`` then ``momentum_between`` of the configurations it reached at the row
         before and at this one, ``dt`` [s] apart, as one function of a row's targets (``advance``'s
         arguments), for a run along a whole plan (``walker.fullbody.preview``): the same floats,
-        with the layers between resolved once. The function returns the angular momentum
-        [N m s], or None at its first row (no row before it)."""
+        with the layers between resolved once and the velocity the step's kernel forms (the IK
+        forms it from here on, ``IKTracker.velocity_over``). The function returns the angular
+        momentum [N m s], or None at its first row (no row before it)."""
         model, data, com_world = self.ik.model, self._momentum_data, self._com
-        advance, difference = self.ik.advance, pin.difference
+        tracker = self.ik._tracker  # the row's step: its warm start is the row before's
+        tracker.velocity_over(dt)
+        advance, difference = tracker.advance, pin.difference
         centroidal = pin.computeCentroidalMomentum
         before: list[NDArray[np.float64] | None] = [None]  # the last row's configuration
 
@@ -158,8 +161,11 @@ class CommandKinematics:
             before[0] = q
             if earlier is None:
                 return None
-            v = difference(model, earlier, q)
-            v /= dt
+            if tracker.velocity_ready:  # pin.difference(model, earlier, q) / dt
+                v = tracker.velocity
+            else:
+                v = difference(model, earlier, q)
+                v /= dt
             return centroidal(model, data, q, v).angular.tolist()
 
         return row
