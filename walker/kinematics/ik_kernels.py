@@ -70,7 +70,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.fma import fma
-from walker.jit import jit_enabled, kernel
+from walker.jit import inline, jit_enabled, kernel
 from walker.kinematics.lapack import FORTRAN_INTS, ROUTINES, normal_solve_into
 
 # np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
@@ -182,7 +182,7 @@ def log3_into(m: NDArray[np.float64], out: NDArray[np.float64]) -> None:
 _SERIES_PRECISION = 2.220446049250313e-16**0.25
 
 
-@kernel
+@inline
 def integrate_into(
     q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64]
 ) -> None:
@@ -247,7 +247,7 @@ def integrate_into(
 _LOG_PRECISION = 2.220446049250313e-16 ** (1.0 / 3.0)
 
 
-@kernel
+@inline
 def difference_into(
     q0: NDArray[np.float64], q1: NDArray[np.float64], out: NDArray[np.float64]
 ) -> None:
@@ -605,7 +605,7 @@ def _task_jacobian(
             weighted[i] *= weight
 
 
-@kernel
+@inline
 def _solve_step(
     table: NDArray[np.float64],
     ints: NDArray[np.intp],
