@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from walker.errors import IKError
@@ -119,3 +120,48 @@ def test_a_deep_copy_tracks_with_its_own_ik(kinematics):
     twin.track(*_targets(1, 0.1))
     assert original.ik.last_solution.tobytes() == before.tobytes()
     assert twin.ik.last_solution.tobytes() != before.tobytes()
+
+
+def _momentum_by_hand(kinematics, earlier, later, dt):
+    """``angular_momentum`` from ``pin.difference`` of the two configurations, as formed
+    without the IK's own velocity."""
+    model = kinematics.ik.model
+    v = pin.difference(model, earlier, later)
+    v /= dt
+    return pin.computeCentroidalMomentum(model, model.createData(), later, v).angular.copy()
+
+
+def test_tracks_momentum_and_acceleration_with_the_steps_own_velocity_bit_for_bit(kinematics):
+    """Once ``angular_momentum`` has run, each step forms the velocity of its pair of tracks
+    (``track`` keeps it): the momentum and the acceleration are those of ``pin.difference``,
+    through a reset, a refused target and a solve that moves the warm start."""
+    tracked = copy.deepcopy(kinematics)
+    seeded = 0
+    for tick in range(TICKS):
+        if tick == 20:
+            tracked.reset()
+        if tick == 30:
+            com, left, right = _targets(tick, 0.1)
+            left[0] = np.nan
+            with pytest.raises(IKError):
+                tracked.track(com, left, right)
+        if tick == 40:
+            tracked.ik.reset(tracked.ik.last_solution)  # a warm start the tracks did not leave
+        tracked.track(*_targets(tick, 0.1))
+        pair = tracked._velocities[0] if tracked._velocities else None
+        seeded += pair is not None and pair[1] is tracked.last
+        got = tracked.angular_momentum(CONTROL_DT)
+        if got is None:
+            continue
+        expected = _momentum_by_hand(tracked, tracked._before.q, tracked.last.q, CONTROL_DT)
+        assert got.tobytes() == expected.tobytes()
+        acceleration = tracked.acceleration(CONTROL_DT)
+        if acceleration is not None:
+            model = tracked.ik.model
+            v_before = pin.difference(model, tracked._earlier.q, tracked._before.q)
+            v_before /= CONTROL_DT
+            v_last = pin.difference(model, tracked._before.q, tracked.last.q)
+            v_last /= CONTROL_DT
+            expected = (v_last - v_before) / CONTROL_DT
+            assert acceleration.tobytes() == expected.tobytes()
+    assert seeded > TICKS // 2  # most pairs came from the steps themselves

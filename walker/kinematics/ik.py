@@ -762,7 +762,7 @@ class IKTracker:
         # the velocity there (``velocity_over``, when ``velocity_ready``): the kernel's
         self.products, self.rhs = named["products"], named["rhs"]
         self.configuration, self.velocity = named["configuration"], named["velocity"]
-        self.velocity_ready = False
+        self.velocity_ready, self.velocity_dt = False, float(self.constants[VELOCITY_DT_AT])
         # ``track_system``'s arguments that never change: the tables and the addresses of
         # Pinocchio's arrays in ``data`` (which this object keeps), of the solve's scalars and
         # of the IK's joint limits
@@ -786,7 +786,7 @@ class IKTracker:
         """From the next step on, its kernel forms ``pin.difference(model, q, q_new) / dt`` (the
         warm start to the step's configuration, ``dt`` [s]) in ``velocity``; ``velocity_ready``:
         whether the last step did (not if it clamped a joint, then solved again)."""
-        self.constants[VELOCITY_DT_AT] = dt
+        self.constants[VELOCITY_DT_AT] = self.velocity_dt = dt
 
     def kinematics(self, q: NDArray[np.float64]) -> None:
         """Joint placements, joint Jacobians (``data.J``), COM and its Jacobian, frame placements.

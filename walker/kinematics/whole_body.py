@@ -55,6 +55,8 @@ class CommandKinematics:
         self._start = home
         self._com = np.array([0.0, 0.0, self.com_height])
         self._step = self.ik.track_step  # bound once (a deep copy binds its own IK's)
+        self._tracker = self._step.__self__
+        self._warm: NDArray[np.float64] | None = None  # the warm start the last track left
 
     def stance(self, left_foot: NDArray[np.float64], right_foot: NDArray[np.float64]) -> IKResult:
         """Standing upright with the soles at ``left_foot``/``right_foot`` and the COM over their
@@ -179,6 +181,8 @@ class CommandKinematics:
                 return pair[3]
         v = pin.difference(self.ik.model, earlier.q, later.q)
         v /= dt  # in place: the same quotients, no second array
+        if dt != self._tracker.velocity_dt:  # the IK's next steps form their pair's velocity
+            self._tracker.velocity_over(dt)
         # the last three pairs: this tick's, the last tick's, and one of another ``dt``
         self._velocities = [(earlier, later, dt, v), *self._velocities[:2]]
         return v
@@ -204,6 +208,7 @@ class CommandKinematics:
         com_world = self._com
         com_world[0] = com[0]
         com_world[1] = com[1]
+        warm = self.ik._q_last
         result = self._step(  # ``WholeBodyIK.track_arrays``, without its frame
             com_world,
             np.asarray(left_foot, dtype=np.float64),
@@ -213,9 +218,17 @@ class CommandKinematics:
             torso_rotation,
             yielding,
         )
-        self._earlier, self._before, self.last = self._before, self.last, result
+        before = self.last
+        self._earlier, self._before, self.last = self._before, before, result
         accepted = self._accepted
         self._accepted = (accepted[1], accepted[2], self.ik.accepts(result))
+        tracker = self._tracker
+        if tracker.velocity_ready and before is not None and warm is self._warm:
+            # the step's velocity from its warm start, the last track's configuration, to this
+            # one's: ``_velocity``'s pin.difference over the same dt, bit for bit
+            pair = (before, result, tracker.velocity_dt, tracker.velocity.copy())
+            self._velocities = [pair, *self._velocities[:2]]
+        self._warm = self.ik._q_last
         return result.joint_positions
 
     def advance(
