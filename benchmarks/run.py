@@ -28,6 +28,7 @@ import resource
 import statistics
 import subprocess
 import sys
+import threading
 import time
 from collections import defaultdict
 from contextlib import contextmanager
@@ -60,7 +61,8 @@ class _Clock:
 
     @contextmanager
     def part(self, name: str):
-        if self._in_setup:
+        # the stance's settle runs its mj_step on a second thread, inside the walk's setup
+        if self._in_setup or threading.current_thread() is not threading.main_thread():
             yield
             return
         self._in_setup = name == "setup"
@@ -94,13 +96,12 @@ def _instrumented_run(scenario, backend: str) -> tuple[dict, dict]:
     clock = _Clock()
     preview_s = [0.0]
     restore = [
-        (runner, "make_backend", clock.wrap(runner, "make_backend", "setup")),
+        # the walk's construction: the backend, the controller, the preview, the settle's wait
+        (runner.Walk, "__init__", clock.wrap(runner.Walk, "__init__", "setup")),
         (mb.MujocoRobot, "sensors", clock.wrap(mb.MujocoRobot, "sensors", "robot_io")),
         (mb.MujocoRobot, "apply", clock.wrap(mb.MujocoRobot, "apply", "robot_io")),
-        (ctl.WalkingController, "__init__", clock.wrap(ctl.WalkingController, "__init__", "setup")),
         # the momentum preview: the plan's motion run through the IK once, before the walk (as
         # setup, so its IK calls are not the loop's; its own time is reported apart)
-        (fb.FullBodyBackend, "predicted_zmp_offsets", clock.wrap(fb.FullBodyBackend, "predicted_zmp_offsets", "setup")),
         (fb.FullBodyBackend, "predicted_zmp_offsets", _wrap_preview(fb.FullBodyBackend, preview_s)),
         (mujoco, "mj_step", clock.wrap(mujoco, "mj_step", "physics")),
         (fb.FullBodyBackend, "measure", clock.wrap(fb.FullBodyBackend, "measure", "sensing")),

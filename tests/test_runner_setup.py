@@ -1,10 +1,8 @@
-"""The walk's setup: the full body's model, compiled on a second thread while the controller is
-built, and its stance, settled on one while the momentum preview is computed, make the backend
-a sequential construction makes; the model's errors come first."""
+"""The walk's setup: the full body's stance, settled on a second thread while the controller is
+built and the momentum preview computed, makes the backend a sequential construction makes; the
+model's errors come first."""
 
 from __future__ import annotations
-
-import threading
 
 import numpy as np
 import pytest
@@ -28,23 +26,6 @@ def test_the_backend_built_beside_the_controller_is_the_sequential_ones_to_the_b
     assert sim.robot._tick_floats.tobytes() == alone.robot._tick_floats.tobytes()
     plan = WalkingController(scenario, compiled=True).nominal_plan
     assert ctrl.nominal_plan.zmp.tobytes() == plan.zmp.tobytes()
-
-
-def test_the_full_body_model_is_compiled_off_the_calling_thread_and_only_once(monkeypatch):
-    import walker.sim.mujoco_model as mujoco_model
-
-    threads = []
-    original = mujoco_model.build_model
-
-    def spy(scenario, robot):
-        threads.append(threading.current_thread())
-        return original(scenario, robot)
-
-    monkeypatch.setattr(mujoco_model, "build_model", spy)
-    sim, _, _ = _backend_and_controller("mujoco", load_scenario("ten_steps"))
-    assert threads and threads[0] is not threading.current_thread()  # beside the controller
-    assert len(threads) == 1  # the backend is made on that model, not on one of its own
-    assert sim.robot.model.opt.timestep == load_scenario("ten_steps").simulation.dt
 
 
 def test_a_model_error_is_raised_from_the_walk_before_the_controllers():

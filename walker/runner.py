@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
-import threading
 import time as _time
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -55,48 +53,36 @@ class RunResult:
         return str(self.summary["status"])
 
 
-def make_backend(
-    name: str,
-    scenario: Scenario,
-    model: Callable[[], object] | None = None,
-    settle_later: bool = False,
-):
-    """The backend ``name`` for ``scenario``; the full body's ``model`` and ``settle_later``
-    are ``make_full_body``'s."""
+def make_backend(name: str, scenario: Scenario, settle_later: bool = False):
+    """The backend ``name`` for ``scenario``; ``settle_later`` is ``make_full_body``'s."""
     if name == "lipm":
         return LipmBackend(scenario)
     if name == "mujoco":
-        return make_full_body(scenario, model, settle_later)
+        return make_full_body(scenario, settle_later)
     raise BackendUnavailableError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
 
 
-def make_full_body(
-    scenario: Scenario, model: Callable[[], object] | None = None, settle_later: bool = False
-):
+def make_full_body(scenario: Scenario, settle_later: bool = False):
     """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance.
 
     Args:
         scenario: the experiment.
-        model: what returns the robot's compiled model (``walker.sim.mujoco_model``'s
-            ``build_model``) when it is being made elsewhere, called once the kinematics are
-            built; None: compiled here.
         settle_later: the stance's settle runs on a second thread: the backend's ``settled``
             must come before anything else reads or steps it.
     """
     from walker.jit_warm import warm_kernels
 
     warm_kernels()  # a cold kernel cache is compiled on all cores, before the first call
-    # imports mujoco and pinocchio
-    from walker.fullbody import FullBodyBackend, Stabilizer
+    from walker.fullbody.backend import FullBodyBackend
+    from walker.fullbody.stabilizer import Stabilizer
     from walker.kinematics.whole_body import CommandKinematics
     from walker.sim.mujoco_backend import MujocoRobot
 
-    kinematics = CommandKinematics(scenario.robot_model)  # while a model given compiles
-    robot = MujocoRobot(scenario, None if model is None else model())
+    robot = MujocoRobot(scenario)
     plan = scenario.footstep_plan()
     stabilizer = Stabilizer(
         robot.description,
-        kinematics,
+        CommandKinematics(scenario.robot_model),
         scenario.controller.control_dt,
         heading_tracking=plan.turns,
     )
@@ -412,62 +398,20 @@ def _backend_and_controller(
     backend loads numba anyway, the full body; NumPy for a LIPM walk) and the seconds its
     construction took.
 
-    The full body's model is compiled on a second thread while this one builds the controller
-    and the backend's kinematics: MuJoCo's compile (most of it the scene's skybox texture)
-    holds no GIL, so they overlap on a second core; the rest of the backend is made here after
-    them. The compile reads the
-    robot's file and the scenario, the controller shares nothing with it, so each is what it
-    would be alone, to the bit. The backend's stance then settles on a second thread too (its
-    one ``mj_step`` call holds no GIL), while the walk's momentum preview is computed on this
-    one (``Walk`` calls the backend's ``settled`` before it reads it). The kernels are loaded (or compiled, on a cold cache) and the
-    full body's modules imported first, as the sequential order did, so no module is imported
-    by both threads at once. An error of the model's is raised before one of the controller's,
-    as in that order."""
-    compiled = backend != "lipm"
-    if backend != "mujoco":
-        sim = make_backend(backend, scenario)
-        t0 = _time.perf_counter()
-        return sim, WalkingController(scenario, compiled=compiled), _time.perf_counter() - t0
-    from walker.sim.mujoco_model import build_model
-
-    _load_full_body()
-    made: dict[str, object] = {}
-
-    def build() -> None:
-        try:
-            made["model"] = build_model(scenario, scenario.robot_model)
-        except BaseException as exc:  # re-raised on the caller's thread
-            made["error"] = exc
-
-    def built():
-        """The model, once the compile is done (its error raised here)."""
-        thread.join()
-        if "error" in made:
-            raise made["error"]
-        return made["model"]
-
-    thread = threading.Thread(target=build, name="walker-compile", daemon=True)
-    thread.start()
+    The full body's stance settles on a second thread (its one ``mj_step`` call holds no GIL)
+    while this one builds the controller and computes the walk's momentum preview; ``Walk``
+    calls the backend's ``settled`` before it reads it. The settle shares nothing with either,
+    so each is what it would be alone, to the bit."""
+    sim = make_backend(backend, scenario, settle_later=backend == "mujoco")
     t0 = _time.perf_counter()
     try:
-        ctrl = WalkingController(scenario, compiled=compiled)
-    except BaseException:  # the model's error first, the controller's if it has none
-        built()
+        ctrl = WalkingController(scenario, compiled=backend != "lipm")
+    except BaseException:  # no settle left running behind an error
+        settled = getattr(sim, "settled", None)
+        if settled is not None:
+            settled()
         raise
-    seconds = _time.perf_counter() - t0
-    return make_backend(backend, scenario, built, settle_later=True), ctrl, seconds
-
-
-def _load_full_body() -> None:
-    """What ``make_full_body`` loads before it builds anything: the kernels (compiled on all
-    cores when the cache is cold, ``walker.jit_warm``) and the full body's modules."""
-    from walker.jit_warm import warm_kernels
-
-    warm_kernels()
-    import walker.fullbody  # noqa: F401  (imports mujoco and pinocchio)
-    import walker.kinematics.whole_body  # noqa: F401
-    import walker.sim.mujoco_backend  # noqa: F401
-    import walker.sim.mujoco_model  # noqa: F401
+    return sim, ctrl, _time.perf_counter() - t0
 
 
 def _record_fields(record, planar, poses, qpos_log, tick: int, cmd, after: TrueState, qpos) -> None:

@@ -56,7 +56,6 @@ from walker.sim import mujoco_kernels as k
 from walker.sim.mujoco_kernels import after_tick, impedance_controls, servo_controls
 from walker.sim.mujoco_model import (
     ServoActuators,
-    SimulatedModel,
     build_model,
     reset_home,
     root_body,
@@ -76,13 +75,11 @@ class MujocoRobot:
     # order (``walker.interfaces.true_state_of``): the runner's compiled log reads it whole
     packed_truth = True
 
-    def __init__(self, scenario: Scenario, built: SimulatedModel | None = None) -> None:
-        """The robot of ``scenario`` on its compiled model: ``built`` (``build_model``'s for
-        this scenario) if it is made already, else compiled here."""
+    def __init__(self, scenario: Scenario) -> None:
+        """The robot of ``scenario`` on its compiled model."""
         self.scenario, self.robot_model = scenario, scenario.robot_model
         robot = self.robot_model
-        if built is None:
-            built = build_model(scenario, robot)
+        built = build_model(scenario, robot)
         self.model, self.description, self.payload_mass = (
             built.model, built.description, built.payload_mass,
         )  # fmt: skip
