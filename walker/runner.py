@@ -53,21 +53,28 @@ class RunResult:
         return str(self.summary["status"])
 
 
-def make_backend(name: str, scenario: Scenario):
+def make_backend(name: str, scenario: Scenario, settle_later: bool = False):
+    """The backend ``name`` for ``scenario``; ``settle_later`` is ``make_full_body``'s."""
     if name == "lipm":
         return LipmBackend(scenario)
     if name == "mujoco":
-        return make_full_body(scenario)
+        return make_full_body(scenario, settle_later)
     raise BackendUnavailableError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}")
 
 
-def make_full_body(scenario: Scenario):
-    """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance."""
+def make_full_body(scenario: Scenario, settle_later: bool = False):
+    """The robot in MuJoCo driven by the stabilizer, standing in the plan's initial stance.
+
+    Args:
+        scenario: the experiment.
+        settle_later: the stance's settle runs on a second thread: the backend's ``settled``
+            must come before anything else reads or steps it.
+    """
     from walker.jit_warm import warm_kernels
 
     warm_kernels()  # a cold kernel cache is compiled on all cores, before the first call
-    # imports mujoco and pinocchio
-    from walker.fullbody import FullBodyBackend, Stabilizer
+    from walker.fullbody.backend import FullBodyBackend
+    from walker.fullbody.stabilizer import Stabilizer
     from walker.kinematics.whole_body import CommandKinematics
     from walker.sim.mujoco_backend import MujocoRobot
 
@@ -79,9 +86,8 @@ def make_full_body(scenario: Scenario):
         scenario.controller.control_dt,
         heading_tracking=plan.turns,
     )
-    return FullBodyBackend(
-        robot, stabilizer, np.append(plan.initial_left, 0.0), np.append(plan.initial_right, 0.0)
-    )
+    feet = (np.append(plan.initial_left, 0.0), np.append(plan.initial_right, 0.0))
+    return FullBodyBackend(robot, stabilizer, *feet, settle_later=settle_later)
 
 
 class Walk:
@@ -109,18 +115,18 @@ class Walk:
             scenario = scenario.with_seed(seed)
         self.scenario = scenario
         self.backend = backend
-        self._sim = make_backend(backend, scenario)
+        self._sim, self._ctrl, controller_s = _backend_and_controller(backend, scenario)
+        ctrl = self._ctrl
         wall0 = _time.perf_counter()
-        # compiled where the backend loads numba anyway (the full body), NumPy for a LIPM walk
-        self._ctrl = ctrl = WalkingController(scenario, compiled=backend != "lipm")
         if scenario.controller.momentum_preview > 0.0:
             offsets = self._sim.predicted_zmp_offsets(ctrl.nominal_plan)
             if offsets is not None:  # the full body's; a LIPM has none
                 ctrl.set_momentum_preview(offsets)
+        settled = getattr(self._sim, "settled", None)
+        if settled is not None:  # the full body's settle, run beside the preview
+            settled()
         self._pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
-        n = (
-            ctrl.max_ticks
-        )  # step timing can make the walk longer (n_ticks is the walk as it stands)
+        n = ctrl.max_ticks  # step timing can make the walk longer (n_ticks: as it stands)
         self._n = n
         rng = np.random.default_rng(scenario.simulation.seed)
         # the whole run's noise, drawn now: a fork needs no generator state
@@ -137,7 +143,8 @@ class Walk:
         self._over = False  # fallen, diverged, or the walk has no ticks left
         # measure() only reads the state, so the measurement after one step is the next tick's
         self._true = self._sim.measure()
-        self._wall = _time.perf_counter() - wall0  # [s] spent on this walk, outside make_backend
+        # [s] spent on this walk outside make_backend: the controller's construction and this
+        self._wall = controller_s + _time.perf_counter() - wall0
 
     @property
     def time(self) -> float:
@@ -280,8 +287,9 @@ class Walk:
         step, measure, failed = sim.step, sim.measure, sim.failure
         expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
         tick = self._tick
+        schedule = ctrl.schedule  # its n_ticks: the walk's ticks under its present timing
         while tick < stop:
-            if tick == ctrl.n_ticks:  # the walk's steps were shortened: it is over already
+            if tick == schedule.n_ticks:  # the walk's steps were shortened: it is over already
                 self._over = True
                 break
             # the true and measured COM and DCM, into the log's rows (the last tick's packed
@@ -381,6 +389,29 @@ class Walk:
         ])  # fmt: skip
         dcm_end = final.com + final.com_velocity / ctrl.omega
         return SupportPolygon.from_points(feet).contains(dcm_end)
+
+
+def _backend_and_controller(
+    backend: str, scenario: Scenario
+) -> tuple[object, WalkingController, float]:
+    """``make_backend(backend, scenario)``, the walk's ``WalkingController`` (compiled where the
+    backend loads numba anyway, the full body; NumPy for a LIPM walk) and the seconds its
+    construction took.
+
+    The full body's stance settles on a second thread (its one ``mj_step`` call holds no GIL)
+    while this one builds the controller and computes the walk's momentum preview; ``Walk``
+    calls the backend's ``settled`` before it reads it. The settle shares nothing with either,
+    so each is what it would be alone, to the bit."""
+    sim = make_backend(backend, scenario, settle_later=backend == "mujoco")
+    t0 = _time.perf_counter()
+    try:
+        ctrl = WalkingController(scenario, compiled=backend != "lipm")
+    except BaseException:  # no settle left running behind an error
+        settled = getattr(sim, "settled", None)
+        if settled is not None:
+            settled()
+        raise
+    return sim, ctrl, _time.perf_counter() - t0
 
 
 def _record_fields(record, planar, poses, qpos_log, tick: int, cmd, after: TrueState, qpos) -> None:
