@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from walker.errors import IKError
@@ -86,3 +87,81 @@ def test_momentum_between_two_tracks_is_angular_momentum_bit_for_bit(kinematics)
     got = tracked.momentum_between(tracked._before.q, tracked.last.q, CONTROL_DT)
     assert np.abs(expected).max() > 0.0
     assert np.array(got).tobytes() == expected.tobytes()
+
+
+def test_plan_stepper_is_track_then_angular_momentum_bit_for_bit(kinematics):
+    """The preview's row function: ``advance``'s configuration and the momentum since the row
+    before, as ``track`` then ``angular_momentum`` form them (None at the first row)."""
+    tracked, lean = copy.deepcopy(kinematics), copy.deepcopy(kinematics)
+    row = lean.plan_stepper(CONTROL_DT)
+    turned = np.array(
+        [[np.cos(0.2), -np.sin(0.2), 0.0], [np.sin(0.2), np.cos(0.2), 0.0], [0.0, 0.0, 1.0]]
+    )
+    for tick in range(TICKS):
+        com, left, right = _targets(tick, 0.1)
+        rotation = turned if tick % 3 == 1 else IDENTITY_ROTATION
+        tracked.track(com, left, right, IDENTITY_ROTATION, rotation, IDENTITY_ROTATION)
+        got = row(com.tolist(), left, right, IDENTITY_ROTATION, rotation, IDENTITY_ROTATION)
+        expected = tracked.angular_momentum(CONTROL_DT)
+        if tick == 0:
+            assert got is None and expected is None
+        else:
+            assert np.array(got).tobytes() == expected.tobytes()
+    assert lean.ik.last_solution.tobytes() == tracked.ik.last_solution.tobytes()
+
+
+def test_a_deep_copy_tracks_with_its_own_ik(kinematics):
+    """``track`` calls the step it bound at construction: a deep copy's is its own IK's."""
+    original = copy.deepcopy(kinematics)
+    twin = copy.deepcopy(original)
+    assert twin._step.__self__ is twin.ik._tracker
+    assert original._step.__self__ is original.ik._tracker
+    before = original.ik.last_solution
+    twin.track(*_targets(1, 0.1))
+    assert original.ik.last_solution.tobytes() == before.tobytes()
+    assert twin.ik.last_solution.tobytes() != before.tobytes()
+
+
+def _momentum_by_hand(kinematics, earlier, later, dt):
+    """``angular_momentum`` from ``pin.difference`` of the two configurations, as formed
+    without the IK's own velocity."""
+    model = kinematics.ik.model
+    v = pin.difference(model, earlier, later)
+    v /= dt
+    return pin.computeCentroidalMomentum(model, model.createData(), later, v).angular.copy()
+
+
+def test_tracks_momentum_and_acceleration_with_the_steps_own_velocity_bit_for_bit(kinematics):
+    """Once ``angular_momentum`` has run, each step forms the velocity of its pair of tracks
+    (``track`` keeps it): the momentum and the acceleration are those of ``pin.difference``,
+    through a reset, a refused target and a solve that moves the warm start."""
+    tracked = copy.deepcopy(kinematics)
+    seeded = 0
+    for tick in range(TICKS):
+        if tick == 20:
+            tracked.reset()
+        if tick == 30:
+            com, left, right = _targets(tick, 0.1)
+            left[0] = np.nan
+            with pytest.raises(IKError):
+                tracked.track(com, left, right)
+        if tick == 40:
+            tracked.ik.reset(tracked.ik.last_solution)  # a warm start the tracks did not leave
+        tracked.track(*_targets(tick, 0.1))
+        pair = tracked._velocities[0] if tracked._velocities else None
+        seeded += pair is not None and pair[1] is tracked.last
+        got = tracked.angular_momentum(CONTROL_DT)
+        if got is None:
+            continue
+        expected = _momentum_by_hand(tracked, tracked._before.q, tracked.last.q, CONTROL_DT)
+        assert got.tobytes() == expected.tobytes()
+        acceleration = tracked.acceleration(CONTROL_DT)
+        if acceleration is not None:
+            model = tracked.ik.model
+            v_before = pin.difference(model, tracked._earlier.q, tracked._before.q)
+            v_before /= CONTROL_DT
+            v_last = pin.difference(model, tracked._before.q, tracked.last.q)
+            v_last /= CONTROL_DT
+            expected = (v_last - v_before) / CONTROL_DT
+            assert acceleration.tobytes() == expected.tobytes()
+    assert seeded > TICKS // 2  # most pairs came from the steps themselves
