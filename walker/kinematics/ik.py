@@ -35,18 +35,19 @@ from walker.errors import IKError, ModelError
 from walker.interfaces import frozen_from
 from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocchio_to_mujoco
 from walker.kinematics.ik_kernels import (
-    ERROR_AND_SYSTEM,
     ERROR_ONLY,
     GIVEN_SQUARED_AT,
     POSTURE_DOT_ROWS,
-    SYSTEM_ONLY,
+    STEP,
+    SYSTEM_STEP,
+    VELOCITY_DT_AT,
     clip_joints,
-    normal_solve,
+    track_addresses,
     track_system,
     track_tables,
     track_views,
 )
-from walker.kinematics.lapack import ROUTINES, fortran_ints
+from walker.kinematics.lapack import fortran_ints
 from walker.kinematics.pinocchio_model import build_pinocchio_model
 from walker.robot_model import RobotModel, load_robot_model
 
@@ -193,19 +194,34 @@ def keep_knees_bent(
             i = robot.indices((name,))[0]
             lower, upper = float(joint_lower[i]), float(joint_upper[i])
             angles = np.linspace(lower, upper, 721)
-            q = q_home.copy()
-            reach = []
-            for angle in angles:
-                q[7 + i] = angle
-                pin.framesForwardKinematics(model, data, q)
-                offset = data.oMf[ankle].translation - data.oMi[hip].translation
-                reach.append(float(offset.dot(offset)))
+            reach = _ankle_reach(model, data, q_home, 7 + i, angles, hip, ankle)
             straight = float(angles[int(np.argmax(reach))])
             home = float(q_home[7 + i])
             if home > straight + KNEE_MARGIN_RAD:
                 joint_lower[i] = max(lower, straight + KNEE_MARGIN_RAD)
             elif home < straight - KNEE_MARGIN_RAD:
                 joint_upper[i] = min(upper, straight - KNEE_MARGIN_RAD)
+
+
+def _ankle_reach(
+    model, data, q_home: NDArray[np.float64], coordinate: int, angles: NDArray[np.float64],
+    hip: int, ankle: int,
+) -> NDArray[np.float64]:  # fmt: skip
+    """The squared distance [m^2] from the ``hip`` joint's origin to the ``ankle`` frame at
+    each of the knee's ``angles`` (``q_home`` with its ``coordinate`` at the angle): the
+    ankle's placement from the joints' forward pass (``framesForwardKinematics`` computes it
+    so), the hip's once (no joint below it moves it), the squares summed in order (as
+    ``ndarray.dot`` of the difference with itself sums three terms)."""
+    q = q_home.copy()
+    ankles = np.empty((angles.size, 3))
+    forward, place = pin.forwardKinematics, pin.updateFramePlacement
+    for k, angle in enumerate(angles.tolist()):
+        q[coordinate] = angle
+        forward(model, data, q)
+        ankles[k] = place(model, data, ankle).translation
+    offset = ankles - data.oMi[hip].translation
+    x, y, z = offset.T
+    return x * x + y * y + z * z
 
 
 class FootReach:
@@ -531,6 +547,11 @@ class WholeBodyIK:
         doc="``track_arrays``'s step (``yielding`` -1) to its new configuration and nothing "
         "more, for a whole sequence of targets (``IKTracker.advance``)",
     )
+    track_step = property(
+        lambda self: self._tracker.step,
+        doc="``track_arrays`` itself, its arguments all given (``IKTracker.step``), for a "
+        "caller that binds it once",
+    )
     reach = property(
         lambda self: self._reach, doc="the reach check ``track`` makes first (``FootReach``)"
     )
@@ -705,14 +726,12 @@ class IKTracker:
                 columns[row, first : first + model.joints[joint].nv] = True
         # the error, the weighted error the step solves (``yielding``), the Jacobian, the
         # normal matrix (Fortran order lets BLAS and LAPACK work in place, without the copies
-        # f2py makes): ``track_system``'s tables, of which this object holds views
+        # f2py makes), the step: ``track_system``'s tables, of which this object holds views
         self.table, self.ints = track_tables(
             self._rows, ik._posture_q, ik._posture_home, columns,
             (ik._posture_weight, YIELD_WEIGHT, ik.damping, ik.error_damping),
         )  # fmt: skip
-        self.rhs = np.zeros(nv)
-        self._fortran = fortran_ints()  # ``normal_solve``'s Fortran scalars
-        self.products = np.zeros((3, 3, 3))  # R_target R^T of the soles and torso
+        self._fortran = fortran_ints()  # the solve's Fortran scalars (``track_addresses``)
         pin.jacobianCenterOfMass(model, data, ik._q_home, False)
         pin.updateFramePlacements(model, data)
         self.make_views()
@@ -739,15 +758,22 @@ class IKTracker:
         self.error, self.weighted_error = named["error"], named["weighted_error"]
         self.jacobian, self.normal = named["jacobian"], named["normal"]
         self.posture_error, self.constants = self.error[18:], named["constants"]
-        # ``track_system``'s arguments that never change, in its order (built once, passed
-        # unpacked: fewer lookups a call)
-        views = self.views
-        self.head = (
-            self.table, self.ints, views[0], views[1], views[3], *self.transposed,
-            self.products, *views[6:8],
+        # R_target R^T of the soles and torso, the step, the configuration it takes to and
+        # the velocity there (``velocity_over``, when ``velocity_ready``): the kernel's
+        self.products, self.rhs = named["products"], named["rhs"]
+        self.configuration, self.velocity = named["configuration"], named["velocity"]
+        self.velocity_ready, self.velocity_dt = False, float(self.constants[VELOCITY_DT_AT])
+        # ``track_system``'s arguments that never change: the tables and the addresses of
+        # Pinocchio's arrays in ``data`` (which this object keeps), of the solve's scalars and
+        # of the IK's joint limits
+        addresses = track_addresses(
+            data.com[0], left.translation, right.translation, left.rotation, right.rotation,
+            torso.rotation, data.Jcom, data.J, self._fortran, self.ik._joint_lower,
+            self.ik._joint_upper,
         )  # fmt: skip
-        # the rotation arguments of three upright targets (``_rotation_targets``), and the
-        # targets' places in a ``SYSTEM_ONLY`` call, which reads none of them
+        self.head = (self.table, self.ints, addresses)
+        # upright targets' rotation arguments; the targets of a SYSTEM_STEP call (unread)
+        views = self.views
         self._upright = (*self.products, 7)
         self._unread = (views[0], views[1], views[3], *self._upright)
 
@@ -755,6 +781,12 @@ class IKTracker:
         new = copy_attributes(self, memo)
         new.make_views()
         return new
+
+    def velocity_over(self, dt: float) -> None:
+        """From the next step on, its kernel forms ``pin.difference(model, q, q_new) / dt`` (the
+        warm start to the step's configuration, ``dt`` [s]) in ``velocity``; ``velocity_ready``:
+        whether the last step did (not if it clamped a joint, then solved again)."""
+        self.constants[VELOCITY_DT_AT] = self.velocity_dt = dt
 
     def kinematics(self, q: NDArray[np.float64]) -> None:
         """Joint placements, joint Jacobians (``data.J``), COM and its Jacobian, frame placements.
@@ -781,7 +813,7 @@ class IKTracker:
         out as in ``IKSolver.evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        c, foot_m, foot_rad, t, total = track_system(
+        c, foot_m, foot_rad, t, total, _, _ = track_system(
             *self.head, com, left_position, right_position, *rotation_arguments, q, -1,
             ERROR_ONLY,
         )  # fmt: skip
@@ -828,9 +860,15 @@ class IKTracker:
             com_world, left_foot_position, left_foot_rotation, right_foot_position,
             right_foot_rotation, torso_rotation, yielding,
         )  # fmt: skip
-        residual = self.residual(
-            q_new, com_world, left_foot_position, right_foot_position, rotation_arguments
-        )
+        if self._fused:  # ``residual``, without its frame
+            residual = track_system(
+                *self.head, com_world, left_foot_position, right_foot_position,
+                *rotation_arguments, q_new, -1, ERROR_ONLY,
+            )  # fmt: skip
+        else:
+            residual = self.residual(
+                q_new, com_world, left_foot_position, right_foot_position, rotation_arguments
+            )
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
         # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
@@ -896,59 +934,68 @@ class IKTracker:
         (``step``'s), with ``data`` moved to it (its kinematics, which the next step's error and
         Jacobian reuse once it becomes the warm start: until then ``q`` is None), and the
         rotation targets as ``_rotation_targets`` gives them (for the residual after it)."""
-        rotation_arguments = self._rotation_targets(
-            left_foot_rotation, right_foot_rotation, torso_rotation
-        )
-        q = self.ik._q_last
+        identity = IDENTITY_ROTATION
+        if left_foot_rotation is identity and right_foot_rotation is identity:
+            if torso_rotation is identity:  # the controller's targets (``_rotation_targets``)
+                rotation_arguments = self._upright
+            else:
+                rotation_arguments = self._rotation_targets(identity, identity, torso_rotation)
+        else:
+            rotation_arguments = self._rotation_targets(
+                left_foot_rotation, right_foot_rotation, torso_rotation
+            )
+        q, model, data = self.ik._q_last, self.model, self.data
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
             self.q = q
-        fused = self._fused
-        if fused:  # the error and the system the step solves, in one call
-            squared_error = track_system(
+        if self._fused:  # the error, the system, the step and its configuration, in one call
+            squared_error, info, clipped = track_system(
                 *self.head, com_world, left_foot_position, right_foot_position,
-                *rotation_arguments, q, yielding, ERROR_AND_SYSTEM,
-            )[4]  # fmt: skip
+                *rotation_arguments, q, yielding, STEP,
+            )[4:]  # fmt: skip
+            solved = (info, clipped)
         else:
             squared_error = self.residual(
                 q, com_world, left_foot_position, right_foot_position, rotation_arguments
             )[4]
+            solved = None
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
-        q_new = self._newton_step(q, squared_error, yielding, stacked=fused)
-        self.kinematics(q_new)
+        q_new = self._newton_step(q, squared_error, yielding, solved)
+        pin.jacobianCenterOfMass(model, data, q_new, False)  # ``kinematics``, without its frame
+        pin.updateFramePlacements(model, data)
         self.q = None  # ``data`` now holds a configuration that is not the warm start yet
         return q_new, rotation_arguments
 
     def _newton_step(
-        self, q: NDArray[np.float64], squared_error: float, yielding: int, stacked: bool = False
+        self,
+        q: NDArray[np.float64],
+        squared_error: float,
+        yielding: int,
+        solved: tuple[int, bool] | None = None,
     ) -> NDArray[np.float64]:
         """The configuration one damped Newton step from ``q`` takes (joints within limits),
-        from the error ``residual`` left in ``error`` (and, when ``stacked``, the Jacobian and
-        normal matrix the fused ``track_system`` call built with it)."""
+        from the error ``residual`` left in ``error``: the step and configuration a ``STEP``
+        call of ``track_system`` solved with it (``solved``: its ``info`` and whether it clamped
+        a joint), or, when ``solved`` is None, those a ``SYSTEM_STEP`` call solves now on
+        ``squared_error``."""
         ik = self.ik
-        model, jac = self.model, self.jacobian
-        # the COM's, the soles' and the torso's rows, as getFrameJacobian(LOCAL_WORLD_ALIGNED)
-        # gives them; when ``yielding``, that sole's rows weigh less (in the Jacobian and the
-        # error the step solves): the COM and the other sole come first
-        error, normal, rhs = self.weighted_error, self.normal, self.rhs
-        # The same Levenberg-Marquardt normal equations as solve_detailed, built in place: the
-        # kernel sets ``normal`` to the damping's diagonal, to which dsyrk adds the upper
-        # triangle of J^T J, which is all dposv reads.
-        if not stacked:
+        # solve_detailed's normal equations, built in place (the damping's diagonal, to which
+        # dsyrk adds J^T J's upper triangle, all dposv reads); a ``yielding`` sole's rows weigh
+        # less (Jacobian and error): the COM and the other sole come first
+        if solved is None:
             self.constants[GIVEN_SQUARED_AT] = squared_error
-            track_system(*self.head, *self._unread, q, yielding, SYSTEM_ONLY)
-        info = normal_solve(jac, error, normal, rhs, ROUTINES, self._fortran)
-        dv = rhs
+            solved = track_system(*self.head, *self._unread, q, yielding, SYSTEM_STEP)[5:]
+        info, clipped = solved
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
-        q_new = pin.integrate(model, q, dv)
-        lower, upper = ik._joint_lower, ik._joint_upper
-        if clip_joints(q_new[7:], lower, upper):
-            # a joint the step takes past its limit stays there and the others do its part
-            dv = _step_within_limits(ik, q, dv, jac, error, squared_error)
-            q_new = pin.integrate(model, q, dv)
-            clip_joints(q_new[7:], lower, upper)
+        self.velocity_ready = not clipped
+        if not clipped:  # pin.integrate(model, q, dv), joints clamped to their limits
+            return self.configuration.copy()
+        # a joint the step takes past its limit stays there and the others do its part
+        dv = _step_within_limits(ik, q, self.rhs, self.jacobian, self.weighted_error, squared_error)
+        q_new = pin.integrate(self.model, q, dv)
+        clip_joints(q_new[7:], ik._joint_lower, ik._joint_upper)
         return q_new
 
 

@@ -8,23 +8,28 @@ the sole correction's configuration and a round of its active set, the measured 
 with its base quaternion, and the full inertia matrix of the contact inverse dynamics from the
 triangle Pinocchio fills.
 
-``track_system`` is the step's error and its system in one call. Unless its ``mode`` is
-``SYSTEM_ONLY``, the error: COM, left sole position and rotation, right sole position and
+``track_system`` is the step's error, its system and the step itself in one call, each when its
+``mode`` has the bit (``ERROR_ONLY``, ``SYSTEM_ONLY``, ``SOLVE``; ``STEP`` is all three). The
+error: COM, left sole position and rotation, right sole position and
 rotation, torso rotation (3 rows each), then the posture rows
 ``(home - q[posture_q]) * posture_weight``. Positions are target less current (``*_now``,
 Pinocchio's). Rotation ``k`` (left sole, right sole, torso) is ``log3(R_now^T)``
-(``*_rotation_t``, C-ordered) when bit ``k`` of ``identity`` is set (an upright target:
-``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else ``log3(R_target R_now^T)``, the
-product formed in ``products[k]``. Its norms are ``math.hypot``'s, the larger of two is Python's
+(``R^T``: Pinocchio's Fortran-ordered matrix read in C order) when bit ``k`` of ``identity`` is
+set (an upright target: ``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else
+``log3(R_target R_now^T)``, the product formed in the table's ``products[k]``. Its norms are
+``math.hypot``'s, the larger of two is Python's
 ``max``, and the squared error is the six blocks' norms squared in row order, plus the posture
 rows' squares summed in row order when there are fewer than ``POSTURE_DOT_ROWS`` (the caller
-adds ``np.dot``'s for more); with ``SYSTEM_ONLY`` it is the table's ``GIVEN_SQUARED_AT``. Unless
-the mode is ``ERROR_ONLY``, and when the squared error is finite, the system (``_task_jacobian``)
-damped with ``damping + error_damping * squared``.
+adds ``np.dot``'s for more); without the error it is the table's ``GIVEN_SQUARED_AT``. With the
+system's bit, and when the squared error is finite, the system (``_task_jacobian``)
+damped with ``damping + error_damping * squared``, and with ``SOLVE`` the step solved from it
+into the table's ``rhs`` (``normal_solve_into``).
 
 It takes the step's own arrays as two tables (``track_tables``: floats and ints, made once;
-the tracker holds views of them, ``track_views``) and Pinocchio's as they are: fewer arguments
-to type, lower and unbox, for numba's first compile and for every call. The kernels it calls
+the tracker holds views of them, ``track_views``) and Pinocchio's as one table of their
+addresses (``track_addresses``; ``floats_at`` makes each an array without a copy): fewer
+arguments to type, lower and unbox, for numba's first compile and for every call (an array
+argument costs 0.1-0.2 us to unbox). The kernels it calls
 are called once each (a loop over the three rotations, one over the six norms), at most two
 deep, and read matrices into floats once: numba's first compile grows with the code it types
 and lowers, and each kernel inside another is linked and optimized again with it.
@@ -46,10 +51,10 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
   elsewhere.
 
 The products BLAS and LAPACK compute on the step's matrices (``J^T J``, ``J^T e``, the Cholesky
-solve) stay BLAS's and LAPACK's, as a loop would sum in another order: ``normal_solve`` calls
-SciPy's ``dsyrk``, ``dgemv`` and ``dposv`` (``lapack``), the routines the interpreted
-step calls through ``scipy.linalg``; ``track_system`` only writes the damping's diagonal for
-``dsyrk`` to add ``J^T J`` to.
+solve) stay BLAS's and LAPACK's, as a loop would sum in another order: ``track_system``'s
+solve (and ``normal_solve``, the same solve alone) calls SciPy's ``dsyrk``, ``dgemv`` and
+``dposv`` (``lapack.normal_solve_into``), the routines the interpreted step calls through
+``scipy.linalg``, on the damping's diagonal for ``dsyrk`` to add ``J^T J`` to.
 Two small sums are written as OpenBLAS forms them, so that they need no call of their own: a
 target rotation times a measured one's transpose (``dgemm``: each entry's three products summed
 in order with fused multiply-adds, ``fma``) and the posture rows' squared norm of fewer than
@@ -58,14 +63,15 @@ in order with fused multiply-adds, ``fma``) and the posture rows' squared norm o
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.fma import fma
-from walker.jit import kernel
-from walker.kinematics.lapack import normal_solve_into
+from walker.jit import inline, jit_enabled, kernel
+from walker.kinematics.lapack import FORTRAN_INTS, ROUTINES, normal_solve_into
 
 # np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
 # block its vector kernel takes (16): ``track_system``'s posture sum is that sum for fewer rows
@@ -81,17 +87,23 @@ __all__ = [
     "GIVEN_SQUARED_AT",
     "POSTURE_DOT_ROWS",
     "POSTURE_WEIGHT_AT",
+    "SOLVE",
+    "STEP",
     "SYSTEM_ONLY",
+    "SYSTEM_STEP",
     "YIELD_WEIGHT_AT",
     "clip_joints",
     "correction_configuration",
+    "floats_at",
     "hypot3",
+    "int32s_at",
     "leg_limits_hit",
     "log3_into",
     "measured_configuration",
     "normal_solve",
     "sole_error",
     "symmetric_from_upper",
+    "track_addresses",
     "track_system",
     "track_tables",
     "track_views",
@@ -166,6 +178,126 @@ def log3_into(m: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     out[0], out[1], out[2] = theta * (x0 / norm), theta * (x1 / norm), theta * (x2 / norm)
 
 
+# TaylorSeriesExpansion<double>::precision<3>(), eps^(1/4): exp6's and exp3's switch to series
+_SERIES_PRECISION = 2.220446049250313e-16**0.25
+
+
+@inline
+def integrate_into(
+    q: NDArray[np.float64], v: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:
+    """``out[:] = pinocchio.integrate(model, q, v)`` for a model of a free flyer (``q[:7]``,
+    ``v[:6]``) and one-coordinate joints (``q + v`` each), bit for bit: the free flyer's
+    ``SpecialEuclideanOperationTpl<3>::integrate_impl`` (``quaternion::exp6`` of ``v``, the
+    position ``quat * exp6's translation + q``, the quaternion ``quat * exp3(w)`` with its sign
+    turned to the side of ``quat`` and ``firstOrderNormalize``d) as the wheel evaluates it:
+    a 3-vector's squared norm ``(x^2 + y^2) + z^2``, a 4-vector's dot product
+    ``(a0 b0 + a2 b2) + (a1 b1 + a3 b3)`` (two packets of two), Eigen's ``_transformVector``
+    and its SSE quaternion product for doubles."""
+    eps2 = 2.220446049250313e-16 * 2.220446049250313e-16
+    vx, vy, vz, wx, wy, wz = v[0], v[1], v[2], v[3], v[4], v[5]
+    # exp6: the translation
+    s2 = (wx * wx + wy * wy) + wz * wz
+    t2 = s2 + eps2
+    t = math.sqrt(t2)
+    st, ct = math.sin(t), math.cos(t)
+    inv_t2 = 1.0 / t2
+    if t < _SERIES_PRECISION:
+        a_wxv, a_w2 = 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0
+    else:
+        a_wxv, a_w2 = (1.0 - ct) * inv_t2, (t - st) * inv_t2 / t
+    c0, c1, c2 = wy * vz - wz * vy, wz * vx - wx * vz, wx * vy - wy * vx  # w x v
+    d0, d1, d2 = wy * c2 - wz * c1, wz * c0 - wx * c2, wx * c1 - wy * c0  # w x (w x v)
+    e0, e1, e2 = (
+        (vx + a_wxv * c0) + a_w2 * d0,
+        (vy + a_wxv * c1) + a_w2 * d1,
+        (vz + a_wxv * c2) + a_w2 * d2,
+    )
+    # exp3(w): the rotation's quaternion (x, y, z, w)
+    if s2 > _SERIES_PRECISION:
+        angle = math.sqrt(s2 + eps2)
+        half = math.sin(0.5 * angle)
+        bx, by, bz = half * (wx / angle), half * (wy / angle), half * (wz / angle)
+        bw = math.cos(0.5 * angle)
+    else:
+        h = s2 / 4.0
+        f = 0.5 * (1.0 - h / 6.0 + h * h / 120.0)
+        bx, by, bz, bw = f * wx, f * wy, f * wz, 1.0 - h / 2.0 + h * h / 24.0
+    ax, ay, az, aw = q[3], q[4], q[5], q[6]
+    # quat * e (_transformVector: uv = 2 (vec x e), e + w uv + vec x uv), plus q's position
+    u0, u1, u2 = ay * e2 - az * e1, az * e0 - ax * e2, ax * e1 - ay * e0
+    u0, u1, u2 = u0 + u0, u1 + u1, u2 + u2
+    out[0] = ((e0 + aw * u0) + (ay * u2 - az * u1)) + q[0]
+    out[1] = ((e1 + aw * u1) + (az * u0 - ax * u2)) + q[1]
+    out[2] = ((e2 + aw * u2) + (ax * u1 - ay * u0)) + q[2]
+    # quat * b, as Eigen's quat_product for SSE doubles pairs its terms
+    rx = (aw * bx + ay * bz) - (az * by - ax * bw)
+    ry = (aw * by + ay * bw) + (az * bx - ax * bz)
+    rz = (aw * bz - ay * bx) + (az * bw + ax * by)
+    rw = (aw * bw - ay * by) - (az * bz + ax * bx)
+    if (rx * ax + rz * az) + (ry * ay + rw * aw) < 0.0:
+        rx, ry, rz, rw = -rx, -ry, -rz, -rw
+    alpha = (3.0 - ((rx * rx + rz * rz) + (ry * ry + rw * rw))) / 2.0
+    out[3], out[4], out[5], out[6] = rx * alpha, ry * alpha, rz * alpha, rw * alpha
+    for i in range(7, q.size):
+        out[i] = q[i] + v[i - 1]
+
+
+# TaylorSeriesExpansion<double>::precision<2>(), eps^(1/3): log3's switch to its series
+_LOG_PRECISION = 2.220446049250313e-16 ** (1.0 / 3.0)
+
+
+@inline
+def difference_into(
+    q0: NDArray[np.float64], q1: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:
+    """``out[:] = pinocchio.difference(model, q0, q1)`` for ``integrate_into``'s models, bit for
+    bit: the free flyer's ``difference_impl`` (``log6`` of ``conj(quat0) * quat1`` and of the
+    position difference turned by ``conj(quat0)``: ``quaternion::log3`` and the linear part's
+    ``vec - w x vec / 2 + beta w x (w x vec)``), with ``integrate_into``'s quaternion product,
+    ``_transformVector`` and squared norms, and the joints' differences."""
+    eps2 = 2.220446049250313e-16 * 2.220446049250313e-16
+    ax, ay, az, aw = -q0[3], -q0[4], -q0[5], q0[6]  # conj(quat0)
+    bx, by, bz, bw = q1[3], q1[4], q1[5], q1[6]
+    p0, p1, p2 = q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]
+    u0, u1, u2 = ay * p2 - az * p1, az * p0 - ax * p2, ax * p1 - ay * p0
+    u0, u1, u2 = u0 + u0, u1 + u1, u2 + u2
+    e0 = (p0 + aw * u0) + (ay * u2 - az * u1)
+    e1 = (p1 + aw * u1) + (az * u0 - ax * u2)
+    e2 = (p2 + aw * u2) + (ax * u1 - ay * u0)
+    rx = (aw * bx + ay * bz) - (az * by - ax * bw)
+    ry = (aw * by + ay * bw) + (az * bx - ax * bz)
+    rz = (aw * bz - ay * bx) + (az * bw + ax * by)
+    rw = (aw * bw - ay * by) - (az * bz + ax * bx)
+    # quaternion::log3 of (rx, ry, rz, rw), its angle theta
+    squared = (rx * rx + ry * ry) + rz * rz
+    norm = math.sqrt(squared + eps2)
+    sign = 1.0 if rw >= 0.0 else -1.0
+    pw = sign * rw
+    half = math.atan2(norm, pw)
+    if squared < _LOG_PRECISION:
+        theta = 2.0 * (1.0 - squared / (pw * pw) / 3.0) * (norm / pw)
+        th2_2 = theta * theta / 4.0
+        inv_sinc = 2.0 * (1.0 + th2_2 / 6.0 + 7.0 / 360.0 * th2_2 * th2_2)
+    else:
+        theta = 2.0 * half
+        inv_sinc = theta / math.sin(half)
+    w0, w1, w2 = inv_sinc * (sign * rx), inv_sinc * (sign * ry), inv_sinc * (sign * rz)
+    t2 = (w0 * w0 + w1 * w1) + w2 * w2
+    if theta <= _SERIES_PRECISION:
+        beta = (1.0 / 3.0 - t2 / 4.0 / 45.0) / 4.0
+    else:
+        beta = 1.0 / t2 - pw / norm * 0.5 / theta
+    c0, c1, c2 = w1 * e2 - w2 * e1, w2 * e0 - w0 * e2, w0 * e1 - w1 * e0
+    d0, d1, d2 = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
+    out[0] = (e0 - 0.5 * c0) + beta * d0
+    out[1] = (e1 - 0.5 * c1) + beta * d1
+    out[2] = (e2 - 0.5 * c2) + beta * d2
+    out[3], out[4], out[5] = w0, w1, w2
+    for i in range(7, q0.size):
+        out[i - 1] = q1[i] - q0[i]
+
+
 _DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
 
 
@@ -234,13 +366,29 @@ def hypot3(a: float, b: float, c: float) -> float:
 # sole and the torso (three rows of nv, 0 or 1). The header holds the sizes and where each block
 # of the float table starts.
 ROWS, VELOCITIES, POSTURE, WEIGHTED, JACOBIAN, NORMAL, NORMS, HOME, CONSTANTS = range(9)
-HEADER = 9
+PRODUCTS, RHS, CONFIGURATION, VELOCITY = 9, 10, 11, 12
+HEADER = 13
 # the float table's constants, from ``ints[CONSTANTS]`` on: the posture rows' weight, the
-# yielding sole's, the damping and the error damping, and the squared error a ``SYSTEM_ONLY``
-# call damps with
+# yielding sole's, the damping and the error damping, the squared error a ``SYSTEM_ONLY``
+# call damps with, and the time [s] over which a solved step's velocity is taken (0: none)
 POSTURE_WEIGHT_AT, YIELD_WEIGHT_AT, DAMPING_AT, ERROR_DAMPING_AT, GIVEN_SQUARED_AT = range(5)
-# ``track_system``'s modes: the error alone, the error and the system, the system alone
-ERROR_ONLY, ERROR_AND_SYSTEM, SYSTEM_ONLY = range(3)
+VELOCITY_DT_AT = 5
+CONSTANT_COUNT = 6
+# ``track_system``'s modes, bits: the error, the system, and the step solved from the system
+# (``normal_solve_into``)
+ERROR_ONLY, SYSTEM_ONLY, SOLVE = 1, 2, 4
+ERROR_AND_SYSTEM = ERROR_ONLY | SYSTEM_ONLY
+STEP = ERROR_AND_SYSTEM | SOLVE  # the error, the system and the step, in one call
+SYSTEM_STEP = SYSTEM_ONLY | SOLVE  # the system and the step on a given squared error
+# ``track_system``'s addresses (``track_addresses``): SciPy's dsyrk, dgemv and dposv (in
+# ``normal_solve_into``'s order, so that the table is its ``routines``), then Pinocchio's arrays
+# the step reads (the COM, the soles' origins, the soles' and the torso's rotations, the COM's
+# Jacobian, the joint Jacobians) and the Fortran scalars' scratch
+COM_NOW, LEFT_NOW, RIGHT_NOW = 3, 4, 5
+LEFT_ROTATION, RIGHT_ROTATION, TORSO_ROTATION = 6, 7, 8
+COM_JACOBIAN, JOINT_JACOBIANS, FORTRAN_SCALARS = 9, 10, 11
+JOINT_LOWER, JOINT_UPPER = 12, 13  # the IK's joint limits
+ADDRESSES = 14
 
 
 def track_tables(
@@ -252,15 +400,17 @@ def track_tables(
 ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
     """The IK step's two tables (``track_system``'s first two arguments): floats (the error,
     the weighted error, the stacked Jacobian, the normal matrix, the six block norms, the
-    posture rows' home angles and ``constants``: the posture weight, the yield weight, the
-    damping and the error damping) and ints (the header, the posture joints' indices into the
+    posture rows' home angles, ``constants`` (the posture weight, the yield weight, the
+    damping and the error damping), the rotation products' scratch (3, 3, 3), the step
+    solved from the normal equations, ``rhs``, the configuration it takes to and the velocity
+    that moves there over the ``VELOCITY_DT_AT`` constant, when set) and ints (the header, the posture joints' indices into the
     configuration, the ``columns`` (3, nv) as 0 and 1). ``track_views`` names them."""
     nv, posture = columns.shape[1], posture_q.size
-    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, 5)
+    sizes = (rows, rows, rows * nv, nv * nv, 6, posture, CONSTANT_COUNT, 27, nv, nv + 1, nv)
     starts = np.cumsum((0, *sizes))
     ints = np.zeros(HEADER + posture + 3 * nv, dtype=np.intp)
     ints[ROWS], ints[VELOCITIES], ints[POSTURE] = rows, nv, posture
-    ints[WEIGHTED : CONSTANTS + 1] = starts[1:-1]
+    ints[WEIGHTED : VELOCITY + 1] = starts[1:-1]
     ints[HEADER : HEADER + posture] = posture_q
     ints[HEADER + posture :] = columns.ravel()
     table = np.zeros(int(starts[-1]))
@@ -286,26 +436,120 @@ def track_views(table: NDArray[np.float64], ints: NDArray[np.intp]) -> dict[str,
         "normal": block(NORMAL, nv * nv).reshape(nv, nv).T,
         "norms": block(NORMS, 6),
         "posture_home": block(HOME, posture),
-        "constants": block(CONSTANTS, 5),
+        "constants": block(CONSTANTS, CONSTANT_COUNT),
+        "products": block(PRODUCTS, 27).reshape(3, 3, 3),
+        "rhs": block(RHS, nv),
+        "configuration": block(CONFIGURATION, nv + 1),
+        "velocity": block(VELOCITY, nv),
         "posture_q": ints[HEADER : HEADER + posture],
         "columns": ints[HEADER + posture :].reshape(3, nv),
     }
+
+
+def track_addresses(
+    com_now: NDArray[np.float64],
+    left_now: NDArray[np.float64],
+    right_now: NDArray[np.float64],
+    left_rotation: NDArray[np.float64],
+    right_rotation: NDArray[np.float64],
+    torso_rotation: NDArray[np.float64],
+    com_jacobian: NDArray[np.float64],
+    joint_jacobians: NDArray[np.float64],
+    fortran: NDArray[np.int32],
+    joint_lower: NDArray[np.float64],
+    joint_upper: NDArray[np.float64],
+) -> NDArray[np.int64]:
+    """``track_system``'s address table: SciPy's routines (``lapack.ROUTINES``), then the data
+    addresses of the arrays in Pinocchio's layout, which the kernel reads where they are
+    (one argument, not eight to unbox a call): the COM (3), the soles' origins (3 each), the
+    soles' and the torso's rotations (3, 3, Fortran order: read in C order, each is its
+    transpose), the COM's Jacobian (3, nv) and the joint Jacobians (6, nv), both Fortran
+    order, ``normal_solve_into``'s Fortran scalars (``lapack.fortran_ints``) and the joint
+    limits the step's configuration is clamped to (nv - 6 each). The caller
+    keeps the arrays alive (Pinocchio's data, ``fortran``) for as long as it passes the table.
+
+    Raises:
+        ValueError: if an array is not laid out as the kernel reads it.
+    """
+    out = np.zeros(ADDRESSES, dtype=np.int64)
+    out[:3] = ROUTINES
+    arrays = (
+        (com_now, (3,)), (left_now, (3,)), (right_now, (3,)), (left_rotation, (3, 3)),
+        (right_rotation, (3, 3)), (torso_rotation, (3, 3)), (com_jacobian, (3, -1)),
+        (joint_jacobians, (6, -1)), (fortran, (FORTRAN_INTS,)), (joint_lower, (-1,)),
+        (joint_upper, (-1,)),
+    )  # fmt: skip
+    for at, (array, shape) in enumerate(arrays, start=COM_NOW):
+        expected = array.dtype == (np.int32 if at == FORTRAN_SCALARS else np.float64)
+        size_ok = shape[0] < 0 or array.shape[0] == shape[0]
+        if not (expected and array.flags.f_contiguous and size_ok):
+            raise ValueError(f"track_addresses: argument {at - COM_NOW} is not {shape} laid out")
+        out[at] = array.__array_interface__["data"][0]
+    return out
+
+
+def floats_at(address: int, size: int) -> NDArray[np.float64]:
+    """The ``size`` float64 at ``address`` as a 1-D array (no copy: the memory's owner must
+    outlive it)."""
+    return np.ctypeslib.as_array(
+        ctypes.cast(int(address), ctypes.POINTER(ctypes.c_double)), (size,)
+    )
+
+
+def int32s_at(address: int, size: int) -> NDArray[np.int32]:
+    """The ``size`` int32 at ``address`` as a 1-D array (no copy, as ``floats_at``)."""
+    return np.ctypeslib.as_array(ctypes.cast(int(address), ctypes.POINTER(ctypes.c_int32)), (size,))
+
+
+if jit_enabled():
+    from llvmlite import ir
+    from numba import carray, types
+    from numba.extending import intrinsic, overload
+
+    def _pointer_intrinsic(target, element):  # type: ignore[no-untyped-def]
+        """An intrinsic that turns an integer address into a pointer to ``target``."""
+
+        def pointer(typingctx, address):  # type: ignore[no-untyped-def]
+            def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+                return builder.inttoptr(args[0], element.as_pointer())
+
+            return types.CPointer(target)(address), codegen
+
+        return intrinsic(pointer)
+
+    _float_pointer = _pointer_intrinsic(types.float64, ir.DoubleType())
+    _int32_pointer = _pointer_intrinsic(types.int32, ir.IntType(32))
+
+    @overload(floats_at)
+    def _floats_at_compiled(address, size):  # type: ignore[no-untyped-def]
+        def impl(address, size):  # type: ignore[no-untyped-def]
+            return carray(_float_pointer(address), (size,))
+
+        return impl
+
+    @overload(int32s_at)
+    def _int32s_at_compiled(address, size):  # type: ignore[no-untyped-def]
+        def impl(address, size):  # type: ignore[no-untyped-def]
+            return carray(_int32_pointer(address), (size,))
+
+        return impl
 
 
 @kernel
 def _task_jacobian(
     table: NDArray[np.float64],
     ints: NDArray[np.intp],
-    com_jacobian: NDArray[np.float64],
-    joint_jacobians: NDArray[np.float64],
+    com_jacobian_t: NDArray[np.float64],
+    joint_jacobians_t: NDArray[np.float64],
     left_position: NDArray[np.float64],
     right_position: NDArray[np.float64],
     yielding: int,
     damping: float,
 ) -> None:
     """``track_system``'s system in ``track_tables``' tables: the Jacobian's task rows from
-    Pinocchio's joint Jacobians (``data.J``, world frame) and the COM's. Rows 0-2 are the COM's,
-    3-8 the left sole's and 9-14 the right sole's 6-D Jacobians in world-aligned axes at the
+    Pinocchio's joint Jacobians (``data.J``, world frame) and the COM's, each read as its
+    transpose (``*_t``, (nv, 6) and (nv, 3) in C order: Pinocchio's Fortran-ordered memory).
+    Rows 0-2 are the COM's, 3-8 the left sole's and 9-14 the right sole's 6-D Jacobians in world-aligned axes at the
     sole origins (``getFrameJacobian(LOCAL_WORLD_ALIGNED)``: on the columns that support the
     sole the joint Jacobian's linear rows less ``p x omega``, zero elsewhere), 15-17 the
     torso's angular rows; the posture rows are the caller's. With ``yielding`` 0 or 1 that
@@ -327,18 +571,18 @@ def _task_jacobian(
     for j in range(nv):
         at = first + j  # row 0
         for i in range(3):
-            table[at + i * nv] = com_jacobian[i, j]
-        wx = joint_jacobians[3, j]
-        wy = joint_jacobians[4, j]
-        wz = joint_jacobians[5, j]
+            table[at + i * nv] = com_jacobian_t[j, i]
+        wx = joint_jacobians_t[j, 3]
+        wy = joint_jacobians_t[j, 4]
+        wz = joint_jacobians_t[j, 5]
         for foot in range(2):
             at = first + (3 + 6 * foot) * nv + j
             if columns[foot * nv + j]:
                 p = left_position if foot == 0 else right_position
                 # v - p x omega (Pinocchio's translateJointJacobian)
-                table[at] = joint_jacobians[0, j] - (p[1] * wz - p[2] * wy)
-                table[at + nv] = joint_jacobians[1, j] - (p[2] * wx - p[0] * wz)
-                table[at + 2 * nv] = joint_jacobians[2, j] - (p[0] * wy - p[1] * wx)
+                table[at] = joint_jacobians_t[j, 0] - (p[1] * wz - p[2] * wy)
+                table[at + nv] = joint_jacobians_t[j, 1] - (p[2] * wx - p[0] * wz)
+                table[at + 2 * nv] = joint_jacobians_t[j, 2] - (p[0] * wy - p[1] * wx)
                 table[at + 3 * nv] = wx
                 table[at + 4 * nv] = wy
                 table[at + 5 * nv] = wz
@@ -361,19 +605,46 @@ def _task_jacobian(
             weighted[i] *= weight
 
 
+@inline
+def _solve_step(
+    table: NDArray[np.float64],
+    ints: NDArray[np.intp],
+    addresses: NDArray[np.int64],
+    q: NDArray[np.float64],
+) -> tuple[int, bool]:
+    """``track_system``'s ``SOLVE`` on the system it built: the step into the table's ``rhs``
+    (``normal_solve_into``), the configuration it takes ``q`` to into ``configuration``
+    (``integrate_into``), clamped to the joint limits (``clip_joints``), and, unless clamped
+    and with a ``VELOCITY_DT_AT`` constant above 0, the velocity ``difference_into(q, that) /
+    dt`` into ``velocity``; returns ``dposv``'s ``info`` and whether a joint was clamped."""
+    rows, nv, constants = ints[ROWS], ints[VELOCITIES], ints[CONSTANTS]
+    jacobian = table[ints[JACOBIAN] : ints[JACOBIAN] + rows * nv].reshape(rows, nv)
+    normal = table[ints[NORMAL] : ints[NORMAL] + nv * nv].reshape(nv, nv).T
+    weighted = table[ints[WEIGHTED] : ints[WEIGHTED] + rows]
+    rhs = table[ints[RHS] : ints[RHS] + nv]
+    fortran = int32s_at(addresses[FORTRAN_SCALARS], FORTRAN_INTS)
+    info = normal_solve_into(jacobian, weighted, normal, rhs, addresses, fortran)
+    if info != 0:
+        return info, False
+    configuration = table[ints[CONFIGURATION] : ints[CONFIGURATION] + nv + 1]
+    integrate_into(q, rhs, configuration)
+    lower = floats_at(addresses[JOINT_LOWER], nv - 6)
+    upper = floats_at(addresses[JOINT_UPPER], nv - 6)
+    clipped = clip_joints(configuration[7:], lower, upper)
+    dt = table[constants + VELOCITY_DT_AT]
+    if dt > 0.0 and not clipped:
+        velocity = table[ints[VELOCITY] : ints[VELOCITY] + nv]
+        difference_into(q, configuration, velocity)
+        for i in range(nv):
+            velocity[i] /= dt
+    return info, clipped
+
+
 @kernel
 def track_system(
     table: NDArray[np.float64],
     ints: NDArray[np.intp],
-    com_now: NDArray[np.float64],
-    left_now: NDArray[np.float64],
-    right_now: NDArray[np.float64],
-    left_rotation_t: NDArray[np.float64],
-    right_rotation_t: NDArray[np.float64],
-    torso_rotation_t: NDArray[np.float64],
-    products: NDArray[np.float64],
-    com_jacobian: NDArray[np.float64],
-    joint_jacobians: NDArray[np.float64],
+    addresses: NDArray[np.int64],
     com: NDArray[np.float64],
     left: NDArray[np.float64],
     right: NDArray[np.float64],
@@ -384,26 +655,34 @@ def track_system(
     q: NDArray[np.float64],
     yielding: int,
     mode: int,
-) -> tuple[float, float, float, float, float]:
-    """The IK step's error and system in ``track_tables``' tables (``track_views``' names), as
-    the module docstring's ``track_system`` describes them; returns the COM error's norm, the
-    larger of the soles' position and of their rotation error norms, the torso's and the
-    squared error (the given one, and zero errors, with ``SYSTEM_ONLY``)."""
-    rows, posture, constants = ints[ROWS], ints[POSTURE], ints[CONSTANTS]
+) -> tuple[float, float, float, float, float, int, bool]:
+    """The IK step's error, system and step in ``track_tables``' tables (``track_views``'
+    names), as the module docstring's ``track_system`` describes them, on Pinocchio's arrays at
+    ``track_addresses``' ``addresses``; returns the COM error's norm, the larger of the soles'
+    position and of their rotation error norms, the torso's, the squared error (the given one,
+    and zero errors, without ``ERROR_ONLY`` in ``mode``), and ``_solve_step``'s ``info`` and
+    whether it clamped a joint (0 and False unless the step was solved)."""
+    rows, nv, posture, constants = ints[ROWS], ints[VELOCITIES], ints[POSTURE], ints[CONSTANTS]
     error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
+    products = table[ints[PRODUCTS] : ints[PRODUCTS] + 27].reshape(3, 3, 3)
+    com_now = floats_at(addresses[COM_NOW], 3)
+    left_now = floats_at(addresses[LEFT_NOW], 3)
+    right_now = floats_at(addresses[RIGHT_NOW], 3)
     squared = table[constants + GIVEN_SQUARED_AT]
-    if mode != SYSTEM_ONLY:
+    if mode & ERROR_ONLY:
         for i in range(3):
             error[i] = com[i] - com_now[i]
             error[3 + i] = left[i] - left_now[i]
             error[9 + i] = right[i] - right_now[i]
         for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
+            # R^T, C-ordered: Pinocchio's Fortran-ordered rotation read in C order
+            now_t = floats_at(addresses[LEFT_ROTATION + k], 9).reshape(3, 3)
             if k == 0:
-                now_t, target = left_rotation_t, left_target
+                target = left_target
             elif k == 1:
-                now_t, target = right_rotation_t, right_target
+                target = right_target
             else:
-                now_t, target = torso_rotation_t, torso_target
+                target = torso_target
             rotation = now_t
             if not identity & (1 << k):
                 rotation = products[k]  # target @ now_t as OpenBLAS's dgemm forms it
@@ -427,17 +706,21 @@ def track_system(
             squared += norms[b] * norms[b]
         if 0 < posture < POSTURE_DOT_ROWS:
             squared += posture_sum
-    if mode != ERROR_ONLY and math.isfinite(squared):
+    info, clipped = 0, False
+    if mode & SYSTEM_ONLY and math.isfinite(squared):
         damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared
+        com_jacobian_t = floats_at(addresses[COM_JACOBIAN], 3 * nv).reshape(nv, 3)
+        joint_jacobians_t = floats_at(addresses[JOINT_JACOBIANS], 6 * nv).reshape(nv, 6)
         _task_jacobian(
-            table, ints, com_jacobian, joint_jacobians, left_now, right_now, yielding, damping
+            table, ints, com_jacobian_t, joint_jacobians_t, left_now, right_now, yielding, damping
         )
-    if mode == SYSTEM_ONLY:
-        return 0.0, 0.0, 0.0, 0.0, squared
-    # blocks: COM, left position, left rotation, right position, right rotation, torso;
-    # max(a, b) is a unless b is larger
+        if mode & SOLVE:
+            info, clipped = _solve_step(table, ints, addresses, q)
+    if not mode & ERROR_ONLY:
+        return 0.0, 0.0, 0.0, 0.0, squared, info, clipped
+    # blocks: COM, left position and rotation, right's, torso; max(a, b): a unless b is larger
     lp, lr, rp, rr = norms[1], norms[2], norms[3], norms[4]
-    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared
+    return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared, info, clipped
 
 
 @kernel
