@@ -14,8 +14,10 @@ scipy.stats (about 0.6 s, most of a reduced-model search's time).
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
+from numpy.linalg import _umath_linalg
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel, add_column_times_row
@@ -63,6 +65,9 @@ class DcmEstimator:
         self._steady: _SteadyPair | None = None
         # the transient's predicting ticks, both planes as one pair with each tick's gain
         self._transient: _SteadyPair | None = None
+        # the covariance recursion's rows (``_recursion``) and the row of the last tick
+        self._sequence: _Sequence | None = None
+        self._row = -1
         # what the covariance recursion depends on besides the covariance (``_recursion``)
         first = self.filters[0]
         self._recursion_key = (
@@ -86,6 +91,8 @@ class DcmEstimator:
         predict = u_prev is not None
         if predict and not (steady[0] or steady[1]):
             return self._transient_step(com, dcm, u_prev)
+        if self._transient is not None:  # a tick without input mid-transient: the pair's states
+            self._hand_back()
         est = np.empty((2, 2))
         u_column, z_column = self._u_column, self._z_column
         if not (predict and steady[0]):  # both planes' covariance: one recursion (see _covariance)
@@ -121,48 +128,77 @@ class DcmEstimator:
         ``_SteadyPair`` step (the same products as filterpy's per plane, see ``_SteadyPair``)
         with that gain. The filters' own states are written back once a covariance converges
         (the per-plane calls and the steady pair take them from there)."""
-        gain = self._covariance(True)
-        first, second = self.filters
-        pair = self._transient
-        if pair is None:  # the filters' states, F, H and B, once
-            pair = self._transient = _SteadyPair(first, second)
-        pair._k = gain  # this tick's gain (both filters hold it), reversed as the pair's
+        pair = self._transient_pair(self._covariance(True))
         est = pair.update(com, dcm, u_prev)
-        steady, posteriors = self.steady, self._posterior
-        posterior = first.P.tobytes()  # both filters hold the same P
-        for i in range(2):
-            steady[i] = posterior == posteriors[i]
-            posteriors[i] = posterior
-        if steady[0] or steady[1]:  # the per-plane calls and the steady pair go on from here
-            x = pair.state  # (rows DCM, COM; a column a plane)
-            first.x = np.array([[x[1, 0]], [x[0, 0]]])
-            second.x = np.array([[x[1, 1]], [x[0, 1]]])
-            self._transient = None
+        self._check_fixed_point()
+        if self.steady[0]:  # the per-plane calls and the steady pair go on from here
+            self._hand_back()
         return est
 
     def _covariance(self, predict: bool) -> NDArray[np.float64]:
-        """filterpy's covariance recursion (``_recursion``) once for both planes: the same
-        model and initial covariance make the same ``P`` and ``K`` every tick. Sets both
-        filters' ``K`` and ``P`` (read only); returns ``K`` reversed in both axes (as
-        ``_SteadyPair`` holds it)."""
-        first = self.filters[0]
-        k, p, k_reversed = _recursion(self._recursion_key, first.P.tobytes(), predict)
+        """filterpy's covariance recursion once for both planes: the same model and initial
+        covariance make the same ``P`` and ``K`` every tick, read from the sequence
+        ``_recursion`` computes in one call (a new one from the current ``P`` when a tick
+        does not predict, or at the sequence's end). Sets both filters' ``K`` and ``P`` (read
+        only); returns ``K`` reversed in both axes (as ``_SteadyPair`` holds it)."""
+        sequence, row = self._sequence, self._row + 1
+        if sequence is None or not predict or row == len(sequence.gains):
+            first = self.filters[0]
+            sequence = self._sequence = _recursion(self._recursion_key, first.P.tobytes(), predict)
+            row = 0
+        self._row = row
+        k, p = sequence.gains[row], sequence.covariances[row]
         for kf in self.filters:
             kf.K, kf.P = k, p
-        return k_reversed
+        return sequence.reversed_gains[row]
 
     def steady_pair(self) -> _SteadyPair | None:
-        """Both planes' steady state (``_SteadyPair``) once both covariances have converged to
-        the same gain (it is made here, as ``update`` would make it), else None."""
-        if self._steady is None:
-            self._start_steady()
+        """The pair whose state the caller's kernel steps this tick (``_SteadyPair.constants``
+        and ``state``, as ``walker.control.tick_kernels`` does), or None: before the first tick,
+        or once the planes have converged to gains that differ (``update`` steps them then).
+
+        Once both covariances have converged to the same gain, both planes' steady state (made
+        here, as ``update`` would make it). During the transient, this predicting tick's: the
+        covariance recursion steps (``_covariance``, the filters' ``K``, ``P`` and ``steady``
+        as ``update`` sets them) and the pair of the transient holds this tick's gain, so a
+        call stands for one predicting tick, which the caller then steps. The floats are
+        ``update``'s: the kernel's step is ``_SteadyPair.update``'s with that gain.
+        """
+        if self._steady is None and not self._start_steady():
+            if self._sequence is None or all(self.steady):
+                return None
+            k = self._covariance(True)
+            pair = self._transient_pair(k)
+            pair.constants[2] = self.filters[0].K
+            self._check_fixed_point()
+            return pair
         return self._steady
+
+    def _transient_pair(self, gain: NDArray[np.float64]) -> _SteadyPair:
+        """The transient's pair (both planes, made from the filters' states once) with this
+        tick's ``gain`` reversed in both axes."""
+        pair = self._transient
+        if pair is None:  # the filters' states, F, H and B, once
+            pair = self._transient = _SteadyPair(*self.filters)
+        pair._k = gain
+        return pair
+
+    def _check_fixed_point(self) -> None:
+        """Whether this predicting tick's posterior covariance is the last one's bit for bit
+        (both filters hold the same P): then each later tick would repeat it."""
+        steady, posteriors = self.steady, self._posterior
+        posterior = self.filters[0].P.tobytes()
+        for i in range(2):
+            steady[i] = posterior == posteriors[i]
+            posteriors[i] = posterior
 
     def _start_steady(self) -> bool:
         """Hand both planes to one ``_SteadyPair`` once both covariances have converged to the
         same gain (they run the same recursion). Returns whether it did."""
         if not all(self.steady):
             return False
+        if self._transient is not None:  # stepped by the caller's kernel since its last tick
+            self._hand_back()
         first, second = self.filters
         same = all(
             np.array_equal(getattr(first, m), getattr(second, m)) for m in ("F", "B", "H", "K")
@@ -170,6 +206,15 @@ class DcmEstimator:
         if same:
             self._steady = _SteadyPair(first, second)
         return same
+
+    def _hand_back(self) -> None:
+        """The transient pair's state back into the filters' own (the per-plane calls and the
+        steady pair go on from there)."""
+        x = self._transient.state  # (rows DCM, COM; a column a plane)
+        first, second = self.filters
+        first.x = np.array([[x[1, 0]], [x[0, 0]]])
+        second.x = np.array([[x[1, 1]], [x[0, 1]]])
+        self._transient = None
 
 
 class _PlaneFilter:
@@ -208,32 +253,80 @@ class _PlaneFilter:
         self.x = x + np.dot(self.K, z - np.dot(self.H, x))
 
 
-@functools.lru_cache(maxsize=4096)
-def _recursion(
-    key: tuple, posterior: bytes, predict: bool
-) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """One step of filterpy's covariance recursion from the (2, 2) covariance whose bytes are
-    ``posterior``: predict's ``P`` (if ``predict``), then update's ``S``, ``K`` and ``P``, with
-    the same NumPy calls in the same order (the inverse ``np.linalg.inv``'s, to the bit);
-    ``key`` holds the bytes of the filter's F, H, R, Q and identity and its alpha squared.
-    Returns ``K``, ``P`` and ``K`` reversed in both axes, read only.
+# the longest sequence one ``_recursion`` call computes: the transients seen take about 190
+# ticks; a covariance that has not converged by then goes on in a further sequence from its last P
+_MAX_ROWS = 4096
+
+
+class _Sequence(NamedTuple):
+    """The covariance recursion's rows from one covariance (``_recursion``): per tick, the gain
+    ``K``, the posterior ``P`` (read only, the same objects for every estimator on the model)
+    and ``K`` reversed in both axes (as ``_SteadyPair`` holds it)."""
+
+    gains: tuple[NDArray[np.float64], ...]  # views of one (rows, 2, 2) array each
+    covariances: tuple[NDArray[np.float64], ...]
+    reversed_gains: tuple[NDArray[np.float64], ...]
+
+
+@functools.lru_cache(maxsize=64)
+def _recursion(key: tuple, posterior: bytes, predict: bool) -> _Sequence:
+    """filterpy's covariance recursion from the (2, 2) covariance whose bytes are ``posterior``,
+    tick after tick until its fixed point: the first tick predicts if ``predict``, every later
+    one does (predict's ``P``, then update's ``S``, ``K`` and ``P``), with the same NumPy calls
+    in the same order (the inverse ``np.linalg.inv``'s LAPACK call, to the bit). ``key`` holds
+    the bytes of the filter's F, H, R, Q and identity and its alpha squared.
 
     It does not depend on the data: every walk on one model runs the same transient (about 190
-    ticks, 15 us a tick computed), so a push search or map computes it once.
+    ticks), computed here in one call, so a push search or map computes it once. The last row is
+    the first predicting one whose ``P`` is bit for bit the previous predicting row's (a fixed
+    point: every later tick would repeat it), or row ``_MAX_ROWS - 1``.
     """
     f, h, r, q, eye = (np.frombuffer(b).reshape(2, 2).copy() for b in key[:5])
+    alpha_sq = key[5]
     p = np.frombuffer(posterior).reshape(2, 2).copy()
-    # ndarray.dot: np.dot's C function without its Python dispatch
-    if predict:
-        p = key[5] * f.dot(p).dot(f.T) + q
-    pht = p.dot(h.T)
-    k = pht.dot(np.linalg.inv(h.dot(pht) + r))
-    i_kh = eye - k.dot(h)
-    p = i_kh.dot(p).dot(i_kh.T) + k.dot(r).dot(k.T)
-    k_reversed = _reversed(k)
-    for a in (k, p, k_reversed):
+    f_t, h_t = f.T, h.T  # the transposed views filterpy's ``.T`` makes
+    gains, covariances = [], []
+    last = None  # the last predicting row's bytes
+    # np.linalg.inv's own LAPACK call and error state, once for the whole sequence
+    with np.errstate(
+        call=_singular, invalid="call", over="ignore", divide="ignore", under="ignore"
+    ):
+        for row in range(_MAX_ROWS):
+            # ndarray.dot: np.dot's C function without its Python dispatch; each sum adds
+            # into its left term's new array (the same rounding as ``a + b``)
+            if predict or row:
+                p = f.dot(p).dot(f_t)
+                if alpha_sq != 1.0:  # filterpy's fading memory (times 1.0 is the same floats)
+                    p = alpha_sq * p
+                p += q
+            pht = p.dot(h_t)
+            s = h.dot(pht)
+            s += r
+            k = pht.dot(_inverse(s))
+            i_kh = eye - k.dot(h)
+            p = i_kh.dot(p).dot(i_kh.T)
+            p += k.dot(r).dot(k.T)
+            gains.append(k)
+            covariances.append(p)
+            if predict or row:
+                bits = p.tobytes()
+                if bits == last:
+                    break
+                last = bits
+    stacks = np.array(gains), np.array(covariances)
+    stacks += (np.ascontiguousarray(stacks[0][:, ::-1, ::-1]),)  # each gain reversed
+    for a in stacks:
         a.flags.writeable = False
-    return k, p, k_reversed
+    return _Sequence(*(tuple(a) for a in stacks))
+
+
+# np.linalg.inv's gufunc (LAPACK dgesv against the identity), its float64 loop
+_inverse = _umath_linalg.inv
+
+
+def _singular(err: str, flag: int) -> None:
+    """np.linalg.inv's answer to a singular matrix (its error callback)."""
+    raise np.linalg.LinAlgError("Singular matrix")
 
 
 def _reversed(a: NDArray[np.float64]) -> NDArray[np.float64]:
