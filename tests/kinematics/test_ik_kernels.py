@@ -29,13 +29,12 @@ from walker.kinematics.ik_kernels import (
     leg_limits_hit,
     log3_into,
     measured_configuration,
-    normal_solve,
     sole_error,
     track_addresses,
     track_system,
     track_views,
 )
-from walker.kinematics.lapack import ROUTINES, fortran_ints
+from walker.kinematics.lapack import ROUTINES, fortran_ints, normal_solve_into
 from walker.robot_model import load_robot_model
 
 ROBOTS = ("biped", "humanoid")
@@ -250,7 +249,7 @@ def test_a_step_on_a_system_only_call_is_the_fused_step_bit_for_bit(robot):
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_a_step_call_is_its_system_then_normal_solve_and_integrate_bit_for_bit(robot):
-    """``STEP`` writes what an ``ERROR_AND_SYSTEM`` call, ``normal_solve`` on its system and
+    """``STEP`` writes what an ``ERROR_AND_SYSTEM`` call, ``normal_solve_into`` on its system and
     ``pin.integrate`` of its step then ``clip_joints`` write in turn (the step in ``rhs``, the
     Cholesky factor in ``normal``, the configuration in ``configuration``), compiled and
     interpreted; ``SYSTEM_STEP`` on the same squared error solves the same step."""
@@ -269,8 +268,8 @@ def test_a_step_call_is_its_system_then_normal_solve_and_integrate_bit_for_bit(r
         table, ints, named = _tables(tracker)
         norms = _system(track_system, tracker, table, ints, targets, rotations, q, yielding,
                         ERROR_AND_SYSTEM)  # fmt: skip
-        info = normal_solve(named["jacobian"], named["weighted_error"], named["normal"],
-                            named["rhs"], ROUTINES, fortran_ints())  # fmt: skip
+        info = normal_solve_into(named["jacobian"], named["weighted_error"], named["normal"],
+                                 named["rhs"], ROUTINES, fortran_ints())  # fmt: skip
         assert info == 0
         named["configuration"][:] = pin.integrate(ik.model, q, named["rhs"])
         clipped = clip_joints(named["configuration"][7:], ik._joint_lower, ik._joint_upper)

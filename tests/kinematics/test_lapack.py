@@ -8,12 +8,18 @@ import pytest
 from scipy.linalg.blas import dsyrk
 from scipy.linalg.lapack import dposv
 
-from walker.kinematics.ik_kernels import normal_solve
-from walker.kinematics.lapack import ROUTINES, fortran_ints
+from walker.jit import kernel
+from walker.kinematics.lapack import ROUTINES, fortran_ints, normal_solve_into
 
 DRAWS = 3000  # random systems per robot size
 SIZES = ((18, 18), (41, 41), (30, 24))  # (rows, nv): the biped's, the humanoid's, a tall one
 DAMPINGS = (1e-6, 1.234e-3, 0.1)
+
+
+@kernel
+def normal_solve(jacobian, error, normal, rhs, routines, ints):
+    """``normal_solve_into`` compiled on its own (``track_system`` compiles it into itself)."""
+    return normal_solve_into(jacobian, error, normal, rhs, routines, ints)
 
 
 def _f2py_step(jacobian, error, normal):

@@ -52,7 +52,7 @@ the same to the bit (the tests compare them with Pinocchio's and with the interp
 
 The products BLAS and LAPACK compute on the step's matrices (``J^T J``, ``J^T e``, the Cholesky
 solve) stay BLAS's and LAPACK's, as a loop would sum in another order: ``track_system``'s
-solve (and ``normal_solve``, the same solve alone) calls SciPy's ``dsyrk``, ``dgemv`` and
+solve calls SciPy's ``dsyrk``, ``dgemv`` and
 ``dposv`` (``lapack.normal_solve_into``), the routines the interpreted step calls through
 ``scipy.linalg``, on the damping's diagonal for ``dsyrk`` to add ``J^T J`` to.
 Two small sums are written as OpenBLAS forms them, so that they need no call of their own: a
@@ -100,7 +100,6 @@ __all__ = [
     "leg_limits_hit",
     "log3_into",
     "measured_configuration",
-    "normal_solve",
     "sole_error",
     "symmetric_from_upper",
     "track_addresses",
@@ -721,21 +720,6 @@ def track_system(
     # blocks: COM, left position and rotation, right's, torso; max(a, b): a unless b is larger
     lp, lr, rp, rr = norms[1], norms[2], norms[3], norms[4]
     return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared, info, clipped
-
-
-@kernel
-def normal_solve(
-    jacobian: NDArray[np.float64],
-    error: NDArray[np.float64],
-    normal: NDArray[np.float64],
-    rhs: NDArray[np.float64],
-    routines: NDArray[np.int64],
-    ints: NDArray[np.int32],
-) -> int:
-    """The IK step's normal equations on ``track_system``'s system, solved into ``rhs``
-    (``lapack.normal_solve_into``: SciPy's ``dsyrk``, ``dgemv`` and ``dposv``, as
-    the interpreted step calls them through ``scipy.linalg``); ``dposv``'s ``info``."""
-    return normal_solve_into(jacobian, error, normal, rhs, routines, ints)
 
 
 @kernel
