@@ -8,24 +8,23 @@ import numpy as np
 import pytest
 
 from walker import load_scenario
-from walker.control import WalkingController
 from walker.errors import ModelError
-from walker.runner import Walk, _backend_and_controller, make_backend
+from walker.runner import Walk, make_backend
 
 
-def test_the_backend_built_beside_the_controller_is_the_sequential_ones_to_the_bit():
+def test_a_walk_settles_its_stance_beside_the_controller_as_a_sequential_backend_does_to_the_bit():
     scenario = load_scenario("ten_steps")
-    sim, ctrl, seconds = _backend_and_controller("mujoco", scenario)
+    sim = make_backend("mujoco", scenario, settle_later=True)
     assert sim.robot._settling is not None  # the stance settles on a second thread ...
     sim.settled()
     assert sim.robot._settling is None  # ... until settled() has waited for it
     alone = make_backend("mujoco", scenario)
-    assert seconds > 0.0
     np.testing.assert_array_equal(sim.robot.data.qpos, alone.robot.data.qpos)
     np.testing.assert_array_equal(sim.robot.data.qvel, alone.robot.data.qvel)
     assert sim.robot._tick_floats.tobytes() == alone.robot._tick_floats.tobytes()
-    plan = WalkingController(scenario, compiled=True).nominal_plan
-    assert ctrl.nominal_plan.zmp.tobytes() == plan.zmp.tobytes()
+    walk = Walk(scenario, "mujoco")  # the settle waited for inside the walk's construction
+    assert walk._sim.robot._settling is None
+    assert walk._sim.robot._tick_floats.tobytes() == alone.robot._tick_floats.tobytes()
 
 
 def test_a_model_error_is_raised_from_the_walk_before_the_controllers():

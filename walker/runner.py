@@ -118,13 +118,6 @@ class Walk:
         self._sim, self._ctrl, controller_s = _backend_and_controller(backend, scenario)
         ctrl = self._ctrl
         wall0 = _time.perf_counter()
-        if scenario.controller.momentum_preview > 0.0:
-            offsets = self._sim.predicted_zmp_offsets(ctrl.nominal_plan)
-            if offsets is not None:  # the full body's; a LIPM has none
-                ctrl.set_momentum_preview(offsets)
-        settled = getattr(self._sim, "settled", None)
-        if settled is not None:  # the full body's settle, run beside the preview
-            settled()
         self._pushes = PushSchedule(scenario.pushes, scenario.simulation.dt)
         n = ctrl.max_ticks  # step timing can make the walk longer (n_ticks: as it stands)
         self._n = n
@@ -143,7 +136,7 @@ class Walk:
         self._over = False  # fallen, diverged, or the walk has no ticks left
         # measure() only reads the state, so the measurement after one step is the next tick's
         self._true = self._sim.measure()
-        # [s] spent on this walk outside make_backend: the controller's construction and this
+        # [s] spent on this walk outside make_backend: the controller, the preview and this
         self._wall = controller_s + _time.perf_counter() - wall0
 
     @property
@@ -394,23 +387,26 @@ class Walk:
 def _backend_and_controller(
     backend: str, scenario: Scenario
 ) -> tuple[object, WalkingController, float]:
-    """``make_backend(backend, scenario)``, the walk's ``WalkingController`` (compiled where the
-    backend loads numba anyway, the full body; NumPy for a LIPM walk) and the seconds its
-    construction took.
+    """``make_backend(backend, scenario)`` and the walk's ``WalkingController`` (compiled where
+    the backend loads numba anyway, the full body; NumPy for a LIPM walk) with its momentum
+    preview set, and the seconds the controller and the preview took.
 
     The full body's stance settles on a second thread (its one ``mj_step`` call holds no GIL)
-    while this one builds the controller and computes the walk's momentum preview; ``Walk``
-    calls the backend's ``settled`` before it reads it. The settle shares nothing with either,
-    so each is what it would be alone, to the bit."""
+    while this one builds the controller and computes the preview, and is waited for before
+    this returns, or raises. The settle shares nothing with either, so each is what it would be
+    alone, to the bit."""
     sim = make_backend(backend, scenario, settle_later=backend == "mujoco")
+    settled = getattr(sim, "settled", None)  # the full body's; a LIPM settles nothing
     t0 = _time.perf_counter()
     try:
         ctrl = WalkingController(scenario, compiled=backend != "lipm")
-    except BaseException:  # no settle left running behind an error
-        settled = getattr(sim, "settled", None)
+        if scenario.controller.momentum_preview > 0.0:
+            offsets = sim.predicted_zmp_offsets(ctrl.nominal_plan)
+            if offsets is not None:  # the full body's; a LIPM has none
+                ctrl.set_momentum_preview(offsets)
+    finally:  # no settle left running, not even behind the controller's error
         if settled is not None:
             settled()
-        raise
     return sim, ctrl, _time.perf_counter() - t0
 
 

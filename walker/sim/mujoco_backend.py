@@ -54,12 +54,7 @@ from walker.interfaces import (
 from walker.scenario import Scenario
 from walker.sim import mujoco_kernels as k
 from walker.sim.mujoco_kernels import after_tick, impedance_controls, servo_controls
-from walker.sim.mujoco_model import (
-    ServoActuators,
-    build_model,
-    reset_home,
-    root_body,
-)
+from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
 __all__ = ["MujocoRobot", "MIN_BASE_HEIGHT"]
 
