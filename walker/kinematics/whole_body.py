@@ -141,7 +141,7 @@ class CommandKinematics:
         model, data, com_world = self.ik.model, self._momentum_data, self._com
         tracker = self.ik._tracker  # the row's step: its warm start is the row before's
         tracker.velocity_over(dt)
-        advance, difference = tracker.advance, pin.difference
+        advance, momentum_between = tracker.advance, self.momentum_between
         centroidal = pin.computeCentroidalMomentum
         before: list[NDArray[np.float64] | None] = [None]  # the last row's configuration
 
@@ -164,11 +164,8 @@ class CommandKinematics:
             if earlier is None:
                 return None
             if tracker.velocity_ready:  # pin.difference(model, earlier, q) / dt
-                v = tracker.velocity
-            else:
-                v = difference(model, earlier, q)
-                v /= dt
-            return centroidal(model, data, q, v).angular.tolist()
+                return centroidal(model, data, q, tracker.velocity).angular.tolist()
+            return momentum_between(earlier, q, dt)
 
         return row
 
@@ -557,9 +554,8 @@ class MeasuredKinematics:
         if self._axes_in_jacobian:
             return self._joint_jacobians
         table = self._axis_table
-        for columns, sources in zip(self._ankle_columns, self._axis_sources, strict=True):
-            for column, (source, axis) in zip(columns, sources, strict=True):
-                table[3:, column] = source if axis is None else source.dot(axis)
+        for foot, columns in enumerate(self._ankle_columns):
+            table[3:, columns] = self.ankle_axes(foot).T
         return table
 
     def ankle_axes(self, foot: int) -> NDArray[np.float64]:
