@@ -257,8 +257,8 @@ class WalkingController:
             return False
         early = self.schedule.land_tick(phase) - tick
         touchdown = self.touchdown
-        if not touchdown.on_time_ticks < early <= touchdown.window_ticks:
-            return False  # not in the swing's last window (detect's first test, without a call)
+        if not touchdown.in_window(early):
+            return False  # not in the swing's last window (detect's first test)
         side = int(self.footsteps.swing_side[phase - 1])
         if not touchdown.detect(tick, phase, early, side, foot_force):
             return False

@@ -44,16 +44,8 @@ def _phase_ticks(ctrl, phase: int) -> tuple:
     end = starts[phase + 1] if phase + 1 < len(starts) else _NO_END
     lo = hi = 0
     if touchdown.load > 0.0 and 1 <= phase <= ctrl._steps:
-        # _detect_touchdown tests on_time < land - tick <= window
-        land = schedule.land_tick(phase)
-        lo, hi = land - touchdown.window_ticks, land - touchdown.on_time_ticks
-    if preview is None:
-        shift, cap = 0, -1
-    else:  # tracker.MomentumPreview.nominal_tick: the same integers, its two caps as one
-        nominal = preview.starts
-        shift, cap = nominal[phase] - first, len(preview.shift) - 1
-        if phase + 1 < len(nominal):
-            cap = min(nominal[phase + 1] - 1, cap)
+        lo, hi = touchdown.window(schedule.land_tick(phase))  # where _detect_touchdown looks
+    shift, cap = (0, -1) if preview is None else preview.nominal_span(phase, first)
     return starts, preview, first, end, lo, hi, phase, shift, cap
 
 

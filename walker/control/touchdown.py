@@ -35,13 +35,22 @@ class TouchdownDetector:
     def enabled(self) -> bool:
         return self.load > 0.0
 
+    def in_window(self, early: int) -> bool:
+        """Whether a swing due down in ``early`` ticks is in its last ``window_ticks`` but not in
+        its last ``on_time_ticks``: the ticks in which ``detect`` looks for a landing."""
+        return self.on_time_ticks < early <= self.window_ticks
+
+    def window(self, land: int) -> tuple[int, int]:
+        """The ticks [lo, hi) that are ``in_window`` for a swing due down at tick ``land``."""
+        return land - self.window_ticks, land - self.on_time_ticks
+
     def detect(
         self, tick: int, phase: int, early: int, swing_side: int, foot_force: NDArray[np.float64]
     ) -> bool:
         """Whether step ``phase``'s swing foot (``swing_side``, +1 left), due down in ``early``
         ticks, has landed at ``tick`` under the feet's vertical forces ``foot_force`` (left,
         right) [N]; a detection is recorded in ``touchdowns``."""
-        if not self.on_time_ticks < early <= self.window_ticks:
+        if not self.in_window(early):
             # not in the swing's last window (or in the double support), or on time: in its last
             # touchdown_on_time the swing target is within about a millimetre of the floor
             return False

@@ -178,11 +178,18 @@ class MomentumPreview:
     def nominal_tick(self, tick: int, phase: int, starts: list[int]) -> int:
         """The nominal plan's tick as far into ``phase`` as ``tick`` is under the phase starts
         ``starts`` (the phase's last one at most)."""
+        shift, cap = self.nominal_span(phase, starts[phase])
+        return min(tick + shift, cap)
+
+    def nominal_span(self, phase: int, first: int) -> tuple[int, int]:
+        """``(shift, cap)``: a tick of ``phase``, which starts at tick ``first``, is at the
+        nominal plan's ``min(tick + shift, cap)`` (the phase's last nominal tick at most, and the
+        preview's last)."""
         nominal = self.starts
-        k = nominal[phase] + (tick - starts[phase])
+        cap = len(self.shift) - 1
         if phase + 1 < len(nominal):
-            k = min(k, nominal[phase + 1] - 1)
-        return min(k, len(self.shift) - 1)
+            cap = min(nominal[phase + 1] - 1, cap)
+        return nominal[phase] - first, cap
 
 
 def _preview_shifts(o: NDArray[np.float64], a: float, b: float, shift: NDArray[np.float64]) -> None:
