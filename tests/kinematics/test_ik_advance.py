@@ -13,6 +13,7 @@ import pytest
 
 from walker.errors import IKError
 from walker.kinematics import IDENTITY_ROTATION
+from walker.kinematics.ik import advance_rows
 from walker.kinematics.whole_body import CommandKinematics
 from walker.robot_model import load_robot_model
 
@@ -28,6 +29,11 @@ def _targets(tick: int, width: float) -> tuple[np.ndarray, np.ndarray, np.ndarra
     right = np.array([0.0, -width, 0.0])
     com = np.array([0.3 * SWING_SPEED * s, 0.5 * width])
     return com, left, right
+
+
+def _configurations(kinematics: CommandKinematics) -> list[np.ndarray | None]:
+    """The configurations of the last three tracks, earliest first (None: no track yet)."""
+    return [None if track is None else track[0] for track in kinematics._tracks]
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +90,7 @@ def test_momentum_between_two_tracks_is_angular_momentum_bit_for_bit(kinematics)
     for tick in range(3):
         tracked.track(*_targets(tick, 0.1))
     expected = tracked.angular_momentum(CONTROL_DT)
-    got = tracked.momentum_between(tracked._before.q, tracked.last.q, CONTROL_DT)
+    got = tracked.momentum_between(*_configurations(tracked)[1:], CONTROL_DT)
     assert np.abs(expected).max() > 0.0
     assert np.array(got).tobytes() == expected.tobytes()
 
@@ -149,19 +155,80 @@ def test_tracks_momentum_and_acceleration_with_the_steps_own_velocity_bit_for_bi
             tracked.ik.reset(tracked.ik.last_solution)  # a warm start the tracks did not leave
         tracked.track(*_targets(tick, 0.1))
         pair = tracked._velocities[0] if tracked._velocities else None
-        seeded += pair is not None and pair[1] is tracked.last
+        seeded += pair is not None and pair[1] is _configurations(tracked)[2]
         got = tracked.angular_momentum(CONTROL_DT)
         if got is None:
             continue
-        expected = _momentum_by_hand(tracked, tracked._before.q, tracked.last.q, CONTROL_DT)
+        earlier, before, last = _configurations(tracked)
+        expected = _momentum_by_hand(tracked, before, last, CONTROL_DT)
         assert got.tobytes() == expected.tobytes()
         acceleration = tracked.acceleration(CONTROL_DT)
         if acceleration is not None:
             model = tracked.ik.model
-            v_before = pin.difference(model, tracked._earlier.q, tracked._before.q)
+            v_before = pin.difference(model, earlier, before)
             v_before /= CONTROL_DT
-            v_last = pin.difference(model, tracked._before.q, tracked.last.q)
+            v_last = pin.difference(model, before, last)
             v_last /= CONTROL_DT
             expected = (v_last - v_before) / CONTROL_DT
             assert acceleration.tobytes() == expected.tobytes()
     assert seeded > TICKS // 2  # most pairs came from the steps themselves
+
+
+def test_plan_momenta_are_the_plan_steppers_bit_for_bit(kinematics):
+    """Upright rows: ``plan_momenta`` (``IKTracker.advance_rows``) yields ``plan_stepper``'s
+    momenta and leaves its warm start, row by row."""
+    stepped, lean = copy.deepcopy(kinematics), copy.deepcopy(kinematics)
+    row = stepped.plan_stepper(CONTROL_DT)
+    rows = [_targets(tick, 0.1) for tick in range(TICKS)]
+    com_rows = [com.tolist() for com, _, _ in rows]
+    momenta = lean.plan_momenta(com_rows, [r[1] for r in rows], [r[2] for r in rows], CONTROL_DT)
+    upright = IDENTITY_ROTATION
+    for (com, left, right), got in zip(rows, momenta, strict=True):
+        expected = row(com.tolist(), left, right, upright, upright, upright)
+        assert (got is None) == (expected is None)
+        if got is not None:
+            assert np.array(got).tobytes() == np.array(expected).tobytes()
+        assert lean.ik.last_solution.tobytes() == stepped.ik.last_solution.tobytes()
+
+
+def test_advance_rows_refuses_a_non_finite_row_and_keeps_the_warm_start(kinematics):
+    lean = copy.deepcopy(kinematics)
+    rows = [_targets(tick, 0.1) for tick in range(3)]
+    rows[2][1][0] = np.nan
+    steps = advance_rows(
+        lean.ik._tracker,
+        lean._com,
+        [r[0] for r in rows],
+        [r[1] for r in rows],
+        [r[2] for r in rows],
+    )
+    next(steps), next(steps)
+    before = lean.ik.last_solution
+    with pytest.raises(IKError, match="not finite"):
+        next(steps)
+    assert lean.ik.last_solution.tobytes() == before.tobytes()
+
+
+def test_the_last_track_is_track_arrays_result(kinematics):
+    """``last``, made when asked for, holds what ``track_arrays`` returns for the same step:
+    its own copy of the configuration and the residual's floats."""
+    tracked, arrays = copy.deepcopy(kinematics), copy.deepcopy(kinematics)
+    assert tracked.last is None
+    for tick in range(3):
+        com, left, right = _targets(tick, 0.1)
+        joints = tracked.track(com, left, right)
+        target = np.array([com[0], com[1], arrays.com_height])
+        upright = IDENTITY_ROTATION
+        expected = arrays.ik.track_arrays(target, left, upright, right, upright, upright)
+        last = tracked.last
+        assert last is tracked.last  # made once a track
+        assert joints.tobytes() == expected.joint_positions.tobytes()
+        assert not np.shares_memory(last.q, tracked.ik._q_last)
+        for name in ("q", "com_error_m", "foot_error_m", "foot_error_rad", "torso_error_rad"):
+            assert (
+                np.array(getattr(last, name)).tobytes()
+                == np.array(getattr(expected, name)).tobytes()
+            )
+        assert tracked.converged == arrays.ik.accepts(expected)
+    tracked.reset()
+    assert tracked.last is None and not tracked.converged

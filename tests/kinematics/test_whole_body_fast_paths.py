@@ -177,9 +177,9 @@ def test_acceleration_and_momentum_read_the_tracks_velocities(stabilizer):
     left, right = targets.left_foot_position, targets.right_foot_position
     for shift in (0.0, 0.002, 0.005, 0.009):
         kinematics.track(com + np.array([shift, 0.0, 0.0]), left, right)
-        if kinematics._earlier is None:
+        if kinematics._tracks[0] is None:
             continue
-        earlier, before, last = kinematics._earlier.q, kinematics._before.q, kinematics.last.q
+        earlier, before, last = (track[0] for track in kinematics._tracks)
         v_before = pin.difference(model, earlier, before) / CONTROL_DT
         v_last = pin.difference(model, before, last) / CONTROL_DT
         momentum = pin.computeCentroidalMomentum(model, model.createData(), last, v_last)

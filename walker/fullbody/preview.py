@@ -20,12 +20,14 @@ import copy
 import hashlib
 import math
 from collections import OrderedDict
+from collections.abc import Iterator
 
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.fullbody.stabilizer import MomentumOffset, Stabilizer, yaw_rotation
 from walker.kinematics import IDENTITY_ROTATION
+from walker.kinematics.whole_body import CommandKinematics
 from walker.planning import Plan
 
 __all__ = ["predicted_zmp_offsets"]
@@ -79,31 +81,51 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
     turns = stabilizer.heading_tracking
     n = plan.zmp.shape[0]
     ik = kinematics.ik
-    row_step, update = kinematics.plan_stepper(dt), offsets.update_floats
-    check = ik.reach.check
+    update = offsets.update_floats
     left_feet, right_feet = plan.left_foot[:n], plan.right_foot[:n]
-    # the first row the reach check refuses (upright soles; a plan that turns checks each row)
-    refused = -1 if turns else ik.reach.first_out_of_reach(left_feet, right_feet)
     # the controller commands the COM one tick ahead (the last row: the plan's last), as floats
     com_ahead = plan.com[1:n].tolist() + plan.com[n - 1 : n].tolist()
-    rows = zip(com_ahead, left_feet, right_feet, strict=True)
     out: list[tuple[float, float]] = [(0.0, 0.0)] * n  # rows without an offset yet: zero
-    torso = left = right = IDENTITY_ROTATION
-    headings = _Headings(plan) if turns else None
-    for k, (com, left_foot, right_foot) in enumerate(rows):
-        if turns:
-            left, right, torso = headings.rotations(k)
-            check(left_foot, left, right_foot, right)
-        elif k == refused:
-            check(left_foot, left, right_foot, right)  # raises
-        # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
-        # last two ticks' solutions)
-        momentum = row_step(com, left_foot, right_foot, torso, left, right)
+    # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
+    # last two ticks' solutions)
+    refused = -1  # the first row the reach check refuses (upright soles; else each row's own)
+    if turns:
+        momenta = _turning_momenta(kinematics, plan, com_ahead, left_feet, right_feet, dt)
+    else:
+        # the rows before it run, then the check raises there, as ``track`` would have
+        refused = ik.reach.first_out_of_reach(left_feet, right_feet)
+        stop = n if refused < 0 else refused
+        momenta = kinematics.plan_momenta(com_ahead[:stop], left_feet[:stop], right_feet[:stop], dt)
+    for k, momentum in enumerate(momenta):
         if momentum is not None:
             offset = update(momentum)
             if offset is not None:
                 out[k] = offset
+    if refused >= 0:
+        identity = IDENTITY_ROTATION
+        ik.reach.check(left_feet[refused], identity, right_feet[refused], identity)  # raises
     return np.array(out, dtype=np.float64).reshape(n, 2)
+
+
+def _turning_momenta(
+    kinematics: CommandKinematics,
+    plan: Plan,
+    com_ahead: list[list[float]],
+    left_feet: NDArray[np.float64],
+    right_feet: NDArray[np.float64],
+    dt: float,
+) -> Iterator[list[float] | None]:
+    """``CommandKinematics.plan_momenta`` along a plan that turns: each row's soles and torso
+    turned to the plan's headings (``_Headings``) and its reach checked, then
+    ``plan_stepper``'s momentum (None at the first row)."""
+    row_step, check = kinematics.plan_stepper(dt), kinematics.ik.reach.check
+    headings = _Headings(plan)
+    for k, (com, left_foot, right_foot) in enumerate(
+        zip(com_ahead, left_feet, right_feet, strict=True)
+    ):
+        left, right, torso = headings.rotations(k)
+        check(left_foot, left, right_foot, right)
+        yield row_step(com, left_foot, right_foot, torso, left, right)
 
 
 class _Headings:

@@ -22,6 +22,7 @@ MuJoCo simulates. This module never imports MuJoCo.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -170,6 +171,24 @@ class IKResult:
     foot_error_m: float
     foot_error_rad: float
     torso_error_rad: float
+
+    @classmethod
+    def of_step(cls, q: NDArray[np.float64], residual: tuple) -> IKResult:
+        """A ``track`` step's result: its configuration ``q`` (the result keeps this array) and
+        its residual (``IKTracker.step_floats``' floats). Every field given, so without the
+        frozen dataclass's per-field __setattr__."""
+        return frozen_from(
+            cls,
+            {
+                "q": q,
+                "joint_positions": q[7:],
+                "iterations": 1,
+                "com_error_m": residual[0],
+                "foot_error_m": residual[1],
+                "foot_error_rad": residual[2],
+                "torso_error_rad": residual[3],
+            },
+        )
 
     @property
     def qpos_mujoco(self) -> NDArray[np.float64]:
@@ -732,6 +751,7 @@ class IKTracker:
             (ik._posture_weight, YIELD_WEIGHT, ik.damping, ik.error_damping),
         )  # fmt: skip
         self._fortran = fortran_ints()  # the solve's Fortran scalars (``track_addresses``)
+        self._check = ik._reach.check  # bound once (a deep copy binds its own IK's)
         pin.jacobianCenterOfMass(model, data, ik._q_home, False)
         pin.updateFramePlacements(model, data)
         self.make_views()
@@ -840,7 +860,13 @@ class IKTracker:
             upright, torso = upright | 4, products[2]
         return left, right, torso, upright
 
-    def step(
+    def step(self, *targets: Any) -> IKResult:
+        """``WholeBodyIK.track_arrays`` (``step_floats``' arguments, all given): one damped
+        Newton step from the IK's warm start, which it becomes, as an ``IKResult``."""
+        q_new, residual = self.step_floats(*targets)
+        return IKResult.of_step(q_new.copy(), residual)  # its own copy (the warm start: the IK's)
+
+    def step_floats(
         self,
         com_world: NDArray[np.float64],
         left_foot_position: NDArray[np.float64],
@@ -849,11 +875,12 @@ class IKTracker:
         right_foot_rotation: NDArray[np.float64],
         torso_rotation: NDArray[np.float64],
         yielding: int,
-    ) -> IKResult:
-        """``WholeBodyIK.track_arrays``: one damped Newton step from the IK's warm start, which
-        it becomes."""
-        ik = self.ik
-        ik._reach.check(
+    ) -> tuple[NDArray[np.float64], tuple]:
+        """``step`` without its ``IKResult``, for a caller that keeps its own record: the new
+        configuration (the warm start itself: never written, a caller keeps that array) and the
+        residual after the step, ``track_system``'s tuple (the COM, foot position, foot
+        rotation and torso errors as ``IKResult`` reports them, then the squared norm)."""
+        self._check(
             left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
         )
         q_new, rotation_arguments = self._step_to(
@@ -873,22 +900,8 @@ class IKTracker:
         # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
             raise IKError("IK diverged (non-finite configuration)")
-        ik._q_last = self.q = q_new
-        # every field given, so without the frozen dataclass's per-field __setattr__; the
-        # result's own copy of the configuration (the warm start is the IK's)
-        q = q_new.copy()
-        return frozen_from(
-            IKResult,
-            {
-                "q": q,
-                "joint_positions": q[7:],
-                "iterations": 1,
-                "com_error_m": residual[0],
-                "foot_error_m": residual[1],
-                "foot_error_rad": residual[2],
-                "torso_error_rad": residual[3],
-            },
-        )
+        self.ik._q_last = self.q = q_new
+        return q_new, residual
 
     def advance(
         self,
@@ -934,16 +947,9 @@ class IKTracker:
         (``step``'s), with ``data`` moved to it (its kinematics, which the next step's error and
         Jacobian reuse once it becomes the warm start: until then ``q`` is None), and the
         rotation targets as ``_rotation_targets`` gives them (for the residual after it)."""
-        identity = IDENTITY_ROTATION
-        if left_foot_rotation is identity and right_foot_rotation is identity:
-            if torso_rotation is identity:  # the controller's targets (``_rotation_targets``)
-                rotation_arguments = self._upright
-            else:
-                rotation_arguments = self._rotation_targets(identity, identity, torso_rotation)
-        else:
-            rotation_arguments = self._rotation_targets(
-                left_foot_rotation, right_foot_rotation, torso_rotation
-            )
+        rotation_arguments = self._rotation_targets(
+            left_foot_rotation, right_foot_rotation, torso_rotation
+        )
         q, model, data = self.ik._q_last, self.model, self.data
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
@@ -958,10 +964,14 @@ class IKTracker:
             squared_error = self.residual(
                 q, com_world, left_foot_position, right_foot_position, rotation_arguments
             )[4]
-            solved = None
+            info, clipped, solved = 0, True, None
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
-        q_new = self._newton_step(q, squared_error, yielding, solved)
+        if info == 0 and not clipped:  # ``_newton_step``'s configuration, without its frame
+            self.velocity_ready = True
+            q_new = self.configuration.copy()
+        else:
+            q_new = self._newton_step(q, squared_error, yielding, solved)
         pin.jacobianCenterOfMass(model, data, q_new, False)  # ``kinematics``, without its frame
         pin.updateFramePlacements(model, data)
         self.q = None  # ``data`` now holds a configuration that is not the warm start yet
@@ -997,6 +1007,55 @@ class IKTracker:
         q_new = pin.integrate(self.model, q, dv)
         clip_joints(q_new[7:], ik._joint_lower, ik._joint_upper)
         return q_new
+
+
+def advance_rows(
+    tracker: IKTracker,
+    com_world: NDArray[np.float64],
+    com_rows: Iterable[Sequence[float]],
+    left_rows: Iterable[NDArray[np.float64]],
+    right_rows: Iterable[NDArray[np.float64]],
+) -> Iterator[NDArray[np.float64]]:
+    """``tracker.advance`` along a sequence of upright targets (the soles' and the torso's
+    rotations the identity), row by row: each row's COM x and y [m] (floats, written into
+    ``com_world``, whose height is the COM's target) and soles' positions ((3,) arrays, [m]).
+    Yields each row's configuration after its step (the new warm start, not a copy: never
+    written), the tracker's ``velocity_ready`` set for it: ``advance``'s floats and errors,
+    with the layers between resolved once for the whole sequence
+    (``walker.fullbody.preview``)."""
+    if not tracker._fused:  # the posture's sum is np.dot's: ``advance`` sums it
+        identity = IDENTITY_ROTATION
+        for com, left, right in zip(com_rows, left_rows, right_rows, strict=True):
+            com_world[0], com_world[1] = com[0], com[1]
+            yield tracker.advance(com_world, left, identity, right, identity, identity)
+        return
+    ik, model, data, head = tracker.ik, tracker.model, tracker.data, tracker.head
+    upright, configuration, com_now = tracker._upright, tracker.configuration, tracker.views[0]
+    jacobian_com, place = pin.jacobianCenterOfMass, pin.updateFramePlacements
+    for com, left, right in zip(com_rows, left_rows, right_rows, strict=True):
+        com_world[0], com_world[1] = com[0], com[1]
+        q = ik._q_last
+        if tracker.q is not q:  # a solve, a reset or a failed step since the last pass
+            tracker.kinematics(q)
+            tracker.q = q
+        squared_error, info, clipped = track_system(
+            *head, com_world, left, right, *upright, q, -1, STEP
+        )[4:]
+        if not math.isfinite(squared_error):  # ``_step_to``'s checks and configuration
+            raise IKError("IK targets are not finite")
+        if info == 0 and not clipped:
+            tracker.velocity_ready = True
+            q_new = configuration.copy()
+        else:
+            q_new = tracker._newton_step(q, squared_error, -1, (info, clipped))
+        jacobian_com(model, data, q_new, False)
+        place(model, data)
+        tracker.q = None
+        x, y, z = com_now.tolist()  # ``advance``'s non-finite check
+        if not math.isfinite(x + y + z):
+            raise IKError("IK diverged (non-finite configuration)")
+        ik._q_last = tracker.q = q_new
+        yield q_new
 
 
 def _step_within_limits(

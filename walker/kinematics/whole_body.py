@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -13,6 +13,7 @@ from walker.kinematics.ik import (
     IKResult,
     IKTargets,
     WholeBodyIK,
+    advance_rows,
     copy_attributes,
 )
 from walker.kinematics.ik_kernels import (
@@ -27,6 +28,8 @@ from walker.robot_model import RobotModel
 __all__ = ["CommandKinematics", "MeasuredKinematics"]
 
 _FLAT = IDENTITY_ROTATION  # read-only; IKTargets takes it without re-checking it
+# a ``CommandKinematics`` track: its configuration, its residual and whether it is accepted
+_Track = tuple[NDArray[np.float64], tuple, bool]
 
 
 class CommandKinematics:
@@ -44,19 +47,22 @@ class CommandKinematics:
         self.ik = WholeBodyIK(robot)
         home = self.ik.home_configuration()
         self.com_height = float(self.ik.center_of_mass(home)[2]) - robot.ground_offset
-        self.last: IKResult | None = None
-        self._before: IKResult | None = None  # the track before ``last``
-        self._earlier: IKResult | None = None  # and the one before that
-        # whether the IK accepts each of them (``WholeBodyIK.accepts``, taken once a track)
-        self._accepted = (False, False, False)  # earlier, before, last
+        # the last three tracks, earliest first, each None or (configuration, residual,
+        # accepted): the configuration the IK's warm start became (never written), the step's
+        # residual (``IKTracker.step_floats``), whether it is within the IK's acceptance bounds
+        # (``WholeBodyIK.accepts``)
+        self._tracks: tuple[_Track | None, _Track | None, _Track | None] = (None, None, None)
+        self._result: tuple[_Track | None, IKResult | None] = (None, None)  # ``last``'s
         self._momentum_data = self.ik.model.createData()
-        # (earlier, later, dt, velocity) of the last pairs of tracks ``_velocity`` computed
-        self._velocities: list[tuple[IKResult, IKResult, float, NDArray[np.float64]]] = []
+        # (earlier, later, dt, velocity) of the last pairs of tracks' configurations whose
+        # velocity ``_velocity`` computed or the step formed
+        self._velocities: list[
+            tuple[NDArray[np.float64], NDArray[np.float64], float, NDArray[np.float64]]
+        ] = []
         self._start = home
         self._com = np.array([0.0, 0.0, self.com_height])
-        self._step = self.ik.track_step  # bound once (a deep copy binds its own IK's)
-        self._tracker = self._step.__self__
-        self._warm: NDArray[np.float64] | None = None  # the warm start the last track left
+        self._tracker = self.ik._tracker
+        self._step = self._tracker.step_floats  # bound once (a deep copy binds its own IK's)
 
     def stance(self, left_foot: NDArray[np.float64], right_foot: NDArray[np.float64]) -> IKResult:
         """Standing upright with the soles at ``left_foot``/``right_foot`` and the COM over their
@@ -96,29 +102,43 @@ class CommandKinematics:
 
     def reset(self) -> None:
         self.ik.reset(self._start)
-        self.last = self._before = self._earlier = None
-        self._accepted = (False, False, False)
+        self._tracks = (None, None, None)
         self._velocities = []
+
+    @property
+    def last(self) -> IKResult | None:
+        """The last ``track``'s result (None before one since ``reset``), made when asked for:
+        the per-tick callers read its floats through ``converged`` and the momenta."""
+        track = self._tracks[2]
+        made, result = self._result
+        if track is None or made is track:
+            return result if track is not None else None
+        result = IKResult.of_step(track[0].copy(), track[1])  # its own copy
+        self._result = (track, result)
+        return result
 
     def acceleration(self, dt: float) -> NDArray[np.float64] | None:
         """The commanded motion's acceleration (nv: the base's, in its own frame, and the
         joints') over the last three tracks, ``dt`` [s] apart; None until three have run."""
-        if self.last is None or self._before is None or self._earlier is None:
+        earlier, before, last = self._tracks
+        if last is None or before is None or earlier is None:
             return None
-        if self._accepted != (True, True, True):
+        if not (earlier[2] and before[2] and last[2]):
             return None
-        v_before = self._velocity(self._earlier, self._before, dt)
-        v_last = self._velocity(self._before, self.last, dt)
+        v_before = self._velocity(earlier[0], before[0], dt)
+        v_last = self._velocity(before[0], last[0], dt)
         return (v_last - v_before) / dt
 
     def angular_momentum(self, dt: float) -> NDArray[np.float64] | None:
         """The centroidal angular momentum [N m s] (world axes, about the COM) of the commanded
         motion: the whole body at the last ``track``'s configuration, moving as it did from the
         one before it over ``dt`` [s]. None until two tracks have run since ``reset``."""
-        if self.last is None or self._before is None:
+        _, before, last = self._tracks
+        if last is None or before is None:
             return None
-        v = self._velocity(self._before, self.last, dt)
-        hg = pin.computeCentroidalMomentum(self.ik.model, self._momentum_data, self.last.q, v)
+        q = last[0]
+        v = self._velocity(before[0], q, dt)
+        hg = pin.computeCentroidalMomentum(self.ik.model, self._momentum_data, q, v)
         return hg.angular.copy()
 
     def momentum_between(
@@ -169,14 +189,43 @@ class CommandKinematics:
 
         return row
 
-    def _velocity(self, earlier: IKResult, later: IKResult, dt: float) -> NDArray[np.float64]:
-        """The velocity (nv) that moves ``earlier``'s configuration to ``later``'s in ``dt`` [s]:
-        computed once per pair of tracks, as ``acceleration`` and ``angular_momentum`` read the
-        same pair in a tick and ``acceleration`` the last tick's pair again (read-only)."""
+    def plan_momenta(
+        self,
+        com_rows: Iterable[Sequence[float]],
+        left_rows: Iterable[NDArray[np.float64]],
+        right_rows: Iterable[NDArray[np.float64]],
+        dt: float,
+    ) -> Iterator[list[float] | None]:
+        """``plan_stepper``'s function along a sequence of rows of upright targets (the soles
+        and the torso upright: ``walker.kinematics.ik.advance_rows``' rows, ``dt`` [s] apart), one
+        angular momentum [N m s] (or None, at the first row) yielded a row: the same floats,
+        with the layers between resolved once for the whole sequence."""
+        model, data = self.ik.model, self._momentum_data
+        tracker = self._tracker  # the row's step: its warm start is the row before's
+        tracker.velocity_over(dt)
+        centroidal, velocity = pin.computeCentroidalMomentum, tracker.velocity
+        earlier = None  # the last row's configuration
+        for q in advance_rows(tracker, self._com, com_rows, left_rows, right_rows):
+            if earlier is None:
+                momentum = None
+            elif tracker.velocity_ready:  # pin.difference(model, earlier, q) / dt
+                momentum = centroidal(model, data, q, velocity).angular.tolist()
+            else:
+                momentum = self.momentum_between(earlier, q, dt)
+            earlier = q
+            yield momentum
+
+    def _velocity(
+        self, earlier: NDArray[np.float64], later: NDArray[np.float64], dt: float
+    ) -> NDArray[np.float64]:
+        """The velocity (nv) that moves configuration ``earlier`` (a track's) to ``later`` in
+        ``dt`` [s]: computed once per pair of tracks, as ``acceleration`` and
+        ``angular_momentum`` read the same pair in a tick and ``acceleration`` the last tick's
+        pair again (read-only)."""
         for pair in self._velocities:
             if pair[0] is earlier and pair[1] is later and pair[2] == dt:
                 return pair[3]
-        v = pin.difference(self.ik.model, earlier.q, later.q)
+        v = pin.difference(self.ik.model, earlier, later)
         v /= dt  # in place: the same quotients, no second array
         if dt != self._tracker.velocity_dt:  # the IK's next steps form their pair's velocity
             self._tracker.velocity_over(dt)
@@ -205,8 +254,9 @@ class CommandKinematics:
         com_world = self._com
         com_world[0] = com[0]
         com_world[1] = com[1]
-        warm = self.ik._q_last
-        result = self._step(  # ``WholeBodyIK.track_arrays``, without its frame
+        ik = self.ik
+        warm = ik._q_last
+        q, residual = self._step(  # ``WholeBodyIK.track_arrays``, without its ``IKResult``
             com_world,
             np.asarray(left_foot, dtype=np.float64),
             left_foot_rotation,
@@ -215,18 +265,20 @@ class CommandKinematics:
             torso_rotation,
             yielding,
         )
-        before = self.last
-        self._earlier, self._before, self.last = self._before, before, result
-        accepted = self._accepted
-        self._accepted = (accepted[1], accepted[2], self.ik.accepts(result))
+        # ``WholeBodyIK.accepts`` on the residual's floats (max(a, b): a unless b is larger)
+        c, foot_m, foot_rad, torso = residual[0], residual[1], residual[2], residual[3]
+        accepted = (foot_m if foot_m > c else c) <= ik.accept_m and (
+            torso if torso > foot_rad else foot_rad
+        ) <= ik.accept_rad
+        _, before, last = self._tracks
+        self._tracks = (before, last, (q, residual, accepted))
         tracker = self._tracker
-        if tracker.velocity_ready and before is not None and warm is self._warm:
+        if tracker.velocity_ready and last is not None and warm is last[0]:
             # the step's velocity from its warm start, the last track's configuration, to this
             # one's: ``_velocity``'s pin.difference over the same dt, bit for bit
-            pair = (before, result, tracker.velocity_dt, tracker.velocity.copy())
+            pair = (warm, q, tracker.velocity_dt, tracker.velocity.copy())
             self._velocities = [pair, *self._velocities[:2]]
-        self._warm = self.ik._q_last
-        return result.joint_positions
+        return q[7:]
 
     def advance(
         self,
@@ -253,7 +305,8 @@ class CommandKinematics:
     @property
     def converged(self) -> bool:
         """Whether the last ``track`` met the IK's acceptance bounds."""
-        return self._accepted[2]
+        last = self._tracks[2]
+        return last is not None and last[2]
 
     def residual_text(self) -> str:
         """The last solve's residual, for a failure reason."""
