@@ -180,8 +180,8 @@ def test_plan_momenta_are_the_plan_steppers_bit_for_bit(kinematics):
     stepped, lean = copy.deepcopy(kinematics), copy.deepcopy(kinematics)
     row = stepped.plan_stepper(CONTROL_DT)
     rows = [_targets(tick, 0.1) for tick in range(TICKS)]
-    com_rows = [com.tolist() for com, _, _ in rows]
-    momenta = lean.plan_momenta(com_rows, [r[1] for r in rows], [r[2] for r in rows], CONTROL_DT)
+    com_rows, left_rows, right_rows = (np.array([r[k] for r in rows]) for k in range(3))
+    momenta = lean.plan_momenta(com_rows, left_rows, right_rows, CONTROL_DT)
     upright = IDENTITY_ROTATION
     for (com, left, right), got in zip(rows, momenta, strict=True):
         expected = row(com.tolist(), left, right, upright, upright, upright)
@@ -195,12 +195,9 @@ def test_advance_rows_refuses_a_non_finite_row_and_keeps_the_warm_start(kinemati
     lean = copy.deepcopy(kinematics)
     rows = [_targets(tick, 0.1) for tick in range(3)]
     rows[2][1][0] = np.nan
+    com = np.array([[r[0][0], r[0][1], lean.com_height] for r in rows])
     steps = advance_rows(
-        lean.ik._tracker,
-        lean._com,
-        [r[0] for r in rows],
-        [r[1] for r in rows],
-        [r[2] for r in rows],
+        lean.ik._tracker, com, np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
     )
     next(steps), next(steps)
     before = lean.ik.last_solution
@@ -232,3 +229,22 @@ def test_the_last_track_is_track_arrays_result(kinematics):
         assert tracked.converged == arrays.ik.accepts(expected)
     tracked.reset()
     assert tracked.last is None and not tracked.converged
+
+
+def test_targets_written_in_place_are_read_anew_each_track(kinematics):
+    """The step reads its targets where they are (the stabilizer writes the same arrays each
+    tick): the same arrays written in place track as new arrays of the same values do, and a
+    deep copy reads its own."""
+    fresh, in_place = copy.deepcopy(kinematics), copy.deepcopy(kinematics)
+    com, left, right = (np.zeros(2), np.zeros(3), np.zeros(3))
+    torso = np.eye(3)
+    for tick in range(TICKS):
+        targets = _targets(tick, 0.1)
+        turn = pin.exp3(np.array([0.0, 0.0, 0.002 * tick]))
+        for array, values in zip((com, left, right, torso), (*targets, turn), strict=True):
+            array[:] = values
+        got = in_place.track(com, left, right, torso)
+        expected = fresh.track(*(a.copy() for a in targets), np.ascontiguousarray(turn))
+        assert got.tobytes() == expected.tobytes()
+        if tick == TICKS // 2:  # a copy binds the arrays it is given itself
+            in_place = copy.deepcopy(in_place)

@@ -12,6 +12,8 @@ from scipy.linalg.blas import dsyrk
 from walker.kinematics import IDENTITY_ROTATION, WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
 from walker.kinematics.ik_kernels import (
+    ADDRESSES,
+    COM_TARGET,
     ERROR_AND_SYSTEM,
     ERROR_ONLY,
     GIVEN_SQUARED_AT,
@@ -19,6 +21,7 @@ from walker.kinematics.ik_kernels import (
     STEP,
     SYSTEM_ONLY,
     SYSTEM_STEP,
+    bind_targets,
     clip_joints,
     correction_configuration,
     difference_into,
@@ -89,12 +92,18 @@ def _addresses(tracker, com_now=None, left_now=None, right_now=None, rotations=N
     return track_addresses(*arrays), arrays
 
 
+def _call(fn, table, ints, addresses, targets, rotations, q, yielding, mode):
+    """``fn`` (``track_system`` or its ``py_func``) on the given tables and address table, with
+    ``targets`` (com, left, right) and ``rotations`` (left, right, torso, identity bits) bound
+    in it (``bind_targets``) for the call."""
+    _kept = bind_targets(addresses, 0, (*targets, *rotations[:3]))
+    return fn(table, ints, addresses, q, rotations[3], yielding, mode)
+
+
 def _system(fn, tracker, table, ints, targets, rotations, q, yielding, mode):
-    """``fn`` (``track_system`` or its ``py_func``) on the tracker's Pinocchio arrays and the
-    given tables, ``targets`` (com, left, right) and ``rotations`` (left, right, torso,
-    identity bits)."""
+    """``_call`` on the tracker's Pinocchio arrays and the given tables."""
     addresses, _kept = _addresses(tracker)
-    return fn(table, ints, addresses, *targets, *rotations, q, yielding, mode)
+    return _call(fn, table, ints, addresses, targets, rotations, q, yielding, mode)
 
 
 UNREAD_ROTATIONS = (np.eye(3), np.eye(3), np.eye(3), 7)  # what a SYSTEM_ONLY call is given
@@ -177,7 +186,8 @@ def test_track_system_error_is_the_numpy_difference_log3_and_posture_rows(robot)
         addresses, _kept = _addresses(tracker, now[0], now[1], now[2], transposed)
         for fn in (track_system, track_system.py_func):
             table, ints, named = _tables(tracker)
-            norms = fn(table, ints, addresses, *targets, *goals, upright, q, -1, ERROR_ONLY)
+            norms = _call(fn, table, ints, addresses, targets, (*goals, upright), q, -1,
+                          ERROR_ONLY)  # fmt: skip
             np.testing.assert_array_equal(named["error"], expected)
             c, lp, lr, rp, rr, t = (math.hypot(*block) for block in expected[:18].reshape(6, 3))
             squared = c * c + lp * lp + lr * lr + rp * rp + rr * rr + t * t
@@ -235,12 +245,11 @@ def test_a_step_on_a_system_only_call_is_the_fused_step_bit_for_bit(robot):
         tracker.kinematics(q)
         views = tracker.views
         targets = tuple(views[k] + rng.normal(scale=0.01, size=3) for k in (0, 1, 3))
-        rotations = tracker._rotation_targets(IDENTITY_ROTATION, IDENTITY_ROTATION,
-                                              IDENTITY_ROTATION)  # fmt: skip
+        rotations = UNREAD_ROTATIONS  # upright: the identity bits, the arrays unread
         yielding = n % 3 - 1
         steps = []
         for mode in (STEP, ERROR_ONLY):
-            got = track_system(*tracker.head, *targets, *rotations, q, yielding, mode)
+            got = _call(track_system, *tracker.head, targets, rotations, q, yielding, mode)
             steps.append(
                 tracker._newton_step(q, got[4], yielding, got[5:] if mode == STEP else None)
             )
@@ -324,6 +333,22 @@ def test_track_addresses_refuses_an_array_laid_out_otherwise():
         _addresses(tracker, com_now=np.zeros(4)[::2])
 
 
+def test_bind_targets_points_at_each_target_or_a_contiguous_copy():
+    addresses = np.zeros(ADDRESSES, dtype=np.int64)
+    com, rows, turned = np.arange(3.0), np.zeros((4, 3)), np.eye(3).T[:, ::-1]
+    kept = bind_targets(addresses, 0, (com, rows, np.arange(3)))
+    assert kept[0] is com and kept[1] is rows and kept[2].dtype == np.float64
+    kept += bind_targets(addresses, 5, (turned,))
+    assert kept[3] is not turned and kept[3].flags.c_contiguous
+    np.testing.assert_array_equal(kept[3], turned)
+    for slot, array in zip((0, 1, 2, 5), kept, strict=True):
+        assert addresses[COM_TARGET + slot] == array.__array_interface__["data"][0]
+    with pytest.raises(ValueError, match="target 1 has shape"):
+        bind_targets(addresses, 1, (np.zeros(4),))
+    with pytest.raises(ValueError, match="target 3 has shape"):
+        bind_targets(addresses, 3, (np.zeros(3),))
+
+
 def test_floats_at_and_int32s_at_are_the_memory_at_the_address():
     floats, ints = np.arange(5.0), np.arange(3, dtype=np.int32)
     got = floats_at(floats.__array_interface__["data"][0], 5)
@@ -359,8 +384,8 @@ def test_rotation_product_is_numpy_dot_bit_for_bit(interpreted):
         now_fortran[:] = now
         now_t = now_fortran.T
         # the left sole's product alone (identity bits 2 and 4: the others upright)
-        fn(table, ints, addresses, views[0], views[1], views[3], target, target, target, 6, q,
-           -1, ERROR_ONLY)  # fmt: skip
+        _call(fn, table, ints, addresses, (views[0], views[1], views[3]),
+              (target, target, target, 6), q, -1, ERROR_ONLY)  # fmt: skip
         assert np.array_equal(products[0], np.dot(target, now_t)), (target, now)
 
 

@@ -83,8 +83,8 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
     ik = kinematics.ik
     update = offsets.update_floats
     left_feet, right_feet = plan.left_foot[:n], plan.right_foot[:n]
-    # the controller commands the COM one tick ahead (the last row: the plan's last), as floats
-    com_ahead = plan.com[1:n].tolist() + plan.com[n - 1 : n].tolist()
+    # the controller commands the COM one tick ahead (the last row: the plan's last)
+    com_ahead = np.concatenate((plan.com[1:n], plan.com[n - 1 : n]))
     out: list[tuple[float, float]] = [(0.0, 0.0)] * n  # rows without an offset yet: zero
     # one warm-started iteration a tick, as the stabilizer does (the momentum is that of the
     # last two ticks' solutions)
@@ -95,7 +95,8 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
         # the rows before it run, then the check raises there, as ``track`` would have
         refused = ik.reach.first_out_of_reach(left_feet, right_feet)
         stop = n if refused < 0 else refused
-        momenta = kinematics.plan_momenta(com_ahead[:stop], left_feet[:stop], right_feet[:stop], dt)
+        rows = (com_ahead[:stop], left_feet[:stop], right_feet[:stop])
+        momenta = kinematics.plan_momenta(*rows, dt)
     for k, momentum in enumerate(momenta):
         if momentum is not None:
             offset = update(momentum)
@@ -110,7 +111,7 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
 def _turning_momenta(
     kinematics: CommandKinematics,
     plan: Plan,
-    com_ahead: list[list[float]],
+    com_ahead: NDArray[np.float64],
     left_feet: NDArray[np.float64],
     right_feet: NDArray[np.float64],
     dt: float,
@@ -121,7 +122,7 @@ def _turning_momenta(
     row_step, check = kinematics.plan_stepper(dt), kinematics.ik.reach.check
     headings = _Headings(plan)
     for k, (com, left_foot, right_foot) in enumerate(
-        zip(com_ahead, left_feet, right_feet, strict=True)
+        zip(com_ahead.tolist(), left_feet, right_feet, strict=True)
     ):
         left, right, torso = headings.rotations(k)
         check(left_foot, left, right_foot, right)

@@ -22,7 +22,7 @@ MuJoCo simulates. This module never imports MuJoCo.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,10 +38,13 @@ from walker.kinematics.conventions import qpos_mujoco_to_pinocchio, qpos_pinocch
 from walker.kinematics.ik_kernels import (
     ERROR_ONLY,
     GIVEN_SQUARED_AT,
+    NEXT_ROW,
     POSTURE_DOT_ROWS,
     STEP,
     SYSTEM_STEP,
+    TARGETS,
     VELOCITY_DT_AT,
+    bind_targets,
     clip_joints,
     track_addresses,
     track_system,
@@ -77,6 +80,7 @@ KNEE_MARGIN_RAD = 0.1
 # first when the targets are out of reach
 YIELD_WEIGHT = 0.1
 _ROTATION_ORTHONORMALITY_TOL = 1e-6
+_F = NDArray[np.float64]  # the step's targets' type, for the signatures that list them all
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)
 # The identity as a read-only rotation target: IKTargets takes it as it is, without the copy and
@@ -792,10 +796,9 @@ class IKTracker:
             self.ik._joint_upper,
         )  # fmt: skip
         self.head = (self.table, self.ints, addresses)
-        # upright targets' rotation arguments; the targets of a SYSTEM_STEP call (unread)
-        views = self.views
-        self._upright = (*self.products, 7)
-        self._unread = (views[0], views[1], views[3], *self._upright)
+        # the targets the addresses point at (``_targets``), by slot: none yet
+        self._bound: list[NDArray[np.float64] | None] = [None] * TARGETS
+        self._kept: list[NDArray[np.float64] | None] = [None] * TARGETS
 
     def __deepcopy__(self, memo: dict) -> IKTracker:
         new = copy_attributes(self, memo)
@@ -817,48 +820,54 @@ class IKTracker:
         pin.jacobianCenterOfMass(self.model, self.data, q, False)
         pin.updateFramePlacements(self.model, self.data)
 
-    def residual(
-        self,
-        q: NDArray[np.float64],
-        com: NDArray[np.float64],
-        left_position: NDArray[np.float64],
-        right_position: NDArray[np.float64],
-        rotation_arguments: tuple,
-    ) -> tuple[float, float, float, float, float]:
-        """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw, for the rotation
-        targets as ``_rotation_targets`` gives them (``rotation_arguments``).
+    def residual(self, q: NDArray[np.float64], identity: int) -> tuple[float, ...]:
+        """Fill ``error`` at ``q``, the configuration ``kinematics`` last saw, for the targets
+        ``_targets`` bound (``identity``: its bits).
 
         Returns the COM, foot position, foot rotation and torso errors (as ``IKResult`` reports
         them) and the squared norm of the whole error, posture rows included. Errors are laid
         out as in ``IKSolver.evaluate``: world-frame position differences and
         ``log3(R_target R^T)``.
         """
-        c, foot_m, foot_rad, t, total, _, _ = track_system(
-            *self.head, com, left_position, right_position, *rotation_arguments, q, -1,
-            ERROR_ONLY,
-        )  # fmt: skip
+        c, foot_m, foot_rad, t, total, _, _ = track_system(*self.head, q, identity, -1, ERROR_ONLY)
         if not self._fused:  # else the kernel's sum is np.dot's
             posture_error = self.posture_error
             total += float(posture_error.dot(posture_error))
         return c, foot_m, foot_rad, t, total
 
-    def _rotation_targets(
-        self, left: NDArray[np.float64], right: NDArray[np.float64], torso: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], int]:
-        """``track_system``'s target rotations and its ``identity`` bits: log3(I R^T) is
-        log3(R^T) bit for bit, so an identity target (bit k set) takes no product, and a
-        block of the products' scratch is passed in its place (never read)."""
-        identity, products = IDENTITY_ROTATION, self.products
-        if left is identity and right is identity and torso is identity:
-            return self._upright  # the controller's targets, built once
-        upright = 0
-        if left is identity:
-            upright, left = 1, products[0]
-        if right is identity:
-            upright, right = upright | 2, products[1]
+    def _targets(
+        self, com: _F, left: _F, left_rotation: _F, right: _F, right_rotation: _F, torso: _F
+    ) -> int:
+        """Point the kernel's target addresses at the targets (``bind_targets``, for those not
+        bound already) and return its ``identity`` bits: log3(I R^T) is log3(R^T) bit for bit,
+        so an identity target (bit k set) takes no product and is not read."""
+        bound = self._bound
+        if com is not bound[0] or left is not bound[1] or right is not bound[2]:
+            self._bind(0, com, left, right)
+        identity = IDENTITY_ROTATION
+        if left_rotation is identity and right_rotation is identity and torso is identity:
+            return 7  # the controller's targets
+        bits = 0  # unrolled: the per-tick torso target takes this path
+        if left_rotation is identity:
+            bits = 1
+        elif left_rotation is not bound[3]:
+            self._bind(3, left_rotation)
+        if right_rotation is identity:
+            bits |= 2
+        elif right_rotation is not bound[4]:
+            self._bind(4, right_rotation)
         if torso is identity:
-            upright, torso = upright | 4, products[2]
-        return left, right, torso, upright
+            bits |= 4
+        elif torso is not bound[5]:
+            self._bind(5, torso)
+        return bits
+
+    def _bind(self, first: int, *targets: NDArray[np.float64]) -> None:
+        """``bind_targets`` from slot ``first`` on; a target it had to copy stays unbound."""
+        kept = bind_targets(self.head[2], first, targets)
+        for k, (given, used) in enumerate(zip(targets, kept, strict=True)):
+            self._bound[first + k] = given if used is given else None
+            self._kept[first + k] = used
 
     def step(self, *targets: Any) -> IKResult:
         """``WholeBodyIK.track_arrays`` (``step_floats``' arguments, all given): one damped
@@ -883,19 +892,14 @@ class IKTracker:
         self._check(
             left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
         )
-        q_new, rotation_arguments = self._step_to(
+        q_new, identity = self._step_to(
             com_world, left_foot_position, left_foot_rotation, right_foot_position,
             right_foot_rotation, torso_rotation, yielding,
         )  # fmt: skip
         if self._fused:  # ``residual``, without its frame
-            residual = track_system(
-                *self.head, com_world, left_foot_position, right_foot_position,
-                *rotation_arguments, q_new, -1, ERROR_ONLY,
-            )  # fmt: skip
+            residual = track_system(*self.head, q_new, identity, -1, ERROR_ONLY)
         else:
-            residual = self.residual(
-                q_new, com_world, left_foot_position, right_foot_position, rotation_arguments
-            )
+            residual = self.residual(q_new, identity)
         # Every coordinate moves a body with mass, so the COM error is finite only if the whole
         # configuration is (the targets are): this is solve_detailed's non-finite check.
         if not math.isfinite(residual[4]):
@@ -942,28 +946,24 @@ class IKTracker:
         right_foot_rotation: NDArray[np.float64],
         torso_rotation: NDArray[np.float64],
         yielding: int,
-    ) -> tuple[NDArray[np.float64], tuple]:
+    ) -> tuple[NDArray[np.float64], int]:
         """The configuration one Newton step from the warm start takes towards the targets
         (``step``'s), with ``data`` moved to it (its kinematics, which the next step's error and
         Jacobian reuse once it becomes the warm start: until then ``q`` is None), and the
-        rotation targets as ``_rotation_targets`` gives them (for the residual after it)."""
-        rotation_arguments = self._rotation_targets(
-            left_foot_rotation, right_foot_rotation, torso_rotation
-        )
+        targets' identity bits (``_targets``, which bound them: for the residual after it)."""
+        identity = self._targets(
+            com_world, left_foot_position, left_foot_rotation, right_foot_position,
+            right_foot_rotation, torso_rotation,
+        )  # fmt: skip
         q, model, data = self.ik._q_last, self.model, self.data
         if self.q is not q:  # a solve, a reset or a failed step since the last pass
             self.kinematics(q)
             self.q = q
         if self._fused:  # the error, the system, the step and its configuration, in one call
-            squared_error, info, clipped = track_system(
-                *self.head, com_world, left_foot_position, right_foot_position,
-                *rotation_arguments, q, yielding, STEP,
-            )[4:]  # fmt: skip
+            squared_error, info, clipped = track_system(*self.head, q, identity, yielding, STEP)[4:]
             solved = (info, clipped)
         else:
-            squared_error = self.residual(
-                q, com_world, left_foot_position, right_foot_position, rotation_arguments
-            )[4]
+            squared_error = self.residual(q, identity)[4]
             info, clipped, solved = 0, True, None
         if not math.isfinite(squared_error):  # the warm start is finite, so a target is not
             raise IKError("IK targets are not finite")
@@ -975,7 +975,7 @@ class IKTracker:
         pin.jacobianCenterOfMass(model, data, q_new, False)  # ``kinematics``, without its frame
         pin.updateFramePlacements(model, data)
         self.q = None  # ``data`` now holds a configuration that is not the warm start yet
-        return q_new, rotation_arguments
+        return q_new, identity
 
     def _newton_step(
         self,
@@ -995,7 +995,7 @@ class IKTracker:
         # less (Jacobian and error): the COM and the other sole come first
         if solved is None:
             self.constants[GIVEN_SQUARED_AT] = squared_error
-            solved = track_system(*self.head, *self._unread, q, yielding, SYSTEM_STEP)[5:]
+            solved = track_system(*self.head, q, 7, yielding, SYSTEM_STEP)[5:]
         info, clipped = solved
         if info != 0:
             raise IKError(f"IK normal equations are singular (LAPACK dposv info={info})")
@@ -1011,36 +1011,40 @@ class IKTracker:
 
 def advance_rows(
     tracker: IKTracker,
-    com_world: NDArray[np.float64],
-    com_rows: Iterable[Sequence[float]],
-    left_rows: Iterable[NDArray[np.float64]],
-    right_rows: Iterable[NDArray[np.float64]],
+    com_rows: NDArray[np.float64],
+    left_rows: NDArray[np.float64],
+    right_rows: NDArray[np.float64],
 ) -> Iterator[NDArray[np.float64]]:
     """``tracker.advance`` along a sequence of upright targets (the soles' and the torso's
-    rotations the identity), row by row: each row's COM x and y [m] (floats, written into
-    ``com_world``, whose height is the COM's target) and soles' positions ((3,) arrays, [m]).
-    Yields each row's configuration after its step (the new warm start, not a copy: never
-    written), the tracker's ``velocity_ready`` set for it: ``advance``'s floats and errors,
-    with the layers between resolved once for the whole sequence
-    (``walker.fullbody.preview``)."""
+    rotations the identity), row by row: the COM's and the soles' positions, (n, 3) arrays
+    [m] each. Yields each row's configuration after its step (the new warm start, not a copy:
+    never written), the tracker's ``velocity_ready`` set for it: ``advance``'s floats and
+    errors, with the layers between resolved once for the whole sequence
+    (``walker.fullbody.preview``).
+
+    Raises:
+        ValueError: if the three do not have the same number of rows of three.
+    """
+    n = len(com_rows)
+    if not (len(left_rows) == len(right_rows) == n):
+        raise ValueError(f"advance_rows: {n}, {len(left_rows)} and {len(right_rows)} rows")
     if not tracker._fused:  # the posture's sum is np.dot's: ``advance`` sums it
         identity = IDENTITY_ROTATION
         for com, left, right in zip(com_rows, left_rows, right_rows, strict=True):
-            com_world[0], com_world[1] = com[0], com[1]
-            yield tracker.advance(com_world, left, identity, right, identity, identity)
+            yield tracker.advance(com, left, identity, right, identity, identity)
         return
     ik, model, data, head = tracker.ik, tracker.model, tracker.data, tracker.head
-    upright, configuration, com_now = tracker._upright, tracker.configuration, tracker.views[0]
+    configuration, com_now = tracker.configuration, tracker.views[0]
     jacobian_com, place = pin.jacobianCenterOfMass, pin.updateFramePlacements
-    for com, left, right in zip(com_rows, left_rows, right_rows, strict=True):
-        com_world[0], com_world[1] = com[0], com[1]
+    # the kernel reads each row where it is and moves on to the next (``NEXT_ROW``)
+    tracker._bind(0, com_rows, left_rows, right_rows)
+    tracker._bound[:3] = [None] * 3  # the addresses move on: bound to no array
+    for _ in range(n):
         q = ik._q_last
         if tracker.q is not q:  # a solve, a reset or a failed step since the last pass
             tracker.kinematics(q)
             tracker.q = q
-        squared_error, info, clipped = track_system(
-            *head, com_world, left, right, *upright, q, -1, STEP
-        )[4:]
+        squared_error, info, clipped = track_system(*head, q, 7, -1, STEP | NEXT_ROW)[4:]
         if not math.isfinite(squared_error):  # ``_step_to``'s checks and configuration
             raise IKError("IK targets are not finite")
         if info == 0 and not clipped:

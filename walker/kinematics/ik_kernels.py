@@ -15,7 +15,7 @@ rotation, torso rotation (3 rows each), then the posture rows
 ``(home - q[posture_q]) * posture_weight``. Positions are target less current (``*_now``,
 Pinocchio's). Rotation ``k`` (left sole, right sole, torso) is ``log3(R_now^T)``
 (``R^T``: Pinocchio's Fortran-ordered matrix read in C order) when bit ``k`` of ``identity`` is
-set (an upright target: ``I R^T`` is ``R^T``, and its ``*_target`` is not read) and else
+set (an upright target: ``I R^T`` is ``R^T``, and its target is not read) and else
 ``log3(R_target R_now^T)``, the product formed in the table's ``products[k]``. Its norms are
 ``math.hypot``'s, the larger of two is Python's
 ``max``, and the squared error is the six blocks' norms squared in row order, plus the posture
@@ -26,10 +26,11 @@ damped with ``damping + error_damping * squared``, and with ``SOLVE`` the step s
 into the table's ``rhs`` (``normal_solve_into``).
 
 It takes the step's own arrays as two tables (``track_tables``: floats and ints, made once;
-the tracker holds views of them, ``track_views``) and Pinocchio's as one table of their
-addresses (``track_addresses``; ``floats_at`` makes each an array without a copy): fewer
-arguments to type, lower and unbox, for numba's first compile and for every call (an array
-argument costs 0.1-0.2 us to unbox). The kernels it calls
+the tracker holds views of them, ``track_views``) and Pinocchio's and the targets' as one table
+of their addresses (``track_addresses``, and ``bind_targets`` for the targets, whose arrays the
+per-tick callers write in place, so a target is bound once; ``floats_at`` makes each an array
+without a copy): fewer arguments to type, lower and unbox, for numba's first compile and for
+every call (an array argument costs 0.05-0.2 us to unbox). The kernels it calls
 are called once each (a loop over the three rotations, one over the six norms), at most two
 deep, and read matrices into floats once: numba's first compile grows with the code it types
 and lowers, and each kernel inside another is linked and optimized again with it.
@@ -92,6 +93,9 @@ __all__ = [
     "SYSTEM_ONLY",
     "SYSTEM_STEP",
     "YIELD_WEIGHT_AT",
+    "NEXT_ROW",
+    "TARGETS",
+    "bind_targets",
     "clip_joints",
     "correction_configuration",
     "floats_at",
@@ -376,6 +380,7 @@ CONSTANT_COUNT = 6
 # ``track_system``'s modes, bits: the error, the system, and the step solved from the system
 # (``normal_solve_into``)
 ERROR_ONLY, SYSTEM_ONLY, SOLVE = 1, 2, 4
+NEXT_ROW = 8  # after the call, the COM's and the soles' targets' addresses a row on
 ERROR_AND_SYSTEM = ERROR_ONLY | SYSTEM_ONLY
 STEP = ERROR_AND_SYSTEM | SOLVE  # the error, the system and the step, in one call
 SYSTEM_STEP = SYSTEM_ONLY | SOLVE  # the system and the step on a given squared error
@@ -387,7 +392,11 @@ COM_NOW, LEFT_NOW, RIGHT_NOW = 3, 4, 5
 LEFT_ROTATION, RIGHT_ROTATION, TORSO_ROTATION = 6, 7, 8
 COM_JACOBIAN, JOINT_JACOBIANS, FORTRAN_SCALARS = 9, 10, 11
 JOINT_LOWER, JOINT_UPPER = 12, 13  # the IK's joint limits
-ADDRESSES = 14
+# the targets (``bind_targets``): the COM's and the soles' positions (3 each), the soles' and
+# the torso's rotations (3, 3, C order)
+COM_TARGET, LEFT_TARGET, RIGHT_TARGET, LEFT_GOAL, RIGHT_GOAL, TORSO_GOAL = range(14, 20)
+ADDRESSES = 20
+TARGETS = 6  # the targets' addresses, from COM_TARGET on
 
 
 def track_tables(
@@ -464,8 +473,9 @@ def track_addresses(
     soles' and the torso's rotations (3, 3, Fortran order: read in C order, each is its
     transpose), the COM's Jacobian (3, nv) and the joint Jacobians (6, nv), both Fortran
     order, ``normal_solve_into``'s Fortran scalars (``lapack.fortran_ints``) and the joint
-    limits the step's configuration is clamped to (nv - 6 each). The caller
-    keeps the arrays alive (Pinocchio's data, ``fortran``) for as long as it passes the table.
+    limits the step's configuration is clamped to (nv - 6 each), then the targets' slots,
+    empty until ``bind_targets`` fills them. The caller keeps the arrays alive (Pinocchio's
+    data, ``fortran``) for as long as it passes the table.
 
     Raises:
         ValueError: if an array is not laid out as the kernel reads it.
@@ -485,6 +495,32 @@ def track_addresses(
             raise ValueError(f"track_addresses: argument {at - COM_NOW} is not {shape} laid out")
         out[at] = array.__array_interface__["data"][0]
     return out
+
+
+def bind_targets(
+    addresses: NDArray[np.int64], first: int, targets: tuple[NDArray[np.float64], ...]
+) -> list[NDArray[np.float64]]:
+    """Write the data addresses of ``targets`` into ``track_system``'s address table, from
+    target slot ``first`` (0: the COM, 1 and 2: the soles' positions, 3 to 5: the soles' and
+    the torso's rotations) on. A position is 3 floats, or rows of them (n, 3) for a caller that
+    runs along them (``NEXT_ROW``); a rotation (3, 3). Each is read where it is, as float64 in
+    C order: one laid out otherwise is copied. Returns the arrays the table points at (each
+    target or its copy), which the caller keeps alive for as long as it passes the table.
+
+    Raises:
+        ValueError: if a target's shape is not a position's or a rotation's.
+    """
+    kept = []
+    for slot, target in enumerate(targets, start=first):
+        array = np.asarray(target)
+        if array.dtype != np.float64 or not array.flags.c_contiguous:
+            array = np.ascontiguousarray(array, dtype=np.float64)
+        position = slot < LEFT_GOAL - COM_TARGET
+        if (array.shape[-1:] != (3,) or array.ndim > 2) if position else array.shape != (3, 3):
+            raise ValueError(f"bind_targets: target {slot} has shape {array.shape}")
+        addresses[COM_TARGET + slot] = array.__array_interface__["data"][0]
+        kept.append(array)
+    return kept
 
 
 def floats_at(address: int, size: int) -> NDArray[np.float64]:
@@ -644,23 +680,20 @@ def track_system(
     table: NDArray[np.float64],
     ints: NDArray[np.intp],
     addresses: NDArray[np.int64],
-    com: NDArray[np.float64],
-    left: NDArray[np.float64],
-    right: NDArray[np.float64],
-    left_target: NDArray[np.float64],
-    right_target: NDArray[np.float64],
-    torso_target: NDArray[np.float64],
-    identity: int,
     q: NDArray[np.float64],
+    identity: int,
     yielding: int,
     mode: int,
 ) -> tuple[float, float, float, float, float, int, bool]:
     """The IK step's error, system and step in ``track_tables``' tables (``track_views``'
-    names), as the module docstring's ``track_system`` describes them, on Pinocchio's arrays at
-    ``track_addresses``' ``addresses``; returns the COM error's norm, the larger of the soles'
-    position and of their rotation error norms, the torso's, the squared error (the given one,
-    and zero errors, without ``ERROR_ONLY`` in ``mode``), and ``_solve_step``'s ``info`` and
-    whether it clamped a joint (0 and False unless the step was solved)."""
+    names), as the module docstring's ``track_system`` describes them, on Pinocchio's arrays and
+    the targets at ``addresses`` (``track_addresses``' and ``bind_targets``'; with ``NEXT_ROW``
+    in ``mode``, the COM's and the soles' target addresses move on by a row of three floats
+    after the call, for a caller that runs along (n, 3) rows of them); returns the COM error's
+    norm, the larger of the soles' position and of their rotation error norms, the torso's,
+    the squared error (the given one, and zero errors, without ``ERROR_ONLY`` in ``mode``), and
+    ``_solve_step``'s ``info`` and whether it clamped a joint (0 and False unless the step was
+    solved)."""
     rows, nv, posture, constants = ints[ROWS], ints[VELOCITIES], ints[POSTURE], ints[CONSTANTS]
     error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
     products = table[ints[PRODUCTS] : ints[PRODUCTS] + 27].reshape(3, 3, 3)
@@ -669,6 +702,9 @@ def track_system(
     right_now = floats_at(addresses[RIGHT_NOW], 3)
     squared = table[constants + GIVEN_SQUARED_AT]
     if mode & ERROR_ONLY:
+        com = floats_at(addresses[COM_TARGET], 3)
+        left = floats_at(addresses[LEFT_TARGET], 3)
+        right = floats_at(addresses[RIGHT_TARGET], 3)
         for i in range(3):
             error[i] = com[i] - com_now[i]
             error[3 + i] = left[i] - left_now[i]
@@ -676,14 +712,9 @@ def track_system(
         for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
             # R^T, C-ordered: Pinocchio's Fortran-ordered rotation read in C order
             now_t = floats_at(addresses[LEFT_ROTATION + k], 9).reshape(3, 3)
-            if k == 0:
-                target = left_target
-            elif k == 1:
-                target = right_target
-            else:
-                target = torso_target
             rotation = now_t
             if not identity & (1 << k):
+                target = floats_at(addresses[LEFT_GOAL + k], 9).reshape(3, 3)  # C order
                 rotation = products[k]  # target @ now_t as OpenBLAS's dgemm forms it
                 for i in range(3):
                     for j in range(3):
@@ -705,6 +736,9 @@ def track_system(
             squared += norms[b] * norms[b]
         if 0 < posture < POSTURE_DOT_ROWS:
             squared += posture_sum
+    if mode & NEXT_ROW:  # the COM's and the soles' next rows of targets
+        for k in range(COM_TARGET, LEFT_GOAL):
+            addresses[k] += 24  # 3 float64
     info, clipped = 0, False
     if mode & SYSTEM_ONLY and math.isfinite(squared):
         damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared

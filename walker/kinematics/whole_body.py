@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -191,21 +191,25 @@ class CommandKinematics:
 
     def plan_momenta(
         self,
-        com_rows: Iterable[Sequence[float]],
-        left_rows: Iterable[NDArray[np.float64]],
-        right_rows: Iterable[NDArray[np.float64]],
+        com_rows: NDArray[np.float64],
+        left_rows: NDArray[np.float64],
+        right_rows: NDArray[np.float64],
         dt: float,
     ) -> Iterator[list[float] | None]:
-        """``plan_stepper``'s function along a sequence of rows of upright targets (the soles
-        and the torso upright: ``walker.kinematics.ik.advance_rows``' rows, ``dt`` [s] apart), one
-        angular momentum [N m s] (or None, at the first row) yielded a row: the same floats,
-        with the layers between resolved once for the whole sequence."""
+        """``plan_stepper``'s function along rows of upright targets (the soles and the torso
+        upright, ``dt`` [s] apart): the COM's x and y (n, 2) [m] (at the model's COM height, as
+        ``track`` takes it) and the soles' positions (n, 3) [m]; one angular momentum
+        [N m s] (or None, at the first row) yielded a row: the same floats, with the layers
+        between resolved once for the whole sequence (``walker.kinematics.ik.advance_rows``)."""
         model, data = self.ik.model, self._momentum_data
         tracker = self._tracker  # the row's step: its warm start is the row before's
         tracker.velocity_over(dt)
         centroidal, velocity = pin.computeCentroidalMomentum, tracker.velocity
+        com = np.empty((len(com_rows), 3))
+        com[:, :2] = com_rows[:, :2]
+        com[:, 2] = self._com[2]
         earlier = None  # the last row's configuration
-        for q in advance_rows(tracker, self._com, com_rows, left_rows, right_rows):
+        for q in advance_rows(tracker, com, left_rows, right_rows):
             if earlier is None:
                 momentum = None
             elif tracker.velocity_ready:  # pin.difference(model, earlier, q) / dt
