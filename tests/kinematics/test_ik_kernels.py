@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 from scipy.linalg.blas import dsyrk
 
+from walker.errors import IKError
 from walker.kinematics import IDENTITY_ROTATION, WholeBodyIK
 from walker.kinematics.ik import YIELD_WEIGHT
 from walker.kinematics.ik_kernels import (
@@ -17,7 +18,9 @@ from walker.kinematics.ik_kernels import (
     ERROR_AND_SYSTEM,
     ERROR_ONLY,
     GIVEN_SQUARED_AT,
+    OUT_OF_REACH,
     POSTURE_DOT_ROWS,
+    REACH,
     STEP,
     SYSTEM_ONLY,
     SYSTEM_STEP,
@@ -579,3 +582,48 @@ def test_a_step_forms_its_velocity_over_the_given_time_bit_for_bit(robot):
             expected /= dt
             assert tracker.velocity.tobytes() == expected.tobytes()
     assert ready > 0
+
+
+REACH_SAMPLES = 4000  # random upright sole targets about the reach, compiled
+REACH_SAMPLES_INTERPRETED = 300
+
+
+@pytest.mark.parametrize("interpreted", (False, True))
+def test_the_reach_check_of_upright_soles_is_foot_reachs_bit_for_bit(interpreted):
+    """``REACH``: the kernel refuses exactly the targets ``FootReach.check`` refuses, with its
+    separation to the bit and nothing else done; ``track`` raises its message and keeps the
+    warm start."""
+    fn = track_system.py_func if interpreted else track_system
+    ik = WholeBodyIK(load_robot_model())
+    tracker, reach = ik._tracker, ik.reach
+    table, ints, named = _tables(tracker)
+    addresses, _kept = _addresses(tracker)
+    q, upright = ik.home_configuration(), IDENTITY_ROTATION
+    rng = np.random.default_rng(47)
+    refused = 0
+    for _ in range(REACH_SAMPLES_INTERPRETED if interpreted else REACH_SAMPLES):
+        left, right = rng.normal(scale=0.6, size=3), rng.normal(scale=0.6, size=3)
+        named["error"][:] = 7.0
+        got = _call(fn, table, ints, addresses, (left, left, right), UNREAD_ROTATIONS, q, -1,
+                    REACH)  # fmt: skip
+        try:
+            reach.check(left, upright, right, upright)
+        except IKError:
+            refused += 1
+            a = reach.sole_to_ankle.tolist()
+            d = [(lv + av) - (rv + av) for lv, rv, av in zip(left, right, a, strict=True)]
+            assert got[0] == math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+            assert got[5] == OUT_OF_REACH
+        else:
+            assert got[5] == 0
+        assert (named["error"] == 7.0).all()  # nothing else written
+    assert 0 < refused < (REACH_SAMPLES_INTERPRETED if interpreted else REACH_SAMPLES)
+    before = ik.last_solution
+    com = np.array([0.0, 0.0, 0.8])
+    far, near = np.array([0.0, 2.0, 0.0]), np.array([0.0, -0.1, 0.0])
+    with pytest.raises(IKError) as raised:
+        ik.track_arrays(com, far, upright, near, upright, upright)
+    with pytest.raises(IKError) as expected:
+        reach.check(far, upright, near, upright)
+    assert str(raised.value) == str(expected.value)
+    assert ik.last_solution.tobytes() == before.tobytes()

@@ -39,7 +39,9 @@ from walker.kinematics.ik_kernels import (
     ERROR_ONLY,
     GIVEN_SQUARED_AT,
     NEXT_ROW,
+    OUT_OF_REACH,
     POSTURE_DOT_ROWS,
+    REACH,
     STEP,
     SYSTEM_STEP,
     TARGETS,
@@ -291,10 +293,15 @@ class FootReach:
             d = (left_position + left_offset) - (right_position + right_offset)
             separation = math.sqrt(d.dot(d))  # np.linalg.norm of a vector, without its overhead
         if separation > self.max_separation_m:
-            raise IKError(
-                f"foot targets out of reach: ankles {separation:.3f} m apart, "
-                f"the legs reach at most {self.max_separation_m:.3f} m"
-            )
+            self.refuse(separation)
+
+    def refuse(self, separation: float) -> None:
+        """Raise ``check``'s ``IKError`` for ankles ``separation`` [m] apart (the step's
+        kernel makes the check of upright soles, ``REACH``)."""
+        raise IKError(
+            f"foot targets out of reach: ankles {separation:.3f} m apart, "
+            f"the legs reach at most {self.max_separation_m:.3f} m"
+        )
 
     def first_out_of_reach(
         self, left_positions: NDArray[np.float64], right_positions: NDArray[np.float64]
@@ -752,7 +759,8 @@ class IKTracker:
         # f2py makes), the step: ``track_system``'s tables, of which this object holds views
         self.table, self.ints = track_tables(
             self._rows, ik._posture_q, ik._posture_home, columns,
-            (ik._posture_weight, YIELD_WEIGHT, ik.damping, ik.error_damping),
+            (ik._posture_weight, YIELD_WEIGHT, ik.damping, ik.error_damping,
+             *ik._reach.sole_to_ankle.tolist(), ik._reach.max_separation_m),
         )  # fmt: skip
         self._fortran = fortran_ints()  # the solve's Fortran scalars (``track_addresses``)
         self._check = ik._reach.check  # bound once (a deep copy binds its own IK's)
@@ -889,12 +897,16 @@ class IKTracker:
         configuration (the warm start itself: never written, a caller keeps that array) and the
         residual after the step, ``track_system``'s tuple (the COM, foot position, foot
         rotation and torso errors as ``IKResult`` reports them, then the squared norm)."""
-        self._check(
-            left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
+        upright = (
+            left_foot_rotation is IDENTITY_ROTATION and right_foot_rotation is IDENTITY_ROTATION
         )
+        if not (upright and self._fused):  # else the step's kernel checks (``REACH``)
+            self._check(
+                left_foot_position, left_foot_rotation, right_foot_position, right_foot_rotation
+            )
         q_new, identity = self._step_to(
             com_world, left_foot_position, left_foot_rotation, right_foot_position,
-            right_foot_rotation, torso_rotation, yielding,
+            right_foot_rotation, torso_rotation, yielding, STEP | REACH if upright else STEP,
         )  # fmt: skip
         if self._fused:  # ``residual``, without its frame
             residual = track_system(*self.head, q_new, identity, -1, ERROR_ONLY)
@@ -946,11 +958,14 @@ class IKTracker:
         right_foot_rotation: NDArray[np.float64],
         torso_rotation: NDArray[np.float64],
         yielding: int,
+        mode: int = STEP,
     ) -> tuple[NDArray[np.float64], int]:
         """The configuration one Newton step from the warm start takes towards the targets
         (``step``'s), with ``data`` moved to it (its kinematics, which the next step's error and
         Jacobian reuse once it becomes the warm start: until then ``q`` is None), and the
-        targets' identity bits (``_targets``, which bound them: for the residual after it)."""
+        targets' identity bits (``_targets``, which bound them: for the residual after it).
+        ``mode``: the fused call's (``STEP``, and ``REACH`` for ``step``'s reach check of
+        upright soles, which raises ``check``'s error first)."""
         identity = self._targets(
             com_world, left_foot_position, left_foot_rotation, right_foot_position,
             right_foot_rotation, torso_rotation,
@@ -960,7 +975,10 @@ class IKTracker:
             self.kinematics(q)
             self.q = q
         if self._fused:  # the error, the system, the step and its configuration, in one call
-            squared_error, info, clipped = track_system(*self.head, q, identity, yielding, STEP)[4:]
+            solved = track_system(*self.head, q, identity, yielding, mode)
+            if solved[5] == OUT_OF_REACH:
+                self.ik._reach.refuse(solved[0])
+            squared_error, info, clipped = solved[4:]
             solved = (info, clipped)
         else:
             squared_error = self.residual(q, identity)[4]

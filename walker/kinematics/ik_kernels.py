@@ -9,7 +9,8 @@ with its base quaternion, and the full inertia matrix of the contact inverse dyn
 triangle Pinocchio fills.
 
 ``track_system`` is the step's error, its system and the step itself in one call, each when its
-``mode`` has the bit (``ERROR_ONLY``, ``SYSTEM_ONLY``, ``SOLVE``; ``STEP`` is all three). The
+``mode`` has the bit (``ERROR_ONLY``, ``SYSTEM_ONLY``, ``SOLVE``; ``STEP`` is all three), after
+``FootReach.check`` of upright soles with ``REACH`` (Python's floats in Python's order). The
 error: COM, left sole position and rotation, right sole position and
 rotation, torso rotation (3 rows each), then the posture rows
 ``(home - q[posture_q]) * posture_weight``. Positions are target less current (``*_now``,
@@ -80,12 +81,14 @@ POSTURE_DOT_ROWS = 16
 
 
 __all__ = [
+    "ANKLE_OFFSET_AT",
     "CONSTANTS",
     "DAMPING_AT",
     "ERROR_AND_SYSTEM",
     "ERROR_DAMPING_AT",
     "ERROR_ONLY",
     "GIVEN_SQUARED_AT",
+    "MAX_SEPARATION_AT",
     "POSTURE_DOT_ROWS",
     "POSTURE_WEIGHT_AT",
     "SOLVE",
@@ -94,6 +97,8 @@ __all__ = [
     "SYSTEM_STEP",
     "YIELD_WEIGHT_AT",
     "NEXT_ROW",
+    "OUT_OF_REACH",
+    "REACH",
     "TARGETS",
     "bind_targets",
     "clip_joints",
@@ -372,15 +377,22 @@ ROWS, VELOCITIES, POSTURE, WEIGHTED, JACOBIAN, NORMAL, NORMS, HOME, CONSTANTS = 
 PRODUCTS, RHS, CONFIGURATION, VELOCITY = 9, 10, 11, 12
 HEADER = 13
 # the float table's constants, from ``ints[CONSTANTS]`` on: the posture rows' weight, the
-# yielding sole's, the damping and the error damping, the squared error a ``SYSTEM_ONLY``
-# call damps with, and the time [s] over which a solved step's velocity is taken (0: none)
-POSTURE_WEIGHT_AT, YIELD_WEIGHT_AT, DAMPING_AT, ERROR_DAMPING_AT, GIVEN_SQUARED_AT = range(5)
-VELOCITY_DT_AT = 5
-CONSTANT_COUNT = 6
+# yielding sole's, the damping and the error damping, the reach check's (``REACH``: the ankle
+# point in the sole frame (3) [m] and the largest separation of the ankles [m],
+# ``FootReach``'s), the squared error a ``SYSTEM_ONLY`` call damps with, and the time [s] over
+# which a solved step's velocity is taken (0: none)
+POSTURE_WEIGHT_AT, YIELD_WEIGHT_AT, DAMPING_AT, ERROR_DAMPING_AT, ANKLE_OFFSET_AT = range(5)
+MAX_SEPARATION_AT, GIVEN_SQUARED_AT, VELOCITY_DT_AT = 7, 8, 9
+CONSTANT_COUNT = 10
+GIVEN_CONSTANTS = 8  # those ``track_tables`` is given
 # ``track_system``'s modes, bits: the error, the system, and the step solved from the system
 # (``normal_solve_into``)
 ERROR_ONLY, SYSTEM_ONLY, SOLVE = 1, 2, 4
 NEXT_ROW = 8  # after the call, the COM's and the soles' targets' addresses a row on
+# first, ``FootReach.check`` of upright soles: ``info`` is ``OUT_OF_REACH`` and the first float
+# the ankles' separation [m] when they are further apart than the legs reach (nothing else done)
+REACH = 16
+OUT_OF_REACH = -1000
 ERROR_AND_SYSTEM = ERROR_ONLY | SYSTEM_ONLY
 STEP = ERROR_AND_SYSTEM | SOLVE  # the error, the system and the step, in one call
 SYSTEM_STEP = SYSTEM_ONLY | SOLVE  # the system and the step on a given squared error
@@ -404,12 +416,12 @@ def track_tables(
     posture_q: NDArray[np.intp],
     posture_home: NDArray[np.float64],
     columns: NDArray[np.bool_],
-    constants: tuple[float, float, float, float],
+    constants: tuple[float, ...],
 ) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
     """The IK step's two tables (``track_system``'s first two arguments): floats (the error,
     the weighted error, the stacked Jacobian, the normal matrix, the six block norms, the
-    posture rows' home angles, ``constants`` (the posture weight, the yield weight, the
-    damping and the error damping), the rotation products' scratch (3, 3, 3), the step
+    posture rows' home angles, ``constants`` (the first ``GIVEN_CONSTANTS``: the posture
+    weight, the yield weight, the damping, the error damping and the reach check's), the rotation products' scratch (3, 3, 3), the step
     solved from the normal equations, ``rhs``, the configuration it takes to and the velocity
     that moves there over the ``VELOCITY_DT_AT`` constant, when set) and ints (the header, the posture joints' indices into the
     configuration, the ``columns`` (3, nv) as 0 and 1). ``track_views`` names them."""
@@ -423,7 +435,7 @@ def track_tables(
     ints[HEADER + posture :] = columns.ravel()
     table = np.zeros(int(starts[-1]))
     table[ints[HOME] : ints[HOME] + posture] = posture_home
-    table[ints[CONSTANTS] : ints[CONSTANTS] + 4] = constants
+    table[ints[CONSTANTS] : ints[CONSTANTS] + GIVEN_CONSTANTS] = constants
     return table, ints
 
 
@@ -675,6 +687,59 @@ def _solve_step(
     return info, clipped
 
 
+@inline
+def _task_error(
+    table: NDArray[np.float64],
+    ints: NDArray[np.intp],
+    addresses: NDArray[np.int64],
+    q: NDArray[np.float64],
+    identity: int,
+) -> float:
+    """``track_system``'s ``ERROR_ONLY``: the error and the six block norms into the table, as
+    the module docstring's ``track_system`` describes them; returns the squared error."""
+    rows, posture, constants = ints[ROWS], ints[POSTURE], ints[CONSTANTS]
+    error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
+    products = table[ints[PRODUCTS] : ints[PRODUCTS] + 27].reshape(3, 3, 3)
+    com_now = floats_at(addresses[COM_NOW], 3)
+    left_now = floats_at(addresses[LEFT_NOW], 3)
+    right_now = floats_at(addresses[RIGHT_NOW], 3)
+    com = floats_at(addresses[COM_TARGET], 3)
+    left = floats_at(addresses[LEFT_TARGET], 3)
+    right = floats_at(addresses[RIGHT_TARGET], 3)
+    for i in range(3):
+        error[i] = com[i] - com_now[i]
+        error[3 + i] = left[i] - left_now[i]
+        error[9 + i] = right[i] - right_now[i]
+    for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
+        # R^T, C-ordered: Pinocchio's Fortran-ordered rotation read in C order
+        now_t = floats_at(addresses[LEFT_ROTATION + k], 9).reshape(3, 3)
+        rotation = now_t
+        if not identity & (1 << k):
+            target = floats_at(addresses[LEFT_GOAL + k], 9).reshape(3, 3)  # C order
+            rotation = products[k]  # target @ now_t as OpenBLAS's dgemm forms it
+            for i in range(3):
+                for j in range(3):
+                    first = target[i, 0] * now_t[0, j]
+                    rotation[i, j] = fma(
+                        target[i, 2], now_t[2, j], fma(target[i, 1], now_t[1, j], first)
+                    )
+        at = 6 + 6 * k - 3 * (k >> 1)  # 6, 12, 15
+        log3_into(rotation, error[at : at + 3])
+    home, weight = ints[HOME], table[constants + POSTURE_WEIGHT_AT]
+    posture_sum = 0.0
+    for k in range(posture):
+        row = (table[home + k] - q[ints[HEADER + k]]) * weight
+        error[18 + k] = row
+        posture_sum += row * row
+    squared = 0.0  # the six blocks' norms squared, in row order (0 + x is x for x >= 0)
+    for b in range(6):
+        norms[b] = hypot3(error[3 * b], error[3 * b + 1], error[3 * b + 2])
+        squared += norms[b] * norms[b]
+    if 0 < posture < POSTURE_DOT_ROWS:
+        squared += posture_sum
+    return squared
+
+
 @kernel
 def track_system(
     table: NDArray[np.float64],
@@ -694,54 +759,29 @@ def track_system(
     the squared error (the given one, and zero errors, without ``ERROR_ONLY`` in ``mode``), and
     ``_solve_step``'s ``info`` and whether it clamped a joint (0 and False unless the step was
     solved)."""
-    rows, nv, posture, constants = ints[ROWS], ints[VELOCITIES], ints[POSTURE], ints[CONSTANTS]
-    error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
-    products = table[ints[PRODUCTS] : ints[PRODUCTS] + 27].reshape(3, 3, 3)
-    com_now = floats_at(addresses[COM_NOW], 3)
-    left_now = floats_at(addresses[LEFT_NOW], 3)
-    right_now = floats_at(addresses[RIGHT_NOW], 3)
+    nv, constants = ints[VELOCITIES], ints[CONSTANTS]
     squared = table[constants + GIVEN_SQUARED_AT]
-    if mode & ERROR_ONLY:
-        com = floats_at(addresses[COM_TARGET], 3)
+    if mode & REACH:  # FootReach.check's floats, in its order
         left = floats_at(addresses[LEFT_TARGET], 3)
         right = floats_at(addresses[RIGHT_TARGET], 3)
-        for i in range(3):
-            error[i] = com[i] - com_now[i]
-            error[3 + i] = left[i] - left_now[i]
-            error[9 + i] = right[i] - right_now[i]
-        for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
-            # R^T, C-ordered: Pinocchio's Fortran-ordered rotation read in C order
-            now_t = floats_at(addresses[LEFT_ROTATION + k], 9).reshape(3, 3)
-            rotation = now_t
-            if not identity & (1 << k):
-                target = floats_at(addresses[LEFT_GOAL + k], 9).reshape(3, 3)  # C order
-                rotation = products[k]  # target @ now_t as OpenBLAS's dgemm forms it
-                for i in range(3):
-                    for j in range(3):
-                        first = target[i, 0] * now_t[0, j]
-                        rotation[i, j] = fma(
-                            target[i, 2], now_t[2, j], fma(target[i, 1], now_t[1, j], first)
-                        )
-            at = 6 + 6 * k - 3 * (k >> 1)  # 6, 12, 15
-            log3_into(rotation, error[at : at + 3])
-        home, weight = ints[HOME], table[constants + POSTURE_WEIGHT_AT]
-        posture_sum = 0.0
-        for k in range(posture):
-            row = (table[home + k] - q[ints[HEADER + k]]) * weight
-            error[18 + k] = row
-            posture_sum += row * row
-        squared = 0.0  # the six blocks' norms squared, in row order (0 + x is x for x >= 0)
-        for b in range(6):
-            norms[b] = hypot3(error[3 * b], error[3 * b + 1], error[3 * b + 2])
-            squared += norms[b] * norms[b]
-        if 0 < posture < POSTURE_DOT_ROWS:
-            squared += posture_sum
+        reach = constants + ANKLE_OFFSET_AT
+        a0, a1, a2 = table[reach], table[reach + 1], table[reach + 2]
+        d0 = (left[0] + a0) - (right[0] + a0)
+        d1 = (left[1] + a1) - (right[1] + a1)
+        d2 = (left[2] + a2) - (right[2] + a2)
+        separation = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if separation > table[constants + MAX_SEPARATION_AT]:
+            return separation, 0.0, 0.0, 0.0, 0.0, OUT_OF_REACH, False
+    if mode & ERROR_ONLY:
+        squared = _task_error(table, ints, addresses, q, identity)
     if mode & NEXT_ROW:  # the COM's and the soles' next rows of targets
         for k in range(COM_TARGET, LEFT_GOAL):
             addresses[k] += 24  # 3 float64
     info, clipped = 0, False
     if mode & SYSTEM_ONLY and math.isfinite(squared):
         damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared
+        left_now = floats_at(addresses[LEFT_NOW], 3)
+        right_now = floats_at(addresses[RIGHT_NOW], 3)
         com_jacobian_t = floats_at(addresses[COM_JACOBIAN], 3 * nv).reshape(nv, 3)
         joint_jacobians_t = floats_at(addresses[JOINT_JACOBIANS], 6 * nv).reshape(nv, 6)
         _task_jacobian(
@@ -752,6 +792,7 @@ def track_system(
     if not mode & ERROR_ONLY:
         return 0.0, 0.0, 0.0, 0.0, squared, info, clipped
     # blocks: COM, left position and rotation, right's, torso; max(a, b): a unless b is larger
+    norms = table[ints[NORMS] : ints[NORMS] + 6]
     lp, lr, rp, rr = norms[1], norms[2], norms[3], norms[4]
     return norms[0], rp if rp > lp else lp, rr if rr > lr else lr, norms[5], squared, info, clipped
 

@@ -261,14 +261,9 @@ class CommandKinematics:
         ik = self.ik
         warm = ik._q_last
         q, residual = self._step(  # ``WholeBodyIK.track_arrays``, without its ``IKResult``
-            com_world,
-            np.asarray(left_foot, dtype=np.float64),
-            left_foot_rotation,
-            np.asarray(right_foot, dtype=np.float64),
-            right_foot_rotation,
-            torso_rotation,
-            yielding,
-        )
+            com_world, left_foot, left_foot_rotation, right_foot, right_foot_rotation,
+            torso_rotation, yielding,
+        )  # fmt: skip
         # ``WholeBodyIK.accepts`` on the residual's floats (max(a, b): a unless b is larger)
         c, foot_m, foot_rad, torso = residual[0], residual[1], residual[2], residual[3]
         accepted = (foot_m if foot_m > c else c) <= ik.accept_m and (
