@@ -74,7 +74,10 @@ def _predict(stabilizer: Stabilizer, plan: Plan) -> NDArray[np.float64]:
     keeps of a tick and the preview never reads (the residual, ``IKResult``, the velocity
     cache): the same floats. The reach check of upright soles is made for every row at once,
     raising at the first row that fails, where ``track`` would have."""
-    kinematics = copy.deepcopy(stabilizer.kinematics)
+    # its own copy, sharing only the robot's description (read-only, and most of a deep copy's
+    # objects)
+    robot = stabilizer.kinematics.ik.robot
+    kinematics = copy.deepcopy(stabilizer.kinematics, {id(robot): robot})
     kinematics.reset()
     dt = stabilizer.dt
     offsets = MomentumOffset(stabilizer.description.mass, dt)

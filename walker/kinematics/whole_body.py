@@ -205,6 +205,7 @@ class CommandKinematics:
         tracker = self._tracker  # the row's step: its warm start is the row before's
         tracker.velocity_over(dt)
         centroidal, velocity = pin.computeCentroidalMomentum, tracker.velocity
+        angular = data.hg.angular  # a view of the momentum ``centroidal`` writes in ``data``
         com = np.empty((len(com_rows), 3))
         com[:, :2] = com_rows[:, :2]
         com[:, 2] = self._com[2]
@@ -213,7 +214,8 @@ class CommandKinematics:
             if earlier is None:
                 momentum = None
             elif tracker.velocity_ready:  # pin.difference(model, earlier, q) / dt
-                momentum = centroidal(model, data, q, velocity).angular.tolist()
+                centroidal(model, data, q, velocity)
+                momentum = angular.tolist()
             else:
                 momentum = self.momentum_between(earlier, q, dt)
             earlier = q
