@@ -1038,7 +1038,8 @@ def advance_rows(
     [m] each. Yields each row's configuration after its step (the new warm start, not a copy:
     never written), the tracker's ``velocity_ready`` set for it: ``advance``'s floats and
     errors, with the layers between resolved once for the whole sequence
-    (``walker.fullbody.preview``).
+    (``walker.fullbody.preview``). The tracker takes no other step until the last row: its
+    kernel's target addresses are the rows' until then.
 
     Raises:
         ValueError: if the three do not have the same number of rows of three.

@@ -251,7 +251,8 @@ class CommandKinematics:
     ) -> NDArray[np.float64]:
         """One warm-started IK iteration toward the COM (x, y at the model's COM height), the
         soles (flat unless given their orientation, sole to world) and the torso orientation:
-        the joint positions [rad] it reaches.
+        the joint positions [rad] it reaches (a view of the IK's new warm start: read, never
+        written).
 
         At the control rate the targets move little between ticks, so one Newton step keeps the
         solution within tens of micrometres of the exact one (``WholeBodyIK.track``);
