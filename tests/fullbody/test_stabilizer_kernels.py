@@ -155,8 +155,10 @@ def _joints_case(rng):
     world = k.state_views(state, ticks)  # right one corrects, the DCM fade on part way
     world["fade"][:], world["rates"][:], world["modes"][:] = (0.7, 0.99), (0.05, 0.1), (0, 1)
     view["previous"][:] = rng.uniform(-0.5, 0.5, n), rng.normal(0, 1, n)  # the last q, qd
+    world["momentum"][:], world["recent"][:] = rng.normal(0, 1, 3), rng.normal(0, 0.01, (3, 2))
+    world["momentum_held"][:] = 1  # the expected offset's filter holds a last momentum
     return {
-        "inputs": (rng.uniform(-0.6, 0.6, n), True, 0),
+        "inputs": (rng.uniform(-0.6, 0.6, n), True, 0, rng.normal(0, 1, 3), k.MOMENTUM_GIVEN),
         "out": np.zeros((2, n)), "table": table, "state": state, "ticks": ticks,
     }  # fmt: skip
 
@@ -201,6 +203,44 @@ def test_a_loaded_leg_s_offset_decays_and_a_free_one_s_steps_then_lets_go_within
     np.testing.assert_array_equal(accel[upper], qdd[upper])
     assert np.all(np.delete(accel, upper) == 0.0)
     np.testing.assert_array_equal(view["previous"], [q, qd])  # the next tick ramps from them
+
+
+def test_the_joint_kernel_filters_the_momentum_as_momentum_offset_does():
+    """Its expected ZMP offset, tick by tick, is ``MomentumOffset.update``'s on the same
+    momenta (a tick without one forgets the last, a tick the IK refused changes nothing)."""
+    from walker.fullbody.stabilizer import MomentumOffset
+
+    rng = np.random.default_rng(3)
+    case = _joints_case(rng)
+    world = k.state_views(case["state"], case["ticks"])
+    world["momentum_held"][:], world["recent"][:] = 0, 0.0  # as the stabilizer's reset leaves it
+    params = _params()
+    reference = MomentumOffset(30.0, DT)
+    k.named(params)["momentum_scale"] = reference._scale
+    expected = np.zeros(2)
+    modes = [k.MOMENTUM_GIVEN] * 5 + [k.MOMENTUM_NONE] + [k.MOMENTUM_GIVEN] * 4
+    modes += [k.MOMENTUM_KEPT] + [k.MOMENTUM_GIVEN] * 3
+    for mode in modes:
+        momentum = rng.normal(0, 2.0, 3)
+        q_ik, has_qd, accel_leg = case["inputs"][:3]
+        for fn in (k.joint_targets, k.joint_targets.py_func):
+            state, ticks = case["state"].copy(), case["ticks"].copy()
+            table = case["table"].copy()
+            fn(q_ik, has_qd, accel_leg, momentum, mode, case["out"], params, _index(), table,
+               state, ticks)  # fmt: skip
+            result = (state, ticks, table)
+            if fn is k.joint_targets:
+                compiled = result
+        assert all(_same_bits(a, b) for a, b in zip(compiled, result, strict=True))
+        case["state"][:], case["ticks"][:], case["table"][:] = compiled
+        if mode == k.MOMENTUM_NONE:
+            reference.update(None)
+        elif mode == k.MOMENTUM_GIVEN:
+            offset = reference.update(momentum)
+            if offset is not None:
+                expected[:] = offset
+        assert _same_bits(k.state_views(case["state"], case["ticks"])["expected"], expected)
+    assert np.any(expected != 0.0)
 
 
 def _axes(rng, joints=2):
@@ -457,10 +497,13 @@ def test_the_state_views_are_disjoint_blocks_that_cover_the_tables():
         view[...] = n
     pairs = [k.ROW_WEIGHTS, k.ROW_CONTACT, k.ROW_SHARE, k.ROW_TILT_CORRECTION, k.ROW_DIFFERENCE]
     pairs += [k.ROW_TILT, k.ROW_TILT + 1, k.ROW_COPS, k.ROW_COPS + 1, k.ROW_LOCAL, k.ROW_LOCAL + 1]
-    pairs += [k.ROW_WORLD, k.ROW_RATES]
+    pairs += [k.ROW_WORLD, k.ROW_RATES, k.ROW_RECENT, k.ROW_RECENT + 1, k.ROW_RECENT + 2]
+    pairs += [k.ROW_EXPECTED]
     unused = np.zeros(state.shape, dtype=bool)
     unused[pairs, 2] = True
-    assert np.all((state == 0) == unused) and np.all(ticks != 0)
+    unused_ticks = np.zeros(ticks.shape, dtype=bool)
+    unused_ticks[k.TICK_MOMENTUM, 1] = True  # a flag
+    assert np.all((state == 0) == unused) and np.all((ticks == 0) == unused_ticks)
 
 
 WALK_DIGEST = """

@@ -234,9 +234,9 @@ def test_a_copy_corrects_a_sole_on_its_own_buffers_as_the_original(stabilizer):
     mine = fk.sole_correction(0, joints, leg, target, IDENTITY_ROTATION, damping=0.1)
     theirs = twin.sole_correction(0, joints, leg, target, IDENTITY_ROTATION, damping=0.1)
     n = len(leg)
-    assert not np.shares_memory(twin._normals[n], fk._normals[n])
-    assert not np.shares_memory(twin._steps[n], fk._steps[n])
-    assert not np.shares_memory(mine, fk._steps[n])  # the caller's own copy
+    assert not np.shares_memory(twin.correction._normals[n], fk.correction._normals[n])
+    assert not np.shares_memory(twin.correction._steps[n], fk.correction._steps[n])
+    assert not np.shares_memory(mine, fk.correction._steps[n])  # the caller's own copy
     assert np.abs(mine).max() > 0.0
     assert np.array_equal(_bits(mine), _bits(theirs))
 
@@ -260,6 +260,44 @@ def test_a_correction_into_out_is_the_one_returned_bit_for_bit(stabilizer, limit
         got = fk.sole_correction(1, joints, leg, target, IDENTITY_ROTATION, limits=limits, out=out)
         assert got is out
         assert np.array_equal(_bits(out), _bits(expected))
-        held += int(fk._held[len(leg)].any())
+        held += int(fk.correction._held[len(leg)].any())
     if limited:
         assert held > 0  # the active set's rounds ran
+
+
+@pytest.mark.parametrize("limited", [False, True])
+def test_a_bound_leg_correction_is_sole_correction_on_the_same_arguments_bit_for_bit(
+    stabilizer, limited
+):
+    """``SoleCorrection.leg_correction`` (the leg, limits, offsets and step array held by
+    ``bind_legs``) writes ``sole_correction``'s step, turned targets and held joints too (a
+    step past a limit is ``sole_correction``'s own); a deep copy binds its own arrays."""
+    rng = np.random.default_rng(31)
+    legs = [np.array(f.leg_joints) for f in stabilizer.description.feet]
+    n = len(legs[0])
+    held = 0  # corrections that met a limit
+    for measured in _measured(stabilizer, rng):
+        fk = copy.deepcopy(measured)  # the fixture's stabilizer keeps its own binding
+        joints = fk._q[7:].copy()
+        q = joints + rng.normal(scale=0.01, size=joints.size)
+        offsets = [rng.normal(scale=0.01, size=n) for _ in legs]
+        steps = [np.full(n, np.nan) for _ in legs]
+        spread = 1e-3 if limited else 10.0
+        limits = [(q[leg] - spread, q[leg] + spread) for leg in legs]
+        fk.correction.bind_legs(legs, limits, offsets, steps)
+        twin = copy.deepcopy(fk)
+        for foot, leg in enumerate(legs):
+            target = fk.sole(foot)[0] + rng.normal(scale=0.03, size=3)
+            rotation = IDENTITY_ROTATION if foot == 0 else pin.exp3(rng.normal(0, 0.1, 3))
+            fk.correction.leg_correction(foot, joints, q, target, rotation)
+            expected = fk.sole_correction(
+                foot, joints, leg, target, rotation, limits=limits[foot],
+                leg_joints=(q, offsets[foot]),
+            )  # fmt: skip
+            assert np.array_equal(_bits(steps[foot]), _bits(expected))
+            held += int(fk.correction._held[n].any())
+            mine = twin.correction._legs[3][foot]  # the copy's own step array
+            twin.correction.leg_correction(foot, joints, q, target, rotation)
+            assert not np.shares_memory(mine, steps[foot])
+            assert np.array_equal(_bits(mine), _bits(expected))
+    assert (held > 0) == limited

@@ -95,8 +95,8 @@ The measurements behind each of these choices are in ``docs/stabilizer.md``. Thi
 no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 
 Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
-(steps 1 to 5 and what the legs' world correction does this tick in one call, the correction
-and the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
+(steps 1 to 5 and what the legs' world correction does this tick in one call, the expected ZMP
+offset's filter, the correction and the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
 products NumPy gives to BLAS run between them, so that a walk logs the same bits with numba as
 without (``WALKER_NO_JIT=1``).
 """
@@ -114,6 +114,9 @@ from walker.errors import IKError
 from walker.fullbody.stabilizer_kernels import (
     CORRECT,
     DIFFERENCE_PARAMS,
+    MOMENTUM_GIVEN,
+    MOMENTUM_KEPT,
+    MOMENTUM_NONE,
     PARAMS,
     contact_and_distribution,
     force_difference,
@@ -269,6 +272,7 @@ def _kernel_params(
     p["world_rate"] = min(1.0, dt / g.swing_world_time) if g.swing_world_time > 0 else 0.0
     p["landed_rate"] = min(1.0, dt / g.landed_world_time)
     p["world_on"] = g.swing_world_time > 0  # each leg's joints from the measured base
+    p["momentum_scale"] = 1.0 / (dt * d.mass * GRAVITY)  # as MomentumOffset's
     return params
 
 
@@ -336,6 +340,9 @@ class LegWorldCorrection:
         self._rows = [
             (offsets[i, : len(leg)], steps[i, : len(leg)]) for i, leg in enumerate(self._leg_idx)
         ]
+        rows = [offsets for offsets, _ in self._rows], [steps for _, steps in self._rows]
+        self.fk.correction.bind_legs(self._leg_idx, self._leg_limits, *rows)
+        self._correct = self.fk.correction.leg_correction
 
     def reset(self) -> None:
         self.offsets[:] = 0.0
@@ -352,12 +359,8 @@ class LegWorldCorrection:
         ``DECAY``, ``CORRECT`` or ``HOLD``)."""
         if fade[0] > 0.0:
             for i, mode in enumerate(modes):
-                if mode == CORRECT:  # the leg's joints: the IK's with its offset
-                    offsets, steps = self._rows[i]
-                    self.fk.sole_correction(
-                        i, joints, self._leg_idx[i], feet[i], soles[i],
-                        limits=self._leg_limits[i], leg_joints=(q, offsets), out=steps,
-                    )  # fmt: skip
+                if mode == CORRECT:  # the leg's joints: the IK's with its offset (``bind``)
+                    self._correct(i, joints, q, feet[i], soles[i])
 
 
 class LegServos:
@@ -560,12 +563,17 @@ class Stabilizer:
         self._previous = joints["previous"]  # the kernel's copy of _q_prev and _qd_prev
         self.world.bind(joints["offsets"], joints["steps"])
         self.legs.accel = joints["accel"]
+        # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6),
+        # written within the tick into this array, which the controller reads
+        self.expected_zmp_offset = self._expected
+        self._no_momentum = np.zeros(3)  # the filter's argument on a tick without one
 
     def __getstate__(self) -> dict:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
         names |= {"_limits", "_qdd", "_previous", "_feet_rows", "_wrench_rows", "_support_arrays"}
+        names.add("expected_zmp_offset")
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
     def __setstate__(self, attributes: dict) -> None:
@@ -587,9 +595,10 @@ class Stabilizer:
         self.ik_failures = 0
         self._failure: tuple[str, str] | None = None
         self._weights[:] = 0.0
-        # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6)
-        self.expected_zmp_offset = np.zeros(2)
-        self._offsets = MomentumOffset(self.description.mass, self.dt)
+        # the expected ZMP offset's filter empty (a new ``MomentumOffset``'s state)
+        self._momentum_held[:] = 0
+        self._recent[:] = 0.0
+        self._expected[:] = 0.0
 
     weights = property(lambda self: self._weights.copy(), doc="the last tick's contact weights")
     _dz = property(lambda self: self.force_difference.dz, doc="step 4's height difference [m]")
@@ -598,12 +607,14 @@ class Stabilizer:
     def failure(self) -> tuple[str, str] | None:
         return self._failure
 
-    def _expect_offset(self) -> None:
+    def _expect_offset(self) -> tuple[NDArray[np.float64], int]:
         """The ZMP offset the commanded motion makes: its centroidal angular momentum's rate
         over the last two ticks, as the robot's measured offset is formed, (-Ldot_y, Ldot_x) /
         (m g), the median of the last three ticks' (per axis). It lags the command by one to two
         ticks; the controller adds part of it to the ZMP it asks for
-        (``controller.momentum_feedforward``).
+        (``controller.momentum_feedforward``). Returns the momentum [N m s] and the filter's
+        mode (``stabilizer_kernels.momentum_offset``, which the joint kernel runs: the rate,
+        the median and ``expected_zmp_offset``).
 
         The median: a target that jumps (a stance sole latched where it landed, a swing sole
         released from its latch at lift-off) moves the IK's solution within a tick or two, and
@@ -612,12 +623,8 @@ class Stabilizer:
         backward gaits with long double supports fall with them and walk without)."""
         momentum = self.kinematics.angular_momentum(self.dt)
         if momentum is None:
-            self._offsets.update(None)
-            return
-        offset = self._offsets.update_floats(momentum.tolist())
-        if offset is not None:  # into the array the controller reads within the tick
-            expected = self.expected_zmp_offset
-            expected[0], expected[1] = offset
+            return self._no_momentum, MOMENTUM_NONE
+        return momentum, MOMENTUM_GIVEN
 
     # -- the tick -------------------------------------------------------------------------------
     def update(self, command: Command, sensors: SensorReadings) -> JointCommand:
@@ -627,10 +634,10 @@ class Stabilizer:
         self._support(swing, command, sensors)  # 1. to 5.
         feet, soles, torso = self._ik_targets(command)
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
-        q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
+        q, momentum = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
         legs = self.legs
         accel_leg = legs.accel_leg(swing)
-        qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles)
+        qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles, momentum)
         kp, kd, tau = legs.command(  # 7.
             swing, accel_leg, self._state, self._share, self._wrench_rows, self._qdd
         )
@@ -704,8 +711,10 @@ class Stabilizer:
     def _kinematics(self, swing, command, feet, soles, torso, q_prev):
         """Step 6, one warm-started IK iteration; on unreachable targets the last joint targets
         ``q_prev`` are held and the physics goes on, so a robot that is falling is reported as
-        fallen, and persistent misses end the run (``failure``)."""
+        fallen, and persistent misses end the run (``failure``). Returns the joints and the
+        expected offset's input (``_expect_offset``)."""
         kinematics = self.kinematics
+        momentum = (self._no_momentum, MOMENTUM_KEPT)
         try:
             yielding = -1
             if not kinematics.converged and kinematics.last is not None:
@@ -718,7 +727,7 @@ class Stabilizer:
             )
             self._ik_misses = 0 if kinematics.converged else self._ik_misses + 1
             self._last_ik_error = ""
-            self._expect_offset()
+            momentum = self._expect_offset()
         except IKError as exc:
             q = q_prev
             self._ik_misses += 1
@@ -728,21 +737,22 @@ class Stabilizer:
             if self._ik_misses >= self._ik_fail_ticks:
                 reason = self._last_ik_error or kinematics.residual_text()
                 self._failure = ("ik_failed", reason)
-        return q
+        return q, momentum
 
-    def _joint_targets(self, accel_leg, sensors, q, q_prev, feet, soles):
-        """Step 6's legs' world correction of the IK's joints ``q`` and the tick's ramp from
-        ``q_prev`` (``stabilizer_kernels.joint_targets``, which reads the last tick's targets
-        and velocity from its copy of them, ``_previous``): the joint targets become the next
-        tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
-        ``_qdd``, and with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
+    def _joint_targets(self, accel_leg, sensors, q, q_prev, feet, soles, momentum):
+        """Step 6's expected ZMP offset (of ``momentum``: ``_expect_offset``), the legs' world
+        correction of the IK's joints ``q`` and the tick's ramp from ``q_prev``
+        (``stabilizer_kernels.joint_targets``, which reads the last tick's targets and velocity
+        from its copy of them, ``_previous``): the joint targets become the next tick's
+        ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to ``_qdd``, and
+        with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
         modes = self._modes.tolist()
         if self._world_on and CORRECT in modes:  # legs from the measured base
             self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, modes)
         if self._q_prev is None:  # the first tick ramps from the measured joints
             self._previous[0] = q_prev
         out = np.empty((2, len(q)))  # the joint targets and their velocity
-        joint_targets(q, self._qd_prev is not None, accel_leg, out, *self._joint_arrays)
+        joint_targets(q, self._qd_prev is not None, accel_leg, *momentum, out, *self._joint_arrays)
         self._q_prev, self._qd_prev = out[0], out[1]
         return self._qd_prev
 

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.fma import fma
-from walker.jit import kernel
+from walker.jit import inline, kernel
 from walker.kinematics.lapack import gemv_into
 
 __all__ = [
@@ -49,6 +49,9 @@ __all__ = [
     "DECAY",
     "CORRECT",
     "HOLD",
+    "MOMENTUM_KEPT",
+    "MOMENTUM_NONE",
+    "MOMENTUM_GIVEN",
     "new_params",
     "named",
     "index_table",
@@ -61,6 +64,7 @@ __all__ = [
     "torques_and_targets",
     "support",
     "world_modes",
+    "momentum_offset",
     "joint_targets",
     "leg_commands",
 ]
@@ -106,6 +110,7 @@ PARAMS = np.dtype([
     ("landed_rate", "f8"),  # the same for a foot put down but off the floor
     ("world_on", "f8"),  # swing_world_time > 0: the legs' world correction runs
     ("com_height", "f8"),  # [m] the IK's COM height above the soles (the LIPM's, step 7)
+    ("momentum_scale", "f8"),  # [1 / (N s)] 1 / (dt m g): a momentum change's ZMP offset [m]
     # step 4's (``DIFFERENCE_PARAMS``: the force difference control's own), for the support
     # kernels, which read them from here rather than take a second array
     ("difference", "f8", (DIFFERENCE_PARAMS.itemsize // 8,)),
@@ -134,7 +139,7 @@ def named(params: NDArray[np.float64], dtype: np.dtype = PARAMS) -> np.void:
     P_TILT_STIFFNESS, P_TORSO_ON, P_TORSO_RATE, P_WEIGHT, P_SWING_ANKLE_STIFFNESS,
     P_SWING_LEG_STIFFNESS, P_SHARE_STIFFNESS, P_LATCH_LEG_STIFFNESS, P_LOADED_RELEASE, P_DT,
     P_DCM_LOW, P_DCM_HIGH, P_WORLD_RELEASE, P_WORLD_RATE, P_LANDED_RATE, P_WORLD_ON,
-    P_COM_HEIGHT, P_DIFFERENCE,
+    P_COM_HEIGHT, P_MOMENTUM_SCALE, P_DIFFERENCE,
 ) = _indices(PARAMS)  # fmt: skip
 P_DIFFERENCE_END = P_DIFFERENCE + DIFFERENCE_PARAMS.itemsize // 8
 (
@@ -164,11 +169,19 @@ ROW_WRENCHES = 22  # four rows, read as two of six: the planned ground wrenches 
 # step 6's world correction this tick (``world_modes``): the DCM fade and the free feet's
 # release factor (a pair), and the share of its Gauss-Newton step each leg takes
 ROW_WORLD, ROW_RATES = 26, 27
-STATE_ROWS = 28
+# the expected ZMP offset's filter (``MomentumOffset``'s state, ``momentum_offset``): the last
+# commanded angular momentum [N m s], the last three ticks' raw offsets (oldest first, x y) and
+# the filtered offset [m] (a pair: the array the controller reads)
+ROW_MOMENTUM, ROW_RECENT, ROW_EXPECTED = 28, 29, 32
+STATE_ROWS = 33
 # the rows of the int table (two columns): ticks since each touch-down, whether each stance
-# sole is latched, whether it was latched this tick, each leg's world correction mode
-TICK_STANCE, TICK_HELD_ON, TICK_LATCHED, TICK_MODES = 0, 1, 2, 3
-TICK_ROWS = 4
+# sole is latched, whether it was latched this tick, each leg's world correction mode; whether
+# the filter holds a last momentum (its first entry)
+TICK_STANCE, TICK_HELD_ON, TICK_LATCHED, TICK_MODES, TICK_MOMENTUM = 0, 1, 2, 3, 4
+TICK_ROWS = 5
+# what the tick hands the filter (``joint_targets``' ``momentum_mode``): nothing (the IK
+# refused the tick), no momentum (the commanded motion has none yet), a momentum
+MOMENTUM_KEPT, MOMENTUM_NONE, MOMENTUM_GIVEN = 0, 1, 2
 # The rows of the stabilizer's joint table (``new_joint_table``: a column per joint): the
 # joints' lower and upper limits [rad], the command's accelerations [rad/s^2], the swing leg's
 # (step 7's inertia), then per leg (left, right) its world offsets [rad] and this tick's
@@ -207,8 +220,11 @@ def state_views(state: NDArray[np.float64], ticks: NDArray[np.int64]) -> dict[st
         "torso": state[ROW_TORSO : ROW_TORSO + 3],
         "wrenches": state[ROW_WRENCHES : ROW_WRENCHES + 4].reshape(2, 6),
         "fade": state[ROW_WORLD, :2], "rates": state[ROW_RATES, :2],
+        "momentum": state[ROW_MOMENTUM], "recent": state[ROW_RECENT : ROW_RECENT + 3, :2],
+        "expected": state[ROW_EXPECTED, :2],
         "stance_ticks": ticks[TICK_STANCE], "held_on": ticks[TICK_HELD_ON],
         "latched": ticks[TICK_LATCHED], "modes": ticks[TICK_MODES],
+        "momentum_held": ticks[TICK_MOMENTUM, :1],
     }  # fmt: skip
 
 
@@ -249,6 +265,46 @@ def _np_least(a: float, b: float) -> float:
 def _np_most(a: float, b: float) -> float:
     """``np.maximum(a, b)``: ``a`` unless ``b`` is larger (NaN ``a`` wins)."""
     return a if (a >= b or a != a) else b
+
+
+@kernel
+def _median3(a: float, b: float, c: float) -> float:
+    """The middle one of three numbers, as ``walker.fullbody.stabilizer._median3`` picks it."""
+    low, high = (b if b < a else a), (b if b > a else a)
+    middle = c if c < high else high
+    return middle if middle > low else low
+
+
+@inline
+def momentum_offset(
+    momentum: NDArray[np.float64], mode: int, params: NDArray, state: NDArray[np.float64],
+    ticks: NDArray[np.int64],
+) -> None:  # fmt: skip
+    """``MomentumOffset.update`` on the tables ``state`` and ``ticks`` (``state_views``:
+    ``momentum``, ``recent``, ``momentum_held``), the offset into ``expected`` when there is
+    one: with ``mode`` ``MOMENTUM_GIVEN`` the commanded motion's angular ``momentum`` (3) [N m
+    s], with ``MOMENTUM_NONE`` none (the filter forgets its last one), with ``MOMENTUM_KEPT``
+    nothing happens. The rate over the tick, ``(-Ldot_y, Ldot_x) / (m g)``, in the floats and
+    the order of ``MomentumOffset.update_floats``."""
+    if mode == MOMENTUM_NONE:
+        ticks[TICK_MOMENTUM, 0] = 0
+        return
+    if mode != MOMENTUM_GIVEN:
+        return
+    last = ROW_MOMENTUM
+    if ticks[TICK_MOMENTUM, 0]:
+        scale = params[P_MOMENTUM_SCALE]
+        rate_x = (momentum[0] - state[last, 0]) * scale
+        rate_y = (momentum[1] - state[last, 1]) * scale
+        r = ROW_RECENT
+        for e in range(2):
+            state[r, e], state[r + 1, e] = state[r + 1, e], state[r + 2, e]
+        state[r + 2, 0], state[r + 2, 1] = -rate_y, rate_x
+        for e in range(2):
+            state[ROW_EXPECTED, e] = _median3(state[r, e], state[r + 1, e], state[r + 2, e])
+    for e in range(3):
+        state[last, e] = momentum[e]
+    ticks[TICK_MOMENTUM, 0] = 1
 
 
 @kernel
@@ -494,11 +550,13 @@ def world_modes(
 
 @kernel
 def joint_targets(
-    q_ik: NDArray[np.float64], has_qd_prev: bool, accel_leg: int, out: NDArray[np.float64],
+    q_ik: NDArray[np.float64], has_qd_prev: bool, accel_leg: int,
+    momentum: NDArray[np.float64], momentum_mode: int, out: NDArray[np.float64],
     params: NDArray, index: NDArray[np.int64], joints: NDArray[np.float64],
     state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> None:  # fmt: skip
-    """Step 6's leg world correction and the command's ramp, in the rows of ``out`` and of the
+    """Step 6's expected ZMP offset (``momentum_offset`` of ``momentum`` and ``momentum_mode``),
+    leg world correction and the command's ramp, in the rows of ``out`` and of the
     stabilizer's joint table ``joints`` (``joint_views``): ``q`` (``out[0]``) the IK's joints
     with each leg's offset (with the world correction on, ``offsets`` updated by the leg's
     mode, its rate times its row of ``steps`` and the releases: ``modes``, ``rates`` and
@@ -508,6 +566,7 @@ def joint_targets(
     of ``previous`` then this tick's ``q`` and ``qd``. With ``accel_leg`` >= 0, ``accel`` is
     ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
     p = params
+    momentum_offset(momentum, momentum_mode, params, state, ticks)
     n = q_ik.shape[0]
     for j in range(n):
         out[0, j] = q_ik[j]

@@ -319,28 +319,13 @@ class MeasuredKinematics:
         )
         self._axis_table = np.zeros((6, model.nv), order="F")
         self._q = q.copy()
-        self._data_correction = self._model.createData()
         self._data_dynamics = self._model.createData()
-        self._q_correction = q.copy()
         self._v0 = np.zeros(self._model.nv)
         self._a = np.zeros(self._model.nv)
         self._dynamics = _ContactDynamicsBuffers(self._model.nv)
         self._ankle_axes = [np.zeros((len(ids), 3)) for ids in self._joint_ids]
-        # sole_correction's 6-D error and, per number of leg joints, its Jacobian (Fortran
-        # order, as the column selection of Pinocchio's Jacobian is: BLAS forms J^T J from it
-        # the same way)
-        self._error = np.zeros(6)
-        self._leg_jacobians = {
-            n: np.zeros((6, n), order="F") for n in range(1, self._model.nv - 5)
-        }  # fmt: skip
-        # and ``sole_step``'s normal matrix (Fortran order, LAPACK's), step, pivots and held
-        # joints; empty bounds for a correction without limits
-        legs = self._leg_jacobians
-        self._normals = {n: np.zeros((n, n), order="F") for n in legs}
-        self._steps = {n: np.zeros(n) for n in legs}
-        self._pivots = {n: np.zeros(n, dtype=np.int32) for n in legs}
-        self._held = {n: np.zeros(n, dtype=bool) for n in legs}
-        self._no_limits = (np.zeros(0), np.zeros(0))
+        # the sole correction's own data and buffers, on this object's measured configuration
+        self.correction = SoleCorrection(model, self._q, self._sole_ids)
         self._make_views()
 
     def _make_views(self) -> None:
@@ -365,12 +350,6 @@ class MeasuredKinematics:
                 self._joint_rotations, self._axes_local, self._axis_columns, strict=True
             )
         ]
-        # each sole's placement in the correction's data, as (translation, rotation) views
-        oMf = self._data_correction.oMf
-        self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
-        self._joints_correction = self._q_correction[7:]  # a view of the correction's joints
-        # and each sole's R^T, a C-ordered view (Pinocchio's matrices are Fortran's)
-        self._correction_transposed = [oMf[i].rotation.T for i in self._sole_ids]
 
     def __deepcopy__(self, memo: dict) -> MeasuredKinematics:
         """A copy on its own Pinocchio data, its views made on that data (a walk forked at a
@@ -445,6 +424,173 @@ class MeasuredKinematics:
             self._model, self._data, self._q, self._sole_ids[foot], pin.LOCAL_WORLD_ALIGNED
         )
 
+    @property
+    def sole_correction(self) -> Callable[..., NDArray[np.float64]]:
+        """``SoleCorrection.sole_correction`` of this object's ``correction``: a sole's damped
+        Gauss-Newton step toward a world target on the measured base pose."""
+        return self.correction.sole_correction
+
+    def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""
+        pin.updateFramePlacement(self._model, self._data, self._sole_ids[foot])
+        translation, rotation = self._sole_poses[foot]
+        return translation.copy(), rotation.copy()
+
+    def place_frames(
+        self,
+    ) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]], list[NDArray[np.float64]]]:
+        """Every frame placed at the measured configuration, in one pass: the soles' (world
+        position [m], rotation) and the ankle points [m] (0 left, 1 right) as views of the
+        measured kinematics' data, valid until the next ``update`` (``sole`` and ``ankle`` copy
+        or place one frame at a time)."""
+        pin.updateFramePlacements(self._model, self._data)
+        return self.frame_views()
+
+    def frame_views(
+        self,
+    ) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]], list[NDArray[np.float64]]]:
+        """``place_frames``' views without placing the frames: the arrays Pinocchio writes the
+        soles' and ankles' placements into (the same objects until a deep copy)."""
+        return self._sole_poses, self._ankle_points
+
+    def ankle(self, foot: int) -> NDArray[np.float64]:
+        """World position of the ankle point [m]: a view of the measured kinematics' data, valid
+        until the next ``update``."""
+        pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot])
+        return self._ankle_points[foot]
+
+    @property
+    def ankle_columns(self) -> list[list[int]]:
+        """Per foot (0 left, 1 right), each ankle joint's velocity column (its index in nv)."""
+        return [list(columns) for columns in self._ankle_columns]
+
+    def axis_table(self) -> NDArray[np.float64]:
+        """The ankle joints' world axes at the measured configuration as a (6, nv) Fortran-ordered
+        matrix: rows 3 to 5 of each ankle joint's column (``ankle_columns``) its axis, the rows
+        of ``ankle_axes`` (the other entries are not these axes). The measured joint Jacobians
+        themselves when every ankle axis is a coordinate axis of its joint (valid until the
+        next ``update``), else an array of this object's, rewritten by the next call."""
+        if self._axes_in_jacobian:
+            return self._joint_jacobians
+        table = self._axis_table
+        for foot, columns in enumerate(self._ankle_columns):
+            table[3:, columns] = self.ankle_axes(foot).T
+        return table
+
+    def ankle_axes(self, foot: int) -> NDArray[np.float64]:
+        """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
+        next call for the same foot."""
+        axes = self._ankle_axes[foot]
+        for j, (source, axis) in enumerate(self._axis_sources[foot]):
+            axes[j] = source if axis is None else source.dot(axis)
+        return axes
+
+
+class SoleCorrection:
+    """A sole moved toward a world target by the leg's joints, on the measured base pose: one
+    damped Gauss-Newton step on the sole's 6-D error (``sole_correction``; ``leg_correction``
+    for the legs ``bind_legs`` holds), on Pinocchio data of its own.
+
+    Args:
+        model: the Pinocchio model.
+        measured: the measured configuration (nq), an array the caller updates: the base pose
+            the correction starts from.
+        sole_ids: the sole frames' ids, (left, right).
+    """
+
+    def __init__(
+        self, model: pin.Model, measured: NDArray[np.float64], sole_ids: list[int]
+    ) -> None:
+        self._model, self._q, self._sole_ids = model, measured, sole_ids
+        self._data_correction = model.createData()
+        self._q_correction = measured.copy()
+        # sole_correction's 6-D error and, per number of leg joints, its Jacobian (Fortran
+        # order, as the column selection of Pinocchio's Jacobian is: BLAS forms J^T J from it
+        # the same way)
+        self._error = np.zeros(6)
+        self._leg_jacobians = {
+            n: np.zeros((6, n), order="F") for n in range(1, model.nv - 5)
+        }  # fmt: skip
+        # and ``sole_step``'s normal matrix (Fortran order, LAPACK's), step, pivots and held
+        # joints; empty bounds for a correction without limits
+        legs = self._leg_jacobians
+        self._normals = {n: np.zeros((n, n), order="F") for n in legs}
+        self._steps = {n: np.zeros(n) for n in legs}
+        self._pivots = {n: np.zeros(n, dtype=np.int32) for n in legs}
+        self._held = {n: np.zeros(n, dtype=bool) for n in legs}
+        self._no_limits = (np.zeros(0), np.zeros(0))
+        self._legs: tuple | None = None  # ``bind_legs``' arguments
+        self._make_views()
+
+    def _make_views(self) -> None:
+        """Views of the correction's Pinocchio data (made again on a deep copy, whose data is
+        new), and ``leg_correction``'s arguments on them."""
+        # each sole's placement in the correction's data, as (translation, rotation) views
+        oMf = self._data_correction.oMf
+        self._correction_poses = [(oMf[i].translation, oMf[i].rotation) for i in self._sole_ids]
+        self._joints_correction = self._q_correction[7:]  # a view of the correction's joints
+        # and each sole's R^T, a C-ordered view (Pinocchio's matrices are Fortran's)
+        self._correction_transposed = [oMf[i].rotation.T for i in self._sole_ids]
+        self._bind_legs()
+
+    def __deepcopy__(self, memo: dict) -> SoleCorrection:
+        """A copy on its own Pinocchio data, its views made on that data."""
+        new = copy_attributes(self, memo)
+        new._make_views()
+        return new
+
+    def bind_legs(self, legs, limits, offsets, steps) -> None:
+        """Hold ``leg_correction``'s arguments, per foot (0 left, 1 right): its leg's joints
+        (indices into the joint order), their lower and upper limits [rad] (a pair of arrays),
+        the leg's offsets [rad] (``sole_correction``'s ``leg_joints`` offsets) and the array
+        the step goes to (its ``out``): arrays the caller keeps, bound again after a copy."""
+        self._legs = (legs, limits, offsets, steps)
+        self._bind_legs()
+
+    def _bind_legs(self) -> None:
+        """``leg_correction``'s argument tuples, on this object's arrays and views."""
+        if self._legs is None:
+            return
+        legs, limits, offsets, steps = self._legs
+        self._leg_arguments = []
+        for foot, leg in enumerate(legs):
+            n = len(leg)
+            translation, now = self._correction_poses[foot]
+            tail = (
+                leg, self._leg_jacobians[n], self._normals[n], steps[foot], self._pivots[n],
+                1e-3**2, self._joints_correction, *limits[foot], self._held[n],
+            )  # fmt: skip
+            head = (leg, offsets[foot], translation, self._correction_transposed[foot], now)
+            self._leg_arguments.append((*head, self._sole_ids[foot], tail))
+
+    def leg_correction(
+        self,
+        foot: int,
+        joints: NDArray[np.float64],
+        q: NDArray[np.float64],
+        position: NDArray[np.float64],
+        rotation: NDArray[np.float64],
+    ) -> None:
+        """``sole_correction(foot, joints, leg, position, rotation, limits=limits,
+        leg_joints=(q, offsets), out=step)`` with the leg, its limits, offsets and step array
+        that ``bind_legs`` holds for ``foot``: the same floats into the step array, in fewer
+        Python steps. A step that meets a limit (or a singular system) is made by
+        ``sole_correction`` itself, from the start."""
+        leg, offsets, translation, transposed, now, frame, tail = self._leg_arguments[foot]
+        q_correction = self._q_correction
+        correction_configuration(q_correction, self._q, joints, leg, q, offsets, True)
+        full = pin.computeFrameJacobian(
+            self._model, self._data_correction, q_correction, frame, pin.LOCAL_WORLD_ALIGNED
+        )
+        if rotation is not IDENTITY_ROTATION:  # log3(I R^T) is log3(R^T) bit for bit
+            transposed = rotation @ now.T
+        if sole_step(self._error, position, translation, transposed, full, *tail) != 0:
+            legs, limits, _, steps = self._legs
+            self.sole_correction(
+                foot, joints, leg, position, rotation, limits=limits[foot],
+                leg_joints=(q, offsets), out=steps[foot],
+            )  # fmt: skip
+
     def sole_correction(
         self,
         foot: int,
@@ -510,61 +656,6 @@ class MeasuredKinematics:
             out[:] = step
             return out
         return step
-
-    def sole(self, foot: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """World position [m] and rotation of foot ``foot``'s sole (0 left, 1 right)."""
-        pin.updateFramePlacement(self._model, self._data, self._sole_ids[foot])
-        translation, rotation = self._sole_poses[foot]
-        return translation.copy(), rotation.copy()
-
-    def place_frames(
-        self,
-    ) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]], list[NDArray[np.float64]]]:
-        """Every frame placed at the measured configuration, in one pass: the soles' (world
-        position [m], rotation) and the ankle points [m] (0 left, 1 right) as views of the
-        measured kinematics' data, valid until the next ``update`` (``sole`` and ``ankle`` copy
-        or place one frame at a time)."""
-        pin.updateFramePlacements(self._model, self._data)
-        return self.frame_views()
-
-    def frame_views(
-        self,
-    ) -> tuple[list[tuple[NDArray[np.float64], NDArray[np.float64]]], list[NDArray[np.float64]]]:
-        """``place_frames``' views without placing the frames: the arrays Pinocchio writes the
-        soles' and ankles' placements into (the same objects until a deep copy)."""
-        return self._sole_poses, self._ankle_points
-
-    def ankle(self, foot: int) -> NDArray[np.float64]:
-        """World position of the ankle point [m]: a view of the measured kinematics' data, valid
-        until the next ``update``."""
-        pin.updateFramePlacement(self._model, self._data, self._ankle_ids[foot])
-        return self._ankle_points[foot]
-
-    @property
-    def ankle_columns(self) -> list[list[int]]:
-        """Per foot (0 left, 1 right), each ankle joint's velocity column (its index in nv)."""
-        return [list(columns) for columns in self._ankle_columns]
-
-    def axis_table(self) -> NDArray[np.float64]:
-        """The ankle joints' world axes at the measured configuration as a (6, nv) Fortran-ordered
-        matrix: rows 3 to 5 of each ankle joint's column (``ankle_columns``) its axis, the rows
-        of ``ankle_axes`` (the other entries are not these axes). The measured joint Jacobians
-        themselves when every ankle axis is a coordinate axis of its joint (valid until the
-        next ``update``), else an array of this object's, rewritten by the next call."""
-        if self._axes_in_jacobian:
-            return self._joint_jacobians
-        table = self._axis_table
-        for foot, columns in enumerate(self._ankle_columns):
-            table[3:, columns] = self.ankle_axes(foot).T
-        return table
-
-    def ankle_axes(self, foot: int) -> NDArray[np.float64]:
-        """World axes of the ankle joints, (joint, 3): an array of this object's, rewritten by the
-        next call for the same foot."""
-        axes = self._ankle_axes[foot]
-        for j, (source, axis) in enumerate(self._axis_sources[foot]):
-            axes[j] = source if axis is None else source.dot(axis)
-        return axes
 
 
 def _unit_axis(axis: NDArray[np.float64]) -> int | None:
