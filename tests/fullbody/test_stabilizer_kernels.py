@@ -561,6 +561,16 @@ def test_a_deep_copy_of_the_stabilizer_hands_its_kernels_its_own_arrays():
     for mine, theirs in zip(forked._support_arrays, original._support_arrays, strict=True):
         assert not np.shares_memory(mine, theirs)
     assert not np.shares_memory(forked.fk.axis_table(), original.fk.axis_table())
+    # the leg servos' Pinocchio calls, bound to the copy's measured data and arrays
+    legs = forked.legs
+    assert legs._axes is forked.fk.axis_table()  # the biped's axes are its joint Jacobians
+    for call in (legs._gravity, legs._inertia_at_rest, *legs._sole_jacobians):
+        assert call.args[1] is forked.fk._data and call.args[2] is forked.fk._q
+    assert np.shares_memory(legs._joint_acceleration, legs._inertia_at_rest.args[4])
+    # and the legs' world correction's arguments, to the copy's step and offset rows
+    for foot, bound in enumerate(forked.fk.correction._leg_arguments):
+        assert bound[1] is forked.world.leg_offsets()[foot]
+        assert np.shares_memory(bound[-1][3], forked.world.steps)
     assert not np.shares_memory(forked.legs._generalized, original.legs._generalized)
 
 

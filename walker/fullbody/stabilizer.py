@@ -403,6 +403,27 @@ class LegServos:
             self._servo_gains[2, idx] = swing_kd
         self._constants = (params, index, self._servo_gains, self.fixed)
         self._inertia = not self.fixed and gains.swing_inertia  # the swing leg's, step 7
+        self.bind()
+
+    def bind(self) -> None:
+        """The tick's Pinocchio calls on the measured kinematics, held once with their arguments
+        (``MeasuredKinematics.leg_calls``; bound again on a copy, whose data is its own), and
+        the ankle axes' table when it is one view of that data."""
+        fk = self.fk
+        self._gravity, self._inertia_at_rest, *self._sole_jacobians = fk.leg_calls()
+        self._joint_acceleration = fk.joint_acceleration
+        self._axes = fk.axis_table() if fk.axes_in_jacobian else None
+
+    _BOUND = ("_gravity", "_inertia_at_rest", "_sole_jacobians", "_joint_acceleration", "_axes")
+
+    def __getstate__(self) -> dict:
+        """The attributes but ``bind``'s, which a copy binds on its own measured kinematics
+        (Pinocchio's functions do not copy)."""
+        return {key: value for key, value in self.__dict__.items() if key not in self._BOUND}
+
+    def __setstate__(self, attributes: dict) -> None:
+        self.__dict__.update(attributes)
+        self.bind()
 
     def accel_leg(self, swing: int) -> int:
         """The foot whose hips and knee get the commanded acceleration in ``accel`` this tick
@@ -419,21 +440,23 @@ class LegServos:
         ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries its own
         inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint accelerations
         [rad/s^2]."""
-        fk = self.fk
-        axes = fk.axis_table()  # first: the measured data as the tick's kinematics placed it
+        axes = self._axes  # first: the measured data as the tick's kinematics placed it
+        if axes is None:
+            axes = self.fk.axis_table()
         left = right = self._no_jacobian  # each foot's sole Jacobian, for its J^T f
         if self.fixed:
             feedforward = self._inverse_dynamics(share, wrenches, qdd)
-        else:
+        else:  # ``MeasuredKinematics.gravity_and_inertia``, ``gravity``, ``sole_jacobian``
             if accel_leg >= 0:  # the swing leg's own inertia (base fixed)
-                feedforward = fk.gravity_and_inertia(self.accel)
+                self._joint_acceleration[:] = self.accel
+                feedforward = self._inertia_at_rest()[6:]
             else:
-                feedforward = fk.gravity()
+                feedforward = self._gravity()[6:]
             left_share, right_share = share.tolist()
             if left_share > 0.0:
-                left = fk.sole_jacobian(0)
+                left = self._sole_jacobians[0]()
             if right_share > 0.0:
-                right = fk.sole_jacobian(1)
+                right = self._sole_jacobians[1]()
         out = np.empty((3, self._joints))
         leg_commands(
             swing, feedforward, left, right, out, *self._constants, state, axes, self._generalized

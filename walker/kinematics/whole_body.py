@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -415,6 +416,33 @@ class MeasuredKinematics:
         if info != 0:
             raise np.linalg.LinAlgError("SVD did not converge in Linear Least Squares")
         return buffers.generalized[6:]
+
+    def leg_calls(self) -> tuple[Callable[[], NDArray[np.float64]], ...]:
+        """The Pinocchio calls of ``gravity``, ``gravity_and_inertia`` and ``sole_jacobian``
+        bound to their arguments, for a caller that makes them each tick without the methods:
+        ``gravity()[6:]`` is ``gravity()``'s, ``inertia()[6:]`` is ``gravity_and_inertia``'s
+        for the acceleration ``joint_acceleration`` holds, ``left()`` and ``right()`` are
+        ``sole_jacobian(0)`` and ``sole_jacobian(1)``. On this object's data: a copy's calls
+        are the copy's ``leg_calls``."""
+        model, data, q = self._model, self._data, self._q
+        left, right = (
+            partial(pin.computeFrameJacobian, model, data, q, i, pin.LOCAL_WORLD_ALIGNED)
+            for i in self._sole_ids
+        )
+        gravity = partial(pin.computeGeneralizedGravity, model, data, q)
+        return gravity, partial(pin.rnea, model, data, q, self._v0, self._a), left, right
+
+    @property
+    def joint_acceleration(self) -> NDArray[np.float64]:
+        """The joints' part of the acceleration ``gravity_and_inertia`` and ``leg_calls``' RNEA
+        give the joints [rad/s^2] (a view, written in place)."""
+        return self._a[6:]
+
+    @property
+    def axes_in_jacobian(self) -> bool:
+        """Whether ``axis_table`` is the measured joint Jacobians themselves (one view until a
+        copy), rather than a table it fills each call."""
+        return self._axes_in_jacobian
 
     def sole_jacobian(self, foot: int) -> NDArray[np.float64]:
         """The sole frame's Jacobian at the measured configuration, (6, nv): rows the linear then
