@@ -141,6 +141,8 @@ from walker.walking_state import SWING_SIDE
 __all__ = ["StabilizerGains", "Stabilizer", "MomentumOffset", "yaw_rotation"]
 
 _SIDES = (1, -1)  # left, right: the planner's LEFT / RIGHT
+# the feet (0 left, 1 right) with a share of the load, by (left has one) + 2 (right has one)
+_LOADED = ([], [0], [1], [0, 1])
 
 
 # The robot the defaults of StabilizerGains are stated for: 30 kg, its COM 1 m up at home, soles
@@ -378,6 +380,7 @@ class LegServos:
         # the Jacobian of a foot without a share (not read; C order, as Pinocchio's frame
         # Jacobians: one compiled signature) and each foot's J^T f
         self._no_jacobian = np.zeros((6, nv))
+        self._no_acceleration = np.zeros(nv)  # the commanded motion's before it has one
         self._generalized = np.zeros((2, nv))
         # leg_commands forms a loaded foot's ankle torques as dgemv forms the product of two or
         # more axes with the foot's moment, and reads joint j's axis in velocity column 6 + j
@@ -403,6 +406,8 @@ class LegServos:
             self._servo_gains[2, idx] = swing_kd
         self._constants = (params, index, self._servo_gains, self.fixed)
         self._inertia = not self.fixed and gains.swing_inertia  # the swing leg's, step 7
+        # ``accel_leg`` by the swing side (0, the planner's LEFT 1, RIGHT -1: feet 0, 1)
+        self.accel_legs = (-1, 0, 1) if self._inertia else (-1, -1, -1)
         self.bind()
 
     def bind(self) -> None:
@@ -427,10 +432,8 @@ class LegServos:
 
     def accel_leg(self, swing: int) -> int:
         """The foot whose hips and knee get the commanded acceleration in ``accel`` this tick
-        (the swing leg's own inertia, step 7), or -1."""
-        if not self._inertia or swing == 0:
-            return -1
-        return 0 if swing == 1 else 1  # the planner's LEFT, RIGHT: feet 0, 1
+        (the swing leg's own inertia, step 7), or -1: ``accel_legs[swing]``."""
+        return self.accel_legs[swing]
 
     def command(self, swing, accel_leg, state, share, wrenches, qdd):
         """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
@@ -473,10 +476,11 @@ class LegServos:
         catch the floor), a loaded one a torque source (step 3)."""
         acceleration = self.kinematics.acceleration(self.dt)
         if acceleration is None:  # the first ticks, or a motion the IK could not make
-            acceleration = np.zeros(self.kinematics.ik.model.nv)
+            acceleration = self._no_acceleration  # zeros, read only
         else:
             acceleration[6:] = qdd  # the joints', with the legs' world corrections
-        feet = [i for i, part in enumerate(share.tolist()) if part > 0.0]
+        left, right = share.tolist()  # the feet with a share, in order
+        feet = _LOADED[(left > 0.0) + 2 * (right > 0.0)]
         return self.fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
 
 
@@ -575,6 +579,7 @@ class Stabilizer:
         # the support kernel's arrays that persist, in its order: the measured soles' and
         # ankles' placements (views of the measured kinematics' data), the tables
         ((left, left_rotation), (right, right_rotation)), ankles = self.fk.frame_views()
+        self._place_frames = self.fk.frames_call()  # the Pinocchio call that writes them
         self._support_arrays = (
             left, right, left_rotation, right_rotation, ankles[0], ankles[1], self._params,
             self._state, self._ticks,
@@ -596,6 +601,7 @@ class Stabilizer:
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
         names |= {"_limits", "_qdd", "_previous", "_feet_rows", "_wrench_rows", "_support_arrays"}
+        names.add("_place_frames")  # a Pinocchio function bound to the measured data
         names.add("expected_zmp_offset")
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
@@ -659,7 +665,7 @@ class Stabilizer:
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q, momentum = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
         legs = self.legs
-        accel_leg = legs.accel_leg(swing)
+        accel_leg = legs.accel_legs[swing]  # legs.accel_leg(swing)
         qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles, momentum)
         kp, kd, tau = legs.command(  # 7.
             swing, accel_leg, self._state, self._share, self._wrench_rows, self._qdd
@@ -676,8 +682,7 @@ class Stabilizer:
         the torso's targets, the planned wrenches of step 7, the ankle moments of step 3 (the
         ankle axes times them are the torques: ``LegServos.command``) and what step 6's world
         correction does this tick."""
-        # the measured frames placed, in the views ``_support_arrays`` holds
-        frames = self.fk.place_frames()
+        self._place_frames()  # the measured frames, in the views ``_support_arrays`` holds
         force, zmp = sensors.foot_force, command.zmp_desired
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
@@ -686,7 +691,7 @@ class Stabilizer:
                 *self._support_arrays,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
-            ((left, left_rotation), (right, right_rotation)), ankles = frames
+            ((left, left_rotation), (right, right_rotation)), ankles = self.fk.frame_views()
             dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
             params, state, ticks = self._params, self._state, self._ticks
             total = contact_and_distribution(

@@ -432,6 +432,12 @@ class MeasuredKinematics:
         gravity = partial(pin.computeGeneralizedGravity, model, data, q)
         return gravity, partial(pin.rnea, model, data, q, self._v0, self._a), left, right
 
+    def frames_call(self) -> Callable[[], None]:
+        """``place_frames``' Pinocchio call bound to its arguments (its views: ``frame_views``),
+        for a caller that places the frames each tick without the method; on this object's
+        data (a copy's is the copy's ``frames_call``)."""
+        return partial(pin.updateFramePlacements, self._model, self._data)
+
     @property
     def joint_acceleration(self) -> NDArray[np.float64]:
         """The joints' part of the acceleration ``gravity_and_inertia`` and ``leg_calls``' RNEA
