@@ -642,7 +642,7 @@ class Stabilizer:
         (m g), the median of the last three ticks' (per axis). It lags the command by one to two
         ticks; the controller adds part of it to the ZMP it asks for
         (``controller.momentum_feedforward``). Returns the momentum [N m s] and the filter's
-        mode (``stabilizer_kernels.momentum_offset``, which the joint kernel runs: the rate,
+        mode (``stabilizer_kernels.joint_targets``' ``momentum_mode``: the kernel forms the rate,
         the median and ``expected_zmp_offset``).
 
         The median: a target that jumps (a stance sole latched where it landed, a swing sole

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.fma import fma
-from walker.jit import inline, kernel
+from walker.jit import kernel
 from walker.kinematics.lapack import gemv_into
 
 __all__ = [
@@ -64,7 +64,6 @@ __all__ = [
     "torques_and_targets",
     "support",
     "world_modes",
-    "momentum_offset",
     "joint_targets",
     "leg_commands",
 ]
@@ -169,7 +168,7 @@ ROW_WRENCHES = 22  # four rows, read as two of six: the planned ground wrenches 
 # step 6's world correction this tick (``world_modes``): the DCM fade and the free feet's
 # release factor (a pair), and the share of its Gauss-Newton step each leg takes
 ROW_WORLD, ROW_RATES = 26, 27
-# the expected ZMP offset's filter (``MomentumOffset``'s state, ``momentum_offset``): the last
+# the expected ZMP offset's filter (``MomentumOffset``'s state, ``joint_targets``'): the last
 # commanded angular momentum [N m s], the last three ticks' raw offsets (oldest first, x y) and
 # the filtered offset [m] (a pair: the array the controller reads)
 ROW_MOMENTUM, ROW_RECENT, ROW_EXPECTED = 28, 29, 32
@@ -265,46 +264,6 @@ def _np_least(a: float, b: float) -> float:
 def _np_most(a: float, b: float) -> float:
     """``np.maximum(a, b)``: ``a`` unless ``b`` is larger (NaN ``a`` wins)."""
     return a if (a >= b or a != a) else b
-
-
-@kernel
-def _median3(a: float, b: float, c: float) -> float:
-    """The middle one of three numbers, as ``walker.fullbody.stabilizer._median3`` picks it."""
-    low, high = (b if b < a else a), (b if b > a else a)
-    middle = c if c < high else high
-    return middle if middle > low else low
-
-
-@inline
-def momentum_offset(
-    momentum: NDArray[np.float64], mode: int, params: NDArray, state: NDArray[np.float64],
-    ticks: NDArray[np.int64],
-) -> None:  # fmt: skip
-    """``MomentumOffset.update`` on the tables ``state`` and ``ticks`` (``state_views``:
-    ``momentum``, ``recent``, ``momentum_held``), the offset into ``expected`` when there is
-    one: with ``mode`` ``MOMENTUM_GIVEN`` the commanded motion's angular ``momentum`` (3) [N m
-    s], with ``MOMENTUM_NONE`` none (the filter forgets its last one), with ``MOMENTUM_KEPT``
-    nothing happens. The rate over the tick, ``(-Ldot_y, Ldot_x) / (m g)``, in the floats and
-    the order of ``MomentumOffset.update_floats``."""
-    if mode == MOMENTUM_NONE:
-        ticks[TICK_MOMENTUM, 0] = 0
-        return
-    if mode != MOMENTUM_GIVEN:
-        return
-    last = ROW_MOMENTUM
-    if ticks[TICK_MOMENTUM, 0]:
-        scale = params[P_MOMENTUM_SCALE]
-        rate_x = (momentum[0] - state[last, 0]) * scale
-        rate_y = (momentum[1] - state[last, 1]) * scale
-        r = ROW_RECENT
-        for e in range(2):
-            state[r, e], state[r + 1, e] = state[r + 1, e], state[r + 2, e]
-        state[r + 2, 0], state[r + 2, 1] = -rate_y, rate_x
-        for e in range(2):
-            state[ROW_EXPECTED, e] = _median3(state[r, e], state[r + 1, e], state[r + 2, e])
-    for e in range(3):
-        state[last, e] = momentum[e]
-    ticks[TICK_MOMENTUM, 0] = 1
 
 
 @kernel
@@ -555,8 +514,8 @@ def joint_targets(
     params: NDArray, index: NDArray[np.int64], joints: NDArray[np.float64],
     state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> None:  # fmt: skip
-    """Step 6's expected ZMP offset (``momentum_offset`` of ``momentum`` and ``momentum_mode``),
-    leg world correction and the command's ramp, in the rows of ``out`` and of the
+    """Step 6's expected ZMP offset, leg world correction and the command's ramp, in the rows
+    of ``out`` and of the
     stabilizer's joint table ``joints`` (``joint_views``): ``q`` (``out[0]``) the IK's joints
     with each leg's offset (with the world correction on, ``offsets`` updated by the leg's
     mode, its rate times its row of ``steps`` and the releases: ``modes``, ``rates`` and
@@ -564,9 +523,30 @@ def joint_targets(
     joint); ``qd`` (``out[1]``) its velocity from the last tick's targets over the tick,
     ``qdd`` its acceleration from their velocity (0 without one: ``has_qd_prev``), both rows
     of ``previous`` then this tick's ``q`` and ``qd``. With ``accel_leg`` >= 0, ``accel`` is
-    ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
+    ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia). The offset:
+    ``MomentumOffset.update``'s floats into ``expected`` (the tables' ``momentum``, ``recent``,
+    ``momentum_held``) for ``momentum_mode`` ``MOMENTUM_GIVEN`` (the commanded angular
+    ``momentum`` [N m s]), ``MOMENTUM_NONE`` (none: forget the last), ``MOMENTUM_KEPT``."""
     p = params
-    momentum_offset(momentum, momentum_mode, params, state, ticks)
+    # the expected ZMP offset (``MomentumOffset.update`` on ``momentum``, ``momentum_mode``)
+    last = ROW_MOMENTUM
+    if momentum_mode == MOMENTUM_NONE:  # the filter forgets its last momentum
+        ticks[TICK_MOMENTUM, 0] = 0
+    elif momentum_mode == MOMENTUM_GIVEN:
+        if ticks[TICK_MOMENTUM, 0]:  # the rate over the tick, (-Ldot_y, Ldot_x) / (m g)
+            scale, r = p[P_MOMENTUM_SCALE], ROW_RECENT
+            rate_x = (momentum[0] - state[last, 0]) * scale
+            rate_y = (momentum[1] - state[last, 1]) * scale
+            for e in range(2):
+                state[r, e], state[r + 1, e] = state[r + 1, e], state[r + 2, e]
+            state[r + 2, 0], state[r + 2, 1] = -rate_y, rate_x
+            for e in range(2):  # the middle one of the three (``stabilizer._median3``)
+                a, b, c = state[r, e], state[r + 1, e], state[r + 2, e]
+                low, high = (b if b < a else a), (b if b > a else a)
+                middle = c if c < high else high
+                state[ROW_EXPECTED, e] = middle if middle > low else low
+        state[last, 0], state[last, 1], state[last, 2] = momentum[0], momentum[1], momentum[2]
+        ticks[TICK_MOMENTUM, 0] = 1
     n = q_ik.shape[0]
     for j in range(n):
         out[0, j] = q_ik[j]
