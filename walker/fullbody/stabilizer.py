@@ -141,6 +141,7 @@ from walker.walking_state import SWING_SIDE
 __all__ = ["StabilizerGains", "Stabilizer", "MomentumOffset", "yaw_rotation"]
 
 _SIDES = (1, -1)  # left, right: the planner's LEFT / RIGHT
+_FLAT_SOLES = (IDENTITY_ROTATION, IDENTITY_ROTATION)  # the soles' targets without headings
 # the feet (0 left, 1 right) with a share of the load, by (left has one) + 2 (right has one)
 _LOADED = ([], [0], [1], [0, 1])
 
@@ -723,18 +724,17 @@ class Stabilizer:
         within the tick), turned as the plan turns or as a latched foot was measured, and the
         torso's."""
         feet = self._feet_rows
-        soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
-        if self.heading_tracking:
-            soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
+        if not self.heading_tracking:  # flat soles (a latched one too), the torso's tilt only
+            return feet, _FLAT_SOLES, self._torso if self._torso_on else IDENTITY_ROTATION
+        soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
         left_held, right_held = self._held_on.tolist()
         if left_held:
             soles[0] = self._held_rotation[0]
         if right_held:
             soles[1] = self._held_rotation[1]
         torso = self._torso if self._torso_on else IDENTITY_ROTATION
-        if self.heading_tracking:  # the tilt correction is about the heading's axes
-            torso = yaw_rotation(command.heading) @ torso
-        return feet, soles, torso
+        # the tilt correction is about the heading's axes
+        return feet, soles, yaw_rotation(command.heading) @ torso
 
     def _kinematics(self, swing, command, feet, soles, torso, q_prev):
         """Step 6, one warm-started IK iteration; on unreachable targets the last joint targets
