@@ -301,3 +301,30 @@ def test_a_bound_leg_correction_is_sole_correction_on_the_same_arguments_bit_for
             assert not np.shares_memory(mine, steps[foot])
             assert np.array_equal(_bits(mine), _bits(expected))
     assert (held > 0) == limited
+
+
+def test_the_bound_leg_calls_are_the_measured_kinematics_methods_bit_for_bit(stabilizer):
+    """``leg_calls`` and ``frames_call`` (the stabilizer's per-tick Pinocchio calls, bound to
+    their arguments) give ``gravity``, ``gravity_and_inertia``, ``sole_jacobian`` and
+    ``place_frames``' floats; a copy's are on the copy's data."""
+    rng = np.random.default_rng(37)
+    for fk in _measured(stabilizer, rng):
+        gravity, inertia, left, right = fk.leg_calls()
+        place = fk.frames_call()
+        acceleration = rng.normal(size=fk.joint_acceleration.size)
+        expected = fk.gravity_and_inertia(acceleration).copy()
+        fk.joint_acceleration[:] = acceleration
+        assert np.array_equal(_bits(inertia()[6:]), _bits(expected))
+        expected = fk.gravity().copy()
+        assert np.array_equal(_bits(gravity()[6:]), _bits(expected))
+        for foot, call in enumerate((left, right)):
+            expected = fk.sole_jacobian(foot).copy()
+            assert np.array_equal(_bits(call()), _bits(expected))
+        ((sole, _), _), _ = fk.frame_views()
+        before = sole.copy()
+        sole[:] = np.nan  # placed again by the bound call
+        place()
+        assert np.array_equal(_bits(sole), _bits(before))
+    twin = copy.deepcopy(fk)
+    assert all(call.args[1] is twin._data for call in twin.leg_calls())
+    assert twin.frames_call().args[1] is twin._data
