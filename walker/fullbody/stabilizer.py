@@ -96,9 +96,10 @@ no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 
 Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
 (steps 1 to 5 and what the legs' world correction does this tick in one call, the expected ZMP
-offset's filter, the correction and the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
-products NumPy gives to BLAS run between them, so that a walk logs the same bits with numba as
-without (``WALKER_NO_JIT=1``).
+offset's filter, the correction and the ramp in one, the leg servos in one) on arrays allocated
+once; Pinocchio's kinematics (its calls bound once to their arguments) and the products NumPy
+gives to BLAS run between them, so that a walk logs the same bits with numba as without
+(``WALKER_NO_JIT=1``).
 """
 
 from __future__ import annotations
@@ -561,6 +562,7 @@ class Stabilizer:
         (``stabilizer_kernels.new_joint_table``: the joint limits, accelerations, the legs'
         world offsets and steps)."""
         self._state, self._ticks = new_state()
+        self._no_momentum = np.zeros(3)  # the offset filter's argument on a tick without one
         self._joint_table = new_joint_table(self._limits.shape[1])
         self._leg_width = self.world.offsets.shape[1]
         joint_views(self._joint_table, self._leg_width)["limits"][:] = self._limits
@@ -595,7 +597,6 @@ class Stabilizer:
         # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6),
         # written within the tick into this array, which the controller reads
         self.expected_zmp_offset = self._expected
-        self._no_momentum = np.zeros(3)  # the filter's argument on a tick without one
 
     def __getstate__(self) -> dict:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
@@ -666,7 +667,7 @@ class Stabilizer:
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q, momentum = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
         legs = self.legs
-        accel_leg = legs.accel_legs[swing]  # legs.accel_leg(swing)
+        accel_leg = legs.accel_legs[swing]  # ``legs.accel_leg(swing)``, looked up
         qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles, momentum)
         kp, kd, tau = legs.command(  # 7.
             swing, accel_leg, self._state, self._share, self._wrench_rows, self._qdd
