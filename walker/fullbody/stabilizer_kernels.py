@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.fma import fma
-from walker.jit import kernel
+from walker.jit import inline, kernel
 from walker.kinematics.lapack import gemv_into
 
 __all__ = [
@@ -290,6 +290,9 @@ def force_difference(
     return dz
 
 
+_force_difference = inline(force_difference.py_func)  # compiled into torques_and_targets
+
+
 @kernel
 def contact_and_distribution(
     swing: int, force: NDArray[np.float64],
@@ -335,7 +338,7 @@ def contact_and_distribution(
         )
         state[ROW_CONTACT, i] = measured
     if p[P_WORLD_ON]:  # 6.: the DCM fade, each leg's mode and the share of its step it takes
-        world = world_modes(swing, dcm_estimate, dcm_reference, force, ticks[TICK_STANCE], params)
+        world = _world_modes(swing, dcm_estimate, dcm_reference, force, ticks[TICK_STANCE], params)
         state[ROW_WORLD, 0], state[ROW_WORLD, 1] = world[0], world[1]
         ticks[TICK_MODES, 0], ticks[TICK_MODES, 1] = world[2], world[3]
         state[ROW_RATES, 0], state[ROW_RATES, 1] = world[4], world[5]
@@ -401,7 +404,7 @@ def torques_and_targets(
     else:
         state[ROW_SHARE, 0] = 1.0 if swing == -1 else 0.0
         state[ROW_SHARE, 1] = 1.0 if swing == 1 else 0.0
-    dz = force_difference(  # 4.
+    dz = _force_difference(  # 4.
         params[P_DIFFERENCE:P_DIFFERENCE_END], state[ROW_DIFFERENCE], swing == 0 and total > 0,
         alpha, force[0, 2], force[1, 2],
     )  # fmt: skip
@@ -444,6 +447,12 @@ def torques_and_targets(
     return dz
 
 
+# the two compiled into ``support`` itself: a call between kernels passes each array's
+# reference count and struct, which for their two dozen arrays cost what the dispatch saved
+_contact_and_distribution = inline(contact_and_distribution.py_func)
+_torques_and_targets = inline(torques_and_targets.py_func)
+
+
 @kernel
 def support(
     swing: int, force: NDArray[np.float64], zmp: NDArray[np.float64],
@@ -460,11 +469,11 @@ def support(
     points of the feet that may carry load read beforehand. The tick's sensor readings and
     command come first, then the arrays that persist (the measured soles' and ankles'
     placements, views of the measured kinematics' data, and the stabilizer's). Returns dz [m]."""
-    total = contact_and_distribution(
+    total = _contact_and_distribution(
         swing, force, left_position, right_position, left_rotation, right_rotation, zmp,
         dcm_estimate, dcm_reference, params, state, ticks,
     )  # fmt: skip
-    return torques_and_targets(
+    return _torques_and_targets(
         swing, total, force, left_ankle, right_ankle, zmp, com_desired, left_foot, right_foot,
         base_rotation, params, state, ticks,
     )  # fmt: skip
@@ -505,6 +514,9 @@ def world_modes(
         else:
             right_mode, right_rate = mode, rate
     return fade, free_release, left_mode, right_mode, left_rate, right_rate
+
+
+_world_modes = inline(world_modes.py_func)  # compiled into contact_and_distribution itself
 
 
 @kernel
@@ -642,7 +654,7 @@ def leg_commands(
     )  # fmt: skip
 
 
-@kernel
+@inline
 def _fixed_legs(
     feedforward: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
     tau: NDArray[np.float64], index: NDArray[np.int64], weights: NDArray[np.float64],
@@ -667,7 +679,7 @@ def _fixed_legs(
         tau[j] += feedforward[j]
 
 
-@kernel
+@inline
 def _scheduled_legs(
     swing: int, gravity: NDArray[np.float64], generalized: NDArray[np.float64],
     kp: NDArray[np.float64], kd: NDArray[np.float64],
