@@ -265,22 +265,24 @@ class Walk:
         planar, poses = self._log.planar, self._log.poses
         (phase_log, heading_reference_log, swing_log, state_log, outside_log, push_log,
          qpos_log) = self._log.tick_buffers()  # fmt: skip
-        com_rows, dcm_rows = (
-            planar[:, PLANAR_SLOT["com_measured"]],
-            planar[:, PLANAR_SLOT["dcm_measured"]],
-        )
+        slot = PLANAR_SLOT
+        com_rows, dcm_rows = planar[:, slot["com_measured"]], planar[:, slot["dcm_measured"]]
         measured, record, packed = _tick_recorders(self.backend, sim)
         filled = False  # whether this tick's measured rows are written
         substeps, omega = self._substeps, ctrl.omega
-        true, prev_swing, landed_step = self._true, self._prev_swing, self._landed_step
+        prev_swing, landed_step = self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
+        step, measure, failed = sim.step, sim.measure, sim.failure
+        expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
+        # the state the next tick measures; a packed backend's record is live, one for every
+        # tick (a fork's backend is a copy: its own), measured again only for its headings (at
+        # a landing, at the end), its block what the compiled log reads
+        true = self._true if packed is None else measure()
+        truth = None if packed is None else true.com.base
         # the simulator's own configuration (a view, read after each step) if it lends one;
         # none logged: an empty one
         qpos_now = getattr(sim, "qpos_view", None) if qpos_log.shape[1] else np.empty(0)
-        step, measure, failed = sim.step, sim.measure, sim.failure
-        expected_offset, foot_forces = sim.expected_zmp_offset, sim.foot_forces
-        tick = self._tick
-        schedule = ctrl.schedule  # its n_ticks: the walk's ticks under its present timing
+        tick, schedule = self._tick, ctrl.schedule  # its n_ticks: the walk's as timed now
         while tick < stop:
             if tick == schedule.n_ticks:  # the walk's steps were shortened: it is over already
                 self._over = True
@@ -297,42 +299,40 @@ class Walk:
             cmd = ctrl.update(tick, meas)
             phase_log[tick] = cmd.phase
             heading_reference_log[tick] = cmd.heading
-            swing_log[tick] = cmd.swing_side
+            swing_log[tick] = swing = cmd.swing_side
             state_log[tick] = cmd.walking_state
-            outside_log[tick] = cmd.demand_outside_support
-            if cmd.demand_outside_support and demand_left_time is None:
+            outside_log[tick] = outside = cmd.demand_outside_support
+            if outside and demand_left_time is None:
                 demand_left_time = cmd.time
-            first = tick * substeps
-            if pushes.acts_during(first, substeps):  # else the mean force is zero, as preallocated
-                push_log[tick] = np.mean(
-                    [pushes.force_at(first + i) for i in range(substeps)], axis=0
-                )
+            if pushes.acts_during(tick * substeps, substeps):  # else zero, as preallocated
+                push_log[tick] = _mean_push(pushes, tick * substeps, substeps)
             step(cmd, pushes)
-            after = measure()
             qpos = sim.qpos if qpos_now is None else qpos_now
             if packed is not None:  # the controller's block: its command's arrays' base
                 packed(
                     planar, poses, qpos_log, tick, cmd.zmp_reference.base, cmd.dcm_preview,
-                    after.com.base, qpos, omega, noise,
+                    truth, qpos, omega, noise,
                 )  # fmt: skip
                 filled = True
             else:
-                _record_fields(record, planar, poses, qpos_log, tick, cmd, after, qpos)
-            if prev_swing != 0 and cmd.swing_side != prev_swing:  # the swing foot has just landed
-                self._record_landing(landed_step, cmd.time, prev_swing, after)
+                true = measure()
+                _record_fields(record, planar, poses, qpos_log, tick, cmd, true, qpos)
+            if prev_swing != 0 and swing != prev_swing:  # the swing foot has just landed
+                self._record_landing(
+                    landed_step, cmd.time, prev_swing, true if packed is None else measure()
+                )
                 landed_step += 1
-            true = after
-            prev_swing = cmd.swing_side
+            prev_swing = swing
             tick += 1
             failure = failed()
             if failure is not None:
-                self._status, self._reason = failure
-                self._fail_time = tick * ctrl.dt
+                self._status, self._reason, self._fail_time = (*failure, tick * ctrl.dt)
                 self._over = True
                 break
         self._over = self._over or tick >= self._n
         self._tick, self._true, self._prev_swing, self._landed_step, self._demand_left_time = (
-            tick, true, prev_swing, landed_step, demand_left_time,
+            tick, true if packed is None else measure(), prev_swing, landed_step,
+            demand_left_time,
         )  # fmt: skip
         self._wall += _time.perf_counter() - wall0
 
@@ -408,6 +408,11 @@ def _backend_and_controller(
         if settled is not None:
             settled()
     return sim, ctrl, _time.perf_counter() - t0
+
+
+def _mean_push(pushes: PushSchedule, first: int, substeps: int) -> NDArray[np.float64]:
+    """The mean push force [N] (3,) over the ``substeps`` physics steps from ``first``."""
+    return np.mean([pushes.force_at(first + i) for i in range(substeps)], axis=0)
 
 
 def _record_fields(record, planar, poses, qpos_log, tick: int, cmd, after: TrueState, qpos) -> None:
