@@ -10,6 +10,7 @@ import pytest
 from walker.sim import mujoco_kernels as k
 from walker.sim.mujoco_kernels import (
     after_tick,
+    after_tick_at,
     impedance_controls,
     read_tick,
     servo_controls,
@@ -293,4 +294,58 @@ def test_after_tick_compiles_once_for_the_robot_s_contacts_however_many():
         mujoco.mj_forward(m, d)
         robot._after_tick()
     assert d.ncon == 0
-    assert {str(signature[-1]) for signature in after_tick.signatures} == {"array(int32, 2d, A)"}
+    assert {str(s[-1]) for s in after_tick_at.signatures} == {"array(int32, 2d, A)"}
+
+
+def _walked_robot(name: str, ticks: int, pushed: bool):
+    """A ``name`` robot after ``ticks`` control ticks of a walk (a push on the left foot over
+    them with ``pushed``): MjData arrays of a tick, contacts and all."""
+    from walker import load_scenario
+    from walker.runner import Walk
+
+    foot = load_scenario(name).robot_model.feet[0].body
+    push = ["pushes.0.time=0.3", "pushes.0.duration=0.5", "pushes.0.force=[40,20,5]"]
+    scenario = load_scenario(name, [*push, f"pushes.0.point='{foot}'"] if pushed else [])
+    walk = Walk(scenario, "mujoco")
+    walk.run_until(ticks * scenario.controller.control_dt)
+    return walk.simulator.robot
+
+
+@pytest.mark.parametrize(
+    ("name", "ticks", "pushed"),
+    [("ten_steps", 40, False), ("humanoid_ten_steps", 70, False), ("ten_steps", 80, True)],
+    ids=("biped", "humanoid", "biped-foot-pushed"),
+)
+def test_after_tick_at_reads_the_robot_s_data_where_it_is_as_after_tick_takes_it(
+    name, ticks, pushed
+):
+    """The address table's arrays are the MjData's own: the same floats and code, bit for bit,
+    compiled and as Python (which makes the arrays through ctypes)."""
+    robot = _walked_robot(name, ticks, pushed)
+    d = robot.data
+    geoms = d.contact.geom
+    assert geoms.shape[0] >= 2
+    expected = robot._tick_floats.copy()
+    code = after_tick.py_func(
+        d.subtree_com, d.subtree_linvel, d.cfrc_ext, d.xfrc_applied, d.xipos, d.xpos, d.xmat,
+        d.site_xpos, d.site_xmat, d.subtree_angmom[robot._base], d.qpos, d.qvel,
+        d.warning.number, robot._tick_ints, expected, geoms,
+    )  # fmt: skip
+    for fn in (after_tick_at, after_tick_at.py_func):
+        floats = robot._tick_floats.copy()
+        assert fn(robot._addresses, robot._tick_ints, floats, geoms) == code
+        assert floats.tobytes() == expected.tobytes()
+    d.warning.number[3] = 1  # a warning counts, read through the table
+    for fn in (after_tick_at, after_tick_at.py_func):
+        assert fn(robot._addresses, robot._tick_ints, robot._tick_floats.copy(), geoms) == -2
+    d.warning.number[3] = 0
+
+
+def test_a_copied_robot_s_table_is_its_own_data_s():
+    import copy
+
+    robot = _walked_robot("ten_steps", 5, False)
+    twin = copy.deepcopy(robot)
+    assert twin._addresses[k.QPOS_AT] == twin.data.qpos.__array_interface__["data"][0]
+    assert twin._addresses[k.QPOS_AT] != robot._addresses[k.QPOS_AT]
+    assert (twin._addresses[k.NBODY :] == robot._addresses[k.NBODY :]).all()

@@ -53,7 +53,8 @@ from walker.interfaces import (
 )
 from walker.scenario import Scenario
 from walker.sim import mujoco_kernels as k
-from walker.sim.mujoco_kernels import after_tick, impedance_controls, servo_controls
+from walker.sim.memory import address_of
+from walker.sim.mujoco_kernels import after_tick_at, impedance_controls, servo_controls
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
 __all__ = ["MujocoRobot", "MIN_BASE_HEIGHT"]
@@ -123,11 +124,10 @@ class MujocoRobot:
     # the tuples of them (made again on a copy, whose data, model and arrays are new)
     _DATA_VIEWS = (
         "_joint_q", "_joint_qd", "_base_position", "_base_xmat", "_base_rotation",
-        "_base_omega", "_base_angmom", "_warnings",
-        "_qpos", "_qvel", "_ctrl", "_act", "_subtree_com", "_cfrc_ext", "_xfrc_applied",
-        "_xipos", "_site_xpos", "_xpos", "_foot_force", "_foot_moment", "_zmp", "_zmp_offset",
-        "_contact_row", "_vertical", "_subtree_linvel", "_xmat", "_site_xmat",
+        "_base_omega", "_base_angmom", "_warnings", "_qpos", "_qvel", "_ctrl", "_act",
+        "_foot_force", "_foot_moment", "_zmp", "_zmp_offset", "_contact_row", "_vertical",
         "_gainprm", "_biasprm", "_apply_args", "_after_args", "_readings", "_state", "_yaws",
+        "_addresses",
     )  # fmt: skip
 
     def _make_views(self) -> None:
@@ -145,10 +145,6 @@ class MujocoRobot:
         self._warnings = d.warning.number
         # whole arrays the kernels take each tick (each ``data.x`` makes a new view, ~0.3 us)
         self._qpos, self._qvel, self._ctrl, self._act = d.qpos, d.qvel, d.ctrl, d.act
-        self._subtree_com, self._cfrc_ext = d.subtree_com, d.cfrc_ext
-        self._xfrc_applied, self._xipos, self._site_xpos = d.xfrc_applied, d.xipos, d.site_xpos
-        self._xpos, self._xmat, self._site_xmat = d.xpos, d.xmat, d.site_xmat
-        self._subtree_linvel = d.subtree_linvel
         # the model's (a copy has its own model too)
         self._gainprm, self._biasprm = self.model.actuator_gainprm, self.model.actuator_biasprm
         # views of the robot's own tick array (made again on a copy, whose array is new)
@@ -172,12 +168,8 @@ class MujocoRobot:
                 self._qpos, self._qvel, self._ctrl, self._half_tick, self._joint_ints,
                 self._joint_floats,
             )  # fmt: skip
-        self._after_args = (
-            self._subtree_com, self._subtree_linvel, self._cfrc_ext, self._xfrc_applied,
-            self._xipos, self._xpos, self._xmat, self._site_xpos, self._site_xmat,
-            self._base_angmom, self._qpos, self._qvel, self._warnings, self._tick_ints,
-            self._tick_floats,
-        )  # fmt: skip
+        self._addresses = _data_addresses(self)  # after_tick's arrays: where they are
+        self._after_args = (self._addresses, self._tick_ints, self._tick_floats)
         # fewer than two contacts go through this (1, 2) view, strided as MuJoCo's are
         self._contact_row = np.zeros((1, 4), dtype=np.int32)[:, ::2]
         self._state = true_state_of(floats)  # truth(): its arrays live, its floats refreshed
@@ -353,13 +345,14 @@ class MujocoRobot:
     def _after_tick(self) -> int:
         """The feet's wrenches (the force/torque sensors' readings, moved to the sole points),
         the ZMP of their sum, the momentum's ZMP offset (-Ldot_y, Ldot_x) / (m g) and what
-        ended the tick (``walker.sim.mujoco_kernels.after_tick``: its code)."""
+        ended the tick (``walker.sim.mujoco_kernels.after_tick_at`` on the data's table: its
+        code)."""
         geoms = self.data.contact.geom
         if geoms.shape[0] < 2:  # numpy calls this view contiguous: copied to a strided one
             row = self._contact_row
             row[0] = geoms[0] if geoms.shape[0] else self._no_contact
             geoms = row
-        return after_tick(*self._after_args, geoms)
+        return after_tick_at(*self._after_args, geoms)
 
 
 class _Settle:
@@ -398,6 +391,33 @@ def _tick_arrays(robot: MujocoRobot, com_height: float) -> tuple[NDArray, NDArra
     floats[k.WEIGHT] = robot._mass * GRAVITY
     floats[k.MIN_BASE_HEIGHT] = MIN_BASE_HEIGHT * com_height
     return ints, floats
+
+
+def _data_addresses(robot: MujocoRobot) -> NDArray[np.int64]:
+    """``after_tick_at``'s table (``mujoco_kernels.ADDRESSES``) of ``robot``'s data: the
+    addresses of the arrays ``after_tick`` reads and their sizes.
+
+    Raises:
+        ValueError: an array is not laid out as the kernel reads it (C order; the warnings as
+            (lastinfo, number) int32 pairs).
+    """
+    d = robot.data
+    arrays = (
+        d.subtree_com, d.subtree_linvel, d.cfrc_ext, d.xfrc_applied, d.xipos, d.xpos, d.xmat,
+        d.site_xpos, d.site_xmat, robot._base_angmom, d.qpos, d.qvel,
+    )  # fmt: skip
+    warning = d.warning
+    pairs = (warning.lastinfo.strides, warning.number.strides) == ((8,), (8,)) and address_of(
+        warning.number
+    ) == address_of(warning.lastinfo) + 4
+    if not (pairs and all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays)):
+        raise ValueError("MjData's arrays are not laid out as after_tick_at reads them")
+    out = np.zeros(k.ADDRESSES, dtype=np.int64)
+    out[: k.WARNING] = [address_of(a) for a in arrays]
+    out[k.WARNING] = address_of(warning.lastinfo)
+    m = robot.model
+    out[k.NBODY :] = (m.nbody, m.nsite, m.nq, m.nv, warning.number.size)
+    return out
 
 
 def _copied_readings(robot: MujocoRobot) -> SensorReadings:

@@ -11,7 +11,8 @@ the arguments that are the same every tick come first, for the caller to keep as
 tick's readings and constants in one float array (``TICK_FLOATS`` entries at the offsets below)
 and its body, site and geom indices in one int array (``BAD_GEOMS`` + ngeom entries); a joint's
 actuator indices and limits in one row of a (joints, ``JOINT_INTS``) int and a (joints,
-``JOINT_FLOATS``) float table.
+``JOINT_FLOATS``) float table. The tick's readings (``after_tick_at``) take MuJoCo's arrays as
+one table of their addresses (``ADDRESSES``, ``walker.sim.memory``): four arguments, not sixteen.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.jit import inline, kernel
+from walker.sim.memory import floats_at, int32s_at
 
 __all__ = [
     "BAD_GEOMS",
@@ -45,7 +47,9 @@ __all__ = [
     "YAWS",
     "ZMP",
     "ZMP_OFFSET",
+    "ADDRESSES",
     "after_tick",
+    "after_tick_at",
     "impedance_controls",
     "read_tick",
     "servo_controls",
@@ -81,6 +85,13 @@ JOINT_INTS = 5
 # ... and the servo's gains, gear and control range, the joint's range, the last gains written
 SERVO_KP, SERVO_KV, GEAR, CTRL_LOWER, CTRL_UPPER, LOWER, UPPER, LAST_KP, LAST_KD = range(9)
 JOINT_FLOATS = 9
+# ``after_tick_at``'s table (``walker.sim.memory``): the addresses of the MjData arrays
+# ``after_tick`` reads, in its argument order (the root's subtree angular momentum is one row of
+# ``subtree_angmom``; the warnings' counts are the second int32 of each ``warning`` struct,
+# which starts with its ``lastinfo``), then the sizes they have
+(SUBTREE_COM, SUBTREE_LINVEL, CFRC_EXT, XFRC_APPLIED, XIPOS, XPOS, XMAT, SITE_XPOS, SITE_XMAT,
+ ANGMOM, QPOS_AT, QVEL_AT, WARNING, NBODY, NSITE, NQ, NV, NWARNING) = range(18)  # fmt: skip
+ADDRESSES = 18
 
 
 @inline
@@ -250,7 +261,7 @@ def impedance_controls(
         ctrl[a] = qd_des[i]
 
 
-@kernel
+@inline
 def after_tick(
     subtree_com: NDArray[np.float64],
     subtree_linvel: NDArray[np.float64],
@@ -286,6 +297,8 @@ def after_tick(
     ``geoms`` is (contacts, 2), strided in MuJoCo's contact structs: a caller passes a view of
     the same layout when there are fewer than two (numpy calls such a view contiguous, and
     numba would compile the kernel again for it).
+
+    Inlined into ``after_tick_at``, the call a tick makes: the kernels' tests call it too.
     """
     read_tick(subtree_com, cfrc_ext, xfrc_applied, xipos, site_xpos, ints, floats)
     period, weight = floats[PERIOD], floats[WEIGHT]
@@ -322,3 +335,35 @@ def after_tick(
     if xpos[root, 2] < floats[MIN_BASE_HEIGHT]:
         return -4
     return -1
+
+
+@kernel
+def after_tick_at(
+    addresses: NDArray[np.int64],
+    ints: NDArray[np.intp],
+    floats: NDArray[np.float64],
+    geoms: NDArray[np.int32],
+) -> int:
+    """``after_tick`` on the MjData arrays at ``addresses`` (the ``ADDRESSES`` table: where
+    they are and their sizes), with ``ints``, ``floats`` and ``geoms`` as ``after_tick``
+    takes them: four arguments to unbox a tick, not sixteen."""
+    a = addresses
+    nbody, nsite = a[NBODY], a[NSITE]
+    return after_tick(
+        floats_at(a[SUBTREE_COM], (nbody, 3)),
+        floats_at(a[SUBTREE_LINVEL], (nbody, 3)),
+        floats_at(a[CFRC_EXT], (nbody, 6)),
+        floats_at(a[XFRC_APPLIED], (nbody, 6)),
+        floats_at(a[XIPOS], (nbody, 3)),
+        floats_at(a[XPOS], (nbody, 3)),
+        floats_at(a[XMAT], (nbody, 9)),
+        floats_at(a[SITE_XPOS], (nsite, 3)),
+        floats_at(a[SITE_XMAT], (nsite, 9)),
+        floats_at(a[ANGMOM], (3,)),
+        floats_at(a[QPOS_AT], (a[NQ],)),
+        floats_at(a[QVEL_AT], (a[NV],)),
+        int32s_at(a[WARNING], (a[NWARNING], 2))[:, 1],
+        ints,
+        floats,
+        geoms,
+    )
