@@ -1,5 +1,6 @@
 """The full body's per-tick log call: ``record_packed`` against ``record_tick`` and
-``fill_measured``, the functions it inlines, and the packed true state it reads."""
+``fill_measured``, the functions it inlines, and the packed true state it reads; ``record_at``,
+the call a tick makes, against ``record_packed`` and the scalar stores, on its address table."""
 
 from __future__ import annotations
 
@@ -77,3 +78,50 @@ def test_the_command_block_s_first_planar_signals_are_the_command_s_in_log_order
         "zmp_reference", "zmp_demand", "zmp_desired", "com_reference", "dcm_reference",
         "com_estimate", "dcm_estimate", "com_command",
     )  # fmt: skip
+
+
+def _tick_buffers():
+    """The five per-tick buffers ``record_at`` writes besides ``record_packed``'s."""
+    return (
+        np.zeros(TICKS, dtype=np.int64), np.full(TICKS, np.nan), np.zeros(TICKS, dtype=np.int64),
+        np.zeros(TICKS, dtype=np.int64), np.zeros(TICKS, dtype=bool),
+    )  # fmt: skip
+
+
+def test_record_at_is_record_packed_and_the_command_s_scalars_on_the_table_s_arrays():
+    from walker.runner_kernels import log_table, record_at, record_packed
+
+    rng = np.random.default_rng(8)
+    noise = rng.normal(0.0, 1e-3, size=(TICKS, 2, 2))
+    for tick in (0, 12, TICKS - 1):
+        command, dcm_preview, truth, qpos = _tick(rng)
+        block = np.concatenate([truth, rng.normal(size=5)])  # the robot's block goes on
+        scalars = (int(rng.integers(0, 9)), float(rng.normal()), -1, 3, bool(tick % 2))
+        expected = _buffers()
+        record_packed.py_func(*expected, tick, command, dcm_preview, block, qpos, OMEGA, noise)
+        for fn in (record_at, record_at.py_func):
+            got, ticks = _buffers(), _tick_buffers()
+            table = log_table(*got, noise, *ticks, block, qpos)
+            fn(table, tick, command, dcm_preview, *scalars, OMEGA)
+            for a, b in zip(expected, got, strict=True):
+                assert a.tobytes() == b.tobytes()
+            assert [t[tick].item() for t in ticks] == list(scalars)
+            untouched = np.arange(TICKS) != tick
+            assert not ticks[0][untouched].any() and np.isnan(ticks[1][untouched]).all()
+
+
+def test_a_log_table_refuses_an_array_not_laid_out_as_record_at_reads_it():
+    import pytest
+
+    from walker.runner_kernels import log_table
+
+    planar, poses, qpos_log = _buffers()
+    noise, ticks = np.zeros((TICKS, 2, 2)), _tick_buffers()
+    truth, qpos = np.zeros(TRUE_STATE_SIZE), np.zeros(NQ)
+    log_table(planar, poses, qpos_log, noise, *ticks, truth, qpos)  # as laid out: fine
+    with pytest.raises(ValueError, match="argument 1"):
+        log_table(planar, poses.T.copy().T, qpos_log, noise, *ticks, truth, qpos)
+    with pytest.raises(ValueError, match="argument 8"):
+        log_table(planar, poses, qpos_log, noise, *ticks[:4], ticks[4].astype(int), truth, qpos)
+    with pytest.raises(ValueError, match="fewer than"):
+        log_table(planar, poses, qpos_log, noise, *ticks, truth[:-1], qpos)

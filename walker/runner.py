@@ -263,12 +263,13 @@ class Walk:
         # Locals for the loop; views made here, not kept: a deep copy of the walk holds none.
         sim, ctrl, pushes, noise = self._sim, self._ctrl, self._pushes, self._noise
         planar, poses = self._log.planar, self._log.poses
-        (phase_log, heading_reference_log, swing_log, state_log, outside_log, push_log,
-         qpos_log) = self._log.tick_buffers()  # fmt: skip
+        # the phase, heading reference, swing side, walking state and demand flag buffers
+        *scalar_logs, push_log, qpos_log = self._log.tick_buffers()
         slot = PLANAR_SLOT
         com_rows, dcm_rows = planar[:, slot["com_measured"]], planar[:, slot["dcm_measured"]]
         measured, record, packed = _tick_recorders(self.backend, sim)
         filled = False  # whether this tick's measured rows are written
+        buffers = (planar, poses, qpos_log, *scalar_logs)
         substeps, omega = self._substeps, ctrl.omega
         prev_swing, landed_step = self._prev_swing, self._landed_step
         demand_left_time = self._demand_left_time
@@ -278,10 +279,13 @@ class Walk:
         # tick (a fork's backend is a copy: its own), measured again only for its headings (at
         # a landing, at the end), its block what the compiled log reads
         true = self._true if packed is None else measure()
-        truth = None if packed is None else true.com.base
         # the simulator's own configuration (a view, read after each step) if it lends one;
         # none logged: an empty one
         qpos_now = getattr(sim, "qpos_view", None) if qpos_log.shape[1] else np.empty(0)
+        if packed is not None:  # the buffers, the state and the configuration: where they are
+            from walker.runner_kernels import log_table
+
+            table = log_table(*buffers[:3], noise, *buffers[3:], true.com.base, qpos_now)
         tick, schedule = self._tick, ctrl.schedule  # its n_ticks: the walk's as timed now
         while tick < stop:
             if tick == schedule.n_ticks:  # the walk's steps were shortened: it is over already
@@ -297,26 +301,22 @@ class Walk:
                 "foot_force": foot_forces(),
             })  # fmt: skip
             cmd = ctrl.update(tick, meas)
-            phase_log[tick] = cmd.phase
-            heading_reference_log[tick] = cmd.heading
-            swing_log[tick] = swing = cmd.swing_side
-            state_log[tick] = cmd.walking_state
-            outside_log[tick] = outside = cmd.demand_outside_support
+            swing, outside = cmd.swing_side, cmd.demand_outside_support
             if outside and demand_left_time is None:
                 demand_left_time = cmd.time
             if pushes.acts_during(tick * substeps, substeps):  # else zero, as preallocated
                 push_log[tick] = _mean_push(pushes, tick * substeps, substeps)
             step(cmd, pushes)
-            qpos = sim.qpos if qpos_now is None else qpos_now
             if packed is not None:  # the controller's block: its command's arrays' base
                 packed(
-                    planar, poses, qpos_log, tick, cmd.zmp_reference.base, cmd.dcm_preview,
-                    truth, qpos, omega, noise,
+                    table, tick, cmd.zmp_reference.base, cmd.dcm_preview, cmd.phase,
+                    cmd.heading, swing, cmd.walking_state, outside, omega,
                 )  # fmt: skip
                 filled = True
             else:
                 true = measure()
-                _record_fields(record, planar, poses, qpos_log, tick, cmd, true, qpos)
+                qpos = sim.qpos if qpos_now is None else qpos_now
+                _record_fields(record, buffers, tick, cmd, true, qpos)
             if prev_swing != 0 and swing != prev_swing:  # the swing foot has just landed
                 self._record_landing(
                     landed_step, cmd.time, prev_swing, true if packed is None else measure()
@@ -415,10 +415,17 @@ def _mean_push(pushes: PushSchedule, first: int, substeps: int) -> NDArray[np.fl
     return np.mean([pushes.force_at(first + i) for i in range(substeps)], axis=0)
 
 
-def _record_fields(record, planar, poses, qpos_log, tick: int, cmd, after: TrueState, qpos) -> None:
+def _record_fields(record, buffers, tick: int, cmd, after: TrueState, qpos) -> None:
     """``record`` (``walker.walk_log.record_tick``) of tick ``tick``: the command's planar
     signals (``COMMAND_PLANAR`` order: the step reads them, never writes them) and the state
-    after the step."""
+    after the step; and the command's phase, heading, swing side, walking state and demand
+    flag. ``buffers``: the log's planar, poses and configuration buffers, then those five's."""
+    planar, poses, qpos_log, phase, heading, swing, state, outside = buffers
+    phase[tick] = cmd.phase
+    heading[tick] = cmd.heading
+    swing[tick] = cmd.swing_side
+    state[tick] = cmd.walking_state
+    outside[tick] = cmd.demand_outside_support
     record(
         planar, poses, qpos_log, tick, cmd.zmp_reference, cmd.zmp_demand, cmd.zmp_desired,
         cmd.com_reference, cmd.dcm_reference, cmd.com_estimate, cmd.dcm_estimate,
@@ -431,14 +438,19 @@ def _tick_recorders(backend: str, sim):
     """``walker.walk_log``'s ``fill_measured`` and ``record_tick`` as ``backend``'s loop runs
     them, and the one compiled call that does both on a packed state (or None). A backend whose
     true state is packed (``packed_truth``: the MuJoCo robot's; the full body's controller is
-    compiled, its command's arrays views of one block) logs each tick with
-    ``runner_kernels.record_packed``, which fills the next tick's measured rows too:
-    ``fill_measured`` is left for a run of ticks' first (the same floats). A lipm walk (which
-    does not load numba) and any other backend run the two plain functions."""
-    if backend != "lipm" and getattr(sim, "packed_truth", False):
+    compiled, its command's arrays views of one block) and that lends its configuration
+    (``qpos_view``) logs each tick with ``runner_kernels.record_at``, which fills the next
+    tick's measured rows too: ``fill_measured`` is left for a run of ticks' first (the same
+    floats). A lipm walk (which does not load numba) and any other backend run the two plain
+    functions."""
+    if (
+        backend != "lipm"
+        and getattr(sim, "packed_truth", False)
+        and getattr(sim, "qpos_view", None) is not None
+    ):
         from walker import runner_kernels
 
-        return fill_measured, None, runner_kernels.record_packed
+        return fill_measured, None, runner_kernels.record_at
     return fill_measured, record_tick, None
 
 

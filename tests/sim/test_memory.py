@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from walker.jit import kernel
-from walker.sim.memory import address_of, floats_at, int32s_at
+from walker.sim.memory import address_of, bytes_at, floats_at, int32s_at, int64s_at
 
 
 @kernel
@@ -37,3 +37,18 @@ def test_int32s_at_read_every_other_entry_of_interleaved_pairs():
     for fn in (_second_of_pairs, _second_of_pairs.py_func):
         assert fn(address_of(pairs), 3) == 6
     assert int32s_at(address_of(pairs), (3, 2))[:, 0].tolist() == [7, 8, 9]
+
+
+@kernel
+def _store_flags(ints_address: int, flags_address: int, n: int, at: int) -> None:
+    """Writes 7 at ``at`` of the ``n`` int64 and a true flag at ``at`` of the ``n`` bools."""
+    int64s_at(ints_address, (n,))[at] = 7
+    bytes_at(flags_address, (n,))[at] = 1
+
+
+def test_int64s_and_bytes_at_store_into_int64_and_bool_arrays():
+    for fn in (_store_flags, _store_flags.py_func):
+        ints, flags = np.zeros(5, dtype=np.int64), np.zeros(5, dtype=bool)
+        fn(address_of(ints), address_of(flags), 5, 3)
+        assert ints.tolist() == [0, 0, 0, 7, 0]
+        assert flags.tolist() == [False, False, False, True, False]

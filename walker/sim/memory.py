@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from walker.jit import jit_enabled
 
-__all__ = ["address_of", "floats_at", "int32s_at"]
+__all__ = ["address_of", "bytes_at", "floats_at", "int32s_at", "int64s_at"]
 
 
 def address_of(array: NDArray) -> int:
@@ -36,6 +36,19 @@ def floats_at(address: int, shape: tuple[int, ...]) -> NDArray[np.float64]:
 def int32s_at(address: int, shape: tuple[int, ...]) -> NDArray[np.int32]:
     """The C-ordered int32 array of ``shape`` at ``address`` (no copy)."""
     pointer = ctypes.cast(int(address), ctypes.POINTER(ctypes.c_int32))
+    return np.ctypeslib.as_array(pointer, shape)
+
+
+def int64s_at(address: int, shape: tuple[int, ...]) -> NDArray[np.int64]:
+    """The C-ordered int64 array of ``shape`` at ``address`` (no copy)."""
+    pointer = ctypes.cast(int(address), ctypes.POINTER(ctypes.c_int64))
+    return np.ctypeslib.as_array(pointer, shape)
+
+
+def bytes_at(address: int, shape: tuple[int, ...]) -> NDArray[np.uint8]:
+    """The C-ordered uint8 array of ``shape`` at ``address`` (no copy): a NumPy bool array's
+    bytes, 0 or 1 each."""
+    pointer = ctypes.cast(int(address), ctypes.POINTER(ctypes.c_uint8))
     return np.ctypeslib.as_array(pointer, shape)
 
 
@@ -57,6 +70,8 @@ if jit_enabled():
 
     _float_pointer = _pointer_intrinsic(types.float64, ir.DoubleType())
     _int32_pointer = _pointer_intrinsic(types.int32, ir.IntType(32))
+    _int64_pointer = _pointer_intrinsic(types.int64, ir.IntType(64))
+    _byte_pointer = _pointer_intrinsic(types.uint8, ir.IntType(8))
 
     @overload(floats_at)
     def _floats_at_compiled(address, shape):  # type: ignore[no-untyped-def]
@@ -69,5 +84,19 @@ if jit_enabled():
     def _int32s_at_compiled(address, shape):  # type: ignore[no-untyped-def]
         def impl(address, shape):  # type: ignore[no-untyped-def]
             return carray(_int32_pointer(address), shape)
+
+        return impl
+
+    @overload(int64s_at)
+    def _int64s_at_compiled(address, shape):  # type: ignore[no-untyped-def]
+        def impl(address, shape):  # type: ignore[no-untyped-def]
+            return carray(_int64_pointer(address), shape)
+
+        return impl
+
+    @overload(bytes_at)
+    def _bytes_at_compiled(address, shape):  # type: ignore[no-untyped-def]
+        def impl(address, shape):  # type: ignore[no-untyped-def]
+            return carray(_byte_pointer(address), shape)
 
         return impl
