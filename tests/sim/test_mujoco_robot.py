@@ -127,3 +127,23 @@ def test_the_sensor_readings_are_live_views_and_the_first_command_is_kept_as_sen
     again = robot.sensors()
     assert again is readings and again.time == robot.substeps * robot.dt
     assert not np.array_equal(again.joint_positions, sent)  # the joints moved: live
+
+
+def test_the_robot_s_contact_list_is_the_data_s_contacts_at_every_tick():
+    """One ``MjContactList`` serves the whole walk: its geoms are the contacts there are now,
+    their count changing (standing, then lifted clear of the floor, then down again)."""
+    import mujoco
+
+    robot = MujocoRobot(load_scenario("ten_steps"))
+    robot.reset()
+    m, d = robot.model, robot.data
+    counts = []
+    for lift in (0.0, 0.5, -0.5):
+        d.qpos[2] += lift
+        mujoco.mj_forward(m, d)
+        kept, fresh = robot._contact.geom, d.contact.geom
+        counts.append(d.ncon)
+        assert kept.shape == fresh.shape and (kept == fresh).all()
+        if d.ncon:  # the same structs (an empty view's address is anything)
+            assert kept.__array_interface__ == fresh.__array_interface__
+    assert counts[0] == counts[2] > 0 == counts[1]

@@ -127,7 +127,7 @@ class MujocoRobot:
         "_base_omega", "_base_angmom", "_warnings", "_qpos", "_qvel", "_ctrl", "_act",
         "_foot_force", "_foot_moment", "_zmp", "_zmp_offset", "_contact_row", "_vertical",
         "_gainprm", "_biasprm", "_apply_args", "_after_args", "_readings", "_state", "_yaws",
-        "_addresses",
+        "_addresses", "_contact",
     )  # fmt: skip
 
     def _make_views(self) -> None:
@@ -145,6 +145,9 @@ class MujocoRobot:
         self._warnings = d.warning.number
         # whole arrays the kernels take each tick (each ``data.x`` makes a new view, ~0.3 us)
         self._qpos, self._qvel, self._ctrl, self._act = d.qpos, d.qvel, d.ctrl, d.act
+        # the contacts: the bindings' list reads the data's contacts and their count at each
+        # access (its ``geom`` is the contacts there are then), so one serves every tick
+        self._contact = d.contact
         # the model's (a copy has its own model too)
         self._gainprm, self._biasprm = self.model.actuator_gainprm, self.model.actuator_biasprm
         # views of the robot's own tick array (made again on a copy, whose array is new)
@@ -347,7 +350,7 @@ class MujocoRobot:
         the ZMP of their sum, the momentum's ZMP offset (-Ldot_y, Ldot_x) / (m g) and what
         ended the tick (``walker.sim.mujoco_kernels.after_tick_at`` on the data's table: its
         code)."""
-        geoms = self.data.contact.geom
+        geoms = self._contact.geom
         if geoms.shape[0] < 2:  # numpy calls this view contiguous: copied to a strided one
             row = self._contact_row
             row[0] = geoms[0] if geoms.shape[0] else self._no_contact
