@@ -11,6 +11,7 @@ from walker.sim import mujoco_kernels as k
 from walker.sim.mujoco_kernels import (
     after_tick,
     after_tick_at,
+    controls_at,
     impedance_controls,
     read_tick,
     servo_controls,
@@ -348,4 +349,39 @@ def test_a_copied_robot_s_table_is_its_own_data_s():
     twin = copy.deepcopy(robot)
     assert twin._addresses[k.QPOS_AT] == twin.data.qpos.__array_interface__["data"][0]
     assert twin._addresses[k.QPOS_AT] != robot._addresses[k.QPOS_AT]
-    assert (twin._addresses[k.NBODY :] == robot._addresses[k.NBODY :]).all()
+    sizes = [*range(k.NBODY, k.CTRL_AT), *range(k.NU, k.ADDRESSES)]
+    assert (twin._addresses[sizes] == robot._addresses[sizes]).all()
+    own = twin._joint_floats.__array_interface__["data"][0]
+    assert twin._addresses[k.JOINT_FLOATS_AT] == own != robot._addresses[k.JOINT_FLOATS_AT]
+
+
+@pytest.mark.parametrize("name", ["ten_steps", "humanoid_ten_steps"])
+def test_controls_at_write_the_drive_s_controls_where_the_robot_s_arrays_are(name):
+    """``controls_at`` on the table is the drive's own kernel on the arrays (the biped's drive
+    is ``impedance``, the humanoid's ``servo``), compiled and as Python, bit for bit: controls,
+    activations, gains, biases and the last gains written."""
+    robot = _walked_robot(name, 30, False)
+    m, d = robot.model, robot.data
+    c = robot.command
+    rng = np.random.default_rng(9)
+    written = (d.ctrl, d.act, m.actuator_gainprm, m.actuator_biasprm, robot._joint_floats)
+    before = [a.copy() for a in written]
+    for case in range(3):
+        scale = 1.0 + 0.1 * rng.normal(size=c.kp.shape) if case else 1.0  # new gains: rewritten
+        args = (c.q_des + 0.01 * case, c.qd_des, c.kp * scale, c.kd * scale, c.tau_ff)
+        ctrl, act, gain, bias, joint_floats = (a.copy() for a in before)
+        if robot._impedance:
+            impedance_controls.py_func(gain, bias, act, ctrl, robot._joint_ints, joint_floats,
+                                       *args)  # fmt: skip
+        else:
+            half = 0.5 * robot.control_dt
+            servo_controls.py_func(d.qpos, d.qvel, ctrl, half, robot._joint_ints, joint_floats,
+                                   *args)  # fmt: skip
+        for fn in (controls_at, controls_at.py_func):
+            for array, value in zip(written, before, strict=True):
+                array[:] = value
+            fn(robot._addresses, *args)
+            expected = (ctrl, act, gain, bias, joint_floats)
+            for array, want in zip(written, expected, strict=True):
+                assert array.tobytes() == want.tobytes()
+    assert robot._impedance == (name == "ten_steps")

@@ -54,7 +54,7 @@ from walker.interfaces import (
 from walker.scenario import Scenario
 from walker.sim import mujoco_kernels as k
 from walker.sim.memory import address_of
-from walker.sim.mujoco_kernels import after_tick_at, impedance_controls, servo_controls
+from walker.sim.mujoco_kernels import after_tick_at, controls_at
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 
 __all__ = ["MujocoRobot", "MIN_BASE_HEIGHT"]
@@ -95,7 +95,6 @@ class MujocoRobot:
         )
         if self._impedance:
             m.actuator_ctrllimited[self._actuators] = 0
-        self._half_tick = 0.5 * self.control_dt  # [s]
         self._joint_ints, self._joint_floats = _joint_tables(m, robot, joints, self._actuators, d)
         # The same selections as slices where they are runs (the usual model order): basic
         # indexing costs a fraction of fancy indexing and reads or writes the same entries.
@@ -124,10 +123,9 @@ class MujocoRobot:
     # the tuples of them (made again on a copy, whose data, model and arrays are new)
     _DATA_VIEWS = (
         "_joint_q", "_joint_qd", "_base_position", "_base_xmat", "_base_rotation",
-        "_base_omega", "_base_angmom", "_warnings", "_qpos", "_qvel", "_ctrl", "_act",
+        "_base_omega", "_base_angmom", "_warnings", "_qpos",
         "_foot_force", "_foot_moment", "_zmp", "_zmp_offset", "_contact_row", "_vertical",
-        "_gainprm", "_biasprm", "_apply_args", "_after_args", "_readings", "_state", "_yaws",
-        "_addresses", "_contact",
+        "_after_args", "_readings", "_state", "_yaws", "_addresses", "_contact",
     )  # fmt: skip
 
     def _make_views(self) -> None:
@@ -143,13 +141,10 @@ class MujocoRobot:
         self._base_rotation = self._base_xmat.reshape(3, 3)  # a view: the row is contiguous
         self._base_angmom = d.subtree_angmom[base]
         self._warnings = d.warning.number
-        # whole arrays the kernels take each tick (each ``data.x`` makes a new view, ~0.3 us)
-        self._qpos, self._qvel, self._ctrl, self._act = d.qpos, d.qvel, d.ctrl, d.act
+        self._qpos = d.qpos  # ``qpos_view``'s (each ``data.x`` makes a new view, ~0.3 us)
         # the contacts: the bindings' list reads the data's contacts and their count at each
         # access (its ``geom`` is the contacts there are then), so one serves every tick
         self._contact = d.contact
-        # the model's (a copy has its own model too)
-        self._gainprm, self._biasprm = self.model.actuator_gainprm, self.model.actuator_biasprm
         # views of the robot's own tick array (made again on a copy, whose array is new)
         floats = self._tick_floats
         self._foot_force = floats[k.FOOT_FORCE : k.FOOT_FORCE + 6].reshape(2, 3)
@@ -160,18 +155,9 @@ class MujocoRobot:
             floats[k.ZMP : k.ZMP + 2],
             floats[k.ZMP_OFFSET : k.ZMP_OFFSET + 2],
         )
-        # the kernels' arguments that are the same every tick, in their order
-        if self._impedance:
-            self._apply_args = (
-                self._gainprm, self._biasprm, self._act, self._ctrl, self._joint_ints,
-                self._joint_floats,
-            )  # fmt: skip
-        else:
-            self._apply_args = (
-                self._qpos, self._qvel, self._ctrl, self._half_tick, self._joint_ints,
-                self._joint_floats,
-            )  # fmt: skip
-        self._addresses = _data_addresses(self)  # after_tick's arrays: where they are
+        # the kernels' arrays (the data's and the model's: a copy has its own of both, and its
+        # own tick and joint arrays): where they are
+        self._addresses = _data_addresses(self)
         self._after_args = (self._addresses, self._tick_ints, self._tick_floats)
         # fewer than two contacts go through this (1, 2) view, strided as MuJoCo's are
         self._contact_row = np.zeros((1, 4), dtype=np.int32)[:, ::2]
@@ -260,8 +246,7 @@ class MujocoRobot:
         if c.q_des is self._joint_q:  # the first tick's ramp starts at the live readings'
             command = replace(c, q_des=c.q_des.copy())  # kept as sent, not as the joints move
         self.command = command  # the last one sent, for a recording (``walker.rerun_log``)
-        controls = impedance_controls if self._impedance else servo_controls
-        controls(*self._apply_args, c.q_des, c.qd_des, c.kp, c.kd, c.tau_ff)
+        controls_at(self._addresses, c.q_des, c.qd_des, c.kp, c.kd, c.tau_ff)
 
     def advance(self, pushes: PushSchedule) -> None:
         m, d, n = self.model, self.data, self.substeps
@@ -393,33 +378,44 @@ def _tick_arrays(robot: MujocoRobot, com_height: float) -> tuple[NDArray, NDArra
     floats[k.PERIOD] = robot.substeps * robot.dt
     floats[k.WEIGHT] = robot._mass * GRAVITY
     floats[k.MIN_BASE_HEIGHT] = MIN_BASE_HEIGHT * com_height
+    floats[k.HALF_TICK] = 0.5 * robot.control_dt
     return ints, floats
 
 
 def _data_addresses(robot: MujocoRobot) -> NDArray[np.int64]:
-    """``after_tick_at``'s table (``mujoco_kernels.ADDRESSES``) of ``robot``'s data: the
-    addresses of the arrays ``after_tick`` reads and their sizes.
+    """``after_tick_at``'s and ``controls_at``'s table (``mujoco_kernels.ADDRESSES``) of
+    ``robot``: the addresses of the data's and the model's arrays they read and write, of the
+    robot's joint tables and tick floats, and their sizes.
 
     Raises:
-        ValueError: an array is not laid out as the kernel reads it (C order; the warnings as
-            (lastinfo, number) int32 pairs).
+        ValueError: an array is not laid out as the kernels read it (C order, float64 but the
+            joints' int table; the warnings as (lastinfo, number) int32 pairs).
     """
-    d = robot.data
-    arrays = (
+    d, m = robot.data, robot.model
+    read = (
         d.subtree_com, d.subtree_linvel, d.cfrc_ext, d.xfrc_applied, d.xipos, d.xpos, d.xmat,
         d.site_xpos, d.site_xmat, robot._base_angmom, d.qpos, d.qvel,
+    )  # fmt: skip
+    written = (
+        d.ctrl, d.act, m.actuator_gainprm, m.actuator_biasprm, robot._joint_ints,
+        robot._joint_floats, robot._tick_floats,
     )  # fmt: skip
     warning = d.warning
     pairs = (warning.lastinfo.strides, warning.number.strides) == ((8,), (8,)) and address_of(
         warning.number
     ) == address_of(warning.lastinfo) + 4
-    if not (pairs and all(a.dtype == np.float64 and a.flags.c_contiguous for a in arrays)):
-        raise ValueError("MjData's arrays are not laid out as after_tick_at reads them")
+    floats = (*read, *written[:4], *written[5:])
+    laid_out = all(a.dtype == np.float64 and a.flags.c_contiguous for a in floats)
+    ints = robot._joint_ints
+    if not (pairs and laid_out and ints.dtype == np.int64 and ints.flags.c_contiguous):
+        raise ValueError("the robot's arrays are not laid out as its kernels read them")
     out = np.zeros(k.ADDRESSES, dtype=np.int64)
-    out[: k.WARNING] = [address_of(a) for a in arrays]
+    out[: k.WARNING] = [address_of(a) for a in read]
     out[k.WARNING] = address_of(warning.lastinfo)
-    m = robot.model
-    out[k.NBODY :] = (m.nbody, m.nsite, m.nq, m.nv, warning.number.size)
+    out[k.NBODY : k.CTRL_AT] = (m.nbody, m.nsite, m.nq, m.nv, warning.number.size)
+    out[k.CTRL_AT : k.NU] = [address_of(a) for a in written]
+    gains, biases = m.actuator_gainprm.shape[1], m.actuator_biasprm.shape[1]
+    out[k.NU :] = (m.nu, m.na, gains, biases, ints.shape[0], robot._impedance)
     return out
 
 

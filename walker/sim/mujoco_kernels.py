@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.jit import inline, kernel
-from walker.sim.memory import floats_at, int32s_at
+from walker.sim.memory import floats_at, int32s_at, int64s_at
 
 __all__ = [
     "BAD_GEOMS",
@@ -32,6 +32,7 @@ __all__ = [
     "FOOT_FORCE",
     "FOOT_MOMENT",
     "FOOT_PUSHED",
+    "HALF_TICK",
     "JOINT_FLOATS",
     "JOINT_INTS",
     "LEFT_FOOT",
@@ -50,6 +51,7 @@ __all__ = [
     "ADDRESSES",
     "after_tick",
     "after_tick_at",
+    "controls_at",
     "impedance_controls",
     "read_tick",
     "servo_controls",
@@ -74,7 +76,8 @@ MOMENTUM = 43  # (3,) the last tick's subtree angular momentum [N m s]
 PERIOD = 46  # the control tick [s]
 WEIGHT = 47  # the robot's weight [N]
 MIN_BASE_HEIGHT = 48  # [m]: below it the base has fallen
-TICK_FLOATS = 49
+HALF_TICK = 49  # half the control tick [s]: a servo's torque is the mid-tick target's
+TICK_FLOATS = 50
 # The tick's int array: body and site ids, whether a push acts on a foot, the geoms' marks
 ROOT, LEFT_BODY, RIGHT_BODY, LEFT_SOLE, RIGHT_SOLE = 0, 1, 2, 3, 4
 FOOT_PUSHED = 5  # 1 while a push acts on a foot body
@@ -85,13 +88,18 @@ JOINT_INTS = 5
 # ... and the servo's gains, gear and control range, the joint's range, the last gains written
 SERVO_KP, SERVO_KV, GEAR, CTRL_LOWER, CTRL_UPPER, LOWER, UPPER, LAST_KP, LAST_KD = range(9)
 JOINT_FLOATS = 9
-# ``after_tick_at``'s table (``walker.sim.memory``): the addresses of the MjData arrays
-# ``after_tick`` reads, in its argument order (the root's subtree angular momentum is one row of
-# ``subtree_angmom``; the warnings' counts are the second int32 of each ``warning`` struct,
-# which starts with its ``lastinfo``), then the sizes they have
+# ``after_tick_at``'s and ``controls_at``'s table (``walker.sim.memory``): the addresses of the
+# MjData arrays ``after_tick`` reads, in its argument order (the root's subtree angular momentum
+# is one row of ``subtree_angmom``; the warnings' counts are the second int32 of each
+# ``warning`` struct, which starts with its ``lastinfo``), then the sizes they have; then the
+# addresses of the arrays the controls write (the data's controls and activations, the model's
+# gains and biases) and of the robot's joint tables and tick floats, their sizes, and 1 for an
+# ``impedance`` drive (0: ``servo``)
 (SUBTREE_COM, SUBTREE_LINVEL, CFRC_EXT, XFRC_APPLIED, XIPOS, XPOS, XMAT, SITE_XPOS, SITE_XMAT,
  ANGMOM, QPOS_AT, QVEL_AT, WARNING, NBODY, NSITE, NQ, NV, NWARNING) = range(18)  # fmt: skip
-ADDRESSES = 18
+(CTRL_AT, ACT_AT, GAINPRM_AT, BIASPRM_AT, JOINT_INTS_AT, JOINT_FLOATS_AT, TICK_FLOATS_AT, NU, NA,
+ NGAIN, NBIAS, NJOINTS, IMPEDANCE) = range(18, 31)  # fmt: skip
+ADDRESSES = 31
 
 
 @inline
@@ -176,7 +184,7 @@ def read_tick(
         floats[ZMP + 1] = moment_x / total_z
 
 
-@kernel
+@inline
 def servo_controls(
     qpos: NDArray[np.float64],
     qvel: NDArray[np.float64],
@@ -211,7 +219,7 @@ def servo_controls(
         ctrl[joint_ints[i, ACTUATOR]] = value
 
 
-@kernel
+@inline
 def impedance_controls(
     gainprm: NDArray[np.float64],
     biasprm: NDArray[np.float64],
@@ -367,3 +375,35 @@ def after_tick_at(
         floats,
         geoms,
     )
+
+
+@kernel
+def controls_at(
+    addresses: NDArray[np.int64],
+    q_des: NDArray[np.float64],
+    qd_des: NDArray[np.float64],
+    kp: NDArray[np.float64],
+    kd: NDArray[np.float64],
+    tau_ff: NDArray[np.float64],
+) -> None:
+    """The drive's controls for a joint command (``q_des`` [rad], ``qd_des`` [rad/s], ``kp``,
+    ``kd``, ``tau_ff``, joint order): ``impedance_controls`` or ``servo_controls`` (with the
+    tick floats' ``HALF_TICK``) as the table's ``IMPEDANCE`` says, on the arrays at its
+    addresses (``ADDRESSES``): six arguments to unbox a tick, not eleven."""
+    a = addresses
+    n, nu = a[NJOINTS], a[NU]
+    joint_ints = int64s_at(a[JOINT_INTS_AT], (n, JOINT_INTS))
+    joint_floats = floats_at(a[JOINT_FLOATS_AT], (n, JOINT_FLOATS))
+    ctrl = floats_at(a[CTRL_AT], (nu,))
+    if a[IMPEDANCE] != 0:
+        impedance_controls(
+            floats_at(a[GAINPRM_AT], (nu, a[NGAIN])), floats_at(a[BIASPRM_AT], (nu, a[NBIAS])),
+            floats_at(a[ACT_AT], (a[NA],)), ctrl, joint_ints, joint_floats, q_des, qd_des, kp,
+            kd, tau_ff,
+        )  # fmt: skip
+    else:
+        half_tick = floats_at(a[TICK_FLOATS_AT], (TICK_FLOATS,))[HALF_TICK]
+        servo_controls(
+            floats_at(a[QPOS_AT], (a[NQ],)), floats_at(a[QVEL_AT], (a[NV],)), ctrl, half_tick,
+            joint_ints, joint_floats, q_des, qd_des, kp, kd, tau_ff,
+        )  # fmt: skip
