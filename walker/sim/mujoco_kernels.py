@@ -11,7 +11,8 @@ the arguments that are the same every tick come first, for the caller to keep as
 tick's readings and constants in one float array (``TICK_FLOATS`` entries at the offsets below)
 and its body, site and geom indices in one int array (``BAD_GEOMS`` + ngeom entries); a joint's
 actuator indices and limits in one row of a (joints, ``JOINT_INTS``) int and a (joints,
-``JOINT_FLOATS``) float table.
+``JOINT_FLOATS``) float table. The tick's readings (``after_tick_at``) take MuJoCo's arrays as
+one table of their addresses (``ADDRESSES``, ``walker.sim.memory``): four arguments, not sixteen.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.jit import inline, kernel
+from walker.sim.memory import floats_at, int32s_at, int64s_at
 
 __all__ = [
     "BAD_GEOMS",
@@ -30,6 +32,7 @@ __all__ = [
     "FOOT_FORCE",
     "FOOT_MOMENT",
     "FOOT_PUSHED",
+    "HALF_TICK",
     "JOINT_FLOATS",
     "JOINT_INTS",
     "LEFT_FOOT",
@@ -45,7 +48,10 @@ __all__ = [
     "YAWS",
     "ZMP",
     "ZMP_OFFSET",
+    "ADDRESSES",
     "after_tick",
+    "after_tick_at",
+    "controls_at",
     "impedance_controls",
     "read_tick",
     "servo_controls",
@@ -70,7 +76,8 @@ MOMENTUM = 43  # (3,) the last tick's subtree angular momentum [N m s]
 PERIOD = 46  # the control tick [s]
 WEIGHT = 47  # the robot's weight [N]
 MIN_BASE_HEIGHT = 48  # [m]: below it the base has fallen
-TICK_FLOATS = 49
+HALF_TICK = 49  # half the control tick [s]: a servo's torque is the mid-tick target's
+TICK_FLOATS = 50
 # The tick's int array: body and site ids, whether a push acts on a foot, the geoms' marks
 ROOT, LEFT_BODY, RIGHT_BODY, LEFT_SOLE, RIGHT_SOLE = 0, 1, 2, 3, 4
 FOOT_PUSHED = 5  # 1 while a push acts on a foot body
@@ -81,6 +88,18 @@ JOINT_INTS = 5
 # ... and the servo's gains, gear and control range, the joint's range, the last gains written
 SERVO_KP, SERVO_KV, GEAR, CTRL_LOWER, CTRL_UPPER, LOWER, UPPER, LAST_KP, LAST_KD = range(9)
 JOINT_FLOATS = 9
+# ``after_tick_at``'s and ``controls_at``'s table (``walker.sim.memory``): the addresses of the
+# MjData arrays ``after_tick`` reads, in its argument order (the root's subtree angular momentum
+# is one row of ``subtree_angmom``; the warnings' counts are the second int32 of each
+# ``warning`` struct, which starts with its ``lastinfo``), then the sizes they have; then the
+# addresses of the arrays the controls write (the data's controls and activations, the model's
+# gains and biases) and of the robot's joint tables and tick floats, their sizes, and 1 for an
+# ``impedance`` drive (0: ``servo``)
+(SUBTREE_COM, SUBTREE_LINVEL, CFRC_EXT, XFRC_APPLIED, XIPOS, XPOS, XMAT, SITE_XPOS, SITE_XMAT,
+ ANGMOM, QPOS_AT, QVEL_AT, WARNING, NBODY, NSITE, NQ, NV, NWARNING) = range(18)  # fmt: skip
+(CTRL_AT, ACT_AT, GAINPRM_AT, BIASPRM_AT, JOINT_INTS_AT, JOINT_FLOATS_AT, TICK_FLOATS_AT, NU, NA,
+ NGAIN, NBIAS, NJOINTS, IMPEDANCE) = range(18, 31)  # fmt: skip
+ADDRESSES = 31
 
 
 @inline
@@ -165,7 +184,7 @@ def read_tick(
         floats[ZMP + 1] = moment_x / total_z
 
 
-@kernel
+@inline
 def servo_controls(
     qpos: NDArray[np.float64],
     qvel: NDArray[np.float64],
@@ -200,7 +219,7 @@ def servo_controls(
         ctrl[joint_ints[i, ACTUATOR]] = value
 
 
-@kernel
+@inline
 def impedance_controls(
     gainprm: NDArray[np.float64],
     biasprm: NDArray[np.float64],
@@ -250,7 +269,7 @@ def impedance_controls(
         ctrl[a] = qd_des[i]
 
 
-@kernel
+@inline
 def after_tick(
     subtree_com: NDArray[np.float64],
     subtree_linvel: NDArray[np.float64],
@@ -286,6 +305,8 @@ def after_tick(
     ``geoms`` is (contacts, 2), strided in MuJoCo's contact structs: a caller passes a view of
     the same layout when there are fewer than two (numpy calls such a view contiguous, and
     numba would compile the kernel again for it).
+
+    Inlined into ``after_tick_at``, the call a tick makes: the kernels' tests call it too.
     """
     read_tick(subtree_com, cfrc_ext, xfrc_applied, xipos, site_xpos, ints, floats)
     period, weight = floats[PERIOD], floats[WEIGHT]
@@ -322,3 +343,67 @@ def after_tick(
     if xpos[root, 2] < floats[MIN_BASE_HEIGHT]:
         return -4
     return -1
+
+
+@kernel
+def after_tick_at(
+    addresses: NDArray[np.int64],
+    ints: NDArray[np.intp],
+    floats: NDArray[np.float64],
+    geoms: NDArray[np.int32],
+) -> int:
+    """``after_tick`` on the MjData arrays at ``addresses`` (the ``ADDRESSES`` table: where
+    they are and their sizes), with ``ints``, ``floats`` and ``geoms`` as ``after_tick``
+    takes them: four arguments to unbox a tick, not sixteen."""
+    a = addresses
+    nbody, nsite = a[NBODY], a[NSITE]
+    return after_tick(
+        floats_at(a[SUBTREE_COM], (nbody, 3)),
+        floats_at(a[SUBTREE_LINVEL], (nbody, 3)),
+        floats_at(a[CFRC_EXT], (nbody, 6)),
+        floats_at(a[XFRC_APPLIED], (nbody, 6)),
+        floats_at(a[XIPOS], (nbody, 3)),
+        floats_at(a[XPOS], (nbody, 3)),
+        floats_at(a[XMAT], (nbody, 9)),
+        floats_at(a[SITE_XPOS], (nsite, 3)),
+        floats_at(a[SITE_XMAT], (nsite, 9)),
+        floats_at(a[ANGMOM], (3,)),
+        floats_at(a[QPOS_AT], (a[NQ],)),
+        floats_at(a[QVEL_AT], (a[NV],)),
+        int32s_at(a[WARNING], (a[NWARNING], 2))[:, 1],
+        ints,
+        floats,
+        geoms,
+    )
+
+
+@kernel
+def controls_at(
+    addresses: NDArray[np.int64],
+    q_des: NDArray[np.float64],
+    qd_des: NDArray[np.float64],
+    kp: NDArray[np.float64],
+    kd: NDArray[np.float64],
+    tau_ff: NDArray[np.float64],
+) -> None:
+    """The drive's controls for a joint command (``q_des`` [rad], ``qd_des`` [rad/s], ``kp``,
+    ``kd``, ``tau_ff``, joint order): ``impedance_controls`` or ``servo_controls`` (with the
+    tick floats' ``HALF_TICK``) as the table's ``IMPEDANCE`` says, on the arrays at its
+    addresses (``ADDRESSES``): six arguments to unbox a tick, not eleven."""
+    a = addresses
+    n, nu = a[NJOINTS], a[NU]
+    joint_ints = int64s_at(a[JOINT_INTS_AT], (n, JOINT_INTS))
+    joint_floats = floats_at(a[JOINT_FLOATS_AT], (n, JOINT_FLOATS))
+    ctrl = floats_at(a[CTRL_AT], (nu,))
+    if a[IMPEDANCE] != 0:
+        impedance_controls(
+            floats_at(a[GAINPRM_AT], (nu, a[NGAIN])), floats_at(a[BIASPRM_AT], (nu, a[NBIAS])),
+            floats_at(a[ACT_AT], (a[NA],)), ctrl, joint_ints, joint_floats, q_des, qd_des, kp,
+            kd, tau_ff,
+        )  # fmt: skip
+    else:
+        half_tick = floats_at(a[TICK_FLOATS_AT], (TICK_FLOATS,))[HALF_TICK]
+        servo_controls(
+            floats_at(a[QPOS_AT], (a[NQ],)), floats_at(a[QVEL_AT], (a[NV],)), ctrl, half_tick,
+            joint_ints, joint_floats, q_des, qd_des, kp, kd, tau_ff,
+        )  # fmt: skip
