@@ -123,3 +123,49 @@ def test_the_compiled_tick_follows_early_touch_downs_as_the_numpy_tick_does():
     assert len(numpy_ctrl.touchdowns) >= 3  # the steps were cut short
     assert compiled.touchdowns == numpy_ctrl.touchdowns
     assert compiled.schedule.starts_list == numpy_ctrl.schedule.starts_list
+
+
+def test_most_ticks_are_one_kernel_call_and_a_copy_mid_walk_commands_the_same():
+    """Past the filters' transient, a tick inside its phase on sampled rows is the kernel's
+    FAST call alone (``ControlTick._update`` runs at phase starts, new pieces of the plan, new
+    polygons); a deep copy of the controller (a forked walk) taken mid-walk goes on with the
+    same commands as the original and as the NumPy controller, bit for bit."""
+    import copy
+
+    from walker.control.tick import ControlTick
+
+    scenario = walker.load_scenario("ten_steps", ["gait.steps=3"])
+    numpy_ctrl = WalkingController(scenario)
+    compiled = WalkingController(scenario, compiled=True)
+    offsets = 0.01 * np.sin(np.arange(numpy_ctrl.n_ticks)[:, None] * [0.05, 0.08])
+    for ctrl in (numpy_ctrl, compiled):
+        ctrl.set_momentum_preview(offsets)
+    fields = [f.name for f in dataclasses.fields(Command)]
+    slow = []
+    original = ControlTick._update
+    twin = None
+    try:
+        ControlTick._update = lambda self, ctrl, tick, *a: (
+            slow.append(tick) or original(self, ctrl, tick, *a)
+        )
+        for tick, m in enumerate(_measurements(numpy_ctrl, np.random.default_rng(11))):
+            if tick == 420:
+                twin = copy.deepcopy(compiled)
+            want, got = numpy_ctrl.update(tick, m), compiled.update(tick, m)
+            same = twin.update(tick, m) if twin is not None else got
+            for name in fields:
+                assert _bits(getattr(got, name)) == _bits(getattr(want, name)), (tick, name)
+                assert _bits(getattr(same, name)) == _bits(getattr(want, name)), (tick, name)
+    finally:
+        ControlTick._update = original
+    steady = [t for t in slow if t > 250]  # past the transient
+    assert len(steady) < 0.2 * (TICKS - 250)
+
+
+def test_a_done_tick_s_code_is_its_outside_state_and_swing_side():
+    for outside in (False, True):
+        for state in range(4):
+            for side in (-1, 0, 1):
+                code = int(outside) + 2 * state + 8 * (side + 1)
+                assert 0 <= code < tk.ESTIMATED
+                assert tk.decode(code) == (outside, state, side)

@@ -220,3 +220,34 @@ def test_a_walk_does_not_load_filterpy():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_a_phase_s_double_support_from_is_where_the_schedule_s_state_turns_double_support():
+    """``PhaseSchedule.double_support_from`` (the compiled tick's walking state without a swing)
+    against ``state`` at every tick of every phase of a walk."""
+    from walker.walking_state import DOUBLE_SUPPORT, STANDING
+
+    schedule = _ten_steps("gait.steps=3").schedule
+    starts = schedule.starts_list
+    for phase in range(len(starts)):
+        end = starts[phase + 1] if phase + 1 < len(starts) else schedule.n_ticks
+        for tick in range(starts[phase], end):
+            want = schedule.state(tick, phase, 0)
+            assert want in (DOUBLE_SUPPORT, STANDING)
+            assert (want == DOUBLE_SUPPORT) == (tick >= schedule.double_support_from(phase))
+
+
+def test_a_copy_of_the_tracker_keeps_its_buffers_views_of_its_own_state():
+    import copy
+
+    tracker = _ten_steps("gait.steps=2").tracker
+    tracker.last_cmp, tracker.com_command = tracker.cmp_buffer, tracker.command_buffer
+    tracker.state[:] = np.arange(8.0)
+    twin = copy.deepcopy(tracker)
+    assert not np.shares_memory(twin.state, tracker.state)
+    for name in ("integral", "cmp_buffer", "command_buffer"):
+        assert np.shares_memory(getattr(twin, name), twin.state), name
+    assert twin.last_cmp is twin.cmp_buffer and twin.com_command is twin.command_buffer
+    twin.state[:] = -1.0
+    np.testing.assert_array_equal(twin.command_buffer, [[-1.0, -1.0], [-1.0, -1.0]])
+    np.testing.assert_array_equal(tracker.integral, [0.0, 1.0])

@@ -191,3 +191,39 @@ def test_a_planner_s_deep_copy_shares_its_memos_and_plans_the_same_bits():
     mine, theirs = planner.plan(fs.copy(), 1, 3), twin.plan(fs.copy(), 1, 3)
     for name in ALL_ROWS:
         np.testing.assert_array_equal(getattr(mine, name), getattr(theirs, name), err_msg=name)
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(_windows())
+def test_a_plan_s_float_rows_are_views_of_its_block_at_their_offsets_and_stay_so_in_a_copy(window):
+    """``Plan.block``: every float row array is the block's floats at its ``BLOCK_OFFSETS``
+    (what the compiled tick reads a row from), in an eager and a lazy plan and in a deep copy of
+    either (a forked walk's), whose rows are sampled into its own block."""
+    import copy
+
+    from walker.planning.reference import BLOCK_OFFSETS
+
+    eager, lazy, rows = _eager_lazy_and_rows(window)
+    for plan in (eager, lazy, copy.deepcopy(lazy)):
+        n, block = plan.time.size, plan.block()
+        assert block is not None
+        for name, offset in BLOCK_OFFSETS.items():
+            a = getattr(plan, name)
+            assert a.base is block
+            flat = block[n * offset : n * offset + a.size]
+            assert np.shares_memory(flat, a) and flat.tobytes() == a.tobytes()
+    twin = copy.deepcopy(lazy)
+    for row in rows:
+        twin.ensure(row)
+    assert not np.shares_memory(twin.block(), lazy.block())
+    for name in FLOAT_ROWS:
+        np.testing.assert_array_equal(getattr(twin, name), getattr(eager, name), err_msg=name)
+    assert twin.sampled_span() == (0, twin.time.size)
+
+
+def test_a_plan_whose_rows_are_not_one_block_has_none():
+    import dataclasses
+
+    plan = ReferencePlanner(OMEGA, 1.0, 0.2, 0.05, DT, 1.0).plan(plan_footsteps(2, 0.2, 0.0, 0.1))
+    assert plan.block() is not None
+    assert dataclasses.replace(plan, zmp=plan.zmp.copy()).block() is None

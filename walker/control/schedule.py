@@ -7,6 +7,7 @@ single support, and the phase starts they imply.
 
 from __future__ import annotations
 
+import sys
 from bisect import bisect_right
 
 import numpy as np
@@ -51,6 +52,16 @@ class PhaseSchedule:
     def land_tick(self, phase: int) -> int:
         """The touch-down tick of step ``phase`` under the present timing (re-timed or cut)."""
         return self.starts_list[phase] + self.land_row + int(self.extra_ticks[phase - 1])
+
+    def double_support_from(self, phase: int) -> int:
+        """The first tick of ``phase`` whose ``state`` without a swing is double support (the
+        later ones are too; the earlier ones are standing): the phase's start in a step, the
+        initial stand's weight shift, never (``sys.maxsize``) in the final stand."""
+        if 1 <= phase <= self.steps:
+            return -sys.maxsize
+        if phase == 0:
+            return self.starts_list[0] + self.land_row
+        return sys.maxsize
 
     def state(self, tick: int, phase: int, swing_side: int) -> int:
         """The walking state of ``tick`` in ``phase`` with the plan's ``swing_side`` there."""

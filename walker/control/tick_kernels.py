@@ -29,29 +29,32 @@ from walker.control.support import _DECISIVE  # how far from an edge a float tes
 from walker.fma import fma
 from walker.jit import inline, kernel
 from walker.planning import LEFT
+from walker.planning.reference import BLOCK_OFFSETS
+from walker.walking_state import DOUBLE_SUPPORT, LEFT_STANCE, RIGHT_STANCE, STANDING
 
-__all__ = ["control_tick", "preview_shifts"]  # and the flags, codes and offsets below
+__all__ = ["control_tick", "preview_shifts", "decode"]  # and the flags, codes and offsets below
 
 
 # -- the flags (bits of ``flags``) -----------------------------------------------------------------
-ESTIMATE = 1  # run both planes' steady-state Kalman step into the block
-GIVEN = 2  # the estimate is ``est`` (plane, [COM, DCM]): copy it into the block
+ESTIMATE = 1  # both planes' steady-state Kalman step into the block (else the block holds it)
+FAST = 2  # first test that the caller knows the tick's phase and rows (else NEED_SLOW)
 TRACK = 4  # then the error, demand, clip, integrator and command
 MEASURED_INPUT = 8  # the filters' input is the measured ZMP less the offset (else the last CMP)
 EXPECTED = 16  # ``expected`` holds the ZMP offset the commanded motion will make
 HAS_COMMAND = 32  # the tracker has a command (else it starts from the estimate)
-PREVIEW = 64  # row ``k`` of ``shift`` and ``planned`` is the momentum preview's
+PREVIEW = 64  # the momentum preview's shifts apply (its nominal tick from ``ints``)
 
 # -- what it returns ------------------------------------------------------------------------------
-# 0 or 1: done, the demand inside or outside the support polygon; else, nothing changed but the
-# block, and the caller is to answer and call again without ESTIMATE or GIVEN:
-ESTIMATED = 2  # done, without TRACK: the estimate is in the block
-NEED_POLYGON = -1  # the soles under the polygon are not those of ``key``
+# 0 to 23: done, ``outside + 2 * walking_state + 8 * (swing_side + 1)`` (``decode``); else, nothing
+# changed but the block, and the caller is to answer and call again without ESTIMATE:
+ESTIMATED = 24  # done, without TRACK: the estimate is in the block
+NEED_POLYGON = -1  # the soles under the polygon are not those ``cfg`` keeps (C_KEY)
 NEED_CONTAINS = -2  # the demand is within _DECISIVE of an edge: pass ``inside``
 NEED_FADE = -3  # the DCM error is within the feed-forward's fade: pass ``fade``
 # the demand is outside: write the polygon's closest point into the block's DESIRED and pass
 # ``inside`` = CLIPPED_GIVEN (a rare tick: SupportPolygon.closest_boundary_point, not compiled)
 NEED_CLOSEST = -4
+NEED_SLOW = -5  # (FAST) the tick is not one the caller's ``ints`` know: nothing done at all
 CLIPPED_GIVEN = 2
 
 _TOL = 1e-12  # SupportPolygon.contains's default tolerance [m]
@@ -64,13 +67,40 @@ ZMP_REFERENCE, DEMAND, DESIRED, COM_REFERENCE, DCM_REFERENCE = 0, 2, 4, 6, 8
 COM_ESTIMATE, DCM_ESTIMATE, COM_DESIRED, COM_VELOCITY = 10, 12, 14, 16  # velocity [m/s]
 LEFT_FOOT, RIGHT_FOOT = 18, 21  # (x, y, z) each
 DCM_PREVIEW, CLIPPED, ERROR = 24, 26, 28  # ERROR: (plane, [COM, DCM]), 4 floats
-OUT_SIZE = 32
+YAWS = 32  # the plan's left and right sole and base headings [rad]
+OUT_SIZE = 35
 
 # -- the constants (``cfg``): the controller's and the model's -------------------------------------
 C_FEEDBACK, C_INTEGRATOR, C_DT, C_SYNC, C_OMEGA = 0, 1, 2, 3, 4  # flags as 1.0 / 0.0; dt [s]
 C_FEEDFORWARD, C_FADE_START, C_FADE_END = 5, 6, 7  # momentum_feedforward, momentum_fade [m]
 C_K, C_AD, C_BD = 8, 11, 15  # the LQR gain (3), Ad by rows (4), Bd (2)
-CFG_SIZE = 17
+# the soles the support polygon was made of (written by the caller): side, left x y z yaw,
+# right x y z yaw (NaN: none yet)
+C_KEY = 17
+CFG_SIZE = 26
+
+# -- the ticks (``ints``): what the caller knows of the tick's phase and plan ---------------------
+I_FIRST, I_END = 0, 1  # a tick ``first < tick < end`` is in the phase the caller knows (FAST)
+I_SHIFT, I_CAP = 2, 3  # the preview's nominal tick: min(tick + shift, cap)
+I_PLAN_FIRST, I_ROWS = 4, 5  # the plan's first tick and its rows
+I_SAMPLED_FIRST, I_SAMPLED_END = 6, 7  # the plan's rows [first, end) known sampled (FAST)
+I_DOUBLE_FROM = 8  # from this tick on, the phase's ticks without a swing are double support
+INTS_SIZE = 9
+
+# -- the tracker's state (``tracker``): the integral (2) [m s], CMP (2) [m], command (state, plane)
+T_INTEGRAL, T_CMP, T_COMMAND = 0, 2, 4
+TRACKER_SIZE = 8
+
+# -- the plan's block (``walker.planning.Plan.block``): each array's offset in floats per row
+P_ZMP, P_STATE = BLOCK_OFFSETS["zmp"], BLOCK_OFFSETS["state"]
+P_LEFT, P_RIGHT = BLOCK_OFFSETS["left_foot"], BLOCK_OFFSETS["right_foot"]
+P_LEFT_YAW, P_RIGHT_YAW = BLOCK_OFFSETS["left_yaw"], BLOCK_OFFSETS["right_yaw"]
+P_BASE_YAW = BLOCK_OFFSETS["base_yaw"]
+
+
+def decode(code: int) -> tuple[bool, int, int]:
+    """A done tick's code as (demand outside the support polygon, walking state, swing side)."""
+    return bool(code & 1), (code >> 1) & 3, (code >> 3) - 1
 
 
 @inline
@@ -101,22 +131,23 @@ def _same_bits(a: float, b: float) -> bool:
 
 
 @inline
-def _same_support(key, side: int, left, right, left_yaw, right_yaw, row: int) -> bool:
-    """Whether the soles on the ground at ``row`` are those ``key`` holds (side, left x y z
-    yaw, right x y z yaw): the ones the polygon was made of (``support_polygon``'s key)."""
-    if key[0] != side:
+def _same_support(cfg, side: int, plan, n: int, row: int) -> bool:
+    """Whether the soles on the ground at ``row`` of the plan's block ``plan`` (``n`` rows) are
+    those ``cfg`` keeps from C_KEY (side, left x y z yaw, right x y z yaw): the ones the polygon
+    was made of (``support_polygon``'s key)."""
+    if cfg[C_KEY] != side:
         return False
     if side != LEFT:
         for i in range(3):
-            if not _same_bits(left[row, i], key[1 + i]):
+            if not _same_bits(plan[n * P_LEFT + 3 * row + i], cfg[C_KEY + 1 + i]):
                 return False
-        if left_yaw[row] != key[4]:
+        if plan[n * P_LEFT_YAW + row] != cfg[C_KEY + 4]:
             return False
     if side != -LEFT:
         for i in range(3):
-            if not _same_bits(right[row, i], key[5 + i]):
+            if not _same_bits(plan[n * P_RIGHT + 3 * row + i], cfg[C_KEY + 5 + i]):
                 return False
-        if right_yaw[row] != key[8]:
+        if plan[n * P_RIGHT_YAW + row] != cfg[C_KEY + 8]:
             return False
     return True
 
@@ -135,14 +166,15 @@ def _contains(edges, x: float, y: float) -> int:
 
 
 @inline
-def _demand(flags: int, fade: float, cfg, row: int, k: int, state, zmp_reference, shift,
-            expected, planned, integral, out) -> int:  # fmt: skip
+def _demand(flags: int, fade: float, cfg, state: int, zmp: int, k: int, plan, shift, expected,
+            planned, tracker, out) -> int:  # fmt: skip
     """The error, the LQR's demand and the momentum feed-forward into the block (``DcmTracker.
-    feedback`` and ``feedforward``); 0, or NEED_FADE."""
+    feedback`` and ``feedforward``); 0, or NEED_FADE. ``state``, ``zmp``: where the row's
+    desired state (plane, [COM, DCM]) and ZMP reference are in the plan's block ``plan``."""
     preview = (flags & PREVIEW) != 0
     for i in range(2):
-        e0 = out[COM_ESTIMATE + i] - state[row, i, 0]
-        e1 = out[DCM_ESTIMATE + i] - state[row, i, 1]
+        e0 = out[COM_ESTIMATE + i] - plan[state + 2 * i]
+        e1 = out[DCM_ESTIMATE + i] - plan[state + 2 * i + 1]
         if preview:
             e0 = e0 - shift[k, i, 0]
             e1 = e1 - shift[k, i, 1]
@@ -150,9 +182,9 @@ def _demand(flags: int, fade: float, cfg, row: int, k: int, state, zmp_reference
         out[ERROR + 2 * i + 1] = e1
         correction = 0.0
         if cfg[C_FEEDBACK] != 0.0:
-            kk = C_K
-            correction = -fma(integral[i], cfg[kk + 2], fma(e0, cfg[kk], e1 * cfg[kk + 1]))
-        out[DEMAND + i] = zmp_reference[row, i] + correction
+            kk, integral = C_K, tracker[T_INTEGRAL + i]
+            correction = -fma(integral, cfg[kk + 2], fma(e0, cfg[kk], e1 * cfg[kk + 1]))
+        out[DEMAND + i] = plan[zmp + i] + correction
     gain = cfg[C_FEEDFORWARD]
     if (flags & EXPECTED) == 0 or not gain > 0.0:
         return 0
@@ -176,82 +208,119 @@ def _demand(flags: int, fade: float, cfg, row: int, k: int, state, zmp_reference
 
 
 @inline
-def _command(flags: int, outside: bool, cfg, row: int, state, offset, integral, cmp, command,
-             out) -> None:  # fmt: skip
+def _command(flags: int, outside: bool, cfg, state: int, last: int, offset, tracker,
+             plan, out) -> None:  # fmt: skip
     """Integrate the DCM error (not while clipped) and command the next [COM; DCM] (``DcmTracker
-    .integrate`` and ``command``): the CMP into ``cmp``, the command into ``command`` (state,
-    plane) and the block."""
+    .integrate`` and ``command``): the CMP and the command (state, plane) into ``tracker``, the
+    command into the block. ``state``: where the row's desired state is in the plan's block,
+    ``last``: where its last row's is."""
     feedback = cfg[C_FEEDBACK] != 0.0
     if feedback and cfg[C_INTEGRATOR] != 0.0 and not outside:
         dt = cfg[C_DT]
-        integral[0] = integral[0] + dt * out[ERROR + 1]
-        integral[1] = integral[1] + dt * out[ERROR + 3]
+        tracker[T_INTEGRAL] = tracker[T_INTEGRAL] + dt * out[ERROR + 1]
+        tracker[T_INTEGRAL + 1] = tracker[T_INTEGRAL + 1] + dt * out[ERROR + 3]
     for j in range(2):
-        cmp[j] = out[DESIRED + j] - offset[j]
+        tracker[T_CMP + j] = out[DESIRED + j] - offset[j]
+    command = T_COMMAND  # (state, plane): [COM; DCM] of each plane
     if not feedback:  # the plan's next row, replayed (the caller has sampled it)
-        nxt = min(row + 1, state.shape[0] - 1)
+        nxt = min(state + 4, last)
         for j in range(2):
-            command[0, j] = state[nxt, j, 0]
-            command[1, j] = state[nxt, j, 1]
+            tracker[command + j] = plan[nxt + 2 * j]
+            tracker[command + 2 + j] = plan[nxt + 2 * j + 1]
     else:
         sync, ad, bd = cfg[C_SYNC], C_AD, C_BD
         for j in range(2):
             c, d = out[COM_ESTIMATE + j], out[DCM_ESTIMATE + j]
-            sc, sd = (command[0, j], command[1, j]) if (flags & HAS_COMMAND) != 0 else (c, d)
+            if (flags & HAS_COMMAND) != 0:
+                sc, sd = tracker[command + j], tracker[command + 2 + j]
+            else:
+                sc, sd = c, d
             s0 = sc + sync * (c - sc)
             s1 = sd + sync * (d - sd)
-            command[0, j] = fma(cfg[ad + 1], s1, cfg[ad] * s0) + cfg[bd] * cmp[j]
-            command[1, j] = fma(cfg[ad + 3], s1, cfg[ad + 2] * s0) + cfg[bd + 1] * cmp[j]
+            cmp = tracker[T_CMP + j]
+            tracker[command + j] = fma(cfg[ad + 1], s1, cfg[ad] * s0) + cfg[bd] * cmp
+            tracker[command + 2 + j] = fma(cfg[ad + 3], s1, cfg[ad + 2] * s0) + cfg[bd + 1] * cmp
     omega = cfg[C_OMEGA]
     for j in range(2):
-        out[COM_DESIRED + j] = command[0, j]
-        out[COM_VELOCITY + j] = omega * (command[1, j] - command[0, j])
+        out[COM_DESIRED + j] = tracker[command + j]
+        out[COM_VELOCITY + j] = omega * (tracker[command + 2 + j] - tracker[command + j])
+
+
+@inline
+def _references(flags: int, k: int, n: int, row: int, plan, shift, out) -> None:
+    """The row's references, feet and headings into the block (the preview's shifts added)."""
+    preview = (flags & PREVIEW) != 0
+    state, zmp = n * P_STATE + 4 * row, n * P_ZMP + 2 * row
+    for i in range(2):
+        out[ZMP_REFERENCE + i] = plan[zmp + i]
+        com, dcm = plan[state + 2 * i], plan[state + 2 * i + 1]
+        out[COM_REFERENCE + i] = com + shift[k, i, 0] if preview else com
+        out[DCM_REFERENCE + i] = dcm + shift[k, i, 1] if preview else dcm
+        out[DCM_PREVIEW + i] = shift[k, i, 1] if preview else 0.0
+    for i in range(3):
+        out[LEFT_FOOT + i] = plan[n * P_LEFT + 3 * row + i]
+        out[RIGHT_FOOT + i] = plan[n * P_RIGHT + 3 * row + i]
+    out[YAWS] = plan[n * P_LEFT_YAW + row]
+    out[YAWS + 1] = plan[n * P_RIGHT_YAW + row]
+    out[YAWS + 2] = plan[n * P_BASE_YAW + row]
+
+
+@inline
+def _walking_state(side: int, tick: int, ints) -> int:
+    """The tick's walking state (``PhaseSchedule.state``): a stance by its swing side, else
+    double support or standing by the phase (``I_DOUBLE_FROM``)."""
+    if side > 0:
+        return RIGHT_STANCE
+    if side < 0:
+        return LEFT_STANCE
+    return DOUBLE_SUPPORT if tick >= ints[I_DOUBLE_FROM] else STANDING
 
 
 @kernel
-def control_tick(flags: int, row: int, k: int, inside: int, fade: float, cfg, steady, x, est,
-                 com, dcm, zmp, offset, expected, state, zmp_reference, left, right, left_yaw,
-                 right_yaw, swing_side, shift, planned, key, edges, integral, cmp,
-                 command, out) -> int:  # fmt: skip
+def control_tick(flags: int, tick: int, inside: int, fade: float, com, dcm, zmp, offset,
+                 expected, out, ints, cfg, steady, x, plan, swing_side, shift, planned, edges,
+                 tracker) -> int:  # fmt: skip
     """One control tick's arithmetic (see the module docstring) into the block ``out``.
 
     Args:
-        flags: the bits above (ESTIMATE, GIVEN, TRACK, ...).
-        row, k: the plan's row of the tick; the momentum preview's nominal tick (PREVIEW).
+        flags: the bits above (ESTIMATE, FAST, TRACK, ...).
+        tick: the tick; its plan row and preview tick come from ``ints``.
         inside: -1, or whether the demand is inside the support polygon (1 or 0: NEED_CONTAINS's
             answer), or CLIPPED_GIVEN: outside, and the block's DESIRED is its closest point.
         fade: NaN, or the feed-forward's fade (NEED_FADE's answer).
-        cfg: the constants (``C_*``).
-        steady, x: the steady filters' F, H, K, B (4, 2, 2) and their state (ESTIMATE).
-        est: the estimate (plane, [COM, DCM]) [m] (GIVEN).
         com, dcm, zmp, offset: the measured COM, DCM, ZMP and ZMP offset [m], (2,) each.
         expected: the offset the commanded motion will make [m], (2,) (EXPECTED).
-        state, zmp_reference, left, right, left_yaw, right_yaw, swing_side: the plan's arrays.
+        out: the block, written (the offsets above); without ESTIMATE it holds the estimate.
+        ints: what the caller knows of the tick's phase and plan (``I_*``).
+        cfg: the constants (``C_*``) and the support polygon's soles (``C_KEY``).
+        steady, x: the steady filters' F, H, K, B (4, 2, 2) and their state (ESTIMATE).
+        plan, swing_side: the plan's block (``Plan.block``) and its swing sides.
         shift, planned: the momentum preview's shifts (n, 2, 2) and offsets (n, 2) [m].
-        key, edges: the soles the support polygon is made of (``_same_support``) and its
-            half-planes (m, 3) (``SupportPolygon``).
-        integral, cmp, command: the tracker's state, updated in place: the DCM error's integral
-            [m s] (2,), the CMP asked for [m] (2,), the command (state, plane) [m] (2, 2).
-        out: the block, written (the offsets above).
+        edges: the support polygon's half-planes (m, 3) (``SupportPolygon``).
+        tracker: the tracker's state (``T_*``), updated in place.
 
     Returns:
-        0 or 1 (done: the demand inside or outside the polygon), ESTIMATED, or a NEED_* code.
+        A done tick's code (``decode``), ESTIMATED, or a NEED_* code.
     """
+    n, row = ints[I_ROWS], tick - ints[I_PLAN_FIRST]
+    if (flags & FAST) != 0 and not (
+        ints[I_FIRST] < tick < ints[I_END] and ints[I_SAMPLED_FIRST] <= row < ints[I_SAMPLED_END]
+    ):
+        return NEED_SLOW
+    k = min(tick + ints[I_SHIFT], ints[I_CAP]) if (flags & PREVIEW) != 0 else 0
     if (flags & ESTIMATE) != 0:
         measured = (flags & MEASURED_INPUT) != 0
-        u0 = zmp[0] - offset[0] if measured else cmp[0]
-        u1 = zmp[1] - offset[1] if measured else cmp[1]
+        u0 = zmp[0] - offset[0] if measured else tracker[T_CMP]
+        u1 = zmp[1] - offset[1] if measured else tracker[T_CMP + 1]
         _steady_step(steady, x, u0, u1, com, dcm, out)
-    elif (flags & GIVEN) != 0:
-        for i in range(2):
-            out[COM_ESTIMATE + i] = est[i, 0]
-            out[DCM_ESTIMATE + i] = est[i, 1]
     if (flags & TRACK) == 0:
         return ESTIMATED
-    if not _same_support(key, swing_side[row], left, right, left_yaw, right_yaw, row):
+    side = swing_side[row]
+    if not _same_support(cfg, side, plan, n, row):
         return NEED_POLYGON
-    if _demand(flags, fade, cfg, row, k, state, zmp_reference, shift, expected, planned,
-               integral, out) == NEED_FADE:  # fmt: skip
+    state, zmp_row = n * P_STATE + 4 * row, n * P_ZMP + 2 * row
+    if _demand(flags, fade, cfg, state, zmp_row, k, plan, shift, expected, planned, tracker,
+               out) == NEED_FADE:  # fmt: skip
         return NEED_FADE
     x_demand, y_demand = out[DEMAND], out[DEMAND + 1]
     if inside < 0:
@@ -265,17 +334,10 @@ def control_tick(flags: int, row: int, k: int, inside: int, fade: float, cfg, st
         out[DESIRED], out[DESIRED + 1] = x_demand, y_demand
     for i in range(2):
         out[CLIPPED + i] = out[DEMAND + i] - out[DESIRED + i] if outside else 0.0
-    _command(flags, outside, cfg, row, state, offset, integral, cmp, command, out)
-    preview = (flags & PREVIEW) != 0
-    for i in range(2):
-        out[ZMP_REFERENCE + i] = zmp_reference[row, i]
-        out[COM_REFERENCE + i] = state[row, i, 0] + shift[k, i, 0] if preview else state[row, i, 0]
-        out[DCM_REFERENCE + i] = state[row, i, 1] + shift[k, i, 1] if preview else state[row, i, 1]
-        out[DCM_PREVIEW + i] = shift[k, i, 1] if preview else 0.0
-    for i in range(3):
-        out[LEFT_FOOT + i] = left[row, i]
-        out[RIGHT_FOOT + i] = right[row, i]
-    return 1 if outside else 0
+    last = n * P_STATE + 4 * (n - 1)
+    _command(flags, outside, cfg, state, last, offset, tracker, plan, out)
+    _references(flags, k, n, row, plan, shift, out)
+    return (1 if outside else 0) + 2 * _walking_state(side, tick, ints) + 8 * (side + 1)
 
 
 @kernel

@@ -8,6 +8,7 @@ in place each tick.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -45,13 +46,31 @@ class DcmTracker:
         # entries as floats
         self._ad, self._bd = model.a_discrete, model.b_discrete
         self._bd_entries = tuple(model.b_discrete[:, 0].tolist())
-        self.integral = np.zeros(2)
+        # the integral, and what the controller's kernel (walker.control.tick) writes the CMP
+        # and the command into, in place: views of one array (``tick_kernels``' T_* offsets)
+        self.state = np.zeros(8)
+        self.integral = self.state[0:2]
         self.last_cmp: NDArray[np.float64] | None = None
         self.com_command: NDArray[np.float64] | None = None  # (state, plane): [COM; DCM]
-        # what the controller's kernel (walker.control.tick) writes them into, in place
-        self.cmp_buffer = np.zeros(2)
-        self.command_buffer = np.zeros((2, 2))
+        self.cmp_buffer = self.state[2:4]
+        self.command_buffer = self.state[4:8].reshape(2, 2)
         self._start = np.zeros((2, 2))  # command's start (state, plane), filled each tick
+
+    def __deepcopy__(self, memo: dict) -> DcmTracker:
+        """A copy whose integral, CMP and command buffers are views of its own ``state`` again
+        (a deep copy of a view is an array of its own)."""
+        new = DcmTracker.__new__(DcmTracker)
+        memo[id(self)] = new
+        state = self.state.copy()
+        for view, own in (
+            (self.state, state),
+            (self.integral, state[0:2]),
+            (self.cmp_buffer, state[2:4]),
+            (self.command_buffer, state[4:8].reshape(2, 2)),
+        ):
+            memo[id(view)] = own
+        new.__dict__.update(copy.deepcopy(self.__dict__, memo))
+        return new
 
     def feedback(self, err: NDArray[np.float64]) -> NDArray[np.float64]:
         """The LQR's ZMP correction for the error (plane, [COM, DCM]) [m], (2,)."""

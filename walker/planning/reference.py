@@ -21,6 +21,7 @@ step), so both modes coincide there.
 
 from __future__ import annotations
 
+import copy
 import math
 import struct
 from bisect import bisect_right
@@ -36,7 +37,7 @@ from walker.planning.footsteps import LEFT, RIGHT, FootstepPlan
 from walker.planning.swing import SwingPath, smooth_step, swing_yaw
 from walker.planning.zmp import zmp_segments
 
-__all__ = ["ReferencePlanner", "Plan", "SwingState", "COM_BOUNDARY_MODES"]
+__all__ = ["ReferencePlanner", "Plan", "SwingState", "BLOCK_OFFSETS", "COM_BOUNDARY_MODES"]
 
 COM_BOUNDARY_MODES = ("continuous", "midpoint")
 
@@ -50,6 +51,16 @@ _MEMO_SIZE = 16
 # re-plan), and a piece costs about as much to sample however many rows it has (some 55 us, and
 # 0.16 us a row).
 _FILL_ROWS = 16
+# A plan's float arrays, each a C-contiguous view of one block (``Plan.block``), and where each
+# starts in it as floats per row: row r, column c of a (n, w) array is the block's
+# ``n * offset + w * r + c`` (``state``'s (n, 2, 2) rows are 4 wide)
+BLOCK_OFFSETS = {
+    "zmp": 0, "com": 2, "com_velocity": 4, "dcm": 6, "left_foot": 8, "right_foot": 11,
+    "left_foot_velocity": 14, "right_foot_velocity": 17, "left_yaw": 20, "right_yaw": 21,
+    "base_yaw": 22, "state": 23,
+}  # fmt: skip
+_BLOCK_WIDTHS = {"left_foot": 3, "right_foot": 3, "left_foot_velocity": 3,
+                 "right_foot_velocity": 3, "left_yaw": 0, "right_yaw": 0, "base_yaw": 0}  # fmt: skip
 # The floats a plan holds per row: zmp, com, com_velocity, dcm (2 each), the feet and their
 # velocities (3 each), three headings, state (4)
 _PLAN_FLOATS = 4 * 2 + 4 * 3 + 3 + 4
@@ -188,6 +199,45 @@ class Plan:
         if self._filler is not None:
             self._sampled_rows = self._filler.ensure(row)
 
+    def __deepcopy__(self, memo: dict) -> Plan:
+        """A copy whose float row arrays are views of one block again, as this plan's are (a
+        deep copy of a view is an array of its own)."""
+        new = Plan.__new__(Plan)
+        memo[id(self)] = new
+        block = self.block()
+        if block is not None:
+            own = memo[id(block)] = block.copy()
+            for name in BLOCK_OFFSETS:
+                view = getattr(self, name)
+                start = self.time.size * BLOCK_OFFSETS[name]
+                memo[id(view)] = own[start : start + view.size].reshape(view.shape)
+        new.__dict__.update(copy.deepcopy(self.__dict__, memo))
+        return new
+
+    def sampled_span(self) -> tuple[int, int]:
+        """Rows [first, end) known sampled: the piece the last ``ensure`` sampled, or every row
+        once all are."""
+        return (0, self.time.size) if self._filler is None else self._sampled_rows
+
+    def block(self) -> NDArray[np.float64] | None:
+        """The one array the plan's float row arrays are views of, each at its
+        ``BLOCK_OFFSETS`` (as ``ReferencePlanner.plan`` makes them), or None if they are not."""
+        n = self.time.size
+        block = self.zmp.base
+        if block is None or block.ndim != 1 or block.size != n * _PLAN_FLOATS:
+            return None
+        address = block.__array_interface__["data"][0]
+        for name, offset in BLOCK_OFFSETS.items():
+            a = getattr(self, name)
+            if (
+                a.base is not block
+                or not a.flags.c_contiguous
+                or a.shape != _block_shape(name, n)
+                or a.__array_interface__["data"][0] != address + 8 * n * offset
+            ):
+                return None
+        return block
+
     def com_at(self, row: int) -> NDArray[np.float64]:
         """The COM of row ``row`` [m], (2,), a new array: the sampled row, or, in a phase's row
         not sampled yet, its phase's COM at that time alone (the same floats: a phase is
@@ -233,24 +283,29 @@ class Plan:
         return tick - self.first_tick
 
 
+def _block_shape(name: str, n_ticks: int) -> tuple[int, ...]:
+    """The shape of the plan's array ``name`` (a ``BLOCK_OFFSETS`` key) for ``n_ticks`` rows."""
+    if name == "state":
+        return (n_ticks, 2, 2)
+    width = _BLOCK_WIDTHS.get(name, 2)
+    return (n_ticks, width) if width else (n_ticks,)
+
+
 def _unsampled_rows(n_ticks: int, boundaries: NDArray[np.float64]) -> list:
     """``Plan``'s arrays from ``zmp`` to ``base_yaw`` and ``state`` for ``n_ticks`` rows, not
-    sampled yet: the float ones NaN, each a C-contiguous view of one block (one allocation, not
-    twelve), ``swing_side`` zeros; ``boundaries`` in its place, ``com_phases`` an empty list."""
+    sampled yet: the float ones NaN, each a C-contiguous view of one block at its
+    ``BLOCK_OFFSETS`` (one allocation, not twelve), ``swing_side`` zeros; ``boundaries`` in its
+    place, ``com_phases`` an empty list."""
     block = np.full(n_ticks * _PLAN_FLOATS, np.nan)
-    used = 0
-
-    def nan(*shape: int) -> NDArray[np.float64]:
-        nonlocal used
-        size = math.prod(shape)
-        part = block[used : used + size].reshape(shape)
-        used += size
-        return part
-
-    floats = [nan(n_ticks, n) for n in (2, 2, 2, 2, 3, 3, 3, 3)]
-    yaws = [nan(n_ticks) for _ in range(3)]
+    views = {}
+    for name, offset in BLOCK_OFFSETS.items():
+        shape = _block_shape(name, n_ticks)
+        start = n_ticks * offset
+        views[name] = block[start : start + math.prod(shape)].reshape(shape)
+    floats = [views[name] for name in list(BLOCK_OFFSETS)[:8]]
+    yaws = [views[name] for name in ("left_yaw", "right_yaw", "base_yaw")]
     side = np.zeros(n_ticks, dtype=np.int64)
-    return [*floats, side, boundaries, *yaws, [], nan(n_ticks, 2, 2)]
+    return [*floats, side, boundaries, *yaws, [], views["state"]]
 
 
 class _Filler:
