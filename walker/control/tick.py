@@ -130,37 +130,67 @@ class ControlTick:
     def update(self, ctrl, tick: int, measurement: Measurement) -> Command:
         """``ctrl.update`` (a ``WalkingController``'s tick), its arithmetic in the kernel: the
         same command, bit for bit, as the NumPy units make it."""
-        m, fast = measurement, self._fast
-        if (
+        m, fast, slow, asked = measurement, self._fast, True, None
+        if not (
             fast is None
             or fast[0] is not ctrl._plan
             or fast[1] is not ctrl.schedule.starts_list
             or fast[2] is not ctrl.preview
             or m.zmp is None
         ):
-            return self._update(ctrl, tick, m)
-        phase, asked = self._phase_ticks[2], None
-        if fast[5] <= tick < fast[6]:  # in the touch-down window: the controller's own test
-            phase = asked = ctrl._phase(tick, m.foot_force)
-            if ctrl._plan is not fast[0] or ctrl.schedule.starts_list is not fast[1]:
-                return self._update(ctrl, tick, m, asked)  # it has landed: a new phase
-        flags, offset, expected = fast[3], m.zmp_offset, m.zmp_offset_expected
-        if offset is None:
-            offset = self._zeros
-        if expected is None:
-            expected = self._zeros
-        else:
-            flags |= tk.EXPECTED
-        out = np.empty(tk.OUT_SIZE)  # the tick's numbers; the command's arrays are views of it
-        arrays = fast[4]
-        code = tk.control_tick(flags, tick, -1, _NAN, m.com, m.dcm, m.zmp, offset, expected, out,
-                               *arrays)  # fmt: skip
-        if code < 0:
+            phase, slow = self._phase_ticks[2], False
+            if fast[5] <= tick < fast[6]:  # in the touch-down window: the controller's own test
+                phase = asked = ctrl._phase(tick, m.foot_force)
+                slow = ctrl._plan is not fast[0] or ctrl.schedule.starts_list is not fast[1]
+        if not slow:
+            flags, offset, expected = fast[3], m.zmp_offset, m.zmp_offset_expected
+            if offset is None:
+                offset = self._zeros
+            if expected is None:
+                expected = self._zeros
+            else:
+                flags |= tk.EXPECTED
+            out = np.empty(tk.OUT_SIZE)  # the tick's numbers; the command's arrays view it
+            arrays, adjusted = fast[4], False
+            code = tk.control_tick(flags, tick, -1, _NAN, m.com, m.dcm, m.zmp, offset, expected,
+                                   out, *arrays)  # fmt: skip
             if code == tk.NEED_SLOW:  # not a tick of the phase and rows it knows: nothing done
-                return self._update(ctrl, tick, m, asked)
-            inputs = (m.com, m.dcm, m.zmp, offset, expected, out)
-            code = self._answer(code, flags, tick, inputs, arrays, ctrl)
-        return self._command(ctrl, tick, phase, code, out, flags)
+                slow = True
+            elif code < 0:
+                inputs = (m.com, m.dcm, m.zmp, offset, expected, out)
+                code = self._answer(code, flags, tick, inputs, arrays, ctrl)
+        if slow:  # (a landing in the touch-down window: ``asked`` is its new phase)
+            phase, code, out, flags, adjusted = self._update(ctrl, tick, m, asked)
+        outside, state, swing_side = _DONE[code]
+        ctrl._clipped = out[_CL] if outside else NOT_CLIPPED
+        left_yaw, right_yaw, heading = out[_YAWS].tolist()
+        return frozen_from(  # every field, walking_state too: Command(...) less 2 us
+            Command,
+            {
+                "tick": tick,
+                "time": tick * self._dt,
+                "phase": phase,
+                "zmp_reference": out[_ZR],
+                "zmp_demand": out[_DM],
+                "zmp_desired": out[_DS],
+                "com_reference": out[_CR],
+                "dcm_reference": out[_DR],
+                "com_estimate": out[_CE],
+                "dcm_estimate": out[_DE],
+                "com_desired": out[_CD],
+                "com_velocity_desired": out[_CV],
+                "left_foot": out[_LF],
+                "right_foot": out[_RF],
+                "swing_side": swing_side,
+                "demand_outside_support": outside,
+                "adjusted": adjusted,
+                "left_foot_yaw": left_yaw,
+                "right_foot_yaw": right_yaw,
+                "heading": heading,
+                "dcm_preview": out[_PV] if flags & tk.PREVIEW else NO_SHIFT,
+                "walking_state": state,
+            },
+        )
 
     def _phase(self, ctrl, tick: int, m: Measurement) -> tuple:
         """The tick's phase (``ctrl._phase``, which re-plans at a phase's start and tests for a
@@ -187,10 +217,10 @@ class ControlTick:
         ints[tk.I_DOUBLE_FROM] = c[9]
         return c
 
-    def _update(self, ctrl, tick: int, m: Measurement, phase: int | None = None) -> Command:
+    def _update(self, ctrl, tick: int, m: Measurement, phase: int | None = None) -> tuple:
         """``update``'s tick through the controller's units: the phase (and its re-plans; given:
         ``ctrl._phase`` has been asked), the filters' transient, the step adjustment and the
-        plan's sampling."""
+        plan's sampling. Returns (phase, the kernel's code, the block, its flags, adjusted)."""
         self._fast = None
         c = self._phase(ctrl, tick, m) if phase is None else self._phase_of(ctrl, phase)
         phase = c[2]
@@ -234,7 +264,7 @@ class ControlTick:
         tracker.last_cmp, tracker.com_command = tracker.cmp_buffer, tracker.command_buffer
         if pair is not None and pair is estimator._steady and self._feedback:
             self._steady_calls(ctrl, plan, c, flags, arrays)
-        return self._command(ctrl, tick, phase, code, out, flags, adjusted)
+        return phase, code, out, flags, adjusted
 
     def _steady_calls(self, ctrl, plan, c: tuple, flags: int, arrays: tuple) -> None:
         """The filters have converged: the next ticks of this phase (``c``) and rows, without a
@@ -300,41 +330,6 @@ class ControlTick:
                 fade = fade_out(error, *self.fade)
             code = tk.control_tick(flags, tick, inside, fade, *inputs, *arrays)
         return code
-
-    def _command(self, ctrl, tick: int, phase: int, code: int, out: NDArray[np.float64],
-                 flags: int, adjusted: bool = False) -> Command:  # fmt: skip
-        """The tick's command from the kernel's ``code`` and block ``out``, whose arrays are
-        views of it; the controller's last clipping."""
-        outside, state, swing_side = _DONE[code]
-        ctrl._clipped = out[_CL] if outside else NOT_CLIPPED
-        left_yaw, right_yaw, heading = out[_YAWS].tolist()
-        return frozen_from(  # every field, walking_state too: Command(...) less 2 us
-            Command,
-            {
-                "tick": tick,
-                "time": tick * self._dt,
-                "phase": phase,
-                "zmp_reference": out[_ZR],
-                "zmp_demand": out[_DM],
-                "zmp_desired": out[_DS],
-                "com_reference": out[_CR],
-                "dcm_reference": out[_DR],
-                "com_estimate": out[_CE],
-                "dcm_estimate": out[_DE],
-                "com_desired": out[_CD],
-                "com_velocity_desired": out[_CV],
-                "left_foot": out[_LF],
-                "right_foot": out[_RF],
-                "swing_side": swing_side,
-                "demand_outside_support": outside,
-                "adjusted": adjusted,
-                "left_foot_yaw": left_yaw,
-                "right_foot_yaw": right_yaw,
-                "heading": heading,
-                "dcm_preview": out[_PV] if flags & tk.PREVIEW else NO_SHIFT,
-                "walking_state": state,
-            },
-        )
 
     def _adjust(self, ctrl, tick: int, phase: int, flags: int, k: int, steady, m, offset,
                 out: NDArray[np.float64]) -> bool:  # fmt: skip
