@@ -95,10 +95,11 @@ The measurements behind each of these choices are in ``docs/stabilizer.md``. Thi
 no MuJoCo: the robot is whatever implements ``walker.fullbody.robot.Robot``.
 
 Each tick's arithmetic runs in the compiled kernels of ``walker.fullbody.stabilizer_kernels``
-(steps 1 to 5 and what the legs' world correction does this tick in one call, the correction
-and the ramp in one, the leg servos in one) on arrays allocated once; Pinocchio's kinematics and the
-products NumPy gives to BLAS run between them, so that a walk logs the same bits with numba as
-without (``WALKER_NO_JIT=1``).
+(steps 1 to 5 and what the legs' world correction does this tick in one call, the expected ZMP
+offset's filter, the correction and the ramp in one, the leg servos in one) on arrays allocated
+once; Pinocchio's kinematics (its calls bound once to their arguments) and the products NumPy
+gives to BLAS run between them, so that a walk logs the same bits with numba as without
+(``WALKER_NO_JIT=1``).
 """
 
 from __future__ import annotations
@@ -114,6 +115,9 @@ from walker.errors import IKError
 from walker.fullbody.stabilizer_kernels import (
     CORRECT,
     DIFFERENCE_PARAMS,
+    MOMENTUM_GIVEN,
+    MOMENTUM_KEPT,
+    MOMENTUM_NONE,
     PARAMS,
     contact_and_distribution,
     force_difference,
@@ -138,6 +142,9 @@ from walker.walking_state import SWING_SIDE
 __all__ = ["StabilizerGains", "Stabilizer", "MomentumOffset", "yaw_rotation"]
 
 _SIDES = (1, -1)  # left, right: the planner's LEFT / RIGHT
+_FLAT_SOLES = (IDENTITY_ROTATION, IDENTITY_ROTATION)  # the soles' targets without headings
+# the feet (0 left, 1 right) with a share of the load, by (left has one) + 2 (right has one)
+_LOADED = ([], [0], [1], [0, 1])
 
 
 # The robot the defaults of StabilizerGains are stated for: 30 kg, its COM 1 m up at home, soles
@@ -269,6 +276,7 @@ def _kernel_params(
     p["world_rate"] = min(1.0, dt / g.swing_world_time) if g.swing_world_time > 0 else 0.0
     p["landed_rate"] = min(1.0, dt / g.landed_world_time)
     p["world_on"] = g.swing_world_time > 0  # each leg's joints from the measured base
+    p["momentum_scale"] = 1.0 / (dt * d.mass * GRAVITY)  # as MomentumOffset's
     return params
 
 
@@ -336,6 +344,9 @@ class LegWorldCorrection:
         self._rows = [
             (offsets[i, : len(leg)], steps[i, : len(leg)]) for i, leg in enumerate(self._leg_idx)
         ]
+        rows = [offsets for offsets, _ in self._rows], [steps for _, steps in self._rows]
+        self.fk.correction.bind_legs(self._leg_idx, self._leg_limits, *rows)
+        self._correct = self.fk.correction.leg_correction
 
     def reset(self) -> None:
         self.offsets[:] = 0.0
@@ -352,12 +363,8 @@ class LegWorldCorrection:
         ``DECAY``, ``CORRECT`` or ``HOLD``)."""
         if fade[0] > 0.0:
             for i, mode in enumerate(modes):
-                if mode == CORRECT:  # the leg's joints: the IK's with its offset
-                    offsets, steps = self._rows[i]
-                    self.fk.sole_correction(
-                        i, joints, self._leg_idx[i], feet[i], soles[i],
-                        limits=self._leg_limits[i], leg_joints=(q, offsets), out=steps,
-                    )  # fmt: skip
+                if mode == CORRECT:  # the leg's joints: the IK's with its offset (``bind``)
+                    self._correct(i, joints, q, feet[i], soles[i])
 
 
 class LegServos:
@@ -375,6 +382,7 @@ class LegServos:
         # the Jacobian of a foot without a share (not read; C order, as Pinocchio's frame
         # Jacobians: one compiled signature) and each foot's J^T f
         self._no_jacobian = np.zeros((6, nv))
+        self._no_acceleration = np.zeros(nv)  # the commanded motion's before it has one
         self._generalized = np.zeros((2, nv))
         # leg_commands forms a loaded foot's ankle torques as dgemv forms the product of two or
         # more axes with the foot's moment, and reads joint j's axis in velocity column 6 + j
@@ -400,13 +408,34 @@ class LegServos:
             self._servo_gains[2, idx] = swing_kd
         self._constants = (params, index, self._servo_gains, self.fixed)
         self._inertia = not self.fixed and gains.swing_inertia  # the swing leg's, step 7
+        # ``accel_leg`` by the swing side (0, the planner's LEFT 1, RIGHT -1: feet 0, 1)
+        self.accel_legs = (-1, 0, 1) if self._inertia else (-1, -1, -1)
+        self.bind()
+
+    def bind(self) -> None:
+        """The tick's Pinocchio calls on the measured kinematics, held once with their arguments
+        (``MeasuredKinematics.leg_calls``; bound again on a copy, whose data is its own), and
+        the ankle axes' table when it is one view of that data."""
+        fk = self.fk
+        self._gravity, self._inertia_at_rest, *self._sole_jacobians = fk.leg_calls()
+        self._joint_acceleration = fk.joint_acceleration
+        self._axes = fk.axis_table() if fk.axes_in_jacobian else None
+
+    _BOUND = ("_gravity", "_inertia_at_rest", "_sole_jacobians", "_joint_acceleration", "_axes")
+
+    def __getstate__(self) -> dict:
+        """The attributes but ``bind``'s, which a copy binds on its own measured kinematics
+        (Pinocchio's functions do not copy)."""
+        return {key: value for key, value in self.__dict__.items() if key not in self._BOUND}
+
+    def __setstate__(self, attributes: dict) -> None:
+        self.__dict__.update(attributes)
+        self.bind()
 
     def accel_leg(self, swing: int) -> int:
         """The foot whose hips and knee get the commanded acceleration in ``accel`` this tick
-        (the swing leg's own inertia, step 7), or -1."""
-        if not self._inertia or swing == 0:
-            return -1
-        return 0 if swing == 1 else 1  # the planner's LEFT, RIGHT: feet 0, 1
+        (the swing leg's own inertia, step 7), or -1: ``accel_legs[swing]``."""
+        return self.accel_legs[swing]
 
     def command(self, swing, accel_leg, state, share, wrenches, qdd):
         """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
@@ -416,21 +445,23 @@ class LegServos:
         ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries its own
         inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint accelerations
         [rad/s^2]."""
-        fk = self.fk
-        axes = fk.axis_table()  # first: the measured data as the tick's kinematics placed it
+        axes = self._axes  # first: the measured data as the tick's kinematics placed it
+        if axes is None:
+            axes = self.fk.axis_table()
         left = right = self._no_jacobian  # each foot's sole Jacobian, for its J^T f
         if self.fixed:
             feedforward = self._inverse_dynamics(share, wrenches, qdd)
-        else:
+        else:  # ``MeasuredKinematics.gravity_and_inertia``, ``gravity``, ``sole_jacobian``
             if accel_leg >= 0:  # the swing leg's own inertia (base fixed)
-                feedforward = fk.gravity_and_inertia(self.accel)
+                self._joint_acceleration[:] = self.accel
+                feedforward = self._inertia_at_rest()[6:]
             else:
-                feedforward = fk.gravity()
+                feedforward = self._gravity()[6:]
             left_share, right_share = share.tolist()
             if left_share > 0.0:
-                left = fk.sole_jacobian(0)
+                left = self._sole_jacobians[0]()
             if right_share > 0.0:
-                right = fk.sole_jacobian(1)
+                right = self._sole_jacobians[1]()
         out = np.empty((3, self._joints))
         leg_commands(
             swing, feedforward, left, right, out, *self._constants, state, axes, self._generalized
@@ -447,10 +478,11 @@ class LegServos:
         catch the floor), a loaded one a torque source (step 3)."""
         acceleration = self.kinematics.acceleration(self.dt)
         if acceleration is None:  # the first ticks, or a motion the IK could not make
-            acceleration = np.zeros(self.kinematics.ik.model.nv)
+            acceleration = self._no_acceleration  # zeros, read only
         else:
             acceleration[6:] = qdd  # the joints', with the legs' world corrections
-        feet = [i for i, part in enumerate(share.tolist()) if part > 0.0]
+        left, right = share.tolist()  # the feet with a share, in order
+        feet = _LOADED[(left > 0.0) + 2 * (right > 0.0)]
         return self.fk.contact_inverse_dynamics(acceleration, feet, [wrenches[i] for i in feet])
 
 
@@ -530,6 +562,7 @@ class Stabilizer:
         (``stabilizer_kernels.new_joint_table``: the joint limits, accelerations, the legs'
         world offsets and steps)."""
         self._state, self._ticks = new_state()
+        self._no_momentum = np.zeros(3)  # the offset filter's argument on a tick without one
         self._joint_table = new_joint_table(self._limits.shape[1])
         self._leg_width = self.world.offsets.shape[1]
         joint_views(self._joint_table, self._leg_width)["limits"][:] = self._limits
@@ -549,6 +582,7 @@ class Stabilizer:
         # the support kernel's arrays that persist, in its order: the measured soles' and
         # ankles' placements (views of the measured kinematics' data), the tables
         ((left, left_rotation), (right, right_rotation)), ankles = self.fk.frame_views()
+        self._place_frames = self.fk.frames_call()  # the Pinocchio call that writes them
         self._support_arrays = (
             left, right, left_rotation, right_rotation, ankles[0], ankles[1], self._params,
             self._state, self._ticks,
@@ -560,12 +594,17 @@ class Stabilizer:
         self._previous = joints["previous"]  # the kernel's copy of _q_prev and _qd_prev
         self.world.bind(joints["offsets"], joints["steps"])
         self.legs.accel = joints["accel"]
+        # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6),
+        # written within the tick into this array, which the controller reads
+        self.expected_zmp_offset = self._expected
 
     def __getstate__(self) -> dict:
         """The attributes but the tables' views, which a copy makes again on its own tables (a
         deep copy of a view is an array of its own)."""
         names = {"_" + name for name in state_views(self._state, self._ticks)}
         names |= {"_limits", "_qdd", "_previous", "_feet_rows", "_wrench_rows", "_support_arrays"}
+        names.add("_place_frames")  # a Pinocchio function bound to the measured data
+        names.add("expected_zmp_offset")
         return {key: value for key, value in self.__dict__.items() if key not in names}
 
     def __setstate__(self, attributes: dict) -> None:
@@ -587,9 +626,10 @@ class Stabilizer:
         self.ik_failures = 0
         self._failure: tuple[str, str] | None = None
         self._weights[:] = 0.0
-        # ZMP minus CMP that the commanded motion's angular momentum makes (see update, step 6)
-        self.expected_zmp_offset = np.zeros(2)
-        self._offsets = MomentumOffset(self.description.mass, self.dt)
+        # the expected ZMP offset's filter empty (a new ``MomentumOffset``'s state)
+        self._momentum_held[:] = 0
+        self._recent[:] = 0.0
+        self._expected[:] = 0.0
 
     weights = property(lambda self: self._weights.copy(), doc="the last tick's contact weights")
     _dz = property(lambda self: self.force_difference.dz, doc="step 4's height difference [m]")
@@ -598,12 +638,14 @@ class Stabilizer:
     def failure(self) -> tuple[str, str] | None:
         return self._failure
 
-    def _expect_offset(self) -> None:
+    def _expect_offset(self) -> tuple[NDArray[np.float64], int]:
         """The ZMP offset the commanded motion makes: its centroidal angular momentum's rate
         over the last two ticks, as the robot's measured offset is formed, (-Ldot_y, Ldot_x) /
         (m g), the median of the last three ticks' (per axis). It lags the command by one to two
         ticks; the controller adds part of it to the ZMP it asks for
-        (``controller.momentum_feedforward``).
+        (``controller.momentum_feedforward``). Returns the momentum [N m s] and the filter's
+        mode (``stabilizer_kernels.joint_targets``' ``momentum_mode``: the kernel forms the rate,
+        the median and ``expected_zmp_offset``).
 
         The median: a target that jumps (a stance sole latched where it landed, a swing sole
         released from its latch at lift-off) moves the IK's solution within a tick or two, and
@@ -612,12 +654,8 @@ class Stabilizer:
         backward gaits with long double supports fall with them and walk without)."""
         momentum = self.kinematics.angular_momentum(self.dt)
         if momentum is None:
-            self._offsets.update(None)
-            return
-        offset = self._offsets.update_floats(momentum.tolist())
-        if offset is not None:  # into the array the controller reads within the tick
-            expected = self.expected_zmp_offset
-            expected[0], expected[1] = offset
+            return self._no_momentum, MOMENTUM_NONE
+        return momentum, MOMENTUM_GIVEN
 
     # -- the tick -------------------------------------------------------------------------------
     def update(self, command: Command, sensors: SensorReadings) -> JointCommand:
@@ -627,10 +665,10 @@ class Stabilizer:
         self._support(swing, command, sensors)  # 1. to 5.
         feet, soles, torso = self._ik_targets(command)
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
-        q = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
+        q, momentum = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
         legs = self.legs
-        accel_leg = legs.accel_leg(swing)
-        qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles)
+        accel_leg = legs.accel_legs[swing]  # ``legs.accel_leg(swing)``, looked up
+        qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles, momentum)
         kp, kd, tau = legs.command(  # 7.
             swing, accel_leg, self._state, self._share, self._wrench_rows, self._qdd
         )
@@ -646,8 +684,7 @@ class Stabilizer:
         the torso's targets, the planned wrenches of step 7, the ankle moments of step 3 (the
         ankle axes times them are the torques: ``LegServos.command``) and what step 6's world
         correction does this tick."""
-        # the measured frames placed, in the views ``_support_arrays`` holds
-        frames = self.fk.place_frames()
+        self._place_frames()  # the measured frames, in the views ``_support_arrays`` holds
         force, zmp = sensors.foot_force, command.zmp_desired
         if not self.heading_tracking:  # one call (an unloaded foot's ankle point is not read)
             support(
@@ -656,7 +693,7 @@ class Stabilizer:
                 *self._support_arrays,
             )  # fmt: skip
         else:  # steps 1 and 2, the soles' frames back to the world's in NumPy, steps 3 to 5
-            ((left, left_rotation), (right, right_rotation)), ankles = frames
+            ((left, left_rotation), (right, right_rotation)), ankles = self.fk.frame_views()
             dcm = (command.dcm_estimate, command.dcm_reference)  # for step 6's world correction
             params, state, ticks = self._params, self._state, self._ticks
             total = contact_and_distribution(
@@ -688,24 +725,25 @@ class Stabilizer:
         within the tick), turned as the plan turns or as a latched foot was measured, and the
         torso's."""
         feet = self._feet_rows
-        soles = [IDENTITY_ROTATION, IDENTITY_ROTATION]
-        if self.heading_tracking:
-            soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
+        if not self.heading_tracking:  # flat soles (a latched one too), the torso's tilt only
+            return feet, _FLAT_SOLES, self._torso if self._torso_on else IDENTITY_ROTATION
+        soles = [yaw_rotation(command.left_foot_yaw), yaw_rotation(command.right_foot_yaw)]
         left_held, right_held = self._held_on.tolist()
         if left_held:
             soles[0] = self._held_rotation[0]
         if right_held:
             soles[1] = self._held_rotation[1]
         torso = self._torso if self._torso_on else IDENTITY_ROTATION
-        if self.heading_tracking:  # the tilt correction is about the heading's axes
-            torso = yaw_rotation(command.heading) @ torso
-        return feet, soles, torso
+        # the tilt correction is about the heading's axes
+        return feet, soles, yaw_rotation(command.heading) @ torso
 
     def _kinematics(self, swing, command, feet, soles, torso, q_prev):
         """Step 6, one warm-started IK iteration; on unreachable targets the last joint targets
         ``q_prev`` are held and the physics goes on, so a robot that is falling is reported as
-        fallen, and persistent misses end the run (``failure``)."""
+        fallen, and persistent misses end the run (``failure``). Returns the joints and the
+        expected offset's input (``_expect_offset``)."""
         kinematics = self.kinematics
+        momentum = (self._no_momentum, MOMENTUM_KEPT)
         try:
             yielding = -1
             if not kinematics.converged and kinematics.last is not None:
@@ -718,7 +756,7 @@ class Stabilizer:
             )
             self._ik_misses = 0 if kinematics.converged else self._ik_misses + 1
             self._last_ik_error = ""
-            self._expect_offset()
+            momentum = self._expect_offset()
         except IKError as exc:
             q = q_prev
             self._ik_misses += 1
@@ -728,21 +766,22 @@ class Stabilizer:
             if self._ik_misses >= self._ik_fail_ticks:
                 reason = self._last_ik_error or kinematics.residual_text()
                 self._failure = ("ik_failed", reason)
-        return q
+        return q, momentum
 
-    def _joint_targets(self, accel_leg, sensors, q, q_prev, feet, soles):
-        """Step 6's legs' world correction of the IK's joints ``q`` and the tick's ramp from
-        ``q_prev`` (``stabilizer_kernels.joint_targets``, which reads the last tick's targets
-        and velocity from its copy of them, ``_previous``): the joint targets become the next
-        tick's ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to
-        ``_qdd``, and with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
+    def _joint_targets(self, accel_leg, sensors, q, q_prev, feet, soles, momentum):
+        """Step 6's expected ZMP offset (of ``momentum``: ``_expect_offset``), the legs' world
+        correction of the IK's joints ``q`` and the tick's ramp from ``q_prev``
+        (``stabilizer_kernels.joint_targets``, which reads the last tick's targets and velocity
+        from its copy of them, ``_previous``): the joint targets become the next tick's
+        ``q_prev``; returns their velocity [rad/s] (the joint accelerations go to ``_qdd``, and
+        with ``accel_leg`` >= 0 that foot's leg's to ``legs.accel``)."""
         modes = self._modes.tolist()
         if self._world_on and CORRECT in modes:  # legs from the measured base
             self.world.prepare(sensors.joint_positions, q, feet, soles, self._fade, modes)
         if self._q_prev is None:  # the first tick ramps from the measured joints
             self._previous[0] = q_prev
         out = np.empty((2, len(q)))  # the joint targets and their velocity
-        joint_targets(q, self._qd_prev is not None, accel_leg, out, *self._joint_arrays)
+        joint_targets(q, self._qd_prev is not None, accel_leg, *momentum, out, *self._joint_arrays)
         self._q_prev, self._qd_prev = out[0], out[1]
         return self._qd_prev
 

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.fma import fma
-from walker.jit import kernel
+from walker.jit import inline, kernel
 from walker.kinematics.lapack import gemv_into
 
 __all__ = [
@@ -49,6 +49,9 @@ __all__ = [
     "DECAY",
     "CORRECT",
     "HOLD",
+    "MOMENTUM_KEPT",
+    "MOMENTUM_NONE",
+    "MOMENTUM_GIVEN",
     "new_params",
     "named",
     "index_table",
@@ -106,6 +109,7 @@ PARAMS = np.dtype([
     ("landed_rate", "f8"),  # the same for a foot put down but off the floor
     ("world_on", "f8"),  # swing_world_time > 0: the legs' world correction runs
     ("com_height", "f8"),  # [m] the IK's COM height above the soles (the LIPM's, step 7)
+    ("momentum_scale", "f8"),  # [1 / (N s)] 1 / (dt m g): a momentum change's ZMP offset [m]
     # step 4's (``DIFFERENCE_PARAMS``: the force difference control's own), for the support
     # kernels, which read them from here rather than take a second array
     ("difference", "f8", (DIFFERENCE_PARAMS.itemsize // 8,)),
@@ -134,7 +138,7 @@ def named(params: NDArray[np.float64], dtype: np.dtype = PARAMS) -> np.void:
     P_TILT_STIFFNESS, P_TORSO_ON, P_TORSO_RATE, P_WEIGHT, P_SWING_ANKLE_STIFFNESS,
     P_SWING_LEG_STIFFNESS, P_SHARE_STIFFNESS, P_LATCH_LEG_STIFFNESS, P_LOADED_RELEASE, P_DT,
     P_DCM_LOW, P_DCM_HIGH, P_WORLD_RELEASE, P_WORLD_RATE, P_LANDED_RATE, P_WORLD_ON,
-    P_COM_HEIGHT, P_DIFFERENCE,
+    P_COM_HEIGHT, P_MOMENTUM_SCALE, P_DIFFERENCE,
 ) = _indices(PARAMS)  # fmt: skip
 P_DIFFERENCE_END = P_DIFFERENCE + DIFFERENCE_PARAMS.itemsize // 8
 (
@@ -164,11 +168,19 @@ ROW_WRENCHES = 22  # four rows, read as two of six: the planned ground wrenches 
 # step 6's world correction this tick (``world_modes``): the DCM fade and the free feet's
 # release factor (a pair), and the share of its Gauss-Newton step each leg takes
 ROW_WORLD, ROW_RATES = 26, 27
-STATE_ROWS = 28
+# the expected ZMP offset's filter (``MomentumOffset``'s state, ``joint_targets``'): the last
+# commanded angular momentum [N m s], the last three ticks' raw offsets (oldest first, x y) and
+# the filtered offset [m] (a pair: the array the controller reads)
+ROW_MOMENTUM, ROW_RECENT, ROW_EXPECTED = 28, 29, 32
+STATE_ROWS = 33
 # the rows of the int table (two columns): ticks since each touch-down, whether each stance
-# sole is latched, whether it was latched this tick, each leg's world correction mode
-TICK_STANCE, TICK_HELD_ON, TICK_LATCHED, TICK_MODES = 0, 1, 2, 3
-TICK_ROWS = 4
+# sole is latched, whether it was latched this tick, each leg's world correction mode; whether
+# the filter holds a last momentum (its first entry)
+TICK_STANCE, TICK_HELD_ON, TICK_LATCHED, TICK_MODES, TICK_MOMENTUM = 0, 1, 2, 3, 4
+TICK_ROWS = 5
+# what the tick hands the filter (``joint_targets``' ``momentum_mode``): nothing (the IK
+# refused the tick), no momentum (the commanded motion has none yet), a momentum
+MOMENTUM_KEPT, MOMENTUM_NONE, MOMENTUM_GIVEN = 0, 1, 2
 # The rows of the stabilizer's joint table (``new_joint_table``: a column per joint): the
 # joints' lower and upper limits [rad], the command's accelerations [rad/s^2], the swing leg's
 # (step 7's inertia), then per leg (left, right) its world offsets [rad] and this tick's
@@ -207,8 +219,11 @@ def state_views(state: NDArray[np.float64], ticks: NDArray[np.int64]) -> dict[st
         "torso": state[ROW_TORSO : ROW_TORSO + 3],
         "wrenches": state[ROW_WRENCHES : ROW_WRENCHES + 4].reshape(2, 6),
         "fade": state[ROW_WORLD, :2], "rates": state[ROW_RATES, :2],
+        "momentum": state[ROW_MOMENTUM], "recent": state[ROW_RECENT : ROW_RECENT + 3, :2],
+        "expected": state[ROW_EXPECTED, :2],
         "stance_ticks": ticks[TICK_STANCE], "held_on": ticks[TICK_HELD_ON],
         "latched": ticks[TICK_LATCHED], "modes": ticks[TICK_MODES],
+        "momentum_held": ticks[TICK_MOMENTUM, :1],
     }  # fmt: skip
 
 
@@ -275,6 +290,9 @@ def force_difference(
     return dz
 
 
+_force_difference = inline(force_difference.py_func)  # compiled into torques_and_targets
+
+
 @kernel
 def contact_and_distribution(
     swing: int, force: NDArray[np.float64],
@@ -320,7 +338,7 @@ def contact_and_distribution(
         )
         state[ROW_CONTACT, i] = measured
     if p[P_WORLD_ON]:  # 6.: the DCM fade, each leg's mode and the share of its step it takes
-        world = world_modes(swing, dcm_estimate, dcm_reference, force, ticks[TICK_STANCE], params)
+        world = _world_modes(swing, dcm_estimate, dcm_reference, force, ticks[TICK_STANCE], params)
         state[ROW_WORLD, 0], state[ROW_WORLD, 1] = world[0], world[1]
         ticks[TICK_MODES, 0], ticks[TICK_MODES, 1] = world[2], world[3]
         state[ROW_RATES, 0], state[ROW_RATES, 1] = world[4], world[5]
@@ -386,7 +404,7 @@ def torques_and_targets(
     else:
         state[ROW_SHARE, 0] = 1.0 if swing == -1 else 0.0
         state[ROW_SHARE, 1] = 1.0 if swing == 1 else 0.0
-    dz = force_difference(  # 4.
+    dz = _force_difference(  # 4.
         params[P_DIFFERENCE:P_DIFFERENCE_END], state[ROW_DIFFERENCE], swing == 0 and total > 0,
         alpha, force[0, 2], force[1, 2],
     )  # fmt: skip
@@ -429,6 +447,12 @@ def torques_and_targets(
     return dz
 
 
+# the two compiled into ``support`` itself: a call between kernels passes each array's
+# reference count and struct, which for their two dozen arrays cost what the dispatch saved
+_contact_and_distribution = inline(contact_and_distribution.py_func)
+_torques_and_targets = inline(torques_and_targets.py_func)
+
+
 @kernel
 def support(
     swing: int, force: NDArray[np.float64], zmp: NDArray[np.float64],
@@ -445,11 +469,11 @@ def support(
     points of the feet that may carry load read beforehand. The tick's sensor readings and
     command come first, then the arrays that persist (the measured soles' and ankles'
     placements, views of the measured kinematics' data, and the stabilizer's). Returns dz [m]."""
-    total = contact_and_distribution(
+    total = _contact_and_distribution(
         swing, force, left_position, right_position, left_rotation, right_rotation, zmp,
         dcm_estimate, dcm_reference, params, state, ticks,
     )  # fmt: skip
-    return torques_and_targets(
+    return _torques_and_targets(
         swing, total, force, left_ankle, right_ankle, zmp, com_desired, left_foot, right_foot,
         base_rotation, params, state, ticks,
     )  # fmt: skip
@@ -492,13 +516,18 @@ def world_modes(
     return fade, free_release, left_mode, right_mode, left_rate, right_rate
 
 
+_world_modes = inline(world_modes.py_func)  # compiled into contact_and_distribution itself
+
+
 @kernel
 def joint_targets(
-    q_ik: NDArray[np.float64], has_qd_prev: bool, accel_leg: int, out: NDArray[np.float64],
+    q_ik: NDArray[np.float64], has_qd_prev: bool, accel_leg: int,
+    momentum: NDArray[np.float64], momentum_mode: int, out: NDArray[np.float64],
     params: NDArray, index: NDArray[np.int64], joints: NDArray[np.float64],
     state: NDArray[np.float64], ticks: NDArray[np.int64],
 ) -> None:  # fmt: skip
-    """Step 6's leg world correction and the command's ramp, in the rows of ``out`` and of the
+    """Step 6's expected ZMP offset, leg world correction and the command's ramp, in the rows
+    of ``out`` and of the
     stabilizer's joint table ``joints`` (``joint_views``): ``q`` (``out[0]``) the IK's joints
     with each leg's offset (with the world correction on, ``offsets`` updated by the leg's
     mode, its rate times its row of ``steps`` and the releases: ``modes``, ``rates`` and
@@ -506,8 +535,30 @@ def joint_targets(
     joint); ``qd`` (``out[1]``) its velocity from the last tick's targets over the tick,
     ``qdd`` its acceleration from their velocity (0 without one: ``has_qd_prev``), both rows
     of ``previous`` then this tick's ``q`` and ``qd``. With ``accel_leg`` >= 0, ``accel`` is
-    ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia)."""
+    ``qdd`` on that foot's hips and knee and 0 elsewhere (step 7's swing inertia). The offset:
+    ``MomentumOffset.update``'s floats into ``expected`` (the tables' ``momentum``, ``recent``,
+    ``momentum_held``) for ``momentum_mode`` ``MOMENTUM_GIVEN`` (the commanded angular
+    ``momentum`` [N m s]), ``MOMENTUM_NONE`` (none: forget the last), ``MOMENTUM_KEPT``."""
     p = params
+    # the expected ZMP offset (``MomentumOffset.update`` on ``momentum``, ``momentum_mode``)
+    last = ROW_MOMENTUM
+    if momentum_mode == MOMENTUM_NONE:  # the filter forgets its last momentum
+        ticks[TICK_MOMENTUM, 0] = 0
+    elif momentum_mode == MOMENTUM_GIVEN:
+        if ticks[TICK_MOMENTUM, 0]:  # the rate over the tick, (-Ldot_y, Ldot_x) / (m g)
+            scale, r = p[P_MOMENTUM_SCALE], ROW_RECENT
+            rate_x = (momentum[0] - state[last, 0]) * scale
+            rate_y = (momentum[1] - state[last, 1]) * scale
+            for e in range(2):
+                state[r, e], state[r + 1, e] = state[r + 1, e], state[r + 2, e]
+            state[r + 2, 0], state[r + 2, 1] = -rate_y, rate_x
+            for e in range(2):  # the middle one of the three (``stabilizer._median3``)
+                a, b, c = state[r, e], state[r + 1, e], state[r + 2, e]
+                low, high = (b if b < a else a), (b if b > a else a)
+                middle = c if c < high else high
+                state[ROW_EXPECTED, e] = middle if middle > low else low
+        state[last, 0], state[last, 1], state[last, 2] = momentum[0], momentum[1], momentum[2]
+        ticks[TICK_MOMENTUM, 0] = 1
     n = q_ik.shape[0]
     for j in range(n):
         out[0, j] = q_ik[j]
@@ -603,7 +654,7 @@ def leg_commands(
     )  # fmt: skip
 
 
-@kernel
+@inline
 def _fixed_legs(
     feedforward: NDArray[np.float64], kp: NDArray[np.float64], kd: NDArray[np.float64],
     tau: NDArray[np.float64], index: NDArray[np.int64], weights: NDArray[np.float64],
@@ -628,7 +679,7 @@ def _fixed_legs(
         tau[j] += feedforward[j]
 
 
-@kernel
+@inline
 def _scheduled_legs(
     swing: int, gravity: NDArray[np.float64], generalized: NDArray[np.float64],
     kp: NDArray[np.float64], kd: NDArray[np.float64],
