@@ -11,7 +11,7 @@ state after this tick's physics is the one the next tick measures): ``record_tic
 ``fill_measured``'s arithmetic, entry by entry on the blocks (no array views made in the kernel),
 the same floats (the tests compare it with both, bit for bit). The call a tick makes,
 ``record_at``, takes the buffers, the state and the configuration as one table of their
-addresses (``log_table``, ``walker.sim.memory``): three arrays and scalars to unbox, not ten
+addresses (``log_table``, ``walker.memory``): three arrays and scalars to unbox, not ten
 arrays and five stores from Python.
 """
 
@@ -35,7 +35,7 @@ from walker.interfaces import (
     TS_ZMP_OFFSET,
 )
 from walker.jit import inline, kernel
-from walker.sim.memory import address_of, bytes_at, floats_at, int64s_at
+from walker.memory import address_of, bytes_at, floats_at, int64s_at
 
 __all__ = ["TABLE", "log_table", "record_at", "record_packed"]
 

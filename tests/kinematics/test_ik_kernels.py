@@ -28,9 +28,7 @@ from walker.kinematics.ik_kernels import (
     clip_joints,
     correction_configuration,
     difference_into,
-    floats_at,
     hypot3,
-    int32s_at,
     integrate_into,
     leg_limits_hit,
     log3_into,
@@ -350,15 +348,6 @@ def test_bind_targets_points_at_each_target_or_a_contiguous_copy():
         bind_targets(addresses, 1, (np.zeros(4),))
     with pytest.raises(ValueError, match="target 3 has shape"):
         bind_targets(addresses, 3, (np.zeros(3),))
-
-
-def test_floats_at_and_int32s_at_are_the_memory_at_the_address():
-    floats, ints = np.arange(5.0), np.arange(3, dtype=np.int32)
-    got = floats_at(floats.__array_interface__["data"][0], 5)
-    np.testing.assert_array_equal(got, floats)
-    got[1] = 7.0  # a view, not a copy
-    assert floats[1] == 7.0
-    np.testing.assert_array_equal(int32s_at(ints.__array_interface__["data"][0], 3), ints)
 
 
 PRODUCT_SAMPLES = 20000  # random rotation pairs, compiled

@@ -65,15 +65,15 @@ in order with fused multiply-adds, ``fma``) and the posture rows' squared norm o
 
 from __future__ import annotations
 
-import ctypes
 import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.fma import fma
-from walker.jit import inline, jit_enabled, kernel
+from walker.jit import inline, kernel
 from walker.kinematics.lapack import FORTRAN_INTS, ROUTINES, normal_solve_into
+from walker.memory import address_of, floats_at, int32s_at
 
 # np.dot of a vector with itself sums its first rows one by one in OpenBLAS's ddot, below the
 # block its vector kernel takes (16): ``track_system``'s posture sum is that sum for fewer rows
@@ -103,9 +103,7 @@ __all__ = [
     "bind_targets",
     "clip_joints",
     "correction_configuration",
-    "floats_at",
     "hypot3",
-    "int32s_at",
     "leg_limits_hit",
     "log3_into",
     "measured_configuration",
@@ -505,7 +503,7 @@ def track_addresses(
         size_ok = shape[0] < 0 or array.shape[0] == shape[0]
         if not (expected and array.flags.f_contiguous and size_ok):
             raise ValueError(f"track_addresses: argument {at - COM_NOW} is not {shape} laid out")
-        out[at] = array.__array_interface__["data"][0]
+        out[at] = address_of(array)
     return out
 
 
@@ -530,56 +528,9 @@ def bind_targets(
         position = slot < LEFT_GOAL - COM_TARGET
         if (array.shape[-1:] != (3,) or array.ndim > 2) if position else array.shape != (3, 3):
             raise ValueError(f"bind_targets: target {slot} has shape {array.shape}")
-        addresses[COM_TARGET + slot] = array.__array_interface__["data"][0]
+        addresses[COM_TARGET + slot] = address_of(array)
         kept.append(array)
     return kept
-
-
-def floats_at(address: int, size: int) -> NDArray[np.float64]:
-    """The ``size`` float64 at ``address`` as a 1-D array (no copy: the memory's owner must
-    outlive it)."""
-    return np.ctypeslib.as_array(
-        ctypes.cast(int(address), ctypes.POINTER(ctypes.c_double)), (size,)
-    )
-
-
-def int32s_at(address: int, size: int) -> NDArray[np.int32]:
-    """The ``size`` int32 at ``address`` as a 1-D array (no copy, as ``floats_at``)."""
-    return np.ctypeslib.as_array(ctypes.cast(int(address), ctypes.POINTER(ctypes.c_int32)), (size,))
-
-
-if jit_enabled():
-    from llvmlite import ir
-    from numba import carray, types
-    from numba.extending import intrinsic, overload
-
-    def _pointer_intrinsic(target, element):  # type: ignore[no-untyped-def]
-        """An intrinsic that turns an integer address into a pointer to ``target``."""
-
-        def pointer(typingctx, address):  # type: ignore[no-untyped-def]
-            def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
-                return builder.inttoptr(args[0], element.as_pointer())
-
-            return types.CPointer(target)(address), codegen
-
-        return intrinsic(pointer)
-
-    _float_pointer = _pointer_intrinsic(types.float64, ir.DoubleType())
-    _int32_pointer = _pointer_intrinsic(types.int32, ir.IntType(32))
-
-    @overload(floats_at)
-    def _floats_at_compiled(address, size):  # type: ignore[no-untyped-def]
-        def impl(address, size):  # type: ignore[no-untyped-def]
-            return carray(_float_pointer(address), (size,))
-
-        return impl
-
-    @overload(int32s_at)
-    def _int32s_at_compiled(address, size):  # type: ignore[no-untyped-def]
-        def impl(address, size):  # type: ignore[no-untyped-def]
-            return carray(_int32_pointer(address), (size,))
-
-        return impl
 
 
 @kernel
@@ -669,14 +620,14 @@ def _solve_step(
     normal = table[ints[NORMAL] : ints[NORMAL] + nv * nv].reshape(nv, nv).T
     weighted = table[ints[WEIGHTED] : ints[WEIGHTED] + rows]
     rhs = table[ints[RHS] : ints[RHS] + nv]
-    fortran = int32s_at(addresses[FORTRAN_SCALARS], FORTRAN_INTS)
+    fortran = int32s_at(addresses[FORTRAN_SCALARS], (FORTRAN_INTS,))
     info = normal_solve_into(jacobian, weighted, normal, rhs, addresses, fortran)
     if info != 0:
         return info, False
     configuration = table[ints[CONFIGURATION] : ints[CONFIGURATION] + nv + 1]
     integrate_into(q, rhs, configuration)
-    lower = floats_at(addresses[JOINT_LOWER], nv - 6)
-    upper = floats_at(addresses[JOINT_UPPER], nv - 6)
+    lower = floats_at(addresses[JOINT_LOWER], (nv - 6,))
+    upper = floats_at(addresses[JOINT_UPPER], (nv - 6,))
     clipped = clip_joints(configuration[7:], lower, upper)
     dt = table[constants + VELOCITY_DT_AT]
     if dt > 0.0 and not clipped:
@@ -700,22 +651,22 @@ def _task_error(
     rows, posture, constants = ints[ROWS], ints[POSTURE], ints[CONSTANTS]
     error, norms = table[:rows], table[ints[NORMS] : ints[NORMS] + 6]
     products = table[ints[PRODUCTS] : ints[PRODUCTS] + 27].reshape(3, 3, 3)
-    com_now = floats_at(addresses[COM_NOW], 3)
-    left_now = floats_at(addresses[LEFT_NOW], 3)
-    right_now = floats_at(addresses[RIGHT_NOW], 3)
-    com = floats_at(addresses[COM_TARGET], 3)
-    left = floats_at(addresses[LEFT_TARGET], 3)
-    right = floats_at(addresses[RIGHT_TARGET], 3)
+    com_now = floats_at(addresses[COM_NOW], (3,))
+    left_now = floats_at(addresses[LEFT_NOW], (3,))
+    right_now = floats_at(addresses[RIGHT_NOW], (3,))
+    com = floats_at(addresses[COM_TARGET], (3,))
+    left = floats_at(addresses[LEFT_TARGET], (3,))
+    right = floats_at(addresses[RIGHT_TARGET], (3,))
     for i in range(3):
         error[i] = com[i] - com_now[i]
         error[3 + i] = left[i] - left_now[i]
         error[9 + i] = right[i] - right_now[i]
     for k in range(3):  # left sole, right sole, torso: rows 6, 12, 15
         # R^T, C-ordered: Pinocchio's Fortran-ordered rotation read in C order
-        now_t = floats_at(addresses[LEFT_ROTATION + k], 9).reshape(3, 3)
+        now_t = floats_at(addresses[LEFT_ROTATION + k], (9,)).reshape(3, 3)
         rotation = now_t
         if not identity & (1 << k):
-            target = floats_at(addresses[LEFT_GOAL + k], 9).reshape(3, 3)  # C order
+            target = floats_at(addresses[LEFT_GOAL + k], (9,)).reshape(3, 3)  # C order
             rotation = products[k]  # target @ now_t as OpenBLAS's dgemm forms it
             for i in range(3):
                 for j in range(3):
@@ -762,8 +713,8 @@ def track_system(
     nv, constants = ints[VELOCITIES], ints[CONSTANTS]
     squared = table[constants + GIVEN_SQUARED_AT]
     if mode & REACH:  # FootReach.check's floats, in its order
-        left = floats_at(addresses[LEFT_TARGET], 3)
-        right = floats_at(addresses[RIGHT_TARGET], 3)
+        left = floats_at(addresses[LEFT_TARGET], (3,))
+        right = floats_at(addresses[RIGHT_TARGET], (3,))
         reach = constants + ANKLE_OFFSET_AT
         a0, a1, a2 = table[reach], table[reach + 1], table[reach + 2]
         d0 = (left[0] + a0) - (right[0] + a0)
@@ -780,10 +731,10 @@ def track_system(
     info, clipped = 0, False
     if mode & SYSTEM_ONLY and math.isfinite(squared):
         damping = table[constants + DAMPING_AT] + table[constants + ERROR_DAMPING_AT] * squared
-        left_now = floats_at(addresses[LEFT_NOW], 3)
-        right_now = floats_at(addresses[RIGHT_NOW], 3)
-        com_jacobian_t = floats_at(addresses[COM_JACOBIAN], 3 * nv).reshape(nv, 3)
-        joint_jacobians_t = floats_at(addresses[JOINT_JACOBIANS], 6 * nv).reshape(nv, 6)
+        left_now = floats_at(addresses[LEFT_NOW], (3,))
+        right_now = floats_at(addresses[RIGHT_NOW], (3,))
+        com_jacobian_t = floats_at(addresses[COM_JACOBIAN], (3 * nv,)).reshape(nv, 3)
+        joint_jacobians_t = floats_at(addresses[JOINT_JACOBIANS], (6 * nv,)).reshape(nv, 6)
         _task_jacobian(
             table, ints, com_jacobian_t, joint_jacobians_t, left_now, right_now, yielding, damping
         )

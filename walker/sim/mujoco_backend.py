@@ -51,9 +51,9 @@ from walker.interfaces import (
     frozen_from,
     true_state_of,
 )
+from walker.memory import address_of
 from walker.scenario import Scenario
 from walker.sim import mujoco_kernels as k
-from walker.sim.memory import address_of
 from walker.sim.mujoco_kernels import after_tick_at, controls_at
 from walker.sim.mujoco_model import ServoActuators, build_model, reset_home, root_body
 

@@ -12,7 +12,7 @@ tick's readings and constants in one float array (``TICK_FLOATS`` entries at the
 and its body, site and geom indices in one int array (``BAD_GEOMS`` + ngeom entries); a joint's
 actuator indices and limits in one row of a (joints, ``JOINT_INTS``) int and a (joints,
 ``JOINT_FLOATS``) float table. The tick's readings (``after_tick_at``) take MuJoCo's arrays as
-one table of their addresses (``ADDRESSES``, ``walker.sim.memory``): four arguments, not sixteen.
+one table of their addresses (``ADDRESSES``, ``walker.memory``): four arguments, not sixteen.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from walker.jit import inline, kernel
-from walker.sim.memory import floats_at, int32s_at, int64s_at
+from walker.memory import floats_at, int32s_at, int64s_at
 
 __all__ = [
     "BAD_GEOMS",
@@ -88,7 +88,7 @@ JOINT_INTS = 5
 # ... and the servo's gains, gear and control range, the joint's range, the last gains written
 SERVO_KP, SERVO_KV, GEAR, CTRL_LOWER, CTRL_UPPER, LOWER, UPPER, LAST_KP, LAST_KD = range(9)
 JOINT_FLOATS = 9
-# ``after_tick_at``'s and ``controls_at``'s table (``walker.sim.memory``): the addresses of the
+# ``after_tick_at``'s and ``controls_at``'s table (``walker.memory``): the addresses of the
 # MjData arrays ``after_tick`` reads, in its argument order (the root's subtree angular momentum
 # is one row of ``subtree_angmom``; the warnings' counts are the second int32 of each
 # ``warning`` struct, which starts with its ``lastinfo``), then the sizes they have; then the

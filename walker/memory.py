@@ -1,13 +1,16 @@
-"""Arrays at a raw address, for kernels that read MuJoCo's arrays where they are.
+"""Arrays at a raw address, for kernels that read MuJoCo's and Pinocchio's arrays where they are.
 
 A numba kernel's dispatch unboxes each array argument (about 70 ns each): a kernel that reads a
 dozen of an ``MjData``'s arrays every tick spends more on its arguments than on its arithmetic.
-MuJoCo allocates an ``MjData``'s arrays once, in one buffer that lives as long as the data, so a
-caller can hand the kernel one table of their addresses (``address_of``) instead, and the kernel
-makes each array back with ``floats_at`` or ``int32s_at``: in Python (``WALKER_NO_JIT``, or a
-kernel's ``py_func``) a NumPy array over the memory through ``ctypes``, in a compiled kernel a
-numba ``carray`` over the same memory. Neither copies: the memory's owner must outlive the arrays
-and the table (the robot keeps its ``MjData``, and makes the table again on a copy's).
+MuJoCo allocates an ``MjData``'s arrays once, in one buffer that lives as long as the data, and
+Pinocchio's ``Data`` keeps its Eigen arrays where it allocated them, so a caller can hand the
+kernel one table of their addresses (``address_of``) instead, and the kernel makes each array
+back with ``floats_at`` or ``int32s_at``: in Python (``WALKER_NO_JIT``, or a kernel's
+``py_func``) a NumPy array over the memory through ``ctypes``, in a compiled kernel a numba
+``carray`` over the same memory. Neither copies: the memory's owner must outlive the arrays and
+the table (the MuJoCo robot keeps its ``MjData`` and the IK its Pinocchio data, and each makes
+its table again on a copy's). Used by the MuJoCo robot's tick (``walker.sim.mujoco_kernels``),
+the log (``walker.runner_kernels``) and the IK's step (``walker.kinematics.ik_kernels``).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from walker.jit import kernel
-from walker.sim.memory import address_of, bytes_at, floats_at, int32s_at, int64s_at
+from walker.memory import address_of, bytes_at, floats_at, int32s_at, int64s_at
 
 
 @kernel
