@@ -12,6 +12,7 @@ import pytest
 import walker
 from walker.control import Command, Measurement, SupportPolygon, WalkingController, foot_corners
 from walker.control import tick_kernels as tk
+from walker.jit import jit_enabled
 
 TICKS = 700  # past the filters' transient (about 190 ticks) into their steady state
 # DCM errors that cross the feed-forward's fade (0.15 to 0.3 of a 0.2 m sole: 30 to 60 mm)
@@ -72,7 +73,8 @@ def test_the_compiled_tick_commands_what_the_numpy_tick_commands_to_the_bit(
     if not sets:  # both the clip and the plain demand were taken, and the fade asked
         assert 0 < outside < TICKS and faded
     np.testing.assert_array_equal(compiled.tracker.integral, numpy_ctrl.tracker.integral)
-    assert len(tk.control_tick.signatures) <= 1  # one compiled signature for every case
+    if jit_enabled():  # one compiled signature for every case
+        assert len(tk.control_tick.signatures) <= 1
 
 
 def test_a_demand_near_an_edge_is_asked_back():
