@@ -577,11 +577,6 @@ class WholeBodyIK:
         doc="``track_arrays``'s step (``yielding`` -1) to its new configuration and nothing "
         "more, for a whole sequence of targets (``IKTracker.advance``)",
     )
-    track_step = property(
-        lambda self: self._tracker.step,
-        doc="``track_arrays`` itself, its arguments all given (``IKTracker.step``), for a "
-        "caller that binds it once",
-    )
     reach = property(
         lambda self: self._reach, doc="the reach check ``track`` makes first (``FootReach``)"
     )
