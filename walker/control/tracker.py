@@ -8,13 +8,13 @@ in place each tick.
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from walker.control.lipm import LipmModel, add_column_times_row
+from walker.copies import copy_with_views
 
 __all__ = ["DcmTracker", "MomentumPreview", "fade_out"]
 
@@ -59,18 +59,8 @@ class DcmTracker:
     def __deepcopy__(self, memo: dict) -> DcmTracker:
         """A copy whose integral, CMP and command buffers are views of its own ``state`` again
         (a deep copy of a view is an array of its own)."""
-        new = DcmTracker.__new__(DcmTracker)
-        memo[id(self)] = new
-        state = self.state.copy()
-        for view, own in (
-            (self.state, state),
-            (self.integral, state[0:2]),
-            (self.cmp_buffer, state[2:4]),
-            (self.command_buffer, state[4:8].reshape(2, 2)),
-        ):
-            memo[id(view)] = own
-        new.__dict__.update(copy.deepcopy(self.__dict__, memo))
-        return new
+        views = (self.integral, self.cmp_buffer, self.command_buffer)
+        return copy_with_views(self, memo, self.state, views)
 
     def feedback(self, err: NDArray[np.float64]) -> NDArray[np.float64]:
         """The LQR's ZMP correction for the error (plane, [COM, DCM]) [m], (2,)."""

@@ -21,7 +21,6 @@ step), so both modes coincide there.
 
 from __future__ import annotations
 
-import copy
 import math
 import struct
 from bisect import bisect_right
@@ -30,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from walker.copies import copy_with_views
 from walker.linalg import solve
 from walker.planning.com import ComPhase, solve_com_phase, velocity_responses
 from walker.planning.dcm import dcm_from_com
@@ -202,17 +202,9 @@ class Plan:
     def __deepcopy__(self, memo: dict) -> Plan:
         """A copy whose float row arrays are views of one block again, as this plan's are (a
         deep copy of a view is an array of its own)."""
-        new = Plan.__new__(Plan)
-        memo[id(self)] = new
         block = self.block()
-        if block is not None:
-            own = memo[id(block)] = block.copy()
-            for name in BLOCK_OFFSETS:
-                view = getattr(self, name)
-                start = self.time.size * BLOCK_OFFSETS[name]
-                memo[id(view)] = own[start : start + view.size].reshape(view.shape)
-        new.__dict__.update(copy.deepcopy(self.__dict__, memo))
-        return new
+        views = () if block is None else [getattr(self, name) for name in BLOCK_OFFSETS]
+        return copy_with_views(self, memo, block, views)
 
     def sampled_span(self) -> tuple[int, int]:
         """Rows [first, end) known sampled: the piece the last ``ensure`` sampled, or every row
