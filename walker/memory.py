@@ -71,35 +71,21 @@ if jit_enabled():
 
         return intrinsic(pointer)
 
-    _float_pointer = _pointer_intrinsic(types.float64, ir.DoubleType())
-    _int32_pointer = _pointer_intrinsic(types.int32, ir.IntType(32))
-    _int64_pointer = _pointer_intrinsic(types.int64, ir.IntType(64))
-    _byte_pointer = _pointer_intrinsic(types.uint8, ir.IntType(8))
+    def _carray_at(pointer):  # type: ignore[no-untyped-def]
+        """The compiled body of a ``*_at`` function: a ``carray`` over ``pointer(address)``."""
 
-    @overload(floats_at)
-    def _floats_at_compiled(address, shape):  # type: ignore[no-untyped-def]
-        def impl(address, shape):  # type: ignore[no-untyped-def]
-            return carray(_float_pointer(address), shape)
+        def typed(address, shape):  # type: ignore[no-untyped-def]
+            def impl(address, shape):  # type: ignore[no-untyped-def]
+                return carray(pointer(address), shape)
 
-        return impl
+            return impl
 
-    @overload(int32s_at)
-    def _int32s_at_compiled(address, shape):  # type: ignore[no-untyped-def]
-        def impl(address, shape):  # type: ignore[no-untyped-def]
-            return carray(_int32_pointer(address), shape)
+        return typed
 
-        return impl
-
-    @overload(int64s_at)
-    def _int64s_at_compiled(address, shape):  # type: ignore[no-untyped-def]
-        def impl(address, shape):  # type: ignore[no-untyped-def]
-            return carray(_int64_pointer(address), shape)
-
-        return impl
-
-    @overload(bytes_at)
-    def _bytes_at_compiled(address, shape):  # type: ignore[no-untyped-def]
-        def impl(address, shape):  # type: ignore[no-untyped-def]
-            return carray(_byte_pointer(address), shape)
-
-        return impl
+    for _at, _target, _element in (
+        (floats_at, types.float64, ir.DoubleType()),
+        (int32s_at, types.int32, ir.IntType(32)),
+        (int64s_at, types.int64, ir.IntType(64)),
+        (bytes_at, types.uint8, ir.IntType(8)),
+    ):
+        overload(_at)(_carray_at(_pointer_intrinsic(_target, _element)))
