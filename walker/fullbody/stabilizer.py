@@ -408,7 +408,9 @@ class LegServos:
             self._servo_gains[2, idx] = swing_kd
         self._constants = (params, index, self._servo_gains, self.fixed)
         self._inertia = not self.fixed and gains.swing_inertia  # the swing leg's, step 7
-        # ``accel_leg`` by the swing side (0, the planner's LEFT 1, RIGHT -1: feet 0, 1)
+        # by the swing side (0, the planner's LEFT 1, RIGHT -1: feet 0, 1), the foot whose hips
+        # and knee get the commanded acceleration in ``accel`` (the swing leg's own inertia,
+        # step 7), or -1
         self.accel_legs = (-1, 0, 1) if self._inertia else (-1, -1, -1)
         self.bind()
 
@@ -432,18 +434,13 @@ class LegServos:
         self.__dict__.update(attributes)
         self.bind()
 
-    def accel_leg(self, swing: int) -> int:
-        """The foot whose hips and knee get the commanded acceleration in ``accel`` this tick
-        (the swing leg's own inertia, step 7), or -1: ``accel_legs[swing]``."""
-        return self.accel_legs[swing]
-
     def command(self, swing, accel_leg, state, share, wrenches, qdd):
         """The joints' gains and feed-forward (kp, kd, tau: rows of one new array) for this
         tick: the loaded ankles' torques (step 3: the ankle axes times each loaded foot's
         moment of ``state``) and the legs' share of the planned ``wrenches`` (per foot), on the
         contact weights and the plan's ``share`` (views of the stabilizer's ``state`` table:
         ``stabilizer_kernels.state_views``); ``accel_leg`` the foot whose leg carries its own
-        inertia this tick (``accel_leg()``, or -1), ``qdd`` the command's joint accelerations
+        inertia this tick (``accel_legs[swing]``, or -1), ``qdd`` the command's joint accelerations
         [rad/s^2]."""
         axes = self._axes  # first: the measured data as the tick's kinematics placed it
         if axes is None:
@@ -667,7 +664,7 @@ class Stabilizer:
         q_prev = sensors.joint_positions if self._q_prev is None else self._q_prev
         q, momentum = self._kinematics(swing, command, feet, soles, torso, q_prev)  # 6.
         legs = self.legs
-        accel_leg = legs.accel_legs[swing]  # ``legs.accel_leg(swing)``, looked up
+        accel_leg = legs.accel_legs[swing]
         qd = self._joint_targets(accel_leg, sensors, q, q_prev, feet, soles, momentum)
         kp, kd, tau = legs.command(  # 7.
             swing, accel_leg, self._state, self._share, self._wrench_rows, self._qdd
